@@ -1,0 +1,53 @@
+# Two commands for a fresh machine: `make run` and `make test`.
+# Everything they need is installed here: Debian packages (ROS 1, Xvfb) and
+# the Python environment in .venv.
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+# Debian ships ROS 1 (rospy 1.15) and robot_state_publisher; Xvfb and xdotool
+# drive the real-window test.
+DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-rosgraph \
+	python3-roslaunch python3-rostopic ros-robot-state-publisher xvfb xdotool imagemagick
+SYSTEM_STAMP := $(VENV)/.system-packages
+PYTHON_STAMP := $(VENV)/.python-packages
+
+.PHONY: run test setup bench lint clean
+
+run: setup
+	$(PY) main.py
+
+test: setup
+	$(PY) -m pytest
+
+setup: $(PYTHON_STAMP) $(SYSTEM_STAMP)
+
+$(VENV)/bin/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(PYTHON_STAMP): pyproject.toml | $(VENV)/bin/python
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $@
+
+# rospy lives in Debian's dist-packages; a .pth file appends that directory
+# after the venv's own packages (PYTHONPATH would put Debian's older pillow first).
+$(SYSTEM_STAMP): | $(VENV)/bin/python
+	@missing=""; for p in $(DEBIAN_PACKAGES); do \
+		dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+		echo "installing Debian packages:$$missing"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
+	fi
+	$(PY) -c "import sysconfig, pathlib; pathlib.Path(sysconfig.get_paths()['purelib'], 'debian_dist_packages.pth').write_text('/usr/lib/python3/dist-packages\n')"
+	touch $@
+
+bench: setup
+	$(PY) bench/ik_bench.py
+
+lint: setup
+	$(PY) -m ruff check .
+
+clean:
+	rm -rf $(VENV)

@@ -1,0 +1,64 @@
+"""Shared pieces of the CLI: number parsing, robot loading, output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from errors import InputError
+
+EXIT_OK = 0
+EXIT_CANNOT = 1  # valid request the robot cannot carry out
+EXIT_BAD_INPUT = 2
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that raises InputError (one line, exit 2) instead of printing usage."""
+
+    def error(self, message):
+        raise InputError(message)
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite decimal number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def add_robot_argument(parser) -> None:
+    parser.add_argument("--robot", default="er50",
+                        help="robot name in config/robots or a path to a YAML file (default: er50)")
+
+
+def add_json_argument(parser) -> None:
+    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+
+
+def load_robot_arg(args):
+    from robot_model import load_robot
+
+    return load_robot(args.robot)
+
+
+def check_count(values, expected: int, what: str) -> list[float]:
+    if values is None:
+        return None
+    if len(values) != expected:
+        raise InputError(f"{what}: expected {expected} values, got {len(values)}")
+    return values
+
+
+def print_json(payload) -> None:
+    json.dump(payload, sys.stdout, indent=2, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def rounded(values, digits: int = 6) -> list[float]:
+    return [round(float(v), digits) + 0.0 for v in values]  # + 0.0 turns -0.0 into 0.0

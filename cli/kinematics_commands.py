@@ -1,0 +1,113 @@
+"""``robots``, ``fk`` and ``solve``: the kinematics core, in mm and degrees."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cli.common import (
+    EXIT_CANNOT, EXIT_OK, add_json_argument, add_robot_argument, check_count, finite_float,
+    load_robot_arg, print_json, rounded,
+)
+from units import deg_to_rad, pose_from_operator, pose_to_operator, rad_to_deg
+
+
+def register(subparsers) -> None:
+    robots = subparsers.add_parser("robots", help="list the robots in config/robots")
+    add_json_argument(robots)
+    robots.set_defaults(handler=run_robots)
+
+    fk = subparsers.add_parser("fk", help="TCP pose of joint angles [deg]")
+    add_robot_argument(fk)
+    fk.add_argument("--joints", nargs="+", type=finite_float, required=True, metavar="DEG")
+    add_json_argument(fk)
+    fk.set_defaults(handler=run_fk)
+
+    solve = subparsers.add_parser("solve", help="every IK solution of a target pose")
+    add_robot_argument(solve)
+    solve.add_argument("--pose", nargs="+", type=finite_float, required=True,
+                       metavar="V", help="X Y Z [mm] and, for an arm, ROLL PITCH YAW [deg]")
+    solve.add_argument("--current", nargs="+", type=finite_float, metavar="DEG",
+                       help="current joints [deg] (default: home)")
+    add_json_argument(solve)
+    solve.set_defaults(handler=run_solve)
+
+
+def run_robots(args) -> int:
+    from kinematics.spec import load_spec, robot_names
+
+    rows = []
+    for name in robot_names():
+        spec = load_spec(name)
+        rows.append({"name": name, "title": spec.name, "kind": spec.kind.value, "joints": spec.n})
+    if args.json:
+        print_json(rows)
+    else:
+        for row in rows:
+            print(f"{row['name']:<12} {row['title']:<16} {row['kind']:<4} {row['joints']} joints")
+    return EXIT_OK
+
+
+def run_fk(args) -> int:
+    model = load_robot_arg(args)
+    joints = check_count(args.joints, model.n, "--joints")
+    xyz_mm, rpy_deg = pose_to_operator(model.fk(deg_to_rad(joints)))
+    if args.json:
+        print_json({"xyz_mm": rounded(xyz_mm), "rpy_deg": rounded(rpy_deg)})
+    else:
+        print("xyz_mm  " + "  ".join(f"{v:.3f}" for v in xyz_mm))
+        print("rpy_deg " + "  ".join(f"{v:.4f}" for v in rpy_deg))
+    return EXIT_OK
+
+
+def parse_target(model, values):
+    """Operator target values -> an SI target for ``model.ik``."""
+    from errors import InputError
+
+    if model.position_only:
+        if len(values) != 3:
+            raise InputError(f"--pose: {model.name} takes X Y Z [mm], got {len(values)} values")
+        return pose_from_operator(values)
+    if len(values) not in (3, 6):
+        raise InputError(f"--pose: {model.name} takes X Y Z [mm] ROLL PITCH YAW [deg], "
+                         f"got {len(values)} values")
+    if len(values) == 3:
+        # Position only for an arm: keep the orientation of the home pose.
+        target = model.fk(model.home)
+        target[:3, 3] = pose_from_operator(values)
+        return target
+    return pose_from_operator(values[:3], values[3:])
+
+
+def run_solve(args) -> int:
+    model = load_robot_arg(args)
+    target = parse_target(model, args.pose)
+    current = check_count(args.current, model.n, "--current")
+    result = model.ik(target, None if current is None else deg_to_rad(current))
+    payload = {
+        "status": result.status.value,
+        "message": result.message,
+        "solutions": [
+            {"joints_deg": rounded(rad_to_deg(s.q)), "within_limits": s.within_limits,
+             "blocked_by": list(s.blocked_by), "configuration": s.configuration,
+             "distance_s": round(s.distance, 6)}
+            for s in result.solutions
+        ],
+        "best": result.best,
+        "manipulability": result.manipulability,
+        "condition_number": result.condition_number,
+        "singularities": list(result.singularities),
+    }
+    if args.json:
+        print_json(payload)
+    else:
+        print(result.message)
+        for i, s in enumerate(result.solutions):
+            mark = "*" if i == result.best else " "
+            joints = " ".join(f"{v:9.3f}" for v in rad_to_deg(s.q))
+            note = "ok" if s.within_limits else "blocked by " + ", ".join(s.blocked_by)
+            print(f"{mark} {i:2d} {joints}  {s.configuration:<22} {note}")
+    return EXIT_OK if result.status.has_solution else EXIT_CANNOT
+
+
+def solution_found(result) -> bool:
+    return result.q is not None and bool(np.all(np.isfinite(result.q)))

@@ -1,0 +1,411 @@
+"""Closed-form inverse kinematics, derived from a robot's MDH table.
+
+Two classes of robot are solved exactly, with every branch:
+
+* **3R positioning** (a leg's foot, an arm's wrist centre): any three revolute
+  joints whose first two axes are not coincident. Following Craig (Introduction
+  to Robotics, section 4.7), the target's distance from the first axis and its
+  height along it give two equations in theta2 and theta3; eliminating theta2
+  leaves one equation in theta3 alone. It is affine in (cos, sin) when a1 = 0 or
+  sin(alpha1) = 0, quadratic in one sinusoid when J2 is parallel to J3 (the
+  industrial arms), and a trigonometric polynomial of degree 2 otherwise, whose
+  (at most four) roots are the unit-circle eigenvalues of its companion matrix.
+* **6R with a spherical wrist** (a4 = a5 = d5 = 0 in MDH): the wrist centre is
+  placed by the first three joints as above, then theta4..theta6 follow from
+  the wrist rotation, for any twist angles alpha3..alpha5.
+
+Angles here are the model's theta (joint value plus offset), not yet wrapped
+into joint ranges; :mod:`kinematics.joint_ranges` does that. The kernels are
+compiled with numba so that one call with all branches, and a batch of
+thousands of poses, run without a Python loop per pose.
+
+Branch labels (bits of an int): bit 0 set = shoulder "back" (the wrist centre
+behind the first axis, along the link-1 common normal); bit 1 set = elbow
+"down" (sin(theta3 - theta3_straight) < 0); bit 2 set = wrist "flip"
+(sin(theta5) < 0). They change only where the arm passes a singularity.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+# Structural tolerance on MDH parameters (m or unitless sines).
+GEOMETRY_EPS = 1e-9
+# Relative tolerance for accepting a square root / arccos argument just outside
+# its domain (a target on the workspace boundary, up to rounding).
+DOMAIN_EPS = 1e-10
+# Distance below which an axis is taken to pass through the target (the angle
+# about it is then free and taken from the reference configuration).
+FREE_AXIS_EPS = 1e-10
+
+MAX_POSITION_SOLUTIONS = 4
+MAX_ARM_SOLUTIONS = 8
+
+SHOULDER_BACK = 1
+ELBOW_DOWN = 2
+WRIST_FLIP = 4
+
+
+class PositionCase(enum.IntEnum):
+    """How the theta3 equation of the 3R positioning problem reduces."""
+
+    DEGENERATE = 0  # J1 and J2 coincide, or theta3 does not move the point
+    INTERSECTING_J1_J2 = 1  # a1 = 0: distance fixes theta3
+    PARALLEL_J1_J2 = 2  # sin(alpha1) = 0: height fixes theta3
+    PARALLEL_J2_J3 = 3  # sin(alpha2) = 0: quadratic in one sinusoid
+    GENERAL = 4  # degree-2 trigonometric polynomial
+
+
+@dataclass(frozen=True)
+class PositionChain:
+    """The first three MDH links and the point they place, in frame 3."""
+
+    alpha: np.ndarray  # (3,) alpha_{i-1} [rad]
+    a: np.ndarray  # (3,) a_{i-1} [m]
+    d: np.ndarray  # (3,) [m]
+    point: np.ndarray  # (3,) the placed point in frame 3 [m]
+    case: PositionCase
+
+
+def classify_position_chain(alpha, a, d, point) -> PositionChain:
+    alpha = np.asarray(alpha, float)[:3]
+    a = np.asarray(a, float)[:3]
+    d = np.asarray(d, float)[:3]
+    point = np.asarray(point, float)
+    s1 = math.sin(alpha[1])
+    s2 = math.sin(alpha[2])
+    coeffs = _distance_coefficients(alpha, a, d, point)
+    height = _height_coefficients(alpha, a, d, point)
+    if abs(a[1]) < GEOMETRY_EPS and abs(s1) < GEOMETRY_EPS:
+        case = PositionCase.DEGENERATE
+    elif abs(a[1]) < GEOMETRY_EPS:
+        case = PositionCase.INTERSECTING_J1_J2
+        if math.hypot(coeffs[1], coeffs[2]) < GEOMETRY_EPS:
+            case = PositionCase.DEGENERATE
+    elif abs(s1) < GEOMETRY_EPS:
+        case = PositionCase.PARALLEL_J1_J2
+        if math.hypot(height[1], height[2]) < GEOMETRY_EPS:
+            case = PositionCase.DEGENERATE
+    elif abs(s2) < GEOMETRY_EPS:
+        case = PositionCase.PARALLEL_J2_J3
+        if math.hypot(coeffs[1], coeffs[2]) < GEOMETRY_EPS:
+            case = PositionCase.DEGENERATE
+    else:
+        case = PositionCase.GENERAL
+    return PositionChain(alpha, a, d, point, case)
+
+
+def _distance_coefficients(alpha, a, d, point):
+    """|v|^2 = S0 + S1 cos(theta3) + S2 sin(theta3), v the point seen from frame 2."""
+    u = point + np.array([0.0, 0.0, d[2]])
+    sa2, ca2 = math.sin(alpha[2]), math.cos(alpha[2])
+    fz = np.array([ca2 * u[2], sa2 * u[1], sa2 * u[0]])
+    s = np.array([a[2] ** 2 + u @ u + d[1] ** 2, 2 * a[2] * u[0], -2 * a[2] * u[1]])
+    return s + 2 * d[1] * fz
+
+
+def _height_coefficients(alpha, a, d, point):
+    """v_z = Z0 + Z1 cos(theta3) + Z2 sin(theta3)."""
+    u = point + np.array([0.0, 0.0, d[2]])
+    sa2, ca2 = math.sin(alpha[2]), math.cos(alpha[2])
+    return np.array([ca2 * u[2] + d[1], sa2 * u[1], sa2 * u[0]])
+
+
+# --------------------------------------------------------------------------
+# Compiled kernels. Arrays in, arrays out; NaN marks an absent solution.
+# --------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _clamped_sqrt(x, scale):
+    if x >= 0.0:
+        return math.sqrt(x)
+    if x > -DOMAIN_EPS * scale:
+        return 0.0
+    return -1.0  # no real root
+
+
+@numba.njit(cache=True)
+def _clamped_acos(x):
+    if -1.0 <= x <= 1.0:
+        return math.acos(x)
+    if 1.0 < x < 1.0 + DOMAIN_EPS:
+        return 0.0
+    if -1.0 - DOMAIN_EPS < x < -1.0:
+        return math.pi
+    return math.nan
+
+
+@numba.njit(cache=True)
+def _solve_sinusoid(c_cos, c_sin, rhs, out, start):
+    """Roots of c_cos cos(t) + c_sin sin(t) = rhs; returns how many were written."""
+    amplitude = math.hypot(c_cos, c_sin)
+    if amplitude < GEOMETRY_EPS:
+        return 0
+    ratio = rhs / amplitude
+    spread = _clamped_acos(ratio)
+    if math.isnan(spread):
+        return 0
+    phase = math.atan2(c_sin, c_cos)
+    out[start] = phase + spread
+    if spread == 0.0 or spread == math.pi:
+        return 1
+    out[start + 1] = phase - spread
+    return 2
+
+
+@numba.njit(cache=True)
+def _trig2_roots(k, out):
+    """Real roots of k0 + k1 cos t + k2 sin t + k3 cos 2t + k4 sin 2t = 0."""
+    scale = abs(k[0]) + abs(k[1]) + abs(k[2]) + abs(k[3]) + abs(k[4])
+    if scale == 0.0:
+        return 0
+    # z^2 F(t) with z = exp(i t) is a quartic in z; its unit-circle roots are the t.
+    lead = 0.5 * complex(k[3], -k[4])
+    if abs(lead) < 1e-14 * scale:  # no double-angle terms: a plain sinusoid
+        return _solve_sinusoid(k[1], k[2], -k[0], out, 0)
+    companion = np.zeros((4, 4), dtype=np.complex128)
+    poly = np.empty(4, dtype=np.complex128)
+    poly[0] = 0.5 * complex(k[1], -k[2]) / lead
+    poly[1] = complex(k[0], 0.0) / lead
+    poly[2] = 0.5 * complex(k[1], k[2]) / lead
+    poly[3] = 0.5 * complex(k[3], k[4]) / lead
+    for i in range(4):
+        companion[0, i] = -poly[i]
+    for i in range(1, 4):
+        companion[i, i - 1] = 1.0
+    roots = np.linalg.eigvals(companion)
+    count = 0
+    for z in roots:
+        if abs(abs(z) - 1.0) > 1e-3:
+            continue
+        t = math.atan2(z.imag, z.real)
+        for _ in range(4):  # Newton on the real equation
+            c, s = math.cos(t), math.sin(t)
+            c2, s2 = math.cos(2 * t), math.sin(2 * t)
+            f = k[0] + k[1] * c + k[2] * s + k[3] * c2 + k[4] * s2
+            df = -k[1] * s + k[2] * c - 2 * k[3] * s2 + 2 * k[4] * c2
+            if df == 0.0:
+                break
+            t -= f / df
+        c, s = math.cos(t), math.sin(t)
+        f = k[0] + k[1] * c + k[2] * s + k[3] * math.cos(2 * t) + k[4] * math.sin(2 * t)
+        if abs(f) <= 1e-9 * scale:
+            out[count] = t
+            count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def _mul_affine(p, q, out):
+    """(p0 + p1 c + p2 s)(q0 + q1 c + q2 s) as k0 + k1 c + k2 s + k3 c2 + k4 s2, added to out."""
+    out[0] += p[0] * q[0] + 0.5 * (p[1] * q[1] + p[2] * q[2])
+    out[1] += p[0] * q[1] + p[1] * q[0]
+    out[2] += p[0] * q[2] + p[2] * q[0]
+    out[3] += 0.5 * (p[1] * q[1] - p[2] * q[2])
+    out[4] += 0.5 * (p[1] * q[2] + p[2] * q[1])
+
+
+@numba.njit(cache=True)
+def _rot_x_apply(ca, sa, v0, v1, v2):
+    return v0, ca * v1 - sa * v2, sa * v1 + ca * v2
+
+
+@numba.njit(cache=True)
+def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
+    """All (theta1, theta2, theta3) placing ``point`` (frame 3) at ``target`` (frame 0).
+
+    Writes up to four rows into ``out`` (4, 3) and their shoulder/elbow label
+    bits into ``labels``; returns the count.
+    """
+    # Undo the fixed part of link 1: p1 = Rz(theta1) (g + d1 z), g = L1 L2 point.
+    ca0, sa0 = math.cos(alpha[0]), math.sin(alpha[0])
+    x, y, z = _rot_x_apply(ca0, -sa0, target[0], target[1], target[2])
+    x -= a[0]
+    rho2 = x * x + y * y
+    gz = z - d[0]
+    g2 = rho2 + gz * gz
+    ca1, sa1 = math.cos(alpha[1]), math.sin(alpha[1])
+    ca2, sa2 = math.cos(alpha[2]), math.sin(alpha[2])
+    a1, a2, d2 = a[1], a[2], d[1]
+    u0, u1, u2 = point[0], point[1], point[2] + d[2]
+    # v = f + d2 z in frame 2, affine in (cos theta3, sin theta3).
+    vx = np.array([a2, u0, -u1])
+    vy = np.array([-sa2 * u2, ca2 * u1, ca2 * u0])
+    vz = np.array([ca2 * u2 + d2, sa2 * u1, sa2 * u0])
+    s_aff = np.array([a2 * a2 + u0 * u0 + u1 * u1 + u2 * u2 + d2 * d2 + 2 * d2 * ca2 * u2,
+                      2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0])
+    scale = g2 + s_aff[0] + a1 * a1 + 1e-300
+    elbow_phase = math.atan2(s_aff[2], s_aff[1])
+
+    theta3 = np.empty(MAX_POSITION_SOLUTIONS)
+    n3 = 0
+    if case == 1:  # a1 = 0: |v|^2 = |g|^2
+        n3 = _solve_sinusoid(s_aff[1], s_aff[2], g2 - s_aff[0], theta3, 0)
+    elif case == 2:  # sin(alpha1) = 0: ca1 v_z = gz
+        n3 = _solve_sinusoid(vz[1], vz[2], gz * ca1 - vz[0], theta3, 0)
+    elif case == 3:  # alpha2 = 0 or pi: v_z constant, quadratic in |v|^2
+        y2 = (gz - ca1 * vz[0]) / sa1
+        root = _clamped_sqrt(g2 - y2 * y2 - vz[0] * vz[0], scale)
+        if root >= 0.0:
+            c0 = g2 - a1 * a1
+            for sign in (1.0, -1.0):
+                s_val = c0 + 2 * a1 * a1 + sign * 2 * abs(a1) * root
+                n3 += _solve_sinusoid(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, n3)
+                if root == 0.0:
+                    break
+    elif case == 4:
+        # (g2 - a1^2 - S)^2 / (4 a1^2) + (gz - ca1 vz)^2 / sa1^2 - (S - vz^2) = 0
+        k = np.zeros(5)
+        r = np.array([g2 - a1 * a1 - s_aff[0], -s_aff[1], -s_aff[2]]) / (2 * a1)
+        w = np.array([gz - ca1 * vz[0], -ca1 * vz[1], -ca1 * vz[2]]) / sa1
+        _mul_affine(r, r, k)
+        _mul_affine(w, w, k)
+        _mul_affine(vz, vz, k)
+        k[0] -= s_aff[0]
+        k[1] -= s_aff[1]
+        k[2] -= s_aff[2]
+        n3 = _trig2_roots(k, theta3)
+
+    count = 0
+    for i in range(n3):
+        t3 = theta3[i]
+        c3, s3 = math.cos(t3), math.sin(t3)
+        fx = vx[0] + vx[1] * c3 + vx[2] * s3
+        fy = vy[0] + vy[1] * c3 + vy[2] * s3
+        fz = vz[0] + vz[1] * c3 + vz[2] * s3
+        s_val = s_aff[0] + s_aff[1] * c3 + s_aff[2] * s3
+        planar2 = fx * fx + fy * fy  # X^2 + Y^2 with [X, Y] = Rz(theta2) [fx, fy]
+        n_x = 0
+        xs = np.empty(2)
+        ys = np.empty(2)
+        if case == 1:
+            yv = (gz - ca1 * fz) / sa1
+            root = _clamped_sqrt(planar2 - yv * yv, scale)
+            if root < 0.0:
+                continue
+            xs[0], ys[0] = root, yv
+            xs[1], ys[1] = -root, yv
+            n_x = 1 if root == 0.0 else 2
+        elif case == 2:
+            xv = (g2 - a1 * a1 - s_val) / (2 * a1)
+            root = _clamped_sqrt(planar2 - xv * xv, scale)
+            if root < 0.0:
+                continue
+            xs[0], ys[0] = xv, root
+            xs[1], ys[1] = xv, -root
+            n_x = 1 if root == 0.0 else 2
+        else:
+            xs[0] = (g2 - a1 * a1 - s_val) / (2 * a1)
+            ys[0] = (gz - ca1 * fz) / sa1
+            n_x = 1
+        for j in range(n_x):
+            if planar2 < FREE_AXIS_EPS * FREE_AXIS_EPS:
+                t2 = 0.0  # the point lies on axis 2: theta2 is free
+            else:
+                t2 = math.atan2(ys[j], xs[j]) - math.atan2(fy, fx)
+            c2, s2 = math.cos(t2), math.sin(t2)
+            wx = a1 + c2 * fx - s2 * fy
+            wy = s2 * fx + c2 * fy
+            gx, gy, _ = _rot_x_apply(ca1, sa1, wx, wy, fz)
+            if gx * gx + gy * gy < FREE_AXIS_EPS * FREE_AXIS_EPS:
+                t1 = theta1_ref  # the point lies on axis 1: theta1 is free
+            else:
+                t1 = math.atan2(y, x) - math.atan2(gy, gx)
+            out[count, 0] = t1
+            out[count, 1] = t2
+            out[count, 2] = t3
+            label = 0
+            if gx < 0.0:
+                label |= SHOULDER_BACK
+            if math.sin(t3 - elbow_phase) < 0.0:
+                label |= ELBOW_DOWN
+            labels[count] = label
+            count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def _rz_rx(theta, alpha, rot):
+    """rot @ Rx(alpha) @ Rz(theta), in place on a (3, 3) array."""
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    ct, st = math.cos(theta), math.sin(theta)
+    # Rx(alpha) Rz(theta)
+    m = np.array([[ct, -st, 0.0], [ca * st, ca * ct, -sa], [sa * st, sa * ct, ca]])
+    return rot @ m
+
+
+@numba.njit(cache=True)
+def solve_arm(alpha, a, d, chain_point, case, flange, ref, out, labels):
+    """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0)."""
+    wrist_centre = flange[:3, 3] - d[5] * flange[:3, 2]
+    pos = np.empty((MAX_POSITION_SOLUTIONS, 3))
+    pos_labels = np.empty(MAX_POSITION_SOLUTIONS, dtype=np.int64)
+    n_pos = solve_position(alpha, a, d, chain_point, case, wrist_centre, ref[0], pos, pos_labels)
+    sa4, ca4 = math.sin(alpha[4]), math.cos(alpha[4])
+    sa5, ca5 = math.sin(alpha[5]), math.cos(alpha[5])
+    count = 0
+    for i in range(n_pos):
+        rot = np.eye(3)
+        for j in range(3):
+            rot = _rz_rx(pos[i, j], alpha[j], rot)
+        rot = _rz_rx(0.0, alpha[3], rot)
+        wrist = rot.T @ flange[:3, :3]  # Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6)
+        c5 = (ca4 * ca5 - wrist[2, 2]) / (sa4 * sa5)
+        t5 = _clamped_acos(c5)
+        if math.isnan(t5):
+            continue
+        for sign in (1.0, -1.0):
+            t5s = sign * t5
+            s5, c5s = math.sin(t5s), math.cos(t5s)
+            tx = sa5 * s5
+            ty = -ca4 * sa5 * c5s - sa4 * ca5
+            if tx * tx + ty * ty < FREE_AXIS_EPS * FREE_AXIS_EPS:
+                t4 = ref[3]  # wrist singular: axes 4 and 6 aligned, theta4 is free
+            else:
+                t4 = math.atan2(wrist[1, 2], wrist[0, 2]) - math.atan2(ty, tx)
+            rest = _rz_rx(t5s, alpha[4], _rz_rx(t4, 0.0, np.eye(3)))
+            rest = _rz_rx(0.0, alpha[5], rest)
+            last = rest.T @ wrist  # Rz(t6)
+            t6 = math.atan2(last[1, 0], last[0, 0])
+            out[count, 0] = pos[i, 0]
+            out[count, 1] = pos[i, 1]
+            out[count, 2] = pos[i, 2]
+            out[count, 3] = t4
+            out[count, 4] = t5s
+            out[count, 5] = t6
+            label = pos_labels[i]
+            if s5 < 0.0:
+                label |= WRIST_FLIP
+            labels[count] = label
+            count += 1
+            if t5 == 0.0 or t5 == math.pi:
+                break  # both signs give the same wrist
+    return count
+
+
+@numba.njit(cache=True)
+def solve_arm_batch(alpha, a, d, chain_point, case, flanges, ref):
+    """(N, 4, 4) flange poses -> (N, 8, 6) theta, NaN-padded, and (N, 8) labels (-1 absent)."""
+    n = flanges.shape[0]
+    out = np.full((n, MAX_ARM_SOLUTIONS, 6), np.nan)
+    labels = np.full((n, MAX_ARM_SOLUTIONS), -1, dtype=np.int64)
+    for k in range(n):
+        solve_arm(alpha, a, d, chain_point, case, flanges[k], ref, out[k], labels[k])
+    return out, labels
+
+
+@numba.njit(cache=True)
+def solve_position_batch(alpha, a, d, chain_point, case, targets, ref):
+    """(N, 3) points -> (N, 4, 3) theta, NaN-padded, and (N, 4) labels (-1 absent)."""
+    n = targets.shape[0]
+    out = np.full((n, MAX_POSITION_SOLUTIONS, 3), np.nan)
+    labels = np.full((n, MAX_POSITION_SOLUTIONS), -1, dtype=np.int64)
+    for k in range(n):
+        solve_position(alpha, a, d, chain_point, case, targets[k], ref[0], out[k], labels[k])
+    return out, labels

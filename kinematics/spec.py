@@ -1,0 +1,230 @@
+"""Robot description files: YAML in operator units, validated into SI.
+
+A robot file names its joints in order from the base, each with its DH or MDH
+parameters, limits and speeds; every key carries its unit (``d_m``,
+``limits_deg``). Loading checks every key and value and raises
+:class:`~errors.RobotFileError` naming the file, the key and what is allowed.
+The result, :class:`RobotSpec`, is in metres and radians and knows nothing of
+the toolbox: it is the one description the model, the URDF exporter and the
+symbolic lab all start from.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from errors import RobotFileError
+from units import transform_from_xyz_rpy
+
+ROBOTS_DIR = Path(__file__).resolve().parent.parent / "config" / "robots"
+
+# Used when a joint gives no acceleration limit: full speed is reached in this time.
+DEFAULT_TIME_TO_FULL_SPEED_S = 0.5
+
+
+class RobotKind(enum.Enum):
+    ARM = "arm"  # targets are XYZ + RPY
+    LEG = "leg"  # targets are XYZ (position only)
+
+
+class Convention(enum.Enum):
+    DH = "dh"  # standard DH: Rz(theta) Tz(d) Tx(a) Rx(alpha)
+    MDH = "mdh"  # modified DH (Craig): Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta) Tz(d)
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One revolute joint, in SI units. ``theta = q + theta_offset``."""
+
+    name: str
+    a: float  # [m]
+    alpha: float  # [rad]
+    d: float  # [m]
+    theta_offset: float  # [rad]
+    lower: float  # [rad]
+    upper: float  # [rad]
+    max_speed: float  # [rad/s]
+    max_accel: float  # [rad/s^2]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    name: str
+    kind: RobotKind
+    convention: Convention
+    joints: tuple[JointSpec, ...]
+    base: np.ndarray  # (4, 4) world -> robot base
+    tool: np.ndarray  # (4, 4) flange -> TCP
+    home: np.ndarray  # (n,) [rad]
+    source: str  # the file it came from, for messages
+
+    @property
+    def n(self) -> int:
+        return len(self.joints)
+
+
+_TOP_KEYS = {"name", "kind", "convention", "joints", "base", "tool", "home_deg"}
+_TOP_REQUIRED = {"name", "kind", "convention", "joints", "home_deg"}
+_JOINT_KEYS = {
+    "name", "a_m", "alpha_deg", "d_m", "theta_offset_deg", "limits_deg",
+    "max_speed_deg_s", "max_accel_deg_s2",
+}
+_JOINT_REQUIRED = {"name", "a_m", "alpha_deg", "d_m", "limits_deg", "max_speed_deg_s"}
+_FRAME_KEYS = {"xyz_m", "rpy_deg"}
+# A sane bound on link lengths: a robot file with a 100 m link is a typo (mm for m).
+_MAX_LENGTH_M = 50.0
+
+
+def robot_names() -> list[str]:
+    """Names of the robots shipped in ``config/robots``."""
+    return sorted(path.stem for path in ROBOTS_DIR.glob("*.yaml"))
+
+
+def resolve_robot_path(name_or_path: str | Path) -> Path:
+    """A robot name in ``config/robots`` or a path to a YAML file."""
+    text = str(name_or_path)
+    candidate = Path(text)
+    if candidate.suffix in (".yaml", ".yml") or candidate.exists():
+        if not candidate.is_file():
+            raise RobotFileError(f"robot file {text} does not exist")
+        return candidate
+    shipped = ROBOTS_DIR / f"{text}.yaml"
+    if shipped.is_file():
+        return shipped
+    allowed = ", ".join(robot_names())
+    raise RobotFileError(f"unknown robot {text!r}; allowed: {allowed}, or a path to a .yaml file")
+
+
+def load_spec(name_or_path: str | Path) -> RobotSpec:
+    path = resolve_robot_path(name_or_path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise RobotFileError(f"robot file {path}: not valid YAML{where}") from exc
+    except OSError as exc:
+        raise RobotFileError(f"robot file {path}: cannot be read ({exc.strerror})") from exc
+    return parse_spec(raw, str(path))
+
+
+def parse_spec(raw, source: str) -> RobotSpec:
+    """Validate a parsed YAML document; ``source`` names it in messages."""
+    check = _Checker(source)
+    check.mapping(raw, "", _TOP_KEYS, _TOP_REQUIRED)
+    name = check.text(raw["name"], "name")
+    kind = check.choice(raw["kind"], "kind", RobotKind)
+    convention = check.choice(raw["convention"], "convention", Convention)
+    joints_raw = raw["joints"]
+    if not isinstance(joints_raw, list) or not joints_raw:
+        raise check.error("joints", "must be a non-empty list of joints")
+    joints = tuple(check.joint(item, f"joints[{i}]") for i, item in enumerate(joints_raw))
+    names = [joint.name for joint in joints]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise check.error("joints", f"joint names must be unique; repeated: {', '.join(duplicates)}")
+    if kind is RobotKind.LEG and len(joints) < 3:
+        raise check.error("joints", f"a leg needs at least 3 joints to place its foot, got {len(joints)}")
+    base = check.frame(raw.get("base"), "base")
+    tool = check.frame(raw.get("tool"), "tool")
+    home_deg = check.vector(raw["home_deg"], "home_deg", len(joints))
+    home = np.deg2rad(home_deg)
+    for i, joint in enumerate(joints):
+        if not joint.lower <= home[i] <= joint.upper:
+            raise check.error(
+                "home_deg",
+                f"{joint.name} is {home_deg[i]:g} deg; allowed "
+                f"{math.degrees(joint.lower):g} <= {joint.name} <= {math.degrees(joint.upper):g}",
+            )
+    return RobotSpec(name, kind, convention, joints, base, tool, home, source)
+
+
+class _Checker:
+    """Validation helpers that name the file and key in every error."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def error(self, key: str, problem: str) -> RobotFileError:
+        where = f"key '{key}'" if key else "top level"
+        return RobotFileError(f"robot file {self.source}: {where} {problem}")
+
+    def mapping(self, raw, key: str, allowed: set[str], required: set[str]) -> None:
+        if not isinstance(raw, dict):
+            raise self.error(key, "must be a mapping of keys to values")
+        prefix = f"{key}." if key else ""
+        unknown = sorted(str(k) for k in raw if k not in allowed)
+        if unknown:
+            raise self.error(
+                prefix + unknown[0], f"is unknown; allowed keys: {', '.join(sorted(allowed))}"
+            )
+        missing = sorted(required - set(raw))
+        if missing:
+            raise self.error(prefix + missing[0], "is missing")
+
+    def text(self, value, key: str) -> str:
+        if not isinstance(value, str) or not value.strip():
+            raise self.error(key, "must be a non-empty string")
+        return value.strip()
+
+    def choice(self, value, key: str, enum_type: type[enum.Enum]):
+        allowed = [member.value for member in enum_type]
+        if value not in allowed:
+            raise self.error(key, f"is {value!r}; allowed: {', '.join(allowed)}")
+        return enum_type(value)
+
+    def number(self, value, key: str, low: float = -math.inf, high: float = math.inf) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(key, f"must be a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.error(key, f"must be a finite number, got {value!r}")
+        if not low <= value <= high:
+            raise self.error(key, f"is {value:g}; allowed {low:g} <= {key} <= {high:g}")
+        return value
+
+    def vector(self, value, key: str, length: int) -> np.ndarray:
+        if not isinstance(value, list) or len(value) != length:
+            raise self.error(key, f"must be a list of {length} numbers")
+        return np.array([self.number(v, f"{key}[{i}]") for i, v in enumerate(value)])
+
+    def frame(self, raw, key: str) -> np.ndarray:
+        if raw is None:
+            return np.eye(4)
+        self.mapping(raw, key, _FRAME_KEYS, set())
+        xyz = self.vector(raw.get("xyz_m", [0, 0, 0]), f"{key}.xyz_m", 3)
+        rpy = self.vector(raw.get("rpy_deg", [0, 0, 0]), f"{key}.rpy_deg", 3)
+        if np.abs(xyz).max() > _MAX_LENGTH_M:
+            raise self.error(f"{key}.xyz_m", f"has a component beyond {_MAX_LENGTH_M:g} m")
+        return transform_from_xyz_rpy(xyz, np.deg2rad(rpy))
+
+    def joint(self, raw, key: str) -> JointSpec:
+        self.mapping(raw, key, _JOINT_KEYS, _JOINT_REQUIRED)
+        name = self.text(raw["name"], f"{key}.name")
+        length = _MAX_LENGTH_M
+        a = self.number(raw["a_m"], f"{key}.a_m", -length, length)
+        alpha = self.number(raw["alpha_deg"], f"{key}.alpha_deg", -360, 360)
+        d = self.number(raw["d_m"], f"{key}.d_m", -length, length)
+        offset = self.number(raw.get("theta_offset_deg", 0.0), f"{key}.theta_offset_deg", -360, 360)
+        limits = raw["limits_deg"]
+        if not isinstance(limits, list) or len(limits) != 2:
+            raise self.error(f"{key}.limits_deg", "must be [lower, upper] in degrees")
+        lower = self.number(limits[0], f"{key}.limits_deg[0]", -1080, 1080)
+        upper = self.number(limits[1], f"{key}.limits_deg[1]", -1080, 1080)
+        if not lower < upper:
+            raise self.error(f"{key}.limits_deg", f"is [{lower:g}, {upper:g}]; lower must be < upper")
+        speed = self.number(raw["max_speed_deg_s"], f"{key}.max_speed_deg_s", 1e-6, 1e5)
+        default_accel = speed / DEFAULT_TIME_TO_FULL_SPEED_S
+        accel = self.number(
+            raw.get("max_accel_deg_s2", default_accel), f"{key}.max_accel_deg_s2", 1e-6, 1e7
+        )
+        rad = math.radians
+        return JointSpec(
+            name, a, rad(alpha), d, rad(offset), rad(lower), rad(upper), rad(speed), rad(accel)
+        )

@@ -1,0 +1,55 @@
+"""The robot controller: ``python main.py`` opens the window; ``python main.py CMD`` runs the CLI.
+
+Operator units on the command line: millimetres and degrees. Exit codes: 0
+done, 1 the robot cannot do it (unreachable, infeasible), 2 bad input, with
+one line on stderr and never a traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from cli.common import EXIT_BAD_INPUT, ArgumentParser
+from errors import ControllerError
+
+# Each module adds its commands through register(subparsers).
+COMMAND_MODULES = ("cli.kinematics_commands",)
+
+
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(prog="main.py", description=__doc__.splitlines()[0])
+    subparsers = parser.add_subparsers(dest="command", parser_class=ArgumentParser)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:
+        return open_window()
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            raise ControllerError("no command given; try 'python main.py --help'")
+        return args.handler(args)
+    except ControllerError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        return 0
+
+
+def open_window() -> int:
+    try:
+        from er50_gui.app import run
+    except ImportError:
+        print("error: the window is not built yet; use a command, see 'python main.py --help'",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return run()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,515 @@
+"""The kinematic model of one robot: FK and Jacobians from the Robotics Toolbox,
+inverse kinematics with every branch, and explanations an operator can act on.
+
+``load_robot("er50")`` reads ``config/robots/er50.yaml`` and returns a
+:class:`RobotModel`. All values are SI (metres, radians); operator units are
+converted at the edges by :mod:`units`.
+
+IK is analytic (closed form, all branches, see :mod:`kinematics.analytic`)
+whenever the geometry allows it and the solver passes a self-check against FK
+on load; otherwise it is numeric (:mod:`kinematics.numeric`). Either way every
+returned solution lies inside the joint ranges, counts each 2*pi-equivalent
+that fits a range as a solution of its own, and reaches the target to
+``ACCURACY_M`` / ``ACCURACY_RAD``.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from errors import InputError
+from kinematics import analytic, joint_ranges, numeric
+from kinematics.spec import Convention, RobotKind, RobotSpec, load_spec
+
+log = logging.getLogger(__name__)
+
+ACCURACY_M = 1e-9
+ACCURACY_RAD = 1e-9
+SELF_CHECK_SAMPLES = 48
+SELF_CHECK_SEED = 7
+
+# Singularity warnings: the Jacobian's condition number (translation rows in m,
+# rotation rows in rad) above which a configuration is called near-singular.
+# MoveIt Servo slows down at 17 and stops at 30; the ER50 at home is about 9.
+NEAR_SINGULAR_CONDITION = 30.0
+# Named singularities of the analytic class, measured directly.
+WRIST_SINGULAR_RAD = math.radians(5.0)  # |sin theta5| below sin(5 deg)
+ELBOW_SINGULAR_RAD = math.radians(5.0)  # theta3 within 5 deg of straight / folded
+SHOULDER_SINGULAR_M = 0.05  # wrist centre within 5 cm of the first axis
+
+
+class IKStatus(enum.Enum):
+    OK = "ok"
+    NEAR_SINGULAR = "near_singular"  # a solution, but close to a singularity
+    UNREACHABLE = "unreachable"  # outside the workspace, no solution at all
+    JOINT_LIMITS = "joint_limits"  # solutions exist, every one outside a joint range
+    NOT_FOUND = "not_found"  # the numeric search found nothing (not a proof)
+
+    @property
+    def has_solution(self) -> bool:
+        return self in (IKStatus.OK, IKStatus.NEAR_SINGULAR)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One IK solution with what an operator needs to choose it."""
+
+    q: np.ndarray  # (n,) [rad]
+    within_limits: bool
+    blocked_by: tuple[str, ...]  # joints outside their range
+    configuration: str  # e.g. "front / up / noflip"; "" for numeric robots
+    distance: float  # weighted joint distance from the current joints [s]
+
+
+@dataclass(frozen=True)
+class IKResult:
+    status: IKStatus
+    message: str
+    q: np.ndarray | None  # the chosen solution [rad], None when there is none
+    solutions: tuple[Solution, ...] = ()
+    best: int | None = None  # index into solutions
+    manipulability: float | None = None
+    condition_number: float | None = None
+    singularities: tuple[str, ...] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class _ChainData:
+    """The robot as one MDH chain between fixed pre- and post-transforms."""
+
+    alpha: np.ndarray
+    a: np.ndarray
+    d: np.ndarray
+    offset: np.ndarray
+    pre: np.ndarray  # world -> frame 0
+    post: np.ndarray  # frame n -> TCP
+
+
+def load_robot(name_or_path: str | Path) -> RobotModel:
+    """A robot from ``config/robots/NAME.yaml`` or from a YAML file path."""
+    return RobotModel(load_spec(name_or_path))
+
+
+class RobotModel:
+    def __init__(self, spec: RobotSpec):
+        import roboticstoolbox as rtb  # slow import: only when a model is built
+        from spatialmath import SE3
+
+        self.spec = spec
+        self.name = spec.name
+        self.kind = spec.kind
+        self.n = spec.n
+        self.joint_names = tuple(j.name for j in spec.joints)
+        self.limits = np.array([[j.lower, j.upper] for j in spec.joints])
+        self.max_speed = np.array([j.max_speed for j in spec.joints])
+        self.max_accel = np.array([j.max_accel for j in spec.joints])
+        self.home = spec.home.copy()
+        link_type = rtb.RevoluteMDH if spec.convention is Convention.MDH else rtb.RevoluteDH
+        links = [
+            link_type(a=j.a, alpha=j.alpha, d=j.d, offset=j.theta_offset, qlim=[j.lower, j.upper],
+                      name=j.name)
+            for j in spec.joints
+        ]
+        self.robot = rtb.DHRobot(links, name=spec.name, base=SE3(spec.base, check=False),
+                                 tool=SE3(spec.tool, check=False))
+        self.ets = self.robot.ets()
+        self._chain = _as_mdh_chain(spec)
+        self._equivalents = joint_ranges.equivalents_capacity(self.limits[:, 0], self.limits[:, 1])
+        self._numeric = numeric.NumericSettings()
+        self.ik_method, self.ik_reason = self._choose_ik_method()
+
+    # ------------------------------------------------------------------ FK
+    @property
+    def position_only(self) -> bool:
+        return self.kind is RobotKind.LEG
+
+    def fk(self, q) -> np.ndarray:
+        """World -> TCP: q (n,) -> (4, 4); q (N, n) -> (N, 4, 4)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1:] != (self.n,) or q.ndim > 2:
+            raise InputError(f"{self.name} needs {self.n} joint values per configuration, "
+                             f"got shape {q.shape}")
+        return self.ets.eval(q)
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian in the world frame, (6, n): rows vx vy vz wx wy wz."""
+        return self.ets.jacob0(np.asarray(q, dtype=float))
+
+    def task_jacobian(self, q) -> np.ndarray:
+        """The rows that a target constrains: all 6 for an arm, position for a leg."""
+        jacobian = self.jacobian(q)
+        return jacobian[:3] if self.position_only else jacobian
+
+    def manipulability(self, q) -> float:
+        """Yoshikawa's measure sqrt(det(J J^T)) of the task Jacobian."""
+        jacobian = self.task_jacobian(q)
+        return float(math.sqrt(max(np.linalg.det(jacobian @ jacobian.T), 0.0)))
+
+    def condition_number(self, q) -> float:
+        values = np.linalg.svd(self.task_jacobian(q), compute_uv=False)
+        return float(values[0] / values[-1]) if values[-1] > 0 else math.inf
+
+    # ------------------------------------------------------------------ IK
+    def ik_all(self, target, respect_limits: bool = True) -> np.ndarray:
+        """Every distinct solution: (k, n) for one target, (N, m, n) NaN-padded for a batch."""
+        return self.ik_all_detailed(target, respect_limits).q
+
+    def ik_all_detailed(self, target, respect_limits: bool = True, q_ref=None) -> IKSolutionSet:
+        """Like :meth:`ik_all`, with branch labels and the in-limit flag of each solution."""
+        targets, single = self._as_chain_targets(target)
+        ref = self.home if q_ref is None else np.asarray(q_ref, float)
+        if self.ik_method == "analytic":
+            theta, labels = self._solve_analytic(targets, ref + self._chain.offset)
+        else:
+            theta, labels = self._solve_numeric(targets, ref)
+        q, labels, within, counts = joint_ranges.expand_into_ranges(
+            theta, labels, self._chain.offset, self.limits[:, 0], self.limits[:, 1],
+            respect_limits, theta.shape[1] * self._equivalents)
+        width = max(int(counts.max(initial=0)), 1 if not single else 0)
+        result = IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
+        return result.first() if single else result
+
+    def ik(self, target, q_current=None) -> IKResult:
+        """The in-limit solution nearest ``q_current`` (default: home), explained."""
+        q_now = self.home if q_current is None else self._check_joints(q_current, "current joints")
+        found = self.ik_all_detailed(target, respect_limits=False, q_ref=q_now)
+        found = self._verified(found, target)
+        if found.count == 0:
+            return self._explain_no_solution(target)
+        distances = self.joint_distance(found.q, q_now)
+        solutions = tuple(
+            Solution(q=found.q[i], within_limits=bool(found.within[i]),
+                     blocked_by=self._blocking_joints(found.q[i]),
+                     configuration=self.configuration_name(int(found.labels[i])),
+                     distance=float(distances[i]))
+            for i in range(found.count)
+        )
+        valid = [i for i, s in enumerate(solutions) if s.within_limits]
+        if not valid:
+            blockers = sorted({name for s in solutions for name in s.blocked_by})
+            return IKResult(IKStatus.JOINT_LIMITS,
+                            f"The target is reachable, but all {len(solutions)} solutions put "
+                            f"a joint outside its range ({', '.join(blockers)}).",
+                            None, solutions)
+        best = min(valid, key=lambda i: solutions[i].distance)
+        q_best = solutions[best].q
+        condition = self.condition_number(q_best)
+        names = self.singularities_near(q_best)
+        near = condition > NEAR_SINGULAR_CONDITION or bool(names)
+        status = IKStatus.NEAR_SINGULAR if near else IKStatus.OK
+        message = (f"{len(valid)} of {len(solutions)} solutions are within the joint limits; "
+                   f"the nearest is {solutions[best].configuration or 'chosen'}.")
+        if near:
+            what = " and ".join(names) if names else "a singularity"
+            message += (f" It is close to {what} (condition number {condition:.0f}): "
+                        "Cartesian motion near it is slow or impossible.")
+        return IKResult(status, message, q_best, solutions, best,
+                        self.manipulability(q_best), condition, tuple(names))
+
+    def joint_distance(self, q, q_from) -> np.ndarray:
+        """Weighted joint distance [s]: sqrt(sum((dq_j / max_speed_j)^2)).
+
+        Each joint's travel counts by the time it takes at full speed, so a
+        slow, heavy axis moving far weighs more than a fast wrist axis.
+        """
+        delta = (np.asarray(q, float) - np.asarray(q_from, float)) / self.max_speed
+        return np.sqrt(np.sum(delta**2, axis=-1))
+
+    # ------------------------------------------------------ explanations
+    def configuration_name(self, label: int) -> str:
+        if label < 0 or self.ik_method != "analytic":
+            return ""
+        if self.position_only:
+            hip = "hip flipped" if label & analytic.SHOULDER_BACK else "hip normal"
+            knee = "knee forward" if label & analytic.ELBOW_DOWN else "knee back"
+            return f"{hip} / {knee}"
+        shoulder = "back" if label & analytic.SHOULDER_BACK else "front"
+        elbow = "down" if label & analytic.ELBOW_DOWN else "up"
+        parts = [shoulder, elbow]
+        if self.n == 6:
+            parts.append("flip" if label & analytic.WRIST_FLIP else "noflip")
+        return " / ".join(parts)
+
+    def singularities_near(self, q) -> list[str]:
+        """Named singularities of the analytic class that q is close to."""
+        if self.ik_method != "analytic":
+            return []
+        theta = np.asarray(q, float) + self._chain.offset
+        names = []
+        chain = self._position_chain
+        coeffs = analytic._distance_coefficients(chain.alpha, chain.a, chain.d, chain.point)
+        if math.hypot(coeffs[1], coeffs[2]) > 0:
+            straight = math.atan2(coeffs[2], coeffs[1])
+            if abs(math.sin(theta[2] - straight)) < math.sin(ELBOW_SINGULAR_RAD):
+                names.append("the knee singularity (leg straight or folded)" if self.position_only
+                             else "the elbow singularity (arm stretched or folded)")
+        origin, direction = self.first_axis()
+        offset = self.placed_point(q) - origin
+        radial = offset - np.dot(offset, direction) * direction
+        if np.linalg.norm(radial) < SHOULDER_SINGULAR_M:
+            names.append("the hip-roll axis (foot on it)" if self.position_only
+                         else "the shoulder singularity (wrist centre on the J1 axis)")
+        if not self.position_only and self.n == 6:
+            if abs(math.sin(theta[4])) < math.sin(WRIST_SINGULAR_RAD):
+                names.append("the wrist singularity (J4 and J6 aligned)")
+        return names
+
+    def first_axis(self) -> tuple[np.ndarray, np.ndarray]:
+        """A point on the first joint axis and its direction, in the world frame."""
+        c = self._chain
+        ca, sa = math.cos(c.alpha[0]), math.sin(c.alpha[0])
+        fixed = np.eye(4)
+        fixed[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
+        fixed[:3, 3] = [c.a[0], 0, 0]
+        frame = c.pre @ fixed
+        return frame[:3, 3], frame[:3, 2]
+
+    def placed_point(self, q) -> np.ndarray:
+        """World position of what the first three joints place: the wrist centre or the foot."""
+        tcp = self.fk(q)
+        if self.position_only:
+            return tcp[..., :3, 3]
+        flange = np.linalg.inv(self._chain.pre) @ tcp @ np.linalg.inv(self._chain.post)
+        centre = flange[..., :3, 3] - self._chain.d[5] * flange[..., :3, 2]
+        return centre @ self._chain.pre[:3, :3].T + self._chain.pre[:3, 3]
+
+    def _blocking_joints(self, q) -> tuple[str, ...]:
+        slack = joint_ranges.LIMIT_SLACK_RAD
+        outside = (q < self.limits[:, 0] - slack) | (q > self.limits[:, 1] + slack)
+        return tuple(name for name, bad in zip(self.joint_names, outside) if bad)
+
+    def _explain_no_solution(self, target) -> IKResult:
+        if self.ik_method != "analytic":
+            return IKResult(IKStatus.NOT_FOUND,
+                            f"No solution found from {self._numeric.random_seeds + 3} starting "
+                            "configurations; the target is probably out of reach.", None)
+        margin = self._reach_margin(target)
+        what = "foot" if self.position_only else "wrist centre"
+        return IKResult(IKStatus.UNREACHABLE,
+                        f"The target is out of reach: its {what} lies {margin * 1000:.1f} mm "
+                        "outside the workspace.", None)
+
+    def _reach_margin(self, target) -> float:
+        """Distance [m] from the target's wrist centre (or foot) to the nearest one reachable.
+
+        Found by least squares over the first three joints from several seeds,
+        ignoring joint limits (those are explained separately).
+        """
+        from scipy.optimize import least_squares
+
+        targets, _ = self._as_chain_targets(target)
+        chain_point = targets[0] if self.position_only else (
+            targets[0][:3, 3] - self._chain.d[5] * targets[0][:3, 2])
+        wanted = self._chain.pre[:3, :3] @ chain_point + self._chain.pre[:3, 3]
+        q = self.home.copy()
+
+        def residual(q3):
+            q[:3] = q3
+            return self.placed_point(q) - wanted
+
+        rng = np.random.default_rng(SELF_CHECK_SEED)
+        seeds = [self.home[:3]] + list(rng.uniform(-np.pi, np.pi, size=(8, 3)))
+        return min(float(np.linalg.norm(least_squares(residual, s, xtol=1e-12).fun)) for s in seeds)
+
+    # ------------------------------------------------------ internals
+    def _check_joints(self, q, what: str) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n,):
+            raise InputError(f"{what}: {self.name} has {self.n} joints, got {q.size} values")
+        if not np.all(np.isfinite(q)):
+            raise InputError(f"{what}: every joint value must be a finite number")
+        return q
+
+    def _as_chain_targets(self, target) -> tuple[np.ndarray, bool]:
+        """Targets in the chain's frame 0: (N, 4, 4) flanges or (N, 3) points."""
+        target = np.asarray(target, dtype=float)
+        if not np.all(np.isfinite(target)):
+            raise InputError("the target contains NaN or infinite values")
+        if self.position_only and target.shape[-1:] == (3,) and target.ndim <= 2:
+            single = target.ndim == 1
+            points = np.atleast_2d(target)
+            homogeneous = np.concatenate([points, np.ones((len(points), 1))], axis=1)
+            pre_inv = np.linalg.inv(self._chain.pre)
+            return (homogeneous @ pre_inv.T)[:, :3], single
+        if target.shape[-2:] != (4, 4) or target.ndim > 3:
+            expected = "a position (3,) or a pose (4, 4)" if self.position_only else "a (4, 4) pose"
+            raise InputError(f"{self.name} takes {expected} as target, got shape {target.shape}")
+        single = target.ndim == 2
+        poses = target.reshape(-1, 4, 4)
+        if self.position_only:
+            return self._as_chain_targets(poses[:, :3, 3][0] if single else poses[:, :3, 3])
+        pre_inv = np.linalg.inv(self._chain.pre)
+        post_inv = np.linalg.inv(self._chain.post)
+        return pre_inv @ poses @ post_inv, single
+
+    @cached_property
+    def _position_chain(self) -> analytic.PositionChain:
+        c = self._chain
+        if self.position_only:
+            point = c.post[:3, 3]
+        else:
+            point = np.array([c.a[3], -math.sin(c.alpha[3]) * c.d[3], math.cos(c.alpha[3]) * c.d[3]])
+        return analytic.classify_position_chain(c.alpha, c.a, c.d, point)
+
+    def _analytic_structure_problem(self) -> str | None:
+        """Why the closed form does not apply, or None when it does."""
+        c = self._chain
+        eps = analytic.GEOMETRY_EPS
+        if self.position_only:
+            if self.n != 3:
+                return f"a closed-form leg has 3 joints, this one has {self.n}"
+        else:
+            if self.n != 6:
+                return f"a closed-form arm has 6 joints, this one has {self.n}"
+            if abs(c.a[4]) > eps or abs(c.a[5]) > eps or abs(c.d[4]) > eps:
+                return "the last three axes do not intersect (needs a4 = a5 = d5 = 0 in MDH)"
+            if abs(math.sin(c.alpha[4])) < eps or abs(math.sin(c.alpha[5])) < eps:
+                return "two wrist axes are parallel"
+        if self._position_chain.case is analytic.PositionCase.DEGENERATE:
+            return "the first three axes are degenerate (J1 and J2 coincide, or J3 does not move the point)"
+        return None
+
+    def _choose_ik_method(self) -> tuple[str, str]:
+        problem = self._analytic_structure_problem()
+        if problem is None:
+            problem = self._analytic_self_check()
+        if problem is None:
+            return "analytic", "closed form, verified against FK on load"
+        log.info("%s: numeric IK because %s", self.name, problem)
+        return "numeric", problem
+
+    def _analytic_self_check(self) -> str | None:
+        """Solve FK of sampled configurations; the original must come back, exactly."""
+        self.ik_method = "analytic"
+        rng = np.random.default_rng(SELF_CHECK_SEED)
+        q = rng.uniform(self.limits[:, 0], self.limits[:, 1], size=(SELF_CHECK_SAMPLES, self.n))
+        poses = self.fk(q)
+        targets = poses[:, :3, 3] if self.position_only else poses
+        found = self.ik_all_detailed(targets, respect_limits=False)
+        for k in range(SELF_CHECK_SAMPLES):
+            sols = found.q[k, : found.counts[k]]
+            if len(sols) == 0 or np.min(np.max(np.abs(_wrap(sols - q[k])), axis=1)) > 1e-7:
+                return f"the closed form missed a sampled configuration ({np.round(q[k], 4)})"
+            err_p, err_r = self.pose_errors(sols, targets[k])
+            if err_p.max() > ACCURACY_M or err_r.max() > ACCURACY_RAD:
+                return f"the closed form is off by {err_p.max():.1e} m, {err_r.max():.1e} rad"
+        return None
+
+    def pose_errors(self, q, target) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and orientation [rad] error of FK(q) against one target."""
+        reached = self.fk(np.atleast_2d(q))
+        target = np.asarray(target, float)
+        if target.shape == (3,):
+            return np.linalg.norm(reached[:, :3, 3] - target, axis=1), np.zeros(len(reached))
+        err_p = np.linalg.norm(reached[:, :3, 3] - target[:3, 3], axis=1)
+        if self.position_only:
+            return err_p, np.zeros(len(reached))
+        rel = np.einsum("kji,jl->kil", reached[:, :3, :3], target[:3, :3])
+        cos_angle = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)
+        # arccos loses precision near 0: use the skew part for the angle there.
+        skew = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0],
+                         rel[:, 1, 0] - rel[:, 0, 1]], axis=1)
+        err_r = np.arctan2(np.linalg.norm(skew, axis=1) / 2, cos_angle)
+        return err_p, err_r
+
+    def _verified(self, found: IKSolutionSet, target) -> IKSolutionSet:
+        """Drop any solution whose FK misses the target (a guard; none is expected)."""
+        if found.count == 0:
+            return found
+        err_p, err_r = self.pose_errors(found.q, target)
+        keep = (err_p <= ACCURACY_M) & (err_r <= ACCURACY_RAD)
+        if not keep.all():
+            log.warning("%s: dropped %d IK solutions that missed the target", self.name,
+                        int((~keep).sum()))
+        return IKSolutionSet(found.q[keep], found.labels[keep], found.within[keep],
+                             np.array(int(keep.sum())))
+
+    def _solve_analytic(self, targets, theta_ref):
+        chain = self._position_chain
+        c = self._chain
+        if self.position_only:
+            return analytic.solve_position_batch(c.alpha, c.a, c.d, chain.point, int(chain.case),
+                                                 np.ascontiguousarray(targets), theta_ref)
+        return analytic.solve_arm_batch(c.alpha, c.a, c.d, chain.point, int(chain.case),
+                                        np.ascontiguousarray(targets), theta_ref)
+
+    def _solve_numeric(self, targets, q_ref):
+        """Chain-frame targets back to world targets, solved seed by seed (one Python loop)."""
+        lower, upper = self.limits[:, 0], self.limits[:, 1]
+        seeds = numeric.seeds_for(lower, upper, self.home, q_ref, self._numeric)
+        per_pose = []
+        for target in targets:
+            if self.position_only:
+                world = np.eye(4)
+                world[:3, 3] = (self._chain.pre @ np.append(target, 1.0))[:3]
+            else:
+                world = self._chain.pre @ target @ self._chain.post
+            found = numeric.search(self.ets, world, seeds, self.position_only, accept=1e-11)
+            per_pose.append(found)
+        width = max([len(f) for f in per_pose] + [1])
+        theta = np.full((len(targets), width, self.n), np.nan)
+        labels = np.full((len(targets), width), -1, dtype=np.int64)
+        for k, found in enumerate(per_pose):
+            for s, q in enumerate(found):
+                theta[k, s] = q + self._chain.offset
+                labels[k, s] = 0
+        return theta, labels
+
+
+@dataclass(frozen=True)
+class IKSolutionSet:
+    """Solutions with their branch labels and in-limit flags.
+
+    For a batch: q (N, m, n) NaN-padded, labels (N, m) (-1 absent), within
+    (N, m), counts (N,). For one target (from :meth:`first`): q (k, n),
+    labels (k,), within (k,), counts a scalar.
+    """
+
+    q: np.ndarray
+    labels: np.ndarray
+    within: np.ndarray
+    counts: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.counts) if np.ndim(self.counts) == 0 else int(self.counts.sum())
+
+    def first(self) -> IKSolutionSet:
+        k = int(self.counts[0])
+        return IKSolutionSet(self.q[0, :k], self.labels[0, :k], self.within[0, :k],
+                             np.array(k))
+
+
+def _as_mdh_chain(spec: RobotSpec) -> _ChainData:
+    """Any DH or MDH table as one MDH chain between fixed transforms.
+
+    A standard DH link Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) regroups into
+    MDH links Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i) with a_0 =
+    alpha_0 = 0; the last Tx(a_n) Rx(alpha_n) moves into the tool side.
+    """
+    j = spec.joints
+    alpha = np.array([x.alpha for x in j])
+    a = np.array([x.a for x in j])
+    d = np.array([x.d for x in j])
+    offset = np.array([x.theta_offset for x in j])
+    post = spec.tool
+    if spec.convention is Convention.DH:
+        trailing = np.eye(4)
+        ca, sa = math.cos(alpha[-1]), math.sin(alpha[-1])
+        trailing[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
+        trailing[0, 3] = a[-1]
+        post = trailing @ spec.tool
+        alpha = np.concatenate([[0.0], alpha[:-1]])
+        a = np.concatenate([[0.0], a[:-1]])
+    return _ChainData(alpha, a, d, offset, spec.base.copy(), post)
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
