@@ -121,7 +121,8 @@ class RobotModel:
                                  tool=SE3(spec.tool, check=False))
         self.ets = self.robot.ets()
         self._chain = _as_mdh_chain(spec)
-        self._equivalents = joint_ranges.equivalents_capacity(self.limits[:, 0], self.limits[:, 1])
+        self._pre_inv = np.linalg.inv(self._chain.pre)
+        self._post_inv = np.linalg.inv(self._chain.post)
         self._numeric = numeric.NumericSettings()
         self.ik_method, self.ik_reason = self._choose_ik_method()
 
@@ -136,7 +137,8 @@ class RobotModel:
         if q.shape[-1:] != (self.n,) or q.ndim > 2:
             raise InputError(f"{self.name} needs {self.n} joint values per configuration, "
                              f"got shape {q.shape}")
-        return self.ets.eval(q)
+        poses = self.ets.eval(q)
+        return poses.reshape(-1, 4, 4) if q.ndim == 2 else poses  # eval drops N == 1
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian in the world frame, (6, n): rows vx vy vz wx wy wz."""
@@ -171,7 +173,7 @@ class RobotModel:
             theta, labels = self._solve_numeric(targets, ref)
         q, labels, within, counts = joint_ranges.expand_into_ranges(
             theta, labels, self._chain.offset, self.limits[:, 0], self.limits[:, 1],
-            respect_limits, theta.shape[1] * self._equivalents)
+            respect_limits, parallel=len(targets) >= analytic.PARALLEL_FROM)
         width = max(int(counts.max(initial=0)), 1 if not single else 0)
         result = IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
         return result.first() if single else result
@@ -336,8 +338,7 @@ class RobotModel:
             single = target.ndim == 1
             points = np.atleast_2d(target)
             homogeneous = np.concatenate([points, np.ones((len(points), 1))], axis=1)
-            pre_inv = np.linalg.inv(self._chain.pre)
-            return (homogeneous @ pre_inv.T)[:, :3], single
+            return (homogeneous @ self._pre_inv.T)[:, :3], single
         if target.shape[-2:] != (4, 4) or target.ndim > 3:
             expected = "a position (3,) or a pose (4, 4)" if self.position_only else "a (4, 4) pose"
             raise InputError(f"{self.name} takes {expected} as target, got shape {target.shape}")
@@ -345,9 +346,7 @@ class RobotModel:
         poses = target.reshape(-1, 4, 4)
         if self.position_only:
             return self._as_chain_targets(poses[:, :3, 3][0] if single else poses[:, :3, 3])
-        pre_inv = np.linalg.inv(self._chain.pre)
-        post_inv = np.linalg.inv(self._chain.post)
-        return pre_inv @ poses @ post_inv, single
+        return self._pre_inv @ poses @ self._post_inv, single
 
     @cached_property
     def _position_chain(self) -> analytic.PositionChain:

@@ -235,11 +235,12 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
     a1, a2, d2 = a[1], a[2], d[1]
     u0, u1, u2 = point[0], point[1], point[2] + d[2]
     # v = f + d2 z in frame 2, affine in (cos theta3, sin theta3).
-    vx = np.array([a2, u0, -u1])
-    vy = np.array([-sa2 * u2, ca2 * u1, ca2 * u0])
-    vz = np.array([ca2 * u2 + d2, sa2 * u1, sa2 * u0])
-    s_aff = np.array([a2 * a2 + u0 * u0 + u1 * u1 + u2 * u2 + d2 * d2 + 2 * d2 * ca2 * u2,
-                      2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0])
+    # (constant, cos, sin) coefficient triples, as tuples: no allocation.
+    vx = (a2, u0, -u1)
+    vy = (-sa2 * u2, ca2 * u1, ca2 * u0)
+    vz = (ca2 * u2 + d2, sa2 * u1, sa2 * u0)
+    s_aff = (a2 * a2 + u0 * u0 + u1 * u1 + u2 * u2 + d2 * d2 + 2 * d2 * ca2 * u2,
+             2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0)
     scale = g2 + s_aff[0] + a1 * a1 + 1e-300
     elbow_phase = math.atan2(s_aff[2], s_aff[1])
 
@@ -262,8 +263,9 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
     elif case == 4:
         # (g2 - a1^2 - S)^2 / (4 a1^2) + (gz - ca1 vz)^2 / sa1^2 - (S - vz^2) = 0
         k = np.zeros(5)
-        r = np.array([g2 - a1 * a1 - s_aff[0], -s_aff[1], -s_aff[2]]) / (2 * a1)
-        w = np.array([gz - ca1 * vz[0], -ca1 * vz[1], -ca1 * vz[2]]) / sa1
+        h1, h2 = 0.5 / a1, 1.0 / sa1
+        r = ((g2 - a1 * a1 - s_aff[0]) * h1, -s_aff[1] * h1, -s_aff[2] * h1)
+        w = ((gz - ca1 * vz[0]) * h2, -ca1 * vz[1] * h2, -ca1 * vz[2] * h2)
         _mul_affine(r, r, k)
         _mul_affine(w, w, k)
         _mul_affine(vz, vz, k)
@@ -272,6 +274,8 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
         k[2] -= s_aff[2]
         n3 = _trig2_roots(k, theta3)
 
+    xs = np.empty(2)
+    ys = np.empty(2)
     count = 0
     for i in range(n3):
         t3 = theta3[i]
@@ -282,8 +286,6 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
         s_val = s_aff[0] + s_aff[1] * c3 + s_aff[2] * s3
         planar2 = fx * fx + fy * fy  # X^2 + Y^2 with [X, Y] = Rz(theta2) [fx, fy]
         n_x = 0
-        xs = np.empty(2)
-        ys = np.empty(2)
         if case == 1:
             yv = (gz - ca1 * fz) / sa1
             root = _clamped_sqrt(planar2 - yv * yv, scale)
@@ -331,13 +333,30 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
 
 
 @numba.njit(cache=True)
-def _rz_rx(theta, alpha, rot):
-    """rot @ Rx(alpha) @ Rz(theta), in place on a (3, 3) array."""
+def _times_rx_rz(rot, alpha, theta):
+    """rot <- rot @ Rx(alpha) @ Rz(theta), in place on a (3, 3) array (no allocation)."""
     ca, sa = math.cos(alpha), math.sin(alpha)
     ct, st = math.cos(theta), math.sin(theta)
-    # Rx(alpha) Rz(theta)
-    m = np.array([[ct, -st, 0.0], [ca * st, ca * ct, -sa], [sa * st, sa * ct, ca]])
-    return rot @ m
+    for i in range(3):
+        r0, r1, r2 = rot[i, 0], rot[i, 1], rot[i, 2]
+        y = ca * r1 + sa * r2  # row times the columns of Rx(alpha)
+        z = -sa * r1 + ca * r2
+        rot[i, 0] = ct * r0 + st * y
+        rot[i, 1] = -st * r0 + ct * y
+        rot[i, 2] = z
+
+
+@numba.njit(cache=True)
+def _set_identity(rot):
+    for i in range(3):
+        for j in range(3):
+            rot[i, j] = 1.0 if i == j else 0.0
+
+
+@numba.njit(cache=True)
+def _column_dot(left, i, right, j):
+    """left[:, i] . right[:, j]"""
+    return left[0, i] * right[0, j] + left[1, i] * right[1, j] + left[2, i] * right[2, j]
 
 
 @numba.njit(cache=True)
@@ -349,13 +368,18 @@ def solve_arm(alpha, a, d, chain_point, case, flange, ref, out, labels):
     n_pos = solve_position(alpha, a, d, chain_point, case, wrist_centre, ref[0], pos, pos_labels)
     sa4, ca4 = math.sin(alpha[4]), math.cos(alpha[4])
     sa5, ca5 = math.sin(alpha[5]), math.cos(alpha[5])
+    rot = np.empty((3, 3))
+    wrist = np.empty((3, 3))
+    rest = np.empty((3, 3))
     count = 0
     for i in range(n_pos):
-        rot = np.eye(3)
+        _set_identity(rot)
         for j in range(3):
-            rot = _rz_rx(pos[i, j], alpha[j], rot)
-        rot = _rz_rx(0.0, alpha[3], rot)
-        wrist = rot.T @ flange[:3, :3]  # Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6)
+            _times_rx_rz(rot, alpha[j], pos[i, j])
+        _times_rx_rz(rot, alpha[3], 0.0)
+        for r in range(3):  # wrist = rot.T @ R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6)
+            for c in range(3):
+                wrist[r, c] = _column_dot(rot, r, flange, c)
         c5 = (ca4 * ca5 - wrist[2, 2]) / (sa4 * sa5)
         t5 = _clamped_acos(c5)
         if math.isnan(t5):
@@ -369,10 +393,12 @@ def solve_arm(alpha, a, d, chain_point, case, flange, ref, out, labels):
                 t4 = ref[3]  # wrist singular: axes 4 and 6 aligned, theta4 is free
             else:
                 t4 = math.atan2(wrist[1, 2], wrist[0, 2]) - math.atan2(ty, tx)
-            rest = _rz_rx(t5s, alpha[4], _rz_rx(t4, 0.0, np.eye(3)))
-            rest = _rz_rx(0.0, alpha[5], rest)
-            last = rest.T @ wrist  # Rz(t6)
-            t6 = math.atan2(last[1, 0], last[0, 0])
+            _set_identity(rest)
+            _times_rx_rz(rest, 0.0, t4)
+            _times_rx_rz(rest, alpha[4], t5s)
+            _times_rx_rz(rest, alpha[5], 0.0)
+            # rest.T @ wrist = Rz(t6): its first column is (cos t6, sin t6, 0)
+            t6 = math.atan2(_column_dot(rest, 1, wrist, 0), _column_dot(rest, 0, wrist, 0))
             out[count, 0] = pos[i, 0]
             out[count, 1] = pos[i, 1]
             out[count, 2] = pos[i, 2]
@@ -389,23 +415,50 @@ def solve_arm(alpha, a, d, chain_point, case, flange, ref, out, labels):
     return count
 
 
+# Batches: one compiled loop over the poses. Small batches (an operator's single
+# target) run serially; large ones use every core, which costs a thread start-up.
+PARALLEL_FROM = 256
+
+
 @numba.njit(cache=True)
+def _arm_serial(alpha, a, d, chain_point, case, flanges, ref, out, labels):
+    for k in range(flanges.shape[0]):
+        solve_arm(alpha, a, d, chain_point, case, flanges[k], ref, out[k], labels[k])
+
+
+@numba.njit(cache=True, parallel=True)
+def _arm_parallel(alpha, a, d, chain_point, case, flanges, ref, out, labels):
+    for k in numba.prange(flanges.shape[0]):
+        solve_arm(alpha, a, d, chain_point, case, flanges[k], ref, out[k], labels[k])
+
+
+@numba.njit(cache=True)
+def _position_serial(alpha, a, d, chain_point, case, targets, ref, out, labels):
+    for k in range(targets.shape[0]):
+        solve_position(alpha, a, d, chain_point, case, targets[k], ref[0], out[k], labels[k])
+
+
+@numba.njit(cache=True, parallel=True)
+def _position_parallel(alpha, a, d, chain_point, case, targets, ref, out, labels):
+    for k in numba.prange(targets.shape[0]):
+        solve_position(alpha, a, d, chain_point, case, targets[k], ref[0], out[k], labels[k])
+
+
 def solve_arm_batch(alpha, a, d, chain_point, case, flanges, ref):
     """(N, 4, 4) flange poses -> (N, 8, 6) theta, NaN-padded, and (N, 8) labels (-1 absent)."""
     n = flanges.shape[0]
     out = np.full((n, MAX_ARM_SOLUTIONS, 6), np.nan)
     labels = np.full((n, MAX_ARM_SOLUTIONS), -1, dtype=np.int64)
-    for k in range(n):
-        solve_arm(alpha, a, d, chain_point, case, flanges[k], ref, out[k], labels[k])
+    kernel = _arm_parallel if n >= PARALLEL_FROM else _arm_serial
+    kernel(alpha, a, d, chain_point, case, flanges, ref, out, labels)
     return out, labels
 
 
-@numba.njit(cache=True)
 def solve_position_batch(alpha, a, d, chain_point, case, targets, ref):
     """(N, 3) points -> (N, 4, 3) theta, NaN-padded, and (N, 4) labels (-1 absent)."""
     n = targets.shape[0]
     out = np.full((n, MAX_POSITION_SOLUTIONS, 3), np.nan)
     labels = np.full((n, MAX_POSITION_SOLUTIONS), -1, dtype=np.int64)
-    for k in range(n):
-        solve_position(alpha, a, d, chain_point, case, targets[k], ref[0], out[k], labels[k])
+    kernel = _position_parallel if n >= PARALLEL_FROM else _position_serial
+    kernel(alpha, a, d, chain_point, case, targets, ref, out, labels)
     return out, labels

@@ -1,0 +1,39 @@
+"""Write robot YAML files for tests: arms and legs that no issue lists."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+
+def joint(name, a_m, alpha_deg, d_m, limits_deg=(-170, 170), offset_deg=0.0, speed=180.0):
+    return {"name": name, "a_m": float(a_m), "alpha_deg": float(alpha_deg), "d_m": float(d_m),
+            "theta_offset_deg": float(offset_deg), "limits_deg": [float(v) for v in limits_deg],
+            "max_speed_deg_s": float(speed)}
+
+
+def write_robot(directory: Path, name: str, joints: list[dict], convention="mdh", kind="arm",
+                base=None, tool=None, home_deg=None) -> Path:
+    if home_deg is None:
+        home_deg = [float(np.mean(j["limits_deg"])) for j in joints]
+    document = {"name": name, "kind": kind, "convention": convention, "joints": joints,
+                "home_deg": [float(v) for v in home_deg]}
+    if base is not None:
+        document["base"] = {"xyz_m": list(map(float, base[0])), "rpy_deg": list(map(float, base[1]))}
+    if tool is not None:
+        document["tool"] = {"xyz_m": list(map(float, tool[0])), "rpy_deg": list(map(float, tool[1]))}
+    path = Path(directory) / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def toolbox_dh_robot_joints(robot, limits_deg=None) -> list[dict]:
+    """Joints of a toolbox DH model, read from its link objects (the independent source)."""
+    joints = []
+    for i, link in enumerate(robot.links):
+        limits = limits_deg[i] if limits_deg is not None else np.rad2deg(link.qlim)
+        joints.append(joint(f"joint_{i + 1}", link.a, np.rad2deg(link.alpha), link.d, limits,
+                            np.rad2deg(link.offset)))
+    return joints
