@@ -121,6 +121,8 @@ class RobotModel:
                                  tool=SE3(spec.tool, check=False))
         self.ets = self.robot.ets()
         self._chain = _as_mdh_chain(spec)
+        self._ranges = np.vstack([self._chain.offset, self.limits.T])  # for the kernels
+        self._equivalents = joint_ranges.equivalents_bound(self.limits[:, 0], self.limits[:, 1])
         self._pre_inv = np.linalg.inv(self._chain.pre)
         self._post_inv = np.linalg.inv(self._chain.post)
         self._numeric = numeric.NumericSettings()
@@ -168,12 +170,12 @@ class RobotModel:
         targets, single = self._as_chain_targets(target)
         ref = self.home if q_ref is None else np.asarray(q_ref, float)
         if self.ik_method == "analytic":
-            theta, labels = self._solve_analytic(targets, ref + self._chain.offset)
+            q, labels, within, counts = self._solve_analytic(targets, ref, respect_limits)
         else:
             theta, labels = self._solve_numeric(targets, ref)
-        q, labels, within, counts = joint_ranges.expand_into_ranges(
-            theta, labels, self._chain.offset, self.limits[:, 0], self.limits[:, 1],
-            respect_limits, parallel=len(targets) >= analytic.PARALLEL_FROM)
+            capacity = theta.shape[1] * self._equivalents
+            q, labels, within, counts = joint_ranges.expand_batch(
+                theta, labels, self._ranges, respect_limits, capacity)
         width = max(int(counts.max(initial=0)), 1 if not single else 0)
         result = IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
         return result.first() if single else result
@@ -210,7 +212,8 @@ class RobotModel:
                    f"the nearest is {solutions[best].configuration or 'chosen'}.")
         if near:
             what = " and ".join(names) if names else "a singularity"
-            message += (f" It is close to {what} (condition number {condition:.0f}): "
+            measure = f"condition number {condition:.0f}" if condition < 1e6 else "singular"
+            message += (f" It is close to {what} ({measure}): "
                         "Cartesian motion near it is slow or impossible.")
         return IKResult(status, message, q_best, solutions, best,
                         self.manipulability(q_best), condition, tuple(names))
@@ -354,7 +357,9 @@ class RobotModel:
         if self.position_only:
             point = c.post[:3, 3]
         else:
-            point = np.array([c.a[3], -math.sin(c.alpha[3]) * c.d[3], math.cos(c.alpha[3]) * c.d[3]])
+            # The wrist centre (origin of frame 4) seen from frame 3.
+            point = np.array([c.a[3], -math.sin(c.alpha[3]) * c.d[3],
+                              math.cos(c.alpha[3]) * c.d[3]])
         return analytic.classify_position_chain(c.alpha, c.a, c.d, point)
 
     def _analytic_structure_problem(self) -> str | None:
@@ -372,7 +377,8 @@ class RobotModel:
             if abs(math.sin(c.alpha[4])) < eps or abs(math.sin(c.alpha[5])) < eps:
                 return "two wrist axes are parallel"
         if self._position_chain.case is analytic.PositionCase.DEGENERATE:
-            return "the first three axes are degenerate (J1 and J2 coincide, or J3 does not move the point)"
+            return ("the first three axes are degenerate (J1 and J2 coincide, "
+                    "or J3 does not move the point)")
         return None
 
     def _choose_ik_method(self) -> tuple[str, str]:
@@ -430,14 +436,24 @@ class RobotModel:
         return IKSolutionSet(found.q[keep], found.labels[keep], found.within[keep],
                              np.array(int(keep.sum())))
 
-    def _solve_analytic(self, targets, theta_ref):
+    def _solve_analytic(self, targets, q_ref, respect_limits: bool):
+        """The compiled closed form: one pose serially, a batch over every core."""
         chain = self._position_chain
         c = self._chain
+        geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, chain.point)
+        theta_ref = q_ref + c.offset
+        targets = np.ascontiguousarray(targets)
         if self.position_only:
-            return analytic.solve_position_batch(c.alpha, c.a, c.d, chain.point, int(chain.case),
-                                                 np.ascontiguousarray(targets), theta_ref)
-        return analytic.solve_arm_batch(c.alpha, c.a, c.d, chain.point, int(chain.case),
-                                        np.ascontiguousarray(targets), theta_ref)
+            one, batch = analytic.position_ik_one, analytic.position_ik_batch
+            capacity = analytic.MAX_POSITION_SOLUTIONS * self._equivalents
+        else:
+            one, batch = analytic.arm_ik_one, analytic.arm_ik_batch
+            capacity = analytic.MAX_ARM_SOLUTIONS * self._equivalents
+        if len(targets) == 1:
+            return one(geometry, int(chain.case), targets[0], theta_ref, self._ranges,
+                       respect_limits, capacity)
+        return batch(geometry, int(chain.case), targets, theta_ref, self._ranges, respect_limits,
+                     capacity)
 
     def _solve_numeric(self, targets, q_ref):
         """Chain-frame targets back to world targets, solved seed by seed (one Python loop)."""

@@ -5,8 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from cli.common import (
-    EXIT_CANNOT, EXIT_OK, add_json_argument, add_robot_argument, check_count, finite_float,
-    load_robot_arg, print_json, rounded,
+    EXIT_CANNOT,
+    EXIT_OK,
+    add_json_argument,
+    add_robot_argument,
+    check_count,
+    finite_float,
+    load_robot_arg,
+    print_json,
+    rounded,
 )
 from units import deg_to_rad, pose_from_operator, pose_to_operator, rad_to_deg
 
@@ -54,8 +61,8 @@ def run_fk(args) -> int:
     if args.json:
         print_json({"xyz_mm": rounded(xyz_mm), "rpy_deg": rounded(rpy_deg)})
     else:
-        print("xyz_mm  " + "  ".join(f"{v:.3f}" for v in xyz_mm))
-        print("rpy_deg " + "  ".join(f"{v:.4f}" for v in rpy_deg))
+        print("xyz_mm  " + "  ".join(f"{v:.3f}" for v in rounded(xyz_mm, 3)))
+        print("rpy_deg " + "  ".join(f"{v:.4f}" for v in rounded(rpy_deg, 4)))
     return EXIT_OK
 
 
@@ -103,11 +110,9 @@ def run_solve(args) -> int:
         print(result.message)
         for i, s in enumerate(result.solutions):
             mark = "*" if i == result.best else " "
-            joints = " ".join(f"{v:9.3f}" for v in rad_to_deg(s.q))
+            joints = " ".join(f"{v + 0.0:9.3f}" for v in np.round(rad_to_deg(s.q), 3))
             note = "ok" if s.within_limits else "blocked by " + ", ".join(s.blocked_by)
             print(f"{mark} {i:2d} {joints}  {s.configuration:<22} {note}")
     return EXIT_OK if result.status.has_solution else EXIT_CANNOT
 
 
-def solution_found(result) -> bool:
-    return result.q is not None and bool(np.all(np.isfinite(result.q)))

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from kinematics.joint_ranges import expand_pose
+
 # Structural tolerance on MDH parameters (m or unitless sines).
 GEOMETRY_EPS = 1e-9
 # Relative tolerance for accepting a square root / arccos argument just outside
@@ -121,7 +123,7 @@ def _height_coefficients(alpha, a, d, point):
 # --------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _clamped_sqrt(x, scale):
     if x >= 0.0:
         return math.sqrt(x)
@@ -130,7 +132,7 @@ def _clamped_sqrt(x, scale):
     return -1.0  # no real root
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _clamped_acos(x):
     if -1.0 <= x <= 1.0:
         return math.acos(x)
@@ -141,7 +143,7 @@ def _clamped_acos(x):
     return math.nan
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _solve_sinusoid(c_cos, c_sin, rhs, out, start):
     """Roots of c_cos cos(t) + c_sin sin(t) = rhs; returns how many were written."""
     amplitude = math.hypot(c_cos, c_sin)
@@ -159,7 +161,7 @@ def _solve_sinusoid(c_cos, c_sin, rhs, out, start):
     return 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _trig2_roots(k, out):
     """Real roots of k0 + k1 cos t + k2 sin t + k3 cos 2t + k4 sin 2t = 0."""
     scale = abs(k[0]) + abs(k[1]) + abs(k[2]) + abs(k[3]) + abs(k[4])
@@ -201,7 +203,7 @@ def _trig2_roots(k, out):
     return count
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mul_affine(p, q, out):
     """(p0 + p1 c + p2 s)(q0 + q1 c + q2 s) as k0 + k1 c + k2 s + k3 c2 + k4 s2, added to out."""
     out[0] += p[0] * q[0] + 0.5 * (p[1] * q[1] + p[2] * q[2])
@@ -211,27 +213,27 @@ def _mul_affine(p, q, out):
     out[4] += 0.5 * (p[1] * q[2] + p[2] * q[1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rot_x_apply(ca, sa, v0, v1, v2):
     return v0, ca * v1 - sa * v2, sa * v1 + ca * v2
 
 
-@numba.njit(cache=True)
-def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
+@numba.njit(cache=True, error_model="numpy")
+def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, trig):
     """All (theta1, theta2, theta3) placing ``point`` (frame 3) at ``target`` (frame 0).
 
-    Writes up to four rows into ``out`` (4, 3) and their shoulder/elbow label
-    bits into ``labels``; returns the count.
+    Writes up to four rows into ``out`` (4, 3), their shoulder/elbow label
+    bits into ``labels`` and (cos, sin) of each angle into ``trig`` (4, 6), so
+    the wrist solver needs no trigonometry to rebuild R03; returns the count.
+    Angle differences are taken as one atan2 of a complex product.
     """
     # Undo the fixed part of link 1: p1 = Rz(theta1) (g + d1 z), g = L1 L2 point.
-    ca0, sa0 = math.cos(alpha[0]), math.sin(alpha[0])
-    x, y, z = _rot_x_apply(ca0, -sa0, target[0], target[1], target[2])
+    x, y, z = _rot_x_apply(ca[0], -sa[0], target[0], target[1], target[2])
     x -= a[0]
     rho2 = x * x + y * y
     gz = z - d[0]
     g2 = rho2 + gz * gz
-    ca1, sa1 = math.cos(alpha[1]), math.sin(alpha[1])
-    ca2, sa2 = math.cos(alpha[2]), math.sin(alpha[2])
+    ca1, sa1, ca2, sa2 = ca[1], sa[1], ca[2], sa[2]
     a1, a2, d2 = a[1], a[2], d[1]
     u0, u1, u2 = point[0], point[1], point[2] + d[2]
     # v = f + d2 z in frame 2, affine in (cos theta3, sin theta3).
@@ -242,7 +244,6 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
     s_aff = (a2 * a2 + u0 * u0 + u1 * u1 + u2 * u2 + d2 * d2 + 2 * d2 * ca2 * u2,
              2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0)
     scale = g2 + s_aff[0] + a1 * a1 + 1e-300
-    elbow_phase = math.atan2(s_aff[2], s_aff[1])
 
     theta3 = np.empty(MAX_POSITION_SOLUTIONS)
     n3 = 0
@@ -308,35 +309,44 @@ def solve_position(alpha, a, d, point, case, target, theta1_ref, out, labels):
             n_x = 1
         for j in range(n_x):
             if planar2 < FREE_AXIS_EPS * FREE_AXIS_EPS:
-                t2 = 0.0  # the point lies on axis 2: theta2 is free
+                t2, c2, s2 = 0.0, 1.0, 0.0  # the point lies on axis 2: theta2 is free
             else:
-                t2 = math.atan2(ys[j], xs[j]) - math.atan2(fy, fx)
-            c2, s2 = math.cos(t2), math.sin(t2)
+                # theta2 = angle(X + iY) - angle(fx + i fy)
+                re, im = xs[j] * fx + ys[j] * fy, ys[j] * fx - xs[j] * fy
+                t2 = math.atan2(im, re)
+                norm = math.sqrt(re * re + im * im)
+                c2, s2 = re / norm, im / norm
             wx = a1 + c2 * fx - s2 * fy
             wy = s2 * fx + c2 * fy
             gx, gy, _ = _rot_x_apply(ca1, sa1, wx, wy, fz)
-            if gx * gx + gy * gy < FREE_AXIS_EPS * FREE_AXIS_EPS:
+            if gx * gx + gy * gy < FREE_AXIS_EPS * FREE_AXIS_EPS or rho2 == 0.0:
                 t1 = theta1_ref  # the point lies on axis 1: theta1 is free
+                c1, s1 = math.cos(t1), math.sin(t1)
             else:
-                t1 = math.atan2(y, x) - math.atan2(gy, gx)
+                re, im = x * gx + y * gy, y * gx - x * gy  # angle(x + iy) - angle(gx + i gy)
+                t1 = math.atan2(im, re)
+                norm = math.sqrt(re * re + im * im)
+                c1, s1 = re / norm, im / norm
             out[count, 0] = t1
             out[count, 1] = t2
             out[count, 2] = t3
+            trig[count, 0], trig[count, 1] = c1, s1
+            trig[count, 2], trig[count, 3] = c2, s2
+            trig[count, 4], trig[count, 5] = c3, s3
             label = 0
             if gx < 0.0:
                 label |= SHOULDER_BACK
-            if math.sin(t3 - elbow_phase) < 0.0:
+            # sin(theta3 - phase) < 0, phase = atan2(S2, S1): the straight-arm angle
+            if s3 * s_aff[1] - c3 * s_aff[2] < 0.0:
                 label |= ELBOW_DOWN
             labels[count] = label
             count += 1
     return count
 
 
-@numba.njit(cache=True)
-def _times_rx_rz(rot, alpha, theta):
-    """rot <- rot @ Rx(alpha) @ Rz(theta), in place on a (3, 3) array (no allocation)."""
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    ct, st = math.cos(theta), math.sin(theta)
+@numba.njit(cache=True, error_model="numpy")
+def _times_rx_rz(rot, ca, sa, ct, st):
+    """rot <- rot @ Rx(alpha) @ Rz(theta), in place, from the cosines and sines."""
     for i in range(3):
         r0, r1, r2 = rot[i, 0], rot[i, 1], rot[i, 2]
         y = ca * r1 + sa * r2  # row times the columns of Rx(alpha)
@@ -346,59 +356,72 @@ def _times_rx_rz(rot, alpha, theta):
         rot[i, 2] = z
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _set_identity(rot):
     for i in range(3):
         for j in range(3):
             rot[i, j] = 1.0 if i == j else 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _column_dot(left, i, right, j):
     """left[:, i] . right[:, j]"""
     return left[0, i] * right[0, j] + left[1, i] * right[1, j] + left[2, i] * right[2, j]
 
 
-@numba.njit(cache=True)
-def solve_arm(alpha, a, d, chain_point, case, flange, ref, out, labels):
-    """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0)."""
+@numba.njit(cache=True, error_model="numpy")
+def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, out, labels):
+    """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0).
+
+    With W = (R03 Rx(alpha3))^T R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6):
+    W[2, 2] = cos a4 cos a5 - sin a4 sin a5 cos t5 gives t5 (two signs); the
+    third column of W is Rz(t4) applied to a vector known from t5, which gives
+    t4; the third row is a row known from t5 times Rz(t6), which gives t6.
+    """
     wrist_centre = flange[:3, 3] - d[5] * flange[:3, 2]
     pos = np.empty((MAX_POSITION_SOLUTIONS, 3))
     pos_labels = np.empty(MAX_POSITION_SOLUTIONS, dtype=np.int64)
-    n_pos = solve_position(alpha, a, d, chain_point, case, wrist_centre, ref[0], pos, pos_labels)
-    sa4, ca4 = math.sin(alpha[4]), math.cos(alpha[4])
-    sa5, ca5 = math.sin(alpha[5]), math.cos(alpha[5])
+    trig = np.empty((MAX_POSITION_SOLUTIONS, 6))
+    n_pos = solve_position(ca, sa, a, d, chain_point, case, wrist_centre, ref[0], pos,
+                           pos_labels, trig)
+    sa4, ca4, sa5, ca5 = sa[4], ca[4], sa[5], ca[5]
     rot = np.empty((3, 3))
     wrist = np.empty((3, 3))
-    rest = np.empty((3, 3))
     count = 0
     for i in range(n_pos):
         _set_identity(rot)
         for j in range(3):
-            _times_rx_rz(rot, alpha[j], pos[i, j])
-        _times_rx_rz(rot, alpha[3], 0.0)
-        for r in range(3):  # wrist = rot.T @ R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6)
+            _times_rx_rz(rot, ca[j], sa[j], trig[i, 2 * j], trig[i, 2 * j + 1])
+        _times_rx_rz(rot, ca[3], sa[3], 1.0, 0.0)
+        for r in range(3):
             for c in range(3):
                 wrist[r, c] = _column_dot(rot, r, flange, c)
         c5 = (ca4 * ca5 - wrist[2, 2]) / (sa4 * sa5)
         t5 = _clamped_acos(c5)
         if math.isnan(t5):
             continue
+        c5 = math.cos(t5)
+        s5_abs = math.sin(t5)
         for sign in (1.0, -1.0):
-            t5s = sign * t5
-            s5, c5s = math.sin(t5s), math.cos(t5s)
-            tx = sa5 * s5
-            ty = -ca4 * sa5 * c5s - sa4 * ca5
+            t5s, s5 = sign * t5, sign * s5_abs
+            tx = sa5 * s5  # W[:, 2] = Rz(t4) (tx, ty, .)
+            ty = -ca4 * sa5 * c5 - sa4 * ca5
+            r0 = sa4 * s5  # W[2, :] = (r0, r1, .) Rz(t6)
+            r1 = sa4 * c5 * ca5 + ca4 * sa5
             if tx * tx + ty * ty < FREE_AXIS_EPS * FREE_AXIS_EPS:
-                t4 = ref[3]  # wrist singular: axes 4 and 6 aligned, theta4 is free
+                # Wrist singular (axes 4 and 6 aligned): t4 is free, take the reference;
+                # t6 then follows from the first column of Rz(t6) = (Rz(t4) Rx Rz Rx)^T W.
+                t4 = ref[3]
+                rest = np.eye(3)
+                _times_rx_rz(rest, 1.0, 0.0, math.cos(t4), math.sin(t4))
+                _times_rx_rz(rest, ca4, sa4, c5, s5)
+                _times_rx_rz(rest, ca5, sa5, 1.0, 0.0)
+                t6 = math.atan2(_column_dot(rest, 1, wrist, 0), _column_dot(rest, 0, wrist, 0))
             else:
-                t4 = math.atan2(wrist[1, 2], wrist[0, 2]) - math.atan2(ty, tx)
-            _set_identity(rest)
-            _times_rx_rz(rest, 0.0, t4)
-            _times_rx_rz(rest, alpha[4], t5s)
-            _times_rx_rz(rest, alpha[5], 0.0)
-            # rest.T @ wrist = Rz(t6): its first column is (cos t6, sin t6, 0)
-            t6 = math.atan2(_column_dot(rest, 1, wrist, 0), _column_dot(rest, 0, wrist, 0))
+                w02, w12 = wrist[0, 2], wrist[1, 2]
+                t4 = math.atan2(w12 * tx - w02 * ty, w02 * tx + w12 * ty)
+                w20, w21 = wrist[2, 0], wrist[2, 1]
+                t6 = math.atan2(r1 * w20 - r0 * w21, r0 * w20 + r1 * w21)
             out[count, 0] = pos[i, 0]
             out[count, 1] = pos[i, 1]
             out[count, 2] = pos[i, 2]
@@ -410,55 +433,73 @@ def solve_arm(alpha, a, d, chain_point, case, flange, ref, out, labels):
                 label |= WRIST_FLIP
             labels[count] = label
             count += 1
-            if t5 == 0.0 or t5 == math.pi:
+            if s5_abs == 0.0:
                 break  # both signs give the same wrist
     return count
 
 
-# Batches: one compiled loop over the poses. Small batches (an operator's single
-# target) run serially; large ones use every core, which costs a thread start-up.
-PARALLEL_FROM = 256
+# --------------------------------------------------------------------------
+# Solve and expand into the joint ranges, one pose or a batch, in one call.
+# ``ranges`` is (3, n): theta offsets, lower and upper limits [rad].
+# --------------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
-def _arm_serial(alpha, a, d, chain_point, case, flanges, ref, out, labels):
-    for k in range(flanges.shape[0]):
-        solve_arm(alpha, a, d, chain_point, case, flanges[k], ref, out[k], labels[k])
+@numba.njit(cache=True, error_model="numpy")
+def _arm_pose(geometry, case, flange, ref, ranges, respect_limits, q, labels, within):
+    ca, sa, a, d, point = geometry
+    theta = np.empty((MAX_ARM_SOLUTIONS, 6))
+    raw_labels = np.empty(MAX_ARM_SOLUTIONS, dtype=np.int64)
+    m = solve_arm(ca, sa, a, d, point, case, flange, ref, theta, raw_labels)
+    return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within)
 
 
-@numba.njit(cache=True, parallel=True)
-def _arm_parallel(alpha, a, d, chain_point, case, flanges, ref, out, labels):
+@numba.njit(cache=True, error_model="numpy")
+def _position_pose(geometry, case, target, ref, ranges, respect_limits, q, labels, within):
+    ca, sa, a, d, point = geometry
+    theta = np.empty((MAX_POSITION_SOLUTIONS, 3))
+    raw_labels = np.empty(MAX_POSITION_SOLUTIONS, dtype=np.int64)
+    trig = np.empty((MAX_POSITION_SOLUTIONS, 6))
+    m = solve_position(ca, sa, a, d, point, case, target, ref[0], theta, raw_labels, trig)
+    return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _outputs(n_pose, capacity, n):
+    return (np.full((n_pose, capacity, n), np.nan), np.full((n_pose, capacity), -1, np.int64),
+            np.zeros((n_pose, capacity), np.bool_), np.zeros(n_pose, np.int64))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def arm_ik_one(geometry, case, flange, ref, ranges, respect_limits, capacity):
+    """One flange pose: (capacity, 6) joints, labels, in-limit flags and the count."""
+    q, labels, within, counts = _outputs(1, capacity, 6)
+    counts[0] = _arm_pose(geometry, case, flange, ref, ranges, respect_limits, q[0], labels[0],
+                          within[0])
+    return q, labels, within, counts
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def arm_ik_batch(geometry, case, flanges, ref, ranges, respect_limits, capacity):
+    """(N, 4, 4) flange poses, spread over the cores."""
+    q, labels, within, counts = _outputs(flanges.shape[0], capacity, 6)
     for k in numba.prange(flanges.shape[0]):
-        solve_arm(alpha, a, d, chain_point, case, flanges[k], ref, out[k], labels[k])
+        counts[k] = _arm_pose(geometry, case, flanges[k], ref, ranges, respect_limits, q[k],
+                              labels[k], within[k])
+    return q, labels, within, counts
 
 
-@numba.njit(cache=True)
-def _position_serial(alpha, a, d, chain_point, case, targets, ref, out, labels):
-    for k in range(targets.shape[0]):
-        solve_position(alpha, a, d, chain_point, case, targets[k], ref[0], out[k], labels[k])
+@numba.njit(cache=True, error_model="numpy")
+def position_ik_one(geometry, case, target, ref, ranges, respect_limits, capacity):
+    q, labels, within, counts = _outputs(1, capacity, 3)
+    counts[0] = _position_pose(geometry, case, target, ref, ranges, respect_limits, q[0],
+                               labels[0], within[0])
+    return q, labels, within, counts
 
 
-@numba.njit(cache=True, parallel=True)
-def _position_parallel(alpha, a, d, chain_point, case, targets, ref, out, labels):
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def position_ik_batch(geometry, case, targets, ref, ranges, respect_limits, capacity):
+    q, labels, within, counts = _outputs(targets.shape[0], capacity, 3)
     for k in numba.prange(targets.shape[0]):
-        solve_position(alpha, a, d, chain_point, case, targets[k], ref[0], out[k], labels[k])
-
-
-def solve_arm_batch(alpha, a, d, chain_point, case, flanges, ref):
-    """(N, 4, 4) flange poses -> (N, 8, 6) theta, NaN-padded, and (N, 8) labels (-1 absent)."""
-    n = flanges.shape[0]
-    out = np.full((n, MAX_ARM_SOLUTIONS, 6), np.nan)
-    labels = np.full((n, MAX_ARM_SOLUTIONS), -1, dtype=np.int64)
-    kernel = _arm_parallel if n >= PARALLEL_FROM else _arm_serial
-    kernel(alpha, a, d, chain_point, case, flanges, ref, out, labels)
-    return out, labels
-
-
-def solve_position_batch(alpha, a, d, chain_point, case, targets, ref):
-    """(N, 3) points -> (N, 4, 3) theta, NaN-padded, and (N, 4) labels (-1 absent)."""
-    n = targets.shape[0]
-    out = np.full((n, MAX_POSITION_SOLUTIONS, 3), np.nan)
-    labels = np.full((n, MAX_POSITION_SOLUTIONS), -1, dtype=np.int64)
-    kernel = _position_parallel if n >= PARALLEL_FROM else _position_serial
-    kernel(alpha, a, d, chain_point, case, targets, ref, out, labels)
-    return out, labels
+        counts[k] = _position_pose(geometry, case, targets[k], ref, ranges, respect_limits, q[k],
+                                   labels[k], within[k])
+    return q, labels, within, counts

@@ -20,7 +20,13 @@ LIMIT_SLACK_RAD = 1e-9
 DUPLICATE_RAD = 1e-6
 
 
-@numba.njit(cache=True)
+def equivalents_bound(lower, upper) -> int:
+    """How many 2*pi-equivalents of one solution can lie in the ranges at most."""
+    widths = np.asarray(upper) - np.asarray(lower) + 2 * LIMIT_SLACK_RAD
+    return int(np.prod(np.floor(widths / TWO_PI) + 1))
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _joint_candidates(q, lower, upper, out):
     """2*pi-equivalents of q inside [lower, upper]; returns the count."""
     k_low = math.ceil((lower - LIMIT_SLACK_RAD - q) / TWO_PI)
@@ -33,7 +39,7 @@ def _joint_candidates(q, lower, upper, out):
     return count
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _nearest_to_range(q, lower, upper):
     """The 2*pi-equivalent of q nearest to [lower, upper] (for a q with none inside)."""
     below = q + math.ceil((lower - q) / TWO_PI) * TWO_PI  # first one above lower
@@ -43,7 +49,7 @@ def _nearest_to_range(q, lower, upper):
     return above
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _joint_options(theta, offset, lower, upper, respect_limits, per_joint, per_count):
     """Fill the per-joint candidate lists of one solution; returns (usable, inside)."""
     inside = True
@@ -60,30 +66,21 @@ def _joint_options(theta, offset, lower, upper, respect_limits, per_joint, per_c
     return True, inside
 
 
-@numba.njit(cache=True)
-def _count_bound(theta, labels, offset, lower, upper, respect_limits):
-    """An upper bound on the solutions one pose expands to (before removing duplicates)."""
-    n = theta.shape[1]
-    per_joint = np.empty((n, 8))
-    per_count = np.empty(n, dtype=np.int64)
-    bound = 0
-    for s in range(theta.shape[0]):
-        if labels[s] < 0:
-            continue
-        usable, _ = _joint_options(theta[s], offset, lower, upper, respect_limits,
-                                   per_joint, per_count)
-        if usable:
-            bound += np.prod(per_count)
-    return bound
+@numba.njit(cache=True, error_model="numpy")
+def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within):
+    """Write one pose's distinct in-range solutions; returns their count.
 
-
-@numba.njit(cache=True)
-def _expand_pose(theta, labels, offset, lower, upper, respect_limits, q_out, label_out, within):
-    """Write one pose's distinct in-range solutions; returns their count."""
+    theta: (m, n) model angles with their branch labels (m,); ranges: (3, n)
+    theta offsets, lower and upper limits [rad]. With ``respect_limits``
+    False, a joint with no equivalent in range takes the one nearest its range
+    and the solution is marked not within limits.
+    """
+    offset, lower, upper = ranges[0], ranges[1], ranges[2]
     n = theta.shape[1]
     per_joint = np.empty((n, 8))
     per_count = np.empty(n, dtype=np.int64)
     index = np.empty(n, dtype=np.int64)
+    candidate = np.empty(n)
     count = 0
     for s in range(theta.shape[0]):
         if labels[s] < 0:
@@ -95,18 +92,17 @@ def _expand_pose(theta, labels, offset, lower, upper, respect_limits, q_out, lab
         index[:] = 0
         while True:
             for j in range(n):
-                q_out[count, j] = per_joint[j, index[j]]
+                candidate[j] = per_joint[j, index[j]]
             duplicate = False
             for other in range(count):
                 worst = 0.0
                 for j in range(n):
-                    worst = max(worst, abs(q_out[other, j] - q_out[count, j]))
+                    worst = max(worst, abs(q_out[other, j] - candidate[j]))
                 if worst < DUPLICATE_RAD:
                     duplicate = True
                     break
-            if duplicate:
-                q_out[count, :] = np.nan
-            else:
+            if not duplicate:  # q_out holds m * equivalents_bound rows: always room
+                q_out[count, :] = candidate
                 label_out[count] = labels[s]
                 within[count] = inside
                 count += 1
@@ -122,50 +118,17 @@ def _expand_pose(theta, labels, offset, lower, upper, respect_limits, q_out, lab
     return count
 
 
-@numba.njit(cache=True)
-def _bounds_serial(theta, labels, offset, lower, upper, respect_limits, bounds):
-    for p in range(theta.shape[0]):
-        bounds[p] = _count_bound(theta[p], labels[p], offset, lower, upper, respect_limits)
 
 
-@numba.njit(cache=True, parallel=True)
-def _bounds_parallel(theta, labels, offset, lower, upper, respect_limits, bounds):
-    for p in numba.prange(theta.shape[0]):
-        bounds[p] = _count_bound(theta[p], labels[p], offset, lower, upper, respect_limits)
-
-
-@numba.njit(cache=True)
-def _expand_serial(theta, labels, offset, lower, upper, respect_limits, q, lab, within, counts):
-    for p in range(theta.shape[0]):
-        counts[p] = _expand_pose(theta[p], labels[p], offset, lower, upper, respect_limits,
-                                 q[p], lab[p], within[p])
-
-
-@numba.njit(cache=True, parallel=True)
-def _expand_parallel(theta, labels, offset, lower, upper, respect_limits, q, lab, within, counts):
-    for p in numba.prange(theta.shape[0]):
-        counts[p] = _expand_pose(theta[p], labels[p], offset, lower, upper, respect_limits,
-                                 q[p], lab[p], within[p])
-
-
-def expand_into_ranges(theta, labels, offset, lower, upper, respect_limits: bool,
-                       parallel: bool = False):
-    """Joint values for model angles: every in-range 2*pi-equivalent, duplicates removed.
-
-    theta: (N, m, n) model angles; labels: (N, m), -1 where a row is absent.
-    Returns q (N, M, n) NaN-padded, labels (N, M) (-1 absent), within (N, M)
-    bool and the per-pose counts (N,); M is the largest count.
-    With ``respect_limits`` False, a joint with no equivalent in range takes
-    the one nearest its range and the solution is marked not within limits.
-    """
+@numba.njit(cache=True, error_model="numpy")
+def expand_batch(theta, labels, ranges, respect_limits, capacity):
+    """:func:`expand_pose` over a batch (N, m, n); outputs padded to ``capacity`` rows."""
     n_pose, _, n = theta.shape
-    args = (theta, labels, offset, lower, upper, respect_limits)
-    bounds = np.zeros(n_pose, dtype=np.int64)
-    (_bounds_parallel if parallel else _bounds_serial)(*args, bounds)
-    width = max(int(bounds.max(initial=0)), 1)
-    q = np.full((n_pose, width, n), np.nan)
-    lab = np.full((n_pose, width), -1, dtype=np.int64)
-    within = np.zeros((n_pose, width), dtype=np.bool_)
-    counts = np.zeros(n_pose, dtype=np.int64)
-    (_expand_parallel if parallel else _expand_serial)(*args, q, lab, within, counts)
-    return q, lab, within, counts
+    q = np.full((n_pose, capacity, n), np.nan)
+    out_labels = np.full((n_pose, capacity), -1, np.int64)
+    within = np.zeros((n_pose, capacity), np.bool_)
+    counts = np.zeros(n_pose, np.int64)
+    for p in range(n_pose):
+        counts[p] = expand_pose(theta[p], labels[p], ranges, respect_limits, q[p], out_labels[p],
+                                within[p])
+    return q, out_labels, within, counts

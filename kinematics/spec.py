@@ -128,9 +128,11 @@ def parse_spec(raw, source: str) -> RobotSpec:
     names = [joint.name for joint in joints]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
-        raise check.error("joints", f"joint names must be unique; repeated: {', '.join(duplicates)}")
+        repeated = ", ".join(duplicates)
+        raise check.error("joints", f"joint names must be unique; repeated: {repeated}")
     if kind is RobotKind.LEG and len(joints) < 3:
-        raise check.error("joints", f"a leg needs at least 3 joints to place its foot, got {len(joints)}")
+        raise check.error("joints", f"a leg needs 3 joints or more to place its foot, "
+                                    f"got {len(joints)}")
     base = check.frame(raw.get("base"), "base")
     tool = check.frame(raw.get("tool"), "tool")
     home_deg = check.vector(raw["home_deg"], "home_deg", len(joints))
@@ -218,7 +220,8 @@ class _Checker:
         lower = self.number(limits[0], f"{key}.limits_deg[0]", -1080, 1080)
         upper = self.number(limits[1], f"{key}.limits_deg[1]", -1080, 1080)
         if not lower < upper:
-            raise self.error(f"{key}.limits_deg", f"is [{lower:g}, {upper:g}]; lower must be < upper")
+            raise self.error(f"{key}.limits_deg",
+                             f"is [{lower:g}, {upper:g}]; lower must be < upper")
         speed = self.number(raw["max_speed_deg_s"], f"{key}.max_speed_deg_s", 1e-6, 1e5)
         default_accel = speed / DEFAULT_TIME_TO_FULL_SPEED_S
         accel = self.number(

@@ -21,12 +21,16 @@ def write_robot(directory: Path, name: str, joints: list[dict], convention="mdh"
     document = {"name": name, "kind": kind, "convention": convention, "joints": joints,
                 "home_deg": [float(v) for v in home_deg]}
     if base is not None:
-        document["base"] = {"xyz_m": list(map(float, base[0])), "rpy_deg": list(map(float, base[1]))}
+        document["base"] = frame(base)
     if tool is not None:
-        document["tool"] = {"xyz_m": list(map(float, tool[0])), "rpy_deg": list(map(float, tool[1]))}
+        document["tool"] = frame(tool)
     path = Path(directory) / f"{name}.yaml"
     path.write_text(yaml.safe_dump(document, sort_keys=False))
     return path
+
+
+def frame(xyz_rpy):
+    return {"xyz_m": [float(v) for v in xyz_rpy[0]], "rpy_deg": [float(v) for v in xyz_rpy[1]]}
 
 
 def toolbox_dh_robot_joints(robot, limits_deg=None) -> list[dict]:
