@@ -28,6 +28,8 @@ $(VENV)/bin/python:
 $(PYTHON_STAMP): pyproject.toml | $(VENV)/bin/python
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
+	@# Compile the IK kernels once (numba caches them), so the first window opens fast.
+	$(PY) -c "from robot_model import load_robot; load_robot('er50'); load_robot('leg')"
 	touch $@
 
 # rospy lives in Debian's dist-packages; a .pth file appends that directory

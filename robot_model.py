@@ -26,6 +26,7 @@ import numpy as np
 
 from errors import InputError
 from kinematics import analytic, joint_ranges, numeric
+from kinematics.chain import MdhChain
 from kinematics.spec import Convention, RobotKind, RobotSpec, load_spec
 
 log = logging.getLogger(__name__)
@@ -37,7 +38,7 @@ SELF_CHECK_SEED = 7
 
 # Singularity warnings: the Jacobian's condition number (translation rows in m,
 # rotation rows in rad) above which a configuration is called near-singular.
-# MoveIt Servo slows down at 17 and stops at 30; the ER50 at home is about 9.
+# MoveIt Servo slows down at 17 and stops at 30; the ER50 at home is about 6.
 NEAR_SINGULAR_CONDITION = 30.0
 # Named singularities of the analytic class, measured directly.
 WRIST_SINGULAR_RAD = math.radians(5.0)  # |sin theta5| below sin(5 deg)
@@ -80,18 +81,6 @@ class IKResult:
     singularities: tuple[str, ...] = field(default_factory=tuple)
 
 
-@dataclass(frozen=True)
-class _ChainData:
-    """The robot as one MDH chain between fixed pre- and post-transforms."""
-
-    alpha: np.ndarray
-    a: np.ndarray
-    d: np.ndarray
-    offset: np.ndarray
-    pre: np.ndarray  # world -> frame 0
-    post: np.ndarray  # frame n -> TCP
-
-
 def load_robot(name_or_path: str | Path) -> RobotModel:
     """A robot from ``config/robots/NAME.yaml`` or from a YAML file path."""
     return RobotModel(load_spec(name_or_path))
@@ -120,7 +109,7 @@ class RobotModel:
         self.robot = rtb.DHRobot(links, name=spec.name, base=SE3(spec.base, check=False),
                                  tool=SE3(spec.tool, check=False))
         self.ets = self.robot.ets()
-        self._chain = _as_mdh_chain(spec)
+        self._chain = MdhChain.from_spec(spec)
         self._ranges = np.vstack([self._chain.offset, self.limits.T])  # for the kernels
         self._equivalents = joint_ranges.equivalents_bound(self.limits[:, 0], self.limits[:, 1])
         self._pre_inv = np.linalg.inv(self._chain.pre)
@@ -255,7 +244,7 @@ class RobotModel:
             if abs(math.sin(theta[2] - straight)) < math.sin(ELBOW_SINGULAR_RAD):
                 names.append("the knee singularity (leg straight or folded)" if self.position_only
                              else "the elbow singularity (arm stretched or folded)")
-        origin, direction = self.first_axis()
+        origin, direction = self._chain.first_axis()
         offset = self.placed_point(q) - origin
         radial = offset - np.dot(offset, direction) * direction
         if np.linalg.norm(radial) < SHOULDER_SINGULAR_M:
@@ -266,22 +255,12 @@ class RobotModel:
                 names.append("the wrist singularity (J4 and J6 aligned)")
         return names
 
-    def first_axis(self) -> tuple[np.ndarray, np.ndarray]:
-        """A point on the first joint axis and its direction, in the world frame."""
-        c = self._chain
-        ca, sa = math.cos(c.alpha[0]), math.sin(c.alpha[0])
-        fixed = np.eye(4)
-        fixed[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
-        fixed[:3, 3] = [c.a[0], 0, 0]
-        frame = c.pre @ fixed
-        return frame[:3, 3], frame[:3, 2]
-
     def placed_point(self, q) -> np.ndarray:
         """World position of what the first three joints place: the wrist centre or the foot."""
         tcp = self.fk(q)
         if self.position_only:
             return tcp[..., :3, 3]
-        flange = np.linalg.inv(self._chain.pre) @ tcp @ np.linalg.inv(self._chain.post)
+        flange = self._pre_inv @ tcp @ self._post_inv
         centre = flange[..., :3, 3] - self._chain.d[5] * flange[..., :3, 2]
         return centre @ self._chain.pre[:3, :3].T + self._chain.pre[:3, 3]
 
@@ -357,9 +336,7 @@ class RobotModel:
         if self.position_only:
             point = c.post[:3, 3]
         else:
-            # The wrist centre (origin of frame 4) seen from frame 3.
-            point = np.array([c.a[3], -math.sin(c.alpha[3]) * c.d[3],
-                              math.cos(c.alpha[3]) * c.d[3]])
+            point = c.wrist_centre_in_frame3
         return analytic.classify_position_chain(c.alpha, c.a, c.d, point)
 
     def _analytic_structure_problem(self) -> str | None:
@@ -500,30 +477,6 @@ class IKSolutionSet:
         k = int(self.counts[0])
         return IKSolutionSet(self.q[0, :k], self.labels[0, :k], self.within[0, :k],
                              np.array(k))
-
-
-def _as_mdh_chain(spec: RobotSpec) -> _ChainData:
-    """Any DH or MDH table as one MDH chain between fixed transforms.
-
-    A standard DH link Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) regroups into
-    MDH links Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i) with a_0 =
-    alpha_0 = 0; the last Tx(a_n) Rx(alpha_n) moves into the tool side.
-    """
-    j = spec.joints
-    alpha = np.array([x.alpha for x in j])
-    a = np.array([x.a for x in j])
-    d = np.array([x.d for x in j])
-    offset = np.array([x.theta_offset for x in j])
-    post = spec.tool
-    if spec.convention is Convention.DH:
-        trailing = np.eye(4)
-        ca, sa = math.cos(alpha[-1]), math.sin(alpha[-1])
-        trailing[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
-        trailing[0, 3] = a[-1]
-        post = trailing @ spec.tool
-        alpha = np.concatenate([[0.0], alpha[:-1]])
-        a = np.concatenate([[0.0], a[:-1]])
-    return _ChainData(alpha, a, d, offset, spec.base.copy(), post)
 
 
 def _wrap(angle):

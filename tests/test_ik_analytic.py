@@ -1,8 +1,9 @@
 """Closed-form IK: exact, every branch, every 2*pi-equivalent, on robots of the class.
 
 Independent references: the toolbox's FK (``ETS.eval``) for every round trip,
-the toolbox's own analytic Puma 560 solver (``Puma560.ikine_a``), and values
-derived by hand from the ER50's MDH table.
+the toolbox's own analytic Puma 560 solver (``Puma560.ikine_a``, in
+roboticstoolbox-python 1.5.0, roboticstoolbox/models/DH/Puma560.py), and
+values derived by hand from the ER50's MDH table.
 """
 
 from __future__ import annotations
