@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from errors import InputError
@@ -154,12 +155,19 @@ class RobotModel:
         """Every distinct solution: (k, n) for one target, (N, m, n) NaN-padded for a batch."""
         return self.ik_all_detailed(target, respect_limits).q
 
-    def ik_all_detailed(self, target, respect_limits: bool = True, q_ref=None) -> IKSolutionSet:
-        """Like :meth:`ik_all`, with branch labels and the in-limit flag of each solution."""
+    def ik_all_detailed(self, target, respect_limits: bool = True, q_ref=None,
+                        branch: int | None = None) -> IKSolutionSet:
+        """Like :meth:`ik_all`, with branch labels and the in-limit flag of each solution.
+
+        q_ref [rad] fills joints that a singular target leaves free (default: home).
+        branch: keep only the solutions with this label (closed-form robots), as
+        a path that holds its configuration needs; None keeps all.
+        """
         targets, single = self._as_chain_targets(target)
         ref = self.home if q_ref is None else np.asarray(q_ref, float)
         if self.ik_method == "analytic":
-            q, labels, within, counts = self._solve_analytic(targets, ref, respect_limits)
+            label = -1 if branch is None else int(branch)
+            q, labels, within, counts = self._solve_analytic(targets, ref, respect_limits, label)
         else:
             theta, labels = self._solve_numeric(targets, ref)
             capacity = theta.shape[1] * self._equivalents
@@ -413,24 +421,22 @@ class RobotModel:
         return IKSolutionSet(found.q[keep], found.labels[keep], found.within[keep],
                              np.array(int(keep.sum())))
 
-    def _solve_analytic(self, targets, q_ref, respect_limits: bool):
-        """The compiled closed form: one pose serially, a batch over every core."""
+    def _solve_analytic(self, targets, q_ref, respect_limits: bool, branch: int):
+        """The compiled closed form over a batch of chain-frame targets."""
         chain = self._position_chain
         c = self._chain
         geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, chain.point)
-        theta_ref = q_ref + c.offset
-        targets = np.ascontiguousarray(targets)
         if self.position_only:
-            one, batch = analytic.position_ik_one, analytic.position_ik_batch
+            serial, parallel = analytic.position_ik, analytic.position_ik_parallel
             capacity = analytic.MAX_POSITION_SOLUTIONS * self._equivalents
         else:
-            one, batch = analytic.arm_ik_one, analytic.arm_ik_batch
+            serial, parallel = analytic.arm_ik, analytic.arm_ik_parallel
             capacity = analytic.MAX_ARM_SOLUTIONS * self._equivalents
-        if len(targets) == 1:
-            return one(geometry, int(chain.case), targets[0], theta_ref, self._ranges,
-                       respect_limits, capacity)
-        return batch(geometry, int(chain.case), targets, theta_ref, self._ranges, respect_limits,
-                     capacity)
+        args = (geometry, int(chain.case), np.ascontiguousarray(targets), q_ref + c.offset,
+                branch, self._ranges, respect_limits, capacity)
+        if len(targets) < analytic.PARALLEL_FROM:
+            return serial(*args)
+        return parallel(*args, 4 * numba.get_num_threads())
 
     def _solve_numeric(self, targets, q_ref):
         """Chain-frame targets back to world targets, solved seed by seed (one Python loop)."""

@@ -58,7 +58,7 @@ def main() -> None:
     targets = poses[: args.targets]
     mid = model.limits.mean(axis=1)
     model.ik_all(targets[0])  # compile / load the kernels before timing
-    model.ik_all(poses[:300])
+    model.ik_all(poses[:300])  # (a batch: the parallel kernel)
 
     rows = []
     # The project's closed form, one call per target, all branches.

@@ -219,13 +219,14 @@ def _rot_x_apply(ca, sa, v0, v1, v2):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, trig):
+def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, trig, work):
     """All (theta1, theta2, theta3) placing ``point`` (frame 3) at ``target`` (frame 0).
 
     Writes up to four rows into ``out`` (4, 3), their shoulder/elbow label
     bits into ``labels`` and (cos, sin) of each angle into ``trig`` (4, 6), so
     the wrist solver needs no trigonometry to rebuild R03; returns the count.
-    Angle differences are taken as one atan2 of a complex product.
+    Angle differences are taken as one atan2 of a complex product. ``work`` is
+    scratch space of 8 floats.
     """
     # Undo the fixed part of link 1: p1 = Rz(theta1) (g + d1 z), g = L1 L2 point.
     x, y, z = _rot_x_apply(ca[0], -sa[0], target[0], target[1], target[2])
@@ -245,7 +246,7 @@ def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, t
              2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0)
     scale = g2 + s_aff[0] + a1 * a1 + 1e-300
 
-    theta3 = np.empty(MAX_POSITION_SOLUTIONS)
+    theta3 = work[0:4]
     n3 = 0
     if case == 1:  # a1 = 0: |v|^2 = |g|^2
         n3 = _solve_sinusoid(s_aff[1], s_aff[2], g2 - s_aff[0], theta3, 0)
@@ -275,8 +276,8 @@ def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, t
         k[2] -= s_aff[2]
         n3 = _trig2_roots(k, theta3)
 
-    xs = np.empty(2)
-    ys = np.empty(2)
+    xs = work[4:6]
+    ys = work[6:8]
     count = 0
     for i in range(n3):
         t3 = theta3[i]
@@ -370,25 +371,29 @@ def _column_dot(left, i, right, j):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, out, labels):
+def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, out, labels, scratch):
     """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0).
+
+    ``branch`` >= 0 keeps only the solution with that label (a path that holds
+    its configuration needs no other); -1 keeps all. ``scratch`` comes from
+    :func:`make_scratch`.
 
     With W = (R03 Rx(alpha3))^T R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6):
     W[2, 2] = cos a4 cos a5 - sin a4 sin a5 cos t5 gives t5 (two signs); the
     third column of W is Rz(t4) applied to a vector known from t5, which gives
-    t4; the third row is a row known from t5 times Rz(t6), which gives t6.
+    t4; what remains of W is Rz(t6).
     """
-    wrist_centre = flange[:3, 3] - d[5] * flange[:3, 2]
-    pos = np.empty((MAX_POSITION_SOLUTIONS, 3))
-    pos_labels = np.empty(MAX_POSITION_SOLUTIONS, dtype=np.int64)
-    trig = np.empty((MAX_POSITION_SOLUTIONS, 6))
+    work, pos, pos_labels, trig, frames, wrist_centre = scratch[:6]
+    for i in range(3):
+        wrist_centre[i] = flange[i, 3] - d[5] * flange[i, 2]
     n_pos = solve_position(ca, sa, a, d, chain_point, case, wrist_centre, ref[0], pos,
-                           pos_labels, trig)
+                           pos_labels, trig, work)
     sa4, ca4, sa5, ca5 = sa[4], ca[4], sa[5], ca[5]
-    rot = np.empty((3, 3))
-    wrist = np.empty((3, 3))
+    rot, wrist, rest = frames[0], frames[1], frames[2]
     count = 0
     for i in range(n_pos):
+        if branch >= 0 and (pos_labels[i] & 3) != (branch & 3):
+            continue
         _set_identity(rot)
         for j in range(3):
             _times_rx_rz(rot, ca[j], sa[j], trig[i, 2 * j], trig[i, 2 * j + 1])
@@ -397,31 +402,37 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, out, labels):
             for c in range(3):
                 wrist[r, c] = _column_dot(rot, r, flange, c)
         c5 = (ca4 * ca5 - wrist[2, 2]) / (sa4 * sa5)
-        t5 = _clamped_acos(c5)
-        if math.isnan(t5):
+        if abs(c5) > 1.0 + DOMAIN_EPS:
             continue
-        c5 = math.cos(t5)
-        s5_abs = math.sin(t5)
+        # |sin t5| from the length of W[:2, 2] rather than from arccos(c5), which
+        # loses half the digits near t5 = 0 (the wrist singularity).
+        w02, w12 = wrist[0, 2], wrist[1, 2]
+        k = ca4 * sa5 * c5 + sa4 * ca5
+        s5_abs = math.sqrt(max(w02 * w02 + w12 * w12 - k * k, 0.0)) / abs(sa5)
+        t5 = math.atan2(s5_abs, c5)
+        c5, s5_abs = math.cos(t5), math.sin(t5)
         for sign in (1.0, -1.0):
+            if branch >= 0 and s5_abs != 0.0 and (sign < 0.0) != bool(branch & WRIST_FLIP):
+                continue
             t5s, s5 = sign * t5, sign * s5_abs
             tx = sa5 * s5  # W[:, 2] = Rz(t4) (tx, ty, .)
             ty = -ca4 * sa5 * c5 - sa4 * ca5
-            r0 = sa4 * s5  # W[2, :] = (r0, r1, .) Rz(t6)
-            r1 = sa4 * c5 * ca5 + ca4 * sa5
             if tx * tx + ty * ty < FREE_AXIS_EPS * FREE_AXIS_EPS:
-                # Wrist singular (axes 4 and 6 aligned): t4 is free, take the reference;
-                # t6 then follows from the first column of Rz(t6) = (Rz(t4) Rx Rz Rx)^T W.
+                # Wrist singular (axes 4 and 6 aligned): t4 is free, take the reference.
                 t4 = ref[3]
-                rest = np.eye(3)
-                _times_rx_rz(rest, 1.0, 0.0, math.cos(t4), math.sin(t4))
-                _times_rx_rz(rest, ca4, sa4, c5, s5)
-                _times_rx_rz(rest, ca5, sa5, 1.0, 0.0)
-                t6 = math.atan2(_column_dot(rest, 1, wrist, 0), _column_dot(rest, 0, wrist, 0))
+                c4, s4 = math.cos(t4), math.sin(t4)
             else:
-                w02, w12 = wrist[0, 2], wrist[1, 2]
-                t4 = math.atan2(w12 * tx - w02 * ty, w02 * tx + w12 * ty)
-                w20, w21 = wrist[2, 0], wrist[2, 1]
-                t6 = math.atan2(r1 * w20 - r0 * w21, r0 * w20 + r1 * w21)
+                re, im = w02 * tx + w12 * ty, w12 * tx - w02 * ty  # angle(W[:2, 2]) - angle(t)
+                t4 = math.atan2(im, re)
+                norm = math.sqrt(re * re + im * im)
+                c4, s4 = re / norm, im / norm
+            # t6 from the first column of Rz(t6) = (Rz(t4) Rx(a4) Rz(t5) Rx(a5))^T W: it is
+            # consistent with t4 even where t4 is nearly free.
+            _set_identity(rest)
+            _times_rx_rz(rest, 1.0, 0.0, c4, s4)
+            _times_rx_rz(rest, ca4, sa4, c5, s5)
+            _times_rx_rz(rest, ca5, sa5, 1.0, 0.0)
+            t6 = math.atan2(_column_dot(rest, 1, wrist, 0), _column_dot(rest, 0, wrist, 0))
             out[count, 0] = pos[i, 0]
             out[count, 1] = pos[i, 1]
             out[count, 2] = pos[i, 2]
@@ -429,8 +440,8 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, out, labels):
             out[count, 4] = t5s
             out[count, 5] = t6
             label = pos_labels[i]
-            if s5 < 0.0:
-                label |= WRIST_FLIP
+            if s5 < 0.0 or (s5 == 0.0 and branch >= 0 and branch & WRIST_FLIP):
+                label |= WRIST_FLIP  # exactly singular: both wrist labels fit
             labels[count] = label
             count += 1
             if s5_abs == 0.0:
@@ -439,28 +450,44 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, out, labels):
 
 
 # --------------------------------------------------------------------------
-# Solve and expand into the joint ranges, one pose or a batch, in one call.
+# Solve and expand into the joint ranges, for a batch of poses in one call.
 # ``ranges`` is (3, n): theta offsets, lower and upper limits [rad].
 # --------------------------------------------------------------------------
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _arm_pose(geometry, case, flange, ref, ranges, respect_limits, q, labels, within):
-    ca, sa, a, d, point = geometry
-    theta = np.empty((MAX_ARM_SOLUTIONS, 6))
-    raw_labels = np.empty(MAX_ARM_SOLUTIONS, dtype=np.int64)
-    m = solve_arm(ca, sa, a, d, point, case, flange, ref, theta, raw_labels)
-    return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within)
+def make_scratch(n):
+    """Working arrays for one pose at a time, allocated once per batch (or per chunk)."""
+    return (np.empty(8),  # theta3 candidates, X and Y of theta2
+            np.empty((MAX_POSITION_SOLUTIONS, 3)), np.empty(MAX_POSITION_SOLUTIONS, np.int64),
+            np.empty((MAX_POSITION_SOLUTIONS, 6)),  # position solutions, labels, cos/sin
+            np.empty((3, 3, 3)), np.empty(3),  # R03 Rx(a3), W, rest of the wrist; wrist centre
+            np.empty((MAX_ARM_SOLUTIONS, 6)), np.empty(MAX_ARM_SOLUTIONS, np.int64),  # raw
+            np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _position_pose(geometry, case, target, ref, ranges, respect_limits, q, labels, within):
+def _arm_pose(geometry, case, flange, ref, branch, ranges, respect_limits, q, labels, within,
+              scratch):
     ca, sa, a, d, point = geometry
-    theta = np.empty((MAX_POSITION_SOLUTIONS, 3))
-    raw_labels = np.empty(MAX_POSITION_SOLUTIONS, dtype=np.int64)
-    trig = np.empty((MAX_POSITION_SOLUTIONS, 6))
-    m = solve_position(ca, sa, a, d, point, case, target, ref[0], theta, raw_labels, trig)
-    return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within)
+    theta, raw_labels = scratch[6], scratch[7]
+    m = solve_arm(ca, sa, a, d, point, case, flange, ref, branch, theta, raw_labels, scratch)
+    return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within,
+                       scratch[8:])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _position_pose(geometry, case, target, ref, branch, ranges, respect_limits, q, labels,
+                   within, scratch):
+    ca, sa, a, d, point = geometry
+    work, theta, raw_labels, trig = scratch[:4]
+    m = solve_position(ca, sa, a, d, point, case, target, ref[0], theta, raw_labels, trig, work)
+    if branch >= 0:
+        for i in range(m):
+            if raw_labels[i] != branch:
+                raw_labels[i] = -1  # expand_pose skips absent rows
+    return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within,
+                       scratch[8:])
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -470,36 +497,54 @@ def _outputs(n_pose, capacity, n):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def arm_ik_one(geometry, case, flange, ref, ranges, respect_limits, capacity):
-    """One flange pose: (capacity, 6) joints, labels, in-limit flags and the count."""
-    q, labels, within, counts = _outputs(1, capacity, 6)
-    counts[0] = _arm_pose(geometry, case, flange, ref, ranges, respect_limits, q[0], labels[0],
-                          within[0])
+def arm_ik(geometry, case, flanges, ref, branch, ranges, respect_limits, capacity):
+    """(N, 4, 4) flange poses -> q (N, capacity, 6), labels, in-limit flags, counts (N,)."""
+    q, labels, within, counts = _outputs(flanges.shape[0], capacity, 6)
+    scratch = make_scratch(6)
+    for k in range(flanges.shape[0]):
+        counts[k] = _arm_pose(geometry, case, flanges[k], ref, branch, ranges, respect_limits,
+                              q[k], labels[k], within[k], scratch)
     return q, labels, within, counts
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def arm_ik_batch(geometry, case, flanges, ref, ranges, respect_limits, capacity):
-    """(N, 4, 4) flange poses, spread over the cores."""
-    q, labels, within, counts = _outputs(flanges.shape[0], capacity, 6)
-    for k in numba.prange(flanges.shape[0]):
-        counts[k] = _arm_pose(geometry, case, flanges[k], ref, ranges, respect_limits, q[k],
-                              labels[k], within[k])
+def arm_ik_parallel(geometry, case, flanges, ref, branch, ranges, respect_limits, capacity,
+                    chunks):
+    """:func:`arm_ik` in ``chunks`` spread over the cores."""
+    n_pose = flanges.shape[0]
+    q, labels, within, counts = _outputs(n_pose, capacity, 6)
+    for c in numba.prange(chunks):
+        scratch = make_scratch(6)
+        for k in range(c * n_pose // chunks, (c + 1) * n_pose // chunks):
+            counts[k] = _arm_pose(geometry, case, flanges[k], ref, branch, ranges,
+                                  respect_limits, q[k], labels[k], within[k], scratch)
     return q, labels, within, counts
 
 
 @numba.njit(cache=True, error_model="numpy")
-def position_ik_one(geometry, case, target, ref, ranges, respect_limits, capacity):
-    q, labels, within, counts = _outputs(1, capacity, 3)
-    counts[0] = _position_pose(geometry, case, target, ref, ranges, respect_limits, q[0],
-                               labels[0], within[0])
+def position_ik(geometry, case, targets, ref, branch, ranges, respect_limits, capacity):
+    """(N, 3) points -> q (N, capacity, 3), labels, in-limit flags, counts (N,)."""
+    q, labels, within, counts = _outputs(targets.shape[0], capacity, 3)
+    scratch = make_scratch(3)
+    for k in range(targets.shape[0]):
+        counts[k] = _position_pose(geometry, case, targets[k], ref, branch, ranges,
+                                   respect_limits, q[k], labels[k], within[k], scratch)
     return q, labels, within, counts
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def position_ik_batch(geometry, case, targets, ref, ranges, respect_limits, capacity):
-    q, labels, within, counts = _outputs(targets.shape[0], capacity, 3)
-    for k in numba.prange(targets.shape[0]):
-        counts[k] = _position_pose(geometry, case, targets[k], ref, ranges, respect_limits, q[k],
-                                   labels[k], within[k])
+def position_ik_parallel(geometry, case, targets, ref, branch, ranges, respect_limits, capacity,
+                         chunks):
+    n_pose = targets.shape[0]
+    q, labels, within, counts = _outputs(n_pose, capacity, 3)
+    for c in numba.prange(chunks):
+        scratch = make_scratch(3)
+        for k in range(c * n_pose // chunks, (c + 1) * n_pose // chunks):
+            counts[k] = _position_pose(geometry, case, targets[k], ref, branch, ranges,
+                                       respect_limits, q[k], labels[k], within[k], scratch)
     return q, labels, within, counts
+
+
+# Batches from this size use every core; a single pose runs serially (thread
+# start-up would cost more than it saves).
+PARALLEL_FROM = 64

@@ -67,20 +67,18 @@ def _joint_options(theta, offset, lower, upper, respect_limits, per_joint, per_c
 
 
 @numba.njit(cache=True, error_model="numpy")
-def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within):
+def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within, scratch):
     """Write one pose's distinct in-range solutions; returns their count.
 
     theta: (m, n) model angles with their branch labels (m,); ranges: (3, n)
     theta offsets, lower and upper limits [rad]. With ``respect_limits``
     False, a joint with no equivalent in range takes the one nearest its range
-    and the solution is marked not within limits.
+    and the solution is marked not within limits. ``scratch`` holds working
+    arrays (n, 8) float, (n,) int, (n,) int and (n,) float.
     """
     offset, lower, upper = ranges[0], ranges[1], ranges[2]
     n = theta.shape[1]
-    per_joint = np.empty((n, 8))
-    per_count = np.empty(n, dtype=np.int64)
-    index = np.empty(n, dtype=np.int64)
-    candidate = np.empty(n)
+    per_joint, per_count, index, candidate = scratch
     count = 0
     for s in range(theta.shape[0]):
         if labels[s] < 0:
@@ -128,7 +126,8 @@ def expand_batch(theta, labels, ranges, respect_limits, capacity):
     out_labels = np.full((n_pose, capacity), -1, np.int64)
     within = np.zeros((n_pose, capacity), np.bool_)
     counts = np.zeros(n_pose, np.int64)
+    scratch = (np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n))
     for p in range(n_pose):
         counts[p] = expand_pose(theta[p], labels[p], ranges, respect_limits, q[p], out_labels[p],
-                                within[p])
+                                within[p], scratch)
     return q, out_labels, within, counts

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -229,3 +230,57 @@ def test_range_not_centred_on_zero_keeps_solutions(er50):
     q = np.deg2rad([0, -20, 240, 0, 30, 0])
     solutions = assert_round_trip(er50, q)
     assert np.any(np.abs(np.rad2deg(solutions[:, 2]) - 240) < 1e-6)
+
+
+# ---------------------------------------------------------------- singular configurations
+
+def er50_straight_elbow_deg():
+    # Arm stretched: the forearm (a3 = -0.160, d4 = 1.004) in line with the upper arm.
+    return 90 + math.degrees(math.atan2(0.160, 1.004))
+
+
+def test_stretched_arm_on_the_workspace_boundary(er50):
+    assert er50_straight_elbow_deg() == pytest.approx(99.06, abs=0.01)  # NOTES.md
+    q = np.deg2rad([20, -30, er50_straight_elbow_deg(), 10, 50, -20])
+    solutions = assert_round_trip(er50, q)
+    assert len(solutions) >= 1
+
+
+def test_wrist_singular_keeps_the_current_j4(er50):
+    q = np.deg2rad([10, -40, 160, 35, 0, 20])  # theta5 = 0: J4 and J6 aligned, only J4 + J6 fixed
+    result = er50.ik(er50.fk(q), q_current=q)
+    assert result.q is not None
+    np.testing.assert_allclose(result.q, q, atol=1e-9)  # J4 taken from the current joints
+
+
+def test_shoulder_singular_keeps_the_current_j1(er50):
+    # Find theta3 that puts the wrist centre on the J1 axis (below the shoulder, upper arm
+    # tilted forward 54 deg, forearm folded back).
+    from scipy.optimize import brentq
+
+    def radial(theta3_deg):
+        return er50.placed_point(np.deg2rad([0, 54, theta3_deg, 0, 30, 0]))[0]
+
+    theta3 = brentq(radial, 150, 220)
+    q = np.deg2rad([40, 54, theta3, 10, 30, 0])
+    assert np.linalg.norm(er50.placed_point(q)[:2]) < 1e-9
+    result = er50.ik(er50.fk(q), q_current=q)
+    np.testing.assert_allclose(result.q, q, atol=1e-7)
+    assert any("shoulder" in name for name in result.singularities)
+
+
+@pytest.mark.parametrize("robot", ["er50", "leg"])
+def test_one_branch_is_the_subset_with_that_label(robot, request):
+    model = request.getfixturevalue(robot)
+    rng = np.random.default_rng(9)
+    q = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(200, model.n))
+    poses = model.fk(q)
+    targets = poses[:, :3, 3] if model.position_only else poses
+    every = model.ik_all_detailed(targets, respect_limits=False)
+    for label in range(8 if not model.position_only else 4):
+        only = model.ik_all_detailed(targets, respect_limits=False, branch=label)
+        for k in range(0, 200, 7):
+            expected = every.q[k][every.labels[k] == label]
+            got = only.q[k][: only.counts[k]]
+            assert np.all(only.labels[k][: only.counts[k]] == label)
+            np.testing.assert_allclose(np.sort(got, axis=0), np.sort(expected, axis=0), atol=1e-12)
