@@ -1,31 +1,73 @@
-"""Timed joint trajectories: MoveJ, MoveL and paths (planner under construction).
+"""Timed joint trajectories: MoveJ, MoveL and paths through waypoints.
 
 A :class:`Trajectory` is what every output streams and every plot draws:
-strictly increasing times [s], joints [rad] and joint velocities [rad/s] at a
-fixed rate, plus the planned TCP positions [m]. Its last sample is at rest.
+strictly increasing times [s] at a fixed rate, joints [rad] and joint
+velocities [rad/s], plus the planned TCP positions [m]. Its last sample is at
+rest. Planners return a :class:`PlanResult`: a status, a sentence for the
+operator, and the feasible part of the motion.
+
+* **MoveJ** moves all joints on a straight line in joint space, synchronised,
+  with one trapezoidal profile that keeps every joint within its speed and
+  acceleration limit. The line lies inside the joint ranges because both ends
+  do: nothing is ever wrapped to +-pi (J3 of the ER50 runs 85..250 deg).
+* **MoveL** moves the TCP on a straight line with SLERP orientation and a
+  trapezoidal path speed. Every sample is solved with the batch analytic IK and
+  the start's configuration is followed (per sample, the in-limit solution
+  with the same branch label nearest the previous sample). Where a joint would
+  exceed its speed or acceleration limit the path is slowed locally (time
+  optimal scaling along the path); a branch flip, a joint jump, a singularity,
+  a joint range or the workspace boundary stops planning, and the result says
+  how far it got (as MoveIt's Cartesian path does).
+* **Paths** MoveJ to the first waypoint, then MoveL through the others,
+  stopping at each, in the configuration nearest the start joints among
+  those that carry the whole path.
+* **Timed paths** follow targets given as a function of time in the start's
+  configuration, played slower as a whole where a joint would be too fast.
+
+Speed override ``o`` (0.01..1) slows a motion as a whole: it plans with
+speeds times ``o`` and accelerations times ``o**2``, i.e. the full-speed
+motion played ``1/o`` times slower.
+
+This module is the planner's public face; the work is done in :mod:`motion`:
+
+* :mod:`motion.trajectory`: :class:`Trajectory` and :func:`concatenate`.
+* :mod:`motion.plan_result`: :class:`PlanStatus` and :class:`PlanResult`.
+* :mod:`motion.plan_checks`: the allowed rates, overrides, TCP speeds, joints, targets.
+* :mod:`motion.time_law`: time laws s(t) (trapezoid, through a speed grid).
+* :mod:`motion.movej`, :mod:`motion.movel`, :mod:`motion.paths`, :mod:`motion.timed_path`:
+  the four planners.
+* :mod:`motion.branch_tracking`, :mod:`motion.retiming`: keeping a configuration along
+  a sampled motion, and keeping its samples within the joint speed and acceleration limits.
 """
 
-from __future__ import annotations
+from motion.movej import plan_movej
+from motion.movel import plan_movel
+from motion.paths import plan_path
+from motion.plan_checks import (
+    DEFAULT_RATE_HZ,
+    MAX_RATE_HZ,
+    MAX_TCP_ACCEL_M_S2,
+    MAX_TCP_SPEED_M_S,
+    MIN_OVERRIDE,
+    MIN_RATE_HZ,
+)
+from motion.plan_result import PlanResult, PlanStatus
+from motion.timed_path import plan_timed_path
+from motion.trajectory import Trajectory, concatenate
 
-from dataclasses import dataclass
-
-import numpy as np
-
-DEFAULT_RATE_HZ = 100.0
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    times: np.ndarray  # (N,) [s], strictly increasing, times[0] == 0
-    q: np.ndarray  # (N, n) [rad]
-    qd: np.ndarray  # (N, n) [rad/s]
-    joint_names: tuple[str, ...]
-    rate_hz: float
-    tcp: np.ndarray | None = None  # (N, 3) planned TCP positions [m], when known
-
-    @property
-    def duration(self) -> float:
-        return float(self.times[-1]) if len(self.times) else 0.0
-
-    def __len__(self) -> int:
-        return len(self.times)
+__all__ = [
+    "DEFAULT_RATE_HZ",
+    "MAX_RATE_HZ",
+    "MAX_TCP_ACCEL_M_S2",
+    "MAX_TCP_SPEED_M_S",
+    "MIN_OVERRIDE",
+    "MIN_RATE_HZ",
+    "PlanResult",
+    "PlanStatus",
+    "Trajectory",
+    "concatenate",
+    "plan_movej",
+    "plan_movel",
+    "plan_path",
+    "plan_timed_path",
+]

@@ -1,0 +1,309 @@
+"""``replay``, ``step`` and ``poses``: paths, foot steps and named poses, in mm and degrees."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from cli.common import (
+    EXIT_CANNOT,
+    EXIT_OK,
+    add_json_argument,
+    add_robot_argument,
+    check_count,
+    finite_float,
+    print_json,
+    rounded,
+)
+from cli.output_options import add_output_argument, execute
+from errors import InputError
+from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
+
+
+def register(subparsers) -> None:
+    replay = subparsers.add_parser("replay", help="check and replay a weld or foot path CSV")
+    replay.add_argument("file", metavar="FILE.csv",
+                        help="x_mm,y_mm,z_mm[,roll_deg,pitch_deg,yaw_deg] per row")
+    add_robot_argument(replay)
+    replay.add_argument("--speed", type=finite_float, required=True, metavar="MM_S",
+                        help="TCP speed along the path [mm/s]")
+    _add_motion_arguments(replay)
+    replay.add_argument("--allow-partial", action="store_true",
+                        help="execute the feasible part of a path that cannot be completed")
+    replay.set_defaults(handler=run_replay)
+
+    step = subparsers.add_parser("step", help="a leg's step: swing forward, push back")
+    add_robot_argument(step)
+    step.add_argument("--length", type=finite_float, required=True, metavar="MM",
+                      help="stride along x [mm]")
+    step.add_argument("--height", type=finite_float, required=True, metavar="MM",
+                      help="lift of the swing [mm]")
+    step.add_argument("--duration", type=finite_float, required=True, metavar="S",
+                      help="one step, swing and stance [s]")
+    step.add_argument("--steps", type=int, default=1, metavar="K", help="number of steps")
+    step.add_argument("--swing-fraction", type=finite_float, default=0.5, metavar="F",
+                      help="share of a step spent in the air, 0 < F < 1 (default 0.5)")
+    _add_motion_arguments(step)
+    step.set_defaults(handler=run_step)
+
+    poses = subparsers.add_parser("poses", help="named poses: list, save, show, rename, delete")
+    actions = poses.add_subparsers(dest="action", required=True, parser_class=type(poses))
+    listing = actions.add_parser("list", help="the robot's saved poses")
+    _add_store_arguments(listing)
+    listing.set_defaults(handler=run_poses_list)
+    save = actions.add_parser("save", help="save joints, or the IK solution of a pose")
+    save.add_argument("name")
+    source = save.add_mutually_exclusive_group(required=True)
+    source.add_argument("--joints", nargs="+", type=finite_float, metavar="DEG")
+    source.add_argument("--pose", nargs="+", type=finite_float, metavar="V",
+                        help="X Y Z [mm] and, for an arm, ROLL PITCH YAW [deg]")
+    save.add_argument("--current", nargs="+", type=finite_float, metavar="DEG",
+                      help="with --pose: the solution nearest these joints [deg] (default: home)")
+    save.add_argument("--overwrite", action="store_true", help="replace a pose of the same name")
+    _add_store_arguments(save)
+    save.set_defaults(handler=run_poses_save)
+    show = actions.add_parser("show", help="joints and TCP pose of a saved pose")
+    show.add_argument("name")
+    _add_store_arguments(show)
+    show.set_defaults(handler=run_poses_show)
+    rename = actions.add_parser("rename", help="rename a saved pose")
+    rename.add_argument("old")
+    rename.add_argument("new")
+    _add_store_arguments(rename)
+    rename.set_defaults(handler=run_poses_rename)
+    delete = actions.add_parser("delete", help="delete a saved pose")
+    delete.add_argument("name")
+    _add_store_arguments(delete)
+    delete.set_defaults(handler=run_poses_delete)
+
+
+def _add_motion_arguments(parser) -> None:
+    parser.add_argument("--rate", type=finite_float, default=100.0, metavar="HZ",
+                        help="trajectory sample rate [Hz] (default 100)")
+    parser.add_argument("--start-joints", nargs="+", type=finite_float, metavar="DEG",
+                        help="joints at the start [deg] (default: home)")
+    parser.add_argument("--override", type=finite_float, default=100.0, metavar="PCT",
+                        help="speed override, 1 to 100 %% (default 100)")
+    add_output_argument(parser)
+    parser.add_argument("--export", metavar="OUT.csv",
+                        help="write the trajectory: t_s, then each joint [deg]")
+    parser.add_argument("--plot", metavar="OUT.png",
+                        help="draw joint positions and velocities against time, with limits")
+    add_json_argument(parser)
+
+
+def _add_store_arguments(parser) -> None:
+    add_robot_argument(parser)
+    parser.add_argument("--poses-file", metavar="PATH",
+                        help="pose file (default: config/poses.json)")
+    add_json_argument(parser)
+
+
+# ------------------------------------------------------------------ replay, step
+def run_replay(args) -> int:
+    from motion.weld_path import check_path, load_path_csv
+    from robot_model import load_robot
+
+    model = load_robot(args.robot)
+    q_start = _start_joints(model, args.start_joints)
+    override = _override(args.override)
+    waypoints = load_path_csv(args.file, model, reference_pose=model.fk(q_start))
+    check = check_path(model, waypoints, q_start, float(mm_to_m(args.speed)), args.rate,
+                       speed_override=override)
+    _reject_invalid(check.status, check.message)
+    plan = check.plan
+    summary = {
+        "status": check.status.value,
+        "message": check.message,
+        "fraction": round(plan.fraction if plan else 0.0, 6),
+        "points": len(waypoints),
+        "samples": len(plan.trajectory) if plan and plan.trajectory else 0,
+        "duration_s": round(plan.trajectory.duration, 6) if plan and plan.trajectory else 0.0,
+        "failed_row": check.failed_row,
+        "slowed": bool(plan and plan.slowed),
+    }
+    return _finish(args, model, check.ok, plan.trajectory if plan else None, override, summary)
+
+
+def run_step(args) -> int:
+    from motion.foot_steps import make_gait, plan_steps
+    from robot_model import load_robot
+
+    model = load_robot(args.robot)
+    q_start = _start_joints(model, args.start_joints)
+    override = _override(args.override)
+    gait = make_gait(model, float(mm_to_m(args.length)), float(mm_to_m(args.height)),
+                     args.duration, args.steps, args.swing_fraction,
+                     neutral_m=model.fk(q_start)[:3, 3])
+    plan = plan_steps(model, q_start, gait, args.rate, override)
+    _reject_invalid(plan.status, plan.message)
+    trajectory = plan.trajectory
+    summary = {
+        "status": plan.status.value,
+        "message": plan.message,
+        "fraction": round(plan.fraction, 6),
+        "steps": args.steps,
+        "samples": len(trajectory) if trajectory else 0,
+        "duration_s": round(trajectory.duration, 6) if trajectory else 0.0,
+        "slowed": plan.slowed,
+    }
+    return _finish(args, model, plan.ok, trajectory, override, summary)
+
+
+def _finish(args, model, feasible, trajectory, override, summary) -> int:
+    """Export, plot, execute (only a feasible plan, or any with --allow-partial), print."""
+    if trajectory is not None and args.export:
+        from motion.trajectory_csv import export_trajectory_csv
+
+        export_trajectory_csv(trajectory, _writable(args.export))
+        summary["export"] = args.export
+    if trajectory is not None and args.plot:
+        from motion.trajectory_plot import plot_trajectory
+
+        plot_trajectory(trajectory, model, _writable(args.plot), override)
+        summary["plot"] = args.plot
+    run_it = trajectory is not None and (feasible or getattr(args, "allow_partial", False))
+    summary["execution"] = (execute(args, model, trajectory) if run_it
+                            else {"output": args.output, "executed": False})
+    if args.json:
+        print_json(summary)
+    else:
+        print(summary["message"])
+        print(f"{summary['samples']} samples, {summary['duration_s']:.2f} s, "
+              f"{summary['fraction'] * 100:.1f} % of the path")
+        for key in ("export", "plot"):
+            if key in summary:
+                print(f"{key}: {summary[key]}")
+        if summary["execution"].get("executed"):
+            print(f"output {summary['execution']['output']}: {summary['execution']['message']}")
+    return EXIT_OK if feasible else EXIT_CANNOT
+
+
+def _reject_invalid(status, message) -> None:
+    from trajectory_planner import PlanStatus
+
+    if status is PlanStatus.INVALID:
+        raise InputError(message)
+
+
+def _start_joints(model, values):
+    if values is None:
+        return model.home.copy()
+    return deg_to_rad(check_count(values, model.n, "--start-joints"))
+
+
+def _override(percent: float) -> float:
+    if not 1.0 <= percent <= 100.0:
+        raise InputError(f"--override {percent:g} %: allowed 1 <= override <= 100 %")
+    return percent / 100.0
+
+
+def _writable(path) -> Path:
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputError(f"{path}: the directory {path.parent} does not exist")
+    return path
+
+
+# ------------------------------------------------------------------ poses
+def _store(args):
+    from motion.pose_store import POSES_FILE, PoseStore
+
+    path = POSES_FILE if args.poses_file is None else Path(args.poses_file)
+    return PoseStore(path, notify=lambda message: print(f"warning: {message}", file=sys.stderr))
+
+
+def _robot_name(args) -> tuple[str, int]:
+    """The robot's name and joint count from its file, without building the model."""
+    from kinematics.spec import load_spec
+
+    spec = load_spec(args.robot)
+    return spec.name, spec.n
+
+
+def _pose_payload(robot, pose) -> dict:
+    xyz_mm, rpy_deg = pose_to_operator(pose.tcp)
+    return {"robot": robot, "name": pose.name, "joints_deg": rounded(rad_to_deg(pose.joints)),
+            "tcp": {"xyz_mm": rounded(xyz_mm), "rpy_deg": rounded(rpy_deg)}}
+
+
+def _pose_line(pose) -> str:
+    joints = " ".join(f"{v:9.3f}" for v in rad_to_deg(pose.joints))
+    xyz_mm, _ = pose_to_operator(pose.tcp)
+    return f"{pose.name:<24} {joints}   at {' '.join(f'{v:.1f}' for v in xyz_mm)} mm"
+
+
+def run_poses_list(args) -> int:
+    robot, _ = _robot_name(args)
+    poses = _store(args).list(robot)
+    if args.json:
+        print_json([_pose_payload(robot, p) for p in poses])
+    elif not poses:
+        print(f"no poses saved for {robot}")
+    else:
+        for pose in poses:
+            print(_pose_line(pose))
+    return EXIT_OK
+
+
+def run_poses_save(args) -> int:
+    from cli.kinematics_commands import parse_target
+    from robot_model import load_robot
+
+    model = load_robot(args.robot)
+    if args.joints is not None:
+        joints = deg_to_rad(check_count(args.joints, model.n, "--joints"))
+        rows = zip(model.joint_names, joints, model.limits, strict=True)
+        blocked = [name for name, v, (lo, hi) in rows if not lo - 1e-9 <= v <= hi + 1e-9]
+        if blocked:
+            raise InputError(f"--joints: outside the joint ranges: {', '.join(blocked)}")
+    else:
+        current = check_count(args.current, model.n, "--current")
+        result = model.ik(parse_target(model, args.pose),
+                          None if current is None else deg_to_rad(current))
+        if result.q is None:
+            print(f"cannot save {args.name!r}: {result.message}", file=sys.stderr)
+            return EXIT_CANNOT
+        joints = result.q
+    pose = _store(args).save(model.name, args.name, joints, model.fk(joints), args.overwrite)
+    if args.json:
+        print_json(_pose_payload(model.name, pose))
+    else:
+        print(f"saved {_pose_line(pose)}")
+    return EXIT_OK
+
+
+def run_poses_show(args) -> int:
+    robot, n = _robot_name(args)
+    pose = _store(args).get(robot, args.name)
+    if len(pose.joints) != n:
+        raise InputError(f"pose {args.name!r} has {len(pose.joints)} joints; {robot} has {n}")
+    if args.json:
+        print_json(_pose_payload(robot, pose))
+    else:
+        xyz_mm, rpy_deg = pose_to_operator(pose.tcp)
+        print(f"{pose.name} ({robot})")
+        print("joints_deg " + "  ".join(f"{v:.4f}" for v in rad_to_deg(pose.joints)))
+        print("xyz_mm     " + "  ".join(f"{v:.3f}" for v in xyz_mm))
+        print("rpy_deg    " + "  ".join(f"{v:.4f}" for v in rpy_deg))
+    return EXIT_OK
+
+
+def run_poses_rename(args) -> int:
+    robot, _ = _robot_name(args)
+    pose = _store(args).rename(robot, args.old, args.new)
+    if args.json:
+        print_json(_pose_payload(robot, pose))
+    else:
+        print(f"renamed {args.old!r} to {args.new!r}")
+    return EXIT_OK
+
+
+def run_poses_delete(args) -> int:
+    robot, _ = _robot_name(args)
+    _store(args).delete(robot, args.name)
+    if args.json:
+        print_json({"robot": robot, "deleted": args.name})
+    else:
+        print(f"deleted {args.name!r}")
+    return EXIT_OK

@@ -1,0 +1,96 @@
+"""Checks of what a planner is given: rates, overrides, TCP speeds, joints and targets.
+
+Bad values raise :class:`errors.InputError` saying what is allowed; start or
+goal joints outside the joint ranges are a :class:`PlanResult` with status
+INVALID (:func:`invalid_joints`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from errors import InputError
+from motion.plan_result import PlanResult, PlanStatus
+
+DEFAULT_RATE_HZ = 100.0
+MIN_RATE_HZ = 1.0
+MAX_RATE_HZ = 1000.0
+MIN_OVERRIDE = 0.01
+MAX_TCP_SPEED_M_S = 5.0
+MAX_TCP_ACCEL_M_S2 = 50.0
+
+
+def check_rate(rate_hz) -> float:
+    rate = float(rate_hz)
+    if not MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        raise InputError(f"rate {rate:g} Hz: allowed {MIN_RATE_HZ:g} <= rate <= {MAX_RATE_HZ:g} Hz")
+    return rate
+
+
+def check_override(speed_override) -> float:
+    override = float(speed_override)
+    if not MIN_OVERRIDE <= override <= 1.0:
+        raise InputError(f"speed override {override * 100:g} %: allowed "
+                         f"{MIN_OVERRIDE * 100:g} % to 100 %")
+    return override
+
+
+def check_speed(speed_m_s, what="speed") -> float:
+    speed = float(speed_m_s)
+    if not 0.0 < speed <= MAX_TCP_SPEED_M_S:
+        raise InputError(f"{what} {speed * 1000:g} mm/s: allowed 0 < {what} <= "
+                         f"{MAX_TCP_SPEED_M_S * 1000:g} mm/s")
+    return speed
+
+
+def check_accel(accel_m_s2) -> float:
+    accel = float(accel_m_s2)
+    if not 0.0 < accel <= MAX_TCP_ACCEL_M_S2:
+        raise InputError(f"TCP acceleration {accel:g} m/s^2: allowed 0 < acceleration <= "
+                         f"{MAX_TCP_ACCEL_M_S2:g} m/s^2")
+    return accel
+
+
+def check_joints(model, q, what: str) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    if q.shape != (model.n,) or not np.all(np.isfinite(q)):
+        raise InputError(f"{what}: {model.name} needs {model.n} finite joint values, "
+                         f"got shape {q.shape}")
+    return q
+
+
+def outside_ranges(model, q) -> list[str]:
+    """'joint_3 = 40.000 deg (allowed 85 .. 250 deg)' for every joint outside its range."""
+    slack = 1e-9
+    lower, upper = model.limits[:, 0], model.limits[:, 1]
+    return [f"{name} = {math.degrees(v):.3f} deg (allowed {math.degrees(lo):g} .. "
+            f"{math.degrees(hi):g} deg)"
+            for name, v, lo, hi in zip(model.joint_names, q, lower, upper, strict=True)
+            if v < lo - slack or v > hi + slack]
+
+
+def invalid_joints(model, q, what: str) -> PlanResult | None:
+    """An INVALID result when the ``what`` ('start', 'goal') joints leave their ranges."""
+    outside = outside_ranges(model, q)
+    if not outside:
+        return None
+    return PlanResult(PlanStatus.INVALID, f"The {what} joints are outside the joint ranges: "
+                      f"{'; '.join(outside)}.", None, 0.0, 0)
+
+
+def target_pose(model, target) -> np.ndarray:
+    """A (4, 4) pose for an arm; a (3,) position for a leg (from (3,) or (4, 4))."""
+    target = np.asarray(target, dtype=float)
+    if not np.all(np.isfinite(target)):
+        raise InputError("the target contains NaN or infinite values")
+    if model.position_only:
+        if target.shape == (4, 4):
+            return target[:3, 3].copy()
+        if target.shape == (3,):
+            return target.copy()
+        raise InputError(f"{model.name} takes a position (3,) or a pose (4, 4), got {target.shape}")
+    if target.shape != (4, 4):
+        raise InputError(f"{model.name} takes a (4, 4) pose as target, got shape {target.shape}")
+    return target.copy()

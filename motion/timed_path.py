@@ -1,0 +1,98 @@
+"""A timed path: targets given as a function of time, followed in the start's configuration.
+
+When a joint would be too fast the whole motion is played slower, never
+faster than given (the leg's step, :mod:`motion.foot_steps`, is one).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from motion import path_kernels
+from motion.branch_tracking import MAX_SLOWDOWN, follow, label_of
+from motion.plan_checks import (
+    DEFAULT_RATE_HZ,
+    check_joints,
+    check_override,
+    check_rate,
+    invalid_joints,
+    target_pose,
+)
+from motion.plan_result import PlanResult, PlanStatus, mm_text
+from motion.retiming import (
+    MAX_RETIMING_ROUNDS,
+    limit_ratios,
+    not_converged_text,
+    stalled,
+    stretch_factor,
+    within_limits,
+    worst_sample,
+)
+from motion.trajectory import sampled_trajectory
+
+_STOP_STATUS = {path_kernels.TRACK_NO_SOLUTION: PlanStatus.UNREACHABLE,
+                path_kernels.TRACK_OUTSIDE_LIMITS: PlanStatus.JOINT_LIMITS,
+                path_kernels.TRACK_LABEL_LOST: PlanStatus.BRANCH_FLIP,
+                path_kernels.TRACK_JUMP: PlanStatus.JOINT_JUMP}
+
+
+def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_HZ,
+                    speed_override=1.0) -> PlanResult:
+    """Follow targets given as a function of time, in the configuration of q_start.
+
+    ``target_at(times)`` maps (N,) times [s] in [0, duration_s] to (N, 4, 4)
+    poses or (N, 3) positions; it must start at FK(q_start) and end at rest.
+    When a joint would be too fast the whole motion is played slower (reported
+    as ``slowed``), never faster than given. A motion that stays too fast however
+    slow it is played (a step in the targets) is SPEED_LIMITS.
+    """
+    q_start = check_joints(model, q_start, "start joints")
+    override = check_override(speed_override)
+    dt = 1.0 / check_rate(rate_hz)
+    invalid = invalid_joints(model, q_start, "start")
+    if invalid is not None:
+        return invalid
+    label = label_of(model, q_start, target_pose(model, model.fk(q_start)))
+    vmax, amax = model.max_speed * override, model.max_accel * override**2
+    factor = 1.0 / override
+    slowed = False
+    worst = math.inf
+    for _ in range(MAX_RETIMING_ROUNDS):
+        count = max(math.ceil(duration_s * factor / dt - 1e-9), 1)
+        times = np.arange(count + 1) * dt
+        given = np.minimum(times / (count * dt) * duration_s, duration_s)
+        targets = np.asarray(target_at(given), float)
+        q, index, code = follow(model, targets, q_start, label, vmax * dt * MAX_SLOWDOWN)
+        if code != path_kernels.TRACK_OK:
+            reason = _STOP_STATUS[code]
+            return PlanResult(reason, f"The motion stops at {given[index]:.2f} s, at "
+                              f"{mm_text(_position(targets, index))}: "
+                              f"{reason.value.replace('_', ' ')}.", None,
+                              float(given[index] / duration_s), index)
+        ratio_v, ratio_a = limit_ratios(q, dt, vmax, amax)
+        if within_limits(ratio_v, ratio_a):
+            tcp = targets if targets.ndim == 2 else targets[:, :3, 3]
+            trajectory = sampled_trajectory(model, times, q, tcp, dt)
+            message = f"Motion of {trajectory.duration:.2f} s."
+            if slowed:
+                message += (f" Played {factor * override:.2f} times slower than asked to keep "
+                            "the joints within their speed and acceleration limits.")
+            return PlanResult(PlanStatus.OK, message, trajectory, 1.0, None, slowed)
+        if stalled(worst, ratio_v, ratio_a):
+            break
+        worst = max(ratio_v, ratio_a)
+        factor *= stretch_factor(ratio_v, ratio_a) * 1.01
+        slowed = True
+    # Each round slows by the excess, which cures any excess that scales with time: what
+    # is left is a step in the targets (or in their joints) below the jump threshold.
+    index = worst_sample(q, dt, vmax, amax)
+    return PlanResult(PlanStatus.SPEED_LIMITS, f"At {given[index]:.2f} s, at "
+                      f"{mm_text(_position(targets, index))}, "
+                      f"{not_converged_text(ratio_v, ratio_a)}.", None, 0.0, index)
+
+
+def _position(targets, index) -> np.ndarray:
+    """The TCP position [m] of target ``index`` ((N, 3) positions or (N, 4, 4) poses)."""
+    return targets[index] if targets.ndim == 2 else targets[index, :3, 3]

@@ -1,0 +1,77 @@
+"""The timed joint trajectory every planner produces, every output streams and every plot draws.
+
+A :class:`Trajectory` has strictly increasing times [s] at a fixed rate,
+joints [rad] and joint velocities [rad/s], plus the planned TCP positions [m].
+Its last sample is at rest.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    times: np.ndarray  # (N,) [s], strictly increasing, times[0] == 0
+    q: np.ndarray  # (N, n) [rad]
+    qd: np.ndarray  # (N, n) [rad/s]
+    joint_names: tuple[str, ...]
+    rate_hz: float
+    tcp: np.ndarray | None = None  # (N, 3) planned TCP positions [m], when known
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) if len(self.times) else 0.0
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+
+def at_rest(model, q, dt) -> Trajectory:
+    """One sample at joints q [rad]: a motion that stays where it is."""
+    q = np.asarray(q, float)[None, :]
+    return Trajectory(np.zeros(1), q.copy(), np.zeros_like(q), model.joint_names, 1.0 / dt,
+                      model.fk(q)[:, :3, 3])
+
+
+def sampled_trajectory(model, times, q, tcp, dt) -> Trajectory:
+    """Trajectory from sampled joints (velocities: :func:`central_velocities`)."""
+    return Trajectory(times, q, central_velocities(q, dt), model.joint_names, 1.0 / dt, tcp)
+
+
+def central_velocities(q, dt) -> np.ndarray:
+    """Joint velocities [rad/s] by central differences, zero at both (resting) ends."""
+    qd = np.zeros_like(q)
+    if len(q) > 2:
+        qd[1:-1] = (q[2:] - q[:-2]) / (2 * dt)
+    return qd
+
+
+def concatenate(parts: Sequence[Trajectory]) -> Trajectory:
+    """Trajectories played one after the other; each must start where the previous one ends.
+
+    All parts share one rate and end at rest, so the joint sample is dropped
+    and the times run on without a gap.
+    """
+    parts = [p for p in parts if p is not None and len(p)]
+    if not parts:
+        raise ValueError("nothing to concatenate")
+    rate = parts[0].rate_hz
+    if any(p.rate_hz != rate for p in parts):
+        raise ValueError("trajectories with different rates cannot be concatenated")
+    q = [parts[0].q]
+    qd = [parts[0].qd]
+    tcp = [parts[0].tcp]
+    for part in parts[1:]:
+        if np.max(np.abs(part.q[0] - q[-1][-1])) > 1e-6:
+            raise ValueError("a trajectory does not start where the previous one ends")
+        q.append(part.q[1:])
+        qd.append(part.qd[1:])
+        tcp.append(None if part.tcp is None else part.tcp[1:])
+    q = np.vstack(q)
+    times = np.arange(len(q)) / rate
+    tcp = None if any(t is None for t in tcp) else np.vstack(tcp)
+    return Trajectory(times, q, np.vstack(qd), parts[0].joint_names, rate, tcp)
