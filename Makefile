@@ -8,7 +8,8 @@ PY := $(VENV)/bin/python
 # Debian ships ROS 1 (rospy 1.15) and robot_state_publisher; Xvfb and xdotool
 # drive the real-window test.
 DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-rosgraph \
-	python3-roslaunch python3-rostopic ros-robot-state-publisher xvfb xdotool imagemagick
+	python3-roslaunch python3-rostopic python3-tf2-msgs ros-robot-state-publisher xvfb xdotool imagemagick \
+	gcc libc6-dev
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 

@@ -14,7 +14,12 @@ from cli.common import EXIT_BAD_INPUT, ArgumentParser
 from errors import ControllerError
 
 # Each module adds its commands through register(subparsers).
-COMMAND_MODULES = ("cli.kinematics_commands",)
+COMMAND_MODULES = (
+    "cli.kinematics_commands",
+    "cli.motion_commands",
+    "cli.output_commands",
+    "cli.lab_commands",
+)
 
 
 def build_parser() -> ArgumentParser:

@@ -176,6 +176,9 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
                 print(f"{key}: {summary[key]}")
         if summary["execution"].get("executed"):
             print(f"output {summary['execution']['output']}: {summary['execution']['message']}")
+    execution = summary["execution"]
+    if execution.get("executed") and execution.get("status") != "completed":
+        return EXIT_CANNOT  # stopped, rejected by the safety gate, or the output failed
     return EXIT_OK if feasible else EXIT_CANNOT
 
 

@@ -6,10 +6,11 @@ model's. Frames follow ROS-Industrial: ``base_link`` (the model's world frame)
 ``-> link_1 ... link_n`` (link i is the MDH frame i, rotating with joint i)
 ``-> flange -> tool0`` (the TCP, the frame ``model.fk`` returns).
 
-A DH table is regrouped into MDH links first (the same regrouping the model
-uses): joint i's origin is ``Rx(alpha_{i-1}) Tx(a_{i-1}) Tz(d_i) Rz(offset_i)``
-and rotates about its z axis; the base transform goes into joint 1's origin,
-the DH trailing ``Tx(a_n) Rx(alpha_n)`` into the flange, the tool into tool0.
+A DH table is regrouped into MDH links first (the model's regrouping,
+:class:`kinematics.chain.MdhChain`): joint i's origin is
+``Rx(alpha_{i-1}) Tx(a_{i-1}) Tz(d_i) Rz(offset_i)`` and it rotates about its z
+axis; the base transform goes into joint 1's origin, the DH trailing
+``Tx(a_n) Rx(alpha_n)`` into the flange, the tool into tool0.
 
 Geometry is deliberately plain: a cylinder around each joint axis and
 cylinders along the offsets between joints, the same shapes for visual and
@@ -27,14 +28,15 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from kinematics.spec import Convention, RobotSpec
+from kinematics.chain import MdhChain, rot_x_transform
+from kinematics.spec import RobotSpec
 from units import matrix_to_rpy
 
 URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
 
 # Solid-cylinder density giving castings of plausible mass (an ER50-class arm
-# comes out at a few hundred kg, the leg at about 1 kg).
-LINK_DENSITY_KG_M3 = 1500.0
+# comes out at a few hundred kg without its pedestal, the leg at under 2 kg).
+LINK_DENSITY_KG_M3 = 4500.0
 GRAVITY_M_S2 = 9.81
 # Joint efforts: this factor times the torque that holds everything beyond the
 # joint stretched out horizontally.
@@ -73,20 +75,15 @@ def link_names(spec: RobotSpec) -> tuple[str, ...]:
 
 def joint_origins(spec: RobotSpec) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
     """Parent -> child transforms: the n joint origins, link_n -> flange, flange -> tool0."""
-    joints = spec.joints
-    alpha = [j.alpha for j in joints]
-    a = [j.a for j in joints]
-    trailing = np.eye(4)
-    if spec.convention is Convention.DH:
-        trailing = _rot_x(alpha[-1])
-        trailing[0, 3] = a[-1]
-        alpha = [0.0, *alpha[:-1]]
-        a = [0.0, *a[:-1]]
+    chain = MdhChain.from_spec(spec)
     origins = []
-    for i, joint in enumerate(joints):
-        transform = _rot_x(alpha[i]) @ _trans(a[i], 0.0, joint.d) @ _rot_z(joint.theta_offset)
-        origins.append(spec.base @ transform if i == 0 else transform)
-    return origins, trailing, spec.tool.copy()
+    for i in range(spec.n):
+        transform = rot_x_transform(chain.alpha[i], chain.a[i]) @ _trans(0.0, 0.0, chain.d[i]) \
+            @ _rot_z(chain.offset[i])
+        origins.append(chain.pre @ transform if i == 0 else transform)
+    # The chain's post is (DH trailing link) @ tool: the flange is what precedes the tool.
+    flange = chain.post @ np.linalg.inv(spec.tool)
+    return origins, flange, spec.tool.copy()
 
 
 def urdf_text(spec: RobotSpec) -> str:
@@ -105,7 +102,8 @@ def urdf_text(spec: RobotSpec) -> str:
     ]
     for index, link in enumerate(names):
         is_base = index == 0
-        lines += _link_xml(link, shapes[index] if index < len(shapes) else [], with_inertia=not is_base)
+        cylinders = shapes[index] if index < len(shapes) else []  # flange, tool0: frames only
+        lines += _link_xml(link, cylinders, with_inertia=not is_base)
     for i, joint in enumerate(spec.joints):
         downstream_mass = sum(masses[i + 1:]) + 2 * TOKEN_MASS_KG
         effort = max(MIN_EFFORT_NM,
@@ -161,22 +159,24 @@ def _radii(spec, origins, flange, tool) -> list[float]:
 def _link_shapes(spec, origins, flange, tool, radii) -> list[list[_Cylinder]]:
     """Cylinders of base_link ... link_n, each in its own link frame.
 
-    Link i holds a housing around its joint axis and the offsets to the next
-    joint's origin (the last link: to the flange and on to the TCP, so a
-    leg's shank or a welding torch is part of it). Segments stop short of the
-    next joint's housing so that links two apart do not touch at a spherical
-    wrist.
+    Link i holds a housing around its joint axis (the last one behind the
+    flange face) and the offsets to the next joint's origin (the last link:
+    to the flange and on to the TCP, so a leg's shank or a torch is part of
+    it). Segments stop short of the next joint's housing so that links two
+    apart do not touch at a spherical wrist.
     """
     shapes = []
     for i in range(spec.n + 1):
         radius = radii[i]
         cylinders = []
         if i > 0:  # housing around the joint axis (z of link i)
-            cylinders.append(_Cylinder(np.zeros(3), np.array([0.0, 0.0, 1.0]),
-                                       1.2 * radius, 2.4 * radius))
+            # The last one ends at the flange face: nothing sticks out beyond the TCP.
+            length = 1.0 * radius if i == spec.n else 2.4 * radius
+            centre = np.array([0.0, 0.0, -length / 2 if i == spec.n else 0.0])
+            cylinders.append(_Cylinder(centre, np.array([0.0, 0.0, 1.0]), 1.2 * radius, length))
         if i < spec.n:
             waypoints = _offset_path(origins[i])
-            end_gap = 1.2 * radii[i + 1] if i + 1 <= spec.n else 0.0
+            end_gap = 2.0 * radii[i + 1]
         else:
             waypoints = _offset_path(flange)
             waypoints += [flange[:3, :3] @ p + flange[:3, 3] for p in _offset_path(tool)[1:]]
@@ -305,13 +305,6 @@ def _num(value: float) -> str:
     if abs(value) < 1e-15:
         return "0"
     return repr(value)
-
-
-def _rot_x(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    transform = np.eye(4)
-    transform[1:3, 1:3] = [[c, -s], [s, c]]
-    return transform
 
 
 def _rot_z(angle: float) -> np.ndarray:

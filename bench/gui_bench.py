@@ -1,0 +1,286 @@
+"""The operator's window: start-up time, Solve-to-table time, 3D view frame rate, stream timing.
+
+Runs on a virtual screen (Xvfb, started here on a free display and stopped by
+its PID). Each figure is compared with a reference measured in the same run,
+so the ratios hold on a loaded machine:
+
+* start-up: ``python main.py`` until the window reports itself usable (its log
+  line "window usable after"), against ``python -c "import roboticstoolbox"``;
+* Solve: the Solve button's handler until the table is rendered
+  (``update_idletasks``), against ``model.ik`` alone and the toolbox's ``ikine_LM``;
+* 3D view: frames drawn per second during a 3 s MoveJ on PyBullet, and the
+  lateness of each delivered sample with the window drawing, against the same
+  move with no window at all.
+
+Run: ``.venv/bin/python bench/gui_bench.py`` (about a minute).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from display_fixtures import start_xvfb, stop_process  # noqa: E402
+
+POSES_FILE = Path(tempfile.mkdtemp(prefix="gui_bench_")) / "poses.json"  # never the operator's
+STARTS = 5
+SOLVES = 200
+SEED = 5
+
+
+def startup_times(display, runs: int) -> list[float]:
+    """Wall seconds from spawning ``python main.py`` to its 'window usable' log line."""
+    times = []
+    for _ in range(runs):
+        started = time.perf_counter()
+        process = subprocess.Popen([sys.executable, "main.py"], cwd=ROOT, env=display.env(),
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            for line in process.stderr:
+                if "window usable after" in line:
+                    times.append(time.perf_counter() - started)
+                    break
+        finally:
+            process.terminate()
+            process.wait(timeout=20)
+    return times
+
+
+def import_times(runs: int) -> list[float]:
+    times = []
+    for _ in range(runs):
+        started = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import roboticstoolbox"], check=True, cwd=ROOT)
+        times.append(time.perf_counter() - started)
+    return times
+
+
+def in_window(display):
+    """A window in this process (output none), its robot loaded."""
+    os.environ["DISPLAY"] = display.name
+    import tkinter
+
+    from er50_gui.operator_controller import OperatorController
+    from er50_gui.tk_window import OperatorWindow
+
+    root = tkinter.Tk()
+    operator = OperatorController("er50", "none")
+    operator.start()
+    window = OperatorWindow(root, operator, POSES_FILE,
+                            ["er50", "leg"], ["none", "sim"])
+    deadline = time.monotonic() + 60
+    while window.usable_after_s is None and time.monotonic() < deadline:
+        root.update()
+        time.sleep(0.01)
+    return root, operator, window
+
+
+def solve_times(root, operator, window, model, count: int):
+    from units import pose_to_operator
+
+    rng = np.random.default_rng(SEED)
+    q = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(count, model.n))
+    shown, solver, toolbox = [], [], []
+    for qk in q:
+        xyz, rpy = pose_to_operator(model.fk(qk))
+        for key, value in zip(("x", "y", "z", "roll", "pitch", "yaw"), [*xyz, *rpy],
+                              strict=True):
+            window.entries[key].delete(0, "end")
+            window.entries[key].insert(0, f"{value:.6f}")
+        start = time.perf_counter()
+        window._solve()  # the Solve button's command
+        window._render()
+        root.update_idletasks()
+        shown.append(time.perf_counter() - start)
+        target = operator.target
+        start = time.perf_counter()
+        model.ik(target, operator.q)
+        solver.append(time.perf_counter() - start)
+    from spatialmath import SE3
+
+    for qk in q[:50]:
+        target = SE3(model.fk(qk), check=False)
+        start = time.perf_counter()
+        model.robot.ikine_LM(target)
+        toolbox.append(time.perf_counter() - start)
+    return np.array(shown) * 1e3, np.array(solver) * 1e3, np.array(toolbox) * 1e3
+
+
+class DeliveryClock:
+    """Records when each sample reaches PyBullet, to measure lateness against the schedule."""
+
+    def __init__(self):
+        self.times: list[float] = []
+
+    def wrap(self, output):
+        deliver = output._deliver
+
+        def recorded(time_s, q, first):
+            self.times.append(time.monotonic())
+            deliver(time_s, q, first)
+
+        output._deliver = recorded  # benchmark instrumentation only
+        return output
+
+
+def move_and_measure(pump, operator, recorder, q_goal):
+    """Run a MoveJ to q_goal; (frames drawn per second or None, lateness [ms] per sample)."""
+    operator.move_to_joints(q_goal, "bench move")
+    recorder.times.clear()
+    frames_before = None
+    while operator.moving:
+        pump()
+        if frames_before is None and recorder.times:
+            frames_before = pump.frames()
+            started = time.perf_counter()
+        time.sleep(0.001)
+    elapsed = time.perf_counter() - started
+    fps = None if pump.frames() is None else (pump.frames() - frames_before) / elapsed
+    trajectory = operator.last_trajectory
+    delivered = np.array(recorder.times)
+    schedule = delivered[0] + trajectory.times[: len(delivered)]
+    return fps, (delivered - schedule) * 1e3
+
+
+def stream_timing(display, model):
+    """The same 3 s move with the window drawing, then with no window."""
+    import tkinter
+
+    from er50_gui.operator_controller import OperatorController
+    from er50_gui.tk_window import OperatorWindow
+    from outputs import make_output
+
+    recorder = DeliveryClock()
+    q_goal = model.home + np.radians([60, 20, -30, 90, -40, 120])
+    results = {}
+    for with_view in (True, False):
+        operator = OperatorController(
+            "er50", "sim", make_output=lambda name, m: recorder.wrap(make_output(name, m)))
+        operator.start()
+        if with_view:
+            root = tkinter.Tk()
+            window = OperatorWindow(root, operator, POSES_FILE,
+                                    ["er50"], ["sim"])
+            while window.usable_after_s is None:
+                root.update()
+                time.sleep(0.01)
+
+            def pump(root=root):
+                root.update()
+            pump.frames = lambda window=window: window.scene.frames_drawn
+        else:
+            operator.wait_idle()
+
+            def pump(operator=operator):
+                operator.poll()
+                time.sleep(0.033)
+            pump.frames = lambda: None
+        operator.set_text("speed_percent", "30")
+        results[with_view] = move_and_measure(pump, operator, recorder, q_goal)
+        operator.move_to_joints(model.home, "back")
+        while operator.moving:
+            pump()
+        if with_view:
+            window.close()
+        else:
+            operator.close()
+    return results
+
+
+def headless_draw_times(model, frames: int = 60):
+    """Full draw against blit of the 3D view on matplotlib's Agg canvas (no display)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from er50_gui.scene_artist import SceneArtist
+
+    figure = Figure(figsize=(5.4, 4.2), dpi=80)
+    canvas = FigureCanvasAgg(figure)
+    artist = SceneArtist(figure)
+    artist.attach(canvas)
+    artist.set_robot(model)
+    q = model.home + np.linspace(0, 1, frames)[:, None] * np.radians([60, 20, -30, 90, -40, 120])
+    full, blit = [], []
+    for qk in q:
+        artist.update(qk)
+        start = time.perf_counter()
+        canvas.draw()
+        full.append(time.perf_counter() - start)
+    for qk in q:
+        artist.update(qk)
+        start = time.perf_counter()
+        artist.draw()
+        blit.append(time.perf_counter() - start)
+    return np.array(full) * 1e3, np.array(blit) * 1e3
+
+
+def row(name, values, unit):
+    values = np.asarray(values, float)
+    print(f"{name:<44} {np.median(values):9.2f} {np.percentile(values, 95):9.2f} {unit}")
+
+
+def main() -> int:
+    from robot_model import load_robot
+
+    print(f"# gui_bench on {platform.node()}, Python {platform.python_version()}, "
+          f"load average {os.getloadavg()[0]:.2f}")
+    model = load_robot("er50")
+    display = start_xvfb()
+    try:
+        starts = startup_times(display, STARTS)
+        imports = import_times(STARTS)
+        print(f"\n{'start-up (wall, spawn to usable)':<44} {'median':>9} {'p95':>9}")
+        row("python main.py -> window usable", starts, "s")
+        row("python -c 'import roboticstoolbox'", imports, "s")
+        ratio = statistics.median(starts) / statistics.median(imports)
+        print(f"ratio window / toolbox import: {ratio:.2f}")
+
+        root, operator, window = in_window(display)
+        shown, solver, toolbox = solve_times(root, operator, window, model, SOLVES)
+        window.close()
+        print(f"\n{'Solve, ER50, ' + str(SOLVES) + ' random in-limit poses':<44} {'median':>9} "
+              f"{'p95':>9}")
+        row("Solve pressed -> table rendered", shown, "ms")
+        row("model.ik alone (all branches, explained)", solver, "ms")
+        row("toolbox ikine_LM (one solution, 50 poses)", toolbox, "ms")
+        print(f"ratio table / toolbox ikine_LM: {np.median(shown) / np.median(toolbox):.2f}; "
+              f"max {shown.max():.1f} ms")
+
+        full, blit = headless_draw_times(model)
+        print(f"\n{'3D view frame cost (Agg, no display)':<44} {'median':>9} {'p95':>9}")
+        row("full redraw (canvas.draw)", full, "ms")
+        row("blit of the moving artists", blit, "ms")
+        print(f"ratio full / blit: {np.median(full) / np.median(blit):.1f}")
+
+        timing = stream_timing(display, model)
+        fps, late_view = timing[True]
+        _, late_alone = timing[False]
+        print(f"\n{'MoveJ on PyBullet at 100 Hz, 30 % override':<44} {'median':>9} {'p95':>9}"
+              f" {'max':>9}")
+        for name, late in (("sample lateness, window drawing", late_view),
+                           ("sample lateness, no window", late_alone)):
+            print(f"{name:<44} {np.median(late):9.2f} {np.percentile(late, 95):9.2f} "
+                  f"{late.max():9.2f} ms")
+        print(f"3D view during the move: {fps:.1f} frames per second "
+              f"({len(late_view)} samples sent)")
+    finally:
+        stop_process(display.pid)
+        shutil.rmtree(POSES_FILE.parent, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

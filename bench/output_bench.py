@@ -1,0 +1,209 @@
+"""Output benchmark: ROS delivery through a real master, PyBullet stepping, a weld replay.
+
+1. ROS: ``--samples`` (10,000) joint samples at ``--rate`` (250 Hz) streamed
+   by the ``ros`` output through a real rosmaster (free loopback port) to a
+   real subscriber in another process: lost, out of order, and the interval
+   jitter (|interval - period|) seen by the sender and by the subscriber.
+2. PyBullet: the arm under position control, ``stepSimulation`` rate against
+   the 240 Hz real time it has to keep up with.
+3. The weld seam of config/paths/er50_weld_seam.csv, planned by the motion
+   planner, replayed in real time on the ``sim`` output: tracking error and
+   the lateness of the samples.
+4. Per-sample costs against the toolbox's FK in the same run (ratios hold on
+   a loaded machine).
+
+Run: ``.venv/bin/python bench/output_bench.py`` (about a minute; ``--samples``
+to shorten). Needs Debian's rosmaster (``make setup``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))  # the ROS helpers the tests use: master, recorder
+
+from kinematics.urdf_export import default_urdf_path  # noqa: E402
+from outputs import make_output  # noqa: E402
+from outputs.collision import CollisionChecker  # noqa: E402
+from outputs.safety_gate import SafetyGate  # noqa: E402
+from outputs.scene import load_scene  # noqa: E402
+from robot_model import load_robot  # noqa: E402
+from trajectory_planner import Trajectory  # noqa: E402
+
+
+def sine_trajectory(model, count: int, rate_hz: float) -> Trajectory:
+    """A slow sine on every joint around home, inside the limits and at < 20 % of the speeds."""
+    times = np.arange(count) / rate_hz
+    span = np.minimum(model.home - model.limits[:, 0], model.limits[:, 1] - model.home)
+    amplitude = np.minimum(0.5 * span, np.radians(20))
+    omega = np.min(0.2 * model.max_speed / amplitude)
+    # Starts at home (sin 0) at rest would need a ramp; the first sample sets the position.
+    q = model.home + amplitude * np.sin(omega * times)[:, None]
+    qd = amplitude * omega * np.cos(omega * times)[:, None]
+    return Trajectory(times, q, qd, model.joint_names, rate_hz, None)
+
+
+def jitter_ms(stamps, period_s) -> tuple[float, float, float]:
+    deviation = np.abs(np.diff(stamps) - period_s) * 1000
+    return tuple(float(np.percentile(deviation, p)) for p in (50, 99, 100))
+
+
+def bench_ros(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
+    from ros_fixtures import Recorder, RosMaster, ros_missing
+
+    missing = ros_missing()
+    if missing:
+        return [("ROS delivery", f"not run: {missing}")]
+    home = Path(tempfile.mkdtemp(prefix="output_bench_"))
+    master = RosMaster(home / "ros_home").start()
+    recorder = Recorder(master, home / "joint_states.jsonl", "joint_states", "/joint_states")
+    output = make_output("ros", model, master_uri=master.uri)
+    try:
+        output.open()
+        if not output.wait_for_subscribers(1):
+            return [("ROS delivery", "not run: the subscriber never connected")]
+        trajectory = sine_trajectory(model, samples, rate_hz)
+        sent_at = np.empty(samples)
+        result = output.stream(trajectory,
+                               on_sample=lambda k, t, q: sent_at.__setitem__(k, time.monotonic()))
+        messages = recorder.wait_for(samples, timeout_s=30)
+    finally:
+        output.close()
+        recorder.stop()
+        master.stop()
+    received = np.array([m["received_mono"] for m in messages])
+    positions = np.array([m["position"] for m in messages])
+    seqs = np.array([m["seq"] for m in messages])
+    # Which sample each message carries: identify it by its joint values.
+    index = {tuple(row): k for k, row in enumerate(trajectory.q)}
+    carried = np.array([index.get(tuple(row), -1) for row in positions])
+    in_order = bool((np.diff(carried) > 0).all() and (np.diff(seqs) > 0).all())
+    period = 1.0 / rate_hz
+    send_j = jitter_ms(sent_at[: result.samples_sent], period)
+    recv_j = jitter_ms(received, period)
+    latency = (received - sent_at[carried]) * 1000 if (carried >= 0).all() else np.array([np.nan])
+    return [
+        ("ROS stream", f"{result.status.value}: {result.samples_sent} of {samples} sent at "
+                       f"{rate_hz:g} Hz ({trajectory.duration:.1f} s)"),
+        ("ROS received / lost", f"{len(messages)} / {samples - len(messages)}"),
+        ("ROS in order, values exact", f"{in_order}, {bool((carried >= 0).all())}"),
+        ("sender interval jitter p50 / p99 / max [ms]", " / ".join(f"{v:.3f}" for v in send_j)),
+        ("subscriber interval jitter p50 / p99 / max [ms]", " / ".join(f"{v:.3f}" for v in recv_j)),
+        ("goal p99 <= 2 ms at the subscriber", "met" if recv_j[1] <= 2.0 else "NOT met"),
+        ("latency sender -> subscriber p50 / p99 [ms]",
+         f"{np.percentile(latency, 50):.3f} / {np.percentile(latency, 99):.3f}"),
+    ]
+
+
+def bench_stepping(model, steps: int = 10000) -> list[tuple[str, str]]:
+    """The sim output fed at 240 Hz: one physics step per sample, plus gate and read-back."""
+    output = make_output("sim", model)
+    trajectory = sine_trajectory(model, steps, 240.0)
+    try:
+        output.open()
+        start = time.perf_counter()
+        for t, q in zip(trajectory.times, trajectory.q, strict=True):
+            output.send(t, q)
+        elapsed = time.perf_counter() - start
+        simulated = output.sim_time
+    finally:
+        output.close()
+    rate = steps / elapsed
+    return [("sim output at 240 Hz: steps per wall second",
+             f"{rate:,.0f} = {rate / 240:,.1f} x real time ({simulated:.1f} s simulated in "
+             f"{elapsed:.2f} s)")]
+
+
+def bench_weld_replay(model) -> list[tuple[str, str]]:
+    from motion.weld_path import check_path, load_path_csv
+
+    csv = ROOT / "config" / "paths" / "er50_weld_seam.csv"
+    waypoints = load_path_csv(csv, model, reference_pose=model.fk(model.home))
+    check = check_path(model, waypoints, model.home, 0.1, 100.0)
+    if not check.ok:
+        return [("weld replay", f"not run: {check.message}")]
+    trajectory = check.plan.trajectory
+    output = make_output("sim", model, scene=ROOT / "config" / "scenes" / "weld_cell.yaml")
+    stamps = []
+    errors = []
+    try:
+        started = time.perf_counter()
+        result = output.stream(trajectory, on_sample=lambda k, t, q: (
+            stamps.append(time.monotonic()), errors.append(output.status().tracking_error_rad)))
+        wall = time.perf_counter() - started
+    finally:
+        output.close()
+    lateness = (np.array(stamps) - stamps[0] - (trajectory.times[: len(stamps)])) * 1000
+    errors_deg = np.degrees(np.array(errors))
+    return [
+        ("weld replay (sim, real time)", f"{result.status.value}: {result.samples_sent} samples, "
+                                         f"{trajectory.duration:.2f} s planned, {wall:.2f} s wall "
+                                         "(incl. collision check)"),
+        ("weld tracking error p50 / p99 / max [deg]",
+         f"{np.percentile(errors_deg, 50):.4f} / {np.percentile(errors_deg, 99):.4f} / "
+         f"{errors_deg.max():.4f}"),
+        ("weld sample lateness p50 / p99 / max [ms]",
+         f"{np.percentile(lateness, 50):.3f} / {np.percentile(lateness, 99):.3f} / "
+         f"{lateness.max():.3f}"),
+    ]
+
+
+def bench_costs(model, count: int = 2000) -> list[tuple[str, str]]:
+    rng = np.random.default_rng(3)
+    q = rng.uniform(model.limits[:, 0], model.limits[:, 1], (count, model.n))
+
+    def per_sample(function) -> float:
+        start = time.perf_counter()
+        for row in q:
+            function(row)
+        return (time.perf_counter() - start) / count * 1e6
+
+    fk_us = per_sample(model.fk)
+    gate = SafetyGate(model)
+    gate_us = per_sample(lambda row: gate.check(0.0, row))
+    scene = load_scene(ROOT / "config" / "scenes" / "weld_cell.yaml")
+    with CollisionChecker(model, default_urdf_path(model.spec), scene) as checker:
+        collision_us = per_sample(checker.contacts_at)
+    return [
+        ("toolbox fk per sample [us] (reference)", f"{fk_us:.1f}"),
+        ("safety gate check per sample [us]", f"{gate_us:.1f} ({gate_us / fk_us:.2f} x fk)"),
+        ("collision check per configuration [us]",
+         f"{collision_us:.1f} ({collision_us / fk_us:.1f} x fk)"),
+    ]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=10000)
+    parser.add_argument("--rate", type=float, default=250.0)
+    args = parser.parse_args()
+    model = load_robot("er50")
+    rows = [("machine", f"{platform.processor() or platform.machine()}, "
+                        f"Python {platform.python_version()}")]
+    load_before = os.getloadavg()[0]
+    rows += bench_ros(model, args.samples, args.rate)
+    rows += bench_stepping(model)
+    rows += bench_weld_replay(model)
+    rows += bench_costs(model)
+    rows.append(("load average (1 min) before / after, 2 cores shared",
+                 f"{load_before:.2f} / {os.getloadavg()[0]:.2f}"))
+    width = max(len(name) for name, _ in rows)
+    print(f"| {'measure':<{width}} | result |")
+    print(f"|{'-' * (width + 2)}|--------|")
+    for name, value in rows:
+        print(f"| {name:<{width}} | {value} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,23 @@
+"""``urdf``: the URDF of a robot, generated from its YAML file."""
+
+from __future__ import annotations
+
+from cli.common import EXIT_OK, add_robot_argument
+
+
+def register(subparsers) -> None:
+    urdf = subparsers.add_parser(
+        "urdf", help="write the URDF of a robot (default: urdf/<robot>.urdf)")
+    add_robot_argument(urdf)
+    urdf.add_argument("--out", metavar="PATH",
+                      help="file to write (default: urdf/<robot file name>.urdf)")
+    urdf.set_defaults(handler=run_urdf)
+
+
+def run_urdf(args) -> int:
+    from kinematics.spec import load_spec
+    from kinematics.urdf_export import write_urdf
+
+    path = write_urdf(load_spec(args.robot), args.out)
+    print(f"wrote {path}")
+    return EXIT_OK

@@ -1,0 +1,67 @@
+"""Teach-pendant jog steps as goals: one joint by a step, or the TCP by a step (no tkinter here).
+
+TCP steps follow pendant conventions. In the **base** frame a linear step
+moves along a world axis and an angular step turns about a world axis through
+the TCP point (the TCP stays where it is). In the **tool** frame both are
+taken in the TCP's own axes: ``goal = tcp @ delta``. Angles about x, y, z are
+roll, pitch and yaw.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+
+from errors import InputError
+from units import rad_to_deg, rpy_to_matrix
+
+LINEAR_AXES = ("x", "y", "z")
+ANGULAR_AXES = ("roll", "pitch", "yaw")
+
+
+class Frame(enum.Enum):
+    BASE = "base"
+    TOOL = "tool"
+
+
+def jog_axes(model) -> tuple[str, ...]:
+    """The TCP axes a robot jogs along: positions only for a position-only robot."""
+    return LINEAR_AXES if model.position_only else LINEAR_AXES + ANGULAR_AXES
+
+
+def joint_goal(model, q, joint: int, step_rad: float) -> np.ndarray:
+    """q with one joint moved by ``step_rad`` [rad]; InputError if it would leave its range."""
+    goal = np.array(q, dtype=float)
+    goal[joint] += step_rad
+    lower, upper = model.limits[joint]
+    if not lower <= goal[joint] <= upper:
+        low, high = rad_to_deg([lower, upper])
+        raise InputError(f"{model.joint_names[joint]} would leave its range "
+                         f"{low:.1f}..{high:.1f} deg; not moved.")
+    return goal
+
+
+def tcp_goal(model, q, axis: str, step: float, frame: Frame) -> np.ndarray:
+    """The jogged TCP target: (4, 4), or (3,) for a position-only robot.
+
+    ``step`` is [m] for x, y, z and [rad] for roll, pitch, yaw, signed.
+    """
+    axes = jog_axes(model)
+    if axis not in axes:
+        raise InputError(f"{model.name} jogs along {', '.join(axes)}; not {axis!r}.")
+    delta = np.eye(4)
+    if axis in LINEAR_AXES:
+        delta[:3, 3] = np.eye(3)[LINEAR_AXES.index(axis)] * step
+    else:
+        rpy = np.zeros(3)
+        rpy[ANGULAR_AXES.index(axis)] = step
+        delta[:3, :3] = rpy_to_matrix(rpy)
+    tcp = model.fk(q)
+    if Frame(frame) is Frame.TOOL:
+        goal = tcp @ delta
+    else:
+        goal = tcp.copy()
+        goal[:3, :3] = delta[:3, :3] @ tcp[:3, :3]
+        goal[:3, 3] = tcp[:3, 3] + delta[:3, 3]
+    return goal[:3, 3].copy() if model.position_only else goal

@@ -1,0 +1,50 @@
+"""Outputs: where executed trajectories go, each behind the safety gate.
+
+``make_output("sim", model)`` returns an :class:`~outputs.base.Output`; the
+name is all a caller (CLI, GUI) chooses, so adding an output means adding a
+module and one line in :data:`_FACTORIES`, nothing in the planner or the GUI.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+
+from errors import InputError
+from outputs.base import (
+    Output,
+    OutputError,
+    OutputState,
+    OutputStatus,
+    StreamResult,
+    StreamStatus,
+)
+from outputs.safety_gate import GateReason, SafetyError, SafetyGate
+
+OUTPUT_NAMES = ("none", "sim", "ros")
+
+# name -> (module, class); imported on demand (rospy and pybullet are not needed for "none").
+_FACTORIES = {
+    "none": ("outputs.none_output", "NoneOutput"),
+    "sim": ("outputs.sim_output", "SimOutput"),
+    "ros": ("ros_interface", "RosOutput"),
+}
+
+__all__ = [
+    "OUTPUT_NAMES", "GateReason", "Output", "OutputError", "OutputState", "OutputStatus",
+    "SafetyError", "SafetyGate", "StreamResult", "StreamStatus", "make_output",
+]
+
+
+def make_output(name: str, model, **options) -> Output:
+    """A closed output of that name for ``model``; ``options`` go to its constructor."""
+    if name not in _FACTORIES:
+        raise InputError(f"unknown output {name!r}; allowed: {', '.join(OUTPUT_NAMES)}")
+    module, class_name = _FACTORIES[name]
+    output_class = getattr(importlib.import_module(module), class_name)
+    allowed = [p for p in inspect.signature(output_class).parameters if p != "model"]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise InputError(f"the {name} output has no option {unknown[0]!r}; "
+                         f"allowed: {', '.join(allowed)}")
+    return output_class(model, **options)

@@ -1,0 +1,162 @@
+"""Collision check of a planned trajectory in PyBullet, before it runs.
+
+The robot's URDF collision shapes are tested against each other (every pair
+of links except a parent and its child, which touch at their joint by
+construction), against the floor (except ``base_link``, which stands on it)
+and against the scene's obstacles. Samples are tested at every trajectory
+sample and, where two samples are far apart, at joint-space points in between
+(no joint moves more than :data:`CHECK_STEP_RAD` between tests), so a fast
+motion cannot tunnel through a thin obstacle unnoticed. The check runs in a
+PyBullet client of its own and never disturbs a running simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from outputs import bullet
+from outputs.bullet import pybullet
+from outputs.scene import Scene, Shape
+
+CHECK_STEP_RAD = math.radians(0.5)
+# Shapes closer than this count as touching [m]; 0 = only real contact or overlap.
+CONTACT_DISTANCE_M = 0.0
+
+
+@dataclass(frozen=True)
+class Collision:
+    """The first contact found along a trajectory."""
+
+    sample_index: int  # the first sample at or after the contact
+    time_s: float
+    link_a: str  # a robot link
+    link_b: str  # another robot link, "floor" or an obstacle's name
+    distance_m: float  # signed distance, negative when the shapes overlap
+
+    @property
+    def message(self) -> str:
+        return (f"sample {self.sample_index} (t = {self.time_s:.3f} s) collides: {self.link_a} "
+                f"touches {self.link_b} ({-self.distance_m * 1000:.1f} mm overlap)")
+
+
+class CollisionChecker:
+    """A robot in a scene, in its own DIRECT PyBullet client; ``close()`` when done."""
+
+    def __init__(self, model, urdf_path: Path, scene: Scene):
+        self.model = model
+        self.scene = scene
+        self.client = bullet.connect(gui=False)
+        try:
+            self.robot = bullet.load_robot_body(self.client, urdf_path, model.joint_names)
+            self._obstacles = self._add_scene(scene)
+            self._self_pairs = self._non_adjacent_pairs()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        if self.client is not None:
+            bullet.disconnect(self.client)
+        self.client = None
+
+    def __enter__(self) -> CollisionChecker:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def contacts_at(self, q) -> list[tuple[str, str, float]]:
+        """Every contact at one configuration: (link, other, distance [m])."""
+        bullet.set_joints(self.robot, q)
+        found = []
+        body, client, names = self.robot.body, self.client, self.robot.link_names
+        for a, b in self._self_pairs:
+            points = pybullet.getClosestPoints(body, body, CONTACT_DISTANCE_M, a, b,
+                                               physicsClientId=client)
+            if points:
+                found.append((names[a], names[b], min(p[8] for p in points)))
+        for obstacle_body, label, skip in self._obstacles:
+            for point in pybullet.getClosestPoints(body, obstacle_body, CONTACT_DISTANCE_M,
+                                                   physicsClientId=client):
+                if point[3] not in skip:
+                    found.append((names[point[3]], label, point[8]))
+        return found
+
+    def first_collision(self, times, q) -> Collision | None:
+        """The first contact along samples (times [s], q (N, n) [rad]), or None."""
+        q = np.asarray(q, dtype=float)
+        previous = None
+        for k in range(len(q)):
+            if previous is None:
+                probes = [q[k]]
+            else:
+                steps = max(1, math.ceil(np.abs(q[k] - previous).max() / CHECK_STEP_RAD))
+                probes = [previous + (q[k] - previous) * (s / steps) for s in range(1, steps + 1)]
+            for probe in probes:
+                contacts = self.contacts_at(probe)
+                if contacts:
+                    a, b, distance = min(contacts, key=lambda c: c[2])
+                    return Collision(k, float(times[k]), a, b, float(distance))
+            previous = q[k]
+        return None
+
+    # ------------------------------------------------------------ setup
+    def _non_adjacent_pairs(self) -> list[tuple[int, int]]:
+        with_shapes = [i for i in self.robot.link_names
+                       if pybullet.getCollisionShapeData(self.robot.body, i,
+                                                         physicsClientId=self.client)]
+        pairs = []
+        for i, a in enumerate(with_shapes):
+            for b in with_shapes[i + 1:]:
+                if self.robot.parents.get(b) != a and self.robot.parents.get(a) != b:
+                    pairs.append((a, b))
+        return pairs
+
+    def _add_scene(self, scene: Scene) -> list[tuple[int, str, set[int]]]:
+        """Static bodies for the floor and the obstacles: (body, label, robot links to skip)."""
+        bodies = []
+        client = self.client
+        if scene.floor_z is not None:
+            shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
+            floor = pybullet.createMultiBody(0, shape, basePosition=[0, 0, scene.floor_z],
+                                             physicsClientId=client)
+            bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
+        for obstacle in scene.obstacles:
+            bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name, set()))
+        return bodies
+
+
+def create_obstacle(client: int, obstacle, visual: bool) -> int:
+    """A static PyBullet body for one scene obstacle."""
+    kwargs = {}
+    if obstacle.shape is Shape.BOX:
+        kwargs = {"halfExtents": (obstacle.size / 2).tolist()}
+    elif obstacle.shape is Shape.CYLINDER:
+        kwargs = {"radius": float(obstacle.size[0]), "height": float(obstacle.size[1])}
+    else:
+        kwargs = {"radius": float(obstacle.size[0])}
+    kind = {Shape.BOX: pybullet.GEOM_BOX, Shape.CYLINDER: pybullet.GEOM_CYLINDER,
+            Shape.SPHERE: pybullet.GEOM_SPHERE}[obstacle.shape]
+    shape = pybullet.createCollisionShape(kind, physicsClientId=client, **kwargs)
+    look = -1
+    if visual:
+        visual_kwargs = dict(kwargs)
+        if "height" in visual_kwargs:
+            visual_kwargs["length"] = visual_kwargs.pop("height")
+        look = pybullet.createVisualShape(kind, rgbaColor=[0.4, 0.5, 0.6, 1],
+                                          physicsClientId=client, **visual_kwargs)
+    position = obstacle.pose[:3, 3].tolist()
+    orientation = _quaternion(obstacle.pose[:3, :3])
+    return pybullet.createMultiBody(0, shape, look, basePosition=position,
+                                    baseOrientation=orientation, physicsClientId=client)
+
+
+def _quaternion(rotation) -> list[float]:
+    """(x, y, z, w) of a rotation matrix, PyBullet's order."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(rotation).as_quat().tolist()

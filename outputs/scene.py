@@ -1,0 +1,132 @@
+"""Scene files: the floor and the obstacles around a robot, for collision checks.
+
+An operator file, so in millimetres and degrees (``config/scenes/*.yaml``)::
+
+    floor_z_mm: 0            # height of the floor; null for none
+    obstacles:
+      - {name: table, shape: box, size_mm: [1000, 800, 750], xyz_mm: [1700, 0, 375]}
+      - {name: post, shape: cylinder, radius_mm: 60, length_mm: 2000, xyz_mm: [0, 1500, 1000]}
+      - {name: lamp, shape: sphere, radius_mm: 100, xyz_mm: [0, -1200, 2200]}
+
+Positions are the shape's centre in the robot's world frame (``base_link``);
+``rpy_deg`` (optional) turns it, a cylinder's axis is its local z. Loading
+validates every key and raises DataFileError naming the file and the key.
+Without a scene file an arm stands on a floor at z = 0 and a leg (whose world
+frame is its hip) has no floor.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from errors import DataFileError
+from kinematics.spec import RobotKind
+from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
+
+SCENES_DIR = Path(__file__).resolve().parent.parent / "config" / "scenes"
+
+
+class Shape(enum.Enum):
+    BOX = "box"
+    CYLINDER = "cylinder"
+    SPHERE = "sphere"
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    name: str
+    shape: Shape
+    pose: np.ndarray  # (4, 4) world -> shape centre
+    size: np.ndarray  # box: full extents (3,) [m]; cylinder: (radius, length); sphere: (radius,)
+
+
+@dataclass(frozen=True)
+class Scene:
+    floor_z: float | None  # [m], None: no floor
+    obstacles: tuple[Obstacle, ...]
+    source: str  # file it came from, or "default"
+
+
+_SIZE_KEYS = {Shape.BOX: ("size_mm",), Shape.CYLINDER: ("radius_mm", "length_mm"),
+              Shape.SPHERE: ("radius_mm",)}
+
+
+def default_scene(model) -> Scene:
+    floor = 0.0 if model.kind is RobotKind.ARM else None
+    return Scene(floor, (), "default")
+
+
+def load_scene(path: str | Path) -> Scene:
+    path = Path(path)
+    if not path.is_file() and (SCENES_DIR / f"{path}.yaml").is_file():
+        path = SCENES_DIR / f"{path}.yaml"
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise DataFileError(f"scene file {path}: cannot be read ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise DataFileError(f"scene file {path}: not valid YAML") from exc
+    return parse_scene(raw, str(path))
+
+
+def parse_scene(raw, source: str) -> Scene:
+    def error(key, problem):
+        return DataFileError(f"scene file {source}: key '{key}' {problem}")
+
+    if not isinstance(raw, dict):
+        raise DataFileError(f"scene file {source}: must be a mapping with floor_z_mm and obstacles")
+    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles"})
+    if unknown:
+        raise error(unknown[0], "is unknown; allowed keys: floor_z_mm, obstacles")
+    floor = raw.get("floor_z_mm", 0.0)
+    if floor is not None:
+        floor = float(mm_to_m(_number(floor, "floor_z_mm", error)))
+    items = raw.get("obstacles") or []
+    if not isinstance(items, list):
+        raise error("obstacles", "must be a list of obstacles")
+    obstacles = []
+    for i, item in enumerate(items):
+        key = f"obstacles[{i}]"
+        if not isinstance(item, dict):
+            raise error(key, "must be a mapping")
+        shape_text = item.get("shape")
+        allowed_shapes = [s.value for s in Shape]
+        if shape_text not in allowed_shapes:
+            raise error(f"{key}.shape", f"is {shape_text!r}; allowed: {', '.join(allowed_shapes)}")
+        shape = Shape(shape_text)
+        allowed = {"name", "shape", "xyz_mm", "rpy_deg", *_SIZE_KEYS[shape]}
+        unknown = sorted(set(item) - allowed)
+        if unknown:
+            raise error(f"{key}.{unknown[0]}",
+                        f"is unknown for a {shape.value}; allowed: {', '.join(sorted(allowed))}")
+        name = str(item.get("name", f"obstacle_{i + 1}"))
+        xyz = _vector(item.get("xyz_mm"), f"{key}.xyz_mm", 3, error)
+        rpy = _vector(item.get("rpy_deg", [0, 0, 0]), f"{key}.rpy_deg", 3, error)
+        if shape is Shape.BOX:
+            size = _vector(item.get("size_mm"), f"{key}.size_mm", 3, error)
+        else:
+            size = np.array([_number(item.get(k), f"{key}.{k}", error)
+                             for k in _SIZE_KEYS[shape]])
+        if (size <= 0).any():
+            raise error(f"{key}.{_SIZE_KEYS[shape][0]}", "must be positive")
+        pose = transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
+        obstacles.append(Obstacle(name, shape, pose, mm_to_m(size)))
+    return Scene(floor, tuple(obstacles), source)
+
+
+def _number(value, key, error) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise error(key, f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _vector(value, key, length, error) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != length:
+        raise error(key, f"must be a list of {length} numbers")
+    return np.array([_number(v, f"{key}[{i}]", error) for i, v in enumerate(value)])

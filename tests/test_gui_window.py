@@ -1,0 +1,130 @@
+"""The real window on a virtual screen: an operator types a pose, solves, moves.
+
+The app runs as its own process (``python -m er50_gui``) on Xvfb with the
+PyBullet output; xdotool types into the form and presses the keyboard
+shortcuts, exactly as a person at the keyboard would. The result is read from
+the ``--state-file`` the app keeps for supervisors, and a screenshot is left
+in artifacts/.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from units import deg_to_rad, pose_to_operator
+
+ROOT = Path(__file__).resolve().parent.parent
+START_TIMEOUT_S = 60.0
+MOVE_TIMEOUT_S = 60.0
+
+pytestmark = pytest.mark.display
+
+
+def read_state(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return None
+
+
+def wait_for(path: Path, predicate, timeout_s: float, what: str, process) -> dict:
+    deadline = time.monotonic() + timeout_s
+    state = None
+    while time.monotonic() < deadline:
+        assert process.poll() is None, f"the app exited early ({process.returncode})"
+        state = read_state(path)
+        if state is not None and predicate(state):
+            return state
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}; last state: {state}")
+
+
+def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_dir, er50,
+                                                       tmp_path):
+    display = xvfb_display
+    state_file = tmp_path / "state.json"
+    log_file = tmp_path / "app.log"
+    with log_file.open("w") as log:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "er50_gui", "--output", "sim", "--state-file",
+             str(state_file), "--poses", str(tmp_path / "poses.json")],
+            cwd=ROOT, env=display.env(), stdout=log, stderr=subprocess.STDOUT)
+    try:
+        state = wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
+                         START_TIMEOUT_S, "the window to become usable", process)
+        assert "ER50 Controller" in state["window"]["title"]
+        window = display.run("xdotool", "search", "--sync", "--name", "ER50 Controller")
+        window = window.split()[0]
+        # No window manager: keyboard focus follows the pointer, so put it on the window.
+        display.run("xdotool", "mousemove", "--window", window, "600", "400")
+        q_goal = er50.home + deg_to_rad([25, 10, -15, 20, -25, 30])
+        xyz_mm, rpy_deg = pose_to_operator(er50.fk(q_goal))
+        texts = [f"{v:.3f}" for v in xyz_mm] + [f"{v:.4f}" for v in rpy_deg]
+        # The X field has the focus with its text selected; Tab selects the next field's.
+        for i, text in enumerate(texts):
+            display.run("xdotool", "type", "--delay", "15", "--", text)
+            if i < len(texts) - 1:
+                display.run("xdotool", "key", "Tab")
+        display.run("xdotool", "key", "alt+s")
+        state = wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions",
+                         process)
+        assert state["field_errors"] == {}
+        assert [float(state["target_fields"][k]) for k in
+                ("x", "y", "z", "roll", "pitch", "yaw")] == [float(t) for t in texts]
+        display.run("xdotool", "key", "alt+m")
+        wait_for(state_file, lambda s: s["moving"], 20.0, "the move to start", process)
+        state = wait_for(state_file, lambda s: not s["moving"] and s["activity"] == "idle",
+                         MOVE_TIMEOUT_S, "the move to end", process)
+        # The typed values are rounded to 1 um and 0.0001 deg: the joints agree to 0.01 deg.
+        np.testing.assert_allclose(state["joints_deg"], np.degrees(q_goal), atol=0.01)
+        np.testing.assert_allclose(state["tcp_mm"], xyz_mm, atol=0.01)
+        assert state["output"] == "sim"
+        assert state["status_line"].startswith("MoveJ: Sent"), state["status_line"]
+        assert state["window"]["view_fps"] is not None
+        shot = display.screenshot(artifacts_dir / "gui_window_test.png")
+        assert shot.stat().st_size > 10_000
+
+        # A long move (J1 swings 145 deg), halted by Escape as soon as it runs.
+        q_far = er50.home + deg_to_rad([-120, 0, 0, 0, 0, 0])
+        xyz_far, rpy_far = pose_to_operator(er50.fk(q_far))
+        display.run("xdotool", "key", "--delay", "30", *["shift+Tab"] * 5)  # back to X
+        for i, text in enumerate([f"{v:.3f}" for v in xyz_far] + [f"{v:.4f}" for v in rpy_far]):
+            display.run("xdotool", "type", "--delay", "15", "--", text)
+            if i < 5:
+                display.run("xdotool", "key", "Tab")
+        display.run("xdotool", "key", "alt+s")
+        display.run("xdotool", "key", "alt+m")
+        wait_for(state_file, lambda s: s["moving"], 20.0, "the long move to start", process)
+        display.run("xdotool", "key", "Escape")
+        state = wait_for(state_file, lambda s: not s["moving"], 10.0, "Escape to stop the move",
+                         process)
+        assert "Stopped by the operator" in state["status_line"], state["status_line"]
+        assert abs(state["joints_deg"][0] - np.degrees(q_far[0])) > 10.0  # stopped well short
+    finally:
+        process.terminate()  # SIGTERM: the app closes as with its close button
+        try:
+            process.wait(timeout=15.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    assert process.returncode == 0, log_file.read_text()[-2000:]
+    final = read_state(state_file)
+    assert final is not None and final["activity"] == "idle"
+    assert "Traceback" not in log_file.read_text()
+
+
+def test_without_a_display_the_window_says_so_in_one_line(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    done = subprocess.run([sys.executable, "-m", "er50_gui", "--output", "none"], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.startswith("error: cannot open the window")
+    assert "Traceback" not in done.stderr and len(done.stderr.splitlines()) == 1

@@ -1,0 +1,92 @@
+"""``replay --output sim|ros`` end to end: real processes, as an operator runs them."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from outputs_helpers import quintic_move
+from ros_fixtures import Recorder, free_port
+
+from cli.output_options import execute
+
+PROJECT = Path(__file__).resolve().parent.parent
+WELD_SEAM = PROJECT / "config" / "paths" / "er50_weld_seam.csv"
+# 250 mm/s keeps the replay near 5 s of real time.
+REPLAY = [sys.executable, "main.py", "replay", str(WELD_SEAM), "--robot", "er50",
+          "--speed", "250", "--json"]
+
+
+def run(args, env=None, timeout=120):
+    done = subprocess.run(args, cwd=PROJECT, capture_output=True, text=True, timeout=timeout,
+                          env=env)
+    return done, (json.loads(done.stdout) if done.stdout.strip().startswith("{") else None)
+
+
+def test_replay_on_the_sim_reports_tracking_error():
+    done, summary = run([*REPLAY, "--output", "sim", "--scene", "weld_cell"])
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""  # PyBullet's own chatter does not reach the operator
+    execution = summary["execution"]
+    assert execution["status"] == "completed" and execution["samples_sent"] == summary["samples"]
+    assert 0 < execution["max_tracking_error_deg"] < 2.0
+
+
+def test_ctrl_c_is_the_operators_stop(er50):
+    """execute() maps SIGINT to output.stop(): the stream ends holding, no traceback."""
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.5, speed_fraction=0.2)
+    args = argparse.Namespace(output="sim", scene=None, sim_gui=False, ros_topic="/joint_states",
+                              urdf=None)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        summary = execute(args, er50, trajectory)
+    finally:
+        timer.cancel()
+    assert summary["status"] == "stopped" and "holding" in summary["message"]
+    assert 0 < summary["samples_sent"] < len(trajectory)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def short_seam(directory) -> Path:
+    """Two waypoints of the weld seam, 200 mm apart: a replay of about a second."""
+    path = directory / "short_seam.csv"
+    path.write_text("x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n"
+                    "1400, -100, 600, 180, 0, 180\n1400, 100, 600, 180, 0, 180\n")
+    return path
+
+
+@pytest.mark.ros
+def test_replay_on_ros_reaches_a_subscriber(ros_master, tmp_path):
+    recording = Recorder(ros_master, tmp_path / "js.jsonl", "joint_states", "/joint_states")
+    replay = [sys.executable, "main.py", "replay", str(short_seam(tmp_path)), "--speed", "250",
+              "--json", "--output", "ros"]
+    try:
+        done, summary = run(replay, env=ros_master.env)
+        messages = recording.wait_for(summary["samples"] if summary else 1)
+    finally:
+        recording.stop()
+    assert done.returncode == 0, done.stderr
+    assert summary["execution"]["status"] == "completed", summary["execution"]["message"]
+    # The output connects to the subscribers the master knows before its first sample.
+    assert len(messages) == summary["samples"]
+    assert [m["seq"] for m in messages] == sorted(m["seq"] for m in messages)
+
+
+def test_replay_on_ros_without_a_master_says_so_quickly(tmp_path):
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{free_port()}")
+    started = time.monotonic()
+    done, summary = run([sys.executable, "main.py", "replay", str(short_seam(tmp_path)),
+                         "--speed", "250", "--json", "--output", "ros"], env=env)
+    execution = summary["execution"]
+    assert execution["status"] == "failed" and "no ROS master answers" in execution["message"]
+    assert execution["samples_sent"] == 0
+    assert time.monotonic() - started < 30  # planning included; the master check itself < 2 s

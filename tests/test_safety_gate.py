@@ -1,0 +1,287 @@
+"""The safety gate, the output state machine and real-time pacing (none output, no ROS)."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from outputs_helpers import VirtualClock, quintic_move, with_joints
+
+from errors import InputError
+from outputs import (
+    OUTPUT_NAMES,
+    GateReason,
+    OutputState,
+    SafetyError,
+    SafetyGate,
+    StreamStatus,
+    make_output,
+)
+from outputs.safety_gate import SPEED_MARGIN
+from outputs.streaming import Pacing, run_paced
+from trajectory_planner import Trajectory
+
+
+class RecordingOutput:
+    """Builds a none output whose deliveries are recorded (the base class's only hook)."""
+
+    @staticmethod
+    def create(model):
+        from outputs.none_output import NoneOutput
+
+        class Recording(NoneOutput):
+            def __init__(self, model):
+                super().__init__(model)
+                self.delivered = []
+
+            def _deliver(self, time_s, q, first):
+                self.delivered.append((time_s, q.copy()))
+
+        return Recording(model)
+
+
+# ------------------------------------------------------------------ gate
+def test_in_limit_sample_passes_and_first_sample_has_no_step_limit(er50):
+    gate = SafetyGate(er50)
+    q = gate.check(0.0, er50.limits[:, 1])  # at the upper limits, far from anything
+    assert np.array_equal(q, er50.limits[:, 1])
+
+
+@pytest.mark.parametrize("corrupt, reason", [
+    (lambda q: np.r_[q, 0.0], GateReason.WRONG_COUNT),
+    (lambda q: q[:-1], GateReason.WRONG_COUNT),
+    (lambda q: np.where(np.arange(q.size) == 2, np.nan, q), GateReason.NOT_FINITE),
+    (lambda q: np.where(np.arange(q.size) == 0, np.inf, q), GateReason.NOT_FINITE),
+    (lambda q: np.where(np.arange(q.size) == 2, math.radians(260), q), GateReason.OUT_OF_LIMITS),
+    (lambda q: np.where(np.arange(q.size) == 4, math.radians(-116), q), GateReason.OUT_OF_LIMITS),
+])
+def test_corrupt_samples_are_rejected_with_the_reason(er50, corrupt, reason):
+    gate = SafetyGate(er50)
+    with pytest.raises(SafetyError) as caught:
+        gate.check(0.0, corrupt(er50.home.copy()))
+    assert caught.value.reason is reason
+
+
+def test_out_of_limit_message_says_what_is_allowed(er50):
+    q = er50.home.copy()
+    q[2] = math.radians(260)
+    with pytest.raises(SafetyError, match=r"joint_3 = 260.000 deg; allowed 85.000 <= joint_3 "
+                                          r"<= 250.000"):
+        SafetyGate(er50).check(0.0, q)
+
+
+@pytest.mark.parametrize("joint", range(6))
+def test_step_limit_is_speed_times_dt_plus_the_documented_margin(er50, joint):
+    gate = SafetyGate(er50)
+    dt = 0.01
+    gate.accept(0.0, gate.check(0.0, er50.home))
+    allowed = er50.max_speed[joint] * dt * (1 + SPEED_MARGIN)
+    just_inside = er50.home.copy()
+    just_inside[joint] += allowed * 0.999
+    gate.check(dt, just_inside)
+    just_outside = er50.home.copy()
+    just_outside[joint] += allowed * 1.001
+    with pytest.raises(SafetyError) as caught:
+        gate.check(dt, just_outside)
+    assert caught.value.reason is GateReason.TOO_FAST
+    assert er50.joint_names[joint] in str(caught.value)
+
+
+def test_time_must_increase(er50):
+    gate = SafetyGate(er50)
+    gate.accept(1.0, gate.check(1.0, er50.home))
+    with pytest.raises(SafetyError) as caught:
+        gate.check(1.0, er50.home)
+    assert caught.value.reason is GateReason.TIME_NOT_INCREASING
+
+
+def test_wrong_joint_names_are_rejected(er50):
+    with pytest.raises(SafetyError) as caught:
+        SafetyGate(er50).check_names(tuple(reversed(er50.joint_names)))
+    assert caught.value.reason is GateReason.WRONG_NAMES
+
+
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(data=st.data())
+def test_any_move_within_the_speed_limits_passes(er50, data):
+    fractions = data.draw(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6))
+    goal = er50.limits[:, 0] + np.array(fractions) * np.diff(er50.limits, axis=1)[:, 0]
+    trajectory = quintic_move(er50, er50.home, goal, speed_fraction=data.draw(st.floats(0.1, 1.0)))
+    SafetyGate(er50).check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
+
+
+# --------------------------------------------------------------- outputs
+def test_make_output_knows_exactly_the_listed_names(er50):
+    assert OUTPUT_NAMES == ("none", "sim", "ros")
+    assert make_output("none", er50).name == "none"
+    with pytest.raises(InputError, match="allowed: none, sim, ros"):
+        make_output("rviz", er50)
+
+
+def corrupted(er50, kind):
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.4, speed_fraction=0.5)
+    q = trajectory.q.copy()
+    k = len(q) // 2
+    if kind == "jump":
+        q[k:, 1] += math.radians(10)
+    elif kind == "nan":
+        q[k, 3] = np.nan
+    else:
+        q[k:, 2] = math.radians(251)
+    return with_joints(trajectory, q), k
+
+
+@pytest.mark.parametrize("kind", ["jump", "nan", "out_of_limits"])
+def test_a_corrupted_trajectory_is_refused_before_anything_moves(er50, kind):
+    output = RecordingOutput.create(er50)
+    trajectory, k = corrupted(er50, kind)
+    clock = VirtualClock()
+    result = output.stream(trajectory, clock=clock, sleep=clock.sleep)
+    assert result.status is StreamStatus.REJECTED
+    assert f"sample {k} " in result.message and "Nothing was sent" in result.message
+    assert output.delivered == [] and result.samples_sent == 0
+    assert output.status().state is OutputState.STOPPED
+
+
+@pytest.mark.parametrize("kind", ["jump", "nan", "out_of_limits"])
+def test_sample_by_sample_the_gate_stops_at_the_bad_one_and_holds(er50, kind):
+    output = RecordingOutput.create(er50)
+    trajectory, k = corrupted(er50, kind)
+    output.open()
+    for i in range(k):
+        output.send(trajectory.times[i], trajectory.q[i])
+    with pytest.raises(SafetyError):
+        output.send(trajectory.times[k], trajectory.q[k])
+    assert len(output.delivered) == k
+    status = output.status()
+    assert status.state is OutputState.STOPPED and "holding" in status.message
+    assert np.array_equal(status.last_q, trajectory.q[k - 1])
+    assert np.array_equal(output.measured_q(), trajectory.q[k - 1])
+
+
+def test_the_next_trajectory_must_start_at_the_held_position(er50):
+    output = RecordingOutput.create(er50)
+    clock = VirtualClock()
+    first = quintic_move(er50, er50.home, er50.home + 0.2)
+    assert output.stream(first, clock=clock, sleep=clock.sleep).ok
+    onwards = quintic_move(er50, first.q[-1], er50.home)
+    assert output.stream(onwards, clock=clock, sleep=clock.sleep).ok
+    elsewhere = quintic_move(er50, er50.home + 0.3, er50.home)
+    result = output.stream(elsewhere, clock=clock, sleep=clock.sleep)
+    assert result.status is StreamStatus.REJECTED and "sample 0 " in result.message
+
+
+# ---------------------------------------------------------------- pacing
+def test_pacing_uses_absolute_deadlines_without_drift():
+    clock = VirtualClock()
+    times = np.arange(1001) * 0.004
+    emitted = []
+
+    def emit(k):
+        emitted.append(clock())
+        clock.advance(0.0013 if k % 7 else 0.0061)  # slow samples, some later than a period
+
+    result = run_paced(times, emit, lambda: False, clock, clock.sleep)
+    assert result.outcome is Pacing.COMPLETED and result.emitted == 1001
+    deadlines = emitted[0] + times
+    lateness = np.array(emitted) - deadlines
+    assert lateness.min() >= 0
+    assert lateness.max() < 0.0062  # a slow sample delays only the next one, nothing accumulates
+    assert emitted[-1] - emitted[0] == pytest.approx(4.0, abs=0.0062)
+
+
+def test_stop_takes_effect_within_one_sample_period(er50):
+    output = make_output("none", er50)
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.5, rate_hz=50.0, speed_fraction=0.2)
+    stopped_at = []
+
+    def stop_later():
+        time.sleep(0.3)
+        stopped_at.append(time.monotonic())
+        output.stop()
+
+    threading.Thread(target=stop_later).start()
+    result = output.stream(trajectory)
+    ended = time.monotonic()
+    assert result.status is StreamStatus.STOPPED
+    assert 0 < result.samples_sent < len(trajectory)
+    assert ended - stopped_at[0] <= 1.0 / trajectory.rate_hz
+    assert np.array_equal(result.last_q, trajectory.q[result.samples_sent - 1])
+    assert output.status().state is OutputState.STOPPED
+
+
+def test_on_sample_sees_every_sample_in_order(er50):
+    output = make_output("none", er50)
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.1)
+    seen = []
+    clock = VirtualClock()
+    output.stream(trajectory, on_sample=lambda k, t, q: seen.append((k, t)), clock=clock,
+                  sleep=clock.sleep)
+    assert seen == [(k, float(t)) for k, t in enumerate(trajectory.times)]
+
+
+def test_empty_names_mismatch_is_rejected_as_a_result(er50):
+    bad = Trajectory(np.array([0.0]), er50.home[None], np.zeros((1, 6)), ("a",) * 6, 100.0)
+    result = make_output("none", er50).stream(bad)
+    assert result.status is StreamStatus.REJECTED and "joints are a, a" in result.message
+
+
+def test_unknown_output_options_are_named(er50):
+    with pytest.raises(InputError, match="the none output has no option 'gui'; allowed: "
+                                         "speed_margin"):
+        make_output("none", er50, gui=True)
+
+
+def test_a_stop_during_the_pre_checks_is_not_lost(er50):
+    """stop() never waits for the lock, and a stop pressed while checking still counts."""
+    from outputs.none_output import NoneOutput
+
+    class SlowCheck(NoneOutput):
+        def _refusal(self, trajectory):
+            stopper = threading.Thread(target=self.stop)
+            started = time.monotonic()
+            stopper.start()
+            stopper.join(timeout=1.0)
+            assert not stopper.is_alive() and time.monotonic() - started < 0.5
+            return None
+
+    output = SlowCheck(er50)
+    result = output.stream(quintic_move(er50, er50.home, er50.home + 0.1))
+    assert result.status is StreamStatus.STOPPED and result.samples_sent == 0
+
+
+def first_unsafe_sample(model, times, q):
+    """An independent, vectorised statement of the gate's rules; the first bad index or None."""
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(q).all(axis=1)
+        bad |= ((q < model.limits[:, 0] - 1e-9) | (q > model.limits[:, 1] + 1e-9)).any(axis=1)
+        step = np.abs(np.diff(q, axis=0))
+        allowed = model.max_speed * np.diff(times)[:, None] * (1 + SPEED_MARGIN) + 1e-9
+        bad[1:] |= (step > allowed).any(axis=1)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
+@settings(derandomize=True, max_examples=200, deadline=None)
+@given(data=st.data())
+def test_the_gate_refuses_exactly_what_the_rules_forbid(er50, data):
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.3, speed_fraction=0.9)
+    q = trajectory.q.copy()
+    k = data.draw(st.integers(1, len(q) - 1))
+    j = data.draw(st.integers(0, er50.n - 1))
+    q[k, j] = data.draw(st.one_of(
+        st.floats(-0.05, 0.05).map(lambda d: q[k, j] + d),  # small or large steps
+        st.floats(-10.0, 10.0),  # anywhere, often outside the limits
+        st.sampled_from([np.nan, np.inf, -np.inf])))
+    expected = first_unsafe_sample(er50, trajectory.times, q)
+    gate = SafetyGate(er50)
+    if expected is None:
+        gate.check_trajectory(trajectory.joint_names, trajectory.times, q)
+    else:
+        with pytest.raises(SafetyError) as caught:
+            gate.check_trajectory(trajectory.joint_names, trajectory.times, q)
+        assert caught.value.index == expected
