@@ -1,0 +1,94 @@
+"""The derivation cache: keyed by the robot file's content, atomic, robust to damage."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from kinematics.spec import ROBOTS_DIR, load_spec
+from lab.cache import DerivationCache, content_key
+from lab.derivation import derive
+
+
+@pytest.fixture(scope="module")
+def leg_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robots") / "leg.yaml"
+    path.write_text((ROBOTS_DIR / "leg.yaml").read_text())
+    return path
+
+
+@pytest.fixture(scope="module")
+def warm_dir(tmp_path_factory, leg_file):
+    directory = tmp_path_factory.mktemp("cache")
+    derive(load_spec(leg_file), DerivationCache(directory))
+    return directory
+
+
+def test_a_new_process_reads_the_derivation_from_disk(warm_dir, leg_file):
+    spec = load_spec(leg_file)
+    cold = derive(spec, DerivationCache(warm_dir))  # a fresh cache object: no memory layer
+    assert cold.from_cache
+    assert cold.fk == derive(spec, DerivationCache(warm_dir)).fk
+    again = DerivationCache(warm_dir)
+    assert derive(spec, again) is derive(spec, again)  # then from memory
+
+
+def test_cached_and_fresh_derivations_agree(warm_dir, leg_file, tmp_path):
+    spec = load_spec(leg_file)
+    cached = derive(spec, DerivationCache(warm_dir))
+    fresh = derive(spec, DerivationCache(tmp_path))
+    assert not fresh.from_cache
+    assert cached.jacobian == fresh.jacobian
+    assert cached.analysis == fresh.analysis
+    assert cached.batch_source == fresh.batch_source
+
+
+@pytest.mark.parametrize("damage", [
+    "{not json", "", json.dumps({"format": 0}), json.dumps([1, 2]),
+])
+def test_an_unreadable_entry_is_derived_again_and_rewritten(tmp_path, leg_file, damage, caplog):
+    spec = load_spec(leg_file)
+    cache = DerivationCache(tmp_path)
+    cache.path(content_key(spec)).write_text(damage)
+    result = derive(spec, cache)
+    assert not result.from_cache
+    assert "deriving again" in caplog.text
+    assert DerivationCache(tmp_path).load(content_key(spec)) is not None
+
+
+def test_an_entry_with_damaged_contents_is_derived_again(tmp_path, warm_dir, leg_file):
+    spec = load_spec(leg_file)
+    key = content_key(spec)
+    payload = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    payload["jacobian"] = [["Symbol("]]
+    DerivationCache(tmp_path).store(key, payload)
+    result = derive(spec, DerivationCache(tmp_path))
+    assert not result.from_cache and result.jacobian.shape == (6, 3)
+
+
+def test_the_key_follows_the_numbers_not_the_formatting(tmp_path, leg_file):
+    raw = yaml.safe_load(leg_file.read_text())
+    same = tmp_path / "same.yaml"
+    same.write_text("# a comment the derivation does not read\n" + yaml.safe_dump(raw))
+    assert content_key(load_spec(same)) == content_key(load_spec(leg_file))
+    raw["joints"][2]["a_m"] = 0.25
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(raw))
+    assert content_key(load_spec(changed)) != content_key(load_spec(leg_file))
+
+
+def test_entries_are_written_whole(tmp_path, warm_dir, leg_file):
+    key = content_key(load_spec(leg_file))
+    payload = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    DerivationCache(tmp_path / "new").store(key, payload)
+    assert [p.name for p in (tmp_path / "new").iterdir()] == [f"{key}.json"]  # no temp files
+
+
+def test_a_cache_that_cannot_be_written_still_gives_the_derivation(tmp_path, leg_file, caplog):
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("")
+    result = derive(load_spec(leg_file), DerivationCache(blocker / "lab"))
+    assert not result.from_cache and result.jacobian.shape == (6, 3)
+    assert "cannot write the lab cache entry" in caplog.text
