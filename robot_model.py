@@ -110,6 +110,7 @@ class RobotModel:
         self.robot = rtb.DHRobot(links, name=spec.name, base=SE3(spec.base, check=False),
                                  tool=SE3(spec.tool, check=False))
         self.ets = self.robot.ets()
+        self._jacobian = self.ets.jacob0  # see use_generated_jacobian
         self._chain = MdhChain.from_spec(spec)
         self._ranges = np.vstack([self._chain.offset, self.limits.T])  # for the kernels
         self._equivalents = joint_ranges.equivalents_bound(self.limits[:, 0], self.limits[:, 1])
@@ -134,7 +135,18 @@ class RobotModel:
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian in the world frame, (6, n): rows vx vy vz wx wy wz."""
-        return self.ets.jacob0(np.asarray(q, dtype=float))
+        return self._jacobian(np.asarray(q, dtype=float))
+
+    def use_generated_jacobian(self, cache=None) -> None:
+        """Use the kinematics lab's generated Jacobian instead of the toolbox's ``jacob0``.
+
+        It is the same matrix (tests/test_lab_symbolic.py) and 2-3x faster per
+        call (bench/lab_bench.py); deriving it takes seconds the first time for a
+        robot file and is cached on disk after that, so call this off the GUI thread.
+        """
+        from lab import fast_jacobian
+
+        self._jacobian = fast_jacobian(self, cache)
 
     def task_jacobian(self, q) -> np.ndarray:
         """The rows that a target constrains: all 6 for an arm, position for a leg."""

@@ -107,3 +107,14 @@ def test_derive_into_a_file_instead_of_a_directory_is_exit_2(session_cache_env, 
     assert main.main(["derive", "--robot", "leg", "--c", str(blocker)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: cannot write the C source into") and err.count("\n") == 1
+
+
+def test_model_can_switch_to_the_generated_jacobian():
+    from robot_model import load_robot
+
+    model = load_robot("er50")
+    q = np.deg2rad([10, -40, 160, 20, 50, -30])
+    toolbox = model.jacobian(q)
+    model.use_generated_jacobian(SESSION_CACHE)
+    np.testing.assert_allclose(model.jacobian(q), toolbox, atol=1e-12)
+    assert model.condition_number(q) == pytest.approx(np.linalg.cond(toolbox), rel=1e-9)
