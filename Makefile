@@ -6,10 +6,10 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 # Debian ships ROS 1 (rospy 1.15) and robot_state_publisher; Xvfb and xdotool
-# drive the real-window test.
+# drive the real-window test; gcc compiles the kinematics lab's generated C.
 DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-rosgraph \
-	python3-roslaunch python3-rostopic python3-tf2-msgs ros-robot-state-publisher xvfb xdotool imagemagick \
-	gcc libc6-dev
+	python3-roslaunch python3-rostopic python3-tf2-msgs ros-robot-state-publisher \
+	xvfb xdotool imagemagick gcc libc6-dev
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 
@@ -46,8 +46,13 @@ $(SYSTEM_STAMP): | $(VENV)/bin/python
 	$(PY) -c "import sysconfig, pathlib; pathlib.Path(sysconfig.get_paths()['purelib'], 'debian_dist_packages.pth').write_text('/usr/lib/python3/dist-packages\n')"
 	touch $@
 
+# Benchmarks print tables comparing against the toolbox in the same run (see README).
 bench: setup
 	$(PY) bench/ik_bench.py
+	$(PY) bench/path_bench.py
+	$(PY) bench/lab_bench.py
+	$(PY) bench/output_bench.py
+	$(PY) bench/gui_bench.py
 
 lint: setup
 	$(PY) -m ruff check .

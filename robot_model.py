@@ -116,6 +116,9 @@ class RobotModel:
         self._equivalents = joint_ranges.equivalents_bound(self.limits[:, 0], self.limits[:, 1])
         self._pre_inv = np.linalg.inv(self._chain.pre)
         self._post_inv = np.linalg.inv(self._chain.post)
+        c = self._chain
+        self._geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, self._position_chain.point,
+                          self._pre_inv, self._post_inv)  # what the compiled kernels take
         self._numeric = numeric.NumericSettings()
         self.ik_method, self.ik_reason = self._choose_ik_method()
 
@@ -175,7 +178,7 @@ class RobotModel:
         branch: keep only the solutions with this label (closed-form robots), as
         a path that holds its configuration needs; None keeps all.
         """
-        targets, single = self._as_chain_targets(target)
+        targets, single = self._as_targets(target)
         ref = self.home if q_ref is None else np.asarray(q_ref, float)
         if self.ik_method == "analytic":
             label = -1 if branch is None else int(branch)
@@ -185,9 +188,11 @@ class RobotModel:
             capacity = theta.shape[1] * self._equivalents
             q, labels, within, counts = joint_ranges.expand_batch(
                 theta, labels, self._ranges, respect_limits, capacity)
-        width = max(int(counts.max(initial=0)), 1 if not single else 0)
-        result = IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
-        return result.first() if single else result
+        if single:
+            k = int(counts[0])
+            return IKSolutionSet(q[0, :k], labels[0, :k], within[0, :k], np.array(k))
+        width = max(int(counts.max(initial=0)), 1)
+        return IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
 
     def ik(self, target, q_current=None) -> IKResult:
         """The in-limit solution nearest ``q_current`` (default: home), explained."""
@@ -278,11 +283,12 @@ class RobotModel:
     def placed_point(self, q) -> np.ndarray:
         """World position of what the first three joints place: the wrist centre or the foot."""
         tcp = self.fk(q)
-        if self.position_only:
-            return tcp[..., :3, 3]
-        flange = self._pre_inv @ tcp @ self._post_inv
-        centre = flange[..., :3, 3] - self._chain.d[5] * flange[..., :3, 2]
-        return centre @ self._chain.pre[:3, :3].T + self._chain.pre[:3, 3]
+        return tcp[..., :3, 3] if self.position_only else self._wrist_centre(tcp)
+
+    def _wrist_centre(self, tcp) -> np.ndarray:
+        """The wrist centre [m] of world TCP pose(s): d6 back along the flange's z axis."""
+        flange = tcp @ self._post_inv
+        return flange[..., :3, 3] - self._chain.d[5] * flange[..., :3, 2]
 
     def _blocking_joints(self, q) -> tuple[str, ...]:
         slack = joint_ranges.LIMIT_SLACK_RAD
@@ -308,10 +314,8 @@ class RobotModel:
         """
         from scipy.optimize import least_squares
 
-        targets, _ = self._as_chain_targets(target)
-        chain_point = targets[0] if self.position_only else (
-            targets[0][:3, 3] - self._chain.d[5] * targets[0][:3, 2])
-        wanted = self._chain.pre[:3, :3] @ chain_point + self._chain.pre[:3, 3]
+        targets, _ = self._as_targets(target)
+        wanted = targets[0] if self.position_only else self._wrist_centre(targets[0])
         q = self.home.copy()
 
         def residual(q3):
@@ -331,24 +335,20 @@ class RobotModel:
             raise InputError(f"{what}: every joint value must be a finite number")
         return q
 
-    def _as_chain_targets(self, target) -> tuple[np.ndarray, bool]:
-        """Targets in the chain's frame 0: (N, 4, 4) flanges or (N, 3) points."""
+    def _as_targets(self, target) -> tuple[np.ndarray, bool]:
+        """World targets as (N, 4, 4) poses or, for a leg, (N, 3) points; and whether one
+        target was given."""
         target = np.asarray(target, dtype=float)
-        if not np.all(np.isfinite(target)):
+        if not np.isfinite(target).all():
             raise InputError("the target contains NaN or infinite values")
         if self.position_only and target.shape[-1:] == (3,) and target.ndim <= 2:
-            single = target.ndim == 1
-            points = np.atleast_2d(target)
-            homogeneous = np.concatenate([points, np.ones((len(points), 1))], axis=1)
-            return (homogeneous @ self._pre_inv.T)[:, :3], single
+            return target.reshape(-1, 3), target.ndim == 1
         if target.shape[-2:] != (4, 4) or target.ndim > 3:
             expected = "a position (3,) or a pose (4, 4)" if self.position_only else "a (4, 4) pose"
             raise InputError(f"{self.name} takes {expected} as target, got shape {target.shape}")
-        single = target.ndim == 2
-        poses = target.reshape(-1, 4, 4)
         if self.position_only:
-            return self._as_chain_targets(poses[:, :3, 3][0] if single else poses[:, :3, 3])
-        return self._pre_inv @ poses @ self._post_inv, single
+            return np.ascontiguousarray(target[..., :3, 3]).reshape(-1, 3), target.ndim == 2
+        return target.reshape(-1, 4, 4), target.ndim == 2
 
     @cached_property
     def _position_chain(self) -> analytic.PositionChain:
@@ -435,33 +435,29 @@ class RobotModel:
 
     def _solve_analytic(self, targets, q_ref, respect_limits: bool, branch: int):
         """The compiled closed form over a batch of chain-frame targets."""
-        chain = self._position_chain
-        c = self._chain
-        geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, chain.point)
         if self.position_only:
             serial, parallel = analytic.position_ik, analytic.position_ik_parallel
             capacity = analytic.MAX_POSITION_SOLUTIONS * self._equivalents
         else:
             serial, parallel = analytic.arm_ik, analytic.arm_ik_parallel
             capacity = analytic.MAX_ARM_SOLUTIONS * self._equivalents
-        args = (geometry, int(chain.case), np.ascontiguousarray(targets), q_ref + c.offset,
-                branch, self._ranges, respect_limits, capacity)
+        args = (self._geometry, int(self._position_chain.case), np.ascontiguousarray(targets),
+                q_ref + self._chain.offset, branch, self._ranges, respect_limits, capacity)
         if len(targets) < analytic.PARALLEL_FROM:
             return serial(*args)
         return parallel(*args, 4 * numba.get_num_threads())
 
     def _solve_numeric(self, targets, q_ref):
-        """Chain-frame targets back to world targets, solved seed by seed (one Python loop)."""
+        """World targets solved seed by seed (a Python loop per pose: numeric robots only)."""
         lower, upper = self.limits[:, 0], self.limits[:, 1]
         seeds = numeric.seeds_for(lower, upper, self.home, q_ref, self._numeric)
         per_pose = []
         for target in targets:
             if self.position_only:
-                world = np.eye(4)
-                world[:3, 3] = (self._chain.pre @ np.append(target, 1.0))[:3]
-            else:
-                world = self._chain.pre @ target @ self._chain.post
-            found = numeric.search(self.ets, world, seeds, self.position_only, accept=1e-11)
+                pose = np.eye(4)
+                pose[:3, 3] = target
+                target = pose
+            found = numeric.search(self.ets, target, seeds, self.position_only, accept=1e-11)
             per_pose.append(found)
         width = max([len(f) for f in per_pose] + [1])
         theta = np.full((len(targets), width, self.n), np.nan)
@@ -478,8 +474,8 @@ class IKSolutionSet:
     """Solutions with their branch labels and in-limit flags.
 
     For a batch: q (N, m, n) NaN-padded, labels (N, m) (-1 absent), within
-    (N, m), counts (N,). For one target (from :meth:`first`): q (k, n),
-    labels (k,), within (k,), counts a scalar.
+    (N, m), counts (N,). For one target: q (k, n), labels (k,), within (k,),
+    counts a scalar.
     """
 
     q: np.ndarray
@@ -490,11 +486,6 @@ class IKSolutionSet:
     @property
     def count(self) -> int:
         return int(self.counts) if np.ndim(self.counts) == 0 else int(self.counts.sum())
-
-    def first(self) -> IKSolutionSet:
-        k = int(self.counts[0])
-        return IKSolutionSet(self.q[0, :k], self.labels[0, :k], self.within[0, :k],
-                             np.array(k))
 
 
 def _wrap(angle):

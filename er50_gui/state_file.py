@@ -1,6 +1,6 @@
 """``--state-file``: the window's state as JSON, for supervisors and scripts.
 
-Written atomically (:mod:`motion.atomic_file`), so a reader never sees half a
+Written atomically (:mod:`atomic_file`), so a reader never sees half a
 file; refreshed by the window a few times a second and when it closes.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from motion.atomic_file import write_text_atomically
+from atomic_file import write_text_atomically
 
 
 def write_state(path, state: dict) -> None:

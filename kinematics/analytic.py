@@ -450,8 +450,10 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, out, labels,
 
 
 # --------------------------------------------------------------------------
-# Solve and expand into the joint ranges, for a batch of poses in one call.
-# ``ranges`` is (3, n): theta offsets, lower and upper limits [rad].
+# Solve and expand into the joint ranges, for a batch of world targets in one
+# call. ``geometry`` is (cos alpha, sin alpha, a, d, placed point, world -> frame 0,
+# frame 6 -> TCP inverted); ``ranges`` is (3, n): theta offsets, lower and upper
+# limits [rad].
 # --------------------------------------------------------------------------
 
 
@@ -463,31 +465,47 @@ def make_scratch(n):
             np.empty((MAX_POSITION_SOLUTIONS, 6)),  # position solutions, labels, cos/sin
             np.empty((3, 3, 3)), np.empty(3),  # R03 Rx(a3), W, rest of the wrist; wrist centre
             np.empty((MAX_ARM_SOLUTIONS, 6)), np.empty(MAX_ARM_SOLUTIONS, np.int64),  # raw
-            np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n))
+            np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n),
+            np.empty((4, 4)), np.empty((4, 4)))  # the target in the chain's frame, a product
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _arm_pose(geometry, case, flange, ref, branch, ranges, respect_limits, q, labels, within,
+def _product(left, right, out):
+    """out = left @ right for 4x4 arrays."""
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = (left[i, 0] * right[0, j] + left[i, 1] * right[1, j]
+                         + left[i, 2] * right[2, j] + left[i, 3] * right[3, j])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _arm_pose(geometry, case, target, ref, branch, ranges, respect_limits, q, labels, within,
               scratch):
-    ca, sa, a, d, point = geometry
-    theta, raw_labels = scratch[6], scratch[7]
+    ca, sa, a, d, point, pre_inv, post_inv = geometry
+    theta, raw_labels, flange, partial = scratch[6], scratch[7], scratch[12], scratch[13]
+    _product(pre_inv, target, partial)
+    _product(partial, post_inv, flange)
     m = solve_arm(ca, sa, a, d, point, case, flange, ref, branch, theta, raw_labels, scratch)
     return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within,
-                       scratch[8:])
+                       scratch[8:12])
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _position_pose(geometry, case, target, ref, branch, ranges, respect_limits, q, labels,
                    within, scratch):
-    ca, sa, a, d, point = geometry
-    work, theta, raw_labels, trig = scratch[:4]
-    m = solve_position(ca, sa, a, d, point, case, target, ref[0], theta, raw_labels, trig, work)
+    ca, sa, a, d, point, pre_inv, _ = geometry
+    work, theta, raw_labels, trig = scratch[0], scratch[1], scratch[2], scratch[3]
+    local = scratch[5]
+    for i in range(3):
+        local[i] = (pre_inv[i, 0] * target[0] + pre_inv[i, 1] * target[1]
+                    + pre_inv[i, 2] * target[2] + pre_inv[i, 3])
+    m = solve_position(ca, sa, a, d, point, case, local, ref[0], theta, raw_labels, trig, work)
     if branch >= 0:
         for i in range(m):
             if raw_labels[i] != branch:
                 raw_labels[i] = -1  # expand_pose skips absent rows
     return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within,
-                       scratch[8:])
+                       scratch[8:12])
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -498,7 +516,7 @@ def _outputs(n_pose, capacity, n):
 
 @numba.njit(cache=True, error_model="numpy")
 def arm_ik(geometry, case, flanges, ref, branch, ranges, respect_limits, capacity):
-    """(N, 4, 4) flange poses -> q (N, capacity, 6), labels, in-limit flags, counts (N,)."""
+    """(N, 4, 4) TCP poses (world) -> q (N, capacity, 6), labels, in-limit flags, counts (N,)."""
     q, labels, within, counts = _outputs(flanges.shape[0], capacity, 6)
     scratch = make_scratch(6)
     for k in range(flanges.shape[0]):
@@ -523,7 +541,7 @@ def arm_ik_parallel(geometry, case, flanges, ref, branch, ranges, respect_limits
 
 @numba.njit(cache=True, error_model="numpy")
 def position_ik(geometry, case, targets, ref, branch, ranges, respect_limits, capacity):
-    """(N, 3) points -> q (N, capacity, 3), labels, in-limit flags, counts (N,)."""
+    """(N, 3) TCP points (world) -> q (N, capacity, 3), labels, in-limit flags, counts (N,)."""
     q, labels, within, counts = _outputs(targets.shape[0], capacity, 3)
     scratch = make_scratch(3)
     for k in range(targets.shape[0]):

@@ -20,14 +20,13 @@ collision, solid at :data:`LINK_DENSITY_KG_M3` for masses and inertias.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from atomic_file import write_text_atomically
 from kinematics.chain import MdhChain, rot_x_transform
 from kinematics.spec import RobotSpec
 from units import matrix_to_rpy
@@ -134,16 +133,7 @@ def write_urdf(spec: RobotSpec, path: str | Path | None = None) -> Path:
     """Write the URDF atomically (temp file, fsync, rename); returns the path written."""
     target = Path(path) if path is not None else default_urdf_path(spec)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(urdf_text(spec))
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp, target)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    write_text_atomically(target, urdf_text(spec))
     return target
 
 

@@ -20,12 +20,12 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import sympy as sp
 
+from atomic_file import write_text_atomically
 from kinematics.spec import RobotSpec
 
 log = logging.getLogger(__name__)
@@ -69,21 +69,6 @@ def content_key(spec: RobotSpec) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temp file in the same directory, fsync, replace."""
-    path = Path(path)
-    handle, temp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temp_name, path)
-    except BaseException:
-        Path(temp_name).unlink(missing_ok=True)
-        raise
-
-
 class DerivationCache:
     """JSON payloads by key in ``directory``, with an in-memory layer for this process."""
 
@@ -121,5 +106,5 @@ class DerivationCache:
         self.directory.mkdir(parents=True, exist_ok=True)
         stored = {**payload, "format": CACHE_FORMAT, "key": key}
         path = self.path(key)
-        write_atomically(path, json.dumps(stored, indent=1, allow_nan=False))
+        write_text_atomically(path, json.dumps(stored, indent=1, allow_nan=False))
         return path

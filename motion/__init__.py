@@ -4,7 +4,6 @@
 * :mod:`motion.foot_steps`: the leg's built-in step (swing and stance).
 * :mod:`motion.pose_store`: named poses per robot in a JSON file that is never lost.
 * :mod:`motion.trajectory_csv`, :mod:`motion.trajectory_plot`: a trajectory as CSV and as a plot.
-* :mod:`motion.atomic_file`: writes that leave the old file or the new one, never half.
 
 The planner, whose public face is :mod:`trajectory_planner`:
 

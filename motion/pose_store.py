@@ -27,8 +27,8 @@ from pathlib import Path
 import filelock
 import numpy as np
 
+from atomic_file import write_text_atomically
 from errors import DataFileError, InputError
-from motion.atomic_file import write_text_atomically
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg, transform_from_xyz_rpy
 
 log = logging.getLogger(__name__)

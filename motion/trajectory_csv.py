@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-from motion.atomic_file import write_text_atomically
+from atomic_file import write_text_atomically
 from units import rad_to_deg
 
 

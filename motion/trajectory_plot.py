@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motion.atomic_file import write_bytes_atomically
+from atomic_file import write_bytes_atomically
 from units import rad_to_deg
 
 
