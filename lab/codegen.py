@@ -32,8 +32,8 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 from sympy.utilities.codegen import C99CodeGen, codegen
 
+from atomic_file import write_text_atomically
 from errors import ControllerError
-from lab.cache import write_atomically
 
 FUNCTION_NAME = "jacobian"
 C_COMPILE_TIMEOUT_S = 60.0
@@ -122,7 +122,7 @@ def write_c_source(source: CSource, directory: Path) -> list[Path]:
     try:
         directory.mkdir(parents=True, exist_ok=True)
         for name, text in ((source.c_file, source.c_code), (source.h_file, source.h_code)):
-            write_atomically(directory / name, text)
+            write_text_atomically(directory / name, text)
             paths.append(directory / name)
     except OSError as exc:
         raise CodegenError(f"cannot write the C source into {directory}: "
