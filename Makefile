@@ -58,4 +58,4 @@ lint: setup
 	$(PY) -m ruff check .
 
 clean:
-	rm -rf $(VENV)
+	rm -rf $(VENV) .numba-cache

@@ -113,7 +113,10 @@ class RobotModel:
         self._jacobian = self.ets.jacob0  # see use_generated_jacobian
         self._chain = MdhChain.from_spec(spec)
         self._ranges = np.vstack([self._chain.offset, self.limits.T])  # for the kernels
-        self._equivalents = joint_ranges.equivalents_bound(self.limits[:, 0], self.limits[:, 1])
+        lower, upper = self.limits[:, 0], self.limits[:, 1]
+        self._equivalents = joint_ranges.equivalents_bound(lower, upper)
+        # Room for the generic case first: less to allocate and fill for a large batch.
+        self._generic_equivalents = joint_ranges.equivalents_bound(lower, upper, on_limits=False)
         self._pre_inv = np.linalg.inv(self._chain.pre)
         self._post_inv = np.linalg.inv(self._chain.post)
         c = self._chain
@@ -434,18 +437,21 @@ class RobotModel:
                              np.array(int(keep.sum())))
 
     def _solve_analytic(self, targets, q_ref, respect_limits: bool, branch: int):
-        """The compiled closed form over a batch of chain-frame targets."""
+        """The compiled closed form over a batch of world targets."""
         if self.position_only:
             serial, parallel = analytic.position_ik, analytic.position_ik_parallel
-            capacity = analytic.MAX_POSITION_SOLUTIONS * self._equivalents
+            raw = analytic.MAX_POSITION_SOLUTIONS
         else:
             serial, parallel = analytic.arm_ik, analytic.arm_ik_parallel
-            capacity = analytic.MAX_ARM_SOLUTIONS * self._equivalents
+            raw = analytic.MAX_ARM_SOLUTIONS
         args = (self._geometry, int(self._position_chain.case), np.ascontiguousarray(targets),
-                q_ref + self._chain.offset, branch, self._ranges, respect_limits, capacity)
-        if len(targets) < analytic.PARALLEL_FROM:
-            return serial(*args)
-        return parallel(*args, 4 * numba.get_num_threads())
+                q_ref + self._chain.offset, branch, self._ranges, respect_limits)
+        extra = () if len(targets) < analytic.PARALLEL_FROM else (4 * numba.get_num_threads(),)
+        kernel = serial if not extra else parallel
+        result = kernel(*args, raw * self._generic_equivalents, *extra)
+        if result[3].min(initial=0) < 0:  # a solution on a one-turn range's limits: its twin too
+            result = kernel(*args, raw * self._equivalents, *extra)
+        return result
 
     def _solve_numeric(self, targets, q_ref):
         """World targets solved seed by seed (a Python loop per pose: numeric robots only)."""

@@ -20,9 +20,15 @@ LIMIT_SLACK_RAD = 1e-9
 DUPLICATE_RAD = 1e-6
 
 
-def equivalents_bound(lower, upper) -> int:
-    """How many 2*pi-equivalents of one solution can lie in the ranges at most."""
-    widths = np.asarray(upper) - np.asarray(lower) + 2 * LIMIT_SLACK_RAD
+def equivalents_bound(lower, upper, on_limits: bool = True) -> int:
+    """How many 2*pi-equivalents of one solution can lie in the ranges at most.
+
+    A range exactly one turn wide (J4 of the ER50, -180..180 deg) holds two
+    equivalents only for an angle on its limits; ``on_limits`` False leaves
+    that case out, which bounds the generic solution.
+    """
+    slack = 2 * LIMIT_SLACK_RAD if on_limits else -2 * LIMIT_SLACK_RAD
+    widths = np.asarray(upper) - np.asarray(lower) + slack
     return int(np.prod(np.floor(widths / TWO_PI) + 1))
 
 
@@ -74,7 +80,8 @@ def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within,
     theta offsets, lower and upper limits [rad]. With ``respect_limits``
     False, a joint with no equivalent in range takes the one nearest its range
     and the solution is marked not within limits. ``scratch`` holds working
-    arrays (n, 8) float, (n,) int, (n,) int and (n,) float.
+    arrays (n, 8) float, (n,) int, (n,) int and (n,) float. Returns -1 when
+    q_out has too few rows.
     """
     offset, lower, upper = ranges[0], ranges[1], ranges[2]
     n = theta.shape[1]
@@ -99,7 +106,9 @@ def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within,
                 if worst < DUPLICATE_RAD:
                     duplicate = True
                     break
-            if not duplicate:  # q_out holds m * equivalents_bound rows: always room
+            if not duplicate:
+                if count == q_out.shape[0]:
+                    return -1  # more than the caller made room for (see equivalents_bound)
                 q_out[count, :] = candidate
                 label_out[count] = labels[s]
                 within[count] = inside

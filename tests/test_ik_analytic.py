@@ -103,8 +103,12 @@ def test_er50_has_up_to_eight_branches(er50):
 def test_batch_matches_single_calls(er50):
     rng = np.random.default_rng(3)
     q = rng.uniform(er50.limits[:, 0], er50.limits[:, 1], size=(300, 6))
+    # Home has J4 = J6 = 0: its flipped wrist puts J4 and J6 on their +-180 deg limits, where
+    # each has two equivalents; the batch must make room for them (a second pass).
+    q[17] = er50.home
     batch = er50.ik_all(er50.fk(q))
     assert batch.ndim == 3 and batch.shape[0] == 300
+    assert np.sum(~np.isnan(batch[17, :, 0])) == 5  # noflip, and 2 x 2 twins of the flip
     for k in (0, 17, 299):
         single = er50.ik_all(er50.fk(q[k]))
         rows = batch[k][~np.isnan(batch[k, :, 0])]
