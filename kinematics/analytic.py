@@ -214,19 +214,28 @@ def _mul_affine(p, q, out):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _clearly_other(value, wanted_negative, scale):
+    """True when the sign of ``value`` clearly (beyond rounding) contradicts the wanted one."""
+    margin = 1e-12 * scale
+    return value < -margin if not wanted_negative else value > margin
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _rot_x_apply(ca, sa, v0, v1, v2):
     return v0, ca * v1 - sa * v2, sa * v1 + ca * v2
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, trig, work):
+def solve_position(ca, sa, a, d, point, case, target, theta1_ref, branch, out, labels, trig,
+                   work):
     """All (theta1, theta2, theta3) placing ``point`` (frame 3) at ``target`` (frame 0).
 
     Writes up to four rows into ``out`` (4, 3), their shoulder/elbow label
     bits into ``labels`` and (cos, sin) of each angle into ``trig`` (4, 6), so
     the wrist solver needs no trigonometry to rebuild R03; returns the count.
-    Angle differences are taken as one atan2 of a complex product. ``work`` is
-    scratch space of 8 floats.
+    Angle differences are taken as one atan2 of a complex product. ``branch``
+    >= 0 skips, as early as it shows, a solution whose shoulder or elbow label
+    clearly differs from it (-1 keeps all). ``work`` is scratch space of 8 floats.
     """
     # Undo the fixed part of link 1: p1 = Rz(theta1) (g + d1 z), g = L1 L2 point.
     x, y, z = _rot_x_apply(ca[0], -sa[0], target[0], target[1], target[2])
@@ -282,6 +291,10 @@ def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, t
     for i in range(n3):
         t3 = theta3[i]
         c3, s3 = math.cos(t3), math.sin(t3)
+        # sin(theta3 - phase) times |S1, S2|, phase = atan2(S2, S1): the straight-arm angle
+        elbow = s3 * s_aff[1] - c3 * s_aff[2]
+        if branch >= 0 and _clearly_other(elbow, branch & ELBOW_DOWN, scale):
+            continue
         fx = vx[0] + vx[1] * c3 + vx[2] * s3
         fy = vy[0] + vy[1] * c3 + vy[2] * s3
         fz = vz[0] + vz[1] * c3 + vz[2] * s3
@@ -320,6 +333,8 @@ def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, t
             wx = a1 + c2 * fx - s2 * fy
             wy = s2 * fx + c2 * fy
             gx, gy, _ = _rot_x_apply(ca1, sa1, wx, wy, fz)
+            if branch >= 0 and _clearly_other(gx, branch & SHOULDER_BACK, math.sqrt(scale)):
+                continue
             if gx * gx + gy * gy < FREE_AXIS_EPS * FREE_AXIS_EPS or rho2 == 0.0:
                 t1 = theta1_ref  # the point lies on axis 1: theta1 is free
                 c1, s1 = math.cos(t1), math.sin(t1)
@@ -337,8 +352,7 @@ def solve_position(ca, sa, a, d, point, case, target, theta1_ref, out, labels, t
             label = 0
             if gx < 0.0:
                 label |= SHOULDER_BACK
-            # sin(theta3 - phase) < 0, phase = atan2(S2, S1): the straight-arm angle
-            if s3 * s_aff[1] - c3 * s_aff[2] < 0.0:
+            if elbow < 0.0:
                 label |= ELBOW_DOWN
             labels[count] = label
             count += 1
@@ -386,7 +400,7 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, out, labels,
     work, pos, pos_labels, trig, frames, wrist_centre = scratch[:6]
     for i in range(3):
         wrist_centre[i] = flange[i, 3] - d[5] * flange[i, 2]
-    n_pos = solve_position(ca, sa, a, d, chain_point, case, wrist_centre, ref[0], pos,
+    n_pos = solve_position(ca, sa, a, d, chain_point, case, wrist_centre, ref[0], branch, pos,
                            pos_labels, trig, work)
     sa4, ca4, sa5, ca5 = sa[4], ca[4], sa[5], ca[5]
     rot, wrist, rest = frames[0], frames[1], frames[2]
@@ -499,7 +513,8 @@ def _position_pose(geometry, case, target, ref, branch, ranges, respect_limits, 
     for i in range(3):
         local[i] = (pre_inv[i, 0] * target[0] + pre_inv[i, 1] * target[1]
                     + pre_inv[i, 2] * target[2] + pre_inv[i, 3])
-    m = solve_position(ca, sa, a, d, point, case, local, ref[0], theta, raw_labels, trig, work)
+    m = solve_position(ca, sa, a, d, point, case, local, ref[0], branch, theta, raw_labels, trig,
+                       work)
     if branch >= 0:
         for i in range(m):
             if raw_labels[i] != branch:
@@ -563,6 +578,8 @@ def position_ik_parallel(geometry, case, targets, ref, branch, ranges, respect_l
     return q, labels, within, counts
 
 
-# Batches from this size use every core; a single pose runs serially (thread
-# start-up would cost more than it saves).
-PARALLEL_FROM = 64
+# Batches from this size use every core. Smaller ones (a single pose, a planned
+# line of a few hundred or thousand samples) run on the calling thread: a parallel
+# region waits for its slowest thread, so on a busy machine it can be slower, and
+# it would compete with a stream being played at the same time.
+PARALLEL_FROM = 4096
