@@ -14,6 +14,7 @@ import numba
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
+TURNS_PER_RAD = 1.0 / TWO_PI  # a product is cheaper than a division; the slack covers the ulp
 # A value this far past a limit is rounding, not a violation; it is clipped.
 LIMIT_SLACK_RAD = 1e-9
 # Solutions closer than this (max over joints) are one configuration.
@@ -33,14 +34,14 @@ def equivalents_bound(lower, upper, on_limits: bool = True) -> int:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _joint_candidates(q, lower, upper, out):
-    """2*pi-equivalents of q inside [lower, upper]; returns the count."""
-    k_low = math.ceil((lower - LIMIT_SLACK_RAD - q) / TWO_PI)
-    k_high = math.floor((upper + LIMIT_SLACK_RAD - q) / TWO_PI)
+def _joint_candidates(q, lower, upper, out, row):
+    """2*pi-equivalents of q inside [lower, upper], into out[row]; returns the count."""
+    k_low = math.ceil((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
+    k_high = math.floor((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
     count = 0
     for k in range(k_low, k_high + 1):
         value = q + k * TWO_PI
-        out[count] = min(max(value, lower), upper)
+        out[row, count] = min(max(value, lower), upper)
         count += 1
     return count
 
@@ -61,7 +62,7 @@ def _joint_options(theta, offset, lower, upper, respect_limits, per_joint, per_c
     inside = True
     for j in range(theta.shape[0]):
         q = theta[j] - offset[j]
-        c = _joint_candidates(q, lower[j], upper[j], per_joint[j])
+        c = _joint_candidates(q, lower[j], upper[j], per_joint, j)
         if c == 0:
             inside = False
             if respect_limits:
