@@ -4,7 +4,9 @@ No logic lives here. A 30 Hz ``after()`` tick calls the controllers' ``poll``
 and re-renders what changed; the 3D view redraws through ``draw_idle`` only
 when the robot or what it shows changed, so it never queues more frames than
 the screen can take. Keyboard: Enter or Alt+S solves, Alt+M moves, Alt+U uses
-the current pose, Escape stops.
+the current pose, Escape stops. The Kinematics tab shows the chosen robot's
+Jacobian, its singular conditions and a manipulability slice with the current
+configuration marked (:mod:`er50_gui.kinematics_controller` derives them).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from matplotlib.backends.backend_tkagg import FigureCanvasTkAgg
 from matplotlib.figure import Figure
 
+from er50_gui.kinematics_controller import KinematicsController, KinematicsState, LineStyle
 from er50_gui.operator_controller import SETTING_FIELDS, Activity, Frame, Level, MoveMode
 from er50_gui.path_controller import PathController, ReplayState
 from er50_gui.poses_controller import PosesController
@@ -33,14 +36,26 @@ STATE_EVERY_S = 0.25  # --state-file refresh period
 ERROR_COLOUR = "#b00020"
 WARNING_COLOUR = "#a05a00"
 BAR_WIDTH = 150
+KINEMATICS_TAB = 2  # index in the views notebook: 3D view, Plots, Kinematics
+UNREACHABLE_COLOUR = "#d9d9d9"  # slice points without an in-limit configuration
+TEXT_STYLES = {  # tag options of the Kinematics text, by LineStyle
+    LineStyle.HEADING: {"font": ("TkDefaultFont", 9, "bold"), "spacing1": 6},
+    LineStyle.BODY: {},
+    LineStyle.FORMULA: {"font": ("TkFixedFont", 9), "lmargin2": 24},
+    LineStyle.DETAIL: {"font": ("TkFixedFont", 8), "lmargin1": 12, "lmargin2": 24},
+    LineStyle.MEANING: {"foreground": "#1b5e20", "lmargin1": 12, "lmargin2": 12},
+    LineStyle.NOTE: {"foreground": "#616161"},
+}
 
 
 class OperatorWindow:
     def __init__(self, root: tk.Tk, operator, poses_file, robot_choices, output_names,
-                 state_file=None, started_s: float | None = None):
+                 state_file=None, started_s: float | None = None,
+                 kinematics: KinematicsController | None = None):
         self.root = root
         self.operator = operator
         self.paths = PathController(operator)
+        self.kinematics = kinematics if kinematics is not None else KinematicsController(operator)
         self.poses = None
         self._poses_file = poses_file
         self._state_file = state_file
@@ -291,8 +306,10 @@ class OperatorWindow:
         self.view_tabs = tabs
         view = ttk.Frame(tabs)
         plots = ttk.Frame(tabs)
+        kinematics = ttk.Frame(tabs, padding=2)
         tabs.add(view, text="3D view")
         tabs.add(plots, text="Plots")
+        tabs.add(kinematics, text="Kinematics")
         self.figure = Figure(figsize=(5.4, 4.2), dpi=80)
         self.figure.subplots_adjust(left=0, right=1, top=1, bottom=0)
         self.canvas = FigureCanvasTkAgg(self.figure, master=view)
@@ -302,8 +319,40 @@ class OperatorWindow:
         self.plot_figure = Figure(figsize=(5.4, 4.2), dpi=80)
         self.plot_canvas = FigureCanvasTkAgg(self.plot_figure, master=plots)
         self.plot_canvas.get_tk_widget().pack(fill="both", expand=True)
-        tabs.bind("<<NotebookTabChanged>>", lambda _e: self._render_plots(force=True))
+        tabs.bind("<<NotebookTabChanged>>", lambda _e: self._view_tab_changed())
         self._plotted = None
+        self._build_kinematics(kinematics)
+
+    def _build_kinematics(self, tab) -> None:
+        bar = ttk.Frame(tab)
+        bar.pack(side="bottom", fill="x", pady=(2, 0))
+        self.kinematics_button = ttk.Button(bar, text="Recompute slice",
+                                            command=self._refresh_kinematics)
+        self.kinematics_button.pack(side="right")
+        # A fixed height: a longer message must not resize the views above.
+        self.kinematics_label = tk.Label(bar, text="", anchor="w", justify="left",
+                                         wraplength=330, height=3, font=("TkDefaultFont", 8))
+        self.kinematics_label.pack(side="left", fill="x", expand=True)
+        panes = ttk.PanedWindow(tab, orient="horizontal")
+        panes.pack(fill="both", expand=True)
+        text_box = ttk.Frame(panes)
+        self.kinematics_text = tk.Text(text_box, width=26, wrap="word", state="disabled",
+                                       font=("TkDefaultFont", 8), padx=3)
+        scroll = ttk.Scrollbar(text_box, orient="vertical", command=self.kinematics_text.yview)
+        self.kinematics_text.configure(yscrollcommand=scroll.set)
+        scroll.pack(side="right", fill="y")
+        self.kinematics_text.pack(side="left", fill="both", expand=True)
+        for style, options in TEXT_STYLES.items():
+            self.kinematics_text.tag_configure(style.value, **options)
+        plot_box = ttk.Frame(panes)
+        self.slice_figure = Figure(figsize=(3.2, 3.0), dpi=80, layout="constrained")
+        self.slice_canvas = FigureCanvasTkAgg(self.slice_figure, master=plot_box)
+        self.slice_canvas.get_tk_widget().pack(fill="both", expand=True)
+        panes.add(text_box, weight=2)
+        panes.add(plot_box, weight=3)
+        self._slice_drawn = None  # the SliceView on the figure
+        self._marker_drawn = None  # the Marker on the figure
+        self._marker_artist = self._marker_text = None
 
     def _build_live(self, parent) -> None:
         box = ttk.LabelFrame(parent, text="Live state", padding=4)
@@ -478,6 +527,7 @@ class OperatorWindow:
             log.info("window shown after %.2f s", self.shown_after_s)
         try:
             self.operator.poll()
+            self.kinematics.poll()
             self._render()
         except Exception:  # noqa: BLE001 - logged for engineers; the operator gets a sentence
             log.exception("rendering failed")
@@ -495,6 +545,7 @@ class OperatorWindow:
             self._render_live()
             self._render_scene()
             self._render_plots()
+            self._render_kinematics()
         if self.poses is not None and self._changed("poses", self._pose_key()):
             self._render_poses()
         if self._state_file is not None:
@@ -661,6 +712,93 @@ class OperatorWindow:
         self.plot_figure.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.1, hspace=0.12)
         self.plot_canvas.draw_idle()
 
+    def _view_tab_changed(self) -> None:
+        self._render_plots(force=True)
+        if self.view_tabs.index("current") == KINEMATICS_TAB:
+            self.kinematics.tab_shown()
+            self._render_kinematics(force=True)
+
+    def _refresh_kinematics(self) -> None:
+        self.kinematics.refresh()
+        self._render_kinematics()
+
+    def _render_kinematics(self, force: bool = False) -> None:
+        """Text and slice when they change, the marker when the joints move; only when shown."""
+        if self.view_tabs.index("current") != KINEMATICS_TAB:
+            return
+        kinematics = self.kinematics
+        if self._changed("kinematics", kinematics.revision) or force:
+            failed = kinematics.state is KinematicsState.FAILED
+            colour = ERROR_COLOUR if failed else "black"
+            self.kinematics_label.configure(text=kinematics.message, fg=colour)
+            self.kinematics_button.configure(text="Derive again" if failed else "Recompute slice")
+            if self._changed("kinematics_lines", id(kinematics.lines)) or force:
+                self._render_kinematics_text()
+        if kinematics.slice is not self._slice_drawn or force:
+            self._draw_slice()
+        marker = kinematics.marker()
+        if marker is not self._marker_drawn and self._marker_artist is not None:
+            self._marker_drawn = marker
+            if marker is None:
+                self._marker_artist.set_data([], [])
+                self._marker_text.set_text("")
+            else:
+                self._marker_artist.set_data([marker.x], [marker.y])
+                self._marker_text.set_text(f"current: {marker.manipulability:.4f}, "
+                                           f"condition number {marker.condition_number:.1f}")
+            self.slice_canvas.draw_idle()
+
+    def _render_kinematics_text(self) -> None:
+        kinematics = self.kinematics
+        text = self.kinematics_text
+        text.configure(state="normal")
+        text.delete("1.0", "end")
+        if not kinematics.lines:
+            text.insert("end", "deriving..." if kinematics.state is KinematicsState.DERIVING
+                        else kinematics.message)
+        for line in kinematics.lines:
+            text.insert("end", line.text + "\n", (line.style.value,))
+        text.configure(state="disabled")
+
+    def _draw_slice(self) -> None:
+        """The whole figure: the slice as an image with its colour bar, the marker on top."""
+        import matplotlib
+
+        view = self.kinematics.slice
+        self._slice_drawn, self._marker_drawn = view, None
+        figure = self.slice_figure
+        figure.clear()
+        axes = figure.add_subplot()
+        if view is None:
+            self._marker_artist = self._marker_text = None
+            axes.set_axis_off()
+            busy = self.kinematics.state in (KinematicsState.DERIVING, KinematicsState.READY)
+            axes.text(0.5, 0.5, "deriving..." if busy else "no slice", ha="center",
+                      va="center", transform=axes.transAxes, fontsize=11, color="#616161")
+            self.slice_canvas.draw_idle()
+            return
+        half_x = (view.x[1] - view.x[0]) / 2
+        half_y = (view.y[1] - view.y[0]) / 2
+        colours = matplotlib.colormaps["viridis"].with_extremes(bad=UNREACHABLE_COLOUR)
+        image = axes.imshow(view.values, origin="lower", cmap=colours, interpolation="nearest",
+                            extent=(view.x[0] - half_x, view.x[-1] + half_x,
+                                    view.y[0] - half_y, view.y[-1] + half_y),
+                            aspect="equal" if view.unit == "mm" else "auto")
+        bar = figure.colorbar(image, ax=axes, fraction=0.08, pad=0.02)
+        bar.set_label(view.value_label, fontsize=7, labelpad=2)
+        bar.ax.tick_params(labelsize=7)
+        axes.set_xlabel(view.x_label, fontsize=8)
+        axes.set_ylabel(view.y_label, fontsize=8)
+        axes.tick_params(labelsize=7)
+        axes.set_title(view.title, fontsize=8)
+        (self._marker_artist,) = axes.plot([], [], linestyle="none", marker="o", markersize=9,
+                                           markerfacecolor="none", markeredgecolor="red",
+                                           markeredgewidth=2, label="current configuration")
+        self._marker_text = axes.text(0.02, 0.02, "", transform=axes.transAxes, fontsize=7,
+                                      bbox={"facecolor": "white", "alpha": 0.8,
+                                            "edgecolor": "none"})
+        self.slice_canvas.draw_idle()
+
     def _render_path(self) -> None:
         paths = self.paths
         text = "No path loaded." if not paths.waypoints else (
@@ -694,6 +832,7 @@ class OperatorWindow:
         state["window"] = {"title": self.root.title(), "shown_after_s": self.shown_after_s,
                            "usable_after_s": self.usable_after_s,
                            "view_fps": None if fps is None else round(fps, 1),
+                           "kinematics": self.kinematics.state.value,
                            "path": {"waypoints": len(self.paths.waypoints),
                                     "state": self.paths.state.value,
                                     "progress": round(self.paths.progress(), 4)}}
@@ -716,6 +855,7 @@ class OperatorWindow:
             self.root.after_cancel(self._after_id)
             self._after_id = None
         self.operator.close()
+        self.kinematics.close()
         if self._state_file is not None:
             self.write_state()
         self.root.destroy()

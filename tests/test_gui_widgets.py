@@ -8,6 +8,7 @@ rows, the error beside a field, the table, the bars, the pose list, the plots.
 
 from __future__ import annotations
 
+import gc
 import time
 import tkinter
 
@@ -35,6 +36,7 @@ def window(xvfb_display, tmp_path):
     pump_until(view, lambda: view.usable_after_s is not None)
     yield view
     view.close()
+    gc.collect()  # collect the Tk objects here, not on a worker thread in a later test
 
 
 def pump_until(view, condition, timeout_s: float = 30.0) -> None:
