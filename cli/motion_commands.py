@@ -17,6 +17,7 @@ from cli.common import (
 )
 from cli.output_options import add_output_argument, execute
 from errors import InputError
+from motion.plan_checks import DEFAULT_RATE_HZ
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
 
 
@@ -78,15 +79,16 @@ def register(subparsers) -> None:
 
 
 def _add_motion_arguments(parser) -> None:
-    parser.add_argument("--rate", type=finite_float, default=100.0, metavar="HZ",
-                        help="trajectory sample rate [Hz] (default 100)")
+    parser.add_argument("--rate", type=finite_float, default=DEFAULT_RATE_HZ, metavar="HZ",
+                        help=f"trajectory sample rate [Hz] (default {DEFAULT_RATE_HZ:g})")
     parser.add_argument("--start-joints", nargs="+", type=finite_float, metavar="DEG",
                         help="joints at the start [deg] (default: home)")
     parser.add_argument("--override", type=finite_float, default=100.0, metavar="PCT",
                         help="speed override, 1 to 100 %% (default 100)")
     add_output_argument(parser)
     parser.add_argument("--export", metavar="OUT.csv",
-                        help="write the trajectory: t_s, then each joint [deg]")
+                        help="write the trajectory: t_s, then each joint [deg]; the part of a "
+                             "plan that cannot be completed starts with a '# partial:' line")
     parser.add_argument("--plot", metavar="OUT.png",
                         help="draw joint positions and velocities against time, with limits")
     add_json_argument(parser)
@@ -155,7 +157,9 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
     if trajectory is not None and args.export:
         from motion.trajectory_csv import export_trajectory_csv
 
-        export_trajectory_csv(trajectory, _writable(args.export))
+        partial = None if feasible else (f"{summary['fraction'] * 100:.1f} % of the path, "
+                                         f"status {summary['status']}")
+        export_trajectory_csv(trajectory, _writable(args.export), partial)
         summary["export"] = args.export
     if trajectory is not None and args.plot:
         from motion.trajectory_plot import plot_trajectory
@@ -236,30 +240,52 @@ def _pose_line(pose) -> str:
     return f"{pose.name:<24} {joints}   at {' '.join(f'{v:.1f}' for v in xyz_mm)} mm"
 
 
+def _warn_drift(args, poses) -> dict[str, bool]:
+    """Warn (stderr) of every pose whose joints no longer reach its stored TCP: name -> drifted.
+
+    Builds the robot model (FK); a pose with another joint count is left to the caller.
+    """
+    from motion.pose_store import drift_text
+    from robot_model import load_robot
+
+    model = load_robot(args.robot)
+    drifted = {}
+    for pose in poses:
+        text = drift_text(model, pose) if len(pose.joints) == model.n else None
+        drifted[pose.name] = text is not None
+        if text:
+            print(f"warning: {text}", file=sys.stderr)
+    return drifted
+
+
 def run_poses_list(args) -> int:
     robot, _ = _robot_name(args)
     poses = _store(args).list(robot)
+    drifted = _warn_drift(args, poses)
     if args.json:
-        print_json([_pose_payload(robot, p) for p in poses])
+        print_json([{**_pose_payload(robot, p), "tcp_changed": drifted[p.name]} for p in poses])
     elif not poses:
         print(f"no poses saved for {robot}")
     else:
         for pose in poses:
-            print(_pose_line(pose))
+            print(_pose_line(pose) + ("   (TCP changed)" if drifted[pose.name] else ""))
     return EXIT_OK
 
 
 def run_poses_save(args) -> int:
     from cli.kinematics_commands import parse_target
+    from motion.plan_checks import outside_ranges
     from robot_model import load_robot
 
     model = load_robot(args.robot)
     if args.joints is not None:
+        if args.current is not None:
+            raise InputError("--current goes with --pose only (it picks among the IK "
+                             "solutions); --joints saves exactly the joints given")
         joints = deg_to_rad(check_count(args.joints, model.n, "--joints"))
-        rows = zip(model.joint_names, joints, model.limits, strict=True)
-        blocked = [name for name, v, (lo, hi) in rows if not lo - 1e-9 <= v <= hi + 1e-9]
-        if blocked:
-            raise InputError(f"--joints: outside the joint ranges: {', '.join(blocked)}")
+        outside = outside_ranges(model, joints)
+        if outside:
+            raise InputError(f"--joints outside the joint ranges: {'; '.join(outside)}")
     else:
         current = check_count(args.current, model.n, "--current")
         result = model.ik(parse_target(model, args.pose),
@@ -281,8 +307,9 @@ def run_poses_show(args) -> int:
     pose = _store(args).get(robot, args.name)
     if len(pose.joints) != n:
         raise InputError(f"pose {args.name!r} has {len(pose.joints)} joints; {robot} has {n}")
+    drifted = _warn_drift(args, [pose])
     if args.json:
-        print_json(_pose_payload(robot, pose))
+        print_json({**_pose_payload(robot, pose), "tcp_changed": drifted[pose.name]})
     else:
         xyz_mm, rpy_deg = pose_to_operator(pose.tcp)
         print(f"{pose.name} ({robot})")

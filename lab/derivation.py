@@ -2,8 +2,11 @@
 
 ``derive(model)`` returns a :class:`Derivation`; the first call for a robot
 file runs SymPy (seconds for the ER50), later ones read the disk cache
-(:mod:`lab.cache`) or this process's memory. ``summary(model)`` is what a
-display shows: strings only, ready for a label or a table.
+(:mod:`lab.cache`) or this process's memory. A cache entry is used only when
+its generated code compiles and agrees with its stored Jacobian at fixed
+configurations; a damaged one is logged and derived again (a cache miss).
+``summary(model)`` is what a display shows: strings only, ready for a label or
+a table.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
+import numpy as np
 import sympy as sp
 
 from kinematics.spec import RobotSpec, load_spec
@@ -89,9 +93,11 @@ def derive(robot, cache: DerivationCache | None = None,
     derivation = None
     if payload is not None:
         try:
-            derivation = dataclasses.replace(_from_payload(payload, spec, key),
-                                             load_s=time.perf_counter() - started)
-        except (KeyError, TypeError, ValueError, AttributeError, sp.SympifyError) as exc:
+            loaded = _from_payload(payload, spec, key)
+            _check_generated_code(loaded)
+            derivation = dataclasses.replace(loaded, load_s=time.perf_counter() - started)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError, NameError,
+                ArithmeticError, SyntaxError, sp.SympifyError) as exc:
             log.warning("ignoring damaged lab cache entry %s (%s); deriving again",
                         cache.path(key), exc)
     if derivation is None:
@@ -122,6 +128,43 @@ def _derive_cold(spec: RobotSpec, key: str, budget_s: float) -> Derivation:
     return Derivation(spec.name, tuple(j.name for j in spec.joints), kin.q, kin.fk, kin.jacobian,
                       kin.fully_simplified, analysis, scalar, batch,
                       time.perf_counter() - started, key=key)
+
+
+# ------------------------------------------------------------ checking a cache entry
+# Generated code read back from the cache must agree with the stored Jacobian to this
+# relative tolerance at each of CHECK_CONFIGURATIONS fixed configurations.
+CODE_CHECK_TOLERANCE = 1e-9
+CHECK_CONFIGURATIONS = 3
+
+
+class _CodeMismatch(ValueError):
+    """Cached generated code that does not compute the cached Jacobian (internal)."""
+
+
+def check_configurations(n: int) -> np.ndarray:
+    """(CHECK_CONFIGURATIONS, n) fixed joint values [rad], generic (no zeros, no right angles)."""
+    return np.random.default_rng(20261212).uniform(-2.5, 2.5, (CHECK_CONFIGURATIONS, n))
+
+
+def _check_generated_code(d: Derivation) -> None:
+    """Compile both cached sources and compare them with lambdify of the cached Jacobian.
+
+    Raises SyntaxError (or what running it raises) for source that does not run, and
+    _CodeMismatch when it runs but computes something else, so that the caller
+    derives again instead of exec'ing code that answers wrongly ever after.
+    """
+    reference = sp.lambdify([d.q], d.jacobian, modules="numpy")
+    configurations = check_configurations(len(d.q))
+    scalar, batch = d.jacobian_function, d.batch_jacobian_function
+    batched = np.asarray(batch(configurations), dtype=float)
+    for k, q in enumerate(configurations):
+        expected = np.asarray(reference(q), dtype=float)
+        for what, got in (("scalar", scalar(q)), ("batch", batched[k])):
+            got = np.asarray(got, dtype=float)
+            if got.shape != expected.shape or not np.allclose(
+                    got, expected, rtol=CODE_CHECK_TOLERANCE, atol=CODE_CHECK_TOLERANCE):
+                raise _CodeMismatch(f"its {what} Jacobian code disagrees with its Jacobian at "
+                                    f"q = {np.round(q, 3).tolist()}")
 
 
 # ------------------------------------------------------------ stored form

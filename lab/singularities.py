@@ -97,8 +97,8 @@ class SingularCondition:
     """One singular set: ``condition`` holds there; ``solution`` solves it; ``meaning`` in words."""
 
     role: FactorRole
-    condition: str  # e.g. "40*sin(q3) + 251*cos(q3) = 0"
-    solution: str  # e.g. "q3 = 99.0600 deg (inside joint_3's range -85..250 deg)"
+    condition: str  # e.g. "sin(q5) = 0"
+    solution: str  # e.g. "q5 = 0.0000 deg (+ k*360; inside joint_5's range -115..115 deg)"
     meaning: str
     angles_deg: tuple[float, ...] = ()  # for a factor of one joint: its roots in (-180, 180]
 
@@ -335,9 +335,10 @@ def _conditions(factor: DetFactor, geometry: _Geometry) -> list[SingularConditio
                 factor.role, condition, _angle_text(geometry, k, [root]), meaning,
                 (_degrees(root),)))
         return result
+    angles_deg = tuple(_degrees(r) for r in roots)
     return [SingularCondition(factor.role, condition, _angle_text(geometry, k, roots),
-                              _meaning(factor.role, geometry),
-                              tuple(_degrees(r) for r in roots))]
+                              _meaning(factor.role, geometry, angles_deg=angles_deg),
+                              angles_deg)]
 
 
 def _mean_reach(geometry: _Geometry, k: int) -> float:
@@ -386,7 +387,9 @@ def _elbow_meaning(geometry: _Geometry, k: int, stretched: bool) -> str:
             f"{geometry.names(1)}'s axis")
 
 
-def _meaning(role: FactorRole, geometry: _Geometry, on_axis: bool = False) -> str:
+def _meaning(role: FactorRole, geometry: _Geometry, on_axis: bool = False,
+             angles_deg: tuple[float, ...] = ()) -> str:
+    """The singular set in words; angles_deg [deg]: the factor's roots, when it has one joint."""
     first = geometry.names(0)
     if role is FactorRole.SHOULDER:
         what = "foot" if geometry.is_leg else "wrist centre"
@@ -400,8 +403,10 @@ def _meaning(role: FactorRole, geometry: _Geometry, on_axis: bool = False) -> st
                 f"along {second}'s axis (over the shoulder, given its offset); it cannot move "
                 f"along {second}'s axis")
     if role is FactorRole.WRIST:
+        where = (f" ({geometry.names(4)} at {' or '.join(f'{a:g}' for a in sorted(angles_deg))}"
+                 " deg)" if angles_deg else "")
         return (f"wrist singularity: the {geometry.names(3)} and {geometry.names(5)} axes are "
-                f"aligned ({geometry.names(4)} at 0 or 180 deg); only their sum matters")
+                f"aligned{where}; only their sum matters")
     if role is FactorRole.ELBOW:
         return f"{geometry.names(2)} stretched or folded"
     return "the first three joints lose a direction of motion"

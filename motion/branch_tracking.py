@@ -7,9 +7,14 @@ result says where and why that stops.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from motion import path_kernels
+from motion.plan_checks import outside_ranges
+from motion.plan_result import PlanStatus
+from robot_model import NEAR_SINGULAR_CONDITION
 
 # A joint needing more than this many times its speed limit at the commanded
 # TCP speed is a jump (or a singularity), not something to slow down for.
@@ -42,3 +47,41 @@ def follow(model, targets, q_start, label, step_limit):
     found = model.ik_all_detailed(targets, respect_limits=False, q_ref=q_start)
     return path_kernels.track_branch(found.q, found.labels, found.within, label, q_start,
                                      step_limit, weight)
+
+
+def explain_stop(model, label, q_start, q, index, code, step_limit) -> tuple[PlanStatus, str]:
+    """Why :func:`follow` stopped at sample ``index``: a status and a clause for the operator.
+
+    q (N, n) [rad] as :func:`follow` returned it (row ``index`` the offending
+    candidate); the clause follows 'At <where> ' in a sentence (no final period).
+    """
+    previous = q_start if index == 0 else q[index - 1]
+    if code == path_kernels.TRACK_NO_SOLUTION:
+        return PlanStatus.UNREACHABLE, "the path leaves the workspace"
+    if code == path_kernels.TRACK_OUTSIDE_LIMITS:
+        return (PlanStatus.JOINT_LIMITS,
+                f"a joint leaves its range: {'; '.join(outside_ranges(model, q[index]))}")
+    config = model.configuration_name(label) or "the start configuration"
+    near = model.singularities_near(previous)
+    if code == path_kernels.TRACK_LABEL_LOST:
+        if near:
+            return (PlanStatus.SINGULAR,
+                    f"the path crosses {near[0]}, beyond which {config} does not continue")
+        return (PlanStatus.BRANCH_FLIP,
+                f"the configuration {config} ceases to exist; going on would flip it")
+    step = q[index] - previous
+    wrapped = step - 2 * np.pi * np.round(step / (2 * np.pi))
+    jumping = np.abs(step) > step_limit
+    if np.all(np.abs(wrapped[jumping]) <= step_limit[jumping]):
+        # The joint would go on smoothly, but past its range: only its 2*pi twin is inside.
+        joint = int(np.argmax(jumping))
+        side = model.limits[joint, 1] if wrapped[joint] > 0 else model.limits[joint, 0]
+        return (PlanStatus.JOINT_LIMITS,
+                f"{model.joint_names[joint]} reaches its limit of {math.degrees(side):g} deg")
+    names = ", ".join(n for n, bad in zip(model.joint_names, jumping, strict=True) if bad)
+    if near or model.condition_number(previous) > NEAR_SINGULAR_CONDITION:
+        what = near[0] if near else "a singularity"
+        return (PlanStatus.SINGULAR, f"the path passes {what}: {names} would have to move "
+                f"more than {MAX_SLOWDOWN:g} times faster than allowed")
+    return (PlanStatus.JOINT_JUMP, f"{names} would jump by "
+            f"{math.degrees(float(np.max(np.abs(step[jumping])))):.1f} deg between two samples")

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from errors import InputError
+from motion import plan_checks
 from trajectory_planner import DEFAULT_RATE_HZ, PlanResult, plan_timed_path
 
 MAX_LENGTH_M = 1.0
@@ -62,6 +63,10 @@ class StepGait:
         _check("swing fraction", self.swing_fraction, 0.0, 1.0, "", open_low=True, open_high=True)
         if np.shape(self.neutral_m) != (3,) or not np.all(np.isfinite(self.neutral_m)):
             raise InputError("the neutral foot position needs 3 finite values")
+        if self.total_s > plan_checks.MAX_DURATION_S:
+            raise InputError(f"{self.steps} steps of {self.duration_s:g} s take "
+                             f"{self.total_s:g} s with the moves in and out: allowed at most "
+                             f"{plan_checks.MAX_DURATION_S:g} s; take fewer or shorter steps")
 
     @property
     def swing_s(self) -> float:

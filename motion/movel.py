@@ -18,7 +18,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from motion import path_kernels
-from motion.branch_tracking import MAX_SLOWDOWN, follow, label_of
+from motion.branch_tracking import MAX_SLOWDOWN, explain_stop, follow, label_of
 from motion.plan_checks import (
     DEFAULT_RATE_HZ,
     check_accel,
@@ -27,7 +27,6 @@ from motion.plan_checks import (
     check_rate,
     check_speed,
     invalid_joints,
-    outside_ranges,
     target_pose,
 )
 from motion.plan_result import PlanResult, PlanStatus, mm_text
@@ -43,12 +42,15 @@ from motion.retiming import (
     within_limits,
     worst_sample,
 )
-from motion.time_law import trapezoid
+from motion.time_law import StandstillError, trapezoid
 from motion.trajectory import Trajectory, at_rest, sampled_trajectory
 from robot_model import NEAR_SINGULAR_CONDITION
 
 # The TCP reaches its commanded speed in this time unless an acceleration is given.
 DEFAULT_RAMP_S = 0.25
+# Fewest nodes of the grid the speed limit curve is built on (a short line is sampled
+# by few periods; two nodes, both at rest, leave nothing to shape).
+MIN_GRID_NODES = 16
 # Orientation speed of a MoveL when it turns more than it travels [rad/s].
 DEFAULT_ORIENTATION_SPEED_RAD_S = math.radians(90.0)
 
@@ -101,7 +103,6 @@ class Stop:
 
     status: PlanStatus
     message: str
-    sample: int
     s: float  # path parameter of the last good sample
 
 
@@ -121,7 +122,9 @@ def plan_movel(model, q_start, target, speed_m_s, rate_hz=DEFAULT_RATE_HZ, speed
     """Straight TCP move from FK(q_start) to target at ``speed_m_s`` [m/s].
 
     target: (4, 4) pose for an arm, (3,) or (4, 4) for a leg (position only).
-    The configuration (branch) of q_start is kept throughout.
+    The configuration (branch) of q_start is kept throughout. When the line
+    cannot be completed, ``failed_index`` is the index of the last sample of
+    the returned (feasible, resting) trajectory, 0 when there is none.
     """
     q_start = check_joints(model, q_start, "start joints")
     goal = target_pose(model, target)
@@ -142,9 +145,21 @@ def plan_movel(model, q_start, target, speed_m_s, rate_hz=DEFAULT_RATE_HZ, speed
             message += " " + segment.slowed_note
         return PlanResult(PlanStatus.OK, message, segment.trajectory, 1.0, None, segment.slowed)
     stop = segment.stop
+    last = 0 if segment.trajectory is None else len(segment.trajectory) - 1
     return PlanResult(stop.status, f"{stop.message} Planned {segment.fraction * 100:.1f} % "
-                      "of the move.", segment.trajectory, segment.fraction, stop.sample,
+                      "of the move.", segment.trajectory, segment.fraction, last,
                       segment.slowed)
+
+
+def nominal_duration(line: Line, speed, accel, override) -> float:
+    """The line's duration [s] at the commanded TCP speed, before any slowing (0: no motion).
+
+    Weighs the segments of a path by time, so that a turn on the spot counts as
+    much as the time it takes.
+    """
+    if line.length_m < 1e-12 and line.angle_rad < 1e-12:
+        return 0.0
+    return trapezoid(*_path_bounds(line, speed, accel, override)).duration
 
 
 def _path_bounds(line: Line, speed, accel, override) -> tuple[float, float]:
@@ -182,9 +197,18 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> 
         return Segment(sampled_trajectory(model, times, q, line.position(s), dt), 1.0, None,
                        False, "")
     # Too fast for a joint somewhere: slow the path there (and only there), then resample.
-    grid = s
-    u_limit, limiting = speed_limit_curve(grid, q, v_s, vmax * LIMIT_MARGIN)
-    law = slowed_law(grid, q, u_limit, a_s, amax * LIMIT_MARGIN)
+    # A short line has few samples; the speed limit curve needs a grid of its own.
+    grid = s if len(s) >= MIN_GRID_NODES else np.linspace(0.0, 1.0, MIN_GRID_NODES)
+    q_grid = q
+    if grid is not s:
+        q_grid, stop = _track(model, q_start, label, line, grid, vmax * dt * MAX_SLOWDOWN)
+        if stop is not None:
+            return _partial_line(model, q_start, label, line, speed, accel, override, dt, stop)
+    u_limit, _ = speed_limit_curve(grid, q_grid, v_s, vmax * LIMIT_MARGIN)
+    try:
+        law = slowed_law(grid, q_grid, u_limit, a_s, amax * LIMIT_MARGIN)
+    except StandstillError as exc:
+        return _standstill(model, q_grid, line, grid, exc)
     converged, worst = False, math.inf
     for _ in range(MAX_RETIMING_ROUNDS):
         law = law.on_period(dt)
@@ -206,16 +230,49 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> 
         sample = worst_sample(q, dt, vmax, amax)
         where = mm_text(line.position(s[[sample]])[0])
         stop = Stop(PlanStatus.SPEED_LIMITS,
-                    f"Near {where} {not_converged_text(ratio_v, ratio_a)}.", sample, 0.0)
+                    f"Near {where} {not_converged_text(ratio_v, ratio_a)}.", 0.0)
         return Segment(None, 0.0, stop, False, "")
-    inner = slice(1, -1)  # the ends are at rest anyway
-    where = 1 + int(np.argmin(u_limit[inner]))
-    slowest = float(np.sqrt(u_limit[where]) / v_s)
-    note = (f"The TCP was slowed to {slowest * 100:.0f} % of the commanded speed near "
-            f"{mm_text(line.position(grid[[where]])[0])} to keep "
-            f"{model.joint_names[limiting[where]]} within its speed limit.")
-    return Segment(sampled_trajectory(model, times, q, line.position(s), dt), 1.0, None, True,
-                   note)
+    trajectory = sampled_trajectory(model, times, q, line.position(s), dt)
+    return Segment(trajectory, 1.0, None, True,
+                   _slowed_note(model, trajectory, line, s, v_s, a_s, vmax))
+
+
+def _slowed_note(model, trajectory, line, s, v_s, a_s, vmax) -> str:
+    """Where the sampled TCP runs slowest against the commanded trapezoid, and for which joint.
+
+    The commanded path speed at s is min(v_s, sqrt(2 a_s s), sqrt(2 a_s (1 - s))) [1/s]
+    (the unslowed trapezoid); the sampled one is the central difference of s.
+    """
+    dt = 1.0 / trajectory.rate_hz
+    sampled = np.zeros_like(s)
+    sampled[1:-1] = (s[2:] - s[:-2]) / (2 * dt)
+    commanded = np.minimum(v_s, np.sqrt(2 * a_s * np.minimum(s, 1.0 - s)))
+    inner = np.arange(1, len(s) - 1)
+    inner = inner[commanded[inner] > 0]
+    if not inner.size:
+        return "The TCP was slowed to keep the joints within their speed limits."
+    ratios = sampled[inner] / commanded[inner]
+    where = int(inner[np.argmin(ratios)])
+    slowest = min(float(np.min(ratios)), 1.0)
+    joint = int(np.argmax(np.abs(trajectory.qd[where]) / vmax))
+    return (f"The TCP was slowed to {slowest * 100:.0f} % of the commanded speed near "
+            f"{mm_text(line.position(s[[where]])[0])} to keep "
+            f"{model.joint_names[joint]} within its speed limit.")
+
+
+def _standstill(model, q_grid, line, grid, exc: StandstillError) -> Segment:
+    """A line whose speed limit curve comes to rest inside it: nothing of it is offered."""
+    where = mm_text(line.position(np.array([exc.s]))[0])
+    q = q_grid[int(np.argmin(np.abs(grid - exc.s)))]
+    near = model.singularities_near(q)
+    if near or model.condition_number(q) > NEAR_SINGULAR_CONDITION:
+        what = near[0] if near else "a singularity"
+        stop = Stop(PlanStatus.SINGULAR, f"At {where} the path passes {what}: the joints "
+                    "cannot follow it at any TCP speed.", 0.0)
+    else:
+        stop = Stop(PlanStatus.SPEED_LIMITS, f"At {where} the joints cannot follow the path "
+                    "at any TCP speed within their limits.", 0.0)
+    return Segment(None, 0.0, stop, False, "")
 
 
 def _track(model, q_start, label, line, s, step_limit):
@@ -223,43 +280,10 @@ def _track(model, q_start, label, line, s, step_limit):
     q, index, code = follow(model, line.targets(s), q_start, label, step_limit)
     if code == path_kernels.TRACK_OK:
         return q, None
-    previous = q_start if index == 0 else q[index - 1]
     s_good = 0.0 if index == 0 else float(s[index - 1])
     where = mm_text(line.position(s[[index]])[0])
-    if code == path_kernels.TRACK_NO_SOLUTION:
-        return None, Stop(PlanStatus.UNREACHABLE, f"The path leaves the workspace at {where}.",
-                          index, s_good)
-    if code == path_kernels.TRACK_OUTSIDE_LIMITS:
-        outside = outside_ranges(model, q[index])
-        return None, Stop(PlanStatus.JOINT_LIMITS, f"At {where} a joint leaves its range: "
-                          f"{'; '.join(outside)}.", index, s_good)
-    config = model.configuration_name(label) or "the start configuration"
-    near = model.singularities_near(previous)
-    if code == path_kernels.TRACK_LABEL_LOST:
-        if near:
-            return None, Stop(PlanStatus.SINGULAR, f"At {where} the path crosses "
-                              f"{near[0]}, beyond which {config} does not continue.",
-                              index, s_good)
-        return None, Stop(PlanStatus.BRANCH_FLIP, f"At {where} the configuration "
-                          f"{config} ceases to exist; going on would flip it.", index, s_good)
-    step = q[index] - previous
-    wrapped = step - 2 * np.pi * np.round(step / (2 * np.pi))
-    jumping = np.abs(step) > step_limit
-    if np.all(np.abs(wrapped[jumping]) <= step_limit[jumping]):
-        # The joint would go on smoothly, but past its range: only its 2*pi twin is inside.
-        joint = int(np.argmax(jumping))
-        side = model.limits[joint, 1] if wrapped[joint] > 0 else model.limits[joint, 0]
-        return None, Stop(PlanStatus.JOINT_LIMITS, f"At {where} {model.joint_names[joint]} "
-                          f"reaches its limit of {math.degrees(side):g} deg.", index, s_good)
-    names = ", ".join(n for n, bad in zip(model.joint_names, jumping, strict=True) if bad)
-    if near or model.condition_number(previous) > NEAR_SINGULAR_CONDITION:
-        what = near[0] if near else "a singularity"
-        return None, Stop(PlanStatus.SINGULAR, f"At {where} the path passes {what}: "
-                          f"{names} would have to move more than {MAX_SLOWDOWN:g} times "
-                          "faster than allowed.", index, s_good)
-    return None, Stop(PlanStatus.JOINT_JUMP, f"At {where} {names} would jump by "
-                      f"{math.degrees(float(np.max(np.abs(step[jumping])))):.1f} deg "
-                      "between two samples.", index, s_good)
+    status, reason = explain_stop(model, label, q_start, q, index, code, step_limit)
+    return None, Stop(status, f"At {where} {reason}.", s_good)
 
 
 def _partial_line(model, q_start, label, line, speed, accel, override, dt, stop) -> Segment:

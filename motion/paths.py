@@ -12,7 +12,7 @@ import numpy as np
 
 from errors import InputError
 from motion.movej import movej_trajectory
-from motion.movel import Line, Stop, plan_line
+from motion.movel import Line, Stop, nominal_duration, plan_line
 from motion.plan_checks import (
     DEFAULT_RATE_HZ,
     check_joints,
@@ -22,7 +22,7 @@ from motion.plan_checks import (
     invalid_joints,
     target_pose,
 )
-from motion.plan_result import PlanResult, PlanStatus
+from motion.plan_result import PlanResult, PlanStatus, unreachable_status
 from motion.trajectory import Trajectory, concatenate
 
 
@@ -39,14 +39,16 @@ class _BranchAttempt:
     slowed: bool
 
 
-def plan_path(model, q_start, waypoints, speed_m_s, rate_hz=DEFAULT_RATE_HZ, blend_radius_m=0.0,
+def plan_path(model, q_start, waypoints, speed_m_s, rate_hz=DEFAULT_RATE_HZ,
               speed_override=1.0) -> PlanResult:
     """MoveJ from q_start to the first waypoint, then MoveL to each next one, stopping at each.
 
     waypoints: (4, 4) poses for an arm, (3,) positions for a leg. The path runs
     in the configuration nearest q_start among those that carry all of it;
     when none does, the result names what stops each. ``failed_index`` is the
-    index of the waypoint the path could not reach.
+    index of the waypoint the path could not reach (None when OK or INVALID);
+    ``fraction`` weighs the segments by their duration at the commanded speed,
+    so a turn on the spot counts as much as the time it takes.
     """
     q_start = check_joints(model, q_start, "start joints")
     targets = [target_pose(model, w) for w in waypoints]
@@ -55,23 +57,21 @@ def plan_path(model, q_start, waypoints, speed_m_s, rate_hz=DEFAULT_RATE_HZ, ble
     speed = check_speed(speed_m_s)
     override = check_override(speed_override)
     dt = 1.0 / check_rate(rate_hz)
-    if blend_radius_m != 0.0:
-        raise InputError("blending between segments is not supported yet; the path stops at "
-                         "each waypoint (blend radius 0)")
     invalid = invalid_joints(model, q_start, "start")
     if invalid is not None:
         return invalid
     first = model.ik_all_detailed(targets[0], respect_limits=True, q_ref=q_start)
     if first.count == 0:
         explained = model.ik(targets[0], q_start)
-        status = (PlanStatus.JOINT_LIMITS if explained.status.name == "JOINT_LIMITS"
-                  else PlanStatus.UNREACHABLE)
-        return PlanResult(status, f"Waypoint 1: {explained.message}", None, 0.0, 0)
+        return PlanResult(unreachable_status(explained.status),
+                          f"Waypoint 1: {explained.message}", None, 0.0, 0)
     order = np.argsort(model.joint_distance(first.q, q_start), kind="stable")
-    lengths = np.array([Line.between(a, b).length_m for a, b in zip(targets, targets[1:])])
+    # The fraction of a path is weighed by time: a turn on the spot has no length.
+    weights = np.array([nominal_duration(Line.between(a, b), speed, None, override)
+                        for a, b in zip(targets, targets[1:], strict=False)])
     attempts = []
     for index in order:
-        attempt = _try_branch(model, first.q[index], int(first.labels[index]), targets, lengths,
+        attempt = _try_branch(model, first.q[index], int(first.labels[index]), targets, weights,
                               speed, override, dt)
         if attempt.stop is None:
             return _path_result(model, q_start, attempt, override, dt, len(targets))
@@ -80,11 +80,12 @@ def plan_path(model, q_start, waypoints, speed_m_s, rate_hz=DEFAULT_RATE_HZ, ble
     return _path_failure(model, q_start, best, attempts, override, dt)
 
 
-def _try_branch(model, q_first, label, targets, lengths, speed, override, dt) -> _BranchAttempt:
+def _try_branch(model, q_first, label, targets, weights, speed, override, dt) -> _BranchAttempt:
+    """The path in one configuration; weights [s]: each segment's share of the fraction."""
     segments = []
     q = q_first
     slowed = False
-    total = float(lengths.sum())
+    total = float(weights.sum())
     for i in range(1, len(targets)):
         line = Line.between(targets[i - 1], targets[i])
         segment = plan_line(model, q, label, line, speed, None, override, dt)
@@ -93,7 +94,7 @@ def _try_branch(model, q_first, label, targets, lengths, speed, override, dt) ->
             q = segment.trajectory.q[-1]
         slowed = slowed or segment.slowed
         if segment.stop is not None:
-            done = float(lengths[: i - 1].sum()) + segment.fraction * lengths[i - 1]
+            done = float(weights[: i - 1].sum()) + segment.fraction * weights[i - 1]
             fraction = float(done / total) if total > 0 else (i - 1) / (len(targets) - 1)
             return _BranchAttempt(model.configuration_name(label), q_first, tuple(segments),
                                   segment.stop, i, fraction, slowed)

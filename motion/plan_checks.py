@@ -20,6 +20,8 @@ MAX_RATE_HZ = 1000.0
 MIN_OVERRIDE = 0.01
 MAX_TCP_SPEED_M_S = 5.0
 MAX_TCP_ACCEL_M_S2 = 50.0
+# Longest timed motion (a leg's walk of many steps) [s]: one hour.
+MAX_DURATION_S = 3600.0
 
 
 def check_rate(rate_hz) -> float:
@@ -53,11 +55,25 @@ def check_accel(accel_m_s2) -> float:
     return accel
 
 
+def check_duration(duration_s) -> float:
+    """A timed motion's duration [s]: finite, 0 < duration <= MAX_DURATION_S."""
+    duration = float(duration_s)
+    if not 0.0 < duration <= MAX_DURATION_S:  # also refuses NaN
+        raise InputError(f"duration {duration:g} s: allowed 0 < duration <= "
+                         f"{MAX_DURATION_S:g} s")
+    return duration
+
+
 def check_joints(model, q, what: str) -> np.ndarray:
+    """(n,) finite joints [rad]; the message names a joint that is NaN or infinite."""
     q = np.asarray(q, dtype=float)
-    if q.shape != (model.n,) or not np.all(np.isfinite(q)):
+    if q.shape != (model.n,):
         raise InputError(f"{what}: {model.name} needs {model.n} finite joint values, "
                          f"got shape {q.shape}")
+    bad = [f"{name} is {'NaN' if math.isnan(v) else 'infinite'}"
+           for name, v in zip(model.joint_names, q, strict=True) if not math.isfinite(v)]
+    if bad:
+        raise InputError(f"{what}: {', '.join(bad)}; every joint needs a finite value")
     return q
 
 
@@ -72,12 +88,15 @@ def outside_ranges(model, q) -> list[str]:
 
 
 def invalid_joints(model, q, what: str) -> PlanResult | None:
-    """An INVALID result when the ``what`` ('start', 'goal') joints leave their ranges."""
+    """An INVALID result when the ``what`` ('start', 'goal') joints leave their ranges.
+
+    Nothing was planned and no waypoint or sample failed: ``failed_index`` is None.
+    """
     outside = outside_ranges(model, q)
     if not outside:
         return None
     return PlanResult(PlanStatus.INVALID, f"The {what} joints are outside the joint ranges: "
-                      f"{'; '.join(outside)}.", None, 0.0, 0)
+                      f"{'; '.join(outside)}.", None, 0.0, None)
 
 
 def target_pose(model, target) -> np.ndarray:

@@ -6,6 +6,7 @@ import enum
 from dataclasses import dataclass
 
 from motion.trajectory import Trajectory
+from robot_model import IKStatus
 from units import m_to_mm
 
 
@@ -29,7 +30,9 @@ class PlanResult:
     message: str  # a sentence for the operator
     trajectory: Trajectory | None  # the feasible part (None if nothing), last sample at rest
     fraction: float  # 0..1 of the path achieved (1.0 when OK)
-    failed_index: int | None  # waypoint (paths) or sample (MoveL) index where planning stopped
+    # Where planning stopped: the waypoint a path could not reach, or the last sample of a
+    # MoveL's (timed path's) returned trajectory; None when OK or INVALID (see each planner).
+    failed_index: int | None
     slowed: bool = False  # the TCP was slowed locally to respect joint speeds
 
     @property
@@ -40,3 +43,8 @@ class PlanResult:
 def mm_text(position_m) -> str:
     """'(1200.0, 0.0, 950.5) mm': a TCP position [m] as the operator reads it."""
     return "(" + ", ".join(f"{v:.1f}" for v in m_to_mm(position_m)) + ") mm"
+
+
+def unreachable_status(ik_status: IKStatus) -> PlanStatus:
+    """The plan status of a target with no in-limit IK solution, from the IK's own status."""
+    return PlanStatus.JOINT_LIMITS if ik_status is IKStatus.JOINT_LIMITS else PlanStatus.UNREACHABLE

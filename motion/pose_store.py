@@ -9,14 +9,25 @@ File (operator units; ``config/poses.json`` unless another path is given)::
 Robots are keyed by the name in their robot file. Every change happens under
 a lock file (``poses.json.lock``) as read, modify, write-to-temporary, fsync,
 rename: two processes saving at once both keep their entry, and a crash leaves
-the old or the new file, never half of one. A file that cannot be parsed is
-moved aside to ``poses.json.bak-YYYYMMDDTHHMMSSZ`` and the caller is told.
+the old or the new file, never half of one. The file is UTF-8 (a byte order
+mark, as some editors write it, is accepted).
+
+What an operator saved is never dropped:
+
+* a file that is not JSON at all (not even UTF-8 text) is moved aside to
+  ``poses.json.bak-YYYYMMDDTHHMMSSZ``, the caller is told, and a new file begins;
+* a JSON file that is not a pose file of this version (another format, a newer
+  version, duplicate keys, a malformed structure) raises :class:`DataFileError`
+  and is left as it is, read or written by nothing;
+* a pose entry that is not valid is skipped when listing (the caller is told
+  once per listing, naming it) and written back as it was on every change.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 from collections.abc import Callable
 from contextlib import contextmanager
@@ -38,6 +49,9 @@ FORMAT_NAME = "er50-controller poses"
 FORMAT_VERSION = 1
 MAX_NAME_LENGTH = 64
 LOCK_TIMEOUT_S = 10.0
+# FK of a pose's joints further than this from its stored TCP means the robot file changed.
+DRIFT_TOLERANCE_MM = 0.1
+DRIFT_TOLERANCE_DEG = 0.01
 
 
 @dataclass(frozen=True)
@@ -62,8 +76,9 @@ def check_name(name: str) -> str:
 class PoseStore:
     """The named poses in one file.
 
-    notify(message) is told when a corrupt file had to be moved aside (default:
-    a logged warning); clock() gives the UTC time for the backup's name.
+    notify(message) is told when a file that is not JSON had to be moved aside,
+    and which invalid entries a listing skipped (default: a logged warning);
+    clock() gives the UTC time for the backup's name.
     """
 
     def __init__(self, path=POSES_FILE, notify: Callable[[str], None] | None = None,
@@ -75,15 +90,31 @@ class PoseStore:
 
     # ---------------------------------------------------------------- reading
     def list(self, robot: str) -> list[NamedPose]:
-        """The robot's poses in the order they were saved."""
+        """The robot's valid poses in the order they were saved (invalid ones: one notice)."""
         with self._locked() as data:
-            return [_entry_to_pose(name, entry)
-                    for name, entry in data["robots"].get(robot, {}).items()]
+            poses, skipped = [], []
+            for name, entry in data["robots"].get(robot, {}).items():
+                try:
+                    poses.append(_entry_to_pose(name, entry))
+                except InputError as exc:
+                    skipped.append(f"{name!r} ({exc})")
+        if skipped:
+            self._notify(f"pose file {self.path}: skipped {len(skipped)} invalid pose"
+                         f"{'s' if len(skipped) > 1 else ''} of {robot}, kept in the file as "
+                         f"they are: {'; '.join(skipped)}")
+        return poses
 
     def get(self, robot: str, name: str) -> NamedPose:
+        """The pose ``name``; InputError when there is none, DataFileError when it is invalid."""
         with self._locked() as data:
             poses = data["robots"].get(robot, {})
-            return _entry_to_pose(name, _existing(poses, robot, name))
+            entry = _existing(poses, robot, name)
+        try:
+            return _entry_to_pose(name, entry)
+        except InputError as exc:
+            raise DataFileError(f"pose {name!r} of {robot} in {self.path} is invalid ({exc}); "
+                                "it is kept in the file as it is: correct it there, or "
+                                "overwrite or delete it") from None
 
     # ---------------------------------------------------------------- changes
     def save(self, robot: str, name: str, joints_rad, tcp_pose, overwrite: bool = False
@@ -111,10 +142,15 @@ class PoseStore:
             entry = _existing(poses, robot, old)
             if new in poses and new != old:
                 raise InputError(f"a pose named {new!r} already exists for {robot}")
+            try:
+                pose = _entry_to_pose(new, entry)
+            except InputError as exc:
+                raise DataFileError(f"pose {old!r} of {robot} in {self.path} is invalid ({exc}) "
+                                    "and is not renamed: correct it there, or delete it") from None
             # Rebuild to keep the renamed pose in its place in the list.
             data["robots"][robot] = {(new if key == old else key): value
                                      for key, value in poses.items()}
-        return _entry_to_pose(new, entry)
+        return pose
 
     def delete(self, robot: str, name: str) -> None:
         with self._locked(write=True) as data:
@@ -143,18 +179,23 @@ class PoseStore:
 
     def _read(self) -> dict:
         try:
-            text = self.path.read_text(encoding="utf-8")
+            raw = self.path.read_bytes()
         except FileNotFoundError:
             return _empty()
         try:
-            data = json.loads(text)
-            _validate(data)
-            return data
-        except (ValueError, _Corrupt) as exc:
+            data = json.loads(raw.decode("utf-8-sig"), object_pairs_hook=_no_duplicate_keys)
+        except _DuplicateKey as exc:
+            raise DataFileError(f"pose file {self.path}: {exc}; it is ambiguous, so nothing "
+                                "reads or changes it: remove one of them by hand") from None
+        except ValueError as exc:  # not UTF-8, or not JSON: nothing in it can be read
             backup = self._move_aside()
-            self._notify(f"pose file {self.path} could not be read ({exc}); it was moved to "
+            self._notify(f"pose file {self.path} is not JSON ({exc}); it was moved to "
                          f"{backup} and a new, empty pose file begins")
             return _empty()
+        problem = _structure_problem(data)
+        if problem:
+            raise DataFileError(f"pose file {self.path}: {problem}: refusing to modify it")
+        return data
 
     def _move_aside(self) -> Path:
         stamp = self._clock().strftime("%Y%m%dT%H%M%SZ")
@@ -167,34 +208,47 @@ class PoseStore:
         return backup
 
     def _write(self, data: dict) -> None:
-        write_text_atomically(self.path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+        # Saved poses are always finite; allow_nan only lets an invalid entry kept from the
+        # file (a NaN, or 1e400 read as inf) be written back instead of failing the save.
+        write_text_atomically(self.path, json.dumps(data, indent=2, allow_nan=True) + "\n")
 
 
-class _Corrupt(Exception):
-    """The file parses as JSON but is not a pose file (internal)."""
+class _DuplicateKey(ValueError):
+    """A JSON object names one key twice (internal: json.loads would keep the last)."""
+
+
+def _no_duplicate_keys(pairs) -> dict:
+    keys = [key for key, _ in pairs]
+    repeated = sorted({key for key in keys if keys.count(key) > 1})
+    if repeated:
+        raise _DuplicateKey(f"{', '.join(repr(k) for k in repeated)} appears more than once "
+                            "in one object")
+    return dict(pairs)
 
 
 def _empty() -> dict:
     return {"format": FORMAT_NAME, "version": FORMAT_VERSION, "robots": {}}
 
 
-def _validate(data) -> None:
+def _structure_problem(data) -> str | None:
+    """What makes parsed JSON not a pose file this program may change, or None.
+
+    Only the frame is checked here; single entries are checked when they are used.
+    """
     if not isinstance(data, dict) or data.get("format") != FORMAT_NAME:
-        raise _Corrupt(f"not a pose file: 'format' must be {FORMAT_NAME!r}")
-    if data.get("version") != FORMAT_VERSION:
-        raise _Corrupt(f"version {data.get('version')!r}, this program reads {FORMAT_VERSION}")
+        return f"not a pose file ('format' must be {FORMAT_NAME!r})"
+    version = data.get("version")
+    if isinstance(version, int) and not isinstance(version, bool) and version > FORMAT_VERSION:
+        return f"pose file version {version} is newer than this program ({FORMAT_VERSION})"
+    if version != FORMAT_VERSION or isinstance(version, bool):
+        return f"pose file version {version!r} is not one this program reads ({FORMAT_VERSION})"
     robots = data.get("robots")
     if not isinstance(robots, dict):
-        raise _Corrupt("'robots' must be an object")
+        return "'robots' must be an object"
     for robot, poses in robots.items():
         if not isinstance(poses, dict):
-            raise _Corrupt(f"the poses of {robot!r} must be an object")
-        for name, entry in poses.items():
-            try:
-                check_name(name)
-                _entry_to_pose(name, entry)
-            except (InputError, KeyError, TypeError, ValueError) as exc:
-                raise _Corrupt(f"pose {name!r} of {robot!r}: {exc}") from None
+            return f"the poses of {robot!r} must be an object of named poses"
+    return None
 
 
 def _pose_to_entry(joints, tcp) -> dict:
@@ -204,15 +258,46 @@ def _pose_to_entry(joints, tcp) -> dict:
 
 
 def _entry_to_pose(name, entry) -> NamedPose:
-    joints = np.asarray(entry["joints_deg"], dtype=float)
-    xyz = np.asarray(entry["tcp"]["xyz_mm"], dtype=float)
-    rpy = np.asarray(entry["tcp"]["rpy_deg"], dtype=float)
-    if joints.ndim != 1 or not joints.size or xyz.shape != (3,) or rpy.shape != (3,):
-        raise ValueError("needs joints_deg and tcp.xyz_mm, tcp.rpy_deg of 3 values")
-    if not (np.all(np.isfinite(joints)) and np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
-        raise ValueError("values must be finite numbers")
+    """The pose of a file entry; InputError saying what is wrong with an invalid one."""
+    check_name(name)
+    if not isinstance(entry, dict) or not isinstance(entry.get("tcp"), dict):
+        raise InputError("needs joints_deg and tcp: {xyz_mm, rpy_deg}")
+    joints = _numbers(entry.get("joints_deg"), "joints_deg", None)
+    xyz = _numbers(entry["tcp"].get("xyz_mm"), "tcp.xyz_mm", 3)
+    rpy = _numbers(entry["tcp"].get("rpy_deg"), "tcp.rpy_deg", 3)
     tcp = transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
     return NamedPose(name, deg_to_rad(joints), tcp)
+
+
+def _numbers(values, key: str, count: int | None) -> np.ndarray:
+    """A list of finite real numbers (JSON numbers: no strings, no true/false)."""
+    if not isinstance(values, list) or not values or (count and len(values) != count):
+        wanted = f"{count}" if count else "one or more"
+        raise InputError(f"{key} must be a list of {wanted} numbers")
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+        raise InputError(f"{key} must hold numbers only, got {values!r}")
+    array = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise InputError(f"{key} must hold finite numbers, got {values!r}")
+    return array
+
+
+def drift_text(model, pose: NamedPose) -> str | None:
+    """Why FK of the pose's joints is no longer its stored TCP, or None when it still is.
+
+    The stored TCP was FK(joints) when the pose was saved; more than
+    DRIFT_TOLERANCE_MM [mm] or DRIFT_TOLERANCE_DEG [deg] apart, the robot file's
+    tool or base has changed since, and going to the joints reaches another TCP.
+    """
+    reached = model.fk(pose.joints)
+    offset_mm = float(np.linalg.norm(reached[:3, 3] - pose.tcp[:3, 3])) * 1000.0
+    turn = reached[:3, :3].T @ pose.tcp[:3, :3]
+    angle_deg = math.degrees(math.acos(min(1.0, max(-1.0, (np.trace(turn) - 1.0) / 2.0))))
+    if offset_mm <= DRIFT_TOLERANCE_MM and angle_deg <= DRIFT_TOLERANCE_DEG:
+        return None
+    return (f"pose {pose.name!r}: its joints now reach a TCP {offset_mm:.1f} mm and "
+            f"{angle_deg:.2f} deg from the stored one (the robot file's tool or base changed "
+            "since it was saved); the joints are what a move to it uses")
 
 
 def _existing(poses: dict, robot: str, name: str) -> dict:

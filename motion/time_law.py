@@ -7,6 +7,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from errors import ControllerError
+
+# Slowest path speed ds/dt [1/s] accepted at an interior node of a speed grid: the whole
+# path (s from 0 to 1) at this speed would take 1e9 s, some thirty years.
+MIN_NODE_SPEED = 1e-9
+
+
+class StandstillError(ControllerError):
+    """A speed grid that comes to rest inside the path: the motion would never arrive."""
+
+    def __init__(self, node: int, s: float):
+        super().__init__(f"the path speed falls to zero at s = {s:.6f} (node {node}), inside "
+                         "the path: allowed only at its ends")
+        self.node = node
+        self.s = s
+
 
 @dataclass(frozen=True)
 class TimeLaw:
@@ -58,9 +74,20 @@ def trapezoid(v_max: float, a_max: float) -> TimeLaw:
 
 
 def law_from_grid(s: np.ndarray, u: np.ndarray) -> TimeLaw:
-    """Time law through nodes s with squared speeds u (s'' constant between nodes)."""
+    """Time law through nodes s with squared speeds u [1/s^2] (s'' constant between nodes).
+
+    Only the two end nodes may be at rest: a zero (or vanishing) speed inside the
+    path would take an infinite time, and raises :class:`StandstillError` instead.
+    A grid of two nodes (both at rest) has no interior to move through.
+    """
     v = np.sqrt(np.maximum(u, 0.0))
     ds = np.diff(s)
-    dt = 2.0 * ds / np.maximum(v[:-1] + v[1:], 1e-300)
+    if len(s) < 3:
+        raise StandstillError(len(s) - 1, float(s[-1]))
+    resting = np.flatnonzero(v[1:-1] <= MIN_NODE_SPEED)
+    if resting.size:
+        node = int(resting[0]) + 1
+        raise StandstillError(node, float(s[node]))
+    dt = 2.0 * ds / (v[:-1] + v[1:])
     a = (v[1:] - v[:-1]) / dt
     return TimeLaw(np.concatenate([[0.0], np.cumsum(dt)]), s, v, a)

@@ -11,9 +11,10 @@ import math
 import numpy as np
 
 from motion import path_kernels
-from motion.branch_tracking import MAX_SLOWDOWN, follow, label_of
+from motion.branch_tracking import MAX_SLOWDOWN, explain_stop, follow, label_of
 from motion.plan_checks import (
     DEFAULT_RATE_HZ,
+    check_duration,
     check_joints,
     check_override,
     check_rate,
@@ -32,11 +33,6 @@ from motion.retiming import (
 )
 from motion.trajectory import sampled_trajectory
 
-_STOP_STATUS = {path_kernels.TRACK_NO_SOLUTION: PlanStatus.UNREACHABLE,
-                path_kernels.TRACK_OUTSIDE_LIMITS: PlanStatus.JOINT_LIMITS,
-                path_kernels.TRACK_LABEL_LOST: PlanStatus.BRANCH_FLIP,
-                path_kernels.TRACK_JUMP: PlanStatus.JOINT_JUMP}
-
 
 def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_HZ,
                     speed_override=1.0) -> PlanResult:
@@ -46,9 +42,13 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
     poses or (N, 3) positions; it must start at FK(q_start) and end at rest.
     When a joint would be too fast the whole motion is played slower (reported
     as ``slowed``), never faster than given. A motion that stays too fast however
-    slow it is played (a step in the targets) is SPEED_LIMITS.
+    slow it is played (a step in the targets) is SPEED_LIMITS. duration_s [s] is
+    checked by :func:`motion.plan_checks.check_duration`. Nothing of a motion that
+    stops is returned (``trajectory`` None, ``failed_index`` 0); the message says
+    when, where and why it stops, as MoveL's does.
     """
     q_start = check_joints(model, q_start, "start joints")
+    duration_s = check_duration(duration_s)
     override = check_override(speed_override)
     dt = 1.0 / check_rate(rate_hz)
     invalid = invalid_joints(model, q_start, "start")
@@ -64,13 +64,13 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
         times = np.arange(count + 1) * dt
         given = np.minimum(times / (count * dt) * duration_s, duration_s)
         targets = np.asarray(target_at(given), float)
-        q, index, code = follow(model, targets, q_start, label, vmax * dt * MAX_SLOWDOWN)
+        step_limit = vmax * dt * MAX_SLOWDOWN
+        q, index, code = follow(model, targets, q_start, label, step_limit)
         if code != path_kernels.TRACK_OK:
-            reason = _STOP_STATUS[code]
-            return PlanResult(reason, f"The motion stops at {given[index]:.2f} s, at "
-                              f"{mm_text(_position(targets, index))}: "
-                              f"{reason.value.replace('_', ' ')}.", None,
-                              float(given[index] / duration_s), index)
+            status, reason = explain_stop(model, label, q_start, q, index, code, step_limit)
+            return PlanResult(status, f"The motion stops at {given[index]:.2f} s: at "
+                              f"{mm_text(_position(targets, index))} {reason}.", None,
+                              float(given[index] / duration_s), 0)
         ratio_v, ratio_a = limit_ratios(q, dt, vmax, amax)
         if within_limits(ratio_v, ratio_a):
             tcp = targets if targets.ndim == 2 else targets[:, :3, 3]
@@ -90,7 +90,7 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
     index = worst_sample(q, dt, vmax, amax)
     return PlanResult(PlanStatus.SPEED_LIMITS, f"At {given[index]:.2f} s, at "
                       f"{mm_text(_position(targets, index))}, "
-                      f"{not_converged_text(ratio_v, ratio_a)}.", None, 0.0, index)
+                      f"{not_converged_text(ratio_v, ratio_a)}.", None, 0.0, 0)
 
 
 def _position(targets, index) -> np.ndarray:

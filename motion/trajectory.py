@@ -12,6 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from errors import ControllerError
+
+
+class TrajectoryError(ControllerError):
+    """Trajectories that cannot be played one after another (a programming error upstream)."""
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -53,24 +59,31 @@ def central_velocities(q, dt) -> np.ndarray:
 def concatenate(parts: Sequence[Trajectory]) -> Trajectory:
     """Trajectories played one after the other; each must start where the previous one ends.
 
-    All parts share one rate and end at rest, so the joint sample is dropped
-    and the times run on without a gap.
+    All parts share one rate and end at rest, so each later part's first sample
+    (the previous end) is dropped and the times run on without a gap. A part of
+    one sample (a segment that stays where it is) adds nothing.
     """
     parts = [p for p in parts if p is not None and len(p)]
     if not parts:
-        raise ValueError("nothing to concatenate")
+        raise TrajectoryError("nothing to concatenate: every part is empty")
     rate = parts[0].rate_hz
     if any(p.rate_hz != rate for p in parts):
-        raise ValueError("trajectories with different rates cannot be concatenated")
+        rates = ", ".join(f"{p.rate_hz:g}" for p in parts)
+        raise TrajectoryError(f"trajectories at different rates ({rates} Hz) cannot be "
+                              "concatenated: all parts need one rate")
     q = [parts[0].q]
     qd = [parts[0].qd]
     tcp = [parts[0].tcp]
-    for part in parts[1:]:
-        if np.max(np.abs(part.q[0] - q[-1][-1])) > 1e-6:
-            raise ValueError("a trajectory does not start where the previous one ends")
+    q_end = parts[0].q[-1]  # kept apart: a one-sample part appends nothing
+    for number, part in enumerate(parts[1:], start=2):
+        gap = float(np.max(np.abs(part.q[0] - q_end)))
+        if gap > 1e-6:
+            raise TrajectoryError(f"part {number} starts {gap:.3g} rad away from where part "
+                                  f"{number - 1} ends: allowed 1e-06 rad")
         q.append(part.q[1:])
         qd.append(part.qd[1:])
         tcp.append(None if part.tcp is None else part.tcp[1:])
+        q_end = part.q[-1]
     q = np.vstack(q)
     times = np.arange(len(q)) / rate
     tcp = None if any(t is None for t in tcp) else np.vstack(tcp)

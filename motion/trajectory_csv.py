@@ -1,4 +1,9 @@
-"""A trajectory as CSV for other tools: ``t_s`` then one column per joint in degrees."""
+"""A trajectory as CSV for other tools: ``t_s`` then one column per joint in degrees.
+
+The feasible part of a plan that cannot be completed is marked by a first line
+``# partial: 52.3 % of the path, status joint_limits``: readers skip lines that
+start with ``#``, as the project's path files allow (``motion.weld_path``).
+"""
 
 from __future__ import annotations
 
@@ -8,9 +13,15 @@ from atomic_file import write_text_atomically
 from units import rad_to_deg
 
 
-def trajectory_to_csv(trajectory) -> str:
-    """Header ``t_s,<joint>_deg,...`` in joint order, one row per sample."""
+def trajectory_to_csv(trajectory, partial_note: str | None = None) -> str:
+    """Header ``t_s,<joint>_deg,...`` in joint order, one row per sample.
+
+    partial_note: for the feasible part of an unfinished plan, written first as
+    ``# partial: <note>`` (one line).
+    """
     out = io.StringIO()
+    if partial_note is not None:
+        out.write(f"# partial: {' '.join(partial_note.split())}\n")
     out.write(",".join(["t_s"] + [f"{name}_deg" for name in trajectory.joint_names]) + "\n")
     degrees = rad_to_deg(trajectory.q)
     for t, row in zip(trajectory.times, degrees, strict=True):
@@ -18,5 +29,5 @@ def trajectory_to_csv(trajectory) -> str:
     return out.getvalue()
 
 
-def export_trajectory_csv(trajectory, path) -> None:
-    write_text_atomically(path, trajectory_to_csv(trajectory))
+def export_trajectory_csv(trajectory, path, partial_note: str | None = None) -> None:
+    write_text_atomically(path, trajectory_to_csv(trajectory, partial_note))

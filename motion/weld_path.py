@@ -7,11 +7,17 @@ File format (operator units), one waypoint per row::
     1200,  -300, 800, 180, 0, 0
     1200,   300, 800            # orientation absent: the first waypoint's holds
 
-The header is ``x_mm,y_mm,z_mm`` or ``x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg``
-(RPY = Rz(yaw) Ry(pitch) Rx(roll)). A row without orientation keeps the first
-waypoint's, or the current pose's when the first has none. A leg's path is
-positions only. Rows are numbered from 1 = the first data row; errors name
-that row, the file line and the column, and nothing is planned.
+The header names the columns: ``x_mm``, ``y_mm``, ``z_mm`` and, optionally, all
+three of ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (RPY = Rz(yaw) Ry(pitch) Rx(roll)),
+in any order and any letter case; a column named twice, an unknown column or
+part of the orientation is refused, naming the columns allowed. A row without
+orientation (its orientation cells empty, or left off when they are the last
+three columns) keeps the first waypoint's, or the current pose's when the
+first has none. A leg's path is positions only. The file is UTF-8, with or
+without the byte order mark Excel's "CSV UTF-8" writes. Rows are numbered from
+1 = the first data row and lines as an editor numbers them (a lone CR, as old
+Mac files end lines, counts as a line end; so does CRLF); errors name that
+row, the file line and the column, and nothing is planned.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import DataFileError, InputError
+from motion.plan_result import unreachable_status
 from trajectory_planner import DEFAULT_RATE_HZ, PlanResult, PlanStatus, plan_path
 from units import mm_to_m, pose_from_operator
 
@@ -53,7 +60,7 @@ def load_path_csv(path, model, reference_pose=None) -> list[np.ndarray]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
         raise DataFileError(f"path file {path}: cannot be read ({reason})") from exc
@@ -61,11 +68,11 @@ def load_path_csv(path, model, reference_pose=None) -> list[np.ndarray]:
 
 
 def parse_path_csv(text: str, model, reference_pose=None, source="path file") -> list[np.ndarray]:
-    """Like :func:`load_path_csv`, from the file's text."""
-    rows = list(_data_lines(text))
+    """Like :func:`load_path_csv`, from the file's text (a leading byte order mark is dropped)."""
+    rows = list(_data_lines(text.removeprefix("\ufeff")))
     if not rows:
-        raise InputError(f"{source}: no header; the first line must be "
-                         f"{','.join(POSITION_COLUMNS + ORIENTATION_COLUMNS)}")
+        raise InputError(f"{source}: no header; the first line must name the columns "
+                         f"{_allowed_text()}")
     (header_line, header), data = rows[0], rows[1:]
     columns = _check_header(header, header_line, model, source)
     if not data:
@@ -91,38 +98,74 @@ def parse_path_csv(text: str, model, reference_pose=None, source="path file") ->
 
 
 def _data_lines(text: str):
-    """(line number, cells) of every line that is neither blank nor a comment."""
-    for number, raw in enumerate(text.splitlines(), start=1):
+    """(line number, cells) of every line that is neither blank nor a comment.
+
+    Lines end at LF, CRLF or a lone CR, and only there (str.splitlines also
+    breaks at form feeds, vertical tabs and Unicode separators, and its line
+    numbers would not be the editor's).
+    """
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    for number, raw in enumerate(lines, start=1):
         content = raw.split("#", 1)[0].strip()
         if content:
             cells = next(csv.reader(io.StringIO(content)))
             yield number, [c.strip() for c in cells]
 
 
+def _allowed_text() -> str:
+    return (f"{', '.join(POSITION_COLUMNS)} and optionally all of "
+            f"{', '.join(ORIENTATION_COLUMNS)}, in any order")
+
+
 def _check_header(header, line, model, source) -> tuple[str, ...]:
-    full = POSITION_COLUMNS + ORIENTATION_COLUMNS
-    if tuple(header) == POSITION_COLUMNS:
-        return POSITION_COLUMNS
-    if tuple(header) == full:
-        if model.position_only:
-            raise InputError(f"{source} line {line}: {model.name} follows positions only; "
-                             f"the header must be {','.join(POSITION_COLUMNS)}")
-        return full
-    raise InputError(f"{source} line {line}: header {','.join(header)!r} is not one of "
-                     f"{','.join(POSITION_COLUMNS)!r} or {','.join(full)!r}")
+    """The header's columns, lower case, in file order; refuses what is not allowed."""
+    where = f"{source} line {line}: header {','.join(header)!r}"
+    columns = tuple(name.lower() for name in header)
+    known = POSITION_COLUMNS + ORIENTATION_COLUMNS
+    repeated = sorted({c for c in columns if columns.count(c) > 1})
+    if repeated:
+        raise InputError(f"{where} names {', '.join(repeated)} more than once; allowed: "
+                         f"{_allowed_text()}, each once")
+    unknown = [name for name, c in zip(header, columns, strict=True) if c not in known]
+    if unknown:
+        raise InputError(f"{where}: unknown column {', '.join(repr(u) for u in unknown)}; "
+                         f"allowed: {_allowed_text()}")
+    missing = [c for c in POSITION_COLUMNS if c not in columns]
+    if missing:
+        raise InputError(f"{where} lacks {', '.join(missing)}; allowed: {_allowed_text()}")
+    orientation = [c for c in ORIENTATION_COLUMNS if c in columns]
+    if orientation and len(orientation) < len(ORIENTATION_COLUMNS):
+        absent = [c for c in ORIENTATION_COLUMNS if c not in columns]
+        raise InputError(f"{where} has {', '.join(orientation)} without "
+                         f"{', '.join(absent)}: give all three orientation columns or none")
+    if orientation and model.position_only:
+        raise InputError(f"{source} line {line}: {model.name} follows positions only; "
+                         f"the header must be {','.join(POSITION_COLUMNS)} (in any order)")
+    return columns
 
 
 def _row_values(cells, columns, row, line, source) -> np.ndarray:
+    """x, y, z [mm] and, when given, roll, pitch, yaw [deg] of one row, in that order."""
     where = f"{source} row {row} (line {line})"
-    if len(cells) == len(columns) == 6 and all(c == "" for c in cells[3:]):
-        cells = cells[:3]  # orientation cells left empty: the first waypoint's holds
-    allowed = (3,) if len(columns) == 3 else (3, 6)
+    # The orientation may be left off a row only when it is the header's last three columns.
+    trailing = set(columns[3:]) == set(ORIENTATION_COLUMNS)
+    allowed = (3, len(columns)) if trailing else (len(columns),)
     if len(cells) not in allowed:
         counts = " or ".join(str(a) for a in allowed)
         raise InputError(f"{where}: {len(cells)} values, expected {counts} "
-                         f"({','.join(columns[: max(allowed)])})")
+                         f"({','.join(columns)})")
+    given = dict(zip(columns, cells, strict=False))  # orientation left off: absent
+    rpy = [given.get(c, "") for c in ORIENTATION_COLUMNS]
+    wanted = POSITION_COLUMNS
+    if any(rpy):
+        if not all(rpy):
+            empty = [c for c, cell in zip(ORIENTATION_COLUMNS, rpy, strict=True) if not cell]
+            raise InputError(f"{where}: {', '.join(empty)} empty; give all three orientation "
+                             "values or leave all three empty")
+        wanted = POSITION_COLUMNS + ORIENTATION_COLUMNS
     values = []
-    for column, cell in zip(columns, cells, strict=False):
+    for column in wanted:
+        cell = given[column]
         try:
             value = float(cell)
         except ValueError:
@@ -138,7 +181,8 @@ def check_path(model, waypoints, q_start, speed_m_s, rate_hz=DEFAULT_RATE_HZ,
     """Every waypoint's reachability, then the whole path's feasibility.
 
     The first failing row (1 = first data row) and the reason are reported;
-    ``plan`` holds the planned path (or its feasible part).
+    ``plan`` holds the planned path (or its feasible part). Start joints outside
+    their ranges are INVALID with no failing row (``failed_row`` None).
     """
     reach = _first_unreachable(model, waypoints, q_start)
     if reach is not None:
@@ -160,7 +204,5 @@ def _first_unreachable(model, waypoints, q_start):
         if found.counts[k] > 0 and found.within[k, : found.counts[k]].any():
             continue
         explained = model.ik(targets[k], q_start)
-        status = (PlanStatus.JOINT_LIMITS if explained.status.name == "JOINT_LIMITS"
-                  else PlanStatus.UNREACHABLE)
-        return k + 1, status, explained.message
+        return k + 1, unreachable_status(explained.status), explained.message
     return None

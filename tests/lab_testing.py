@@ -68,6 +68,14 @@ def er50_with_base_and_tool() -> dict:
     return robot
 
 
+def er50_with_j5_offset() -> dict:
+    """The shipped ER50 with theta_offset_deg 90 on joint_5: its wrist is singular at +-90 deg."""
+    robot = yaml.safe_load((ROBOTS_DIR / "er50.yaml").read_text())
+    robot["name"] = "ER50 with J5 offset"
+    robot["joints"][4]["theta_offset_deg"] = 90
+    return robot
+
+
 @functools.cache
 def robot_path(name: str) -> str:
     """A shipped robot's name, or the path of an extra test robot written once."""
@@ -75,6 +83,8 @@ def robot_path(name: str) -> str:
         return str(write_robot(name, PUMA_DH))
     if name == "er50_base_tool":
         return str(write_robot(name, er50_with_base_and_tool()))
+    if name == "er50_j5_offset":
+        return str(write_robot(name, er50_with_j5_offset()))
     return name
 
 

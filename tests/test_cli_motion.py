@@ -67,6 +67,14 @@ def test_replay_unreachable_middle_row_exits_1(capsys, tmp_path):
     assert summary["samples"] == 0 and summary["execution"]["executed"] is False
 
 
+def test_replay_with_a_repeated_waypoint(capsys, tmp_path):
+    path = tmp_path / "repeat.csv"
+    path.write_text("x_mm,y_mm,z_mm\n1400,0,600\n1400,0,600\n1400,100,600\n")
+    code, summary, err = run_json(capsys, "replay", str(path), "--speed", "50")
+    assert code == 0 and err == ""
+    assert summary["status"] == "ok" and summary["fraction"] == 1.0 and summary["points"] == 3
+
+
 def test_replay_infeasible_path_exits_1_and_exports_the_feasible_part(capsys, tmp_path):
     path = tmp_path / "wrist.csv"
     path.write_text(f"{HEADER}\n1400,-400,600,180,0,0\n1400,0,600,180,10,0\n"
@@ -77,7 +85,23 @@ def test_replay_infeasible_path_exits_1_and_exports_the_feasible_part(capsys, tm
     assert code == 1
     assert summary["status"] == "joint_limits" and summary["failed_row"] == 3
     assert summary["fraction"] == pytest.approx(0.5)
-    assert len(export.read_text().splitlines()) == summary["samples"] + 1
+    lines = export.read_text().splitlines()
+    assert lines[0] == "# partial: 50.0 % of the path, status joint_limits"
+    assert len(lines) == summary["samples"] + 2
+    # Still readable as CSV once '#' lines are skipped, as the project's path files are.
+    rows = list(csv.reader(line for line in lines if not line.startswith("#")))
+    assert rows[0][0] == "t_s" and len(rows) == summary["samples"] + 1
+
+
+def test_replay_infeasible_path_export_without_allow_partial_is_marked(capsys, tmp_path):
+    path = tmp_path / "wrist.csv"
+    path.write_text(f"{HEADER}\n1400,-400,600,180,0,0\n1400,0,600,180,10,0\n"
+                    "1400,400,600,180,0,0\n")
+    export = tmp_path / "part.csv"
+    code, summary, _ = run_json(capsys, "replay", str(path), "--speed", "50",
+                                "--export", str(export))
+    assert code == 1 and summary["execution"]["executed"] is False
+    assert export.read_text().startswith("# partial: 50.0 % of the path, status joint_limits\n")
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -157,7 +181,10 @@ def test_poses_are_per_robot(capsys, tmp_path):
 @pytest.mark.parametrize("argv, code, message", [
     (["save", "far", "--pose", "5000", "0", "600", "180", "0", "180"], 1, "out of reach"),
     (["save", "x" * 65, "--joints", "0", "-60", "170", "0", "60", "0"], 2, "allowed 1 to 64"),
-    (["save", "bad", "--joints", "0", "0", "40", "0", "0", "0"], 2, "joint_3"),
+    (["save", "bad", "--joints", "0", "0", "40", "0", "0", "0"], 2,
+     "joint_3 = 40.000 deg (allowed 85 .. 250 deg)"),
+    (["save", "both", "--joints", "0", "-60", "170", "0", "60", "0", "--current", "0", "-60",
+      "170", "0", "60", "0"], 2, "--current goes with --pose only"),
     (["save", "n", "--joints", "0", "0"], 2, "expected 6 values"),
     (["rename", "nothing", "else"], 2, "no pose named 'nothing'"),
 ])
@@ -183,3 +210,21 @@ def test_poses_corrupt_file_warns_and_keeps_a_backup(capsys, tmp_path):
     assert err.startswith("warning: pose file") and ".bak-" in err
     backups = list(tmp_path.glob("poses.json.bak-*"))
     assert len(backups) == 1 and backups[0].read_text() == "{ broken"
+
+
+def test_poses_show_and_list_say_when_the_stored_tcp_no_longer_matches(capsys, tmp_path):
+    path = tmp_path / "poses.json"
+    store = ["--poses-file", str(path)]
+    assert run(capsys, "poses", "save", "ready", "--joints", "0", "-60", "170", "0", "60", "0",
+               *store)[0] == 0
+    code, shown, err = run_json(capsys, "poses", "show", "ready", *store)
+    assert code == 0 and err == "" and shown["tcp_changed"] is False
+    # As if the tool had been changed in the robot file since the save: FK(joints) moves away.
+    data = json.loads(path.read_text())
+    data["robots"]["ER50-C20"]["ready"]["tcp"]["xyz_mm"][2] += 12.0
+    path.write_text(json.dumps(data))
+    code, shown, err = run_json(capsys, "poses", "show", "ready", *store)
+    assert code == 0 and shown["tcp_changed"] is True
+    assert err.startswith("warning: pose 'ready': its joints now reach a TCP 12.0 mm")
+    code, out, err = run(capsys, "poses", "list", *store)
+    assert code == 0 and "(TCP changed)" in out and "tool or base" in err

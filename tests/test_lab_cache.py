@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 import yaml
 
 from kinematics.spec import ROBOTS_DIR, load_spec
 from lab.cache import DerivationCache, content_key
 from lab.derivation import derive
+from robot_model import load_robot
 
 
 @pytest.fixture(scope="module")
@@ -92,3 +94,34 @@ def test_a_cache_that_cannot_be_written_still_gives_the_derivation(tmp_path, leg
     result = derive(load_spec(leg_file), DerivationCache(blocker / "lab"))
     assert not result.from_cache and result.jacobian.shape == (6, 3)
     assert "cannot write the lab cache entry" in caplog.text
+
+
+def _zero_jacobian_source(source: str) -> str:
+    """The cached source with every return value replaced by zeros of the same shape."""
+    if "out = numpy.zeros" in source:  # the batch version fills a preallocated array
+        body = source.split("    out = numpy.zeros", 1)[0]
+        shape = source.split("    out = numpy.zeros(", 1)[1].split("\n", 1)[0]
+        return f"{body}    return numpy.zeros({shape}\n"
+    return (source.split("    return", 1)[0]
+            + "    return numpy.zeros((6, len(numpy.atleast_1d(q))))\n")
+
+
+@pytest.mark.parametrize("field", ["scalar_source", "batch_source"])
+@pytest.mark.parametrize("damage", ["truncated", "zeros"])
+def test_cached_code_that_does_not_compute_the_jacobian_is_derived_again(
+        tmp_path, warm_dir, leg_file, caplog, field, damage):
+    spec = load_spec(leg_file)
+    key = content_key(spec)
+    payload = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    source = payload[field]
+    payload[field] = (source[: len(source) // 2] if damage == "truncated"
+                      else _zero_jacobian_source(source))
+    DerivationCache(tmp_path).store(key, payload)
+    result = derive(spec, DerivationCache(tmp_path))
+    assert not result.from_cache
+    assert "ignoring damaged lab cache entry" in caplog.text and "deriving again" in caplog.text
+    q = np.array([0.3, -0.4, 0.5])
+    # What is used now is right: against the toolbox's jacob0 through the model.
+    assert np.allclose(result.jacobian_function(q), load_robot(leg_file).jacobian(q), atol=1e-9)
+    rewritten = DerivationCache(tmp_path).load(key)
+    assert rewritten[field] == source  # the entry was rewritten with working code

@@ -115,6 +115,10 @@ def test_er50_elbow_wrist_and_shoulder():
     (wrist,) = [c for c in conditions if c.role is FactorRole.WRIST]
     assert wrist.condition == "sin(q5) = 0"
     assert wrist.angles_deg == (0.0, 180.0)
+    assert "(joint_5 at 0 or 180 deg)" in wrist.meaning
+    # The example in SingularCondition's docstring is this robot's.
+    assert wrist.solution.startswith(
+        "q5 = 0.0000 deg (+ k*360; inside joint_5's range -115..115 deg)")
     (shoulder,) = [c for c in conditions if c.role is FactorRole.SHOULDER]
     assert "on the joint_1 axis" in shoulder.meaning
     assert "inside joint_3's range" in [c for c in conditions
@@ -147,3 +151,12 @@ def test_puma_shoulder_is_the_offset_plane_not_the_axis():
     (shoulder,) = [c for c in derivation("puma_dh").analysis.conditions
                    if c.role is FactorRole.SHOULDER]
     assert "in the plane through the j1 axis" in shoulder.meaning
+
+
+def test_the_wrist_meaning_follows_the_joint_offset():
+    """theta5 = q5 + 90 deg: the J4 and J6 axes align where sin(theta5) = 0, q5 = +-90 deg."""
+    conditions = derivation("er50_j5_offset").analysis.conditions
+    (wrist,) = [c for c in conditions if c.role is FactorRole.WRIST]
+    assert sorted(wrist.angles_deg) == [-90.0, 90.0]
+    assert "(joint_5 at -90 or 90 deg)" in wrist.meaning
+    assert "0 or 180" not in wrist.meaning

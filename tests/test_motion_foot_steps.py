@@ -81,6 +81,7 @@ def test_a_step_too_fast_for_the_joints_is_played_slower(leg):
     ({"length_m": 0.0}, "step length"), ({"height_m": -0.01}, "step height"),
     ({"duration_s": 0.0}, "duration"), ({"steps": 0}, "steps"),
     ({"swing_fraction": 1.0}, "swing fraction"),
+    ({"steps": 1000, "duration_s": 10.0}, "1000 steps of 10 s take .* allowed at most 3600 s"),
 ])
 def test_bad_gaits(kwargs, message):
     values = {"neutral_m": np.zeros(3), "length_m": LENGTH, "height_m": HEIGHT,

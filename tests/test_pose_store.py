@@ -1,6 +1,7 @@
 """The named-pose store: round trips, names, recovery from a corrupt file, two writers."""
 
 import json
+import stat
 import subprocess
 import sys
 import textwrap
@@ -11,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from errors import InputError
-from motion.pose_store import PoseStore, check_name
+from errors import DataFileError, InputError
+from motion.pose_store import NamedPose, PoseStore, check_name, drift_text
 from units import pose_from_operator
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -99,21 +100,104 @@ def test_good_names(name):
     assert check_name(name) == name
 
 
-@pytest.mark.parametrize("content", ["{not json", '{"format": "something else"}',
-                                     '{"format": "er50-controller poses", "version": 1, '
-                                     '"robots": {"r": {"p": {"joints_deg": "x"}}}}'])
-def test_corrupt_file_is_moved_aside_and_the_user_told(tmp_path, content):
+@pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe{\x00}\x00 latin-1 \xe9"])
+def test_a_file_that_is_not_json_is_moved_aside_and_the_user_told(tmp_path, content):
     path = tmp_path / "poses.json"
-    path.write_text(content)
+    path.write_bytes(content)
     told = []
     store = PoseStore(path, notify=told.append, clock=fixed_clock)
     assert store.list("ER50-C20") == []
     backup = tmp_path / "poses.json.bak-20261212T201500Z"
-    assert backup.read_text() == content  # kept byte for byte
-    assert len(told) == 1 and str(backup) in told[0] and "could not be read" in told[0]
+    assert backup.read_bytes() == content  # kept byte for byte
+    assert len(told) == 1 and str(backup) in told[0] and "is not JSON" in told[0]
     store.save("ER50-C20", "fresh", JOINTS, TCP)
     assert [p.name for p in store.list("ER50-C20")] == ["fresh"]
     assert len(told) == 1
+
+
+def pose_file(robots, version=1) -> str:
+    return json.dumps({"format": "er50-controller poses", "version": version, "robots": robots})
+
+
+GOOD_ENTRY = {"joints_deg": [10.0, -60.0, 170.0, 5.0, 60.0, -30.0],
+              "tcp": {"xyz_mm": [1400.0, -12.5, 600.25], "rpy_deg": [180.0, 1.5, 170.0]}}
+
+
+def test_a_byte_order_mark_is_read_not_moved_aside(tmp_path):
+    path = tmp_path / "poses.json"
+    path.write_bytes(b"\xef\xbb\xbf" + pose_file({"ER50-C20": {"a": GOOD_ENTRY}}).encode())
+    store = PoseStore(path, notify=pytest.fail)
+    assert [p.name for p in store.list("ER50-C20")] == ["a"]
+    store.save("ER50-C20", "b", JOINTS, TCP)
+    assert [p.name for p in store.list("ER50-C20")] == ["a", "b"]
+    assert list(tmp_path.glob("*.bak-*")) == []
+
+
+@pytest.mark.parametrize("content, message", [
+    (pose_file({}, version=2), "pose file version 2 is newer than this program \\(1\\): "
+                               "refusing to modify it"),
+    (pose_file({}, version="1"), "version '1' is not one this program reads"),
+    ('{"format": "something else"}', "not a pose file"),
+    ('{"format": "er50-controller poses", "version": 1, "robots": []}', "'robots' must be"),
+    ('{"format": "er50-controller poses", "version": 1, "robots": {"r": {"p": {}, "p": {}}}}',
+     "'p' appears more than once"),
+])
+def test_a_json_file_this_program_cannot_change_is_refused_and_left(tmp_path, content, message):
+    path = tmp_path / "poses.json"
+    path.write_text(content)
+    store = PoseStore(path, notify=pytest.fail, clock=fixed_clock)
+    with pytest.raises(DataFileError, match=message):
+        store.list("r")
+    with pytest.raises(DataFileError, match=message):
+        store.save("r", "new", JOINTS, TCP)
+    assert path.read_text() == content and list(tmp_path.glob("*.bak-*")) == []
+
+
+BAD_ENTRIES = {
+    "strings": {**GOOD_ENTRY, "joints_deg": ["10", "-60", "170", "5", "60", "-30"]},
+    "booleans": {**GOOD_ENTRY, "joints_deg": [True, False, 170.0, 5.0, 60.0, -30.0]},
+    "no tcp": {"joints_deg": [0.0] * 6},
+    "short xyz": {**GOOD_ENTRY, "tcp": {"xyz_mm": [1.0, 2.0], "rpy_deg": [0.0, 0.0, 0.0]}},
+    "infinite": {**GOOD_ENTRY, "joints_deg": [1e400] + [0.0] * 5},
+    " spaced": GOOD_ENTRY,
+}
+
+
+def test_bad_entries_are_skipped_with_one_notice_and_kept_verbatim(tmp_path):
+    path = tmp_path / "poses.json"
+    robots = {"ER50-C20": {"first": GOOD_ENTRY, **BAD_ENTRIES, "last": GOOD_ENTRY}}
+    path.write_text(pose_file(robots))
+    told = []
+    store = PoseStore(path, notify=told.append)
+    assert [p.name for p in store.list("ER50-C20")] == ["first", "last"]
+    assert len(told) == 1 and "skipped 6 invalid poses of ER50-C20" in told[0]
+    assert all(repr(name) in told[0] for name in BAD_ENTRIES)
+    with pytest.raises(DataFileError, match="'strings' of ER50-C20 .* is invalid"):
+        store.get("ER50-C20", "strings")
+    store.save("ER50-C20", "new", JOINTS, TCP)
+    kept = json.loads(path.read_text())["robots"]["ER50-C20"]
+    assert list(kept) == ["first", *BAD_ENTRIES, "last", "new"]
+    assert all(kept[name] == entry for name, entry in BAD_ENTRIES.items())
+    store.delete("ER50-C20", "strings")  # an invalid entry can still be removed
+    assert "strings" not in json.loads(path.read_text())["robots"]["ER50-C20"]
+
+
+def test_saving_keeps_the_file_mode(tmp_path):
+    path = tmp_path / "poses.json"
+    store = PoseStore(path, notify=pytest.fail)
+    store.save("ER50-C20", "a", JOINTS, TCP)
+    path.chmod(0o640)
+    store.save("ER50-C20", "b", JOINTS, TCP)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640
+
+
+def test_drift_text_says_when_the_robot_file_changed(er50):
+    pose = NamedPose("here", er50.home, er50.fk(er50.home))
+    assert drift_text(er50, pose) is None
+    moved = pose.tcp.copy()
+    moved[2, 3] += 0.012  # as if the tool had become 12 mm shorter since the save
+    text = drift_text(er50, NamedPose("here", er50.home, moved))
+    assert "'here'" in text and "12.0 mm" in text and "tool or base" in text
 
 
 def test_a_second_corrupt_file_never_overwrites_the_first_backup(tmp_path):

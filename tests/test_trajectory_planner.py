@@ -16,7 +16,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from errors import InputError
+from errors import ControllerError, InputError
+from motion import path_kernels
+from motion.branch_tracking import follow, label_of
+from motion.movel import Line, nominal_duration
+from motion.time_law import StandstillError, law_from_grid
 from robot_model import load_robot
 from trajectory_planner import (
     PlanStatus,
@@ -241,6 +245,17 @@ def test_movel_slows_the_tcp_locally_instead_of_exceeding_a_joint_speed(er50):
     assert_well_formed(er50, result.trajectory)
     tcp_speed = np.linalg.norm(np.diff(result.trajectory.tcp, axis=0), axis=1) * 100
     assert tcp_speed.max() <= 1.0 + 1e-6
+    # The note's percentage is the slowest sampled TCP speed against the commanded
+    # trapezoid (1 m/s, reached in 0.25 s: 4 m/s^2), measured here on the samples' FK.
+    tcp = fkine(er50, result.trajectory.q)[:, :3, 3]
+    length = np.linalg.norm(end[:3, 3] - start[:3, 3])
+    along = np.clip((tcp - start[:3, 3]) @ (end[:3, 3] - start[:3, 3]) / length, 0, length)
+    sampled = (along[2:] - along[:-2]) / 0.02
+    commanded = np.minimum(1.0, np.sqrt(2 * 4.0 * np.minimum(along, length - along)))[1:-1]
+    inner = commanded > 0
+    slowest = float(np.min(sampled[inner] / commanded[inner]))
+    note = re.search(r"slowed to (\d+) % of the commanded speed near", result.message)
+    assert note and int(note[1]) == pytest.approx(slowest * 100, abs=1.0)
 
 
 def test_movel_stops_at_a_singularity_with_the_fraction(er50):
@@ -250,7 +265,9 @@ def test_movel_stops_at_a_singularity_with_the_fraction(er50):
     result = plan_movel(er50, q_start, end, 1.0)
     assert result.status is PlanStatus.SINGULAR
     assert "shoulder singularity" in result.message
-    assert 0.0 < result.fraction < 1.0 and result.failed_index > 0
+    assert 0.0 < result.fraction < 1.0
+    # failed_index: the last sample of the returned trajectory (not of an internal grid).
+    assert result.failed_index == len(result.trajectory) - 1
     assert_on_segment(er50, result.trajectory, start, end)
     assert_well_formed(er50, result.trajectory)
     # The feasible part ends where the fraction says.
@@ -281,6 +298,25 @@ def test_movel_stops_at_a_joint_limit_naming_it(er50):
     assert_well_formed(er50, result.trajectory)
 
 
+WELL_CONDITIONED = 100.0
+
+
+def well_conditioned_line(model, q_start, start, end, samples=200) -> bool:
+    """Whether the straight line start -> end stays in q_start's configuration, inside the
+    joint ranges without a joint wrapping to its 2*pi twin (steps below 0.2 rad), with
+    Jacobian condition number < WELL_CONDITIONED at every one of ``samples`` points (the
+    joints followed by nearest solution, checked by FK)."""
+    line = Line.between(start, end)
+    s = np.linspace(0.0, 1.0, samples)
+    label = label_of(model, q_start, start)
+    q, _, code = follow(model, line.targets(s), q_start, label, np.full(model.n, 0.2))
+    if code != path_kernels.TRACK_OK or label_of(model, q[-1], end) != label:
+        return False
+    if np.max(np.abs(model.fk(q)[:, :3, 3] - line.position(s))) > 1e-9:
+        return False
+    return all(model.condition_number(row) < WELL_CONDITIONED for row in q)
+
+
 @settings(derandomize=True, max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([0.05, 0.5, 1.5]))
 def test_movel_random_lines_are_straight_and_within_limits_or_stop(er50, seed, speed):
@@ -291,6 +327,10 @@ def test_movel_random_lines_are_straight_and_within_limits_or_stop(er50, seed, s
                      model.limits[:, 1])
     start, end = model.fk(q_start), model.fk(q_goal)
     result = plan_movel(model, q_start, end, speed)
+    if well_conditioned_line(model, q_start, start, end):
+        # Same configuration at both ends, inside the ranges and far from every
+        # singularity all along: nothing may stop this line.
+        assert result.ok, result.message
     if result.ok:
         assert result.fraction == 1.0 and result.failed_index is None
         assert model.pose_errors(result.trajectory.q[-1], end)[0][0] < 1e-9
@@ -300,6 +340,66 @@ def test_movel_random_lines_are_straight_and_within_limits_or_stop(er50, seed, s
     if result.trajectory is not None:
         assert_on_segment(model, result.trajectory, start, end)
         assert_well_formed(model, result.trajectory)
+
+
+def wrist_singular_start(model):
+    """Home with J5 at 0.01 deg: the wrist all but singular (J4 and J6 nearly aligned)."""
+    q = model.home.copy()
+    q[4] = math.radians(0.01)
+    return q
+
+
+def tool_move(pose, xyz_m=(0.0, 0.0, 0.0), rotvec_rad=(0.0, 0.0, 0.0)):
+    """pose moved by xyz [m] and turned by rotvec [rad], both in the tool frame."""
+    moved = pose.copy()
+    moved[:3, 3] += pose[:3, :3] @ np.asarray(xyz_m)
+    moved[:3, :3] = pose[:3, :3] @ Rotation.from_rotvec(rotvec_rad).as_matrix()
+    return moved
+
+
+def test_tiny_turn_at_the_wrist_singularity_is_planned_not_crashed(er50):
+    # Reported: a 5e-5 rad turn about tool x at J5 = 0.01 deg sampled to 2 nodes, both at
+    # rest, and built a 1e302 s time law ("Maximum allowed size exceeded").
+    q_start = wrist_singular_start(er50)
+    start = er50.fk(q_start)
+    end = tool_move(start, rotvec_rad=(5e-5, 0.0, 0.0))
+    result = plan_movel(er50, q_start, end, 0.1)
+    assert result.status in (PlanStatus.OK, PlanStatus.SINGULAR, PlanStatus.SPEED_LIMITS)
+    if result.trajectory is not None:
+        assert result.trajectory.duration < 60.0
+        assert_on_segment(er50, result.trajectory, start, end)
+        assert_well_formed(er50, result.trajectory)
+    if result.ok:
+        assert er50.pose_errors(result.trajectory.q[-1], end)[0][0] < 1e-9
+
+
+@pytest.mark.parametrize("xyz_mm, rotvec_deg", [
+    ((0.1, 0.0, 0.0), (0, 0, 0)), ((0.0, 1.0, 0.0), (0, 0, 0)), ((0.0, 0.0, -0.5), (0, 0, 0)),
+    ((0.0, 0.0, 0.0), (0.01, 0, 0)), ((0.0, 0.0, 0.0), (0, 0.05, 0)),
+    ((0.0, 0.0, 0.0), (0, 0, 0.1)), ((0.2, 0.2, 0.0), (0.02, 0.02, 0)),
+])
+def test_jog_sized_lines_near_the_wrist_singularity(er50, xyz_mm, rotvec_deg):
+    q_start = wrist_singular_start(er50)
+    start = er50.fk(q_start)
+    end = tool_move(start, np.array(xyz_mm) / 1000, np.deg2rad(rotvec_deg))
+    result = plan_movel(er50, q_start, end, 0.25)
+    assert result.status in (PlanStatus.OK, PlanStatus.SINGULAR, PlanStatus.SPEED_LIMITS,
+                             PlanStatus.JOINT_JUMP, PlanStatus.BRANCH_FLIP), result.message
+    assert result.message
+    if result.trajectory is not None:
+        assert result.trajectory.duration < 60.0
+        assert_on_segment(er50, result.trajectory, start, end)
+        assert_well_formed(er50, result.trajectory)
+
+
+def test_law_from_grid_refuses_to_stand_still_inside_the_path():
+    s = np.linspace(0.0, 1.0, 5)
+    with pytest.raises(StandstillError, match="s = 0.500000"):
+        law_from_grid(s, np.array([0.0, 1.0, 0.0, 1.0, 0.0]))
+    with pytest.raises(StandstillError):
+        law_from_grid(np.array([0.0, 1.0]), np.zeros(2))  # two resting nodes: no way across
+    law = law_from_grid(s, np.array([0.0, 1.0, 1.0, 1.0, 0.0]))
+    assert math.isfinite(law.duration) and law.duration > 0
 
 
 def test_movel_on_the_leg_is_a_straight_foot_line(leg):
@@ -399,9 +499,20 @@ def test_path_that_no_configuration_carries_names_what_stops_each(er50):
     assert_well_formed(er50, result.trajectory)
 
 
-def test_path_rejects_blending_for_now(er50):
-    with pytest.raises(InputError, match="blend"):
+def test_path_has_no_blend_radius_parameter(er50):
+    # Blending is not built (docs/interfaces: a stretch goal): the parameter is not offered.
+    with pytest.raises(TypeError):
         plan_path(er50, er50.home, [SEAM_START, SEAM_END], 0.1, blend_radius_m=0.01)
+
+
+def test_path_with_a_repeated_waypoint_stays_there_and_goes_on(er50):
+    # Two identical waypoints in a row: the segment between them is one sample at rest.
+    first = pose_from_operator([1400, 0, 600], [180, 0, 0])
+    last = pose_from_operator([1400, 100, 600], [180, 0, 0])
+    result = plan_path(er50, er50.home, [first, first, last], 0.1)
+    assert result.ok, result.message
+    assert np.allclose(er50.fk(result.trajectory.q[-1]), last, atol=1e-9)
+    assert_well_formed(er50, result.trajectory)
 
 
 def test_concatenate_runs_times_on_and_rejects_a_gap(er50):
@@ -410,8 +521,20 @@ def test_concatenate_runs_times_on_and_rejects_a_gap(er50):
     both = concatenate([a, b])
     assert len(both) == len(a) + len(b) - 1
     assert np.allclose(np.diff(both.times), 0.01)
-    with pytest.raises(ValueError):
+    with pytest.raises(ControllerError, match="part 2 starts"):
         concatenate([a, a])
+
+
+def test_concatenate_after_a_one_sample_part(er50):
+    a = plan_movej(er50, er50.home, er50.home + 0.1).trajectory
+    rest = plan_movej(er50, er50.home + 0.1, er50.home + 0.1).trajectory
+    b = plan_movej(er50, er50.home + 0.1, er50.home).trajectory
+    assert len(rest) == 1
+    joined = concatenate([a, rest, b])
+    assert len(joined) == len(a) + len(b) - 1
+    assert np.array_equal(joined.q, concatenate([a, b]).q)
+    with pytest.raises(ControllerError, match="part 3 starts"):
+        concatenate([a, rest, a])
 
 
 class SteppedIK:
@@ -500,3 +623,82 @@ def test_a_larger_step_gives_up_at_once_instead_of_multiplying_samples(leg, jump
     result = plan_timed_path(leg, leg.home, target_at, 1.0)
     assert result.status in (PlanStatus.SPEED_LIMITS, PlanStatus.JOINT_JUMP)
     assert result.trajectory is None
+
+
+# ------------------------------------------------------------------ timed paths, INVALID
+def line_at(start, end, duration_s):
+    """target_at for a straight line start -> end (positions [m]) in duration_s, smooth s(t)."""
+    def target_at(times):
+        tau = np.clip(np.asarray(times) / duration_s, 0.0, 1.0)
+        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5  # rest to rest, zero acceleration at the ends
+        return start + np.outer(s, end - start)
+    return target_at
+
+
+@pytest.mark.parametrize("duration_s", [0.0, -1.0, math.nan, math.inf, 1e9])
+def test_timed_path_refuses_a_bad_duration(leg, duration_s):
+    start = leg.fk(leg.home)[:3, 3]
+    with pytest.raises(InputError, match="duration .* allowed 0 < duration <= 3600 s"):
+        plan_timed_path(leg, leg.home, line_at(start, start, 1.0), duration_s)
+
+
+def test_timed_path_stop_is_explained_like_movel(leg):
+    start = leg.fk(leg.home)[:3, 3]
+    far = start + np.array([5.0, 0.0, 0.0])  # 5 m forward: far outside a leg's reach
+    result = plan_timed_path(leg, leg.home, line_at(start, far, 2.0), 2.0)
+    assert result.status is PlanStatus.UNREACHABLE and result.trajectory is None
+    assert re.match(r"The motion stops at \d+\.\d\d s: at \(.*\) mm the path leaves the "
+                    r"workspace\.$", result.message), result.message
+    assert 0.0 < result.fraction < 1.0 and result.failed_index == 0
+
+
+def test_timed_path_names_the_singularity_it_crosses(er50):
+    # The line of test_movel_stops_at_a_singularity_with_the_fraction, as a timed motion.
+    q_start = np.deg2rad([157.0, 40.5, 174.3, -80.3, -78.1, 169.2])
+    q_goal = np.deg2rad([154.2, 89.0, 148.8, -89.0, -31.2, 180.0])
+    line = Line.between(er50.fk(q_start), er50.fk(q_goal))  # SLERP orientation, as MoveL's
+
+    def target_at(times):
+        tau = np.clip(np.asarray(times) / 4.0, 0.0, 1.0)
+        return line.targets(10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+
+    result = plan_timed_path(er50, q_start, target_at, 4.0)
+    assert result.status is PlanStatus.SINGULAR, result.message
+    assert "shoulder singularity" in result.message
+
+
+def test_invalid_start_joints_name_no_failed_waypoint_or_sample(er50, leg):
+    q_bad = np.deg2rad([0, 0, 60, 0, 0, 0])  # J3 below 85 deg
+    start = leg.fk(leg.home)[:3, 3]
+    results = [plan_movej(er50, q_bad, er50.home), plan_movej(er50, er50.home, q_bad),
+               plan_movel(er50, q_bad, SEAM_START, 0.1),
+               plan_path(er50, q_bad, [SEAM_START, SEAM_END], 0.1),
+               plan_timed_path(leg, leg.home + [10.0, 0, 0], line_at(start, start, 1.0), 1.0)]
+    for result in results:
+        assert result.status is PlanStatus.INVALID and result.failed_index is None
+
+
+def test_check_joints_names_the_joint_that_is_nan(er50):
+    q = er50.home.copy()
+    q[2] = math.nan
+    with pytest.raises(InputError, match="joint_3 is NaN"):
+        plan_movej(er50, q, er50.home)
+
+
+def test_path_fraction_counts_a_turn_on_the_spot(er50):
+    # Three segments: a 100 mm line, a 90 deg turn about tool z without moving, then a
+    # line that leaves the workspace. The turn takes time, so it has a share of the path.
+    a = pose_from_operator([1400, 0, 600], [180, 0, 180])
+    b = pose_from_operator([1400, 100, 600], [180, 0, 180])
+    c = pose_from_operator([1400, 100, 600], [180, 0, 90])
+    d = pose_from_operator([3400, 100, 600], [180, 0, 90])
+    result = plan_path(er50, er50.home, [a, b, c, d], 0.1)
+    assert result.status is PlanStatus.UNREACHABLE and result.failed_index == 3
+    lines = [Line.between(p, q) for p, q in ((a, b), (b, c), (c, d))]
+    weights = [nominal_duration(line, 0.1, None, 1.0) for line in lines]
+    assert weights[1] > 0.9  # 90 deg at 90 deg/s, plus the ramps
+    reached = er50.fk(result.trajectory.q[-1])[0, 3]
+    share = (reached - c[0, 3]) / (d[0, 3] - c[0, 3])
+    expected = (weights[0] + weights[1] + share * weights[2]) / sum(weights)
+    assert result.fraction == pytest.approx(expected, abs=1e-6)
+    assert result.fraction > (0.1 + share * 2.0) / 2.1  # more than the lengths alone say

@@ -57,7 +57,20 @@ def test_leg_paths_are_positions(leg):
     (f"{HEADER}\n1400,0,600,180,0,180\n1400,0,600,nan,0,180\n",
      "row 2 (line 3), column roll_deg: 'nan' is not a finite number"),
     ("x_mm,y_mm,z_mm\n1400,0,600,180,0,180\n", "row 1 (line 2): 6 values, expected 3"),
-    ("x,y,z\n1,2,3\n", "line 1: header 'x,y,z' is not one of"),
+    ("x,y,z\n1,2,3\n", "line 1: header 'x,y,z': unknown column 'x', 'y', 'z'; allowed: "
+                        "x_mm, y_mm, z_mm and optionally all of roll_deg, pitch_deg, yaw_deg"),
+    ("x_mm,y_mm,z_mm,X_MM\n1,2,3,4\n", "names x_mm more than once"),
+    ("x_mm,y_mm,z_mm,speed\n1,2,3,4\n", "unknown column 'speed'"),
+    ("x_mm,z_mm\n1,2\n", "lacks y_mm"),
+    ("x_mm,y_mm,z_mm,yaw_deg\n1,2,3,4\n",
+     "has yaw_deg without roll_deg, pitch_deg: give all three orientation columns or none"),
+    (f"{HEADER}\n1400,0,600,180,,180\n", "row 1 (line 2): pitch_deg empty"),
+    ("roll_deg,pitch_deg,yaw_deg,x_mm,y_mm,z_mm\n180,0,180\n",
+     "row 1 (line 2): 3 values, expected 6"),
+    (f"{HEADER}\r1400,0,600,180,0,180\r1400,abc,600,180,0,180\r",
+     "row 2 (line 3), column y_mm"),  # old Mac line ends: lines counted as the editor does
+    (f"{HEADER}\n1400,0,600,180,0,180\x0c# form feed is no line end\n1400,abc,600,180,0,180\n",
+     "row 2 (line 3), column y_mm"),
     (f"{HEADER}\n", "no waypoints after the header"),
     ("# only a comment\n\n", "no header"),
 ])
@@ -66,6 +79,31 @@ def test_malformed_files_name_row_line_and_column(er50, body, expected):
         parse_path_csv(body, er50, source="seam.csv")
     assert expected in str(error.value)
     assert str(error.value).startswith("seam.csv")
+
+
+def test_columns_by_name_in_any_order_and_case(er50):
+    text = "Yaw_Deg, z_mm, ROLL_DEG, x_mm, pitch_deg, y_mm\n180, 600, 170, 1400, 5, -400\n"
+    (waypoint,) = parse_path_csv(text, er50)
+    assert np.allclose(waypoint, pose_from_operator([1400, -400, 600], [170, 5, 180]))
+    (position,) = parse_path_csv("z_mm,y_mm,x_mm\n600,-400,1400\n", er50)
+    assert np.allclose(position[:3, 3], [1.4, -0.4, 0.6])
+
+
+def test_a_byte_order_mark_is_dropped(er50, tmp_path):
+    # Excel's "CSV UTF-8" starts the file with EF BB BF, and ends lines with CRLF.
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + f"{HEADER}\r\n1400,-400,600,180,0,180\r\n".encode())
+    (waypoint,) = load_path_csv(path, er50)
+    assert np.allclose(waypoint, pose_from_operator([1400, -400, 600], [180, 0, 180]))
+    (again,) = parse_path_csv("\ufeff" + f"{HEADER}\n1400,-400,600,180,0,180\n", er50)
+    assert np.allclose(again, waypoint)
+
+
+def test_invalid_start_joints_name_no_row(er50):
+    waypoints = parse_path_csv(f"{HEADER}\n1400,-400,600,180,0,180\n1400,0,600,180,0,180\n",
+                               er50)
+    check = check_path(er50, waypoints, np.deg2rad([0, 0, 60, 0, 0, 0]), 0.05)
+    assert check.status is PlanStatus.INVALID and check.failed_row is None
 
 
 def test_leg_file_with_orientation_is_refused(leg):
