@@ -13,12 +13,28 @@ the output as often as they need, and a wedged node is killed by its PID.
   :data:`WATCH_PERIOD_S` while open; when it is gone the node is killed at once
   (nothing more is published), a running stream ends with FAILED well within
   2 s, and the next command starts a new node once the master is back.
-* ``package://`` URDF paths resolve through rospkg (``ROS_PACKAGE_PATH``).
+* ``package://`` URDF paths resolve through rospkg (``ROS_PACKAGE_PATH``), as
+  for every output (:mod:`outputs.urdf_source`); an explicit URDF is checked
+  against the model's FK in PyBullet (DIRECT) on open.
+* The start position: nothing tells this output where the robot is, so it
+  refuses every trajectory until the caller declares it with
+  ``open(start_q=...)`` (the CLI passes the joints it planned from); the first
+  trajectory must start there. Collisions are checked as for the sim (the
+  default floor for an arm, or ``scene=``).
+* A stop is never delayed by queued samples: the pipe to the node is shrunk to
+  :data:`PIPE_BYTES` where Linux allows it, every sample frame carries a
+  monotonic deadline (:data:`LATE_PERIODS` periods after it was sent, at
+  least :data:`MIN_LATE_S`) past
+  which the node drops it instead of publishing it late (:meth:`RosOutput.dropped`
+  counts them), and ``stop()`` writes a halt frame: the node reads everything
+  queued, drops the samples before the halt and publishes nothing more of
+  that stream.
 """
 
 from __future__ import annotations
 
 import argparse
+import fcntl
 import os
 import select
 import socket
@@ -33,9 +49,10 @@ import xmlrpc.client
 from pathlib import Path
 
 from errors import InputError
-from kinematics.urdf_export import default_urdf_path
 from outputs.base import Output, OutputError
 from outputs.safety_gate import SPEED_MARGIN
+from outputs.scene import Scene, default_scene
+from outputs.urdf_source import resolve_urdf_path as resolve_ros_path  # noqa: F401 (API)
 
 PROJECT_DIR = Path(__file__).resolve().parent
 DEFAULT_TOPIC = "/joint_states"
@@ -46,13 +63,22 @@ NODE_START_TIMEOUT_S = 15.0  # python + rospy import + registration, on a loaded
 NODE_STOP_TIMEOUT_S = 1.0
 NODE_ANSWER_TIMEOUT_S = 2.0
 SUBSCRIBER_WAIT_S = 2.0  # connecting to the subscribers the master already knows
+NOTE_TIMEOUT_S = 0.1  # the drop count asked for after each stream
 # Publish synchronously (no queue thread): measured here, a queue adds about 1 ms
 # to the subscriber's p99 interval jitter. A node that cannot keep up is noticed
 # by the controller instead (its pipe fills: the stream fails, it does not block).
 PUBLISHER_QUEUE = None
 
-_SAMPLE = b"S"  # frame: kind, time [s], n joint values [rad] (little-endian doubles)
-_COUNT = b"C"  # frame: kind, padding; the node answers "count N"
+# Frames (little-endian doubles after the kind byte, all the same size):
+_SAMPLE = b"S"  # kind, time [s], deadline [s, time.monotonic], n joint values [rad]
+_COUNT = b"C"  # kind, padding; the node answers "count N"
+_DROPPED = b"D"  # kind, padding; the node answers "dropped N" (late samples it dropped)
+_HALT = b"H"  # kind, padding; drop every sample queued before it
+PIPE_BYTES = 4096  # the pipe to the node: ~60 ER50 frames, 0.6 s at 100 Hz at most queued
+F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # Linux only
+LATE_PERIODS = 2.0  # a sample this many periods past its send time is dropped by the node
+MIN_LATE_S = 0.05  # ... but never sooner: the node's scheduling jitter on a loaded machine
+DEFAULT_PERIOD_S = 0.01
 
 
 class _NodeExited(Exception):
@@ -108,23 +134,6 @@ def topic_subscribers(uri: str, topic: str) -> list[str]:
     return next((nodes for name, nodes in state[1] if name == topic), [])
 
 
-def resolve_ros_path(text: str | Path) -> Path:
-    """A file path, or ``package://PKG/rel/path`` resolved with rospkg."""
-    text = str(text)
-    prefix = "package://"
-    if not text.startswith(prefix):
-        return Path(text)
-    package, _, relative = text[len(prefix):].partition("/")
-    import rospkg
-
-    try:
-        root = rospkg.RosPack().get_path(package)
-    except rospkg.ResourceNotFound:
-        where = os.environ.get("ROS_PACKAGE_PATH", "(ROS_PACKAGE_PATH is not set)")
-        raise InputError(f"{text}: ROS package {package!r} not found in {where}") from None
-    return Path(root) / relative
-
-
 def urdf_joint_names(path: Path) -> tuple[str, ...]:
     """Names of the URDF's moving joints, in file order."""
     try:
@@ -136,15 +145,16 @@ def urdf_joint_names(path: Path) -> tuple[str, ...]:
 
 class RosOutput(Output):
     name = "ros"
+    uses_urdf = True
 
     def __init__(self, model, topic: str = DEFAULT_TOPIC, urdf: str | Path | None = None,
-                 master_uri: str | None = None, speed_margin: float = SPEED_MARGIN):
-        super().__init__(model, speed_margin)
+                 master_uri: str | None = None, scene: Scene | str | Path | None = None,
+                 speed_margin: float = SPEED_MARGIN):
         if not topic or " " in topic:
             raise InputError(f"ROS topic {topic!r} is not a valid name, e.g. /joint_states")
+        super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
+                         else scene, urdf=urdf)
         self.topic = topic if topic.startswith("/") else "/" + topic  # the node runs in /
-        self.urdf_path = resolve_ros_path(urdf) if urdf is not None \
-            else default_urdf_path(model.spec)
         names = urdf_joint_names(self.urdf_path)
         if sorted(names) != sorted(model.joint_names):
             raise InputError(f"URDF file {self.urdf_path} names the joints {', '.join(names)}; "
@@ -156,6 +166,15 @@ class RosOutput(Output):
         self._watch_stop = threading.Event()
         self._watcher: threading.Thread | None = None
         self._pipe_lock = threading.Lock()
+        self._frame_values = len(self.joint_names) + 2
+
+    def dropped(self) -> int:
+        """How many late samples the node dropped instead of publishing (since it started)."""
+        self._ensure_open()
+        return self._dropped_count()
+
+    def _dropped_count(self, timeout_s: float = NODE_ANSWER_TIMEOUT_S) -> int:
+        return self._query(_DROPPED, "dropped", timeout_s)
 
     @property
     def master_uri(self) -> str:
@@ -191,6 +210,11 @@ class RosOutput(Output):
             cwd=PROJECT_DIR, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL, bufsize=0)
         os.set_blocking(self._node.stdin.fileno(), False)
+        try:  # a small pipe: little can be queued behind a stop
+            fcntl.fcntl(self._node.stdin.fileno(), F_SETPIPE_SZ, PIPE_BYTES)
+        except OSError:
+            pass  # not Linux, or not allowed: the halt frame and the deadlines still apply
+        self._dropped_reported = 0  # the node's drop count at the end of the last stream
         try:
             line = self._read_line(NODE_START_TIMEOUT_S, watch_uri=uri)
         except OutputError:
@@ -224,25 +248,63 @@ class RosOutput(Output):
             pass
         self._kill_node()
 
+    def _start_position(self, start_q):
+        return start_q  # nothing here can know where the robot is: the caller must say
+
     def _deliver(self, time_s, q, first) -> None:
         if self._lost_reason is not None:
             raise OutputError(self._lost_reason)
-        frame = _SAMPLE + struct.pack(f"<{len(q) + 1}d", time_s, *q)
+        last = self.gate.last_time
+        period = DEFAULT_PERIOD_S if last is None else min(time_s - last, 1.0)
+        deadline = time.monotonic() + max(LATE_PERIODS * period, MIN_LATE_S)
+        frame = _SAMPLE + struct.pack(f"<{len(q) + 2}d", time_s, deadline, *q)
         with self._pipe_lock:
             self._write(frame)
+
+    def _halt(self) -> None:
+        node = self._node
+        if node is None or node.poll() is not None:
+            return
+        try:  # one small write, atomic (< PIPE_BUF), safe beside the streaming thread's
+            os.write(node.stdin.fileno(), self._padded(_HALT))
+        except (OSError, ValueError):
+            pass  # full or closed: the deadlines drop what is queued
 
     def _lost(self) -> str | None:
         return self._lost_reason
 
+    def _stream_note(self) -> str | None:
+        if self._lost_reason is not None:
+            return None
+        try:
+            dropped = self._dropped_count(NOTE_TIMEOUT_S)  # a blocked node must not delay a stop
+        except OutputError:
+            return None
+        new, self._dropped_reported = dropped - self._dropped_reported, dropped
+        if not new:
+            return None
+        return (f"The ROS node dropped {new} samples that were more than "
+                f"{LATE_PERIODS:g} periods late (it was blocked) instead of publishing them late.")
+
     # -------------------------------------------------------- internals
+    def _padded(self, kind: bytes) -> bytes:
+        return kind + bytes(8 * self._frame_values)
+
     def _connections(self) -> int:
-        frame = _COUNT + bytes(8 * (len(self.joint_names) + 1))
+        return self._query(_COUNT, "count", NODE_ANSWER_TIMEOUT_S)
+
+    def _query(self, kind: bytes, answer: str, timeout_s: float) -> int:
+        """Ask the node for a number; skips the late answer of an earlier query that timed out."""
+        deadline = time.monotonic() + timeout_s
         with self._pipe_lock:
-            self._write(frame)
-            line = self._read_line(NODE_ANSWER_TIMEOUT_S)
-        if not line.startswith("count "):
-            raise OutputError(f"the ROS node answered {line!r} to a subscriber query")
-        return int(line.split()[1])
+            self._write(self._padded(kind))
+            while True:
+                line = self._read_line(max(deadline - time.monotonic(), 1e-3))
+                word, _, value = line.partition(" ")
+                if word == answer:
+                    return int(value)
+                if word not in ("count", "dropped"):
+                    raise OutputError(f"the ROS node answered {line!r} to a {answer} query")
 
     def _wait_connected(self, count: int, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
@@ -342,23 +404,40 @@ def _node_main(argv) -> int:
         print(f"error {exc.__class__.__name__}: {exc}", flush=True)
         return 1
     print("ready", flush=True)
-    size = 1 + 8 * (len(names) + 1)
-    layout = struct.Struct(f"<{len(names) + 1}d")
+    size = 1 + 8 * (len(names) + 2)
+    layout = struct.Struct(f"<{len(names) + 2}d")
     message = JointState()
     message.name = names
-    source = sys.stdin.buffer
+    fd = sys.stdin.fileno()
+    buffer = b""
+    dropped = 0
     try:
         while True:
-            frame = source.read(size)
-            if len(frame) < size:
+            chunk = os.read(fd, 65536)  # everything queued, so a halt is seen at once
+            if not chunk:
                 break  # the controller closed the output
-            if frame[:1] == _SAMPLE:
-                values = layout.unpack(frame[1:])
-                message.header.stamp = rospy.Time.now()
-                message.position = values[1:]
-                publisher.publish(message)
-            elif frame[:1] == _COUNT:
-                print(f"count {publisher.get_num_connections()}", flush=True)
+            buffer += chunk
+            count = len(buffer) // size
+            frames = [buffer[i * size:(i + 1) * size] for i in range(count)]
+            buffer = buffer[count * size:]
+            halts = [i for i, f in enumerate(frames) if f[:1] == _HALT]
+            if halts:  # the samples queued before the last halt are never published
+                frames = [f for f in frames[:halts[-1]] if f[:1] != _SAMPLE] + \
+                    frames[halts[-1] + 1:]
+            for frame in frames:
+                kind = frame[:1]
+                if kind == _SAMPLE:
+                    values = layout.unpack(frame[1:])
+                    if time.monotonic() > values[1]:
+                        dropped += 1  # late: published now it would be a jump downstream
+                        continue
+                    message.header.stamp = rospy.Time.now()
+                    message.position = values[2:]
+                    publisher.publish(message)
+                elif kind == _COUNT:
+                    print(f"count {publisher.get_num_connections()}", flush=True)
+                elif kind == _DROPPED:
+                    print(f"dropped {dropped}", flush=True)
     finally:
         rospy.signal_shutdown("controller closed the output")
     return 0

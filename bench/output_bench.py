@@ -47,7 +47,7 @@ def sine_trajectory(model, count: int, rate_hz: float) -> Trajectory:
     span = np.minimum(model.home - model.limits[:, 0], model.limits[:, 1] - model.home)
     amplitude = np.minimum(0.5 * span, np.radians(20))
     omega = np.min(0.2 * model.max_speed / amplitude)
-    # Starts at home (sin 0) at rest would need a ramp; the first sample sets the position.
+    # Starts at home (sin 0), where the outputs are opened; at rest would need a ramp.
     q = model.home + amplitude * np.sin(omega * times)[:, None]
     qd = amplitude * omega * np.cos(omega * times)[:, None]
     return Trajectory(times, q, qd, model.joint_names, rate_hz, None)
@@ -69,7 +69,7 @@ def bench_ros(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
     recorder = Recorder(master, home / "joint_states.jsonl", "joint_states", "/joint_states")
     output = make_output("ros", model, master_uri=master.uri)
     try:
-        output.open()
+        output.open(start_q=model.home)
         if not output.wait_for_subscribers(1):
             return [("ROS delivery", "not run: the subscriber never connected")]
         trajectory = sine_trajectory(model, samples, rate_hz)
@@ -106,14 +106,17 @@ def bench_ros(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
 
 
 def bench_stepping(model, steps: int = 10000) -> list[tuple[str, str]]:
-    """The sim output fed at 240 Hz: one physics step per sample, plus gate and read-back."""
-    output = make_output("sim", model)
+    """The sim output fed at 240 Hz: one physics step per sample, plus gate and read-back.
+
+    Without the per-step collision check of ``send`` (benchmarked with the weld replay).
+    """
+    output = make_output("sim", model, check_collisions=False)
     trajectory = sine_trajectory(model, steps, 240.0)
     try:
-        output.open()
+        output.open(start_q=trajectory.q[0])
         start = time.perf_counter()
         for t, q in zip(trajectory.times, trajectory.q, strict=True):
-            output.send(t, q)
+            output.send(t + 1 / 240, q)  # the first one period after the placement at t = 0
         elapsed = time.perf_counter() - start
         simulated = output.sim_time
     finally:
@@ -170,13 +173,15 @@ def bench_costs(model, count: int = 2000) -> list[tuple[str, str]]:
 
     fk_us = per_sample(model.fk)
     gate = SafetyGate(model)
-    gate_us = per_sample(lambda row: gate.check(0.0, row))
+    # A full check (values, limits, step) from a start declared at the same configuration.
+    gate_us = per_sample(lambda row: (gate.start_at(row, 0.0), gate.check(0.01, row)))
     scene = load_scene(ROOT / "config" / "scenes" / "weld_cell.yaml")
     with CollisionChecker(model, default_urdf_path(model.spec), scene) as checker:
         collision_us = per_sample(checker.contacts_at)
     return [
         ("toolbox fk per sample [us] (reference)", f"{fk_us:.1f}"),
-        ("safety gate check per sample [us]", f"{gate_us:.1f} ({gate_us / fk_us:.2f} x fk)"),
+        ("safety gate start + check per sample [us]",
+         f"{gate_us:.1f} ({gate_us / fk_us:.2f} x fk)"),
         ("collision check per configuration [us]",
          f"{collision_us:.1f} ({collision_us / fk_us:.1f} x fk)"),
     ]

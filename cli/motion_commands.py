@@ -183,6 +183,8 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
     execution = summary["execution"]
     if execution.get("executed") and execution.get("status") != "completed":
         return EXIT_CANNOT  # stopped, rejected by the safety gate, or the output failed
+    if execution.get("status") == "rejected":
+        return EXIT_CANNOT  # --output none: the safety gate would refuse it
     return EXIT_OK if feasible else EXIT_CANNOT
 
 

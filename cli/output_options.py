@@ -1,9 +1,14 @@
 """Where a planned trajectory goes: ``--output`` and its options, shared by the motion commands.
 
-``none`` only plans (and returns as soon as the plan exists); ``sim`` plays
-the trajectory in PyBullet (collision-checked against ``--scene`` first),
-``ros`` publishes it as sensor_msgs/JointState. Ctrl-C while it plays is the
-operator's stop: the stream ends within one sample period, holding position.
+``none`` plans and checks the trajectory against the safety gate, without
+waiting in real time and without sending it anywhere; ``sim`` plays
+the trajectory in PyBullet, ``ros`` publishes it as sensor_msgs/JointState.
+Both are collision-checked first (against ``--scene``, else the robot's
+default floor) and start from the joints the trajectory was planned from (its
+first sample), declared to the output when it opens. An option given with an
+output that does not use it is an error, never silently dropped. Ctrl-C while
+it plays is the operator's stop: the stream ends within one sample period,
+holding position.
 """
 
 from __future__ import annotations
@@ -12,7 +17,17 @@ import signal
 import threading
 
 from cli.common import rounded
+from errors import InputError
 from units import rad_to_deg
+
+DEFAULT_ROS_TOPIC = "/joint_states"
+# option attribute -> (its flag, the outputs that use it)
+_OPTION_OUTPUTS = {
+    "scene": ("--scene", ("sim", "ros")),
+    "sim_gui": ("--sim-gui", ("sim",)),
+    "ros_topic": ("--ros-topic", ("ros",)),
+    "urdf": ("--urdf", ("sim", "ros")),
+}
 
 
 def output_names() -> tuple[str, ...]:
@@ -29,62 +44,97 @@ def add_output_argument(parser) -> None:
                         help=f"where the trajectory is played: {', '.join(names)} "
                              "(default: none, plan only)")
     parser.add_argument("--scene", metavar="SCENE",
-                        help="sim: obstacles for the collision check, a YAML file or a name in "
-                             "config/scenes (default: the floor at z = 0 for an arm)")
+                        help="sim, ros: obstacles for the collision check, a YAML file or a name "
+                             "in config/scenes (default: the floor at z = 0 for an arm)")
     parser.add_argument("--sim-gui", action="store_true",
                         help="sim: show PyBullet's window (default: no window)")
-    parser.add_argument("--ros-topic", default="/joint_states", metavar="TOPIC",
-                        help="ros: the JointState topic (default /joint_states; the master "
-                             "is ROS_MASTER_URI)")
+    parser.add_argument("--ros-topic", metavar="TOPIC",
+                        help=f"ros: the JointState topic (default {DEFAULT_ROS_TOPIC}; the "
+                             "master is ROS_MASTER_URI)")
     parser.add_argument("--urdf", metavar="PATH",
-                        help="sim, ros: the robot's URDF, a path or package://PKG/PATH "
-                             "(default: urdf/<robot>.urdf)")
+                        help="sim, ros: the robot's URDF, a path or package://PKG/PATH, checked "
+                             "against the robot's FK (default: urdf/<robot>.urdf if current)")
 
 
 def output_options(args) -> dict:
-    """Constructor options of the chosen output, from the command line."""
+    """Constructor options of the chosen output; InputError for an option it does not use."""
+    for attribute, (flag, outputs) in _OPTION_OUTPUTS.items():
+        if getattr(args, attribute, None) and args.output not in outputs:
+            raise InputError(f"{flag} applies to --output {' or '.join(outputs)}, "
+                             f"not --output {args.output}")
     options = {}
     if args.output == "sim":
-        options = {"gui": args.sim_gui, "scene": args.scene}
+        options = {"gui": args.sim_gui}
     elif args.output == "ros":
-        options = {"topic": args.ros_topic}
-    if args.output in ("sim", "ros") and args.urdf:
-        options["urdf"] = args.urdf
+        options = {"topic": args.ros_topic or DEFAULT_ROS_TOPIC}
+    if args.output in ("sim", "ros"):
+        if args.scene:
+            options["scene"] = args.scene
+        if args.urdf:
+            options["urdf"] = args.urdf
     return options
 
 
-def execute(args, model, trajectory) -> dict:
+def execute(args, model, trajectory, on_sample=None) -> dict:
     """Plays the trajectory on the chosen output (blocking, real time) and summarises it.
 
-    The summary holds the StreamResult's fields, angles in degrees.
+    The output opens at the trajectory's first sample, the joints it was
+    planned from. ``on_sample(k, t, q)`` is the stream's callback. The summary
+    holds the StreamResult's fields, angles in degrees.
     """
+    options = output_options(args)
     if args.output == "none":
-        return {"output": "none", "executed": False}
-    from outputs import make_output
+        return _checked_only(model, trajectory)
+    from outputs import OutputError, make_output
 
-    output = make_output(args.output, model, **output_options(args))
+    output = make_output(args.output, model, **options)
     try:
-        result = _stream_stoppable(output, trajectory)
+        try:
+            output.open(start_q=trajectory.q[0])
+        except OutputError as exc:
+            return _summary(args.output, "failed", str(exc), 0, None, None)
+        result = _stream_stoppable(output, trajectory, on_sample)
     finally:
         output.close()
+    return _summary(args.output, result.status.value, result.message, result.samples_sent,
+                    result.last_q, result.max_tracking_error_rad)
+
+
+def _checked_only(model, trajectory) -> dict:
+    """The safety gate's verdict on the whole trajectory, as an output would see it."""
+    from outputs.safety_gate import SafetyError, SafetyGate
+
+    gate = SafetyGate(model)
+    # Held at the start one period before the first sample, as an output holds it.
+    gate.start_at(trajectory.q[0], float(trajectory.times[0]) - 1.0 / trajectory.rate_hz)
+    try:
+        gate.check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
+    except SafetyError as exc:
+        return {"output": "none", "executed": False, "checked": True, "status": "rejected",
+                "message": f"The safety gate refuses this trajectory: {exc}"}
+    return {"output": "none", "executed": False, "checked": True, "status": "checked",
+            "message": "Checked by the safety gate, not executed (--output none)."}
+
+
+def _summary(output, status, message, sent, last_q, tracking_error) -> dict:
     return {
-        "output": args.output,
+        "output": output,
         "executed": True,
-        "status": result.status.value,
-        "message": result.message,
-        "samples_sent": result.samples_sent,
-        "last_q_deg": None if result.last_q is None else rounded(rad_to_deg(result.last_q)),
-        "max_tracking_error_deg": (None if result.max_tracking_error_rad is None
-                                   else float(rad_to_deg(result.max_tracking_error_rad))),
+        "status": status,
+        "message": message,
+        "samples_sent": sent,
+        "last_q_deg": None if last_q is None else rounded(rad_to_deg(last_q)),
+        "max_tracking_error_deg": (None if tracking_error is None
+                                   else float(rad_to_deg(tracking_error))),
     }
 
 
-def _stream_stoppable(output, trajectory):
+def _stream_stoppable(output, trajectory, on_sample):
     """Stream with Ctrl-C (SIGINT) mapped to ``output.stop()`` (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
-        return output.stream(trajectory)
+        return output.stream(trajectory, on_sample=on_sample)
     previous = signal.signal(signal.SIGINT, lambda signum, frame: output.stop())
     try:
-        return output.stream(trajectory)
+        return output.stream(trajectory, on_sample=on_sample)
     finally:
         signal.signal(signal.SIGINT, previous)

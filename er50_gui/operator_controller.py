@@ -315,12 +315,13 @@ class OperatorController:
         if name == self.output_name and self.output is not None:
             return True
         model, old = self.model, self.output
+        start = self.q.copy()  # the new output starts where the robot is held now
         self._activity = Activity.LOADING
         self._say(Level.INFO, f"Opening the output {name}...")
 
         def work(post):
             _close_quietly(old)
-            post(_OutputReady(*self._open_output(name, model, post)))
+            post(_OutputReady(*self._open_output(name, model, post, start)))
 
         self.output = None
         self._jobs.start("output", work)
@@ -337,22 +338,27 @@ class OperatorController:
 
             model = load_robot(robot)
             _close_quietly(old)
-            post(_RobotLoaded(robot, model, *self._open_output(output_name, model, post)))
+            post(_RobotLoaded(robot, model,
+                              *self._open_output(output_name, model, post, model.home)))
 
         self._jobs.start("robot", work)
 
-    def _open_output(self, name, model, post):
-        """Runs in the worker: (the output opened, its name); ``none`` if that one fails."""
+    def _open_output(self, name, model, post, start_q):
+        """Runs in the worker: (the output opened at start_q, its name); ``none`` if that fails.
+
+        A new robot starts at home; an output opened for the current robot starts where the
+        robot is held. Outputs refuse any trajectory that does not start there.
+        """
         try:
             output = self._make_output(name, model)
-            output.open()
+            output.open(start_q=start_q)
             return output, name
         except ControllerError as exc:
             if name == PREVIEW_OUTPUT:
                 raise
             post(_Say(Level.WARNING, f"The output {name} cannot be opened ({exc}); "
                       "using none instead (preview only, nothing is sent)."))
-            return self._open_output(PREVIEW_OUTPUT, model, post)
+            return self._open_output(PREVIEW_OUTPUT, model, post, start_q)
 
     # ------------------------------------------------------------ the form
     def set_text(self, key: str, text: str) -> None:
@@ -582,6 +588,8 @@ class OperatorController:
         self.trace = []
         self.trace_revision += 1
         output = self.output
+        # Armed now, on the operator's press: a Stop before the stream begins is kept.
+        token = output.prepare() if output is not None else None
         self._say(Level.INFO, f"{label}: planning...")
 
         def work(post):
@@ -597,15 +605,13 @@ class OperatorController:
             counter = {"n": 0}
 
             def on_sample(index, t, q):
-                if run.stop_requested:  # Stop pressed before this stream began
-                    output.stop()
                 post(_Sample(run.run_id, index, np.array(q, dtype=float)))
                 counter["n"] += 1
                 if counter["n"] % STATUS_EVERY_SAMPLES == 0:
                     post(_OutputStatus(output.status()))
 
             streamed = output.stream(result.trajectory, on_sample=on_sample,
-                                     clock=self._clock, sleep=self._sleep)
+                                     clock=self._clock, sleep=self._sleep, token=token)
             post(_OutputStatus(output.status()))
             post(_Streamed(run.run_id, streamed))
 

@@ -67,6 +67,18 @@ def default_urdf_path(spec: RobotSpec) -> Path:
     return URDF_DIR / f"{Path(spec.source).stem}.urdf"
 
 
+def downstream_reach(spec: RobotSpec) -> np.ndarray:
+    """Per joint, an upper bound on how far any point of the links it moves is from its axis [m].
+
+    The offsets beyond the joint laid end to end, plus the thickest shape's
+    radius: a point then moves at most ``sum_j reach_j |dq_j|`` along any
+    joint-space straight line (used to space the collision checker's probes).
+    """
+    origins, flange, tool = joint_origins(spec)
+    widest = 1.2 * max(_radii(spec, origins, flange, tool))  # housings are 1.2 x the segments
+    return np.array(_downstream_reach(origins, flange, tool)) + widest
+
+
 def link_names(spec: RobotSpec) -> tuple[str, ...]:
     """``base_link``, ``link_1`` ... ``link_n``, ``flange``, ``tool0``."""
     return ("base_link", *(f"link_{i + 1}" for i in range(spec.n)), "flange", "tool0")

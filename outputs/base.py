@@ -1,17 +1,34 @@
 """The output interface: what moves when a trajectory is executed.
 
-An :class:`Output` takes timed joint samples [s, rad] one at a time
-(:meth:`Output.send`) or a whole :class:`~trajectory_planner.Trajectory`
-paced in real time (:meth:`Output.stream`). Every sample passes the
+An :class:`Output` takes a whole :class:`~trajectory_planner.Trajectory`
+paced in real time (:meth:`Output.stream`) or, as a low-level API for holding
+and tests, one sample at a time (:meth:`Output.send`). Every sample passes the
 :class:`~outputs.safety_gate.SafetyGate` before the implementation sees it;
 a whole trajectory is checked before its first sample, so a bad one never
 starts. Implementations only say how to open, deliver a checked sample, read
 joints back and close (the ``_open``/``_deliver``/``_close`` hooks).
 
+**The start position is never unknown.** ``open(start_q=...)`` declares
+where the robot is [rad]; without it an output that drives nothing (none)
+assumes ``model.home``, the simulation places its robot at ``model.home`` and
+starts from the joints it measures there, and the ROS output, which cannot
+know, refuses every trajectory until the caller declares the start. Every
+trajectory must then begin at rest exactly where the robot is held (its
+first sample within 1e-6 rad of it, else REJECTED saying both positions):
+a trajectory is sent as soon as it starts, so it cannot begin with a step.
+
+**Collisions.** With a scene (sim and ros: the robot's default scene, the
+floor at z = 0 for an arm, none for a leg; none: only when one is given) a
+trajectory, and every ``send()`` step, is checked in PyBullet against the
+robot itself, the floor and the obstacles before anything moves.
+
 States: CLOSED -> open() -> READY -> stream() -> STREAMING -> READY when done,
 STOPPED after stop() or a rejected sample (holding the last good position,
 ready for the next command), FAULT when the output itself failed (the next
-command reopens it). ``stop()`` may be called from any thread.
+command reopens it). Only open() leaves CLOSED. ``stop()`` may be called from
+any thread; :meth:`Output.prepare` taken when the operator asks for a move
+makes a stop pressed before the stream starts count for that stream.
+``close()`` stops a running stream and waits for it (bounded) first.
 """
 
 from __future__ import annotations
@@ -20,12 +37,19 @@ import enum
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from errors import ControllerError
-from outputs.safety_gate import SPEED_MARGIN, SafetyError, SafetyGate
+from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError, SafetyGate
 from outputs.streaming import Pacing, precise_sleep, run_paced
+
+# send() delivers at once: its step limit allows at most this time step [s],
+# whatever time the caller gives (one period at the planners' default 100 Hz).
+SEND_PERIOD_S = 0.01
+# close() waits this long for a running stream to end after stopping it [s].
+CLOSE_WAIT_S = 2.0
 
 
 class OutputError(ControllerError):
@@ -46,6 +70,8 @@ class StreamResult:
     samples_sent: int
     last_q: np.ndarray | None  # the last sample delivered [rad], the position now held
     max_tracking_error_rad: float | None  # max |measured - commanded| [rad], when measured
+    late_samples: int = 0  # samples more than one period late (the schedule was shifted)
+    max_lateness_s: float = 0.0  # the worst lateness of a sample [s]
 
     @property
     def ok(self) -> bool:
@@ -70,33 +96,62 @@ class OutputStatus:
 
 
 class Output:
-    """Base class of every output; subclasses implement the ``_`` hooks only."""
+    """Base class of every output; subclasses implement the ``_`` hooks only.
+
+    ``scene``: a :class:`~outputs.scene.Scene`, a scene file or name, or None
+    for no collision check (sim and ros pass their robot's default scene).
+    ``urdf``: the robot's URDF for the collision check and the outputs that
+    load it (see :mod:`outputs.urdf_source`); default: the model's own.
+    """
 
     name = "output"
+    uses_urdf = False  # True when the output itself loads the URDF (sim, ros)
 
-    def __init__(self, model, speed_margin: float = SPEED_MARGIN):
+    def __init__(self, model, speed_margin: float = SPEED_MARGIN, *, scene=None,
+                 urdf: str | Path | None = None):
         self.model = model
         self.gate = SafetyGate(model, speed_margin)
+        self.scene = _load_scene(model, scene)
+        self._urdf = None
+        if self.uses_urdf or self.scene is not None or urdf is not None:
+            from outputs.urdf_source import urdf_for
+
+            self._urdf = urdf_for(model, urdf)
+        self._urdf_verified = False
+        self._fresh = True  # no sample delivered since the output (re)opened
+        self._checker = None  # CollisionChecker, created on first use while open
         self._lock = threading.RLock()
-        self._stop_requested = threading.Event()
+        self._stop_count = 0  # stop() increments it; a stream runs while it is unchanged
+        self._idle = threading.Event()
+        self._idle.set()
         self._state = OutputState.CLOSED
         self._message = f"{self.name} output is closed"
         self._rate_hz: float | None = None
         self._tracking_error: float | None = None
 
+    @property
+    def urdf_path(self) -> Path | None:
+        return None if self._urdf is None else self._urdf.path
+
     # ------------------------------------------------------------ hooks
     def _open(self) -> None:
         """Connect or start whatever the output drives; raise OutputError if impossible."""
+
+    def _start_position(self, start_q) -> np.ndarray | None:
+        """Where the robot is after ``_open`` [rad]: ``start_q`` if declared, else what the
+        output knows (the base assumes ``model.home``: it drives nothing real), None if unknown."""
+        return self.model.home if start_q is None else start_q
 
     def _close(self) -> None:
         """Release it; must not raise."""
 
     def _deliver(self, time_s: float, q: np.ndarray, first: bool) -> None:
-        """Deliver one checked sample; ``first`` after open. Raise OutputError on failure."""
+        """Deliver one checked sample (``first``: the first since open, which always starts
+        at the known start position). Raise OutputError on failure."""
         raise NotImplementedError
 
     def _refusal(self, trajectory) -> str | None:
-        """Why a gate-checked trajectory must not run (e.g. a collision), or None."""
+        """Why a gate-checked trajectory must not run beyond the gate and collisions, or None."""
         return None
 
     def _measured(self) -> np.ndarray | None:
@@ -107,30 +162,74 @@ class Output:
         """Why the output was lost asynchronously (checked while streaming), or None."""
         return None
 
+    def _stream_note(self) -> str | None:
+        """A sentence on the stream that just ended (e.g. samples dropped downstream), or None.
+        Called after every stream that started; must not raise."""
+        return None
+
+    def _halt(self) -> None:
+        """Called (from any thread) when the operator stops a running stream: drop what is
+        queued downstream. Must not raise or wait."""
+
     # ------------------------------------------------------- public API
-    def open(self) -> None:
-        """Open the output (idempotent); raises OutputError when it cannot be reached."""
+    def open(self, start_q=None) -> None:
+        """Open the output (idempotent); raises OutputError when it cannot be reached.
+
+        ``start_q`` [rad] declares where the robot is now (see the module
+        docstring); when the output is already open it must be the held position.
+        """
         with self._lock:
+            if start_q is not None:
+                try:
+                    start_q = self.gate.check_start(start_q)
+                except SafetyError as exc:
+                    raise OutputError(f"the {self.name} output cannot start there: {exc}") \
+                        from None
             if self._state in (OutputState.READY, OutputState.STOPPED, OutputState.STREAMING):
+                self._require_held(start_q)
                 return
             reopening = self._state is OutputState.FAULT
             if reopening:
-                self._close()
+                self._release()
+                self._require_held(start_q)
             try:
-                self._open()
+                self._open_checked()
+                if not reopening or self.gate.last_q is None:
+                    start = self._start_position(start_q)
+                    if start is None:
+                        self.gate.reset()
+                    else:
+                        self.gate.start_at(start)
             except OutputError as exc:
-                self._set(OutputState.FAULT, str(exc))
+                self._release()
+                self._state, self._message = OutputState.FAULT, str(exc)
                 raise
-            if not reopening:
-                self.gate.reset()  # a fresh output: its first sample sets the start position
-            self._set(OutputState.READY, f"{self.name} output is ready")
+            except SafetyError as exc:
+                self._release()
+                self._state, self._message = OutputState.FAULT, str(exc)
+                raise OutputError(f"the {self.name} output cannot start there: {exc}") from None
+            except Exception as exc:  # a hook's own failure while placing the robot
+                self._release()
+                message = (f"the {self.name} output could not open "
+                           f"({exc.__class__.__name__}: {exc})")
+                self._state, self._message = OutputState.FAULT, message
+                raise OutputError(message) from exc
+            message = f"{self.name} output is ready"
+            if self._urdf is not None and self._urdf.note:
+                message += f" ({self._urdf.note})"
+            if self.gate.last_q is None:
+                message += "; the robot's position is unknown: declare it (open(start_q=...))"
+            self._state, self._message = OutputState.READY, message
+            self._fresh = True
 
     def close(self) -> None:
+        """Stop a running stream, wait for it to end (at most CLOSE_WAIT_S), then close."""
         self.stop()
+        self._idle.wait(CLOSE_WAIT_S)
         with self._lock:
             if self._state is not OutputState.CLOSED:
-                self._close()
-            self._set(OutputState.CLOSED, f"{self.name} output is closed")
+                self._release()
+            self._state, self._message = OutputState.CLOSED, f"{self.name} output is closed"
 
     def status(self) -> OutputStatus:
         """A snapshot; never waits (a GUI may poll it while a stream starts)."""
@@ -146,13 +245,20 @@ class Output:
                 return measured
             return None if self.gate.last_q is None else self.gate.last_q.copy()
 
+    def prepare(self) -> int:
+        """A run token, taken when the operator asks for a move: ``stream(..., token=it)``
+        then counts a stop pressed between asking and streaming (it is never lost)."""
+        return self._stop_count
+
     def stop(self) -> None:
         """The operator's stop: a stream (or one being checked) ends before its next sample.
 
         Thread-safe and never waits: when the lock is busy, a stream is starting
         or running and sees the request itself.
         """
-        self._stop_requested.set()
+        self._stop_count += 1  # one writer at a time in practice; any change stops a run
+        if self._state is OutputState.STREAMING:
+            self._halt()  # only a running stream's queued samples are dropped
         if self._lock.acquire(blocking=False):
             try:
                 if self._state is OutputState.READY:
@@ -161,25 +267,49 @@ class Output:
                 self._lock.release()
 
     def send(self, time_s: float, q) -> None:
-        """Deliver one sample [s, rad]; raises SafetyError if the gate refuses it."""
-        self._ensure_open()
+        """Low-level: deliver one sample at once [s, rad]; SafetyError if refused.
+
+        For holding a position and for tests; motions go through :meth:`stream`.
+        Refused (OutputError) while a stream runs. Because the sample goes out
+        immediately, its step may be at most what SEND_PERIOD_S at the speed
+        limits allows, however far ``time_s`` is from the previous sample; with
+        a scene, the step is collision-checked.
+        """
         with self._lock:
-            self._send_checked(float(time_s), q, None)
+            if self._state is OutputState.STREAMING:
+                raise OutputError(f"the {self.name} output is streaming a trajectory; "
+                                  "stop it before sending single samples")
+            self._ensure_open()
+            time_s = float(time_s)
+            try:
+                checked = self.gate.check(time_s, q, None, max_dt=SEND_PERIOD_S)
+            except SafetyError as exc:
+                self._set(OutputState.STOPPED, f"{exc}; holding the last good position")
+                raise
+            if self.scene is not None:
+                collision = self._collision(np.array([self.gate.last_time, time_s]),
+                                            np.array([self.gate.last_q, checked]))
+                if collision is not None:
+                    self._set(OutputState.STOPPED, f"{collision}; holding the last good position")
+                    raise SafetyError(GateReason.COLLISION, f"Refused: {collision}")
+            self._send_checked(time_s, checked, None)
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
-               sleep=precise_sleep) -> StreamResult:
+               sleep=precise_sleep, token: int | None = None) -> StreamResult:
         """Deliver a trajectory in real time at its rate; blocks until done, stopped or failed.
 
         ``on_sample(index, t, q)`` is called after each sample delivered.
         ``clock`` [s] and ``sleep`` can be replaced (a virtual clock in tests;
         ``time.sleep`` to save the CPU that :func:`precise_sleep` spins).
-        Failures are returned as the result's status, never raised.
+        ``token`` from :meth:`prepare`: a stop since then ends this stream
+        before its first sample. Failures are returned as the result's status,
+        never raised.
         """
         with self._lock:
             if self._state is OutputState.STREAMING:
                 raise OutputError(f"the {self.name} output is already streaming a trajectory; "
                                   "stop it first")
-            self._stop_requested.clear()  # from here on, stop() applies to this trajectory
+            token = self._stop_count if token is None else token
             try:
                 self._ensure_open()
             except OutputError as exc:
@@ -190,30 +320,39 @@ class Output:
             except SafetyError as exc:
                 return self._hold_result(StreamStatus.REJECTED,
                                          f"Refused: {exc}. Nothing was sent.", 0, None)
-            refusal = self._refusal(trajectory)
+            try:
+                refusal = self._collision(times, trajectory.q) if self.scene is not None \
+                    else None
+                refusal = refusal or self._refusal(trajectory)
+            except OutputError as exc:
+                return self._fault_result(f"{exc}; nothing was sent", 0, None)
             if refusal is not None:
                 return self._hold_result(StreamStatus.REJECTED,
                                          f"Refused: {refusal}. Nothing was sent.", 0, None)
-            if self._stop_requested.is_set():  # stopped while it was being checked
+            if self._stop_count != token:  # stopped since the operator asked, or while checking
                 return self._hold_result(StreamStatus.STOPPED, "Stopped by the operator before "
                                          "the first sample; nothing was sent.", 0, None)
             self._rate_hz = float(trajectory.rate_hz)
             self._set(OutputState.STREAMING, f"streaming {len(trajectory)} samples")
-        return self._run(trajectory, times, on_sample, clock, sleep)
+            self._idle.clear()
+        try:
+            return self._run(trajectory, times, on_sample, clock, sleep, token)
+        finally:
+            self._idle.set()
 
     # -------------------------------------------------------- internals
     def _continuing_times(self, trajectory) -> np.ndarray:
         """The trajectory's times on the output's time base, one period after the last sample.
 
-        Each trajectory starts at t = 0; the gate compares its first sample
-        with the position held from the previous command, one period earlier.
+        Each trajectory starts at t = 0 and at the held position (checked by
+        the gate); its first sample is due one period after the last one held.
         """
         times = np.asarray(trajectory.times, dtype=float)
         if self.gate.last_time is None or len(times) == 0:
             return times
         return times - times[0] + self.gate.last_time + 1.0 / float(trajectory.rate_hz)
 
-    def _run(self, trajectory, times, on_sample, clock, sleep) -> StreamResult:
+    def _run(self, trajectory, times, on_sample, clock, sleep, token) -> StreamResult:
         trajectory_times = np.asarray(trajectory.times, dtype=float)
         q_all = np.asarray(trajectory.q, dtype=float)
         sent = 0
@@ -230,7 +369,7 @@ class Output:
                 on_sample(k, float(trajectory_times[k]), q_all[k])
 
         def should_stop() -> bool:
-            return self._stop_requested.is_set() or self._lost() is not None
+            return self._stop_count != token or self._lost() is not None
 
         try:
             pacing = run_paced(times, emit, should_stop, clock, sleep)
@@ -249,51 +388,133 @@ class Output:
             with self._lock:
                 self._set(OutputState.FAULT, lost)
             return self._result(StreamStatus.FAILED, f"{lost}; the stream stopped after {sent} "
-                                f"of {len(times)} samples.", sent, worst)
+                                f"of {len(times)} samples.", sent, worst, pacing)
+        lateness = ""
+        note = self._stream_note()
+        if note:
+            lateness += f" {note}"
+        if pacing.late:
+            lateness += (f" {pacing.late} samples were more than one period late (worst "
+                        f"{pacing.max_lateness_s * 1000:.1f} ms); the rest of the trajectory "
+                        f"was shifted by {pacing.shifted_s * 1000:.1f} ms instead of catching "
+                        "up.")
         if pacing.outcome is Pacing.STOPPED:
             return self._hold_result(
                 StreamStatus.STOPPED,
                 f"Stopped by the operator after {sent} of {len(times)} samples; holding the "
-                "last position sent.", sent, worst)
+                "last position sent." + lateness, sent, worst, pacing)
         message = (f"Sent {sent} samples ({trajectory.duration:.2f} s at "
                    f"{trajectory.rate_hz:g} Hz) to the {self.name} output.")
         if worst is not None:
             message += f" Max tracking error {np.degrees(worst):.3f} deg."
-        if pacing.late:
-            message += (f" {pacing.late} samples were more than one period late "
-                        f"(worst {pacing.max_lateness_s * 1000:.1f} ms).")
+        message += lateness
         with self._lock:
             self._set(OutputState.READY, message)
-        return self._result(StreamStatus.COMPLETED, message, sent, worst)
+        return self._result(StreamStatus.COMPLETED, message, sent, worst, pacing)
 
     def _send_checked(self, time_s: float, q, index: int | None) -> None:
+        if self._state is OutputState.CLOSED:
+            raise OutputError(f"the {self.name} output was closed")
         try:
             checked = self.gate.check(time_s, q, index)
         except SafetyError as exc:
             self._set(OutputState.STOPPED, f"{exc}; holding the last good position")
             raise
         try:
-            self._deliver(time_s, checked, first=self.gate.last_q is None)
+            self._deliver(time_s, checked, first=self._fresh)
         except OutputError as exc:
             self._set(OutputState.FAULT, str(exc))
             raise
+        except Exception as exc:  # a hook's own failure: the output is faulty, not the caller
+            message = (f"the {self.name} output failed delivering a sample "
+                       f"({exc.__class__.__name__}: {exc})")
+            self._set(OutputState.FAULT, message)
+            raise OutputError(message) from exc
         self.gate.accept(time_s, checked)
+        self._fresh = False
         if self._state is OutputState.STOPPED:
             self._set(OutputState.READY, f"{self.name} output is ready")
+
+    def _open_checked(self) -> None:
+        """``_open`` (and, for an explicit URDF, its FK check) with any failure an OutputError."""
+        try:
+            if self._urdf is not None and self._urdf.explicit and not self._urdf_verified:
+                from outputs.urdf_source import fk_mismatch
+
+                mismatch = fk_mismatch(self.model, self._urdf.path)
+                if mismatch is not None:
+                    raise OutputError(mismatch)
+                self._urdf_verified = True
+            self._open()
+        except (OutputError, SafetyError):
+            raise
+        except Exception as exc:
+            raise OutputError(f"the {self.name} output could not open "
+                              f"({exc.__class__.__name__}: {exc})") from exc
+
+    def _collision(self, times, q) -> str | None:
+        """The first collision along samples (with the scene and itself), as a sentence."""
+        try:
+            if self._checker is None:
+                from outputs.collision import CollisionChecker
+
+                self._checker = CollisionChecker(self.model, self.urdf_path, self.scene)
+            collision = self._checker.first_collision(times, q)
+        except OutputError:
+            raise
+        except Exception as exc:
+            raise OutputError(f"the collision check failed ({exc.__class__.__name__}: "
+                              f"{exc})") from exc
+        return None if collision is None else collision.message
+
+    def _release(self) -> None:
+        """Close the hooks' resources and the collision checker (never raises)."""
+        self._close()
+        if self._checker is not None:
+            self._checker.close()
+            self._checker = None
+
+    def _require_held(self, start_q) -> None:
+        held = self.gate.last_q
+        if start_q is not None and held is not None and \
+                np.abs(np.asarray(start_q) - held).max() > 1e-6:
+            raise OutputError(f"the {self.name} output holds the robot at "
+                              f"{np.degrees(held).round(3).tolist()} deg, not at the declared "
+                              f"start {np.degrees(start_q).round(3).tolist()} deg")
 
     def _ensure_open(self) -> None:
         if self._state in (OutputState.CLOSED, OutputState.FAULT):
             self.open()
 
     def _set(self, state: OutputState, message: str) -> None:
+        """A state change; a closed output stays closed (only open() leaves CLOSED)."""
+        if self._state is OutputState.CLOSED:
+            return
         self._state = state
         self._message = message
 
-    def _hold_result(self, status, message, sent, worst) -> StreamResult:
+    def _hold_result(self, status, message, sent, worst, pacing=None) -> StreamResult:
         with self._lock:
             self._set(OutputState.STOPPED, message)
-        return self._result(status, message, sent, worst)
+        return self._result(status, message, sent, worst, pacing)
 
-    def _result(self, status, message, sent, worst) -> StreamResult:
+    def _fault_result(self, message, sent, worst) -> StreamResult:
+        with self._lock:
+            self._set(OutputState.FAULT, message)
+        return self._result(StreamStatus.FAILED, message, sent, worst)
+
+    def _result(self, status, message, sent, worst, pacing=None) -> StreamResult:
         last = None if self.gate.last_q is None else self.gate.last_q.copy()
-        return StreamResult(status, message, sent, last, worst)
+        late, lateness = (0, 0.0) if pacing is None else (pacing.late, pacing.max_lateness_s)
+        return StreamResult(status, message, sent, last, worst, late, lateness)
+
+
+def _load_scene(model, scene):
+    """None, a Scene, or a scene file/name loaded with the model's default floor rule."""
+    if scene is None:
+        return None
+    from outputs.scene import Scene, load_scene
+
+    if isinstance(scene, Scene):
+        return scene
+    return load_scene(scene, model)

@@ -3,7 +3,9 @@
 PyBullet's C code prints to the process's stdout and stderr (its build time
 on connect, warnings while loading a URDF); that would corrupt the CLI's JSON
 output and its one-line errors, so both happen with the native streams
-pointed at /dev/null.
+pointed at /dev/null. Any ``pybullet.error`` (a physics client that is gone,
+a URDF PyBullet cannot parse) becomes an :class:`~outputs.base.OutputError`
+with a sentence (:func:`errors_as_output_error`), so callers handle one error.
 """
 
 from __future__ import annotations
@@ -44,6 +46,22 @@ with native_output_silenced():
     import pybullet
 
 
+@contextlib.contextmanager
+def errors_as_output_error(what: str):
+    """Re-raise ``pybullet.error`` inside the block as OutputError naming ``what``."""
+    try:
+        yield
+    except pybullet.error as exc:
+        raise OutputError(f"{what}: PyBullet failed ({exc})") from None
+
+
+def create_floor(client: int, floor_z: float) -> int:
+    """A static plane at height ``floor_z`` [m] (the sim's ground and the checker's floor)."""
+    shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
+    return pybullet.createMultiBody(0, shape, basePosition=[0, 0, floor_z],
+                                    physicsClientId=client)
+
+
 @dataclass(frozen=True)
 class RobotBody:
     """A robot loaded into a PyBullet client: body id and index maps."""
@@ -78,7 +96,7 @@ def load_robot_body(client: int, urdf_path: Path, joint_names, flags: int = 0) -
     if not Path(urdf_path).is_file():
         raise OutputError(f"URDF file {urdf_path} does not exist; generate it with "
                           "'python main.py urdf --robot ROBOT'")
-    with native_output_silenced():
+    with native_output_silenced(), errors_as_output_error(f"URDF file {urdf_path}"):
         body = pybullet.loadURDF(str(urdf_path), useFixedBase=True,
                                  flags=flags | pybullet.URDF_USE_INERTIA_FROM_FILE,
                                  physicsClientId=client)
@@ -103,6 +121,7 @@ def load_robot_body(client: int, urdf_path: Path, joint_names, flags: int = 0) -
 
 def set_joints(robot: RobotBody, q) -> None:
     """Place the joints at q [rad] at rest (no dynamics: a reset, not a motion)."""
-    for index, value in zip(robot.joint_indices, q, strict=True):
-        pybullet.resetJointState(robot.body, index, float(value), 0.0,
-                                 physicsClientId=robot.client)
+    with errors_as_output_error("the PyBullet simulation"):
+        for index, value in zip(robot.joint_indices, q, strict=True):
+            pybullet.resetJointState(robot.body, index, float(value), 0.0,
+                                     physicsClientId=robot.client)

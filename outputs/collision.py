@@ -4,9 +4,13 @@ The robot's URDF collision shapes are tested against each other (every pair
 of links except a parent and its child, which touch at their joint by
 construction), against the floor (except ``base_link``, which stands on it)
 and against the scene's obstacles. Samples are tested at every trajectory
-sample and, where two samples are far apart, at joint-space points in between
-(no joint moves more than :data:`CHECK_STEP_RAD` between tests), so a fast
-motion cannot tunnel through a thin obstacle unnoticed. The check runs in a
+sample and, where two samples are far apart, at joint-space points in between,
+spaced so that no point of the robot moves more than :data:`CHECK_STEP_M`
+between two tests: a point's travel along a joint-space straight line is at
+most ``sum_j reach_j |dq_j|``, with ``reach_j`` the distance bound of the links
+beyond joint j from its axis (:func:`kinematics.urdf_export.downstream_reach`).
+A joint-angle step would not do: 0.5 deg at the ER50's base moves its TCP by
+~20 mm. So a motion cannot tunnel through an obstacle thicker than that. The check runs in a
 PyBullet client of its own and never disturbs a running simulation.
 """
 
@@ -18,11 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
+from kinematics.urdf_export import downstream_reach
 from outputs import bullet
 from outputs.bullet import pybullet
 from outputs.scene import Scene, Shape
 
-CHECK_STEP_RAD = math.radians(0.5)
+CHECK_STEP_M = 0.005
 # Shapes closer than this count as touching [m]; 0 = only real contact or overlap.
 CONTACT_DISTANCE_M = 0.0
 
@@ -49,6 +54,7 @@ class CollisionChecker:
     def __init__(self, model, urdf_path: Path, scene: Scene):
         self.model = model
         self.scene = scene
+        self.reach = downstream_reach(model.spec)
         self.client = bullet.connect(gui=False)
         try:
             self.robot = bullet.load_robot_body(self.client, urdf_path, model.joint_names)
@@ -71,6 +77,10 @@ class CollisionChecker:
 
     def contacts_at(self, q) -> list[tuple[str, str, float]]:
         """Every contact at one configuration: (link, other, distance [m])."""
+        with bullet.errors_as_output_error("the collision check"):
+            return self._contacts_at(q)
+
+    def _contacts_at(self, q) -> list[tuple[str, str, float]]:
         bullet.set_joints(self.robot, q)
         found = []
         body, client, names = self.robot.body, self.client, self.robot.link_names
@@ -86,22 +96,25 @@ class CollisionChecker:
                     found.append((names[point[3]], label, point[8]))
         return found
 
+    def probes(self, q_from, q_to) -> np.ndarray:
+        """Configurations tested from q_from (excluded) to q_to (included) [rad], (k, n):
+        no point of the robot moves more than CHECK_STEP_M between two of them."""
+        q_from, q_to = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
+        travel = float(self.reach @ np.abs(q_to - q_from))  # an upper bound [m]
+        steps = max(1, math.ceil(travel / CHECK_STEP_M))
+        fractions = np.arange(1, steps + 1)[:, None] / steps
+        return q_from + fractions * (q_to - q_from)
+
     def first_collision(self, times, q) -> Collision | None:
         """The first contact along samples (times [s], q (N, n) [rad]), or None."""
         q = np.asarray(q, dtype=float)
-        previous = None
         for k in range(len(q)):
-            if previous is None:
-                probes = [q[k]]
-            else:
-                steps = max(1, math.ceil(np.abs(q[k] - previous).max() / CHECK_STEP_RAD))
-                probes = [previous + (q[k] - previous) * (s / steps) for s in range(1, steps + 1)]
+            probes = q[:1] if k == 0 else self.probes(q[k - 1], q[k])
             for probe in probes:
                 contacts = self.contacts_at(probe)
                 if contacts:
                     a, b, distance = min(contacts, key=lambda c: c[2])
                     return Collision(k, float(times[k]), a, b, float(distance))
-            previous = q[k]
         return None
 
     # ------------------------------------------------------------ setup
@@ -121,9 +134,7 @@ class CollisionChecker:
         bodies = []
         client = self.client
         if scene.floor_z is not None:
-            shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
-            floor = pybullet.createMultiBody(0, shape, basePosition=[0, 0, scene.floor_z],
-                                             physicsClientId=client)
+            floor = bullet.create_floor(client, scene.floor_z)
             bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
         for obstacle in scene.obstacles:
             bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name, set()))

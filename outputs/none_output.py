@@ -1,4 +1,6 @@
-"""The ``none`` output: a preview. Samples are gate-checked and paced, then go nowhere."""
+"""The ``none`` output: a preview. Samples are gate-checked (and collision-checked when
+given a scene) and paced, then go nowhere. It assumes the robot at ``model.home`` unless
+opened with ``start_q``."""
 
 from __future__ import annotations
 

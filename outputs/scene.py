@@ -11,8 +11,9 @@ An operator file, so in millimetres and degrees (``config/scenes/*.yaml``)::
 Positions are the shape's centre in the robot's world frame (``base_link``);
 ``rpy_deg`` (optional) turns it, a cylinder's axis is its local z. Loading
 validates every key and raises DataFileError naming the file and the key.
-Without a scene file an arm stands on a floor at z = 0 and a leg (whose world
-frame is its hip) has no floor.
+Without a scene file, and in a scene file without ``floor_z_mm``, an arm
+stands on a floor at z = 0 and a leg (whose world frame is its hip) has no
+floor; ``floor_z_mm: null`` removes the floor.
 """
 
 from __future__ import annotations
@@ -58,11 +59,16 @@ _SIZE_KEYS = {Shape.BOX: ("size_mm",), Shape.CYLINDER: ("radius_mm", "length_mm"
 
 
 def default_scene(model) -> Scene:
-    floor = 0.0 if model.kind is RobotKind.ARM else None
-    return Scene(floor, (), "default")
+    return Scene(default_floor_z(model), (), "default")
 
 
-def load_scene(path: str | Path) -> Scene:
+def default_floor_z(model) -> float | None:
+    """The floor without a scene or ``floor_z_mm`` [m]: z = 0 for an arm, none for a leg."""
+    return 0.0 if model is None or model.kind is RobotKind.ARM else None
+
+
+def load_scene(path: str | Path, model=None) -> Scene:
+    """A scene file (or a name in config/scenes); ``model`` gives the default floor."""
     path = Path(path)
     if not path.is_file() and (SCENES_DIR / f"{path}.yaml").is_file():
         path = SCENES_DIR / f"{path}.yaml"
@@ -72,10 +78,11 @@ def load_scene(path: str | Path) -> Scene:
         raise DataFileError(f"scene file {path}: cannot be read ({exc.strerror})") from exc
     except yaml.YAMLError as exc:
         raise DataFileError(f"scene file {path}: not valid YAML") from exc
-    return parse_scene(raw, str(path))
+    return parse_scene(raw, str(path), default_floor_z(model))
 
 
-def parse_scene(raw, source: str) -> Scene:
+def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
+    """A scene from parsed YAML; ``default_floor`` [m] when ``floor_z_mm`` is not given."""
     def error(key, problem):
         return DataFileError(f"scene file {source}: key '{key}' {problem}")
 
@@ -84,8 +91,9 @@ def parse_scene(raw, source: str) -> Scene:
     unknown = sorted(set(raw) - {"floor_z_mm", "obstacles"})
     if unknown:
         raise error(unknown[0], "is unknown; allowed keys: floor_z_mm, obstacles")
-    floor = raw.get("floor_z_mm", 0.0)
-    if floor is not None:
+    if "floor_z_mm" not in raw:
+        floor = default_floor
+    elif (floor := raw["floor_z_mm"]) is not None:
         floor = float(mm_to_m(_number(floor, "floor_z_mm", error)))
     items = raw.get("obstacles") or []
     if not isinstance(items, list):

@@ -7,11 +7,16 @@ the velocity the two imply as feed-forward; the joints are then read back and
 the tracking error (max |measured - commanded| over the joints) is kept for
 the status and the stream's result. PyBullet's motors lag by about one
 physics step, so the error is about joint speed x 5 ms (0.5 deg at 100 deg/s).
-Gravity is on; the motors' forces are the URDF's effort limits. The first
-sample after open places the robot there (a reset: a simulated robot has no
-history). Before a trajectory runs it is
-checked for collisions (:mod:`outputs.collision`) and refused with the first
-colliding sample and the link pair.
+Gravity is on; the motors' forces are the URDF's effort limits. On open the
+robot is placed (a reset: a simulated robot has no history) at the declared
+start (``open(start_q=...)``), else at the position held before a fault, else
+at ``model.home``, and the gate starts from the joints measured there: every
+trajectory must start at that position. Before a trajectory (or a ``send``
+step) runs it is checked for collisions (:mod:`outputs.collision`, the
+base class) against the scene and refused with the first colliding sample and
+the link pair; ``check_collisions=False`` turns that off (benchmarks).
+PyBullet failures (a physics client gone) are OutputErrors: the stream FAILS
+and the next command reopens the simulation.
 """
 
 from __future__ import annotations
@@ -20,16 +25,17 @@ from pathlib import Path
 
 import numpy as np
 
-from kinematics.urdf_export import default_urdf_path
+from kinematics.urdf_export import GRAVITY_M_S2
 from outputs import bullet
-from outputs.base import Output
+from outputs.base import Output, OutputError
 from outputs.bullet import pybullet
-from outputs.collision import CollisionChecker, create_obstacle
+from outputs.collision import create_obstacle
 from outputs.safety_gate import SPEED_MARGIN
-from outputs.scene import Scene, default_scene, load_scene
+from outputs.scene import Scene, default_scene
 
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
-GRAVITY_M_S2 = 9.81
+# The sim robot must be where it was placed, to this [rad], before the gate starts there.
+PLACEMENT_TOLERANCE_RAD = 1e-6
 # Position-control gains of PyBullet's motor constraint (dimensionless, per step).
 POSITION_GAIN = 0.3
 VELOCITY_GAIN = 1.0
@@ -37,19 +43,18 @@ VELOCITY_GAIN = 1.0
 
 class SimOutput(Output):
     name = "sim"
+    uses_urdf = True
 
     def __init__(self, model, gui: bool = False, scene: Scene | str | Path | None = None,
                  urdf: str | Path | None = None, check_collisions: bool = True,
                  speed_margin: float = SPEED_MARGIN):
-        super().__init__(model, speed_margin)
+        super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
+                         else scene, urdf=urdf)
         self.gui = gui
-        if scene is None:
-            scene = default_scene(model)
-        elif not isinstance(scene, Scene):
-            scene = load_scene(scene)
-        self.scene = scene
-        self.urdf_path = Path(urdf) if urdf is not None else default_urdf_path(model.spec)
+        self.world = self.scene  # the floor and obstacles built in the simulation
         self.check_collisions = check_collisions
+        if not check_collisions:
+            self.scene = None  # the base class checks collisions only with a scene
         self._robot: bullet.RobotBody | None = None
         self._efforts: list[float] = []
         self._sim_time = 0.0
@@ -58,33 +63,41 @@ class SimOutput(Output):
 
     @property
     def sim_time(self) -> float:
-        """Simulated time since the first sample [s]."""
+        """The simulation's clock [s], on the output's time base (the gate's sample times):
+        0 when the robot is placed on open, then each sample's time as it is reached."""
         return self._sim_time
 
     # ------------------------------------------------------------ hooks
     def _open(self) -> None:
         client = bullet.connect(self.gui)
         try:
-            pybullet.setGravity(0, 0, -GRAVITY_M_S2, physicsClientId=client)
-            pybullet.setTimeStep(TIME_STEP_S, physicsClientId=client)
-            robot = bullet.load_robot_body(client, self.urdf_path, self.model.joint_names)
-            if self.scene.floor_z is not None:
-                shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=client)
-                pybullet.createMultiBody(0, shape, basePosition=[0, 0, self.scene.floor_z],
-                                         physicsClientId=client)
-            for obstacle in self.scene.obstacles:
-                create_obstacle(client, obstacle, visual=True)
+            with bullet.errors_as_output_error("the PyBullet simulation"):
+                pybullet.setGravity(0, 0, -GRAVITY_M_S2, physicsClientId=client)
+                pybullet.setTimeStep(TIME_STEP_S, physicsClientId=client)
+                robot = bullet.load_robot_body(client, self.urdf_path, self.model.joint_names)
+                if self.world.floor_z is not None:
+                    bullet.create_floor(client, self.world.floor_z)
+                for obstacle in self.world.obstacles:
+                    create_obstacle(client, obstacle, visual=True)
+                efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
+                           for i in robot.joint_indices]
         except BaseException:
             bullet.disconnect(client)
             raise
         self._robot = robot
-        self._efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
-                         for i in robot.joint_indices]
-        self._sim_time = 0.0
-        self._last_target = None
-        start = self.gate.last_q if self.gate.last_q is not None else self.model.home
-        bullet.set_joints(robot, start)
-        self._command(start, np.zeros(self.model.n))
+        self._efforts = efforts
+        if self.gate.last_q is not None:  # reopened after a fault: where it was held
+            self._place(self.gate.last_q, self.gate.last_time)
+
+    def _start_position(self, start_q) -> np.ndarray:
+        """Place the robot at the declared start (else home); the gate starts from its joints."""
+        target = self.model.home if start_q is None else np.asarray(start_q, dtype=float)
+        self._place(target, 0.0)
+        measured = self._measured()
+        if np.abs(measured - target).max() > PLACEMENT_TOLERANCE_RAD:
+            raise OutputError(f"the simulated robot could not be placed at "
+                              f"{np.degrees(target).round(3).tolist()} deg")
+        return measured
 
     def _close(self) -> None:
         if self._robot is not None:
@@ -92,11 +105,9 @@ class SimOutput(Output):
         self._robot = None
 
     def _deliver(self, time_s, q, first) -> None:
-        if first or self._last_target is None:
-            bullet.set_joints(self._robot, q)
-            self._sim_time = time_s
-            self._command(q, np.zeros(self.model.n))
-        else:
+        if self._robot is None:
+            raise OutputError("the PyBullet simulation is not open")
+        with bullet.errors_as_output_error("the PyBullet simulation"):
             # The target moves linearly from the previous sample to this one, one
             # physics step at a time, at the velocity the two samples imply.
             start, dt = self._last_time, time_s - self._last_time
@@ -108,25 +119,27 @@ class SimOutput(Output):
                 pybullet.stepSimulation(physicsClientId=client)
                 self._sim_time += TIME_STEP_S
             self._command(q, velocity)
-        self._last_target = q
-        self._last_time = time_s
-        self._tracking_error = float(np.abs(self._measured() - q).max())
+            self._last_target = q
+            self._last_time = time_s
+            self._tracking_error = float(np.abs(self._measured() - q).max())
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:
             return None
-        states = pybullet.getJointStates(self._robot.body, self._robot.joint_indices,
-                                         physicsClientId=self._robot.client)
+        with bullet.errors_as_output_error("the PyBullet simulation"):
+            states = pybullet.getJointStates(self._robot.body, self._robot.joint_indices,
+                                             physicsClientId=self._robot.client)
         return np.array([s[0] for s in states])
 
-    def _refusal(self, trajectory) -> str | None:
-        if not self.check_collisions:
-            return None
-        with CollisionChecker(self.model, self.urdf_path, self.scene) as checker:
-            collision = checker.first_collision(trajectory.times, trajectory.q)
-        return None if collision is None else collision.message
-
     # -------------------------------------------------------- internals
+    def _place(self, q, time_s: float) -> None:
+        """Reset the joints to q [rad] at rest, holding there, the clock at ``time_s`` [s]."""
+        bullet.set_joints(self._robot, q)
+        with bullet.errors_as_output_error("the PyBullet simulation"):
+            self._command(q, np.zeros(self.model.n))
+        self._last_target = np.array(q, dtype=float)
+        self._last_time = self._sim_time = float(time_s)
+
     def _command(self, q, velocity) -> None:
         robot = self._robot
         count = len(robot.joint_indices)

@@ -1,8 +1,13 @@
 """Real-time pacing of timed samples against a monotonic clock.
 
 Each sample k is due at ``start + (times[k] - times[0])`` on the clock, an
-absolute deadline: a late wake-up or a slow sample never shifts the samples
-after it, so there is no drift over a long trajectory. Waiting is done in
+absolute deadline: a late wake-up or a slow sample (late by less than one
+period) never shifts the samples after it, so there is no drift over a long
+trajectory. A sample later than one period (a stall: the machine or the
+output hung) is sent at once and the rest of the schedule is re-anchored on
+it, shifted by the lateness: the samples after a stall keep their spacing
+instead of going out back to back to catch up (a burst is a speed jump
+downstream). The shift and the count are reported. Waiting is done in
 slices of at most ``MAX_SLICE_S`` and the stop request is checked between
 slices and before every sample, so a stop takes effect within one sample
 period (or one slice, whichever is shorter).
@@ -46,6 +51,7 @@ class PacingResult:
     emitted: int  # samples emitted
     late: int  # samples emitted more than one period after their deadline
     max_lateness_s: float
+    shifted_s: float = 0.0  # how far the schedule was shifted after stalls [s]
 
 
 def run_paced(times, emit: Callable[[int], None], should_stop: Callable[[], bool],
@@ -54,6 +60,7 @@ def run_paced(times, emit: Callable[[int], None], should_stop: Callable[[], bool
 
     An exception from ``emit`` ends the pacing and propagates to the caller.
 
+    A sample later than one period re-anchors the schedule (see the module docstring).
     ``times`` [s] must be increasing. ``clock`` is monotonic [s]; ``sleep``
     takes seconds (both injected so tests can drive a virtual clock).
     """
@@ -65,11 +72,12 @@ def run_paced(times, emit: Callable[[int], None], should_stop: Callable[[], bool
     start = clock()
     late = 0
     max_lateness = 0.0
+    shifted = 0.0
     for k in range(count):
         deadline = start + (float(times[k]) - t0)
         while True:
             if should_stop():
-                return PacingResult(Pacing.STOPPED, k, late, max_lateness)
+                return PacingResult(Pacing.STOPPED, k, late, max_lateness, shifted)
             remaining = deadline - clock()
             if remaining <= 0:
                 break
@@ -78,5 +86,7 @@ def run_paced(times, emit: Callable[[int], None], should_stop: Callable[[], bool
         max_lateness = max(max_lateness, lateness)
         if period > 0 and lateness > period:
             late += 1
+            start += lateness  # re-anchor: the next samples keep their spacing after this one
+            shifted += lateness
         emit(k)
-    return PacingResult(Pacing.COMPLETED, count, late, max_lateness)
+    return PacingResult(Pacing.COMPLETED, count, late, max_lateness, shifted)

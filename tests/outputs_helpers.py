@@ -45,3 +45,22 @@ class VirtualClock:
 
     def advance(self, seconds: float) -> None:
         self.now += seconds
+
+
+def tool0_pose(model, urdf_path, q) -> np.ndarray:
+    """PyBullet's world -> tool0 of a URDF at joints q [rad] (its own DIRECT client)."""
+    from outputs import bullet
+    from outputs.bullet import pybullet
+
+    client = bullet.connect()
+    try:
+        robot = bullet.load_robot_body(client, urdf_path, model.joint_names)
+        bullet.set_joints(robot, q)
+        state = pybullet.getLinkState(robot.body, robot.tool_index,
+                                      computeForwardKinematics=True, physicsClientId=client)
+    finally:
+        bullet.disconnect(client)
+    transform = np.eye(4)
+    transform[:3, :3] = np.reshape(pybullet.getMatrixFromQuaternion(state[5]), (3, 3))
+    transform[:3, 3] = state[4]
+    return transform

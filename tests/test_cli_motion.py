@@ -36,7 +36,9 @@ def test_replay_plans_exports_and_plots(capsys, tmp_path, er50):
     assert code == 0 and err == ""
     assert summary["status"] == "ok" and summary["fraction"] == 1.0
     assert summary["points"] == 5 and summary["failed_row"] is None
-    assert summary["execution"] == {"output": "none", "executed": False}
+    execution = summary["execution"]
+    assert execution["output"] == "none" and execution["executed"] is False
+    assert execution["checked"] is True and execution["status"] == "checked"
     # The export is the planner's trajectory: t_s, then every joint in degrees, in order.
     expected = plan_path(er50, er50.home, load_path_csv(SEAM, er50), 0.02).trajectory
     with export.open() as file:

@@ -8,15 +8,16 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from outputs_helpers import quintic_move
 from ros_fixtures import Recorder, free_port
 
 from cli.output_options import execute
+from errors import InputError
 
 PROJECT = Path(__file__).resolve().parent.parent
 WELD_SEAM = PROJECT / "config" / "paths" / "er50_weld_seam.csv"
@@ -40,20 +41,49 @@ def test_replay_on_the_sim_reports_tracking_error():
     assert 0 < execution["max_tracking_error_deg"] < 2.0
 
 
+def cli_args(output, **options):
+    return argparse.Namespace(**{"output": output, "scene": None, "sim_gui": False,
+                                 "ros_topic": None, "urdf": None, **options})
+
+
 def test_ctrl_c_is_the_operators_stop(er50):
     """execute() maps SIGINT to output.stop(): the stream ends holding, no traceback."""
     trajectory = quintic_move(er50, er50.home, er50.home + 0.5, speed_fraction=0.2)
-    args = argparse.Namespace(output="sim", scene=None, sim_gui=False, ros_topic="/joint_states",
-                              urdf=None)
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        summary = execute(args, er50, trajectory)
-    finally:
-        timer.cancel()
+
+    def press_ctrl_c(k, t, q):
+        if k == 10:  # while streaming, whatever the machine's speed
+            os.kill(os.getpid(), signal.SIGINT)
+
+    summary = execute(cli_args("sim"), er50, trajectory, on_sample=press_ctrl_c)
     assert summary["status"] == "stopped" and "holding" in summary["message"]
-    assert 0 < summary["samples_sent"] < len(trajectory)
+    assert 10 < summary["samples_sent"] <= 12  # the handler runs within a sample or two
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_the_output_starts_where_the_trajectory_was_planned_from(er50):
+    there = er50.home + np.radians([20, 10, -10, 30, 10, 30])
+    trajectory = quintic_move(er50, there, er50.home)
+    summary = execute(cli_args("sim"), er50, trajectory)
+    assert summary["status"] == "completed", summary["message"]
+    assert summary["samples_sent"] == len(trajectory)
+
+
+@pytest.mark.parametrize("output, option, flag", [
+    ("ros", {"sim_gui": True}, "--sim-gui applies to --output sim, not --output ros"),
+    ("sim", {"ros_topic": "/x"}, "--ros-topic applies to --output ros, not --output sim"),
+    ("none", {"scene": "weld_cell"}, "--scene applies to --output sim or ros, not --output none"),
+    ("none", {"urdf": "urdf/er50.urdf"}, "--urdf applies to --output sim or ros"),
+])
+def test_an_option_for_another_output_is_an_error(er50, output, option, flag):
+    with pytest.raises(InputError, match=flag):
+        execute(cli_args(output, **option), er50, quintic_move(er50, er50.home, er50.home + 0.1))
+
+
+def test_an_option_for_another_output_exits_2_on_the_command_line(tmp_path):
+    done, _ = run([sys.executable, "main.py", "replay", str(short_seam(tmp_path)), "--speed",
+                   "250", "--output", "ros", "--sim-gui"])
+    assert done.returncode == 2
+    assert done.stderr.strip() == "error: --sim-gui applies to --output sim, not --output ros"
 
 
 def short_seam(directory) -> Path:
@@ -90,3 +120,18 @@ def test_replay_on_ros_without_a_master_says_so_quickly(tmp_path):
     assert execution["status"] == "failed" and "no ROS master answers" in execution["message"]
     assert execution["samples_sent"] == 0
     assert time.monotonic() - started < 30  # planning included; the master check itself < 2 s
+
+
+def test_output_none_checks_the_trajectory_with_the_safety_gate(er50):
+    from trajectory_planner import Trajectory
+
+    args = argparse.Namespace(output="none", scene=None, sim_gui=False, ros_topic=None, urdf=None)
+    good = quintic_move(er50, er50.home, er50.home + 0.1)
+    summary = execute(args, er50, good)
+    assert summary["executed"] is False and summary["status"] == "checked"
+    jumped = good.q.copy()
+    jumped[len(jumped) // 2:, 0] += 0.3  # a 0.3 rad step of joint_1 in one sample
+    bad = Trajectory(good.times, jumped, good.qd, good.joint_names, good.rate_hz)
+    summary = execute(args, er50, bad)
+    assert summary["executed"] is False and summary["status"] == "rejected"
+    assert "joint_1" in summary["message"]

@@ -8,6 +8,8 @@ receives, and TF comes from robot_state_publisher started by our launch file.
 from __future__ import annotations
 
 import math
+import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -29,7 +31,7 @@ pytestmark = pytest.mark.ros
 @pytest.fixture(scope="module")
 def ros_output(er50, ros_master):
     output = make_output("ros", er50, master_uri=ros_master.uri)
-    output.open()
+    output.open(start_q=er50.home)
     yield output
     output.close()
 
@@ -46,6 +48,15 @@ def held(output, model):
     """Where the output holds the robot now (every new command starts there)."""
     last = output.status().last_q
     return model.home if last is None else last
+
+
+def slow_move_from_home(output, model):
+    """Back home first, then a 1.9 s collision-free move from there (time to freeze the node)."""
+    start = held(output, model)
+    if not np.array_equal(start, model.home):
+        assert output.stream(quintic_move(model, start, model.home)).ok
+    goal = model.home + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])
+    return quintic_move(model, model.home, goal, speed_fraction=0.2)
 
 
 def connected(output, recording):
@@ -117,9 +128,9 @@ def test_the_topic_is_configurable(er50, ros_master, tmp_path):
                          "/cell_2/joint_states")
     output = make_output("ros", er50, master_uri=ros_master.uri, topic="/cell_2/joint_states")
     try:
-        output.open()
+        output.open(start_q=er50.home)
         connected(output, recording)
-        output.send(0.0, er50.home)
+        output.send(output.gate.last_time + 0.01, er50.home)
         assert len(recording.wait_for(1)) == 1
     finally:
         output.close()
@@ -192,9 +203,10 @@ def test_master_lost_mid_stream_fails_within_2_s_and_the_next_command_works(
                          "/joint_states")
     output = make_output("ros", er50, master_uri=own_ros_master.uri)
     try:
-        output.open()
+        output.open(start_q=er50.home)
         connected(output, recording)
-        trajectory = quintic_move(er50, er50.home, er50.home + 0.6, speed_fraction=0.2)
+        goal = er50.home + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])  # clear of everything
+        trajectory = quintic_move(er50, er50.home, goal, speed_fraction=0.2)
         killed = []
 
         def kill_master():
@@ -244,6 +256,90 @@ def test_package_urls_resolve_through_rospkg(er50, tmp_path, monkeypatch):
     assert output.urdf_path == package / "urdf" / "er50.urdf"
     with pytest.raises(InputError, match="ROS package 'nowhere' not found"):
         make_output("ros", er50, urdf="package://nowhere/robot.urdf")
+
+
+def test_without_a_declared_start_nothing_is_published(er50, ros_master, recorder):
+    output = make_output("ros", er50, master_uri=ros_master.uri)
+    try:
+        output.open()  # nothing says where the robot is
+        connected(output, recorder)
+        assert "position is unknown" in output.status().message
+        result = output.stream(quintic_move(er50, er50.home, er50.home + 0.05))
+        assert result.status is StreamStatus.REJECTED and "position is unknown" in result.message
+        with pytest.raises(SafetyError, match="position is unknown"):
+            output.send(0.01, er50.home)
+        time.sleep(0.3)
+        assert recorder.messages() == []
+    finally:
+        output.close()
+
+
+def test_a_trajectory_into_the_floor_is_refused_on_ros_too(er50, ros_output, recorder):
+    connected(ros_output, recorder)
+    start = held(ros_output, er50)
+    result = ros_output.stream(quintic_move(er50, start, np.radians([0, 60, 120, 0, 90, 0])))
+    assert result.status is StreamStatus.REJECTED and "touches floor" in result.message
+    time.sleep(0.3)
+    assert recorder.messages() == []
+
+
+def test_a_stop_is_not_delayed_by_samples_queued_for_a_blocked_node(er50, ros_output, recorder):
+    """The node is frozen (SIGSTOP) while samples queue; stop, then let it run again."""
+    connected(ros_output, recorder)
+    trajectory = slow_move_from_home(ros_output, er50)
+    recorder.wait_for(1)
+    time.sleep(0.3)
+    before = len(recorder.messages())
+    pid = ros_output.node_pid
+    stopped_at = []
+
+    def freeze_then_stop(k, t, q):
+        if k == 20:
+            os.kill(pid, signal.SIGSTOP)
+        elif k == 45:  # 25 samples (250 ms) queued behind the frozen node
+            stopped_at.append(time.time())
+            ros_output.stop()
+
+    try:
+        result = ros_output.stream(trajectory, on_sample=freeze_then_stop)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert result.status is StreamStatus.STOPPED and result.samples_sent == 46
+    time.sleep(0.5)
+    stamps = np.array([m["stamp"] for m in recorder.messages()[before:]])
+    assert 10 <= len(stamps) <= 21  # what went out before the freeze, nothing queued after it
+    assert (stamps <= stopped_at[0] + 1 / trajectory.rate_hz + 0.05).all()
+
+
+def test_samples_late_behind_a_blocked_node_are_dropped_not_burst(er50, ros_output, recorder):
+    connected(ros_output, recorder)
+    trajectory = slow_move_from_home(ros_output, er50)
+    recorder.wait_for(1)
+    time.sleep(0.3)
+    before = len(recorder.messages())
+    pid = ros_output.node_pid
+    dropped_before = ros_output.dropped()
+
+    def freeze(k, t, q):
+        if k == 20:
+            os.kill(pid, signal.SIGSTOP)
+        elif k == 45:
+            os.kill(pid, signal.SIGCONT)
+
+    try:
+        result = ros_output.stream(trajectory, on_sample=freeze)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert result.ok, result.message
+    recorder.wait_for(before + len(trajectory) - 30)
+    time.sleep(0.3)
+    messages = recorder.messages()[before:]
+    dropped = ros_output.dropped() - dropped_before
+    assert dropped >= 15  # the samples queued while frozen were late by more than 50 ms
+    assert len(messages) == len(trajectory) - dropped
+    assert f"The ROS node dropped {dropped} samples" in result.message
+    stamps = np.array([m["stamp"] for m in messages])
+    assert (np.diff(stamps) > 0.002).sum() >= len(stamps) - 8  # no burst of queued samples
 
 
 def test_a_urdf_of_another_robot_is_refused(er50):

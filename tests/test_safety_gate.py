@@ -16,12 +16,14 @@ from errors import InputError
 from outputs import (
     OUTPUT_NAMES,
     GateReason,
+    OutputError,
     OutputState,
     SafetyError,
     SafetyGate,
     StreamStatus,
     make_output,
 )
+from outputs.base import SEND_PERIOD_S
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.streaming import Pacing, run_paced
 from trajectory_planner import Trajectory
@@ -46,10 +48,18 @@ class RecordingOutput:
 
 
 # ------------------------------------------------------------------ gate
-def test_in_limit_sample_passes_and_first_sample_has_no_step_limit(er50):
+def test_without_a_known_start_the_gate_refuses_samples_and_trajectories(er50):
     gate = SafetyGate(er50)
-    q = gate.check(0.0, er50.limits[:, 1])  # at the upper limits, far from anything
-    assert np.array_equal(q, er50.limits[:, 1])
+    with pytest.raises(SafetyError) as caught:
+        gate.check(0.0, er50.home)
+    assert caught.value.reason is GateReason.UNKNOWN_START
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.1)
+    with pytest.raises(SafetyError) as caught:
+        gate.check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
+    assert caught.value.reason is GateReason.UNKNOWN_START
+    gate.start_at(er50.home)
+    q = gate.check(0.01, er50.home)  # from a declared start, in limits, no step
+    assert np.array_equal(q, er50.home)
 
 
 @pytest.mark.parametrize("corrupt, reason", [
@@ -79,7 +89,7 @@ def test_out_of_limit_message_says_what_is_allowed(er50):
 def test_step_limit_is_speed_times_dt_plus_the_documented_margin(er50, joint):
     gate = SafetyGate(er50)
     dt = 0.01
-    gate.accept(0.0, gate.check(0.0, er50.home))
+    gate.start_at(er50.home, 0.0)
     allowed = er50.max_speed[joint] * dt * (1 + SPEED_MARGIN)
     just_inside = er50.home.copy()
     just_inside[joint] += allowed * 0.999
@@ -94,7 +104,7 @@ def test_step_limit_is_speed_times_dt_plus_the_documented_margin(er50, joint):
 
 def test_time_must_increase(er50):
     gate = SafetyGate(er50)
-    gate.accept(1.0, gate.check(1.0, er50.home))
+    gate.start_at(er50.home, 1.0)
     with pytest.raises(SafetyError) as caught:
         gate.check(1.0, er50.home)
     assert caught.value.reason is GateReason.TIME_NOT_INCREASING
@@ -112,7 +122,9 @@ def test_any_move_within_the_speed_limits_passes(er50, data):
     fractions = data.draw(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6))
     goal = er50.limits[:, 0] + np.array(fractions) * np.diff(er50.limits, axis=1)[:, 0]
     trajectory = quintic_move(er50, er50.home, goal, speed_fraction=data.draw(st.floats(0.1, 1.0)))
-    SafetyGate(er50).check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
+    gate = SafetyGate(er50)
+    gate.start_at(er50.home, -0.01)
+    gate.check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
 
 
 # --------------------------------------------------------------- outputs
@@ -153,10 +165,11 @@ def test_sample_by_sample_the_gate_stops_at_the_bad_one_and_holds(er50, kind):
     output = RecordingOutput.create(er50)
     trajectory, k = corrupted(er50, kind)
     output.open()
+    t0 = output.gate.last_time + 0.01
     for i in range(k):
-        output.send(trajectory.times[i], trajectory.q[i])
+        output.send(t0 + trajectory.times[i], trajectory.q[i])
     with pytest.raises(SafetyError):
-        output.send(trajectory.times[k], trajectory.q[k])
+        output.send(t0 + trajectory.times[k], trajectory.q[k])
     assert len(output.delivered) == k
     status = output.status()
     assert status.state is OutputState.STOPPED and "holding" in status.message
@@ -173,7 +186,131 @@ def test_the_next_trajectory_must_start_at_the_held_position(er50):
     assert output.stream(onwards, clock=clock, sleep=clock.sleep).ok
     elsewhere = quintic_move(er50, er50.home + 0.3, er50.home)
     result = output.stream(elsewhere, clock=clock, sleep=clock.sleep)
-    assert result.status is StreamStatus.REJECTED and "sample 0 " in result.message
+    assert result.status is StreamStatus.REJECTED and "Nothing was sent" in result.message
+    assert "the robot is at (0.000, -60.000, 170.000" in result.message
+    assert "the trajectory starts at (17.189, -42.811" in result.message
+
+
+def test_a_first_sample_one_slow_period_away_is_refused_not_sent_at_once(er50):
+    """At 1 Hz a 150 deg first step is "within one period" of J1's speed: still refused."""
+    output = RecordingOutput.create(er50)
+    start = er50.home.copy()
+    start[0] += math.radians(150)
+    jump = Trajectory(np.array([0.0, 1.0]), np.array([start, start]), np.zeros((2, 6)),
+                      tuple(er50.joint_names), 1.0)
+    clock = VirtualClock()
+    result = output.stream(jump, clock=clock, sleep=clock.sleep)
+    assert result.status is StreamStatus.REJECTED and output.delivered == []
+    assert "a trajectory must start where the robot is" in result.message
+    within = er50.home + 0.9e-6  # round-off of a planner's start is accepted
+    assert output.stream(quintic_move(er50, within, er50.home + 0.1), clock=clock,
+                         sleep=clock.sleep).ok
+
+
+def test_an_output_starts_from_the_declared_position_or_home(er50):
+    clock = VirtualClock()
+    fresh = RecordingOutput.create(er50)
+    fresh.open()  # nothing declared: an output that drives nothing assumes home
+    assert np.array_equal(fresh.status().last_q, er50.home)
+    declared = RecordingOutput.create(er50)
+    there = er50.home + np.radians([20, 0, 10, 0, 0, 0])
+    declared.open(start_q=there)
+    from_home = declared.stream(quintic_move(er50, er50.home, there), clock=clock,
+                                sleep=clock.sleep)
+    assert from_home.status is StreamStatus.REJECTED and declared.delivered == []
+    assert declared.stream(quintic_move(er50, there, er50.home), clock=clock,
+                           sleep=clock.sleep).ok
+    with pytest.raises(OutputError, match="holds the robot at"):
+        declared.open(start_q=there)  # already open, holding home: a different start is wrong
+    with pytest.raises(OutputError, match="cannot start there"):
+        RecordingOutput.create(er50).open(start_q=er50.limits[:, 1] + 0.1)
+
+
+def test_send_delivers_at_once_so_its_step_is_capped_at_one_send_period(er50):
+    output = RecordingOutput.create(er50)
+    output.open()
+    far = er50.home.copy()
+    far[0] += math.radians(60)  # J1 could do that in 10 s, but it would be sent now
+    with pytest.raises(SafetyError) as caught:
+        output.send(10.0, far)
+    assert caught.value.reason is GateReason.TOO_FAST and "in 10.0 ms" in str(caught.value)
+    step = er50.home.copy()
+    step[0] += er50.max_speed[0] * SEND_PERIOD_S * 0.99
+    output.send(10.0, step)
+    assert len(output.delivered) == 1
+
+
+def test_send_is_refused_while_a_stream_runs(er50):
+    output = RecordingOutput.create(er50)
+    refused = []
+
+    def on_sample(k, t, q):
+        if k == 3:
+            with pytest.raises(OutputError, match="streaming"):
+                output.send(100.0, q)
+            refused.append(k)
+
+    clock = VirtualClock()
+    assert output.stream(quintic_move(er50, er50.home, er50.home + 0.1), on_sample=on_sample,
+                         clock=clock, sleep=clock.sleep).ok
+    assert refused == [3]
+
+
+def test_a_stop_between_asking_and_streaming_is_kept_with_a_run_token(er50):
+    output = RecordingOutput.create(er50)
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.1)
+    token = output.prepare()  # the operator asks for the move
+    output.stop()  # and presses stop before the stream takes the lock
+    clock = VirtualClock()
+    result = output.stream(trajectory, clock=clock, sleep=clock.sleep, token=token)
+    assert result.status is StreamStatus.STOPPED and output.delivered == []
+    assert output.stream(trajectory, clock=clock, sleep=clock.sleep,
+                         token=output.prepare()).ok  # a new request runs
+
+
+@pytest.mark.parametrize("margin", [-0.01, 0.21, float("nan"), True])
+def test_the_speed_margin_is_validated(er50, margin):
+    with pytest.raises(InputError, match="allowed 0 <= margin <= 0.2"):
+        make_output("none", er50, speed_margin=margin)
+
+
+def test_a_hook_failure_is_a_fault_and_the_next_open_works(er50):
+    from outputs.none_output import NoneOutput
+
+    class Flaky(NoneOutput):
+        failures = 1
+
+        def _deliver(self, time_s, q, first):
+            if self.failures and len(self.gate.last_q) and time_s > 0.05:
+                self.failures -= 1
+                raise RuntimeError("driver crashed")
+
+    output = Flaky(er50)
+    clock = VirtualClock()
+    result = output.stream(quintic_move(er50, er50.home, er50.home + 0.1), clock=clock,
+                           sleep=clock.sleep)
+    assert result.status is StreamStatus.FAILED and "RuntimeError: driver crashed" in \
+        result.message
+    assert output.status().state is OutputState.FAULT
+    onwards = quintic_move(er50, result.last_q, er50.home)
+    assert output.stream(onwards, clock=clock, sleep=clock.sleep).ok  # reopened, held position
+
+
+def test_close_during_a_stream_stops_it_first_and_stays_closed(er50):
+    output = make_output("none", er50)
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.5, rate_hz=50.0, speed_fraction=0.2)
+    results = []
+    streaming = threading.Event()
+    worker = threading.Thread(target=lambda: results.append(output.stream(
+        trajectory, on_sample=lambda k, t, q: streaming.set())))
+    worker.start()
+    assert streaming.wait(5.0)
+    started = time.monotonic()
+    output.close()
+    assert time.monotonic() - started < 2 / trajectory.rate_hz + 0.1  # stopped, then closed
+    worker.join(5.0)
+    assert results[0].status is StreamStatus.STOPPED
+    assert output.status().state is OutputState.CLOSED  # the ended stream did not reopen it
 
 
 # ---------------------------------------------------------------- pacing
@@ -188,11 +325,32 @@ def test_pacing_uses_absolute_deadlines_without_drift():
 
     result = run_paced(times, emit, lambda: False, clock, clock.sleep)
     assert result.outcome is Pacing.COMPLETED and result.emitted == 1001
+    assert result.late == 0 and result.shifted_s == 0.0
     deadlines = emitted[0] + times
     lateness = np.array(emitted) - deadlines
     assert lateness.min() >= 0
-    assert lateness.max() < 0.0062  # a slow sample delays only the next one, nothing accumulates
-    assert emitted[-1] - emitted[0] == pytest.approx(4.0, abs=0.0062)
+    assert lateness.max() < 0.0031  # a slow sample delays only the next one, nothing accumulates
+    assert emitted[-1] - emitted[0] == pytest.approx(4.0, abs=0.0031)
+
+
+def test_after_a_stall_the_schedule_shifts_instead_of_bursting(er50):
+    output = make_output("none", er50)
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.3, rate_hz=100.0)
+    clock = VirtualClock()
+    emitted = []
+
+    def on_sample(k, t, q):
+        emitted.append(clock())
+        if k == 10:
+            clock.advance(0.2)  # the machine stalls for 200 ms after sample 10
+
+    result = output.stream(trajectory, on_sample=on_sample, clock=clock, sleep=clock.sleep)
+    assert result.ok and result.late_samples == 1
+    assert result.max_lateness_s == pytest.approx(0.19, abs=1e-9)
+    assert "shifted by 190.0 ms" in result.message
+    intervals = np.diff(emitted)
+    assert intervals.min() >= 0.01 - 1e-9  # no two samples back to back
+    assert emitted[-1] - emitted[0] == pytest.approx(trajectory.duration + 0.19, abs=1e-9)
 
 
 def test_stop_takes_effect_within_one_sample_period(er50):
@@ -225,7 +383,7 @@ def test_on_sample_sees_every_sample_in_order(er50):
     assert seen == [(k, float(t)) for k, t in enumerate(trajectory.times)]
 
 
-def test_empty_names_mismatch_is_rejected_as_a_result(er50):
+def test_wrong_joint_names_are_rejected_as_a_result(er50):
     bad = Trajectory(np.array([0.0]), er50.home[None], np.zeros((1, 6)), ("a",) * 6, 100.0)
     result = make_output("none", er50).stream(bad)
     assert result.status is StreamStatus.REJECTED and "joints are a, a" in result.message
@@ -233,7 +391,7 @@ def test_empty_names_mismatch_is_rejected_as_a_result(er50):
 
 def test_unknown_output_options_are_named(er50):
     with pytest.raises(InputError, match="the none output has no option 'gui'; allowed: "
-                                         "speed_margin"):
+                                         "speed_margin, scene, urdf"):
         make_output("none", er50, gui=True)
 
 
@@ -279,6 +437,7 @@ def test_the_gate_refuses_exactly_what_the_rules_forbid(er50, data):
         st.sampled_from([np.nan, np.inf, -np.inf])))
     expected = first_unsafe_sample(er50, trajectory.times, q)
     gate = SafetyGate(er50)
+    gate.start_at(q[0], -0.01)
     if expected is None:
         gate.check_trajectory(trajectory.joint_names, trajectory.times, q)
     else:
