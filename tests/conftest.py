@@ -18,3 +18,4 @@ def er50():
 @pytest.fixture(scope="session")
 def leg():
     return load_robot("leg")
+

@@ -295,7 +295,7 @@ windows = subprocess.run(["xdotool", "search", "--name", "Bullet"], capture_outp
                          text=True).stdout.split()
 result = output.stream(quintic_move(model, model.home, model.home + 0.1))
 output.close()
-print(result.status.value, len(windows))
+print("RESULT", result.status.value, len(windows))
 """
 
 
@@ -310,5 +310,8 @@ def test_gui_mode_opens_pybullets_window(xvfb_display):
     done = subprocess.run([sys.executable, "-c", GUI_SCRIPT], cwd=tests.parent, env=env,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
-    status, windows = done.stdout.split()
+    # PyBullet's GUI mode prints its own lines (from its threads) to stdout: take ours.
+    result = [line.split() for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+    assert result, done.stdout[-2000:]
+    _, status, windows = result[-1]
     assert status == "completed" and int(windows) >= 1
