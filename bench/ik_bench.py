@@ -57,8 +57,8 @@ def main() -> None:
     poses = model.fk(q_batch)
     targets = poses[: args.targets]
     mid = model.limits.mean(axis=1)
-    model.ik_all(targets[0])  # compile / load the kernels before timing
-    model.ik_all(poses[:300])  # (a batch: the parallel kernel)
+    model.ik_all(targets[0])  # compile / load the kernels before timing: one pose,
+    model.ik_all(poses)  # and a batch (the parallel kernel)
 
     rows = []
     # The project's closed form, one call per target, all branches.
@@ -71,7 +71,7 @@ def main() -> None:
 
     # The same, one batch of all targets.
     batch_times = []
-    for _ in range(3):
+    for _ in range(5):
         start = time.perf_counter()
         batch = model.ik_all(poses)
         batch_times.append((time.perf_counter() - start) / len(poses) * 1e6)

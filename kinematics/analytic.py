@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from kinematics.joint_ranges import expand_pose
+from kinematics.joint_ranges import expand_pose, fits_ranges
 
 # Structural tolerance on MDH parameters (m or unitless sines).
 GEOMETRY_EPS = 1e-9
@@ -385,11 +385,14 @@ def _column_dot(left, i, right, j):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, out, labels, scratch):
+def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, ranges, within_only, out,
+              labels, scratch):
     """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0).
 
     ``branch`` >= 0 keeps only the solution with that label (a path that holds
-    its configuration needs no other); -1 keeps all. ``scratch`` comes from
+    its configuration needs no other); -1 keeps all. With ``within_only``, a
+    position solution whose first three joints fit no range (``ranges`` as in
+    :func:`kinematics.joint_ranges.expand_pose`) gets no wrist solved. ``scratch`` comes from
     :func:`make_scratch`.
 
     With W = (R03 Rx(alpha3))^T R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6):
@@ -407,6 +410,8 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, out, labels,
     count = 0
     for i in range(n_pos):
         if branch >= 0 and (pos_labels[i] & 3) != (branch & 3):
+            continue
+        if within_only and not fits_ranges(pos[i], ranges, 3):
             continue
         _set_identity(rot)
         for j in range(3):
@@ -499,7 +504,8 @@ def _arm_pose(geometry, case, target, ref, branch, ranges, respect_limits, q, la
     theta, raw_labels, flange, partial = scratch[6], scratch[7], scratch[12], scratch[13]
     _product(pre_inv, target, partial)
     _product(partial, post_inv, flange)
-    m = solve_arm(ca, sa, a, d, point, case, flange, ref, branch, theta, raw_labels, scratch)
+    m = solve_arm(ca, sa, a, d, point, case, flange, ref, branch, ranges, respect_limits, theta,
+                  raw_labels, scratch)
     return expand_pose(theta[:m], raw_labels[:m], ranges, respect_limits, q, labels, within,
                        scratch[8:12])
 
@@ -578,8 +584,9 @@ def position_ik_parallel(geometry, case, targets, ref, branch, ranges, respect_l
     return q, labels, within, counts
 
 
-# Batches from this size use every core. Smaller ones (a single pose, a planned
-# line of a few hundred or thousand samples) run on the calling thread: a parallel
-# region waits for its slowest thread, so on a busy machine it can be slower, and
-# it would compete with a stream being played at the same time.
-PARALLEL_FROM = 4096
+# Batches from this size (a planned line of a few seconds, a workspace grid) use
+# every core; smaller ones (a single pose, a jog) run on the calling thread, where
+# starting the threads would cost more than it saves. A parallel region waits for
+# its slowest thread: on a machine whose cores are busy with other work it gains
+# little (bench/path_bench.py measures both cases).
+PARALLEL_FROM = 512
