@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
 from kinematics.joint_ranges import expand_pose, fits_ranges
 
 # Structural tolerance on MDH parameters (m or unitless sines).

@@ -13,6 +13,8 @@ import math
 import numba
 import numpy as np
 
+from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
+
 TWO_PI = 2.0 * math.pi
 TURNS_PER_RAD = 1.0 / TWO_PI  # a product is cheaper than a division; the slack covers the ulp
 # A value this far past a limit is rounding, not a violation; it is clipped.
