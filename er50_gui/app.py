@@ -8,12 +8,14 @@ Tk draws the first screen, and the form becomes usable when they are ready.
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import signal
 import sys
 import time
 
 DEFAULT_ROBOT = "er50"
+FREEZE_CHECK_MS = 250
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,8 +67,25 @@ def run(argv=None) -> int:
                             state_file=args.state_file, started_s=started)
     # SIGTERM (a supervisor, a test) closes the window as its close button does.
     signal.signal(signal.SIGTERM, lambda *_: root.after_idle(window.close))
+    root.after(FREEZE_CHECK_MS, _freeze_when_loaded, root, window)
     try:
         root.mainloop()
     finally:
         window.close()  # idempotent: after the window's own close it does nothing
+        gc.unfreeze()  # let the exit free the toolbox's C objects (nanobind warns otherwise)
+        gc.collect()
     return 0
+
+
+def _freeze_when_loaded(root, window) -> None:
+    """Once the robot is loaded, move what start-up created out of the collector's reach.
+
+    The toolbox, matplotlib and the model leave some 200,000 objects; a full
+    collection of them takes about 150 ms here and would pause a stream being
+    played by the worker thread. Frozen, a collection only sees what is new.
+    """
+    if window.usable_after_s is None:
+        root.after(FREEZE_CHECK_MS, _freeze_when_loaded, root, window)
+        return
+    gc.collect()
+    gc.freeze()
