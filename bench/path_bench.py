@@ -87,21 +87,23 @@ def main() -> int:
 
     line = np.repeat(start[None], samples, axis=0)
     line[:, :3, 3] = np.linspace(start[:3, 3], end[:3, 3], samples)
-    t_ik, _ = median_time(lambda: model.ik_all_detailed(line, respect_limits=False,
-                                                        q_ref=q_start))
+    label = int(model.ik_all_detailed(start, q_ref=q_start).labels[0])
+    # The IK pass MoveL makes: in-limit solutions of the start's configuration only.
+    t_ik, _ = median_time(lambda: model.ik_all_detailed(line, respect_limits=True,
+                                                        q_ref=q_start, branch=label))
     t_seeded, (q_seeded, failed_seeded) = median_time(lambda: toolbox(True), 3)
     t_unseeded, (q_unseeded, failed_unseeded) = median_time(lambda: toolbox(False), 3)
 
     rows = [
         ("plan_movel (this planner)", t_movel, result.trajectory.q, 0),
         ("plan_path: branch choice + MoveJ + MoveL", t_path, None, 0),
-        ("  of which the batch IK alone (one pass)", t_ik, None, 0),
+        ("  of which its batch IK (one branch)", t_ik, None, 0),
         ("toolbox ctraj + ik_LM, seeded", t_seeded, q_seeded, failed_seeded),
         ("toolbox ctraj + ik_LM, unseeded", t_unseeded, q_unseeded, failed_unseeded),
     ]
     print(f"1 m seam, {samples} samples (1 mm apart at {SPEED_M_S * 1000:g} mm/s, "
           f"{RATE_HZ:g} Hz), ER50, median of {REPEATS} (toolbox: 3)")
-    print(f"{'method':<42} {'time ms':>9} {'toolbox seeded / this':>22} "
+    print(f"{'method':<42} {'time ms':>9} {'seeded / this':>14} {'unseeded / this':>16} "
           f"{'max line err mm':>16} {'max orient err deg':>19} {'IK failures':>12}")
     for name, seconds, q, failed in rows:
         if q is not None:
@@ -109,8 +111,8 @@ def main() -> int:
             errors = f"{line_err * 1000:16.1e} {math.degrees(angle_err):19.1e}"
         else:
             errors = f"{'':>16} {'':>19}"
-        ratio = t_seeded / seconds
-        print(f"{name:<42} {seconds * 1000:9.2f} {ratio:21.1f}x {errors} {failed:12d}")
+        print(f"{name:<42} {seconds * 1000:9.2f} {t_seeded / seconds:13.1f}x "
+              f"{t_unseeded / seconds:15.1f}x {errors} {failed:12d}")
     return 0
 
 
