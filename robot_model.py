@@ -250,7 +250,8 @@ class RobotModel:
             return ""
         if self.position_only:
             hip = "hip flipped" if label & analytic.SHOULDER_BACK else "hip normal"
-            knee = "knee forward" if label & analytic.ELBOW_DOWN else "knee back"
+            # sin(theta3 - straight) < 0: on the shipped leg the knee bends backwards (home)
+            knee = "knee back" if label & analytic.ELBOW_DOWN else "knee forward"
             return f"{hip} / {knee}"
         shoulder = "back" if label & analytic.SHOULDER_BACK else "front"
         elbow = "down" if label & analytic.ELBOW_DOWN else "up"

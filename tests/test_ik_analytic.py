@@ -288,3 +288,13 @@ def test_one_branch_is_the_subset_with_that_label(robot, request):
             got = only.q[k][: only.counts[k]]
             assert np.all(only.labels[k][: only.counts[k]] == label)
             np.testing.assert_allclose(np.sort(got, axis=0), np.sort(expected, axis=0), atol=1e-12)
+
+
+def test_leg_home_is_knee_back(leg):
+    # At home (hip pitch 0.6 rad, knee -1.2 rad) the thigh goes back and down, the shank forward
+    # and down: the knee lies behind the line from hip to foot.
+    knee = leg.robot.fkine_all(leg.home).A[3][:3, 3]
+    foot = leg.fk(leg.home)[:3, 3]
+    assert knee[0] < foot[0] * (knee[2] / foot[2])  # behind the hip-foot line at the knee's height
+    result = leg.ik(foot)
+    assert result.solutions[result.best].configuration == "hip normal / knee back"
