@@ -1,4 +1,4 @@
-"""Write robot YAML files for tests: arms and legs that no issue lists."""
+"""Write robot YAML files for tests: arms and legs beyond the shipped ones."""
 
 from __future__ import annotations
 
