@@ -2,22 +2,25 @@
 
 Operator units on the command line: millimetres and degrees. Exit codes: 0
 done, 1 the robot cannot do it (unreachable, infeasible), 2 bad input, with
-one line on stderr and never a traceback.
+one line on stderr and never a traceback; 3 an internal error (a bug: one line
+naming it, and the traceback only with ER50_DEBUG=1).
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
+import traceback
 
-from cli.common import EXIT_BAD_INPUT, ArgumentParser
+from cli.common import EXIT_BAD_INPUT, EXIT_INTERNAL, ArgumentParser
 from errors import ControllerError
 
 # Each module adds its commands through register(subparsers).
 COMMAND_MODULES = (
     "cli.kinematics_commands",
     "cli.motion_commands",
-    "cli.output_commands",
+    "cli.urdf_commands",
     "cli.lab_commands",
 )
 
@@ -44,15 +47,17 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         return 0
+    except Exception as exc:  # a bug: say so in one line, keep the traceback for developers
+        if os.environ.get("ER50_DEBUG") == "1":
+            traceback.print_exc()
+        print(f"error: internal error ({exc.__class__.__name__}: {exc}); "
+              "run with ER50_DEBUG=1 for the traceback", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 def open_window() -> int:
-    try:
-        from er50_gui.app import run
-    except ImportError:
-        print("error: the window is not built yet; use a command, see 'python main.py --help'",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
+    from er50_gui.app import run
+
     return run()
 
 

@@ -12,6 +12,7 @@ from errors import InputError
 EXIT_OK = 0
 EXIT_CANNOT = 1  # valid request the robot cannot carry out
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3  # a bug, not the operator's input
 
 
 class ArgumentParser(argparse.ArgumentParser):

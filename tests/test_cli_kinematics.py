@@ -98,3 +98,16 @@ def test_broken_robot_file_exits_2(tmp_path):
     path.write_text("name: [unclosed\n")
     code, _, err = run("fk", "--robot", path, "--joints", 0)
     assert code == 2 and "not valid YAML" in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_internal_error_is_one_line_and_exit_3(monkeypatch, capsys):
+    import main
+    from cli import kinematics_commands
+
+    def broken(args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(kinematics_commands, "run_robots", broken)
+    assert main.main(["robots"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: internal error (RuntimeError: a bug)")
