@@ -161,12 +161,21 @@ class RobotModel:
 
     def manipulability(self, q) -> float:
         """Yoshikawa's measure sqrt(det(J J^T)) of the task Jacobian."""
-        jacobian = self.task_jacobian(q)
-        return float(math.sqrt(max(np.linalg.det(jacobian @ jacobian.T), 0.0)))
+        return self._conditioning(q)[0]
 
     def condition_number(self, q) -> float:
-        values = np.linalg.svd(self.task_jacobian(q), compute_uv=False)
-        return float(values[0] / values[-1]) if values[-1] > 0 else math.inf
+        """sigma_max / sigma_min of the task Jacobian (translation rows in m, rotation in rad)."""
+        return self._conditioning(q)[1]
+
+    def _conditioning(self, q) -> tuple[float, float]:
+        """Manipulability and condition number from one Jacobian and its singular values:
+        sqrt(det(J J^T)) is the product of the singular values."""
+        jacobian = self.task_jacobian(q)
+        values = np.linalg.svd(jacobian, compute_uv=False)
+        condition = float(values[0] / values[-1]) if values[-1] > 0 else math.inf
+        # Fewer joints than task rows: J J^T is singular, det(J J^T) = 0.
+        manipulability = float(np.prod(values)) if jacobian.shape[0] <= jacobian.shape[1] else 0.0
+        return manipulability, condition
 
     # ------------------------------------------------------------------ IK
     def ik_all(self, target, respect_limits: bool = True) -> np.ndarray:
@@ -221,7 +230,7 @@ class RobotModel:
                             None, solutions)
         best = min(valid, key=lambda i: solutions[i].distance)
         q_best = solutions[best].q
-        condition = self.condition_number(q_best)
+        manipulability, condition = self._conditioning(q_best)
         names = self.singularities_near(q_best)
         near = condition > NEAR_SINGULAR_CONDITION or bool(names)
         status = IKStatus.NEAR_SINGULAR if near else IKStatus.OK
@@ -232,8 +241,8 @@ class RobotModel:
             measure = f"condition number {condition:.0f}" if condition < 1e6 else "singular"
             message += (f" It is close to {what} ({measure}): "
                         "Cartesian motion near it is slow or impossible.")
-        return IKResult(status, message, q_best, solutions, best,
-                        self.manipulability(q_best), condition, tuple(names))
+        return IKResult(status, message, q_best, solutions, best, manipulability, condition,
+                        tuple(names))
 
     def joint_distance(self, q, q_from) -> np.ndarray:
         """Weighted joint distance [s]: sqrt(sum((dq_j / max_speed_j)^2)).

@@ -184,11 +184,6 @@ class RosOutput(Output):
     def node_pid(self) -> int | None:
         return None if self._node is None else self._node.pid
 
-    def subscriber_count(self) -> int:
-        """How many subscribers the node's publisher is connected to now (opens the output)."""
-        self._ensure_open()
-        return self._connections()
-
     def wait_for_subscribers(self, count: int = 1, timeout_s: float = 10.0) -> bool:
         """Wait until at least ``count`` subscribers are connected; False on timeout."""
         self._ensure_open()

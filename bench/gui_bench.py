@@ -227,6 +227,29 @@ def headless_draw_times(model, frames: int = 60):
     return np.array(full) * 1e3, np.array(blit) * 1e3
 
 
+def collection_times(runs: int = 5) -> tuple[float, float]:
+    """A full garbage collection [ms] with the window's modules and a model loaded, before and
+    after freezing them (er50_gui.app freezes start-up objects once the window is usable)."""
+    code = (
+        "import gc, statistics, time\n"
+        "import er50_gui.tk_window, er50_gui.kinematics_controller, outputs, lab\n"
+        "from robot_model import load_robot\n"
+        "load_robot('er50')\n"
+        "def median_ms():\n"
+        "    times = []\n"
+        f"    for _ in range({runs}):\n"
+        "        start = time.perf_counter(); gc.collect()\n"
+        "        times.append(time.perf_counter() - start)\n"
+        "    return statistics.median(times) * 1000\n"
+        "full = median_ms(); gc.freeze(); frozen = median_ms(); gc.unfreeze(); gc.collect()\n"
+        "print(full, frozen)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          check=True)
+    full, frozen = (float(v) for v in done.stdout.split()[-2:])
+    return full, frozen
+
+
 def row(name, values, unit):
     values = np.asarray(values, float)
     print(f"{name:<44} {np.median(values):9.2f} {np.percentile(values, 95):9.2f} {unit}")
@@ -264,6 +287,11 @@ def main() -> int:
         row("full redraw (canvas.draw)", full, "ms")
         row("blit of the moving artists", blit, "ms")
         print(f"ratio full / blit: {np.median(full) / np.median(blit):.1f}")
+
+        collect, frozen = collection_times()
+        print(f"\n{'garbage collection, window modules loaded':<44} {'median':>9}")
+        print(f"{'full collection':<44} {collect:9.1f} ms")
+        print(f"{'after gc.freeze() (what the window does)':<44} {frozen:9.3f} ms")
 
         timing = stream_timing(display, model)
         fps, late_view = timing[True]

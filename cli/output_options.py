@@ -18,9 +18,9 @@ import threading
 
 from cli.common import rounded
 from errors import InputError
+from ros_interface import DEFAULT_TOPIC
 from units import rad_to_deg
 
-DEFAULT_ROS_TOPIC = "/joint_states"
 # option attribute -> (its flag, the outputs that use it)
 _OPTION_OUTPUTS = {
     "scene": ("--scene", ("sim", "ros")),
@@ -31,10 +31,8 @@ _OPTION_OUTPUTS = {
 
 
 def output_names() -> tuple[str, ...]:
-    try:
-        from outputs import OUTPUT_NAMES
-    except ImportError:
-        return ("none",)
+    from outputs import OUTPUT_NAMES
+
     return tuple(OUTPUT_NAMES)
 
 
@@ -49,7 +47,7 @@ def add_output_argument(parser) -> None:
     parser.add_argument("--sim-gui", action="store_true",
                         help="sim: show PyBullet's window (default: no window)")
     parser.add_argument("--ros-topic", metavar="TOPIC",
-                        help=f"ros: the JointState topic (default {DEFAULT_ROS_TOPIC}; the "
+                        help=f"ros: the JointState topic (default {DEFAULT_TOPIC}; the "
                              "master is ROS_MASTER_URI)")
     parser.add_argument("--urdf", metavar="PATH",
                         help="sim, ros: the robot's URDF, a path or package://PKG/PATH, checked "
@@ -66,7 +64,7 @@ def output_options(args) -> dict:
     if args.output == "sim":
         options = {"gui": args.sim_gui}
     elif args.output == "ros":
-        options = {"topic": args.ros_topic or DEFAULT_ROS_TOPIC}
+        options = {"topic": args.ros_topic or DEFAULT_TOPIC}
     if args.output in ("sim", "ros"):
         if args.scene:
             options["scene"] = args.scene

@@ -81,8 +81,9 @@ def _freeze_when_loaded(root, window) -> None:
     """Once the robot is loaded, move what start-up created out of the collector's reach.
 
     The toolbox, matplotlib and the model leave some 200,000 objects; a full
-    collection of them takes about 150 ms here and would pause a stream being
-    played by the worker thread. Frozen, a collection only sees what is new.
+    collection of them takes over 100 ms (``bench/gui_bench.py`` measures it)
+    and would pause a stream being played by the worker thread. Frozen, a
+    collection only sees what is new.
     """
     if window.usable_after_s is None:
         root.after(FREEZE_CHECK_MS, _freeze_when_loaded, root, window)

@@ -124,3 +124,14 @@ def test_home_is_well_conditioned(er50, leg):
                           else model.fk(model.home)[:3, 3])
         assert result.status is IKStatus.OK, result.message
         assert result.manipulability > 0
+
+
+@pytest.mark.parametrize("robot", ["er50", "leg", "seven_dof"])
+def test_manipulability_is_yoshikawas_measure(robot, request):
+    model = request.getfixturevalue(robot)
+    rng = np.random.default_rng(4)
+    for q in rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(10, model.n)):
+        jacobian = model.task_jacobian(q)
+        assert model.manipulability(q) == pytest.approx(
+            math.sqrt(max(np.linalg.det(jacobian @ jacobian.T), 0.0)), rel=1e-9, abs=1e-15)
+        assert model.condition_number(q) == pytest.approx(np.linalg.cond(jacobian), rel=1e-9)
