@@ -23,6 +23,7 @@ from motion.plan_checks import (
     DEFAULT_RATE_HZ,
     check_accel,
     check_joints,
+    check_orientation_speed,
     check_override,
     check_rate,
     check_speed,
@@ -118,8 +119,12 @@ class Segment:
 
 
 def plan_movel(model, q_start, target, speed_m_s, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
-               accel_m_s2=None) -> PlanResult:
+               accel_m_s2=None, orientation_speed_rad_s=None) -> PlanResult:
     """Straight TCP move from FK(q_start) to target at ``speed_m_s`` [m/s].
+
+    ``orientation_speed_rad_s`` bounds how fast the TCP turns [rad/s] (default
+    :data:`DEFAULT_ORIENTATION_SPEED_RAD_S`); it reaches either speed in
+    DEFAULT_RAMP_S unless ``accel_m_s2`` is given.
 
     target: (4, 4) pose for an arm, (3,) or (4, 4) for a leg (position only).
     The configuration (branch) of q_start is kept throughout. When the line
@@ -130,6 +135,8 @@ def plan_movel(model, q_start, target, speed_m_s, rate_hz=DEFAULT_RATE_HZ, speed
     goal = target_pose(model, target)
     speed = check_speed(speed_m_s)
     accel = None if accel_m_s2 is None else check_accel(accel_m_s2)
+    omega = DEFAULT_ORIENTATION_SPEED_RAD_S if orientation_speed_rad_s is None else \
+        check_orientation_speed(orientation_speed_rad_s)
     override = check_override(speed_override)
     dt = 1.0 / check_rate(rate_hz)
     invalid = invalid_joints(model, q_start, "start")
@@ -138,7 +145,7 @@ def plan_movel(model, q_start, target, speed_m_s, rate_hz=DEFAULT_RATE_HZ, speed
     start = target_pose(model, model.fk(q_start))
     label = label_of(model, q_start, start)
     segment = plan_line(model, q_start, label, Line.between(start, goal), speed, accel,
-                        override, dt)
+                        override, dt, omega)
     if segment.stop is None:
         message = f"Linear move of {segment.trajectory.duration:.2f} s."
         if segment.slowed:
@@ -162,21 +169,23 @@ def nominal_duration(line: Line, speed, accel, override) -> float:
     return trapezoid(*_path_bounds(line, speed, accel, override)).duration
 
 
-def _path_bounds(line: Line, speed, accel, override) -> tuple[float, float]:
-    """Bounds on ds/dt [1/s] and d2s/dt2 [1/s^2] from the TCP's speed and acceleration."""
+def _path_bounds(line: Line, speed, accel, override,
+                 omega=DEFAULT_ORIENTATION_SPEED_RAD_S) -> tuple[float, float]:
+    """Bounds on ds/dt [1/s] and d2s/dt2 [1/s^2] from the TCP's speed and acceleration
+    and its orientation speed ``omega`` [rad/s]."""
     accel = speed / DEFAULT_RAMP_S if accel is None else accel
     v_s, a_s = math.inf, math.inf
     if line.length_m > 0:
         v_s = speed * override / line.length_m
         a_s = accel * override**2 / line.length_m
     if line.angle_rad > 0:
-        omega = DEFAULT_ORIENTATION_SPEED_RAD_S
         v_s = min(v_s, omega * override / line.angle_rad)
         a_s = min(a_s, omega / DEFAULT_RAMP_S * override**2 / line.angle_rad)
     return v_s, a_s
 
 
-def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> Segment:
+def plan_line(model, q_start, label, line: Line, speed, accel, override, dt,
+              omega=DEFAULT_ORIENTATION_SPEED_RAD_S) -> Segment:
     """MoveL along ``line`` in configuration ``label``, stopping where it cannot go on.
 
     speed [m/s] and accel [m/s^2] (None: reach the speed in DEFAULT_RAMP_S) of
@@ -184,14 +193,15 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> 
     """
     if line.length_m < 1e-12 and line.angle_rad < 1e-12:
         return Segment(at_rest(model, q_start, dt), 1.0, None, False, "")
-    v_s, a_s = _path_bounds(line, speed, accel, override)
+    v_s, a_s = _path_bounds(line, speed, accel, override, omega)
     vmax = model.max_speed * override
     amax = model.max_accel * override**2
     law = trapezoid(v_s, a_s).on_period(dt)
     times, s, _ = law.sample(dt)
     q, stop = _track(model, q_start, label, line, s, vmax * dt * MAX_SLOWDOWN)
     if stop is not None:
-        return _partial_line(model, q_start, label, line, speed, accel, override, dt, stop)
+        return _partial_line(model, q_start, label, line, speed, accel, override, dt, stop,
+                                 omega)
     ratio_v, ratio_a = limit_ratios(q, dt, vmax, amax)
     if within_limits(ratio_v, ratio_a):
         return Segment(sampled_trajectory(model, times, q, line.position(s), dt), 1.0, None,
@@ -203,7 +213,8 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> 
     if grid is not s:
         q_grid, stop = _track(model, q_start, label, line, grid, vmax * dt * MAX_SLOWDOWN)
         if stop is not None:
-            return _partial_line(model, q_start, label, line, speed, accel, override, dt, stop)
+            return _partial_line(model, q_start, label, line, speed, accel, override, dt,
+                                 stop, omega)
     u_limit, _ = speed_limit_curve(grid, q_grid, v_s, vmax * LIMIT_MARGIN)
     try:
         law = slowed_law(grid, q_grid, u_limit, a_s, amax * LIMIT_MARGIN)
@@ -215,7 +226,8 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> 
         times, s, _ = law.sample(dt)
         q, stop = _track(model, q_start, label, line, s, vmax * dt * MAX_SLOWDOWN)
         if stop is not None:
-            return _partial_line(model, q_start, label, line, speed, accel, override, dt, stop)
+            return _partial_line(model, q_start, label, line, speed, accel, override, dt,
+                                 stop, omega)
         ratio_v, ratio_a = limit_ratios(q, dt, vmax, amax)
         converged = within_limits(ratio_v, ratio_a)
         if converged or stalled(worst, ratio_v, ratio_a):
@@ -286,11 +298,13 @@ def _track(model, q_start, label, line, s, step_limit):
     return None, Stop(status, f"At {where} {reason}.", s_good)
 
 
-def _partial_line(model, q_start, label, line, speed, accel, override, dt, stop) -> Segment:
+def _partial_line(model, q_start, label, line, speed, accel, override, dt, stop,
+                  omega) -> Segment:
     """The part of ``line`` before ``stop``, replanned to end at rest there."""
     trajectory = None
     if stop.s > 0:
-        shorter = plan_line(model, q_start, label, line.cut(stop.s), speed, accel, override, dt)
+        shorter = plan_line(model, q_start, label, line.cut(stop.s), speed, accel, override, dt,
+                            omega)
         if shorter.stop is None:
             trajectory = shorter.trajectory
     fraction = stop.s if trajectory is not None else 0.0

@@ -20,6 +20,7 @@ MAX_RATE_HZ = 1000.0
 MIN_OVERRIDE = 0.01
 MAX_TCP_SPEED_M_S = 5.0
 MAX_TCP_ACCEL_M_S2 = 50.0
+MAX_ORIENTATION_SPEED_RAD_S = math.radians(360.0)
 # Longest timed motion (a leg's walk of many steps) [s]: one hour.
 MAX_DURATION_S = 3600.0
 
@@ -45,6 +46,14 @@ def check_speed(speed_m_s, what="speed") -> float:
         raise InputError(f"{what} {speed * 1000:g} mm/s: allowed 0 < {what} <= "
                          f"{MAX_TCP_SPEED_M_S * 1000:g} mm/s")
     return speed
+
+
+def check_orientation_speed(omega_rad_s) -> float:
+    omega = float(omega_rad_s)
+    if not 0.0 < omega <= MAX_ORIENTATION_SPEED_RAD_S:
+        raise InputError(f"TCP orientation speed {math.degrees(omega):g} deg/s: allowed 0 < "
+                         f"speed <= {math.degrees(MAX_ORIENTATION_SPEED_RAD_S):g} deg/s")
+    return omega
 
 
 def check_accel(accel_m_s2) -> float:

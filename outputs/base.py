@@ -72,6 +72,7 @@ class StreamResult:
     max_tracking_error_rad: float | None  # max |measured - commanded| [rad], when measured
     late_samples: int = 0  # samples more than one period late (the schedule was shifted)
     max_lateness_s: float = 0.0  # the worst lateness of a sample [s]
+    shifted_s: float = 0.0  # how much later than planned the stream ended (stalls) [s]
 
     @property
     def ok(self) -> bool:
@@ -505,8 +506,10 @@ class Output:
 
     def _result(self, status, message, sent, worst, pacing=None) -> StreamResult:
         last = None if self.gate.last_q is None else self.gate.last_q.copy()
-        late, lateness = (0, 0.0) if pacing is None else (pacing.late, pacing.max_lateness_s)
-        return StreamResult(status, message, sent, last, worst, late, lateness)
+        if pacing is None:
+            return StreamResult(status, message, sent, last, worst)
+        return StreamResult(status, message, sent, last, worst, pacing.late,
+                            pacing.max_lateness_s, pacing.shifted_s)
 
 
 def _load_scene(model, scene):

@@ -30,8 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from er50_gui.jobs import JobDone, JobFailed, JobRunner
-from er50_gui.operator_controller import Level, OperatorController
+from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
+from er50_gui.controllers.motion_runner import MotionRunner
+from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
 from units import deg_to_rad, m_to_mm, rad_to_deg
 
@@ -111,9 +112,10 @@ class _Sliced:
 class KinematicsController:
     """What the Kinematics tab shows for the operator's robot, without the window."""
 
-    def __init__(self, operator: OperatorController, cache=None, *,
+    def __init__(self, log: OperatorLog, runner: MotionRunner, cache=None, *,
                  resolution: int = SLICE_RESOLUTION, refresh_after_deg: float = REFRESH_AFTER_DEG):
-        self.operator = operator
+        self.log = log
+        self.runner = runner
         self._cache = cache  # a lab.DerivationCache; None: the user's cache directory
         self._resolution = int(resolution)
         self._refresh_after_rad = float(deg_to_rad(refresh_after_deg))
@@ -143,12 +145,12 @@ class KinematicsController:
 
     def refresh(self) -> bool:
         """The button: recompute the slice now, or derive again after a failure."""
-        model = self.operator.model
+        model = self.runner.model
         if self.state is KinematicsState.INACTIVE:
             self.tab_shown()
             return True
         if model is None or self.state in (KinematicsState.WAITING, KinematicsState.DERIVING):
-            self.operator.say(Level.INFO, "Kinematics: the robot is still loading or being "
+            self.log.say(Level.INFO, "Kinematics: the robot is still loading or being "
                               "derived; the slice follows by itself.")
             return False
         if self.state is KinematicsState.FAILED:
@@ -167,7 +169,7 @@ class KinematicsController:
             self._handle(event)
         if self.state is KinematicsState.INACTIVE or self._closed:
             return
-        model = self.operator.model
+        model = self.runner.model
         if model is None:
             return
         if model is not self._model:
@@ -178,10 +180,10 @@ class KinematicsController:
 
     def marker(self) -> Marker | None:
         """Where the operator's current joints lie on the slice (recomputed when they move)."""
-        model = self.operator.model
-        if self.slice is None or model is not self._model or self.operator.q is None:
+        model = self.runner.model
+        if self.slice is None or model is not self._model or self.runner.q is None:
             return None
-        q = np.asarray(self.operator.q, dtype=float)
+        q = np.asarray(self.runner.q, dtype=float)
         key = (id(model), q.tobytes())
         if key != self._marker_key:
             x, y = _slice_point(model, q)
@@ -227,17 +229,17 @@ class KinematicsController:
     def _slice_is_stale(self) -> bool:
         due = (self.state is KinematicsState.READY and self.slice is not None
                and self._auto_refresh and self._pending is None and not self._jobs.busy
-               and not self.operator.moving)  # never during a stream: it keeps its timing
+               and not self.runner.moving)  # never during a stream: it keeps its timing
         if not due:
             return False
-        moved = np.max(np.abs(np.asarray(self.operator.q, dtype=float) - self.slice.q))
+        moved = np.max(np.abs(np.asarray(self.runner.q, dtype=float) - self.slice.q))
         return bool(moved > self._refresh_after_rad)
 
     def _start_pending(self) -> None:
         if self._pending is None or self._jobs.busy:
             return
         job, self._pending = self._pending, None
-        model, q = self._model, np.array(self.operator.q, dtype=float)
+        model, q = self._model, np.array(self.runner.q, dtype=float)
         cache, resolution = self._cache, self._resolution
         self._running_for = model
 
@@ -245,6 +247,10 @@ class KinematicsController:
             import lab
 
             started = time.perf_counter()
+            if not _cached(model, cache):
+                # SymPy holds the interpreter lock for seconds: derive in a process of its
+                # own (into the disk cache), so the window keeps drawing meanwhile.
+                _derive_in_child(model, cache)
             summary = lab.summary(model, cache)
             model.use_generated_jacobian(cache)  # the same derivation, from memory
             post(_Derived(model, summary, time.perf_counter() - started))
@@ -274,13 +280,13 @@ class KinematicsController:
     def _take_summary(self, event: _Derived) -> None:
         summary = event.summary
         self.summary = summary
-        self.lines = summary_lines(summary)
+        self.lines = summary_lines(summary, event.model.position_only)
         self.state = KinematicsState.READY
         took = (f"{event.elapsed_s:.1f} s" if event.elapsed_s >= 1.0
                 else f"{event.elapsed_s * 1000:.0f} ms")
         self._derived_text = (f"{summary.robot}: Jacobian ready after {took}"
                               + (" (from the cache)" if summary.from_cache else ""))
-        self.operator.say(Level.INFO, f"Kinematics: {self._derived_text}; the window now uses "
+        self.log.say(Level.INFO, f"Kinematics: {self._derived_text}; the window now uses "
                           "the generated Jacobian.")
         self._set_message(self._ready_message())
 
@@ -308,7 +314,7 @@ class KinematicsController:
         else:
             self._auto_refresh = False  # not again at every tick; the button retries
             text += " Press Recompute slice to retry."
-        self.operator.say(Level.ERROR, text)
+        self.log.say(Level.ERROR, text)
         self._set_message(text)
 
     def _set_message(self, text: str) -> None:
@@ -316,14 +322,53 @@ class KinematicsController:
         self.revision += 1
 
 
+# ---------------------------------------------------------------- the derivation's process
+DERIVE_TIMEOUT_S = 600.0  # the lab bounds its own simplification; this bounds the process
+
+
+def _cached(model, cache) -> bool:
+    from lab.cache import content_key
+    from lab.derivation import default_cache
+
+    cache = cache if cache is not None else default_cache()
+    key = content_key(model.spec)
+    return cache.remembered(key) is not None or cache.load(key) is not None
+
+
+def _derive_in_child(model, cache) -> None:
+    """``lab.derive`` of the model's robot file in a spawned process, into the disk cache."""
+    import multiprocessing
+
+    directory = None if cache is None else str(cache.directory)
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(1) as pool:
+        result = pool.apply_async(_derive_file, (str(model.spec.source), directory))
+        result.get(DERIVE_TIMEOUT_S)  # re-raises the child's error here
+
+
+def _derive_file(robot_file: str, cache_dir: str | None) -> None:
+    import lab
+    from robot_model import load_robot
+
+    lab.derive(load_robot(robot_file), None if cache_dir is None else lab.DerivationCache(
+        cache_dir))
+
+
 # ---------------------------------------------------------------- text and units
-def summary_lines(summary) -> tuple[TextLine, ...]:
+def role_name(role, position_only: bool) -> str:
+    """A singular factor's name for the robot it belongs to: a leg has a knee and a hip."""
+    if position_only:
+        return {"elbow": "knee", "shoulder": "hip"}.get(role.value, role.value)
+    return role.value
+
+
+def summary_lines(summary, position_only: bool = False) -> tuple[TextLine, ...]:
     """The singular conditions (what an operator needs first), the det factors, the Jacobian."""
     n = len(summary.symbols)
     lines = [TextLine(f"{summary.robot}: singular conditions", LineStyle.HEADING)]
     for condition in summary.singularities:
-        lines.append(TextLine(f"{condition.role.value}: {condition.condition}",
-                              LineStyle.FORMULA))
+        lines.append(TextLine(f"{role_name(condition.role, position_only)}: "
+                              f"{condition.condition}", LineStyle.FORMULA))
         lines.append(TextLine(condition.solution, LineStyle.DETAIL))
         lines.append(TextLine(condition.meaning, LineStyle.MEANING))
     lines.append(TextLine(f"Determinant: {summary.determinant_of}", LineStyle.HEADING))

@@ -105,3 +105,17 @@ def texts_from_pose(model, tcp) -> dict[str, str]:
         texts.update({name: f"{v + 0.0:.4f}" for name, v in
                       zip(("roll", "pitch", "yaw"), np.round(rpy_deg, 4), strict=True)})
     return texts
+
+
+def refusal(doing: str, fields: tuple[FieldSpec, ...], errors: Mapping[str, str]) -> str:
+    """'Not moved; fix the marked fields. X [mm]: 'abc' is not a number.'"""
+    labels = {f.key: f.label for f in fields}
+    parts = [f"{labels.get(key, key)}: {reason}" for key, reason in errors.items()]
+    return f"Not {doing}; fix the marked fields. " + "; ".join(parts) + "."
+
+
+def same_values(fields: tuple[FieldSpec, ...], texts: Mapping[str, str],
+                values: Mapping[str, float]) -> bool:
+    """Whether the texts parse to exactly these values (the form shows what was solved)."""
+    check = check_form(fields, texts)
+    return check.ok and all(check.values[f.key] == values.get(f.key) for f in fields)

@@ -34,10 +34,16 @@ class JobRunner:
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._thread: threading.Thread | None = None
         self._name: str | None = None
+        self._running = False  # started, and its JobDone or JobFailed not drained yet
 
     @property
     def busy(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+        """A job is running or its end has not been taken by :meth:`drain` yet.
+
+        Keyed on the drained end event, not on the thread: a caller that took a
+        job's last result can start the next job at once, in the same poll.
+        """
+        return self._running
 
     @property
     def current(self) -> str | None:
@@ -49,6 +55,7 @@ class JobRunner:
         if self.busy:
             raise RuntimeError(f"job {self._name!r} is still running")
         self._name = name
+        self._running = True
 
         def body():
             try:
@@ -67,12 +74,15 @@ class JobRunner:
         events = []
         while True:
             try:
-                events.append(self._events.get_nowait())
+                event = self._events.get_nowait()
             except queue.Empty:
                 return events
+            if isinstance(event, JobDone | JobFailed):
+                self._running = False
+            events.append(event)
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the running job (used on close); True when no job is left running."""
         if self._thread is not None:
             self._thread.join(timeout)
-        return not self.busy
+        return self._thread is None or not self._thread.is_alive()

@@ -1,0 +1,237 @@
+"""A teach pendant's jog: hold to move, release to stop; or one step per press.
+
+No tkinter here. The window calls :meth:`JogController.press` when a jog
+button (or its key) goes down and :meth:`JogController.release` when it
+comes up.
+
+* **Continuous** (the default, as on ABB, KUKA and Fanuc pendants): a press
+  starts a motion toward the soft limit of the joint (or, for the TCP, a line
+  or turn far along the axis) at the jog speed; the release stops it within
+  one sample period. Where a limit, the workspace boundary or a singularity
+  comes first, the motion is planned up to there and ends at rest, with a
+  message.
+* **Incremental**: each press moves by the step. Presses while a step runs
+  are merged: their steps are added up and moved as one motion when the
+  running one ends, never refused. A step that would pass a limit stops at
+  the limit, saying so.
+
+Joint jogs run at ``jog_percent`` of each joint's maximum speed with the
+joint's full acceleration, so they reach the jog speed within a few
+samples; TCP jogs run at ``jog_linear_mm_s`` or ``jog_angular_deg_s`` in the
+base or the tool frame (:mod:`.jog_goals`).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from er50_gui.controllers import jog_goals
+from er50_gui.controllers.jog_goals import Frame
+from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
+from er50_gui.controllers.operator_log import Level, OperatorLog
+from er50_gui.controllers.settings import SettingsForm
+from errors import InputError
+from units import deg_to_rad, mm_to_m, rad_to_deg
+
+# How far one continuous TCP press may carry the TCP: a line of this length, a turn of this
+# angle (the release stops it long before, at the jog speeds).
+CONTINUOUS_LINE_M = 2.0
+CONTINUOUS_TURN_RAD = math.radians(170.0)  # less than half a turn: SLERP's way is unique
+
+
+class JogMode(enum.Enum):
+    CONTINUOUS = "continuous"  # hold to move
+    INCREMENTAL = "incremental"  # one step per press
+
+
+@dataclass(frozen=True)
+class JogAxis:
+    """A joint (``joint`` its index) or a TCP axis (``tcp`` one of x y z roll pitch yaw)."""
+
+    joint: int | None = None
+    tcp: str | None = None
+
+    def label(self, model) -> str:
+        return model.joint_names[self.joint] if self.joint is not None else self.tcp
+
+
+class JogController:
+    def __init__(self, log: OperatorLog, runner: MotionRunner, settings: SettingsForm):
+        self.log = log
+        self.runner = runner
+        self.settings = settings
+        self.mode = JogMode.CONTINUOUS
+        self.frame = Frame.BASE
+        self.revision = 0
+        self._held: tuple[JogAxis, int] | None = None  # the continuous jog in progress
+        self._pending: tuple[JogAxis, int, int] | None = None  # (axis, direction, presses)
+
+    def robot_changed(self, _model) -> None:
+        self._held = self._pending = None
+
+    def set_mode(self, mode: JogMode) -> None:
+        self.mode = JogMode(mode)
+        self.revision += 1
+
+    def set_frame(self, frame: Frame) -> None:
+        self.frame = Frame(frame)
+        self.revision += 1
+
+    # ------------------------------------------------------------ press and release
+    def press(self, axis: JogAxis, direction: int) -> bool:
+        """A jog button went down (a key's auto-repeat presses again: merged)."""
+        direction = 1 if direction > 0 else -1
+        if self.mode is JogMode.CONTINUOUS:
+            if self._held == (axis, direction) and self.runner.moving:
+                return True  # the key repeats while held: the jog runs on
+            self._held = None
+            if not self._start(axis, direction, None):
+                return False
+            self._held = (axis, direction)
+            return True
+        if self._pending is not None or self._jogging():
+            return self._merge(axis, direction)
+        return self._start(axis, direction, 1)
+
+    def release(self, axis: JogAxis, direction: int) -> None:
+        """A jog button came up: a continuous jog stops within one sample period."""
+        direction = 1 if direction > 0 else -1
+        if self._held == (axis, direction):
+            self._held = None
+            self.runner.stop("jog released")
+
+    # ------------------------------------------------------------ motions
+    def _jogging(self) -> bool:
+        label = self.runner.running_label
+        return label is not None and label.startswith("jog ")
+
+    def _merge(self, axis: JogAxis, direction: int) -> bool:
+        if self.runner.busy and not self._jogging():
+            return self._start(axis, direction, 1)  # refused with the runner's reason
+        if self._pending is not None and self._pending[:2] == (axis, direction):
+            self._pending = (axis, direction, self._pending[2] + 1)
+        else:
+            self._pending = (axis, direction, 1)  # another axis: after the running one
+        self.revision += 1
+        return True
+
+    def _next(self) -> None:
+        """A jog ended: move the merged presses as one motion."""
+        if self._pending is None:
+            return
+        axis, direction, presses = self._pending
+        self._pending = None
+        self._start(axis, direction, presses)
+
+    def _start(self, axis: JogAxis, direction: int, steps: int | None) -> bool:
+        """Jog ``steps`` increments, or continuously (``steps`` None)."""
+        runner = self.runner
+        if not runner.idle_or_refuse("jog"):
+            return False
+        settings = self.settings.settings("jogged")
+        if settings is None:
+            return False
+        model, q = runner.model, runner.q.copy()
+        try:
+            if axis.joint is not None:
+                plan, text = self._joint_plan(model, q, axis.joint, direction, steps, settings)
+            else:
+                plan, text = self._tcp_plan(model, q, axis.tcp, direction, steps, settings)
+        except InputError as exc:
+            self.log.say(Level.ERROR, str(exc))
+            return False
+        sign = "+" if direction > 0 else "-"
+        label = f"jog {axis.label(model)} {sign}{text}"
+        stops = {}  # why the motion ends before the release, filled by the plan
+
+        def planned():
+            result = plan()
+            if not result.ok and result.trajectory is not None and result.fraction > 0:
+                stops["reason"] = result.message  # moves up to there, at rest
+                import dataclasses
+
+                from motion.plan_result import PlanStatus
+
+                result = dataclasses.replace(result, status=PlanStatus.OK, fraction=1.0)
+            return result
+
+        def finished(outcome: MotionOutcome) -> None:
+            if outcome.status is MotionStatus.COMPLETED and steps is None:
+                self._held = None  # reached the end while still held: say why, once
+                self.log.say(Level.WARNING, f"{label}: stopped at the end of the jog range. "
+                             + stops.get("reason", "The joint is at its soft limit."))
+            elif outcome.status is MotionStatus.COMPLETED and "reason" in stops:
+                self.log.say(Level.WARNING, f"{label}: moved only part of the step. "
+                             + stops["reason"])
+            self._next()
+
+        return runner.run_motion(label, planned, finished)
+
+    def _joint_plan(self, model, q, joint, direction, steps, settings):
+        lower, upper = model.limits[joint]
+        limit = upper if direction > 0 else lower
+        goal = q.copy()
+        if steps is None:
+            goal[joint] = limit
+            text = f" at {settings.jog_percent:g} %"
+        else:
+            step = float(deg_to_rad(settings.joint_step_deg)) * steps
+            goal[joint] = min(q[joint] + step, upper) if direction > 0 else \
+                max(q[joint] - step, lower)
+            text = f"{settings.joint_step_deg * steps:g} deg"
+        if abs(goal[joint] - q[joint]) < 1e-9:
+            low, high = rad_to_deg([lower, upper])
+            raise InputError(f"{model.joint_names[joint]} is at the end of its range "
+                             f"{low:.1f}..{high:.1f} deg; not moved.")
+        at_limit = goal[joint] == limit
+        speed = model.max_speed[joint] * settings.jog_percent / 100.0
+        accel = model.max_accel[joint]
+
+        def plan():
+            from motion.jog_motion import plan_joint_jog
+
+            result = plan_joint_jog(model, q, goal, joint, speed, accel)
+            return _with_limit_note(result, at_limit and steps is not None,
+                                    model.joint_names[joint])
+
+        return plan, text
+
+    def _tcp_plan(self, model, q, axis, direction, steps, settings):
+        linear = axis in jog_goals.LINEAR_AXES
+        if steps is None:
+            amount = CONTINUOUS_LINE_M if linear else CONTINUOUS_TURN_RAD
+            text = (f" at {settings.jog_linear_mm_s:g} mm/s" if linear
+                    else f" at {settings.jog_angular_deg_s:g} deg/s")
+        elif linear:
+            amount = float(mm_to_m(settings.linear_step_mm)) * steps
+            text = f"{settings.linear_step_mm * steps:g} mm"
+        else:
+            amount = min(float(deg_to_rad(settings.angular_step_deg)) * steps,
+                         CONTINUOUS_TURN_RAD)
+            text = f"{math.degrees(amount):g} deg"
+        text += f" ({self.frame.value} frame)"
+        target = jog_goals.tcp_goal(model, q, axis, direction * amount, self.frame)
+        speed = float(mm_to_m(settings.jog_linear_mm_s))
+        omega = float(deg_to_rad(settings.jog_angular_deg_s))
+
+        def plan():
+            from trajectory_planner import plan_movel
+
+            return plan_movel(model, q, target, speed, orientation_speed_rad_s=omega)
+
+        return plan, text
+
+
+def _with_limit_note(result, clamped: bool, joint_name: str):
+    """A step clamped at the end of the range says so (the motion itself is OK)."""
+    if not clamped or not result.ok:
+        return result
+    import dataclasses
+
+    return dataclasses.replace(result, message=f"{result.message} {joint_name} stops at the end "
+                               "of its range.")
+
+
+__all__ = ["Frame", "JogAxis", "JogController", "JogMode"]

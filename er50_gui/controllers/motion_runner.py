@@ -1,0 +1,575 @@
+"""The robot, its output and every motion: load, plan, stream, stop, and the joints held now.
+
+No tkinter here. Work that takes time (loading a robot, opening an output,
+planning, streaming) runs on one worker thread (:mod:`.jobs`); the window
+calls :meth:`MotionRunner.poll` from its periodic tick, which takes the
+worker's events and never blocks. Only the worker talks to the output, except
+``Output.stop()``, which is thread-safe and acts at once.
+
+Every output, ``none`` (a preview: checked and paced, sent nowhere) included,
+streams against the runner's injected clock and sleep, so a test drives time
+by hand and the window animates the robot in real time.
+
+A motion's ``on_finish`` runs in :meth:`poll` once the worker is free, so it
+may start the next motion at once (a regain followed by the rest of a path,
+jog presses merged into one motion).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
+from er50_gui.controllers.operator_log import Level, OperatorLog
+from errors import ControllerError
+
+log = logging.getLogger(__name__)
+
+PREVIEW_OUTPUT = "none"
+DEFAULT_OUTPUT = "sim"
+TRACE_LENGTH = 20000  # TCP trace points kept for the 3D view
+STATUS_EVERY_SAMPLES = 10  # the worker reads the output status this often while streaming
+
+
+class Activity(enum.Enum):
+    LOADING = "loading"  # robot or output being prepared
+    IDLE = "idle"
+    PLANNING = "planning"
+    MOVING = "moving"
+
+
+class MotionStatus(enum.Enum):
+    COMPLETED = "completed"
+    STOPPED = "stopped"
+    REJECTED = "rejected"  # planning or the output refused it; nothing or part moved
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class MotionOutcome:
+    label: str  # "MoveJ", "jog joint_2 +", "replay path", ...
+    status: MotionStatus
+    message: str
+    samples_done: int  # samples the output delivered
+    trajectory: object | None  # the planned trajectory_planner.Trajectory
+
+    @property
+    def executed(self):
+        """The part of the trajectory that was delivered (None when nothing was)."""
+        from motion.trajectory import Trajectory
+
+        trajectory = self.trajectory
+        if trajectory is None or self.samples_done <= 0:
+            return None
+        k = min(self.samples_done, len(trajectory))
+        return Trajectory(trajectory.times[:k], trajectory.q[:k], trajectory.qd[:k],
+                          trajectory.joint_names, trajectory.rate_hz,
+                          None if trajectory.tcp is None else trajectory.tcp[:k])
+
+
+# Events posted by the worker thread.
+@dataclass(frozen=True)
+class _RobotLoaded:
+    choice: str
+    model: object
+    output: object | None
+    output_name: str
+
+
+@dataclass(frozen=True)
+class _OutputReady:
+    output: object | None
+    output_name: str
+
+
+@dataclass(frozen=True)
+class _Planned:
+    run_id: int
+    plan: object  # PlanResult
+
+
+@dataclass(frozen=True)
+class _Sample:
+    run_id: int
+    index: int
+    q: np.ndarray
+
+
+@dataclass(frozen=True)
+class _OutputStatus:
+    status: object  # OutputStatus
+
+
+@dataclass(frozen=True)
+class _Say:
+    level: Level
+    text: str
+
+
+@dataclass(frozen=True)
+class _TaskDone:
+    value: object
+    on_done: Callable[[object], None]
+
+
+@dataclass(frozen=True)
+class _Streamed:
+    run_id: int
+    result: object | None  # StreamResult; None when stopped before the stream began
+
+
+@dataclass
+class _Run:
+    """The motion in progress."""
+
+    run_id: int
+    label: str
+    on_finish: Callable[[MotionOutcome], None] | None
+    trajectory: object | None = None
+    samples_done: int = 0
+    accept_partial: bool = False
+    stop_requested: bool = False
+    finished: bool = False
+
+
+def default_make_output(name, model):
+    from outputs import make_output
+
+    return make_output(name, model)
+
+
+def output_names() -> tuple[str, ...]:
+    """The outputs an operator can choose; ``none`` previews without sending anything."""
+    from outputs import OUTPUT_NAMES
+
+    return tuple(OUTPUT_NAMES)
+
+
+class MotionRunner:
+    """The robot model, the output, the held joints and the motion in progress."""
+
+    def __init__(self, log: OperatorLog, robot: str = "er50", output: str = DEFAULT_OUTPUT, *,
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep,
+                 make_output: Callable[[str, object], object] = default_make_output):
+        self.log = log
+        self._clock = clock
+        self._sleep = sleep
+        self._make_output = make_output
+        self._jobs = JobRunner()
+        self.robot_choice = str(robot)
+        self.output_name = output
+        self.output = None
+        self.output_status = None
+        self.model = None
+        self.q: np.ndarray | None = None  # the joints held now [rad] (as commanded)
+        self.last_trajectory = None  # the last planned trajectory (plots, export)
+        self.planned_path: np.ndarray | None = None  # (N, 3) [m] TCP of the last plan
+        self.trace: list[np.ndarray] = []  # TCP positions [m] of the motion so far
+        self.revision = 0  # bumps on every change the window should re-render
+        self.trace_revision = 0
+        self.robot_listeners: list[Callable[[object], None]] = []  # called with a new model
+        self.motion_listeners: list[Callable[[MotionOutcome], None]] = []  # every motion's end
+        self._activity = Activity.LOADING
+        self._run: _Run | None = None
+        self._run_ids = 0
+        self._finished: list[tuple[Callable[[MotionOutcome], None], MotionOutcome]] = []
+        self._closed = False
+
+    # ------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        """Load the robot and open the output in the worker thread."""
+        self._load(self.robot_choice, self.output_name)
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        """Stop any motion, wait for the worker, close the output."""
+        if self._closed:
+            return
+        self._closed = True
+        self.stop()
+        self._jobs.join(timeout_s)
+        _close_quietly(self.output)
+        self.output = None
+
+    def wait_idle(self, timeout_s: float = 30.0) -> bool:
+        """Run the worker's jobs (and the motions they chain) to their end (scripts, tests)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            done = self._jobs.join(max(deadline - time.monotonic(), 0.0))
+            self.poll()
+            if not self._jobs.busy:
+                return True
+            if not done and time.monotonic() >= deadline:
+                return False
+
+    @property
+    def activity(self) -> Activity:
+        return self._activity
+
+    @property
+    def ready(self) -> bool:
+        return self.model is not None and self._activity is Activity.IDLE
+
+    @property
+    def moving(self) -> bool:
+        return self._run is not None and not self._run.finished
+
+    @property
+    def busy(self) -> bool:
+        """Moving, or the worker is loading, planning or checking."""
+        return self.moving or self._jobs.busy
+
+    @property
+    def progress(self) -> float | None:
+        """0..1 of the running trajectory, None when nothing streams."""
+        run = self._run
+        if run is None or run.finished or run.trajectory is None:
+            return None
+        return run.samples_done / max(len(run.trajectory), 1)
+
+    @property
+    def running_label(self) -> str | None:
+        return None if not self.moving else self._run.label
+
+    # ------------------------------------------------------------ robot and output
+    def choose_robot(self, name_or_path: str) -> bool:
+        """Switch to another robot (``er50``, ``leg`` or a YAML path); False if busy."""
+        if not self.idle_or_refuse("switch robots"):
+            return False
+        self._load(str(name_or_path), self.output_name)
+        return True
+
+    def choose_output(self, name: str) -> bool:
+        if not self.idle_or_refuse("change the output"):
+            return False
+        if name == self.output_name and self.output is not None:
+            return True
+        model, old = self.model, self.output
+        start = self.q.copy()  # the new output starts where the robot is held now
+        self._activity = Activity.LOADING
+        self.log.say(Level.INFO, f"Opening the output {name}...")
+
+        def work(post):
+            _close_quietly(old)
+            post(_OutputReady(*self._open_output(name, model, post, start)))
+
+        self.output = None
+        self._jobs.start("output", work)
+        return True
+
+    def _load(self, robot: str, output_name: str) -> None:
+        """Load in the worker; the old robot and output stay until the new robot is loaded."""
+        old = self.output
+        self._activity = Activity.LOADING
+        self.log.say(Level.INFO, f"Loading the robot {robot}...")
+
+        def work(post):
+            from robot_model import load_robot
+
+            model = load_robot(robot)
+            _close_quietly(old)
+            post(_RobotLoaded(robot, model,
+                              *self._open_output(output_name, model, post, model.home)))
+
+        self._jobs.start("robot", work)
+
+    def _open_output(self, name, model, post, start_q):
+        """Runs in the worker: (the output opened at start_q, its name); ``none`` if that fails.
+
+        A new robot starts at home; an output opened for the current robot starts where the
+        robot is held. Outputs refuse any trajectory that does not start there.
+        """
+        try:
+            output = self._make_output(name, model)
+            output.open(start_q=start_q)
+            return output, name
+        except ControllerError as exc:
+            if name == PREVIEW_OUTPUT:
+                raise
+            post(_Say(Level.WARNING, f"The output {name} cannot be opened ({exc}); "
+                      "using none instead (preview only, nothing is sent)."))
+            return self._open_output(PREVIEW_OUTPUT, model, post, start_q)
+
+    # ------------------------------------------------------------ motions
+    def run_motion(self, label: str, plan: Callable[[], object],
+                   on_finish: Callable[[MotionOutcome], None] | None = None,
+                   accept_partial: bool = False) -> bool:
+        """Plan in the worker, then stream on the output.
+
+        ``plan()`` runs in the worker and returns a PlanResult; nothing moves
+        unless it is OK or, with ``accept_partial``, has a feasible part.
+        ``on_finish(outcome)`` runs in :meth:`poll` when the worker is free.
+        """
+        if not self.idle_or_refuse("move"):
+            return False
+        self._run_ids += 1
+        run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial)
+        self._run = run
+        self._activity = Activity.PLANNING
+        self.trace = []
+        self.trace_revision += 1
+        output = self.output
+        # Armed now, on the operator's press: a Stop before the stream begins is kept.
+        token = output.prepare() if output is not None else None
+        self.log.say(Level.DETAIL, f"{label}: planning...")
+
+        def work(post):
+            result = plan()
+            post(_Planned(run.run_id, result))
+            usable = result.trajectory is not None and (
+                result.ok or (accept_partial and result.fraction > 0))
+            if not usable:
+                return
+            if run.stop_requested:
+                post(_Streamed(run.run_id, None))
+                return
+            counter = {"n": 0}
+
+            def on_sample(index, t, q):
+                post(_Sample(run.run_id, index, np.array(q, dtype=float)))
+                counter["n"] += 1
+                if counter["n"] % STATUS_EVERY_SAMPLES == 0:
+                    post(_OutputStatus(output.status()))
+
+            streamed = output.stream(result.trajectory, on_sample=on_sample,
+                                     clock=self._clock, sleep=self._sleep, token=token)
+            post(_OutputStatus(output.status()))
+            post(_Streamed(run.run_id, streamed))
+
+        self._jobs.start("motion", work)
+        return True
+
+    def run_task(self, name: str, work: Callable[[], object],
+                 on_done: Callable[[object], None]) -> bool:
+        """Run ``work()`` in the worker (checking a long path, ...); ``on_done(value)`` at poll."""
+        if not self.idle_or_refuse(name):
+            return False
+        self._activity = Activity.PLANNING
+        self.log.say(Level.INFO, f"{name[0].upper()}{name[1:]}...")
+
+        def job(post):
+            post(_TaskDone(work(), on_done))
+
+        self._jobs.start(name, job)
+        return True
+
+    def stop(self, reason: str = "STOP pressed") -> None:
+        """Halt at once: the output ends its stream within one sample, holding position."""
+        run = self._run
+        if run is None or run.finished:
+            return
+        run.stop_requested = True
+        if self.output is not None:
+            self.output.stop()  # thread-safe by the Output contract
+        self.log.say(Level.DETAIL, f"{run.label}: {reason}.")
+
+    # ------------------------------------------------------------ polling
+    def poll(self) -> None:
+        """Take the worker's results; called from the window's periodic tick, never blocks."""
+        samples = []
+        for event in self._jobs.drain():
+            if isinstance(event, _Sample):
+                if self._run is not None and event.run_id == self._run.run_id:
+                    samples.append(event)
+                continue
+            if samples:
+                self._take_samples(samples)
+                samples = []
+            self._handle(event)
+        if samples:
+            self._take_samples(samples)
+        while self._finished and not self._jobs.busy:
+            callback, outcome = self._finished.pop(0)
+            callback(outcome)
+            self.revision += 1
+
+    def _handle(self, event) -> None:
+        if isinstance(event, _RobotLoaded):
+            self.robot_choice = event.choice
+            self._set_model(event.model)
+            self._set_output(event.output, event.output_name)
+            for listener in self.robot_listeners:
+                listener(event.model)
+        elif isinstance(event, _OutputReady):
+            self._set_output(event.output, event.output_name)
+        elif isinstance(event, _Planned):
+            self._take_plan(event)
+        elif isinstance(event, _OutputStatus):
+            self.output_status = event.status
+        elif isinstance(event, _Streamed):
+            self._take_stream_result(event)
+        elif isinstance(event, _Say):
+            self.log.say(event.level, event.text)
+        elif isinstance(event, _TaskDone):
+            self._activity = Activity.IDLE
+            event.on_done(event.value)
+        elif isinstance(event, JobFailed):
+            self._take_failure(event)
+        elif isinstance(event, JobDone):
+            if self._activity is Activity.LOADING:
+                self._activity = Activity.IDLE if self.model is not None else Activity.LOADING
+        self.revision += 1
+
+    def _set_model(self, model) -> None:
+        self.model = model
+        self.q = model.home.copy()
+        self.last_trajectory = self.planned_path = None
+        self.trace = []
+        self.trace_revision += 1
+
+    def _set_output(self, output, name) -> None:
+        self.output, self.output_name = output, name
+        self.output_status = output.status()
+        self._activity = Activity.IDLE
+        self.log.say(Level.DETAIL, f"Output: {self.output_text()}.")
+
+    def _take_plan(self, event: _Planned) -> None:
+        run = self._run
+        if run is None or event.run_id != run.run_id:
+            return
+        plan = event.plan
+        trajectory = plan.trajectory
+        if trajectory is not None:
+            self.last_trajectory = trajectory
+            tcp = trajectory.tcp
+            self.planned_path = (np.asarray(tcp) if tcp is not None
+                                 else self.model.fk(trajectory.q)[:, :3, 3])
+        partial = run.accept_partial and trajectory is not None and plan.fraction > 0
+        if not plan.ok and not partial:
+            self._finish_run(run, MotionStatus.REJECTED,
+                             f"{run.label}: not moved. {plan.message}")
+            return
+        if plan.ok and getattr(plan, "slowed", False):
+            self.log.say(Level.INFO, f"{run.label}: the TCP is slowed locally to respect the "
+                         "joint speeds.")
+        if not plan.ok:
+            self.log.say(Level.WARNING, f"{run.label}: only {plan.fraction:.0%} of it can be "
+                         f"done: {plan.message}")
+        run.trajectory = trajectory
+        self._activity = Activity.MOVING
+        self.log.say(Level.INFO, f"{run.label}: moving for {trajectory.duration:.2f} s.")
+
+    def _take_samples(self, samples: list[_Sample]) -> None:
+        run = self._run
+        q = np.array([s.q for s in samples])
+        self.q = q[-1].copy()
+        run.samples_done = max(run.samples_done, samples[-1].index + 1)
+        self.trace.extend(self.model.fk(q)[:, :3, 3])
+        if len(self.trace) > TRACE_LENGTH:
+            del self.trace[: len(self.trace) - TRACE_LENGTH]
+        self.trace_revision += 1
+
+    def _take_stream_result(self, event: _Streamed) -> None:
+        run = self._run
+        if run is None or event.run_id != run.run_id:
+            return
+        result = event.result
+        if result is None:
+            self._finish_run(run, MotionStatus.STOPPED, f"{run.label}: stopped before moving.")
+            return
+        if result.last_q is not None:
+            self.q = np.array(result.last_q, dtype=float)
+        run.samples_done = max(run.samples_done, result.samples_sent)
+        status = MotionStatus.__members__.get(result.status.name, MotionStatus.FAILED)
+        self.log.say(Level.DETAIL, f"{run.label}: {result.message}")
+        self._finish_run(run, status, _operator_sentence(run, status, result))
+
+    def _take_failure(self, event: JobFailed) -> None:
+        error = event.error
+        if isinstance(error, ControllerError):
+            text = str(error)
+        else:
+            text = (f"Unexpected problem while {_doing(event.name)} ({type(error).__name__}: "
+                    f"{error}); details are in the program log.")
+        if event.name == "motion" and self._run is not None and not self._run.finished:
+            self._finish_run(self._run, MotionStatus.FAILED, f"{self._run.label}: {text}")
+        else:
+            self.log.say(Level.ERROR, text)
+        if event.name == "robot" and self.model is None:
+            self._activity = Activity.LOADING
+            self.log.say(Level.ERROR, "No robot is loaded: choose another robot file.")
+        elif event.name == "robot":
+            self._activity = Activity.IDLE
+            self.log.say(Level.WARNING, f"Still working with {self.model.name}.")
+        else:
+            self._activity = Activity.IDLE
+
+    def _finish_run(self, run: _Run, status: MotionStatus, message: str) -> None:
+        if run.finished:
+            return
+        run.finished = True
+        self._activity = Activity.IDLE
+        level = {MotionStatus.COMPLETED: Level.INFO, MotionStatus.STOPPED: Level.WARNING}.get(
+            status, Level.ERROR)
+        self.log.say(level, message)
+        outcome = MotionOutcome(run.label, status, message, run.samples_done, run.trajectory)
+        for listener in self.motion_listeners:
+            listener(outcome)
+        if run.on_finish is not None:
+            self._finished.append((run.on_finish, outcome))
+        self.revision += 1
+
+    # ------------------------------------------------------------ helpers
+    def output_text(self) -> str:
+        status = self.output_status
+        if status is None:
+            return f"{self.output_name}: not open"
+        text = f"{self.output_name}: {status.state.value}"
+        if status.rate_hz:
+            text += f", {status.rate_hz:g} Hz"
+        if self.output_name == PREVIEW_OUTPUT:
+            text += " (preview only, nothing is sent)"
+        return text
+
+    def model_or_refuse(self) -> bool:
+        if self.model is None:
+            self.log.say(Level.ERROR, "The robot is still loading; try again in a moment.")
+            return False
+        return True
+
+    def idle_or_refuse(self, what: str) -> bool:
+        if self._closed or not self.model_or_refuse():
+            return False
+        if self.busy:
+            doing = "moving" if self.moving else _doing(self._jobs.current or "working")
+            self.log.say(Level.ERROR, f"Cannot {what} while {doing}: wait or press Stop.")
+            return False
+        return True
+
+
+def _operator_sentence(run: _Run, status: MotionStatus, result) -> str:
+    """The stream's result in the operator's words (the output's own text goes to DETAIL)."""
+    if status is MotionStatus.COMPLETED:
+        text = f"{run.label}: done"
+        if result.max_tracking_error_rad is not None:
+            text += f" (the robot followed within {np.degrees(result.max_tracking_error_rad):.2f}"\
+                    " deg)"
+        text += "."
+        delay = result.shifted_s  # stalls shift the rest of the schedule
+        if delay >= 0.05:
+            text += (f" It took {delay:.1f} s longer than planned because the computer was "
+                     "busy.")
+        return text
+    if status is MotionStatus.STOPPED:
+        return f"{run.label}: stopped; the robot holds its position."
+    return f"{run.label}: {result.message}"
+
+
+def _doing(job: str) -> str:
+    return {"robot": "loading the robot", "output": "opening the output",
+            "motion": "moving"}.get(job, job)
+
+
+def _close_quietly(output) -> None:
+    if output is None:
+        return
+    try:
+        output.close()
+    except ControllerError as exc:
+        log.warning("closing the output: %s", exc)

@@ -1,0 +1,121 @@
+"""The one state model the window draws: every controller, and what binds them to the robot.
+
+No tkinter here. The window forwards each event to one controller and
+renders the state from here; nothing else holds state the screen shows. A
+robot change reaches every controller through the runner's robot listeners:
+what belonged to the old robot (solutions, the path, a pose's undo, the
+Kinematics tab) is cleared or re-derived, and the operator is told in one
+line.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from er50_gui.controllers.jog import JogController
+from er50_gui.controllers.kinematics import KinematicsController
+from er50_gui.controllers.live_state import live_state
+from er50_gui.controllers.motion_runner import DEFAULT_OUTPUT, MotionRunner, default_make_output
+from er50_gui.controllers.operator_log import Level, OperatorLog
+from er50_gui.controllers.path import PathController
+from er50_gui.controllers.poses import PosesController
+from er50_gui.controllers.settings import SettingsForm
+from er50_gui.controllers.target import TargetController
+
+
+class OperatorState:
+    def __init__(self, robot: str = "er50", output: str = DEFAULT_OUTPUT, *, poses_file=None,
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep,
+                 make_output: Callable[[str, object], object] = default_make_output,
+                 lab_cache=None):
+        self.log = OperatorLog(clock)
+        self.settings = SettingsForm(self.log)
+        self.runner = MotionRunner(self.log, robot, output, clock=clock, sleep=sleep,
+                                   make_output=make_output)
+        self.target = TargetController(self.log, self.runner, self.settings)
+        self.jog = JogController(self.log, self.runner, self.settings)
+        self.path = PathController(self.log, self.runner, self.settings)
+        self.kinematics = KinematicsController(self.log, self.runner, lab_cache)
+        self._poses_file = poses_file
+        self._poses: PosesController | None = None
+        self.runner.robot_listeners.append(self._robot_changed)
+        self.runner.motion_listeners.append(self.path.motion_finished)
+
+    @property
+    def poses(self) -> PosesController:
+        """The named poses (the file is read when the operator first looks at them)."""
+        if self._poses is None:
+            if self._poses_file is None:
+                from motion.pose_store import POSES_FILE
+
+                self._poses_file = POSES_FILE
+            self._poses = PosesController.with_file(self.log, self.runner, self.settings,
+                                                    self._poses_file)
+        return self._poses
+
+    def start(self) -> None:
+        self.runner.start()
+
+    def poll(self) -> None:
+        self.runner.poll()
+        self.kinematics.poll()
+
+    def wait_idle(self, timeout_s: float = 60.0) -> bool:
+        return self.runner.wait_idle(timeout_s)
+
+    def stop(self) -> None:
+        """The STOP button: halts any motion; a paused or regaining replay is abandoned."""
+        self.path.stop()
+
+    def close(self) -> None:
+        self.runner.close()
+        self.kinematics.close()
+
+    def _robot_changed(self, model) -> None:
+        cleared = [what for what in (self.target.robot_changed(model),
+                                     self.path.robot_changed(model)) if what]
+        self.jog.robot_changed(model)
+        if self._poses is not None:
+            self._poses.robot_changed(model)
+        what = "X Y Z only" if model.position_only else "X Y Z and roll, pitch, yaw"
+        text = (f"{model.name} ready ({model.n} joints, {model.ik_method} IK, targets {what}); "
+                "at home.")
+        if cleared:
+            text += f" Cleared {' and '.join(cleared)} of the previous robot."
+        self.log.say(Level.INFO, text)
+
+    def state_dict(self) -> dict:
+        """The operator-visible state as plain JSON data (``--state-file``; see the README)."""
+        runner, target, path = self.runner, self.target, self.path
+        live = live_state(runner)
+        view = target.view
+        return {
+            "robot": runner.robot_choice,
+            "robot_name": None if runner.model is None else runner.model.name,
+            "activity": runner.activity.value,
+            "output": runner.output_name,
+            "output_text": runner.output_text(),
+            "status_line": self.log.status_line,
+            "status_level": self.log.status_level.value,
+            "target_fields": dict(target.texts),
+            "field_errors": {**target.errors, **self.settings.errors},
+            "setting_fields": dict(self.settings.texts),
+            "move_mode": target.mode.value,
+            "form_shows_solutions": target.shows_solved(),
+            "joint_names": None if live is None else list(live.joint_names),
+            "joints_deg": None if live is None else [round(v, 6) for v in live.joints_deg],
+            "tcp_mm": None if live is None else [round(v, 4) for v in live.tcp_mm],
+            "tcp_rpy_deg": None if live is None or live.tcp_rpy_deg is None
+            else [round(v, 5) for v in live.tcp_rpy_deg],
+            "solutions": None if view is None else len(view.rows),
+            "selected": None if target.selected is None else target.selected + 1,
+            "moving": runner.moving,
+            "motion": runner.running_label,
+            "jog": {"mode": self.jog.mode.value, "frame": self.jog.frame.value},
+            "path": {"source": path.source, "waypoints": len(path.waypoints),
+                     "state": path.state.value, "progress": round(path.progress(), 4),
+                     "executed_parts": len(path.executed)},
+            "log_tail": self.log.tail(10),
+        }

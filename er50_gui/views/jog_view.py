@@ -1,0 +1,135 @@
+"""The jog panel: hold-to-jog buttons per joint and TCP axis, the mode, the frame, the speeds.
+
+Draws only; :class:`~er50_gui.controllers.jog.JogController` decides. A
+button press calls ``press`` and its release ``release``; so do the keys
+(F1..F6: joint 1..6 plus, Shift: minus; with Ctrl: the TCP axes x, y, z,
+roll, pitch, yaw). X repeats a held key as release-press pairs with one
+timestamp: such a release is recognised when its press follows at once (the
+check runs when Tk is idle) and is not passed on, so a held key is one jog.
+"""
+
+from __future__ import annotations
+
+import tkinter as tk
+from tkinter import ttk
+
+from er50_gui.controllers.jog import Frame, JogAxis, JogMode
+from er50_gui.controllers.jog_goals import jog_axes
+from er50_gui.controllers.settings import JOG_SPEED_FIELDS, JOG_STEP_FIELDS
+from er50_gui.views.widgets import FieldRow, Tooltip
+
+JOG_KEYS = ("F1", "F2", "F3", "F4", "F5", "F6")
+
+
+class JogView:
+    def __init__(self, parent, state):
+        self.state = state
+        self.tab = parent
+        jog = state.jog
+        top = ttk.Frame(parent)
+        top.pack(fill="x")
+        self.mode_var = tk.StringVar(value=jog.mode.value)
+        for mode, text in ((JogMode.CONTINUOUS, "hold to jog"), (JogMode.INCREMENTAL, "step")):
+            ttk.Radiobutton(top, text=text, value=mode.value, variable=self.mode_var,
+                            command=lambda: jog.set_mode(JogMode(self.mode_var.get()))).pack(
+                side="left", padx=(0, 8))
+        self.frame_var = tk.StringVar(value=jog.frame.value)
+        for frame in Frame:
+            ttk.Radiobutton(top, text=f"{frame.value} frame", value=frame.value,
+                            variable=self.frame_var,
+                            command=lambda: jog.set_frame(Frame(self.frame_var.get()))).pack(
+                side="left", padx=(0, 8))
+        fields = ttk.Frame(parent)
+        fields.pack(fill="x", pady=(2, 0))
+        self.setting_rows = {}
+        settings = state.settings
+        for row, field in enumerate(JOG_SPEED_FIELDS + JOG_STEP_FIELDS):
+            widget = FieldRow(fields, row, field.label, width=7, label_width=17,
+                              on_change=lambda text, k=field.key: settings.set_text(k, text))
+            widget.set_text(settings.texts[field.key])
+            widget.error.configure(width=22)
+            self.setting_rows[field.key] = widget
+        self._buttons_frame = None
+        self._held_key = None  # (keysym, state) of a key whose jog runs
+        self._released_at = None  # X time of the last release not yet passed on
+        parent.winfo_toplevel().bind_all("<KeyPress>", self._key_press, add="+")
+        parent.winfo_toplevel().bind_all("<KeyRelease>", self._key_release, add="+")
+
+    # ------------------------------------------------------------ building
+    def robot_changed(self) -> None:
+        """The new robot's joints and TCP axes, built beside the old ones and swapped in."""
+        model = self.state.runner.model
+        frame = ttk.Frame(self.tab)
+        joints = ttk.LabelFrame(frame, text="Joints", padding=2)
+        joints.grid(row=0, column=0, sticky="nw", padx=(0, 6))
+        for j, name in enumerate(model.joint_names):
+            ttk.Label(joints, text=name, width=11).grid(row=j, column=0, sticky="w")
+            for column, sign in ((1, -1), (2, 1)):
+                self._button(joints, j, column, JogAxis(joint=j), sign,
+                             f"{'Shift+' if sign < 0 else ''}{JOG_KEYS[j]}" if j < 6 else "")
+        tcp = ttk.LabelFrame(frame, text="TCP", padding=2)
+        tcp.grid(row=0, column=1, sticky="nw")
+        for i, axis in enumerate(jog_axes(model)):
+            ttk.Label(tcp, text=axis.upper() if len(axis) == 1 else axis, width=6).grid(
+                row=i, column=0, sticky="w")
+            for column, sign in ((1, -1), (2, 1)):
+                self._button(tcp, i, column, JogAxis(tcp=axis), sign,
+                             f"Ctrl+{'Shift+' if sign < 0 else ''}{JOG_KEYS[i]}")
+        frame.pack(fill="x", pady=(4, 0))
+        if self._buttons_frame is not None:
+            self._buttons_frame.destroy()
+        self._buttons_frame = frame
+
+    def _button(self, parent, row, column, axis: JogAxis, sign: int, key: str) -> None:
+        button = ttk.Button(parent, text="-" if sign < 0 else "+", width=3)
+        button.grid(row=row, column=column, padx=1, pady=1)
+        button.bind("<ButtonPress-1>", lambda _e: self.state.jog.press(axis, sign))
+        button.bind("<ButtonRelease-1>", lambda _e: self.state.jog.release(axis, sign))
+        Tooltip(button, f"Hold to jog (key {key})" if key else "Hold to jog")
+
+    # ------------------------------------------------------------ keys
+    def _key_axis(self, event):
+        if event.keysym not in JOG_KEYS or self.state.runner.model is None:
+            return None
+        index = JOG_KEYS.index(event.keysym)
+        shift, control = bool(event.state & 0x1), bool(event.state & 0x4)
+        model = self.state.runner.model
+        if control:
+            axes = jog_axes(model)
+            return None if index >= len(axes) else (JogAxis(tcp=axes[index]), -1 if shift else 1)
+        return None if index >= model.n else (JogAxis(joint=index), -1 if shift else 1)
+
+    def _key_press(self, event) -> None:
+        found = self._key_axis(event)
+        if found is None:
+            return
+        if self._released_at is not None and event.time == self._released_at:
+            self._released_at = None  # X's auto-repeat: the jog runs on
+            return
+        self._held_key = found
+        self.state.jog.press(*found)
+
+    def _key_release(self, event) -> None:
+        found = self._key_axis(event)
+        if found is None or found != self._held_key:
+            return
+        self._released_at = event.time
+        self.tab.after_idle(self._released, found, event.time)
+
+    def _released(self, found, time) -> None:
+        if self._released_at != time:
+            return  # a press with the same time followed: auto-repeat
+        self._released_at = self._held_key = None
+        self.state.jog.release(*found)
+
+    # ------------------------------------------------------------ rendering
+    def sync(self) -> None:
+        for key, row in self.setting_rows.items():
+            self.state.settings.set_text(key, row.entry.get())
+
+    def render(self) -> None:
+        errors = self.state.settings.errors
+        for key, row in self.setting_rows.items():
+            row.mark(errors.get(key, ""))
+        self.mode_var.set(self.state.jog.mode.value)
+        self.frame_var.set(self.state.jog.frame.value)
