@@ -10,16 +10,18 @@ from __future__ import annotations
 import argparse
 import gc
 import logging
+import os
 import signal
 import sys
 import time
 
 DEFAULT_ROBOT = "er50"
 FREEZE_CHECK_MS = 250
+KEEP_LOGS = 20  # program log files kept, the newest
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from er50_gui.operator_controller import DEFAULT_OUTPUT
+    from er50_gui.controllers.motion_runner import DEFAULT_OUTPUT
 
     parser = argparse.ArgumentParser(prog="python -m er50_gui",
                                      description="The operator's window of the ER50 controller.")
@@ -39,7 +41,7 @@ def run(argv=None) -> int:
     """Open the window and run it until it is closed; returns the exit code."""
     started = time.perf_counter()
     args = build_parser().parse_args([] if argv is None else argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    log_file = _configure_logging()
     try:
         import tkinter
     except ImportError:
@@ -51,20 +53,18 @@ def run(argv=None) -> int:
         print(f"error: cannot open the window ({exc}); set DISPLAY or use the command line "
               "(python main.py --help)", file=sys.stderr)
         return 2
-    from er50_gui.operator_controller import OperatorController, output_names
+    from er50_gui.controllers.motion_runner import output_names
+    from er50_gui.controllers.operator_state import OperatorState
 
-    operator = OperatorController(args.robot, args.output)
-    operator.start()  # the toolbox loads in the worker while the widgets are built
+    state = OperatorState(args.robot, args.output, poses_file=args.poses)
+    state.start()  # the toolbox loads in the worker while the widgets are built
 
-    from er50_gui.tk_window import OperatorWindow
+    from er50_gui.views.window import OperatorWindow
     from kinematics.spec import robot_names
 
-    if args.poses is None:
-        from motion.pose_store import POSES_FILE as poses_file
-    else:
-        poses_file = args.poses
-    window = OperatorWindow(root, operator, poses_file, robot_names(), output_names(),
+    window = OperatorWindow(root, state, robot_names(), output_names(),
                             state_file=args.state_file, started_s=started)
+    logging.getLogger(__name__).info("program log with details: %s", log_file)
     # SIGTERM (a supervisor, a test) closes the window as its close button does.
     signal.signal(signal.SIGTERM, lambda *_: root.after_idle(window.close))
     root.after(FREEZE_CHECK_MS, _freeze_when_loaded, root, window)
@@ -75,6 +75,45 @@ def run(argv=None) -> int:
         gc.unfreeze()  # let the exit free the toolbox's C objects (nanobind warns otherwise)
         gc.collect()
     return 0
+
+
+def _configure_logging() -> str:
+    """Sentences to the terminal, details (tracebacks included) to the program log file.
+
+    An operator's terminal never shows a traceback; an engineer finds it in
+    the file, whose path is logged at start-up.
+    """
+    from pathlib import Path
+
+    root_dir = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    directory = Path(root_dir) / "er50-controller" / "logs"
+    directory.mkdir(parents=True, exist_ok=True)
+    for old in sorted(directory.glob("window-*.log"), key=os.path.getmtime)[:-KEEP_LOGS]:
+        old.unlink(missing_ok=True)
+    path = directory / f"window-{os.getpid()}.log"
+    terminal = logging.StreamHandler()
+    terminal.setLevel(logging.INFO)
+    terminal.setFormatter(_NoTraceback("%(asctime)s %(name)s: %(message)s"))
+    details = logging.FileHandler(path, encoding="utf-8")
+    details.setLevel(logging.DEBUG)
+    details.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    root.setLevel(logging.DEBUG)
+    root.addHandler(terminal)
+    root.addHandler(details)
+    for noisy in ("matplotlib", "PIL", "numba"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    return str(path)
+
+
+class _NoTraceback(logging.Formatter):
+    def format(self, record):
+        saved = record.exc_info, record.exc_text, record.stack_info
+        record.exc_info = record.exc_text = record.stack_info = None
+        try:
+            return super().format(record)
+        finally:
+            record.exc_info, record.exc_text, record.stack_info = saved
 
 
 def _freeze_when_loaded(root, window) -> None:

@@ -38,7 +38,7 @@ def frame_segments(transform, length_m: float) -> np.ndarray:
 
 def view_limits(model) -> tuple[np.ndarray, float]:
     """Centre [m] and half-width [m] of a cube that holds the robot's whole workspace."""
-    from er50_gui.target_form import reach_m
+    from er50_gui.controllers.target_form import reach_m
 
     reach = reach_m(model.spec)
     centre = model.spec.base[:3, 3].copy()

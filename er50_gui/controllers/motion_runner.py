@@ -116,6 +116,7 @@ class _Say:
 class _TaskDone:
     value: object
     on_done: Callable[[object], None]
+    plan_of: Callable[[object], object] | None
 
 
 @dataclass(frozen=True)
@@ -346,15 +347,19 @@ class MotionRunner:
         return True
 
     def run_task(self, name: str, work: Callable[[], object],
-                 on_done: Callable[[object], None]) -> bool:
-        """Run ``work()`` in the worker (checking a long path, ...); ``on_done(value)`` at poll."""
+                 on_done: Callable[[object], None],
+                 plan_of: Callable[[object], object] | None = None) -> bool:
+        """Run ``work()`` in the worker (checking a long path, ...); ``on_done(value)`` at poll.
+
+        ``plan_of(value)``: the PlanResult the task made, shown as the last plan (3D view, plots).
+        """
         if not self.idle_or_refuse(name):
             return False
         self._activity = Activity.PLANNING
         self.log.say(Level.INFO, f"{name[0].upper()}{name[1:]}...")
 
         def job(post):
-            post(_TaskDone(work(), on_done))
+            post(_TaskDone(work(), on_done, plan_of))
 
         self._jobs.start(name, job)
         return True
@@ -408,6 +413,9 @@ class MotionRunner:
             self.log.say(event.level, event.text)
         elif isinstance(event, _TaskDone):
             self._activity = Activity.IDLE
+            plan = None if event.plan_of is None else event.plan_of(event.value)
+            if plan is not None and plan.trajectory is not None:
+                self._show_plan(plan.trajectory)
             event.on_done(event.value)
         elif isinstance(event, JobFailed):
             self._take_failure(event)
@@ -436,10 +444,7 @@ class MotionRunner:
         plan = event.plan
         trajectory = plan.trajectory
         if trajectory is not None:
-            self.last_trajectory = trajectory
-            tcp = trajectory.tcp
-            self.planned_path = (np.asarray(tcp) if tcp is not None
-                                 else self.model.fk(trajectory.q)[:, :3, 3])
+            self._show_plan(trajectory)
         partial = run.accept_partial and trajectory is not None and plan.fraction > 0
         if not plan.ok and not partial:
             self._finish_run(run, MotionStatus.REJECTED,
@@ -454,6 +459,12 @@ class MotionRunner:
         run.trajectory = trajectory
         self._activity = Activity.MOVING
         self.log.say(Level.INFO, f"{run.label}: moving for {trajectory.duration:.2f} s.")
+
+    def _show_plan(self, trajectory) -> None:
+        self.last_trajectory = trajectory
+        tcp = trajectory.tcp
+        self.planned_path = (np.asarray(tcp) if tcp is not None
+                             else self.model.fk(trajectory.q)[:, :3, 3])
 
     def _take_samples(self, samples: list[_Sample]) -> None:
         run = self._run

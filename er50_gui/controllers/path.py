@@ -228,7 +228,8 @@ class PathController:
             plan = plan_steps(model, q_start, gait, speed_override=override)
             return PathCheck(plan.status, plan.message, None, plan)
 
-        return runner.run_task("checking the path", work, self._checked)
+        return runner.run_task("checking the path", work, self._checked,
+                               plan_of=lambda check: check.plan)
 
     def _checked(self, check) -> None:
         self.check_message = check.message

@@ -43,12 +43,13 @@ class JogView:
         fields.pack(fill="x", pady=(2, 0))
         self.setting_rows = {}
         settings = state.settings
-        for row, field in enumerate(JOG_SPEED_FIELDS + JOG_STEP_FIELDS):
-            widget = FieldRow(fields, row, field.label, width=7, label_width=17,
-                              on_change=lambda text, k=field.key: settings.set_text(k, text))
-            widget.set_text(settings.texts[field.key])
-            widget.error.configure(width=22)
-            self.setting_rows[field.key] = widget
+        for column, group in enumerate((JOG_SPEED_FIELDS, JOG_STEP_FIELDS)):
+            for row, field in enumerate(group):
+                widget = FieldRow(fields, row, field.label, width=6, label_width=17 - 2 * column,
+                                  column=2 * column, reason_beside=False,
+                                  on_change=lambda text, k=field.key: settings.set_text(k, text))
+                widget.set_text(settings.texts[field.key])
+                self.setting_rows[field.key] = widget
         self._buttons_frame = None
         self._held_key = None  # (keysym, state) of a key whose jog runs
         self._released_at = None  # X time of the last release not yet passed on
@@ -63,7 +64,9 @@ class JogView:
         joints = ttk.LabelFrame(frame, text="Joints", padding=2)
         joints.grid(row=0, column=0, sticky="nw", padx=(0, 6))
         for j, name in enumerate(model.joint_names):
-            ttk.Label(joints, text=name, width=11).grid(row=j, column=0, sticky="w")
+            label = ttk.Label(joints, text=name, width=9)
+            label.grid(row=j, column=0, sticky="w")
+            Tooltip(label, name)
             for column, sign in ((1, -1), (2, 1)):
                 self._button(joints, j, column, JogAxis(joint=j), sign,
                              f"{'Shift+' if sign < 0 else ''}{JOG_KEYS[j]}" if j < 6 else "")

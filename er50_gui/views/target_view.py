@@ -41,15 +41,15 @@ class TargetView:
             ttk.Radiobutton(modes, text=mode.value, value=mode.value, variable=self.mode_var,
                             command=lambda: state.target.set_mode(MoveMode(self.mode_var.get()))
                             ).pack(side="left", padx=(0, 12))
+        self.move_button = ttk.Button(modes, text="Move", underline=0, command=on_move)
+        self.move_button.pack(side="left", padx=(12, 0))
         self.setting_rows = {}
         for row, field in enumerate(MOVE_FIELDS, start=1):
             self.setting_rows[field.key] = self._setting_row(move, row, field)
-        self.move_button = ttk.Button(move, text="Move", underline=0, command=on_move)
-        self.move_button.grid(row=len(MOVE_FIELDS) + 1, column=0, sticky="w", pady=(4, 0))
 
     def _setting_row(self, parent, row, field) -> FieldRow:
         settings = self.state.settings
-        widget = FieldRow(parent, row, field.label, width=8,
+        widget = FieldRow(parent, row, field.label, width=8, label_width=17,
                           on_change=lambda text, k=field.key: settings.set_text(k, text))
         widget.set_text(settings.texts[field.key])
         return widget

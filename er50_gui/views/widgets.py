@@ -124,18 +124,25 @@ class StatusText(tk.Label):
 
 
 class FieldRow:
-    """A labelled entry with its error mark beneath it (the mark's space is kept)."""
+    """A labelled entry marked red while its text is not valid.
 
-    def __init__(self, parent, row: int, label: str, width: int = 10,
-                 on_change=None, label_width: int = 14):
+    The reason is written beside the entry (``reason_beside``) or, where space
+    is short, shown in the entry's tooltip; the status line names it too.
+    """
+
+    def __init__(self, parent, row: int, label: str, width: int = 10, on_change=None,
+                 label_width: int = 14, column: int = 0, reason_beside: bool = True):
         self.label = ttk.Label(parent, text=label, width=label_width)
         self.entry = ttk.Entry(parent, width=width)
-        self.error = tk.Label(parent, text="", fg=ERROR_COLOUR, anchor="w", justify="left",
-                              font=SMALL_FONT, wraplength=200, width=32)
-        self.label.grid(row=row, column=0, sticky="w", padx=2)
-        self.entry.grid(row=row, column=1, sticky="w", padx=2, pady=1)
-        self.error.grid(row=row, column=2, sticky="w")
-        self.error_tooltip = Tooltip(self.error)
+        self.label.grid(row=row, column=column, sticky="w", padx=2)
+        self.entry.grid(row=row, column=column + 1, sticky="w", padx=2, pady=1)
+        self.error = None
+        if reason_beside:
+            self.error = tk.Label(parent, text="", fg=ERROR_COLOUR, anchor="w", justify="left",
+                                  font=SMALL_FONT, wraplength=190, width=32)
+            self.error.grid(row=row, column=column + 2, sticky="w")
+        self.tooltip = Tooltip(self.entry if self.error is None else self.error)
+        self.reason = ""
         if on_change is not None:
             self.entry.bind("<KeyRelease>", lambda _e: on_change(self.entry.get()), add="+")
             self.entry.bind("<<Paste>>", lambda _e: self.entry.after_idle(
@@ -143,7 +150,7 @@ class FieldRow:
 
     @property
     def widgets(self):
-        return (self.label, self.entry, self.error)
+        return (self.label, self.entry) + (() if self.error is None else (self.error,))
 
     def set_text(self, text: str) -> None:
         if self.entry.get() != text:
@@ -152,10 +159,13 @@ class FieldRow:
 
     def mark(self, reason: str) -> None:
         """Show the field's reason (empty: valid); the entry turns red while marked."""
-        if self.error.cget("text") != reason:
+        if reason == self.reason:
+            return
+        self.reason = reason
+        if self.error is not None:
             self.error.configure(text=reason)
-            self.error_tooltip.text = reason
-            self.entry.configure(style="Marked.TEntry" if reason else "TEntry")
+        self.tooltip.text = reason
+        self.entry.configure(style="Marked.TEntry" if reason else "TEntry")
 
 
 def configure_styles(root) -> None:
