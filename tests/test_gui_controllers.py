@@ -1,11 +1,8 @@
-"""The operator's window without a display: every workflow through the controllers.
+"""The operator's window without a display: every workflow through the one state model.
 
-Time is driven by hand: the controller's clock and sleep are a virtual clock
-that the stream's pacing advances, so a 2 s move runs in milliseconds and a
-test can stop it at a chosen sample. The fake output is the real
-``outputs.base.Output`` with only its delivery hook replaced, so the safety
-gate and the real-time pacing are the production ones. FK is checked against
-the toolbox's own ``fkine`` (independent of the analytic IK under test).
+Each test under "what was seen" reproduces a defect found when the window was
+tried as a new user would (issue 9): the screen and the robot disagreeing.
+See tests/gui_testing.py for the virtual clock and the recording output.
 """
 
 from __future__ import annotations
@@ -13,134 +10,58 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
+from gui_testing import (
+    WAIT_S,
+    VirtualClock,
+    delivered_q,
+    finish,
+    move_to_joints,
+    started,
+    toolbox_tcp,
+    type_fk_of,
+    type_pose,
+)
 
-from er50_gui.operator_controller import Activity, Frame, Level, MoveMode, OperatorController
-from er50_gui.path_controller import PathController, ReplayState
-from er50_gui.poses_controller import PosesController
-from outputs.base import Output
-from units import deg_to_rad, rpy_to_matrix
+from er50_gui.controllers.jog import Frame, JogAxis, JogMode
+from er50_gui.controllers.motion_runner import Activity
+from er50_gui.controllers.operator_log import Level
+from er50_gui.controllers.path import ReplayState
+from er50_gui.controllers.poses import Confirmation
+from er50_gui.controllers.target import MoveMode
+from units import deg_to_rad, matrix_to_rpy, rpy_to_matrix
 
 ROOT = Path(__file__).resolve().parent.parent
-WAIT_S = 60.0
-
-
-class VirtualClock:
-    """clock() and sleep(): sleeping advances the time at once.
-
-    With ``gate_at_s`` set, the sleep that would pass that time blocks until
-    the test calls :meth:`release`: the stream is frozen mid-move there.
-    """
-
-    def __init__(self, gate_at_s: float | None = None):
-        self.now = 100.0
-        self.gate_at_s = gate_at_s
-        self._origin = None
-        self.reached = threading.Event()
-        self._released = threading.Event()
-
-    def __call__(self) -> float:
-        return self.now
-
-    def sleep(self, seconds: float) -> None:
-        if self.gate_at_s is not None and self._origin is not None and \
-                self.now - self._origin >= self.gate_at_s and not self._released.is_set():
-            self.reached.set()
-            assert self._released.wait(WAIT_S), "the test never released the clock"
-        self.now += seconds
-
-    def arm(self, gate_at_s: float) -> None:
-        """Freeze the next stream ``gate_at_s`` seconds after now."""
-        self.gate_at_s, self._origin = gate_at_s, self.now
-        self.reached.clear()
-        self._released.clear()
-
-    def release(self) -> None:
-        self._released.set()
-
-
-class FakeOutput(Output):
-    """The production Output with a recording delivery: what would reach a robot."""
-
-    name = "fake"
-
-    def __init__(self, model):
-        super().__init__(model)
-        self.delivered: list[tuple[float, np.ndarray]] = []
-
-    def _deliver(self, time_s, q, first) -> None:
-        self.delivered.append((time_s, np.array(q)))
-
-
-def make_fake(name, model):
-    return FakeOutput(model)
-
-
-def started(robot="er50", output="sim", clock=None, make_output=make_fake):
-    clock = clock or VirtualClock()
-    operator = OperatorController(robot, output, clock=clock, sleep=clock.sleep,
-                                  make_output=make_output)
-    operator.start()
-    assert operator.wait_idle(WAIT_S)
-    assert operator.ready, operator.status_line
-    return operator
 
 
 @pytest.fixture
 def arm():
-    operator = started()
-    yield operator
-    operator.close()
+    state = started()
+    yield state
+    state.close()
 
 
 @pytest.fixture
-def leg_operator():
-    operator = started("leg")
-    yield operator
-    operator.close()
+def leg_state():
+    state = started("leg")
+    yield state
+    state.close()
 
 
-def type_pose(operator, xyz_mm, rpy_deg=None):
-    for key, value in zip(("x", "y", "z"), xyz_mm, strict=True):
-        operator.set_text(key, str(value))
-    if rpy_deg is not None:
-        for key, value in zip(("roll", "pitch", "yaw"), rpy_deg, strict=True):
-            operator.set_text(key, str(value))
-
-
-def type_fk_of(operator, q):
-    """Type the TCP pose of joints q into the form, as the operator would read it."""
-    from units import pose_to_operator
-
-    xyz, rpy = pose_to_operator(operator.model.fk(q))
-    type_pose(operator, [f"{v:.6f}" for v in xyz],
-              None if operator.model.position_only else [f"{v:.8f}" for v in rpy])
-
-
-def toolbox_tcp(model, q) -> np.ndarray:
-    return np.asarray(model.robot.fkine(q).A)
-
-
-def delivered_q(operator) -> np.ndarray:
-    return np.array([q for _, q in operator.output.delivered])
-
-
-def finish(operator):
-    assert operator.wait_idle(WAIT_S)
-    assert not operator.moving
-    return operator
+def status(state) -> str:
+    return state.log.status_line
 
 
 # ---------------------------------------------------------------- structure
 def test_controllers_import_with_tkinter_blocked():
-    """Every module but the tk_* views imports in a Python where tkinter cannot be imported."""
-    modules = sorted(p.stem for p in (ROOT / "er50_gui").glob("*.py")
-                     if not p.stem.startswith(("tk_", "__")))
-    assert {"operator_controller", "path_controller", "poses_controller", "app"} <= set(modules)
+    """Every controller (and the app's entry) imports where tkinter cannot be imported."""
+    modules = sorted("er50_gui.controllers." + p.stem
+                     for p in (ROOT / "er50_gui" / "controllers").glob("*.py")
+                     if p.stem != "__init__") + ["er50_gui.app"]
+    assert len(modules) >= 12
     script = f"""
 import importlib, importlib.abc, sys
 class Block(importlib.abc.MetaPathFinder):
@@ -150,9 +71,9 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError('blocked: ' + name)
 sys.meta_path.insert(0, Block())
 for name in {modules!r}:
-    importlib.import_module('er50_gui.' + name)
+    importlib.import_module(name)
 try:
-    importlib.import_module('er50_gui.tk_window')
+    importlib.import_module('er50_gui.views.window')
 except ImportError as exc:
     print('view blocked:', exc)
 print('imported', len({modules!r}))
@@ -164,15 +85,25 @@ print('imported', len({modules!r}))
     assert "view blocked: blocked: tkinter" in done.stdout  # the block is real
 
 
+def test_no_controller_writes_another_controllers_fields():
+    """The path and poses controllers depend on the runner, never on each other or the state."""
+    for name in ("path", "poses", "jog", "target", "kinematics"):
+        source = (ROOT / "er50_gui" / "controllers" / f"{name}.py").read_text()
+        assert "operator_state" not in source, name
+        for other in ("target", "path", "poses", "jog"):
+            if other != name:
+                assert f"controllers.{other} import" not in source, (name, other)
+
+
 # ---------------------------------------------------------------- the form
 def test_form_adapts_to_the_robot(arm):
-    assert [f.label for f in arm.fields] == ["X [mm]", "Y [mm]", "Z [mm]", "Roll [deg]",
-                                             "Pitch [deg]", "Yaw [deg]"]
-    assert arm.choose_robot("leg")
+    assert [f.label for f in arm.target.fields] == ["X [mm]", "Y [mm]", "Z [mm]", "Roll [deg]",
+                                                    "Pitch [deg]", "Yaw [deg]"]
+    assert arm.runner.choose_robot("leg")
     finish(arm)
-    assert arm.model.position_only
-    assert [f.label for f in arm.fields] == ["X [mm]", "Y [mm]", "Z [mm]"]
-    np.testing.assert_allclose(arm.q, arm.model.home)
+    assert arm.runner.model.position_only
+    assert [f.label for f in arm.target.fields] == ["X [mm]", "Y [mm]", "Z [mm]"]
+    np.testing.assert_allclose(arm.runner.q, arm.runner.model.home)
 
 
 @pytest.mark.parametrize("field, text, reason", [
@@ -184,123 +115,130 @@ def test_form_adapts_to_the_robot(arm):
     ("pitch", "720", "outside -360..360 deg"),
 ])
 def test_a_bad_value_is_marked_at_its_field_and_nothing_moves(arm, field, text, reason):
-    arm.set_text(field, text)
-    assert arm.solve() is None
-    assert reason in arm.field_errors[field]
-    assert set(arm.field_errors) == {field}
-    assert arm.status_line.startswith("Not moved; fix the marked fields.")
-    assert not arm.move()
-    assert arm.output.delivered == []
+    arm.target.set_text(field, text)
+    assert reason in arm.target.errors[field]  # marked as typed, before any command
+    assert arm.target.solve() is None
+    assert set(arm.target.errors) == {field}
+    assert status(arm).startswith("Not solved; fix the marked fields.")
+    for mode in MoveMode:
+        arm.target.set_mode(mode)
+        assert not arm.target.move()
+        assert status(arm).startswith("Not moved; fix the marked fields.")
+    assert arm.runner.output.delivered == []
 
 
 def test_use_current_pose_fills_the_form_with_the_tcp(arm):
-    arm.set_text("x", "garbage")
-    assert arm.use_current_pose()
-    tcp = toolbox_tcp(arm.model, arm.q)
-    assert float(arm.texts["x"]) == pytest.approx(tcp[0, 3] * 1000, abs=1e-3)
-    assert float(arm.texts["z"]) == pytest.approx(tcp[2, 3] * 1000, abs=1e-3)
-    assert arm.field_errors == {}
+    arm.target.set_text("x", "garbage")
+    assert arm.target.use_current_pose()
+    tcp = toolbox_tcp(arm.runner.model, arm.runner.q)
+    assert float(arm.target.texts["x"]) == pytest.approx(tcp[0, 3] * 1000, abs=1e-3)
+    assert float(arm.target.texts["z"]) == pytest.approx(tcp[2, 3] * 1000, abs=1e-3)
+    assert arm.target.errors == {}
 
 
 def test_bad_motion_settings_are_marked(arm):
-    type_fk_of(arm, arm.model.home)
-    arm.solve()
-    arm.set_text("speed_percent", "0")
-    assert not arm.move()
-    assert "outside 1..100 %" in arm.setting_errors["speed_percent"]
-    arm.set_text("speed_percent", "fast")
-    assert not arm.jog_joint(0, +1)
-    assert arm.setting_errors["speed_percent"] == "'fast' is not a number"
-    assert arm.output.delivered == []
+    type_fk_of(arm, arm.runner.model.home)
+    arm.target.solve()
+    arm.settings.set_text("speed_percent", "0")
+    assert not arm.target.move()
+    assert "outside 1..100 %" in arm.settings.errors["speed_percent"]
+    arm.settings.set_text("speed_percent", "fast")
+    assert not arm.jog.press(JogAxis(joint=0), +1)
+    assert arm.settings.errors["speed_percent"] == "'fast' is not a number"
+    assert arm.runner.output.delivered == []
 
 
 # ---------------------------------------------------------------- solving
 def test_solve_shows_every_solution_and_selects_the_nearest_valid(arm):
+    model = arm.runner.model
     q_goal = deg_to_rad([20, -40, 160, 30, 50, -20])
     type_fk_of(arm, q_goal)
-    view = arm.solve()
-    result = arm.ik
+    view = arm.target.solve()
+    result = arm.target.solved.ik
     assert view is not None and view.status == "ok"
     assert len(view.rows) == len(result.solutions) >= 4
-    target = arm.target
+    assert [row.number for row in view.rows] == list(range(1, len(view.rows) + 1))
     for row in view.rows:
-        reached = toolbox_tcp(arm.model, deg_to_rad(row.joints_deg))
-        np.testing.assert_allclose(reached, target, atol=1e-6)
+        reached = toolbox_tcp(model, deg_to_rad(row.joints_deg))
+        np.testing.assert_allclose(reached, arm.target.target, atol=1e-6)
         assert row.configuration.count("/") == 2
         assert (row.note == "within limits") == row.valid
         if not row.valid:
-            assert row.note.startswith("blocked by joint_")
+            assert row.note.startswith("outside: joint_")
     valid = [r for r in view.rows if r.valid]
     assert view.selected == min(valid, key=lambda r: r.distance_s).index
     np.testing.assert_allclose(view.rows[view.selected].joints_deg, np.degrees(q_goal),
                                atol=1e-6)  # from home, the typed pose's own joints are nearest
-    info = arm.selection_info()
-    assert info.manipulability == pytest.approx(arm.model.manipulability(q_goal), rel=1e-6)
+    info = arm.target.selection_info()
+    assert info.manipulability == pytest.approx(model.manipulability(q_goal), rel=1e-6)
     assert info.warning == ""
+    assert arm.target.shows_solved()
 
 
 def test_an_unreachable_target_says_why_and_cannot_be_moved_to(arm):
     type_pose(arm, [4000, 0, 1000], [180, 0, 180])
-    view = arm.solve()
+    view = arm.target.solve()
     assert view.status == "unreachable" and view.rows == () and view.selected is None
     assert "out of reach" in view.message and "mm outside the workspace" in view.message
-    assert not arm.move()
-    assert "Solve a target first" in arm.status_line
+    assert not arm.target.move()
+    assert "no solution within the joint limits" in status(arm)
 
 
 def test_choosing_another_solution_and_a_blocked_one(arm):
     type_fk_of(arm, deg_to_rad([20, -40, 160, 30, 50, -20]))
-    view = arm.solve()
+    view = arm.target.solve()
     other = next(r for r in view.rows if r.valid and r.index != view.selected)
-    info = arm.select(other.index)
-    assert info.valid and arm.selected == other.index
+    info = arm.target.select(other.index)
+    assert info.valid and arm.target.selected == other.index
     assert info.condition_number == pytest.approx(
-        arm.model.condition_number(deg_to_rad(other.joints_deg)), rel=1e-6)
+        arm.runner.model.condition_number(deg_to_rad(other.joints_deg)), rel=1e-6)
     blocked = next(r for r in view.rows if not r.valid)
-    assert not arm.select(blocked.index).valid
-    assert not arm.move()
-    assert "blocked by" in arm.status_line
-    assert arm.output.delivered == []
-    assert arm.select(99) is None
+    assert not arm.target.select(blocked.index).valid
+    assert f"Solution {blocked.number} cannot be used" in status(arm)
+    assert not arm.target.move()
+    assert "outside the joint ranges" in status(arm)
+    assert arm.runner.output.delivered == []
+    assert arm.target.select(99) is None
 
 
 def test_a_solution_near_the_wrist_singularity_is_flagged(arm):
     type_fk_of(arm, deg_to_rad([10, -50, 160, 0, 1.0, 0]))
-    arm.solve()
-    warning = arm.selection_info().warning
+    arm.target.solve()
+    warning = arm.target.selection_info().warning
     assert "wrist singularity" in warning and "condition number" in warning
 
 
 # ---------------------------------------------------------------- moving
 def test_movej_reaches_the_selected_solution_through_the_output(arm):
+    model = arm.runner.model
     q_goal = deg_to_rad([20, -40, 160, 30, 50, -20])
     type_fk_of(arm, q_goal)
-    arm.solve()
-    assert arm.move()
+    arm.target.solve()
+    assert arm.target.move()
     finish(arm)
     sent = delivered_q(arm)
-    assert len(sent) == len(arm.last_trajectory) > 10
-    np.testing.assert_allclose(sent[0], arm.model.home, atol=1e-12)
+    assert len(sent) == len(arm.runner.last_trajectory) > 10
+    np.testing.assert_allclose(sent[0], model.home, atol=1e-12)
     np.testing.assert_allclose(sent[-1], q_goal, atol=1e-9)
-    np.testing.assert_allclose(arm.q, q_goal, atol=1e-9)
-    live = arm.live_state()
-    np.testing.assert_allclose(live.tcp_mm, toolbox_tcp(arm.model, q_goal)[:3, 3] * 1000,
-                               atol=1e-6)
-    assert live.activity is Activity.IDLE and live.progress is None
-    assert "MoveJ: Sent" in arm.status_line
-    assert len(arm.trace) == len(sent)
+    np.testing.assert_allclose(arm.runner.q, q_goal, atol=1e-9)
+    state = arm.state_dict()
+    np.testing.assert_allclose(state["tcp_mm"], toolbox_tcp(model, q_goal)[:3, 3] * 1000,
+                               atol=1e-3)
+    assert state["activity"] == "idle" and not state["moving"]
+    assert status(arm) == "MoveJ to solution 1: done."
+    assert len(arm.runner.trace) == len(sent)
 
 
 def test_movel_keeps_the_tcp_on_the_straight_line(arm):
-    start_tcp = arm.model.fk(arm.q)
+    model = arm.runner.model
+    start_tcp = model.fk(arm.runner.q)
     goal = start_tcp.copy()
     goal[:3, 3] += [0.0, 0.3, -0.2]
-    type_fk_of(arm, arm.model.ik(goal, arm.q).q)
-    arm.solve()
-    arm.set_mode(MoveMode.MOVEL)
-    assert arm.move()
+    type_fk_of(arm, model.ik(goal, arm.runner.q).q)
+    arm.target.set_mode(MoveMode.MOVEL)
+    assert arm.target.move()
     finish(arm)
-    tcp = np.array([toolbox_tcp(arm.model, q)[:3, 3] for q in delivered_q(arm)])
+    tcp = np.array([toolbox_tcp(model, q)[:3, 3] for q in delivered_q(arm)])
     direction = (goal[:3, 3] - start_tcp[:3, 3]) / np.linalg.norm(goal[:3, 3] - start_tcp[:3, 3])
     offsets = tcp - start_tcp[:3, 3]
     off_line = offsets - np.outer(offsets @ direction, direction)
@@ -312,67 +250,381 @@ def test_the_speed_override_slows_the_motion(arm):
     q_goal = deg_to_rad([40, -30, 150, 0, 40, 0])
     durations = {}
     for percent in ("100", "25"):
-        arm.set_text("speed_percent", percent)
+        arm.settings.set_text("speed_percent", percent)
         type_fk_of(arm, q_goal)
-        arm.solve()
-        assert arm.move()
+        arm.target.solve()
+        assert arm.target.move()
         finish(arm)
-        durations[percent] = arm.last_trajectory.duration
-        arm.move_to_joints(arm.model.home, "back home")
-        finish(arm)
+        durations[percent] = arm.runner.last_trajectory.duration
+        move_to_joints(arm, arm.runner.model.home)
     assert durations["25"] == pytest.approx(4 * durations["100"], rel=0.03)
 
 
 def test_stop_halts_mid_move_and_holds_the_last_sample():
     clock = VirtualClock()
-    operator = started(clock=clock)
+    state = started(clock=clock)
     try:
-        q_goal = deg_to_rad([60, -30, 150, 0, 40, 0])
-        type_fk_of(operator, q_goal)
-        operator.solve()
+        type_fk_of(state, deg_to_rad([60, -30, 150, 0, 40, 0]))
+        state.target.solve()
         clock.arm(gate_at_s=0.5)
-        assert operator.move()
+        assert state.target.move()
         assert clock.reached.wait(WAIT_S)
-        operator.poll()
-        assert operator.moving and operator.live_state().progress > 0
-        assert not operator.jog_joint(0, +1)  # refused while moving
-        operator.stop()
+        state.poll()
+        assert state.runner.moving and state.runner.progress > 0
+        assert not state.target.move()  # refused while moving
+        state.stop()
         clock.release()
-        finish(operator)
-        sent = delivered_q(operator)
-        total = len(operator.last_trajectory)
-        assert 0 < len(sent) < total
-        np.testing.assert_allclose(operator.q, sent[-1])
-        assert "Stopped by the operator" in operator.status_line
-        entry = operator.log_entries[-1]
-        assert entry.level is Level.WARNING
+        finish(state)
+        sent = delivered_q(state)
+        assert 0 < len(sent) < len(state.runner.last_trajectory)
+        np.testing.assert_allclose(state.runner.q, sent[-1])
+        assert status(state) == "MoveJ to solution 1: stopped; the robot holds its position."
+        assert state.log.status_level is Level.WARNING
     finally:
-        operator.close()
+        state.close()
+
+
+# ---------------------------------------------------------------- what was seen: the target
+def test_movel_to_a_typed_target_without_solve_goes_there(arm):
+    """Seen: Y 300, Z 900 typed, MoveL pressed: 'Sent 1 samples', nothing moved."""
+    model = arm.runner.model
+    here = model.fk(arm.runner.q)
+    arm.target.set_text("y", "300")
+    arm.target.set_text("z", "900")
+    arm.target.set_mode(MoveMode.MOVEL)
+    assert arm.target.move()
+    finish(arm)
+    reached = toolbox_tcp(model, arm.runner.q)
+    np.testing.assert_allclose(reached[:3, 3], [here[0, 3], 0.300, 0.900], atol=1e-6)
+    np.testing.assert_allclose(reached[:3, :3], here[:3, :3], atol=1e-9)
+    assert arm.target.shows_solved()  # the table shows the target moved to
+
+
+def test_movej_with_a_changed_form_solves_shows_and_asks_again(arm):
+    """Seen: a solved target, then X typed over: Move went to the old target."""
+    type_fk_of(arm, deg_to_rad([20, -40, 160, 30, 50, -20]))
+    arm.target.solve()
+    old_target = arm.target.target.copy()
+    arm.target.set_text("z", str(float(arm.target.texts["z"]) - 100.0))
+    assert not arm.target.shows_solved()
+    assert not arm.target.move()
+    assert "changed since its solutions were shown" in status(arm)
+    assert arm.runner.output.delivered == []
+    assert arm.target.shows_solved()  # the new solutions are on the screen now
+    assert arm.target.target[2, 3] == pytest.approx(old_target[2, 3] - 0.1)
+    assert arm.target.move()  # the second press moves to what is shown
+    finish(arm)
+    np.testing.assert_allclose(toolbox_tcp(arm.runner.model, arm.runner.q),
+                               arm.target.target, atol=1e-6)
+
+
+def test_an_invalid_field_after_solve_refuses_and_stays_marked(arm):
+    """Seen: 'abc' typed into X after a Solve: the arm made a MoveJ to the old target."""
+    type_fk_of(arm, deg_to_rad([20, -40, 160, 30, 50, -20]))
+    arm.target.solve()
+    arm.target.set_text("x", "abc")
+    assert not arm.target.move()
+    assert arm.target.errors == {"x": "'abc' is not a number"}
+    arm.target.set_text("x", "abc")  # a key release with the text unchanged (Alt+M)
+    arm.settings.set_text("tcp_speed_mm_s", "-5")
+    arm.settings.set_text("tcp_speed_mm_s", "-5")
+    assert "x" in arm.target.errors and "tcp_speed_mm_s" in arm.settings.errors
+    assert arm.runner.output.delivered == []
+
+
+# ---------------------------------------------------------------- what was seen: robots
+SEAM = """x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg
+1500,-200,1000,180,0,180
+1500,0,1000,180,0,180
+1500,200,1000,180,0,180
+1400,200,1000,180,0,180
+"""
+
+
+def write(tmp_path, name, text) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_a_robot_change_clears_what_belonged_to_the_old_robot(arm, tmp_path):
+    """Seen: the arm's seam checked against the leg; the leg's step drawn at the arm's base."""
+    assert arm.path.open_csv(write(tmp_path, "seam.csv", SEAM))
+    type_fk_of(arm, deg_to_rad([20, -40, 160, 30, 50, -20]))
+    arm.target.solve()
+    assert arm.runner.choose_robot("leg")
+    finish(arm)
+    assert arm.path.waypoints == [] and arm.path.source == ""
+    assert arm.target.view is None and arm.runner.planned_path is None
+    assert "Cleared the solutions and the path seam.csv of the previous robot" in status(arm)
+    assert not arm.path.check()
+    assert "Open a path file first" in status(arm)
+    assert arm.path.generate_steps({"length": "80", "height": "30", "duration": "1"})
+    assert arm.runner.choose_robot("er50")
+    finish(arm)
+    assert arm.path.waypoints == [] and arm.path.positions().shape == (0, 3)
+    assert "the path step 80 mm long" in status(arm)
+    assert not arm.path.generate_steps({"length": "80", "height": "30", "duration": "1"})
+    assert "ER50-C20 is an arm" in status(arm)
+
+
+def test_switching_robots_and_a_bad_robot_file(arm, tmp_path):
+    runner = arm.runner
+    assert runner.choose_robot("leg")
+    finish(arm)
+    assert runner.model.name == "leg" and runner.output.model is runner.model
+    bad = write(tmp_path, "bad.yaml", "name: broken\nkind: arm\n")
+    assert runner.choose_robot(str(bad))
+    finish(arm)
+    assert runner.model.name == "leg" and runner.robot_choice == "leg"
+    assert any("bad.yaml" in e.text for e in arm.log.entries if e.level is Level.ERROR)
+    assert "Still working with leg" in status(arm)
+    assert runner.choose_robot("er50")
+    finish(arm)
+    assert runner.model.name == "ER50-C20"
+
+
+# ---------------------------------------------------------------- paths
+def test_a_path_with_a_bad_row_is_refused_with_its_row_and_column(arm, tmp_path):
+    bad = SEAM.replace("1500,0,1000", "1500,zero,1000")
+    assert not arm.path.open_csv(write(tmp_path, "bad.csv", bad))
+    assert "row 2" in status(arm) and "y_mm" in status(arm)
+    assert arm.path.waypoints == []
+    assert not arm.path.replay()
+
+
+def test_the_preview_marks_unreachable_waypoints(arm, tmp_path):
+    far = SEAM.replace("1500,0,1000", "3500,0,1000")
+    assert arm.path.open_csv(write(tmp_path, "far.csv", far))
+    assert arm.path.reachable.tolist() == [True, False, True, True]
+    assert "1 unreachable" in status(arm) and "rows 2" in status(arm)
+    np.testing.assert_allclose(arm.path.positions()[1], [3.5, 0, 1.0])
+    assert arm.path.check()
+    finish(arm)
+    assert arm.path.check_message.startswith("Row 2:")
+
+
+def test_check_replay_and_export_a_weld_path(arm, tmp_path):
+    path = arm.path
+    assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+    assert path.check()
+    finish(arm)
+    assert arm.log.status_level is Level.INFO, status(arm)
+    assert arm.runner.planned_path is not None  # the checked plan is drawn
+    assert path.replay()
+    finish(arm)
+    assert path.state is ReplayState.IDLE and path.progress() == 1.0 and path.completed
+    tcp = np.array([toolbox_tcp(arm.runner.model, q)[:3, 3] for q in delivered_q(arm)])
+    for waypoint in path.positions():
+        assert np.min(np.linalg.norm(tcp - waypoint, axis=1)) < 1e-6
+    np.testing.assert_allclose(tcp[-1], path.positions()[-1], atol=1e-6)
+    assert path.export(tmp_path / "seam_traj.csv", tmp_path / "seam_traj.png")
+    rows = (tmp_path / "seam_traj.csv").read_text().splitlines()
+    assert len(rows) == len(path.trajectory) + 1 and not rows[0].startswith("#")
+    assert (tmp_path / "seam_traj.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def _segment_distance(p, a, b) -> float:
+    t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * (b - a))))
+
+
+def _seam_rotation_error_deg(model, seam_poses, tcp_pose) -> float:
+    """Angle between the TCP's rotation and the seam's SLERP at the TCP's point [deg]."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    best = np.inf
+    for a, b in zip(seam_poses, seam_poses[1:], strict=False):
+        p, pa, pb = tcp_pose[:3, 3], a[:3, 3], b[:3, 3]
+        s = float(np.clip(np.dot(p - pa, pb - pa) / np.dot(pb - pa, pb - pa), 0.0, 1.0))
+        if np.linalg.norm(p - (pa + s * (pb - pa))) > 1e-5:
+            continue
+        planned = Slerp([0, 1], Rotation.from_matrix([a[:3, :3], b[:3, :3]]))([s])
+        error = (planned.inv() * Rotation.from_matrix(tcp_pose[:3, :3])).magnitude()[0]
+        best = min(best, np.degrees(error))
+    return best
+
+
+def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path):
+    """Seen: paused, jogged Z +10 mm, resumed: the torch went straight to the next waypoint."""
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        model, path = state.runner.model, state.path
+        assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+        assert path.replay()
+        clock.arm(gate_at_s=3.0)
+        assert clock.reached.wait(WAIT_S)
+        assert path.pause()
+        clock.release()
+        finish(state)
+        assert path.state is ReplayState.PAUSED
+        assert "STOP" not in " ".join(state.log.tail(4)) and "Paused at" in status(state)
+        stop_pose = model.fk(state.runner.q)
+        # Jog while paused: allowed; Resume then regains first.
+        state.jog.set_mode(JogMode.INCREMENTAL)
+        assert state.jog.press(JogAxis(tcp="z"), +1)
+        finish(state)
+        np.testing.assert_allclose(model.fk(state.runner.q)[:3, 3],
+                                   stop_pose[:3, 3] + [0, 0, 0.010], atol=1e-7)
+        assert path.state is ReplayState.PAUSED
+        before_resume = len(state.runner.output.delivered)
+        assert path.resume()
+        assert "Regaining the path: the TCP goes back 10.0 mm" in status(state)
+        finish(state)
+        assert path.state is ReplayState.IDLE and path.progress() == 1.0 and path.completed
+        sent = delivered_q(state)[before_resume:]
+        poses = [toolbox_tcp(model, q) for q in sent]
+        regained = next(i for i, pose in enumerate(poses)
+                        if np.linalg.norm(pose[:3, 3] - stop_pose[:3, 3]) < 1e-7)
+        # The regain is a straight line down to the stop point ...
+        for pose in poses[:regained]:
+            assert _segment_distance(pose[:3, 3], stop_pose[:3, 3] + [0, 0, 0.010],
+                                     stop_pose[:3, 3]) < 1e-8
+        # ... and from there on every sample lies on the seam with the seam's orientation.
+        seam = path.positions()
+        for pose in poses[regained:]:
+            distance = min(_segment_distance(pose[:3, 3], a, b)
+                           for a, b in zip(seam, seam[1:], strict=False))
+            assert distance < 1e-5  # 0.01 mm
+            assert _seam_rotation_error_deg(model, path.waypoints, pose) < 0.01
+        np.testing.assert_allclose(poses[-1][:3, 3], seam[-1], atol=1e-6)
+    finally:
+        state.close()
+
+
+def test_export_after_pause_and_resume_writes_the_whole_executed_motion(tmp_path):
+    """Seen: Export after Pause/Resume wrote only the resumed remainder (822 of 1075 samples)."""
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        path = state.path
+        assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+        start = len(state.runner.output.delivered)
+        assert path.replay()
+        clock.arm(gate_at_s=2.0)
+        assert clock.reached.wait(WAIT_S)
+        assert path.pause()
+        clock.release()
+        finish(state)
+        assert path.export(tmp_path / "paused.csv", tmp_path / "paused.png")
+        paused = (tmp_path / "paused.csv").read_text().splitlines()
+        assert paused[0].startswith("# partial:") and "paused" in paused[0]
+        assert path.resume()
+        finish(state)
+        assert path.export(tmp_path / "whole.csv", tmp_path / "whole.png")
+        rows = (tmp_path / "whole.csv").read_text().splitlines()
+        assert not rows[0].startswith("#")
+        exported = np.radians(np.array([[float(v) for v in r.split(",")[1:]] for r in rows[1:]]))
+        delivered = delivered_q(state)[start:]
+        # Every motion starts with the position held: that sample is delivered again, once.
+        repeated = np.flatnonzero(np.abs(np.diff(delivered, axis=0)).max(axis=1) == 0.0) + 1
+        assert len(repeated) == 1
+        delivered = np.delete(delivered, repeated, axis=0)
+        assert len(exported) == len(delivered)
+        np.testing.assert_allclose(exported, delivered, atol=1e-9)
+    finally:
+        state.close()
+
+
+def test_leg_step_generator_and_foot_path(leg_state, tmp_path):
+    leg, path = leg_state, leg_state.path
+    model = leg.runner.model
+    foot = model.fk(leg.runner.q)[:3, 3].copy()
+    assert path.generate_steps({"length": "100", "height": "40", "duration": "1"})
+    assert path.reachable.all()
+    assert path.replay()
+    finish(leg)
+    assert path.progress() == 1.0
+    heights = np.array([model.fk(q)[2, 3] for q in delivered_q(leg)])
+    assert heights.max() == pytest.approx(foot[2] + 0.040, abs=1e-4)
+    np.testing.assert_allclose(model.fk(leg.runner.q)[:3, 3], foot, atol=1e-6)
+    assert not path.generate_steps({"length": "x", "height": "40", "duration": "1"})
+    assert "Step length [mm]: 'x' is not a number" in status(leg)
+    x, y, z = np.round(foot * 1000, 3)
+    csv = f"x_mm,y_mm,z_mm\n{x},{y},{z}\n{x + 50},{y},{z}\n{x + 50},{y},{z + 30}\n"
+    assert path.open_csv(write(tmp_path, "foot.csv", csv))
+    assert path.replay()
+    finish(leg)
+    np.testing.assert_allclose(model.fk(leg.runner.q)[:3, 3], foot + [0.05, 0, 0.03], atol=1e-6)
 
 
 # ---------------------------------------------------------------- jogging
-def test_jog_joint_moves_exactly_one_step_and_refuses_past_the_limit(arm):
-    arm.set_text("joint_step_deg", "7.5")
-    assert arm.jog_joint(1, -1)
-    finish(arm)
-    expected = arm.model.home.copy()
-    expected[1] -= np.radians(7.5)
-    np.testing.assert_allclose(arm.q, expected, atol=1e-12)
-    sent_before = len(arm.output.delivered)
-    arm.set_text("joint_step_deg", "90")
-    assert not arm.jog_joint(1, -1)  # -67.5 - 90 < -90
-    assert "joint_2 would leave its range -90.0..90.0 deg" in arm.status_line
-    assert len(arm.output.delivered) == sent_before
+def test_hold_to_jog_moves_at_the_jog_speed_and_stops_within_one_period():
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        model, runner = state.runner.model, state.runner
+        start = runner.q.copy()
+        state.settings.set_text("jog_percent", "10")
+        clock.arm(gate_at_s=1.0)
+        assert state.jog.press(JogAxis(joint=0), +1)
+        assert clock.reached.wait(WAIT_S)
+        state.poll()
+        assert state.jog.press(JogAxis(joint=0), +1)  # the key's auto-repeat: merged
+        state.jog.release(JogAxis(joint=0), +1)
+        at_release = len(runner.output.delivered)
+        clock.release()
+        finish(state)
+        assert len(runner.output.delivered) - at_release <= 1  # within one period
+        speed, accel = model.max_speed[0] * 0.10, model.max_accel[0]
+        expected = speed * 1.0 - speed**2 / (2 * accel)  # a full-acceleration ramp, then v
+        moved = runner.q[0] - start[0]
+        assert moved == pytest.approx(expected, rel=0.02)
+        assert moved == pytest.approx(speed * 1.0, rel=0.10)  # the issue's 10 %
+        np.testing.assert_allclose(runner.q[1:], start[1:], atol=1e-12)
+    finally:
+        state.close()
+
+
+def test_a_held_jog_stops_at_the_soft_limit_and_says_so(arm):
+    runner = arm.runner
+    arm.settings.set_text("jog_percent", "100")
+    assert arm.jog.press(JogAxis(joint=1), -1)
+    finish(arm)  # the virtual clock lets it run until the limit
+    assert runner.q[1] == pytest.approx(runner.model.limits[1, 0], abs=1e-12)
+    assert "stopped at the end of the jog range" in status(arm)
+    assert not arm.jog.press(JogAxis(joint=1), -1)
+    assert "joint_2 is at the end of its range -90.0..90.0 deg" in status(arm)
+
+
+def test_incremental_presses_are_merged_and_clamped_at_the_limit():
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        runner, jog = state.runner, state.jog
+        jog.set_mode(JogMode.INCREMENTAL)
+        state.settings.set_text("joint_step_deg", "2")
+        start = runner.q.copy()
+        clock.arm(gate_at_s=0.05)
+        assert jog.press(JogAxis(joint=3), +1)
+        assert clock.reached.wait(WAIT_S)
+        for _ in range(4):  # four fast clicks while the first step runs: none refused
+            assert jog.press(JogAxis(joint=3), +1)
+        clock.release()
+        finish(state)
+        assert runner.q[3] - start[3] == pytest.approx(np.radians(10.0), abs=1e-12)
+        state.settings.set_text("joint_step_deg", "90")
+        for _ in range(3):
+            jog.press(JogAxis(joint=1), -1)
+            finish(state)
+        assert runner.q[1] == pytest.approx(runner.model.limits[1, 0], abs=1e-12)
+        assert "joint_2 stopped at the end of its range, short of the step" in \
+            " ".join(state.log.tail(6))
+    finally:
+        state.close()
 
 
 @pytest.mark.parametrize("frame", [Frame.BASE, Frame.TOOL])
 @pytest.mark.parametrize("axis, sign", [("x", 1), ("z", -1), ("roll", 1), ("yaw", -1)])
 def test_jog_tcp_steps_along_and_about_the_chosen_frame(arm, frame, axis, sign):
-    before = toolbox_tcp(arm.model, arm.q)
-    arm.set_jog_frame(frame)
-    assert arm.jog_tcp(axis, sign)
+    model = arm.runner.model
+    before = toolbox_tcp(model, arm.runner.q)
+    arm.jog.set_mode(JogMode.INCREMENTAL)
+    arm.jog.set_frame(frame)
+    assert arm.jog.press(JogAxis(tcp=axis), sign)
     finish(arm)
-    after = toolbox_tcp(arm.model, arm.q)
+    after = toolbox_tcp(model, arm.runner.q)
     delta = np.eye(4)
     if axis in "xyz":
         delta[:3, 3] = sign * 0.010 * np.eye(3)["xyz".index(axis)]
@@ -389,174 +641,114 @@ def test_jog_tcp_steps_along_and_about_the_chosen_frame(arm, frame, axis, sign):
     np.testing.assert_allclose(after, expected, atol=1e-7)
 
 
-def test_leg_jogs_positions_only(leg_operator):
-    leg = leg_operator
-    before = toolbox_tcp(leg.model, leg.q)[:3, 3]
-    assert leg.jog_tcp("z", +1)
+def test_base_frame_rotations_turn_about_the_world_axes_by_the_readme_convention(arm):
+    """Seen: base-frame 'roll +' at R 180 showed R 174.7. By the RPY convention of the README
+    (R = Rz(yaw) Ry(pitch) Rx(roll)) a turn of +d about the world X axis is Rx(d) R; at
+    yaw 180 deg that is Rz(180) Rx(roll - d): the displayed roll goes down, as the numbers say.
+    At yaw 0 the same jog raises the displayed roll by d."""
+    model, runner = arm.runner.model, arm.runner
+    arm.jog.set_mode(JogMode.INCREMENTAL)
+    for yaw, roll_change in ((180.0, -5.0), (0.0, +5.0)):
+        goal = np.eye(4)
+        goal[:3, :3] = rpy_to_matrix(np.radians([170.0, 0.0, yaw]))
+        goal[:3, 3] = [1.5, 0.0, 1.0]
+        move_to_joints(arm, model.ik(goal, runner.q).q)
+        roll_before = np.degrees(matrix_to_rpy(model.fk(runner.q)[:3, :3]))[0]
+        assert arm.jog.press(JogAxis(tcp="roll"), +1)
+        finish(arm)
+        after = toolbox_tcp(model, runner.q)
+        expected = rpy_to_matrix(np.radians([5.0, 0, 0])) @ goal[:3, :3]
+        np.testing.assert_allclose(after[:3, :3], expected, atol=1e-9)
+        roll_after = np.degrees(matrix_to_rpy(after[:3, :3]))[0]
+        assert roll_after - roll_before == pytest.approx(roll_change, abs=1e-6)
+
+
+def test_leg_jogs_positions_only(leg_state):
+    leg = leg_state
+    model = leg.runner.model
+    before = toolbox_tcp(model, leg.runner.q)[:3, 3]
+    leg.jog.set_mode(JogMode.INCREMENTAL)
+    assert leg.jog.press(JogAxis(tcp="z"), +1)
     finish(leg)
-    np.testing.assert_allclose(leg.model.fk(leg.q)[:3, 3], before + [0, 0, 0.010], atol=1e-7)
-    assert not leg.jog_tcp("roll", +1)
-    assert "jogs along x, y, z" in leg.status_line
+    np.testing.assert_allclose(model.fk(leg.runner.q)[:3, 3], before + [0, 0, 0.010], atol=1e-7)
+    assert not leg.jog.press(JogAxis(tcp="roll"), +1)
+    assert "jogs along x, y, z" in status(leg)
 
 
 # ---------------------------------------------------------------- named poses
-def test_named_poses_save_go_to_rename_delete(arm, tmp_path):
-    from motion.pose_store import PoseStore
-
-    poses = PosesController(arm, PoseStore(tmp_path / "poses.json"))
-    q_saved = deg_to_rad([30, -20, 140, 10, 60, 5])
-    arm.move_to_joints(q_saved, "setup")
-    finish(arm)
-    assert poses.save("above seam")
-    assert poses.names() == ["above seam"]
-    assert not poses.save("above seam")  # never overwritten silently
-    assert "already exists" in arm.status_line
-    assert not poses.save("   ")
-    arm.move_to_joints(arm.model.home, "home")
-    finish(arm)
-    assert poses.go_to("above seam")
-    finish(arm)
-    np.testing.assert_allclose(arm.q, q_saved, atol=1e-9)
-    assert poses.rename("above seam", "seam start")
-    assert poses.names() == ["seam start"]
-    assert not poses.go_to("above seam")
-    assert poses.delete("seam start")
-    assert poses.names() == []
-    stored = json.loads((tmp_path / "poses.json").read_text())
-    assert stored["robots"] in ({}, {"ER50-C20": {}})
-
-
-# ---------------------------------------------------------------- paths
-SEAM = """x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg
-1500,-200,1000,180,0,180
-1500,0,1000,180,0,180
-1500,200,1000,180,0,180
-1400,200,1000,180,0,180
-"""
-
-
-def write(tmp_path, name, text) -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
-def test_a_path_with_a_bad_row_is_refused_with_its_row_and_column(arm, tmp_path):
-    paths = PathController(arm)
-    bad = SEAM.replace("1500,0,1000", "1500,zero,1000")
-    assert not paths.open_csv(write(tmp_path, "bad.csv", bad))
-    assert "row 2" in arm.status_line and "y_mm" in arm.status_line
-    assert paths.waypoints == []
-    assert not paths.replay()
-
-
-def test_the_preview_marks_unreachable_waypoints(arm, tmp_path):
-    paths = PathController(arm)
-    far = SEAM.replace("1500,0,1000", "3500,0,1000")
-    assert paths.open_csv(write(tmp_path, "far.csv", far))
-    assert paths.reachable.tolist() == [True, False, True, True]
-    assert "1 unreachable" in arm.status_line and "rows 2" in arm.status_line
-    np.testing.assert_allclose(paths.positions()[1], [3.5, 0, 1.0])
-    assert paths.check()
-    finish(arm)
-    assert paths.check_message.startswith("Row 2:")
-
-
-def test_check_replay_and_export_a_weld_path(arm, tmp_path):
-    paths = PathController(arm)
-    assert paths.open_csv(write(tmp_path, "seam.csv", SEAM))
-    assert paths.check()
-    finish(arm)
-    assert arm.log_entries[-1].level is Level.INFO, arm.status_line
-    assert paths.replay()
-    finish(arm)
-    assert paths.state is ReplayState.IDLE and paths.progress() == 1.0
-    tcp = np.array([toolbox_tcp(arm.model, q)[:3, 3] for q in delivered_q(arm)])
-    for waypoint in paths.positions():
-        assert np.min(np.linalg.norm(tcp - waypoint, axis=1)) < 1e-6
-    np.testing.assert_allclose(tcp[-1], paths.positions()[-1], atol=1e-6)
-    assert paths.export(tmp_path / "seam_traj.csv", tmp_path / "seam_traj.png")
-    rows = (tmp_path / "seam_traj.csv").read_text().splitlines()
-    assert len(rows) == len(paths.trajectory) + 1
-    assert (tmp_path / "seam_traj.png").read_bytes()[:4] == b"\x89PNG"
-
-
-def test_pause_and_resume_continue_along_the_seam(tmp_path):
-    clock = VirtualClock()
-    operator = started(clock=clock)
+def test_named_poses_save_overwrite_go_to_rename_delete_undo(tmp_path):
+    state = started(poses_file=tmp_path / "poses.json")
     try:
-        paths = PathController(operator)
-        assert paths.open_csv(write(tmp_path, "seam.csv", SEAM))
-        assert paths.replay()
-        clock.arm(gate_at_s=3.0)
-        assert clock.reached.wait(WAIT_S)
-        assert paths.pause()
-        clock.release()
-        finish(operator)
-        assert paths.state is ReplayState.PAUSED
-        paused_at = len(operator.output.delivered)
-        assert 0 < paths.progress() < 1
-        assert paths.resume()
-        finish(operator)
-        assert paths.state is ReplayState.IDLE and paths.progress() == 1.0
-        tcp = np.array([toolbox_tcp(operator.model, q)[:3, 3] for q in delivered_q(operator)])
-        np.testing.assert_allclose(tcp[-1], paths.positions()[-1], atol=1e-6)
-        # After the pause every TCP position lies on the seam's polyline.
-        seam = paths.positions()
-        distances = [min(_segment_distance(p, a, b) for a, b in zip(seam, seam[1:], strict=False))
-                     for p in tcp[paused_at:]]
-        assert max(distances) < 1e-6
+        poses, runner = state.poses, state.runner
+        q_saved = deg_to_rad([30, -20, 140, 10, 60, 5])
+        move_to_joints(state, q_saved)
+        assert poses.save("above seam") is True
+        assert poses.names() == ["above seam"]
+        move_to_joints(state, runner.model.home)
+        question = poses.save("above seam")  # never overwritten silently: asked first
+        assert isinstance(question, Confirmation) and "Replace it" in question.question
+        stored = state.poses.store.get(runner.model.name, "above seam")
+        np.testing.assert_allclose(stored.joints, q_saved)
+        assert question.confirm()
+        np.testing.assert_allclose(state.poses.store.get(runner.model.name, "above seam").joints,
+                                   runner.model.home)
+        assert poses.save("   ") is False
+        move_to_joints(state, q_saved)
+        assert poses.save("seam start") is True
+        assert poses.go_to("above seam")
+        finish(state)
+        np.testing.assert_allclose(runner.q, runner.model.home, atol=1e-9)
+        assert poses.rename("seam start", "seam begin")
+        assert poses.names() == ["above seam", "seam begin"]
+        question = poses.delete("seam begin")
+        assert poses.names() == ["above seam", "seam begin"]  # nothing before "yes"
+        assert question.confirm()
+        assert poses.names() == ["above seam"] and "Undo brings it back" in status(state)
+        assert poses.undo_delete()
+        assert poses.names() == ["above seam", "seam begin"]
+        np.testing.assert_allclose(state.poses.store.get(runner.model.name, "seam begin").joints,
+                                   q_saved)
+        assert not poses.undo_delete()
+        stored = json.loads((tmp_path / "poses.json").read_text())
+        assert set(stored["robots"]["ER50-C20"]) == {"above seam", "seam begin"}
     finally:
-        operator.close()
+        state.close()
 
 
-def _segment_distance(p, a, b) -> float:
-    t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
-    return float(np.linalg.norm(p - (a + t * (b - a))))
+# ---------------------------------------------------------------- operator language
+def test_a_late_stream_is_said_in_operator_words():
+    """Seen: '122 samples were more than one period late ... shifted by 1989.2 ms'."""
+    from er50_gui.controllers.motion_runner import MotionStatus, _operator_sentence, _Run
+    from outputs.base import StreamResult, StreamStatus
+
+    result = StreamResult(StreamStatus.COMPLETED, "Sent 100 samples ... shifted by 1189.2 ms",
+                          100, None, None, late_samples=12, max_lateness_s=0.4,
+                          shifted_s=1.1892)
+    text = _operator_sentence(_Run(1, "MoveJ", None), MotionStatus.COMPLETED, result)
+    assert text == ("MoveJ: done. It took 1.2 s longer than planned because the computer was "
+                    "busy.")
 
 
-def test_leg_step_generator_and_foot_path(leg_operator, tmp_path):
-    leg = leg_operator
-    paths = PathController(leg)
-    foot = leg.model.fk(leg.q)[:3, 3].copy()
-    assert paths.generate_steps(100.0, 40.0, 1.0)
-    assert paths.reachable.all()
-    assert paths.replay()
-    finish(leg)
-    assert paths.progress() == 1.0
-    heights = np.array([leg.model.fk(q)[2, 3] for q in delivered_q(leg)])
-    assert heights.max() == pytest.approx(foot[2] + 0.040, abs=1e-4)
-    np.testing.assert_allclose(leg.model.fk(leg.q)[:3, 3], foot, atol=1e-6)
-    x, y, z = np.round(foot * 1000, 3)
-    csv = f"x_mm,y_mm,z_mm\n{x},{y},{z}\n{x + 50},{y},{z}\n{x + 50},{y},{z + 30}\n"
-    assert paths.open_csv(write(tmp_path, "foot.csv", csv))
-    assert paths.replay()
-    finish(leg)
-    np.testing.assert_allclose(leg.model.fk(leg.q)[:3, 3], foot + [0.05, 0, 0.03], atol=1e-6)
-    arm = started(output="none")
-    try:
-        assert not PathController(arm).generate_steps(100, 40, 1)  # arms have no step generator
-        assert "for a leg" in arm.status_line
-    finally:
-        arm.close()
+def test_the_state_file_has_what_the_operator_sees(arm, tmp_path):
+    from er50_gui.controllers.state_file import write_state
+
+    type_fk_of(arm, arm.runner.model.home)
+    arm.target.solve()
+    arm.target.set_text("x", "abc")
+    write_state(tmp_path / "state.json", arm.state_dict())
+    state = json.loads((tmp_path / "state.json").read_text())
+    assert state["robot"] == "er50" and state["activity"] == "idle"
+    assert state["solutions"] == len(arm.target.view.rows) and state["selected"] == 1
+    assert state["field_errors"] == {"x": "'abc' is not a number"}
+    assert state["form_shows_solutions"] is False
+    assert state["joint_names"] == list(arm.runner.model.joint_names)
+    np.testing.assert_allclose(state["joints_deg"], np.degrees(arm.runner.model.home), atol=1e-6)
+    readme = (ROOT / "README.md").read_text()
+    for key in state:
+        assert f"`{key}`" in readme, f"the README documents the state file's {key!r}"
 
 
-# ---------------------------------------------------------------- robots and outputs
-def test_switching_robots_and_a_bad_robot_file(arm, tmp_path):
-    assert arm.choose_robot("leg")
-    finish(arm)
-    assert arm.model.name == "leg" and arm.output.model is arm.model
-    bad = write(tmp_path, "bad.yaml", "name: broken\nkind: arm\n")
-    assert arm.choose_robot(str(bad))
-    finish(arm)
-    assert arm.model.name == "leg" and arm.robot_choice == "leg"
-    assert any("bad.yaml" in e.text for e in arm.log_entries if e.level is Level.ERROR)
-    assert "Still working with leg" in arm.status_line
-    assert arm.choose_robot("er50")
-    finish(arm)
-    assert arm.model.name == "ER50-C20"
-
-
+# ---------------------------------------------------------------- outputs and failures
 def test_an_output_that_cannot_open_falls_back_to_the_preview():
     from outputs import OutputError, make_output
 
@@ -565,54 +757,42 @@ def test_an_output_that_cannot_open_falls_back_to_the_preview():
             raise OutputError("no ROS master at http://127.0.0.1:1")
         return make_output(name, model)
 
-    operator = started(output="ros", make_output=unreachable)
+    state = started(output="ros", make_output=unreachable)
     try:
-        assert operator.output_name == "none"
-        assert any("cannot be opened (no ROS master" in e.text for e in operator.log_entries)
-        assert "preview only" in operator.output_text()
+        assert state.runner.output_name == "none"
+        assert any("cannot be opened (no ROS master" in e.text for e in state.log.entries)
+        assert "preview only" in state.runner.output_text()
     finally:
-        operator.close()
+        state.close()
 
 
 def test_an_unexpected_failure_is_a_sentence_not_a_traceback(arm):
     def broken_plan():
         raise ZeroDivisionError("division by zero")
 
-    assert arm.run_motion("MoveJ", broken_plan)
+    assert arm.runner.run_motion("MoveJ", broken_plan)
     finish(arm)
-    assert arm.status_line.startswith("MoveJ: Unexpected problem while moving "
-                                      "(ZeroDivisionError")
-    assert "Traceback" not in arm.status_line and arm.activity is Activity.IDLE
+    assert status(arm).startswith("MoveJ: Unexpected problem while moving (ZeroDivisionError")
+    assert "Traceback" not in status(arm) and arm.runner.activity is Activity.IDLE
 
 
 def test_the_real_pybullet_output_executes_a_move():
     """The embedded default: PyBullet DIRECT, streamed in real time on the real clock."""
-    operator = OperatorController("er50", "sim")
-    operator.start()
+    from er50_gui.controllers.operator_state import OperatorState
+
+    state = OperatorState("er50", "sim")
+    state.start()
     try:
-        assert operator.wait_idle(WAIT_S) and operator.output_name == "sim", operator.status_line
-        q_goal = operator.model.home + deg_to_rad([8, 5, -5, 0, 5, 10])
-        type_fk_of(operator, q_goal)
-        operator.solve()
-        operator.set_text("speed_percent", "100")
-        assert operator.move()
-        finish(operator)
-        assert "Sent" in operator.status_line and "tracking error" in operator.status_line
-        np.testing.assert_allclose(operator.q, q_goal, atol=1e-9)
-        measured = operator.output.measured_q()
+        assert state.wait_idle(WAIT_S) and state.runner.output_name == "sim", status(state)
+        q_goal = state.runner.model.home + deg_to_rad([8, 5, -5, 0, 5, 10])
+        type_fk_of(state, q_goal)
+        state.target.solve()
+        state.settings.set_text("speed_percent", "100")
+        assert state.target.move()
+        finish(state)
+        assert "done (the robot followed within" in status(state)
+        np.testing.assert_allclose(state.runner.q, q_goal, atol=1e-9)
+        measured = state.runner.output.measured_q()
         np.testing.assert_allclose(measured, q_goal, atol=np.radians(0.5))
-        assert operator.live_state().tracking_error_deg is not None
     finally:
-        operator.close()
-
-
-def test_state_dict_is_json_for_the_state_file(arm, tmp_path):
-    from er50_gui.state_file import write_state
-
-    type_fk_of(arm, arm.model.home)
-    arm.solve()
-    write_state(tmp_path / "state.json", arm.state_dict())
-    state = json.loads((tmp_path / "state.json").read_text())
-    assert state["robot"] == "er50" and state["activity"] == "idle"
-    assert state["solutions"] == len(arm.solve_view.rows)
-    np.testing.assert_allclose(state["joints_deg"], np.degrees(arm.model.home), atol=1e-6)
+        state.close()

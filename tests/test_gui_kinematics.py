@@ -1,7 +1,7 @@
 """The Kinematics tab: the Jacobian, its singular conditions and a manipulability slice.
 
-The controller is driven headless with the operator controller, the fake
-output and the virtual clock of tests/test_gui_controllers.py; every
+The controller is driven headless with the operator's state, the fake
+output and the virtual clock of tests/gui_testing.py; every
 derivation goes through the lab tests' session cache (tests/lab_testing.py),
 so each robot is derived once per test session. What is shown is checked
 against the lab itself (``lab.summary``, ``lab.manipulability_slice``) and
@@ -17,10 +17,15 @@ import gc
 import numpy as np
 import pytest
 from lab_testing import SESSION_CACHE
-from test_gui_controllers import VirtualClock, finish, started
+from gui_testing import VirtualClock, finish, move_to_joints, started
 
 import lab
-from er50_gui.kinematics_controller import KinematicsController, KinematicsState, LineStyle
+from er50_gui.controllers.kinematics import (
+    KinematicsController,
+    KinematicsState,
+    LineStyle,
+    role_name,
+)
 from errors import DataFileError
 from lab.cache import DerivationCache
 from units import deg_to_rad, m_to_mm, rad_to_deg
@@ -37,7 +42,7 @@ def toolbox_manipulability(model, q) -> float:
 
 def shown(operator, cache=SESSION_CACHE) -> KinematicsController:
     """The tab shown and its derivation run to its end."""
-    kinematics = KinematicsController(operator, cache)
+    kinematics = KinematicsController(operator.log, operator.runner, cache)
     kinematics.tab_shown()
     assert kinematics.wait_idle(WAIT_S), kinematics.message
     return kinematics
@@ -60,21 +65,29 @@ def operator(request):
     operator.close()
 
 
+def start_movej(state, goal) -> None:
+    from trajectory_planner import plan_movej
+
+    runner = state.runner
+    start = runner.q.copy()
+    assert runner.run_motion("MoveJ", lambda: plan_movej(runner.model, start, goal, 0.5))
+
+
 def test_nothing_is_derived_until_the_tab_is_shown(operator):
-    kinematics = KinematicsController(operator, SESSION_CACHE)
+    kinematics = KinematicsController(operator.log, operator.runner, SESSION_CACHE)
     kinematics.poll()
     assert kinematics.state is KinematicsState.INACTIVE and not kinematics.busy
     assert kinematics.slice is None and kinematics.marker() is None
     kinematics.tab_shown()
     assert kinematics.state is KinematicsState.DERIVING
-    assert kinematics.message.startswith(f"Deriving the Jacobian of {operator.model.name}")
+    assert kinematics.message.startswith(f"Deriving the Jacobian of {operator.runner.model.name}")
     assert kinematics.wait_idle(WAIT_S)
     assert kinematics.state is KinematicsState.READY
 
 
 def test_the_text_is_the_labs_summary(operator):
     kinematics = shown(operator)
-    model = operator.model
+    model = operator.runner.model
     expected = lab.summary(model, SESSION_CACHE)
     assert kinematics.summary == expected
     text = [line.text for line in kinematics.lines]
@@ -86,14 +99,17 @@ def test_the_text_is_the_labs_summary(operator):
             assert f"J[{row}, q{j + 1}] = {entry}" in formulas
     assert "det = " + " * ".join(f"({f})" for f in expected.det_factors) in formulas
     for condition in expected.singularities:
-        assert f"{condition.role.value}: {condition.condition}" in formulas
+        name = role_name(condition.role, model.position_only)
+        assert f"{name}: {condition.condition}" in formulas
+        if model.position_only:  # a leg's factors are named for a leg, not an arm
+            assert name in ("knee", "hip")
         assert condition.meaning in text and condition.solution in text
     assert "Jacobian ready after" in kinematics.message
-    assert "the window now uses the generated Jacobian" in operator.status_line
+    assert "the window now uses the generated Jacobian" in operator.log.status_line
 
 
 def test_the_model_switches_to_the_generated_jacobian(operator):
-    model = operator.model
+    model = operator.runner.model
     shown(operator)
     # The attribute RobotModel.use_generated_jacobian sets: the lab's function, not jacob0.
     assert model._jacobian is lab.fast_jacobian(model, SESSION_CACHE)
@@ -103,11 +119,10 @@ def test_the_model_switches_to_the_generated_jacobian(operator):
 
 
 def test_the_slice_marks_the_current_configuration(operator):
-    model = operator.model
+    model = operator.runner.model
     goal = model.home + deg_to_rad([7.0, -12.0, -9.0, 20.0, -25.0, 11.0][: model.n])
-    assert operator.move_to_joints(goal, "MoveJ")
-    finish(operator)
-    q = operator.q.copy()
+    move_to_joints(operator, goal)
+    q = operator.runner.q.copy()
     np.testing.assert_allclose(q, goal, atol=1e-12)
     kinematics = shown(operator)
     view = kinematics.slice
@@ -152,17 +167,17 @@ def test_the_marker_follows_a_move_and_the_slice_is_recomputed_after_it():
     try:
         kinematics = shown(operator)
         first = kinematics.slice
-        goal = operator.q + deg_to_rad([30.0, 25.0, -20.0, 0.0, 15.0, 0.0])
+        goal = operator.runner.q + deg_to_rad([30.0, 25.0, -20.0, 0.0, 15.0, 0.0])
         clock.arm(gate_at_s=0.6)  # freeze the stream mid-move
-        assert operator.move_to_joints(goal, "MoveJ")
+        start_movej(operator, goal)
         assert clock.reached.wait(WAIT_S)
         operator.poll()
         kinematics.poll()
-        moved = np.max(np.abs(operator.q - first.q))
-        assert operator.moving and moved > deg_to_rad(5.0)
+        moved = np.max(np.abs(operator.runner.q - first.q))
+        assert operator.runner.moving and moved > deg_to_rad(5.0)
         assert not kinematics.busy and kinematics.slice is first  # never during a stream
         marker = kinematics.marker()
-        assert (marker.x, marker.y) == pytest.approx(tuple(np.degrees(operator.q[1:3])))
+        assert (marker.x, marker.y) == pytest.approx(tuple(np.degrees(operator.runner.q[1:3])))
         clock.release()
         finish(operator)
         kinematics.poll()
@@ -170,15 +185,14 @@ def test_the_marker_follows_a_move_and_the_slice_is_recomputed_after_it():
         assert kinematics.wait_idle(WAIT_S)
         np.testing.assert_array_equal(kinematics.slice.q, goal)
         assert kinematics.marker().manipulability == pytest.approx(
-            toolbox_manipulability(operator.model, goal), rel=1e-9)
+            toolbox_manipulability(operator.runner.model, goal), rel=1e-9)
         small = kinematics.slice
-        assert operator.move_to_joints(goal + deg_to_rad([2.0, 0, 0, 0, 0, 0]), "MoveJ")
-        finish(operator)
+        move_to_joints(operator, goal + deg_to_rad([2.0, 0, 0, 0, 0, 0]))
         kinematics.poll()
         assert not kinematics.busy and kinematics.slice is small  # below the threshold
         assert kinematics.refresh()  # the button recomputes anyway
         assert kinematics.wait_idle(WAIT_S) and kinematics.slice is not small
-        np.testing.assert_array_equal(kinematics.slice.q, operator.q)
+        np.testing.assert_array_equal(kinematics.slice.q, operator.runner.q)
     finally:
         operator.close()
 
@@ -186,26 +200,26 @@ def test_the_marker_follows_a_move_and_the_slice_is_recomputed_after_it():
 def test_switching_robots_restarts_the_derivation():
     operator = started("er50")
     try:
-        kinematics = KinematicsController(operator, SESSION_CACHE)
+        kinematics = KinematicsController(operator.log, operator.runner, SESSION_CACHE)
         kinematics.tab_shown()  # the ER50's derivation starts ...
-        assert operator.choose_robot("leg")  # ... and the operator does not wait for it
+        assert operator.runner.choose_robot("leg")  # ... and the operator does not wait for it
         finish(operator)
         kinematics.poll()
         assert kinematics.state is KinematicsState.DERIVING
         assert kinematics.summary is None and kinematics.slice is None
         assert "Deriving the Jacobian of leg" in kinematics.message
         assert kinematics.wait_idle(WAIT_S)
-        leg = operator.model
+        leg = operator.runner.model
         assert kinematics.summary == lab.summary(leg, SESSION_CACHE)
         assert kinematics.lines[0].text.startswith("leg:") and kinematics.slice.unit == "mm"
-        assert operator.choose_robot("er50")
+        assert operator.runner.choose_robot("er50")
         finish(operator)
         kinematics.poll()
         assert kinematics.state is KinematicsState.DERIVING
         assert kinematics.wait_idle(WAIT_S)
         assert kinematics.summary.robot == "ER50-C20" and kinematics.slice.unit == "deg"
         assert kinematics.marker().manipulability == pytest.approx(
-            operator.model.manipulability(operator.q))
+            operator.runner.model.manipulability(operator.runner.q))
     finally:
         operator.close()
 
@@ -237,7 +251,7 @@ def test_a_failure_is_a_sentence_and_derive_again_retries(error, sentence):
     try:
         kinematics = shown(operator, FailingCache(error))
         assert kinematics.state is KinematicsState.FAILED
-        assert kinematics.message == sentence and operator.status_line == sentence
+        assert kinematics.message == sentence and operator.log.status_line == sentence
         assert "Traceback" not in sentence and kinematics.slice is None
         assert kinematics.refresh()
         assert kinematics.wait_idle(WAIT_S)
@@ -250,52 +264,40 @@ def test_a_failure_is_a_sentence_and_derive_again_retries(error, sentence):
 @pytest.mark.display
 def test_the_tab_shows_the_jacobian_and_the_slice_with_a_marker(xvfb_display, artifacts_dir,
                                                                  tmp_path):
-    import tkinter
-
     from matplotlib.image import AxesImage
-    from test_gui_controllers import make_fake
-    from test_gui_widgets import pump_until
+    from test_gui_widgets import open_window, pump_until
 
-    from er50_gui.operator_controller import OperatorController
-    from er50_gui.tk_window import KINEMATICS_TAB, OperatorWindow
-
-    clock = VirtualClock()
-    root = tkinter.Tk(screenName=xvfb_display.name)
-    operator = OperatorController("er50", "sim", clock=clock, sleep=clock.sleep,
-                                  make_output=make_fake)
-    operator.start()
-    kinematics = KinematicsController(operator, SESSION_CACHE)
-    view = OperatorWindow(root, operator, tmp_path / "poses.json", ["er50", "leg"],
-                          ["none", "sim"], kinematics=kinematics)
+    view = open_window(xvfb_display, tmp_path, lab_cache=SESSION_CACHE)
+    kinematics, operator = view.state.kinematics, view.state
+    tab = view.kinematics_view
     try:
-        pump_until(view, lambda: view.usable_after_s is not None)
         assert kinematics.state is KinematicsState.INACTIVE  # the tab was never shown
-        view.view_tabs.select(KINEMATICS_TAB)
-        pump_until(view, lambda: view._slice_drawn is not None and view._marker_drawn
+        view.view_tabs.select(view.kinematics_tab)
+        pump_until(view, lambda: tab._slice_drawn is not None and tab._marker_drawn
                    is not None, timeout_s=WAIT_S)
-        text = view.kinematics_text.get("1.0", "end")
+        text = tab.text.get("1.0", "end")
         summary = kinematics.summary
         assert text.startswith("ER50-C20: singular conditions\nshoulder: ")
         assert "Geometric Jacobian J(q), 6 x 6, world frame" in text
         assert f"J[vx, q1] = {summary.jacobian[0][0]}" in text
         assert summary.singularities[0].meaning in text
-        assert view.kinematics_text.cget("state") == "disabled"
-        axes = view.slice_figure.axes[0]
+        assert tab.text.cget("state") == "disabled"
+        axes = tab.figure.axes[0]
         (image,) = [a for a in axes.get_children() if isinstance(a, AxesImage)]
         assert image.get_array().shape == kinematics.slice.values.shape
         assert axes.get_xlabel() == "joint_2 [deg]" and axes.get_ylabel() == "joint_3 [deg]"
-        assert len(view.slice_figure.axes) == 2  # the image and its colour bar
-        x, y = view._marker_artist.get_data()
-        assert (x[0], y[0]) == pytest.approx(tuple(np.degrees(operator.q[1:3])))
+        assert len(tab.figure.axes) == 2  # the image and its colour bar
+        x, y = tab._marker_artist.get_data()
+        assert (x[0], y[0]) == pytest.approx(tuple(np.degrees(operator.runner.q[1:3])))
         marker = kinematics.marker()
-        assert view._marker_text.get_text() == (f"current: {marker.manipulability:.4f}, "
-                                                f"condition number {marker.condition_number:.1f}")
-        assert "Jacobian ready after" in view.kinematics_label.cget("text")
+        assert tab._marker_text.get_text() == (f"current: {marker.manipulability:.4f}, "
+                                               f"condition number {marker.condition_number:.1f}")
+        assert "Jacobian ready after" in tab.label.cget("text")
         view.root.update()
-        view.slice_canvas.draw()
+        tab.canvas.draw()
         view.root.update()
         xvfb_display.screenshot(artifacts_dir / "kinematics_tab.png")
-        assert view.state()["window"]["kinematics"] == "ready"
+        assert view.window_state()["window"]["kinematics"] == "ready"
     finally:
         view.close()
         gc.collect()  # its Tk objects, here rather than in a later test's worker thread

@@ -136,9 +136,11 @@ class JogController:
         model, q = runner.model, runner.q.copy()
         try:
             if axis.joint is not None:
-                plan, text = self._joint_plan(model, q, axis.joint, direction, steps, settings)
+                plan, text, clamped = self._joint_plan(model, q, axis.joint, direction, steps,
+                                                       settings)
             else:
                 plan, text = self._tcp_plan(model, q, axis.tcp, direction, steps, settings)
+                clamped = None
         except InputError as exc:
             self.log.say(Level.ERROR, str(exc))
             return False
@@ -165,6 +167,8 @@ class JogController:
             elif outcome.status is MotionStatus.COMPLETED and "reason" in stops:
                 self.log.say(Level.WARNING, f"{label}: moved only part of the step. "
                              + stops["reason"])
+            elif outcome.status is MotionStatus.COMPLETED and clamped:
+                self.log.say(Level.WARNING, f"{label}: {clamped}")
             self._next()
 
         return runner.run_motion(label, planned, finished)
@@ -185,18 +189,19 @@ class JogController:
             low, high = rad_to_deg([lower, upper])
             raise InputError(f"{model.joint_names[joint]} is at the end of its range "
                              f"{low:.1f}..{high:.1f} deg; not moved.")
-        at_limit = goal[joint] == limit
+        clamped = None
+        if steps is not None and goal[joint] == limit:
+            clamped = (f"{model.joint_names[joint]} stopped at the end of its range, short of "
+                       "the step.")
         speed = model.max_speed[joint] * settings.jog_percent / 100.0
         accel = model.max_accel[joint]
 
         def plan():
             from motion.jog_motion import plan_joint_jog
 
-            result = plan_joint_jog(model, q, goal, joint, speed, accel)
-            return _with_limit_note(result, at_limit and steps is not None,
-                                    model.joint_names[joint])
+            return plan_joint_jog(model, q, goal, joint, speed, accel)
 
-        return plan, text
+        return plan, text, clamped
 
     def _tcp_plan(self, model, q, axis, direction, steps, settings):
         linear = axis in jog_goals.LINEAR_AXES
@@ -222,16 +227,6 @@ class JogController:
             return plan_movel(model, q, target, speed, orientation_speed_rad_s=omega)
 
         return plan, text
-
-
-def _with_limit_note(result, clamped: bool, joint_name: str):
-    """A step clamped at the end of the range says so (the motion itself is OK)."""
-    if not clamped or not result.ok:
-        return result
-    import dataclasses
-
-    return dataclasses.replace(result, message=f"{result.message} {joint_name} stops at the end "
-                               "of its range.")
 
 
 __all__ = ["Frame", "JogAxis", "JogController", "JogMode"]

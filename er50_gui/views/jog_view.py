@@ -45,7 +45,7 @@ class JogView:
         settings = state.settings
         for column, group in enumerate((JOG_SPEED_FIELDS, JOG_STEP_FIELDS)):
             for row, field in enumerate(group):
-                widget = FieldRow(fields, row, field.label, width=6, label_width=17 - 2 * column,
+                widget = FieldRow(fields, row, field.label, width=6, label_width=None,
                                   column=2 * column, reason_beside=False,
                                   on_change=lambda text, k=field.key: settings.set_text(k, text))
                 widget.set_text(settings.texts[field.key])
