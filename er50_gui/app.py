@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="where motions go (default: sim, PyBullet without a window)")
     parser.add_argument("--poses", default=None, metavar="FILE",
                         help="named poses file (default: config/poses.json)")
+    parser.add_argument("--path", default=None, metavar="CSV",
+                        help="open this weld or foot path once the robot is loaded")
     parser.add_argument("--state-file", default=None, metavar="FILE",
                         help="keep the window's state in this JSON file (for supervisors and "
                              "scripts); refreshed 4 times a second and on close")
@@ -63,7 +65,7 @@ def run(argv=None) -> int:
     from kinematics.spec import robot_names
 
     window = OperatorWindow(root, state, robot_names(), output_names(),
-                            state_file=args.state_file, started_s=started)
+                            state_file=args.state_file, started_s=started, path_file=args.path)
     logging.getLogger(__name__).info("program log with details: %s", log_file)
     # SIGTERM (a supervisor, a test) closes the window as its close button does.
     signal.signal(signal.SIGTERM, lambda *_: root.after_idle(window.close))

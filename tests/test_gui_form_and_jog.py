@@ -2,7 +2,8 @@
 
 The form shows a pose rounded to 1 um and 0.0001 deg; typed back, it must
 give the same pose within that rounding. A jog step must move the TCP by
-exactly the step in the chosen frame, whatever the pose.
+exactly the step in the chosen frame, whatever the pose; a joint step stops at
+the joint's soft limit.
 """
 
 from __future__ import annotations
@@ -11,7 +12,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from er50_gui import jog, target_form
+from er50_gui.controllers import jog_goals as jog
+from er50_gui.controllers import target_form
 from errors import InputError
 from units import rpy_to_matrix
 
@@ -61,14 +63,17 @@ def test_a_tcp_step_is_exact_in_its_frame(er50, u, axis, step, frame):
 
 @SETTINGS
 @given(fractions, st.integers(0, 2), st.floats(-1.0, 1.0))
-def test_a_joint_step_stays_inside_the_range_or_is_refused(leg, u, joint, step):
+def test_a_joint_step_stops_at_the_soft_limit(leg, u, joint, step):
     q = in_limits(leg, u)
     lower, upper = leg.limits[joint]
     try:
-        goal = jog.joint_goal(leg, q, joint, step)
-    except InputError as exc:
-        assert not lower <= q[joint] + step <= upper
-        assert "would leave its range" in str(exc)
+        goal, stopped = jog.joint_goal(leg, q, joint, step)
+    except InputError as exc:  # already at that end: nothing to move
+        assert (step > 0 and q[joint] == upper) or (step < 0 and q[joint] == lower)
+        assert "is at the end of its range" in str(exc)
     else:
         assert lower <= goal[joint] <= upper
+        assert stopped == (not lower <= q[joint] + step <= upper)
+        expected = min(max(q[joint] + step, lower), upper)
+        assert goal[joint] == expected
         np.testing.assert_array_equal(np.delete(goal, joint), np.delete(q, joint))

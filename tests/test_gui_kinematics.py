@@ -16,8 +16,8 @@ import gc
 
 import numpy as np
 import pytest
-from lab_testing import SESSION_CACHE
 from gui_testing import VirtualClock, finish, move_to_joints, started
+from lab_testing import SESSION_CACHE
 
 import lab
 from er50_gui.controllers.kinematics import (

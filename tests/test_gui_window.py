@@ -87,7 +87,7 @@ def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_d
         np.testing.assert_allclose(state["joints_deg"], np.degrees(q_goal), atol=0.01)
         np.testing.assert_allclose(state["tcp_mm"], xyz_mm, atol=0.01)
         assert state["output"] == "sim"
-        assert state["status_line"].startswith("MoveJ: Sent"), state["status_line"]
+        assert state["status_line"].startswith("MoveJ to solution 1: done"), state["status_line"]
         assert state["window"]["view_fps"] is not None
         shot = display.screenshot(artifacts_dir / "gui_window_test.png")
         assert shot.stat().st_size > 10_000
@@ -106,7 +106,8 @@ def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_d
         display.run("xdotool", "key", "Escape")
         state = wait_for(state_file, lambda s: not s["moving"], 10.0, "Escape to stop the move",
                          process)
-        assert "Stopped by the operator" in state["status_line"], state["status_line"]
+        assert "stopped; the robot holds its position" in state["status_line"], \
+            state["status_line"]
         assert abs(state["joints_deg"][0] - np.degrees(q_far[0])) > 10.0  # stopped well short
     finally:
         process.terminate()  # SIGTERM: the app closes as with its close button
@@ -119,6 +120,141 @@ def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_d
     final = read_state(state_file)
     assert final is not None and final["activity"] == "idle"
     assert "Traceback" not in log_file.read_text()
+
+
+def launch(display, tmp_path, *extra):
+    """The app in its own process on the virtual screen, its state file and its terminal log."""
+    state_file = tmp_path / "state.json"
+    log_file = tmp_path / "app.log"
+    with log_file.open("w") as log:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "er50_gui", "--output", "sim", "--state-file",
+             str(state_file), "--poses", str(tmp_path / "poses.json"), *extra],
+            cwd=ROOT, env=display.env(), stdout=log, stderr=subprocess.STDOUT)
+    return process, state_file, log_file
+
+
+def close(process, log_file) -> None:
+    process.terminate()  # SIGTERM: the app closes as with its close button
+    try:
+        process.wait(timeout=15.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+    assert process.returncode == 0, log_file.read_text()[-2000:]
+    assert "Traceback" not in log_file.read_text()
+
+
+def focus(display) -> None:
+    window = display.run("xdotool", "search", "--sync", "--name", "ER50 Controller").split()[0]
+    # No window manager: keyboard focus follows the pointer, so put it on the window.
+    display.run("xdotool", "mousemove", "--window", window, "700", "500")
+
+
+def test_a_changed_field_is_solved_and_shown_before_anything_moves(xvfb_display, er50,
+                                                                   tmp_path):
+    display = xvfb_display
+    process, state_file, log_file = launch(display, tmp_path)
+    try:
+        wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
+                 START_TIMEOUT_S, "the window to become usable", process)
+        focus(display)
+        display.run("xdotool", "key", "alt+s")  # solve the pose the form shows (home)
+        wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions", process)
+        display.run("xdotool", "key", "Tab", "Tab")  # X -> Y -> Z, its text selected
+        display.run("xdotool", "type", "--delay", "15", "--", "850")
+        display.run("xdotool", "key", "alt+m")
+        state = wait_for(state_file, lambda s: "changed since" in s["status_line"], 20.0,
+                         "Move to refuse the unsolved target", process)
+        assert state["form_shows_solutions"] and not state["moving"]
+        np.testing.assert_allclose(state["joints_deg"], np.degrees(er50.home), atol=1e-6)
+        display.run("xdotool", "key", "alt+m")  # the solutions are shown now: it moves
+        state = wait_for(state_file, lambda s: s["status_line"].startswith("MoveJ to solution")
+                         and "done" in s["status_line"], MOVE_TIMEOUT_S, "the move", process)
+        assert state["tcp_mm"][2] == pytest.approx(850.0, abs=1e-3)
+        assert state["tcp_mm"][0] == pytest.approx(float(state["target_fields"]["x"]), abs=1e-3)
+    finally:
+        close(process, log_file)
+
+
+SEAM_Y_MM = (-300.0, 0.0, 300.0)
+SEAM_X_MM, SEAM_Z_MM = 1500.0, 1000.0
+
+
+def _off_seam_mm(tcp_mm) -> float:
+    """Distance [mm] of a TCP position from the straight seam along y."""
+    x, y, z = tcp_mm
+    along = min(max(y, SEAM_Y_MM[0]), SEAM_Y_MM[-1])
+    return float(np.linalg.norm([x - SEAM_X_MM, y - along, z - SEAM_Z_MM]))
+
+
+def test_pause_jog_resume_a_held_jog_key_and_a_robot_change(xvfb_display, er50, tmp_path,
+                                                            artifacts_dir):
+    display = xvfb_display
+    seam = tmp_path / "seam.csv"
+    seam.write_text("x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n" + "".join(
+        f"{SEAM_X_MM},{y},{SEAM_Z_MM},180,0,180\n" for y in SEAM_Y_MM))
+    process, state_file, log_file = launch(display, tmp_path, "--path", str(seam))
+    try:
+        state = wait_for(state_file, lambda s: s["path"]["waypoints"] == 3, START_TIMEOUT_S,
+                         "the seam to be loaded", process)
+        focus(display)
+        # Replay, pause on the seam, jog the TCP up (hold Ctrl+F3: z +), resume.
+        display.run("xdotool", "key", "F9")
+        wait_for(state_file, lambda s: s["motion"] == "replay path" and
+                 s["path"]["progress"] > 0.5, MOVE_TIMEOUT_S, "the replay to reach the seam",
+                 process)
+        display.run("xdotool", "key", "F10")
+        paused = wait_for(state_file, lambda s: s["path"]["state"] == "paused" and
+                          not s["moving"], 20.0, "the pause", process)
+        assert _off_seam_mm(paused["tcp_mm"]) < 0.01
+        display.run("xdotool", "keydown", "ctrl+F3")
+        time.sleep(0.4)
+        display.run("xdotool", "keyup", "ctrl+F3")
+        jogged = wait_for(state_file, lambda s: not s["moving"] and
+                          s["tcp_mm"][2] > paused["tcp_mm"][2] + 5.0, 20.0, "the jog up",
+                          process)
+        assert jogged["path"]["state"] == "paused"
+        display.run("xdotool", "key", "F11")
+        wait_for(state_file, lambda s: s["motion"] == "regain path", 20.0, "the regain",
+                 process)
+        samples = []
+        deadline = time.monotonic() + MOVE_TIMEOUT_S
+        while time.monotonic() < deadline:
+            state = read_state(state_file)
+            if state is not None and state["motion"] == "resume path":
+                samples.append(state["tcp_mm"])
+            if state is not None and state["path"]["state"] == "idle":
+                break
+            time.sleep(0.03)
+        assert state["path"]["progress"] == 1.0, state["log_tail"]
+        assert len(samples) >= 4, samples  # the state file is written 4 times a second
+        assert max(_off_seam_mm(tcp) for tcp in samples) < 0.01
+        # Hold F1 (joint 1 +) for a second: it moves by the jog speed times the time held.
+        before = wait_for(state_file, lambda s: not s["moving"], 20.0, "idle", process)
+        display.run("xdotool", "keydown", "F1")
+        held = time.monotonic()
+        time.sleep(1.0)
+        display.run("xdotool", "keyup", "F1")
+        held = time.monotonic() - held
+        after = wait_for(state_file, lambda s: not s["moving"], 20.0, "the jog to stop",
+                         process)
+        jog_speed_deg_s = np.degrees(er50.max_speed[0]) * 0.10  # the default 10 %
+        moved = after["joints_deg"][0] - before["joints_deg"][0]
+        assert moved == pytest.approx(jog_speed_deg_s * held, rel=0.10)
+        display.screenshot(artifacts_dir / "gui_window_paused_and_jogged.png")
+        # Switch to the leg from the keyboard and back: the seam goes with its robot.
+        display.run("xdotool", "key", "--delay", "150", "alt+r", "Down", "Down", "Return")
+        state = wait_for(state_file, lambda s: s["robot"] == "leg" and s["activity"] == "idle",
+                         START_TIMEOUT_S, "the leg", process)
+        assert state["path"]["waypoints"] == 0
+        assert "Cleared the path seam.csv" in state["status_line"]
+        display.run("xdotool", "key", "--delay", "150", "alt+r", "Down", "Up", "Return")
+        state = wait_for(state_file, lambda s: s["robot"] == "er50" and s["activity"] == "idle",
+                         START_TIMEOUT_S, "the ER50 again", process)
+        assert state["path"]["waypoints"] == 0
+    finally:
+        close(process, log_file)
 
 
 def test_without_a_display_the_window_says_so_in_one_line(tmp_path):

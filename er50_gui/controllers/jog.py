@@ -33,10 +33,12 @@ from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, Moti
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import InputError
-from units import deg_to_rad, mm_to_m, rad_to_deg
+from units import deg_to_rad, mm_to_m
 
-# How far one continuous TCP press may carry the TCP: a line of this length, a turn of this
-# angle (the release stops it long before, at the jog speeds).
+# A held TCP jog is planned this far ahead at the jog speed, at most a line of
+# CONTINUOUS_LINE_M or a turn of CONTINUOUS_TURN_RAD; still held at its end, it goes on with
+# the next stretch. (Planning is about linear in the samples: 30 s plan in ~0.1 s.)
+CONTINUOUS_AHEAD_S = 30.0
 CONTINUOUS_LINE_M = 2.0
 CONTINUOUS_TURN_RAD = math.radians(170.0)  # less than half a turn: SLERP's way is unique
 
@@ -160,6 +162,11 @@ class JogController:
             return result
 
         def finished(outcome: MotionOutcome) -> None:
+            held = steps is None and self._held == (axis, direction)
+            if outcome.status is MotionStatus.COMPLETED and held and axis.joint is None \
+                    and "reason" not in stops:
+                self._start(axis, direction, None)  # still held: the next stretch
+                return
             if outcome.status is MotionStatus.COMPLETED and steps is None:
                 self._held = None  # reached the end while still held: say why, once
                 self.log.say(Level.WARNING, f"{label}: stopped at the end of the jog range. "
@@ -175,22 +182,15 @@ class JogController:
 
     def _joint_plan(self, model, q, joint, direction, steps, settings):
         lower, upper = model.limits[joint]
-        limit = upper if direction > 0 else lower
-        goal = q.copy()
-        if steps is None:
-            goal[joint] = limit
+        if steps is None:  # held: as far as the soft limit, the release stops it
+            step = direction * (upper - lower)
             text = f" at {settings.jog_percent:g} %"
         else:
-            step = float(deg_to_rad(settings.joint_step_deg)) * steps
-            goal[joint] = min(q[joint] + step, upper) if direction > 0 else \
-                max(q[joint] - step, lower)
+            step = direction * float(deg_to_rad(settings.joint_step_deg)) * steps
             text = f"{settings.joint_step_deg * steps:g} deg"
-        if abs(goal[joint] - q[joint]) < 1e-9:
-            low, high = rad_to_deg([lower, upper])
-            raise InputError(f"{model.joint_names[joint]} is at the end of its range "
-                             f"{low:.1f}..{high:.1f} deg; not moved.")
+        goal, stopped = jog_goals.joint_goal(model, q, joint, step)
         clamped = None
-        if steps is not None and goal[joint] == limit:
+        if steps is not None and stopped:
             clamped = (f"{model.joint_names[joint]} stopped at the end of its range, short of "
                        "the step.")
         speed = model.max_speed[joint] * settings.jog_percent / 100.0
@@ -206,7 +206,10 @@ class JogController:
     def _tcp_plan(self, model, q, axis, direction, steps, settings):
         linear = axis in jog_goals.LINEAR_AXES
         if steps is None:
-            amount = CONTINUOUS_LINE_M if linear else CONTINUOUS_TURN_RAD
+            amount = float(min(CONTINUOUS_LINE_M, mm_to_m(settings.jog_linear_mm_s) *
+                               CONTINUOUS_AHEAD_S) if linear else
+                           min(CONTINUOUS_TURN_RAD, deg_to_rad(settings.jog_angular_deg_s) *
+                               CONTINUOUS_AHEAD_S))
             text = (f" at {settings.jog_linear_mm_s:g} mm/s" if linear
                     else f" at {settings.jog_angular_deg_s:g} deg/s")
         elif linear:

@@ -30,16 +30,17 @@ def jog_axes(model) -> tuple[str, ...]:
     return LINEAR_AXES if model.position_only else LINEAR_AXES + ANGULAR_AXES
 
 
-def joint_goal(model, q, joint: int, step_rad: float) -> np.ndarray:
-    """q with one joint moved by ``step_rad`` [rad]; InputError if it would leave its range."""
+def joint_goal(model, q, joint: int, step_rad: float) -> tuple[np.ndarray, bool]:
+    """(q with one joint moved by ``step_rad`` [rad] and stopped at its soft limit, whether
+    it was stopped there); InputError when the joint is already at that end of its range."""
     goal = np.array(q, dtype=float)
-    goal[joint] += step_rad
     lower, upper = model.limits[joint]
-    if not lower <= goal[joint] <= upper:
+    goal[joint] = min(max(goal[joint] + step_rad, lower), upper)
+    if (step_rad > 0 and q[joint] >= upper) or (step_rad < 0 and q[joint] <= lower):
         low, high = rad_to_deg([lower, upper])
-        raise InputError(f"{model.joint_names[joint]} would leave its range "
+        raise InputError(f"{model.joint_names[joint]} is at the end of its range "
                          f"{low:.1f}..{high:.1f} deg; not moved.")
-    return goal
+    return goal, goal[joint] != q[joint] + step_rad
 
 
 def tcp_goal(model, q, axis: str, step: float, frame: Frame) -> np.ndarray:

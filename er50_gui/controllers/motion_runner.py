@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -277,6 +278,8 @@ class MotionRunner:
             _close_quietly(old)
             post(_RobotLoaded(robot, model,
                               *self._open_output(output_name, model, post, model.home)))
+            threading.Thread(target=_warm_planner, args=(model,), name="er50-warm-up",
+                             daemon=True).start()
 
         self._jobs.start("robot", work)
 
@@ -570,6 +573,23 @@ def _operator_sentence(run: _Run, status: MotionStatus, result) -> str:
     if status is MotionStatus.STOPPED:
         return f"{run.label}: stopped; the robot holds its position."
     return f"{run.label}: {result.message}"
+
+
+def _warm_planner(model) -> None:
+    """Plan once what the operator plans first (a short and a long MoveL, a MoveJ), so the
+    compiled kernels are loaded into this process before the first press, not at it."""
+    from trajectory_planner import plan_movej, plan_movel
+
+    try:
+        here = model.fk(model.home)
+        for lift_m in (0.01, 0.3):  # one serial, one parallel batch of IK
+            target = here.copy()
+            target[2, 3] += lift_m
+            plan_movel(model, model.home, target[:3, 3] if model.position_only else target,
+                       0.05)
+        plan_movej(model, model.home, model.home)
+    except ControllerError as exc:  # a robot whose home cannot move up: nothing to warm
+        log.debug("planner warm-up: %s", exc)
 
 
 def _doing(job: str) -> str:

@@ -51,7 +51,7 @@ class JogView:
                 widget.set_text(settings.texts[field.key])
                 self.setting_rows[field.key] = widget
         self._buttons_frame = None
-        self._held_key = None  # (keysym, state) of a key whose jog runs
+        self._held_key = None  # (keysym, (axis, direction)) of the key whose jog runs
         self._released_at = None  # X time of the last release not yet passed on
         parent.winfo_toplevel().bind_all("<KeyPress>", self._key_press, add="+")
         parent.winfo_toplevel().bind_all("<KeyRelease>", self._key_release, add="+")
@@ -109,19 +109,20 @@ class JogView:
         if self._released_at is not None and event.time == self._released_at:
             self._released_at = None  # X's auto-repeat: the jog runs on
             return
-        self._held_key = found
+        self._held_key = (event.keysym, found)
         self.state.jog.press(*found)
 
     def _key_release(self, event) -> None:
-        found = self._key_axis(event)
-        if found is None or found != self._held_key:
+        # By the key alone: Ctrl or Shift may come up first, the jog is still this key's.
+        if self._held_key is None or event.keysym != self._held_key[0]:
             return
         self._released_at = event.time
-        self.tab.after_idle(self._released, found, event.time)
+        self.tab.after_idle(self._released, event.time)
 
-    def _released(self, found, time) -> None:
-        if self._released_at != time:
+    def _released(self, time) -> None:
+        if self._released_at != time or self._held_key is None:
             return  # a press with the same time followed: auto-repeat
+        _keysym, found = self._held_key
         self._released_at = self._held_key = None
         self.state.jog.release(*found)
 

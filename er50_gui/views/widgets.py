@@ -89,8 +89,10 @@ class Tooltip:
         self._after = None
         if not self.text or self._tip is not None:
             return
-        x = self.widget.winfo_rootx() + 12
-        y = self.widget.winfo_rooty() + self.widget.winfo_height() + 4
+        # Beside the pointer, never under it: where focus follows the pointer (no window
+        # manager), a tip under it would take the keyboard from the window.
+        x = self.widget.winfo_pointerx() + 16
+        y = self.widget.winfo_pointery() + 20
         self._tip = tip = tk.Toplevel(self.widget)
         tip.wm_overrideredirect(True)
         tip.wm_geometry(f"+{x}+{y}")

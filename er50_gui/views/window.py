@@ -12,8 +12,9 @@ jog / named poses / path tabs); on the right the solutions table, the views
 and the log. Usable from 1024 x 700 up.
 
 Keyboard: Enter or Alt+S solves, Alt+M moves, Alt+U uses the current pose,
-Escape stops, Ctrl+Q quits (asking while a motion runs), F1..F6 jog (see
-:mod:`.jog_view`).
+Alt+R goes to the robot choice, Escape stops, Ctrl+Q quits (asking while a
+motion runs), F1..F6 jog (see :mod:`.jog_view`), F9 replays the path, F10
+pauses it, F11 resumes it.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ LEVEL_COLOURS = {Level.ERROR: ERROR_COLOUR, Level.WARNING: WARNING_COLOUR,
 
 class OperatorWindow:
     def __init__(self, root: tk.Tk, state, robot_choices, output_names, state_file=None,
-                 started_s: float | None = None):
+                 started_s: float | None = None, path_file=None):
         self.root = root
         self.state = state
         self._state_file = state_file
@@ -76,6 +77,7 @@ class OperatorWindow:
         self._scene_key = None
         self._plotted = None
         self._logged = 0
+        self._path_file = path_file  # opened once the first robot is loaded
         root.title(f"{TITLE}: loading")
         width = min(START_SIZE[0], root.winfo_screenwidth())
         height = min(START_SIZE[1], root.winfo_screenheight())
@@ -90,6 +92,10 @@ class OperatorWindow:
         root.bind_all("<Alt-m>", lambda _e: self.move())
         root.bind_all("<Alt-u>", lambda _e: self.use_current())
         root.bind_all("<Control-q>", lambda _e: self.quit())
+        root.bind_all("<Alt-r>", lambda _e: self.robot_box.focus_set())
+        root.bind_all("<F9>", lambda _e: self._path_key(self.state.path.replay))
+        root.bind_all("<F10>", lambda _e: self._path_key(self.state.path.pause))
+        root.bind_all("<F11>", lambda _e: self._path_key(self.state.path.resume))
         self._after_id = root.after(TICK_MS, self._tick)
 
     # ================================================================ building
@@ -136,10 +142,11 @@ class OperatorWindow:
         bar = ttk.Frame(self.root, padding=(6, 4))
         bar.grid(row=0, column=0, columnspan=2, sticky="ew")
         bar.columnconfigure(5, weight=1)
-        ttk.Label(bar, text="Robot:").grid(row=0, column=0)
+        ttk.Label(bar, text="Robot:", underline=0).grid(row=0, column=0)
         self.robot_var = tk.StringVar(value=self.state.runner.robot_choice)
         robots = ttk.Combobox(bar, textvariable=self.robot_var, values=list(robot_choices),
                               width=8, state="readonly")
+        self.robot_box = robots
         robots.grid(row=0, column=1, padx=(2, 4))
         robots.bind("<<ComboboxSelected>>", lambda _e: self._choose_robot(self.robot_var.get()))
         ttk.Button(bar, text="Open robot YAML...", command=self._open_robot_file).grid(
@@ -218,6 +225,11 @@ class OperatorWindow:
     def stop(self) -> None:
         self.state.stop()
         self._render()
+
+    def _path_key(self, command) -> str:
+        command()
+        self._render()
+        return "break"  # F10 would otherwise look for a menu bar
 
     def use_current(self) -> None:
         if self.state.target.use_current_pose():
@@ -307,6 +319,9 @@ class OperatorWindow:
         if self.usable_after_s is None:
             self.usable_after_s = time.perf_counter() - self._started_s
             log.info("window usable after %.2f s", self.usable_after_s)
+            if self._path_file is not None:
+                self.state.path.open_csv(self._path_file)
+                self.tools_tabs.select(self.path_tab)
         self.target_view.focus_first()
 
     def _render_top(self) -> None:
