@@ -459,7 +459,10 @@ def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path):
         clock.release()
         finish(state)
         assert path.state is ReplayState.PAUSED
-        assert "STOP" not in " ".join(state.log.tail(4)) and "Paused at" in status(state)
+        said = " ".join(e.text for e in state.log.entries[-4:] if e.level is not Level.DETAIL)
+        assert "replay path: paused; the robot holds its position." in said
+        assert "STOP pressed" not in said and "Stopped by the operator" not in said
+        assert "Paused at" in status(state)
         stop_pose = model.fk(state.runner.q)
         # Jog while paused: allowed; Resume then regains first.
         state.jog.set_mode(JogMode.INCREMENTAL)

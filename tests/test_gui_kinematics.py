@@ -13,6 +13,7 @@ test renders the tab on Xvfb and leaves a screenshot in artifacts/.
 from __future__ import annotations
 
 import gc
+import time
 
 import numpy as np
 import pytest
@@ -301,3 +302,33 @@ def test_the_tab_shows_the_jacobian_and_the_slice_with_a_marker(xvfb_display, ar
     finally:
         view.close()
         gc.collect()  # its Tk objects, here rather than in a later test's worker thread
+
+
+def test_a_new_robot_file_is_derived_in_a_process_of_its_own(tmp_path):
+    """Seen: the window half drawn for 15 s while SymPy derived in the window's interpreter."""
+    import multiprocessing
+
+    operator = started("leg")
+    try:
+        cache = DerivationCache(tmp_path / "lab")  # empty: SymPy must run
+        kinematics = KinematicsController(operator.log, operator.runner, cache)
+        kinematics.tab_shown()
+        gaps, children, messages = [], 0, set()
+        last = time.monotonic()
+        deadline = last + WAIT_S
+        while kinematics.busy and time.monotonic() < deadline:
+            kinematics.poll()
+            messages.add(kinematics.message)
+            children = max(children, len(multiprocessing.active_children()))
+            time.sleep(0.01)
+            now = time.monotonic()
+            gaps.append(now - last)
+            last = now
+        assert kinematics.state is KinematicsState.READY, kinematics.message
+        assert children >= 1  # SymPy ran in a child process
+        assert list(cache.directory.glob("*.json"))  # ... into the disk cache
+        assert max(gaps) < 0.25  # this thread (the window's) was never held up meanwhile
+        assert any("s so far; the other tabs work meanwhile" in m for m in messages)
+        assert kinematics.summary == lab.summary(operator.runner.model, cache)
+    finally:
+        operator.close()

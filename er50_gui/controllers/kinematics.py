@@ -134,6 +134,9 @@ class KinematicsController:
         self._derived_text = ""  # how the summary was obtained, for the message
         self._auto_refresh = True  # False after a slice failed, until the button is pressed
         self._closed = False
+        self._derive_started: float | None = None  # when the running derivation began
+        self._shown_seconds = 0
+        self._deriving_text = ""
 
     # ------------------------------------------------------------ operator's actions
     def tab_shown(self) -> None:
@@ -177,6 +180,17 @@ class KinematicsController:
         elif self._slice_is_stale():
             self._pending = SLICE_JOB
         self._start_pending()
+        self._show_progress()
+
+    def _show_progress(self) -> None:
+        """While deriving, the message counts the seconds (the operator sees it is working)."""
+        if self.state is not KinematicsState.DERIVING or self._derive_started is None:
+            return
+        seconds = int(time.monotonic() - self._derive_started)
+        if seconds >= 1 and seconds != self._shown_seconds:
+            self._shown_seconds = seconds
+            self._set_message(f"{self._deriving_text} {seconds} s so far; the other tabs work "
+                              "meanwhile.")
 
     def marker(self) -> Marker | None:
         """Where the operator's current joints lie on the slice (recomputed when they move)."""
@@ -223,8 +237,10 @@ class KinematicsController:
         self._auto_refresh = True
         self.state = KinematicsState.DERIVING
         self._pending = DERIVE_JOB
-        self._set_message(f"Deriving the Jacobian of {model.name} with SymPy (seconds the first "
-                          "time for a robot file, then from the cache)...")
+        self._derive_started, self._shown_seconds = None, 0
+        self._deriving_text = (f"Deriving the Jacobian of {model.name} with SymPy (seconds the "
+                               "first time for a robot file, then from the cache)...")
+        self._set_message(self._deriving_text)
 
     def _slice_is_stale(self) -> bool:
         due = (self.state is KinematicsState.READY and self.slice is not None
@@ -239,6 +255,8 @@ class KinematicsController:
         if self._pending is None or self._jobs.busy:
             return
         job, self._pending = self._pending, None
+        if job == DERIVE_JOB:
+            self._derive_started = time.monotonic()
         model, q = self._model, np.array(self.runner.q, dtype=float)
         cache, resolution = self._cache, self._resolution
         self._running_for = model

@@ -137,6 +137,7 @@ class _Run:
     samples_done: int = 0
     accept_partial: bool = False
     stop_requested: bool = False
+    stopped_as: str = "stopped"  # how the operator hears of a stop: "stopped", "paused"
     finished: bool = False
 
 
@@ -367,12 +368,16 @@ class MotionRunner:
         self._jobs.start(name, job)
         return True
 
-    def stop(self, reason: str = "STOP pressed") -> None:
-        """Halt at once: the output ends its stream within one sample, holding position."""
+    def stop(self, reason: str = "STOP pressed", stopped_as: str = "stopped") -> None:
+        """Halt at once: the output ends its stream within one sample, holding position.
+
+        ``stopped_as`` is the word the operator hears ("paused" for a pause).
+        """
         run = self._run
         if run is None or run.finished:
             return
         run.stop_requested = True
+        run.stopped_as = stopped_as
         if self.output is not None:
             self.output.stop()  # thread-safe by the Output contract
         self.log.say(Level.DETAIL, f"{run.label}: {reason}.")
@@ -485,7 +490,8 @@ class MotionRunner:
             return
         result = event.result
         if result is None:
-            self._finish_run(run, MotionStatus.STOPPED, f"{run.label}: stopped before moving.")
+            self._finish_run(run, MotionStatus.STOPPED,
+                             f"{run.label}: {run.stopped_as} before moving.")
             return
         if result.last_q is not None:
             self.q = np.array(result.last_q, dtype=float)
@@ -571,7 +577,7 @@ def _operator_sentence(run: _Run, status: MotionStatus, result) -> str:
                      "busy.")
         return text
     if status is MotionStatus.STOPPED:
-        return f"{run.label}: stopped; the robot holds its position."
+        return f"{run.label}: {run.stopped_as}; the robot holds its position."
     return f"{run.label}: {result.message}"
 
 

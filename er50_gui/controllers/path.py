@@ -271,7 +271,7 @@ class PathController:
             self.log.say(Level.ERROR, "Nothing to pause: no path is being replayed.")
             return False
         self._pausing = True
-        self.runner.stop("Pause pressed")
+        self.runner.stop("Pause pressed", stopped_as="paused")
         return True
 
     def resume(self) -> bool:
