@@ -47,24 +47,44 @@ def wait_for(path: Path, predicate, timeout_s: float, what: str, process) -> dic
     raise AssertionError(f"timed out waiting for {what}; last state: {state}")
 
 
-def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_dir, er50,
-                                                       tmp_path):
-    display = xvfb_display
+def launch(display, tmp_path, *extra):
+    """The app in its own process on the virtual screen, its state file and its terminal log."""
     state_file = tmp_path / "state.json"
     log_file = tmp_path / "app.log"
     with log_file.open("w") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "er50_gui", "--output", "sim", "--state-file",
-             str(state_file), "--poses", str(tmp_path / "poses.json")],
+             str(state_file), "--poses", str(tmp_path / "poses.json"), *extra],
             cwd=ROOT, env=display.env(), stdout=log, stderr=subprocess.STDOUT)
+    return process, state_file, log_file
+
+
+def close(process, log_file) -> None:
+    process.terminate()  # SIGTERM: the app closes as with its close button
+    try:
+        process.wait(timeout=15.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+    assert process.returncode == 0, log_file.read_text()[-2000:]
+    assert "Traceback" not in log_file.read_text()
+
+
+def focus(display) -> None:
+    window = display.run("xdotool", "search", "--sync", "--name", "ER50 Controller").split()[0]
+    # No window manager: keyboard focus follows the pointer, so put it on the window.
+    display.run("xdotool", "mousemove", "--window", window, "700", "500")
+
+
+def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_dir, er50,
+                                                       tmp_path):
+    display = xvfb_display
+    process, state_file, log_file = launch(display, tmp_path)
     try:
         state = wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
                          START_TIMEOUT_S, "the window to become usable", process)
         assert "ER50 Controller" in state["window"]["title"]
-        window = display.run("xdotool", "search", "--sync", "--name", "ER50 Controller")
-        window = window.split()[0]
-        # No window manager: keyboard focus follows the pointer, so put it on the window.
-        display.run("xdotool", "mousemove", "--window", window, "600", "400")
+        focus(display)
         q_goal = er50.home + deg_to_rad([25, 10, -15, 20, -25, 30])
         xyz_mm, rpy_deg = pose_to_operator(er50.fk(q_goal))
         texts = [f"{v:.3f}" for v in xyz_mm] + [f"{v:.4f}" for v in rpy_deg]
@@ -110,45 +130,9 @@ def test_type_a_pose_solve_and_move_in_the_real_window(xvfb_display, artifacts_d
             state["status_line"]
         assert abs(state["joints_deg"][0] - np.degrees(q_far[0])) > 10.0  # stopped well short
     finally:
-        process.terminate()  # SIGTERM: the app closes as with its close button
-        try:
-            process.wait(timeout=15.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-    assert process.returncode == 0, log_file.read_text()[-2000:]
+        close(process, log_file)
     final = read_state(state_file)
     assert final is not None and final["activity"] == "idle"
-    assert "Traceback" not in log_file.read_text()
-
-
-def launch(display, tmp_path, *extra):
-    """The app in its own process on the virtual screen, its state file and its terminal log."""
-    state_file = tmp_path / "state.json"
-    log_file = tmp_path / "app.log"
-    with log_file.open("w") as log:
-        process = subprocess.Popen(
-            [sys.executable, "-m", "er50_gui", "--output", "sim", "--state-file",
-             str(state_file), "--poses", str(tmp_path / "poses.json"), *extra],
-            cwd=ROOT, env=display.env(), stdout=log, stderr=subprocess.STDOUT)
-    return process, state_file, log_file
-
-
-def close(process, log_file) -> None:
-    process.terminate()  # SIGTERM: the app closes as with its close button
-    try:
-        process.wait(timeout=15.0)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-    assert process.returncode == 0, log_file.read_text()[-2000:]
-    assert "Traceback" not in log_file.read_text()
-
-
-def focus(display) -> None:
-    window = display.run("xdotool", "search", "--sync", "--name", "ER50 Controller").split()[0]
-    # No window manager: keyboard focus follows the pointer, so put it on the window.
-    display.run("xdotool", "mousemove", "--window", window, "700", "500")
 
 
 def test_a_changed_field_is_solved_and_shown_before_anything_moves(xvfb_display, er50,
