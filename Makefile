@@ -12,6 +12,9 @@ DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-r
 	xvfb xdotool imagemagick gcc libc6-dev
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
+KERNEL_STAMP := .numba-cache/.warmed
+KERNEL_SOURCES := kinematics/analytic.py kinematics/joint_ranges.py kinematics/kernel_cache.py \
+	motion/path_kernels.py motion/warm_kernels.py
 
 .PHONY: run test setup bench lint clean
 
@@ -21,7 +24,7 @@ run: setup
 test: setup
 	$(PY) -m pytest
 
-setup: $(PYTHON_STAMP) $(SYSTEM_STAMP)
+setup: $(PYTHON_STAMP) $(SYSTEM_STAMP) $(KERNEL_STAMP)
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,8 +32,13 @@ $(VENV)/bin/python:
 $(PYTHON_STAMP): pyproject.toml | $(VENV)/bin/python
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
-	@# Compile the IK kernels once (numba caches them), so the first window opens fast.
-	$(PY) -c "from robot_model import load_robot; load_robot('er50'); load_robot('leg')"
+	touch $@
+
+# Compile every numba kernel (IK, planner) for every shipped robot once, so the first
+# MoveL, replay or jog plans as fast as the later ones; again when a kernel changes.
+$(KERNEL_STAMP): $(PYTHON_STAMP) $(KERNEL_SOURCES)
+	$(PY) -m motion.warm_kernels
+	@mkdir -p $(dir $@)
 	touch $@
 
 # rospy lives in Debian's dist-packages; a .pth file appends that directory

@@ -1,11 +1,14 @@
-"""Where numba caches the compiled IK kernels; imported by the modules that define them.
+"""Where numba caches the compiled kernels; imported by every module that defines one.
 
-The kernels (:mod:`kinematics.analytic` calls into :mod:`kinematics.joint_ranges`)
-are cached on disk by numba, which tracks only the file a function is defined
-in: a change to a function it calls in another file would leave a stale,
-wrongly compiled kernel in the cache. The cache therefore lives in a directory
-named by a hash of the kernels' sources. (Not in the package's ``__init__``,
-so that reading a robot file does not import numba.)
+The kernels (:mod:`kinematics.analytic` calls into :mod:`kinematics.joint_ranges`;
+the planner's loops in :mod:`motion.path_kernels`) are cached on disk by numba,
+which tracks only the file a function is defined in: a change to a function it
+calls in another file would leave a stale, wrongly compiled kernel in the
+cache. The cache therefore lives in a directory named by a hash of all the
+kernels' sources, and each kernel module imports this one before its first
+``@njit`` (numba picks the cache directory when a function is decorated).
+(Not in the package's ``__init__``, so that reading a robot file does not
+import numba.) :mod:`motion.warm_kernels` fills it at setup.
 """
 
 from __future__ import annotations
@@ -16,13 +19,16 @@ from pathlib import Path
 
 import numba
 
-_KERNEL_SOURCES = ("analytic.py", "joint_ranges.py", "kernel_cache.py")
+# Every file with an @njit function, relative to the repository root
+# (tests/test_warm_kernels.py checks that none is missing).
+KERNEL_SOURCES = ("kinematics/analytic.py", "kinematics/joint_ranges.py",
+                  "kinematics/kernel_cache.py", "motion/path_kernels.py")
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _kernel_cache_dir() -> Path:
-    here = Path(__file__).resolve().parent
-    digest = hashlib.sha256(b"".join((here / name).read_bytes() for name in _KERNEL_SOURCES))
-    return here.parent / ".numba-cache" / digest.hexdigest()[:16]
+    digest = hashlib.sha256(b"".join((ROOT / name).read_bytes() for name in KERNEL_SOURCES))
+    return ROOT / ".numba-cache" / digest.hexdigest()[:16]
 
 
 if not os.environ.get("NUMBA_CACHE_DIR"):  # an explicit choice of the user's wins

@@ -40,13 +40,20 @@ def follow(model, targets, q_start, label, step_limit):
     """
     weight = 1.0 / model.max_speed
     found = model.ik_all_detailed(targets, respect_limits=True, q_ref=q_start, branch=label)
-    result = path_kernels.track_branch(found.q, found.labels, found.within, label, q_start,
-                                       step_limit, weight)
+    result = _track(found, label, q_start, step_limit, weight)
     if result[2] == path_kernels.TRACK_OK:
         return result
     found = model.ik_all_detailed(targets, respect_limits=False, q_ref=q_start)
-    return path_kernels.track_branch(found.q, found.labels, found.within, label, q_start,
-                                     step_limit, weight)
+    return _track(found, label, q_start, step_limit, weight)
+
+
+def _track(found, label, q_start, step_limit, weight):
+    # Contiguous copies: the solution set is a slice whose layout varies with its width,
+    # and each layout would be a kernel signature of its own, compiled on first use.
+    c = np.ascontiguousarray
+    return path_kernels.track_branch(c(found.q), c(found.labels), c(found.within), int(label),
+                                     c(q_start, dtype=float), c(step_limit, dtype=float),
+                                     c(weight, dtype=float))
 
 
 def explain_stop(model, label, q_start, q, index, code, step_limit) -> tuple[PlanStatus, str]:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
+
 # Stop codes of :func:`track_branch`.
 TRACK_OK = 0
 TRACK_NO_SOLUTION = 1  # no IK solution at all: outside the workspace

@@ -108,5 +108,6 @@ def slowed_law(s, q, u_limit, a_s, amax) -> TimeLaw:
     qp = np.vstack([dq_ds[:1], 0.5 * (dq_ds[1:] + dq_ds[:-1]), dq_ds[-1:]])
     qpp = np.zeros_like(qp)
     qpp[1:-1] = (dq_ds[1:] - dq_ds[:-1]) / (0.5 * (ds[1:] + ds[:-1]))[:, None]
-    u = path_kernels.reachable_speed(ds, qp, qpp, u_limit, a_s, amax)
+    c = np.ascontiguousarray  # one kernel signature whatever the inputs' layout
+    u = path_kernels.reachable_speed(c(ds), qp, qpp, c(u_limit), float(a_s), c(amax, dtype=float))
     return law_from_grid(s, u)

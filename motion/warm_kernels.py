@@ -1,0 +1,100 @@
+"""Compile every numba kernel once, at setup: ``python -m motion.warm_kernels``.
+
+numba compiles a kernel on its first call for each argument signature (types
+and array layouts) and caches it on disk (:mod:`kinematics.kernel_cache`).
+Compiling the planner's kernels costs 20 s and more on a loaded 2-core
+machine: done on the first MoveL, that is a window sitting in PLANNING. So
+``make setup`` runs this module: for every shipped robot it calls each kernel
+that Python code calls, with the signature the planner uses (the callers pass
+contiguous arrays and plain scalars, so there is one signature per kernel),
+through the real entry points where they are cheap to reach:
+
+* the batch IK, serial and parallel (from ``analytic.PARALLEL_FROM`` poses),
+  restricted to one branch and not, within the limits and not;
+* a real MoveL (branch tracking along the line) and the speed-limited time
+  law a slowed MoveL uses;
+* the joint-range expansion of numerically solved robots (a robot file of
+  another shape), on arrays of the types the numeric solver returns.
+
+The kernels they call in turn are compiled with them. A kernel left
+uncompiled is an error here, so a new kernel cannot slip past setup.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from kinematics import analytic, joint_ranges
+from kinematics.spec import robot_names
+from motion import path_kernels, retiming
+from motion.movel import plan_movel
+from robot_model import load_robot
+
+# The kernels that Python code calls (the others are called from these).
+ENTRY_KERNELS = (analytic.arm_ik, analytic.arm_ik_parallel, analytic.position_ik,
+                 analytic.position_ik_parallel, joint_ranges.expand_batch,
+                 path_kernels.track_branch, path_kernels.reachable_speed)
+SEED = 3
+
+
+def warm_robot(model) -> None:
+    """Every kernel signature the planner uses for this robot (loading it ran the serial IK)."""
+    rng = np.random.default_rng(SEED)
+    q = rng.uniform(model.limits[:, 0], model.limits[:, 1],
+                    size=(analytic.PARALLEL_FROM + 1, model.n))
+    poses = model.fk(q)
+    targets = poses[:, :3, 3] if model.position_only else poses
+    label = int(model.ik_all_detailed(targets[0], q_ref=q[0]).labels[0])
+    for batch in (targets[:2], targets):  # serial, then parallel
+        for respect_limits in (True, False):
+            for branch in (None, label):
+                model.ik_all_detailed(batch, respect_limits, q_ref=model.home, branch=branch)
+    goal = model.fk(model.home)
+    goal[2, 3] -= 0.05
+    plan_movel(model, model.home, goal, 0.2)
+
+
+def warm_retiming() -> None:
+    """The speed-limited time law of a slowed line, on a small grid."""
+    s = np.linspace(0.0, 1.0, 16)
+    q = np.outer(s, np.ones(3))
+    retiming.slowed_law(s, q, np.full(16, 4.0), 2.0, np.full(3, 10.0))
+
+
+def warm_expansion() -> None:
+    """The joint-range expansion that numerically solved robots use."""
+    theta = np.zeros((2, 1, 3))
+    labels = np.zeros((2, 1), dtype=np.int64)
+    ranges = np.array([[0.0] * 3, [-3.0] * 3, [3.0] * 3])  # offsets, lower, upper
+    for respect_limits in (True, False):
+        joint_ranges.expand_batch(theta, labels, ranges, respect_limits, 4)
+
+
+def warm(names=None) -> dict[str, float]:
+    """Compile (or load from the cache) every kernel for every robot; seconds per step."""
+    seconds = {}
+    for name in robot_names() if names is None else names:
+        started = time.perf_counter()
+        warm_robot(load_robot(name))
+        seconds[name] = time.perf_counter() - started
+    started = time.perf_counter()
+    warm_retiming()
+    warm_expansion()
+    seconds["planner and numeric kernels"] = time.perf_counter() - started
+    missing = [kernel.__name__ for kernel in ENTRY_KERNELS if not kernel.signatures]
+    if missing:
+        raise RuntimeError(f"kernels not compiled by the warm-up: {', '.join(missing)}")
+    return seconds
+
+
+def main() -> int:
+    for step, took in warm().items():
+        print(f"compiled kernels: {step} ({took:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
