@@ -213,7 +213,8 @@ SETTING_FIELDS = (
 def _default_make_output(name, model):
     from outputs import make_output
 
-    return make_output(name, model)
+    # In its own process: the window's drawing holds this interpreter's lock.
+    return make_output(name, model, isolated=True)
 
 
 def output_names() -> tuple[str, ...]:

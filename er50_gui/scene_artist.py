@@ -1,13 +1,19 @@
 """The 3D view's matplotlib artists, created once and updated in place (no Tk here).
 
-A full redraw of a 3D axes (panes, grid, ticks) costs tens of milliseconds;
-during motion only the robot, the path, the trace and the frames change. So
-those artists are *animated* and blitted (the matplotlib blitting recipe): a
-full draw saves the static background, and each frame restores it, draws the
-moving artists and blits, in a few milliseconds. Rotating or resizing the
-view triggers a full draw, which saves a new background. Any canvas with
-``copy_from_bbox``/``restore_region``/``blit`` works: Tk's in the window, Agg's
-in the benchmark.
+The view is in millimetres, as everything the operator sees; the callers give
+metres (:meth:`SceneArtist.update`), converted here.
+
+A full redraw of a 3D axes (panes, grid, ticks) costs tens of milliseconds,
+so a frame during a motion redraws only what moves (the matplotlib blitting
+recipe): a full draw saves the background, which holds everything static
+(the panes, the base frame, the target, the planned path, the waypoints),
+and each frame restores it, draws the *animated* artists and blits. Only
+three artists move: the links, the TCP trace and one collection with the
+axes of every joint frame and the TCP. A change of something static (a new
+plan, target or path) makes the next frame a full draw, which saves a new
+background; so do rotating and resizing the view. Any canvas with
+``copy_from_bbox``/``restore_region``/``blit`` works: Tk's in the window,
+Agg's in the benchmark and the tests.
 """
 
 from __future__ import annotations
@@ -15,10 +21,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
 from er50_gui.scene import frame_segments, robot_picture, view_limits
+from units import m_to_mm
 
 AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+JOINT_FRAME_WIDTH = 0.8
+TCP_FRAME_WIDTH = 2.0
 
 
 class SceneArtist:
@@ -29,9 +39,11 @@ class SceneArtist:
         self.canvas = None
         self.frame_times: list[float] = []  # the last 200 frames [s]
         self.frames_drawn = 0
-        self._frame_length = 0.2
+        self.full_draws = 0  # frames that redrew the background too
+        self._frame_length = 200.0  # [mm]
         self._background = None
         self._animated = []
+        self._static_key = None
 
     def attach(self, canvas) -> None:
         """Draw on ``canvas`` (the figure's); a full draw there saves the background."""
@@ -40,10 +52,12 @@ class SceneArtist:
 
     def _saved_background(self, _event) -> None:
         self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+        self.full_draws += 1
         self._draw_animated()
         self.note_drawn()
 
     def _draw_animated(self) -> None:
+        self.frame_lines.do_3d_projection()  # collections are projected by the axes' draw only
         for artist in self._animated:
             self.axes.draw_artist(artist)
 
@@ -62,72 +76,59 @@ class SceneArtist:
         axes = self.axes
         axes.clear()
         self.model = model
-        centre, half = view_limits(model)
+        centre_m, half_m = view_limits(model)
+        centre, half = m_to_mm(centre_m), float(m_to_mm(half_m))
         self._frame_length = half * 0.15
         for set_lim, c in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), centre, strict=True):
             set_lim(c - half, c + half)
         axes.set_box_aspect((1, 1, 1))
-        axes.set_xlabel("X [m]")
-        axes.set_ylabel("Y [m]")
-        axes.set_zlabel("Z [m]")
+        axes.set_xlabel("X [mm]")
+        axes.set_ylabel("Y [mm]")
+        axes.set_zlabel("Z [mm]")
         axes.set_title(model.name, fontsize=9, y=0.97)
         axes.tick_params(labelsize=7)
         empty = ([], [], [])
-        (self.links,) = axes.plot(*empty, "-o", color="0.25", lw=4, ms=5, label="links")
+        # Static: drawn into the background.
         (self.path,) = axes.plot(*empty, "--", color="tab:orange", lw=1.2, label="planned path")
-        (self.trace,) = axes.plot(*empty, "-", color="tab:purple", lw=1.5, label="TCP trace")
         (self.reachable,) = axes.plot(*empty, "o", color="tab:green", ms=3, label="waypoints")
         (self.unreachable,) = axes.plot(*empty, "x", color="red", ms=8, mew=2,
                                         label="unreachable")
-        self.tcp_axes = [axes.plot(*empty, color=c, lw=2)[0] for c in AXIS_COLOURS]
         self.base_axes = [axes.plot(*empty, color=c, lw=1)[0] for c in AXIS_COLOURS]
-        # Every intermediate frame's axes, one artist per colour (NaN breaks between frames).
-        self.joint_axes = [axes.plot(*empty, color=c, lw=0.8, alpha=0.8)[0]
-                           for c in AXIS_COLOURS]
         self.target_axes = [axes.plot(*empty, color=c, lw=2.5, ls="--")[0] for c in AXIS_COLOURS]
         (self.target_mark,) = axes.plot(*empty, "*", color="black", ms=11, label="target")
+        # Animated: redrawn every frame.
+        (self.links,) = axes.plot(*empty, "-o", color="0.25", lw=4, ms=5, label="links")
+        (self.trace,) = axes.plot(*empty, "-", color="tab:purple", lw=1.5, label="TCP trace")
+        inner = len(robot_picture(model, model.home).frames) - 2  # between base and TCP
+        self.frame_lines = Line3DCollection(
+            np.zeros((3 * (inner + 1), 2, 3)), colors=list(AXIS_COLOURS) * (inner + 1),
+            linewidths=[JOINT_FRAME_WIDTH] * 3 * inner + [TCP_FRAME_WIDTH] * 3)
+        axes.add_collection3d(self.frame_lines)
         axes.legend(loc="upper left", fontsize=7, framealpha=0.6)
         self._set_frame(self.base_axes, model.spec.base)
-        self._animated = [self.links, self.path, self.trace, self.reachable, self.unreachable,
-                          self.target_mark, *self.tcp_axes, *self.target_axes,
-                          *self.joint_axes]
+        self._animated = [self.links, self.trace, self.frame_lines]
         for artist in self._animated:
             artist.set_animated(True)
         self._background = None
+        self._static_key = None
 
     def update(self, q, *, target=None, path=None, trace=None, waypoints=None,
                reachable=None) -> None:
         """Move every artist; arrays in metres, ``target`` (4, 4) or (3,)."""
         picture = robot_picture(self.model, q)
         _set_line(self.links, picture.points)
-        inner = picture.frames[1:-1]
-        for axis, line in enumerate(self.joint_axes):
-            segments = [frame_segments(f, 0.4 * self._frame_length)[axis] for f in inner]
-            gaps = [np.full((1, 3), np.nan)] * len(segments)
-            pieces = [p for pair in zip(segments, gaps, strict=True) for p in pair]
-            _set_line(line, np.concatenate(pieces) if pieces else None)
-        self._set_frame(self.tcp_axes, picture.tcp)
-        if target is None:
-            self._set_frame(self.target_axes, None)
-            _set_line(self.target_mark, None)
-        else:
-            target = np.asarray(target, float)
-            if target.shape == (3,):
-                frame = np.eye(4)
-                frame[:3, 3] = target
-                target = frame
-            self._set_frame(self.target_axes, target)
-            _set_line(self.target_mark, target[None, :3, 3])
-        _set_line(self.path, path)
         _set_line(self.trace, trace)
-        if waypoints is None or len(waypoints) == 0:
-            _set_line(self.reachable, None)
-            _set_line(self.unreachable, None)
-        else:
-            waypoints = np.asarray(waypoints, float)
-            ok = np.ones(len(waypoints), bool) if reachable is None else np.asarray(reachable)
-            _set_line(self.reachable, waypoints[ok])
-            _set_line(self.unreachable, waypoints[~ok])
+        tcp = _in_mm(picture.tcp)
+        frames = [_in_mm(f) for f in picture.frames[1:-1]]
+        self.frame_lines.set_segments(np.concatenate(
+            [frame_segments(f, 0.4 * self._frame_length) for f in frames]
+            + [frame_segments(tcp, self._frame_length)]))
+        key = tuple(None if value is None else np.asarray(value, float).tobytes()
+                    for value in (target, path, waypoints, reachable))
+        if key != self._static_key:
+            self._static_key = key
+            self._set_static(target, path, waypoints, reachable)
+            self._background = None  # the next draw is a full one: a new background
 
     def note_drawn(self, now_s: float | None = None) -> None:
         """Record one drawn frame (for the frames-per-second figure)."""
@@ -144,19 +145,50 @@ class SceneArtist:
             return None
         return (len(recent) - 1) / (recent[-1] - recent[0])
 
+    def _set_static(self, target, path, waypoints, reachable) -> None:
+        if target is None:
+            self._set_frame(self.target_axes, None)
+            _set_line(self.target_mark, None)
+        else:
+            target = np.asarray(target, float)
+            if target.shape == (3,):
+                frame = np.eye(4)
+                frame[:3, 3] = target
+                target = frame
+            self._set_frame(self.target_axes, target)
+            _set_line(self.target_mark, target[None, :3, 3])
+        _set_line(self.path, path)
+        if waypoints is None or len(waypoints) == 0:
+            _set_line(self.reachable, None)
+            _set_line(self.unreachable, None)
+        else:
+            waypoints = np.asarray(waypoints, float)
+            ok = np.ones(len(waypoints), bool) if reachable is None else np.asarray(reachable)
+            _set_line(self.reachable, waypoints[ok])
+            _set_line(self.unreachable, waypoints[~ok])
+
     def _set_frame(self, lines, transform) -> None:
+        """Three lines for a frame's axes; ``transform`` world -> frame [m], or None."""
         if transform is None:
             for line in lines:
                 _set_line(line, None)
             return
-        for line, segment in zip(lines, frame_segments(transform, self._frame_length),
+        for line, segment in zip(lines, frame_segments(_in_mm(transform), self._frame_length),
                                  strict=True):
-            _set_line(line, segment)
+            line.set_data_3d(segment[:, 0], segment[:, 1], segment[:, 2])
+
+
+def _in_mm(transform) -> np.ndarray:
+    """A transform [m] with its translation in millimetres."""
+    converted = np.array(transform, dtype=float)
+    converted[:3, 3] = m_to_mm(converted[:3, 3])
+    return converted
 
 
 def _set_line(line, points) -> None:
+    """A line through points given in metres (None or empty: nothing)."""
     if points is None or len(points) == 0:
         line.set_data_3d([], [], [])
         return
-    points = np.asarray(points, float)
+    points = m_to_mm(points)
     line.set_data_3d(points[:, 0], points[:, 1], points[:, 2])

@@ -36,8 +36,22 @@ __all__ = [
 ]
 
 
-def make_output(name: str, model, **options) -> Output:
-    """A closed output of that name for ``model``; ``options`` go to its constructor."""
+def make_output(name: str, model, *, isolated: bool = False, **options) -> Output:
+    """A closed output of that name for ``model``; ``options`` go to its constructor.
+
+    ``isolated``: run it in a child process (:mod:`outputs.process_output`), so
+    that the caller's own threads (a window drawing) cannot delay its samples.
+    """
+    output_class = _output_class(name, options)
+    if isolated:
+        from outputs.process_output import ProcessOutput
+
+        return ProcessOutput(name, model, **options)
+    return output_class(model, **options)
+
+
+def _output_class(name: str, options) -> type:
+    """The output's class, once ``options`` are known to be its constructor's."""
     if name not in _FACTORIES:
         raise InputError(f"unknown output {name!r}; allowed: {', '.join(OUTPUT_NAMES)}")
     module, class_name = _FACTORIES[name]
@@ -47,4 +61,4 @@ def make_output(name: str, model, **options) -> Output:
     if unknown:
         raise InputError(f"the {name} output has no option {unknown[0]!r}; "
                          f"allowed: {', '.join(allowed)}")
-    return output_class(model, **options)
+    return output_class

@@ -1,0 +1,186 @@
+"""The child side of :class:`outputs.process_output.ProcessOutput`: the real output, served.
+
+The child builds the real output (``make_output(name, model)``) for a light
+model made from the robot's spec (:class:`OutputModel`: names, limits,
+speeds, home, the spec for the URDF and the collision check), so it never
+imports the Robotics Toolbox: it starts in a few tenths of a second, while
+the window loads. Only an explicit URDF's FK check needs the toolbox's FK,
+built then.
+
+Requests arrive on a pipe, one at a time; each is answered with one message
+carrying the output's status (a snapshot). While a trajectory streams, two
+threads run beside it: one polls the parent's stop counter (a shared integer,
+:data:`STOP_POLL_S`) and stops the output when it changes, the other sends the
+delivered samples (index, monotonic time of delivery) in batches every
+:data:`PROGRESS_S`, so a parent slow to read never holds up the pacing.
+
+Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
+``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory)``,
+``("close",)``; child -> parent ``("ready", None, status)``, ``("reply",
+value, status)``, ``("error", ErrorInfo, status)``, ``("progress", [(k,
+delivered_at_s), ...], status)`` and, ending a stream, ``("result",
+StreamResult, status)``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+STOP_POLL_S = 0.002
+PROGRESS_S = 0.02
+
+
+@dataclass(frozen=True)
+class ErrorInfo:
+    """An exception raised in the child, as data (SafetyError's arguments do not pickle)."""
+
+    kind: str  # "safety", "input" or "output"
+    message: str
+    reason: str | None = None  # GateReason value, for "safety"
+    index: int | None = None
+
+    @classmethod
+    def of(cls, exc: BaseException) -> ErrorInfo:
+        from errors import InputError
+        from outputs.safety_gate import SafetyError
+
+        if isinstance(exc, SafetyError):
+            return cls("safety", str(exc), exc.reason.value, exc.index)
+        if isinstance(exc, InputError):
+            return cls("input", str(exc))
+        from outputs.base import OutputError
+
+        if isinstance(exc, OutputError):
+            return cls("output", str(exc))
+        return cls("output", f"the output process failed ({exc.__class__.__name__}: {exc})")
+
+    def exception(self) -> Exception:
+        from errors import InputError
+        from outputs.base import OutputError
+        from outputs.safety_gate import GateReason, SafetyError
+
+        if self.kind == "safety":
+            return SafetyError(GateReason(self.reason), self.message, self.index)
+        if self.kind == "input":
+            return InputError(self.message)
+        return OutputError(self.message)
+
+
+class OutputModel:
+    """What the outputs read of a robot model, from its spec alone (SI units)."""
+
+    def __init__(self, spec):
+        self.spec = spec
+        self.name = spec.name
+        self.kind = spec.kind
+        self.n = spec.n
+        self.joint_names = tuple(j.name for j in spec.joints)
+        self.limits = np.array([[j.lower, j.upper] for j in spec.joints])
+        self.max_speed = np.array([j.max_speed for j in spec.joints])
+        self.home = spec.home.copy()
+
+    @cached_property
+    def _full(self):
+        from robot_model import RobotModel
+
+        return RobotModel(self.spec)
+
+    def fk(self, q) -> np.ndarray:
+        """World -> TCP (an explicit URDF's check only: builds the full model once)."""
+        return self._full.fk(q)
+
+
+def serve(conn, name: str, spec, options: dict, stop_count) -> None:
+    """The child process's main: build the output, then answer requests until closed."""
+    from outputs import make_output
+
+    try:
+        output = make_output(name, OutputModel(spec), **options)
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
+        conn.send(("error", ErrorInfo.of(exc), None))
+        return
+    conn.send(("ready", None, output.status()))
+    try:
+        while True:
+            try:
+                request = conn.recv()
+            except (EOFError, OSError):  # the parent is gone
+                return
+            if request[0] == "close":
+                output.close()
+                conn.send(("reply", None, output.status()))
+                return
+            try:
+                kind, value = _answer(conn, output, stop_count, request)
+            except Exception as exc:  # noqa: BLE001 - becomes the parent's exception
+                conn.send(("error", ErrorInfo.of(exc), output.status()))
+                continue
+            conn.send((kind, value, output.status()))
+    finally:
+        output.close()
+
+
+def _answer(conn, output, stop_count, request):
+    kind = request[0]
+    if kind == "open":
+        output.open(start_q=request[1])
+        return "reply", None
+    if kind == "send":
+        output.send(request[1], request[2])
+        return "reply", None
+    if kind == "measured":
+        return "reply", output.measured_q()
+    if kind == "stream":
+        return "result", _stream(conn, output, stop_count, request[1], request[2])
+    raise ValueError(f"unknown request {kind!r}")
+
+
+def _stream(conn, output, stop_count, token: int, trajectory):
+    """Stream with a stop watcher and a progress sender beside it; the StreamResult."""
+    done = threading.Event()
+    delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
+    child_token = output.prepare()
+
+    def watch_stop():
+        while not done.is_set():
+            if stop_count.value != token:
+                output.stop()
+                return
+            time.sleep(STOP_POLL_S)
+
+    def send_progress():
+        taken = 0
+        try:
+            while not done.wait(PROGRESS_S):
+                taken = _flush(conn, output, delivered, taken)
+            _flush(conn, output, delivered, taken)
+        except OSError:  # the parent is gone: nobody to move the robot for
+            output.stop()
+
+    def on_sample(index, _t, _q):
+        delivered.append((index, time.monotonic()))
+
+    threads = [threading.Thread(target=watch_stop, daemon=True),
+               threading.Thread(target=send_progress, daemon=True)]
+    if stop_count.value != token:  # stopped between the operator's press and now
+        output.stop()
+    for thread in threads:
+        thread.start()
+    try:
+        return output.stream(trajectory, on_sample=on_sample, token=child_token)
+    finally:
+        done.set()
+        for thread in threads:
+            thread.join()
+
+
+def _flush(conn, output, delivered, taken: int) -> int:
+    count = len(delivered)
+    if count > taken:
+        conn.send(("progress", delivered[taken:count], output.status()))
+    return count

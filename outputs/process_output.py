@@ -1,0 +1,294 @@
+"""An output that streams in a child process, so the window's drawing cannot delay samples.
+
+Tk and matplotlib hold the interpreter lock while they draw; a stream paced
+on a thread of the window's process then sends samples late (p95 4-14 ms
+against 0.4 ms without a window). :class:`ProcessOutput` runs the real output
+(``none``, ``sim`` or ``ros``: :func:`outputs.make_output`) in a child process
+started with the "spawn" method (a process with Tk and threads is never
+forked) and fed the whole planned trajectory; the child paces it against the
+monotonic clock and reports the delivered samples back in batches
+(:mod:`outputs.process_child` has the protocol). It presents the
+:class:`~outputs.base.Output` interface the callers use:
+
+* ``open(start_q=None)``, ``send(t, q)``, ``measured_q()``: one request to the
+  child each, answered with its result (errors raised as in the child:
+  SafetyError, InputError, OutputError);
+* ``stream(trajectory, on_sample=None, clock=..., sleep=..., token=None)``
+  blocks the calling thread while the child streams and calls
+  ``on_sample(index, t, q)`` in that thread as the batches arrive (every
+  :data:`~outputs.process_child.PROGRESS_S`, in order, every sample once).
+  The child paces against its own monotonic clock: ``clock`` and ``sleep``
+  cannot be injected (the defaults, and ``time.sleep``, are accepted;
+  anything else is refused). The StreamResult is the child's; the child dying
+  mid-stream is FAILED within :data:`DEATH_POLL_S`, and the next command
+  starts a new child, opened where the robot was last held;
+* ``prepare()``, ``stop()``: a counter in shared memory that the child polls
+  every :data:`~outputs.process_child.STOP_POLL_S`; ``stop()`` only writes
+  it and never waits, and the stream ends before its next sample;
+* ``status()`` never waits: the child's latest snapshot (sent with every
+  answer and progress batch), FAULT once the child has died;
+* ``close()`` closes the real output, then ends the child (bounded: terminate,
+  then kill, by its PID).
+
+The child is started by the constructor, so its imports overlap the window's
+start-up; it never imports the Robotics Toolbox (about 0.4 s to be ready).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+import time
+
+import numpy as np
+
+from errors import InputError
+from outputs.base import OutputError, OutputState, OutputStatus, StreamResult, StreamStatus
+from outputs.process_child import serve
+from outputs.streaming import precise_sleep
+
+START_TIMEOUT_S = 60.0  # the child's imports and the output's construction, on a loaded machine
+REQUEST_TIMEOUT_S = 60.0  # open (sim loads its URDF; ros starts a node and waits for it)
+CLOSE_WAIT_S = 2.0  # close() waits this long for the child to close, then terminates it
+DEATH_POLL_S = 0.05  # how often a waiting parent checks that the child is alive
+ACCEPTED_SLEEPS = (precise_sleep, time.sleep)
+
+
+class _ChildGone(Exception):
+    """The child process ended or stopped answering."""
+
+
+class ProcessOutput:
+    """The output ``name`` for ``model``, run in its own process (see the module docstring)."""
+
+    def __init__(self, name: str, model, **options):
+        self.name = name
+        self.model = model
+        self._spec = model.spec
+        self._options = dict(options)
+        self._context = multiprocessing.get_context("spawn")
+        self._stop_count = self._context.RawValue("q", 0)
+        self._lock = threading.Lock()  # one request at a time on the pipe
+        self._status = OutputStatus(OutputState.CLOSED, f"{name} output is closed", None, None,
+                                    None)
+        self._held: np.ndarray | None = None  # where the robot was last held [rad]
+        self._delivered: list[float] = []
+        self._process = None
+        self._conn = None
+        self._ready = False
+        self._start_child()
+
+    @property
+    def pid(self) -> int | None:
+        """The child's process id (None once closed)."""
+        return None if self._process is None else self._process.pid
+
+    @property
+    def delivery_times(self) -> np.ndarray:
+        """When each sample of the last stream was delivered, on the monotonic clock [s]
+        (the system-wide one, the parent's too): for measuring lateness."""
+        return np.array(self._delivered)
+
+    # ------------------------------------------------------- public API
+    def open(self, start_q=None) -> None:
+        with self._lock:
+            self._open_locked(start_q)
+
+    def prepare(self) -> int:
+        return self._stop_count.value
+
+    def stop(self) -> None:
+        self._stop_count.value += 1  # shared memory: the child's stream ends at its next poll
+
+    def status(self) -> OutputStatus:
+        status, process = self._status, self._process
+        if process is not None and status.state is not OutputState.CLOSED and \
+                process.exitcode is not None:
+            return OutputStatus(OutputState.FAULT, self._gone_text(), status.rate_hz,
+                                status.tracking_error_rad, status.last_q)
+        return status
+
+    def measured_q(self) -> np.ndarray | None:
+        if not self._lock.acquire(blocking=False):  # streaming: the latest snapshot
+            return self._last_q()
+        try:
+            if self._alive() and self._status.state is not OutputState.CLOSED:
+                return self._request(("measured",), REQUEST_TIMEOUT_S)
+        except (_ChildGone, OutputError):
+            pass
+        finally:
+            self._lock.release()
+        return self._last_q()
+
+    def send(self, time_s: float, q) -> None:
+        if not self._lock.acquire(blocking=False):
+            raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
+                              "before sending single samples")
+        try:
+            self._revive()
+            self._request(("send", float(time_s), np.asarray(q, dtype=float)),
+                          REQUEST_TIMEOUT_S)
+        except _ChildGone as gone:
+            raise OutputError(str(gone)) from None
+        finally:
+            self._lock.release()
+
+    def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
+               token: int | None = None) -> StreamResult:
+        if clock is not time.monotonic or sleep not in ACCEPTED_SLEEPS:
+            raise InputError(f"the {self.name} output streams in its own process against the "
+                             "monotonic clock; clock and sleep cannot be replaced")
+        if not self._lock.acquire(blocking=False):
+            raise OutputError(f"the {self.name} output is already streaming a trajectory; "
+                              "stop it first")
+        token = self.prepare() if token is None else token
+        times = np.asarray(trajectory.times, dtype=float)
+        q_all = np.asarray(trajectory.q, dtype=float)
+        self._delivered = []
+        try:
+            try:
+                self._revive()
+            except (OutputError, _ChildGone) as exc:
+                return self._failed(str(exc), 0)
+            try:
+                self._conn.send(("stream", token, trajectory))
+                while True:
+                    kind, value = self._receive(None)
+                    if kind == "result":
+                        self._held = value.last_q
+                        return value
+                    if kind == "error":
+                        return self._failed(value.message, len(self._delivered))
+                    for index, delivered_at in value:  # progress
+                        self._delivered.append(delivered_at)
+                        if on_sample is not None:
+                            on_sample(index, float(times[index]), q_all[index])
+            except (_ChildGone, OSError) as gone:
+                self._end_child()
+                sent = len(self._delivered)
+                self._held = q_all[sent - 1] if sent else self._held
+                return self._failed(f"{gone}; the stream stopped after {sent} of "
+                                    f"{len(times)} samples", sent)
+            except BaseException:  # on_sample raised: stop the child, then let it propagate
+                self.stop()
+                self._drain()
+                raise
+        finally:
+            self._lock.release()
+
+    def close(self) -> None:
+        self.stop()
+        acquired = self._lock.acquire(timeout=CLOSE_WAIT_S)
+        try:
+            if acquired and self._alive() and self._ready:
+                try:
+                    self._request(("close",), CLOSE_WAIT_S)
+                except (_ChildGone, OutputError):
+                    pass
+        finally:
+            self._end_child()
+            self._status = OutputStatus(OutputState.CLOSED, f"{self.name} output is closed",
+                                        None, None, self._last_q())
+            if acquired:
+                self._lock.release()
+
+    # -------------------------------------------------------- internals
+    def _start_child(self) -> None:
+        parent, child = self._context.Pipe()
+        self._process = self._context.Process(
+            target=serve, args=(child, self.name, self._spec, self._options, self._stop_count),
+            name=f"{self.name} output", daemon=True)
+        self._process.start()
+        child.close()  # the child's end lives in the child: its death is an EOF here
+        self._conn, self._ready = parent, False
+
+    def _open_locked(self, start_q) -> None:
+        if not self._alive():
+            self._end_child()
+            self._start_child()
+            start_q = self._held if start_q is None else start_q
+        try:
+            self._request(("open", start_q), REQUEST_TIMEOUT_S)
+        except _ChildGone as gone:
+            self._end_child()
+            raise OutputError(str(gone)) from None
+
+    def _revive(self) -> None:
+        """A new child, opened where the robot was held, when the last one died."""
+        if not self._alive() or self._status.state in (OutputState.CLOSED, OutputState.FAULT):
+            self._open_locked(None)
+
+    def _alive(self) -> bool:
+        return self._process is not None and self._process.exitcode is None
+
+    def _request(self, message, timeout_s: float):
+        if not self._ready:
+            kind, value = self._receive(START_TIMEOUT_S)
+            if kind == "error":
+                self._end_child()
+                raise value.exception()
+            self._ready = True
+        self._conn.send(message)
+        kind, value = self._receive(timeout_s)
+        if kind == "error":
+            raise value.exception()
+        return value
+
+    def _receive(self, timeout_s: float | None):
+        """The child's next message (kind, value), its status kept; _ChildGone if it ended."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        try:
+            while not self._conn.poll(DEATH_POLL_S):
+                if not self._alive():
+                    raise _ChildGone(self._gone_text())
+                if deadline is not None and time.monotonic() > deadline:
+                    raise _ChildGone(f"the {self.name} output's process did not answer within "
+                                     f"{timeout_s:g} s")
+            kind, value, status = self._conn.recv()
+        except (EOFError, OSError):
+            raise _ChildGone(self._gone_text()) from None
+        if status is not None:
+            self._status = status
+            if status.last_q is not None:
+                self._held = status.last_q
+        return kind, value
+
+    def _drain(self) -> None:
+        """Read until the stream's result (bounded), so the pipe is ready for the next request."""
+        deadline = time.monotonic() + CLOSE_WAIT_S
+        try:
+            while time.monotonic() < deadline:
+                if self._receive(CLOSE_WAIT_S)[0] in ("result", "error"):
+                    return
+        except _ChildGone:
+            pass
+        self._end_child()
+
+    def _end_child(self) -> None:
+        """Let the child end (bounded), else terminate, then kill it by its PID."""
+        process, self._process = self._process, None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+        if process is None:
+            return
+        process.join(CLOSE_WAIT_S if process.exitcode is None else 0)
+        for end in (process.terminate, process.kill):
+            if process.exitcode is not None:
+                break
+            end()
+            process.join(CLOSE_WAIT_S)
+        self._status = OutputStatus(OutputState.FAULT, self._gone_text(process),
+                                    self._status.rate_hz,
+                                    self._status.tracking_error_rad, self._last_q())
+
+    def _gone_text(self, process=None) -> str:
+        process = process or self._process
+        code = None if process is None else process.exitcode
+        return f"the {self.name} output's process ended unexpectedly (exit code {code})"
+
+    def _failed(self, message: str, sent: int) -> StreamResult:
+        return StreamResult(StreamStatus.FAILED, message, sent, self._last_q(), None)
+
+    def _last_q(self) -> np.ndarray | None:
+        return None if self._held is None else np.array(self._held)

@@ -1,0 +1,50 @@
+"""The 3D view (headless, Agg): millimetres as everywhere else; a frame in motion is a blit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from er50_gui.scene_artist import SceneArtist
+
+
+@pytest.fixture
+def view(er50):
+    figure = Figure(figsize=(5.4, 4.2), dpi=80)
+    canvas = FigureCanvasAgg(figure)
+    artist = SceneArtist(figure)
+    artist.attach(canvas)
+    artist.set_robot(er50)
+    return artist
+
+
+def test_the_view_is_in_millimetres(er50, view):
+    q = er50.home + 0.2
+    tcp_m = er50.fk(q)[:3, 3]
+    view.update(q, target=tcp_m, path=np.array([tcp_m, tcp_m + 0.1]))
+    view.draw()
+    links = np.array(view.links.get_data_3d())
+    np.testing.assert_allclose(links[:, -1], tcp_m * 1000, atol=1e-6)
+    np.testing.assert_allclose(np.array(view.path.get_data_3d())[:, 1], (tcp_m + 0.1) * 1000)
+    np.testing.assert_allclose(np.array(view.target_mark.get_data_3d())[:, 0], tcp_m * 1000)
+    axes = view.axes
+    assert [axes.get_xlabel(), axes.get_ylabel(), axes.get_zlabel()] == \
+        ["X [mm]", "Y [mm]", "Z [mm]"]
+    low, high = axes.get_xlim()
+    assert low < tcp_m[0] * 1000 < high and high - low > 2000  # the ER50 reaches ~2 m
+
+
+def test_a_frame_in_motion_is_a_blit_and_a_new_plan_a_full_draw(er50, view):
+    path = er50.fk(er50.home + np.linspace(0, 0.3, 20)[:, None])[:, :3, 3]
+    view.update(er50.home, path=path)
+    view.draw()
+    assert view.full_draws == 1
+    for k in range(1, 20):
+        view.update(er50.home + 0.3 * k / 19, path=path, trace=path[:k + 1])
+        view.draw()
+    assert view.full_draws == 1 and view.frames_drawn == 20
+    view.update(er50.home, path=path[::-1])
+    view.draw()
+    assert view.full_draws == 2
