@@ -9,10 +9,16 @@ so the ratios hold on a loaded machine:
 * Solve: the Solve button's handler until the table is rendered
   (``update_idletasks``), against ``model.ik`` alone and the toolbox's ``ikine_LM``;
 * 3D view: frames drawn per second during a 3 s MoveJ on PyBullet, and the
-  lateness of each delivered sample with the window drawing, against the same
-  move with no window at all.
+  lateness of each delivered sample with the window drawing, the output in its
+  own process (the window's default) and on a thread of the window's process,
+  against the same move with no window at all;
+* the first MoveL after a fresh setup: the kernel cache emptied
+  (``NUMBA_CACHE_DIR`` pointed at an empty directory, so the real cache is
+  kept), the setup's warm-up run in one process, then a fresh process plans
+  one MoveL and a second one; against the setup before the warm-up existed
+  (loading the robots only).
 
-Run: ``.venv/bin/python bench/gui_bench.py`` (about a minute).
+Run: ``.venv/bin/python bench/gui_bench.py`` (about three minutes).
 """
 
 from __future__ import annotations
@@ -119,6 +125,42 @@ def solve_times(root, operator, window, model, count: int):
     return np.array(shown) * 1e3, np.array(solver) * 1e3, np.array(toolbox) * 1e3
 
 
+WARM_UP = ("-m", "motion.warm_kernels")
+LOAD_ONLY = ("-c", "from robot_model import load_robot; load_robot('er50'); load_robot('leg')")
+# Two MoveLs of 6-7 s at 100 mm/s (over PARALLEL_FROM samples: the parallel batch IK),
+# planning time of each [s].
+TWO_MOVELS = (
+    "import time\n"
+    "from robot_model import load_robot\n"
+    "from trajectory_planner import plan_movel\n"
+    "model = load_robot('er50')\n"
+    "for dx, dy, dz in ((-0.3, 0.5, -0.3), (-0.2, -0.6, -0.2)):\n"
+    "    target = model.fk(model.home)\n"
+    "    target[:3, 3] += (dx, dy, dz)\n"
+    "    started = time.perf_counter()\n"
+    "    plan = plan_movel(model, model.home, target, 0.1)\n"
+    "    assert plan.ok and len(plan.trajectory) > 512, plan.message\n"
+    "    print(time.perf_counter() - started)\n"
+)
+
+
+def first_movel(setup) -> tuple[float, float, float]:
+    """(setup [s], first MoveL's planning [s], second's [s]) from an empty kernel cache."""
+    cache = tempfile.mkdtemp(prefix="gui_bench_numba_")
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    try:
+        started = time.perf_counter()
+        subprocess.run([sys.executable, *setup], cwd=ROOT, env=env, check=True,
+                       stdout=subprocess.DEVNULL)
+        setup_s = time.perf_counter() - started
+        done = subprocess.run([sys.executable, "-c", TWO_MOVELS], cwd=ROOT, env=env,
+                              check=True, capture_output=True, text=True)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    first, second = (float(v) for v in done.stdout.split()[-2:])
+    return setup_s, first, second
+
+
 class DeliveryClock:
     """Records when each sample reaches PyBullet, to measure lateness against the schedule."""
 
@@ -136,45 +178,53 @@ class DeliveryClock:
         return output
 
 
-def move_and_measure(pump, operator, recorder, q_goal):
-    """Run a MoveJ to q_goal; (frames drawn per second or None, lateness [ms] per sample)."""
+def move_and_measure(pump, operator, delivered, q_goal):
+    """Run a MoveJ to q_goal; (frames drawn per second or None, lateness [ms] per sample).
+
+    ``delivered()``: when each sample of the move reached the output (monotonic [s]).
+    """
     operator.move_to_joints(q_goal, "bench move")
-    recorder.times.clear()
-    frames_before = None
+    frames_before = started = None
     while operator.moving:
         pump()
-        if frames_before is None and recorder.times:
+        if frames_before is None and operator.activity.value == "moving":
             frames_before = pump.frames()
             started = time.perf_counter()
         time.sleep(0.001)
     elapsed = time.perf_counter() - started
     fps = None if pump.frames() is None else (pump.frames() - frames_before) / elapsed
     trajectory = operator.last_trajectory
-    delivered = np.array(recorder.times)
-    schedule = delivered[0] + trajectory.times[: len(delivered)]
-    return fps, (delivered - schedule) * 1e3
+    times = np.asarray(delivered())
+    schedule = times[0] + trajectory.times[: len(times)]
+    return fps, (times - schedule) * 1e3
 
 
 def stream_timing(display, model):
-    """The same 3 s move with the window drawing, then with no window."""
+    """The same 3 s move: window drawing with the output in its own process, window drawing
+    with the output on a thread of the window's process, no window (own process)."""
     import tkinter
 
     from er50_gui.operator_controller import OperatorController
     from er50_gui.tk_window import OperatorWindow
     from outputs import make_output
 
-    recorder = DeliveryClock()
     q_goal = model.home + np.radians([60, 20, -30, 90, -40, 120])
     results = {}
-    for with_view in (True, False):
-        operator = OperatorController(
-            "er50", "sim", make_output=lambda name, m: recorder.wrap(make_output(name, m)))
+    for with_view, isolated in ((True, True), (True, False), (False, True)):
+        recorder = DeliveryClock()
+        if isolated:
+            def factory(name, m):
+                return make_output(name, m, isolated=True)
+        else:
+            def factory(name, m, recorder=recorder):
+                return recorder.wrap(make_output(name, m))
+        operator = OperatorController("er50", "sim", make_output=factory)
         operator.start()
         if with_view:
             root = tkinter.Tk()
             window = OperatorWindow(root, operator, POSES_FILE,
                                     ["er50"], ["sim"])
-            while window.usable_after_s is None:
+            while window.usable_after_s is None or operator.output is None:
                 root.update()
                 time.sleep(0.01)
 
@@ -189,7 +239,14 @@ def stream_timing(display, model):
                 time.sleep(0.033)
             pump.frames = lambda: None
         operator.set_text("speed_percent", "30")
-        results[with_view] = move_and_measure(pump, operator, recorder, q_goal)
+        if isolated:
+            def delivered(operator=operator):
+                return operator.output.delivery_times
+        else:
+            def delivered(recorder=recorder):
+                return recorder.times
+        recorder.times.clear()
+        results[with_view, isolated] = move_and_measure(pump, operator, delivered, q_goal)
         operator.move_to_joints(model.home, "back")
         while operator.moving:
             pump()
@@ -294,16 +351,25 @@ def main() -> int:
         print(f"{'after gc.freeze() (what the window does)':<44} {frozen:9.3f} ms")
 
         timing = stream_timing(display, model)
-        fps, late_view = timing[True]
-        _, late_alone = timing[False]
         print(f"\n{'MoveJ on PyBullet at 100 Hz, 30 % override':<44} {'median':>9} {'p95':>9}"
               f" {'max':>9}")
-        for name, late in (("sample lateness, window drawing", late_view),
-                           ("sample lateness, no window", late_alone)):
+        for name, key in (("sample lateness, window, own process", (True, True)),
+                          ("sample lateness, window, window's thread", (True, False)),
+                          ("sample lateness, no window, own process", (False, True))):
+            late = timing[key][1]
             print(f"{name:<44} {np.median(late):9.2f} {np.percentile(late, 95):9.2f} "
                   f"{late.max():9.2f} ms")
-        print(f"3D view during the move: {fps:.1f} frames per second "
-              f"({len(late_view)} samples sent)")
+        for name, key in (("own process", (True, True)), ("window's thread", (True, False))):
+            fps, late = timing[key]
+            print(f"3D view during the move, output on {name}: {fps:.1f} frames per second "
+                  f"({len(late)} samples sent)")
+
+        print(f"\n{'first MoveL from an empty kernel cache':<44} {'setup':>9} {'1st':>9} "
+              f"{'2nd':>9}")
+        for name, setup in (("after make setup (motion.warm_kernels)", WARM_UP),
+                            ("after loading the robots only (before)", LOAD_ONLY)):
+            setup_s, first, second = first_movel(setup)
+            print(f"{name:<44} {setup_s:8.1f}s {first:8.3f}s {second:8.3f}s")
     finally:
         stop_process(display.pid)
         shutil.rmtree(POSES_FILE.parent, ignore_errors=True)

@@ -5,13 +5,14 @@ metres (:meth:`SceneArtist.update`), converted here.
 
 A full redraw of a 3D axes (panes, grid, ticks) costs tens of milliseconds,
 so a frame during a motion redraws only what moves (the matplotlib blitting
-recipe): a full draw saves the background, which holds everything static
-(the panes, the base frame, the target, the planned path, the waypoints),
-and each frame restores it, draws the *animated* artists and blits. Only
-three artists move: the links, the TCP trace and one collection with the
-axes of every joint frame and the TCP. A change of something static (a new
-plan, target or path) makes the next frame a full draw, which saves a new
-background; so do rotating and resizing the view. Any canvas with
+recipe): a full draw saves the background, which holds what changes only
+with a new plan or path file (the panes, the base frame, the planned path,
+the waypoints), and each frame restores it, draws the *animated* artists and
+blits. Five artists move: the links, the TCP trace, one collection with the
+axes of every joint frame and the TCP, and the target (its mark and its axes,
+which change with every Solve). A new plan or path makes the next frame a
+full draw, which saves a new background; so do rotating and resizing the
+view. Any canvas with
 ``copy_from_bbox``/``restore_region``/``blit`` works: Tk's in the window,
 Agg's in the benchmark and the tests.
 """
@@ -43,6 +44,7 @@ class SceneArtist:
         self._frame_length = 200.0  # [mm]
         self._background = None
         self._animated = []
+        self.frame_lines = self.target_axes = None  # collections: projected before drawing
         self._static_key = None
 
     def attach(self, canvas) -> None:
@@ -57,7 +59,9 @@ class SceneArtist:
         self.note_drawn()
 
     def _draw_animated(self) -> None:
-        self.frame_lines.do_3d_projection()  # collections are projected by the axes' draw only
+        for collection in (self.frame_lines, self.target_axes):
+            if collection is not None:  # collections are projected by the axes' draw only
+                collection.do_3d_projection()
         for artist in self._animated:
             self.axes.draw_artist(artist)
 
@@ -94,19 +98,22 @@ class SceneArtist:
         (self.unreachable,) = axes.plot(*empty, "x", color="red", ms=8, mew=2,
                                         label="unreachable")
         self.base_axes = [axes.plot(*empty, color=c, lw=1)[0] for c in AXIS_COLOURS]
-        self.target_axes = [axes.plot(*empty, color=c, lw=2.5, ls="--")[0] for c in AXIS_COLOURS]
-        (self.target_mark,) = axes.plot(*empty, "*", color="black", ms=11, label="target")
         # Animated: redrawn every frame.
+        (self.target_mark,) = axes.plot(*empty, "*", color="black", ms=11, label="target")
+        self.target_axes = Line3DCollection(np.zeros((0, 2, 3)), colors=list(AXIS_COLOURS),
+                                            linewidths=2.5, linestyles="--")
+        axes.add_collection3d(self.target_axes, autolim=False)
         (self.links,) = axes.plot(*empty, "-o", color="0.25", lw=4, ms=5, label="links")
         (self.trace,) = axes.plot(*empty, "-", color="tab:purple", lw=1.5, label="TCP trace")
         inner = len(robot_picture(model, model.home).frames) - 2  # between base and TCP
         self.frame_lines = Line3DCollection(
             np.zeros((3 * (inner + 1), 2, 3)), colors=list(AXIS_COLOURS) * (inner + 1),
             linewidths=[JOINT_FRAME_WIDTH] * 3 * inner + [TCP_FRAME_WIDTH] * 3)
-        axes.add_collection3d(self.frame_lines)
+        axes.add_collection3d(self.frame_lines, autolim=False)
         axes.legend(loc="upper left", fontsize=7, framealpha=0.6)
         self._set_frame(self.base_axes, model.spec.base)
-        self._animated = [self.links, self.trace, self.frame_lines]
+        self._animated = [self.links, self.trace, self.frame_lines, self.target_mark,
+                          self.target_axes]
         for artist in self._animated:
             artist.set_animated(True)
         self._background = None
@@ -123,11 +130,12 @@ class SceneArtist:
         self.frame_lines.set_segments(np.concatenate(
             [frame_segments(f, 0.4 * self._frame_length) for f in frames]
             + [frame_segments(tcp, self._frame_length)]))
+        self._set_target(target)
         key = tuple(None if value is None else np.asarray(value, float).tobytes()
-                    for value in (target, path, waypoints, reachable))
+                    for value in (path, waypoints, reachable))
         if key != self._static_key:
             self._static_key = key
-            self._set_static(target, path, waypoints, reachable)
+            self._set_static(path, waypoints, reachable)
             self._background = None  # the next draw is a full one: a new background
 
     def note_drawn(self, now_s: float | None = None) -> None:
@@ -145,18 +153,20 @@ class SceneArtist:
             return None
         return (len(recent) - 1) / (recent[-1] - recent[0])
 
-    def _set_static(self, target, path, waypoints, reachable) -> None:
+    def _set_target(self, target) -> None:
         if target is None:
-            self._set_frame(self.target_axes, None)
+            self.target_axes.set_segments(np.zeros((0, 2, 3)))
             _set_line(self.target_mark, None)
-        else:
-            target = np.asarray(target, float)
-            if target.shape == (3,):
-                frame = np.eye(4)
-                frame[:3, 3] = target
-                target = frame
-            self._set_frame(self.target_axes, target)
-            _set_line(self.target_mark, target[None, :3, 3])
+            return
+        target = np.asarray(target, float)
+        if target.shape == (3,):
+            frame = np.eye(4)
+            frame[:3, 3] = target
+            target = frame
+        self.target_axes.set_segments(frame_segments(_in_mm(target), self._frame_length))
+        _set_line(self.target_mark, target[None, :3, 3])
+
+    def _set_static(self, path, waypoints, reachable) -> None:
         _set_line(self.path, path)
         if waypoints is None or len(waypoints) == 0:
             _set_line(self.reachable, None)

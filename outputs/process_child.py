@@ -104,13 +104,10 @@ def serve(conn, name: str, spec, options: dict, stop_count) -> None:
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", ErrorInfo.of(exc), None))
         return
-    conn.send(("ready", None, output.status()))
     try:
+        conn.send(("ready", None, output.status()))
         while True:
-            try:
-                request = conn.recv()
-            except (EOFError, OSError):  # the parent is gone
-                return
+            request = conn.recv()
             if request[0] == "close":
                 output.close()
                 conn.send(("reply", None, output.status()))
@@ -121,6 +118,8 @@ def serve(conn, name: str, spec, options: dict, stop_count) -> None:
                 conn.send(("error", ErrorInfo.of(exc), output.status()))
                 continue
             conn.send((kind, value, output.status()))
+    except (EOFError, OSError):  # the parent is gone (a stream it fed has stopped by now)
+        return
     finally:
         output.close()
 

@@ -36,13 +36,14 @@ def test_the_view_is_in_millimetres(er50, view):
     assert low < tcp_m[0] * 1000 < high and high - low > 2000  # the ER50 reaches ~2 m
 
 
-def test_a_frame_in_motion_is_a_blit_and_a_new_plan_a_full_draw(er50, view):
-    path = er50.fk(er50.home + np.linspace(0, 0.3, 20)[:, None])[:, :3, 3]
+def test_a_frame_in_motion_or_a_new_target_is_a_blit_and_a_new_plan_a_full_draw(er50, view):
+    poses = er50.fk(er50.home + np.linspace(0, 0.3, 20)[:, None])
+    path = poses[:, :3, 3]
     view.update(er50.home, path=path)
     view.draw()
     assert view.full_draws == 1
     for k in range(1, 20):
-        view.update(er50.home + 0.3 * k / 19, path=path, trace=path[:k + 1])
+        view.update(er50.home + 0.3 * k / 19, target=poses[k], path=path, trace=path[:k + 1])
         view.draw()
     assert view.full_draws == 1 and view.frames_drawn == 20
     view.update(er50.home, path=path[::-1])
