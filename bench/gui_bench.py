@@ -179,9 +179,14 @@ class DeliveryClock:
 
 
 def move_and_measure(pump, operator, delivered, q_goal):
-    """Run a MoveJ to q_goal; (frames drawn per second or None, lateness [ms] per sample).
+    """Run a MoveJ to q_goal: (frames drawn per second or None, lateness [ms] per sample,
+    |interval - period| [ms] per sample).
 
     ``delivered()``: when each sample of the move reached the output (monotonic [s]).
+    Lateness is against the trajectory's schedule anchored at its earliest sample (a late
+    first sample does not make the others look early); after a stall the pacer shifts the
+    rest of the schedule, and each later sample counts that shift. The interval figure
+    counts a stall once.
     """
     operator.move_to_joints(q_goal, "bench move")
     frames_before = started = None
@@ -195,8 +200,9 @@ def move_and_measure(pump, operator, delivered, q_goal):
     fps = None if pump.frames() is None else (pump.frames() - frames_before) / elapsed
     trajectory = operator.last_trajectory
     times = np.asarray(delivered())
-    schedule = times[0] + trajectory.times[: len(times)]
-    return fps, (times - schedule) * 1e3
+    offset = times - trajectory.times[: len(times)]
+    intervals = np.abs(np.diff(times) - 1.0 / trajectory.rate_hz)
+    return fps, (offset - offset.min()) * 1e3, intervals * 1e3
 
 
 def stream_timing(display, model):
@@ -245,11 +251,13 @@ def stream_timing(display, model):
         else:
             def delivered(recorder=recorder):
                 return recorder.times
-        recorder.times.clear()
-        results[with_view, isolated] = move_and_measure(pump, operator, delivered, q_goal)
-        operator.move_to_joints(model.home, "back")
-        while operator.moving:
-            pump()
+        measured = []
+        for goal in (q_goal, model.home):  # there and back
+            recorder.times.clear()
+            measured.append(move_and_measure(pump, operator, delivered, goal))
+        results[with_view, isolated] = (
+            None if measured[0][0] is None else float(np.mean([m[0] for m in measured])),
+            np.concatenate([m[1] for m in measured]), np.concatenate([m[2] for m in measured]))
         if with_view:
             window.close()
         else:
@@ -351,17 +359,19 @@ def main() -> int:
         print(f"{'after gc.freeze() (what the window does)':<44} {frozen:9.3f} ms")
 
         timing = stream_timing(display, model)
-        print(f"\n{'MoveJ on PyBullet at 100 Hz, 30 % override':<44} {'median':>9} {'p95':>9}"
-              f" {'max':>9}")
-        for name, key in (("sample lateness, window, own process", (True, True)),
-                          ("sample lateness, window, window's thread", (True, False)),
-                          ("sample lateness, no window, own process", (False, True))):
-            late = timing[key][1]
-            print(f"{name:<44} {np.median(late):9.2f} {np.percentile(late, 95):9.2f} "
-                  f"{late.max():9.2f} ms")
-        for name, key in (("own process", (True, True)), ("window's thread", (True, False))):
-            fps, late = timing[key]
-            print(f"3D view during the move, output on {name}: {fps:.1f} frames per second "
+        print(f"\n{'2 MoveJs on PyBullet at 100 Hz, 30 % override':<62} {'median':>9} "
+              f"{'p95':>9} {'max':>9}")
+        configurations = (("window, output in its own process", (True, True)),
+                          ("window, output on the window's thread", (True, False)),
+                          ("no window, output in its own process", (False, True)))
+        for figure, column in (("lateness", 1), ("|interval - period|", 2)):
+            for name, key in configurations:
+                values = timing[key][column]
+                print(f"{figure + ', ' + name:<62} {np.median(values):9.2f} "
+                      f"{np.percentile(values, 95):9.2f} {values.max():9.2f} ms")
+        for name, key in configurations[:2]:
+            fps, late, _ = timing[key]
+            print(f"3D view during the moves, {name}: {fps:.1f} frames per second "
                   f"({len(late)} samples sent)")
 
         print(f"\n{'first MoveL from an empty kernel cache':<44} {'setup':>9} {'1st':>9} "
