@@ -7,7 +7,10 @@ imports the Robotics Toolbox: it starts in a few tenths of a second, while
 the window loads. Only an explicit URDF's FK check needs the toolbox's FK,
 built then.
 
-Requests arrive on a pipe, one at a time; each is answered with one message
+The child asks for a higher scheduling priority (:data:`STREAM_NICE`),
+freezes what its imports made out of the garbage collector and collects
+nothing while streaming, so that neither other work nor a collection pass
+delays a sample. Requests arrive on a pipe, one at a time; each is answered with one message
 carrying the output's status (a snapshot). While a trajectory streams, two
 threads run beside it: one polls the parent's stop counter (a shared integer,
 :data:`STOP_POLL_S`) and stops the output when it changes, the other sends the
@@ -24,6 +27,8 @@ StreamResult, status)``.
 
 from __future__ import annotations
 
+import gc
+import os
 import threading
 import time
 from dataclasses import dataclass
@@ -33,6 +38,10 @@ import numpy as np
 
 STOP_POLL_S = 0.002
 PROGRESS_S = 0.02
+# The child asks for a higher scheduling priority (a lower nice value), as a servo loop
+# would, so that other work on a busy machine delays its samples less; without the
+# privilege (an ordinary user) it keeps the normal priority.
+STREAM_NICE = -10
 
 
 @dataclass(frozen=True)
@@ -100,10 +109,18 @@ def serve(conn, name: str, spec, options: dict, stop_count) -> None:
     from outputs import make_output
 
     try:
+        os.nice(STREAM_NICE)
+    except OSError:
+        pass
+    try:
         output = make_output(name, OutputModel(spec), **options)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", ErrorInfo.of(exc), None))
         return
+    # A full garbage collection walks every object the imports made (tens of ms): keep
+    # those out of it for good, and collect nothing while a stream runs (see _stream).
+    gc.collect()
+    gc.freeze()
     try:
         conn.send(("ready", None, output.status()))
         while True:
@@ -170,9 +187,11 @@ def _stream(conn, output, stop_count, token: int, trajectory):
         output.stop()
     for thread in threads:
         thread.start()
+    gc.disable()  # a collection pass would delay a sample; the stream makes little garbage
     try:
         return output.stream(trajectory, on_sample=on_sample, token=child_token)
     finally:
+        gc.enable()
         done.set()
         for thread in threads:
             thread.join()
