@@ -9,10 +9,16 @@ so the ratios hold on a loaded machine:
 * Solve: the Solve button's handler until the table is rendered
   (``update_idletasks``), against ``model.ik`` alone and the toolbox's ``ikine_LM``;
 * 3D view: frames drawn per second during a 3 s MoveJ on PyBullet, and the
-  lateness of each delivered sample with the window drawing, against the same
-  move with no window at all.
+  lateness of each delivered sample with the window drawing, the output in its
+  own process (the window's default) and on a thread of the window's process,
+  against the same move with no window at all;
+* the first MoveL after a fresh setup: the kernel cache emptied
+  (``NUMBA_CACHE_DIR`` pointed at an empty directory, so the real cache is
+  kept), the setup's warm-up run in one process, then a fresh process plans
+  one MoveL and a second one; against the setup before the warm-up existed
+  (loading the robots only).
 
-Run: ``.venv/bin/python bench/gui_bench.py`` (about a minute).
+Run: ``.venv/bin/python bench/gui_bench.py`` (about three minutes).
 """
 
 from __future__ import annotations
@@ -73,14 +79,13 @@ def in_window(display):
     os.environ["DISPLAY"] = display.name
     import tkinter
 
-    from er50_gui.operator_controller import OperatorController
-    from er50_gui.tk_window import OperatorWindow
+    from er50_gui.controllers.operator_state import OperatorState
+    from er50_gui.views.window import OperatorWindow
 
     root = tkinter.Tk()
-    operator = OperatorController("er50", "none")
+    operator = OperatorState("er50", "none", poses_file=POSES_FILE)
     operator.start()
-    window = OperatorWindow(root, operator, POSES_FILE,
-                            ["er50", "leg"], ["none", "sim"])
+    window = OperatorWindow(root, operator, ["er50", "leg"], ["none", "sim"])
     deadline = time.monotonic() + 60
     while window.usable_after_s is None and time.monotonic() < deadline:
         root.update()
@@ -98,16 +103,14 @@ def solve_times(root, operator, window, model, count: int):
         xyz, rpy = pose_to_operator(model.fk(qk))
         for key, value in zip(("x", "y", "z", "roll", "pitch", "yaw"), [*xyz, *rpy],
                               strict=True):
-            window.entries[key].delete(0, "end")
-            window.entries[key].insert(0, f"{value:.6f}")
+            window.target_view.rows[key].set_text(f"{value:.6f}")
         start = time.perf_counter()
-        window._solve()  # the Solve button's command
-        window._render()
+        window.solve()  # the Solve button's command: the table is rendered in it
         root.update_idletasks()
         shown.append(time.perf_counter() - start)
-        target = operator.target
+        target = operator.target.target
         start = time.perf_counter()
-        model.ik(target, operator.q)
+        model.ik(target, operator.runner.q)
         solver.append(time.perf_counter() - start)
     from spatialmath import SE3
 
@@ -117,6 +120,42 @@ def solve_times(root, operator, window, model, count: int):
         model.robot.ikine_LM(target)
         toolbox.append(time.perf_counter() - start)
     return np.array(shown) * 1e3, np.array(solver) * 1e3, np.array(toolbox) * 1e3
+
+
+WARM_UP = ("-m", "motion.warm_kernels")
+LOAD_ONLY = ("-c", "from robot_model import load_robot; load_robot('er50'); load_robot('leg')")
+# Two MoveLs of 6-7 s at 100 mm/s (over PARALLEL_FROM samples: the parallel batch IK),
+# planning time of each [s].
+TWO_MOVELS = (
+    "import time\n"
+    "from robot_model import load_robot\n"
+    "from trajectory_planner import plan_movel\n"
+    "model = load_robot('er50')\n"
+    "for dx, dy, dz in ((-0.3, 0.5, -0.3), (-0.2, -0.6, -0.2)):\n"
+    "    target = model.fk(model.home)\n"
+    "    target[:3, 3] += (dx, dy, dz)\n"
+    "    started = time.perf_counter()\n"
+    "    plan = plan_movel(model, model.home, target, 0.1)\n"
+    "    assert plan.ok and len(plan.trajectory) > 512, plan.message\n"
+    "    print(time.perf_counter() - started)\n"
+)
+
+
+def first_movel(setup) -> tuple[float, float, float]:
+    """(setup [s], first MoveL's planning [s], second's [s]) from an empty kernel cache."""
+    cache = tempfile.mkdtemp(prefix="gui_bench_numba_")
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    try:
+        started = time.perf_counter()
+        subprocess.run([sys.executable, *setup], cwd=ROOT, env=env, check=True,
+                       stdout=subprocess.DEVNULL)
+        setup_s = time.perf_counter() - started
+        done = subprocess.run([sys.executable, "-c", TWO_MOVELS], cwd=ROOT, env=env,
+                              check=True, capture_output=True, text=True)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    first, second = (float(v) for v in done.stdout.split()[-2:])
+    return setup_s, first, second
 
 
 class DeliveryClock:
@@ -136,45 +175,64 @@ class DeliveryClock:
         return output
 
 
-def move_and_measure(pump, operator, recorder, q_goal):
-    """Run a MoveJ to q_goal; (frames drawn per second or None, lateness [ms] per sample)."""
-    operator.move_to_joints(q_goal, "bench move")
-    recorder.times.clear()
-    frames_before = None
-    while operator.moving:
+def move_and_measure(pump, operator, delivered, q_goal):
+    """Run a MoveJ to q_goal: (frames drawn per second or None, lateness [ms] per sample,
+    |interval - period| [ms] per sample).
+
+    ``delivered()``: when each sample of the move reached the output (monotonic [s]).
+    Lateness is against the trajectory's schedule anchored at its earliest sample (a late
+    first sample does not make the others look early); after a stall the pacer shifts the
+    rest of the schedule, and each later sample counts that shift. The interval figure
+    counts a stall once.
+    """
+    from trajectory_planner import plan_movej
+
+    runner = operator.runner
+    start_q = runner.q.copy()
+    override = float(operator.settings.texts["speed_percent"]) / 100.0
+    assert runner.run_motion("bench move",
+                             lambda: plan_movej(runner.model, start_q, q_goal, override))
+    frames_before = started = None
+    while runner.busy:
         pump()
-        if frames_before is None and recorder.times:
+        if frames_before is None and runner.activity.value == "moving":
             frames_before = pump.frames()
             started = time.perf_counter()
         time.sleep(0.001)
     elapsed = time.perf_counter() - started
     fps = None if pump.frames() is None else (pump.frames() - frames_before) / elapsed
-    trajectory = operator.last_trajectory
-    delivered = np.array(recorder.times)
-    schedule = delivered[0] + trajectory.times[: len(delivered)]
-    return fps, (delivered - schedule) * 1e3
+    trajectory = runner.last_trajectory
+    times = np.asarray(delivered())
+    offset = times - trajectory.times[: len(times)]
+    intervals = np.abs(np.diff(times) - 1.0 / trajectory.rate_hz)
+    return fps, (offset - offset.min()) * 1e3, intervals * 1e3
 
 
 def stream_timing(display, model):
-    """The same 3 s move with the window drawing, then with no window."""
+    """The same 3 s move: window drawing with the output in its own process, window drawing
+    with the output on a thread of the window's process, no window (own process)."""
     import tkinter
 
-    from er50_gui.operator_controller import OperatorController
-    from er50_gui.tk_window import OperatorWindow
+    from er50_gui.controllers.operator_state import OperatorState
+    from er50_gui.views.window import OperatorWindow
     from outputs import make_output
 
-    recorder = DeliveryClock()
     q_goal = model.home + np.radians([60, 20, -30, 90, -40, 120])
     results = {}
-    for with_view in (True, False):
-        operator = OperatorController(
-            "er50", "sim", make_output=lambda name, m: recorder.wrap(make_output(name, m)))
+    for with_view, isolated in ((True, True), (True, False), (False, True)):
+        recorder = DeliveryClock()
+        if isolated:
+            def factory(name, m):
+                return make_output(name, m, isolated=True)
+        else:
+            def factory(name, m, recorder=recorder):
+                return recorder.wrap(make_output(name, m))
+        operator = OperatorState("er50", "sim", make_output=factory, poses_file=POSES_FILE)
         operator.start()
         if with_view:
             root = tkinter.Tk()
-            window = OperatorWindow(root, operator, POSES_FILE,
-                                    ["er50"], ["sim"])
-            while window.usable_after_s is None:
+            window = OperatorWindow(root, operator, ["er50"], ["sim"])
+            while window.usable_after_s is None or operator.runner.output is None:
                 root.update()
                 time.sleep(0.01)
 
@@ -188,11 +246,20 @@ def stream_timing(display, model):
                 operator.poll()
                 time.sleep(0.033)
             pump.frames = lambda: None
-        operator.set_text("speed_percent", "30")
-        results[with_view] = move_and_measure(pump, operator, recorder, q_goal)
-        operator.move_to_joints(model.home, "back")
-        while operator.moving:
-            pump()
+        operator.settings.set_text("speed_percent", "30")
+        if isolated:
+            def delivered(operator=operator):
+                return operator.runner.output.delivery_times
+        else:
+            def delivered(recorder=recorder):
+                return recorder.times
+        measured = []
+        for goal in (q_goal, model.home):  # there and back
+            recorder.times.clear()
+            measured.append(move_and_measure(pump, operator, delivered, goal))
+        results[with_view, isolated] = (
+            None if measured[0][0] is None else float(np.mean([m[0] for m in measured])),
+            np.concatenate([m[1] for m in measured]), np.concatenate([m[2] for m in measured]))
         if with_view:
             window.close()
         else:
@@ -232,7 +299,7 @@ def collection_times(runs: int = 5) -> tuple[float, float]:
     after freezing them (er50_gui.app freezes start-up objects once the window is usable)."""
     code = (
         "import gc, statistics, time\n"
-        "import er50_gui.tk_window, er50_gui.kinematics_controller, outputs, lab\n"
+        "import er50_gui.views.window, er50_gui.controllers.operator_state, outputs, lab\n"
         "from robot_model import load_robot\n"
         "load_robot('er50')\n"
         "def median_ms():\n"
@@ -294,16 +361,27 @@ def main() -> int:
         print(f"{'after gc.freeze() (what the window does)':<44} {frozen:9.3f} ms")
 
         timing = stream_timing(display, model)
-        fps, late_view = timing[True]
-        _, late_alone = timing[False]
-        print(f"\n{'MoveJ on PyBullet at 100 Hz, 30 % override':<44} {'median':>9} {'p95':>9}"
-              f" {'max':>9}")
-        for name, late in (("sample lateness, window drawing", late_view),
-                           ("sample lateness, no window", late_alone)):
-            print(f"{name:<44} {np.median(late):9.2f} {np.percentile(late, 95):9.2f} "
-                  f"{late.max():9.2f} ms")
-        print(f"3D view during the move: {fps:.1f} frames per second "
-              f"({len(late_view)} samples sent)")
+        print(f"\n{'2 MoveJs on PyBullet at 100 Hz, 30 % override':<62} {'median':>9} "
+              f"{'p95':>9} {'max':>9}")
+        configurations = (("window, output in its own process", (True, True)),
+                          ("window, output on the window's thread", (True, False)),
+                          ("no window, output in its own process", (False, True)))
+        for figure, column in (("lateness", 1), ("|interval - period|", 2)):
+            for name, key in configurations:
+                values = timing[key][column]
+                print(f"{figure + ', ' + name:<62} {np.median(values):9.2f} "
+                      f"{np.percentile(values, 95):9.2f} {values.max():9.2f} ms")
+        for name, key in configurations[:2]:
+            fps, late, _ = timing[key]
+            print(f"3D view during the moves, {name}: {fps:.1f} frames per second "
+                  f"({len(late)} samples sent)")
+
+        print(f"\n{'first MoveL from an empty kernel cache':<44} {'setup':>9} {'1st':>9} "
+              f"{'2nd':>9}")
+        for name, setup in (("after make setup (motion.warm_kernels)", WARM_UP),
+                            ("after loading the robots only (before)", LOAD_ONLY)):
+            setup_s, first, second = first_movel(setup)
+            print(f"{name:<44} {setup_s:8.1f}s {first:8.3f}s {second:8.3f}s")
     finally:
         stop_process(display.pid)
         shutil.rmtree(POSES_FILE.parent, ignore_errors=True)
