@@ -20,7 +20,9 @@ a trajectory is sent as soon as it starts, so it cannot begin with a step.
 **Collisions.** With a scene (sim and ros: the robot's default scene, the
 floor at z = 0 for an arm, none for a leg; none: only when one is given) a
 trajectory, and every ``send()`` step, is checked in PyBullet against the
-robot itself, the floor and the obstacles before anything moves.
+robot itself, the floor and the obstacles before anything moves; a jog asks
+for ``stream(..., check_ahead=True)``, which checks its first part before and
+the rest ahead of the stream (:mod:`outputs.collision_ahead`).
 
 States: CLOSED -> open() -> READY -> stream() -> STREAMING -> READY when done,
 STOPPED after stop() or a rejected sample (holding the last good position,
@@ -42,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import ControllerError
+from outputs.collision_ahead import CollisionAhead, StoppedWhileChecking, first_checked
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError, SafetyGate
 from outputs.streaming import Pacing, precise_sleep, run_paced
 
@@ -296,15 +299,20 @@ class Output:
             self._send_checked(time_s, checked, None)
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
-               sleep=precise_sleep, token: int | None = None) -> StreamResult:
+               sleep=precise_sleep, token: int | None = None,
+               check_ahead: bool = False) -> StreamResult:
         """Deliver a trajectory in real time at its rate; blocks until done, stopped or failed.
 
         ``on_sample(index, t, q)`` is called after each sample delivered.
         ``clock`` [s] and ``sleep`` can be replaced (a virtual clock in tests;
         ``time.sleep`` to save the CPU that :func:`precise_sleep` spins).
         ``token`` from :meth:`prepare`: a stop since then ends this stream
-        before its first sample. Failures are returned as the result's status,
-        never raised.
+        before its first sample. ``check_ahead``: collision-check only the first
+        part before the first sample and the rest while it streams, never sending
+        an unchecked sample (a jog: it starts at once, and a collision ahead stops it
+        before the colliding sample); by default the whole trajectory is checked
+        first, so a colliding one never starts. Failures are returned as the
+        result's status, never raised.
         """
         with self._lock:
             if self._state is OutputState.STREAMING:
@@ -321,24 +329,36 @@ class Output:
             except SafetyError as exc:
                 return self._hold_result(StreamStatus.REJECTED,
                                          f"Refused: {exc}. Nothing was sent.", 0, None)
+            ahead = None
             try:
-                refusal = self._collision(times, trajectory.q) if self.scene is not None \
-                    else None
+                refusal = None
+                if self.scene is not None:  # all now, or the first part and the rest ahead
+                    first = first_checked(times, trajectory.rate_hz) if check_ahead \
+                        else len(times)
+                    refusal = self._collision(times[:first], trajectory.q[:first])
+                    if refusal is None and first < len(times):
+                        ahead = CollisionAhead(self._first_collision, times, trajectory.q,
+                                               first)
                 refusal = refusal or self._refusal(trajectory)
             except OutputError as exc:
                 return self._fault_result(f"{exc}; nothing was sent", 0, None)
-            if refusal is not None:
-                return self._hold_result(StreamStatus.REJECTED,
-                                         f"Refused: {refusal}. Nothing was sent.", 0, None)
-            if self._stop_count != token:  # stopped since the operator asked, or while checking
+            if refusal is not None or self._stop_count != token:
+                if ahead is not None:
+                    ahead.cancel()
+                if refusal is not None:
+                    return self._hold_result(StreamStatus.REJECTED,
+                                             f"Refused: {refusal}. Nothing was sent.", 0, None)
+                # stopped since the operator asked, or while checking
                 return self._hold_result(StreamStatus.STOPPED, "Stopped by the operator before "
                                          "the first sample; nothing was sent.", 0, None)
             self._rate_hz = float(trajectory.rate_hz)
             self._set(OutputState.STREAMING, f"streaming {len(trajectory)} samples")
             self._idle.clear()
         try:
-            return self._run(trajectory, times, on_sample, clock, sleep, token)
+            return self._run(trajectory, times, on_sample, clock, sleep, token, ahead)
         finally:
+            if ahead is not None:
+                ahead.cancel()
             self._idle.set()
 
     # -------------------------------------------------------- internals
@@ -353,7 +373,7 @@ class Output:
             return times
         return times - times[0] + self.gate.last_time + 1.0 / float(trajectory.rate_hz)
 
-    def _run(self, trajectory, times, on_sample, clock, sleep, token) -> StreamResult:
+    def _run(self, trajectory, times, on_sample, clock, sleep, token, ahead) -> StreamResult:
         trajectory_times = np.asarray(trajectory.times, dtype=float)
         q_all = np.asarray(trajectory.q, dtype=float)
         sent = 0
@@ -361,6 +381,18 @@ class Output:
 
         def emit(k: int) -> None:
             nonlocal sent, worst
+            if ahead is not None:  # never a sample the collision check has not passed
+                try:
+                    collision = ahead.wait(k, should_stop)
+                except StoppedWhileChecking:
+                    return  # the pacing sees the stop before the next sample
+                except OutputError:
+                    raise
+                except Exception as exc:
+                    raise OutputError(f"the collision check failed ({exc.__class__.__name__}: "
+                                      f"{exc})") from exc
+                if collision is not None:
+                    raise SafetyError(GateReason.COLLISION, collision.message)
             with self._lock:
                 self._send_checked(float(times[k]), q_all[k], k)
                 sent += 1
@@ -455,18 +487,22 @@ class Output:
 
     def _collision(self, times, q) -> str | None:
         """The first collision along samples (with the scene and itself), as a sentence."""
+        collision = self._first_collision(times, q)
+        return None if collision is None else collision.message
+
+    def _first_collision(self, times, q):
+        """The first collision along samples (outputs.collision.Collision), or None."""
         try:
             if self._checker is None:
                 from outputs.collision import CollisionChecker
 
                 self._checker = CollisionChecker(self.model, self.urdf_path, self.scene)
-            collision = self._checker.first_collision(times, q)
+            return self._checker.first_collision(times, q)
         except OutputError:
             raise
         except Exception as exc:
             raise OutputError(f"the collision check failed ({exc.__class__.__name__}: "
                               f"{exc})") from exc
-        return None if collision is None else collision.message
 
     def _release(self) -> None:
         """Close the hooks' resources and the collision checker (never raises)."""

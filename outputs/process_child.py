@@ -18,7 +18,7 @@ delivered samples (index, monotonic time of delivery) in batches every
 :data:`PROGRESS_S`, so a parent slow to read never holds up the pacing.
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
-``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory)``,
+``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead)``,
 ``("close",)``; child -> parent ``("ready", None, status)``, ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", [(k,
 delivered_at_s), ...], status)`` and, ending a stream, ``("result",
@@ -152,11 +152,11 @@ def _answer(conn, output, stop_count, request):
     if kind == "measured":
         return "reply", output.measured_q()
     if kind == "stream":
-        return "result", _stream(conn, output, stop_count, request[1], request[2])
+        return "result", _stream(conn, output, stop_count, request[1], request[2], request[3])
     raise ValueError(f"unknown request {kind!r}")
 
 
-def _stream(conn, output, stop_count, token: int, trajectory):
+def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult."""
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
@@ -189,7 +189,8 @@ def _stream(conn, output, stop_count, token: int, trajectory):
         thread.start()
     gc.disable()  # a collection pass would delay a sample; the stream makes little garbage
     try:
-        return output.stream(trajectory, on_sample=on_sample, token=child_token)
+        return output.stream(trajectory, on_sample=on_sample, token=child_token,
+                             check_ahead=check_ahead)
     finally:
         gc.enable()
         done.set()

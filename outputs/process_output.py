@@ -134,7 +134,7 @@ class ProcessOutput:
             self._lock.release()
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
-               token: int | None = None) -> StreamResult:
+               token: int | None = None, check_ahead: bool = False) -> StreamResult:
         if clock is not time.monotonic or sleep not in ACCEPTED_SLEEPS:
             raise InputError(f"the {self.name} output streams in its own process against the "
                              "monotonic clock; clock and sleep cannot be replaced")
@@ -151,7 +151,7 @@ class ProcessOutput:
             except (OutputError, _ChildGone) as exc:
                 return self._failed(str(exc), 0)
             try:
-                self._conn.send(("stream", token, trajectory))
+                self._conn.send(("stream", token, trajectory, check_ahead))
                 while True:
                     kind, value = self._receive(None)
                     if kind == "result":

@@ -120,6 +120,60 @@ def test_the_first_colliding_sample_is_reported(er50, tmp_path):
     assert f"sample {found.sample_index} " in result.message and "touches ball" in result.message
 
 
+class RecordingNone:
+    """A ``none`` output with a scene that records what it delivers."""
+
+    def __new__(cls, model, scene):
+        output = make_output("none", model, scene=scene)
+        output.delivered = []
+        deliver = output._deliver
+
+        def recorded(time_s, q, first):
+            output.delivered.append(np.array(q))
+            deliver(time_s, q, first)
+
+        output._deliver = recorded
+        return output
+
+
+def test_a_check_ahead_starts_at_once_and_stops_before_the_colliding_sample(er50, tmp_path):
+    """A jog's collision check runs ahead of its stream: the virtual clock lets the stream
+    run as fast as it can, so the check has to hold it; nothing unchecked is ever sent."""
+    from outputs.collision_ahead import CHUNK_SAMPLES, first_checked
+
+    trajectory = quintic_move(er50, er50.home, er50.home + np.radians([40, 0, 0, 0, 0, 0]),
+                              speed_fraction=0.2)
+    k = len(trajectory) * 2 // 3
+    assert k > first_checked(trajectory.times, trajectory.rate_hz) + 2 * CHUNK_SAMPLES
+    tcp = er50.fk(trajectory.q[k])[:3, 3] * 1000
+    scene_file = tmp_path / "ball.yaml"
+    scene_file.write_text("floor_z_mm: 0\nobstacles:\n  - {name: ball, shape: sphere, "
+                          f"radius_mm: 30, xyz_mm: [{tcp[0]}, {tcp[1]}, {tcp[2]}]}}\n")
+    with CollisionChecker(er50, default_urdf_path(er50.spec), load_scene(scene_file)) as checker:
+        found = checker.first_collision(trajectory.times, trajectory.q)
+        output = RecordingNone(er50, scene_file)
+        clock = VirtualClock()
+        result = output.stream(trajectory, clock=clock, sleep=clock.sleep, check_ahead=True)
+        output.close()
+        assert result.status is StreamStatus.REJECTED
+        assert f"sample {found.sample_index} " in result.message and "touches ball" in \
+            result.message
+        assert len(output.delivered) == found.sample_index  # up to the colliding sample
+        np.testing.assert_array_equal(output.delivered, trajectory.q[:found.sample_index])
+        # Checked before it starts, by default: nothing is sent.
+        output = RecordingNone(er50, scene_file)
+        result = output.stream(trajectory, clock=clock, sleep=clock.sleep)
+        output.close()
+        assert result.status is StreamStatus.REJECTED and output.delivered == []
+        # A free trajectory streams whole with the check ahead.
+        free = quintic_move(er50, er50.home, er50.home + np.radians([-40, 0, 0, 0, 0, 0]),
+                            speed_fraction=0.2)
+        output = RecordingNone(er50, scene_file)
+        assert output.stream(free, clock=clock, sleep=clock.sleep, check_ahead=True).ok
+        output.close()
+        assert len(output.delivered) == len(free)
+
+
 def test_self_collision_is_found_and_adjacent_links_are_not(er50):
     with CollisionChecker(er50, default_urdf_path(er50.spec), default_scene(er50)) as checker:
         # Parents and children touch at every joint by construction: never reported.

@@ -178,7 +178,7 @@ class JogController:
                 self.log.say(Level.WARNING, f"{label}: {clamped}")
             self._next()
 
-        return runner.run_motion(label, planned, finished)
+        return runner.run_motion(label, planned, finished, check_ahead=True)
 
     def _joint_plan(self, model, q, joint, direction, steps, settings):
         lower, upper = model.limits[joint]

@@ -305,12 +305,14 @@ class MotionRunner:
     # ------------------------------------------------------------ motions
     def run_motion(self, label: str, plan: Callable[[], object],
                    on_finish: Callable[[MotionOutcome], None] | None = None,
-                   accept_partial: bool = False) -> bool:
+                   accept_partial: bool = False, check_ahead: bool = False) -> bool:
         """Plan in the worker, then stream on the output.
 
         ``plan()`` runs in the worker and returns a PlanResult; nothing moves
         unless it is OK or, with ``accept_partial``, has a feasible part.
         ``on_finish(outcome)`` runs in :meth:`poll` when the worker is free.
+        ``check_ahead``: the output checks collisions ahead of the stream instead of
+        before it (jogs start at once; see ``Output.stream``).
         """
         if not self.idle_or_refuse("move"):
             return False
@@ -344,7 +346,8 @@ class MotionRunner:
                     post(_OutputStatus(output.status()))
 
             streamed = output.stream(result.trajectory, on_sample=on_sample,
-                                     clock=self._clock, sleep=self._sleep, token=token)
+                                     clock=self._clock, sleep=self._sleep, token=token,
+                                     check_ahead=check_ahead)
             post(_OutputStatus(output.status()))
             post(_Streamed(run.run_id, streamed))
 

@@ -316,6 +316,7 @@ class OperatorWindow:
         self._scene_key = self._plotted = None
         self.root.title(f"{TITLE}: {model.name}")
         self.robot_var.set(state.runner.robot_choice)
+        self.root.update_idletasks()  # the new panels are laid out and mapped before use
         if self.usable_after_s is None:
             self.usable_after_s = time.perf_counter() - self._started_s
             log.info("window usable after %.2f s", self.usable_after_s)
