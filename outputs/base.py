@@ -198,6 +198,9 @@ class Output:
                 self._require_held(start_q)
             try:
                 self._open_checked()
+                if self.scene is not None:
+                    # Loaded now, not at the first motion: a jog starts at once.
+                    self._first_collision(np.zeros(0), np.zeros((0, self.model.n)))
                 if not reopening or self.gate.last_q is None:
                     start = self._start_position(start_q)
                     if start is None:

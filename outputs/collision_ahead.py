@@ -5,7 +5,7 @@ sample here (a 10 s move: 0.15 s before anything moves, a 60 s path: 1 s), a
 delay an operator feels at every jog. So the stream checks the first
 :data:`FIRST_CHECK_S` of a trajectory before its first sample, as before, and
 the rest in this thread, chunk by chunk, while the first part plays; the
-check runs several times faster than real time, so it stays ahead. No sample
+check runs some 50 times faster than real time here, so it stays ahead. No sample
 is ever sent before it is checked: :meth:`CollisionAhead.wait` holds the
 stream until the checker has passed that sample, and a collision found ahead
 stops the stream before the colliding sample (REJECTED, holding the last
@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-FIRST_CHECK_S = 0.25  # checked before the first sample [s of the trajectory]
+FIRST_CHECK_S = 0.1  # checked before the first sample [s of the trajectory]
 CHUNK_SAMPLES = 50  # checked at a time ahead of the stream
 WAIT_SLICE_S = 0.005  # how often a stream held by the check looks at its stop request
 

@@ -4,8 +4,9 @@ Draws only; :class:`~er50_gui.controllers.jog.JogController` decides. A
 button press calls ``press`` and its release ``release``; so do the keys
 (F1..F6: joint 1..6 plus, Shift: minus; with Ctrl: the TCP axes x, y, z,
 roll, pitch, yaw). X repeats a held key as release-press pairs with one
-timestamp: such a release is recognised when its press follows at once (the
-check runs when Tk is idle) and is not passed on, so a held key is one jog.
+timestamp: such a release is recognised when its press follows within
+:data:`AUTOREPEAT_WINDOW_MS` and is not passed on, so a held key is one jog
+(a real release stops it that much later).
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from er50_gui.controllers.settings import JOG_SPEED_FIELDS, JOG_STEP_FIELDS
 from er50_gui.views.widgets import FieldRow, Tooltip
 
 JOG_KEYS = ("F1", "F2", "F3", "F4", "F5", "F6")
+# X sends a held key's auto-repeat as a release and a press with one timestamp, read from
+# the server one after the other; a release not followed by its press this soon is real.
+AUTOREPEAT_WINDOW_MS = 15
 
 
 class JogView:
@@ -117,7 +121,7 @@ class JogView:
         if self._held_key is None or event.keysym != self._held_key[0]:
             return
         self._released_at = event.time
-        self.tab.after_idle(self._released, event.time)
+        self.tab.after(AUTOREPEAT_WINDOW_MS, self._released, event.time)
 
     def _released(self, time) -> None:
         if self._released_at != time or self._held_key is None:
