@@ -22,3 +22,7 @@ class InputError(ControllerError):
 
 class DataFileError(ControllerError):
     """A data file (poses, paths, scenes) cannot be read or written safely."""
+
+
+class OutputFileError(DataFileError):
+    """A file cannot be written at the path given (a directory, a device, no such directory)."""

@@ -6,18 +6,26 @@ File (operator units; ``config/poses.json`` unless another path is given)::
      "robots": {"ER50-C20": {"above seam": {"joints_deg": [...],
                                             "tcp": {"xyz_mm": [...], "rpy_deg": [...]}}}}}
 
-Robots are keyed by the name in their robot file. Every change happens under
-a lock file (``poses.json.lock``) as read, modify, write-to-temporary, fsync,
-rename: two processes saving at once both keep their entry, and a crash leaves
-the old or the new file, never half of one. The file is UTF-8 (a byte order
-mark, as some editors write it, is accepted).
+Robots are keyed by the name in their robot file. Reading (list, show) takes
+no lock and creates nothing: a missing file is a store without poses, and a
+read-only file system still lists. Every change happens under a lock file
+beside the real file (``poses.json.lock``; a symbolic link is followed, so two
+paths to one file share one lock) as read, modify, write-to-temporary, fsync,
+rename onto the real file (the link stays a link): two processes saving at
+once both keep their entry, and a crash leaves the old or the new file, never
+half of one. The file is UTF-8 (a byte order mark, as some editors write it,
+is accepted), a regular file (a FIFO or a device is refused unopened) of at
+most MAX_FILE_BYTES.
 
 What an operator saved is never dropped:
 
-* a file that is not JSON at all (not even UTF-8 text) is moved aside to
-  ``poses.json.bak-YYYYMMDDTHHMMSSZ``, the caller is told, and a new file begins;
-* a JSON file that is not a pose file of this version (another format, a newer
-  version, duplicate keys, a malformed structure) raises :class:`DataFileError`
+* a damaged pose file (text that begins as a JSON object but does not parse,
+  as a truncated write leaves it, or an empty file) is left as it is by a
+  listing (which says so); a save moves it aside to
+  ``poses.json.bak-YYYYMMDDTHHMMSSZ``, tells the caller and begins a new file;
+* any other file that is not a pose file of this version (not UTF-8 text,
+  JSON of another format, a newer version, duplicate keys, a malformed
+  structure, nesting deeper than a pose file has) raises :class:`DataFileError`
   and is left as it is, read or written by nothing;
 * a pose entry that is not valid is skipped when listing (the caller is told
   once per listing, naming it) and written back as it was on every change.
@@ -29,6 +37,7 @@ import json
 import logging
 import math
 import os
+from collections import Counter
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -38,8 +47,9 @@ from pathlib import Path
 import filelock
 import numpy as np
 
-from atomic_file import write_text_atomically
+from atomic_file import writable_target, write_text_atomically
 from errors import DataFileError, InputError
+from regular_file import NotReadable, read_regular_bytes
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg, transform_from_xyz_rpy
 
 log = logging.getLogger(__name__)
@@ -49,6 +59,8 @@ FORMAT_NAME = "er50-controller poses"
 FORMAT_VERSION = 1
 MAX_NAME_LENGTH = 64
 LOCK_TIMEOUT_S = 10.0
+# About 150,000 poses: far more than an operator saves, small enough to parse in a second.
+MAX_FILE_BYTES = 32 * 2**20
 # FK of a pose's joints further than this from its stored TCP means the robot file changed.
 DRIFT_TOLERANCE_MM = 0.1
 DRIFT_TOLERANCE_DEG = 0.01
@@ -76,8 +88,9 @@ def check_name(name: str) -> str:
 class PoseStore:
     """The named poses in one file.
 
-    notify(message) is told when a file that is not JSON had to be moved aside,
-    and which invalid entries a listing skipped (default: a logged warning);
+    notify(message) is told when a damaged file is left by a listing or moved
+    aside by a save, and which invalid entries a listing skipped (default: a
+    logged warning);
     clock() gives the UTC time for the backup's name.
     """
 
@@ -86,18 +99,16 @@ class PoseStore:
         self.path = Path(path)
         self._notify = notify or log.warning
         self._clock = clock
-        self._lock = filelock.FileLock(str(self.path) + ".lock", timeout=LOCK_TIMEOUT_S)
 
     # ---------------------------------------------------------------- reading
     def list(self, robot: str) -> list[NamedPose]:
         """The robot's valid poses in the order they were saved (invalid ones: one notice)."""
-        with self._locked() as data:
-            poses, skipped = [], []
-            for name, entry in data["robots"].get(robot, {}).items():
-                try:
-                    poses.append(_entry_to_pose(name, entry))
-                except InputError as exc:
-                    skipped.append(f"{name!r} ({exc})")
+        poses, skipped = [], []
+        for name, entry in self._read()["robots"].get(robot, {}).items():
+            try:
+                poses.append(_entry_to_pose(name, entry))
+            except InputError as exc:
+                skipped.append(f"{name!r} ({exc})")
         if skipped:
             self._notify(f"pose file {self.path}: skipped {len(skipped)} invalid pose"
                          f"{'s' if len(skipped) > 1 else ''} of {robot}, kept in the file as "
@@ -106,9 +117,7 @@ class PoseStore:
 
     def get(self, robot: str, name: str) -> NamedPose:
         """The pose ``name``; InputError when there is none, DataFileError when it is invalid."""
-        with self._locked() as data:
-            poses = data["robots"].get(robot, {})
-            entry = _existing(poses, robot, name)
+        entry = _existing(self._read()["robots"].get(robot, {}), robot, name)
         try:
             return _entry_to_pose(name, entry)
         except InputError as exc:
@@ -127,7 +136,7 @@ class PoseStore:
             raise InputError("a saved pose needs finite joint values")
         if tcp.shape != (4, 4) or not np.all(np.isfinite(tcp)):
             raise InputError(f"a saved pose needs a finite (4, 4) TCP pose, got {tcp.shape}")
-        with self._locked(write=True) as data:
+        with self._changing() as data:
             poses = data["robots"].setdefault(robot, {})
             if name in poses and not overwrite:
                 raise InputError(f"a pose named {name!r} already exists for {robot}; choose "
@@ -137,7 +146,7 @@ class PoseStore:
 
     def rename(self, robot: str, old: str, new: str) -> NamedPose:
         check_name(new)
-        with self._locked(write=True) as data:
+        with self._changing() as data:
             poses = data["robots"].get(robot, {})
             entry = _existing(poses, robot, old)
             if new in poses and new != old:
@@ -153,7 +162,7 @@ class PoseStore:
         return pose
 
     def delete(self, robot: str, name: str) -> None:
-        with self._locked(write=True) as data:
+        with self._changing() as data:
             poses = data["robots"].get(robot, {})
             _existing(poses, robot, name)
             del poses[name]
@@ -162,55 +171,83 @@ class PoseStore:
 
     # ---------------------------------------------------------------- file
     @contextmanager
-    def _locked(self, write: bool = False):
-        """The file's content under the lock; written back atomically if ``write``."""
+    def _changing(self):
+        """The file's content under the lock of the real file, written back atomically."""
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            with self._lock:
-                data = self._read()
+            target = writable_target(self.path)
+        except DataFileError as exc:
+            raise DataFileError(f"pose file {exc}") from None
+        try:
+            with filelock.FileLock(f"{target}.lock", timeout=LOCK_TIMEOUT_S):
+                data = self._read(target)
                 yield data
-                if write:
-                    self._write(data)
+                # Saved poses are always finite; allow_nan only lets an invalid entry kept from
+                # the file (a NaN, or 1e400 read as inf) be written back instead of failing.
+                write_text_atomically(target, json.dumps(data, indent=2, allow_nan=True) + "\n")
         except filelock.Timeout:
             raise DataFileError(f"pose file {self.path} is locked by another program for more "
                                 f"than {LOCK_TIMEOUT_S:g} s") from None
         except OSError as exc:
             raise DataFileError(f"pose file {self.path}: {exc.strerror or exc}") from exc
 
-    def _read(self) -> dict:
+    def _read(self, saving_to: Path | None = None) -> dict:
+        """The parsed file; ``saving_to``: the real file a save replaces (a damaged one moves)."""
         try:
-            raw = self.path.read_bytes()
-        except FileNotFoundError:
-            return _empty()
+            raw = read_regular_bytes(saving_to or self.path, MAX_FILE_BYTES)
+        except NotReadable as exc:
+            if exc.missing:
+                return _empty()
+            raise DataFileError(f"pose file {self.path}: {exc}") from None
         try:
-            data = json.loads(raw.decode("utf-8-sig"), object_pairs_hook=_no_duplicate_keys)
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError:
+            raise DataFileError(f"pose file {self.path}: not a pose file (not UTF-8 text); "
+                                "it is left as it is: give another --poses-file") from None
+        try:
+            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
         except _DuplicateKey as exc:
             raise DataFileError(f"pose file {self.path}: {exc}; it is ambiguous, so nothing "
                                 "reads or changes it: remove one of them by hand") from None
-        except ValueError as exc:  # not UTF-8, or not JSON: nothing in it can be read
-            backup = self._move_aside()
-            self._notify(f"pose file {self.path} is not JSON ({exc}); it was moved to "
-                         f"{backup} and a new, empty pose file begins")
+        except RecursionError:
+            raise DataFileError(f"pose file {self.path}: not a pose file (nested far deeper "
+                                "than one); it is left as it is") from None
+        except ValueError as exc:
+            if not _looks_like_a_damaged_pose_file(text):
+                raise DataFileError(f"pose file {self.path}: not a pose file (not JSON: "
+                                    f"{exc}); it is left as it is") from None
+            if saving_to is None:
+                self._notify(f"pose file {self.path} is damaged (not valid JSON: {exc}); it is "
+                             "left as it is, and the next save moves it aside and begins a "
+                             "new file")
+                return _empty()
+            backup = self._move_aside(saving_to)
+            self._notify(f"pose file {self.path} was damaged (not valid JSON: {exc}); it was "
+                         f"moved to {backup} and a new pose file begins")
             return _empty()
         problem = _structure_problem(data)
         if problem:
             raise DataFileError(f"pose file {self.path}: {problem}: refusing to modify it")
         return data
 
-    def _move_aside(self) -> Path:
+    def _move_aside(self, target: Path) -> Path:
         stamp = self._clock().strftime("%Y%m%dT%H%M%SZ")
-        backup = self.path.with_name(f"{self.path.name}.bak-{stamp}")
+        backup = target.with_name(f"{target.name}.bak-{stamp}")
         suffix = 1
         while backup.exists():  # never overwrite an earlier backup
-            backup = self.path.with_name(f"{self.path.name}.bak-{stamp}-{suffix}")
+            backup = target.with_name(f"{target.name}.bak-{stamp}-{suffix}")
             suffix += 1
-        os.replace(self.path, backup)
+        os.replace(target, backup)
         return backup
 
-    def _write(self, data: dict) -> None:
-        # Saved poses are always finite; allow_nan only lets an invalid entry kept from the
-        # file (a NaN, or 1e400 read as inf) be written back instead of failing the save.
-        write_text_atomically(self.path, json.dumps(data, indent=2, allow_nan=True) + "\n")
+
+def _looks_like_a_damaged_pose_file(text: str) -> bool:
+    """Text a pose file can become (a truncated or half-edited write): empty, or an object.
+
+    Anything else that fails to parse (a copy of another text file, a log) is not
+    ours to move.
+    """
+    stripped = text.lstrip(" \t\r\n")
+    return "\x00" not in text and (not stripped or stripped.startswith("{"))
 
 
 class _DuplicateKey(ValueError):
@@ -218,12 +255,13 @@ class _DuplicateKey(ValueError):
 
 
 def _no_duplicate_keys(pairs) -> dict:
-    keys = [key for key, _ in pairs]
-    repeated = sorted({key for key in keys if keys.count(key) > 1})
-    if repeated:
+    result = dict(pairs)
+    if len(result) != len(pairs):  # linear: only a file with a duplicate counts them
+        counts = Counter(key for key, _ in pairs)
+        repeated = sorted(key for key, count in counts.items() if count > 1)
         raise _DuplicateKey(f"{', '.join(repr(k) for k in repeated)} appears more than once "
                             "in one object")
-    return dict(pairs)
+    return result
 
 
 def _empty() -> dict:

@@ -209,7 +209,11 @@ def test_poses_corrupt_file_warns_and_keeps_a_backup(capsys, tmp_path):
     path.write_text("{ broken")
     code, out, err = run(capsys, "poses", "list", "--poses-file", str(path))
     assert code == 0 and "no poses saved" in out
-    assert err.startswith("warning: pose file") and ".bak-" in err
+    assert err.startswith("warning: pose file") and "left as it is" in err
+    assert list(tmp_path.iterdir()) == [path]  # a listing moves nothing
+    code, _, err = run(capsys, "poses", "save", "p", "--joints", "0", "-60", "170", "0", "60",
+                       "0", "--poses-file", str(path))
+    assert code == 0 and err.startswith("warning: pose file") and ".bak-" in err
     backups = list(tmp_path.glob("poses.json.bak-*"))
     assert len(backups) == 1 and backups[0].read_text() == "{ broken"
 

@@ -1,6 +1,7 @@
 """The named-pose store: round trips, names, recovery from a corrupt file, two writers."""
 
 import json
+import os
 import stat
 import subprocess
 import sys
@@ -13,7 +14,14 @@ import numpy as np
 import pytest
 
 from errors import DataFileError, InputError
-from motion.pose_store import NamedPose, PoseStore, check_name, drift_text
+from motion.pose_store import (
+    MAX_FILE_BYTES,
+    NamedPose,
+    PoseStore,
+    _no_duplicate_keys,
+    check_name,
+    drift_text,
+)
 from units import pose_from_operator
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -100,19 +108,50 @@ def test_good_names(name):
     assert check_name(name) == name
 
 
-@pytest.mark.parametrize("content", [b"{not json", b"\xff\xfe{\x00}\x00 latin-1 \xe9"])
-def test_a_file_that_is_not_json_is_moved_aside_and_the_user_told(tmp_path, content):
+TRUNCATED_WRITE = b'{\n  "format": "er50-controller poses",\n  "version": 1,\n  "robots": {\n  '
+
+
+@pytest.mark.parametrize("content", [b"{not json", TRUNCATED_WRITE, b"", b"\n"])
+def test_a_damaged_pose_file_is_left_by_a_listing_and_moved_aside_by_a_save(tmp_path, content):
     path = tmp_path / "poses.json"
     path.write_bytes(content)
     told = []
     store = PoseStore(path, notify=told.append, clock=fixed_clock)
+    before = sorted(tmp_path.iterdir())
     assert store.list("ER50-C20") == []
+    assert len(told) == 1 and "is damaged" in told[0] and "left as it is" in told[0]
+    assert sorted(tmp_path.iterdir()) == before and path.read_bytes() == content
+    store.save("ER50-C20", "fresh", JOINTS, TCP)
     backup = tmp_path / "poses.json.bak-20261212T201500Z"
     assert backup.read_bytes() == content  # kept byte for byte
-    assert len(told) == 1 and str(backup) in told[0] and "is not JSON" in told[0]
-    store.save("ER50-C20", "fresh", JOINTS, TCP)
+    assert len(told) == 2 and str(backup) in told[1] and "was damaged" in told[1]
     assert [p.name for p in store.list("ER50-C20")] == ["fresh"]
-    assert len(told) == 1
+    assert len(told) == 2
+
+
+NOT_POSE_FILES = {
+    "binary": b"\xff\xfe{\x00}\x00 latin-1 \xe9",
+    "nul bytes": b"{\x00\x00\x00",
+    "a system text file": b"root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin:/bin/sh\n",
+    "deeply nested": b"[" * 100_000 + b"]" * 100_000,
+}
+
+
+@pytest.mark.parametrize("content", NOT_POSE_FILES.values(), ids=NOT_POSE_FILES)
+def test_a_file_that_is_not_a_pose_file_is_refused_and_left_untouched(tmp_path, content):
+    path = tmp_path / "poses.json"
+    path.write_bytes(content)
+    before = os.stat(path)
+    store = PoseStore(path, notify=pytest.fail, clock=fixed_clock)
+    for call in (lambda: store.list("r"), lambda: store.get("r", "p"),
+                 lambda: store.save("r", "new", JOINTS, TCP)):
+        with pytest.raises(DataFileError, match="not a pose file"):
+            call()
+    after = os.stat(path)
+    assert (after.st_ino, after.st_mtime_ns, after.st_size) == (
+        before.st_ino, before.st_mtime_ns, before.st_size)
+    assert path.read_bytes() == content
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["poses.json", "poses.json.lock"]
 
 
 def pose_file(robots, version=1) -> str:
@@ -203,12 +242,12 @@ def test_drift_text_says_when_the_robot_file_changed(er50):
 def test_a_second_corrupt_file_never_overwrites_the_first_backup(tmp_path):
     path = tmp_path / "poses.json"
     store = PoseStore(path, notify=lambda message: None, clock=fixed_clock)
-    path.write_text("first")
-    store.list("r")
-    path.write_text("second")
-    store.list("r")
-    assert (tmp_path / "poses.json.bak-20261212T201500Z").read_text() == "first"
-    assert (tmp_path / "poses.json.bak-20261212T201500Z-1").read_text() == "second"
+    path.write_text("{first")
+    store.save("r", "a", JOINTS, TCP)
+    path.write_text("{second")
+    store.save("r", "a", JOINTS, TCP)
+    assert (tmp_path / "poses.json.bak-20261212T201500Z").read_text() == "{first"
+    assert (tmp_path / "poses.json.bak-20261212T201500Z-1").read_text() == "{second"
 
 
 WRITER = textwrap.dedent("""
@@ -247,3 +286,116 @@ def test_two_processes_saving_at_once_keep_every_entry(tmp_path):
                 writer.wait()
     names = {p.name for p in PoseStore(path, notify=pytest.fail).list("ER50-C20")}
     assert names == {f"{prefix}{i}" for prefix in "ab" for i in range(25)}
+
+
+@pytest.mark.parametrize("via", ["link", "real path"])
+def test_two_processes_saving_through_a_link_and_the_real_path_exclude_each_other(tmp_path, via):
+    real = tmp_path / "shared" / "poses.json"
+    real.parent.mkdir()
+    link = tmp_path / "poses.json"
+    link.symlink_to(real)
+    paths = {"a": link, "b": link if via == "link" else real}
+    go = tmp_path / "go"
+    writers = [subprocess.Popen([sys.executable, "-c", WRITER, str(paths[prefix]), prefix,
+                                 str(go)], cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": ""})
+               for prefix in "ab"]
+    try:
+        deadline = time.monotonic() + 60
+        while not all(Path(f"{go}.{p}.ready").exists() for p in "ab"):
+            assert time.monotonic() < deadline and all(w.poll() is None for w in writers)
+            time.sleep(0.01)
+        go.touch()
+        for writer in writers:
+            assert writer.wait(timeout=60) == 0
+    finally:
+        for writer in writers:
+            if writer.poll() is None:
+                writer.kill()
+                writer.wait()
+    assert link.is_symlink() and link.resolve() == real  # still shared
+    names = {p.name for p in PoseStore(real, notify=pytest.fail).list("ER50-C20")}
+    assert names == {f"{prefix}{i}" for prefix in "ab" for i in range(25)}
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("poses")) == [
+        "poses.json"]  # the lock is beside the real file, not the link
+    assert (real.parent / "poses.json.lock").exists()
+
+
+def test_a_saved_pose_goes_to_the_file_a_link_points_to(tmp_path):
+    real = tmp_path / "real.json"
+    link = tmp_path / "poses.json"
+    link.symlink_to(real.name)  # relative, as a shared folder is often linked
+    store = PoseStore(link, notify=pytest.fail)
+    store.save("ER50-C20", "a", JOINTS, TCP)
+    store.save("ER50-C20", "b", JOINTS, TCP)
+    assert link.is_symlink() and os.readlink(link) == "real.json"
+    assert list(json.loads(real.read_text())["robots"]["ER50-C20"]) == ["a", "b"]
+
+
+def test_reading_creates_nothing_not_even_a_directory(tmp_path):
+    store = PoseStore(tmp_path / "not" / "yet" / "poses.json", notify=pytest.fail)
+    assert store.list("ER50-C20") == []
+    with pytest.raises(InputError, match="no pose named 'p'"):
+        store.get("ER50-C20", "p")
+    assert list(tmp_path.iterdir()) == []
+    path = tmp_path / "poses.json"
+    PoseStore(path).save("ER50-C20", "a", JOINTS, TCP)
+    (tmp_path / "poses.json.lock").unlink()
+    before = {p.name: os.lstat(p) for p in tmp_path.iterdir()}
+    assert [p.name for p in PoseStore(path, notify=pytest.fail).list("ER50-C20")] == ["a"]
+    assert {p.name: os.lstat(p) for p in tmp_path.iterdir()} == before  # no lock file either
+
+
+def special_files(directory: Path) -> dict:
+    """A FIFO and a character device (a copy of /dev/full, made here only) in ``directory``."""
+    fifo, device = directory / "fifo.json", directory / "full.json"
+    os.mkfifo(fifo)
+    os.mknod(device, stat.S_IFCHR | 0o666, os.makedev(1, 7))
+    return {"FIFO": fifo, "device": device, "directory": directory}
+
+
+@pytest.mark.parametrize("kind", ["FIFO", "device", "directory"])
+def test_a_pose_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path, kind):
+    path = special_files(tmp_path)[kind]
+    before = os.lstat(path)
+    store = PoseStore(path, notify=pytest.fail)
+    started = time.monotonic()
+    for call in (lambda: store.list("r"), lambda: store.save("r", "new", JOINTS, TCP)):
+        with pytest.raises(DataFileError, match=f"is a {kind}, not a regular file"):
+            call()
+    assert time.monotonic() - started < 1.0  # nothing waited for a writer of the FIFO
+    after = os.lstat(path)
+    assert (after.st_ino, after.st_mode, after.st_rdev, after.st_mtime_ns) == (
+        before.st_ino, before.st_mode, before.st_rdev, before.st_mtime_ns)
+
+
+def test_a_save_removes_temporary_files_a_killed_save_left(tmp_path):
+    path = tmp_path / "poses.json"
+    stale, fresh = tmp_path / ".poses.json.k1ll3d_0.tmp", tmp_path / ".poses.json.wr1t1ng0.tmp"
+    others = [tmp_path / ".poses.json.notours.tmp", tmp_path / ".other.json.k1ll3d_0.tmp"]
+    for leftover in (stale, fresh, *others):
+        leftover.write_text("{")
+    an_hour_ago = time.time() - 3600
+    for old in (stale, *others):
+        os.utime(old, (an_hour_ago, an_hour_ago))
+    PoseStore(path, notify=pytest.fail).save("ER50-C20", "a", JOINTS, TCP)
+    assert not stale.exists()
+    assert fresh.exists() and all(p.exists() for p in others)  # in use, or not ours
+
+
+def test_a_pose_file_larger_than_allowed_is_refused_unread(tmp_path):
+    path = tmp_path / "poses.json"
+    with path.open("wb") as file:
+        file.truncate(MAX_FILE_BYTES + 1)  # sparse: costs no disk
+    with pytest.raises(DataFileError, match="MiB, larger than the 32 MiB allowed"):
+        PoseStore(path, notify=pytest.fail).list("r")
+
+
+def test_many_poses_parse_in_linear_time(tmp_path):
+    path = tmp_path / "poses.json"
+    path.write_text(pose_file({"ER50-C20": {f"p{i}": GOOD_ENTRY for i in range(20_000)}}))
+    started = time.perf_counter()
+    json.loads(path.read_text(), object_pairs_hook=_no_duplicate_keys)
+    assert time.perf_counter() - started < 2.0  # 19 s with the quadratic check
+    doubled = path.read_text().replace('"p1":', '"p0":', 1)
+    with pytest.raises(ValueError, match="'p0' appears more than once"):
+        json.loads(doubled, object_pairs_hook=_no_duplicate_keys)
