@@ -69,7 +69,7 @@ def _reason(exc: OSError) -> str:
     if exc.errno == errno.ENOENT:
         return "does not exist"
     if exc.errno == errno.ENAMETOOLONG:
-        return "file name too long"
+        return "file name too long for the file system"
     if exc.errno == errno.ENOTDIR:
         return "a part of the path is a file, not a directory"
     return f"cannot be read ({exc.strerror or exc})"

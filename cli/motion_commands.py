@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -19,6 +20,8 @@ from cli.output_options import add_output_argument, execute
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
+
+STDOUT = "-"  # --export - writes the CSV to standard output
 
 
 def register(subparsers) -> None:
@@ -88,9 +91,12 @@ def _add_motion_arguments(parser) -> None:
     add_output_argument(parser)
     parser.add_argument("--export", metavar="OUT.csv",
                         help="write the trajectory: t_s, then each joint [deg]; the part of a "
-                             "plan that cannot be completed starts with a '# partial:' line")
+                             "plan that cannot be completed starts with a '# partial:' line; "
+                             "'-' writes it to standard output (the summary then goes to "
+                             "standard error)")
     parser.add_argument("--plot", metavar="OUT.png",
-                        help="draw joint positions and velocities against time, with limits")
+                        help="draw joint positions and velocities against time, with limits "
+                             "(the suffix names the image format: .png, .svg, .pdf, ...)")
     add_json_argument(parser)
 
 
@@ -106,6 +112,7 @@ def run_replay(args) -> int:
     from motion.weld_path import check_path, load_path_csv
     from robot_model import load_robot
 
+    _check_output_files(args)
     model = load_robot(args.robot)
     q_start = _start_joints(model, args.start_joints)
     override = _override(args.override)
@@ -131,6 +138,7 @@ def run_step(args) -> int:
     from motion.foot_steps import make_gait, plan_steps
     from robot_model import load_robot
 
+    _check_output_files(args)
     model = load_robot(args.robot)
     q_start = _start_joints(model, args.start_joints)
     override = _override(args.override)
@@ -155,37 +163,61 @@ def run_step(args) -> int:
 def _finish(args, model, feasible, trajectory, override, summary) -> int:
     """Export, plot, execute (only a feasible plan, or any with --allow-partial), print."""
     if trajectory is not None and args.export:
-        from motion.trajectory_csv import export_trajectory_csv
+        from motion.trajectory_csv import export_trajectory_csv, trajectory_to_csv
 
         partial = None if feasible else (f"{summary['fraction'] * 100:.1f} % of the path, "
                                          f"status {summary['status']}")
-        export_trajectory_csv(trajectory, _writable(args.export), partial)
+        if args.export == STDOUT:
+            sys.stdout.write(trajectory_to_csv(trajectory, partial))
+        else:
+            export_trajectory_csv(trajectory, args.export, partial)
         summary["export"] = args.export
     if trajectory is not None and args.plot:
         from motion.trajectory_plot import plot_trajectory
 
-        plot_trajectory(trajectory, model, _writable(args.plot), override)
+        plot_trajectory(trajectory, model, args.plot, override)
         summary["plot"] = args.plot
     run_it = trajectory is not None and (feasible or getattr(args, "allow_partial", False))
     summary["execution"] = (execute(args, model, trajectory) if run_it
                             else {"output": args.output, "executed": False})
-    if args.json:
-        print_json(summary)
-    else:
-        print(summary["message"])
-        print(f"{summary['samples']} samples, {summary['duration_s']:.2f} s, "
-              f"{summary['fraction'] * 100:.1f} % of the path")
-        for key in ("export", "plot"):
-            if key in summary:
-                print(f"{key}: {summary[key]}")
-        if summary["execution"].get("executed"):
-            print(f"output {summary['execution']['output']}: {summary['execution']['message']}")
+    # The CSV on standard output stays a CSV: the summary goes beside it, to standard error.
+    with contextlib.redirect_stdout(sys.stderr if args.export == STDOUT else sys.stdout):
+        _print_summary(args, summary)
     execution = summary["execution"]
     if execution.get("executed") and execution.get("status") != "completed":
         return EXIT_CANNOT  # stopped, rejected by the safety gate, or the output failed
     if execution.get("status") == "rejected":
         return EXIT_CANNOT  # --output none: the safety gate would refuse it
     return EXIT_OK if feasible else EXIT_CANNOT
+
+
+def _print_summary(args, summary) -> None:
+    if args.json:
+        print_json(summary)
+        return
+    print(summary["message"])
+    print(f"{summary['samples']} samples, {summary['duration_s']:.2f} s, "
+          f"{summary['fraction'] * 100:.1f} % of the path")
+    for key in ("export", "plot"):
+        if key in summary:
+            print(f"{key}: {summary[key]}")
+    if summary["execution"].get("executed"):
+        print(f"output {summary['execution']['output']}: {summary['execution']['message']}")
+
+
+def _check_output_files(args) -> None:
+    """Refuse an --export or --plot path that cannot be written before any planning."""
+    from atomic_file import writable_target
+
+    if args.export and args.export != STDOUT:
+        writable_target(args.export)
+    if args.plot:
+        from motion.trajectory_plot import plot_format
+
+        if args.plot == STDOUT:
+            raise InputError("--plot -: an image does not go to standard output; give a file")
+        plot_format(args.plot)
+        writable_target(args.plot)
 
 
 def _reject_invalid(status, message) -> None:
@@ -205,13 +237,6 @@ def _override(percent: float) -> float:
     if not 1.0 <= percent <= 100.0:
         raise InputError(f"--override {percent:g} %: allowed 1 <= override <= 100 %")
     return percent / 100.0
-
-
-def _writable(path) -> Path:
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise InputError(f"{path}: the directory {path.parent} does not exist")
-    return path
 
 
 # ------------------------------------------------------------------ poses

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import enum
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,7 @@ import numpy as np
 import yaml
 
 from errors import RobotFileError
+from regular_file import NotReadable, read_regular_bytes
 from units import transform_from_xyz_rpy
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "config" / "robots"
@@ -90,12 +92,11 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
     """A robot name in ``config/robots`` or a path to a YAML file."""
     text = str(name_or_path)
     candidate = Path(text)
-    if candidate.suffix in (".yaml", ".yml") or candidate.exists():
-        if not candidate.is_file():
-            raise RobotFileError(f"robot file {text} does not exist")
-        return candidate
+    # os.path.exists, not Path.exists: a name too long for the file system is no file either.
+    if candidate.suffix in (".yaml", ".yml") or os.path.exists(candidate):
+        return candidate  # load_spec says why it cannot be read, if it cannot
     shipped = ROBOTS_DIR / f"{text}.yaml"
-    if shipped.is_file():
+    if os.path.isfile(shipped):
         return shipped
     allowed = ", ".join(robot_names())
     raise RobotFileError(f"unknown robot {text!r}; allowed: {allowed}, or a path to a .yaml file")
@@ -104,13 +105,15 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
 def load_spec(name_or_path: str | Path) -> RobotSpec:
     path = resolve_robot_path(name_or_path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(read_regular_bytes(path).decode("utf-8-sig"))
+    except NotReadable as exc:
+        raise RobotFileError(f"robot file {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise RobotFileError(f"robot file {path}: not UTF-8 text (byte {exc.start})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise RobotFileError(f"robot file {path}: not valid YAML{where}") from exc
-    except OSError as exc:
-        raise RobotFileError(f"robot file {path}: cannot be read ({exc.strerror})") from exc
     return parse_spec(raw, str(path))
 
 

@@ -143,10 +143,11 @@ def urdf_text(spec: RobotSpec) -> str:
 
 def write_urdf(spec: RobotSpec, path: str | Path | None = None) -> Path:
     """Write the URDF atomically (temp file, fsync, rename); returns the path written."""
-    target = Path(path) if path is not None else default_urdf_path(spec)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomically(target, urdf_text(spec))
-    return target
+    if path is None:
+        path = default_urdf_path(spec)
+        path.parent.mkdir(parents=True, exist_ok=True)  # the checkout's own urdf/
+    write_text_atomically(path, urdf_text(spec))  # as typed: a trailing / names a directory
+    return Path(path)
 
 
 # ---------------------------------------------------------------- geometry

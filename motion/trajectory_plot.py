@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from atomic_file import write_bytes_atomically
+from errors import OutputFileError
 from units import rad_to_deg
 
 
@@ -48,17 +49,32 @@ def draw_trajectory(figure, model, trajectory, speed_override=1.0, fontsize=10.0
         axes.tick_params(labelsize=0.8 * fontsize)
 
 
+def plot_format(path) -> str:
+    """The image format ``path``'s suffix names (png without one); OutputFileError if none."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    supported = FigureCanvasAgg(Figure()).get_supported_filetypes()
+    suffix = Path(path).suffix.lstrip(".").lower() or "png"
+    if suffix not in supported:
+        allowed = ", ".join(f".{name}" for name in sorted(supported))
+        raise OutputFileError(f"{path}: .{suffix} is not an image format a plot can be written "
+                              f"in; allowed: {allowed}")
+    return suffix
+
+
 def plot_trajectory(trajectory, model, path, speed_override=1.0) -> None:
-    """Writes a PNG (or any format matplotlib knows by the suffix) of the trajectory.
+    """Writes a PNG (or another format :func:`plot_format` accepts) of the trajectory.
 
     Uses the Agg backend and no pyplot: no display, no global state.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    image_format = plot_format(path)
     figure = Figure(figsize=(10, 7), layout="constrained")
     FigureCanvasAgg(figure)
     draw_trajectory(figure, model, trajectory, speed_override)
     image = io.BytesIO()
-    figure.savefig(image, format=Path(path).suffix.lstrip(".") or "png", dpi=100)
+    figure.savefig(image, format=image_format, dpi=100)
     write_bytes_atomically(path, image.getvalue())

@@ -32,6 +32,7 @@ import numpy as np
 
 from errors import DataFileError, InputError
 from motion.plan_result import unreachable_status
+from regular_file import NotReadable, read_regular_bytes
 from trajectory_planner import DEFAULT_RATE_HZ, PlanResult, PlanStatus, plan_path
 from units import mm_to_m, pose_from_operator
 
@@ -60,10 +61,11 @@ def load_path_csv(path, model, reference_pose=None) -> list[np.ndarray]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
-        raise DataFileError(f"path file {path}: cannot be read ({reason})") from exc
+        text = read_regular_bytes(path).decode("utf-8-sig")
+    except NotReadable as exc:
+        raise DataFileError(f"path file {path}: {exc}") from None
+    except UnicodeDecodeError:
+        raise DataFileError(f"path file {path}: cannot be read (not UTF-8 text)") from None
     return parse_path_csv(text, model, reference_pose, str(path))
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import enum
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +29,7 @@ import yaml
 
 from errors import DataFileError
 from kinematics.spec import RobotKind
+from regular_file import NotReadable, read_regular_bytes
 from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "config" / "scenes"
@@ -70,12 +72,14 @@ def default_floor_z(model) -> float | None:
 def load_scene(path: str | Path, model=None) -> Scene:
     """A scene file (or a name in config/scenes); ``model`` gives the default floor."""
     path = Path(path)
-    if not path.is_file() and (SCENES_DIR / f"{path}.yaml").is_file():
+    if not os.path.exists(path) and os.path.isfile(SCENES_DIR / f"{path}.yaml"):
         path = SCENES_DIR / f"{path}.yaml"
     try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise DataFileError(f"scene file {path}: cannot be read ({exc.strerror})") from exc
+        raw = yaml.safe_load(read_regular_bytes(path).decode("utf-8-sig"))
+    except NotReadable as exc:
+        raise DataFileError(f"scene file {path}: {exc}") from None
+    except UnicodeDecodeError:
+        raise DataFileError(f"scene file {path}: not UTF-8 text") from None
     except yaml.YAMLError as exc:
         raise DataFileError(f"scene file {path}: not valid YAML") from exc
     return parse_scene(raw, str(path), default_floor_z(model))

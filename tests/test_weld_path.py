@@ -112,7 +112,7 @@ def test_leg_file_with_orientation_is_refused(leg):
 
 
 def test_unreadable_file_is_a_data_file_error(er50, tmp_path):
-    with pytest.raises(DataFileError, match="cannot be read"):
+    with pytest.raises(DataFileError, match="missing.csv: does not exist"):
         load_path_csv(tmp_path / "missing.csv", er50)
 
 
