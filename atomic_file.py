@@ -44,7 +44,8 @@ def write_bytes_atomically(path, data: bytes) -> Path:
         handle, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.",
                                              suffix=".tmp")
     except OSError as exc:
-        raise _refusal(path, exc) from exc
+        raise OutputFileError(f"{os.fspath(path)}: cannot be written (no new file can be made "
+                              f"in {target.parent}: {exc.strerror or exc})") from exc
     try:
         with os.fdopen(handle, "wb") as file:
             file.write(data)

@@ -1,0 +1,262 @@
+"""Files a command is given: written only where a file belongs, read only when it is a file.
+
+The contract is checked through the CLI in real processes (exit 2, exactly one
+line on stderr, no traceback, within a timeout so that a FIFO that blocks fails
+the test instead of hanging it), and the file system is checked unchanged with
+os.lstat before and after. Device nodes are made here, in tmp_path, as copies
+of /dev/full (char 1, 7): never a system file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import stat
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from atomic_file import STALE_TEMPORARY_S, writable_target, write_text_atomically
+from errors import OutputFileError
+
+ROOT = Path(__file__).resolve().parent.parent
+SEAM = str(ROOT / "config" / "paths" / "er50_weld_seam.csv")
+TIMEOUT_S = 60  # a command that blocks on a FIFO fails here instead of hanging the suite
+
+
+def cli(*args, env=None) -> tuple[int, str, str]:
+    done = subprocess.run([sys.executable, str(ROOT / "main.py"), *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
+    return done.returncode, done.stdout, done.stderr
+
+
+def assert_refused(result, *phrases) -> None:
+    code, out, err = result
+    assert "Traceback" not in err and "internal error" not in err, err
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, (code, err)
+    for phrase in phrases:
+        assert phrase in err, err
+
+
+def snapshot(*paths) -> dict:
+    return {p: (s.st_ino, s.st_mode, s.st_mtime_ns, s.st_rdev, s.st_size)
+            for p in paths for s in [os.lstat(p)]}
+
+
+@pytest.fixture
+def specials(tmp_path):
+    """A FIFO, a character device, a socket and a directory, each where a file could be."""
+    made = {"FIFO": tmp_path / "fifo", "device": tmp_path / "full",
+            "socket": tmp_path / "socket", "directory": tmp_path / "dir"}
+    os.mkfifo(made["FIFO"])
+    os.mknod(made["device"], stat.S_IFCHR | 0o666, os.makedev(1, 7))
+    server = socket.socket(socket.AF_UNIX)
+    server.bind(str(made["socket"]))
+    made["directory"].mkdir()
+    yield made
+    server.close()
+
+
+# ------------------------------------------------------------------ writing
+@pytest.mark.parametrize("kind", ["device", "FIFO", "socket", "directory"])
+def test_urdf_out_onto_what_is_not_a_file_is_refused_and_left_as_it_was(specials, kind):
+    before = snapshot(*specials.values())
+    assert_refused(cli("urdf", "--out", specials[kind]), f"is a {kind}, not a regular file")
+    assert snapshot(*specials.values()) == before
+
+
+@pytest.mark.parametrize("out, reason", [
+    ("dir/", "names a directory, not a file"),
+    ("new/", "names a directory, not a file"),
+    ("missing/robot.urdf", "the directory"),
+    ("plain/robot.urdf", "is a file, not a directory"),  # under a regular file (ENOTDIR)
+])
+def test_urdf_out_into_no_directory_is_refused(tmp_path, out, reason):
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "plain").write_text("a file")
+    before = sorted(tmp_path.rglob("*"))
+    assert_refused(cli("urdf", "--out", f"{tmp_path}/{out}"), reason)
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_replay_export_and_plot_are_refused_before_any_planning(specials, tmp_path):
+    before = snapshot(*specials.values())
+    assert_refused(cli("replay", SEAM, "--speed", "20", "--export", specials["device"]),
+                   "is a device, not a regular file")
+    assert_refused(cli("replay", SEAM, "--speed", "20", "--plot", tmp_path / "plot.txt"),
+                   ".txt is not an image format", ".png", ".svg", ".pdf")
+    assert snapshot(*specials.values()) == before
+    assert not (tmp_path / "plot.txt").exists()
+
+
+def test_export_to_a_system_file_that_cannot_be_replaced_is_bad_input(capsys):
+    # /proc accepts no new file, so nothing there can change: the rename never happens.
+    from main import main
+
+    assert main(["replay", SEAM, "--speed", "20", "--export", "/proc/version"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: /proc/version: cannot be written") and err.count("\n") == 1
+
+
+def test_export_dash_writes_the_csv_to_standard_output(capsys):
+    from main import main
+
+    assert main(["replay", SEAM, "--speed", "20", "--export", "-", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("t_s,joint_1_deg,") and len(out.splitlines()) > 10
+    assert json.loads(err)["export"] == "-"  # the summary goes beside it
+    assert not Path("-").exists()
+
+
+def test_a_link_is_written_through_onto_its_target_and_stays_a_link(tmp_path):
+    real = tmp_path / "shared" / "robot.urdf"
+    real.parent.mkdir()
+    real.write_text("old")
+    real.chmod(0o640)
+    link = tmp_path / "robot.urdf"
+    link.symlink_to(real)
+    assert write_text_atomically(link, "new") == real
+    assert link.is_symlink() and real.read_text() == "new"
+    assert stat.S_IMODE(real.stat().st_mode) == 0o640
+    dangling = tmp_path / "next.urdf"
+    dangling.symlink_to(tmp_path / "shared" / "next-target.urdf")
+    write_text_atomically(dangling, "first")
+    assert dangling.is_symlink() and dangling.read_text() == "first"
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    with pytest.raises(OutputFileError, match="loop"):
+        writable_target(loop)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == [
+        "loop", "next-target.urdf", "next.urdf", "robot.urdf", "robot.urdf", "shared"]
+
+
+def test_a_link_to_a_device_is_refused_naming_both(specials, tmp_path):
+    link = tmp_path / "out.csv"
+    link.symlink_to(specials["device"])
+    before = snapshot(link, specials["device"])
+    with pytest.raises(OutputFileError, match=f"out.csv: is a device \\(linked to .*full\\)"):
+        write_text_atomically(link, "x")
+    assert snapshot(link, specials["device"]) == before
+
+
+def test_only_our_own_old_temporaries_are_cleared(tmp_path):
+    target = tmp_path / "seam.csv"
+    old = [tmp_path / ".seam.csv.abcd_123.tmp", tmp_path / ".seam.csv.zz99zz99.tmp"]
+    kept = [tmp_path / ".seam.csv.young000.tmp", tmp_path / ".seam.csv.abc.tmp",
+            tmp_path / "seam.csv.abcd_123.tmp", tmp_path / ".other.abcd_123.tmp"]
+    for path in old + kept:
+        path.write_text("partial")
+    past = os.stat(old[0]).st_mtime - STALE_TEMPORARY_S - 1
+    for path in old + kept[1:]:
+        os.utime(path, (past, past))
+    write_text_atomically(target, "t_s\n")
+    assert not any(p.exists() for p in old) and all(p.exists() for p in kept)
+
+
+# ------------------------------------------------------------------ reading
+def test_a_robot_name_too_long_for_the_file_system_is_bad_input(tmp_path):
+    assert_refused(cli("urdf", "--robot", "a" * 300, "--out", tmp_path / "x.urdf"),
+                   "unknown robot")
+    assert_refused(cli("urdf", "--robot", "a" * 300 + ".yaml", "--out", tmp_path / "x.urdf"),
+                   "file name too long")
+
+
+def test_a_robot_file_that_is_not_utf8_is_bad_input_naming_it(tmp_path):
+    garbage = tmp_path / "garbage.yaml"
+    garbage.write_bytes(b"name: \xff\xfe\x00\x9c garbage\n")
+    assert_refused(cli("urdf", "--robot", garbage, "--out", tmp_path / "x.urdf"),
+                   f"robot file {garbage}: not UTF-8 text")
+
+
+READ = textwrap.dedent("""
+    import sys
+    from errors import ControllerError
+    what, path = sys.argv[1], sys.argv[2]
+    try:
+        if what == "robot":
+            from kinematics.spec import load_spec
+            load_spec(path)
+        elif what == "scene":
+            from outputs.scene import load_scene
+            load_scene(path)
+        else:
+            from motion.weld_path import load_path_csv
+            load_path_csv(path, None)
+    except ControllerError as exc:
+        print(exc)
+""")
+
+
+@pytest.mark.parametrize("what", ["robot", "scene", "path"])
+@pytest.mark.parametrize("kind", ["FIFO", "device"])
+def test_robot_scene_and_path_files_that_are_not_files_are_refused_at_once(specials, what, kind):
+    before = snapshot(*specials.values())
+    done = subprocess.run([sys.executable, "-c", READ, what, str(specials[kind])], cwd=ROOT,
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.stderr == "" and f"is a {kind}, not a regular file" in done.stdout
+    assert snapshot(*specials.values()) == before
+
+
+def test_replay_of_a_fifo_is_refused_at_once(specials):
+    assert_refused(cli("replay", specials["FIFO"], "--speed", "20"),
+                   "path file", "is a FIFO, not a regular file")
+
+
+# ------------------------------------------------------------------ the pose file
+def test_poses_list_of_a_file_that_is_not_a_pose_file_leaves_it(tmp_path):
+    path = tmp_path / "passwd"
+    path.write_text("root:x:0:0:root:/root:/bin/bash\n")  # a copy of a system text file
+    before = snapshot(path)
+    for command in (["list"], ["show", "p"]):
+        assert_refused(cli("poses", *command, "--poses-file", path), "not a pose file")
+    assert snapshot(path) == before and os.listdir(tmp_path) == ["passwd"]
+
+
+@pytest.mark.parametrize("kind", ["FIFO", "device"])
+def test_poses_on_a_fifo_or_device_is_refused_without_blocking(specials, kind):
+    before = snapshot(*specials.values())
+    assert_refused(cli("poses", "list", "--poses-file", specials[kind]),
+                   f"is a {kind}, not a regular file")
+    assert_refused(cli("poses", "delete", "p", "--poses-file", specials[kind]),
+                   f"is a {kind}, not a regular file")
+    assert snapshot(*specials.values()) == before
+
+
+def test_poses_list_creates_nothing_for_a_missing_file(tmp_path):
+    code, out, err = cli("poses", "list", "--poses-file", tmp_path / "a" / "b" / "poses.json")
+    assert (code, err) == (0, "") and "no poses saved" in out
+    assert os.listdir(tmp_path) == []
+
+
+POSES = {"format": "er50-controller poses", "version": 1, "robots": {"ER50-C20": {"ready": {
+    "joints_deg": [0.0, -60.0, 170.0, 0.0, 60.0, 0.0],
+    "tcp": {"xyz_mm": [1206.8, 0.0, 1523.7], "rpy_deg": [0.0, 80.0, 0.0]}}}}}
+
+
+def test_poses_list_and_show_work_on_a_read_only_file_system(tmp_path):
+    """The directory is mounted read-only in a mount namespace of the command's own."""
+    shelf = tmp_path / "shelf"
+    shelf.mkdir()
+    (shelf / "poses.json").write_text(json.dumps(POSES))
+    before = snapshot(shelf, shelf / "poses.json")
+
+    def read_only(*args):
+        script = (f'mount --bind "{shelf}" "{shelf}" && mount -o remount,ro,bind "{shelf}" '
+                  f'"{shelf}" && exec "$@"')
+        done = subprocess.run(["unshare", "--mount", "sh", "-c", script, "sh", sys.executable,
+                               str(ROOT / "main.py"), "poses", *args, "--poses-file",
+                               str(shelf / "poses.json")], cwd=ROOT, capture_output=True,
+                              text=True, timeout=TIMEOUT_S)
+        return done.returncode, done.stdout, done.stderr
+
+    code, out, err = read_only("list")
+    assert code == 0 and "ready" in out, err
+    code, out, err = read_only("show", "ready", "--json")
+    assert code == 0 and json.loads(out)["joints_deg"] == POSES["robots"]["ER50-C20"]["ready"][
+        "joints_deg"]
+    assert_refused(read_only("delete", "ready"), "Read-only file system")
+    assert snapshot(shelf, shelf / "poses.json") == before
