@@ -109,7 +109,7 @@ def load_spec(name_or_path: str | Path) -> RobotSpec:
     except NotReadable as exc:
         raise RobotFileError(f"robot file {path}: {exc}") from None
     except UnicodeDecodeError as exc:
-        raise RobotFileError(f"robot file {path}: not UTF-8 text (byte {exc.start} is not)") from None
+        raise RobotFileError(f"robot file {path}: not UTF-8 text (at byte {exc.start})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""

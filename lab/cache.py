@@ -5,9 +5,19 @@ parameter, limit and speed, base, tool, home, name and kind) together with
 :data:`CACHE_FORMAT`, the SymPy version and the source of the modules that
 derive: changing a number in the YAML, or the code, makes a new entry;
 reformatting the file or editing its comments does not. Entries are JSON
-files written atomically. An entry that cannot be read (truncated, edited,
-from another format) is a cache miss: it is logged, derived again and
-overwritten; a cache holds nothing the user made, so nothing is moved aside.
+files written atomically. An entry that cannot be read (truncated, from
+another format) is a cache miss: it is logged, derived again and overwritten;
+a cache holds nothing the user made, so nothing is moved aside.
+
+An entry holds generated source that is executed and expressions that SymPy
+parses by evaluating them, so it is used only when it is provably ours: each
+entry carries an HMAC-SHA256 of its key (which covers the robot file and the
+deriving code) and its payload, keyed by a secret of 32 random bytes in
+``SECRET_NAME`` beside the entries, a file created 0600 and used only while it
+is a regular file owned by this user that nobody else can read or write. An
+entry edited by hand or written by anyone without the secret fails the check
+before any of it is parsed, and is derived again. (A plain hash stored beside
+the payload would prove nothing: whoever edits the file can recompute it.)
 
 Default location: ``$XDG_CACHE_HOME/er50-controller/lab`` (``~/.cache/...``),
 outside the checkout.
@@ -17,9 +27,12 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import hmac
 import json
 import logging
 import os
+import stat
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +40,14 @@ import sympy as sp
 
 from atomic_file import write_text_atomically
 from kinematics.spec import RobotSpec
+from regular_file import NotReadable, read_regular_bytes
 
 log = logging.getLogger(__name__)
 
-CACHE_FORMAT = 1  # bump when the stored form changes
+CACHE_FORMAT = 2  # bump when the stored form changes
+SECRET_NAME = "signing.key"
+SECRET_BYTES = 32
+MAX_ENTRY_BYTES = 64 * 2**20  # the ER50's entry is about 100 kB
 APP_DIR_NAME = "er50-controller"
 # The modules whose output is stored; their source is part of the key.
 DERIVING_MODULES = ("symbolic.py", "singularities.py", "codegen.py", "derivation.py", "cache.py")
@@ -87,24 +104,98 @@ class DerivationCache:
         self._memory[key] = value
 
     def load(self, key: str) -> dict | None:
-        """The stored payload, or None when absent or unreadable (then it is rewritten later)."""
+        """The stored payload, or None when absent, unreadable or not signed by this user."""
         path = self.path(key)
         try:
-            payload = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
+            stored = json.loads(read_regular_bytes(path, MAX_ENTRY_BYTES).decode("utf-8"))
+        except NotReadable as exc:
+            if not exc.missing:
+                log.warning("ignoring lab cache entry %s (%s); deriving again", path, exc)
             return None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             log.warning("ignoring unreadable lab cache entry %s (%s); deriving again", path, exc)
             return None
-        if not isinstance(payload, dict) or payload.get("format") != CACHE_FORMAT \
-                or payload.get("key") != key:
+        if not isinstance(stored, dict) or stored.get("format") != CACHE_FORMAT \
+                or stored.get("key") != key or not isinstance(stored.get("payload"), str) \
+                or not isinstance(stored.get("mac"), str):
             log.warning("ignoring lab cache entry %s of another format; deriving again", path)
             return None
-        return payload
+        secret = self._secret(create=False)
+        if secret is None or not hmac.compare_digest(
+                stored["mac"], _mac(secret, key, stored["payload"])):
+            log.warning("ignoring lab cache entry %s: it is not signed with this user's key "
+                        "(edited, or written by someone else); deriving again", path)
+            return None
+        try:
+            payload = json.loads(stored["payload"])
+        except json.JSONDecodeError as exc:
+            log.warning("ignoring unreadable lab cache entry %s (%s); deriving again", path, exc)
+            return None
+        return payload if isinstance(payload, dict) else None
 
     def store(self, key: str, payload: dict) -> Path:
-        self.directory.mkdir(parents=True, exist_ok=True)
-        stored = {**payload, "format": CACHE_FORMAT, "key": key}
+        self.directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+        secret = self._secret(create=True)
+        if secret is None:
+            raise PermissionError(f"the signing key {self.directory / SECRET_NAME} is not "
+                                  "this user's private file; nothing is cached")
+        text = json.dumps(payload, indent=1, allow_nan=False)
+        stored = {"format": CACHE_FORMAT, "key": key, "mac": _mac(secret, key, text),
+                  "payload": text}
         path = self.path(key)
-        write_text_atomically(path, json.dumps(stored, indent=1, allow_nan=False))
+        write_text_atomically(path, json.dumps(stored))
         return path
+
+    def _secret(self, create: bool) -> bytes | None:
+        path = self.directory / SECRET_NAME
+        secret = _read_secret(path)
+        if secret is None and create and not os.path.lexists(path):
+            _create_secret(path)
+            secret = _read_secret(path)
+        return secret
+
+
+def _read_secret(path: Path) -> bytes | None:
+    """This user's signing key; None when there is none (or one not to be trusted).
+
+    A key made by another user, or readable or writable by one, signs nothing:
+    that user could forge entries with it.
+    """
+    try:
+        handle = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:  # a link (O_NOFOLLOW), or unreadable
+        log.warning("not using the lab cache: its signing key %s cannot be opened (%s)",
+                    path, exc.strerror or exc)
+        return None
+    with os.fdopen(handle, "rb") as file:
+        info = os.fstat(file.fileno())
+        if not stat.S_ISREG(info.st_mode) or info.st_uid != os.geteuid() \
+                or info.st_mode & 0o077 or info.st_size != SECRET_BYTES:
+            log.warning("not using the lab cache: its signing key %s is not a private file "
+                        "of this user (mode %o, owner %d)", path, stat.S_IMODE(info.st_mode),
+                        info.st_uid)
+            return None
+        return file.read()
+
+
+def _mac(secret: bytes, key: str, payload_text: str) -> str:
+    message = f"{CACHE_FORMAT}\n{key}\n{payload_text}".encode()
+    return hmac.new(secret, message, hashlib.sha256).hexdigest()
+
+
+def _create_secret(path: Path) -> None:
+    """A new random key at ``path``, made whole (0600) before it appears; the first one wins."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")  # 0600
+    try:
+        with os.fdopen(handle, "wb") as file:
+            file.write(os.urandom(SECRET_BYTES))
+            file.flush()
+            os.fsync(file.fileno())
+        try:
+            os.link(temporary, path)
+        except FileExistsError:
+            pass  # another process made one first: both use that one
+    finally:
+        os.unlink(temporary)

@@ -138,7 +138,7 @@ def test_a_link_to_a_device_is_refused_naming_both(specials, tmp_path):
     link = tmp_path / "out.csv"
     link.symlink_to(specials["device"])
     before = snapshot(link, specials["device"])
-    with pytest.raises(OutputFileError, match=f"out.csv: is a device \\(linked to .*full\\)"):
+    with pytest.raises(OutputFileError, match="out.csv: is a device \\(linked to .*full\\)"):
         write_text_atomically(link, "x")
     assert snapshot(link, specials["device"]) == before
 

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import stat
 
 import numpy as np
 import pytest
 import yaml
 
 from kinematics.spec import ROBOTS_DIR, load_spec
-from lab.cache import DerivationCache, content_key
+from lab.cache import SECRET_NAME, DerivationCache, content_key
 from lab.derivation import derive
 from robot_model import load_robot
 
@@ -63,7 +64,7 @@ def test_an_unreadable_entry_is_derived_again_and_rewritten(tmp_path, leg_file, 
 def test_an_entry_with_damaged_contents_is_derived_again(tmp_path, warm_dir, leg_file):
     spec = load_spec(leg_file)
     key = content_key(spec)
-    payload = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    payload = DerivationCache(warm_dir).load(key)
     payload["jacobian"] = [["Symbol("]]
     DerivationCache(tmp_path).store(key, payload)
     result = derive(spec, DerivationCache(tmp_path))
@@ -83,9 +84,10 @@ def test_the_key_follows_the_numbers_not_the_formatting(tmp_path, leg_file):
 
 def test_entries_are_written_whole(tmp_path, warm_dir, leg_file):
     key = content_key(load_spec(leg_file))
-    payload = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    payload = DerivationCache(warm_dir).load(key)
     DerivationCache(tmp_path / "new").store(key, payload)
-    assert [p.name for p in (tmp_path / "new").iterdir()] == [f"{key}.json"]  # no temp files
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == [
+        f"{key}.json", SECRET_NAME]  # no temporary files
 
 
 def test_a_cache_that_cannot_be_written_still_gives_the_derivation(tmp_path, leg_file, caplog):
@@ -112,7 +114,7 @@ def test_cached_code_that_does_not_compute_the_jacobian_is_derived_again(
         tmp_path, warm_dir, leg_file, caplog, field, damage):
     spec = load_spec(leg_file)
     key = content_key(spec)
-    payload = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    payload = DerivationCache(warm_dir).load(key)
     source = payload[field]
     payload[field] = (source[: len(source) // 2] if damage == "truncated"
                       else _zero_jacobian_source(source))
@@ -125,3 +127,66 @@ def test_cached_code_that_does_not_compute_the_jacobian_is_derived_again(
     assert np.allclose(result.jacobian_function(q), load_robot(leg_file).jacobian(q), atol=1e-9)
     rewritten = DerivationCache(tmp_path).load(key)
     assert rewritten[field] == source  # the entry was rewritten with working code
+
+
+MARKER_CODE = "__import__('pathlib').Path({marker!r}).touch()"
+
+
+def _edited_entry(warm_dir, cache_dir, key, marker) -> None:
+    """The warm entry copied with code that leaves ``marker`` if it ever runs, its MAC kept."""
+    stored = json.loads(DerivationCache(warm_dir).path(key).read_text())
+    payload = json.loads(stored["payload"])
+    run_me = MARKER_CODE.format(marker=str(marker))
+    payload["scalar_source"] = f"{run_me}\n" + payload["scalar_source"]
+    payload["jacobian"][0][0] = run_me  # sympify evaluates what it parses
+    payload["analysis"]["constant"] = run_me
+    stored["payload"] = json.dumps(payload)
+    cache_dir.mkdir(exist_ok=True)
+    (cache_dir / SECRET_NAME).write_bytes((warm_dir / SECRET_NAME).read_bytes())
+    (cache_dir / SECRET_NAME).chmod(0o600)
+    DerivationCache(cache_dir).path(key).write_text(json.dumps(stored))
+
+
+def test_an_edited_entry_is_refused_before_any_of_it_runs(tmp_path, warm_dir, leg_file, caplog):
+    spec = load_spec(leg_file)
+    key = content_key(spec)
+    marker, cache_dir = tmp_path / "it ran", tmp_path / "cache"
+    _edited_entry(warm_dir, cache_dir, key, marker)
+    result = derive(spec, DerivationCache(cache_dir))
+    assert not marker.exists()
+    assert not result.from_cache and "not signed with this user's key" in caplog.text
+    assert DerivationCache(cache_dir).load(key)["scalar_source"] == result.scalar_source
+    assert "pathlib" not in result.scalar_source  # rewritten with our own
+
+
+def test_a_recomputed_hash_does_not_make_an_edited_entry_ours(tmp_path, warm_dir, leg_file):
+    """Without the secret, the best a forger can do is a plain hash: it is refused."""
+    import hashlib
+
+    spec = load_spec(leg_file)
+    key = content_key(spec)
+    marker, cache_dir = tmp_path / "it ran", tmp_path / "cache"
+    _edited_entry(warm_dir, cache_dir, key, marker)
+    path = DerivationCache(cache_dir).path(key)
+    stored = json.loads(path.read_text())
+    stored["mac"] = hashlib.sha256(f"2\n{key}\n{stored['payload']}".encode()).hexdigest()
+    path.write_text(json.dumps(stored))
+    assert DerivationCache(cache_dir).load(key) is None and not marker.exists()
+
+
+def test_a_signing_key_others_can_read_signs_nothing(tmp_path, warm_dir, leg_file, caplog):
+    spec = load_spec(leg_file)
+    key = content_key(spec)
+    cache_dir = tmp_path / "cache"
+    cache_dir.mkdir()
+    for name in (SECRET_NAME, f"{key}.json"):
+        (cache_dir / name).write_bytes((warm_dir / name).read_bytes())
+    assert stat.S_IMODE((warm_dir / SECRET_NAME).stat().st_mode) == 0o600
+    (cache_dir / SECRET_NAME).chmod(0o600)
+    assert DerivationCache(cache_dir).load(key) is not None  # the copy of a private key: ours
+    (cache_dir / SECRET_NAME).chmod(0o644)
+    assert DerivationCache(cache_dir).load(key) is None
+    assert "is not a private file of this user (mode 644" in caplog.text
+    result = derive(spec, DerivationCache(cache_dir))  # still derived, not cached
+    assert not result.from_cache and result.jacobian.shape == (6, 3)
+    assert stat.S_IMODE((cache_dir / SECRET_NAME).stat().st_mode) == 0o644  # left as it was
