@@ -87,6 +87,8 @@ def test_replay_export_and_plot_are_refused_before_any_planning(specials, tmp_pa
     before = snapshot(*specials.values())
     assert_refused(cli("replay", SEAM, "--speed", "20", "--export", specials["device"]),
                    "is a device, not a regular file")
+    assert_refused(cli("replay", SEAM, "--speed", "20", "--export", f"{specials['directory']}/"),
+                   "names a directory, not a file")
     assert_refused(cli("replay", SEAM, "--speed", "20", "--plot", tmp_path / "plot.txt"),
                    ".txt is not an image format", ".png", ".svg", ".pdf")
     assert snapshot(*specials.values()) == before
