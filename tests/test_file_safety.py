@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import socket
 import stat
 import subprocess
@@ -28,10 +29,23 @@ SEAM = str(ROOT / "config" / "paths" / "er50_weld_seam.csv")
 TIMEOUT_S = 60  # a command that blocks on a FIFO fails here instead of hanging the suite
 
 
-def cli(*args, env=None) -> tuple[int, str, str]:
-    done = subprocess.run([sys.executable, str(ROOT / "main.py"), *map(str, args)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
+# A command that reads a copy of /dev/full by mistake reads zeros for ever: it fails at this
+# much address space instead of filling the machine's memory.
+MEMORY_LIMIT_BYTES = 8 * 2**30
+
+
+def _limit_memory() -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT_BYTES, MEMORY_LIMIT_BYTES))
+
+
+def run(argv) -> tuple[int, str, str]:
+    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=TIMEOUT_S,
+                          preexec_fn=_limit_memory)
     return done.returncode, done.stdout, done.stderr
+
+
+def cli(*args) -> tuple[int, str, str]:
+    return run([sys.executable, str(ROOT / "main.py"), *map(str, args)])
 
 
 def assert_refused(result, *phrases) -> None:
@@ -197,9 +211,8 @@ READ = textwrap.dedent("""
 @pytest.mark.parametrize("kind", ["FIFO", "device"])
 def test_robot_scene_and_path_files_that_are_not_files_are_refused_at_once(specials, what, kind):
     before = snapshot(*specials.values())
-    done = subprocess.run([sys.executable, "-c", READ, what, str(specials[kind])], cwd=ROOT,
-                          capture_output=True, text=True, timeout=TIMEOUT_S)
-    assert done.stderr == "" and f"is a {kind}, not a regular file" in done.stdout
+    _, out, err = run([sys.executable, "-c", READ, what, str(specials[kind])])
+    assert err == "" and f"is a {kind}, not a regular file" in out
     assert snapshot(*specials.values()) == before
 
 
@@ -249,11 +262,9 @@ def test_poses_list_and_show_work_on_a_read_only_file_system(tmp_path):
     def read_only(*args):
         script = (f'mount --bind "{shelf}" "{shelf}" && mount -o remount,ro,bind "{shelf}" '
                   f'"{shelf}" && exec "$@"')
-        done = subprocess.run(["unshare", "--mount", "sh", "-c", script, "sh", sys.executable,
-                               str(ROOT / "main.py"), "poses", *args, "--poses-file",
-                               str(shelf / "poses.json")], cwd=ROOT, capture_output=True,
-                              text=True, timeout=TIMEOUT_S)
-        return done.returncode, done.stdout, done.stderr
+        return run(["unshare", "--mount", "sh", "-c", script, "sh", sys.executable,
+                    str(ROOT / "main.py"), "poses", *args, "--poses-file",
+                    str(shelf / "poses.json")])
 
     code, out, err = read_only("list")
     assert code == 0 and "ready" in out, err

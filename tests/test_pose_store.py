@@ -2,11 +2,13 @@
 
 import json
 import os
+import signal
 import stat
 import subprocess
 import sys
 import textwrap
 import time
+from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -353,16 +355,31 @@ def special_files(directory: Path) -> dict:
     return {"FIFO": fifo, "device": device, "directory": directory}
 
 
-@pytest.mark.parametrize("kind", ["FIFO", "device", "directory"])
+@contextmanager
+def deadline(seconds: float):
+    """Fail instead of hanging: a blocked open() of a FIFO is interrupted by SIGALRM."""
+    def expire(signum, frame):
+        raise TimeoutError(f"blocked for more than {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+# A device is tested through the CLI (tests/test_file_safety.py), in a process with a memory
+# limit: reading a copy of /dev/full by mistake would fill this one's memory with zeros.
+@pytest.mark.parametrize("kind", ["FIFO", "directory"])
 def test_a_pose_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path, kind):
     path = special_files(tmp_path)[kind]
     before = os.lstat(path)
     store = PoseStore(path, notify=pytest.fail)
-    started = time.monotonic()
     for call in (lambda: store.list("r"), lambda: store.save("r", "new", JOINTS, TCP)):
-        with pytest.raises(DataFileError, match=f"is a {kind}, not a regular file"):
+        with deadline(2.0), pytest.raises(DataFileError, match=f"is a {kind}, not a regular file"):
             call()
-    assert time.monotonic() - started < 1.0  # nothing waited for a writer of the FIFO
     after = os.lstat(path)
     assert (after.st_ino, after.st_mode, after.st_rdev, after.st_mtime_ns) == (
         before.st_ino, before.st_mode, before.st_rdev, before.st_mtime_ns)
