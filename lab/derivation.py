@@ -3,8 +3,9 @@
 ``derive(model)`` returns a :class:`Derivation`; the first call for a robot
 file runs SymPy (seconds for the ER50), later ones read the disk cache
 (:mod:`lab.cache`) or this process's memory. A cache entry is used only when
-its generated code compiles and agrees with its stored Jacobian at fixed
-configurations; a damaged one is logged and derived again (a cache miss).
+it carries this user's signature (checked by the cache before anything in it is
+parsed) and its generated code compiles and agrees with its stored Jacobian at
+fixed configurations; a damaged one is logged and derived again (a cache miss).
 ``summary(model)`` is what a display shows: strings only, ready for a label or
 a table.
 """
