@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -51,10 +52,12 @@ def draw_trajectory(figure, model, trajectory, speed_override=1.0, fontsize=10.0
 
 def plot_format(path) -> str:
     """The image format ``path``'s suffix names (png without one); OutputFileError if none."""
+    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
-    supported = FigureCanvasAgg(Figure()).get_supported_filetypes()
+    supported = set(FigureCanvasAgg.get_supported_filetypes())
+    if shutil.which(matplotlib.rcParams["pgf.texsystem"]) is None:
+        supported.discard("pgf")  # written by running LaTeX, which is not installed
     suffix = Path(path).suffix.lstrip(".").lower() or "png"
     if suffix not in supported:
         allowed = ", ".join(f".{name}" for name in sorted(supported))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import resource
+import shutil
 import socket
 import stat
 import subprocess
@@ -107,6 +108,20 @@ def test_replay_export_and_plot_are_refused_before_any_planning(specials, tmp_pa
                    ".txt is not an image format", ".png", ".svg", ".pdf")
     assert snapshot(*specials.values()) == before
     assert not (tmp_path / "plot.txt").exists()
+
+
+def test_a_plot_is_written_in_the_formats_matplotlib_can_write_here():
+    import matplotlib
+
+    from motion.trajectory_plot import plot_format
+
+    assert [plot_format(name) for name in ("a.png", "b.SVG", "c.pdf", "no_suffix")] == [
+        "png", "svg", "pdf", "png"]
+    with pytest.raises(OutputFileError, match="a.txt: .txt is not an image format .* .png, "):
+        plot_format("a.txt")
+    if shutil.which(matplotlib.rcParams["pgf.texsystem"]) is None:  # no LaTeX to run
+        with pytest.raises(OutputFileError, match="not an image format"):
+            plot_format("a.pgf")
 
 
 def test_export_to_a_system_file_that_cannot_be_replaced_is_bad_input(capsys):
