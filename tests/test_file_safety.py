@@ -1,10 +1,10 @@
 """Files a command is given: written only where a file belongs, read only when it is a file.
 
 The contract is checked through the CLI in real processes (exit 2, exactly one
-line on stderr, no traceback, within a timeout so that a FIFO that blocks fails
-the test instead of hanging it), and the file system is checked unchanged with
-os.lstat before and after. Device nodes are made here, in tmp_path, as copies
-of /dev/full (char 1, 7): never a system file.
+line on stderr, no traceback), each within a timeout and an address-space
+limit, so that a FIFO that blocks or a device read for ever fails the test
+instead of hanging it; the rest runs in this process through ``main.main``.
+The file system is compared with os.lstat before and after.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import json
 import os
 import resource
 import shutil
-import socket
 import stat
 import subprocess
 import sys
@@ -21,15 +20,15 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from special_files import deadline, snapshot, special_files
 
 from atomic_file import STALE_TEMPORARY_S, writable_target, write_text_atomically
 from errors import OutputFileError
+from main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 SEAM = str(ROOT / "config" / "paths" / "er50_weld_seam.csv")
 TIMEOUT_S = 60  # a command that blocks on a FIFO fails here instead of hanging the suite
-
-
 # A command that reads a copy of /dev/full by mistake reads zeros for ever: it fails at this
 # much address space instead of filling the machine's memory.
 MEMORY_LIMIT_BYTES = 8 * 2**30
@@ -49,6 +48,13 @@ def cli(*args) -> tuple[int, str, str]:
     return run([sys.executable, str(ROOT / "main.py"), *map(str, args)])
 
 
+def in_process(capsys, *args) -> tuple[int, str, str]:
+    with deadline(TIMEOUT_S):
+        code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
 def assert_refused(result, *phrases) -> None:
     code, out, err = result
     assert "Traceback" not in err and "internal error" not in err, err
@@ -57,30 +63,24 @@ def assert_refused(result, *phrases) -> None:
         assert phrase in err, err
 
 
-def snapshot(*paths) -> dict:
-    return {p: (s.st_ino, s.st_mode, s.st_mtime_ns, s.st_rdev, s.st_size)
-            for p in paths for s in [os.lstat(p)]}
-
-
 @pytest.fixture
 def specials(tmp_path):
-    """A FIFO, a character device, a socket and a directory, each where a file could be."""
-    made = {"FIFO": tmp_path / "fifo", "device": tmp_path / "full",
-            "socket": tmp_path / "socket", "directory": tmp_path / "dir"}
-    os.mkfifo(made["FIFO"])
-    os.mknod(made["device"], stat.S_IFCHR | 0o666, os.makedev(1, 7))
-    server = socket.socket(socket.AF_UNIX)
-    server.bind(str(made["socket"]))
-    made["directory"].mkdir()
-    yield made
-    server.close()
+    with special_files(tmp_path) as made:
+        yield made
 
 
 # ------------------------------------------------------------------ writing
-@pytest.mark.parametrize("kind", ["device", "FIFO", "socket", "directory"])
-def test_urdf_out_onto_what_is_not_a_file_is_refused_and_left_as_it_was(specials, kind):
+def test_urdf_out_onto_a_device_is_refused_and_the_device_left(specials):
     before = snapshot(*specials.values())
-    assert_refused(cli("urdf", "--out", specials[kind]), f"is a {kind}, not a regular file")
+    assert_refused(cli("urdf", "--out", specials["device"]), "is a device, not a regular file")
+    assert snapshot(*specials.values()) == before
+
+
+@pytest.mark.parametrize("kind", ["FIFO", "socket", "directory"])
+def test_urdf_out_onto_what_else_is_not_a_file_is_refused(capsys, specials, kind):
+    before = snapshot(*specials.values())
+    assert_refused(in_process(capsys, "urdf", "--out", specials[kind]),
+                   f"is a {kind}, not a regular file")
     assert snapshot(*specials.values()) == before
 
 
@@ -90,24 +90,33 @@ def test_urdf_out_onto_what_is_not_a_file_is_refused_and_left_as_it_was(specials
     ("missing/robot.urdf", "the directory"),
     ("plain/robot.urdf", "is a file, not a directory"),  # under a regular file (ENOTDIR)
 ])
-def test_urdf_out_into_no_directory_is_refused(tmp_path, out, reason):
+def test_urdf_out_into_no_directory_is_refused(capsys, tmp_path, out, reason):
     (tmp_path / "dir").mkdir()
     (tmp_path / "plain").write_text("a file")
     before = sorted(tmp_path.rglob("*"))
-    assert_refused(cli("urdf", "--out", f"{tmp_path}/{out}"), reason)
+    assert_refused(in_process(capsys, "urdf", "--out", f"{tmp_path}/{out}"), reason)
     assert sorted(tmp_path.rglob("*")) == before
 
 
-def test_replay_export_and_plot_are_refused_before_any_planning(specials, tmp_path):
+def test_replay_export_onto_a_device_is_refused_before_any_planning(specials):
     before = snapshot(*specials.values())
     assert_refused(cli("replay", SEAM, "--speed", "20", "--export", specials["device"]),
                    "is a device, not a regular file")
-    assert_refused(cli("replay", SEAM, "--speed", "20", "--export", f"{specials['directory']}/"),
-                   "names a directory, not a file")
-    assert_refused(cli("replay", SEAM, "--speed", "20", "--plot", tmp_path / "plot.txt"),
-                   ".txt is not an image format", ".png", ".svg", ".pdf")
     assert snapshot(*specials.values()) == before
-    assert not (tmp_path / "plot.txt").exists()
+
+
+@pytest.mark.parametrize("option, name, phrases", [
+    ("--export", "dir/", ["names a directory, not a file"]),
+    ("--export", "fifo", ["is a FIFO, not a regular file"]),
+    ("--plot", "dir", ["is a directory, not a regular file"]),
+    ("--plot", "plot.txt", [".txt is not an image format", ".png", ".svg", ".pdf"]),
+])
+def test_replay_export_and_plot_paths_are_bad_input(capsys, specials, option, name, phrases):
+    before = snapshot(*specials.values())
+    path = f"{specials['directory'].parent}/{name}"
+    assert_refused(in_process(capsys, "replay", SEAM, "--speed", "20", option, path), *phrases)
+    assert snapshot(*specials.values()) == before
+    assert sorted(os.listdir(specials["directory"].parent)) == ["dir", "fifo", "full", "socket"]
 
 
 def test_a_plot_is_written_in_the_formats_matplotlib_can_write_here():
@@ -126,19 +135,14 @@ def test_a_plot_is_written_in_the_formats_matplotlib_can_write_here():
 
 def test_export_to_a_system_file_that_cannot_be_replaced_is_bad_input(capsys):
     # /proc accepts no new file, so nothing there can change: the rename never happens.
-    from main import main
-
-    assert main(["replay", SEAM, "--speed", "20", "--export", "/proc/version"]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("error: /proc/version: cannot be written") and err.count("\n") == 1
+    assert_refused(in_process(capsys, "replay", SEAM, "--speed", "20", "--export",
+                              "/proc/version"), "error: /proc/version: cannot be written")
 
 
 def test_export_dash_writes_the_csv_to_standard_output(capsys):
-    from main import main
-
-    assert main(["replay", SEAM, "--speed", "20", "--export", "-", "--json"]) == 0
-    out, err = capsys.readouterr()
-    assert out.startswith("t_s,joint_1_deg,") and len(out.splitlines()) > 10
+    code, out, err = in_process(capsys, "replay", SEAM, "--speed", "20", "--export", "-",
+                                "--json")
+    assert code == 0 and out.startswith("t_s,joint_1_deg,") and len(out.splitlines()) > 10
     assert json.loads(err)["export"] == "-"  # the summary goes beside it
     assert not Path("-").exists()
 
@@ -189,11 +193,12 @@ def test_only_our_own_old_temporaries_are_cleared(tmp_path):
 
 
 # ------------------------------------------------------------------ reading
-def test_a_robot_name_too_long_for_the_file_system_is_bad_input(tmp_path):
-    assert_refused(cli("urdf", "--robot", "a" * 300, "--out", tmp_path / "x.urdf"),
-                   "unknown robot")
+def test_a_robot_name_too_long_for_the_file_system_is_bad_input(capsys, tmp_path):
     assert_refused(cli("urdf", "--robot", "a" * 300 + ".yaml", "--out", tmp_path / "x.urdf"),
                    "file name too long")
+    assert_refused(in_process(capsys, "urdf", "--robot", "a" * 300, "--out",
+                              tmp_path / "x.urdf"), "unknown robot")
+    assert os.listdir(tmp_path) == []
 
 
 def test_a_robot_file_that_is_not_utf8_is_bad_input_naming_it(tmp_path):
@@ -203,31 +208,34 @@ def test_a_robot_file_that_is_not_utf8_is_bad_input_naming_it(tmp_path):
                    f"robot file {garbage}: not UTF-8 text")
 
 
-READ = textwrap.dedent("""
+READ_EACH = textwrap.dedent("""
     import sys
     from errors import ControllerError
-    what, path = sys.argv[1], sys.argv[2]
-    try:
-        if what == "robot":
-            from kinematics.spec import load_spec
-            load_spec(path)
-        elif what == "scene":
-            from outputs.scene import load_scene
-            load_scene(path)
-        else:
-            from motion.weld_path import load_path_csv
-            load_path_csv(path, None)
-    except ControllerError as exc:
-        print(exc)
+    from kinematics.spec import load_spec
+    from motion.weld_path import load_path_csv
+    from outputs.scene import load_scene
+    readers = {"robot": load_spec, "scene": load_scene,
+               "path": lambda path: load_path_csv(path, None)}
+    for what, reader in readers.items():
+        for path in sys.argv[1:]:
+            try:
+                reader(path)
+            except ControllerError as exc:
+                print(exc)
 """)
 
 
-@pytest.mark.parametrize("what", ["robot", "scene", "path"])
-@pytest.mark.parametrize("kind", ["FIFO", "device"])
-def test_robot_scene_and_path_files_that_are_not_files_are_refused_at_once(specials, what, kind):
+def test_robot_scene_and_path_files_that_are_not_files_are_refused_at_once(specials):
     before = snapshot(*specials.values())
-    _, out, err = run([sys.executable, "-c", READ, what, str(specials[kind])])
-    assert err == "" and f"is a {kind}, not a regular file" in out
+    code, out, err = run([sys.executable, "-c", READ_EACH, str(specials["FIFO"]),
+                          str(specials["device"])])
+    assert (code, err) == (0, "")
+    lines = out.splitlines()
+    assert [line.split()[:2] for line in lines] == [
+        ["robot", "file"], ["robot", "file"], ["scene", "file"], ["scene", "file"],
+        ["path", "file"], ["path", "file"]]
+    assert all(line.endswith(f"is a {kind}, not a regular file")
+               for line, kind in zip(lines, ["FIFO", "device"] * 3))
     assert snapshot(*specials.values()) == before
 
 
@@ -237,27 +245,29 @@ def test_replay_of_a_fifo_is_refused_at_once(specials):
 
 
 # ------------------------------------------------------------------ the pose file
-def test_poses_list_of_a_file_that_is_not_a_pose_file_leaves_it(tmp_path):
+def test_poses_list_of_a_file_that_is_not_a_pose_file_leaves_it(capsys, tmp_path):
     path = tmp_path / "passwd"
     path.write_text("root:x:0:0:root:/root:/bin/bash\n")  # a copy of a system text file
     before = snapshot(path)
-    for command in (["list"], ["show", "p"]):
-        assert_refused(cli("poses", *command, "--poses-file", path), "not a pose file")
+    assert_refused(cli("poses", "list", "--poses-file", path), "not a pose file")
+    assert_refused(in_process(capsys, "poses", "show", "p", "--poses-file", path),
+                   "not a pose file")
     assert snapshot(path) == before and os.listdir(tmp_path) == ["passwd"]
 
 
 @pytest.mark.parametrize("kind", ["FIFO", "device"])
-def test_poses_on_a_fifo_or_device_is_refused_without_blocking(specials, kind):
+def test_poses_on_a_fifo_or_device_is_refused_without_blocking(capsys, specials, kind):
     before = snapshot(*specials.values())
     assert_refused(cli("poses", "list", "--poses-file", specials[kind]),
                    f"is a {kind}, not a regular file")
-    assert_refused(cli("poses", "delete", "p", "--poses-file", specials[kind]),
+    assert_refused(in_process(capsys, "poses", "delete", "p", "--poses-file", specials[kind]),
                    f"is a {kind}, not a regular file")
     assert snapshot(*specials.values()) == before
 
 
-def test_poses_list_creates_nothing_for_a_missing_file(tmp_path):
-    code, out, err = cli("poses", "list", "--poses-file", tmp_path / "a" / "b" / "poses.json")
+def test_poses_list_creates_nothing_for_a_missing_file(capsys, tmp_path):
+    code, out, err = in_process(capsys, "poses", "list", "--poses-file",
+                                tmp_path / "a" / "b" / "poses.json")
     assert (code, err) == (0, "") and "no poses saved" in out
     assert os.listdir(tmp_path) == []
 

@@ -2,18 +2,17 @@
 
 import json
 import os
-import signal
 import stat
 import subprocess
 import sys
 import textwrap
 import time
-from contextlib import contextmanager
 from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 import pytest
+from special_files import deadline, snapshot, special_files
 
 from errors import DataFileError, InputError
 from motion.pose_store import (
@@ -347,42 +346,18 @@ def test_reading_creates_nothing_not_even_a_directory(tmp_path):
     assert {p.name: os.lstat(p) for p in tmp_path.iterdir()} == before  # no lock file either
 
 
-def special_files(directory: Path) -> dict:
-    """A FIFO and a character device (a copy of /dev/full, made here only) in ``directory``."""
-    fifo, device = directory / "fifo.json", directory / "full.json"
-    os.mkfifo(fifo)
-    os.mknod(device, stat.S_IFCHR | 0o666, os.makedev(1, 7))
-    return {"FIFO": fifo, "device": device, "directory": directory}
-
-
-@contextmanager
-def deadline(seconds: float):
-    """Fail instead of hanging: a blocked open() of a FIFO is interrupted by SIGALRM."""
-    def expire(signum, frame):
-        raise TimeoutError(f"blocked for more than {seconds:g} s")
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 # A device is tested through the CLI (tests/test_file_safety.py), in a process with a memory
 # limit: reading a copy of /dev/full by mistake would fill this one's memory with zeros.
 @pytest.mark.parametrize("kind", ["FIFO", "directory"])
 def test_a_pose_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path, kind):
-    path = special_files(tmp_path)[kind]
-    before = os.lstat(path)
-    store = PoseStore(path, notify=pytest.fail)
-    for call in (lambda: store.list("r"), lambda: store.save("r", "new", JOINTS, TCP)):
-        with deadline(2.0), pytest.raises(DataFileError, match=f"is a {kind}, not a regular file"):
-            call()
-    after = os.lstat(path)
-    assert (after.st_ino, after.st_mode, after.st_rdev, after.st_mtime_ns) == (
-        before.st_ino, before.st_mode, before.st_rdev, before.st_mtime_ns)
+    with special_files(tmp_path) as made:
+        before = snapshot(*made.values())
+        store = PoseStore(made[kind], notify=pytest.fail)
+        for call in (lambda: store.list("r"), lambda: store.save("r", "new", JOINTS, TCP)):
+            with deadline(2.0), pytest.raises(DataFileError,
+                                              match=f"is a {kind}, not a regular file"):
+                call()
+        assert snapshot(*made.values()) == before
 
 
 def test_a_save_removes_temporary_files_a_killed_save_left(tmp_path):
