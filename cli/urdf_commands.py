@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from cli.common import EXIT_OK, add_robot_argument
 
 
@@ -10,14 +12,18 @@ def register(subparsers) -> None:
         "urdf", help="write the URDF of a robot (default: urdf/<robot>.urdf)")
     add_robot_argument(urdf)
     urdf.add_argument("--out", metavar="PATH",
-                      help="file to write (default: urdf/<robot file name>.urdf)")
+                      help="file to write (default: urdf/<robot file name>.urdf); '-' writes "
+                           "it to standard output")
     urdf.set_defaults(handler=run_urdf)
 
 
 def run_urdf(args) -> int:
     from kinematics.spec import load_spec
-    from kinematics.urdf_export import write_urdf
+    from kinematics.urdf_export import urdf_text, write_urdf
 
-    path = write_urdf(load_spec(args.robot), args.out)
-    print(f"wrote {path}")
+    spec = load_spec(args.robot)
+    if args.out == "-":
+        sys.stdout.write(urdf_text(spec))
+        return EXIT_OK
+    print(f"wrote {write_urdf(spec, args.out)}")
     return EXIT_OK

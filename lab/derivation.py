@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from errors import DataFileError
 from kinematics.spec import RobotSpec, load_spec
 from lab import codegen
 from lab.cache import DerivationCache, content_key, default_cache_dir
@@ -105,7 +106,8 @@ def derive(robot, cache: DerivationCache | None = None,
         derivation = _derive_cold(spec, key, budget_s)
         try:
             cache.store(key, _to_payload(derivation))
-        except OSError as exc:  # a read-only or full disk costs a derivation next time, no more
+        except (OSError, DataFileError) as exc:  # a read-only or full disk, a FIFO in the way:
+            # it costs a derivation next time, no more
             log.warning("cannot write the lab cache entry %s (%s)", cache.path(key), exc)
     cache.remember(key, derivation)
     return derivation

@@ -147,6 +147,13 @@ def test_export_dash_writes_the_csv_to_standard_output(capsys):
     assert not Path("-").exists()
 
 
+def test_urdf_out_dash_writes_the_urdf_to_standard_output(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = in_process(capsys, "urdf", "--robot", "leg", "--out", "-")
+    assert (code, err) == (0, "") and out.startswith("<?xml") and "</robot>" in out
+    assert os.listdir(tmp_path) == []
+
+
 def test_a_link_is_written_through_onto_its_target_and_stays_a_link(tmp_path):
     real = tmp_path / "shared" / "robot.urdf"
     real.parent.mkdir()

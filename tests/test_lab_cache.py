@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import stat
 
 import numpy as np
 import pytest
 import yaml
+from special_files import deadline
 
 from kinematics.spec import ROBOTS_DIR, load_spec
 from lab.cache import SECRET_NAME, DerivationCache, content_key
@@ -190,3 +192,15 @@ def test_a_signing_key_others_can_read_signs_nothing(tmp_path, warm_dir, leg_fil
     result = derive(spec, DerivationCache(cache_dir))  # still derived, not cached
     assert not result.from_cache and result.jacobian.shape == (6, 3)
     assert stat.S_IMODE((cache_dir / SECRET_NAME).stat().st_mode) == 0o644  # left as it was
+
+
+def test_an_entry_that_is_a_fifo_is_neither_read_nor_replaced(tmp_path, leg_file, caplog):
+    spec = load_spec(leg_file)
+    fifo = DerivationCache(tmp_path).path(content_key(spec))
+    os.mkfifo(fifo)
+    before = os.lstat(fifo)
+    with deadline(30.0):
+        result = derive(spec, DerivationCache(tmp_path))
+    assert not result.from_cache and result.jacobian.shape == (6, 3)
+    assert "is a FIFO, not a regular file" in caplog.text
+    assert os.lstat(fifo).st_ino == before.st_ino and stat.S_ISFIFO(os.lstat(fifo).st_mode)
