@@ -59,7 +59,7 @@ FORMAT_NAME = "er50-controller poses"
 FORMAT_VERSION = 1
 MAX_NAME_LENGTH = 64
 LOCK_TIMEOUT_S = 10.0
-# About 150,000 poses: far more than an operator saves, small enough to parse in a second.
+# About 230,000 poses of 140 bytes: far more than an operator saves; parsed in about 3 s.
 MAX_FILE_BYTES = 32 * 2**20
 # FK of a pose's joints further than this from its stored TCP means the robot file changed.
 DRIFT_TOLERANCE_MM = 0.1
