@@ -6,10 +6,11 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 # Debian ships ROS 1 (rospy 1.15) and robot_state_publisher; Xvfb and xdotool
-# drive the real-window test; gcc compiles the kinematics lab's generated C.
+# drive the real-window test; gcc compiles the kinematics lab's generated C;
+# Chromium and its driver run the monitor page's tests (selenium).
 DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-rosgraph \
 	python3-roslaunch python3-rostopic python3-tf2-msgs ros-robot-state-publisher \
-	xvfb xdotool imagemagick gcc libc6-dev
+	xvfb xdotool imagemagick gcc libc6-dev chromium chromium-driver
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 
@@ -53,6 +54,7 @@ bench: setup
 	$(PY) bench/lab_bench.py
 	$(PY) bench/output_bench.py
 	$(PY) bench/gui_bench.py
+	$(PY) bench/monitor_bench.py
 
 lint: setup
 	$(PY) -m ruff check .

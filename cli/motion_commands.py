@@ -15,8 +15,9 @@ from cli.common import (
     print_json,
     rounded,
 )
-from cli.output_options import add_output_argument, execute
+from cli.output_options import add_output_argument
 from errors import InputError
+from monitor.launch import add_monitor_argument
 from motion.plan_checks import DEFAULT_RATE_HZ
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
 
@@ -86,6 +87,7 @@ def _add_motion_arguments(parser) -> None:
     parser.add_argument("--override", type=finite_float, default=100.0, metavar="PCT",
                         help="speed override, 1 to 100 %% (default 100)")
     add_output_argument(parser)
+    add_monitor_argument(parser)
     parser.add_argument("--export", metavar="OUT.csv",
                         help="write the trajectory: t_s, then each joint [deg]; the part of a "
                              "plan that cannot be completed starts with a '# partial:' line")
@@ -154,6 +156,8 @@ def run_step(args) -> int:
 
 def _finish(args, model, feasible, trajectory, override, summary) -> int:
     """Export, plot, execute (only a feasible plan, or any with --allow-partial), print."""
+    from monitor.cli_source import execute_monitored
+
     if trajectory is not None and args.export:
         from motion.trajectory_csv import export_trajectory_csv
 
@@ -167,7 +171,7 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
         plot_trajectory(trajectory, model, _writable(args.plot), override)
         summary["plot"] = args.plot
     run_it = trajectory is not None and (feasible or getattr(args, "allow_partial", False))
-    summary["execution"] = (execute(args, model, trajectory) if run_it
+    summary["execution"] = (execute_monitored(args, model, trajectory, _program(args)) if run_it
                             else {"output": args.output, "executed": False})
     if args.json:
         print_json(summary)
@@ -186,6 +190,13 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
     if execution.get("status") == "rejected":
         return EXIT_CANNOT  # --output none: the safety gate would refuse it
     return EXIT_OK if feasible else EXIT_CANNOT
+
+
+def _program(args) -> str:
+    """What the monitor page names the motion."""
+    if args.command == "replay":
+        return f"replay {Path(args.file).name}"
+    return f"step: {args.steps} x {args.length:g} mm"
 
 
 def _reject_invalid(status, message) -> None:

@@ -36,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--state-file", default=None, metavar="FILE",
                         help="keep the window's state in this JSON file (for supervisors and "
                              "scripts); refreshed 4 times a second and on close")
+    from monitor.launch import add_monitor_argument
+
+    add_monitor_argument(parser)
     return parser
 
 
@@ -67,6 +70,10 @@ def run(argv=None) -> int:
     window = OperatorWindow(root, state, robot_names(), output_names(),
                             state_file=args.state_file, started_s=started, path_file=args.path)
     logging.getLogger(__name__).info("program log with details: %s", log_file)
+    if args.monitor is not None:
+        from monitor.window_source import attach
+
+        attach(root, state, args.monitor)
     # SIGTERM (a supervisor, a test) closes the window as its close button does.
     signal.signal(signal.SIGTERM, lambda *_: root.after_idle(window.close))
     root.after(FREEZE_CHECK_MS, _freeze_when_loaded, root, window)

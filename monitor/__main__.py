@@ -1,0 +1,5 @@
+import sys
+
+from monitor.server import main
+
+sys.exit(main())

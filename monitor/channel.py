@@ -1,0 +1,88 @@
+"""The local channel from a controller to its monitor: JSON datagrams on a UNIX socket.
+
+One socket path per monitor port, in a directory only this user can enter.
+The monitor binds it; a controller sends to it without ever blocking: a
+datagram the monitor has no room for (it is slow, or not running) is
+dropped, and the next one carries the state again. Datagrams keep messages
+whole, so a reader never sees half a state.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import tempfile
+import time
+from pathlib import Path
+
+MAX_DATAGRAM_BYTES = 64 * 1024  # a state with its path and trace stays well below this
+
+
+def channel_dir() -> Path:
+    """``$XDG_RUNTIME_DIR/er50-monitor``, else a 0700 directory in the temp dir."""
+    runtime = os.environ.get("XDG_RUNTIME_DIR")
+    base = Path(runtime) if runtime else Path(tempfile.gettempdir())
+    directory = base / f"er50-monitor-{os.getuid()}"
+    directory.mkdir(mode=0o700, exist_ok=True)
+    if directory.stat().st_uid != os.getuid() or directory.stat().st_mode & 0o077:
+        raise PermissionError(f"{directory} must belong to this user with mode 0700")
+    return directory
+
+
+def channel_path(port: int) -> Path:
+    """The socket the monitor serving HTTP on ``port`` reads its state from."""
+    return channel_dir() / f"{port}.sock"
+
+
+def monitor_listening(path: Path) -> bool:
+    """True if a monitor has the channel bound (a datagram to it would be received)."""
+    probe = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    try:
+        probe.connect(str(path))
+        return True
+    except OSError:  # no file, or a file nobody reads (a monitor that died)
+        return False
+    finally:
+        probe.close()
+
+
+class Publisher:
+    """Sends state dicts to the channel, at most ``rate_hz`` a second, never blocking.
+
+    ``publish(state)`` returns True if the datagram left; False if it was
+    throttled or dropped. ``force=True`` skips the throttle (the last state
+    of a motion must not be lost to it).
+    """
+
+    def __init__(self, path: Path, rate_hz: float = 30.0, clock=time.monotonic):
+        self.path = str(path)
+        self.period_s = 1.0 / rate_hz
+        self._clock = clock
+        self._last_s = -float("inf")
+        self.sent = 0
+        self.dropped = 0
+        self._socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self._socket.setblocking(False)
+
+    def due(self) -> bool:
+        return self._clock() - self._last_s >= self.period_s
+
+    def publish(self, state: dict, force: bool = False) -> bool:
+        if not force and not self.due():
+            return False
+        self._last_s = self._clock()
+        data = json.dumps(state, separators=(",", ":"), allow_nan=False).encode()
+        if len(data) > MAX_DATAGRAM_BYTES:
+            raise ValueError(f"a monitor state of {len(data)} bytes; at most "
+                             f"{MAX_DATAGRAM_BYTES} are sent")
+        try:
+            self._socket.sendto(data, self.path)
+        except OSError:  # full (a slow monitor), or no monitor: this state is dropped
+            self.dropped += 1
+            return False
+        self.sent += 1
+        return True
+
+    def close(self) -> None:
+        self._socket.close()

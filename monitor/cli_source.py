@@ -1,0 +1,100 @@
+"""The monitor's state from a CLI motion (``replay``, ``step``, and any later ``run``).
+
+:func:`execute_monitored` is the one call a command makes in place of
+:func:`cli.output_options.execute`: without ``--monitor`` it is that call;
+with it the stream's samples are published (at most 30 a second, from the
+stream's callback, never waiting) with the robot, the program, its
+progress and the stream's timing, and the outcome as the last message.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import numpy as np
+
+from cli.output_options import execute
+from monitor.snapshot import MAX_PATH_POINTS, StateSource
+
+TRACE_KEPT = 20000  # TCP positions published so far (the page gets at most 400)
+
+
+class MotionSource:
+    def __init__(self, publisher, model, trajectory, program: str, output: str,
+                 clock=time.monotonic):
+        self.source = StateSource(publisher, "cli", clock=clock)
+        self.model, self.trajectory, self.program, self.output = model, trajectory, program, output
+        self._clock = clock
+        self._times = np.asarray(trajectory.times, dtype=float)
+        # Each sample's lateness: how much longer than planned it came after the previous one.
+        self._lateness_s = np.full(len(self._times), np.nan)
+        self._previous: tuple[int, float] | None = None
+        self._trace: deque[np.ndarray] = deque(maxlen=TRACE_KEPT)
+        self._k = 0
+        step = max(1, len(trajectory.q) // MAX_PATH_POINTS)
+        self._path_m = model.fk(np.asarray(trajectory.q)[::step])[:, :3, 3]  # the planned TCP
+
+    def on_sample(self, k: int, t: float, q) -> None:
+        """The stream's callback; its lateness is taken before anything else is done."""
+        now = self._clock()
+        if self._previous is not None:
+            k0, then = self._previous
+            self._lateness_s[k] = (now - then) - (t - self._times[k0])
+        self._previous = (k, now)
+        self._k = k
+        if self.source.publisher.due():
+            self._publish(q, "moving")
+
+    def started(self) -> None:
+        self.source.say("info", f"{self.program}: {len(self._times)} samples at "
+                        f"{self.trajectory.rate_hz:g} Hz on the {self.output} output")
+        self._publish(self.trajectory.q[0], "moving", force=True)
+
+    def finished(self, execution: dict) -> None:
+        status = execution.get("status", "")
+        level = "info" if status in ("completed", "checked") else "error"
+        self.source.say(level, execution.get("message", status))
+        last = execution.get("last_q_deg")
+        q = np.radians(last) if last is not None else self.trajectory.q[self._k]
+        activity = {"completed": "idle", "checked": "idle", "stopped": "stopped"}.get(status,
+                                                                                     "error")
+        self._publish(q, activity, force=True)
+
+    def lateness_p95_ms(self) -> float | None:
+        seen = self._lateness_s[~np.isnan(self._lateness_s)]
+        return None if len(seen) == 0 else float(np.percentile(seen, 95) * 1000.0)
+
+    def _publish(self, q, activity: str, force: bool = False) -> None:
+        tcp = self.model.fk(q)[:3, 3]
+        self._trace.append(tcp)
+        total = len(self._times)
+        p95 = self.lateness_p95_ms()
+        state = {"robot": self.model.name, "robot_name": self.model.name,
+                 "output": self.output, "output_text": f"{self.output}: "
+                 f"{self.trajectory.rate_hz:g} Hz",
+                 **self.source.activity(activity), **self.source.kinematics(self.model, q),
+                 "program": {"name": self.program, "line": f"sample {self._k + 1} of {total}",
+                             "progress": round((self._k + 1) / total, 4)},
+                 "stream": {"samples": self._k + 1,
+                            "lateness_p95_ms": None if p95 is None else round(p95, 4)}}
+        self.source.publish(state, force=force, path_m=self._path_m,
+                            trace_m=np.array(self._trace))
+
+
+def execute_monitored(args, model, trajectory, program: str) -> dict:
+    """:func:`~cli.output_options.execute`, published to ``args.monitor``'s page if given."""
+    port = getattr(args, "monitor", None)
+    if port is None:
+        return execute(args, model, trajectory)
+    from monitor.launch import open_publisher
+
+    publisher = open_publisher(port)
+    watch = MotionSource(publisher, model, trajectory, program, args.output)
+    try:
+        watch.started()
+        execution = execute(args, model, trajectory, on_sample=watch.on_sample)
+        watch.finished(execution)
+    finally:
+        publisher.close()
+    return execution

@@ -1,0 +1,75 @@
+"""The monitor's state from the operator's window: ``OperatorState.state_dict()`` and more.
+
+A Tk ``after()`` tick (30 Hz, the publisher's rate) adds what the page
+needs to the window's own state: the joints' ranges and speeds, the links
+for the 3D view, the planned path and the TCP trace (bounded), the
+program and its progress, the last log entries with their times. Sending
+never waits (see :mod:`.channel`), so the window is never held up.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from monitor.launch import open_publisher
+from monitor.snapshot import MAX_MESSAGES, StateSource
+
+log = logging.getLogger(__name__)
+
+TICK_MS = 33
+
+
+class WindowSource:
+    def __init__(self, state, publisher, clock=time.monotonic, wall=time.time):
+        self.state = state
+        self.source = StateSource(publisher, "window", clock=clock, wall=wall)
+        self._clock, self._wall = clock, wall
+
+    def publish(self) -> bool:
+        state, runner = self.state, self.state.runner
+        shown = state.state_dict()
+        activity = shown["activity"]
+        if state.path.state.value == "paused":
+            activity = "paused"
+        message = {**shown, **self.source.activity(activity),
+                   "program": self._program(shown)}
+        if runner.model is not None:
+            message.update(self.source.kinematics(runner.model, runner.q))
+        self._messages()
+        return self.source.publish(message, geometry_key=(id(runner.planned_path),
+                                                          state.path.revision),
+                                   path_m=runner.planned_path,
+                                   trace_m=runner.trace if runner.trace else None)
+
+    def _program(self, shown: dict) -> dict:
+        path = shown["path"]
+        label = shown["motion"] or (f"path {path['source']}" if path["source"] else None)
+        line = (f"{path['waypoints']} waypoints, {path['state']}, "
+                f"{path['executed_parts']} parts done") if path["source"] else ""
+        progress = self.state.runner.progress
+        return {"name": label, "line": line,
+                "progress": None if progress is None else round(progress, 4)}
+
+    def _messages(self) -> None:
+        """The log's last entries, times turned from the log's clock into wall time."""
+        operator_log = self.state.log
+        offset = self._wall() - self._clock()
+        self.source.messages.clear()
+        for entry in operator_log.entries[-MAX_MESSAGES:]:
+            self.source.say(entry.level.value, entry.text, entry.time_s + offset)
+
+
+def attach(root, state, port: int) -> WindowSource:
+    """Publish the window's state to the monitor on ``port`` from Tk's event loop."""
+    source = WindowSource(state, open_publisher(port))
+
+    def tick():
+        try:
+            source.publish()
+        except Exception:  # noqa: BLE001 - the monitor must never stop the window
+            log.warning("monitor: the state could not be published", exc_info=True)
+        root.after(TICK_MS, tick)
+
+    root.after(TICK_MS, tick)
+    return source
