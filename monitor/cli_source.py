@@ -27,9 +27,11 @@ class MotionSource:
         self.model, self.trajectory, self.program, self.output = model, trajectory, program, output
         self._clock = clock
         self._times = np.asarray(trajectory.times, dtype=float)
-        # Each sample's lateness: how much longer than planned it came after the previous one.
+        # Each sample's lateness against its deadline, re-anchored after a stall of more than
+        # one period as the stream's pacing does (outputs/streaming.py).
         self._lateness_s = np.full(len(self._times), np.nan)
-        self._previous: tuple[int, float] | None = None
+        self._period_s = 1.0 / float(trajectory.rate_hz)
+        self._anchor: tuple[float, float] | None = None  # (clock, trajectory time)
         self._trace: deque[np.ndarray] = deque(maxlen=TRACE_KEPT)
         self._k = 0
         step = max(1, len(trajectory.q) // MAX_PATH_POINTS)
@@ -38,10 +40,12 @@ class MotionSource:
     def on_sample(self, k: int, t: float, q) -> None:
         """The stream's callback; its lateness is taken before anything else is done."""
         now = self._clock()
-        if self._previous is not None:
-            k0, then = self._previous
-            self._lateness_s[k] = (now - then) - (t - self._times[k0])
-        self._previous = (k, now)
+        if self._anchor is None:
+            self._anchor = (now, t)
+        lateness = now - self._anchor[0] - (t - self._anchor[1])
+        if lateness > self._period_s:
+            self._anchor = (now, t)
+        self._lateness_s[k] = lateness
         self._k = k
         if self.source.publisher.due():
             self._publish(q, "moving")

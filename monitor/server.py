@@ -36,6 +36,7 @@ TOKEN_HEADER = "X-Monitor-Token"
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
        "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 READ_METHODS = ("GET", "HEAD")
+NICENESS = 10  # added to the monitor process's niceness
 
 
 def check_bind(bind: str, token: str | None) -> None:
@@ -166,6 +167,8 @@ def serve(port: int = DEFAULT_PORT, bind: str = DEFAULT_BIND, token: str | None 
     def started(url, path):
         print(json.dumps({"monitor": url, "channel": str(path)}), flush=True)
 
+    # The page is for people watching; the controller streaming on the same cores comes first.
+    os.nice(NICENESS)
     asyncio.run(_serve(port, bind, token, started))
     return 0
 

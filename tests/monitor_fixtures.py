@@ -107,8 +107,8 @@ def wait_for(predicate, timeout_s: float, what: str, step_s: float = 0.05):
     raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
 
 
-@pytest.fixture(scope="module")
-def browser():
+def browser_session():
+    """For a fixture: ``yield from browser_session()``; the browser quits at the end."""
     require_browser()
     driver = open_browser()
     try:
