@@ -143,8 +143,8 @@ function project(point, canvas) {
   const u = ca * y - sa * x; // screen right
   const depth = ca * x + sa * y;
   const v = z * ce - depth * se; // screen up
-  const scale = (Math.min(canvas.width, canvas.height) * 0.45) / (view.radius || 1);
-  return [canvas.width / 2 + u * scale, canvas.height * 0.8 - v * scale];
+  const scale = (Math.min(canvas.width, canvas.height) * 0.62) / (view.radius || 1);
+  return [canvas.width / 2 + u * scale, canvas.height * 0.78 - v * scale];
 }
 
 function polyline(ctx, canvas, points, colour, width, dash = []) {
