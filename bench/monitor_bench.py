@@ -23,7 +23,6 @@ from __future__ import annotations
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -34,13 +33,19 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from monitor_fixtures import PYTHON, open_browser, start_monitor, wait_for  # noqa: E402
+from monitor_fixtures import (  # noqa: E402
+    Viewers,
+    open_browser,
+    seam_trajectory,
+    start_monitor,
+    stream_monitored,
+    wait_for,
+)
 
 STARTS = 5
 LATENCY_SAMPLES = 150
 ROUNDS = 3
 VIEWERS = 20
-STREAM_S = 5.0  # the seam's trajectory, about 4.8 s
 
 WATCH = """
 window.__seen = [];
@@ -82,23 +87,6 @@ def latency(driver, model, publisher_source) -> list[float]:
     return [stamp / 1000.0 - sent[text] for text, stamp in seen if text in sent]
 
 
-def stream_p95_ms(model, trajectory, port: int) -> float:
-    from monitor.channel import Publisher, channel_path
-    from monitor.cli_source import MotionSource
-    from outputs import make_output
-
-    source = MotionSource(Publisher(channel_path(port)), model, trajectory, "bench", "none")
-    output = make_output("none", model)
-    output.open(start_q=trajectory.q[0])
-    try:
-        source.started()
-        output.stream(trajectory, on_sample=source.on_sample)
-    finally:
-        output.close()
-        source.source.publisher.close()
-    return source.lateness_p95_ms()
-
-
 def main() -> None:
     from monitor.channel import Publisher, channel_path
     from monitor.snapshot import StateSource
@@ -107,30 +95,22 @@ def main() -> None:
     model = load_robot("er50")
     monitor = start_monitor()
     driver = open_browser()
-    viewers = None
     try:
         publisher = StateSource(Publisher(channel_path(monitor.port)), "bench")
         publisher.publish({**publisher.kinematics(model, model.home),
                            "robot_name": model.name}, force=True)
         paints, states = first_paint(driver, monitor.url)
         delays = latency(driver, model, publisher)
-        trajectory = _trajectory(model)
+        trajectory = seam_trajectory(model)
         alone, loaded = [], []
         rss_start = monitor.rss_kib()
         for _ in range(ROUNDS):
-            alone.append(stream_p95_ms(model, trajectory, monitor.port))
-            viewers = subprocess.Popen([PYTHON, str(ROOT / "tests" / "monitor_viewers.py"),
-                                        monitor.url, str(VIEWERS), str(STREAM_S + 10)],
-                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-            viewers.stdout.readline()
-            time.sleep(0.5)  # all connected
-            loaded.append(stream_p95_ms(model, trajectory, monitor.port))
-            viewers.communicate("", timeout=10)
-            viewers = None
+            alone.append(stream_monitored(model, trajectory, monitor.port).lateness_p95_ms())
+            with Viewers(monitor.url, VIEWERS, trajectory.duration + 10.0):
+                loaded.append(stream_monitored(model, trajectory, monitor.port)
+                              .lateness_p95_ms())
         rss_end = monitor.rss_kib()
     finally:
-        if viewers is not None:
-            viewers.kill()
         driver.quit()
         monitor.stop()
     rows = [
@@ -153,15 +133,6 @@ def main() -> None:
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"{name:<{width}}  {value}")
-
-
-def _trajectory(model):
-    """The example weld seam at 300 mm/s and 250 Hz, as in tests/test_monitor_page.py."""
-    from motion.weld_path import check_path, load_path_csv
-
-    waypoints = load_path_csv(ROOT / "config" / "paths" / "er50_weld_seam.csv", model,
-                              reference_pose=model.fk(model.home))
-    return check_path(model, waypoints, model.home, 0.3, 250.0).plan.trajectory
 
 
 if __name__ == "__main__":

@@ -27,8 +27,10 @@ class MotionSource:
         self.model, self.trajectory, self.program, self.output = model, trajectory, program, output
         self._clock = clock
         self._times = np.asarray(trajectory.times, dtype=float)
-        # Each sample's lateness against its deadline, re-anchored after a stall of more than
-        # one period as the stream's pacing does (outputs/streaming.py).
+        # Each sample's lateness against its deadline. The deadlines are anchored on the
+        # earliest sample seen (no sample is early, so an earlier one shows the anchor was
+        # late) and re-anchored after a stall of more than one period, as the stream's
+        # pacing does (outputs/streaming.py).
         self._lateness_s = np.full(len(self._times), np.nan)
         self._period_s = 1.0 / float(trajectory.rate_hz)
         self._anchor: tuple[float, float] | None = None  # (clock, trajectory time)
@@ -43,9 +45,9 @@ class MotionSource:
         if self._anchor is None:
             self._anchor = (now, t)
         lateness = now - self._anchor[0] - (t - self._anchor[1])
-        if lateness > self._period_s:
+        if lateness < 0.0 or lateness > self._period_s:  # the anchor itself was late; a stall
             self._anchor = (now, t)
-        self._lateness_s[k] = lateness
+        self._lateness_s[k] = max(lateness, 0.0)
         self._k = k
         if self.source.publisher.due():
             self._publish(q, "moving")

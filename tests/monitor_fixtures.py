@@ -67,6 +67,58 @@ def run_cli(*args: str, timeout_s: float = 60.0) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True)
 
 
+class Viewers:
+    """``count`` real WebSocket viewers in a process of their own (tests/monitor_viewers.py).
+
+    A context manager: connected on entry, stopped on exit (stdin closed),
+    then ``received`` holds each viewer's count of states.
+    """
+
+    def __init__(self, url: str, count: int, limit_s: float):
+        self.args = [PYTHON, str(ROOT / "tests" / "monitor_viewers.py"), url, str(count),
+                     str(limit_s)]
+        self.received: list[int] = []
+
+    def __enter__(self):
+        self.process = subprocess.Popen(self.args, stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True)
+        self.process.stdout.readline()  # "connecting"
+        time.sleep(0.5)  # the handshakes
+        return self
+
+    def __exit__(self, *_):
+        out, _ = self.process.communicate("", timeout=10.0)
+        self.received = json.loads(out)
+
+
+def seam_trajectory(model, speed_m_s: float = 0.3, rate_hz: float = 250.0):
+    """The example weld seam (config/paths) planned from home."""
+    from motion.weld_path import check_path, load_path_csv
+
+    waypoints = load_path_csv(ROOT / "config" / "paths" / "er50_weld_seam.csv", model,
+                              reference_pose=model.fk(model.home))
+    return check_path(model, waypoints, model.home, speed_m_s, rate_hz).plan.trajectory
+
+
+def stream_monitored(model, trajectory, port: int):
+    """Stream in real time (the none output's pacing) with the monitor on ``port`` fed from
+    the stream's callback, as ``replay --monitor`` does; returns the MotionSource."""
+    from monitor.channel import Publisher, channel_path
+    from monitor.cli_source import MotionSource
+    from outputs import make_output
+
+    source = MotionSource(Publisher(channel_path(port)), model, trajectory, "test", "none")
+    output = make_output("none", model)
+    output.open(start_q=trajectory.q[0])
+    try:
+        source.started()
+        output.stream(trajectory, on_sample=source.on_sample)
+    finally:
+        output.close()
+        source.source.publisher.close()
+    return source
+
+
 def browser_missing() -> str | None:
     missing = [name for name in ("chromium", "chromedriver") if shutil.which(name) is None]
     return None if not missing else (f"missing {', '.join(missing)} (Debian: chromium, "
