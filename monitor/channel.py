@@ -59,19 +59,23 @@ class Publisher:
         self.path = str(path)
         self.period_s = 1.0 / rate_hz
         self._clock = clock
-        self._last_s = -float("inf")
+        self._next_s = -float("inf")  # when the next state is due
         self.sent = 0
         self.dropped = 0
         self._socket = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
         self._socket.setblocking(False)
 
     def due(self) -> bool:
-        return self._clock() - self._last_s >= self.period_s
+        return self._clock() >= self._next_s
 
     def publish(self, state: dict, force: bool = False) -> bool:
         if not force and not self.due():
             return False
-        self._last_s = self._clock()
+        now = self._clock()
+        # On a fixed schedule (calls at a sample rate would otherwise stretch the period),
+        # restarted after a pause.
+        self._next_s = self._next_s + self.period_s if now - self._next_s < self.period_s \
+            else now + self.period_s
         data = json.dumps(state, separators=(",", ":"), allow_nan=False).encode()
         if len(data) > MAX_DATAGRAM_BYTES:
             raise ValueError(f"a monitor state of {len(data)} bytes; at most "
