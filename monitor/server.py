@@ -33,6 +33,7 @@ DEFAULT_PORT = 8080
 DEFAULT_BIND = "127.0.0.1"
 TOKEN_COOKIE = "er50_monitor_token"
 TOKEN_HEADER = "X-Monitor-Token"
+TOKEN_ENV = "ER50_MONITOR_TOKEN"
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
        "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 READ_METHODS = ("GET", "HEAD")
@@ -194,6 +195,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--bind", default=DEFAULT_BIND,
                         help=f"address to serve on (default {DEFAULT_BIND}; any other needs "
                              "--token)")
-    parser.add_argument("--token", default=None,
+    parser.add_argument("--token", default=os.environ.get(TOKEN_ENV) or None,
                         help="every request must carry it: ?token=TOKEN once in the browser, "
-                             f"or the {TOKEN_HEADER} header")
+                             f"or the {TOKEN_HEADER} header (default: ${TOKEN_ENV}, which "
+                             "keeps it out of the process list)")

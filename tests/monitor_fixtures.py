@@ -61,7 +61,7 @@ def start_monitor(*args: str, port: int | None = None, bind: str = "127.0.0.1") 
     return Monitor(process, port, bind, json.loads(line)["monitor"])
 
 
-def run_cli(*args: str, timeout_s: float = 60.0) -> subprocess.Popen:
+def run_cli(*args: str) -> subprocess.Popen:
     """``python main.py ARGS`` started (not waited for); stdout and stderr piped."""
     return subprocess.Popen([PYTHON, "main.py", *args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)

@@ -7,11 +7,14 @@ import asyncio
 import json
 import socket
 import time
+import urllib.request
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from monitor_fixtures import start_monitor
 
+import main
 from monitor.channel import Publisher, monitor_listening
 from monitor.cli_source import MotionSource
 from monitor.hub import MAX_VIEWERS, Hub
@@ -150,3 +153,21 @@ def test_stream_lateness_is_measured_against_the_deadlines(tmp_path, er50):
     assert np.count_nonzero(lateness_ms > 1.0) == 6  # 50..54 and the stall at 80
     assert lateness_ms[80] == pytest.approx(10.0)
     assert watch.lateness_p95_ms() == pytest.approx(2.0, abs=0.01)
+
+
+def test_step_with_monitor_publishes_its_robot_program_and_outcome(er50, capsys):
+    monitor = start_monitor()
+    try:
+        code = main.main(["step", "--robot", "leg", "--length", "100", "--height", "40",
+                          "--duration", "1", "--output", "none", "--monitor",
+                          str(monitor.port)])
+        assert code == 0, capsys.readouterr().err
+        with urllib.request.urlopen(monitor.url + "state.json", timeout=5) as response:
+            state = json.loads(response.read())
+    finally:
+        monitor.stop()
+    assert state["robot_name"] == "leg" and state["source"] == "cli"
+    assert state["program"]["name"] == "step: 1 x 100 mm"
+    assert state["activity"] == "idle" and len(state["joints_deg"]) == 3
+    assert [m["level"] for m in state["messages"]] == ["info", "info"]
+    assert "not executed" in state["messages"][-1]["text"]
