@@ -21,17 +21,30 @@ TICK_MS = 33
 
 
 class WindowSource:
+    """``clock`` must be the operator log's (OperatorState's), to date its entries."""
+
     def __init__(self, state, publisher, clock=time.monotonic, wall=time.time):
         self.state = state
         self.source = StateSource(publisher, "window", clock=clock, wall=wall)
         self._clock, self._wall = clock, wall
+        self._outcome: str | None = None  # how the last motion ended, until the next starts
+        state.runner.motion_listeners.append(self._motion_finished)
 
-    def publish(self) -> bool:
+    def _motion_finished(self, outcome) -> None:
+        self._outcome = outcome.status.value
+
+    def publish(self, force: bool = False) -> bool:
         state, runner = self.state, self.state.runner
         shown = state.state_dict()
         activity = shown["activity"]
-        if state.path.state.value == "paused":
+        if activity != "idle":
+            self._outcome = None
+        elif state.path.state.value == "paused":
             activity = "paused"
+        elif self._outcome == "stopped":
+            activity = "stopped"
+        elif self._outcome in ("rejected", "failed"):
+            activity = "error"
         message = {**shown, **self.source.activity(activity),
                    "program": self._program(shown)}
         if runner.model is not None:
@@ -40,7 +53,7 @@ class WindowSource:
         return self.source.publish(message, geometry_key=(id(runner.planned_path),
                                                           state.path.revision),
                                    path_m=runner.planned_path,
-                                   trace_m=runner.trace if runner.trace else None)
+                                   trace_m=runner.trace if runner.trace else None, force=force)
 
     def _program(self, shown: dict) -> dict:
         path = shown["path"]

@@ -171,3 +171,30 @@ def test_step_with_monitor_publishes_its_robot_program_and_outcome(er50, capsys)
     assert state["activity"] == "idle" and len(state["joints_deg"]) == 3
     assert [m["level"] for m in state["messages"]] == ["info", "info"]
     assert "not executed" in state["messages"][-1]["text"]
+
+
+def test_the_window_source_adds_what_the_page_needs_to_the_window_state(receiver):
+    from gui_testing import started
+
+    from er50_gui.controllers.motion_runner import MotionOutcome, MotionStatus
+    from monitor.window_source import WindowSource
+
+    path, sock = receiver
+    state = started()
+    try:
+        source = WindowSource(state, Publisher(path), clock=state.clock)  # the log's clock
+        assert source.publish()
+        message = drain(sock)[-1]
+        assert set(state.state_dict()) <= set(message)  # the state file's keys, all of them
+        assert message["activity"] == "idle" and message["source"] == "window"
+        assert len(message["limits_deg"]) == 6 and len(message["links_mm"]) >= 7
+        assert message["messages"][-1]["text"] == state.log.entries[-1].text
+        assert abs(message["messages"][-1]["time"] - time.time()) < 60.0
+        for status, shown in ((MotionStatus.STOPPED, "stopped"),
+                              (MotionStatus.REJECTED, "error"),
+                              (MotionStatus.COMPLETED, "idle")):
+            source._motion_finished(MotionOutcome("MoveJ", status, "", 0, None))
+            assert source.publish(force=True)
+            assert drain(sock)[-1]["activity"] == shown
+    finally:
+        state.close()
