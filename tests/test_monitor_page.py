@@ -133,3 +133,30 @@ def test_page_follows_a_replay_goes_stale_and_comes_back_live(monitor, browser, 
     wait_for(lambda: text(browser, "link") == "live", REPLAY_TIMEOUT_S, "live again")
     assert browser.execute_script("return performance.timeOrigin") == origin  # no reload
     check_rest_pose(browser, er50, finish(second)["execution"])
+
+
+def test_with_a_token_the_page_works_from_its_first_url(browser, er50):
+    """A non-loopback-default bind: the page's files and stream pass with the token's cookie,
+    and the browser reports no error (no CSP violation, no failed request)."""
+    from monitor.channel import Publisher, channel_path
+    from monitor.snapshot import StateSource
+
+    server = start_monitor("--token", "tok-123", bind="127.0.0.2")
+    try:
+        source = StateSource(Publisher(channel_path(server.port)), "test")
+        browser.get_log("browser")  # forget what earlier pages logged
+        browser.get(server.url + "?token=tok-123")
+        q = er50.home.copy()
+
+        def shown() -> bool:
+            q[0] += 0.001
+            source.publish({**source.kinematics(er50, q), "robot_name": "token test"},
+                           force=True)
+            return text(browser, "robot") == "token test"
+
+        wait_for(shown, 10.0, "the page to show a state through the token's cookie")
+        assert browser.get_log("browser") == []
+        browser.get(server.url)  # the cookie alone: the page and its files still load
+        wait_for(shown, 10.0, "the page again, with the cookie only")
+    finally:
+        server.stop()
