@@ -66,9 +66,12 @@ class Hub:
     def full_state(self) -> str | None:
         return json.dumps(self.latest, separators=(",", ":")) if self.latest else None
 
+    def full(self) -> bool:
+        return len(self.viewers) >= MAX_VIEWERS
+
     def join(self) -> Viewer | None:
         """A new viewer, offered the whole latest state; None when there are too many."""
-        if len(self.viewers) >= MAX_VIEWERS:
+        if self.full():
             return None
         viewer = Viewer()
         full = self.full_state()

@@ -73,12 +73,15 @@ def make_app(hub: Hub, token: str | None) -> web.Application:
         return web.Response(text=hub.full_state() or "{}", content_type="application/json")
 
     async def stream(request):
-        viewer = hub.join()
-        if viewer is None:
+        if hub.full():
             raise web.HTTPServiceUnavailable(text="too many viewers")
         ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=1024)
         ws.headers.update(_headers())
-        await ws.prepare(request)
+        await ws.prepare(request)  # a request that is not a handshake ends here (400)
+        viewer = hub.join()
+        if viewer is None:  # others joined meanwhile
+            await ws.close(message=b"too many viewers")
+            return ws
         sender = asyncio.ensure_future(_send_loop(ws, viewer))
         try:
             async for message in ws:  # the page sends nothing; a message is ignored

@@ -15,6 +15,8 @@ import aiohttp
 import pytest
 from monitor_fixtures import PYTHON, ROOT, start_monitor
 
+from monitor.hub import MAX_VIEWERS
+
 TOKEN = "s3cret-token"
 
 
@@ -142,3 +144,9 @@ def test_the_page_gets_a_cookie_for_its_files_and_stream(token_monitor):
     assert ws_status(token_monitor, headers={"Cookie": pair}) == 101
     assert request(token_monitor, "/static/monitor.js",
                    headers={"Cookie": "er50_monitor_token=nope"})[0] == 401
+
+
+def test_plain_requests_to_the_stream_leave_no_viewer_behind(monitor):
+    for _ in range(MAX_VIEWERS + 6):  # not WebSocket handshakes: refused, never counted
+        assert request(monitor, "/stream")[0] == 400
+    assert ws_status(monitor) == 101
