@@ -34,9 +34,10 @@ $(PYTHON_STAMP): pyproject.toml | $(VENV)/bin/python
 	$(PY) -c "from robot_model import load_robot; load_robot('er50'); load_robot('leg')"
 	touch $@
 
+# Re-checked when this file changes (a package added to the list is installed).
 # rospy lives in Debian's dist-packages; a .pth file appends that directory
 # after the venv's own packages (PYTHONPATH would put Debian's older pillow first).
-$(SYSTEM_STAMP): | $(VENV)/bin/python
+$(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 	@missing=""; for p in $(DEBIAN_PACKAGES); do \
 		dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
 	done; \
