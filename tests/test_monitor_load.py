@@ -15,7 +15,7 @@ import statistics
 import pytest
 from monitor_fixtures import Viewers, seam_trajectory, start_monitor, stream_monitored
 
-ROUNDS = 3
+ROUNDS = 5
 VIEWERS = 20
 MAX_GROWTH_MS = 0.5
 MAX_MONITOR_GROWTH_KIB = 16 * 1024
@@ -31,7 +31,7 @@ def monitor():
 
 
 def test_twenty_viewers_leave_the_stream_on_time(monitor, er50):
-    trajectory = seam_trajectory(er50, speed_m_s=0.6)
+    trajectory = seam_trajectory(er50, speed_m_s=0.8)
     stream_monitored(er50, trajectory, monitor.port)  # warm: the first stream compiles, imports
     rss_before = monitor.rss_kib()
     alone, loaded, received = [], [], []
