@@ -8,6 +8,7 @@ stopped, by its PID, when the controller exits.
 
 from __future__ import annotations
 
+import argparse
 import atexit
 import logging
 import subprocess
@@ -24,8 +25,19 @@ START_TIMEOUT_S = 5.0
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port, 1..65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 < port < 65536:
+        raise argparse.ArgumentTypeError(f"{port}: allowed 1 <= port <= 65535")
+    return port
+
+
 def add_monitor_argument(parser) -> None:
-    parser.add_argument("--monitor", type=int, nargs="?", const=DEFAULT_PORT, default=None,
+    parser.add_argument("--monitor", type=port_number, nargs="?", const=DEFAULT_PORT, default=None,
                         metavar="PORT",
                         help=f"publish the live state to the web monitor on PORT (default "
                              f"{DEFAULT_PORT}), starting one on 127.0.0.1 if none serves it")

@@ -27,9 +27,9 @@ from aiohttp import WSMsgType, web
 from errors import InputError
 from monitor.channel import MAX_DATAGRAM_BYTES, channel_path, monitor_listening
 from monitor.hub import Hub
+from monitor.launch import DEFAULT_PORT, port_number
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
-DEFAULT_PORT = 8080
 DEFAULT_BIND = "127.0.0.1"
 TOKEN_COOKIE = "er50_monitor_token"
 TOKEN_HEADER = "X-Monitor-Token"
@@ -165,8 +165,6 @@ async def _serve(port: int, bind: str, token: str | None, started) -> None:
 def serve(port: int = DEFAULT_PORT, bind: str = DEFAULT_BIND, token: str | None = None) -> int:
     """Serve until SIGINT or SIGTERM; InputError (one line, exit 2) if it cannot start."""
     check_bind(bind, token)
-    if not 0 < port < 65536:
-        raise InputError(f"--port {port}: allowed 1 <= port <= 65535")
 
     def started(url, path):
         print(json.dumps({"monitor": url, "channel": str(path)}), flush=True)
@@ -192,7 +190,7 @@ def main(argv=None) -> int:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT,
+    parser.add_argument("--port", type=port_number, default=DEFAULT_PORT,
                         help=f"HTTP port (default {DEFAULT_PORT}); the controller publishes to "
                              "the channel of this port (--monitor PORT)")
     parser.add_argument("--bind", default=DEFAULT_BIND,
