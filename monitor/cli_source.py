@@ -15,14 +15,14 @@ from collections import deque
 import numpy as np
 
 from cli.output_options import execute
-from monitor.snapshot import MAX_PATH_POINTS, StateSource
+from monitor.snapshot import MAX_PATH_POINTS, StateSource, path_row
 
 TRACE_KEPT = 20000  # TCP positions published so far (the page gets at most 400)
 
 
 class MotionSource:
     def __init__(self, publisher, model, trajectory, program: str, output: str,
-                 clock=time.monotonic):
+                 clock=time.monotonic, waypoints_m=None):
         self.source = StateSource(publisher, "cli", clock=clock)
         self.model, self.trajectory, self.program, self.output = model, trajectory, program, output
         self._clock = clock
@@ -38,6 +38,7 @@ class MotionSource:
         self._k = 0
         step = max(1, len(trajectory.q) // MAX_PATH_POINTS)
         self._path_m = model.fk(np.asarray(trajectory.q)[::step])[:, :3, 3]  # the planned TCP
+        self._waypoints_m = waypoints_m  # (M, 3) the path file's rows [m], or None
 
     def on_sample(self, k: int, t: float, q) -> None:
         """The stream's callback; its lateness is taken before anything else is done."""
@@ -80,12 +81,30 @@ class MotionSource:
                  "output": self.output, "output_text": f"{self.output}: "
                  f"{self.trajectory.rate_hz:g} Hz",
                  **self.source.activity(activity), **self.source.kinematics(self.model, q),
-                 "program": {"name": self.program, "line": f"sample {self._k + 1} of {total}",
+                 "program": {"name": self.program, "line": self._line(tcp),
                              "progress": round((self._k + 1) / total, 4)},
                  "stream": {"samples": self._k + 1,
                             "lateness_p95_ms": None if p95 is None else round(p95, 4)}}
         self.source.publish(state, force=force, path_m=self._path_m,
                             trace_m=np.array(self._trace))
+
+
+    def _line(self, tcp_m) -> str:
+        sample = f"sample {self._k + 1} of {len(self._times)}"
+        row = path_row(self._waypoints_m, tcp_m)
+        if row is None:
+            return sample
+        return f"row {row} of {len(self._waypoints_m)}, {sample}"
+
+
+def _waypoint_positions(args, model):
+    """The rows of ``replay``'s path file [m], read again (None for other commands)."""
+    if getattr(args, "file", None) is None:
+        return None
+    from motion.weld_path import load_path_csv
+
+    rows = load_path_csv(args.file, model)
+    return np.array([row[:3, 3] if np.shape(row) == (4, 4) else row for row in rows])
 
 
 def execute_monitored(args, model, trajectory, program: str) -> dict:
@@ -96,7 +115,8 @@ def execute_monitored(args, model, trajectory, program: str) -> dict:
     from monitor.launch import open_publisher
 
     publisher = open_publisher(port)
-    watch = MotionSource(publisher, model, trajectory, program, args.output)
+    watch = MotionSource(publisher, model, trajectory, program, args.output,
+                         waypoints_m=_waypoint_positions(args, model))
     try:
         watch.started()
         execution = execute(args, model, trajectory, on_sample=watch.on_sample)

@@ -36,6 +36,28 @@ def bounded_points_mm(points_m, limit: int) -> list | None:
     return np.round(m_to_mm(points), 1).tolist()
 
 
+def path_row(waypoints_m, tcp_m) -> int | None:
+    """The path row (1 = the first waypoint) whose segment to the next one is nearest the TCP.
+
+    A seam that does not pass the same place twice is followed unambiguously; at a
+    waypoint the row that starts there is named.
+    """
+    if waypoints_m is None or len(waypoints_m) == 0:
+        return None
+    points = np.asarray(waypoints_m, dtype=float)[:, :3]
+    tcp = np.asarray(tcp_m, dtype=float)[:3]
+    if len(points) == 1:
+        return 1
+    start, step = points[:-1], np.diff(points, axis=0)
+    lengths2 = np.maximum(np.einsum("ij,ij->i", step, step), 1e-18)
+    share = np.clip(np.einsum("ij,ij->i", tcp - start, step) / lengths2, 0.0, 1.0)
+    distances = np.linalg.norm(start + share[:, None] * step - tcp, axis=1)
+    nearest = int(np.argmin(distances))
+    if share[nearest] >= 1.0 - 1e-9 and nearest + 1 < len(start):
+        nearest += 1  # at the segment's end: the next row starts here
+    return nearest + 1
+
+
 class StateSource:
     """Builds and publishes a controller's state; ``source`` names the controller."""
 

@@ -13,7 +13,7 @@ import logging
 import time
 
 from monitor.launch import open_publisher
-from monitor.snapshot import MAX_MESSAGES, StateSource
+from monitor.snapshot import MAX_MESSAGES, StateSource, path_row
 
 log = logging.getLogger(__name__)
 
@@ -58,8 +58,13 @@ class WindowSource:
     def _program(self, shown: dict) -> dict:
         path = shown["path"]
         label = shown["motion"] or (f"path {path['source']}" if path["source"] else None)
-        line = (f"{path['waypoints']} waypoints, {path['state']}, "
-                f"{path['executed_parts']} parts done") if path["source"] else ""
+        line = ""
+        if path["source"]:
+            line = f"{path['waypoints']} waypoints, {path['state']}"
+            if path["state"] != "idle" and self.state.runner.model is not None:
+                runner = self.state.runner
+                row = path_row(self.state.path.positions(), runner.model.fk(runner.q)[:3, 3])
+                line = f"row {row} of {path['waypoints']}, {path['state']}"
         progress = self.state.runner.progress
         return {"name": label, "line": line,
                 "progress": None if progress is None else round(progress, 4)}

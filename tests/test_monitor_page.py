@@ -92,6 +92,7 @@ def watch_motion(driver, artifacts_dir) -> dict:
     changes = driver.execute_script("window.__observer.disconnect(); return window.__changes")
     rate = changes / (time.monotonic() - started)
     second = driver.execute_script(CANVAS)
+    assert text(driver, "line").startswith("row ") and " of 5, sample " in text(driver, "line")
     shot = artifacts_dir / "monitor_page.png"
     driver.save_screenshot(str(shot))
     return {"rate": rate, "canvas": (first, second), "shot": shot}

@@ -18,7 +18,7 @@ import main
 from monitor.channel import Publisher, monitor_listening
 from monitor.cli_source import MotionSource
 from monitor.hub import MAX_VIEWERS, Hub
-from monitor.snapshot import MAX_PATH_POINTS, StateSource, bounded_points_mm
+from monitor.snapshot import MAX_PATH_POINTS, StateSource, bounded_points_mm, path_row
 
 
 class Clock:
@@ -198,3 +198,13 @@ def test_the_window_source_adds_what_the_page_needs_to_the_window_state(receiver
             assert drain(sock)[-1]["activity"] == shown
     finally:
         state.close()
+
+
+@pytest.mark.parametrize(("tcp", "row"), [
+    ((0.0, 0.0, 0.0), 1), ((0.5, 0.01, 0.0), 1), ((1.0, 0.0, 0.0), 2), ((1.0, 0.4, 0.0), 2),
+    ((1.0, 1.0, 0.0), 2), ((-0.3, 0.0, 0.0), 1), ((1.2, 0.6, 0.0), 2),
+])
+def test_the_path_row_is_the_segment_nearest_the_tcp(tcp, row):
+    corner = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]  # rows 1, 2, 3
+    assert path_row(corner, tcp) == row
+    assert path_row(None, tcp) is None and path_row([[0.0, 0.0, 0.0]], tcp) == 1

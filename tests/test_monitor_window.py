@@ -82,6 +82,7 @@ def test_the_window_publishes_to_the_page(xvfb_display, browser, tmp_path):
         xvfb_display.run("xdotool", "key", "F9")
         wait_for(lambda: page(browser, "activity") == "moving", 30.0, "the replay on the page")
         assert "replay path" in page(browser, "program")
+        wait_for(lambda: page(browser, "line").startswith("row "), 10.0, "the path row")
         xvfb_display.run("xdotool", "key", "F10")
         wait_for(lambda: page(browser, "activity") == "paused", 30.0, "the pause on the page")
         time.sleep(0.3)  # the window's state file is written 4 times a second
