@@ -85,9 +85,7 @@ class MotionSource:
                              "progress": round((self._k + 1) / total, 4)},
                  "stream": {"samples": self._k + 1,
                             "lateness_p95_ms": None if p95 is None else round(p95, 4)}}
-        self.source.publish(state, force=force, path_m=self._path_m,
-                            trace_m=np.array(self._trace))
-
+        self.source.publish(state, force=force, path_m=self._path_m, trace_m=self._trace)
 
     def _line(self, tcp_m) -> str:
         sample = f"sample {self._k + 1} of {len(self._times)}"

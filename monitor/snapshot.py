@@ -27,12 +27,21 @@ GEOMETRY_EVERY_S = 1.0
 
 
 def bounded_points_mm(points_m, limit: int) -> list | None:
-    """At most ``limit`` points [mm, 0.1 mm], evenly picked, the last one kept."""
+    """At most ``limit`` points [mm, 0.1 mm], evenly picked, the last one kept.
+
+    ``points_m``: an (N, 3) array or a sequence of points (a trace of 20,000 is
+    picked from before it is converted: this runs in the stream's thread).
+    """
     if points_m is None or len(points_m) == 0:
         return None
+    if len(points_m) > limit:
+        picked = np.linspace(0, len(points_m) - 1, limit).round().astype(int)
+        if isinstance(points_m, np.ndarray):
+            points_m = points_m[picked]
+        else:
+            items = list(points_m)
+            points_m = [items[i] for i in picked]
     points = np.asarray(points_m, dtype=float)[:, :3]
-    if len(points) > limit:
-        points = points[np.linspace(0, len(points) - 1, limit).round().astype(int)]
     return np.round(m_to_mm(points), 1).tolist()
 
 

@@ -208,3 +208,13 @@ def test_the_path_row_is_the_segment_nearest_the_tcp(tcp, row):
     corner = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]  # rows 1, 2, 3
     assert path_row(corner, tcp) == row
     assert path_row(None, tcp) is None and path_row([[0.0, 0.0, 0.0]], tcp) == 1
+
+
+def test_a_long_trace_is_picked_from_quickly():
+    from collections import deque
+
+    trace = deque((np.array([k * 1e-3, 0.0, 0.0]) for k in range(20_000)), maxlen=20_000)
+    started = time.perf_counter()
+    bounded = bounded_points_mm(trace, 400)
+    assert time.perf_counter() - started < 0.01  # it runs in the stream's thread
+    assert len(bounded) == 400 and bounded[-1] == [19999.0, 0.0, 0.0]
