@@ -34,6 +34,8 @@ class WindowSource:
         self._outcome = outcome.status.value
 
     def publish(self, force: bool = False) -> bool:
+        if not force and not self.source.publisher.due():
+            return False
         state, runner = self.state, self.state.runner
         shown = state.state_dict()
         activity = shown["activity"]
@@ -65,7 +67,7 @@ class WindowSource:
                 runner = self.state.runner
                 row = path_row(self.state.path.positions(), runner.model.fk(runner.q)[:3, 3])
                 line = f"row {row} of {path['waypoints']}, {path['state']}"
-        progress = self.state.runner.progress
+        progress = path["progress"] if path["state"] != "idle" else self.state.runner.progress
         return {"name": label, "line": line,
                 "progress": None if progress is None else round(progress, 4)}
 
