@@ -44,7 +44,7 @@ from monitor_fixtures import (  # noqa: E402
 
 STARTS = 5
 LATENCY_SAMPLES = 150
-ROUNDS = 3
+ROUNDS = 5
 VIEWERS = 20
 
 WATCH = """
@@ -101,7 +101,7 @@ def main() -> None:
                            "robot_name": model.name}, force=True)
         paints, states = first_paint(driver, monitor.url)
         delays = latency(driver, model, publisher)
-        trajectory = seam_trajectory(model)
+        trajectory = seam_trajectory(model, speed_m_s=0.8)  # as tests/test_monitor_load.py
         alone, loaded = [], []
         rss_start = monitor.rss_kib()
         for _ in range(ROUNDS):
