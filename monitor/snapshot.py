@@ -5,8 +5,9 @@ against their ranges and their speeds, the TCP, the links as a polyline
 for the 3D view, the activity with the moment it began, the program and
 its progress, the last messages. The planned path and the TCP trace are
 bounded in points and sent when they change and once a second (a monitor
-that starts late, or a dropped datagram, gets them again); every other
-message carries only the live part. The page's contract is this shape.
+that starts late, or a dropped datagram, gets them again), the messages
+when they change and once a second; every other message carries only the
+live part. The page's contract is this shape.
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ class StateSource:
         self._geometry_key = None
         self._geometry_s = -float("inf")
         self.messages: deque[dict] = deque(maxlen=MAX_MESSAGES)
+        self._messages_sent: list[dict] | None = None
 
     def say(self, level: str, text: str, wall_s: float | None = None) -> None:
         self.messages.append({"time": round(self._wall() if wall_s is None else wall_s, 3),
@@ -125,9 +127,12 @@ class StateSource:
             return False
         now = self._clock()
         message = {"source": self.source, "session": self.session,
-                   "time": round(self._wall(), 3), **state,
-                   "messages": list(self.messages)}
-        if geometry_key != self._geometry_key or now - self._geometry_s >= GEOMETRY_EVERY_S:
+                   "time": round(self._wall(), 3), **state}
+        messages = list(self.messages)
+        due = geometry_key != self._geometry_key or now - self._geometry_s >= GEOMETRY_EVERY_S
+        if due or messages != self._messages_sent:
+            message["messages"] = self._messages_sent = messages
+        if due:
             message["path_mm"] = bounded_points_mm(path_m, MAX_PATH_POINTS)
             message["trace_mm"] = bounded_points_mm(trace_m, MAX_TRACE_POINTS)
             self._geometry_key, self._geometry_s = geometry_key, now

@@ -26,7 +26,7 @@ class WindowSource:
     def __init__(self, state, publisher, clock=time.monotonic, wall=time.time):
         self.state = state
         self.source = StateSource(publisher, "window", clock=clock, wall=wall)
-        self._clock, self._wall = clock, wall
+        self._log_to_wall_s = wall() - clock()  # fixed: a message keeps its time
         self._outcome: str | None = None  # how the last motion ended, until the next starts
         state.runner.motion_listeners.append(self._motion_finished)
 
@@ -73,11 +73,9 @@ class WindowSource:
 
     def _messages(self) -> None:
         """The log's last entries, times turned from the log's clock into wall time."""
-        operator_log = self.state.log
-        offset = self._wall() - self._clock()
         self.source.messages.clear()
-        for entry in operator_log.entries[-MAX_MESSAGES:]:
-            self.source.say(entry.level.value, entry.text, entry.time_s + offset)
+        for entry in self.state.log.entries[-MAX_MESSAGES:]:
+            self.source.say(entry.level.value, entry.text, entry.time_s + self._log_to_wall_s)
 
 
 def attach(root, state, port: int) -> WindowSource:

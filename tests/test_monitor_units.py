@@ -124,15 +124,21 @@ def test_the_path_goes_with_a_change_and_once_a_second(receiver, er50):
     source = StateSource(Publisher(path, rate_hz=30.0, clock=clock), "test", clock=clock)
     line = np.array([[1.0, 0.0, 0.5], [1.0, 0.2, 0.5]])
     messages = []
-    for _ in range(60):  # two seconds at 30 Hz, the path unchanged
+    for k in range(60):  # two seconds at 30 Hz, the path unchanged, one message said
+        if k == 10:
+            source.say("warning", "something to say")
         source.publish(source.kinematics(er50, er50.home), geometry_key=1, path_m=line)
         clock.now += 1 / 30
         messages += drain(sock)
     source.publish({}, geometry_key=2, path_m=line[:1], force=True)
     messages += drain(sock)
+    assert len(messages) >= 58
     with_path = [m for m in messages if "path_mm" in m]
     assert 2 <= len(with_path) <= 4  # the first, then once a second, then the change
     assert with_path[-1]["path_mm"] == [[1000.0, 0.0, 500.0]]
+    with_messages = [m for m in messages if "messages" in m]
+    assert len(with_messages) == len(with_path) + 1  # with the path, and when one was said
+    assert with_messages[1]["messages"][-1]["text"] == "something to say"
     assert messages[5]["tcp_mm"] == pytest.approx(
         (er50.fk(er50.home)[:3, 3] * 1000).tolist(), abs=1e-3)
 
