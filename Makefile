@@ -6,10 +6,11 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 # Debian ships ROS 1 (rospy 1.15) and robot_state_publisher; Xvfb and xdotool
-# drive the real-window test; gcc compiles the kinematics lab's generated C.
+# drive the real-window test; gcc compiles the kinematics lab's generated C;
+# Chromium and its driver run the monitor page's tests (selenium).
 DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-rosgraph \
 	python3-roslaunch python3-rostopic python3-tf2-msgs ros-robot-state-publisher \
-	xvfb xdotool imagemagick gcc libc6-dev
+	xvfb xdotool imagemagick gcc libc6-dev chromium chromium-driver
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 KERNEL_STAMP := .numba-cache/.warmed
@@ -41,9 +42,10 @@ $(KERNEL_STAMP): $(PYTHON_STAMP) $(KERNEL_SOURCES)
 	@mkdir -p $(dir $@)
 	touch $@
 
+# Re-checked when this file changes (a package added to the list is installed).
 # rospy lives in Debian's dist-packages; a .pth file appends that directory
 # after the venv's own packages (PYTHONPATH would put Debian's older pillow first).
-$(SYSTEM_STAMP): | $(VENV)/bin/python
+$(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 	@missing=""; for p in $(DEBIAN_PACKAGES); do \
 		dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
 	done; \
@@ -61,6 +63,7 @@ bench: setup
 	$(PY) bench/lab_bench.py
 	$(PY) bench/output_bench.py
 	$(PY) bench/gui_bench.py
+	$(PY) bench/monitor_bench.py
 
 lint: setup
 	$(PY) -m ruff check .
