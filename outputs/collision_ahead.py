@@ -66,6 +66,7 @@ class CollisionAhead:
                 if found is not None:
                     self._found = dataclasses.replace(
                         found, sample_index=found.sample_index + a - 1)
+                    self._checked = self._found.sample_index  # the samples before it are free
                     self._progress.notify_all()
                     return
                 self._checked = b
