@@ -123,7 +123,22 @@ class RobotModel:
         self._geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, self._position_chain.point,
                           self._pre_inv, self._post_inv)  # what the compiled kernels take
         self._numeric = numeric.NumericSettings()
-        self.ik_method, self.ik_reason = self._choose_ik_method()
+
+    # The IK method is chosen at the first IK call, not on load: FK needs no IK, and the
+    # closed form's self-check costs a compiled kernel call. It is never used unverified.
+    @cached_property
+    def _ik_choice(self) -> tuple[str, str]:
+        return self._choose_ik_method()
+
+    @property
+    def ik_method(self) -> str:
+        """'analytic' (closed form, verified against FK) or 'numeric'."""
+        return self._ik_choice[0]
+
+    @property
+    def ik_reason(self) -> str:
+        """Why that method: the closed form's check, or what keeps it from applying."""
+        return self._ik_choice[1]
 
     # ------------------------------------------------------------------ FK
     @property
@@ -194,17 +209,14 @@ class RobotModel:
         ref = self.home if q_ref is None else np.asarray(q_ref, float)
         if self.ik_method == "analytic":
             label = -1 if branch is None else int(branch)
-            q, labels, within, counts = self._solve_analytic(targets, ref, respect_limits, label)
-        else:
-            theta, labels = self._solve_numeric(targets, ref)
-            capacity = theta.shape[1] * self._equivalents
-            q, labels, within, counts = joint_ranges.expand_batch(
-                theta, labels, self._ranges, respect_limits, capacity)
-        if single:
-            k = int(counts[0])
-            return IKSolutionSet(q[0, :k], labels[0, :k], within[0, :k], np.array(k))
-        width = max(int(counts.max(initial=0)), 1)
-        return IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
+            return self._analytic_set(targets, single, ref, respect_limits, label)
+        theta, labels = self._solve_numeric(targets, ref)
+        capacity = theta.shape[1] * self._equivalents
+        found = joint_ranges.expand_batch(theta, labels, self._ranges, respect_limits, capacity)
+        return _solution_set(found, single)
+
+    def _analytic_set(self, targets, single, q_ref, respect_limits, label) -> IKSolutionSet:
+        return _solution_set(self._solve_analytic(targets, q_ref, respect_limits, label), single)
 
     def ik(self, target, q_current=None) -> IKResult:
         """The in-limit solution nearest ``q_current`` (default: home), explained."""
@@ -402,12 +414,11 @@ class RobotModel:
 
     def _analytic_self_check(self) -> str | None:
         """Solve FK of sampled configurations; the original must come back, exactly."""
-        self.ik_method = "analytic"
         rng = np.random.default_rng(SELF_CHECK_SEED)
         q = rng.uniform(self.limits[:, 0], self.limits[:, 1], size=(SELF_CHECK_SAMPLES, self.n))
         poses = self.fk(q)
         targets = poses[:, :3, 3] if self.position_only else poses
-        found = self.ik_all_detailed(targets, respect_limits=False)
+        found = self._analytic_set(targets, False, self.home, False, -1)
         for k in range(SELF_CHECK_SAMPLES):
             sols = found.q[k, : found.counts[k]]
             if len(sols) == 0 or np.min(np.max(np.abs(_wrap(sols - q[k])), axis=1)) > 1e-7:
@@ -502,6 +513,16 @@ class IKSolutionSet:
     @property
     def count(self) -> int:
         return int(self.counts) if np.ndim(self.counts) == 0 else int(self.counts.sum())
+
+
+def _solution_set(found, single: bool) -> IKSolutionSet:
+    """A kernel's (q, labels, within, counts) as one target's set or a batch's."""
+    q, labels, within, counts = found
+    if single:
+        k = int(counts[0])
+        return IKSolutionSet(q[0, :k], labels[0, :k], within[0, :k], np.array(k))
+    width = max(int(counts.max(initial=0)), 1)
+    return IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
 
 
 def _wrap(angle):

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
+import re
 import sys
 
 from errors import InputError
+from units import parse_decimal
 
 EXIT_OK = 0
 EXIT_CANNOT = 1  # valid request the robot cannot carry out
@@ -16,21 +17,27 @@ EXIT_INTERNAL = 3  # a bug, not the operator's input
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse that raises InputError (one line, exit 2) instead of printing usage."""
+    """argparse that raises InputError (one line, exit 2) instead of printing usage.
+
+    A negative number in any form (-1e1, -.5) is a value, never an option:
+    argparse's own pattern knows only -1 and -1.5.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(
+            r"^-(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
 
     def error(self, message):
         raise InputError(message)
 
 
 def finite_float(text: str) -> float:
-    """An argparse type: a finite decimal number."""
+    """An argparse type: a finite ASCII decimal number (:func:`units.parse_decimal`)."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
+        return parse_decimal(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_robot_argument(parser) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from cli.common import (
@@ -15,6 +17,7 @@ from cli.common import (
     print_json,
     rounded,
 )
+from motion.plan_checks import outside_ranges
 from units import deg_to_rad, pose_from_operator, pose_to_operator, rad_to_deg
 
 
@@ -56,8 +59,11 @@ def run_robots(args) -> int:
 
 def run_fk(args) -> int:
     model = load_robot_arg(args)
-    joints = check_count(args.joints, model.n, "--joints")
-    xyz_mm, rpy_deg = pose_to_operator(model.fk(deg_to_rad(joints)))
+    joints = deg_to_rad(check_count(args.joints, model.n, "--joints"))
+    outside = outside_ranges(model, joints)
+    if outside:  # FK answers anyway: the operator may be checking a pose beyond the ranges
+        print(f"warning: joints outside the joint ranges: {'; '.join(outside)}", file=sys.stderr)
+    xyz_mm, rpy_deg = pose_to_operator(model.fk(joints))
     if args.json:
         print_json({"xyz_mm": rounded(xyz_mm), "rpy_deg": rounded(rpy_deg)})
     else:
@@ -85,11 +91,23 @@ def parse_target(model, values):
     return pose_from_operator(values[:3], values[3:])
 
 
+def current_joints(model, values):
+    """``--current`` [deg] -> [rad], None when not given; InputError outside the ranges."""
+    from errors import InputError
+
+    if values is None:
+        return None
+    current = deg_to_rad(check_count(values, model.n, "--current"))
+    outside = outside_ranges(model, current)
+    if outside:
+        raise InputError(f"--current outside the joint ranges: {'; '.join(outside)}")
+    return current
+
+
 def run_solve(args) -> int:
     model = load_robot_arg(args)
     target = parse_target(model, args.pose)
-    current = check_count(args.current, model.n, "--current")
-    result = model.ik(target, None if current is None else deg_to_rad(current))
+    result = model.ik(target, current_joints(model, args.current))
     payload = {
         "status": result.status.value,
         "message": result.message,

@@ -275,7 +275,7 @@ def run_poses_list(args) -> int:
 
 
 def run_poses_save(args) -> int:
-    from cli.kinematics_commands import parse_target
+    from cli.kinematics_commands import current_joints, parse_target
     from motion.plan_checks import outside_ranges
     from robot_model import load_robot
 
@@ -289,9 +289,7 @@ def run_poses_save(args) -> int:
         if outside:
             raise InputError(f"--joints outside the joint ranges: {'; '.join(outside)}")
     else:
-        current = check_count(args.current, model.n, "--current")
-        result = model.ik(parse_target(model, args.pose),
-                          None if current is None else deg_to_rad(current))
+        result = model.ik(parse_target(model, args.pose), current_joints(model, args.current))
         if result.q is None:
             print(f"cannot save {args.name!r}: {result.message}", file=sys.stderr)
             return EXIT_CANNOT

@@ -37,9 +37,15 @@ def equivalents_bound(lower, upper, on_limits: bool = True) -> int:
 
 @numba.njit(cache=True, error_model="numpy")
 def _joint_candidates(q, lower, upper, out, row):
-    """2*pi-equivalents of q inside [lower, upper], into out[row]; returns the count."""
+    """2*pi-equivalents of q inside [lower, upper], into out[row]; returns the count.
+
+    At most out.shape[1] of them: the robot file's ranges are bounded
+    (kinematics/spec.py: MAX_LIMIT_DEG, MAX_EQUIVALENTS) well below the scratch
+    width, and the clamp keeps a range wider than that from writing past it.
+    """
     k_low = math.ceil((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
-    k_high = math.floor((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
+    k_high = min(math.floor((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD),
+                 k_low + out.shape[1] - 1)
     count = 0
     for k in range(k_low, k_high + 1):
         value = q + k * TWO_PI
@@ -138,8 +144,6 @@ def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within,
             if j == n:
                 break
     return count
-
-
 
 
 @numba.njit(cache=True, error_model="numpy")

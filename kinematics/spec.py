@@ -11,8 +11,10 @@ symbolic lab all start from.
 
 from __future__ import annotations
 
+import collections
 import enum
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -79,6 +81,22 @@ _JOINT_REQUIRED = {"name", "a_m", "alpha_deg", "d_m", "limits_deg", "max_speed_d
 _FRAME_KEYS = {"xyz_m", "rpy_deg"}
 # A sane bound on link lengths: a robot file with a 100 m link is a typo (mm for m).
 _MAX_LENGTH_M = 50.0
+# Robot files are a few kB; a cap keeps a huge file from stalling the YAML parser.
+MAX_FILE_BYTES = 64 * 1024
+# Joints the product serves: a pose target (XYZ + RPY) needs 6, a 7th is redundant
+# (numeric IK); a foot target (XYZ) needs 3. More joints than this would make every
+# IK and the lab's derivation unbounded in time.
+JOINT_COUNTS = {RobotKind.ARM: (6, 7), RobotKind.LEG: (3, 6)}
+# Joint limits: at most one and a half turns either way (covers +-450 deg wrists).
+MAX_LIMIT_DEG = 540.0
+# Each IK solution is expanded into every 2*pi-equivalent that fits the ranges: the
+# product over the joints of floor(width / 360 deg) + 1. Bounded so that any robot
+# file answers an IK call in well under a second (kinematics/joint_ranges.py).
+MAX_EQUIVALENTS = 64
+# Joint names end up as URDF joint names, ROS JointState entries and CSV columns.
+_JOINT_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]{0,63}")
+_JOINT_NAME_RULE = ("1 to 64 characters: letters, digits, '_', '.', '/', '-', starting with a "
+                    "letter or '_' (it names URDF joints, ROS JointState entries and CSV columns)")
 
 
 def robot_names() -> list[str]:
@@ -104,7 +122,12 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
 def load_spec(name_or_path: str | Path) -> RobotSpec:
     path = resolve_robot_path(name_or_path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        with path.open("rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise RobotFileError(f"robot file {path}: larger than {MAX_FILE_BYTES // 1024} KiB; "
+                                 "a robot file is a few kB")
+        raw = yaml.safe_load(data)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
@@ -124,15 +147,19 @@ def parse_spec(raw, source: str) -> RobotSpec:
     joints_raw = raw["joints"]
     if not isinstance(joints_raw, list) or not joints_raw:
         raise check.error("joints", "must be a non-empty list of joints")
+    fewest, most = JOINT_COUNTS[kind]
+    if not fewest <= len(joints_raw) <= most:
+        target = "a pose (XYZ + RPY)" if kind is RobotKind.ARM else "its foot (XYZ)"
+        article = "an" if kind is RobotKind.ARM else "a"
+        raise check.error("joints", f"has {len(joints_raw)} joints; {article} {kind.value} needs "
+                                    f"{fewest} to {most} to place {target}")
     joints = tuple(check.joint(item, f"joints[{i}]") for i, item in enumerate(joints_raw))
-    names = [joint.name for joint in joints]
-    duplicates = sorted({n for n in names if names.count(n) > 1})
+    counts = collections.Counter(joint.name for joint in joints)
+    duplicates = sorted(name for name, count in counts.items() if count > 1)
     if duplicates:
         repeated = ", ".join(duplicates)
         raise check.error("joints", f"joint names must be unique; repeated: {repeated}")
-    if kind is RobotKind.LEG and len(joints) < 3:
-        raise check.error("joints", f"a leg needs 3 joints or more to place its foot, "
-                                    f"got {len(joints)}")
+    check.equivalents(joints)
     base = check.frame(raw.get("base"), "base")
     tool = check.frame(raw.get("tool"), "tool")
     home_deg = check.vector(raw["home_deg"], "home_deg", len(joints))
@@ -206,9 +233,23 @@ class _Checker:
             raise self.error(f"{key}.xyz_m", f"has a component beyond {_MAX_LENGTH_M:g} m")
         return transform_from_xyz_rpy(xyz, np.deg2rad(rpy))
 
+    def equivalents(self, joints) -> None:
+        """Refuse ranges whose 2*pi-equivalents multiply beyond MAX_EQUIVALENTS."""
+        per_joint = [math.floor((j.upper - j.lower) / (2 * math.pi) + 1e-9) + 1 for j in joints]
+        total = math.prod(per_joint)
+        if total > MAX_EQUIVALENTS:
+            each = ", ".join(f"{j.name} {c}" for j, c in zip(joints, per_joint, strict=True)
+                             if c > 1)
+            raise self.error("joints", f"ranges allow {total} 2*pi-equivalents of every IK "
+                             f"solution ({each}: floor(width / 360 deg) + 1 per joint, "
+                             f"multiplied); allowed at most {MAX_EQUIVALENTS}: narrow the "
+                             "ranges wider than one turn")
+
     def joint(self, raw, key: str) -> JointSpec:
         self.mapping(raw, key, _JOINT_KEYS, _JOINT_REQUIRED)
         name = self.text(raw["name"], f"{key}.name")
+        if not _JOINT_NAME.fullmatch(name):
+            raise self.error(f"{key}.name", f"is {name!r}; a joint name is {_JOINT_NAME_RULE}")
         length = _MAX_LENGTH_M
         a = self.number(raw["a_m"], f"{key}.a_m", -length, length)
         alpha = self.number(raw["alpha_deg"], f"{key}.alpha_deg", -360, 360)
@@ -217,8 +258,9 @@ class _Checker:
         limits = raw["limits_deg"]
         if not isinstance(limits, list) or len(limits) != 2:
             raise self.error(f"{key}.limits_deg", "must be [lower, upper] in degrees")
-        lower = self.number(limits[0], f"{key}.limits_deg[0]", -1080, 1080)
-        upper = self.number(limits[1], f"{key}.limits_deg[1]", -1080, 1080)
+        bound = MAX_LIMIT_DEG
+        lower = self.number(limits[0], f"{key}.limits_deg[0]", -bound, bound)
+        upper = self.number(limits[1], f"{key}.limits_deg[1]", -bound, bound)
         if not lower < upper:
             raise self.error(f"{key}.limits_deg",
                              f"is [{lower:g}, {upper:g}]; lower must be < upper")

@@ -81,10 +81,15 @@ def outside_ranges(model, q) -> list[str]:
     """'joint_3 = 40.000 deg (allowed 85 .. 250 deg)' for every joint outside its range."""
     slack = 1e-9
     lower, upper = model.limits[:, 0], model.limits[:, 1]
-    return [f"{name} = {math.degrees(v):.3f} deg (allowed {math.degrees(lo):g} .. "
+    return [f"{name} = {_degrees_text(v)} deg (allowed {math.degrees(lo):g} .. "
             f"{math.degrees(hi):g} deg)"
             for name, v, lo, hi in zip(model.joint_names, q, lower, upper, strict=True)
             if v < lo - slack or v > hi + slack]
+
+
+def _degrees_text(value_rad: float) -> str:
+    degrees = math.degrees(value_rad)
+    return f"{degrees:.3f}" if abs(degrees) < 1e6 else f"{degrees:.6g}"
 
 
 def invalid_joints(model, q, what: str) -> PlanResult | None:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,10 +32,12 @@ import numpy as np
 from errors import DataFileError, InputError
 from motion.plan_result import unreachable_status
 from trajectory_planner import DEFAULT_RATE_HZ, PlanResult, PlanStatus, plan_path
-from units import mm_to_m, pose_from_operator
+from units import MAX_ANGLE_DEG, MAX_COORDINATE_MM, mm_to_m, parse_decimal, pose_from_operator
 
 POSITION_COLUMNS = ("x_mm", "y_mm", "z_mm")
 ORIENTATION_COLUMNS = ("roll_deg", "pitch_deg", "yaw_deg")
+# A seam sampled every millimetre for 100 m is about 5 MB; beyond this a file is not a path.
+MAX_FILE_BYTES = 16 * 1024 * 1024
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,12 @@ def load_path_csv(path, model, reference_pose=None) -> list[np.ndarray]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        with path.open("rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:
+            raise DataFileError(f"path file {path}: larger than "
+                                f"{MAX_FILE_BYTES // (1024 * 1024)} MiB; allowed at most that")
+        text = data.decode("utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
         raise DataFileError(f"path file {path}: cannot be read ({reason})") from exc
@@ -119,9 +125,12 @@ def _allowed_text() -> str:
 
 def _check_header(header, line, model, source) -> tuple[str, ...]:
     """The header's columns, lower case, in file order; refuses what is not allowed."""
+    known = POSITION_COLUMNS + ORIENTATION_COLUMNS
+    if len(header) > len(known):
+        raise InputError(f"{source} line {line}: the header has {len(header)} columns; allowed "
+                         f"at most {len(known)}: {_allowed_text()}")
     where = f"{source} line {line}: header {','.join(header)!r}"
     columns = tuple(name.lower() for name in header)
-    known = POSITION_COLUMNS + ORIENTATION_COLUMNS
     repeated = sorted({c for c in columns if columns.count(c) > 1})
     if repeated:
         raise InputError(f"{where} names {', '.join(repeated)} more than once; allowed: "
@@ -167,11 +176,13 @@ def _row_values(cells, columns, row, line, source) -> np.ndarray:
     for column in wanted:
         cell = given[column]
         try:
-            value = float(cell)
-        except ValueError:
-            raise InputError(f"{where}, column {column}: {cell!r} is not a number") from None
-        if not math.isfinite(value):
-            raise InputError(f"{where}, column {column}: {cell!r} is not a finite number")
+            value = parse_decimal(cell)
+        except ValueError as exc:
+            raise InputError(f"{where}, column {column}: {exc}") from None
+        bound = MAX_COORDINATE_MM if column in POSITION_COLUMNS else MAX_ANGLE_DEG
+        if abs(value) > bound:
+            raise InputError(f"{where}, column {column}: {cell} is beyond the allowed "
+                             f"-{bound:g} .. {bound:g}")
         values.append(value)
     return np.array(values)
 
