@@ -33,10 +33,12 @@ DECIMAL_SYNTAX = "ASCII digits with an optional sign, point and exponent, e.g. -
 def parse_decimal(text: str) -> float:
     """A finite decimal number as an operator types it; ValueError saying what is allowed."""
     stripped = text.strip()
+    if stripped.lstrip("+-").lower() in ("nan", "inf", "infinity"):
+        raise ValueError(f"{text!r} is not a finite number")
     if not _DECIMAL.fullmatch(stripped):
         raise ValueError(f"{text!r} is not a number ({DECIMAL_SYNTAX})")
     value = float(stripped)
-    if not math.isfinite(value):
+    if not math.isfinite(value):  # 1e999
         raise ValueError(f"{text!r} is not a finite number")
     return value
 

@@ -15,7 +15,7 @@ from cli.common import (
     print_json,
     rounded,
 )
-from cli.output_options import add_output_argument, execute
+from cli.output_options import add_output_argument, execute, output_options
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
@@ -106,6 +106,7 @@ def run_replay(args) -> int:
     from motion.weld_path import check_path, load_path_csv
     from robot_model import load_robot
 
+    output_options(args)  # a wrong output option is refused before anything is planned
     model = load_robot(args.robot)
     q_start = _start_joints(model, args.start_joints)
     override = _override(args.override)
@@ -131,6 +132,7 @@ def run_step(args) -> int:
     from motion.foot_steps import make_gait, plan_steps
     from robot_model import load_robot
 
+    output_options(args)
     model = load_robot(args.robot)
     q_start = _start_joints(model, args.start_joints)
     override = _override(args.override)

@@ -63,6 +63,12 @@ def output_options(args) -> dict:
     options = {}
     if args.output == "sim":
         options = {"gui": args.sim_gui}
+        if args.sim_gui:  # asked before planning: bad input, not a failed output
+            from outputs.bullet import display_problem
+
+            problem = display_problem()
+            if problem is not None:
+                raise InputError(f"--sim-gui: {problem}")
     elif args.output == "ros":
         options = {"topic": args.ros_topic or DEFAULT_TOPIC}
     if args.output in ("sim", "ros"):

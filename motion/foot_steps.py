@@ -82,6 +82,11 @@ class StepGait:
         return self.stance_s / 2
 
     @property
+    def shortest_phase_s(self) -> float:
+        """The shortest of the swing, the stance and the moves in and out [s]."""
+        return min(self.swing_s, self.settle_s)
+
+    @property
     def total_s(self) -> float:
         return 2 * self.settle_s + self.steps * self.duration_s
 
@@ -158,4 +163,4 @@ def plan_steps(model, q_start, gait: StepGait, rate_hz=DEFAULT_RATE_HZ,
                          f"{np.round(gait.neutral_m * 1000, 1)} mm, foot at "
                          f"{np.round(foot * 1000, 1)} mm")
     return plan_timed_path(model, q_start, gait.position_at, gait.total_s, rate_hz,
-                           speed_override)
+                           speed_override, shortest_phase_s=gait.shortest_phase_s)

@@ -43,7 +43,7 @@ from motion.retiming import (
     worst_sample,
 )
 from motion.time_law import StandstillError, trapezoid
-from motion.trajectory import Trajectory, at_rest, sampled_trajectory
+from motion.trajectory import Trajectory, TrajectoryTooLongError, at_rest, sampled_trajectory
 from robot_model import NEAR_SINGULAR_CONDITION
 
 # The TCP reaches its commanded speed in this time unless an acceleration is given.
@@ -212,7 +212,12 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt) -> 
     converged, worst = False, math.inf
     for _ in range(MAX_RETIMING_ROUNDS):
         law = law.on_period(dt)
-        times, s, _ = law.sample(dt)
+        try:
+            times, s, _ = law.sample(dt)
+        except TrajectoryTooLongError as exc:  # slowed to a crawl: the joints barely follow
+            stop = Stop(PlanStatus.SPEED_LIMITS, f"Slowed to keep the joints within their "
+                        f"limits, {str(exc).removeprefix('the ')}.", 0.0)
+            return Segment(None, 0.0, stop, False, "")
         q, stop = _track(model, q_start, label, line, s, vmax * dt * MAX_SLOWDOWN)
         if stop is not None:
             return _partial_line(model, q_start, label, line, speed, accel, override, dt, stop)

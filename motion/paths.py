@@ -23,7 +23,7 @@ from motion.plan_checks import (
     target_pose,
 )
 from motion.plan_result import PlanResult, PlanStatus, unreachable_status
-from motion.trajectory import Trajectory, concatenate
+from motion.trajectory import Trajectory, check_length, concatenate
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,9 @@ def plan_path(model, q_start, waypoints, speed_m_s, rate_hz=DEFAULT_RATE_HZ,
     # The fraction of a path is weighed by time: a turn on the spot has no length.
     weights = np.array([nominal_duration(Line.between(a, b), speed, None, override)
                         for a, b in zip(targets, targets[1:], strict=False)])
+    # Refused before any segment is sampled: a crawl would allocate for hours of samples.
+    check_length(float(weights.sum()), dt, f"at {speed * 1000:g} mm/s and "
+                 f"{override * 100:g} % override the path")
     attempts = []
     for index in order:
         attempt = _try_branch(model, first.q[index], int(first.labels[index]), targets, weights,

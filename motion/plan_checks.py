@@ -13,6 +13,7 @@ import numpy as np
 
 from errors import InputError
 from motion.plan_result import PlanResult, PlanStatus
+from motion.trajectory import MAX_DURATION_S, MAX_SAMPLES  # noqa: F401 (the planner's bounds)
 
 DEFAULT_RATE_HZ = 100.0
 MIN_RATE_HZ = 1.0
@@ -20,8 +21,6 @@ MAX_RATE_HZ = 1000.0
 MIN_OVERRIDE = 0.01
 MAX_TCP_SPEED_M_S = 5.0
 MAX_TCP_ACCEL_M_S2 = 50.0
-# Longest timed motion (a leg's walk of many steps) [s]: one hour.
-MAX_DURATION_S = 3600.0
 
 
 def check_rate(rate_hz) -> float:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from errors import ControllerError
+from motion.trajectory import check_length
 
 # Slowest path speed ds/dt [1/s] accepted at an interior node of a speed grid: the whole
 # path (s from 0 to 1) at this speed would take 1e9 s, some thirty years.
@@ -47,7 +48,11 @@ class TimeLaw:
         return self.stretched(periods * dt / self.duration)
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Times, s and ds/dt every ``dt``; the duration must be on the period."""
+        """Times, s and ds/dt every ``dt``; the duration must be on the period.
+
+        TrajectoryTooLongError, before anything is allocated, for a motion longer than
+        a trajectory may be (:func:`motion.trajectory.check_length`)."""
+        check_length(self.duration, dt)
         count = round(self.duration / dt)
         times = np.arange(count + 1) * dt
         piece = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.a) - 1)

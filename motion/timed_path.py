@@ -31,11 +31,16 @@ from motion.retiming import (
     within_limits,
     worst_sample,
 )
-from motion.trajectory import sampled_trajectory
+from motion.trajectory import check_length, sampled_trajectory
+
+
+# Fewest samples a phase of a timed motion gets (see plan_timed_path's shortest_phase_s):
+# fewer would leave its motion between the samples, or outside them altogether.
+MIN_PHASE_SAMPLES = 10
 
 
 def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_HZ,
-                    speed_override=1.0) -> PlanResult:
+                    speed_override=1.0, shortest_phase_s=None) -> PlanResult:
     """Follow targets given as a function of time, in the configuration of q_start.
 
     ``target_at(times)`` maps (N,) times [s] in [0, duration_s] to (N, 4, 4)
@@ -45,7 +50,10 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
     slow it is played (a step in the targets) is SPEED_LIMITS. duration_s [s] is
     checked by :func:`motion.plan_checks.check_duration`. Nothing of a motion that
     stops is returned (``trajectory`` None, ``failed_index`` 0); the message says
-    when, where and why it stops, as MoveL's does.
+    when, where and why it stops, as MoveL's does. ``shortest_phase_s`` [s], the
+    shortest stretch of the targets that moves on its own (a swing, a stance): the
+    motion is played slower when that stretch would get fewer than
+    MIN_PHASE_SAMPLES samples at the rate, so that the trajectory holds the motion.
     """
     q_start = check_joints(model, q_start, "start joints")
     duration_s = check_duration(duration_s)
@@ -57,9 +65,14 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
     label = label_of(model, q_start, target_pose(model, model.fk(q_start)))
     vmax, amax = model.max_speed * override, model.max_accel * override**2
     factor = 1.0 / override
+    resampled = False
+    if shortest_phase_s is not None and shortest_phase_s * factor < MIN_PHASE_SAMPLES * dt:
+        factor = MIN_PHASE_SAMPLES * dt / shortest_phase_s
+        resampled = True
     slowed = False
     worst = math.inf
     for _ in range(MAX_RETIMING_ROUNDS):
+        check_length(duration_s * factor, dt)
         count = max(math.ceil(duration_s * factor / dt - 1e-9), 1)
         times = np.arange(count + 1) * dt
         given = np.minimum(times / (count * dt) * duration_s, duration_s)
@@ -76,10 +89,17 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
             tcp = targets if targets.ndim == 2 else targets[:, :3, 3]
             trajectory = sampled_trajectory(model, times, q, tcp, dt)
             message = f"Motion of {trajectory.duration:.2f} s."
+            reasons = []
+            if resampled:
+                reasons.append(f"to give its shortest phase ({shortest_phase_s * 1000:.3g} ms) "
+                               f"at least {MIN_PHASE_SAMPLES} samples at {1 / dt:g} Hz")
             if slowed:
-                message += (f" Played {factor * override:.2f} times slower than asked to keep "
-                            "the joints within their speed and acceleration limits.")
-            return PlanResult(PlanStatus.OK, message, trajectory, 1.0, None, slowed)
+                reasons.append("to keep the joints within their speed and acceleration limits")
+            if reasons:
+                message += (f" Played {factor * override:.2f} times slower than asked "
+                            f"{' and '.join(reasons)}.")
+            return PlanResult(PlanStatus.OK, message, trajectory, 1.0, None,
+                              slowed or resampled)
         if stalled(worst, ratio_v, ratio_a):
             break
         worst = max(ratio_v, ratio_a)

@@ -12,11 +12,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errors import ControllerError
+from errors import ControllerError, InputError
+
+# Longest trajectory [s] (a leg's walk of many steps, a slow seam): one hour.
+MAX_DURATION_S = 3600.0
+# Most samples of one trajectory: an hour at the default 100 Hz (17 MB of ER50 joints).
+MAX_SAMPLES = 360_000
 
 
 class TrajectoryError(ControllerError):
     """Trajectories that cannot be played one after another (a programming error upstream)."""
+
+
+class TrajectoryTooLongError(InputError):
+    """A motion longer than a trajectory may be, refused before its samples exist."""
+
+
+def check_length(duration_s: float, dt: float, what: str = "the motion") -> None:
+    """TrajectoryTooLongError unless duration_s [s] <= MAX_DURATION_S and the samples
+    every dt [s] number at most MAX_SAMPLES."""
+    samples = duration_s / dt + 1
+    if not (duration_s <= MAX_DURATION_S and samples <= MAX_SAMPLES):  # NaN fails too
+        raise TrajectoryTooLongError(
+            f"{what} would take {duration_s:.6g} s ({samples:.6g} samples at {1 / dt:g} Hz): "
+            f"allowed at most {MAX_DURATION_S:g} s and {MAX_SAMPLES} samples per trajectory")
 
 
 @dataclass(frozen=True)
@@ -71,6 +90,7 @@ def concatenate(parts: Sequence[Trajectory]) -> Trajectory:
         rates = ", ".join(f"{p.rate_hz:g}" for p in parts)
         raise TrajectoryError(f"trajectories at different rates ({rates} Hz) cannot be "
                               "concatenated: all parts need one rate")
+    check_length((sum(len(p) for p in parts) - len(parts)) / rate, 1.0 / rate, "the path")
     q = [parts[0].q]
     qd = [parts[0].qd]
     tcp = [parts[0].tcp]

@@ -74,8 +74,34 @@ class RobotBody:
     tool_index: int  # the tool0 link
 
 
+def display_problem() -> str | None:
+    """Why PyBullet's window cannot open here, or None.
+
+    Asked before connecting: without a display PyBullet's GUI mode calls exit(1)
+    itself, with its messages muted, so the process would end without a word.
+    """
+    display = os.environ.get("DISPLAY")
+    if not display:
+        return "PyBullet's window needs a display and DISPLAY is not set (use a desktop or Xvfb)"
+    try:
+        xlib = ctypes.CDLL("libX11.so.6")
+    except OSError:
+        return "PyBullet's window needs a display and libX11 is not installed"
+    xlib.XOpenDisplay.restype = ctypes.c_void_p
+    xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
+    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    handle = xlib.XOpenDisplay(display.encode())
+    if not handle:
+        return f"PyBullet's window needs a display and DISPLAY={display} does not answer"
+    xlib.XCloseDisplay(handle)
+    return None
+
+
 def connect(gui: bool = False) -> int:
     """A new physics client: DIRECT (no window) unless ``gui``."""
+    problem = display_problem() if gui else None
+    if problem is not None:
+        raise OutputError(problem)
     with native_output_silenced():
         client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
     if client < 0:
