@@ -33,7 +33,6 @@ from motion.retiming import (
 )
 from motion.trajectory import check_length, sampled_trajectory
 
-
 # Fewest samples a phase of a timed motion gets (see plan_timed_path's shortest_phase_s):
 # fewer would leave its motion between the samples, or outside them altogether.
 MIN_PHASE_SAMPLES = 10
