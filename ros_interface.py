@@ -7,7 +7,11 @@ process never imports rospy, the GUI and the tests can open, lose and reopen
 the output as often as they need, and a wedged node is killed by its PID.
 
 * Topic ``/joint_states`` by default; joint names from the robot's URDF (which
-  must name the same joints as the model), header stamped at publication.
+  must name the same joints as the model), the trajectory's positions and
+  velocities (none for a single ``send``), header stamped at publication.
+* The node listens on loopback only (``ROS_IP=127.0.0.1``) unless the user sets
+  ``ROS_IP`` or ``ROS_HOSTNAME``: its XML-RPC and topic ports are then where ROS
+  puts them, reachable from other machines.
 * The master is checked before the node starts (no master: an OutputError
   within :data:`MASTER_TIMEOUT_S`) and its port watched every
   :data:`WATCH_PERIOD_S` while open; when it is gone the node is killed at once
@@ -35,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import fcntl
+import math
 import os
 import select
 import socket
@@ -70,15 +75,17 @@ NOTE_TIMEOUT_S = 0.1  # the drop count asked for after each stream
 PUBLISHER_QUEUE = None
 
 # Frames (little-endian doubles after the kind byte, all the same size):
-_SAMPLE = b"S"  # kind, time [s], deadline [s, time.monotonic], n joint values [rad]
+_SAMPLE = b"S"  # kind, time [s], deadline [s, time.monotonic], n joints [rad], n [rad/s]
+# (velocities NaN when the sample has none)
 _COUNT = b"C"  # kind, padding; the node answers "count N"
 _DROPPED = b"D"  # kind, padding; the node answers "dropped N" (late samples it dropped)
 _HALT = b"H"  # kind, padding; drop every sample queued before it
-PIPE_BYTES = 4096  # the pipe to the node: ~60 ER50 frames, 0.6 s at 100 Hz at most queued
+PIPE_BYTES = 4096  # the pipe to the node: ~36 ER50 frames, 0.36 s at 100 Hz at most queued
 F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # Linux only
 LATE_PERIODS = 2.0  # a sample this many periods past its send time is dropped by the node
 MIN_LATE_S = 0.05  # ... but never sooner: the node's scheduling jitter on a loaded machine
 DEFAULT_PERIOD_S = 0.01
+LOOPBACK_IP = "127.0.0.1"
 
 
 class _NodeExited(Exception):
@@ -166,7 +173,7 @@ class RosOutput(Output):
         self._watch_stop = threading.Event()
         self._watcher: threading.Thread | None = None
         self._pipe_lock = threading.Lock()
-        self._frame_values = len(self.joint_names) + 2
+        self._frame_values = 2 * len(self.joint_names) + 2
 
     def dropped(self) -> int:
         """How many late samples the node dropped instead of publishing (since it started)."""
@@ -196,6 +203,8 @@ class RosOutput(Output):
         if problem is not None:
             raise OutputError(f"{problem}; start it (roscore) or set ROS_MASTER_URI")
         env = dict(os.environ, ROS_MASTER_URI=uri)
+        if not env.get("ROS_IP") and not env.get("ROS_HOSTNAME"):
+            env["ROS_IP"] = LOOPBACK_IP  # rospy binds to 0.0.0.0 unless told otherwise
         env["PYTHONPATH"] = os.pathsep.join(
             [str(PROJECT_DIR), *filter(None, [os.environ.get("PYTHONPATH")])])
         self._lost_reason = None
@@ -246,13 +255,15 @@ class RosOutput(Output):
     def _start_position(self, start_q):
         return start_q  # nothing here can know where the robot is: the caller must say
 
-    def _deliver(self, time_s, q, first) -> None:
+    def _deliver_sample(self, time_s, q, qd, first) -> None:
         if self._lost_reason is not None:
             raise OutputError(self._lost_reason)
         last = self.gate.last_time
         period = DEFAULT_PERIOD_S if last is None else min(time_s - last, 1.0)
         deadline = time.monotonic() + max(LATE_PERIODS * period, MIN_LATE_S)
-        frame = _SAMPLE + struct.pack(f"<{len(q) + 2}d", time_s, deadline, *q)
+        velocities = [math.nan] * len(q) if qd is None else qd
+        frame = _SAMPLE + struct.pack(f"<{self._frame_values}d", time_s, deadline, *q,
+                                      *velocities)
         with self._pipe_lock:
             self._write(frame)
 
@@ -399,8 +410,9 @@ def _node_main(argv) -> int:
         print(f"error {exc.__class__.__name__}: {exc}", flush=True)
         return 1
     print("ready", flush=True)
-    size = 1 + 8 * (len(names) + 2)
-    layout = struct.Struct(f"<{len(names) + 2}d")
+    n = len(names)
+    size = 1 + 8 * (2 * n + 2)
+    layout = struct.Struct(f"<{2 * n + 2}d")
     message = JointState()
     message.name = names
     fd = sys.stdin.fileno()
@@ -427,7 +439,9 @@ def _node_main(argv) -> int:
                         dropped += 1  # late: published now it would be a jump downstream
                         continue
                     message.header.stamp = rospy.Time.now()
-                    message.position = values[2:]
+                    message.position = values[2:2 + n]
+                    velocity = values[2 + n:]
+                    message.velocity = () if math.isnan(velocity[0]) else velocity
                     publisher.publish(message)
                 elif kind == _COUNT:
                     print(f"count {publisher.get_num_connections()}", flush=True)

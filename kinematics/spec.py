@@ -151,7 +151,8 @@ def parse_spec(raw, source: str) -> RobotSpec:
     if not fewest <= len(joints_raw) <= most:
         target = "a pose (XYZ + RPY)" if kind is RobotKind.ARM else "its foot (XYZ)"
         article = "an" if kind is RobotKind.ARM else "a"
-        raise check.error("joints", f"has {len(joints_raw)} joints; {article} {kind.value} needs "
+        count = f"{len(joints_raw)} joint" + ("" if len(joints_raw) == 1 else "s")
+        raise check.error("joints", f"has {count}; {article} {kind.value} needs "
                                     f"{fewest} to {most} to place {target}")
     joints = tuple(check.joint(item, f"joints[{i}]") for i, item in enumerate(joints_raw))
     counts = collections.Counter(joint.name for joint in joints)

@@ -150,6 +150,12 @@ class Output:
         at the known start position). Raise OutputError on failure."""
         raise NotImplementedError
 
+    def _deliver_sample(self, time_s: float, q: np.ndarray, qd: np.ndarray | None,
+                        first: bool) -> None:
+        """``_deliver`` with the trajectory's joint velocities [rad/s] (None for a single
+        ``send``, which has none): outputs that carry velocities override this one."""
+        self._deliver(time_s, q, first)
+
     def _refusal(self, trajectory) -> str | None:
         """Why a gate-checked trajectory must not run beyond the gate and collisions, or None."""
         return None
@@ -292,7 +298,7 @@ class Output:
                 if collision is not None:
                     self._set(OutputState.STOPPED, f"{collision}; holding the last good position")
                     raise SafetyError(GateReason.COLLISION, f"Refused: {collision}")
-            self._send_checked(time_s, checked, None)
+            self._send_checked(time_s, checked, None, None)
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
                sleep=precise_sleep, token: int | None = None) -> StreamResult:
@@ -355,13 +361,14 @@ class Output:
     def _run(self, trajectory, times, on_sample, clock, sleep, token) -> StreamResult:
         trajectory_times = np.asarray(trajectory.times, dtype=float)
         q_all = np.asarray(trajectory.q, dtype=float)
+        qd_all = np.asarray(trajectory.qd, dtype=float)
         sent = 0
         worst: float | None = None
 
         def emit(k: int) -> None:
             nonlocal sent, worst
             with self._lock:
-                self._send_checked(float(times[k]), q_all[k], k)
+                self._send_checked(float(times[k]), q_all[k], k, qd_all[k])
                 sent += 1
                 if self._tracking_error is not None:
                     worst = max(worst or 0.0, self._tracking_error)
@@ -412,7 +419,7 @@ class Output:
             self._set(OutputState.READY, message)
         return self._result(StreamStatus.COMPLETED, message, sent, worst, pacing)
 
-    def _send_checked(self, time_s: float, q, index: int | None) -> None:
+    def _send_checked(self, time_s: float, q, index: int | None, qd) -> None:
         if self._state is OutputState.CLOSED:
             raise OutputError(f"the {self.name} output was closed")
         try:
@@ -421,7 +428,7 @@ class Output:
             self._set(OutputState.STOPPED, f"{exc}; holding the last good position")
             raise
         try:
-            self._deliver(time_s, checked, first=self._fresh)
+            self._deliver_sample(time_s, checked, qd, first=self._fresh)
         except OutputError as exc:
             self._set(OutputState.FAULT, str(exc))
             raise

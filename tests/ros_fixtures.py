@@ -207,7 +207,8 @@ def _record(argv) -> int:
         handle.write(json.dumps({
             "seq": message.header.seq, "stamp": message.header.stamp.to_sec(),
             "received": time.time(), "received_mono": time.monotonic(),
-            "names": list(message.name), "position": list(message.position)}) + "\n")
+            "names": list(message.name), "position": list(message.position),
+            "velocity": list(message.velocity)}) + "\n")
 
     def transforms(static):
         def callback(message):

@@ -345,3 +345,44 @@ def test_samples_late_behind_a_blocked_node_are_dropped_not_burst(er50, ros_outp
 def test_a_urdf_of_another_robot_is_refused(er50):
     with pytest.raises(InputError, match="names the joints hip_roll"):
         make_output("ros", er50, urdf=PROJECT / "urdf" / "leg.urdf")
+
+
+def test_the_velocities_the_trajectory_has_reach_the_subscriber(er50, ros_output, recorder):
+    connected(ros_output, recorder)
+    start = held(ros_output, er50)
+    trajectory = quintic_move(er50, start, start + np.radians([10, 5, -5, 20, 10, 30]))
+    assert np.abs(trajectory.qd).max() > 0.1  # a move, not a pose held
+    assert ros_output.stream(trajectory).ok
+    messages = recorder.wait_for(len(trajectory))
+    assert np.array_equal([m["velocity"] for m in messages], trajectory.qd)  # exact doubles
+    ros_output.send(ros_output.gate.last_time + 0.01, trajectory.q[-1])  # a single sample
+    assert recorder.wait_for(len(trajectory) + 1)[-1]["velocity"] == []  # none: not invented
+
+
+def _listening_addresses(pid: int) -> set[str]:
+    """Local IPv4/IPv6 addresses (hex, as /proc/net/tcp writes them) the process listens on."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        target = os.readlink(fd)
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    addresses = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] == "0A" and fields[9] in inodes:  # LISTEN
+                addresses.add(fields[1].rsplit(":", 1)[0])
+    return addresses
+
+
+def test_the_node_listens_on_loopback_unless_ros_ip_is_set(er50, ros_master, monkeypatch):
+    monkeypatch.delenv("ROS_IP", raising=False)
+    monkeypatch.delenv("ROS_HOSTNAME", raising=False)
+    output = make_output("ros", er50, master_uri=ros_master.uri)
+    output.open(start_q=er50.home)
+    try:
+        addresses = _listening_addresses(output.node_pid)
+    finally:
+        output.close()
+    assert addresses, "the node listens on no TCP port"
+    assert addresses == {"0100007F"}  # 127.0.0.1 only: no 0.0.0.0 (00000000), no ::
