@@ -20,13 +20,15 @@ class ArgumentParser(argparse.ArgumentParser):
     """argparse that raises InputError (one line, exit 2) instead of printing usage.
 
     A negative number in any form (-1e1, -.5) is a value, never an option:
-    argparse's own pattern knows only -1 and -1.5.
+    argparse's own pattern knows only -1 and -1.5. So are -inf and -nan, which
+    the number type then refuses by name.
     """
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = re.compile(
-            r"^-(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
+            r"^-(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)$",
+            re.IGNORECASE)
 
     def error(self, message):
         raise InputError(message)
