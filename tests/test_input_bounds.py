@@ -88,7 +88,8 @@ def test_a_header_of_thousands_of_columns_is_refused_at_once(tmp_path, columns):
 def test_a_path_file_beyond_the_size_cap_is_refused(tmp_path):
     path = tmp_path / "huge.csv"
     row = b"1400,0,600,180,0,180\n"
-    path.write_bytes(b"x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n" + row * (17 * 2**20 // len(row)))
+    header = b"x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n"
+    path.write_bytes(header + row * (17 * 2**20 // len(row)))
     run = run_main("replay", path, "--speed", 20)
     run.assert_refused("larger than 16 MiB")
     assert run.seconds < 1.0, run.seconds
