@@ -13,7 +13,7 @@ import os
 import sys
 import traceback
 
-from cli.common import EXIT_BAD_INPUT, EXIT_INTERNAL, ArgumentParser
+from cli.common import EXIT_BAD_INPUT, EXIT_INTERNAL, ArgumentParser, one_line
 from errors import ControllerError
 
 # Each module adds its commands through register(subparsers).
@@ -43,14 +43,14 @@ def main(argv=None) -> int:
             raise ControllerError("no command given; try 'python main.py --help'")
         return args.handler(args)
     except ControllerError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         return 0
     except Exception as exc:  # a bug: say so in one line, keep the traceback for developers
         if os.environ.get("ER50_DEBUG") == "1":
             traceback.print_exc()
-        print(f"error: internal error ({exc.__class__.__name__}: {exc}); "
+        print(f"error: internal error ({exc.__class__.__name__}: {one_line(str(exc))}); "
               "run with ER50_DEBUG=1 for the traceback", file=sys.stderr)
         return EXIT_INTERNAL
 

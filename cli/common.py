@@ -42,6 +42,13 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def one_line(text: str) -> str:
+    """``text`` with line breaks and other unprintable characters escaped (\\r, \\x1b):
+    an error quoting what the operator typed stays one line on the terminal."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
+
+
 def add_robot_argument(parser) -> None:
     parser.add_argument("--robot", default="er50",
                         help="robot name in config/robots or a path to a YAML file (default: er50)")

@@ -48,7 +48,10 @@ def run_main(*argv) -> Run:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
             warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # numpy overflow, invalid value
-        code = main.main([str(a) for a in argv])
+        try:
+            code = main.main([str(a) for a in argv])
+        except SystemExit as exc:  # --help: argparse prints and exits, as in a process
+            code = exc.code or 0
     return Run(code, out.getvalue(), err.getvalue(), time.perf_counter() - started)
 
 
