@@ -7,7 +7,7 @@ converted at the edges by :mod:`units`.
 
 IK is analytic (closed form, all branches, see :mod:`kinematics.analytic`)
 whenever the geometry allows it and the solver passes a self-check against FK
-on load; otherwise it is numeric (:mod:`kinematics.numeric`). Either way every
+at the first IK call; otherwise it is numeric (:mod:`kinematics.numeric`). Either way every
 returned solution lies inside the joint ranges, counts each 2*pi-equivalent
 that fits a range as a solution of its own, and reaches the target to
 ``ACCURACY_M`` / ``ACCURACY_RAD``.
@@ -408,7 +408,7 @@ class RobotModel:
         if problem is None:
             problem = self._analytic_self_check()
         if problem is None:
-            return "analytic", "closed form, verified against FK on load"
+            return "analytic", "closed form, verified against FK at the first IK call"
         log.info("%s: numeric IK because %s", self.name, problem)
         return "numeric", problem
 

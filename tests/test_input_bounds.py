@@ -59,7 +59,7 @@ def test_the_widest_accepted_ranges_solve_in_under_a_second(tmp_path, er50):
 def test_fk_leaves_the_ik_self_check_to_the_first_ik_call(tmp_path):
     model = load_robot(er50_variant(tmp_path, "lazy", {0: (-540, 540)}))
     model.fk(model.home)
-    assert "_ik_choice" not in vars(model)  # FK waited for no IK check
+    assert not {"ik_method", "_ik_choice"} & set(vars(model))  # no IK check was made for FK
     assert model.ik(model.fk(model.home)).q is not None
     assert model.ik_method == "analytic" and "verified" in model.ik_reason
 
