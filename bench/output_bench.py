@@ -88,6 +88,9 @@ def bench_ros(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
     index = {tuple(row): k for k, row in enumerate(trajectory.q)}
     carried = np.array([index.get(tuple(row), -1) for row in positions])
     in_order = bool((np.diff(carried) > 0).all() and (np.diff(seqs) > 0).all())
+    # Exact: each message's positions are a sample's, and so are its velocities.
+    velocities = np.array([m["velocity"] for m in messages])
+    exact = bool((carried >= 0).all() and np.array_equal(velocities, trajectory.qd[carried]))
     period = 1.0 / rate_hz
     send_j = jitter_ms(sent_at[: result.samples_sent], period)
     recv_j = jitter_ms(received, period)
@@ -96,7 +99,7 @@ def bench_ros(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
         ("ROS stream", f"{result.status.value}: {result.samples_sent} of {samples} sent at "
                        f"{rate_hz:g} Hz ({trajectory.duration:.1f} s)"),
         ("ROS received / lost", f"{len(messages)} / {samples - len(messages)}"),
-        ("ROS in order, values exact", f"{in_order}, {bool((carried >= 0).all())}"),
+        ("ROS in order, values exact", f"{in_order}, {exact}"),
         ("sender interval jitter p50 / p99 / max [ms]", " / ".join(f"{v:.3f}" for v in send_j)),
         ("subscriber interval jitter p50 / p99 / max [ms]", " / ".join(f"{v:.3f}" for v in recv_j)),
         ("goal p99 <= 2 ms at the subscriber", "met" if recv_j[1] <= 2.0 else "NOT met"),
