@@ -42,6 +42,13 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def whole_number(text: str) -> int:
+    """An argparse type: ASCII digits with an optional sign (int() also takes '1_0', '\u0661')."""
+    if not re.fullmatch(r"[+-]?[0-9]+", text.strip()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (ASCII digits)")
+    return int(text)
+
+
 def one_line(text: str) -> str:
     """``text`` with line breaks and other unprintable characters escaped (\\r, \\x1b):
     an error quoting what the operator typed stays one line on the terminal."""

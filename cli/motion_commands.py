@@ -14,6 +14,7 @@ from cli.common import (
     finite_float,
     print_json,
     rounded,
+    whole_number,
 )
 from cli.output_options import add_output_argument, execute, output_options
 from errors import InputError
@@ -41,7 +42,7 @@ def register(subparsers) -> None:
                       help="lift of the swing [mm]")
     step.add_argument("--duration", type=finite_float, required=True, metavar="S",
                       help="one step, swing and stance [s]")
-    step.add_argument("--steps", type=int, default=1, metavar="K", help="number of steps")
+    step.add_argument("--steps", type=whole_number, default=1, metavar="K", help="number of steps")
     step.add_argument("--swing-fraction", type=finite_float, default=0.5, metavar="F",
                       help="share of a step spent in the air, 0 < F < 1 (default 0.5)")
     _add_motion_arguments(step)

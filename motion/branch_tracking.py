@@ -14,11 +14,16 @@ import numpy as np
 from motion import path_kernels
 from motion.plan_checks import outside_ranges
 from motion.plan_result import PlanStatus
+from motion.trajectory import TrajectoryTooLongError
 from robot_model import NEAR_SINGULAR_CONDITION
 
 # A joint needing more than this many times its speed limit at the commanded
 # TCP speed is a jump (or a singularity), not something to slow down for.
 MAX_SLOWDOWN = 10.0
+# Numeric IK runs 27 seeded searches per sample (about 8 ms for a 7-joint arm on this
+# machine, against 1 us for the closed form): a Cartesian motion of a robot without a
+# closed form is kept to what that solves in seconds.
+MAX_NUMERIC_SAMPLES = 1000
 
 
 def label_of(model, q, pose) -> int:
@@ -38,6 +43,11 @@ def follow(model, targets, q_start, label, step_limit):
     out-of-limit solutions, to tell a branch flip or a joint range from the
     end of the workspace.
     """
+    if model.ik_method != "analytic" and len(targets) > MAX_NUMERIC_SAMPLES:
+        raise TrajectoryTooLongError(
+            f"the motion has {len(targets)} samples; {model.name} is solved by numeric IK, "
+            f"which follows at most {MAX_NUMERIC_SAMPLES} samples: raise the speed or lower "
+            "the rate")
     weight = 1.0 / model.max_speed
     found = model.ik_all_detailed(targets, respect_limits=True, q_ref=q_start, branch=label)
     result = path_kernels.track_branch(found.q, found.labels, found.within, label, q_start,

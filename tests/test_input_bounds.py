@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 from cli_run import run_main
+from robot_files import joint, write_robot
 
 from robot_model import load_robot
 
@@ -72,6 +73,20 @@ def test_fk_leaves_the_ik_self_check_to_the_first_ik_call(tmp_path):
 def test_a_crawl_is_refused_before_it_is_sampled(options):
     run = run_main("replay", SEAM, *options)
     run.assert_refused("allowed at most 3600 s and 360000 samples per trajectory")
+    assert run.seconds < 2.0, run.seconds
+
+
+def test_a_long_cartesian_motion_of_a_numeric_ik_robot_is_refused(tmp_path):
+    # A Panda-like 7-joint arm (numeric IK, ~8 ms per sample): 10,000 samples would take minutes.
+    joints = [joint("j1", 0, 0, 0.333), joint("j2", 0, -90, 0), joint("j3", 0, 90, 0.316),
+              joint("j4", 0.0825, 90, 0), joint("j5", -0.0825, -90, 0.384), joint("j6", 0, 90, 0),
+              joint("j7", 0.088, 90, 0.107)]
+    seven = write_robot(tmp_path, "seven", joints, home_deg=[0] * 7)
+    path = tmp_path / "short.csv"
+    path.write_text("x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n88,0,926,180,0,0\n"
+                    "88,100,926,180,0,0\n")
+    run = run_main("replay", path, "--robot", seven, "--speed", 1)
+    run.assert_refused("10026 samples", "numeric IK, which follows at most 1000 samples")
     assert run.seconds < 2.0, run.seconds
 
 
@@ -134,6 +149,12 @@ def test_negative_numbers_in_every_form_are_values():
 @pytest.mark.parametrize("text", ["\u0661", "1_000", "nan", "-inf", "1e999", "0x10", "\uff11"])
 def test_only_ascii_decimal_numbers_are_numbers(text):
     run_main("fk", "--joints", text, 0, 170, 0, 0, 0).assert_refused("--joints", repr(text))
+
+
+@pytest.mark.parametrize("text", ["\u0661", "1_0", "1.0"])
+def test_only_ascii_digits_are_whole_numbers(text):
+    run_main("step", "--robot", "leg", "--length", 100, "--height", 40, "--duration", 1,
+             "--steps", text).assert_refused("--steps", repr(text), "whole number")
 
 
 def test_fk_outside_the_ranges_answers_and_says_so():
