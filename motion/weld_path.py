@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import DataFileError, InputError
+from motion.plan_checks import check_override, check_rate, check_speed
 from motion.plan_result import unreachable_status
 from trajectory_planner import DEFAULT_RATE_HZ, PlanResult, PlanStatus, plan_path
 from units import MAX_ANGLE_DEG, MAX_COORDINATE_MM, mm_to_m, parse_decimal, pose_from_operator
@@ -195,6 +196,10 @@ def check_path(model, waypoints, q_start, speed_m_s, rate_hz=DEFAULT_RATE_HZ,
     ``plan`` holds the planned path (or its feasible part). Start joints outside
     their ranges are INVALID with no failing row (``failed_row`` None).
     """
+    # Bad values are bad input whether or not the path is reachable: checked first.
+    check_speed(speed_m_s)
+    check_rate(rate_hz)
+    check_override(speed_override)
     reach = _first_unreachable(model, waypoints, q_start)
     if reach is not None:
         row, status, message = reach

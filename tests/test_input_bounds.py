@@ -90,6 +90,12 @@ def test_a_long_cartesian_motion_of_a_numeric_ik_robot_is_refused(tmp_path):
     assert run.seconds < 2.0, run.seconds
 
 
+def test_a_bad_speed_is_bad_input_even_on_an_unreachable_path(tmp_path):
+    path = tmp_path / "far.csv"
+    path.write_text("x_mm,y_mm,z_mm\n9000,0,0\n9100,0,0\n")
+    run_main("replay", path, "--speed", 0).assert_refused("allowed 0 < speed")
+
+
 # ------------------------------------------------------------------ 8. huge inputs
 @pytest.mark.parametrize("columns", [8_000, 100_000])
 def test_a_header_of_thousands_of_columns_is_refused_at_once(tmp_path, columns):
