@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cli.common import EXIT_OK, add_json_argument, add_robot_argument, print_json
+from cli.common import EXIT_OK, add_json_argument, add_robot_argument, finite_float, print_json
+from errors import InputError
+
+# A cold derivation takes seconds for the shipped robots (30 s for a 7-joint arm here);
+# beyond this it is stopped rather than left to SymPy for many minutes.
+DEFAULT_TIMEOUT_S = 90.0
+MAX_TIMEOUT_S = 3600.0
 
 
 def register(subparsers) -> None:
@@ -15,6 +21,9 @@ def register(subparsers) -> None:
     derive.add_argument("--latex", action="store_true", help="also give the Jacobian in LaTeX")
     derive.add_argument("--c", dest="c_dir", metavar="DIR",
                         help="write the Jacobian as C source (NAME.c, NAME.h) into DIR")
+    derive.add_argument("--timeout", type=finite_float, default=DEFAULT_TIMEOUT_S, metavar="S",
+                        help="stop a derivation that is not in the cache after S seconds "
+                             f"(default {DEFAULT_TIMEOUT_S:g})")
     derive.set_defaults(handler=run_derive)
 
 
@@ -23,8 +32,11 @@ def run_derive(args) -> int:
     from lab.codegen import write_c_source
     from lab.derivation import derive, summary
 
+    if not 0 < args.timeout <= MAX_TIMEOUT_S:
+        raise InputError(f"--timeout {args.timeout:g} s: allowed 0 < timeout <= "
+                         f"{MAX_TIMEOUT_S:g} s")
     spec = load_spec(args.robot)  # the lab needs the file only, not the toolbox model
-    lab = summary(spec)
+    lab = summary(spec, deadline_s=args.timeout)
     written = []
     if args.c_dir is not None:
         written = write_c_source(derive(spec).c_source(), Path(args.c_dir))

@@ -22,7 +22,7 @@ import numpy as np
 import sympy as sp
 
 from kinematics.spec import RobotSpec, load_spec
-from lab import codegen
+from lab import bounded, codegen
 from lab.cache import DerivationCache, content_key, default_cache_dir
 from lab.singularities import (
     AffineSolution,
@@ -80,8 +80,13 @@ class Derivation:
 
 
 def derive(robot, cache: DerivationCache | None = None,
-           budget_s: float = DEFAULT_SIMPLIFY_BUDGET_S) -> Derivation:
-    """The derivation of ``robot`` (a RobotModel, a RobotSpec, a name or a YAML path)."""
+           budget_s: float = DEFAULT_SIMPLIFY_BUDGET_S,
+           deadline_s: float | None = None) -> Derivation:
+    """The derivation of ``robot`` (a RobotModel, a RobotSpec, a name or a YAML path).
+
+    deadline_s [s]: a cold derivation runs in a child process stopped after this
+    long (:class:`lab.bounded.DerivationTimeout`); None runs it here, unbounded.
+    """
     spec = _spec_of(robot)
     cache = cache if cache is not None else default_cache()
     key = content_key(spec)
@@ -100,6 +105,9 @@ def derive(robot, cache: DerivationCache | None = None,
                 ArithmeticError, SyntaxError, sp.SympifyError) as exc:
             log.warning("ignoring damaged lab cache entry %s (%s); deriving again",
                         cache.path(key), exc)
+    if derivation is None and deadline_s is not None:
+        payload = bounded.derive_payload(spec, key, budget_s, deadline_s)
+        derivation = dataclasses.replace(_from_payload(payload, spec, key), from_cache=False)
     if derivation is None:
         derivation = _derive_cold(spec, key, budget_s)
         try:
@@ -275,9 +283,10 @@ def _for_display(expr: sp.Expr) -> sp.Expr:
     return expr.xreplace(long) if long else expr
 
 
-def summary(robot, cache: DerivationCache | None = None) -> LabSummary:
+def summary(robot, cache: DerivationCache | None = None,
+            deadline_s: float | None = None) -> LabSummary:
     """Text of ``derive(robot)``: Jacobian entries, determinant factors, singular conditions."""
-    d = derive(robot, cache)
+    d = derive(robot, cache, deadline_s=deadline_s)
     a = d.analysis
     factors = [str(_for_display(a.constant))] if a.factors else []
     factors += [str(f.expr) if f.multiplicity == 1 else f"({f.expr})**{f.multiplicity}"
