@@ -144,11 +144,12 @@ def test_a_20_joint_derive_ends_at_once_with_the_reason(tmp_path):
 
 
 def test_a_derivation_sympy_cannot_finish_is_stopped_at_its_timeout(tmp_path, monkeypatch):
-    # Seven joints with arbitrary twists and offsets: cold, SymPy ran for over 10 minutes.
+    # Seven joints with arbitrary twists and offsets: cold, SymPy took 510 s and 740 MB.
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     joints = [joint(f"j{i}", 0.1234 * i, 37.3 * i - 90, 0.0567 * i, offset_deg=11.1 * i)
               for i in range(1, 8)]
-    odd = write_robot(tmp_path, "odd7", joints, base=((0.1, 0.2, 0.3), (1.1, 2.2, 3.3)))
+    odd = write_robot(tmp_path, "odd7", joints, base=((0.1, 0.2, 0.3), (1.1, 2.2, 3.3)),
+                      tool=((0.01, 0.02, 0.1), (5.5, 6.6, 7.7)))
     run = run_main("derive", "--robot", odd, "--timeout", 2)
     run.assert_refused("did not finish within 2 s and was stopped")
     assert run.seconds < 5.0, run.seconds
