@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
+import re
 import sys
 
 from errors import InputError
+from units import parse_decimal
 
 EXIT_OK = 0
 EXIT_CANNOT = 1  # valid request the robot cannot carry out
@@ -16,21 +17,43 @@ EXIT_INTERNAL = 3  # a bug, not the operator's input
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse that raises InputError (one line, exit 2) instead of printing usage."""
+    """argparse that raises InputError (one line, exit 2) instead of printing usage.
+
+    A negative number in any form (-1e1, -.5) is a value, never an option:
+    argparse's own pattern knows only -1 and -1.5. So are -inf and -nan, which
+    the number type then refuses by name.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(
+            r"^-(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)$",
+            re.IGNORECASE)
 
     def error(self, message):
         raise InputError(message)
 
 
 def finite_float(text: str) -> float:
-    """An argparse type: a finite decimal number."""
+    """An argparse type: a finite ASCII decimal number (:func:`units.parse_decimal`)."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
+        return parse_decimal(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def whole_number(text: str) -> int:
+    """An argparse type: ASCII digits with an optional sign (int() also takes '1_0', '\u0661')."""
+    if not re.fullmatch(r"[+-]?[0-9]+", text.strip()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (ASCII digits)")
+    return int(text)
+
+
+def one_line(text: str) -> str:
+    """``text`` with line breaks and other unprintable characters escaped (\\r, \\x1b):
+    an error quoting what the operator typed stays one line on the terminal."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
 
 
 def add_robot_argument(parser) -> None:

@@ -15,8 +15,9 @@ from cli.common import (
     finite_float,
     print_json,
     rounded,
+    whole_number,
 )
-from cli.output_options import add_output_argument
+from cli.output_options import add_output_argument, output_options
 from errors import InputError
 from monitor.launch import add_monitor_argument
 from motion.plan_checks import DEFAULT_RATE_HZ
@@ -45,7 +46,7 @@ def register(subparsers) -> None:
                       help="lift of the swing [mm]")
     step.add_argument("--duration", type=finite_float, required=True, metavar="S",
                       help="one step, swing and stance [s]")
-    step.add_argument("--steps", type=int, default=1, metavar="K", help="number of steps")
+    step.add_argument("--steps", type=whole_number, default=1, metavar="K", help="number of steps")
     step.add_argument("--swing-fraction", type=finite_float, default=0.5, metavar="F",
                       help="share of a step spent in the air, 0 < F < 1 (default 0.5)")
     _add_motion_arguments(step)
@@ -115,6 +116,7 @@ def run_replay(args) -> int:
     from robot_model import load_robot
 
     _check_output_files(args)
+    output_options(args)  # a wrong output option is refused before anything is planned
     model = load_robot(args.robot)
     q_start = _start_joints(model, args.start_joints)
     override = _override(args.override)
@@ -141,6 +143,7 @@ def run_step(args) -> int:
     from robot_model import load_robot
 
     _check_output_files(args)
+    output_options(args)
     model = load_robot(args.robot)
     q_start = _start_joints(model, args.start_joints)
     override = _override(args.override)
@@ -311,7 +314,7 @@ def run_poses_list(args) -> int:
 
 
 def run_poses_save(args) -> int:
-    from cli.kinematics_commands import parse_target
+    from cli.kinematics_commands import current_joints, parse_target
     from motion.plan_checks import outside_ranges
     from robot_model import load_robot
 
@@ -325,9 +328,7 @@ def run_poses_save(args) -> int:
         if outside:
             raise InputError(f"--joints outside the joint ranges: {'; '.join(outside)}")
     else:
-        current = check_count(args.current, model.n, "--current")
-        result = model.ik(parse_target(model, args.pose),
-                          None if current is None else deg_to_rad(current))
+        result = model.ik(parse_target(model, args.pose), current_joints(model, args.current))
         if result.q is None:
             print(f"cannot save {args.name!r}: {result.message}", file=sys.stderr)
             return EXIT_CANNOT

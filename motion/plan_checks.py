@@ -13,6 +13,7 @@ import numpy as np
 
 from errors import InputError
 from motion.plan_result import PlanResult, PlanStatus
+from motion.trajectory import MAX_DURATION_S, MAX_SAMPLES  # noqa: F401 (the planner's bounds)
 
 DEFAULT_RATE_HZ = 100.0
 MIN_RATE_HZ = 1.0
@@ -21,8 +22,6 @@ MIN_OVERRIDE = 0.01
 MAX_TCP_SPEED_M_S = 5.0
 MAX_TCP_ACCEL_M_S2 = 50.0
 MAX_ORIENTATION_SPEED_RAD_S = math.radians(360.0)
-# Longest timed motion (a leg's walk of many steps) [s]: one hour.
-MAX_DURATION_S = 3600.0
 
 
 def check_rate(rate_hz) -> float:
@@ -90,10 +89,15 @@ def outside_ranges(model, q) -> list[str]:
     """'joint_3 = 40.000 deg (allowed 85 .. 250 deg)' for every joint outside its range."""
     slack = 1e-9
     lower, upper = model.limits[:, 0], model.limits[:, 1]
-    return [f"{name} = {math.degrees(v):.3f} deg (allowed {math.degrees(lo):g} .. "
+    return [f"{name} = {_degrees_text(v)} deg (allowed {math.degrees(lo):g} .. "
             f"{math.degrees(hi):g} deg)"
             for name, v, lo, hi in zip(model.joint_names, q, lower, upper, strict=True)
             if v < lo - slack or v > hi + slack]
+
+
+def _degrees_text(value_rad: float) -> str:
+    degrees = math.degrees(value_rad)
+    return f"{degrees:.3f}" if abs(degrees) < 1e6 else f"{degrees:.6g}"
 
 
 def invalid_joints(model, q, what: str) -> PlanResult | None:
