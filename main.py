@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "cli.motion_commands",
     "cli.urdf_commands",
     "cli.lab_commands",
+    "cli.program_commands",
 )
 
 

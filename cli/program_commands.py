@@ -1,0 +1,240 @@
+"""``run`` and ``convert``: weld programs (``*.weld``) from the command line.
+
+``run`` parses, resolves and plans the whole program first (the pre-check,
+including the collision check against the output's scene); nothing moves
+unless all of it passes, or ``--allow-partial`` runs the motions before the
+first failing line. Exit 0 completed, 1 infeasible or stopped, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+from cli.common import (
+    EXIT_CANNOT,
+    EXIT_OK,
+    add_json_argument,
+    finite_float,
+    print_json,
+)
+from cli.output_options import add_output_argument, output_options
+from errors import InputError
+from motion.plan_checks import DEFAULT_RATE_HZ
+
+_INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
+
+
+def register(subparsers) -> None:
+    run = subparsers.add_parser("run", help="check and run a weld program (*.weld)")
+    run.add_argument("program", metavar="PROGRAM.weld")
+    run.add_argument("--robot", help="robot name in config/robots or a YAML file (default: the "
+                                     "program's robot line, else er50)")
+    run.add_argument("--cell", metavar="FILE", help="tools and work objects "
+                                                   "(default: config/cell.yaml)")
+    run.add_argument("--poses-file", metavar="PATH", help="named poses (default: "
+                                                          "config/poses.json)")
+    run.add_argument("--step", action="store_true",
+                     help="ask on stdin before each instruction (Enter runs it, q stops)")
+    run.add_argument("--from-line", type=int, metavar="N",
+                     help="start at the first instruction on or after line N")
+    run.add_argument("--input", action="append", default=[], metavar="NAME=VALUE",
+                     help="a digital input's value, 0 or 1, for none and sim (repeatable)")
+    run.add_argument("--start-joints", nargs="+", type=finite_float, metavar="DEG",
+                     help="joints at the start [deg] (default: home)")
+    run.add_argument("--rate", type=finite_float, default=DEFAULT_RATE_HZ, metavar="HZ",
+                     help=f"trajectory sample rate [Hz] (default {DEFAULT_RATE_HZ:g})")
+    run.add_argument("--override", type=finite_float, default=100.0, metavar="PCT",
+                     help="speed override, 1 to 100 %% (default 100)")
+    run.add_argument("--allow-partial", action="store_true",
+                     help="run the motions before the first line that cannot be planned")
+    add_output_argument(run)
+    run.add_argument("--export", metavar="OUT.csv", help="write the program's trajectory")
+    run.add_argument("--plot", metavar="OUT.png", help="draw the program's joints against time")
+    add_json_argument(run)
+    run.set_defaults(handler=run_program_command)
+
+    convert = subparsers.add_parser("convert", help="turn a seam CSV into a weld program")
+    convert.add_argument("seam", metavar="SEAM.csv")
+    convert.add_argument("--out", required=True, metavar="SEAM.weld")
+    convert.add_argument("--robot", default="er50", help="robot the seam is for (default er50)")
+    convert.add_argument("--speed", type=finite_float, default=20.0, metavar="MM_S",
+                         help="TCP speed along the seam [mm/s] (default 20)")
+    add_json_argument(convert)
+    convert.set_defaults(handler=run_convert)
+
+
+def parse_inputs(items) -> dict[str, int]:
+    inputs = {}
+    for item in items:
+        match = _INPUT.match(item)
+        if match is None:
+            raise InputError(f"--input {item!r}: allowed NAME=0 or NAME=1")
+        inputs[match.group(1)] = int(match.group(2))
+    return inputs
+
+
+def run_program_command(args) -> int:
+    from motion.pose_store import PoseStore
+    from programs.cell import load_cell
+    from programs.plan import plan_program
+    from programs.resolve import program_robot, resolve
+    from programs.syntax import read_program
+    from robot_model import load_robot
+
+    instructions = read_program(args.program)
+    inputs = parse_inputs(args.input)
+    options = output_options(args)
+    robot = args.robot or program_robot(instructions) or "er50"
+    model = load_robot(robot)
+    store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
+    program = resolve(instructions, args.program, model, load_cell(args.cell), store,
+                      robot_arg=args.robot)
+    q_start = _start(model, args.start_joints)
+    if not 1.0 <= args.override <= 100.0:
+        raise InputError(f"--override {args.override:g} %: allowed 1 to 100 %")
+    if args.from_line is not None and not any(s.line >= args.from_line for s in program.steps):
+        raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
+                         f"instruction's, {max(program.lines)}")
+    plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
+                        args.from_line)
+    trajectory, _ = plan.timeline(model)
+    summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
+               "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
+               "cycle_time_s": round(plan.cycle_time_s, 6)}
+    if trajectory is not None and args.export:
+        from motion.trajectory_csv import export_trajectory_csv
+
+        export_trajectory_csv(trajectory, Path(args.export),
+                              None if plan.ok else f"{plan.fraction * 100:.1f} % of the program")
+    if trajectory is not None and args.plot:
+        from motion.trajectory_plot import plot_trajectory
+
+        plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
+    if plan.ok or (args.allow_partial and plan.items):
+        summary.update(_execute(args, model, plan, inputs, options))
+    return _report(args, summary, plan.ok)
+
+
+def _execute(args, model, plan, inputs, options) -> dict:
+    from programs.runner import RecordingIO, run_program
+
+    io = RecordingIO(inputs=inputs)
+    before = _ask if args.step else None
+    if args.output == "none":
+        result = run_program(plan, model, None, io, before=before)
+    else:
+        result = _run_on_output(args, model, plan, io, options, before)
+        if isinstance(result, dict):
+            return result
+    events = [{"t_s": round(e.t_s, 6), "line": e.line, "kind": e.kind, "name": e.name,
+               "value": e.value} for e in result.events]
+    fields = {"status": result.status.value, "duration_s": round(result.duration_s, 6),
+              "events": events, "fraction": round(result.fraction * plan.fraction, 6)}
+    if not result.ok or plan.ok:
+        fields.update(message=result.message, line=result.line)
+    return fields
+
+
+def _run_on_output(args, model, plan, io, options, before):
+    import signal
+    import threading
+
+    from outputs import OutputError, make_output
+    from programs.runner import run_program
+
+    output = make_output(args.output, model, **options)
+    if args.output == "ros":
+        from programs.ros_io import RosIO
+
+        io = RosIO(io.inputs)
+    try:
+        collision = _collision(model, output, plan)
+        if collision is not None:
+            return {"status": "infeasible", "message": collision[1], "line": collision[0]}
+        try:
+            output.open(start_q=plan.motions[0].trajectory.q[0])
+        except OutputError as exc:
+            return {"status": "failed", "message": str(exc), "line": None}
+        stop = threading.Event()
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            def on_interrupt(signum, frame):
+                stop.set()
+                output.stop()
+
+            previous = signal.signal(signal.SIGINT, on_interrupt)
+        try:
+            return run_program(plan, model, output, io, before=before, stopped=stop.is_set)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+    finally:
+        output.close()
+        if hasattr(io, "close"):
+            io.close()
+
+
+def _collision(model, output, plan):
+    """(line, sentence) of the first collision anywhere in the program, or None."""
+    if output.scene is None:
+        return None
+    from outputs.collision import CollisionChecker
+
+    trajectory, lines = plan.timeline(model)
+    with CollisionChecker(model, output.urdf_path, output.scene) as checker:
+        found = checker.first_collision(trajectory.times, trajectory.q)
+    if found is None:
+        return None
+    line = int(lines[min(found.sample_index, len(lines) - 1)])
+    return line, f"Line {line}: {found.message}; nothing was executed."
+
+
+def _ask(item) -> bool:
+    from programs.plan import TimedEvent
+
+    line = item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])
+    print(f"line {line}: Enter runs it, q stops", file=sys.stderr, flush=True)
+    answer = sys.stdin.readline()
+    return bool(answer) and answer.strip().lower() != "q"
+
+
+def _report(args, summary, planned_ok) -> int:
+    if args.json:
+        print_json(summary)
+    else:
+        print(summary["message"])
+        print(f"cycle time {summary['cycle_time_s']:.2f} s, ran {summary['duration_s']:.2f} s")
+        for event in summary["events"]:
+            print(f"  {event['t_s']:8.2f} s  line {event['line']:4d}  {event['kind']} "
+                  f"{event['name']} {event['value']}")
+    return EXIT_OK if summary["status"] == "completed" and planned_ok else EXIT_CANNOT
+
+
+def _start(model, values):
+    from units import deg_to_rad
+
+    if values is None:
+        return model.home.copy()
+    if len(values) != model.n:
+        raise InputError(f"--start-joints: {model.name} needs {model.n} values [deg], "
+                         f"got {len(values)}")
+    return deg_to_rad(values)
+
+
+def run_convert(args) -> int:
+    from programs.convert import seam_to_program
+    from robot_model import load_robot
+
+    model = load_robot(args.robot)
+    text = seam_to_program(Path(args.seam), model, args.robot, args.speed)
+    from atomic_file import write_text_atomically
+
+    write_text_atomically(Path(args.out), text)
+    summary = {"status": "ok", "out": args.out, "lines": text.count("\n")}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"wrote {args.out} ({summary['lines']} lines)")
+    return EXIT_OK

@@ -1,0 +1,126 @@
+"""A chain of TCP pieces (lines, arcs, blends) planned as one motion from rest to rest.
+
+Each piece has its own programmed speed; the path speed is the time-optimal
+one under that speed, the joints' speed limit curve and the TCP and joint
+accelerations (:mod:`motion.retiming`), so the TCP does not stop inside the
+chain. A weave (:mod:`motion.weave`) adds a lateral offset as a function of
+time; what the samples leave too fast is played slower as a whole, as MoveL
+does. The configuration of the start is kept (:mod:`motion.branch_tracking`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from motion import path_kernels
+from motion.branch_tracking import MAX_SLOWDOWN, explain_stop, follow
+from motion.movel import DEFAULT_RAMP_S, Stop
+from motion.plan_checks import MAX_TCP_ACCEL_M_S2
+from motion.plan_result import PlanStatus, mm_text
+from motion.retiming import (
+    LIMIT_MARGIN,
+    MAX_RETIMING_ROUNDS,
+    limit_ratios,
+    not_converged_text,
+    slowed_law,
+    speed_limit_curve,
+    stalled,
+    stretch_factor,
+    within_limits,
+    worst_sample,
+)
+from motion.time_law import StandstillError
+from motion.trajectory import Trajectory, sampled_trajectory
+
+# Grid of the speed limit curve: a node every this many metres of extent, within bounds.
+GRID_STEP_M = 0.002
+MIN_GRID_NODES = 16
+MAX_GRID_NODES = 4000
+
+
+@dataclass(frozen=True)
+class ChainMotion:
+    trajectory: Trajectory | None
+    pieces: np.ndarray | None  # (N,) the piece index of every sample
+    s: np.ndarray | None  # (N,) the chain parameter of every sample
+    stop: Stop | None  # where and why it cannot go on (then trajectory is None)
+    piece_stopped: int | None  # the piece where it stopped
+    slowed: bool  # played slower as a whole than programmed (a weave too fast for a joint)
+
+
+def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> ChainMotion:
+    """Plan ``chain`` (:class:`motion.curves.Chain`) from q_start [rad] in configuration label."""
+    vmax = model.max_speed * override
+    amax = model.max_accel * override**2
+    total = chain.total_m
+    accel = min(float(chain.speeds_m_s.max()) / DEFAULT_RAMP_S, MAX_TCP_ACCEL_M_S2)
+    a_s = accel * override**2 / total
+    grid = _grid(chain)
+    step_limit = vmax * dt * MAX_SLOWDOWN
+    q_grid, stop, where = _track(model, chain, q_start, label, grid, None, step_limit)
+    if stop is not None:
+        return ChainMotion(None, None, None, stop, where, False)
+    pieces, _ = chain.locate(grid)
+    # Per node the lower speed of the pieces it touches (a boundary node belongs to both).
+    cap = chain.speeds_m_s[pieces]
+    ahead = np.concatenate([cap[1:], cap[-1:]])
+    v_s = np.minimum(cap, ahead) * override / total
+    u_limit, _ = speed_limit_curve(grid, q_grid, v_s, vmax * LIMIT_MARGIN)
+    try:
+        law = slowed_law(grid, q_grid, u_limit, a_s, amax * LIMIT_MARGIN)
+    except StandstillError as exc:
+        index, _ = chain.locate(np.array([exc.s]))
+        at = mm_text(chain.position(np.array([exc.s]))[0])
+        return ChainMotion(None, None, None, Stop(PlanStatus.SINGULAR, f"At {at} the joints "
+                           "cannot follow the path at any TCP speed within their limits.", 0.0),
+                           int(index[0]), False)
+    factor, slowed, worst = 1.0, False, math.inf
+    for _ in range(MAX_RETIMING_ROUNDS):
+        timed = law.stretched(factor).on_period(dt)
+        times, s, _ = timed.sample(dt)
+        offset = None if weave is None else _weave_offset(chain, weave, times, s)
+        q, stop, where = _track(model, chain, q_start, label, s, offset, step_limit)
+        if stop is not None:
+            return ChainMotion(None, None, None, stop, where, False)
+        ratio_v, ratio_a = limit_ratios(q, dt, vmax, amax)
+        if within_limits(ratio_v, ratio_a):
+            tcp = chain.position(s) + (0.0 if offset is None else offset)
+            index, _ = chain.locate(s)
+            return ChainMotion(sampled_trajectory(model, times, q, tcp, dt), index, s, None,
+                               None, slowed)
+        if stalled(worst, ratio_v, ratio_a):
+            break
+        worst = max(ratio_v, ratio_a)
+        factor *= stretch_factor(ratio_v, ratio_a) * (1.0 + 1e-3)
+        slowed = True
+    sample = worst_sample(q, dt, vmax, amax)
+    index, _ = chain.locate(s[[sample]])
+    stop = Stop(PlanStatus.SPEED_LIMITS, f"Near {mm_text(chain.position(s[[sample]])[0])} "
+                f"{not_converged_text(ratio_v, ratio_a)}.", 0.0)
+    return ChainMotion(None, None, None, stop, int(index[0]), False)
+
+
+def _grid(chain) -> np.ndarray:
+    count = int(np.clip(math.ceil(chain.total_m / GRID_STEP_M), MIN_GRID_NODES, MAX_GRID_NODES))
+    return np.unique(np.concatenate([np.linspace(0.0, 1.0, count), chain.bounds]))
+
+
+def _weave_offset(chain, weave, times, s) -> np.ndarray:
+    side = weave.lateral(chain.tangent(s), chain.rotation(s))
+    return weave.offset(times, float(times[-1]))[:, None] * side
+
+
+def _track(model, chain, q_start, label, s, offset, step_limit):
+    """IK of the chain's samples: (q, None, None) or (None, Stop, piece index)."""
+    poses = chain.poses(s, offset)
+    q, index, code = follow(model, chain.targets(poses), q_start, label, step_limit)
+    if code == path_kernels.TRACK_OK:
+        return q, None, None
+    status, reason = explain_stop(model, label, q_start, q, index, code, step_limit)
+    piece, _ = chain.locate(s[[index]])
+    s_good = 0.0 if index == 0 else float(s[index - 1])
+    return None, Stop(status, f"At {mm_text(poses[index, :3, 3])} {reason}.", s_good), \
+        int(piece[0])

@@ -1,0 +1,98 @@
+"""The cell: tools (flange -> TCP) and work objects (world -> fixture), ``config/cell.yaml``.
+
+File, in mm and degrees (RPY as everywhere, R = Rz(yaw) Ry(pitch) Rx(roll))::
+
+    tools: {torch: {xyz_mm: [0, 0, 300], rpy_deg: [0, 0, 0]}}
+    wobjs: {table: {xyz_mm: [1300, 0, 500], rpy_deg: [0, 0, 0]}}
+
+Both sections are optional; every key and value is checked on load and an
+error names the file, the entry and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from errors import InputError
+from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
+
+CELL_FILE = Path(__file__).resolve().parent.parent / "config" / "cell.yaml"
+MAX_OFFSET_MM = 20_000.0
+MAX_ANGLE_DEG = 360.0
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+
+
+class CellFileError(InputError):
+    """A cell file that is missing, unreadable or invalid."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    tools: dict[str, np.ndarray]  # name -> (4, 4) flange -> TCP [m]
+    wobjs: dict[str, np.ndarray]  # name -> (4, 4) world -> work object [m]
+    source: str
+
+
+def load_cell(path=None) -> Cell:
+    """The cell file (default ``config/cell.yaml``; an absent default file is an empty cell)."""
+    given = path is not None
+    path = Path(CELL_FILE if path is None else path)
+    if not path.exists() and not given:
+        return Cell({}, {}, str(path))
+    try:
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise CellFileError(f"cell file {path}: cannot be read ({exc.__class__.__name__}); "
+                            "allowed: a YAML file with tools: and wobjs:") from None
+    return parse_cell(raw, str(path))
+
+
+def parse_cell(raw, source: str) -> Cell:
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise CellFileError(f"{source}: found a {type(raw).__name__}; allowed a mapping with "
+                            "tools: and wobjs:")
+    unknown = sorted(set(raw) - {"tools", "wobjs"})
+    if unknown:
+        raise CellFileError(f"{source}: unknown key {unknown[0]!r}; allowed tools, wobjs")
+    return Cell(_frames(raw.get("tools"), "tools", source),
+                _frames(raw.get("wobjs"), "wobjs", source), source)
+
+
+def _frames(raw, section: str, source: str) -> dict[str, np.ndarray]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise CellFileError(f"{source}: {section} is a {type(raw).__name__}; allowed a mapping "
+                            "of names to {xyz_mm: [x, y, z], rpy_deg: [r, p, y]}")
+    frames = {}
+    for name, entry in raw.items():
+        where = f"{source}: {section}.{name}"
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise CellFileError(f"{where}: the name {name!r} is not allowed; allowed letters, "
+                                "digits, '_', '.', '-' starting with a letter or '_'")
+        if not isinstance(entry, dict) or set(entry) - {"xyz_mm", "rpy_deg"}:
+            raise CellFileError(f"{where}: found {entry!r}; allowed "
+                                "{xyz_mm: [x, y, z], rpy_deg: [roll, pitch, yaw]}")
+        xyz = _vector(entry.get("xyz_mm", [0, 0, 0]), f"{where}.xyz_mm", MAX_OFFSET_MM, "mm")
+        rpy = _vector(entry.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", MAX_ANGLE_DEG, "deg")
+        frames[name] = transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
+    return frames
+
+
+def _vector(raw, where: str, limit: float, unit: str) -> np.ndarray:
+    allowed = f"3 finite numbers, each |v| <= {limit:g} {unit}"
+    if not isinstance(raw, list) or len(raw) != 3:
+        raise CellFileError(f"{where}: found {raw!r}; allowed {allowed}")
+    for value in raw:
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not math.isfinite(value) or abs(value) > limit:
+            raise CellFileError(f"{where}: found {value!r}; allowed {allowed}")
+    return np.array(raw, dtype=float)

@@ -1,0 +1,227 @@
+"""The pre-check: a whole program planned before anything moves.
+
+Moves are grouped into motions: a MoveJ on its own; consecutive MoveL/MoveC
+with one tool and one weave state into one chain whose corners are blended by
+their zones (:mod:`motion.blend`, :mod:`motion.chain_plan`). A move before an
+event, a weave or tool change, or at the end is fine (stops exactly). Events
+(arc, set, waitdi, wait) sit between motions on the timeline. The first line
+that cannot be planned is named with the reason; the plan keeps the motions
+before it (``--allow-partial`` runs those).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from motion.blend import blended_pieces, effective_radii
+from motion.branch_tracking import label_of
+from motion.chain_plan import plan_chain
+from motion.curves import Chain, LinePiece
+from motion.movec import Arc, ArcError
+from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
+from motion.plan_checks import DEFAULT_RATE_HZ, check_override, check_rate, outside_ranges
+from motion.trajectory import Trajectory, at_rest, concatenate
+from programs.resolve import Event, Move, MoveKind, Program
+from programs.syntax import ProgramError
+
+
+class ProgramStatus(enum.Enum):
+    OK = "ok"
+    INFEASIBLE = "infeasible"  # a line cannot be carried out (reach, limits, singularity, ...)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A planned motion: its trajectory and the program line of every sample."""
+
+    trajectory: Trajectory
+    lines: np.ndarray  # (N,) int
+    t0_s: float  # its start on the program's timeline
+
+
+@dataclass(frozen=True)
+class TimedEvent:
+    event: Event
+    t_s: float  # planned time on the timeline (waits for inputs count 0 s here)
+
+
+@dataclass(frozen=True)
+class ProgramPlan:
+    status: ProgramStatus
+    message: str
+    line: int | None  # the first line that fails
+    items: tuple  # Motion | TimedEvent, in order
+    fraction: float  # share of the moves planned
+    rate_hz: float
+
+    @property
+    def ok(self) -> bool:
+        return self.status is ProgramStatus.OK
+
+    @property
+    def motions(self) -> list[Motion]:
+        return [item for item in self.items if isinstance(item, Motion)]
+
+    @property
+    def events(self) -> list[TimedEvent]:
+        return [item for item in self.items if isinstance(item, TimedEvent)]
+
+    @property
+    def cycle_time_s(self) -> float:
+        end = 0.0
+        for item in self.items:
+            end = item.t0_s + item.trajectory.duration if isinstance(item, Motion) \
+                else item.t_s + item.event.duration_s
+        return end
+
+    def timeline(self, model) -> tuple[Trajectory | None, np.ndarray | None]:
+        """The whole program as one trajectory (waits held in place) and each sample's line."""
+        parts, lines = [], []
+        for item in self.items:
+            if isinstance(item, Motion):
+                parts.append(item.trajectory)
+                lines.append(item.lines if not parts[:-1] else item.lines[1:])
+            elif item.event.duration_s > 0 and parts:
+                hold = held(model, parts[-1].q[-1], item.event.duration_s, self.rate_hz)
+                parts.append(hold)
+                lines.append(np.full(len(hold) - 1, item.event.line))
+        if not parts:
+            return None, None
+        return concatenate(parts), np.concatenate(lines)
+
+
+def held(model, q, duration_s, rate_hz) -> Trajectory:
+    """Standing at q [rad] for ``duration_s``, sampled at ``rate_hz``."""
+    count = max(int(round(duration_s * rate_hz)), 1)
+    rest = at_rest(model, q, 1.0 / rate_hz)
+    return Trajectory(np.arange(count + 1) / rate_hz, np.repeat(rest.q, count + 1, axis=0),
+                      np.zeros((count + 1, model.n)), rest.joint_names, rate_hz,
+                      np.repeat(rest.tcp, count + 1, axis=0))
+
+
+def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
+                 from_line: int | None = None) -> ProgramPlan:
+    """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""
+    rate = check_rate(rate_hz)
+    override = check_override(speed_override)
+    dt = 1.0 / rate
+    steps = [s for s in program.steps if from_line is None or s.line >= from_line]
+    moves_total = sum(isinstance(s, Move) for s in steps) or 1
+    q = np.asarray(q_start, float)
+    outside = outside_ranges(model, q)
+    if outside:
+        return ProgramPlan(ProgramStatus.INFEASIBLE, "The start joints are outside the joint "
+                           f"ranges: {'; '.join(outside)}.", None, (), 0.0, rate)
+    items, t, done, i = [], 0.0, 0, 0
+    while i < len(steps):
+        step = steps[i]
+        if isinstance(step, Event):
+            items.append(TimedEvent(step, t))
+            t += step.duration_s
+            i += 1
+            continue
+        if step.kind is MoveKind.MOVEJ:
+            group = [step]
+            motion, failure = _movej(model, step, q, override, dt)
+        else:
+            group = _chain_group(steps, i)
+            motion, failure = _chain(model, program.source, group, q, override, dt)
+        if failure is not None:
+            line, reason = failure
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
+                               tuple(items), done / moves_total, rate)
+        trajectory, lines = motion
+        items.append(Motion(trajectory, lines, t))
+        t += trajectory.duration
+        q = trajectory.q[-1]
+        done += len(group)
+        i += len(group)
+    message = (f"Program of {moves_total if done else 0} moves and "
+               f"{sum(isinstance(x, TimedEvent) for x in items)} events planned: cycle time "
+               f"{t:.2f} s.")
+    return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate)
+
+
+def _chain_group(steps, i) -> list[Move]:
+    """The moves from i on that blend into one another (same tool and weave, a zone > 0)."""
+    group = [steps[i]]
+    while i + 1 < len(steps):
+        current, nxt = steps[i], steps[i + 1]
+        if not (isinstance(nxt, Move) and nxt.kind is not MoveKind.MOVEJ and current.zone_m > 0
+                and nxt.tool == current.tool and nxt.weave == current.weave):
+            break
+        group.append(nxt)
+        i += 1
+    return group
+
+
+def _movej(model, move: Move, q, override, dt):
+    from motion.movej import plan_movej
+
+    q_goal = move.joints
+    if q_goal is None:
+        target = move.target @ move.flange_from_tcp
+        found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
+        if found.count == 0:
+            return None, (move.line, model.ik(target, q).message)
+        q_goal = found.q[int(np.argmin(model.joint_distance(found.q, q)))]
+    plan = plan_movej(model, q, q_goal, speed_override=move.joint_share * override,
+                      rate_hz=1.0 / dt)
+    if not plan.ok:
+        return None, (move.line, plan.message)
+    return (plan.trajectory, np.full(len(plan.trajectory), move.line)), None
+
+
+def _chain(model, source, moves, q, override, dt):
+    flange_from_tcp = moves[0].flange_from_tcp
+    start = model.fk(q) @ np.linalg.inv(flange_from_tcp)
+    pieces, kept = [], []
+    previous = start
+    for move in moves:
+        try:
+            piece = LinePiece(previous, move.target) if move.kind is MoveKind.MOVEL \
+                else Arc.through(previous, move.via, move.target)
+        except ArcError as exc:
+            raise ProgramError(source, move.line, move.column, "three points that make no "
+                               f"circle ({exc})", "a via and an end point off the line "
+                               "through the start") from None
+        previous = move.target
+        if piece.length_m > 1e-9 or piece.angle_rad > 1e-9:
+            pieces.append(piece)
+            kept.append(move)
+    if not pieces:
+        return (at_rest(model, q, dt), np.array([moves[-1].line])), None
+    radii = effective_radii(pieces, [m.zone_m for m in kept[:-1]]) if len(pieces) > 1 \
+        else np.zeros(0)
+    parts, lines = [], []
+    label = label_of(model, q, model.fk(q))
+    start_index = 0
+    for end_index in [*np.flatnonzero(radii == 0.0), len(pieces) - 1]:
+        run = pieces[start_index:end_index + 1]
+        run_moves = kept[start_index:end_index + 1]
+        run_pieces, owners, _ = blended_pieces(run, radii[start_index:end_index])
+        speeds = [min(run_moves[o].speed_m_s, run_moves[o - 1].speed_m_s)
+                  if _is_blend(p) and o > 0 else run_moves[o].speed_m_s
+                  for p, o in zip(run_pieces, owners, strict=True)]
+        chain = Chain.of(run_pieces, speeds, owners, DEFAULT_ORIENTATION_SPEED_RAD_S,
+                         flange_from_tcp)
+        weave = run_moves[0].weave
+        planned = plan_chain(model, q, label, chain, dt, override, weave)
+        if planned.trajectory is None:
+            line = run_moves[chain.owners[planned.piece_stopped]].line
+            return None, (line, planned.stop.message)
+        parts.append(planned.trajectory)
+        sample_lines = np.array([run_moves[chain.owners[p]].line for p in planned.pieces])
+        lines.append(sample_lines if not lines else sample_lines[1:])
+        q = planned.trajectory.q[-1]
+        start_index = end_index + 1
+    return (concatenate(parts), np.concatenate(lines)), None
+
+
+def _is_blend(piece) -> bool:
+    from motion.curves import Blend
+
+    return isinstance(piece, Blend)

@@ -1,0 +1,197 @@
+"""Instructions resolved into moves and events: the cell, the pose store and modal state applied.
+
+The modal state (tool, work object, speed, zone, weave) is carried from line
+to line; every move comes out in the world frame and SI units with its own
+copy of it. Names the cell or the pose store does not define are
+:class:`programs.syntax.ProgramError` at their column.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from motion.weave import Weave
+from programs.syntax import Instruction, ProgramError
+from units import deg_to_rad, mm_to_m, pose_from_operator
+
+DEFAULT_SPEED_MM_S = 100.0
+
+
+class MoveKind(enum.Enum):
+    MOVEJ = "movej"
+    MOVEL = "movel"
+    MOVEC = "movec"
+
+
+class EventKind(enum.Enum):
+    ARC = "arc"  # value: the schedule, 0 = off
+    SET = "set"  # name: the digital output, value 0 or 1
+    WAITDI = "waitdi"  # name: the digital input, value awaited, timeout_s
+    WAIT = "wait"  # duration_s
+
+
+@dataclass(frozen=True)
+class Move:
+    kind: MoveKind
+    line: int
+    target: np.ndarray | None  # (4, 4) world -> TCP [m]; None for a joint target
+    joints: np.ndarray | None  # (n,) [rad] for movej joints= / pose=
+    via: np.ndarray | None  # (3,) world [m], movec
+    speed_m_s: float  # TCP speed (movel, movec)
+    joint_share: float  # movej: share of the joint speeds, 0 < share <= 1
+    zone_m: float  # 0: fine
+    tool: str | None  # cell tool name (None: the robot file's tool)
+    flange_from_tcp: np.ndarray  # (4, 4): TCP pose @ this = the model's target
+    wobj: str | None
+    weave: Weave | None
+    column: int = 1  # of the target argument (for errors found while planning)
+
+
+@dataclass(frozen=True)
+class Event:
+    kind: EventKind
+    line: int
+    name: str
+    value: int
+    duration_s: float = 0.0
+    timeout_s: float | None = None
+
+
+@dataclass(frozen=True)
+class Program:
+    source: str
+    robot: str | None  # the program's robot line, when given
+    steps: tuple  # Move | Event
+    lines: dict[int, str]  # line -> its text (the listing)
+
+
+def program_robot(instructions) -> str | None:
+    """The name on the program's ``robot`` line, if any."""
+    for ins in instructions:
+        if ins.keyword == "robot":
+            return ins.args[""].value
+    return None
+
+
+def check_robot(instructions, source, robot_arg: str | None, model) -> None:
+    """A ``robot`` line must name the robot the program runs on (--robot or the file's name)."""
+    for ins in instructions:
+        if ins.keyword != "robot":
+            continue
+        name = ins.args[""].value.lower()
+        known = {model.name.lower(), Path(str(model.spec.source)).stem.lower()}
+        if robot_arg is not None:
+            known.add(Path(robot_arg).stem.lower())
+        if name not in known:
+            raise ProgramError(source, ins.line, ins.args[""].column, f"robot {name!r}",
+                               f"the robot it runs on: {' or '.join(sorted(known))}")
+
+
+def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
+            robot_arg: str | None = None) -> Program:
+    """Moves and events of a parsed program for ``model`` in ``cell``."""
+    if model.position_only:
+        raise ProgramError(source, 1, 1, f"robot {model.name} (position only)",
+                           "an arm with a full TCP pose for weld programs")
+    check_robot(instructions, source, robot_arg, model)
+    tool_model = model.spec.tool
+    state = Move(MoveKind.MOVEL, 0, None, None, None, float(mm_to_m(DEFAULT_SPEED_MM_S)), 1.0,
+                 0.0, None, np.eye(4), None, None)
+    wobj_frame = np.eye(4)
+    steps = []
+    for ins in instructions:
+        a = ins.args
+        word = a[""].value if "" in a else None
+        if ins.keyword == "tool":
+            tool = _named(cell.tools, word, "tool", ins, source, cell.source)
+            state = replace(state, tool=word,
+                            flange_from_tcp=np.linalg.inv(tool) @ tool_model)
+        elif ins.keyword == "wobj":
+            wobj_frame = np.eye(4) if word == "world" else \
+                _named(cell.wobjs, word, "work object", ins, source, cell.source, "world")
+            state = replace(state, wobj=word)
+        elif ins.keyword == "speed":
+            state = replace(state, speed_m_s=float(mm_to_m(word)))
+        elif ins.keyword == "zone":
+            state = replace(state, zone_m=float(mm_to_m(word)))
+        elif ins.keyword == "weave":
+            weave = None if word == "off" else Weave(a["shape"].value,
+                                                     float(mm_to_m(a["width"].value)),
+                                                     a["freq"].value,
+                                                     a["dwell"].value if "dwell" in a else 0.0)
+            state = replace(state, weave=weave)
+        elif ins.keyword in ("movej", "movel", "movec"):
+            steps.append(_move(ins, state, wobj_frame, model, pose_store, source))
+        elif ins.keyword == "arc":
+            steps.append(Event(EventKind.ARC, ins.line, "arc",
+                               a["schedule"].value if word == "on" and "schedule" in a
+                               else (1 if word == "on" else 0)))
+        elif ins.keyword == "set":
+            steps.append(Event(EventKind.SET, ins.line, a["do"].value, a["value"].value))
+        elif ins.keyword == "waitdi":
+            steps.append(Event(EventKind.WAITDI, ins.line, a["di"].value, a["value"].value,
+                               timeout_s=a["timeout"].value if "timeout" in a else None))
+        elif ins.keyword == "wait":
+            steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
+    return Program(source, program_robot(instructions), tuple(steps),
+                   {ins.line: ins.text for ins in instructions})
+
+
+def _named(frames, name, what, ins, source, cell_source, extra=None):
+    if name in frames:
+        return frames[name]
+    names = sorted(frames) + ([extra] if extra else [])
+    raise ProgramError(source, ins.line, ins.args[""].column, f"{what} {name!r}",
+                       f"a {what} of {cell_source}: {', '.join(names) or 'none defined'}")
+
+
+def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
+    a = ins.args
+    kind = MoveKind(ins.keyword)
+    speed = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is not MoveKind.MOVEJ \
+        else state.speed_m_s
+    share = a["speed"].value / 100.0 if "speed" in a and kind is MoveKind.MOVEJ else 1.0
+    zone = float(mm_to_m(a["zone"].value)) if "zone" in a else state.zone_m
+    target = joints = via = None
+    column = ins.column
+    if kind is MoveKind.MOVEJ and "joints" in a:
+        column = a["joints"].column
+        values = a["joints"].value
+        if len(values) != model.n:
+            raise ProgramError(source, ins.line, column, f"{len(values)} joint values",
+                               f"{model.n} joint angles [deg] for {model.name}")
+        joints = deg_to_rad(values)
+    elif kind is MoveKind.MOVEJ and "pose" in a:
+        column = a["pose"].column
+        joints = _pose_joints(a["pose"].value, model, pose_store, source, ins)
+    else:
+        key = "to" if kind is MoveKind.MOVEC else "p"
+        column = a[key].column
+        target = wobj_frame @ _pose(a[key].value)
+        if kind is MoveKind.MOVEC:
+            via = (wobj_frame @ _pose(a["via"].value))[:3, 3]
+    return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
+                   speed_m_s=speed, joint_share=share, zone_m=zone, column=column)
+
+
+def _pose(values) -> np.ndarray:
+    return pose_from_operator(values[:3], values[3:])
+
+
+def _pose_joints(name, model, pose_store, source, ins) -> np.ndarray:
+    from errors import InputError
+
+    try:
+        if pose_store is not None:
+            return pose_store.get(model.name, name).joints
+    except InputError:
+        pass
+    if name == "home":
+        return model.home.copy()
+    names = [] if pose_store is None else [p.name for p in pose_store.list(model.name)]
+    raise ProgramError(source, ins.line, ins.args["pose"].column, f"pose {name!r}",
+                       f"home or a pose saved for {model.name}: {', '.join(names) or 'none saved'}")

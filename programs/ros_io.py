@@ -1,0 +1,62 @@
+"""The ROS 1 I/O of a program run: digital outputs and the arc published, inputs subscribed.
+
+Each digital output is ``std_msgs/Bool`` on ``/io/NAME``, the arc
+``std_msgs/Int32`` on ``/io/arc`` (the schedule, 0 = off); a ``waitdi``
+waits for ``std_msgs/Bool`` on ``/io/NAME``. Publishers latch, so a late
+subscriber still hears the last value. The node lives in this process
+(the trajectory's node is the ROS output's child process).
+"""
+
+from __future__ import annotations
+
+import threading
+
+from errors import ControllerError
+
+
+class RosIO:
+    def __init__(self, inputs=None):
+        try:
+            import rospy
+            from std_msgs.msg import Bool, Int32
+        except ImportError as exc:
+            raise ControllerError(f"the ros I/O needs rospy and std_msgs ({exc})") from None
+        self._rospy, self._bool, self._int = rospy, Bool, Int32
+        if not rospy.core.is_initialized():
+            rospy.init_node("er50_program_io", anonymous=True, disable_signals=True)
+        self._publishers = {}
+        self._subscribers = {}
+        self._inputs = dict(inputs or {})
+        self._lock = threading.Lock()
+        self._publisher("/io/arc", Int32)
+
+    inputs_change = True
+
+    def _publisher(self, topic, kind):
+        if topic not in self._publishers:
+            self._publishers[topic] = self._rospy.Publisher(topic, kind, queue_size=10,
+                                                            latch=True)
+        return self._publishers[topic]
+
+    def set_output(self, name: str, value: int) -> None:
+        self._publisher(f"/io/{name}", self._bool).publish(self._bool(bool(value)))
+
+    def set_arc(self, schedule: int) -> None:
+        self._publisher("/io/arc", self._int).publish(self._int(int(schedule)))
+
+    def read_input(self, name: str) -> int | None:
+        topic = f"/io/{name}"
+        if topic not in self._subscribers:
+            def heard(message, name=name):
+                with self._lock:
+                    self._inputs[name] = int(message.data)
+
+            self._subscribers[topic] = self._rospy.Subscriber(topic, self._bool, heard)
+        with self._lock:
+            return self._inputs.get(name)
+
+    def close(self) -> None:
+        for subscriber in self._subscribers.values():
+            subscriber.unregister()
+        for publisher in self._publishers.values():
+            publisher.unregister()
