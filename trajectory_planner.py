@@ -21,6 +21,9 @@ operator, and the feasible part of the motion.
 * **Paths** MoveJ to the first waypoint, then MoveL through the others,
   stopping at each, in the configuration nearest the start joints among
   those that carry the whole path.
+* **Blended moves** (MoveL and MoveC, :func:`plan_blended_moves`) run one after another
+  with their corners rounded within each move's zone (blend radius), tangent-continuous
+  and without stopping, optionally weaving across the seam.
 * **Timed paths** follow targets given as a function of time in the start's
   configuration, played slower as a whole where a joint would be too fast.
 
@@ -34,12 +37,15 @@ This module is the planner's public face; the work is done in :mod:`motion`:
 * :mod:`motion.plan_result`: :class:`PlanStatus` and :class:`PlanResult`.
 * :mod:`motion.plan_checks`: the allowed rates, overrides, TCP speeds, joints, targets.
 * :mod:`motion.time_law`: time laws s(t) (trapezoid, through a speed grid).
-* :mod:`motion.movej`, :mod:`motion.movel`, :mod:`motion.paths`, :mod:`motion.timed_path`:
-  the four planners.
+* :mod:`motion.movej`, :mod:`motion.movel`, :mod:`motion.paths`, :mod:`motion.timed_path`,
+  :mod:`motion.blended_path`: the planners; :mod:`motion.movec` (arcs), :mod:`motion.curves`,
+  :mod:`motion.blend` (zones), :mod:`motion.chain_plan`, :mod:`motion.weave`: the blended moves.
 * :mod:`motion.branch_tracking`, :mod:`motion.retiming`: keeping a configuration along
   a sampled motion, and keeping its samples within the joint speed and acceleration limits.
 """
 
+from motion.blended_path import BlendedPlan, CartesianMove, plan_blended_moves
+from motion.movec import ArcError
 from motion.movej import plan_movej
 from motion.movel import plan_movel
 from motion.paths import plan_path
@@ -54,6 +60,7 @@ from motion.plan_checks import (
 from motion.plan_result import PlanResult, PlanStatus
 from motion.timed_path import plan_timed_path
 from motion.trajectory import Trajectory, concatenate
+from motion.weave import Weave
 
 __all__ = [
     "DEFAULT_RATE_HZ",
@@ -62,10 +69,15 @@ __all__ = [
     "MAX_TCP_SPEED_M_S",
     "MIN_OVERRIDE",
     "MIN_RATE_HZ",
+    "ArcError",
+    "BlendedPlan",
+    "CartesianMove",
     "PlanResult",
     "PlanStatus",
     "Trajectory",
+    "Weave",
     "concatenate",
+    "plan_blended_moves",
     "plan_movej",
     "plan_movel",
     "plan_path",

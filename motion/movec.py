@@ -22,7 +22,11 @@ MIN_SINE = 1e-4
 
 
 class ArcError(InputError):
-    """Three points that define no circle."""
+    """Three points that define no circle; ``move``: the index of the move, when known."""
+
+    def __init__(self, message: str, move: int | None = None):
+        super().__init__(message)
+        self.move = move
 
 
 @dataclass(frozen=True)

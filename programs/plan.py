@@ -16,16 +16,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motion.blend import blended_pieces, effective_radii
-from motion.branch_tracking import label_of
-from motion.chain_plan import plan_chain
-from motion.curves import Chain, LinePiece
-from motion.movec import Arc, ArcError
-from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
-from motion.plan_checks import DEFAULT_RATE_HZ, check_override, check_rate, outside_ranges
-from motion.trajectory import Trajectory, at_rest, concatenate
 from programs.resolve import Event, Move, MoveKind, Program
 from programs.syntax import ProgramError
+from trajectory_planner import (
+    DEFAULT_RATE_HZ,
+    ArcError,
+    CartesianMove,
+    Trajectory,
+    concatenate,
+    plan_blended_moves,
+    plan_movej,
+)
 
 
 class ProgramStatus(enum.Enum):
@@ -96,25 +97,24 @@ class ProgramPlan:
 def held(model, q, duration_s, rate_hz) -> Trajectory:
     """Standing at q [rad] for ``duration_s``, sampled at ``rate_hz``."""
     count = max(int(round(duration_s * rate_hz)), 1)
-    rest = at_rest(model, q, 1.0 / rate_hz)
-    return Trajectory(np.arange(count + 1) / rate_hz, np.repeat(rest.q, count + 1, axis=0),
-                      np.zeros((count + 1, model.n)), rest.joint_names, rate_hz,
-                      np.repeat(rest.tcp, count + 1, axis=0))
+    q = np.repeat(np.asarray(q, float)[None, :], count + 1, axis=0)
+    return Trajectory(np.arange(count + 1) / rate_hz, q, np.zeros_like(q), model.joint_names,
+                      rate_hz, np.repeat(model.fk(q[:1])[:, :3, 3], count + 1, axis=0))
 
 
 def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
                  from_line: int | None = None) -> ProgramPlan:
     """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""
-    rate = check_rate(rate_hz)
-    override = check_override(speed_override)
+    rate = float(rate_hz)
     dt = 1.0 / rate
+    override = float(speed_override)
     steps = [s for s in program.steps if from_line is None or s.line >= from_line]
     moves_total = sum(isinstance(s, Move) for s in steps) or 1
     q = np.asarray(q_start, float)
-    outside = outside_ranges(model, q)
-    if outside:
-        return ProgramPlan(ProgramStatus.INFEASIBLE, "The start joints are outside the joint "
-                           f"ranges: {'; '.join(outside)}.", None, (), 0.0, rate)
+    # The start checked as every MoveJ checks it (rate and override too).
+    invalid = plan_movej(model, q, q, override, rate)
+    if not invalid.ok:
+        return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
     items, t, done, i = [], 0.0, 0, 0
     while i < len(steps):
         step = steps[i]
@@ -159,8 +159,6 @@ def _chain_group(steps, i) -> list[Move]:
 
 
 def _movej(model, move: Move, q, override, dt):
-    from motion.movej import plan_movej
-
     q_goal = move.joints
     if q_goal is None:
         target = move.target @ move.flange_from_tcp
@@ -176,52 +174,15 @@ def _movej(model, move: Move, q, override, dt):
 
 
 def _chain(model, source, moves, q, override, dt):
-    flange_from_tcp = moves[0].flange_from_tcp
-    start = model.fk(q) @ np.linalg.inv(flange_from_tcp)
-    pieces, kept = [], []
-    previous = start
-    for move in moves:
-        try:
-            piece = LinePiece(previous, move.target) if move.kind is MoveKind.MOVEL \
-                else Arc.through(previous, move.via, move.target)
-        except ArcError as exc:
-            raise ProgramError(source, move.line, move.column, "three points that make no "
-                               f"circle ({exc})", "a via and an end point off the line "
-                               "through the start") from None
-        previous = move.target
-        if piece.length_m > 1e-9 or piece.angle_rad > 1e-9:
-            pieces.append(piece)
-            kept.append(move)
-    if not pieces:
-        return (at_rest(model, q, dt), np.array([moves[-1].line])), None
-    radii = effective_radii(pieces, [m.zone_m for m in kept[:-1]]) if len(pieces) > 1 \
-        else np.zeros(0)
-    parts, lines = [], []
-    label = label_of(model, q, model.fk(q))
-    start_index = 0
-    for end_index in [*np.flatnonzero(radii == 0.0), len(pieces) - 1]:
-        run = pieces[start_index:end_index + 1]
-        run_moves = kept[start_index:end_index + 1]
-        run_pieces, owners, _ = blended_pieces(run, radii[start_index:end_index])
-        speeds = [min(run_moves[o].speed_m_s, run_moves[o - 1].speed_m_s)
-                  if _is_blend(p) and o > 0 else run_moves[o].speed_m_s
-                  for p, o in zip(run_pieces, owners, strict=True)]
-        chain = Chain.of(run_pieces, speeds, owners, DEFAULT_ORIENTATION_SPEED_RAD_S,
-                         flange_from_tcp)
-        weave = run_moves[0].weave
-        planned = plan_chain(model, q, label, chain, dt, override, weave)
-        if planned.trajectory is None:
-            line = run_moves[chain.owners[planned.piece_stopped]].line
-            return None, (line, planned.stop.message)
-        parts.append(planned.trajectory)
-        sample_lines = np.array([run_moves[chain.owners[p]].line for p in planned.pieces])
-        lines.append(sample_lines if not lines else sample_lines[1:])
-        q = planned.trajectory.q[-1]
-        start_index = end_index + 1
-    return (concatenate(parts), np.concatenate(lines)), None
-
-
-def _is_blend(piece) -> bool:
-    from motion.curves import Blend
-
-    return isinstance(piece, Blend)
+    cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via) for m in moves]
+    try:
+        planned = plan_blended_moves(model, q, cartesian, dt, override, moves[0].weave,
+                                     moves[0].flange_from_tcp)
+    except ArcError as exc:
+        bad = moves[exc.move]
+        raise ProgramError(source, bad.line, bad.column, "three points that make no "
+                           f"circle ({exc})", "a via and an end point off the line "
+                           "through the start") from None
+    if planned.trajectory is None:
+        return None, (moves[planned.failed_move].line, planned.stop.message)
+    return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motion.weave import Weave
 from programs.syntax import Instruction, ProgramError
+from trajectory_planner import Weave
 from units import deg_to_rad, mm_to_m, pose_from_operator
 
 DEFAULT_SPEED_MM_S = 100.0

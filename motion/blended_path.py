@@ -1,0 +1,85 @@
+"""Consecutive linear and circular moves, their corners blended by their zones, planned as one.
+
+Each :class:`CartesianMove` ends at a TCP pose (a MoveC through a via point
+on the way), at its own speed, with a zone at its end. Corners whose zone
+is 0 (fine), or that clamping or a sharp turn reduces to nothing
+(:func:`motion.blend.effective_radii`), stop; the runs between them are each one
+chain (:mod:`motion.chain_plan`). Moves that go nowhere are skipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from motion.blend import blended_pieces, effective_radii
+from motion.branch_tracking import label_of
+from motion.chain_plan import plan_chain
+from motion.curves import Blend, Chain, LinePiece
+from motion.movec import Arc, ArcError
+from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, Stop
+from motion.trajectory import Trajectory, at_rest, concatenate
+
+
+@dataclass(frozen=True)
+class CartesianMove:
+    target: np.ndarray  # (4, 4) world -> TCP [m]
+    speed_m_s: float
+    zone_m: float  # blend radius at its end; 0: fine
+    via: np.ndarray | None = None  # (3,) [m]: a MoveC's via point; None: a MoveL
+
+
+@dataclass(frozen=True)
+class BlendedPlan:
+    trajectory: Trajectory | None  # None when it stops
+    moves: np.ndarray | None  # (N,) the move of every sample (a blend: the move it leads into)
+    stop: Stop | None
+    failed_move: int | None
+
+
+def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
+                       flange_from_tcp=None) -> BlendedPlan:
+    """Plan ``moves`` from joints q_start [rad]; the TCP pose times ``flange_from_tcp``
+    ((4, 4), default identity) is the model's target. Raises
+    :class:`motion.movec.ArcError` (with the move's index) for a MoveC whose points make no
+    circle."""
+    flange_from_tcp = np.eye(4) if flange_from_tcp is None else flange_from_tcp
+    previous = model.fk(q_start) @ np.linalg.inv(flange_from_tcp)
+    pieces, kept = [], []
+    for index, move in enumerate(moves):
+        try:
+            piece = LinePiece(previous, move.target) if move.via is None \
+                else Arc.through(previous, move.via, move.target)
+        except ArcError as exc:
+            raise ArcError(str(exc), index) from None
+        previous = move.target
+        if piece.length_m > 1e-9 or piece.angle_rad > 1e-9:
+            pieces.append(piece)
+            kept.append(index)
+    if not pieces:
+        return BlendedPlan(at_rest(model, q_start, dt), np.array([len(moves) - 1]), None, None)
+    zones = [moves[i].zone_m for i in kept[:-1]]
+    radii = effective_radii(pieces, zones) if len(pieces) > 1 else np.zeros(0)
+    parts, owners_of_samples = [], []
+    q = np.asarray(q_start, float)
+    label = label_of(model, q, model.fk(q))
+    first = 0
+    for last in [*np.flatnonzero(radii == 0.0), len(pieces) - 1]:
+        run = kept[first:last + 1]
+        run_pieces, owners, _ = blended_pieces(pieces[first:last + 1], radii[first:last])
+        speeds = [min(moves[run[o]].speed_m_s, moves[run[o - 1]].speed_m_s)
+                  if isinstance(p, Blend) else moves[run[o]].speed_m_s
+                  for p, o in zip(run_pieces, owners, strict=True)]
+        chain = Chain.of(run_pieces, speeds, owners, DEFAULT_ORIENTATION_SPEED_RAD_S,
+                         flange_from_tcp)
+        planned = plan_chain(model, q, label, chain, dt, override, weave)
+        if planned.trajectory is None:
+            return BlendedPlan(None, None, planned.stop,
+                               run[chain.owners[planned.piece_stopped]])
+        parts.append(planned.trajectory)
+        sample_moves = np.array([run[chain.owners[p]] for p in planned.pieces])
+        owners_of_samples.append(sample_moves if not owners_of_samples else sample_moves[1:])
+        q = planned.trajectory.q[-1]
+        first = last + 1
+    return BlendedPlan(concatenate(parts), np.concatenate(owners_of_samples), None, None)
