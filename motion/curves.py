@@ -11,6 +11,7 @@ arc (:class:`motion.movec.Arc`), the part of a piece between two parameters
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -28,11 +29,11 @@ class LinePiece:
     def length_m(self) -> float:
         return float(np.linalg.norm(self.end[:3, 3] - self.start[:3, 3]))
 
-    @property
+    @cached_property
     def rotvec(self) -> np.ndarray:
         return Rotation.from_matrix(self.start[:3, :3].T @ self.end[:3, :3]).as_rotvec()
 
-    @property
+    @cached_property
     def angle_rad(self) -> float:
         return float(np.linalg.norm(self.rotvec))
 
@@ -46,8 +47,15 @@ class LinePiece:
         return np.tile(d / n if n > 0 else np.zeros(3), (len(np.atleast_1d(u)), 1))
 
     def rotation(self, u) -> np.ndarray:
-        return self.start[:3, :3] @ Rotation.from_rotvec(
-            np.asarray(u, float)[:, None] * self.rotvec).as_matrix()
+        return slerp(self.start[:3, :3], self.rotvec, u)
+
+
+def slerp(rotation, rotvec, u) -> np.ndarray:
+    """(N, 3, 3): ``rotation`` turned by u times ``rotvec`` (its own frame)."""
+    u = np.asarray(u, float)
+    if not rotvec.any():
+        return np.broadcast_to(rotation, (len(u), 3, 3)).copy()
+    return rotation @ Rotation.from_rotvec(u[:, None] * rotvec).as_matrix()
 
 
 @dataclass(frozen=True)
@@ -118,8 +126,7 @@ class Blend:
         return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-15)
 
     def rotation(self, u):
-        return self.rot_a @ Rotation.from_rotvec(
-            np.asarray(u, float)[:, None] * self.rotvec).as_matrix()
+        return slerp(self.rot_a, self.rotvec, u)
 
 
 @dataclass(frozen=True)
@@ -166,9 +173,11 @@ class Chain:
     def _gather(self, s, what: str, shape) -> np.ndarray:
         index, u = self.locate(np.asarray(s, float))
         out = np.zeros((len(index), *shape))
-        for i in np.unique(index):
-            mask = index == i
-            out[mask] = getattr(self.pieces[i], what)(u[mask])
+        order = np.argsort(index, kind="stable")
+        pieces, starts = np.unique(index[order], return_index=True)
+        for i, begin, end in zip(pieces, starts, [*starts[1:], len(order)], strict=True):
+            rows = order[begin:end]
+            out[rows] = getattr(self.pieces[i], what)(u[rows])
         return out
 
     def position(self, s) -> np.ndarray:

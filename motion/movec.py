@@ -80,5 +80,6 @@ class Arc:
         return -np.sin(theta) * self.e1 + np.cos(theta) * self.e2
 
     def rotation(self, u) -> np.ndarray:
-        return self.start_rotation @ Rotation.from_rotvec(
-            np.asarray(u, float)[:, None] * self.rotvec).as_matrix()
+        from motion.curves import slerp
+
+        return slerp(self.start_rotation, self.rotvec, u)

@@ -329,3 +329,20 @@ def test_collinear_or_coincident_arc_points_are_an_error_on_that_line(er50):
         with pytest.raises(ProgramError) as caught:
             plan_text(er50, f"speed 50\nmovec via={pose_text(via, rpy)} to={pose_text(to, rpy)}")
         assert caught.value.line == 2 and "circle" in str(caught.value)
+
+
+def test_the_fillet_example_blended_is_15_percent_shorter_and_near_every_point(er50):
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    sys.path.insert(0, str(root / "bench"))
+    import program_bench
+
+    from programs.cell import load_cell
+
+    text = (root / "config" / "programs" / "fillet.weld").read_text()
+    program, blended, _ = program_bench.planned(er50, text, load_cell())
+    _, fine, _ = program_bench.planned(er50, program_bench.fine_everywhere(text), load_cell())
+    assert blended.cycle_time_s <= 0.85 * fine.cycle_time_s
+    assert program_bench.path_distance_mm(er50, program, blended) <= 10.0
