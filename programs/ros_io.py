@@ -10,8 +10,12 @@ subscriber still hears the last value. The node lives in this process
 from __future__ import annotations
 
 import threading
+import time
 
 from errors import ControllerError
+
+# How long a new publisher waits for the subscribers the master lists [s].
+CONNECT_TIMEOUT_S = 2.0
 
 
 class RosIO:
@@ -34,9 +38,24 @@ class RosIO:
 
     def _publisher(self, topic, kind):
         if topic not in self._publishers:
-            self._publishers[topic] = self._rospy.Publisher(topic, kind, queue_size=10,
-                                                            latch=True)
+            publisher = self._rospy.Publisher(topic, kind, queue_size=10, latch=True)
+            self._publishers[topic] = publisher
+            # A new publisher is not yet connected to the subscribers the master knows:
+            # wait for them (bounded), so that every change reaches them, not only the last.
+            expected = self._subscriber_count(topic)
+            deadline = time.monotonic() + CONNECT_TIMEOUT_S
+            while publisher.get_num_connections() < expected and time.monotonic() < deadline:
+                time.sleep(0.01)
         return self._publishers[topic]
+
+    def _subscriber_count(self, topic) -> int:
+        import rosgraph
+
+        try:
+            _, subscribers, _ = rosgraph.Master(self._rospy.get_name()).getSystemState()
+        except Exception:  # the master went away: publishing will say so
+            return 0
+        return next((len(nodes) for name, nodes in subscribers if name == topic), 0)
 
     def set_output(self, name: str, value: int) -> None:
         self._publisher(f"/io/{name}", self._bool).publish(self._bool(bool(value)))

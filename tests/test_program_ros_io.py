@@ -1,0 +1,70 @@
+"""A program's I/O on a real ROS 1 master: outputs and the arc published, an input awaited.
+
+The listener is a process of its own: it records /io/clamp (std_msgs/Bool)
+and /io/arc (std_msgs/Int32) and publishes /io/part once the run asks for it.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from ros_fixtures import require, ros_missing
+
+from units import pose_to_operator
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.ros
+
+LISTENER = r"""
+import json, sys, rospy
+from std_msgs.msg import Bool, Int32
+out = open(sys.argv[1], "a", buffering=1)
+rospy.init_node("io_listener", disable_signals=True)
+part = rospy.Publisher("/io/part", Bool, queue_size=1, latch=True)
+def record(topic):
+    def heard(message):
+        out.write(json.dumps({"topic": topic, "data": int(message.data)}) + "\n")
+        if topic == "/io/arc" and message.data == 4:
+            part.publish(Bool(True))  # the part arrives once the arc is on
+    return heard
+rospy.Subscriber("/io/clamp", Bool, record("/io/clamp"))
+rospy.Subscriber("/io/arc", Int32, record("/io/arc"))
+out.write(json.dumps({"topic": "ready"}) + "\n")
+rospy.spin()
+"""
+
+
+def test_set_arc_and_waitdi_on_real_topics(er50, ros_master, tmp_path):
+    require(ros_missing())
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+    pose = "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 30, xyz[2], *rpy)) + "]"
+    program = tmp_path / "io.weld"
+    program.write_text("set do=clamp value=1\narc on schedule=4\n"
+                       "waitdi di=part value=1 timeout=10\n"
+                       f"movel p={pose} speed=200\narc off\nset do=clamp value=0\n")
+    heard = tmp_path / "heard.jsonl"
+    listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
+    try:
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and "ready" not in (
+                heard.read_text() if heard.exists() else ""):
+            time.sleep(0.05)
+        done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output", "ros",
+                               "--json"], cwd=ROOT, env=ros_master.env, capture_output=True,
+                              text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        summary = json.loads(done.stdout)
+        assert summary["status"] == "completed"
+        assert [e["kind"] for e in summary["events"]] == ["set", "arc", "waitdi", "arc", "set"]
+        time.sleep(0.5)
+    finally:
+        listener.terminate()
+        listener.wait(timeout=5)
+    messages = [json.loads(line) for line in heard.read_text().splitlines()][1:]
+    assert [(m["topic"], m["data"]) for m in messages] == [
+        ("/io/clamp", 1), ("/io/arc", 4), ("/io/arc", 0), ("/io/clamp", 0)]
