@@ -20,6 +20,7 @@ from er50_gui.controllers.motion_runner import DEFAULT_OUTPUT, MotionRunner, def
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.path import PathController
 from er50_gui.controllers.poses import PosesController
+from er50_gui.controllers.program import ProgramController
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
 
@@ -38,6 +39,8 @@ class OperatorState:
         self.jog = JogController(self.log, self.runner, self.settings)
         self.path = PathController(self.log, self.runner, self.settings)
         self.kinematics = KinematicsController(self.log, self.runner, lab_cache)
+        self.program = ProgramController(self.log, self.runner, self.settings, clock=clock,
+                                         poses_file=poses_file)
         self._poses_file = poses_file
         self._poses: PosesController | None = None
         self.runner.robot_listeners.append(self._robot_changed)
@@ -61,12 +64,14 @@ class OperatorState:
     def poll(self) -> None:
         self.runner.poll()
         self.kinematics.poll()
+        self.program.poll()
 
     def wait_idle(self, timeout_s: float = 60.0) -> bool:
         return self.runner.wait_idle(timeout_s)
 
     def stop(self) -> None:
-        """The STOP button: halts any motion; a paused or regaining replay is abandoned."""
+        """The STOP button: halts any motion; a paused or regaining replay (or program) ends."""
+        self.program.stop()
         self.path.stop()
 
     def close(self) -> None:
@@ -77,6 +82,7 @@ class OperatorState:
         cleared = [what for what in (self.target.robot_changed(model),
                                      self.path.robot_changed(model)) if what]
         self.jog.robot_changed(model)
+        self.program.robot_changed(model)
         if self._poses is not None:
             self._poses.robot_changed(model)
         what = "X Y Z only" if model.position_only else "X Y Z and roll, pitch, yaw"

@@ -1,0 +1,560 @@
+"""Weld programs in the window: open, check, run, step, pause, resume (regaining), stop, edit.
+
+No tkinter here. The program is planned in the worker (the pre-check, from
+where the robot is) and then executed item by item: each motion through the
+runner (so Stop, the output and the 3D view work as for every motion), the
+events between them here: ``set`` and ``arc`` are recorded with their time,
+``wait`` and ``waitdi`` wait in :meth:`poll` (never in a Tk callback), the
+inputs being the operator's toggles. Pause stops the robot at once; the
+operator may jog; Resume first regains the point where it stopped (a slow
+MoveL), then plans the rest of the program again from that line, so the TCP
+continues on the same line (on a MoveC, on the same circle: the rest of the
+arc's samples give the new via point). Step runs one instruction, every move
+fine. Edits (touch-up, insert a point, delete a line) save the file
+atomically and check it again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+
+from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
+from er50_gui.controllers.operator_log import Level, OperatorLog
+from er50_gui.controllers.settings import SettingsForm
+from errors import ControllerError
+from units import m_to_mm, mm_to_m, pose_to_operator, rad_to_deg
+
+REGAIN_SPEED_MM_S = 25.0
+ON_PATH_M = 1e-6
+_TARGET = re.compile(r"\b(p|to|joints)=\[[^\]]*\]", re.IGNORECASE)
+_INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
+
+
+class ProgramState(enum.Enum):
+    IDLE = "idle"
+    CHECKING = "checking"
+    RUNNING = "running"
+    WAITING = "waiting"  # on a wait or a waitdi
+    PAUSED = "paused"
+    REGAINING = "regaining"
+
+
+@dataclasses.dataclass(frozen=True)
+class ProgramEvent:
+    t_s: float
+    line: int
+    kind: str
+    name: str
+    value: float
+
+
+class ProgramController:
+    def __init__(self, log: OperatorLog, runner: MotionRunner, settings: SettingsForm, *,
+                 clock=time.monotonic, cell_file=None, poses_file=None):
+        self.log, self.runner, self.settings = log, runner, settings
+        self._clock = clock
+        self.cell_file = cell_file
+        self.poses_file = poses_file
+        self.path: Path | None = None
+        self.listing: list[str] = []  # the file's lines as written
+        self.program = None  # programs.resolve.Program, when the text is valid
+        self.plan = None  # the last ProgramPlan
+        self.check_message = ""
+        self.state = ProgramState.IDLE
+        self.current_line: int | None = None
+        self.from_line: int | None = None
+        self.inputs: dict[str, int] = {}
+        self.outputs: dict[str, int] = {}
+        self.arc = 0
+        self.events: list[ProgramEvent] = []
+        self.revision = 0
+        self._items: list = []
+        self._index = 0
+        self._t0 = 0.0
+        self._steps_left: int | None = None  # None: run on; n: pause after n instructions
+        self._deadline: float | None = None
+        self._pausing = False
+        self._resume_line: int | None = None
+        self._resume_via = None  # (line, via [m]) for a MoveC stopped mid-arc
+        self._stop_pose: np.ndarray | None = None
+
+    # ------------------------------------------------------------ file
+    def open(self, path) -> bool:
+        if not self.runner.idle_or_refuse("open a program") or not self._idle():
+            return False
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            self.log.say(Level.ERROR, f"{path.name}: cannot be read ({exc}).")
+            return False
+        self.path, self.listing = path, text.splitlines()
+        self.plan, self.current_line, self.events = None, None, []
+        self.revision += 1
+        if self._resolve():
+            self.log.say(Level.INFO, f"{path.name}: {len(self.program.steps)} instructions; "
+                         "Check plans it from where the robot is.")
+        return self.program is not None
+
+    def _resolve(self) -> bool:
+        from motion.pose_store import POSES_FILE, PoseStore
+        from programs.cell import load_cell
+        from programs.resolve import resolve
+        from programs.syntax import parse_program
+
+        self.program = None
+        try:
+            instructions = parse_program("\n".join(self.listing), str(self.path))
+            self.program = resolve(instructions, str(self.path), self.runner.model,
+                                   load_cell(self.cell_file),
+                                   PoseStore(self.poses_file or POSES_FILE))
+        except ControllerError as exc:
+            self.check_message = str(exc)
+            self.log.say(Level.ERROR, str(exc))
+            line = getattr(exc, "line", None)
+            if line is not None:
+                self.current_line = line
+            return False
+        return True
+
+    def robot_changed(self, model) -> str | None:
+        """A program is checked for its robot: a new robot re-reads it, unchecked."""
+        self.plan = None
+        self.state = ProgramState.IDLE
+        self.revision += 1
+        if self.path is not None and model is not None:
+            self._resolve()
+        return None
+
+    # ------------------------------------------------------------ check, run, step
+    def check(self) -> bool:
+        return self._plan_then("checking the program", lambda plan: None)
+
+    def run(self) -> bool:
+        self._steps_left = None
+        return self._plan_then("checking the program", self._start)
+
+    def step(self) -> bool:
+        """One instruction (moves fine), from the current line when paused, else from the
+        from-line or the top."""
+        if self.state is ProgramState.PAUSED:
+            self._steps_left = 1
+            return self._resume_after_pause()
+        self._steps_left = 1
+        return self._plan_then("checking the program", self._start, fine=True)
+
+    def _plan_then(self, what, then, fine=False, from_line=None, program=None) -> bool:
+        if not self._idle() or not self.runner.idle_or_refuse(what):
+            return False
+        if self.program is None:
+            self.log.say(Level.ERROR, "Open a valid program first.")
+            return False
+        settings = self.settings.settings("run")
+        if settings is None:
+            return False
+        from programs.plan import plan_program
+
+        model, q = self.runner.model, self.runner.q.copy()
+        program = self.program if program is None else program
+        start = self.from_line if from_line is None else from_line
+        override = settings.speed_percent / 100.0
+        if fine:
+            program = dataclasses.replace(program, steps=tuple(
+                dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s
+                for s in program.steps))
+
+        def work():
+            return plan_program(model, program, q, speed_override=override, from_line=start)
+
+        def done(plan):
+            self.state = ProgramState.IDLE
+            self._checked(plan)
+            if plan.ok:
+                then(plan)
+            self.revision += 1
+
+        self.state = ProgramState.CHECKING
+        self.revision += 1
+        return self.runner.run_task(what, work, done,
+                                    plan_of=lambda plan: _timeline_plan(model, plan))
+
+    def _checked(self, plan) -> None:
+        self.plan = plan
+        self.check_message = plan.message
+        if not plan.ok:
+            self.current_line = plan.line
+            self.log.say(Level.WARNING, f"Program check: {plan.message} Nothing runs.")
+        else:
+            self.log.say(Level.INFO, f"Program check: {plan.message}")
+
+    def _start(self, plan) -> None:
+        self.events, self.outputs, self.arc = [], {}, 0
+        self._t0 = self._clock()
+        self._begin(plan)
+
+    def _begin(self, plan) -> None:
+        self._items, self._index = list(plan.items), 0
+        self.state = ProgramState.RUNNING
+        self._advance()
+
+    def _advance(self) -> None:
+        from programs.plan import Motion
+        from programs.resolve import EventKind
+
+        while self._index < len(self._items):
+            if self._steps_left == 0:
+                self._paused_at_boundary()
+                return
+            item = self._items[self._index]
+            if isinstance(item, Motion):
+                self.current_line = int(item.lines[0])
+                self._move(item)
+                return
+            event = item.event
+            self.current_line = event.line
+            if event.kind in (EventKind.WAIT, EventKind.WAITDI):
+                timeout = event.duration_s if event.kind is EventKind.WAIT else event.timeout_s
+                self._deadline = None if timeout is None else self._clock() + timeout
+                self.state = ProgramState.WAITING
+                self.revision += 1
+                self.poll()
+                return
+            if event.kind is EventKind.SET:
+                self.outputs[event.name] = event.value
+            else:
+                self.arc = event.value
+            self._record(event)
+            self._done_item()
+        self._finish("Program completed.", Level.INFO)
+
+    def _done_item(self) -> None:
+        self._index += 1
+        if self._steps_left is not None:
+            self._steps_left -= 1
+
+    def _record(self, event, value=None) -> None:
+        self.events.append(ProgramEvent(self._clock() - self._t0, event.line, event.kind.value,
+                                        event.name, event.value if value is None else value))
+
+    def _move(self, item) -> None:
+        from trajectory_planner import PlanResult, PlanStatus
+
+        trajectory = item.trajectory
+
+        def plan():
+            return PlanResult(PlanStatus.OK, f"Line {self.current_line}.", trajectory, 1.0, None)
+
+        def finished(outcome: MotionOutcome) -> None:
+            self._moved(item, outcome)
+
+        if not self.runner.run_motion(f"program line {self.current_line}", plan, finished):
+            self._finish("The program could not start its motion.", Level.ERROR)
+            return
+        self.state = ProgramState.RUNNING
+        self.revision += 1
+
+    def _moved(self, item, outcome: MotionOutcome) -> None:
+        if outcome.status is MotionStatus.COMPLETED:
+            self._done_item()
+            if self._pausing:  # pressed as the motion ended: pause before the next item
+                self._pausing = False
+                self._paused_at_boundary()
+            elif self.state is ProgramState.RUNNING:
+                self._advance()
+            return
+        if outcome.status is MotionStatus.STOPPED and self._pausing:
+            k = max(min(outcome.samples_done, len(item.lines)) - 1, 0)
+            self.current_line = int(item.lines[k])
+            self._resume_line = self.current_line
+            self._resume_via = self._rest_of_arc(item, k)
+            self._stop_pose = self.runner.model.fk(self.runner.q)
+            self._pausing = False
+            self.state = ProgramState.PAUSED
+            self.log.say(Level.INFO, f"Paused at line {self.current_line}. You may jog; Resume "
+                         "first brings the TCP back to where it stopped.")
+            self.revision += 1
+            return
+        self._finish(f"Program stopped at line {self.current_line}: {outcome.message}",
+                     Level.WARNING)
+
+    def _rest_of_arc(self, item, k):
+        """A via point on the rest of a MoveC stopped at sample k: keeps the circle."""
+        from programs.resolve import MoveKind
+
+        move = self._move_at(self.current_line)
+        if move is None or move.kind is not MoveKind.MOVEC:
+            return None
+        rest = np.flatnonzero(item.lines[k:] == self.current_line) + k
+        if len(rest) < 3:
+            return None
+        return self.current_line, np.asarray(item.trajectory.tcp[rest[len(rest) // 2]])
+
+    def poll(self) -> None:
+        """Waits: a wait's time, a waitdi's input (or its timeout)."""
+        if self.state is not ProgramState.WAITING:
+            return
+        from programs.resolve import EventKind
+
+        event = self._items[self._index].event
+        now = self._clock()
+        if event.kind is EventKind.WAITDI and self.inputs.get(event.name) == event.value:
+            self._record(event)
+        elif self._deadline is not None and now >= self._deadline:
+            if event.kind is EventKind.WAITDI:
+                self._record(event)
+                self._finish(f"Line {event.line}: waitdi {event.name} = {event.value} timed out "
+                             f"after {event.timeout_s:g} s; the program stops here.",
+                             Level.WARNING)
+                return
+            self._record(event, event.duration_s)
+        else:
+            return
+        self.state = ProgramState.RUNNING
+        self._done_item()
+        self._advance()
+
+    # ------------------------------------------------------------ pause, resume, stop
+    def pause(self) -> bool:
+        if self.state is ProgramState.WAITING:
+            self._paused_at_boundary()
+            return True
+        if self.state is not ProgramState.RUNNING or not self.runner.busy:
+            self.log.say(Level.ERROR, "Nothing to pause: no program is running.")
+            return False
+        self._pausing = True
+        self.runner.stop("Pause pressed", stopped_as="paused")
+        return True
+
+    def _paused_at_boundary(self) -> None:
+        self._resume_line = self._next_line()
+        self._resume_via = None
+        self._stop_pose = self.runner.model.fk(self.runner.q)
+        self.state = ProgramState.PAUSED
+        self.current_line = self._resume_line
+        self.revision += 1
+        if self._resume_line is None:
+            self._finish("Program completed.", Level.INFO)
+
+    def _next_line(self) -> int | None:
+        from programs.plan import Motion
+
+        if self._index >= len(self._items):
+            return None
+        item = self._items[self._index]
+        return int(item.lines[0]) if isinstance(item, Motion) else item.event.line
+
+    def resume(self) -> bool:
+        if self.state is not ProgramState.PAUSED:
+            self.log.say(Level.ERROR, "Nothing to resume: pause a program first.")
+            return False
+        self._steps_left = None
+        return self._resume_after_pause()
+
+    def _resume_after_pause(self) -> bool:
+        here = self.runner.model.fk(self.runner.q)
+        if np.linalg.norm(here[:3, 3] - self._stop_pose[:3, 3]) > ON_PATH_M or not np.allclose(
+                here[:3, :3], self._stop_pose[:3, :3], atol=1e-7):
+            return self._regain()
+        return self._replan_rest()
+
+    def _regain(self) -> bool:
+        settings = self.settings.settings("resumed")
+        if settings is None:
+            return False
+        model, q, goal = self.runner.model, self.runner.q.copy(), self._stop_pose.copy()
+        distance_mm = float(m_to_mm(np.linalg.norm(model.fk(q)[:3, 3] - goal[:3, 3])))
+        speed = min(REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
+
+        def plan():
+            from trajectory_planner import plan_movel
+
+            return plan_movel(model, q, goal, float(mm_to_m(speed)),
+                              speed_override=settings.speed_percent / 100.0)
+
+        def regained(outcome: MotionOutcome) -> None:
+            self.state = ProgramState.PAUSED
+            if outcome.status is MotionStatus.COMPLETED:
+                self._replan_rest()
+            else:
+                self.log.say(Level.WARNING, "The program's path was not regained; it stays "
+                             "paused. Resume tries again.")
+            self.revision += 1
+
+        self.log.say(Level.INFO, f"Regaining the program's path: back {distance_mm:.1f} mm at "
+                     f"{speed:g} mm/s to where it paused.")
+        if not self.runner.run_motion("regain program", plan, regained):
+            return False
+        self.state = ProgramState.REGAINING
+        self.revision += 1
+        return True
+
+    def _replan_rest(self) -> bool:
+        if self._resume_line is None:
+            self._finish("Program completed.", Level.INFO)
+            return False
+        program = self.program
+        if self._resume_via is not None:
+            line, via = self._resume_via
+            program = dataclasses.replace(program, steps=tuple(
+                dataclasses.replace(s, via=via) if getattr(s, "line", None) == line and
+                getattr(s, "via", None) is not None else s for s in program.steps))
+        self.state = ProgramState.IDLE
+        return self._plan_then("planning the rest of the program", self._begin,
+                               fine=self._steps_left is not None, from_line=self._resume_line,
+                               program=program)
+
+    def stop(self) -> None:
+        """Stop at once; a running, waiting or paused program ends."""
+        if self.state is not ProgramState.IDLE:
+            self._finish(f"Program stopped at line {self.current_line}.", Level.INFO)
+        self._pausing = False
+
+    def _finish(self, message: str, level: Level) -> None:
+        self.state = ProgramState.IDLE
+        self._items, self._index, self._steps_left, self._deadline = [], 0, None, None
+        self._pausing = False
+        self.log.say(level, message)
+        self.revision += 1
+
+    # ------------------------------------------------------------ inputs
+    def set_input(self, name: str, value: int) -> bool:
+        text = f"{name}={value}"
+        match = _INPUT.match(text)
+        if match is None:
+            self.log.say(Level.ERROR, f"Input {text!r}: allowed NAME=0 or NAME=1.")
+            return False
+        self.inputs[match.group(1)] = int(match.group(2))
+        self.revision += 1
+        self.poll()
+        return True
+
+    # ------------------------------------------------------------ edits
+    def touch_up(self) -> bool:
+        """The current line's point becomes the TCP pose now (its tool and work object)."""
+        line = self._edit_line("touch up")
+        if line is None:
+            return False
+        move = self._move_at(line)
+        if move is None:
+            self.log.say(Level.ERROR, f"Line {line} is not a move: nothing to touch up.")
+            return False
+        text = self.listing[line - 1]
+        code = text.split("#", 1)[0]
+        if "pose=" in code.lower():
+            self.log.say(Level.ERROR, f"Line {line} moves to a named pose: save the pose "
+                         "again on the Named poses tab instead.")
+            return False
+        values = self._joints_text() if "joints=" in code.lower() else self._pose_text(move)
+        key = "joints" if "joints=" in code.lower() else ("to" if "to=" in code.lower() else "p")
+        matches = [m for m in _TARGET.finditer(code) if m.group(1).lower() == key]
+        new = code[:matches[-1].start()] + f"{key}={values}" + code[matches[-1].end():]
+        return self._save(line, [new + text[len(code):]], replace=True,
+                          what=f"Touched up line {line}")
+
+    def insert_point(self) -> bool:
+        """A MoveL to the TCP pose now, after the current line (its tool and work object)."""
+        line = self._edit_line("insert a point")
+        if line is None:
+            return False
+        move = self._state_after(line)
+        return self._save(line + 1, [f"movel p={self._pose_text(move)}"], replace=False,
+                          what=f"Inserted a point as line {line + 1}")
+
+    def delete_line(self) -> bool:
+        line = self._edit_line("delete a line")
+        if line is None:
+            return False
+        return self._save(line, [], replace=True, what=f"Deleted line {line}")
+
+    def _edit_line(self, what) -> int | None:
+        if not self._idle() or self.path is None:
+            self.log.say(Level.ERROR, f"Open a program and stop it to {what}.")
+            return None
+        line = self.current_line
+        if line is None or not 1 <= line <= len(self.listing):
+            self.log.say(Level.ERROR, f"Choose a line of the listing to {what}.")
+            return None
+        return line
+
+    def _save(self, line, new_lines, replace, what) -> bool:
+        from atomic_file import write_text_atomically
+
+        listing = list(self.listing)
+        listing[line - 1:line - 1 + (1 if replace else 0)] = new_lines
+        try:
+            write_text_atomically(self.path, "\n".join(listing) + "\n")
+        except (OSError, ControllerError) as exc:
+            self.log.say(Level.ERROR, f"{self.path.name}: not saved ({exc}).")
+            return False
+        self.listing = listing
+        self.current_line = min(line, len(listing)) if listing else None
+        self.revision += 1
+        self.log.say(Level.INFO, f"{what}; saved {self.path.name}.")
+        if self._resolve():
+            self.check()
+        return True
+
+    def _move_at(self, line):
+        if self.program is None:
+            return None
+        return next((s for s in self.program.steps if getattr(s, "line", None) == line and
+                     hasattr(s, "flange_from_tcp")), None)
+
+    def _state_after(self, line):
+        """The modal state (tool, work object) after ``line``: a probe move resolved there."""
+        from motion.pose_store import POSES_FILE, PoseStore
+        from programs.cell import load_cell
+        from programs.resolve import resolve
+        from programs.syntax import parse_program
+
+        text = "\n".join(self.listing[:line] + ["movel p=[0, 0, 0, 0, 0, 0]"])
+        program = resolve(parse_program(text, str(self.path)), str(self.path),
+                          self.runner.model, load_cell(self.cell_file),
+                          PoseStore(self.poses_file or POSES_FILE))
+        return program.steps[-1]
+
+    def _pose_text(self, move) -> str:
+        from programs.cell import load_cell
+
+        cell = load_cell(self.cell_file)
+        wobj = np.eye(4) if move.wobj in (None, "world") else cell.wobjs[move.wobj]
+        tcp = self.runner.model.fk(self.runner.q) @ np.linalg.inv(move.flange_from_tcp)
+        xyz, rpy = pose_to_operator(np.linalg.inv(wobj) @ tcp)
+        return "[" + ", ".join(_number(v) for v in (*xyz, *rpy)) + "]"
+
+    def _joints_text(self) -> str:
+        return "[" + ", ".join(_number(v) for v in rad_to_deg(self.runner.q)) + "]"
+
+    def _idle(self) -> bool:
+        if self.state not in (ProgramState.IDLE, ProgramState.PAUSED):
+            self.log.say(Level.ERROR, f"The program is {self.state.value}: stop it first.")
+            return False
+        return True
+
+    # ------------------------------------------------------------ view
+    def summary(self) -> str:
+        if self.path is None:
+            return "No program loaded."
+        inputs = " ".join(f"{k}={v}" for k, v in sorted(self.inputs.items())) or "none"
+        return (f"{self.path.name}: {self.state.value}, line {self.current_line or '-'}; "
+                f"arc {self.arc}; inputs {inputs}. {self.check_message}")
+
+
+def _timeline_plan(model, plan):
+    """The program's whole trajectory as a PlanResult, for the 3D view and the plots."""
+    from trajectory_planner import PlanResult, PlanStatus
+
+    trajectory, _ = plan.timeline(model)
+    return PlanResult(PlanStatus.OK if plan.ok else PlanStatus.UNREACHABLE, plan.message,
+                      trajectory, plan.fraction, None)
+
+
+def _number(value: float) -> str:
+    text = f"{value:.3f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text

@@ -1,0 +1,171 @@
+"""The Program tab's controller, display-free: check, run, events, waits, step, pause/regain/resume,
+touch-up, insert and delete with atomic saves."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from gui_testing import WAIT_S, VirtualClock, delivered_q, finish, started, toolbox_tcp
+
+from er50_gui.controllers.jog import JogAxis, JogMode
+from er50_gui.controllers.program import ProgramState
+from units import pose_to_operator
+
+
+def write_program(tmp_path, model, body: str):
+    xyz, rpy = pose_to_operator(model.fk(model.home))
+
+    def pose(dx=0.0, dy=0.0, dz=0.0):
+        return "[" + ", ".join(f"{v:.4f}" for v in (xyz[0] + dx, xyz[1] + dy, xyz[2] + dz,
+                                                      *rpy)) + "]"
+
+    path = tmp_path / "p.weld"
+    path.write_text(body.format(a=pose(0, 100), b=pose(0, 100, -50), c=pose(0, 0, -50),
+                                home=pose()))
+    return path, pose
+
+
+def settle(state, clock, until=lambda: False, steps=2000):
+    """Drive the window's tick: worker results, program waits, time passing."""
+    for _ in range(steps):
+        assert state.wait_idle(WAIT_S)
+        state.poll()
+        if until() or state.program.state in (ProgramState.IDLE, ProgramState.PAUSED) \
+                and not state.runner.busy:
+            return
+        clock.sleep(0.05)
+    raise AssertionError("the program never settled")
+
+
+@pytest.fixture
+def arm():
+    clock = VirtualClock()
+    state = started(clock=clock)
+    yield state, clock
+    state.close()
+
+
+def test_check_and_run_with_events_and_a_waitdi_that_waits_for_its_toggle(arm, tmp_path):
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    path, _ = write_program(tmp_path, model, "speed 200\nzone 10\nmovel p={a}\nmovel p={b}\n"
+                                             "set do=clamp value=1\nwait 0.5\n"
+                                             "waitdi di=part value=1 timeout=30\n"
+                                             "arc on schedule=2\nmovel p={c}\narc off\n")
+    assert program.open(path)
+    assert program.check()
+    settle(state, clock)
+    assert program.plan.ok and "Program of 3 moves" in program.check_message
+    assert program.run()
+    settle(state, clock, until=lambda: program.state is ProgramState.WAITING
+           and program.current_line == 7)
+    assert program.state is ProgramState.WAITING and program.outputs == {"clamp": 1}
+    clock.sleep(5.0)
+    state.poll()
+    assert program.state is ProgramState.WAITING  # the input has not come
+    assert program.set_input("part", 1)
+    settle(state, clock)
+    assert program.state is ProgramState.IDLE and "Program completed" in state.log.status_line
+    assert [(e.line, e.kind, e.value) for e in program.events] == [
+        (5, "set", 1), (6, "wait", 0.5), (7, "waitdi", 1), (8, "arc", 2), (10, "arc", 0)]
+    assert program.events[1].t_s - program.events[0].t_s == pytest.approx(0.5, abs=0.06)
+    np.testing.assert_allclose(toolbox_tcp(model, state.runner.q)[:3, 3],
+                               program.program.steps[-2].target[:3, 3], atol=1e-6)
+
+
+def test_a_waitdi_that_times_out_stops_the_program_at_its_line(arm, tmp_path):
+    state, clock = arm
+    program = state.program
+    path, _ = write_program(tmp_path, state.runner.model,
+                            "movel p={a}\nwaitdi di=part value=1 timeout=2\nmovel p={home}\n")
+    assert program.open(path) and program.run()
+    settle(state, clock)
+    assert program.state is ProgramState.IDLE and program.current_line == 2
+    assert "timed out after 2 s" in state.log.status_line
+
+
+def test_pause_jog_resume_regains_then_continues_on_the_same_line(arm, tmp_path):
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    path, _ = write_program(tmp_path, model, "speed 50\nmovel p={a}\nset do=x value=1\n")
+    assert program.open(path)
+    clock.arm(gate_at_s=1.0)  # virtual time passes only while streaming
+    assert program.run()
+    deadline = time.monotonic() + WAIT_S
+    while not clock.reached.is_set() and time.monotonic() < deadline:
+        state.poll()  # the check's result starts the first motion
+        time.sleep(0.005)
+    assert clock.reached.is_set()
+    assert program.pause()
+    clock.release()
+    finish(state)
+    assert program.state is ProgramState.PAUSED and program.current_line == 2
+    stop = model.fk(state.runner.q)
+    state.jog.set_mode(JogMode.INCREMENTAL)
+    assert state.jog.press(JogAxis(tcp="z"), +1)
+    finish(state)
+    before = len(state.runner.output.delivered)
+    assert program.resume()
+    assert "Regaining the program's path: back 10.0 mm" in state.log.status_line
+    settle(state, clock)
+    assert program.state is ProgramState.IDLE and program.outputs == {"x": 1}
+    sent = [toolbox_tcp(model, q)[:3, 3] for q in delivered_q(state)[before:]]
+    regained = next(i for i, p in enumerate(sent) if np.linalg.norm(p - stop[:3, 3]) < 1e-6)
+    start, end = model.fk(model.home)[:3, 3], program.program.steps[0].target[:3, 3]
+    direction = (end - start) / np.linalg.norm(end - start)
+    for p in sent[regained:]:
+        rel = p - start
+        assert np.linalg.norm(rel - (rel @ direction) * direction) < 1e-5  # on the line
+    np.testing.assert_allclose(sent[-1], end, atol=1e-6)
+
+
+def test_step_runs_one_instruction_at_a_time_every_move_fine(arm, tmp_path):
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    path, _ = write_program(tmp_path, model, "zone 20\nmovel p={a}\nmovel p={b}\n"
+                                             "set do=y value=1\n")
+    assert program.open(path) and program.step()
+    settle(state, clock)
+    assert program.state is ProgramState.PAUSED and program.current_line == 3
+    np.testing.assert_allclose(model.fk(state.runner.q)[:3, 3],
+                               program.program.steps[0].target[:3, 3], atol=1e-6)
+    assert program.step()
+    settle(state, clock)
+    assert program.current_line == 4 and program.outputs == {}
+    assert program.step()
+    settle(state, clock)
+    assert program.outputs == {"y": 1}
+
+
+def test_touch_up_insert_and_delete_save_atomically_and_recheck(arm, tmp_path):
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    path, pose = write_program(tmp_path, model, "tool torch\nwobj table\nmovel p={a}  # seam\n"
+                                                "movel p={b}\n")
+    cell = tmp_path / "cell.yaml"
+    cell.write_text("tools: {torch: {xyz_mm: [0, 0, 100]}}\n"
+                    "wobjs: {table: {xyz_mm: [1000, 0, 0], rpy_deg: [0, 0, 90]}}\n")
+    program.cell_file = cell
+    assert program.open(path)
+    program.current_line = 3
+    assert program.touch_up()
+    settle(state, clock)
+    text = path.read_text().splitlines()
+    assert text[2].startswith("movel p=[") and text[2].endswith("  # seam")
+    # The touched-up point, read back in the table's frame with the torch, is the TCP now.
+    step = program.program.steps[0]
+    np.testing.assert_allclose(step.target @ step.flange_from_tcp, model.fk(state.runner.q),
+                               atol=1e-6)
+    assert program.plan is not None
+    assert program.insert_point()
+    settle(state, clock)
+    assert len(path.read_text().splitlines()) == 5
+    assert path.read_text().splitlines()[3].startswith("movel p=[")
+    program.current_line = 4
+    assert program.delete_line()
+    settle(state, clock)
+    assert len(path.read_text().splitlines()) == 4
+    assert not list(tmp_path.glob("*.tmp*"))
+    del pose
