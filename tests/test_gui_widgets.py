@@ -210,7 +210,7 @@ def test_every_control_can_be_reached_at_small_sizes(xvfb_display, tmp_path, art
         view.root.geometry(f"{size[0]}x{size[1]}+0+0")
         pump_until(view, lambda: (view.root.winfo_width(), view.root.winfo_height()) == size)
         missing = []
-        for tools in (view.jog_tab, view.poses_tab, view.path_tab):
+        for tools in (view.jog_tab, view.poses_tab, view.path_tab, view.program_tab):
             view.tools_tabs.select(tools)
             for views in (view.scene_tab, view.plots_tab, view.kinematics_tab):
                 view.view_tabs.select(views)

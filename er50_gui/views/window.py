@@ -36,6 +36,7 @@ from er50_gui.views.kinematics_view import KinematicsView
 from er50_gui.views.live_view import LiveView
 from er50_gui.views.path_view import PathView
 from er50_gui.views.poses_view import PosesView
+from er50_gui.views.program_view import ProgramView
 from er50_gui.views.solutions_view import SolutionsView
 from er50_gui.views.target_view import TargetView
 from er50_gui.views.widgets import (
@@ -115,12 +116,15 @@ class OperatorWindow:
         self.jog_tab = ttk.Frame(tabs, padding=4)
         self.poses_tab = ttk.Frame(tabs, padding=4)
         self.path_tab = ttk.Frame(tabs, padding=4)
+        self.program_tab = ttk.Frame(tabs, padding=4)
         tabs.add(self.jog_tab, text="Jog")
         tabs.add(self.poses_tab, text="Named poses")
         tabs.add(self.path_tab, text="Path")
+        tabs.add(self.program_tab, text="Program")
         self.jog_view = JogView(self.jog_tab, self.state)
         self.poses_view = PosesView(self.poses_tab, self.state)
         self.path_view = PathView(self.path_tab, self.state, self.folders)
+        self.program_view = ProgramView(self.program_tab, self.state, self.folders)
         # The pose file is read when the operator looks at the poses, not at start-up.
         tabs.bind("<<NotebookTabChanged>>", lambda _e: self._render_poses())
 
@@ -289,6 +293,7 @@ class OperatorWindow:
         if model is not None:
             self.solutions_view.render()
             self.path_view.render()
+            self.program_view.render()
             self.live_view.render(self.scene.fps())
             self._render_scene()
             self._render_plots()
