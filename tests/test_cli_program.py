@@ -31,7 +31,8 @@ def near_home(er50, tmp_path, body: str) -> str:
                                                       *rpy)) + "]"
 
     path = tmp_path / "p.weld"
-    path.write_text(body.format(a=pose(0, 40), b=pose(0, 0), far=pose(5000)))
+    path.write_text(body.format(a=pose(0, 40), b=pose(0, 0), wide=pose(0, 300),
+                                far=pose(5000)))
     return str(path)
 
 
@@ -133,3 +134,22 @@ def test_sim_runs_a_short_program_in_real_time_with_its_events(capsys, er50, tmp
     # Real time: the events happen when the motions before them have been played.
     assert events[2]["t_s"] - events[0]["t_s"] == pytest.approx(0.2, abs=0.05)
     assert summary["duration_s"] >= summary["cycle_time_s"] - 0.05
+
+
+def test_the_pre_check_finds_a_collision_anywhere_before_anything_moves(capsys, er50, tmp_path):
+    xyz, _ = pose_to_operator(er50.fk(er50.home))
+    scene = tmp_path / "block.yaml"
+    scene.write_text("floor_z_mm: 0\nobstacles:\n  - {name: block, shape: box, "
+                     f"size_mm: [80, 80, 80], xyz_mm: [{xyz[0]:.1f}, {xyz[1] + 150:.1f}, "
+                     f"{xyz[2]:.1f}]}}\n")
+    program = near_home(er50, tmp_path, "movel p={a}\nset do=x value=1\nmovel p={wide}\n")
+    code, summary, _ = run_json(capsys, "run", program, "--output", "sim", "--scene", str(scene))
+    assert code == 1 and summary["status"] == "infeasible" and summary["line"] == 3
+    assert "collides" in summary["message"] and "block" in summary["message"]
+    assert summary["events"] == []  # nothing ran, not even the first move's event
+
+
+def test_plot_and_export_of_a_program(capsys, tmp_path):
+    plot = tmp_path / "fillet.png"
+    code, summary, _ = run_json(capsys, "run", FILLET, "--plot", str(plot))
+    assert code == 0 and plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
