@@ -346,3 +346,46 @@ def test_the_fillet_example_blended_is_15_percent_shorter_and_near_every_point(e
     _, fine, _ = program_bench.planned(er50, program_bench.fine_everywhere(text), load_cell())
     assert blended.cycle_time_s <= 0.85 * fine.cycle_time_s
     assert program_bench.path_distance_mm(er50, program, blended) <= 10.0
+
+
+EVENT_STEPS = st.lists(st.one_of(
+    st.tuples(st.just("move"), st.floats(-1, 1), st.floats(-1, 1), st.sampled_from([0, 10])),
+    st.tuples(st.just("wait"), st.sampled_from([0.0, 0.25, 1.0])),
+    st.tuples(st.just("set"), st.sampled_from(["a", "b"]), st.integers(0, 1)),
+    st.tuples(st.just("arc"), st.integers(0, 3))), min_size=1, max_size=6)
+
+
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(EVENT_STEPS)
+def test_random_programs_put_every_event_at_its_time(er50, steps):
+    """An event happens when everything before it has moved and waited, and a run
+    records it then."""
+    centre = home_position_mm(er50)
+    _, rpy = pose_to_operator(er50.fk(er50.home))
+    lines = []
+    for step in steps:
+        if step[0] == "move":
+            point = centre + np.array([0, step[1], step[2]]) * 100
+            lines.append(f"movel p={pose_text(point, rpy)} speed=200 zone={step[3] or 'fine'}")
+        elif step[0] == "wait":
+            lines.append(f"wait {step[1]}")
+        elif step[0] == "set":
+            lines.append(f"set do={step[1]} value={step[2]}")
+        else:
+            lines.append(f"arc on schedule={step[1]}" if step[1] else "arc off")
+    plan = plan_text(er50, "\n".join(lines))
+    assert plan.ok, plan.message
+    clock = 0.0
+    for item in plan.items:
+        if hasattr(item, "trajectory"):
+            assert item.t0_s == pytest.approx(clock)
+            clock += item.trajectory.duration
+        else:
+            assert item.t_s == pytest.approx(clock)
+            clock += item.event.duration_s
+    assert plan.cycle_time_s == pytest.approx(clock)
+    run = run_program(plan, er50, None, RecordingIO())
+    assert run.ok
+    assert [e.t_s for e in run.events] == pytest.approx([e.t_s for e in plan.events])
+    assert [e.line for e in run.events] == [e.event.line for e in plan.events]
