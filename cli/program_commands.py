@@ -130,10 +130,10 @@ def _execute(args, model, plan, inputs, options) -> dict:
             return result
     events = [{"t_s": round(e.t_s, 6), "line": e.line, "kind": e.kind, "name": e.name,
                "value": e.value} for e in result.events]
-    fields = {"status": result.status.value, "duration_s": round(result.duration_s, 6),
-              "events": events, "fraction": round(result.fraction * plan.fraction, 6)}
-    if not result.ok or plan.ok:
-        fields.update(message=result.message, line=result.line)
+    fields = {"duration_s": round(result.duration_s, 6), "events": events,
+              "fraction": round(result.fraction * plan.fraction, 6)}
+    if not result.ok or plan.ok:  # a partial run that completed stays the plan's infeasible
+        fields.update(status=result.status.value, message=result.message, line=result.line)
     return fields
 
 

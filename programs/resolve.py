@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from errors import InputError
 from programs.syntax import Instruction, ProgramError
 from trajectory_planner import Weave
 from units import deg_to_rad, mm_to_m, pose_from_operator
@@ -183,8 +184,6 @@ def _pose(values) -> np.ndarray:
 
 
 def _pose_joints(name, model, pose_store, source, ins) -> np.ndarray:
-    from errors import InputError
-
     try:
         if pose_store is not None:
             return pose_store.get(model.name, name).joints

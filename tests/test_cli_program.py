@@ -75,7 +75,8 @@ def test_an_infeasible_line_is_named_and_nothing_runs(capsys, er50, tmp_path):
     assert code == 1 and summary["status"] == "infeasible" and summary["line"] == 3
     assert summary["events"] == [] and summary["duration_s"] == 0.0
     code, summary, _ = run_json(capsys, "run", program, "--allow-partial")
-    assert code == 1 and [e["line"] for e in summary["events"]] == [1]
+    assert code == 1 and summary["status"] == "infeasible"
+    assert [e["line"] for e in summary["events"]] == [1]
     assert summary["line"] == 3 and summary["duration_s"] > 0
 
 
