@@ -150,9 +150,12 @@ def _run_on_output(args, model, plan, io, options, before):
 
         io = RosIO(io.inputs)
     try:
-        collision = _collision(model, output, plan)
-        if collision is not None:
-            return {"status": "infeasible", "message": collision[1], "line": collision[0]}
+        from programs.plan import with_collision_check
+
+        checked = with_collision_check(model, plan, output.scene, output.urdf_path)
+        if not checked.ok:
+            return {"status": checked.status.value, "message": checked.message,
+                    "line": checked.line}
         try:
             output.open(start_q=plan.motions[0].trajectory.q[0])
         except OutputError as exc:
@@ -174,21 +177,6 @@ def _run_on_output(args, model, plan, io, options, before):
         output.close()
         if hasattr(io, "close"):
             io.close()
-
-
-def _collision(model, output, plan):
-    """(line, sentence) of the first collision anywhere in the program, or None."""
-    if output.scene is None:
-        return None
-    from outputs.collision import CollisionChecker
-
-    trajectory, lines = plan.timeline(model)
-    with CollisionChecker(model, output.urdf_path, output.scene) as checker:
-        found = checker.first_collision(trajectory.times, trajectory.q)
-    if found is None:
-        return None
-    line = int(lines[min(found.sample_index, len(lines) - 1)])
-    return line, f"Line {line}: {found.message}; nothing was executed."
 
 
 def _ask(item) -> bool:

@@ -145,6 +145,25 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate)
 
 
+def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:
+    """The plan, or INFEASIBLE naming the line of the first collision anywhere in it with
+    ``scene`` (and the robot itself): the output's scene, checked before anything moves."""
+    if scene is None or not plan.ok:
+        return plan
+    from outputs.collision import CollisionChecker
+
+    trajectory, lines = plan.timeline(model)
+    if trajectory is None:
+        return plan
+    with CollisionChecker(model, urdf_path, scene) as checker:
+        found = checker.first_collision(trajectory.times, trajectory.q)
+    if found is None:
+        return plan
+    line = int(lines[min(found.sample_index, len(lines) - 1)])
+    return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {found.message}; nothing was "
+                       "executed.", line, (), 0.0, plan.rate_hz)
+
+
 def _chain_group(steps, i) -> list[Move]:
     """The moves from i on that blend into one another (same tool and weave, a zone > 0)."""
     group = [steps[i]]

@@ -169,3 +169,39 @@ def test_touch_up_insert_and_delete_save_atomically_and_recheck(arm, tmp_path):
     assert len(path.read_text().splitlines()) == 4
     assert not list(tmp_path.glob("*.tmp*"))
     del pose
+
+
+def test_the_check_finds_a_collision_with_the_outputs_scene_anywhere_in_the_program(tmp_path):
+    from outputs.base import Output
+    from robot_model import load_robot
+
+    model = load_robot("er50")
+    xyz, _ = pose_to_operator(model.fk(model.home))
+    scene = tmp_path / "block.yaml"
+    scene.write_text("floor_z_mm: 0\nobstacles:\n  - {name: block, shape: box, "
+                     f"size_mm: [80, 80, 80], xyz_mm: [{xyz[0]:.1f}, {xyz[1] + 150:.1f}, "
+                     f"{xyz[2]:.1f}]}}\n")
+
+    class SceneOutput(Output):
+        name = "fake"
+
+        def __init__(self, model):
+            super().__init__(model, scene=scene)
+
+        def _deliver(self, time_s, q, first) -> None:
+            pass
+
+    clock = VirtualClock()
+    state = started(clock=clock, make_output=lambda name, m: SceneOutput(m))
+    try:
+        path, pose = write_program(tmp_path, state.runner.model,
+                                   "movel p={home}\nset do=x value=1\nmovel p=WIDE\n")
+        path.write_text(path.read_text().replace("WIDE", pose(0, 300)))
+        program = state.program
+        assert program.open(path) and program.run()
+        settle(state, clock)
+        assert not program.plan.ok and program.plan.line == 3
+        assert "block" in program.check_message and program.events == []
+        assert program.state is ProgramState.IDLE
+    finally:
+        state.close()

@@ -1,7 +1,8 @@
 """Weld programs in the window: open, check, run, step, pause, resume (regaining), stop, edit.
 
 No tkinter here. The program is planned in the worker (the pre-check, from
-where the robot is) and then executed item by item: each motion through the
+where the robot is, with the collision check of the whole program against the
+output's scene) and then executed item by item: each motion through the
 runner (so Stop, the output and the 3D view work as for every motion), the
 events between them here: ``set`` and ``arc`` are recorded with their time,
 ``wait`` and ``waitdi`` wait in :meth:`poll` (never in a Tk callback), the
@@ -169,8 +170,15 @@ class ProgramController:
                 dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s
                 for s in program.steps))
 
+        output = self.runner.output
+        scene = getattr(output, "scene", None)
+        urdf = getattr(output, "urdf_path", None)
+
         def work():
-            return plan_program(model, program, q, speed_override=override, from_line=start)
+            from programs.plan import with_collision_check
+
+            plan = plan_program(model, program, q, speed_override=override, from_line=start)
+            return with_collision_check(model, plan, scene, urdf)
 
         def done(plan):
             self.state = ProgramState.IDLE
