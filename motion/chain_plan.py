@@ -98,8 +98,15 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
         slowed = True
     sample = worst_sample(q, dt, vmax, amax)
     index, _ = chain.locate(s[[sample]])
-    stop = Stop(PlanStatus.SPEED_LIMITS, f"Near {mm_text(chain.position(s[[sample]])[0])} "
-                f"{not_converged_text(ratio_v, ratio_a)}.", 0.0)
+    where = mm_text(chain.position(s[[sample]])[0])
+    if weave is not None:  # the weave runs on time: playing the seam slower does not help
+        reason = (f"the weave ({weave.width_m * 1000:g} mm at {weave.freq_hz:g} Hz) needs "
+                  f"{max(ratio_v, ratio_a) * 100:.0f} % of a joint's "
+                  f"{'speed' if ratio_v >= ratio_a else 'acceleration'} limit: lower its "
+                  "frequency or width")
+    else:
+        reason = not_converged_text(ratio_v, ratio_a)
+    stop = Stop(PlanStatus.SPEED_LIMITS, f"Near {where} {reason}.", 0.0)
     return ChainMotion(None, None, None, stop, int(index[0]), False)
 
 

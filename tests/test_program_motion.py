@@ -232,23 +232,31 @@ def test_blended_pieces_are_tangent_continuous_and_within_the_radius():
 
 
 @pytest.mark.parametrize("shape", ["zigzag", "sine", "triangle"])
-def test_weave_width_and_frequency_within_one_percent_across_travel_and_tool_z(er50, shape):
-    centre = home_position_mm(er50)
-    _, rpy = pose_to_operator(er50.fk(er50.home))
-    end = centre + [0, 60, 0]
-    plan = plan_text(er50, f"weave shape={shape} width=4 freq=2 dwell=0.05\n"
-                           f"movel p={pose_text(end, rpy)} speed=10\n")
+@pytest.mark.parametrize("robot", ["er50", "puma"])
+def test_weave_width_and_frequency_within_one_percent_across_travel_and_tool_z(request, robot,
+                                                                               shape):
+    model = request.getfixturevalue(robot)
+    centre = home_position_mm(model)
+    _, rpy = pose_to_operator(model.fk(model.home))
+    tool_z = model.fk(model.home)[:3, 2]
+    travel = np.cross(tool_z, [1.0, 0.0, 0.0])  # a seam across the tool's z
+    travel /= np.linalg.norm(travel)
+    end = centre + 60 * travel
+    # The Puma's joint accelerations (the robot file's defaults) take a 4 mm weave at 1 Hz.
+    freq = 2.0 if robot == "er50" else 1.0
+    plan = plan_text(model, f"weave shape={shape} width=4 freq={freq:g} dwell=0.05\n"
+                            f"movel p={pose_text(end, rpy)} speed=10\n")
     assert plan.ok, plan.message
-    trajectory, _ = plan.timeline(er50)
-    tcp = tcp_of(er50, trajectory.q) * 1000
+    trajectory, _ = plan.timeline(model)
+    tcp = tcp_of(model, trajectory.q) * 1000
     t = trajectory.times
-    lateral_axis = np.cross(er50.fk(er50.home)[:3, 2], [0, 1, 0])
-    lateral_axis /= np.linalg.norm(lateral_axis)
+    lateral_axis = np.cross(tool_z, travel)
     rel = tcp - centre
     lateral = rel @ lateral_axis
-    # Across the seam only: nothing along the tool's z beyond the seam's own line.
-    assert np.abs(rel @ er50.fk(er50.home)[:3, 2]).max() < 0.01
+    # Across the seam only: nothing along the tool's z.
+    assert np.abs(rel @ tool_z).max() < 0.01
     cruise = (t > 0.5) & (t < t[-1] - 0.5)
+    assert np.count_nonzero(cruise) > 4 * trajectory.rate_hz / freq  # several periods
     assert lateral[cruise].max() - lateral[cruise].min() == pytest.approx(4.0, rel=0.01)
     # Frequency from upward zero crossings, interpolated between samples.
     x = lateral[cruise]
@@ -256,9 +264,9 @@ def test_weave_width_and_frequency_within_one_percent_across_travel_and_tool_z(e
     up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
     crossings = times[up] - x[up] * (times[up + 1] - times[up]) / (x[up + 1] - x[up])
     period = np.diff(crossings).mean()
-    assert 1.0 / period == pytest.approx(2.0, rel=0.01)
+    assert 1.0 / period == pytest.approx(freq, rel=0.01)
     # The speed along the seam stays as programmed while cruising.
-    along = np.gradient(rel[:, 1], t)
+    along = np.gradient(rel @ travel, t)
     assert np.median(along[cruise]) == pytest.approx(10.0, rel=0.01)
 
 
