@@ -142,7 +142,7 @@ class Chain:
     pieces: tuple
     speeds_m_s: np.ndarray  # (P,) programmed TCP speed per piece
     extents_m: np.ndarray  # (P,)
-    flange_from_tcp: np.ndarray  # (4, 4): tool_model^-1 ... see programs.resolve
+    flange_from_tcp: np.ndarray  # (4, 4): a TCP pose times this is the model's target
     owners: tuple[int, ...]  # per piece: the index of the move it belongs to
 
     @classmethod

@@ -100,6 +100,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                            "an arm with a full TCP pose for weld programs")
     check_robot(instructions, source, robot_arg, model)
     tool_model = model.spec.tool
+    # The modal state, kept as a move: each move instruction copies it with its own target.
     state = Move(MoveKind.MOVEL, 0, None, None, None, float(mm_to_m(DEFAULT_SPEED_MM_S)), 1.0,
                  0.0, None, np.eye(4), None, None)
     wobj_frame = np.eye(4)

@@ -397,3 +397,26 @@ def test_random_programs_put_every_event_at_its_time(er50, steps):
     assert run.ok
     assert [e.t_s for e in run.events] == pytest.approx([e.t_s for e in plan.events])
     assert [e.line for e in run.events] == [e.event.line for e in plan.events]
+
+
+def test_a_cell_tool_replaces_the_robot_files_own_tool(tmp_path):
+    """The robot file's tool is the default TCP; a cell tool is mounted on the flange instead."""
+    import yaml
+
+    document = yaml.safe_load(open("config/robots/er50.yaml"))
+    document["tool"] = {"xyz_m": [0.0, 0.05, 0.1], "rpy_deg": [0, 0, 45]}
+    path = tmp_path / "er50_tooled.yaml"
+    path.write_text(yaml.safe_dump(document))
+    model = load_robot(path)
+    file_tool = SE3.Trans(0, 0.05, 0.1) * SE3.Rz(math.radians(45))
+    target = (1324.0, -707.0, 680.0, 180.0, 0.0, 150.0)
+    plan = plan_text(model, "tool torch\nwobj table\n"
+                            f"movel p=[{', '.join(str(v) for v in target)}]\n",
+                     q_start=model.home)
+    assert plan.ok, plan.message
+    torch = SE3.Trans(0.010, 0, 0.200) * SE3.RPY(0, math.radians(15), 0, order="zyx")
+    table = SE3.Trans(0.100, -0.050, 0.020) * SE3.Rz(math.radians(30))
+    got = model.robot.fkine(plan.motions[0].trajectory.q[-1]) * file_tool.inv() * torch
+    wanted = table * SE3.Trans(np.array(target[:3]) / 1000) * SE3.RPY(
+        np.radians(target[3:]), order="zyx")
+    assert np.allclose(got.A, wanted.A, atol=1e-6)
