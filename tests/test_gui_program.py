@@ -205,3 +205,40 @@ def test_the_check_finds_a_collision_with_the_outputs_scene_anywhere_in_the_prog
         assert program.state is ProgramState.IDLE
     finally:
         state.close()
+
+
+def test_a_movec_paused_mid_arc_resumes_on_the_same_circle(arm, tmp_path):
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    path, pose = write_program(tmp_path, model, "speed 40\nmovec via=VIA to=END\n")
+    path.write_text(path.read_text().replace("VIA", pose(0, 60, -20)).replace(
+        "END", pose(0, 120, 0)))
+    assert program.open(path)
+    clock.arm(gate_at_s=1.5)
+    assert program.run()
+    deadline = time.monotonic() + WAIT_S
+    while not clock.reached.is_set() and time.monotonic() < deadline:
+        state.poll()
+        time.sleep(0.005)
+    assert program.pause()
+    clock.release()
+    finish(state)
+    assert program.state is ProgramState.PAUSED
+    before = len(state.runner.output.delivered)
+    assert program.resume()
+    settle(state, clock)
+    assert program.state is ProgramState.IDLE
+    move = program.program.steps[0]
+    a = model.fk(model.home)[:3, 3]
+    b, c = move.via, move.target[:3, 3]
+    u, v = b - a, c - a
+    w = np.cross(u, v)
+    centre = a + np.cross(u.dot(u) * v - v.dot(v) * u, w) / (2 * w.dot(w))
+    normal = w / np.linalg.norm(w)
+    radius = np.linalg.norm(a - centre)
+    assert len(delivered_q(state)[before:]) > 50  # the rest of the arc, after the stop
+    for q in delivered_q(state)[before:]:
+        rel = toolbox_tcp(model, q)[:3, 3] - centre
+        assert abs(rel @ normal) < 1e-5
+        assert abs(np.linalg.norm(rel - (rel @ normal) * normal) - radius) < 1e-5
+    np.testing.assert_allclose(toolbox_tcp(model, state.runner.q)[:3, 3], c, atol=1e-6)
