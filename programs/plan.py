@@ -57,6 +57,7 @@ class ProgramPlan:
     items: tuple  # Motion | TimedEvent, in order
     fraction: float  # share of the moves planned
     rate_hz: float
+    start_q: np.ndarray | None = None  # [rad]: where a wait before the first motion holds
 
     @property
     def ok(self) -> bool:
@@ -85,10 +86,11 @@ class ProgramPlan:
             if isinstance(item, Motion):
                 parts.append(item.trajectory)
                 lines.append(item.lines if not parts[:-1] else item.lines[1:])
-            elif item.event.duration_s > 0 and parts:
-                hold = held(model, parts[-1].q[-1], item.event.duration_s, self.rate_hz)
+            elif item.event.duration_s > 0 and (parts or self.start_q is not None):
+                q = parts[-1].q[-1] if parts else self.start_q
+                hold = held(model, q, item.event.duration_s, self.rate_hz)
+                lines.append(np.full(len(hold) - (1 if parts else 0), item.event.line))
                 parts.append(hold)
-                lines.append(np.full(len(hold) - 1, item.event.line))
         if not parts:
             return None, None
         return concatenate(parts), np.concatenate(lines)
@@ -110,7 +112,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     override = float(speed_override)
     steps = [s for s in program.steps if from_line is None or s.line >= from_line]
     moves_total = sum(isinstance(s, Move) for s in steps) or 1
-    q = np.asarray(q_start, float)
+    q = q_start = np.asarray(q_start, float)
     # The start checked as every MoveJ checks it (rate and override too).
     invalid = plan_movej(model, q, q, override, rate)
     if not invalid.ok:
@@ -132,7 +134,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         if failure is not None:
             line, reason = failure
             return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
-                               tuple(items), done / moves_total, rate)
+                               tuple(items), done / moves_total, rate, q_start)
         trajectory, lines = motion
         items.append(Motion(trajectory, lines, t))
         t += trajectory.duration
@@ -142,7 +144,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     message = (f"Program of {moves_total if done else 0} moves and "
                f"{sum(isinstance(x, TimedEvent) for x in items)} events planned: cycle time "
                f"{t:.2f} s.")
-    return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate)
+    return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start)
 
 
 def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:

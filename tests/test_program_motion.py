@@ -393,6 +393,10 @@ def test_random_programs_put_every_event_at_its_time(er50, steps):
             assert item.t_s == pytest.approx(clock)
             clock += item.event.duration_s
     assert plan.cycle_time_s == pytest.approx(clock)
+    trajectory, lines = plan.timeline(er50)
+    if trajectory is not None:  # the export: motions and waits, one line per sample
+        assert len(lines) == len(trajectory)
+        assert trajectory.duration == pytest.approx(plan.cycle_time_s, abs=0.011 * len(steps))
     run = run_program(plan, er50, None, RecordingIO())
     assert run.ok
     assert [e.t_s for e in run.events] == pytest.approx([e.t_s for e in plan.events])
