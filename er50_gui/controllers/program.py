@@ -11,8 +11,7 @@ operator may jog; Resume first regains the point where it stopped (a slow
 MoveL), then plans the rest of the program again from that line, so the TCP
 continues on the same line (on a MoveC, on the same circle: the rest of the
 arc's samples give the new via point). Step runs one instruction, every move
-fine. Edits (touch-up, insert a point, delete a line) save the file
-atomically and check it again.
+fine. Edits (:mod:`.program_edits`) save the file atomically and check it again.
 """
 
 from __future__ import annotations
@@ -25,15 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
+from er50_gui.controllers import program_edits
 from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
-from units import m_to_mm, mm_to_m, pose_to_operator, rad_to_deg
+from units import m_to_mm, mm_to_m
 
 REGAIN_SPEED_MM_S = 25.0
 ON_PATH_M = 1e-6
-_TARGET = re.compile(r"\b(p|to|joints)=\[[^\]]*\]", re.IGNORECASE)
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
 
@@ -104,8 +103,6 @@ class ProgramController:
         return self.program is not None
 
     def _resolve(self) -> bool:
-        from motion.pose_store import POSES_FILE, PoseStore
-        from programs.cell import load_cell
         from programs.resolve import resolve
         from programs.syntax import parse_program
 
@@ -113,8 +110,7 @@ class ProgramController:
         try:
             instructions = parse_program("\n".join(self.listing), str(self.path))
             self.program = resolve(instructions, str(self.path), self.runner.model,
-                                   load_cell(self.cell_file),
-                                   PoseStore(self.poses_file or POSES_FILE))
+                                   self.cell(), self.pose_store())
         except ControllerError as exc:
             self.check_message = str(exc)
             self.log.say(Level.ERROR, str(exc))
@@ -295,7 +291,7 @@ class ProgramController:
         """A via point on the rest of a MoveC stopped at sample k: keeps the circle."""
         from programs.resolve import MoveKind
 
-        move = self._move_at(self.current_line)
+        move = self.move_at(self.current_line)
         if move is None or move.kind is not MoveKind.MOVEC:
             return None
         rest = np.flatnonzero(item.lines[k:] == self.current_line) + k
@@ -445,99 +441,43 @@ class ProgramController:
     # ------------------------------------------------------------ edits
     def touch_up(self) -> bool:
         """The current line's point becomes the TCP pose now (its tool and work object)."""
-        line = self._edit_line("touch up")
-        if line is None:
-            return False
-        move = self._move_at(line)
-        if move is None:
-            self.log.say(Level.ERROR, f"Line {line} is not a move: nothing to touch up.")
-            return False
-        text = self.listing[line - 1]
-        code = text.split("#", 1)[0]
-        if "pose=" in code.lower():
-            self.log.say(Level.ERROR, f"Line {line} moves to a named pose: save the pose "
-                         "again on the Named poses tab instead.")
-            return False
-        values = self._joints_text() if "joints=" in code.lower() else self._pose_text(move)
-        key = "joints" if "joints=" in code.lower() else ("to" if "to=" in code.lower() else "p")
-        matches = [m for m in _TARGET.finditer(code) if m.group(1).lower() == key]
-        new = code[:matches[-1].start()] + f"{key}={values}" + code[matches[-1].end():]
-        return self._save(line, [new + text[len(code):]], replace=True,
-                          what=f"Touched up line {line}")
+        return program_edits.touch_up(self)
 
     def insert_point(self) -> bool:
         """A MoveL to the TCP pose now, after the current line (its tool and work object)."""
-        line = self._edit_line("insert a point")
-        if line is None:
-            return False
-        move = self._state_after(line)
-        return self._save(line + 1, [f"movel p={self._pose_text(move)}"], replace=False,
-                          what=f"Inserted a point as line {line + 1}")
+        return program_edits.insert_point(self)
 
     def delete_line(self) -> bool:
-        line = self._edit_line("delete a line")
-        if line is None:
-            return False
-        return self._save(line, [], replace=True, what=f"Deleted line {line}")
+        return program_edits.delete_line(self)
 
-    def _edit_line(self, what) -> int | None:
-        if not self._idle() or self.path is None:
-            self.log.say(Level.ERROR, f"Open a program and stop it to {what}.")
-            return None
-        line = self.current_line
-        if line is None or not 1 <= line <= len(self.listing):
-            self.log.say(Level.ERROR, f"Choose a line of the listing to {what}.")
-            return None
-        return line
-
-    def _save(self, line, new_lines, replace, what) -> bool:
-        from atomic_file import write_text_atomically
-
-        listing = list(self.listing)
-        listing[line - 1:line - 1 + (1 if replace else 0)] = new_lines
-        try:
-            write_text_atomically(self.path, "\n".join(listing) + "\n")
-        except (OSError, ControllerError) as exc:
-            self.log.say(Level.ERROR, f"{self.path.name}: not saved ({exc}).")
-            return False
+    def edited(self, listing, line, what) -> None:
+        """An edit was saved: take the new text, then read and check it again."""
         self.listing = listing
         self.current_line = min(line, len(listing)) if listing else None
         self.revision += 1
         self.log.say(Level.INFO, f"{what}; saved {self.path.name}.")
         if self._resolve():
             self.check()
-        return True
 
-    def _move_at(self, line):
+    def move_at(self, line):
         if self.program is None:
             return None
         return next((s for s in self.program.steps if getattr(s, "line", None) == line and
                      hasattr(s, "flange_from_tcp")), None)
 
-    def _state_after(self, line):
-        """The modal state (tool, work object) after ``line``: a probe move resolved there."""
+    def cell(self):
+        from programs.cell import load_cell
+
+        return load_cell(self.cell_file)
+
+    def pose_store(self):
         from motion.pose_store import POSES_FILE, PoseStore
-        from programs.cell import load_cell
-        from programs.resolve import resolve
-        from programs.syntax import parse_program
 
-        text = "\n".join(self.listing[:line] + ["movel p=[0, 0, 0, 0, 0, 0]"])
-        program = resolve(parse_program(text, str(self.path)), str(self.path),
-                          self.runner.model, load_cell(self.cell_file),
-                          PoseStore(self.poses_file or POSES_FILE))
-        return program.steps[-1]
+        return PoseStore(self.poses_file or POSES_FILE)
 
-    def _pose_text(self, move) -> str:
-        from programs.cell import load_cell
-
-        cell = load_cell(self.cell_file)
-        wobj = np.eye(4) if move.wobj in (None, "world") else cell.wobjs[move.wobj]
-        tcp = self.runner.model.fk(self.runner.q) @ np.linalg.inv(move.flange_from_tcp)
-        xyz, rpy = pose_to_operator(np.linalg.inv(wobj) @ tcp)
-        return "[" + ", ".join(_number(v) for v in (*xyz, *rpy)) + "]"
-
-    def _joints_text(self) -> str:
-        return "[" + ", ".join(_number(v) for v in rad_to_deg(self.runner.q)) + "]"
+    def editable(self) -> bool:
+        """Edits wait until the program is stopped or paused."""
+        return self._idle()
 
     def _idle(self) -> bool:
         if self.state not in (ProgramState.IDLE, ProgramState.PAUSED):
@@ -561,8 +501,3 @@ def _timeline_plan(model, plan):
     trajectory, _ = plan.timeline(model)
     return PlanResult(PlanStatus.OK if plan.ok else PlanStatus.UNREACHABLE, plan.message,
                       trajectory, plan.fraction, None)
-
-
-def _number(value: float) -> str:
-    text = f"{value:.3f}".rstrip("0").rstrip(".")
-    return "0" if text in ("-0", "") else text
