@@ -157,7 +157,7 @@ def _run_on_output(args, model, plan, io, options, before):
             return {"status": checked.status.value, "message": checked.message,
                     "line": checked.line}
         try:
-            output.open(start_q=plan.motions[0].trajectory.q[0])
+            output.open(start_q=plan.start_q)
         except OutputError as exc:
             return {"status": "failed", "message": str(exc), "line": None}
         stop = threading.Event()

@@ -154,3 +154,12 @@ def test_plot_and_export_of_a_program(capsys, tmp_path):
     plot = tmp_path / "fillet.png"
     code, summary, _ = run_json(capsys, "run", FILLET, "--plot", str(plot))
     assert code == 0 and plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_program_of_events_only_runs_on_an_output(capsys, tmp_path):
+    program = tmp_path / "events.weld"
+    program.write_text("set do=x value=1\nwait 0.1\narc on\n")
+    code, summary, err = run_json(capsys, "run", str(program), "--output", "sim")
+    assert code == 0, err
+    assert [(e["kind"], e["value"]) for e in summary["events"]] == [
+        ("set", 1), ("wait", 0.1), ("arc", 1)]
