@@ -4,9 +4,10 @@ No tkinter here. The program is planned in the worker (the pre-check, from
 where the robot is, with the collision check of the whole program against the
 output's scene) and then executed item by item: each motion through the
 runner (so Stop, the output and the 3D view work as for every motion), the
-events between them here: ``set`` and ``arc`` are recorded with their time,
-``wait`` and ``waitdi`` wait in :meth:`poll` (never in a Tk callback), the
-inputs being the operator's toggles. Pause stops the robot at once; the
+events between them here: ``set`` and ``arc`` are recorded with their time
+(and published with the ros output), ``wait`` and ``waitdi`` wait in
+:meth:`poll` (never in a Tk callback), the inputs being the operator's toggles
+or, with the ros output, their ``/io/NAME`` topics. Pause stops the robot at once; the
 operator may jog; Resume first regains the point where it stopped (a slow
 MoveL), then plans the rest of the program again from that line, so the TCP
 continues on the same line (on a MoveC, on the same circle: the rest of the
@@ -83,6 +84,7 @@ class ProgramController:
         self._resume_line: int | None = None
         self._resume_via = None  # (line, via [m]) for a MoveC stopped mid-arc
         self._stop_pose: np.ndarray | None = None
+        self._ros = None  # programs.ros_io.RosIO, made when the ros output first needs it
 
     # ------------------------------------------------------------ file
     def open(self, path) -> bool:
@@ -198,11 +200,15 @@ class ProgramController:
             self.log.say(Level.INFO, f"Program check: {plan.message}")
 
     def _start(self, plan) -> None:
+        if not self._connect_io():
+            return
         self.events, self.outputs, self.arc = [], {}, 0
         self._t0 = self._clock()
         self._begin(plan)
 
     def _begin(self, plan) -> None:
+        if not self._connect_io():
+            return
         self._items, self._index = list(plan.items), 0
         self.state = ProgramState.RUNNING
         self._advance()
@@ -231,8 +237,12 @@ class ProgramController:
                 return
             if event.kind is EventKind.SET:
                 self.outputs[event.name] = event.value
+                if self._ros_io() is not None:
+                    self._ros_io().set_output(event.name, event.value)
             else:
                 self.arc = event.value
+                if self._ros_io() is not None:
+                    self._ros_io().set_arc(event.value)
             self._record(event)
             self._done_item()
         self._finish("Program completed.", Level.INFO)
@@ -307,7 +317,7 @@ class ProgramController:
 
         event = self._items[self._index].event
         now = self._clock()
-        if event.kind is EventKind.WAITDI and self.inputs.get(event.name) == event.value:
+        if event.kind is EventKind.WAITDI and self._input(event.name) == event.value:
             self._record(event)
         elif self._deadline is not None and now >= self._deadline:
             if event.kind is EventKind.WAITDI:
@@ -412,6 +422,30 @@ class ProgramController:
         return self._plan_then("planning the rest of the program", self._begin,
                                fine=self._steps_left is not None, from_line=self._resume_line,
                                program=program)
+
+    def _ros_io(self):
+        """With the ros output, the program's I/O on ROS topics (:mod:`programs.ros_io`)."""
+        return self._ros if self.runner.output_name == "ros" else None
+
+    def _connect_io(self) -> bool:
+        """The ros output's I/O node, made before the first event of a run; False if it fails."""
+        if self.runner.output_name != "ros" or self._ros is not None:
+            return True
+        from programs.ros_io import RosIO
+
+        try:
+            self._ros = RosIO()
+        except ControllerError as exc:
+            self.log.say(Level.ERROR, f"The program's I/O cannot reach ROS ({exc}); "
+                         "nothing runs.")
+            return False
+        return True
+
+    def _input(self, name: str) -> int | None:
+        """A digital input: from its ROS topic with the ros output, else the toggles."""
+        ros = self._ros_io()
+        heard = None if ros is None else ros.read_input(name)
+        return self.inputs.get(name) if heard is None else heard
 
     def stop(self) -> None:
         """Stop at once; a running, waiting or paused program ends."""
