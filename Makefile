@@ -52,6 +52,7 @@ bench: setup
 	$(PY) bench/path_bench.py
 	$(PY) bench/lab_bench.py
 	$(PY) bench/output_bench.py
+	$(PY) bench/program_bench.py
 	$(PY) bench/gui_bench.py
 
 lint: setup
