@@ -17,6 +17,7 @@ import numpy as np
 
 from motion import path_kernels
 from motion.branch_tracking import MAX_SLOWDOWN, explain_stop, follow
+from motion.curves import Blend
 from motion.movel import DEFAULT_RAMP_S, Stop
 from motion.plan_checks import MAX_TCP_ACCEL_M_S2
 from motion.plan_result import PlanStatus, mm_text
@@ -39,6 +40,8 @@ from motion.trajectory import Trajectory, sampled_trajectory
 GRID_STEP_M = 0.002
 MIN_GRID_NODES = 16
 MAX_GRID_NODES = 4000
+BLEND_NODES = 33
+CURVATURE_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,7 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     ahead = np.concatenate([cap[1:], cap[-1:]])
     v_s = np.minimum(cap, ahead) * override / total
     u_limit, _ = speed_limit_curve(grid, q_grid, v_s, vmax * LIMIT_MARGIN)
+    u_limit = np.minimum(u_limit, _curvature_limit(grid, q_grid, amax * LIMIT_MARGIN))
     try:
         law = slowed_law(grid, q_grid, u_limit, a_s, amax * LIMIT_MARGIN)
     except StandstillError as exc:
@@ -110,9 +114,34 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     return ChainMotion(None, None, None, stop, int(index[0]), False)
 
 
+def _curvature_limit(s, q, amax) -> np.ndarray:
+    """Largest s'^2 per node at which the joints' accelerations along a curve (q'' s'^2)
+    use at most :data:`CURVATURE_SHARE` of their limits, leaving the rest for speeding up
+    and slowing down (a blend's turn, which the time law alone does not see)."""
+    ds = np.diff(s)
+    keep = ds > 1e-15
+    dq_ds = np.diff(q, axis=0)[keep] / ds[keep][:, None]
+    mid = 0.5 * (s[1:] + s[:-1])[keep]
+    qpp = np.zeros_like(q)
+    if len(dq_ds) > 1:
+        inner = np.diff(dq_ds, axis=0) / np.diff(mid)[:, None]
+        # per node: the second derivative of the intervals around it
+        at = np.clip(np.searchsorted(mid, s) - 1, 0, len(inner) - 1)
+        qpp = inner[at]
+    with np.errstate(divide="ignore"):
+        per_joint = CURVATURE_SHARE * amax / np.abs(qpp)
+    return np.min(per_joint, axis=1)
+
+
 def _grid(chain) -> np.ndarray:
+    """Nodes of the speed limit curve: evenly spread, every piece's ends, and
+    :data:`BLEND_NODES` inside each blend, whose curvature the joints' accelerations feel."""
     count = int(np.clip(math.ceil(chain.total_m / GRID_STEP_M), MIN_GRID_NODES, MAX_GRID_NODES))
-    return np.unique(np.concatenate([np.linspace(0.0, 1.0, count), chain.bounds]))
+    bounds = chain.bounds
+    nodes = [np.linspace(0.0, 1.0, count), bounds]
+    nodes += [np.linspace(bounds[i], bounds[i + 1], BLEND_NODES)
+              for i, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
+    return np.unique(np.concatenate(nodes))
 
 
 def _weave_offset(chain, weave, times, s) -> np.ndarray:

@@ -24,7 +24,7 @@ from units import pose_to_operator
 
 CELL = parse_cell({"tools": {"torch": {"xyz_mm": [10, 0, 200], "rpy_deg": [0, 15, 0]}},
                    "wobjs": {"table": {"xyz_mm": [100, -50, 20], "rpy_deg": [0, 0, 30]}}}, "cell")
-PROPERTY = settings(max_examples=15, deadline=None, derandomize=True,
+PROPERTY = settings(max_examples=25, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -118,7 +118,9 @@ def _check_program_geometry(model, data, span_mm):
         assert "circle" in str(exc)
         return False
     if not plan.ok:
-        return False  # unreachable random points: the property is about what can be planned
+        # Random points may be out of reach; blends must never be beyond the joints' limits.
+        assert "limit after slowing down" not in plan.message, plan.message
+        return False
     trajectory, lines = plan.timeline(model)
     ratio_v, ratio_a = limit_ratios(trajectory.q, 1.0 / trajectory.rate_hz, model.max_speed,
                                     model.max_accel)
