@@ -1,0 +1,209 @@
+"""The pre-check: a whole program planned before anything moves.
+
+Moves are grouped into motions: a MoveJ on its own; consecutive MoveL/MoveC
+with one tool and one weave state into one chain whose corners are blended by
+their zones (:mod:`motion.blend`, :mod:`motion.chain_plan`). A move before an
+event, a weave or tool change, or at the end is fine (stops exactly). Events
+(arc, set, waitdi, wait) sit between motions on the timeline. The first line
+that cannot be planned is named with the reason; the plan keeps the motions
+before it (``--allow-partial`` runs those).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from programs.resolve import Event, Move, MoveKind, Program
+from programs.syntax import ProgramError
+from trajectory_planner import (
+    DEFAULT_RATE_HZ,
+    ArcError,
+    CartesianMove,
+    Trajectory,
+    concatenate,
+    plan_blended_moves,
+    plan_movej,
+)
+
+
+class ProgramStatus(enum.Enum):
+    OK = "ok"
+    INFEASIBLE = "infeasible"  # a line cannot be carried out (reach, limits, singularity, ...)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A planned motion: its trajectory and the program line of every sample."""
+
+    trajectory: Trajectory
+    lines: np.ndarray  # (N,) int
+    t0_s: float  # its start on the program's timeline
+
+
+@dataclass(frozen=True)
+class TimedEvent:
+    event: Event
+    t_s: float  # planned time on the timeline (waits for inputs count 0 s here)
+
+
+@dataclass(frozen=True)
+class ProgramPlan:
+    status: ProgramStatus
+    message: str
+    line: int | None  # the first line that fails
+    items: tuple  # Motion | TimedEvent, in order
+    fraction: float  # share of the moves planned
+    rate_hz: float
+    start_q: np.ndarray | None = None  # [rad]: where a wait before the first motion holds
+
+    @property
+    def ok(self) -> bool:
+        return self.status is ProgramStatus.OK
+
+    @property
+    def motions(self) -> list[Motion]:
+        return [item for item in self.items if isinstance(item, Motion)]
+
+    @property
+    def events(self) -> list[TimedEvent]:
+        return [item for item in self.items if isinstance(item, TimedEvent)]
+
+    @property
+    def cycle_time_s(self) -> float:
+        end = 0.0
+        for item in self.items:
+            end = item.t0_s + item.trajectory.duration if isinstance(item, Motion) \
+                else item.t_s + item.event.duration_s
+        return end
+
+    def timeline(self, model) -> tuple[Trajectory | None, np.ndarray | None]:
+        """The whole program as one trajectory (waits held in place) and each sample's line."""
+        parts, lines = [], []
+        for item in self.items:
+            if isinstance(item, Motion):
+                parts.append(item.trajectory)
+                lines.append(item.lines if not parts[:-1] else item.lines[1:])
+            elif item.event.duration_s > 0 and (parts or self.start_q is not None):
+                q = parts[-1].q[-1] if parts else self.start_q
+                hold = held(model, q, item.event.duration_s, self.rate_hz)
+                lines.append(np.full(len(hold) - (1 if parts else 0), item.event.line))
+                parts.append(hold)
+        if not parts:
+            return None, None
+        return concatenate(parts), np.concatenate(lines)
+
+
+def held(model, q, duration_s, rate_hz) -> Trajectory:
+    """Standing at q [rad] for ``duration_s``, sampled at ``rate_hz``."""
+    count = max(int(round(duration_s * rate_hz)), 1)
+    q = np.repeat(np.asarray(q, float)[None, :], count + 1, axis=0)
+    return Trajectory(np.arange(count + 1) / rate_hz, q, np.zeros_like(q), model.joint_names,
+                      rate_hz, np.repeat(model.fk(q[:1])[:, :3, 3], count + 1, axis=0))
+
+
+def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
+                 from_line: int | None = None) -> ProgramPlan:
+    """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""
+    rate = float(rate_hz)
+    dt = 1.0 / rate
+    override = float(speed_override)
+    steps = [s for s in program.steps if from_line is None or s.line >= from_line]
+    moves_total = sum(isinstance(s, Move) for s in steps) or 1
+    q = q_start = np.asarray(q_start, float)
+    # The start checked as every MoveJ checks it (rate and override too).
+    invalid = plan_movej(model, q, q, override, rate)
+    if not invalid.ok:
+        return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
+    items, t, done, i = [], 0.0, 0, 0
+    while i < len(steps):
+        step = steps[i]
+        if isinstance(step, Event):
+            items.append(TimedEvent(step, t))
+            t += step.duration_s
+            i += 1
+            continue
+        if step.kind is MoveKind.MOVEJ:
+            group = [step]
+            motion, failure = _movej(model, step, q, override, dt)
+        else:
+            group = _chain_group(steps, i)
+            motion, failure = _chain(model, program.source, group, q, override, dt)
+        if failure is not None:
+            line, reason = failure
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
+                               tuple(items), done / moves_total, rate, q_start)
+        trajectory, lines = motion
+        items.append(Motion(trajectory, lines, t))
+        t += trajectory.duration
+        q = trajectory.q[-1]
+        done += len(group)
+        i += len(group)
+    message = (f"Program of {moves_total if done else 0} moves and "
+               f"{sum(isinstance(x, TimedEvent) for x in items)} events planned: cycle time "
+               f"{t:.2f} s.")
+    return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start)
+
+
+def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:
+    """The plan, or INFEASIBLE naming the line of the first collision anywhere in it with
+    ``scene`` (and the robot itself): the output's scene, checked before anything moves."""
+    if scene is None or not plan.ok:
+        return plan
+    from outputs.collision import CollisionChecker
+
+    trajectory, lines = plan.timeline(model)
+    if trajectory is None:
+        return plan
+    with CollisionChecker(model, urdf_path, scene) as checker:
+        found = checker.first_collision(trajectory.times, trajectory.q)
+    if found is None:
+        return plan
+    line = int(lines[min(found.sample_index, len(lines) - 1)])
+    return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {found.message}; nothing was "
+                       "executed.", line, (), 0.0, plan.rate_hz)
+
+
+def _chain_group(steps, i) -> list[Move]:
+    """The moves from i on that blend into one another (same tool and weave, a zone > 0)."""
+    group = [steps[i]]
+    while i + 1 < len(steps):
+        current, nxt = steps[i], steps[i + 1]
+        if not (isinstance(nxt, Move) and nxt.kind is not MoveKind.MOVEJ and current.zone_m > 0
+                and nxt.tool == current.tool and nxt.weave == current.weave):
+            break
+        group.append(nxt)
+        i += 1
+    return group
+
+
+def _movej(model, move: Move, q, override, dt):
+    q_goal = move.joints
+    if q_goal is None:
+        target = move.target @ move.flange_from_tcp
+        found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
+        if found.count == 0:
+            return None, (move.line, model.ik(target, q).message)
+        q_goal = found.q[int(np.argmin(model.joint_distance(found.q, q)))]
+    plan = plan_movej(model, q, q_goal, speed_override=move.joint_share * override,
+                      rate_hz=1.0 / dt)
+    if not plan.ok:
+        return None, (move.line, plan.message)
+    return (plan.trajectory, np.full(len(plan.trajectory), move.line)), None
+
+
+def _chain(model, source, moves, q, override, dt):
+    cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via) for m in moves]
+    try:
+        planned = plan_blended_moves(model, q, cartesian, dt, override, moves[0].weave,
+                                     moves[0].flange_from_tcp)
+    except ArcError as exc:
+        bad = moves[exc.move]
+        raise ProgramError(source, bad.line, bad.column, "three points that make no "
+                           f"circle ({exc})", "a via and an end point off the line "
+                           "through the start") from None
+    if planned.trajectory is None:
+        return None, (moves[planned.failed_move].line, planned.stop.message)
+    return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None
