@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "cli.urdf_commands",
     "cli.lab_commands",
     "cli.monitor_commands",
+    "cli.program_commands",
 )
 
 
