@@ -42,8 +42,8 @@ def read_regular_bytes(path, max_bytes: int | None = None) -> bytes:
         info = os.fstat(handle)
         _check_regular(info.st_mode)
         if max_bytes is not None and info.st_size > max_bytes:
-            raise NotReadable(f"is {info.st_size / 2**20:.1f} MiB, larger than the "
-                              f"{max_bytes / 2**20:g} MiB allowed")
+            raise NotReadable(f"is {_size_text(info.st_size)}, larger than "
+                              f"{_size_text(max_bytes)}, the most allowed")
         with os.fdopen(handle, "rb", closefd=False) as file:
             data = file.read() if max_bytes is None else file.read(max_bytes + 1)
     except OSError as exc:
@@ -51,7 +51,8 @@ def read_regular_bytes(path, max_bytes: int | None = None) -> bytes:
     finally:
         os.close(handle)
     if max_bytes is not None and len(data) > max_bytes:
-        raise NotReadable(f"grew beyond the {max_bytes / 2**20:g} MiB allowed while it was read")
+        raise NotReadable(f"grew larger than {_size_text(max_bytes)}, the most allowed, while it "
+                          "was read")
     return data
 
 
@@ -73,3 +74,10 @@ def _reason(exc: OSError) -> str:
     if exc.errno == errno.ENOTDIR:
         return "a part of the path is a file, not a directory"
     return f"cannot be read ({exc.strerror or exc})"
+
+
+def _size_text(size: int) -> str:
+    """'64 KiB', '16 MiB', '60.1 MiB': a file size as an operator reads it."""
+    if size < 2**20:
+        return f"{size / 2**10:.3g} KiB"
+    return f"{size / 2**20:.3g} MiB"

@@ -125,7 +125,7 @@ def load_spec(name_or_path: str | Path) -> RobotSpec:
     try:
         raw = yaml.safe_load(read_regular_bytes(path, MAX_FILE_BYTES).decode("utf-8-sig"))
     except NotReadable as exc:
-        raise RobotFileError(f"robot file {path}: {exc}; a robot file is a few kB") from None
+        raise RobotFileError(f"robot file {path}: {exc}") from None
     except UnicodeDecodeError as exc:
         raise RobotFileError(f"robot file {path}: not UTF-8 text (at byte {exc.start})") from None
     except yaml.YAMLError as exc:

@@ -378,7 +378,7 @@ def test_a_pose_file_larger_than_allowed_is_refused_unread(tmp_path):
     path = tmp_path / "poses.json"
     with path.open("wb") as file:
         file.truncate(MAX_FILE_BYTES + 1)  # sparse: costs no disk
-    with pytest.raises(DataFileError, match="MiB, larger than the 32 MiB allowed"):
+    with pytest.raises(DataFileError, match="MiB, larger than 32 MiB, the most allowed"):
         PoseStore(path, notify=pytest.fail).list("r")
 
 
