@@ -286,13 +286,15 @@ def _warn_drift(args, poses) -> dict[str, bool]:
 
     Builds the robot model (FK); a pose with another joint count is left to the caller.
     """
-    from motion.pose_store import drift_text
+    from motion.pose_store import drift_texts
     from robot_model import load_robot
 
     model = load_robot(args.robot)
+    fitting = [pose for pose in poses if len(pose.joints) == model.n]
+    texts = dict(zip((p.name for p in fitting), drift_texts(model, fitting), strict=True))
     drifted = {}
     for pose in poses:
-        text = drift_text(model, pose) if len(pose.joints) == model.n else None
+        text = texts.get(pose.name)
         drifted[pose.name] = text is not None
         if text:
             print(f"warning: {text}", file=sys.stderr)

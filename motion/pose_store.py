@@ -327,7 +327,18 @@ def drift_text(model, pose: NamedPose) -> str | None:
     DRIFT_TOLERANCE_MM [mm] or DRIFT_TOLERANCE_DEG [deg] apart, the robot file's
     tool or base has changed since, and going to the joints reaches another TCP.
     """
-    reached = model.fk(pose.joints)
+    return drift_texts(model, [pose])[0]
+
+
+def drift_texts(model, poses) -> list[str | None]:
+    """:func:`drift_text` of many poses (of the model's joint count) with one batch FK."""
+    if not poses:
+        return []
+    reached_all = model.fk(np.array([pose.joints for pose in poses], dtype=float))
+    return [_drift(pose, reached) for pose, reached in zip(poses, reached_all, strict=True)]
+
+
+def _drift(pose: NamedPose, reached) -> str | None:
     offset_mm = float(np.linalg.norm(reached[:3, 3] - pose.tcp[:3, 3])) * 1000.0
     turn = reached[:3, :3].T @ pose.tcp[:3, :3]
     angle_deg = math.degrees(math.acos(min(1.0, max(-1.0, (np.trace(turn) - 1.0) / 2.0))))

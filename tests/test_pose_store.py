@@ -22,6 +22,7 @@ from motion.pose_store import (
     _no_duplicate_keys,
     check_name,
     drift_text,
+    drift_texts,
 )
 from units import pose_from_operator
 
@@ -238,6 +239,12 @@ def test_drift_text_says_when_the_robot_file_changed(er50):
     moved[2, 3] += 0.012  # as if the tool had become 12 mm shorter since the save
     text = drift_text(er50, NamedPose("here", er50.home, moved))
     assert "'here'" in text and "12.0 mm" in text and "tool or base" in text
+    # Many poses in one batch FK give each its own answer.
+    poses = [NamedPose(f"p{i}", er50.home, moved if i % 2 else er50.fk(er50.home))
+             for i in range(5)]
+    texts = drift_texts(er50, poses)
+    assert [t is None for t in texts] == [True, False, True, False, True]
+    assert texts[1] == drift_text(er50, poses[1])
 
 
 def test_a_second_corrupt_file_never_overwrites_the_first_backup(tmp_path):

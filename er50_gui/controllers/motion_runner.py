@@ -280,8 +280,6 @@ class MotionRunner:
             _close_quietly(old)
             post(_RobotLoaded(robot, model,
                               *self._open_output(output_name, model, post, model.home)))
-            threading.Thread(target=_warm_planner, args=(model,), name="er50-warm-up",
-                             daemon=True).start()
 
         self._jobs.start("robot", work)
 
@@ -301,6 +299,14 @@ class MotionRunner:
             post(_Say(Level.WARNING, f"The output {name} cannot be opened ({exc}); "
                       "using none instead (preview only, nothing is sent)."))
             return self._open_output(PREVIEW_OUTPUT, model, post, start_q)
+
+    def warm_up(self) -> None:
+        """Plan once, in the background, what the operator plans first, so the compiled
+        kernels are in this process before the first press (the window calls it once it is
+        usable: earlier, the loading would compete with drawing the first screen)."""
+        if self.model is not None:
+            threading.Thread(target=_warm_planner, args=(self.model,), name="er50-warm-up",
+                             daemon=True).start()
 
     # ------------------------------------------------------------ motions
     def run_motion(self, label: str, plan: Callable[[], object],
@@ -586,8 +592,7 @@ def _operator_sentence(run: _Run, status: MotionStatus, result) -> str:
 
 
 def _warm_planner(model) -> None:
-    """Plan once what the operator plans first (a short and a long MoveL, a MoveJ), so the
-    compiled kernels are loaded into this process before the first press, not at it."""
+    """A short and a long MoveL and a MoveJ, planned and dropped (see MotionRunner.warm_up)."""
     from trajectory_planner import plan_movej, plan_movel
 
     try:

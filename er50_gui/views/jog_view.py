@@ -23,6 +23,11 @@ JOG_KEYS = ("F1", "F2", "F3", "F4", "F5", "F6")
 # X sends a held key's auto-repeat as a release and a press with one timestamp, read from
 # the server one after the other; a release not followed by its press this soon is real.
 AUTOREPEAT_WINDOW_MS = 15
+# Angular jogs turn about the jog frame's axes (base: the world's, through the TCP point).
+AXIS_LABELS = {"x": "X", "y": "Y", "z": "Z", "roll": "Rx", "pitch": "Ry", "yaw": "Rz"}
+AXIS_TIPS = {axis: (f"along the frame's {axis} axis" if axis in "xyz" else
+                    f"turn about the frame's {label[1].lower()} axis through the TCP")
+             for axis, label in AXIS_LABELS.items()}
 
 
 class JogView:
@@ -77,8 +82,9 @@ class JogView:
         tcp = ttk.LabelFrame(frame, text="TCP", padding=2)
         tcp.grid(row=0, column=1, sticky="nw")
         for i, axis in enumerate(jog_axes(model)):
-            ttk.Label(tcp, text=axis.upper() if len(axis) == 1 else axis, width=6).grid(
-                row=i, column=0, sticky="w")
+            label = ttk.Label(tcp, text=AXIS_LABELS[axis], width=6)
+            label.grid(row=i, column=0, sticky="w")
+            Tooltip(label, AXIS_TIPS[axis])
             for column, sign in ((1, -1), (2, 1)):
                 self._button(tcp, i, column, JogAxis(tcp=axis), sign,
                              f"Ctrl+{'Shift+' if sign < 0 else ''}{JOG_KEYS[i]}")

@@ -328,6 +328,7 @@ class OperatorWindow:
             if self._path_file is not None:
                 self.state.path.open_csv(self._path_file)
                 self.tools_tabs.select(self.path_tab)
+        self.root.after_idle(state.runner.warm_up)  # once this screen is drawn
         self.target_view.focus_first()
 
     def _render_top(self) -> None:
