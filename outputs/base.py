@@ -35,6 +35,7 @@ makes a stop pressed before the stream starts count for that stream.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import threading
 import time
@@ -388,14 +389,16 @@ class Output:
         qd_all = np.asarray(trajectory.qd, dtype=float)
         sent = 0
         worst: float | None = None
+        held_for_check = False  # stopped while a sample waited for the collision check
 
         def emit(k: int) -> None:
-            nonlocal sent, worst
+            nonlocal sent, worst, held_for_check
             if ahead is not None:  # never a sample the collision check has not passed
                 try:
                     collision = ahead.wait(k, should_stop)
                 except StoppedWhileChecking:
-                    return  # the pacing sees the stop before the next sample
+                    held_for_check = True  # not sent; the pacing sees the stop next
+                    return
                 except OutputError:
                     raise
                 except Exception as exc:
@@ -426,6 +429,8 @@ class Output:
         except BaseException:
             self._hold_result(StreamStatus.STOPPED, "stopped by an error", sent, worst)
             raise
+        if held_for_check:  # even the last sample: what was not sent was not completed
+            pacing = dataclasses.replace(pacing, outcome=Pacing.STOPPED, emitted=sent)
         lost = self._lost()
         if lost is not None:
             with self._lock:

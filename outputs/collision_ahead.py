@@ -90,4 +90,7 @@ class CollisionAhead:
                 self._progress.wait(WAIT_SLICE_S)
 
     def cancel(self) -> None:
+        """Stop checking and wait for the thread (at most one chunk): the checker's PyBullet
+        client is the output's, and the next check must find it to itself."""
         self._cancelled = True
+        self._thread.join()

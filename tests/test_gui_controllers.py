@@ -799,3 +799,97 @@ def test_the_real_pybullet_output_executes_a_move():
         np.testing.assert_allclose(measured, q_goal, atol=np.radians(0.5))
     finally:
         state.close()
+
+
+# ---------------------------------------------------------------- stop always wins (review)
+def test_one_held_jog_at_a_time_and_its_release_stops_it():
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        clock.arm(gate_at_s=0.5)
+        assert state.jog.press(JogAxis(joint=0), +1)
+        assert clock.reached.wait(WAIT_S)
+        state.poll()
+        assert not state.jog.press(JogAxis(joint=1), +1)  # refused while the first is held
+        assert "One jog at a time" in status(state)
+        state.jog.release(JogAxis(joint=1), +1)  # not the held one: nothing happens
+        assert state.runner.moving
+        state.jog.release(JogAxis(joint=0), +1)
+        clock.release()
+        finish(state)
+        assert "stopped; the robot holds its position" in status(state)
+    finally:
+        state.close()
+
+
+def test_stop_drops_queued_jog_steps():
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        state.jog.set_mode(JogMode.INCREMENTAL)
+        start = state.runner.q.copy()
+        clock.arm(gate_at_s=0.05)
+        assert state.jog.press(JogAxis(joint=3), +1)
+        assert clock.reached.wait(WAIT_S)
+        assert state.jog.press(JogAxis(joint=3), +1) and state.jog.press(JogAxis(joint=3), +1)
+        assert not state.jog.press(JogAxis(joint=2), +1)  # another button waits its turn
+        state.stop()
+        clock.release()
+        finish(state)
+        moved = state.runner.q[3] - start[3]
+        assert 0 < moved < np.radians(5.0)  # part of the first step, none of the queued ones
+    finally:
+        state.close()
+
+
+def test_a_stop_between_a_motion_and_its_follow_on_starts_nothing(arm):
+    from trajectory_planner import plan_movej
+
+    runner = arm.runner
+    started_follow_on = []
+
+    def follow_on(outcome):
+        q = runner.q.copy()
+        started_follow_on.append(runner.run_motion(
+            "follow-on", lambda: plan_movej(runner.model, q, runner.model.home)))
+
+    goal = runner.model.home + np.radians([5, 0, 0, 0, 0, 0])
+    q0 = runner.q.copy()
+    assert runner.run_motion("first", lambda: plan_movej(runner.model, q0, goal), follow_on)
+    assert runner._jobs.join(WAIT_S)  # the motion ended; its on_finish has not run yet
+    arm.stop()
+    finish(arm)
+    assert started_follow_on == [False]
+    assert "follow-on: not started, STOP was pressed." in status(arm)
+    np.testing.assert_allclose(runner.q, goal, atol=1e-9)
+
+
+def test_pause_during_the_regain_keeps_the_replay_paused(tmp_path):
+    clock = VirtualClock()
+    state = started(clock=clock)
+    try:
+        path = state.path
+        assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+        assert path.replay()
+        clock.arm(gate_at_s=3.0)
+        assert clock.reached.wait(WAIT_S)
+        assert path.pause()
+        clock.release()
+        finish(state)
+        state.jog.set_mode(JogMode.INCREMENTAL)
+        state.settings.set_text("linear_step_mm", "100")
+        assert state.jog.press(JogAxis(tcp="z"), +1)
+        finish(state)
+        clock.arm(gate_at_s=0.5)
+        assert path.resume() and path.state is ReplayState.REGAINING
+        assert clock.reached.wait(WAIT_S)
+        assert path.pause()  # Pause during the regain
+        clock.release()
+        finish(state)
+        assert path.state is ReplayState.PAUSED and not state.runner.moving
+        assert "stays paused" in status(state)
+        assert path.resume()  # and Resume regains from where it is now
+        finish(state)
+        assert path.state is ReplayState.IDLE and path.completed
+    finally:
+        state.close()

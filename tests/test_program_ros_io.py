@@ -66,5 +66,9 @@ def test_set_arc_and_waitdi_on_real_topics(er50, ros_master, tmp_path):
         listener.terminate()
         listener.wait(timeout=5)
     messages = [json.loads(line) for line in heard.read_text().splitlines()][1:]
-    assert [(m["topic"], m["data"]) for m in messages] == [
-        ("/io/clamp", 1), ("/io/arc", 4), ("/io/arc", 0), ("/io/clamp", 0)]
+    # In order on each topic; ROS does not order messages across topics (each has its own
+    # connection), so only the per-topic sequences are the program's to keep.
+    by_topic = {}
+    for message in messages:
+        by_topic.setdefault(message["topic"], []).append(message["data"])
+    assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}

@@ -10,10 +10,14 @@ comes up.
   one sample period. Where a limit, the workspace boundary or a singularity
   comes first, the motion is planned up to there and ends at rest, with a
   message.
-* **Incremental**: each press moves by the step. Presses while a step runs
-  are merged: their steps are added up and moved as one motion when the
-  running one ends, never refused. A step that would pass a limit stops at
-  the limit, saying so.
+* **Incremental**: each press moves by the step. Presses of the same button
+  while a step runs are merged: their steps are added up and moved as one
+  motion when the running one ends (another button waits until they are
+  done, saying so). A step that would pass a limit stops at the limit, saying
+  so. STOP drops the queued steps.
+
+One held jog at a time: while one runs, other jog presses are refused until
+it is released (so a release always stops what its press started).
 
 Joint jogs run at ``jog_percent`` of each joint's maximum speed with the
 joint's full acceleration, so they reach the jog speed within a few
@@ -23,6 +27,7 @@ base or the tool frame (:mod:`.jog_goals`).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass
@@ -86,8 +91,11 @@ class JogController:
         """A jog button went down (a key's auto-repeat presses again: merged)."""
         direction = 1 if direction > 0 else -1
         if self.mode is JogMode.CONTINUOUS:
-            if self._held == (axis, direction) and self.runner.moving:
-                return True  # the key repeats while held: the jog runs on
+            if self._held is not None and self.runner.moving:
+                if self._held == (axis, direction):
+                    return True  # the key repeats while held: the jog runs on
+                self.log.say(Level.WARNING, "One jog at a time: release the held one first.")
+                return False
             self._held = None
             if not self._start(axis, direction, None):
                 return False
@@ -96,6 +104,11 @@ class JogController:
         if self._pending is not None or self._jogging():
             return self._merge(axis, direction)
         return self._start(axis, direction, 1)
+
+    def stop(self) -> None:
+        """STOP: no queued step and no held jog survive it (the runner halts the motion)."""
+        self._held = self._pending = None
+        self.revision += 1
 
     def release(self, axis: JogAxis, direction: int) -> None:
         """A jog button came up: a continuous jog stops within one sample period."""
@@ -112,12 +125,14 @@ class JogController:
     def _merge(self, axis: JogAxis, direction: int) -> bool:
         if self.runner.busy and not self._jogging():
             return self._start(axis, direction, 1)  # refused with the runner's reason
-        if self._pending is not None and self._pending[:2] == (axis, direction):
-            self._pending = (axis, direction, self._pending[2] + 1)
-        else:
-            self._pending = (axis, direction, 1)  # another axis: after the running one
-        self.revision += 1
-        return True
+        if self._pending is None or self._pending[:2] == (axis, direction):
+            presses = 0 if self._pending is None else self._pending[2]
+            self._pending = (axis, direction, presses + 1)
+            self.revision += 1
+            return True
+        self.log.say(Level.WARNING, "Steps of another jog button are still queued; press this "
+                     "one when they are done.")
+        return False
 
     def _next(self) -> None:
         """A jog ended: move the merged presses as one motion."""
@@ -154,9 +169,7 @@ class JogController:
             result = plan()
             if not result.ok and result.trajectory is not None and result.fraction > 0:
                 stops["reason"] = result.message  # moves up to there, at rest
-                import dataclasses
-
-                from motion.plan_result import PlanStatus
+                from motion.plan_result import PlanStatus  # brings the toolbox: not at start-up
 
                 result = dataclasses.replace(result, status=PlanStatus.OK, fraction=1.0)
             return result
@@ -176,7 +189,10 @@ class JogController:
                              + stops["reason"])
             elif outcome.status is MotionStatus.COMPLETED and clamped:
                 self.log.say(Level.WARNING, f"{label}: {clamped}")
-            self._next()
+            if outcome.status is MotionStatus.COMPLETED:
+                self._next()
+            else:  # stopped, refused or failed: the queued presses go with it
+                self._pending = None
 
         return runner.run_motion(label, planned, finished, check_ahead=True)
 

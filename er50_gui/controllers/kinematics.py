@@ -14,7 +14,8 @@ job then switches the model to the generated Jacobian
 (``RobotModel.use_generated_jacobian``: the same matrix, faster), which the
 window's manipulability and condition numbers use from then on. The slice is
 recomputed when a joint has moved more than :data:`REFRESH_AFTER_DEG` from
-where it was computed, once the robot stands still (never during a stream),
+where it was computed, once the robot stands still (a recomputation never starts during
+a stream),
 or on :meth:`refresh`; the marker follows the joints at every render.
 
 SI inside; the slice's axes are converted through :mod:`units` to degrees

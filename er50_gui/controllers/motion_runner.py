@@ -3,8 +3,9 @@
 No tkinter here. Work that takes time (loading a robot, opening an output,
 planning, streaming) runs on one worker thread (:mod:`.jobs`); the window
 calls :meth:`MotionRunner.poll` from its periodic tick, which takes the
-worker's events and never blocks. Only the worker talks to the output, except
-``Output.stop()``, which is thread-safe and acts at once.
+worker's events and never blocks. Only the worker opens, streams on and closes
+the output; the window's thread calls only what the Output contract makes
+thread-safe and non-blocking: ``stop()``, ``prepare()`` and ``status()``.
 
 Every output, ``none`` (a preview: checked and paced, sent nowhere) included,
 streams against the runner's injected clock and sleep, so a test drives time
@@ -12,7 +13,9 @@ by hand and the window animates the robot in real time.
 
 A motion's ``on_finish`` runs in :meth:`poll` once the worker is free, so it
 may start the next motion at once (a regain followed by the rest of a path,
-jog presses merged into one motion).
+jog presses merged into one motion). A Stop pressed while a motion ran, or after
+it ended but before its ``on_finish`` ran, still counts: no motion starts
+from that ``on_finish``.
 """
 
 from __future__ import annotations
@@ -138,6 +141,7 @@ class _Run:
     accept_partial: bool = False
     stop_requested: bool = False
     stopped_as: str = "stopped"  # how the operator hears of a stop: "stopped", "paused"
+    stops_before: int = 0  # the runner's stop count when it began
     finished: bool = False
 
 
@@ -183,7 +187,9 @@ class MotionRunner:
         self._activity = Activity.LOADING
         self._run: _Run | None = None
         self._run_ids = 0
-        self._finished: list[tuple[Callable[[MotionOutcome], None], MotionOutcome]] = []
+        self._finished: list[tuple[Callable[[MotionOutcome], None], MotionOutcome, int]] = []
+        self._stops = 0  # every stop() counts, with or without a motion running
+        self._following_a_stop = False  # an on_finish runs after a Stop: it starts nothing
         self._closed = False
 
     # ------------------------------------------------------------ lifecycle
@@ -322,8 +328,12 @@ class MotionRunner:
         """
         if not self.idle_or_refuse("move"):
             return False
+        if self._following_a_stop:
+            self.log.say(Level.INFO, f"{label}: not started, STOP was pressed.")
+            return False
         self._run_ids += 1
-        run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial)
+        run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial,
+                   stops_before=self._stops)
         self._run = run
         self._activity = Activity.PLANNING
         self.trace = []
@@ -383,6 +393,7 @@ class MotionRunner:
 
         ``stopped_as`` is the word the operator hears ("paused" for a pause).
         """
+        self._stops += 1
         run = self._run
         if run is None or run.finished:
             return
@@ -408,8 +419,12 @@ class MotionRunner:
         if samples:
             self._take_samples(samples)
         while self._finished and not self._jobs.busy:
-            callback, outcome = self._finished.pop(0)
-            callback(outcome)
+            callback, outcome, stops = self._finished.pop(0)
+            self._following_a_stop = stops != self._stops
+            try:
+                callback(outcome)
+            finally:
+                self._following_a_stop = False
             self.revision += 1
 
     def _handle(self, event) -> None:
@@ -476,7 +491,8 @@ class MotionRunner:
                          f"done: {plan.message}")
         run.trajectory = trajectory
         self._activity = Activity.MOVING
-        self.log.say(Level.INFO, f"{run.label}: moving for {trajectory.duration:.2f} s.")
+        if not run.stop_requested:  # else "stopped before moving" follows at once
+            self.log.say(Level.INFO, f"{run.label}: moving for {trajectory.duration:.2f} s.")
 
     def _show_plan(self, trajectory) -> None:
         self.last_trajectory = trajectory
@@ -521,6 +537,8 @@ class MotionRunner:
             self._finish_run(self._run, MotionStatus.FAILED, f"{self._run.label}: {text}")
         else:
             self.log.say(Level.ERROR, text)
+        if event.name == "output":
+            self.output_status = None  # the old output's status no longer applies
         if event.name == "robot" and self.model is None:
             self._activity = Activity.LOADING
             self.log.say(Level.ERROR, "No robot is loaded: choose another robot file.")
@@ -542,7 +560,7 @@ class MotionRunner:
         for listener in self.motion_listeners:
             listener(outcome)
         if run.on_finish is not None:
-            self._finished.append((run.on_finish, outcome))
+            self._finished.append((run.on_finish, outcome, run.stops_before))
         self.revision += 1
 
     # ------------------------------------------------------------ helpers

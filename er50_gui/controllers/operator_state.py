@@ -72,6 +72,7 @@ class OperatorState:
     def stop(self) -> None:
         """The STOP button: halts any motion; a paused or regaining replay (or program) ends."""
         self.program.stop()
+        self.jog.stop()
         self.path.stop()
 
     def close(self) -> None:

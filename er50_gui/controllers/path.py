@@ -125,7 +125,7 @@ class PathController:
     def open_csv(self, path) -> bool:
         """Read a path file; a bad row is reported with its row and column, nothing is kept."""
         runner = self.runner
-        if not self._idle_or_refuse("open a path"):
+        if not self.runner.idle_or_refuse("open a path"):
             return False
         from motion.weld_path import load_path_csv
 
@@ -140,7 +140,7 @@ class PathController:
     def generate_steps(self, texts: dict[str, str]) -> bool:
         """A foot step of the leg from the step generator's fields, previewed like a file."""
         runner = self.runner
-        if not self._idle_or_refuse("generate a step"):
+        if not self.runner.idle_or_refuse("generate a step"):
             return False
         if not runner.model.position_only:
             self.log.say(Level.ERROR, "The step generator moves a leg's foot; "
@@ -267,7 +267,7 @@ class PathController:
         return self._run("replay step", plan, [], 0)
 
     def pause(self) -> bool:
-        if self.state is not ReplayState.REPLAYING:
+        if self.state not in (ReplayState.REPLAYING, ReplayState.REGAINING):
             self.log.say(Level.ERROR, "Nothing to pause: no path is being replayed.")
             return False
         self._pausing = True
@@ -318,10 +318,13 @@ class PathController:
                               speed_override=settings.speed_percent / 100.0)
 
         def regained(outcome: MotionOutcome) -> None:
+            if self.state is not ReplayState.REGAINING:
+                return  # stopped meanwhile: the replay was abandoned
             if outcome.status is MotionStatus.COMPLETED and not self._off_path():
                 self._continue()
             else:
                 self.state = ReplayState.PAUSED
+                self._pausing = False
                 self.revision += 1
                 self.log.say(Level.WARNING, "The path was not regained; the replay stays "
                              "paused. Resume tries again.")
@@ -341,6 +344,7 @@ class PathController:
                 REACHED_TOLERANCE_M:
             first += 1  # stopped right on it
         if first >= len(self.waypoints):
+            self._progress_base = 1.0
             self._finished_replay(True)
             self.log.say(Level.INFO, "The path was already complete.")
             return False
@@ -429,11 +433,11 @@ class PathController:
         from motion.trajectory_csv import export_trajectory_csv
         from motion.trajectory_plot import plot_trajectory
 
-        trajectory, note = self._exported()
-        if trajectory is None:
-            self.log.say(Level.ERROR, "Nothing to export: check or replay a path first.")
-            return False
         try:
+            trajectory, note = self._exported()
+            if trajectory is None:
+                self.log.say(Level.ERROR, "Nothing to export: check or replay a path first.")
+                return False
             export_trajectory_csv(trajectory, csv_path, note)
             plot_trajectory(trajectory, self.runner.model, png_path)
         except ControllerError as exc:
@@ -459,15 +463,12 @@ class PathController:
 
     # ------------------------------------------------------------ helpers
     def _loaded_or_refuse(self, what: str) -> bool:
-        if not self._idle_or_refuse(what):
+        if not self.runner.idle_or_refuse(what):
             return False
         if not self.waypoints:
             self.log.say(Level.ERROR, f"Open a path file first, then {what} it.")
             return False
         return True
-
-    def _idle_or_refuse(self, what: str) -> bool:
-        return self.runner.idle_or_refuse(what)
 
 
 def _position(target) -> np.ndarray:

@@ -98,12 +98,21 @@ class PosesController:
             return False
         joints = np.asarray(pose.joints, float)
         model = runner.model
+        if len(joints) != model.n:
+            self.log.say(Level.ERROR, f"The pose {name!r} has {len(joints)} joints; "
+                         f"{model.name} has {model.n}. Not moved.")
+            return False
         outside = [n for n, v, (lo, hi) in zip(model.joint_names, joints, model.limits,
                                                 strict=True) if not lo <= v <= hi]
-        if len(joints) != model.n or outside:
-            self.log.say(Level.ERROR, f"The pose {name!r} puts {', '.join(outside) or 'joints'} "
-                         "outside the joint ranges of this robot; not moved.")
+        if outside:
+            self.log.say(Level.ERROR, f"The pose {name!r} puts {', '.join(outside)} outside "
+                         "the joint ranges of this robot; not moved.")
             return False
+        from motion.pose_store import drift_text
+
+        drift = drift_text(model, pose)
+        if drift is not None:  # the joints are what moves; say where they now lead
+            self.log.say(Level.WARNING, f"Named poses: {drift}.")
         settings = self.settings.settings("moved")
         if settings is None or not runner.idle_or_refuse("move"):
             return False

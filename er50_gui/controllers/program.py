@@ -447,8 +447,14 @@ class ProgramController:
         heard = None if ros is None else ros.read_input(name)
         return self.inputs.get(name) if heard is None else heard
 
+    def choose_line(self, line: int) -> None:
+        """The operator picked a line of the listing (where Run from line, or an edit, acts)."""
+        self.current_line = int(line)
+        self.revision += 1
+
     def stop(self) -> None:
         """Stop at once; a running, waiting or paused program ends."""
+        self.runner.stop()
         if self.state is not ProgramState.IDLE:
             self._finish(f"Program stopped at line {self.current_line}.", Level.INFO)
         self._pausing = False

@@ -96,9 +96,13 @@ class JogView:
     def _button(self, parent, row, column, axis: JogAxis, sign: int, key: str) -> None:
         button = ttk.Button(parent, text="-" if sign < 0 else "+", width=3)
         button.grid(row=row, column=column, padx=1, pady=1)
-        button.bind("<ButtonPress-1>", lambda _e: self.state.jog.press(axis, sign))
+        button.bind("<ButtonPress-1>", lambda _e: self._press(axis, sign))
         button.bind("<ButtonRelease-1>", lambda _e: self.state.jog.release(axis, sign))
         Tooltip(button, f"Hold to jog (key {key})" if key else "Hold to jog")
+
+    def _press(self, axis: JogAxis, sign: int) -> None:
+        self.sync()  # the speeds and steps as the screen shows them
+        self.state.jog.press(axis, sign)
 
     # ------------------------------------------------------------ keys
     def _key_axis(self, event):
@@ -116,10 +120,12 @@ class JogView:
         found = self._key_axis(event)
         if found is None:
             return
-        if self._released_at is not None and event.time == self._released_at:
-            self._released_at = None  # X's auto-repeat: the jog runs on
-            return
+        if self._held_key is not None:
+            if event.keysym == self._held_key[0] and event.time == self._released_at:
+                self._released_at = None  # X's auto-repeat: the jog runs on
+            return  # one jog key at a time: its release stops what it started
         self._held_key = (event.keysym, found)
+        self.sync()
         self.state.jog.press(*found)
 
     def _key_release(self, event) -> None:
@@ -127,14 +133,19 @@ class JogView:
         if self._held_key is None or event.keysym != self._held_key[0]:
             return
         self._released_at = event.time
-        self.tab.after(AUTOREPEAT_WINDOW_MS, self._released, event.time)
+        self.tab.after(AUTOREPEAT_WINDOW_MS, self._released, self._held_key, event.time)
 
-    def _released(self, time) -> None:
-        if self._released_at != time or self._held_key is None:
+    def _released(self, held, time) -> None:
+        if self._held_key != held or self._released_at != time:
             return  # a press with the same time followed: auto-repeat
-        _keysym, found = self._held_key
         self._released_at = self._held_key = None
-        self.state.jog.release(*found)
+        self.state.jog.release(*held[1])
+
+    def focus_lost(self) -> None:
+        """The window lost the keyboard: a held key's release would never arrive."""
+        if self._held_key is not None:
+            held, self._held_key, self._released_at = self._held_key, None, None
+            self.state.jog.release(*held[1])
 
     # ------------------------------------------------------------ rendering
     def sync(self) -> None:

@@ -17,20 +17,25 @@ STATUS_WIDTH_PX = 360
 
 
 class PathView:
-    def __init__(self, parent, state, folders):
+    def __init__(self, parent, state, folders, sync):
         self.state = state
         self.folders = folders  # the window's last-used folders, by purpose
         path = state.path
+
+        def synced(command):  # the settings as the screen shows them, then the command
+            return lambda: (sync(), command())
+
         row = ttk.Frame(parent)
         row.pack(fill="x")
         ttk.Button(row, text="Open CSV...", command=self._open).pack(side="left")
-        ttk.Button(row, text="Check", command=path.check).pack(side="left", padx=2)
+        ttk.Button(row, text="Check", command=synced(path.check)).pack(side="left", padx=2)
         ttk.Button(row, text="Export...", command=self._export).pack(side="left", padx=2)
         row = ttk.Frame(parent)
         row.pack(fill="x", pady=2)
         for text, command in (("Replay", path.replay), ("Pause", path.pause),
                               ("Resume", path.resume), ("Stop", state.stop)):
-            ttk.Button(row, text=text, command=command, width=7).pack(side="left", padx=1)
+            ttk.Button(row, text=text, command=synced(command), width=7).pack(side="left",
+                                                                              padx=1)
         self.progress = ttk.Progressbar(parent, maximum=1.0, length=300)
         self.progress.pack(fill="x", pady=2)
         self.label = StatusText(parent, lines=4, width_px=STATUS_WIDTH_PX)

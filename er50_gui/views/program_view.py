@@ -99,8 +99,7 @@ class ProgramView:
     def _select(self, _event=None) -> None:
         chosen = self.listing.curselection()
         if chosen:
-            self.state.program.current_line = int(chosen[0]) + 1
-            self.state.program.revision += 1
+            self.state.program.choose_line(int(chosen[0]) + 1)
 
     def render(self) -> None:
         program = self.state.program

@@ -94,6 +94,7 @@ class OperatorWindow:
         root.bind_all("<Alt-u>", lambda _e: self.use_current())
         root.bind_all("<Control-q>", lambda _e: self.quit())
         root.bind_all("<Alt-r>", lambda _e: self.robot_box.focus_set())
+        root.bind("<FocusOut>", lambda _e: root.after_idle(self._focus_changed))
         root.bind_all("<F9>", lambda _e: self._path_key(self.state.path.replay))
         root.bind_all("<F10>", lambda _e: self._path_key(self.state.path.pause))
         root.bind_all("<F11>", lambda _e: self._path_key(self.state.path.resume))
@@ -123,7 +124,7 @@ class OperatorWindow:
         tabs.add(self.program_tab, text="Program")
         self.jog_view = JogView(self.jog_tab, self.state)
         self.poses_view = PosesView(self.poses_tab, self.state)
-        self.path_view = PathView(self.path_tab, self.state, self.folders)
+        self.path_view = PathView(self.path_tab, self.state, self.folders, self._sync)
         self.program_view = ProgramView(self.program_tab, self.state, self.folders)
         # The pose file is read when the operator looks at the poses, not at start-up.
         tabs.bind("<<NotebookTabChanged>>", lambda _e: self._render_poses())
@@ -230,7 +231,16 @@ class OperatorWindow:
         self.state.stop()
         self._render()
 
+    def _focus_changed(self) -> None:
+        try:
+            inside = self.root.focus_get() is not None
+        except KeyError:  # a focus on a widget Tk has no name for (a combobox's list)
+            inside = True
+        if not inside:
+            self.jog_view.focus_lost()
+
     def _path_key(self, command) -> str:
+        self._sync()
         command()
         self._render()
         return "break"  # F10 would otherwise look for a menu bar
