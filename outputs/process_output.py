@@ -58,6 +58,13 @@ class _ChildGone(Exception):
     """The child process ended or stopped answering."""
 
 
+class _SpecOnly:
+    """A model-to-be: what :meth:`ProcessOutput.for_spec` has until :meth:`attach`."""
+
+    def __init__(self, spec):
+        self.spec = spec
+
+
 class ProcessOutput:
     """The output ``name`` for ``model``, run in its own process (see the module docstring)."""
 
@@ -77,6 +84,19 @@ class ProcessOutput:
         self._conn = None
         self._ready = False
         self._start_child()
+
+    @classmethod
+    def for_spec(cls, name: str, spec, **options) -> ProcessOutput:
+        """Started from the robot file alone, before its model is built (the child needs
+        only the spec): the caller then gives it the model with :meth:`attach`."""
+        return cls(name, _SpecOnly(spec), **options)
+
+    def attach(self, model) -> None:
+        """The model of the spec this output was started for (see :meth:`for_spec`)."""
+        if model.spec is not self._spec:
+            raise OutputError(f"the {self.name} output was started for another robot file "
+                              f"({self._spec.source}, not {model.spec.source})")
+        self.model = model
 
     @property
     def pid(self) -> int | None:

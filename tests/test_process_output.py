@@ -146,3 +146,20 @@ def test_a_killed_child_fails_the_stream_and_the_next_one_works(er50):
         output.close()
     with pytest.raises(ProcessLookupError):  # close() ended the child
         os.kill(pid, 0)
+
+
+def test_started_from_the_robot_file_before_its_model_exists(er50, leg):
+    """The window starts the output's process while the toolbox is still being imported."""
+    from outputs import OutputError
+
+    output = ProcessOutput.for_spec("none", er50.spec)
+    try:
+        with pytest.raises(OutputError, match="started for another robot file"):
+            output.attach(leg)
+        output.attach(er50)
+        assert output.model is er50
+        output.open(start_q=er50.home)
+        trajectory = quintic_move(er50, er50.home, er50.home + np.radians([5, 0, 0, 0, 0, 0]))
+        assert output.stream(trajectory, sleep=time.sleep).ok
+    finally:
+        output.close()

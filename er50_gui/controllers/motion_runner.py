@@ -145,11 +145,26 @@ class _Run:
     finished: bool = False
 
 
-def default_make_output(name, model):
-    from outputs import make_output
+class IsolatedOutputs:
+    """The window's outputs, each in its own process: the window's drawing holds this
+    interpreter's lock. ``start`` begins the process from the robot file alone, so its
+    start-up overlaps the toolbox's import; ``__call__`` gives it the model."""
 
-    # In its own process: the window's drawing holds this interpreter's lock.
-    return make_output(name, model, isolated=True)
+    def start(self, name, spec):
+        from outputs.process_output import ProcessOutput
+
+        return ProcessOutput.for_spec(name, spec)
+
+    def __call__(self, name, model, started=None):
+        if started is not None:
+            started.attach(model)
+            return started
+        from outputs import make_output
+
+        return make_output(name, model, isolated=True)
+
+
+default_make_output = IsolatedOutputs()
 
 
 def output_names() -> tuple[str, ...]:
@@ -280,23 +295,35 @@ class MotionRunner:
         self.log.say(Level.INFO, f"Loading the robot {robot}...")
 
         def work(post):
-            from robot_model import load_robot
+            from kinematics.spec import load_spec
 
-            model = load_robot(robot)
+            spec = load_spec(robot)  # a bad file is said before anything starts
+            started = None
+            if hasattr(self._make_output, "start") and output_name != PREVIEW_OUTPUT:
+                started = self._make_output.start(output_name, spec)  # beside the import
+            try:
+                from robot_model import RobotModel
+
+                model = RobotModel(spec)
+            except BaseException:
+                _close_quietly(started)
+                raise
             _close_quietly(old)
-            post(_RobotLoaded(robot, model,
-                              *self._open_output(output_name, model, post, model.home)))
+            post(_RobotLoaded(robot, model, *self._open_output(output_name, model, post,
+                                                               model.home, started)))
 
         self._jobs.start("robot", work)
 
-    def _open_output(self, name, model, post, start_q):
+    def _open_output(self, name, model, post, start_q, started=None):
         """Runs in the worker: (the output opened at start_q, its name); ``none`` if that fails.
 
         A new robot starts at home; an output opened for the current robot starts where the
-        robot is held. Outputs refuse any trajectory that does not start there.
+        robot is held. Outputs refuse any trajectory that does not start there. ``started``:
+        the output's process, begun by the factory's ``start`` before the model was built.
         """
         try:
-            output = self._make_output(name, model)
+            output = (self._make_output(name, model) if started is None
+                      else self._make_output(name, model, started))
             output.open(start_q=start_q)
             return output, name
         except ControllerError as exc:
