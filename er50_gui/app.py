@@ -46,23 +46,25 @@ def run(argv=None) -> int:
     """Open the window and run it until it is closed; returns the exit code."""
     started = time.perf_counter()
     args = build_parser().parse_args([] if argv is None else argv)
-    log_file = _configure_logging()
+    log_file = _log_to_file()
     try:
         import tkinter
     except ImportError:
         print("error: this Python has no tkinter; install Tk to open the window", file=sys.stderr)
         return 2
-    try:
-        root = tkinter.Tk()
-    except tkinter.TclError as exc:
-        print(f"error: cannot open the window ({exc}); set DISPLAY or use the command line "
-              "(python main.py --help)", file=sys.stderr)
-        return 2
     from er50_gui.controllers.motion_runner import output_names
     from er50_gui.controllers.operator_state import OperatorState
 
     state = OperatorState(args.robot, args.output, poses_file=args.poses)
-    state.start()  # the toolbox loads in the worker while the widgets are built
+    state.start()  # the toolbox loads in the worker while the window is made and drawn
+    try:
+        root = tkinter.Tk()
+    except tkinter.TclError as exc:
+        state.close()
+        print(f"error: cannot open the window ({exc}); set DISPLAY or use the command line "
+              "(python main.py --help)", file=sys.stderr)
+        return 2
+    _log_to_terminal()  # only now: without a window the one line above is all it says
 
     from er50_gui.views.window import OperatorWindow
     from kinematics.spec import robot_names
@@ -86,11 +88,11 @@ def run(argv=None) -> int:
     return 0
 
 
-def _configure_logging() -> str:
-    """Sentences to the terminal, details (tracebacks included) to the program log file.
+def _log_to_file() -> str:
+    """Details (tracebacks included) to the program log file, whose path is logged at start.
 
-    An operator's terminal never shows a traceback; an engineer finds it in
-    the file, whose path is logged at start-up.
+    An operator's terminal never shows a traceback (:func:`_log_to_terminal`: sentences only);
+    an engineer finds it in the file.
     """
     from pathlib import Path
 
@@ -100,19 +102,22 @@ def _configure_logging() -> str:
     for old in sorted(directory.glob("window-*.log"), key=os.path.getmtime)[:-KEEP_LOGS]:
         old.unlink(missing_ok=True)
     path = directory / f"window-{os.getpid()}.log"
-    terminal = logging.StreamHandler()
-    terminal.setLevel(logging.INFO)
-    terminal.setFormatter(_NoTraceback("%(asctime)s %(name)s: %(message)s"))
     details = logging.FileHandler(path, encoding="utf-8")
     details.setLevel(logging.DEBUG)
     details.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
     root = logging.getLogger()
     root.setLevel(logging.DEBUG)
-    root.addHandler(terminal)
     root.addHandler(details)
     for noisy in ("matplotlib", "PIL", "numba"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     return str(path)
+
+
+def _log_to_terminal() -> None:
+    terminal = logging.StreamHandler()
+    terminal.setLevel(logging.INFO)
+    terminal.setFormatter(_NoTraceback("%(asctime)s %(name)s: %(message)s"))
+    logging.getLogger().addHandler(terminal)
 
 
 class _NoTraceback(logging.Formatter):

@@ -205,9 +205,6 @@ class Output:
                 self._require_held(start_q)
             try:
                 self._open_checked()
-                if self.scene is not None:
-                    # Loaded now, not at the first motion: a jog starts at once.
-                    self._first_collision(np.zeros(0), np.zeros((0, self.model.n)))
                 if not reopening or self.gate.last_q is None:
                     start = self._start_position(start_q)
                     if start is None:
@@ -235,6 +232,13 @@ class Output:
                 message += "; the robot's position is unknown: declare it (open(start_q=...))"
             self._state, self._message = OutputState.READY, message
             self._fresh = True
+
+    def prepare_checks(self) -> None:
+        """Load the collision checker now (tens of ms) rather than at the first motion, so a
+        jog starts at once; an output in its own process does it after answering open."""
+        with self._lock:
+            if self.scene is not None and self._state is not OutputState.CLOSED:
+                self._first_collision(np.zeros(0), np.zeros((0, self.model.n)))
 
     def close(self) -> None:
         """Stop a running stream, wait for it to end (at most CLOSE_WAIT_S), then close."""

@@ -135,6 +135,11 @@ def serve(conn, name: str, spec, options: dict, stop_count) -> None:
                 conn.send(("error", ErrorInfo.of(exc), output.status()))
                 continue
             conn.send((kind, value, output.status()))
+            if request[0] == "open":  # answered: the caller goes on while this loads
+                try:
+                    output.prepare_checks()
+                except Exception:  # noqa: BLE001 - the first motion loads it, and says why
+                    pass
     except (EOFError, OSError):  # the parent is gone (a stream it fed has stopped by now)
         return
     finally:

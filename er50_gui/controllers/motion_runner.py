@@ -219,6 +219,9 @@ class MotionRunner:
         self._closed = True
         self.stop()
         self._jobs.join(timeout_s)
+        for event in self._jobs.drain():  # an output opened by a job nobody took
+            if isinstance(event, _RobotLoaded | _OutputReady) and event.output is not None:
+                _close_quietly(event.output)
         _close_quietly(self.output)
         self.output = None
 
