@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from gui_testing import (
     WAIT_S,
-    VirtualClock,
     delivered_q,
     finish,
     move_to_joints,
@@ -56,7 +55,7 @@ def status(state) -> str:
 
 
 # ---------------------------------------------------------------- structure
-def test_controllers_import_with_tkinter_blocked():
+def test_controllers_import_with_tkinter_blocked(arm):
     """Every controller (and the app's entry) imports where tkinter cannot be imported."""
     modules = sorted("er50_gui.controllers." + p.stem
                      for p in (ROOT / "er50_gui" / "controllers").glob("*.py")
@@ -260,28 +259,24 @@ def test_the_speed_override_slows_the_motion(arm):
     assert durations["25"] == pytest.approx(4 * durations["100"], rel=0.03)
 
 
-def test_stop_halts_mid_move_and_holds_the_last_sample():
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        type_fk_of(state, deg_to_rad([60, -30, 150, 0, 40, 0]))
-        state.target.solve()
-        clock.arm(gate_at_s=0.5)
-        assert state.target.move()
-        assert clock.reached.wait(WAIT_S)
-        state.poll()
-        assert state.runner.moving and state.runner.progress > 0
-        assert not state.target.move()  # refused while moving
-        state.stop()
-        clock.release()
-        finish(state)
-        sent = delivered_q(state)
-        assert 0 < len(sent) < len(state.runner.last_trajectory)
-        np.testing.assert_allclose(state.runner.q, sent[-1])
-        assert status(state) == "MoveJ to solution 1: stopped; the robot holds its position."
-        assert state.log.status_level is Level.WARNING
-    finally:
-        state.close()
+def test_stop_halts_mid_move_and_holds_the_last_sample(arm):
+    state, clock = arm, arm.clock
+    type_fk_of(state, deg_to_rad([60, -30, 150, 0, 40, 0]))
+    state.target.solve()
+    clock.arm(gate_at_s=0.5)
+    assert state.target.move()
+    assert clock.reached.wait(WAIT_S)
+    state.poll()
+    assert state.runner.moving and state.runner.progress > 0
+    assert not state.target.move()  # refused while moving
+    state.stop()
+    clock.release()
+    finish(state)
+    sent = delivered_q(state)
+    assert 0 < len(sent) < len(state.runner.last_trajectory)
+    np.testing.assert_allclose(state.runner.q, sent[-1])
+    assert status(state) == "MoveJ to solution 1: stopped; the robot holds its position."
+    assert state.log.status_level is Level.WARNING
 
 
 # ---------------------------------------------------------------- what was seen: the target
@@ -445,89 +440,81 @@ def _seam_rotation_error_deg(model, seam_poses, tcp_pose) -> float:
     return best
 
 
-def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path):
+def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path, arm):
     """Seen: paused, jogged Z +10 mm, resumed: the torch went straight to the next waypoint."""
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        model, path = state.runner.model, state.path
-        assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
-        assert path.replay()
-        clock.arm(gate_at_s=3.0)
-        assert clock.reached.wait(WAIT_S)
-        assert path.pause()
-        clock.release()
-        finish(state)
-        assert path.state is ReplayState.PAUSED
-        said = " ".join(e.text for e in state.log.entries[-4:] if e.level is not Level.DETAIL)
-        assert "replay path: paused; the robot holds its position." in said
-        assert "STOP pressed" not in said and "Stopped by the operator" not in said
-        assert "Paused at" in status(state)
-        stop_pose = model.fk(state.runner.q)
-        # Jog while paused: allowed; Resume then regains first.
-        state.jog.set_mode(JogMode.INCREMENTAL)
-        assert state.jog.press(JogAxis(tcp="z"), +1)
-        finish(state)
-        np.testing.assert_allclose(model.fk(state.runner.q)[:3, 3],
-                                   stop_pose[:3, 3] + [0, 0, 0.010], atol=1e-7)
-        assert path.state is ReplayState.PAUSED
-        before_resume = len(state.runner.output.delivered)
-        assert path.resume()
-        assert "Regaining the path: the TCP goes back 10.0 mm" in status(state)
-        finish(state)
-        assert path.state is ReplayState.IDLE and path.progress() == 1.0 and path.completed
-        sent = delivered_q(state)[before_resume:]
-        poses = [toolbox_tcp(model, q) for q in sent]
-        regained = next(i for i, pose in enumerate(poses)
-                        if np.linalg.norm(pose[:3, 3] - stop_pose[:3, 3]) < 1e-7)
-        # The regain is a straight line down to the stop point ...
-        for pose in poses[:regained]:
-            assert _segment_distance(pose[:3, 3], stop_pose[:3, 3] + [0, 0, 0.010],
-                                     stop_pose[:3, 3]) < 1e-8
-        # ... and from there on every sample lies on the seam with the seam's orientation.
-        seam = path.positions()
-        for pose in poses[regained:]:
-            distance = min(_segment_distance(pose[:3, 3], a, b)
-                           for a, b in zip(seam, seam[1:], strict=False))
-            assert distance < 1e-5  # 0.01 mm
-            assert _seam_rotation_error_deg(model, path.waypoints, pose) < 0.01
-        np.testing.assert_allclose(poses[-1][:3, 3], seam[-1], atol=1e-6)
-    finally:
-        state.close()
+    state, clock = arm, arm.clock
+    model, path = state.runner.model, state.path
+    assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+    assert path.replay()
+    clock.arm(gate_at_s=3.0)
+    assert clock.reached.wait(WAIT_S)
+    assert path.pause()
+    clock.release()
+    finish(state)
+    assert path.state is ReplayState.PAUSED
+    said = " ".join(e.text for e in state.log.entries[-4:] if e.level is not Level.DETAIL)
+    assert "replay path: paused; the robot holds its position." in said
+    assert "STOP pressed" not in said and "Stopped by the operator" not in said
+    assert "Paused at" in status(state)
+    stop_pose = model.fk(state.runner.q)
+    # Jog while paused: allowed; Resume then regains first.
+    state.jog.set_mode(JogMode.INCREMENTAL)
+    assert state.jog.press(JogAxis(tcp="z"), +1)
+    finish(state)
+    np.testing.assert_allclose(model.fk(state.runner.q)[:3, 3],
+                               stop_pose[:3, 3] + [0, 0, 0.010], atol=1e-7)
+    assert path.state is ReplayState.PAUSED
+    before_resume = len(state.runner.output.delivered)
+    assert path.resume()
+    assert "Regaining the path: the TCP goes back 10.0 mm" in status(state)
+    finish(state)
+    assert path.state is ReplayState.IDLE and path.progress() == 1.0 and path.completed
+    sent = delivered_q(state)[before_resume:]
+    poses = [toolbox_tcp(model, q) for q in sent]
+    regained = next(i for i, pose in enumerate(poses)
+                    if np.linalg.norm(pose[:3, 3] - stop_pose[:3, 3]) < 1e-7)
+    # The regain is a straight line down to the stop point ...
+    for pose in poses[:regained]:
+        assert _segment_distance(pose[:3, 3], stop_pose[:3, 3] + [0, 0, 0.010],
+                                 stop_pose[:3, 3]) < 1e-8
+    # ... and from there on every sample lies on the seam with the seam's orientation.
+    seam = path.positions()
+    for pose in poses[regained:]:
+        distance = min(_segment_distance(pose[:3, 3], a, b)
+                       for a, b in zip(seam, seam[1:], strict=False))
+        assert distance < 1e-5  # 0.01 mm
+        assert _seam_rotation_error_deg(model, path.waypoints, pose) < 0.01
+    np.testing.assert_allclose(poses[-1][:3, 3], seam[-1], atol=1e-6)
 
 
-def test_export_after_pause_and_resume_writes_the_whole_executed_motion(tmp_path):
+def test_export_after_pause_and_resume_writes_the_whole_executed_motion(tmp_path, arm):
     """Seen: Export after Pause/Resume wrote only the resumed remainder (822 of 1075 samples)."""
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        path = state.path
-        assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
-        start = len(state.runner.output.delivered)
-        assert path.replay()
-        clock.arm(gate_at_s=2.0)
-        assert clock.reached.wait(WAIT_S)
-        assert path.pause()
-        clock.release()
-        finish(state)
-        assert path.export(tmp_path / "paused.csv", tmp_path / "paused.png")
-        paused = (tmp_path / "paused.csv").read_text().splitlines()
-        assert paused[0].startswith("# partial:") and "paused" in paused[0]
-        assert path.resume()
-        finish(state)
-        assert path.export(tmp_path / "whole.csv", tmp_path / "whole.png")
-        rows = (tmp_path / "whole.csv").read_text().splitlines()
-        assert not rows[0].startswith("#")
-        exported = np.radians(np.array([[float(v) for v in r.split(",")[1:]] for r in rows[1:]]))
-        delivered = delivered_q(state)[start:]
-        # Every motion starts with the position held: that sample is delivered again, once.
-        repeated = np.flatnonzero(np.abs(np.diff(delivered, axis=0)).max(axis=1) == 0.0) + 1
-        assert len(repeated) == 1
-        delivered = np.delete(delivered, repeated, axis=0)
-        assert len(exported) == len(delivered)
-        np.testing.assert_allclose(exported, delivered, atol=1e-9)
-    finally:
-        state.close()
+    state, clock = arm, arm.clock
+    path = state.path
+    assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+    start = len(state.runner.output.delivered)
+    assert path.replay()
+    clock.arm(gate_at_s=2.0)
+    assert clock.reached.wait(WAIT_S)
+    assert path.pause()
+    clock.release()
+    finish(state)
+    assert path.export(tmp_path / "paused.csv", tmp_path / "paused.png")
+    paused = (tmp_path / "paused.csv").read_text().splitlines()
+    assert paused[0].startswith("# partial:") and "paused" in paused[0]
+    assert path.resume()
+    finish(state)
+    assert path.export(tmp_path / "whole.csv", tmp_path / "whole.png")
+    rows = (tmp_path / "whole.csv").read_text().splitlines()
+    assert not rows[0].startswith("#")
+    exported = np.radians(np.array([[float(v) for v in r.split(",")[1:]] for r in rows[1:]]))
+    delivered = delivered_q(state)[start:]
+    # Every motion starts with the position held: that sample is delivered again, once.
+    repeated = np.flatnonzero(np.abs(np.diff(delivered, axis=0)).max(axis=1) == 0.0) + 1
+    assert len(repeated) == 1
+    delivered = np.delete(delivered, repeated, axis=0)
+    assert len(exported) == len(delivered)
+    np.testing.assert_allclose(exported, delivered, atol=1e-9)
 
 
 def test_leg_step_generator_and_foot_path(leg_state, tmp_path):
@@ -553,31 +540,27 @@ def test_leg_step_generator_and_foot_path(leg_state, tmp_path):
 
 
 # ---------------------------------------------------------------- jogging
-def test_hold_to_jog_moves_at_the_jog_speed_and_stops_within_one_period():
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        model, runner = state.runner.model, state.runner
-        start = runner.q.copy()
-        state.settings.set_text("jog_percent", "10")
-        clock.arm(gate_at_s=1.0)
-        assert state.jog.press(JogAxis(joint=0), +1)
-        assert clock.reached.wait(WAIT_S)
-        state.poll()
-        assert state.jog.press(JogAxis(joint=0), +1)  # the key's auto-repeat: merged
-        state.jog.release(JogAxis(joint=0), +1)
-        at_release = len(runner.output.delivered)
-        clock.release()
-        finish(state)
-        assert len(runner.output.delivered) - at_release <= 1  # within one period
-        speed, accel = model.max_speed[0] * 0.10, model.max_accel[0]
-        expected = speed * 1.0 - speed**2 / (2 * accel)  # a full-acceleration ramp, then v
-        moved = runner.q[0] - start[0]
-        assert moved == pytest.approx(expected, rel=0.02)
-        assert moved == pytest.approx(speed * 1.0, rel=0.10)  # the issue's 10 %
-        np.testing.assert_allclose(runner.q[1:], start[1:], atol=1e-12)
-    finally:
-        state.close()
+def test_hold_to_jog_moves_at_the_jog_speed_and_stops_within_one_period(arm):
+    state, clock = arm, arm.clock
+    model, runner = state.runner.model, state.runner
+    start = runner.q.copy()
+    state.settings.set_text("jog_percent", "10")
+    clock.arm(gate_at_s=1.0)
+    assert state.jog.press(JogAxis(joint=0), +1)
+    assert clock.reached.wait(WAIT_S)
+    state.poll()
+    assert state.jog.press(JogAxis(joint=0), +1)  # the key's auto-repeat: merged
+    state.jog.release(JogAxis(joint=0), +1)
+    at_release = len(runner.output.delivered)
+    clock.release()
+    finish(state)
+    assert len(runner.output.delivered) - at_release <= 1  # within one period
+    speed, accel = model.max_speed[0] * 0.10, model.max_accel[0]
+    expected = speed * 1.0 - speed**2 / (2 * accel)  # a full-acceleration ramp, then v
+    moved = runner.q[0] - start[0]
+    assert moved == pytest.approx(expected, rel=0.02)
+    assert moved == pytest.approx(speed * 1.0, rel=0.10)  # the issue's 10 %
+    np.testing.assert_allclose(runner.q[1:], start[1:], atol=1e-12)
 
 
 def test_a_held_jog_stops_at_the_soft_limit_and_says_so(arm):
@@ -591,31 +574,27 @@ def test_a_held_jog_stops_at_the_soft_limit_and_says_so(arm):
     assert "joint_2 is at the end of its range -90.0..90.0 deg" in status(arm)
 
 
-def test_incremental_presses_are_merged_and_clamped_at_the_limit():
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        runner, jog = state.runner, state.jog
-        jog.set_mode(JogMode.INCREMENTAL)
-        state.settings.set_text("joint_step_deg", "2")
-        start = runner.q.copy()
-        clock.arm(gate_at_s=0.05)
+def test_incremental_presses_are_merged_and_clamped_at_the_limit(arm):
+    state, clock = arm, arm.clock
+    runner, jog = state.runner, state.jog
+    jog.set_mode(JogMode.INCREMENTAL)
+    state.settings.set_text("joint_step_deg", "2")
+    start = runner.q.copy()
+    clock.arm(gate_at_s=0.05)
+    assert jog.press(JogAxis(joint=3), +1)
+    assert clock.reached.wait(WAIT_S)
+    for _ in range(4):  # four fast clicks while the first step runs: none refused
         assert jog.press(JogAxis(joint=3), +1)
-        assert clock.reached.wait(WAIT_S)
-        for _ in range(4):  # four fast clicks while the first step runs: none refused
-            assert jog.press(JogAxis(joint=3), +1)
-        clock.release()
+    clock.release()
+    finish(state)
+    assert runner.q[3] - start[3] == pytest.approx(np.radians(10.0), abs=1e-12)
+    state.settings.set_text("joint_step_deg", "90")
+    for _ in range(3):
+        jog.press(JogAxis(joint=1), -1)
         finish(state)
-        assert runner.q[3] - start[3] == pytest.approx(np.radians(10.0), abs=1e-12)
-        state.settings.set_text("joint_step_deg", "90")
-        for _ in range(3):
-            jog.press(JogAxis(joint=1), -1)
-            finish(state)
-        assert runner.q[1] == pytest.approx(runner.model.limits[1, 0], abs=1e-12)
-        assert "joint_2 stopped at the end of its range, short of the step" in \
-            " ".join(state.log.tail(6))
-    finally:
-        state.close()
+    assert runner.q[1] == pytest.approx(runner.model.limits[1, 0], abs=1e-12)
+    assert "joint_2 stopped at the end of its range, short of the step" in \
+        " ".join(state.log.tail(6))
 
 
 @pytest.mark.parametrize("frame", [Frame.BASE, Frame.TOOL])
@@ -802,44 +781,36 @@ def test_the_real_pybullet_output_executes_a_move():
 
 
 # ---------------------------------------------------------------- stop always wins (review)
-def test_one_held_jog_at_a_time_and_its_release_stops_it():
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        clock.arm(gate_at_s=0.5)
-        assert state.jog.press(JogAxis(joint=0), +1)
-        assert clock.reached.wait(WAIT_S)
-        state.poll()
-        assert not state.jog.press(JogAxis(joint=1), +1)  # refused while the first is held
-        assert "One jog at a time" in status(state)
-        state.jog.release(JogAxis(joint=1), +1)  # not the held one: nothing happens
-        assert state.runner.moving
-        state.jog.release(JogAxis(joint=0), +1)
-        clock.release()
-        finish(state)
-        assert "stopped; the robot holds its position" in status(state)
-    finally:
-        state.close()
+def test_one_held_jog_at_a_time_and_its_release_stops_it(arm):
+    state, clock = arm, arm.clock
+    clock.arm(gate_at_s=0.5)
+    assert state.jog.press(JogAxis(joint=0), +1)
+    assert clock.reached.wait(WAIT_S)
+    state.poll()
+    assert not state.jog.press(JogAxis(joint=1), +1)  # refused while the first is held
+    assert "One jog at a time" in status(state)
+    state.jog.release(JogAxis(joint=1), +1)  # not the held one: nothing happens
+    assert state.runner.moving
+    state.jog.release(JogAxis(joint=0), +1)
+    clock.release()
+    finish(state)
+    assert "stopped; the robot holds its position" in status(state)
 
 
-def test_stop_drops_queued_jog_steps():
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        state.jog.set_mode(JogMode.INCREMENTAL)
-        start = state.runner.q.copy()
-        clock.arm(gate_at_s=0.05)
-        assert state.jog.press(JogAxis(joint=3), +1)
-        assert clock.reached.wait(WAIT_S)
-        assert state.jog.press(JogAxis(joint=3), +1) and state.jog.press(JogAxis(joint=3), +1)
-        assert not state.jog.press(JogAxis(joint=2), +1)  # another button waits its turn
-        state.stop()
-        clock.release()
-        finish(state)
-        moved = state.runner.q[3] - start[3]
-        assert 0 < moved < np.radians(5.0)  # part of the first step, none of the queued ones
-    finally:
-        state.close()
+def test_stop_drops_queued_jog_steps(arm):
+    state, clock = arm, arm.clock
+    state.jog.set_mode(JogMode.INCREMENTAL)
+    start = state.runner.q.copy()
+    clock.arm(gate_at_s=0.05)
+    assert state.jog.press(JogAxis(joint=3), +1)
+    assert clock.reached.wait(WAIT_S)
+    assert state.jog.press(JogAxis(joint=3), +1) and state.jog.press(JogAxis(joint=3), +1)
+    assert not state.jog.press(JogAxis(joint=2), +1)  # another button waits its turn
+    state.stop()
+    clock.release()
+    finish(state)
+    moved = state.runner.q[3] - start[3]
+    assert 0 < moved < np.radians(5.0)  # part of the first step, none of the queued ones
 
 
 def test_a_stop_between_a_motion_and_its_follow_on_starts_nothing(arm):
@@ -864,32 +835,28 @@ def test_a_stop_between_a_motion_and_its_follow_on_starts_nothing(arm):
     np.testing.assert_allclose(runner.q, goal, atol=1e-9)
 
 
-def test_pause_during_the_regain_keeps_the_replay_paused(tmp_path):
-    clock = VirtualClock()
-    state = started(clock=clock)
-    try:
-        path = state.path
-        assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
-        assert path.replay()
-        clock.arm(gate_at_s=3.0)
-        assert clock.reached.wait(WAIT_S)
-        assert path.pause()
-        clock.release()
-        finish(state)
-        state.jog.set_mode(JogMode.INCREMENTAL)
-        state.settings.set_text("linear_step_mm", "100")
-        assert state.jog.press(JogAxis(tcp="z"), +1)
-        finish(state)
-        clock.arm(gate_at_s=0.5)
-        assert path.resume() and path.state is ReplayState.REGAINING
-        assert clock.reached.wait(WAIT_S)
-        assert path.pause()  # Pause during the regain
-        clock.release()
-        finish(state)
-        assert path.state is ReplayState.PAUSED and not state.runner.moving
-        assert "stays paused" in status(state)
-        assert path.resume()  # and Resume regains from where it is now
-        finish(state)
-        assert path.state is ReplayState.IDLE and path.completed
-    finally:
-        state.close()
+def test_pause_during_the_regain_keeps_the_replay_paused(tmp_path, arm):
+    state, clock = arm, arm.clock
+    path = state.path
+    assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+    assert path.replay()
+    clock.arm(gate_at_s=3.0)
+    assert clock.reached.wait(WAIT_S)
+    assert path.pause()
+    clock.release()
+    finish(state)
+    state.jog.set_mode(JogMode.INCREMENTAL)
+    state.settings.set_text("linear_step_mm", "100")
+    assert state.jog.press(JogAxis(tcp="z"), +1)
+    finish(state)
+    clock.arm(gate_at_s=0.5)
+    assert path.resume() and path.state is ReplayState.REGAINING
+    assert clock.reached.wait(WAIT_S)
+    assert path.pause()  # Pause during the regain
+    clock.release()
+    finish(state)
+    assert path.state is ReplayState.PAUSED and not state.runner.moving
+    assert "stays paused" in status(state)
+    assert path.resume()  # and Resume regains from where it is now
+    finish(state)
+    assert path.state is ReplayState.IDLE and path.completed

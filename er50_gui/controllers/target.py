@@ -91,6 +91,7 @@ class TargetController:
         self.solved: _Solved | None = None
         self.selected: int | None = None
         self.revision = 0
+        self._info = None  # (solved, selected, model, SelectionInfo) of the last one computed
 
     # ------------------------------------------------------------ robot
     def robot_changed(self, model) -> str | None:
@@ -186,8 +187,17 @@ class TargetController:
         return info
 
     def selection_info(self) -> SelectionInfo | None:
+        """Computed once per selection (the window asks at every tick)."""
         if self.solved is None or self.selected is None:
             return None
+        info = self._info
+        if info is None or info[0] is not self.solved or info[1] != self.selected or \
+                info[2] is not self.runner.model:
+            info = self._info = (self.solved, self.selected, self.runner.model,
+                                 self._selection_info())
+        return info[3]
+
+    def _selection_info(self) -> SelectionInfo:
         model = self.runner.model
         solution = self.solved.ik.solutions[self.selected]
         condition = model.condition_number(solution.q)

@@ -25,6 +25,7 @@ import tkinter as tk
 from pathlib import Path
 from tkinter import messagebox, ttk
 
+import numpy as np
 from matplotlib.backends.backend_tkagg import FigureCanvasTkAgg
 from matplotlib.figure import Figure
 
@@ -373,8 +374,6 @@ class OperatorWindow:
         if key == self._scene_key:
             return
         self._scene_key = key
-        import numpy as np
-
         trace = np.array(runner.trace) if runner.trace else None
         self.scene.update(runner.q, target=state.target.target, path=runner.planned_path,
                           trace=trace, waypoints=state.path.positions(),
