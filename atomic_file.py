@@ -12,6 +12,7 @@ does not exist. Temporary files a killed write left beside the target
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import re
 import stat
@@ -21,6 +22,8 @@ from pathlib import Path
 
 from errors import OutputFileError
 from regular_file import kind_of
+
+log = logging.getLogger(__name__)
 
 # A temporary file this old is left over from a killed write: a live one lasts milliseconds.
 STALE_TEMPORARY_S = 60.0
@@ -53,17 +56,20 @@ def write_bytes_atomically(path, data: bytes) -> Path:
             os.fchmod(file.fileno(), _mode_for(target))
             os.fsync(file.fileno())
         os.replace(temporary, target)
-        directory = os.open(target.parent, os.O_RDONLY)
-        try:
-            os.fsync(directory)  # the rename itself survives a power loss
-        finally:
-            os.close(directory)
     except OSError as exc:
         Path(temporary).unlink(missing_ok=True)
         raise _refusal(path, exc) from exc
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+    try:  # written and renamed: the rest only makes the rename survive a power loss
+        directory = os.open(target.parent, os.O_RDONLY)
+        try:
+            os.fsync(directory)
+        finally:
+            os.close(directory)
+    except OSError as exc:
+        log.warning("%s: written, but its directory could not be synced (%s)", target, exc)
     return target
 
 

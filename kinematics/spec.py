@@ -128,6 +128,9 @@ def load_spec(name_or_path: str | Path) -> RobotSpec:
         raise RobotFileError(f"robot file {path}: {exc}") from None
     except UnicodeDecodeError as exc:
         raise RobotFileError(f"robot file {path}: not UTF-8 text (at byte {exc.start})") from None
+    except RecursionError:  # PyYAML composes nested collections recursively
+        raise RobotFileError(f"robot file {path}: nested far deeper than a robot file is; "
+                             "not read") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""

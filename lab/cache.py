@@ -121,8 +121,9 @@ class DerivationCache:
             log.warning("ignoring lab cache entry %s of another format; deriving again", path)
             return None
         secret = self._secret(create=False)
-        if secret is None or not hmac.compare_digest(
-                stored["mac"], _mac(secret, key, stored["payload"])):
+        if secret is None or not hmac.compare_digest(  # as bytes: any text compares, none raises
+                stored["mac"].encode("utf-8", "replace"),
+                _mac(secret, key, stored["payload"]).encode()):
             log.warning("ignoring lab cache entry %s: it is not signed with this user's key "
                         "(edited, or written by someone else); deriving again", path)
             return None

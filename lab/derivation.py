@@ -107,13 +107,16 @@ def derive(robot, cache: DerivationCache | None = None,
                 ArithmeticError, SyntaxError, sp.SympifyError) as exc:
             log.warning("ignoring damaged lab cache entry %s (%s); deriving again",
                         cache.path(key), exc)
-    if derivation is None and deadline_s is not None:
-        payload = bounded.derive_payload(spec, key, budget_s, deadline_s)
-        derivation = dataclasses.replace(_from_payload(payload, spec, key), from_cache=False)
     if derivation is None:
-        derivation = _derive_cold(spec, key, budget_s)
+        if deadline_s is not None:
+            payload = bounded.derive_payload(spec, key, budget_s, deadline_s)
+            derivation = dataclasses.replace(_from_payload(payload, spec, key),
+                                             from_cache=False)
+        else:
+            derivation = _derive_cold(spec, key, budget_s)
+            payload = _to_payload(derivation)
         try:
-            cache.store(key, _to_payload(derivation))
+            cache.store(key, payload)
         except (OSError, DataFileError) as exc:  # a read-only or full disk, a FIFO in the way:
             # it costs a derivation next time, no more
             log.warning("cannot write the lab cache entry %s (%s)", cache.path(key), exc)

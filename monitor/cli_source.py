@@ -9,6 +9,7 @@ progress and the stream's timing, and the outcome as the last message.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import deque
 
@@ -16,6 +17,8 @@ import numpy as np
 
 from cli.output_options import execute
 from monitor.snapshot import MAX_PATH_POINTS, StateSource, path_row
+
+log = logging.getLogger(__name__)
 
 TRACE_KEPT = 20000  # TCP positions published so far (the page gets at most 400)
 
@@ -32,6 +35,7 @@ class MotionSource:
         # late) and re-anchored after a stall of more than one period, as the stream's
         # pacing does (outputs/streaming.py).
         self._lateness_s = np.full(len(self._times), np.nan)
+        self._worst_recent_s = 0.0  # the worst lateness since the last state published
         self._period_s = 1.0 / float(trajectory.rate_hz)
         self._anchor: tuple[float, float] | None = None  # (clock, trajectory time)
         self._trace: deque[np.ndarray] = deque(maxlen=TRACE_KEPT)
@@ -49,6 +53,7 @@ class MotionSource:
         if lateness < 0.0 or lateness > self._period_s:  # the anchor itself was late; a stall
             self._anchor = (now, t)
         self._lateness_s[k] = max(lateness, 0.0)
+        self._worst_recent_s = max(self._worst_recent_s, self._lateness_s[k])
         self._k = k
         if self.source.publisher.due():
             self._publish(q, "moving")
@@ -73,10 +78,21 @@ class MotionSource:
         return None if len(seen) == 0 else float(np.percentile(seen, 95) * 1000.0)
 
     def _publish(self, q, activity: str, force: bool = False) -> None:
+        """Never raises: the page is a monitor's, the motion it watches goes on regardless."""
+        try:
+            self._publish_state(q, activity, force)
+        except Exception:  # noqa: BLE001 - logged; publishing stops being worth a stream
+            log.warning("the monitor's state could not be published", exc_info=True)
+
+    def _publish_state(self, q, activity: str, force: bool) -> None:
         tcp = self.model.fk(q)[:3, 3]
         self._trace.append(tcp)
         total = len(self._times)
-        p95 = self.lateness_p95_ms()
+        # In the stream's callback no pass over every sample: the p95 comes at the end,
+        # the worst lateness since the last state meanwhile.
+        moving = activity == "moving"
+        p95 = None if moving else self.lateness_p95_ms()
+        recent, self._worst_recent_s = self._worst_recent_s * 1000.0, 0.0
         state = {"robot": self.model.name, "robot_name": self.model.name,
                  "output": self.output, "output_text": f"{self.output}: "
                  f"{self.trajectory.rate_hz:g} Hz",
@@ -84,7 +100,8 @@ class MotionSource:
                  "program": {"name": self.program, "line": self._line(tcp),
                              "progress": round((self._k + 1) / total, 4)},
                  "stream": {"samples": self._k + 1,
-                            "lateness_p95_ms": None if p95 is None else round(p95, 4)}}
+                            "lateness_p95_ms": None if p95 is None else round(p95, 4),
+                            "lateness_recent_max_ms": round(recent, 4)}}
         self.source.publish(state, force=force, path_m=self._path_m, trace_m=self._trace)
 
     def _line(self, tcp_m) -> str:

@@ -51,6 +51,13 @@ def make_app(hub: Hub, token: str | None) -> web.Application:
     async def guard(request, handler):
         if request.method not in READ_METHODS:
             raise web.HTTPMethodNotAllowed(request.method, READ_METHODS, headers=_headers())
+        origin = request.headers.get("Origin")
+        if origin is not None and origin not in (f"http://{request.host}",
+                                                 f"https://{request.host}"):
+            # Another site's page in the operator's browser (WebSockets are not same-origin
+            # by default): the cell's state is not for it.
+            raise web.HTTPForbidden(text="403: this monitor serves its own page only",
+                                    headers=_headers())
         if token is not None and not _authorised(request, token):
             raise web.HTTPUnauthorized(text="401: this monitor needs its token "
                                        "(?token=... or the X-Monitor-Token header)",
@@ -63,7 +70,7 @@ def make_app(hub: Hub, token: str | None) -> web.Application:
         if not response.prepared:  # a WebSocket has sent its headers already
             response.headers.update(_headers())
         if token is not None and request.query.get("token") is not None:
-            response.set_cookie(TOKEN_COOKIE, token, httponly=True, samesite="Strict")
+            response.set_cookie(_cookie_name(request), token, httponly=True, samesite="Strict")
         return response
 
     async def page(_request):
@@ -108,7 +115,7 @@ async def _send_loop(ws, viewer) -> None:
 
 def _authorised(request, token: str) -> bool:
     given = (request.query.get("token") or request.headers.get(TOKEN_HEADER)
-             or request.cookies.get(TOKEN_COOKIE) or "")
+             or request.cookies.get(_cookie_name(request)) or "")
     return hmac.compare_digest(given.encode(), token.encode())
 
 
@@ -200,3 +207,9 @@ def add_arguments(parser) -> None:
                         help="every request must carry it: ?token=TOKEN once in the browser, "
                              f"or the {TOKEN_HEADER} header (default: ${TOKEN_ENV}, which "
                              "keeps it out of the process list)")
+
+
+def _cookie_name(request) -> str:
+    """The token's cookie, one per port: browsers share cookies across a host's ports."""
+    port = request.url.port or (443 if request.secure else 80)
+    return f"{TOKEN_COOKIE}_{port}"

@@ -212,6 +212,9 @@ class PoseStore:
             raise DataFileError(f"pose file {self.path}: not a pose file (nested far deeper "
                                 "than one); it is left as it is") from None
         except ValueError as exc:
+            if not isinstance(exc, json.JSONDecodeError):  # valid JSON Python will not take
+                raise DataFileError(f"pose file {self.path}: {exc}; it is left as it is")\
+                    from None
             if not _looks_like_a_damaged_pose_file(text):
                 raise DataFileError(f"pose file {self.path}: not a pose file (not JSON: "
                                     f"{exc}); it is left as it is") from None
@@ -314,7 +317,10 @@ def _numbers(values, key: str, count: int | None) -> np.ndarray:
         raise InputError(f"{key} must be a list of {wanted} numbers")
     if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
         raise InputError(f"{key} must hold numbers only, got {values!r}")
-    array = np.asarray(values, dtype=float)
+    try:
+        array = np.asarray(values, dtype=float)
+    except OverflowError:  # an integer too large for a float
+        raise InputError(f"{key} must hold finite numbers, got one too large") from None
     if not np.all(np.isfinite(array)):
         raise InputError(f"{key} must hold finite numbers, got {values!r}")
     return array

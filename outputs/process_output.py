@@ -249,7 +249,13 @@ class ProcessOutput:
                 raise value.exception()
             self._ready = True
         self._conn.send(message)
-        kind, value = self._receive(timeout_s)
+        try:
+            kind, value = self._receive(timeout_s)
+        except _ChildGone:
+            # Its late answer would be read as the reply to the next request: a child that
+            # does not answer in time is ended, and the next command starts a new one.
+            self._end_child()
+            raise
         if kind == "error":
             raise value.exception()
         return value
@@ -257,14 +263,17 @@ class ProcessOutput:
     def _receive(self, timeout_s: float | None):
         """The child's next message (kind, value), its status kept; _ChildGone if it ended."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        conn = self._conn  # close() from another thread may drop it meanwhile
+        if conn is None:
+            raise _ChildGone(self._gone_text())
         try:
-            while not self._conn.poll(DEATH_POLL_S):
+            while not conn.poll(DEATH_POLL_S):
                 if not self._alive():
                     raise _ChildGone(self._gone_text())
                 if deadline is not None and time.monotonic() > deadline:
                     raise _ChildGone(f"the {self.name} output's process did not answer within "
                                      f"{timeout_s:g} s")
-            kind, value, status = self._conn.recv()
+            kind, value, status = conn.recv()
         except (EOFError, OSError):
             raise _ChildGone(self._gone_text()) from None
         if status is not None:

@@ -305,3 +305,39 @@ def test_poses_list_and_show_work_on_a_read_only_file_system(tmp_path):
         "joints_deg"]
     assert_refused(read_only("delete", "ready"), "Read-only file system")
     assert snapshot(shelf, shelf / "poses.json") == before
+
+
+def test_inputs_that_broke_the_parsers_are_bad_input(tmp_path):
+    """Found in review: deep YAML nesting, an integer beyond a float, valid JSON that Python's
+    integer limit refuses, a signature that is not ASCII: one line each, nothing moved."""
+    import json as json_module
+
+    from errors import ControllerError
+    from kinematics.spec import load_spec
+    from lab.cache import DerivationCache
+    from motion.pose_store import PoseStore
+
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("[" * 20000 + "]" * 20000)
+    with pytest.raises(ControllerError, match="nested far deeper"):
+        load_spec(deep)
+    huge = tmp_path / "huge.json"
+    huge.write_text(json_module.dumps({"format": "er50-controller poses", "version": 1,
+                                       "robots": {"r": {"a": {"joints_deg": [1] * 6,
+                                                              "tcp": {"xyz_mm": [0, 0, 0],
+                                                                      "rpy_deg": [0, 0, 0]}}}}}
+                                      ).replace("[1, 1", "[1" + "0" * 400 + ", 1"))
+    assert PoseStore(huge, notify=lambda _text: None).list("r") == []  # skipped, not a crash
+    digits = tmp_path / "digits.json"
+    digits.write_text('{"format": "er50-controller poses", "n": ' + "9" * 5000 + "}")
+    before = digits.stat()
+    store = PoseStore(digits, notify=lambda _text: None)
+    with pytest.raises(ControllerError, match="left as it is"):
+        store.save("r", "a", [0.0] * 6, [[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0],
+                                         [0, 0, 0, 1.0]])
+    assert digits.stat().st_ino == before.st_ino and not list(tmp_path.glob("digits.json.bak*"))
+    cache = DerivationCache(tmp_path / "lab")
+    cache.directory.mkdir()
+    cache.path("k").write_text(json_module.dumps({"format": 2, "key": "k", "payload": "{}",
+                                                  "mac": "é"}))
+    assert cache.load("k") is None  # refused, derived again: no TypeError
