@@ -150,3 +150,15 @@ def test_plain_requests_to_the_stream_leave_no_viewer_behind(monitor):
     for _ in range(MAX_VIEWERS + 6):  # not WebSocket handshakes: refused, never counted
         assert request(monitor, "/stream")[0] == 400
     assert ws_status(monitor) == 101
+
+
+def test_other_sites_pages_cannot_read_the_state(monitor):
+    """A page from another origin open in the operator's browser may connect to 127.0.0.1
+    (WebSockets are not same-origin by default): it is refused; the monitor's own page is not."""
+    here = f"http://{monitor.bind}:{monitor.port}"
+    assert ws_status(monitor, headers={"Origin": "http://attacker.example"}) == 403
+    assert request(monitor, "/state.json", headers={"Origin": "http://attacker.example"})[0] \
+        == 403
+    assert ws_status(monitor, headers={"Origin": here}) == 101
+    assert request(monitor, "/state.json", headers={"Origin": here})[0] == 200
+    assert request(monitor, "/state.json")[0] == 200  # no Origin: not from a page (curl)
