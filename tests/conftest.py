@@ -5,6 +5,7 @@ import pytest
 # Real processes for the tests live in modules of their own: a virtual X screen
 # (Xvfb) for the real-window tests, ROS (master, recorder, robot_state_publisher).
 from display_fixtures import artifacts_dir, xvfb_display  # noqa: F401
+from monitor_fixtures import monitor  # noqa: F401
 from ros_fixtures import own_ros_master, ros_master  # noqa: F401
 
 from robot_model import load_robot

@@ -167,3 +167,13 @@ def browser_session():
         yield driver
     finally:
         driver.quit()
+
+
+@pytest.fixture(scope="module")
+def monitor():
+    """A monitor for the module's tests, stopped by PID after them."""
+    server = start_monitor()
+    try:
+        yield server
+    finally:
+        server.stop()

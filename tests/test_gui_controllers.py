@@ -440,18 +440,24 @@ def _seam_rotation_error_deg(model, seam_poses, tcp_pose) -> float:
     return best
 
 
-def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path, arm):
-    """Seen: paused, jogged Z +10 mm, resumed: the torch went straight to the next waypoint."""
-    state, clock = arm, arm.clock
-    model, path = state.runner.model, state.path
+def pause_the_seam(state, tmp_path, after_s: float):
+    """Replay the SEAM on ``state`` (its virtual clock) and pause it ``after_s`` in."""
+    path = state.path
     assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
     assert path.replay()
-    clock.arm(gate_at_s=3.0)
-    assert clock.reached.wait(WAIT_S)
+    state.clock.arm(gate_at_s=after_s)
+    assert state.clock.reached.wait(WAIT_S)
     assert path.pause()
-    clock.release()
+    state.clock.release()
     finish(state)
     assert path.state is ReplayState.PAUSED
+    return path
+
+
+def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path, arm):
+    """Seen: paused, jogged Z +10 mm, resumed: the torch went straight to the next waypoint."""
+    state, model = arm, arm.runner.model
+    path = pause_the_seam(state, tmp_path, 3.0)
     said = " ".join(e.text for e in state.log.entries[-4:] if e.level is not Level.DETAIL)
     assert "replay path: paused; the robot holds its position." in said
     assert "STOP pressed" not in said and "Stopped by the operator" not in said
@@ -489,16 +495,9 @@ def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path, arm):
 
 def test_export_after_pause_and_resume_writes_the_whole_executed_motion(tmp_path, arm):
     """Seen: Export after Pause/Resume wrote only the resumed remainder (822 of 1075 samples)."""
-    state, clock = arm, arm.clock
-    path = state.path
-    assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
+    state = arm
     start = len(state.runner.output.delivered)
-    assert path.replay()
-    clock.arm(gate_at_s=2.0)
-    assert clock.reached.wait(WAIT_S)
-    assert path.pause()
-    clock.release()
-    finish(state)
+    path = pause_the_seam(state, tmp_path, 2.0)
     assert path.export(tmp_path / "paused.csv", tmp_path / "paused.png")
     paused = (tmp_path / "paused.csv").read_text().splitlines()
     assert paused[0].startswith("# partial:") and "paused" in paused[0]
@@ -837,14 +836,7 @@ def test_a_stop_between_a_motion_and_its_follow_on_starts_nothing(arm):
 
 def test_pause_during_the_regain_keeps_the_replay_paused(tmp_path, arm):
     state, clock = arm, arm.clock
-    path = state.path
-    assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
-    assert path.replay()
-    clock.arm(gate_at_s=3.0)
-    assert clock.reached.wait(WAIT_S)
-    assert path.pause()
-    clock.release()
-    finish(state)
+    path = pause_the_seam(state, tmp_path, 3.0)
     state.jog.set_mode(JogMode.INCREMENTAL)
     state.settings.set_text("linear_step_mm", "100")
     assert state.jog.press(JogAxis(tcp="z"), +1)

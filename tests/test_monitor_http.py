@@ -44,15 +44,6 @@ def ws_status(monitor, query: str = "", headers=None) -> int:
 
 
 @pytest.fixture(scope="module")
-def monitor():
-    server = start_monitor()
-    try:
-        yield server
-    finally:
-        server.stop()
-
-
-@pytest.fixture(scope="module")
 def token_monitor():
     """Bound to 127.0.0.2: loopback-range, but not 127.0.0.1, so it needs the token."""
     server = start_monitor("--token", TOKEN, bind="127.0.0.2")

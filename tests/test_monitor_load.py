@@ -12,22 +12,12 @@ from __future__ import annotations
 
 import statistics
 
-import pytest
-from monitor_fixtures import Viewers, seam_trajectory, start_monitor, stream_monitored
+from monitor_fixtures import Viewers, seam_trajectory, stream_monitored
 
 ROUNDS = 5
 VIEWERS = 20
 MAX_GROWTH_MS = 0.5
 MAX_MONITOR_GROWTH_KIB = 16 * 1024
-
-
-@pytest.fixture(scope="module")
-def monitor():
-    server = start_monitor()
-    try:
-        yield server
-    finally:
-        server.stop()
 
 
 def test_twenty_viewers_leave_the_stream_on_time(monitor, er50):

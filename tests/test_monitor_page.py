@@ -50,15 +50,6 @@ def browser():
     yield from browser_session()
 
 
-@pytest.fixture(scope="module")
-def monitor():
-    server = start_monitor()
-    try:
-        yield server
-    finally:
-        server.stop()
-
-
 def replay(port: int, speed_mm_s: float = 300.0):
     return run_cli("replay", SEAM, "--speed", str(speed_mm_s), "--rate", "250", "--output",
                    "sim", "--json", "--monitor", str(port))
