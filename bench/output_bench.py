@@ -131,7 +131,7 @@ def bench_stepping(model, steps: int = 10000) -> list[tuple[str, str]]:
 
 
 def bench_weld_replay(model) -> list[tuple[str, str]]:
-    from motion.weld_path import check_path, load_path_csv
+    from programs.weld_path import check_path, load_path_csv
 
     csv = ROOT / "config" / "paths" / "er50_weld_seam.csv"
     waypoints = load_path_csv(csv, model, reference_pose=model.fk(model.home))

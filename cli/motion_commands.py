@@ -112,7 +112,7 @@ def _add_store_arguments(parser) -> None:
 
 # ------------------------------------------------------------------ replay, step
 def run_replay(args) -> int:
-    from motion.weld_path import check_path, load_path_csv
+    from programs.weld_path import check_path, load_path_csv
     from robot_model import load_robot
 
     _check_output_files(args)
@@ -139,7 +139,7 @@ def run_replay(args) -> int:
 
 
 def run_step(args) -> int:
-    from motion.foot_steps import make_gait, plan_steps
+    from programs.foot_steps import make_gait, plan_steps
     from robot_model import load_robot
 
     _check_output_files(args)
@@ -170,7 +170,7 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
     from monitor.cli_source import execute_monitored
 
     if trajectory is not None and args.export:
-        from motion.trajectory_csv import export_trajectory_csv, trajectory_to_csv
+        from programs.trajectory_csv import export_trajectory_csv, trajectory_to_csv
 
         partial = None if feasible else (f"{summary['fraction'] * 100:.1f} % of the path, "
                                          f"status {summary['status']}")
@@ -180,7 +180,7 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
             export_trajectory_csv(trajectory, args.export, partial)
         summary["export"] = args.export
     if trajectory is not None and args.plot:
-        from motion.trajectory_plot import plot_trajectory
+        from programs.trajectory_plot import plot_trajectory
 
         plot_trajectory(trajectory, model, args.plot, override)
         summary["plot"] = args.plot
@@ -219,7 +219,7 @@ def _check_output_files(args) -> None:
     if args.export and args.export != STDOUT:
         writable_target(args.export)
     if args.plot:
-        from motion.trajectory_plot import plot_format
+        from programs.trajectory_plot import plot_format
 
         if args.plot == STDOUT:
             raise InputError("--plot -: an image does not go to standard output; give a file")
@@ -255,7 +255,7 @@ def _override(percent: float) -> float:
 
 # ------------------------------------------------------------------ poses
 def _store(args):
-    from motion.pose_store import POSES_FILE, PoseStore
+    from programs.pose_store import POSES_FILE, PoseStore
 
     path = POSES_FILE if args.poses_file is None else Path(args.poses_file)
     return PoseStore(path, notify=lambda message: print(f"warning: {message}", file=sys.stderr))
@@ -286,7 +286,7 @@ def _warn_drift(args, poses) -> dict[str, bool]:
 
     Builds the robot model (FK); a pose with another joint count is left to the caller.
     """
-    from motion.pose_store import drift_texts
+    from programs.pose_store import drift_texts
     from robot_model import load_robot
 
     model = load_robot(args.robot)

@@ -76,9 +76,9 @@ def parse_inputs(items) -> dict[str, int]:
 
 
 def run_program_command(args) -> int:
-    from motion.pose_store import PoseStore
     from programs.cell import load_cell
     from programs.plan import plan_program
+    from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
     from programs.syntax import read_program
     from robot_model import load_robot
@@ -104,12 +104,12 @@ def run_program_command(args) -> int:
                "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
                "cycle_time_s": round(plan.cycle_time_s, 6)}
     if trajectory is not None and args.export:
-        from motion.trajectory_csv import export_trajectory_csv
+        from programs.trajectory_csv import export_trajectory_csv
 
         export_trajectory_csv(trajectory, Path(args.export),
                               None if plan.ok else f"{plan.fraction * 100:.1f} % of the program")
     if trajectory is not None and args.plot:
-        from motion.trajectory_plot import plot_trajectory
+        from programs.trajectory_plot import plot_trajectory
 
         plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
     if plan.ok or (args.allow_partial and plan.items):

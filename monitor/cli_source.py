@@ -116,7 +116,7 @@ def _waypoint_positions(args, model):
     """The rows of ``replay``'s path file [m], read again (None for other commands)."""
     if getattr(args, "file", None) is None:
         return None
-    from motion.weld_path import load_path_csv
+    from programs.weld_path import load_path_csv
 
     rows = load_path_csv(args.file, model)
     return np.array([row[:3, 3] if np.shape(row) == (4, 4) else row for row in rows])

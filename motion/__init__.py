@@ -1,11 +1,5 @@
-"""Motion below the GUI: what operators feed the planner, and what comes out of it.
-
-* :mod:`motion.weld_path`: weld seam and foot path CSV files, and the check before a replay.
-* :mod:`motion.foot_steps`: the leg's built-in step (swing and stance).
-* :mod:`motion.pose_store`: named poses per robot in a JSON file that is never lost.
-* :mod:`motion.trajectory_csv`, :mod:`motion.trajectory_plot`: a trajectory as CSV and as a plot.
-
-The planner, whose public face is :mod:`trajectory_planner`:
+"""The planner, whose public face is :mod:`trajectory_planner` (no module here imports it;
+what operators feed the planner lives above it, in :mod:`programs`):
 
 * :mod:`motion.trajectory`: the timed joint trajectory, and trajectories played one after another.
 * :mod:`motion.plan_result`: a planner's status and sentence for the operator.

@@ -1,7 +1,7 @@
 """A timed path: targets given as a function of time, followed in the start's configuration.
 
 When a joint would be too fast the whole motion is played slower, never
-faster than given (the leg's step, :mod:`motion.foot_steps`, is one).
+faster than given (the leg's step, :mod:`programs.foot_steps`, is one).
 """
 
 from __future__ import annotations

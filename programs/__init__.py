@@ -1,4 +1,13 @@
-"""Weld programs: operator inputs above the planner.
+"""Operator inputs above the planner (they may use :mod:`trajectory_planner`; the planner never
+imports them).
+
+* :mod:`programs.weld_path`: weld seam and foot path CSV files, and the check before a replay.
+* :mod:`programs.foot_steps`: the leg's built-in step (swing and stance).
+* :mod:`programs.pose_store`: named poses per robot in a JSON file that is never lost.
+* :mod:`programs.trajectory_csv`, :mod:`programs.trajectory_plot`: a trajectory as CSV and
+  as a plot.
+
+Weld programs:
 
 * :mod:`programs.syntax`: the ``*.weld`` text, parsed into instructions (errors name file,
   line and column).

@@ -1,4 +1,4 @@
-"""A seam CSV (``config/paths/*.csv``, see :mod:`motion.weld_path`) written as a weld program.
+"""A seam CSV (``config/paths/*.csv``, see :mod:`programs.weld_path`) written as a weld program.
 
 The first row becomes a joint move (its nearest configuration is chosen when
 the program runs), every further row a linear move at the given speed,
@@ -14,8 +14,8 @@ from units import pose_to_operator
 
 
 def seam_to_program(path: Path, model, robot: str, speed_mm_s: float) -> str:
-    from motion.weld_path import load_path_csv
     from programs.syntax import MAX_SPEED_MM_S
+    from programs.weld_path import load_path_csv
 
     if not 0 < speed_mm_s <= MAX_SPEED_MM_S:
         from errors import InputError

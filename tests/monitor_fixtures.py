@@ -93,7 +93,7 @@ class Viewers:
 
 def seam_trajectory(model, speed_m_s: float = 0.3, rate_hz: float = 250.0):
     """The example weld seam (config/paths) planned from home."""
-    from motion.weld_path import check_path, load_path_csv
+    from programs.weld_path import check_path, load_path_csv
 
     waypoints = load_path_csv(ROOT / "config" / "paths" / "er50_weld_seam.csv", model,
                               reference_pose=model.fk(model.home))

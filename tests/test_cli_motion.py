@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from main import main
-from motion.weld_path import load_path_csv
+from programs.weld_path import load_path_csv
 from robot_model import load_robot
 from trajectory_planner import plan_path
 

@@ -122,7 +122,7 @@ def test_replay_export_and_plot_paths_are_bad_input(capsys, specials, option, na
 def test_a_plot_is_written_in_the_formats_matplotlib_can_write_here():
     import matplotlib
 
-    from motion.trajectory_plot import plot_format
+    from programs.trajectory_plot import plot_format
 
     assert [plot_format(name) for name in ("a.png", "b.SVG", "c.pdf", "no_suffix")] == [
         "png", "svg", "pdf", "png"]
@@ -219,7 +219,7 @@ READ_EACH = textwrap.dedent("""
     import sys
     from errors import ControllerError
     from kinematics.spec import load_spec
-    from motion.weld_path import load_path_csv
+    from programs.weld_path import load_path_csv
     from outputs.scene import load_scene
     readers = {"robot": load_spec, "scene": load_scene,
                "path": lambda path: load_path_csv(path, None)}
@@ -315,7 +315,7 @@ def test_inputs_that_broke_the_parsers_are_bad_input(tmp_path):
     from errors import ControllerError
     from kinematics.spec import load_spec
     from lab.cache import DerivationCache
-    from motion.pose_store import PoseStore
+    from programs.pose_store import PoseStore
 
     deep = tmp_path / "deep.yaml"
     deep.write_text("[" * 20000 + "]" * 20000)

@@ -109,7 +109,7 @@ def test_escape_stops_a_move(window):
 
 
 def test_named_poses_ask_before_replacing_or_deleting(window, tmp_path):
-    from motion.pose_store import PoseStore
+    from programs.pose_store import PoseStore
 
     model = window.state.runner.model
     PoseStore(tmp_path / "poses.json").save(model.name, "saved earlier", model.home,

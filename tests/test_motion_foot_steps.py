@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from errors import InputError
-from motion.foot_steps import StepGait, make_gait, plan_steps, step_waypoints
+from programs.foot_steps import StepGait, make_gait, plan_steps, step_waypoints
 
 LENGTH, HEIGHT, DURATION = 0.1, 0.04, 1.0
 

@@ -15,7 +15,7 @@ import pytest
 from special_files import deadline, snapshot, special_files
 
 from errors import DataFileError, InputError
-from motion.pose_store import (
+from programs.pose_store import (
     MAX_FILE_BYTES,
     NamedPose,
     PoseStore,
@@ -262,7 +262,7 @@ WRITER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     import numpy as np
-    from motion.pose_store import PoseStore
+    from programs.pose_store import PoseStore
     path, prefix, go = sys.argv[1], sys.argv[2], Path(sys.argv[3])
     store = PoseStore(path)
     Path(f"{go}.{prefix}.ready").touch()

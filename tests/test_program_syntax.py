@@ -112,7 +112,7 @@ def test_every_error_names_file_line_column_what_was_found_and_allowed(text, lin
 ])
 def test_names_the_cell_and_pose_store_do_not_define_are_errors_at_their_column(
         er50, tmp_path, text, column, found, allowed):
-    from motion.pose_store import PoseStore
+    from programs.pose_store import PoseStore
 
     cell = parse_cell({"tools": {"torch": {"xyz_mm": [0, 0, 250]}},
                        "wobjs": {"table": {"xyz_mm": [1000, 0, 0]}}}, "cell.yaml")

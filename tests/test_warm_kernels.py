@@ -12,8 +12,8 @@ import pytest
 
 from kinematics import analytic, joint_ranges, kernel_cache
 from motion import path_kernels, warm_kernels
-from motion.foot_steps import make_gait, plan_steps
-from motion.weld_path import load_path_csv
+from programs.foot_steps import make_gait, plan_steps
+from programs.weld_path import load_path_csv
 from robot_model import load_robot
 from trajectory_planner import plan_movej, plan_movel, plan_path
 

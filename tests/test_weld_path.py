@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from errors import DataFileError, InputError
-from motion.weld_path import check_path, load_path_csv, parse_path_csv
+from programs.weld_path import check_path, load_path_csv, parse_path_csv
 from trajectory_planner import PlanStatus
 from units import pose_from_operator
 

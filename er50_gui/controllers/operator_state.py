@@ -51,7 +51,7 @@ class OperatorState:
         """The named poses (the file is read when the operator first looks at them)."""
         if self._poses is None:
             if self._poses_file is None:
-                from motion.pose_store import POSES_FILE
+                from programs.pose_store import POSES_FILE
 
                 self._poses_file = POSES_FILE
             self._poses = PosesController.with_file(self.log, self.runner, self.settings,

@@ -1,8 +1,8 @@
 """Weld paths (arm) and foot paths (leg): open, preview, check, replay, pause, regain, export.
 
 No tkinter here. A path is a list of targets from a CSV file
-(:func:`motion.weld_path.load_path_csv`) or, for a leg, from the step
-generator (:func:`motion.foot_steps.make_gait`). It belongs to the robot it
+(:func:`programs.weld_path.load_path_csv`) or, for a leg, from the step
+generator (:func:`programs.foot_steps.make_gait`). It belongs to the robot it
 was loaded for: a robot change clears it. The preview marks each waypoint
 reachable (some IK solution within the joint limits) or not before anything
 is planned; the check plans the whole path and says where it fails.
@@ -64,7 +64,7 @@ class StepFields:
 def step_fields():
     """The step generator's fields, bounded by the generator's own limits (which it checks
     again, open at zero, saying what is allowed)."""
-    from motion import foot_steps
+    from programs import foot_steps
 
     return (
         StepFields("length", "length [mm]", "mm", 0.0, float(m_to_mm(foot_steps.MAX_LENGTH_M)),
@@ -127,7 +127,7 @@ class PathController:
         runner = self.runner
         if not self.runner.idle_or_refuse("open a path"):
             return False
-        from motion.weld_path import load_path_csv
+        from programs.weld_path import load_path_csv
 
         try:
             waypoints = load_path_csv(path, runner.model,
@@ -157,7 +157,7 @@ class PathController:
                 self.log.say(Level.ERROR, f"Step {field.label}: {reason}; nothing generated.")
                 return False
             values[field.key] = value
-        from motion.foot_steps import make_gait
+        from programs.foot_steps import make_gait
 
         foot = runner.model.fk(runner.q)[:3, 3]
         try:
@@ -219,11 +219,11 @@ class PathController:
         gait = self.gait
 
         def work():
-            from motion.weld_path import PathCheck, check_path
+            from programs.weld_path import PathCheck, check_path
 
             if gait is None:
                 return check_path(model, waypoints, q_start, speed, speed_override=override)
-            from motion.foot_steps import plan_steps
+            from programs.foot_steps import plan_steps
 
             plan = plan_steps(model, q_start, gait, speed_override=override)
             return PathCheck(plan.status, plan.message, None, plan)
@@ -253,7 +253,7 @@ class PathController:
         settings = self.settings.settings("replayed")
         if settings is None:
             return False
-        from motion.foot_steps import plan_steps
+        from programs.foot_steps import plan_steps
 
         runner = self.runner
         model, q_start = runner.model, runner.q.copy()
@@ -430,8 +430,8 @@ class PathController:
     # ------------------------------------------------------------ export
     def export(self, csv_path, png_path) -> bool:
         """Write what the last replay executed (else the checked plan) as CSV and a plot."""
-        from motion.trajectory_csv import export_trajectory_csv
-        from motion.trajectory_plot import plot_trajectory
+        from programs.trajectory_csv import export_trajectory_csv
+        from programs.trajectory_plot import plot_trajectory
 
         try:
             trajectory, note = self._exported()

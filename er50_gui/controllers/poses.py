@@ -1,6 +1,6 @@
 """Named poses: list, save the current pose, go to, rename, delete, undo (no tkinter here).
 
-The poses live in the motion layer's :class:`motion.pose_store.PoseStore`
+The poses live in the operator-input layer's :class:`programs.pose_store.PoseStore`
 (a file in mm and degrees, written atomically); this controller turns the
 operator's clicks into store calls and store errors into sentences.
 
@@ -36,14 +36,14 @@ class PosesController:
         self.log = log
         self.runner = runner
         self.settings = settings
-        self.store = store  # a motion.pose_store.PoseStore
+        self.store = store  # a programs.pose_store.PoseStore
         self.revision = 0
         self.deleted = None  # (robot, NamedPose) of the last delete, for undo
 
     @classmethod
     def with_file(cls, log: OperatorLog, runner: MotionRunner, settings: SettingsForm,
                   path) -> PosesController:
-        from motion.pose_store import PoseStore
+        from programs.pose_store import PoseStore
 
         return cls(log, runner, settings,
                    PoseStore(path, notify=lambda text: log.say(Level.WARNING, text)))
@@ -108,7 +108,7 @@ class PosesController:
             self.log.say(Level.ERROR, f"The pose {name!r} puts {', '.join(outside)} outside "
                          "the joint ranges of this robot; not moved.")
             return False
-        from motion.pose_store import drift_text
+        from programs.pose_store import drift_text
 
         drift = drift_text(model, pose)
         if drift is not None:  # the joints are what moves; say where they now lead

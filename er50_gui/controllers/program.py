@@ -511,7 +511,7 @@ class ProgramController:
         return load_cell(self.cell_file)
 
     def pose_store(self):
-        from motion.pose_store import POSES_FILE, PoseStore
+        from programs.pose_store import POSES_FILE, PoseStore
 
         return PoseStore(self.poses_file or POSES_FILE)
 

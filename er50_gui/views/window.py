@@ -381,7 +381,7 @@ class OperatorWindow:
         self.scene.draw()
 
     def _render_plots(self, force: bool = False) -> None:
-        from motion.trajectory_plot import draw_trajectory
+        from programs.trajectory_plot import draw_trajectory
 
         trajectory = self.state.runner.last_trajectory
         if self.view_tabs.select() != str(self.plots_tab) or \

@@ -2,7 +2,7 @@
 
 The feasible part of a plan that cannot be completed is marked by a first line
 ``# partial: 52.3 % of the path, status joint_limits``: readers skip lines that
-start with ``#``, as the project's path files allow (``motion.weld_path``).
+start with ``#``, as the project's path files allow (``programs.weld_path``).
 """
 
 from __future__ import annotations
