@@ -26,3 +26,7 @@ class DataFileError(ControllerError):
 
 class OutputFileError(DataFileError):
     """A file cannot be written at the path given (a directory, a device, no such directory)."""
+
+
+class OutputError(ControllerError):
+    """An output cannot deliver: not reachable, lost mid-stream, already busy."""

@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT / "tests"))  # the ROS helpers the tests use: master
 
 from kinematics.urdf_export import default_urdf_path  # noqa: E402
 from outputs import make_output  # noqa: E402
-from outputs.collision import CollisionChecker  # noqa: E402
+from outputs.pybullet.collision import CollisionChecker  # noqa: E402
 from outputs.safety_gate import SafetyGate  # noqa: E402
 from outputs.scene import load_scene  # noqa: E402
 from robot_model import load_robot  # noqa: E402

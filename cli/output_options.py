@@ -64,7 +64,7 @@ def output_options(args) -> dict:
     if args.output == "sim":
         options = {"gui": args.sim_gui}
         if args.sim_gui:  # asked before planning: bad input, not a failed output
-            from outputs.bullet import display_problem
+            from outputs.pybullet.bullet import display_problem
 
             problem = display_problem()
             if problem is not None:

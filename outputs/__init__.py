@@ -26,8 +26,8 @@ OUTPUT_NAMES = ("none", "sim", "ros")
 # name -> (module, class); imported on demand (rospy and pybullet are not needed for "none").
 _FACTORIES = {
     "none": ("outputs.none_output", "NoneOutput"),
-    "sim": ("outputs.sim_output", "SimOutput"),
-    "ros": ("ros_interface", "RosOutput"),
+    "sim": ("outputs.pybullet.sim_output", "SimOutput"),
+    "ros": ("outputs.ros1.output", "RosOutput"),
 }
 
 __all__ = [

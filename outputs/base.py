@@ -41,10 +41,11 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from errors import ControllerError
+from errors import InputError, OutputError
 from outputs.collision_ahead import CollisionAhead, StoppedWhileChecking, first_checked
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError, SafetyGate
 from outputs.streaming import Pacing, precise_sleep, run_paced
@@ -55,9 +56,8 @@ SEND_PERIOD_S = 0.01
 # close() waits this long for a running stream to end after stopping it [s].
 CLOSE_WAIT_S = 2.0
 
-
-class OutputError(ControllerError):
-    """An output cannot deliver: not reachable, lost mid-stream, already busy."""
+__all__ = ["Output", "OutputChecks", "OutputError", "OutputState", "OutputStatus",
+           "StreamResult", "StreamStatus"]
 
 
 class StreamStatus(enum.Enum):
@@ -100,28 +100,46 @@ class OutputStatus:
     last_q: np.ndarray | None  # last sample delivered [rad]
 
 
+class OutputChecks(Protocol):
+    """What an output is given to find its URDF and check collisions (the PyBullet ones:
+    :class:`outputs.pybullet.checks.PyBulletChecks`); the base imports none of them."""
+
+    def urdf_source(self, model, urdf: str | Path | None):
+        """The URDF to load (an ``outputs.pybullet.urdf_source.UrdfSource``)."""
+
+    def urdf_mismatch(self, model, path: Path) -> str | None:
+        """Why an explicit URDF does not describe the model, or None."""
+
+    def collision_checker(self, model, urdf_path: Path, scene):
+        """A checker with ``first_collision(times, q)`` and ``close()``."""
+
+
 class Output:
     """Base class of every output; subclasses implement the ``_`` hooks only.
 
     ``scene``: a :class:`~outputs.scene.Scene`, a scene file or name, or None
     for no collision check (sim and ros pass their robot's default scene).
     ``urdf``: the robot's URDF for the collision check and the outputs that
-    load it (see :mod:`outputs.urdf_source`); default: the model's own.
+    load it (see :mod:`outputs.pybullet.urdf_source`); default: the model's own.
+    ``checks``: the URDF source and collision checker (:class:`OutputChecks`),
+    needed with a scene, a URDF or an output that loads one.
     """
 
     name = "output"
     uses_urdf = False  # True when the output itself loads the URDF (sim, ros)
 
     def __init__(self, model, speed_margin: float = SPEED_MARGIN, *, scene=None,
-                 urdf: str | Path | None = None):
+                 urdf: str | Path | None = None, checks: OutputChecks | None = None):
         self.model = model
         self.gate = SafetyGate(model, speed_margin)
         self.scene = _load_scene(model, scene)
+        self._checks = checks
         self._urdf = None
         if self.uses_urdf or self.scene is not None or urdf is not None:
-            from outputs.urdf_source import urdf_for
-
-            self._urdf = urdf_for(model, urdf)
+            if checks is None:
+                raise InputError(f"the {self.name} output needs a URDF source and a collision "
+                                 "checker (checks=) for a scene or a URDF")
+            self._urdf = checks.urdf_source(model, urdf)
         self._urdf_verified = False
         self._fresh = True  # no sample delivered since the output (re)opened
         self._checker = None  # CollisionChecker, created on first use while open
@@ -491,9 +509,7 @@ class Output:
         """``_open`` (and, for an explicit URDF, its FK check) with any failure an OutputError."""
         try:
             if self._urdf is not None and self._urdf.explicit and not self._urdf_verified:
-                from outputs.urdf_source import fk_mismatch
-
-                mismatch = fk_mismatch(self.model, self._urdf.path)
+                mismatch = self._checks.urdf_mismatch(self.model, self._urdf.path)
                 if mismatch is not None:
                     raise OutputError(mismatch)
                 self._urdf_verified = True
@@ -510,12 +526,11 @@ class Output:
         return None if collision is None else collision.message
 
     def _first_collision(self, times, q):
-        """The first collision along samples (outputs.collision.Collision), or None."""
+        """The first collision along samples (outputs.pybullet.collision.Collision), or None."""
         try:
             if self._checker is None:
-                from outputs.collision import CollisionChecker
-
-                self._checker = CollisionChecker(self.model, self.urdf_path, self.scene)
+                self._checker = self._checks.collision_checker(self.model, self.urdf_path,
+                                                                self.scene)
             return self._checker.first_collision(times, q)
         except OutputError:
             raise

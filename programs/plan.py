@@ -152,7 +152,7 @@ def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramP
     ``scene`` (and the robot itself): the output's scene, checked before anything moves."""
     if scene is None or not plan.ok:
         return plan
-    from outputs.collision import CollisionChecker
+    from outputs.pybullet.collision import CollisionChecker
 
     trajectory, lines = plan.timeline(model)
     if trajectory is None:

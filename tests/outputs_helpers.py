@@ -49,8 +49,8 @@ class VirtualClock:
 
 def tool0_pose(model, urdf_path, q) -> np.ndarray:
     """PyBullet's world -> tool0 of a URDF at joints q [rad] (its own DIRECT client)."""
-    from outputs import bullet
-    from outputs.bullet import pybullet
+    from outputs.pybullet import bullet
+    from outputs.pybullet.bullet import pybullet
 
     client = bullet.connect()
     try:

@@ -173,6 +173,7 @@ def test_touch_up_insert_and_delete_save_atomically_and_recheck(arm, tmp_path):
 
 def test_the_check_finds_a_collision_with_the_outputs_scene_anywhere_in_the_program(tmp_path):
     from outputs.base import Output
+    from outputs.pybullet.checks import PYBULLET_CHECKS
     from robot_model import load_robot
 
     model = load_robot("er50")
@@ -186,7 +187,7 @@ def test_the_check_finds_a_collision_with_the_outputs_scene_anywhere_in_the_prog
         name = "fake"
 
         def __init__(self, model):
-            super().__init__(model, scene=scene)
+            super().__init__(model, scene=scene, checks=PYBULLET_CHECKS)
 
         def _deliver(self, time_s, q, first) -> None:
             pass

@@ -13,8 +13,8 @@ from ros_fixtures import require, ros_missing
 from errors import DataFileError
 from kinematics.urdf_export import default_urdf_path
 from outputs import GateReason, OutputError, OutputState, SafetyError, StreamStatus, make_output
-from outputs.bullet import pybullet
-from outputs.collision import CHECK_STEP_M, CollisionChecker
+from outputs.pybullet.bullet import pybullet
+from outputs.pybullet.collision import CHECK_STEP_M, CollisionChecker
 from outputs.scene import SCENES_DIR, default_floor_z, default_scene, load_scene, parse_scene
 
 WELD_CELL = SCENES_DIR / "weld_cell.yaml"

@@ -20,8 +20,8 @@ from robot_files import joint, write_robot
 
 from kinematics.spec import load_spec
 from kinematics.urdf_export import default_urdf_path, link_names, urdf_text, write_urdf
-from outputs import bullet
-from outputs.bullet import pybullet
+from outputs.pybullet import bullet
+from outputs.pybullet.bullet import pybullet
 from robot_model import load_robot
 
 PROJECT = default_urdf_path(load_spec("er50")).parent.parent

@@ -105,8 +105,8 @@ def check_configurations(model) -> np.ndarray:
 
 def fk_mismatch(model, path: Path) -> str | None:
     """Why the URDF's tool0 is not the model's TCP (PyBullet DIRECT), or None when it is."""
-    from outputs import bullet
-    from outputs.bullet import pybullet
+    from outputs.pybullet import bullet
+    from outputs.pybullet.bullet import pybullet
 
     client = bullet.connect(gui=False)
     try:

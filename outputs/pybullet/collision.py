@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from kinematics.urdf_export import downstream_reach
-from outputs import bullet
-from outputs.bullet import pybullet
+from outputs.pybullet import bullet
+from outputs.pybullet.bullet import pybullet
 from outputs.scene import Scene, Shape
 
 CHECK_STEP_M = 0.005

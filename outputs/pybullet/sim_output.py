@@ -12,7 +12,7 @@ robot is placed (a reset: a simulated robot has no history) at the declared
 start (``open(start_q=...)``), else at the position held before a fault, else
 at ``model.home``, and the gate starts from the joints measured there: every
 trajectory must start at that position. Before a trajectory (or a ``send``
-step) runs it is checked for collisions (:mod:`outputs.collision`, the
+step) runs it is checked for collisions (:mod:`outputs.pybullet.collision`, the
 base class) against the scene and refused with the first colliding sample and
 the link pair; ``check_collisions=False`` turns that off (benchmarks).
 PyBullet failures (a physics client gone) are OutputErrors: the stream FAILS
@@ -25,11 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
+from errors import OutputError
 from kinematics.urdf_export import GRAVITY_M_S2
-from outputs import bullet
-from outputs.base import Output, OutputError
-from outputs.bullet import pybullet
-from outputs.collision import create_obstacle
+from outputs.base import Output
+from outputs.pybullet import bullet
+from outputs.pybullet.bullet import pybullet
+from outputs.pybullet.checks import PYBULLET_CHECKS
+from outputs.pybullet.collision import create_obstacle
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
 
@@ -49,7 +51,7 @@ class SimOutput(Output):
                  urdf: str | Path | None = None, check_collisions: bool = True,
                  speed_margin: float = SPEED_MARGIN):
         super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
-                         else scene, urdf=urdf)
+                         else scene, urdf=urdf, checks=PYBULLET_CHECKS)
         self.gui = gui
         self.world = self.scene  # the floor and obstacles built in the simulation
         self.check_collisions = check_collisions

@@ -17,7 +17,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from outputs.base import OutputError
+from errors import OutputError
 
 _LIBC = ctypes.CDLL(None)
 
