@@ -62,15 +62,14 @@ class ErrorInfo:
             return cls("safety", str(exc), exc.reason.value, exc.index)
         if isinstance(exc, InputError):
             return cls("input", str(exc))
-        from outputs.base import OutputError
+        from errors import OutputError
 
         if isinstance(exc, OutputError):
             return cls("output", str(exc))
         return cls("output", f"the output process failed ({exc.__class__.__name__}: {exc})")
 
     def exception(self) -> Exception:
-        from errors import InputError
-        from outputs.base import OutputError
+        from errors import InputError, OutputError
         from outputs.safety_gate import GateReason, SafetyError
 
         if self.kind == "safety":

@@ -42,8 +42,8 @@ import time
 
 import numpy as np
 
-from errors import InputError
-from outputs.base import OutputError, OutputState, OutputStatus, StreamResult, StreamStatus
+from errors import InputError, OutputError
+from outputs.base import OutputState, OutputStatus, StreamResult, StreamStatus
 from outputs.process_child import serve
 from outputs.streaming import precise_sleep
 

@@ -18,7 +18,7 @@ the output as often as they need, and a wedged node is killed by its PID.
   (nothing more is published), a running stream ends with FAILED well within
   2 s, and the next command starts a new node once the master is back.
 * ``package://`` URDF paths resolve through rospkg (``ROS_PACKAGE_PATH``), as
-  for every output (:mod:`outputs.urdf_source`); an explicit URDF is checked
+  for every output (:mod:`outputs.pybullet.urdf_source`); an explicit URDF is checked
   against the model's FK in PyBullet (DIRECT) on open.
 * The start position: nothing tells this output where the robot is, so it
   refuses every trajectory until the caller declares it with
