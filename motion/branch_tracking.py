@@ -15,7 +15,7 @@ from motion import path_kernels
 from motion.plan_checks import outside_ranges
 from motion.plan_result import PlanStatus
 from motion.trajectory import TrajectoryTooLongError
-from robot_model import NEAR_SINGULAR_CONDITION
+from robot_model import near_singularity
 
 # A joint needing more than this many times its speed limit at the commanded
 # TCP speed is a jump (or a singularity), not something to slow down for.
@@ -43,7 +43,7 @@ def follow(model, targets, q_start, label, step_limit):
     out-of-limit solutions, to tell a branch flip or a joint range from the
     end of the workspace.
     """
-    if model.ik_method != "analytic" and len(targets) > MAX_NUMERIC_SAMPLES:
+    if not model.ik_method.closed_form and len(targets) > MAX_NUMERIC_SAMPLES:
         raise TrajectoryTooLongError(
             f"the motion has {len(targets)} samples; {model.name} is solved by numeric IK, "
             f"which follows at most {MAX_NUMERIC_SAMPLES} samples: raise the speed or lower "
@@ -79,11 +79,11 @@ def explain_stop(model, label, q_start, q, index, code, step_limit) -> tuple[Pla
         return (PlanStatus.JOINT_LIMITS,
                 f"a joint leaves its range: {'; '.join(outside_ranges(model, q[index]))}")
     config = model.configuration_name(label) or "the start configuration"
-    near = model.singularities_near(previous)
+    nearness = near_singularity(model, previous)
     if code == path_kernels.TRACK_LABEL_LOST:
-        if near:
+        if nearness.names:  # a named one: the branch ends there (the condition cannot tell)
             return (PlanStatus.SINGULAR,
-                    f"the path crosses {near[0]}, beyond which {config} does not continue")
+                    f"the path crosses {nearness.first}, beyond which {config} does not continue")
         return (PlanStatus.BRANCH_FLIP,
                 f"the configuration {config} ceases to exist; going on would flip it")
     step = q[index] - previous
@@ -96,9 +96,8 @@ def explain_stop(model, label, q_start, q, index, code, step_limit) -> tuple[Pla
         return (PlanStatus.JOINT_LIMITS,
                 f"{model.joint_names[joint]} reaches its limit of {math.degrees(side):g} deg")
     names = ", ".join(n for n, bad in zip(model.joint_names, jumping, strict=True) if bad)
-    if near or model.condition_number(previous) > NEAR_SINGULAR_CONDITION:
-        what = near[0] if near else "a singularity"
-        return (PlanStatus.SINGULAR, f"the path passes {what}: {names} would have to move "
-                f"more than {MAX_SLOWDOWN:g} times faster than allowed")
+    if nearness.near:
+        return (PlanStatus.SINGULAR, f"the path passes {nearness.first}: {names} would have to "
+                f"move more than {MAX_SLOWDOWN:g} times faster than allowed")
     return (PlanStatus.JOINT_JUMP, f"{names} would jump by "
             f"{math.degrees(float(np.max(np.abs(step[jumping])))):.1f} deg between two samples")

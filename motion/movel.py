@@ -45,7 +45,7 @@ from motion.retiming import (
 )
 from motion.time_law import StandstillError, trapezoid
 from motion.trajectory import Trajectory, TrajectoryTooLongError, at_rest, sampled_trajectory
-from robot_model import NEAR_SINGULAR_CONDITION
+from robot_model import near_singularity
 
 # The TCP reaches its commanded speed in this time unless an acceleration is given.
 DEFAULT_RAMP_S = 0.25
@@ -281,10 +281,9 @@ def _standstill(model, q_grid, line, grid, exc: StandstillError) -> Segment:
     """A line whose speed limit curve comes to rest inside it: nothing of it is offered."""
     where = mm_text(line.position(np.array([exc.s]))[0])
     q = q_grid[int(np.argmin(np.abs(grid - exc.s)))]
-    near = model.singularities_near(q)
-    if near or model.condition_number(q) > NEAR_SINGULAR_CONDITION:
-        what = near[0] if near else "a singularity"
-        stop = Stop(PlanStatus.SINGULAR, f"At {where} the path passes {what}: the joints "
+    nearness = near_singularity(model, q)
+    if nearness.near:
+        stop = Stop(PlanStatus.SINGULAR, f"At {where} the path passes {nearness.first}: the joints "
                     "cannot follow it at any TCP speed.", 0.0)
     else:
         stop = Stop(PlanStatus.SPEED_LIMITS, f"At {where} the joints cannot follow the path "

@@ -112,7 +112,7 @@ def test_the_text_is_the_labs_summary(operator):
 def test_the_model_switches_to_the_generated_jacobian(operator):
     model = operator.runner.model
     shown(operator)
-    # The attribute RobotModel.use_generated_jacobian sets: the lab's function, not jacob0.
+    # The attribute RobotModel.use_jacobian sets: the lab's function, not jacob0.
     assert model._jacobian is lab.fast_jacobian(model, SESSION_CACHE)
     for q in np.random.default_rng(5).uniform(model.limits[:, 0], model.limits[:, 1],
                                               (20, model.n)):

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kinematics.analytic import PositionCase
-from robot_model import ACCURACY_M, ACCURACY_RAD, load_robot
+from robot_model import ACCURACY_M, ACCURACY_RAD, IKMethod, load_robot
 from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
 
 SETTINGS = settings(derandomize=True, max_examples=40, deadline=None,
@@ -77,7 +77,7 @@ def test_leg_zero_pose_hangs_straight_down(leg):
 
 
 def test_shipped_robots_are_analytic(er50, leg):
-    assert er50.ik_method == "analytic" and leg.ik_method == "analytic"
+    assert er50.ik_method is IKMethod.SPHERICAL_WRIST and leg.ik_method is IKMethod.POSITION
 
 
 # ---------------------------------------------------------------- round trips
@@ -133,7 +133,7 @@ def test_puma560_matches_the_toolbox_analytic_solver(tmp_path):
     puma = rtb.models.DH.Puma560()
     path = write_robot(tmp_path, "puma", toolbox_dh_robot_joints(puma), convention="dh")
     model = load_robot(path)
-    assert model.ik_method == "analytic"
+    assert model.ik_method is IKMethod.SPHERICAL_WRIST
     rng = np.random.default_rng(11)
     checked = 0
     for _ in range(20):
@@ -176,7 +176,7 @@ def test_random_industrial_arms_round_trip(tmp_path_factory, seed, convention):
     path = write_robot(tmp_path_factory.mktemp("arm"), "arm", joints, convention, base=base,
                        tool=tool, home_deg=home)
     model = load_robot(path)
-    assert model.ik_method == "analytic", model.ik_reason
+    assert model.ik_method is IKMethod.SPHERICAL_WRIST, model.ik_reason
     for k in range(10):
         assert_round_trip(model, random_configuration(model, seed + k))
 
@@ -192,7 +192,7 @@ def test_general_spherical_wrist_arm_uses_the_quartic(tmp_path_factory, seed):
     joints = [joint(f"j{i}", a, al, d, (-350, 350)) for i, (a, al, d) in enumerate(params)]
     model = load_robot(write_robot(tmp_path_factory.mktemp("quartic"), "quartic", joints))
     assert model._position_chain.case is PositionCase.GENERAL
-    assert model.ik_method == "analytic", model.ik_reason
+    assert model.ik_method is IKMethod.SPHERICAL_WRIST, model.ik_reason
     for k in range(10):
         assert_round_trip(model, random_configuration(model, seed + k))
 
@@ -208,7 +208,7 @@ def test_random_legs_round_trip(tmp_path_factory, seed):
     path = write_robot(tmp_path_factory.mktemp("leg"), "leg", joints, kind="leg",
                        base=((0, 0, 0), (0, 90, 0)), tool=((shank, 0, 0), (0, 0, 0)))
     model = load_robot(path)
-    assert model.ik_method == "analytic", model.ik_reason
+    assert model.ik_method is IKMethod.POSITION, model.ik_reason
     for k in range(10):
         assert_round_trip(model, random_configuration(model, seed + k))
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from robot_model import ACCURACY_M, ACCURACY_RAD, IKStatus, load_robot
+from robot_model import ACCURACY_M, ACCURACY_RAD, IKMethod, IKStatus, load_robot
 from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
 
 
@@ -40,9 +40,9 @@ def seven_dof(tmp_path_factory):
 
 
 def test_non_spherical_wrist_falls_back_to_numeric_with_a_reason(ur5, seven_dof):
-    assert ur5.ik_method == "numeric"
+    assert ur5.ik_method is IKMethod.NUMERIC
     assert "intersect" in ur5.ik_reason
-    assert seven_dof.ik_method == "numeric"
+    assert seven_dof.ik_method is IKMethod.NUMERIC
     assert "6 joints" in seven_dof.ik_reason
 
 

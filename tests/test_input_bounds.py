@@ -16,7 +16,7 @@ import yaml
 from cli_run import run_main
 from robot_files import joint, write_robot
 
-from robot_model import load_robot
+from robot_model import IKMethod, load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
 SEAM = ROOT / "config" / "paths" / "er50_weld_seam.csv"
@@ -62,7 +62,7 @@ def test_fk_leaves_the_ik_self_check_to_the_first_ik_call(tmp_path):
     model.fk(model.home)
     assert not {"ik_method", "_ik_choice"} & set(vars(model))  # no IK check was made for FK
     assert model.ik(model.fk(model.home)).q is not None
-    assert model.ik_method == "analytic" and "verified" in model.ik_reason
+    assert model.ik_method is IKMethod.SPHERICAL_WRIST and "verified" in model.ik_reason
 
 
 # ------------------------------------------------------------------ 7. tiny speeds

@@ -10,7 +10,7 @@ import sympy as sp
 from lab_testing import SESSION_CACHE, SESSION_CACHE_HOME, derivation, model, random_configurations
 
 import main
-from lab import FactorRole, manipulability_slice, summary
+from lab import FactorRole, fast_jacobian, manipulability_slice, summary
 
 
 @pytest.mark.parametrize("name", ["leg", "er50", "puma_dh"])
@@ -115,6 +115,6 @@ def test_model_can_switch_to_the_generated_jacobian():
     model = load_robot("er50")
     q = np.deg2rad([10, -40, 160, 20, 50, -30])
     toolbox = model.jacobian(q)
-    model.use_generated_jacobian(SESSION_CACHE)
+    model.use_jacobian(fast_jacobian(model, SESSION_CACHE))
     np.testing.assert_allclose(model.jacobian(q), toolbox, atol=1e-12)
     assert model.condition_number(q) == pytest.approx(np.linalg.cond(toolbox), rel=1e-9)

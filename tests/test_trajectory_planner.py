@@ -21,7 +21,7 @@ from motion import path_kernels
 from motion.branch_tracking import follow, label_of
 from motion.movel import Line, nominal_duration
 from motion.time_law import StandstillError, law_from_grid
-from robot_model import load_robot
+from robot_model import IKMethod, load_robot
 from trajectory_planner import (
     PlanStatus,
     Trajectory,
@@ -55,7 +55,7 @@ def puma(tmp_path_factory):
     path = tmp_path_factory.mktemp("robots") / "puma_like.yaml"
     path.write_text(PUMA_YAML)
     model = load_robot(path)
-    assert model.ik_method == "analytic"
+    assert model.ik_method is IKMethod.SPHERICAL_WRIST
     return model
 
 

@@ -11,7 +11,7 @@ The derivation (SymPy: seconds the first time for a robot file, then about
 50 ms from the disk cache, :mod:`lab.cache`) runs on this controller's own
 worker thread, so the operator can solve, move and stop meanwhile; the same
 job then switches the model to the generated Jacobian
-(``RobotModel.use_generated_jacobian``: the same matrix, faster), which the
+(``RobotModel.use_jacobian(lab.fast_jacobian(...))``: the same matrix, faster), which the
 window's manipulability and condition numbers use from then on. The slice is
 recomputed when a joint has moved more than :data:`REFRESH_AFTER_DEG` from
 where it was computed, once the robot stands still (a recomputation never starts during
@@ -271,7 +271,7 @@ class KinematicsController:
                 # own (into the disk cache), so the window keeps drawing meanwhile.
                 _derive_in_child(model, cache)
             summary = lab.summary(model, cache)
-            model.use_generated_jacobian(cache)  # the same derivation, from memory
+            model.use_jacobian(lab.fast_jacobian(model, cache))  # from memory
             post(_Derived(model, summary, time.perf_counter() - started))
             post(_Sliced(model, lab.manipulability_slice(model, q, resolution, cache), q))
 

@@ -87,7 +87,7 @@ class OperatorState:
         if self._poses is not None:
             self._poses.robot_changed(model)
         what = "X Y Z only" if model.position_only else "X Y Z and roll, pitch, yaw"
-        text = (f"{model.name} ready ({model.n} joints, {model.ik_method} IK, targets {what}); "
+        text = (f"{model.name} ready ({model.n} joints, {model.ik_method.title}, targets {what}); "
                 "at home.")
         if cleared:
             text += f" Cleared {' and '.join(cleared)} of the previous robot."

@@ -271,11 +271,10 @@ class TargetController:
 
 def _near_singular_text(model, q, condition: float) -> str:
     """A warning when q is near a singularity (by name where the model can tell), else ""."""
-    from robot_model import NEAR_SINGULAR_CONDITION
+    from robot_model import near_singularity
 
-    names = model.singularities_near(q)
-    if not names and condition <= NEAR_SINGULAR_CONDITION:
+    nearness = near_singularity(model, q, condition)
+    if not nearness.near:
         return ""
-    what = " and ".join(names) if names else "a singularity"
-    return (f"Near {what} (condition number {condition:.0f}): Cartesian motion there is slow "
-            "or impossible.")
+    return (f"Near {nearness.what} (condition number {condition:.0f}): Cartesian motion there "
+            "is slow or impossible.")

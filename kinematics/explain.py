@@ -1,0 +1,160 @@
+"""What an operator is told about a configuration or a target that IK cannot serve.
+
+One near-singularity rule (:func:`near_singularity`) for every caller: the IK
+result, the window's selection, MoveL and the branch tracking of a path.
+Branch names, the named singularities of the closed-form classes, and why a
+target has no in-limit solution live here too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinematics import analytic, joint_ranges
+from kinematics.ik_result import IKResult, IKStatus, Solution
+
+# The Jacobian's condition number (translation rows in m, rotation rows in rad) above
+# which a configuration is called near-singular. MoveIt Servo slows down at 17 and
+# stops at 30; the ER50 at home is about 6.
+NEAR_SINGULAR_CONDITION = 30.0
+# Named singularities of the closed-form classes, measured directly.
+WRIST_SINGULAR_RAD = math.radians(5.0)  # |sin theta5| below sin(5 deg)
+ELBOW_SINGULAR_RAD = math.radians(5.0)  # theta3 within 5 deg of straight / folded
+SHOULDER_SINGULAR_M = 0.05  # wrist centre within 5 cm of the first axis
+REACH_SEED = 7
+
+
+@dataclass(frozen=True)
+class Nearness:
+    """How close one configuration is to a singularity."""
+
+    names: tuple[str, ...]  # the named singularities it is close to (closed-form classes)
+    condition: float  # of the task Jacobian
+
+    @property
+    def near(self) -> bool:
+        return bool(self.names) or self.condition > NEAR_SINGULAR_CONDITION
+
+    @property
+    def what(self) -> str:
+        """The singularities by name, or "a singularity" when only the condition tells."""
+        return " and ".join(self.names) if self.names else "a singularity"
+
+    @property
+    def first(self) -> str:
+        """The first named singularity, or "a singularity"."""
+        return self.names[0] if self.names else "a singularity"
+
+
+def near_singularity(model, q, condition: float | None = None) -> Nearness:
+    """The one rule: near when a named singularity is close or the condition number exceeds
+    :data:`NEAR_SINGULAR_CONDITION`. ``condition`` when the caller has it already."""
+    names = tuple(singularities_near(model, q))
+    if condition is None:
+        condition = model.condition_number(q)
+    return Nearness(names, float(condition))
+
+
+def configuration_name(model, label: int) -> str:
+    """A branch label in words, e.g. "front / up / noflip"; "" without a closed form."""
+    if label < 0 or not model.ik_method.closed_form:
+        return ""
+    if model.position_only:
+        hip = "hip flipped" if label & analytic.SHOULDER_BACK else "hip normal"
+        # sin(theta3 - straight) < 0: on the shipped leg the knee bends backwards (home)
+        knee = "knee back" if label & analytic.ELBOW_DOWN else "knee forward"
+        return f"{hip} / {knee}"
+    shoulder = "back" if label & analytic.SHOULDER_BACK else "front"
+    elbow = "down" if label & analytic.ELBOW_DOWN else "up"
+    parts = [shoulder, elbow]
+    if model.n == 6:
+        parts.append("flip" if label & analytic.WRIST_FLIP else "noflip")
+    return " / ".join(parts)
+
+
+def singularities_near(model, q) -> list[str]:
+    """Named singularities of the closed-form class that q is close to."""
+    if not model.ik_method.closed_form:
+        return []
+    theta = np.asarray(q, float) + model._chain.offset
+    names = []
+    chain = model._position_chain
+    coeffs = analytic._distance_coefficients(chain.alpha, chain.a, chain.d, chain.point)
+    if math.hypot(coeffs[1], coeffs[2]) > 0:
+        straight = math.atan2(coeffs[2], coeffs[1])
+        if abs(math.sin(theta[2] - straight)) < math.sin(ELBOW_SINGULAR_RAD):
+            names.append("the knee singularity (leg straight or folded)" if model.position_only
+                         else "the elbow singularity (arm stretched or folded)")
+    origin, direction = model._chain.first_axis()
+    offset = model.placed_point(q) - origin
+    radial = offset - np.dot(offset, direction) * direction
+    if np.linalg.norm(radial) < SHOULDER_SINGULAR_M:
+        names.append("the hip-roll axis (foot on it)" if model.position_only
+                     else "the shoulder singularity (wrist centre on the J1 axis)")
+    if not model.position_only and model.n == 6:
+        if abs(math.sin(theta[4])) < math.sin(WRIST_SINGULAR_RAD):
+            names.append("the wrist singularity (J4 and J6 aligned)")
+    return names
+
+
+def blocking_joints(model, q) -> tuple[str, ...]:
+    """The joints of q outside their range (beyond the kernels' slack)."""
+    slack = joint_ranges.LIMIT_SLACK_RAD
+    outside = (q < model.limits[:, 0] - slack) | (q > model.limits[:, 1] + slack)
+    return tuple(name for name, bad in zip(model.joint_names, outside) if bad)
+
+
+def chosen_message(valid: int, solutions, best: int, nearness: Nearness) -> str:
+    message = (f"{valid} of {len(solutions)} solutions are within the joint limits; "
+               f"the nearest is {solutions[best].configuration or 'chosen'}.")
+    if nearness.near:
+        condition = nearness.condition
+        measure = f"condition number {condition:.0f}" if condition < 1e6 else "singular"
+        message += (f" It is close to {nearness.what} ({measure}): "
+                    "Cartesian motion near it is slow or impossible.")
+    return message
+
+
+def all_blocked(solutions: tuple[Solution, ...]) -> IKResult:
+    """Solutions exist, and every one puts a joint outside its range."""
+    blockers = sorted({name for s in solutions for name in s.blocked_by})
+    return IKResult(IKStatus.JOINT_LIMITS,
+                    f"The target is reachable, but all {len(solutions)} solutions put "
+                    f"a joint outside its range ({', '.join(blockers)}).",
+                    None, solutions)
+
+
+def no_solution(model, targets) -> IKResult:
+    """No solution at all: how far out of reach (closed form), or what was searched."""
+    if not model.ik_method.closed_form:
+        return IKResult(IKStatus.NOT_FOUND,
+                        f"No solution found from {model._numeric.random_seeds + 3} starting "
+                        "configurations; the target is probably out of reach.", None)
+    margin = reach_margin(model, targets)
+    what = "foot" if model.position_only else "wrist centre"
+    return IKResult(IKStatus.UNREACHABLE,
+                    f"The target is out of reach: its {what} lies {margin * 1000:.1f} mm "
+                    "outside the workspace.", None)
+
+
+def reach_margin(model, targets) -> float:
+    """Distance [m] from the first target's wrist centre (or foot) to the nearest one reachable.
+
+    Found by least squares over the first three joints from several seeds,
+    ignoring joint limits (those are explained separately).
+    """
+    from scipy.optimize import least_squares  # only when something is out of reach
+
+    wanted = targets[0] if model.position_only else model.wrist_centre(targets[0])
+    q = model.home.copy()
+
+    def residual(q3):
+        q[:3] = q3
+        return model.placed_point(q) - wanted
+
+    rng = np.random.default_rng(REACH_SEED)
+    seeds = [model.home[:3]] + list(rng.uniform(-np.pi, np.pi, size=(8, 3)))
+    return min(float(np.linalg.norm(least_squares(residual, s, xtol=1e-12).fun)) for s in seeds)

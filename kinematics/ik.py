@@ -1,0 +1,123 @@
+"""IK dispatch: every branch of a target from the model's method, and the operator's choice.
+
+Whatever the method (:mod:`kinematics.ik_method`), every returned solution
+lies inside the joint ranges (or is flagged outside), counts each
+2*pi-equivalent that fits a range as a solution of its own, and reaches the
+target to ``ACCURACY_M`` / ``ACCURACY_RAD``. The functions take the model
+(:class:`kinematics.model.RobotModel`) as their first argument; the model's
+methods of the same names call them.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numba
+import numpy as np
+
+from kinematics import analytic, explain, joint_ranges, numeric
+from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
+from kinematics.ik_result import IKResult, IKSolutionSet, IKStatus, Solution, solution_set
+
+log = logging.getLogger(__name__)
+
+
+def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
+                    branch: int | None = None) -> IKSolutionSet:
+    """Every distinct solution with branch labels and in-limit flags (see
+    :meth:`RobotModel.ik_all_detailed`)."""
+    targets, single = model.as_targets(target)
+    ref = model.home if q_ref is None else np.asarray(q_ref, float)
+    if model.ik_method is not IKMethod.NUMERIC:
+        label = -1 if branch is None else int(branch)
+        return solution_set(_closed_form(model, targets, ref, respect_limits, label), single)
+    theta, labels = _solve_numeric(model, targets, ref)
+    capacity = theta.shape[1] * model._equivalents
+    found = joint_ranges.expand_batch(theta, labels, model._ranges, respect_limits, capacity)
+    return solution_set(found, single)
+
+
+def closed_form_set(model, targets, q_ref, respect_limits: bool, label: int) -> IKSolutionSet:
+    """The compiled closed form over a batch of world targets, whatever ``ik_method`` says
+    (the method's self-check calls it before it is chosen)."""
+    return solution_set(_closed_form(model, targets, q_ref, respect_limits, label), False)
+
+
+def nearest(model, target, q_current=None) -> IKResult:
+    """The in-limit solution nearest ``q_current`` (default: home), explained."""
+    q_now = model.home if q_current is None else model.check_joints(q_current, "current joints")
+    found = verified(model, solution_set_of(model, target, respect_limits=False, q_ref=q_now),
+                     target)
+    if found.count == 0:
+        return explain.no_solution(model, model.as_targets(target)[0])
+    distances = model.joint_distance(found.q, q_now)
+    solutions = tuple(
+        Solution(q=found.q[i], within_limits=bool(found.within[i]),
+                 blocked_by=explain.blocking_joints(model, found.q[i]),
+                 configuration=explain.configuration_name(model, int(found.labels[i])),
+                 distance=float(distances[i]))
+        for i in range(found.count)
+    )
+    valid = [i for i, s in enumerate(solutions) if s.within_limits]
+    if not valid:
+        return explain.all_blocked(solutions)
+    best = min(valid, key=lambda i: solutions[i].distance)
+    q_best = solutions[best].q
+    manipulability, condition = model.conditioning(q_best)
+    nearness = explain.near_singularity(model, q_best, condition)
+    status = IKStatus.NEAR_SINGULAR if nearness.near else IKStatus.OK
+    return IKResult(status, explain.chosen_message(len(valid), solutions, best, nearness), q_best,
+                    solutions, best, manipulability, condition, nearness.names)
+
+
+def verified(model, found: IKSolutionSet, target) -> IKSolutionSet:
+    """Drop any solution whose FK misses the target (a guard; none is expected)."""
+    if found.count == 0:
+        return found
+    err_p, err_r = model.pose_errors(found.q, target)
+    keep = (err_p <= ACCURACY_M) & (err_r <= ACCURACY_RAD)
+    if not keep.all():
+        log.warning("%s: dropped %d IK solutions that missed the target", model.name,
+                    int((~keep).sum()))
+    return IKSolutionSet(found.q[keep], found.labels[keep], found.within[keep],
+                         np.array(int(keep.sum())))
+
+
+def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int):
+    """The kernel's (q, labels, within, counts) for a batch of world targets."""
+    if model.position_only:
+        serial, parallel = analytic.position_ik, analytic.position_ik_parallel
+        raw = analytic.MAX_POSITION_SOLUTIONS
+    else:
+        serial, parallel = analytic.arm_ik, analytic.arm_ik_parallel
+        raw = analytic.MAX_ARM_SOLUTIONS
+    args = (model._geometry, int(model._position_chain.case), np.ascontiguousarray(targets),
+            q_ref + model._chain.offset, branch, model._ranges, respect_limits)
+    extra = () if len(targets) < analytic.PARALLEL_FROM else (4 * numba.get_num_threads(),)
+    kernel = serial if not extra else parallel
+    result = kernel(*args, raw * model._generic_equivalents, *extra)
+    if result[3].min(initial=0) < 0:  # a solution on a one-turn range's limits: its twin too
+        result = kernel(*args, raw * model._equivalents, *extra)
+    return result
+
+
+def _solve_numeric(model, targets, q_ref):
+    """World targets solved seed by seed (a Python loop per pose: numeric robots only)."""
+    lower, upper = model.limits[:, 0], model.limits[:, 1]
+    seeds = numeric.seeds_for(lower, upper, model.home, q_ref, model._numeric)
+    per_pose = []
+    for target in targets:
+        if model.position_only:
+            pose = np.eye(4)
+            pose[:3, 3] = target
+            target = pose
+        found = numeric.search(model.ets, target, seeds, model.position_only, accept=1e-11)
+        per_pose.append(found)
+    width = max([len(f) for f in per_pose] + [1])
+    theta = np.full((len(targets), width, model.n), np.nan)
+    labels = np.full((len(targets), width), -1, dtype=np.int64)
+    for k, found in enumerate(per_pose):
+        for s, q in enumerate(found):
+            theta[k, s] = q + model._chain.offset
+            labels[k, s] = 0
+    return theta, labels

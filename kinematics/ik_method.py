@@ -1,0 +1,109 @@
+"""Which IK a robot gets: a closed form its geometry admits, verified against FK, or numeric.
+
+The choice is made once per model, at its first IK call (FK needs no IK, and the
+self-check costs a compiled kernel call), and a closed form is never used
+unverified: :func:`choose` first checks the structure the solver needs, then
+solves FK of sampled configurations and demands each one back, exactly.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kinematics import analytic
+
+log = logging.getLogger(__name__)
+
+ACCURACY_M = 1e-9
+ACCURACY_RAD = 1e-9
+SELF_CHECK_SAMPLES = 48
+SELF_CHECK_SEED = 7
+
+
+class IKMethod(enum.Enum):
+    """How a model solves IK. The value is what JSON and logs show."""
+
+    SPHERICAL_WRIST = "spherical_wrist"  # 6R arm, last three axes intersecting (closed form)
+    POSITION = "position"  # 3-joint position chain, e.g. a leg (closed form)
+    NUMERIC = "numeric"  # multi-seed numeric search (kinematics/numeric.py)
+
+    @property
+    def closed_form(self) -> bool:
+        """All branches from a formula (:mod:`kinematics.analytic`), not a search."""
+        return self is not IKMethod.NUMERIC
+
+    @property
+    def title(self) -> str:
+        return _TITLES[self]
+
+
+_TITLES = {
+    IKMethod.SPHERICAL_WRIST: "spherical-wrist closed-form IK",
+    IKMethod.POSITION: "position closed-form IK",
+    IKMethod.NUMERIC: "numeric IK",
+}
+
+
+@dataclass(frozen=True)
+class IKChoice:
+    method: IKMethod
+    reason: str  # the closed form's check, or what keeps it from applying
+
+
+def choose(model, solve_closed_form) -> IKChoice:
+    """The model's method. ``solve_closed_form(model, targets, q_ref, respect_limits, label)``
+    is the batch closed form (:func:`kinematics.ik.closed_form_set`), passed in to check it."""
+    problem = structure_problem(model)
+    if problem is None:
+        problem = _self_check(model, solve_closed_form)
+    if problem is None:
+        method = IKMethod.POSITION if model.position_only else IKMethod.SPHERICAL_WRIST
+        return IKChoice(method, "closed form, verified against FK at the first IK call")
+    log.info("%s: numeric IK because %s", model.name, problem)
+    return IKChoice(IKMethod.NUMERIC, problem)
+
+
+def structure_problem(model) -> str | None:
+    """Why the closed form does not apply, or None when it does."""
+    c = model._chain
+    eps = analytic.GEOMETRY_EPS
+    if model.position_only:
+        if model.n != 3:
+            return f"a closed-form leg has 3 joints, this one has {model.n}"
+    else:
+        if model.n != 6:
+            return f"a closed-form arm has 6 joints, this one has {model.n}"
+        if abs(c.a[4]) > eps or abs(c.a[5]) > eps or abs(c.d[4]) > eps:
+            return "the last three axes do not intersect (needs a4 = a5 = d5 = 0 in MDH)"
+        if abs(math.sin(c.alpha[4])) < eps or abs(math.sin(c.alpha[5])) < eps:
+            return "two wrist axes are parallel"
+    if model._position_chain.case is analytic.PositionCase.DEGENERATE:
+        return ("the first three axes are degenerate (J1 and J2 coincide, "
+                "or J3 does not move the point)")
+    return None
+
+
+def _self_check(model, solve_closed_form) -> str | None:
+    """Solve FK of sampled configurations; the original must come back, exactly."""
+    rng = np.random.default_rng(SELF_CHECK_SEED)
+    q = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(SELF_CHECK_SAMPLES, model.n))
+    poses = model.fk(q)
+    targets = poses[:, :3, 3] if model.position_only else poses
+    found = solve_closed_form(model, targets, model.home, False, -1)
+    for k in range(SELF_CHECK_SAMPLES):
+        sols = found.q[k, : found.counts[k]]
+        if len(sols) == 0 or np.min(np.max(np.abs(_wrap(sols - q[k])), axis=1)) > 1e-7:
+            return f"the closed form missed a sampled configuration ({np.round(q[k], 4)})"
+        err_p, err_r = model.pose_errors(sols, targets[k])
+        if err_p.max() > ACCURACY_M or err_r.max() > ACCURACY_RAD:
+            return f"the closed form is off by {err_p.max():.1e} m, {err_r.max():.1e} rad"
+    return None
+
+
+def _wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
