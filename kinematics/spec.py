@@ -79,7 +79,9 @@ _JOINT_KEYS = {
     "name", "a_m", "alpha_deg", "d_m", "theta_offset_deg", "limits_deg",
     "max_speed_deg_s", "max_accel_deg_s2",
 }
-_JOINT_REQUIRED = {"name", "a_m", "alpha_deg", "d_m", "limits_deg", "max_speed_deg_s"}
+# A joint without ``name`` (robot files from elsewhere) is called joint_<i>, counted from
+# 1 at the base; a name that is given is checked as strictly as before.
+_JOINT_REQUIRED = {"a_m", "alpha_deg", "d_m", "limits_deg", "max_speed_deg_s"}
 _FRAME_KEYS = {"xyz_m", "rpy_deg"}
 # A sane bound on link lengths: a robot file with a 100 m link is a typo (mm for m).
 _MAX_LENGTH_M = 50.0
@@ -99,6 +101,11 @@ MAX_EQUIVALENTS = 64
 _JOINT_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]{0,63}")
 _JOINT_NAME_RULE = ("1 to 64 characters: letters, digits, '_', '.', '/', '-', starting with a "
                     "letter or '_' (it names URDF joints, ROS JointState entries and CSV columns)")
+
+
+def default_joint_name(index: int) -> str:
+    """The name of joint ``index`` (0 at the base) when its file gives none."""
+    return f"joint_{index + 1}"
 
 
 def robot_names() -> list[str]:
@@ -155,11 +162,17 @@ def parse_spec(raw, source: str) -> RobotSpec:
         count = f"{len(joints_raw)} joint" + ("" if len(joints_raw) == 1 else "s")
         raise check.error("joints", f"has {count}; {article} {kind.value} needs "
                                     f"{fewest} to {most} to place {target}")
-    joints = tuple(check.joint(item, f"joints[{i}]") for i, item in enumerate(joints_raw))
+    joints = tuple(check.joint(item, f"joints[{i}]", default_joint_name(i))
+                   for i, item in enumerate(joints_raw))
     counts = collections.Counter(joint.name for joint in joints)
     duplicates = sorted(name for name, count in counts.items() if count > 1)
     if duplicates:
-        repeated = ", ".join(duplicates)
+        numbered = {default_joint_name(i): i for i, item in enumerate(joints_raw)
+                    if isinstance(item, dict) and "name" not in item}
+        repeated = ", ".join(
+            name if name not in numbered else
+            f"{name} (joints[{numbered[name]}] has no name, so it is called {name})"
+            for name in duplicates)
         raise check.error("joints", f"joint names must be unique; repeated: {repeated}")
     check.equivalents(joints)
     base = check.frame(raw.get("base"), "base")
@@ -247,9 +260,9 @@ class _Checker:
                              f"multiplied); allowed at most {MAX_EQUIVALENTS}: narrow the "
                              "ranges wider than one turn")
 
-    def joint(self, raw, key: str) -> JointSpec:
+    def joint(self, raw, key: str, default_name: str) -> JointSpec:
         self.mapping(raw, key, _JOINT_KEYS, _JOINT_REQUIRED)
-        name = self.text(raw["name"], f"{key}.name")
+        name = self.text(raw["name"], f"{key}.name") if "name" in raw else default_name
         if not _JOINT_NAME.fullmatch(name):
             raise self.error(f"{key}.name", f"is {name!r}; a joint name is {_JOINT_NAME_RULE}")
         length = _MAX_LENGTH_M

@@ -93,3 +93,62 @@ def test_unknown_robot_lists_the_allowed_ones():
 def test_missing_file():
     with pytest.raises(RobotFileError, match="does not exist"):
         load_spec("/nonexistent/robot.yaml")
+
+
+# ------------------------------------------------------------------ unnamed joints
+def unnamed(document, indices):
+    for i in indices:
+        del document["joints"][i]["name"]
+    return document
+
+
+def test_joints_without_a_name_are_numbered_from_the_base(tmp_path):
+    document = unnamed(shipped("leg"), range(3))  # a file from elsewhere: no names at all
+    spec = load_spec(write(tmp_path, document))
+    assert [j.name for j in spec.joints] == ["joint_1", "joint_2", "joint_3"]
+    # Only the names differ from the shipped file.
+    named = load_spec("leg")
+    for mine, theirs in zip(spec.joints, named.joints, strict=True):
+        assert (mine.a, mine.alpha, mine.d, mine.lower, mine.upper) == \
+            (theirs.a, theirs.alpha, theirs.d, theirs.lower, theirs.upper)
+
+
+def test_a_name_given_is_kept_beside_numbered_ones(tmp_path):
+    document = shipped("er50")
+    for i, joint in enumerate(document["joints"]):
+        joint["name"] = f"axis{i + 1}"
+    unnamed(document, [1, 4])
+    spec = load_spec(write(tmp_path, document))
+    assert [j.name for j in spec.joints] == ["axis1", "joint_2", "axis3", "axis4", "joint_5",
+                                             "axis6"]
+
+
+def test_a_number_given_to_another_joint_is_a_duplicate(tmp_path):
+    document = unnamed(shipped("er50"), [1])  # joint 2 becomes joint_2 ...
+    document["joints"][0]["name"] = "joint_2"  # ... which joint 1 already is
+    with pytest.raises(RobotFileError, match=r"repeated: joint_2 \(joints\[1\] has no name"):
+        load_spec(write(tmp_path, document))
+
+
+@pytest.mark.parametrize("value", [None, "", "  ", 7, "1st"])
+def test_a_name_that_is_given_stays_strict(tmp_path, value):
+    document = shipped("er50")
+    document["joints"][3]["name"] = value
+    with pytest.raises(RobotFileError, match=r"joints\[3\]\.name"):
+        load_spec(write(tmp_path, document))
+
+
+@pytest.mark.parametrize("name", ["er50", "leg"])
+def test_the_shipped_files_name_every_joint(name):
+    assert all("name" in joint for joint in shipped(name)["joints"])
+
+
+def test_a_numbered_robot_solves_and_exports(tmp_path):
+    from kinematics.urdf_export import urdf_text
+    from robot_model import load_robot
+
+    path = write(tmp_path, unnamed(shipped("er50"), range(6)))
+    model = load_robot(path)
+    assert model.joint_names == tuple(f"joint_{i}" for i in range(1, 7))
+    assert model.ik(model.fk(model.home)).status.has_solution
+    assert 'joint name="joint_6"' in urdf_text(model.spec)
