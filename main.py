@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "cli.lab_commands",
     "cli.monitor_commands",
     "cli.program_commands",
+    "cli.record_commands",
 )
 
 

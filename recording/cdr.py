@@ -1,0 +1,180 @@
+"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's six message types.
+
+mcap-ros2-support's dynamic encoder walks each message's definition in
+Python: about 150 µs for one sample's JointState and TFMessage on this
+project's machine, too much for a recording that may add at most 5 % to a
+replay's CPU time. These encoders write the same bytes directly (4-byte
+encapsulation header, every primitive aligned to its size from the end of
+that header, strings as a uint32 length with the terminating NUL): about 10x
+faster. The tests decode every type back with rosbags and mcap-ros2-support,
+readers we did not write. The rare messages come as the dictionaries of
+:mod:`recording.messages`; joint states, trajectories and TF straight from arrays.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+_HEADER = b"\x00\x01\x00\x00"  # CDR_LE, no options
+_U32 = struct.Struct("<I")
+_TIME = struct.Struct("<iI")
+_ZEROS = bytes(8)
+
+
+class _Buffer:
+    __slots__ = ("data",)
+
+    def __init__(self, data: bytes = _HEADER):
+        self.data = bytearray(data)
+
+    def align(self, size: int) -> None:
+        pad = -(len(self.data) - 4) % size
+        if pad:
+            self.data += _ZEROS[:pad]
+
+    def u8(self, value: int) -> None:
+        self.data.append(value & 0xFF)
+
+    def u32(self, value: int) -> None:
+        self.align(4)
+        self.data += _U32.pack(value)
+
+    def time(self, value: dict) -> None:
+        self.align(4)
+        self.data += _TIME.pack(value["sec"], value["nanosec"])
+
+    def string(self, text: str) -> None:
+        raw = text.encode("utf-8")
+        self.u32(len(raw) + 1)
+        self.data += raw
+        self.data.append(0)
+
+    def strings(self, texts) -> None:
+        self.u32(len(texts))
+        for text in texts:
+            self.string(text)
+
+    def doubles(self, values) -> None:
+        """A float64[] sequence (its length, then the values aligned to 8)."""
+        self.u32(len(values))
+        if len(values):
+            self.align(8)
+            self.data += np.asarray(values, dtype="<f8").tobytes()
+
+    def fixed_doubles(self, values) -> None:
+        self.align(8)
+        self.data += np.asarray(values, dtype="<f8").tobytes()
+
+    def header(self, header: dict) -> None:
+        self.time(header["stamp"])
+        self.string(header["frame_id"])
+
+
+def joint_trajectory(ns: int, names, times, q, qd) -> bytes:
+    """trajectory_msgs/msg/JointTrajectory: each sample a point (positions [rad], velocities
+    [rad/s], time from the first sample), stamped ``ns``; built from the arrays directly."""
+    out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)))
+    out.string("")
+    out.strings(list(names))
+    times = np.asarray(times, dtype=float)
+    offsets = np.rint((times - (times[0] if len(times) else 0.0)) * 1e9).astype(np.int64)
+    durations = [_TIME.pack(*divmod(int(t), 1_000_000_000)) for t in offsets]
+    q = np.ascontiguousarray(q, dtype="<f8")
+    qd = np.ascontiguousarray(qd, dtype="<f8")
+    out.u32(len(times))
+    count = q.shape[1] if q.ndim == 2 else 0
+    for k in range(len(times)):
+        out.u32(count)
+        out.align(8)
+        out.data += q[k].tobytes()
+        out.u32(count)
+        out.align(8)
+        out.data += qd[k].tobytes()
+        out.u32(0)  # accelerations
+        out.u32(0)  # effort
+        out.data += durations[k]  # Duration: int32 sec, uint32 nanosec (aligned: after a u32)
+    return bytes(out.data)
+
+
+def string(message: dict) -> bytes:
+    out = _Buffer()
+    out.string(message["data"])
+    return bytes(out.data)
+
+
+def log(message: dict) -> bytes:
+    out = _Buffer()
+    out.time(message["stamp"])
+    out.u8(message["level"])
+    for key in ("name", "msg", "file", "function"):
+        out.string(message[key])
+    out.u32(message["line"])
+    return bytes(out.data)
+
+
+def diagnostic_status(message: dict) -> bytes:
+    out = _Buffer()
+    out.u8(message["level"])
+    for key in ("name", "message", "hardware_id"):
+        out.string(message[key])
+    out.u32(len(message["values"]))
+    for pair in message["values"]:
+        out.string(pair["key"])
+        out.string(pair["value"])
+    return bytes(out.data)
+
+
+class JointStateEncoder:
+    """JointState for fixed joint names and an empty frame_id: the part after the stamp up
+    to the positions is the same in every message, encoded once."""
+
+    def __init__(self, names):
+        out = _Buffer()
+        out.time({"sec": 0, "nanosec": 0})
+        out.string("")
+        out.strings(list(names))
+        self._prefix = bytes(out.data[12:])
+
+    def encode(self, ns: int, q, qd=None, effort=None) -> bytes:
+        out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)) + self._prefix)
+        out.doubles(q)
+        out.doubles(() if qd is None else qd)
+        out.doubles(() if effort is None else effort)
+        return bytes(out.data)
+
+
+class TfEncoder:
+    """TFMessage of a fixed chain of (parent, child) frames: every message has the same
+    layout; only the stamps and the 7 numbers of each transform change."""
+
+    def __init__(self, pairs):
+        out = _Buffer()
+        out.u32(len(pairs))
+        self._stamps, self._values = [], []
+        for parent, child in pairs:
+            out.align(4)
+            self._stamps.append(len(out.data))
+            out.data += bytes(8)
+            out.string(parent)
+            out.string(child)
+            out.align(8)
+            self._values.append(len(out.data))
+            out.data += bytes(56)
+        self._template = bytes(out.data)
+
+    def encode_batch(self, stamps_ns, translations, quaternions) -> list[bytes]:
+        """One message per sample: stamps (N,) [ns], translations (N, m, 3), quaternions
+        (N, m, 4) as (x, y, z, w)."""
+        values = np.concatenate([translations, quaternions], axis=-1).astype("<f8")
+        encoded = []
+        for ns, rows in zip(stamps_ns, values):
+            data = bytearray(self._template)
+            stamp = _TIME.pack(*divmod(int(ns), 1_000_000_000))
+            raw = rows.tobytes()
+            for k, (at_stamp, at_values) in enumerate(zip(self._stamps, self._values)):
+                data[at_stamp:at_stamp + 8] = stamp
+                data[at_values:at_values + 56] = raw[56 * k:56 * k + 56]
+            encoded.append(bytes(data))
+        return encoded

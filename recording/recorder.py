@@ -1,0 +1,317 @@
+"""The recorder: an output's observer that writes every executed motion to an MCAP file.
+
+It implements the observer an :class:`~outputs.base.Output` calls (see
+/work/notes/recording-api.md and the README's Recording section):
+``on_plan(trajectory)``, ``on_command(index, q, qd, stamp_ns)``,
+``on_reported(q, qd, effort, stamp_ns)``, ``on_event(level, text, kind, fields)``.
+Each call only appends to a bounded list (a few hundred nanoseconds, never a
+wait, never a raise); a writer thread takes the list every :data:`FLUSH_S`,
+computes the URDF frames of the commanded joints in one batch, encodes the
+messages (CDR, the schemas of :mod:`recording.schemas`) and writes them in
+zstd-compressed chunks of :data:`CHUNK_BYTES`, flushed to the file as each
+chunk completes: a recording cut off by a kill keeps every complete chunk.
+
+Topics (ROS 2 types; log time = when it happened on the wall clock):
+``/planned_trajectory`` JointTrajectory per stream, ``/joint_commands``
+JointState per sample sent, ``/joint_states`` JointState per reading of the
+output, ``/tf`` TFMessage of the URDF chain per sample sent, ``/robot_description``
+String once, ``/rosout`` Log for every message, ``/events`` DiagnosticStatus
+for program events, stream results and the run's status.
+
+Bounded: at most ``limit_bytes`` in the file (then nothing more is written but the
+end records, and the result says so) and :data:`MAX_PENDING` items waiting for
+the writer (more are dropped and counted: a writer that cannot keep up never
+slows the motion). A failing disk ends the recording, never the motion.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+import logging
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from mcap.well_known import MessageEncoding, SchemaEncoding
+from mcap.writer import CompressionType, Writer
+
+from recording import cdr, files, messages, schemas
+from recording.tf_chain import UrdfChain
+
+log = logging.getLogger(__name__)
+
+FLUSH_S = 0.05  # how often the writer thread takes what was recorded
+CHUNK_BYTES = 256 * 1024  # uncompressed chunk size: about 1.5 s of a 6-joint arm at 100 Hz
+DEFAULT_LIMIT_BYTES = 512 * 2**20
+MAX_PENDING = 200_000  # items waiting for the writer thread
+CLOSE_WAIT_S = 30.0  # close() waits this long for the writer thread
+END_RESERVE_BYTES = 64 * 1024  # kept below the cap for the end records and the summary
+
+LIBRARY = "er50-controller recording 1"
+ENCODERS = {  # the dictionaries' encoders; joint states, trajectories and TF: _write_raw
+    schemas.JOINT_TRAJECTORY: None,
+    schemas.JOINT_STATE: None,
+    schemas.TF_MESSAGE: None,
+    schemas.STRING: cdr.string,
+    schemas.LOG: cdr.log,
+    schemas.DIAGNOSTIC_STATUS: cdr.diagnostic_status,
+}
+TOPICS = {
+    "/planned_trajectory": schemas.JOINT_TRAJECTORY,
+    "/joint_commands": schemas.JOINT_STATE,
+    "/joint_states": schemas.JOINT_STATE,
+    "/tf": schemas.TF_MESSAGE,
+    "/robot_description": schemas.STRING,
+    "/rosout": schemas.LOG,
+    "/events": schemas.DIAGNOSTIC_STATUS,
+}
+
+
+class RecordingStatus(enum.Enum):
+    COMPLETE = "complete"  # everything observed is in the file
+    CAPPED = "capped"  # the size cap was reached: the rest of the run is not in it
+    DROPPED = "dropped"  # the writer could not keep up: some items were left out
+    FAILED = "failed"  # the file could not be written (disk full, ...): it ends early
+
+
+@dataclass(frozen=True)
+class RecordingResult:
+    status: RecordingStatus
+    message: str
+    path: str
+    bytes_written: int
+    counts: dict  # topic -> messages written
+
+    def as_dict(self) -> dict:
+        return {"status": self.status.value, "message": self.message, "path": self.path,
+                "bytes": self.bytes_written, "messages": dict(self.counts)}
+
+
+class Recorder:
+    """Records to ``path`` (see :mod:`recording.files` for which paths are accepted).
+
+    ``spec``: the robot's spec (joint names, URDF frames); ``output``, ``label``:
+    what ran where, kept in the file's metadata; ``urdf``: the URDF text for
+    ``/robot_description`` (default: the one generated from the spec).
+    """
+
+    def __init__(self, path, spec, *, output: str = "", label: str = "", urdf: str | None = None,
+                 limit_bytes: int = DEFAULT_LIMIT_BYTES, chunk_bytes: int = CHUNK_BYTES,
+                 clock_ns=time.time_ns):
+        self._file, target = files.create(path)
+        self.path = str(target)
+        self._clock_ns = clock_ns
+        self._names = tuple(j.name for j in spec.joints)
+        self._chain = UrdfChain(spec)
+        self._pairs = self._chain.pairs
+        self._joint_states = cdr.JointStateEncoder(self._names)
+        self._tf = cdr.TfEncoder(self._pairs)
+        self._limit = max(int(limit_bytes), 2 * END_RESERVE_BYTES)
+        self._pending: deque = deque()
+        self._dropped = 0
+        self._counts = dict.fromkeys(TOPICS, 0)
+        self._status = RecordingStatus.COMPLETE
+        self._problem = ""
+        self._trajectory = None  # the last planned trajectory (for commands by index)
+        self._started_ns = clock_ns()
+        self._closed = False
+        try:
+            self._writer = Writer(self._file, chunk_size=int(chunk_bytes),
+                                  compression=CompressionType.ZSTD)
+            self._writer.start(profile="ros2", library=LIBRARY)
+            self._writer.add_metadata(files.METADATA_NAME, {
+                "robot": spec.name, "robot_file": str(spec.source), "output": output,
+                "label": label, "joints": json.dumps(list(self._names)),
+                "started_ns": str(self._started_ns), "format": "1"})
+            schema_ids = {name: self._writer.register_schema(
+                name, SchemaEncoding.ROS2, schemas.schema_text(name).encode("utf-8"))
+                for name in schemas.TYPES}
+            self._channels = {topic: (self._writer.register_channel(
+                topic, MessageEncoding.CDR, schema_ids[name]), ENCODERS[name])
+                for topic, name in TOPICS.items()}
+            if urdf is None:
+                from kinematics.urdf_export import urdf_text
+
+                urdf = urdf_text(spec)
+            self._write("/robot_description", messages.string(urdf), self._started_ns)
+            self._file.flush()
+        except BaseException:
+            self._file.close()
+            raise
+        self._wake = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="er50-recorder", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------ the observer
+    def on_plan(self, trajectory) -> None:
+        self._put(("plan", trajectory, self._clock_ns()))
+
+    def on_command(self, index, q, qd=None, stamp_ns=None) -> None:
+        self._put(("command", index, q, qd, self._clock_ns() if stamp_ns is None else stamp_ns))
+
+    def on_reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
+        self._put(("reported", q, qd, effort,
+                   self._clock_ns() if stamp_ns is None else stamp_ns))
+
+    def on_event(self, level: str, text: str, kind: str = "message", fields: dict | None = None,
+                 stamp_ns=None) -> None:
+        self._put(("event", level, text, kind, dict(fields or {}),
+                   self._clock_ns() if stamp_ns is None else stamp_ns))
+
+    # ------------------------------------------------------------ ending
+    def close(self, status: str | None = None, message: str = "",
+              fields: dict | None = None) -> RecordingResult:
+        """The run's outcome recorded (``status``: completed, stopped, ...), the file finished.
+
+        Waits for the writer thread (bounded); idempotent."""
+        if not self._closed:
+            if status is not None:
+                level = "info" if status in ("completed", "checked") else "error"
+                self.on_event(level, message or status, "run",
+                              {"status": status, **(fields or {})})
+                self._result_fields = {"status": status, "message": message,
+                                       **{k: str(v) for k, v in (fields or {}).items()}}
+            self._closed = True
+            self._wake.set()
+            self._thread.join(CLOSE_WAIT_S)
+        return self.result()
+
+    def discard(self) -> None:
+        """Close and remove the file (a command refused before anything ran)."""
+        self.close()
+        try:
+            import os
+
+            os.unlink(self.path)
+        except OSError:
+            pass
+
+    def result(self) -> RecordingResult:
+        status, problem = self._status, self._problem
+        if status is RecordingStatus.COMPLETE and self._dropped:
+            status = RecordingStatus.DROPPED
+            problem = (f"{self._dropped} items were left out: the recorder could not keep up "
+                       f"(at most {MAX_PENDING} waiting)")
+        total = sum(self._counts.values())
+        message = f"Recorded {total} messages to {self.path}."
+        if problem:
+            message += f" {problem[0].upper()}{problem[1:]}."
+        return RecordingResult(status, message, self.path, self._bytes(), dict(self._counts))
+
+    # ------------------------------------------------------------ internals
+    def _put(self, item) -> None:
+        if self._closed or len(self._pending) >= MAX_PENDING:
+            if not self._closed:
+                self._dropped += 1
+            return
+        self._pending.append(item)
+
+    def _run(self) -> None:
+        try:
+            while True:
+                closing = self._closed
+                self._wake.wait(FLUSH_S)
+                self._drain()
+                if closing and not self._pending:
+                    break
+            self._finish()
+        except Exception as exc:  # noqa: BLE001 - the recording ends, never the motion
+            log.warning("recording to %s failed", self.path, exc_info=True)
+            self._fail(f"the file could not be written ({exc.__class__.__name__}: {exc}); "
+                       "the recording ends there")
+
+    def _drain(self) -> None:
+        items = []
+        while self._pending:
+            items.append(self._pending.popleft())
+        if not items or self._status in (RecordingStatus.FAILED, RecordingStatus.CAPPED):
+            return
+        start = 0
+        while start < len(items):
+            if items[start][0] != "command":
+                self._write_item(items[start])
+                start += 1
+                continue
+            end = start
+            while end < len(items) and items[end][0] == "command":
+                end += 1
+            self._write_commands(items[start:end])
+            start = end
+        self._file.flush()
+        if self._bytes() > self._limit - END_RESERVE_BYTES:
+            self._status = RecordingStatus.CAPPED
+            self._problem = (f"the recording reached {_size(self._bytes())}, the most allowed "
+                             f"being {_size(self._limit)}: the rest of the run is not in it")
+            now = self._clock_ns()
+            self._write("/rosout", messages.log(now, "warning", self._problem), now)
+
+    def _write_item(self, item) -> None:
+        kind = item[0]
+        if kind == "plan":
+            _, trajectory, ns = item
+            self._trajectory = trajectory
+            self._write_raw("/planned_trajectory", cdr.joint_trajectory(
+                ns, trajectory.joint_names, trajectory.times, trajectory.q, trajectory.qd), ns)
+        elif kind == "reported":
+            _, q, qd, effort, ns = item
+            self._write_raw("/joint_states", self._joint_states.encode(ns, q, qd, effort), ns)
+        elif kind == "event":
+            _, level, text, event_kind, fields, ns = item
+            self._write("/rosout", messages.log(ns, level, text, event_kind), ns)
+            name = str(fields.get("name") or event_kind) if event_kind == "program" \
+                else event_kind
+            self._write("/events", messages.diagnostic_status(level, name, text, fields,
+                                                              event_kind), ns)
+
+    def _write_commands(self, items) -> None:
+        """Commanded samples: JointState and the URDF chain's TF, the frames in one batch."""
+        q = np.array([np.asarray(item[2], dtype=float) for item in items])
+        stamps = [item[4] for item in items]
+        tf = self._tf.encode_batch(stamps, *self._chain.transforms(q))
+        for k, (_, _index, _q, qd, ns) in enumerate(items):
+            self._write_raw("/joint_commands", self._joint_states.encode(ns, q[k], qd), ns)
+            self._write_raw("/tf", tf[k], ns)
+
+    def _write(self, topic: str, message: dict, ns: int) -> None:
+        self._write_raw(topic, self._channels[topic][1](message), ns)
+
+    def _write_raw(self, topic: str, data: bytes, ns: int) -> None:
+        self._writer.add_message(self._channels[topic][0], log_time=int(ns), data=data,
+                                 publish_time=int(ns), sequence=self._counts[topic])
+        self._counts[topic] += 1
+
+    def _finish(self) -> None:
+        fields = getattr(self, "_result_fields", None)
+        if fields is not None:
+            end = {**fields, "recording": self.result().status.value,
+                   "ended_ns": str(self._clock_ns())}
+            self._writer.add_metadata(files.RESULT_NAME, end)
+        self._writer.finish()
+        self._file.close()
+
+    def _fail(self, problem: str) -> None:
+        self._status, self._problem = RecordingStatus.FAILED, problem
+        try:
+            self._file.close()
+        except OSError:
+            pass
+
+    def _bytes(self) -> int:
+        try:
+            return self._file.tell()
+        except (OSError, ValueError):
+            import os
+
+            try:
+                return os.path.getsize(self.path)
+            except OSError:
+                return 0
+
+
+def _size(count: int) -> str:
+    if count < 2**20:
+        return f"{count / 2**10:.3g} KiB"
+    return f"{count / 2**20:.3g} MiB"
