@@ -47,6 +47,7 @@ FLUSH_S = 0.05  # how often the writer thread takes what was recorded
 CHUNK_BYTES = 256 * 1024  # uncompressed chunk size: about 1.5 s of a 6-joint arm at 100 Hz
 DEFAULT_LIMIT_BYTES = 512 * 2**20
 MAX_PENDING = 200_000  # items waiting for the writer thread
+BATCH = 256  # items written between two checks of the size cap
 CLOSE_WAIT_S = 30.0  # close() waits this long for the writer thread
 END_RESERVE_BYTES = 64 * 1024  # kept below the cap for the end records and the summary
 
@@ -227,8 +228,21 @@ class Recorder:
         items = []
         while self._pending:
             items.append(self._pending.popleft())
-        if not items or self._status in (RecordingStatus.FAILED, RecordingStatus.CAPPED):
-            return
+        for start in range(0, len(items), BATCH):
+            if self._status in (RecordingStatus.FAILED, RecordingStatus.CAPPED):
+                return
+            self._write_batch(items[start:start + BATCH])
+            self._file.flush()
+            if self._bytes() > self._limit - END_RESERVE_BYTES:
+                self._status = RecordingStatus.CAPPED
+                self._problem = (f"the recording reached {_size(self._bytes())}, the most "
+                                 f"allowed being {_size(self._limit)}: the rest of the run is "
+                                 "not in it")
+                now = self._clock_ns()
+                self._write("/rosout", messages.log(now, "warning", self._problem), now)
+
+    def _write_batch(self, items) -> None:
+        """Items in order; consecutive commands together (their frames in one batch)."""
         start = 0
         while start < len(items):
             if items[start][0] != "command":
@@ -240,13 +254,6 @@ class Recorder:
                 end += 1
             self._write_commands(items[start:end])
             start = end
-        self._file.flush()
-        if self._bytes() > self._limit - END_RESERVE_BYTES:
-            self._status = RecordingStatus.CAPPED
-            self._problem = (f"the recording reached {_size(self._bytes())}, the most allowed "
-                             f"being {_size(self._limit)}: the rest of the run is not in it")
-            now = self._clock_ns()
-            self._write("/rosout", messages.log(now, "warning", self._problem), now)
 
     def _write_item(self, item) -> None:
         kind = item[0]

@@ -99,7 +99,10 @@ def summarise(path) -> RecordingSummary:
                 event_records.append((record.log_time, record.data, record.channel_id))
 
     with os.fdopen(handle, "rb") as stream:
-        reader = StreamReader(stream, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES)
+        boundary, size = _complete_end(stream), os.fstat(stream.fileno()).st_size
+        stream.seek(0)
+        reader = StreamReader(_Upto(stream, boundary), emit_chunks=True,
+                              record_size_limit=MAX_RECORD_BYTES)
         try:
             for record in reader.records:
                 if isinstance(record, Chunk):
@@ -124,8 +127,12 @@ def summarise(path) -> RecordingSummary:
         except Exception as exc:  # noqa: BLE001 - EndOfFile, a bad length, bad bytes
             from mcap.exceptions import EndOfFile
 
-            if isinstance(exc, EndOfFile):
-                state, problem = RecordingState.TRUNCATED, "it ends in the middle of a record"
+            if isinstance(exc, EndOfFile) and boundary < size:
+                state, problem = RecordingState.TRUNCATED, (
+                    f"it ends in the middle of a record ({size - boundary} bytes after the last "
+                    "complete one)")
+            elif isinstance(exc, EndOfFile):
+                state, problem = RecordingState.TRUNCATED, "it ends without its summary"
             else:
                 state, problem = RecordingState.CORRUPT, (f"a record could not be read "
                                                          f"({exc.__class__.__name__}: {exc})")
@@ -184,6 +191,36 @@ def _events(schemas, channels, records, first_ns):
             run = {"status": fields.get("status"), "text": status.message}
     events.sort(key=lambda e: e["t_s"])
     return events, run
+
+
+def _complete_end(stream) -> int:
+    """The offset where the file's last complete top-level record ends (only record headers
+    are read: opcode and length, then a seek over the body)."""
+    size = os.fstat(stream.fileno()).st_size
+    offset = len(files.MCAP_MAGIC)
+    while offset + 9 <= size:
+        stream.seek(offset)
+        header = stream.read(9)
+        length = int.from_bytes(header[1:9], "little")
+        if offset + 9 + length > size:
+            break
+        offset += 9 + length
+    if offset + len(files.MCAP_MAGIC) == size:  # the closing magic after the footer
+        offset = size
+    return min(offset, size)
+
+
+class _Upto:
+    """A file read up to ``end`` only: the reader sees the complete records and then an end."""
+
+    def __init__(self, stream, end: int):
+        self._stream, self._end = stream, end
+
+    def read(self, count: int = -1) -> bytes:
+        left = self._end - self._stream.tell()
+        if left <= 0:
+            return b""
+        return self._stream.read(left if count is None or count < 0 else min(count, left))
 
 
 def _open_for_reading(text: str) -> int:

@@ -1,0 +1,247 @@
+"""The MCAP recorder and ``record show``, read back with rosbags and mcap-ros2-support.
+
+Real files in the test's directory; what is compared is what readers we did
+not write decode (tests/recording_reader.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+from cli_run import run_main
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from recording_reader import (
+    compose_tf,
+    read_mcap_ros2,
+    read_rosbags,
+    rosbags_types,
+    stamp_ns,
+)
+from special_files import snapshot, special_files
+
+from errors import OutputFileError
+from recording import files, schemas
+from recording.recorder import Recorder, RecordingStatus
+from recording.summary import RecordingState, summarise
+from recording.tf_chain import UrdfChain
+from trajectory_planner import plan_movej
+
+T0_NS = 1_765_000_000_000_000_000
+
+
+def _goal(model, fraction=0.3):
+    low, high = model.limits[:, 0], model.limits[:, 1]
+    return model.home + fraction * (high - model.home) * 0.5 + 0.01 * (low - low)
+
+
+def _record(path, model, trajectory, *, reported=True, limit_bytes=None, events=(), **options):
+    """A recorder fed as an output feeds it: the plan, every sample sent 10 ms apart."""
+    if limit_bytes is not None:
+        options["limit_bytes"] = limit_bytes
+    end_ns = T0_NS + len(trajectory) * 10_000_000
+    clock = iter([T0_NS - 1_000_000])  # the start; then the end of the samples
+    recorder = Recorder(path, model.spec, output="test", label="unit",
+                        clock_ns=lambda: next(clock, end_ns), **options)
+    recorder.on_plan(trajectory)
+    for k in range(len(trajectory)):
+        stamp = T0_NS + k * 10_000_000
+        recorder.on_command(k, trajectory.q[k], trajectory.qd[k], stamp_ns=stamp)
+        if reported:
+            recorder.on_reported(trajectory.q[k] + 1e-4, stamp_ns=stamp + 2_000_000)
+    for level, text, fields, at in events:
+        recorder.on_event(level, text, "program", fields, stamp_ns=at)
+    return recorder.close("completed", "all sent", {"samples_sent": len(trajectory)})
+
+
+@pytest.fixture(scope="module")
+def er50_plan(er50):
+    plan = plan_movej(er50, er50.home, _goal(er50))
+    assert plan.ok
+    return plan.trajectory
+
+
+def test_schemas_are_the_jazzy_definitions():
+    """Each kept definition, parsed by rosbags, is the type of rosbags' own Jazzy store
+    (the same fields, constants and dependencies: the same normalised text and hash)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    jazzy = get_typestore(Stores.ROS2_JAZZY)
+    for name in schemas.TYPES:
+        ours = get_typestore(Stores.EMPTY)
+        text = schemas.schema_text(name)
+        parts = text.split("\n" + "=" * 80 + "\n")
+        types = get_types_from_msg(parts[0], name)
+        for part in parts[1:]:
+            header, body = part.split("\n", 1)
+            assert header.startswith("MSG: ")
+            dependency = header[5:].replace("/", "/msg/", 1) if "/msg/" not in header \
+                else header[5:]
+            types.update(get_types_from_msg(body, dependency))
+        ours.register(types)
+        assert ours.generate_msgdef(name, ros_version=2) == \
+            jazzy.generate_msgdef(name, ros_version=2), name
+
+
+def test_commanded_samples_equal_the_trajectory(tmp_path, er50, er50_plan):
+    path = tmp_path / "run.mcap"
+    result = _record(path, er50, er50_plan)
+    assert result.status is RecordingStatus.COMPLETE
+    topics = read_rosbags(path)
+    commands = topics["/joint_commands"]
+    assert len(commands) == len(er50_plan)
+    q = np.array([m.position for _, m in commands])
+    qd = np.array([m.velocity for _, m in commands])
+    assert np.abs(q - er50_plan.q).max() <= 1e-9
+    assert np.abs(qd - er50_plan.qd).max() <= 1e-9
+    assert all(list(m.name) == list(er50.joint_names) for _, m in commands)
+    log_times = np.array([t for t, _ in commands])
+    assert np.all(np.diff(log_times) > 0)
+    assert [stamp_ns(m.header.stamp) for _, m in commands] == log_times.tolist()
+    assert log_times[0] == T0_NS  # log time = when it was sent
+    (_, planned), = topics["/planned_trajectory"]
+    assert list(planned.joint_names) == list(er50.joint_names)
+    points = np.array([p.positions for p in planned.points])
+    assert np.abs(points - er50_plan.q).max() <= 1e-9
+    offsets = np.array([stamp_ns(p.time_from_start) for p in planned.points]) / 1e9
+    assert np.abs(offsets - er50_plan.times).max() <= 1e-9
+    reported = np.array([m.position for _, m in topics["/joint_states"]])
+    assert np.abs(reported - (er50_plan.q + 1e-4)).max() <= 1e-9
+
+
+@pytest.mark.parametrize("robot", ["er50", "leg"])
+def test_tcp_transforms_equal_the_model_fk(tmp_path, robot, request):
+    model = request.getfixturevalue(robot)
+    plan = plan_movej(model, model.home, _goal(model, 0.5))
+    path = tmp_path / "tf.mcap"
+    _record(path, model, plan.trajectory, reported=False)
+    tf = read_rosbags(path)["/tf"]
+    assert len(tf) == len(plan.trajectory)
+    fk = model.fk(plan.trajectory.q)
+    for k, (time_ns, message) in enumerate(tf):
+        assert {t.header.frame_id for t in message.transforms} >= {"base_link"}
+        assert all(stamp_ns(t.header.stamp) == time_ns for t in message.transforms)
+        tcp = compose_tf(message, "base_link", "tool0")
+        assert np.abs(tcp - fk[k]).max() <= 1e-9
+
+
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6))
+def test_urdf_chain_composes_to_fk(er50, fractions):
+    q = er50.limits[:, 0] + np.array(fractions) * (er50.limits[:, 1] - er50.limits[:, 0])
+    translations, quaternions = UrdfChain(er50.spec).transforms(q[None])
+    transform = np.eye(4)
+    from recording_reader import quaternion_matrix
+
+    for p, r in zip(translations[0], quaternions[0]):
+        step = np.eye(4)
+        step[:3, :3], step[:3, 3] = quaternion_matrix(*r), p
+        transform = transform @ step
+    assert np.abs(transform - er50.fk(q)).max() <= 1e-9
+
+
+def test_counts_types_and_events_match_record_show(tmp_path, er50, er50_plan):
+    path = tmp_path / "events.mcap"
+    events = [("info", "arc on", {"line": 4, "name": "arc", "value": 1}, T0_NS + 5_000_000),
+              ("info", "do_1 = 1", {"line": 6, "name": "do_1", "value": 1}, T0_NS + 25_000_000)]
+    _record(path, er50, er50_plan, events=events)
+    decoded = read_rosbags(path)
+    before = snapshot(path)
+    shown = run_main("record", "show", path, "--json")
+    assert snapshot(path) == before  # read-only
+    assert shown.code == 0, shown.err
+    summary = json.loads(shown.out)
+    assert summary["state"] == "complete" and summary["robot"] == er50.name
+    counts = {c["topic"]: c["messages"] for c in summary["channels"] if c["messages"]}
+    assert counts == {topic: len(messages) for topic, messages in decoded.items()}
+    types = rosbags_types(path)
+    assert {c["topic"]: c["type"] for c in summary["channels"]} == types
+    assert types["/tf"] == "tf2_msgs/msg/TFMessage"
+    assert summary["run"] == {"status": "completed", "message": "all sent"}
+    program = [e for e in summary["events"] if e["kind"] == "program"]
+    assert [(e["name"], e["fields"]["line"]) for e in program] == [("arc", "4"), ("do_1", "6")]
+    assert program[0]["t_s"] == pytest.approx(0.006, abs=1e-9)  # at its time in the run
+    rosout = read_mcap_ros2(path)["/rosout"]
+    assert [m.msg for _, m in rosout] == ["arc on", "do_1 = 1", "all sent"]
+    assert summary["duration_s"] == pytest.approx(len(er50_plan) * 0.01 + 0.001, abs=1e-9)
+
+
+def test_a_cut_off_recording_is_read_up_to_its_last_complete_chunk(tmp_path, er50, er50_plan):
+    path = tmp_path / "whole.mcap"
+    _record(path, er50, er50_plan, chunk_bytes=8 * 1024)
+    whole = summarise(path)
+    assert whole.chunks > 3
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    summary = summarise(cut)
+    assert summary.state is RecordingState.TRUNCATED
+    assert "truncated" in summary.message and "last complete chunk" in summary.message
+    assert summary.run_status is None and "run's end is not in it" in summary.message
+    commands = {c.topic: c.messages for c in summary.channels}["/joint_commands"]
+    assert 0 < commands < {c.topic: c.messages for c in whole.channels}["/joint_commands"]
+    shown = run_main("record", "show", cut)
+    assert shown.code == 1 and "truncated" in shown.out
+
+
+def test_size_cap_ends_the_recording_cleanly(tmp_path, er50):
+    plan = plan_movej(er50, er50.home, _goal(er50, 0.9), speed_override=0.2)
+    path = tmp_path / "capped.mcap"
+    result = _record(path, er50, plan.trajectory, limit_bytes=128 * 1024,
+                     chunk_bytes=16 * 1024)
+    assert result.status is RecordingStatus.CAPPED
+    assert "the most allowed being 128 KiB" in result.message
+    assert os.path.getsize(path) <= 128 * 1024
+    summary = summarise(path)
+    assert summary.state is RecordingState.COMPLETE and summary.run_status == "completed"
+    assert 0 < len(read_rosbags(path)["/joint_commands"]) < len(plan.trajectory)
+
+
+def test_not_mcap_is_refused_in_one_line(tmp_path):
+    text = tmp_path / "notes.mcap"
+    text.write_text("just text\n")
+    run_main("record", "show", text).assert_refused("is not an MCAP file")
+    run_main("record", "show", tmp_path / "missing.mcap").assert_refused("does not exist")
+    with special_files(tmp_path) as made:
+        run_main("record", "show", made["FIFO"]).assert_refused("a FIFO")
+
+
+def test_bad_targets_are_refused_and_left_alone(tmp_path, er50, er50_plan):
+    ours = tmp_path / "ours.mcap"
+    _record(ours, er50, er50_plan)
+    foreign = tmp_path / "foreign.mcap"
+    foreign.write_bytes(b"\x89MCAP0\r\n someone else's data")
+    link = tmp_path / "link.mcap"
+    link.symlink_to(ours)
+    with special_files(tmp_path) as made:
+        directory = tmp_path / "folder.mcap"
+        directory.mkdir()
+        device = tmp_path / "device.mcap"
+        os.rename(made["device"], device)
+        before = snapshot(ours, foreign, link, directory, device)
+        cases = {link: "symbolic link", directory: "a directory", device: "a device",
+                 foreign: "not a recording made by this controller",
+                 tmp_path / "nowhere" / "x.mcap": "does not exist",
+                 tmp_path / "run.bag": "ending in .mcap",
+                 "/proc/recording.mcap": "cannot be written"}
+        for target, fragment in cases.items():
+            with pytest.raises(OutputFileError, match=fragment):
+                Recorder(target, er50.spec)
+        assert snapshot(ours, foreign, link, directory, device) == before
+    assert files.is_our_recording(ours)
+    _record(ours, er50, er50_plan)  # a recording of ours is replaced
+    assert summarise(ours).state is RecordingState.COMPLETE
+
+
+def test_default_folder_and_names(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
+    folder = files.default_folder()
+    assert folder == tmp_path / "er50-controller" / "recordings"
+    first = files.recording_name(tmp_path, "ER50-C20", when=0.0)
+    assert first.name.endswith("_ER50-C20.mcap")
+    first.write_bytes(b"")
+    assert files.recording_name(tmp_path, "ER50-C20", when=0.0).name.endswith("-2.mcap")
+    assert files.recording_name(tmp_path, "../x y", when=0.0).parent == tmp_path
