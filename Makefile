@@ -14,8 +14,8 @@ DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-r
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 KERNEL_STAMP := .numba-cache/.warmed
-KERNEL_SOURCES := kinematics/analytic.py kinematics/joint_ranges.py kinematics/kernel_cache.py \
-	motion/path_kernels.py motion/warm_kernels.py
+KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/joint_ranges.py \
+	kinematics/kernel_cache.py motion/path_kernels.py motion/warm_kernels.py
 
 .PHONY: run test setup bench lint clean
 

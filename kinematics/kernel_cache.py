@@ -1,6 +1,6 @@
 """Where numba caches the compiled kernels; imported by every module that defines one.
 
-The kernels (:mod:`kinematics.analytic` calls into :mod:`kinematics.joint_ranges`;
+The kernels (:mod:`kinematics.analytic`'s modules call into :mod:`kinematics.joint_ranges`;
 the planner's loops in :mod:`motion.path_kernels`) are cached on disk by numba,
 which tracks only the file a function is defined in: a change to a function it
 calls in another file would leave a stale, wrongly compiled kernel in the
@@ -21,8 +21,11 @@ import numba
 
 # Every file with an @njit function, relative to the repository root
 # (tests/test_warm_kernels.py checks that none is missing).
-KERNEL_SOURCES = ("kinematics/analytic.py", "kinematics/joint_ranges.py",
-                  "kinematics/kernel_cache.py", "motion/path_kernels.py")
+KERNEL_SOURCES = ("kinematics/analytic/batch.py", "kinematics/analytic/layout.py",
+                  "kinematics/analytic/position.py", "kinematics/analytic/roots.py",
+                  "kinematics/analytic/three_parallel.py", "kinematics/analytic/wrist.py",
+                  "kinematics/joint_ranges.py", "kinematics/kernel_cache.py",
+                  "motion/path_kernels.py")
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -1,0 +1,76 @@
+"""Closed-form inverse kinematics with every branch, derived from a robot's joint axes.
+
+* :mod:`.classify`: which closed form a chain has (spherical wrist, spherical base,
+  three parallel axes, a 3R positioning chain), from its axes as lines; the flat
+  geometry the kernels read (:mod:`.layout`).
+* :mod:`.roots`: sinusoids and degree-2 trigonometric polynomials.
+* :mod:`.position`: three joints placing a point (Craig 4.7), :mod:`.wrist`: the
+  spherical wrist on top of it, :mod:`.three_parallel`: the UR class (IK-Geo's
+  subproblems 1, 3, 4 and 6).
+* :mod:`.batch`: one pose or a batch, checked against FK, expanded into the joint ranges.
+
+``prepare(H, P)`` / ``solve_prepared`` are the product-of-exponentials face for
+callers that hold a chain as joint axes and offsets (see ``classify``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kinematics.analytic.batch import (
+    PARALLEL_FROM,
+    fk_misses,
+    make_scratch,
+    solve_batch,
+    solve_chain,
+    solve_pose,
+    solve_raw,
+)
+from kinematics.analytic.classify import (
+    ChainClass,
+    Lines,
+    PreparedChain,
+    classify,
+    classify_lines,
+    lines_of_mdh,
+    lines_of_poe,
+    lines_to_mdh,
+    prepare,
+    prepare_lines,
+    reversed_lines,
+    why_not,
+)
+from kinematics.analytic.position import (
+    ELBOW_DOWN,
+    MAX_POSITION_SOLUTIONS,
+    SHOULDER_BACK,
+    PositionCase,
+    PositionChain,
+    _distance_coefficients,
+    _height_coefficients,
+    classify_position_chain,
+    solve_position,
+)
+from kinematics.analytic.roots import DOMAIN_EPS, FREE_AXIS_EPS, GEOMETRY_EPS
+from kinematics.analytic.wrist import MAX_ARM_SOLUTIONS, WRIST_FLIP, solve_arm
+
+__all__ = [
+    "DOMAIN_EPS", "ELBOW_DOWN", "FREE_AXIS_EPS", "GEOMETRY_EPS", "MAX_ARM_SOLUTIONS",
+    "MAX_POSITION_SOLUTIONS", "PARALLEL_FROM", "SHOULDER_BACK", "WRIST_FLIP", "ChainClass",
+    "Lines", "PositionCase", "PositionChain", "PreparedChain", "_distance_coefficients",
+    "_height_coefficients", "classify", "classify_lines", "classify_position_chain",
+    "fk_misses", "lines_of_mdh", "lines_of_poe", "lines_to_mdh", "make_scratch", "prepare",
+    "prepare_lines", "reversed_lines", "solve_arm", "solve_batch", "solve_chain", "solve_pose",
+    "solve_position", "solve_prepared", "solve_raw", "why_not",
+]
+
+
+def solve_prepared(chain: PreparedChain, target, ref=None) -> tuple[np.ndarray, int]:
+    """Every branch of a prepared chain at one (4, 4) target, no joint limits:
+    (q (8, n) with rows [:count] valid [rad], count)."""
+    n = int(chain.geometry[3])
+    q = np.full((8, n), np.nan)
+    labels = np.zeros(8, np.int64)
+    ref = np.zeros(n) if ref is None else np.asarray(ref, float)
+    count = solve_raw(chain.geometry, np.ascontiguousarray(target, dtype=float), ref, q, labels)
+    return q, int(count)

@@ -1,0 +1,130 @@
+"""6R with a spherical wrist (a4 = a5 = d5 = 0 in MDH): position, then the wrist.
+
+The wrist centre is placed by the first three joints
+(:func:`kinematics.analytic.position.solve_position`), then theta4..theta6
+follow from the wrist rotation, for any twist angles alpha3..alpha5. Bit 2 of a
+label set = wrist "flip" (sin(theta5) < 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
+from kinematics.analytic.position import ELBOW_DOWN, SHOULDER_BACK, solve_position  # noqa: F401
+from kinematics.analytic.roots import DOMAIN_EPS, FREE_AXIS_EPS
+from kinematics.joint_ranges import fits_ranges
+
+MAX_ARM_SOLUTIONS = 8
+WRIST_FLIP = 4
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _times_rx_rz(rot, ca, sa, ct, st):
+    """rot <- rot @ Rx(alpha) @ Rz(theta), in place, from the cosines and sines."""
+    for i in range(3):
+        r0, r1, r2 = rot[i, 0], rot[i, 1], rot[i, 2]
+        y = ca * r1 + sa * r2  # row times the columns of Rx(alpha)
+        z = -sa * r1 + ca * r2
+        rot[i, 0] = ct * r0 + st * y
+        rot[i, 1] = -st * r0 + ct * y
+        rot[i, 2] = z
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _set_identity(rot):
+    for i in range(3):
+        for j in range(3):
+            rot[i, j] = 1.0 if i == j else 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _column_dot(left, i, right, j):
+    """left[:, i] . right[:, j]"""
+    return left[0, i] * right[0, j] + left[1, i] * right[1, j] + left[2, i] * right[2, j]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, ranges, within_only, out,
+              labels, scratch):
+    """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0).
+
+    ``branch`` >= 0 keeps only the solution with that label (a path that holds
+    its configuration needs no other); -1 keeps all. With ``within_only``, a
+    position solution whose first three joints fit no range (``ranges`` as in
+    :func:`kinematics.joint_ranges.expand_pose`) gets no wrist solved. ``scratch`` comes from
+    :func:`make_scratch`.
+
+    With W = (R03 Rx(alpha3))^T R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6):
+    W[2, 2] = cos a4 cos a5 - sin a4 sin a5 cos t5 gives t5 (two signs); the
+    third column of W is Rz(t4) applied to a vector known from t5, which gives
+    t4; what remains of W is Rz(t6).
+    """
+    work, pos, pos_labels, trig, frames, wrist_centre = scratch[:6]
+    for i in range(3):
+        wrist_centre[i] = flange[i, 3] - d[5] * flange[i, 2]
+    n_pos = solve_position(ca, sa, a, d, chain_point, case, wrist_centre, ref[0], branch, pos,
+                           pos_labels, trig, work)
+    sa4, ca4, sa5, ca5 = sa[4], ca[4], sa[5], ca[5]
+    rot, wrist, rest = frames[0], frames[1], frames[2]
+    count = 0
+    for i in range(n_pos):
+        if branch >= 0 and (pos_labels[i] & 3) != (branch & 3):
+            continue
+        if within_only and not fits_ranges(pos[i], ranges, 3):
+            continue
+        _set_identity(rot)
+        for j in range(3):
+            _times_rx_rz(rot, ca[j], sa[j], trig[i, 2 * j], trig[i, 2 * j + 1])
+        _times_rx_rz(rot, ca[3], sa[3], 1.0, 0.0)
+        for r in range(3):
+            for c in range(3):
+                wrist[r, c] = _column_dot(rot, r, flange, c)
+        c5 = (ca4 * ca5 - wrist[2, 2]) / (sa4 * sa5)
+        if abs(c5) > 1.0 + DOMAIN_EPS:
+            continue
+        # |sin t5| from the length of W[:2, 2] rather than from arccos(c5), which
+        # loses half the digits near t5 = 0 (the wrist singularity).
+        w02, w12 = wrist[0, 2], wrist[1, 2]
+        k = ca4 * sa5 * c5 + sa4 * ca5
+        s5_abs = math.sqrt(max(w02 * w02 + w12 * w12 - k * k, 0.0)) / abs(sa5)
+        t5 = math.atan2(s5_abs, c5)
+        c5, s5_abs = math.cos(t5), math.sin(t5)
+        for sign in (1.0, -1.0):
+            if branch >= 0 and s5_abs != 0.0 and (sign < 0.0) != bool(branch & WRIST_FLIP):
+                continue
+            t5s, s5 = sign * t5, sign * s5_abs
+            tx = sa5 * s5  # W[:, 2] = Rz(t4) (tx, ty, .)
+            ty = -ca4 * sa5 * c5 - sa4 * ca5
+            if tx * tx + ty * ty < FREE_AXIS_EPS * FREE_AXIS_EPS:
+                # Wrist singular (axes 4 and 6 aligned): t4 is free, take the reference.
+                t4 = ref[3]
+                c4, s4 = math.cos(t4), math.sin(t4)
+            else:
+                re, im = w02 * tx + w12 * ty, w12 * tx - w02 * ty  # angle(W[:2, 2]) - angle(t)
+                t4 = math.atan2(im, re)
+                norm = math.sqrt(re * re + im * im)
+                c4, s4 = re / norm, im / norm
+            # t6 from the first column of Rz(t6) = (Rz(t4) Rx(a4) Rz(t5) Rx(a5))^T W: it is
+            # consistent with t4 even where t4 is nearly free.
+            _set_identity(rest)
+            _times_rx_rz(rest, 1.0, 0.0, c4, s4)
+            _times_rx_rz(rest, ca4, sa4, c5, s5)
+            _times_rx_rz(rest, ca5, sa5, 1.0, 0.0)
+            t6 = math.atan2(_column_dot(rest, 1, wrist, 0), _column_dot(rest, 0, wrist, 0))
+            out[count, 0] = pos[i, 0]
+            out[count, 1] = pos[i, 1]
+            out[count, 2] = pos[i, 2]
+            out[count, 3] = t4
+            out[count, 4] = t5s
+            out[count, 5] = t6
+            label = pos_labels[i]
+            if s5 < 0.0 or (s5 == 0.0 and branch >= 0 and branch & WRIST_FLIP):
+                label |= WRIST_FLIP  # exactly singular: both wrist labels fit
+            labels[count] = label
+            count += 1
+            if s5_abs == 0.0:
+                break  # both signs give the same wrist
+    return count
