@@ -1,6 +1,6 @@
 """Closed-form inverse kinematics with every branch, derived from a robot's joint axes.
 
-* :mod:`.classify`: which closed form a chain has (spherical wrist, spherical base,
+* :mod:`.classes`: which closed form a chain has (spherical wrist, spherical base,
   three parallel axes, a 3R positioning chain), from its axes as lines; the flat
   geometry the kernels read (:mod:`.layout`).
 * :mod:`.roots`: sinusoids and degree-2 trigonometric polynomials.
@@ -10,7 +10,7 @@
 * :mod:`.batch`: one pose or a batch, checked against FK, expanded into the joint ranges.
 
 ``prepare(H, P)`` / ``solve_prepared`` are the product-of-exponentials face for
-callers that hold a chain as joint axes and offsets (see ``classify``).
+callers that hold a chain as joint axes and offsets (see :mod:`.classes`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from kinematics.analytic.batch import (
     solve_pose,
     solve_raw,
 )
-from kinematics.analytic.classify import (
+from kinematics.analytic.classes import (
     ChainClass,
     Lines,
     PreparedChain,

@@ -282,12 +282,12 @@ def _position_case(chain: MdhChain, point) -> PositionCase:
 
 
 def _meet(lines: Lines, i, j, k) -> bool:
-    """Axes i, j, k pass through one point and no two are parallel."""
+    """Consecutive axes i, j, k pass through one point, neither pair parallel (i and k may
+    be aligned at q = 0: that depends on joint j, not on the structure)."""
     o, z = lines.origins, lines.directions
     p_ij, _, gap_ij, par_ij = closest_points(o[i], z[i], o[j], z[j])
     p_jk, _, gap_jk, par_jk = closest_points(o[j], z[j], o[k], z[k])
-    _, _, _, par_ik = closest_points(o[i], z[i], o[k], z[k])
-    if par_ij or par_jk or par_ik or gap_ij > GEOMETRY_EPS or gap_jk > GEOMETRY_EPS:
+    if par_ij or par_jk or gap_ij > GEOMETRY_EPS or gap_jk > GEOMETRY_EPS:
         return False
     return float(np.linalg.norm(p_ij - p_jk)) < GEOMETRY_EPS
 

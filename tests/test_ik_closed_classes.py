@@ -1,0 +1,195 @@
+"""Closed forms beyond the spherical wrist: the UR class, the reversed one, the spherical base.
+
+Independent references: EAIK 1.2.2 (``eaik.IK_DH.DhRobot``, subproblem decomposition by
+Ostermeier et al., pybind11 C++; a test dependency only) for the FULL solution sets of random
+arms of each class with random DH parameters, offsets, bases and tools, compared as sets
+modulo 2*pi both ways; the toolbox's FK (``ETS.eval``) for every round trip.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from eaik.IK_DH import DhRobot
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from kinematics import analytic
+from kinematics.analytic import ChainClass
+from kinematics.chain import MdhChain
+from kinematics.spec import load_spec
+from robot_model import RobotModel
+from tests.robot_files import joint, write_robot
+
+
+SETTINGS = settings(derandomize=True, max_examples=12, deadline=None)
+SAME_RAD = 1e-7
+
+
+def wrapped_gap(x, rows) -> float:
+    if len(rows) == 0:
+        return math.inf
+    delta = (np.asarray(rows) - x + np.pi) % (2 * np.pi) - np.pi
+    return float(np.min(np.max(np.abs(delta), axis=1)))
+
+
+def random_arm(rng, kind: ChainClass):
+    """(alpha_deg, a_m, d_m) of a standard-DH 6R arm of the class, random dimensions."""
+    def length(low=0.05, high=0.5):
+        return float(rng.uniform(low, high) * rng.choice([-1, 1]))
+
+    def right():
+        return float(rng.choice([90.0, -90.0]))
+
+    if kind is ChainClass.THREE_PARALLEL:  # axes 2 || 3 || 4: alpha2 = alpha3 = 0
+        alpha = [right(), 0.0, 0.0, right(), right(), 0.0]
+        offset_wrist = rng.random() < 0.5  # axes 5, 6 not meeting: the quartic (rank 2)
+        a = [float(rng.choice([0.0, length()])), length(0.2, 0.6), length(0.2, 0.6),
+             float(rng.choice([0.0, length()])), length() if offset_wrist else 0.0, 0.0]
+        d = [length(0.05, 0.4), length(), 0.0, length(), length(), length()]
+    elif kind is ChainClass.THREE_PARALLEL_REVERSED:  # axes 3 || 4 || 5
+        alpha = [right(), right(), 0.0, 0.0, right(), 0.0]
+        a = [length(), length(), length(0.2, 0.6), length(0.2, 0.6), length(), 0.0]
+        d = [length(0.05, 0.4), length(), length(), length(), length(), length()]
+    else:  # SPHERICAL_BASE: axes 1, 2, 3 meet (a1 = a2 = d2 = 0), an offset wrist
+        alpha = [right(), right(), right(), right(), right(), 0.0]
+        a = [0.0, 0.0, length(), length(), length(), 0.0]
+        d = [length(0.05, 0.4), 0.0, length(0.2, 0.6), length(), length(), length()]
+    return alpha, a, d
+
+
+def write_arm(directory, rng, kind):
+    alpha, a, d = random_arm(rng, kind)
+    offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
+    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180), offsets[i])
+              for i in range(6)]
+    base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
+    tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
+    path = write_robot(directory, "arm", joints, convention="dh", base=base, tool=tool,
+                       home_deg=[0.0] * 6)
+    return path, (alpha, a, d)
+
+
+def prepared(path):
+    spec = load_spec(path)
+    chain = MdhChain.from_spec(spec)
+    return spec, chain, analytic.prepare_lines(analytic.lines_of_mdh(chain), chain.offset, chain)
+
+
+class EaikReference:
+    """EAIK on the bare DH table; our world targets mapped into its frames."""
+
+    def __init__(self, spec, dh, model):
+        alpha, a, d = dh
+        self.robot = DhRobot(np.deg2rad(alpha), np.array(a), np.array(d))
+        self.offset = np.array([j.theta_offset for j in spec.joints])
+        self.base_inv = np.linalg.inv(spec.base)
+        self.tool_inv = np.linalg.inv(spec.tool)
+        # EAIK's last frame against the DH table's: a constant transform, checked at random q.
+        bare = model.fk(-self.offset)
+        self.end = np.linalg.inv(self.robot.fwdKin(np.zeros(6))) @ (self.base_inv @ bare
+                                                                      @ self.tool_inv)
+        q = np.random.default_rng(0).uniform(-3, 3, 6)
+        np.testing.assert_allclose(
+            self.robot.fwdKin(q + self.offset) @ self.end,
+            self.base_inv @ model.fk(q) @ self.tool_inv, atol=1e-12)
+        self.end_inv = np.linalg.inv(self.end)
+
+    def solutions(self, target, model) -> np.ndarray:
+        """Every solution EAIK finds that reaches the target (the toolbox's FK within 1e-6,
+        EAIK's own accuracy near double roots), as joint values q. Its ``is_LS`` flag is not
+        that test: it marks solutions that reach the target to 2e-11 as least-squares ones."""
+        found = self.robot.IK(self.base_inv @ target @ self.tool_inv @ self.end_inv)
+        q = np.asarray(found.Q).reshape(-1, 6) - self.offset
+        if len(q) == 0:
+            return q
+        err_p, err_r = model.pose_errors(q, target)
+        return q[(err_p < 1e-6) & (err_r < 1e-6)]
+
+
+def fk_model(path):
+    """The toolbox's FK of the robot file (the model's IK is not used here)."""
+    return RobotModel(load_spec(path))
+
+
+@pytest.mark.parametrize("kind", [ChainClass.THREE_PARALLEL, ChainClass.THREE_PARALLEL_REVERSED,
+                                  ChainClass.SPHERICAL_BASE])
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1))
+def test_full_solution_sets_match_eaik(tmp_path_factory, kind, seed):
+    rng = np.random.default_rng(seed)
+    path, dh = write_arm(tmp_path_factory.mktemp("arm"), rng, kind)
+    spec, chain, closed = prepared(path)
+    assert closed is not None and closed.kind is kind
+    model = fk_model(path)
+    reference = EaikReference(spec, dh, model)
+    offset = chain.offset
+    compared = 0
+    for _ in range(8):
+        q = rng.uniform(-math.pi, math.pi, 6)
+        target = model.fk(q)
+        theta, count = analytic.solve_prepared(closed, target)
+        ours = theta[:count] - offset
+        theirs = reference.solutions(target, model)
+        assert wrapped_gap(q, ours) < SAME_RAD  # the configuration that made the target
+        for x in theirs:
+            assert wrapped_gap(x, ours) < SAME_RAD, "EAIK found a solution we missed"
+        for x in ours:
+            assert wrapped_gap(x, theirs) < SAME_RAD, "a solution EAIK does not have"
+        err_p, err_r = model.pose_errors(ours, target)  # the toolbox's FK
+        assert err_p.max() <= 1e-9 and err_r.max() <= 1e-9
+        compared += len(theirs)
+    assert compared >= 8
+
+
+def ur5_file(directory, limits=(-180, 180)):
+    d = [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823]
+    a = [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0]
+    alpha = [90.0, 0.0, 0.0, 90.0, -90.0, 0.0]
+    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], limits) for i in range(6)]
+    return write_robot(directory, "ur5", joints, convention="dh", home_deg=[0, -90, 90, 0, 90, 0])
+
+
+def test_classes_of_known_arms(tmp_path):
+    assert prepared(ur5_file(tmp_path, (-180, 180)))[2].kind is ChainClass.THREE_PARALLEL
+    assert prepared("er50")[2].kind is ChainClass.SPHERICAL_WRIST
+    # Only the first two axes intersecting: no closed form (a 1-D search in IK-Geo).
+    joints = [joint(f"j{i}", a, al, d) for i, (a, al, d) in enumerate(
+        [(0, 90, 0.3), (0.4, 30, 0.1), (0.3, -60, 0.05), (0.05, 90, 0.3), (0.04, -90, 0.1),
+         (0, 0, 0.1)])]
+    lines = analytic.lines_of_mdh(MdhChain.from_spec(load_spec(write_robot(tmp_path, "two",
+                                                                           joints, "dh"))))
+    assert analytic.classify_lines(lines) is None
+    assert "no three consecutive axes" in analytic.why_not(lines)
+
+
+def test_poe_face_for_other_callers(tmp_path):
+    """classify(H, P) and prepare(H, P) on the UR5 written as joint axes and offsets."""
+    path = ur5_file(tmp_path, (-180, 180))
+    spec, chain, _ = prepared(path)
+    H, P, R = analytic.classes.poe_of_lines(analytic.lines_of_mdh(chain))
+    assert analytic.classify(H.T, P.T) is ChainClass.THREE_PARALLEL
+    closed = analytic.prepare(H.T, P.T, R)
+    model = fk_model(path)
+    q = np.array([0.3, -1.2, 1.1, 0.4, -0.8, 2.0])
+    theta, count = analytic.solve_prepared(closed, model.fk(q))
+    assert count == 8 and wrapped_gap(q, theta[:count]) < 1e-9
+
+
+@pytest.mark.parametrize("singular_deg", [
+    [20, -70, 60, 10, 0, 30],  # theta5 = 0: axis 6 parallel to axes 2..4, only theta4 + theta6 fixed
+    [20, -70, 0, 10, 50, 30],  # elbow stretched: the two elbow solutions coincide
+])
+def test_ur5_singular_targets_give_finite_exact_solutions(tmp_path, singular_deg):
+    path = ur5_file(tmp_path, (-180, 180))
+    _, _, closed = prepared(path)
+    model = fk_model(path)
+    q = np.deg2rad(singular_deg)
+    target = model.fk(q)
+    theta, count = analytic.solve_prepared(closed, target, ref=q)
+    assert count >= 1 and np.isfinite(theta[:count]).all()
+    assert wrapped_gap(q, theta[:count]) < 1e-6
+    err_p, err_r = model.pose_errors(theta[:count], target)
+    assert err_p.max() <= 1e-9 and err_r.max() <= 1e-9
