@@ -9,12 +9,13 @@ that Python code calls, with the signature the planner uses (the callers pass
 contiguous arrays and plain scalars, so there is one signature per kernel),
 through the real entry points where they are cheap to reach:
 
-* the batch IK, serial and parallel (from ``analytic.PARALLEL_FROM`` poses),
+* the batch IK (one driver, serial below ``analytic.PARALLEL_FROM`` poses, parallel from),
   restricted to one branch and not, within the limits and not;
 * a real MoveL (branch tracking along the line) and the speed-limited time
   law a slowed MoveL uses;
 * the joint-range expansion of numerically solved robots (a robot file of
-  another shape), on arrays of the types the numeric solver returns.
+  another shape), on arrays of the types the numeric solver returns;
+* the closed form's product-of-exponentials entry (``analytic.solve_raw``).
 
 The kernels they call in turn are compiled with them. A kernel left
 uncompiled is an error here, so a new kernel cannot slip past setup.
@@ -34,8 +35,7 @@ from motion.movel import plan_movel
 from robot_model import load_robot
 
 # The kernels that Python code calls (the others are called from these).
-ENTRY_KERNELS = (analytic.arm_ik, analytic.arm_ik_parallel, analytic.position_ik,
-                 analytic.position_ik_parallel, joint_ranges.expand_batch,
+ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_raw, joint_ranges.expand_batch,
                  path_kernels.track_branch, path_kernels.reachable_speed)
 SEED = 3
 
@@ -73,6 +73,13 @@ def warm_expansion() -> None:
         joint_ranges.expand_batch(theta, labels, ranges, respect_limits, 4)
 
 
+def warm_poe() -> None:
+    """The product-of-exponentials entry (``solve_raw``) that other solvers call."""
+    model = load_robot("er50")
+    H, P, R = analytic.classes.poe_of_lines(analytic.lines_of_mdh(model._chain))
+    analytic.solve_prepared(analytic.prepare(H.T, P.T, R), model.fk(model.home))
+
+
 def warm(names=None) -> dict[str, float]:
     """Compile (or load from the cache) every kernel for every robot; seconds per step."""
     seconds = {}
@@ -83,6 +90,7 @@ def warm(names=None) -> dict[str, float]:
     started = time.perf_counter()
     warm_retiming()
     warm_expansion()
+    warm_poe()
     seconds["planner and numeric kernels"] = time.perf_counter() - started
     missing = [kernel.__name__ for kernel in ENTRY_KERNELS if not kernel.signatures]
     if missing:

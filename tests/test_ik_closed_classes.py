@@ -23,7 +23,6 @@ from kinematics.spec import load_spec
 from robot_model import RobotModel
 from tests.robot_files import joint, write_robot
 
-
 SETTINGS = settings(derandomize=True, max_examples=12, deadline=None)
 SAME_RAD = 1e-7
 
@@ -179,7 +178,7 @@ def test_poe_face_for_other_callers(tmp_path):
 
 
 @pytest.mark.parametrize("singular_deg", [
-    [20, -70, 60, 10, 0, 30],  # theta5 = 0: axis 6 parallel to axes 2..4, only theta4 + theta6 fixed
+    [20, -70, 60, 10, 0, 30],  # theta5 = 0: axis 6 parallel to axes 2..4, theta4 + theta6 fixed
     [20, -70, 0, 10, 50, 30],  # elbow stretched: the two elbow solutions coincide
 ])
 def test_ur5_singular_targets_give_finite_exact_solutions(tmp_path, singular_deg):

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinematics import analytic, joint_ranges, kernel_cache
+from kinematics import joint_ranges, kernel_cache
+from kinematics.analytic import batch, position, roots, three_parallel, wrist
 from motion import path_kernels, warm_kernels
 from programs.foot_steps import make_gait, plan_steps
 from programs.weld_path import load_path_csv
@@ -18,7 +19,7 @@ from robot_model import load_robot
 from trajectory_planner import plan_movej, plan_movel, plan_path
 
 ROOT = Path(__file__).resolve().parent.parent
-KERNEL_MODULES = (analytic, joint_ranges, path_kernels)
+KERNEL_MODULES = (batch, position, roots, three_parallel, wrist, joint_ranges, path_kernels)
 
 
 def _kernel_files() -> set[str]:
@@ -41,10 +42,10 @@ def _signatures() -> dict[str, set[str]]:
 def test_every_kernel_file_keys_the_cache_directory():
     kernel_files = _kernel_files()
     assert kernel_files <= set(kernel_cache.KERNEL_SOURCES)
-    assert {"kinematics/analytic.py", "motion/path_kernels.py"} <= kernel_files
+    assert {"kinematics/analytic/batch.py", "motion/path_kernels.py"} <= kernel_files
 
 
-@pytest.mark.parametrize("module", ["motion.path_kernels", "kinematics.analytic"])
+@pytest.mark.parametrize("module", ["motion.path_kernels", "kinematics.analytic.batch"])
 def test_a_kernel_module_imported_alone_caches_in_the_keyed_directory(module):
     code = (f"import numba, {module} as m\n"
             "k = next(v for v in vars(m).values() if hasattr(v, 'signatures'))\n"

@@ -2,10 +2,13 @@
 
 Every class runs through one per-pose function (:func:`solve_pose`): the class's
 solver on the chain it is solved on (reversed for the base-end classes: the
-target inverted, the joints read backwards), each solution's FK on the original
-chain compared with the target (1e-9 m, 1e-9 rad: a solution that misses is
-dropped, never returned), then every 2*pi-equivalent inside the ranges
-(:func:`kinematics.joint_ranges.expand_pose`). ``geometry`` is a prepared
+target inverted, the joints read backwards), then every 2*pi-equivalent inside
+the ranges (:func:`kinematics.joint_ranges.expand_pose`). Solvers that take roots
+of a quartic (companion-matrix eigenvalues, which lose digits near a double
+root) also check each solution's FK on the original chain against the target
+(1e-9 m, 1e-9 rad: a solution that misses is dropped, never returned); the
+others are exact to rounding by construction, which the load-time self-check
+confirms, and skip that cost (it is most of a pose's time). ``geometry`` is a prepared
 chain's flat array (:mod:`kinematics.analytic.layout`); ``ranges`` (3, n) holds
 the theta offsets, lower and upper limits [rad]. Angles in and out of the
 solvers are the model's theta (q + offset).
@@ -73,9 +76,9 @@ def _flange(g, goal, flange, partial):
                              + g[b + 3] * goal[3, j])
     for i in range(3):
         for j in range(4):
-            flange[i, j] = (partial[i, 0] * g[L.POST_INV + j] + partial[i, 1] * g[L.POST_INV + 4 + j]
-                            + partial[i, 2] * g[L.POST_INV + 8 + j]
-                            + partial[i, 3] * g[L.POST_INV + 12 + j])
+            b = L.POST_INV + j
+            flange[i, j] = (partial[i, 0] * g[b] + partial[i, 1] * g[b + 4]
+                            + partial[i, 2] * g[b + 8] + partial[i, 3] * g[b + 12])
     flange[3, 0], flange[3, 1], flange[3, 2], flange[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
@@ -182,9 +185,10 @@ def solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within
     theta, raw_labels = scratch[6], scratch[7]
     n = ranges.shape[1]
     m = solve_chain(g, target, ref, branch, ranges, respect_limits, theta, raw_labels, scratch)
-    for i in range(m):
-        if raw_labels[i] >= 0 and fk_misses(g, theta[i], target):
-            raw_labels[i] = -1
+    if g[L.VERIFY] > 0.5:
+        for i in range(m):
+            if raw_labels[i] >= 0 and fk_misses(g, theta[i], target):
+                raw_labels[i] = -1
     return expand_pose(theta[:m, :n], raw_labels[:m], ranges, respect_limits, q, labels, within,
                        scratch[8:12])
 
@@ -198,16 +202,21 @@ def _solve_range(g, targets, ref, branch, ranges, respect_limits, start, stop, q
                                labels[k], within[k], scratch)
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _outputs(n_pose, capacity, n):
+    """Allocated outside the parallel function: there numba would turn each fill into a
+    parallel region of its own, started on every call."""
+    return (np.full((n_pose, capacity, n), np.nan), np.full((n_pose, capacity), -1, np.int64),
+            np.zeros((n_pose, capacity), np.bool_), np.zeros(n_pose, np.int64))
+
+
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def solve_batch(g, targets, ref, branch, ranges, respect_limits, capacity, chunks):
     """(N, 4, 4) world targets -> q (N, capacity, n) NaN-padded, labels, in-limit flags,
     counts (N,). ``chunks`` > 1 spreads the poses over the cores; 1 runs on this thread
     (the code outside the prange starts no threads)."""
     n_pose, n = targets.shape[0], ranges.shape[1]
-    q = np.full((n_pose, capacity, n), np.nan)
-    labels = np.full((n_pose, capacity), -1, np.int64)
-    within = np.zeros((n_pose, capacity), np.bool_)
-    counts = np.zeros(n_pose, np.int64)
+    q, labels, within, counts = _outputs(n_pose, capacity, n)
     if chunks <= 1:
         _solve_range(g, targets, ref, branch, ranges, respect_limits, 0, n_pose, q, labels,
                      within, counts)

@@ -358,6 +358,7 @@ def _geometry(kind: ChainClass, solver, lines: Lines, offsets) -> np.ndarray:
         g[L.POST_INV:L.POST_INV + 16] = _rigid_inverse(solver.post).ravel()
         # theta_original[perm[k]] = theta_solver[k] + shift[k]
         g[L.SHIFT:L.SHIFT + n] = offsets[perm] - solver.offset
+        g[L.VERIFY] = 1.0 if g[L.CASE] == PositionCase.GENERAL else 0.0
     else:
         H, P, R = solver
         q, rank, ca, cb, null, m = _coupling(H, P)
@@ -369,6 +370,7 @@ def _geometry(kind: ChainClass, solver, lines: Lines, offsets) -> np.ndarray:
         g[L.QN:L.QN + 2] = null
         if rank == 2:
             g[L.QINV:L.QINV + 4] = np.linalg.inv(q).ravel()
+        g[L.VERIFY] = 1.0 if rank == 2 else 0.0
         h = H[1]
         g[L.SIGN:L.SIGN + 6] = np.sign(H @ h)
         e = np.cross(h, [1.0, 0.0, 0.0])

@@ -38,7 +38,8 @@ CRM = 173
 SHIFT = 182  # theta_original[PERM[k]] = theta_solver[k] + SHIFT[k]
 PERM = 188
 OFFSET = 194  # theta = q + OFFSET (the original chain's offsets)
-SIZE = 200
+VERIFY = 200  # 1.0: check each solution's FK (solvers with polynomial roots, see batch)
+SIZE = 201
 
 KIND_POSITION = 0
 KIND_SPHERICAL = 1
