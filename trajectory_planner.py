@@ -24,6 +24,9 @@ operator, and the feasible part of the motion.
 * **Blended moves** (MoveL and MoveC, :func:`plan_blended_moves`) run one after another
   with their corners rounded within each move's zone (blend radius), tangent-continuous
   and without stopping, optionally weaving across the seam.
+* **Blended joint moves** (MoveJ after MoveJ, :func:`plan_blended_joint_moves`): the corners
+  rounded in joint space where the TCP comes within each move's zone, C1, within the joints'
+  speed and acceleration limits.
 * **Timed paths** follow targets given as a function of time in the start's
   configuration, played slower as a whole where a joint would be too fast.
 
@@ -39,12 +42,14 @@ This module is the planner's public face; the work is done in :mod:`motion`:
 * :mod:`motion.time_law`: time laws s(t) (trapezoid, through a speed grid).
 * :mod:`motion.movej`, :mod:`motion.movel`, :mod:`motion.paths`, :mod:`motion.timed_path`,
   :mod:`motion.blended_path`: the planners; :mod:`motion.movec` (arcs), :mod:`motion.curves`,
-  :mod:`motion.blend` (zones), :mod:`motion.chain_plan`, :mod:`motion.weave`: the blended moves.
+  :mod:`motion.blend` (zones), :mod:`motion.chain_plan`, :mod:`motion.weave`: the blended moves;
+  :mod:`motion.joint_blend`: the blended joint moves.
 * :mod:`motion.branch_tracking`, :mod:`motion.retiming`: keeping a configuration along
   a sampled motion, and keeping its samples within the joint speed and acceleration limits.
 """
 
 from motion.blended_path import BlendedPlan, CartesianMove, plan_blended_moves
+from motion.joint_blend import BlendedJointPlan, JointMove, plan_blended_joint_moves
 from motion.movec import ArcError
 from motion.movej import plan_movej
 from motion.movel import plan_movel
@@ -70,13 +75,16 @@ __all__ = [
     "MIN_OVERRIDE",
     "MIN_RATE_HZ",
     "ArcError",
+    "BlendedJointPlan",
     "BlendedPlan",
     "CartesianMove",
+    "JointMove",
     "PlanResult",
     "PlanStatus",
     "Trajectory",
     "Weave",
     "concatenate",
+    "plan_blended_joint_moves",
     "plan_blended_moves",
     "plan_movej",
     "plan_movel",

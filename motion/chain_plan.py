@@ -72,7 +72,7 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     ahead = np.concatenate([cap[1:], cap[-1:]])
     v_s = np.minimum(cap, ahead) * override / total
     u_limit, _ = speed_limit_curve(grid, q_grid, v_s, vmax * LIMIT_MARGIN)
-    u_limit = np.minimum(u_limit, _curvature_limit(grid, q_grid, amax * LIMIT_MARGIN))
+    u_limit = np.minimum(u_limit, curvature_limit(grid, q_grid, amax * LIMIT_MARGIN))
     try:
         law = slowed_law(grid, q_grid, u_limit, a_s, amax * LIMIT_MARGIN)
     except StandstillError as exc:
@@ -114,7 +114,7 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     return ChainMotion(None, None, None, stop, int(index[0]), False)
 
 
-def _curvature_limit(s, q, amax) -> np.ndarray:
+def curvature_limit(s, q, amax) -> np.ndarray:
     """Largest s'^2 per node at which the joints' accelerations along a curve (q'' s'^2)
     use at most :data:`CURVATURE_SHARE` of their limits, leaving the rest for speeding up
     and slowing down (a blend's turn, which the time law alone does not see)."""

@@ -1,8 +1,10 @@
 """The pre-check: a whole program planned before anything moves.
 
-Moves are grouped into motions: a MoveJ on its own; consecutive MoveL/MoveC
-with one tool and one weave state into one chain whose corners are blended by
-their zones (:mod:`motion.blend`, :mod:`motion.chain_plan`). A move before an
+Moves are grouped into motions: consecutive MoveJs with zones into one motion
+whose corners are blended in joint space (:mod:`motion.joint_blend`);
+consecutive MoveL/MoveC with one tool and one weave state into one chain whose
+corners are blended by their zones (:mod:`motion.blend`, :mod:`motion.chain_plan`).
+A MoveJ next to a MoveL or MoveC stops at its point. A move before an
 event, a weave or tool change, or at the end is fine (stops exactly). Events
 (arc, set, waitdi, wait) sit between motions on the timeline. The first line
 that cannot be planned is named with the reason; the plan keeps the motions
@@ -22,8 +24,10 @@ from trajectory_planner import (
     DEFAULT_RATE_HZ,
     ArcError,
     CartesianMove,
+    JointMove,
     Trajectory,
     concatenate,
+    plan_blended_joint_moves,
     plan_blended_moves,
     plan_movej,
 )
@@ -126,8 +130,9 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             i += 1
             continue
         if step.kind is MoveKind.MOVEJ:
-            group = [step]
-            motion, failure = _movej(model, step, q, override, dt)
+            group = _movej_group(steps, i)
+            motion, failure = _movej(model, step, q, override, dt) if len(group) == 1 \
+                else _movej_chain(model, group, q, override, dt)
         else:
             group = _chain_group(steps, i)
             motion, failure = _chain(model, program.source, group, q, override, dt)
@@ -179,14 +184,55 @@ def _chain_group(steps, i) -> list[Move]:
     return group
 
 
-def _movej(model, move: Move, q, override, dt):
+def _movej_group(steps, i) -> list[Move]:
+    """The MoveJs from i on that blend into one another (a zone > 0, same tool and weave):
+    a MoveJ next to a MoveL or MoveC stops at its point (README)."""
+    group = [steps[i]]
+    while i + 1 < len(steps):
+        current, nxt = steps[i], steps[i + 1]
+        if not (isinstance(nxt, Move) and nxt.kind is MoveKind.MOVEJ and current.zone_m > 0
+                and nxt.tool == current.tool and nxt.weave == current.weave):
+            break
+        group.append(nxt)
+        i += 1
+    return group
+
+
+def _joint_goal(model, move: Move, q):
+    """(goal joints [rad], None) or (None, the reason): a Cartesian target's in-limit IK
+    solution nearest q, checked joints as given."""
+    from motion.plan_checks import check_joints, invalid_joints
+
     q_goal = move.joints
     if q_goal is None:
         target = move.target @ move.flange_from_tcp
         found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
         if found.count == 0:
-            return None, (move.line, model.ik(target, q).message)
-        q_goal = found.q[int(np.argmin(model.joint_distance(found.q, q)))]
+            return None, model.ik(target, q).message
+        return found.q[int(np.argmin(model.joint_distance(found.q, q)))], None
+    invalid = invalid_joints(model, check_joints(model, q_goal, "goal joints"), "goal")
+    return (None, invalid.message) if invalid is not None else (q_goal, None)
+
+
+def _movej_chain(model, moves, q_start, override, dt):
+    joint_moves, q = [], q_start
+    for move in moves:
+        goal, reason = _joint_goal(model, move, q)
+        if goal is None:
+            return None, (move.line, reason)
+        joint_moves.append(JointMove(goal, move.joint_share, move.zone_m))
+        q = goal
+    planned = plan_blended_joint_moves(model, q_start, joint_moves, dt, override,
+                                       moves[0].flange_from_tcp)
+    if planned.trajectory is None:
+        return None, (moves[0].line, f"the blended joint moves {planned.message}")
+    return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None
+
+
+def _movej(model, move: Move, q, override, dt):
+    q_goal, reason = _joint_goal(model, move, q)
+    if q_goal is None:
+        return None, (move.line, reason)
     plan = plan_movej(model, q, q_goal, speed_override=move.joint_share * override,
                       rate_hz=1.0 / dt)
     if not plan.ok:

@@ -426,3 +426,126 @@ def test_a_cell_tool_replaces_the_robot_files_own_tool(tmp_path):
     wanted = table * SE3.Trans(np.array(target[:3]) / 1000) * SE3.RPY(
         np.radians(target[3:]), order="zyx")
     assert np.allclose(got.A, wanted.A, atol=1e-6)
+
+
+# ---------------------------------------------------------------- MoveJ with a zone
+JOINT_MOVES = st.lists(st.tuples(st.tuples(*[st.floats(-1, 1)] * 6),
+                                 st.sampled_from([0, 5, 20, 50, 100]),
+                                 st.sampled_from([100, 100, 50])), min_size=2, max_size=4)
+
+
+def _joint_program(model, data, span_deg):
+    """MoveJs to random joints around home (clipped into the ranges), random zones/speeds."""
+    low, high = np.degrees(model.limits[:, 0]), np.degrees(model.limits[:, 1])
+    home = np.degrees(model.home)
+    goals, lines, previous = [], [], home
+    for offset, zone, share in data:
+        goal = np.round(np.clip(home + np.array(offset) * span_deg, low + 1, high - 1), 4)
+        if np.abs(goal - previous).max() < 1.0:
+            return None  # a move that (nearly) goes nowhere has no corner to speak of
+        previous = goal
+        goals.append(np.radians(goal))
+        lines.append(f"movej joints=[{', '.join(f'{v:.4f}' for v in goal)}] speed={share}% "
+                     f"zone={zone or 'fine'}")
+    return "\n".join(lines), [model.home, *goals], [d[1] for d in data]
+
+
+def _on_segment(q, a, b):
+    """Per sample: on the joint-space line a -> b (within 1e-9 rad)."""
+    d = b - a
+    u = np.clip((q - a) @ d / max(d @ d, 1e-30), 0.0, 1.0)
+    return np.linalg.norm(q - (a + u[:, None] * d), axis=1) < 1e-9
+
+
+def _check_joint_zones(model, data, span_deg):
+    program = _joint_program(model, data, span_deg)
+    if program is None:
+        return False
+    text, points, zones = program
+    plan = plan_text(model, text)
+    assert plan.ok, plan.message
+    fine = plan_text(model, text.replace("zone=", "zone=fine #"))
+    trajectory, lines = plan.timeline(model)
+    q, dt = trajectory.q, 1.0 / trajectory.rate_hz
+    ratio_v, ratio_a = limit_ratios(q, dt, model.max_speed, model.max_accel)
+    assert ratio_v <= 1 + 1e-9 and ratio_a <= 1 + 1e-9  # speeds, and continuous velocities
+    assert (q >= model.limits[:, 0] - 1e-9).all() and (q <= model.limits[:, 1] + 1e-9).all()
+    assert np.allclose(q[-1], points[-1], atol=1e-9)
+    # (a run is timed with the joints at 97 % of their limits: a corner that saves little
+    # may take a few per cent longer than stopping there)
+    assert plan.cycle_time_s <= 1.04 * fine.cycle_time_s
+    tcp = tcp_of(model, q)
+    corners = tcp_of(model, np.array(points))
+    on = [_on_segment(q, a, b) for a, b in zip(points, points[1:], strict=False)]
+    off_lines = ~np.any(on, axis=0)
+    blended = 0
+    for k in range(len(points) - 2):
+        chords = np.linalg.norm(np.diff(corners[k:k + 3], axis=0), axis=1)
+        radius = min(zones[k] / 1000.0, chords.min() / 2)
+        d_in = (points[k + 1] - points[k]) / model.max_speed
+        d_out = (points[k + 2] - points[k + 1]) / model.max_speed
+        turn = math.degrees(math.acos(np.clip(d_in @ d_out / np.linalg.norm(d_in)
+                                              / np.linalg.norm(d_out), -1, 1)))
+        # the blend's samples: on neither line; a blend is the line of the move it leads into
+        curve = np.flatnonzero(off_lines & (lines == k + 2))
+        if radius < 1e-3 or turn > 150:
+            continue
+        blended += 1
+        assert curve.size > 0, f"corner {k + 1} was not blended"
+        assert on[k][curve[0] - 1] and on[k + 1][curve[-1] + 1]  # from one line onto the next
+        assert np.linalg.norm(tcp[curve] - corners[k + 1], axis=1).max() <= radius + 1e-5
+        # no stop in the zone: some joint keeps moving at every blend sample
+        around = np.arange(curve[0] - 1, curve[-1] + 2)
+        moving = np.max(np.abs(trajectory.qd[around]) / model.max_speed, axis=1)
+        assert moving.min() > 1e-3, (k, moving.min())
+    return blended > 0
+
+
+@PROPERTY
+@given(JOINT_MOVES)
+def test_random_movej_zones_on_the_er50_blend_within_r_without_stopping(er50, data):
+    assume(_check_joint_zones(er50, data, 30.0))
+
+
+@PROPERTY
+@given(JOINT_MOVES)
+def test_random_movej_zones_on_a_puma_blend_within_r_without_stopping(puma, data):
+    assume(_check_joint_zones(puma, data, 30.0))
+
+
+def test_a_movej_zone_rounds_the_corner_and_fine_stops_there(er50):
+    home = np.degrees(er50.home)
+    via, end = home + [30, 10, -10, 0, 10, 0], home + [50, 0, 10, 20, 0, 0]
+    body = (f"movej joints=[{', '.join(map(str, via))}] zone=ZONE\n"
+            f"movej joints=[{', '.join(map(str, end))}]\n")
+    fine, blended = plan_text(er50, body.replace("ZONE", "fine")), \
+        plan_text(er50, body.replace("ZONE", "50"))
+    assert fine.ok and blended.ok, blended.message
+    for plan, should_stop in ((fine, True), (blended, False)):
+        trajectory, lines = plan.timeline(er50)
+        tcp = tcp_of(er50, trajectory.q) * 1000
+        corner = tcp_of(er50, np.radians([via]))[0] * 1000
+        near = np.linalg.norm(tcp - corner, axis=1) <= 50 + 1e-2
+        moving = np.max(np.abs(trajectory.qd[near]) / er50.max_speed, axis=1)
+        assert bool(moving.min() < 1e-9) is should_stop
+        assert set(lines) == {1, 2}
+    assert blended.cycle_time_s < fine.cycle_time_s
+
+
+@pytest.mark.parametrize("order", ["movej then movel", "movel then movej"])
+def test_a_zone_between_movej_and_movel_stops_at_the_point(er50, order):
+    """Mixed corners are fine (README): the MoveL's line starts and ends at rest."""
+    centre = home_position_mm(er50)
+    _, rpy = pose_to_operator(er50.fk(er50.home))
+    point, other = centre + [0, 150, -100], centre + [100, 150, -100]
+    first, second = (f"movej p={pose_text(point, rpy)} zone=50",
+                     f"movel p={pose_text(other, rpy)} speed=200")
+    if order == "movel then movej":
+        first, second = (f"movel p={pose_text(point, rpy)} speed=200 zone=50",
+                         f"movej p={pose_text(other, rpy)}")
+    plan = plan_text(er50, f"{first}\n{second}\n")
+    assert plan.ok, plan.message
+    assert len(plan.motions) == 2
+    trajectory, _ = plan.timeline(er50)
+    tcp = tcp_of(er50, trajectory.q) * 1000
+    assert np.linalg.norm(tcp - point, axis=1).min() < 1e-3  # it reaches the point
