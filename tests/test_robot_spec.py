@@ -21,7 +21,7 @@ def write(tmp_path, document, text=None):
 
 
 def test_shipped_robots_load():
-    assert robot_names() == ["er50", "leg"]
+    assert robot_names() == ["er50", "leg", "panda"]
     er50 = load_spec("er50")
     assert er50.n == 6 and [j.name for j in er50.joints][0] == "joint_1"
     assert er50.joints[2].lower == pytest.approx(np.deg2rad(85))

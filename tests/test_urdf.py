@@ -69,7 +69,7 @@ def dh_arm_with_base_and_tool(directory):
                        home_deg=[0, 0, 30, 0, 40, 0])
 
 
-@pytest.mark.parametrize("robot", ["er50", "leg"])
+@pytest.mark.parametrize("robot", ["er50", "leg", "panda"])
 def test_committed_urdf_matches_its_yaml(robot):
     spec = load_spec(robot)
     committed = default_urdf_path(spec)
@@ -100,7 +100,7 @@ def test_urdf_fk_equals_model_fk_in_pybullet(robot_in_bullet, fractions):
     assert angle <= TOLERANCE_RAD
 
 
-@pytest.mark.parametrize("robot", ["er50", "leg"])
+@pytest.mark.parametrize("robot", ["er50", "leg", "panda"])
 def test_urdf_names_limits_and_inertias(robot):
     spec = load_spec(robot)
     root = ET.fromstring(urdf_text(spec))
