@@ -15,7 +15,8 @@ SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 KERNEL_STAMP := .numba-cache/.warmed
 KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/joint_ranges.py \
-	kinematics/kernel_cache.py motion/path_kernels.py motion/warm_kernels.py
+	kinematics/kernel_cache.py kinematics/numeric_kernel.py kinematics/redundant.py \
+	motion/path_kernels.py motion/warm_kernels.py
 
 .PHONY: run test setup bench lint clean
 
@@ -56,8 +57,14 @@ $(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 	$(PY) -c "import sysconfig, pathlib; pathlib.Path(sysconfig.get_paths()['purelib'], 'debian_dist_packages.pth').write_text('/usr/lib/python3/dist-packages\n')"
 	touch $@
 
-# Benchmarks print tables comparing against the toolbox in the same run (see README).
-bench: setup
+# Benchmarks print tables comparing against the toolbox in the same run (see README);
+# the anchors only the benchmarks use (pyproject's "bench" extra) are installed here.
+BENCH_STAMP := $(VENV)/.bench-packages
+$(BENCH_STAMP): pyproject.toml | $(PYTHON_STAMP)
+	$(PY) -m pip install --quiet -e ".[dev,bench]"
+	touch $@
+
+bench: setup $(BENCH_STAMP)
 	$(PY) bench/ik_bench.py
 	$(PY) bench/path_bench.py
 	$(PY) bench/lab_bench.py

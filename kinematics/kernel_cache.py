@@ -25,6 +25,7 @@ KERNEL_SOURCES = ("kinematics/analytic/batch.py", "kinematics/analytic/layout.py
                   "kinematics/analytic/position.py", "kinematics/analytic/roots.py",
                   "kinematics/analytic/three_parallel.py", "kinematics/analytic/wrist.py",
                   "kinematics/joint_ranges.py", "kinematics/kernel_cache.py",
+                  "kinematics/numeric_kernel.py", "kinematics/redundant.py",
                   "motion/path_kernels.py")
 ROOT = Path(__file__).resolve().parent.parent
 
