@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics import analytic, joint_ranges
+from kinematics.ik_method import IKMethod
 from kinematics.ik_result import IKResult, IKStatus, Solution
 
 # The Jacobian's condition number (translation rows in m, rotation rows in rad) above
@@ -130,9 +131,10 @@ def all_blocked(solutions: tuple[Solution, ...]) -> IKResult:
 def no_solution(model, targets) -> IKResult:
     """No solution at all: how far out of reach (closed form), or what was searched."""
     if not model.ik_method.closed_form:
+        swept = "over the redundancy nor " if model.ik_method is IKMethod.REDUNDANT else ""
         return IKResult(IKStatus.NOT_FOUND,
-                        f"No solution found from {model._numeric.random_seeds + 3} starting "
-                        "configurations; the target is probably out of reach.", None)
+                        f"No solution found {swept}from up to {model._numeric.start_count} "
+                        "starting configurations; the target is probably out of reach.", None)
     margin = reach_margin(model, targets)
     what = "foot" if model.position_only else "wrist centre"
     return IKResult(IKStatus.UNREACHABLE,

@@ -15,7 +15,7 @@ import logging
 import numba
 import numpy as np
 
-from kinematics import analytic, explain, joint_ranges, numeric
+from kinematics import analytic, explain, joint_ranges, redundant
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
 from kinematics.ik_result import IKResult, IKSolutionSet, IKStatus, Solution, solution_set
 
@@ -28,10 +28,17 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
     :meth:`RobotModel.ik_all_detailed`)."""
     targets, single = model.as_targets(target)
     ref = model.home if q_ref is None else np.asarray(q_ref, float)
-    if model.ik_method is not IKMethod.NUMERIC:
+    if model.ik_method.closed_form:
         label = -1 if branch is None else int(branch)
         return solution_set(_closed_form(model, targets, ref, respect_limits, label), single)
-    theta, labels = _solve_numeric(model, targets, ref)
+    if model.ik_method is IKMethod.REDUNDANT:
+        q, labels = redundant.solve_batch(model._ik_choice.redundant, model._numeric, targets,
+                                          ref, respect_limits)
+        theta = q + model._chain.offset
+        if branch is not None:  # a path holding its branch of the sweep
+            labels = np.where(labels == int(branch), labels, -1)
+    else:
+        theta, labels = _solve_numeric(model, targets, ref)
     capacity = theta.shape[1] * model._equivalents
     found = joint_ranges.expand_batch(theta, labels, model._ranges, respect_limits, capacity)
     return solution_set(found, single)
@@ -102,22 +109,16 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int):
 
 
 def _solve_numeric(model, targets, q_ref):
-    """World targets solved seed by seed (a Python loop per pose: numeric robots only)."""
-    lower, upper = model.limits[:, 0], model.limits[:, 1]
-    seeds = numeric.seeds_for(lower, upper, model.home, q_ref, model._numeric)
-    per_pose = []
-    for target in targets:
+    """One solution per world target from the compiled multi-seed search (NaN: none)."""
+    theta = np.full((len(targets), 1, model.n), np.nan)
+    labels = np.full((len(targets), 1), -1, dtype=np.int64)
+    for k, target in enumerate(targets):
         if model.position_only:
             pose = np.eye(4)
             pose[:3, 3] = target
             target = pose
-        found = numeric.search(model.ets, target, seeds, model.position_only, accept=1e-11)
-        per_pose.append(found)
-    width = max([len(f) for f in per_pose] + [1])
-    theta = np.full((len(targets), width, model.n), np.nan)
-    labels = np.full((len(targets), width), -1, dtype=np.int64)
-    for k, found in enumerate(per_pose):
-        for s, q in enumerate(found):
-            theta[k, s] = q + model._chain.offset
-            labels[k, s] = 0
+        outcome = model._numeric.solve(target, q_ref)
+        if outcome.q is not None:
+            theta[k, 0] = outcome.q + model._chain.offset
+            labels[k, 0] = 0
     return theta, labels

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics import analytic
+from kinematics import analytic, redundant
+from kinematics.redundant import RedundantSolver
 
 log = logging.getLogger(__name__)
 
@@ -30,12 +31,14 @@ class IKMethod(enum.Enum):
 
     SPHERICAL_WRIST = "spherical_wrist"  # 6R arm, last three axes intersecting (closed form)
     POSITION = "position"  # 3-joint position chain, e.g. a leg (closed form)
+    REDUNDANT = "redundant"  # 7R arm: an end joint swept, six in closed form (redundant.py)
     NUMERIC = "numeric"  # multi-seed numeric search (kinematics/numeric.py)
 
     @property
     def closed_form(self) -> bool:
-        """All branches from a formula (:mod:`kinematics.analytic`), not a search."""
-        return self is not IKMethod.NUMERIC
+        """All branches of the model's own chain from a formula (:mod:`kinematics.analytic`):
+        its branch labels and named singularities mean something."""
+        return self not in (IKMethod.REDUNDANT, IKMethod.NUMERIC)
 
     @property
     def title(self) -> str:
@@ -45,6 +48,7 @@ class IKMethod(enum.Enum):
 _TITLES = {
     IKMethod.SPHERICAL_WRIST: "spherical-wrist closed-form IK",
     IKMethod.POSITION: "position closed-form IK",
+    IKMethod.REDUNDANT: "redundancy-sweep IK",
     IKMethod.NUMERIC: "numeric IK",
 }
 
@@ -53,6 +57,7 @@ _TITLES = {
 class IKChoice:
     method: IKMethod
     reason: str  # the closed form's check, or what keeps it from applying
+    redundant: RedundantSolver | None = None  # the sweep, for IKMethod.REDUNDANT
 
 
 def choose(model, solve_closed_form) -> IKChoice:
@@ -64,6 +69,18 @@ def choose(model, solve_closed_form) -> IKChoice:
     if problem is None:
         method = IKMethod.POSITION if model.position_only else IKMethod.SPHERICAL_WRIST
         return IKChoice(method, "closed form, verified against FK at the first IK call")
+    if not model.position_only and model.n == 7:
+        inner, why = redundant.choose_inner_chain(model._chain, model.limits[:, 0],
+                                                  model.limits[:, 1])
+        if inner is not None:
+            solver = redundant.RedundantSolver(model._chain, inner, model.limits[:, 0],
+                                               model.limits[:, 1], 1.0 / model.max_speed)
+            failed = _redundant_self_check(model, solver)
+            if failed is None:
+                return IKChoice(IKMethod.REDUNDANT, f"{why}; verified against FK at the first "
+                                "IK call", solver)
+            why = f"{why}, but {failed}"
+        problem = why
     log.info("%s: numeric IK because %s", model.name, problem)
     return IKChoice(IKMethod.NUMERIC, problem)
 
@@ -102,6 +119,23 @@ def _self_check(model, solve_closed_form) -> str | None:
         err_p, err_r = model.pose_errors(sols, targets[k])
         if err_p.max() > ACCURACY_M or err_r.max() > ACCURACY_RAD:
             return f"the closed form is off by {err_p.max():.1e} m, {err_r.max():.1e} rad"
+    return None
+
+
+def _redundant_self_check(model, solver) -> str | None:
+    """Sampled configurations must come back exactly when they are the reference: the sweep
+    includes the reference's own frozen value, where the 6R closed form is exact."""
+    rng = np.random.default_rng(SELF_CHECK_SEED)
+    q = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(SELF_CHECK_SAMPLES, model.n))
+    poses = model.fk(q)
+    for k in range(SELF_CHECK_SAMPLES):
+        found, labels, _ = solver.solve(poses[k], q[k])
+        sols = found[0][labels[0] >= 0]
+        if len(sols) == 0 or np.min(np.max(np.abs(sols - q[k]), axis=1)) > 1e-7:
+            return f"the sweep missed a sampled configuration ({np.round(q[k], 4)})"
+        err_p, err_r = model.pose_errors(sols, poses[k])
+        if err_p.max() > ACCURACY_M or err_r.max() > ACCURACY_RAD:
+            return f"the sweep is off by {err_p.max():.1e} m, {err_r.max():.1e} rad"
     return None
 
 

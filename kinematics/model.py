@@ -58,7 +58,7 @@ class RobotModel:
         c = self._chain
         self._geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, self._position_chain.point,
                           self._pre_inv, self._post_inv)  # what the compiled kernels take
-        self._numeric = numeric.NumericSettings()
+        self._numeric = numeric.NumericSolver(c, lower, upper, self.home, self.position_only)
 
     # The IK method is chosen at the first IK call, not on load: FK needs no IK, and the
     # closed form's self-check costs a compiled kernel call. It is never used unverified.

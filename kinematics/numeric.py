@@ -1,11 +1,14 @@
-"""Multi-seed, limit-respecting numeric IK for robots without a closed form.
+"""Multi-seed, limit-respecting numeric IK for robots no closed form fits.
 
-The search runs the toolbox's C++ Levenberg-Marquardt (``ETS.ik_LM``) from
-several seeds: the current joints, home, mid-range and seeded random
-restarts, so results repeat from run to run. Each converged seed is then
-polished by Gauss-Newton steps on the toolbox's Jacobian until the pose error
-is at the 1e-12 level, far inside the project's 1e-9 m / 1e-9 rad bound
-(``ik_LM``'s own tolerance leaves millimetres).
+The seeds (the current joints, home, mid-range, then seeded random
+configurations inside the ranges) run in one compiled loop
+(:func:`kinematics.numeric_kernel.solve_seeds`) that stops at the first seed
+reaching the target within ``TOLERANCE``, far inside the project's 1e-9 m /
+1e-9 rad bound. Every step stays inside the joint ranges, so what is found is
+within limits by construction. The search is bounded by a total iteration
+budget (``ITERATION_BUDGET``: about 20 ms on this project's machine for a
+7-joint arm), and repeats from run to run: the random seeds are drawn once per
+model from a fixed seed.
 """
 
 from __future__ import annotations
@@ -14,72 +17,72 @@ from dataclasses import dataclass
 
 import numpy as np
 
-RANDOM_SEEDS = 24
+from kinematics import numeric_kernel
+from kinematics.chain import MdhChain
+
+RANDOM_SEEDS = 200
 SEED = 20261212
-POLISH_STEPS = 8
-POLISH_TOLERANCE = 1e-13
+TOLERANCE = 1e-12  # on the error norm, m and rad together
+SEED_ITERATIONS = 100
+ITERATION_BUDGET = 20_000
+POLISH_ITERATIONS = 8
 
 
 @dataclass(frozen=True)
 class NumericSettings:
     random_seeds: int = RANDOM_SEEDS
     seed: int = SEED
+    seed_iterations: int = SEED_ITERATIONS
+    budget: int = ITERATION_BUDGET
 
 
-def pose_error(ets, q, target, position_only: bool) -> np.ndarray:
-    """6-vector (position [m], rotation vector [rad]) from the reached pose to the target."""
-    reached = ets.eval(q)
-    error_p = target[:3, 3] - reached[:3, 3]
-    if position_only:
-        return error_p
-    rot = target[:3, :3] @ reached[:3, :3].T
-    angle = np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
-    axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
-    if angle < 1e-12:
-        error_r = 0.5 * axis
-    elif np.pi - angle < 1e-6:
-        # near a half turn the skew part vanishes; take the axis from the symmetric part
-        w, v = np.linalg.eigh((rot + rot.T) / 2.0)
-        error_r = v[:, np.argmax(w)] * angle
-    else:
-        error_r = axis * (angle / (2.0 * np.sin(angle)))
-    return np.concatenate([error_p, error_r])
+@dataclass(frozen=True)
+class NumericOutcome:
+    q: np.ndarray | None  # (n,) [rad], None when no seed converged
+    seeds_tried: int
+    iterations: int
+    out_of_time: bool  # the iteration budget ended the search
 
 
-def polish(ets, q, target, position_only: bool) -> tuple[np.ndarray, float]:
-    """Gauss-Newton refinement; returns q and the final error norm."""
-    q = np.array(q, dtype=float)
-    error = pose_error(ets, q, target, position_only)
-    for _ in range(POLISH_STEPS):
-        if np.linalg.norm(error) < POLISH_TOLERANCE:
-            break
-        jacobian = ets.jacob0(q)
-        if position_only:
-            jacobian = jacobian[:3]
-        q = q + np.linalg.lstsq(jacobian, error, rcond=None)[0]
-        error = pose_error(ets, q, target, position_only)
-    return q, float(np.linalg.norm(error))
+class NumericSolver:
+    """Seeded LM searches on one robot's chain, inside its joint ranges."""
 
+    def __init__(self, chain: MdhChain, lower, upper, home, position_only: bool,
+                 settings: NumericSettings | None = None):
+        self.settings = settings or NumericSettings()
+        self.lower = np.ascontiguousarray(lower, dtype=float)
+        self.upper = np.ascontiguousarray(upper, dtype=float)
+        self.rows = 3 if position_only else 6
+        self.geometry = (np.cos(chain.alpha), np.sin(chain.alpha), chain.a.copy(),
+                         chain.d.copy(), chain.offset.copy(), chain.pre.copy(),
+                         chain.post.copy())
+        rng = np.random.default_rng(self.settings.seed)
+        fixed = [np.asarray(home, float), (self.lower + self.upper) / 2.0]
+        random = rng.uniform(self.lower, self.upper,
+                             size=(self.settings.random_seeds, len(self.lower)))
+        self._seeds = np.vstack(fixed + [random])
 
-def search(ets, target, seeds, position_only: bool, accept: float) -> list[np.ndarray]:
-    """Converged, polished solutions from every seed (possibly repeated)."""
-    mask = np.array([1, 1, 1, 0, 0, 0], dtype=float) if position_only else None
-    found = []
-    for seed in seeds:
-        try:
-            result = ets.ik_LM(target, q0=seed, ilimit=60, slimit=1, tol=1e-10, mask=mask,
-                               joint_limits=False)
-        except (np.linalg.LinAlgError, ValueError):
-            continue  # a singular step from this seed; the others go on
-        q, residual = polish(ets, result.q, target, position_only)
-        if residual <= accept and np.all(np.isfinite(q)):
-            found.append(q)
-    return found
+    @property
+    def start_count(self) -> int:
+        """Starting configurations a search may try (the current joints, then the rest)."""
+        return len(self._seeds) + 1
 
+    def solve(self, target, q_current) -> NumericOutcome:
+        """One solution of a (4, 4) world target (a position: its translation) or none."""
+        current = np.clip(np.asarray(q_current, float), self.lower, self.upper)
+        seeds = np.vstack([current[None], self._seeds])
+        s = self.settings
+        q, status, tried, used, _ = numeric_kernel.solve_seeds(
+            self.geometry, np.ascontiguousarray(target, dtype=float), seeds, self.lower,
+            self.upper, self.rows, TOLERANCE, s.seed_iterations, s.budget)
+        found = status == numeric_kernel.STATUS_FOUND
+        return NumericOutcome(q if found else None, int(tried), int(used),
+                              status == numeric_kernel.STATUS_BUDGET)
 
-def seeds_for(lower, upper, home, q_current, settings: NumericSettings) -> list[np.ndarray]:
-    rng = np.random.default_rng(settings.seed)
-    seeds = [] if q_current is None else [np.asarray(q_current, float)]
-    seeds += [np.asarray(home, float), (lower + upper) / 2.0]
-    seeds += list(rng.uniform(lower, upper, size=(settings.random_seeds, len(lower))))
-    return seeds
+    def polish(self, q, target) -> np.ndarray | None:
+        """q refined by LM (Gauss-Newton near the target) to ``TOLERANCE``, within the ranges."""
+        seed = np.clip(np.asarray(q, float), self.lower, self.upper)[None]
+        q, status, _, _, _ = numeric_kernel.solve_seeds(
+            self.geometry, np.ascontiguousarray(target, dtype=float), seed, self.lower,
+            self.upper, self.rows, TOLERANCE, POLISH_ITERATIONS, POLISH_ITERATIONS)
+        return q if status == numeric_kernel.STATUS_FOUND else None

@@ -214,3 +214,20 @@ def polish_all(geometry, targets, q, labels, lower, upper, rows, tolerance, iter
                 q[p, s, :] = refined
             else:
                 labels[p, s] = -1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_each(geometry, targets, seed, lower, upper, rows, tolerance, iterations):
+    """LM from one seed (n,) for each of targets (N, 4, 4): q (N, n), NaN where it did not
+    converge within ``iterations`` steps (a local search: the solution nearest the seed)."""
+    n = seed.shape[0]
+    out = np.full((targets.shape[0], n), np.nan)
+    seeds = np.empty((1, n))
+    for j in range(n):
+        seeds[0, j] = min(max(seed[j], lower[j]), upper[j])
+    for p in range(targets.shape[0]):
+        q, status, _, _, _ = solve_seeds(geometry, targets[p], seeds, lower, upper, rows,
+                                         tolerance, iterations, iterations)
+        if status == STATUS_FOUND:
+            out[p, :] = q
+    return out

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from kinematics import analytic, kernel_cache  # noqa: F401  (kernel_cache before any @njit)
+from kinematics import analytic, kernel_cache, numeric_kernel  # noqa: F401  (kernel_cache before any @njit)
+from kinematics import numeric as numeric_settings
 from kinematics.chain import MdhChain, rot_x_transform
 
 SWEEP_SAMPLES = 48  # frozen-joint values over its range (a 7.1 deg step on a Panda's J7)
@@ -48,13 +49,14 @@ class InnerChain:
     ranges: np.ndarray  # (3, 6): inner offsets, lower, upper [rad]
 
 
-def _wrist_problem(alpha, a, d) -> str | None:
-    """Why the 6R chain's last three axes do not form a solvable spherical wrist, or None."""
+def _wrist_problem(alpha, a, d, names) -> str | None:
+    """Why the 6R chain's last three axes (``names``, 7R numbering) are no solvable spherical
+    wrist (the conditions :mod:`kinematics.analytic` solves), or None."""
     eps = analytic.GEOMETRY_EPS
     if abs(a[4]) > eps or abs(a[5]) > eps or abs(d[4]) > eps:
-        return "its last three axes do not intersect"
+        return f"{names} do not meet in a point"
     if abs(math.sin(alpha[4])) < eps or abs(math.sin(alpha[5])) < eps:
-        return "two of its wrist axes are parallel"
+        return f"two of {names} are parallel"
     return None
 
 
@@ -84,13 +86,14 @@ def inner_chain(chain: MdhChain, lower, upper, frozen: int, reverse: bool):
         alpha, a, d, offset, _ = reversed_links(alpha, a, d, offset)
         lo, up = -up[::-1], -lo[::-1]
         joints, sign = keep[::-1].copy(), -1.0
-    problem = _wrist_problem(alpha, a, d)
+    names = ", ".join(f"J{j + 1}" for j in sorted(joints[3:]))
+    problem = _wrist_problem(alpha, a, d, names)
     if problem is not None:
         return problem
     point = np.array([a[3], -math.sin(alpha[3]) * d[3], math.cos(alpha[3]) * d[3]])
     position = analytic.classify_position_chain(alpha, a, d, point)
     if position.case is analytic.PositionCase.DEGENERATE:
-        return "its first three axes are degenerate"
+        return "the other three axes are degenerate (two coincide)"
     eye = np.eye(4)
     geometry = (np.cos(alpha), np.sin(alpha), a, d, position.point, eye, eye)
     return InnerChain(frozen, reverse, joints, sign, geometry, int(position.case),
@@ -109,9 +112,9 @@ def choose_inner_chain(chain: MdhChain, lower, upper) -> tuple[InnerChain | None
                 end = "base" if reverse else "flange"
                 return found, (f"J{frozen + 1} swept, the other six in closed form "
                                f"(three axes meet at the {end} end)")
-            reasons.append(f"J{frozen + 1} frozen: {found} read from the "
-                           f"{'flange' if reverse else 'base'}")
-    return None, "no frozen end joint leaves a closed-form 6R chain (" + "; ".join(reasons) + ")"
+            reasons.append(f"J{frozen + 1} frozen, {found}")
+    return None, ("no frozen end joint leaves a closed-form 6R chain ("
+                  + "; ".join(dict.fromkeys(reasons)) + ")")
 
 
 def _rz_tz_inverse(theta, d):
@@ -164,6 +167,7 @@ class RedundantSolver:
     """Every branch of a 7R arm's IK, over a swept end joint (see the module docstring)."""
 
     def __init__(self, chain: MdhChain, inner: InnerChain, lower, upper, weight):
+        """weight: 1 / max speed [s/rad] per joint, as :meth:`RobotModel.joint_distance`."""
         self.chain = chain
         self.inner = inner
         self.lower = np.asarray(lower, float)
@@ -260,20 +264,25 @@ def _equivalents(ranges) -> int:
     return equivalents_bound(ranges[1], ranges[2])
 
 
-# The label of a solution that the numeric fallback found (the 6R branches are 0..7).
+# The label of a solution the numeric search found (the 6R branches are 0..7): the local
+# search from the reference joints, or the multi-seed fallback.
 NUMERIC_LABEL = analytic.MAX_ARM_SOLUTIONS
 UNBOUNDED = np.full(7, np.inf)
+# LM steps of the local search from the reference joints (it converges in a few when the
+# target is near the reference's pose, and is dropped when it does not).
+LOCAL_ITERATIONS = 30
 
 
 def solve_batch(solver: RedundantSolver, numeric, targets, q_ref, respect_limits: bool):
-    """The sweep's solutions, polished on the full chain, and the numeric search for a target
-    where the sweep found none within limits: q (N, 9, 7) NaN-padded, labels (N, 9).
+    """Candidates for each target: q (N, 9, 7) NaN-padded, labels (N, 9).
 
-    ``numeric`` is the robot's :class:`kinematics.numeric.NumericSolver`.
+    The sweep's nearest solution per branch, polished on the full chain; and a local LM
+    search from ``q_ref``, which finds the solution next to the reference where the grid
+    would miss it (a reference near the edge of the self-motion, where the other joints
+    change like a square root of the swept one). Where neither gives a solution within
+    limits, the multi-seed search runs. ``numeric`` is the robot's
+    :class:`kinematics.numeric.NumericSolver`.
     """
-    from kinematics import numeric as numeric_module
-    from kinematics import numeric_kernel
-
     targets = np.ascontiguousarray(targets, dtype=float).reshape(-1, 4, 4)
     q, labels, within = solver.solve(targets, q_ref, respect_limits)
     q = np.ascontiguousarray(q)
@@ -281,14 +290,15 @@ def solve_batch(solver: RedundantSolver, numeric, targets, q_ref, respect_limits
     # The closed form is exact to rounding; Gauss-Newton on the full chain takes what
     # rounding left below the tolerance (unbounded here: the sweep kept the ranges).
     numeric_kernel.polish_all(numeric.geometry, targets, q, labels, -UNBOUNDED, UNBOUNDED, 6,
-                              numeric_module.TOLERANCE, numeric_module.POLISH_ITERATIONS)
+                              numeric_settings.TOLERANCE, numeric_settings.POLISH_ITERATIONS)
     within &= labels >= 0
-    n = len(targets)
-    extra = np.full((n, 1, 7), np.nan)
-    extra_labels = np.full((n, 1), -1, dtype=np.int64)
-    for p in np.flatnonzero(~within.any(axis=1)):
+    extra = numeric_kernel.solve_each(numeric.geometry, targets,
+                                      np.ascontiguousarray(q_ref, dtype=float), numeric.lower,
+                                      numeric.upper, 6, numeric_settings.TOLERANCE,
+                                      LOCAL_ITERATIONS)[:, None]
+    for p in np.flatnonzero(~within.any(axis=1) & np.isnan(extra[:, 0, 0])):
         outcome = numeric.solve(targets[p], q_ref)
         if outcome.q is not None:
             extra[p, 0] = outcome.q
-            extra_labels[p, 0] = NUMERIC_LABEL
+    extra_labels = np.where(np.isnan(extra[:, :, 0]), -1, NUMERIC_LABEL)
     return np.concatenate([q, extra], axis=1), np.concatenate([labels, extra_labels], axis=1)

@@ -20,9 +20,10 @@ from robot_model import near_singularity
 # A joint needing more than this many times its speed limit at the commanded
 # TCP speed is a jump (or a singularity), not something to slow down for.
 MAX_SLOWDOWN = 10.0
-# Numeric IK runs 27 seeded searches per sample (about 8 ms for a 7-joint arm on this
-# machine, against 1 us for the closed form): a Cartesian motion of a robot without a
-# closed form is kept to what that solves in seconds.
+# Without a closed form of its own chain a sample costs far more than the closed form's
+# 1 us: the redundancy sweep about 0.2 ms for a 7-joint arm, the numeric search 0.05 ms
+# typically and up to its 20 ms bound: such a Cartesian motion is kept to what that
+# solves in seconds.
 MAX_NUMERIC_SAMPLES = 1000
 
 
@@ -45,7 +46,8 @@ def follow(model, targets, q_start, label, step_limit):
     """
     if not model.ik_method.closed_form and len(targets) > MAX_NUMERIC_SAMPLES:
         raise TrajectoryTooLongError(
-            f"the motion has {len(targets)} samples; {model.name} is solved by numeric IK, "
+            f"the motion has {len(targets)} samples; {model.name} is solved by "
+            f"{model.ik_method.title}, "
             f"which follows at most {MAX_NUMERIC_SAMPLES} samples: raise the speed or lower "
             "the rate")
     weight = 1.0 / model.max_speed

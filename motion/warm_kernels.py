@@ -15,7 +15,10 @@ through the real entry points where they are cheap to reach:
   law a slowed MoveL uses;
 * the joint-range expansion of numerically solved robots (a robot file of
   another shape), on arrays of the types the numeric solver returns;
-* the closed form's product-of-exponentials entry (``analytic.solve_raw``).
+* the closed form's product-of-exponentials entry (``analytic.solve_raw``);
+* the compiled numeric search (every robot's, whatever its IK method: a robot
+  file of another shape uses it, a 7-joint arm as its fallback) and the
+  redundancy sweep's kernels (through the shipped 7-joint arm's IK).
 
 The kernels they call in turn are compiled with them. A kernel left
 uncompiled is an error here, so a new kernel cannot slip past setup.
@@ -28,7 +31,7 @@ import time
 
 import numpy as np
 
-from kinematics import analytic, joint_ranges
+from kinematics import analytic, joint_ranges, numeric_kernel, redundant
 from kinematics.spec import robot_names
 from motion import path_kernels, retiming
 from motion.movel import plan_movel
@@ -36,7 +39,9 @@ from robot_model import load_robot
 
 # The kernels that Python code calls (the others are called from these).
 ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_raw, joint_ranges.expand_batch,
-                 path_kernels.track_branch, path_kernels.reachable_speed)
+                 path_kernels.track_branch, path_kernels.reachable_speed,
+                 numeric_kernel.solve_seeds, numeric_kernel.polish_all,
+                 numeric_kernel.solve_each, redundant.nearest_per_label)
 SEED = 3
 
 
@@ -55,6 +60,7 @@ def warm_robot(model) -> None:
     goal = model.fk(model.home)
     goal[2, 3] -= 0.05
     plan_movel(model, model.home, goal, 0.2)
+    model._numeric.solve(poses[0], model.home)  # the multi-seed search, as numeric robots call it
 
 
 def warm_retiming() -> None:

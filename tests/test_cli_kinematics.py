@@ -19,10 +19,10 @@ def run(*args):
     return done.returncode, done.stdout, done.stderr
 
 
-def test_robots_lists_both():
+def test_robots_lists_the_shipped_ones():
     code, out, _ = run("robots", "--json")
     assert code == 0
-    assert {row["name"] for row in json.loads(out)} == {"er50", "leg"}
+    assert {row["name"] for row in json.loads(out)} == {"er50", "leg", "panda"}
 
 
 def test_fk_in_mm_and_degrees():

@@ -42,8 +42,9 @@ def seven_dof(tmp_path_factory):
 def test_non_spherical_wrist_falls_back_to_numeric_with_a_reason(ur5, seven_dof):
     assert ur5.ik_method is IKMethod.NUMERIC
     assert "intersect" in ur5.ik_reason
-    assert seven_dof.ik_method is IKMethod.NUMERIC
-    assert "6 joints" in seven_dof.ik_reason
+    # A Panda-like arm is solved over its redundancy (tests/test_ik_redundant.py).
+    assert seven_dof.ik_method is IKMethod.REDUNDANT
+    assert "J7 swept" in seven_dof.ik_reason
 
 
 @pytest.mark.parametrize("robot", ["ur5", "seven_dof"])

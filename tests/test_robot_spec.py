@@ -86,7 +86,7 @@ def test_broken_yaml_names_the_line(tmp_path):
 
 
 def test_unknown_robot_lists_the_allowed_ones():
-    with pytest.raises(RobotFileError, match="allowed: er50, leg"):
+    with pytest.raises(RobotFileError, match="allowed: er50, leg, panda"):
         load_spec("kuka")
 
 

@@ -1,0 +1,220 @@
+"""7-joint arms: IK over the redundancy (one end joint swept, six in closed form) and the
+compiled numeric search for chains no structure fits. FK references are the toolbox's."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from kinematics import redundant
+from kinematics.chain import MdhChain
+from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
+from robot_model import load_robot
+from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
+
+TARGETS = 200
+REQUIRED_SUCCESS = 0.99  # the bench measures 2,000 (README); the solver gives 100 % on these
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+@pytest.fixture(scope="module")
+def lwr4(tmp_path_factory):
+    """KUKA LWR-IV (S-R-S, standard DH) from the toolbox's model, with its tool."""
+    import roboticstoolbox as rtb
+
+    robot = rtb.models.DH.LWR4()
+    path = write_robot(tmp_path_factory.mktemp("lwr4"), "lwr4", toolbox_dh_robot_joints(robot),
+                       convention="dh", tool=((0, 0, 0.1), (-45, 0, 0)),
+                       home_deg=[0, 30, 0, -60, 0, 60, 0])
+    return load_robot(path)
+
+
+@pytest.fixture(scope="module")
+def er50_on_a_turntable(tmp_path_factory):
+    """A rotary axis in front of an ER50-like arm: only freezing J1 leaves a closed form (a
+    spherical wrist at the flange end), the other code path of the sweep."""
+    joints = [joint("turntable", 0, 0, 0.2, (-170, 170)),
+              joint("j1", 0.5, 90, 0.3, (-170, 170)), joint("j2", 0.22, -90, 0, (-90, 90)),
+              joint("j3", 0.9, 0, 0, (85, 250)), joint("j4", -0.16, 90, 1.004, (-180, 180)),
+              joint("j5", 0, -90, 0, (-115, 115)), joint("j6", 0, 90, 0.2195, (-180, 180))]
+    path = write_robot(tmp_path_factory.mktemp("turntable"), "turntable", joints,
+                       tool=((0.05, 0, 0.1), (0, 30, 0)), home_deg=[0, 0, -60, 170, 0, 60, 0])
+    return load_robot(path)
+
+
+@pytest.fixture(scope="module")
+def no_structure(tmp_path_factory):
+    """A 7R chain with generic offsets and twists: no three consecutive axes meet."""
+    rng = np.random.default_rng(12)
+    joints = [joint(f"j{i + 1}", rng.uniform(0.05, 0.3),
+                    rng.choice([-90, 90]) + rng.uniform(-20, 20), rng.uniform(0.05, 0.3),
+                    (-170, 170)) for i in range(7)]
+    joints[0]["alpha_deg"] = 0.0
+    path = write_robot(tmp_path_factory.mktemp("generic"), "generic7", joints, home_deg=[0] * 7)
+    return load_robot(path)
+
+
+def toolbox_errors(model, q, target):
+    """Position [m] and rotation [rad] error of the toolbox's FK (ETS) at q against target."""
+    reached = model.ets.eval(q)
+    err_p = float(np.linalg.norm(reached[:3, 3] - target[:3, 3]))
+    rel = reached[:3, :3].T @ target[:3, :3]
+    err_r = math.atan2(np.linalg.norm([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0],
+                                       rel[1, 0] - rel[0, 1]]) / 2, (np.trace(rel) - 1) / 2)
+    return err_p, err_r
+
+
+def within(model, q):
+    return bool(np.all(q >= model.limits[:, 0]) and np.all(q <= model.limits[:, 1]))
+
+
+# ------------------------------------------------------------------ structure
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(params=st.lists(st.floats(-1.0, 1.0), min_size=42, max_size=42))
+def test_a_reversed_mdh_chain_is_the_inverse_chain(params):
+    """reversed_links against the toolbox: FK of the reversed links at -q (backwards) is the
+    inverse of the forward FK."""
+    import roboticstoolbox as rtb
+
+    p = np.array(params).reshape(7, 6)
+    alpha, a, d, offset, q = p[:, 0] * math.pi, p[:, 1], p[:, 2], p[:, 3] * math.pi, p[:, 4] * 3
+    alpha[0] = a[0] = 0.0
+    forward = rtb.DHRobot([rtb.RevoluteMDH(a=a[i], alpha=alpha[i], d=d[i], offset=offset[i])
+                           for i in range(7)])
+    alpha_r, a_r, d_r, offset_r, _ = redundant.reversed_links(alpha, a, d, offset)
+    backward = rtb.DHRobot([rtb.RevoluteMDH(a=a_r[i], alpha=alpha_r[i], d=d_r[i],
+                                            offset=offset_r[i]) for i in range(7)])
+    np.testing.assert_allclose(backward.ets().eval(-q[::-1]),
+                               np.linalg.inv(forward.ets().eval(q)), atol=1e-12)
+
+
+def test_the_frozen_joint_is_read_from_the_chain(panda, lwr4, er50_on_a_turntable, no_structure):
+    assert panda.ik_method is IKMethod.REDUNDANT
+    assert "J7 swept" in panda.ik_reason and "base end" in panda.ik_reason
+    assert lwr4.ik_method is IKMethod.REDUNDANT and "J7 swept" in lwr4.ik_reason
+    assert er50_on_a_turntable.ik_method is IKMethod.REDUNDANT
+    assert "J1 swept" in er50_on_a_turntable.ik_reason
+    assert "flange end" in er50_on_a_turntable.ik_reason
+    assert no_structure.ik_method is IKMethod.NUMERIC
+    assert "no frozen end joint" in no_structure.ik_reason
+
+
+def test_the_panda_file_is_frankas_table():
+    chain = MdhChain.from_spec(load_robot("panda").spec)
+    np.testing.assert_allclose(chain.a, [0, 0, 0, 0.0825, -0.0825, 0, 0.088])
+    np.testing.assert_allclose(chain.d, [0.333, 0, 0.316, 0, 0.384, 0, 0])
+    np.testing.assert_allclose(np.rad2deg(chain.alpha), [0, -90, 90, 90, -90, 90, 90])
+    np.testing.assert_allclose(chain.post[:3, 3], [0, 0, 0.107])
+
+
+def test_the_panda_file_agrees_with_the_toolbox_panda(panda):
+    """The toolbox's own Panda (MDH; its flange offset in d7, where ours is the tool; its
+    hand as tool, removed here) at random q."""
+    import roboticstoolbox as rtb
+    from spatialmath import SE3
+
+    theirs = rtb.models.DH.Panda()
+    theirs.tool = SE3()
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(panda.limits[:, 0], panda.limits[:, 1], size=(20, 7)):
+        np.testing.assert_allclose(panda.fk(q), theirs.fkine(q).A, atol=1e-12)
+
+
+# ------------------------------------------------------------------ success and accuracy
+@pytest.mark.parametrize("robot", ["panda", "lwr4", "er50_on_a_turntable"])
+def test_random_reachable_targets_are_solved_within_limits_to_1e_9(robot, request):
+    model = request.getfixturevalue(robot)
+    rng = np.random.default_rng(2026)
+    q_true = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(TARGETS, 7))
+    targets = model.fk(q_true)
+    found = model.ik_all_detailed(targets, respect_limits=True, q_ref=model.home)
+    solved = 0
+    for k in range(TARGETS):
+        solutions = found.q[k, : found.counts[k]]
+        for q in solutions:
+            assert within(model, q)
+            err_p, err_r = toolbox_errors(model, q, targets[k])
+            assert err_p <= ACCURACY_M and err_r <= ACCURACY_RAD
+        solved += len(solutions) > 0
+    assert solved / TARGETS >= REQUIRED_SUCCESS, solved
+
+
+def test_the_numeric_fallback_solves_a_chain_with_no_structure(no_structure):
+    model = no_structure
+    rng = np.random.default_rng(7)
+    q_true = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(60, 7))
+    solved = 0
+    for q_goal in q_true:
+        target = model.fk(q_goal)
+        result = model.ik(target)
+        if result.q is None:
+            continue
+        assert within(model, result.q)
+        err_p, err_r = toolbox_errors(model, result.q, target)
+        assert err_p <= ACCURACY_M and err_r <= ACCURACY_RAD
+        solved += 1
+    assert solved >= 57, solved  # 95 %; the search is bounded in iterations, not exhaustive
+    # Deterministic: the same call gives the same joints.
+    target = model.fk(q_true[0])
+    np.testing.assert_array_equal(model.ik(target).q, model.ik(target).q)
+
+
+def test_an_unreachable_target_ends_in_bounded_time(no_structure, panda):
+    for model in (no_structure, panda):
+        target = model.fk(model.home)
+        target[:3, 3] = [3.0, 0.0, 0.5]  # metres beyond either arm's reach
+        result = model.ik(target)
+        assert result.q is None and not result.status.has_solution
+        assert "starting configurations" in result.message or "out of reach" in result.message
+
+
+# ------------------------------------------------------------------ nearest to current
+def test_the_current_pose_returns_the_current_joints(panda):
+    rng = np.random.default_rng(11)
+    for q in rng.uniform(panda.limits[:, 0], panda.limits[:, 1], size=(20, 7)):
+        result = panda.ik(panda.fk(q), q_current=q)
+        np.testing.assert_allclose(result.q, q, atol=1e-9)
+
+
+def test_a_target_near_the_current_pose_returns_joints_near_the_current_ones(panda):
+    rng = np.random.default_rng(12)
+    lower, upper = panda.limits[:, 0] + 0.1, panda.limits[:, 1] - 0.1
+    for q in rng.uniform(lower, upper, size=(20, 7)):
+        step = rng.normal(0.0, 1.0, 7)
+        q_goal = q + 0.01 * step / np.linalg.norm(step)  # 0.01 rad away in joint space
+        result = panda.ik(panda.fk(q_goal), q_current=q)
+        # Not necessarily q_goal (the arm can reach it along its self-motion), but as near as
+        # q_goal is, up to the refinement grid.
+        assert result.solutions[result.best].distance <= panda.joint_distance(q_goal, q) + 1e-3
+        assert np.max(np.abs(result.q - q)) < 0.05
+
+
+def test_ik_chooses_the_nearest_of_the_solutions_it_returns(panda):
+    q = np.deg2rad([30, 20, -40, -100, 50, 120, -20])
+    result = panda.ik(panda.fk(q), q_current=panda.home)
+    valid = [s.distance for s in result.solutions if s.within_limits]
+    assert len(result.solutions) > 1
+    assert result.solutions[result.best].distance == min(valid)
+
+
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(fractions=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
+       nudge=st.lists(st.floats(-0.2, 0.2), min_size=7, max_size=7))
+def test_round_trip_fk_ik_fk(panda, fractions, nudge):
+    lower, upper = panda.limits[:, 0], panda.limits[:, 1]
+    q = lower + np.array(fractions) * (upper - lower)
+    q_current = np.clip(q + np.array(nudge), lower, upper)
+    target = panda.fk(q)
+    result = panda.ik(target, q_current=q_current)
+    assert result.status.has_solution, result.message
+    assert within(panda, result.q)
+    err_p, err_r = toolbox_errors(panda, result.q, target)
+    assert err_p <= ACCURACY_M and err_r <= ACCURACY_RAD
