@@ -14,9 +14,12 @@ For a target, the frozen joint takes a grid of values over its range plus
 the reference configuration's own value; every 6R solution of every sample is
 a solution of the 7R arm, exact up to rounding. For each branch of the 6R
 solver the sample nearest the reference joints (weighted joint distance) is
-kept, then its frozen value is refined on a finer grid around it twice. What
-is returned is at most one solution per branch: the nearest point of that
-branch's self-motion that the grids found, inside the limits where possible.
+kept, then the frozen value is refined on a finer grid around the nearest one,
+twice; all of it in one compiled loop (:func:`sweep`). What is returned is at
+most one solution per branch, inside the limits where possible, plus what a
+local LM search from the reference joints finds (:func:`solve_batch`): near
+the edge of a branch's self-motion the other joints change like the square
+root of the swept one, and a grid cannot get as near the reference as that.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from kinematics import analytic, kernel_cache, numeric_kernel  # noqa: F401  (ke
 from kinematics import numeric as numeric_settings
 from kinematics.chain import MdhChain, rot_x_transform
 
-SWEEP_SAMPLES = 48  # frozen-joint values over its range (a 7.1 deg step on a Panda's J7)
+SWEEP_SAMPLES = 32  # frozen-joint values over its range (a 10.7 deg step on a Panda J7)
 REFINE_SAMPLES = 12  # per refinement pass, around the nearest sample so far
 REFINE_PASSES = 2
 
@@ -117,50 +120,8 @@ def choose_inner_chain(chain: MdhChain, lower, upper) -> tuple[InnerChain | None
                   + "; ".join(dict.fromkeys(reasons)) + ")")
 
 
-def _rz_tz_inverse(theta, d):
-    """(K, 4, 4) (Rz(theta) Tz(d))^-1 = Tz(-d) Rz(-theta)."""
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.zeros((len(theta), 4, 4))
-    out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, s, -s, c
-    out[:, 2, 2] = out[:, 3, 3] = 1.0
-    out[:, 2, 3] = -d
-    return out
-
-
-def _rigid_inverse(poses):
-    out = np.zeros_like(poses)
-    rot_t = np.swapaxes(poses[..., :3, :3], -1, -2)
-    out[..., :3, :3] = rot_t
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rot_t, poses[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
-
-
 # Any in-limit solution is nearer than any outside the limits.
 OUTSIDE_COST = 1e6
-
-
-@numba.njit(cache=True, error_model="numpy")
-def nearest_per_label(q, labels, within, q_ref, weight, n_labels):
-    """Per target (axis 0) and label: the index of the solution with the smallest weighted
-    distance to q_ref (-1: none) and that distance (+OUTSIDE_COST outside the limits)."""
-    n, m, dof = q.shape
-    best = np.full((n, n_labels), -1, np.int64)
-    cost = np.full((n, n_labels), np.inf)
-    for p in range(n):
-        for s in range(m):
-            label = labels[p, s]
-            if label < 0 or label >= n_labels:
-                continue
-            total = 0.0
-            for j in range(dof):
-                step = (q[p, s, j] - q_ref[j]) * weight[j]
-                total += step * step
-            value = math.sqrt(total) + (0.0 if within[p, s] else OUTSIDE_COST)
-            if value < cost[p, label]:
-                cost[p, label] = value
-                best[p, label] = s
-    return best, cost
 
 
 class RedundantSolver:
@@ -187,75 +148,100 @@ class RedundantSolver:
             self._left, self._right, self._outer = x_inv[0] @ pre_inv, post_inv, x_inv[1]
         self._capacity = analytic.MAX_ARM_SOLUTIONS * _equivalents(inner.ranges)
 
-    def _inner_targets(self, targets, frozen_q):
-        """(N, 4, 4) world targets x (N, K) frozen values -> (N*K, 4, 4) inner-chain targets."""
-        f = self.inner.frozen
-        n, k = frozen_q.shape
-        z_inv = _rz_tz_inverse((frozen_q + self.chain.offset[f]).ravel(),
-                               self.chain.d[f]).reshape(n, k, 4, 4)
-        middle = (self._left @ targets @ self._right)[:, None]  # (N, 1, 4, 4)
-        inner = middle @ z_inv @ self._outer if f == 6 else self._outer @ (z_inv @ middle)
-        inner = inner.reshape(n * k, 4, 4)
-        return _rigid_inverse(inner) if self.inner.reverse else inner
-
-    def _solve_samples(self, targets, frozen_q, q_ref, respect_limits):
-        """Full 7R solutions for every (target, frozen value): q (N, K, m, 7), within, labels."""
-        inner = self.inner
-        n, k = frozen_q.shape
-        ref_inner = inner.sign * q_ref[inner.joints] + inner.ranges[0]
-        found = analytic.arm_ik(inner.geometry, inner.case,
-                                np.ascontiguousarray(self._inner_targets(targets, frozen_q)),
-                                ref_inner, -1, inner.ranges, respect_limits, self._capacity)
-        q_inner, labels, within, _ = found
-        m = q_inner.shape[1]
-        q = np.empty((n * k, m, 7))
-        q[:, :, inner.joints] = inner.sign * q_inner
-        q[:, :, inner.frozen] = np.repeat(frozen_q.ravel(), m).reshape(n * k, m)
-        shape = (n, k, m)
-        return q.reshape(*shape, 7), within.reshape(shape), labels.reshape(shape)
-
-    def _nearest_per_branch(self, q, within, labels, q_ref):
-        n = q.shape[0]
-        flat_q = q.reshape(n, -1, 7)
-        best, cost = nearest_per_label(flat_q, labels.reshape(n, -1), within.reshape(n, -1),
-                                       q_ref, self.weight, analytic.MAX_ARM_SOLUTIONS)
-        return flat_q, best, cost
-
     def solve(self, targets, q_ref, respect_limits: bool = True):
         """(N, 4, 4) world targets -> q (N, 8, 7) NaN-padded, labels (N, 8) (-1 absent) and
         whether each is within the limits (N, 8).
 
         One solution per branch of the 6R solver, the nearest to ``q_ref`` (7,) found.
         """
-        targets = np.asarray(targets, float).reshape(-1, 4, 4)
-        q_ref = np.asarray(q_ref, float)
-        n = len(targets)
-        f = self.inner.frozen
-        frozen = np.clip(np.append(self._grid, q_ref[f]), self.lower[f], self.upper[f])
-        frozen_q = np.broadcast_to(frozen, (n, len(frozen)))
-        q, within, labels = self._solve_samples(targets, frozen_q, q_ref, respect_limits)
-        flat_q, best, best_cost = self._nearest_per_branch(q, within, labels, q_ref)
-        chosen = np.take_along_axis(flat_q, np.maximum(best, 0)[..., None], axis=1)
-        chosen[best < 0] = np.nan
-        # Refine around the nearest branch's frozen value (the one ik will pick).
-        half = self._step
+        targets = np.ascontiguousarray(targets, dtype=float).reshape(-1, 4, 4)
+        q_ref = np.ascontiguousarray(q_ref, dtype=float)
+        inner, f = self.inner, self.inner.frozen
+        ref_inner = inner.sign * q_ref[inner.joints] + inner.ranges[0]
+        grid = np.append(self._grid, min(max(q_ref[f], self.lower[f]), self.upper[f]))
+        fixed = (self._left, self._right, self._outer, self.chain.d[f], self.chain.offset[f])
+        q, cost = sweep(inner.geometry, inner.case, inner.ranges, self._capacity,
+                        respect_limits, inner.joints, inner.sign, f, inner.reverse, fixed,
+                        targets, grid, self._step, ref_inner, q_ref, self.weight,
+                        self.lower[f], self.upper[f])
+        present = np.isfinite(cost)
+        labels = np.where(present, np.arange(analytic.MAX_ARM_SOLUTIONS), -1)
+        return q, labels, present & (cost < OUTSIDE_COST)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _inner_target(target, value, frozen, reverse, fixed, out):
+    """The inner chain's target for one world target and one frozen value, into out."""
+    left, right, outer, d_f, offset_f = fixed
+    middle = left @ target @ right
+    c, s = math.cos(value + offset_f), math.sin(value + offset_f)
+    z_inv = np.eye(4)  # (Rz(theta) Tz(d))^-1 = Tz(-d) Rz(-theta)
+    z_inv[0, 0], z_inv[0, 1], z_inv[1, 0], z_inv[1, 1] = c, s, -s, c
+    z_inv[2, 3] = -d_f
+    inner = middle @ z_inv @ outer if frozen == 6 else outer @ z_inv @ middle
+    if reverse:
+        for r in range(3):
+            for k in range(3):
+                out[r, k] = inner[k, r]
+        for r in range(3):
+            out[r, 3] = -(inner[0, r] * inner[0, 3] + inner[1, r] * inner[1, 3]
+                          + inner[2, r] * inner[2, 3])
+        out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
+    else:
+        out[:, :] = inner
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen,
+                  reverse, fixed, target, values, ref_inner, q_ref, weight, best_q, best_cost):
+    """Solve the inner chain at each frozen value; keep per label the nearest full solution."""
+    inner_targets = np.empty((values.shape[0], 4, 4))
+    for k in range(values.shape[0]):
+        _inner_target(target, values[k], frozen, reverse, fixed, inner_targets[k])
+    q_inner, labels, within, counts = analytic.arm_ik(geometry, case, inner_targets, ref_inner,
+                                                      -1, ranges, respect_limits, capacity)
+    full = np.empty(7)
+    for k in range(values.shape[0]):
+        for s in range(counts[k]):
+            label = labels[k, s]
+            for j in range(6):
+                full[joints[j]] = sign * q_inner[k, s, j]
+            full[frozen] = values[k]
+            total = 0.0
+            for j in range(7):
+                step = (full[j] - q_ref[j]) * weight[j]
+                total += step * step
+            value = math.sqrt(total) + (0.0 if within[k, s] else OUTSIDE_COST)
+            if value < best_cost[label]:
+                best_cost[label] = value
+                best_q[label, :] = full
+
+
+@numba.njit(cache=True, error_model="numpy")
+def sweep(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen, reverse,
+          fixed, targets, grid, step, ref_inner, q_ref, weight, lower_f, upper_f):
+    """Per target: the coarse grid of frozen values, then REFINE_PASSES finer grids around
+    the nearest solution so far. Returns q (N, 8, 7) NaN where a label has no solution and
+    the cost (N, 8): weighted distance to q_ref, + OUTSIDE_COST outside the limits."""
+    n_labels = analytic.MAX_ARM_SOLUTIONS
+    q = np.full((targets.shape[0], n_labels, 7), np.nan)
+    cost = np.full((targets.shape[0], n_labels), np.inf)
+    values = np.empty(REFINE_SAMPLES)
+    for p in range(targets.shape[0]):
+        _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen,
+                      reverse, fixed, targets[p], grid, ref_inner, q_ref, weight, q[p], cost[p])
+        half = step
         for _ in range(REFINE_PASSES):
-            nearest = np.argmin(best_cost, axis=1)
-            centre = chosen[np.arange(n), nearest, f]
-            centre = np.where(np.isnan(centre), q_ref[f], centre)
-            offsets = np.linspace(-half, half, REFINE_SAMPLES)
-            frozen_q = np.clip(centre[:, None] + offsets, self.lower[f], self.upper[f])
-            q2, within2, labels2 = self._solve_samples(targets, frozen_q, q_ref, respect_limits)
-            flat2, best2, cost2 = self._nearest_per_branch(q2, within2, labels2, q_ref)
-            better = cost2 < best_cost
-            picked = np.take_along_axis(flat2, np.maximum(best2, 0)[..., None], axis=1)
-            chosen = np.where(better[..., None], picked, chosen)
-            best_cost = np.where(better, cost2, best_cost)
-            half = 2 * half / (REFINE_SAMPLES - 1)
-        present = np.isfinite(best_cost)
-        chosen[~present] = np.nan
-        labels_out = np.where(present, np.arange(analytic.MAX_ARM_SOLUTIONS), -1)
-        return chosen, labels_out, present & (best_cost < OUTSIDE_COST)
+            nearest = np.argmin(cost[p])
+            centre = q[p, nearest, frozen] if np.isfinite(cost[p, nearest]) else q_ref[frozen]
+            for k in range(REFINE_SAMPLES):
+                value = centre - half + 2.0 * half * k / (REFINE_SAMPLES - 1)
+                values[k] = min(max(value, lower_f), upper_f)
+            _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign,
+                          frozen, reverse, fixed, targets[p], values, ref_inner, q_ref, weight,
+                          q[p], cost[p])
+            half = 2.0 * half / (REFINE_SAMPLES - 1)
+    return q, cost
 
 
 def _equivalents(ranges) -> int:
