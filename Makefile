@@ -57,14 +57,8 @@ $(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 	$(PY) -c "import sysconfig, pathlib; pathlib.Path(sysconfig.get_paths()['purelib'], 'debian_dist_packages.pth').write_text('/usr/lib/python3/dist-packages\n')"
 	touch $@
 
-# Benchmarks print tables comparing against the toolbox in the same run (see README);
-# the anchors only the benchmarks use (pyproject's "bench" extra) are installed here.
-BENCH_STAMP := $(VENV)/.bench-packages
-$(BENCH_STAMP): pyproject.toml | $(PYTHON_STAMP)
-	$(PY) -m pip install --quiet -e ".[dev,bench]"
-	touch $@
-
-bench: setup $(BENCH_STAMP)
+# Benchmarks print tables comparing against the toolbox in the same run (see README).
+bench: setup
 	$(PY) bench/ik_bench.py
 	$(PY) bench/path_bench.py
 	$(PY) bench/lab_bench.py

@@ -49,6 +49,8 @@ def main() -> None:
     parser.add_argument("--targets", type=int, default=2000)
     parser.add_argument("--batch", type=int, default=10000)
     parser.add_argument("--python-targets", type=int, default=100, help="for the slow ikine_LM")
+    parser.add_argument("--panda-targets", type=int, default=2000,
+                        help="for the 7-joint section (0 skips it)")
     args = parser.parse_args()
 
     model = load_robot("er50")
@@ -123,6 +125,122 @@ def main() -> None:
     for label, median in medians.items():
         print(f"vs ik_LM {label}: single all-branch call {median / single_median:.1f}x faster "
               f"(goal 4x), batch per pose {median / batch_per_pose:.1f}x faster (goal 40x)")
+    if args.panda_targets:
+        print()
+        redundant_section(args.panda_targets)
+
+
+def print_table(rows, header):
+    widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(len(header))]
+    print("| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |")
+    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
+    for r in rows:
+        print("| " + " | ".join(str(v).ljust(w) for v, w in zip(r, widths)) + " |")
+
+
+# ---------------------------------------------------------------------------------------------
+# 7-joint arms (ik-redundant's section): the Franka Panda, random reachable targets (FK of
+# configurations drawn uniformly inside the limits). Success = a solution inside the limits
+# whose FK is within 1e-9 m and 1e-9 rad of the target.
+# ---------------------------------------------------------------------------------------------
+def redundant_section(count: int) -> None:
+    from kinematics.chain import MdhChain
+    from kinematics.numeric import NumericSolver
+
+    model = load_robot("panda")
+    rng = np.random.default_rng(2027)
+    q_true = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(count, model.n))
+    targets = model.fk(q_true)
+    home = model.home
+
+    def error(q, target):
+        """FK error (m, rad) of a solution inside the limits; None for none."""
+        if q is None or not within(model, q):
+            return None
+        return fk_error(model, q, target)
+
+    def measure(name, solve, solutions_per_call="1"):
+        solve(targets[0])  # compile / load the kernels
+        times, found = time_each(solve, targets)
+        errors = [error(q, t) for q, t in zip(found, targets)]
+        loose = [e for e in errors if e is not None and max(e) <= 1e-5]
+        good = [e for e in loose if max(e) <= 1e-9]
+        worst = (max(e[0] for e in good), max(e[1] for e in good)) if good else (np.nan, np.nan)
+        line = row(name, len(good) / count, *worst, times, solutions_per_call)
+        rows.append((line[0], line[1], f"{100 * len(loose) / count:.1f} %", *line[2:]))
+        return float(np.median(times))
+
+    rows = []
+    medians = {}
+    ik_all_counts = []
+
+    def nearest_of_all(target):
+        solutions = model.ik_all(target)
+        ik_all_counts.append(len(solutions))
+        if not len(solutions):
+            return None
+        return solutions[int(np.argmin(model.joint_distance(solutions, home)))]
+
+    medians["ik"] = measure("redundancy sweep: ik (nearest, explained)",
+                            lambda t: model.ik(t, q_current=home).q)
+    medians["ik_all"] = measure("redundancy sweep: ik_all (every branch)", nearest_of_all)
+    rows[-1] = (*rows[-1][:-1], f"{np.mean(ik_all_counts[1:]):.1f}")
+    numeric = NumericSolver(MdhChain.from_spec(model.spec), model.limits[:, 0],
+                            model.limits[:, 1], home, position_only=False)
+    medians["numeric"] = measure("compiled multi-seed LM (no structure used)",
+                                 lambda t: numeric.solve(t, home).q)
+    ets = model.ets
+    for label, tol in (("default tol", None), ("tol=1e-20", 1e-20)):
+        def ik_lm(target, tol=tol):
+            result = ets.ik_LM(target) if tol is None else ets.ik_LM(target, tol=tol)
+            return result.q if result.success else None
+
+        medians[label] = measure(f"toolbox ets().ik_LM (C++), {label}", ik_lm)
+    tracik = _tracik(model)
+    if tracik is None:
+        print("pytracik is not installed (a dev dependency: make setup): no TRAC-IK rows")
+    else:
+        for eps in (1e-5, 1e-9):
+            solver = tracik(eps)
+            medians[f"trac-ik {eps:g}"] = measure(
+                f"TRAC-IK (pytracik), eps {eps:g}, 5 ms", lambda t, s=solver: s(t, home))
+    print(f"Panda (7 joints): {count} random reachable targets within limits, seed 2027; "
+          "success = within limits and FK within 1e-9 (1e-5) m and rad; errors of the 1e-9 ones")
+    print_table(rows, ("solver", "success at 1e-9", "at 1e-5", "max pos err [m]",
+                       "max rot err [rad]", "median [us]", "p95 [us]", "solutions/call"))
+    ours = medians["ik"]
+    for label in ("numeric", "default tol", "tol=1e-20", "trac-ik 1e-05", "trac-ik 1e-09"):
+        if label in medians:
+            print(f"median of {label} / median of ik (redundancy sweep): "
+                  f"{medians[label] / ours:.2f}")
+    print(f"goal: >= 99.5 % at 1e-9, median <= 1000 us (ik: {ours:.0f} us)")
+
+
+def _tracik(model):
+    """A TRAC-IK solve function factory for the model's URDF, or None without pytracik."""
+    try:
+        import pytracik
+    except ImportError:
+        return None
+    from scipy.spatial.transform import Rotation
+
+    from kinematics.urdf_export import link_names, urdf_text
+
+    names = link_names(model.spec)
+    text = urdf_text(model.spec)
+
+    def factory(eps):
+        solver = pytracik.TRAC_IK(names[0], names[-1], text, 0.005, eps,
+                                  pytracik.SolveType.Speed)
+
+        def solve(target, seed):
+            x, y, z, w = Rotation.from_matrix(target[:3, :3]).as_quat()
+            result = pytracik.ik(solver, seed, *target[:3, 3], x, y, z, w)
+            return result[1:] if result[0] >= 0 else None
+
+        return solve
+
+    return factory
 
 
 if __name__ == "__main__":
