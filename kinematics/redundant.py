@@ -30,8 +30,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from kinematics import analytic, kernel_cache, numeric_kernel  # noqa: F401  (kernel_cache before any @njit)
+# kernel_cache before any @njit: the cache directory
+from kinematics import analytic, kernel_cache, numeric_kernel  # noqa: F401
 from kinematics import numeric as numeric_settings
+from kinematics.analytic import batch as analytic_batch
+from kinematics.analytic.compat import geometry_of
 from kinematics.chain import MdhChain, rot_x_transform
 
 SWEEP_SAMPLES = 32  # frozen-joint values over its range (a 10.7 deg step on a Panda J7)
@@ -147,6 +150,8 @@ class RedundantSolver:
         else:
             self._left, self._right, self._outer = x_inv[0] @ pre_inv, post_inv, x_inv[1]
         self._capacity = analytic.MAX_ARM_SOLUTIONS * _equivalents(inner.ranges)
+        # The closed form's flat geometry of the inner chain (kinematics.analytic.layout).
+        self._flat = geometry_of(inner.geometry, inner.case, inner.ranges)
 
     def solve(self, targets, q_ref, respect_limits: bool = True):
         """(N, 4, 4) world targets -> q (N, 8, 7) NaN-padded, labels (N, 8) (-1 absent) and
@@ -160,7 +165,7 @@ class RedundantSolver:
         ref_inner = inner.sign * q_ref[inner.joints] + inner.ranges[0]
         grid = np.append(self._grid, min(max(q_ref[f], self.lower[f]), self.upper[f]))
         fixed = (self._left, self._right, self._outer, self.chain.d[f], self.chain.offset[f])
-        q, cost = sweep(inner.geometry, inner.case, inner.ranges, self._capacity,
+        q, cost = sweep(self._flat, inner.case, inner.ranges, self._capacity,
                         respect_limits, inner.joints, inner.sign, f, inner.reverse, fixed,
                         targets, grid, self._step, ref_inner, q_ref, self.weight,
                         self.lower[f], self.upper[f])
@@ -198,11 +203,16 @@ def _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign
     inner_targets = np.empty((values.shape[0], 4, 4))
     for k in range(values.shape[0]):
         _inner_target(target, values[k], frozen, reverse, fixed, inner_targets[k])
-    q_inner, labels, within, counts = analytic.arm_ik(geometry, case, inner_targets, ref_inner,
-                                                      -1, ranges, respect_limits, capacity)
+    q_inner = np.empty((values.shape[0], capacity, 6))
+    labels = np.empty((values.shape[0], capacity), np.int64)
+    within = np.empty((values.shape[0], capacity), np.bool_)
+    scratch = analytic_batch.make_scratch(6)
     full = np.empty(7)
     for k in range(values.shape[0]):
-        for s in range(counts[k]):
+        count = analytic_batch.solve_pose(geometry, inner_targets[k], ref_inner, -1, ranges,
+                                          respect_limits, q_inner[k], labels[k], within[k],
+                                          scratch)
+        for s in range(count):
             label = labels[k, s]
             for j in range(6):
                 full[joints[j]] = sign * q_inner[k, s, j]
