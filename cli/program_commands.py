@@ -102,7 +102,10 @@ def run_program_command(args) -> int:
     trajectory, _ = plan.timeline(model)
     summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
                "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
-               "cycle_time_s": round(plan.cycle_time_s, 6)}
+               "cycle_time_s": round(plan.cycle_time_s, 6),
+               "warnings": [_warning_fields(zone) for zone in plan.slow_zones]}
+    for text in plan.warnings:  # before anything moves, whatever the output format
+        print(f"warning: {text}", file=sys.stderr, flush=True)
     if trajectory is not None and args.export:
         from programs.trajectory_csv import export_trajectory_csv
 
@@ -114,6 +117,10 @@ def run_program_command(args) -> int:
         plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
     if plan.ok or (args.allow_partial and plan.items):
         summary.update(_execute(args, model, plan, inputs, options))
+        if plan.slow_zones:  # the run's own sentence says the plan's warnings again
+            lines = ", ".join(str(z.line) for z in plan.slow_zones)
+            summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
+                                   f"programmed speed (line(s) {lines}).")
     return _report(args, summary, plan.ok)
 
 
@@ -135,6 +142,17 @@ def _execute(args, model, plan, inputs, options) -> dict:
     if not result.ok or plan.ok:  # a partial run that completed stays the plan's infeasible
         fields.update(status=result.status.value, message=result.message, line=result.line)
     return fields
+
+
+def _warning_fields(zone) -> dict:
+    return {"kind": "slow_zone", "line": zone.line, "zone_mm": round(zone.zone_mm, 3),
+            "programmed_mm_s": round(zone.programmed_mm_s, 3),
+            "lowest_mm_s": round(zone.lowest_mm_s, 3), "share": round(zone.share, 4),
+            "zone_for_half_mm": None if zone.zone_for_half_mm is None
+            else round(zone.zone_for_half_mm, 3),
+            "speed_for_zone_mm_s": None if zone.speed_for_zone_mm_s is None
+            else round(zone.speed_for_zone_mm_s, 3),
+            "message": zone.message}
 
 
 def _run_on_output(args, model, plan, io, options, before):
@@ -197,6 +215,10 @@ def _report(args, summary, planned_ok) -> int:
         for event in summary["events"]:
             print(f"  {event['t_s']:8.2f} s  line {event['line']:4d}  {event['kind']} "
                   f"{event['name']} {event['value']}")
+        if summary["warnings"]:
+            lines = ", ".join(str(w["line"]) for w in summary["warnings"])
+            print(f"warnings: {len(summary['warnings'])} zone(s) below half the programmed "
+                  f"speed, at line(s) {lines} (said before the run)")
     return EXIT_OK if summary["status"] == "completed" and planned_ok else EXIT_CANNOT
 
 

@@ -31,11 +31,24 @@ class CartesianMove:
 
 
 @dataclass(frozen=True)
+class ZoneSpeed:
+    """How fast the TCP goes through one blended corner."""
+
+    move: int  # the move whose end point the zone rounds
+    corner: np.ndarray  # (3,) the programmed point [m]
+    radius_m: float  # the zone as planned (clamped)
+    max_radius_m: float  # the largest zone its moves allow (half the shorter one)
+    programmed_m_s: float  # the lower of the two moves' speeds, times the override
+    lowest_m_s: float  # the lowest TCP speed along the blend (the path, without a weave)
+
+
+@dataclass(frozen=True)
 class BlendedPlan:
     trajectory: Trajectory | None  # None when it stops
     moves: np.ndarray | None  # (N,) the move of every sample (a blend: the move it leads into)
     stop: Stop | None
     failed_move: int | None
+    zones: tuple[ZoneSpeed, ...] = ()  # every blended corner, in order
 
 
 def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
@@ -61,13 +74,13 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         return BlendedPlan(at_rest(model, q_start, dt), np.array([len(moves) - 1]), None, None)
     zones = [moves[i].zone_m for i in kept[:-1]]
     radii = effective_radii(pieces, zones) if len(pieces) > 1 else np.zeros(0)
-    parts, owners_of_samples = [], []
+    parts, owners_of_samples, zone_speeds = [], [], []
     q = np.asarray(q_start, float)
     label = label_of(model, q, model.fk(q))
     first = 0
     for last in [*np.flatnonzero(radii == 0.0), len(pieces) - 1]:
         run = kept[first:last + 1]
-        run_pieces, owners, _ = blended_pieces(pieces[first:last + 1], radii[first:last])
+        run_pieces, owners, corners = blended_pieces(pieces[first:last + 1], radii[first:last])
         speeds = [min(moves[run[o]].speed_m_s, moves[run[o - 1]].speed_m_s)
                   if isinstance(p, Blend) else moves[run[o]].speed_m_s
                   for p, o in zip(run_pieces, owners, strict=True)]
@@ -78,8 +91,28 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
             return BlendedPlan(None, None, planned.stop,
                                run[chain.owners[planned.piece_stopped]])
         parts.append(planned.trajectory)
+        zone_speeds += _zone_speeds(chain, planned, corners, radii[first:last],
+                                    pieces[first:last + 1], run, moves, override, dt)
         sample_moves = np.array([run[chain.owners[p]] for p in planned.pieces])
         owners_of_samples.append(sample_moves if not owners_of_samples else sample_moves[1:])
         q = planned.trajectory.q[-1]
         first = last + 1
-    return BlendedPlan(concatenate(parts), np.concatenate(owners_of_samples), None, None)
+    return BlendedPlan(concatenate(parts), np.concatenate(owners_of_samples), None, None,
+                       tuple(zone_speeds))
+
+
+def _zone_speeds(chain, planned, corners, radii, pieces, run, moves, override, dt):
+    """The lowest TCP speed along each blend of a planned run (a blend's samples are
+    those of its piece; the speed is the path's, a weave's crossing left out)."""
+    path = chain.position(planned.s)
+    speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) / dt
+    blends = [p for p, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
+    out = []
+    for k, p in enumerate(blends):
+        inside = planned.pieces == p
+        first, second = moves[run[k]], moves[run[k + 1]]
+        out.append(ZoneSpeed(run[k], corners[k], float(radii[k]),
+                             0.5 * min(pieces[k].length_m, pieces[k + 1].length_m),
+                             min(first.speed_m_s, second.speed_m_s) * override,
+                             float(speed[inside].min()) if inside.any() else 0.0))
+    return out

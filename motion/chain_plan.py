@@ -138,9 +138,15 @@ def _grid(chain) -> np.ndarray:
     :data:`BLEND_NODES` inside each blend, whose curvature the joints' accelerations feel."""
     count = int(np.clip(math.ceil(chain.total_m / GRID_STEP_M), MIN_GRID_NODES, MAX_GRID_NODES))
     bounds = chain.bounds
-    nodes = [np.linspace(0.0, 1.0, count), bounds]
-    nodes += [np.linspace(bounds[i], bounds[i + 1], BLEND_NODES)
-              for i, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
+    even = np.linspace(0.0, 1.0, count)
+    blends = [i for i, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
+    # inside a blend its own evenly spread nodes only: a node of the even grid next to one
+    # of them would make the curvature's finite differences noisy there
+    inside = np.zeros(len(even), bool)
+    for i in blends:
+        inside |= (even > bounds[i]) & (even < bounds[i + 1])
+    nodes = [even[~inside], bounds]
+    nodes += [np.linspace(bounds[i], bounds[i + 1], BLEND_NODES) for i in blends]
     return np.unique(np.concatenate(nodes))
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from programs.resolve import Event, Move, MoveKind, Program
+from units import m_to_mm
 from programs.syntax import ProgramError
 from trajectory_planner import (
     DEFAULT_RATE_HZ,
@@ -53,6 +54,46 @@ class TimedEvent:
     t_s: float  # planned time on the timeline (waits for inputs count 0 s here)
 
 
+# The issue's rule for a zone: the TCP keeps above this share of the lower programmed speed.
+ZONE_SPEED_SHARE = 0.5
+# Tries at each suggestion of a slow zone (each one replans the zone's motion).
+SUGGESTION_TRIES = 5
+
+
+@dataclass(frozen=True)
+class SlowZone:
+    """A zone the TCP takes below half the lower programmed speed (the joints' accelerations
+    take its curve no faster): a warning, the plan is still safe. Speeds are as programmed
+    (before the override), radii in the program's units."""
+
+    line: int  # the move whose point the zone rounds
+    zone_mm: float  # as planned (clamped to half the shorter move)
+    programmed_mm_s: float  # the lower of the two moves' programmed speeds
+    lowest_mm_s: float  # the lowest TCP speed in the zone (with the override)
+    override: float
+    zone_for_half_mm: float | None  # the smallest zone found that keeps half the speed
+    speed_for_zone_mm_s: float | None  # a programmed speed at which this zone keeps half
+
+    @property
+    def share(self) -> float:
+        return self.lowest_mm_s / (self.programmed_mm_s * self.override)
+
+    @property
+    def message(self) -> str:
+        text = (f"Line {self.line}: the {self.zone_mm:.3g} mm zone is taken at "
+                f"{self.lowest_mm_s:.0f} mm/s, {self.share * 100:.0f} % of the programmed "
+                f"{self.programmed_mm_s * self.override:.0f} mm/s (allowed at least half: the "
+                "joints' accelerations take this corner no faster)")
+        fixes = []
+        if self.zone_for_half_mm is not None:
+            fixes.append(f"zone={self.zone_for_half_mm:.0f} keeps half the speed")
+        else:
+            fixes.append("no zone within half the shorter move keeps half the speed")
+        if self.speed_for_zone_mm_s is not None:
+            fixes.append(f"speed={self.speed_for_zone_mm_s:.0f} (both moves) does with this zone")
+        return f"{text}; {', or '.join(fixes)}."
+
+
 @dataclass(frozen=True)
 class ProgramPlan:
     status: ProgramStatus
@@ -62,6 +103,11 @@ class ProgramPlan:
     fraction: float  # share of the moves planned
     rate_hz: float
     start_q: np.ndarray | None = None  # [rad]: where a wait before the first motion holds
+    slow_zones: tuple[SlowZone, ...] = ()  # warnings: zones below half the programmed speed
+
+    @property
+    def warnings(self) -> list[str]:
+        return [zone.message for zone in self.slow_zones]
 
     @property
     def ok(self) -> bool:
@@ -121,7 +167,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     invalid = plan_movej(model, q, q, override, rate)
     if not invalid.ok:
         return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
-    items, t, done, i = [], 0.0, 0, 0
+    items, t, done, i, slow = [], 0.0, 0, 0, []
     while i < len(steps):
         step = steps[i]
         if isinstance(step, Event):
@@ -135,11 +181,11 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                 else _movej_chain(model, group, q, override, dt)
         else:
             group = _chain_group(steps, i)
-            motion, failure = _chain(model, program.source, group, q, override, dt)
+            motion, failure = _chain(model, program.source, group, q, override, dt, slow)
         if failure is not None:
             line, reason = failure
             return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
-                               tuple(items), done / moves_total, rate, q_start)
+                               tuple(items), done / moves_total, rate, q_start, tuple(slow))
         trajectory, lines = motion
         items.append(Motion(trajectory, lines, t))
         t += trajectory.duration
@@ -149,7 +195,12 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     message = (f"Program of {moves_total if done else 0} moves and "
                f"{sum(isinstance(x, TimedEvent) for x in items)} events planned: cycle time "
                f"{t:.2f} s.")
-    return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start)
+    if slow:
+        message += (f" {len(slow)} zone{'s' if len(slow) > 1 else ''} below half the "
+                    f"programmed speed (line{'s' if len(slow) > 1 else ''} "
+                    f"{', '.join(str(z.line) for z in slow)}).")
+    return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
+                       tuple(slow))
 
 
 def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:
@@ -182,6 +233,52 @@ def _chain_group(steps, i) -> list[Move]:
         group.append(nxt)
         i += 1
     return group
+
+
+def _slow_zone(zone, line, cartesian, plan, override) -> SlowZone:
+    """The warning for a zone below half speed, with a larger zone and a lower speed that
+    keep half speed, each found by replanning the zone's motion (at most
+    :data:`SUGGESTION_TRIES` times each). Through a curve the joints' accelerations bound the
+    speed: v^2 * curvature, and the curvature goes as 1 / r, so v goes as sqrt(r); first
+    guesses from that."""
+    from dataclasses import replace
+
+    k = zone.move
+
+    def lowest(changed) -> float | None:
+        planned = plan(changed)
+        if planned.trajectory is None:
+            return None
+        same = [z for z in planned.zones if z.move == k]
+        return same[0].lowest_m_s if same else None
+
+    ratio = ZONE_SPEED_SHARE * zone.programmed_m_s / max(zone.lowest_m_s, 1e-6)
+    radius, found_radius = min(zone.radius_m * ratio**2 * 1.05, zone.max_radius_m), None
+    for _ in range(SUGGESTION_TRIES):
+        changed = list(cartesian)
+        changed[k] = replace(changed[k], zone_m=radius)
+        got = lowest(changed)
+        if got is not None and got >= ZONE_SPEED_SHARE * zone.programmed_m_s:
+            found_radius = radius
+            break
+        if radius >= zone.max_radius_m:
+            break
+        radius = min(radius * 1.3, zone.max_radius_m)
+    speed, found_speed = 0.97 * zone.lowest_m_s / (ZONE_SPEED_SHARE * override), None
+    for _ in range(SUGGESTION_TRIES):
+        changed = list(cartesian)
+        for m in (k, k + 1):
+            changed[m] = replace(changed[m], speed_m_s=min(changed[m].speed_m_s, speed))
+        got = lowest(changed)
+        if got is not None and got >= ZONE_SPEED_SHARE * speed * override:
+            found_speed = speed
+            break
+        speed *= 0.85
+    return SlowZone(line, float(m_to_mm(zone.radius_m)),
+                    float(m_to_mm(zone.programmed_m_s / override)),
+                    float(m_to_mm(zone.lowest_m_s)), override,
+                    None if found_radius is None else float(m_to_mm(found_radius)),
+                    None if found_speed is None else float(m_to_mm(found_speed)))
 
 
 def _movej_group(steps, i) -> list[Move]:
@@ -240,11 +337,15 @@ def _movej(model, move: Move, q, override, dt):
     return (plan.trajectory, np.full(len(plan.trajectory), move.line)), None
 
 
-def _chain(model, source, moves, q, override, dt):
+def _chain(model, source, moves, q, override, dt, slow):
     cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via) for m in moves]
+
+    def plan(changed):
+        return plan_blended_moves(model, q, changed, dt, override, moves[0].weave,
+                                  moves[0].flange_from_tcp)
+
     try:
-        planned = plan_blended_moves(model, q, cartesian, dt, override, moves[0].weave,
-                                     moves[0].flange_from_tcp)
+        planned = plan(cartesian)
     except ArcError as exc:
         bad = moves[exc.move]
         raise ProgramError(source, bad.line, bad.column, "three points that make no "
@@ -252,4 +353,7 @@ def _chain(model, source, moves, q, override, dt):
                            "through the start") from None
     if planned.trajectory is None:
         return None, (moves[planned.failed_move].line, planned.stop.message)
+    for zone in planned.zones:
+        if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
+            slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override))
     return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None

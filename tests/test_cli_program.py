@@ -41,7 +41,8 @@ def test_the_fillet_example_runs_with_its_events_and_the_issue_fields(capsys, tm
     code, summary, err = run_json(capsys, "run", FILLET, "--export", str(export))
     assert code == 0 and err == ""
     assert set(summary) == {"status", "message", "line", "fraction", "duration_s", "events",
-                            "cycle_time_s"}
+                            "cycle_time_s", "warnings"}
+    assert summary["warnings"] == []  # no zone of the example below half speed
     assert summary["status"] == "completed" and summary["line"] is None
     assert summary["fraction"] == 1.0
     assert summary["duration_s"] == pytest.approx(summary["cycle_time_s"])
@@ -163,3 +164,35 @@ def test_a_program_of_events_only_runs_on_an_output(capsys, tmp_path):
     assert code == 0, err
     assert [(e["kind"], e["value"]) for e in summary["events"]] == [
         ("set", 1), ("wait", 0.1), ("arc", 1)]
+
+
+def measured_corner(er50, tmp_path, zone_mm=5) -> str:
+    """A 90 degree corner at 250 mm/s whose 5 mm zone the ER50 takes at 46 % of the speed."""
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+    corner, end = xyz + [0, 200, 0], xyz + [-200, 200, 0]
+    path = tmp_path / "corner.weld"
+    path.write_text("".join(f"movel p=[{', '.join(f'{v:.4f}' for v in (*p, *rpy))}] speed=250"
+                            f"{f' zone={zone_mm}' if p is corner else ''}\n"
+                            for p in (corner, end)))
+    return str(path)
+
+
+def test_a_zone_below_half_speed_is_a_warning_before_the_run_and_in_the_summary(
+        capsys, er50, tmp_path):
+    program = measured_corner(er50, tmp_path)
+    code, summary, err = run_json(capsys, "run", program)
+    assert code == 0 and summary["status"] == "completed"  # a warning, not a refusal
+    (warning,) = summary["warnings"]
+    assert warning["kind"] == "slow_zone" and warning["line"] == 1
+    assert warning["zone_mm"] == pytest.approx(5) and 0.40 < warning["share"] < 0.50
+    assert warning["programmed_mm_s"] == pytest.approx(250)
+    assert warning["lowest_mm_s"] == pytest.approx(warning["share"] * 250, rel=1e-3)
+    assert warning["zone_for_half_mm"] > 5 and warning["speed_for_zone_mm_s"] < 250
+    assert err == f"warning: {warning['message']}\n"
+    assert "1 zone(s) below half the programmed speed (line(s) 1)" in summary["message"]
+    code = main(["run", program])
+    out, err = capsys.readouterr()
+    assert code == 0 and err.startswith("warning: Line 1: the 5 mm zone is taken at ")
+    assert "warnings: 1 zone(s) below half the programmed speed, at line(s) 1" in out
+    code, summary, err = run_json(capsys, "run", measured_corner(er50, tmp_path, 20))
+    assert code == 0 and summary["warnings"] == [] and err == ""

@@ -243,3 +243,19 @@ def test_a_movec_paused_mid_arc_resumes_on_the_same_circle(arm, tmp_path):
         assert abs(rel @ normal) < 1e-5
         assert abs(np.linalg.norm(rel - (rel @ normal) * normal) - radius) < 1e-5
     np.testing.assert_allclose(toolbox_tcp(model, state.runner.q)[:3, 3], c, atol=1e-6)
+
+
+def test_the_check_says_each_zone_below_half_speed_before_anything_moves(arm, tmp_path):
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    xyz, rpy = pose_to_operator(model.fk(model.home))
+    corner, end = xyz + [0, 200, 0], xyz + [-200, 200, 0]
+    path = tmp_path / "corner.weld"
+    path.write_text("".join(f"movel p=[{', '.join(f'{v:.4f}' for v in (*p, *rpy))}] speed=250"
+                            f"{' zone=5' if p is corner else ''}\n" for p in (corner, end)))
+    assert program.open(path) and program.check()
+    settle(state, clock)
+    assert program.plan.ok and len(program.plan.slow_zones) == 1
+    said = [line for line in state.log.tail(5) if "zone is taken at" in line]
+    assert len(said) == 1 and "Line 1: the 5 mm zone" in said[0]
+    assert program.plan.slow_zones[0].message in said[0]

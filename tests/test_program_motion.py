@@ -163,6 +163,12 @@ def _check_program_geometry(model, data, span_mm):
             # accelerations to take the curve at speed: the planner slows in sharper ones).
             speed = np.linalg.norm(np.gradient(tcp, axis=0), axis=1) * trajectory.rate_hz
             assert speed[blend].min() > (0.5 * 150.0 if turn <= 90 and r_out >= 10 else 1.0)
+            # every zone below half speed is named by the pre-check (and only those)
+            named = [z for z in plan.slow_zones if z.line == k + 2]
+            if speed[blend].min() < 0.97 * 0.5 * 150.0:
+                assert named, (k, speed[blend].min())
+            if named:
+                assert speed[blend].min() < 1.03 * 0.5 * 150.0
     return True
 
 
@@ -549,3 +555,55 @@ def test_a_zone_between_movej_and_movel_stops_at_the_point(er50, order):
     trajectory, _ = plan.timeline(er50)
     tcp = tcp_of(er50, trajectory.q) * 1000
     assert np.linalg.norm(tcp - point, axis=1).min() < 1e-3  # it reaches the point
+
+
+# ---------------------------------------------------------------- zones below half speed
+def _corner_program(model, zone_mm, speed_mm_s=250):
+    """The measured case: a 90 degree corner of two 200 mm lines near the ER50's home."""
+    centre = home_position_mm(model)
+    _, rpy = pose_to_operator(model.fk(model.home))
+    corner, end = centre + [0, 200, 0], centre + [-200, 200, 0]
+    return (f"movel p={pose_text(corner, rpy)} speed={speed_mm_s:g} zone={zone_mm:g}\n"
+            f"movel p={pose_text(end, rpy)} speed={speed_mm_s:g}\n"), corner
+
+
+def _lowest_in_zone_mm_s(model, plan, corner, zone_mm):
+    trajectory, _ = plan.timeline(model)
+    tcp = tcp_of(model, trajectory.q) * 1000
+    speed = np.linalg.norm(np.gradient(tcp, axis=0), axis=1) * trajectory.rate_hz
+    return speed[np.linalg.norm(tcp - corner, axis=1) < zone_mm].min()
+
+
+def test_a_zone_below_half_speed_is_named_with_a_zone_and_a_speed_that_keep_half(er50):
+    text, corner = _corner_program(er50, 5)
+    plan = plan_text(er50, text)
+    assert plan.ok  # a warning, not a refusal: the zone is still within every limit
+    (slow,) = plan.slow_zones
+    lowest = _lowest_in_zone_mm_s(er50, plan, corner, 5)
+    assert lowest < 0.5 * 250
+    assert slow.line == 1 and slow.zone_mm == pytest.approx(5)
+    assert slow.lowest_mm_s == pytest.approx(lowest, rel=0.03)
+    assert 0.40 < slow.share < 0.50  # 46 % measured
+    assert slow.zone_for_half_mm is not None and slow.speed_for_zone_mm_s is not None
+    assert slow.message.startswith("Line 1: the 5 mm zone is taken at ")
+    assert f"zone={slow.zone_for_half_mm:.0f}" in slow.message
+    assert f"speed={slow.speed_for_zone_mm_s:.0f}" in slow.message
+    assert "below half" in plan.message and slow.message in plan.warnings
+    # either suggestion, written into the program, keeps half the speed (no warning)
+    wider_text, _ = _corner_program(er50, round(slow.zone_for_half_mm))
+    wider = plan_text(er50, wider_text)
+    assert wider.ok and not wider.slow_zones
+    assert _lowest_in_zone_mm_s(er50, wider, corner, slow.zone_for_half_mm) >= 0.5 * 250
+    slower_text, _ = _corner_program(er50, 5, math.floor(slow.speed_for_zone_mm_s))
+    slower = plan_text(er50, slower_text)
+    assert slower.ok and not slower.slow_zones
+    assert _lowest_in_zone_mm_s(er50, slower, corner, 5) >= \
+        0.5 * math.floor(slow.speed_for_zone_mm_s)
+
+
+@pytest.mark.parametrize("zone_mm", [10, 20])
+def test_wider_zones_of_the_measured_corner_keep_half_speed_without_a_warning(er50, zone_mm):
+    text, corner = _corner_program(er50, zone_mm)
+    plan = plan_text(er50, text)
+    assert plan.ok and not plan.slow_zones and not plan.warnings
+    assert _lowest_in_zone_mm_s(er50, plan, corner, zone_mm) >= 0.5 * 250

@@ -198,6 +198,8 @@ class ProgramController:
             self.log.say(Level.WARNING, f"Program check: {plan.message} Nothing runs.")
         else:
             self.log.say(Level.INFO, f"Program check: {plan.message}")
+        for text in plan.warnings:  # slowed zones: said at the check, before anything moves
+            self.log.say(Level.WARNING, f"Program check: {text}")
 
     def _start(self, plan) -> None:
         if not self._connect_io():
