@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from programs.resolve import Event, Move, MoveKind, Program
-from units import m_to_mm
 from programs.syntax import ProgramError
 from trajectory_planner import (
     DEFAULT_RATE_HZ,
@@ -32,6 +31,7 @@ from trajectory_planner import (
     plan_blended_moves,
     plan_movej,
 )
+from units import m_to_mm
 
 
 class ProgramStatus(enum.Enum):
