@@ -44,6 +44,18 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
     return solution_set(found, single)
 
 
+def path_set(model, targets, q_start) -> IKSolutionSet:
+    """One solution per sample of a path (N, 4, 4) for a 7-joint arm solved over its
+    redundancy (:func:`kinematics.redundant.follow_path`): label 0, -1 from the first
+    sample without one. A batch of independent targets would pick each sample's nearest
+    point of the self-motion to one reference, and a path needs each sample's nearest to the
+    previous one."""
+    q = redundant.follow_path(model._ik_choice.redundant, model._numeric, targets, q_start)
+    present = ~np.isnan(q[:, 0])
+    return IKSolutionSet(q[:, None], np.where(present, 0, -1)[:, None], present[:, None],
+                         present.astype(np.int64))
+
+
 def closed_form_set(model, targets, q_ref, respect_limits: bool, label: int) -> IKSolutionSet:
     """The compiled closed form over a batch of world targets, whatever ``ik_method`` says
     (the method's self-check calls it before it is chosen)."""

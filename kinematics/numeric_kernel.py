@@ -231,3 +231,23 @@ def solve_each(geometry, targets, seed, lower, upper, rows, tolerance, iteration
         if status == STATUS_FOUND:
             out[p, :] = q
     return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_sequence(geometry, targets, start, lower, upper, rows, tolerance, iterations):
+    """LM along a sequence of targets, each from the previous solution (the first from
+    ``start``): a path's joints that change as little as the step allows. Returns q (N, n),
+    filled up to the first target that does not converge, and that index (N: all did)."""
+    n = start.shape[0]
+    out = np.full((targets.shape[0], n), np.nan)
+    seed = np.empty((1, n))
+    for j in range(n):
+        seed[0, j] = min(max(start[j], lower[j]), upper[j])
+    for p in range(targets.shape[0]):
+        q, status, _, _, _ = solve_seeds(geometry, targets[p], seed, lower, upper, rows,
+                                         tolerance, iterations, iterations)
+        if status != STATUS_FOUND:
+            return out, p
+        out[p, :] = q
+        seed[0, :] = q
+    return out, targets.shape[0]

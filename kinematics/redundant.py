@@ -298,3 +298,33 @@ def solve_batch(solver: RedundantSolver, numeric, targets, q_ref, respect_limits
             extra[p, 0] = outcome.q
     extra_labels = np.where(np.isnan(extra[:, :, 0]), -1, NUMERIC_LABEL)
     return np.concatenate([q, extra], axis=1), np.concatenate([labels, extra_labels], axis=1)
+
+
+def follow_path(solver: RedundantSolver, numeric, targets, q_start):
+    """Joints along a sampled path (N, 4, 4) from ``q_start``: each sample by LM from the
+    previous one, so the arm moves as little as each step needs (nearest-to-current along
+    the path); where that does not converge, the sweep's nearest solution to the previous
+    joints, then on. Returns q (N, 7), NaN from the first sample with no solution."""
+    targets = np.ascontiguousarray(targets, dtype=float).reshape(-1, 4, 4)
+    q = np.full((len(targets), 7), np.nan)
+    previous = np.ascontiguousarray(q_start, dtype=float)
+    start = 0
+    while start < len(targets):
+        done, stop = numeric_kernel.solve_sequence(
+            numeric.geometry, targets[start:], previous, numeric.lower, numeric.upper, 6,
+            numeric_settings.TOLERANCE, LOCAL_ITERATIONS)
+        q[start:start + stop] = done[:stop]
+        start += stop
+        if start == len(targets):
+            break
+        if stop:
+            previous = q[start - 1]
+        found, labels, within = solver.solve(targets[start], previous, True)
+        cost = np.where(within[0], np.sqrt(np.sum(((found[0] - previous) * solver.weight) ** 2,
+                                                  axis=1)), np.inf)
+        if not np.isfinite(cost).any():
+            break  # no solution within limits: the path ends here
+        q[start] = found[0, int(np.argmin(cost))]
+        previous = q[start]
+        start += 1
+    return q

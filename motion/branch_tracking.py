@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from kinematics import ik
+from kinematics.ik_method import IKMethod
 from motion import path_kernels
 from motion.plan_checks import outside_ranges
 from motion.plan_result import PlanStatus
@@ -20,10 +22,10 @@ from robot_model import near_singularity
 # A joint needing more than this many times its speed limit at the commanded
 # TCP speed is a jump (or a singularity), not something to slow down for.
 MAX_SLOWDOWN = 10.0
-# Without a closed form of its own chain a sample costs far more than the closed form's
-# 1 us: the redundancy sweep about 0.2 ms for a 7-joint arm, the numeric search 0.05 ms
-# typically and up to its 20 ms bound: such a Cartesian motion is kept to what that
-# solves in seconds.
+# Numeric IK costs about 0.05 ms per sample typically, up to its 20 ms bound, against the
+# closed form's 1 us: a Cartesian motion of a robot without structure is kept to what
+# that solves in seconds. (A 7-joint arm solved over its redundancy follows a path by
+# LM from sample to sample, a few microseconds each: no such cap.)
 MAX_NUMERIC_SAMPLES = 1000
 
 
@@ -44,10 +46,12 @@ def follow(model, targets, q_start, label, step_limit):
     out-of-limit solutions, to tell a branch flip or a joint range from the
     end of the workspace.
     """
+    if model.ik_method is IKMethod.REDUNDANT:  # each sample from the previous one
+        found = ik.path_set(model, targets, q_start)
+        return _track(found, 0, q_start, step_limit, 1.0 / model.max_speed)
     if not model.ik_method.closed_form and len(targets) > MAX_NUMERIC_SAMPLES:
         raise TrajectoryTooLongError(
-            f"the motion has {len(targets)} samples; {model.name} is solved by "
-            f"{model.ik_method.title}, "
+            f"the motion has {len(targets)} samples; {model.name} is solved by numeric IK, "
             f"which follows at most {MAX_NUMERIC_SAMPLES} samples: raise the speed or lower "
             "the rate")
     weight = 1.0 / model.max_speed

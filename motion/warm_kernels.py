@@ -41,7 +41,7 @@ from robot_model import load_robot
 ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_raw, joint_ranges.expand_batch,
                  path_kernels.track_branch, path_kernels.reachable_speed,
                  numeric_kernel.solve_seeds, numeric_kernel.polish_all,
-                 numeric_kernel.solve_each, redundant.sweep)
+                 numeric_kernel.solve_each, numeric_kernel.solve_sequence, redundant.sweep)
 SEED = 3
 
 

@@ -218,3 +218,26 @@ def test_round_trip_fk_ik_fk(panda, fractions, nudge):
     assert within(panda, result.q)
     err_p, err_r = toolbox_errors(panda, result.q, target)
     assert err_p <= ACCURACY_M and err_r <= ACCURACY_RAD
+
+
+# ------------------------------------------------------------------ paths
+def test_a_line_is_followed_from_sample_to_sample(panda):
+    """MoveL on the Panda: each sample's joints come from the previous sample's (no jumps,
+    no cap on the sample count), the TCP on the line, every sample within limits."""
+    from motion.movel import plan_movel
+    from motion.plan_result import PlanStatus
+
+    goal = panda.fk(panda.home)
+    goal[:3, 3] += [0.1, 0.15, -0.1]  # 206 mm, a few thousand samples at 0.2 m/s
+    result = plan_movel(panda, panda.home, goal, 0.2)
+    assert result.status is PlanStatus.OK, result.message
+    q = result.trajectory.q
+    assert np.all(q >= panda.limits[:, 0]) and np.all(q <= panda.limits[:, 1])
+    assert np.max(np.abs(np.diff(q, axis=0))) < 0.02
+    start = panda.fk(panda.home)[:3, 3]
+    direction = (goal[:3, 3] - start) / np.linalg.norm(goal[:3, 3] - start)
+    offsets = panda.fk(q)[:, :3, 3] - start
+    off_line = offsets - np.outer(offsets @ direction, direction)
+    assert np.max(np.linalg.norm(off_line, axis=1)) < 1e-6
+    err_p, err_r = toolbox_errors(panda, q[-1], goal)
+    assert err_p <= ACCURACY_M and err_r <= ACCURACY_RAD

@@ -77,18 +77,17 @@ def test_a_crawl_is_refused_before_it_is_sampled(options):
 
 
 def test_a_long_cartesian_motion_of_a_numeric_ik_robot_is_refused(tmp_path):
-    # A Panda-like 7-joint arm (the redundancy sweep, ~0.2 ms per sample; the numeric fallback
-    # up to 20 ms): 10,000 samples would take seconds to minutes.
-    joints = [joint("j1", 0, 0, 0.333), joint("j2", 0, -90, 0), joint("j3", 0, 90, 0.316),
+    # A Panda-like 7-joint arm whose J2 is offset by 2 cm: no three axes meet, numeric IK
+    # (0.05 ms per sample typically, up to 20 ms): 10,000 samples could take minutes.
+    joints = [joint("j1", 0, 0, 0.333), joint("j2", 0.02, -90, 0), joint("j3", 0, 90, 0.316),
               joint("j4", 0.0825, 90, 0), joint("j5", -0.0825, -90, 0.384), joint("j6", 0, 90, 0),
               joint("j7", 0.088, 90, 0.107)]
     seven = write_robot(tmp_path, "seven", joints, home_deg=[0] * 7)
     path = tmp_path / "short.csv"
-    path.write_text("x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n88,0,926,180,0,0\n"
-                    "88,100,926,180,0,0\n")
+    path.write_text("x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg\n108,0,926,180,0,0\n"
+                    "108,100,926,180,0,0\n")
     run = run_main("replay", path, "--robot", seven, "--speed", 1)
-    run.assert_refused("10026 samples",
-                       "redundancy-sweep IK, which follows at most 1000 samples")
+    run.assert_refused("10026 samples", "numeric IK, which follows at most 1000 samples")
     assert run.seconds < 2.0, run.seconds
 
 
