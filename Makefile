@@ -1,6 +1,6 @@
 # Two commands for a fresh machine: `make run` and `make test`.
-# Everything they need is installed here: Debian packages (ROS 1, Xvfb) and
-# the Python environment in .venv.
+# Everything they need is installed here: Debian packages (ROS 1, Xvfb), the
+# Python environment in .venv and ROS 2 (rclpy wheels) in .venv-ros2.
 
 PYTHON ?= python3
 VENV := .venv
@@ -14,6 +14,13 @@ DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-r
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 KERNEL_STAMP := .numba-cache/.warmed
+# ROS 2 (rclpy and the message packages, wheels from the index, no system ROS) in a venv
+# of its own: the wheels' start-up hook re-executes every Python process of the venv it
+# is in, so only the ROS 2 nodes (child processes of the outputs) run there.
+ROS2_VENV := .venv-ros2
+ROS2_STAMP := $(ROS2_VENV)/.ros2-packages
+ROS2_PACKAGES := "ros-rclpy[fastrtps]==9.1.2" ros-trajectory-msgs==5.5.1 ros-sensor-msgs==5.5.1 \
+	ros-std-msgs==5.5.1 ros-geometry-msgs==5.5.1 "numpy>=2.0,<2.5"
 KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/joint_ranges.py \
 	kinematics/kernel_cache.py kinematics/numeric_kernel.py kinematics/redundant.py \
 	motion/path_kernels.py motion/warm_kernels.py
@@ -26,7 +33,7 @@ run: setup
 test: setup
 	$(PY) -m pytest
 
-setup: $(PYTHON_STAMP) $(SYSTEM_STAMP) $(KERNEL_STAMP)
+setup: $(PYTHON_STAMP) $(SYSTEM_STAMP) $(KERNEL_STAMP) $(ROS2_STAMP)
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +41,12 @@ $(VENV)/bin/python:
 $(PYTHON_STAMP): pyproject.toml | $(VENV)/bin/python
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $@
+
+$(ROS2_STAMP): Makefile
+	test -x $(ROS2_VENV)/bin/python || $(PYTHON) -m venv $(ROS2_VENV)
+	$(ROS2_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(ROS2_VENV)/bin/python -m pip install --quiet $(ROS2_PACKAGES)
 	touch $@
 
 # Compile every numba kernel (IK, planner) for every shipped robot once, so the first
@@ -71,4 +84,4 @@ lint: setup
 	$(PY) -m ruff check .
 
 clean:
-	rm -rf $(VENV) .numba-cache
+	rm -rf $(VENV) $(ROS2_VENV) .numba-cache

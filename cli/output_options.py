@@ -2,10 +2,13 @@
 
 ``none`` plans and checks the trajectory against the safety gate, without
 waiting in real time and without sending it anywhere; ``sim`` plays
-the trajectory in PyBullet, ``ros`` publishes it as sensor_msgs/JointState.
-Both are collision-checked first (against ``--scene``, else the robot's
-default floor) and start from the joints the trajectory was planned from (its
-first sample), declared to the output when it opens. An option given with an
+the trajectory in PyBullet, ``ros`` publishes it as sensor_msgs/JointState
+(ROS 1), ``ros2`` sends it to a ros2_control joint trajectory controller
+(``--ros2-mode state``: JointState samples). All are collision-checked first
+(against ``--scene``, else the robot's default floor) and start from the
+joints the trajectory was planned from (its first sample), declared to the
+output when it opens (``ros2`` controller mode measures them on /joint_states
+and refuses a trajectory that does not start there). An option given with an
 output that does not use it is an error, never silently dropped. Ctrl-C while
 it plays is the operator's stop: the stream ends within one sample period,
 holding position.
@@ -23,10 +26,12 @@ from units import rad_to_deg
 
 # option attribute -> (its flag, the outputs that use it)
 _OPTION_OUTPUTS = {
-    "scene": ("--scene", ("sim", "ros")),
+    "scene": ("--scene", ("sim", "ros", "ros2")),
     "sim_gui": ("--sim-gui", ("sim",)),
-    "ros_topic": ("--ros-topic", ("ros",)),
-    "urdf": ("--urdf", ("sim", "ros")),
+    "ros_topic": ("--ros-topic", ("ros", "ros2")),
+    "ros2_mode": ("--ros2-mode", ("ros2",)),
+    "ros2_controller": ("--ros2-controller", ("ros2",)),
+    "urdf": ("--urdf", ("sim", "ros", "ros2")),
 }
 
 
@@ -42,16 +47,24 @@ def add_output_argument(parser) -> None:
                         help=f"where the trajectory is played: {', '.join(names)} "
                              "(default: none, plan only)")
     parser.add_argument("--scene", metavar="SCENE",
-                        help="sim, ros: obstacles for the collision check, a YAML file or a name "
-                             "in config/scenes (default: the floor at z = 0 for an arm)")
+                        help="sim, ros, ros2: obstacles for the collision check, a YAML file or a "
+                             "name in config/scenes (default: the floor at z = 0 for an arm)")
     parser.add_argument("--sim-gui", action="store_true",
                         help="sim: show PyBullet's window (default: no window)")
     parser.add_argument("--ros-topic", metavar="TOPIC",
-                        help=f"ros: the JointState topic (default {DEFAULT_TOPIC}; the "
-                             "master is ROS_MASTER_URI)")
+                        help=f"ros, ros2 in state mode: the JointState topic (default "
+                             f"{DEFAULT_TOPIC}; the ROS 1 master is ROS_MASTER_URI)")
+    parser.add_argument("--ros2-mode", choices=("controller", "state"),
+                        help="ros2: controller (default: the trajectory to a ros2_control "
+                             "joint_trajectory_controller, progress read from /joint_states) or "
+                             "state (JointState samples); the domain is ROS_DOMAIN_ID")
+    parser.add_argument("--ros2-controller", metavar="NAME",
+                        help="ros2 controller mode: the controller's name, the trajectory goes "
+                             "to /NAME/joint_trajectory (default joint_trajectory_controller)")
     parser.add_argument("--urdf", metavar="PATH",
-                        help="sim, ros: the robot's URDF, a path or package://PKG/PATH, checked "
-                             "against the robot's FK (default: urdf/<robot>.urdf if current)")
+                        help="sim, ros, ros2: the robot's URDF, a path or package://PKG/PATH, "
+                             "checked against the robot's FK (default: urdf/<robot>.urdf if "
+                             "current)")
 
 
 def output_options(args) -> dict:
@@ -71,7 +84,19 @@ def output_options(args) -> dict:
                 raise InputError(f"--sim-gui: {problem}")
     elif args.output == "ros":
         options = {"topic": args.ros_topic or DEFAULT_TOPIC}
-    if args.output in ("sim", "ros"):
+    elif args.output == "ros2":
+        mode = args.ros2_mode or "controller"
+        if args.ros_topic and mode != "state":
+            raise InputError("--ros-topic applies to --ros2-mode state (controller mode reads "
+                             "/joint_states and sends to /NAME/joint_trajectory)")
+        if args.ros2_controller and mode != "controller":
+            raise InputError("--ros2-controller applies to --ros2-mode controller")
+        options = {"mode": mode}
+        if args.ros2_controller:
+            options["controller"] = args.ros2_controller
+        if args.ros_topic:
+            options["topic"] = args.ros_topic
+    if args.output in ("sim", "ros", "ros2"):
         if args.scene:
             options["scene"] = args.scene
         if args.urdf:

@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      description="The operator's window of the ER50 controller.")
     parser.add_argument("--robot", default=DEFAULT_ROBOT,
                         help="robot name in config/robots or a YAML path (default: er50)")
-    parser.add_argument("--output", default=DEFAULT_OUTPUT, choices=("none", "sim", "ros"),
+    parser.add_argument("--output", default=DEFAULT_OUTPUT, choices=("none", "sim", "ros", "ros2"),
                         help="where motions go (default: sim, PyBullet without a window)")
     parser.add_argument("--poses", default=None, metavar="FILE",
                         help="named poses file (default: config/poses.json)")

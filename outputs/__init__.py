@@ -21,13 +21,15 @@ from outputs.base import (
 )
 from outputs.safety_gate import GateReason, SafetyError, SafetyGate
 
-OUTPUT_NAMES = ("none", "sim", "ros")
+OUTPUT_NAMES = ("none", "sim", "ros", "ros2")
 
-# name -> (module, class); imported on demand (rospy and pybullet are not needed for "none").
+# name -> (module, class); imported on demand (pybullet is not needed for "none"; rospy and
+# rclpy are never imported here: their nodes run in child processes).
 _FACTORIES = {
     "none": ("outputs.none_output", "NoneOutput"),
     "sim": ("outputs.pybullet.sim_output", "SimOutput"),
     "ros": ("outputs.ros1.output", "RosOutput"),
+    "ros2": ("outputs.ros2.output", "Ros2Output"),
 }
 
 __all__ = [

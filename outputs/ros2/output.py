@@ -1,0 +1,546 @@
+"""The ``ros2`` output: a ros2_control joint trajectory controller, or JointState samples.
+
+rclpy runs only in a child process of the ROS 2 venv's Python
+(:mod:`outputs.ros2.node`, :mod:`outputs.ros2.environment`), fed over a pipe
+(:mod:`outputs.ros2.protocol`), as the ROS 1 node is. Joint names come from
+the robot's URDF (which must name the model's joints).
+
+**Controller mode** (default). The whole planned trajectory goes to
+``/<controller>/joint_trajectory`` as one ``trajectory_msgs/JointTrajectory``
+(positions, velocities, ``time_from_start`` per point, header stamp zero: the
+controller starts it when it arrives) as soon as the stream starts; the stream
+is then paced at the trajectory's rate as for every output (the safety gate
+sees every sample, a stop ends it within one period) while progress is
+followed from ``/joint_states``:
+
+* the robot's position is measured, not declared: open waits for a publisher
+  of ``/joint_states`` to be discovered (:data:`DISCOVERY_TIMEOUT_S`), for its
+  first message naming our joints (:data:`JOINT_STATES_TIMEOUT_S`), and for
+  the controller's subscription; any of them missing is an OutputError; a trajectory whose first
+  point is more than :data:`START_TOLERANCE_RAD` from the reported joints is
+  refused, and one that starts there is held from its first point;
+* the tracking error is the largest ``|reported - commanded|`` over the
+  reports received during the stream, the command interpolated at each
+  report's arrival on the publication's clock;
+* stop publishes the empty trajectory (the controller's documented stop: it
+  holds where it is); the held position is then the one reported;
+* no report for :data:`LOST_AFTER_S` while streaming (the controller or its
+  process gone) fails the stream, nothing more is published, and the next
+  command starts a new node that waits for ``/joint_states`` again.
+
+Collisions are checked on the whole trajectory before anything is sent (a
+jog's ``check_ahead`` does not apply: the controller receives it all at once).
+
+**State mode** publishes each paced sample as ``sensor_msgs/JointState`` on
+``topic`` (default ``/joint_states``), as the ROS 1 output does; the start must
+be declared (``open(start_q=...)``); late samples are dropped by the node,
+not published late, and a stop drops what is queued.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import os
+import select
+import struct
+import subprocess
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from errors import InputError, OutputError
+from outputs.base import Output, OutputState, StreamStatus
+from outputs.pybullet.checks import PYBULLET_CHECKS
+from outputs.ros1.output import urdf_joint_names
+from outputs.ros2 import protocol as p
+from outputs.ros2.environment import PROJECT_DIR, node_environment, ros2_missing, ros2_python
+from outputs.safety_gate import SPEED_MARGIN
+from outputs.scene import Scene, default_scene
+
+DEFAULT_CONTROLLER = "joint_trajectory_controller"
+DEFAULT_TOPIC = "/joint_states"
+NODE_START_TIMEOUT_S = 20.0  # the venv's re-executing hook, rclpy's import, on a loaded machine
+NODE_STOP_TIMEOUT_S = 1.0
+# DDS discovery: a node learns of an existing participant when that one next announces itself
+# (Fast DDS: every 3 s by default; measured here 0-2.7 s): a publisher of /joint_states must be
+# discovered within DISCOVERY_TIMEOUT_S, then send a message within JOINT_STATES_TIMEOUT_S.
+DISCOVERY_TIMEOUT_S = 3.5
+JOINT_STATES_TIMEOUT_S = 2.0
+SUBSCRIBER_WAIT_S = 2.0  # the controller's subscription to be matched (DDS discovery)
+STATE_SUBSCRIBER_WAIT_S = 1.0  # state mode: a subscriber already there, matched before sending
+LOST_AFTER_S = 0.5  # streaming with no /joint_states for this long: the controller is gone
+START_TOLERANCE_RAD = 1e-3  # a trajectory starts where /joint_states says the robot is
+STOP_SETTLE_S = 0.05  # after a stop, the report the held position is read from
+QUERY_TIMEOUT_S = 2.0
+LATE_PERIODS = 2.0  # state mode: a sample this many periods past its send time is dropped
+MIN_LATE_S = 0.05
+DEFAULT_PERIOD_S = 0.01
+
+
+class Ros2Mode(enum.Enum):
+    CONTROLLER = "controller"  # JointTrajectory to a joint_trajectory_controller
+    STATE = "state"  # JointState samples (RViz 2 with robot_state_publisher)
+
+
+def _valid_name(text: str, what: str) -> str:
+    if not text or len(text) > 200 or not all(c.isalnum() or c in "_/" for c in text) \
+            or text[0].isdigit():
+        raise InputError(f"{what} {text!r} is not a valid ROS 2 name (letters, digits, _ and /, "
+                         "not starting with a digit), e.g. joint_trajectory_controller")
+    return text
+
+
+class Ros2Output(Output):
+    name = "ros2"
+    uses_urdf = True
+
+    def __init__(self, model, mode: str = Ros2Mode.CONTROLLER.value,
+                 controller: str = DEFAULT_CONTROLLER, topic: str = DEFAULT_TOPIC,
+                 urdf: str | Path | None = None, scene: Scene | str | Path | None = None,
+                 speed_margin: float = SPEED_MARGIN):
+        try:
+            self.mode = Ros2Mode(mode)
+        except ValueError:
+            raise InputError(f"ROS 2 mode {mode!r}; allowed: "
+                             f"{', '.join(m.value for m in Ros2Mode)}") from None
+        self.controller = _valid_name(controller.strip("/"), "controller name")
+        topic = _valid_name(topic, "topic")
+        self.topic = topic if topic.startswith("/") else "/" + topic
+        super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
+                         else scene, urdf=urdf, checks=PYBULLET_CHECKS)
+        names = urdf_joint_names(self.urdf_path)
+        if sorted(names) != sorted(model.joint_names):
+            raise InputError(f"URDF file {self.urdf_path} names the joints {', '.join(names)}; "
+                             f"{model.name} has {', '.join(model.joint_names)}")
+        self.joint_names = tuple(model.joint_names)
+        self._node: subprocess.Popen | None = None
+        self._reader: threading.Thread | None = None
+        self._write_lock = threading.Lock()
+        self._cond = threading.Condition()  # guards the reports and answers below
+        self._lost_reason: str | None = None
+        self._reported: tuple[float, float, np.ndarray, np.ndarray] | None = None
+        self._report_count = 0
+        self._answers: dict[bytes, list[bytes]] = {}
+        self._listeners: list[Callable[[float, float, np.ndarray, np.ndarray], None]] = []
+        self._pending = None  # controller mode: the trajectory to publish at its first sample
+        self._active: tuple[float, np.ndarray, np.ndarray] | None = None  # (t0, times, q)
+        self._active_until = 0.0
+        self._stream_error: float | None = None
+        self._published_reported = 0
+        self._dropped_reported = 0
+
+    @property
+    def node_pid(self) -> int | None:
+        return None if self._node is None else self._node.pid
+
+    @property
+    def trajectory_topic(self) -> str:
+        return f"/{self.controller}/joint_trajectory"
+
+    # ------------------------------------------------------ reported joints
+    def add_joint_state_listener(
+            self, listener: Callable[[float, float, np.ndarray, np.ndarray], None]) -> None:
+        """Call ``listener(stamp_s, received_s, q, qd)`` for every ``/joint_states`` report
+        (controller mode): header stamp [s, ROS time], arrival [s, time.monotonic], joints
+        [rad] and velocities [rad/s] (NaN when not reported) in the model's order. Called
+        from the output's reader thread: it must return quickly and never raise."""
+        with self._cond:
+            self._listeners.append(listener)
+
+    def remove_joint_state_listener(self, listener) -> None:
+        with self._cond:
+            if listener in self._listeners:
+                self._listeners.remove(listener)
+
+    def reported(self) -> tuple[float, float, np.ndarray, np.ndarray] | None:
+        """The latest ``/joint_states`` report (stamp [s], arrival [s], q, qd), or None."""
+        with self._cond:
+            return self._reported
+
+    def counts(self) -> dict[str, int]:
+        """The node's counts: matched subscribers, messages published, samples dropped late."""
+        self._ensure_open()
+        matched, published, dropped, _ = struct.unpack("<4q", self._query())
+        return {"matched": matched, "published": published, "dropped": dropped}
+
+    def wait_for_subscribers(self, count: int = 1, timeout_s: float = 10.0) -> bool:
+        """Wait until the node's publisher is matched with ``count`` subscriptions."""
+        self._ensure_open()
+        return self._wait_matched(count, timeout_s)
+
+    # ---------------------------------------------------------------- hooks
+    def _open(self) -> None:
+        missing = ros2_missing()
+        if missing is not None:
+            raise OutputError(missing)
+        self._start_node()
+        try:
+            if self.mode is Ros2Mode.CONTROLLER:
+                self._wait_source(DISCOVERY_TIMEOUT_S)
+                self._wait_report(JOINT_STATES_TIMEOUT_S, since=0)
+                if not self._wait_matched(1, SUBSCRIBER_WAIT_S):
+                    raise OutputError(f"/joint_states is published, but nothing subscribes to "
+                                      f"{self.trajectory_topic} within {SUBSCRIBER_WAIT_S:g} s "
+                                      f"(is the controller named {self.controller}? "
+                                      "--ros2-controller NAME)")
+            else:
+                self._wait_matched(1, STATE_SUBSCRIBER_WAIT_S)  # none yet is not an error
+        except OutputError:
+            self._kill_node()
+            raise
+
+    def _start_position(self, start_q):
+        if self.mode is Ros2Mode.STATE:
+            return start_q  # nothing tells this mode where the robot is: the caller must say
+        measured = self.reported()[2]
+        if start_q is not None and np.abs(np.asarray(start_q) - measured).max() \
+                > START_TOLERANCE_RAD:
+            raise OutputError(f"/joint_states reports the robot at "
+                              f"{np.degrees(measured).round(3).tolist()} deg, not at the declared "
+                              f"start {np.degrees(start_q).round(3).tolist()} deg")
+        return measured
+
+    def _close(self) -> None:
+        node = self._node
+        if node is None:
+            return
+        try:
+            node.stdin.close()  # the node ends at the end of its input
+            node.wait(timeout=NODE_STOP_TIMEOUT_S)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+        self._kill_node()
+
+    def _measured(self) -> np.ndarray | None:
+        reported = self.reported() if self.mode is Ros2Mode.CONTROLLER else None
+        return None if reported is None else reported[2].copy()
+
+    def _lost(self) -> str | None:
+        if self._lost_reason is None and self._active is not None:
+            with self._cond:
+                last = self._reported[1] if self._reported is not None else self._active[0]
+            silent = time.monotonic() - max(last, self._active[0])
+            if silent > LOST_AFTER_S:
+                self._lost_reason = (f"no /joint_states for {silent:.2f} s while the "
+                                     f"trajectory ran (the controller is gone?); nothing more "
+                                     "was sent")
+        return self._lost_reason
+
+    def _deliver_sample(self, time_s, q, qd, first) -> None:
+        if self._lost_reason is not None:
+            raise OutputError(self._lost_reason)
+        if self.mode is Ros2Mode.STATE:
+            last = self.gate.last_time
+            period = DEFAULT_PERIOD_S if last is None else min(time_s - last, 1.0)
+            deadline = time.monotonic() + max(LATE_PERIODS * period, MIN_LATE_S)
+            velocities = [np.nan] * len(q) if qd is None else qd
+            self._write(p.frame(p.SAMPLE, p.doubles(deadline, *q, *velocities)))
+            return
+        if self._pending is not None:
+            self._publish_trajectory(self._pending)
+            self._pending = None
+        elif self._active is None:  # a single send(): a one-point trajectory, one period ahead
+            self._publish_points(np.array([DEFAULT_PERIOD_S]), q[None, :],
+                                 np.zeros((1, len(q))), track=False)
+        self._tracking_error = self._stream_error
+
+    def _halt(self) -> None:
+        if self.mode is Ros2Mode.STATE:
+            self._write_nowait(p.frame(p.HALT))
+        elif self._active is not None and self._lost_reason is None \
+                and time.monotonic() < self._active_until:
+            self._write_nowait(p.frame(p.EMPTY))  # the controller stops and holds
+
+    def _stream_note(self) -> str | None:
+        if self.mode is not Ros2Mode.STATE or self._lost_reason is not None:
+            return None
+        try:
+            _, _, dropped, _ = struct.unpack("<4q", self._query(0.1))
+        except OutputError:
+            return None
+        new, self._dropped_reported = dropped - self._dropped_reported, dropped
+        if not new:
+            return None
+        return (f"The ROS 2 node dropped {new} samples that were more than {LATE_PERIODS:g} "
+                "periods late (it was blocked) instead of publishing them late.")
+
+    # -------------------------------------------------------------- stream
+    def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=None,
+               token: int | None = None, check_ahead: bool = False):
+        """As :meth:`Output.stream`; in controller mode the trajectory must start where
+        ``/joint_states`` reports the robot, and all of it is collision-checked first."""
+        kwargs = {"on_sample": on_sample, "clock": clock, "token": token}
+        if sleep is not None:
+            kwargs["sleep"] = sleep
+        if self.mode is Ros2Mode.STATE:
+            return super().stream(trajectory, check_ahead=check_ahead, **kwargs)
+        with self._lock:
+            if self._state is not OutputState.STREAMING:
+                try:
+                    self._ensure_open()
+                except OutputError:
+                    pass  # the base reports it as FAILED
+                else:
+                    refusal = self._seat_at_reported(trajectory)
+                    if refusal is not None:
+                        return self._hold_result(StreamStatus.REJECTED,
+                                                 f"Refused: {refusal}. Nothing was sent.", 0,
+                                                 None)
+                    self._pending = trajectory
+                    self._stream_error = None
+        try:
+            result = super().stream(trajectory, check_ahead=False, **kwargs)
+        finally:
+            self._pending = None
+            active, self._active = self._active, None
+        if result.status is StreamStatus.STOPPED and active is not None:
+            result = self._held_after_stop(result)
+        return result
+
+    # ----------------------------------------------------------- internals
+    def _seat_at_reported(self, trajectory) -> str | None:
+        """Refuse a trajectory that does not start where the robot is reported; else hold
+        the gate at its first point (within START_TOLERANCE_RAD of the report)."""
+        reported = self.reported()
+        if reported is None:
+            return "no /joint_states report yet"
+        first = np.asarray(trajectory.q[0], dtype=float)
+        gap = float(np.abs(first - reported[2]).max())
+        if gap > START_TOLERANCE_RAD:
+            return (f"the trajectory starts at {np.degrees(first).round(3).tolist()} deg but "
+                    f"/joint_states reports the robot at "
+                    f"{np.degrees(reported[2]).round(3).tolist()} deg "
+                    f"({np.degrees(gap):.3f} deg apart; at most "
+                    f"{np.degrees(START_TOLERANCE_RAD):.3f} deg)")
+        if self.gate.last_q is None or np.abs(self.gate.last_q - first).max() > 0:
+            last_time = self.gate.last_time
+            self.gate.start_at(first, 0.0 if last_time is None else last_time)
+        return None
+
+    def _held_after_stop(self, result):
+        """After a stop the controller holds where it was: the gate holds the reported joints."""
+        count = self._report_count
+        try:
+            self._wait_report(STOP_SETTLE_S, since=count)
+        except OutputError:
+            pass
+        reported = self.reported()
+        if reported is None:
+            return result
+        with self._lock:
+            if self.gate.last_q is not None:
+                self.gate.start_at(reported[2], self.gate.last_time)
+        return dataclasses.replace(result, last_q=reported[2].copy())
+
+    def _publish_trajectory(self, trajectory) -> None:
+        times = np.asarray(trajectory.times, dtype=float)
+        self._publish_points(times - times[0], np.asarray(trajectory.q, dtype=float),
+                             np.asarray(trajectory.qd, dtype=float), track=True)
+
+    def _publish_points(self, times, q, qd, track: bool) -> None:
+        payload = struct.pack("<I", len(times)) + np.ascontiguousarray(times, "<f8").tobytes() \
+            + np.ascontiguousarray(q, "<f8").tobytes() + np.ascontiguousarray(qd, "<f8").tobytes()
+        with self._cond:
+            self._answers.pop(p.PUBLISHED, None)
+        self._write(p.frame(p.TRAJECTORY, payload))
+        published_at = struct.unpack("<d", self._answer(p.PUBLISHED, QUERY_TIMEOUT_S))[0]
+        if track:
+            with self._cond:
+                self._active = (published_at, times, q)
+            self._active_until = published_at + float(times[-1]) + 1.0
+
+    def _query(self, timeout_s: float = QUERY_TIMEOUT_S) -> bytes:
+        with self._cond:
+            self._answers.pop(p.COUNTS, None)
+        self._write(p.frame(p.QUERY))
+        return self._answer(p.COUNTS, timeout_s)
+
+    def _answer(self, kind: bytes, timeout_s: float) -> bytes:
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while not self._answers.get(kind):
+                remaining = deadline - time.monotonic()
+                if self._lost_reason is not None:
+                    raise OutputError(self._lost_reason)
+                if remaining <= 0:
+                    raise OutputError(f"the ROS 2 node did not answer within {timeout_s:g} s")
+                self._cond.wait(remaining)
+            return self._answers[kind].pop(0)
+
+    def _wait_matched(self, count: int, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            matched = struct.unpack("<4q", self._query())[0]
+            if matched >= count:
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.02)
+
+    def _wait_source(self, timeout_s: float) -> None:
+        """Until a publisher of /joint_states is discovered (or a report came already)."""
+        deadline = time.monotonic() + timeout_s
+        while self._report_count == 0:
+            if struct.unpack("<4q", self._query())[3] > 0:
+                return
+            if time.monotonic() >= deadline:
+                raise OutputError(
+                    f"no node publishes /joint_states on ROS_DOMAIN_ID="
+                    f"{os.environ.get('ROS_DOMAIN_ID', '0')} (none discovered within "
+                    f"{timeout_s:g} s; is the robot's controller running? "
+                    "joint_state_broadcaster?)")
+            time.sleep(0.02)
+
+    def _wait_report(self, timeout_s: float, since: int) -> None:
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while self._report_count <= since:
+                remaining = deadline - time.monotonic()
+                if self._lost_reason is not None:
+                    raise OutputError(self._lost_reason)
+                if remaining <= 0:
+                    raise OutputError(
+                        f"no /joint_states naming {', '.join(self.joint_names)} within "
+                        f"{timeout_s:g} s on ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"
+                        " (is it another robot's? is the controller running?)")
+                self._cond.wait(remaining)
+
+    def _start_node(self) -> None:
+        args = [str(ros2_python()), "-m", "outputs.ros2.node", "--mode", self.mode.value,
+                "--joints", ",".join(self.joint_names)]
+        args += (["--controller", self.controller] if self.mode is Ros2Mode.CONTROLLER
+                 else ["--topic", self.topic])
+        self._lost_reason = None
+        with self._cond:
+            self._reported = None
+            self._report_count = 0
+            self._answers = {}
+        self._dropped_reported = 0
+        self._node = subprocess.Popen(args, cwd=PROJECT_DIR, env=node_environment(),
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      stderr=subprocess.DEVNULL, bufsize=0)
+        self._reader = threading.Thread(target=self._read, args=(self._node,), daemon=True,
+                                        name="ros2-reader")
+        self._reader.start()
+        try:
+            ready = self._answer_either(NODE_START_TIMEOUT_S)
+        except OutputError:
+            self._kill_node()
+            raise
+        if ready[0] == p.ERROR:
+            self._kill_node()
+            raise OutputError(f"the ROS 2 node did not start: {ready[1].decode()}")
+
+    def _answer_either(self, timeout_s: float) -> tuple[bytes, bytes]:
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                for kind in (p.READY, p.ERROR):
+                    if self._answers.get(kind):
+                        return kind, self._answers[kind].pop(0)
+                if self._lost_reason is not None:
+                    raise OutputError(self._lost_reason)
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise OutputError(f"the ROS 2 node did not start within {timeout_s:g} s")
+                self._cond.wait(remaining)
+
+    def _read(self, node: subprocess.Popen) -> None:
+        """The reader thread: reports and answers from the node, until it ends."""
+        reader = p.FrameReader()
+        fd = node.stdout.fileno()
+        n = len(self.joint_names)
+        try:
+            while True:
+                ready, _, _ = select.select([fd], [], [], 0.25)
+                if not ready:
+                    if node.poll() is not None:
+                        break
+                    continue
+                data = os.read(fd, 1 << 16)
+                if not data:
+                    break
+                for kind, payload in reader.feed(data):
+                    if kind == p.JOINTS:
+                        self._on_report(p.unpack_doubles(payload), n)
+                    else:
+                        with self._cond:
+                            self._answers.setdefault(kind, []).append(payload)
+                            self._cond.notify_all()
+        except (OSError, ValueError):
+            pass
+        if self._node is node:
+            code = node.poll()
+            self._lost_reason = self._lost_reason or (
+                "the ROS 2 node exited" + ("" if code is None else f" (code {code})"))
+        with self._cond:
+            self._cond.notify_all()
+
+    def _on_report(self, values, n: int) -> None:
+        stamp, received = values[0], values[1]
+        q = np.array(values[2:2 + n])
+        qd = np.array(values[2 + n:2 + 2 * n])
+        active = self._active
+        if active is not None:
+            t0, times, commanded = active
+            t = min(max(received - t0, 0.0), float(times[-1]))
+            expected = np.array([np.interp(t, times, commanded[:, j]) for j in range(n)])
+            error = float(np.abs(q - expected).max())
+            self._stream_error = max(self._stream_error or 0.0, error)
+        with self._cond:
+            self._reported = (stamp, received, q, qd)
+            self._report_count += 1
+            listeners = list(self._listeners)
+            self._cond.notify_all()
+        for listener in listeners:
+            try:
+                listener(stamp, received, q, qd)
+            except Exception:  # a recorder's failure must not stop the reports
+                pass
+
+    def _write(self, data: bytes) -> None:
+        node = self._node
+        if node is None or node.poll() is not None:
+            raise OutputError(self._lost_reason or "the ROS 2 node is not running")
+        try:
+            with self._write_lock:
+                p.write_all(node.stdin.fileno(), data)
+        except (OSError, ValueError):
+            raise OutputError(self._lost_reason or "the ROS 2 node stopped accepting input") \
+                from None
+
+    def _write_nowait(self, data: bytes) -> None:
+        """From stop(): never waits for a busy pipe (small frames only)."""
+        node = self._node
+        if node is None or node.poll() is not None or not self._write_lock.acquire(timeout=0.05):
+            return
+        try:
+            os.write(node.stdin.fileno(), data)
+        except (OSError, ValueError):
+            pass
+        finally:
+            self._write_lock.release()
+
+    def _kill_node(self) -> None:
+        node = self._node
+        if node is None:
+            return
+        if node.poll() is None:
+            node.kill()
+        try:
+            node.wait(timeout=NODE_STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            pass
+        self._node = None
+        if self._reader is not None and self._reader is not threading.current_thread():
+            self._reader.join(timeout=1.0)
+        self._reader = None
+        for stream in (node.stdin, node.stdout):
+            try:
+                stream.close()
+            except OSError:
+                pass

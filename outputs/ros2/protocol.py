@@ -1,0 +1,84 @@
+"""The pipe between the ROS 2 output (or IK server) and its rclpy node, both ways.
+
+A frame is its kind (one byte), the payload's length (little-endian u32) and
+the payload. Numbers are little-endian doubles; texts UTF-8. Frames from the
+controller to the node:
+
+* ``P`` publish a JointTrajectory: u32 point count m, then m times from start
+  [s], m x n positions [rad], m x n velocities [rad/s]. Answered by ``A``.
+* ``E`` publish the empty JointTrajectory (the controller's stop).
+* ``S`` a state sample: deadline [s, time.monotonic], n positions, n
+  velocities (NaN when none); published as JointState unless past its deadline.
+* ``H`` halt: drop the state samples queued before it.
+* ``Q`` a query: answered by ``C``.
+* ``K`` an IK answer (text, JSON) to publish (the IK node).
+
+From the node: ``R`` ready (text: the rclpy version), ``X`` an error (text),
+``J`` a reported joint state (header stamp [s], receive time [s, monotonic],
+n positions, n velocities, NaN when absent, in the controller's joint order),
+``A`` the monotonic time a trajectory was published, ``C`` the counts
+(little-endian i64: matched subscriptions of the node's publisher, messages
+published, samples dropped late, publishers of /joint_states discovered),
+``I`` an IK request (its receive time [s, monotonic], text).
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+
+HEADER = struct.Struct("<cI")
+MAX_PAYLOAD_BYTES = 64 * 1024 * 1024  # a trajectory of ~650,000 ER50 points; never more
+
+TRAJECTORY = b"P"
+EMPTY = b"E"
+SAMPLE = b"S"
+HALT = b"H"
+QUERY = b"Q"
+IK_ANSWER = b"K"
+READY = b"R"
+ERROR = b"X"
+JOINTS = b"J"
+PUBLISHED = b"A"
+COUNTS = b"C"
+IK_REQUEST = b"I"
+
+
+def frame(kind: bytes, payload: bytes = b"") -> bytes:
+    return HEADER.pack(kind, len(payload)) + payload
+
+
+def doubles(*values) -> bytes:
+    return struct.pack(f"<{len(values)}d", *values)
+
+
+def unpack_doubles(payload: bytes, offset: int = 0) -> tuple[float, ...]:
+    return struct.unpack_from(f"<{(len(payload) - offset) // 8}d", payload, offset)
+
+
+def write_all(fd: int, data: bytes) -> None:
+    """Write every byte to a blocking descriptor (a large trajectory takes several writes)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+class FrameReader:
+    """Frames from a descriptor, read as they come (``feed`` returns the complete ones)."""
+
+    def __init__(self):
+        self._buffer = bytearray()
+
+    def feed(self, data: bytes) -> list[tuple[bytes, bytes]]:
+        self._buffer += data
+        frames = []
+        while len(self._buffer) >= HEADER.size:
+            kind, length = HEADER.unpack_from(self._buffer)
+            if length > MAX_PAYLOAD_BYTES:
+                raise ValueError(f"a frame of {length} bytes (at most {MAX_PAYLOAD_BYTES})")
+            end = HEADER.size + length
+            if len(self._buffer) < end:
+                break
+            frames.append((kind, bytes(self._buffer[HEADER.size:end])))
+            del self._buffer[:end]
+        return frames

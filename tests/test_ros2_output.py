@@ -1,0 +1,243 @@
+"""The ros2 output against a real ROS 2 graph: a stand-in controller and independent recorders.
+
+Nothing is mocked: the output under test starts its rclpy node in the ROS 2
+venv; ``tests/ros2_peers.py`` runs the stand-in joint_trajectory_controller
+(JointTrajectory in, /joint_states out at 100 Hz, the empty trajectory stops
+it) and the recorders, each in a process of its own, on this session's domain.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+from outputs_helpers import quintic_move
+from ros2_fixtures import PEERS, session_domain, start_controller, start_recorder
+
+from errors import OutputError
+from outputs import OutputState, StreamStatus, make_output
+from outputs.ros2.environment import node_environment, ros2_python
+from outputs.ros2.output import DISCOVERY_TIMEOUT_S, START_TOLERANCE_RAD
+from trajectory_planner import Trajectory
+
+pytestmark = pytest.mark.ros2
+TRAJECTORY_TOPIC = "/joint_trajectory_controller/joint_trajectory"
+PERIOD_S = 0.01  # the stand-in's /joint_states period (100 Hz)
+
+
+@pytest.fixture
+def controller(er50, ros2_domain, tmp_path):
+    peer = start_controller(tmp_path, er50, er50.home)
+    yield peer
+    peer.stop()
+
+
+@pytest.fixture
+def sent(ros2_domain, tmp_path):
+    """An independent subscriber of the controller's trajectory topic."""
+    peer = start_recorder(tmp_path, "joint_trajectory", TRAJECTORY_TOPIC)
+    yield peer
+    peer.stop()
+
+
+@pytest.fixture
+def output(er50, ros2_domain):
+    out = make_output("ros2", er50)
+    yield out
+    out.close()
+
+
+def _slow_move(model, start):
+    goal = start + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])
+    return quintic_move(model, start, goal, speed_fraction=0.2)
+
+
+def test_every_point_reaches_the_controller_in_order_equal_to_the_plan(er50, controller, sent,
+                                                                       output):
+    output.open()
+    assert output.wait_for_subscribers(2)  # the controller and the recorder
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.3)
+    result = output.stream(trajectory)
+    assert result.status is StreamStatus.COMPLETED, result.message
+    [message] = sent.wait_for(1)
+    assert message["names"] == list(er50.joint_names)
+    points = message["points"]
+    assert len(points) == len(trajectory)
+    np.testing.assert_allclose([pt["q"] for pt in points], trajectory.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([pt["qd"] for pt in points], trajectory.qd, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([pt["t"] for pt in points], trajectory.times - trajectory.times[0],
+                               rtol=0, atol=1e-9)
+    assert [m["points"] for m in controller.messages()] == [points]  # what the controller got
+    # The summary's tracking error compares the reports with the command.
+    assert result.max_tracking_error_rad is not None
+    assert 0 <= result.max_tracking_error_rad < np.radians(2)
+    time.sleep(3 * PERIOD_S)
+    np.testing.assert_allclose(output.measured_q(), trajectory.q[-1], rtol=0, atol=1e-12)
+
+
+def test_the_start_is_measured_from_joint_states_and_a_trajectory_elsewhere_is_refused(
+        er50, ros2_domain, sent, tmp_path):
+    robot_at = er50.home + np.array([0.1, -0.05, 0.05, 0.2, -0.1, 0.3])
+    peer = start_controller(tmp_path, er50, robot_at)
+    output = make_output("ros2", er50)
+    try:
+        with pytest.raises(OutputError, match="reports the robot at"):
+            output.open(start_q=er50.home)  # declared elsewhere than where it is
+        output.open()
+        assert output.wait_for_subscribers(2)
+        np.testing.assert_allclose(output.status().last_q, robot_at, rtol=0, atol=1e-12)
+        result = output.stream(quintic_move(er50, er50.home, er50.home + 0.2))
+        assert result.status is StreamStatus.REJECTED
+        assert "/joint_states reports the robot at" in result.message
+        assert f"at most {np.degrees(START_TOLERANCE_RAD):.3f} deg" in result.message
+        assert "Nothing was sent" in result.message
+        # Within the tolerance of the report: accepted and held from its first point.
+        near = robot_at + START_TOLERANCE_RAD / 2
+        result = output.stream(quintic_move(er50, near, near + 0.1))
+        assert result.ok, result.message
+        messages = sent.wait_for(1)
+        assert len(messages) == 1 and len(messages[0]["points"]) > 1
+    finally:
+        output.close()
+        peer.stop()
+
+
+def test_no_joint_states_is_a_clear_error_not_a_hang_and_the_domain_is_honoured(
+        er50, ros2_domain, tmp_path):
+    # A controller on another domain is not seen.
+    other_domain, lock = session_domain()  # free: no other session uses it
+    env = dict(os.environ, ROS_DOMAIN_ID=str(other_domain))
+    other = subprocess.Popen([str(ros2_python()), str(PEERS), "controller",
+                              "joint_trajectory_controller", ",".join(er50.joint_names),
+                              ",".join(map(str, er50.home)), str(tmp_path / "other.jsonl")],
+                             env=node_environment(env), stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == "ready"
+        output = make_output("ros2", er50)
+        started = time.monotonic()
+        with pytest.raises(OutputError, match=r"no node publishes /joint_states on ROS_DOMAIN_ID="
+                           rf"{ros2_domain} \(none discovered within 3.5 s"):
+            output.open()
+        assert time.monotonic() - started < DISCOVERY_TIMEOUT_S + 8  # and the node's start
+        assert output.status().state is OutputState.FAULT
+        output.close()
+    finally:
+        other.kill()
+        other.wait()
+        other.stdin.close()
+        other.stdout.close()
+        lock.close()
+
+
+def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, sent, output,
+                                                             ros2_domain, tmp_path):
+    states = start_recorder(tmp_path, "joint_states", "/joint_states")
+    try:
+        output.open()
+        assert output.wait_for_subscribers(2)
+        trajectory = _slow_move(er50, er50.home)
+        stopped_at = {}
+
+        def stop_later():
+            time.sleep(0.6)
+            stopped_at["t"] = time.monotonic()
+            output.stop()
+
+        stopper = threading.Thread(target=stop_later)
+        stopper.start()
+        result = output.stream(trajectory)
+        stopper.join()
+        assert result.status is StreamStatus.STOPPED, result.message
+        received = controller.wait_for(2)
+        assert [len(m["points"]) for m in received] == [len(trajectory), 0]
+        assert [len(m["points"]) for m in sent.wait_for(2)] == [len(trajectory), 0]
+        empty_at = received[1]["received_mono"]
+        assert empty_at - stopped_at["t"] <= PERIOD_S  # the stop reached it within one period
+        time.sleep(0.2)
+        later = [m["position"] for m in states.messages()
+                 if m["received_mono"] > empty_at + 2 * PERIOD_S]
+        assert len(later) >= 5
+        assert all(q == later[0] for q in later)  # it holds
+        # The output holds where the controller reports the robot, and moves on from there.
+        np.testing.assert_allclose(result.last_q, later[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(output.status().last_q, later[0], rtol=0, atol=1e-12)
+        again = output.stream(quintic_move(er50, np.array(later[0]), er50.home))
+        assert again.ok, again.message
+    finally:
+        states.stop()
+
+
+def test_the_controller_killed_mid_motion_fails_within_2s_nothing_more_is_sent_and_the_next_works(
+        er50, ros2_domain, sent, output, tmp_path):
+    peer = start_controller(tmp_path, er50, er50.home)
+    try:
+        output.open()
+        assert output.wait_for_subscribers(2)
+        trajectory = _slow_move(er50, er50.home)
+        killed_at = {}
+
+        def kill_later():
+            time.sleep(0.6)
+            killed_at["t"] = time.monotonic()
+            peer.kill()
+
+        killer = threading.Thread(target=kill_later)
+        killer.start()
+        result = output.stream(trajectory)
+        ended = time.monotonic()
+        killer.join()
+        assert result.status is StreamStatus.FAILED, result.message
+        assert "no /joint_states" in result.message
+        assert ended - killed_at["t"] <= 2.0
+        assert result.samples_sent < len(trajectory)
+        assert output.status().state is OutputState.FAULT
+        output.stop()  # nothing is sent after the failure, a stop included
+        time.sleep(0.3)
+        assert [len(m["points"]) for m in sent.messages()] == [len(trajectory)]
+        held = output.measured_q()
+    finally:
+        if peer.process.poll() is None:
+            peer.kill()
+    back = start_controller(tmp_path, er50, held)  # the robot where it stopped
+    try:
+        home = quintic_move(er50, held, er50.home)
+        result = output.stream(home)
+        assert result.ok, result.message
+        assert [len(m["points"]) for m in back.wait_for(1)] == [len(home)]
+    finally:
+        back.stop()
+
+
+def test_state_mode_publishes_every_sample_in_order(er50, ros2_domain, tmp_path):
+    """10,000 samples at 250 Hz (40 s) to an independent subscriber: none lost, in order."""
+    count, rate = 10_000, 250.0
+    times = np.arange(count) / rate
+    period = times[-1]
+    amplitude = np.array([0.3, 0.2, -0.2, 0.4, 0.3, 0.5])
+    wave = (1 - np.cos(2 * np.pi * times / period)) / 2
+    q = er50.home + wave[:, None] * amplitude
+    qd = (np.pi / period * np.sin(2 * np.pi * times / period))[:, None] * amplitude
+    trajectory = Trajectory(times, q, qd, tuple(er50.joint_names), rate, er50.fk(q)[:, :3, 3])
+    states = start_recorder(tmp_path, "joint_states", "/joint_states")
+    output = make_output("ros2", er50, mode="state")
+    try:
+        output.open(start_q=er50.home)
+        assert output.wait_for_subscribers(1, timeout_s=10)
+        result = output.stream(trajectory)
+        assert result.ok, result.message
+        messages = states.wait_for(count, timeout_s=10)
+        assert len(messages) == count
+        np.testing.assert_allclose([m["position"] for m in messages], q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose([m["velocity"] for m in messages], qd, rtol=0, atol=1e-12)
+        assert messages[0]["names"] == list(er50.joint_names)
+        stamps = [m["stamp"] for m in messages]
+        assert all(b > a for a, b in zip(stamps, stamps[1:]))
+        assert output.counts()["dropped"] == 0
+    finally:
+        output.close()
+        states.stop()
