@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "cli.monitor_commands",
     "cli.program_commands",
     "cli.record_commands",
+    "cli.ros2_commands",
 )
 
 

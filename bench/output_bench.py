@@ -11,9 +11,15 @@
    the lateness of the samples.
 4. Per-sample costs against the toolbox's FK in the same run (ratios hold on
    a loaded machine).
+5. ROS 2 (the ROS 2 venv, a domain of its own): state mode, the same samples
+   to a subscriber in another process (lost, order, jitter); controller mode
+   against the tests' stand-in controller, the time from Move (``stream``)
+   to the first ``/joint_states`` report that moved; the IK server's round
+   trip on the graph, with the solver's own time in the same run.
 
-Run: ``.venv/bin/python bench/output_bench.py`` (about a minute; ``--samples``
-to shorten). Needs Debian's rosmaster (``make setup``).
+Run: ``.venv/bin/python bench/output_bench.py`` (about two minutes; ``--samples``
+to shorten, ``--parts ros2`` for the ROS 2 rows only). Needs Debian's rosmaster
+and the ROS 2 venv (``make setup``).
 """
 
 from __future__ import annotations
@@ -108,6 +114,92 @@ def bench_ros(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
     ]
 
 
+def bench_ros2_state(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
+    from ros2_fixtures import start_recorder
+
+    home = Path(tempfile.mkdtemp(prefix="output_bench_ros2_"))
+    recorder = start_recorder(home, "joint_states", "/joint_states")
+    output = make_output("ros2", model, mode="state")
+    try:
+        output.open(start_q=model.home)
+        if not output.wait_for_subscribers(1):
+            return [("ROS 2 state mode", "not run: the subscriber was never matched")]
+        trajectory = sine_trajectory(model, samples, rate_hz)
+        sent_at = np.empty(samples)
+        result = output.stream(trajectory,
+                               on_sample=lambda k, t, q: sent_at.__setitem__(k, time.monotonic()))
+        messages = recorder.wait_for(samples, timeout_s=30)
+        dropped = output.counts()["dropped"]
+    finally:
+        output.close()
+        recorder.stop()
+    received = np.array([m["received_mono"] for m in messages])
+    positions = np.array([m["position"] for m in messages])
+    index = {tuple(row): k for k, row in enumerate(trajectory.q)}
+    carried = np.array([index.get(tuple(row), -1) for row in positions])
+    in_order = bool((carried >= 0).all() and (np.diff(carried) > 0).all())
+    period = 1.0 / rate_hz
+    send_j = jitter_ms(sent_at[: result.samples_sent], period)
+    recv_j = jitter_ms(received, period)
+    latency = (received - sent_at[carried]) * 1000 if (carried >= 0).all() else np.array([np.nan])
+    return [
+        ("ROS 2 state stream", f"{result.status.value}: {result.samples_sent} of {samples} sent "
+                               f"at {rate_hz:g} Hz ({trajectory.duration:.1f} s)"),
+        ("ROS 2 received / lost / dropped late", f"{len(messages)} / {samples - len(messages)} "
+                                                 f"/ {dropped}"),
+        ("ROS 2 in order, values exact", f"{in_order}, {in_order and len(messages) == samples}"),
+        ("ROS 2 subscriber interval jitter p50 / p99 / max [ms]",
+         " / ".join(f"{v:.3f}" for v in recv_j)),
+        ("ROS 2 sender interval jitter p50 / p99 / max [ms]",
+         " / ".join(f"{v:.3f}" for v in send_j)),
+        ("goal p99 <= 2 ms at the ROS 2 subscriber", "met" if recv_j[1] <= 2.0 else "NOT met"),
+        ("ROS 2 latency sender -> subscriber p50 / p99 [ms]",
+         f"{np.percentile(latency, 50):.3f} / {np.percentile(latency, 99):.3f}"),
+    ]
+
+
+def bench_ros2_controller(model, moves: int = 10) -> list[tuple[str, str]]:
+    """Move (stream() called) to the first /joint_states report that left the start."""
+    from outputs_helpers import quintic_move
+    from ros2_fixtures import start_controller
+
+    home = Path(tempfile.mkdtemp(prefix="output_bench_ros2_"))
+    controller = start_controller(home, model, model.home)
+    output = make_output("ros2", model)
+    delays, errors = [], []
+    try:
+        output.open()
+        goal = model.home + np.radians([10, 5, -5, 10, 5, 10])
+        for k in range(moves):
+            start, end = (model.home, goal) if k % 2 == 0 else (goal, model.home)
+            moved = {}
+
+            def listener(stamp, received, q, qd, start=start, moved=moved):
+                if "t" not in moved and np.abs(q - start).max() > 1e-9:
+                    moved["t"] = received
+
+            output.add_joint_state_listener(listener)
+            asked = time.monotonic()
+            result = output.stream(quintic_move(model, start, end))
+            output.remove_joint_state_listener(listener)
+            if not result.ok or "t" not in moved:
+                return [("ROS 2 controller mode", f"not run: {result.message}")]
+            delays.append((moved["t"] - asked) * 1000)
+            errors.append(np.degrees(result.max_tracking_error_rad))
+            time.sleep(0.05)
+    finally:
+        output.close()
+        controller.stop()
+    delays = np.array(delays)
+    return [
+        ("ROS 2 controller: Move -> first /joint_states change p50 / max [ms]",
+         f"{np.median(delays):.1f} / {delays.max():.1f} ({moves} moves, reports at 100 Hz)"),
+        ("goal <= 100 ms", "met" if delays.max() <= 100 else "NOT met"),
+        ("ROS 2 controller: tracking error (stand-in) p50 / max [deg]",
+         f"{np.median(errors):.3f} / {max(errors):.3f}"),
+    ]
+
+
 def bench_stepping(model, steps: int = 10000) -> list[tuple[str, str]]:
     """The sim output fed at 240 Hz: one physics step per sample, plus gate and read-back.
 
@@ -190,19 +282,38 @@ def bench_costs(model, count: int = 2000) -> list[tuple[str, str]]:
     ]
 
 
+def bench_ros2(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
+    from ros2_fixtures import session_domain
+
+    from outputs.ros2.environment import ros2_missing
+
+    missing = ros2_missing()
+    if missing:
+        return [("ROS 2", f"not run: {missing}")]
+    domain, lock = session_domain()  # a domain of its own, as the tests have
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    try:
+        return bench_ros2_state(model, samples, rate_hz) + bench_ros2_controller(model)
+    finally:
+        lock.close()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10000)
     parser.add_argument("--rate", type=float, default=250.0)
+    parser.add_argument("--parts", choices=("all", "ros2"), default="all")
     args = parser.parse_args()
     model = load_robot("er50")
     rows = [("machine", f"{platform.processor() or platform.machine()}, "
                         f"Python {platform.python_version()}")]
     load_before = os.getloadavg()[0]
-    rows += bench_ros(model, args.samples, args.rate)
-    rows += bench_stepping(model)
-    rows += bench_weld_replay(model)
-    rows += bench_costs(model)
+    if args.parts == "all":
+        rows += bench_ros(model, args.samples, args.rate)
+        rows += bench_stepping(model)
+        rows += bench_weld_replay(model)
+        rows += bench_costs(model)
+    rows += bench_ros2(model, args.samples, args.rate)
     rows.append(("load average (1 min) before / after, 2 cores shared",
                  f"{load_before:.2f} / {os.getloadavg()[0]:.2f}"))
     width = max(len(name) for name, _ in rows)

@@ -28,7 +28,8 @@ from units import rad_to_deg
 _OPTION_OUTPUTS = {
     "scene": ("--scene", ("sim", "ros", "ros2")),
     "sim_gui": ("--sim-gui", ("sim",)),
-    "ros_topic": ("--ros-topic", ("ros", "ros2")),
+    "ros_topic": ("--ros-topic", ("ros",)),
+    "ros2_topic": ("--ros2-topic", ("ros2",)),
     "ros2_mode": ("--ros2-mode", ("ros2",)),
     "ros2_controller": ("--ros2-controller", ("ros2",)),
     "urdf": ("--urdf", ("sim", "ros", "ros2")),
@@ -52,8 +53,10 @@ def add_output_argument(parser) -> None:
     parser.add_argument("--sim-gui", action="store_true",
                         help="sim: show PyBullet's window (default: no window)")
     parser.add_argument("--ros-topic", metavar="TOPIC",
-                        help=f"ros, ros2 in state mode: the JointState topic (default "
-                             f"{DEFAULT_TOPIC}; the ROS 1 master is ROS_MASTER_URI)")
+                        help=f"ros: the JointState topic (default {DEFAULT_TOPIC}; the "
+                             "master is ROS_MASTER_URI)")
+    parser.add_argument("--ros2-topic", metavar="TOPIC",
+                        help=f"ros2 state mode: the JointState topic (default {DEFAULT_TOPIC})")
     parser.add_argument("--ros2-mode", choices=("controller", "state"),
                         help="ros2: controller (default: the trajectory to a ros2_control "
                              "joint_trajectory_controller, progress read from /joint_states) or "
@@ -71,8 +74,9 @@ def output_options(args) -> dict:
     """Constructor options of the chosen output; InputError for an option it does not use."""
     for attribute, (flag, outputs) in _OPTION_OUTPUTS.items():
         if getattr(args, attribute, None) and args.output not in outputs:
-            raise InputError(f"{flag} applies to --output {' or '.join(outputs)}, "
-                             f"not --output {args.output}")
+            allowed = " or ".join(outputs) if len(outputs) < 3 else \
+                f"{', '.join(outputs[:-1])} or {outputs[-1]}"
+            raise InputError(f"{flag} applies to --output {allowed}, not --output {args.output}")
     options = {}
     if args.output == "sim":
         options = {"gui": args.sim_gui}
@@ -85,17 +89,19 @@ def output_options(args) -> dict:
     elif args.output == "ros":
         options = {"topic": args.ros_topic or DEFAULT_TOPIC}
     elif args.output == "ros2":
-        mode = args.ros2_mode or "controller"
-        if args.ros_topic and mode != "state":
-            raise InputError("--ros-topic applies to --ros2-mode state (controller mode reads "
+        mode = getattr(args, "ros2_mode", None) or "controller"
+        topic = getattr(args, "ros2_topic", None)
+        controller = getattr(args, "ros2_controller", None)
+        if topic and mode != "state":
+            raise InputError("--ros2-topic applies to --ros2-mode state (controller mode reads "
                              "/joint_states and sends to /NAME/joint_trajectory)")
-        if args.ros2_controller and mode != "controller":
+        if controller and mode != "controller":
             raise InputError("--ros2-controller applies to --ros2-mode controller")
         options = {"mode": mode}
-        if args.ros2_controller:
-            options["controller"] = args.ros2_controller
-        if args.ros_topic:
-            options["topic"] = args.ros_topic
+        if controller:
+            options["controller"] = controller
+        if topic:
+            options["topic"] = topic
     if args.output in ("sim", "ros", "ros2"):
         if args.scene:
             options["scene"] = args.scene

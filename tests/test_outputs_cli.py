@@ -71,8 +71,14 @@ def test_the_output_starts_where_the_trajectory_was_planned_from(er50):
 @pytest.mark.parametrize("output, option, flag", [
     ("ros", {"sim_gui": True}, "--sim-gui applies to --output sim, not --output ros"),
     ("sim", {"ros_topic": "/x"}, "--ros-topic applies to --output ros, not --output sim"),
-    ("none", {"scene": "weld_cell"}, "--scene applies to --output sim or ros, not --output none"),
-    ("none", {"urdf": "urdf/er50.urdf"}, "--urdf applies to --output sim or ros"),
+    ("none", {"scene": "weld_cell"},
+     "--scene applies to --output sim, ros or ros2, not --output none"),
+    ("none", {"urdf": "urdf/er50.urdf"}, "--urdf applies to --output sim, ros or ros2"),
+    ("sim", {"ros2_controller": "arm"}, "--ros2-controller applies to --output ros2, not "
+     "--output sim"),
+    ("ros2", {"ros2_topic": "/x"}, "--ros2-topic applies to --ros2-mode state"),
+    ("ros2", {"ros2_mode": "state", "ros2_controller": "arm"},
+     "--ros2-controller applies to --ros2-mode controller"),
 ])
 def test_an_option_for_another_output_is_an_error(er50, output, option, flag):
     with pytest.raises(InputError, match=flag):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import threading
 import time
 
@@ -241,3 +242,16 @@ def test_state_mode_publishes_every_sample_in_order(er50, ros2_domain, tmp_path)
     finally:
         output.close()
         states.stop()
+
+
+def test_replay_on_ros2_reaches_the_controller_from_the_command_line(er50, controller, tmp_path):
+    from test_outputs_cli import run, short_seam
+
+    done, summary = run([sys.executable, "main.py", "replay", str(short_seam(tmp_path)),
+                         "--speed", "250", "--json", "--output", "ros2"])
+    assert done.returncode == 0, done.stderr
+    execution = summary["execution"]
+    assert execution["status"] == "completed", execution["message"]
+    assert execution["max_tracking_error_deg"] is not None
+    [message] = controller.wait_for(1)
+    assert len(message["points"]) == summary["samples"] == execution["samples_sent"]

@@ -86,7 +86,7 @@ class Ros2Mode(enum.Enum):
     STATE = "state"  # JointState samples (RViz 2 with robot_state_publisher)
 
 
-def _valid_name(text: str, what: str) -> str:
+def valid_name(text: str, what: str) -> str:
     if not text or len(text) > 200 or not all(c.isalnum() or c in "_/" for c in text) \
             or text[0].isdigit():
         raise InputError(f"{what} {text!r} is not a valid ROS 2 name (letters, digits, _ and /, "
@@ -107,8 +107,8 @@ class Ros2Output(Output):
         except ValueError:
             raise InputError(f"ROS 2 mode {mode!r}; allowed: "
                              f"{', '.join(m.value for m in Ros2Mode)}") from None
-        self.controller = _valid_name(controller.strip("/"), "controller name")
-        topic = _valid_name(topic, "topic")
+        self.controller = valid_name(controller.strip("/"), "controller name")
+        topic = valid_name(topic, "topic")
         self.topic = topic if topic.startswith("/") else "/" + topic
         super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
                          else scene, urdf=urdf, checks=PYBULLET_CHECKS)

@@ -1,0 +1,78 @@
+"""The ROS 2 side of the IK server: a child process run by the ROS 2 venv's Python.
+
+``python -m outputs.ros2.ik_node --name NAME`` subscribes ``/NAME/ik_request``
+(``std_msgs/String``, JSON), hands every request to the server's process
+(frame ``I``: its arrival time and text) and publishes the answers it is given
+(frame ``K``) on ``/NAME/ik_response``. The solver runs in the server's
+process (:mod:`outputs.ros2.ik_server`); only this one imports rclpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import threading
+import time
+
+from outputs.ros2 import protocol as p
+
+MAX_REQUEST_BYTES = 4096  # a request is a few hundred bytes; larger ones are refused whole
+DEPTH = 100
+
+
+def main(argv) -> int:
+    parser = argparse.ArgumentParser(prog="outputs.ros2.ik_node")
+    parser.add_argument("--name", required=True)
+    args = parser.parse_args(argv)
+    lock = threading.Lock()
+    out_fd = sys.stdout.fileno()
+
+    def send(kind: bytes, payload: bytes) -> None:
+        with lock:
+            p.write_all(out_fd, p.frame(kind, payload))
+
+    try:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        rclpy.init(args=[])
+        node = rclpy.create_node(f"{args.name}_server")
+        qos = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        publisher = node.create_publisher(String, f"/{args.name}/ik_response", qos)
+
+        def received(message) -> None:
+            now = time.monotonic()
+            data = message.data.encode()
+            if len(data) > MAX_REQUEST_BYTES:  # never forwarded: answered here
+                data = b'{"oversize": %d}' % len(data)
+            send(p.IK_REQUEST, p.doubles(now) + data)
+
+        node.create_subscription(String, f"/{args.name}/ik_request", received, qos)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        threading.Thread(target=executor.spin, daemon=True, name="ros2-spin").start()
+    except Exception as exc:
+        send(p.ERROR, f"{exc.__class__.__name__}: {exc}".encode())
+        return 1
+    send(p.READY, b"")
+    reader = p.FrameReader()
+    fd = sys.stdin.fileno()
+    try:
+        while True:
+            data = os.read(fd, 1 << 16)
+            if not data:
+                break
+            for kind, payload in reader.feed(data):
+                if kind == p.IK_ANSWER:
+                    publisher.publish(String(data=payload.decode()))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
