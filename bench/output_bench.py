@@ -282,6 +282,52 @@ def bench_costs(model, count: int = 2000) -> list[tuple[str, str]]:
     ]
 
 
+def bench_ros2_ik(model, count: int = 300) -> list[tuple[str, str]]:
+    """Round trips of IK requests from a client process through the real ros2-ik-server."""
+    import subprocess
+
+    from ros2_fixtures import start_ik_client
+
+    from outputs.ros2.ik_server import request_text
+
+    rng = np.random.default_rng(13)
+    lower, upper = model.limits[:, 0], model.limits[:, 1]
+    joints = rng.uniform(lower + 0.1 * (upper - lower), upper - 0.1 * (upper - lower),
+                         size=(count, model.n))
+    targets = model.fk(joints)
+    started = time.perf_counter()
+    for q, target in zip(joints, targets):
+        model.ik(target, q_current=q)
+    in_process_us = (time.perf_counter() - started) / count * 1e6
+    server = subprocess.Popen([sys.executable, str(ROOT / "main.py"), "ros2-ik-server",
+                               "--name", "bench_ik"], stdout=subprocess.PIPE, text=True)
+    try:
+        if "ready" not in server.stdout.readline():
+            return [("ROS 2 IK server", "not run: it did not start")]
+        client = start_ik_client(Path(tempfile.mkdtemp(prefix="output_bench_ik_")), "bench_ik",
+                                 [request_text(k, t, q) for k, (q, t)
+                                  in enumerate(zip(joints, targets))])
+        answers = client.wait_for(count, timeout_s=120)
+        client.stop()
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+        server.stdout.close()
+    answered = [a for a in answers if a["response"] is not None]
+    trips = np.array([(a["received_mono"] - a["sent_mono"]) * 1000 for a in answered[1:]])
+    solved = [a["response"]["solve_us"] for a in answered if a["response"]["solve_us"]]
+    ok = sum(a["response"]["status"] in ("ok", "near_singular") for a in answered)
+    return [
+        ("ROS 2 IK round trip p50 / p99 [ms]",
+         f"{np.median(trips):.2f} / {np.percentile(trips, 99):.2f} ({len(answered)} of {count} "
+         f"answered, {ok} solved; the first, discovery, left out)"),
+        ("goal median <= 5 ms", "met" if np.median(trips) <= 5 else "NOT met"),
+        ("IK in the server / in this process per request [us]",
+         f"{np.median(solved):.0f} / {in_process_us:.0f} (the round trip is "
+         f"{np.median(trips) * 1000 / in_process_us:.1f} x the solve here)"),
+    ]
+
+
 def bench_ros2(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
     from ros2_fixtures import session_domain
 
@@ -293,7 +339,19 @@ def bench_ros2(model, samples: int, rate_hz: float) -> list[tuple[str, str]]:
     domain, lock = session_domain()  # a domain of its own, as the tests have
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     try:
-        return bench_ros2_state(model, samples, rate_hz) + bench_ros2_controller(model)
+        return (bench_ros2_state(model, samples, rate_hz) + bench_ros2_controller(model)
+                + bench_ros2_ik(model))
+    finally:
+        lock.close()
+
+
+def bench_ros2_ik_only(model) -> list[tuple[str, str]]:
+    from ros2_fixtures import session_domain
+
+    domain, lock = session_domain()
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    try:
+        return bench_ros2_ik(model)
     finally:
         lock.close()
 
@@ -302,7 +360,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10000)
     parser.add_argument("--rate", type=float, default=250.0)
-    parser.add_argument("--parts", choices=("all", "ros2"), default="all")
+    parser.add_argument("--parts", choices=("all", "ros2", "ros2-ik"), default="all")
     args = parser.parse_args()
     model = load_robot("er50")
     rows = [("machine", f"{platform.processor() or platform.machine()}, "
@@ -313,7 +371,10 @@ def main() -> int:
         rows += bench_stepping(model)
         rows += bench_weld_replay(model)
         rows += bench_costs(model)
-    rows += bench_ros2(model, args.samples, args.rate)
+    if args.parts == "ros2-ik":
+        rows += bench_ros2_ik_only(model)
+    else:
+        rows += bench_ros2(model, args.samples, args.rate)
     rows.append(("load average (1 min) before / after, 2 cores shared",
                  f"{load_before:.2f} / {os.getloadavg()[0]:.2f}"))
     width = max(len(name) for name, _ in rows)

@@ -122,3 +122,10 @@ def ros2_domain():
         else:
             os.environ[key] = value
     handle.close()
+
+
+def start_ik_client(tmp_path: Path, name: str, requests: list[str]) -> Peer:
+    """An IK client sending ``requests`` (JSON texts) one at a time, once matched."""
+    path = tmp_path / f"ik-requests-{time.monotonic_ns()}.jsonl"
+    path.write_text("".join(text + "\n" for text in requests))
+    return Peer(tmp_path / f"ik-{time.monotonic_ns()}.jsonl", "ik", name, str(path))

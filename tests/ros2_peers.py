@@ -10,6 +10,10 @@
         to OUT as one JSON line.
     python tests/ros2_peers.py record joint_states|joint_trajectory TOPIC OUT.jsonl
         An independent subscriber writing every message it receives.
+    python tests/ros2_peers.py ik NAME REQUESTS.jsonl OUT.jsonl
+        An IK client: once /NAME/ik_request and /NAME/ik_response are matched, sends
+        each request (one JSON text a line), waits for the answer with its id (5 s)
+        and writes {"id", "sent_mono", "received_mono", "response"} per request.
 
 Both print "ready" once their topics exist and run until SIGTERM or the end of their
 input (the test process gone: no peer outlives its test run).
@@ -107,6 +111,46 @@ def record(node, kind: str, topic: str, out) -> None:
         node.create_subscription(JointTrajectory, topic, trajectory, RELIABLE)
 
 
+def ik_client(node, name: str, requests_path: str, out) -> None:
+    from std_msgs.msg import String
+
+    answers = {}
+    arrived = threading.Condition()
+
+    def received(message) -> None:
+        now = time.monotonic()
+        response = json.loads(message.data)
+        with arrived:
+            answers[response.get("id")] = (now, response)
+            arrived.notify_all()
+
+    publisher = node.create_publisher(String, f"/{name}/ik_request", RELIABLE)
+    node.create_subscription(String, f"/{name}/ik_response", received, RELIABLE)
+
+    def run() -> None:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and (
+                publisher.get_subscription_count() < 1
+                or node.count_publishers(f"/{name}/ik_response") < 1):
+            time.sleep(0.02)
+        time.sleep(0.2)  # the reverse direction's match settles
+        for line in open(requests_path).read().splitlines():
+            try:
+                request_id = json.loads(line).get("id")
+            except ValueError:
+                request_id = None  # not JSON: the server answers with no id
+            sent = time.monotonic()
+            publisher.publish(String(data=line))
+            with arrived:
+                arrived.wait_for(lambda request_id=request_id: request_id in answers, timeout=5.0)
+                got = answers.pop(request_id, None)
+            out.write(json.dumps({"id": request_id, "sent_mono": sent,
+                                  "received_mono": None if got is None else got[0],
+                                  "response": None if got is None else got[1]}) + "\n")
+
+    threading.Thread(target=run, daemon=True).start()
+
+
 def main(argv) -> int:
     rclpy.init(args=[])
     node = rclpy.create_node(f"test_{argv[0]}")
@@ -114,6 +158,8 @@ def main(argv) -> int:
     if argv[0] == "controller":
         controller(node, argv[1], argv[2].split(","), [float(v) for v in argv[3].split(",")],
                    out)
+    elif argv[0] == "ik":
+        ik_client(node, argv[1], argv[2], out)
     else:
         record(node, argv[1], argv[2], out)
     executor = SingleThreadedExecutor()

@@ -89,7 +89,7 @@ def _numbers(value, count: int, name: str, bound: float) -> np.ndarray:
 
 def answer(model, text: str) -> dict:
     """The response to one request text (never raises for a bad request)."""
-    request_id = None
+    request_id = _echoed_id(text)
     started = time.perf_counter()
     try:
         request_id, target, seed = parse_request(text, model.n)
@@ -107,6 +107,19 @@ def answer(model, text: str) -> dict:
             "joint_names": list(model.joint_names),
             "joints_rad": None if result.q is None else [float(v) for v in result.q],
             "solve_us": round(solve_us, 1)}
+
+
+def _echoed_id(text: str):
+    """The request's id when it has a valid one (echoed even in a bad request's answer)."""
+    try:
+        request = json.loads(text)
+    except ValueError:
+        return None
+    request_id = request.get("id") if isinstance(request, dict) else None
+    if isinstance(request_id, int | str) and not isinstance(request_id, bool) and \
+            len(str(request_id)) <= MAX_ID_CHARS:
+        return request_id
+    return None
 
 
 class IkServer:

@@ -122,7 +122,7 @@ class Ros2Output(Output):
         self._write_lock = threading.Lock()
         self._cond = threading.Condition()  # guards the reports and answers below
         self._lost_reason: str | None = None
-        self._reported: tuple[float, float, np.ndarray, np.ndarray] | None = None
+        self._latest: tuple[float, float, np.ndarray, np.ndarray] | None = None
         self._report_count = 0
         self._answers: dict[bytes, list[bytes]] = {}
         self._listeners: list[Callable[[float, float, np.ndarray, np.ndarray], None]] = []
@@ -130,7 +130,6 @@ class Ros2Output(Output):
         self._active: tuple[float, np.ndarray, np.ndarray] | None = None  # (t0, times, q)
         self._active_until = 0.0
         self._stream_error: float | None = None
-        self._published_reported = 0
         self._dropped_reported = 0
 
     @property
@@ -159,7 +158,7 @@ class Ros2Output(Output):
     def reported(self) -> tuple[float, float, np.ndarray, np.ndarray] | None:
         """The latest ``/joint_states`` report (stamp [s], arrival [s], q, qd), or None."""
         with self._cond:
-            return self._reported
+            return self._latest
 
     def counts(self) -> dict[str, int]:
         """The node's counts: matched subscribers, messages published, samples dropped late."""
@@ -222,7 +221,7 @@ class Ros2Output(Output):
     def _lost(self) -> str | None:
         if self._lost_reason is None and self._active is not None:
             with self._cond:
-                last = self._reported[1] if self._reported is not None else self._active[0]
+                last = self._latest[1] if self._latest is not None else self._active[0]
             silent = time.monotonic() - max(last, self._active[0])
             if silent > LOST_AFTER_S:
                 self._lost_reason = (f"no /joint_states for {silent:.2f} s while the "
@@ -416,7 +415,7 @@ class Ros2Output(Output):
                  else ["--topic", self.topic])
         self._lost_reason = None
         with self._cond:
-            self._reported = None
+            self._latest = None
             self._report_count = 0
             self._answers = {}
         self._dropped_reported = 0
@@ -492,7 +491,7 @@ class Ros2Output(Output):
             error = float(np.abs(q - expected).max())
             self._stream_error = max(self._stream_error or 0.0, error)
         with self._cond:
-            self._reported = (stamp, received, q, qd)
+            self._latest = (stamp, received, q, qd)
             self._report_count += 1
             listeners = list(self._listeners)
             self._cond.notify_all()
