@@ -129,9 +129,9 @@ def test_any_move_within_the_speed_limits_passes(er50, data):
 
 # --------------------------------------------------------------- outputs
 def test_make_output_knows_exactly_the_listed_names(er50):
-    assert OUTPUT_NAMES == ("none", "sim", "ros")
+    assert OUTPUT_NAMES == ("none", "sim", "ros", "ros2")
     assert make_output("none", er50).name == "none"
-    with pytest.raises(InputError, match="allowed: none, sim, ros"):
+    with pytest.raises(InputError, match="allowed: none, sim, ros, ros2"):
         make_output("rviz", er50)
 
 

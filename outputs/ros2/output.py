@@ -15,7 +15,8 @@ followed from ``/joint_states``:
 
 * the robot's position is measured, not declared: open waits for a publisher
   of ``/joint_states`` to be discovered (:data:`DISCOVERY_TIMEOUT_S`), for its
-  first message naming our joints (:data:`JOINT_STATES_TIMEOUT_S`), and for
+  first message naming our joints (:data:`JOINT_STATES_TIMEOUT_S` plus what
+  discovery left of its time: the publisher matches us in its own time), and for
   the controller's subscription; any of them missing is an OutputError; a trajectory whose first
   point is more than :data:`START_TOLERANCE_RAD` from the reported joints is
   refused, and one that starts there is held from its first point;
@@ -179,8 +180,12 @@ class Ros2Output(Output):
         self._start_node()
         try:
             if self.mode is Ros2Mode.CONTROLLER:
+                started = time.monotonic()
                 self._wait_source(DISCOVERY_TIMEOUT_S)
-                self._wait_report(JOINT_STATES_TIMEOUT_S, since=0)
+                # The publisher must also match our subscription (it learns of us in its own
+                # time): the discovery time left over is given to the first message too.
+                left = DISCOVERY_TIMEOUT_S - (time.monotonic() - started)
+                self._wait_report(JOINT_STATES_TIMEOUT_S + max(left, 0.0), since=0)
                 if not self._wait_matched(1, SUBSCRIBER_WAIT_S):
                     raise OutputError(f"/joint_states is published, but nothing subscribes to "
                                       f"{self.trajectory_topic} within {SUBSCRIBER_WAIT_S:g} s "
@@ -404,7 +409,7 @@ class Ros2Output(Output):
                 if remaining <= 0:
                     raise OutputError(
                         f"no /joint_states naming {', '.join(self.joint_names)} within "
-                        f"{timeout_s:g} s on ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"
+                        f"{timeout_s:.1f} s on ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}"
                         " (is it another robot's? is the controller running?)")
                 self._cond.wait(remaining)
 
