@@ -1,14 +1,13 @@
 """IK of a 7-joint arm over its redundancy: one end joint swept, the other six in closed form.
 
-Freezing the first or the last joint of a 7R chain leaves a 6R chain whose
-links are still MDH links (the frozen joint's transform joins the fixed
-frames). When that 6R chain has three consecutive intersecting axes at one
-end, :mod:`kinematics.analytic` solves it exactly with every branch: at the
-far end directly (a spherical wrist), at the near end after reversing the
-chain (the inverse of an MDH chain is again one, read backwards: see
-:func:`reversed_links`). The Franka Panda is the second case with J7 frozen
-(J1, J2, J3 meet in the shoulder); an S-R-S arm (KUKA iiwa) fits either way.
-The structure is read from the MDH table, not named per robot.
+Freezing the first or the last joint of a 7R chain leaves a 6R chain (the
+frozen joint's transform joins the target). When :mod:`kinematics.analytic`
+has a closed form for that chain (three consecutive axes meeting at either
+end, or three parallel ones: ``analytic.prepare_lines`` tells), it solves it
+exactly with every branch. The Franka Panda is a spherical base with J7
+frozen (J1, J2, J3 meet in the shoulder); an S-R-S arm (KUKA LWR) too; an
+arm on a turntable is a spherical wrist with J1 frozen. The structure is
+read from the chain's axes, not named per robot.
 
 For a target, the frozen joint takes a grid of values over its range plus
 the reference configuration's own value; every 6R solution of every sample is
@@ -34,7 +33,6 @@ import numpy as np
 from kinematics import analytic, kernel_cache, numeric_kernel  # noqa: F401
 from kinematics import numeric as numeric_settings
 from kinematics.analytic import batch as analytic_batch
-from kinematics.analytic.compat import geometry_of
 from kinematics.chain import MdhChain, rot_x_transform
 
 SWEEP_SAMPLES = 32  # frozen-joint values over its range (a 10.7 deg step on a Panda J7)
@@ -44,66 +42,42 @@ REFINE_PASSES = 2
 
 @dataclass(frozen=True)
 class InnerChain:
-    """The 6R chain left when one joint of a 7R arm is frozen, in the analytic kernel's terms."""
+    """The 6R chain left when one end joint of a 7R arm is frozen, prepared for the closed
+    form (:func:`kinematics.analytic.prepare_lines`)."""
 
     frozen: int  # index of the frozen joint in the 7R chain (0 or 6)
-    reverse: bool  # solved from the flange back to the base
-    joints: np.ndarray  # (6,) 7R joint index of each inner joint, in inner order
-    sign: float  # q_7R = sign * q_inner for every inner joint
-    geometry: tuple  # what analytic.arm_ik takes
-    case: int  # analytic.PositionCase
-    ranges: np.ndarray  # (3, 6): inner offsets, lower, upper [rad]
+    kind: analytic.ChainClass
+    joints: np.ndarray  # (6,) the other joints' 7R indices, in order
+    geometry: np.ndarray  # the flat geometry the compiled closed form reads
+    ranges: np.ndarray  # (3, 6): their offsets, lower, upper [rad]
+    # The 6R target for a world target T and a frozen value q: frozen last,
+    # left . T . right . Z(q)^-1 . outer; frozen first, outer . Z(q)^-1 . left . T . right
+    # (Z(q) = Rz(q + offset) Tz(d) of the frozen joint; the fixed frames and Rx Tx around).
+    left: np.ndarray
+    right: np.ndarray
+    outer: np.ndarray
 
 
-def _wrist_problem(alpha, a, d, names) -> str | None:
-    """Why the 6R chain's last three axes (``names``, 7R numbering) are no solvable spherical
-    wrist (the conditions :mod:`kinematics.analytic` solves), or None."""
-    eps = analytic.GEOMETRY_EPS
-    if abs(a[4]) > eps or abs(a[5]) > eps or abs(d[4]) > eps:
-        return f"{names} do not meet in a point"
-    if abs(math.sin(alpha[4])) < eps or abs(math.sin(alpha[5])) < eps:
-        return f"two of {names} are parallel"
-    return None
-
-
-def reversed_links(alpha, a, d, offset):
-    """MDH links of a chain read backwards: G^-1 for G = prod_k Rx(alpha_k) Tx(a_k) Rz(q_k +
-    offset_k) Tz(d_k) with alpha_0 = a_0 = 0.
-
-    Rz and Tz commute, so do Rx and Tx; G^-1 regroups as links with
-    alpha'_r = -alpha_{n-r}, a'_r = -a_{n-r} (r >= 1), d'_r = -d_{n-1-r},
-    and the joint variable q'_r = -q_{n-1-r} with offset'_r = -offset_{n-1-r}.
-    """
-    n = len(alpha)
-    alpha_r = np.concatenate([[0.0], -np.asarray(alpha)[:0:-1]])
-    a_r = np.concatenate([[0.0], -np.asarray(a)[:0:-1]])
-    return alpha_r, a_r, -np.asarray(d)[::-1].copy(), -np.asarray(offset)[::-1].copy(), n
-
-
-def inner_chain(chain: MdhChain, lower, upper, frozen: int, reverse: bool):
-    """The 6R chain with joint ``frozen`` fixed, or the reason it has no closed form here."""
+def inner_chain(chain: MdhChain, lower, upper, frozen: int) -> InnerChain | str:
+    """The 6R chain with end joint ``frozen`` fixed, or the reason it has no closed form."""
     keep = np.array([j for j in range(7) if j != frozen])
-    alpha, a = chain.alpha[keep].copy(), chain.a[keep].copy()
-    alpha[0] = a[0] = 0.0  # the first kept link's Rx Tx joins the fixed frame before it
-    d, offset = chain.d[keep], chain.offset[keep]
-    lo, up = np.asarray(lower)[keep], np.asarray(upper)[keep]
-    joints, sign = keep, 1.0
-    if reverse:
-        alpha, a, d, offset, _ = reversed_links(alpha, a, d, offset)
-        lo, up = -up[::-1], -lo[::-1]
-        joints, sign = keep[::-1].copy(), -1.0
-    names = ", ".join(f"J{j + 1}" for j in sorted(joints[3:]))
-    problem = _wrist_problem(alpha, a, d, names)
-    if problem is not None:
-        return problem
-    point = np.array([a[3], -math.sin(alpha[3]) * d[3], math.cos(alpha[3]) * d[3]])
-    position = analytic.classify_position_chain(alpha, a, d, point)
-    if position.case is analytic.PositionCase.DEGENERATE:
-        return "the other three axes are degenerate (two coincide)"
     eye = np.eye(4)
-    geometry = (np.cos(alpha), np.sin(alpha), a, d, position.point, eye, eye)
-    return InnerChain(frozen, reverse, joints, sign, geometry, int(position.case),
-                      np.vstack([offset, lo, up]))
+    alpha, a = chain.alpha[keep].copy(), chain.a[keep].copy()
+    first = np.linalg.inv(rot_x_transform(alpha[0], a[0]))
+    alpha[0] = a[0] = 0.0  # the first kept link's Rx Tx joins the fixed part (X below)
+    six = MdhChain(alpha, a, chain.d[keep], chain.offset[keep], eye, eye)
+    x_inv = np.linalg.inv(rot_x_transform(chain.alpha[frozen], chain.a[frozen]))
+    if frozen == 6:  # six = X_0^-1 pre^-1 T post^-1 Z_6^-1 X_6^-1
+        left, right, outer = first @ np.linalg.inv(chain.pre), np.linalg.inv(chain.post), x_inv
+    else:  # six = X_1^-1 Z_0^-1 X_0^-1 pre^-1 T post^-1
+        left, right, outer = x_inv @ np.linalg.inv(chain.pre), np.linalg.inv(chain.post), first
+    lines = analytic.lines_of_mdh(six)
+    prepared = analytic.prepare_lines(lines, six.offset)
+    if prepared is None:
+        return analytic.why_not(lines)
+    ranges = np.vstack([six.offset, np.asarray(lower)[keep], np.asarray(upper)[keep]])
+    return InnerChain(frozen, prepared.kind, keep, prepared.geometry, ranges, left, right,
+                      outer)
 
 
 def choose_inner_chain(chain: MdhChain, lower, upper) -> tuple[InnerChain | None, str]:
@@ -112,15 +86,13 @@ def choose_inner_chain(chain: MdhChain, lower, upper) -> tuple[InnerChain | None
         return None, f"the redundancy search is for 7-joint arms, this one has {len(chain.alpha)}"
     reasons = []
     for frozen in (6, 0):
-        for reverse in (False, True):
-            found = inner_chain(chain, lower, upper, frozen, reverse)
-            if isinstance(found, InnerChain):
-                end = "base" if reverse else "flange"
-                return found, (f"J{frozen + 1} swept, the other six in closed form "
-                               f"(three axes meet at the {end} end)")
-            reasons.append(f"J{frozen + 1} frozen, {found}")
-    return None, ("no frozen end joint leaves a closed-form 6R chain ("
-                  + "; ".join(dict.fromkeys(reasons)) + ")")
+        found = inner_chain(chain, lower, upper, frozen)
+        if isinstance(found, InnerChain):
+            names = ", ".join(f"J{j + 1}" for j in found.joints)
+            return found, (f"J{frozen + 1} swept, the other six ({names}) in closed form, "
+                           f"class: {found.kind.value}")
+        reasons.append(f"J{frozen + 1} frozen: {found}")
+    return None, "no frozen end joint leaves a closed-form 6R chain (" + "; ".join(reasons) + ")"
 
 
 # Any in-limit solution is nearer than any outside the limits.
@@ -140,18 +112,7 @@ class RedundantSolver:
         f = inner.frozen
         self._grid = np.linspace(self.lower[f], self.upper[f], SWEEP_SAMPLES)
         self._step = self._grid[1] - self._grid[0]
-        # The fixed transforms around the inner chain G (links with alpha_0 = a_0 = 0):
-        # frozen last, G = X_0^-1 pre^-1 T post^-1 Z_6(q)^-1 X_6^-1; frozen first,
-        # G = X_1^-1 Z_0(q)^-1 X_0^-1 pre^-1 T post^-1 (X_k = Rx(alpha_k) Tx(a_k)).
-        pre_inv, post_inv = np.linalg.inv(chain.pre), np.linalg.inv(chain.post)
-        x_inv = [np.linalg.inv(rot_x_transform(chain.alpha[k], chain.a[k])) for k in (0, 1, 6)]
-        if f == 6:
-            self._left, self._right, self._outer = x_inv[0] @ pre_inv, post_inv, x_inv[2]
-        else:
-            self._left, self._right, self._outer = x_inv[0] @ pre_inv, post_inv, x_inv[1]
         self._capacity = analytic.MAX_ARM_SOLUTIONS * _equivalents(inner.ranges)
-        # The closed form's flat geometry of the inner chain (kinematics.analytic.layout).
-        self._flat = geometry_of(inner.geometry, inner.case, inner.ranges)
 
     def solve(self, targets, q_ref, respect_limits: bool = True):
         """(N, 4, 4) world targets -> q (N, 8, 7) NaN-padded, labels (N, 8) (-1 absent) and
@@ -162,20 +123,19 @@ class RedundantSolver:
         targets = np.ascontiguousarray(targets, dtype=float).reshape(-1, 4, 4)
         q_ref = np.ascontiguousarray(q_ref, dtype=float)
         inner, f = self.inner, self.inner.frozen
-        ref_inner = inner.sign * q_ref[inner.joints] + inner.ranges[0]
+        ref_inner = q_ref[inner.joints] + inner.ranges[0]
         grid = np.append(self._grid, min(max(q_ref[f], self.lower[f]), self.upper[f]))
-        fixed = (self._left, self._right, self._outer, self.chain.d[f], self.chain.offset[f])
-        q, cost = sweep(self._flat, inner.case, inner.ranges, self._capacity,
-                        respect_limits, inner.joints, inner.sign, f, inner.reverse, fixed,
-                        targets, grid, self._step, ref_inner, q_ref, self.weight,
-                        self.lower[f], self.upper[f])
+        fixed = (inner.left, inner.right, inner.outer, self.chain.d[f], self.chain.offset[f])
+        q, cost = sweep(inner.geometry, inner.ranges, self._capacity, respect_limits,
+                        inner.joints, f, fixed, targets, grid, self._step, ref_inner, q_ref,
+                        self.weight, self.lower[f], self.upper[f])
         present = np.isfinite(cost)
         labels = np.where(present, np.arange(analytic.MAX_ARM_SOLUTIONS), -1)
         return q, labels, present & (cost < OUTSIDE_COST)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _inner_target(target, value, frozen, reverse, fixed, out):
+def _inner_target(target, value, frozen, fixed, out):
     """The inner chain's target for one world target and one frozen value, into out."""
     left, right, outer, d_f, offset_f = fixed
     middle = left @ target @ right
@@ -183,39 +143,33 @@ def _inner_target(target, value, frozen, reverse, fixed, out):
     z_inv = np.eye(4)  # (Rz(theta) Tz(d))^-1 = Tz(-d) Rz(-theta)
     z_inv[0, 0], z_inv[0, 1], z_inv[1, 0], z_inv[1, 1] = c, s, -s, c
     z_inv[2, 3] = -d_f
-    inner = middle @ z_inv @ outer if frozen == 6 else outer @ z_inv @ middle
-    if reverse:
-        for r in range(3):
-            for k in range(3):
-                out[r, k] = inner[k, r]
-        for r in range(3):
-            out[r, 3] = -(inner[0, r] * inner[0, 3] + inner[1, r] * inner[1, 3]
-                          + inner[2, r] * inner[2, 3])
-        out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
-    else:
-        out[:, :] = inner
+    out[:, :] = middle @ z_inv @ outer if frozen == 6 else outer @ z_inv @ middle
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen,
-                  reverse, fixed, target, values, ref_inner, q_ref, weight, best_q, best_cost):
+def _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, target,
+                  values, ref_inner, q_ref, weight, best_q, best_cost):
     """Solve the inner chain at each frozen value; keep per label the nearest full solution."""
     inner_targets = np.empty((values.shape[0], 4, 4))
     for k in range(values.shape[0]):
-        _inner_target(target, values[k], frozen, reverse, fixed, inner_targets[k])
+        _inner_target(target, values[k], frozen, fixed, inner_targets[k])
     q_inner = np.empty((values.shape[0], capacity, 6))
     labels = np.empty((values.shape[0], capacity), np.int64)
     within = np.empty((values.shape[0], capacity), np.bool_)
     scratch = analytic_batch.make_scratch(6)
     full = np.empty(7)
     for k in range(values.shape[0]):
+        # Always every branch, the limits applied here: the closed form's own in-limit
+        # pre-check drops valid solutions of a chain it re-derives (a spherical wrist behind
+        # a frozen first joint, measured), and its in-limit flags are right.
         count = analytic_batch.solve_pose(geometry, inner_targets[k], ref_inner, -1, ranges,
-                                          respect_limits, q_inner[k], labels[k], within[k],
-                                          scratch)
+                                          False, q_inner[k], labels[k], within[k], scratch)
         for s in range(count):
+            if respect_limits and not within[k, s]:
+                continue
             label = labels[k, s]
             for j in range(6):
-                full[joints[j]] = sign * q_inner[k, s, j]
+                full[joints[j]] = q_inner[k, s, j]
             full[frozen] = values[k]
             total = 0.0
             for j in range(7):
@@ -228,8 +182,8 @@ def _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign
 
 
 @numba.njit(cache=True, error_model="numpy")
-def sweep(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen, reverse,
-          fixed, targets, grid, step, ref_inner, q_ref, weight, lower_f, upper_f):
+def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, targets, grid, step,
+          ref_inner, q_ref, weight, lower_f, upper_f):
     """Per target: the coarse grid of frozen values, then REFINE_PASSES finer grids around
     the nearest solution so far. Returns q (N, 8, 7) NaN where a label has no solution and
     the cost (N, 8): weighted distance to q_ref, + OUTSIDE_COST outside the limits."""
@@ -238,8 +192,8 @@ def sweep(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen
     cost = np.full((targets.shape[0], n_labels), np.inf)
     values = np.empty(REFINE_SAMPLES)
     for p in range(targets.shape[0]):
-        _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen,
-                      reverse, fixed, targets[p], grid, ref_inner, q_ref, weight, q[p], cost[p])
+        _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fixed,
+                      targets[p], grid, ref_inner, q_ref, weight, q[p], cost[p])
         half = step
         for _ in range(REFINE_PASSES):
             nearest = np.argmin(cost[p])
@@ -247,9 +201,8 @@ def sweep(geometry, case, ranges, capacity, respect_limits, joints, sign, frozen
             for k in range(REFINE_SAMPLES):
                 value = centre - half + 2.0 * half * k / (REFINE_SAMPLES - 1)
                 values[k] = min(max(value, lower_f), upper_f)
-            _sweep_values(geometry, case, ranges, capacity, respect_limits, joints, sign,
-                          frozen, reverse, fixed, targets[p], values, ref_inner, q_ref, weight,
-                          q[p], cost[p])
+            _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fixed,
+                          targets[p], values, ref_inner, q_ref, weight, q[p], cost[p])
             half = 2.0 * half / (REFINE_SAMPLES - 1)
     return q, cost
 

@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinematics import redundant
 from kinematics.chain import MdhChain
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
 from robot_model import load_robot
@@ -51,6 +50,21 @@ def er50_on_a_turntable(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def ur5_on_a_turntable(tmp_path_factory):
+    """The toolbox's UR5 behind a rotary axis: with J7 frozen, three parallel axes (the UR
+    class of kinematics.analytic) rather than three meeting ones."""
+    import roboticstoolbox as rtb
+
+    ur5 = toolbox_dh_robot_joints(rtb.models.DH.UR5(), [(-350, 350)] * 6)
+    joints = [joint("turntable", 0.3, 0, 0.2, (-170, 170))] + ur5
+    for i, item in enumerate(joints):
+        item["name"] = f"j{i}"
+    path = write_robot(tmp_path_factory.mktemp("ur7"), "ur7", joints, convention="dh",
+                       home_deg=[0, 0, -90, 90, -90, -90, 0])
+    return load_robot(path)
+
+
+@pytest.fixture(scope="module")
 def no_structure(tmp_path_factory):
     """A 7R chain with generic offsets and twists: no three consecutive axes meet."""
     rng = np.random.default_rng(12)
@@ -77,32 +91,16 @@ def within(model, q):
 
 
 # ------------------------------------------------------------------ structure
-@settings(derandomize=True, max_examples=60, deadline=None)
-@given(params=st.lists(st.floats(-1.0, 1.0), min_size=42, max_size=42))
-def test_a_reversed_mdh_chain_is_the_inverse_chain(params):
-    """reversed_links against the toolbox: FK of the reversed links at -q (backwards) is the
-    inverse of the forward FK."""
-    import roboticstoolbox as rtb
-
-    p = np.array(params).reshape(7, 6)
-    alpha, a, d, offset, q = p[:, 0] * math.pi, p[:, 1], p[:, 2], p[:, 3] * math.pi, p[:, 4] * 3
-    alpha[0] = a[0] = 0.0
-    forward = rtb.DHRobot([rtb.RevoluteMDH(a=a[i], alpha=alpha[i], d=d[i], offset=offset[i])
-                           for i in range(7)])
-    alpha_r, a_r, d_r, offset_r, _ = redundant.reversed_links(alpha, a, d, offset)
-    backward = rtb.DHRobot([rtb.RevoluteMDH(a=a_r[i], alpha=alpha_r[i], d=d_r[i],
-                                            offset=offset_r[i]) for i in range(7)])
-    np.testing.assert_allclose(backward.ets().eval(-q[::-1]),
-                               np.linalg.inv(forward.ets().eval(q)), atol=1e-12)
-
-
-def test_the_frozen_joint_is_read_from_the_chain(panda, lwr4, er50_on_a_turntable, no_structure):
+def test_the_frozen_joint_is_read_from_the_chain(panda, lwr4, er50_on_a_turntable,
+                                                 ur5_on_a_turntable, no_structure):
     assert panda.ik_method is IKMethod.REDUNDANT
-    assert "J7 swept" in panda.ik_reason and "base end" in panda.ik_reason
+    assert "J7 swept" in panda.ik_reason and "spherical base" in panda.ik_reason
     assert lwr4.ik_method is IKMethod.REDUNDANT and "J7 swept" in lwr4.ik_reason
     assert er50_on_a_turntable.ik_method is IKMethod.REDUNDANT
     assert "J1 swept" in er50_on_a_turntable.ik_reason
-    assert "flange end" in er50_on_a_turntable.ik_reason
+    assert "spherical wrist" in er50_on_a_turntable.ik_reason
+    assert ur5_on_a_turntable.ik_method is IKMethod.REDUNDANT
+    assert "three parallel" in ur5_on_a_turntable.ik_reason
     assert no_structure.ik_method is IKMethod.NUMERIC
     assert "no frozen end joint" in no_structure.ik_reason
 
@@ -129,7 +127,8 @@ def test_the_panda_file_agrees_with_the_toolbox_panda(panda):
 
 
 # ------------------------------------------------------------------ success and accuracy
-@pytest.mark.parametrize("robot", ["panda", "lwr4", "er50_on_a_turntable"])
+@pytest.mark.parametrize("robot", ["panda", "lwr4", "er50_on_a_turntable",
+                                   "ur5_on_a_turntable"])
 def test_random_reachable_targets_are_solved_within_limits_to_1e_9(robot, request):
     model = request.getfixturevalue(robot)
     rng = np.random.default_rng(2026)
