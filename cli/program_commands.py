@@ -4,6 +4,14 @@
 including the collision check against the output's scene); nothing moves
 unless all of it passes, or ``--allow-partial`` runs the motions before the
 first failing line. Exit 0 completed, 1 infeasible or stopped, 2 bad input.
+
+While it runs (streaming on an output: sim, ros, or none with ``--realtime``)
+the operator may pause, resume and stop it: typed on stdin (``p``, ``r``, ``s``,
+each followed by Enter; not with ``--step``, which asks on stdin itself) or, for
+scripts, with signals (SIGUSR1 pauses, SIGUSR2 resumes, SIGINT stops). A pause
+stops the robot at once and holds it; resume regains where it stopped, then
+plans and runs the rest from that line (:mod:`programs.resume`, as the window
+does). A stdin that is not a terminal, or closed, ends only the typed commands.
 """
 
 from __future__ import annotations
@@ -50,6 +58,11 @@ def register(subparsers) -> None:
     run.add_argument("--allow-partial", action="store_true",
                      help="run the motions before the first line that cannot be planned")
     add_output_argument(run)
+    run.add_argument("--realtime", action="store_true",
+                     help="none: play in real time (pausable) instead of on a virtual clock")
+    run.add_argument("--trace", metavar="OUT.csv",
+                     help="write every sample as the output delivered it (monotonic clock "
+                          "[s], line, joints [deg]); needs sim, ros or none --realtime")
     run.add_argument("--export", metavar="OUT.csv", help="write the program's trajectory")
     run.add_argument("--plot", metavar="OUT.png", help="draw the program's joints against time")
     add_json_argument(run)
@@ -85,6 +98,16 @@ def run_program_command(args) -> int:
 
     instructions = read_program(args.program)
     inputs = parse_inputs(args.input)
+    if args.realtime and args.output != "none":
+        raise InputError(f"--realtime applies to --output none (--output {args.output} is "
+                         "real time already)")
+    if args.trace:
+        if args.output == "none" and not args.realtime:
+            raise InputError("--trace needs an output that streams: --output sim or ros, "
+                             "or --output none --realtime")
+        from atomic_file import writable_target
+
+        writable_target(args.trace)
     options = output_options(args)
     robot = args.robot or program_robot(instructions) or "er50"
     model = load_robot(robot)
@@ -115,8 +138,9 @@ def run_program_command(args) -> int:
         from programs.trajectory_plot import plot_trajectory
 
         plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
+    summary["pauses"] = []
     if plan.ok or (args.allow_partial and plan.items):
-        summary.update(_execute(args, model, plan, inputs, options))
+        summary.update(_execute(args, model, plan, inputs, options, program))
         if plan.slow_zones:  # the run's own sentence says the plan's warnings again
             lines = ", ".join(str(z.line) for z in plan.slow_zones)
             summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
@@ -124,24 +148,110 @@ def run_program_command(args) -> int:
     return _report(args, summary, plan.ok)
 
 
-def _execute(args, model, plan, inputs, options) -> dict:
+def _execute(args, model, plan, inputs, options, program) -> dict:
+    from programs.run_control import RunControl
     from programs.runner import RecordingIO, run_program
 
     io = RecordingIO(inputs=inputs)
     before = _ask if args.step else None
-    if args.output == "none":
-        result = run_program(plan, model, None, io, before=before)
-    else:
-        result = _run_on_output(args, model, plan, io, options, before)
-        if isinstance(result, dict):
-            return result
+    control = RunControl()
+    trace = [] if args.trace else None
+    replan = _replanner(args, model, program)
+    with _operator_commands(control, typed=not args.step):
+        if args.output == "none" and not args.realtime:
+            result = run_program(plan, model, None, io, before=before, control=control,
+                                 program=program, replan=replan(None))
+        else:
+            result = _run_on_output(args, model, plan, io, options, before, control, program,
+                                    replan, trace)
+            if isinstance(result, dict):
+                return result
+    if trace is not None:
+        _write_trace(Path(args.trace), model, trace)
     events = [{"t_s": round(e.t_s, 6), "line": e.line, "kind": e.kind, "name": e.name,
                "value": e.value} for e in result.events]
-    fields = {"duration_s": round(result.duration_s, 6), "events": events,
+    pauses = [{"line": p.line, "t_s": round(p.t_s, 6), "held_s": round(p.held_s, 6),
+               "regain_mm": round(p.regain_mm, 6)} for p in result.pauses]
+    fields = {"duration_s": round(result.duration_s, 6), "events": events, "pauses": pauses,
               "fraction": round(result.fraction * plan.fraction, 6)}
     if not result.ok or plan.ok:  # a partial run that completed stays the plan's infeasible
         fields.update(status=result.status.value, message=result.message, line=result.line)
     return fields
+
+
+def _replanner(args, model, program):
+    """replan(scene, urdf) -> (point, q) -> the rest of the program planned from a pause."""
+    from programs.plan import plan_program, with_collision_check
+    from programs.resume import rest_of_program
+
+    def with_scene(scene, urdf=None):
+        def replan(point, q):
+            rest = plan_program(model, rest_of_program(program, point), q, args.rate,
+                                args.override / 100.0, point.line)
+            return with_collision_check(model, rest, scene, urdf)
+        return replan
+    return with_scene
+
+
+class _operator_commands:
+    """While a run executes: ``p``/``r``/``s`` + Enter on stdin (when ``typed``), SIGUSR1
+    pause, SIGUSR2 resume, SIGINT stop (signals only in the main thread)."""
+
+    HELP = "while it runs: p Enter pauses, r Enter resumes, s Enter stops"
+
+    def __init__(self, control, typed: bool):
+        self.control, self.typed, self.previous = control, typed, {}
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for signum, action in ((signal.SIGUSR1, self.control.request_pause),
+                                   (signal.SIGUSR2, self.control.request_resume),
+                                   (signal.SIGINT, self.control.request_stop)):
+                self.previous[signum] = signal.signal(signum, lambda n, f, a=action: a())
+        if self.typed and sys.stdin is not None:
+            threading.Thread(target=self._read, args=(sys.stdin,), daemon=True,
+                             name="run commands").start()
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+        self.typed = False  # a line typed after the run is not a command of it
+        return False
+
+    def _read(self, stream) -> None:
+        actions = {"p": self.control.request_pause, "r": self.control.request_resume,
+                   "s": self.control.request_stop}
+        try:
+            for text in stream:  # ends at end of file; a closed stdin raises
+                if not self.typed:
+                    return
+                word = text.strip().lower()
+                if word in actions:
+                    actions[word]()
+                elif word:
+                    print(f"{word[:20]!r}: {self.HELP}", file=sys.stderr, flush=True)
+        except (OSError, ValueError, UnicodeDecodeError):
+            return
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def _write_trace(path, model, trace) -> None:
+    from atomic_file import write_text_atomically
+    from units import rad_to_deg
+
+    header = ",".join(["monotonic_s", "line", *(f"{n}_deg" for n in model.joint_names)])
+    rows = [",".join([f"{t:.6f}", str(line), *(f"{v:.6f}" for v in rad_to_deg(q))])
+            for t, line, q in trace]
+    write_text_atomically(path, "\n".join([header, *rows]) + "\n")
 
 
 def _warning_fields(zone) -> dict:
@@ -155,9 +265,8 @@ def _warning_fields(zone) -> dict:
             "message": zone.message}
 
 
-def _run_on_output(args, model, plan, io, options, before):
-    import signal
-    import threading
+def _run_on_output(args, model, plan, io, options, before, control, program, replan, trace):
+    import time
 
     from outputs import OutputError, make_output
     from programs.runner import run_program
@@ -178,19 +287,16 @@ def _run_on_output(args, model, plan, io, options, before):
             output.open(start_q=plan.start_q)
         except OutputError as exc:
             return {"status": "failed", "message": str(exc), "line": None}
-        stop = threading.Event()
-        previous = None
-        if threading.current_thread() is threading.main_thread():
-            def on_interrupt(signum, frame):
-                stop.set()
-                output.stop()
 
-            previous = signal.signal(signal.SIGINT, on_interrupt)
-        try:
-            return run_program(plan, model, output, io, before=before, stopped=stop.is_set)
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
+        def on_sample(line, q):
+            trace.append((time.monotonic(), line, q.copy()))
+
+        # said once the robot is about to move (a script waits for it before signalling)
+        print(f"running {Path(args.program).name} on {args.output}: {_operator_commands.HELP}"
+              " (or SIGUSR1 pause, SIGUSR2 resume, Ctrl-C stop)", file=sys.stderr, flush=True)
+        return run_program(plan, model, output, io, before=before, control=control,
+                           program=program, replan=replan(output.scene, output.urdf_path),
+                           on_sample=None if trace is None else on_sample, say=_say)
     finally:
         output.close()
         if hasattr(io, "close"):
@@ -215,6 +321,9 @@ def _report(args, summary, planned_ok) -> int:
         for event in summary["events"]:
             print(f"  {event['t_s']:8.2f} s  line {event['line']:4d}  {event['kind']} "
                   f"{event['name']} {event['value']}")
+        for pause in summary.get("pauses", []):
+            print(f"  paused at {pause['t_s']:.2f} s for {pause['held_s']:.2f} s, went on "
+                  f"from line {pause['line']} (regained {pause['regain_mm']:.1f} mm)")
         if summary["warnings"]:
             lines = ", ".join(str(w["line"]) for w in summary["warnings"])
             print(f"warnings: {len(summary['warnings'])} zone(s) below half the programmed "

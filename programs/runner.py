@@ -15,6 +15,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from programs.plan import Motion, ProgramPlan, TimedEvent
 from programs.resolve import EventKind
 
@@ -28,6 +30,7 @@ class RunStatus(enum.Enum):
     TIMED_OUT = "timed_out"  # a waitdi's input did not come
     REJECTED = "rejected"  # the safety gate or the collision check refused a motion
     FAILED = "failed"  # the output failed
+    INFEASIBLE = "infeasible"  # after a pause: the path or the rest cannot be planned
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class RunResult:
     events: tuple[RecordedEvent, ...]
     duration_s: float
     fraction: float  # share of the program's items done
+    pauses: tuple = ()  # RecordedPause, in order
 
     @property
     def ok(self) -> bool:
@@ -90,16 +94,34 @@ class VirtualClock:
         self.now += max(seconds, 0.0)
 
 
+@dataclass(frozen=True)
+class RecordedPause:
+    line: int | None  # the line it goes on from
+    t_s: float  # when it paused, on the run's clock [s]
+    held_s: float  # how long it held [s]
+    regain_mm: float  # how far the resume brought the TCP back (0: it had not moved)
+
+
 def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, sleep=None,
                 before: Callable[[object], bool] | None = None,
                 on_line: Callable[[int], None] | None = None,
-                stopped: Callable[[], bool] = lambda: False) -> RunResult:
+                stopped: Callable[[], bool] = lambda: False,
+                control=None, program=None, replan=None,
+                on_sample: Callable[[int, object], None] | None = None,
+                say: Callable[[str], None] = lambda text: None) -> RunResult:
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each item (the step mode; False stops);
     ``on_line(line)`` hears the current line; ``stopped()`` is polled between items
-    and while waiting.
+    and while waiting; ``on_sample(line, q)`` hears every sample the output delivered.
+    ``control`` (:class:`programs.run_control.RunControl`): a pause stops the output at
+    once and holds until resume or stop; resume regains the stop pose when the robot is
+    no longer there (:mod:`programs.resume`), then ``replan(point, q)`` plans the rest of
+    ``program`` from the pause's line (a ProgramPlan) and the run goes on with it;
+    ``say(text)`` hears the pause and the resume.
     """
+    from programs import resume as pausing
+
     io = RecordingIO() if io is None else io
     virtual = None
     if output is None and clock is None:
@@ -109,49 +131,136 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     sleep = time.sleep if sleep is None else sleep
     t0 = clock()
     events: list[RecordedEvent] = []
-    items = plan.items
+    pauses: list[RecordedPause] = []
+    items = list(plan.items)
+    base, share = 0.0, 1.0  # of the program done before the current items, and their share
+    q_now = plan.start_q
+    halted = stopped if control is None else (lambda: stopped() or control.halted())
+
+    def pausing_now() -> bool:
+        return control is not None and control.pause_pending and not control.stop_requested
+    if control is not None:
+        control.output = output
 
     def result(status, message, line, done):
         return RunResult(status, message, line, tuple(events), clock() - t0,
-                         done / max(len(items), 1))
+                         base + share * done / max(len(items), 1), tuple(pauses))
 
-    for done, item in enumerate(items):
-        line = item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])
-        if stopped() or (before is not None and not before(item)):
-            return result(RunStatus.STOPPED, f"Stopped before line {line}.", line, done)
-        if on_line is not None:
-            on_line(line)
-        if isinstance(item, Motion):
-            failure = _move(item, model, output, on_line, virtual)
+    def pause(point, done):
+        """Hold, then regain and replan: (new items, None) or (None, the RunResult)."""
+        nonlocal q_now
+        control.take_pause()
+        t_pause, held_from = clock() - t0, time.monotonic()
+        held_q = q_now if output is None else output.status().last_q  # the last sent
+        say(f"Paused at line {point.line}; holding position." if point.line is not None
+            else "Paused after the last line; holding position.")
+        resumed = control.wait_resume(time.sleep)  # real time, even on a virtual clock
+        held_s = time.monotonic() - held_from
+        if not resumed:
+            pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+            return None, result(RunStatus.STOPPED, f"Stopped while paused at line "
+                                f"{point.line}.", point.line, done)
+        # where the output holds now (a robot that lags the stream converges to it; the next
+        # stream must start there); away from the stop pose only if something moved it
+        q = held_q if output is None else output.status().last_q
+        regain_mm = 0.0 if q is None else pausing.regain_distance_mm(model, q, point)
+        say(f"Resuming: regaining {regain_mm:.1f} mm, then on from line {point.line}.")
+        if q is not None and pausing.off_path(model, q, point):
+            back = pausing.regain_plan(model, q, point, pausing.REGAIN_SPEED_MM_S)
+            if not back.ok:
+                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+                return None, result(RunStatus.INFEASIBLE, f"The path cannot be regained: "
+                                    f"{back.message}", point.line, done)
+            failure = _move(Motion(back.trajectory, np.full(len(back.trajectory), point.line),
+                                   0.0), model, output, None, virtual, on_sample)
             if failure is not None:
-                status, message = failure
-                return result(status, f"Line {line}: {message}", line, done)
-            continue
-        event = item.event
-        t = clock() - t0
-        if event.kind is EventKind.WAIT:
-            if not _wait(event.duration_s, clock, sleep, stopped):
-                return result(RunStatus.STOPPED, f"Stopped while waiting at line {line}.",
-                              line, done)
-        elif event.kind is EventKind.WAITDI:
-            outcome = _wait_input(event, io, clock, sleep, stopped)
-            if outcome is not None:
+                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+                return None, result(failure[0], f"Regaining the path: {failure[1]}",
+                                    point.line, done)
+            q = back.trajectory.q[-1]
+        pauses.append(RecordedPause(point.line, t_pause, held_s,
+                                    regain_mm if pausing.off_path(model, held_q, point)
+                                    or regain_mm > 0.0 else 0.0))
+        if point.line is None:
+            return [], None
+        rest = replan(point, q)
+        if not rest.ok:
+            return None, result(RunStatus.INFEASIBLE, f"The rest of the program from line "
+                                f"{point.line}: {rest.message}", rest.line, done)
+        q_now = q
+        return list(rest.items), None
+
+    done = 0
+    while done < len(items):
+        item = items[done]
+        line = item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])
+        point = None
+        if control is not None and control.pause_pending:
+            point = pausing.paused_before(model, line, q_now)
+        elif stopped() or (control is not None and control.stop_requested) or (
+                before is not None and not before(item)):
+            return result(RunStatus.STOPPED, f"Stopped before line {line}.", line, done)
+        if point is None:
+            if on_line is not None:
+                on_line(line)
+            if isinstance(item, Motion):
+                failure = _move(item, model, output, on_line, virtual, on_sample)
+                if failure is None:
+                    q_now = item.trajectory.q[-1]
+                    done += 1
+                    continue
+                status, message, _ = failure
+                if not (status is RunStatus.STOPPED and pausing_now()):
+                    return result(status, f"Line {line}: {message}", line, done)
+                point = pausing.paused_in_motion(model, program, item, failure[2],
+                                                 output.status().last_q)
+            else:
+                outcome = _event(item, io, clock, sleep, halted, events, t0, pausing_now)
+                if outcome is None:
+                    done += 1
+                    continue
                 status, message = outcome
-                events.append(RecordedEvent(t, line, event.kind.value, event.name,
-                                            event.value))
-                return result(status, f"Line {line}: {message}", line, done)
-        elif event.kind is EventKind.SET:
-            io.set_output(event.name, event.value)
-        elif event.kind is EventKind.ARC:
-            io.set_arc(event.value)
-        events.append(RecordedEvent(t, line, event.kind.value, event.name,
-                                    event.duration_s if event.kind is EventKind.WAIT
-                                    else event.value))
+                if not pausing_now():
+                    return result(status, message.format(line=line), line, done)
+                point = pausing.paused_before(model, line, q_now)
+        base += share * done / max(len(items), 1)
+        share = 1.0 - base
+        rest, stop = pause(point, done)
+        if stop is not None:
+            return stop
+        items, done = rest, 0
     return result(RunStatus.COMPLETED, f"Program completed in {clock() - t0:.2f} s.", None,
                   len(items))
 
 
-def _move(item: Motion, model, output, on_line, virtual):
+def _event(item: TimedEvent, io, clock, sleep, halted, events, t0, pausing_now):
+    """Carry out an event: None when done, else (status, message with ``{line}``)."""
+    event = item.event
+    line = event.line
+    t = clock() - t0
+    if event.kind is EventKind.WAIT:
+        if not _wait(event.duration_s, clock, sleep, halted):
+            return RunStatus.STOPPED, "Stopped while waiting at line {line}."
+    elif event.kind is EventKind.WAITDI:
+        outcome = _wait_input(event, io, clock, sleep, halted)
+        if outcome is not None:
+            status, message = outcome
+            if not (status is RunStatus.STOPPED and pausing_now()):  # a pause waits again
+                events.append(RecordedEvent(t, line, event.kind.value, event.name,
+                                            event.value))
+            return status, f"Line {{line}}: {message}"
+    elif event.kind is EventKind.SET:
+        io.set_output(event.name, event.value)
+    elif event.kind is EventKind.ARC:
+        io.set_arc(event.value)
+    events.append(RecordedEvent(t, line, event.kind.value, event.name,
+                                event.duration_s if event.kind is EventKind.WAIT
+                                else event.value))
+    return None
+
+
+def _move(item: Motion, model, output, on_line, virtual, on_sample=None):
+    """None when the motion is done, else (status, message, samples delivered)."""
     trajectory = item.trajectory
     if output is None:
         from outputs.safety_gate import SafetyError, SafetyGate
@@ -161,7 +270,7 @@ def _move(item: Motion, model, output, on_line, virtual):
         try:
             gate.check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
         except SafetyError as exc:
-            return RunStatus.REJECTED, f"the safety gate refuses the motion: {exc}"
+            return RunStatus.REJECTED, f"the safety gate refuses the motion: {exc}", 0
         if on_line is not None:
             for line in _changes(item.lines):
                 on_line(line)
@@ -170,17 +279,19 @@ def _move(item: Motion, model, output, on_line, virtual):
     lines = item.lines
     last = [int(lines[0])]
 
-    def on_sample(k, t, q):
+    def sample(k, t, q):
         if on_line is not None and int(lines[k]) != last[0]:
             last[0] = int(lines[k])
             on_line(last[0])
+        if on_sample is not None:
+            on_sample(int(lines[k]), q)
 
-    streamed = output.stream(trajectory, on_sample=on_sample)
+    streamed = output.stream(trajectory, on_sample=sample)
     if streamed.ok:
         return None
     status = {"stopped": RunStatus.STOPPED, "rejected": RunStatus.REJECTED}.get(
         streamed.status.value, RunStatus.FAILED)
-    return status, streamed.message
+    return status, streamed.message, streamed.samples_sent
 
 
 def _changes(lines):

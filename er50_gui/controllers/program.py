@@ -23,17 +23,13 @@ import re
 import time
 from pathlib import Path
 
-import numpy as np
-
 from er50_gui.controllers import program_edits
 from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
-from units import m_to_mm, mm_to_m
+from programs import resume as pausing
 
-REGAIN_SPEED_MM_S = 25.0
-ON_PATH_M = 1e-6
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
 
@@ -81,9 +77,7 @@ class ProgramController:
         self._steps_left: int | None = None  # None: run on; n: pause after n instructions
         self._deadline: float | None = None
         self._pausing = False
-        self._resume_line: int | None = None
-        self._resume_via = None  # (line, via [m]) for a MoveC stopped mid-arc
-        self._stop_pose: np.ndarray | None = None
+        self._paused_at: pausing.PausePoint | None = None  # where Resume goes on from
         self._ros = None  # programs.ros_io.RosIO, made when the ros output first needs it
 
     # ------------------------------------------------------------ file
@@ -160,13 +154,10 @@ class ProgramController:
         from programs.plan import plan_program
 
         model, q = self.runner.model, self.runner.q.copy()
-        program = self.program if program is None else program
+        program = pausing.rest_of_program(self.program if program is None else program,
+                                          fine=fine)
         start = self.from_line if from_line is None else from_line
         override = settings.speed_percent / 100.0
-        if fine:
-            program = dataclasses.replace(program, steps=tuple(
-                dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s
-                for s in program.steps))
 
         output = self.runner.output
         scene = getattr(output, "scene", None)
@@ -285,11 +276,9 @@ class ProgramController:
                 self._advance()
             return
         if outcome.status is MotionStatus.STOPPED and self._pausing:
-            k = max(min(outcome.samples_done, len(item.lines)) - 1, 0)
-            self.current_line = int(item.lines[k])
-            self._resume_line = self.current_line
-            self._resume_via = self._rest_of_arc(item, k)
-            self._stop_pose = self.runner.model.fk(self.runner.q)
+            self._paused_at = pausing.paused_in_motion(self.runner.model, self.program, item,
+                                                       outcome.samples_done, self.runner.q)
+            self.current_line = self._paused_at.line
             self._pausing = False
             self.state = ProgramState.PAUSED
             self.log.say(Level.INFO, f"Paused at line {self.current_line}. You may jog; Resume "
@@ -298,18 +287,6 @@ class ProgramController:
             return
         self._finish(f"Program stopped at line {self.current_line}: {outcome.message}",
                      Level.WARNING)
-
-    def _rest_of_arc(self, item, k):
-        """A via point on the rest of a MoveC stopped at sample k: keeps the circle."""
-        from programs.resolve import MoveKind
-
-        move = self.move_at(self.current_line)
-        if move is None or move.kind is not MoveKind.MOVEC:
-            return None
-        rest = np.flatnonzero(item.lines[k:] == self.current_line) + k
-        if len(rest) < 3:
-            return None
-        return self.current_line, np.asarray(item.trajectory.tcp[rest[len(rest) // 2]])
 
     def poll(self) -> None:
         """Waits: a wait's time, a waitdi's input (or its timeout)."""
@@ -348,13 +325,12 @@ class ProgramController:
         return True
 
     def _paused_at_boundary(self) -> None:
-        self._resume_line = self._next_line()
-        self._resume_via = None
-        self._stop_pose = self.runner.model.fk(self.runner.q)
+        self._paused_at = pausing.paused_before(self.runner.model, self._next_line(),
+                                                self.runner.q)
         self.state = ProgramState.PAUSED
-        self.current_line = self._resume_line
+        self.current_line = self._paused_at.line
         self.revision += 1
-        if self._resume_line is None:
+        if self._paused_at.line is None:
             self._finish("Program completed.", Level.INFO)
 
     def _next_line(self) -> int | None:
@@ -373,9 +349,7 @@ class ProgramController:
         return self._resume_after_pause()
 
     def _resume_after_pause(self) -> bool:
-        here = self.runner.model.fk(self.runner.q)
-        if np.linalg.norm(here[:3, 3] - self._stop_pose[:3, 3]) > ON_PATH_M or not np.allclose(
-                here[:3, :3], self._stop_pose[:3, :3], atol=1e-7):
+        if pausing.off_path(self.runner.model, self.runner.q, self._paused_at):
             return self._regain()
         return self._replan_rest()
 
@@ -383,15 +357,12 @@ class ProgramController:
         settings = self.settings.settings("resumed")
         if settings is None:
             return False
-        model, q, goal = self.runner.model, self.runner.q.copy(), self._stop_pose.copy()
-        distance_mm = float(m_to_mm(np.linalg.norm(model.fk(q)[:3, 3] - goal[:3, 3])))
-        speed = min(REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
+        model, q, point = self.runner.model, self.runner.q.copy(), self._paused_at
+        distance_mm = pausing.regain_distance_mm(model, q, point)
+        speed = min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
 
         def plan():
-            from trajectory_planner import plan_movel
-
-            return plan_movel(model, q, goal, float(mm_to_m(speed)),
-                              speed_override=settings.speed_percent / 100.0)
+            return pausing.regain_plan(model, q, point, speed, settings.speed_percent / 100.0)
 
         def regained(outcome: MotionOutcome) -> None:
             self.state = ProgramState.PAUSED
@@ -411,19 +382,14 @@ class ProgramController:
         return True
 
     def _replan_rest(self) -> bool:
-        if self._resume_line is None:
+        point = self._paused_at
+        if point.line is None:
             self._finish("Program completed.", Level.INFO)
             return False
-        program = self.program
-        if self._resume_via is not None:
-            line, via = self._resume_via
-            program = dataclasses.replace(program, steps=tuple(
-                dataclasses.replace(s, via=via) if getattr(s, "line", None) == line and
-                getattr(s, "via", None) is not None else s for s in program.steps))
         self.state = ProgramState.IDLE
         return self._plan_then("planning the rest of the program", self._begin,
-                               fine=self._steps_left is not None, from_line=self._resume_line,
-                               program=program)
+                               fine=self._steps_left is not None, from_line=point.line,
+                               program=pausing.rest_of_program(self.program, point))
 
     def _ros_io(self):
         """With the ros output, the program's I/O on ROS topics (:mod:`programs.ros_io`)."""
@@ -502,10 +468,7 @@ class ProgramController:
             self.check()
 
     def move_at(self, line):
-        if self.program is None:
-            return None
-        return next((s for s in self.program.steps if getattr(s, "line", None) == line and
-                     hasattr(s, "flange_from_tcp")), None)
+        return pausing.move_at(self.program, line)
 
     def cell(self):
         from programs.cell import load_cell

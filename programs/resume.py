@@ -1,0 +1,100 @@
+"""Pause and resume of a running program, display-free: shared by the window and ``run``.
+
+A pause stops the robot at once and remembers where (:class:`PausePoint`): the
+line to go on from, the TCP pose it stopped at and, on a MoveC, a via point on
+the rest of its arc. Resume first regains that pose when the robot is no longer
+there (:func:`regain_plan`: a slow MoveL back, the operator may have jogged),
+then plans the rest of the program from that line, from where the robot is
+(:func:`rest_of_program`): the TCP goes on along the same line, or on the same
+circle (the rest of the arc's samples give the new via point).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from programs.plan import Motion
+from programs.resolve import MoveKind
+from units import m_to_mm, mm_to_m
+
+# The regain's TCP speed at most [mm/s].
+REGAIN_SPEED_MM_S = 25.0
+# Closer than this to the stop pose [m] (and the same orientation) needs no regain.
+ON_PATH_M = 1e-6
+
+
+@dataclass(frozen=True)
+class PausePoint:
+    line: int | None  # the line to go on from; None: nothing left
+    stop_pose: np.ndarray  # (4, 4) world -> TCP of the model where it stopped
+    via: tuple[int, np.ndarray] | None = None  # (line, via [m]) for a MoveC stopped mid-arc
+
+
+def paused_in_motion(model, program, item: Motion, samples_done: int, q) -> PausePoint:
+    """Stopped after ``samples_done`` samples of ``item``, holding joints q [rad]."""
+    k = max(min(samples_done, len(item.lines)) - 1, 0)
+    line = int(item.lines[k])
+    return PausePoint(line, model.fk(q), rest_of_arc(program, item, k, line))
+
+
+def paused_before(model, line: int | None, q) -> PausePoint:
+    """Paused between items, before ``line`` (None: after the last)."""
+    return PausePoint(line, model.fk(q))
+
+
+def rest_of_arc(program, item: Motion, k: int, line: int):
+    """A via point on the rest of a MoveC stopped at sample k: keeps the circle."""
+    move = move_at(program, line)
+    if move is None or move.kind is not MoveKind.MOVEC:
+        return None
+    rest = np.flatnonzero(item.lines[k:] == line) + k
+    if len(rest) < 3:
+        return None
+    return line, np.asarray(item.trajectory.tcp[rest[len(rest) // 2]])
+
+
+def move_at(program, line):
+    """The move on ``line`` (None: none there)."""
+    if program is None:
+        return None
+    return next((s for s in program.steps if getattr(s, "line", None) == line and
+                 hasattr(s, "flange_from_tcp")), None)
+
+
+def off_path(model, q, point: PausePoint) -> bool:
+    """Whether joints q [rad] put the TCP away from where the program paused."""
+    here = model.fk(q)
+    return bool(np.linalg.norm(here[:3, 3] - point.stop_pose[:3, 3]) > ON_PATH_M
+                or not np.allclose(here[:3, :3], point.stop_pose[:3, :3], atol=1e-7))
+
+
+def regain_distance_mm(model, q, point: PausePoint) -> float:
+    return float(m_to_mm(np.linalg.norm(model.fk(q)[:3, 3] - point.stop_pose[:3, 3])))
+
+
+def regain_plan(model, q, point: PausePoint, speed_mm_s: float, speed_override: float = 1.0):
+    """A MoveL from joints q [rad] back to the stop pose at ``speed_mm_s`` (at most
+    :data:`REGAIN_SPEED_MM_S`): a PlanResult."""
+    from trajectory_planner import plan_movel
+
+    speed = min(REGAIN_SPEED_MM_S, speed_mm_s)
+    return plan_movel(model, q, point.stop_pose.copy(), float(mm_to_m(speed)),
+                      speed_override=speed_override)
+
+
+def rest_of_program(program, point: PausePoint | None = None, fine: bool = False):
+    """The program to plan on from a pause (a MoveC stopped mid-arc through the rest of its
+    arc), every move fine when ``fine`` (stepping); plan it ``from_line=point.line``."""
+    if point is not None and point.via is not None:
+        line, via = point.via
+        program = dataclasses.replace(program, steps=tuple(
+            dataclasses.replace(s, via=via) if getattr(s, "line", None) == line and
+            getattr(s, "via", None) is not None else s for s in program.steps))
+    if fine:
+        program = dataclasses.replace(program, steps=tuple(
+            dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s
+            for s in program.steps))
+    return program

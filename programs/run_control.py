@@ -1,0 +1,56 @@
+"""Pause, resume and stop requests for a running program, from another thread or a signal.
+
+Plain attributes, polled by the runner: a signal handler may set them at any
+moment (no lock it could meet half-held). A pause stops the output at once
+(its stream ends before its next sample and holds the last one sent).
+"""
+
+from __future__ import annotations
+
+# How often a paused run looks for resume or stop [s].
+PAUSED_POLL_S = 0.02
+
+
+class RunControl:
+    def __init__(self):
+        self.output = None  # the output streaming, stopped at once by a pause or a stop
+        self.pause_pending = False  # asked, not yet taken by the runner
+        self.paused = False
+        self.stop_requested = False
+        self._resume = False
+
+    def request_pause(self) -> None:
+        if self.stop_requested or self.paused:
+            return
+        self._resume = False
+        self.pause_pending = True
+        if self.output is not None:
+            self.output.stop()
+
+    def request_resume(self) -> None:
+        """Ends a pause (said before one: nothing)."""
+        if self.paused:
+            self._resume = True
+
+    def request_stop(self) -> None:
+        self.stop_requested = True
+        if self.output is not None:
+            self.output.stop()
+
+    def take_pause(self) -> None:
+        """The runner has stopped for the pause."""
+        self.pause_pending, self.paused, self._resume = False, True, False
+
+    def wait_resume(self, sleep) -> bool:
+        """Hold until resume (True) or stop (False) is asked."""
+        while not self.stop_requested:
+            if self._resume:
+                self.paused, self._resume = False, False
+                return True
+            sleep(PAUSED_POLL_S)
+        self.paused = False
+        return False
+
+    def halted(self) -> bool:
+        """Whether the runner should leave what it waits on (a pause or a stop asked)."""
+        return self.pause_pending or self.stop_requested

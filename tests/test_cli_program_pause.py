@@ -1,0 +1,231 @@
+"""``run`` paused and resumed from the command line, in real processes: signals for scripts,
+``p``/``r``/``s`` typed on a piped stdin; the samples the output delivered (``--trace``) show
+the hold, the regain and the rest."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from units import pose_to_operator
+
+ROOT = Path(__file__).resolve().parent.parent
+PERIOD_S = 0.01  # the default 100 Hz
+
+
+@pytest.fixture(scope="module")
+def program(tmp_path_factory, er50):
+    """Two lines and a blended corner near home, an event between them: about 6.7 s."""
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+
+    def pose(dx=0.0, dy=0.0, dz=0.0):
+        return "[" + ", ".join(f"{v:.4f}" for v in (xyz[0] + dx, xyz[1] + dy, xyz[2] + dz,
+                                                      *rpy)) + "]"
+
+    path = tmp_path_factory.mktemp("pause") / "p.weld"
+    path.write_text(f"speed 100\nmovel p={pose(0, 200)}\nset do=x value=1\n"
+                    f"movel p={pose(0, 200, -200)} zone=20\nmovel p={pose(-100, 0, -200)}\n")
+    return str(path)
+
+
+def start(program, trace, *extra, stdin=subprocess.DEVNULL):
+    return subprocess.Popen([sys.executable, "main.py", "run", program, "--trace", str(trace),
+                             "--json", *extra], cwd=ROOT, stdin=stdin, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def said(process, starts: str, timeout_s: float = 120.0) -> str:
+    """The child's next stderr line that starts so (waiting for it)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = process.stderr.readline()
+        if line.startswith(starts):
+            return line
+        assert line, f"the run ended before saying {starts!r}"
+    raise AssertionError(f"no {starts!r} within {timeout_s} s")
+
+
+def finished(process) -> tuple[int, dict, str]:
+    if process.stdin is not None and process.stdin.closed:
+        process.stdin = None  # closed by the test: nothing more to send
+    out, err = process.communicate(timeout=120)
+    return process.returncode, json.loads(out), err
+
+
+def read_trace(path):
+    rows = np.loadtxt(path, delimiter=",", skiprows=1)
+    return rows[:, 0], rows[:, 1].astype(int), rows[:, 2:]
+
+
+@pytest.fixture(scope="module")
+def unpaused(program, tmp_path_factory):
+    trace = tmp_path_factory.mktemp("unpaused") / "trace.csv"
+    code, summary, _ = finished(start(program, trace, "--output", "none", "--realtime"))
+    assert code == 0 and summary["status"] == "completed" and summary["pauses"] == []
+    return summary, read_trace(trace)
+
+
+def check_paused_run(summary, trace, unpaused, paused_at, resumed_at):
+    times, lines, joints = trace
+    assert summary["status"] == "completed"
+    (pause,) = summary["pauses"]
+    assert pause["held_s"] == pytest.approx(resumed_at - paused_at, abs=0.25)
+    # nothing delivered while paused: one gap, from the pause to after the resume
+    gap = int(np.argmax(np.diff(times)))
+    assert times[gap] <= paused_at + 0.1 and times[gap + 1] >= resumed_at
+    assert np.count_nonzero((times > paused_at + 0.1) & (times < resumed_at)) == 0
+    # the joints held: the rest starts where the robot stopped (no regain needed)
+    assert pause["regain_mm"] == pytest.approx(0.0, abs=1e-3)
+    np.testing.assert_allclose(joints[gap + 1], joints[gap], atol=1e-3)
+    assert pause["line"] == lines[gap]
+    # the same program: the same end pose, every line done, a run longer by the pause
+    _, (_, unpaused_lines, unpaused_joints) = unpaused
+    np.testing.assert_allclose(joints[-1], unpaused_joints[-1], atol=1e-6)
+    assert set(lines) == set(unpaused_lines)
+    assert summary["duration_s"] > unpaused[0]["duration_s"] + 0.8 * pause["held_s"]
+    assert [e["name"] for e in summary["events"]] == ["x"]
+
+
+def test_signals_pause_hold_and_resume_on_the_none_output(program, tmp_path, unpaused):
+    trace = tmp_path / "trace.csv"
+    process = start(program, trace, "--output", "none", "--realtime")
+    said(process, "running p.weld on none")
+    time.sleep(1.0)  # inside the first line
+    paused_at = time.monotonic()
+    process.send_signal(signal.SIGUSR1)
+    assert said(process, "Paused at line ").startswith("Paused at line 2")
+    time.sleep(1.5)
+    resumed_at = time.monotonic()
+    process.send_signal(signal.SIGUSR2)
+    code, summary, _ = finished(process)
+    assert code == 0
+    check_paused_run(summary, read_trace(trace), unpaused, paused_at, resumed_at)
+
+
+def test_typed_commands_on_a_piped_stdin_pause_and_resume_on_sim(program, tmp_path, unpaused):
+    trace = tmp_path / "trace.csv"
+    process = start(program, trace, "--output", "sim", stdin=subprocess.PIPE)
+    said(process, "running p.weld on sim")
+    time.sleep(3.5)  # inside the blended corner
+    paused_at = time.monotonic()
+    process.stdin.write("p\n")
+    process.stdin.flush()
+    said(process, "Paused at line ")
+    time.sleep(1.0)
+    resumed_at = time.monotonic()
+    process.stdin.write("r\n")
+    process.stdin.close()  # the end of the commands does not end the run
+    code, summary, err = finished(process)
+    assert code == 0, (summary, err)
+    check_paused_run(summary, read_trace(trace), unpaused, paused_at, resumed_at)
+
+
+def test_stop_while_paused_and_a_typed_stop(program, tmp_path):
+    process = start(program, tmp_path / "a.csv", "--output", "none", "--realtime")
+    said(process, "running")
+    time.sleep(0.5)
+    process.send_signal(signal.SIGUSR1)
+    said(process, "Paused at line")
+    process.send_signal(signal.SIGINT)
+    code, summary, _ = finished(process)
+    assert code == 1 and summary["status"] == "stopped"
+    assert summary["message"].startswith("Stopped while paused at line 2")
+    assert len(summary["pauses"]) == 1
+    times, _, joints = read_trace(tmp_path / "a.csv")
+    assert times[-1] < time.monotonic()  # the trace holds what was sent before the stop
+    process = start(program, tmp_path / "b.csv", "--output", "none", "--realtime",
+                    stdin=subprocess.PIPE)
+    said(process, "running")
+    process.stdin.write("what\ns\n")
+    process.stdin.flush()
+    code, summary, err = finished(process)
+    assert code == 1 and summary["status"] == "stopped"
+    assert "'what': while it runs: p Enter pauses, r Enter resumes, s Enter stops" in err
+
+
+def test_a_closed_or_empty_stdin_does_not_disturb_a_run(program, tmp_path):
+    for stdin in (subprocess.DEVNULL, "closed"):
+        process = subprocess.Popen(
+            [sys.executable, "main.py", "run", program, "--json"], cwd=ROOT,
+            stdin=subprocess.DEVNULL if stdin != "closed" else None,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            preexec_fn=(lambda: __import__("os").close(0)) if stdin == "closed" else None)
+        code, summary, err = finished(process)
+        assert code == 0 and summary["status"] == "completed", err
+        assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--trace", "t.csv"], "--trace needs an output that streams"),
+    (["--output", "sim", "--realtime"], "--realtime applies to --output none"),
+])
+def test_trace_and_realtime_are_refused_where_they_mean_nothing(capsys, program, argv, says):
+    from main import main
+
+    code = main(["run", program, *argv])
+    _, err = capsys.readouterr()
+    assert code == 2 and says in err and err.count("\n") == 1
+
+
+def test_a_robot_moved_while_paused_is_brought_back_before_the_rest(er50, program):
+    """The shared resume (as the window's): the regain is a MoveL back to the stop pose."""
+    import threading
+
+    from outputs.none_output import NoneOutput
+    from programs.cell import load_cell
+    from programs.plan import plan_program
+    from programs.resolve import resolve
+    from programs.run_control import RunControl
+    from programs.runner import run_program
+    from programs.syntax import read_program
+
+    steps = resolve(read_program(program), program, er50, load_cell())
+    plan = plan_program(er50, steps, er50.home)
+    output, control, sent = NoneOutput(er50), RunControl(), []
+    output.open(start_q=er50.home)
+
+    def on_sample(line, q):
+        sent.append(q.copy())
+        if len(sent) == 60:
+            control.request_pause()
+
+    def replan(point, q):
+        from programs.resume import rest_of_program
+
+        return plan_program(er50, rest_of_program(steps, point), q, from_line=point.line)
+
+    done = {}
+    worker = threading.Thread(target=lambda: done.update(result=run_program(
+        plan, er50, output, control=control, program=steps, replan=replan,
+        on_sample=on_sample)))
+    worker.start()
+    deadline = time.monotonic() + 30
+    while not control.paused and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert control.paused
+    stop = er50.fk(output.status().last_q)
+    moved = output.status().last_q.copy()
+    for _ in range(20):  # the operator jogs joint 1 while paused
+        moved[0] += 0.001
+        output.send(output.gate.last_time + 0.01, moved)
+    paused_count = len(sent)
+    control.request_resume()
+    worker.join(60)
+    result = done["result"]
+    assert result.ok, result.message
+    (pause,) = result.pauses
+    distance = np.linalg.norm(er50.fk(moved)[:3, 3] - stop[:3, 3]) * 1000
+    assert pause.regain_mm == pytest.approx(distance, rel=1e-6) and distance > 10
+    rest = np.array(sent[paused_count:])
+    np.testing.assert_allclose(rest[0], moved, atol=0.01)  # from where it was jogged to
+    back = next(i for i, q in enumerate(rest)
+                if np.linalg.norm(er50.fk(q)[:3, 3] - stop[:3, 3]) < 1e-6)
+    assert back > 10  # a regain of its own, then the rest from the stop pose
+    output.close()
