@@ -232,13 +232,13 @@ def test_state_mode_publishes_every_sample_in_order(er50, ros2_domain, tmp_path)
         result = output.stream(trajectory)
         assert result.ok, result.message
         messages = states.wait_for(count, timeout_s=10)
-        assert len(messages) == count
+        dropped = output.counts()["dropped"]
+        assert (len(messages), dropped) == (count, 0), "received, dropped late by the node"
         np.testing.assert_allclose([m["position"] for m in messages], q, rtol=0, atol=1e-12)
         np.testing.assert_allclose([m["velocity"] for m in messages], qd, rtol=0, atol=1e-12)
         assert messages[0]["names"] == list(er50.joint_names)
         stamps = [m["stamp"] for m in messages]
         assert all(b > a for a, b in zip(stamps, stamps[1:]))
-        assert output.counts()["dropped"] == 0
     finally:
         output.close()
         states.stop()

@@ -21,7 +21,8 @@ import time
 from outputs.ros2 import protocol as p
 
 TRAJECTORY_DEPTH = 10
-STATE_DEPTH = 100  # reliable, keep last: a subscriber slower than this many samples loses some
+# Reliable, keep last: a subscriber more than this many samples behind (4 s at 250 Hz) loses some.
+STATE_DEPTH = 1000
 JOINT_STATES_DEPTH = 100
 
 
