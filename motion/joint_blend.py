@@ -121,8 +121,8 @@ class _Curve:
 class _Path:
     """Pieces one after another, s in [0, 1] proportional to their lengths."""
 
-    def __init__(self, pieces, owners):
-        self.pieces, self.owners = pieces, np.array(owners)
+    def __init__(self, pieces, owners, joints: int):
+        self.pieces, self.owners, self.joints = pieces, np.array(owners), joints
         lengths = np.array([p.length for p in pieces])
         self.total = float(lengths.sum())
         self.bounds = np.concatenate([[0.0], np.cumsum(lengths)]) / self.total
@@ -137,8 +137,7 @@ class _Path:
 
     def q(self, s):
         index, u = self.locate(np.asarray(s, float))
-        out = np.zeros((len(index), len(self.pieces[0].control[0] if isinstance(
-            self.pieces[0], _Curve) else self.pieces[0].a)))
+        out = np.zeros((len(index), self.joints))
         for i in np.unique(index):
             rows = index == i
             out[rows] = self.pieces[i].q(u[rows])
@@ -250,7 +249,7 @@ def _run(model, points, corners, shares, run, weight, override, dt):
             pieces.append(_Curve(end, q1, start, weight))
             owners.append(m + 1)
     keep = [i for i, p in enumerate(pieces) if p.length > 1e-12]
-    path = _Path([pieces[i] for i in keep], [owners[i] for i in keep])
+    path = _Path([pieces[i] for i in keep], [owners[i] for i in keep], len(start))
     vmax = np.asarray(model.max_speed, float) * override
     amax = np.asarray(model.max_accel, float) * (override * float(shares[list(run)].max())) ** 2
     count = int(np.clip(math.ceil(path.total / GRID_STEP_S), MIN_GRID_NODES, MAX_GRID_NODES))

@@ -28,8 +28,8 @@ class RunControl:
             self.output.stop()
 
     def request_resume(self) -> None:
-        """Ends a pause (said before one: nothing)."""
-        if self.paused:
+        """Ends a pause, or the one asked and not yet taken (said before any: nothing)."""
+        if self.paused or self.pause_pending:
             self._resume = True
 
     def request_stop(self) -> None:
@@ -39,7 +39,7 @@ class RunControl:
 
     def take_pause(self) -> None:
         """The runner has stopped for the pause."""
-        self.pause_pending, self.paused, self._resume = False, True, False
+        self.pause_pending, self.paused = False, True
 
     def wait_resume(self, sleep) -> bool:
         """Hold until resume (True) or stop (False) is asked."""

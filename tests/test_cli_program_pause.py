@@ -229,3 +229,19 @@ def test_a_robot_moved_while_paused_is_brought_back_before_the_rest(er50, progra
                 if np.linalg.norm(er50.fk(q)[:3, 3] - stop[:3, 3]) < 1e-6)
     assert back > 10  # a regain of its own, then the rest from the stop pose
     output.close()
+
+
+def test_a_resume_said_as_a_pause_is_being_taken_ends_it_and_one_before_any_does_not():
+    from programs.run_control import RunControl
+
+    control = RunControl()
+    control.request_pause()
+    control.request_resume()  # a signal between the request and the runner's stop
+    control.take_pause()
+    assert control.wait_resume(lambda s: None) and not control.paused
+    early = RunControl()
+    early.request_resume()  # nothing to resume yet
+    early.request_pause()
+    early.take_pause()
+    early.request_stop()
+    assert not early.wait_resume(lambda s: None)
