@@ -79,6 +79,7 @@ bench: setup
 	$(PY) bench/program_bench.py
 	$(PY) bench/gui_bench.py
 	$(PY) bench/monitor_bench.py
+	$(PY) bench/cli_bench.py
 
 lint: setup
 	$(PY) -m ruff check .

@@ -19,6 +19,7 @@ from errors import ControllerError
 # Each module adds its commands through register(subparsers).
 COMMAND_MODULES = (
     "cli.kinematics_commands",
+    "cli.serve_commands",
     "cli.motion_commands",
     "cli.urdf_commands",
     "cli.lab_commands",
@@ -27,12 +28,26 @@ COMMAND_MODULES = (
     "cli.record_commands",
     "cli.ros2_commands",
 )
+# The module of each command: a command imports only its own module (a one-shot fk must
+# not wait for aiohttp, ROS or the planner). tests/test_cli_scripting.py keeps this in step
+# with what the modules register; --help and unknown words build every command.
+COMMANDS = {
+    "robots": "cli.kinematics_commands", "fk": "cli.kinematics_commands",
+    "solve": "cli.kinematics_commands", "serve": "cli.serve_commands",
+    "replay": "cli.motion_commands", "step": "cli.motion_commands",
+    "poses": "cli.motion_commands", "urdf": "cli.urdf_commands", "derive": "cli.lab_commands",
+    "monitor": "cli.monitor_commands", "run": "cli.program_commands",
+    "convert": "cli.program_commands", "record": "cli.record_commands",
+    "ros2-ik-server": "cli.ros2_commands",
+}
 
 
-def build_parser() -> ArgumentParser:
+def build_parser(command: str | None = None) -> ArgumentParser:
+    """Every command's parser, or only the module of ``command`` when it is one."""
     parser = ArgumentParser(prog="main.py", description=__doc__.splitlines()[0])
     subparsers = parser.add_subparsers(dest="command", parser_class=ArgumentParser)
-    for name in COMMAND_MODULES:
+    modules = (COMMANDS[command],) if command in COMMANDS else COMMAND_MODULES
+    for name in modules:
         importlib.import_module(name).register(subparsers)
     return parser
 
@@ -42,7 +57,7 @@ def main(argv=None) -> int:
     if not argv:
         return open_window()
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(argv[0]).parse_args(argv)
         if args.command is None:
             raise ControllerError("no command given; try 'python main.py --help'")
         return args.handler(args)

@@ -22,18 +22,21 @@ from pathlib import Path
 
 from kinematics.explain import NEAR_SINGULAR_CONDITION, Nearness, near_singularity
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
-from kinematics.ik_result import IKResult, IKSolutionSet, IKStatus, Solution
+from kinematics.ik_result import IKBatchResult, IKResult, IKSolutionSet, IKStatus, Solution
 from kinematics.model import RobotModel
 from kinematics.spec import load_spec
 
 
-def load_robot(name_or_path: str | Path) -> RobotModel:
-    """A robot from ``config/robots/NAME.yaml`` or from a YAML file path."""
-    return RobotModel(load_spec(name_or_path))
+def load_robot(name_or_path: str | Path, toolbox: bool = True) -> RobotModel:
+    """A robot from ``config/robots/NAME.yaml`` or from a YAML file path.
+
+    ``toolbox=False``: FK and Jacobians by numpy, without importing the toolbox
+    (see :class:`RobotModel`); the CLI's fk, solve and serve use it."""
+    return RobotModel(load_spec(name_or_path), toolbox)
 
 
 __all__ = [
-    "ACCURACY_M", "ACCURACY_RAD", "IKMethod", "IKResult", "IKSolutionSet", "IKStatus",
-    "NEAR_SINGULAR_CONDITION", "Nearness", "RobotModel", "Solution", "load_robot",
+    "ACCURACY_M", "ACCURACY_RAD", "IKBatchResult", "IKMethod", "IKResult", "IKSolutionSet",
+    "IKStatus", "NEAR_SINGULAR_CONDITION", "Nearness", "RobotModel", "Solution", "load_robot",
     "near_singularity",
 ]

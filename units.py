@@ -14,7 +14,6 @@ import math
 import re
 
 import numpy as np
-from spatialmath.base import rpy2r, tr2rpy
 
 from errors import InputError
 
@@ -26,7 +25,8 @@ MAX_COORDINATE_MM = 100_000.0
 MAX_ANGLE_DEG = 3600.0
 # What an operator may type as a number: ASCII digits, optional sign, fraction and
 # exponent. Python's float() also takes '1_000', non-ASCII digits and 'nan'.
-_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+DECIMAL_PATTERN = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_DECIMAL = re.compile(DECIMAL_PATTERN)
 DECIMAL_SYNTAX = "ASCII digits with an optional sign, point and exponent, e.g. -12.5 or 1e-3"
 
 
@@ -71,14 +71,50 @@ def rad_to_deg(value):
     return np.rad2deg(np.asarray(value, dtype=float))
 
 
+# The two conversions follow spatialmath's rpy2r / tr2rpy (order "zyx"), and
+# tests/test_units.py holds them to it (to the last bit for tr2rpy, 1e-15 for rpy2r's
+# products): importing spatialmath.base costs a CLI command a third of a second.
+_GIMBAL_TOLERANCE = 20 * np.finfo(float).eps  # tr2rpy's default tol=20 (in eps)
+
+
 def rpy_to_matrix(rpy_rad) -> np.ndarray:
     """Rotation matrix from (roll, pitch, yaw) [rad], R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    return rpy2r(np.asarray(rpy_rad, dtype=float), order="zyx")
+    roll, pitch, yaw = (float(v) for v in np.asarray(rpy_rad, dtype=float).reshape(3))
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    # Rz Ry Rx written out (one array instead of three and two products: the serve loop)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
 
 
 def matrix_to_rpy(rotation) -> np.ndarray:
-    """(roll, pitch, yaw) [rad] of a rotation matrix, pitch in [-pi/2, pi/2]."""
-    return tr2rpy(np.asarray(rotation, dtype=float), order="zyx")
+    """(roll, pitch, yaw) [rad] of a rotation matrix, pitch in [-pi/2, pi/2].
+
+    At pitch = +-90 deg (gimbal lock) roll is 0 and yaw takes the whole turn about z."""
+    r = np.asarray(rotation, dtype=float)[:3, :3]
+    rpy = np.zeros(3)
+    if abs(abs(r[2, 0]) - 1) < _GIMBAL_TOLERANCE:
+        if r[2, 0] < 0:
+            rpy[2] = -math.atan2(r[0, 1], r[0, 2])
+        else:
+            rpy[2] = math.atan2(-r[0, 1], -r[0, 2])
+        rpy[1] = -math.asin(min(max(r[2, 0], -1.0), 1.0))
+        return rpy
+    rpy[0] = math.atan2(r[2, 1], r[2, 2])
+    rpy[2] = math.atan2(r[1, 0], r[0, 0])
+    # pitch from the largest of four entries, for precision (as tr2rpy does)
+    k = int(np.argmax(np.abs([r[0, 0], r[1, 0], r[2, 1], r[2, 2]])))
+    if k == 0:
+        rpy[1] = -math.atan(r[2, 0] * math.cos(rpy[2]) / r[0, 0])
+    elif k == 1:
+        rpy[1] = -math.atan(r[2, 0] * math.sin(rpy[2]) / r[1, 0])
+    elif k == 2:
+        rpy[1] = -math.atan(r[2, 0] * math.sin(rpy[0]) / r[2, 1])
+    else:
+        rpy[1] = -math.atan(r[2, 0] * math.cos(rpy[0]) / r[2, 2])
+    return rpy
 
 
 def transform_from_xyz_rpy(xyz_m, rpy_rad) -> np.ndarray:
@@ -99,6 +135,36 @@ def pose_from_operator(xyz_mm, rpy_deg=None) -> np.ndarray:
     if rpy_deg is None:
         return xyz_m
     return transform_from_xyz_rpy(xyz_m, deg_to_rad(rpy_deg))
+
+
+def poses_from_operator(xyz_mm, rpy_deg=None) -> np.ndarray:
+    """:func:`pose_from_operator` of many rows at once: (N, 3) [mm] and (N, 3) [deg] ->
+    (N, 4, 4), or (N, 3) [m] without RPY. Every row must be within the bounds
+    (:func:`operator_pose_outside` finds those that are not)."""
+    xyz_m = mm_to_m(np.asarray(xyz_mm, dtype=float).reshape(-1, 3))
+    if rpy_deg is None:
+        return xyz_m
+    roll, pitch, yaw = deg_to_rad(np.asarray(rpy_deg, dtype=float).reshape(-1, 3)).T
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    poses = np.zeros((len(xyz_m), 4, 4))
+    # Rz(yaw) Ry(pitch) Rx(roll) written out
+    poses[:, 0, 0], poses[:, 0, 1], poses[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, \
+        cy * sp * cr + sy * sr
+    poses[:, 1, 0], poses[:, 1, 1], poses[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, \
+        sy * sp * cr - cy * sr
+    poses[:, 2, 0], poses[:, 2, 1], poses[:, 2, 2] = -sp, cp * sr, cp * cr
+    poses[:, :3, 3] = xyz_m
+    poses[:, 3, 3] = 1.0
+    return poses
+
+
+def operator_pose_outside(xyz_mm, rpy_deg=None) -> np.ndarray:
+    """(N,) True where a row breaks the bounds of :func:`check_operator_pose` (or is NaN)."""
+    inside = np.all(np.abs(np.asarray(xyz_mm, dtype=float)) <= MAX_COORDINATE_MM, axis=1)
+    if rpy_deg is not None:
+        inside &= np.all(np.abs(np.asarray(rpy_deg, dtype=float)) <= MAX_ANGLE_DEG, axis=1)
+    return ~inside
 
 
 def pose_to_operator(transform) -> tuple[np.ndarray, np.ndarray]:

@@ -65,10 +65,12 @@ def add_json_argument(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
-def load_robot_arg(args):
+def load_robot_arg(args, toolbox: bool = True):
+    """The model of ``--robot``; ``toolbox=False`` for commands that only solve (no import of
+    the toolbox: see robot_model.load_robot)."""
     from robot_model import load_robot
 
-    return load_robot(args.robot)
+    return load_robot(args.robot, toolbox)
 
 
 def check_count(values, expected: int, what: str) -> list[float]:

@@ -1,7 +1,15 @@
-"""``robots``, ``fk`` and ``solve``: the kinematics core, in mm and degrees."""
+"""``robots``, ``fk`` and ``solve``: the kinematics core, in mm and degrees.
+
+These answer at once (README, "Scripting"): ``fk`` needs only the robot file and
+numpy (:meth:`kinematics.chain.MdhChain.fk`), ``solve`` adds the compiled IK
+kernels; neither imports the Robotics Toolbox, SciPy, SymPy or matplotlib, except
+that an unreachable target's explanation takes SciPy's least squares. ``solve
+--file`` is :mod:`cli.solve_file`.
+"""
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -32,10 +40,16 @@ def register(subparsers) -> None:
     add_json_argument(fk)
     fk.set_defaults(handler=run_fk)
 
-    solve = subparsers.add_parser("solve", help="every IK solution of a target pose")
+    solve = subparsers.add_parser("solve", help="every IK solution of a target pose, or a "
+                                                "file of targets (--file)")
     add_robot_argument(solve)
-    solve.add_argument("--pose", nargs="+", type=finite_float, required=True,
-                       metavar="V", help="X Y Z [mm] and, for an arm, ROLL PITCH YAW [deg]")
+    what = solve.add_mutually_exclusive_group(required=True)
+    what.add_argument("--pose", nargs="+", type=finite_float,
+                      metavar="V", help="X Y Z [mm] and, for an arm, ROLL PITCH YAW [deg]")
+    what.add_argument("--file", metavar="TARGETS.csv",
+                      help="a CSV of targets, one per line (README: solve --file)")
+    solve.add_argument("--out", metavar="OUT.csv",
+                       help="with --file: write the results here, atomically (default: stdout)")
     solve.add_argument("--current", nargs="+", type=finite_float, metavar="DEG",
                        help="current joints [deg] (default: home)")
     add_json_argument(solve)
@@ -58,12 +72,15 @@ def run_robots(args) -> int:
 
 
 def run_fk(args) -> int:
-    model = load_robot_arg(args)
-    joints = deg_to_rad(check_count(args.joints, model.n, "--joints"))
-    outside = outside_ranges(model, joints)
+    from kinematics.chain import MdhChain
+    from kinematics.spec import load_spec
+
+    spec = load_spec(args.robot)  # FK needs no model: the chain's numpy product
+    joints = deg_to_rad(check_count(args.joints, spec.n, "--joints"))
+    outside = outside_ranges(spec, joints)
     if outside:  # FK answers anyway: the operator may be checking a pose beyond the ranges
         print(f"warning: joints outside the joint ranges: {'; '.join(outside)}", file=sys.stderr)
-    xyz_mm, rpy_deg = pose_to_operator(model.fk(joints))
+    xyz_mm, rpy_deg = pose_to_operator(MdhChain.from_spec(spec).fk(joints))
     if args.json:
         print_json({"xyz_mm": rounded(xyz_mm), "rpy_deg": rounded(rpy_deg)})
     else:
@@ -105,25 +122,19 @@ def current_joints(model, values):
 
 
 def run_solve(args) -> int:
-    model = load_robot_arg(args)
+    from errors import InputError
+
+    if args.out is not None and args.file is None:
+        raise InputError("--out goes with --file (a single --pose prints its solutions)")
+    if args.file is not None:
+        from cli.solve_file import solve_file
+
+        return solve_file(args)
+    model = load_robot_arg(args, toolbox=False)
     target = parse_target(model, args.pose)
     result = model.ik(target, current_joints(model, args.current))
-    payload = {
-        "status": result.status.value,
-        "message": result.message,
-        "solutions": [
-            {"joints_deg": rounded(rad_to_deg(s.q)), "within_limits": s.within_limits,
-             "blocked_by": list(s.blocked_by), "configuration": s.configuration,
-             "distance_s": round(s.distance, 6)}
-            for s in result.solutions
-        ],
-        "best": result.best,
-        "manipulability": result.manipulability,
-        "condition_number": result.condition_number,
-        "singularities": list(result.singularities),
-    }
     if args.json:
-        print_json(payload)
+        print_json(solve_payload(result))
     else:
         print(result.message)
         for i, s in enumerate(result.solutions):
@@ -134,3 +145,25 @@ def run_solve(args) -> int:
     return EXIT_OK if result.status.has_solution else EXIT_CANNOT
 
 
+def solve_payload(result, digits: int | None = 6) -> dict:
+    """An IKResult as ``solve --json`` (joints to 6 decimals of a degree) and ``serve``
+    (``digits=None``: every digit, so that FK of the answer meets the target) print it.
+    An infinite condition number (exactly singular) is null: JSON has no infinity."""
+    joints = (rad_to_deg(np.array([s.q for s in result.solutions])) + 0.0).tolist()  # no -0.0
+    if digits is not None:
+        joints = [rounded(row, digits) for row in joints]
+    condition = result.condition_number
+    return {
+        "status": result.status.value,
+        "message": result.message,
+        "solutions": [
+            {"joints_deg": degrees, "within_limits": s.within_limits,
+             "blocked_by": list(s.blocked_by), "configuration": s.configuration,
+             "distance_s": round(s.distance, 6)}
+            for s, degrees in zip(result.solutions, joints, strict=True)
+        ],
+        "best": result.best,
+        "manipulability": result.manipulability,
+        "condition_number": condition if condition is None or math.isfinite(condition) else None,
+        "singularities": list(result.singularities),
+    }

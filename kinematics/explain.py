@@ -53,10 +53,17 @@ class Nearness:
 def near_singularity(model, q, condition: float | None = None) -> Nearness:
     """The one rule: near when a named singularity is close or the condition number exceeds
     :data:`NEAR_SINGULAR_CONDITION`. ``condition`` when the caller has it already."""
-    names = tuple(singularities_near(model, q))
     if condition is None:
         condition = model.condition_number(q)
-    return Nearness(names, float(condition))
+    return Nearness(tuple(singularities_near(model, q)), float(condition))
+
+
+def near_singularities(model, q, condition) -> tuple[np.ndarray, list[tuple[str, ...]]]:
+    """The same rule over many configurations: q (K, n), condition (K,) -> near (K,), names."""
+    flags = _named_flags(model, np.asarray(q, float).reshape(-1, model.n))
+    names = [tuple(n for n, hit in zip(_names(model), row, strict=True) if hit) for row in flags]
+    near = flags.any(axis=1) | (np.asarray(condition, float) > NEAR_SINGULAR_CONDITION)
+    return near, names
 
 
 def configuration_name(model, label: int) -> str:
@@ -78,27 +85,38 @@ def configuration_name(model, label: int) -> str:
 
 def singularities_near(model, q) -> list[str]:
     """Named singularities of the closed-form class that q is close to."""
+    flags = _named_flags(model, np.asarray(q, float).reshape(1, model.n))[0]
+    return [name for name, hit in zip(_names(model), flags, strict=True) if hit]
+
+
+def _names(model) -> tuple[str, str, str]:
+    """The elbow (knee), shoulder (hip) and wrist singularity, as _named_flags orders them."""
+    if model.position_only:
+        return ("the knee singularity (leg straight or folded)", "the hip-roll axis (foot on it)",
+                "")
+    return ("the elbow singularity (arm stretched or folded)",
+            "the shoulder singularity (wrist centre on the J1 axis)",
+            "the wrist singularity (J4 and J6 aligned)")
+
+
+def _named_flags(model, q) -> np.ndarray:
+    """(K, 3) bools: q (K, n) close to the elbow, shoulder, wrist singularity (closed form)."""
+    flags = np.zeros((len(q), 3), dtype=bool)
     if not model.ik_method.closed_form:
-        return []
-    theta = np.asarray(q, float) + model._chain.offset
-    names = []
+        return flags
+    theta = q + model._chain.offset
     chain = model._position_chain
     coeffs = analytic._distance_coefficients(chain.alpha, chain.a, chain.d, chain.point)
     if math.hypot(coeffs[1], coeffs[2]) > 0:
         straight = math.atan2(coeffs[2], coeffs[1])
-        if abs(math.sin(theta[2] - straight)) < math.sin(ELBOW_SINGULAR_RAD):
-            names.append("the knee singularity (leg straight or folded)" if model.position_only
-                         else "the elbow singularity (arm stretched or folded)")
+        flags[:, 0] = np.abs(np.sin(theta[:, 2] - straight)) < math.sin(ELBOW_SINGULAR_RAD)
     origin, direction = model._chain.first_axis()
     offset = model.placed_point(q) - origin
-    radial = offset - np.dot(offset, direction) * direction
-    if np.linalg.norm(radial) < SHOULDER_SINGULAR_M:
-        names.append("the hip-roll axis (foot on it)" if model.position_only
-                     else "the shoulder singularity (wrist centre on the J1 axis)")
+    radial = offset - (offset @ direction)[:, None] * direction
+    flags[:, 1] = np.linalg.norm(radial, axis=1) < SHOULDER_SINGULAR_M
     if not model.position_only and model.n == 6:
-        if abs(math.sin(theta[4])) < math.sin(WRIST_SINGULAR_RAD):
-            names.append("the wrist singularity (J4 and J6 aligned)")
-    return names
+        flags[:, 2] = np.abs(np.sin(theta[:, 4])) < math.sin(WRIST_SINGULAR_RAD)
+    return flags
 
 
 def blocking_joints(model, q) -> tuple[str, ...]:
@@ -108,9 +126,9 @@ def blocking_joints(model, q) -> tuple[str, ...]:
     return tuple(name for name, bad in zip(model.joint_names, outside) if bad)
 
 
-def chosen_message(valid: int, solutions, best: int, nearness: Nearness) -> str:
-    message = (f"{valid} of {len(solutions)} solutions are within the joint limits; "
-               f"the nearest is {solutions[best].configuration or 'chosen'}.")
+def chosen_message(valid: int, total: int, configuration: str, nearness: Nearness) -> str:
+    message = (f"{valid} of {total} solutions are within the joint limits; "
+               f"the nearest is {configuration or 'chosen'}.")
     if nearness.near:
         condition = nearness.condition
         measure = f"condition number {condition:.0f}" if condition < 1e6 else "singular"
@@ -121,25 +139,37 @@ def chosen_message(valid: int, solutions, best: int, nearness: Nearness) -> str:
 
 def all_blocked(solutions: tuple[Solution, ...]) -> IKResult:
     """Solutions exist, and every one puts a joint outside its range."""
-    blockers = sorted({name for s in solutions for name in s.blocked_by})
-    return IKResult(IKStatus.JOINT_LIMITS,
-                    f"The target is reachable, but all {len(solutions)} solutions put "
-                    f"a joint outside its range ({', '.join(blockers)}).",
-                    None, solutions)
+    blockers = {name for s in solutions for name in s.blocked_by}
+    return IKResult(IKStatus.JOINT_LIMITS, blocked_message(len(solutions), blockers), None,
+                    solutions)
+
+
+def blocked_message(total: int, blockers) -> str:
+    return (f"The target is reachable, but all {total} solutions put "
+            f"a joint outside its range ({', '.join(sorted(blockers))}).")
+
+
+def unreachable_message(margin_m: float | None, position_only: bool) -> str:
+    """Out of reach, by how much when ``margin_m`` [m] is known (a batch leaves it out)."""
+    what = "foot" if position_only else "wrist centre"
+    if margin_m is None:
+        return f"The target is out of reach: its {what} lies outside the workspace."
+    return (f"The target is out of reach: its {what} lies {margin_m * 1000:.1f} mm "
+            "outside the workspace.")
+
+
+def not_found_message(model) -> str:
+    swept = "over the redundancy nor " if model.ik_method is IKMethod.REDUNDANT else ""
+    return (f"No solution found {swept}from up to {model._numeric.start_count} "
+            "starting configurations; the target is probably out of reach.")
 
 
 def no_solution(model, targets) -> IKResult:
     """No solution at all: how far out of reach (closed form), or what was searched."""
     if not model.ik_method.closed_form:
-        swept = "over the redundancy nor " if model.ik_method is IKMethod.REDUNDANT else ""
-        return IKResult(IKStatus.NOT_FOUND,
-                        f"No solution found {swept}from up to {model._numeric.start_count} "
-                        "starting configurations; the target is probably out of reach.", None)
-    margin = reach_margin(model, targets)
-    what = "foot" if model.position_only else "wrist centre"
+        return IKResult(IKStatus.NOT_FOUND, not_found_message(model), None)
     return IKResult(IKStatus.UNREACHABLE,
-                    f"The target is out of reach: its {what} lies {margin * 1000:.1f} mm "
-                    "outside the workspace.", None)
+                    unreachable_message(reach_margin(model, targets), model.position_only), None)
 
 
 def reach_margin(model, targets) -> float:

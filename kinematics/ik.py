@@ -17,7 +17,14 @@ import numpy as np
 
 from kinematics import analytic, explain, joint_ranges, redundant
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
-from kinematics.ik_result import IKResult, IKSolutionSet, IKStatus, Solution, solution_set
+from kinematics.ik_result import (
+    IKBatchResult,
+    IKResult,
+    IKSolutionSet,
+    IKStatus,
+    Solution,
+    solution_set,
+)
 
 log = logging.getLogger(__name__)
 
@@ -85,8 +92,81 @@ def nearest(model, target, q_current=None) -> IKResult:
     manipulability, condition = model.conditioning(q_best)
     nearness = explain.near_singularity(model, q_best, condition)
     status = IKStatus.NEAR_SINGULAR if nearness.near else IKStatus.OK
-    return IKResult(status, explain.chosen_message(len(valid), solutions, best, nearness), q_best,
-                    solutions, best, manipulability, condition, nearness.names)
+    message = explain.chosen_message(len(valid), len(solutions), solutions[best].configuration,
+                                     nearness)
+    return IKResult(status, message, q_best, solutions, best, manipulability, condition,
+                    nearness.names)
+
+
+def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
+    """:func:`nearest` for N targets in one kernel call, every step vectorised.
+
+    The same choice, statuses and rule as one call at a time, except that an unreachable
+    target's sentence does not say by how many mm (a least-squares search per target).
+    """
+    q_now = model.home if q_current is None else model.check_joints(q_current, "current joints")
+    targets, _ = model.as_targets(targets)
+    found = solution_set_of(model, targets, respect_limits=False, q_ref=q_now)
+    count, width, n = len(targets), found.q.shape[1], model.n
+    present = np.arange(width) < found.counts[:, None]
+    present &= _reaches(model, found.q, present, targets)  # the guard of `verified`
+    within = present & found.within
+    distance = np.where(within, model.joint_distance(found.q, q_now), np.inf)
+    best = np.argmin(distance, axis=1)
+    solved = within.any(axis=1)
+    rows = np.flatnonzero(solved)
+    q = np.full((count, n), np.nan)
+    q[rows] = found.q[rows, best[rows]]
+    condition = np.full(count, np.nan)
+    near = np.zeros(count, dtype=bool)
+    names: list[tuple[str, ...]] = [()] * count
+    if len(rows):
+        condition[rows] = model.conditioning_batch(q[rows])[1]
+        near[rows], chosen_names = explain.near_singularities(model, q[rows], condition[rows])
+        for row, row_names in zip(rows, chosen_names, strict=True):
+            names[row] = row_names
+    totals, in_limits = present.sum(axis=1), within.sum(axis=1)
+    outside = (found.q < model.limits[:, 0] - joint_ranges.LIMIT_SLACK_RAD) | \
+              (found.q > model.limits[:, 1] + joint_ranges.LIMIT_SLACK_RAD)
+    statuses, messages, configurations = [], [], []
+    for k in range(count):
+        configuration = ""
+        if solved[k]:
+            configuration = explain.configuration_name(model, int(found.labels[k, best[k]]))
+            nearness = explain.Nearness(names[k], float(condition[k]))
+            status = IKStatus.NEAR_SINGULAR if near[k] else IKStatus.OK
+            message = explain.chosen_message(int(in_limits[k]), int(totals[k]), configuration,
+                                             nearness)
+        elif totals[k]:
+            blocked = (outside[k] & present[k][:, None]).any(axis=0)
+            status = IKStatus.JOINT_LIMITS
+            message = explain.blocked_message(int(totals[k]), [
+                name for name, hit in zip(model.joint_names, blocked, strict=True) if hit])
+        elif model.ik_method.closed_form:
+            status = IKStatus.UNREACHABLE
+            message = explain.unreachable_message(None, model.position_only)
+        else:
+            status, message = IKStatus.NOT_FOUND, explain.not_found_message(model)
+        statuses.append(status)
+        messages.append(message)
+        configurations.append(configuration)
+    return IKBatchResult(tuple(statuses), tuple(messages), q, totals, in_limits,
+                         tuple(configurations), condition)
+
+
+def _reaches(model, q, present, targets) -> np.ndarray:
+    """(N, m): which present solutions reach their own target to the accuracy."""
+    rows, cols = np.nonzero(present)
+    ok = np.zeros(present.shape, dtype=bool)
+    if len(rows) == 0:
+        return ok
+    err_p, err_r = model.pose_errors(q[rows, cols], targets[rows])
+    hit = (err_p <= ACCURACY_M) & (err_r <= ACCURACY_RAD)
+    if not hit.all():
+        log.warning("%s: dropped %d IK solutions that missed the target", model.name,
+                    int((~hit).sum()))
+    ok[rows, cols] = hit
+    return ok
 
 
 def verified(model, found: IKSolutionSet, target) -> IKSolutionSet:

@@ -70,3 +70,18 @@ def solution_set(found, single: bool) -> IKSolutionSet:
         return IKSolutionSet(q[0, :k], labels[0, :k], within[0, :k], np.array(k))
     width = max(int(counts.max(initial=0)), 1)
     return IKSolutionSet(q[:, :width], labels[:, :width], within[:, :width], counts)
+
+
+@dataclass(frozen=True)
+class IKBatchResult:
+    """:meth:`RobotModel.ik` over N targets at once: per target its status and sentence,
+    the chosen solution (NaN when there is none), how many solutions there are and how many
+    lie within the limits, its branch name and the Jacobian's condition number (NaN)."""
+
+    status: tuple[IKStatus, ...]
+    message: tuple[str, ...]
+    q: np.ndarray  # (N, n) [rad]
+    solutions: np.ndarray  # (N,)
+    within_limits: np.ndarray  # (N,)
+    configuration: tuple[str, ...]
+    condition_number: np.ndarray  # (N,)

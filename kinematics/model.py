@@ -19,15 +19,17 @@ from errors import InputError
 from kinematics import analytic, explain, ik, ik_method, joint_ranges, numeric
 from kinematics.chain import MdhChain
 from kinematics.ik_method import IKChoice, IKMethod
-from kinematics.ik_result import IKResult, IKSolutionSet
+from kinematics.ik_result import IKBatchResult, IKResult, IKSolutionSet
 from kinematics.spec import Convention, RobotKind, RobotSpec
 
 
 class RobotModel:
-    def __init__(self, spec: RobotSpec):
-        import roboticstoolbox as rtb  # slow import: only when a model is built
-        from spatialmath import SE3
+    """``toolbox=False``: FK and Jacobians from the numpy product of the chain
+    (:meth:`MdhChain.frames`), so that a one-shot CLI command does not import the
+    toolbox (seconds); ``robot`` and ``ets`` are then built on first use (a
+    numeric robot's IK, a scene). The window, outputs and planner use the toolbox."""
 
+    def __init__(self, spec: RobotSpec, toolbox: bool = True):
         self.spec = spec
         self.name = spec.name
         self.kind = spec.kind
@@ -37,16 +39,6 @@ class RobotModel:
         self.max_speed = np.array([j.max_speed for j in spec.joints])
         self.max_accel = np.array([j.max_accel for j in spec.joints])
         self.home = spec.home.copy()
-        link_type = rtb.RevoluteMDH if spec.convention is Convention.MDH else rtb.RevoluteDH
-        links = [
-            link_type(a=j.a, alpha=j.alpha, d=j.d, offset=j.theta_offset, qlim=[j.lower, j.upper],
-                      name=j.name)
-            for j in spec.joints
-        ]
-        self.robot = rtb.DHRobot(links, name=spec.name, base=SE3(spec.base, check=False),
-                                 tool=SE3(spec.tool, check=False))
-        self.ets = self.robot.ets()
-        self._jacobian = self.ets.jacob0  # see use_jacobian
         self._chain = MdhChain.from_spec(spec)
         self._ranges = np.vstack([self._chain.offset, self.limits.T])  # for the kernels
         lower, upper = self.limits[:, 0], self.limits[:, 1]
@@ -59,6 +51,33 @@ class RobotModel:
         self._geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, self._position_chain.point,
                           self._pre_inv, self._post_inv)  # what the compiled kernels take
         self._numeric = numeric.NumericSolver(c, lower, upper, self.home, self.position_only)
+        if toolbox:
+            self._jacobian = self.ets.jacob0  # see use_jacobian
+            self._fk = self.ets.eval
+        else:
+            self._jacobian = self._chain.jacobian
+            self._fk = self._chain.fk
+
+    @cached_property
+    def robot(self):
+        """The toolbox's DHRobot of this robot file."""
+        import roboticstoolbox as rtb  # slow import: only when a model needs it
+        from spatialmath import SE3
+
+        spec = self.spec
+        link_type = rtb.RevoluteMDH if spec.convention is Convention.MDH else rtb.RevoluteDH
+        links = [
+            link_type(a=j.a, alpha=j.alpha, d=j.d, offset=j.theta_offset, qlim=[j.lower, j.upper],
+                      name=j.name)
+            for j in spec.joints
+        ]
+        return rtb.DHRobot(links, name=spec.name, base=SE3(spec.base, check=False),
+                           tool=SE3(spec.tool, check=False))
+
+    @cached_property
+    def ets(self):
+        """The toolbox's ETS of ``robot`` (C++ FK, Jacobians and ik_LM)."""
+        return self.robot.ets()
 
     # The IK method is chosen at the first IK call, not on load: FK needs no IK, and the
     # closed form's self-check costs a compiled kernel call. It is never used unverified.
@@ -87,7 +106,7 @@ class RobotModel:
         if q.shape[-1:] != (self.n,) or q.ndim > 2:
             raise InputError(f"{self.name} needs {self.n} joint values per configuration, "
                              f"got shape {q.shape}")
-        poses = self.ets.eval(q)
+        poses = self._fk(q)
         return poses.reshape(-1, 4, 4) if q.ndim == 2 else poses  # eval drops N == 1
 
     def jacobian(self, q) -> np.ndarray:
@@ -126,6 +145,20 @@ class RobotModel:
         manipulability = float(np.prod(values)) if jacobian.shape[0] <= jacobian.shape[1] else 0.0
         return manipulability, condition
 
+    def conditioning_batch(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`conditioning` of q (K, n) at once, from the chain's numpy Jacobians."""
+        jacobian = self._chain.jacobian(np.asarray(q, dtype=float))
+        if self.position_only:
+            jacobian = jacobian[:, :3]
+        values = np.linalg.svd(jacobian, compute_uv=False)
+        with np.errstate(divide="ignore"):
+            condition = np.where(values[:, -1] > 0, values[:, 0] / values[:, -1], np.inf)
+        if jacobian.shape[1] <= jacobian.shape[2]:
+            manipulability = np.prod(values, axis=1)
+        else:
+            manipulability = np.zeros(len(values))
+        return manipulability, condition
+
     def placed_point(self, q) -> np.ndarray:
         """World position of what the first three joints place: the wrist centre or the foot."""
         tcp = self.fk(q)
@@ -137,15 +170,17 @@ class RobotModel:
         return flange[..., :3, 3] - self._chain.d[5] * flange[..., :3, 2]
 
     def pose_errors(self, q, target) -> tuple[np.ndarray, np.ndarray]:
-        """Position [m] and orientation [rad] error of FK(q) against one target."""
+        """Position [m] and orientation [rad] error of FK(q) against one target, or of each
+        configuration against its own: q (K, n), target (4, 4) | (3,) | (K, 4, 4) | (K, 3)."""
         reached = self.fk(np.atleast_2d(q))
         target = np.asarray(target, float)
-        if target.shape == (3,):
+        if target.shape[-1:] == (3,) and target.ndim <= 2:  # positions
             return np.linalg.norm(reached[:, :3, 3] - target, axis=1), np.zeros(len(reached))
-        err_p = np.linalg.norm(reached[:, :3, 3] - target[:3, 3], axis=1)
+        target = np.broadcast_to(target, reached.shape)
+        err_p = np.linalg.norm(reached[:, :3, 3] - target[:, :3, 3], axis=1)
         if self.position_only:
             return err_p, np.zeros(len(reached))
-        rel = np.einsum("kji,jl->kil", reached[:, :3, :3], target[:3, :3])
+        rel = np.einsum("kji,kjl->kil", reached[:, :3, :3], target[:, :3, :3])
         cos_angle = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)
         # arccos loses precision near 0: use the skew part for the angle there.
         skew = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0],
@@ -180,6 +215,10 @@ class RobotModel:
     def ik(self, target, q_current=None) -> IKResult:
         """The in-limit solution nearest ``q_current`` (default: home), explained."""
         return ik.nearest(self, target, q_current)
+
+    def ik_batch(self, targets, q_current=None) -> IKBatchResult:
+        """:meth:`ik` of N targets (N, 4, 4) or, for a leg, (N, 3) at once, vectorised."""
+        return ik.nearest_batch(self, targets, q_current)
 
     # ------------------------------------------------------ explanations
     def configuration_name(self, label: int) -> str:

@@ -72,6 +72,15 @@ class RobotSpec:
     def n(self) -> int:
         return len(self.joints)
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def limits(self) -> np.ndarray:
+        """(n, 2) [rad]: lower, upper per joint."""
+        return np.array([[j.lower, j.upper] for j in self.joints])
+
 
 _TOP_KEYS = {"name", "kind", "convention", "joints", "base", "tool", "home_deg"}
 _TOP_REQUIRED = {"name", "kind", "convention", "joints", "home_deg"}

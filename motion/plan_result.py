@@ -5,8 +5,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+from kinematics.ik_result import IKStatus
 from motion.trajectory import Trajectory
-from robot_model import IKStatus
 from units import m_to_mm
 
 
