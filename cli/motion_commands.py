@@ -18,6 +18,7 @@ from cli.common import (
     whole_number,
 )
 from cli.output_options import add_output_argument, output_options
+from cli.recording_option import check_record_target, finish_recording, recording
 from errors import InputError
 from monitor.launch import add_monitor_argument
 from motion.plan_checks import DEFAULT_RATE_HZ
@@ -118,24 +119,26 @@ def run_replay(args) -> int:
     _check_output_files(args)
     output_options(args)  # a wrong output option is refused before anything is planned
     model = load_robot(args.robot)
-    q_start = _start_joints(model, args.start_joints)
-    override = _override(args.override)
-    waypoints = load_path_csv(args.file, model, reference_pose=model.fk(q_start))
-    check = check_path(model, waypoints, q_start, float(mm_to_m(args.speed)), args.rate,
-                       speed_override=override)
-    _reject_invalid(check.status, check.message)
-    plan = check.plan
-    summary = {
-        "status": check.status.value,
-        "message": check.message,
-        "fraction": round(plan.fraction if plan else 0.0, 6),
-        "points": len(waypoints),
-        "samples": len(plan.trajectory) if plan and plan.trajectory else 0,
-        "duration_s": round(plan.trajectory.duration, 6) if plan and plan.trajectory else 0.0,
-        "failed_row": check.failed_row,
-        "slowed": bool(plan and plan.slowed),
-    }
-    return _finish(args, model, check.ok, plan.trajectory if plan else None, override, summary)
+    with recording(args, model, _program(args)) as recorder:
+        q_start = _start_joints(model, args.start_joints)
+        override = _override(args.override)
+        waypoints = load_path_csv(args.file, model, reference_pose=model.fk(q_start))
+        check = check_path(model, waypoints, q_start, float(mm_to_m(args.speed)), args.rate,
+                           speed_override=override)
+        _reject_invalid(check.status, check.message)
+        plan = check.plan
+        summary = {
+            "status": check.status.value,
+            "message": check.message,
+            "fraction": round(plan.fraction if plan else 0.0, 6),
+            "points": len(waypoints),
+            "samples": len(plan.trajectory) if plan and plan.trajectory else 0,
+            "duration_s": round(plan.trajectory.duration, 6) if plan and plan.trajectory else 0.0,
+            "failed_row": check.failed_row,
+            "slowed": bool(plan and plan.slowed),
+        }
+        return _finish(args, model, check.ok, plan.trajectory if plan else None, override,
+                       summary, recorder)
 
 
 def run_step(args) -> int:
@@ -145,28 +148,29 @@ def run_step(args) -> int:
     _check_output_files(args)
     output_options(args)
     model = load_robot(args.robot)
-    q_start = _start_joints(model, args.start_joints)
-    override = _override(args.override)
-    gait = make_gait(model, float(mm_to_m(args.length)), float(mm_to_m(args.height)),
-                     args.duration, args.steps, args.swing_fraction,
-                     neutral_m=model.fk(q_start)[:3, 3])
-    plan = plan_steps(model, q_start, gait, args.rate, override)
-    _reject_invalid(plan.status, plan.message)
-    trajectory = plan.trajectory
-    summary = {
-        "status": plan.status.value,
-        "message": plan.message,
-        "fraction": round(plan.fraction, 6),
-        "steps": args.steps,
-        "samples": len(trajectory) if trajectory else 0,
-        "duration_s": round(trajectory.duration, 6) if trajectory else 0.0,
-        "slowed": plan.slowed,
-    }
-    return _finish(args, model, plan.ok, trajectory, override, summary)
+    with recording(args, model, _program(args)) as recorder:
+        q_start = _start_joints(model, args.start_joints)
+        override = _override(args.override)
+        gait = make_gait(model, float(mm_to_m(args.length)), float(mm_to_m(args.height)),
+                         args.duration, args.steps, args.swing_fraction,
+                         neutral_m=model.fk(q_start)[:3, 3])
+        plan = plan_steps(model, q_start, gait, args.rate, override)
+        _reject_invalid(plan.status, plan.message)
+        trajectory = plan.trajectory
+        summary = {
+            "status": plan.status.value,
+            "message": plan.message,
+            "fraction": round(plan.fraction, 6),
+            "steps": args.steps,
+            "samples": len(trajectory) if trajectory else 0,
+            "duration_s": round(trajectory.duration, 6) if trajectory else 0.0,
+            "slowed": plan.slowed,
+        }
+        return _finish(args, model, plan.ok, trajectory, override, summary, recorder)
 
 
-def _finish(args, model, feasible, trajectory, override, summary) -> int:
-    """Export, plot, execute (only a feasible plan, or any with --allow-partial), print."""
+def _finish(args, model, feasible, trajectory, override, summary, recorder) -> int:
+    """Export, plot, execute (only a feasible plan, or any with --allow-partial), record, print."""
     from monitor.cli_source import execute_monitored
 
     if trajectory is not None and args.export:
@@ -185,8 +189,15 @@ def _finish(args, model, feasible, trajectory, override, summary) -> int:
         plot_trajectory(trajectory, model, args.plot, override)
         summary["plot"] = args.plot
     run_it = trajectory is not None and (feasible or getattr(args, "allow_partial", False))
-    summary["execution"] = (execute_monitored(args, model, trajectory, _program(args)) if run_it
-                            else {"output": args.output, "executed": False})
+    summary["execution"] = (execute_monitored(args, model, trajectory, _program(args), recorder)
+                            if run_it else {"output": args.output, "executed": False})
+    if recorder is not None:
+        if not run_it and trajectory is not None:
+            recorder.on_plan(trajectory)
+        execution = summary["execution"]
+        summary["recording"] = finish_recording(recorder, {
+            **execution, "status": execution.get("status", summary["status"]),
+            "message": execution.get("message", summary["message"])})
     # The CSV on standard output stays a CSV: the summary goes beside it, to standard error.
     with contextlib.redirect_stdout(sys.stderr if args.export == STDOUT else sys.stdout):
         _print_summary(args, summary)
@@ -208,6 +219,8 @@ def _print_summary(args, summary) -> None:
     for key in ("export", "plot"):
         if key in summary:
             print(f"{key}: {summary[key]}")
+    if "recording" in summary:
+        print(f"record: {summary['recording']['message']}")
     if summary["execution"].get("executed"):
         print(f"output {summary['execution']['output']}: {summary['execution']['message']}")
 
@@ -216,6 +229,7 @@ def _check_output_files(args) -> None:
     """Refuse an --export or --plot path that cannot be written before any planning."""
     from atomic_file import writable_target
 
+    check_record_target(args)
     if args.export and args.export != STDOUT:
         writable_target(args.export)
     if args.plot:

@@ -64,6 +64,9 @@ def add_output_argument(parser) -> None:
     parser.add_argument("--ros2-controller", metavar="NAME",
                         help="ros2 controller mode: the controller's name, the trajectory goes "
                              "to /NAME/joint_trajectory (default joint_trajectory_controller)")
+    from cli.recording_option import add_record_argument
+
+    add_record_argument(parser)
     parser.add_argument("--urdf", metavar="PATH",
                         help="sim, ros, ros2: the robot's URDF, a path or package://PKG/PATH, "
                              "checked against the robot's FK (default: urdf/<robot>.urdf if "
@@ -110,19 +113,23 @@ def output_options(args) -> dict:
     return options
 
 
-def execute(args, model, trajectory, on_sample=None) -> dict:
+def execute(args, model, trajectory, on_sample=None, recorder=None) -> dict:
     """Plays the trajectory on the chosen output (blocking, real time) and summarises it.
 
     The output opens at the trajectory's first sample, the joints it was
-    planned from. ``on_sample(k, t, q)`` is the stream's callback. The summary
-    holds the StreamResult's fields, angles in degrees.
+    planned from. ``on_sample(k, t, q)`` is the stream's callback; ``recorder``
+    observes the output (``none``: it gets the plan, nothing is sent). The
+    summary holds the StreamResult's fields, angles in degrees.
     """
     options = output_options(args)
     if args.output == "none":
+        if recorder is not None:
+            recorder.on_plan(trajectory)
         return _checked_only(model, trajectory)
     from outputs import OutputError, make_output
 
     output = make_output(args.output, model, **options)
+    output.observe(recorder)
     try:
         try:
             output.open(start_q=trajectory.q[0])

@@ -28,6 +28,7 @@ from cli.common import (
     print_json,
 )
 from cli.output_options import add_output_argument, output_options
+from cli.recording_option import check_record_target, finish_recording, recording
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
 
@@ -109,46 +110,52 @@ def run_program_command(args) -> int:
 
         writable_target(args.trace)
     options = output_options(args)
+    check_record_target(args)
     robot = args.robot or program_robot(instructions) or "er50"
     model = load_robot(robot)
-    store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
-    program = resolve(instructions, args.program, model, load_cell(args.cell), store,
-                      robot_arg=args.robot)
-    q_start = _start(model, args.start_joints)
-    if not 1.0 <= args.override <= 100.0:
-        raise InputError(f"--override {args.override:g} %: allowed 1 to 100 %")
-    if args.from_line is not None and not any(s.line >= args.from_line for s in program.steps):
-        raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
-                         f"instruction's, {max(program.lines)}")
-    plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
-                        args.from_line)
-    trajectory, _ = plan.timeline(model)
-    summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
-               "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
-               "cycle_time_s": round(plan.cycle_time_s, 6),
-               "warnings": [_warning_fields(zone) for zone in plan.slow_zones]}
-    for text in plan.warnings:  # before anything moves, whatever the output format
-        print(f"warning: {text}", file=sys.stderr, flush=True)
-    if trajectory is not None and args.export:
-        from programs.trajectory_csv import export_trajectory_csv
+    with recording(args, model, f"run {Path(args.program).name}") as recorder:
+        store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
+        program = resolve(instructions, args.program, model, load_cell(args.cell), store,
+                          robot_arg=args.robot)
+        q_start = _start(model, args.start_joints)
+        if not 1.0 <= args.override <= 100.0:
+            raise InputError(f"--override {args.override:g} %: allowed 1 to 100 %")
+        if args.from_line is not None and not any(s.line >= args.from_line for s in program.steps):
+            raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
+                             f"instruction's, {max(program.lines)}")
+        plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
+                            args.from_line)
+        trajectory, _ = plan.timeline(model)
+        summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
+                   "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
+                   "cycle_time_s": round(plan.cycle_time_s, 6),
+                   "warnings": [_warning_fields(zone) for zone in plan.slow_zones]}
+        for text in plan.warnings:  # before anything moves, whatever the output format
+            print(f"warning: {text}", file=sys.stderr, flush=True)
+        if trajectory is not None and args.export:
+            from programs.trajectory_csv import export_trajectory_csv
 
-        export_trajectory_csv(trajectory, Path(args.export),
-                              None if plan.ok else f"{plan.fraction * 100:.1f} % of the program")
-    if trajectory is not None and args.plot:
-        from programs.trajectory_plot import plot_trajectory
+            partial = None if plan.ok else f"{plan.fraction * 100:.1f} % of the program"
+            export_trajectory_csv(trajectory, Path(args.export), partial)
+        if trajectory is not None and args.plot:
+            from programs.trajectory_plot import plot_trajectory
 
-        plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
-    summary["pauses"] = []
-    if plan.ok or (args.allow_partial and plan.items):
-        summary.update(_execute(args, model, plan, inputs, options, program))
-        if plan.slow_zones:  # the run's own sentence says the plan's warnings again
-            lines = ", ".join(str(z.line) for z in plan.slow_zones)
-            summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
-                                   f"programmed speed (line(s) {lines}).")
-    return _report(args, summary, plan.ok)
+            plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
+        summary["pauses"] = []
+        if plan.ok or (args.allow_partial and plan.items):
+            summary.update(_execute(args, model, plan, inputs, options, program, recorder))
+            if plan.slow_zones:  # the run's own sentence says the plan's warnings again
+                lines = ", ".join(str(z.line) for z in plan.slow_zones)
+                summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
+                                       f"programmed speed (line(s) {lines}).")
+        if recorder is not None:
+            if args.output == "none" and trajectory is not None:
+                recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
+            summary["recording"] = finish_recording(recorder, {"output": args.output, **summary})
+        return _report(args, summary, plan.ok)
 
 
-def _execute(args, model, plan, inputs, options, program) -> dict:
+def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     from programs.run_control import RunControl
     from programs.runner import RecordingIO, run_program
 
@@ -157,13 +164,14 @@ def _execute(args, model, plan, inputs, options, program) -> dict:
     control = RunControl()
     trace = [] if args.trace else None
     replan = _replanner(args, model, program)
+    on_event = None if recorder is None else _event_recorder(recorder)
     with _operator_commands(control, typed=not args.step):
         if args.output == "none" and not args.realtime:
             result = run_program(plan, model, None, io, before=before, control=control,
-                                 program=program, replan=replan(None))
+                                 program=program, replan=replan(None), on_event=on_event)
         else:
             result = _run_on_output(args, model, plan, io, options, before, control, program,
-                                    replan, trace)
+                                    replan, trace, recorder, on_event)
             if isinstance(result, dict):
                 return result
     if trace is not None:
@@ -265,13 +273,29 @@ def _warning_fields(zone) -> dict:
             "message": zone.message}
 
 
-def _run_on_output(args, model, plan, io, options, before, control, program, replan, trace):
+def _event_recorder(recorder):
+    """Each program event into the recording, at its time in the run (from its start)."""
+
+    def on_event(event, started_ns: int) -> None:
+        value = f"{event.value:g}" if isinstance(event.value, float) else str(event.value)
+        recorder.on_event("info", f"line {event.line}: {event.kind} {event.name} {value}".strip(),
+                          "program", {"line": event.line, "kind": event.kind,
+                                      "name": event.name or event.kind, "value": event.value,
+                                      "t_s": round(event.t_s, 6)},
+                          stamp_ns=started_ns + int(event.t_s * 1e9))
+
+    return on_event
+
+
+def _run_on_output(args, model, plan, io, options, before, control, program, replan, trace,
+                   recorder=None, on_event=None):
     import time
 
     from outputs import OutputError, make_output
     from programs.runner import run_program
 
     output = make_output(args.output, model, **options)
+    output.observe(recorder)
     if args.output == "ros":
         from programs.ros_io import RosIO
 
@@ -296,7 +320,8 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
               " (or SIGUSR1 pause, SIGUSR2 resume, Ctrl-C stop)", file=sys.stderr, flush=True)
         return run_program(plan, model, output, io, before=before, control=control,
                            program=program, replan=replan(output.scene, output.urdf_path),
-                           on_sample=None if trace is None else on_sample, say=_say)
+                           on_sample=None if trace is None else on_sample, say=_say,
+                           on_event=on_event)
     finally:
         output.close()
         if hasattr(io, "close"):

@@ -122,11 +122,11 @@ def _waypoint_positions(args, model):
     return np.array([row[:3, 3] if np.shape(row) == (4, 4) else row for row in rows])
 
 
-def execute_monitored(args, model, trajectory, program: str) -> dict:
+def execute_monitored(args, model, trajectory, program: str, recorder=None) -> dict:
     """:func:`~cli.output_options.execute`, published to ``args.monitor``'s page if given."""
     port = getattr(args, "monitor", None)
     if port is None:
-        return execute(args, model, trajectory)
+        return execute(args, model, trajectory, recorder=recorder)
     from monitor.launch import open_publisher
 
     publisher = open_publisher(port)
@@ -134,7 +134,8 @@ def execute_monitored(args, model, trajectory, program: str) -> dict:
                          waypoints_m=_waypoint_positions(args, model))
     try:
         watch.started()
-        execution = execute(args, model, trajectory, on_sample=watch.on_sample)
+        execution = execute(args, model, trajectory, on_sample=watch.on_sample,
+                            recorder=recorder)
         watch.finished(execution)
     finally:
         publisher.close()

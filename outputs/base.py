@@ -151,6 +151,7 @@ class Output:
         self._message = f"{self.name} output is closed"
         self._rate_hz: float | None = None
         self._tracking_error: float | None = None
+        self._observer = None  # a recorder (see observe)
 
     @property
     def urdf_path(self) -> Path | None:
@@ -330,9 +331,35 @@ class Output:
                     raise SafetyError(GateReason.COLLISION, f"Refused: {collision}")
             self._send_checked(time_s, checked, None, None)
 
+    def observe(self, observer) -> None:
+        """Tell ``observer`` (a :class:`recording.recorder.Recorder`, or None to stop) of every
+        trajectory streamed (``on_plan``), every sample delivered (``on_command``), every
+        joint reading (``on_reported``) and every stream's result (``on_event``). Its calls
+        never block (see /work/notes/recording-api.md and the README's Recording section)."""
+        self._observer = observer
+
+    def _reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
+        """For outputs that read joints back [rad, rad/s, N m], in the model's joint order,
+        from any thread: the observer hears of it. ``stamp_ns``: when measured (wall clock)."""
+        observer = self._observer
+        if observer is not None:
+            observer.on_reported(q, qd, effort, stamp_ns)
+
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
                sleep=precise_sleep, token: int | None = None,
                check_ahead: bool = False) -> StreamResult:
+        """:meth:`_stream`, with the observer told of the plan and of the result."""
+        observer = self._observer
+        if observer is not None:
+            observer.on_plan(trajectory)
+        result = self._stream(trajectory, on_sample, clock, sleep, token, check_ahead)
+        if observer is not None:
+            observer.on_event("info" if result.ok else "error", result.message, "stream",
+                              {"status": result.status.value,
+                               "samples_sent": result.samples_sent})
+        return result
+
+    def _stream(self, trajectory, on_sample, clock, sleep, token, check_ahead) -> StreamResult:
         """Deliver a trajectory in real time at its rate; blocks until done, stopped or failed.
 
         ``on_sample(index, t, q)`` is called after each sample delivered.
@@ -502,6 +529,9 @@ class Output:
             raise OutputError(message) from exc
         self.gate.accept(time_s, checked)
         self._fresh = False
+        observer = self._observer
+        if observer is not None:
+            observer.on_command(index, checked, qd)
         if self._state is OutputState.STOPPED:
             self._set(OutputState.READY, f"{self.name} output is ready")
 

@@ -18,11 +18,12 @@ delivered samples (index, monotonic time of delivery) in batches every
 :data:`PROGRESS_S`, so a parent slow to read never holds up the pacing.
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
-``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead)``,
-``("close",)``; child -> parent ``("ready", None, status)``, ``("reply",
-value, status)``, ``("error", ErrorInfo, status)``, ``("progress", [(k,
-delivered_at_s), ...], status)`` and, ending a stream, ``("result",
-StreamResult, status)``.
+``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
+observed)``, ``("close",)``; child -> parent ``("ready", None, status)``, ``("reply",
+value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
+delivered_at_s), ...], [(q, qd, effort, stamp_ns), ...]), status)`` (the
+second list: the joints the output read back, only when ``observed``: the
+parent has a recorder) and, ending a stream, ``("result", StreamResult, status)``.
 """
 
 from __future__ import annotations
@@ -156,14 +157,37 @@ def _answer(conn, output, stop_count, request):
     if kind == "measured":
         return "reply", output.measured_q()
     if kind == "stream":
-        return "result", _stream(conn, output, stop_count, request[1], request[2], request[3])
+        return "result", _stream(conn, output, stop_count, *request[1:5])
     raise ValueError(f"unknown request {kind!r}")
 
 
-def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool):
+class _Readings:
+    """The child's observer: keeps the joints the output reads back, for the parent's
+    recorder (the samples delivered go back anyway, with their times)."""
+
+    def __init__(self):
+        self.readings = []
+
+    def on_reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
+        self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns))
+
+    def on_plan(self, trajectory) -> None:
+        pass
+
+    def on_command(self, index, q, qd=None, stamp_ns=None) -> None:
+        pass
+
+    def on_event(self, level, text, kind="message", fields=None, stamp_ns=None) -> None:
+        pass
+
+
+def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool,
+            observed: bool):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult."""
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
+    readings = _Readings()
+    output.observe(readings if observed else None)
     child_token = output.prepare()
 
     def watch_stop():
@@ -174,11 +198,11 @@ def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool)
             time.sleep(STOP_POLL_S)
 
     def send_progress():
-        taken = 0
+        taken = (0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, taken)
-            _flush(conn, output, delivered, taken)
+                taken = _flush(conn, output, delivered, readings.readings, taken)
+            _flush(conn, output, delivered, readings.readings, taken)
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
@@ -200,10 +224,12 @@ def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool)
         done.set()
         for thread in threads:
             thread.join()
+        output.observe(None)
 
 
-def _flush(conn, output, delivered, taken: int) -> int:
-    count = len(delivered)
-    if count > taken:
-        conn.send(("progress", delivered[taken:count], output.status()))
-    return count
+def _flush(conn, output, delivered, readings, taken: tuple[int, int]) -> tuple[int, int]:
+    count, read = len(delivered), len(readings)
+    if count > taken[0] or read > taken[1]:
+        conn.send(("progress", (delivered[taken[0]:count], readings[taken[1]:read]),
+                   output.status()))
+    return count, read

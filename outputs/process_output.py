@@ -58,6 +58,17 @@ class _ChildGone(Exception):
     """The child process ended or stopped answering."""
 
 
+def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
+    """The child's progress told to the observer: delivery times (the monotonic clock, shared
+    by both processes) as wall-clock nanoseconds, and the joints read back."""
+    offset_ns = time.time_ns() - time.monotonic_ns()
+    for index, delivered_at in deliveries:
+        observer.on_command(index, q_all[index], qd_all[index],
+                            offset_ns + int(delivered_at * 1e9))
+    for q, qd, effort, stamp_ns in readings:
+        observer.on_reported(q, qd, effort, stamp_ns)
+
+
 class _SpecOnly:
     """A model-to-be: what :meth:`ProcessOutput.for_spec` has until :meth:`attach`."""
 
@@ -80,6 +91,7 @@ class ProcessOutput:
                                     None)
         self._held: np.ndarray | None = None  # where the robot was last held [rad]
         self._delivered: list[float] = []
+        self._observer = None  # a recorder, told in this process of what the child did
         self._process = None
         self._conn = None
         self._ready = False
@@ -117,6 +129,11 @@ class ProcessOutput:
     def prepare(self) -> int:
         return self._stop_count.value
 
+    def observe(self, observer) -> None:
+        """As :meth:`outputs.base.Output.observe`; the observer lives in this process: the
+        child sends the delivery times and the joints it read back with its progress."""
+        self._observer = observer
+
     def stop(self) -> None:
         self._stop_count.value += 1  # shared memory: the child's stream ends at its next poll
 
@@ -146,8 +163,10 @@ class ProcessOutput:
                               "before sending single samples")
         try:
             self._revive()
-            self._request(("send", float(time_s), np.asarray(q, dtype=float)),
-                          REQUEST_TIMEOUT_S)
+            q = np.asarray(q, dtype=float)
+            self._request(("send", float(time_s), q), REQUEST_TIMEOUT_S)
+            if self._observer is not None:
+                self._observer.on_command(None, q, None)
         except _ChildGone as gone:
             raise OutputError(str(gone)) from None
         finally:
@@ -155,6 +174,18 @@ class ProcessOutput:
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
                token: int | None = None, check_ahead: bool = False) -> StreamResult:
+        observer = self._observer
+        if observer is not None:
+            observer.on_plan(trajectory)
+        result = self._stream(trajectory, on_sample, clock, sleep, token, check_ahead, observer)
+        if observer is not None:
+            observer.on_event("info" if result.ok else "error", result.message, "stream",
+                              {"status": result.status.value,
+                               "samples_sent": result.samples_sent})
+        return result
+
+    def _stream(self, trajectory, on_sample, clock, sleep, token, check_ahead,
+                observer) -> StreamResult:
         if clock is not time.monotonic or sleep not in ACCEPTED_SLEEPS:
             raise InputError(f"the {self.name} output streams in its own process against the "
                              "monotonic clock; clock and sleep cannot be replaced")
@@ -164,6 +195,7 @@ class ProcessOutput:
         token = self.prepare() if token is None else token
         times = np.asarray(trajectory.times, dtype=float)
         q_all = np.asarray(trajectory.q, dtype=float)
+        qd_all = np.asarray(trajectory.qd, dtype=float)
         self._delivered = []
         try:
             try:
@@ -171,7 +203,8 @@ class ProcessOutput:
             except (OutputError, _ChildGone) as exc:
                 return self._failed(str(exc), 0)
             try:
-                self._conn.send(("stream", token, trajectory, check_ahead))
+                self._conn.send(("stream", token, trajectory, check_ahead,
+                                 observer is not None))
                 while True:
                     kind, value = self._receive(None)
                     if kind == "result":
@@ -179,7 +212,10 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
-                    for index, delivered_at in value:  # progress
+                    deliveries, readings = value  # progress
+                    if observer is not None:
+                        _observe(observer, deliveries, readings, q_all, qd_all)
+                    for index, delivered_at in deliveries:
                         self._delivered.append(delivered_at)
                         if on_sample is not None:
                             on_sample(index, float(times[index]), q_all[index])

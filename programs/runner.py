@@ -108,7 +108,8 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                 stopped: Callable[[], bool] = lambda: False,
                 control=None, program=None, replan=None,
                 on_sample: Callable[[int, object], None] | None = None,
-                say: Callable[[str], None] = lambda text: None) -> RunResult:
+                say: Callable[[str], None] = lambda text: None,
+                on_event: Callable[[RecordedEvent, int], None] | None = None) -> RunResult:
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each item (the step mode; False stops);
@@ -118,7 +119,9 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     once and holds until resume or stop; resume regains the stop pose when the robot is
     no longer there (:mod:`programs.resume`), then ``replan(point, q)`` plans the rest of
     ``program`` from the pause's line (a ProgramPlan) and the run goes on with it;
-    ``say(text)`` hears the pause and the resume.
+    ``say(text)`` hears the pause and the resume; ``on_event(event, started_ns)`` hears
+    each event as it is kept (a recorder), with the wall clock [ns] when the run started
+    (its ``t_s`` counts from there).
     """
     from programs import resume as pausing
 
@@ -130,7 +133,7 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     clock = time.monotonic if clock is None else clock
     sleep = time.sleep if sleep is None else sleep
     t0 = clock()
-    events: list[RecordedEvent] = []
+    events: list[RecordedEvent] = _KeptEvents(on_event, time.time_ns())
     pauses: list[RecordedPause] = []
     items = list(plan.items)
     base, share = 0.0, 1.0  # of the program done before the current items, and their share
@@ -231,6 +234,19 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
         items, done = rest, 0
     return result(RunStatus.COMPLETED, f"Program completed in {clock() - t0:.2f} s.", None,
                   len(items))
+
+
+class _KeptEvents(list):
+    """The run's events; each one kept is told to ``on_event`` too (a recorder)."""
+
+    def __init__(self, on_event, started_ns: int):
+        super().__init__()
+        self._on_event, self._started_ns = on_event, started_ns
+
+    def append(self, event) -> None:
+        super().append(event)
+        if self._on_event is not None:
+            self._on_event(event, self._started_ns)
 
 
 def _event(item: TimedEvent, io, clock, sleep, halted, events, t0, pausing_now):

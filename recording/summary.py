@@ -45,7 +45,8 @@ class RecordingSummary:
     output: str | None
     label: str | None
     start_ns: int | None  # the first message's log time
-    duration_s: float
+    duration_s: float  # first to last message
+    motion_s: float  # first to last sample sent (/joint_commands)
     channels: tuple[ChannelCount, ...]
     run_status: str | None  # the run's status (completed, stopped, ...), None if not in it
     run_message: str | None
@@ -57,7 +58,8 @@ class RecordingSummary:
         return {"state": self.state.value, "message": self.message, "path": self.path,
                 "ours": self.ours, "robot": self.robot, "output": self.output,
                 "label": self.label, "start_ns": self.start_ns,
-                "duration_s": round(self.duration_s, 6), "chunks": self.chunks,
+                "duration_s": round(self.duration_s, 6), "motion_s": round(self.motion_s, 6),
+                "chunks": self.chunks,
                 "channels": [{"topic": c.topic, "type": c.type, "messages": c.messages}
                              for c in self.channels],
                 "run": {"status": self.run_status, "message": self.run_message},
@@ -75,6 +77,7 @@ def summarise(path) -> RecordingSummary:
     schemas, channels, counts = {}, {}, {}
     metadata: dict[str, dict] = {}
     event_records: list[tuple[int, bytes, int]] = []  # (log time, data, channel id)
+    commanded: list[int] = []  # first and last log time on /joint_commands
     first_ns = last_ns = None
     chunks = 0
     state, problem = RecordingState.TRUNCATED, None
@@ -97,6 +100,9 @@ def summarise(path) -> RecordingSummary:
             channel = channels.get(record.channel_id)
             if channel is not None and channel.topic == "/events":
                 event_records.append((record.log_time, record.data, record.channel_id))
+            elif channel is not None and channel.topic == "/joint_commands":
+                commanded[:] = [min(commanded[0], record.log_time), max(commanded[1],
+                                record.log_time)] if commanded else [record.log_time] * 2
 
     with os.fdopen(handle, "rb") as stream:
         boundary, size = _complete_end(stream), os.fstat(stream.fileno()).st_size
@@ -136,12 +142,13 @@ def summarise(path) -> RecordingSummary:
             else:
                 state, problem = RecordingState.CORRUPT, (f"a record could not be read "
                                                          f"({exc.__class__.__name__}: {exc})")
+    motion_s = (commanded[1] - commanded[0]) / 1e9 if commanded else 0.0
     return _summary(text, state, problem, bool(ours), schemas, channels, counts, metadata,
-                    event_records, first_ns, last_ns, chunks)
+                    event_records, first_ns, last_ns, chunks, motion_s)
 
 
 def _summary(text, state, problem, ours, schemas, channels, counts, metadata, event_records,
-             first_ns, last_ns, chunks) -> RecordingSummary:
+             first_ns, last_ns, chunks, motion_s) -> RecordingSummary:
     about = metadata.get(files.METADATA_NAME, {})
     result = metadata.get(files.RESULT_NAME)
     events, run = _events(schemas, channels, event_records, first_ns)
@@ -153,7 +160,8 @@ def _summary(text, state, problem, ours, schemas, channels, counts, metadata, ev
                      counts.get(c.id, 0)) for c in channels.values())
     duration = 0.0 if first_ns is None else (last_ns - first_ns) / 1e9
     total = sum(counts.values())
-    message = f"{total} messages on {len(channels)} channels over {duration:.2f} s"
+    message = (f"{total} messages on {len(channels)} channels over {duration:.2f} s "
+               f"(samples sent over {motion_s:.2f} s)")
     if state is RecordingState.COMPLETE:
         message = f"A complete recording: {message}."
     else:
@@ -162,7 +170,8 @@ def _summary(text, state, problem, ours, schemas, channels, counts, metadata, ev
         if result is None:
             message += " The run's end is not in it."
     return RecordingSummary(state, message, text, ours, about.get("robot"), about.get("output"),
-                            about.get("label"), first_ns, duration, channel_counts, run_status,
+                            about.get("label"), first_ns, duration, motion_s, channel_counts,
+                            run_status,
                             run_message, listed, len(events) - len(listed), chunks)
 
 

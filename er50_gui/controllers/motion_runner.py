@@ -199,6 +199,7 @@ class MotionRunner:
         self.trace_revision = 0
         self.robot_listeners: list[Callable[[object], None]] = []  # called with a new model
         self.motion_listeners: list[Callable[[MotionOutcome], None]] = []  # every motion's end
+        self.output_listeners: list[Callable[[object], None]] = []  # a new output is in use
         self._activity = Activity.LOADING
         self._run: _Run | None = None
         self._run_ids = 0
@@ -497,6 +498,8 @@ class MotionRunner:
     def _set_output(self, output, name) -> None:
         self.output, self.output_name = output, name
         self.output_status = output.status()
+        for listener in self.output_listeners:
+            listener(output)
         self._activity = Activity.IDLE
         self.log.say(Level.DETAIL, f"Output: {self.output_text()}.")
 

@@ -21,6 +21,7 @@ from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.path import PathController
 from er50_gui.controllers.poses import PosesController
 from er50_gui.controllers.program import ProgramController
+from er50_gui.controllers.recording import RecordingController
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
 
@@ -30,7 +31,7 @@ class OperatorState:
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep,
                  make_output: Callable[[str, object], object] = default_make_output,
-                 lab_cache=None):
+                 lab_cache=None, recordings_folder=None):
         self.log = OperatorLog(clock)
         self.settings = SettingsForm(self.log)
         self.runner = MotionRunner(self.log, robot, output, clock=clock, sleep=sleep,
@@ -41,6 +42,8 @@ class OperatorState:
         self.kinematics = KinematicsController(self.log, self.runner, lab_cache)
         self.program = ProgramController(self.log, self.runner, self.settings, clock=clock,
                                          poses_file=poses_file)
+        self.recording = RecordingController(self.log, self.runner, recordings_folder)
+        self.program.on_event = self.recording.event
         self._poses_file = poses_file
         self._poses: PosesController | None = None
         self.runner.robot_listeners.append(self._robot_changed)
@@ -76,6 +79,9 @@ class OperatorState:
         self.path.stop()
 
     def close(self) -> None:
+        self.runner.stop()
+        self.runner.wait_idle(5.0)  # the motion's last samples reach the recording
+        self.recording.stop()
         self.runner.close()
         self.kinematics.close()
 

@@ -55,6 +55,7 @@ class ProgramController:
     def __init__(self, log: OperatorLog, runner: MotionRunner, settings: SettingsForm, *,
                  clock=time.monotonic, cell_file=None, poses_file=None):
         self.log, self.runner, self.settings = log, runner, settings
+        self.on_event = None  # (level, text, kind, fields): a recording hears the events
         self._clock = clock
         self.cell_file = cell_file
         self.poses_file = poses_file
@@ -246,8 +247,14 @@ class ProgramController:
             self._steps_left -= 1
 
     def _record(self, event, value=None) -> None:
-        self.events.append(ProgramEvent(self._clock() - self._t0, event.line, event.kind.value,
-                                        event.name, event.value if value is None else value))
+        kept = ProgramEvent(self._clock() - self._t0, event.line, event.kind.value, event.name,
+                            event.value if value is None else value)
+        self.events.append(kept)
+        if self.on_event is not None:
+            self.on_event("info", f"line {kept.line}: {kept.kind} {kept.name} {kept.value}",
+                          "program", {"line": kept.line, "kind": kept.kind,
+                                      "name": kept.name or kept.kind, "value": kept.value,
+                                      "t_s": round(kept.t_s, 6)})
 
     def _move(self, item) -> None:
         from trajectory_planner import PlanResult, PlanStatus
@@ -428,6 +435,9 @@ class ProgramController:
         self._pausing = False
 
     def _finish(self, message: str, level: Level) -> None:
+        if self.on_event is not None and self.state is not ProgramState.IDLE:
+            self.on_event(level.value if level is not Level.DETAIL else "info", message,
+                          "program", {"name": "end", "line": self.current_line})
         self.state = ProgramState.IDLE
         self._items, self._index, self._steps_left, self._deadline = [], 0, None, None
         self._pausing = False

@@ -123,7 +123,9 @@ class SimOutput(Output):
             self._command(q, velocity)
             self._last_target = q
             self._last_time = time_s
-            self._tracking_error = float(np.abs(self._measured() - q).max())
+            measured = self._measured()
+            self._tracking_error = float(np.abs(measured - q).max())
+            self._reported(measured)
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:
