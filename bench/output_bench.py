@@ -16,6 +16,10 @@
    against the tests' stand-in controller, the time from Move (``stream``)
    to the first ``/joint_states`` report that moved; the IK server's round
    trip on the graph, with the solver's own time in the same run.
+6. Recording (``--record``): the CPU time of the whole ``replay`` command on the
+   ``sim`` output, run as an operator runs it, with and without ``--record``
+   (alternating, median of ``--record-rounds``), and the recorder's own cost
+   per sample; ``--parts recording`` runs this part alone.
 
 Run: ``.venv/bin/python bench/output_bench.py`` (about two minutes; ``--samples``
 to shorten, ``--parts ros2`` for the ROS 2 rows only). Needs Debian's rosmaster
@@ -356,11 +360,61 @@ def bench_ros2_ik_only(model) -> list[tuple[str, str]]:
         lock.close()
 
 
+def bench_recording(model, rounds: int) -> list[tuple[str, str]]:
+    """A replay's CPU time (user + system of the whole process) with and without --record."""
+    import resource
+    import subprocess
+
+    from recording.recorder import Recorder
+
+    csv = ROOT / "config" / "paths" / "er50_weld_seam.csv"
+    command = [sys.executable, str(ROOT / "main.py"), "replay", str(csv), "--speed", "100",
+               "--output", "sim", "--json"]
+    cpu = {"without": [], "with": []}
+    with tempfile.TemporaryDirectory() as folder:
+        for k in range(rounds):
+            for kind in ("without", "with") if k % 2 == 0 else ("with", "without"):
+                extra = ["--record", str(Path(folder) / f"run{k}.mcap")] if kind == "with" else []
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                done = subprocess.run([*command, *extra], cwd=ROOT, capture_output=True,
+                                      text=True, timeout=600)
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                if done.returncode != 0:
+                    return [("recording", f"replay failed: {done.stderr.strip()[-200:]}")]
+                cpu[kind].append(after.ru_utime - before.ru_utime + after.ru_stime
+                                 - before.ru_stime)
+        # The recorder alone, in this process: one plan and every sample of the same seam.
+        from programs.weld_path import check_path, load_path_csv
+
+        waypoints = load_path_csv(csv, model, reference_pose=model.fk(model.home))
+        trajectory = check_path(model, waypoints, model.home, 0.1, 100.0).plan.trajectory
+        started = time.process_time()
+        recorder = Recorder(Path(folder) / "alone.mcap", model.spec)
+        recorder.on_plan(trajectory)
+        for k in range(len(trajectory)):
+            recorder.on_command(k, trajectory.q[k], trajectory.qd[k])
+            recorder.on_reported(trajectory.q[k])
+        result = recorder.close("completed", "bench")
+        alone_us = (time.process_time() - started) / len(trajectory) * 1e6
+    without, with_record = float(np.median(cpu["without"])), float(np.median(cpu["with"]))
+    added = (with_record - without) / without * 100.0
+    return [
+        ("replay CPU time without / with --record [s]",
+         f"{without:.2f} / {with_record:.2f} (median of {rounds}; 1108 samples on sim)"),
+        ("recording adds to the replay's CPU time", f"{added:+.1f} % (goal <= 5 %: "
+                                                    f"{'met' if added <= 5.0 else 'not met'})"),
+        ("recorder alone per sample [us] (JointState, TF, reading)",
+         f"{alone_us:.1f} ({result.bytes_written / len(trajectory):.0f} bytes per sample)"),
+    ]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10000)
     parser.add_argument("--rate", type=float, default=250.0)
-    parser.add_argument("--parts", choices=("all", "ros2", "ros2-ik"), default="all")
+    parser.add_argument("--parts", choices=("all", "ros2", "ros2-ik", "recording"),
+                        default="all")
+    parser.add_argument("--record-rounds", type=int, default=3)
     args = parser.parse_args()
     model = load_robot("er50")
     rows = [("machine", f"{platform.processor() or platform.machine()}, "
@@ -373,8 +427,10 @@ def main() -> int:
         rows += bench_costs(model)
     if args.parts == "ros2-ik":
         rows += bench_ros2_ik_only(model)
-    else:
+    elif args.parts in ("all", "ros2"):
         rows += bench_ros2(model, args.samples, args.rate)
+    if args.parts in ("all", "recording"):
+        rows += bench_recording(model, args.record_rounds)
     rows.append(("load average (1 min) before / after, 2 cores shared",
                  f"{load_before:.2f} / {os.getloadavg()[0]:.2f}"))
     width = max(len(name) for name, _ in rows)

@@ -128,7 +128,8 @@ def diagnostic_status(message: dict) -> bytes:
 
 class JointStateEncoder:
     """JointState for fixed joint names and an empty frame_id: the part after the stamp up
-    to the positions is the same in every message, encoded once."""
+    to the positions is the same in every message, encoded once; a batch of samples with
+    the same fields has one layout, filled with NumPy."""
 
     def __init__(self, names):
         out = _Buffer()
@@ -136,6 +137,8 @@ class JointStateEncoder:
         out.string("")
         out.strings(list(names))
         self._prefix = bytes(out.data[12:])
+        self._n = len(names)
+        self._layouts = {}
 
     def encode(self, ns: int, q, qd=None, effort=None) -> bytes:
         out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)) + self._prefix)
@@ -143,6 +146,39 @@ class JointStateEncoder:
         out.doubles(() if qd is None else qd)
         out.doubles(() if effort is None else effort)
         return bytes(out.data)
+
+    def encode_batch(self, stamps_ns, q, qd=None) -> list[bytes]:
+        """One message per row of q (N, n) [rad] (and qd (N, n) [rad/s], or none)."""
+        q = np.asarray(q, dtype="<f8")
+        with_qd = qd is not None
+        layout = self._layouts.get(with_qd)
+        if layout is None:
+            out = _Buffer(_HEADER + bytes(8) + self._prefix)
+            offsets = []
+            for present in (True, with_qd, False):
+                out.u32(self._n if present else 0)
+                if present:
+                    out.align(8)
+                    offsets.append(len(out.data))
+                    out.data += bytes(8 * self._n)
+            layout = self._layouts[with_qd] = (np.frombuffer(bytes(out.data), np.uint8), offsets)
+        template, offsets = layout
+        rows = np.tile(template, (len(q), 1))
+        rows[:, 4:12] = _stamps(stamps_ns)
+        width = 8 * self._n
+        rows[:, offsets[0]:offsets[0] + width] = q.view(np.uint8).reshape(len(q), width)
+        if with_qd:
+            rows[:, offsets[1]:offsets[1] + width] = \
+                np.asarray(qd, dtype="<f8").view(np.uint8).reshape(len(q), width)
+        return [row.tobytes() for row in rows]
+
+
+def _stamps(stamps_ns) -> np.ndarray:
+    """builtin_interfaces/Time of each stamp [ns] as its 8 bytes (int32 sec, uint32 nanosec)."""
+    sec, nanosec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), 1_000_000_000)
+    pairs = np.empty(len(sec), dtype=[("sec", "<i4"), ("nanosec", "<u4")])
+    pairs["sec"], pairs["nanosec"] = sec, nanosec
+    return pairs.view(np.uint8).reshape(len(sec), 8)
 
 
 class TfEncoder:
@@ -167,14 +203,13 @@ class TfEncoder:
     def encode_batch(self, stamps_ns, translations, quaternions) -> list[bytes]:
         """One message per sample: stamps (N,) [ns], translations (N, m, 3), quaternions
         (N, m, 4) as (x, y, z, w)."""
-        values = np.concatenate([translations, quaternions], axis=-1).astype("<f8")
-        encoded = []
-        for ns, rows in zip(stamps_ns, values):
-            data = bytearray(self._template)
-            stamp = _TIME.pack(*divmod(int(ns), 1_000_000_000))
-            raw = rows.tobytes()
-            for k, (at_stamp, at_values) in enumerate(zip(self._stamps, self._values)):
-                data[at_stamp:at_stamp + 8] = stamp
-                data[at_values:at_values + 56] = raw[56 * k:56 * k + 56]
-            encoded.append(bytes(data))
-        return encoded
+        values = np.ascontiguousarray(np.concatenate([translations, quaternions], axis=-1),
+                                      dtype="<f8")
+        count = len(values)
+        rows = np.tile(np.frombuffer(self._template, np.uint8), (count, 1))
+        stamps = _stamps(stamps_ns)
+        raw = values.view(np.uint8).reshape(count, -1, 56)
+        for k, (at_stamp, at_values) in enumerate(zip(self._stamps, self._values)):
+            rows[:, at_stamp:at_stamp + 8] = stamps
+            rows[:, at_values:at_values + 56] = raw[:, k]
+        return [row.tobytes() for row in rows]

@@ -242,18 +242,25 @@ class Recorder:
                 self._write("/rosout", messages.log(now, "warning", self._problem), now)
 
     def _write_batch(self, items) -> None:
-        """Items in order; consecutive commands together (their frames in one batch)."""
-        start = 0
-        while start < len(items):
-            if items[start][0] != "command":
-                self._write_item(items[start])
-                start += 1
+        """In order, except that the samples between two other items (commands and readings,
+        interleaved) go in one batch each: within a channel the order is kept."""
+        commands, readings = [], []
+        for item in [*items, None]:
+            kind = None if item is None else item[0]
+            if kind == "command":
+                commands.append(item)
                 continue
-            end = start
-            while end < len(items) and items[end][0] == "command":
-                end += 1
-            self._write_commands(items[start:end])
-            start = end
+            if kind == "reported":
+                readings.append(item)
+                continue
+            if commands:
+                self._write_commands(commands)
+                commands = []
+            if readings:
+                self._write_readings(readings)
+                readings = []
+            if item is not None:
+                self._write_item(item)
 
     def _write_item(self, item) -> None:
         kind = item[0]
@@ -262,9 +269,6 @@ class Recorder:
             self._trajectory = trajectory
             self._write_raw("/planned_trajectory", cdr.joint_trajectory(
                 ns, trajectory.joint_names, trajectory.times, trajectory.q, trajectory.qd), ns)
-        elif kind == "reported":
-            _, q, qd, effort, ns = item
-            self._write_raw("/joint_states", self._joint_states.encode(ns, q, qd, effort), ns)
         elif kind == "event":
             _, level, text, event_kind, fields, ns = item
             self._write("/rosout", messages.log(ns, level, text, event_kind), ns)
@@ -278,9 +282,25 @@ class Recorder:
         q = np.array([np.asarray(item[2], dtype=float) for item in items])
         stamps = [item[4] for item in items]
         tf = self._tf.encode_batch(stamps, *self._chain.transforms(q))
-        for k, (_, _index, _q, qd, ns) in enumerate(items):
-            self._write_raw("/joint_commands", self._joint_states.encode(ns, q[k], qd), ns)
+        if all(item[3] is not None for item in items):
+            states = self._joint_states.encode_batch(stamps, q, np.array([i[3] for i in items]))
+        else:
+            states = [self._joint_states.encode(ns, q[k], qd)
+                      for k, (_, _, _, qd, ns) in enumerate(items)]
+        for k, ns in enumerate(stamps):
+            self._write_raw("/joint_commands", states[k], ns)
             self._write_raw("/tf", tf[k], ns)
+
+    def _write_readings(self, items) -> None:
+        if all(item[2] is None and item[3] is None for item in items):  # positions only
+            stamps = [item[4] for item in items]
+            encoded = self._joint_states.encode_batch(stamps, np.array([i[1] for i in items]))
+        else:
+            stamps = [item[4] for item in items]
+            encoded = [self._joint_states.encode(ns, q, qd, effort)
+                       for _, q, qd, effort, ns in items]
+        for data, ns in zip(encoded, stamps):
+            self._write_raw("/joint_states", data, ns)
 
     def _write(self, topic: str, message: dict, ns: int) -> None:
         self._write_raw(topic, self._channels[topic][1](message), ns)

@@ -173,6 +173,13 @@ class OperatorWindow:
                                      font=("TkDefaultFont", 11, "bold"), width=11,
                                      command=self.stop)
         self.stop_button.grid(row=0, column=7)
+        self.record_var = tk.BooleanVar(value=False)
+        ttk.Checkbutton(bar, text="Record", variable=self.record_var,
+                        command=self._toggle_record).grid(row=1, column=0, sticky="w")
+        ttk.Button(bar, text="Recordings folder...", command=self._choose_recordings).grid(
+            row=1, column=1, columnspan=2, sticky="w", pady=(2, 0))
+        self.record_label = StatusText(bar, lines=1, width_px=2000, width=90)
+        self.record_label.grid(row=1, column=3, columnspan=5, sticky="w")
 
     def _build_views(self, parent) -> None:
         tabs = ttk.Notebook(parent)
@@ -342,7 +349,29 @@ class OperatorWindow:
         self.root.after_idle(state.runner.warm_up)  # once this screen is drawn
         self.target_view.focus_first()
 
+    def _toggle_record(self) -> None:
+        recording = self.state.recording
+        if self.record_var.get():
+            recording.start()
+        else:
+            recording.stop()
+        self._render_top()
+
+    def _choose_recordings(self) -> None:
+        from tkinter import filedialog
+
+        folder = filedialog.askdirectory(parent=self.root, mustexist=False,
+                                         initialdir=str(self.state.recording.folder),
+                                         title="Folder for recordings (MCAP)")
+        if folder:
+            self.state.recording.set_folder(folder)
+            self._render_top()
+
     def _render_top(self) -> None:
+        recording = self.state.recording
+        self.record_var.set(recording.on)
+        self.record_label.show(f"recording to {recording.last_path}" if recording.on
+                               else f"recordings go to {recording.folder}")
         runner = self.state.runner
         busy = runner.activity is not Activity.IDLE
         self.activity_label.configure(text=runner.activity.value.upper(),
