@@ -43,7 +43,7 @@ from recording.tf_chain import UrdfChain
 
 log = logging.getLogger(__name__)
 
-FLUSH_S = 0.05  # how often the writer thread takes what was recorded
+FLUSH_S = 0.25  # how often the writer thread takes what was recorded (batches amortise its cost)
 CHUNK_BYTES = 256 * 1024  # uncompressed chunk size: about 1.5 s of a 6-joint arm at 100 Hz
 DEFAULT_LIMIT_BYTES = 512 * 2**20
 MAX_PENDING = 200_000  # items waiting for the writer thread

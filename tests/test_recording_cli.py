@@ -104,6 +104,20 @@ def _motion_times(topics, index):
     return plan.points
 
 
+def test_a_leg_step_on_sim_is_recorded(tmp_path, leg):
+    path = tmp_path / "step.mcap"
+    summary = _json(run_main("step", "--robot", "leg", "--length", "60", "--height", "30",
+                             "--duration", "1", "--output", "sim", "--record", path, "--json"))
+    topics = read_rosbags(path)
+    commands = np.array([m.position for _, m in topics["/joint_commands"]])
+    (_, plan), = topics["/planned_trajectory"]
+    assert len(commands) == summary["execution"]["samples_sent"] == len(plan.points)
+    assert np.abs(commands - np.array([p.positions for p in plan.points])).max() <= 1e-9
+    fk = leg.fk(commands)
+    assert all(np.abs(compose_tf(m, "base_link", "tool0") - fk[k]).max() <= 1e-9
+               for k, (_, m) in enumerate(topics["/tf"]))
+
+
 def test_output_none_records_the_plan_and_the_verdict(tmp_path, er50):
     path = tmp_path / "none.mcap"
     _json(run_main("replay", SEAM, "--speed", "250", "--record", path, "--json"))
