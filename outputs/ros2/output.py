@@ -505,6 +505,8 @@ class Ros2Output(Output):
                 listener(stamp, received, q, qd)
             except Exception:  # a recorder's failure must not stop the reports
                 pass
+        self._reported(q, None if np.isnan(qd).all() else qd, None,
+                       int(stamp * 1e9) if stamp > 0 else None)  # to a recording, if any
 
     def _write(self, data: bytes) -> None:
         node = self._node

@@ -1,0 +1,50 @@
+"""``--record`` on the ros2 output: the stand-in controller's /joint_states go into the file.
+
+A real ROS 2 graph as in tests/test_ros2_output.py: the stand-in
+joint_trajectory_controller in its own process, on this session's domain.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from recording_reader import read_rosbags
+from ros2_fixtures import start_controller
+from test_outputs_cli import PROJECT, short_seam
+
+pytestmark = pytest.mark.ros2
+
+
+@pytest.fixture
+def controller(er50, ros2_domain, tmp_path):
+    peer = start_controller(tmp_path, er50, er50.home)
+    yield peer
+    peer.stop()
+
+
+def test_replay_on_ros2_records_the_reported_joint_states(er50, controller, tmp_path):
+    path = tmp_path / "ros2.mcap"
+    done = subprocess.run([sys.executable, "main.py", "replay", str(short_seam(tmp_path)),
+                           "--speed", "250", "--json", "--output", "ros2", "--record",
+                           str(path)], cwd=PROJECT, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["recording"]["status"] == "complete"
+    topics = read_rosbags(path)
+    commands = topics["/joint_commands"]
+    (_, plan), = topics["/planned_trajectory"]
+    assert len(commands) == len(plan.points) == summary["execution"]["samples_sent"]
+    q = np.array([m.position for _, m in commands])
+    assert np.abs(q - np.array([p.positions for p in plan.points])).max() <= 1e-9
+    readings = topics["/joint_states"]  # the stand-in's reports at 100 Hz during the stream
+    assert len(readings) > len(commands) // 4
+    reported = np.array([m.position for _, m in readings])
+    commanded_at = np.array([q[np.searchsorted([t for t, _ in commands], t).clip(0, len(q) - 1)]
+                             for t, _ in readings])
+    tracking = np.degrees(np.abs(reported - commanded_at).max())
+    assert tracking < 2.0  # the reports follow the commands (the stand-in lags ~0.3 deg)
+    assert np.all(np.diff([t for t, _ in readings]) >= 0)
