@@ -58,6 +58,9 @@ class TimedEvent:
 ZONE_SPEED_SHARE = 0.5
 # Tries at each suggestion of a slow zone (each one replans the zone's motion).
 SUGGESTION_TRIES = 5
+# Slow zones whose suggestions are checked by replanning, per program; the rest get the first
+# guesses only, said as estimates (each check replans the zone's whole motion).
+MAX_CHECKED_ZONES = 8
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,7 @@ class SlowZone:
     override: float
     zone_for_half_mm: float | None  # the smallest zone found that keeps half the speed
     speed_for_zone_mm_s: float | None  # a programmed speed at which this zone keeps half
+    estimated: bool = False  # the suggestions are first guesses, not replanned
 
     @property
     def share(self) -> float:
@@ -85,13 +89,17 @@ class SlowZone:
                 f"{self.programmed_mm_s * self.override:.0f} mm/s (allowed at least half: the "
                 "joints' accelerations take this corner no faster)")
         fixes = []
+        about = "about " if self.estimated else ""
         if self.zone_for_half_mm is not None:
-            fixes.append(f"zone={self.zone_for_half_mm:.0f} keeps half the speed")
+            fixes.append(f"{about}zone={self.zone_for_half_mm:.0f} keeps half the speed")
         else:
             fixes.append("no zone within half the shorter move keeps half the speed")
         if self.speed_for_zone_mm_s is not None:
-            fixes.append(f"speed={self.speed_for_zone_mm_s:.0f} (both moves) does with this zone")
-        return f"{text}; {', or '.join(fixes)}."
+            fixes.append(f"{about}speed={self.speed_for_zone_mm_s:.0f} (both moves) does with "
+                         "this zone")
+        estimate = (f" (estimated: only the first {MAX_CHECKED_ZONES} slow zones are replanned)"
+                    if self.estimated else "")
+        return f"{text}; {', or '.join(fixes)}{estimate}."
 
 
 @dataclass(frozen=True)
@@ -235,12 +243,12 @@ def _chain_group(steps, i) -> list[Move]:
     return group
 
 
-def _slow_zone(zone, line, cartesian, plan, override) -> SlowZone:
+def _slow_zone(zone, line, cartesian, plan, override, check=True) -> SlowZone:
     """The warning for a zone below half speed, with a larger zone and a lower speed that
     keep half speed, each found by replanning the zone's motion (at most
     :data:`SUGGESTION_TRIES` times each). Through a curve the joints' accelerations bound the
     speed: v^2 * curvature, and the curvature goes as 1 / r, so v goes as sqrt(r); first
-    guesses from that."""
+    guesses from that; with ``check`` False, only those."""
     from dataclasses import replace
 
     k = zone.move
@@ -254,6 +262,13 @@ def _slow_zone(zone, line, cartesian, plan, override) -> SlowZone:
 
     ratio = ZONE_SPEED_SHARE * zone.programmed_m_s / max(zone.lowest_m_s, 1e-6)
     radius, found_radius = min(zone.radius_m * ratio**2 * 1.05, zone.max_radius_m), None
+    speed = 0.97 * zone.lowest_m_s / (ZONE_SPEED_SHARE * override)
+    if not check:
+        return SlowZone(line, float(m_to_mm(zone.radius_m)),
+                        float(m_to_mm(zone.programmed_m_s / override)),
+                        float(m_to_mm(zone.lowest_m_s)), override,
+                        float(m_to_mm(radius)) if radius < zone.max_radius_m else None,
+                        float(m_to_mm(speed)), estimated=True)
     for _ in range(SUGGESTION_TRIES):
         changed = list(cartesian)
         changed[k] = replace(changed[k], zone_m=radius)
@@ -264,7 +279,7 @@ def _slow_zone(zone, line, cartesian, plan, override) -> SlowZone:
         if radius >= zone.max_radius_m:
             break
         radius = min(radius * 1.3, zone.max_radius_m)
-    speed, found_speed = 0.97 * zone.lowest_m_s / (ZONE_SPEED_SHARE * override), None
+    found_speed = None
     for _ in range(SUGGESTION_TRIES):
         changed = list(cartesian)
         for m in (k, k + 1):
@@ -355,5 +370,6 @@ def _chain(model, source, moves, q, override, dt, slow):
         return None, (moves[planned.failed_move].line, planned.stop.message)
     for zone in planned.zones:
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
-            slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override))
+            slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,
+                                   check=len(slow) < MAX_CHECKED_ZONES))
     return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None

@@ -607,3 +607,15 @@ def test_wider_zones_of_the_measured_corner_keep_half_speed_without_a_warning(er
     plan = plan_text(er50, text)
     assert plan.ok and not plan.slow_zones and not plan.warnings
     assert _lowest_in_zone_mm_s(er50, plan, corner, zone_mm) >= 0.5 * 250
+
+
+def test_past_the_checked_slow_zones_the_suggestions_are_said_as_estimates(er50, monkeypatch):
+    """Each checked suggestion replans the zone's motion: a program of many slow zones pays
+    for a bounded number of them."""
+    import programs.plan as planning
+
+    monkeypatch.setattr(planning, "MAX_CHECKED_ZONES", 0)
+    text, _ = _corner_program(er50, 5)
+    (slow,) = plan_text(er50, text).slow_zones
+    assert slow.estimated and "about zone=" in slow.message and "(estimated" in slow.message
+    assert slow.zone_for_half_mm > 5 and slow.speed_for_zone_mm_s < 250
