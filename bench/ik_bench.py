@@ -1,23 +1,36 @@
-"""IK benchmark on the ER50: the project's closed form against the toolbox's solvers.
+"""IK benchmark: the project's closed forms against py-opw-kinematics, EAIK and the toolbox.
 
 All solvers get the same seeded targets (FK of configurations drawn uniformly
 inside the joint limits) in one run, so the ratios hold on a loaded machine
-even when absolute times drift. Run: ``.venv/bin/python bench/ik_bench.py``.
+even when absolute times drift. Baselines (dev dependencies, never imported by
+the controller): py-opw-kinematics 1.3.0 (Rust, the OPW closed form of
+spherical-wrist arms), EAIK 1.2.2 (C++, subproblem decomposition), the
+toolbox's C++ ``ik_LM``; a 7-joint section (the Panda) after.
+Run: ``.venv/bin/python bench/ik_bench.py``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from kinematics import analytic  # noqa: E402
 from robot_model import load_robot  # noqa: E402
+from tests.robot_files import ur5_joints, write_robot  # noqa: E402
+
+# py-opw-kinematics' model of the ER50 (shared/NOTES.md) and its joint zero against ours [deg].
+OPW_ER50 = dict(a1=0.22, a2=-0.16, b=0, c1=0.603, c2=0.9, c3=1.004, c4=0.2195)
+OPW_OFFSET_DEG = np.array([0.0, 90.0, -90.0, 0.0, 0.0, 0.0])
 
 
 def within(model, q):
@@ -25,106 +38,155 @@ def within(model, q):
 
 
 def fk_error(model, q, target):
-    err_p, err_r = model.pose_errors(np.atleast_2d(q), target)
+    q = np.atleast_2d(q)
+    if len(q) == 0:
+        return 0.0, 0.0
+    err_p, err_r = model.pose_errors(q, target)
     return float(err_p.max()), float(err_r.max())
 
 
-def time_each(function, items):
-    times = []
-    results = []
-    for item in items:
-        start = time.perf_counter()
-        results.append(function(item))
-        times.append(time.perf_counter() - start)
-    return np.array(times) * 1e6, results
+def time_each(function, items, repeats=1):
+    """Per-item times [us] (the best of ``repeats`` passes per item) and the results."""
+    times = np.full(len(items), np.inf)
+    results = [None] * len(items)
+    for _ in range(repeats):
+        for i, item in enumerate(items):
+            start = time.perf_counter()
+            results[i] = function(item)
+            times[i] = min(times[i], time.perf_counter() - start)
+    return times * 1e6, results
+
+
+def row_of(name, success, errors, times_us, solutions):
+    err_p = max((e[0] for e in errors), default=float("nan"))
+    err_r = max((e[1] for e in errors), default=float("nan"))
+    return (name, f"{100 * success:.1f} %", f"{err_p:.1e}", f"{err_r:.1e}",
+            f"{np.median(times_us):.2f}", f"{np.percentile(times_us, 95):.2f}", solutions)
 
 
 def row(name, success, err_p, err_r, times_us, solutions_per_call):
     return (name, f"{100 * success:.1f} %", f"{err_p:.1e}", f"{err_r:.1e}",
-            f"{np.median(times_us):.1f}", f"{np.percentile(times_us, 95):.1f}", solutions_per_call)
+            f"{np.median(times_us):.1f}", f"{np.percentile(times_us, 95):.1f}",
+            solutions_per_call)
+
+
+def closed_form_rows(label, model, targets, rows):
+    times, results = time_each(model.ik_all, targets, repeats=3)
+    ok = [len(r) > 0 and all(within(model, q) for q in r) for r in results]
+    errors = [fk_error(model, r, t) for r, t in zip(results, targets)]
+    method = getattr(model.ik_method, "value", model.ik_method)
+    rows.append(row_of(f"{label} closed form ({method}), single call", np.mean(ok),
+                    errors, times, f"{np.mean([len(r) for r in results]):.1f}"))
+    return float(np.median(times))
+
+
+def eaik_rows(label, robot, to_eaik, from_eaik, model, targets, rows):
+    def solve(target):
+        return robot.IK(to_eaik(target))
+
+    times, results = time_each(solve, targets, repeats=3)
+    found = [from_eaik(np.asarray(r.Q).reshape(-1, 6)) for r in results]
+    errors = [fk_error(model, q, t) for q, t in zip(found, targets)]
+    ok = [len(q) > 0 for q in found]
+    rows.append(row_of(f"{label} EAIK IK (C++, all branches, no limits)", np.mean(ok), errors,
+                    times, f"{np.mean([len(q) for q in found]):.1f}"))
+    return float(np.median(times))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=2000)
     parser.add_argument("--batch", type=int, default=10000)
-    parser.add_argument("--python-targets", type=int, default=100, help="for the slow ikine_LM")
     parser.add_argument("--panda-targets", type=int, default=2000,
                         help="for the 7-joint section (0 skips it)")
     args = parser.parse_args()
 
-    model = load_robot("er50")
+    import py_opw_kinematics
+    from eaik.IK_DH import DhRobot
+    from eaik.IK_HP import HPRobot
+
+    er50 = load_robot("er50")
     rng = np.random.default_rng(2026)
-    q_batch = rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(args.batch, model.n))
-    poses = model.fk(q_batch)
-    targets = poses[: args.targets]
-    mid = model.limits.mean(axis=1)
-    model.ik_all(targets[0])  # compile / load the kernels before timing: one pose,
-    model.ik_all(poses)  # and a batch (the parallel kernel)
-
+    q_batch = rng.uniform(er50.limits[:, 0], er50.limits[:, 1], size=(args.batch, er50.n))
+    poses = er50.fk(q_batch)
+    targets = list(poses[: args.targets])
+    er50.ik_all(targets[0])  # compile / load the kernels before timing: one pose,
+    er50.ik_all(poses)  # and a batch (the parallel kernel)
     rows = []
-    # The project's closed form, one call per target, all branches.
-    times, results = time_each(model.ik_all, targets)
-    ok = [len(r) > 0 and all(within(model, q) for q in r) for r in results]
-    errors = [fk_error(model, r, t) for r, t in zip(results, targets) if len(r)]
-    single_median = np.median(times)
-    rows.append(row("closed form, single call", np.mean(ok), max(e[0] for e in errors),
-                    max(e[1] for e in errors), times, f"{np.mean([len(r) for r in results]):.1f}"))
 
-    # The same, one batch of all targets.
+    single = closed_form_rows("ER50", er50, targets, rows)
+
+    # py-opw-kinematics: all branches, no joint limits, degrees in its own joint zero.
+    opw = py_opw_kinematics.Robot(py_opw_kinematics.KinematicModel(**OPW_ER50))._robot
+    times, results = time_each(lambda t: opw.inverse(t, None, None), targets, repeats=3)
+    found = [np.deg2rad(np.asarray(r).reshape(-1, 6) - OPW_OFFSET_DEG) for r in results]
+    rows.append(row_of("ER50 py-opw-kinematics inverse (Rust, all branches, no limits)",
+                    np.mean([len(q) > 0 for q in found]),
+                    [fk_error(er50, q, t) for q, t in zip(found, targets)], times,
+                    f"{np.mean([len(q) for q in found]):.1f}"))
+    opw_median = float(np.median(times))
+
+    # EAIK on the ER50's axes (H, P at q = 0, our reading of the MDH table).
+    H, P, R = analytic.classes.poe_of_lines(analytic.lines_of_mdh(er50._chain))
+    er50_eaik = HPRobot(H, P)  # rows: one axis, one offset each
+    m_inv = np.eye(4)
+    m_inv[:3, :3] = R.T
+
+    def er50_to_eaik(target):
+        return target @ m_inv
+
+    eaik_er50 = eaik_rows("ER50", er50_eaik, er50_to_eaik, lambda q: q,
+                          er50, targets, rows)
+
+    # The same, one batch of all targets (numba threads below).
     batch_times = []
     for _ in range(5):
         start = time.perf_counter()
-        batch = model.ik_all(poses)
+        batch = er50.ik_all(poses)
         batch_times.append((time.perf_counter() - start) / len(poses) * 1e6)
     counts = np.sum(~np.isnan(batch[:, :, 0]), axis=1)
     flat = batch[~np.isnan(batch[:, :, 0])]
     owner = np.repeat(np.arange(len(poses)), counts)
-    sample = rng.choice(len(flat), size=min(20000, len(flat)), replace=False)
-    err = [fk_error(model, flat[i], poses[owner[i]]) for i in sample[:2000]]
+    sample = rng.choice(len(flat), size=min(2000, len(flat)), replace=False)
+    errors = [fk_error(er50, flat[i], poses[owner[i]]) for i in sample]
     batch_per_pose = float(np.median(batch_times))
-    rows.append(row(f"closed form, batch of {len(poses)}", np.mean(counts > 0),
-                    max(e[0] for e in err), max(e[1] for e in err), np.array(batch_times),
-                    f"{counts.mean():.1f}"))
+    rows.append(row_of(f"ER50 closed form, batch of {len(poses)} (per pose)", np.mean(counts > 0),
+                    errors, np.array(batch_times), f"{counts.mean():.1f}"))
 
-    # The toolbox's C++ Levenberg-Marquardt, one solution per call: as called by default
-    # (random start, the figure the goals refer to) and from mid-range (its faster case).
-    ets = model.ets
-    medians = {}
-    for label, seed in (("default", None), ("q0 = mid-range", mid)):
-        times_lm, results_lm = time_each(lambda t, s=seed: ets.ik_LM(t, q0=s), targets)
-        ok_lm = [r.success and within(model, r.q) for r in results_lm]
-        err_lm = [fk_error(model, r.q, t) for r, t in zip(results_lm, targets) if r.success]
-        medians[label] = np.median(times_lm)
-        rows.append(row(f"toolbox ets().ik_LM (C++), {label}", np.mean(ok_lm),
-                        max(e[0] for e in err_lm), max(e[1] for e in err_lm), times_lm, "1"))
+    # UR5: the three-parallel class against EAIK on the same DH table.
+    with tempfile.TemporaryDirectory() as directory:
+        ur5 = load_robot(write_robot(Path(directory), "ur5", ur5_joints(), convention="dh",
+                                     home_deg=[0, -90, 90, 0, 90, 0]))
+    q_ur5 = rng.uniform(ur5.limits[:, 0], ur5.limits[:, 1], size=(args.targets, 6))
+    ur5_targets = list(ur5.fk(q_ur5))
+    ur5.ik_all(ur5_targets[0])
+    ur5_single = closed_form_rows("UR5", ur5, ur5_targets, rows)
+    joints = ur5_joints()
+    ur5_eaik = DhRobot(np.deg2rad([j["alpha_deg"] for j in joints]),
+                       np.array([j["a_m"] for j in joints]), np.array([j["d_m"] for j in joints]))
+    eaik_ur5 = eaik_rows("UR5", ur5_eaik, lambda t: t, lambda q: q, ur5, ur5_targets, rows)
 
-    # The toolbox's Python ikine_LM on a subset (it is slow).
-    subset = targets[: args.python_targets]
-    from spatialmath import SE3
+    # The toolbox's C++ Levenberg-Marquardt, one solution per call, as called by default.
+    ets = er50.ets
+    lm_targets = targets[: len(targets) // 4]
+    times, results = time_each(lambda t: ets.ik_LM(t), lm_targets, repeats=1)
+    rows.append(row_of("ER50 toolbox ets().ik_LM (C++), default", np.mean(
+        [r.success and within(er50, r.q) for r in results]),
+        [fk_error(er50, r.q, t) for r, t in zip(results, lm_targets) if r.success], times, "1"))
+    lm_median = float(np.median(times))
 
-    def ikine_lm(target):
-        return model.robot.ikine_LM(SE3(target, check=False))
-
-    times_py, results_py = time_each(ikine_lm, subset)
-    ok_py = [r.success and within(model, r.q) for r in results_py]
-    err_py = [fk_error(model, r.q, t) for r, t in zip(results_py, subset) if r.success]
-    rows.append(row(f"toolbox ikine_LM (Python, {len(subset)})", np.mean(ok_py),
-                    max(e[0] for e in err_py), max(e[1] for e in err_py), times_py, "1"))
-
-    header = ("solver", "success in limits", "max pos err [m]", "max rot err [rad]",
-              "median [us]", "p95 [us]", "solutions/call")
-    widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(len(header))]
-    line = "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |"
-    print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}, "
-          f"{len(targets)} targets (batch {len(poses)}), seed 2026")
-    print(line)
-    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
-    for r in rows:
-        print("| " + " | ".join(str(v).ljust(w) for v, w in zip(r, widths)) + " |")
-    for label, median in medians.items():
-        print(f"vs ik_LM {label}: single all-branch call {median / single_median:.1f}x faster "
-              f"(goal 4x), batch per pose {median / batch_per_pose:.1f}x faster (goal 40x)")
+    header = ("solver", "success", "max pos err [m]", "max rot err [rad]", "median [us]",
+              "p95 [us]", "solutions/call")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, load average {os.getloadavg()[0]:.2f}; "
+          f"{len(targets)} targets, batch {len(poses)} on {numba.get_num_threads()} numba "
+          f"threads ({numba.threading_layer()} layer), seed 2026")
+    print_table(rows, header)
+    print(f"ER50 single all-branch call / py-opw-kinematics inverse: {single / opw_median:.2f} "
+          f"(goal <= 1); / EAIK: {single / eaik_er50:.2f}; toolbox ik_LM / ours: "
+          f"{lm_median / single:.1f}x")
+    print(f"ER50 batch: {batch_per_pose:.2f} us per pose (goal <= 1 us)")
+    print(f"UR5 single all-branch call / EAIK: {ur5_single / eaik_ur5:.2f} (goal <= 2)")
     if args.panda_targets:
         print()
         redundant_section(args.panda_targets)

@@ -41,3 +41,21 @@ def toolbox_dh_robot_joints(robot, limits_deg=None) -> list[dict]:
         joints.append(joint(f"joint_{i + 1}", link.a, np.rad2deg(link.alpha), link.d, limits,
                             np.rad2deg(link.offset)))
     return joints
+
+
+def ur5_joints(limits_deg=(-180, 180)) -> list[dict]:
+    """Universal Robots UR5, standard DH as Universal Robots publishes it (axes 2 || 3 || 4,
+    axes 4, 5 and 5, 6 meeting)."""
+    d = [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823]
+    a = [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0]
+    alpha = [90.0, 0.0, 0.0, 90.0, -90.0, 0.0]
+    return [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], limits_deg) for i in range(6)]
+
+
+def offset_wrist_joints(limits_deg=(-180, 180)) -> list[dict]:
+    """A three-parallel arm whose wrist axes 5 and 6 do not meet (a5 != 0: the quartic case
+    of the class), dimensions of the Kinova Gen3 lite's size; not a vendor's table."""
+    d = [0.2433, 0.03, 0.02, 0.105, 0.057, 0.235]
+    a = [0.0, 0.28, 0.245, 0.0, 0.04, 0.0]
+    alpha = [90.0, 0.0, 0.0, 90.0, 90.0, 0.0]
+    return [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], limits_deg) for i in range(6)]

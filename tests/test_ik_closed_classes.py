@@ -21,7 +21,7 @@ from kinematics.analytic import ChainClass
 from kinematics.chain import MdhChain
 from kinematics.spec import load_spec
 from robot_model import RobotModel
-from tests.robot_files import joint, write_robot
+from tests.robot_files import joint, offset_wrist_joints, ur5_joints, write_robot
 
 SETTINGS = settings(derandomize=True, max_examples=12, deadline=None)
 SAME_RAD = 1e-7
@@ -144,11 +144,8 @@ def test_full_solution_sets_match_eaik(tmp_path_factory, kind, seed):
 
 
 def ur5_file(directory, limits=(-180, 180)):
-    d = [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823]
-    a = [0.0, -0.425, -0.39225, 0.0, 0.0, 0.0]
-    alpha = [90.0, 0.0, 0.0, 90.0, -90.0, 0.0]
-    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], limits) for i in range(6)]
-    return write_robot(directory, "ur5", joints, convention="dh", home_deg=[0, -90, 90, 0, 90, 0])
+    return write_robot(directory, "ur5", ur5_joints(limits), convention="dh",
+                       home_deg=[0, -90, 90, 0, 90, 0])
 
 
 def test_classes_of_known_arms(tmp_path):

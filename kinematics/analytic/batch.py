@@ -43,7 +43,8 @@ PARALLEL_FROM = 512
 
 @numba.njit(cache=True, error_model="numpy")
 def make_scratch(n):
-    """Working arrays for one pose at a time, allocated once per batch (or per chunk)."""
+    """Working arrays for one pose at a time, allocated once per batch (or per chunk).
+    (Separate arrays: views into one buffer measured slower, each view costs as much.)"""
     return (np.empty(8),  # theta3 candidates, X and Y of theta2
             np.empty((MAX_POSITION_SOLUTIONS, 3)), np.empty(MAX_POSITION_SOLUTIONS, np.int64),
             np.empty((MAX_POSITION_SOLUTIONS, 6)),  # position solutions, labels, cos/sin
@@ -244,3 +245,31 @@ def solve_raw(g, target, ref, q_out, labels_out):
         labels_out[count] = labels_out[i]
         count += 1
     return count
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_single_q(g, target, ref, ranges, respect_limits, capacity):
+    """:func:`solve_single` without labels and flags (one array to hand back, not three):
+    (q (k, n), status)."""
+    q, _, _, status = solve_single(g, target, ref, -1, ranges, respect_limits, capacity)
+    return q, status
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_single(g, target, ref, branch, ranges, respect_limits, capacity):
+    """One (4, 4) world target, the fast path of a single call: (q (k, n), labels (k,),
+    within (k,), status) with status 0, 1 for a target with NaN or infinite entries, or
+    2 when ``capacity`` rows were too few (then call again with more)."""
+    n = ranges.shape[1]
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(target[i, j]):
+                return np.empty((0, n)), np.empty(0, np.int64), np.empty(0, np.bool_), 1
+    q = np.empty((capacity, n))
+    labels = np.empty(capacity, np.int64)
+    within = np.empty(capacity, np.bool_)
+    count = solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within,
+                       make_scratch(n))
+    if count < 0:
+        return q[:0], labels[:0], within[:0], 2
+    return q[:count], labels[:count], within[:count], 0

@@ -91,7 +91,8 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, ranges, with
         k = ca4 * sa5 * c5 + sa4 * ca5
         s5_abs = math.sqrt(max(w02 * w02 + w12 * w12 - k * k, 0.0)) / abs(sa5)
         t5 = math.atan2(s5_abs, c5)
-        c5, s5_abs = math.cos(t5), math.sin(t5)
+        norm5 = math.sqrt(c5 * c5 + s5_abs * s5_abs)  # unit (cos, sin) without two more calls
+        c5, s5_abs = c5 / norm5, s5_abs / norm5
         for sign in (1.0, -1.0):
             if branch >= 0 and s5_abs != 0.0 and (sign < 0.0) != bool(branch & WRIST_FLIP):
                 continue
