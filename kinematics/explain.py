@@ -100,9 +100,10 @@ def _names(model) -> tuple[str, str, str]:
 
 
 def _named_flags(model, q) -> np.ndarray:
-    """(K, 3) bools: q (K, n) close to the elbow, shoulder, wrist singularity (closed form)."""
+    """(K, 3) bools: q (K, n) close to the elbow, shoulder, wrist singularity (the wrist-centre
+    classes; the other closed forms' singular sets are told by the condition number alone)."""
     flags = np.zeros((len(q), 3), dtype=bool)
-    if not model.ik_method.closed_form:
+    if not model.ik_method.named_singularities:
         return flags
     theta = q + model._chain.offset
     chain = model._position_chain
@@ -158,6 +159,11 @@ def unreachable_message(margin_m: float | None, position_only: bool) -> str:
             "outside the workspace.")
 
 
+def beyond_every_branch_message(model) -> str:
+    """Out of reach for a closed form without a wrist centre to measure from."""
+    return f"The target is out of reach: no branch of the {model.ik_method.title} reaches it."
+
+
 def not_found_message(model) -> str:
     swept = "over the redundancy nor " if model.ik_method is IKMethod.REDUNDANT else ""
     return (f"No solution found {swept}from up to {model._numeric.start_count} "
@@ -168,6 +174,8 @@ def no_solution(model, targets) -> IKResult:
     """No solution at all: how far out of reach (closed form), or what was searched."""
     if not model.ik_method.closed_form:
         return IKResult(IKStatus.NOT_FOUND, not_found_message(model), None)
+    if not model.ik_method.named_singularities:
+        return IKResult(IKStatus.UNREACHABLE, beyond_every_branch_message(model), None)
     return IKResult(IKStatus.UNREACHABLE,
                     unreachable_message(reach_margin(model, targets), model.position_only), None)
 

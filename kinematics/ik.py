@@ -29,11 +29,50 @@ from kinematics.ik_result import (
 log = logging.getLogger(__name__)
 
 
+_POSE = (4, 4)
+_FLOAT = np.dtype(np.float64)
+
+
+def all_solutions(model, target, respect_limits: bool = True) -> np.ndarray:
+    """Every distinct solution (:meth:`RobotModel.ik_all`). One (4, 4) float pose on a
+    closed form takes the single-call path: one compiled call that checks the pose's
+    entries, solves, and expands into the ranges, so that no NumPy call runs around it
+    (bench/ik_bench.py); anything else, or a status that asks for it, the general path."""
+    if (type(target) is np.ndarray and target.shape == _POSE and target.dtype == _FLOAT
+            and target.flags.c_contiguous):
+        call = model._single_call
+        if call is not None:
+            geometry, ref, ranges, capacity = call
+            q, status = analytic.solve_single_q(geometry, target, ref, ranges, respect_limits,
+                                                capacity)
+            if status == 0:
+                return q
+    return solution_set_of(model, target, respect_limits).q
+
+
+def single_call(model):
+    """What the single-call path passes (geometry, home as theta, ranges, capacity), or None
+    when the model has no closed form for poses."""
+    if not model.ik_method.closed_form or model.position_only:
+        return None
+    return (model._closed_form.geometry, model.home + model._chain.offset, model._ranges,
+            analytic.MAX_ARM_SOLUTIONS * model._generic_equivalents)
+
+
 def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
                     branch: int | None = None) -> IKSolutionSet:
     """Every distinct solution with branch labels and in-limit flags (see
     :meth:`RobotModel.ik_all_detailed`)."""
     targets, single = model.as_targets(target)
+    if single and model._single_call is not None:
+        geometry, home, ranges, capacity = model._single_call
+        ref = home if q_ref is None else np.asarray(q_ref, float) + model._chain.offset
+        label = -1 if branch is None else int(branch)
+        q, labels, within, status = analytic.solve_single(
+            geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits,
+            capacity)
+        if status == 0:
+            return IKSolutionSet(q, labels, within, np.array(len(q)))
     ref = model.home if q_ref is None else np.asarray(q_ref, float)
     if model.ik_method.closed_form:
         label = -1 if branch is None else int(branch)
@@ -144,7 +183,9 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
                 name for name, hit in zip(model.joint_names, blocked, strict=True) if hit])
         elif model.ik_method.closed_form:
             status = IKStatus.UNREACHABLE
-            message = explain.unreachable_message(None, model.position_only)
+            message = (explain.unreachable_message(None, model.position_only)
+                       if model.ik_method.named_singularities
+                       else explain.beyond_every_branch_message(model))
         else:
             status, message = IKStatus.NOT_FOUND, explain.not_found_message(model)
         statuses.append(status)
@@ -183,20 +224,21 @@ def verified(model, found: IKSolutionSet, target) -> IKSolutionSet:
 
 
 def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int):
-    """The kernel's (q, labels, within, counts) for a batch of world targets."""
+    """The kernel's (q, labels, within, counts) for a batch of world targets (a leg's points
+    become poses: one driver for every class)."""
     if model.position_only:
-        serial, parallel = analytic.position_ik, analytic.position_ik_parallel
-        raw = analytic.MAX_POSITION_SOLUTIONS
+        poses = np.zeros((len(targets), 4, 4))
+        poses[:, :3, 3] = targets
+        poses[:, 3, 3] = 1.0
+        targets, raw = poses, analytic.MAX_POSITION_SOLUTIONS
     else:
-        serial, parallel = analytic.arm_ik, analytic.arm_ik_parallel
-        raw = analytic.MAX_ARM_SOLUTIONS
-    args = (model._geometry, int(model._position_chain.case), np.ascontiguousarray(targets),
-            q_ref + model._chain.offset, branch, model._ranges, respect_limits)
-    extra = () if len(targets) < analytic.PARALLEL_FROM else (4 * numba.get_num_threads(),)
-    kernel = serial if not extra else parallel
-    result = kernel(*args, raw * model._generic_equivalents, *extra)
+        targets, raw = np.ascontiguousarray(targets), analytic.MAX_ARM_SOLUTIONS
+    chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
+    args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
+            model._ranges, respect_limits)
+    result = analytic.solve_batch(*args, raw * model._generic_equivalents, chunks)
     if result[3].min(initial=0) < 0:  # a solution on a one-turn range's limits: its twin too
-        result = kernel(*args, raw * model._equivalents, *extra)
+        result = analytic.solve_batch(*args, raw * model._equivalents, chunks)
     return result
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import enum
 import logging
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +29,9 @@ class IKMethod(enum.Enum):
     """How a model solves IK. The value is what JSON and logs show."""
 
     SPHERICAL_WRIST = "spherical_wrist"  # 6R arm, last three axes intersecting (closed form)
+    SPHERICAL_BASE = "spherical_base"  # 6R arm, first three axes intersecting (closed form)
+    THREE_PARALLEL = "three_parallel"  # 6R arm, axes 2, 3, 4 parallel: the UR class
+    THREE_PARALLEL_REVERSED = "three_parallel_reversed"  # 6R arm, axes 3, 4, 5 parallel
     POSITION = "position"  # 3-joint position chain, e.g. a leg (closed form)
     REDUNDANT = "redundant"  # 7R arm: an end joint swept, six in closed form (redundant.py)
     NUMERIC = "numeric"  # multi-seed numeric search (kinematics/numeric.py)
@@ -44,12 +46,30 @@ class IKMethod(enum.Enum):
     def title(self) -> str:
         return _TITLES[self]
 
+    @property
+    def named_singularities(self) -> bool:
+        """Whether the wrist, elbow and shoulder of :mod:`kinematics.explain` mean what they
+        say: the wrist-centre classes; the others are told by the condition number."""
+        return self in (IKMethod.SPHERICAL_WRIST, IKMethod.POSITION)
+
 
 _TITLES = {
     IKMethod.SPHERICAL_WRIST: "spherical-wrist closed-form IK",
+    IKMethod.SPHERICAL_BASE: "spherical-base closed-form IK",
+    IKMethod.THREE_PARALLEL: "three-parallel-axes closed-form IK",
+    IKMethod.THREE_PARALLEL_REVERSED: "three-parallel-axes (3, 4, 5) closed-form IK",
     IKMethod.POSITION: "position closed-form IK",
     IKMethod.REDUNDANT: "redundancy-sweep IK",
     IKMethod.NUMERIC: "numeric IK",
+}
+
+
+_OF_CLASS = {
+    analytic.ChainClass.SPHERICAL_WRIST: IKMethod.SPHERICAL_WRIST,
+    analytic.ChainClass.SPHERICAL_BASE: IKMethod.SPHERICAL_BASE,
+    analytic.ChainClass.THREE_PARALLEL: IKMethod.THREE_PARALLEL,
+    analytic.ChainClass.THREE_PARALLEL_REVERSED: IKMethod.THREE_PARALLEL_REVERSED,
+    analytic.ChainClass.POSITION_3R: IKMethod.POSITION,
 }
 
 
@@ -67,8 +87,9 @@ def choose(model, solve_closed_form) -> IKChoice:
     if problem is None:
         problem = _self_check(model, solve_closed_form)
     if problem is None:
-        method = IKMethod.POSITION if model.position_only else IKMethod.SPHERICAL_WRIST
-        return IKChoice(method, "closed form, verified against FK at the first IK call")
+        method = _OF_CLASS[model._closed_form.kind]
+        return IKChoice(method, f"closed form ({model._closed_form.kind.value}), verified "
+                                "against FK at the first IK call")
     if not model.position_only and model.n == 7:
         inner, why = redundant.choose_inner_chain(model._chain, model.limits[:, 0],
                                                   model.limits[:, 1])
@@ -86,23 +107,23 @@ def choose(model, solve_closed_form) -> IKChoice:
 
 
 def structure_problem(model) -> str | None:
-    """Why the closed form does not apply, or None when it does."""
-    c = model._chain
-    eps = analytic.GEOMETRY_EPS
-    if model.position_only:
-        if model.n != 3:
-            return f"a closed-form leg has 3 joints, this one has {model.n}"
-    else:
-        if model.n != 6:
-            return f"a closed-form arm has 6 joints, this one has {model.n}"
-        if abs(c.a[4]) > eps or abs(c.a[5]) > eps or abs(c.d[4]) > eps:
-            return "the last three axes do not intersect (needs a4 = a5 = d5 = 0 in MDH)"
-        if abs(math.sin(c.alpha[4])) < eps or abs(math.sin(c.alpha[5])) < eps:
-            return "two wrist axes are parallel"
-    if model._position_chain.case is analytic.PositionCase.DEGENERATE:
-        return ("the first three axes are degenerate (J1 and J2 coincide, "
-                "or J3 does not move the point)")
+    """Why no closed form applies, or None when one does (``model._closed_form``)."""
+    if model.position_only and model.n != 3:
+        return f"a closed-form leg has 3 joints, this one has {model.n}"
+    if not model.position_only and model.n != 6:
+        return f"a closed-form arm has 6 joints, this one has {model.n}"
+    if model._closed_form is None:
+        return analytic.why_not(analytic.lines_of_mdh(model._chain))
     return None
+
+
+def closed_form_of(model) -> analytic.PreparedChain | None:
+    """The model's closed form from its joint axes (:mod:`kinematics.analytic.classes`);
+    a spherical wrist its MDH table already writes (a4 = a5 = d5 = 0) is solved as written."""
+    if model.position_only != (model.n == 3):
+        return None
+    chain = model._chain
+    return analytic.prepare_lines(analytic.lines_of_mdh(chain), chain.offset, chain)
 
 
 def _self_check(model, solve_closed_form) -> str | None:

@@ -48,8 +48,6 @@ class RobotModel:
         self._pre_inv = np.linalg.inv(self._chain.pre)
         self._post_inv = np.linalg.inv(self._chain.post)
         c = self._chain
-        self._geometry = (np.cos(c.alpha), np.sin(c.alpha), c.a, c.d, self._position_chain.point,
-                          self._pre_inv, self._post_inv)  # what the compiled kernels take
         self._numeric = numeric.NumericSolver(c, lower, upper, self.home, self.position_only)
         if toolbox:
             self._jacobian = self.ets.jacob0  # see use_jacobian
@@ -200,7 +198,7 @@ class RobotModel:
     # ------------------------------------------------------------------ IK
     def ik_all(self, target, respect_limits: bool = True) -> np.ndarray:
         """Every distinct solution: (k, n) for one target, (N, m, n) NaN-padded for a batch."""
-        return ik.solution_set_of(self, target, respect_limits).q
+        return ik.all_solutions(self, target, respect_limits)
 
     def ik_all_detailed(self, target, respect_limits: bool = True, q_ref=None,
                         branch: int | None = None) -> IKSolutionSet:
@@ -251,6 +249,16 @@ class RobotModel:
         if self.position_only:
             return np.ascontiguousarray(target[..., :3, 3]).reshape(-1, 3), target.ndim == 2
         return target.reshape(-1, 4, 4), target.ndim == 2
+
+    @cached_property
+    def _single_call(self):
+        """The closed form's single-call arguments (:func:`kinematics.ik.single_call`)."""
+        return ik.single_call(self)
+
+    @cached_property
+    def _closed_form(self) -> analytic.PreparedChain | None:
+        """The closed form the joint axes admit (checked against FK before use), or None."""
+        return ik_method.closed_form_of(self)
 
     @cached_property
     def _position_chain(self) -> analytic.PositionChain:

@@ -38,7 +38,8 @@ from motion.movel import plan_movel
 from robot_model import load_robot
 
 # The kernels that Python code calls (the others are called from these).
-ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_raw, joint_ranges.expand_batch,
+ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_single, analytic.solve_single_q,
+                 analytic.solve_raw, joint_ranges.expand_batch,
                  path_kernels.track_branch, path_kernels.reachable_speed,
                  numeric_kernel.solve_seeds, numeric_kernel.polish_all,
                  numeric_kernel.solve_each, numeric_kernel.solve_sequence, redundant.sweep)
@@ -52,7 +53,8 @@ def warm_robot(model) -> None:
                     size=(analytic.PARALLEL_FROM + 1, model.n))
     poses = model.fk(q)
     targets = poses[:, :3, 3] if model.position_only else poses
-    label = int(model.ik_all_detailed(targets[0], q_ref=q[0]).labels[0])
+    label = int(model.ik_all_detailed(targets[0], q_ref=q[0]).labels[0])  # the single call
+    model.ik_all(targets[0])  # its fast path
     for batch in (targets[:2], targets):  # serial, then parallel
         for respect_limits in (True, False):
             for branch in (None, label):

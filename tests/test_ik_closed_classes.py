@@ -20,7 +20,7 @@ from kinematics import analytic
 from kinematics.analytic import ChainClass
 from kinematics.chain import MdhChain
 from kinematics.spec import load_spec
-from robot_model import RobotModel
+from robot_model import IKMethod, IKStatus, RobotModel, load_robot
 from tests.robot_files import joint, offset_wrist_joints, ur5_joints, write_robot
 
 SETTINGS = settings(derandomize=True, max_examples=12, deadline=None)
@@ -189,3 +189,67 @@ def test_ur5_singular_targets_give_finite_exact_solutions(tmp_path, singular_deg
     assert wrapped_gap(q, theta[:count]) < 1e-6
     err_p, err_r = model.pose_errors(theta[:count], target)
     assert err_p.max() <= 1e-9 and err_r.max() <= 1e-9
+
+
+# ---------------------------------------------------------------- through the model
+
+METHOD_OF = {ChainClass.THREE_PARALLEL: IKMethod.THREE_PARALLEL,
+             ChainClass.THREE_PARALLEL_REVERSED: IKMethod.THREE_PARALLEL_REVERSED,
+             ChainClass.SPHERICAL_BASE: IKMethod.SPHERICAL_BASE}
+
+
+def assert_model_round_trip(model, q):
+    """FK -> IK -> FK with the toolbox's FK: the original among the solutions, every solution
+    exact and inside the ranges, the single call and the batch the same."""
+    target = model.fk(q)
+    solutions = model.ik_all(target)
+    assert wrapped_gap(q, solutions) < 1e-7
+    err_p, err_r = model.pose_errors(solutions, target)
+    assert err_p.max() <= 1e-9 and err_r.max() <= 1e-9
+    assert np.all(solutions >= model.limits[:, 0] - 1e-12)
+    assert np.all(solutions <= model.limits[:, 1] + 1e-12)
+    batch = model.ik_all(target[None])[0]
+    rows = batch[~np.isnan(batch[:, 0])]
+    np.testing.assert_allclose(np.sort(rows, axis=0), np.sort(solutions, axis=0), atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", list(METHOD_OF))
+@settings(derandomize=True, max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_models_of_each_class_round_trip(tmp_path_factory, kind, seed):
+    rng = np.random.default_rng(seed)
+    path, _ = write_arm(tmp_path_factory.mktemp("arm"), rng, kind)
+    model = load_robot(path)
+    assert model.ik_method is METHOD_OF[kind], model.ik_reason
+    for _ in range(6):
+        assert_model_round_trip(model, rng.uniform(model.limits[:, 0], model.limits[:, 1]))
+
+
+@pytest.mark.parametrize("joints", [ur5_joints, offset_wrist_joints])
+def test_ur5_and_an_offset_wrist_arm_are_closed_form(tmp_path, joints):
+    model = load_robot(write_robot(tmp_path, "arm", joints((-350, 350)), convention="dh",
+                                   home_deg=[0, -90, 90, 0, 90, 0]))
+    assert model.ik_method is IKMethod.THREE_PARALLEL
+    quartic = joints is offset_wrist_joints  # axes 5, 6 not meeting: theta1 from a quartic
+    assert model._closed_form.geometry[analytic.layout.RANK] == (2 if quartic else 1)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        assert_model_round_trip(model, rng.uniform(model.limits[:, 0], model.limits[:, 1]))
+    # +-350 deg ranges: each solution's 2*pi-equivalents are solutions of their own.
+    q = np.deg2rad([10, -60, 70, 20, 50, 30])
+    twins = model.ik_all(model.fk(q))
+    assert np.sum(np.all(np.abs(((twins - q + np.pi) % (2 * np.pi)) - np.pi) < 1e-7,
+                         axis=1)) == 64
+
+
+def test_ur5_wrist_singular_target_is_explained(tmp_path):
+    model = load_robot(ur5_file(tmp_path))
+    q = np.deg2rad([20, -70, 60, 10, 0, 30])  # theta5 = 0: J6 parallel to J2..J4
+    result = model.ik(model.fk(q), q_current=q)
+    assert result.status is IKStatus.NEAR_SINGULAR and np.isfinite(result.q).all()
+    np.testing.assert_allclose(result.q, q, atol=1e-9)  # J6 kept from the current joints
+    assert "singular" in result.message
+    beyond = model.fk(q)
+    beyond[:3, 3] *= 10.0
+    unreachable = model.ik(beyond)
+    assert unreachable.status is IKStatus.UNREACHABLE and "no branch" in unreachable.message

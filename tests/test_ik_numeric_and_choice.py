@@ -11,15 +11,30 @@ from robot_model import ACCURACY_M, ACCURACY_RAD, IKMethod, IKStatus, load_robot
 from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
 
 
-@pytest.fixture(scope="module")
-def ur5(tmp_path_factory):
-    """UR5 (no spherical wrist: J2, J3, J4 parallel), parameters from the toolbox's model."""
+def _ur5_joints(tilt_deg=0.0):
+    """UR5 from the toolbox's model; ``tilt_deg`` tilts J3's axis out of parallel with J2's."""
     import roboticstoolbox as rtb
 
     limits = [(-350, 350)] * 6
     joints = toolbox_dh_robot_joints(rtb.models.DH.UR5(), limits)
-    path = write_robot(tmp_path_factory.mktemp("ur5"), "ur5", joints, convention="dh",
+    joints[1]["alpha_deg"] += tilt_deg
+    return joints
+
+
+@pytest.fixture(scope="module")
+def ur5(tmp_path_factory):
+    """UR5 (J2, J3, J4 parallel, no spherical wrist): closed form since issue 12."""
+    path = write_robot(tmp_path_factory.mktemp("ur5"), "ur5", _ur5_joints(), convention="dh",
                        home_deg=[0, -90, 90, -90, -90, 0])
+    return load_robot(path)
+
+
+@pytest.fixture(scope="module")
+def tilted_ur5(tmp_path_factory):
+    """A UR5 whose J3 axis is tilted 15 deg: no three consecutive axes meet or are parallel,
+    so no closed form; the numeric path serves it."""
+    path = write_robot(tmp_path_factory.mktemp("tilted"), "tilted_ur5", _ur5_joints(15.0),
+                       convention="dh", home_deg=[0, -90, 90, -90, -90, 0])
     return load_robot(path)
 
 
@@ -39,16 +54,17 @@ def seven_dof(tmp_path_factory):
     return load_robot(path)
 
 
-def test_non_spherical_wrist_falls_back_to_numeric_with_a_reason(ur5, seven_dof):
-    assert ur5.ik_method is IKMethod.NUMERIC
-    assert "intersect" in ur5.ik_reason
+def test_no_closed_form_falls_back_to_numeric_with_a_reason(ur5, tilted_ur5, seven_dof):
+    assert ur5.ik_method is IKMethod.THREE_PARALLEL and "verified" in ur5.ik_reason
+    assert tilted_ur5.ik_method is IKMethod.NUMERIC
+    assert "no three consecutive axes" in tilted_ur5.ik_reason
     # A Panda-like arm is solved over its redundancy (tests/test_ik_redundant.py).
     assert seven_dof.ik_method is IKMethod.REDUNDANT
     assert "J7 swept" in seven_dof.ik_reason
 
 
-@pytest.mark.parametrize("robot", ["ur5", "seven_dof"])
-def test_numeric_solutions_are_exact_and_within_limits(robot, request):
+@pytest.mark.parametrize("robot", ["ur5", "tilted_ur5", "seven_dof"])
+def test_solutions_are_exact_and_within_limits(robot, request):
     model = request.getfixturevalue(robot)
     rng = np.random.default_rng(2)
     lower, upper = model.limits[:, 0], model.limits[:, 1]
@@ -65,10 +81,10 @@ def test_numeric_solutions_are_exact_and_within_limits(robot, request):
     assert solved == 15
 
 
-def test_numeric_results_repeat_from_run_to_run(ur5):
-    target = ur5.fk(np.deg2rad([20, -70, 80, -100, -80, 30]))
-    first = ur5.ik(target).q
-    second = ur5.ik(target).q
+def test_numeric_results_repeat_from_run_to_run(tilted_ur5):
+    target = tilted_ur5.fk(np.deg2rad([20, -70, 80, -100, -80, 30]))
+    first = tilted_ur5.ik(target).q
+    second = tilted_ur5.ik(target).q
     np.testing.assert_array_equal(first, second)
 
 

@@ -25,6 +25,8 @@ from kinematics.analytic.batch import (
     solve_chain,
     solve_pose,
     solve_raw,
+    solve_single,
+    solve_single_q,
 )
 from kinematics.analytic.classes import (
     ChainClass,
@@ -39,12 +41,6 @@ from kinematics.analytic.classes import (
     prepare_lines,
     reversed_lines,
     why_not,
-)
-from kinematics.analytic.compat import (
-    arm_ik,
-    arm_ik_parallel,
-    position_ik,
-    position_ik_parallel,
 )
 from kinematics.analytic.position import (
     ELBOW_DOWN,
@@ -67,8 +63,8 @@ __all__ = [
     "_height_coefficients", "classify", "classify_lines", "classify_position_chain",
     "fk_misses", "lines_of_mdh", "lines_of_poe", "lines_to_mdh", "make_scratch", "prepare",
     "prepare_lines", "reversed_lines", "solve_arm", "solve_batch", "solve_chain", "solve_pose",
-    "solve_position", "solve_prepared", "solve_raw", "why_not", "arm_ik", "arm_ik_parallel",
-    "position_ik", "position_ik_parallel",
+    "solve_position", "solve_prepared", "solve_raw", "solve_single", "solve_single_q",
+    "why_not",
 ]
 
 

@@ -1,22 +1,19 @@
-"""Today's batch entry points (``arm_ik``, ``position_ik`` and their parallel twins) for
-callers that still hold the MDH geometry tuple; they run the one driver,
-:func:`kinematics.analytic.batch.solve_batch`, on the prepared chain built (once per
-tuple) from it."""
+"""The flat geometry of a spherical-wrist or 3R chain held as today's MDH tuple
+(cos alpha, sin alpha, a, d, placed point, pre^-1, post^-1): for callers that build such a
+tuple themselves (the redundancy sweep's inner chain)."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from kinematics.analytic import classes
-from kinematics.analytic.batch import solve_batch
 from kinematics.chain import MdhChain
 
 _prepared: dict[int, tuple[tuple, np.ndarray]] = {}
 
 
 def geometry_of(geometry: tuple, case: int, ranges) -> np.ndarray:
-    """The flat geometry of an MDH tuple (cos alpha, sin alpha, a, d, point, pre^-1, post^-1)."""
+    """The flat geometry (:mod:`kinematics.analytic.layout`), built once per tuple."""
     cached = _prepared.get(id(geometry))
     if cached is not None and cached[0] is geometry:
         return cached[1]
@@ -28,34 +25,3 @@ def geometry_of(geometry: tuple, case: int, ranges) -> np.ndarray:
     flat = classes._geometry(kind, chain, classes.lines_of_mdh(chain), chain.offset)
     _prepared[id(geometry)] = (geometry, flat)
     return flat
-
-
-def _poses(points) -> np.ndarray:
-    poses = np.zeros((len(points), 4, 4))
-    poses[:, :3, 3] = points
-    poses[:, 3, 3] = 1.0
-    return poses
-
-
-def arm_ik(geometry, case, flanges, ref, branch, ranges, respect_limits, capacity):
-    return solve_batch(geometry_of(geometry, case, ranges), flanges, ref, branch, ranges,
-                       respect_limits, capacity, 1)
-
-
-def arm_ik_parallel(geometry, case, flanges, ref, branch, ranges, respect_limits, capacity,
-                    chunks=None):
-    chunks = 4 * numba.get_num_threads() if chunks is None else chunks
-    return solve_batch(geometry_of(geometry, case, ranges), flanges, ref, branch, ranges,
-                       respect_limits, capacity, chunks)
-
-
-def position_ik(geometry, case, targets, ref, branch, ranges, respect_limits, capacity):
-    return solve_batch(geometry_of(geometry, case, ranges), _poses(targets), ref, branch, ranges,
-                       respect_limits, capacity, 1)
-
-
-def position_ik_parallel(geometry, case, targets, ref, branch, ranges, respect_limits, capacity,
-                         chunks=None):
-    chunks = 4 * numba.get_num_threads() if chunks is None else chunks
-    return solve_batch(geometry_of(geometry, case, ranges), _poses(targets), ref, branch, ranges,
-                       respect_limits, capacity, chunks)
