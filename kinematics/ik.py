@@ -42,21 +42,20 @@ def all_solutions(model, target, respect_limits: bool = True) -> np.ndarray:
             and target.flags.c_contiguous):
         call = model._single_call
         if call is not None:
-            geometry, ref, ranges, capacity = call
-            q, status = analytic.solve_single_q(geometry, target, ref, ranges, respect_limits,
-                                                capacity)
+            q, status = analytic.solve_packed(call[4], target, respect_limits)
             if status == 0:
                 return q
     return solution_set_of(model, target, respect_limits).q
 
 
 def single_call(model):
-    """What the single-call path passes (geometry, home as theta, ranges, capacity), or None
-    when the model has no closed form for poses."""
+    """What the single-call path passes (geometry, home as theta, ranges, capacity, and the
+    four packed in one array), or None when the model has no closed form for poses."""
     if not model.ik_method.closed_form or model.position_only:
         return None
-    return (model._closed_form.geometry, model.home + model._chain.offset, model._ranges,
+    call = (model._closed_form.geometry, model.home + model._chain.offset, model._ranges,
             analytic.MAX_ARM_SOLUTIONS * model._generic_equivalents)
+    return (*call, analytic.batch.pack_single(call[0], call[2], call[1], call[3]))
 
 
 def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
@@ -65,7 +64,7 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
     :meth:`RobotModel.ik_all_detailed`)."""
     targets, single = model.as_targets(target)
     if single and model._single_call is not None:
-        geometry, home, ranges, capacity = model._single_call
+        geometry, home, ranges, capacity, _ = model._single_call
         ref = home if q_ref is None else np.asarray(q_ref, float) + model._chain.offset
         label = -1 if branch is None else int(branch)
         q, labels, within, status = analytic.solve_single(

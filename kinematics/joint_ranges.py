@@ -55,6 +55,14 @@ def _joint_candidates(q, lower, upper, out, row):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def fits_range(value, ranges, j):
+    """Whether model angle ``value`` of joint ``j`` has a 2*pi-equivalent in its range."""
+    q = value - ranges[0, j]
+    k_low = math.ceil((ranges[1, j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
+    return k_low <= math.floor((ranges[2, j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
+
+
+@numba.njit(cache=True, error_model="numpy")
 def fits_ranges(theta, ranges, count):
     """Whether the first ``count`` model angles each have a 2*pi-equivalent in range."""
     for j in range(count):

@@ -38,7 +38,7 @@ from motion.movel import plan_movel
 from robot_model import load_robot
 
 # The kernels that Python code calls (the others are called from these).
-ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_single, analytic.solve_single_q,
+ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_single, analytic.solve_packed,
                  analytic.solve_raw, joint_ranges.expand_batch,
                  path_kernels.track_branch, path_kernels.reachable_speed,
                  numeric_kernel.solve_seeds, numeric_kernel.polish_all,

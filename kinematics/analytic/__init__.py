@@ -23,10 +23,10 @@ from kinematics.analytic.batch import (
     make_scratch,
     solve_batch,
     solve_chain,
+    solve_packed,
     solve_pose,
     solve_raw,
     solve_single,
-    solve_single_q,
 )
 from kinematics.analytic.classes import (
     ChainClass,
@@ -63,7 +63,7 @@ __all__ = [
     "_height_coefficients", "classify", "classify_lines", "classify_position_chain",
     "fk_misses", "lines_of_mdh", "lines_of_poe", "lines_to_mdh", "make_scratch", "prepare",
     "prepare_lines", "reversed_lines", "solve_arm", "solve_batch", "solve_chain", "solve_pose",
-    "solve_position", "solve_prepared", "solve_raw", "solve_single", "solve_single_q",
+    "solve_packed", "solve_position", "solve_prepared", "solve_raw", "solve_single",
     "why_not",
 ]
 

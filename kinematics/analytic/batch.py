@@ -43,18 +43,21 @@ PARALLEL_FROM = 512
 
 @numba.njit(cache=True, error_model="numpy")
 def make_scratch(n):
-    """Working arrays for one pose at a time, allocated once per batch (or per chunk).
-    (Separate arrays: views into one buffer measured slower, each view costs as much.)"""
-    return (np.empty(8),  # theta3 candidates, X and Y of theta2
-            np.empty((MAX_POSITION_SOLUTIONS, 3)), np.empty(MAX_POSITION_SOLUTIONS, np.int64),
-            np.empty((MAX_POSITION_SOLUTIONS, 6)),  # position solutions, labels, cos/sin
-            np.empty((3, 3, 3)), np.empty(3),  # R03 Rx(a3), W, rest of the wrist; wrist centre
-            np.empty((MAX_RAW_SOLUTIONS, 6)), np.empty(MAX_RAW_SOLUTIONS, np.int64),  # raw
-            np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n),
-            np.empty((4, 4)), np.empty((4, 4)),  # the target in the chain's frame, a product
-            np.empty((3, 3)), np.empty(8),  # three-parallel: R06, root pairs
-            np.empty(6), np.empty((4, 4)),  # the solver's reference; the inverted target
-            np.empty((MAX_RAW_SOLUTIONS, 6)))  # the solver's own angles
+    """Working arrays for one pose at a time, allocated once per batch (or per chunk):
+    (the solvers' arrays, the pose's theta and labels, the expansion's arrays). Each
+    function gets only the group it uses: numba copies every array of a tuple argument
+    at every call, and at a few microseconds a call that is measurable."""
+    solver = (np.empty(8),  # theta3 candidates, X and Y of theta2
+              np.empty((MAX_POSITION_SOLUTIONS, 3)), np.empty(MAX_POSITION_SOLUTIONS, np.int64),
+              np.empty((MAX_POSITION_SOLUTIONS, 6)),  # position solutions, labels, cos/sin
+              np.empty((3, 3, 3)), np.empty(3),  # R03 Rx(a3), W, rest of the wrist; centre
+              np.empty((4, 4)), np.empty((4, 4)),  # the target in the chain's frame, a product
+              np.empty((3, 3)), np.empty(8),  # three-parallel: R06, root pairs
+              np.empty(6), np.empty((4, 4)),  # the solver's reference; the inverted target
+              np.empty((MAX_RAW_SOLUTIONS, 6)))  # the solver's own angles
+    expansion = (np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n))
+    return (solver, np.empty((MAX_RAW_SOLUTIONS, 6)), np.empty(MAX_RAW_SOLUTIONS, np.int64),
+            expansion)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -86,6 +89,7 @@ def _flange(g, goal, flange, partial):
 @numba.njit(cache=True, error_model="numpy")
 def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scratch):
     """Every solution (unexpanded) of one (4, 4) world target; returns the count.
+    ``scratch``: the solvers' group of :func:`make_scratch`.
 
     ``theta`` (8, n) receives the original chain's theta in its joint order, ``labels`` (8,)
     the branch labels (-1 for one that ``branch`` >= 0 excludes). ``ref`` (n,) is the theta
@@ -96,12 +100,13 @@ def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scra
     reverse = g[L.REVERSED] > 0.5
     goal = target
     if reverse:
-        goal = scratch[17]
+        goal = scratch[11]
         _rigid_inverse(target, goal)
-    solver_ref = scratch[16]
+    solver_ref = scratch[10]
     for k in range(n):
         solver_ref[k] = ref[int(g[L.PERM + k])] - g[L.SHIFT + k]
-    raw = scratch[18]
+    direct = g[L.DIRECT] > 0.5
+    raw = theta if direct else scratch[12]
     own_branch = branch >= 0 and not reverse and kind != L.KIND_PARALLEL
     if kind == L.KIND_POSITION:
         local = scratch[5]
@@ -110,28 +115,29 @@ def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scra
             local[i] = (g[b] * goal[0, 3] + g[b + 1] * goal[1, 3] + g[b + 2] * goal[2, 3]
                         + g[b + 3])
         work, pos, pos_labels, trig = scratch[0], scratch[1], scratch[2], scratch[3]
-        m = solve_position(g[L.CA:L.CA + 3], g[L.SA:L.SA + 3], g[L.A:L.A + 3], g[L.D:L.D + 3],
-                           g[L.POINT:L.POINT + 3], int(g[L.CASE]), local, solver_ref[0], branch,
-                           pos, pos_labels, trig, work)
+        m = solve_position(g, int(g[L.CASE]), local, solver_ref[0], branch, pos, pos_labels,
+                           trig, work)
         for i in range(m):
             labels[i] = pos_labels[i]
             for k in range(3):
                 raw[i, k] = pos[i, k]
         own_branch = False
     elif kind == L.KIND_SPHERICAL:
-        flange, partial = scratch[12], scratch[13]
-        _flange(g, goal, flange, partial)
-        m = solve_arm(g[L.CA:L.CA + 6], g[L.SA:L.SA + 6], g[L.A:L.A + 6], g[L.D:L.D + 6],
-                      g[L.POINT:L.POINT + 3], int(g[L.CASE]), flange, solver_ref,
-                      branch if own_branch else -1, ranges, within_only and not reverse, raw,
-                      labels, scratch)
+        flange, partial = scratch[6], scratch[7]
+        if g[L.PLAIN] > 0.5:
+            flange[:, :] = goal
+        else:
+            _flange(g, goal, flange, partial)
+        m = solve_arm(g, int(g[L.CASE]), flange, solver_ref, branch if own_branch else -1,
+                      ranges, within_only and not reverse, raw, labels, scratch[:6])
     else:
-        m = solve_three_parallel(g, goal, solver_ref, raw, labels, scratch[14], scratch[15])
+        m = solve_three_parallel(g, goal, solver_ref, raw, labels, scratch[8], scratch[9])
     for i in range(m):
         if branch >= 0 and not own_branch and labels[i] != branch:
             labels[i] = -1
-        for k in range(n):
-            theta[i, int(g[L.PERM + k])] = raw[i, k] + g[L.SHIFT + k]
+        if not direct:
+            for k in range(n):
+                theta[i, int(g[L.PERM + k])] = raw[i, k] + g[L.SHIFT + k]
     return m
 
 
@@ -183,15 +189,15 @@ def fk_misses(g, theta, target):
 def solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within, scratch):
     """One target's distinct in-range solutions into q, labels, within; returns their count
     (-1 when q has too few rows: see :func:`kinematics.joint_ranges.equivalents_bound`)."""
-    theta, raw_labels = scratch[6], scratch[7]
+    solver, theta, raw_labels, expansion = scratch
     n = ranges.shape[1]
-    m = solve_chain(g, target, ref, branch, ranges, respect_limits, theta, raw_labels, scratch)
+    m = solve_chain(g, target, ref, branch, ranges, respect_limits, theta, raw_labels, solver)
     if g[L.VERIFY] > 0.5:
         for i in range(m):
             if raw_labels[i] >= 0 and fk_misses(g, theta[i], target):
                 raw_labels[i] = -1
     return expand_pose(theta[:m, :n], raw_labels[:m], ranges, respect_limits, q, labels, within,
-                       scratch[8:12])
+                       expansion)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -233,9 +239,8 @@ def solve_batch(g, targets, ref, branch, ranges, respect_limits, capacity, chunk
 def solve_raw(g, target, ref, q_out, labels_out):
     """Every branch of one target on a prepared chain, no limits: the compiled entry for
     callers with loops of their own (the 7-DOF sweep). Returns the count."""
-    scratch = make_scratch(int(g[L.NJ]))
-    theta = scratch[6]
-    m = solve_chain(g, target, ref, -1, np.zeros((3, 1)), False, theta, labels_out, scratch)
+    solver, theta, _, _ = make_scratch(int(g[L.NJ]))
+    m = solve_chain(g, target, ref, -1, np.zeros((3, 1)), False, theta, labels_out, solver)
     count = 0
     for i in range(m):
         if fk_misses(g, theta[i], target):
@@ -245,14 +250,6 @@ def solve_raw(g, target, ref, q_out, labels_out):
         labels_out[count] = labels_out[i]
         count += 1
     return count
-
-
-@numba.njit(cache=True, error_model="numpy")
-def solve_single_q(g, target, ref, ranges, respect_limits, capacity):
-    """:func:`solve_single` without labels and flags (one array to hand back, not three):
-    (q (k, n), status)."""
-    q, _, _, status = solve_single(g, target, ref, -1, ranges, respect_limits, capacity)
-    return q, status
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -273,3 +270,22 @@ def solve_single(g, target, ref, branch, ranges, respect_limits, capacity):
     if count < 0:
         return q[:0], labels[:0], within[:0], 2
     return q[:count], labels[:count], within[:count], 0
+
+
+def pack_single(geometry, ranges, ref, capacity: int) -> np.ndarray:
+    """One array for :func:`solve_packed`: the geometry, then ranges (3, n), ref (n,), capacity.
+    numba unboxes every argument on every call; one array instead of four saves a third of
+    a single call's dispatch."""
+    return np.concatenate([geometry, np.ravel(ranges), ref, [float(capacity)]])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def solve_packed(packed, target, respect_limits):
+    """:func:`solve_single` for ``ik_all`` (q and the status only), the model's fixed arguments
+    packed by :func:`pack_single`."""
+    n = int(packed[L.NJ])
+    ranges = packed[L.SIZE:L.SIZE + 3 * n].reshape((3, n))
+    ref = packed[L.SIZE + 3 * n:L.SIZE + 4 * n]
+    capacity = int(packed[L.SIZE + 4 * n])
+    q, _, _, status = solve_single(packed, target, ref, -1, ranges, respect_limits, capacity)
+    return q, status

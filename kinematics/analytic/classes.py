@@ -356,12 +356,15 @@ def _geometry(kind: ChainClass, solver, lines: Lines, offsets) -> np.ndarray:
         g[L.POINT:L.POINT + 3] = point
         g[L.PRE_INV:L.PRE_INV + 16] = _rigid_inverse(solver.pre).ravel()
         g[L.POST_INV:L.POST_INV + 16] = _rigid_inverse(solver.post).ravel()
+        plain = np.array_equal(solver.pre, np.eye(4)) and np.array_equal(solver.post, np.eye(4))
+        g[L.PLAIN] = 1.0 if plain else 0.0
         # theta_original[perm[k]] = theta_solver[k] + shift[k]
         g[L.SHIFT:L.SHIFT + n] = offsets[perm] - solver.offset
         g[L.VERIFY] = 1.0 if g[L.CASE] == PositionCase.GENERAL else 0.0
     else:
         H, P, R = solver
         q, rank, ca, cb, null, m = _coupling(H, P)
+        g[L.PLAIN] = 0.0
         g[L.SH:L.SH + 18] = H.ravel()
         g[L.SP:L.SP + 21] = P.ravel()
         g[L.SRM:L.SRM + 9] = R.ravel()
@@ -378,6 +381,8 @@ def _geometry(kind: ChainClass, solver, lines: Lines, offsets) -> np.ndarray:
             e = np.cross(h, [0.0, 1.0, 0.0])
         g[L.E:L.E + 3] = e / np.linalg.norm(e)
         g[L.SHIFT:L.SHIFT + n] = offsets[perm]
+    direct = np.array_equal(perm, np.arange(n)) and not np.any(g[L.SHIFT:L.SHIFT + n])
+    g[L.DIRECT] = 1.0 if direct else 0.0
     return g
 
 

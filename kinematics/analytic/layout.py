@@ -39,7 +39,9 @@ SHIFT = 182  # theta_original[PERM[k]] = theta_solver[k] + SHIFT[k]
 PERM = 188
 OFFSET = 194  # theta = q + OFFSET (the original chain's offsets)
 VERIFY = 200  # 1.0: check each solution's FK (solvers with polynomial roots, see batch)
-SIZE = 201
+DIRECT = 201  # 1.0: PERM is the identity and SHIFT zero (the solver's theta are the chain's)
+PLAIN = 202  # 1.0: PRE_INV and POST_INV are the identity
+SIZE = 203
 
 KIND_POSITION = 0
 KIND_SPHERICAL = 1

@@ -24,6 +24,7 @@ import numba
 import numpy as np
 
 from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
+from kinematics.analytic import layout as L
 from kinematics.analytic.roots import (
     FREE_AXIS_EPS,
     GEOMETRY_EPS,
@@ -117,8 +118,7 @@ def _rot_x_apply(ca, sa, v0, v1, v2):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_position(ca, sa, a, d, point, case, target, theta1_ref, branch, out, labels, trig,
-                   work):
+def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work):
     """All (theta1, theta2, theta3) placing ``point`` (frame 3) at ``target`` (frame 0).
 
     Writes up to four rows into ``out`` (4, 3), their shoulder/elbow label
@@ -126,8 +126,15 @@ def solve_position(ca, sa, a, d, point, case, target, theta1_ref, branch, out, l
     the wrist solver needs no trigonometry to rebuild R03; returns the count.
     Angle differences are taken as one atan2 of a complex product. ``branch``
     >= 0 skips, as early as it shows, a solution whose shoulder or elbow label
-    clearly differs from it (-1 keeps all). ``work`` is scratch space of 8 floats.
+    clearly differs from it (-1 keeps all). ``work`` is scratch space of 8 floats. The
+    chain's alpha, a, d and point are read from the flat ``g`` (:mod:`.layout`), not passed
+    as arrays: every array argument is copied and counted at each call.
     """
+    ca = (g[L.CA], g[L.CA + 1], g[L.CA + 2])
+    sa = (g[L.SA], g[L.SA + 1], g[L.SA + 2])
+    a = (g[L.A], g[L.A + 1], g[L.A + 2])
+    d = (g[L.D], g[L.D + 1], g[L.D + 2])
+    point = (g[L.POINT], g[L.POINT + 1], g[L.POINT + 2])
     # Undo the fixed part of link 1: p1 = Rz(theta1) (g + d1 z), g = L1 L2 point.
     x, y, z = _rot_x_apply(ca[0], -sa[0], target[0], target[1], target[2])
     x -= a[0]

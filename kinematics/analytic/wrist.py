@@ -13,9 +13,10 @@ import math
 import numba
 
 from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
+from kinematics.analytic import layout as L
 from kinematics.analytic.position import ELBOW_DOWN, SHOULDER_BACK, solve_position  # noqa: F401
 from kinematics.analytic.roots import DOMAIN_EPS, FREE_AXIS_EPS
-from kinematics.joint_ranges import fits_ranges
+from kinematics.joint_ranges import fits_range, fits_ranges
 
 MAX_ARM_SOLUTIONS = 8
 WRIST_FLIP = 4
@@ -47,8 +48,7 @@ def _column_dot(left, i, right, j):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, ranges, within_only, out,
-              labels, scratch):
+def solve_arm(g, case, flange, ref, branch, ranges, within_only, out, labels, scratch):
     """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0).
 
     ``branch`` >= 0 keeps only the solution with that label (a path that holds
@@ -63,9 +63,12 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, ranges, with
     t4; what remains of W is Rz(t6).
     """
     work, pos, pos_labels, trig, frames, wrist_centre = scratch[:6]
+    ca = (g[L.CA], g[L.CA + 1], g[L.CA + 2], g[L.CA + 3], g[L.CA + 4], g[L.CA + 5])
+    sa = (g[L.SA], g[L.SA + 1], g[L.SA + 2], g[L.SA + 3], g[L.SA + 4], g[L.SA + 5])
+    d5 = g[L.D + 5]
     for i in range(3):
-        wrist_centre[i] = flange[i, 3] - d[5] * flange[i, 2]
-    n_pos = solve_position(ca, sa, a, d, chain_point, case, wrist_centre, ref[0], branch, pos,
+        wrist_centre[i] = flange[i, 3] - d5 * flange[i, 2]
+    n_pos = solve_position(g, case, wrist_centre, ref[0], branch, pos,
                            pos_labels, trig, work)
     sa4, ca4, sa5, ca5 = sa[4], ca[4], sa[5], ca[5]
     rot, wrist, rest = frames[0], frames[1], frames[2]
@@ -97,6 +100,8 @@ def solve_arm(ca, sa, a, d, chain_point, case, flange, ref, branch, ranges, with
             if branch >= 0 and s5_abs != 0.0 and (sign < 0.0) != bool(branch & WRIST_FLIP):
                 continue
             t5s, s5 = sign * t5, sign * s5_abs
+            if within_only and not fits_range(t5s, ranges, 4):
+                continue  # J5 out of range: no need for J4 and J6
             tx = sa5 * s5  # W[:, 2] = Rz(t4) (tx, ty, .)
             ty = -ca4 * sa5 * c5 - sa4 * ca5
             if tx * tx + ty * ty < FREE_AXIS_EPS * FREE_AXIS_EPS:
