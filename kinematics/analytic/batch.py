@@ -185,7 +185,7 @@ def fk_misses(g, theta, target):
     return err > 2.0 * CHECK_RAD * CHECK_RAD
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within, scratch):
     """One target's distinct in-range solutions into q, labels, within; returns their count
     (-1 when q has too few rows: see :func:`kinematics.joint_ranges.equivalents_bound`)."""
