@@ -273,15 +273,11 @@ class Ros2Output(Output):
                 "periods late (it was blocked) instead of publishing them late.")
 
     # -------------------------------------------------------------- stream
-    def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=None,
-               token: int | None = None, check_ahead: bool = False):
-        """As :meth:`Output.stream`; in controller mode the trajectory must start where
+    def _stream(self, trajectory, on_sample, clock, sleep, token, check_ahead):
+        """The base's stream; in controller mode the trajectory must start where
         ``/joint_states`` reports the robot, and all of it is collision-checked first."""
-        kwargs = {"on_sample": on_sample, "clock": clock, "token": token}
-        if sleep is not None:
-            kwargs["sleep"] = sleep
         if self.mode is Ros2Mode.STATE:
-            return super().stream(trajectory, check_ahead=check_ahead, **kwargs)
+            return super()._stream(trajectory, on_sample, clock, sleep, token, check_ahead)
         with self._lock:
             if self._state is not OutputState.STREAMING:
                 try:
@@ -297,7 +293,7 @@ class Ros2Output(Output):
                     self._pending = trajectory
                     self._stream_error = None
         try:
-            result = super().stream(trajectory, check_ahead=False, **kwargs)
+            result = super()._stream(trajectory, on_sample, clock, sleep, token, False)
         finally:
             self._pending = None
             active, self._active = self._active, None
