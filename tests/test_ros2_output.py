@@ -255,3 +255,28 @@ def test_replay_on_ros2_reaches_the_controller_from_the_command_line(er50, contr
     assert execution["max_tracking_error_deg"] is not None
     [message] = controller.wait_for(1)
     assert len(message["points"]) == summary["samples"] == execution["samples_sent"]
+
+
+def test_the_window_moves_the_robot_through_ros2(er50, controller):
+    """The window's state with --output ros2: it opens the output and a move reaches the
+    controller, which reports the robot at the goal."""
+    from gui_testing import WAIT_S, finish, type_fk_of
+
+    from er50_gui.controllers.operator_state import OperatorState
+
+    state = OperatorState("er50", "ros2")
+    state.start()
+    try:
+        assert state.wait_idle(WAIT_S) and state.runner.output_name == "ros2", \
+            state.log.entries[-1].text
+        q_goal = er50.home + np.radians([8, 5, -5, 0, 5, 10])
+        type_fk_of(state, q_goal)
+        state.target.solve()
+        assert state.target.move()
+        finish(state)
+        [message] = controller.wait_for(1)
+        np.testing.assert_allclose(message["points"][-1]["q"], q_goal, rtol=0, atol=1e-9)
+        time.sleep(3 * PERIOD_S)
+        np.testing.assert_allclose(state.runner.output.measured_q(), q_goal, rtol=0, atol=1e-9)
+    finally:
+        state.close()
