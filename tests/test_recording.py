@@ -245,3 +245,20 @@ def test_default_folder_and_names(tmp_path, monkeypatch):
     first.write_bytes(b"")
     assert files.recording_name(tmp_path, "ER50-C20", when=0.0).name.endswith("-2.mcap")
     assert files.recording_name(tmp_path, "../x y", when=0.0).parent == tmp_path
+
+
+def test_a_damaged_chunk_is_said_and_the_chunks_before_it_are_read(tmp_path, er50, er50_plan):
+    path = tmp_path / "whole.mcap"
+    _record(path, er50, er50_plan, chunk_bytes=8 * 1024)
+    whole = summarise(path)
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 2
+    data[middle:middle + 64] = bytes(64)  # zeros over part of a chunk in the middle
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    summary = summarise(damaged)
+    assert summary.state is RecordingState.CORRUPT, summary.message
+    assert "corrupt" in summary.message and "last complete chunk" in summary.message
+    assert 0 < summary.chunks < whole.chunks
+    shown = run_main("record", "show", damaged)
+    assert shown.code == 1 and "corrupt" in shown.out
