@@ -85,10 +85,12 @@ def eaik_rows(label, robot, to_eaik, from_eaik, model, targets, rows):
         return robot.IK(to_eaik(target))
 
     times, results = time_each(solve, targets, repeats=3)
-    found = [from_eaik(np.asarray(r.Q).reshape(-1, 6)) for r in results]
+    # EAIK also returns least-squares candidates (is_LS) for branches that do not reach.
+    found = [from_eaik(np.asarray(r.Q).reshape(-1, 6)[~np.asarray(r.is_LS, bool)])
+             for r in results]
     errors = [fk_error(model, q, t) for q, t in zip(found, targets)]
     ok = [len(q) > 0 for q in found]
-    rows.append(row_of(f"{label} EAIK IK (C++, all branches, no limits)", np.mean(ok), errors,
+    rows.append(row_of(f"{label} EAIK IK (C++, exact branches, no limits)", np.mean(ok), errors,
                     times, f"{np.mean([len(q) for q in found]):.1f}"))
     return float(np.median(times))
 
