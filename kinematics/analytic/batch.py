@@ -86,7 +86,7 @@ def _flange(g, goal, flange, partial):
     flange[3, 0], flange[3, 1], flange[3, 2], flange[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, error_model="numpy")
 def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scratch):
     """Every solution (unexpanded) of one (4, 4) world target; returns the count.
     ``scratch``: the solvers' group of :func:`make_scratch`.
