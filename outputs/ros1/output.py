@@ -53,6 +53,7 @@ from pathlib import Path
 
 from errors import InputError, OutputError
 from outputs.base import Output
+from outputs.node_process import end_node
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.ros1.protocol import (
     COUNT,
@@ -238,15 +239,8 @@ class RosOutput(Output):
         if self._watcher is not None and self._watcher is not threading.current_thread():
             self._watcher.join(timeout=2 * MASTER_TIMEOUT_S + WATCH_PERIOD_S)
         self._watcher = None
-        node = self._node
-        if node is None:
-            return
-        try:
-            node.stdin.close()  # the node unregisters and exits on end of input
-            node.wait(timeout=NODE_STOP_TIMEOUT_S)
-        except (OSError, subprocess.TimeoutExpired):
-            pass
-        self._kill_node()
+        if self._node is not None:  # the node unregisters and exits on end of input
+            end_node(self._node, NODE_STOP_TIMEOUT_S, graceful=True)
 
     def _start_position(self, start_q):
         return start_q  # nothing here can know where the robot is: the caller must say
@@ -371,17 +365,5 @@ class RosOutput(Output):
 
     def _kill_node(self) -> None:
         """Kill the node by its PID (if alive), reap it and close its pipes."""
-        node = self._node
-        if node is None:
-            return
-        if node.poll() is None:
-            node.kill()
-        try:
-            node.wait(timeout=NODE_STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            pass
-        for stream in (node.stdin, node.stdout):
-            try:
-                stream.close()
-            except OSError:
-                pass
+        if self._node is not None:
+            end_node(self._node, NODE_STOP_TIMEOUT_S)

@@ -33,6 +33,7 @@ import time
 import numpy as np
 
 from errors import ControllerError, OutputError
+from outputs.node_process import end_node
 from outputs.ros2 import protocol as p
 from outputs.ros2.environment import PROJECT_DIR, node_environment, ros2_missing, ros2_python
 
@@ -187,17 +188,8 @@ class IkServer:
 
     def close(self) -> None:
         node, self._node = self._node, None
-        if node is None:
-            return
-        try:
-            node.stdin.close()
-            node.wait(timeout=1.0)
-        except (OSError, subprocess.TimeoutExpired):
-            pass
-        if node.poll() is None:
-            node.kill()
-            node.wait()
-        node.stdout.close()
+        if node is not None:
+            end_node(node, 1.0, graceful=True)
 
     def _stop(self, signum, frame) -> None:
         self._stopping = True

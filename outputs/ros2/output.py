@@ -55,6 +55,7 @@ import numpy as np
 
 from errors import InputError, OutputError
 from outputs.base import Output, OutputState, StreamStatus
+from outputs.node_process import end_node
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.ros1.output import urdf_joint_names
 from outputs.ros2 import protocol as p
@@ -209,15 +210,7 @@ class Ros2Output(Output):
         return measured
 
     def _close(self) -> None:
-        node = self._node
-        if node is None:
-            return
-        try:
-            node.stdin.close()  # the node ends at the end of its input
-            node.wait(timeout=NODE_STOP_TIMEOUT_S)
-        except (OSError, subprocess.TimeoutExpired):
-            pass
-        self._kill_node()
+        self._kill_node(graceful=True)  # the node ends at the end of its input
 
     def _measured(self) -> np.ndarray | None:
         reported = self.reported() if self.mode is Ros2Mode.CONTROLLER else None
@@ -527,22 +520,12 @@ class Ros2Output(Output):
         finally:
             self._write_lock.release()
 
-    def _kill_node(self) -> None:
+    def _kill_node(self, graceful: bool = False) -> None:
         node = self._node
         if node is None:
             return
-        if node.poll() is None:
-            node.kill()
-        try:
-            node.wait(timeout=NODE_STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            pass
+        end_node(node, NODE_STOP_TIMEOUT_S, graceful)
         self._node = None
         if self._reader is not None and self._reader is not threading.current_thread():
             self._reader.join(timeout=1.0)
         self._reader = None
-        for stream in (node.stdin, node.stdout):
-            try:
-                stream.close()
-            except OSError:
-                pass
