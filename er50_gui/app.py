@@ -55,6 +55,13 @@ def run(argv=None) -> int:
     from er50_gui.controllers.motion_runner import output_names
     from er50_gui.controllers.operator_state import OperatorState
 
+    # Before the worker starts: it imports the toolbox, which imports matplotlib too, and
+    # two threads importing matplotlib at once can meet inside its circular imports
+    # ("cannot import name 'Path' from partially initialized module"). The imports take
+    # the same time either way: they hold the interpreter lock.
+    from er50_gui.views.window import OperatorWindow
+    from kinematics.spec import robot_names
+
     state = OperatorState(args.robot, args.output, poses_file=args.poses)
     state.start()  # the toolbox loads in the worker while the window is made and drawn
     try:
@@ -65,9 +72,6 @@ def run(argv=None) -> int:
               "(python main.py --help)", file=sys.stderr)
         return 2
     _log_to_terminal()  # only now: without a window the one line above is all it says
-
-    from er50_gui.views.window import OperatorWindow
-    from kinematics.spec import robot_names
 
     window = OperatorWindow(root, state, robot_names(), output_names(),
                             state_file=args.state_file, started_s=started, path_file=args.path)

@@ -64,8 +64,11 @@ def test_the_window_publishes_to_the_page(xvfb_display, browser, tmp_path):
              "--monitor", str(port)],
             cwd=ROOT, env=xvfb_display.env(), stdout=log, stderr=subprocess.STDOUT)
     try:
-        state = wait_for(lambda: (s := read_state(state_file)) and s["path"]["waypoints"] == 3
-                         and s["activity"] == "idle" and s, START_TIMEOUT_S, "the window")
+        try:
+            state = wait_for(lambda: (s := read_state(state_file)) and s["path"]["waypoints"] == 3
+                             and s["activity"] == "idle" and s, START_TIMEOUT_S, "the window")
+        except AssertionError as exc:  # say why: the window's own words
+            raise AssertionError(f"{exc}; its log: {log_file.read_text()[-2000:]}") from None
         browser.get(f"http://127.0.0.1:{port}/")
         wait_for(lambda: page(browser, "link") == "live", 10.0, "the page to be live")
         wait_for(lambda: page(browser, "robot") == state["robot_name"], 5.0, "the robot name")
