@@ -63,18 +63,6 @@ def fits_range(value, ranges, j):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def fits_ranges(theta, ranges, count):
-    """Whether the first ``count`` model angles each have a 2*pi-equivalent in range."""
-    for j in range(count):
-        q = theta[j] - ranges[0, j]
-        k_low = math.ceil((ranges[1, j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
-        k_high = math.floor((ranges[2, j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
-        if k_low > k_high:
-            return False
-    return True
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _nearest_to_range(q, lower, upper):
     """The 2*pi-equivalent of q nearest to [lower, upper] (for a q with none inside)."""
     below = q + math.ceil((lower - q) / TWO_PI) * TWO_PI  # first one above lower

@@ -159,14 +159,11 @@ def _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fi
     scratch = analytic_batch.make_scratch(6)
     full = np.empty(7)
     for k in range(values.shape[0]):
-        # Always every branch, the limits applied here: the closed form's own in-limit
-        # pre-check drops valid solutions of a chain it re-derives (a spherical wrist behind
-        # a frozen first joint, measured), and its in-limit flags are right.
+        # With limits, the closed form skips the wrists of out-of-range arm solutions.
         count = analytic_batch.solve_pose(geometry, inner_targets[k], ref_inner, -1, ranges,
-                                          False, q_inner[k], labels[k], within[k], scratch)
+                                          respect_limits, q_inner[k], labels[k], within[k],
+                                          scratch)
         for s in range(count):
-            if respect_limits and not within[k, s]:
-                continue
             label = labels[k, s]
             for j in range(6):
                 full[joints[j]] = q_inner[k, s, j]

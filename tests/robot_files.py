@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from kinematics.analytic import ChainClass
+
 
 def joint(name, a_m, alpha_deg, d_m, limits_deg=(-170, 170), offset_deg=0.0, speed=180.0):
     return {"name": name, "a_m": float(a_m), "alpha_deg": float(alpha_deg), "d_m": float(d_m),
@@ -59,3 +61,37 @@ def offset_wrist_joints(limits_deg=(-180, 180)) -> list[dict]:
     a = [0.0, 0.28, 0.245, 0.0, 0.04, 0.0]
     alpha = [90.0, 0.0, 0.0, 90.0, 90.0, 0.0]
     return [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], limits_deg) for i in range(6)]
+
+
+def random_arm(rng, kind: ChainClass):
+    """(alpha_deg, a_m, d_m) of a standard-DH arm of the class (6R; 3R for POSITION_3R),
+    random dimensions."""
+    def length(low=0.05, high=0.5):
+        return float(rng.uniform(low, high) * rng.choice([-1, 1]))
+
+    def right():
+        return float(rng.choice([90.0, -90.0]))
+
+    if kind is ChainClass.THREE_PARALLEL:  # axes 2 || 3 || 4: alpha2 = alpha3 = 0
+        alpha = [right(), 0.0, 0.0, right(), right(), 0.0]
+        offset_wrist = rng.random() < 0.5  # axes 5, 6 not meeting: the quartic (rank 2)
+        a = [float(rng.choice([0.0, length()])), length(0.2, 0.6), length(0.2, 0.6),
+             float(rng.choice([0.0, length()])), length() if offset_wrist else 0.0, 0.0]
+        d = [length(0.05, 0.4), length(), 0.0, length(), length(), length()]
+    elif kind is ChainClass.THREE_PARALLEL_REVERSED:  # axes 3 || 4 || 5
+        alpha = [right(), right(), 0.0, 0.0, right(), 0.0]
+        a = [length(), length(), length(0.2, 0.6), length(0.2, 0.6), length(), 0.0]
+        d = [length(0.05, 0.4), length(), length(), length(), length(), length()]
+    elif kind is ChainClass.SPHERICAL_WRIST:  # axes 4, 5, 6 meet (a4 = a5 = d5 = 0)
+        alpha = [right(), float(rng.choice([0.0, right()])), right(), right(), right(), 0.0]
+        a = [length(), length(0.2, 0.8), length(), 0.0, 0.0, 0.0]
+        d = [length(0.05, 0.4), length(), length(), length(0.2, 0.8), 0.0, length()]
+    elif kind is ChainClass.POSITION_3R:  # a leg or a 3R arm placing a point
+        alpha = [right(), float(rng.choice([0.0, right()])), 0.0]
+        a = [length(), length(0.2, 0.6), length(0.2, 0.6)]
+        d = [length(0.05, 0.4), length(), length()]
+    else:  # SPHERICAL_BASE: axes 1, 2, 3 meet (a1 = a2 = d2 = 0), an offset wrist
+        alpha = [right(), right(), right(), right(), right(), 0.0]
+        a = [0.0, 0.0, length(), length(), length(), 0.0]
+        d = [length(0.05, 0.4), 0.0, length(0.2, 0.6), length(), length(), length()]
+    return alpha, a, d

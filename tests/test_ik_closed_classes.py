@@ -21,7 +21,7 @@ from kinematics.analytic import ChainClass
 from kinematics.chain import MdhChain
 from kinematics.spec import load_spec
 from robot_model import IKMethod, IKStatus, RobotModel, load_robot
-from tests.robot_files import joint, offset_wrist_joints, ur5_joints, write_robot
+from tests.robot_files import joint, offset_wrist_joints, random_arm, ur5_joints, write_robot
 
 SETTINGS = settings(derandomize=True, max_examples=12, deadline=None)
 SAME_RAD = 1e-7
@@ -32,31 +32,6 @@ def wrapped_gap(x, rows) -> float:
         return math.inf
     delta = (np.asarray(rows) - x + np.pi) % (2 * np.pi) - np.pi
     return float(np.min(np.max(np.abs(delta), axis=1)))
-
-
-def random_arm(rng, kind: ChainClass):
-    """(alpha_deg, a_m, d_m) of a standard-DH 6R arm of the class, random dimensions."""
-    def length(low=0.05, high=0.5):
-        return float(rng.uniform(low, high) * rng.choice([-1, 1]))
-
-    def right():
-        return float(rng.choice([90.0, -90.0]))
-
-    if kind is ChainClass.THREE_PARALLEL:  # axes 2 || 3 || 4: alpha2 = alpha3 = 0
-        alpha = [right(), 0.0, 0.0, right(), right(), 0.0]
-        offset_wrist = rng.random() < 0.5  # axes 5, 6 not meeting: the quartic (rank 2)
-        a = [float(rng.choice([0.0, length()])), length(0.2, 0.6), length(0.2, 0.6),
-             float(rng.choice([0.0, length()])), length() if offset_wrist else 0.0, 0.0]
-        d = [length(0.05, 0.4), length(), 0.0, length(), length(), length()]
-    elif kind is ChainClass.THREE_PARALLEL_REVERSED:  # axes 3 || 4 || 5
-        alpha = [right(), right(), 0.0, 0.0, right(), 0.0]
-        a = [length(), length(), length(0.2, 0.6), length(0.2, 0.6), length(), 0.0]
-        d = [length(0.05, 0.4), length(), length(), length(), length(), length()]
-    else:  # SPHERICAL_BASE: axes 1, 2, 3 meet (a1 = a2 = d2 = 0), an offset wrist
-        alpha = [right(), right(), right(), right(), right(), 0.0]
-        a = [0.0, 0.0, length(), length(), length(), 0.0]
-        d = [length(0.05, 0.4), 0.0, length(0.2, 0.6), length(), length(), length()]
-    return alpha, a, d
 
 
 def write_arm(directory, rng, kind):

@@ -10,8 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from kinematics import analytic, redundant
 from kinematics.chain import MdhChain
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
+from kinematics.joint_ranges import equivalents_bound
 from robot_model import load_robot
 from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
 
@@ -144,6 +146,32 @@ def test_random_reachable_targets_are_solved_within_limits_to_1e_9(robot, reques
             assert err_p <= ACCURACY_M and err_r <= ACCURACY_RAD
         solved += len(solutions) > 0
     assert solved / TARGETS >= REQUIRED_SUCCESS, solved
+
+
+@pytest.mark.parametrize("robot", ["panda", "er50_on_a_turntable", "ur5_on_a_turntable"])
+def test_the_frozen_rest_with_limits_is_its_in_range_part(robot, request):
+    """The 6R chain left by the frozen joint (re-derived from its axes, other theta offsets):
+    the closed form with limits returns what it returns without, filtered by the ranges,
+    and the configuration the target came from is among them. ik-redundant measured 4
+    solutions without limits and 0 with, one in range, on the turntable arm before the fix."""
+    model = request.getfixturevalue(robot)
+    inner = model._ik_choice.redundant.inner
+    f = inner.frozen
+    fixed = (inner.left, inner.right, inner.outer, model._chain.d[f], model._chain.offset[f])
+    capacity = analytic.MAX_ARM_SOLUTIONS * equivalents_bound(inner.ranges[1], inner.ranges[2])
+    rng = np.random.default_rng(7)
+    for q in rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(20, 7)):
+        target = np.empty((4, 4))
+        redundant._inner_target(model.fk(q), q[f], f, fixed, target)
+        found = [analytic.solve_single(inner.geometry, target, inner.ranges[0].copy(), -1,
+                                       inner.ranges, limits, capacity) for limits in (True, False)]
+        (q_with, labels_with, _, _), (q_all, labels_all, within_all, _) = found
+        order = np.lexsort(np.column_stack([labels_with, q_with]).T[::-1])
+        expected = np.column_stack([labels_all, q_all])[within_all]
+        expected = expected[np.lexsort(expected.T[::-1])]
+        np.testing.assert_allclose(np.column_stack([labels_with, q_with])[order], expected,
+                                   atol=1e-12)
+        assert np.min(np.max(np.abs(q_with - q[inner.joints]), axis=1)) < 1e-7
 
 
 def test_the_numeric_fallback_solves_a_chain_with_no_structure(no_structure):

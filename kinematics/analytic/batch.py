@@ -129,7 +129,7 @@ def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scra
         else:
             _flange(g, goal, flange, partial)
         m = solve_arm(g, int(g[L.CASE]), flange, solver_ref, branch if own_branch else -1,
-                      ranges, within_only and not reverse, raw, labels, scratch[:6])
+                      ranges, within_only, raw, labels, scratch[:6])
     else:
         m = solve_three_parallel(g, goal, solver_ref, raw, labels, scratch[8], scratch[9])
     for i in range(m):

@@ -16,7 +16,7 @@ from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache 
 from kinematics.analytic import layout as L
 from kinematics.analytic.position import ELBOW_DOWN, SHOULDER_BACK, solve_position  # noqa: F401
 from kinematics.analytic.roots import DOMAIN_EPS, FREE_AXIS_EPS
-from kinematics.joint_ranges import fits_range, fits_ranges
+from kinematics.joint_ranges import fits_range
 
 MAX_ARM_SOLUTIONS = 8
 WRIST_FLIP = 4
@@ -48,13 +48,22 @@ def _column_dot(left, i, right, j):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _fits(g, value, k, ranges):
+    """Whether solver joint ``k`` at ``value`` has a 2*pi-equivalent in its range. The ranges
+    are the original chain's, in its joint order and theta convention; the solver's chain may
+    be a re-derived one (other offsets: SHIFT) or the reversed one (PERM)."""
+    return fits_range(value + g[L.SHIFT + k], ranges, int(g[L.PERM + k]))
+
+
+@numba.njit(cache=True, error_model="numpy")
 def solve_arm(g, case, flange, ref, branch, ranges, within_only, out, labels, scratch):
     """All theta (up to 8 x 6) placing the flange (frame 6) at ``flange`` (4, 4, frame 0).
 
     ``branch`` >= 0 keeps only the solution with that label (a path that holds
     its configuration needs no other); -1 keeps all. With ``within_only``, a
     position solution whose first three joints fit no range (``ranges`` as in
-    :func:`kinematics.joint_ranges.expand_pose`) gets no wrist solved. ``scratch`` comes from
+    :func:`kinematics.joint_ranges.expand_pose`: the original chain's joints and theta, which
+    ``g``'s SHIFT and PERM map the solver's onto) gets no wrist solved. ``scratch`` comes from
     :func:`make_scratch`.
 
     With W = (R03 Rx(alpha3))^T R06 = Rz(t4) Rx(a4) Rz(t5) Rx(a5) Rz(t6):
@@ -76,7 +85,8 @@ def solve_arm(g, case, flange, ref, branch, ranges, within_only, out, labels, sc
     for i in range(n_pos):
         if branch >= 0 and (pos_labels[i] & 3) != (branch & 3):
             continue
-        if within_only and not fits_ranges(pos[i], ranges, 3):
+        if within_only and not (_fits(g, pos[i, 0], 0, ranges) and _fits(g, pos[i, 1], 1, ranges)
+                                and _fits(g, pos[i, 2], 2, ranges)):
             continue
         _set_identity(rot)
         for j in range(3):
@@ -100,7 +110,7 @@ def solve_arm(g, case, flange, ref, branch, ranges, within_only, out, labels, sc
             if branch >= 0 and s5_abs != 0.0 and (sign < 0.0) != bool(branch & WRIST_FLIP):
                 continue
             t5s, s5 = sign * t5, sign * s5_abs
-            if within_only and not fits_range(t5s, ranges, 4):
+            if within_only and not _fits(g, t5s, 4, ranges):
                 continue  # J5 out of range: no need for J4 and J6
             tx = sa5 * s5  # W[:, 2] = Rz(t4) (tx, ty, .)
             ty = -ca4 * sa5 * c5 - sa4 * ca5
