@@ -35,7 +35,7 @@ def equivalents_bound(lower, upper, on_limits: bool = True) -> int:
     return int(np.prod(np.floor(widths / TWO_PI) + 1))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _joint_candidates(q, lower, upper, out, row):
     """2*pi-equivalents of q inside [lower, upper], into out[row]; returns the count.
 
@@ -54,7 +54,7 @@ def _joint_candidates(q, lower, upper, out, row):
     return count
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def fits_range(value, ranges, j):
     """Whether model angle ``value`` of joint ``j`` has a 2*pi-equivalent in its range."""
     q = value - ranges[0, j]
@@ -62,7 +62,7 @@ def fits_range(value, ranges, j):
     return k_low <= math.floor((ranges[2, j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _nearest_to_range(q, lower, upper):
     """The 2*pi-equivalent of q nearest to [lower, upper] (for a q with none inside)."""
     below = q + math.ceil((lower - q) / TWO_PI) * TWO_PI  # first one above lower
@@ -72,7 +72,7 @@ def _nearest_to_range(q, lower, upper):
     return above
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _joint_options(theta, offset, lower, upper, respect_limits, per_joint, per_count):
     """Fill the per-joint candidate lists of one solution; returns (usable, inside)."""
     inside = True
@@ -89,7 +89,7 @@ def _joint_options(theta, offset, lower, upper, respect_limits, per_joint, per_c
     return True, inside
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within, scratch):
     """Write one pose's distinct in-range solutions; returns their count.
 

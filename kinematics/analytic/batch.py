@@ -47,7 +47,7 @@ def make_scratch(n):
     (the solvers' arrays, the pose's theta and labels, the expansion's arrays). Each
     function gets only the group it uses: numba copies every array of a tuple argument
     at every call, and at a few microseconds a call that is measurable."""
-    solver = (np.empty(8),  # theta3 candidates, X and Y of theta2
+    solver = (np.empty(16),  # theta3 candidates, X and Y of theta2, theta3's cos and sin
               np.empty((MAX_POSITION_SOLUTIONS, 3)), np.empty(MAX_POSITION_SOLUTIONS, np.int64),
               np.empty((MAX_POSITION_SOLUTIONS, 6)),  # position solutions, labels, cos/sin
               np.empty((3, 3, 3)), np.empty(3),  # R03 Rx(a3), W, rest of the wrist; centre
@@ -86,7 +86,7 @@ def _flange(g, goal, flange, partial):
     flange[3, 0], flange[3, 1], flange[3, 2], flange[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scratch):
     """Every solution (unexpanded) of one (4, 4) world target; returns the count.
     ``scratch``: the solvers' group of :func:`make_scratch`.
@@ -123,11 +123,10 @@ def solve_chain(g, target, ref, branch, ranges, within_only, theta, labels, scra
                 raw[i, k] = pos[i, k]
         own_branch = False
     elif kind == L.KIND_SPHERICAL:
-        flange, partial = scratch[6], scratch[7]
-        if g[L.PLAIN] > 0.5:
-            flange[:, :] = goal
-        else:
-            _flange(g, goal, flange, partial)
+        flange = goal  # a table whose frames 0 and 6 are the world's and the flange's
+        if g[L.PLAIN] < 0.5:
+            flange = scratch[6]
+            _flange(g, goal, flange, scratch[7])
         m = solve_arm(g, int(g[L.CASE]), flange, solver_ref, branch if own_branch else -1,
                       ranges, within_only, raw, labels, scratch[:6])
     else:

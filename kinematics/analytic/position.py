@@ -26,11 +26,11 @@ import numpy as np
 from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
 from kinematics.analytic import layout as L
 from kinematics.analytic.roots import (
+    DOMAIN_EPS,
     FREE_AXIS_EPS,
     GEOMETRY_EPS,
     _clamped_sqrt,
     _mul_affine,
-    _solve_sinusoid,
     _trig2_roots,
 )
 
@@ -117,6 +117,32 @@ def _rot_x_apply(ca, sa, v0, v1, v2):
     return v0, ca * v1 - sa * v2, sa * v1 + ca * v2
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _sinusoid_with_trig(c_cos, c_sin, rhs, out, cosines, sines, start):
+    """:func:`kinematics.analytic.roots._solve_sinusoid` (the same roots, the same clamping),
+    with each root's cosine and sine from those of the phase and the spread: no cos or sin
+    call per root."""
+    amplitude = math.hypot(c_cos, c_sin)
+    if amplitude < GEOMETRY_EPS:
+        return 0
+    ratio = rhs / amplitude
+    if not abs(ratio) <= 1.0:  # (NaN too)
+        if not abs(ratio) < 1.0 + DOMAIN_EPS:
+            return 0
+        ratio = 1.0 if ratio > 0.0 else -1.0  # a target on the boundary, up to rounding
+    spread = math.acos(ratio)
+    phase = math.atan2(c_sin, c_cos)
+    cp, sp = c_cos / amplitude, c_sin / amplitude
+    sr = math.sqrt(max((1.0 - ratio) * (1.0 + ratio), 0.0))  # sin(spread), from its cosine
+    out[start] = phase + spread
+    cosines[start], sines[start] = cp * ratio - sp * sr, sp * ratio + cp * sr
+    if spread == 0.0 or spread == math.pi:
+        return 1
+    out[start + 1] = phase - spread
+    cosines[start + 1], sines[start + 1] = cp * ratio + sp * sr, sp * ratio - cp * sr
+    return 2
+
+
 @numba.njit(cache=True, error_model="numpy")
 def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work):
     """All (theta1, theta2, theta3) placing ``point`` (frame 3) at ``target`` (frame 0).
@@ -126,7 +152,7 @@ def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work)
     the wrist solver needs no trigonometry to rebuild R03; returns the count.
     Angle differences are taken as one atan2 of a complex product. ``branch``
     >= 0 skips, as early as it shows, a solution whose shoulder or elbow label
-    clearly differs from it (-1 keeps all). ``work`` is scratch space of 8 floats. The
+    clearly differs from it (-1 keeps all). ``work`` is scratch space of 16 floats. The
     chain's alpha, a, d and point are read from the flat ``g`` (:mod:`.layout`), not passed
     as arrays: every array argument is copied and counted at each call.
     """
@@ -153,12 +179,12 @@ def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work)
              2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0)
     scale = g2 + s_aff[0] + a1 * a1 + 1e-300
 
-    theta3 = work[0:4]
+    theta3, cos3, sin3 = work[0:4], work[8:12], work[12:16]
     n3 = 0
     if case == 1:  # a1 = 0: |v|^2 = |g|^2
-        n3 = _solve_sinusoid(s_aff[1], s_aff[2], g2 - s_aff[0], theta3, 0)
+        n3 = _sinusoid_with_trig(s_aff[1], s_aff[2], g2 - s_aff[0], theta3, cos3, sin3, 0)
     elif case == 2:  # sin(alpha1) = 0: ca1 v_z = gz
-        n3 = _solve_sinusoid(vz[1], vz[2], gz * ca1 - vz[0], theta3, 0)
+        n3 = _sinusoid_with_trig(vz[1], vz[2], gz * ca1 - vz[0], theta3, cos3, sin3, 0)
     elif case == 3:  # alpha2 = 0 or pi: v_z constant, quadratic in |v|^2
         y2 = (gz - ca1 * vz[0]) / sa1
         root = _clamped_sqrt(g2 - y2 * y2 - vz[0] * vz[0], scale)
@@ -166,7 +192,8 @@ def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work)
             c0 = g2 - a1 * a1
             for sign in (1.0, -1.0):
                 s_val = c0 + 2 * a1 * a1 + sign * 2 * abs(a1) * root
-                n3 += _solve_sinusoid(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, n3)
+                n3 += _sinusoid_with_trig(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, cos3,
+                                          sin3, n3)
                 if root == 0.0:
                     break
     elif case == 4:
@@ -182,13 +209,14 @@ def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work)
         k[1] -= s_aff[1]
         k[2] -= s_aff[2]
         n3 = _trig2_roots(k, theta3)
+        for i in range(n3):
+            cos3[i], sin3[i] = math.cos(theta3[i]), math.sin(theta3[i])
 
     xs = work[4:6]
     ys = work[6:8]
     count = 0
     for i in range(n3):
-        t3 = theta3[i]
-        c3, s3 = math.cos(t3), math.sin(t3)
+        t3, c3, s3 = theta3[i], cos3[i], sin3[i]
         # sin(theta3 - phase) times |S1, S2|, phase = atan2(S2, S1): the straight-arm angle
         elbow = s3 * s_aff[1] - c3 * s_aff[2]
         if branch >= 0 and _clearly_other(elbow, branch & ELBOW_DOWN, scale):
