@@ -45,6 +45,10 @@ def parse_decimal(text: str) -> float:
 
 def check_operator_pose(xyz_mm, rpy_deg=None) -> None:
     """InputError unless |x|, |y|, |z| <= MAX_COORDINATE_MM and |angle| <= MAX_ANGLE_DEG."""
+    if (len(xyz_mm) == 3 and all(-MAX_COORDINATE_MM <= v <= MAX_COORDINATE_MM for v in xyz_mm)
+            and (rpy_deg is None or (len(rpy_deg) == 3 and all(
+                -MAX_ANGLE_DEG <= v <= MAX_ANGLE_DEG for v in rpy_deg)))):
+        return  # the usual case in one pass; otherwise the first value outside is named
     named = [(axis, v, MAX_COORDINATE_MM, "mm") for axis, v in zip("xyz", xyz_mm, strict=True)]
     if rpy_deg is not None:
         named += [(axis, v, MAX_ANGLE_DEG, "deg")
@@ -79,14 +83,18 @@ _GIMBAL_TOLERANCE = 20 * np.finfo(float).eps  # tr2rpy's default tol=20 (in eps)
 
 def rpy_to_matrix(rpy_rad) -> np.ndarray:
     """Rotation matrix from (roll, pitch, yaw) [rad], R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll, pitch, yaw = (float(v) for v in np.asarray(rpy_rad, dtype=float).reshape(3))
+    return np.array(_rpy_rows(*(float(v) for v in np.asarray(rpy_rad, dtype=float).reshape(3))))
+
+
+def _rpy_rows(roll: float, pitch: float, yaw: float) -> list[list[float]]:
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    # Rz Ry Rx written out (one array instead of three and two products: the serve loop)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    # Rz Ry Rx written out, as Python floats (one array instead of three and two
+    # products: the serve loop)
+    return [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr]]
 
 
 def matrix_to_rpy(rotation) -> np.ndarray:
@@ -129,12 +137,17 @@ def pose_from_operator(xyz_mm, rpy_deg=None) -> np.ndarray:
     """Target from operator units: (4, 4) when RPY is given, else a (3,) position [m].
 
     Coordinates and angles are bounded (:func:`check_operator_pose`)."""
-    check_operator_pose(np.asarray(xyz_mm, dtype=float),
-                        None if rpy_deg is None else np.asarray(rpy_deg, dtype=float))
-    xyz_m = mm_to_m(xyz_mm)
+    xyz = np.asarray(xyz_mm, dtype=float)
     if rpy_deg is None:
-        return xyz_m
-    return transform_from_xyz_rpy(xyz_m, deg_to_rad(rpy_deg))
+        check_operator_pose(xyz.tolist())
+        return xyz / MM_PER_M
+    # Python floats, one array at the end (the serve loop): the same numbers, to the bit,
+    # as mm_to_m and transform_from_xyz_rpy(.., deg_to_rad(..)), x / 1000 and x * (pi / 180).
+    xyz, rpy = xyz.tolist(), np.asarray(rpy_deg, dtype=float).tolist()
+    check_operator_pose(xyz, rpy)
+    x, y, z = (v / MM_PER_M for v in xyz)
+    r0, r1, r2 = _rpy_rows(*(math.radians(v) for v in rpy))
+    return np.array([*r0, x, *r1, y, *r2, z, 0.0, 0.0, 0.0, 1.0]).reshape(4, 4)
 
 
 def poses_from_operator(xyz_mm, rpy_deg=None) -> np.ndarray:

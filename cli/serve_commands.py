@@ -32,6 +32,7 @@ KEYS = {
              "samples"},
 }
 REQUIRED = {"fk": {"joints_deg"}, "solve": {"pose"}, "plan": {"move"}}
+ALLOWED = {op: frozenset(keys | {"id", "op"}) for op, keys in KEYS.items()}
 EXAMPLE = '{"id": 1, "op": "fk", "joints_deg": [0, -90, 180, 0, 0, 0]}'
 
 
@@ -68,8 +69,23 @@ def serve_lines(server, stdin, stdout) -> None:
             continue
         else:
             answer = server.answer(line)
-        stdout.write(json.dumps(answer, allow_nan=False) + "\n")
+        stdout.write(encode(answer) + "\n")
         stdout.flush()
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")  # json.loads takes NaN and Infinity
+
+
+# Made once: json.loads and json.dumps with options build a new coder per call.
+_DECODER = json.JSONDecoder(parse_constant=_no_constant)
+# An answer holds no cycles (it is built here from lists and dicts), so no check for them.
+encode = json.JSONEncoder(allow_nan=False, check_circular=False).encode
+
+
+def decode(line: bytes):
+    """``json.loads(line, parse_constant=...)`` without building a decoder per line."""
+    return _DECODER.decode(line.decode(json.detect_encoding(line), "surrogatepass"))
 
 
 class Server:
@@ -78,10 +94,14 @@ class Server:
     def __init__(self, model):
         self.model = model
         self._ops = {"fk": self._fk, "solve": self._solve, "plan": self._plan}
+        from cli.kinematics_commands import parse_target, solve_payload
+
+        self._parse_target, self._solve_payload = parse_target, solve_payload
+        self._pose_counts = _pose_counts(model)
 
     def answer(self, line: bytes) -> dict:
         try:
-            request = json.loads(line, parse_constant=_no_constant)
+            request = decode(line)
         except (ValueError, RecursionError) as exc:  # UnicodeDecodeError is a ValueError
             reason = str(exc).split(":")[0] if isinstance(exc, ValueError) else "nested too deep"
             return _error(None, f"not JSON ({reason}); a request is one JSON object per "
@@ -94,13 +114,13 @@ class Server:
         if op not in KEYS:
             shown = json.dumps(op)[:40] if op is not None else "missing"
             return _error(request_id, f"op {shown}: allowed {', '.join(KEYS)}")
-        allowed = KEYS[op] | {"id", "op"}
-        unknown = sorted(str(key) for key in request if key not in allowed)
-        if unknown:
+        allowed = ALLOWED[op]
+        if not request.keys() <= allowed:
+            unknown = sorted(str(key) for key in request if key not in allowed)
             return _error(request_id, f"{op}: unknown key {unknown[0][:40]!r}; allowed: "
                                       f"{', '.join(sorted(allowed))}")
-        missing = sorted(REQUIRED[op] - set(request))
-        if missing:
+        if not REQUIRED[op] <= request.keys():
+            missing = sorted(REQUIRED[op] - request.keys())
             return _error(request_id, f"{op}: key {missing[0]!r} is missing")
         try:
             payload = self._ops[op](request)
@@ -122,12 +142,10 @@ class Server:
                 "outside_ranges": outside_ranges(model, joints)}
 
     def _solve(self, request) -> dict:
-        from cli.kinematics_commands import parse_target, solve_payload
-
         model = self.model
-        target = parse_target(model, _numbers(request["pose"], "pose", _pose_counts(model)))
+        target = self._parse_target(model, _numbers(request["pose"], "pose", self._pose_counts))
         current = self._joints(request, "current_deg")
-        return solve_payload(model.ik(target, current), digits=None)
+        return self._solve_payload(model.ik(target, current), digits=None)
 
     def _plan(self, request) -> dict:
         import trajectory_planner as planner  # only when a program plans
@@ -202,9 +220,17 @@ def _pose_counts(model) -> tuple[int, ...]:
 
 
 def _numbers(value, key: str, counts: tuple[int, ...]) -> list[float]:
-    expected = " or ".join(str(c) for c in counts)
     if not isinstance(value, list) or len(value) not in counts:
+        expected = " or ".join(str(c) for c in counts)
         raise InputError(f"{key} must be a list of {expected} numbers")
+    # The usual request first, in one pass (JSON gives exactly int and float; bool is not
+    # a number here); anything else goes through _number, which says what is wrong.
+    try:
+        numbers = [float(v) for v in value if type(v) is float or type(v) is int]
+    except OverflowError:  # an int beyond float
+        numbers = []
+    if len(numbers) == len(value) and all(map(math.isfinite, numbers)):
+        return numbers
     return [_number(v, f"{key}[{i}]") for i, v in enumerate(value)]
 
 
@@ -219,10 +245,6 @@ def _number(value, key: str) -> float:
     if not math.isfinite(number):
         raise InputError(f"{key} must be a finite number")
     return number
-
-
-def _no_constant(name: str):
-    raise ValueError(f"{name} is not a JSON number")  # json.loads takes NaN and Infinity
 
 
 def _error(request_id, message: str) -> dict:

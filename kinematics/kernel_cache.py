@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 import numba
@@ -37,3 +38,21 @@ def _kernel_cache_dir() -> Path:
 
 if not os.environ.get("NUMBA_CACHE_DIR"):  # an explicit choice of the user's wins
     numba.config.CACHE_DIR = str(_kernel_cache_dir())
+
+
+def _skip_numba_blas_probe() -> None:
+    """numba's ``arraymath`` imports ``scipy.linalg`` when numba sets up its target (the
+    first kernel call) only to learn whether BLAS exists: 13 MB and 0.2 s of a CLI solve,
+    for kernels that call no BLAS. Told "no" here, it uses its own loop in the only
+    functions that ask (``np.correlate``, ``np.convolve``; no kernel uses them), and
+    numba's linear algebra still imports SciPy itself when a kernel calls it."""
+    if "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        return  # already paid for, or numba already set up
+    sys.modules["scipy.linalg.cython_blas"] = None  # the probe's import fails: no BLAS
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        del sys.modules["scipy.linalg.cython_blas"]
+
+
+_skip_numba_blas_probe()

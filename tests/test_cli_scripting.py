@@ -52,8 +52,10 @@ def test_solve_imports_no_toolbox():
     code, modules = modules_after("solve", "--pose", 1443.5, 0, 1663, 0, 90, 0)
     assert code == 0
     assert not top_level(modules) & set(HEAVY)
-    # numba brings scipy.linalg for the kernels' LAPACK (eigvals); nothing else of SciPy
-    assert not {m for m in modules if m.startswith(("scipy.optimize", "scipy.stats"))}
+    # Not even scipy.linalg (13 MB): numba's BLAS probe is skipped (kernel_cache) and the
+    # ER50's kernels call no LAPACK. numba itself imports scipy's top level.
+    assert not {m for m in modules if m.startswith(("scipy.linalg", "scipy.optimize",
+                                                    "scipy.stats"))}
 
 
 def test_a_command_imports_only_its_module():
