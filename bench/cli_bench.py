@@ -84,15 +84,17 @@ def interleaved(function, items, server, lines) -> tuple[float, float]:
     answer as JSON text) on the same request, alternated so that load hits both alike."""
     import numpy as np
 
+    from cli.serve_commands import encode  # the server's own encoder, as serve_lines uses it
+
     for item, line in zip(items[:20], lines[:20], strict=True):
         function(item)
-        json.dumps(server.answer(line))
+        encode(server.answer(line))
     calls, answers = [], []
     for item, line in zip(items, lines, strict=True):
         started = time.perf_counter()
         function(item)
         middle = time.perf_counter()
-        json.dumps(server.answer(line), allow_nan=False)
+        encode(server.answer(line))
         calls.append(middle - started)
         answers.append(time.perf_counter() - middle)
     return float(np.median(calls)), float(np.median(answers))
@@ -103,6 +105,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--rows", type=int, default=10_000)
     parser.add_argument("--requests", type=int, default=2000)
+    parser.add_argument("--serve-rounds", type=int, default=3,
+                        help="serve measurements, one after the other (0 skips them)")
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -119,10 +123,17 @@ def main() -> None:
                                                          str(targets), "--out", str(out)],
         }
         results = {name: [] for name in commands}
-        for _ in range(args.rounds):
+        for _ in range(args.rounds):  # --rounds 0 skips the processes
             for name, argv in commands.items():
                 results[name].append(timed_process(argv))
 
+    if args.rounds:
+        print_processes(args, results)
+    if args.serve_rounds:
+        serve_rows(args)
+
+
+def print_processes(args, results) -> None:
     from statistics import median
 
     anchor = median([s for s, _ in results['python -c "import roboticstoolbox"']])
@@ -135,6 +146,8 @@ def main() -> None:
         print(f"{name:<40} {median(seconds):9.2f} {min(seconds):7.2f} "
               f"{median(seconds) / anchor:9.2f} {rss:10.0f}")
 
+
+def serve_rows(args) -> None:
     import numpy as np
 
     from cli.serve_commands import Server
@@ -151,12 +164,14 @@ def main() -> None:
                 for k, row in enumerate(q)]
     targets_si = [pose_from_operator(xyz, rpy) for xyz, rpy in poses]
     server = Server(model)
-    print(f"\nserve --stdio, {args.requests} requests one at a time (median per request, us)")
+    print(f"\nserve --stdio, {args.requests} requests one at a time (median per request, us), "
+          f"{args.serve_rounds} rounds; load average "
+          f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     print(f"{'request':<8} {'the call':>9} {'answer()':>9} {'server overhead':>16} "
           f"{'round trip':>11} {'pipe and process':>17}")
     for name, lines, function, items in (
             ("solve", solve_lines, model.ik, targets_si),
-            ("fk", fk_lines, model.fk, list(q))):
+            ("fk", fk_lines, model.fk, list(q))) * args.serve_rounds:
         call, answer = interleaved(function, items, server, lines)
         trip = float(np.median(serve_round_trips(lines)))
         print(f"{name:<8} {call * 1e6:9.0f} {answer * 1e6:9.0f} {(answer - call) * 1e6:16.0f} "
