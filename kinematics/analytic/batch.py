@@ -4,7 +4,8 @@ Every class runs through one per-pose function (:func:`solve_pose`): the class's
 solver on the chain it is solved on (reversed for the base-end classes: the
 target inverted, the joints read backwards), then every 2*pi-equivalent inside
 the ranges (:func:`kinematics.joint_ranges.expand_pose`). Solvers that take roots
-of a quartic (which lose digits near a double root, by any method) also check each solution's FK on the original chain against the target
+of a quartic (:mod:`.roots`; any method loses digits near a double
+root) also check each solution's FK on the original chain against the target
 (1e-9 m, 1e-9 rad: a solution that misses is dropped, never returned); the
 others are exact to rounding by construction, which the load-time self-check
 confirms, and skip that cost (it is most of a pose's time). ``geometry`` is a prepared
