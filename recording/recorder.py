@@ -8,8 +8,11 @@ Each call only appends to a bounded list (a few hundred nanoseconds, never a
 wait, never a raise); a writer thread takes the list every :data:`FLUSH_S`,
 computes the URDF frames of the commanded joints in one batch, encodes the
 messages (CDR, the schemas of :mod:`recording.schemas`) and writes them in
-zstd-compressed chunks of :data:`CHUNK_BYTES`, flushed to the file as each
-chunk completes: a recording cut off by a kill keeps every complete chunk.
+zstd-compressed chunks of about :data:`CHUNK_BYTES`, flushed to the file as each
+chunk completes: a recording cut off by a kill keeps every complete chunk. The
+recorder, not mcap's writer, ends the chunks, and only between samples: a sent
+sample's JointState and its TF are always in the same chunk, so a cut-off file
+never holds half a sample.
 
 Topics (ROS 2 types; log time = when it happened on the wall clock):
 ``/planned_trajectory`` JointTrajectory per stream, ``/joint_commands``
@@ -47,6 +50,7 @@ FLUSH_S = 0.25  # how often the writer thread takes what was recorded (batches a
 CHUNK_BYTES = 256 * 1024  # uncompressed chunk size: about 1.5 s of a 6-joint arm at 100 Hz
 DEFAULT_LIMIT_BYTES = 512 * 2**20
 MAX_PENDING = 200_000  # items waiting for the writer thread
+NEVER = 2**62  # mcap's own chunk size: larger than any file
 BATCH = 256  # items written between two checks of the size cap
 CLOSE_WAIT_S = 30.0  # close() waits this long for the writer thread
 END_RESERVE_BYTES = 64 * 1024  # kept below the cap for the end records and the summary
@@ -120,8 +124,12 @@ class Recorder:
         self._started_ns = clock_ns()
         self._closed = False
         try:
-            self._writer = Writer(self._file, chunk_size=int(chunk_bytes),
+            # The writer never ends a chunk by itself (its size test runs after every
+            # message, which could split a sample); _sample_written ends them.
+            self._writer = Writer(self._file, chunk_size=NEVER,
                                   compression=CompressionType.ZSTD)
+            self._chunk_limit = int(chunk_bytes)
+            self._chunk_fill = 0  # bytes of message data in the chunk in progress
             self._writer.start(profile="ros2", library=LIBRARY)
             self._writer.add_metadata(files.METADATA_NAME, {
                 "robot": spec.name, "robot_file": str(spec.source), "output": output,
@@ -261,6 +269,7 @@ class Recorder:
                 readings = []
             if item is not None:
                 self._write_item(item)
+                self._sample_written()
 
     def _write_item(self, item) -> None:
         kind = item[0]
@@ -290,6 +299,7 @@ class Recorder:
         for k, ns in enumerate(stamps):
             self._write_raw("/joint_commands", states[k], ns)
             self._write_raw("/tf", tf[k], ns)
+            self._sample_written()  # a chunk may end here, never between the two
 
     def _write_readings(self, items) -> None:
         if all(item[2] is None and item[3] is None for item in items):  # positions only
@@ -301,6 +311,7 @@ class Recorder:
                        for _, q, qd, effort, ns in items]
         for data, ns in zip(encoded, stamps):
             self._write_raw("/joint_states", data, ns)
+            self._sample_written()
 
     def _write(self, topic: str, message: dict, ns: int) -> None:
         self._write_raw(topic, self._channels[topic][1](message), ns)
@@ -309,6 +320,13 @@ class Recorder:
         self._writer.add_message(self._channels[topic][0], log_time=int(ns), data=data,
                                  publish_time=int(ns), sequence=self._counts[topic])
         self._counts[topic] += 1
+        self._chunk_fill += len(data)
+
+    def _sample_written(self) -> None:
+        """A whole sample (or item) is in the chunk: end the chunk here if it is full."""
+        if self._chunk_fill >= self._chunk_limit:
+            self._writer.flush()  # mcap: ends the chunk in progress and writes it out
+            self._chunk_fill = 0
 
     def _finish(self) -> None:
         fields = getattr(self, "_result_fields", None)

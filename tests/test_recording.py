@@ -187,6 +187,34 @@ def test_a_cut_off_recording_is_read_up_to_its_last_complete_chunk(tmp_path, er5
     assert shown.code == 1 and "truncated" in shown.out
 
 
+def test_every_chunk_holds_whole_samples_their_joint_state_and_tf_together(tmp_path, er50,
+                                                                          er50_plan):
+    """Cut anywhere, a file keeps whole chunks, so no chunk may end inside a sample."""
+    from mcap.records import Channel, Chunk
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    path = tmp_path / "chunks.mcap"
+    _record(path, er50, er50_plan, chunk_bytes=4 * 1024)  # small: many boundaries
+    topics, per_chunk = {}, []
+    with open(path, "rb") as stream:
+        for record in StreamReader(stream, emit_chunks=True).records:
+            if isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Chunk):
+                times = {}
+                for inner in breakup_chunk(record):
+                    if isinstance(inner, Channel):
+                        topics[inner.id] = inner.topic
+                    elif hasattr(inner, "log_time"):
+                        times.setdefault(topics[inner.channel_id], []).append(inner.log_time)
+                per_chunk.append(times)
+    assert len(per_chunk) > 10
+    for times in per_chunk:
+        assert times.get("/joint_commands", []) == times.get("/tf", [])  # the same samples
+    sent = [t for times in per_chunk for t in times.get("/joint_commands", [])]
+    assert sent == [T0_NS + k * 10_000_000 for k in range(len(er50_plan))]
+
+
 def test_size_cap_ends_the_recording_cleanly(tmp_path, er50):
     plan = plan_movej(er50, er50.home, _goal(er50, 0.9), speed_override=0.2)
     path = tmp_path / "capped.mcap"

@@ -165,8 +165,8 @@ def test_a_recording_cut_off_by_kill_9_is_readable_to_its_last_complete_chunk(tm
     assert summary.state is RecordingState.TRUNCATED and summary.run_status is None
     assert "run's end is not in it" in summary.message
     counts = {c.topic: c.messages for c in summary.channels}
-    # A chunk may end between a sample's JointState and its TF (written in that order).
-    assert counts["/joint_commands"] - counts["/tf"] in (0, 1) and counts["/tf"] > 0
+    # A chunk never ends between a sample's JointState and its TF: no half sample survives.
+    assert counts["/joint_commands"] == counts["/tf"] > 0
     # Independently: mcap's own stream reader and mcap-ros2-support's decoder, chunk by chunk.
     decoded = _complete_chunks(path)
     assert len(decoded["/joint_commands"]) == counts["/joint_commands"]
