@@ -54,10 +54,16 @@ def test_ctrl_c_is_the_operators_stop(er50):
         if k == 10:  # while streaming, whatever the machine's speed
             os.kill(os.getpid(), signal.SIGINT)
 
-    summary = execute(cli_args("sim"), er50, trajectory, on_sample=press_ctrl_c)
+    # Python's own handler, as in a terminal: a runner started from a background shell
+    # inherits SIGINT ignored (and Python then installs no handler), which must not decide this.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        summary = execute(cli_args("sim"), er50, trajectory, on_sample=press_ctrl_c)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert summary["status"] == "stopped" and "holding" in summary["message"]
     assert 10 < summary["samples_sent"] <= 12  # the handler runs within a sample or two
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 
 
 def test_the_output_starts_where_the_trajectory_was_planned_from(er50):
