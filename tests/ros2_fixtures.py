@@ -68,14 +68,15 @@ class Peer:
         return [json.loads(line) for line in self.out.read_text().splitlines()
                 if line.endswith("}")]
 
-    def wait_for(self, count: int, timeout_s: float = 10.0) -> list[dict]:
+    def wait_for(self, count: int, timeout_s: float = 10.0, where=None) -> list[dict]:
+        """The messages (those ``where(message)`` holds for, if given) once there are
+        ``count`` of them, or all there are after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            messages = self.messages()
-            if len(messages) >= count:
+        while True:
+            messages = [m for m in self.messages() if where is None or where(m)]
+            if len(messages) >= count or time.monotonic() >= deadline:
                 return messages
             time.sleep(0.05)
-        return self.messages()
 
     def kill(self) -> None:
         if self.process.poll() is None:

@@ -7,7 +7,8 @@
         interpolates its positions linearly in time_from_start, publishes
         sensor_msgs/JointState on /joint_states at 100 Hz, and an empty
         trajectory stops it where it is. Every trajectory received is written
-        to OUT as one JSON line.
+        to OUT as one JSON line, with its arrival on the monotonic clock and on
+        the clock of the /joint_states stamps.
     python tests/ros2_peers.py record joint_states|joint_trajectory TOPIC OUT.jsonl
         An independent subscriber writing every message it receives.
     python tests/ros2_peers.py ik NAME REQUESTS.jsonl OUT.jsonl
@@ -47,10 +48,13 @@ def controller(node, name: str, joints: list[str], start: list[float], out) -> N
 
     def received(message) -> None:
         now = time.monotonic()
+        # On the clock of the /joint_states stamps: a state stamped later was computed later
+        # (one executor thread runs this and tick, never both at once).
+        stamp_ns = node.get_clock().now().nanoseconds
         points = [{"t": _seconds(p.time_from_start), "q": list(p.positions),
                    "qd": list(p.velocities)} for p in message.points]
-        out.write(json.dumps({"received_mono": now, "names": list(message.joint_names),
-                              "points": points}) + "\n")
+        out.write(json.dumps({"received_mono": now, "received_stamp_ns": stamp_ns,
+                              "names": list(message.joint_names), "points": points}) + "\n")
         with lock:
             if not points:  # the documented stop: hold where it is
                 state["trajectory"] = None
@@ -96,6 +100,7 @@ def record(node, kind: str, topic: str, out) -> None:
     def joint_state(message) -> None:
         out.write(json.dumps({
             "stamp": message.header.stamp.sec + message.header.stamp.nanosec * 1e-9,
+            "stamp_ns": message.header.stamp.sec * 10**9 + message.header.stamp.nanosec,
             "received_mono": time.monotonic(), "names": list(message.name),
             "position": list(message.position), "velocity": list(message.velocity)}) + "\n")
 

@@ -52,6 +52,26 @@ def output(er50, ros2_domain):
     out.close()
 
 
+class _MidMotion:
+    """Set once the stream has sent 0.6 s of samples (60 at 100 Hz), however long it took to
+    start on a loaded machine: a stop or kill from another thread then lands mid-motion."""
+
+    SAMPLE = 60
+
+    def __init__(self):
+        self._event = threading.Event()
+
+    def on_sample(self, k, t, q):
+        if k >= self.SAMPLE:
+            self._event.set()
+
+    def end(self):  # the stream returned: never leave the other thread waiting
+        self._event.set()
+
+    def wait(self):
+        self._event.wait(60)
+
+
 def _slow_move(model, start):
     goal = start + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])
     return quintic_move(model, start, goal, speed_fraction=0.2)
@@ -141,17 +161,21 @@ def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, s
     try:
         output.open()
         assert output.wait_for_subscribers(2)
+        # The recorder is a late joiner: it hears the controller once discovery is done.
+        assert states.wait_for(1, timeout_s=10), "the recorder heard no /joint_states in 10 s"
         trajectory = _slow_move(er50, er50.home)
         stopped_at = {}
+        moving = _MidMotion()
 
         def stop_later():
-            time.sleep(0.6)
+            moving.wait()
             stopped_at["t"] = time.monotonic()
             output.stop()
 
         stopper = threading.Thread(target=stop_later)
         stopper.start()
-        result = output.stream(trajectory)
+        result = output.stream(trajectory, on_sample=moving.on_sample)
+        moving.end()
         stopper.join()
         assert result.status is StreamStatus.STOPPED, result.message
         received = controller.wait_for(2)
@@ -159,10 +183,12 @@ def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, s
         assert [len(m["points"]) for m in sent.wait_for(2)] == [len(trajectory), 0]
         empty_at = received[1]["received_mono"]
         assert empty_at - stopped_at["t"] <= PERIOD_S  # the stop reached it within one period
-        time.sleep(0.2)
-        later = [m["position"] for m in states.messages()
-                 if m["received_mono"] > empty_at + 2 * PERIOD_S]
-        assert len(later) >= 5
+        # Every state the controller stamped after the empty trajectory's arrival holds
+        # (stamps, not arrival at the recorder: a loaded recorder may lag, never reorder).
+        after_stop = received[1]["received_stamp_ns"]
+        later = [m["position"] for m in states.wait_for(
+            20, timeout_s=10, where=lambda m: m["stamp_ns"] > after_stop)]
+        assert len(later) >= 20, f"only {len(later)} states stamped after the stop in 10 s"
         assert all(q == later[0] for q in later)  # it holds
         # The output holds where the controller reports the robot, and moves on from there.
         np.testing.assert_allclose(result.last_q, later[0], rtol=0, atol=1e-12)
@@ -181,16 +207,18 @@ def test_the_controller_killed_mid_motion_fails_within_2s_nothing_more_is_sent_a
         assert output.wait_for_subscribers(2)
         trajectory = _slow_move(er50, er50.home)
         killed_at = {}
+        moving = _MidMotion()
 
         def kill_later():
-            time.sleep(0.6)
+            moving.wait()
             killed_at["t"] = time.monotonic()
             peer.kill()
 
         killer = threading.Thread(target=kill_later)
         killer.start()
-        result = output.stream(trajectory)
+        result = output.stream(trajectory, on_sample=moving.on_sample)
         ended = time.monotonic()
+        moving.end()
         killer.join()
         assert result.status is StreamStatus.FAILED, result.message
         assert "no /joint_states" in result.message

@@ -131,6 +131,10 @@ class Ros2Output(Output):
         self._pending = None  # controller mode: the trajectory to publish at its first sample
         self._active: tuple[float, np.ndarray, np.ndarray] | None = None  # (t0, times, q)
         self._active_until = 0.0
+        # A stop racing the trajectory's publication: stop() marks it, and whichever of the
+        # two holds _send_lock after the other sends the empty trajectory, exactly once.
+        self._send_lock = threading.Lock()
+        self._halt_requested = False
         self._stream_error: float | None = None
         self._dropped_reported = 0
 
@@ -248,9 +252,16 @@ class Ros2Output(Output):
     def _halt(self) -> None:
         if self.mode is Ros2Mode.STATE:
             self._write_nowait(p.frame(p.HALT))
-        elif self._active is not None and self._lost_reason is None \
-                and time.monotonic() < self._active_until:
-            self._write_nowait(p.frame(p.EMPTY))  # the controller stops and holds
+            return
+        self._halt_requested = True
+        if not self._send_lock.acquire(blocking=False):
+            return  # the trajectory is being sent: its sender sends the empty one after it
+        try:
+            if self._lost_reason is None and time.monotonic() < self._active_until:
+                self._write_nowait(p.frame(p.EMPTY))  # the controller stops and holds
+                self._active_until = 0.0
+        finally:
+            self._send_lock.release()
 
     def _stream_note(self) -> str | None:
         if self.mode is not Ros2Mode.STATE or self._lost_reason is not None:
@@ -285,11 +296,14 @@ class Ros2Output(Output):
                                                  None)
                     self._pending = trajectory
                     self._stream_error = None
+                    self._halt_requested = False  # a stop from here on is this stream's
         try:
             result = super()._stream(trajectory, on_sample, clock, sleep, token, False)
         finally:
             self._pending = None
             active, self._active = self._active, None
+            with self._send_lock:
+                self._active_until = 0.0
         if result.status is StreamStatus.STOPPED and active is not None:
             result = self._held_after_stop(result)
         return result
@@ -339,12 +353,24 @@ class Ros2Output(Output):
             + np.ascontiguousarray(q, "<f8").tobytes() + np.ascontiguousarray(qd, "<f8").tobytes()
         with self._cond:
             self._answers.pop(p.PUBLISHED, None)
-        self._write(p.frame(p.TRAJECTORY, payload))
+        if not track:
+            self._write(p.frame(p.TRAJECTORY, payload))
+            self._answer(p.PUBLISHED, QUERY_TIMEOUT_S)
+            return
+        with self._send_lock:
+            if self._halt_requested:
+                return  # stopped before it left: nothing is sent, the stream sees the stop
+            self._active_until = float("inf")  # in flight: a stop now sends the empty one
+            self._write(p.frame(p.TRAJECTORY, payload))
+            if self._halt_requested:  # stop() came while it was written and left it to us
+                self._write(p.frame(p.EMPTY))
+                self._active_until = 0.0
         published_at = struct.unpack("<d", self._answer(p.PUBLISHED, QUERY_TIMEOUT_S))[0]
-        if track:
-            with self._cond:
-                self._active = (published_at, times, q)
-            self._active_until = published_at + float(times[-1]) + 1.0
+        with self._cond:
+            self._active = (published_at, times, q)
+        with self._send_lock:
+            if self._active_until:  # not stopped already
+                self._active_until = published_at + float(times[-1]) + 1.0
 
     def _query(self, timeout_s: float = QUERY_TIMEOUT_S) -> bytes:
         with self._cond:
