@@ -145,7 +145,16 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     if control is not None:
         control.output = output
 
+    arc = {"schedule": 0}  # the arc as the program last set it (0 = off)
+
+    def set_arc(schedule: int, line) -> None:
+        """The runner's own arc switch (a pause, a resume, an end): on the timeline too."""
+        io.set_arc(schedule)
+        events.append(RecordedEvent(clock() - t0, line, EventKind.ARC.value, "arc", schedule))
+
     def result(status, message, line, done):
+        if status is not RunStatus.COMPLETED and arc["schedule"]:
+            set_arc(0, line)  # a run that ends early never leaves the torch burning
         return RunResult(status, message, line, tuple(events), clock() - t0,
                          base + share * done / max(len(items), 1), tuple(pauses))
 
@@ -153,12 +162,16 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
         """Hold, then regain and replan: (new items, None) or (None, the RunResult)."""
         nonlocal q_now
         control.take_pause()
+        schedule = arc["schedule"]
+        if schedule:  # a held robot (and its regain) never welds: the arc goes out first
+            set_arc(0, point.line)
         t_pause, held_from = clock() - t0, time.monotonic()
         held_q = q_now if output is None else output.status().last_q  # the last sent
         say(f"Paused at line {point.line}; holding position." if point.line is not None
             else "Paused after the last line; holding position.")
         resumed = control.wait_resume(time.sleep)  # real time, even on a virtual clock
         held_s = time.monotonic() - held_from
+        arc["schedule"] = 0  # off until the rest welds again (below)
         if not resumed:
             pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
             return None, result(RunStatus.STOPPED, f"Stopped while paused at line "
@@ -191,7 +204,13 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
             return None, result(RunStatus.INFEASIBLE, f"The rest of the program from line "
                                 f"{point.line}: {rest.message}", rest.line, done)
         q_now = q
-        return list(rest.items), None
+        rest_items = list(rest.items)
+        if schedule and not (rest_items and isinstance(rest_items[0], TimedEvent)
+                             and rest_items[0].event.kind is EventKind.ARC):
+            # back on the seam, inside a welded segment: strike again before moving on
+            arc["schedule"] = schedule
+            set_arc(schedule, point.line)
+        return rest_items, None
 
     done = 0
     while done < len(items):
@@ -219,6 +238,8 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                                                  output.status().last_q)
             else:
                 outcome = _event(item, io, clock, sleep, halted, events, t0, pausing_now)
+                if outcome is None and item.event.kind is EventKind.ARC:
+                    arc["schedule"] = item.event.value
                 if outcome is None:
                     done += 1
                     continue

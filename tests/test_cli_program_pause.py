@@ -245,3 +245,85 @@ def test_a_resume_said_as_a_pause_is_being_taken_ends_it_and_one_before_any_does
     early.take_pause()
     early.request_stop()
     assert not early.wait_resume(lambda s: None)
+
+
+@pytest.fixture(scope="module")
+def welded(tmp_path_factory, er50):
+    """A seam between ``arc on`` and ``arc off``: the torch burns along both lines."""
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+
+    def pose(dy=0.0, dz=0.0):
+        return "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + dy, xyz[2] + dz, *rpy)) + "]"
+
+    path = tmp_path_factory.mktemp("arc") / "arc.weld"
+    path.write_text(f"speed 100\narc on schedule=3\nmovel p={pose(200)}\n"
+                    f"movel p={pose(200, -200)}\narc off\n")
+    return str(path)
+
+
+def run_paused(er50, program, resume: bool):
+    """Pause inside the first welded line (60 samples in), then resume or stop: (result, io,
+    the arc as the I/O had it while held)."""
+    import threading
+
+    from outputs.none_output import NoneOutput
+    from programs.cell import load_cell
+    from programs.plan import plan_program
+    from programs.resolve import resolve
+    from programs.resume import rest_of_program
+    from programs.run_control import RunControl
+    from programs.runner import RecordingIO, run_program
+    from programs.syntax import read_program
+
+    steps = resolve(read_program(program), program, er50, load_cell())
+    plan = plan_program(er50, steps, er50.home)
+    output, control, io, sent = NoneOutput(er50), RunControl(), RecordingIO(), []
+    output.open(start_q=er50.home)
+
+    def on_sample(line, q):
+        sent.append(q)
+        if len(sent) == 60:
+            control.request_pause()
+
+    def replan(point, q):
+        return plan_program(er50, rest_of_program(steps, point), q, from_line=point.line)
+
+    done = {}
+    worker = threading.Thread(target=lambda: done.update(result=run_program(
+        plan, er50, output, io, control=control, program=steps, replan=replan,
+        on_sample=on_sample)))
+    worker.start()
+    deadline = time.monotonic() + 30
+    while not control.paused and time.monotonic() < deadline:
+        time.sleep(0.01)
+    held_arc = io.arc
+    moved = output.status().last_q.copy()
+    for _ in range(20):  # jogged while paused: the regain moves, with the torch out
+        moved[0] += 0.001
+        output.send(output.gate.last_time + 0.01, moved)
+    control.request_resume() if resume else control.request_stop()
+    worker.join(60)
+    output.close()
+    return done["result"], io, held_arc
+
+
+def arcs(result):
+    return [(e.line, e.value) for e in result.events if e.kind == "arc"]
+
+
+def test_a_pause_switches_the_arc_off_and_the_resume_strikes_it_again(er50, welded):
+    result, io, held_arc = run_paused(er50, welded, resume=True)
+    assert result.ok, result.message
+    assert held_arc == 0  # never burning on a held robot
+    # on at line 2, out at the pause (line 3, the line it goes on from), struck again once
+    # regained, out at the program's arc off
+    assert arcs(result) == [(2, 3), (3, 0), (3, 3), (5, 0)]
+    t_out, t_strike = (e.t_s for e in result.events if e.kind == "arc" and e.line == 3)
+    assert t_strike > t_out and io.arc == 0
+
+
+def test_a_stop_while_paused_leaves_the_arc_off(er50, welded):
+    result, io, held_arc = run_paused(er50, welded, resume=False)
+    assert result.status.value == "stopped"
+    assert held_arc == 0 and io.arc == 0
+    assert arcs(result) == [(2, 3), (3, 0)]
