@@ -11,7 +11,8 @@ each followed by Enter; not with ``--step``, which asks on stdin itself) or, for
 scripts, with signals (SIGUSR1 pauses, SIGUSR2 resumes, SIGINT stops). A pause
 stops the robot at once and holds it; resume regains where it stopped, then
 plans and runs the rest from that line (:mod:`programs.resume`, as the window
-does). A stdin that is not a terminal, or closed, ends only the typed commands.
+does). Commands are typed only on a terminal: a stdin that is not one (a script's
+loop, a pipe, a file) is never read, so a run leaves it to the script.
 """
 
 from __future__ import annotations
@@ -219,7 +220,7 @@ class _operator_commands:
                                    (signal.SIGUSR2, self.control.request_resume),
                                    (signal.SIGINT, self.control.request_stop)):
                 self.previous[signum] = signal.signal(signum, lambda n, f, a=action: a())
-        if self.typed and sys.stdin is not None:
+        if self.typed and _is_terminal(sys.stdin):  # a script's stdin is its own: signals
             threading.Thread(target=self._read, args=(sys.stdin,), daemon=True,
                              name="run commands").start()
         return self
@@ -236,7 +237,7 @@ class _operator_commands:
         actions = {"p": self.control.request_pause, "r": self.control.request_resume,
                    "s": self.control.request_stop}
         try:
-            for text in stream:  # ends at end of file; a closed stdin raises
+            for text in iter(stream.readline, ""):  # ends at end of file; a closed one raises
                 if not self.typed:
                     return
                 word = text.strip().lower()
@@ -246,6 +247,13 @@ class _operator_commands:
                     print(f"{word[:20]!r}: {self.HELP}", file=sys.stderr, flush=True)
         except (OSError, ValueError, UnicodeDecodeError):
             return
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream is not None and stream.isatty()
+    except (OSError, ValueError):  # closed
+        return False
 
 
 def _say(text: str) -> None:

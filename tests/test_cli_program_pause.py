@@ -1,5 +1,5 @@
 """``run`` paused and resumed from the command line, in real processes: signals for scripts,
-``p``/``r``/``s`` typed on a piped stdin; the samples the output delivered (``--trace``) show
+``p``/``r``/``s`` typed on a terminal (a pty); the samples the output delivered (``--trace``) show
 the hold, the regain and the rest."""
 
 from __future__ import annotations
@@ -35,10 +35,30 @@ def program(tmp_path_factory, er50):
     return str(path)
 
 
+class Terminal:
+    """A pty for the child's stdin: what the operator types at a real terminal."""
+
+    def __init__(self):
+        import os
+        import pty
+
+        self.master, self.slave = pty.openpty()
+        self._os = os
+
+    def type(self, text: str) -> None:
+        self._os.write(self.master, text.encode())
+
+    def close(self) -> None:
+        for fd in (self.master, self.slave):
+            self._os.close(fd)
+
+
 def start(program, trace, *extra, stdin=subprocess.DEVNULL):
-    return subprocess.Popen([sys.executable, "main.py", "run", program, "--trace", str(trace),
-                             "--json", *extra], cwd=ROOT, stdin=stdin, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "main.py", "run", program, "--trace", str(trace), "--json", *extra],
+        cwd=ROOT, stdin=stdin.slave if isinstance(stdin, Terminal) else stdin,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return process
 
 
 def said(process, starts: str, timeout_s: float = 120.0) -> str:
@@ -109,20 +129,20 @@ def test_signals_pause_hold_and_resume_on_the_none_output(program, tmp_path, unp
     check_paused_run(summary, read_trace(trace), unpaused, paused_at, resumed_at)
 
 
-def test_typed_commands_on_a_piped_stdin_pause_and_resume_on_sim(program, tmp_path, unpaused):
+def test_commands_typed_on_a_terminal_pause_and_resume_on_sim(program, tmp_path, unpaused):
     trace = tmp_path / "trace.csv"
-    process = start(program, trace, "--output", "sim", stdin=subprocess.PIPE)
+    terminal = Terminal()
+    process = start(program, trace, "--output", "sim", stdin=terminal)
     said(process, "running p.weld on sim")
     time.sleep(3.5)  # inside the blended corner
     paused_at = time.monotonic()
-    process.stdin.write("p\n")
-    process.stdin.flush()
+    terminal.type("p\n")
     said(process, "Paused at line ")
     time.sleep(1.0)
     resumed_at = time.monotonic()
-    process.stdin.write("r\n")
-    process.stdin.close()  # the end of the commands does not end the run
+    terminal.type("r\n")
     code, summary, err = finished(process)
+    terminal.close()
     assert code == 0, (summary, err)
     check_paused_run(summary, read_trace(trace), unpaused, paused_at, resumed_at)
 
@@ -140,12 +160,13 @@ def test_stop_while_paused_and_a_typed_stop(program, tmp_path):
     assert len(summary["pauses"]) == 1
     times, _, joints = read_trace(tmp_path / "a.csv")
     assert times[-1] < time.monotonic()  # the trace holds what was sent before the stop
+    terminal = Terminal()
     process = start(program, tmp_path / "b.csv", "--output", "none", "--realtime",
-                    stdin=subprocess.PIPE)
+                    stdin=terminal)
     said(process, "running")
-    process.stdin.write("what\ns\n")
-    process.stdin.flush()
+    terminal.type("what\ns\n")
     code, summary, err = finished(process)
+    terminal.close()
     assert code == 1 and summary["status"] == "stopped"
     assert "'what': while it runs: p Enter pauses, r Enter resumes, s Enter stops" in err
 
@@ -160,6 +181,22 @@ def test_a_closed_or_empty_stdin_does_not_disturb_a_run(program, tmp_path):
         code, summary, err = finished(process)
         assert code == 0 and summary["status"] == "completed", err
         assert "Traceback" not in err
+
+
+def test_a_run_leaves_a_scripts_stdin_to_the_script(tmp_path):
+    """``while read x; do ...; run ...; done < list``: the run reads none of the list (a
+    command in it included); only a terminal's lines are commands."""
+    program = tmp_path / "tiny.weld"
+    program.write_text("movej joints=[0, -60, 170, 0, 60, 0]\nwait 0.1\n")
+    listing = tmp_path / "list.txt"
+    listing.write_text("s\nb\nc\n")
+    with listing.open() as stdin:
+        done = subprocess.run(
+            ["sh", "-c", f'"{sys.executable}" main.py run "{program}" --json; cat'], cwd=ROOT,
+            stdin=stdin, capture_output=True, text=True, timeout=120)
+    summary, end = json.JSONDecoder().raw_decode(done.stdout)
+    assert summary["status"] == "completed", done.stderr
+    assert done.stdout[end:].lstrip("\n") == "s\nb\nc\n"
 
 
 @pytest.mark.parametrize("argv, says", [
