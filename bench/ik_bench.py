@@ -204,32 +204,38 @@ def main() -> None:
 def batch_section(model, poses, rounds):
     """Rounds of ``model.ik_all(poses)`` on one numba thread, then on all of them (5 calls
     each, per pose [us]): (load average, serial best, serial median, parallel median,
-    parallel best) per round, and the best round's parallel median."""
+    parallel best, serial CPU time best) per round, and the best round's parallel median.
+    The serial call's CPU time (this thread's, ``time.thread_time``) leaves out the time
+    other processes held the core: on a shared machine it is the arithmetic's own cost."""
     threads = numba.get_num_threads()
     found = []
     for _ in range(rounds):
         medians = []
+        cpu = np.inf
         for count in (1, threads):
             numba.set_num_threads(count)
             model.ik_all(poses)  # the threads started
             times = []
             for _ in range(5):
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.thread_time()
                 model.ik_all(poses)
                 times.append((time.perf_counter() - start) / len(poses) * 1e6)
+                if count == 1:
+                    cpu = min(cpu, (time.thread_time() - start_cpu) / len(poses) * 1e6)
             medians.append((min(times), float(np.median(times))))
         numba.set_num_threads(threads)
-        found.append((os.getloadavg()[0], *medians[0], medians[1][1], medians[1][0]))
+        found.append((os.getloadavg()[0], *medians[0], medians[1][1], medians[1][0], cpu))
     return min(r[3] for r in found), found
 
 
 def print_batch_rounds(found, count):
     print(f"ER50 batch of {count} through model.ik_all, per pose [us], "
           f"{numba.get_num_threads()} threads for the parallel one:")
-    print_table([(f"{i + 1}", f"{r[0]:.2f}", f"{r[1]:.2f}", f"{r[2]:.2f}", f"{r[4]:.2f}",
-                  f"{r[3]:.2f}", f"{r[2] / r[3]:.2f}") for i, r in enumerate(found)],
-                ("round", "load avg (1 min)", "serial best", "serial median", "parallel best",
-                 "parallel median", "serial / parallel"))
+    print_table([(f"{i + 1}", f"{r[0]:.2f}", f"{r[5]:.2f}", f"{r[1]:.2f}", f"{r[2]:.2f}",
+                  f"{r[4]:.2f}", f"{r[3]:.2f}", f"{r[2] / r[3]:.2f}")
+                 for i, r in enumerate(found)],
+                ("round", "load avg (1 min)", "serial CPU best", "serial best", "serial median",
+                 "parallel best", "parallel median", "serial / parallel"))
 
 
 def print_table(rows, header):

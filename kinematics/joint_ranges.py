@@ -111,7 +111,8 @@ def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within,
                                         per_joint, per_count)
         if not usable:
             continue
-        index[:] = 0
+        for j in range(n):  # element loops: a slice assignment costs a view per call
+            index[j] = 0
         while True:
             for j in range(n):
                 candidate[j] = per_joint[j, index[j]]
@@ -126,7 +127,8 @@ def expand_pose(theta, labels, ranges, respect_limits, q_out, label_out, within,
             if not duplicate:
                 if count == q_out.shape[0]:
                     return -1  # more than the caller made room for (see equivalents_bound)
-                q_out[count, :] = candidate
+                for j in range(n):
+                    q_out[count, j] = candidate[j]
                 label_out[count] = labels[s]
                 within[count] = inside
                 count += 1
