@@ -2,8 +2,12 @@
 
 The target is checked before anything is planned (:func:`check_record_target`)
 and the file created right after the robot is loaded (:func:`recording`), so a
-path that cannot be written is one line and exit 2 before anything moves; a
-command that then fails on bad input removes the file it made. The recording
+path that cannot be written is one line and exit 2 before anything moves. The
+recording goes to a temporary file beside the target until the first sample is
+sent (or the command ends): a command that fails before any motion (bad input,
+exit 2) removes it and leaves the target, even one of our recordings it was to
+replace, as it was; one that fails after motion keeps the recording, with its
+error as the run's status. The recording
 gets the plan, every sample sent, what the output reads back, the events and
 the run's status (:mod:`recording.recorder`); the summary gets its result.
 """
@@ -32,8 +36,8 @@ def check_record_target(args) -> None:
 
 @contextlib.contextmanager
 def recording(args, model, label: str):
-    """The Recorder for ``--record`` (None without it), created now; removed again when the
-    command fails on bad input, closed (with what is known) on any other way out."""
+    """The Recorder for ``--record`` (None without it), created now; discarded when the
+    command fails before any sample was sent, closed (with what is known) otherwise."""
     if not getattr(args, "record", None):
         yield None
         return
@@ -42,11 +46,13 @@ def recording(args, model, label: str):
     recorder = Recorder(args.record, model.spec, output=args.output, label=label)
     try:
         yield recorder
-    except ControllerError:
-        recorder.discard()
-        raise
-    except BaseException:
-        recorder.close("failed", "the command ended with an error")
+    except BaseException as exc:
+        if not recorder.commanded:  # nothing moved: the target stays as it was
+            recorder.discard()
+        elif isinstance(exc, ControllerError):
+            recorder.close("failed", str(exc))
+        else:
+            recorder.close("failed", "the command ended with an error")
         raise
     else:
         recorder.close()

@@ -334,8 +334,14 @@ class Output:
     def observe(self, observer) -> None:
         """Tell ``observer`` (a :class:`recording.recorder.Recorder`, or None to stop) of every
         trajectory streamed (``on_plan``), every sample delivered (``on_command``), every
-        joint reading (``on_reported``) and every stream's result (``on_event``). Its calls
-        never block (see /work/notes/recording-api.md and the README's Recording section)."""
+        joint reading (``on_reported``) and every stream's result or error (``on_event``), one
+        observer at a time. The observer's methods (duck-typed; the README's Recording
+        section) are called from any thread and must never block nor raise:
+        ``on_plan(trajectory)``; ``on_command(index, q, qd, stamp_ns=None)`` (index into the
+        trajectory, None for ``send``); ``on_reported(q, qd=None, effort=None, stamp_ns=None)``
+        (model joint order, SI, wall-clock ns, None = now); ``on_event(level, text,
+        kind="message", fields=None, stamp_ns=None)`` with level debug/info/warning/error and
+        kind stream (fields status, samples_sent), program, run or message."""
         self._observer = observer
 
     def _reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
@@ -352,7 +358,13 @@ class Output:
         observer = self._observer
         if observer is not None:
             observer.on_plan(trajectory)
-        result = self._stream(trajectory, on_sample, clock, sleep, token, check_ahead)
+        try:
+            result = self._stream(trajectory, on_sample, clock, sleep, token, check_ahead)
+        except BaseException as exc:  # the recording says how the stream ended, then it goes on
+            if observer is not None:
+                observer.on_event("error", f"The stream ended with an error: {exc}", "stream",
+                                  {"status": "error", "error": exc.__class__.__name__})
+            raise
         if observer is not None:
             observer.on_event("info" if result.ok else "error", result.message, "stream",
                               {"status": result.status.value,

@@ -1,12 +1,17 @@
 """Where a recording goes: a new ``.mcap`` file, or one of our own recordings replaced.
 
-House rule: never write over what is not ours. A recording is written
-straight into its file as it goes (so that a run cut off by a kill leaves
-every complete chunk readable), hence not atomically; so the target must be
-a new path in an existing, writable directory, or a regular file that is a
-recording made by this controller (its first record after the MCAP header is
-our metadata record, :data:`METADATA_NAME`), which is replaced. Refused, in
-one line, before anything moves: a symbolic link (even to a recording), a
+House rule: never write over what is not ours. A recording is written into
+a temporary file beside the target (``.NAME.<pid>.tmp``, :func:`create`) and
+renamed to the target (:func:`promote`) when it first holds motion (the first
+sample sent) or, for a run that sent none, when it is closed: from the first
+sample on, the target name holds the growing file, so a run cut off by a kill
+leaves every complete chunk readable under the name the operator gave, while a
+command refused or failed before any motion leaves the target as it was (a
+kill before the first sample leaves only the hidden temporary file). The
+target must be a new path in an existing, writable directory, or a regular
+file that is a recording made by this controller (its first record after the
+MCAP header is our metadata record, :data:`METADATA_NAME`), which is
+replaced. Refused, in one line, before anything moves: a symbolic link (even to a recording), a
 directory, a device, a FIFO, a socket, any other existing file, a name not
 ending in ``.mcap``, a directory that does not exist or cannot be written.
 
@@ -32,6 +37,8 @@ METADATA_NAME = "er50_recording"  # the metadata record that marks a recording a
 RESULT_NAME = "er50_result"  # the metadata record with the run's status, written at the end
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OPCODE_HEADER, _OPCODE_METADATA = 0x01, 0x0C
+TEMPORARY_SUFFIX = ".tmp"  # never .mcap: a --record target cannot name a temporary file
+_TEMPORARY_ATTEMPTS = 100
 _PROBE_BYTES = 4096  # a header and our metadata record fit in this
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 
@@ -74,24 +81,53 @@ def check_target(path) -> tuple[Path, bool]:
     return target, ours
 
 
-def create(path) -> tuple[object, Path]:
-    """The target opened for writing (a new file, O_EXCL, links never followed) and its path.
+def create(path) -> tuple[object, Path, Path]:
+    """A temporary file beside the target, opened for writing, the target and the temporary path.
 
-    A recording of ours at the path is removed first. OutputFileError when the
-    directory cannot be written (checked by creating the file, which also works as root).
+    The temporary file (``.NAME.<pid>.tmp``, created ``O_EXCL``, links never
+    followed) takes the recording until :func:`promote` renames it over the
+    target; nothing at the target is touched here, so a command refused now
+    leaves a recording of ours that it would have replaced as it was.
+    OutputFileError when the directory cannot be written (checked by creating
+    the file, which also works as root).
     """
-    target, ours = check_target(path)
+    target, _ours = check_target(path)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
+    for attempt in range(1, _TEMPORARY_ATTEMPTS + 1):
+        tag = f"{os.getpid()}" if attempt == 1 else f"{os.getpid()}-{attempt}"
+        temporary = target.with_name(f".{target.name}.{tag}{TEMPORARY_SUFFIX}")
+        try:
+            handle = os.open(temporary, flags, 0o666)
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputFileError(f"--record {target}: cannot be written ({_reason(exc)})") \
+                from exc
+        return os.fdopen(handle, "wb"), target, temporary
+    raise OutputFileError(f"--record {target}: {_TEMPORARY_ATTEMPTS} temporary files of it "
+                          "exist already; give a new file name")
+
+
+def promote(temporary: Path, target: Path) -> None:
+    """The temporary file renamed to ``target``, checked again as :func:`check_target` does
+    (what appeared there since is never replaced unless it is a recording of ours).
+
+    A new path is taken with a hard link (fails if anything appeared: never clobbers);
+    a recording of ours is replaced with a rename. OutputFileError when refused.
+    """
+    _, ours = check_target(target)
     try:
         if ours:
-            os.unlink(target)
-        handle = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW
-                         | os.O_CLOEXEC, 0o666)
+            os.replace(temporary, target)
+        else:
+            os.link(temporary, target, follow_symlinks=False)
+            os.unlink(temporary)
     except FileExistsError:
-        raise OutputFileError(f"--record {target}: appeared while it was being created; "
-                              "it is left alone: give a new file name") from None
+        raise OutputFileError(f"--record {target}: appeared while it was being recorded; "
+                              f"it is left alone: the recording is {temporary}") from None
     except OSError as exc:
-        raise OutputFileError(f"--record {target}: cannot be written ({_reason(exc)})") from exc
-    return os.fdopen(handle, "wb"), target
+        raise OutputFileError(f"--record {target}: cannot be written ({_reason(exc)}); the "
+                              f"recording is {temporary}") from exc
 
 
 def is_our_recording(path) -> bool:

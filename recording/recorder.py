@@ -1,9 +1,11 @@
 """The recorder: an output's observer that writes every executed motion to an MCAP file.
 
-It implements the observer an :class:`~outputs.base.Output` calls (see
-/work/notes/recording-api.md and the README's Recording section):
+It implements the observer an :class:`~outputs.base.Output` calls (the contract is in
+:meth:`outputs.base.Output.observe` and the README's Recording section):
 ``on_plan(trajectory)``, ``on_command(index, q, qd, stamp_ns)``,
 ``on_reported(q, qd, effort, stamp_ns)``, ``on_event(level, text, kind, fields)``.
+The file goes to a temporary name beside the target until the first sample
+(:mod:`recording.files`).
 Each call only appends to a bounded list (a few hundred nanoseconds, never a
 wait, never a raise); a writer thread takes the list every :data:`FLUSH_S`,
 computes the URDF frames of the commanded joints in one batch, encodes the
@@ -32,15 +34,18 @@ from __future__ import annotations
 import enum
 import json
 import logging
+import os
 import threading
 import time
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
+from errors import OutputFileError
 from recording import cdr, files, messages, schemas
 from recording.tf_chain import UrdfChain
 
@@ -106,8 +111,12 @@ class Recorder:
     def __init__(self, path, spec, *, output: str = "", label: str = "", urdf: str | None = None,
                  limit_bytes: int = DEFAULT_LIMIT_BYTES, chunk_bytes: int = CHUNK_BYTES,
                  clock_ns=time.time_ns):
-        self._file, target = files.create(path)
-        self.path = str(target)
+        self._file, target, self._temporary = files.create(path)
+        self.path = str(target)  # where the recording is (the temporary file until placed)
+        self._placed = False  # renamed to the target (at the first sample, or at close)
+        self._keep = True  # False once discarded: never placed
+        self.commanded = False  # a sample was observed: the file holds motion
+        self._place_problem = ""
         self._clock_ns = clock_ns
         self._names = tuple(j.name for j in spec.joints)
         self._chain = UrdfChain(spec)
@@ -149,6 +158,7 @@ class Recorder:
             self._file.flush()
         except BaseException:
             self._file.close()
+            _remove(self._temporary)
             raise
         self._wake = threading.Event()
         self._thread = threading.Thread(target=self._run, name="er50-recorder", daemon=True)
@@ -159,6 +169,7 @@ class Recorder:
         self._put(("plan", trajectory, self._clock_ns()))
 
     def on_command(self, index, q, qd=None, stamp_ns=None) -> None:
+        self.commanded = True
         self._put(("command", index, q, qd, self._clock_ns() if stamp_ns is None else stamp_ns))
 
     def on_reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
@@ -189,14 +200,12 @@ class Recorder:
         return self.result()
 
     def discard(self) -> None:
-        """Close and remove the file (a command refused before anything ran)."""
+        """Close and remove the temporary file, leaving the target as it was (a command
+        refused before anything ran). A recording already placed (it holds motion) is kept."""
+        self._keep = False
         self.close()
-        try:
-            import os
-
-            os.unlink(self.path)
-        except OSError:
-            pass
+        if not self._placed:
+            _remove(self._temporary)
 
     def result(self) -> RecordingResult:
         status, problem = self._status, self._problem
@@ -206,6 +215,8 @@ class Recorder:
                        f"(at most {MAX_PENDING} waiting)")
         total = sum(self._counts.values())
         message = f"Recorded {total} messages to {self.path}."
+        if self._place_problem:
+            message += f" {self._place_problem}."
         if problem:
             message += f" {problem[0].upper()}{problem[1:]}."
         return RecordingResult(status, message, self.path, self._bytes(), dict(self._counts))
@@ -300,6 +311,9 @@ class Recorder:
             self._write_raw("/joint_commands", states[k], ns)
             self._write_raw("/tf", tf[k], ns)
             self._sample_written()  # a chunk may end here, never between the two
+        if not self._placed:  # the first motion: from now on the target holds the file
+            self._file.flush()
+            self._place()
 
     def _write_readings(self, items) -> None:
         if all(item[2] is None and item[3] is None for item in items):  # positions only
@@ -336,6 +350,8 @@ class Recorder:
             self._writer.add_metadata(files.RESULT_NAME, end)
         self._writer.finish()
         self._file.close()
+        if self._keep and not self._placed:
+            self._place()
 
     def _fail(self, problem: str) -> None:
         self._status, self._problem = RecordingStatus.FAILED, problem
@@ -343,17 +359,34 @@ class Recorder:
             self._file.close()
         except OSError:
             pass
+        if not self._placed:  # no motion in it: the target stays as it was
+            _remove(self._temporary)
+
+    def _place(self) -> None:
+        """The temporary file renamed to the target; when that is refused (something not
+        ours appeared there), the recording stays in the temporary file and says so."""
+        self._placed = True
+        try:
+            files.promote(self._temporary, Path(self.path))
+        except OutputFileError as exc:
+            self._place_problem = str(exc)
+            self.path = str(self._temporary)
 
     def _bytes(self) -> int:
         try:
             return self._file.tell()
         except (OSError, ValueError):
-            import os
-
             try:
-                return os.path.getsize(self.path)
+                return os.path.getsize(self.path if self._placed else self._temporary)
             except OSError:
                 return 0
+
+
+def _remove(path) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
 
 
 def _size(count: int) -> str:

@@ -105,6 +105,10 @@ def summarise(path) -> RecordingSummary:
                                 record.log_time)] if commanded else [record.log_time] * 2
 
     with os.fdopen(handle, "rb") as stream:
+        if stream.read(len(files.MCAP_MAGIC)) != files.MCAP_MAGIC:
+            size = os.fstat(stream.fileno()).st_size
+            raise InputError(f"{text}: is not an MCAP file ("
+                             + ("it is empty)" if size == 0 else "no MCAP magic at its start)"))
         boundary, size = _complete_end(stream), os.fstat(stream.fileno()).st_size
         stream.seek(0)
         reader = StreamReader(_Upto(stream, boundary), emit_chunks=True,
@@ -214,8 +218,10 @@ def _complete_end(stream) -> int:
         if offset + 9 + length > size:
             break
         offset += 9 + length
-    if offset + len(files.MCAP_MAGIC) == size:  # the closing magic after the footer
-        offset = size
+    if offset + len(files.MCAP_MAGIC) == size:  # the closing magic after the footer?
+        stream.seek(offset)
+        if stream.read(len(files.MCAP_MAGIC)) == files.MCAP_MAGIC:
+            offset = size
     return min(offset, size)
 
 

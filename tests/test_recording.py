@@ -23,7 +23,7 @@ from recording_reader import (
 )
 from special_files import snapshot, special_files
 
-from errors import OutputFileError
+from errors import InputError, OutputFileError
 from recording import files, schemas
 from recording.recorder import Recorder, RecordingStatus
 from recording.summary import RecordingState, summarise
@@ -290,3 +290,81 @@ def test_a_damaged_chunk_is_said_and_the_chunks_before_it_are_read(tmp_path, er5
     assert 0 < summary.chunks < whole.chunks
     shown = run_main("record", "show", damaged)
     assert shown.code == 1 and "corrupt" in shown.out
+
+
+def _wait_for(condition, seconds=10.0):
+    import time
+
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, "not within the time"
+        time.sleep(0.02)
+
+
+def test_a_recording_of_ours_is_replaced_only_at_the_first_sample(tmp_path, er50, er50_plan):
+    ours = tmp_path / "ours.mcap"
+    _record(ours, er50, er50_plan)
+    before = snapshot(ours)
+    refused = Recorder(ours, er50.spec)
+    temporary = [p for p in tmp_path.iterdir() if p != ours]
+    assert [p.name for p in temporary] == [f".ours.mcap.{os.getpid()}.tmp"]
+    assert snapshot(ours) == before
+    refused.discard()  # a command refused before anything moved
+    assert snapshot(ours) == before and list(tmp_path.iterdir()) == [ours]
+    recorder = Recorder(ours, er50.spec)
+    recorder.on_plan(er50_plan)
+    assert snapshot(ours) == before
+    recorder.on_command(0, er50_plan.q[0], er50_plan.qd[0])
+    _wait_for(lambda: snapshot(ours) != before)  # the target holds the growing file now
+    assert list(tmp_path.iterdir()) == [ours]
+    assert recorder.close("completed").path == str(ours)
+    summary = summarise(ours)
+    assert summary.state is RecordingState.COMPLETE
+    assert {c.topic: c.messages for c in summary.channels}["/joint_commands"] == 1
+
+
+def test_every_cut_of_a_recording_is_read_as_truncated_and_no_magic_is_not_mcap(
+        tmp_path, er50, er50_plan):
+    whole = tmp_path / "whole.mcap"
+    _record(whole, er50, er50_plan, chunk_bytes=8 * 1024)
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    for size in [*range(len(files.MCAP_MAGIC)), *range(len(files.MCAP_MAGIC), 200),
+                 *range(200, len(data) - 1, 499)]:
+        cut.write_bytes(data[:size])
+        if size < len(files.MCAP_MAGIC):
+            with pytest.raises(InputError, match="is not an MCAP file"):
+                summarise(cut)
+            continue
+        summary = summarise(cut)
+        assert summary.state is RecordingState.TRUNCATED, (size, summary.message)
+    cut.write_bytes(b"")
+    run_main("record", "show", cut).assert_refused("is not an MCAP file (it is empty)")
+    cut.write_bytes(b"\x89MCAP")
+    run_main("record", "show", cut).assert_refused("is not an MCAP file")
+    cut.write_bytes(data[:len(files.MCAP_MAGIC) + 3])
+    shown = run_main("record", "show", cut)
+    assert shown.code == 1 and "truncated" in shown.out
+
+
+def test_a_stream_that_raises_is_recorded_with_its_error(tmp_path, er50, er50_plan):
+    from outputs.none_output import NoneOutput
+
+    path = tmp_path / "raised.mcap"
+    output = NoneOutput(er50)
+    output.open(start_q=er50_plan.q[0])
+    recorder = Recorder(path, er50.spec)
+    output.observe(recorder)
+
+    def on_sample(index, t, q):
+        if index == 3:
+            raise RuntimeError("the caller's callback failed")
+
+    with pytest.raises(RuntimeError):
+        output.stream(er50_plan, on_sample=on_sample, sleep=lambda s: None)
+    output.close()
+    recorder.close("failed", "raised")
+    events = [e for e in summarise(path).events if e["kind"] == "stream"]
+    assert [e["level"] for e in events] == ["error"]
+    assert "the caller's callback failed" in events[0]["text"]
+    assert events[0]["fields"]["status"] == "error"

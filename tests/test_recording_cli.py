@@ -233,3 +233,31 @@ def test_bad_input_after_the_file_was_made_leaves_no_file(tmp_path):
     run_main("replay", SEAM, "--speed", "250", "--start-joints", "0", "0", "0", "0", "0", "0",
              "0", "--record", path).assert_refused("--start-joints")
     assert not path.exists()
+
+
+def test_replacing_a_recording_then_refused_input_leaves_the_old_recording(tmp_path):
+    path = tmp_path / "a.mcap"
+    assert run_main("replay", SEAM, "--speed", "250", "--record", path).code == 0
+    before = snapshot(path)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x_mm,y_mm\n1,2,3,oops\n")
+    run_main("replay", bad, "--speed", "250", "--record", path).assert_refused()
+    assert snapshot(path) == before and summarise(path).state is RecordingState.COMPLETE
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mcap", "bad.csv"]  # no temporary
+
+
+def test_an_error_after_motion_keeps_the_recording_with_the_error(tmp_path, er50):
+    from types import SimpleNamespace
+
+    from cli.recording_option import recording
+    from errors import ControllerError
+
+    path = tmp_path / "kept.mcap"
+    args = SimpleNamespace(record=path, output="sim")
+    with pytest.raises(ControllerError), recording(args, er50, "unit") as recorder:
+        recorder.on_command(0, er50.home, None)
+        raise ControllerError("the trace could not be written")
+    summary = summarise(path)
+    assert summary.state is RecordingState.COMPLETE and summary.run_status == "failed"
+    assert summary.run_message == "the trace could not be written"
+    assert {c.topic: c.messages for c in summary.channels}["/joint_commands"] == 1
