@@ -338,18 +338,22 @@ class Output:
         observer at a time. The observer's methods (duck-typed; the README's Recording
         section) are called from any thread and must never block nor raise:
         ``on_plan(trajectory)``; ``on_command(index, q, qd, stamp_ns=None)`` (index into the
-        trajectory, None for ``send``); ``on_reported(q, qd=None, effort=None, stamp_ns=None)``
-        (model joint order, SI, wall-clock ns, None = now); ``on_event(level, text,
-        kind="message", fields=None, stamp_ns=None)`` with level debug/info/warning/error and
-        kind stream (fields status, samples_sent), program, run or message."""
+        trajectory, None for ``send``); ``on_reported(q, qd=None, effort=None, stamp_ns=None,
+        header_ns=None)`` (model joint order, SI; ``stamp_ns`` when it arrived, wall-clock ns,
+        None = now: the log time; ``header_ns`` the stamp its source gave it, None = the
+        same); ``on_event(level, text, kind="message", fields=None, stamp_ns=None)`` with
+        level debug/info/warning/error and kind stream (fields status, samples_sent; or
+        the error when ``_stream`` raised), program, run or message."""
         self._observer = observer
 
-    def _reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
+    def _reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
         """For outputs that read joints back [rad, rad/s, N m], in the model's joint order,
-        from any thread: the observer hears of it. ``stamp_ns``: when measured (wall clock)."""
+        from any thread: the observer hears of it. ``stamp_ns``: when it arrived (wall clock,
+        ns; the recording's log time), None = now; ``header_ns``: the stamp its source put
+        on it (a ROS message's header), None = ``stamp_ns``."""
         observer = self._observer
         if observer is not None:
-            observer.on_reported(q, qd, effort, stamp_ns)
+            observer.on_reported(q, qd, effort, stamp_ns, header_ns)
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
                sleep=precise_sleep, token: int | None = None,

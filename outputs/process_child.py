@@ -168,8 +168,9 @@ class _Readings:
     def __init__(self):
         self.readings = []
 
-    def on_reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
-        self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns))
+    def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
+        self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns,
+                              header_ns))
 
     def on_plan(self, trajectory) -> None:
         pass

@@ -65,8 +65,8 @@ def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
     for index, delivered_at in deliveries:
         observer.on_command(index, q_all[index], qd_all[index],
                             offset_ns + int(delivered_at * 1e9))
-    for q, qd, effort, stamp_ns in readings:
-        observer.on_reported(q, qd, effort, stamp_ns)
+    for q, qd, effort, stamp_ns, header_ns in readings:
+        observer.on_reported(q, qd, effort, stamp_ns, header_ns)
 
 
 class _SpecOnly:

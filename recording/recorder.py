@@ -3,7 +3,7 @@
 It implements the observer an :class:`~outputs.base.Output` calls (the contract is in
 :meth:`outputs.base.Output.observe` and the README's Recording section):
 ``on_plan(trajectory)``, ``on_command(index, q, qd, stamp_ns)``,
-``on_reported(q, qd, effort, stamp_ns)``, ``on_event(level, text, kind, fields)``.
+``on_reported(q, qd, effort, stamp_ns, header_ns)``, ``on_event(level, text, kind, fields)``.
 The file goes to a temporary name beside the target until the first sample
 (:mod:`recording.files`).
 Each call only appends to a bounded list (a few hundred nanoseconds, never a
@@ -23,10 +23,13 @@ output, ``/tf`` TFMessage of the URDF chain per sample sent, ``/robot_descriptio
 String once, ``/rosout`` Log for every message, ``/events`` DiagnosticStatus
 for program events, stream results and the run's status.
 
-Bounded: at most ``limit_bytes`` in the file (then nothing more is written but the
-end records, and the result says so) and :data:`MAX_PENDING` items waiting for
-the writer (more are dropped and counted: a writer that cannot keep up never
-slows the motion). A failing disk ends the recording, never the motion.
+Bounded: at most ``limit_bytes`` in the file, at least :data:`MIN_LIMIT_BYTES` (each
+message is written only if the file, finished, would still fit: the open chunk at
+zstd's worst, its message index, a chunk index per chunk, the end records and the
+summary; then nothing more is written but the end records, and the result says
+so) and :data:`MAX_PENDING` items waiting for the writer (more are dropped and
+counted: a writer that cannot keep up never slows the motion). A failing disk ends
+the recording, never the motion.
 """
 
 from __future__ import annotations
@@ -56,9 +59,18 @@ CHUNK_BYTES = 256 * 1024  # uncompressed chunk size: about 1.5 s of a 6-joint ar
 DEFAULT_LIMIT_BYTES = 512 * 2**20
 MAX_PENDING = 200_000  # items waiting for the writer thread
 NEVER = 2**62  # mcap's own chunk size: larger than any file
-BATCH = 256  # items written between two checks of the size cap
+BATCH = 256  # items written between two flushes of the file
 CLOSE_WAIT_S = 30.0  # close() waits this long for the writer thread
-END_RESERVE_BYTES = 64 * 1024  # kept below the cap for the end records and the summary
+# Kept below the cap, besides the summary's schemas and channels and a chunk index per chunk:
+WARNING_BYTES = 1024  # the "capped" /rosout message
+RESULT_BYTES = 2048  # the er50_result metadata (its values are shortened to fit)
+SUMMARY_BYTES = 1024  # statistics, metadata index, summary offsets, footer, data end, magic
+MIN_LIMIT_BYTES = 64 * 1024  # a smaller cap is raised to this (the header records need ~12 KiB)
+# Bytes the MCAP format adds (mcap 1.x records: opcode and length, then the fields):
+_MESSAGE_RECORD = 9 + 2 + 4 + 8 + 8  # per message in a chunk, besides its data
+_MESSAGE_INDEX_ENTRY = 16  # per message, in the message index written after its chunk
+_MESSAGE_INDEX_RECORD = 9 + 2 + 4  # per channel in a chunk
+_CHUNK_RECORD = 9 + 8 + 8 + 8 + 4 + 4 + 4 + 8  # besides the compressed records
 
 LIBRARY = "er50-controller recording 1"
 ENCODERS = {  # the dictionaries' encoders; joint states, trajectories and TF: _write_raw
@@ -123,7 +135,7 @@ class Recorder:
         self._pairs = self._chain.pairs
         self._joint_states = cdr.JointStateEncoder(self._names)
         self._tf = cdr.TfEncoder(self._pairs)
-        self._limit = max(int(limit_bytes), 2 * END_RESERVE_BYTES)
+        self._limit = max(int(limit_bytes), MIN_LIMIT_BYTES)
         self._pending: deque = deque()
         self._dropped = 0
         self._counts = dict.fromkeys(TOPICS, 0)
@@ -150,11 +162,23 @@ class Recorder:
             self._channels = {topic: (self._writer.register_channel(
                 topic, MessageEncoding.CDR, schema_ids[name]), ENCODERS[name])
                 for topic, name in TOPICS.items()}
+            # What the file will need at its end besides what is in it: the summary repeats
+            # the schemas and channels; each chunk gets a chunk index (_reserve()).
+            header = sum(9 + 2 + 4 + len(name) + 4 + len(SchemaEncoding.ROS2) + 4
+                         + len(schemas.schema_text(name).encode("utf-8")) for name in schemas.TYPES)
+            header += sum(9 + 2 + 2 + 4 + len(topic) + 4 + len(MessageEncoding.CDR) + 4
+                          for topic in TOPICS)
+            self._end_bytes = header + WARNING_BYTES + RESULT_BYTES + SUMMARY_BYTES
+            self._chunk_index_bytes = 9 + 8 * 4 + 4 + 10 * len(TOPICS) + 8 + 4 + 4 + 8 + 8
+            self._chunks = 0  # chunks in the file
+            self._tell = self._file.tell()
+            self._open = [header, 0, set()]  # the chunk being built: bytes, messages, channels
             if urdf is None:
                 from kinematics.urdf_export import urdf_text
 
                 urdf = urdf_text(spec)
-            self._write("/robot_description", messages.string(urdf), self._started_ns)
+            self._write_raw("/robot_description", cdr.string(messages.string(urdf)),
+                            self._started_ns, capped=False)
             self._file.flush()
         except BaseException:
             self._file.close()
@@ -172,9 +196,11 @@ class Recorder:
         self.commanded = True
         self._put(("command", index, q, qd, self._clock_ns() if stamp_ns is None else stamp_ns))
 
-    def on_reported(self, q, qd=None, effort=None, stamp_ns=None) -> None:
-        self._put(("reported", q, qd, effort,
-                   self._clock_ns() if stamp_ns is None else stamp_ns))
+    def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
+        """A reading: logged at ``stamp_ns`` (its arrival), its header stamped ``header_ns``
+        (the time its source gave it; None = ``stamp_ns``)."""
+        log_ns = self._clock_ns() if stamp_ns is None else stamp_ns
+        self._put(("reported", q, qd, effort, log_ns, log_ns if header_ns is None else header_ns))
 
     def on_event(self, level: str, text: str, kind: str = "message", fields: dict | None = None,
                  stamp_ns=None) -> None:
@@ -250,15 +276,18 @@ class Recorder:
         for start in range(0, len(items), BATCH):
             if self._status in (RecordingStatus.FAILED, RecordingStatus.CAPPED):
                 return
-            self._write_batch(items[start:start + BATCH])
-            self._file.flush()
-            if self._bytes() > self._limit - END_RESERVE_BYTES:
+            try:
+                self._write_batch(items[start:start + BATCH])
+            except _CapReached:
                 self._status = RecordingStatus.CAPPED
-                self._problem = (f"the recording reached {_size(self._bytes())}, the most "
-                                 f"allowed being {_size(self._limit)}: the rest of the run is "
-                                 "not in it")
+                self._problem = (f"the recording reached {_size(self._projected(0, 0))}, the "
+                                 f"most allowed being {_size(self._limit)}: the rest of the "
+                                 "run is not in it")
                 now = self._clock_ns()
-                self._write("/rosout", messages.log(now, "warning", self._problem), now)
+                self._write_raw("/rosout", cdr.log(messages.log(now, "warning",
+                                                                self._problem[:400])),
+                                now, capped=False)
+            self._file.flush()
 
     def _write_batch(self, items) -> None:
         """In order, except that the samples between two other items (commands and readings,
@@ -308,21 +337,23 @@ class Recorder:
             states = [self._joint_states.encode(ns, q[k], qd)
                       for k, (_, _, _, qd, ns) in enumerate(items)]
         for k, ns in enumerate(stamps):
-            self._write_raw("/joint_commands", states[k], ns)
-            self._write_raw("/tf", tf[k], ns)
+            self._check(2 * _MESSAGE_RECORD + len(states[k]) + len(tf[k]),
+                        ("/joint_commands", "/tf"))  # the whole sample or none of it
+            self._write_raw("/joint_commands", states[k], ns, capped=False)
+            self._write_raw("/tf", tf[k], ns, capped=False)
             self._sample_written()  # a chunk may end here, never between the two
         if not self._placed:  # the first motion: from now on the target holds the file
             self._file.flush()
             self._place()
 
     def _write_readings(self, items) -> None:
+        headers = [item[5] for item in items]  # in the message; the log time is the arrival
         if all(item[2] is None and item[3] is None for item in items):  # positions only
-            stamps = [item[4] for item in items]
-            encoded = self._joint_states.encode_batch(stamps, np.array([i[1] for i in items]))
+            encoded = self._joint_states.encode_batch(headers, np.array([i[1] for i in items]))
         else:
-            stamps = [item[4] for item in items]
             encoded = [self._joint_states.encode(ns, q, qd, effort)
-                       for _, q, qd, effort, ns in items]
+                       for _, q, qd, effort, _, ns in items]
+        stamps = [item[4] for item in items]
         for data, ns in zip(encoded, stamps):
             self._write_raw("/joint_states", data, ns)
             self._sample_written()
@@ -330,24 +361,53 @@ class Recorder:
     def _write(self, topic: str, message: dict, ns: int) -> None:
         self._write_raw(topic, self._channels[topic][1](message), ns)
 
-    def _write_raw(self, topic: str, data: bytes, ns: int) -> None:
+    def _write_raw(self, topic: str, data: bytes, ns: int, capped: bool = True) -> None:
+        """One message into the chunk being built; _CapReached (nothing written) when the
+        file could then exceed the cap with its end (``capped``: the end records are not)."""
+        size = _MESSAGE_RECORD + len(data)
+        if capped:
+            self._check(size, (topic,))
         self._writer.add_message(self._channels[topic][0], log_time=int(ns), data=data,
                                  publish_time=int(ns), sequence=self._counts[topic])
         self._counts[topic] += 1
         self._chunk_fill += len(data)
+        self._open[0] += size
+        self._open[1] += 1
+        self._open[2].add(topic)
+
+    def _check(self, size: int, topics) -> None:
+        """_CapReached when ``size`` more bytes on ``topics`` in the open chunk could take the
+        finished file past the cap."""
+        new = sum(topic not in self._open[2] for topic in topics)
+        if self._projected(size, new) > self._limit:
+            raise _CapReached
 
     def _sample_written(self) -> None:
         """A whole sample (or item) is in the chunk: end the chunk here if it is full."""
         if self._chunk_fill >= self._chunk_limit:
             self._writer.flush()  # mcap: ends the chunk in progress and writes it out
             self._chunk_fill = 0
+            self._tell, self._chunks, self._open = self._file.tell(), self._chunks + 1, \
+                [0, 0, set()]
+
+    def _projected(self, more_bytes: int, more_channels: int) -> int:
+        """The most the file can be once finished, with ``more_bytes`` in the open chunk: the
+        file so far, the open chunk compressed at worst (zstd's bound) with its message index,
+        a chunk index per chunk, the end records and the summary."""
+        raw = self._open[0] + more_bytes
+        chunk = _CHUNK_RECORD + raw + raw // 128 + 64
+        index = (_MESSAGE_INDEX_RECORD * (len(self._open[2]) + more_channels)
+                 + _MESSAGE_INDEX_ENTRY * (self._open[1] + 1))
+        return (self._tell + chunk + index + self._chunk_index_bytes * (self._chunks + 1)
+                + self._end_bytes)
 
     def _finish(self) -> None:
         fields = getattr(self, "_result_fields", None)
         if fields is not None:
             end = {**fields, "recording": self.result().status.value,
                    "ended_ns": str(self._clock_ns())}
-            self._writer.add_metadata(files.RESULT_NAME, end)
+            self._writer.add_metadata(files.RESULT_NAME,
+                                      _shortened(end, RESULT_BYTES - 64 - len(files.RESULT_NAME)))
         self._writer.finish()
         self._file.close()
         if self._keep and not self._placed:
@@ -387,6 +447,27 @@ def _remove(path) -> None:
         os.unlink(path)
     except OSError:
         pass
+
+
+class _CapReached(Exception):
+    """The next message would take the file past its cap."""
+
+
+def _shortened(values: dict, budget: int) -> dict:
+    """``values`` (str to str) whose metadata encoding fits ``budget`` bytes: the longest
+    value halved until it does (an operator's message can be long; the cap is kept)."""
+    values = dict(values)
+
+    def size():
+        return sum(8 + len(k.encode("utf-8")) + len(v.encode("utf-8")) for k, v in values.items())
+
+    while size() > budget:
+        key = max(values, key=lambda k: len(values[k]))
+        if not values[key]:
+            values.popitem()
+            continue
+        values[key] = values[key][:len(values[key]) // 2]
+    return values
 
 
 def _size(count: int) -> str:

@@ -368,3 +368,34 @@ def test_a_stream_that_raises_is_recorded_with_its_error(tmp_path, er50, er50_pl
     assert [e["level"] for e in events] == ["error"]
     assert "the caller's callback failed" in events[0]["text"]
     assert events[0]["fields"]["status"] == "error"
+
+
+@settings(derandomize=True, max_examples=12, deadline=None)
+@given(limit_kib=st.integers(64, 240), chunk_kib=st.sampled_from([1, 2, 4, 16, 64]))
+def test_a_capped_recording_never_exceeds_its_cap(tmp_path_factory, er50, limit_kib, chunk_kib):
+    plan = plan_movej(er50, er50.home, _goal(er50, 0.9), speed_override=0.2)
+    path = tmp_path_factory.mktemp("cap") / "capped.mcap"
+    result = _record(path, er50, plan.trajectory, limit_bytes=limit_kib * 1024,
+                     chunk_bytes=chunk_kib * 1024)
+    capped = result.status is RecordingStatus.CAPPED  # the whole run is about 230 KiB
+    assert capped or result.status is RecordingStatus.COMPLETE
+    assert os.path.getsize(path) <= limit_kib * 1024, (os.path.getsize(path), limit_kib)
+    summary = summarise(path)
+    assert summary.state is RecordingState.COMPLETE and summary.run_status == "completed"
+    written = {c.topic: c.messages for c in summary.channels}["/joint_commands"]
+    assert written == len(plan.trajectory) or capped
+    # The header records and the plan take ~80 KiB; an open chunk counts at its uncompressed
+    # size (zstd's worst): with room for both and two chunks, samples are in it.
+    assert written > 0 or limit_kib < 100 + 2 * chunk_kib
+    assert written == len(read_rosbags(path).get("/joint_commands", []))
+
+
+def test_a_reading_is_logged_at_its_arrival_with_its_source_stamp(tmp_path, er50):
+    path = tmp_path / "stamps.mcap"
+    recorder = Recorder(path, er50.spec)
+    recorder.on_reported(er50.home, stamp_ns=T0_NS + 5_000_000, header_ns=T0_NS)
+    recorder.on_reported(er50.home, stamp_ns=T0_NS + 20_000_000)
+    recorder.close("completed")
+    (first_t, first), (second_t, second) = read_rosbags(path)["/joint_states"]
+    assert (first_t, stamp_ns(first.header.stamp)) == (T0_NS + 5_000_000, T0_NS)
+    assert second_t == stamp_ns(second.header.stamp) == T0_NS + 20_000_000

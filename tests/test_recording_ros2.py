@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 import pytest
-from recording_reader import read_rosbags
+from recording_reader import read_rosbags, stamp_ns
 from ros2_fixtures import start_controller
 from test_outputs_cli import PROJECT, short_seam
 
@@ -48,3 +48,5 @@ def test_replay_on_ros2_records_the_reported_joint_states(er50, controller, tmp_
     tracking = np.degrees(np.abs(reported - commanded_at).max())
     assert tracking < 2.0  # the reports follow the commands (the stand-in lags ~0.3 deg)
     assert np.all(np.diff([t for t, _ in readings]) >= 0)
+    # Logged when they arrived, after the controller stamped them (the header keeps its stamp).
+    assert all(t > stamp_ns(m.header.stamp) for t, m in readings)

@@ -521,7 +521,7 @@ class Ros2Output(Output):
             except Exception:  # a recorder's failure must not stop the reports
                 pass
         self._reported(q, None if np.isnan(qd).all() else qd, None,
-                       int(stamp * 1e9) if stamp > 0 else None)  # to a recording, if any
+                       None, int(stamp * 1e9) if stamp > 0 else None)  # logged on arrival
 
     def _write(self, data: bytes) -> None:
         node = self._node
