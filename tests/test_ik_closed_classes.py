@@ -228,3 +228,67 @@ def test_ur5_wrist_singular_target_is_explained(tmp_path):
     beyond[:3, 3] *= 10.0
     unreachable = model.ik(beyond)
     assert unreachable.status is IKStatus.UNREACHABLE and "no branch" in unreachable.message
+
+
+def singular_configurations(model, rng, count):
+    """In-range q on the UR class's singularities: theta5 = 0 or pi (axis 6 parallel to
+    axes 2..4, a self-motion), the elbow stretched or folded (theta3 = 0 or pi), or both;
+    theta = q + the file's offset, each q picked among its in-range 2*pi-equivalents."""
+    offset = np.array([j.theta_offset for j in model.spec.joints])
+    lower, upper = model.limits[:, 0], model.limits[:, 1]
+    for k in range(count):
+        q = rng.uniform(lower, upper)
+        for joint_index in ((4,), (2,), (2, 4))[k % 3]:
+            theta = float(rng.choice([0.0, math.pi]))
+            turns = np.arange(-3, 4) * 2 * math.pi + theta - offset[joint_index]
+            fits = turns[(turns >= lower[joint_index]) & (turns <= upper[joint_index])]
+            q[joint_index] = float(rng.choice(fits))
+        yield q
+
+
+def assert_current_kept(model, q):
+    """ik with q_current = q on a singular target: q itself, flagged, exact (toolbox FK)."""
+    target = model.fk(q)
+    result = model.ik(target, q_current=q)
+    assert result.q is not None, result.message
+    assert np.max(np.abs(result.q - q)) < 1e-6, (q, result.q, result.status)
+    assert result.status is IKStatus.NEAR_SINGULAR, result.message
+    err_p, err_r = model.pose_errors(result.q, target)
+    assert err_p <= 1e-9 and err_r <= 1e-9
+
+
+@pytest.mark.parametrize("limits", [(-180, 180), (-100, 500)])
+@pytest.mark.parametrize("joints", [ur5_joints, offset_wrist_joints])
+def test_singular_targets_keep_the_current_configuration(tmp_path, joints, limits):
+    """theta5 = 0, +-pi and the stretched elbow: near such a target theta1, theta5 (and
+    theta3) are double roots, good to ~sqrt(eps) before the polish, and with a5 != 0 the
+    rank-2 path had no free theta6 (it returned a far point of the self-motion)."""
+    model = load_robot(write_robot(tmp_path, "arm", joints(limits), convention="dh",
+                                   home_deg=[0, -90, 90, 0, 90, 0]))
+    assert model.ik_method is IKMethod.THREE_PARALLEL
+    rng = np.random.default_rng(5)
+    for q in singular_configurations(model, rng, 12):
+        assert_current_kept(model, q)
+    if limits == (-180, 180):  # theta5 = -pi, the range's end
+        assert_current_kept(model, np.array([0.35, -1.2, 1.0, 0.2, -math.pi, 0.5]))
+
+
+@settings(derandomize=True, max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_singular_targets_of_random_ur_class_arms(tmp_path_factory, seed):
+    """Random UR-class arms (half with an offset wrist), offsets, base and tool, with wide
+    ranges off centre."""
+    rng = np.random.default_rng(seed)
+    alpha, a, d = random_arm(rng, ChainClass.THREE_PARALLEL)
+    offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
+    low = rng.uniform(-180, -60, 6)  # 600 deg wide, within the files' +-540
+    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (low[i], low[i] + 600), offsets[i])
+              for i in range(6)]
+    base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
+    tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
+    model = load_robot(write_robot(tmp_path_factory.mktemp("arm"), "arm", joints,
+                                   convention="dh", base=base, tool=tool,
+                                   home_deg=low + 300))
+    assert model.ik_method is IKMethod.THREE_PARALLEL, model.ik_reason
+    for q in singular_configurations(model, rng, 6):
+        assert_current_kept(model, q)
