@@ -99,8 +99,11 @@ class Peer:
         self._close_pipes()
 
 
-def start_controller(tmp_path: Path, model, start, name="joint_trajectory_controller") -> Peer:
-    return Peer(tmp_path / f"controller-{time.monotonic_ns()}.jsonl", "controller", name,
+def start_controller(tmp_path: Path, model, start, name="joint_trajectory_controller",
+                     drops: bool = False) -> Peer:
+    """``drops``: a controller that silently drops every trajectory (and never moves)."""
+    return Peer(tmp_path / f"controller-{time.monotonic_ns()}.jsonl",
+                "dropping_controller" if drops else "controller", name,
                 ",".join(model.joint_names), ",".join(repr(float(v)) for v in start))
 
 

@@ -9,6 +9,8 @@
         trajectory stops it where it is. Every trajectory received is written
         to OUT as one JSON line, with its arrival on the monotonic clock and on
         the clock of the /joint_states stamps.
+    python tests/ros2_peers.py dropping_controller NAME JOINTS START_RAD_CSV OUT.jsonl
+        The same, recording every trajectory and silently dropping it (it never moves).
     python tests/ros2_peers.py record joint_states|joint_trajectory TOPIC OUT.jsonl
         An independent subscriber writing every message it receives.
     python tests/ros2_peers.py ik NAME REQUESTS.jsonl OUT.jsonl
@@ -41,7 +43,9 @@ def _seconds(duration) -> float:
     return duration.sec + duration.nanosec * 1e-9
 
 
-def controller(node, name: str, joints: list[str], start: list[float], out) -> None:
+def controller(node, name: str, joints: list[str], start: list[float], out,
+               drops: bool = False) -> None:
+    """``drops``: every trajectory is recorded and silently dropped (the robot stays)."""
     state = {"q": list(start), "trajectory": None, "t0": 0.0, "from": list(start)}
     lock = threading.Lock()
     publisher = node.create_publisher(JointState, "/joint_states", RELIABLE)
@@ -55,6 +59,8 @@ def controller(node, name: str, joints: list[str], start: list[float], out) -> N
                    "qd": list(p.velocities)} for p in message.points]
         out.write(json.dumps({"received_mono": now, "received_stamp_ns": stamp_ns,
                               "names": list(message.joint_names), "points": points}) + "\n")
+        if drops:
+            return
         with lock:
             if not points:  # the documented stop: hold where it is
                 state["trajectory"] = None
@@ -160,9 +166,9 @@ def main(argv) -> int:
     rclpy.init(args=[])
     node = rclpy.create_node(f"test_{argv[0]}")
     out = open(argv[-1], "w", buffering=1)
-    if argv[0] == "controller":
+    if argv[0] in ("controller", "dropping_controller"):
         controller(node, argv[1], argv[2].split(","), [float(v) for v in argv[3].split(",")],
-                   out)
+                   out, drops=argv[0] == "dropping_controller")
     elif argv[0] == "ik":
         ik_client(node, argv[1], argv[2], out)
     else:

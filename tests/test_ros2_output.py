@@ -9,6 +9,7 @@ it) and the recorders, each in a process of its own, on this session's domain.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -199,7 +200,7 @@ def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, s
         states.stop()
 
 
-def test_the_controller_killed_mid_motion_fails_within_2s_nothing_more_is_sent_and_the_next_works(
+def test_the_controller_killed_mid_motion_fails_within_2s_only_the_stop_is_sent_and_the_next_works(
         er50, ros2_domain, sent, output, tmp_path):
     peer = start_controller(tmp_path, er50, er50.home)
     try:
@@ -225,9 +226,12 @@ def test_the_controller_killed_mid_motion_fails_within_2s_nothing_more_is_sent_a
         assert ended - killed_at["t"] <= 2.0
         assert result.samples_sent < len(trajectory)
         assert output.status().state is OutputState.FAULT
-        output.stop()  # nothing is sent after the failure, a stop included
+        # Once, the empty trajectory (a stop, were only the reports lost); nothing more after
+        # the failure, a stop included.
+        assert [len(m["points"]) for m in sent.wait_for(2)] == [len(trajectory), 0]
+        output.stop()
         time.sleep(0.3)
-        assert [len(m["points"]) for m in sent.messages()] == [len(trajectory)]
+        assert [len(m["points"]) for m in sent.messages()] == [len(trajectory), 0]
         held = output.measured_q()
     finally:
         if peer.process.poll() is None:
@@ -308,3 +312,205 @@ def test_the_window_moves_the_robot_through_ros2(er50, controller):
         np.testing.assert_allclose(state.runner.output.measured_q(), q_goal, rtol=0, atol=1e-9)
     finally:
         state.close()
+
+
+def _long_move(model, start):
+    """~19,000 points: the node builds its message for ~0.5 s (the hand-over)."""
+    goal = start + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])
+    return quintic_move(model, start, goal, rate_hz=1000.0, speed_fraction=0.02)
+
+
+def _holds_after(states, since_mono: float) -> list:
+    time.sleep(0.25)
+    later = [m["position"] for m in states.messages()
+             if m["received_mono"] > since_mono + 2 * PERIOD_S]
+    assert len(later) >= 5
+    assert all(q == later[0] for q in later), "the controller still moves"
+    return later[0]
+
+
+def test_a_stop_from_a_signal_handler_during_the_hand_over_stops_the_controller(
+        er50, controller, output):
+    """Ctrl-C as the CLI maps it: stop() from a SIGINT handler on the streaming thread itself,
+    while the trajectory is being handed to the node (before it answers it published)."""
+    output.open()
+    assert output.wait_for_subscribers(1)
+    trajectory = _long_move(er50, er50.home)
+    assert len(trajectory) > 15_000
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: output.stop())
+
+    def interrupt_once_streaming():  # the checks done, the first sample hands it over
+        deadline = time.monotonic() + 30
+        while output.status().state is not OutputState.STREAMING \
+                and time.monotonic() < deadline:
+            time.sleep(0.002)
+        time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    interrupter = threading.Thread(target=interrupt_once_streaming)
+    try:
+        interrupter.start()
+        result = output.stream(trajectory)
+    finally:
+        interrupter.join()
+        signal.signal(signal.SIGINT, previous)
+    assert result.status is StreamStatus.STOPPED, result.message
+    assert result.samples_sent <= 1  # the stop came during the hand-over (the first sample)
+    received = controller.wait_for(2)
+    assert [len(m["points"]) for m in received] == [len(trajectory), 0]
+
+
+def test_an_error_in_the_sample_callback_stops_the_controller(er50, controller, output):
+    output.open()
+    assert output.wait_for_subscribers(1)
+    trajectory = _slow_move(er50, er50.home)
+
+    def fail(index, t, q):
+        if index == 20:
+            raise RuntimeError("the caller's callback failed")
+
+    with pytest.raises(RuntimeError, match="callback failed"):
+        output.stream(trajectory, on_sample=fail)
+    received = controller.wait_for(2)
+    assert [len(m["points"]) for m in received] == [len(trajectory), 0]
+
+
+CONTROLLING = """
+import sys
+import numpy as np
+sys.path[:0] = [sys.argv[1], sys.argv[1] + "/tests"]
+from outputs_helpers import quintic_move
+from outputs import make_output
+from robot_model import load_robot
+model = load_robot("er50")
+output = make_output("ros2", model)
+output.open()
+goal = model.home + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])
+trajectory = quintic_move(model, model.home, goal, speed_fraction=0.2)
+def moving(index, t, q):
+    if index == 10:
+        print("moving", flush=True)
+output.stream(trajectory, on_sample=moving)
+"""
+
+
+def test_the_controlling_process_killed_mid_motion_stops_the_controller(
+        er50, controller, ros2_domain, tmp_path):
+    """kill -9 of the process that streams: its node sees the end of its input and publishes
+    the empty trajectory; the controller stops and holds."""
+    from outputs.ros2.environment import PROJECT_DIR
+
+    states = start_recorder(tmp_path, "joint_states", "/joint_states")
+    process = subprocess.Popen([sys.executable, "-c", CONTROLLING, str(PROJECT_DIR)],
+                               cwd=PROJECT_DIR, stdout=subprocess.PIPE,
+                               stderr=subprocess.DEVNULL, text=True)
+    try:
+        assert process.stdout.readline().strip() == "moving"
+        time.sleep(0.2)
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+        received = controller.wait_for(2, timeout_s=5.0)
+        assert [len(m["points"]) for m in received][1:] == [0], "no stop reached the controller"
+        _holds_after(states, received[1]["received_mono"])
+    finally:
+        if process.poll() is None:
+            process.kill()
+        process.wait()
+        process.stdout.close()
+        states.stop()
+
+
+@pytest.mark.parametrize("option, value", [
+    ("--ros2-controller", "arm/1x"), ("--ros2-controller", "arm//x"),
+    ("--ros2-controller", "armé"), ("--ros2-controller", "arm/"),
+    ("--ros2-topic", "/joint_states/"), ("--ros2-topic", "1joint_states")])
+def test_an_invalid_ros2_name_is_one_line_and_exit_2_before_anything_starts(option, value,
+                                                                             tmp_path):
+    from test_outputs_cli import short_seam
+
+    args = [sys.executable, "main.py", "replay", str(short_seam(tmp_path)), "--speed", "250",
+            "--output", "ros2", option, value]
+    if option == "--ros2-topic":
+        args += ["--ros2-mode", "state"]
+    done = subprocess.run(args, cwd=os.path.dirname(PEERS.parent), capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "is not a valid ROS 2 name" in done.stderr
+
+
+@pytest.mark.parametrize("name", ["er50//ik", "er50/1ik", "ikü", "er50_ik/"])
+def test_an_invalid_ik_server_name_is_one_line_and_exit_2(name):
+    done = subprocess.run([sys.executable, "main.py", "ros2-ik-server", "--robot", "er50",
+                           "--name", name, "--max-requests", "1"],
+                          cwd=os.path.dirname(PEERS.parent), capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "is not a valid ROS 2 name" in done.stderr
+
+
+@pytest.mark.parametrize("name", ["joint_trajectory_controller", "/arm/joint_states", "_a/b_1"])
+def test_valid_ros2_names_are_accepted(name):
+    from outputs.ros2.output import valid_name
+
+    assert valid_name(name, "topic") == name
+
+
+def test_a_refused_second_stream_leaves_the_running_ones_stop_and_loss_detection(
+        er50, ros2_domain, sent, output, tmp_path):
+    peer = start_controller(tmp_path, er50, er50.home)
+    try:
+        output.open()
+        assert output.wait_for_subscribers(2)
+        trajectory = _slow_move(er50, er50.home)
+        results = []
+        runner = threading.Thread(target=lambda: results.append(output.stream(trajectory)))
+        runner.start()
+        assert sent.wait_for(1)  # the first one runs
+        with pytest.raises(OutputError, match="already streaming"):
+            output.stream(trajectory)
+        killed_at = time.monotonic()
+        peer.kill()
+        runner.join()
+        [result] = results
+        assert result.status is StreamStatus.FAILED, result.message
+        assert "no /joint_states" in result.message
+        assert result.samples_sent < len(trajectory)
+        assert time.monotonic() - killed_at <= 2.0
+    finally:
+        if peer.process.poll() is None:
+            peer.kill()
+
+
+def test_a_trajectory_is_not_started_from_a_stale_report(er50, ros2_domain, sent, output,
+                                                         tmp_path):
+    peer = start_controller(tmp_path, er50, er50.home)
+    try:
+        output.open()
+        assert output.wait_for_subscribers(2)
+        peer.kill()  # the reports stop; the last one says where the robot was
+        time.sleep(0.8)
+        result = output.stream(quintic_move(er50, er50.home, er50.home + 0.1))
+        assert result.status is StreamStatus.REJECTED, result.message
+        assert "the last /joint_states report is" in result.message
+        assert "at most 0.5 s" in result.message
+        time.sleep(0.2)
+        assert sent.messages() == []  # nothing was published
+    finally:
+        if peer.process.poll() is None:
+            peer.kill()
+
+
+def test_a_trajectory_the_controller_silently_drops_is_failed_not_completed(
+        er50, ros2_domain, output, tmp_path):
+    peer = start_controller(tmp_path, er50, er50.home, drops=True)
+    try:
+        output.open()
+        assert output.wait_for_subscribers(1)
+        result = output.stream(quintic_move(er50, er50.home, er50.home + 0.1))
+        assert result.status is StreamStatus.FAILED, result.message
+        assert "did not reach the trajectory's last point" in result.message
+        np.testing.assert_allclose(result.last_q, er50.home, rtol=0, atol=1e-12)
+    finally:
+        peer.stop()

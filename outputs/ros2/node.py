@@ -5,7 +5,10 @@ publishes the trajectories it is given on ``/NAME/joint_trajectory``
 (``trajectory_msgs/JointTrajectory``) and forwards every ``/joint_states``
 message it receives; ``--mode state --topic T`` publishes the samples it is
 given as ``sensor_msgs/JointState`` on ``T``. Frames: :mod:`outputs.ros2.protocol`.
-Only this process imports rclpy; it ends at the end of its input.
+Only this process imports rclpy; it ends at the end of its input or on SIGTERM,
+and then, if a trajectory it published is still running (the controlling
+process was killed, or ended without a stop), publishes the empty trajectory
+first: the controller stops and holds.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import signal
 import struct
 import sys
 import threading
@@ -24,6 +28,15 @@ TRAJECTORY_DEPTH = 10
 # Reliable, keep last: a subscriber more than this many samples behind (4 s at 250 Hz) loses some.
 STATE_DEPTH = 1000
 JOINT_STATES_DEPTH = 100
+LAST_STOP_ACK_S = 1.0  # at the end: the empty trajectory acknowledged by the controller
+
+
+class _Terminated(Exception):
+    """SIGTERM: end as at the end of the input."""
+
+
+def _terminate(signum, frame) -> None:
+    raise _Terminated
 
 
 class _Out:
@@ -49,12 +62,15 @@ def main(argv) -> int:
     out = _Out()
     try:
         import rclpy
+        from rclpy.duration import Duration
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-        rclpy.init(args=[])
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGTERM, _terminate)
         node = rclpy.create_node("er50_controller")
         reliable = ReliabilityPolicy.RELIABLE
         if args.mode == "controller":
@@ -77,6 +93,7 @@ def main(argv) -> int:
     out.send(p.READY, version("ros-rclpy").encode())
     n = len(names)
     published = dropped = 0
+    running_until = 0.0  # time.monotonic(): the end of the last trajectory published
     reader = p.FrameReader()
     fd = sys.stdin.fileno()
     try:
@@ -107,19 +124,31 @@ def main(argv) -> int:
                     message = _trajectory(payload, names, JointTrajectory, JointTrajectoryPoint)
                     publisher.publish(message)
                     published += 1
+                    last = message.points[-1].time_from_start if message.points else None
+                    running_until = 0.0 if last is None else \
+                        time.monotonic() + last.sec + last.nanosec * 1e-9
                     out.send(p.PUBLISHED, p.doubles(time.monotonic()))
                 elif kind == p.EMPTY:
                     message = JointTrajectory()
                     message.joint_names = names
                     publisher.publish(message)
                     published += 1
+                    running_until = 0.0
                     out.send(p.PUBLISHED, p.doubles(time.monotonic()))
                 elif kind == p.QUERY:
                     sources = node.count_publishers("/joint_states") \
                         if args.mode == "controller" else 0
                     out.send(p.COUNTS, struct.pack("<4q", publisher.get_subscription_count(),
                                                    published, dropped, sources))
+    except (_Terminated, OSError):
+        pass  # killed, or the controlling process gone (its pipes broken)
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the stop below is not cut short
+        if args.mode == "controller" and time.monotonic() < running_until:
+            message = JointTrajectory()
+            message.joint_names = names
+            publisher.publish(message)
+            publisher.wait_for_all_acked(Duration(seconds=LAST_STOP_ACK_S))
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -24,10 +24,15 @@ followed from ``/joint_states``:
   reports received during the stream, the command interpolated at each
   report's arrival on the publication's clock;
 * stop publishes the empty trajectory (the controller's documented stop: it
-  holds where it is); the held position is then the one reported;
+  holds where it is); the held position is then the one reported. Every stream
+  that handed a trajectory over and does not complete (stopped, even during the
+  hand-over; failed; an error in a callback) publishes it once at its end, and
+  the node publishes it when its input ends or it gets SIGTERM while a
+  trajectory it published still runs (the controlling process killed);
 * no report for :data:`LOST_AFTER_S` while streaming (the controller or its
-  process gone) fails the stream, nothing more is published, and the next
-  command starts a new node that waits for ``/joint_states`` again.
+  process gone) fails the stream, only the empty trajectory is published after
+  it (a stop, should only the reports have been lost), and the next command
+  starts a new node that waits for ``/joint_states`` again.
 
 Collisions are checked on the whole trajectory before anything is sent (a
 jog's ``check_ahead`` does not apply: the controller receives it all at once).
@@ -43,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import os
+import re
 import select
 import struct
 import subprocess
@@ -78,6 +84,14 @@ LOST_AFTER_S = 0.5  # streaming with no /joint_states for this long: the control
 START_TOLERANCE_RAD = 1e-3  # a trajectory starts where /joint_states says the robot is
 STOP_SETTLE_S = 0.05  # after a stop, the report the held position is read from
 QUERY_TIMEOUT_S = 2.0
+# The node builds a trajectory's message in Python (~25 us a point measured): its answer is
+# waited for QUERY_TIMEOUT_S plus this much per point (4x the measured cost).
+PUBLISH_S_PER_POINT = 1e-4
+EMPTY_WRITE_TIMEOUT_S = 1.0
+# After a completed stream the reports must reach the last point (a controller that silently
+# dropped the trajectory, e.g. for a tolerance or a joint name of its own, has not moved).
+ARRIVAL_TOLERANCE_RAD = 5e-3
+ARRIVAL_TIMEOUT_S = 1.0  # the stop's empty trajectory: the pipe's lock, bounded
 LATE_PERIODS = 2.0  # state mode: a sample this many periods past its send time is dropped
 MIN_LATE_S = 0.05
 DEFAULT_PERIOD_S = 0.01
@@ -88,11 +102,16 @@ class Ros2Mode(enum.Enum):
     STATE = "state"  # JointState samples (RViz 2 with robot_state_publisher)
 
 
+# ROS 2 topic and node names: ASCII tokens not starting with a digit, separated by single '/',
+# an optional leading '/', no trailing one.
+_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
 def valid_name(text: str, what: str) -> str:
-    if not text or len(text) > 200 or not all(c.isalnum() or c in "_/" for c in text) \
-            or text[0].isdigit():
-        raise InputError(f"{what} {text!r} is not a valid ROS 2 name (letters, digits, _ and /, "
-                         "not starting with a digit), e.g. joint_trajectory_controller")
+    if len(text) > 200 or _NAME.fullmatch(text) is None:
+        raise InputError(f"{what} {text!r} is not a valid ROS 2 name (ASCII tokens of letters, "
+                         "digits and _, each not starting with a digit, separated by single /, "
+                         "none at the end), e.g. joint_trajectory_controller")
     return text
 
 
@@ -109,7 +128,7 @@ class Ros2Output(Output):
         except ValueError:
             raise InputError(f"ROS 2 mode {mode!r}; allowed: "
                              f"{', '.join(m.value for m in Ros2Mode)}") from None
-        self.controller = valid_name(controller.strip("/"), "controller name")
+        self.controller = valid_name(controller, "controller name").strip("/")
         topic = valid_name(topic, "topic")
         self.topic = topic if topic.startswith("/") else "/" + topic
         super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
@@ -121,7 +140,8 @@ class Ros2Output(Output):
         self.joint_names = tuple(model.joint_names)
         self._node: subprocess.Popen | None = None
         self._reader: threading.Thread | None = None
-        self._write_lock = threading.Lock()
+        self._write_lock = threading.Lock()  # one frame at a time; never taken reentrantly
+        self._writer: int | None = None  # the thread writing a frame, if any
         self._cond = threading.Condition()  # guards the reports and answers below
         self._lost_reason: str | None = None
         self._latest: tuple[float, float, np.ndarray, np.ndarray] | None = None
@@ -135,6 +155,10 @@ class Ros2Output(Output):
         # two holds _send_lock after the other sends the empty trajectory, exactly once.
         self._send_lock = threading.Lock()
         self._halt_requested = False
+        # Controller mode, this stream: a trajectory was (or is being) handed to the node, and
+        # the empty trajectory went out after it. Unless the stream completes, it must.
+        self._handed_over = False
+        self._empty_sent = False
         self._stream_error: float | None = None
         self._dropped_reported = 0
 
@@ -227,8 +251,9 @@ class Ros2Output(Output):
             silent = time.monotonic() - max(last, self._active[0])
             if silent > LOST_AFTER_S:
                 self._lost_reason = (f"no /joint_states for {silent:.2f} s while the "
-                                     f"trajectory ran (the controller is gone?); nothing more "
-                                     "was sent")
+                                     f"trajectory ran (the controller is gone?); only the "
+                                     "empty trajectory was sent after it (a stop, should the "
+                                     "controller still be there)")
         return self._lost_reason
 
     def _deliver_sample(self, time_s, q, qd, first) -> None:
@@ -257,9 +282,12 @@ class Ros2Output(Output):
         if not self._send_lock.acquire(blocking=False):
             return  # the trajectory is being sent: its sender sends the empty one after it
         try:
-            if self._lost_reason is None and time.monotonic() < self._active_until:
-                self._write_nowait(p.frame(p.EMPTY))  # the controller stops and holds
-                self._active_until = 0.0
+            if not self._empty_sent and time.monotonic() < self._active_until:
+                # The controller stops and holds. If the pipe is busy (a signal handler on
+                # the streaming thread, in the middle of a frame), the stream sends it.
+                if self._write_nowait(p.frame(p.EMPTY)):
+                    self._empty_sent = True
+                    self._active_until = 0.0
         finally:
             self._send_lock.release()
 
@@ -282,6 +310,7 @@ class Ros2Output(Output):
         ``/joint_states`` reports the robot, and all of it is collision-checked first."""
         if self.mode is Ros2Mode.STATE:
             return super()._stream(trajectory, on_sample, clock, sleep, token, check_ahead)
+        mine = published = False
         with self._lock:
             if self._state is not OutputState.STREAMING:
                 try:
@@ -297,16 +326,86 @@ class Ros2Output(Output):
                     self._pending = trajectory
                     self._stream_error = None
                     self._halt_requested = False  # a stop from here on is this stream's
+                    self._handed_over = self._empty_sent = False
+                    mine = True
+        result = None
         try:
             result = super()._stream(trajectory, on_sample, clock, sleep, token, False)
         finally:
-            self._pending = None
-            active, self._active = self._active, None
-            with self._send_lock:
-                self._active_until = 0.0
-        if result.status is StreamStatus.STOPPED and active is not None:
+            if mine:  # a refused second call leaves the running stream's state alone
+                published = self._handed_over
+                active = self._active
+                ends_at = None if active is None else active[0] + float(active[1][-1])
+                if published and (result is None or result.status
+                                  is not StreamStatus.COMPLETED):
+                    self._stop_controller()
+                self._pending = None
+                self._active = None
+                self._handed_over = False
+                with self._send_lock:
+                    self._active_until = 0.0
+        if mine and result.status is StreamStatus.STOPPED and published:
             result = self._held_after_stop(result)
+        elif mine and result.status is StreamStatus.COMPLETED and published:
+            result = self._arrived(trajectory, result, ends_at)
         return result
+
+    def _arrived(self, trajectory, result, ends_at):
+        """COMPLETED only once the controller's own run of it ended (``ends_at``: published
+        plus its duration; the pacing started before the node published) and /joint_states
+        reports the last point (bounded wait). The node then knows it ended too: closing
+        the output right after a completed motion does not stop it short."""
+        goal = np.asarray(trajectory.q[-1], dtype=float)
+        now = time.monotonic()
+        if ends_at is not None and ends_at > now:
+            time.sleep(min(ends_at - now, ARRIVAL_TIMEOUT_S))
+        deadline = time.monotonic() + ARRIVAL_TIMEOUT_S
+        while True:
+            reported = self.reported()
+            gap = np.inf if reported is None else float(np.abs(reported[2] - goal).max())
+            if gap <= ARRIVAL_TOLERANCE_RAD:
+                return result
+            if time.monotonic() >= deadline or self._lost_reason is not None:
+                break
+            try:
+                self._wait_report(min(0.05, max(deadline - time.monotonic(), 0.0)),
+                                  since=self._report_count)
+            except OutputError:
+                pass
+        at = "nothing" if reported is None else \
+            f"{np.degrees(reported[2]).round(3).tolist()} deg"
+        message = (f"the controller did not reach the trajectory's last point "
+                   f"{np.degrees(goal).round(3).tolist()} deg: /joint_states reports {at} "
+                   f"{ARRIVAL_TIMEOUT_S:g} s after the end ({np.degrees(gap):.3f} deg apart; at "
+                   f"most {np.degrees(ARRIVAL_TOLERANCE_RAD):.3f} deg). Did it drop the "
+                   "trajectory (its tolerances, its joint names)? The empty trajectory was sent.")
+        self._handed_over, self._empty_sent = True, False
+        self._stop_controller()
+        self._handed_over = False
+        with self._lock:
+            self._set(OutputState.FAULT, message)
+        return dataclasses.replace(result, status=StreamStatus.FAILED, message=message,
+                                   last_q=None if reported is None else reported[2].copy())
+
+    def _stop_controller(self) -> None:
+        """The empty trajectory, once, after a published one that did not complete (stopped,
+        failed, lost, an error): the controller stops and holds; harmless if it is gone."""
+        if self._empty_sent:
+            return
+        node = self._node
+        if node is None or node.poll() is not None:
+            return
+        if not self._write_lock.acquire(timeout=EMPTY_WRITE_TIMEOUT_S):
+            return
+        try:
+            self._writer = threading.get_ident()
+            p.write_all(node.stdin.fileno(), p.frame(p.EMPTY))
+            self._empty_sent = True
+        except (OSError, ValueError):
+            pass
+        finally:
+            self._writer = None
+            self._write_lock.release()
 
     # ----------------------------------------------------------- internals
     def _seat_at_reported(self, trajectory) -> str | None:
@@ -315,6 +414,10 @@ class Ros2Output(Output):
         reported = self.reported()
         if reported is None:
             return "no /joint_states report yet"
+        age = time.monotonic() - reported[1]
+        if age > LOST_AFTER_S:  # where the robot was, not where it is: the controller gone?
+            return (f"the last /joint_states report is {age:.2f} s old (at most "
+                    f"{LOST_AFTER_S:g} s; is the controller still running?)")
         first = np.asarray(trajectory.q[0], dtype=float)
         gap = float(np.abs(first - reported[2]).max())
         if gap > START_TOLERANCE_RAD:
@@ -353,24 +456,29 @@ class Ros2Output(Output):
             + np.ascontiguousarray(q, "<f8").tobytes() + np.ascontiguousarray(qd, "<f8").tobytes()
         with self._cond:
             self._answers.pop(p.PUBLISHED, None)
+        timeout_s = QUERY_TIMEOUT_S + PUBLISH_S_PER_POINT * len(times)
         if not track:
             self._write(p.frame(p.TRAJECTORY, payload))
-            self._answer(p.PUBLISHED, QUERY_TIMEOUT_S)
+            self._answer(p.PUBLISHED, timeout_s)
             return
         with self._send_lock:
             if self._halt_requested:
                 return  # stopped before it left: nothing is sent, the stream sees the stop
             self._active_until = float("inf")  # in flight: a stop now sends the empty one
+            self._handed_over = True  # from here on, a stream that does not complete stops it
             self._write(p.frame(p.TRAJECTORY, payload))
-            if self._halt_requested:  # stop() came while it was written and left it to us
+            if self._halt_requested and not self._empty_sent:  # stop() left it to us
                 self._write(p.frame(p.EMPTY))
+                self._empty_sent = True
                 self._active_until = 0.0
-        published_at = struct.unpack("<d", self._answer(p.PUBLISHED, QUERY_TIMEOUT_S))[0]
+        published_at = struct.unpack("<d", self._answer(p.PUBLISHED, timeout_s))[0]
         with self._cond:
             self._active = (published_at, times, q)
         with self._send_lock:
             if self._active_until:  # not stopped already
                 self._active_until = published_at + float(times[-1]) + 1.0
+        if self._halt_requested:  # stopped while it was handed over (or from a signal handler
+            self._stop_controller()  # on this thread that could not write): once, now
 
     def _query(self, timeout_s: float = QUERY_TIMEOUT_S) -> bytes:
         with self._cond:
@@ -529,20 +637,28 @@ class Ros2Output(Output):
             raise OutputError(self._lost_reason or "the ROS 2 node is not running")
         try:
             with self._write_lock:
-                p.write_all(node.stdin.fileno(), data)
+                self._writer = threading.get_ident()
+                try:
+                    p.write_all(node.stdin.fileno(), data)
+                finally:
+                    self._writer = None
         except (OSError, ValueError):
             raise OutputError(self._lost_reason or "the ROS 2 node stopped accepting input") \
                 from None
 
-    def _write_nowait(self, data: bytes) -> None:
-        """From stop(): never waits for a busy pipe (small frames only)."""
+    def _write_nowait(self, data: bytes) -> bool:
+        """From stop(): never waits for a busy pipe (small frames only); False if not written.
+        From a signal handler on the thread in the middle of a frame: not written (a frame
+        inside a frame would garble the pipe), and no wait for a lock that thread holds."""
         node = self._node
-        if node is None or node.poll() is not None or not self._write_lock.acquire(timeout=0.05):
-            return
+        if node is None or node.poll() is not None or self._writer == threading.get_ident() \
+                or not self._write_lock.acquire(timeout=0.05):
+            return False
         try:
             os.write(node.stdin.fileno(), data)
+            return True
         except (OSError, ValueError):
-            pass
+            return False
         finally:
             self._write_lock.release()
 
