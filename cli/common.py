@@ -81,6 +81,19 @@ def check_count(values, expected: int, what: str) -> list[float]:
     return values
 
 
+def check_joints_deg(values, expected: int, what: str) -> list[float]:
+    """Joint angles as an operator gives them [deg]: ``expected`` of them, each within
+    +-units.MAX_ANGLE_DEG (beyond a few turns is a typing error, as for a pose's angles)."""
+    from units import MAX_ANGLE_DEG
+
+    values = check_count(values, expected, what)
+    for i, value in enumerate(values or ()):
+        if not -MAX_ANGLE_DEG <= value <= MAX_ANGLE_DEG:
+            raise InputError(f"{what}[{i}] {value:g} deg: allowed -{MAX_ANGLE_DEG:g} <= angle "
+                             f"<= {MAX_ANGLE_DEG:g} deg")
+    return values
+
+
 def print_json(payload) -> None:
     json.dump(payload, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")

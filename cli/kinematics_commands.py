@@ -19,7 +19,7 @@ from cli.common import (
     EXIT_OK,
     add_json_argument,
     add_robot_argument,
-    check_count,
+    check_joints_deg,
     finite_float,
     load_robot_arg,
     print_json,
@@ -76,7 +76,7 @@ def run_fk(args) -> int:
     from kinematics.spec import load_spec
 
     spec = load_spec(args.robot)  # FK needs no model: the chain's numpy product
-    joints = deg_to_rad(check_count(args.joints, spec.n, "--joints"))
+    joints = deg_to_rad(check_joints_deg(args.joints, spec.n, "--joints"))
     outside = outside_ranges(spec, joints)
     if outside:  # FK answers anyway: the operator may be checking a pose beyond the ranges
         print(f"warning: joints outside the joint ranges: {'; '.join(outside)}", file=sys.stderr)
@@ -108,16 +108,17 @@ def parse_target(model, values):
     return pose_from_operator(values[:3], values[3:])
 
 
-def current_joints(model, values):
-    """``--current`` [deg] -> [rad], None when not given; InputError outside the ranges."""
+def current_joints(model, values, what: str = "--current"):
+    """``--current`` [deg] -> [rad], None when not given; InputError outside the ranges
+    (``serve``'s ``current_deg`` too: ``what`` names it)."""
     from errors import InputError
 
     if values is None:
         return None
-    current = deg_to_rad(check_count(values, model.n, "--current"))
+    current = deg_to_rad(check_joints_deg(values, model.n, what))
     outside = outside_ranges(model, current)
     if outside:
-        raise InputError(f"--current outside the joint ranges: {'; '.join(outside)}")
+        raise InputError(f"{what} outside the joint ranges: {'; '.join(outside)}")
     return current
 
 

@@ -17,7 +17,7 @@ import json
 import math
 import sys
 
-from cli.common import EXIT_OK, add_robot_argument, load_robot_arg
+from cli.common import EXIT_OK, add_robot_argument, check_joints_deg, load_robot_arg
 from errors import ControllerError, InputError
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
 
@@ -69,8 +69,22 @@ def serve_lines(server, stdin, stdout) -> None:
             continue
         else:
             answer = server.answer(line)
-        stdout.write(encode(answer) + "\n")
+        stdout.write(_encoded(answer) + "\n")
         stdout.flush()
+
+
+def _encoded(answer: dict) -> str:
+    """The answer's line; one that cannot be encoded becomes an error line (never the end)."""
+    try:
+        return encode(answer)
+    except (ValueError, TypeError, RecursionError) as exc:
+        request_id = answer.get("id")
+        try:
+            encode(request_id)
+        except (ValueError, TypeError, RecursionError):
+            request_id = None
+        return encode(_error(request_id, f"the answer cannot be written as JSON "
+                                         f"({exc.__class__.__name__}: {str(exc)[:200]})"))
 
 
 def _no_constant(name: str):
@@ -94,9 +108,10 @@ class Server:
     def __init__(self, model):
         self.model = model
         self._ops = {"fk": self._fk, "solve": self._solve, "plan": self._plan}
-        from cli.kinematics_commands import parse_target, solve_payload
+        from cli.kinematics_commands import current_joints, parse_target, solve_payload
 
         self._parse_target, self._solve_payload = parse_target, solve_payload
+        self._current_joints = current_joints  # the CLI's --current check: within the ranges
         self._pose_counts = _pose_counts(model)
 
     def answer(self, line: bytes) -> dict:
@@ -110,6 +125,10 @@ class Server:
             return _error(None, f"a request is a JSON object with 'op' (allowed: "
                                 f"{', '.join(KEYS)}), e.g. {EXAMPLE}")
         request_id = request.get("id")
+        if not _valid_id(request_id):
+            shown = repr(request_id) if type(request_id) is float else json.dumps(request_id)
+            return _error(None, f"id must be null, a string or a finite number, got "
+                                f"{shown[:40]}")
         op = request.get("op")
         if op not in KEYS:
             shown = json.dumps(op)[:40] if op is not None else "missing"
@@ -136,7 +155,8 @@ class Server:
         from motion.plan_checks import outside_ranges
 
         model = self.model
-        joints = deg_to_rad(_numbers(request["joints_deg"], "joints_deg", (model.n,)))
+        joints = deg_to_rad(check_joints_deg(_numbers(request["joints_deg"], "joints_deg",
+                                                      (model.n,)), model.n, "joints_deg"))
         xyz_mm, rpy_deg = pose_to_operator(model.fk(joints))
         return {"xyz_mm": xyz_mm.tolist(), "rpy_deg": rpy_deg.tolist(),
                 "outside_ranges": outside_ranges(model, joints)}
@@ -144,7 +164,8 @@ class Server:
     def _solve(self, request) -> dict:
         model = self.model
         target = self._parse_target(model, _numbers(request["pose"], "pose", self._pose_counts))
-        current = self._joints(request, "current_deg")
+        current = None if "current_deg" not in request else self._current_joints(
+            model, _numbers(request["current_deg"], "current_deg", (model.n,)), "current_deg")
         return self._solve_payload(model.ik(target, current), digits=None)
 
     def _plan(self, request) -> dict:
@@ -194,7 +215,8 @@ class Server:
     def _joints(self, request, key):
         if key not in request:
             return None
-        return deg_to_rad(_numbers(request[key], key, (self.model.n,)))
+        n = self.model.n
+        return deg_to_rad(check_joints_deg(_numbers(request[key], key, (n,)), n, key))
 
 
 def _plan_payload(result, samples: bool) -> dict:
@@ -245,6 +267,13 @@ def _number(value, key: str) -> float:
     if not math.isfinite(number):
         raise InputError(f"{key} must be a finite number")
     return number
+
+
+def _valid_id(value) -> bool:
+    """A request's id as it is echoed: null, a string, or a finite number (not a bool)."""
+    if value is None or type(value) is str or type(value) is int:
+        return True
+    return type(value) is float and math.isfinite(value)
 
 
 def _error(request_id, message: str) -> dict:

@@ -40,16 +40,23 @@ from units import (
 MAX_ROWS = 100_000
 MAX_LINE_CHARS = 1000  # a row of six numbers needs under 150
 MAX_FILE_BYTES = 16 * 1024 * 1024
-# A robot without a closed form solves each target by a seeded search (about 8 ms for
-# a 7-joint arm): a file of such targets is kept to what that solves in seconds.
+# A robot without a closed form solves each target by seeded searches: a few ms for a
+# 7-joint arm's reachable target, but every seed runs out on an unreachable one (39 ms
+# each on a Panda: 1000 such rows took 38.7 s). A file of such targets is kept to
+# MAX_NUMERIC_ROWS rows and solved in chunks within NUMERIC_BUDGET_S of wall clock; the
+# rows left when it is spent get the status out_of_time (never silence).
 MAX_NUMERIC_ROWS = 1000
+NUMERIC_BUDGET_S = 10.0
+NUMERIC_CHUNK_ROWS = 25  # the first chunk is always solved
 # A row of ASCII decimals (units.parse_decimal's syntax) separated by commas and spaces.
 _NUMBER = rf"\s*{DECIMAL_PATTERN}\s*"
 _ROW = re.compile(f"{_NUMBER}(?:,{_NUMBER})*")
 ARM_COLUMNS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
 
-RowStatus = enum.Enum("RowStatus", {**{s.name: s.value for s in IKStatus}, "BAD_ROW": "bad_row"})
-RowStatus.__doc__ = "A result row's status: the IK statuses, and bad_row for a line not read."
+RowStatus = enum.Enum("RowStatus", {**{s.name: s.value for s in IKStatus}, "BAD_ROW": "bad_row",
+                                    "OUT_OF_TIME": "out_of_time"})
+RowStatus.__doc__ = ("A result row's status: the IK statuses, bad_row for a line not read, "
+                     "out_of_time for a numeric row left when the file's budget was spent.")
 
 
 def solve_file(args) -> int:
@@ -60,7 +67,7 @@ def solve_file(args) -> int:
                          "the summary)")
     if args.out is not None:
         target = writable_target(args.out)  # refused before any work is done
-        if target.exists() and target.samefile(args.file):
+        if target.exists() and _same_file(target, args.file):
             raise InputError(f"--out {args.out} is the --file itself; give another file")
     model = load_robot_arg(args, toolbox=False)
     from cli.kinematics_commands import current_joints
@@ -72,8 +79,11 @@ def solve_file(args) -> int:
     if not model.ik_method.closed_form and len(targets) > MAX_NUMERIC_ROWS:
         raise InputError(f"{args.file}: {len(targets)} targets; {model.name} is solved by "
                          f"numeric IK, which takes at most {MAX_NUMERIC_ROWS} per file")
-    batch = model.ik_batch(targets, current)
-    text, counts = result_csv(model, rows, batch, bad)
+    if model.ik_method.closed_form:
+        batch, unsolved = model.ik_batch(targets, current), {}
+    else:
+        batch, unsolved = _within_budget(model, rows, targets, current)
+    text, counts = result_csv(model, rows[:len(batch.status)], batch, bad, unsolved)
     if args.out is None:
         sys.stdout.write(text)
         return _exit_code(counts)
@@ -87,6 +97,38 @@ def solve_file(args) -> int:
         each = ", ".join(f"{count} {status}" for status, count in sorted(counts.items()))
         print(f"wrote {args.out} ({summary['rows']} rows: {each or 'none'})")
     return _exit_code(counts)
+
+
+def _same_file(target, path) -> bool:
+    """Whether --out is --file; a --file that cannot be found is not (read_lines says so)."""
+    try:
+        return target.samefile(path)
+    except OSError:
+        return False
+
+
+def _within_budget(model, rows, targets, current):
+    """Numeric rows solved chunk by chunk until NUMERIC_BUDGET_S is spent: (the batch of the
+    rows solved, {line: sentence} for the rows left)."""
+    import time
+
+    from kinematics.ik_result import IKBatchResult
+
+    deadline = time.monotonic() + NUMERIC_BUDGET_S
+    chunks, done = [], 0
+    while done < len(targets) and (not chunks or time.monotonic() < deadline):
+        chunks.append(model.ik_batch(targets[done:done + NUMERIC_CHUNK_ROWS], current))
+        done += len(chunks[-1].status)
+    fields = {}
+    for name in IKBatchResult.__dataclass_fields__:
+        parts = [getattr(chunk, name) for chunk in chunks]
+        fields[name] = (np.concatenate(parts) if isinstance(parts[0], np.ndarray)
+                        else tuple(v for part in parts for v in part))
+    left = rows[done:]
+    sentence = (f"not solved: {model.name} is solved by numeric IK and the file's budget of "
+                f"{NUMERIC_BUDGET_S:g} s was spent after {done} of {len(targets)} rows; "
+                "solve the rest in a file of its own")
+    return IKBatchResult(**fields), {number: sentence for number in left}
 
 
 def _exit_code(counts: Counter) -> int:
@@ -164,7 +206,7 @@ def _values(line: str, columns) -> list[float]:
     return values
 
 
-def result_csv(model, rows, batch, bad) -> tuple[str, Counter]:
+def result_csv(model, rows, batch, bad, unsolved=None) -> tuple[str, Counter]:
     """The result rows in line order, and how many rows have each status."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
@@ -184,6 +226,9 @@ def result_csv(model, rows, batch, bad) -> tuple[str, Counter]:
             f"{condition:.6g}" if solved else "", batch.message[k]]
     for number, message in bad.items():
         results[number] = [number, RowStatus.BAD_ROW.value, *empty, "", "", "", "", message]
+    for number, message in (unsolved or {}).items():
+        results[number] = [number, RowStatus.OUT_OF_TIME.value, *empty, "", "", "", "",
+                           message]
     counts = Counter()
     for number in sorted(results):
         writer.writerow(results[number])

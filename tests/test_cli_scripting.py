@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -178,6 +179,9 @@ def test_solve_file_refuses_what_is_not_its_to_write(tmp_path):
     assert path.read_bytes() == before
     run_main("solve", "--file", path, "--out", tmp_path).assert_refused("not a regular file")
     run_main("solve", "--file", tmp_path / "none.csv").assert_refused("--file", "none.csv")
+    run_main("solve", "--file", tmp_path / "none.csv", "--out", path).assert_refused(
+        "--file", "none.csv")  # an --out that exists beside a --file that does not
+    assert path.read_bytes() == before
     run_main("solve", "--pose", 1, 2, 3, "--out", tmp_path / "x.csv").assert_refused(
         "--out goes with --file")
     run_main("solve", "--file", path, "--json").assert_refused("--json with --file needs --out")
@@ -234,6 +238,16 @@ MALFORMED = [
      "movel takes pose [mm, deg] and speed_mm_s"),
     (b'{"id": 16, "op": "plan", "move": "movej", "goal_deg": [0, 0, 90, 0, 0, 0], '
      b'"override": 5}', 16, "override"),
+    (b'{"id": 1e999, "op": "fk", "joints_deg": [0, -90, 180, 0, 0, 0]}', None,
+     "id must be null, a string or a finite number, got inf"),
+    (b'{"id": true, "op": "fk", "joints_deg": [0, -90, 180, 0, 0, 0]}', None,
+     "id must be null, a string or a finite number, got true"),
+    (b'{"id": [1], "op": "fk"}', None, "id must be null"),
+    # the CLI's own bounds (fk --joints, solve --current)
+    (b'{"id": 18, "op": "fk", "joints_deg": [1e300, -90, 180, 0, 0, 0]}', 18,
+     "joints_deg[0] 1e+300 deg: allowed -3600 <= angle <= 3600 deg"),
+    (b'{"id": 19, "op": "solve", "pose": [1443.5, 0, 1663, 0, 90, 0], '
+     b'"current_deg": [0, -90, 0, 0, 0, 0]}', 19, "current_deg outside the joint ranges"),
     (b"\xff\xfe{}", None, "not JSON"),
     (b"[" * 100_000, None, "at most 65536 bytes"),
     (b'{"id": 17, "op": "fk", "joints_deg": [' + b"0, " * 30_000 + b"0]}", None,
@@ -290,5 +304,38 @@ def test_serve_answers_are_the_librarys(er50):
                                rtol=0, atol=1e-12)
 
 
+def test_an_answer_that_cannot_be_encoded_is_an_error_line_not_the_end():
+    from cli.serve_commands import _encoded
+
+    line = json.loads(_encoded({"id": 3, "ok": True, "op": "fk", "xyz_mm": [math.nan]}))
+    assert line["ok"] is False and line["id"] == 3 and "cannot be written as JSON" in line["error"]
+    assert json.loads(_encoded({"id": math.inf, "ok": True}))["id"] is None
+
+
+def test_fk_joints_are_bounded_as_pose_angles_are():
+    run_main("fk", "--joints", "1e300", -90, 180, 0, 0, 0).assert_refused(
+        "--joints[0] 1e+300 deg: allowed -3600 <= angle <= 3600 deg")
+
+
 def test_serve_needs_stdio():
     run_main("serve").assert_refused("serve needs --stdio")
+
+
+def test_numeric_rows_beyond_the_files_budget_are_said_not_dropped(tmp_path, monkeypatch):
+    from cli import solve_file
+    from robot_model import load_robot
+
+    panda = load_robot("panda", toolbox=False)
+    assert not panda.ik_method.closed_form
+    xyz, rpy = pose_to_operator(panda.fk(panda.home))
+    monkeypatch.setattr(solve_file, "NUMERIC_BUDGET_S", 0.0)  # spent after the first chunk
+    monkeypatch.setattr(solve_file, "NUMERIC_CHUNK_ROWS", 2)
+    out = tmp_path / "out.csv"
+    path = write_targets(tmp_path / "t.csv", [[*xyz, *rpy]] * 5)
+    run = run_main("solve", "--robot", "panda", "--file", path, "--out", out, "--json")
+    assert run.code == 1, run.err  # rows not solved: not a success
+    results = read_results(out.read_text())
+    statuses = [r["status"] for r in results]
+    assert set(statuses[:2]) <= {"ok", "near_singular"} and statuses[2:] == ["out_of_time"] * 3
+    assert all("budget of 0 s was spent after 2 of 5 rows" in r["message"] for r in results[2:])
+    assert json.loads(run.out)["statuses"]["out_of_time"] == 3
