@@ -13,8 +13,9 @@ For a target, the frozen joint takes a grid of values over its range plus
 the reference configuration's own value; every 6R solution of every sample is
 a solution of the 7R arm, exact up to rounding. For each branch of the 6R
 solver the sample nearest the reference joints (weighted joint distance) is
-kept, then the frozen value is refined on a finer grid around the nearest one,
-twice; all of it in one compiled loop (:func:`sweep`). What is returned is at
+kept, then the frozen value is refined on a finer grid around each in-limit
+branch's own nearest one, twice, and once more around the nearest of all; all of
+it in one compiled loop (:func:`sweep`). What is returned is at
 most one solution per branch, inside the limits where possible, plus what a
 local LM search from the reference joints finds (:func:`solve_batch`): near
 the edge of a branch's self-motion the other joints change like the square
@@ -37,7 +38,7 @@ from kinematics.chain import MdhChain, rot_x_transform
 
 SWEEP_SAMPLES = 32  # frozen-joint values over its range (a 10.7 deg step on a Panda J7)
 REFINE_SAMPLES = 12  # per refinement pass, around the nearest sample so far
-REFINE_PASSES = 2
+REFINE_PASSES = 2  # per branch within the limits, then one more around the nearest
 
 
 @dataclass(frozen=True)
@@ -182,24 +183,48 @@ def _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fi
 def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, targets, grid, step,
           ref_inner, q_ref, weight, lower_f, upper_f):
     """Per target: the coarse grid of frozen values, then REFINE_PASSES finer grids around
-    the nearest solution so far. Returns q (N, 8, 7) NaN where a label has no solution and
+    each in-limit branch's nearest solution so far, and one more around the nearest.
+    Returns q (N, 8, 7) NaN where a label has no solution and
     the cost (N, 8): weighted distance to q_ref, + OUTSIDE_COST outside the limits."""
     n_labels = analytic.MAX_ARM_SOLUTIONS
     q = np.full((targets.shape[0], n_labels, 7), np.nan)
     cost = np.full((targets.shape[0], n_labels), np.inf)
-    values = np.empty(REFINE_SAMPLES)
+    centres = np.empty(n_labels)
+    values = np.empty(n_labels * REFINE_SAMPLES)
     for p in range(targets.shape[0]):
         _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fixed,
                       targets[p], grid, ref_inner, q_ref, weight, q[p], cost[p])
         half = step
-        for _ in range(REFINE_PASSES):
+        for refinement in range(REFINE_PASSES + 1):
+            # Each in-limit branch's own best value is a centre (branches sharing one share
+            # it): a branch whose in-limit window is narrower than the grid step keeps its
+            # coarse sample otherwise. The last pass refines the nearest branch only.
+            n_centres = 0
             nearest = np.argmin(cost[p])
-            centre = q[p, nearest, frozen] if np.isfinite(cost[p, nearest]) else q_ref[frozen]
-            for k in range(REFINE_SAMPLES):
-                value = centre - half + 2.0 * half * k / (REFINE_SAMPLES - 1)
-                values[k] = min(max(value, lower_f), upper_f)
+            for label in range(n_labels):
+                if not cost[p, label] < OUTSIDE_COST:
+                    continue
+                if refinement == REFINE_PASSES and label != nearest:
+                    continue
+                centre = q[p, label, frozen]
+                known = False
+                for c in range(n_centres):
+                    if abs(centres[c] - centre) < 1e-3 * half:
+                        known = True
+                if not known:
+                    centres[n_centres] = centre
+                    n_centres += 1
+            if n_centres == 0:
+                centres[0] = q[p, nearest, frozen] if np.isfinite(cost[p, nearest]) \
+                    else q_ref[frozen]
+                n_centres = 1
+            for c in range(n_centres):
+                for k in range(REFINE_SAMPLES):
+                    value = centres[c] - half + 2.0 * half * k / (REFINE_SAMPLES - 1)
+                    values[c * REFINE_SAMPLES + k] = min(max(value, lower_f), upper_f)
             _sweep_values(geometry, ranges, capacity, respect_limits, joints, frozen, fixed,
-                          targets[p], values, ref_inner, q_ref, weight, q[p], cost[p])
+                          targets[p], values[:n_centres * REFINE_SAMPLES], ref_inner, q_ref,
+                          weight, q[p], cost[p])
             half = 2.0 * half / (REFINE_SAMPLES - 1)
     return q, cost
 

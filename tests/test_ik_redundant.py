@@ -3,6 +3,7 @@ compiled numeric search for chains no structure fits. FK references are the tool
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -224,12 +225,38 @@ def test_a_target_near_the_current_pose_returns_joints_near_the_current_ones(pan
         assert np.max(np.abs(result.q - q)) < 0.05
 
 
-def test_ik_chooses_the_nearest_of_the_solutions_it_returns(panda):
-    q = np.deg2rad([30, 20, -40, -100, 50, 120, -20])
-    result = panda.ik(panda.fk(q), q_current=panda.home)
-    valid = [s.distance for s in result.solutions if s.within_limits]
-    assert len(result.solutions) > 1
-    assert result.solutions[result.best].distance == min(valid)
+def dense_sweep(model, samples=3000):
+    """The same closed form over a dense grid of the swept joint (a 0.11 deg step on the
+    Panda's J7, against the solver's 10.7 deg grid and its refinements)."""
+    solver = copy.copy(model._ik_choice.redundant)
+    f = solver.inner.frozen
+    solver._grid = np.linspace(solver.lower[f], solver.upper[f], samples)
+    solver._step = solver._grid[1] - solver._grid[0]
+    return solver
+
+
+def test_ik_is_as_near_as_a_dense_sweep(panda):
+    """Nearest to the current joints: no farther than the best of a 3,000-sample sweep (and
+    than the configuration that made the target), random targets and current joints, half
+    of them near. Each branch is refined around its own best sample: refining only the
+    nearest branch left others 0.35 s (weighted) too far."""
+    dense = dense_sweep(panda)
+    rng = np.random.default_rng(1)
+    lower, upper = panda.limits[:, 0], panda.limits[:, 1]
+    excess = []
+    for k in range(60):
+        q_goal, q_current = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        if k % 2:
+            q_current = np.clip(q_goal + rng.normal(0, 0.3, 7), lower, upper)
+        target = panda.fk(q_goal)
+        result = panda.ik(target, q_current=q_current)
+        assert result.q is not None, result.message
+        found, _, within_dense = dense.solve(target, q_current)
+        candidates = [panda.joint_distance(q, q_current) for q, ok in
+                      zip(found[0], within_dense[0], strict=True) if ok]
+        best = min([*candidates, panda.joint_distance(q_goal, q_current)])
+        excess.append(panda.joint_distance(result.q, q_current) - best)
+    assert max(excess) < 0.01, sorted(excess)[-5:]
 
 
 @settings(derandomize=True, max_examples=40, deadline=None)
