@@ -17,7 +17,6 @@ holding position.
 from __future__ import annotations
 
 import signal
-import threading
 
 from cli.common import rounded
 from errors import InputError
@@ -172,11 +171,9 @@ def _summary(output, status, message, sent, last_q, tracking_error) -> dict:
 
 
 def _stream_stoppable(output, trajectory, on_sample):
-    """Stream with Ctrl-C (SIGINT) mapped to ``output.stop()`` (main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
+    """Stream with Ctrl-C (SIGINT) relayed to ``output.stop()`` on a helper thread (never from
+    the handler: it may run inside the output's lock); a second Ctrl-C interrupts."""
+    from cli.signal_relay import SignalRelay
+
+    with SignalRelay({signal.SIGINT: output.stop}):
         return output.stream(trajectory, on_sample=on_sample)
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: output.stop())
-    try:
-        return output.stream(trajectory, on_sample=on_sample)
-    finally:
-        signal.signal(signal.SIGINT, previous)

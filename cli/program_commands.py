@@ -18,6 +18,7 @@ loop, a pipe, a file) is never read, so a run leaves it to the script.
 from __future__ import annotations
 
 import re
+import signal
 import sys
 from pathlib import Path
 
@@ -204,32 +205,30 @@ def _replanner(args, model, program):
 
 class _operator_commands:
     """While a run executes: ``p``/``r``/``s`` + Enter on stdin (when ``typed``), SIGUSR1
-    pause, SIGUSR2 resume, SIGINT stop (signals only in the main thread)."""
+    pause, SIGUSR2 resume, SIGINT stop (signals only in the main thread; a second SIGINT is
+    Python's KeyboardInterrupt: :mod:`cli.signal_relay`)."""
 
     HELP = "while it runs: p Enter pauses, r Enter resumes, s Enter stops"
 
     def __init__(self, control, typed: bool):
-        self.control, self.typed, self.previous = control, typed, {}
+        from cli.signal_relay import SignalRelay
+
+        self.control, self.typed = control, typed
+        self.relay = SignalRelay({signal.SIGUSR1: control.request_pause,
+                                  signal.SIGUSR2: control.request_resume,
+                                  signal.SIGINT: control.request_stop})
 
     def __enter__(self):
-        import signal
         import threading
 
-        if threading.current_thread() is threading.main_thread():
-            for signum, action in ((signal.SIGUSR1, self.control.request_pause),
-                                   (signal.SIGUSR2, self.control.request_resume),
-                                   (signal.SIGINT, self.control.request_stop)):
-                self.previous[signum] = signal.signal(signum, lambda n, f, a=action: a())
+        self.relay.__enter__()  # handlers only relay: the actions run on its thread
         if self.typed and _is_terminal(sys.stdin):  # a script's stdin is its own: signals
             threading.Thread(target=self._read, args=(sys.stdin,), daemon=True,
                              name="run commands").start()
         return self
 
     def __exit__(self, *exc):
-        import signal
-
-        for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
+        self.relay.__exit__(*exc)
         self.typed = False  # a line typed after the run is not a command of it
         return False
 

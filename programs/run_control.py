@@ -1,7 +1,9 @@
 """Pause, resume and stop requests for a running program, from another thread or a signal.
 
-Plain attributes, polled by the runner: a signal handler may set them at any
-moment (no lock it could meet half-held). A pause stops the output at once
+Plain attributes, polled by the runner; the requests are made from other threads
+(the CLI's signal handlers only relay the signal to one: :mod:`cli.signal_relay`,
+since a pause or a stop calls ``output.stop()``, which must not run inside the
+output's lock on the thread that holds it). A pause stops the output at once
 (its stream ends before its next sample and holds the last one sent).
 """
 
