@@ -169,19 +169,21 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
         held_q = q_now if output is None else output.status().last_q  # the last sent
         say(f"Paused at line {point.line}; holding position." if point.line is not None
             else "Paused after the last line; holding position.")
-        resumed = control.wait_resume(time.sleep)  # real time, even on a virtual clock
-        held_s = time.monotonic() - held_from
         arc["schedule"] = 0  # off until the rest welds again (below)
-        if not resumed:
-            pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
-            return None, result(RunStatus.STOPPED, f"Stopped while paused at line "
-                                f"{point.line}.", point.line, done)
-        # where the output holds now (a robot that lags the stream converges to it; the next
-        # stream must start there); away from the stop pose only if something moved it
-        q = held_q if output is None else output.status().last_q
-        regain_mm = 0.0 if q is None else pausing.regain_distance_mm(model, q, point)
-        say(f"Resuming: regaining {regain_mm:.1f} mm, then on from line {point.line}.")
-        if q is not None and pausing.off_path(model, q, point):
+        while True:  # a pause during the regain holds again; its resume regains the same point
+            resumed = control.wait_resume(time.sleep)  # real time, even on a virtual clock
+            held_s = time.monotonic() - held_from
+            if not resumed:
+                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+                return None, result(RunStatus.STOPPED, f"Stopped while paused at line "
+                                    f"{point.line}.", point.line, done)
+            # where the output holds now (a robot that lags the stream converges to it; the
+            # next stream must start there); away from the stop pose only if something moved it
+            q = held_q if output is None else output.status().last_q
+            regain_mm = 0.0 if q is None else pausing.regain_distance_mm(model, q, point)
+            say(f"Resuming: regaining {regain_mm:.1f} mm, then on from line {point.line}.")
+            if q is None or not pausing.off_path(model, q, point):
+                break
             back = pausing.regain_plan(model, q, point, pausing.REGAIN_SPEED_MM_S)
             if not back.ok:
                 pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
@@ -189,11 +191,15 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                                     f"{back.message}", point.line, done)
             failure = _move(Motion(back.trajectory, np.full(len(back.trajectory), point.line),
                                    0.0), model, output, None, virtual, on_sample)
-            if failure is not None:
+            if failure is None:
+                q = back.trajectory.q[-1]
+                break
+            if not (failure[0] is RunStatus.STOPPED and pausing_now()):
                 pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
                 return None, result(failure[0], f"Regaining the path: {failure[1]}",
                                     point.line, done)
-            q = back.trajectory.q[-1]
+            control.take_pause()
+            say(f"Paused while regaining line {point.line}; holding position.")
         pauses.append(RecordedPause(point.line, t_pause, held_s,
                                     regain_mm if pausing.off_path(model, held_q, point)
                                     or regain_mm > 0.0 else 0.0))

@@ -364,3 +364,68 @@ def test_a_stop_while_paused_leaves_the_arc_off(er50, welded):
     assert result.status.value == "stopped"
     assert held_arc == 0 and io.arc == 0
     assert arcs(result) == [(2, 3), (3, 0)]
+
+
+def test_a_pause_during_the_regain_holds_again_and_regains_the_same_point(er50, program):
+    """Paused, jogged, resumed; paused again 20 samples into the regain: it holds (not a stop),
+    and the next resume regains the first pause's point, then runs the rest."""
+    import threading
+
+    from outputs.none_output import NoneOutput
+    from programs.cell import load_cell
+    from programs.plan import plan_program
+    from programs.resolve import resolve
+    from programs.resume import rest_of_program
+    from programs.run_control import RunControl
+    from programs.runner import run_program
+    from programs.syntax import read_program
+
+    steps = resolve(read_program(program), program, er50, load_cell())
+    plan = plan_program(er50, steps, er50.home)
+    output, control, sent, regain, asked = NoneOutput(er50), RunControl(), [], {}, []
+    output.open(start_q=er50.home)
+
+    def on_sample(line, q):
+        sent.append(q.copy())
+        if (len(sent) == 60 and not asked) or (
+                len(asked) == 1 and len(sent) == regain.get("at", -1) + 20):
+            asked.append(len(sent))  # once inside line 2, once inside the regain
+            control.request_pause()
+
+    def replan(point, q):
+        return plan_program(er50, rest_of_program(steps, point), q, from_line=point.line)
+
+    def held():
+        deadline = time.monotonic() + 30
+        while not control.paused and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return control.paused
+
+    said, done = [], {}
+    worker = threading.Thread(target=lambda: done.update(result=run_program(
+        plan, er50, output, control=control, program=steps, replan=replan,
+        on_sample=on_sample, say=said.append)))
+    worker.start()
+    assert held()
+    stop = er50.fk(output.status().last_q)
+    moved = output.status().last_q.copy()
+    for _ in range(20):
+        moved[0] += 0.001
+        output.send(output.gate.last_time + 0.01, moved)
+    regain["at"] = len(sent)
+    control.request_resume()
+    deadline = time.monotonic() + 30
+    while not any(t.startswith("Paused while regaining") for t in said) and worker.is_alive() \
+            and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert held() and worker.is_alive(), said  # held again, not ended
+    halfway = len(sent)
+    control.request_resume()
+    worker.join(120)
+    output.close()
+    result = done["result"]
+    assert result.ok, result.message
+    assert len(result.pauses) == 1 and result.pauses[0].line == 2
+    rest = np.array(sent[halfway:])
+    back = [i for i, q in enumerate(rest) if np.linalg.norm(er50.fk(q)[:3, 3] - stop[:3, 3]) < 1e-6]
+    assert back and back[0] > 0  # regained the first pause's point, from where it held
