@@ -3,7 +3,8 @@
 Operator units on the command line: millimetres and degrees. Exit codes: 0
 done, 1 the robot cannot do it (unreachable, infeasible), 2 bad input, with
 one line on stderr and never a traceback; 3 an internal error (a bug: one line
-naming it, and the traceback only with ER50_DEBUG=1).
+naming it, and the traceback only with ER50_DEBUG=1); 130 interrupted (Ctrl-C where a
+command has no stop of its own, or a second Ctrl-C).
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import traceback
 
 from cli.common import EXIT_BAD_INPUT, EXIT_INTERNAL, ArgumentParser, one_line
 from errors import ControllerError
+
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 
 # Each module adds its commands through register(subparsers).
 COMMAND_MODULES = (
@@ -66,6 +69,9 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except Exception as exc:  # a bug: say so in one line, keep the traceback for developers
         if os.environ.get("ER50_DEBUG") == "1":
             traceback.print_exc()

@@ -47,3 +47,30 @@ def test_a_second_ctrl_c_interrupts_whatever_blocks():
         assert control.stop_requested
         signal.raise_signal(signal.SIGINT)
         time.sleep(10)  # blocked (as in open()): interrupted at once
+
+
+def test_an_interrupted_command_says_one_line_and_exits_130():
+    """Ctrl-C on a command with no stop of its own (serve waiting for a request): one line, exit
+    130 as a shell reports it, never a traceback."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    child = subprocess.Popen([sys.executable, "main.py", "serve", "--stdio"], cwd=root,
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        child.stdin.write('{"id": 1, "op": "fk", "joints_deg": [0, -90, 180, 0, 0, 0]}\n')
+        child.stdin.flush()
+        assert '"id": 1' in child.stdout.readline()  # serving, now blocked on the next line
+        os.kill(child.pid, signal.SIGINT)
+        _, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == 130
+    assert err.strip() == "interrupted"
