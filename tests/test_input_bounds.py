@@ -190,7 +190,7 @@ def test_absurd_coordinates_are_refused_with_the_range():
 
 @pytest.mark.parametrize("current, fragment", [
     ((999, -60, 170, 0, 60, 0), "joint_1 = 999.000 deg"),
-    (("1e308", -60, 170, 0, 60, 0), "joint_1 = 1e+308 deg"),
+    (("1e308", -60, 170, 0, 60, 0), "1e+308 deg: allowed -3600 <= angle <= 3600 deg"),
     ((0, -60, 170), "expected 6 values, got 3"),
 ])
 def test_current_joints_are_checked_like_start_joints(current, fragment):

@@ -74,10 +74,11 @@ DEFAULT_TOPIC = "/joint_states"
 NODE_START_TIMEOUT_S = 20.0  # the venv's re-executing hook, rclpy's import, on a loaded machine
 NODE_STOP_TIMEOUT_S = 1.0
 # DDS discovery: a node learns of an existing participant when that one next announces itself
-# (Fast DDS: every 3 s by default; measured here 0-2.7 s): a publisher of /joint_states must be
-# discovered within DISCOVERY_TIMEOUT_S, then send a message within JOINT_STATES_TIMEOUT_S.
+# (Fast DDS: every 3 s by default; measured here 0-2.8 s): a publisher of /joint_states must be
+# discovered within DISCOVERY_TIMEOUT_S, then send a message within JOINT_STATES_TIMEOUT_S (the
+# publisher matches our subscription at its own next announcement: the same tail again).
 DISCOVERY_TIMEOUT_S = 3.5
-JOINT_STATES_TIMEOUT_S = 2.0
+JOINT_STATES_TIMEOUT_S = 3.5
 SUBSCRIBER_WAIT_S = 2.0  # the controller's subscription to be matched (DDS discovery)
 STATE_SUBSCRIBER_WAIT_S = 1.0  # state mode: a subscriber already there, matched before sending
 LOST_AFTER_S = 0.5  # streaming with no /joint_states for this long: the controller is gone
