@@ -184,17 +184,11 @@ def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, s
         assert [len(m["points"]) for m in sent.wait_for(2)] == [len(trajectory), 0]
         empty_at = received[1]["received_mono"]
         assert empty_at - stopped_at["t"] <= PERIOD_S  # the stop reached it within one period
-        # Every state the controller stamped after the empty trajectory's arrival holds
-        # (stamps, not arrival at the recorder: a loaded recorder may lag, never reorder).
-        after_stop = received[1]["received_stamp_ns"]
-        later = [m["position"] for m in states.wait_for(
-            20, timeout_s=10, where=lambda m: m["stamp_ns"] > after_stop)]
-        assert len(later) >= 20, f"only {len(later)} states stamped after the stop in 10 s"
-        assert all(q == later[0] for q in later)  # it holds
+        held = _holds_after(states, received[1])
         # The output holds where the controller reports the robot, and moves on from there.
-        np.testing.assert_allclose(result.last_q, later[0], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(output.status().last_q, later[0], rtol=0, atol=1e-12)
-        again = output.stream(quintic_move(er50, np.array(later[0]), er50.home))
+        np.testing.assert_allclose(result.last_q, held, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(output.status().last_q, held, rtol=0, atol=1e-12)
+        again = output.stream(quintic_move(er50, np.array(held), er50.home))
         assert again.ok, again.message
     finally:
         states.stop()
@@ -320,11 +314,13 @@ def _long_move(model, start):
     return quintic_move(model, start, goal, rate_hz=1000.0, speed_fraction=0.02)
 
 
-def _holds_after(states, since_mono: float) -> list:
-    time.sleep(0.25)
-    later = [m["position"] for m in states.messages()
-             if m["received_mono"] > since_mono + 2 * PERIOD_S]
-    assert len(later) >= 5
+def _holds_after(states, stop: dict) -> list:
+    """Every state the controller stamped after the empty trajectory ``stop`` arrived holds
+    (stamps, not arrival at the recorder: a loaded recorder may lag, never reorder)."""
+    after_stop = stop["received_stamp_ns"]
+    later = [m["position"] for m in states.wait_for(
+        20, timeout_s=10, where=lambda m: m["stamp_ns"] > after_stop)]
+    assert len(later) >= 20, f"only {len(later)} states stamped after the stop in 10 s"
     assert all(q == later[0] for q in later), "the controller still moves"
     return later[0]
 
@@ -411,7 +407,7 @@ def test_the_controlling_process_killed_mid_motion_stops_the_controller(
         process.wait()
         received = controller.wait_for(2, timeout_s=5.0)
         assert [len(m["points"]) for m in received][1:] == [0], "no stop reached the controller"
-        _holds_after(states, received[1]["received_mono"])
+        _holds_after(states, received[1])
     finally:
         if process.poll() is None:
             process.kill()
