@@ -21,9 +21,9 @@ ROS2_VENV := .venv-ros2
 ROS2_STAMP := $(ROS2_VENV)/.ros2-packages
 ROS2_PACKAGES := "ros-rclpy[fastrtps]==9.1.2" ros-trajectory-msgs==5.5.1 ros-sensor-msgs==5.5.1 \
 	ros-std-msgs==5.5.1 ros-geometry-msgs==5.5.1 "numpy>=2.0,<2.5"
-KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/joint_ranges.py \
-	kinematics/kernel_cache.py kinematics/numeric_kernel.py kinematics/redundant.py \
-	motion/path_kernels.py motion/warm_kernels.py
+KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/ik_kernels.py \
+	kinematics/joint_ranges.py kinematics/kernel_cache.py kinematics/numeric_kernel.py \
+	kinematics/redundant_kernel.py motion/path_kernels.py motion/warm_kernels.py
 
 .PHONY: run test setup bench lint clean
 
@@ -50,7 +50,8 @@ $(ROS2_STAMP): Makefile
 	touch $@
 
 # Compile every numba kernel (IK, planner) for every shipped robot once, so the first
-# MoveL, replay or jog plans as fast as the later ones; again when a kernel changes.
+# MoveL, replay or jog plans as fast as the later ones, and the IK entry kernels ahead of
+# time (a one-shot CLI solve sets up no compiler); again when a kernel changes.
 $(KERNEL_STAMP): $(PYTHON_STAMP) $(KERNEL_SOURCES)
 	$(PY) -m motion.warm_kernels
 	@mkdir -p $(dir $@)

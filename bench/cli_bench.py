@@ -119,6 +119,10 @@ def main() -> None:
             "main.py fk": [PY, "main.py", "fk", "--joints", "0", "-90", "180", "0", "0", "0"],
             "main.py solve": [PY, "main.py", "solve", "--pose", "1443.5", "0", "1663", "0", "90",
                               "0"],
+            "main.py solve --robot leg": [PY, "main.py", "solve", "--robot", "leg", "--pose", "0",
+                                          "0", "-350"],
+            "main.py solve --robot panda": [PY, "main.py", "solve", "--robot", "panda", "--pose",
+                                            "385.4", "0", "623.4", "180", "0", "-45"],
             f"main.py solve --file ({args.rows} rows)": [PY, "main.py", "solve", "--file",
                                                          str(targets), "--out", str(out)],
         }

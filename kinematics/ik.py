@@ -15,7 +15,7 @@ import logging
 import numba
 import numpy as np
 
-from kinematics import analytic, explain, joint_ranges, redundant
+from kinematics import analytic, explain, ik_kernels, joint_ranges, redundant
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
 from kinematics.ik_result import (
     IKBatchResult,
@@ -42,7 +42,7 @@ def all_solutions(model, target, respect_limits: bool = True) -> np.ndarray:
             and target.flags.c_contiguous):
         call = model._single_call
         if call is not None:
-            q, status = analytic.solve_packed(call[4], target, respect_limits)
+            q, status = ik_kernels.solve_packed(call[4], target, respect_limits)
             if status == 0:
                 return q
     return solution_set_of(model, target, respect_limits).q
@@ -67,7 +67,7 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
         geometry, home, ranges, capacity, _ = model._single_call
         ref = home if q_ref is None else np.asarray(q_ref, float) + model._chain.offset
         label = -1 if branch is None else int(branch)
-        q, labels, within, status = analytic.solve_single(
+        q, labels, within, status = ik_kernels.solve_single(
             geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits,
             capacity)
         if status == 0:
@@ -85,7 +85,7 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
     else:
         theta, labels = _solve_numeric(model, targets, ref)
     capacity = theta.shape[1] * model._equivalents
-    found = joint_ranges.expand_batch(theta, labels, model._ranges, respect_limits, capacity)
+    found = ik_kernels.expand_batch(theta, labels, model._ranges, respect_limits, capacity)
     return solution_set(found, single)
 
 
@@ -235,9 +235,9 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int):
     chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
     args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
             model._ranges, respect_limits)
-    result = analytic.solve_batch(*args, raw * model._generic_equivalents, chunks)
+    result = ik_kernels.solve_batch(*args, raw * model._generic_equivalents, chunks)
     if result[3].min(initial=0) < 0:  # a solution on a one-turn range's limits: its twin too
-        result = analytic.solve_batch(*args, raw * model._equivalents, chunks)
+        result = ik_kernels.solve_batch(*args, raw * model._equivalents, chunks)
     return result
 
 

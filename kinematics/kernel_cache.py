@@ -26,18 +26,19 @@ KERNEL_SOURCES = ("kinematics/analytic/batch.py", "kinematics/analytic/layout.py
                   "kinematics/analytic/position.py", "kinematics/analytic/roots.py",
                   "kinematics/analytic/three_parallel.py", "kinematics/analytic/wrist.py",
                   "kinematics/joint_ranges.py", "kinematics/kernel_cache.py",
-                  "kinematics/numeric_kernel.py", "kinematics/redundant.py",
+                  "kinematics/numeric_kernel.py", "kinematics/redundant_kernel.py",
                   "motion/path_kernels.py")
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _kernel_cache_dir() -> Path:
+def kernel_cache_dir() -> Path:
+    """The directory of the current sources' compiled kernels (JIT cache and build)."""
     digest = hashlib.sha256(b"".join((ROOT / name).read_bytes() for name in KERNEL_SOURCES))
     return ROOT / ".numba-cache" / digest.hexdigest()[:16]
 
 
 if not os.environ.get("NUMBA_CACHE_DIR"):  # an explicit choice of the user's wins
-    numba.config.CACHE_DIR = str(_kernel_cache_dir())
+    numba.config.CACHE_DIR = str(kernel_cache_dir())
 
 
 def _skip_numba_blas_probe() -> None:

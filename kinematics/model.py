@@ -40,7 +40,8 @@ class RobotModel:
         self.max_accel = np.array([j.max_accel for j in spec.joints])
         self.home = spec.home.copy()
         self._chain = MdhChain.from_spec(spec)
-        self._ranges = np.vstack([self._chain.offset, self.limits.T])  # for the kernels
+        # For the kernels, C-ordered (the ahead-of-time ones take no other layout).
+        self._ranges = np.ascontiguousarray(np.vstack([self._chain.offset, self.limits.T]))
         lower, upper = self.limits[:, 0], self.limits[:, 1]
         self._equivalents = joint_ranges.equivalents_bound(lower, upper)
         # Room for the generic case first: less to allocate and fill for a large batch.

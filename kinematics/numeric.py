@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics import numeric_kernel
+from kinematics import ik_kernels, numeric_kernel
 from kinematics.chain import MdhChain
 
 RANDOM_SEEDS = 200
@@ -72,7 +72,7 @@ class NumericSolver:
         current = np.clip(np.asarray(q_current, float), self.lower, self.upper)
         seeds = np.vstack([current[None], self._seeds])
         s = self.settings
-        q, status, tried, used, _ = numeric_kernel.solve_seeds(
+        q, status, tried, used, _ = ik_kernels.solve_seeds(
             self.geometry, np.ascontiguousarray(target, dtype=float), seeds, self.lower,
             self.upper, self.rows, TOLERANCE, s.seed_iterations, s.budget)
         found = status == numeric_kernel.STATUS_FOUND
@@ -82,7 +82,7 @@ class NumericSolver:
     def polish(self, q, target) -> np.ndarray | None:
         """q refined by LM (Gauss-Newton near the target) to ``TOLERANCE``, within the ranges."""
         seed = np.clip(np.asarray(q, float), self.lower, self.upper)[None]
-        q, status, _, _, _ = numeric_kernel.solve_seeds(
+        q, status, _, _, _ = ik_kernels.solve_seeds(
             self.geometry, np.ascontiguousarray(target, dtype=float), seed, self.lower,
             self.upper, self.rows, TOLERANCE, POLISH_ITERATIONS, POLISH_ITERATIONS)
         return q if status == numeric_kernel.STATUS_FOUND else None

@@ -21,7 +21,8 @@ through the real entry points where they are cheap to reach:
   redundancy sweep's kernels (through the shipped 7-joint arm's IK).
 
 The kernels they call in turn are compiled with them. A kernel left
-uncompiled is an error here, so a new kernel cannot slip past setup.
+uncompiled is an error here, so a new kernel cannot slip past setup. Last, the IK
+entry kernels are compiled ahead of time (:mod:`kinematics.ik_kernels`).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import time
 
 import numpy as np
 
-from kinematics import analytic, joint_ranges, numeric_kernel, redundant
+from kinematics import analytic, ik_kernels, joint_ranges, numeric_kernel, redundant_kernel
 from kinematics.spec import robot_names
 from motion import path_kernels, retiming
 from motion.movel import plan_movel
@@ -42,7 +43,7 @@ ENTRY_KERNELS = (analytic.solve_batch, analytic.solve_single, analytic.solve_pac
                  analytic.solve_raw, joint_ranges.expand_batch,
                  path_kernels.track_branch, path_kernels.reachable_speed,
                  numeric_kernel.solve_seeds, numeric_kernel.polish_all,
-                 numeric_kernel.solve_each, numeric_kernel.solve_sequence, redundant.sweep)
+                 numeric_kernel.solve_each, numeric_kernel.solve_sequence, redundant_kernel.sweep)
 SEED = 3
 
 
@@ -103,6 +104,10 @@ def warm(names=None) -> dict[str, float]:
     missing = [kernel.__name__ for kernel in ENTRY_KERNELS if not kernel.signatures]
     if missing:
         raise RuntimeError(f"kernels not compiled by the warm-up: {', '.join(missing)}")
+    started = time.perf_counter()
+    if not ik_kernels.module_path().is_file():
+        ik_kernels.build()
+    seconds["IK entry kernels ahead of time"] = time.perf_counter() - started
     return seconds
 
 

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kinematics import analytic, redundant
+from kinematics import analytic, redundant_kernel
 from kinematics.chain import MdhChain
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
 from kinematics.joint_ranges import equivalents_bound
@@ -163,7 +163,7 @@ def test_the_frozen_rest_with_limits_is_its_in_range_part(robot, request):
     rng = np.random.default_rng(7)
     for q in rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(20, 7)):
         target = np.empty((4, 4))
-        redundant._inner_target(model.fk(q), q[f], f, fixed, target)
+        redundant_kernel._inner_target(model.fk(q), q[f], f, fixed, target)
         found = [analytic.solve_single(inner.geometry, target, inner.ranges[0].copy(), -1,
                                        inner.ranges, limits, capacity) for limits in (True, False)]
         (q_with, labels_with, _, _), (q_all, labels_all, within_all, _) = found

@@ -1,0 +1,221 @@
+"""The IK kernels that Python code calls, compiled ahead of time.
+
+numba's JIT sets its compiler up at a process's first kernel call, even when every
+kernel comes from the disk cache: about 50 MB and a few tenths of a second, a third
+of a one-shot ``python main.py solve``'s memory. ``make setup`` therefore also
+compiles the IK's entry kernels (closed form, numeric search, redundancy sweep,
+joint-range expansion), from the same sources, with numba's ahead-of-time compiler
+(:mod:`numba.pycc`) into an extension module in the kernel cache's directory
+(:mod:`kinematics.kernel_cache`): a change to any kernel source names a new
+directory, a change of the signatures here a new file, so a stale build is never
+loaded. Its functions run without numba's compiler, in generic x86-64 code (a
+checkout copied to another machine still runs; the host-tuned JIT is about 15 %
+faster per call).
+
+The compiled functions trust their arguments' types (a float32 or Fortran-ordered
+array would be misread, not refused), so the functions here pass every array through
+``np.ascontiguousarray(x, np.float64)`` (a no-op for the arrays the callers build) and
+every scalar through its type; all but the single call's :func:`solve_packed`, whose
+caller checks. Without the module (a checkout before setup) the JIT kernels run: the
+same code, the same results bit for bit (tests/test_ik_kernels.py). A batch spread
+over the cores (``chunks`` > 1) is always the JIT's: the ahead-of-time compiler has
+no parallel loops.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import logging
+import os
+import shutil
+import sysconfig
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from kinematics import analytic, joint_ranges, kernel_cache, numeric_kernel, redundant_kernel
+
+log = logging.getLogger(__name__)
+
+MODULE = "ik_kernels_aot"
+# The numeric solver's chain: (cos alpha, sin alpha, a, d, offset, pre, post).
+_CHAIN = "Tuple((f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1]))"
+# The redundancy sweep's fixed transforms: (left, right, outer, d, offset).
+_FIXED = "Tuple((f8[:, ::1], f8[:, ::1], f8[:, ::1], f8, f8))"
+# name: (the JIT kernel whose source is compiled, its one signature)
+_EXPORTS = {
+    "solve_packed": (analytic.solve_packed,
+                     "Tuple((f8[:, :], i8))(f8[::1], f8[:, ::1], b1)"),
+    "solve_single": (analytic.solve_single,
+                     "Tuple((f8[:, :], i8[:], b1[:], i8))"
+                     "(f8[::1], f8[:, ::1], f8[::1], i8, f8[:, ::1], b1, i8)"),
+    "solve_batch": (analytic.solve_batch,
+                    "Tuple((f8[:, :, ::1], i8[:, ::1], b1[:, ::1], i8[::1]))"
+                    "(f8[::1], f8[:, :, ::1], f8[::1], i8, f8[:, ::1], b1, i8, i8)"),
+    "expand_batch": (joint_ranges.expand_batch,
+                     "Tuple((f8[:, :, ::1], i8[:, ::1], b1[:, ::1], i8[::1]))"
+                     "(f8[:, :, ::1], i8[:, ::1], f8[:, ::1], b1, i8)"),
+    "solve_seeds": (numeric_kernel.solve_seeds,
+                    f"Tuple((f8[::1], i8, i8, i8, f8))({_CHAIN}, f8[:, ::1], f8[:, ::1], "
+                    "f8[::1], f8[::1], i8, f8, i8, i8)"),
+    "polish_all": (numeric_kernel.polish_all,
+                   f"void({_CHAIN}, f8[:, :, ::1], f8[:, :, ::1], i8[:, ::1], f8[::1], "
+                   "f8[::1], i8, f8, i8)"),
+    "solve_each": (numeric_kernel.solve_each,
+                   f"f8[:, ::1]({_CHAIN}, f8[:, :, ::1], f8[::1], f8[::1], f8[::1], i8, f8, i8)"),
+    "solve_sequence": (numeric_kernel.solve_sequence,
+                       f"Tuple((f8[:, ::1], i8))({_CHAIN}, f8[:, :, ::1], f8[::1], f8[::1], "
+                       "f8[::1], i8, f8, i8)"),
+    "sweep": (redundant_kernel.sweep,
+              f"Tuple((f8[:, :, ::1], f8[:, ::1]))(f8[::1], f8[:, ::1], i8, b1, i8[::1], i8, "
+              f"{_FIXED}, f8[:, :, ::1], f8[::1], f8, f8[::1], f8[::1], f8[::1], f8, f8)"),
+}
+
+
+def module_path() -> Path:
+    """Where setup puts the compiled module for the current kernel sources and signatures."""
+    signatures = hashlib.sha256(repr(sorted((name, signature) for name, (_, signature)
+                                            in _EXPORTS.items())).encode()).hexdigest()[:12]
+    name = f"{MODULE}-{signatures}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    return kernel_cache.kernel_cache_dir() / name
+
+
+def build() -> Path:
+    """Compile the module (a few seconds); replaces an older build of the same sources
+    atomically, so a process loading it meanwhile sees the old file or the new one."""
+    from numba.pycc import CC  # the compiler only here: loading the module needs none
+
+    target = module_path()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=".aot-", dir=target.parent))
+    try:
+        cc = CC(MODULE)
+        cc.output_dir = str(work)
+        cc.verbose = False
+        for name, (kernel, signature) in _EXPORTS.items():
+            cc.export(name, signature)(kernel.py_func)
+        cc.compile()
+        built = work / (MODULE + sysconfig.get_config_var("EXT_SUFFIX"))
+        os.replace(built, target)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return target
+
+
+def _load():
+    path = module_path()
+    if not path.is_file():
+        return None
+    loader = importlib.machinery.ExtensionFileLoader(MODULE, str(path))
+    spec = importlib.util.spec_from_file_location(MODULE, path, loader=loader)
+    try:
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
+    except ImportError as error:  # built for another NumPy, say: the JIT serves
+        log.warning("the IK kernels built ahead of time do not load (%s); using the JIT", error)
+        return None
+    return module
+
+
+_compiled = _load()
+AHEAD_OF_TIME = _compiled is not None
+
+
+def _kernel(name: str):
+    """The compiled function, or the JIT kernel of the same source."""
+    return getattr(_compiled, name) if AHEAD_OF_TIME else _EXPORTS[name][0]
+
+
+def _array(x) -> np.ndarray:
+    return np.ascontiguousarray(x, np.float64)
+
+
+def _labels(x) -> np.ndarray:
+    return np.ascontiguousarray(x, np.int64)
+
+
+def _chain(geometry) -> tuple:
+    return tuple(_array(part) for part in geometry)
+
+
+_solve_packed = _kernel("solve_packed")
+_solve_single = _kernel("solve_single")
+_solve_batch = _kernel("solve_batch")
+_expand_batch = _kernel("expand_batch")
+_solve_seeds = _kernel("solve_seeds")
+_polish_all = _kernel("polish_all")
+_solve_each = _kernel("solve_each")
+_solve_sequence = _kernel("solve_sequence")
+_sweep = _kernel("sweep")
+
+
+def solve_packed(packed, target, respect_limits: bool):
+    """:func:`kinematics.analytic.batch.solve_packed`: (q, status) of one (4, 4) target.
+
+    The one function here that converts nothing, for the single call's speed (the two
+    conversions cost a sixth of it): ``packed`` comes from ``pack_single``, and
+    :func:`kinematics.ik.all_solutions` calls it only for a C-ordered float64 (4, 4) array."""
+    return _solve_packed(packed, target, respect_limits)
+
+
+def solve_single(geometry, target, ref, branch, ranges, respect_limits, capacity):
+    """:func:`kinematics.analytic.batch.solve_single`: (q, labels, within, status)."""
+    return _solve_single(_array(geometry), _array(target), _array(ref), int(branch),
+                                _array(ranges), bool(respect_limits), int(capacity))
+
+
+def solve_batch(geometry, targets, ref, branch, ranges, respect_limits, capacity, chunks):
+    """:func:`kinematics.analytic.batch.solve_batch`: (q, labels, within, counts)."""
+    kernel = _solve_batch if chunks <= 1 else analytic.solve_batch
+    return kernel(_array(geometry), _array(targets), _array(ref), int(branch), _array(ranges),
+                  bool(respect_limits), int(capacity), int(chunks))
+
+
+def expand_batch(theta, labels, ranges, respect_limits, capacity):
+    """:func:`kinematics.joint_ranges.expand_batch`: (q, labels, within, counts)."""
+    return _expand_batch(_array(theta), _labels(labels), _array(ranges), bool(respect_limits),
+                         int(capacity))
+
+
+def solve_seeds(geometry, target, seeds, lower, upper, rows, tolerance, seed_iterations,
+                budget):
+    """:func:`kinematics.numeric_kernel.solve_seeds`: (q, status, tried, used, error)."""
+    return _solve_seeds(_chain(geometry), _array(target), _array(seeds), _array(lower),
+                        _array(upper), int(rows), float(tolerance), int(seed_iterations),
+                        int(budget))
+
+
+def polish_all(geometry, targets, q, labels, lower, upper, rows, tolerance, iterations):
+    """:func:`kinematics.numeric_kernel.polish_all`, in place: ``q`` and ``labels`` must be
+    C-ordered float64 and int64 already (a copy would take the results)."""
+    if not (q.dtype == np.float64 and q.flags.c_contiguous and labels.dtype == np.int64
+            and labels.flags.c_contiguous):
+        raise TypeError("polish_all refines q and labels in place: C-ordered float64, int64")
+    _polish_all(_chain(geometry), _array(targets), q, labels, _array(lower), _array(upper),
+                int(rows), float(tolerance), int(iterations))
+
+
+def solve_each(geometry, targets, seed, lower, upper, rows, tolerance, iterations):
+    """:func:`kinematics.numeric_kernel.solve_each`: q (N, n), NaN where not converged."""
+    return _solve_each(_chain(geometry), _array(targets), _array(seed), _array(lower),
+                       _array(upper), int(rows), float(tolerance), int(iterations))
+
+
+def solve_sequence(geometry, targets, start, lower, upper, rows, tolerance, iterations):
+    """:func:`kinematics.numeric_kernel.solve_sequence`: (q (N, n), first unsolved index)."""
+    return _solve_sequence(_chain(geometry), _array(targets), _array(start), _array(lower),
+                           _array(upper), int(rows), float(tolerance), int(iterations))
+
+
+def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, targets, grid,
+          step, ref_inner, q_ref, weight, lower_f, upper_f):
+    """:func:`kinematics.redundant_kernel.sweep`: (q (N, 8, 7), cost (N, 8))."""
+    left, right, outer, d_f, offset_f = fixed
+    return _sweep(_array(geometry), _array(ranges), int(capacity), bool(respect_limits),
+                  _labels(joints), int(frozen),
+                  (_array(left), _array(right), _array(outer), float(d_f), float(offset_f)),
+                  _array(targets), _array(grid), float(step), _array(ref_inner), _array(q_ref),
+                  _array(weight), float(lower_f), float(upper_f))
