@@ -24,6 +24,7 @@ no parallel loops.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -32,6 +33,7 @@ import os
 import shutil
 import sysconfig
 import tempfile
+import types
 from pathlib import Path
 
 import numpy as np
@@ -120,13 +122,24 @@ def _load():
     return module
 
 
-_compiled = _load()
-AHEAD_OF_TIME = _compiled is not None
+# What the functions below call: the compiled module's functions, or the JIT kernels.
+_active = types.SimpleNamespace()
 
 
-def _kernel(name: str):
-    """The compiled function, or the JIT kernel of the same source."""
-    return getattr(_compiled, name) if AHEAD_OF_TIME else _EXPORTS[name][0]
+def _bind(module) -> None:
+    for name, (jit, _) in _EXPORTS.items():
+        setattr(_active, name, jit if module is None else getattr(module, name))
+
+
+@contextlib.contextmanager
+def jit_kernels():
+    """The JIT kernels inside the block, whether or not a build was loaded (the warm-up
+    compiles them all: the fallback, and the parallel batch's callees)."""
+    _bind(None)
+    try:
+        yield
+    finally:
+        _bind(_compiled)
 
 
 def _array(x) -> np.ndarray:
@@ -141,15 +154,9 @@ def _chain(geometry) -> tuple:
     return tuple(_array(part) for part in geometry)
 
 
-_solve_packed = _kernel("solve_packed")
-_solve_single = _kernel("solve_single")
-_solve_batch = _kernel("solve_batch")
-_expand_batch = _kernel("expand_batch")
-_solve_seeds = _kernel("solve_seeds")
-_polish_all = _kernel("polish_all")
-_solve_each = _kernel("solve_each")
-_solve_sequence = _kernel("solve_sequence")
-_sweep = _kernel("sweep")
+_compiled = _load()
+AHEAD_OF_TIME = _compiled is not None  # setup's build was loaded
+_bind(_compiled)
 
 
 def solve_packed(packed, target, respect_limits: bool):
@@ -158,34 +165,34 @@ def solve_packed(packed, target, respect_limits: bool):
     The one function here that converts nothing, for the single call's speed (the two
     conversions cost a sixth of it): ``packed`` comes from ``pack_single``, and
     :func:`kinematics.ik.all_solutions` calls it only for a C-ordered float64 (4, 4) array."""
-    return _solve_packed(packed, target, respect_limits)
+    return _active.solve_packed(packed, target, respect_limits)
 
 
 def solve_single(geometry, target, ref, branch, ranges, respect_limits, capacity):
     """:func:`kinematics.analytic.batch.solve_single`: (q, labels, within, status)."""
-    return _solve_single(_array(geometry), _array(target), _array(ref), int(branch),
+    return _active.solve_single(_array(geometry), _array(target), _array(ref), int(branch),
                                 _array(ranges), bool(respect_limits), int(capacity))
 
 
 def solve_batch(geometry, targets, ref, branch, ranges, respect_limits, capacity, chunks):
     """:func:`kinematics.analytic.batch.solve_batch`: (q, labels, within, counts)."""
-    kernel = _solve_batch if chunks <= 1 else analytic.solve_batch
+    kernel = _active.solve_batch if chunks <= 1 else analytic.solve_batch
     return kernel(_array(geometry), _array(targets), _array(ref), int(branch), _array(ranges),
                   bool(respect_limits), int(capacity), int(chunks))
 
 
 def expand_batch(theta, labels, ranges, respect_limits, capacity):
     """:func:`kinematics.joint_ranges.expand_batch`: (q, labels, within, counts)."""
-    return _expand_batch(_array(theta), _labels(labels), _array(ranges), bool(respect_limits),
-                         int(capacity))
+    return _active.expand_batch(_array(theta), _labels(labels), _array(ranges),
+                                bool(respect_limits), int(capacity))
 
 
 def solve_seeds(geometry, target, seeds, lower, upper, rows, tolerance, seed_iterations,
                 budget):
     """:func:`kinematics.numeric_kernel.solve_seeds`: (q, status, tried, used, error)."""
-    return _solve_seeds(_chain(geometry), _array(target), _array(seeds), _array(lower),
-                        _array(upper), int(rows), float(tolerance), int(seed_iterations),
-                        int(budget))
+    return _active.solve_seeds(_chain(geometry), _array(target), _array(seeds), _array(lower),
+                               _array(upper), int(rows), float(tolerance), int(seed_iterations),
+                               int(budget))
 
 
 def polish_all(geometry, targets, q, labels, lower, upper, rows, tolerance, iterations):
@@ -194,28 +201,30 @@ def polish_all(geometry, targets, q, labels, lower, upper, rows, tolerance, iter
     if not (q.dtype == np.float64 and q.flags.c_contiguous and labels.dtype == np.int64
             and labels.flags.c_contiguous):
         raise TypeError("polish_all refines q and labels in place: C-ordered float64, int64")
-    _polish_all(_chain(geometry), _array(targets), q, labels, _array(lower), _array(upper),
-                int(rows), float(tolerance), int(iterations))
+    _active.polish_all(_chain(geometry), _array(targets), q, labels, _array(lower),
+                       _array(upper), int(rows), float(tolerance), int(iterations))
 
 
 def solve_each(geometry, targets, seed, lower, upper, rows, tolerance, iterations):
     """:func:`kinematics.numeric_kernel.solve_each`: q (N, n), NaN where not converged."""
-    return _solve_each(_chain(geometry), _array(targets), _array(seed), _array(lower),
-                       _array(upper), int(rows), float(tolerance), int(iterations))
+    return _active.solve_each(_chain(geometry), _array(targets), _array(seed), _array(lower),
+                              _array(upper), int(rows), float(tolerance), int(iterations))
 
 
 def solve_sequence(geometry, targets, start, lower, upper, rows, tolerance, iterations):
     """:func:`kinematics.numeric_kernel.solve_sequence`: (q (N, n), first unsolved index)."""
-    return _solve_sequence(_chain(geometry), _array(targets), _array(start), _array(lower),
-                           _array(upper), int(rows), float(tolerance), int(iterations))
+    return _active.solve_sequence(_chain(geometry), _array(targets), _array(start),
+                                  _array(lower), _array(upper), int(rows), float(tolerance),
+                                  int(iterations))
 
 
 def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, targets, grid,
           step, ref_inner, q_ref, weight, lower_f, upper_f):
     """:func:`kinematics.redundant_kernel.sweep`: (q (N, 8, 7), cost (N, 8))."""
     left, right, outer, d_f, offset_f = fixed
-    return _sweep(_array(geometry), _array(ranges), int(capacity), bool(respect_limits),
-                  _labels(joints), int(frozen),
-                  (_array(left), _array(right), _array(outer), float(d_f), float(offset_f)),
-                  _array(targets), _array(grid), float(step), _array(ref_inner), _array(q_ref),
-                  _array(weight), float(lower_f), float(upper_f))
+    return _active.sweep(_array(geometry), _array(ranges), int(capacity), bool(respect_limits),
+                         _labels(joints), int(frozen),
+                         (_array(left), _array(right), _array(outer), float(d_f),
+                          float(offset_f)),
+                         _array(targets), _array(grid), float(step), _array(ref_inner),
+                         _array(q_ref), _array(weight), float(lower_f), float(upper_f))

@@ -92,15 +92,16 @@ def warm_poe() -> None:
 def warm(names=None) -> dict[str, float]:
     """Compile (or load from the cache) every kernel for every robot; seconds per step."""
     seconds = {}
-    for name in robot_names() if names is None else names:
+    with ik_kernels.jit_kernels():  # the JIT's cache complete, whether or not a build exists
+        for name in robot_names() if names is None else names:
+            started = time.perf_counter()
+            warm_robot(load_robot(name))
+            seconds[name] = time.perf_counter() - started
         started = time.perf_counter()
-        warm_robot(load_robot(name))
-        seconds[name] = time.perf_counter() - started
-    started = time.perf_counter()
-    warm_retiming()
-    warm_expansion()
-    warm_poe()
-    seconds["planner and numeric kernels"] = time.perf_counter() - started
+        warm_retiming()
+        warm_expansion()
+        warm_poe()
+        seconds["planner and numeric kernels"] = time.perf_counter() - started
     missing = [kernel.__name__ for kernel in ENTRY_KERNELS if not kernel.signatures]
     if missing:
         raise RuntimeError(f"kernels not compiled by the warm-up: {', '.join(missing)}")

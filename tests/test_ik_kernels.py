@@ -55,7 +55,7 @@ def _compare_kernels(patch) -> collections.Counter:
         return both
 
     for name, (jit, _) in ik_kernels._EXPORTS.items():
-        patch.setattr(ik_kernels, f"_{name}",
+        patch.setattr(ik_kernels._active, name,
                       comparing(name, getattr(ik_kernels._compiled, name), jit))
     return calls
 
