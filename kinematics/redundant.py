@@ -13,10 +13,13 @@ For a target, the frozen joint takes a grid of values over its range plus
 the reference configuration's own value; every 6R solution of every sample is
 a solution of the 7R arm, exact up to rounding. For each branch of the 6R
 solver the sample nearest the reference joints (weighted joint distance) is
-kept, then the frozen value is refined on a finer grid around each in-limit
-branch's own nearest one, twice, and once more around the nearest of all; all of
-it in one compiled loop (:func:`kinematics.redundant_kernel.sweep`). What is returned is at
-most one solution per branch, inside the limits where possible, plus what a
+kept. Windows of a branch's limits narrower than the grid's step are looked for
+where its excess over the limits has a local minimum (and the whole range again,
+finer, when no sample is within the limits: the 6R rest may reach the target only
+in a narrow window). Then the frozen value is refined on a finer grid around each
+in-limit branch's own nearest one, twice, and once more around the nearest ones;
+all of it in one compiled loop (:func:`kinematics.redundant_kernel.sweep`). What
+is returned is at most one solution per branch, inside the limits where possible, plus what a
 local LM search from the reference joints finds (:func:`solve_batch`): near
 the edge of a branch's self-motion the other joints change like the square
 root of the swept one, and a grid cannot get as near the reference as that.
@@ -116,7 +119,7 @@ class RedundantSolver:
         q_ref = np.ascontiguousarray(q_ref, dtype=float)
         inner, f = self.inner, self.inner.frozen
         ref_inner = q_ref[inner.joints] + inner.ranges[0]
-        grid = np.append(self._grid, min(max(q_ref[f], self.lower[f]), self.upper[f]))
+        grid = np.sort(np.append(self._grid, min(max(q_ref[f], self.lower[f]), self.upper[f])))
         fixed = (inner.left, inner.right, inner.outer, self.chain.d[f], self.chain.offset[f])
         q, cost = ik_kernels.sweep(inner.geometry, inner.ranges, self._capacity, respect_limits,
                         inner.joints, f, fixed, targets, grid, self._step, ref_inner, q_ref,

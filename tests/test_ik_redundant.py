@@ -259,6 +259,27 @@ def test_ik_is_as_near_as_a_dense_sweep(panda):
     assert max(excess) < 0.01, sorted(excess)[-5:]
 
 
+def test_windows_of_the_limits_between_grid_samples_are_found(panda):
+    """Far current joints, where a branch is within its limits only in windows of the
+    swept joint narrower than the grid's 10.7 deg step, or the 6R rest reaches the target
+    only in one: the window is searched for, not left to the local search. Before, 12 of
+    these 400 targets were more than 1 % farther than the dense sweep's best; now 3."""
+    dense = dense_sweep(panda)
+    rng = np.random.default_rng(1)
+    lower, upper = panda.limits[:, 0], panda.limits[:, 1]
+    farther = []
+    for k in range(400):
+        q_current, q_goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        target = panda.fk(q_goal)
+        result = panda.ik(target, q_current=q_current)
+        found, _, within_dense = dense.solve(target, q_current)
+        best = min([panda.joint_distance(q, q_current) for q, ok in
+                    zip(found[0], within_dense[0], strict=True) if ok] or [np.inf])
+        if panda.joint_distance(result.q, q_current) > 1.01 * best:
+            farther.append(k)
+    assert len(farther) <= 4, farther
+
+
 @settings(derandomize=True, max_examples=40, deadline=None)
 @given(fractions=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
        nudge=st.lists(st.floats(-0.2, 0.2), min_size=7, max_size=7))
