@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from kinematics import analytic  # noqa: E402
+from kinematics import analytic, ik_kernels  # noqa: E402
 from robot_model import load_robot  # noqa: E402
 from tests.robot_files import ur5_joints, write_robot  # noqa: E402
 
@@ -124,6 +124,9 @@ def main() -> None:
     rows = []
 
     single = closed_form_rows("ER50", er50, targets, rows)
+    with ik_kernels.jit_kernels():  # the same call on the JIT kernel: what the build costs
+        er50.ik_all(targets[0])
+        jit_single = closed_form_rows("ER50 JIT kernel:", er50, targets, rows)
 
     # py-opw-kinematics: all branches, no joint limits, degrees in its own joint zero.
     opw = py_opw_kinematics.Robot(py_opw_kinematics.KinematicModel(**OPW_ER50))._robot
@@ -191,7 +194,8 @@ def main() -> None:
     print_table(rows, header)
     print(f"ER50 single all-branch call / py-opw-kinematics inverse: {single / opw_median:.2f} "
           f"(goal <= 1); / EAIK: {single / eaik_er50:.2f}; toolbox ik_LM / ours: "
-          f"{lm_median / single:.1f}x")
+          f"{lm_median / single:.1f}x; the kernel built ahead of time / the JIT's: "
+          f"{single / jit_single:.2f}")
     print_batch_rounds(batch_rounds, len(poses))
     print(f"ER50 batch: {batch_per_pose:.2f} us per pose, the best round's parallel median "
           "(goal <= 1 us)")

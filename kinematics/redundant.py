@@ -19,9 +19,9 @@ finer, when no sample is within the limits: the 6R rest may reach the target onl
 in a narrow window). Then the frozen value is refined on a finer grid around each
 in-limit branch's own nearest one, twice, and once more around the nearest ones;
 all of it in one compiled loop (:func:`kinematics.redundant_kernel.sweep`). What
-is returned is at most one solution per branch, inside the limits where possible, plus what a
-local LM search from the reference joints finds (:func:`solve_batch`): near
-the edge of a branch's self-motion the other joints change like the square
+is returned is at most one solution per branch, inside the limits where possible,
+plus what a local LM search from the reference joints finds (:func:`solve_batch`):
+near the edge of a branch's self-motion the other joints change like the square
 root of the swept one, and a grid cannot get as near the reference as that.
 """
 
@@ -121,9 +121,10 @@ class RedundantSolver:
         ref_inner = q_ref[inner.joints] + inner.ranges[0]
         grid = np.sort(np.append(self._grid, min(max(q_ref[f], self.lower[f]), self.upper[f])))
         fixed = (inner.left, inner.right, inner.outer, self.chain.d[f], self.chain.offset[f])
-        q, cost = ik_kernels.sweep(inner.geometry, inner.ranges, self._capacity, respect_limits,
-                        inner.joints, f, fixed, targets, grid, self._step, ref_inner, q_ref,
-                        self.weight, self.lower[f], self.upper[f])
+        q, cost = ik_kernels.sweep(inner.geometry, inner.ranges, self._capacity,
+                                   respect_limits, inner.joints, f, fixed, targets, grid,
+                                   self._step, ref_inner, q_ref, self.weight, self.lower[f],
+                                   self.upper[f])
         present = np.isfinite(cost)
         labels = np.where(present, np.arange(analytic.MAX_ARM_SOLUTIONS), -1)
         return q, labels, present & (cost < OUTSIDE_COST)
@@ -161,12 +162,12 @@ def solve_batch(solver: RedundantSolver, numeric, targets, q_ref, respect_limits
     # The closed form is exact to rounding; Gauss-Newton on the full chain takes what
     # rounding left below the tolerance (unbounded here: the sweep kept the ranges).
     ik_kernels.polish_all(numeric.geometry, targets, q, labels, -UNBOUNDED, UNBOUNDED, 6,
-                              numeric_settings.TOLERANCE, numeric_settings.POLISH_ITERATIONS)
+                          numeric_settings.TOLERANCE, numeric_settings.POLISH_ITERATIONS)
     within &= labels >= 0
     extra = ik_kernels.solve_each(numeric.geometry, targets,
-                                      np.ascontiguousarray(q_ref, dtype=float), numeric.lower,
-                                      numeric.upper, 6, numeric_settings.TOLERANCE,
-                                      LOCAL_ITERATIONS)[:, None]
+                                  np.ascontiguousarray(q_ref, dtype=float), numeric.lower,
+                                  numeric.upper, 6, numeric_settings.TOLERANCE,
+                                  LOCAL_ITERATIONS)[:, None]
     for p in np.flatnonzero(~within.any(axis=1) & np.isnan(extra[:, 0, 0])):
         outcome = numeric.solve(targets[p], q_ref)
         if outcome.q is not None:

@@ -72,5 +72,10 @@ def test_the_windows_program_publishes_and_waits_on_ros(ros_master, tmp_path):
         listener.terminate()
         listener.wait(timeout=5)
     messages = [json.loads(line) for line in heard.read_text().splitlines()][1:]
-    assert [(m["topic"], m["data"]) for m in messages] == [
-        ("/io/clamp", 1), ("/io/arc", 4), ("/io/arc", 0), ("/io/clamp", 0)]
+    # In order on each topic; ROS does not order messages across topics (each has its own
+    # connection: a CI run heard the clamp's 0 before the arc's), so the program's order is
+    # the events' above and only the per-topic sequences are the transport's to keep.
+    by_topic = {}
+    for message in messages:
+        by_topic.setdefault(message["topic"], []).append(message["data"])
+    assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
