@@ -4,7 +4,7 @@ For each target, the frozen end joint takes a grid of values; at each, the 6R re
 solved in closed form (:func:`kinematics.analytic.batch.solve_pose`) and, per branch,
 the full solution nearest the reference joints is kept; then finer grids around each
 in-limit branch's nearest value and around windows of the limits the grid may have
-stepped over, and once more around the nearest of all.
+stepped over, and once more around the nearest ones.
 """
 
 from __future__ import annotations
