@@ -9,8 +9,8 @@ joint-range expansion), from the same sources, with numba's ahead-of-time compil
 (:mod:`kinematics.kernel_cache`): a change to any kernel source names a new
 directory, a change of the signatures here a new file, so a stale build is never
 loaded. Its functions run without numba's compiler, in generic x86-64 code (a
-checkout copied to another machine still runs; the host-tuned JIT is about 15 %
-faster per call).
+checkout copied to another machine still runs; the host-tuned JIT's single call
+is about 1.18 times faster, bench/ik_bench.py).
 
 The compiled functions trust their arguments' types (a float32 or Fortran-ordered
 array would be misread, not refused), so the functions here pass every array through
