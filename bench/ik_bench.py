@@ -195,7 +195,8 @@ def main() -> None:
     print(f"ER50 single all-branch call / py-opw-kinematics inverse: {single / opw_median:.2f} "
           f"(goal <= 1); / EAIK: {single / eaik_er50:.2f}; toolbox ik_LM / ours: "
           f"{lm_median / single:.1f}x; the kernel built ahead of time / the JIT's: "
-          f"{single / jit_single:.2f}")
+          f"{single / jit_single:.2f}"
+          + ("" if ik_kernels.AHEAD_OF_TIME else " (no build loaded: run make setup)"))
     print_batch_rounds(batch_rounds, len(poses))
     print(f"ER50 batch: {batch_per_pose:.2f} us per pose, the best round's parallel median "
           "(goal <= 1 us)")

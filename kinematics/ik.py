@@ -63,16 +63,18 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
     """Every distinct solution with branch labels and in-limit flags (see
     :meth:`RobotModel.ik_all_detailed`)."""
     targets, single = model.as_targets(target)
+    if q_ref is not None:
+        q_ref = model.check_joints(q_ref, "reference joints")
     if single and model._single_call is not None:
         geometry, home, ranges, capacity, _ = model._single_call
-        ref = home if q_ref is None else np.asarray(q_ref, float) + model._chain.offset
+        ref = home if q_ref is None else q_ref + model._chain.offset
         label = -1 if branch is None else int(branch)
         q, labels, within, status = ik_kernels.solve_single(
             geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits,
             capacity)
         if status == 0:
             return IKSolutionSet(q, labels, within, np.array(len(q)))
-    ref = model.home if q_ref is None else np.asarray(q_ref, float)
+    ref = model.home if q_ref is None else q_ref
     if model.ik_method.closed_form:
         label = -1 if branch is None else int(branch)
         return solution_set(_closed_form(model, targets, ref, respect_limits, label), single)

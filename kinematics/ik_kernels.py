@@ -28,14 +28,18 @@ import contextlib
 import hashlib
 import importlib.machinery
 import importlib.util
+import inspect
 import logging
 import os
 import shutil
+import subprocess
+import sys
 import sysconfig
 import tempfile
 import types
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from kinematics import analytic, joint_ranges, kernel_cache, numeric_kernel, redundant_kernel
@@ -78,11 +82,30 @@ _EXPORTS = {
 
 
 def module_path() -> Path:
-    """Where setup puts the compiled module for the current kernel sources and signatures."""
-    signatures = hashlib.sha256(repr(sorted((name, signature) for name, (_, signature)
-                                            in _EXPORTS.items())).encode()).hexdigest()[:12]
-    name = f"{MODULE}-{signatures}{sysconfig.get_config_var('EXT_SUFFIX')}"
+    """Where setup puts the compiled module: in the directory of the current kernel
+    sources, named by the exports (names, kernels, signatures) and the versions of numba
+    and NumPy it was compiled with."""
+    exports = sorted((name, f"{kernel.__module__}.{kernel.__name__}", signature)
+                     for name, (kernel, signature) in _EXPORTS.items())
+    key = hashlib.sha256(repr((exports, numba.__version__, np.__version__)).encode())
+    name = f"{MODULE}-{key.hexdigest()[:12]}{sysconfig.get_config_var('EXT_SUFFIX')}"
     return kernel_cache.kernel_cache_dir() / name
+
+
+def _entry(kernel):
+    """A one-line function calling ``kernel``, to export in its place: pycc compiles an
+    exported body with Python's error model (a division by zero raises), whatever the
+    kernel's decorator says, while the kernels it calls keep their own flags. A parallel
+    kernel is the exception: called, it would link numba's threading layer, which the
+    module does not carry; its own body is exported, compiled serially (``prange`` is
+    ``range`` there), and divides only by ``chunks`` on the parallel branch, which the
+    functions below never send it."""
+    if kernel.targetoptions.get("parallel"):
+        return kernel.py_func
+    arguments = ", ".join(inspect.signature(kernel.py_func).parameters)
+    namespace = {"kernel": kernel}
+    exec(f"def entry({arguments}):\n    return kernel({arguments})\n", namespace)
+    return namespace["entry"]
 
 
 def build() -> Path:
@@ -98,7 +121,7 @@ def build() -> Path:
         cc.output_dir = str(work)
         cc.verbose = False
         for name, (kernel, signature) in _EXPORTS.items():
-            cc.export(name, signature)(kernel.py_func)
+            cc.export(name, signature)(_entry(kernel))
         cc.compile()
         built = work / (MODULE + sysconfig.get_config_var("EXT_SUFFIX"))
         os.replace(built, target)
@@ -122,6 +145,14 @@ def _load():
     return module
 
 
+def loads() -> bool:
+    """Whether a fresh process loads the build (this one loaded, or failed to load, the
+    file that was there at its import)."""
+    code = "from kinematics import ik_kernels; raise SystemExit(not ik_kernels.AHEAD_OF_TIME)"
+    return subprocess.run([sys.executable, "-c", code], cwd=kernel_cache.ROOT,
+                          timeout=120).returncode == 0
+
+
 # What the functions below call: the compiled module's functions, or the JIT kernels.
 _active = types.SimpleNamespace()
 
@@ -133,29 +164,37 @@ def _bind(module) -> None:
 
 @contextlib.contextmanager
 def jit_kernels():
-    """The JIT kernels inside the block, whether or not a build was loaded (the warm-up
-    compiles them all: the fallback, and the parallel batch's callees)."""
+    """The JIT kernels inside the block, whether or not a build was loaded, for every
+    thread of the process (the warm-up compiles them all, and the benchmarks compare):
+    setup and measurement, not for a process that solves on other threads meanwhile."""
+    before = dict(vars(_active))
     _bind(None)
     try:
         yield
     finally:
-        _bind(_compiled)
+        vars(_active).update(before)
 
 
-def _array(x) -> np.ndarray:
-    return np.ascontiguousarray(x, np.float64)
+def _array(x, ndim: int, dtype=np.float64) -> np.ndarray:
+    """``x`` as the C-ordered array of ``dtype`` and ``ndim`` dimensions a compiled
+    function reads (the wrong number of dimensions would be misread too: refused)."""
+    x = np.ascontiguousarray(x, dtype)
+    if x.ndim != ndim:
+        raise ValueError(f"an IK kernel takes a {ndim}-D array here, got shape {x.shape}")
+    return x
 
 
-def _labels(x) -> np.ndarray:
-    return np.ascontiguousarray(x, np.int64)
+def _labels(x, ndim: int) -> np.ndarray:
+    return _array(x, ndim, np.int64)
 
 
 def _chain(geometry) -> tuple:
-    return tuple(_array(part) for part in geometry)
+    *vectors, pre, post = geometry
+    return (*(_array(v, 1) for v in vectors), _array(pre, 2), _array(post, 2))
 
 
 _compiled = _load()
-AHEAD_OF_TIME = _compiled is not None  # setup's build was loaded
+AHEAD_OF_TIME = _compiled is not None  # setup's build was loaded (none, or it did not load)
 _bind(_compiled)
 
 
@@ -170,61 +209,65 @@ def solve_packed(packed, target, respect_limits: bool):
 
 def solve_single(geometry, target, ref, branch, ranges, respect_limits, capacity):
     """:func:`kinematics.analytic.batch.solve_single`: (q, labels, within, status)."""
-    return _active.solve_single(_array(geometry), _array(target), _array(ref), int(branch),
-                                _array(ranges), bool(respect_limits), int(capacity))
+    return _active.solve_single(_array(geometry, 1), _array(target, 2), _array(ref, 1),
+                                int(branch), _array(ranges, 2), bool(respect_limits),
+                                int(capacity))
 
 
 def solve_batch(geometry, targets, ref, branch, ranges, respect_limits, capacity, chunks):
     """:func:`kinematics.analytic.batch.solve_batch`: (q, labels, within, counts)."""
     kernel = _active.solve_batch if chunks <= 1 else analytic.solve_batch
-    return kernel(_array(geometry), _array(targets), _array(ref), int(branch), _array(ranges),
-                  bool(respect_limits), int(capacity), int(chunks))
+    return kernel(_array(geometry, 1), _array(targets, 3), _array(ref, 1), int(branch),
+                  _array(ranges, 2), bool(respect_limits), int(capacity), int(chunks))
 
 
 def expand_batch(theta, labels, ranges, respect_limits, capacity):
     """:func:`kinematics.joint_ranges.expand_batch`: (q, labels, within, counts)."""
-    return _active.expand_batch(_array(theta), _labels(labels), _array(ranges),
+    return _active.expand_batch(_array(theta, 3), _labels(labels, 2), _array(ranges, 2),
                                 bool(respect_limits), int(capacity))
 
 
 def solve_seeds(geometry, target, seeds, lower, upper, rows, tolerance, seed_iterations,
                 budget):
     """:func:`kinematics.numeric_kernel.solve_seeds`: (q, status, tried, used, error)."""
-    return _active.solve_seeds(_chain(geometry), _array(target), _array(seeds), _array(lower),
-                               _array(upper), int(rows), float(tolerance), int(seed_iterations),
-                               int(budget))
+    return _active.solve_seeds(_chain(geometry), _array(target, 2), _array(seeds, 2),
+                               _array(lower, 1), _array(upper, 1), int(rows), float(tolerance),
+                               int(seed_iterations), int(budget))
 
 
 def polish_all(geometry, targets, q, labels, lower, upper, rows, tolerance, iterations):
-    """:func:`kinematics.numeric_kernel.polish_all`, in place: ``q`` and ``labels`` must be
-    C-ordered float64 and int64 already (a copy would take the results)."""
-    if not (q.dtype == np.float64 and q.flags.c_contiguous and labels.dtype == np.int64
-            and labels.flags.c_contiguous):
-        raise TypeError("polish_all refines q and labels in place: C-ordered float64, int64")
-    _active.polish_all(_chain(geometry), _array(targets), q, labels, _array(lower),
-                       _array(upper), int(rows), float(tolerance), int(iterations))
+    """:func:`kinematics.numeric_kernel.polish_all`, in place: ``q`` (N, m, n) and ``labels``
+    (N, m) must be C-ordered float64 and int64 already (a copy would take the results)."""
+    if not (q.dtype == np.float64 and q.flags.c_contiguous and q.ndim == 3
+            and labels.dtype == np.int64 and labels.flags.c_contiguous and labels.ndim == 2):
+        raise TypeError("polish_all refines q and labels in place: C-ordered float64 (N, m, n) "
+                        "and int64 (N, m)")
+    _active.polish_all(_chain(geometry), _array(targets, 3), q, labels, _array(lower, 1),
+                       _array(upper, 1), int(rows), float(tolerance), int(iterations))
 
 
 def solve_each(geometry, targets, seed, lower, upper, rows, tolerance, iterations):
     """:func:`kinematics.numeric_kernel.solve_each`: q (N, n), NaN where not converged."""
-    return _active.solve_each(_chain(geometry), _array(targets), _array(seed), _array(lower),
-                              _array(upper), int(rows), float(tolerance), int(iterations))
+    return _active.solve_each(_chain(geometry), _array(targets, 3), _array(seed, 1),
+                              _array(lower, 1), _array(upper, 1), int(rows), float(tolerance),
+                              int(iterations))
 
 
 def solve_sequence(geometry, targets, start, lower, upper, rows, tolerance, iterations):
     """:func:`kinematics.numeric_kernel.solve_sequence`: (q (N, n), first unsolved index)."""
-    return _active.solve_sequence(_chain(geometry), _array(targets), _array(start),
-                                  _array(lower), _array(upper), int(rows), float(tolerance),
-                                  int(iterations))
+    return _active.solve_sequence(_chain(geometry), _array(targets, 3), _array(start, 1),
+                                  _array(lower, 1), _array(upper, 1), int(rows),
+                                  float(tolerance), int(iterations))
 
 
 def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, targets, grid,
           step, ref_inner, q_ref, weight, lower_f, upper_f):
     """:func:`kinematics.redundant_kernel.sweep`: (q (N, 8, 7), cost (N, 8))."""
     left, right, outer, d_f, offset_f = fixed
-    return _active.sweep(_array(geometry), _array(ranges), int(capacity), bool(respect_limits),
-                         _labels(joints), int(frozen),
-                         (_array(left), _array(right), _array(outer), float(d_f),
+    return _active.sweep(_array(geometry, 1), _array(ranges, 2), int(capacity),
+                         bool(respect_limits), _labels(joints, 1), int(frozen),
+                         (_array(left, 2), _array(right, 2), _array(outer, 2), float(d_f),
                           float(offset_f)),
-                         _array(targets), _array(grid), float(step), _array(ref_inner),
-                         _array(q_ref), _array(weight), float(lower_f), float(upper_f))
+                         _array(targets, 3), _array(grid, 1), float(step),
+                         _array(ref_inner, 1), _array(q_ref, 1), _array(weight, 1),
+                         float(lower_f), float(upper_f))

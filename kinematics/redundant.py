@@ -14,15 +14,17 @@ the reference configuration's own value; every 6R solution of every sample is
 a solution of the 7R arm, exact up to rounding. For each branch of the 6R
 solver the sample nearest the reference joints (weighted joint distance) is
 kept. Windows of a branch's limits narrower than the grid's step are looked for
-where its excess over the limits has a local minimum (and the whole range again,
-finer, when no sample is within the limits: the 6R rest may reach the target only
-in a narrow window). Then the frozen value is refined on a finer grid around each
-in-limit branch's own nearest one, twice, and once more around the nearest ones;
-all of it in one compiled loop (:func:`kinematics.redundant_kernel.sweep`). What
-is returned is at most one solution per branch, inside the limits where possible,
-plus what a local LM search from the reference joints finds (:func:`solve_batch`):
-near the edge of a branch's self-motion the other joints change like the square
-root of the swept one, and a grid cannot get as near the reference as that.
+where its excess over the limits has a local minimum (which needs the solutions
+outside the limits: ``ik`` and ``ik_batch`` ask for them, ``ik_all`` within the
+limits does not), and the whole range again, finer, when no sample is within the
+limits (the 6R rest may reach the target only in a narrow window). Then the
+frozen value is refined on a finer grid around each in-limit branch's own nearest
+one, twice, and once more around the nearest ones; all of it in one compiled loop
+(:func:`kinematics.redundant_kernel.sweep`). What is returned is at most one
+solution per branch, inside the limits where possible, plus what a local LM search
+from the reference joints finds (:func:`solve_batch`): near the edge of a branch's
+self-motion the other joints change like the square root of the swept one, and a
+grid cannot get as near the reference as that.
 """
 
 from __future__ import annotations

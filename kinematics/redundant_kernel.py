@@ -165,7 +165,7 @@ def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, tar
     when it has nothing within the limits), then the windows of the limits it may have
     stepped over (:func:`_window_centres`, :func:`_chase_window`), then REFINE_PASSES
     finer grids around each in-limit branch's nearest solution so far (the first also
-    around the best of each in-limit run), and one more around the nearest.
+    around the best of each in-limit run), and one more around the nearest ones.
     Returns q (N, 8, 7) NaN where a label has no solution and
     the cost (N, 8): weighted distance to q_ref, + OUTSIDE_COST outside the limits."""
     n_labels = analytic.MAX_ARM_SOLUTIONS
@@ -198,7 +198,7 @@ def sweep(geometry, ranges, capacity, respect_limits, joints, frozen, fixed, tar
             _chase_window(geometry, ranges, capacity, respect_limits, joints, frozen, fixed,
                           targets[p], windows[w], window_labels[w], searched_step, ref_inner,
                           q_ref, weight, lower_f, upper_f, q[p], cost[p], chase_samples)
-        half = step
+        half = searched_step
         for refinement in range(REFINE_PASSES + 1):
             # Each in-limit branch's own best value is a centre (branches sharing one share
             # it): a branch whose in-limit window is narrower than the grid step keeps its

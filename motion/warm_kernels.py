@@ -106,8 +106,11 @@ def warm(names=None) -> dict[str, float]:
     if missing:
         raise RuntimeError(f"kernels not compiled by the warm-up: {', '.join(missing)}")
     started = time.perf_counter()
-    if not ik_kernels.module_path().is_file():
+    if not ik_kernels.AHEAD_OF_TIME:  # none yet, or one that does not load: replaced
         ik_kernels.build()
+        if not ik_kernels.loads():
+            raise RuntimeError(f"the IK kernels built ahead of time do not load: "
+                               f"{ik_kernels.module_path()}")
     seconds["IK entry kernels ahead of time"] = time.perf_counter() - started
     return seconds
 

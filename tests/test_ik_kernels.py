@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from errors import InputError
 from kinematics import ik, ik_kernels, kernel_cache
 from kinematics.analytic import ChainClass
 from robot_model import IKMethod, load_robot
@@ -137,6 +138,32 @@ def test_arguments_of_other_types_are_converted_not_misread():
         ik_kernels.polish_all(model._numeric.geometry, target[None], np.zeros((1, 1, 6)),
                               np.zeros((1, 1), np.int32), model.limits[:, 0], model.limits[:, 1],
                               6, 1e-12, 8)
+
+
+@pytest.mark.parametrize("robot", ["er50", "leg", "panda"])
+def test_a_reference_of_the_wrong_shape_is_refused_not_misread(robot):
+    """The compiled kernels read arrays by their declared shapes: a (1, n) reference would
+    be read as memory (it crashed the process), so it is refused at the model's door, and
+    the functions in front of the kernels refuse the wrong number of dimensions too."""
+    model = load_robot(robot, toolbox=False)
+    target = model.fk(model.home)
+    target = target[:3, 3] if model.position_only else target
+    for wrong in (model.home[None], model.home[:-1], np.append(model.home, 0.0)):
+        with pytest.raises(InputError, match="reference joints"):
+            model.ik_all_detailed(target, q_ref=wrong)
+    if model._single_call is not None:
+        geometry, home, ranges, capacity, _ = model._single_call
+        with pytest.raises(ValueError, match="2-D array"):
+            ik_kernels.solve_single(geometry, target[None], home, -1, ranges, True, capacity)
+
+
+def test_the_jit_block_restores_what_was_bound_before():
+    compiled = ik_kernels._active.solve_single
+    with ik_kernels.jit_kernels():
+        with ik_kernels.jit_kernels():
+            pass
+        assert ik_kernels._active.solve_single is ik_kernels._EXPORTS["solve_single"][0]
+    assert ik_kernels._active.solve_single is compiled
 
 
 @pytest.mark.parametrize("robot, pose", [("er50", ["1443.5", "0", "1663", "0", "90", "0"]),
