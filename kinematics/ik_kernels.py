@@ -12,14 +12,14 @@ loaded. Its functions run without numba's compiler, in generic x86-64 code (a
 checkout copied to another machine still runs; the host-tuned JIT's single call
 is about 1.18 times faster, bench/ik_bench.py).
 
-The compiled functions trust their arguments' types (a float32 or Fortran-ordered
-array would be misread, not refused), so the functions here pass every array through
-``np.ascontiguousarray(x, np.float64)`` (a no-op for the arrays the callers build) and
-every scalar through its type; all but the single call's :func:`solve_packed`, whose
-caller checks. Without the module (a checkout before setup) the JIT kernels run: the
-same code, the same results bit for bit (tests/test_ik_kernels.py). A batch spread
-over the cores (``chunks`` > 1) is always the JIT's: the ahead-of-time compiler has
-no parallel loops.
+The compiled functions trust their arguments' types (a float32, Fortran-ordered or
+(1, n) array would be misread, not refused), so the functions here pass every array
+through ``np.ascontiguousarray(x, np.float64)`` (a no-op for the arrays the callers
+build), refuse one with the wrong number of dimensions, and pass every scalar through
+its type; all but the single call's :func:`solve_packed`, whose caller checks. Without
+the module (a checkout before setup) the JIT kernels run: the same code, the same
+results bit for bit (tests/test_ik_kernels.py). A batch spread over the cores
+(``chunks`` > 1) is always the JIT's: the ahead-of-time compiler has no parallel loops.
 """
 
 from __future__ import annotations
@@ -194,7 +194,7 @@ def _chain(geometry) -> tuple:
 
 
 _compiled = _load()
-AHEAD_OF_TIME = _compiled is not None  # setup's build was loaded (none, or it did not load)
+AHEAD_OF_TIME = _compiled is not None  # False: no build, or one that did not load
 _bind(_compiled)
 
 
