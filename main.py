@@ -19,18 +19,6 @@ from errors import ControllerError
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 
-# Each module adds its commands through register(subparsers).
-COMMAND_MODULES = (
-    "cli.kinematics_commands",
-    "cli.serve_commands",
-    "cli.motion_commands",
-    "cli.urdf_commands",
-    "cli.lab_commands",
-    "cli.monitor_commands",
-    "cli.program_commands",
-    "cli.record_commands",
-    "cli.ros2_commands",
-)
 # The module of each command: a command imports only its own module (a one-shot fk must
 # not wait for aiohttp, ROS or the planner). tests/test_cli_scripting.py keeps this in step
 # with what the modules register; --help and unknown words build every command.
@@ -43,6 +31,8 @@ COMMANDS = {
     "convert": "cli.program_commands", "record": "cli.record_commands",
     "ros2-ik-server": "cli.ros2_commands",
 }
+# Each module adds its commands through register(subparsers), in this order.
+COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))
 
 
 def build_parser(command: str | None = None) -> ArgumentParser:

@@ -74,7 +74,7 @@ def closed_form_rows(label, model, targets, rows):
     times, results = time_each(model.ik_all, targets, repeats=3)
     ok = [len(r) > 0 and all(within(model, q) for q in r) for r in results]
     errors = [fk_error(model, r, t) for r, t in zip(results, targets)]
-    method = getattr(model.ik_method, "value", model.ik_method)
+    method = model.ik_method.value
     rows.append(row_of(f"{label} closed form ({method}), single call", np.mean(ok),
                     errors, times, f"{np.mean([len(r) for r in results]):.1f}"))
     return float(np.median(times))

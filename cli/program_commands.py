@@ -151,7 +151,7 @@ def run_program_command(args) -> int:
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
                                        f"programmed speed (line(s) {lines}).")
         if recorder is not None:
-            if args.output == "none" and trajectory is not None:
+            if args.output == "none" and not args.realtime and trajectory is not None:
                 recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
             summary["recording"] = finish_recording(recorder, {"output": args.output, **summary})
         return _report(args, summary, plan.ok)

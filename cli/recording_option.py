@@ -58,10 +58,8 @@ def recording(args, model, label: str):
         recorder.close()
 
 
-def finish_recording(recorder, execution: dict) -> dict | None:
+def finish_recording(recorder, execution: dict) -> dict:
     """The run's status into the recording, the file finished; its result for the summary."""
-    if recorder is None:
-        return None
     fields = {key: execution[key] for key in ("output", "samples_sent") if key in execution}
     return recorder.close(execution.get("status", "unknown"), execution.get("message", ""),
                           fields).as_dict()

@@ -206,7 +206,7 @@ def _values(line: str, columns) -> list[float]:
     return values
 
 
-def result_csv(model, rows, batch, bad, unsolved=None) -> tuple[str, Counter]:
+def result_csv(model, rows, batch, bad, unsolved) -> tuple[str, Counter]:
     """The result rows in line order, and how many rows have each status."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
@@ -226,7 +226,7 @@ def result_csv(model, rows, batch, bad, unsolved=None) -> tuple[str, Counter]:
             f"{condition:.6g}" if solved else "", batch.message[k]]
     for number, message in bad.items():
         results[number] = [number, RowStatus.BAD_ROW.value, *empty, "", "", "", "", message]
-    for number, message in (unsolved or {}).items():
+    for number, message in unsolved.items():
         results[number] = [number, RowStatus.OUT_OF_TIME.value, *empty, "", "", "", "",
                            message]
     counts = Counter()

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics import analytic, joint_ranges
+from kinematics.analytic.position import _distance_coefficients
 from kinematics.ik_method import IKMethod
 from kinematics.ik_result import IKResult, IKStatus, Solution
 
@@ -107,7 +108,7 @@ def _named_flags(model, q) -> np.ndarray:
         return flags
     theta = q + model._chain.offset
     chain = model._position_chain
-    coeffs = analytic._distance_coefficients(chain.alpha, chain.a, chain.d, chain.point)
+    coeffs = _distance_coefficients(chain.alpha, chain.a, chain.d, chain.point)
     if math.hypot(coeffs[1], coeffs[2]) > 0:
         straight = math.atan2(coeffs[2], coeffs[1])
         flags[:, 0] = np.abs(np.sin(theta[:, 2] - straight)) < math.sin(ELBOW_SINGULAR_RAD)

@@ -34,8 +34,8 @@ class RobotModel:
         self.name = spec.name
         self.kind = spec.kind
         self.n = spec.n
-        self.joint_names = tuple(j.name for j in spec.joints)
-        self.limits = np.array([[j.lower, j.upper] for j in spec.joints])
+        self.joint_names = spec.joint_names
+        self.limits = spec.limits
         self.max_speed = np.array([j.max_speed for j in spec.joints])
         self.max_accel = np.array([j.max_accel for j in spec.joints])
         self.home = spec.home.copy()
@@ -46,7 +46,6 @@ class RobotModel:
         self._equivalents = joint_ranges.equivalents_bound(lower, upper)
         # Room for the generic case first: less to allocate and fill for a large batch.
         self._generic_equivalents = joint_ranges.equivalents_bound(lower, upper, on_limits=False)
-        self._pre_inv = np.linalg.inv(self._chain.pre)
         self._post_inv = np.linalg.inv(self._chain.post)
         c = self._chain
         self._numeric = numeric.NumericSolver(c, lower, upper, self.home, self.position_only)

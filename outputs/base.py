@@ -83,6 +83,23 @@ class StreamResult:
         return self.status is StreamStatus.COMPLETED
 
 
+
+def observed_stream(observer, trajectory, run) -> StreamResult:
+    """``run()`` (a stream of ``trajectory``) with the observer, when there is one, told of
+    the plan first and of how the stream ended: its result, or the error it raised."""
+    if observer is None:
+        return run()
+    observer.on_plan(trajectory)
+    try:
+        result = run()
+    except BaseException as exc:  # the recording says how the stream ended, then it goes on
+        observer.on_event("error", f"The stream ended with an error: {exc}", "stream",
+                          {"status": "error", "error": exc.__class__.__name__})
+        raise
+    observer.on_event("info" if result.ok else "error", result.message, "stream",
+                      {"status": result.status.value, "samples_sent": result.samples_sent})
+    return result
+
 class OutputState(enum.Enum):
     CLOSED = "closed"
     READY = "ready"
@@ -359,21 +376,8 @@ class Output:
                sleep=precise_sleep, token: int | None = None,
                check_ahead: bool = False) -> StreamResult:
         """:meth:`_stream`, with the observer told of the plan and of the result."""
-        observer = self._observer
-        if observer is not None:
-            observer.on_plan(trajectory)
-        try:
-            result = self._stream(trajectory, on_sample, clock, sleep, token, check_ahead)
-        except BaseException as exc:  # the recording says how the stream ended, then it goes on
-            if observer is not None:
-                observer.on_event("error", f"The stream ended with an error: {exc}", "stream",
-                                  {"status": "error", "error": exc.__class__.__name__})
-            raise
-        if observer is not None:
-            observer.on_event("info" if result.ok else "error", result.message, "stream",
-                              {"status": result.status.value,
-                               "samples_sent": result.samples_sent})
-        return result
+        return observed_stream(self._observer, trajectory, lambda: self._stream(
+            trajectory, on_sample, clock, sleep, token, check_ahead))
 
     def _stream(self, trajectory, on_sample, clock, sleep, token, check_ahead) -> StreamResult:
         """Deliver a trajectory in real time at its rate; blocks until done, stopped or failed.

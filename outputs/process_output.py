@@ -43,7 +43,7 @@ import time
 import numpy as np
 
 from errors import InputError, OutputError
-from outputs.base import OutputState, OutputStatus, StreamResult, StreamStatus
+from outputs.base import OutputState, OutputStatus, StreamResult, StreamStatus, observed_stream
 from outputs.process_child import serve
 from outputs.streaming import precise_sleep
 
@@ -175,14 +175,8 @@ class ProcessOutput:
     def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
                token: int | None = None, check_ahead: bool = False) -> StreamResult:
         observer = self._observer
-        if observer is not None:
-            observer.on_plan(trajectory)
-        result = self._stream(trajectory, on_sample, clock, sleep, token, check_ahead, observer)
-        if observer is not None:
-            observer.on_event("info" if result.ok else "error", result.message, "stream",
-                              {"status": result.status.value,
-                               "samples_sent": result.samples_sent})
-        return result
+        return observed_stream(observer, trajectory, lambda: self._stream(
+            trajectory, on_sample, clock, sleep, token, check_ahead, observer))
 
     def _stream(self, trajectory, on_sample, clock, sleep, token, check_ahead,
                 observer) -> StreamResult:

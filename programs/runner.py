@@ -105,7 +105,6 @@ class RecordedPause:
 def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, sleep=None,
                 before: Callable[[object], bool] | None = None,
                 on_line: Callable[[int], None] | None = None,
-                stopped: Callable[[], bool] = lambda: False,
                 control=None, program=None, replan=None,
                 on_sample: Callable[[int, object], None] | None = None,
                 say: Callable[[str], None] = lambda text: None,
@@ -113,8 +112,8 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each item (the step mode; False stops);
-    ``on_line(line)`` hears the current line; ``stopped()`` is polled between items
-    and while waiting; ``on_sample(line, q)`` hears every sample the output delivered.
+    ``on_line(line)`` hears the current line; ``on_sample(line, q)`` hears every sample
+    the output delivered.
     ``control`` (:class:`programs.run_control.RunControl`): a pause stops the output at
     once and holds until resume or stop; resume regains the stop pose when the robot is
     no longer there (:mod:`programs.resume`), then ``replan(point, q)`` plans the rest of
@@ -138,7 +137,7 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     items = list(plan.items)
     base, share = 0.0, 1.0  # of the program done before the current items, and their share
     q_now = plan.start_q
-    halted = stopped if control is None else (lambda: stopped() or control.halted())
+    halted = control.halted if control is not None else (lambda: False)
 
     def pausing_now() -> bool:
         return control is not None and control.pause_pending and not control.stop_requested
@@ -225,7 +224,7 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
         point = None
         if control is not None and control.pause_pending:
             point = pausing.paused_before(model, line, q_now)
-        elif stopped() or (control is not None and control.stop_requested) or (
+        elif (control is not None and control.stop_requested) or (
                 before is not None and not before(item)):
             return result(RunStatus.STOPPED, f"Stopped before line {line}.", line, done)
         if point is None:

@@ -111,6 +111,14 @@ def start_recorder(tmp_path: Path, kind: str, topic: str) -> Peer:
     return Peer(tmp_path / f"{kind}-{time.monotonic_ns()}.jsonl", "record", kind, topic)
 
 
+@pytest.fixture
+def controller(er50, ros2_domain, tmp_path):
+    """The stand-in joint_trajectory_controller on the session's domain, the robot at home."""
+    peer = start_controller(tmp_path, er50, er50.home)
+    yield peer
+    peer.stop()
+
+
 @pytest.fixture(scope="session")
 def ros2_domain():
     """This session's ROS 2 domain id, set in ROS_DOMAIN_ID for every process started."""

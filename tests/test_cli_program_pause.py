@@ -151,6 +151,7 @@ def test_stop_while_paused_and_a_typed_stop(program, tmp_path):
     process = start(program, tmp_path / "a.csv", "--output", "none", "--realtime")
     said(process, "running")
     time.sleep(0.5)
+    paused_at = time.monotonic()
     process.send_signal(signal.SIGUSR1)
     said(process, "Paused at line")
     process.send_signal(signal.SIGINT)
@@ -159,7 +160,7 @@ def test_stop_while_paused_and_a_typed_stop(program, tmp_path):
     assert summary["message"].startswith("Stopped while paused at line 2")
     assert len(summary["pauses"]) == 1
     times, _, joints = read_trace(tmp_path / "a.csv")
-    assert times[-1] < time.monotonic()  # the trace holds what was sent before the stop
+    assert times[-1] <= paused_at + 0.1  # nothing was sent after the pause, to the stop
     terminal = Terminal()
     process = start(program, tmp_path / "b.csv", "--output", "none", "--realtime",
                     stdin=terminal)

@@ -6,7 +6,7 @@ The file it makes is read back with rosbags (tests/recording_reader.py).
 from __future__ import annotations
 
 import numpy as np
-from gui_testing import WAIT_S, delivered_q, finish, move_to_joints, started
+from gui_testing import WAIT_S, delivered_q, move_to_joints, started
 from recording_reader import compose_tf, read_rosbags
 
 from er50_gui.controllers.operator_state import OperatorState
@@ -53,7 +53,6 @@ def test_the_real_sim_in_its_process_is_recorded_with_its_joint_readings(tmp_pat
         assert state.recording.start()
         model = state.runner.model
         move_to_joints(state, model.home + deg_to_rad([8, 5, -5, 0, 5, 10]))
-        finish(state)
         state.recording.stop()
     finally:
         state.close()

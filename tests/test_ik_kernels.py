@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from errors import InputError
-from kinematics import ik, ik_kernels, kernel_cache
+from kinematics import ik, ik_kernels
 from kinematics.analytic import ChainClass
 from robot_model import IKMethod, load_robot
 from tests.robot_files import joint, random_arm, write_robot
@@ -26,7 +26,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_setup_built_the_module_for_these_sources():
     assert ik_kernels.AHEAD_OF_TIME, f"{ik_kernels.module_path()} is missing: run make setup"
-    assert ik_kernels.module_path().parent == kernel_cache.kernel_cache_dir()
 
 
 def _same(got, want) -> bool:

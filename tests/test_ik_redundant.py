@@ -3,7 +3,6 @@ compiled numeric search for chains no structure fits. FK references are the tool
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -16,6 +15,7 @@ from kinematics.chain import MdhChain
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
 from kinematics.joint_ranges import equivalents_bound
 from robot_model import load_robot
+from tests.dense_sweep import dense_nearest, dense_sweep
 from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
 
 TARGETS = 200
@@ -225,16 +225,6 @@ def test_a_target_near_the_current_pose_returns_joints_near_the_current_ones(pan
         assert np.max(np.abs(result.q - q)) < 0.05
 
 
-def dense_sweep(model, samples=3000):
-    """The same closed form over a dense grid of the swept joint (a 0.11 deg step on the
-    Panda's J7, against the solver's 10.7 deg grid and its refinements)."""
-    solver = copy.copy(model._ik_choice.redundant)
-    f = solver.inner.frozen
-    solver._grid = np.linspace(solver.lower[f], solver.upper[f], samples)
-    solver._step = solver._grid[1] - solver._grid[0]
-    return solver
-
-
 def test_ik_is_as_near_as_a_dense_sweep(panda):
     """Nearest to the current joints: no farther than the best of a 3,000-sample sweep (and
     than the configuration that made the target), random targets and current joints, half
@@ -251,10 +241,8 @@ def test_ik_is_as_near_as_a_dense_sweep(panda):
         target = panda.fk(q_goal)
         result = panda.ik(target, q_current=q_current)
         assert result.q is not None, result.message
-        found, _, within_dense = dense.solve(target, q_current)
-        candidates = [panda.joint_distance(q, q_current) for q, ok in
-                      zip(found[0], within_dense[0], strict=True) if ok]
-        best = min([*candidates, panda.joint_distance(q_goal, q_current)])
+        best = min(dense_nearest(dense, panda, target, q_current),
+                   panda.joint_distance(q_goal, q_current))
         excess.append(panda.joint_distance(result.q, q_current) - best)
     assert max(excess) < 0.01, sorted(excess)[-5:]
 
@@ -272,9 +260,7 @@ def test_windows_of_the_limits_between_grid_samples_are_found(panda):
         q_current, q_goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
         target = panda.fk(q_goal)
         result = panda.ik(target, q_current=q_current)
-        found, _, within_dense = dense.solve(target, q_current)
-        best = min([panda.joint_distance(q, q_current) for q, ok in
-                    zip(found[0], within_dense[0], strict=True) if ok] or [np.inf])
+        best = dense_nearest(dense, panda, target, q_current)
         if panda.joint_distance(result.q, q_current) > 1.01 * best:
             farther.append(k)
     assert len(farther) <= 4, farther

@@ -14,6 +14,7 @@ import pytest
 from cli_run import run_main
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from monitor_fixtures import wait_for
 from recording_reader import (
     compose_tf,
     read_mcap_ros2,
@@ -292,15 +293,6 @@ def test_a_damaged_chunk_is_said_and_the_chunks_before_it_are_read(tmp_path, er5
     assert shown.code == 1 and "corrupt" in shown.out
 
 
-def _wait_for(condition, seconds=10.0):
-    import time
-
-    deadline = time.monotonic() + seconds
-    while not condition():
-        assert time.monotonic() < deadline, "not within the time"
-        time.sleep(0.02)
-
-
 def test_a_recording_of_ours_is_replaced_only_at_the_first_sample(tmp_path, er50, er50_plan):
     ours = tmp_path / "ours.mcap"
     _record(ours, er50, er50_plan)
@@ -315,7 +307,7 @@ def test_a_recording_of_ours_is_replaced_only_at_the_first_sample(tmp_path, er50
     recorder.on_plan(er50_plan)
     assert snapshot(ours) == before
     recorder.on_command(0, er50_plan.q[0], er50_plan.qd[0])
-    _wait_for(lambda: snapshot(ours) != before)  # the target holds the growing file now
+    wait_for(lambda: snapshot(ours) != before, 10.0, "the target to hold the growing file")
     assert list(tmp_path.iterdir()) == [ours]
     assert recorder.close("completed").path == str(ours)
     summary = summarise(ours)
@@ -329,8 +321,7 @@ def test_every_cut_of_a_recording_is_read_as_truncated_and_no_magic_is_not_mcap(
     _record(whole, er50, er50_plan, chunk_bytes=8 * 1024)
     data = whole.read_bytes()
     cut = tmp_path / "cut.mcap"
-    for size in [*range(len(files.MCAP_MAGIC)), *range(len(files.MCAP_MAGIC), 200),
-                 *range(200, len(data) - 1, 499)]:
+    for size in [*range(200), *range(200, len(data) - 1, 499)]:
         cut.write_bytes(data[:size])
         if size < len(files.MCAP_MAGIC):
             with pytest.raises(InputError, match="is not an MCAP file"):

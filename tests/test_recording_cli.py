@@ -127,6 +127,17 @@ def test_output_none_records_the_plan_and_the_verdict(tmp_path, er50):
     assert summarise(path).run_status == "checked"
 
 
+def test_a_real_time_run_on_none_records_each_plan_once(tmp_path, er50):
+    """On ``none --realtime`` the run streams on the output, which records what it streams;
+    the plan of a checked-only run is recorded by the command instead, not as well."""
+    program = near_home(er50, tmp_path, "movel p={a} speed=200\n")
+    path = tmp_path / "realtime.mcap"
+    summary = _json(run_main("run", program, "--output", "none", "--realtime", "--record",
+                             path, "--json"))
+    assert summary["status"] == "completed"
+    assert len(read_rosbags(path)["/planned_trajectory"]) == 1
+
+
 @pytest.mark.ros
 def test_replay_on_ros_is_recorded(ros_master, tmp_path):
     path = tmp_path / "ros.mcap"

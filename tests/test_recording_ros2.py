@@ -13,17 +13,9 @@ import sys
 import numpy as np
 import pytest
 from recording_reader import read_rosbags, stamp_ns
-from ros2_fixtures import start_controller
 from test_outputs_cli import PROJECT, short_seam
 
 pytestmark = pytest.mark.ros2
-
-
-@pytest.fixture
-def controller(er50, ros2_domain, tmp_path):
-    peer = start_controller(tmp_path, er50, er50.home)
-    yield peer
-    peer.stop()
 
 
 def test_replay_on_ros2_records_the_reported_joint_states(er50, controller, tmp_path):

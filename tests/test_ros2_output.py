@@ -32,13 +32,6 @@ PERIOD_S = 0.01  # the stand-in's /joint_states period (100 Hz)
 
 
 @pytest.fixture
-def controller(er50, ros2_domain, tmp_path):
-    peer = start_controller(tmp_path, er50, er50.home)
-    yield peer
-    peer.stop()
-
-
-@pytest.fixture
 def sent(ros2_domain, tmp_path):
     """An independent subscriber of the controller's trajectory topic."""
     peer = start_recorder(tmp_path, "joint_trajectory", TRAJECTORY_TOPIC)

@@ -67,7 +67,7 @@ class RecordingController:
             self.revision += 1
             return False
         self.recorder, self.last_path, self._motions = recorder, recorder.path, 0
-        self._observe(self.runner.output)
+        self._observe(recorder)
         self.log.say(Level.INFO, f"Recording to {recorder.path}.")
         self.revision += 1
         return True
@@ -77,7 +77,7 @@ class RecordingController:
         recorder, self.recorder = self.recorder, None
         if recorder is None:
             return None
-        self._observe(None, self.runner.output)
+        self._observe(None)
         result = recorder.close("ended", f"Recording ended by the operator after "
                                          f"{self._motions} motions.", {"motions": self._motions})
         self.log.say(Level.INFO if result.status.value == "complete" else Level.WARNING,
@@ -91,10 +91,10 @@ class RecordingController:
             self.recorder.on_event(level, text, kind, fields)
 
     # ------------------------------------------------------------ listeners
-    def _observe(self, recorder_or_none, output=None) -> None:
-        output = self.runner.output if output is None else output
-        if output is not None:
-            output.observe(self.recorder if recorder_or_none is not None else None)
+    def _observe(self, observer) -> None:
+        """The current output tells ``observer`` (a recorder, or None for none) what it does."""
+        if self.runner.output is not None:
+            self.runner.output.observe(observer)
 
     def _output_changed(self, output) -> None:
         if self.recorder is not None and output is not None:

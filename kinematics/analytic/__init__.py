@@ -48,8 +48,6 @@ from kinematics.analytic.position import (
     SHOULDER_BACK,
     PositionCase,
     PositionChain,
-    _distance_coefficients,
-    _height_coefficients,
     classify_position_chain,
     solve_position,
 )
@@ -59,12 +57,11 @@ from kinematics.analytic.wrist import MAX_ARM_SOLUTIONS, WRIST_FLIP, solve_arm
 __all__ = [
     "DOMAIN_EPS", "ELBOW_DOWN", "FREE_AXIS_EPS", "GEOMETRY_EPS", "MAX_ARM_SOLUTIONS",
     "MAX_POSITION_SOLUTIONS", "PARALLEL_FROM", "SHOULDER_BACK", "WRIST_FLIP", "ChainClass",
-    "Lines", "PositionCase", "PositionChain", "PreparedChain", "_distance_coefficients",
-    "_height_coefficients", "classify", "classify_lines", "classify_position_chain",
-    "fk_misses", "lines_of_mdh", "lines_of_poe", "lines_to_mdh", "make_scratch", "prepare",
-    "prepare_lines", "reversed_lines", "solve_arm", "solve_batch", "solve_chain", "solve_pose",
-    "solve_packed", "solve_position", "solve_prepared", "solve_raw", "solve_single",
-    "why_not",
+    "Lines", "PositionCase", "PositionChain", "PreparedChain", "classify", "classify_lines",
+    "classify_position_chain", "fk_misses", "lines_of_mdh", "lines_of_poe", "lines_to_mdh",
+    "make_scratch", "prepare", "prepare_lines", "reversed_lines", "solve_arm", "solve_batch",
+    "solve_chain", "solve_pose", "solve_packed", "solve_position", "solve_prepared", "solve_raw",
+    "solve_single", "why_not",
 ]
 
 

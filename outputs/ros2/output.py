@@ -380,9 +380,8 @@ class Ros2Output(Output):
                    f"{ARRIVAL_TIMEOUT_S:g} s after the end ({np.degrees(gap):.3f} deg apart; at "
                    f"most {np.degrees(ARRIVAL_TOLERANCE_RAD):.3f} deg). Did it drop the "
                    "trajectory (its tolerances, its joint names)? The empty trajectory was sent.")
-        self._handed_over, self._empty_sent = True, False
+        self._empty_sent = False
         self._stop_controller()
-        self._handed_over = False
         with self._lock:
             self._set(OutputState.FAULT, message)
         return dataclasses.replace(result, status=StreamStatus.FAILED, message=message,
