@@ -71,10 +71,58 @@ def dh_arm_with_base_and_tool(directory):
 
 @pytest.mark.parametrize("robot", ["er50", "leg", "panda"])
 def test_committed_urdf_matches_its_yaml(robot):
+    """The same elements, attributes and text as the file the YAML makes now, numbers within
+    a relative 1e-12: another CPU's libm may print an inertia's last digit differently."""
     spec = load_spec(robot)
     committed = default_urdf_path(spec)
-    assert committed.read_text() == urdf_text(spec), (
-        f"{committed} is stale: run 'python main.py urdf --robot {robot}' and commit it")
+    difference = xml_difference(ET.fromstring(committed.read_text()),
+                                ET.fromstring(urdf_text(spec)))
+    assert difference is None, (f"{committed} is stale ({difference}): run 'python main.py "
+                                f"urdf --robot {robot}' and commit it")
+
+
+def xml_difference(a, b, where="") -> str | None:
+    """Where two XML trees differ beyond round-off in their numbers (None: they agree)."""
+    where = f"{where}/{a.tag}"
+    if a.tag != b.tag or sorted(a.attrib) != sorted(b.attrib) or len(a) != len(b):
+        return f"{where}: {a.tag} {sorted(a.attrib)} with {len(a)} children against " \
+               f"{b.tag} {sorted(b.attrib)} with {len(b)}"
+    for key in a.attrib:
+        if not same_words(a.attrib[key], b.attrib[key]):
+            return f"{where}@{key}: {a.attrib[key]!r} against {b.attrib[key]!r}"
+    if not same_words(a.text or "", b.text or ""):
+        return f"{where}: text {a.text!r} against {b.text!r}"
+    for child_a, child_b in zip(a, b):
+        found = xml_difference(child_a, child_b, where)
+        if found is not None:
+            return found
+    return None
+
+
+def same_words(a: str, b: str) -> bool:
+    """Equal words, numbers equal within a relative 1e-12 (and 1e-15 absolute)."""
+    words_a, words_b = a.split(), b.split()
+    if len(words_a) != len(words_b):
+        return False
+    for x, y in zip(words_a, words_b):
+        try:
+            if not math.isclose(float(x), float(y), rel_tol=1e-12, abs_tol=1e-15):
+                return False
+        except ValueError:
+            if x != y:
+                return False
+    return True
+
+
+def test_the_urdf_comparison_tells_round_off_from_a_change():
+    base = '<robot name="r"><link name="a"><inertia ixx="0.79722902169019"/></link></robot>'
+    assert xml_difference(ET.fromstring(base), ET.fromstring(
+        base.replace("0.79722902169019", "0.7972290216901903"))) is None
+    for changed in (base.replace("0.79722902169019", "0.7972290217"),
+                    base.replace('name="a"', 'name="b"'),
+                    base.replace("</link>", "</link><link/>")):
+        assert xml_difference(ET.fromstring(base),
+                              ET.fromstring(changed)) is not None
 
 
 @pytest.fixture(scope="module", params=["er50", "leg", "dh_arm"])
@@ -142,7 +190,7 @@ def test_cli_writes_the_urdf(tmp_path):
     done = subprocess.run([sys.executable, "main.py", "urdf", "--robot", "leg", "--out", str(out)],
                           cwd=PROJECT, capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
-    assert out.read_text() == default_urdf_path(load_spec("leg")).read_text()
+    assert out.read_text() == urdf_text(load_spec("leg"))  # the generator's text, as written
 
 
 def test_cli_unknown_robot_is_one_error_line():
