@@ -105,6 +105,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                  0.0, None, np.eye(4), None, None)
     wobj_frame = np.eye(4)
     steps = []
+    struck = None  # the line of the 'arc on' in force (None: the arc is off)
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -127,8 +128,14 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                                                      a["dwell"].value if "dwell" in a else 0.0)
             state = replace(state, weave=weave)
         elif ins.keyword in ("movej", "movel", "movec"):
+            if ins.keyword == "movej" and struck is not None:
+                raise ProgramError(source, ins.line, 1,
+                                   f"movej while the arc is on (struck at line {struck})",
+                                   "movel or movec under the arc (a joint move leaves the "
+                                   "seam), or 'arc off' before the movej")
             steps.append(_move(ins, state, wobj_frame, model, pose_store, source))
         elif ins.keyword == "arc":
+            struck = (ins.line if struck is None else struck) if word == "on" else None
             steps.append(Event(EventKind.ARC, ins.line, "arc",
                                a["schedule"].value if word == "on" and "schedule" in a
                                else (1 if word == "on" else 0)))
@@ -139,6 +146,10 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                                timeout_s=a["timeout"].value if "timeout" in a else None))
         elif ins.keyword == "wait":
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
+    if struck is not None:
+        raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",
+                           "an 'arc off' after the weld: a program never ends with the torch "
+                           "burning")
     return Program(source, program_robot(instructions), tuple(steps),
                    {ins.line: ins.text for ins in instructions})
 

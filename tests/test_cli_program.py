@@ -159,11 +159,32 @@ def test_plot_and_export_of_a_program(capsys, tmp_path):
 
 def test_a_program_of_events_only_runs_on_an_output(capsys, tmp_path):
     program = tmp_path / "events.weld"
-    program.write_text("set do=x value=1\nwait 0.1\narc on\n")
+    program.write_text("set do=x value=1\nwait 0.1\narc on\narc off\n")
     code, summary, err = run_json(capsys, "run", str(program), "--output", "sim")
     assert code == 0, err
     assert [(e["kind"], e["value"]) for e in summary["events"]] == [
-        ("set", 1), ("wait", 0.1), ("arc", 1)]
+        ("set", 1), ("wait", 0.1), ("arc", 1), ("arc", 0)]
+
+
+@pytest.mark.parametrize("body, line, found", [
+    ("movel p={a}\narc on\nmovel p={b}\n", 2, "an 'arc on' that no 'arc off' follows"),
+    ("arc on schedule=2\nmovel p={a}\narc on schedule=3\nmovel p={b}\n", 1,
+     "an 'arc on' that no 'arc off' follows"),
+    ("arc on\nmovel p={a}\nmovej p={b}\narc off\n", 3,
+     "movej while the arc is on (struck at line 1)"),
+])
+def test_the_arc_is_checked_before_anything_moves(capsys, tmp_path, er50, body, line, found):
+    """A program that would end with the torch burning, or leave the seam with a joint move
+    under the arc, is refused at its line: one line, exit 2, nothing planned or moved."""
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+    a = "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 100, xyz[2], *rpy)) + "]"
+    b = "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 100, xyz[2] - 50, *rpy)) + "]"
+    program = tmp_path / "arc.weld"
+    program.write_text(body.format(a=a, b=b))
+    code = main(["run", str(program), "--output", "sim"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert f"arc.weld:{line}:1: found {found}" in err
 
 
 def measured_corner(er50, tmp_path, zone_mm=5) -> str:

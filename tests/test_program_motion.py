@@ -390,6 +390,7 @@ def test_random_programs_put_every_event_at_its_time(er50, steps):
             lines.append(f"set do={step[1]} value={step[2]}")
         else:
             lines.append(f"arc on schedule={step[1]}" if step[1] else "arc off")
+    lines.append("arc off")  # a program never ends with the arc on (the pre-check's rule)
     plan = plan_text(er50, "\n".join(lines))
     assert plan.ok, plan.message
     clock = 0.0
