@@ -21,7 +21,7 @@ import signal
 from cli.common import rounded
 from errors import InputError
 from ros_interface import DEFAULT_TOPIC
-from units import rad_to_deg
+from units import m_to_mm, rad_to_deg
 
 # option attribute -> (its flag, the outputs that use it)
 _OPTION_OUTPUTS = {
@@ -137,8 +137,18 @@ def execute(args, model, trajectory, on_sample=None, recorder=None) -> dict:
         result = _stream_stoppable(output, trajectory, on_sample)
     finally:
         output.close()
-    return _summary(args.output, result.status.value, result.message, result.samples_sent,
-                    result.last_q, result.max_tracking_error_rad)
+    summary = _summary(args.output, result.status.value, result.message, result.samples_sent,
+                       result.last_q, result.max_tracking_error_rad)
+    if result.stop is not None:
+        summary["stop"] = stop_fields(result.stop)
+    return summary
+
+
+def stop_fields(stop) -> dict:
+    """A StopReport for the operator's JSON: how the robot came to rest [s, mm]."""
+    return {"kind": stop.kind.value, "duration_s": round(stop.duration_s, 6),
+            "distance_mm": round(float(m_to_mm(stop.tcp_distance_m)), 6),
+            "samples": stop.samples}
 
 
 def _checked_only(model, trajectory) -> dict:

@@ -29,7 +29,7 @@ from cli.common import (
     finite_float,
     print_json,
 )
-from cli.output_options import add_output_argument, output_options
+from cli.output_options import add_output_argument, output_options, stop_fields
 from cli.recording_option import check_record_target, finish_recording, recording
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
@@ -181,9 +181,12 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     events = [{"t_s": round(e.t_s, 6), "line": e.line, "kind": e.kind, "name": e.name,
                "value": e.value} for e in result.events]
     pauses = [{"line": p.line, "t_s": round(p.t_s, 6), "held_s": round(p.held_s, 6),
-               "regain_mm": round(p.regain_mm, 6)} for p in result.pauses]
+               "regain_mm": round(p.regain_mm, 6),
+               "stop": None if p.stop is None else stop_fields(p.stop)} for p in result.pauses]
     fields = {"duration_s": round(result.duration_s, 6), "events": events, "pauses": pauses,
               "fraction": round(result.fraction * plan.fraction, 6)}
+    if result.stop is not None:
+        fields["stop"] = stop_fields(result.stop)
     if not result.ok or plan.ok:  # a partial run that completed stays the plan's infeasible
         fields.update(status=result.status.value, message=result.message, line=result.line)
     return fields

@@ -38,6 +38,7 @@ class RobotModel:
         self.limits = spec.limits
         self.max_speed = np.array([j.max_speed for j in spec.joints])
         self.max_accel = np.array([j.max_accel for j in spec.joints])
+        self.max_decel = np.array([j.max_decel for j in spec.joints])
         self.home = spec.home.copy()
         self._chain = MdhChain.from_spec(spec)
         # For the kernels, C-ordered (the ahead-of-time ones take no other layout).

@@ -55,6 +55,7 @@ class JointSpec:
     upper: float  # [rad]
     max_speed: float  # [rad/s]
     max_accel: float  # [rad/s^2]
+    max_decel: float  # [rad/s^2] the quickest stop's limit (default: max_accel)
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ _TOP_KEYS = {"name", "kind", "convention", "joints", "base", "tool", "home_deg"}
 _TOP_REQUIRED = {"name", "kind", "convention", "joints", "home_deg"}
 _JOINT_KEYS = {
     "name", "a_m", "alpha_deg", "d_m", "theta_offset_deg", "limits_deg",
-    "max_speed_deg_s", "max_accel_deg_s2",
+    "max_speed_deg_s", "max_accel_deg_s2", "max_decel_deg_s2",
 }
 # A joint without ``name`` (robot files from elsewhere) is called joint_<i>, counted from
 # 1 at the base; a name that is given is checked as strictly as before.
@@ -293,7 +294,12 @@ class _Checker:
         accel = self.number(
             raw.get("max_accel_deg_s2", default_accel), f"{key}.max_accel_deg_s2", 1e-6, 1e7
         )
+        # A stop may brake harder than a motion accelerates (a drive's quick stop), never
+        # softer: a stop must be at least as quick as the motions it ends.
+        decel = self.number(raw.get("max_decel_deg_s2", accel), f"{key}.max_decel_deg_s2",
+                            accel, 1e7)
         rad = math.radians
         return JointSpec(
-            name, a, rad(alpha), d, rad(offset), rad(lower), rad(upper), rad(speed), rad(accel)
+            name, a, rad(alpha), d, rad(offset), rad(lower), rad(upper), rad(speed), rad(accel),
+            rad(decel)
         )

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import threading
 import time
 from dataclasses import dataclass
@@ -46,6 +47,14 @@ from typing import Protocol
 import numpy as np
 
 from errors import InputError, OutputError
+from motion.stopping import (
+    StopKind,
+    StopReport,
+    deceleration,
+    rest_index,
+    stopping_samples,
+    tcp_distance,
+)
 from outputs.collision_ahead import CollisionAhead, StoppedWhileChecking, first_checked
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError, SafetyGate
 from outputs.streaming import Pacing, precise_sleep, run_paced
@@ -77,10 +86,18 @@ class StreamResult:
     late_samples: int = 0  # samples more than one period late (the schedule was shifted)
     max_lateness_s: float = 0.0  # the worst lateness of a sample [s]
     shifted_s: float = 0.0  # how much later than planned the stream ended (stalls) [s]
+    stop: StopReport | None = None  # how a stopped stream came to rest along its path
 
     @property
     def ok(self) -> bool:
         return self.status is StreamStatus.COMPLETED
+
+    @property
+    def rest_index(self) -> int | None:
+        """The plan's last sample at or before where the robot rests (None: none sent)."""
+        if self.stop is not None:
+            return self.stop.rest_index
+        return self.samples_sent - 1 if self.samples_sent else None
 
 
 
@@ -96,8 +113,11 @@ def observed_stream(observer, trajectory, run) -> StreamResult:
         observer.on_event("error", f"The stream ended with an error: {exc}", "stream",
                           {"status": "error", "error": exc.__class__.__name__})
         raise
-    observer.on_event("info" if result.ok else "error", result.message, "stream",
-                      {"status": result.status.value, "samples_sent": result.samples_sent})
+    fields = {"status": result.status.value, "samples_sent": result.samples_sent}
+    if result.stop is not None:  # how it came to rest: SI, as every recorded value
+        fields.update(stop_kind=result.stop.kind.value, stop_duration_s=result.stop.duration_s,
+                      stop_distance_m=result.stop.tcp_distance_m)
+    observer.on_event("info" if result.ok else "error", result.message, "stream", fields)
     return result
 
 class OutputState(enum.Enum):
@@ -162,6 +182,7 @@ class Output:
         self._checker = None  # CollisionChecker, created on first use while open
         self._lock = threading.RLock()
         self._stop_count = 0  # stop() increments it; a stream runs while it is unchanged
+        self._stop_kind: StopKind | None = None  # this stream's stop (a STOP outranks a PAUSE)
         self._idle = threading.Event()
         self._idle.set()
         self._state = OutputState.CLOSED
@@ -215,8 +236,15 @@ class Output:
         return None
 
     def _halt(self) -> None:
-        """Called (from any thread) when the operator stops a running stream: drop what is
-        queued downstream. Must not raise or wait."""
+        """Called (from any thread) when the operator stops a running stream of an output that
+        does not stop along the path (see ``_stops_along_path``): drop what is queued
+        downstream. Must not raise or wait."""
+
+    def _stops_along_path(self) -> bool:
+        """Whether a stop is the stream's own deceleration along the path (every output fed
+        sample by sample); an output that hands the whole trajectory to a controller stops
+        it in ``_halt`` instead."""
+        return True
 
     # ------------------------------------------------------- public API
     def open(self, start_q=None) -> None:
@@ -304,14 +332,19 @@ class Output:
         then counts a stop pressed between asking and streaming (it is never lost)."""
         return self._stop_count
 
-    def stop(self) -> None:
-        """The operator's stop: a stream (or one being checked) ends before its next sample.
+    def stop(self, kind: StopKind = StopKind.STOP) -> None:
+        """The operator's stop (or a pause, ``kind``): a running stream decelerates along its
+        path to rest within the joints' limits (:mod:`motion.stopping`), one being checked
+        ends before its first sample.
 
         Thread-safe and never waits: when the lock is busy, a stream is starting
-        or running and sees the request itself.
+        or running and sees the request itself. A stop during a pause's deceleration
+        makes it the stop's.
         """
+        if kind is StopKind.STOP or self._stop_kind is None:
+            self._stop_kind = kind
         self._stop_count += 1  # one writer at a time in practice; any change stops a run
-        if self._state is OutputState.STREAMING:
+        if self._state is OutputState.STREAMING and not self._stops_along_path():
             self._halt()  # only a running stream's queued samples are dropped
         if self._lock.acquire(blocking=False):
             try:
@@ -431,6 +464,7 @@ class Output:
                 return self._hold_result(StreamStatus.STOPPED, "Stopped by the operator before "
                                          "the first sample; nothing was sent.", 0, None)
             self._rate_hz = float(trajectory.rate_hz)
+            self._stop_kind = None
             self._set(OutputState.STREAMING, f"streaming {len(trajectory)} samples")
             self._idle.clear()
         try:
@@ -486,8 +520,14 @@ class Output:
         def should_stop() -> bool:
             return self._stop_count != token or self._lost() is not None
 
+        stop = None
         try:
-            pacing = run_paced(times, emit, should_stop, clock, sleep)
+            pacing = run_paced(times, emit, should_stop, clock, sleep,
+                               period=1.0 / float(trajectory.rate_hz))
+            if pacing.outcome is Pacing.STOPPED and self._lost() is None and sent > 0 \
+                    and self._stops_along_path():
+                stop = self._decelerate(trajectory, times, sent - 1, pacing.origin, on_sample,
+                                        clock, sleep, ahead)
         except SafetyError as exc:
             return self._hold_result(StreamStatus.REJECTED,
                                      f"Stopped at sample {sent}: {exc}. Holding the last good "
@@ -516,10 +556,12 @@ class Output:
                         f"was shifted by {pacing.shifted_s * 1000:.1f} ms instead of catching "
                         "up.")
         if pacing.outcome is Pacing.STOPPED:
+            how = "" if stop is None else f", then {stop.sentence()}"
             return self._hold_result(
                 StreamStatus.STOPPED,
-                f"Stopped by the operator after {sent} of {len(times)} samples; holding the "
-                "last position sent." + lateness, sent, worst, pacing)
+                f"Stopped by the operator after {sent} of {len(times)} samples{how}; holding "
+                "the position reached." + lateness, sent + (stop.samples if stop else 0), worst,
+                pacing, stop)
         message = (f"Sent {sent} samples ({trajectory.duration:.2f} s at "
                    f"{trajectory.rate_hz:g} Hz) to the {self.name} output.")
         if worst is not None:
@@ -528,6 +570,31 @@ class Output:
         with self._lock:
             self._set(OutputState.READY, message)
         return self._result(StreamStatus.COMPLETED, message, sent, worst, pacing)
+
+    def _decelerate(self, trajectory, times, last: int, origin, on_sample, clock, sleep,
+                    ahead) -> StopReport:
+        """Bring the stream to rest along its path after its sample ``last``, on the same
+        schedule, each sample checked and delivered as the plan's were; a stop asked during
+        a pause's deceleration goes on from there with the stop's limits."""
+        kind = self._stop_kind or StopKind.STOP
+        run = _StoppingRun(self, trajectory, times, last, on_sample, ahead)
+        while True:
+            samples = stopping_samples(trajectory, last, deceleration(self.model, kind),
+                                       after=run.after)
+            pacing = run_paced(run.due_times(samples), run.emit,
+                               functools.partial(self._stopping_ends, kind), clock, sleep,
+                               period=run.period, origin=origin)
+            origin = pacing.origin or origin
+            if pacing.outcome is Pacing.COMPLETED or self._lost() is not None:
+                break
+            kind = StopKind.STOP  # a stop during the pause's deceleration: from here, quicker
+        return run.report(kind)
+
+    def _stopping_ends(self, kind: StopKind) -> bool:
+        """Whether a deceleration of ``kind`` must end now: the output lost, or a stop asked
+        during a pause's (it goes on with the stop's limits)."""
+        return self._lost() is not None or (kind is StopKind.PAUSE
+                                            and self._stop_kind is StopKind.STOP)
 
     def _send_checked(self, time_s: float, q, index: int | None, qd) -> None:
         if self._state is OutputState.CLOSED:
@@ -614,22 +681,69 @@ class Output:
         self._state = state
         self._message = message
 
-    def _hold_result(self, status, message, sent, worst, pacing=None) -> StreamResult:
+    def _hold_result(self, status, message, sent, worst, pacing=None, stop=None) -> StreamResult:
         with self._lock:
             self._set(OutputState.STOPPED, message)
-        return self._result(status, message, sent, worst, pacing)
+        return self._result(status, message, sent, worst, pacing, stop)
 
     def _fault_result(self, message, sent, worst) -> StreamResult:
         with self._lock:
             self._set(OutputState.FAULT, message)
         return self._result(StreamStatus.FAILED, message, sent, worst)
 
-    def _result(self, status, message, sent, worst, pacing=None) -> StreamResult:
+    def _result(self, status, message, sent, worst, pacing=None, stop=None) -> StreamResult:
         last = None if self.gate.last_q is None else self.gate.last_q.copy()
         if pacing is None:
-            return StreamResult(status, message, sent, last, worst)
+            return StreamResult(status, message, sent, last, worst, stop=stop)
         return StreamResult(status, message, sent, last, worst, pacing.late,
-                            pacing.max_lateness_s, pacing.shifted_s)
+                            pacing.max_lateness_s, pacing.shifted_s, stop)
+
+
+class _StoppingRun:
+    """The stopping samples of one stream as they are delivered (see Output._decelerate)."""
+
+    def __init__(self, output: Output, trajectory, times, last: int, on_sample, ahead):
+        self.output, self.trajectory, self.times, self.last = output, trajectory, times, last
+        self.on_sample, self.ahead = on_sample, ahead
+        self.plan_times = np.asarray(trajectory.times, dtype=float)
+        self.period = 1.0 / float(trajectory.rate_hz)
+        self.count = 0  # stopping samples delivered
+        self.path_times = [float(self.plan_times[last])]  # of the last samples delivered
+        self._current = None
+
+    @property
+    def after(self) -> tuple[float, float] | None:
+        """The path times of the last two samples delivered, once they are stopping ones."""
+        return (self.path_times[-2], self.path_times[-1]) if self.count else None
+
+    def due_times(self, samples):
+        """Each sample's time on the output's time base, computed just before its wait."""
+        for sample in samples:
+            self._current = sample
+            yield float(self.times[self.last]) + (self.count + 1) * self.period
+
+    def emit(self, _j: int) -> None:
+        sample, output = self._current, self.output
+        index = rest_index(self.trajectory, sample.path_time_s)
+        if self.ahead is not None:  # the path ahead is checked before the robot is on it
+            collision = self.ahead.wait(min(index + 1, len(self.times) - 1), lambda: False)
+            if collision is not None:
+                raise SafetyError(GateReason.COLLISION, collision.message)
+        with output._lock:
+            output._send_checked(float(self.times[self.last]) + (self.count + 1) * self.period,
+                                 sample.q, None, sample.qd)
+        self.count += 1
+        self.path_times.append(sample.path_time_s)
+        if self.on_sample is not None:
+            self.on_sample(index, float(self.plan_times[self.last]) + self.count * self.period,
+                           sample.q)
+
+    def report(self, kind: StopKind) -> StopReport:
+        rest = self.path_times[-1]
+        start = float(self.plan_times[self.last])
+        return StopReport(kind, self.count * self.period,
+                          tcp_distance(self.trajectory, start, rest), self.count,
+                          rest_index(self.trajectory, rest))
 
 
 def _load_scene(model, scene):

@@ -14,14 +14,16 @@ delays a sample. Requests arrive on a pipe, one at a time; each is answered with
 carrying the output's status (a snapshot). While a trajectory streams, two
 threads run beside it: one polls the parent's stop counter (a shared integer,
 :data:`STOP_POLL_S`) and stops the output when it changes, the other sends the
-delivered samples (index, monotonic time of delivery) in batches every
+delivered samples (index, monotonic time of delivery; a sample of a stop's
+deceleration also its time and joints, not the plan's) in batches every
 :data:`PROGRESS_S`, so a parent slow to read never holds up the pacing.
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
 observed)``, ``("close",)``; child -> parent ``("ready", None, status)``, ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
-delivered_at_s), ...], [(q, qd, effort, stamp_ns), ...]), status)`` (the
+delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...]),
+status)`` (the
 second list: the joints the output read back, only when ``observed``: the
 parent has a recorder) and, ending a stream, ``("result", StreamResult, status)``.
 """
@@ -37,7 +39,11 @@ from functools import cached_property
 
 import numpy as np
 
+from motion.stopping import StopKind
+
 STOP_POLL_S = 0.002
+# The stop kinds by their number in the shared byte (0: none yet this stream).
+STOP_KINDS = (StopKind.PAUSE, StopKind.STOP)
 PROGRESS_S = 0.02
 # The child asks for a higher scheduling priority (a lower nice value), as a servo loop
 # would, so that other work on a busy machine delays its samples less; without the
@@ -91,6 +97,8 @@ class OutputModel:
         self.joint_names = tuple(j.name for j in spec.joints)
         self.limits = np.array([[j.lower, j.upper] for j in spec.joints])
         self.max_speed = np.array([j.max_speed for j in spec.joints])
+        self.max_accel = np.array([j.max_accel for j in spec.joints])
+        self.max_decel = np.array([j.max_decel for j in spec.joints])
         self.home = spec.home.copy()
 
     @cached_property
@@ -104,7 +112,7 @@ class OutputModel:
         return self._full.fk(q)
 
 
-def serve(conn, name: str, spec, options: dict, stop_count) -> None:
+def serve(conn, name: str, spec, options: dict, stops) -> None:
     """The child process's main: build the output, then answer requests until closed."""
     from outputs import make_output
 
@@ -130,7 +138,7 @@ def serve(conn, name: str, spec, options: dict, stop_count) -> None:
                 conn.send(("reply", None, output.status()))
                 return
             try:
-                kind, value = _answer(conn, output, stop_count, request)
+                kind, value = _answer(conn, output, stops, request)
             except Exception as exc:  # noqa: BLE001 - becomes the parent's exception
                 conn.send(("error", ErrorInfo.of(exc), output.status()))
                 continue
@@ -146,7 +154,7 @@ def serve(conn, name: str, spec, options: dict, stop_count) -> None:
         output.close()
 
 
-def _answer(conn, output, stop_count, request):
+def _answer(conn, output, stops, request):
     kind = request[0]
     if kind == "open":
         output.open(start_q=request[1])
@@ -157,7 +165,7 @@ def _answer(conn, output, stop_count, request):
     if kind == "measured":
         return "reply", output.measured_q()
     if kind == "stream":
-        return "result", _stream(conn, output, stop_count, *request[1:5])
+        return "result", _stream(conn, output, stops, *request[1:5])
     raise ValueError(f"unknown request {kind!r}")
 
 
@@ -182,21 +190,27 @@ class _Readings:
         pass
 
 
-def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool,
+def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             observed: bool):
-    """Stream with a stop watcher and a progress sender beside it; the StreamResult."""
+    """Stream with a stop watcher and a progress sender beside it; the StreamResult.
+    ``stops``: the parent's shared stop counter and stop kind (:data:`STOP_KINDS`)."""
+    stop_count, stop_kinds = stops
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
     readings = _Readings()
     output.observe(readings if observed else None)
     child_token = output.prepare()
 
-    def watch_stop():
+    def watch_stop():  # every stop the parent asks for (a stop after a pause outranks it)
+        seen = token
         while not done.is_set():
-            if stop_count.value != token:
-                output.stop()
-                return
+            if stop_count.value != seen:
+                seen = stop_count.value
+                output.stop(stop_kind())
             time.sleep(STOP_POLL_S)
+
+    def stop_kind() -> StopKind:
+        return STOP_KINDS[stop_kinds.value - 1] if stop_kinds.value else StopKind.STOP
 
     def send_progress():
         taken = (0, 0)
@@ -207,13 +221,18 @@ def _stream(conn, output, stop_count, token: int, trajectory, check_ahead: bool,
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
-    def on_sample(index, _t, _q):
-        delivered.append((index, time.monotonic()))
+    plan_times = trajectory.times
+
+    def on_sample(index, t, q):
+        if t == plan_times[index]:  # the base passes a plan sample with the plan's own time
+            delivered.append((index, time.monotonic()))
+        else:  # a sample of the stop's deceleration: the parent gets its time and joints
+            delivered.append((index, time.monotonic(), t, np.array(q)))
 
     threads = [threading.Thread(target=watch_stop, daemon=True),
                threading.Thread(target=send_progress, daemon=True)]
     if stop_count.value != token:  # stopped between the operator's press and now
-        output.stop()
+        output.stop(stop_kind())
     for thread in threads:
         thread.start()
     gc.disable()  # a collection pass would delay a sample; the stream makes little garbage

@@ -43,8 +43,9 @@ import time
 import numpy as np
 
 from errors import InputError, OutputError
+from motion.stopping import StopKind
 from outputs.base import OutputState, OutputStatus, StreamResult, StreamStatus, observed_stream
-from outputs.process_child import serve
+from outputs.process_child import STOP_KINDS, serve
 from outputs.streaming import precise_sleep
 
 START_TIMEOUT_S = 60.0  # the child's imports and the output's construction, on a loaded machine
@@ -62,9 +63,12 @@ def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
     """The child's progress told to the observer: delivery times (the monotonic clock, shared
     by both processes) as wall-clock nanoseconds, and the joints read back."""
     offset_ns = time.time_ns() - time.monotonic_ns()
-    for index, delivered_at in deliveries:
-        observer.on_command(index, q_all[index], qd_all[index],
-                            offset_ns + int(delivered_at * 1e9))
+    for index, delivered_at, *stopping in deliveries:
+        stamp_ns = offset_ns + int(delivered_at * 1e9)
+        if stopping:  # a sample of the stop's deceleration: not one of the plan's
+            observer.on_command(None, stopping[1], None, stamp_ns)
+        else:
+            observer.on_command(index, q_all[index], qd_all[index], stamp_ns)
     for q, qd, effort, stamp_ns, header_ns in readings:
         observer.on_reported(q, qd, effort, stamp_ns, header_ns)
 
@@ -86,6 +90,7 @@ class ProcessOutput:
         self._options = dict(options)
         self._context = multiprocessing.get_context("spawn")
         self._stop_count = self._context.RawValue("q", 0)
+        self._stop_kind = self._context.RawValue("b", 0)  # the stream's stop: STOP_KINDS
         self._lock = threading.Lock()  # one request at a time on the pipe
         self._status = OutputStatus(OutputState.CLOSED, f"{name} output is closed", None, None,
                                     None)
@@ -134,8 +139,12 @@ class ProcessOutput:
         child sends the delivery times and the joints it read back with its progress."""
         self._observer = observer
 
-    def stop(self) -> None:
-        self._stop_count.value += 1  # shared memory: the child's stream ends at its next poll
+    def stop(self, kind: StopKind = StopKind.STOP) -> None:
+        """As :meth:`outputs.base.Output.stop`: shared memory, read by the child within
+        :data:`~outputs.process_child.STOP_POLL_S`; never waits."""
+        if kind is StopKind.STOP or self._stop_kind.value == 0:
+            self._stop_kind.value = STOP_KINDS.index(kind) + 1
+        self._stop_count.value += 1
 
     def status(self) -> OutputStatus:
         status, process = self._status, self._process
@@ -196,6 +205,7 @@ class ProcessOutput:
                 self._revive()
             except (OutputError, _ChildGone) as exc:
                 return self._failed(str(exc), 0)
+            self._stop_kind.value = 0  # this stream's first stop sets it
             try:
                 self._conn.send(("stream", token, trajectory, check_ahead,
                                  observer is not None))
@@ -209,10 +219,12 @@ class ProcessOutput:
                     deliveries, readings = value  # progress
                     if observer is not None:
                         _observe(observer, deliveries, readings, q_all, qd_all)
-                    for index, delivered_at in deliveries:
+                    for index, delivered_at, *stopping in deliveries:
                         self._delivered.append(delivered_at)
-                        if on_sample is not None:
-                            on_sample(index, float(times[index]), q_all[index])
+                        if on_sample is not None:  # a stopping sample carries its own (t, q)
+                            t, q = stopping if stopping else (float(times[index]),
+                                                              q_all[index])
+                            on_sample(index, t, q)
             except (_ChildGone, OSError) as gone:
                 self._end_child()
                 sent = len(self._delivered)
@@ -246,7 +258,8 @@ class ProcessOutput:
     def _start_child(self) -> None:
         parent, child = self._context.Pipe()
         self._process = self._context.Process(
-            target=serve, args=(child, self.name, self._spec, self._options, self._stop_count),
+            target=serve, args=(child, self.name, self._spec, self._options,
+                                (self._stop_count, self._stop_kind)),
             name=f"{self.name} output", daemon=True)
         self._process.start()
         child.close()  # the child's end lives in the child: its death is an EOF here
@@ -271,13 +284,18 @@ class ProcessOutput:
     def _alive(self) -> bool:
         return self._process is not None and self._process.exitcode is None
 
+    def _await_ready(self) -> None:
+        """The child's first message: built (its scene and URDF kept), or its error raised."""
+        if self._ready:
+            return
+        kind, value = self._receive(START_TIMEOUT_S)
+        if kind == "error":
+            self._end_child()
+            raise value.exception()
+        self._ready = True
+
     def _request(self, message, timeout_s: float):
-        if not self._ready:
-            kind, value = self._receive(START_TIMEOUT_S)
-            if kind == "error":
-                self._end_child()
-                raise value.exception()
-            self._ready = True
+        self._await_ready()
         self._conn.send(message)
         try:
             kind, value = self._receive(timeout_s)

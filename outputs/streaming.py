@@ -52,32 +52,41 @@ class PacingResult:
     late: int  # samples emitted more than one period after their deadline
     max_lateness_s: float
     shifted_s: float = 0.0  # how far the schedule was shifted after stalls [s]
+    origin: tuple[float, float] | None = None  # (clock, time) the schedule was anchored on
 
 
 def run_paced(times, emit: Callable[[int], None], should_stop: Callable[[], bool],
-              clock: Callable[[], float], sleep: Callable[[float], None]) -> PacingResult:
+              clock: Callable[[], float], sleep: Callable[[float], None], *,
+              period: float | None = None,
+              origin: tuple[float, float] | None = None) -> PacingResult:
     """Call ``emit(k)`` for each k at its deadline, until done or ``should_stop()``.
 
     An exception from ``emit`` ends the pacing and propagates to the caller.
 
     A sample later than one period re-anchors the schedule (see the module docstring).
-    ``times`` [s] must be increasing. ``clock`` is monotonic [s]; ``sleep``
-    takes seconds (both injected so tests can drive a virtual clock).
+    ``times`` [s] must be increasing: a sequence, or an iterator advanced just before
+    its sample's wait (a sample computed lazily is ready at its deadline). ``period``
+    [s]: the nominal sample period (default: from a sequence's ends). ``origin``: the
+    ``origin`` of an earlier pacing's result, to go on with its schedule (default: the
+    first sample is due now). ``clock`` is monotonic [s]; ``sleep`` takes seconds (both
+    injected so tests can drive a virtual clock).
     """
-    count = len(times)
-    if count == 0:
-        return PacingResult(Pacing.COMPLETED, 0, 0, 0.0)
-    period = (times[-1] - times[0]) / (count - 1) if count > 1 else 0.0
-    t0 = float(times[0])
-    start = clock()
+    if period is None:
+        count = len(times)
+        period = (times[-1] - times[0]) / (count - 1) if count > 1 else 0.0
+    start, t0 = (None, 0.0) if origin is None else origin
     late = 0
     max_lateness = 0.0
     shifted = 0.0
-    for k in range(count):
-        deadline = start + (float(times[k]) - t0)
+    emitted = 0
+    for time_k in times:
+        if start is None:
+            start, t0 = clock(), float(time_k)
+        deadline = start + (float(time_k) - t0)
         while True:
             if should_stop():
-                return PacingResult(Pacing.STOPPED, k, late, max_lateness, shifted)
+                return PacingResult(Pacing.STOPPED, emitted, late, max_lateness, shifted,
+                                    (start, t0))
             remaining = deadline - clock()
             if remaining <= 0:
                 break
@@ -88,5 +97,7 @@ def run_paced(times, emit: Callable[[int], None], should_stop: Callable[[], bool
             late += 1
             start += lateness  # re-anchor: the next samples keep their spacing after this one
             shifted += lateness
-        emit(k)
-    return PacingResult(Pacing.COMPLETED, count, late, max_lateness, shifted)
+        emit(emitted)
+        emitted += 1
+    return PacingResult(Pacing.COMPLETED, emitted, late, max_lateness, shifted,
+                        None if start is None else (start, t0))

@@ -33,9 +33,10 @@ class PausePoint:
     via: tuple[int, np.ndarray] | None = None  # (line, via [m]) for a MoveC stopped mid-arc
 
 
-def paused_in_motion(model, program, item: Motion, samples_done: int, q) -> PausePoint:
-    """Stopped after ``samples_done`` samples of ``item``, holding joints q [rad]."""
-    k = max(min(samples_done, len(item.lines)) - 1, 0)
+def paused_in_motion(model, program, item: Motion, rest_index: int, q) -> PausePoint:
+    """Come to rest at joints q [rad] past sample ``rest_index`` of ``item`` (-1: before
+    its first)."""
+    k = max(min(rest_index, len(item.lines) - 1), 0)
     line = int(item.lines[k])
     return PausePoint(line, model.fk(q), rest_of_arc(program, item, k, line))
 

@@ -3,11 +3,17 @@
 Plain attributes, polled by the runner; the requests are made from other threads
 (the CLI's signal handlers only relay the signal to one: :mod:`cli.signal_relay`,
 since a pause or a stop calls ``output.stop()``, which must not run inside the
-output's lock on the thread that holds it). A pause stops the output at once
-(its stream ends before its next sample and holds the last one sent).
+output's lock on the thread that holds it). A pause or a stop brings the output's
+stream to rest along its path (a pause within the joints' acceleration limits, a stop
+the quickest they allow: :mod:`motion.stopping`) and tells the runner at once
+(``on_halt``), so that the process (the arc) is off while the robot decelerates.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+
+from motion.stopping import StopKind
 
 # How often a paused run looks for resume or stop [s].
 PAUSED_POLL_S = 0.02
@@ -15,7 +21,8 @@ PAUSED_POLL_S = 0.02
 
 class RunControl:
     def __init__(self):
-        self.output = None  # the output streaming, stopped at once by a pause or a stop
+        self.output = None  # the output streaming, brought to rest by a pause or a stop
+        self.on_halt: Callable[[], None] | None = None  # the runner's: the process goes off
         self.pause_pending = False  # asked, not yet taken by the runner
         self.paused = False
         self.stop_requested = False
@@ -26,8 +33,7 @@ class RunControl:
             return
         self._resume = False
         self.pause_pending = True
-        if self.output is not None:
-            self.output.stop()
+        self._halt(StopKind.PAUSE)
 
     def request_resume(self) -> None:
         """Ends a pause, or the one asked and not yet taken (said before any: nothing)."""
@@ -36,8 +42,13 @@ class RunControl:
 
     def request_stop(self) -> None:
         self.stop_requested = True
+        self._halt(StopKind.STOP)
+
+    def _halt(self, kind: StopKind) -> None:
         if self.output is not None:
-            self.output.stop()
+            self.output.stop(kind)
+        if self.on_halt is not None:
+            self.on_halt()
 
     def take_pause(self) -> None:
         """The runner has stopped for the pause."""

@@ -11,12 +11,14 @@ by the safety gate and the clock advances by their planned durations.
 from __future__ import annotations
 
 import enum
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from motion.stopping import StopReport
 from programs.plan import Motion, ProgramPlan, TimedEvent
 from programs.resolve import EventKind
 
@@ -51,6 +53,7 @@ class RunResult:
     duration_s: float
     fraction: float  # share of the program's items done
     pauses: tuple = ()  # RecordedPause, in order
+    stop: StopReport | None = None  # how the last motion came to rest, when it was stopped
 
     @property
     def ok(self) -> bool:
@@ -100,6 +103,7 @@ class RecordedPause:
     t_s: float  # when it paused, on the run's clock [s]
     held_s: float  # how long it held [s]
     regain_mm: float  # how far the resume brought the TCP back (0: it had not moved)
+    stop: StopReport | None = None  # the deceleration to the hold (None: paused between items)
 
 
 def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, sleep=None,
@@ -144,36 +148,48 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     if control is not None:
         control.output = output
 
-    arc = {"schedule": 0}  # the arc as the program last set it (0 = off)
+    # The program's arc schedule (0 = off) and what the torch has now: a pause, a stop and
+    # an early end switch it off at once (``halt_process``, from the thread that asks, while
+    # the robot decelerates); the program's schedule is kept for the resume's strike.
+    arc = {"schedule": 0, "on": 0}
+    arc_lock = threading.Lock()  # an arc event never strikes after a halt switched it off
+    at_line: list = [None]  # the line being carried out, for the halt's event
 
     def set_arc(schedule: int, line) -> None:
-        """The runner's own arc switch (a pause, a resume, an end): on the timeline too."""
+        """The runner's own arc switch (a halt, a resume, an end): on the timeline too."""
         io.set_arc(schedule)
+        arc["on"] = schedule
         events.append(RecordedEvent(clock() - t0, line, EventKind.ARC.value, "arc", schedule))
 
-    def result(status, message, line, done):
-        if status is not RunStatus.COMPLETED and arc["schedule"]:
-            set_arc(0, line)  # a run that ends early never leaves the torch burning
-        return RunResult(status, message, line, tuple(events), clock() - t0,
-                         base + share * done / max(len(items), 1), tuple(pauses))
+    def halt_process() -> None:
+        with arc_lock:
+            if arc["on"]:
+                set_arc(0, at_line[0])
 
-    def pause(point, done):
+    if control is not None:
+        control.on_halt = halt_process
+
+    def result(status, message, line, done, stop=None):
+        if status is not RunStatus.COMPLETED:
+            halt_process()  # a run that ends early never leaves the torch burning
+        return RunResult(status, message, line, tuple(events), clock() - t0,
+                         base + share * done / max(len(items), 1), tuple(pauses), stop)
+
+    def pause(point, done, stop):
         """Hold, then regain and replan: (new items, None) or (None, the RunResult)."""
         nonlocal q_now
         control.take_pause()
         schedule = arc["schedule"]
-        if schedule:  # a held robot (and its regain) never welds: the arc goes out first
-            set_arc(0, point.line)
+        halt_process()  # a held robot (and its regain) never welds (off already when asked)
         t_pause, held_from = clock() - t0, time.monotonic()
         held_q = q_now if output is None else output.status().last_q  # the last sent
         say(f"Paused at line {point.line}; holding position." if point.line is not None
             else "Paused after the last line; holding position.")
-        arc["schedule"] = 0  # off until the rest welds again (below)
         while True:  # a pause during the regain holds again; its resume regains the same point
             resumed = control.wait_resume(time.sleep)  # real time, even on a virtual clock
             held_s = time.monotonic() - held_from
             if not resumed:
-                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0, stop))
                 return None, result(RunStatus.STOPPED, f"Stopped while paused at line "
                                     f"{point.line}.", point.line, done)
             # where the output holds now (a robot that lags the stream converges to it; the
@@ -185,7 +201,7 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                 break
             back = pausing.regain_plan(model, q, point, pausing.REGAIN_SPEED_MM_S)
             if not back.ok:
-                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0, stop))
                 return None, result(RunStatus.INFEASIBLE, f"The path cannot be regained: "
                                     f"{back.message}", point.line, done)
             failure = _move(Motion(back.trajectory, np.full(len(back.trajectory), point.line),
@@ -194,14 +210,14 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                 q = back.trajectory.q[-1]
                 break
             if not (failure[0] is RunStatus.STOPPED and pausing_now()):
-                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0))
+                pauses.append(RecordedPause(point.line, t_pause, held_s, 0.0, stop))
                 return None, result(failure[0], f"Regaining the path: {failure[1]}",
                                     point.line, done)
             control.take_pause()
             say(f"Paused while regaining line {point.line}; holding position.")
         pauses.append(RecordedPause(point.line, t_pause, held_s,
                                     regain_mm if pausing.off_path(model, held_q, point)
-                                    or regain_mm > 0.0 else 0.0))
+                                    or regain_mm > 0.0 else 0.0, stop))
         if point.line is None:
             return [], None
         rest = replan(point, q)
@@ -213,8 +229,8 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
         if schedule and not (rest_items and isinstance(rest_items[0], TimedEvent)
                              and rest_items[0].event.kind is EventKind.ARC):
             # back on the seam, inside a welded segment: strike again before moving on
-            arc["schedule"] = schedule
-            set_arc(schedule, point.line)
+            with arc_lock:
+                set_arc(schedule, point.line)
         return rest_items, None
 
     done = 0
@@ -227,24 +243,32 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
         elif (control is not None and control.stop_requested) or (
                 before is not None and not before(item)):
             return result(RunStatus.STOPPED, f"Stopped before line {line}.", line, done)
+        at_line[0] = line
+        stopped = None  # how a motion came to rest for the pause
         if point is None:
             if on_line is not None:
                 on_line(line)
+            if isinstance(item, TimedEvent) and item.event.kind is EventKind.ARC:
+                with arc_lock:  # a halt asked since the loop's check takes this turn
+                    if halted():
+                        continue
+                    _event(item, io, clock, sleep, halted, events, t0, pausing_now)
+                    arc["schedule"] = arc["on"] = item.event.value
+                done += 1
+                continue
             if isinstance(item, Motion):
                 failure = _move(item, model, output, on_line, virtual, on_sample)
                 if failure is None:
                     q_now = item.trajectory.q[-1]
                     done += 1
                     continue
-                status, message, _ = failure
+                status, message, rest_index, stopped = failure
                 if not (status is RunStatus.STOPPED and pausing_now()):
-                    return result(status, f"Line {line}: {message}", line, done)
-                point = pausing.paused_in_motion(model, program, item, failure[2],
+                    return result(status, f"Line {line}: {message}", line, done, stopped)
+                point = pausing.paused_in_motion(model, program, item, rest_index,
                                                  output.status().last_q)
             else:
                 outcome = _event(item, io, clock, sleep, halted, events, t0, pausing_now)
-                if outcome is None and item.event.kind is EventKind.ARC:
-                    arc["schedule"] = item.event.value
                 if outcome is None:
                     done += 1
                     continue
@@ -254,9 +278,9 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                 point = pausing.paused_before(model, line, q_now)
         base += share * done / max(len(items), 1)
         share = 1.0 - base
-        rest, stop = pause(point, done)
-        if stop is not None:
-            return stop
+        rest, ended = pause(point, done, stopped)
+        if ended is not None:
+            return ended
         items, done = rest, 0
     return result(RunStatus.COMPLETED, f"Program completed in {clock() - t0:.2f} s.", None,
                   len(items))
@@ -302,7 +326,8 @@ def _event(item: TimedEvent, io, clock, sleep, halted, events, t0, pausing_now):
 
 
 def _move(item: Motion, model, output, on_line, virtual, on_sample=None):
-    """None when the motion is done, else (status, message, samples delivered)."""
+    """None when the motion is done, else (status, message, the plan's sample at or before
+    where the robot came to rest (-1 when none was sent), the StopReport or None)."""
     trajectory = item.trajectory
     if output is None:
         from outputs.safety_gate import SafetyError, SafetyGate
@@ -312,7 +337,7 @@ def _move(item: Motion, model, output, on_line, virtual, on_sample=None):
         try:
             gate.check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
         except SafetyError as exc:
-            return RunStatus.REJECTED, f"the safety gate refuses the motion: {exc}", 0
+            return RunStatus.REJECTED, f"the safety gate refuses the motion: {exc}", -1, None
         if on_line is not None:
             for line in _changes(item.lines):
                 on_line(line)
@@ -333,7 +358,8 @@ def _move(item: Motion, model, output, on_line, virtual, on_sample=None):
         return None
     status = {"stopped": RunStatus.STOPPED, "rejected": RunStatus.REJECTED}.get(
         streamed.status.value, RunStatus.FAILED)
-    return status, streamed.message, streamed.samples_sent
+    rest = streamed.rest_index
+    return status, streamed.message, -1 if rest is None else rest, streamed.stop
 
 
 def _changes(lines):

@@ -539,7 +539,9 @@ def test_leg_step_generator_and_foot_path(leg_state, tmp_path):
 
 
 # ---------------------------------------------------------------- jogging
-def test_hold_to_jog_moves_at_the_jog_speed_and_stops_within_one_period(arm):
+def test_hold_to_jog_moves_at_the_jog_speed_and_decelerates_on_release(arm):
+    """Released, a held jog decelerates at once within the joint's limit: it ramps up and
+    down at the acceleration limit, so it covers the jog speed times the hold time."""
     state, clock = arm, arm.clock
     model, runner = state.runner.model, state.runner
     start = runner.q.copy()
@@ -553,12 +555,15 @@ def test_hold_to_jog_moves_at_the_jog_speed_and_stops_within_one_period(arm):
     at_release = len(runner.output.delivered)
     clock.release()
     finish(state)
-    assert len(runner.output.delivered) - at_release <= 1  # within one period
-    speed, accel = model.max_speed[0] * 0.10, model.max_accel[0]
-    expected = speed * 1.0 - speed**2 / (2 * accel)  # a full-acceleration ramp, then v
+    speed, decel = model.max_speed[0] * 0.10, model.max_decel[0]
+    after = len(runner.output.delivered) - at_release
+    assert after <= int(np.ceil(speed / decel / 0.01)) + 2  # slowing from the next sample
+    sent = np.array([q for _, q in runner.output.delivered])
+    accel = np.abs(np.diff(np.vstack([sent, sent[-1:], sent[-1:]]), 2, axis=0)) / 0.01 ** 2
+    assert (accel <= model.max_decel * (1 + 1e-9)).all()
     moved = runner.q[0] - start[0]
-    assert moved == pytest.approx(expected, rel=0.02)
-    assert moved == pytest.approx(speed * 1.0, rel=0.10)  # the issue's 10 %
+    # a ramp up and one down at the same rate: the speed times the hold, to a period's travel
+    assert moved == pytest.approx(speed * 1.0, abs=speed * 0.02)
     np.testing.assert_allclose(runner.q[1:], start[1:], atol=1e-12)
 
 

@@ -64,7 +64,9 @@ def test_every_sample_is_reported_in_order_as_planned(er50, name):
     assert output.status().state is OutputState.CLOSED
 
 
-def test_stop_ends_the_stream_within_one_period(er50, none_output):
+def test_a_stop_decelerates_from_within_one_period(er50, none_output):
+    """No planned sample is sent more than a period after the stop; the child's own
+    deceleration follows (its samples reported with their joints), within the limits."""
     trajectory = one_second_move(er50, none_output.status().last_q)
     assert abs(trajectory.duration - 1.0) <= 1.5 * PERIOD_S
     stopped_at = []
@@ -81,9 +83,14 @@ def test_stop_ends_the_stream_within_one_period(er50, none_output):
     timer.join()
     assert stopped_at[1] - stopped_at[0] < 0.001  # stop() never waits
     assert result.status is StreamStatus.STOPPED, result.message
-    after_stop = int((none_output.delivery_times > stopped_at[0]).sum())
+    planned = result.samples_sent - result.stop.samples
+    after_stop = int((none_output.delivery_times[:planned] > stopped_at[0]).sum())
     assert after_stop <= 2  # one period's worth, + 1
-    assert 30 <= result.samples_sent == len(seen) <= 70
+    assert 30 <= planned <= 70 and result.samples_sent == len(seen)
+    sent = np.array([q for _, _, q in seen])
+    np.testing.assert_array_equal(sent[-1], result.last_q)
+    accel = np.abs(np.diff(np.vstack([sent, sent[-1:], sent[-1:]]), 2, axis=0)) / PERIOD_S ** 2
+    assert (accel <= er50.max_decel * (1 + 1e-9)).all()
     # Holding where it stopped: the next trajectory starts there.
     back = quintic_move(er50, result.last_q, er50.home)
     assert none_output.stream(back).status is StreamStatus.COMPLETED

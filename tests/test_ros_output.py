@@ -304,7 +304,9 @@ def test_a_stop_is_not_delayed_by_samples_queued_for_a_blocked_node(er50, ros_ou
         result = ros_output.stream(trajectory, on_sample=freeze_then_stop)
     finally:
         os.kill(pid, signal.SIGCONT)
-    assert result.status is StreamStatus.STOPPED and result.samples_sent == 46
+    # 46 planned samples, then the stop's deceleration (also behind the frozen node)
+    assert result.status is StreamStatus.STOPPED
+    assert result.samples_sent == 46 + result.stop.samples
     time.sleep(0.5)
     stamps = np.array([m["stamp"] for m in recorder.messages()[before:]])
     assert 10 <= len(stamps) <= 21  # what went out before the freeze, nothing queued after it

@@ -354,22 +354,31 @@ def test_after_a_stall_the_schedule_shifts_instead_of_bursting(er50):
 
 
 def test_stop_takes_effect_within_one_sample_period(er50):
+    """From the next sample on the robot decelerates along its path (motion.stopping): no
+    planned sample is sent after the one that was due when the stop came, and the stream
+    ends at rest where its last sample put the robot."""
     output = make_output("none", er50)
     trajectory = quintic_move(er50, er50.home, er50.home + 0.5, rate_hz=50.0, speed_fraction=0.2)
     stopped_at = []
+    delivered = []
 
     def stop_later():
         time.sleep(0.3)
         stopped_at.append(time.monotonic())
         output.stop()
 
+    def on_sample(k, t, q):
+        delivered.append((time.monotonic(), t, np.array(q)))
+
     threading.Thread(target=stop_later).start()
-    result = output.stream(trajectory)
-    ended = time.monotonic()
+    result = output.stream(trajectory, on_sample=on_sample)
     assert result.status is StreamStatus.STOPPED
-    assert 0 < result.samples_sent < len(trajectory)
-    assert ended - stopped_at[0] <= 1.0 / trajectory.rate_hz
-    assert np.array_equal(result.last_q, trajectory.q[result.samples_sent - 1])
+    planned = result.samples_sent - result.stop.samples
+    assert 0 < planned < len(trajectory) and result.stop.samples > 0
+    plan_times = [t for _, t, _ in delivered[:planned]]
+    assert np.allclose(plan_times, trajectory.times[:planned])
+    assert sum(at > stopped_at[0] for at, _, _ in delivered[:planned]) <= 1
+    np.testing.assert_array_equal(result.last_q, delivered[-1][2])
     assert output.status().state is OutputState.STOPPED
 
 

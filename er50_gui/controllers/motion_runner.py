@@ -25,13 +25,14 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
+from motion.stopping import StopKind
 
 log = logging.getLogger(__name__)
 
@@ -60,21 +61,23 @@ class MotionOutcome:
     label: str  # "MoveJ", "jog joint_2 +", "replay path", ...
     status: MotionStatus
     message: str
-    samples_done: int  # samples the output delivered
+    samples_done: int  # the plan's samples passed (up to where the robot came to rest)
     trajectory: object | None  # the planned trajectory_planner.Trajectory
+    delivered_q: np.ndarray | None = None  # (M, n) [rad] every sample sent, a stop's too
+    delivered_tcp: np.ndarray | None = None  # (M, 3) [m] their TCP positions
 
     @property
     def executed(self):
-        """The part of the trajectory that was delivered (None when nothing was)."""
-        from motion.trajectory import Trajectory
+        """What was delivered, as a trajectory (None when nothing was): the plan's samples up
+        to a stop and the samples that brought the robot to rest along the path."""
+        from motion.trajectory import Trajectory, central_velocities
 
-        trajectory = self.trajectory
-        if trajectory is None or self.samples_done <= 0:
+        trajectory, q = self.trajectory, self.delivered_q
+        if trajectory is None or q is None or len(q) == 0:
             return None
-        k = min(self.samples_done, len(trajectory))
-        return Trajectory(trajectory.times[:k], trajectory.q[:k], trajectory.qd[:k],
-                          trajectory.joint_names, trajectory.rate_hz,
-                          None if trajectory.tcp is None else trajectory.tcp[:k])
+        dt = 1.0 / trajectory.rate_hz
+        return Trajectory(np.arange(len(q)) * dt, q, central_velocities(q, dt),
+                          trajectory.joint_names, trajectory.rate_hz, self.delivered_tcp)
 
 
 # Events posted by the worker thread.
@@ -143,6 +146,8 @@ class _Run:
     stopped_as: str = "stopped"  # how the operator hears of a stop: "stopped", "paused"
     stops_before: int = 0  # the runner's stop count when it began
     finished: bool = False
+    delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
+    delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
 
 
 class IsolatedOutputs:
@@ -253,6 +258,14 @@ class MotionRunner:
     def busy(self) -> bool:
         """Moving, or the worker is loading, planning or checking."""
         return self.moving or self._jobs.busy
+
+    @property
+    def samples_passed(self) -> int | None:
+        """The running trajectory's samples delivered so far (None when nothing streams)."""
+        run = self._run
+        if run is None or run.finished or run.trajectory is None:
+            return None
+        return run.samples_done
 
     @property
     def progress(self) -> float | None:
@@ -419,8 +432,10 @@ class MotionRunner:
         self._jobs.start(name, job)
         return True
 
-    def stop(self, reason: str = "STOP pressed", stopped_as: str = "stopped") -> None:
-        """Halt at once: the output ends its stream within one sample, holding position.
+    def stop(self, reason: str = "STOP pressed", stopped_as: str = "stopped",
+             kind: StopKind = StopKind.STOP) -> None:
+        """Halt: the output brings its stream to rest along the path (``kind``: a pause
+        within the joints' acceleration limits, a stop the quickest they allow), holding there.
 
         ``stopped_as`` is the word the operator hears ("paused" for a pause).
         """
@@ -431,7 +446,7 @@ class MotionRunner:
         run.stop_requested = True
         run.stopped_as = stopped_as
         if self.output is not None:
-            self.output.stop()  # thread-safe by the Output contract
+            self.output.stop(kind)  # thread-safe by the Output contract
         self.log.say(Level.DETAIL, f"{run.label}: {reason}.")
 
     # ------------------------------------------------------------ polling
@@ -538,7 +553,10 @@ class MotionRunner:
         q = np.array([s.q for s in samples])
         self.q = q[-1].copy()
         run.samples_done = max(run.samples_done, samples[-1].index + 1)
-        self.trace.extend(self.model.fk(q)[:, :3, 3])
+        tcp = self.model.fk(q)[:, :3, 3]
+        run.delivered_q.extend(q)
+        run.delivered_tcp.extend(tcp)
+        self.trace.extend(tcp)
         if len(self.trace) > TRACE_LENGTH:
             del self.trace[: len(self.trace) - TRACE_LENGTH]
         self.trace_revision += 1
@@ -554,7 +572,8 @@ class MotionRunner:
             return
         if result.last_q is not None:
             self.q = np.array(result.last_q, dtype=float)
-        run.samples_done = max(run.samples_done, result.samples_sent)
+        if result.rest_index is not None:  # the plan's samples passed (a stop rests past some)
+            run.samples_done = max(run.samples_done, result.rest_index + 1)
         status = MotionStatus.__members__.get(result.status.name, MotionStatus.FAILED)
         self.log.say(Level.DETAIL, f"{run.label}: {result.message}")
         self._finish_run(run, status, _operator_sentence(run, status, result))
@@ -589,7 +608,9 @@ class MotionRunner:
         level = {MotionStatus.COMPLETED: Level.INFO, MotionStatus.STOPPED: Level.WARNING}.get(
             status, Level.ERROR)
         self.log.say(level, message)
-        outcome = MotionOutcome(run.label, status, message, run.samples_done, run.trajectory)
+        outcome = MotionOutcome(run.label, status, message, run.samples_done, run.trajectory,
+                                np.array(run.delivered_q) if run.delivered_q else None,
+                                np.array(run.delivered_tcp) if run.delivered_tcp else None)
         for listener in self.motion_listeners:
             listener(outcome)
         if run.on_finish is not None:

@@ -284,7 +284,7 @@ class ProgramController:
             return
         if outcome.status is MotionStatus.STOPPED and self._pausing:
             self._paused_at = pausing.paused_in_motion(self.runner.model, self.program, item,
-                                                       outcome.samples_done, self.runner.q)
+                                                       outcome.samples_done - 1, self.runner.q)
             self.current_line = self._paused_at.line
             self._pausing = False
             self.state = ProgramState.PAUSED

@@ -275,6 +275,11 @@ class Ros2Output(Output):
                                  np.zeros((1, len(q))), track=False)
         self._tracking_error = self._stream_error
 
+    def _stops_along_path(self) -> bool:
+        """State mode is fed sample by sample and decelerates in the stream; the controller
+        holds the whole trajectory, so its stop is the controller's (``_halt``)."""
+        return self.mode is Ros2Mode.STATE
+
     def _halt(self) -> None:
         if self.mode is Ros2Mode.STATE:
             self._write_nowait(p.frame(p.HALT))
