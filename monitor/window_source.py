@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
+from pathlib import Path
 
 from monitor.launch import open_publisher
 from monitor.snapshot import MAX_MESSAGES, StateSource, path_row
@@ -58,6 +59,12 @@ class WindowSource:
                                    trace_m=runner.trace if runner.trace else None, force=force)
 
     def _program(self, shown: dict) -> dict:
+        program = shown["program"]
+        if program["state"] != "idle":  # a weld program runs: its file and moving line
+            progress = self.state.runner.progress
+            return {"name": Path(program["file"]).name if program["file"] else None,
+                    "line": f"line {program['line']}, {program['state']}, arc {program['arc']}",
+                    "progress": None if progress is None else round(progress, 4)}
         path = shown["path"]
         label = shown["motion"] or (f"path {path['source']}" if path["source"] else None)
         line = ""

@@ -20,7 +20,8 @@ deceleration also its time and joints, not the plan's) in batches every
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
-observed)``, ``("close",)``; child -> parent ``("ready", None, status)``, ``("reply",
+observed)``, ``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)``
+(what the output checks collisions against), ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
 delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...]),
 status)`` (the
@@ -130,7 +131,7 @@ def serve(conn, name: str, spec, options: dict, stops) -> None:
     gc.collect()
     gc.freeze()
     try:
-        conn.send(("ready", None, output.status()))
+        conn.send(("ready", (output.scene, output.urdf_path), output.status()))
         while True:
             request = conn.recv()
             if request[0] == "close":

@@ -100,6 +100,7 @@ class ProcessOutput:
         self._process = None
         self._conn = None
         self._ready = False
+        self._scene = self._urdf_path = None  # the real output's, from the child's "ready"
         self._start_child()
 
     @classmethod
@@ -114,6 +115,27 @@ class ProcessOutput:
             raise OutputError(f"the {self.name} output was started for another robot file "
                               f"({self._spec.source}, not {model.spec.source})")
         self.model = model
+
+    @property
+    def scene(self):
+        """The scene the output checks collisions against (None: none), as the child built
+        it; waits for the child's start the first time (it starts with the constructor)."""
+        self._started()
+        return self._scene
+
+    @property
+    def urdf_path(self):
+        """The URDF the output loads and checks with (None: none), as for ``scene``."""
+        self._started()
+        return self._urdf_path
+
+    def _started(self) -> None:
+        if not self._ready:
+            with self._lock:
+                try:
+                    self._await_ready()
+                except _ChildGone as gone:
+                    raise OutputError(str(gone)) from None
 
     @property
     def pid(self) -> int | None:
@@ -292,6 +314,7 @@ class ProcessOutput:
         if kind == "error":
             self._end_child()
             raise value.exception()
+        self._scene, self._urdf_path = value
         self._ready = True
 
     def _request(self, message, timeout_s: float):

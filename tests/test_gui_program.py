@@ -259,3 +259,85 @@ def test_the_check_says_each_zone_below_half_speed_before_anything_moves(arm, tm
     said = [line for line in state.log.tail(5) if "zone is taken at" in line]
     assert len(said) == 1 and "Line 1: the 5 mm zone" in said[0]
     assert program.plan.slow_zones[0].message in said[0]
+
+
+def test_the_check_with_the_windows_output_process_sees_its_scene(tmp_path):
+    """The window's output runs in a child process (ProcessOutput): the pre-check checks
+    against the scene that output checks (the floor of sim), so a program whose line 3 hits
+    the floor is refused by Check, before anything moves, as the CLI refuses it."""
+    from outputs import make_output
+
+    state = started(make_output=lambda name, model: make_output(name, model, isolated=True))
+    try:
+        program = state.program
+        assert state.runner.output.scene.floor_z == 0.0
+        path = tmp_path / "floor.weld"
+        path.write_text("movej p=[1400, 0, 600, 180, 0, 180] speed=50%\n"
+                        "movel p=[1400, 0, 300, 180, 0, 180] speed=200\n"
+                        "movel p=[1400, 0, -20, 180, 0, 180] speed=200\n")
+        assert program.open(path)
+        assert program.check()
+        for _ in range(2000):
+            assert state.wait_idle(WAIT_S)
+            state.poll()
+            if program.state is ProgramState.IDLE and program.plan is not None:
+                break
+        assert not program.plan.ok and program.plan.line == 3
+        assert "link_6 touches floor" in program.check_message
+    finally:
+        state.close()
+
+
+def freeze_at(state, clock, program_start, at_s):
+    """Start (or go on) and let the stream run ``at_s`` of virtual time, then freeze it."""
+    clock.arm(gate_at_s=at_s)
+    assert program_start()
+    deadline = time.monotonic() + WAIT_S
+    while not clock.reached.is_set() and time.monotonic() < deadline:
+        state.poll()
+        time.sleep(0.005)
+    assert clock.reached.is_set()
+
+
+def test_f10_pauses_a_welded_program_the_arc_out_at_once_and_struck_again(arm, tmp_path):
+    """F10 (the window's pause) on a program: the arc is off in the state file from the
+    moment it is pressed, the robot decelerates along the line within its acceleration
+    limits, Resume strikes the arc again before moving on; the pointer names the moving line
+    inside a blended group; STOP puts the arc out too."""
+    state, clock = arm
+    model, program = state.runner.model, state.program
+    path, _ = write_program(tmp_path, model, "speed 100\narc on schedule=2\n"
+                                             "movel p={a} zone=20\nmovel p={b}\narc off\n")
+    assert program.open(path) and program.check()
+    settle(state, clock)
+    from programs.plan import Motion
+
+    (group,) = [item for item in program.plan.items if isinstance(item, Motion)]
+    assert set(group.lines) == {3, 4}  # one blended motion
+    into_line_4 = group.trajectory.times[np.argmax(group.lines == 4)] + 0.1
+    freeze_at(state, clock, program.run, into_line_4)
+    state.poll()
+    assert program.current_line == 4 and state.state_dict()["program"]["arc"] == 2
+    assert state.pause()  # F10
+    shown = state.state_dict()["program"]
+    assert shown["arc"] == 0 and program.events[-1].kind == "arc" \
+        and program.events[-1].value == 0
+    clock.release()
+    finish(state)
+    assert program.state is ProgramState.PAUSED and program.current_line == 4
+    sent = delivered_q(state)
+    accel = np.abs(np.diff(np.vstack([sent, sent[-1:], sent[-1:]]), 2, axis=0)) / 0.01 ** 2
+    assert (accel <= model.max_accel * (1 + 1e-9)).all()  # decelerated, no step
+    assert np.abs(sent[-1] - sent[-2]).max() < np.abs(sent[-10] - sent[-11]).max()
+    assert state.resume()  # F11
+    settle(state, clock)
+    assert program.state is ProgramState.IDLE
+    assert [(e.kind, e.value) for e in program.events] == [
+        ("arc", 2), ("arc", 0), ("arc", 2), ("arc", 0)]
+    # STOP while welding: the arc goes out with the stop
+    freeze_at(state, clock, program.run, 0.5)
+    state.stop()
+    assert state.state_dict()["program"]["arc"] == 0
+    clock.release()
+    finish(state)
+    assert program.state is ProgramState.IDLE and program.events[-1].value == 0

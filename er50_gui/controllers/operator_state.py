@@ -20,7 +20,7 @@ from er50_gui.controllers.motion_runner import DEFAULT_OUTPUT, MotionRunner, def
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.path import PathController
 from er50_gui.controllers.poses import PosesController
-from er50_gui.controllers.program import ProgramController
+from er50_gui.controllers.program import ProgramController, ProgramState
 from er50_gui.controllers.recording import RecordingController
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
@@ -71,6 +71,18 @@ class OperatorState:
 
     def wait_idle(self, timeout_s: float = 60.0) -> bool:
         return self.runner.wait_idle(timeout_s)
+
+    def pause(self) -> bool:
+        """F10: pauses what runs, a weld program or a path replay."""
+        if self.program.state in (ProgramState.RUNNING, ProgramState.WAITING):
+            return self.program.pause()
+        return self.path.pause()
+
+    def resume(self) -> bool:
+        """F11: resumes what was paused, a weld program or a path replay."""
+        if self.program.state is ProgramState.PAUSED:
+            return self.program.resume()
+        return self.path.resume()
 
     def stop(self) -> None:
         """The STOP button: halts any motion; a paused or regaining replay (or program) ends."""
@@ -130,5 +142,6 @@ class OperatorState:
             "path": {"source": path.source, "waypoints": len(path.waypoints),
                      "state": path.state.value, "progress": round(path.progress(), 4),
                      "executed_parts": len(path.executed)},
+            "program": self.program.state_dict(),
             "log_tail": self.log.tail(10),
         }

@@ -28,6 +28,7 @@ from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, Moti
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
+from motion.stopping import StopKind
 from programs import resume as pausing
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
@@ -69,7 +70,8 @@ class ProgramController:
         self.from_line: int | None = None
         self.inputs: dict[str, int] = {}
         self.outputs: dict[str, int] = {}
-        self.arc = 0
+        self.arc = 0  # what the torch has now (0 = off)
+        self._schedule = 0  # the program's arc as it last set it: struck again on resume
         self.events: list[ProgramEvent] = []
         self.revision = 0
         self._items: list = []
@@ -78,6 +80,7 @@ class ProgramController:
         self._steps_left: int | None = None  # None: run on; n: pause after n instructions
         self._deadline: float | None = None
         self._pausing = False
+        self._moving = None  # the Motion being delivered: the pointer follows its samples
         self._paused_at: pausing.PausePoint | None = None  # where Resume goes on from
         self._ros = None  # programs.ros_io.RosIO, made when the ros output first needs it
 
@@ -161,8 +164,13 @@ class ProgramController:
         override = settings.speed_percent / 100.0
 
         output = self.runner.output
-        scene = getattr(output, "scene", None)
-        urdf = getattr(output, "urdf_path", None)
+        try:  # what the output checks collisions against: the pre-check checks the same
+            scene = None if output is None else output.scene
+            urdf = None if output is None else output.urdf_path
+        except ControllerError as exc:
+            self.log.say(Level.ERROR, f"Program check: the output cannot start ({exc}); "
+                         "nothing runs.")
+            return False
 
         def work():
             from programs.plan import with_collision_check
@@ -196,15 +204,23 @@ class ProgramController:
     def _start(self, plan) -> None:
         if not self._connect_io():
             return
-        self.events, self.outputs, self.arc = [], {}, 0
+        self.events, self.outputs, self.arc, self._schedule = [], {}, 0, 0
         self._t0 = self._clock()
         self._begin(plan)
 
     def _begin(self, plan) -> None:
+        from programs.plan import TimedEvent
+        from programs.resolve import EventKind
+
         if not self._connect_io():
             return
         self._items, self._index = list(plan.items), 0
         self.state = ProgramState.RUNNING
+        first = self._items[0] if self._items else None
+        if self._schedule and not self.arc and not (
+                isinstance(first, TimedEvent) and first.event.kind is EventKind.ARC):
+            # resumed inside a welded segment: strike again before moving on
+            self._set_arc(self._schedule, self.current_line)
         self._advance()
 
     def _advance(self) -> None:
@@ -233,11 +249,10 @@ class ProgramController:
                 self.outputs[event.name] = event.value
                 if self._ros_io() is not None:
                     self._ros_io().set_output(event.name, event.value)
+                self._record(event)
             else:
-                self.arc = event.value
-                if self._ros_io() is not None:
-                    self._ros_io().set_arc(event.value)
-            self._record(event)
+                self._schedule = event.value
+                self._set_arc(event.value, event.line)
             self._done_item()
         self._finish("Program completed.", Level.INFO)
 
@@ -246,9 +261,24 @@ class ProgramController:
         if self._steps_left is not None:
             self._steps_left -= 1
 
+    def _set_arc(self, schedule: int, line) -> None:
+        """The torch on (a schedule) or off (0): published, and kept on the timeline."""
+        self.arc = schedule
+        if self._ros_io() is not None:
+            self._ros_io().set_arc(schedule)
+        self._keep(ProgramEvent(self._clock() - self._t0, line, "arc", "arc", schedule))
+
+    def _arc_off(self) -> None:
+        """A pause, a stop or an early end: the torch goes out at once, while the robot
+        decelerates; the program's schedule stays for the resume."""
+        if self.arc:
+            self._set_arc(0, self.current_line)
+
     def _record(self, event, value=None) -> None:
-        kept = ProgramEvent(self._clock() - self._t0, event.line, event.kind.value, event.name,
-                            event.value if value is None else value)
+        self._keep(ProgramEvent(self._clock() - self._t0, event.line, event.kind.value,
+                                event.name, event.value if value is None else value))
+
+    def _keep(self, kept: ProgramEvent) -> None:
         self.events.append(kept)
         if self.on_event is not None:
             self.on_event("info", f"line {kept.line}: {kept.kind} {kept.name} {kept.value}",
@@ -270,10 +300,12 @@ class ProgramController:
         if not self.runner.run_motion(f"program line {self.current_line}", plan, finished):
             self._finish("The program could not start its motion.", Level.ERROR)
             return
+        self._moving = item
         self.state = ProgramState.RUNNING
         self.revision += 1
 
     def _moved(self, item, outcome: MotionOutcome) -> None:
+        self._moving = None
         if outcome.status is MotionStatus.COMPLETED:
             self._done_item()
             if self._pausing:  # pressed as the motion ended: pause before the next item
@@ -296,7 +328,9 @@ class ProgramController:
                      Level.WARNING)
 
     def poll(self) -> None:
-        """Waits: a wait's time, a waitdi's input (or its timeout)."""
+        """The pointer on the moving line; waits: a wait's time, a waitdi's input (or its
+        timeout)."""
+        self._follow_pointer()
         if self.state is not ProgramState.WAITING:
             return
         from programs.resolve import EventKind
@@ -319,6 +353,24 @@ class ProgramController:
         self._done_item()
         self._advance()
 
+    def _follow_pointer(self) -> None:
+        """The line of the sample being delivered: inside a blended group, the line that
+        moves, not the group's first."""
+        item, passed = self._moving, self.runner.samples_passed
+        if item is None or not passed:
+            return
+        line = int(item.lines[min(passed, len(item.lines)) - 1])
+        if line != self.current_line:
+            self.current_line = line
+            self.revision += 1
+
+    def state_dict(self) -> dict:
+        """What the Program tab shows, as plain data (the window's state file)."""
+        return {"file": None if self.path is None else str(self.path),
+                "state": self.state.value, "line": self.current_line, "arc": self.arc,
+                "outputs": dict(self.outputs), "inputs": dict(self.inputs),
+                "events": len(self.events)}
+
     # ------------------------------------------------------------ pause, resume, stop
     def pause(self) -> bool:
         if self.state is ProgramState.WAITING:
@@ -328,10 +380,12 @@ class ProgramController:
             self.log.say(Level.ERROR, "Nothing to pause: no program is running.")
             return False
         self._pausing = True
-        self.runner.stop("Pause pressed", stopped_as="paused")
+        self.runner.stop("Pause pressed", stopped_as="paused", kind=StopKind.PAUSE)
+        self._arc_off()
         return True
 
     def _paused_at_boundary(self) -> None:
+        self._arc_off()
         self._paused_at = pausing.paused_before(self.runner.model, self._next_line(),
                                                 self.runner.q)
         self.state = ProgramState.PAUSED
@@ -428,13 +482,17 @@ class ProgramController:
         self.revision += 1
 
     def stop(self) -> None:
-        """Stop at once; a running, waiting or paused program ends."""
+        """Stop (the quickest deceleration along the path, the arc off at once); a running,
+        waiting or paused program ends."""
         self.runner.stop()
+        self._arc_off()
         if self.state is not ProgramState.IDLE:
             self._finish(f"Program stopped at line {self.current_line}.", Level.INFO)
         self._pausing = False
 
     def _finish(self, message: str, level: Level) -> None:
+        if message != "Program completed.":
+            self._arc_off()  # any early end
         if self.on_event is not None and self.state is not ProgramState.IDLE:
             self.on_event(level.value if level is not Level.DETAIL else "info", message,
                           "program", {"name": "end", "line": self.current_line})

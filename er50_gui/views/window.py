@@ -14,7 +14,7 @@ and the log. Usable from 1024 x 700 up.
 Keyboard: Enter or Alt+S solves, Alt+M moves, Alt+U uses the current pose,
 Alt+R goes to the robot choice, Escape stops, Ctrl+Q quits (asking while a
 motion runs), F1..F6 jog (see :mod:`.jog_view`), F9 replays the path, F10
-pauses it, F11 resumes it.
+pauses what runs (a weld program or the replay), F11 resumes it.
 """
 
 from __future__ import annotations
@@ -97,8 +97,8 @@ class OperatorWindow:
         root.bind_all("<Alt-r>", lambda _e: self.robot_box.focus_set())
         root.bind("<FocusOut>", lambda _e: root.after_idle(self._focus_changed))
         root.bind_all("<F9>", lambda _e: self._path_key(self.state.path.replay))
-        root.bind_all("<F10>", lambda _e: self._path_key(self.state.path.pause))
-        root.bind_all("<F11>", lambda _e: self._path_key(self.state.path.resume))
+        root.bind_all("<F10>", lambda _e: self._path_key(self.state.pause))
+        root.bind_all("<F11>", lambda _e: self._path_key(self.state.resume))
         self._after_id = root.after(TICK_MS, self._tick)
 
     # ================================================================ building
