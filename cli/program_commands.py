@@ -119,6 +119,10 @@ def run_program_command(args) -> int:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
         program = resolve(instructions, args.program, model, load_cell(args.cell), store,
                           robot_arg=args.robot)
+        if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
+            from programs.resume import rest_of_program
+
+            program = rest_of_program(program, fine=True)
         q_start = _start(model, args.start_joints)
         if not 1.0 <= args.override <= 100.0:
             raise InputError(f"--override {args.override:g} %: allowed 1 to 100 %")
