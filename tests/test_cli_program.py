@@ -103,6 +103,17 @@ def test_from_line_and_step(capsys, er50, tmp_path, monkeypatch):
     assert err.count("Enter runs it") == 3
 
 
+def test_step_asks_before_every_instruction_of_a_blended_group(capsys, er50, tmp_path,
+                                                              monkeypatch):
+    """Three moves blended by zones are one motion when run, three steps when stepped."""
+    program = near_home(er50, tmp_path, "zone 20\nmovel p={a}\nmovel p={b}\nmovel p={wide}\n")
+    monkeypatch.setattr(sys, "stdin", io.StringIO("\n\n\n"))
+    code, summary, err = run_json(capsys, "run", program, "--step")
+    assert code == 0 and summary["status"] == "completed", err
+    assert [line.split(":")[0] for line in err.splitlines() if "Enter runs it" in line] == [
+        "line 2", "line 3", "line 4"]
+
+
 @pytest.mark.parametrize(("argv", "says"), [
     (["--input", "part=2"], "allowed NAME=0 or NAME=1"),
     (["--from-line", "99"], "--from-line 99"),
