@@ -81,6 +81,7 @@ bench: setup
 	$(PY) bench/gui_bench.py
 	$(PY) bench/monitor_bench.py
 	$(PY) bench/cli_bench.py
+	$(PY) bench/stop_bench.py
 
 lint: setup
 	$(PY) -m ruff check .
