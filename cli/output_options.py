@@ -20,6 +20,7 @@ import signal
 
 from cli.common import rounded
 from errors import InputError
+from motion.speed_cap import OperatingMode, cap_speed
 from ros_interface import DEFAULT_TOPIC
 from units import m_to_mm, rad_to_deg
 
@@ -63,6 +64,11 @@ def add_output_argument(parser) -> None:
     parser.add_argument("--ros2-controller", metavar="NAME",
                         help="ros2 controller mode: the controller's name, the trajectory goes "
                              "to /NAME/joint_trajectory (default joint_trajectory_controller)")
+    parser.add_argument("--mode", choices=("auto", "t1"), default="auto",
+                        help="auto (default: as planned) or t1, manual reduced speed: every "
+                             "motion played slower where needed, the TCP at most 250 mm/s and "
+                             "each joint at most 25 %% of its speed (hold-to-run is the "
+                             "window's)")
     from cli.recording_option import add_record_argument
 
     add_record_argument(parser)
@@ -121,10 +127,12 @@ def execute(args, model, trajectory, on_sample=None, recorder=None) -> dict:
     summary holds the StreamResult's fields, angles in degrees.
     """
     options = output_options(args)
+    capped = cap_speed(model, trajectory, OperatingMode(args.mode))
+    trajectory = capped.trajectory
     if args.output == "none":
         if recorder is not None:
             recorder.on_plan(trajectory)
-        return _checked_only(model, trajectory)
+        return {**_checked_only(model, trajectory), **mode_fields(capped, args.mode)}
     from outputs import OutputError, make_output
 
     output = make_output(args.output, model, **options)
@@ -141,7 +149,13 @@ def execute(args, model, trajectory, on_sample=None, recorder=None) -> dict:
                        result.last_q, result.max_tracking_error_rad)
     if result.stop is not None:
         summary["stop"] = stop_fields(result.stop)
-    return summary
+    return {**summary, **mode_fields(capped, args.mode)}
+
+
+def mode_fields(capped, mode: str) -> dict:
+    """The operating mode and what its cap did, for the JSON summary."""
+    return {"mode": mode, "speed_cap_factor": round(capped.factor, 6),
+            "max_tcp_speed_mm_s": round(float(m_to_mm(capped.tcp_speed_m_s)), 3)}
 
 
 def stop_fields(stop) -> dict:

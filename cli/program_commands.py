@@ -33,6 +33,7 @@ from cli.output_options import add_output_argument, output_options, stop_fields
 from cli.recording_option import check_record_target, finish_recording, recording
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
+from motion.speed_cap import OperatingMode
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
@@ -174,7 +175,8 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     with _operator_commands(control, typed=not args.step):
         if args.output == "none" and not args.realtime:
             result = run_program(plan, model, None, io, before=before, control=control,
-                                 program=program, replan=replan(None), on_event=on_event)
+                                 program=program, replan=replan(None), on_event=on_event,
+                                 mode=OperatingMode(args.mode))
         else:
             result = _run_on_output(args, model, plan, io, options, before, control, program,
                                     replan, trace, recorder, on_event)
@@ -188,7 +190,7 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
                "regain_mm": round(p.regain_mm, 6),
                "stop": None if p.stop is None else stop_fields(p.stop)} for p in result.pauses]
     fields = {"duration_s": round(result.duration_s, 6), "events": events, "pauses": pauses,
-              "fraction": round(result.fraction * plan.fraction, 6)}
+              "fraction": round(result.fraction * plan.fraction, 6), "mode": args.mode}
     if result.stop is not None:
         fields["stop"] = stop_fields(result.stop)
     if not result.ok or plan.ok:  # a partial run that completed stays the plan's infeasible
@@ -335,7 +337,7 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
         return run_program(plan, model, output, io, before=before, control=control,
                            program=program, replan=replan(output.scene, output.urdf_path),
                            on_sample=None if trace is None else on_sample, say=_say,
-                           on_event=on_event)
+                           on_event=on_event, mode=OperatingMode(args.mode))
     finally:
         output.close()
         if hasattr(io, "close"):

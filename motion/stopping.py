@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motion.trajectory import JointPath
+
 # Candidates tried per step, then again between the last infeasible and the first
 # feasible one: the step is found to 1/32^2 of the previous pace.
 _CANDIDATES = 33
@@ -101,26 +103,6 @@ class StoppingSegment:
         return float(self.times[-1]) if len(self.times) else 0.0
 
 
-class PlannedPath:
-    """The plan's joint path q(s) [rad] as a smooth function of its time s [s]."""
-
-    def __init__(self, times, q, qd):
-        self.times = np.asarray(times, dtype=float)
-        self.q = np.asarray(q, dtype=float)
-        self.qd = np.asarray(qd, dtype=float)
-        self.end = float(self.times[-1])
-
-    def at(self, s) -> np.ndarray:
-        """q at path times s (an array, (m,) -> (m, n)); clamped to the plan's ends."""
-        s = np.clip(np.asarray(s, dtype=float), self.times[0], self.end)
-        i = np.clip(np.searchsorted(self.times, s, side="right") - 1, 0, len(self.times) - 2)
-        h = self.times[i + 1] - self.times[i]
-        u = ((s - self.times[i]) / h)[:, None]
-        u2, u3 = u * u, u * u * u
-        return ((2 * u3 - 3 * u2 + 1) * self.q[i] + (u3 - 2 * u2 + u) * h[:, None] * self.qd[i]
-                + (3 * u2 - 2 * u3) * self.q[i + 1] + (u3 - u2) * h[:, None] * self.qd[i + 1])
-
-
 def stopping_samples(trajectory, index: int, decel,
                      after: tuple[float, float] | None = None) -> Iterator[StopSample]:
     """The samples that follow sample ``index`` of ``trajectory`` (the last one delivered) to
@@ -134,7 +116,7 @@ def stopping_samples(trajectory, index: int, decel,
     times = np.asarray(trajectory.times, dtype=float)
     if len(times) < 2 or index < 1 or index >= len(times) - 1:
         return
-    path = PlannedPath(times, trajectory.q, trajectory.qd)
+    path = JointPath(times, trajectory.q, trajectory.qd)
     period = float(times[1] - times[0])
     bound = np.asarray(decel, dtype=float) * _LIMIT_SHARE * period ** 2
     after = (float(times[index - 1]), float(times[index])) if after is None else after
@@ -149,7 +131,7 @@ def stopping_samples(trajectory, index: int, decel,
     yield StopSample(current[0], current[1], np.zeros_like(current[1]))
 
 
-def _path_steps(path: PlannedPath, after: tuple[float, float],
+def _path_steps(path: JointPath, after: tuple[float, float],
                 bound) -> Iterator[tuple[float, np.ndarray]]:
     """(path time, joints) of each sample after the two at path times ``after`` until
     holding is within the bound."""
@@ -166,7 +148,7 @@ def _path_steps(path: PlannedPath, after: tuple[float, float],
     raise RuntimeError("the stopping segment did not converge")  # unreachable: see _MAX_STEPS
 
 
-def _next_step(path: PlannedPath, s_prev, s_cur, p_prev, p_cur, bound):
+def _next_step(path: JointPath, s_prev, s_cur, p_prev, p_cur, bound):
     """The next path time (the smallest advance within the bound) and its joints."""
     pace = s_cur - s_prev
     lo, hi = s_cur, min(s_cur + pace, path.end)

@@ -108,3 +108,26 @@ def concatenate(parts: Sequence[Trajectory]) -> Trajectory:
     times = np.arange(len(q)) / rate
     tcp = None if any(t is None for t in tcp) else np.vstack(tcp)
     return Trajectory(times, q, np.vstack(qd), parts[0].joint_names, rate, tcp)
+
+
+class JointPath:
+    """A trajectory's joint path q(s) [rad] as a smooth function of its time s [s]: the cubic
+    Hermite interpolant through the samples' positions and velocities (equal to them at
+    every sample). Stops (:mod:`motion.stopping`) and speed caps (:mod:`motion.speed_cap`)
+    replay it at another pace."""
+
+    def __init__(self, times, q, qd):
+        self.times = np.asarray(times, dtype=float)
+        self.q = np.asarray(q, dtype=float)
+        self.qd = np.asarray(qd, dtype=float)
+        self.end = float(self.times[-1])
+
+    def at(self, s) -> np.ndarray:
+        """q at path times s (an array, (m,) -> (m, n)); clamped to the plan's ends."""
+        s = np.clip(np.asarray(s, dtype=float), self.times[0], self.end)
+        i = np.clip(np.searchsorted(self.times, s, side="right") - 1, 0, len(self.times) - 2)
+        h = self.times[i + 1] - self.times[i]
+        u = ((s - self.times[i]) / h)[:, None]
+        u2, u3 = u * u, u * u * u
+        return ((2 * u3 - 3 * u2 + 1) * self.q[i] + (u3 - 2 * u2 + u) * h[:, None] * self.qd[i]
+                + (3 * u2 - 2 * u3) * self.q[i + 1] + (u3 - u2) * h[:, None] * self.qd[i + 1])

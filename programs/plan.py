@@ -154,6 +154,21 @@ class ProgramPlan:
         return concatenate(parts), np.concatenate(lines)
 
 
+def capped_motion(model, motion: Motion, mode) -> Motion:
+    """``motion`` within the operating mode's speed cap (:mod:`motion.speed_cap`), each
+    sample keeping the line of the path point it plays."""
+    from motion.speed_cap import cap_speed
+
+    capped = cap_speed(model, motion.trajectory, mode)
+    if not capped.capped:
+        return motion
+    times = np.asarray(motion.trajectory.times, dtype=float)
+    index = np.searchsorted(times, capped.path_time(capped.trajectory.times) + 1e-12,
+                            side="right") - 1
+    return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
+                  motion.t0_s)
+
+
 def held(model, q, duration_s, rate_hz) -> Trajectory:
     """Standing at q [rad] for ``duration_s``, sampled at ``rate_hz``."""
     count = max(int(round(duration_s * rate_hz)), 1)

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motion.stopping import StopReport
-from programs.plan import Motion, ProgramPlan, TimedEvent
+from motion.speed_cap import OperatingMode
+from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
 from programs.resolve import EventKind
 
 # How often a waitdi looks at its input [s].
@@ -112,7 +113,8 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                 control=None, program=None, replan=None,
                 on_sample: Callable[[int, object], None] | None = None,
                 say: Callable[[str], None] = lambda text: None,
-                on_event: Callable[[RecordedEvent, int], None] | None = None) -> RunResult:
+                on_event: Callable[[RecordedEvent, int], None] | None = None,
+                mode: OperatingMode = OperatingMode.AUTO) -> RunResult:
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each item (the step mode; False stops);
@@ -124,7 +126,7 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     ``program`` from the pause's line (a ProgramPlan) and the run goes on with it;
     ``say(text)`` hears the pause and the resume; ``on_event(event, started_ns)`` hears
     each event as it is kept (a recorder), with the wall clock [ns] when the run started
-    (its ``t_s`` counts from there).
+    (its ``t_s`` counts from there). ``mode``: every motion within its speed cap (T1).
     """
     from programs import resume as pausing
 
@@ -236,6 +238,8 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     done = 0
     while done < len(items):
         item = items[done]
+        if isinstance(item, Motion):
+            item = capped_motion(model, item, mode)
         line = item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])
         point = None
         if control is not None and control.pause_pending:
