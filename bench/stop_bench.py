@@ -81,26 +81,30 @@ def stop_row(model, name, trajectory):
 
 def start_delays(model, trajectory, rounds=10):
     """From stop() to the first stopping sample delivered [s], on the real clock."""
-    delays = []
-    for r in range(rounds):
-        output = make_output("none", model)
-        output.open(start_q=trajectory.q[0])
-        asked, first = [], []
-        at = len(trajectory) // 3 + r  # a different phase of the period each round
-        plan_times = trajectory.times
+    return np.array([_start_delay(model, trajectory, r) for r in range(rounds)])
 
-        def on_sample(k, t, q, at=at, asked=asked, first=first):
-            if k == at and not asked:
-                timer = threading.Timer(0.003 + 0.0007 * r, lambda: asked.append(
-                    (time.monotonic(), output.stop())))
-                timer.start()
-            if asked and not first and t != plan_times[k]:
-                first.append(time.monotonic())
 
-        output.stream(trajectory, on_sample=on_sample)
-        output.close()
-        delays.append(first[0] - asked[0][0])
-    return np.array(delays)
+def _start_delay(model, trajectory, r: int) -> float:
+    """One round: the stop asked 3 ms + r * 0.7 ms after sample len/3 + r (a different phase
+    of the period each round)."""
+    output = make_output("none", model)
+    output.open(start_q=trajectory.q[0])
+    asked, first = [], []
+    at = len(trajectory) // 3 + r
+
+    def ask():
+        asked.append(time.monotonic())
+        output.stop()
+
+    def on_sample(k, t, q):
+        if k == at and not asked:
+            threading.Timer(0.003 + 0.0007 * r, ask).start()
+        if asked and not first and t != trajectory.times[k]:  # a stopping sample
+            first.append(time.monotonic())
+
+    output.stream(trajectory, on_sample=on_sample)
+    output.close()
+    return first[0] - asked[0]
 
 
 def main() -> None:

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from motion.stopping import StopReport
 from motion.speed_cap import OperatingMode
+from motion.stopping import StopReport
 from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
 from programs.resolve import EventKind
 
