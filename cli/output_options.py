@@ -154,7 +154,7 @@ def execute(args, model, trajectory, on_sample=None, recorder=None) -> dict:
 
 def mode_fields(capped, mode: str) -> dict:
     """The operating mode and what its cap did, for the JSON summary."""
-    return {"mode": mode, "speed_cap_factor": round(capped.factor, 6),
+    return {"mode": mode, "slowdown": round(capped.slowdown, 6),
             "max_tcp_speed_mm_s": round(float(m_to_mm(capped.tcp_speed_m_s)), 3)}
 
 

@@ -29,6 +29,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="robot name in config/robots or a YAML path (default: er50)")
     parser.add_argument("--output", default=DEFAULT_OUTPUT, choices=("none", "sim", "ros", "ros2"),
                         help="where motions go (default: sim, PyBullet without a window)")
+    parser.add_argument("--mode", default=None, choices=("t1", "t2", "auto"),
+                        help="the operating mode (default: t1 on ros and ros2, which drive a "
+                             "robot; auto on sim and none); t1 and t2 run automatic motions "
+                             "only while F12 or the Hold to run button is held")
     parser.add_argument("--poses", default=None, metavar="FILE",
                         help="named poses file (default: config/poses.json)")
     parser.add_argument("--path", default=None, metavar="CSV",
@@ -63,6 +67,10 @@ def run(argv=None) -> int:
     from kinematics.spec import robot_names
 
     state = OperatorState(args.robot, args.output, poses_file=args.poses)
+    if args.mode is not None:
+        from motion.speed_cap import OperatingMode
+
+        state.runner.set_mode(OperatingMode(args.mode))
     state.start()  # the toolbox loads in the worker while the window is made and drawn
     try:
         root = tkinter.Tk()

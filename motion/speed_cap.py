@@ -6,10 +6,14 @@ elbow swinging in a MoveJ) outruns the TCP's cap. **T2** (manual full speed) run
 programmed speed. Both are hold-to-run in the window: an automatic motion moves only while
 its enabling key or button is held. **Auto** runs as programmed.
 
-A trajectory over the cap is played on its own joint path (:class:`JointPath`) at a uniform
-slower pace, by a factor f >= 1: the same path, every speed divided by f and every
-acceleration by f^2, so a plan within the joints' limits stays within them, and its end
-stays at rest. A trajectory within the cap is returned as it is.
+A trajectory over the cap is played on its own joint path (:class:`JointPath`), slower
+where it is too fast: its path time s advances at ds/dt = min(1, the cap's allowance at s),
+so the plan's own ramps play as planned while they are slow enough and the rest cruises at
+the cap (a pendant's T1 MoveJ: a normal ramp, then 250 mm/s), and its end stays at rest.
+Every such timing is checked on its samples against the joints' acceleration limits; where
+it would exceed one (a path whose own speed varies quickly), the whole path is played at a
+uniform slower pace instead (every speed divided by f, every acceleration by f^2: within
+the limits whenever the plan is). A trajectory within the cap is returned as it is.
 """
 
 from __future__ import annotations
@@ -54,16 +58,25 @@ class OperatingMode(enum.Enum):
 @dataclass(frozen=True)
 class CappedTrajectory:
     trajectory: Trajectory  # the one to stream (the given one when within the cap)
-    factor: float  # how much slower it plays (1: not capped)
+    path_times: np.ndarray  # (M,) the given trajectory's time of each of its samples [s]
     tcp_speed_m_s: float  # its fastest TCP speed [m/s]
+    slowdown: float  # its duration over the given one's (1: not capped)
 
     @property
     def capped(self) -> bool:
-        return self.factor > 1.0
+        return self.slowdown > 1.0
 
-    def path_time(self, times) -> np.ndarray:
-        """The given trajectory's time [s] at times of the capped one."""
-        return np.asarray(times, dtype=float) / self.factor
+
+def joint_jog_speed(model, q, joint: int, speed: float, mode: OperatingMode) -> float:
+    """A jog of one joint at ``speed`` [rad/s] from q, as fast as the mode allows: in T1 at
+    most its share of the joint's limit and the speed that moves the TCP at 250 mm/s.
+    Turning about one axis keeps the TCP's distance from it, so the bound holds for the
+    whole jog."""
+    if mode is not OperatingMode.T1:
+        return speed
+    lever = float(np.linalg.norm(np.asarray(model.jacobian(q))[:3, joint]))
+    tcp_bound = T1_TCP_SPEED_M_S / lever if lever > 0 else math.inf
+    return min(speed, T1_JOINT_SHARE * float(model.max_speed[joint]), tcp_bound)
 
 
 def tcp_speed_m_s(trajectory) -> float:
@@ -77,38 +90,85 @@ def tcp_speed_m_s(trajectory) -> float:
 def cap_speed(model, trajectory: Trajectory, mode: OperatingMode) -> CappedTrajectory:
     """``trajectory`` within the mode's cap (only T1 caps; see the module docstring)."""
     tcp = tcp_speed_m_s(trajectory)
-    if mode is not OperatingMode.T1 or len(trajectory) < 2:
-        return CappedTrajectory(trajectory, 1.0, tcp)
-    over = _over_the_cap(model, trajectory)
-    if over <= _NO_CAP:
-        return CappedTrajectory(trajectory, 1.0, tcp)
+    as_planned = CappedTrajectory(trajectory, np.asarray(trajectory.times, dtype=float), tcp,
+                                  1.0)
+    if mode is not OperatingMode.T1 or len(trajectory) < 2 or \
+            max(_over_the_cap(model, trajectory)) <= _NO_CAP:
+        return as_planned
     path = JointPath(trajectory.times, trajectory.q, trajectory.qd)
-    factor = over
+    cruising = _refined(model, trajectory, path, _cruising)
+    if cruising is not None and _within_accelerations(model, cruising.trajectory):
+        return cruising
+    return _refined(model, trajectory, path, _uniform)  # within the limits by its scaling
+
+
+def _refined(model, trajectory, path, retime) -> CappedTrajectory | None:
+    """``retime(model, trajectory, path, cap)`` with the cap lowered until its samples keep
+    it (a curved path's 10 ms chords understate its speed: the denser slow samples show it);
+    None if they never do."""
+    cap = 1.0  # a share of the mode's caps
     for _ in range(_ROUNDS):
-        capped, factor = _played_slower(model, trajectory, path, factor)
-        over = _over_the_cap(model, capped)
+        capped = retime(model, trajectory, path, cap)
+        over = float(max(_over_the_cap(model, capped.trajectory)))
         if over <= 1.0:
-            break
-        factor *= over * (1 + 1e-9)
-    return CappedTrajectory(capped, factor, tcp_speed_m_s(capped))
+            return capped
+        cap /= over * (1 + 1e-9)
+    return None
 
 
-def _over_the_cap(model, trajectory) -> float:
-    """How many times over T1's cap the trajectory's samples move (<= 1: within it)."""
+def _over_the_cap(model, trajectory) -> np.ndarray:
+    """Per sample interval, how many times over T1's cap it moves (<= 1: within)."""
     dt = 1.0 / trajectory.rate_hz
-    joints = np.abs(np.diff(np.asarray(trajectory.q, dtype=float), axis=0)).max(axis=0) / dt
-    return max(tcp_speed_m_s(trajectory) / T1_TCP_SPEED_M_S,
-               float((joints / (T1_JOINT_SHARE * np.asarray(model.max_speed))).max()))
+    q = np.asarray(trajectory.q, dtype=float)
+    joints = np.abs(np.diff(q, axis=0)) / dt / (T1_JOINT_SHARE * np.asarray(model.max_speed))
+    over = joints.max(axis=1)
+    if trajectory.tcp is not None:
+        tcp = np.linalg.norm(np.diff(np.asarray(trajectory.tcp, dtype=float), axis=0), axis=1)
+        over = np.maximum(over, tcp / dt / T1_TCP_SPEED_M_S)
+    return over
 
 
-def _played_slower(model, trajectory, path: JointPath, factor: float):
-    """The trajectory's path played ``factor`` times slower (rounded up so that its end lands
-    on a sample), and the factor used."""
+def _cruising(model, trajectory, path, cap: float) -> CappedTrajectory:
+    """ds/dt = min(1, allowance(s)): the plan's pace where it is within the cap, the cap's
+    elsewhere. The allowance at each of the plan's samples is 1 / (how far over the cap it
+    moves there, the larger of its two intervals')."""
+    over = _over_the_cap(model, trajectory) / cap
+    at_samples = np.maximum(np.concatenate([[over[0]], over]), np.concatenate([over,
+                                                                               [over[-1]]]))
+    pace = np.minimum(1.0, 1.0 / np.maximum(at_samples, 1e-12))
+    plan_times = np.asarray(trajectory.times, dtype=float)
+    # time to cross each plan interval at the mean of its ends' paces (ds = pace dt)
+    crossing = np.diff(plan_times) * 2.0 / (pace[:-1] + pace[1:])
+    times = np.concatenate([[0.0], np.cumsum(crossing)])
+    return _sampled(model, trajectory, path, times, plan_times)
+
+
+def _uniform(model, trajectory, path, cap: float) -> CappedTrajectory:
+    """The whole path at one slower pace: its fastest interval at the cap."""
+    factor = max(float(max(_over_the_cap(model, trajectory))) / cap, 1.0)
+    plan_times = np.asarray(trajectory.times, dtype=float)
+    return _sampled(model, trajectory, path, plan_times * factor, plan_times)
+
+
+def _sampled(model, trajectory, path, times, plan_times) -> CappedTrajectory:
+    """The path sampled at the trajectory's rate along a new timing: the plan's time
+    ``plan_times[k]`` is reached at ``times[k]`` (increasing); the whole timing stretched a
+    little so that its end lands on a sample."""
     dt = 1.0 / trajectory.rate_hz
-    samples = math.ceil(trajectory.duration * factor / dt - 1e-9)
-    factor = samples * dt / trajectory.duration
-    times = np.arange(samples + 1) * dt
-    q = path.at(times / factor)
+    samples = math.ceil(times[-1] / dt - 1e-9)
+    new_times = np.arange(samples + 1) * dt
+    at = np.interp(new_times * times[-1] / (samples * dt), times, plan_times)
+    q = path.at(at)
     q[-1] = trajectory.q[-1]  # exactly the plan's end
-    return Trajectory(times, q, central_velocities(q, dt), trajectory.joint_names,
-                      trajectory.rate_hz, model.fk(q)[:, :3, 3]), factor
+    capped = Trajectory(new_times, q, central_velocities(q, dt), trajectory.joint_names,
+                        trajectory.rate_hz, model.fk(q)[:, :3, 3])
+    return CappedTrajectory(capped, at, tcp_speed_m_s(capped),
+                            capped.duration / max(trajectory.duration, 1e-12))
+
+
+def _within_accelerations(model, trajectory) -> bool:
+    """Every joint's second difference over the period squared within its limit."""
+    q = np.asarray(trajectory.q, dtype=float)
+    q = np.vstack([q[:1], q, q[-1:]])  # at rest before and after
+    accel = np.abs(np.diff(q, 2, axis=0)) * trajectory.rate_hz ** 2
+    return bool((accel <= np.asarray(model.max_accel) * (1 + 1e-6)).all())

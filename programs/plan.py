@@ -163,8 +163,7 @@ def capped_motion(model, motion: Motion, mode) -> Motion:
     if not capped.capped:
         return motion
     times = np.asarray(motion.trajectory.times, dtype=float)
-    index = np.searchsorted(times, capped.path_time(capped.trajectory.times) + 1e-12,
-                            side="right") - 1
+    index = np.searchsorted(times, capped.path_times + 1e-12, side="right") - 1
     return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
                   motion.t0_s)
 

@@ -37,6 +37,8 @@ path = sys.argv[1]
 open(path, "w").write("set do=clamp value=1\narc on schedule=4\nwaitdi di=part value=1 "
                       f"timeout=20\nmovel p={pose} speed=200\narc off\nset do=clamp value=0\n")
 program = state.program
+assert state.runner.mode.value == "t1"  # ros drives a robot: the window starts in T1
+state.runner.enable(True)  # the operator holds the enabling key for the whole program
 assert program.open(path) and program.run()
 deadline = time.monotonic() + 60
 while time.monotonic() < deadline:

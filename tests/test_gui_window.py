@@ -248,3 +248,103 @@ def test_without_a_display_the_window_says_so_in_one_line(tmp_path):
     assert done.returncode == 2
     assert done.stderr.startswith("error: cannot open the window")
     assert "Traceback" not in done.stderr and len(done.stderr.splitlines()) == 1
+
+
+def click(display, x: int, y: int) -> None:
+    """A mouse click at a point of the screen (the window lies at +0+0, no window manager)."""
+    display.run("xdotool", "mousemove", str(x), str(y), "click", "1")
+
+
+def widget_centre(display, process, state_file, name: str) -> tuple[int, int]:
+    """Where a named control of the top bar is, from the state file's geometry."""
+    state = wait_for(state_file, lambda s: name in s["window"].get("controls", {}), 20.0,
+                     f"the geometry of {name}", process)
+    x, y, width, height = state["window"]["controls"][name]
+    return x + width // 2, y + height // 2
+
+
+@pytest.mark.parametrize("dialog", ["file", "question"])
+def test_stop_works_while_a_dialog_is_open(xvfb_display, er50, tmp_path, dialog):
+    """A long MoveJ runs; a file dialog (Open robot YAML...) or the Ctrl+Q question opens
+    over it; a click on the window's STOP button stops the robot at once, the dialog still
+    open (the stock dialogs grab the pointer: the click used to be dropped and the MoveJ
+    ran to its end)."""
+    display = xvfb_display
+    process, state_file, log_file = launch(display, tmp_path)
+    try:
+        wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
+                 START_TIMEOUT_S, "the window to become usable", process)
+        focus(display)
+        q_far = er50.home + deg_to_rad([-120, 0, 0, 0, 0, 0])
+        xyz_far, rpy_far = pose_to_operator(er50.fk(q_far))
+        for i, text in enumerate([f"{v:.3f}" for v in xyz_far] + [f"{v:.4f}" for v in rpy_far]):
+            display.run("xdotool", "type", "--delay", "15", "--", text)
+            if i < 5:
+                display.run("xdotool", "key", "Tab")
+        display.run("xdotool", "key", "alt+s")
+        wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions", process)
+        stop_at = widget_centre(display, process, state_file, "stop")
+        display.run("xdotool", "key", "alt+m")
+        wait_for(state_file, lambda s: s["moving"], 20.0, "the long move to start", process)
+        if dialog == "file":
+            click(display, *widget_centre(display, process, state_file, "open_robot"))
+            display.run("xdotool", "search", "--sync", "--name", "Robot file", timeout_s=20)
+        else:
+            display.run("xdotool", "key", "ctrl+q")
+            display.run("xdotool", "search", "--sync", "--class", "Dialog",
+                        timeout_s=20)  # Tk's question
+        assert wait_for(state_file, lambda s: True, 5.0, "the state", process)["moving"]
+        clicked = time.monotonic()
+        click(display, *stop_at)
+        state = wait_for(state_file, lambda s: not s["moving"], 10.0,
+                         "STOP to stop the move with the dialog open", process)
+        # the stop itself is a deceleration of ~0.1 s at 50 % override; the state file is
+        # written every STATE_EVERY_S: well within 1.5 s, where the MoveJ needed seconds more
+        assert time.monotonic() - clicked < 1.5
+        assert abs(state["joints_deg"][0] - np.degrees(q_far[0])) > 10.0  # stopped short
+        assert "stopped" in state["status_line"], state["status_line"]
+        display.run("xdotool", "key", "Escape")  # the dialog goes (or says no)
+    finally:
+        close(process, log_file)
+
+
+def test_t1_runs_a_move_only_while_f12_is_held_and_caps_it(xvfb_display, er50, tmp_path):
+    """--mode t1: Alt+M alone is refused; with F12 held (the real key, X's auto-repeat and
+    all) the MoveJ runs, its TCP at most 250 mm/s; letting F12 go stops it short."""
+    display = xvfb_display
+    process, state_file, log_file = launch(display, tmp_path, "--mode", "t1")
+    try:
+        state = wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
+                         START_TIMEOUT_S, "the window to become usable", process)
+        assert state["mode"] == "t1"
+        focus(display)
+        q_far = er50.home + deg_to_rad([-120, 0, 0, 0, 0, 0])
+        xyz_far, rpy_far = pose_to_operator(er50.fk(q_far))
+        for i, text in enumerate([f"{v:.3f}" for v in xyz_far] + [f"{v:.4f}" for v in rpy_far]):
+            display.run("xdotool", "type", "--delay", "15", "--", text)
+            if i < 5:
+                display.run("xdotool", "key", "Tab")
+        display.run("xdotool", "key", "alt+s")
+        wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions", process)
+        display.run("xdotool", "key", "alt+m")
+        state = wait_for(state_file, lambda s: "hold the enabling key" in s["status_line"],
+                         10.0, "the refusal without F12", process)
+        assert not state["moving"]
+        display.run("xdotool", "keydown", "F12")
+        wait_for(state_file, lambda s: s["enabled"], 10.0, "F12 to enable", process)
+        display.run("xdotool", "key", "alt+m")
+        first = wait_for(state_file, lambda s: s["moving"], 20.0, "the move to start", process)
+        began = time.monotonic()
+        time.sleep(2.0)
+        moving = wait_for(state_file, lambda s: True, 5.0, "the state", process)
+        elapsed = time.monotonic() - began
+        travelled = np.linalg.norm(np.subtract(moving["tcp_mm"], first["tcp_mm"]))
+        assert moving["moving"] and travelled > 100.0  # it runs while F12 is held
+        assert travelled / elapsed <= 250.0 * 1.15  # mm/s, the state file's timing aside
+        display.run("xdotool", "keyup", "F12")
+        state = wait_for(state_file, lambda s: not s["moving"], 10.0,
+                         "the release of F12 to stop the move", process)
+        assert abs(state["joints_deg"][0] - np.degrees(q_far[0])) > 10.0  # stopped short
+        assert not state["enabled"]
+    finally:
+        close(process, log_file)

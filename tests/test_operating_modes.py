@@ -67,12 +67,11 @@ def test_t1_caps_tcp_and_joints_on_the_same_path(toolbox_er50, kind, a, b, speed
     accel = np.abs(np.diff(trajectory.q, 2, axis=0)).max(axis=0) / dt ** 2
     assert (accel <= model.max_accel * (1 + 1e-6)).all()
     np.testing.assert_allclose(trajectory.q[[0, -1]], planned.q[[0, -1]], atol=1e-12)
-    if capped.capped:  # only as slow as needed: the fastest sample is at the cap
-        planned_tcp = np.linalg.norm(np.diff(toolbox_tcp(model, planned.q), axis=0),
-                                     axis=1).max() / dt
-        share = (np.abs(planned.qd).max(axis=0) / (T1_JOINT_SHARE * model.max_speed)).max()
-        assert capped.factor == pytest.approx(max(planned_tcp / T1_TCP_SPEED_M_S, share),
-                                              rel=0.02, abs=dt / planned.duration + 1e-3)
+    if capped.capped:  # only as slow as needed: its fastest interval is at a cap
+        share = (joint_speed / (T1_JOINT_SHARE * model.max_speed)).max()
+        assert max(tcp_speed / T1_TCP_SPEED_M_S, share) >= 0.98
+        assert len(capped.path_times) == len(trajectory)
+        assert np.all(np.diff(capped.path_times) >= 0)
     else:
         assert trajectory is planned
     if kind == "movel":  # the same line
@@ -94,12 +93,13 @@ def test_auto_and_t2_run_as_planned(er50):
 def test_a_capped_program_motion_keeps_each_samples_line(er50):
     planned = plan_movej(er50, er50.home, er50.home + 0.8).trajectory
     lines = np.where(np.arange(len(planned)) < len(planned) // 2, 3, 4)
+    capped_trajectory = cap_speed(er50, planned, OperatingMode.T1)
     capped = capped_motion(er50, Motion(planned, lines, 1.5), OperatingMode.T1)
     assert len(capped.trajectory) > 2 * len(planned) and capped.t0_s == 1.5
     half = planned.times[len(planned) // 2]  # where the plan's line changes
-    change = capped.trajectory.times[np.argmax(capped.lines == 4)]
-    factor = capped.trajectory.duration / planned.duration
-    assert change / factor == pytest.approx(half, abs=0.01)
+    change = int(np.argmax(capped.lines == 4))
+    assert capped_trajectory.path_times[change - 1] < half <= \
+        capped_trajectory.path_times[change] + 1e-12
 
 
 def test_run_in_t1_delivers_at_most_250_mm_s(tmp_path, toolbox_er50):

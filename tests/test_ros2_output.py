@@ -291,6 +291,12 @@ def test_the_window_moves_the_robot_through_ros2(er50, controller):
         q_goal = er50.home + np.radians([8, 5, -5, 0, 5, 10])
         type_fk_of(state, q_goal)
         state.target.solve()
+        # ros2 drives a robot: the window starts in T1, an automatic move needs the hold
+        from motion.speed_cap import OperatingMode
+
+        assert state.runner.mode is OperatingMode.T1
+        assert not state.target.move() and "hold the enabling key" in state.log.status_line
+        state.runner.enable(True)
         assert state.target.move()
         finish(state)
         [message] = controller.wait_for(1)

@@ -6,8 +6,8 @@ comes up.
 
 * **Continuous** (the default, as on ABB, KUKA and Fanuc pendants): a press
   starts a motion toward the soft limit of the joint (or, for the TCP, a line
-  or turn far along the axis) at the jog speed; the release stops it within
-  one sample period. Where a limit, the workspace boundary or a singularity
+  or turn far along the axis) at the jog speed; the release decelerates it
+  from the next sample. Where a limit, the workspace boundary or a singularity
   comes first, the motion is planned up to there and ends at rest, with a
   message.
 * **Incremental**: each press moves by the step. Presses of the same button
@@ -21,8 +21,9 @@ it is released (so a release always stops what its press started).
 
 Joint jogs run at ``jog_percent`` of each joint's maximum speed with the
 joint's full acceleration, so they reach the jog speed within a few
-samples; TCP jogs run at ``jog_linear_mm_s`` or ``jog_angular_deg_s`` in the
-base or the tool frame (:mod:`.jog_goals`).
+samples (in T1 at the speed it allows: :func:`motion.speed_cap.joint_jog_speed`); TCP
+jogs run at ``jog_linear_mm_s`` (at most 250 mm/s) or ``jog_angular_deg_s`` in the base or
+the tool frame (:mod:`.jog_goals`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, Moti
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import InputError
+from motion.speed_cap import joint_jog_speed
 from units import deg_to_rad, mm_to_m
 
 # A held TCP jog is planned this far ahead at the jog speed, at most a line of
@@ -194,7 +196,7 @@ class JogController:
             else:  # stopped, refused or failed: the queued presses go with it
                 self._pending = None
 
-        return runner.run_motion(label, planned, finished, check_ahead=True)
+        return runner.run_motion(label, planned, finished, check_ahead=True, automatic=False)
 
     def _joint_plan(self, model, q, joint, direction, steps, settings):
         lower, upper = model.limits[joint]
@@ -209,7 +211,8 @@ class JogController:
         if steps is not None and stopped:
             clamped = (f"{model.joint_names[joint]} stopped at the end of its range, short of "
                        "the step.")
-        speed = model.max_speed[joint] * settings.jog_percent / 100.0
+        speed = joint_jog_speed(model, q, joint, model.max_speed[joint] * settings.jog_percent
+                                / 100.0, self.runner.mode)
         accel = model.max_accel[joint]
 
         def plan():

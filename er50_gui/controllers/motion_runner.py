@@ -20,6 +20,7 @@ from that ``on_finish``.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import threading
@@ -32,12 +33,16 @@ import numpy as np
 from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
+from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode, cap_speed
 from motion.stopping import StopKind
+from units import m_to_mm
 
 log = logging.getLogger(__name__)
 
 PREVIEW_OUTPUT = "none"
 DEFAULT_OUTPUT = "sim"
+HARDWARE_OUTPUTS = ("ros", "ros2")  # they drive a robot: the window starts them in T1
+ENABLING_KEY = "F12"  # held, it enables automatic motions in T1 and T2
 TRACE_LENGTH = 20000  # TCP trace points kept for the 3D view
 STATUS_EVERY_SAMPLES = 10  # the worker reads the output status this often while streaming
 
@@ -146,8 +151,23 @@ class _Run:
     stopped_as: str = "stopped"  # how the operator hears of a stop: "stopped", "paused"
     stops_before: int = 0  # the runner's stop count when it began
     finished: bool = False
+    automatic: bool = True  # not a jog: hold-to-run in T1 and T2
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
+
+
+def _within_the_cap(model, result, mode: OperatingMode):
+    """The plan with its trajectory within the mode's speed cap, and the sentence that says
+    how much slower it plays (None: as planned)."""
+    if result is None or result.trajectory is None:
+        return result, None
+    capped = cap_speed(model, result.trajectory, mode)
+    if not capped.capped:
+        return result, None
+    return dataclasses.replace(result, trajectory=capped.trajectory), (
+        f"{mode.title}: takes {capped.slowdown:.2f}x as long (the TCP at most "
+        f"{m_to_mm(T1_TCP_SPEED_M_S):.0f} mm/s, each joint at most "
+        f"{T1_JOINT_SHARE:.0%} of its speed).")
 
 
 class IsolatedOutputs:
@@ -193,6 +213,10 @@ class MotionRunner:
         self._jobs = JobRunner()
         self.robot_choice = str(robot)
         self.output_name = output
+        # The operating mode: T1 on outputs that drive hardware, Auto on the others.
+        self.mode = OperatingMode.T1 if output in HARDWARE_OUTPUTS else OperatingMode.AUTO
+        self.enabled = False  # the enabling key or button is held (hold-to-run)
+        self.on_release: Callable[[], None] | None = None  # what a released hold stops
         self.output = None
         self.output_status = None
         self.model = None
@@ -287,11 +311,37 @@ class MotionRunner:
         self._load(str(name_or_path), self.output_name)
         return True
 
+    def set_mode(self, mode: OperatingMode) -> bool:
+        """The operating mode (the pendant's key switch): changed only while nothing moves."""
+        if mode is self.mode:
+            return True
+        if self.moving:
+            self.log.say(Level.ERROR, f"Cannot switch to {mode.title} while moving: wait or "
+                         "press Stop.")
+            return False
+        self.mode = mode
+        self.log.say(Level.INFO, f"Mode {mode.title}.")
+        self.revision += 1
+        return True
+
+    def enable(self, held: bool) -> None:
+        """The enabling key or button pressed (True) or released: in T1 and T2 an automatic
+        motion runs only while it is held, and a release stops it (``on_release``)."""
+        self.enabled = bool(held)
+        run = self._run
+        if not held and self.mode.hold_to_run and run is not None and not run.finished \
+                and run.automatic and self.on_release is not None:
+            self.on_release()
+
     def choose_output(self, name: str) -> bool:
         if not self.idle_or_refuse("change the output"):
             return False
         if name == self.output_name and self.output is not None:
             return True
+        if name in HARDWARE_OUTPUTS and self.mode is OperatingMode.AUTO:
+            self.mode = OperatingMode.T1  # hardware is first moved at reduced speed
+            self.log.say(Level.INFO, f"Mode {self.mode.title}: the {name} output drives a "
+                         "robot.")
         model, old = self.model, self.output
         start = self.q.copy()  # the new output starts where the robot is held now
         self._activity = Activity.LOADING
@@ -361,23 +411,30 @@ class MotionRunner:
     # ------------------------------------------------------------ motions
     def run_motion(self, label: str, plan: Callable[[], object],
                    on_finish: Callable[[MotionOutcome], None] | None = None,
-                   accept_partial: bool = False, check_ahead: bool = False) -> bool:
-        """Plan in the worker, then stream on the output.
+                   accept_partial: bool = False, check_ahead: bool = False,
+                   automatic: bool = True) -> bool:
+        """Plan in the worker, then stream on the output, within the mode's speed cap.
 
         ``plan()`` runs in the worker and returns a PlanResult; nothing moves
         unless it is OK or, with ``accept_partial``, has a feasible part.
         ``on_finish(outcome)`` runs in :meth:`poll` when the worker is free.
         ``check_ahead``: the output checks collisions ahead of the stream instead of
-        before it (jogs start at once; see ``Output.stream``).
+        before it (jogs start at once; see ``Output.stream``). ``automatic``: a motion the
+        operator does not steer (all but a jog): in T1 and T2 it starts only while the
+        enabling key is held, and its release stops it.
         """
         if not self.idle_or_refuse("move"):
+            return False
+        if automatic and self.mode.hold_to_run and not self.enabled:
+            self.log.say(Level.ERROR, f"{label}: not started; in {self.mode.title} hold the "
+                         f"enabling key ({ENABLING_KEY}) or the Hold to run button.")
             return False
         if self._following_a_stop:
             self.log.say(Level.INFO, f"{label}: not started, STOP was pressed.")
             return False
         self._run_ids += 1
         run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial,
-                   stops_before=self._stops)
+                   stops_before=self._stops, automatic=automatic)
         self._run = run
         self._activity = Activity.PLANNING
         self.trace = []
@@ -387,8 +444,12 @@ class MotionRunner:
         token = output.prepare() if output is not None else None
         self.log.say(Level.DETAIL, f"{label}: planning...")
 
+        mode, model = self.mode, self.model
+
         def work(post):
-            result = plan()
+            result, slower = _within_the_cap(model, plan(), mode)
+            if slower is not None:
+                post(_Say(Level.INFO, f"{label}: {slower}"))
             post(_Planned(run.run_id, result))
             usable = result.trajectory is not None and (
                 result.ok or (accept_partial and result.fraction > 0))

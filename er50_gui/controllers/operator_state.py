@@ -48,6 +48,7 @@ class OperatorState:
         self._poses: PosesController | None = None
         self.runner.robot_listeners.append(self._robot_changed)
         self.runner.motion_listeners.append(self.path.motion_finished)
+        self.runner.on_release = self._hold_released
 
     @property
     def poses(self) -> PosesController:
@@ -72,11 +73,21 @@ class OperatorState:
     def wait_idle(self, timeout_s: float = 60.0) -> bool:
         return self.runner.wait_idle(timeout_s)
 
+    def _hold_released(self) -> None:
+        """Hold-to-run released (T1, T2): a program or a replay pauses (it can go on), any
+        other automatic motion stops; both decelerate along the path."""
+        if self.program.state in (ProgramState.RUNNING, ProgramState.WAITING):
+            self.program.pause()
+        elif self.path.pausable():
+            self.path.pause()
+        else:
+            self.runner.stop("Hold to run released")
+
     def pause(self) -> bool:
         """F10: pauses what runs, a weld program or a path replay."""
         if self.program.state in (ProgramState.RUNNING, ProgramState.WAITING):
             return self.program.pause()
-        return self.path.pause()
+        return self.path.pause()  # says so when nothing runs
 
     def resume(self) -> bool:
         """F11: resumes what was paused, a weld program or a path replay."""
@@ -139,6 +150,8 @@ class OperatorState:
             "moving": runner.moving,
             "motion": runner.running_label,
             "jog": {"mode": self.jog.mode.value, "frame": self.jog.frame.value},
+            "mode": runner.mode.value,
+            "enabled": runner.enabled,
             "path": {"source": path.source, "waypoints": len(path.waypoints),
                      "state": path.state.value, "progress": round(path.progress(), 4),
                      "executed_parts": len(path.executed)},

@@ -31,6 +31,7 @@ from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, Moti
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
+from motion.stopping import StopKind
 from units import m_to_mm, mm_to_m
 
 # A waypoint counts as reached when the planned TCP passes this close to it.
@@ -266,12 +267,16 @@ class PathController:
 
         return self._run("replay step", plan, [], 0)
 
+    def pausable(self) -> bool:
+        return self.state in (ReplayState.REPLAYING, ReplayState.REGAINING)
+
     def pause(self) -> bool:
-        if self.state not in (ReplayState.REPLAYING, ReplayState.REGAINING):
+        """Decelerate along the path (within the joints' acceleration limits) and hold."""
+        if not self.pausable():
             self.log.say(Level.ERROR, "Nothing to pause: no path is being replayed.")
             return False
         self._pausing = True
-        self.runner.stop("Pause pressed", stopped_as="paused")
+        self.runner.stop("Pause pressed", stopped_as="paused", kind=StopKind.PAUSE)
         return True
 
     def resume(self) -> bool:

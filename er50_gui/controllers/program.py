@@ -287,8 +287,10 @@ class ProgramController:
                                       "t_s": round(kept.t_s, 6)})
 
     def _move(self, item) -> None:
+        from programs.plan import capped_motion
         from trajectory_planner import PlanResult, PlanStatus
 
+        item = capped_motion(self.runner.model, item, self.runner.mode)  # lines kept aligned
         trajectory = item.trajectory
 
         def plan():

@@ -3,10 +3,8 @@
 Draws only; :class:`~er50_gui.controllers.jog.JogController` decides. A
 button press calls ``press`` and its release ``release``; so do the keys
 (F1..F6: joint 1..6 plus, Shift: minus; with Ctrl: the TCP axes x, y, z,
-roll, pitch, yaw). X repeats a held key as release-press pairs with one
-timestamp: such a release is recognised when its press follows within
-:data:`AUTOREPEAT_WINDOW_MS` and is not passed on, so a held key is one jog
-(a real release stops it that much later).
+roll, pitch, yaw), held as :class:`~er50_gui.views.held_keys.HeldKey` reads them (X's
+auto-repeat filtered out: a held key is one jog).
 """
 
 from __future__ import annotations
@@ -17,12 +15,10 @@ from tkinter import ttk
 from er50_gui.controllers.jog import Frame, JogAxis, JogMode
 from er50_gui.controllers.jog_goals import jog_axes
 from er50_gui.controllers.settings import JOG_SPEED_FIELDS, JOG_STEP_FIELDS
+from er50_gui.views.held_keys import HeldKey
 from er50_gui.views.widgets import FieldRow, Tooltip
 
 JOG_KEYS = ("F1", "F2", "F3", "F4", "F5", "F6")
-# X sends a held key's auto-repeat as a release and a press with one timestamp, read from
-# the server one after the other; a release not followed by its press this soon is real.
-AUTOREPEAT_WINDOW_MS = 15
 # Angular jogs turn about the jog frame's axes (base: the world's, through the TCP point).
 AXIS_LABELS = {"x": "X", "y": "Y", "z": "Z", "roll": "Rx", "pitch": "Ry", "yaw": "Rz"}
 AXIS_TIPS = {axis: (f"along the frame's {axis} axis" if axis in "xyz" else
@@ -60,10 +56,8 @@ class JogView:
                 widget.set_text(settings.texts[field.key])
                 self.setting_rows[field.key] = widget
         self._buttons_frame = None
-        self._held_key = None  # (keysym, (axis, direction)) of the key whose jog runs
-        self._released_at = None  # X time of the last release not yet passed on
-        parent.winfo_toplevel().bind_all("<KeyPress>", self._key_press, add="+")
-        parent.winfo_toplevel().bind_all("<KeyRelease>", self._key_release, add="+")
+        self._keys = HeldKey(parent.winfo_toplevel(), self._key_axis, self._key_pressed,
+                             lambda found: self.state.jog.release(*found))
 
     # ------------------------------------------------------------ building
     def robot_changed(self) -> None:
@@ -116,36 +110,13 @@ class JogView:
             return None if index >= len(axes) else (JogAxis(tcp=axes[index]), -1 if shift else 1)
         return None if index >= model.n else (JogAxis(joint=index), -1 if shift else 1)
 
-    def _key_press(self, event) -> None:
-        found = self._key_axis(event)
-        if found is None:
-            return
-        if self._held_key is not None:
-            if event.keysym == self._held_key[0] and event.time == self._released_at:
-                self._released_at = None  # X's auto-repeat: the jog runs on
-            return  # one jog key at a time: its release stops what it started
-        self._held_key = (event.keysym, found)
+    def _key_pressed(self, found) -> None:
         self.sync()
         self.state.jog.press(*found)
 
-    def _key_release(self, event) -> None:
-        # By the key alone: Ctrl or Shift may come up first, the jog is still this key's.
-        if self._held_key is None or event.keysym != self._held_key[0]:
-            return
-        self._released_at = event.time
-        self.tab.after(AUTOREPEAT_WINDOW_MS, self._released, self._held_key, event.time)
-
-    def _released(self, held, time) -> None:
-        if self._held_key != held or self._released_at != time:
-            return  # a press with the same time followed: auto-repeat
-        self._released_at = self._held_key = None
-        self.state.jog.release(*held[1])
-
     def focus_lost(self) -> None:
         """The window lost the keyboard: a held key's release would never arrive."""
-        if self._held_key is not None:
-            held, self._held_key, self._released_at = self._held_key, None, None
-            self.state.jog.release(*held[1])
+        self._keys.focus_lost()
 
     # ------------------------------------------------------------ rendering
     def sync(self) -> None:

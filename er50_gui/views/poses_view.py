@@ -8,9 +8,10 @@ puts the question, so a test can answer it without a dialog.
 from __future__ import annotations
 
 import tkinter as tk
-from tkinter import messagebox, ttk
+from tkinter import ttk
 
 from er50_gui.controllers.poses import Confirmation
+from er50_gui.views import dialogs
 
 
 class PosesView:
@@ -35,8 +36,7 @@ class PosesView:
 
     def ask(self, confirmation: Confirmation) -> bool:
         """Put the question; True when the operator said yes (and it was done)."""
-        if not messagebox.askyesno("Named poses", confirmation.question,
-                                   parent=self.list.winfo_toplevel()):
+        if not dialogs.ask_yes_no(self.list, "Named poses", confirmation.question):
             return False
         return confirmation.confirm()
 

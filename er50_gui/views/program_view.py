@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import tkinter as tk
 from pathlib import Path
-from tkinter import filedialog, ttk
+from tkinter import ttk
 
 from er50_gui.controllers.operator_log import Level
+from er50_gui.views import dialogs
 from er50_gui.views.widgets import StatusText
 
 STATUS_WIDTH_PX = 360
@@ -67,7 +68,7 @@ class ProgramView:
         self._shown = (-1, None)
 
     def _open(self) -> None:
-        path = filedialog.askopenfilename(title="Weld program",
+        path = dialogs.ask_open_file(self.label, title="Weld program",
                                           initialdir=self.folders.get("program",
                                                                       self.folders.get("path")),
                                           filetypes=[("Weld program", "*.weld"),

@@ -23,15 +23,17 @@ import logging
 import time
 import tkinter as tk
 from pathlib import Path
-from tkinter import messagebox, ttk
+from tkinter import ttk
 
 import numpy as np
 from matplotlib.backends.backend_tkagg import FigureCanvasTkAgg
 from matplotlib.figure import Figure
 
-from er50_gui.controllers.motion_runner import Activity
+from er50_gui.controllers.motion_runner import ENABLING_KEY, Activity
 from er50_gui.controllers.operator_log import Level
 from er50_gui.scene_artist import SceneArtist
+from er50_gui.views import dialogs
+from er50_gui.views.held_keys import HeldKey
 from er50_gui.views.jog_view import JogView
 from er50_gui.views.kinematics_view import KinematicsView
 from er50_gui.views.live_view import LiveView
@@ -46,8 +48,10 @@ from er50_gui.views.widgets import (
     WARNING_COLOUR,
     ScrollableColumn,
     StatusText,
+    Tooltip,
     configure_styles,
 )
+from motion.speed_cap import OperatingMode
 
 log = logging.getLogger(__name__)
 
@@ -155,8 +159,9 @@ class OperatorWindow:
         self.robot_box = robots
         robots.grid(row=0, column=1, padx=(2, 4))
         robots.bind("<<ComboboxSelected>>", lambda _e: self._choose_robot(self.robot_var.get()))
-        ttk.Button(bar, text="Open robot YAML...", command=self._open_robot_file).grid(
-            row=0, column=2, padx=(0, 12))
+        self.open_robot_button = ttk.Button(bar, text="Open robot YAML...",
+                                            command=self._open_robot_file)
+        self.open_robot_button.grid(row=0, column=2, padx=(0, 12))
         ttk.Label(bar, text="Output:").grid(row=0, column=3)
         self.output_var = tk.StringVar(value=self.state.runner.output_name)
         outputs = ttk.Combobox(bar, textvariable=self.output_var, values=list(output_names),
@@ -178,8 +183,36 @@ class OperatorWindow:
                         command=self._toggle_record).grid(row=1, column=0, sticky="w")
         ttk.Button(bar, text="Recordings folder...", command=self._choose_recordings).grid(
             row=1, column=1, columnspan=2, sticky="w", pady=(2, 0))
-        self.record_label = StatusText(bar, lines=1, width_px=2000, width=90)
-        self.record_label.grid(row=1, column=3, columnspan=5, sticky="w")
+        self.record_label = StatusText(bar, lines=1, width_px=2000, width=60)
+        self.record_label.grid(row=1, column=3, columnspan=3, sticky="w")
+        self._build_mode(bar)
+
+    def _build_mode(self, bar) -> None:
+        """The operating mode, always in sight, and the enabling (hold-to-run) button and key."""
+        box = ttk.Frame(bar)
+        box.grid(row=1, column=6, columnspan=2, sticky="e", pady=(2, 0))
+        ttk.Label(box, text="Mode:").pack(side="left")
+        self.mode_var = tk.StringVar(value=self.state.runner.mode.value.upper())
+        modes = ttk.Combobox(box, textvariable=self.mode_var, width=5, state="readonly",
+                             values=[m.value.upper() for m in OperatingMode])
+        modes.pack(side="left", padx=(2, 4))
+        modes.bind("<<ComboboxSelected>>", lambda _e: self._choose_mode(self.mode_var.get()))
+        self.hold_button = tk.Button(box, text=f"Hold to run ({ENABLING_KEY})", width=16)
+        self.hold_button.pack(side="left")
+        self.hold_button.bind("<ButtonPress-1>", lambda _e: self._hold(True))
+        self.hold_button.bind("<ButtonRelease-1>", lambda _e: self._hold(False))
+        self._enabling_key = HeldKey(self.root, lambda e: e.keysym == ENABLING_KEY or None,
+                                     lambda _k: self._hold(True), lambda _k: self._hold(False))
+        Tooltip(self.hold_button, "T1 and T2: Move, Go to, replays and programs run only while "
+                "this button (or the key) is held; letting go stops them along the path")
+
+    def _choose_mode(self, text: str) -> None:
+        self.state.runner.set_mode(OperatingMode(text.lower()))
+        self._render()
+
+    def _hold(self, held: bool) -> None:
+        self.state.runner.enable(held)
+        self._render_top()
 
     def _build_views(self, parent) -> None:
         tabs = ttk.Notebook(parent)
@@ -246,6 +279,7 @@ class OperatorWindow:
             inside = True
         if not inside:
             self.jog_view.focus_lost()
+            self._enabling_key.focus_lost()  # a held key's release would never arrive
 
     def _path_key(self, command) -> str:
         self._sync()
@@ -262,10 +296,9 @@ class OperatorWindow:
             self.robot_var.set(self.state.runner.robot_choice)
 
     def _open_robot_file(self) -> None:
-        from tkinter import filedialog
-
-        path = filedialog.askopenfilename(title="Robot file", initialdir=self.folders.get("robot"),
-                                          filetypes=[("Robot YAML", "*.yaml"), ("All files", "*")])
+        path = dialogs.ask_open_file(self.root, title="Robot file",
+                                     initialdir=self.folders.get("robot"),
+                                     filetypes=[("Robot YAML", "*.yaml"), ("All files", "*")])
         if path:
             self.folders["robot"] = str(Path(path).parent)
             self._choose_robot(path)
@@ -358,11 +391,9 @@ class OperatorWindow:
         self._render_top()
 
     def _choose_recordings(self) -> None:
-        from tkinter import filedialog
-
-        folder = filedialog.askdirectory(parent=self.root, mustexist=False,
-                                         initialdir=str(self.state.recording.folder),
-                                         title="Folder for recordings (MCAP)")
+        folder = dialogs.ask_directory(self.root, mustexist=False,
+                                       initialdir=str(self.state.recording.folder),
+                                       title="Folder for recordings (MCAP)")
         if folder:
             self.state.recording.set_folder(folder)
             self._render_top()
@@ -378,6 +409,11 @@ class OperatorWindow:
                                       fg="#1565c0" if busy else "#2e7d32")
         self.output_label.show(runner.output_text())
         self.output_var.set(runner.output_name)
+        self.mode_var.set(runner.mode.value.upper())
+        self.hold_button.configure(
+            state="normal" if runner.mode.hold_to_run else "disabled",
+            relief="sunken" if runner.enabled else "raised",
+            bg="#fbc02d" if runner.enabled else self.root.cget("bg"))
 
     def _render_log(self) -> None:
         operator_log = self.state.log
@@ -434,7 +470,13 @@ class OperatorWindow:
                            "usable_after_s": self.usable_after_s,
                            "view_fps": None if fps is None else round(fps, 1),
                            "kinematics": self.state.kinematics.state.value,
-                           "geometry": self.root.winfo_geometry()}
+                           "geometry": self.root.winfo_geometry(),
+                           "controls": {name: [widget.winfo_rootx(), widget.winfo_rooty(),
+                                               widget.winfo_width(), widget.winfo_height()]
+                                        for name, widget in (
+                                            ("stop", self.stop_button),
+                                            ("open_robot", self.open_robot_button),
+                                            ("hold", self.hold_button))}}
         return state
 
     def write_state(self) -> None:
@@ -452,8 +494,8 @@ class OperatorWindow:
         self.close()
 
     def confirm_quit(self) -> bool:
-        return messagebox.askyesno(TITLE, "A motion is running. Stop the robot and quit?",
-                                   parent=self.root)
+        return dialogs.ask_yes_no(self.root, TITLE, "A motion is running. Stop the robot and "
+                                  "quit?")
 
     def close(self) -> None:
         """Stop the robot, cancel the tick, close the output, destroy the window."""
