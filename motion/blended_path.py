@@ -49,6 +49,7 @@ class BlendedPlan:
     stop: Stop | None
     failed_move: int | None
     zones: tuple[ZoneSpeed, ...] = ()  # every blended corner, in order
+    centre: np.ndarray | None = None  # (N, 3) [m] the programmed path's TCP (a weave left out)
 
 
 def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
@@ -71,10 +72,11 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
             pieces.append(piece)
             kept.append(index)
     if not pieces:
-        return BlendedPlan(at_rest(model, q_start, dt), np.array([len(moves) - 1]), None, None)
+        resting = at_rest(model, q_start, dt)
+        return BlendedPlan(resting, np.array([len(moves) - 1]), None, None, (), resting.tcp)
     zones = [moves[i].zone_m for i in kept[:-1]]
     radii = effective_radii(pieces, zones) if len(pieces) > 1 else np.zeros(0)
-    parts, owners_of_samples, zone_speeds = [], [], []
+    parts, owners_of_samples, zone_speeds, centres = [], [], [], []
     q = np.asarray(q_start, float)
     label = label_of(model, q, model.fk(q))
     first = 0
@@ -95,10 +97,12 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
                                     pieces[first:last + 1], run, moves, override, dt)
         sample_moves = np.array([run[chain.owners[p]] for p in planned.pieces])
         owners_of_samples.append(sample_moves if not owners_of_samples else sample_moves[1:])
+        centre = chain.position(planned.s)
+        centres.append(centre if not centres else centre[1:])
         q = planned.trajectory.q[-1]
         first = last + 1
     return BlendedPlan(concatenate(parts), np.concatenate(owners_of_samples), None, None,
-                       tuple(zone_speeds))
+                       tuple(zone_speeds), np.vstack(centres))
 
 
 def _zone_speeds(chain, planned, corners, radii, pieces, run, moves, override, dt):

@@ -69,6 +69,7 @@ class StopReport:
     tcp_distance_m: float  # along the planned TCP path [m]
     samples: int  # stopping samples delivered
     rest_index: int  # the plan's last sample at or before the rest point
+    rest_path_time_s: float = 0.0  # where on the plan's time axis it rests [s]
 
     def sentence(self) -> str:
         if self.samples == 0:

@@ -743,7 +743,7 @@ class _StoppingRun:
         start = float(self.plan_times[self.last])
         return StopReport(kind, self.count * self.period,
                           tcp_distance(self.trajectory, start, rest), self.count,
-                          rest_index(self.trajectory, rest))
+                          rest_index(self.trajectory, rest), rest)
 
 
 def _load_scene(model, scene):

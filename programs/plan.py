@@ -46,6 +46,8 @@ class Motion:
     trajectory: Trajectory
     lines: np.ndarray  # (N,) int
     t0_s: float  # its start on the program's timeline
+    centre: np.ndarray | None = None  # (N, 3) [m] the programmed TCP path (MoveL, MoveC),
+    # the weave left out: where a pause regains and a re-strike overlaps
 
 
 @dataclass(frozen=True)
@@ -164,8 +166,10 @@ def capped_motion(model, motion: Motion, mode) -> Motion:
         return motion
     times = np.asarray(motion.trajectory.times, dtype=float)
     index = np.searchsorted(times, capped.path_times + 1e-12, side="right") - 1
+    centre = None if motion.centre is None else np.column_stack(
+        [np.interp(capped.path_times, times, motion.centre[:, axis]) for axis in range(3)])
     return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
-                  motion.t0_s)
+                  motion.t0_s, centre)
 
 
 def held(model, q, duration_s, rate_hz) -> Trajectory:
@@ -208,8 +212,8 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             line, reason = failure
             return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
                                tuple(items), done / moves_total, rate, q_start, tuple(slow))
-        trajectory, lines = motion
-        items.append(Motion(trajectory, lines, t))
+        trajectory, lines, *centre = motion
+        items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
         t += trajectory.duration
         q = trajectory.q[-1]
         done += len(group)
@@ -386,4 +390,5 @@ def _chain(model, source, moves, q, override, dt, slow):
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
             slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,
                                    check=len(slow) < MAX_CHECKED_ZONES))
-    return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None
+    return (planned.trajectory, np.array([moves[i].line for i in planned.moves]),
+            planned.centre), None

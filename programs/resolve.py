@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError
-from programs.syntax import Instruction, ProgramError
+from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from trajectory_planner import Weave
 from units import deg_to_rad, mm_to_m, pose_from_operator
 
@@ -60,6 +60,7 @@ class Event:
     value: int
     duration_s: float = 0.0
     timeout_s: float | None = None
+    restart_m: float = 0.0  # arc on: a re-strike after a pause overlaps this far back [m]
 
 
 @dataclass(frozen=True)
@@ -138,7 +139,10 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
             struck = (ins.line if struck is None else struck) if word == "on" else None
             steps.append(Event(EventKind.ARC, ins.line, "arc",
                                a["schedule"].value if word == "on" and "schedule" in a
-                               else (1 if word == "on" else 0)))
+                               else (1 if word == "on" else 0),
+                               restart_m=float(mm_to_m(a["restart"].value if "restart" in a
+                                                       else DEFAULT_RESTART_MM))
+                               if word == "on" else 0.0))
         elif ins.keyword == "set":
             steps.append(Event(EventKind.SET, ins.line, a["do"].value, a["value"].value))
         elif ins.keyword == "waitdi":

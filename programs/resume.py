@@ -1,9 +1,14 @@
 """Pause and resume of a running program, display-free: shared by the window and ``run``.
 
-A pause stops the robot at once and remembers where (:class:`PausePoint`): the
-line to go on from, the TCP pose it stopped at and, on a MoveC, a via point on
-the rest of its arc. Resume first regains that pose when the robot is no longer
-there (:func:`regain_plan`: a slow MoveL back, the operator may have jogged),
+A pause brings the robot to rest along its path and remembers where
+(:class:`PausePoint`): the line to go on from, the TCP pose to go on from and, on
+a MoveC, a via point on the rest of its arc. On a MoveL or MoveC that pose is on the
+programmed path: a weave's offset is left out (the weave fades in again from the
+seam's centre line), and when the arc was burning it lies ``restart`` mm back along
+the seam from where the arc went out (``arc on restart=MM``, default 5 mm; at most
+back to the line's start), so the re-strike overlaps the weld. Resume first regains
+that pose when the robot is not there (:func:`regain_plan`: a slow MoveL back; it
+decelerated past it, or the operator jogged),
 then plans the rest of the program from that line, from where the robot is
 (:func:`rest_of_program`): the TCP goes on along the same line, or on the same
 circle (the rest of the arc's samples give the new via point).
@@ -33,12 +38,44 @@ class PausePoint:
     via: tuple[int, np.ndarray] | None = None  # (line, via [m]) for a MoveC stopped mid-arc
 
 
-def paused_in_motion(model, program, item: Motion, rest_index: int, q) -> PausePoint:
+def paused_in_motion(model, program, item: Motion, rest_index: int, q,
+                     rest_time_s: float | None = None,
+                     arc_off: tuple[int, float] | None = None) -> PausePoint:
     """Come to rest at joints q [rad] past sample ``rest_index`` of ``item`` (-1: before
-    its first)."""
+    its first), at ``rest_time_s`` on its plan [s] (default: that sample's time).
+    ``arc_off``: (the sample the arc went out at, the overlap [m]) when it was burning."""
     k = max(min(rest_index, len(item.lines) - 1), 0)
     line = int(item.lines[k])
-    return PausePoint(line, model.fk(q), rest_of_arc(program, item, k, line))
+    pose = model.fk(q)
+    if item.centre is not None:  # on the programmed path, the weave left out
+        times = np.asarray(item.trajectory.times, dtype=float)
+        at = float(times[k]) if rest_time_s is None else float(rest_time_s)
+        pose[:3, 3] = [np.interp(at, times, item.centre[:, axis]) for axis in range(3)]
+        if arc_off is not None:
+            pose = restart_pose(model, item, line, *arc_off)
+    return PausePoint(line, pose, rest_of_arc(program, item, k, line))
+
+
+def restart_pose(model, item: Motion, line: int, arc_off: int, overlap_m: float):
+    """The pose ``overlap_m`` back along ``line``'s programmed path from sample ``arc_off``
+    (where the arc went out), at most back to the line's first sample: the re-strike's."""
+    k = max(min(arc_off, len(item.lines) - 1), 0)
+    first = k
+    while first > 0 and item.lines[first - 1] == line:
+        first -= 1
+    path = item.centre[first:k + 1][::-1]  # from the arc-off point backwards
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    walked = np.concatenate([[0.0], np.cumsum(steps)])
+    j = int(np.searchsorted(walked, overlap_m))
+    if j >= len(walked):  # shorter than the overlap: back to the line's start
+        position, sample = path[-1], first
+    else:
+        share = 0.0 if j == 0 else (overlap_m - walked[j - 1]) / max(steps[j - 1], 1e-15)
+        position = path[j - 1] + share * (path[j] - path[j - 1]) if j else path[0]
+        sample = k - j
+    pose = model.fk(item.trajectory.q[sample])  # the plan's orientation there
+    pose[:3, 3] = position
+    return pose
 
 
 def paused_before(model, line: int | None, q) -> PausePoint:
@@ -54,7 +91,8 @@ def rest_of_arc(program, item: Motion, k: int, line: int):
     rest = np.flatnonzero(item.lines[k:] == line) + k
     if len(rest) < 3:
         return None
-    return line, np.asarray(item.trajectory.tcp[rest[len(rest) // 2]])
+    on_path = item.trajectory.tcp if item.centre is None else item.centre  # the weave left out
+    return line, np.asarray(on_path[rest[len(rest) // 2]])
 
 
 def move_at(program, line):

@@ -153,9 +153,11 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     # The program's arc schedule (0 = off) and what the torch has now: a pause, a stop and
     # an early end switch it off at once (``halt_process``, from the thread that asks, while
     # the robot decelerates); the program's schedule is kept for the resume's strike.
-    arc = {"schedule": 0, "on": 0}
+    arc = {"schedule": 0, "on": 0, "restart_m": 0.0}
     arc_lock = threading.Lock()  # an arc event never strikes after a halt switched it off
     at_line: list = [None]  # the line being carried out, for the halt's event
+    at_sample: list = [-1]  # the current motion's last sample delivered
+    arc_off_at: list = [None]  # the sample a halt put the arc out at (None: it was off)
 
     def set_arc(schedule: int, line) -> None:
         """The runner's own arc switch (a halt, a resume, an end): on the timeline too."""
@@ -166,6 +168,7 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
     def halt_process() -> None:
         with arc_lock:
             if arc["on"]:
+                arc_off_at[0] = at_sample[0]
                 set_arc(0, at_line[0])
 
     if control is not None:
@@ -258,10 +261,12 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                         continue
                     _event(item, io, clock, sleep, halted, events, t0, pausing_now)
                     arc["schedule"] = arc["on"] = item.event.value
+                    arc["restart_m"] = item.event.restart_m
                 done += 1
                 continue
             if isinstance(item, Motion):
-                failure = _move(item, model, output, on_line, virtual, on_sample)
+                arc_off_at[0] = None
+                failure = _move(item, model, output, on_line, virtual, on_sample, at_sample)
                 if failure is None:
                     q_now = item.trajectory.q[-1]
                     done += 1
@@ -269,8 +274,10 @@ def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, s
                 status, message, rest_index, stopped = failure
                 if not (status is RunStatus.STOPPED and pausing_now()):
                     return result(status, f"Line {line}: {message}", line, done, stopped)
-                point = pausing.paused_in_motion(model, program, item, rest_index,
-                                                 output.status().last_q)
+                point = pausing.paused_in_motion(
+                    model, program, item, rest_index, output.status().last_q,
+                    None if stopped is None else stopped.rest_path_time_s,
+                    None if arc_off_at[0] is None else (arc_off_at[0], arc["restart_m"]))
             else:
                 outcome = _event(item, io, clock, sleep, halted, events, t0, pausing_now)
                 if outcome is None:
@@ -329,9 +336,10 @@ def _event(item: TimedEvent, io, clock, sleep, halted, events, t0, pausing_now):
     return None
 
 
-def _move(item: Motion, model, output, on_line, virtual, on_sample=None):
+def _move(item: Motion, model, output, on_line, virtual, on_sample=None, at_sample=None):
     """None when the motion is done, else (status, message, the plan's sample at or before
-    where the robot came to rest (-1 when none was sent), the StopReport or None)."""
+    where the robot came to rest (-1 when none was sent), the StopReport or None).
+    ``at_sample[0]`` follows the last sample delivered."""
     trajectory = item.trajectory
     if output is None:
         from outputs.safety_gate import SafetyError, SafetyGate
@@ -351,6 +359,8 @@ def _move(item: Motion, model, output, on_line, virtual, on_sample=None):
     last = [int(lines[0])]
 
     def sample(k, t, q):
+        if at_sample is not None:
+            at_sample[0] = k
         if on_line is not None and int(lines[k]) != last[0]:
             last[0] = int(lines[k])
             on_line(last[0])

@@ -26,6 +26,8 @@ MAX_WEAVE_WIDTH_MM = 100.0
 MAX_WEAVE_FREQ_HZ = 20.0
 MAX_WAIT_S = 3600.0
 MAX_SCHEDULE = 9999
+MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
+DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 
@@ -76,7 +78,7 @@ _FORMS = {
               ("via", "to")),
     "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "dwell": "dwell"},
               ()),
-    "arc": ("onoff", {"schedule": "schedule"}, ()),
+    "arc": ("onoff", {"schedule": "schedule", "restart": "restart"}, ()),
     "set": (None, {"do": "name", "value": "bit"}, ("do", "value")),
     "waitdi": (None, {"di": "name", "value": "bit", "timeout": "timeout"}, ("di", "value")),
     "wait": ("seconds", {}, ()),
@@ -95,6 +97,8 @@ _ALLOWED = {
     "freq": f"a weave frequency 0 < f <= {MAX_WEAVE_FREQ_HZ:g} Hz",
     "dwell": "a dwell 0 <= d [s] shorter than a quarter period, 1 / (4 freq)",
     "schedule": f"an arc schedule 1 <= n <= {MAX_SCHEDULE} (an integer)",
+    "restart": (f"a re-strike overlap 0 <= d <= {MAX_RESTART_MM:g} mm back along the seam "
+                f"(default {DEFAULT_RESTART_MM:g})"),
     "bit": "0 or 1",
     "timeout": f"a timeout 0 < t <= {MAX_WAIT_S:g} s",
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
@@ -210,9 +214,10 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             if dwell is not None and dwell.value >= 0.25 / args["freq"].value:
                 raise ProgramError(source, number, dwell.column, f"dwell={dwell.text}",
                                    _ALLOWED["dwell"])
-    if keyword == "arc" and "schedule" in args and args[""].value == "off":
-        raise ProgramError(source, number, args["schedule"].column, "schedule= with arc off",
-                           "arc off alone, or arc on schedule=N")
+    for key in ("schedule", "restart"):
+        if keyword == "arc" and key in args and args[""].value == "off":
+            raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
+                               "arc off alone, or arc on schedule=N restart=MM")
 
 
 def _convert(kind: str, text: str, column: int, number: int, source: str):
@@ -246,7 +251,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
               "percent": (0, 100, False), "width": (0, MAX_WEAVE_WIDTH_MM, False),
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
-              "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True)}
+              "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
+              "restart": (0, MAX_RESTART_MM, True)}
     low, high, low_included = limits[kind]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()

@@ -41,7 +41,7 @@ def test_the_fillet_example_runs_with_its_events_and_the_issue_fields(capsys, tm
     code, summary, err = run_json(capsys, "run", FILLET, "--export", str(export))
     assert code == 0 and err == ""
     assert set(summary) == {"status", "message", "line", "fraction", "duration_s", "events",
-                            "cycle_time_s", "warnings", "pauses"}
+                            "cycle_time_s", "warnings", "pauses", "mode"}
     assert summary["warnings"] == []  # no zone of the example below half speed
     assert summary["status"] == "completed" and summary["line"] is None
     assert summary["fraction"] == 1.0

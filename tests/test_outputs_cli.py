@@ -43,7 +43,7 @@ def test_replay_on_the_sim_reports_tracking_error():
 
 def cli_args(output, **options):
     return argparse.Namespace(**{"output": output, "scene": None, "sim_gui": False,
-                                 "ros_topic": None, "urdf": None, **options})
+                                 "ros_topic": None, "urdf": None, "mode": "auto", **options})
 
 
 def test_ctrl_c_is_the_operators_stop(er50):
@@ -137,7 +137,7 @@ def test_replay_on_ros_without_a_master_says_so_quickly(tmp_path):
 def test_output_none_checks_the_trajectory_with_the_safety_gate(er50):
     from trajectory_planner import Trajectory
 
-    args = argparse.Namespace(output="none", scene=None, sim_gui=False, ros_topic=None, urdf=None)
+    args = cli_args("none")
     good = quintic_move(er50, er50.home, er50.home + 0.1)
     summary = execute(args, er50, good)
     assert summary["executed"] is False and summary["status"] == "checked"

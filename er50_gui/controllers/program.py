@@ -72,6 +72,8 @@ class ProgramController:
         self.outputs: dict[str, int] = {}
         self.arc = 0  # what the torch has now (0 = off)
         self._schedule = 0  # the program's arc as it last set it: struck again on resume
+        self._restart_m = 0.0  # its re-strike overlap [m]
+        self._arc_off_at: int | None = None  # the sample a pause put the arc out at
         self.events: list[ProgramEvent] = []
         self.revision = 0
         self._items: list = []
@@ -251,7 +253,7 @@ class ProgramController:
                     self._ros_io().set_output(event.name, event.value)
                 self._record(event)
             else:
-                self._schedule = event.value
+                self._schedule, self._restart_m = event.value, event.restart_m
                 self._set_arc(event.value, event.line)
             self._done_item()
         self._finish("Program completed.", Level.INFO)
@@ -317,8 +319,10 @@ class ProgramController:
                 self._advance()
             return
         if outcome.status is MotionStatus.STOPPED and self._pausing:
+            arc_off = None if self._arc_off_at is None else (self._arc_off_at, self._restart_m)
             self._paused_at = pausing.paused_in_motion(self.runner.model, self.program, item,
-                                                       outcome.samples_done - 1, self.runner.q)
+                                                       outcome.samples_done - 1, self.runner.q,
+                                                       arc_off=arc_off)
             self.current_line = self._paused_at.line
             self._pausing = False
             self.state = ProgramState.PAUSED
@@ -382,6 +386,8 @@ class ProgramController:
             self.log.say(Level.ERROR, "Nothing to pause: no program is running.")
             return False
         self._pausing = True
+        passed = self.runner.samples_passed
+        self._arc_off_at = passed - 1 if self.arc and passed else None
         self.runner.stop("Pause pressed", stopped_as="paused", kind=StopKind.PAUSE)
         self._arc_off()
         return True
