@@ -27,8 +27,9 @@ from units import m_to_mm, mm_to_m
 
 # The regain's TCP speed at most [mm/s].
 REGAIN_SPEED_MM_S = 25.0
-# Closer than this to the stop pose [m] (and the same orientation) needs no regain.
+# Closer than this to the stop pose [m] (and turned less than ON_PATH_RAD) needs no regain.
 ON_PATH_M = 1e-6
+ON_PATH_RAD = 1e-6
 
 
 @dataclass(frozen=True)
@@ -103,25 +104,41 @@ def move_at(program, line):
                  hasattr(s, "flange_from_tcp")), None)
 
 
-def off_path(model, q, point: PausePoint) -> bool:
-    """Whether joints q [rad] put the TCP away from where the program paused."""
+# A regain goes to a PausePoint, or to a pose of its own: (4, 4) world -> TCP, or a leg's
+# foot position (3,) [m] (a path replay's stop point).
+
+
+def off_path(model, q, point) -> bool:
+    """Whether joints q [rad] put the TCP away from where the motion paused."""
+    goal = _goal(point)
     here = model.fk(q)
-    return bool(np.linalg.norm(here[:3, 3] - point.stop_pose[:3, 3]) > ON_PATH_M
-                or not np.allclose(here[:3, :3], point.stop_pose[:3, :3], atol=1e-7))
+    if np.linalg.norm(here[:3, 3] - goal[:3, 3] if goal.shape == (4, 4)
+                      else here[:3, 3] - goal) > ON_PATH_M:
+        return True
+    if goal.shape != (4, 4):
+        return False
+    turn = np.clip((np.trace(here[:3, :3].T @ goal[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
+    return bool(np.arccos(turn) > ON_PATH_RAD)
 
 
-def regain_distance_mm(model, q, point: PausePoint) -> float:
-    return float(m_to_mm(np.linalg.norm(model.fk(q)[:3, 3] - point.stop_pose[:3, 3])))
+def regain_distance_mm(model, q, point) -> float:
+    goal = _goal(point)
+    position = goal[:3, 3] if goal.shape == (4, 4) else goal
+    return float(m_to_mm(np.linalg.norm(model.fk(q)[:3, 3] - position)))
 
 
-def regain_plan(model, q, point: PausePoint, speed_mm_s: float, speed_override: float = 1.0):
-    """A MoveL from joints q [rad] back to the stop pose at ``speed_mm_s`` (at most
+def regain_plan(model, q, point, speed_mm_s: float, speed_override: float = 1.0):
+    """A MoveL from joints q [rad] back to where the motion paused at ``speed_mm_s`` (at most
     :data:`REGAIN_SPEED_MM_S`): a PlanResult."""
     from trajectory_planner import plan_movel
 
     speed = min(REGAIN_SPEED_MM_S, speed_mm_s)
-    return plan_movel(model, q, point.stop_pose.copy(), float(mm_to_m(speed)),
+    return plan_movel(model, q, _goal(point).copy(), float(mm_to_m(speed)),
                       speed_override=speed_override)
+
+
+def _goal(point) -> np.ndarray:
+    return np.asarray(point.stop_pose if isinstance(point, PausePoint) else point, float)
 
 
 def rest_of_program(program, point: PausePoint | None = None, fine: bool = False):

@@ -32,14 +32,12 @@ from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
 from motion.stopping import StopKind
+from programs import resume as pausing
 from units import m_to_mm, mm_to_m
 
 # A waypoint counts as reached when the planned TCP passes this close to it.
 REACHED_TOLERANCE_M = 1e-4
 # The TCP is back on the path when it is this close to where it stopped.
-ON_PATH_M = 1e-7
-ON_PATH_RAD = 1e-7
-REGAIN_SPEED_MM_S = 25.0  # at most; slower when the path's own speed is lower
 GAIT_SAMPLES_PER_S = 50  # a generated step's preview waypoints
 
 
@@ -297,30 +295,22 @@ class PathController:
         return self._continue()
 
     def _off_path(self) -> bool:
-        here = self.runner.model.fk(self.runner.q)
-        stop = self._stop_pose
-        if np.linalg.norm(here[:3, 3] - _position(stop)) > ON_PATH_M:
-            return True
-        if stop.shape == (4, 4):
-            turn = np.clip((np.trace(here[:3, :3].T @ stop[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
-            return bool(np.arccos(turn) > ON_PATH_RAD)
-        return False
+        return pausing.off_path(self.runner.model, self.runner.q, self._stop_pose)
 
     def _regain(self) -> bool:
+        """The shared regain (:mod:`programs.resume`, as a program's): a slow MoveL back to
+        where the replay paused."""
         settings = self.settings.settings("resumed")
         if settings is None:
             return False
         runner = self.runner
         model, q_start, goal = runner.model, runner.q.copy(), self._stop_pose.copy()
-        here = model.fk(q_start)
-        distance_mm = float(m_to_mm(np.linalg.norm(here[:3, 3] - _position(goal))))
-        speed_mm_s = min(REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
+        distance_mm = pausing.regain_distance_mm(model, q_start, goal)
+        speed_mm_s = min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
 
         def plan():
-            from trajectory_planner import plan_movel
-
-            return plan_movel(model, q_start, goal, float(mm_to_m(speed_mm_s)),
-                              speed_override=settings.speed_percent / 100.0)
+            return pausing.regain_plan(model, q_start, goal, speed_mm_s,
+                                       settings.speed_percent / 100.0)
 
         def regained(outcome: MotionOutcome) -> None:
             if self.state is not ReplayState.REGAINING:
