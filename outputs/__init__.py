@@ -1,6 +1,7 @@
 """Outputs: where executed trajectories go, each behind the safety gate.
 
-``make_output("sim", model)`` returns an :class:`~outputs.base.Output`; the
+``make_output("sim", model)`` returns a :class:`~outputs.interface.MotionOutput` (an
+:class:`~outputs.base.Output`, or with ``isolated`` a ProcessOutput); the
 name is all a caller (CLI, GUI) chooses, so adding an output means adding a
 module and one line in :data:`_FACTORIES`, nothing in the planner or the GUI.
 """
@@ -19,6 +20,7 @@ from outputs.base import (
     StreamResult,
     StreamStatus,
 )
+from outputs.interface import MotionOutput
 from outputs.safety_gate import GateReason, SafetyError, SafetyGate
 
 OUTPUT_NAMES = ("none", "sim", "ros", "ros2")
@@ -33,12 +35,12 @@ _FACTORIES = {
 }
 
 __all__ = [
-    "OUTPUT_NAMES", "GateReason", "Output", "OutputError", "OutputState", "OutputStatus",
+    "OUTPUT_NAMES", "GateReason", "MotionOutput", "Output", "OutputError", "OutputState", "OutputStatus",
     "SafetyError", "SafetyGate", "StreamResult", "StreamStatus", "make_output",
 ]
 
 
-def make_output(name: str, model, *, isolated: bool = False, **options) -> Output:
+def make_output(name: str, model, *, isolated: bool = False, **options) -> MotionOutput:
     """A closed output of that name for ``model``; ``options`` go to its constructor.
 
     ``isolated``: run it in a child process (:mod:`outputs.process_output`), so

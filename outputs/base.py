@@ -152,7 +152,8 @@ class OutputChecks(Protocol):
 
 
 class Output:
-    """Base class of every output; subclasses implement the ``_`` hooks only.
+    """Base class of every output (each a :class:`~outputs.interface.MotionOutput`);
+    subclasses implement the ``_`` hooks only.
 
     ``scene``: a :class:`~outputs.scene.Scene`, a scene file or name, or None
     for no collision check (sim and ros pass their robot's default scene).

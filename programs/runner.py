@@ -20,6 +20,7 @@ import numpy as np
 
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopReport
+from outputs.interface import MotionOutput
 from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
 from programs.resolve import EventKind
 
@@ -107,7 +108,8 @@ class RecordedPause:
     stop: StopReport | None = None  # the deceleration to the hold (None: paused between items)
 
 
-def run_program(plan: ProgramPlan, model, output=None, io=None, *, clock=None, sleep=None,
+def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io=None, *,
+                clock=None, sleep=None,
                 before: Callable[[object], bool] | None = None,
                 on_line: Callable[[int], None] | None = None,
                 control=None, program=None, replan=None,

@@ -35,6 +35,7 @@ from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
 from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode, cap_speed
 from motion.stopping import StopKind
+from outputs.interface import MotionOutput
 from units import m_to_mm
 
 log = logging.getLogger(__name__)
@@ -217,7 +218,7 @@ class MotionRunner:
         self.mode = OperatingMode.T1 if output in HARDWARE_OUTPUTS else OperatingMode.AUTO
         self.enabled = False  # the enabling key or button is held (hold-to-run)
         self.on_release: Callable[[], None] | None = None  # what a released hold stops
-        self.output = None
+        self.output: MotionOutput | None = None
         self.output_status = None
         self.model = None
         self.q: np.ndarray | None = None  # the joints held now [rad] (as commanded)
