@@ -35,7 +35,8 @@ _FACTORIES = {
 }
 
 __all__ = [
-    "OUTPUT_NAMES", "GateReason", "MotionOutput", "Output", "OutputError", "OutputState", "OutputStatus",
+    "OUTPUT_NAMES", "GateReason", "MotionOutput", "Output", "OutputError", "OutputState",
+    "OutputStatus",
     "SafetyError", "SafetyGate", "StreamResult", "StreamStatus", "make_output",
 ]
 
