@@ -142,6 +142,9 @@ def test_named_poses_ask_before_replacing_or_deleting(window, tmp_path):
 
 
 def test_switching_to_the_leg_adapts_every_panel(window):
+    type_into_form(window, window.state.runner.model.home)
+    window.solve()
+    pump_until(window, lambda: window.solutions_view.table.get_children())
     window._choose_robot("leg")
     pump_until(window, lambda: window.state.runner.model.name == "leg" and
                window.state.runner.ready)
@@ -151,6 +154,9 @@ def test_switching_to_the_leg_adapts_every_panel(window):
     assert len(window.live_view.bars) == 3
     table = window.solutions_view.table
     assert list(table["columns"][1:4]) == list(window.state.runner.model.joint_names)
+    window._render()
+    assert table.get_children() == ()  # the ER50's rows went with it, as the state says
+    assert window.state.state_dict()["solutions"] is None
     assert window.path_view.step_box.winfo_manager() == "pack"
     window.state.path.generate_steps({"length": "80", "height": "30", "duration": "1"})
     window.state.path.replay()

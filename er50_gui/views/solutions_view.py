@@ -15,6 +15,9 @@ JOINT_COLUMN_PX = 66
 TEXT_WIDTH_PX = 620
 
 
+_NEW_ROBOT = object()  # shown before the first render for a robot: not any view, not None
+
+
 class SolutionsView:
     def __init__(self, parent, state):
         self.state = state
@@ -48,7 +51,7 @@ class SolutionsView:
             self.table.column(column, width=width, minwidth=width,
                               anchor="e" if column in model.joint_names else "w",
                               stretch=column == "configuration")
-        self._shown_view = None
+        self._shown_view = _NEW_ROBOT  # the next render clears the old robot's rows
 
     def _selected(self, _event) -> None:
         chosen = self.table.selection()
