@@ -150,7 +150,11 @@ def test_touch_up_insert_and_delete_save_atomically_and_recheck(arm, tmp_path):
     program.cell_file = cell
     assert program.open(path)
     program.current_line = 3
-    assert program.touch_up()
+    original = path.read_text()
+    asked = program.touch_up()
+    assert asked.question.startswith("Touch up line 3: its point moves ")
+    assert " mm and turns " in asked.question and path.read_text() == original  # not yet
+    assert asked.confirm()
     settle(state, clock)
     text = path.read_text().splitlines()
     assert text[2].startswith("movel p=[") and text[2].endswith("  # seam")
@@ -167,6 +171,12 @@ def test_touch_up_insert_and_delete_save_atomically_and_recheck(arm, tmp_path):
     assert program.delete_line()
     settle(state, clock)
     assert len(path.read_text().splitlines()) == 4
+    # undo, edit by edit, back to the file as it was before the touch-up
+    for _ in range(3):
+        assert program.undo_edit()
+        settle(state, clock)
+    assert path.read_text() == original and program.plan is not None
+    assert not program.undo_edit() and "Nothing to undo" in state.log.status_line
     assert not list(tmp_path.glob("*.tmp*"))
     del pose
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import threading
 
 import pytest
 from test_gui_widgets import open_window, pump_until
@@ -38,7 +39,15 @@ def test_open_check_run_and_touch_up_from_the_tab(xvfb_display, tmp_path, artifa
         view.program_view.listing.selection_set(1)
         view.program_view.listing.event_generate("<<ListboxSelect>>")
         pump_until(view, lambda: program.current_line == 2)
-        buttons["Touch up"].invoke()
+        def answer_yes():  # the operator reads the question and says yes
+            xvfb_display.run("xdotool", "search", "--sync", "--name", "Touch up",
+                             timeout_s=30)
+            xvfb_display.run("xdotool", "key", "Return")
+
+        answering = threading.Thread(target=answer_yes)
+        answering.start()
+        buttons["Touch up"].invoke()  # asks; returns once answered
+        answering.join(30)
         pump_until(view, lambda: "Touched up line 2" in " ".join(
             e.text for e in view.state.log.entries[-5:]) and not view.state.runner.busy)
         assert program_file.read_text().splitlines()[1] != f"movel p={pose}"

@@ -62,6 +62,8 @@ class ProgramController:
         self.poses_file = poses_file
         self.path: Path | None = None
         self.listing: list[str] = []  # the file's lines as written
+        # (listing before, line, what) of the edits since the file was opened: undo's
+        self.edit_history: list[tuple[list[str], int, str]] = []
         self.program = None  # programs.resolve.Program, when the text is valid
         self.plan = None  # the last ProgramPlan
         self.check_message = ""
@@ -98,6 +100,7 @@ class ProgramController:
             return False
         self.path, self.listing = path, text.splitlines()
         self.plan, self.current_line, self.events = None, None, []
+        self.edit_history = []
         self.revision += 1
         if self._resolve():
             self.log.say(Level.INFO, f"{path.name}: {len(self.program.steps)} instructions; "
@@ -523,9 +526,14 @@ class ProgramController:
         return True
 
     # ------------------------------------------------------------ edits
-    def touch_up(self) -> bool:
-        """The current line's point becomes the TCP pose now (its tool and work object)."""
+    def touch_up(self):
+        """The question whether the current line's point becomes the TCP pose now (its tool
+        and work object): a Confirmation (``confirm()`` saves), None when refused."""
         return program_edits.touch_up(self)
+
+    def undo_edit(self) -> bool:
+        """The listing as it was before the last edit (touch-up, insert, delete), saved."""
+        return program_edits.undo(self)
 
     def insert_point(self) -> bool:
         """A MoveL to the TCP pose now, after the current line (its tool and work object)."""

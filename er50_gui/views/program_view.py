@@ -49,8 +49,9 @@ class ProgramView:
         self.listing.bind("<<ListboxSelect>>", self._select)
         row = ttk.Frame(parent)
         row.pack(fill="x", pady=2)
-        for text, command in (("Touch up", program.touch_up), ("Insert point",
-                              program.insert_point), ("Delete line", program.delete_line)):
+        for text, command in (("Touch up", self._touch_up), ("Insert point",
+                              program.insert_point), ("Delete line", program.delete_line),
+                              ("Undo edit", program.undo_edit)):
             ttk.Button(row, text=text, command=command).pack(side="left", padx=1)
         row = ttk.Frame(parent)
         row.pack(fill="x", pady=2)
@@ -66,6 +67,13 @@ class ProgramView:
         self.label = StatusText(parent, lines=3, width_px=STATUS_WIDTH_PX)
         self.label.pack(fill="x")
         self._shown = (-1, None)
+
+    def _touch_up(self) -> None:
+        """Touch-up asks first, saying how far the point moves."""
+        confirmation = self.state.program.touch_up()
+        if confirmation is not None and dialogs.ask_yes_no(self.label, "Touch up",
+                                                           confirmation.question):
+            confirmation.confirm()
 
     def _open(self) -> None:
         path = dialogs.ask_open_file(self.label, title="Weld program",
