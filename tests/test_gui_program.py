@@ -351,3 +351,57 @@ def test_f10_pauses_a_welded_program_the_arc_out_at_once_and_struck_again(arm, t
     clock.release()
     finish(state)
     assert program.state is ProgramState.IDLE and program.events[-1].value == 0
+
+
+def test_the_active_tool_and_work_object_are_shown_and_jogged_in(arm, tmp_path):
+    """A program in tool torch and work object table: with its pointer on a move, the live
+    state shows the torch's TCP in the table's frame, and a work-object jog of +10 mm in x
+    moves the torch's TCP 10 mm along the table's x axis (turned 90 deg about z: the world's
+    y), its orientation kept; a tool jog turns about the torch's own axes."""
+    state, clock = arm
+    model, program, jog = state.runner.model, state.program, state.jog
+    path, _ = write_program(tmp_path, model, "tool torch\nwobj table\nmovel p={a}\n")
+    cell = tmp_path / "cell.yaml"
+    cell.write_text("tools: {torch: {xyz_mm: [0, 0, 100]}}\n"
+                    "wobjs: {table: {xyz_mm: [1000, 0, 0], rpy_deg: [0, 0, 90]}}\n")
+    program.cell_file = cell
+    assert program.open(path)
+    shown = state.state_dict()
+    assert shown["tcp_frame"] == "tool of the robot file, world"  # no line chosen yet
+    program.current_line = 3
+    shown = state.state_dict()
+    assert shown["tcp_frame"] == "tool torch, work object table"
+    world_from_table = np.eye(4)
+    world_from_table[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    world_from_table[:3, 3] = [1.0, 0.0, 0.0]
+    flange_from_torch = np.eye(4)
+    flange_from_torch[2, 3] = 0.1
+
+    def torch_in_world(q):  # through the toolbox's FK, the robot file's tool taken off
+        flange = toolbox_tcp(model, q) @ np.linalg.inv(model.spec.tool)
+        return flange @ flange_from_torch
+
+    expected = np.linalg.inv(world_from_table) @ torch_in_world(state.runner.q)
+    np.testing.assert_allclose(shown["tcp_in_frame_mm"], expected[:3, 3] * 1000, atol=1e-3)
+    from er50_gui.controllers.jog import JogAxis, JogMode
+    from er50_gui.controllers.jog_goals import Frame
+
+    jog.set_mode(JogMode.INCREMENTAL)
+    state.settings.set_text("linear_step_mm", "10")
+    jog.set_frame(Frame.WOBJ)
+    before = torch_in_world(state.runner.q)
+    assert jog.press(JogAxis(tcp="x"), +1)
+    finish(state)
+    state.poll()
+    after = torch_in_world(state.runner.q)
+    np.testing.assert_allclose(after[:3, 3] - before[:3, 3], [0.0, 0.01, 0.0], atol=1e-6)
+    np.testing.assert_allclose(after[:3, :3], before[:3, :3], atol=1e-7)
+    jog.set_frame(Frame.TOOL)
+    state.settings.set_text("angular_step_deg", "5")
+    assert jog.press(JogAxis(tcp="yaw"), +1)
+    finish(state)
+    state.poll()
+    turned = torch_in_world(state.runner.q)
+    np.testing.assert_allclose(turned[:3, 3], after[:3, 3], atol=1e-6)  # about the torch tip
+    relative = after[:3, :3].T @ turned[:3, :3]
+    assert np.degrees(np.arctan2(relative[1, 0], relative[0, 0])) == pytest.approx(5.0, abs=1e-4)

@@ -31,9 +31,11 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from er50_gui.controllers import jog_goals
+from er50_gui.controllers.active_frames import WORLD, ActiveFrames
 from er50_gui.controllers.jog_goals import Frame
 from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
 from er50_gui.controllers.operator_log import Level, OperatorLog
@@ -73,6 +75,7 @@ class JogController:
         self.settings = settings
         self.mode = JogMode.CONTINUOUS
         self.frame = Frame.BASE
+        self.frames: Callable[[], ActiveFrames] = lambda: WORLD  # the tool and wobj in force
         self.revision = 0
         self._held: tuple[JogAxis, int] | None = None  # the continuous jog in progress
         self._pending: tuple[JogAxis, int, int] | None = None  # (axis, direction, presses)
@@ -238,8 +241,10 @@ class JogController:
             amount = min(float(deg_to_rad(settings.angular_step_deg)) * steps,
                          CONTINUOUS_TURN_RAD)
             text = f"{math.degrees(amount):g} deg"
-        text += f" ({self.frame.value} frame)"
-        target = jog_goals.tcp_goal(model, q, axis, direction * amount, self.frame)
+        frames = self.frames()
+        text += f" ({self.frame.value} frame)" if frames.default else \
+            f" ({self.frame.value} frame; {frames.text})"
+        target = jog_goals.tcp_goal(model, q, axis, direction * amount, self.frame, frames)
         speed = float(mm_to_m(settings.jog_linear_mm_s))
         omega = float(deg_to_rad(settings.jog_angular_deg_s))
 

@@ -13,6 +13,7 @@ import enum
 
 import numpy as np
 
+from er50_gui.controllers.active_frames import WORLD, ActiveFrames
 from errors import InputError
 from units import rad_to_deg, rpy_to_matrix
 
@@ -21,8 +22,9 @@ ANGULAR_AXES = ("roll", "pitch", "yaw")
 
 
 class Frame(enum.Enum):
-    BASE = "base"
-    TOOL = "tool"
+    BASE = "base"  # the world's axes, turning about them through the TCP point
+    TOOL = "tool"  # the active tool's own axes
+    WOBJ = "wobj"  # the active work object's axes, turning about them through the TCP
 
 
 def jog_axes(model) -> tuple[str, ...]:
@@ -43,8 +45,10 @@ def joint_goal(model, q, joint: int, step_rad: float) -> tuple[np.ndarray, bool]
     return goal, goal[joint] != q[joint] + step_rad
 
 
-def tcp_goal(model, q, axis: str, step: float, frame: Frame) -> np.ndarray:
-    """The jogged TCP target: (4, 4), or (3,) for a position-only robot.
+def tcp_goal(model, q, axis: str, step: float, frame: Frame,
+             frames: ActiveFrames = WORLD) -> np.ndarray:
+    """The model's TCP target of a jog of the active tool's TCP (``frames``): (4, 4), or (3,)
+    for a position-only robot.
 
     ``step`` is [m] for x, y, z and [rad] for roll, pitch, yaw, signed.
     """
@@ -58,11 +62,13 @@ def tcp_goal(model, q, axis: str, step: float, frame: Frame) -> np.ndarray:
         rpy = np.zeros(3)
         rpy[ANGULAR_AXES.index(axis)] = step
         delta[:3, :3] = rpy_to_matrix(rpy)
-    tcp = model.fk(q)
+    tcp = frames.tcp(model, q)
     if Frame(frame) is Frame.TOOL:
         goal = tcp @ delta
-    else:
+    else:  # the world's axes, or the work object's, through the TCP point
+        axes = np.eye(3) if Frame(frame) is Frame.BASE else frames.world_from_wobj[:3, :3]
         goal = tcp.copy()
-        goal[:3, :3] = delta[:3, :3] @ tcp[:3, :3]
-        goal[:3, 3] = tcp[:3, 3] + delta[:3, 3]
+        goal[:3, :3] = axes @ delta[:3, :3] @ axes.T @ tcp[:3, :3]
+        goal[:3, 3] = tcp[:3, 3] + axes @ delta[:3, 3]
+    goal = frames.model_target(goal)
     return goal[:3, 3].copy() if model.position_only else goal

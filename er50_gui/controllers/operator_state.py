@@ -49,6 +49,7 @@ class OperatorState:
         self.runner.robot_listeners.append(self._robot_changed)
         self.runner.motion_listeners.append(self.path.motion_finished)
         self.runner.on_release = self._hold_released
+        self.jog.frames = self.program.active_frames
 
     @property
     def poses(self) -> PosesController:
@@ -125,7 +126,7 @@ class OperatorState:
     def state_dict(self) -> dict:
         """The operator-visible state as plain JSON data (``--state-file``; see the README)."""
         runner, target, path = self.runner, self.target, self.path
-        live = live_state(runner)
+        live = live_state(runner, self.program.active_frames())
         view = target.view
         return {
             "robot": runner.robot_choice,
@@ -145,6 +146,10 @@ class OperatorState:
             "tcp_mm": None if live is None else [round(v, 4) for v in live.tcp_mm],
             "tcp_rpy_deg": None if live is None or live.tcp_rpy_deg is None
             else [round(v, 5) for v in live.tcp_rpy_deg],
+            "tcp_frame": None if live is None else live.frame,
+            "tcp_in_frame_mm": None if live is None else [round(v, 4) for v in live.frame_mm],
+            "tcp_in_frame_rpy_deg": None if live is None or live.frame_rpy_deg is None
+            else [round(v, 5) for v in live.frame_rpy_deg],
             "solutions": None if view is None else len(view.rows),
             "selected": None if target.selected is None else target.selected + 1,
             "moving": runner.moving,

@@ -23,7 +23,10 @@ import re
 import time
 from pathlib import Path
 
+import numpy as np
+
 from er50_gui.controllers import program_edits
+from er50_gui.controllers.active_frames import WORLD, ActiveFrames, frames_of_move
 from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
@@ -85,6 +88,7 @@ class ProgramController:
         self._deadline: float | None = None
         self._pausing = False
         self._moving = None  # the Motion being delivered: the pointer follows its samples
+        self._frames_at = None  # ((program, line), ActiveFrames) last worked out
         self._paused_at: pausing.PausePoint | None = None  # where Resume goes on from
         self._ros = None  # programs.ros_io.RosIO, made when the ros output first needs it
 
@@ -372,6 +376,29 @@ class ProgramController:
         if line != self.current_line:
             self.current_line = line
             self.revision += 1
+
+    def active_frames(self) -> ActiveFrames:
+        """The tool and work object in force at the current line (its move's, or the last
+        move's before it): what the TCP is shown and jogged in; the world without one."""
+        if self.program is None or self.current_line is None:
+            return WORLD
+        key = (id(self.program), self.current_line)
+        if self._frames_at is not None and self._frames_at[0] == key:
+            return self._frames_at[1]
+        moves = [s for s in self.program.steps if hasattr(s, "flange_from_tcp")
+                 and s.line <= self.current_line]
+        frames = WORLD
+        if moves:
+            move = moves[-1]
+            try:
+                wobj = np.eye(4) if move.wobj in (None, "world") else \
+                    self.cell().wobjs[move.wobj]
+            except (ControllerError, KeyError):
+                wobj = None
+            if wobj is not None:
+                frames = frames_of_move(move, wobj)
+        self._frames_at = (key, frames)
+        return frames
 
     def state_dict(self) -> dict:
         """What the Program tab shows, as plain data (the window's state file)."""

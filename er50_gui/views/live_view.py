@@ -52,7 +52,7 @@ class LiveView:
         self._inner, self.bars, self._shown = inner, bars, None
 
     def render(self, fps: float | None) -> None:
-        live = live_state(self.state.runner)
+        live = live_state(self.state.runner, self.state.program.active_frames())
         if live is None or not self.bars:
             return
         moving = self.state.runner.moving
@@ -67,9 +67,10 @@ class LiveView:
             value.configure(text=f"{q:9.3f} [{low:5.0f}..{high:4.0f}]")
             x = (q - low) / (high - low) * (BAR_WIDTH - 4)
             bar.coords(marker, x, 0, x + 4, 10)
-        tcp = "X {:9.2f} Y {:9.2f}\nZ {:9.2f} mm".format(*live.tcp_mm)
-        if live.tcp_rpy_deg is not None:
-            tcp += "\nR {:7.2f} P {:7.2f} Y {:7.2f} deg".format(*live.tcp_rpy_deg)
+        tcp = "X {:9.2f} Y {:9.2f}\nZ {:9.2f} mm".format(*live.frame_mm)
+        if live.frame_rpy_deg is not None:
+            tcp += "\nR {:7.2f} P {:7.2f} Y {:7.2f} deg".format(*live.frame_rpy_deg)
+        tcp += f"\n({live.frame})"  # the active tool in the active work object
         self.tcp_label.configure(text=tcp)
         self.tracking_label.configure(
             text="tracking error: -" if live.tracking_error_deg is None
