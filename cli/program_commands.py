@@ -136,7 +136,10 @@ def run_program_command(args) -> int:
         summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
                    "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
                    "cycle_time_s": round(plan.cycle_time_s, 6),
-                   "warnings": [_warning_fields(zone) for zone in plan.slow_zones]}
+                   "warnings": [_warning_fields(zone) for zone in plan.slow_zones]
+                   + [{"kind": "schedule_stop", "line": stop.line, "move_line": stop.move_line,
+                       "zone_mm": round(stop.zone_mm, 3), "message": stop.message}
+                      for stop in plan.schedule_stops]}
         for text in plan.warnings:  # before anything moves, whatever the output format
             print(f"warning: {text}", file=sys.stderr, flush=True)
         if trajectory is not None and args.export:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from programs.resolve import Event, Move, MoveKind, Program
+from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.syntax import ProgramError
 from trajectory_planner import (
     DEFAULT_RATE_HZ,
@@ -105,6 +105,24 @@ class SlowZone:
 
 
 @dataclass(frozen=True)
+class ScheduleStop:
+    """An arc schedule changed between two moves that were to blend: events run between
+    motions, so the robot stops at the point with the arc burning (a crater in the seam). A
+    warning: the plan is safe, the weld may not be what was meant."""
+
+    line: int  # the schedule's line
+    move_line: int  # the move before it, whose zone is not taken
+    zone_mm: float
+
+    @property
+    def message(self) -> str:
+        return (f"Line {self.line}: the schedule change stops the robot at the end of line "
+                f"{self.move_line} with the arc on (its {self.zone_mm:g} mm zone is not "
+                "taken: events run between motions); change the schedule where the robot "
+                "stops anyway, or move the 'arc on' after a fine point.")
+
+
+@dataclass(frozen=True)
 class ProgramPlan:
     status: ProgramStatus
     message: str
@@ -114,10 +132,11 @@ class ProgramPlan:
     rate_hz: float
     start_q: np.ndarray | None = None  # [rad]: where a wait before the first motion holds
     slow_zones: tuple[SlowZone, ...] = ()  # warnings: zones below half the programmed speed
+    schedule_stops: tuple[ScheduleStop, ...] = ()  # warnings: schedule changes that stop
 
     @property
     def warnings(self) -> list[str]:
-        return [zone.message for zone in self.slow_zones]
+        return [w.message for w in (*self.slow_zones, *self.schedule_stops)]
 
     @property
     def ok(self) -> bool:
@@ -226,7 +245,24 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
                     f"{', '.join(str(z.line) for z in slow)}).")
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
-                       tuple(slow))
+                       tuple(slow), schedule_stops(steps))
+
+
+def schedule_stops(steps) -> tuple[ScheduleStop, ...]:
+    """The arc schedules changed, under the arc, right after a move with a zone and before
+    another move (see :class:`ScheduleStop`)."""
+    found, burning, previous = [], False, None
+    for i, step in enumerate(steps):
+        if isinstance(step, Move):
+            previous = step
+            continue
+        if step.kind is not EventKind.ARC:
+            continue
+        if step.value and burning and previous is not None and previous.zone_m > 0 and \
+                steps[i - 1] is previous and any(isinstance(s, Move) for s in steps[i + 1:]):
+            found.append(ScheduleStop(step.line, previous.line, previous.zone_m * 1000.0))
+        burning = bool(step.value)
+    return tuple(found)
 
 
 def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:

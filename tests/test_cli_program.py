@@ -228,3 +228,20 @@ def test_a_zone_below_half_speed_is_a_warning_before_the_run_and_in_the_summary(
     assert "warnings: 1 zone(s) below half the programmed speed, at line(s) 1" in out
     code, summary, err = run_json(capsys, "run", measured_corner(er50, tmp_path, 20))
     assert code == 0 and summary["warnings"] == [] and err == ""
+
+
+@pytest.mark.parametrize("middle, warned", [
+    ("movel p={a} zone=10\narc on schedule=2\n", True),  # the robot stops with the arc on
+    ("movel p={a}\narc on schedule=2\n", False),  # fine: it stops there anyway
+    ("movel p={a} zone=10\narc off\narc on schedule=2\n", False),  # out, then struck anew
+])
+def test_a_schedule_change_that_cannot_blend_is_a_warning(capsys, er50, tmp_path, middle,
+                                                          warned):
+    program = near_home(er50, tmp_path, "speed 100\narc on schedule=1\n" + middle
+                        + "movel p={b}\narc off\n")
+    code, summary, err = run_json(capsys, "run", program)
+    assert code == 0 and summary["status"] == "completed", err
+    stops = [w for w in summary["warnings"] if w["kind"] == "schedule_stop"]
+    assert bool(stops) is warned and ("the schedule change stops the robot" in err) is warned
+    if warned:
+        assert stops[0]["move_line"] == 3 and stops[0]["zone_mm"] == 10.0
