@@ -10,6 +10,9 @@
   controller does).
 * How soon: ``stop()`` on the real clock, the none output streaming the MoveJ in this
   process: from the call to the first stopping sample delivered, against one period.
+* T1's cap on the same MoveJ and a 1 m/s MoveL: the duration as planned and in T1, the
+  fastest TCP speed between the samples delivered, and how far the TCP gets in the
+  first 2 s (the cap keeps the plan's ramp, then cruises at 250 mm/s).
 
 Run: ``.venv/bin/python bench/stop_bench.py``; prints a Markdown table with the machine
 and its load (docs/benchmarks.md keeps the last one).
@@ -29,6 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from motion.speed_cap import OperatingMode, cap_speed, tcp_speed_m_s  # noqa: E402
 from motion.stopping import stopping_samples, stopping_segment  # noqa: E402
 from outputs import make_output  # noqa: E402
 from robot_model import load_robot  # noqa: E402
@@ -107,6 +111,16 @@ def _start_delay(model, trajectory, r: int) -> float:
     return first[0] - asked[0]
 
 
+def t1_row(model, name, trajectory):
+    capped = cap_speed(model, trajectory, OperatingMode.T1).trajectory
+    tcp = model.fk(capped.q)[:, :3, 3]
+    two_s = min(int(round(2.0 * capped.rate_hz)), len(tcp) - 1)
+    travelled = float(np.linalg.norm(np.diff(tcp[: two_s + 1], axis=0), axis=1).sum())
+    return (name, f"{trajectory.duration:.2f} s", f"{capped.duration:.2f} s",
+            f"{tcp_speed_m_s(trajectory) * 1000:.0f} mm/s",
+            f"{tcp_speed_m_s(capped) * 1000:.1f} mm/s", f"{travelled * 1000:.0f} mm")
+
+
 def main() -> None:
     model = load_robot("er50")
     rows = [stop_row(model, name, trajectory) for name, trajectory in motions(model).items()]
@@ -121,6 +135,17 @@ def main() -> None:
     print("|" + "---|" * len(header))
     for row in rows:
         print("| " + " | ".join(row) + " |")
+    goal = model.fk(model.home)
+    goal[:3, 3] += [0.3, 0.5, -0.2]
+    fast = {"MoveJ at full speed": motions(model)["MoveJ at full speed"],
+            "MoveL at 1000 mm/s": plan_movel(model, model.home, goal, 1.0).trajectory}
+    print()
+    header = ("T1", "as planned", "in T1", "fastest TCP planned", "fastest TCP in T1",
+              "TCP travel in the first 2 s")
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for name, trajectory in fast.items():
+        print("| " + " | ".join(t1_row(model, name, trajectory)) + " |")
     delays = start_delays(model, motions(model)["MoveJ at full speed"])
     print()
     print(f"stop() to the first decelerating sample, none output, real clock, "

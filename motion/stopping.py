@@ -21,9 +21,9 @@ feasible and the search always has an answer; the segment ends at the first
 step where holding (delta = 0) is within the limit, or at the plan's end.
 
 q(s) between the plan's samples is the cubic Hermite interpolant through their
-positions and velocities: equal to the plan at every sample, smooth between
-them (its deviation from the planned path is far below a micrometre at the
-TCP for 100 Hz plans). The code is numpy only, so a process without the
+positions and velocities (:class:`motion.trajectory.JointPath`): equal to the plan at
+every sample, smooth between them (a 250 mm/s MoveL's stopping samples stay on its line
+within 0.01 mm: tests/test_controlled_stop.py). The code is numpy only, so a process without the
 Robotics Toolbox or numba (an output's child, a ROS node whose parent died)
 computes the same stop.
 """

@@ -131,3 +131,26 @@ def test_a_jog_needs_no_hold_but_t1_caps_it(arm):
     speeds = tcp_speeds(state, q)
     assert speeds.max() <= T1_TCP_SPEED_M_S * (1 + 1e-6)
     assert speeds.max() >= 0.9 * T1_TCP_SPEED_M_S
+
+
+def test_releasing_the_hold_between_motions_pauses_the_program(arm, tmp_path):
+    """During a program's wait no motion runs; letting the enabling key go still pauses the
+    program (it would else start its next motion without the hold, and be refused)."""
+    state = arm
+    model = state.runner.model
+    xyz, rpy = pose_to_operator(model.fk(model.home))
+    path = tmp_path / "w.weld"
+    path.write_text("movel p=[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 50, xyz[2],
+                                                                    *rpy))
+                    + "] speed=200\nwait 30\nmovel p=[" + ", ".join(
+                        f"{v:.4f}" for v in (xyz[0], xyz[1], xyz[2], *rpy)) + "] speed=200\n")
+    assert state.runner.set_mode(OperatingMode.T1)
+    state.runner.enable(True)
+    assert state.program.open(path) and state.program.run()
+    deadline = time.monotonic() + WAIT_S
+    while state.program.state is not ProgramState.WAITING and time.monotonic() < deadline:
+        state.wait_idle(WAIT_S)
+        state.poll()
+    assert state.program.state is ProgramState.WAITING
+    state.runner.enable(False)
+    assert state.program.state is ProgramState.PAUSED and state.program.current_line == 2

@@ -286,7 +286,7 @@ class MotionRunner:
 
     @property
     def samples_passed(self) -> int | None:
-        """The running trajectory's samples delivered so far (None when nothing streams)."""
+        """The running trajectory's samples passed so far (None when nothing streams)."""
         run = self._run
         if run is None or run.finished or run.trajectory is None:
             return None
@@ -327,11 +327,13 @@ class MotionRunner:
 
     def enable(self, held: bool) -> None:
         """The enabling key or button pressed (True) or released: in T1 and T2 an automatic
-        motion runs only while it is held, and a release stops it (``on_release``)."""
+        motion runs only while it is held; a release tells ``on_release`` (which stops it,
+        or pauses the program or replay it belongs to, between its motions too). A jog is
+        steered by its own key: a release leaves it alone."""
         self.enabled = bool(held)
         run = self._run
-        if not held and self.mode.hold_to_run and run is not None and not run.finished \
-                and run.automatic and self.on_release is not None:
+        jogging = run is not None and not run.finished and not run.automatic
+        if not held and self.mode.hold_to_run and not jogging and self.on_release is not None:
             self.on_release()
 
     def choose_output(self, name: str) -> bool:

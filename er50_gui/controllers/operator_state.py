@@ -81,7 +81,7 @@ class OperatorState:
             self.program.pause()
         elif self.path.pausable():
             self.path.pause()
-        else:
+        elif self.runner.moving:
             self.runner.stop("Hold to run released")
 
     def pause(self) -> bool:

@@ -529,8 +529,7 @@ class ProgramController:
         self._pausing = False
 
     def _finish(self, message: str, level: Level) -> None:
-        if message != "Program completed.":
-            self._arc_off()  # any early end
+        self._arc_off()  # an early end never leaves it burning (a completed run put it out)
         if self.on_event is not None and self.state is not ProgramState.IDLE:
             self.on_event(level.value if level is not Level.DETAIL else "info", message,
                           "program", {"name": "end", "line": self.current_line})
