@@ -154,12 +154,19 @@ def test_a_stop_keeps_the_tcp_on_its_line(er50):
         np.linalg.norm(tcp[-1] - model.fk(trajectory.q[k])[:3, 3]), rel=1e-3)
 
 
-def test_max_decel_in_a_robot_file(tmp_path):
+def quick_er50_file(tmp_path, decel_over_accel: float):
+    """The ER50's file with every joint's max_decel_deg_s2 a multiple of its acceleration
+    limit: (its YAML as data, its path)."""
     spec = yaml.safe_load((ROOT / "config" / "robots" / "er50.yaml").read_text())
     for entry in spec["joints"]:
-        entry["max_decel_deg_s2"] = 2 * entry["max_accel_deg_s2"]
+        entry["max_decel_deg_s2"] = decel_over_accel * entry["max_accel_deg_s2"]
     path = tmp_path / "er50_quick.yaml"
     path.write_text(yaml.safe_dump(spec))
+    return spec, path
+
+
+def test_max_decel_in_a_robot_file(tmp_path):
+    spec, path = quick_er50_file(tmp_path, 2)
     quick = load_robot(path, toolbox=False)
     np.testing.assert_allclose(quick.max_decel, 2 * quick.max_accel)
     plain = load_robot("er50", toolbox=False)
@@ -210,11 +217,7 @@ def test_an_output_decelerates_and_holds_where_it_came_to_rest(er50, tmp_path):
 
 
 def test_a_stop_during_a_pause_decelerates_harder(tmp_path):
-    spec = yaml.safe_load((ROOT / "config" / "robots" / "er50.yaml").read_text())
-    for entry in spec["joints"]:
-        entry["max_decel_deg_s2"] = 3 * entry["max_accel_deg_s2"]
-    path = tmp_path / "er50_quick.yaml"
-    path.write_text(yaml.safe_dump(spec))
+    _, path = quick_er50_file(tmp_path, 3)
     model = load_robot(path, toolbox=False)
     start, trajectory = far_movej(model)
     runs = {}

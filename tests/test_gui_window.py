@@ -250,6 +250,20 @@ def test_without_a_display_the_window_says_so_in_one_line(tmp_path):
     assert "Traceback" not in done.stderr and len(done.stderr.splitlines()) == 1
 
 
+def type_the_far_pose_and_solve(display, er50, state_file, process):
+    """Type the pose of J1 swung 120 deg from home into the form (its X field focused) and
+    solve it (Alt+S): a long MoveJ to stop; its joints."""
+    q_far = er50.home + deg_to_rad([-120, 0, 0, 0, 0, 0])
+    xyz_far, rpy_far = pose_to_operator(er50.fk(q_far))
+    for i, text in enumerate([f"{v:.3f}" for v in xyz_far] + [f"{v:.4f}" for v in rpy_far]):
+        display.run("xdotool", "type", "--delay", "15", "--", text)
+        if i < 5:
+            display.run("xdotool", "key", "Tab")
+    display.run("xdotool", "key", "alt+s")
+    wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions", process)
+    return q_far
+
+
 def click(display, x: int, y: int) -> None:
     """A mouse click at a point of the screen (the window lies at +0+0, no window manager)."""
     display.run("xdotool", "mousemove", str(x), str(y), "click", "1")
@@ -275,14 +289,7 @@ def test_stop_works_while_a_dialog_is_open(xvfb_display, er50, tmp_path, dialog)
         wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
                  START_TIMEOUT_S, "the window to become usable", process)
         focus(display)
-        q_far = er50.home + deg_to_rad([-120, 0, 0, 0, 0, 0])
-        xyz_far, rpy_far = pose_to_operator(er50.fk(q_far))
-        for i, text in enumerate([f"{v:.3f}" for v in xyz_far] + [f"{v:.4f}" for v in rpy_far]):
-            display.run("xdotool", "type", "--delay", "15", "--", text)
-            if i < 5:
-                display.run("xdotool", "key", "Tab")
-        display.run("xdotool", "key", "alt+s")
-        wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions", process)
+        q_far = type_the_far_pose_and_solve(display, er50, state_file, process)
         stop_at = widget_centre(display, process, state_file, "stop")
         display.run("xdotool", "key", "alt+m")
         wait_for(state_file, lambda s: s["moving"], 20.0, "the long move to start", process)
@@ -318,14 +325,7 @@ def test_t1_runs_a_move_only_while_f12_is_held_and_caps_it(xvfb_display, er50, t
                          START_TIMEOUT_S, "the window to become usable", process)
         assert state["mode"] == "t1"
         focus(display)
-        q_far = er50.home + deg_to_rad([-120, 0, 0, 0, 0, 0])
-        xyz_far, rpy_far = pose_to_operator(er50.fk(q_far))
-        for i, text in enumerate([f"{v:.3f}" for v in xyz_far] + [f"{v:.4f}" for v in rpy_far]):
-            display.run("xdotool", "type", "--delay", "15", "--", text)
-            if i < 5:
-                display.run("xdotool", "key", "Tab")
-        display.run("xdotool", "key", "alt+s")
-        wait_for(state_file, lambda s: s["solutions"], 20.0, "the IK solutions", process)
+        q_far = type_the_far_pose_and_solve(display, er50, state_file, process)
         display.run("xdotool", "key", "alt+m")
         state = wait_for(state_file, lambda s: "hold the enabling key" in s["status_line"],
                          10.0, "the refusal without F12", process)

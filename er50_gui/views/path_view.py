@@ -11,7 +11,7 @@ from pathlib import Path
 from tkinter import ttk
 
 from er50_gui.controllers.path import step_fields
-from er50_gui.views import dialogs
+from er50_gui.views import tk_dialogs
 from er50_gui.views.widgets import StatusText
 
 STATUS_WIDTH_PX = 360
@@ -67,19 +67,19 @@ class PathView:
         self.state.path.generate_steps({k: e.get() for k, e in self._step_entries.items()})
 
     def _open(self) -> None:
-        path = dialogs.ask_open_file(self.label, title="Path file",
-                                     initialdir=self.folders.get("path"),
-                                     filetypes=[("Path CSV", "*.csv"), ("All files", "*")])
+        path = tk_dialogs.ask_open_file(self.label, title="Path file",
+                                        initialdir=self.folders.get("path"),
+                                        filetypes=[("Path CSV", "*.csv"), ("All files", "*")])
         if path:
             self.folders["path"] = str(Path(path).parent)
             self.state.path.open_csv(path)
 
     def _export(self) -> None:
-        path = dialogs.ask_save_file(self.label,
-                                     title="Export trajectory (CSV; the plot beside it)",
-                                     initialdir=self.folders.get("export"),
-                                     defaultextension=".csv",
-                                     filetypes=[("Trajectory CSV", "*.csv")])
+        path = tk_dialogs.ask_save_file(self.label,
+                                        title="Export trajectory (CSV; the plot beside it)",
+                                        initialdir=self.folders.get("export"),
+                                        defaultextension=".csv",
+                                        filetypes=[("Trajectory CSV", "*.csv")])
         if path:
             self.folders["export"] = str(Path(path).parent)
             self.state.path.export(path, Path(path).with_suffix(".png"))

@@ -11,7 +11,7 @@ import tkinter as tk
 from tkinter import ttk
 
 from er50_gui.controllers.poses import Confirmation
-from er50_gui.views import dialogs
+from er50_gui.views import tk_dialogs
 
 
 class PosesView:
@@ -36,7 +36,7 @@ class PosesView:
 
     def ask(self, confirmation: Confirmation) -> bool:
         """Put the question; True when the operator said yes (and it was done)."""
-        if not dialogs.ask_yes_no(self.list, "Named poses", confirmation.question):
+        if not tk_dialogs.ask_yes_no(self.list, "Named poses", confirmation.question):
             return False
         return confirmation.confirm()
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from tkinter import ttk
 
 from er50_gui.controllers.operator_log import Level
-from er50_gui.views import dialogs
+from er50_gui.views import tk_dialogs
 from er50_gui.views.widgets import StatusText
 
 STATUS_WIDTH_PX = 360
@@ -71,16 +71,16 @@ class ProgramView:
     def _touch_up(self) -> None:
         """Touch-up asks first, saying how far the point moves."""
         confirmation = self.state.program.touch_up()
-        if confirmation is not None and dialogs.ask_yes_no(self.label, "Touch up",
-                                                           confirmation.question):
+        if confirmation is not None and tk_dialogs.ask_yes_no(self.label, "Touch up",
+                                                              confirmation.question):
             confirmation.confirm()
 
     def _open(self) -> None:
-        path = dialogs.ask_open_file(self.label, title="Weld program",
-                                          initialdir=self.folders.get("program",
-                                                                      self.folders.get("path")),
-                                          filetypes=[("Weld program", "*.weld"),
-                                                     ("All files", "*")])
+        path = tk_dialogs.ask_open_file(self.label, title="Weld program",
+                                             initialdir=self.folders.get("program",
+                                                                         self.folders.get("path")),
+                                             filetypes=[("Weld program", "*.weld"),
+                                                        ("All files", "*")])
         if path:
             self.folders["program"] = str(Path(path).parent)
             self.state.program.open(path)

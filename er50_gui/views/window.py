@@ -32,7 +32,7 @@ from matplotlib.figure import Figure
 from er50_gui.controllers.motion_runner import ENABLING_KEY, Activity
 from er50_gui.controllers.operator_log import Level
 from er50_gui.scene_artist import SceneArtist
-from er50_gui.views import dialogs
+from er50_gui.views import tk_dialogs
 from er50_gui.views.held_keys import HeldKey
 from er50_gui.views.jog_view import JogView
 from er50_gui.views.kinematics_view import KinematicsView
@@ -296,9 +296,9 @@ class OperatorWindow:
             self.robot_var.set(self.state.runner.robot_choice)
 
     def _open_robot_file(self) -> None:
-        path = dialogs.ask_open_file(self.root, title="Robot file",
-                                     initialdir=self.folders.get("robot"),
-                                     filetypes=[("Robot YAML", "*.yaml"), ("All files", "*")])
+        path = tk_dialogs.ask_open_file(self.root, title="Robot file",
+                                        initialdir=self.folders.get("robot"),
+                                        filetypes=[("Robot YAML", "*.yaml"), ("All files", "*")])
         if path:
             self.folders["robot"] = str(Path(path).parent)
             self._choose_robot(path)
@@ -391,9 +391,9 @@ class OperatorWindow:
         self._render_top()
 
     def _choose_recordings(self) -> None:
-        folder = dialogs.ask_directory(self.root, mustexist=False,
-                                       initialdir=str(self.state.recording.folder),
-                                       title="Folder for recordings (MCAP)")
+        folder = tk_dialogs.ask_directory(self.root, mustexist=False,
+                                          initialdir=str(self.state.recording.folder),
+                                          title="Folder for recordings (MCAP)")
         if folder:
             self.state.recording.set_folder(folder)
             self._render_top()
@@ -494,8 +494,8 @@ class OperatorWindow:
         self.close()
 
     def confirm_quit(self) -> bool:
-        return dialogs.ask_yes_no(self.root, TITLE, "A motion is running. Stop the robot and "
-                                  "quit?")
+        return tk_dialogs.ask_yes_no(self.root, TITLE, "A motion is running. Stop the robot and "
+                                     "quit?")
 
     def close(self) -> None:
         """Stop the robot, cancel the tick, close the output, destroy the window."""
