@@ -33,8 +33,8 @@ T1_TCP_SPEED_M_S = 0.25
 T1_JOINT_SHARE = 0.25
 # Speeds are measured between samples; a factor below this is round-off, not a cap.
 _NO_CAP = 1.0 + 1e-9
-# Refinements of the factor on the capped samples: a curved path's 10 ms chords understate
-# its speed, which the denser capped samples then show; one or two rounds suffice.
+# Refinements of the cap on the capped samples: a curved path's 10 ms chords understate its
+# speed, which the denser capped samples then show; one or two rounds suffice.
 _ROUNDS = 6
 
 
