@@ -11,6 +11,7 @@ the toolbox's own ``fkine`` (independent of the analytic IK under test).
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
@@ -81,6 +82,19 @@ def started(robot="er50", output="sim", clock=None, make_output=make_fake, poses
     assert state.wait_idle(WAIT_S)
     assert state.runner.ready, state.log.status_line
     return state
+
+
+def freeze_at(state, clock, start, at_s):
+    """``start()`` (a program's run, resume, ...) and let its stream run ``at_s`` of virtual
+    time, the window's tick polling meanwhile; the stream is frozen there until
+    ``clock.release()``."""
+    clock.arm(gate_at_s=at_s)
+    assert start()
+    deadline = time.monotonic() + WAIT_S
+    while not clock.reached.is_set() and time.monotonic() < deadline:
+        state.poll()  # the check's result starts the first motion
+        time.sleep(0.005)
+    assert clock.reached.is_set()
 
 
 def type_pose(state, xyz_mm, rpy_deg=None):

@@ -9,7 +9,15 @@ import time
 
 import numpy as np
 import pytest
-from gui_testing import WAIT_S, VirtualClock, delivered_q, finish, started, type_pose
+from gui_testing import (
+    WAIT_S,
+    VirtualClock,
+    delivered_q,
+    finish,
+    freeze_at,
+    started,
+    type_pose,
+)
 
 from er50_gui.controllers.jog import JogAxis
 from er50_gui.controllers.program import ProgramState
@@ -101,12 +109,7 @@ def test_releasing_the_hold_decelerates_a_move_and_pauses_a_program(arm, tmp_pat
                     + "] speed=500\n")
     assert state.program.open(path)
     state.runner.enable(True)
-    clock.arm(gate_at_s=0.3)
-    assert state.program.run()
-    deadline = time.monotonic() + WAIT_S
-    while not clock.reached.is_set() and time.monotonic() < deadline:
-        state.poll()
-        time.sleep(0.005)
+    freeze_at(state, clock, state.program.run, 0.3)
     state.runner.enable(False)
     clock.release()
     finish(state)

@@ -3,11 +3,17 @@ touch-up, insert and delete with atomic saves."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
-from gui_testing import WAIT_S, VirtualClock, delivered_q, finish, started, toolbox_tcp
+from gui_testing import (
+    WAIT_S,
+    VirtualClock,
+    delivered_q,
+    finish,
+    freeze_at,
+    started,
+    toolbox_tcp,
+)
 
 from er50_gui.controllers.jog import JogAxis, JogMode
 from er50_gui.controllers.program import ProgramState
@@ -91,13 +97,7 @@ def test_pause_jog_resume_regains_then_continues_on_the_same_line(arm, tmp_path)
     model, program = state.runner.model, state.program
     path, _ = write_program(tmp_path, model, "speed 50\nmovel p={a}\nset do=x value=1\n")
     assert program.open(path)
-    clock.arm(gate_at_s=1.0)  # virtual time passes only while streaming
-    assert program.run()
-    deadline = time.monotonic() + WAIT_S
-    while not clock.reached.is_set() and time.monotonic() < deadline:
-        state.poll()  # the check's result starts the first motion
-        time.sleep(0.005)
-    assert clock.reached.is_set()
+    freeze_at(state, clock, program.run, 1.0)  # virtual time passes only while streaming
     assert program.pause()
     clock.release()
     finish(state)
@@ -225,12 +225,7 @@ def test_a_movec_paused_mid_arc_resumes_on_the_same_circle(arm, tmp_path):
     path.write_text(path.read_text().replace("VIA", pose(0, 60, -20)).replace(
         "END", pose(0, 120, 0)))
     assert program.open(path)
-    clock.arm(gate_at_s=1.5)
-    assert program.run()
-    deadline = time.monotonic() + WAIT_S
-    while not clock.reached.is_set() and time.monotonic() < deadline:
-        state.poll()
-        time.sleep(0.005)
+    freeze_at(state, clock, program.run, 1.5)
     assert program.pause()
     clock.release()
     finish(state)
@@ -296,17 +291,6 @@ def test_the_check_with_the_windows_output_process_sees_its_scene(tmp_path):
         assert "link_6 touches floor" in program.check_message
     finally:
         state.close()
-
-
-def freeze_at(state, clock, program_start, at_s):
-    """Start (or go on) and let the stream run ``at_s`` of virtual time, then freeze it."""
-    clock.arm(gate_at_s=at_s)
-    assert program_start()
-    deadline = time.monotonic() + WAIT_S
-    while not clock.reached.is_set() and time.monotonic() < deadline:
-        state.poll()
-        time.sleep(0.005)
-    assert clock.reached.is_set()
 
 
 def test_f10_pauses_a_welded_program_the_arc_out_at_once_and_struck_again(arm, tmp_path):
