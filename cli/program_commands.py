@@ -202,13 +202,14 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
 
 
 def _replanner(args, model, program):
-    """replan(scene, urdf) -> (point, q) -> the rest of the program planned from a pause."""
+    """replan(scene, urdf) -> (point, q, fine) -> the rest of the program planned from a
+    pause (every move fine when stepping)."""
     from programs.plan import plan_program, with_collision_check
     from programs.resume import rest_of_program
 
     def with_scene(scene, urdf=None):
-        def replan(point, q):
-            rest = plan_program(model, rest_of_program(program, point), q, args.rate,
+        def replan(point, q, fine=False):
+            rest = plan_program(model, rest_of_program(program, point, fine), q, args.rate,
                                 args.override / 100.0, point.line)
             return with_collision_check(model, rest, scene, urdf)
         return replan

@@ -1,12 +1,12 @@
-"""Pause, resume and stop requests for a running program, from another thread or a signal.
+"""Pause, resume and stop requests for a running program, from any thread or a signal's relay.
 
-Plain attributes, polled by the runner; the requests are made from other threads
-(the CLI's signal handlers only relay the signal to one: :mod:`cli.signal_relay`,
-since a pause or a stop calls ``output.stop()``, which must not run inside the
-output's lock on the thread that holds it). A pause or a stop brings the output's
-stream to rest along its path (a pause within the joints' acceleration limits, a stop
-the quickest they allow: :mod:`motion.stopping`) and tells the runner at once
-(``on_halt``), so that the process (the arc) is off while the robot decelerates.
+Plain flags, taken by the engine (:mod:`programs.execution`) at its next poll; the
+requests come from the window's Tk thread, the CLI's typed commands or its signals
+(relayed to a thread: :mod:`cli.signal_relay`, since a halt calls ``output.stop()``,
+which must not run inside the output's lock on the thread that holds it). A pause or
+a stop acts at once: the process (the arc) goes off (``on_halt``) and the motion is
+brought to rest along its path (``halt_motion``: a pause within the joints'
+acceleration limits, a stop the quickest they allow, :mod:`motion.stopping`).
 """
 
 from __future__ import annotations
@@ -15,15 +15,12 @@ from collections.abc import Callable
 
 from motion.stopping import StopKind
 
-# How often a paused run looks for resume or stop [s].
-PAUSED_POLL_S = 0.02
-
 
 class RunControl:
     def __init__(self):
-        self.output = None  # the output streaming, brought to rest by a pause or a stop
-        self.on_halt: Callable[[], None] | None = None  # the runner's: the process goes off
-        self.pause_pending = False  # asked, not yet taken by the runner
+        self.halt_motion: Callable[[StopKind], None] | None = None  # the engine's port's
+        self.on_halt: Callable[[], None] | None = None  # the engine's: the process goes off
+        self.pause_pending = False  # asked, not yet taken by the engine
         self.paused = False
         self.stop_requested = False
         self._resume = False
@@ -45,25 +42,22 @@ class RunControl:
         self._halt(StopKind.STOP)
 
     def _halt(self, kind: StopKind) -> None:
-        if self.output is not None:
-            self.output.stop(kind)
         if self.on_halt is not None:
-            self.on_halt()
+            self.on_halt()  # the torch first: it is out before the deceleration begins
+        if self.halt_motion is not None:
+            self.halt_motion(kind)
 
     def take_pause(self) -> None:
-        """The runner has stopped for the pause."""
+        """The engine holds for the pause."""
         self.pause_pending, self.paused = False, True
 
-    def wait_resume(self, sleep) -> bool:
-        """Hold until resume (True) or stop (False) is asked."""
-        while not self.stop_requested:
-            if self._resume:
-                self.paused, self._resume = False, False
-                return True
-            sleep(PAUSED_POLL_S)
-        self.paused = False
+    def take_resume(self) -> bool:
+        """Whether resume was asked while holding (then the hold ends)."""
+        if self.paused and self._resume and not self.stop_requested:
+            self.paused, self._resume = False, False
+            return True
         return False
 
     def halted(self) -> bool:
-        """Whether the runner should leave what it waits on (a pause or a stop asked)."""
+        """Whether the engine should leave what it waits on (a pause or a stop asked)."""
         return self.pause_pending or self.stop_requested

@@ -234,10 +234,10 @@ def test_a_robot_moved_while_paused_is_brought_back_before_the_rest(er50, progra
         if len(sent) == 60:
             control.request_pause()
 
-    def replan(point, q):
+    def replan(point, q, fine=False):
         from programs.resume import rest_of_program
 
-        return plan_program(er50, rest_of_program(steps, point), q, from_line=point.line)
+        return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
 
     done = {}
     worker = threading.Thread(target=lambda: done.update(result=run_program(
@@ -276,13 +276,13 @@ def test_a_resume_said_as_a_pause_is_being_taken_ends_it_and_one_before_any_does
     control.request_pause()
     control.request_resume()  # a signal between the request and the runner's stop
     control.take_pause()
-    assert control.wait_resume(lambda s: None) and not control.paused
+    assert control.take_resume() and not control.paused
     early = RunControl()
     early.request_resume()  # nothing to resume yet
     early.request_pause()
     early.take_pause()
     early.request_stop()
-    assert not early.wait_resume(lambda s: None)
+    assert not early.take_resume()
 
 
 @pytest.fixture(scope="module")
@@ -323,8 +323,8 @@ def run_paused(er50, program, resume: bool):
         if len(sent) == 60:
             control.request_pause()
 
-    def replan(point, q):
-        return plan_program(er50, rest_of_program(steps, point), q, from_line=point.line)
+    def replan(point, q, fine=False):
+        return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
 
     done = {}
     worker = threading.Thread(target=lambda: done.update(result=run_program(
@@ -393,8 +393,8 @@ def test_a_pause_during_the_regain_holds_again_and_regains_the_same_point(er50, 
             asked.append(len(sent))  # once inside line 2, once inside the regain
             control.request_pause()
 
-    def replan(point, q):
-        return plan_program(er50, rest_of_program(steps, point), q, from_line=point.line)
+    def replan(point, q, fine=False):
+        return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
 
     def held():
         deadline = time.monotonic() + 30

@@ -19,7 +19,7 @@ def test_a_signal_never_acts_on_the_output_from_inside_its_lock(er50):
 
     output, control = NoneOutput(er50), RunControl()
     output.open(start_q=er50.home)
-    control.output = output
+    control.halt_motion = output.stop
     token = output.prepare()
     with _operator_commands(control, typed=False):
         with output._lock:  # as in a state change of the output

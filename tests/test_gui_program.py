@@ -76,7 +76,8 @@ def test_check_and_run_with_events_and_a_waitdi_that_waits_for_its_toggle(arm, t
     assert program.state is ProgramState.IDLE and "Program completed" in state.log.status_line
     assert [(e.line, e.kind, e.value) for e in program.events] == [
         (5, "set", 1), (6, "wait", 0.5), (7, "waitdi", 1), (8, "arc", 2), (10, "arc", 0)]
-    assert program.events[1].t_s - program.events[0].t_s == pytest.approx(0.5, abs=0.06)
+    # each at the time its line began (as on the plan's timeline): the waitdi after the wait
+    assert program.events[2].t_s - program.events[1].t_s == pytest.approx(0.5, abs=0.06)
     np.testing.assert_allclose(toolbox_tcp(model, state.runner.q)[:3, 3],
                                program.program.steps[-2].target[:3, 3], atol=1e-6)
 
@@ -108,7 +109,7 @@ def test_pause_jog_resume_regains_then_continues_on_the_same_line(arm, tmp_path)
     finish(state)
     before = len(state.runner.output.delivered)
     assert program.resume()
-    assert "Regaining the program's path: back 10.0 mm" in state.log.status_line
+    assert "Resuming: regaining 10.0 mm, then on from line 2" in state.log.status_line
     settle(state, clock)
     assert program.state is ProgramState.IDLE and program.outputs == {"x": 1}
     sent = [toolbox_tcp(model, q)[:3, 3] for q in delivered_q(state)[before:]]

@@ -24,6 +24,9 @@ from units import deg_to_rad, pose_to_operator
 ROOT = Path(__file__).resolve().parent.parent
 START_TIMEOUT_S = 60.0
 MOVE_TIMEOUT_S = 60.0
+# From a key press to the first sample moving on a machine at a load of 20 (the X event,
+# the plan in its job, the output process): 0.1 s was measured.
+JOG_START_LATENCY_S = 0.35
 
 pytestmark = pytest.mark.display
 
@@ -214,18 +217,22 @@ def test_pause_jog_resume_a_held_jog_key_and_a_robot_change(xvfb_display, er50, 
         assert state["path"]["progress"] == 1.0, state["log_tail"]
         assert len(samples) >= 4, samples  # the state file is written 4 times a second
         assert max(_off_seam_mm(tcp) for tcp in samples) < 0.01
-        # Hold F1 (joint 1 +) for a second: it moves by the jog speed times the time held.
+        # Hold F1 (joint 1 +) for 1.5 s: it moves at the jog speed while held and stops
+        # on the release. Its start waits for the X event and the plan, which a loaded
+        # machine delays by up to JOG_START_LATENCY_S; its acceleration and its stop's
+        # deceleration add and take about as much, so no margin is given for them.
         before = wait_for(state_file, lambda s: not s["moving"], 20.0, "idle", process)
         display.run("xdotool", "keydown", "F1")
         held = time.monotonic()
-        time.sleep(1.0)
+        time.sleep(1.5)
         display.run("xdotool", "keyup", "F1")
         held = time.monotonic() - held
         after = wait_for(state_file, lambda s: not s["moving"], 20.0, "the jog to stop",
                          process)
         jog_speed_deg_s = np.degrees(er50.max_speed[0]) * 0.10  # the default 10 %
         moved = after["joints_deg"][0] - before["joints_deg"][0]
-        assert moved == pytest.approx(jog_speed_deg_s * held, rel=0.10)
+        assert jog_speed_deg_s * (held - JOG_START_LATENCY_S) <= moved \
+            <= jog_speed_deg_s * held * 1.05, (moved, held)
         display.screenshot(artifacts_dir / "gui_window_paused_and_jogged.png")
         # Switch to the leg from the keyboard and back: the seam goes with its robot.
         display.run("xdotool", "key", "--delay", "150", "alt+r", "Down", "Down", "Return")

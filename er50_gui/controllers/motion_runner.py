@@ -34,7 +34,7 @@ from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
 from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode, cap_speed
-from motion.stopping import StopKind
+from motion.stopping import StopKind, StopReport
 from outputs.interface import MotionOutput
 from units import m_to_mm
 
@@ -71,6 +71,7 @@ class MotionOutcome:
     trajectory: object | None  # the planned trajectory_planner.Trajectory
     delivered_q: np.ndarray | None = None  # (M, n) [rad] every sample sent, a stop's too
     delivered_tcp: np.ndarray | None = None  # (M, 3) [m] their TCP positions
+    stop: StopReport | None = None  # how a stop along the path came to rest
 
     @property
     def executed(self):
@@ -155,6 +156,7 @@ class _Run:
     automatic: bool = True  # not a jog: hold-to-run in T1 and T2
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
+    stop: StopReport | None = None  # the output's report of a stop along the path
 
 
 def _within_the_cap(model, result, mode: OperatingMode):
@@ -638,6 +640,7 @@ class MotionRunner:
             self.q = np.array(result.last_q, dtype=float)
         if result.rest_index is not None:  # the plan's samples passed (a stop rests past some)
             run.samples_done = max(run.samples_done, result.rest_index + 1)
+        run.stop = result.stop
         status = MotionStatus.__members__.get(result.status.name, MotionStatus.FAILED)
         self.log.say(Level.DETAIL, f"{run.label}: {result.message}")
         self._finish_run(run, status, _operator_sentence(run, status, result))
@@ -674,7 +677,8 @@ class MotionRunner:
         self.log.say(level, message)
         outcome = MotionOutcome(run.label, status, message, run.samples_done, run.trajectory,
                                 np.array(run.delivered_q) if run.delivered_q else None,
-                                np.array(run.delivered_tcp) if run.delivered_tcp else None)
+                                np.array(run.delivered_tcp) if run.delivered_tcp else None,
+                                run.stop)
         for listener in self.motion_listeners:
             listener(outcome)
         if run.on_finish is not None:

@@ -2,22 +2,18 @@
 
 No tkinter here. The program is planned in the worker (the pre-check, from
 where the robot is, with the collision check of the whole program against the
-output's scene) and then executed item by item: each motion through the
-runner (so Stop, the output and the 3D view work as for every motion), the
-events between them here: ``set`` and ``arc`` are recorded with their time
-(and published with the ros output), ``wait`` and ``waitdi`` wait in
-:meth:`poll` (never in a Tk callback), the inputs being the operator's toggles
-or, with the ros output, their ``/io/NAME`` topics. Pause stops the robot at once; the
-operator may jog; Resume first regains the point where it stopped (a slow
-MoveL), then plans the rest of the program again from that line, so the TCP
-continues on the same line (on a MoveC, on the same circle: the rest of the
-arc's samples give the new via point). Step runs one instruction, every move
-fine. Edits (:mod:`.program_edits`) save the file atomically and check it again.
+output's scene) and then executed by the engine every run uses
+(:mod:`programs.execution`, driven from :meth:`ProgramController.poll`): its motions
+go through the runner (:mod:`.program_port`, so STOP, the output, hold-to-run and
+the 3D view work as for every motion), its inputs are the operator's toggles or,
+with the ros output, their ``/io/NAME`` topics. Pause brings the robot to rest along
+its path with the arc out; the operator may jog; Resume regains where it paused and
+goes on along the same line or circle. Step runs one instruction, every move fine.
+Edits (:mod:`.program_edits`) save the file atomically and check it again.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import re
 import time
@@ -27,32 +23,29 @@ import numpy as np
 
 from er50_gui.controllers import program_edits
 from er50_gui.controllers.active_frames import WORLD, ActiveFrames, frames_of_move
-from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
+from er50_gui.controllers.motion_runner import MotionRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
+from er50_gui.controllers.program_port import RunnerPort, WindowIO
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
-from motion.stopping import StopKind
 from programs import resume as pausing
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
 
 class ProgramState(enum.Enum):
+    """The Program tab's state: the engine's (programs.execution.ExecutionState) while a run
+    lasts, else idle or checking."""
+
     IDLE = "idle"
     CHECKING = "checking"
     RUNNING = "running"
     WAITING = "waiting"  # on a wait or a waitdi
+    PAUSING = "pausing"
     PAUSED = "paused"
     REGAINING = "regaining"
-
-
-@dataclasses.dataclass(frozen=True)
-class ProgramEvent:
-    t_s: float
-    line: int
-    kind: str
-    name: str
-    value: float
+    REPLANNING = "replanning"
+    STOPPING = "stopping"
 
 
 class ProgramController:
@@ -70,26 +63,18 @@ class ProgramController:
         self.program = None  # programs.resolve.Program, when the text is valid
         self.plan = None  # the last ProgramPlan
         self.check_message = ""
-        self.state = ProgramState.IDLE
         self.current_line: int | None = None
         self.from_line: int | None = None
-        self.inputs: dict[str, int] = {}
-        self.outputs: dict[str, int] = {}
-        self.arc = 0  # what the torch has now (0 = off)
-        self._schedule = 0  # the program's arc as it last set it: struck again on resume
-        self._restart_m = 0.0  # its re-strike overlap [m]
-        self._arc_off_at: int | None = None  # the sample a pause put the arc out at
-        self.events: list[ProgramEvent] = []
+        self.inputs: dict[str, int] = {}  # the operator's toggles
         self.revision = 0
-        self._items: list = []
-        self._index = 0
-        self._t0 = 0.0
-        self._steps_left: int | None = None  # None: run on; n: pause after n instructions
-        self._deadline: float | None = None
-        self._pausing = False
-        self._moving = None  # the Motion being delivered: the pointer follows its samples
+        self._engine = None  # programs.execution.ProgramExecution of the last run
+        self._io: WindowIO | None = None  # its I/O
+        self._seen = None  # the engine's state at the last poll
+        self._reported = False  # its end said to the operator
+        self._checking = False  # a check (or the run's pre-check) plans in the worker
+        self._steps: int | None = None  # a run's instructions before it holds (None: all)
+        self._stops = 0  # STOPs pressed: a check under way when one is never run
         self._frames_at = None  # ((program, line), ActiveFrames) last worked out
-        self._paused_at: pausing.PausePoint | None = None  # where Resume goes on from
         self._ros = None  # programs.ros_io.RosIO, made when the ros output first needs it
 
     # ------------------------------------------------------------ file
@@ -103,7 +88,7 @@ class ProgramController:
             self.log.say(Level.ERROR, f"{path.name}: cannot be read ({exc}).")
             return False
         self.path, self.listing = path, text.splitlines()
-        self.plan, self.current_line, self.events = None, None, []
+        self.plan, self.current_line, self._engine, self._io = None, None, None, None
         self.edit_history = []
         self.revision += 1
         if self._resolve():
@@ -131,8 +116,7 @@ class ProgramController:
 
     def robot_changed(self, model) -> str | None:
         """A program is checked for its robot: a new robot re-reads it, unchecked."""
-        self.plan = None
-        self.state = ProgramState.IDLE
+        self.plan, self._engine = None, None  # a paused run ends with its robot (arc off)
         self.revision += 1
         if self.path is not None and model is not None:
             self._resolve()
@@ -143,19 +127,18 @@ class ProgramController:
         return self._plan_then("checking the program", lambda plan: None)
 
     def run(self) -> bool:
-        self._steps_left = None
+        self._steps = None
         return self._plan_then("checking the program", self._start)
 
     def step(self) -> bool:
         """One instruction (moves fine), from the current line when paused, else from the
         from-line or the top."""
         if self.state is ProgramState.PAUSED:
-            self._steps_left = 1
-            return self._resume_after_pause()
-        self._steps_left = 1
+            return self._go_on(self._engine.step)
+        self._steps = 1
         return self._plan_then("checking the program", self._start, fine=True)
 
-    def _plan_then(self, what, then, fine=False, from_line=None, program=None) -> bool:
+    def _plan_then(self, what, then, fine=False) -> bool:
         if not self._idle() or not self.runner.idle_or_refuse(what):
             return False
         if self.program is None:
@@ -167,9 +150,8 @@ class ProgramController:
         from programs.plan import plan_program
 
         model, q = self.runner.model, self.runner.q.copy()
-        program = pausing.rest_of_program(self.program if program is None else program,
-                                          fine=fine)
-        start = self.from_line if from_line is None else from_line
+        program = pausing.rest_of_program(self.program, fine=fine)
+        start, stops = self.from_line, self._stops
         override = settings.speed_percent / 100.0
 
         output = self.runner.output
@@ -188,16 +170,18 @@ class ProgramController:
             return with_collision_check(model, plan, scene, urdf)
 
         def done(plan):
-            self.state = ProgramState.IDLE
+            self._checking = False
             self._checked(plan)
-            if plan.ok:
+            if plan.ok and stops == self._stops:
                 then(plan)
             self.revision += 1
 
-        self.state = ProgramState.CHECKING
+        self._checking = True
         self.revision += 1
-        return self.runner.run_task(what, work, done,
-                                    plan_of=lambda plan: _timeline_plan(model, plan))
+        if not self.runner.run_task(what, work, done, plan_of=self._timeline_of):
+            self._checking = False
+            return False
+        return True
 
     def _checked(self, plan) -> None:
         self.plan = plan
@@ -211,171 +195,108 @@ class ProgramController:
             self.log.say(Level.WARNING, f"Program check: {text}")
 
     def _start(self, plan) -> None:
-        if not self._connect_io():
-            return
-        self.events, self.outputs, self.arc, self._schedule = [], {}, 0, 0
-        self._t0 = self._clock()
-        self._begin(plan)
-
-    def _begin(self, plan) -> None:
-        from programs.plan import TimedEvent
-        from programs.resolve import EventKind
+        """Checked: the engine runs it (``steps`` instructions, then holds; None: all)."""
+        from programs.execution import ProgramExecution
 
         if not self._connect_io():
             return
-        self._items, self._index = list(plan.items), 0
-        self.state = ProgramState.RUNNING
-        first = self._items[0] if self._items else None
-        if self._schedule and not self.arc and not (
-                isinstance(first, TimedEvent) and first.event.kind is EventKind.ARC):
-            # resumed inside a welded segment: strike again before moving on
-            self._set_arc(self._schedule, self.current_line)
-        self._advance()
+        settings = self.settings.settings("run")
+        if settings is None:
+            return
+        self._io = WindowIO(self.inputs, self._ros_io())
+        self._engine = ProgramExecution(
+            plan, self.runner.model, RunnerPort(self.runner, self._timeline_of), self._io,
+            clock=self._clock, program=self.program, replan=self._replanner(settings),
+            say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
+            mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
+            **self._regain_settings(settings))
+        self._reported = False
+        self.poll()
 
-    def _advance(self) -> None:
-        from programs.plan import Motion
-        from programs.resolve import EventKind
+    def _replanner(self, settings):
+        """The rest of the program from a pause point, planned as a check plans (the
+        override and the output's scene); runs in the worker."""
+        from programs.plan import plan_program, with_collision_check
 
-        while self._index < len(self._items):
-            if self._steps_left == 0:
-                self._paused_at_boundary()
-                return
-            item = self._items[self._index]
-            if isinstance(item, Motion):
-                self.current_line = int(item.lines[0])
-                self._move(item)
-                return
-            event = item.event
-            self.current_line = event.line
-            if event.kind in (EventKind.WAIT, EventKind.WAITDI):
-                timeout = event.duration_s if event.kind is EventKind.WAIT else event.timeout_s
-                self._deadline = None if timeout is None else self._clock() + timeout
-                self.state = ProgramState.WAITING
-                self.revision += 1
-                self.poll()
-                return
-            if event.kind is EventKind.SET:
-                self.outputs[event.name] = event.value
-                if self._ros_io() is not None:
-                    self._ros_io().set_output(event.name, event.value)
-                self._record(event)
-            else:
-                self._schedule, self._restart_m = event.value, event.restart_m
-                self._set_arc(event.value, event.line)
-            self._done_item()
-        self._finish("Program completed.", Level.INFO)
+        model, override = self.runner.model, settings.speed_percent / 100.0
+        output = self.runner.output
+        scene = None if output is None else output.scene
+        urdf = None if output is None else output.urdf_path
 
-    def _done_item(self) -> None:
-        self._index += 1
-        if self._steps_left is not None:
-            self._steps_left -= 1
+        def replan(point, q, fine):
+            rest = plan_program(model, pausing.rest_of_program(self.program, point, fine), q,
+                                speed_override=override, from_line=point.line)
+            return with_collision_check(model, rest, scene, urdf)
+        return replan
 
-    def _set_arc(self, schedule: int, line) -> None:
-        """The torch on (a schedule) or off (0): published, and kept on the timeline."""
-        self.arc = schedule
-        if self._ros_io() is not None:
-            self._ros_io().set_arc(schedule)
-        self._keep(ProgramEvent(self._clock() - self._t0, line, "arc", "arc", schedule))
+    @staticmethod
+    def _regain_settings(settings) -> dict:
+        return {"regain_speed_mm_s": min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s),
+                "speed_override": settings.speed_percent / 100.0}
 
-    def _arc_off(self) -> None:
-        """A pause, a stop or an early end: the torch goes out at once, while the robot
-        decelerates; the program's schedule stays for the resume."""
-        if self.arc:
-            self._set_arc(0, self.current_line)
+    def _timeline_of(self, plan):
+        return _timeline_plan(self.runner.model, plan)
 
-    def _record(self, event, value=None) -> None:
-        self._keep(ProgramEvent(self._clock() - self._t0, event.line, event.kind.value,
-                                event.name, event.value if value is None else value))
-
-    def _keep(self, kept: ProgramEvent) -> None:
-        self.events.append(kept)
+    def _heard(self, event) -> None:
+        """An event the engine kept: into the recording, when one listens."""
         if self.on_event is not None:
-            self.on_event("info", f"line {kept.line}: {kept.kind} {kept.name} {kept.value}",
-                          "program", {"line": kept.line, "kind": kept.kind,
-                                      "name": kept.name or kept.kind, "value": kept.value,
-                                      "t_s": round(kept.t_s, 6)})
+            self.on_event("info", f"line {event.line}: {event.kind} {event.name} {event.value}",
+                          "program", {"line": event.line, "kind": event.kind,
+                                      "name": event.name or event.kind, "value": event.value,
+                                      "t_s": round(event.t_s, 6)})
 
-    def _move(self, item) -> None:
-        from programs.plan import capped_motion
-        from trajectory_planner import PlanResult, PlanStatus
+    @property
+    def state(self) -> ProgramState:
+        if self._checking:
+            return ProgramState.CHECKING
+        engine = self._engine
+        if engine is None or engine.ended:
+            return ProgramState.IDLE
+        return ProgramState(engine.state.value)
 
-        item = capped_motion(self.runner.model, item, self.runner.mode)  # lines kept aligned
-        trajectory = item.trajectory
+    @property
+    def arc(self) -> int:
+        """What the torch has now (0 = off)."""
+        return 0 if self._engine is None else self._engine.arc
 
-        def plan():
-            return PlanResult(PlanStatus.OK, f"Line {self.current_line}.", trajectory, 1.0, None)
+    @property
+    def events(self) -> list:
+        """The last run's events (programs.execution.RecordedEvent), in order."""
+        return [] if self._engine is None else self._engine.events
 
-        def finished(outcome: MotionOutcome) -> None:
-            self._moved(item, outcome)
-
-        if not self.runner.run_motion(f"program line {self.current_line}", plan, finished):
-            self._finish("The program could not start its motion.", Level.ERROR)
-            return
-        self._moving = item
-        self.state = ProgramState.RUNNING
-        self.revision += 1
-
-    def _moved(self, item, outcome: MotionOutcome) -> None:
-        self._moving = None
-        if outcome.status is MotionStatus.COMPLETED:
-            self._done_item()
-            if self._pausing:  # pressed as the motion ended: pause before the next item
-                self._pausing = False
-                self._paused_at_boundary()
-            elif self.state is ProgramState.RUNNING:
-                self._advance()
-            return
-        if outcome.status is MotionStatus.STOPPED and self._pausing:
-            arc_off = None if self._arc_off_at is None else (self._arc_off_at, self._restart_m)
-            self._paused_at = pausing.paused_in_motion(self.runner.model, self.program, item,
-                                                       outcome.samples_done - 1, self.runner.q,
-                                                       arc_off=arc_off)
-            self.current_line = self._paused_at.line
-            self._pausing = False
-            self.state = ProgramState.PAUSED
-            self.log.say(Level.INFO, f"Paused at line {self.current_line}. You may jog; Resume "
-                         "first brings the TCP back to where it stopped.")
-            self.revision += 1
-            return
-        self._finish(f"Program stopped at line {self.current_line}: {outcome.message}",
-                     Level.WARNING)
+    @property
+    def outputs(self) -> dict[str, int]:
+        return {} if self._io is None else self._io.outputs
 
     def poll(self) -> None:
-        """The pointer on the moving line; waits: a wait's time, a waitdi's input (or its
-        timeout)."""
-        self._follow_pointer()
-        if self.state is not ProgramState.WAITING:
+        """The engine's tick: the pointer on the moving line, waits, ends."""
+        engine = self._engine
+        if engine is None or self._reported:
             return
-        from programs.resolve import EventKind
-
-        event = self._items[self._index].event
-        now = self._clock()
-        if event.kind is EventKind.WAITDI and self._input(event.name) == event.value:
-            self._record(event)
-        elif self._deadline is not None and now >= self._deadline:
-            if event.kind is EventKind.WAITDI:
-                self._record(event)
-                self._finish(f"Line {event.line}: waitdi {event.name} = {event.value} timed out "
-                             f"after {event.timeout_s:g} s; the program stops here.",
-                             Level.WARNING)
-                return
-            self._record(event, event.duration_s)
-        else:
-            return
-        self.state = ProgramState.RUNNING
-        self._done_item()
-        self._advance()
-
-    def _follow_pointer(self) -> None:
-        """The line of the sample being delivered: inside a blended group, the line that
-        moves, not the group's first."""
-        item, passed = self._moving, self.runner.samples_passed
-        if item is None or not passed:
-            return
-        line = int(item.lines[min(passed, len(item.lines)) - 1])
-        if line != self.current_line:
+        engine.poll()  # (it may have ended in the runner's tick: a motion's end goes on)
+        line = engine.line
+        if line is not None and line != self.current_line:
             self.current_line = line
             self.revision += 1
+        if engine.state is not self._seen:
+            self._seen = engine.state
+            self.revision += 1
+        if engine.ended:
+            self._reported = True
+            self._finished(engine.result)
+
+    def _finished(self, result) -> None:
+        from programs.execution import RunStatus
+
+        level = {RunStatus.COMPLETED: Level.INFO, RunStatus.STOPPED: Level.INFO}.get(
+            result.status, Level.WARNING)
+        if result.line is not None:
+            self.current_line = result.line
+        if self.on_event is not None:
+            self.on_event(level.value, result.message, "program",
+                          {"name": "end", "line": self.current_line})
+        self.log.say(level, result.message)
+        self.revision += 1
 
     def active_frames(self) -> ActiveFrames:
         """The tool and work object in force at the current line (its move's, or the last
@@ -409,86 +330,33 @@ class ProgramController:
 
     # ------------------------------------------------------------ pause, resume, stop
     def pause(self) -> bool:
-        if self.state is ProgramState.WAITING:
-            self._paused_at_boundary()
-            return True
-        if self.state is not ProgramState.RUNNING or not self.runner.busy:
+        """Pause: the motion decelerates along its path within the joints' limits, the arc
+        goes out at once; it holds until Resume (regaining where it paused) or Stop."""
+        if self.state not in (ProgramState.RUNNING, ProgramState.WAITING):
             self.log.say(Level.ERROR, "Nothing to pause: no program is running.")
             return False
-        self._pausing = True
-        passed = self.runner.samples_passed
-        self._arc_off_at = passed - 1 if self.arc and passed else None
-        self.runner.stop("Pause pressed", stopped_as="paused", kind=StopKind.PAUSE)
-        self._arc_off()
+        self._engine.pause()
+        self.poll()
         return True
-
-    def _paused_at_boundary(self) -> None:
-        self._arc_off()
-        self._paused_at = pausing.paused_before(self.runner.model, self._next_line(),
-                                                self.runner.q)
-        self.state = ProgramState.PAUSED
-        self.current_line = self._paused_at.line
-        self.revision += 1
-        if self._paused_at.line is None:
-            self._finish("Program completed.", Level.INFO)
-
-    def _next_line(self) -> int | None:
-        from programs.plan import Motion
-
-        if self._index >= len(self._items):
-            return None
-        item = self._items[self._index]
-        return int(item.lines[0]) if isinstance(item, Motion) else item.event.line
 
     def resume(self) -> bool:
         if self.state is not ProgramState.PAUSED:
             self.log.say(Level.ERROR, "Nothing to resume: pause a program first.")
             return False
-        self._steps_left = None
-        return self._resume_after_pause()
+        return self._go_on(self._engine.resume)
 
-    def _resume_after_pause(self) -> bool:
-        if pausing.off_path(self.runner.model, self.runner.q, self._paused_at):
-            return self._regain()
-        return self._replan_rest()
-
-    def _regain(self) -> bool:
+    def _go_on(self, request) -> bool:
+        """Resume or Step: the regain and the rest as the settings say now."""
         settings = self.settings.settings("resumed")
         if settings is None:
             return False
-        model, q, point = self.runner.model, self.runner.q.copy(), self._paused_at
-        distance_mm = pausing.regain_distance_mm(model, q, point)
-        speed = min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
-
-        def plan():
-            return pausing.regain_plan(model, q, point, speed, settings.speed_percent / 100.0)
-
-        def regained(outcome: MotionOutcome) -> None:
-            self.state = ProgramState.PAUSED
-            if outcome.status is MotionStatus.COMPLETED:
-                self._replan_rest()
-            else:
-                self.log.say(Level.WARNING, "The program's path was not regained; it stays "
-                             "paused. Resume tries again.")
-            self.revision += 1
-
-        self.log.say(Level.INFO, f"Regaining the program's path: back {distance_mm:.1f} mm at "
-                     f"{speed:g} mm/s to where it paused.")
-        if not self.runner.run_motion("regain program", plan, regained):
-            return False
-        self.state = ProgramState.REGAINING
-        self.revision += 1
+        engine = self._engine
+        engine.replan = self._replanner(settings)
+        for name, value in self._regain_settings(settings).items():
+            setattr(engine, name, value)
+        request()
+        self.poll()
         return True
-
-    def _replan_rest(self) -> bool:
-        point = self._paused_at
-        if point.line is None:
-            self._finish("Program completed.", Level.INFO)
-            return False
-        self.state = ProgramState.IDLE
-        return self._plan_then("planning the rest of the program", self._begin,
-                               fine=self._steps_left is not None, from_line=point.line,
-                               program=pausing.rest_of_program(self.program, point))
 
     def _ros_io(self):
         """With the ros output, the program's I/O on ROS topics (:mod:`programs.ros_io`)."""
@@ -508,12 +376,6 @@ class ProgramController:
             return False
         return True
 
-    def _input(self, name: str) -> int | None:
-        """A digital input: from its ROS topic with the ros output, else the toggles."""
-        ros = self._ros_io()
-        heard = None if ros is None else ros.read_input(name)
-        return self.inputs.get(name) if heard is None else heard
-
     def choose_line(self, line: int) -> None:
         """The operator picked a line of the listing (where Run from line, or an edit, acts)."""
         self.current_line = int(line)
@@ -521,23 +383,13 @@ class ProgramController:
 
     def stop(self) -> None:
         """Stop (the quickest deceleration along the path, the arc off at once); a running,
-        waiting or paused program ends."""
-        self.runner.stop()
-        self._arc_off()
-        if self.state is not ProgramState.IDLE:
-            self._finish(f"Program stopped at line {self.current_line}.", Level.INFO)
-        self._pausing = False
-
-    def _finish(self, message: str, level: Level) -> None:
-        self._arc_off()  # an early end never leaves it burning (a completed run put it out)
-        if self.on_event is not None and self.state is not ProgramState.IDLE:
-            self.on_event(level.value if level is not Level.DETAIL else "info", message,
-                          "program", {"name": "end", "line": self.current_line})
-        self.state = ProgramState.IDLE
-        self._items, self._index, self._steps_left, self._deadline = [], 0, None, None
-        self._pausing = False
-        self.log.say(level, message)
-        self.revision += 1
+        waiting or paused program ends, a check under way never starts it."""
+        self._stops += 1
+        if self._engine is not None and not self._engine.ended:
+            self._engine.stop()
+            self.poll()
+        else:
+            self.runner.stop()
 
     # ------------------------------------------------------------ inputs
     def set_input(self, name: str, value: int) -> bool:

@@ -1,0 +1,581 @@
+"""One engine that executes a planned program, for the CLI and the window alike.
+
+:class:`ProgramExecution` is a state machine that never blocks: :meth:`~ProgramExecution.poll`
+takes what happened (a motion ended, a wait's time came, the operator asked to
+pause, resume, step or stop) and starts what comes next. Motions and the work that
+needs a worker (planning the rest after a pause) go through a :class:`MotionPort`:
+the CLI's streams in the calling thread and ends at once (:mod:`programs.runner`
+drives the engine in a loop), the window's plans and streams in its worker and
+ends at a later tick (:mod:`er50_gui.controllers.program`).
+
+Requests come through a :class:`~programs.run_control.RunControl`, from any thread
+or a signal's relay: a pause or a stop brings the motion to rest along its path at
+once and puts the arc out at once (the deceleration runs with the torch off); the
+engine takes the request at its next poll. What the engine owns, in one place:
+
+- the arc: off at every hold (a pause, a step's boundary, a stop, a failure, an early
+  end), struck again on resume inside a welded segment, from ``restart`` mm back along
+  the seam (:mod:`programs.resume`);
+- the pointer: the line that moves, inside a blended group too (:attr:`line`);
+- the timeline of events (``arc``, ``set``, ``wait``, ``waitdi``), each at the time
+  its line began, and every pause with its stop, its hold and its regain;
+- the result, a :class:`RunResult` with the sentence for the operator.
+"""
+
+from __future__ import annotations
+
+import enum
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from motion.speed_cap import OperatingMode
+from motion.stopping import StopKind, StopReport
+from programs import resume as pausing
+from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
+from programs.resolve import EventKind
+from programs.run_control import RunControl
+
+
+class RunStatus(enum.Enum):
+    COMPLETED = "completed"
+    STOPPED = "stopped"  # the operator stopped it (or declined a step)
+    TIMED_OUT = "timed_out"  # a waitdi's input did not come
+    REJECTED = "rejected"  # the safety gate or the collision check refused a motion
+    FAILED = "failed"  # the output failed
+    INFEASIBLE = "infeasible"  # after a pause: the rest cannot be planned
+
+
+class ExecutionState(enum.Enum):
+    RUNNING = "running"  # a motion moves, or the next item is about to start
+    WAITING = "waiting"  # on a wait's time or a waitdi's input
+    PAUSING = "pausing"  # a pause asked: the motion decelerates along its path
+    PAUSED = "paused"  # holding (a pause, or a step's boundary); resume or stop
+    REGAINING = "regaining"  # back to where it paused (the robot was moved, or overshot)
+    REPLANNING = "replanning"  # the rest of the program planned from where it paused
+    STOPPING = "stopping"  # a stop asked: the motion decelerates along its path
+    ENDED = "ended"  # :attr:`ProgramExecution.result` says how
+
+
+@dataclass(frozen=True)
+class RecordedEvent:
+    t_s: float  # when its line began, from the run's start [s]
+    line: int
+    kind: str
+    name: str
+    value: float
+
+
+@dataclass(frozen=True)
+class RecordedPause:
+    line: int | None  # the line it goes on from
+    t_s: float  # when it paused, on the run's clock [s]
+    held_s: float  # how long it held [s]
+    regain_mm: float  # how far the resume brought the TCP back (0: it had not moved)
+    stop: StopReport | None = None  # the deceleration to the hold (None: paused between items)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    status: RunStatus
+    message: str
+    line: int | None  # the line it stopped at (None when completed)
+    events: tuple[RecordedEvent, ...]
+    duration_s: float
+    fraction: float  # share of the program's items done
+    pauses: tuple[RecordedPause, ...] = ()
+    stop: StopReport | None = None  # how the last motion came to rest, when it was stopped
+
+    @property
+    def ok(self) -> bool:
+        return self.status is RunStatus.COMPLETED
+
+
+class EndStatus(enum.Enum):
+    COMPLETED = "completed"
+    STOPPED = "stopped"  # brought to rest by a pause or a stop
+    REJECTED = "rejected"  # refused before moving (the safety gate, the collision check)
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class MotionEnd:
+    """How a motion given to a :class:`MotionPort` ended."""
+
+    status: EndStatus
+    message: str
+    rest_index: int = -1  # the plan's last sample passed where it came to rest (-1: none)
+    stop: StopReport | None = None  # the deceleration, when it was stopped
+
+
+class MotionPort(Protocol):
+    """Where the engine's motions run: the CLI's output, the window's runner."""
+
+    def move(self, label: str, plan: Callable[[], object], lines: np.ndarray | None,
+             on_end: Callable[[MotionEnd], None]) -> None:
+        """Plan (``plan()`` gives a PlanResult) and stream it; ``on_end`` once it ends
+        (possibly before this returns). ``lines``: each sample's program line."""
+
+    def halt(self, kind: StopKind) -> None:
+        """Bring the motion to rest along its path (thread-safe; nothing moving: nothing)."""
+
+    def samples_passed(self) -> int:
+        """The running motion's plan samples delivered so far."""
+
+    def position(self) -> np.ndarray:
+        """The joints [rad] the robot holds, or was last sent."""
+
+    def compute(self, label: str, work: Callable[[], object],
+                on_done: Callable[[object], None]) -> bool:
+        """``on_done(work())``, in a worker where there is one; False: it cannot start."""
+
+
+@dataclass
+class RecordingIO:
+    """Digital I/O of ``none`` and ``sim``: inputs given (``--input``, the window's toggles),
+    outputs and the arc kept as last set."""
+
+    inputs: dict[str, int] = field(default_factory=dict)
+    outputs: dict[str, int] = field(default_factory=dict)
+    arc: int = 0
+    inputs_change: bool = False  # whether waiting can change an input (the window's toggles)
+
+    def set_output(self, name: str, value: int) -> None:
+        self.outputs[name] = value
+
+    def set_arc(self, schedule: int) -> None:
+        self.arc = schedule
+
+    def read_input(self, name: str) -> int | None:
+        return self.inputs.get(name)
+
+
+Replan = Callable[[pausing.PausePoint, np.ndarray, bool], ProgramPlan]
+
+
+class ProgramExecution:
+    """Executes ``plan``'s items in order on ``port``; see the module's docstring.
+
+    ``program``: the resolved program the plan came from (a pause's rest is planned from
+    it); ``replan(point, q, fine)`` plans the rest from a pause point (in the port's
+    worker); ``clock()`` the run's time [s]; ``say(text)`` hears what the operator should
+    (a pause, a resume); ``on_event(event)`` each event as it is kept; ``on_sample(line, q)``
+    is the port's to call. ``mode``: every motion within its speed cap (T1).
+    ``steps``: run that many instructions, then hold at the next one's boundary (None:
+    run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
+    moves are fine already (a step may take them as they are).
+    """
+
+    def __init__(self, plan: ProgramPlan, model, port: MotionPort, io, *, clock,
+                 program=None, replan: Replan | None = None, control: RunControl | None = None,
+                 say: Callable[[str], None] = lambda text: None,
+                 on_event: Callable[[RecordedEvent], None] | None = None,
+                 mode: OperatingMode = OperatingMode.AUTO, steps: int | None = None,
+                 fine: bool = False, regain_speed_mm_s: float = pausing.REGAIN_SPEED_MM_S,
+                 speed_override: float = 1.0):
+        self.model, self.port, self.io, self.clock = model, port, io, clock
+        self.program, self.replan, self.mode = program, replan, mode
+        self.control = RunControl() if control is None else control
+        self.control.halt_motion, self.control.on_halt = port.halt, self._put_out_arc
+        self.say, self.on_event = say, on_event
+        self.regain_speed_mm_s, self.speed_override = regain_speed_mm_s, speed_override
+        self.state = ExecutionState.RUNNING
+        self.result: RunResult | None = None
+        self.events: list[RecordedEvent] = []
+        self.pauses: list[RecordedPause] = []
+        self.t0 = clock()
+        self._items = list(plan.items)
+        self._index = 0
+        self._fine = fine  # the items move fine: a step can take them as they are
+        self._steps_left = steps  # None: run on
+        self._base, self._share = 0.0, 1.0  # the program done before these items, their share
+        self._q = plan.start_q  # where the last item left the robot
+        self._moving: Motion | None = None  # the motion the port runs
+        self._ended: MotionEnd | None = None  # its end, taken at the next poll
+        self._busy = False  # inside poll: a motion's end said at once waits for the loop
+        self._line: int | None = self._line_of(self._items[0]) if self._items else None
+        self._wait_started = self._deadline = None  # of a wait or a waitdi
+        self._point: pausing.PausePoint | None = None  # where the pause goes on from
+        self._pause = None  # (t_s, held from, the stop, whether between items) of the hold
+        self._resumed_q = None  # where the robot was when resume was asked
+        self._step_hold = False  # the hold is a step's boundary, not an operator's pause
+        # The program's arc schedule (0: off), its re-strike overlap [m], what the torch has
+        # now, and the sample of the running motion a halt put it out at. A halt comes from
+        # any thread: the lock keeps an arc event from striking after it put the arc out.
+        self._schedule, self._restart_m, self._arc = 0, 0.0, 0
+        self._arc_off_at: int | None = None
+        self._arc_lock = threading.Lock()
+
+    # ------------------------------------------------------------ reading
+    @property
+    def line(self) -> int | None:
+        """The line being carried out: inside a motion, the line of the sample delivered."""
+        item, passed = self._moving, 0
+        if item is not None:
+            passed = self.port.samples_passed()
+        if item is not None and passed:
+            return int(item.lines[min(passed, len(item.lines)) - 1])
+        return self._line
+
+    @property
+    def arc(self) -> int:
+        """What the torch has now: a schedule, or 0 (off)."""
+        return self._arc
+
+    @property
+    def ended(self) -> bool:
+        return self.state is ExecutionState.ENDED
+
+    @property
+    def awaiting_step(self) -> bool:
+        """Held at a step's boundary: ``step()`` runs the next instruction."""
+        return self.state is ExecutionState.PAUSED and self._step_hold
+
+    @property
+    def next_item(self):
+        return self._items[self._index] if self._index < len(self._items) else None
+
+    def wake_in(self) -> float | None:
+        """Seconds until the engine has something to do by itself (a wait's end); None when
+        it waits on the port or the operator."""
+        if self.state is ExecutionState.WAITING and self._deadline is not None:
+            return max(self._deadline - self.clock(), 0.0)
+        return None
+
+    # ------------------------------------------------------------ requests
+    def pause(self) -> None:
+        self.control.request_pause()
+
+    def resume(self) -> None:
+        self._steps_left = None
+        self.control.request_resume()
+
+    def step(self) -> None:
+        """Run one instruction, then hold at the next one's boundary."""
+        self._steps_left = 1
+        self.control.request_resume()
+
+    def stop(self) -> None:
+        self.control.request_stop()
+
+    # ------------------------------------------------------------ the engine
+    def poll(self) -> None:
+        """Take what happened and start what comes next; returns when it waits."""
+        if self._busy or self.ended:
+            return
+        self._busy = True
+        try:
+            while not self.ended and self._turn():
+                pass
+        finally:
+            self._busy = False
+
+    def _turn(self) -> bool:
+        """One step of the machine; False when it waits for something outside."""
+        control, state = self.control, self.state
+        if self._ended is not None:
+            end, self._ended = self._ended, None
+            self._motion_ended(end)
+            return True
+        if control.stop_requested and state not in (ExecutionState.STOPPING,
+                                                    ExecutionState.REGAINING):
+            return self._stop_now()
+        if state is ExecutionState.RUNNING and self._moving is None:
+            if control.pause_pending:
+                self._hold(pausing.paused_before(self.model, self._next_line(), self._q))
+                return True
+            return self._next()
+        if state is ExecutionState.RUNNING and control.pause_pending:
+            self.state = ExecutionState.PAUSING  # the halt is on its way: the end follows
+            return True
+        if state is ExecutionState.WAITING:
+            if control.pause_pending:
+                self._wait_started = self._deadline = None
+                self._hold(pausing.paused_before(self.model, self._line, self._q))
+                return True
+            return self._waited()
+        if state is ExecutionState.PAUSED and control.take_resume():
+            self._resume()
+            return True
+        return False
+
+    def _next(self) -> bool:
+        if self._index >= len(self._items):
+            self._end(RunStatus.COMPLETED, f"Program completed in {self._elapsed():.2f} s.",
+                      None)
+            return True
+        if self._steps_left == 0:
+            self._hold(pausing.paused_before(self.model, self._next_line(), self._q),
+                       step=True)
+            return True
+        item = self._items[self._index]
+        self._line = self._line_of(item)
+        if isinstance(item, Motion):
+            self._start_motion(capped_motion(self.model, item, self.mode))
+            return True
+        event = item.event
+        if event.kind in (EventKind.WAIT, EventKind.WAITDI):
+            timeout = event.duration_s if event.kind is EventKind.WAIT else event.timeout_s
+            now = self.clock()
+            self._wait_started = now
+            self._deadline = None if timeout is None else now + timeout
+            self.state = ExecutionState.WAITING
+            return True
+        if event.kind is EventKind.SET:
+            self.io.set_output(event.name, event.value)
+            self._keep(event, event.value)
+        else:  # arc: a halt asked since the turn began takes precedence
+            with self._arc_lock:
+                if self.control.halted():
+                    return True
+                self._schedule, self._restart_m = event.value, event.restart_m
+                self._set_arc(event.value, event.line, record=False)
+                self._keep(event, event.value)
+        self._item_done()
+        return True
+
+    def _start_motion(self, item: Motion) -> None:
+        from trajectory_planner import PlanResult, PlanStatus
+
+        self._moving, self._arc_off_at = item, None
+        line, trajectory = self._line, item.trajectory
+
+        def plan():
+            return PlanResult(PlanStatus.OK, f"Line {line}.", trajectory, 1.0, None)
+
+        self.port.move(f"program line {line}", plan, item.lines, self._said_ended)
+
+    def _said_ended(self, end: MotionEnd) -> None:
+        self._ended = end
+        self.poll()  # inside poll (a port that ends at once): its loop takes it
+
+    def _motion_ended(self, end: MotionEnd) -> None:
+        item, self._moving = self._moving, None
+        state = self.state
+        if state is ExecutionState.REGAINING:
+            self._regained(end)
+            return
+        line = self._line if item is None else int(
+            item.lines[max(min(end.rest_index, len(item.lines) - 1), 0)])
+        if end.status is EndStatus.COMPLETED:
+            self._q = item.trajectory.q[-1]
+            self._line = line
+            self._item_done()
+            if state is ExecutionState.STOPPING:
+                self._end(RunStatus.STOPPED, f"Stopped after line {line}.", line)
+            elif state is ExecutionState.PAUSING or self.control.pause_pending:
+                self._hold(pausing.paused_before(self.model, self._next_line(), self._q))
+            return
+        self._line = line
+        if end.status is EndStatus.STOPPED and self.control.pause_pending \
+                and not self.control.stop_requested:
+            arc_off = None if self._arc_off_at is None else (self._arc_off_at, self._restart_m)
+            point = pausing.paused_in_motion(
+                self.model, self.program, item, end.rest_index, self.port.position(),
+                None if end.stop is None else end.stop.rest_path_time_s, arc_off)
+            self._hold(point, stop=end.stop, between=False)
+            return
+        status = {EndStatus.STOPPED: RunStatus.STOPPED,
+                  EndStatus.REJECTED: RunStatus.REJECTED}.get(end.status, RunStatus.FAILED)
+        self._end(status, f"Line {line}: {end.message}", line, end.stop)
+
+    def _waited(self) -> bool:
+        event = self._items[self._index].event
+        now, started = self.clock(), self._wait_started
+        if event.kind is EventKind.WAIT:
+            if now < self._deadline - 1e-9:
+                return False
+            self._keep(event, event.duration_s, started)
+        elif self.io.read_input(event.name) == event.value:
+            self._keep(event, event.value, started)
+        elif self._deadline is not None and now >= self._deadline - 1e-9:
+            self._keep(event, event.value, started)
+            self._end(RunStatus.TIMED_OUT, f"Line {event.line}: waitdi {event.name} = "
+                      f"{event.value} timed out after {event.timeout_s:g} s (input "
+                      f"{event.name} is {self.io.read_input(event.name)}).", event.line)
+            return True
+        elif self._deadline is None and not self.io.inputs_change:
+            self._end(RunStatus.TIMED_OUT, f"Line {event.line}: waitdi {event.name} = "
+                      f"{event.value} can never be met: the input is "
+                      f"{self.io.read_input(event.name)} and the inputs are fixed "
+                      "(--input NAME=VALUE).", event.line)
+            return True
+        else:
+            return False
+        self._wait_started = self._deadline = None
+        self.state = ExecutionState.RUNNING
+        self._item_done()
+        return True
+
+    def _item_done(self) -> None:
+        self._index += 1
+        if self._steps_left:
+            self._steps_left -= 1
+
+    # ------------------------------------------------------------ holding, resuming
+    def _hold(self, point: pausing.PausePoint, stop: StopReport | None = None,
+              step: bool = False, between: bool = True) -> None:
+        """At rest: a pause (or a step's boundary) holds here until resume, step or stop."""
+        self.control.take_pause()
+        self._put_out_arc()  # a held robot never welds (off already since the request)
+        self.state = ExecutionState.PAUSED
+        self._point, self._step_hold = point, step
+        self._pause = (self._elapsed(), self.clock(), stop, between)
+        self._line = point.line
+        if point.line is None:  # nothing was left: the program is done
+            self._end(RunStatus.COMPLETED, f"Program completed in {self._elapsed():.2f} s.",
+                      None)
+        elif not step:
+            self.say(f"Paused at line {point.line}; holding position.")
+
+    def _resume(self) -> None:
+        point = self._point
+        q = self._resumed_q = self.port.position()
+        if pausing.off_path(self.model, q, point):
+            distance = pausing.regain_distance_mm(self.model, q, point)
+            self.say(f"Resuming: regaining {distance:.1f} mm, then on from line {point.line}.")
+            self.state = ExecutionState.REGAINING
+            model, speed, override = self.model, self.regain_speed_mm_s, self.speed_override
+            self._moving = None
+            self.port.move("regain program",
+                           lambda: pausing.regain_plan(model, q, point, speed, override),
+                           None, self._said_ended)
+            return
+        if not self._step_hold:
+            self.say(f"Resuming from line {point.line}.")
+        self._go_on(q, regained_mm=0.0)
+
+    def _regained(self, end: MotionEnd) -> None:
+        if end.status is EndStatus.COMPLETED:
+            q = self.port.position()
+            self._go_on(q, regained_mm=pausing.regain_distance_mm(self.model,
+                                                                  self._resumed_q,
+                                                                  self._point))
+            return
+        self.state = ExecutionState.PAUSED
+        if self.control.stop_requested:
+            self._stop_now()
+            return
+        self.control.take_pause()  # a pause during the regain holds again
+        self._put_out_arc()
+        self.say(f"The path was not regained ({end.message}); still paused at line "
+                 f"{self._point.line}: resume tries again.")
+
+    def _go_on(self, q, regained_mm: float) -> None:
+        """Back at the pause point: the same items when it held between them and nothing
+        needs planning, else the rest planned from the point."""
+        point, (t_s, held_from, stop, between) = self._point, self._pause
+        if not self._step_hold:
+            self.pauses.append(RecordedPause(point.line, t_s, self.clock() - held_from,
+                                             regained_mm, stop))
+        if between and regained_mm == 0.0 and (self._fine or self._steps_left is None):
+            self.state = ExecutionState.RUNNING
+            self._strike_again()
+            return
+        done = self._index
+        self._base += self._share * done / max(len(self._items), 1)
+        self._share = 1.0 - self._base
+        self.state = ExecutionState.REPLANNING
+        fine = self._steps_left is not None
+        if not self.port.compute("planning the rest of the program",
+                                 lambda: self.replan(point, q, fine),
+                                 lambda plan: self._replanned(plan, q, fine)):
+            self._end(RunStatus.FAILED, f"The rest of the program from line {point.line} "
+                      "could not be planned: the controller is busy.", point.line)
+
+    def _replanned(self, plan: ProgramPlan, q, fine: bool) -> None:
+        if self.ended:
+            return
+        if self.control.stop_requested:
+            self._stop_now()
+            return
+        if not plan.ok:
+            self._end(RunStatus.INFEASIBLE, f"The rest of the program from line "
+                      f"{self._point.line}: {plan.message}", plan.line)
+            return
+        self._items, self._index, self._q, self._fine = list(plan.items), 0, q, fine
+        self.state = ExecutionState.RUNNING
+        self._strike_again()
+        self.poll()
+
+    def _strike_again(self) -> None:
+        """Back on the seam inside a welded segment: the arc again before moving on."""
+        first = self.next_item
+        if self._schedule and not (isinstance(first, TimedEvent)
+                                   and first.event.kind is EventKind.ARC):
+            with self._arc_lock:
+                if not self.control.halted():
+                    self._set_arc(self._schedule, self._line)
+
+    # ------------------------------------------------------------ ending
+    def _stop_now(self) -> bool:
+        """A stop asked: the motion decelerates first; then the run ends."""
+        if self._moving is not None:
+            self.state = ExecutionState.STOPPING
+            return False  # its end comes from the port
+        state, line = self.state, self._line
+        if state is ExecutionState.PAUSED:
+            if not self._step_hold:
+                t_s, held_from, stop, _ = self._pause
+                self.pauses.append(RecordedPause(line, t_s, self.clock() - held_from, 0.0,
+                                                 stop))
+                self._end(RunStatus.STOPPED, f"Stopped while paused at line {line}.", line)
+            else:
+                self._end(RunStatus.STOPPED, f"Stopped before line {line}.", line)
+        elif state is ExecutionState.WAITING:
+            event = self._items[self._index].event
+            text = (f"Line {line}: stopped while waiting for {event.name} = {event.value}."
+                    if event.kind is EventKind.WAITDI else f"Stopped while waiting at line "
+                    f"{line}.")
+            self._end(RunStatus.STOPPED, text, line)
+        else:
+            self._end(RunStatus.STOPPED, f"Stopped before line {line}.", line)
+        return True
+
+    def _end(self, status: RunStatus, message: str, line, stop: StopReport | None = None):
+        self._put_out_arc()  # a run that ends early never leaves the torch burning
+        self.control.paused = self.control.pause_pending = False
+        done = self._index / max(len(self._items), 1)
+        self.result = RunResult(status, message, line, tuple(self.events), self._elapsed(),
+                                self._base + self._share * done, tuple(self.pauses), stop)
+        self.state = ExecutionState.ENDED
+
+    # ------------------------------------------------------------ the arc and the timeline
+    def _put_out_arc(self) -> None:
+        """A pause, a stop or an end: the torch off at once (from any thread); the program's
+        schedule stays for the resume's strike."""
+        with self._arc_lock:
+            if self._arc:
+                if self._moving is not None:
+                    self._arc_off_at = self.port.samples_passed() - 1
+                self._set_arc(0, self._line)
+
+    def _set_arc(self, schedule: int, line, record: bool = True) -> None:
+        self.io.set_arc(schedule)
+        self._arc = schedule
+        if record:
+            self._append(RecordedEvent(self._elapsed(), line, EventKind.ARC.value, "arc",
+                                       schedule))
+
+    def _keep(self, event, value, started=None) -> None:
+        t = self._elapsed() if started is None else started - self.t0
+        self._append(RecordedEvent(t, event.line, event.kind.value, event.name, value))
+
+    def _append(self, event: RecordedEvent) -> None:
+        self.events.append(event)
+        if self.on_event is not None:
+            self.on_event(event)
+
+    def _elapsed(self) -> float:
+        return self.clock() - self.t0
+
+    def _next_line(self) -> int | None:
+        item = self.next_item
+        return None if item is None else self._line_of(item)
+
+    @staticmethod
+    def _line_of(item) -> int:
+        return item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])
