@@ -156,6 +156,19 @@ class RecordingIO:
 Replan = Callable[[pausing.PausePoint, np.ndarray, bool], ProgramPlan]
 
 
+@dataclass
+class Labels:
+    """What the operator hears the engine's motions called: a program's lines, or a path
+    replay's waypoints (whose plan's "lines" are the waypoints the samples head for)."""
+
+    move: str = "program line {line}"  # a motion's label, of the line it starts on
+    regain: str = "regain program"
+    point: str = "line"  # "Paused at line 3"
+
+
+PROGRAM_LABELS = Labels()
+
+
 class ProgramExecution:
     """Executes ``plan``'s items in order on ``port``; see the module's docstring.
 
@@ -175,13 +188,14 @@ class ProgramExecution:
                  on_event: Callable[[RecordedEvent], None] | None = None,
                  mode: OperatingMode = OperatingMode.AUTO, steps: int | None = None,
                  fine: bool = False, regain_speed_mm_s: float = pausing.REGAIN_SPEED_MM_S,
-                 speed_override: float = 1.0):
+                 speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS):
         self.model, self.port, self.io, self.clock = model, port, io, clock
         self.program, self.replan, self.mode = program, replan, mode
         self.control = RunControl() if control is None else control
         self.control.halt_motion, self.control.on_halt = port.halt, self._put_out_arc
         self.say, self.on_event = say, on_event
         self.regain_speed_mm_s, self.speed_override = regain_speed_mm_s, speed_override
+        self.labels = labels
         self.state = ExecutionState.RUNNING
         self.result: RunResult | None = None
         self.events: list[RecordedEvent] = []
@@ -199,7 +213,8 @@ class ProgramExecution:
         self._line: int | None = self._line_of(self._items[0]) if self._items else None
         self._wait_started = self._deadline = None  # of a wait or a waitdi
         self._point: pausing.PausePoint | None = None  # where the pause goes on from
-        self._pause = None  # (t_s, held from, the stop, whether between items) of the hold
+        # (t_s, held from, the stop, whether between items, the share of the item done)
+        self._pause = None
         self._resumed_q = None  # where the robot was when resume was asked
         self._step_hold = False  # the hold is a step's boundary, not an operator's pause
         # The program's arc schedule (0: off), its re-strike overlap [m], what the torch has
@@ -237,6 +252,17 @@ class ProgramExecution:
     @property
     def next_item(self):
         return self._items[self._index] if self._index < len(self._items) else None
+
+    def fraction(self) -> float:
+        """0..1 of the plan done, a motion under way counted by its samples delivered."""
+        if self.result is not None:
+            return self.result.fraction
+        done = float(self._index)
+        if self._moving is not None:
+            done += min(self.port.samples_passed() / max(len(self._moving.lines), 1), 1.0)
+        elif self._pause is not None and self.state is ExecutionState.PAUSED:
+            done += self._pause[4]
+        return self._base + self._share * done / max(len(self._items), 1)
 
     def wake_in(self) -> float | None:
         """Seconds until the engine has something to do by itself (a wait's end); None when
@@ -346,7 +372,7 @@ class ProgramExecution:
         def plan():
             return PlanResult(PlanStatus.OK, f"Line {line}.", trajectory, 1.0, None)
 
-        self.port.move(f"program line {line}", plan, item.lines, self._said_ended)
+        self.port.move(self.labels.move.format(line=line), plan, item.lines, self._said_ended)
 
     def _said_ended(self, end: MotionEnd) -> None:
         self._ended = end
@@ -376,7 +402,8 @@ class ProgramExecution:
             point = pausing.paused_in_motion(
                 self.model, self.program, item, end.rest_index, self.port.position(),
                 None if end.stop is None else end.stop.rest_path_time_s, arc_off)
-            self._hold(point, stop=end.stop, between=False)
+            self._hold(point, stop=end.stop, between=False,
+                       share=(end.rest_index + 1) / max(len(item.lines), 1))
             return
         status = {EndStatus.STOPPED: RunStatus.STOPPED,
                   EndStatus.REJECTED: RunStatus.REJECTED}.get(end.status, RunStatus.FAILED)
@@ -417,35 +444,36 @@ class ProgramExecution:
 
     # ------------------------------------------------------------ holding, resuming
     def _hold(self, point: pausing.PausePoint, stop: StopReport | None = None,
-              step: bool = False, between: bool = True) -> None:
+              step: bool = False, between: bool = True, share: float = 0.0) -> None:
         """At rest: a pause (or a step's boundary) holds here until resume, step or stop."""
         self.control.take_pause()
         self._put_out_arc()  # a held robot never welds (off already since the request)
         self.state = ExecutionState.PAUSED
         self._point, self._step_hold = point, step
-        self._pause = (self._elapsed(), self.clock(), stop, between)
+        self._pause = (self._elapsed(), self.clock(), stop, between, share)
         self._line = point.line
         if point.line is None:  # nothing was left: the program is done
             self._end(RunStatus.COMPLETED, f"Program completed in {self._elapsed():.2f} s.",
                       None)
         elif not step:
-            self.say(f"Paused at line {point.line}; holding position.")
+            self.say(f"Paused at {self.labels.point} {point.line}; holding position.")
 
     def _resume(self) -> None:
         point = self._point
         q = self._resumed_q = self.port.position()
         if pausing.off_path(self.model, q, point):
             distance = pausing.regain_distance_mm(self.model, q, point)
-            self.say(f"Resuming: regaining {distance:.1f} mm, then on from line {point.line}.")
+            self.say(f"Resuming: regaining {distance:.1f} mm, then on from "
+                     f"{self.labels.point} {point.line}.")
             self.state = ExecutionState.REGAINING
             model, speed, override = self.model, self.regain_speed_mm_s, self.speed_override
             self._moving = None
-            self.port.move("regain program",
+            self.port.move(self.labels.regain,
                            lambda: pausing.regain_plan(model, q, point, speed, override),
                            None, self._said_ended)
             return
         if not self._step_hold:
-            self.say(f"Resuming from line {point.line}.")
+            self.say(f"Resuming from {self.labels.point} {point.line}.")
         self._go_on(q, regained_mm=0.0)
 
     def _regained(self, end: MotionEnd) -> None:
@@ -461,13 +489,13 @@ class ProgramExecution:
             return
         self.control.take_pause()  # a pause during the regain holds again
         self._put_out_arc()
-        self.say(f"The path was not regained ({end.message}); still paused at line "
-                 f"{self._point.line}: resume tries again.")
+        self.say(f"The path was not regained ({end.message}); it stays paused at "
+                 f"{self.labels.point} {self._point.line}: Resume tries again.")
 
     def _go_on(self, q, regained_mm: float) -> None:
         """Back at the pause point: the same items when it held between them and nothing
         needs planning, else the rest planned from the point."""
-        point, (t_s, held_from, stop, between) = self._point, self._pause
+        point, (t_s, held_from, stop, between, share) = self._point, self._pause
         if not self._step_hold:
             self.pauses.append(RecordedPause(point.line, t_s, self.clock() - held_from,
                                              regained_mm, stop))
@@ -475,7 +503,7 @@ class ProgramExecution:
             self.state = ExecutionState.RUNNING
             self._strike_again()
             return
-        done = self._index
+        done = self._index + share
         self._base += self._share * done / max(len(self._items), 1)
         self._share = 1.0 - self._base
         self.state = ExecutionState.REPLANNING
@@ -519,7 +547,7 @@ class ProgramExecution:
         state, line = self.state, self._line
         if state is ExecutionState.PAUSED:
             if not self._step_hold:
-                t_s, held_from, stop, _ = self._pause
+                t_s, held_from, stop = self._pause[:3]
                 self.pauses.append(RecordedPause(line, t_s, self.clock() - held_from, 0.0,
                                                  stop))
                 self._end(RunStatus.STOPPED, f"Stopped while paused at line {line}.", line)

@@ -35,7 +35,7 @@ ON_PATH_RAD = 1e-6
 @dataclass(frozen=True)
 class PausePoint:
     line: int | None  # the line to go on from; None: nothing left
-    stop_pose: np.ndarray  # (4, 4) world -> TCP of the model where it stopped
+    stop_pose: np.ndarray  # (4, 4) world -> TCP where it stopped; (3,) [m] for a leg
     via: tuple[int, np.ndarray] | None = None  # (line, via [m]) for a MoveC stopped mid-arc
 
 
@@ -54,7 +54,7 @@ def paused_in_motion(model, program, item: Motion, rest_index: int, q,
         pose[:3, 3] = [np.interp(at, times, item.centre[:, axis]) for axis in range(3)]
         if arc_off is not None:
             pose = restart_pose(model, item, line, *arc_off)
-    return PausePoint(line, pose, rest_of_arc(program, item, k, line))
+    return PausePoint(line, _target(model, pose), rest_of_arc(program, item, k, line))
 
 
 def restart_pose(model, item: Motion, line: int, arc_off: int, overlap_m: float):
@@ -81,7 +81,13 @@ def restart_pose(model, item: Motion, line: int, arc_off: int, overlap_m: float)
 
 def paused_before(model, line: int | None, q) -> PausePoint:
     """Paused between items, before ``line`` (None: after the last)."""
-    return PausePoint(line, model.fk(q))
+    return PausePoint(line, _target(model, model.fk(q)))
+
+
+def _target(model, pose) -> np.ndarray:
+    """A pose as the robot's targets are: (4, 4), or the position (3,) of a position-only
+    robot (a leg's foot), whose orientation no motion keeps."""
+    return pose[:3, 3].copy() if model.position_only else pose
 
 
 def rest_of_arc(program, item: Motion, k: int, line: int):

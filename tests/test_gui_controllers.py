@@ -18,6 +18,7 @@ from gui_testing import (
     WAIT_S,
     delivered_q,
     finish,
+    freeze_at,
     move_to_joints,
     started,
     toolbox_tcp,
@@ -444,9 +445,7 @@ def pause_the_seam(state, tmp_path, after_s: float):
     """Replay the SEAM on ``state`` (its virtual clock) and pause it ``after_s`` in."""
     path = state.path
     assert path.open_csv(write(tmp_path, "seam.csv", SEAM))
-    assert path.replay()
-    state.clock.arm(gate_at_s=after_s)
-    assert state.clock.reached.wait(WAIT_S)
+    freeze_at(state, state.clock, path.replay, after_s)
     assert path.pause()
     state.clock.release()
     finish(state)
@@ -472,7 +471,7 @@ def test_pause_jog_resume_regains_the_seam_then_follows_it(tmp_path, arm):
     assert path.state is ReplayState.PAUSED
     before_resume = len(state.runner.output.delivered)
     assert path.resume()
-    assert "Regaining the path: the TCP goes back 10.0 mm" in status(state)
+    assert "Resuming: regaining 10.0 mm" in status(state)
     finish(state)
     assert path.state is ReplayState.IDLE and path.progress() == 1.0 and path.completed
     sent = delivered_q(state)[before_resume:]

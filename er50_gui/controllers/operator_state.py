@@ -70,6 +70,7 @@ class OperatorState:
         self.runner.poll()
         self.kinematics.poll()
         self.program.poll()
+        self.path.poll()
 
     def wait_idle(self, timeout_s: float = 60.0) -> bool:
         return self.runner.wait_idle(timeout_s)

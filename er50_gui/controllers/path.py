@@ -7,12 +7,13 @@ was loaded for: a robot change clears it. The preview marks each waypoint
 reachable (some IK solution within the joint limits) or not before anything
 is planned; the check plans the whole path and says where it fails.
 
-Pause stops the robot at once, remembering the point of the path where it
-stopped. While paused the operator may jog; **Resume** first regains the
-path (a short, slow MoveL back to that point, drawn and announced), then
-continues from there through the waypoints not yet reached: the line from
-the stop point to the next waypoint is the rest of the same seam segment, and
-its SLERP the rest of the same rotation, so the TCP continues on the seam.
+A replay runs on the engine every program run uses (:mod:`programs.execution`): one
+motion whose samples are numbered by the waypoint they head for. Pause brings it to
+rest along the path; while paused the operator may jog; **Resume** first regains the
+point where it came to rest (a short, slow MoveL back, announced), then goes on from
+there through the waypoints not yet reached: the line from the stop point to the next
+waypoint is the rest of the same seam segment, and its SLERP the rest of the same
+rotation, so the TCP continues on the seam.
 
 Every motion made while a replay is under way (the replay, pauses, jogs,
 regains, the resumed parts) is recorded as executed, and Export writes that
@@ -23,16 +24,16 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import time
 from pathlib import Path
 
 import numpy as np
 
-from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
+from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
+from er50_gui.controllers.program_port import RunnerPort, regain_settings
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
-from motion.stopping import StopKind
-from programs import resume as pausing
 from units import m_to_mm, mm_to_m
 
 # A waypoint counts as reached when the planned TCP passes this close to it.
@@ -85,15 +86,13 @@ class PathController:
         self.source = ""
         self.gait = None
         self.check_message = ""
-        self.state = ReplayState.IDLE
         self.trajectory = None  # the last planned path trajectory
         self.executed: list = []  # executed Trajectory parts of the replay under way or last
-        self.completed = False  # the last replay reached its end
         self.revision = 0
-        self._next_waypoint = 0  # index of the first waypoint not yet reached
-        self._stop_pose: np.ndarray | None = None  # where the replay paused (SI target)
-        self._progress_base = 0.0
-        self._pausing = False
+        self._engine = None  # programs.execution.ProgramExecution of the last replay
+        self._replaying = False  # a replay is being planned
+        self._seen = None  # the engine's state at the last poll
+        self._reported = False  # its end taken
 
     # ------------------------------------------------------------ robot
     def robot_changed(self, model) -> str | None:
@@ -109,10 +108,8 @@ class PathController:
     def _clear(self) -> None:
         self.waypoints, self.reachable = [], np.zeros(0, bool)
         self.source, self.gait, self.check_message = "", None, ""
-        self.state = ReplayState.IDLE
-        self.trajectory, self.executed, self.completed = None, [], False
-        self._next_waypoint, self._stop_pose, self._progress_base = 0, None, 0.0
-        self._pausing = False
+        self.trajectory, self.executed = None, []
+        self._engine, self._replaying = None, False
         self.revision += 1
 
     def motion_finished(self, outcome: MotionOutcome) -> None:
@@ -239,188 +236,171 @@ class PathController:
         self.revision += 1
 
     def replay(self) -> bool:
-        """Plan and replay the whole path from its first waypoint."""
+        """Plan the whole path in the worker, then replay it from its first waypoint."""
         if not self._loaded_or_refuse("replay"):
             return False
-        self._next_waypoint, self._progress_base, self._stop_pose = 0, 0.0, None
-        self.executed, self.completed = [], False
-        if self.gait is not None:
-            return self._start_gait()
-        return self._start(list(self.waypoints), "replay path")
-
-    def _start_gait(self) -> bool:
         settings = self.settings.settings("replayed")
         if settings is None:
             return False
-        from programs.foot_steps import plan_steps
-
         runner = self.runner
-        model, q_start = runner.model, runner.q.copy()
-        # The step starts where the foot is now (it may have been jogged since).
-        gait = dataclasses.replace(self.gait, neutral_m=model.fk(q_start)[:3, 3])
+        model, q_start, waypoints, gait = runner.model, runner.q.copy(), self.waypoints, \
+            self.gait
+        speed = float(mm_to_m(settings.tcp_speed_mm_s))
         override = settings.speed_percent / 100.0
 
-        def plan():
-            return plan_steps(model, q_start, gait, speed_override=override)
+        def work():
+            if gait is None:
+                from trajectory_planner import plan_path
 
-        return self._run("replay step", plan, [], 0)
+                result = plan_path(model, q_start, waypoints, speed, speed_override=override)
+            else:  # the step starts where the foot is now (it may have been jogged since)
+                from programs.foot_steps import plan_steps
+
+                moved = dataclasses.replace(gait, neutral_m=model.fk(q_start)[:3, 3])
+                result = plan_steps(model, q_start, moved, speed_override=override)
+            numbers = np.arange(1, len(waypoints) + 1) if gait is None else None
+            return result, _replay_plan(model, result, q_start, waypoints, numbers)
+
+        self.executed, self._engine = [], None
+        self._replaying = True  # planning: Stop ends it before it starts
+        self.revision += 1
+        if not runner.run_task("planning the replay", work, self._planned,
+                               plan_of=lambda planned: planned[0]):
+            self._replaying = False
+            return False
+        return True
+
+    def _planned(self, planned) -> None:
+        from programs.execution import Labels, ProgramExecution, RecordingIO
+
+        result, plan = planned
+        replaying, self._replaying = self._replaying, False
+        if result.trajectory is not None:
+            self.trajectory = result.trajectory
+        if not replaying:
+            return  # stopped while it planned
+        if not result.ok:
+            self.log.say(Level.WARNING, f"Replay: not moved. {result.message}")
+            self.revision += 1
+            return
+        settings = self.settings.settings("replayed")
+        if settings is None:
+            return
+        self._engine = ProgramExecution(
+            plan, self.runner.model, RunnerPort(self.runner), RecordingIO(),
+            clock=time.monotonic, replan=self._replanner(settings),
+            say=lambda text: self.log.say(Level.INFO, text), mode=self.runner.mode,
+            labels=Labels("replay step" if self.gait is not None else "replay path",
+                          "regain path", "waypoint"), **regain_settings(settings))
+        self._reported = False
+        self.poll()
+
+    def _replanner(self, settings):
+        """The rest of the path from where it paused: the pause point, then the waypoints
+        not yet reached (in the worker)."""
+        model, waypoints = self.runner.model, list(self.waypoints)
+        speed = float(mm_to_m(settings.tcp_speed_mm_s))
+        override = settings.speed_percent / 100.0
+
+        def replan(point, q, fine):
+            from trajectory_planner import plan_path
+
+            first = point.line - 1  # the waypoint it was heading for (0-based)
+            while first < len(waypoints) and np.linalg.norm(
+                    _position(waypoints[first]) - _position(point.stop_pose)) < \
+                    REACHED_TOLERANCE_M:
+                first += 1  # stopped right on it
+            rest = [point.stop_pose, *waypoints[first:]]
+            numbers = np.array([first + 1, *range(first + 1, len(waypoints) + 1)])
+            return _replay_plan(model, plan_path(model, q, rest, speed,
+                                                 speed_override=override), q, rest,
+                                np.minimum(numbers, len(waypoints)))
+        return replan
+
+    @property
+    def state(self) -> ReplayState:
+        engine = self._engine
+        if self._replaying:
+            return ReplayState.REPLAYING
+        if engine is None or engine.ended:
+            return ReplayState.IDLE
+        return _REPLAY_STATES.get(engine.state.value, ReplayState.REPLAYING)
+
+    def poll(self) -> None:
+        """The engine's tick (the window's): a replay's end is taken here."""
+        engine = self._engine
+        if engine is None or self._reported:
+            return
+        engine.poll()
+        if engine.state is not self._seen:
+            self._seen = engine.state
+            self.revision += 1
+        if engine.ended:
+            self._reported = True
+            result = engine.result
+            if not result.ok:
+                self.log.say(Level.WARNING if result.status.value != "stopped" else Level.INFO,
+                             f"Replay: {result.message}")
+            self.revision += 1
+
+    @property
+    def completed(self) -> bool:
+        """The last replay reached its end."""
+        engine = self._engine
+        return engine is not None and engine.ended and engine.result.ok
 
     def pausable(self) -> bool:
         return self.state in (ReplayState.REPLAYING, ReplayState.REGAINING)
 
     def pause(self) -> bool:
         """Decelerate along the path (within the joints' acceleration limits) and hold."""
-        if not self.pausable():
+        if not self.pausable() or self._engine is None or self._engine.ended:
             self.log.say(Level.ERROR, "Nothing to pause: no path is being replayed.")
             return False
-        self._pausing = True
-        self.runner.stop("Pause pressed", stopped_as="paused", kind=StopKind.PAUSE)
+        self._engine.pause()
+        self.poll()
         return True
 
     def resume(self) -> bool:
         """Regain the path where it paused, then continue through the waypoints not reached."""
+        from programs.execution import Labels
+
         if self.state is not ReplayState.PAUSED:
             self.log.say(Level.ERROR, "Nothing to resume: pause a replay first.")
             return False
         if not self.runner.idle_or_refuse("resume"):
             return False
         if self.gait is not None:
-            self.state = ReplayState.IDLE
-            self.revision += 1
+            self._engine.stop()
+            self.poll()
             self.log.say(Level.ERROR, "A generated step cannot resume mid-stride; Replay runs "
                          "it again from where the foot is now.")
             return False
-        if self._off_path():
-            return self._regain()
-        return self._continue()
-
-    def _off_path(self) -> bool:
-        return pausing.off_path(self.runner.model, self.runner.q, self._stop_pose)
-
-    def _regain(self) -> bool:
-        """The shared regain (:mod:`programs.resume`, as a program's): a slow MoveL back to
-        where the replay paused."""
         settings = self.settings.settings("resumed")
         if settings is None:
             return False
-        runner = self.runner
-        model, q_start, goal = runner.model, runner.q.copy(), self._stop_pose.copy()
-        distance_mm = pausing.regain_distance_mm(model, q_start, goal)
-        speed_mm_s = min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s)
-
-        def plan():
-            return pausing.regain_plan(model, q_start, goal, speed_mm_s,
-                                       settings.speed_percent / 100.0)
-
-        def regained(outcome: MotionOutcome) -> None:
-            if self.state is not ReplayState.REGAINING:
-                return  # stopped meanwhile: the replay was abandoned
-            if outcome.status is MotionStatus.COMPLETED and not self._off_path():
-                self._continue()
-            else:
-                self.state = ReplayState.PAUSED
-                self._pausing = False
-                self.revision += 1
-                self.log.say(Level.WARNING, "The path was not regained; the replay stays "
-                             "paused. Resume tries again.")
-
-        self.log.say(Level.INFO, f"Regaining the path: the TCP goes back {distance_mm:.1f} mm "
-                     f"at {speed_mm_s:g} mm/s to where the replay paused.")
-        if not runner.run_motion("regain path", plan, regained):
-            return False
-        self.state = ReplayState.REGAINING
-        self.revision += 1
+        engine = self._engine
+        engine.replan = self._replanner(settings)
+        engine.labels = Labels(*_RESUMED_LABELS)
+        for name, value in regain_settings(settings).items():
+            setattr(engine, name, value)
+        engine.resume()
+        self.poll()
         return True
 
-    def _continue(self) -> bool:
-        first = self._next_waypoint
-        if first < len(self.waypoints) and np.linalg.norm(
-                _position(self.waypoints[first]) - _position(self._stop_pose)) < \
-                REACHED_TOLERANCE_M:
-            first += 1  # stopped right on it
-        if first >= len(self.waypoints):
-            self._progress_base = 1.0
-            self._finished_replay(True)
-            self.log.say(Level.INFO, "The path was already complete.")
-            return False
-        # Waypoint 0 of the resumed path is the stop point; its waypoint 1 is waypoints[first].
-        return self._start([self._stop_pose.copy(), *self.waypoints[first:]], "resume path",
-                           offset=first - 1)
-
     def stop(self) -> None:
-        """Stop at once and end the replay (a paused one is abandoned)."""
-        self._pausing = False
-        if self.state in (ReplayState.PAUSED, ReplayState.REGAINING):
-            self.log.say(Level.INFO, "Replay abandoned.")
-            self._finished_replay(False)
-        self.runner.stop()
+        """Stop (the quickest deceleration along the path) and end the replay (a paused one
+        is abandoned)."""
+        self._replaying = False
+        if self._engine is not None and not self._engine.ended:
+            self._engine.stop()
+            self.poll()
+        else:
+            self.runner.stop()
 
     def progress(self) -> float:
         """0..1 of the path replayed so far."""
-        if self.state is ReplayState.REPLAYING:
-            run = self.runner.progress
-            if run is not None:
-                return self._progress_base + (1.0 - self._progress_base) * run
-        return self._progress_base
-
-    def _start(self, waypoints, label: str, offset: int = 0) -> bool:
-        """Replay ``waypoints``; ``offset`` maps their indices to the loaded path's."""
-        settings = self.settings.settings("replayed")
-        if settings is None:
-            return False
-        runner = self.runner
-        model, q_start = runner.model, runner.q.copy()
-        speed = float(mm_to_m(settings.tcp_speed_mm_s))
-        override = settings.speed_percent / 100.0
-
-        def plan():
-            from trajectory_planner import plan_path
-
-            return plan_path(model, q_start, waypoints, speed, speed_override=override)
-
-        return self._run(label, plan, waypoints, offset)
-
-    def _run(self, label, plan, waypoints, offset) -> bool:
-        def finished(outcome: MotionOutcome):
-            self._replayed(outcome, waypoints, offset)
-
-        previous = self.state
-        self.state = ReplayState.REPLAYING  # before the run: its end records the motion
-        if not self.runner.run_motion(label, plan, on_finish=finished):
-            self.state = previous
-            return False
-        self._pausing = False
-        self.revision += 1
-        return True
-
-    def _replayed(self, outcome: MotionOutcome, waypoints, offset: int) -> None:
-        trajectory = outcome.trajectory
-        if trajectory is not None:
-            self.trajectory = trajectory
-        done = outcome.samples_done / len(trajectory) if trajectory is not None and len(
-            trajectory) else 0.0
-        if outcome.status is MotionStatus.STOPPED and self._pausing and trajectory is not None:
-            reached = _waypoints_reached(self.runner.model, trajectory, waypoints,
-                                         outcome.samples_done)
-            self._next_waypoint = max(self._next_waypoint, offset + reached)
-            self._progress_base = self._progress_base + (1.0 - self._progress_base) * done
-            self._stop_pose = _target_of(self.runner.model, self.runner.q)
-            self.state = ReplayState.PAUSED
-            self._pausing = False
-            self.log.say(Level.INFO, f"Paused at {self.progress():.0%} of the path. You may "
-                         "jog; Resume first brings the TCP back to where it stopped.")
-            self.revision += 1
-        elif outcome.status is MotionStatus.COMPLETED:
-            self._progress_base = 1.0
-            self._finished_replay(True)
-        else:
-            self._finished_replay(False)
-
-    def _finished_replay(self, completed: bool) -> None:
-        self.state = ReplayState.IDLE
-        self.completed = completed
-        self._pausing = False
-        self.revision += 1
+        return 0.0 if self._engine is None else self._engine.fraction()
 
     # ------------------------------------------------------------ export
     def export(self, csv_path, png_path) -> bool:
@@ -483,15 +463,40 @@ def _tcp_positions(model, trajectory) -> np.ndarray:
     return model.fk(trajectory.q)[:, :3, 3]
 
 
-def _waypoints_reached(model, trajectory, waypoints, samples_done: int) -> int:
-    """How many of ``waypoints`` the first ``samples_done`` samples passed, in order."""
-    tcp = _tcp_positions(model, trajectory)[:samples_done]
-    reached, start = 0, 0
-    for waypoint in waypoints:
+def _heading_for(model, trajectory, waypoints) -> np.ndarray:
+    """(N,) for every sample, the index of the waypoint it heads for (or has just reached),
+    the waypoints being passed in order."""
+    tcp = _tcp_positions(model, trajectory)
+    heading = np.full(len(tcp), len(waypoints) - 1)
+    start = 0
+    for index, waypoint in enumerate(waypoints):
         distance = np.linalg.norm(tcp[start:] - _position(waypoint), axis=1)
         hits = np.flatnonzero(distance < REACHED_TOLERANCE_M)
         if len(hits) == 0:
+            heading[start:] = index
             break
-        start += int(hits[0])
-        reached += 1
-    return reached
+        reached = start + int(hits[0])
+        heading[start:reached + 1] = index
+        start = reached + 1
+    return heading
+
+
+def _replay_plan(model, result, q_start, waypoints, numbers):
+    """A planned replay as the engine's plan: one motion whose samples' "lines" are the
+    numbers of the waypoints they head for (``numbers``, one a waypoint; None: a generated
+    step, one timed motion numbered 1)."""
+    from programs.plan import Motion, ProgramPlan, ProgramStatus
+
+    trajectory = result.trajectory
+    if not result.ok or trajectory is None:
+        return ProgramPlan(ProgramStatus.INFEASIBLE, result.message, None, (), result.fraction,
+                           0.0, q_start)
+    lines = (np.ones(len(trajectory.q), int) if numbers is None
+             else np.asarray(numbers)[_heading_for(model, trajectory, waypoints)])
+    return ProgramPlan(ProgramStatus.OK, result.message, None,
+                       (Motion(trajectory, lines, 0.0),), 1.0, trajectory.rate_hz, q_start)
+
+
+# The resumed part of a replay, as the operator hears it.
+_RESUMED_LABELS = ("resume path", "regain path", "waypoint")
+_REPLAY_STATES = {"paused": ReplayState.PAUSED, "regaining": ReplayState.REGAINING}

@@ -25,7 +25,7 @@ from er50_gui.controllers import program_edits
 from er50_gui.controllers.active_frames import WORLD, ActiveFrames, frames_of_move
 from er50_gui.controllers.motion_runner import MotionRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
-from er50_gui.controllers.program_port import RunnerPort, WindowIO
+from er50_gui.controllers.program_port import RunnerPort, WindowIO, regain_settings
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
 from programs import resume as pausing
@@ -209,7 +209,7 @@ class ProgramController:
             clock=self._clock, program=self.program, replan=self._replanner(settings),
             say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
             mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
-            **self._regain_settings(settings))
+            **regain_settings(settings))
         self._reported = False
         self.poll()
 
@@ -228,11 +228,6 @@ class ProgramController:
                                 speed_override=override, from_line=point.line)
             return with_collision_check(model, rest, scene, urdf)
         return replan
-
-    @staticmethod
-    def _regain_settings(settings) -> dict:
-        return {"regain_speed_mm_s": min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s),
-                "speed_override": settings.speed_percent / 100.0}
 
     def _timeline_of(self, plan):
         return _timeline_plan(self.runner.model, plan)
@@ -352,7 +347,7 @@ class ProgramController:
             return False
         engine = self._engine
         engine.replan = self._replanner(settings)
-        for name, value in self._regain_settings(settings).items():
+        for name, value in regain_settings(settings).items():
             setattr(engine, name, value)
         request()
         self.poll()

@@ -13,6 +13,7 @@ import numpy as np
 
 from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
 from motion.stopping import StopKind
+from programs import resume as pausing
 from programs.execution import EndStatus, MotionEnd
 
 _END = {MotionStatus.COMPLETED: EndStatus.COMPLETED, MotionStatus.STOPPED: EndStatus.STOPPED,
@@ -71,3 +72,9 @@ class WindowIO:
     def read_input(self, name: str) -> int | None:
         heard = None if self._ros is None else self._ros.read_input(name)
         return self.inputs.get(name) if heard is None else heard
+
+
+def regain_settings(settings) -> dict:
+    """The engine's regain speed and override from the window's settings now."""
+    return {"regain_speed_mm_s": min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s),
+            "speed_override": settings.speed_percent / 100.0}
