@@ -28,23 +28,13 @@ from programs.execution import (
 from programs.plan import plan_program
 from programs.resolve import resolve
 from programs.resume import rest_of_program
+from programs.runner import VirtualClock
 from programs.syntax import parse_program
 from units import pose_to_operator
 
 # Consecutive samples may differ by the joints' speed and acceleration limits times this
 # (the planner and the stop keep within the limits; the share covers float rounding).
 LIMIT_MARGIN = 1.02
-
-
-class VirtualClock:
-    def __init__(self):
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
-
-    def sleep(self, seconds: float) -> None:
-        self.now += max(seconds, 0.0)
 
 
 class SampledPort:
