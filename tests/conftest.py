@@ -6,7 +6,7 @@ import pytest
 # (Xvfb) for the real-window tests, ROS (master, recorder, robot_state_publisher).
 from display_fixtures import artifacts_dir, xvfb_display  # noqa: F401
 from monitor_fixtures import monitor  # noqa: F401
-from ros2_fixtures import controller, ros2_domain  # noqa: F401
+from ros2_fixtures import controller, ros2_domain, strict_controller  # noqa: F401
 from ros_fixtures import own_ros_master, ros_master  # noqa: F401
 
 from robot_model import load_robot

@@ -107,6 +107,15 @@ def start_controller(tmp_path: Path, model, start, name="joint_trajectory_contro
                 ",".join(model.joint_names), ",".join(repr(float(v)) for v in start))
 
 
+def start_strict_controller(tmp_path: Path, model, start, delay_s: float = 0.0,
+                            name="joint_trajectory_controller") -> Peer:
+    """A stand-in as strict as the released joint_trajectory_controller (tests/ros2_peers.py),
+    starting each trajectory ``delay_s`` after its arrival."""
+    return Peer(tmp_path / f"strict-{time.monotonic_ns()}.jsonl", "strict_controller", name,
+                ",".join(model.joint_names), ",".join(repr(float(v)) for v in start),
+                repr(float(delay_s)))
+
+
 def start_recorder(tmp_path: Path, kind: str, topic: str) -> Peer:
     return Peer(tmp_path / f"{kind}-{time.monotonic_ns()}.jsonl", "record", kind, topic)
 
@@ -115,6 +124,14 @@ def start_recorder(tmp_path: Path, kind: str, topic: str) -> Peer:
 def controller(er50, ros2_domain, tmp_path):
     """The stand-in joint_trajectory_controller on the session's domain, the robot at home."""
     peer = start_controller(tmp_path, er50, er50.home)
+    yield peer
+    peer.stop()
+
+
+@pytest.fixture
+def strict_controller(er50, ros2_domain, tmp_path):
+    """The strict stand-in (the released controller's rules), the robot at home."""
+    peer = start_strict_controller(tmp_path, er50, er50.home)
     yield peer
     peer.stop()
 

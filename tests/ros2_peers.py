@@ -11,6 +11,16 @@
         the clock of the /joint_states stamps.
     python tests/ros2_peers.py dropping_controller NAME JOINTS START_RAD_CSV OUT.jsonl
         The same, recording every trajectory and silently dropping it (it never moves).
+    python tests/ros2_peers.py strict_controller NAME JOINTS START_RAD_CSV DELAY_S OUT.jsonl
+        A stand-in as strict as the released joint_trajectory_controller (Humble, Jazzy,
+        Kilted; ros2_controllers' validate_trajectory_msg): it subscribes with the system
+        default QoS (best-effort under Fast DDS), rejects an empty trajectory, one that does
+        not name every controller joint (allow_partial_joints_goal: false) or names another,
+        times not strictly increasing, positions or velocities of the wrong size, a stamped
+        trajectory that ends in the past, and one that ends with a non-zero velocity
+        (allow_nonzero_velocity_at_trajectory_end: false); an accepted one replaces the
+        running one DELAY_S after arrival (its start delay), splined (cubic in position and
+        velocity) from the state then. Each message is written with "accepted" and "reason".
     python tests/ros2_peers.py record joint_states|joint_trajectory TOPIC OUT.jsonl
         An independent subscriber writing every message it receives.
     python tests/ros2_peers.py ik NAME REQUESTS.jsonl OUT.jsonl
@@ -31,7 +41,7 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_system_default
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -88,6 +98,122 @@ def controller(node, name: str, joints: list[str], start: list[float], out,
 
     node.create_subscription(JointTrajectory, f"/{name}/joint_trajectory", received, RELIABLE)
     node.create_timer(1.0 / RATE_HZ, tick)
+
+
+def strict_controller(node, name: str, joints: list[str], start: list[float], delay_s: float,
+                      out) -> None:
+    """See the module docstring: the released controller's rules."""
+    n = len(joints)
+    # (activation time [s, monotonic], [(t, q, qd)] with the state at activation first)
+    state = {"q": list(start), "qd": [0.0] * n, "run": None, "queued": None}
+    lock = threading.Lock()
+    publisher = node.create_publisher(JointState, "/joint_states", RELIABLE)
+
+    def received(message) -> None:
+        now = time.monotonic()
+        stamp_ns = node.get_clock().now().nanoseconds
+        points = [{"t": _seconds(p.time_from_start), "q": list(p.positions),
+                   "qd": list(p.velocities)} for p in message.points]
+        reason = _rejected(message, joints, node.get_clock().now().nanoseconds * 1e-9)
+        out.write(json.dumps({"received_mono": now, "received_stamp_ns": stamp_ns,
+                              "stamp_ns": message.header.stamp.sec * 10**9
+                              + message.header.stamp.nanosec,
+                              "names": list(message.joint_names), "points": points,
+                              "accepted": reason is None, "reason": reason}) + "\n")
+        if reason is not None:
+            return
+        order = [list(message.joint_names).index(j) for j in joints]
+        knots = [(p["t"], [p["q"][i] for i in order],
+                  [p["qd"][i] for i in order] if p["qd"] else None) for p in points]
+        stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+        # its points' times count from its stamp (on the monotonic clock), else from its start
+        start = None if stamp == 0.0 else now + stamp - stamp_ns * 1e-9
+        with lock:
+            state["queued"] = (now + delay_s, start, knots)
+
+    def tick() -> None:
+        stamp = node.get_clock().now()  # the state's instant on both clocks, one after the other
+        now = time.monotonic()
+        with lock:
+            queued = state["queued"]
+            run = state["run"]
+            if run is not None:  # where the running one has the robot now
+                q, qd, done = _spline(run[1], now - run[0])
+                state["q"], state["qd"] = q, qd
+                if done:
+                    state["run"], state["qd"] = None, [0.0] * n
+            if queued is not None and now >= queued[0]:  # replaces the running one
+                start = now if queued[1] is None else queued[1]
+                later = [k for k in queued[2] if k[0] > now - start]  # those not yet past
+                state["run"] = (start, [(now - start, list(state["q"]), list(state["qd"]))]
+                                + (later or queued[2][-1:]))
+                state["queued"] = None
+            q, qd = list(state["q"]), list(state["qd"])
+        message = JointState()
+        message.header.stamp = stamp.to_msg()
+        message.name = joints
+        message.position = q
+        message.velocity = qd
+        publisher.publish(message)
+
+    node.create_subscription(JointTrajectory, f"/{name}/joint_trajectory", received,
+                             qos_profile_system_default)
+    node.create_timer(1.0 / RATE_HZ, tick)
+
+
+def _rejected(message, joints: list[str], now_s: float) -> str | None:
+    """validate_trajectory_msg of the released joint_trajectory_controller: None if valid."""
+    names = list(message.joint_names)
+    if len(names) != len(joints):
+        return "Joints on incoming trajectory don't match the controller joints."
+    if not names:
+        return "Empty joint names on incoming trajectory."
+    if not message.points:
+        return "Empty trajectory received."
+    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    if stamp != 0.0 and stamp + _seconds(message.points[-1].time_from_start) < now_s:
+        return "Received trajectory with non-zero start time that ends in the past."
+    for name in names:
+        if name not in joints:
+            return f"Incoming joint {name} doesn't match the controller's joints."
+    previous = None
+    for i, point in enumerate(message.points):
+        t = _seconds(point.time_from_start)
+        if previous is not None and t <= previous:
+            return f"Time between points {i - 1} and {i} is not strictly increasing."
+        previous = t
+        if len(point.positions) != len(names):
+            return f"Mismatch between joint_names and positions at point #{i}."
+        if len(point.velocities) not in (0, len(names)):
+            return f"Mismatch between joint_names and velocities at point #{i}."
+    last = message.points[-1].velocities
+    if any(abs(v) > 1.1920929e-07 for v in last):  # std::numeric_limits<float>::epsilon()
+        return "Velocity of last trajectory point is not zero."
+    return None
+
+
+def _spline(knots, t: float):
+    """Cubic Hermite between the knots (t, q, qd; qd None: finite differences): (q, qd, done)."""
+    if t >= knots[-1][0]:
+        return list(knots[-1][1]), [0.0] * len(knots[-1][1]), True
+    for (t0, q0, v0), (t1, q1, v1) in zip(knots, knots[1:]):
+        if t <= t1:
+            h = t1 - t0
+            if h <= 0:
+                return list(q1), [0.0] * len(q1), False
+            v0 = v0 if v0 is not None else [(b - a) / h for a, b in zip(q0, q1)]
+            v1 = v1 if v1 is not None else [(b - a) / h for a, b in zip(q0, q1)]
+            s = (t - t0) / h
+            h00, h10, h01, h11 = (2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s,
+                                  -2 * s**3 + 3 * s**2, s**3 - s**2)
+            d00, d10, d01, d11 = (6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1,
+                                  -6 * s**2 + 6 * s, 3 * s**2 - 2 * s)
+            q = [h00 * a + h10 * h * va + h01 * b + h11 * h * vb
+                 for a, va, b, vb in zip(q0, v0, q1, v1)]
+            qd = [(d00 * a + d10 * h * va + d01 * b + d11 * h * vb) / h
+                  for a, va, b, vb in zip(q0, v0, q1, v1)]
+            return q, qd, False
+    return list(knots[-1][1]), [0.0] * len(knots[-1][1]), True
 
 
 def _interpolate(trajectory, start, t: float) -> list[float]:
@@ -166,7 +292,10 @@ def main(argv) -> int:
     rclpy.init(args=[])
     node = rclpy.create_node(f"test_{argv[0]}")
     out = open(argv[-1], "w", buffering=1)
-    if argv[0] in ("controller", "dropping_controller"):
+    if argv[0] == "strict_controller":
+        strict_controller(node, argv[1], argv[2].split(","),
+                          [float(v) for v in argv[3].split(",")], float(argv[4]), out)
+    elif argv[0] in ("controller", "dropping_controller"):
         controller(node, argv[1], argv[2].split(","), [float(v) for v in argv[3].split(",")],
                    out, drops=argv[0] == "dropping_controller")
     elif argv[0] == "ik":

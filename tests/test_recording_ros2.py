@@ -35,10 +35,19 @@ def test_replay_on_ros2_records_the_reported_joint_states(er50, controller, tmp_
     readings = topics["/joint_states"]  # the stand-in's reports at 100 Hz during the stream
     assert len(readings) > len(commands) // 4
     reported = np.array([m.position for _, m in readings])
-    commanded_at = np.array([q[np.searchsorted([t for t, _ in commands], t).clip(0, len(q) - 1)]
-                             for t, _ in readings])
-    tracking = np.degrees(np.abs(reported - commanded_at).max())
-    assert tracking < 2.0  # the reports follow the commands (the stand-in lags ~0.3 deg)
+    # The reports follow the commanded path: each one on it (the stand-in interpolates between
+    # the samples: within half a sample's step of one), a delivery's time behind the pacing at
+    # most (the controller starts the trajectory when it arrives; on a loaded machine that is
+    # tens of ms after the first command was logged, so a reading is compared with the path,
+    # not with the same instant).
+    gaps = np.abs(reported[:, None, :] - q[None, :, :]).max(axis=2)
+    nearest = gaps.argmin(axis=1)
+    off = gaps[np.arange(len(reported)), nearest]
+    half_step = np.abs(np.diff(q, axis=0)).max() / 2  # between two samples, at most this far
+    assert np.degrees(off.max() - half_step) < 0.05
+    command_t = np.array([t for t, _ in commands])[nearest]
+    lag_s = (np.array([t for t, _ in readings]) - command_t) * 1e-9
+    assert lag_s.max() < 0.5
     assert np.all(np.diff([t for t, _ in readings]) >= 0)
     # Logged when they arrived, after the controller stamped them (the header keeps its stamp).
     assert all(t > stamp_ns(m.header.stamp) for t, m in readings)

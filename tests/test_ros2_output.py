@@ -1,13 +1,15 @@
 """The ros2 output against a real ROS 2 graph: a stand-in controller and independent recorders.
 
 Nothing is mocked: the output under test starts its rclpy node in the ROS 2
-venv; ``tests/ros2_peers.py`` runs the stand-in joint_trajectory_controller
-(JointTrajectory in, /joint_states out at 100 Hz, the empty trajectory stops
-it) and the recorders, each in a process of its own, on this session's domain.
+venv; ``tests/ros2_peers.py`` runs the stand-in joint_trajectory_controllers
+(JointTrajectory in, /joint_states out at 100 Hz: a lenient one, and a strict one
+with the released controller's validation, which rejects the empty trajectory)
+and the recorders, each in a process of its own, on this session's domain.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -21,6 +23,7 @@ from outputs_helpers import quintic_move
 from ros2_fixtures import PEERS, session_domain, start_controller, start_recorder
 
 from errors import OutputError
+from motion.stopping import StopKind, deceleration
 from outputs import OutputState, StreamStatus, make_output
 from outputs.ros2.environment import node_environment, ros2_python
 from outputs.ros2.output import DISCOVERY_TIMEOUT_S, START_TOLERANCE_RAD
@@ -149,8 +152,24 @@ def test_no_joint_states_is_a_clear_error_not_a_hang_and_the_domain_is_honoured(
         lock.close()
 
 
-def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, sent, output,
-                                                             ros2_domain, tmp_path):
+def _a_stop(message: dict) -> list[dict]:
+    """A stop the released controller accepts: points at strictly increasing times, the last
+    at rest."""
+    points = message["points"]
+    assert points, "an empty trajectory (the released controller rejects it)"
+    times = [p["t"] for p in points]
+    assert all(b > a for a, b in zip(times, times[1:]))
+    assert all(v == 0.0 for v in points[-1]["qd"])
+    return points
+
+
+@pytest.mark.parametrize("kind", [StopKind.PAUSE, StopKind.STOP])
+def test_a_stop_decelerates_along_the_path_and_the_strict_controller_comes_to_rest(
+        er50, strict_controller, sent, output, ros2_domain, tmp_path, kind):
+    """The stop is the node's stopping segment, accepted by a controller as strict as the
+    released one; the robot reported by /joint_states decelerates within the joints' limits
+    and is at rest within the segment's planned time + 0.2 s."""
+    controller = strict_controller
     states = start_recorder(tmp_path, "joint_states", "/joint_states")
     try:
         output.open()
@@ -164,7 +183,7 @@ def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, s
         def stop_later():
             moving.wait()
             stopped_at["t"] = time.monotonic()
-            output.stop()
+            output.stop(kind)
 
         stopper = threading.Thread(target=stop_later)
         stopper.start()
@@ -173,10 +192,14 @@ def test_stop_sends_the_empty_trajectory_and_the_robot_holds(er50, controller, s
         stopper.join()
         assert result.status is StreamStatus.STOPPED, result.message
         received = controller.wait_for(2)
-        assert [len(m["points"]) for m in received] == [len(trajectory), 0]
-        assert [len(m["points"]) for m in sent.wait_for(2)] == [len(trajectory), 0]
-        empty_at = received[1]["received_mono"]
-        assert empty_at - stopped_at["t"] <= PERIOD_S  # the stop reached it within one period
+        assert [m["accepted"] for m in received] == [True, True], received[-1]["reason"]
+        assert len(received[0]["points"]) == len(trajectory)
+        stop = _a_stop(received[1])
+        assert len(stop) > 1 and result.stop is not None  # from mid-motion: a deceleration
+        assert result.stop.kind is kind and result.stop.duration_s == pytest.approx(
+            stop[-1]["t"], abs=1e-9)
+        assert received[1]["received_mono"] - stopped_at["t"] <= 0.1
+        _decelerates_to_rest(states, received[1], deceleration(er50, kind))
         held = _holds_after(states, received[1])
         # The output holds where the controller reports the robot, and moves on from there.
         np.testing.assert_allclose(result.last_q, held, rtol=0, atol=1e-12)
@@ -213,12 +236,14 @@ def test_the_controller_killed_mid_motion_fails_within_2s_only_the_stop_is_sent_
         assert ended - killed_at["t"] <= 2.0
         assert result.samples_sent < len(trajectory)
         assert output.status().state is OutputState.FAULT
-        # Once, the empty trajectory (a stop, were only the reports lost); nothing more after
-        # the failure, a stop included.
-        assert [len(m["points"]) for m in sent.wait_for(2)] == [len(trajectory), 0]
+        # Once, a stop (were only the reports lost); nothing more after the failure, a stop
+        # included.
+        messages = sent.wait_for(2)
+        assert len(messages) == 2 and len(messages[0]["points"]) == len(trajectory)
+        _a_stop(messages[1])
         output.stop()
         time.sleep(0.3)
-        assert [len(m["points"]) for m in sent.messages()] == [len(trajectory), 0]
+        assert len(sent.messages()) == 2
         held = output.measured_q()
     finally:
         if peer.process.poll() is None:
@@ -313,10 +338,69 @@ def _long_move(model, start):
     return quintic_move(model, start, goal, rate_hz=1000.0, speed_fraction=0.02)
 
 
+def _decelerates_to_rest(states, stop: dict, decel) -> None:
+    """What the robot did after the stopping segment ``stop`` arrived (the controller's
+    /joint_states, by their stamps): no joint beyond its deceleration limit (a share over it
+    allowed for the controller's spline between 10 ms points, from its state at arrival),
+    and at rest within the segment's planned time + 0.2 s."""
+    points = stop["points"]
+    arrived = stop["received_stamp_ns"]
+    reports = states.wait_for(int((points[-1]["t"] + 0.5) / PERIOD_S), timeout_s=10,
+                              where=lambda m: arrived - 0.05e9 <= m["stamp_ns"])
+    q = np.array([m["position"] for m in reports])
+    stamps = np.array([m["stamp_ns"] for m in reports]) * 1e-9
+    periods = np.diff(stamps)
+    steady = (periods > 0.5 * PERIOD_S) & (periods < 1.5 * PERIOD_S)  # timer jitter aside
+    velocity = np.diff(q, axis=0) / periods[:, None]
+    accel = np.diff(velocity, axis=0) / periods[1:, None]
+    both = steady[1:] & steady[:-1]
+    share = np.where(both[:, None], np.abs(accel) / decel, 0.0)
+    worst = float(share.max())
+    k = int(np.unravel_index(np.argmax(share), share.shape)[0])
+    assert worst <= 1.25, (f"{worst:.2f}x the deceleration limit at "
+                           f"{stamps[k + 1] - arrived * 1e-9:+.3f} s from the stop's arrival")
+    at_rest = q[stamps > arrived * 1e-9 + points[-1]["t"] + 0.2]
+    assert len(at_rest) > 5 and np.ptp(at_rest, axis=0).max() <= 1e-9
+
+
+def test_ctrl_c_during_a_replay_stops_the_strict_controller_along_the_path(
+        er50, strict_controller, ros2_domain, tmp_path):
+    """Seen: SIGINT 3 s into a replay on ros2 and the arm went on to the path's end (the empty
+    trajectory a real controller rejects). Now the controller decelerates and rests."""
+    from test_outputs_cli import PROJECT, short_seam
+
+    states = start_recorder(tmp_path, "joint_states", "/joint_states")
+    process = subprocess.Popen(
+        [sys.executable, "main.py", "replay", str(short_seam(tmp_path)), "--speed", "60",
+         "--json", "--output", "ros2"], cwd=PROJECT, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+    try:
+        first = strict_controller.wait_for(1, timeout_s=60)
+        assert first and first[0]["accepted"], first
+        duration = first[0]["points"][-1]["t"]
+        time.sleep(min(1.0, duration / 2))  # mid-motion (the replay takes about 3 s)
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=60)
+        summary = json.loads(out)
+        assert summary["execution"]["status"] == "stopped", err
+        received = strict_controller.wait_for(2, timeout_s=5)
+        assert [m["accepted"] for m in received] == [True, True], received[-1]["reason"]
+        _a_stop(received[1])  # (a MoveL this slow may hold at once: within the limits)
+        assert summary["execution"]["stop"]["kind"] == "stop"
+        _decelerates_to_rest(states, received[1], deceleration(er50, StopKind.STOP))
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+        states.stop()
+
+
 def _holds_after(states, stop: dict) -> list:
-    """Every state the controller stamped after the empty trajectory ``stop`` arrived holds
+    """Every state the controller stamped once the stopping segment ``stop`` ran out holds
     (stamps, not arrival at the recorder: a loaded recorder may lag, never reorder)."""
-    after_stop = stop["received_stamp_ns"]
+    points = stop["points"]
+    after_stop = stop["received_stamp_ns"] + int((points[-1]["t"] if points else 0.0) * 1e9 +
+                                                 2 * PERIOD_S * 1e9)
     later = [m["position"] for m in states.wait_for(
         20, timeout_s=10, where=lambda m: m["stamp_ns"] > after_stop)]
     assert len(later) >= 20, f"only {len(later)} states stamped after the stop in 10 s"
@@ -352,7 +436,8 @@ def test_a_stop_from_a_signal_handler_during_the_hand_over_stops_the_controller(
     assert result.status is StreamStatus.STOPPED, result.message
     assert result.samples_sent <= 1  # the stop came during the hand-over (the first sample)
     received = controller.wait_for(2)
-    assert [len(m["points"]) for m in received] == [len(trajectory), 0]
+    assert len(received) == 2 and len(received[0]["points"]) == len(trajectory)
+    _a_stop(received[1])
 
 
 def test_an_error_in_the_sample_callback_stops_the_controller(er50, controller, output):
@@ -367,7 +452,8 @@ def test_an_error_in_the_sample_callback_stops_the_controller(er50, controller, 
     with pytest.raises(RuntimeError, match="callback failed"):
         output.stream(trajectory, on_sample=fail)
     received = controller.wait_for(2)
-    assert [len(m["points"]) for m in received] == [len(trajectory), 0]
+    assert len(received) == 2 and len(received[0]["points"]) == len(trajectory)
+    _a_stop(received[1])
 
 
 CONTROLLING = """
@@ -390,9 +476,10 @@ output.stream(trajectory, on_sample=moving)
 
 
 def test_the_controlling_process_killed_mid_motion_stops_the_controller(
-        er50, controller, ros2_domain, tmp_path):
+        er50, strict_controller, ros2_domain, tmp_path):
     """kill -9 of the process that streams: its node sees the end of its input and publishes
-    the empty trajectory; the controller stops and holds."""
+    the stopping segment itself; the strict controller accepts it, stops and holds."""
+    controller = strict_controller
     from outputs.ros2.environment import PROJECT_DIR
 
     states = start_recorder(tmp_path, "joint_states", "/joint_states")
@@ -405,7 +492,9 @@ def test_the_controlling_process_killed_mid_motion_stops_the_controller(
         os.kill(process.pid, signal.SIGKILL)
         process.wait()
         received = controller.wait_for(2, timeout_s=5.0)
-        assert [len(m["points"]) for m in received][1:] == [0], "no stop reached the controller"
+        assert len(received) == 2, "no stop reached the controller"
+        assert received[1]["accepted"], received[1]["reason"]
+        assert len(_a_stop(received[1])) > 1  # from mid-motion: a deceleration
         _holds_after(states, received[1])
     finally:
         if process.poll() is None:

@@ -5,10 +5,14 @@ publishes the trajectories it is given on ``/NAME/joint_trajectory``
 (``trajectory_msgs/JointTrajectory``) and forwards every ``/joint_states``
 message it receives; ``--mode state --topic T`` publishes the samples it is
 given as ``sensor_msgs/JointState`` on ``T``. Frames: :mod:`outputs.ros2.protocol`.
-Only this process imports rclpy; it ends at the end of its input or on SIGTERM,
-and then, if a trajectory it published is still running (the controlling
-process was killed, or ended without a stop), publishes the empty trajectory
-first: the controller stops and holds.
+Only this process imports rclpy. It keeps the trajectory it last published, so
+that a stop is computed here (:mod:`motion.stopping`, numpy only): the stopping
+segment, a deceleration along the same path to rest within the joints' limits
+(``--pause-decel``, ``--stop-decel``) ending at zero velocity, replaces the running
+trajectory on arrival, as a joint_trajectory_controller takes a new one (an empty
+trajectory it would reject). It ends at the end of its input or on SIGTERM, and
+then, if a trajectory it published is still running (the controlling process was
+killed, or ended without a stop), stops it first.
 """
 
 from __future__ import annotations
@@ -28,7 +32,8 @@ TRAJECTORY_DEPTH = 10
 # Reliable, keep last: a subscriber more than this many samples behind (4 s at 250 Hz) loses some.
 STATE_DEPTH = 1000
 JOINT_STATES_DEPTH = 100
-LAST_STOP_ACK_S = 1.0  # at the end: the empty trajectory acknowledged by the controller
+LAST_STOP_ACK_S = 1.0  # at the end: the stop acknowledged by the controller
+HOLD_AFTER_S = 0.01  # a one-point hold: its time from start [s]
 
 
 class _Terminated(Exception):
@@ -57,8 +62,13 @@ def main(argv) -> int:
     parser.add_argument("--controller", default="joint_trajectory_controller")
     parser.add_argument("--topic", default="/joint_states")
     parser.add_argument("--joints", required=True)
+    parser.add_argument("--pause-decel", help="rad/s^2 a joint, comma-separated")
+    parser.add_argument("--stop-decel", help="rad/s^2 a joint, comma-separated")
     args = parser.parse_args(argv)
     names = args.joints.split(",")
+    decel = {kind: None if text is None else [float(v) for v in text.split(",")]
+             for kind, text in (("pause", args.pause_decel), ("stop", args.stop_decel))}
+    reported = {"q": None, "stamp": 0.0}  # the latest /joint_states (our order), its stamp
     out = _Out()
     try:
         import rclpy
@@ -78,7 +88,8 @@ def main(argv) -> int:
                 JointTrajectory, f"/{args.controller}/joint_trajectory",
                 QoSProfile(depth=TRAJECTORY_DEPTH, reliability=reliable))
             _forward_joint_states(node, names, out, JointState,
-                                  QoSProfile(depth=JOINT_STATES_DEPTH, reliability=reliable))
+                                  QoSProfile(depth=JOINT_STATES_DEPTH, reliability=reliable),
+                                  reported)
         else:
             publisher = node.create_publisher(
                 JointState, args.topic, QoSProfile(depth=STATE_DEPTH, reliability=reliable))
@@ -90,10 +101,66 @@ def main(argv) -> int:
         return 1
     from importlib.metadata import version
 
+    import numpy as np
+
     out.send(p.READY, version("ros-rclpy").encode())
     n = len(names)
     published = dropped = 0
-    running_until = 0.0  # time.monotonic(): the end of the last trajectory published
+    # The trajectory last published: (monotonic time, times, q, qd, the time on the plan
+    # the parent sent of each point: a stopping segment's lie on the plan it slows)
+    running = None
+
+    def publish(times, q, qd, plan_times=None, stamp=None) -> float:
+        nonlocal published, running
+        message = _trajectory(times, q, qd, names, JointTrajectory, JointTrajectoryPoint)
+        if stamp is not None:
+            message.header.stamp = stamp.to_msg()
+        publisher.publish(message)
+        published += 1
+        now = time.monotonic()
+        running = (now, times, q, qd, times if plan_times is None else plan_times)
+        return now
+
+    def stop(kind: str) -> None:
+        """The stopping segment of the running trajectory, or a hold where it is reported."""
+        from motion.stopping import rest_index, stopping_samples
+
+        nonlocal running
+        now = time.monotonic()
+        if running is not None and now < running[0] + running[1][-1]:
+            t0, times, q, qd, plan_times = running
+            plan = _Plan(times, q, qd)
+            # Stamped STOP_LEAD_S ahead (its delivery): the controller splines from its state
+            # at arrival to the first point at its absolute time, which lies on the plan
+            # where the robot will be then, whenever it arrives.
+            stamp = node.get_clock().now() + Duration(seconds=STOP_LEAD_S)
+            at_s = _robot_at(plan, now - t0 + STOP_LEAD_S, reported,
+                             stamp.nanoseconds * 1e-9)
+            index = rest_index(plan, at_s)
+            period = float(times[1] - times[0]) if len(times) > 1 else 0.0
+            samples = list(stopping_samples(plan, index, decel[kind],
+                                            after=(at_s - period, at_s)))
+            if samples:
+                on_plan = np.interp([s.path_time_s for s in samples], times, plan_times)
+                at = publish(period * np.arange(1, len(samples) + 1),
+                             np.array([s.q for s in samples]),
+                             np.array([s.qd for s in samples]), on_plan, stamp)
+                out.send(p.STOPPED, p.doubles(at, period * len(samples), on_plan[-1],
+                                              len(samples)))
+                return  # it runs: a stop during a pause's segment slows that one quicker
+            # Slow enough to hold at once (within the limits): where the plan has it then.
+            from motion.trajectory import JointPath
+
+            held = JointPath(times, q, qd).at(np.array([at_s]))
+            at = publish(np.array([HOLD_AFTER_S]), held, np.zeros((1, n)), stamp=stamp)
+            running = None
+            out.send(p.STOPPED, p.doubles(at, 0.0, float(np.interp(at_s, times, plan_times)), 0))
+            return
+        at, held = now, reported["q"]
+        if held is not None:
+            at = publish(np.array([HOLD_AFTER_S]), np.array([held]), np.zeros((1, n)))
+        running = None  # held: nothing runs that a next stop would slow
+        out.send(p.STOPPED, p.doubles(at, 0.0, math.nan, 0))
     reader = p.FrameReader()
     fd = sys.stdin.fileno()
     try:
@@ -121,20 +188,9 @@ def main(argv) -> int:
                     publisher.publish(message)
                     published += 1
                 elif kind == p.TRAJECTORY:
-                    message = _trajectory(payload, names, JointTrajectory, JointTrajectoryPoint)
-                    publisher.publish(message)
-                    published += 1
-                    last = message.points[-1].time_from_start if message.points else None
-                    running_until = 0.0 if last is None else \
-                        time.monotonic() + last.sec + last.nanosec * 1e-9
-                    out.send(p.PUBLISHED, p.doubles(time.monotonic()))
-                elif kind == p.EMPTY:
-                    message = JointTrajectory()
-                    message.joint_names = names
-                    publisher.publish(message)
-                    published += 1
-                    running_until = 0.0
-                    out.send(p.PUBLISHED, p.doubles(time.monotonic()))
+                    out.send(p.PUBLISHED, p.doubles(publish(*_points(payload, n))))
+                elif kind == p.STOP:
+                    stop(payload.decode())
                 elif kind == p.QUERY:
                     sources = node.count_publishers("/joint_states") \
                         if args.mode == "controller" else 0
@@ -144,18 +200,21 @@ def main(argv) -> int:
         pass  # killed, or the controlling process gone (its pipes broken)
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the stop below is not cut short
-        if args.mode == "controller" and time.monotonic() < running_until:
-            message = JointTrajectory()
-            message.joint_names = names
-            publisher.publish(message)
+        if args.mode == "controller" and running is not None and \
+                time.monotonic() < running[0] + running[1][-1]:
+            try:
+                stop("stop")
+            except OSError:
+                pass  # the parent gone: the stop is published all the same
             publisher.wait_for_all_acked(Duration(seconds=LAST_STOP_ACK_S))
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
 
-def _forward_joint_states(node, names, out, JointState, qos) -> None:
-    """Every /joint_states message naming all our joints, in our order, to the controller."""
+def _forward_joint_states(node, names, out, JointState, qos, reported) -> None:
+    """Every /joint_states message naming all our joints, in our order, to the controller
+    (and the latest one's joints in ``reported["q"]``)."""
     n = len(names)
     nan = [math.nan] * n
 
@@ -172,25 +231,69 @@ def _forward_joint_states(node, names, out, JointState, qos) -> None:
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
         q = [position[i] for i in order]
         qd = [velocity[i] for i in order] if len(velocity) == len(message.name) else nan
+        reported["q"], reported["stamp"] = q, stamp
         out.send(p.JOINTS, p.doubles(stamp, now, *q, *qd))
 
     node.create_subscription(JointState, "/joint_states", received, qos)
 
 
-def _trajectory(payload: bytes, names, JointTrajectory, JointTrajectoryPoint):
+# Where the controller is on a trajectory is looked for this far around where this node's
+# clock puts it [s] (the controller started it on arrival, the hand-over's time later).
+SEARCH_S = 1.0
+# A stop's stamp is this far ahead of its publication: more than its delivery takes [s].
+STOP_LEAD_S = 0.02
+
+
+def _robot_at(plan, guess_s: float, reported: dict, when_s: float) -> float:
+    """Where on the plan's time axis the robot will be at ROS time ``when_s`` [s]: the plan's
+    point nearest the latest /joint_states report (near the clock's guess), moved on by the
+    time from the report's stamp."""
+    import numpy as np
+
+    q = reported["q"]
+    times = np.asarray(plan.times, dtype=float)
+    if q is None or len(times) < 3 or not 0.0 <= when_s - reported["stamp"] < SEARCH_S:
+        return guess_s  # no report, or not stamped on this clock: the clock's guess
+    period = float(times[1] - times[0])
+    guess = int(np.searchsorted(times, guess_s))
+    span = int(SEARCH_S / period)
+    low, high = max(guess - span, 0), min(guess + span + 1, len(times))
+    q = np.asarray(q, dtype=float)
+    k = low + int(np.argmin(np.abs(plan.q[low:high] - q).max(axis=1)))
+    velocity = np.asarray(plan.qd[k], dtype=float)
+    speed = float(velocity @ velocity)
+    # between the samples: along the plan's velocity there (at rest: the sample itself)
+    offset = 0.0 if speed < 1e-12 else float((q - plan.q[k]) @ velocity) / speed
+    at = float(times[k]) + min(max(offset, -period), period)
+    at += when_s - reported["stamp"]
+    return min(max(at, float(times[1])), float(times[-2]))
+
+
+class _Plan:
+    """A published trajectory as :mod:`motion.stopping` reads one."""
+
+    def __init__(self, times, q, qd):
+        self.times, self.q, self.qd, self.tcp = times, q, qd, None
+
+
+def _points(payload: bytes, n: int):
+    """A ``P`` frame's (times, q, qd) as arrays."""
+    import numpy as np
+
     (m,) = struct.unpack_from("<I", payload)
-    values = p.unpack_doubles(payload, 4)
-    n = len(names)
-    times = values[:m]
-    positions = values[m:m + m * n]
-    velocities = values[m + m * n:m + 2 * m * n]
+    values = np.frombuffer(payload, "<f8", offset=4)
+    return (values[:m].copy(), values[m:m + m * n].reshape(m, n).copy(),
+            values[m + m * n:m + 2 * m * n].reshape(m, n).copy())
+
+
+def _trajectory(times, q, qd, names, JointTrajectory, JointTrajectoryPoint):
     message = JointTrajectory()
     message.joint_names = names  # header.stamp zero: the controller starts it on arrival
     points = []
-    for k in range(m):
+    for k in range(len(times)):
         point = JointTrajectoryPoint()
-        point.positions = list(positions[k * n:(k + 1) * n])
-        point.velocities = list(velocities[k * n:(k + 1) * n])
+        point.positions = [float(v) for v in q[k]]
+        point.velocities = [float(v) for v in qd[k]]
         seconds = math.floor(times[k])
         point.time_from_start.sec = int(seconds)
         point.time_from_start.nanosec = min(int(round((times[k] - seconds) * 1e9)), 999_999_999)

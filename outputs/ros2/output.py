@@ -23,16 +23,22 @@ followed from ``/joint_states``:
 * the tracking error is the largest ``|reported - commanded|`` over the
   reports received during the stream, the command interpolated at each
   report's arrival on the publication's clock;
-* stop publishes the empty trajectory (the controller's documented stop: it
-  holds where it is); the held position is then the one reported. Every stream
-  that handed a trajectory over and does not complete (stopped, even during the
-  hand-over; failed; an error in a callback) publishes it once at its end, and
-  the node publishes it when its input ends or it gets SIGTERM while a
-  trajectory it published still runs (the controlling process killed);
+* a pause or a stop is the node's: it keeps the trajectory it published and
+  publishes its stopping segment (:mod:`motion.stopping`: the same path slowed
+  to rest within the joints' deceleration limits, ending at zero velocity),
+  which the controller takes as a new trajectory replacing the running one
+  (a real joint_trajectory_controller rejects the empty trajectory). The output
+  then waits for ``/joint_states`` to show the robot at rest, at the latest
+  :data:`REST_CONFIRM_S` after the segment's planned end, else the stream fails;
+  the held position is the one reported. Every stream that handed a trajectory
+  over and does not complete (stopped, even during the hand-over; failed; an
+  error in a callback) stops it so, and the node does when its input ends or it
+  gets SIGTERM while a trajectory it published still runs (the controlling
+  process killed);
 * no report for :data:`LOST_AFTER_S` while streaming (the controller or its
-  process gone) fails the stream, only the empty trajectory is published after
-  it (a stop, should only the reports have been lost), and the next command
-  starts a new node that waits for ``/joint_states`` again.
+  process gone) fails the stream, a stop is published after it (should only the
+  reports have been lost), and the next command starts a new node that waits for
+  ``/joint_states`` again.
 
 Collisions are checked on the whole trajectory before anything is sent (a
 jog's ``check_ahead`` does not apply: the controller receives it all at once).
@@ -60,6 +66,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError, OutputError
+from motion.stopping import StopKind, StopReport, deceleration, rest_index, tcp_distance
 from outputs.base import Output, OutputState, StreamStatus
 from outputs.node_process import end_node
 from outputs.pybullet.checks import PYBULLET_CHECKS
@@ -83,16 +90,19 @@ SUBSCRIBER_WAIT_S = 2.0  # the controller's subscription to be matched (DDS disc
 STATE_SUBSCRIBER_WAIT_S = 1.0  # state mode: a subscriber already there, matched before sending
 LOST_AFTER_S = 0.5  # streaming with no /joint_states for this long: the controller is gone
 START_TOLERANCE_RAD = 1e-3  # a trajectory starts where /joint_states says the robot is
-STOP_SETTLE_S = 0.05  # after a stop, the report the held position is read from
 QUERY_TIMEOUT_S = 2.0
 # The node builds a trajectory's message in Python (~25 us a point measured): its answer is
 # waited for QUERY_TIMEOUT_S plus this much per point (4x the measured cost).
 PUBLISH_S_PER_POINT = 1e-4
-EMPTY_WRITE_TIMEOUT_S = 1.0
+STOP_WRITE_TIMEOUT_S = 1.0
+# After a stop: the reports show the robot at rest (two in a row this close) at the latest
+# this long after the stopping segment's planned end [s].
+REST_CONFIRM_S = 0.5
+REST_TOLERANCE_RAD = 1e-4
 # After a completed stream the reports must reach the last point (a controller that silently
 # dropped the trajectory, e.g. for a tolerance or a joint name of its own, has not moved).
 ARRIVAL_TOLERANCE_RAD = 5e-3
-ARRIVAL_TIMEOUT_S = 1.0  # the stop's empty trajectory: the pipe's lock, bounded
+ARRIVAL_TIMEOUT_S = 1.0  # the reports to reach the last point after the end
 LATE_PERIODS = 2.0  # state mode: a sample this many periods past its send time is dropped
 MIN_LATE_S = 0.05
 DEFAULT_PERIOD_S = 0.01
@@ -153,13 +163,14 @@ class Ros2Output(Output):
         self._active: tuple[float, np.ndarray, np.ndarray] | None = None  # (t0, times, q)
         self._active_until = 0.0
         # A stop racing the trajectory's publication: stop() marks it, and whichever of the
-        # two holds _send_lock after the other sends the empty trajectory, exactly once.
+        # two holds _send_lock after the other sends the stop, exactly once (a pause's once,
+        # and a stop after it once more: the quicker deceleration).
         self._send_lock = threading.Lock()
         self._halt_requested = False
         # Controller mode, this stream: a trajectory was (or is being) handed to the node, and
-        # the empty trajectory went out after it. Unless the stream completes, it must.
+        # the kind of stop that went out after it. Unless the stream completes, one must.
         self._handed_over = False
-        self._empty_sent = False
+        self._stop_sent: StopKind | None = None
         self._stream_error: float | None = None
         self._dropped_reported = 0
 
@@ -252,9 +263,9 @@ class Ros2Output(Output):
             silent = time.monotonic() - max(last, self._active[0])
             if silent > LOST_AFTER_S:
                 self._lost_reason = (f"no /joint_states for {silent:.2f} s while the "
-                                     f"trajectory ran (the controller is gone?); only the "
-                                     "empty trajectory was sent after it (a stop, should the "
-                                     "controller still be there)")
+                                     f"trajectory ran (the controller is gone?); only a stop "
+                                     "was sent after it (should the controller still be "
+                                     "there)")
         return self._lost_reason
 
     def _deliver_sample(self, time_s, q, qd, first) -> None:
@@ -286,16 +297,21 @@ class Ros2Output(Output):
             return
         self._halt_requested = True
         if not self._send_lock.acquire(blocking=False):
-            return  # the trajectory is being sent: its sender sends the empty one after it
+            return  # the trajectory is being sent: its sender sends the stop after it
         try:
-            if not self._empty_sent and time.monotonic() < self._active_until:
-                # The controller stops and holds. If the pipe is busy (a signal handler on
+            kind = self._stop_kind or StopKind.STOP
+            if self._stop_needed(kind) and time.monotonic() < self._active_until:
+                # The node stops it along its path. If the pipe is busy (a signal handler on
                 # the streaming thread, in the middle of a frame), the stream sends it.
-                if self._write_nowait(p.frame(p.EMPTY)):
-                    self._empty_sent = True
-                    self._active_until = 0.0
+                if self._write_nowait(p.frame(p.STOP, kind.value.encode())):
+                    self._stop_sent = kind
         finally:
             self._send_lock.release()
+
+    def _stop_needed(self, kind: StopKind) -> bool:
+        """No stop sent yet, or a pause's whose deceleration a stop makes quicker."""
+        return self._stop_sent is None or (kind is StopKind.STOP
+                                           and self._stop_sent is StopKind.PAUSE)
 
     def _stream_note(self) -> str | None:
         if self.mode is not Ros2Mode.STATE or self._lost_reason is not None:
@@ -332,7 +348,7 @@ class Ros2Output(Output):
                     self._pending = trajectory
                     self._stream_error = None
                     self._halt_requested = False  # a stop from here on is this stream's
-                    self._handed_over = self._empty_sent = False
+                    self._handed_over, self._stop_sent = False, None
                     mine = True
         result = None
         try:
@@ -344,14 +360,14 @@ class Ros2Output(Output):
                 ends_at = None if active is None else active[0] + float(active[1][-1])
                 if published and (result is None or result.status
                                   is not StreamStatus.COMPLETED):
-                    self._stop_controller()
+                    self._stop_controller(self._stop_kind or StopKind.STOP)
                 self._pending = None
                 self._active = None
                 self._handed_over = False
                 with self._send_lock:
                     self._active_until = 0.0
         if mine and result.status is StreamStatus.STOPPED and published:
-            result = self._held_after_stop(result)
+            result = self._held_after_stop(result, trajectory, active)
         elif mine and result.status is StreamStatus.COMPLETED and published:
             result = self._arrived(trajectory, result, ends_at)
         return result
@@ -384,28 +400,29 @@ class Ros2Output(Output):
                    f"{np.degrees(goal).round(3).tolist()} deg: /joint_states reports {at} "
                    f"{ARRIVAL_TIMEOUT_S:g} s after the end ({np.degrees(gap):.3f} deg apart; at "
                    f"most {np.degrees(ARRIVAL_TOLERANCE_RAD):.3f} deg). Did it drop the "
-                   "trajectory (its tolerances, its joint names)? The empty trajectory was sent.")
-        self._empty_sent = False
-        self._stop_controller()
+                   "trajectory (its tolerances, its joint names)? A stop was sent.")
+        self._stop_sent = None
+        self._stop_controller(StopKind.STOP)
         with self._lock:
             self._set(OutputState.FAULT, message)
         return dataclasses.replace(result, status=StreamStatus.FAILED, message=message,
                                    last_q=None if reported is None else reported[2].copy())
 
-    def _stop_controller(self) -> None:
-        """The empty trajectory, once, after a published one that did not complete (stopped,
-        failed, lost, an error): the controller stops and holds; harmless if it is gone."""
-        if self._empty_sent:
+    def _stop_controller(self, kind: StopKind) -> None:
+        """The stop, once, after a published trajectory that did not complete (stopped,
+        failed, lost, an error): the node decelerates it along its path to rest; harmless if
+        the controller is gone."""
+        if not self._stop_needed(kind):
             return
         node = self._node
         if node is None or node.poll() is not None:
             return
-        if not self._write_lock.acquire(timeout=EMPTY_WRITE_TIMEOUT_S):
+        if not self._write_lock.acquire(timeout=STOP_WRITE_TIMEOUT_S):
             return
         try:
             self._writer = threading.get_ident()
-            p.write_all(node.stdin.fileno(), p.frame(p.EMPTY))
-            self._empty_sent = True
+            p.write_all(node.stdin.fileno(), p.frame(p.STOP, kind.value.encode()))
+            self._stop_sent = kind
         except (OSError, ValueError):
             pass
         finally:
@@ -436,20 +453,70 @@ class Ros2Output(Output):
             self.gate.start_at(first, 0.0 if last_time is None else last_time)
         return None
 
-    def _held_after_stop(self, result):
-        """After a stop the controller holds where it was: the gate holds the reported joints."""
-        count = self._report_count
+    def _held_after_stop(self, result, trajectory, active):
+        """After a stop: the node's stopping segment runs out, the reports show the robot at
+        rest (else the stream fails), and the gate holds the reported joints."""
         try:
-            self._wait_report(STOP_SETTLE_S, since=count)
-        except OutputError:
-            pass
-        reported = self.reported()
+            at, duration, rest_s, samples = p.unpack_doubles(
+                self._last_answer(p.STOPPED, QUERY_TIMEOUT_S))
+        except OutputError as exc:
+            return self._not_at_rest(result, f"the ROS 2 node did not publish the stop ({exc})")
+        reported = self._at_rest(at + duration + REST_CONFIRM_S, after=at + duration)
         if reported is None:
-            return result
+            last = self.reported()
+            return self._not_at_rest(result, (
+                f"/joint_states does not show the robot at rest {REST_CONFIRM_S:g} s after the "
+                f"stop's planned end (last report "
+                f"{'none' if last is None else np.degrees(last[2]).round(3).tolist()} deg)"))
         with self._lock:
             if self.gate.last_q is not None:
                 self.gate.start_at(reported[2], self.gate.last_time)
-        return dataclasses.replace(result, last_q=reported[2].copy())
+        stop = None
+        if active is not None and not np.isnan(rest_s):  # (NaN: held, nothing was running)
+            offset = float(trajectory.times[0])
+            stop = StopReport(self._stop_kind or StopKind.STOP, duration,
+                              tcp_distance(trajectory, offset + max(at - active[0], 0.0),
+                                           offset + rest_s),
+                              int(samples), rest_index(trajectory, offset + rest_s),
+                              offset + rest_s)
+        return dataclasses.replace(result, last_q=reported[2].copy(), stop=stop)
+
+    def _at_rest(self, deadline: float, after: float):
+        """The first report after ``after`` [s, monotonic] that follows one within
+        REST_TOLERANCE_RAD of it, by ``deadline`` (None: the robot still moves)."""
+        previous = None
+        while True:
+            count = self._report_count
+            reported = self.reported()
+            if reported is not None and reported[1] >= after:
+                if previous is not None and previous is not reported and np.abs(
+                        reported[2] - previous[2]).max() <= REST_TOLERANCE_RAD:
+                    return reported
+                previous = reported
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            try:
+                self._wait_report(min(remaining, max(after - time.monotonic(), 0.05)),
+                                  since=count)
+            except OutputError:
+                if self._lost_reason is not None:
+                    return None
+
+    def _not_at_rest(self, result, reason: str):
+        message = f"Stopped, but {reason}: the controller may still be moving."
+        with self._lock:
+            self._set(OutputState.FAULT, message)
+        return dataclasses.replace(result, status=StreamStatus.FAILED, message=message)
+
+    def _last_answer(self, kind: bytes, timeout_s: float) -> bytes:
+        """The latest of the node's answers of ``kind`` (a pause's stop, then a stop's)."""
+        answer = self._answer(kind, timeout_s)
+        with self._cond:
+            queued = self._answers.get(kind) or []
+            if queued:
+                answer, queued[:] = queued[-1], []
+        return answer
 
     def _publish_trajectory(self, trajectory) -> None:
         times = np.asarray(trajectory.times, dtype=float)
@@ -469,13 +536,15 @@ class Ros2Output(Output):
         with self._send_lock:
             if self._halt_requested:
                 return  # stopped before it left: nothing is sent, the stream sees the stop
-            self._active_until = float("inf")  # in flight: a stop now sends the empty one
+            self._active_until = float("inf")  # in flight: a stop now is sent after it
             self._handed_over = True  # from here on, a stream that does not complete stops it
+            with self._cond:
+                self._answers.pop(p.STOPPED, None)
             self._write(p.frame(p.TRAJECTORY, payload))
-            if self._halt_requested and not self._empty_sent:  # stop() left it to us
-                self._write(p.frame(p.EMPTY))
-                self._empty_sent = True
-                self._active_until = 0.0
+            kind = self._stop_kind or StopKind.STOP
+            if self._halt_requested and self._stop_needed(kind):  # stop() left it to us
+                self._write(p.frame(p.STOP, kind.value.encode()))
+                self._stop_sent = kind
         published_at = struct.unpack("<d", self._answer(p.PUBLISHED, timeout_s))[0]
         with self._cond:
             self._active = (published_at, times, q)
@@ -483,7 +552,7 @@ class Ros2Output(Output):
             if self._active_until:  # not stopped already
                 self._active_until = published_at + float(times[-1]) + 1.0
         if self._halt_requested:  # stopped while it was handed over (or from a signal handler
-            self._stop_controller()  # on this thread that could not write): once, now
+            self._stop_controller(self._stop_kind or StopKind.STOP)  # that could not write)
 
     def _query(self, timeout_s: float = QUERY_TIMEOUT_S) -> bytes:
         with self._cond:
@@ -544,6 +613,9 @@ class Ros2Output(Output):
     def _start_node(self) -> None:
         args = [str(ros2_python()), "-m", "outputs.ros2.node", "--mode", self.mode.value,
                 "--joints", ",".join(self.joint_names)]
+        for kind in StopKind:  # the node computes a stop itself, with the robot's limits
+            limits = deceleration(self.model, kind)
+            args.append(f"--{kind.value}-decel={','.join(repr(float(v)) for v in limits)}")
         args += (["--controller", self.controller] if self.mode is Ros2Mode.CONTROLLER
                  else ["--topic", self.topic])
         self._lost_reason = None
@@ -617,7 +689,7 @@ class Ros2Output(Output):
         q = np.array(values[2:2 + n])
         qd = np.array(values[2 + n:2 + 2 * n])
         active = self._active
-        if active is not None:
+        if active is not None and self._stop_sent is None:  # a stop leaves the plan's timing
             t0, times, commanded = active
             t = min(max(received - t0, 0.0), float(times[-1]))
             expected = np.array([np.interp(t, times, commanded[:, j]) for j in range(n)])

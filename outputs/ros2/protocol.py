@@ -6,7 +6,10 @@ controller to the node:
 
 * ``P`` publish a JointTrajectory: u32 point count m, then m times from start
   [s], m x n positions [rad], m x n velocities [rad/s]. Answered by ``A``.
-* ``E`` publish the empty JointTrajectory (the controller's stop).
+* ``T`` stop (text: ``pause`` or ``stop``): the node brings the trajectory it published
+  to rest along its path (:mod:`motion.stopping`, with the joints' deceleration limits it
+  was started with) by publishing the stopping segment, which replaces the running one;
+  at rest already, a one-point trajectory at the reported joints. Answered by ``D``.
 * ``S`` a state sample: deadline [s, time.monotonic], n positions, n
   velocities (NaN when none); published as JointState unless past its deadline.
 * ``H`` halt: drop the state samples queued before it.
@@ -16,7 +19,9 @@ controller to the node:
 From the node: ``R`` ready (text: the rclpy version), ``X`` an error (text),
 ``J`` a reported joint state (header stamp [s], receive time [s, monotonic],
 n positions, n velocities, NaN when absent, in the controller's joint order),
-``A`` the monotonic time a trajectory was published, ``C`` the counts
+``A`` the monotonic time a trajectory was published, ``D`` a stop published (its
+monotonic time, its duration [s], the time on the last ``P`` trajectory it rests at [s],
+NaN for a hold, its sample count), ``C`` the counts
 (little-endian i64: matched subscriptions of the node's publisher, messages
 published, samples dropped late, publishers of /joint_states discovered),
 ``I`` an IK request (its receive time [s, monotonic], text).
@@ -31,7 +36,8 @@ HEADER = struct.Struct("<cI")
 MAX_PAYLOAD_BYTES = 64 * 1024 * 1024  # a trajectory of ~650,000 ER50 points; never more
 
 TRAJECTORY = b"P"
-EMPTY = b"E"
+STOP = b"T"  # payload: StopKind's value ("pause" or "stop")
+STOPPED = b"D"
 SAMPLE = b"S"
 HALT = b"H"
 QUERY = b"Q"
