@@ -71,7 +71,7 @@ $(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 	$(PY) -c "import sysconfig, pathlib; pathlib.Path(sysconfig.get_paths()['purelib'], 'debian_dist_packages.pth').write_text('/usr/lib/python3/dist-packages\n')"
 	touch $@
 
-# Benchmarks print tables comparing against the toolbox in the same run (see README).
+# Benchmarks print tables comparing against the toolbox in the same run (docs/benchmarks.md).
 bench: setup
 	$(PY) bench/ik_bench.py
 	$(PY) bench/path_bench.py

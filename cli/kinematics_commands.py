@@ -1,6 +1,6 @@
 """``robots``, ``fk`` and ``solve``: the kinematics core, in mm and degrees.
 
-These answer at once (README, "Scripting"): ``fk`` needs only the robot file and
+These answer at once (docs/cli.md, "Scripting"): ``fk`` needs only the robot file and
 numpy (:meth:`kinematics.chain.MdhChain.fk`), ``solve`` adds the compiled IK
 kernels; neither imports the Robotics Toolbox, SciPy, SymPy or matplotlib, except
 that an unreachable target's explanation takes SciPy's least squares. ``solve
@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     what.add_argument("--pose", nargs="+", type=finite_float,
                       metavar="V", help="X Y Z [mm] and, for an arm, ROLL PITCH YAW [deg]")
     what.add_argument("--file", metavar="TARGETS.csv",
-                      help="a CSV of targets, one per line (README: solve --file)")
+                      help="a CSV of targets, one per line (docs/cli.md: solve --file)")
     solve.add_argument("--out", metavar="OUT.csv",
                        help="with --file: write the results here, atomically (default: stdout)")
     solve.add_argument("--current", nargs="+", type=finite_float, metavar="DEG",

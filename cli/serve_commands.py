@@ -2,7 +2,7 @@
 
 One request per line, one answer per line, in order, each flushed. A request is
 a JSON object with ``op`` (``fk``, ``solve``, ``plan``) and the op's keys in mm
-and degrees (README, "serve"); ``id``, if given, is echoed. An answer is
+and degrees (docs/cli.md, "serve"); ``id``, if given, is echoed. An answer is
 ``{"id", "ok": true, "op", ...}`` or ``{"id", "ok": false, "error": "..."}``
 where the error names what was allowed; the process keeps serving after any bad
 line and ends at the end of its input. The robot is chosen once (``--robot``)

@@ -3,7 +3,7 @@
 Input: one target per line, ``x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg`` for an
 arm, ``x_mm,y_mm,z_mm`` for a leg; a first line naming those columns is a header,
 blank lines and lines starting with ``#`` are skipped. Output: a CSV with a row
-per target line (README, "solve --file"): its line number, a status
+per target line (docs/cli.md, "solve --file"): its line number, a status
 (:class:`RowStatus`: the IK statuses and ``bad_row``), the chosen solution in
 degrees (the in-limit solution nearest ``--current``, as ``solve`` picks it),
 its configuration, how many solutions exist and lie within the limits, the

@@ -386,8 +386,8 @@ class Output:
         """Tell ``observer`` (a :class:`recording.recorder.Recorder`, or None to stop) of every
         trajectory streamed (``on_plan``), every sample delivered (``on_command``), every
         joint reading (``on_reported``) and every stream's result or error (``on_event``), one
-        observer at a time. The observer's methods (duck-typed; the README's Recording
-        section) are called from any thread and must never block nor raise:
+        observer at a time. The observer's methods (duck-typed; see docs/recording.md)
+        are called from any thread and must never block nor raise:
         ``on_plan(trajectory)``; ``on_command(index, q, qd, stamp_ns=None)`` (index into the
         trajectory, None for ``send``); ``on_reported(q, qd=None, effort=None, stamp_ns=None,
         header_ns=None)`` (model joint order, SI; ``stamp_ns`` when it arrived, wall-clock ns,

@@ -352,7 +352,7 @@ def _slow_zone(zone, line, cartesian, plan, override, check=True) -> SlowZone:
 
 def _movej_group(steps, i) -> list[Move]:
     """The MoveJs from i on that blend into one another (a zone > 0, same tool and weave):
-    a MoveJ next to a MoveL or MoveC stops at its point (README)."""
+    a MoveJ next to a MoveL or MoveC stops at its point (docs/weld-programs.md)."""
     group = [steps[i]]
     while i + 1 < len(steps):
         current, nxt = steps[i], steps[i + 1]

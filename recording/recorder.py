@@ -1,7 +1,7 @@
 """The recorder: an output's observer that writes every executed motion to an MCAP file.
 
 It implements the observer an :class:`~outputs.base.Output` calls (the contract is in
-:meth:`outputs.base.Output.observe` and the README's Recording section):
+:meth:`outputs.base.Output.observe` and docs/recording.md):
 ``on_plan(trajectory)``, ``on_command(index, q, qd, stamp_ns)``,
 ``on_reported(q, qd, effort, stamp_ns, header_ns)``, ``on_event(level, text, kind, fields)``.
 The file goes to a temporary name beside the target until the first sample

@@ -728,9 +728,9 @@ def test_the_state_file_has_what_the_operator_sees(arm, tmp_path):
     assert state["form_shows_solutions"] is False
     assert state["joint_names"] == list(arm.runner.model.joint_names)
     np.testing.assert_allclose(state["joints_deg"], np.degrees(arm.runner.model.home), atol=1e-6)
-    readme = (ROOT / "README.md").read_text()
+    guide = (ROOT / "docs" / "window.md").read_text()
     for key in state:
-        assert f"`{key}`" in readme, f"the README documents the state file's {key!r}"
+        assert f"`{key}`" in guide, f"docs/window.md documents the state file's {key!r}"
 
 
 # ---------------------------------------------------------------- outputs and failures

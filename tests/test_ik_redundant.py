@@ -19,7 +19,8 @@ from tests.dense_sweep import dense_nearest, dense_sweep
 from tests.robot_files import joint, toolbox_dh_robot_joints, write_robot
 
 TARGETS = 200
-REQUIRED_SUCCESS = 0.99  # the bench measures 2,000 (README); the solver gives 100 % on these
+# the bench measures 2,000 (docs/benchmarks.md); the solver gives 100 % on these
+REQUIRED_SUCCESS = 0.99
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,6 @@
-"""The layers import one way (README "Layout"): read every import statement, method-level ones
-included, of the planner and the kinematics packages and of the operator-input package."""
+"""The layers import one way (docs/architecture.md, "Layout"): read every import statement,
+method-level ones included, of the planner and the kinematics packages and of the
+operator-input package."""
 
 from __future__ import annotations
 

@@ -541,7 +541,7 @@ def test_a_movej_zone_rounds_the_corner_and_fine_stops_there(er50):
 
 @pytest.mark.parametrize("order", ["movej then movel", "movel then movej"])
 def test_a_zone_between_movej_and_movel_stops_at_the_point(er50, order):
-    """Mixed corners are fine (README): the MoveL's line starts and ends at rest."""
+    """Mixed corners are fine (docs/weld-programs.md): the MoveL's line starts and ends at rest."""
     centre = home_position_mm(er50)
     _, rpy = pose_to_operator(er50.fk(er50.home))
     point, other = centre + [0, 150, -100], centre + [100, 150, -100]

@@ -125,7 +125,7 @@ class OperatorState:
         self.log.say(Level.INFO, text)
 
     def state_dict(self) -> dict:
-        """The operator-visible state as plain JSON data (``--state-file``; see the README)."""
+        """The operator-visible state as plain JSON data (``--state-file``; see docs/window.md)."""
         runner, target, path = self.runner, self.target, self.path
         live = live_state(runner, self.program.active_frames())
         view = target.view
