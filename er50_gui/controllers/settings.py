@@ -26,8 +26,10 @@ class Settings:
 
 
 FieldSpec = target_form.FieldSpec
+# The override scales every automatic motion (Move, Go to, replays and their approach,
+# programs, regains): always in sight beside the operating mode.
+OVERRIDE_FIELD = FieldSpec("speed_percent", "Override [%]", "%", 1.0, 100.0)
 MOVE_FIELDS = (
-    FieldSpec("speed_percent", "Speed override [%]", "%", 1.0, 100.0),
     FieldSpec("tcp_speed_mm_s", "TCP speed [mm/s]", "mm/s", 1.0, 2000.0),
 )
 JOG_SPEED_FIELDS = (
@@ -40,7 +42,7 @@ JOG_STEP_FIELDS = (
     FieldSpec("linear_step_mm", "Linear step [mm]", "mm", 0.01, 500.0),
     FieldSpec("angular_step_deg", "Angular step [deg]", "deg", 0.01, 90.0),
 )
-SETTING_FIELDS = MOVE_FIELDS + JOG_SPEED_FIELDS + JOG_STEP_FIELDS
+SETTING_FIELDS = (OVERRIDE_FIELD,) + MOVE_FIELDS + JOG_SPEED_FIELDS + JOG_STEP_FIELDS
 
 
 class SettingsForm:

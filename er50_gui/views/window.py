@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 
 from er50_gui.controllers.motion_runner import ENABLING_KEY, Activity
 from er50_gui.controllers.operator_log import Level
+from er50_gui.controllers.settings import OVERRIDE_FIELD
 from er50_gui.scene_artist import SceneArtist
 from er50_gui.views import tk_dialogs
 from er50_gui.views.held_keys import HeldKey
@@ -46,6 +47,7 @@ from er50_gui.views.widgets import (
     DETAIL_COLOUR,
     ERROR_COLOUR,
     WARNING_COLOUR,
+    FieldRow,
     ScrollableColumn,
     StatusText,
     Tooltip,
@@ -199,6 +201,16 @@ class OperatorWindow:
         modes.bind("<<ComboboxSelected>>", lambda _e: self._choose_mode(self.mode_var.get()))
         self.hold_button = tk.Button(box, text=f"Hold to run ({ENABLING_KEY})", width=16)
         self.hold_button.pack(side="left")
+        override = ttk.Frame(box)
+        override.pack(side="left", padx=(8, 0))
+        settings = self.state.settings
+        self.override_row = FieldRow(override, 0, OVERRIDE_FIELD.label, width=5,
+                                     label_width=11, reason_beside=False,
+                                     on_change=lambda text: settings.set_text(
+                                         OVERRIDE_FIELD.key, text))
+        self.override_row.set_text(settings.texts[OVERRIDE_FIELD.key])
+        Tooltip(self.override_row.label, "Scales every automatic motion: Move, Go to, replays "
+                "and their approach, programs, regains (1-100 %)")
         self.hold_button.bind("<ButtonPress-1>", lambda _e: self._hold(True))
         self.hold_button.bind("<ButtonRelease-1>", lambda _e: self._hold(False))
         self._enabling_key = HeldKey(self.root, lambda e: e.keysym == ENABLING_KEY or None,
@@ -257,6 +269,7 @@ class OperatorWindow:
         """Every field's text to its controller before a command reads them."""
         self.target_view.sync()
         self.jog_view.sync()
+        self.state.settings.set_text(OVERRIDE_FIELD.key, self.override_row.entry.get())
 
     def solve(self) -> None:
         self._sync()
@@ -410,6 +423,7 @@ class OperatorWindow:
         self.output_label.show(runner.output_text())
         self.output_var.set(runner.output_name)
         self.mode_var.set(runner.mode.value.upper())
+        self.override_row.mark(self.state.settings.errors.get(OVERRIDE_FIELD.key, ""))
         self.hold_button.configure(
             state="normal" if runner.mode.hold_to_run else "disabled",
             relief="sunken" if runner.enabled else "raised",
