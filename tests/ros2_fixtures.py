@@ -108,12 +108,13 @@ def start_controller(tmp_path: Path, model, start, name="joint_trajectory_contro
 
 
 def start_strict_controller(tmp_path: Path, model, start, delay_s: float = 0.0,
-                            name="joint_trajectory_controller") -> Peer:
+                            name="joint_trajectory_controller", qos: str = "reliable") -> Peer:
     """A stand-in as strict as the released joint_trajectory_controller (tests/ros2_peers.py),
-    starting each trajectory ``delay_s`` after its arrival."""
+    starting each trajectory ``delay_s`` after its arrival, publishing /joint_states with
+    ``qos`` (reliable, or best_effort as sensor-data QoS is)."""
     return Peer(tmp_path / f"strict-{time.monotonic_ns()}.jsonl", "strict_controller", name,
                 ",".join(model.joint_names), ",".join(repr(float(v)) for v in start),
-                repr(float(delay_s)))
+                repr(float(delay_s)), qos)
 
 
 def start_recorder(tmp_path: Path, kind: str, topic: str) -> Peer:

@@ -11,7 +11,7 @@
         the clock of the /joint_states stamps.
     python tests/ros2_peers.py dropping_controller NAME JOINTS START_RAD_CSV OUT.jsonl
         The same, recording every trajectory and silently dropping it (it never moves).
-    python tests/ros2_peers.py strict_controller NAME JOINTS START_RAD_CSV DELAY_S OUT.jsonl
+    python tests/ros2_peers.py strict_controller NAME JOINTS START_RAD_CSV DELAY_S QOS OUT.jsonl
         A stand-in as strict as the released joint_trajectory_controller (Humble, Jazzy,
         Kilted; ros2_controllers' validate_trajectory_msg): it subscribes with the system
         default QoS (best-effort under Fast DDS), rejects an empty trajectory, one that does
@@ -21,6 +21,8 @@
         (allow_nonzero_velocity_at_trajectory_end: false); an accepted one replaces the
         running one DELAY_S after arrival (its start delay), splined (cubic in position and
         velocity) from the state then. Each message is written with "accepted" and "reason".
+        QOS: reliable or best_effort, the /joint_states publisher's (sensor-data QoS is
+        best effort).
     python tests/ros2_peers.py record joint_states|joint_trajectory TOPIC OUT.jsonl
         An independent subscriber writing every message it receives.
     python tests/ros2_peers.py ik NAME REQUESTS.jsonl OUT.jsonl
@@ -41,7 +43,12 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_system_default
+from rclpy.qos import (
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+    qos_profile_system_default,
+)
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -101,13 +108,14 @@ def controller(node, name: str, joints: list[str], start: list[float], out,
 
 
 def strict_controller(node, name: str, joints: list[str], start: list[float], delay_s: float,
-                      out) -> None:
+                      qos: str, out) -> None:
     """See the module docstring: the released controller's rules."""
     n = len(joints)
     # (activation time [s, monotonic], [(t, q, qd)] with the state at activation first)
     state = {"q": list(start), "qd": [0.0] * n, "run": None, "queued": None}
     lock = threading.Lock()
-    publisher = node.create_publisher(JointState, "/joint_states", RELIABLE)
+    publisher = node.create_publisher(JointState, "/joint_states", RELIABLE if qos == "reliable"
+                                      else qos_profile_sensor_data)
 
     def received(message) -> None:
         now = time.monotonic()
@@ -294,7 +302,7 @@ def main(argv) -> int:
     out = open(argv[-1], "w", buffering=1)
     if argv[0] == "strict_controller":
         strict_controller(node, argv[1], argv[2].split(","),
-                          [float(v) for v in argv[3].split(",")], float(argv[4]), out)
+                          [float(v) for v in argv[3].split(",")], float(argv[4]), argv[5], out)
     elif argv[0] in ("controller", "dropping_controller"):
         controller(node, argv[1], argv[2].split(","), [float(v) for v in argv[3].split(",")],
                    out, drops=argv[0] == "dropping_controller")

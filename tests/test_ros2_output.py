@@ -598,3 +598,59 @@ def test_a_trajectory_the_controller_silently_drops_is_failed_not_completed(
         np.testing.assert_allclose(result.last_q, er50.home, rtol=0, atol=1e-12)
     finally:
         peer.stop()
+
+
+def test_a_program_runs_on_a_strict_controller_that_starts_100_ms_late(er50, ros2_domain,
+                                                                       tmp_path):
+    """Seen: `run fillet.weld --output ros2` stopped between motions ("Line 11: Refused ...
+    0.066-0.250 deg apart"): a motion counted as ended within 5e-3 rad of its last point,
+    the next one's start needed 1e-3 rad. One tolerance now: a motion ends where the next
+    may start."""
+    from ros2_fixtures import start_strict_controller
+    from test_outputs_cli import PROJECT
+
+    from robot_model import load_robot
+
+    controller = start_strict_controller(tmp_path, er50, er50.home, delay_s=0.1)
+    try:
+        for attempt in range(2):
+            done = subprocess.run(
+                [sys.executable, "main.py", "run", "config/programs/fillet.weld", "--json",
+                 "--output", "ros2"], cwd=PROJECT, capture_output=True, text=True,
+                timeout=300)
+            summary = json.loads(done.stdout)
+            assert summary["status"] == "completed", (attempt, summary["message"])
+            received = controller.messages()
+            assert received and all(m["accepted"] for m in received)
+            if attempt == 0:  # home again for the next run, through the same controller
+                home = _move_home(load_robot("er50"), received[-1]["points"][-1]["q"])
+                assert home.ok, home.message
+    finally:
+        controller.stop()
+
+
+def _move_home(model, q_now):
+    """A MoveJ home on the ros2 output, from where the controller holds the robot."""
+    out = make_output("ros2", model)
+    try:
+        out.open()
+        return out.stream(quintic_move(model, np.array(q_now), model.home))
+    finally:
+        out.close()
+
+
+def test_joint_states_published_best_effort_are_heard(er50, ros2_domain, tmp_path):
+    """Seen: /joint_states subscribed reliable-only, so a best-effort publisher (sensor-data
+    QoS, common for simulators and drivers) never matched and open() failed."""
+    from ros2_fixtures import start_strict_controller
+
+    controller = start_strict_controller(tmp_path, er50, er50.home, qos="best_effort")
+    out = make_output("ros2", er50)
+    try:
+        out.open()
+        result = out.stream(quintic_move(er50, er50.home, er50.home + 0.05))
+        assert result.ok, result.message
+        assert [m["accepted"] for m in controller.wait_for(1)] == [True]
+    finally:
+        out.close()
+        controller.stop()

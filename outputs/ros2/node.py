@@ -87,8 +87,11 @@ def main(argv) -> int:
             publisher = node.create_publisher(
                 JointTrajectory, f"/{args.controller}/joint_trajectory",
                 QoSProfile(depth=TRAJECTORY_DEPTH, reliability=reliable))
+            # Best effort: matches a reliable publisher (joint_state_broadcaster) and a
+            # best-effort one (sensor-data QoS, as simulators and drivers often publish).
             _forward_joint_states(node, names, out, JointState,
-                                  QoSProfile(depth=JOINT_STATES_DEPTH, reliability=reliable),
+                                  QoSProfile(depth=JOINT_STATES_DEPTH,
+                                             reliability=ReliabilityPolicy.BEST_EFFORT),
                                   reported)
         else:
             publisher = node.create_publisher(

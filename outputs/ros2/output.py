@@ -100,8 +100,10 @@ STOP_WRITE_TIMEOUT_S = 1.0
 REST_CONFIRM_S = 0.5
 REST_TOLERANCE_RAD = 1e-4
 # After a completed stream the reports must reach the last point (a controller that silently
-# dropped the trajectory, e.g. for a tolerance or a joint name of its own, has not moved).
-ARRIVAL_TOLERANCE_RAD = 5e-3
+# dropped the trajectory, e.g. for a tolerance or a joint name of its own, has not moved),
+# within the tolerance the next trajectory's start is held to: one tolerance, so a motion
+# counts as ended exactly where the next one may start.
+ARRIVAL_TOLERANCE_RAD = START_TOLERANCE_RAD
 ARRIVAL_TIMEOUT_S = 1.0  # the reports to reach the last point after the end
 LATE_PERIODS = 2.0  # state mode: a sample this many periods past its send time is dropped
 MIN_LATE_S = 0.05
