@@ -61,6 +61,16 @@ class ExecutionState(enum.Enum):
 
 
 @dataclass(frozen=True)
+class Pointer:
+    """Where a run is: the instruction carried out (its index in the resolved program's
+    steps, from 0) and its source (file and line), as pendants show it."""
+
+    instruction: int | None  # None: no resolved program (a path replay), or nothing there
+    source: str | None
+    line: int | None
+
+
+@dataclass(frozen=True)
 class RecordedEvent:
     t_s: float  # when its line began, from the run's start [s]
     line: int
@@ -234,6 +244,16 @@ class ProgramExecution:
         if item is not None and passed:
             return int(item.lines[min(passed, len(item.lines)) - 1])
         return self._line
+
+    @property
+    def pointer(self) -> Pointer:
+        """The moving line's instruction (inside a blended group too) and its source."""
+        line, program = self.line, self.program
+        if program is None or line is None:
+            return Pointer(None, None if program is None else program.source, line)
+        index = next((i for i, step in enumerate(program.steps)
+                      if getattr(step, "line", None) == line), None)
+        return Pointer(index, program.source, line)
 
     @property
     def arc(self) -> int:

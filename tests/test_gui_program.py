@@ -68,6 +68,8 @@ def test_check_and_run_with_events_and_a_waitdi_that_waits_for_its_toggle(arm, t
     settle(state, clock, until=lambda: program.state is ProgramState.WAITING
            and program.current_line == 7)
     assert program.state is ProgramState.WAITING and program.outputs == {"clamp": 1}
+    shown = program.state_dict()  # the state file: the line and its instruction
+    assert program.program.steps[shown["instruction"]].line == shown["line"] == 7
     clock.sleep(5.0)
     state.poll()
     assert program.state is ProgramState.WAITING  # the input has not come

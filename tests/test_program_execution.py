@@ -256,6 +256,9 @@ def test_the_pointer_shows_the_moving_line_inside_a_blended_group(er50):
     drive(engine, port, clock, on_tick=lambda: shown.append(engine.line))
     assert port.moves == 1  # one blended motion
     assert sorted(set(shown)) == [3, 4, 5] and shown == sorted(shown)
+    pointer = engine.pointer  # the instruction of the last line, and where it is written
+    assert (pointer.source, pointer.line) == ("p.weld", 5)
+    assert engine.program.steps[pointer.instruction].line == 5
 
 
 def test_a_step_holds_before_each_instruction_with_the_arc_out(er50):

@@ -318,8 +318,11 @@ class ProgramController:
 
     def state_dict(self) -> dict:
         """What the Program tab shows, as plain data (the window's state file)."""
+        running = self._engine is not None and not self._engine.ended
         return {"file": None if self.path is None else str(self.path),
-                "state": self.state.value, "line": self.current_line, "arc": self.arc,
+                "state": self.state.value, "line": self.current_line,
+                "instruction": self._engine.pointer.instruction if running else None,
+                "arc": self.arc,
                 "outputs": dict(self.outputs), "inputs": dict(self.inputs),
                 "events": len(self.events)}
 
