@@ -355,3 +355,28 @@ def test_t1_runs_a_move_only_while_f12_is_held_and_caps_it(xvfb_display, er50, t
         assert not state["enabled"]
     finally:
         close(process, log_file)
+
+
+def test_quick_step_taps_each_move_a_step(xvfb_display, er50, tmp_path):
+    """Seen: five Ctrl+F1 taps (x +, step mode) 0.1 s apart moved 20-40 mm instead of 50:
+    taps during a step were lost. Each press is a step: merged into the next motion."""
+    display = xvfb_display
+    process, state_file, log_file = launch(display, tmp_path)
+    try:
+        wait_for(state_file, lambda s: s["window"]["usable_after_s"] is not None,
+                 START_TIMEOUT_S, "the window to become usable", process)
+        click(display, *widget_centre(display, process, state_file, "jog_step"))
+        before = wait_for(state_file, lambda s: s["jog"]["mode"] == "incremental", 10.0,
+                          "step mode", process)
+        focus(display)
+        for _ in range(5):
+            display.run("xdotool", "key", "ctrl+F1")
+            time.sleep(0.1)
+        after = wait_for(state_file, lambda s: not s["moving"] and s["tcp_mm"][0]
+                         > before["tcp_mm"][0] + 49.0, 60.0, "five steps of 10 mm", process)
+        time.sleep(1.0)  # nothing more follows
+        settled = read_state(state_file)
+        assert settled["tcp_mm"][0] - before["tcp_mm"][0] == pytest.approx(50.0, abs=1e-3)
+        assert after["tcp_mm"][1:] == pytest.approx(before["tcp_mm"][1:], abs=1e-3)
+    finally:
+        close(process, log_file)

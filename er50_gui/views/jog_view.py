@@ -34,10 +34,12 @@ class JogView:
         top = ttk.Frame(parent)
         top.pack(fill="x")
         self.mode_var = tk.StringVar(value=jog.mode.value)
+        self.mode_buttons = {}
         for mode, text in ((JogMode.CONTINUOUS, "hold to jog"), (JogMode.INCREMENTAL, "step")):
-            ttk.Radiobutton(top, text=text, value=mode.value, variable=self.mode_var,
-                            command=lambda: jog.set_mode(JogMode(self.mode_var.get()))).pack(
-                side="left", padx=(0, 8))
+            button = ttk.Radiobutton(top, text=text, value=mode.value, variable=self.mode_var,
+                                     command=lambda: jog.set_mode(JogMode(self.mode_var.get())))
+            button.pack(side="left", padx=(0, 8))
+            self.mode_buttons[mode] = button
         self.frame_var = tk.StringVar(value=jog.frame.value)
         for frame in Frame:
             ttk.Radiobutton(top, text=f"{frame.value} frame", value=frame.value,

@@ -29,6 +29,7 @@ import numpy as np
 from matplotlib.backends.backend_tkagg import FigureCanvasTkAgg
 from matplotlib.figure import Figure
 
+from er50_gui.controllers.jog import JogMode
 from er50_gui.controllers.motion_runner import ENABLING_KEY, Activity
 from er50_gui.controllers.operator_log import Level
 from er50_gui.controllers.settings import OVERRIDE_FIELD
@@ -490,7 +491,9 @@ class OperatorWindow:
                                         for name, widget in (
                                             ("stop", self.stop_button),
                                             ("open_robot", self.open_robot_button),
-                                            ("hold", self.hold_button))}}
+                                            ("hold", self.hold_button),
+                                            ("jog_step", self.jog_view.mode_buttons[
+                                                JogMode.INCREMENTAL]))}}
         return state
 
     def write_state(self) -> None:
