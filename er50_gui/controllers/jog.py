@@ -79,6 +79,7 @@ class JogController:
         self.revision = 0
         self._held: tuple[JogAxis, int] | None = None  # the continuous jog in progress
         self._pending: tuple[JogAxis, int, int] | None = None  # (axis, direction, presses)
+        self._in_flight = False  # a jog of ours started and its end not yet taken
 
     def robot_changed(self, _model) -> None:
         self._held = self._pending = None
@@ -124,8 +125,9 @@ class JogController:
 
     # ------------------------------------------------------------ motions
     def _jogging(self) -> bool:
-        label = self.runner.running_label
-        return label is not None and label.startswith("jog ")
+        """A step of ours runs, or has ended and its end is not yet taken (the runner's worker
+        still finishing): a press now is merged into the next step, never refused."""
+        return self._in_flight
 
     def _merge(self, axis: JogAxis, direction: int) -> bool:
         if self.runner.busy and not self._jogging():
@@ -180,6 +182,7 @@ class JogController:
             return result
 
         def finished(outcome: MotionOutcome) -> None:
+            self._in_flight = False
             held = steps is None and self._held == (axis, direction)
             if outcome.status is MotionStatus.COMPLETED and held and axis.joint is None \
                     and "reason" not in stops:
@@ -199,7 +202,9 @@ class JogController:
             else:  # stopped, refused or failed: the queued presses go with it
                 self._pending = None
 
-        return runner.run_motion(label, planned, finished, check_ahead=True, automatic=False)
+        self._in_flight = runner.run_motion(label, planned, finished, check_ahead=True,
+                                            automatic=False)
+        return self._in_flight
 
     def _joint_plan(self, model, q, joint, direction, steps, settings):
         lower, upper = model.limits[joint]
