@@ -14,7 +14,13 @@ import os
 import sys
 import traceback
 
-from cli.common import EXIT_BAD_INPUT, EXIT_INTERNAL, ArgumentParser, one_line
+from cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    ArgumentParser,
+    one_line,
+    refuse_writing_over_inputs,
+)
 from errors import ControllerError
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
@@ -53,6 +59,7 @@ def main(argv=None) -> int:
         args = build_parser(argv[0]).parse_args(argv)
         if args.command is None:
             raise ControllerError("no command given; try 'python main.py --help'")
+        refuse_writing_over_inputs(args)
         return args.handler(args)
     except ControllerError as exc:
         print(f"error: {one_line(str(exc))}", file=sys.stderr)

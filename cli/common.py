@@ -101,3 +101,34 @@ def print_json(payload) -> None:
 
 def rounded(values, digits: int = 6) -> list[float]:
     return [round(float(v), digits) + 0.0 for v in values]  # + 0.0 turns -0.0 into 0.0
+
+
+# The options that write a file, and the arguments that name a file a command reads (its
+# program, seam, target file, cell, poses, scene, URDF, robot file): none may be another.
+WRITTEN_FILES = ("export", "plot", "trace", "record", "out")
+READ_FILES = {"program": "the program", "seam": "the seam", "file": "the path or targets",
+              "cell": "the cell file", "poses_file": "the poses file",
+              "scene": "the scene file", "urdf": "the URDF", "robot": "the robot file"}
+
+
+def refuse_writing_over_inputs(args) -> None:
+    """An output option that names a file the command reads is refused before any work (a
+    link to it too): ``run P.weld --export P.weld`` would replace the program with a CSV."""
+    import os
+
+    for option in WRITTEN_FILES:
+        written = getattr(args, option, None)
+        if not isinstance(written, str) or written in ("", "-"):
+            continue
+        for name, what in READ_FILES.items():
+            read = getattr(args, name, None)
+            if not isinstance(read, (str, os.PathLike)) or not read:
+                continue
+            try:
+                same = os.path.samefile(written, read)
+            except (OSError, ValueError):
+                continue  # one of them is not there: a new output cannot be an input
+            if same:
+                raise InputError(f"--{option} {written} is the file it reads as {what} "
+                                 f"({read}); give another file")
+

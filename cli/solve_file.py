@@ -65,10 +65,8 @@ def solve_file(args) -> int:
     if args.json and args.out is None:
         raise InputError("--json with --file needs --out (the rows are CSV; --json prints "
                          "the summary)")
-    if args.out is not None:
-        target = writable_target(args.out)  # refused before any work is done
-        if target.exists() and _same_file(target, args.file):
-            raise InputError(f"--out {args.out} is the --file itself; give another file")
+    if args.out is not None:  # (an --out that is the --file: refused by main)
+        writable_target(args.out)  # refused before any work is done
     model = load_robot_arg(args, toolbox=False)
     from cli.kinematics_commands import current_joints
 
@@ -98,13 +96,6 @@ def solve_file(args) -> int:
         print(f"wrote {args.out} ({summary['rows']} rows: {each or 'none'})")
     return _exit_code(counts)
 
-
-def _same_file(target, path) -> bool:
-    """Whether --out is --file; a --file that cannot be found is not (read_lines says so)."""
-    try:
-        return target.samefile(path)
-    except OSError:
-        return False
 
 
 def _within_budget(model, rows, targets, current):

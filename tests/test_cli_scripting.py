@@ -175,7 +175,7 @@ def _counts(results, *statuses):
 def test_solve_file_refuses_what_is_not_its_to_write(tmp_path):
     path = write_targets(tmp_path / "targets.csv", [[1443.5, 0, 1663, 0, 90, 0]])
     before = path.read_bytes()
-    run_main("solve", "--file", path, "--out", path).assert_refused("is the --file itself")
+    run_main("solve", "--file", path, "--out", path).assert_refused("is the file it reads")
     assert path.read_bytes() == before
     run_main("solve", "--file", path, "--out", tmp_path).assert_refused("not a regular file")
     run_main("solve", "--file", tmp_path / "none.csv").assert_refused("--file", "none.csv")
