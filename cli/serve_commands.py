@@ -130,7 +130,7 @@ class Server:
             return _error(None, f"id must be null, a string or a finite number, got "
                                 f"{shown[:40]}")
         op = request.get("op")
-        if op not in KEYS:
+        if not isinstance(op, str) or op not in KEYS:  # (a list or an object is not hashable)
             shown = json.dumps(op)[:40] if op is not None else "missing"
             return _error(request_id, f"op {shown}: allowed {', '.join(KEYS)}")
         allowed = ALLOWED[op]

@@ -12,21 +12,33 @@ from __future__ import annotations
 import json
 import os
 import socket
+import stat
 import tempfile
 import time
 from pathlib import Path
+
+from errors import OutputError
 
 MAX_DATAGRAM_BYTES = 64 * 1024  # a state with its path and trace stays well below this
 
 
 def channel_dir() -> Path:
-    """``$XDG_RUNTIME_DIR/er50-monitor``, else a 0700 directory in the temp dir."""
+    """``$XDG_RUNTIME_DIR/er50-monitor-UID``, else the same in the temp dir: a directory of
+    this user's with mode 0700 (another user could otherwise read or plant the channel);
+    anything else there is an OutputError naming it, never used."""
     runtime = os.environ.get("XDG_RUNTIME_DIR")
     base = Path(runtime) if runtime else Path(tempfile.gettempdir())
     directory = base / f"er50-monitor-{os.getuid()}"
-    directory.mkdir(mode=0o700, exist_ok=True)
-    if directory.stat().st_uid != os.getuid() or directory.stat().st_mode & 0o077:
-        raise PermissionError(f"{directory} must belong to this user with mode 0700")
+    must = "must be a directory of this user's with mode 0700 (remove it, or set XDG_RUNTIME_DIR)"
+    try:
+        directory.mkdir(mode=0o700, exist_ok=True)
+        found = directory.lstat()
+    except OSError as exc:
+        raise OutputError(f"the monitor's channel directory {directory}: "
+                          f"{exc.strerror or exc}; it {must}") from None
+    if not stat.S_ISDIR(found.st_mode) or found.st_uid != os.getuid() \
+            or found.st_mode & 0o077:
+        raise OutputError(f"the monitor's channel directory {directory} {must}")
     return directory
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motion.plan_checks import check_rate
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.syntax import ProgramError
 from trajectory_planner import (
@@ -202,7 +203,7 @@ def held(model, q, duration_s, rate_hz) -> Trajectory:
 def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
                  from_line: int | None = None) -> ProgramPlan:
     """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""
-    rate = float(rate_hz)
+    rate = check_rate(rate_hz)
     dt = 1.0 / rate
     override = float(speed_override)
     steps = [s for s in program.steps if from_line is None or s.line >= from_line]
