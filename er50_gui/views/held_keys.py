@@ -39,7 +39,13 @@ class HeldKey:
         if self._held is not None:
             if event.keysym == self._held[0] and event.time == self._released_at:
                 self._released_at = None  # X's auto-repeat: still held
-            return  # one key at a time: its release ends what it began
+                return
+            if self._released_at is None:
+                return  # one key at a time: its release ends what it began
+            # Its release came (with another time: a real one) and its timer has not run
+            # yet (a busy event loop): that release first, then this press, never lost.
+            held, self._held, self._released_at = self._held, None, None
+            self._on_release(held[1])
         self._held = (event.keysym, found)
         self._on_press(found)
 
