@@ -3,7 +3,8 @@
     python tests/ros2_peers.py controller NAME JOINTS START_RAD_CSV OUT.jsonl
         A stand-in joint_trajectory_controller following the topic contract of
         ros2_control's: it takes trajectory_msgs/JointTrajectory on
-        /NAME/joint_trajectory, starts each one on arrival (header stamp zero),
+        /NAME/joint_trajectory, starts each one on arrival (header stamp zero) or at
+        its stamp,
         interpolates its positions linearly in time_from_start, publishes
         sensor_msgs/JointState on /joint_states at 100 Hz, and an empty
         trajectory stops it where it is. Every trajectory received is written
@@ -84,7 +85,8 @@ def controller(node, name: str, joints: list[str], start: list[float], out,
                 return
             order = [list(message.joint_names).index(j) for j in joints]
             state["trajectory"] = [(p["t"], [p["q"][i] for i in order]) for p in points]
-            state["t0"] = now
+            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+            state["t0"] = now if stamp == 0.0 else now + stamp - stamp_ns * 1e-9
             state["from"] = list(state["q"])
 
     def tick() -> None:

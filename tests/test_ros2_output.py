@@ -654,3 +654,39 @@ def test_joint_states_published_best_effort_are_heard(er50, ros2_domain, tmp_pat
     finally:
         out.close()
         controller.stop()
+
+
+def test_a_stop_during_a_pause_s_deceleration_slows_it_quicker(er50, strict_controller,
+                                                               ros2_domain, tmp_path, output):
+    """Pause, then STOP while the pause's segment still runs (the stream itself has ended):
+    the node slows that segment at the stop's limits; the result says it was a STOP."""
+    states = start_recorder(tmp_path, "joint_states", "/joint_states")
+    try:
+        output.open()
+        assert states.wait_for(1, timeout_s=10), "the recorder heard no /joint_states in 10 s"
+        trajectory = quintic_move(er50, er50.home, er50.home + np.array(  # within the
+            [1.2, 0.4, -0.4, 1.2, 0.6, 1.2]), speed_fraction=0.6)  # limits: 0.72 of them
+        moving = _MidMotion()
+
+        def pause_then_stop():
+            moving.wait()
+            output.stop(StopKind.PAUSE)
+            # the pause's segment published; then the STOP while it runs out
+            deadline = time.monotonic() + 10
+            while len(strict_controller.messages()) < 2 and time.monotonic() < deadline:
+                time.sleep(0.005)
+            output.stop(StopKind.STOP)
+
+        worker = threading.Thread(target=pause_then_stop)
+        worker.start()
+        result = output.stream(trajectory, on_sample=moving.on_sample)
+        moving.end()
+        worker.join()
+        received = strict_controller.wait_for(3)
+        assert [m["accepted"] for m in received] == [True, True, True]
+        pause, stop = _a_stop(received[1]), _a_stop(received[2])
+        assert result.status is StreamStatus.STOPPED and result.stop.kind is StopKind.STOP
+        assert stop[-1]["t"] < pause[-1]["t"]  # it rests sooner than the pause would have
+        _decelerates_to_rest(states, received[2], deceleration(er50, StopKind.STOP))
+    finally:
+        states.stop()

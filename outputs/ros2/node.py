@@ -109,11 +109,13 @@ def main(argv) -> int:
     out.send(p.READY, version("ros-rclpy").encode())
     n = len(names)
     published = dropped = 0
-    # The trajectory last published: (monotonic time, times, q, qd, the time on the plan
-    # the parent sent of each point: a stopping segment's lie on the plan it slows)
+    # The trajectory last published: (its start [s, monotonic], times, q, qd, the time on the
+    # plan the parent sent of each point (a stopping segment's lie on the plan it slows),
+    # its stamp [s, ROS time] or None: started on arrival)
     running = None
 
-    def publish(times, q, qd, plan_times=None, stamp=None) -> float:
+    def publish(times, q, qd, plan_times=None, stamp=None, lead=0.0) -> float:
+        """Publish a trajectory (stamped ``lead`` ahead, or on arrival) and keep it."""
         nonlocal published, running
         message = _trajectory(times, q, qd, names, JointTrajectory, JointTrajectoryPoint)
         if stamp is not None:
@@ -121,49 +123,70 @@ def main(argv) -> int:
         publisher.publish(message)
         published += 1
         now = time.monotonic()
-        running = (now, times, q, qd, times if plan_times is None else plan_times)
+        running = (now + lead, times, q, qd, times if plan_times is None else plan_times,
+                   None if stamp is None else stamp.nanoseconds * 1e-9)
         return now
 
     def stop(kind: str) -> None:
-        """The stopping segment of the running trajectory, or a hold where it is reported."""
-        from motion.stopping import rest_index, stopping_samples
-
+        """The stopping segment of the running trajectory, or a hold where the robot is
+        reported; answered with ``D`` whatever happens (a stop never goes unanswered)."""
         nonlocal running
         now = time.monotonic()
-        if running is not None and now < running[0] + running[1][-1]:
-            t0, times, q, qd, plan_times = running
-            plan = _Plan(times, q, qd)
-            # Stamped STOP_LEAD_S ahead (its delivery): the controller splines from its state
-            # at arrival to the first point at its absolute time, which lies on the plan
-            # where the robot will be then, whenever it arrives.
-            stamp = node.get_clock().now() + Duration(seconds=STOP_LEAD_S)
-            at_s = _robot_at(plan, now - t0 + STOP_LEAD_S, reported,
-                             stamp.nanoseconds * 1e-9)
-            index = rest_index(plan, at_s)
-            period = float(times[1] - times[0]) if len(times) > 1 else 0.0
-            samples = list(stopping_samples(plan, index, decel[kind],
-                                            after=(at_s - period, at_s)))
-            if samples:
-                on_plan = np.interp([s.path_time_s for s in samples], times, plan_times)
-                at = publish(period * np.arange(1, len(samples) + 1),
-                             np.array([s.q for s in samples]),
-                             np.array([s.qd for s in samples]), on_plan, stamp)
-                out.send(p.STOPPED, p.doubles(at, period * len(samples), on_plan[-1],
-                                              len(samples)))
-                return  # it runs: a stop during a pause's segment slows that one quicker
-            # Slow enough to hold at once (within the limits): where the plan has it then.
-            from motion.trajectory import JointPath
+        answer = None
+        if running is not None and now < running[0] + running[1][-1] and len(running[1]) > 2:
+            try:
+                answer = slow_down(running, decel.get(kind) or decel["stop"], now)
+            except Exception:  # a fault computing it: hold where the robot is, below
+                answer = None
+        if answer is None:
+            at, held = now, reported["q"]
+            if held is not None:
+                at = publish(np.array([HOLD_AFTER_S]), np.array([held]), np.zeros((1, n)))
+            running = None  # held: nothing runs that a next stop would slow
+            answer = (at, 0.0, math.nan, 0)
+        out.send(p.STOPPED, p.doubles(*answer))
 
-            held = JointPath(times, q, qd).at(np.array([at_s]))
-            at = publish(np.array([HOLD_AFTER_S]), held, np.zeros((1, n)), stamp=stamp)
-            running = None
-            out.send(p.STOPPED, p.doubles(at, 0.0, float(np.interp(at_s, times, plan_times)), 0))
-            return
-        at, held = now, reported["q"]
-        if held is not None:
-            at = publish(np.array([HOLD_AFTER_S]), np.array([held]), np.zeros((1, n)))
-        running = None  # held: nothing runs that a next stop would slow
-        out.send(p.STOPPED, p.doubles(at, 0.0, math.nan, 0))
+    def slow_down(run, limits, now) -> tuple:
+        """Publish the stopping segment of ``run``: (published at, duration, where on the
+        parent's plan it rests, samples)."""
+        from motion.stopping import rest_index, stopping_samples
+        from motion.trajectory import JointPath
+
+        nonlocal running
+        t0, times, q, qd, plan_times, started_s = run
+        plan = _Plan(times, q, qd)
+        ros_now = node.get_clock().now()
+        ros_s = ros_now.nanoseconds * 1e-9
+        # Stamped STOP_LEAD_S ahead (its delivery), when the reports are stamped on this
+        # clock: the controller splines from its state at arrival to the first point at its
+        # absolute time, which lies on the plan where the robot will be then, whenever it
+        # arrives. Otherwise (simulated time) started on arrival, placed by this clock.
+        stamped = started_s is not None or (
+            reported["q"] is not None and 0.0 <= ros_s - reported["stamp"] < SEARCH_S)
+        lead = STOP_LEAD_S if stamped else 0.0
+        if started_s is not None:  # a stamped one (a pause's segment): its clock is exact
+            at_s = ros_s + lead - started_s
+        elif stamped:  # started on arrival: placed by the latest report
+            at_s = _robot_at(plan, now - t0 + lead, reported, ros_s + lead)
+        else:
+            at_s = now - t0
+        at_s = min(max(at_s, float(times[1])), float(times[-2]))
+        stamp = ros_now + Duration(seconds=lead) if stamped else None
+        period = float(times[1] - times[0])
+        samples = list(stopping_samples(plan, rest_index(plan, at_s), limits,
+                                        after=(at_s - period, at_s)))
+        if samples:
+            on_plan = np.interp([s.path_time_s for s in samples], times, plan_times)
+            at = publish(period * np.arange(1, len(samples) + 1),
+                         np.array([s.q for s in samples]), np.array([s.qd for s in samples]),
+                         on_plan, stamp, lead)
+            return at, period * len(samples), float(on_plan[-1]), len(samples)
+        # Slow enough to hold at once (within the limits): where the plan has it then.
+        held = JointPath(times, q, qd).at(np.array([at_s]))
+        at = publish(np.array([HOLD_AFTER_S]), held, np.zeros((1, n)), stamp=stamp, lead=lead)
+        running = None
+        return at, 0.0, float(np.interp(at_s, times, plan_times)), 0
+
     reader = p.FrameReader()
     fd = sys.stdin.fileno()
     try:
@@ -190,8 +213,11 @@ def main(argv) -> int:
                     message.velocity = [] if math.isnan(velocity[0]) else list(velocity)
                     publisher.publish(message)
                     published += 1
-                elif kind == p.TRAJECTORY:
-                    out.send(p.PUBLISHED, p.doubles(publish(*_points(payload, n))))
+                elif kind == p.TRAJECTORY:  # stamped: it starts then, known to the stop
+                    points = _points(payload, n)
+                    stamp = node.get_clock().now() + Duration(seconds=PLAN_LEAD_S)
+                    at = publish(*points, stamp=stamp, lead=PLAN_LEAD_S)
+                    out.send(p.PUBLISHED, p.doubles(at + PLAN_LEAD_S))
                 elif kind == p.STOP:
                     stop(payload.decode())
                 elif kind == p.QUERY:
@@ -208,7 +234,7 @@ def main(argv) -> int:
             try:
                 stop("stop")
             except OSError:
-                pass  # the parent gone: the stop is published all the same
+                pass  # the parent gone (its answer undelivered): the stop is published
             publisher.wait_for_all_acked(Duration(seconds=LAST_STOP_ACK_S))
         node.destroy_node()
         rclpy.try_shutdown()
@@ -243,8 +269,11 @@ def _forward_joint_states(node, names, out, JointState, qos, reported) -> None:
 # Where the controller is on a trajectory is looked for this far around where this node's
 # clock puts it [s] (the controller started it on arrival, the hand-over's time later).
 SEARCH_S = 1.0
-# A stop's stamp is this far ahead of its publication: more than its delivery takes [s].
+# A stop's stamp is this far ahead of its publication: more than its delivery takes [s];
 STOP_LEAD_S = 0.02
+# a trajectory's, more than a long one's delivery (megabytes of fragments) takes [s]. With
+# the start stamped, where the robot is on it at any time is known (a stop starts there).
+PLAN_LEAD_S = 0.1
 
 
 def _robot_at(plan, guess_s: float, reported: dict, when_s: float) -> float:
@@ -291,7 +320,7 @@ def _points(payload: bytes, n: int):
 
 def _trajectory(times, q, qd, names, JointTrajectory, JointTrajectoryPoint):
     message = JointTrajectory()
-    message.joint_names = names  # header.stamp zero: the controller starts it on arrival
+    message.joint_names = names  # header.stamp zero (unless set): started on arrival
     points = []
     for k in range(len(times)):
         point = JointTrajectoryPoint()

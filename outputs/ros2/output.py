@@ -110,6 +110,9 @@ MIN_LATE_S = 0.05
 DEFAULT_PERIOD_S = 0.01
 
 
+_UPGRADED = object()  # _at_rest: a STOP asked while a pause's segment runs out
+
+
 class Ros2Mode(enum.Enum):
     CONTROLLER = "controller"  # JointTrajectory to a joint_trajectory_controller
     STATE = "state"  # JointState samples (RViz 2 with robot_state_publisher)
@@ -458,12 +461,17 @@ class Ros2Output(Output):
     def _held_after_stop(self, result, trajectory, active):
         """After a stop: the node's stopping segment runs out, the reports show the robot at
         rest (else the stream fails), and the gate holds the reported joints."""
-        try:
-            at, duration, rest_s, samples = p.unpack_doubles(
-                self._last_answer(p.STOPPED, QUERY_TIMEOUT_S))
-        except OutputError as exc:
-            return self._not_at_rest(result, f"the ROS 2 node did not publish the stop ({exc})")
-        reported = self._at_rest(at + duration + REST_CONFIRM_S, after=at + duration)
+        while True:
+            try:
+                at, duration, rest_s, samples = p.unpack_doubles(
+                    self._last_answer(p.STOPPED, QUERY_TIMEOUT_S))
+            except OutputError as exc:
+                return self._not_at_rest(result,
+                                         f"the ROS 2 node did not publish the stop ({exc})")
+            reported = self._at_rest(at + duration + REST_CONFIRM_S, after=at + duration)
+            if reported is not _UPGRADED:
+                break
+            self._stop_controller(StopKind.STOP)  # a STOP during a pause's deceleration
         if reported is None:
             last = self.reported()
             return self._not_at_rest(result, (
@@ -476,7 +484,7 @@ class Ros2Output(Output):
         stop = None
         if active is not None and not np.isnan(rest_s):  # (NaN: held, nothing was running)
             offset = float(trajectory.times[0])
-            stop = StopReport(self._stop_kind or StopKind.STOP, duration,
+            stop = StopReport(self._stop_sent or StopKind.STOP, duration,
                               tcp_distance(trajectory, offset + max(at - active[0], 0.0),
                                            offset + rest_s),
                               int(samples), rest_index(trajectory, offset + rest_s),
@@ -485,9 +493,12 @@ class Ros2Output(Output):
 
     def _at_rest(self, deadline: float, after: float):
         """The first report after ``after`` [s, monotonic] that follows one within
-        REST_TOLERANCE_RAD of it, by ``deadline`` (None: the robot still moves)."""
+        REST_TOLERANCE_RAD of it, by ``deadline`` (None: the robot still moves; _UPGRADED: a
+        STOP came during a pause's deceleration, which the stream's end no longer relays)."""
         previous = None
         while True:
+            if self._stop_kind is StopKind.STOP and self._stop_sent is StopKind.PAUSE:
+                return _UPGRADED
             count = self._report_count
             reported = self.reported()
             if reported is not None and reported[1] >= after:
@@ -499,8 +510,7 @@ class Ros2Output(Output):
             if remaining <= 0:
                 return None
             try:
-                self._wait_report(min(remaining, max(after - time.monotonic(), 0.05)),
-                                  since=count)
+                self._wait_report(min(remaining, 0.05), since=count)  # (a STOP seen soon)
             except OutputError:
                 if self._lost_reason is not None:
                     return None
