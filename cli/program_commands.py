@@ -173,7 +173,7 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     before = _ask if args.step else None
     control = RunControl()
     trace = [] if args.trace else None
-    replan = _replanner(args, model, program)
+    replan = _replanner(args, model)
     on_event = None if recorder is None else _event_recorder(recorder)
     with _operator_commands(control, typed=not args.step):
         if args.output == "none" and not args.realtime:
@@ -201,14 +201,14 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     return fields
 
 
-def _replanner(args, model, program):
-    """replan(scene, urdf) -> (point, q, fine) -> the rest of the program planned from a
-    pause (every move fine when stepping)."""
+def _replanner(args, model):
+    """replan(scene, urdf) -> (program, point, q, fine) -> the rest of the program planned
+    from a pause (every move fine when stepping)."""
     from programs.plan import plan_program, with_collision_check
     from programs.resume import rest_of_program
 
     def with_scene(scene, urdf=None):
-        def replan(point, q, fine=False):
+        def replan(program, point, q, fine=False):
             rest = plan_program(model, rest_of_program(program, point, fine), q, args.rate,
                                 args.override / 100.0, point.line)
             return with_collision_check(model, rest, scene, urdf)

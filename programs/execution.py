@@ -163,7 +163,7 @@ class RecordingIO:
         return self.inputs.get(name)
 
 
-Replan = Callable[[pausing.PausePoint, np.ndarray, bool], ProgramPlan]
+Replan = Callable[[object, pausing.PausePoint, np.ndarray, bool], ProgramPlan]
 
 
 @dataclass
@@ -183,10 +183,11 @@ class ProgramExecution:
     """Executes ``plan``'s items in order on ``port``; see the module's docstring.
 
     ``program``: the resolved program the plan came from (a pause's rest is planned from
-    it); ``replan(point, q, fine)`` plans the rest from a pause point (in the port's
+    it); ``replan(program, point, q, fine)`` plans the rest of ``program`` (the one in force:
+    :meth:`use_program` replaces it) from a pause point (in the port's
     worker); ``clock()`` the run's time [s]; ``say(text)`` hears what the operator should
-    (a pause, a resume); ``on_event(event)`` each event as it is kept; ``on_sample(line, q)``
-    is the port's to call. ``mode``: every motion within its speed cap (T1).
+    (a pause, a resume); ``on_event(event)`` each event as it is kept. ``mode``: every motion
+    within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
     moves are fine already (a step may take them as they are).
@@ -227,6 +228,7 @@ class ProgramExecution:
         self._pause = None
         self._resumed_q = None  # where the robot was when resume was asked
         self._step_hold = False  # the hold is a step's boundary, not an operator's pause
+        self._must_replan = False  # the program was edited while held: its plan is stale
         # The program's arc schedule (0: off), its re-strike overlap [m], what the torch has
         # now, and the sample of the running motion a halt put it out at. A halt comes from
         # any thread: the lock keeps an arc event from striking after it put the arc out.
@@ -306,6 +308,11 @@ class ProgramExecution:
 
     def stop(self) -> None:
         self.control.request_stop()
+
+    def use_program(self, program) -> None:
+        """The program was edited while the run holds: the rest is planned from it."""
+        if program is not self.program:
+            self.program, self._must_replan = program, True
 
     # ------------------------------------------------------------ the engine
     def poll(self) -> None:
@@ -404,14 +411,14 @@ class ProgramExecution:
         if state is ExecutionState.REGAINING:
             self._regained(end)
             return
-        line = self._line if item is None else int(
-            item.lines[max(min(end.rest_index, len(item.lines) - 1), 0)])
+        line = int(item.lines[max(min(end.rest_index, len(item.lines) - 1), 0)])
         if end.status is EndStatus.COMPLETED:
             self._q = item.trajectory.q[-1]
             self._line = line
             self._item_done()
             if state is ExecutionState.STOPPING:
-                self._end(RunStatus.STOPPED, f"Stopped after line {line}.", line)
+                self._end(RunStatus.STOPPED, f"Stopped after {self.labels.point} {line}.",
+                          line)
             elif state is ExecutionState.PAUSING or self.control.pause_pending:
                 self._hold(pausing.paused_before(self.model, self._next_line(), self._q))
             return
@@ -427,7 +434,8 @@ class ProgramExecution:
             return
         status = {EndStatus.STOPPED: RunStatus.STOPPED,
                   EndStatus.REJECTED: RunStatus.REJECTED}.get(end.status, RunStatus.FAILED)
-        self._end(status, f"Line {line}: {end.message}", line, end.stop)
+        self._end(status, f"{self.labels.point.capitalize()} {line}: {end.message}", line,
+                  end.stop)
 
     def _waited(self) -> bool:
         event = self._items[self._index].event
@@ -519,20 +527,33 @@ class ProgramExecution:
         if not self._step_hold:
             self.pauses.append(RecordedPause(point.line, t_s, self.clock() - held_from,
                                              regained_mm, stop))
-        if between and regained_mm == 0.0 and (self._fine or self._steps_left is None):
+        if between and regained_mm == 0.0 and not self._must_replan and (
+                self._fine or self._steps_left is None):
             self.state = ExecutionState.RUNNING
             self._strike_again()
             return
         done = self._index + share
         self._base += self._share * done / max(len(self._items), 1)
         self._share = 1.0 - self._base
+        self._items, self._index, self._must_replan = [], 0, False  # done: counted in the base
         self.state = ExecutionState.REPLANNING
         fine = self._steps_left is not None
         if not self.port.compute("planning the rest of the program",
-                                 lambda: self.replan(point, q, fine),
+                                 lambda: self._planned_rest(point, q, fine),
                                  lambda plan: self._replanned(plan, q, fine)):
-            self._end(RunStatus.FAILED, f"The rest of the program from line {point.line} "
+            self._end(RunStatus.FAILED, f"The rest from {self.labels.point} {point.line} "
                       "could not be planned: the controller is busy.", point.line)
+
+    def _planned_rest(self, point, q, fine: bool) -> ProgramPlan:
+        """``replan``'s plan; an error of it (in the worker) ends the run as infeasible rather
+        than never answering."""
+        from programs.plan import ProgramStatus
+
+        try:
+            return self.replan(self.program, point, q, fine)
+        except Exception as exc:  # a bug or a refusal: said, and the run ends held
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"{exc.__class__.__name__}: {exc}",
+                               point.line, (), 0.0, 0.0, q)
 
     def _replanned(self, plan: ProgramPlan, q, fine: bool) -> None:
         if self.ended:
@@ -541,7 +562,7 @@ class ProgramExecution:
             self._stop_now()
             return
         if not plan.ok:
-            self._end(RunStatus.INFEASIBLE, f"The rest of the program from line "
+            self._end(RunStatus.INFEASIBLE, f"The rest from {self.labels.point} "
                       f"{self._point.line}: {plan.message}", plan.line)
             return
         self._items, self._index, self._q, self._fine = list(plan.items), 0, q, fine
@@ -570,9 +591,10 @@ class ProgramExecution:
                 t_s, held_from, stop = self._pause[:3]
                 self.pauses.append(RecordedPause(line, t_s, self.clock() - held_from, 0.0,
                                                  stop))
-                self._end(RunStatus.STOPPED, f"Stopped while paused at line {line}.", line)
+                self._end(RunStatus.STOPPED,
+                          f"Stopped while paused at {self.labels.point} {line}.", line)
             else:
-                self._end(RunStatus.STOPPED, f"Stopped before line {line}.", line)
+                self._end(RunStatus.STOPPED, f"Stopped before {self.labels.point} {line}.", line)
         elif state is ExecutionState.WAITING:
             event = self._items[self._index].event
             text = (f"Line {line}: stopped while waiting for {event.name} = {event.value}."
@@ -580,7 +602,7 @@ class ProgramExecution:
                     f"{line}.")
             self._end(RunStatus.STOPPED, text, line)
         else:
-            self._end(RunStatus.STOPPED, f"Stopped before line {line}.", line)
+            self._end(RunStatus.STOPPED, f"Stopped before {self.labels.point} {line}.", line)
         return True
 
     def _end(self, status: RunStatus, message: str, line, stop: StopReport | None = None):

@@ -55,17 +55,25 @@ class OutputPort:
     output, checked by the safety gate while the virtual clock advances)."""
 
     def __init__(self, model, output: MotionOutput | None, start_q, virtual=None,
-                 on_sample: Callable[[int, np.ndarray], None] | None = None):
+                 on_sample: Callable[[int, np.ndarray], None] | None = None,
+                 halted: Callable[[], bool] = lambda: False):
         self.model, self.output, self.virtual = model, output, virtual
         self.on_sample = on_sample  # (line, q) of every sample delivered
+        self.halted = halted  # a pause or a stop asked (from another thread)
         self._q = np.array(start_q, dtype=float)
         self._passed = 0
 
     def move(self, label, plan, lines, on_end) -> None:
+        # Armed first: a pause or a stop asked from here on stops this stream, one asked
+        # before is seen below (never a whole motion run with the request lost).
+        token = None if self.output is None else self.output.prepare()
         result = plan()
         self._passed = 0
         if not result.ok:
             on_end(MotionEnd(EndStatus.REJECTED, result.message))
+            return
+        if self.halted():
+            on_end(MotionEnd(EndStatus.STOPPED, "stopped before it moved"))
             return
         trajectory = result.trajectory
         if self.output is None:
@@ -77,7 +85,7 @@ class OutputPort:
             if self.on_sample is not None:
                 self.on_sample(-1 if lines is None else int(lines[k]), q)
 
-        streamed = self.output.stream(trajectory, on_sample=sample)
+        streamed = self.output.stream(trajectory, on_sample=sample, token=token)
         status = {"completed": EndStatus.COMPLETED, "stopped": EndStatus.STOPPED,
                   "rejected": EndStatus.REJECTED}.get(streamed.status.value, EndStatus.FAILED)
         rest = streamed.rest_index
@@ -128,7 +136,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
 
     ``before(item)`` is asked before each instruction (the step mode; False stops);
     ``on_sample(line, q)`` hears every sample the output delivered; ``control`` takes
-    pause, resume and stop from other threads; ``replan(point, q, fine)`` plans the rest
+    pause, resume and stop from other threads; ``replan(program, point, q, fine)`` plans the rest
     of ``program`` after a pause; ``say(text)`` hears the pause and the resume;
     ``on_event(event, started_ns)`` hears each event as it is kept (a recorder), with the
     wall clock [ns] when the run started (its ``t_s`` counts from there). ``mode``: every
@@ -136,7 +144,8 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     """
     virtual = VirtualClock() if output is None else None
     clock = time.monotonic if virtual is None else virtual
-    port = OutputPort(model, output, plan.start_q, virtual, on_sample)
+    control = RunControl() if control is None else control
+    port = OutputPort(model, output, plan.start_q, virtual, on_sample, control.halted)
     started_ns = time.time_ns()
     engine = ProgramExecution(
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,

@@ -234,7 +234,7 @@ def test_a_robot_moved_while_paused_is_brought_back_before_the_rest(er50, progra
         if len(sent) == 60:
             control.request_pause()
 
-    def replan(point, q, fine=False):
+    def replan(steps, point, q, fine=False):
         from programs.resume import rest_of_program
 
         return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
@@ -323,7 +323,7 @@ def run_paused(er50, program, resume: bool):
         if len(sent) == 60:
             control.request_pause()
 
-    def replan(point, q, fine=False):
+    def replan(steps, point, q, fine=False):
         return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
 
     done = {}
@@ -393,7 +393,7 @@ def test_a_pause_during_the_regain_holds_again_and_regains_the_same_point(er50, 
             asked.append(len(sent))  # once inside line 2, once inside the regain
             control.request_pause()
 
-    def replan(point, q, fine=False):
+    def replan(steps, point, q, fine=False):
         return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
 
     def held():

@@ -141,7 +141,7 @@ def engine_for(model, text, port, clock, io=None):
     plan = plan_program(model, program, model.home)
     assert plan.ok, plan.message
 
-    def replan(point, q, fine):
+    def replan(program, point, q, fine):
         return plan_program(model, rest_of_program(program, point, fine), q,
                             from_line=point.line)
 
@@ -325,3 +325,67 @@ def test_a_waitdi_with_fixed_inputs_never_met_ends_at_once_and_one_met_goes_on(e
     _, engine = engine_for(er50, "waitdi di=part value=1 timeout=5\nset do=x value=1\n", port,
                            clock, RecordingIO(inputs={"part": 1}))
     assert drive(engine, port, clock).ok and engine.io.outputs == {"x": 1}
+
+
+def _held(engine, port):
+    """Poll and tick until the run holds."""
+    for _ in range(10_000):
+        engine.poll()
+        if engine.state is ExecutionState.PAUSED:
+            return
+        port.tick()
+    raise AssertionError(f"never held ({engine.state})")
+
+
+def test_a_replan_that_fails_ends_the_run_instead_of_hanging(er50):
+    """Seen in review: a replan raising in the window's worker never answered, so the run
+    stayed REPLANNING until Stop. The error now ends it, said."""
+    clock = VirtualClock()
+    port = SampledPort(er50, er50.home, clock, at_once=False)
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+    pose = ", ".join(f"{v:.3f}" for v in (xyz[0], xyz[1] + 100, xyz[2], *rpy))
+
+    def broken(program, point, q, fine):
+        raise RuntimeError("the collision checker failed")
+
+    _, engine = engine_for(er50, f"speed 100\nmovel p=[{pose}]\nset do=x value=1\n", port,
+                           clock)
+    engine.replan = broken
+    port.on_sample = lambda count: count == 20 and engine.pause()  # mid-motion: replanned
+    _held(engine, port)
+    engine.resume()
+    engine.poll()
+    assert engine.ended and engine.result.status is RunStatus.INFEASIBLE
+    assert "collision checker failed" in engine.result.message
+
+
+def test_an_edit_while_paused_is_planned_anew_on_resume(er50):
+    """Seen in review: a program edited while paused between items resumed with its old
+    plan (a touched-up point would have been missed). use_program makes the rest replanned."""
+    clock = VirtualClock()
+    port = SampledPort(er50, er50.home, clock, at_once=False)
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+
+    def pose(dy):
+        return ", ".join(f"{v:.3f}" for v in (xyz[0], xyz[1] + dy, xyz[2], *rpy))
+
+    text = f"speed 100\nmovel p=[{pose(100)}]\nwait 1\nmovel p=[{pose(200)}]\n"
+    _, engine = engine_for(er50, text, port, clock)
+    for _ in range(10_000):  # to the wait, and paused there: between the items
+        engine.poll()
+        if engine.state is ExecutionState.WAITING:
+            break
+        port.tick()
+    engine.pause()
+    _held(engine, port)
+    assert engine.line == 3
+    from programs.cell import load_cell
+
+    edited = resolve(parse_program(text.replace(pose(200), pose(250)), "p.weld"), "p.weld",
+                     er50, load_cell())
+    engine.use_program(edited)
+    result = drive(engine, port, clock, on_tick=lambda: engine.state is ExecutionState.PAUSED
+                   and engine.resume())
+    assert result.ok, result.message
+    np.testing.assert_allclose(er50.fk(port.delivered[-1])[:3, 3],
+                               edited.steps[-1].target[:3, 3], atol=1e-6)

@@ -55,7 +55,7 @@ def paused_run(er50, text, pause_after: int):
         if len(sent) == pause_after:
             control.request_pause()
 
-    def replan(point, q, fine=False):
+    def replan(steps, point, q, fine=False):
         rest = plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
         rests.append((point, rest))
         return rest

@@ -38,7 +38,6 @@ from units import m_to_mm, mm_to_m
 
 # A waypoint counts as reached when the planned TCP passes this close to it.
 REACHED_TOLERANCE_M = 1e-4
-# The TCP is back on the path when it is this close to where it stopped.
 GAIT_SAMPLES_PER_S = 50  # a generated step's preview waypoints
 
 
@@ -302,7 +301,7 @@ class PathController:
         speed = float(mm_to_m(settings.tcp_speed_mm_s))
         override = settings.speed_percent / 100.0
 
-        def replan(point, q, fine):
+        def replan(_program, point, q, fine):  # (a replay has no program)
             from trajectory_planner import plan_path
 
             first = point.line - 1  # the waypoint it was heading for (0-based)
@@ -449,12 +448,6 @@ class PathController:
 def _position(target) -> np.ndarray:
     target = np.asarray(target, float)
     return target[:3, 3] if target.shape == (4, 4) else target
-
-
-def _target_of(model, q) -> np.ndarray:
-    """The TCP at q as a path target: (4, 4), or (3,) for a position-only robot."""
-    tcp = model.fk(q)
-    return tcp[:3, 3].copy() if model.position_only else tcp
 
 
 def _tcp_positions(model, trajectory) -> np.ndarray:

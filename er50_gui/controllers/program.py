@@ -134,7 +134,7 @@ class ProgramController:
         """One instruction (moves fine), from the current line when paused, else from the
         from-line or the top."""
         if self.state is ProgramState.PAUSED:
-            return self._go_on(self._engine.step)
+            return self._continue_with(self._engine.step)
         self._steps = 1
         return self._plan_then("checking the program", self._start, fine=True)
 
@@ -223,8 +223,8 @@ class ProgramController:
         scene = None if output is None else output.scene
         urdf = None if output is None else output.urdf_path
 
-        def replan(point, q, fine):
-            rest = plan_program(model, pausing.rest_of_program(self.program, point, fine), q,
+        def replan(program, point, q, fine):
+            rest = plan_program(model, pausing.rest_of_program(program, point, fine), q,
                                 speed_override=override, from_line=point.line)
             return with_collision_check(model, rest, scene, urdf)
         return replan
@@ -268,6 +268,7 @@ class ProgramController:
         engine = self._engine
         if engine is None or self._reported:
             return
+        engine.mode = self.runner.mode  # changed only while nothing moves: the next motion's
         engine.poll()  # (it may have ended in the runner's tick: a motion's end goes on)
         line = engine.line
         if line is not None and line != self.current_line:
@@ -341,14 +342,15 @@ class ProgramController:
         if self.state is not ProgramState.PAUSED:
             self.log.say(Level.ERROR, "Nothing to resume: pause a program first.")
             return False
-        return self._go_on(self._engine.resume)
+        return self._continue_with(self._engine.resume)
 
-    def _go_on(self, request) -> bool:
+    def _continue_with(self, request) -> bool:
         """Resume or Step: the regain and the rest as the settings say now."""
         settings = self.settings.settings("resumed")
         if settings is None:
             return False
         engine = self._engine
+        engine.use_program(self.program)  # edited while paused: the rest is planned anew
         engine.replan = self._replanner(settings)
         for name, value in regain_settings(settings).items():
             setattr(engine, name, value)
