@@ -7,8 +7,8 @@ the robot's URDF (which must name the model's joints).
 
 **Controller mode** (default). The whole planned trajectory goes to
 ``/<controller>/joint_trajectory`` as one ``trajectory_msgs/JointTrajectory``
-(positions, velocities, ``time_from_start`` per point, header stamp zero: the
-controller starts it when it arrives) as soon as the stream starts; the stream
+(positions, velocities, ``time_from_start`` per point; the node stamps it 100 ms ahead,
+and the controller starts it then) as soon as the stream starts; the stream
 is then paced at the trajectory's rate as for every output (the safety gate
 sees every sample, a stop ends it within one period) while progress is
 followed from ``/joint_states``:
