@@ -161,14 +161,13 @@ def main(argv) -> int:
         # clock: the controller splines from its state at arrival to the first point at its
         # absolute time, which lies on the plan where the robot will be then, whenever it
         # arrives. Otherwise (simulated time) started on arrival, placed by this clock.
-        stamped = started_s is not None or (
-            reported["q"] is not None and 0.0 <= ros_s - reported["stamp"] < SEARCH_S)
+        stamped = started_s is not None or _same_clock(reported, ros_now)
         lead = STOP_LEAD_S if stamped else 0.0
-        if started_s is not None:  # a stamped one (a pause's segment): its clock is exact
+        if started_s is not None:  # a stamped one (a plan, a pause's segment): exact
             at_s = ros_s + lead - started_s
         elif stamped:  # started on arrival: placed by the latest report
             at_s = _robot_at(plan, now - t0 + lead, reported, ros_s + lead)
-        else:
+        else:  # another clock (simulated time): placed by this one
             at_s = now - t0
         at_s = min(max(at_s, float(times[1])), float(times[-2]))
         stamp = ros_now + Duration(seconds=lead) if stamped else None
@@ -214,10 +213,13 @@ def main(argv) -> int:
                     publisher.publish(message)
                     published += 1
                 elif kind == p.TRAJECTORY:  # stamped: it starts then, known to the stop
-                    points = _points(payload, n)
-                    stamp = node.get_clock().now() + Duration(seconds=PLAN_LEAD_S)
-                    at = publish(*points, stamp=stamp, lead=PLAN_LEAD_S)
-                    out.send(p.PUBLISHED, p.doubles(at + PLAN_LEAD_S))
+                    points, now_ros = _points(payload, n), node.get_clock().now()
+                    # ... when the controller's clock is ours (its reports stamped on it):
+                    # a simulator's time would read our stamp as far off; then on arrival
+                    lead = PLAN_LEAD_S if _same_clock(reported, now_ros) else 0.0
+                    at = publish(*points, stamp=now_ros + Duration(seconds=lead) if lead
+                                 else None, lead=lead)
+                    out.send(p.PUBLISHED, p.doubles(at + lead))
                 elif kind == p.STOP:
                     stop(payload.decode())
                 elif kind == p.QUERY:
@@ -274,6 +276,13 @@ STOP_LEAD_S = 0.02
 # a trajectory's, more than a long one's delivery (megabytes of fragments) takes [s]. With
 # the start stamped, where the robot is on it at any time is known (a stop starts there).
 PLAN_LEAD_S = 0.1
+
+
+def _same_clock(reported: dict, now) -> bool:
+    """Whether the latest /joint_states report is stamped on this node's clock (within
+    SEARCH_S of now): the controller then reads this node's stamps as meant."""
+    return reported["q"] is not None and \
+        0.0 <= now.nanoseconds * 1e-9 - reported["stamp"] < SEARCH_S
 
 
 def _robot_at(plan, guess_s: float, reported: dict, when_s: float) -> float:
