@@ -330,6 +330,7 @@ class PathController:
         engine = self._engine
         if engine is None or self._reported:
             return
+        engine.mode = self.runner.mode  # changed only while nothing moves: the next motion's
         engine.poll()
         if engine.state is not self._seen:
             self._seen = engine.state
