@@ -350,9 +350,10 @@ def _decelerates_to_rest(states, stop: dict, decel) -> None:
     q = np.array([m["position"] for m in reports])
     stamps = np.array([m["stamp_ns"] for m in reports]) * 1e-9
     periods = np.diff(stamps)
-    steady = (periods > 0.5 * PERIOD_S) & (periods < 1.5 * PERIOD_S)  # timer jitter aside
+    steady = (periods > 0.8 * PERIOD_S) & (periods < 1.2 * PERIOD_S)  # a late tick aside
     velocity = np.diff(q, axis=0) / periods[:, None]
-    accel = np.diff(velocity, axis=0) / periods[1:, None]
+    # between two velocities: the time between the middles of their intervals
+    accel = np.diff(velocity, axis=0) / ((periods[1:] + periods[:-1]) / 2)[:, None]
     both = steady[1:] & steady[:-1]
     share = np.where(both[:, None], np.abs(accel) / decel, 0.0)
     worst = float(share.max())
