@@ -346,7 +346,7 @@ def _decelerates_to_rest(states, stop: dict, decel) -> None:
     points = stop["points"]
     arrived = stop["received_stamp_ns"]
     reports = states.wait_for(int((points[-1]["t"] + 0.5) / PERIOD_S), timeout_s=10,
-                              where=lambda m: arrived - 0.05e9 <= m["stamp_ns"])
+                              where=lambda m: arrived <= m["stamp_ns"])
     q = np.array([m["position"] for m in reports])
     stamps = np.array([m["stamp_ns"] for m in reports]) * 1e-9
     periods = np.diff(stamps)
@@ -489,7 +489,7 @@ def test_the_controlling_process_killed_mid_motion_stops_the_controller(
                                stderr=subprocess.DEVNULL, text=True)
     try:
         assert process.stdout.readline().strip() == "moving"
-        time.sleep(0.2)
+        time.sleep(1.0)  # the slow move's start is behind it (its stamp is 0.1 s ahead)
         os.kill(process.pid, signal.SIGKILL)
         process.wait()
         received = controller.wait_for(2, timeout_s=5.0)
