@@ -106,11 +106,9 @@ def _log_to_file() -> str:
     An operator's terminal never shows a traceback (:func:`_log_to_terminal`: sentences only);
     an engineer finds it in the file.
     """
-    from pathlib import Path
+    from user_cache import cache_dir
 
-    root_dir = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    directory = Path(root_dir) / "er50-controller" / "logs"
-    directory.mkdir(parents=True, exist_ok=True)
+    directory = cache_dir("logs")  # this user's 0700 directory, checked
     for old in sorted(directory.glob("window-*.log"), key=os.path.getmtime)[:-KEEP_LOGS]:
         old.unlink(missing_ok=True)
     path = directory / f"window-{os.getpid()}.log"

@@ -38,9 +38,11 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+import user_cache
 from atomic_file import write_text_atomically
 from kinematics.spec import RobotSpec
 from regular_file import NotReadable, read_regular_bytes
+from user_cache import APP_DIR_NAME  # noqa: F401  (the tests build paths with it)
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +50,6 @@ CACHE_FORMAT = 2  # bump when the stored form changes
 SECRET_NAME = "signing.key"
 SECRET_BYTES = 32
 MAX_ENTRY_BYTES = 64 * 2**20  # the ER50's entry is about 100 kB
-APP_DIR_NAME = "er50-controller"
 # The modules whose output is stored; their source is part of the key.
 DERIVING_MODULES = ("symbolic.py", "singularities.py", "codegen.py", "derivation.py", "cache.py")
 
@@ -62,8 +63,7 @@ def code_digest() -> str:
 
 
 def default_cache_dir() -> Path:
-    root = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(root) / APP_DIR_NAME / "lab"
+    return user_cache.cache_root() / "lab"
 
 
 def content_key(spec: RobotSpec) -> str:
@@ -135,7 +135,7 @@ class DerivationCache:
         return payload if isinstance(payload, dict) else None
 
     def store(self, key: str, payload: dict) -> Path:
-        self.directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+        user_cache.private_dir(self.directory)  # 0700, this user's: refused otherwise
         secret = self._secret(create=True)
         if secret is None:
             raise PermissionError(f"the signing key {self.directory / SECRET_NAME} is not "

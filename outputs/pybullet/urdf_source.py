@@ -3,9 +3,11 @@
 * No URDF given: the committed ``urdf/<robot file stem>.urdf`` is used only
   when its text is exactly :func:`~kinematics.urdf_export.urdf_text` of the
   model's spec. Otherwise (a copy of er50.yaml with another tool, a YAML
-  edited without regenerating) a fresh URDF is generated into a per-user cache
-  directory, named by the hash of its text, and the output's status says so:
-  a URDF that does not match the model is never used silently.
+  edited without regenerating) a fresh URDF is generated into this user's cache
+  (:func:`user_cache.cache_dir`: ``$XDG_CACHE_HOME/er50-controller/urdf``, 0700,
+  owner checked, a planted link replaced, never followed), named by the hash of its
+  text, and the output's status says so: a URDF that does not match the model is
+  never used silently.
 * An explicit URDF (a path, or ``package://PKG/rel/path`` resolved through
   rospkg and ``ROS_PACKAGE_PATH``, for every output alike) is the operator's
   and cannot be regenerated: :func:`verify_urdf` compares its tool0 pose in
@@ -20,25 +22,20 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from atomic_file import write_text_atomically
 from errors import InputError
 from kinematics.urdf_export import default_urdf_path, urdf_text
+from user_cache import cache_dir, read_cache_file, write_cache_file
 
 FK_TOLERANCE_M = 1e-5
 FK_TOLERANCE_RAD = 1e-5
 # Fractions of each joint's range for the check configurations (with home):
 # rows shifted per joint, so no two joints sit at the same fraction.
 _CHECK_FRACTIONS = (0.15, 0.4, 0.65, 0.9, 0.3, 0.75)
-
-
-def cache_dir() -> Path:
-    return Path(tempfile.gettempdir()) / f"er50_controller-urdf-{os.getuid()}"
 
 
 @dataclass(frozen=True)
@@ -84,10 +81,10 @@ def urdf_for(model, urdf: str | Path | None = None) -> UrdfSource:
     except OSError:
         why = f"{committed} does not exist"
     digest = hashlib.sha256(expected.encode()).hexdigest()[:16]
-    fresh = cache_dir() / f"{committed.stem}-{digest}.urdf"
-    if not fresh.is_file() or fresh.read_text() != expected:
-        fresh.parent.mkdir(parents=True, exist_ok=True)
-        write_text_atomically(fresh, expected)
+    directory, data = cache_dir("urdf"), expected.encode()
+    fresh = directory / f"{committed.stem}-{digest}.urdf"
+    if read_cache_file(fresh, len(data)) != data:  # missing, other text, or not a plain file
+        write_cache_file(directory, fresh.name, data)
     return UrdfSource(fresh, False, f"{why}; using a URDF generated from the robot file at "
                                     f"{fresh}")
 
