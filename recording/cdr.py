@@ -1,4 +1,4 @@
-"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's six message types.
+"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's seven message types.
 
 mcap-ros2-support's dynamic encoder walks each message's definition in
 Python: about 150 µs for one sample's JointState and TFMessage on this
@@ -116,6 +116,20 @@ def log(message: dict) -> bytes:
 
 def diagnostic_status(message: dict) -> bytes:
     out = _Buffer()
+    _status(out, message)
+    return bytes(out.data)
+
+
+def diagnostic_array(message: dict) -> bytes:
+    out = _Buffer()
+    out.header(message["header"])
+    out.u32(len(message["status"]))
+    for status in message["status"]:
+        _status(out, status)
+    return bytes(out.data)
+
+
+def _status(out: _Buffer, message: dict) -> None:
     out.u8(message["level"])
     for key in ("name", "message", "hardware_id"):
         out.string(message[key])
@@ -123,7 +137,6 @@ def diagnostic_status(message: dict) -> bytes:
     for pair in message["values"]:
         out.string(pair["key"])
         out.string(pair["value"])
-    return bytes(out.data)
 
 
 class JointStateEncoder:

@@ -1,4 +1,4 @@
-"""The recording's text messages (Log, DiagnosticStatus, String) as dictionaries of fields.
+"""The recording's text messages (Log, DiagnosticStatus and Array, String) as dictionaries.
 
 Encoded by :mod:`recording.cdr`; the joint states, trajectories and TF are
 encoded there straight from arrays (radians, seconds, wall-clock nanoseconds).
@@ -29,6 +29,12 @@ def diagnostic_status(level: str, name: str, text: str, fields: dict, hardware_i
     return {"level": DIAGNOSTIC_LEVELS.get(level, 0), "name": name, "message": text,
             "hardware_id": hardware_id,
             "values": [{"key": str(k), "value": _text(v)} for k, v in fields.items()]}
+
+
+def diagnostic_array(ns: int, status: dict) -> dict:
+    """diagnostic_msgs/msg/DiagnosticArray of one status, stamped ``ns`` (Foxglove's
+    Diagnostics panel reads these on /diagnostics)."""
+    return {"header": {"stamp": stamp(ns), "frame_id": ""}, "status": [status]}
 
 
 def string(text: str) -> dict:

@@ -19,9 +19,13 @@ never holds half a sample.
 Topics (ROS 2 types; log time = when it happened on the wall clock):
 ``/planned_trajectory`` JointTrajectory per stream, ``/joint_commands``
 JointState per sample sent, ``/joint_states`` JointState per reading of the
-output, ``/tf`` TFMessage of the URDF chain per sample sent, ``/robot_description``
+output, ``/tf`` TFMessage of the joints' URDF frames per sample sent,
+``/tf_static`` TFMessage of the fixed frames once, ``/robot_description``
 String once, ``/rosout`` Log for every message, ``/events`` DiagnosticStatus
-for program events, stream results and the run's status.
+for program events, stream results and the run's status (``record show`` reads
+these), ``/diagnostics`` the same as DiagnosticArray (Foxglove's Diagnostics
+panel). Each channel carries its ``offered_qos_profiles`` (:mod:`recording.qos`),
+so ``ros2 bag play`` latches ``/robot_description`` and ``/tf_static``.
 
 Bounded: at most ``limit_bytes`` in the file, at least :data:`MIN_LIMIT_BYTES` (each
 message is written only if the file, finished, would still fit: the open chunk at
@@ -49,7 +53,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from errors import OutputFileError
-from recording import cdr, files, messages, schemas
+from recording import cdr, files, messages, qos, schemas
 from recording.tf_chain import UrdfChain
 
 log = logging.getLogger(__name__)
@@ -73,22 +77,16 @@ _MESSAGE_INDEX_RECORD = 9 + 2 + 4  # per channel in a chunk
 _CHUNK_RECORD = 9 + 8 + 8 + 8 + 4 + 4 + 4 + 8  # besides the compressed records
 
 LIBRARY = "er50-controller recording 1"
-ENCODERS = {  # the dictionaries' encoders; joint states, trajectories and TF: _write_raw
-    schemas.JOINT_TRAJECTORY: None,
-    schemas.JOINT_STATE: None,
-    schemas.TF_MESSAGE: None,
-    schemas.STRING: cdr.string,
-    schemas.LOG: cdr.log,
-    schemas.DIAGNOSTIC_STATUS: cdr.diagnostic_status,
-}
 TOPICS = {
     "/planned_trajectory": schemas.JOINT_TRAJECTORY,
     "/joint_commands": schemas.JOINT_STATE,
     "/joint_states": schemas.JOINT_STATE,
     "/tf": schemas.TF_MESSAGE,
+    "/tf_static": schemas.TF_MESSAGE,
     "/robot_description": schemas.STRING,
     "/rosout": schemas.LOG,
     "/events": schemas.DIAGNOSTIC_STATUS,
+    "/diagnostics": schemas.DIAGNOSTIC_ARRAY,
 }
 
 
@@ -135,6 +133,7 @@ class Recorder:
         self._pairs = self._chain.pairs
         self._joint_states = cdr.JointStateEncoder(self._names)
         self._tf = cdr.TfEncoder(self._pairs)
+        self._tf_static = cdr.TfEncoder(self._chain.static_pairs)
         self._limit = max(int(limit_bytes), MIN_LIMIT_BYTES)
         self._pending: deque = deque()
         self._dropped = 0
@@ -159,14 +158,16 @@ class Recorder:
             schema_ids = {name: self._writer.register_schema(
                 name, SchemaEncoding.ROS2, schemas.schema_text(name).encode("utf-8"))
                 for name in schemas.TYPES}
-            self._channels = {topic: (self._writer.register_channel(
-                topic, MessageEncoding.CDR, schema_ids[name]), ENCODERS[name])
+            self._channels = {topic: self._writer.register_channel(
+                topic, MessageEncoding.CDR, schema_ids[name], qos.channel_metadata(topic))
                 for topic, name in TOPICS.items()}
             # What the file will need at its end besides what is in it: the summary repeats
             # the schemas and channels; each chunk gets a chunk index (_reserve()).
             header = sum(9 + 2 + 4 + len(name) + 4 + len(SchemaEncoding.ROS2) + 4
                          + len(schemas.schema_text(name).encode("utf-8")) for name in schemas.TYPES)
             header += sum(9 + 2 + 2 + 4 + len(topic) + 4 + len(MessageEncoding.CDR) + 4
+                          + sum(8 + len(k.encode()) + len(v.encode())
+                                for k, v in qos.channel_metadata(topic).items())
                           for topic in TOPICS)
             self._end_bytes = header + WARNING_BYTES + RESULT_BYTES + SUMMARY_BYTES
             self._chunk_index_bytes = 9 + 8 * 4 + 4 + 10 * len(TOPICS) + 8 + 4 + 4 + 8 + 8
@@ -179,6 +180,10 @@ class Recorder:
                 urdf = urdf_text(spec)
             self._write_raw("/robot_description", cdr.string(messages.string(urdf)),
                             self._started_ns, capped=False)
+            translations, quaternions = self._chain.static_transforms()
+            (fixed,) = self._tf_static.encode_batch([self._started_ns], translations[None],
+                                                    quaternions[None])
+            self._write_raw("/tf_static", fixed, self._started_ns, capped=False)
             self._file.flush()
         except BaseException:
             self._file.close()
@@ -320,11 +325,16 @@ class Recorder:
                 ns, trajectory.joint_names, trajectory.times, trajectory.q, trajectory.qd), ns)
         elif kind == "event":
             _, level, text, event_kind, fields, ns = item
-            self._write("/rosout", messages.log(ns, level, text, event_kind), ns)
             name = str(fields.get("name") or event_kind) if event_kind == "program" \
                 else event_kind
-            self._write("/events", messages.diagnostic_status(level, name, text, fields,
-                                                              event_kind), ns)
+            status = messages.diagnostic_status(level, name, text, fields, event_kind)
+            encoded = {"/rosout": cdr.log(messages.log(ns, level, text, event_kind)),
+                       "/events": cdr.diagnostic_status(status),
+                       "/diagnostics": cdr.diagnostic_array(messages.diagnostic_array(ns, status))}
+            # On all three topics or on none: the cap never splits an event.
+            self._check(sum(_MESSAGE_RECORD + len(data) for data in encoded.values()), encoded)
+            for topic, data in encoded.items():
+                self._write_raw(topic, data, ns, capped=False)
 
     def _write_commands(self, items) -> None:
         """Commanded samples: JointState and the URDF chain's TF, the frames in one batch."""
@@ -358,16 +368,13 @@ class Recorder:
             self._write_raw("/joint_states", data, ns)
             self._sample_written()
 
-    def _write(self, topic: str, message: dict, ns: int) -> None:
-        self._write_raw(topic, self._channels[topic][1](message), ns)
-
     def _write_raw(self, topic: str, data: bytes, ns: int, capped: bool = True) -> None:
         """One message into the chunk being built; _CapReached (nothing written) when the
         file could then exceed the cap with its end (``capped``: the end records are not)."""
         size = _MESSAGE_RECORD + len(data)
         if capped:
             self._check(size, (topic,))
-        self._writer.add_message(self._channels[topic][0], log_time=int(ns), data=data,
+        self._writer.add_message(self._channels[topic], log_time=int(ns), data=data,
                                  publish_time=int(ns), sequence=self._counts[topic])
         self._counts[topic] += 1
         self._chunk_fill += len(data)

@@ -23,8 +23,10 @@ TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 STRING = "std_msgs/msg/String"
 LOG = "rcl_interfaces/msg/Log"
 DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 
-TYPES = (JOINT_STATE, JOINT_TRAJECTORY, TF_MESSAGE, STRING, LOG, DIAGNOSTIC_STATUS)
+TYPES = (JOINT_STATE, JOINT_TRAJECTORY, TF_MESSAGE, STRING, LOG, DIAGNOSTIC_STATUS,
+         DIAGNOSTIC_ARRAY)
 
 
 @cache

@@ -56,9 +56,11 @@ def quaternion_matrix(x, y, z, w) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def compose_tf(message, root: str, tip: str) -> np.ndarray:
-    """root -> tip as a 4x4 transform, walking the TFMessage's parent -> child transforms."""
-    by_child = {t.child_frame_id: t for t in message.transforms}
+def compose_tf(message, root: str, tip: str, static=None) -> np.ndarray:
+    """root -> tip as a 4x4 transform, walking the TFMessage's parent -> child transforms
+    (and those of ``static``, the /tf_static TFMessage, for the fixed frames)."""
+    links = [*message.transforms, *(static.transforms if static is not None else ())]
+    by_child = {t.child_frame_id: t for t in links}
     transform = np.eye(4)
     frame = tip
     while frame != root:

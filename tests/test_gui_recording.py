@@ -68,7 +68,8 @@ def test_the_real_sim_in_its_process_is_recorded_with_its_joint_readings(tmp_pat
     assert len(readings) == len(commands)  # PyBullet's joints after each sample
     assert np.abs(readings - q).max() < np.radians(1.0)
     fk = model.fk(q)
-    assert all(np.abs(compose_tf(m, "base_link", "tool0") - fk[k]).max() <= 1e-9
+    (_, static), = topics["/tf_static"]  # the fixed frames, once
+    assert all(np.abs(compose_tf(m, "base_link", "tool0", static) - fk[k]).max() <= 1e-9
                for k, (_, m) in enumerate(topics["/tf"]))
 
 

@@ -119,13 +119,20 @@ def test_tcp_transforms_equal_the_model_fk(tmp_path, robot, request):
     plan = plan_movej(model, model.home, _goal(model, 0.5))
     path = tmp_path / "tf.mcap"
     _record(path, model, plan.trajectory, reported=False)
-    tf = read_rosbags(path)["/tf"]
+    topics = read_rosbags(path)
+    tf = topics["/tf"]
+    (static_ns, static), = topics["/tf_static"]  # once, at the start
+    assert static_ns <= tf[0][0]
+    fixed = [(f"link_{model.spec.n}", "flange"), ("flange", "tool0")]
+    assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == fixed
     assert len(tf) == len(plan.trajectory)
     fk = model.fk(plan.trajectory.q)
     for k, (time_ns, message) in enumerate(tf):
-        assert {t.header.frame_id for t in message.transforms} >= {"base_link"}
+        # The joints' frames only: the fixed ones are on /tf_static, never repeated here.
+        assert [t.child_frame_id for t in message.transforms] == \
+            [f"link_{i + 1}" for i in range(model.spec.n)]
         assert all(stamp_ns(t.header.stamp) == time_ns for t in message.transforms)
-        tcp = compose_tf(message, "base_link", "tool0")
+        tcp = compose_tf(message, "base_link", "tool0", static)
         assert np.abs(tcp - fk[k]).max() <= 1e-9
 
 
@@ -133,11 +140,14 @@ def test_tcp_transforms_equal_the_model_fk(tmp_path, robot, request):
 @given(st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6))
 def test_urdf_chain_composes_to_fk(er50, fractions):
     q = er50.limits[:, 0] + np.array(fractions) * (er50.limits[:, 1] - er50.limits[:, 0])
-    translations, quaternions = UrdfChain(er50.spec).transforms(q[None])
+    chain = UrdfChain(er50.spec)
+    translations, quaternions = chain.transforms(q[None])
+    fixed_translations, fixed_quaternions = chain.static_transforms()
     transform = np.eye(4)
     from recording_reader import quaternion_matrix
 
-    for p, r in zip(translations[0], quaternions[0]):
+    for p, r in zip([*translations[0], *fixed_translations],
+                    [*quaternions[0], *fixed_quaternions]):
         step = np.eye(4)
         step[:3, :3], step[:3, 3] = quaternion_matrix(*r), p
         transform = transform @ step
@@ -390,3 +400,102 @@ def test_a_reading_is_logged_at_its_arrival_with_its_source_stamp(tmp_path, er50
     (first_t, first), (second_t, second) = read_rosbags(path)["/joint_states"]
     assert (first_t, stamp_ns(first.header.stamp)) == (T0_NS + 5_000_000, T0_NS)
     assert second_t == stamp_ns(second.header.stamp) == T0_NS + 20_000_000
+
+
+# rosbag2's offered_qos_profiles as its storage writes them (rosbag2_storage/src/qos.cpp; the
+# integer enums of rmw/types.h, which Humble's reader requires and Jazzy's and Kilted's detect):
+# history 1 keep_last; reliability 1 reliable; durability 1 transient_local, 2 volatile;
+# liveliness 1 automatic. Per topic: (depth, durability), all reliable, as their usual
+# publishers offer them (robot_state_publisher, tf2_ros' static and dynamic broadcasters,
+# rcl's /rosout, rclcpp's default depth 10 for the rest).
+QOS = {"/robot_description": (1, 1), "/tf_static": (1, 1), "/tf": (100, 2),
+       "/joint_commands": (10, 2), "/joint_states": (10, 2), "/planned_trajectory": (10, 2),
+       "/rosout": (1000, 1), "/events": (10, 2), "/diagnostics": (10, 2)}
+INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE, as rmw reports it
+LATCHED_QOS_TEXT = """\
+- history: 1
+  depth: 1
+  reliability: 1
+  durability: 1
+  deadline:
+    sec: 9223372036
+    nsec: 854775807
+  lifespan:
+    sec: 9223372036
+    nsec: 854775807
+  liveliness: 1
+  liveliness_lease_duration:
+    sec: 9223372036
+    nsec: 854775807
+  avoid_ros_namespace_conventions: false"""
+
+
+def test_channels_offer_their_qos_as_rosbag2_writes_it(tmp_path, er50, er50_plan):
+    import yaml
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from rosbags.interfaces import QosDurability, QosHistory, QosReliability
+
+    path = tmp_path / "qos.mcap"
+    _record(path, er50, er50_plan, events=[("info", "arc on", {"line": 4}, T0_NS)])
+    with open(path, "rb") as stream:
+        channels = {c.topic: c for c in make_reader(stream).get_summary().channels.values()}
+    assert set(channels) == set(QOS)
+    for topic, (depth, durability) in QOS.items():
+        text = channels[topic].metadata["offered_qos_profiles"]
+        (profile,) = yaml.safe_load(text)
+        assert list(profile) == ["history", "depth", "reliability", "durability", "deadline",
+                                 "lifespan", "liveliness", "liveliness_lease_duration",
+                                 "avoid_ros_namespace_conventions"], topic
+        lifespan = {"sec": 10, "nsec": 0} if topic == "/rosout" else INFINITE  # rcl's rosout
+        assert profile == {"history": 1, "depth": depth, "reliability": 1,
+                           "durability": durability, "deadline": INFINITE,
+                           "lifespan": lifespan, "liveliness": 1,
+                           "liveliness_lease_duration": INFINITE,
+                           "avoid_ros_namespace_conventions": False}, topic
+    assert channels["/robot_description"].metadata["offered_qos_profiles"] == LATCHED_QOS_TEXT
+    with AnyReader([path]) as reader:  # rosbags parses them as ros2 bag play would
+        offered = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+    for topic, (depth, durability) in QOS.items():
+        (qos,) = offered[topic]
+        assert (qos.history, qos.depth, qos.reliability) == \
+            (QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE), topic
+        assert qos.durability is (QosDurability.TRANSIENT_LOCAL if durability == 1
+                                  else QosDurability.VOLATILE), topic
+
+
+def test_both_readers_open_a_recording_with_the_same_messages(tmp_path, er50, er50_plan):
+    from mcap.reader import make_reader
+
+    path = tmp_path / "both.mcap"
+    _record(path, er50, er50_plan)
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        by_topic = {}
+        for _, channel, message in reader.iter_messages():
+            by_topic.setdefault(channel.topic, []).append(message.log_time)
+        statistics = reader.get_summary().statistics
+    decoded = read_rosbags(path)
+    assert {t: len(m) for t, m in by_topic.items()} == {t: len(m) for t, m in decoded.items()}
+    assert statistics.message_count == sum(len(m) for m in decoded.values())
+    assert by_topic["/joint_commands"] == [t for t, _ in decoded["/joint_commands"]]
+
+
+def test_diagnostics_carry_the_events_as_a_diagnostic_array(tmp_path, er50, er50_plan):
+    path = tmp_path / "diagnostics.mcap"
+    events = [("info", "arc on", {"line": 4, "name": "arc", "value": 1}, T0_NS + 5_000_000),
+              ("warning", "slow", {"line": 6}, T0_NS + 25_000_000)]
+    _record(path, er50, er50_plan, events=events)
+    topics = read_mcap_ros2(path)  # mcap-ros2-support, from the embedded definition
+    assert rosbags_types(path)["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
+    arrays, statuses = topics["/diagnostics"], topics["/events"]
+    assert len(arrays) == len(statuses) == 3  # the two events and the run's status
+    for (array_ns, array), (status_ns, status) in zip(arrays, statuses):
+        assert array_ns == status_ns == stamp_ns(array.header.stamp)
+        (inside,) = array.status
+        assert (inside.level, inside.name, inside.message, inside.hardware_id) == \
+            (status.level, status.name, status.message, status.hardware_id)
+        assert [(v.key, v.value) for v in inside.values] == \
+            [(v.key, v.value) for v in status.values]
+    assert [a.status[0].level for _, a in arrays] == [0, 1, 0]  # OK, WARN, OK
+    assert arrays[0][1].status[0].name == "arc" and arrays[2][1].status[0].hardware_id == "run"

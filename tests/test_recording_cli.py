@@ -61,8 +61,9 @@ def test_replay_on_sim_records_plan_commands_readings_and_tf(tmp_path, er50):
     assert len(readings) == len(commands)
     assert np.abs(np.array([m.position for _, m in readings]) - q).max() < np.radians(2.0)
     fk = er50.fk(q)
+    (_, static), = topics["/tf_static"]
     for k, (_, message) in enumerate(topics["/tf"]):
-        assert np.abs(compose_tf(message, "base_link", "tool0") - fk[k]).max() <= 1e-9
+        assert np.abs(compose_tf(message, "base_link", "tool0", static) - fk[k]).max() <= 1e-9
     (_, urdf), = topics["/robot_description"]
     assert "<robot" in urdf.data and 'link name="tool0"' in urdf.data
     shown = _json(run_main("record", "show", path, "--json"))
@@ -114,7 +115,8 @@ def test_a_leg_step_on_sim_is_recorded(tmp_path, leg):
     assert len(commands) == summary["execution"]["samples_sent"] == len(plan.points)
     assert np.abs(commands - np.array([p.positions for p in plan.points])).max() <= 1e-9
     fk = leg.fk(commands)
-    assert all(np.abs(compose_tf(m, "base_link", "tool0") - fk[k]).max() <= 1e-9
+    (_, static), = topics["/tf_static"]
+    assert all(np.abs(compose_tf(m, "base_link", "tool0", static) - fk[k]).max() <= 1e-9
                for k, (_, m) in enumerate(topics["/tf"]))
 
 
