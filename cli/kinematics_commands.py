@@ -143,6 +143,9 @@ def run_solve(args) -> int:
             joints = " ".join(f"{v + 0.0:9.3f}" for v in np.round(rad_to_deg(s.q), 3))
             note = "ok" if s.within_limits else "blocked by " + ", ".join(s.blocked_by)
             print(f"{mark} {i:2d} {joints}  {s.configuration:<22} {note}")
+        if result.not_listed:
+            print(f"  ({result.not_listed} more 2*pi-equivalents not listed: at most "
+                  f"{len(result.solutions)} are)")
     return EXIT_OK if result.status.has_solution else EXIT_CANNOT
 
 
@@ -167,4 +170,5 @@ def solve_payload(result, digits: int | None = 6) -> dict:
         "manipulability": result.manipulability,
         "condition_number": condition if condition is None or math.isfinite(condition) else None,
         "singularities": list(result.singularities),
+        "not_listed": result.not_listed,  # solutions beyond the listing's cap
     }

@@ -3,13 +3,17 @@
 Whatever the method (:mod:`kinematics.ik_method`), every returned solution
 lies inside the joint ranges (or is flagged outside), counts each
 2*pi-equivalent that fits a range as a solution of its own, and reaches the
-target to ``ACCURACY_M`` / ``ACCURACY_RAD``. The functions take the model
-(:class:`kinematics.model.RobotModel`) as their first argument; the model's
-methods of the same names call them.
+target to ``ACCURACY_M`` / ``ACCURACY_RAD``. A listing holds at most
+:data:`~kinematics.joint_ranges.MAX_LISTED_SOLUTIONS` solutions of a pose, each
+configuration's equivalent nearest the reference first, and counts the rest
+(``left_out``); the nearest solution is chosen over every equivalent, listed or not.
+The functions take the model (:class:`kinematics.model.RobotModel`) as their first
+argument; the model's methods of the same names call them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 import numba
@@ -54,30 +58,41 @@ def single_call(model):
     if not model.ik_method.closed_form or model.position_only:
         return None
     call = (model._closed_form.geometry, model.home + model._chain.offset, model._ranges,
-            analytic.MAX_ARM_SOLUTIONS * model._generic_equivalents)
+            _capacity(model, analytic.MAX_ARM_SOLUTIONS, generic=True))
     return (*call, analytic.batch.pack_single(call[0], call[2], call[1], call[3]))
 
 
+def _capacity(model, solutions: int, generic: bool = False) -> int:
+    """Rows for every equivalent of ``solutions`` solutions (``generic``: of a solution on
+    no limit of a one-turn range), at most the listing's cap."""
+    bound = model._generic_equivalents if generic else model._equivalents
+    return min(solutions * bound, joint_ranges.MAX_LISTED_SOLUTIONS)
+
+
 def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
-                    branch: int | None = None) -> IKSolutionSet:
+                    branch: int | None = None, nearest_only: bool = False) -> IKSolutionSet:
     """Every distinct solution with branch labels and in-limit flags (see
-    :meth:`RobotModel.ik_all_detailed`)."""
+    :meth:`RobotModel.ik_all_detailed`). ``nearest_only``: one row per configuration, its
+    equivalent nearest ``q_ref`` (the others counted in ``left_out``), for a batch's choice."""
     targets, single = model.as_targets(target)
     if q_ref is not None:
         q_ref = model.check_joints(q_ref, "reference joints")
-    if single and model._single_call is not None:
+    if single and model._single_call is not None and not nearest_only:
         geometry, home, ranges, capacity, _ = model._single_call
         ref = home if q_ref is None else q_ref + model._chain.offset
         label = -1 if branch is None else int(branch)
-        q, labels, within, status = ik_kernels.solve_single(
-            geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits,
-            capacity)
+        args = (geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits)
+        q, labels, within, status, left_out = ik_kernels.solve_single(*args, capacity)
+        full = _capacity(model, analytic.MAX_ARM_SOLUTIONS)
+        if status == 0 and left_out.any() and capacity < full:  # twins on one-turn limits
+            q, labels, within, status, left_out = ik_kernels.solve_single(*args, full)
         if status == 0:
-            return IKSolutionSet(q, labels, within, np.array(len(q)))
+            return IKSolutionSet(q, labels, within, np.array(len(q)), left_out)
     ref = model.home if q_ref is None else q_ref
     if model.ik_method.closed_form:
         label = -1 if branch is None else int(branch)
-        return solution_set(_closed_form(model, targets, ref, respect_limits, label), single)
+        return solution_set(_closed_form(model, targets, ref, respect_limits, label,
+                                         nearest_only), single)
     if model.ik_method is IKMethod.REDUNDANT:
         q, labels = redundant.solve_batch(model._ik_choice.redundant, model._numeric, targets,
                                           ref, respect_limits)
@@ -86,8 +101,9 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
             labels = np.where(labels == int(branch), labels, -1)
     else:
         theta, labels = _solve_numeric(model, targets, ref)
-    capacity = theta.shape[1] * model._equivalents
-    found = ik_kernels.expand_batch(theta, labels, model._ranges, respect_limits, capacity)
+    capacity = theta.shape[1] if nearest_only else _capacity(model, theta.shape[1])
+    found = ik_kernels.expand_batch(theta, labels, ref + model._chain.offset, model._ranges,
+                                    respect_limits, capacity)
     return solution_set(found, single)
 
 
@@ -100,7 +116,7 @@ def path_set(model, targets, q_start) -> IKSolutionSet:
     q = redundant.follow_path(model._ik_choice.redundant, model._numeric, targets, q_start)
     present = ~np.isnan(q[:, 0])
     return IKSolutionSet(q[:, None], np.where(present, 0, -1)[:, None], present[:, None],
-                         present.astype(np.int64))
+                         present.astype(np.int64), np.zeros((len(q), 2), np.int64))
 
 
 def closed_form_set(model, targets, q_ref, respect_limits: bool, label: int) -> IKSolutionSet:
@@ -110,32 +126,49 @@ def closed_form_set(model, targets, q_ref, respect_limits: bool, label: int) -> 
 
 
 def nearest(model, target, q_current=None) -> IKResult:
-    """The in-limit solution nearest ``q_current`` (default: home), explained."""
+    """The in-limit solution nearest ``q_current`` (default: home), explained. The listing
+    holds every configuration's equivalent nearest ``q_current``, so the choice is the
+    nearest over all equivalents even when the cap left some out."""
     q_now = model.home if q_current is None else model.check_joints(q_current, "current joints")
     found = verified(model, solution_set_of(model, target, respect_limits=False, q_ref=q_now),
                      target)
     if found.count == 0:
         return explain.no_solution(model, model.as_targets(target)[0])
     distances = model.joint_distance(found.q, q_now)
+    slack = joint_ranges.LIMIT_SLACK_RAD
+    outside = (found.q < model.limits[:, 0] - slack) | (found.q > model.limits[:, 1] + slack)
+    # Up to MAX_LISTED_SOLUTIONS records: plain Python values, each name computed once.
+    names = np.array(model.joint_names, dtype=object)
+    blocked = [tuple(names[row]) if bad else () for row, bad in
+               zip(outside, outside.any(axis=1).tolist(), strict=True)]
+    labels = found.labels.tolist()
+    configurations = {label: explain.configuration_name(model, label) for label in set(labels)}
     solutions = tuple(
-        Solution(q=found.q[i], within_limits=bool(found.within[i]),
-                 blocked_by=explain.blocking_joints(model, found.q[i]),
-                 configuration=explain.configuration_name(model, int(found.labels[i])),
-                 distance=float(distances[i]))
-        for i in range(found.count)
+        Solution(q=q_row, within_limits=inside, blocked_by=blockers,
+                 configuration=configurations[label], distance=distance)
+        for q_row, inside, blockers, label, distance in zip(
+            found.q, found.within.tolist(), blocked, labels, distances.tolist(), strict=True)
     )
-    valid = [i for i, s in enumerate(solutions) if s.within_limits]
-    if not valid:
-        return explain.all_blocked(solutions)
-    best = min(valid, key=lambda i: solutions[i].distance)
+    not_listed = found.not_listed
+    total = found.count + not_listed
+    valid = np.flatnonzero(found.within)
+    if len(valid) == 0:
+        blockers = {name for s in solutions for name in s.blocked_by}
+        return dataclasses.replace(explain.all_blocked(solutions),
+                                   message=explain.blocked_message(total, blockers),
+                                   not_listed=not_listed)
+    best = int(valid[np.argmin(distances[valid])])
     q_best = solutions[best].q
     manipulability, condition = model.conditioning(q_best)
     nearness = explain.near_singularity(model, q_best, condition)
     status = IKStatus.NEAR_SINGULAR if nearness.near else IKStatus.OK
-    message = explain.chosen_message(len(valid), len(solutions), solutions[best].configuration,
-                                     nearness)
+    message = explain.chosen_message(len(valid) + int(found.left_out[0]), total,
+                                     solutions[best].configuration, nearness)
+    if not_listed:
+        message += (f" {found.count} are listed, each configuration's nearest first; "
+                    f"{not_listed} more are not.")
     return IKResult(status, message, q_best, solutions, best, manipulability, condition,
-                    nearness.names)
+                    nearness.names, not_listed)
 
 
 def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
@@ -146,7 +179,7 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
     """
     q_now = model.home if q_current is None else model.check_joints(q_current, "current joints")
     targets, _ = model.as_targets(targets)
-    found = solution_set_of(model, targets, respect_limits=False, q_ref=q_now)
+    found = solution_set_of(model, targets, respect_limits=False, q_ref=q_now, nearest_only=True)
     count, width, n = len(targets), found.q.shape[1], model.n
     present = np.arange(width) < found.counts[:, None]
     present &= _reaches(model, found.q, present, targets)  # the guard of `verified`
@@ -165,7 +198,8 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
         near[rows], chosen_names = explain.near_singularities(model, q[rows], condition[rows])
         for row, row_names in zip(rows, chosen_names, strict=True):
             names[row] = row_names
-    totals, in_limits = present.sum(axis=1), within.sum(axis=1)
+    totals = present.sum(axis=1) + found.left_out.sum(axis=1)  # the others, counted
+    in_limits = within.sum(axis=1) + found.left_out[:, 0]
     outside = (found.q < model.limits[:, 0] - joint_ranges.LIMIT_SLACK_RAD) | \
               (found.q > model.limits[:, 1] + joint_ranges.LIMIT_SLACK_RAD)
     statuses, messages, configurations = [], [], []
@@ -221,12 +255,14 @@ def verified(model, found: IKSolutionSet, target) -> IKSolutionSet:
         log.warning("%s: dropped %d IK solutions that missed the target", model.name,
                     int((~keep).sum()))
     return IKSolutionSet(found.q[keep], found.labels[keep], found.within[keep],
-                         np.array(int(keep.sum())))
+                         np.array(int(keep.sum())), found.left_out)
 
 
-def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int):
-    """The kernel's (q, labels, within, counts) for a batch of world targets (a leg's points
-    become poses: one driver for every class)."""
+def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
+                 nearest_only: bool = False):
+    """The kernel's (q, labels, within, counts, left out) for a batch of world targets (a
+    leg's points become poses: one driver for every class); ``nearest_only``: one row per
+    configuration (see :func:`solution_set_of`)."""
     if model.position_only:
         poses = np.zeros((len(targets), 4, 4))
         poses[:, :3, 3] = targets
@@ -237,9 +273,12 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int):
     chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
     args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
             model._ranges, respect_limits)
-    result = ik_kernels.solve_batch(*args, raw * model._generic_equivalents, chunks)
-    if result[3].min(initial=0) < 0:  # a solution on a one-turn range's limits: its twin too
-        result = ik_kernels.solve_batch(*args, raw * model._equivalents, chunks)
+    if nearest_only:
+        return ik_kernels.solve_batch(*args, raw, chunks)
+    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
+    result = ik_kernels.solve_batch(*args, capacity, chunks)
+    if capacity < full and result[4].any():  # a solution on a one-turn range's limits: its twin
+        result = ik_kernels.solve_batch(*args, full, chunks)
     return result
 
 

@@ -56,14 +56,14 @@ _EXPORTS = {
     "solve_packed": (analytic.solve_packed,
                      "Tuple((f8[:, :], i8))(f8[::1], f8[:, ::1], b1)"),
     "solve_single": (analytic.solve_single,
-                     "Tuple((f8[:, :], i8[:], b1[:], i8))"
+                     "Tuple((f8[:, :], i8[:], b1[:], i8, i8[::1]))"
                      "(f8[::1], f8[:, ::1], f8[::1], i8, f8[:, ::1], b1, i8)"),
     "solve_batch": (analytic.solve_batch,
-                    "Tuple((f8[:, :, ::1], i8[:, ::1], b1[:, ::1], i8[::1]))"
+                    "Tuple((f8[:, :, ::1], i8[:, ::1], b1[:, ::1], i8[::1], i8[:, ::1]))"
                     "(f8[::1], f8[:, :, ::1], f8[::1], i8, f8[:, ::1], b1, i8, i8)"),
     "expand_batch": (joint_ranges.expand_batch,
-                     "Tuple((f8[:, :, ::1], i8[:, ::1], b1[:, ::1], i8[::1]))"
-                     "(f8[:, :, ::1], i8[:, ::1], f8[:, ::1], b1, i8)"),
+                     "Tuple((f8[:, :, ::1], i8[:, ::1], b1[:, ::1], i8[::1], i8[:, ::1]))"
+                     "(f8[:, :, ::1], i8[:, ::1], f8[::1], f8[:, ::1], b1, i8)"),
     "solve_seeds": (numeric_kernel.solve_seeds,
                     f"Tuple((f8[::1], i8, i8, i8, f8))({_CHAIN}, f8[:, ::1], f8[:, ::1], "
                     "f8[::1], f8[::1], i8, f8, i8, i8)"),
@@ -208,23 +208,23 @@ def solve_packed(packed, target, respect_limits: bool):
 
 
 def solve_single(geometry, target, ref, branch, ranges, respect_limits, capacity):
-    """:func:`kinematics.analytic.batch.solve_single`: (q, labels, within, status)."""
+    """:func:`kinematics.analytic.batch.solve_single`: (q, labels, within, status, left out)."""
     return _active.solve_single(_array(geometry, 1), _array(target, 2), _array(ref, 1),
                                 int(branch), _array(ranges, 2), bool(respect_limits),
                                 int(capacity))
 
 
 def solve_batch(geometry, targets, ref, branch, ranges, respect_limits, capacity, chunks):
-    """:func:`kinematics.analytic.batch.solve_batch`: (q, labels, within, counts)."""
+    """:func:`kinematics.analytic.batch.solve_batch`: (q, labels, within, counts, left out)."""
     kernel = _active.solve_batch if chunks <= 1 else analytic.solve_batch
     return kernel(_array(geometry, 1), _array(targets, 3), _array(ref, 1), int(branch),
                   _array(ranges, 2), bool(respect_limits), int(capacity), int(chunks))
 
 
-def expand_batch(theta, labels, ranges, respect_limits, capacity):
-    """:func:`kinematics.joint_ranges.expand_batch`: (q, labels, within, counts)."""
-    return _active.expand_batch(_array(theta, 3), _labels(labels, 2), _array(ranges, 2),
-                                bool(respect_limits), int(capacity))
+def expand_batch(theta, labels, ref, ranges, respect_limits, capacity):
+    """:func:`kinematics.joint_ranges.expand_batch`: (q, labels, within, counts, left out)."""
+    return _active.expand_batch(_array(theta, 3), _labels(labels, 2), _array(ref, 1),
+                                _array(ranges, 2), bool(respect_limits), int(capacity))
 
 
 def solve_seeds(geometry, target, seeds, lower, upper, rows, tolerance, seed_iterations,

@@ -101,12 +101,10 @@ MAX_FILE_BYTES = 64 * 1024
 # (numeric IK); a foot target (XYZ) needs 3. More joints than this would make every
 # IK and the lab's derivation unbounded in time.
 JOINT_COUNTS = {RobotKind.ARM: (6, 7), RobotKind.LEG: (3, 6)}
-# Joint limits: at most one and a half turns either way (covers +-450 deg wrists).
+# Joint limits: at most one and a half turns either way (covers +-450 deg wrists). Their
+# 2*pi-equivalents are not bounded here: IK chooses among them by formula and lists at
+# most kinematics.joint_ranges.MAX_LISTED_SOLUTIONS.
 MAX_LIMIT_DEG = 540.0
-# Each IK solution is expanded into every 2*pi-equivalent that fits the ranges: the
-# product over the joints of floor(width / 360 deg) + 1. Bounded so that any robot
-# file answers an IK call in well under a second (kinematics/joint_ranges.py).
-MAX_EQUIVALENTS = 64
 # Joint names end up as URDF joint names, ROS JointState entries and CSV columns.
 _JOINT_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]{0,63}")
 _JOINT_NAME_RULE = ("1 to 64 characters: letters, digits, '_', '.', '/', '-', starting with a "
@@ -184,7 +182,6 @@ def parse_spec(raw, source: str) -> RobotSpec:
             f"{name} (joints[{numbered[name]}] has no name, so it is called {name})"
             for name in duplicates)
         raise check.error("joints", f"joint names must be unique; repeated: {repeated}")
-    check.equivalents(joints)
     base = check.frame(raw.get("base"), "base")
     tool = check.frame(raw.get("tool"), "tool")
     home_deg = check.vector(raw["home_deg"], "home_deg", len(joints))
@@ -257,18 +254,6 @@ class _Checker:
         if np.abs(xyz).max() > _MAX_LENGTH_M:
             raise self.error(f"{key}.xyz_m", f"has a component beyond {_MAX_LENGTH_M:g} m")
         return transform_from_xyz_rpy(xyz, np.deg2rad(rpy))
-
-    def equivalents(self, joints) -> None:
-        """Refuse ranges whose 2*pi-equivalents multiply beyond MAX_EQUIVALENTS."""
-        per_joint = [math.floor((j.upper - j.lower) / (2 * math.pi) + 1e-9) + 1 for j in joints]
-        total = math.prod(per_joint)
-        if total > MAX_EQUIVALENTS:
-            each = ", ".join(f"{j.name} {c}" for j, c in zip(joints, per_joint, strict=True)
-                             if c > 1)
-            raise self.error("joints", f"ranges allow {total} 2*pi-equivalents of every IK "
-                             f"solution ({each}: floor(width / 360 deg) + 1 per joint, "
-                             f"multiplied); allowed at most {MAX_EQUIVALENTS}: narrow the "
-                             "ranges wider than one turn")
 
     def joint(self, raw, key: str, default_name: str) -> JointSpec:
         self.mapping(raw, key, _JOINT_KEYS, _JOINT_REQUIRED)

@@ -79,7 +79,7 @@ def warm_expansion() -> None:
     labels = np.zeros((2, 1), dtype=np.int64)
     ranges = np.array([[0.0] * 3, [-3.0] * 3, [3.0] * 3])  # offsets, lower, upper
     for respect_limits in (True, False):
-        joint_ranges.expand_batch(theta, labels, ranges, respect_limits, 4)
+        joint_ranges.expand_batch(theta, labels, ranges[0], ranges, respect_limits, 4)
 
 
 def warm_poe() -> None:

@@ -60,9 +60,9 @@ def random_ranges(rng, offsets) -> np.ndarray:
 
 def solve(chain, target, ranges, respect_limits):
     capacity = analytic.MAX_ARM_SOLUTIONS * equivalents_bound(ranges[1], ranges[2])
-    q, labels, within, status = analytic.solve_single(
+    q, labels, within, status, left_out = analytic.solve_single(
         chain.geometry, target, ranges[0].copy(), -1, ranges, respect_limits, capacity)
-    assert status == 0
+    assert status == 0 and not left_out.any()
     return q, labels, within
 
 

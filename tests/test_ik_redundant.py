@@ -167,7 +167,7 @@ def test_the_frozen_rest_with_limits_is_its_in_range_part(robot, request):
         redundant_kernel._inner_target(model.fk(q), q[f], f, fixed, target)
         found = [analytic.solve_single(inner.geometry, target, inner.ranges[0].copy(), -1,
                                        inner.ranges, limits, capacity) for limits in (True, False)]
-        (q_with, labels_with, _, _), (q_all, labels_all, within_all, _) = found
+        (q_with, labels_with, *_), (q_all, labels_all, within_all, *_) = found
         order = np.lexsort(np.column_stack([labels_with, q_with]).T[::-1])
         expected = np.column_stack([labels_all, q_all])[within_all]
         expected = expected[np.lexsort(expected.T[::-1])]

@@ -37,11 +37,14 @@ def er50_variant(directory: Path, name: str, limits=None, joints=None, **top) ->
 
 
 # ------------------------------------------------------------------ 6. joint ranges
-def test_ranges_that_multiply_the_solutions_beyond_the_bound_are_refused(tmp_path):
+def test_ranges_that_multiply_the_solutions_are_listed_up_to_the_cap(tmp_path):
+    """Issue 20: real robots' ranges load; the 4096 equivalents of +-540 deg on every joint
+    are counted, at most 512 a pose listed (tests/test_ik_wide_ranges.py checks them)."""
     wide = er50_variant(tmp_path, "wide", {j: (-540, 540) for j in range(6)},
                         home_deg=[0, 0, 170, 0, 0, 0])
-    run = run_main("fk", "--robot", wide, "--joints", 0, 0, 170, 0, 0, 0)
-    run.assert_refused("4096 2*pi-equivalents", "allowed at most 64")
+    run = run_main("solve", "--robot", wide, "--pose", 1443.5, 0, 1663, 0, 90, 0, "--json")
+    assert run.code == 0, run.err
+    assert '"not_listed": ' in run.out and '"not_listed": 0' not in run.out
     assert run.seconds < 1.0
     beyond = er50_variant(tmp_path, "beyond", {0: (-1080, 1080)})
     run_main("fk", "--robot", beyond, "--joints", 0, 0, 170, 0, 0, 0).assert_refused(

@@ -26,7 +26,7 @@ from kinematics.analytic import layout as L
 from kinematics.analytic.position import MAX_POSITION_SOLUTIONS, solve_position
 from kinematics.analytic.three_parallel import solve_three_parallel
 from kinematics.analytic.wrist import MAX_ARM_SOLUTIONS, solve_arm
-from kinematics.joint_ranges import expand_pose
+from kinematics.joint_ranges import expand_pose, make_expansion_scratch
 
 # A returned solution reaches its target within these (FK on the original chain).
 CHECK_M = 1e-9
@@ -55,7 +55,7 @@ def make_scratch(n):
               np.empty((3, 3)), np.empty(8),  # three-parallel: R06, root pairs
               np.empty(6), np.empty((4, 4)),  # the solver's reference; the inverted target
               np.empty((MAX_RAW_SOLUTIONS, 6)))  # the solver's own angles
-    expansion = (np.empty((n, 8)), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n))
+    expansion = make_expansion_scratch(n, MAX_RAW_SOLUTIONS)
     return (solver, np.empty((MAX_RAW_SOLUTIONS, 6)), np.empty(MAX_RAW_SOLUTIONS, np.int64),
             expansion)
 
@@ -186,8 +186,9 @@ def fk_misses(g, theta, target):
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within, scratch):
-    """One target's distinct in-range solutions into q, labels, within; returns their count
-    (-1 when q has too few rows: see :func:`kinematics.joint_ranges.equivalents_bound`)."""
+    """One target's distinct in-range solutions into q, labels, within, at most q's rows;
+    returns their count, and leaves how many did not fit in ``scratch[3][4]`` ([within the
+    limits, outside]: :func:`kinematics.joint_ranges.expand_pose`, nearest ``ref`` first)."""
     solver, theta, raw_labels, expansion = scratch
     n = ranges.shape[1]
     m = solve_chain(g, target, ref, branch, ranges, respect_limits, theta, raw_labels, solver)
@@ -195,17 +196,19 @@ def solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within
         for i in range(m):
             if raw_labels[i] >= 0 and fk_misses(g, theta[i], target):
                 raw_labels[i] = -1
-    return expand_pose(theta[:m, :n], raw_labels[:m], ranges, respect_limits, q, labels, within,
-                       expansion)
+    return expand_pose(theta[:m, :n], raw_labels[:m], ref, ranges, respect_limits, q, labels,
+                       within, expansion)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _solve_range(g, targets, ref, branch, ranges, respect_limits, start, stop, q, labels,
-                 within, counts):
+                 within, counts, left_out):
     scratch = make_scratch(ranges.shape[1])
     for k in range(start, stop):
         counts[k] = solve_pose(g, targets[k], ref, branch, ranges, respect_limits, q[k],
                                labels[k], within[k], scratch)
+        left_out[k, 0] = scratch[3][4][0]
+        left_out[k, 1] = scratch[3][4][1]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -213,25 +216,27 @@ def _outputs(n_pose, capacity, n):
     """Allocated outside the parallel function: there numba would turn each fill into a
     parallel region of its own, started on every call."""
     return (np.full((n_pose, capacity, n), np.nan), np.full((n_pose, capacity), -1, np.int64),
-            np.zeros((n_pose, capacity), np.bool_), np.zeros(n_pose, np.int64))
+            np.zeros((n_pose, capacity), np.bool_), np.zeros(n_pose, np.int64),
+            np.zeros((n_pose, 2), np.int64))
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def solve_batch(g, targets, ref, branch, ranges, respect_limits, capacity, chunks):
     """(N, 4, 4) world targets -> q (N, capacity, n) NaN-padded, labels, in-limit flags,
-    counts (N,). ``chunks`` > 1 spreads the poses over the cores; 1 runs on this thread
-    (the code outside the prange starts no threads)."""
+    counts (N,), and the counts left out for want of rows (N, 2). ``chunks`` > 1 spreads
+    the poses over the cores; 1 runs on this thread (the code outside the prange starts no
+    threads)."""
     n_pose, n = targets.shape[0], ranges.shape[1]
-    q, labels, within, counts = _outputs(n_pose, capacity, n)
+    q, labels, within, counts, left_out = _outputs(n_pose, capacity, n)
     if chunks <= 1:
         _solve_range(g, targets, ref, branch, ranges, respect_limits, 0, n_pose, q, labels,
-                     within, counts)
+                     within, counts, left_out)
     else:
         for c in numba.prange(chunks):
             _solve_range(g, targets, ref, branch, ranges, respect_limits,
                          c * n_pose // chunks, (c + 1) * n_pose // chunks, q, labels, within,
-                         counts)
-    return q, labels, within, counts
+                         counts, left_out)
+    return q, labels, within, counts, left_out
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -254,21 +259,24 @@ def solve_raw(g, target, ref, q_out, labels_out):
 @numba.njit(cache=True, error_model="numpy")
 def solve_single(g, target, ref, branch, ranges, respect_limits, capacity):
     """One (4, 4) world target, the fast path of a single call: (q (k, n), labels (k,),
-    within (k,), status) with status 0, 1 for a target with NaN or infinite entries, or
-    2 when ``capacity`` rows were too few (then call again with more)."""
+    within (k,), status, left out (2,)) with status 0, or 1 for a target with NaN or
+    infinite entries; left out: the solutions within the limits and outside that
+    ``capacity`` rows had no room for (call again with more, up to the cap)."""
     n = ranges.shape[1]
+    left_out = np.zeros(2, np.int64)
     for i in range(4):
         for j in range(4):
             if not math.isfinite(target[i, j]):
-                return np.empty((0, n)), np.empty(0, np.int64), np.empty(0, np.bool_), 1
+                return np.empty((0, n)), np.empty(0, np.int64), np.empty(0, np.bool_), 1, left_out
     q = np.empty((capacity, n))
     labels = np.empty(capacity, np.int64)
     within = np.empty(capacity, np.bool_)
+    scratch = make_scratch(n)
     count = solve_pose(g, target, ref, branch, ranges, respect_limits, q, labels, within,
-                       make_scratch(n))
-    if count < 0:
-        return q[:0], labels[:0], within[:0], 2
-    return q[:count], labels[:count], within[:count], 0
+                       scratch)
+    left_out[0] = scratch[3][4][0]
+    left_out[1] = scratch[3][4][1]
+    return q[:count], labels[:count], within[:count], 0, left_out
 
 
 def pack_single(geometry, ranges, ref, capacity: int) -> np.ndarray:
@@ -280,11 +288,14 @@ def pack_single(geometry, ranges, ref, capacity: int) -> np.ndarray:
 
 @numba.njit(cache=True, error_model="numpy")
 def solve_packed(packed, target, respect_limits):
-    """:func:`solve_single` for ``ik_all`` (q and the status only), the model's fixed arguments
-    packed by :func:`pack_single`."""
+    """:func:`solve_single` for ``ik_all`` (q and the status only: 2 when rows were left out,
+    for the caller's general path), the model's fixed arguments packed by :func:`pack_single`."""
     n = int(packed[L.NJ])
     ranges = packed[L.SIZE:L.SIZE + 3 * n].reshape((3, n))
     ref = packed[L.SIZE + 3 * n:L.SIZE + 4 * n]
     capacity = int(packed[L.SIZE + 4 * n])
-    q, _, _, status = solve_single(packed, target, ref, -1, ranges, respect_limits, capacity)
+    q, _, _, status, left_out = solve_single(packed, target, ref, -1, ranges, respect_limits,
+                                             capacity)
+    if status == 0 and left_out[0] + left_out[1] > 0:
+        status = 2
     return q, status
