@@ -1,7 +1,10 @@
-"""``record show``: what a recording (``--record FILE.mcap``, the window's Record) holds.
+"""``record show`` and ``record repair``: what a recording holds; a cut-off one made whole.
 
-Read-only. Exit 0 for a complete recording, 1 for one cut off or damaged
-(summarised up to its last complete chunk), 2 for a file that is not MCAP.
+``show`` is read-only: exit 0 for a complete recording, 1 for one cut off or
+damaged (summarised up to its last complete chunk), 2 for a file that is not
+MCAP or declares more than a recording may hold (:mod:`recording.bounds`).
+``repair`` writes a new file with every complete message (exit 0), or refuses
+in one line (exit 2): an output that exists, an input that is not MCAP.
 """
 
 from __future__ import annotations
@@ -17,6 +20,13 @@ def register(subparsers) -> None:
     show.add_argument("file", metavar="FILE.mcap")
     add_json_argument(show)
     show.set_defaults(handler=run_show)
+    repair = actions.add_parser("repair", help="rewrite a recording cut short (a kill, a full "
+                                               "disk) as a complete file every reader opens")
+    repair.add_argument("file", metavar="FILE.mcap")
+    repair.add_argument("--out", metavar="FIXED.mcap",
+                        help="the new file (default FILE.repaired.mcap; never an existing one)")
+    add_json_argument(repair)
+    repair.set_defaults(handler=run_repair)
 
 
 def run_show(args) -> int:
@@ -28,6 +38,17 @@ def run_show(args) -> int:
     else:
         _print(summary)
     return EXIT_OK if summary.state is RecordingState.COMPLETE else EXIT_CANNOT
+
+
+def run_repair(args) -> int:
+    from recording.repair import repair
+
+    result = repair(args.file, args.out)
+    if args.json:
+        print_json(result.as_dict())
+    else:
+        print(result.message)
+    return EXIT_OK
 
 
 def _print(summary) -> None:

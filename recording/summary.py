@@ -1,31 +1,24 @@
 """Reading a recording back for ``record show``: robot, duration, channels, the run, its events.
 
 Read-only: the file is opened for reading only (a FIFO or a device is
-refused unopened) and read front to back record by record (mcap's stream
-reader), so a recording cut off by a kill or damaged at some point is
-summarised up to its last complete record, and the summary says where it
-ends and why. A file that is not MCAP at all is an InputError.
+refused unopened) and read front to back record by record
+(:class:`recording.reading.Scan`), so a recording cut off by a kill or damaged
+at some point is summarised up to its last complete record, and the summary
+says where it ends and why. A file that is not MCAP at all, or one that declares
+more than a recording may hold (an MCAP bomb, :mod:`recording.bounds`), is an
+InputError.
 """
 
 from __future__ import annotations
 
-import enum
 import os
-import stat
 from dataclasses import dataclass, field
 
-from errors import InputError
 from recording import files
+from recording.reading import MAX_FILE_BYTES, RecordingState, Scan, open_recording
 
-MAX_FILE_BYTES = 2 * 2**30  # a recording is capped well below this (recorder.DEFAULT_LIMIT_BYTES)
-MAX_RECORD_BYTES = 1 * 2**30
 MAX_EVENTS = 1000  # events listed; more are counted
-
-
-class RecordingState(enum.Enum):
-    COMPLETE = "complete"  # finished: footer and summary present
-    TRUNCATED = "truncated"  # ends mid-record, without its end (a kill, a full disk)
-    CORRUPT = "corrupt"  # a record could not be read (damaged bytes)
+__all__ = ["MAX_FILE_BYTES", "RecordingState", "RecordingSummary", "summarise"]
 
 
 @dataclass(frozen=True)
@@ -67,88 +60,42 @@ class RecordingSummary:
 
 
 def summarise(path) -> RecordingSummary:
-    """The summary of the MCAP file at ``path``; InputError if it is not one (or unreadable)."""
-    from mcap.exceptions import InvalidMagic
-    from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader, breakup_chunk
+    """The summary of the MCAP file at ``path``; InputError if it is not one (or unreadable,
+    or over a bound)."""
+    from mcap.records import Channel, Message, Metadata, Schema
 
     text = os.fspath(path)
-    handle = _open_for_reading(text)
     schemas, channels, counts = {}, {}, {}
     metadata: dict[str, dict] = {}
     event_records: list[tuple[int, bytes, int]] = []  # (log time, data, channel id)
     commanded: list[int] = []  # first and last log time on /joint_commands
     first_ns = last_ns = None
-    chunks = 0
-    state, problem = RecordingState.TRUNCATED, None
     ours = None
-
-    def take(record):
-        nonlocal first_ns, last_ns, ours
-        if isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Metadata):
-            metadata.setdefault(record.name, dict(record.metadata))
-            if ours is None:
-                ours = record.name == files.METADATA_NAME
-        elif isinstance(record, Message):
-            counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
-            first_ns = record.log_time if first_ns is None else min(first_ns, record.log_time)
-            last_ns = record.log_time if last_ns is None else max(last_ns, record.log_time)
-            channel = channels.get(record.channel_id)
-            if channel is not None and channel.topic == "/events":
-                event_records.append((record.log_time, record.data, record.channel_id))
-            elif channel is not None and channel.topic == "/joint_commands":
-                commanded[:] = [min(commanded[0], record.log_time), max(commanded[1],
-                                record.log_time)] if commanded else [record.log_time] * 2
-
-    with os.fdopen(handle, "rb") as stream:
-        if stream.read(len(files.MCAP_MAGIC)) != files.MCAP_MAGIC:
-            size = os.fstat(stream.fileno()).st_size
-            raise InputError(f"{text}: is not an MCAP file ("
-                             + ("it is empty)" if size == 0 else "no MCAP magic at its start)"))
-        boundary, size = _complete_end(stream), os.fstat(stream.fileno()).st_size
-        stream.seek(0)
-        reader = StreamReader(_Upto(stream, boundary), emit_chunks=True,
-                              record_size_limit=MAX_RECORD_BYTES)
-        try:
-            for record in reader.records:
-                if isinstance(record, Chunk):
-                    try:  # a chunk is taken whole or not at all
-                        inner = breakup_chunk(record, validate_crc=True)
-                    except Exception as exc:  # noqa: BLE001 - damaged bytes of any kind
-                        state, problem = RecordingState.CORRUPT, (
-                            f"chunk {chunks + 1} is damaged ({exc.__class__.__name__})")
-                        break
-                    chunks += 1
-                    for item in inner:
-                        take(item)
-                    continue
-                take(record)
-                if isinstance(record, Footer):
-                    state = RecordingState.COMPLETE
-        except InvalidMagic:
-            if chunks == 0 and not channels and not metadata:
-                raise InputError(f"{text}: is not an MCAP file (no MCAP magic at its start)") \
-                    from None
-            state, problem = RecordingState.CORRUPT, "its end is not an MCAP file's end"
-        except Exception as exc:  # noqa: BLE001 - EndOfFile, a bad length, bad bytes
-            from mcap.exceptions import EndOfFile
-
-            if isinstance(exc, EndOfFile) and boundary < size:
-                state, problem = RecordingState.TRUNCATED, (
-                    f"it ends in the middle of a record ({size - boundary} bytes after the last "
-                    "complete one)")
-            elif isinstance(exc, EndOfFile):
-                state, problem = RecordingState.TRUNCATED, "it ends without its summary"
-            else:
-                state, problem = RecordingState.CORRUPT, (f"a record could not be read "
-                                                         f"({exc.__class__.__name__}: {exc})")
+    with os.fdopen(open_recording(text), "rb") as stream:
+        scan = Scan(stream, text)
+        for record in scan.records():
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+            elif isinstance(record, Metadata):
+                metadata.setdefault(record.name, dict(record.metadata))
+                if ours is None:
+                    ours = record.name == files.METADATA_NAME
+            elif isinstance(record, Message):
+                counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
+                first_ns = record.log_time if first_ns is None else min(first_ns,
+                                                                        record.log_time)
+                last_ns = record.log_time if last_ns is None else max(last_ns, record.log_time)
+                channel = channels.get(record.channel_id)
+                if channel is not None and channel.topic == "/events":
+                    event_records.append((record.log_time, record.data, record.channel_id))
+                elif channel is not None and channel.topic == "/joint_commands":
+                    commanded[:] = [min(commanded[0], record.log_time), max(
+                        commanded[1], record.log_time)] if commanded else [record.log_time] * 2
     motion_s = (commanded[1] - commanded[0]) / 1e9 if commanded else 0.0
-    return _summary(text, state, problem, bool(ours), schemas, channels, counts, metadata,
-                    event_records, first_ns, last_ns, chunks, motion_s)
+    return _summary(text, scan.state, scan.problem, bool(ours), schemas, channels, counts,
+                    metadata, event_records, first_ns, last_ns, scan.chunks, motion_s)
 
 
 def _summary(text, state, problem, ours, schemas, channels, counts, metadata, event_records,
@@ -204,55 +151,3 @@ def _events(schemas, channels, records, first_ns):
             run = {"status": fields.get("status"), "text": status.message}
     events.sort(key=lambda e: e["t_s"])
     return events, run
-
-
-def _complete_end(stream) -> int:
-    """The offset where the file's last complete top-level record ends (only record headers
-    are read: opcode and length, then a seek over the body)."""
-    size = os.fstat(stream.fileno()).st_size
-    offset = len(files.MCAP_MAGIC)
-    while offset + 9 <= size:
-        stream.seek(offset)
-        header = stream.read(9)
-        length = int.from_bytes(header[1:9], "little")
-        if offset + 9 + length > size:
-            break
-        offset += 9 + length
-    if offset + len(files.MCAP_MAGIC) == size:  # the closing magic after the footer?
-        stream.seek(offset)
-        if stream.read(len(files.MCAP_MAGIC)) == files.MCAP_MAGIC:
-            offset = size
-    return min(offset, size)
-
-
-class _Upto:
-    """A file read up to ``end`` only: the reader sees the complete records and then an end."""
-
-    def __init__(self, stream, end: int):
-        self._stream, self._end = stream, end
-
-    def read(self, count: int = -1) -> bytes:
-        left = self._end - self._stream.tell()
-        if left <= 0:
-            return b""
-        return self._stream.read(left if count is None or count < 0 else min(count, left))
-
-
-def _open_for_reading(text: str) -> int:
-    try:
-        info = os.stat(text)
-    except FileNotFoundError:
-        raise InputError(f"{text}: does not exist") from None
-    except OSError as exc:
-        raise InputError(f"{text}: cannot be read ({exc.strerror or exc})") from None
-    if not stat.S_ISREG(info.st_mode):
-        from regular_file import kind_of
-
-        raise InputError(f"{text}: is {kind_of(info.st_mode)}, not a recording file")
-    if info.st_size > MAX_FILE_BYTES:
-        raise InputError(f"{text}: is {info.st_size / 2**30:.3g} GiB, larger than "
-                         f"{MAX_FILE_BYTES / 2**30:g} GiB, the most a recording may be")
-    try:
-        return os.open(text, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
-    except OSError as exc:
-        raise InputError(f"{text}: cannot be read ({exc.strerror or exc})") from None
