@@ -20,10 +20,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from bounded_yaml import read_yaml_file
 from errors import RobotFileError
-from regular_file import NotReadable, read_regular_bytes
+from quoting import quoted, shortened
+from regular_file import NotReadable
 from units import transform_from_xyz_rpy
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "config" / "robots"
@@ -132,24 +133,16 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
     if os.path.isfile(shipped):
         return shipped
     allowed = ", ".join(robot_names())
-    raise RobotFileError(f"unknown robot {text!r}; allowed: {allowed}, or a path to a .yaml file")
+    raise RobotFileError(f"unknown robot {quoted(text)}; allowed: {allowed}, or a path to a "
+                         ".yaml file")
 
 
 def load_spec(name_or_path: str | Path) -> RobotSpec:
     path = resolve_robot_path(name_or_path)
     try:
-        raw = yaml.safe_load(read_regular_bytes(path, MAX_FILE_BYTES).decode("utf-8-sig"))
+        raw = read_yaml_file(path, MAX_FILE_BYTES)
     except NotReadable as exc:
         raise RobotFileError(f"robot file {path}: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise RobotFileError(f"robot file {path}: not UTF-8 text (at byte {exc.start})") from None
-    except RecursionError:  # PyYAML composes nested collections recursively
-        raise RobotFileError(f"robot file {path}: nested far deeper than a robot file is; "
-                             "not read") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise RobotFileError(f"robot file {path}: not valid YAML{where}") from exc
     return parse_spec(raw, str(path))
 
 
@@ -213,7 +206,8 @@ class _Checker:
         unknown = sorted(str(k) for k in raw if k not in allowed)
         if unknown:
             raise self.error(
-                prefix + unknown[0], f"is unknown; allowed keys: {', '.join(sorted(allowed))}"
+                prefix + shortened(unknown[0]),
+                f"is unknown; allowed keys: {', '.join(sorted(allowed))}"
             )
         missing = sorted(required - set(raw))
         if missing:
@@ -227,15 +221,15 @@ class _Checker:
     def choice(self, value, key: str, enum_type: type[enum.Enum]):
         allowed = [member.value for member in enum_type]
         if value not in allowed:
-            raise self.error(key, f"is {value!r}; allowed: {', '.join(allowed)}")
+            raise self.error(key, f"is {quoted(value)}; allowed: {', '.join(allowed)}")
         return enum_type(value)
 
     def number(self, value, key: str, low: float = -math.inf, high: float = math.inf) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {value!r}")
+            raise self.error(key, f"must be a number, got {quoted(value)}")
         value = float(value)
         if not math.isfinite(value):
-            raise self.error(key, f"must be a finite number, got {value!r}")
+            raise self.error(key, f"must be a finite number, got {quoted(value)}")
         if not low <= value <= high:
             raise self.error(key, f"is {value:g}; allowed {low:g} <= {key} <= {high:g}")
         return value
@@ -259,7 +253,8 @@ class _Checker:
         self.mapping(raw, key, _JOINT_KEYS, _JOINT_REQUIRED)
         name = self.text(raw["name"], f"{key}.name") if "name" in raw else default_name
         if not _JOINT_NAME.fullmatch(name):
-            raise self.error(f"{key}.name", f"is {name!r}; a joint name is {_JOINT_NAME_RULE}")
+            raise self.error(f"{key}.name",
+                             f"is {quoted(name)}; a joint name is {_JOINT_NAME_RULE}")
         length = _MAX_LENGTH_M
         a = self.number(raw["a_m"], f"{key}.a_m", -length, length)
         alpha = self.number(raw["alpha_deg"], f"{key}.alpha_deg", -360, 360)

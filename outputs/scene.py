@@ -25,14 +25,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from bounded_yaml import read_yaml_file
 from errors import DataFileError
 from kinematics.spec import RobotKind
-from regular_file import NotReadable, read_regular_bytes
+from quoting import quoted, shortened
+from regular_file import NotReadable
 from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
 
 SCENES_DIR = Path(__file__).resolve().parent.parent / "config" / "scenes"
+# Larger scene files are refused unread (the YAML loader bounds what a smaller one holds).
+MAX_FILE_BYTES = 16 * 2**20
 
 
 class Shape(enum.Enum):
@@ -75,13 +78,9 @@ def load_scene(path: str | Path, model=None) -> Scene:
     if not os.path.exists(path) and os.path.isfile(SCENES_DIR / f"{path}.yaml"):
         path = SCENES_DIR / f"{path}.yaml"
     try:
-        raw = yaml.safe_load(read_regular_bytes(path).decode("utf-8-sig"))
+        raw = read_yaml_file(path, MAX_FILE_BYTES)
     except NotReadable as exc:
         raise DataFileError(f"scene file {path}: {exc}") from None
-    except UnicodeDecodeError:
-        raise DataFileError(f"scene file {path}: not UTF-8 text") from None
-    except yaml.YAMLError as exc:
-        raise DataFileError(f"scene file {path}: not valid YAML") from exc
     return parse_scene(raw, str(path), default_floor_z(model))
 
 
@@ -92,9 +91,9 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
 
     if not isinstance(raw, dict):
         raise DataFileError(f"scene file {source}: must be a mapping with floor_z_mm and obstacles")
-    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles"})
+    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles"}, key=str)
     if unknown:
-        raise error(unknown[0], "is unknown; allowed keys: floor_z_mm, obstacles")
+        raise error(shortened(unknown[0]), "is unknown; allowed keys: floor_z_mm, obstacles")
     if "floor_z_mm" not in raw:
         floor = default_floor
     elif (floor := raw["floor_z_mm"]) is not None:
@@ -110,12 +109,13 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
         shape_text = item.get("shape")
         allowed_shapes = [s.value for s in Shape]
         if shape_text not in allowed_shapes:
-            raise error(f"{key}.shape", f"is {shape_text!r}; allowed: {', '.join(allowed_shapes)}")
+            raise error(f"{key}.shape",
+                        f"is {quoted(shape_text)}; allowed: {', '.join(allowed_shapes)}")
         shape = Shape(shape_text)
         allowed = {"name", "shape", "xyz_mm", "rpy_deg", *_SIZE_KEYS[shape]}
-        unknown = sorted(set(item) - allowed)
+        unknown = sorted(set(item) - allowed, key=str)
         if unknown:
-            raise error(f"{key}.{unknown[0]}",
+            raise error(f"{key}.{shortened(unknown[0])}",
                         f"is unknown for a {shape.value}; allowed: {', '.join(sorted(allowed))}")
         name = str(item.get("name", f"obstacle_{i + 1}"))
         xyz = _vector(item.get("xyz_mm"), f"{key}.xyz_mm", 3, error)
@@ -134,7 +134,7 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
 
 def _number(value, key, error) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise error(key, f"must be a finite number, got {value!r}")
+        raise error(key, f"must be a finite number, got {quoted(value)}")
     return float(value)
 
 

@@ -6,7 +6,9 @@ File, in mm and degrees (RPY as everywhere, R = Rz(yaw) Ry(pitch) Rx(roll))::
     wobjs: {table: {xyz_mm: [1300, 0, 500], rpy_deg: [0, 0, 0]}}
 
 Both sections are optional; every key and value is checked on load and an
-error names the file, the entry and what is allowed.
+error names the file, the entry and what is allowed. The file is read as a
+regular file of at most :data:`MAX_FILE_BYTES` through the bounded YAML loader
+(:mod:`bounded_yaml`: aliases, depth, integers and duplicate keys).
 """
 
 from __future__ import annotations
@@ -17,12 +19,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from bounded_yaml import read_yaml_file
 from errors import InputError
+from quoting import quoted, shortened
+from regular_file import NotReadable
 from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
 
 CELL_FILE = Path(__file__).resolve().parent.parent / "config" / "cell.yaml"
+MAX_FILE_BYTES = 16 * 2**20  # larger cell files are refused unread
 MAX_OFFSET_MM = 20_000.0
 MAX_ANGLE_DEG = 360.0
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
@@ -43,13 +48,12 @@ def load_cell(path=None) -> Cell:
     """The cell file (default ``config/cell.yaml``; an absent default file is an empty cell)."""
     given = path is not None
     path = Path(CELL_FILE if path is None else path)
-    if not path.exists() and not given:
-        return Cell({}, {}, str(path))
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise CellFileError(f"cell file {path}: cannot be read ({exc.__class__.__name__}); "
-                            "allowed: a YAML file with tools: and wobjs:") from None
+        raw = read_yaml_file(path, MAX_FILE_BYTES)
+    except NotReadable as exc:
+        if exc.missing and not given:
+            return Cell({}, {}, str(path))
+        raise CellFileError(f"cell file {path}: {exc}") from None
     return parse_cell(raw, str(path))
 
 
@@ -59,9 +63,9 @@ def parse_cell(raw, source: str) -> Cell:
     if not isinstance(raw, dict):
         raise CellFileError(f"{source}: found a {type(raw).__name__}; allowed a mapping with "
                             "tools: and wobjs:")
-    unknown = sorted(set(raw) - {"tools", "wobjs"})
+    unknown = sorted(set(raw) - {"tools", "wobjs"}, key=str)
     if unknown:
-        raise CellFileError(f"{source}: unknown key {unknown[0]!r}; allowed tools, wobjs")
+        raise CellFileError(f"{source}: unknown key {quoted(unknown[0])}; allowed tools, wobjs")
     return Cell(_frames(raw.get("tools"), "tools", source),
                 _frames(raw.get("wobjs"), "wobjs", source), source)
 
@@ -74,12 +78,12 @@ def _frames(raw, section: str, source: str) -> dict[str, np.ndarray]:
                             "of names to {xyz_mm: [x, y, z], rpy_deg: [r, p, y]}")
     frames = {}
     for name, entry in raw.items():
-        where = f"{source}: {section}.{name}"
+        where = f"{source}: {section}.{shortened(name)}"
         if not isinstance(name, str) or not _NAME.match(name):
-            raise CellFileError(f"{where}: the name {name!r} is not allowed; allowed letters, "
-                                "digits, '_', '.', '-' starting with a letter or '_'")
+            raise CellFileError(f"{where}: the name {quoted(name)} is not allowed; allowed "
+                                "letters, digits, '_', '.', '-' starting with a letter or '_'")
         if not isinstance(entry, dict) or set(entry) - {"xyz_mm", "rpy_deg"}:
-            raise CellFileError(f"{where}: found {entry!r}; allowed "
+            raise CellFileError(f"{where}: found {quoted(entry)}; allowed "
                                 "{xyz_mm: [x, y, z], rpy_deg: [roll, pitch, yaw]}")
         xyz = _vector(entry.get("xyz_mm", [0, 0, 0]), f"{where}.xyz_mm", MAX_OFFSET_MM, "mm")
         rpy = _vector(entry.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", MAX_ANGLE_DEG, "deg")
@@ -90,9 +94,9 @@ def _frames(raw, section: str, source: str) -> dict[str, np.ndarray]:
 def _vector(raw, where: str, limit: float, unit: str) -> np.ndarray:
     allowed = f"3 finite numbers, each |v| <= {limit:g} {unit}"
     if not isinstance(raw, list) or len(raw) != 3:
-        raise CellFileError(f"{where}: found {raw!r}; allowed {allowed}")
+        raise CellFileError(f"{where}: found {quoted(raw)}; allowed {allowed}")
     for value in raw:
         if isinstance(value, bool) or not isinstance(value, int | float) \
                 or not math.isfinite(value) or abs(value) > limit:
-            raise CellFileError(f"{where}: found {value!r}; allowed {allowed}")
+            raise CellFileError(f"{where}: found {quoted(value)}; allowed {allowed}")
     return np.array(raw, dtype=float)

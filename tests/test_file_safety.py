@@ -319,7 +319,7 @@ def test_inputs_that_broke_the_parsers_are_bad_input(tmp_path):
 
     deep = tmp_path / "deep.yaml"
     deep.write_text("[" * 20000 + "]" * 20000)
-    with pytest.raises(ControllerError, match="nested far deeper"):
+    with pytest.raises(ControllerError, match="nested deeper than 32 levels"):
         load_spec(deep)
     huge = tmp_path / "huge.json"
     huge.write_text(json_module.dumps({"format": "er50-controller poses", "version": 1,
