@@ -28,6 +28,7 @@ from cli.common import (
     add_json_argument,
     finite_float,
     print_json,
+    whole_number,
 )
 from cli.output_options import add_output_argument, output_options, stop_fields
 from cli.recording_option import check_record_target, finish_recording, recording
@@ -49,7 +50,7 @@ def register(subparsers) -> None:
                                                           "config/poses.json)")
     run.add_argument("--step", action="store_true",
                      help="ask on stdin before each instruction (Enter runs it, q stops)")
-    run.add_argument("--from-line", type=int, metavar="N",
+    run.add_argument("--from-line", type=whole_number, metavar="N",
                      help="start at the first instruction on or after line N")
     run.add_argument("--input", action="append", default=[], metavar="NAME=VALUE",
                      help="a digital input's value, 0 or 1, for none and sim (repeatable)")
@@ -129,7 +130,7 @@ def run_program_command(args) -> int:
             raise InputError(f"--override {args.override:g} %: allowed 1 to 100 %")
         if args.from_line is not None and not any(s.line >= args.from_line for s in program.steps):
             raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
-                             f"instruction's, {max(program.lines)}")
+                             f"instruction's, {max(program.lines, default=0)}")
         plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
                             args.from_line)
         trajectory, _ = plan.timeline(model)
@@ -320,6 +321,10 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
         from programs.ros_io import RosIO
 
         io = RosIO(io.inputs)
+    elif args.output == "ros2":  # the same topics, from a ROS 2 node of their own
+        from programs.ros2_io import Ros2IO
+
+        io = Ros2IO(io.inputs)
     try:
         from programs.plan import with_collision_check
 

@@ -9,6 +9,13 @@ event, a weave or tool change, or at the end is fine (stops exactly). Events
 (arc, set, waitdi, wait) sit between motions on the timeline. The first line
 that cannot be planned is named with the reason; the plan keeps the motions
 before it (``--allow-partial`` runs those).
+
+Bounded before it is sampled: the whole program is one timeline of at most
+:data:`motion.trajectory.MAX_DURATION_S` (and as many samples at the rate), so
+the waits are added up from the instructions before anything is planned (a
+wait is a segment here; its samples exist only in :meth:`ProgramPlan.timeline`)
+and the running total is checked after every motion, before the next one is
+planned. Over it is a TrajectoryTooLongError naming the line.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motion.plan_checks import check_rate
+from motion.trajectory import check_length
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.syntax import ProgramError
 from trajectory_planner import (
@@ -207,6 +215,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     dt = 1.0 / rate
     override = float(speed_override)
     steps = [s for s in program.steps if from_line is None or s.line >= from_line]
+    _check_waits(steps, dt)
     moves_total = sum(isinstance(s, Move) for s in steps) or 1
     q = q_start = np.asarray(q_start, float)
     # The start checked as every MoveJ checks it (rate and override too).
@@ -219,6 +228,8 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         if isinstance(step, Event):
             items.append(TimedEvent(step, t))
             t += step.duration_s
+            if step.duration_s > 0:
+                check_length(t, dt, f"line {step.line}: the program up to it")
             i += 1
             continue
         if step.kind is MoveKind.MOVEJ:
@@ -235,6 +246,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         trajectory, lines, *centre = motion
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
         t += trajectory.duration
+        check_length(t, dt, f"line {group[-1].line}: the program up to it")
         q = trajectory.q[-1]
         done += len(group)
         i += len(group)
@@ -247,6 +259,16 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                     f"{', '.join(str(z.line) for z in slow)}).")
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
                        tuple(slow), schedule_stops(steps))
+
+
+def _check_waits(steps, dt: float) -> None:
+    """TrajectoryTooLongError at the first wait by which the program's waits alone exceed
+    the timeline's bounds: added up as segments, never sampled."""
+    total = 0.0
+    for step in steps:
+        if isinstance(step, Event) and step.duration_s > 0:
+            total += step.duration_s
+            check_length(total, dt, f"line {step.line}: the program's waits up to it")
 
 
 def schedule_stops(steps) -> tuple[ScheduleStop, ...]:

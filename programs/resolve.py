@@ -16,6 +16,7 @@ import numpy as np
 
 from errors import InputError
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
+from quoting import quoted, shortened
 from trajectory_planner import Weave
 from units import deg_to_rad, mm_to_m, pose_from_operator
 
@@ -89,7 +90,7 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
         if robot_arg is not None:
             known.add(Path(robot_arg).stem.lower())
         if name not in known:
-            raise ProgramError(source, ins.line, ins.args[""].column, f"robot {name!r}",
+            raise ProgramError(source, ins.line, ins.args[""].column, f"robot {quoted(name)}",
                                f"the robot it runs on: {' or '.join(sorted(known))}")
 
 
@@ -162,8 +163,14 @@ def _named(frames, name, what, ins, source, cell_source, extra=None):
     if name in frames:
         return frames[name]
     names = sorted(frames) + ([extra] if extra else [])
-    raise ProgramError(source, ins.line, ins.args[""].column, f"{what} {name!r}",
-                       f"a {what} of {cell_source}: {', '.join(names) or 'none defined'}")
+    raise ProgramError(source, ins.line, ins.args[""].column, f"{what} {quoted(name)}",
+                       f"a {what} of {cell_source}: {_listed(names) or 'none defined'}")
+
+
+def _listed(names, most: int = 20) -> str:
+    """The first ``most`` names, and how many more: an error line stays a line."""
+    shown = ", ".join(shortened(name) for name in names[:most])
+    return shown if len(names) <= most else f"{shown} and {len(names) - most} more"
 
 
 def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
@@ -208,5 +215,6 @@ def _pose_joints(name, model, pose_store, source, ins) -> np.ndarray:
     if name == "home":
         return model.home.copy()
     names = [] if pose_store is None else [p.name for p in pose_store.list(model.name)]
-    raise ProgramError(source, ins.line, ins.args["pose"].column, f"pose {name!r}",
-                       f"home or a pose saved for {model.name}: {', '.join(names) or 'none saved'}")
+    raise ProgramError(source, ins.line, ins.args["pose"].column, f"pose {quoted(name)}",
+                       f"home or a pose saved for {model.name}: "
+                       f"{_listed(names) or 'none saved'}")

@@ -7,15 +7,25 @@ mm and degrees, a joint vector ``[j1, ..., jn]`` in degrees. Everything found
 wrong raises :class:`ProgramError` naming the file, line and column, what was
 found and what is allowed. Values stay in operator units here; ranges are
 checked here so that an error points at the text.
+
+Bounded before it is expanded: a program file is a regular file of at most
+:data:`MAX_FILE_BYTES`, its instructions are counted (at most
+:data:`MAX_INSTRUCTIONS`) before any is parsed, a line is tokenized only as far
+as its first error, a list's values are counted before they are split, numbers
+are ASCII digits only (``float()`` takes Arabic-Indic digits and '1_0') and an error
+quotes at most 80 characters of a bad token (:mod:`quoting`).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
 
 from errors import InputError
+from quoting import quoted, shortened
+from regular_file import NotReadable, read_regular_bytes
 
 # Ranges of the operator's numbers (mm, mm/s, deg, s, Hz).
 MAX_SPEED_MM_S = 5000.0
@@ -30,9 +40,22 @@ MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
+# A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
+MAX_FILE_BYTES = 16 * 2**20
+MAX_INSTRUCTIONS = 100_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
-_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)\Z")
+_NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z")
+# str.splitlines' line boundaries: lines are numbered as the window's listing numbers them.
+_BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
+_BREAK = re.compile(f"[{_BREAKS}]")
+_OTHER_BREAK = re.compile(f"[{_BREAKS[1:]}]")
+# A line holding an instruction: something before its comment. The first line is matched
+# at 0; every other from the break before it (a leading character class lets the regex
+# engine skip to the breaks in C, so 16 MiB of comments are passed over in a fraction of
+# a second).
+_FIRST_CODE = re.compile(rf"[^\S{_BREAKS}]*[^\s#]")
+_NEXT_CODE = re.compile(rf"[{_BREAKS}][^\S{_BREAKS}]*[^\s#]")
 # A token: key=[...], key=word, [...] or a word; anything else is one bad character.
 _TOKEN = re.compile(r"\s*(?:([A-Za-z_]\w*)=)?(\[[^\]]*\]?|[^\s\[\]=]+)|\s*(\S)")
 
@@ -108,28 +131,69 @@ _ALLOWED = {
 
 
 def parse_program(text: str, source: str = "program") -> list[Instruction]:
-    """Every instruction of a program text; the first problem raises :class:`ProgramError`."""
+    """Every instruction of a program text; the first problem raises :class:`ProgramError`.
+
+    Lines are numbered as ``text.splitlines()`` numbers them; only the lines that hold an
+    instruction are visited, after they are counted."""
     if text.startswith("\ufeff"):
         text = text[1:]
-    instructions = []
-    for number, raw in enumerate(text.splitlines(), start=1):
-        code = raw.split("#", 1)[0].rstrip()
-        if code.strip():
-            instructions.append(_parse_line(code, number, source))
-    return instructions
+    _check_count(text, source)
+    return [_parse_line(line.split("#", 1)[0].rstrip(), number, source)
+            for number, line in _code_lines(text)]
+
+
+def read_program_text(path) -> str:
+    """The text of a program file: a regular file of at most :data:`MAX_FILE_BYTES`, UTF-8
+    (a FIFO or a device is refused without blocking); InputError saying why not."""
+    try:
+        return read_regular_bytes(path, MAX_FILE_BYTES).decode("utf-8")
+    except NotReadable as exc:
+        raise InputError(f"program {path}: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"program {path}: not UTF-8 text (at byte {exc.start}); allowed a "
+                         "UTF-8 text file") from None
 
 
 def read_program(path) -> list[Instruction]:
-    """:func:`parse_program` of a file (UTF-8); InputError when it cannot be read."""
-    from pathlib import Path
+    """:func:`parse_program` of a file (:func:`read_program_text`)."""
+    return parse_program(read_program_text(path), str(path))
 
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"program {path}: cannot be read ({exc.__class__.__name__}: {exc}); "
-                         "allowed: a UTF-8 text file") from None
-    return parse_program(text, str(path))
+
+def _code_starts(text: str):
+    """The index of every line's first character, for the lines that hold an instruction."""
+    if _FIRST_CODE.match(text):
+        yield 0
+    for match in _NEXT_CODE.finditer(text):
+        yield match.start() + 1
+
+
+def _breaks(text: str, start: int, end: int, only_newlines: bool) -> int:
+    """Line breaks in text[start:end] as str.splitlines counts them (\\r\\n is one)."""
+    if only_newlines:
+        return text.count("\n", start, end)
+    return sum(text.count(c, start, end) for c in _BREAKS) - text.count("\r\n", start, end)
+
+
+def _code_lines(text: str):
+    """(line number, line) of every line that holds an instruction."""
+    only_newlines = _OTHER_BREAK.search(text) is None
+    number, at = 1, 0
+    for start in _code_starts(text):
+        number += _breaks(text, at, start, only_newlines)
+        at = start
+        end = _BREAK.search(text, start)
+        yield number, text[start:end.start() if end else len(text)]
+
+
+def _check_count(text: str, source: str) -> None:
+    """ProgramError at the first instruction beyond :data:`MAX_INSTRUCTIONS`, found before
+    any is parsed."""
+    beyond = next(itertools.islice(_code_starts(text), MAX_INSTRUCTIONS, None), None)
+    if beyond is not None:
+        only_newlines = _OTHER_BREAK.search(text) is None
+        line = 1 + _breaks(text, 0, beyond, only_newlines)
+        raise ProgramError(source, line, 1, f"more than {MAX_INSTRUCTIONS} instructions",
+                           f"at most {MAX_INSTRUCTIONS} instructions in a program")
 
 
 def _tokens(code: str, number: int, source: str):
@@ -150,28 +214,29 @@ def _tokens(code: str, number: int, source: str):
 
 
 def _parse_line(code: str, number: int, source: str) -> Instruction:
-    tokens = list(_tokens(code, number, source))
-    key, word, column = tokens[0]
+    tokens = _tokens(code, number, source)  # taken one at a time: an error ends the line
+    key, word, column = next(tokens)
     keyword = word.lower()
     if key is not None or keyword not in _FORMS:
         found = f"{key}={word}" if key else word
-        raise ProgramError(source, number, column, f"{found!r}",
+        raise ProgramError(source, number, column, quoted(found),
                            "an instruction: " + ", ".join(_FORMS))
     bare_kind, keys, required = _FORMS[keyword]
     args: dict[str, Value] = {}
-    for key, text, col in tokens[1:]:
+    for key, text, col in tokens:
         if key is None:
             if bare_kind is None or "" in args:
                 what = "no further words" if bare_kind else f"key=value arguments: {_keys(keys)}"
-                raise ProgramError(source, number, col, f"{text!r} after {keyword}", what)
+                raise ProgramError(source, number, col, f"{quoted(text)} after {keyword}", what)
             args[""] = Value(_convert(bare_kind, text, col, number, source), col, text)
             continue
         lowered = key.lower()
         if lowered not in keys:
-            raise ProgramError(source, number, col, f"argument {key!r} of {keyword}",
+            raise ProgramError(source, number, col, f"argument {quoted(key)} of {keyword}",
                                _keys(keys) if keys else "no key=value arguments")
         if lowered in args:
-            raise ProgramError(source, number, col, f"{key!r} given twice", "each key once")
+            raise ProgramError(source, number, col, f"{quoted(key)} given twice",
+                               "each key once")
         args[lowered] = Value(_convert(keys[lowered], text, col + len(key) + 1, number, source),
                               col, text)
     end = len(code) + 1
@@ -222,7 +287,7 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
 
 def _convert(kind: str, text: str, column: int, number: int, source: str):
     def bad(found=None):
-        return ProgramError(source, number, column, repr(text) if found is None else found,
+        return ProgramError(source, number, column, quoted(text) if found is None else found,
                             _ALLOWED[kind])
 
     if kind == "name":
@@ -273,7 +338,10 @@ def _number(text, bad) -> float:
 def _vector(kind, text, column, number, source) -> tuple[float, ...]:
     allowed = _ALLOWED[kind]
     if not (text.startswith("[") and text.endswith("]")):
-        raise ProgramError(source, number, column, repr(text), allowed)
+        raise ProgramError(source, number, column, quoted(text), allowed)
+    count = text.count(",") + 1  # counted before the values are split and converted
+    if count > (6 if kind == "pose" else MAX_JOINTS):
+        raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     items = text[1:-1].split(",")
     values = []
     offset = column + 1
@@ -281,14 +349,14 @@ def _vector(kind, text, column, number, source) -> tuple[float, ...]:
         stripped = item.strip()
         where = offset + (len(item) - len(item.lstrip()))
         if not _NUMBER.match(stripped):
-            raise ProgramError(source, number, where, repr(stripped or item), allowed)
+            raise ProgramError(source, number, where, quoted(stripped or item), allowed)
         values.append(float(stripped))
         offset += len(item) + 1
     count = len(values)
     if kind == "pose" and count != 6 or kind == "joints" and not 1 <= count <= MAX_JOINTS:
-        raise ProgramError(source, number, column, f"{count} values {text}", allowed)
+        raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     for i, v in enumerate(values):
         limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_ANGLE_DEG
         if abs(v) > limit:
-            raise ProgramError(source, number, column, f"{v:g} in {text}", allowed)
+            raise ProgramError(source, number, column, f"{v:g} in {shortened(text)}", allowed)
     return tuple(values)

@@ -81,10 +81,12 @@ class ProgramController:
     def open(self, path) -> bool:
         if not self.runner.idle_or_refuse("open a program") or not self._idle():
             return False
+        from programs.syntax import read_program_text
+
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
+        try:  # a regular file within the size cap: a FIFO never blocks the window
+            text = read_program_text(path)
+        except ControllerError as exc:
             self.log.say(Level.ERROR, f"{path.name}: cannot be read ({exc}).")
             return False
         self.path, self.listing = path, text.splitlines()
