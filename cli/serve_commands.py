@@ -19,6 +19,7 @@ import sys
 
 from cli.common import EXIT_OK, add_robot_argument, check_joints_deg, load_robot_arg
 from errors import ControllerError, InputError
+from json_requests import NotJson, decode, encode, id_problem
 from units import deg_to_rad, mm_to_m, pose_to_operator, rad_to_deg
 
 MAX_LINE_BYTES = 64 * 1024  # a request is a few hundred bytes
@@ -87,21 +88,6 @@ def _encoded(answer: dict) -> str:
                                          f"({exc.__class__.__name__}: {str(exc)[:200]})"))
 
 
-def _no_constant(name: str):
-    raise ValueError(f"{name} is not a JSON number")  # json.loads takes NaN and Infinity
-
-
-# Made once: json.loads and json.dumps with options build a new coder per call.
-_DECODER = json.JSONDecoder(parse_constant=_no_constant)
-# An answer holds no cycles (it is built here from lists and dicts), so no check for them.
-encode = json.JSONEncoder(allow_nan=False, check_circular=False).encode
-
-
-def decode(line: bytes):
-    """``json.loads(line, parse_constant=...)`` without building a decoder per line."""
-    return _DECODER.decode(line.decode(json.detect_encoding(line), "surrogatepass"))
-
-
 class Server:
     """Requests -> answers for one robot. :meth:`answer` never raises for bad input."""
 
@@ -117,18 +103,16 @@ class Server:
     def answer(self, line: bytes) -> dict:
         try:
             request = decode(line)
-        except (ValueError, RecursionError) as exc:  # UnicodeDecodeError is a ValueError
-            reason = str(exc).split(":")[0] if isinstance(exc, ValueError) else "nested too deep"
-            return _error(None, f"not JSON ({reason}); a request is one JSON object per "
+        except NotJson as exc:
+            return _error(None, f"not JSON ({exc}); a request is one JSON object per "
                                 f"line, e.g. {EXAMPLE}")
         if not isinstance(request, dict):
             return _error(None, f"a request is a JSON object with 'op' (allowed: "
                                 f"{', '.join(KEYS)}), e.g. {EXAMPLE}")
         request_id = request.get("id")
-        if not _valid_id(request_id):
-            shown = repr(request_id) if type(request_id) is float else json.dumps(request_id)
-            return _error(None, f"id must be null, a string or a finite number, got "
-                                f"{shown[:40]}")
+        problem = id_problem(request_id)
+        if problem is not None:
+            return _error(None, problem)
         op = request.get("op")
         if not isinstance(op, str) or op not in KEYS:  # (a list or an object is not hashable)
             shown = json.dumps(op)[:40] if op is not None else "missing"
@@ -267,13 +251,6 @@ def _number(value, key: str) -> float:
     if not math.isfinite(number):
         raise InputError(f"{key} must be a finite number")
     return number
-
-
-def _valid_id(value) -> bool:
-    """A request's id as it is echoed: null, a string, or a finite number (not a bool)."""
-    if value is None or type(value) is str or type(value) is int:
-        return True
-    return type(value) is float and math.isfinite(value)
 
 
 def _error(request_id, message: str) -> dict:
