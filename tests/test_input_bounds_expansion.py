@@ -97,10 +97,14 @@ def test_the_most_instructions_allowed_are_parsed():
 
 
 def test_sixteen_million_blank_lines_run_in_little_memory(tmp_path):
+    # Within the bounds, so it runs; its lines were a list of 16 million strings (~1 GB).
+    alone = run_measured("run", write(tmp_path, "alone.weld", "wait 0.1\n"), "--output", "none")
     program = write(tmp_path, "blank.weld", "\n" * (16 * 2**20 - 100) + "wait 0.1\n")
     run = run_measured("run", program, "--output", "none")
-    assert run.code == 0, run.err
-    assert run.peak_bytes <= PEAK_BYTES, f"{run.peak_bytes / 2**20:.0f} MB"
+    assert alone.code == 0 and run.code == 0, run.err
+    text_bytes = 2 * 16 * 2**20  # the file's bytes and its text
+    assert run.peak_bytes <= alone.peak_bytes + text_bytes + 50 * 2**20, \
+        f"{run.peak_bytes / 2**20:.0f} MB, alone {alone.peak_bytes / 2**20:.0f} MB"
 
 
 @pytest.mark.parametrize("breaks", ["\n", "\r\n", "\r", "\n\x0c", "\u2028", "\x85"])
