@@ -108,13 +108,15 @@ def start_controller(tmp_path: Path, model, start, name="joint_trajectory_contro
 
 
 def start_strict_controller(tmp_path: Path, model, start, delay_s: float = 0.0,
-                            name="joint_trajectory_controller", qos: str = "reliable") -> Peer:
+                            name="joint_trajectory_controller", qos: str = "reliable",
+                            lost: tuple[int, ...] = ()) -> Peer:
     """A stand-in as strict as the released joint_trajectory_controller (tests/ros2_peers.py),
     starting each trajectory ``delay_s`` after its arrival, publishing /joint_states with
-    ``qos`` (reliable, or best_effort as sensor-data QoS is)."""
+    ``qos`` (reliable, or best_effort as sensor-data QoS is); the messages numbered in
+    ``lost`` (from 1) never arrive."""
     return Peer(tmp_path / f"strict-{time.monotonic_ns()}.jsonl", "strict_controller", name,
                 ",".join(model.joint_names), ",".join(repr(float(v)) for v in start),
-                repr(float(delay_s)), qos)
+                repr(float(delay_s)), qos, ",".join(str(k) for k in lost))
 
 
 def start_recorder(tmp_path: Path, kind: str, topic: str) -> Peer:

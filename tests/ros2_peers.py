@@ -4,15 +4,15 @@
         A stand-in joint_trajectory_controller following the topic contract of
         ros2_control's: it takes trajectory_msgs/JointTrajectory on
         /NAME/joint_trajectory, starts each one on arrival (header stamp zero) or at
-        its stamp,
-        interpolates its positions linearly in time_from_start, publishes
+        its stamp, interpolates it as the controller does (cubic in positions and
+        velocities, velocities by finite differences when absent), publishes
         sensor_msgs/JointState on /joint_states at 100 Hz, and an empty
         trajectory stops it where it is. Every trajectory received is written
         to OUT as one JSON line, with its arrival on the monotonic clock and on
         the clock of the /joint_states stamps.
     python tests/ros2_peers.py dropping_controller NAME JOINTS START_RAD_CSV OUT.jsonl
         The same, recording every trajectory and silently dropping it (it never moves).
-    python tests/ros2_peers.py strict_controller NAME JOINTS START_RAD_CSV DELAY_S QOS OUT.jsonl
+    python tests/ros2_peers.py strict_controller NAME JOINTS START_RAD_CSV DELAY_S QOS [LOST] OUT
         A stand-in as strict as the released joint_trajectory_controller (Humble, Jazzy,
         Kilted; ros2_controllers' validate_trajectory_msg): it subscribes with the system
         default QoS (best-effort under Fast DDS), rejects an empty trajectory, one that does
@@ -20,12 +20,18 @@
         times not strictly increasing, positions or velocities of the wrong size, a stamped
         trajectory that ends in the past, and one that ends with a non-zero velocity
         (allow_nonzero_velocity_at_trajectory_end: false); an accepted one replaces the
-        running one DELAY_S after arrival (its start delay), splined (cubic in position and
-        velocity) from the state then. Each message is written with "accepted" and "reason".
+        running one DELAY_S after arrival (its start delay) and is sampled as
+        Trajectory::sample does: before its first point, a spline (cubic in position and
+        velocity) from the state then; from its first point on, its own segments. Each
+        message is written with "accepted" and "reason". LOST: message numbers (from 1,
+        comma-separated) that never arrive.
         QOS: reliable or best_effort, the /joint_states publisher's (sensor-data QoS is
         best effort).
     python tests/ros2_peers.py record joint_states|joint_trajectory TOPIC OUT.jsonl
         An independent subscriber writing every message it receives.
+    python tests/ros2_peers.py io_listener OUT.jsonl
+        A program's I/O peer: records /io/clamp and /io/arc, and publishes /io/part once the
+        arc is on (schedule 4).
     python tests/ros2_peers.py ik NAME REQUESTS.jsonl OUT.jsonl
         An IK client: once /NAME/ik_request and /NAME/ik_response are matched, sends
         each request (one JSON text a line), waits for the answer with its id (5 s)
@@ -64,7 +70,7 @@ def _seconds(duration) -> float:
 def controller(node, name: str, joints: list[str], start: list[float], out,
                drops: bool = False) -> None:
     """``drops``: every trajectory is recorded and silently dropped (the robot stays)."""
-    state = {"q": list(start), "trajectory": None, "t0": 0.0, "from": list(start)}
+    state = {"q": list(start), "qd": [0.0] * len(joints), "trajectory": None, "t0": 0.0}
     lock = threading.Lock()
     publisher = node.create_publisher(JointState, "/joint_states", RELIABLE)
 
@@ -81,28 +87,33 @@ def controller(node, name: str, joints: list[str], start: list[float], out,
             return
         with lock:
             if not points:  # the documented stop: hold where it is
-                state["trajectory"] = None
+                state["trajectory"], state["qd"] = None, [0.0] * len(joints)
                 return
             order = [list(message.joint_names).index(j) for j in joints]
-            state["trajectory"] = [(p["t"], [p["q"][i] for i in order]) for p in points]
+            knots = [(p["t"], [p["q"][i] for i in order],
+                      [p["qd"][i] for i in order] if p["qd"] else None) for p in points]
             stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
             state["t0"] = now if stamp == 0.0 else now + stamp - stamp_ns * 1e-9
-            state["from"] = list(state["q"])
+            # as the strict one samples it (without its checks): from the state now to the
+            # first point, then the message's own segments
+            t = now - state["t0"]
+            state["trajectory"] = knots if t >= knots[0][0] else \
+                [(t, list(state["q"]), list(state["qd"]))] + knots
 
     def tick() -> None:
         with lock:
             trajectory = state["trajectory"]
             if trajectory is not None:
-                t = time.monotonic() - state["t0"]
-                state["q"] = _interpolate(trajectory, state["from"], t)
-                if t >= trajectory[-1][0]:
-                    state["trajectory"] = None
-            q = list(state["q"])
+                state["q"], state["qd"], done = _spline(trajectory,
+                                                        time.monotonic() - state["t0"])
+                if done:
+                    state["trajectory"], state["qd"] = None, [0.0] * len(joints)
+            q, qd = list(state["q"]), list(state["qd"])
         message = JointState()
         message.header.stamp = node.get_clock().now().to_msg()
         message.name = joints
         message.position = q
-        message.velocity = [0.0] * len(q)
+        message.velocity = qd
         publisher.publish(message)
 
     node.create_subscription(JointTrajectory, f"/{name}/joint_trajectory", received, RELIABLE)
@@ -110,22 +121,31 @@ def controller(node, name: str, joints: list[str], start: list[float], out,
 
 
 def strict_controller(node, name: str, joints: list[str], start: list[float], delay_s: float,
-                      qos: str, out) -> None:
-    """See the module docstring: the released controller's rules."""
+                      qos: str, out, lost: frozenset[int] = frozenset()) -> None:
+    """See the module docstring: the released controller's rules. ``lost``: the numbers
+    (from 1) of the messages that never arrive, as a best-effort subscription loses some."""
     n = len(joints)
-    # (activation time [s, monotonic], [(t, q, qd)] with the state at activation first)
+    # Everything on the clock of the /joint_states stamps (ROS time), as the real controller
+    # runs on it: a report's stamp is the very instant its state was sampled at.
+    # run: (its start [s], [(t, q, qd)], the state at activation first when before its start)
     state = {"q": list(start), "qd": [0.0] * n, "run": None, "queued": None}
     lock = threading.Lock()
     publisher = node.create_publisher(JointState, "/joint_states", RELIABLE if qos == "reliable"
                                       else qos_profile_sensor_data)
 
+    count = [0]
+
     def received(message) -> None:
-        now = time.monotonic()
+        mono = time.monotonic()
+        count[0] += 1
+        if count[0] in lost:
+            return
         stamp_ns = node.get_clock().now().nanoseconds
+        now = stamp_ns * 1e-9
         points = [{"t": _seconds(p.time_from_start), "q": list(p.positions),
                    "qd": list(p.velocities)} for p in message.points]
-        reason = _rejected(message, joints, node.get_clock().now().nanoseconds * 1e-9)
-        out.write(json.dumps({"received_mono": now, "received_stamp_ns": stamp_ns,
+        reason = _rejected(message, joints, now)
+        out.write(json.dumps({"received_mono": mono, "received_stamp_ns": stamp_ns,
                               "stamp_ns": message.header.stamp.sec * 10**9
                               + message.header.stamp.nanosec,
                               "names": list(message.joint_names), "points": points,
@@ -136,14 +156,12 @@ def strict_controller(node, name: str, joints: list[str], start: list[float], de
         knots = [(p["t"], [p["q"][i] for i in order],
                   [p["qd"][i] for i in order] if p["qd"] else None) for p in points]
         stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-        # its points' times count from its stamp (on the monotonic clock), else from its start
-        start = None if stamp == 0.0 else now + stamp - stamp_ns * 1e-9
-        with lock:
-            state["queued"] = (now + delay_s, start, knots)
+        with lock:  # its points' times count from its stamp, else from its activation
+            state["queued"] = (now + delay_s, None if stamp == 0.0 else stamp, knots)
 
     def tick() -> None:
-        stamp = node.get_clock().now()  # the state's instant on both clocks, one after the other
-        now = time.monotonic()
+        stamp = node.get_clock().now()
+        now = stamp.nanoseconds * 1e-9
         with lock:
             queued = state["queued"]
             run = state["run"]
@@ -154,9 +172,12 @@ def strict_controller(node, name: str, joints: list[str], start: list[float], de
                     state["run"], state["qd"] = None, [0.0] * n
             if queued is not None and now >= queued[0]:  # replaces the running one
                 start = now if queued[1] is None else queued[1]
-                later = [k for k in queued[2] if k[0] > now - start]  # those not yet past
-                state["run"] = (start, [(now - start, list(state["q"]), list(state["qd"]))]
-                                + (later or queued[2][-1:]))
+                knots = queued[2]
+                # Trajectory::sample: before the first point, a spline from the state at
+                # activation to it; from then on the message's own segments (a point already
+                # past is a segment's start, not skipped: the robot is where they have it)
+                state["run"] = (start, knots if now - start >= knots[0][0] else
+                                [(now - start, list(state["q"]), list(state["qd"]))] + knots)
                 state["queued"] = None
             q, qd = list(state["q"]), list(state["qd"])
         message = JointState()
@@ -226,18 +247,6 @@ def _spline(knots, t: float):
     return list(knots[-1][1]), [0.0] * len(knots[-1][1]), True
 
 
-def _interpolate(trajectory, start, t: float) -> list[float]:
-    """Linear in time between the points; from the position at arrival to the first point."""
-    previous_t, previous_q = 0.0, start
-    for point_t, q in trajectory:
-        if t <= point_t:
-            span = point_t - previous_t
-            f = 1.0 if span <= 0 else (t - previous_t) / span
-            return [a + f * (b - a) for a, b in zip(previous_q, q)]
-        previous_t, previous_q = point_t, q
-    return list(trajectory[-1][1])
-
-
 def record(node, kind: str, topic: str, out) -> None:
     def joint_state(message) -> None:
         out.write(json.dumps({
@@ -298,18 +307,45 @@ def ik_client(node, name: str, requests_path: str, out) -> None:
     threading.Thread(target=run, daemon=True).start()
 
 
+def io_listener(node, out) -> None:
+    """Records /io/clamp (Bool) and /io/arc (Int32) as a plain subscriber (reliable,
+    volatile); publishes /io/part (Bool, latched) once the arc is on with schedule 4."""
+    from rclpy.qos import DurabilityPolicy
+    from std_msgs.msg import Bool, Int32
+
+    latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    part = node.create_publisher(Bool, "/io/part", latched)
+
+    def record(topic):
+        def heard(message) -> None:
+            out.write(json.dumps({"topic": topic, "data": int(message.data)}) + "\n")
+            if topic == "/io/arc" and message.data == 4:
+                part.publish(Bool(data=True))  # the part arrives once the arc is on
+        return heard
+
+    plain = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(Bool, "/io/clamp", record("/io/clamp"), plain)
+    node.create_subscription(Int32, "/io/arc", record("/io/arc"), plain)
+
+
 def main(argv) -> int:
     rclpy.init(args=[])
     node = rclpy.create_node(f"test_{argv[0]}")
     out = open(argv[-1], "w", buffering=1)
     if argv[0] == "strict_controller":
+        lost = frozenset(int(v) for v in argv[6].split(",") if v) if len(argv) == 8 \
+            else frozenset()
         strict_controller(node, argv[1], argv[2].split(","),
-                          [float(v) for v in argv[3].split(",")], float(argv[4]), argv[5], out)
+                          [float(v) for v in argv[3].split(",")], float(argv[4]), argv[5], out,
+                          lost)
     elif argv[0] in ("controller", "dropping_controller"):
         controller(node, argv[1], argv[2].split(","), [float(v) for v in argv[3].split(",")],
                    out, drops=argv[0] == "dropping_controller")
     elif argv[0] == "ik":
         ik_client(node, argv[1], argv[2], out)
+    elif argv[0] == "io_listener":
+        io_listener(node, out)
     else:
         record(node, argv[1], argv[2], out)
     executor = SingleThreadedExecutor()

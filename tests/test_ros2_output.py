@@ -24,6 +24,7 @@ from ros2_fixtures import PEERS, session_domain, start_controller, start_recorde
 
 from errors import OutputError
 from motion.stopping import StopKind, deceleration
+from motion.trajectory import JointPath
 from outputs import OutputState, StreamStatus, make_output
 from outputs.ros2.environment import node_environment, ros2_python
 from outputs.ros2.output import DISCOVERY_TIMEOUT_S, START_TOLERANCE_RAD
@@ -32,6 +33,7 @@ from trajectory_planner import Trajectory
 pytestmark = pytest.mark.ros2
 TRAJECTORY_TOPIC = "/joint_trajectory_controller/joint_trajectory"
 PERIOD_S = 0.01  # the stand-in's /joint_states period (100 Hz)
+TRAJECTORY_FRAME = b"P"  # outputs.ros2.protocol.TRAJECTORY
 
 
 @pytest.fixture
@@ -74,8 +76,25 @@ def _slow_move(model, start):
     return quintic_move(model, start, goal, speed_fraction=0.2)
 
 
-def test_every_point_reaches_the_controller_in_order_equal_to_the_plan(er50, controller, sent,
-                                                                       output):
+def assert_knots_of(model, trajectory, points) -> None:
+    """The points are samples of the plan, bit for bit and in order (its first and last among
+    them), and the controller's cubic interpolation through them passes every sample within
+    0.01 mm at the TCP (the toolbox's FK)."""
+    times = trajectory.times - trajectory.times[0]
+    sent_t = np.array([pt["t"] for pt in points])
+    index = np.searchsorted(times, sent_t - 1e-9)
+    assert index[0] == 0 and index[-1] == len(times) - 1 and np.all(np.diff(index) > 0)
+    np.testing.assert_allclose(sent_t, times[index], rtol=0, atol=1e-9)
+    assert np.array_equal([pt["q"] for pt in points], trajectory.q[index])
+    assert np.array_equal([pt["qd"] for pt in points], trajectory.qd[index])
+    spline = JointPath(sent_t, trajectory.q[index], trajectory.qd[index]).at(times)
+    tcp = np.array([model.robot.fkine(q).t for q in trajectory.q])
+    tcp_spline = np.array([model.robot.fkine(q).t for q in spline])
+    assert np.linalg.norm(tcp_spline - tcp, axis=1).max() <= 1e-5
+
+
+def test_the_plan_s_knots_reach_the_controller_and_reproduce_it_within_0_01_mm(
+        er50, controller, sent, output):
     output.open()
     assert output.wait_for_subscribers(2)  # the controller and the recorder
     trajectory = quintic_move(er50, er50.home, er50.home + 0.3)
@@ -84,11 +103,8 @@ def test_every_point_reaches_the_controller_in_order_equal_to_the_plan(er50, con
     [message] = sent.wait_for(1)
     assert message["names"] == list(er50.joint_names)
     points = message["points"]
-    assert len(points) == len(trajectory)
-    np.testing.assert_allclose([pt["q"] for pt in points], trajectory.q, rtol=0, atol=1e-9)
-    np.testing.assert_allclose([pt["qd"] for pt in points], trajectory.qd, rtol=0, atol=1e-9)
-    np.testing.assert_allclose([pt["t"] for pt in points], trajectory.times - trajectory.times[0],
-                               rtol=0, atol=1e-9)
+    assert len(points) < len(trajectory)
+    assert_knots_of(er50, trajectory, points)
     assert [m["points"] for m in controller.messages()] == [points]  # what the controller got
     # The summary's tracking error compares the reports with the command.
     assert result.max_tracking_error_rad is not None
@@ -193,7 +209,7 @@ def test_a_stop_decelerates_along_the_path_and_the_strict_controller_comes_to_re
         assert result.status is StreamStatus.STOPPED, result.message
         received = controller.wait_for(2)
         assert [m["accepted"] for m in received] == [True, True], received[-1]["reason"]
-        assert len(received[0]["points"]) == len(trajectory)
+        assert_knots_of(er50, trajectory, received[0]["points"])
         stop = _a_stop(received[1])
         assert len(stop) > 1 and result.stop is not None  # from mid-motion: a deceleration
         assert result.stop.kind is kind and result.stop.duration_s == pytest.approx(
@@ -239,7 +255,8 @@ def test_the_controller_killed_mid_motion_fails_within_2s_only_the_stop_is_sent_
         # Once, a stop (were only the reports lost); nothing more after the failure, a stop
         # included.
         messages = sent.wait_for(2)
-        assert len(messages) == 2 and len(messages[0]["points"]) == len(trajectory)
+        assert len(messages) == 2
+        assert_knots_of(er50, trajectory, messages[0]["points"])
         _a_stop(messages[1])
         output.stop()
         time.sleep(0.3)
@@ -253,7 +270,8 @@ def test_the_controller_killed_mid_motion_fails_within_2s_only_the_stop_is_sent_
         home = quintic_move(er50, held, er50.home)
         result = output.stream(home)
         assert result.ok, result.message
-        assert [len(m["points"]) for m in back.wait_for(1)] == [len(home)]
+        [again] = back.wait_for(1)
+        assert_knots_of(er50, home, again["points"])
     finally:
         back.stop()
 
@@ -298,7 +316,9 @@ def test_replay_on_ros2_reaches_the_controller_from_the_command_line(er50, contr
     assert execution["status"] == "completed", execution["message"]
     assert execution["max_tracking_error_deg"] is not None
     [message] = controller.wait_for(1)
-    assert len(message["points"]) == summary["samples"] == execution["samples_sent"]
+    assert summary["samples"] == execution["samples_sent"]
+    assert 2 <= len(message["points"]) < summary["samples"]  # the plan's knots
+    assert message["points"][-1]["qd"] == [0.0] * len(er50.joint_names)
 
 
 def test_the_window_moves_the_robot_through_ros2(er50, controller):
@@ -418,26 +438,23 @@ def test_a_stop_from_a_signal_handler_during_the_hand_over_stops_the_controller(
     trajectory = _long_move(er50, er50.home)
     assert len(trajectory) > 15_000
     previous = signal.signal(signal.SIGINT, lambda signum, frame: output.stop())
+    write = output._write
 
-    def interrupt_once_streaming():  # the checks done, the first sample hands it over
-        deadline = time.monotonic() + 30
-        while output.status().state is not OutputState.STREAMING \
-                and time.monotonic() < deadline:
-            time.sleep(0.002)
-        time.sleep(0.05)
-        os.kill(os.getpid(), signal.SIGINT)
+    def interrupted_write(data: bytes) -> None:  # SIGINT as the trajectory's frame goes out
+        if data[:1] == TRAJECTORY_FRAME:
+            os.kill(os.getpid(), signal.SIGINT)
+        write(data)
 
-    interrupter = threading.Thread(target=interrupt_once_streaming)
+    output._write = interrupted_write
     try:
-        interrupter.start()
         result = output.stream(trajectory)
     finally:
-        interrupter.join()
         signal.signal(signal.SIGINT, previous)
     assert result.status is StreamStatus.STOPPED, result.message
     assert result.samples_sent <= 1  # the stop came during the hand-over (the first sample)
     received = controller.wait_for(2)
-    assert len(received) == 2 and len(received[0]["points"]) == len(trajectory)
+    assert len(received) == 2
+    assert_knots_of(er50, trajectory, received[0]["points"])
     _a_stop(received[1])
 
 
@@ -453,7 +470,8 @@ def test_an_error_in_the_sample_callback_stops_the_controller(er50, controller, 
     with pytest.raises(RuntimeError, match="callback failed"):
         output.stream(trajectory, on_sample=fail)
     received = controller.wait_for(2)
-    assert len(received) == 2 and len(received[0]["points"]) == len(trajectory)
+    assert len(received) == 2
+    assert_knots_of(er50, trajectory, received[0]["points"])
     _a_stop(received[1])
 
 
@@ -691,3 +709,35 @@ def test_a_stop_during_a_pause_s_deceleration_slows_it_quicker(er50, strict_cont
         _decelerates_to_rest(states, received[2], deceleration(er50, StopKind.STOP))
     finally:
         states.stop()
+
+
+def test_a_program_s_io_is_published_on_ros2_in_program_order(er50, controller, tmp_path):
+    """`run --output ros2`: the outputs and the arc on /io/NAME and /io/arc (the topics of
+    ROS 1), each topic in program order, and a waitdi answered by another node's /io/part."""
+    from ros2_fixtures import Peer
+    from test_outputs_cli import PROJECT
+
+    from units import pose_to_operator
+
+    xyz, rpy = pose_to_operator(er50.fk(er50.home))
+    pose = "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 30, xyz[2], *rpy)) + "]"
+    program = tmp_path / "io.weld"
+    program.write_text("set do=clamp value=1\narc on schedule=4\n"
+                       "waitdi di=part value=1 timeout=10\n"
+                       f"movel p={pose} speed=200\narc off\nset do=clamp value=0\n")
+    listener = Peer(tmp_path / "heard.jsonl", "io_listener")
+    try:
+        done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output",
+                               "ros2", "--json"], cwd=PROJECT, capture_output=True, text=True,
+                              timeout=120)
+        summary = json.loads(done.stdout)
+        assert summary["status"] == "completed", summary["message"]
+        assert done.returncode == 0, done.stderr
+        assert [e["kind"] for e in summary["events"]] == ["set", "arc", "waitdi", "arc", "set"]
+        heard = listener.wait_for(4, timeout_s=5)
+    finally:
+        listener.stop()
+    by_topic = {}
+    for message in heard:
+        by_topic.setdefault(message["topic"], []).append(message["data"])
+    assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}

@@ -75,7 +75,9 @@ class ProgramController:
         self._steps: int | None = None  # a run's instructions before it holds (None: all)
         self._stops = 0  # STOPs pressed: a check under way when one is never run
         self._frames_at = None  # ((program, line), ActiveFrames) last worked out
-        self._ros = None  # programs.ros_io.RosIO, made when the ros output first needs it
+        # (output name, programs.ros_io.RosIO or programs.ros2_io.Ros2IO), made when the ros or
+        # ros2 output first needs it
+        self._ros = None
 
     # ------------------------------------------------------------ file
     def open(self, path) -> bool:
@@ -361,21 +363,30 @@ class ProgramController:
         return True
 
     def _ros_io(self):
-        """With the ros output, the program's I/O on ROS topics (:mod:`programs.ros_io`)."""
-        return self._ros if self.runner.output_name == "ros" else None
+        """With the ros or ros2 output, the program's I/O on ROS topics
+        (:mod:`programs.ros_io`, :mod:`programs.ros2_io`)."""
+        name = self.runner.output_name
+        return self._ros[1] if self._ros is not None and self._ros[0] == name else None
 
     def _connect_io(self) -> bool:
-        """The ros output's I/O node, made before the first event of a run; False if it fails."""
-        if self.runner.output_name != "ros" or self._ros is not None:
+        """The ROS output's I/O node, made before the first event of a run; False if it fails."""
+        name = self.runner.output_name
+        if name not in ("ros", "ros2") or self._ros_io() is not None:
             return True
-        from programs.ros_io import RosIO
+        if name == "ros":
+            from programs.ros_io import RosIO as RosTopicsIO
+        else:
+            from programs.ros2_io import Ros2IO as RosTopicsIO
 
         try:
-            self._ros = RosIO()
+            io = RosTopicsIO()
         except ControllerError as exc:
             self.log.say(Level.ERROR, f"The program's I/O cannot reach ROS ({exc}); "
                          "nothing runs.")
             return False
+        if self._ros is not None and hasattr(self._ros[1], "close"):
+            self._ros[1].close()  # the other ROS output's, no longer in use
+        self._ros = (name, io)
         return True
 
     def choose_line(self, line: int) -> None:

@@ -5,13 +5,16 @@ rclpy runs only in a child process of the ROS 2 venv's Python
 (:mod:`outputs.ros2.protocol`), as the ROS 1 node is. Joint names come from
 the robot's URDF (which must name the model's joints).
 
-**Controller mode** (default). The whole planned trajectory goes to
-``/<controller>/joint_trajectory`` as one ``trajectory_msgs/JointTrajectory``
-(positions, velocities, ``time_from_start`` per point; the node stamps it 100 ms ahead,
-and the controller starts it then) as soon as the stream starts; the stream
-is then paced at the trajectory's rate as for every output (the safety gate
-sees every sample, a stop ends it within one period) while progress is
-followed from ``/joint_states``:
+**Controller mode** (default). The planned trajectory goes to
+``/<controller>/joint_trajectory`` as ``trajectory_msgs/JointTrajectory`` as soon as the
+stream starts: its knots only (:mod:`motion.hermite_knots`: the samples the controller's
+cubic interpolation turns back into the plan within 0.01 mm at the TCP), stamped by the
+node 100 ms ahead, in pieces that end at rest when they are many
+(:mod:`outputs.ros2.delivery`; the node confirms that the robot follows, sends the plan
+again with a new stamp if nothing moved, and says when delivery failed). The stream is
+then paced at the trajectory's rate as for every output (the safety gate sees every
+sample, a stop ends it within one period) while progress is followed from
+``/joint_states``:
 
 * the robot's position is measured, not declared: open waits for a publisher
   of ``/joint_states`` to be discovered (:data:`DISCOVERY_TIMEOUT_S`), for its
@@ -22,7 +25,7 @@ followed from ``/joint_states``:
   refused, and one that starts there is held from its first point;
 * the tracking error is the largest ``|reported - commanded|`` over the
   reports received during the stream, the command interpolated at each
-  report's arrival on the publication's clock;
+  report's stamp, timed from the trajectory's stamp;
 * a pause or a stop is the node's: it keeps the trajectory it published and
   publishes its stopping segment (:mod:`motion.stopping`: the same path slowed
   to rest within the joints' deceleration limits, ending at zero velocity),
@@ -66,11 +69,13 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError, OutputError
+from motion.hermite_knots import lever_arms, select_knots
 from motion.stopping import StopKind, StopReport, deceleration, rest_index, tcp_distance
 from outputs.base import Output, OutputState, StreamStatus
 from outputs.node_process import end_node
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.ros1.output import urdf_joint_names
+from outputs.ros2 import delivery
 from outputs.ros2 import protocol as p
 from outputs.ros2.environment import PROJECT_DIR, node_environment, ros2_missing, ros2_python
 from outputs.safety_gate import SPEED_MARGIN
@@ -138,7 +143,7 @@ class Ros2Output(Output):
     def __init__(self, model, mode: str = Ros2Mode.CONTROLLER.value,
                  controller: str = DEFAULT_CONTROLLER, topic: str = DEFAULT_TOPIC,
                  urdf: str | Path | None = None, scene: Scene | str | Path | None = None,
-                 speed_margin: float = SPEED_MARGIN):
+                 speed_margin: float = SPEED_MARGIN, max_points: int = delivery.MAX_POINTS):
         try:
             self.mode = Ros2Mode(mode)
         except ValueError:
@@ -154,6 +159,8 @@ class Ros2Output(Output):
             raise InputError(f"URDF file {self.urdf_path} names the joints {', '.join(names)}; "
                              f"{model.name} has {', '.join(model.joint_names)}")
         self.joint_names = tuple(model.joint_names)
+        self.max_points = int(max_points)  # a trajectory message's points (tests lower it)
+        self._lever_arms = lever_arms(model.spec)
         self._node: subprocess.Popen | None = None
         self._reader: threading.Thread | None = None
         self._write_lock = threading.Lock()  # one frame at a time; never taken reentrantly
@@ -165,8 +172,12 @@ class Ros2Output(Output):
         self._answers: dict[bytes, list[bytes]] = {}
         self._listeners: list[Callable[[float, float, np.ndarray, np.ndarray], None]] = []
         self._pending = None  # controller mode: the trajectory to publish at its first sample
-        self._active: tuple[float, np.ndarray, np.ndarray] | None = None  # (t0, times, q)
+        self._pending_knots = None  # ... and its knots
+        # The plan the controller runs: (its stamp [s, monotonic], times, q, the stamp [s, ROS
+        # time] or NaN when it started on arrival)
+        self._active: tuple[float, np.ndarray, np.ndarray, float] | None = None
         self._active_until = 0.0
+        self._plan_ends_at = 0.0  # when the plan handed over last ends [s, monotonic]
         # A stop racing the trajectory's publication: stop() marks it, and whichever of the
         # two holds _send_lock after the other sends the stop, exactly once (a pause's once,
         # and a stop after it once more: the quicker deceleration).
@@ -287,8 +298,7 @@ class Ros2Output(Output):
             self._publish_trajectory(self._pending)
             self._pending = None
         elif self._active is None:  # a single send(): a one-point trajectory, one period ahead
-            self._publish_points(np.array([DEFAULT_PERIOD_S]), q[None, :],
-                                 np.zeros((1, len(q))), track=False)
+            self._publish_points(np.array([DEFAULT_PERIOD_S]), q[None, :], np.zeros((1, len(q))))
         self._tracking_error = self._stream_error
 
     def _stops_along_path(self) -> bool:
@@ -351,6 +361,10 @@ class Ros2Output(Output):
                                                  f"Refused: {refusal}. Nothing was sent.", 0,
                                                  None)
                     self._pending = trajectory
+                    # the samples its messages carry, chosen before the hand-over starts
+                    self._pending_knots = select_knots(
+                        np.asarray(trajectory.times, dtype=float), trajectory.q, trajectory.qd,
+                        self._lever_arms)
                     self._stream_error = None
                     self._halt_requested = False  # a stop from here on is this stream's
                     self._handed_over, self._stop_sent = False, None
@@ -362,7 +376,6 @@ class Ros2Output(Output):
             if mine:  # a refused second call leaves the running stream's state alone
                 published = self._handed_over
                 active = self._active
-                ends_at = None if active is None else active[0] + float(active[1][-1])
                 if published and (result is None or result.status
                                   is not StreamStatus.COMPLETED):
                     self._stop_controller(self._stop_kind or StopKind.STOP)
@@ -374,25 +387,32 @@ class Ros2Output(Output):
         if mine and result.status is StreamStatus.STOPPED and published:
             result = self._held_after_stop(result, trajectory, active)
         elif mine and result.status is StreamStatus.COMPLETED and published:
-            result = self._arrived(trajectory, result, ends_at)
+            result = self._arrived(trajectory, result)
         return result
 
-    def _arrived(self, trajectory, result, ends_at):
-        """COMPLETED only once the controller's own run of it ended (``ends_at``: published
-        plus its duration; the pacing started before the node published) and /joint_states
-        reports the last point (bounded wait). The node then knows it ended too: closing
+    def _arrived(self, trajectory, result):
+        """COMPLETED only once the controller's own run of it ended (its stamp plus its
+        duration; the pacing started before) and a report received since then shows the last
+        point (bounded wait). The node then knows it ended too: closing
         the output right after a completed motion does not stop it short."""
         goal = np.asarray(trajectory.q[-1], dtype=float)
-        now = time.monotonic()
-        if ends_at is not None and ends_at > now:
-            time.sleep(min(ends_at - now, ARRIVAL_TIMEOUT_S))
+        while True:  # (a plan sent again with a new stamp ends later: ends_at read anew)
+            ends_at = self._plan_ends_at
+            now = time.monotonic()
+            if ends_at <= now or self._lost_reason is not None:
+                break
+            with self._cond:
+                self._cond.wait(min(ends_at - now, 0.05))
         deadline = time.monotonic() + ARRIVAL_TIMEOUT_S
         while True:
             reported = self.reported()
             gap = np.inf if reported is None else float(np.abs(reported[2] - goal).max())
-            if gap <= ARRIVAL_TOLERANCE_RAD:
+            if self._lost_reason is not None:  # the node judged the delivery failed
+                return self._fault_result(f"{self._lost_reason}. A stop was sent.",
+                                          result.samples_sent, result.max_tracking_error_rad)
+            if gap <= ARRIVAL_TOLERANCE_RAD and reported[1] >= self._plan_ends_at:
                 return result
-            if time.monotonic() >= deadline or self._lost_reason is not None:
+            if time.monotonic() >= deadline:
                 break
             try:
                 self._wait_report(min(0.05, max(deadline - time.monotonic(), 0.0)),
@@ -533,11 +553,18 @@ class Ros2Output(Output):
     def _publish_trajectory(self, trajectory) -> None:
         times = np.asarray(trajectory.times, dtype=float)
         self._publish_points(times - times[0], np.asarray(trajectory.q, dtype=float),
-                             np.asarray(trajectory.qd, dtype=float), track=True)
+                             np.asarray(trajectory.qd, dtype=float), self._pending_knots)
 
-    def _publish_points(self, times, q, qd, track: bool) -> None:
-        payload = struct.pack("<I", len(times)) + np.ascontiguousarray(times, "<f8").tobytes() \
-            + np.ascontiguousarray(q, "<f8").tobytes() + np.ascontiguousarray(qd, "<f8").tobytes()
+    def _publish_points(self, times, q, qd, knots=None) -> None:
+        """Hand a plan to the node with its knots (:mod:`motion.hermite_knots`: the samples
+        its messages carry; the others serve the stops it computes). Without knots: a
+        one-point trajectory, not tracked as a plan."""
+        track = knots is not None
+        knots = np.zeros(0) if knots is None else knots
+        payload = struct.pack("<II", len(times), len(knots)) \
+            + np.ascontiguousarray(times, "<f8").tobytes() \
+            + np.ascontiguousarray(q, "<f8").tobytes() + np.ascontiguousarray(qd, "<f8").tobytes() \
+            + np.ascontiguousarray(knots, "<u4").tobytes()
         with self._cond:
             self._answers.pop(p.PUBLISHED, None)
         timeout_s = QUERY_TIMEOUT_S + PUBLISH_S_PER_POINT * len(times)
@@ -557,9 +584,10 @@ class Ros2Output(Output):
             if self._halt_requested and self._stop_needed(kind):  # stop() left it to us
                 self._write(p.frame(p.STOP, kind.value.encode()))
                 self._stop_sent = kind
-        published_at = struct.unpack("<d", self._answer(p.PUBLISHED, timeout_s))[0]
+        published_at, stamp_s = p.unpack_doubles(self._answer(p.PUBLISHED, timeout_s))
         with self._cond:
-            self._active = (published_at, times, q)
+            self._active = (published_at, times, q, stamp_s)
+            self._plan_ends_at = published_at + float(times[-1])
         with self._send_lock:
             if self._active_until:  # not stopped already
                 self._active_until = published_at + float(times[-1]) + 1.0
@@ -628,8 +656,8 @@ class Ros2Output(Output):
         for kind in StopKind:  # the node computes a stop itself, with the robot's limits
             limits = deceleration(self.model, kind)
             args.append(f"--{kind.value}-decel={','.join(repr(float(v)) for v in limits)}")
-        args += (["--controller", self.controller] if self.mode is Ros2Mode.CONTROLLER
-                 else ["--topic", self.topic])
+        args += ([f"--controller={self.controller}", f"--max-points={self.max_points}"]
+                 if self.mode is Ros2Mode.CONTROLLER else ["--topic", self.topic])
         self._lost_reason = None
         with self._cond:
             self._latest = None
@@ -683,6 +711,12 @@ class Ros2Output(Output):
                 for kind, payload in reader.feed(data):
                     if kind == p.JOINTS:
                         self._on_report(p.unpack_doubles(payload), n)
+                    elif kind == p.RESTAMPED:
+                        self._restamped(*p.unpack_doubles(payload))
+                    elif kind == p.FAULT:
+                        self._lost_reason = self._lost_reason or payload.decode()
+                        with self._cond:
+                            self._cond.notify_all()
                     else:
                         with self._cond:
                             self._answers.setdefault(kind, []).append(payload)
@@ -696,14 +730,30 @@ class Ros2Output(Output):
         with self._cond:
             self._cond.notify_all()
 
+    def _restamped(self, start: float, stamp_s: float) -> None:
+        """The node sent the plan again with a new stamp (the controller had not started
+        it): the plan runs from then."""
+        with self._cond:
+            active = self._active
+            if active is not None:
+                self._active = (start, active[1], active[2], stamp_s)
+                self._plan_ends_at = start + float(active[1][-1])
+            self._cond.notify_all()
+        with self._send_lock:
+            if active is not None and self._active_until:
+                self._active_until = start + float(active[1][-1]) + 1.0
+
     def _on_report(self, values, n: int) -> None:
         stamp, received = values[0], values[1]
         q = np.array(values[2:2 + n])
         qd = np.array(values[2 + n:2 + 2 * n])
         active = self._active
         if active is not None and self._stop_sent is None:  # a stop leaves the plan's timing
-            t0, times, commanded = active
-            t = min(max(received - t0, 0.0), float(times[-1]))
+            t0, times, commanded, stamp_s = active
+            # timed from the trajectory's stamp, on the reports' clock (else from its start on
+            # this one, by their arrival)
+            t = received - t0 if np.isnan(stamp_s) else stamp - stamp_s
+            t = min(max(t, 0.0), float(times[-1]))
             expected = np.array([np.interp(t, times, commanded[:, j]) for j in range(n)])
             error = float(np.abs(q - expected).max())
             self._stream_error = max(self._stream_error or 0.0, error)

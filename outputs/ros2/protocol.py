@@ -4,8 +4,9 @@ A frame is its kind (one byte), the payload's length (little-endian u32) and
 the payload. Numbers are little-endian doubles; texts UTF-8. Frames from the
 controller to the node:
 
-* ``P`` publish a JointTrajectory: u32 point count m, then m times from start
-  [s], m x n positions [rad], m x n velocities [rad/s]. Answered by ``A``.
+* ``P`` deliver a plan (:mod:`outputs.ros2.delivery`): u32 sample count m, u32 knot
+  count k, then m times from start [s, uniform], m x n positions [rad], m x n velocities
+  [rad/s], k knot indices (u32; none: every sample is sent). Answered by ``A``.
 * ``T`` stop (text: ``pause`` or ``stop``): the node brings the trajectory it published
   to rest along its path (:mod:`motion.stopping`, with the joints' deceleration limits it
   was started with) by publishing the stopping segment, which replaces the running one;
@@ -19,7 +20,10 @@ controller to the node:
 From the node: ``R`` ready (text: the rclpy version), ``X`` an error (text),
 ``J`` a reported joint state (header stamp [s], receive time [s, monotonic],
 n positions, n velocities, NaN when absent, in the controller's joint order),
-``A`` the monotonic time a trajectory was published, ``D`` a stop published (its
+``A`` a plan's start (its stamp on the monotonic clock [s], the stamp [s, ROS time] or NaN:
+started on arrival), ``B`` the same after the plan was sent again with a new stamp (nothing
+moved), ``F`` the delivery failed (text: why; the node stopped what it could), ``D`` a stop
+published (its
 monotonic time, its duration [s], the time on the last ``P`` trajectory it rests at [s],
 NaN for a hold, its sample count), ``C`` the counts
 (little-endian i64: matched subscriptions of the node's publisher, messages
@@ -48,6 +52,17 @@ JOINTS = b"J"
 PUBLISHED = b"A"
 COUNTS = b"C"
 IK_REQUEST = b"I"
+RESTAMPED = b"B"
+FAULT = b"F"
+# A program's I/O (:mod:`outputs.ros2.io_node`): ``O`` publish (a type byte, ``b`` Bool or
+# ``i`` Int32, the value as i64, the topic), answered by ``E`` once published; ``L`` listen
+# to an input's topic (text); ``V`` a value heard (i64, the topic).
+IO_SET = b"O"
+IO_DONE = b"E"
+IO_LISTEN = b"L"
+IO_VALUE = b"V"
+IO_BOOL = b"b"
+IO_INT = b"i"
 
 
 def frame(kind: bytes, payload: bytes = b"") -> bytes:
