@@ -268,17 +268,42 @@ def record(node, kind: str, topic: str, out) -> None:
 
 
 def ik_client(node, name: str, requests_path: str, out) -> None:
+    """Sends the requests (one JSON text a line) once both topics are matched: one at a time,
+    each waiting for the answer with its id (5 s), or, when the first line is ``#burst``, all
+    back to back, then every answer awaited until none has come for 10 s. Writes {"id",
+    "sent_mono", "received_mono", "response"} per request in the order sent, then one line
+    with "sent_mono": null for every answer no request was waiting for."""
+    import math
+
     from std_msgs.msg import String
 
-    answers = {}
+    answers = {}  # echoed id -> [(received_mono, response)], in arrival order
     arrived = threading.Condition()
 
     def received(message) -> None:
         now = time.monotonic()
         response = json.loads(message.data)
         with arrived:
-            answers[response.get("id")] = (now, response)
+            answers.setdefault(response.get("id"), []).append((now, response))
             arrived.notify_all()
+
+    def echoed(line: str):
+        """The id the server echoes for this request: its own if valid, else null."""
+        try:
+            value = json.loads(line).get("id")
+        except (ValueError, AttributeError, RecursionError):
+            return None
+        valid = type(value) in (str, int) or (type(value) is float and math.isfinite(value))
+        return value if valid else None
+
+    def take(request_id):
+        got = answers.get(request_id)
+        return got.pop(0) if got else None
+
+    def write(request_id, sent, got) -> None:
+        out.write(json.dumps({"id": request_id, "sent_mono": sent,
+                              "received_mono": None if got is None else got[0],
+                              "response": None if got is None else got[1]}) + "\n")
 
     publisher = node.create_publisher(String, f"/{name}/ik_request", RELIABLE)
     node.create_subscription(String, f"/{name}/ik_response", received, RELIABLE)
@@ -290,19 +315,32 @@ def ik_client(node, name: str, requests_path: str, out) -> None:
                 or node.count_publishers(f"/{name}/ik_response") < 1):
             time.sleep(0.02)
         time.sleep(0.2)  # the reverse direction's match settles
-        for line in open(requests_path).read().splitlines():
-            try:
-                request_id = json.loads(line).get("id")
-            except ValueError:
-                request_id = None  # not JSON: the server answers with no id
-            sent = time.monotonic()
+        lines = open(requests_path).read().splitlines()
+        burst = bool(lines) and lines[0] == "#burst"
+        if not burst:
+            for line in lines:
+                request_id = echoed(line)
+                sent = time.monotonic()
+                publisher.publish(String(data=line))
+                with arrived:
+                    arrived.wait_for(lambda request_id=request_id: bool(answers.get(request_id)),
+                                     timeout=5.0)
+                    write(request_id, sent, take(request_id))
+            return
+        lines = lines[1:]
+        sent = []
+        for line in lines:
+            sent.append(time.monotonic())
             publisher.publish(String(data=line))
-            with arrived:
-                arrived.wait_for(lambda request_id=request_id: request_id in answers, timeout=5.0)
-                got = answers.pop(request_id, None)
-            out.write(json.dumps({"id": request_id, "sent_mono": sent,
-                                  "received_mono": None if got is None else got[0],
-                                  "response": None if got is None else got[1]}) + "\n")
+        with arrived:
+            while sum(map(len, answers.values())) < len(lines) and arrived.wait(timeout=10.0):
+                pass
+            for line, at in zip(lines, sent):
+                request_id = echoed(line)
+                write(request_id, at, take(request_id))
+            for request_id, left in answers.items():
+                for got in left:
+                    write(request_id, None, got)
 
     threading.Thread(target=run, daemon=True).start()
 

@@ -741,3 +741,33 @@ def test_a_program_s_io_is_published_on_ros2_in_program_order(er50, controller, 
     for message in heard:
         by_topic.setdefault(message["topic"], []).append(message["data"])
     assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
+
+
+def test_the_window_s_output_child_killed_mid_motion_stops_the_controller(
+        er50, strict_controller, ros2_domain, tmp_path):
+    """The window runs its output in a child process (``isolated``): kill -9 of that child
+    ends the ROS 2 node's input, and the node publishes the stopping segment itself; the
+    strict controller accepts it and holds from the segment's planned end on."""
+    controller = strict_controller
+    states = start_recorder(tmp_path, "joint_states", "/joint_states")
+    output = make_output("ros2", er50, isolated=True)
+    try:
+        output.open()
+        moving = _MidMotion()
+        results = []
+        streamer = threading.Thread(target=lambda: results.append(
+            output.stream(_slow_move(er50, er50.home), on_sample=moving.on_sample)))
+        streamer.start()
+        moving.wait()
+        os.kill(output.pid, signal.SIGKILL)
+        streamer.join(timeout=30)
+        moving.end()
+        assert results and results[0].status is StreamStatus.FAILED
+        received = controller.wait_for(2, timeout_s=5.0)
+        assert len(received) == 2, "no stop reached the controller"
+        assert received[1]["accepted"], received[1]["reason"]
+        assert len(_a_stop(received[1])) > 1  # from mid-motion: a deceleration
+        _holds_after(states, received[1])
+    finally:
+        output.close()
+        states.stop()
