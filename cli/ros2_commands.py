@@ -15,7 +15,8 @@ def register(subparsers) -> None:
     server.add_argument("--name", default=None, metavar="NAME",
                         help="the topics' namespace (default er50_ik)")
     server.add_argument("--max-requests", type=whole_number, default=None, metavar="N",
-                        help="stop after answering N requests (default: until Ctrl-C)")
+                        help="stop after answering N requests, busy answers included "
+                             "(default: until Ctrl-C)")
     server.set_defaults(handler=run_ik_server)
 
 
@@ -33,5 +34,5 @@ def run_ik_server(args) -> int:
         answered = server.serve(args.max_requests)
     finally:
         server.close()
-    print(f"answered {answered} requests", file=sys.stderr)
+    print(f"answered {answered} requests ({server.busy} of them busy)", file=sys.stderr)
     return 0

@@ -9,7 +9,15 @@ nodes run there. The nodes get the caller's environment with:
 * localhost-only discovery unless the user chose otherwise: this rclpy (9.x,
   ROS 2 Kilted) reads ``ROS_AUTOMATIC_DISCOVERY_RANGE``; the older
   ``ROS_LOCALHOST_ONLY`` is translated to it (1: LOCALHOST, 0: SUBNET) when
-  only that one is set, and LOCALHOST is the default when neither is.
+  only that one is set, and LOCALHOST is the default when neither is;
+* for localhost-only discovery under Fast DDS, the DDS sockets bound to 127.0.0.1:
+  rmw_fastrtps's LOCALHOST adds a UDP transport bound to every interface, so the
+  nodes get the same settings from :data:`LOOPBACK_PROFILE` (a Fast DDS profile:
+  unicast discovery on 127.0.0.1, shared memory, UDPv4 on 127.0.0.1 only) with the
+  range SYSTEM_DEFAULT (rmw then adds nothing). Not when the user says otherwise:
+  a discovery range other than LOCALHOST, a profile file of their own
+  (``FASTDDS_DEFAULT_PROFILES_FILE``, or the older ``FASTRTPS_...``),
+  ``ROS_STATIC_PEERS`` (peers elsewhere) or another ``RMW_IMPLEMENTATION``.
 """
 
 from __future__ import annotations
@@ -19,6 +27,9 @@ from pathlib import Path
 
 PROJECT_DIR = Path(__file__).resolve().parents[2]
 DEFAULT_VENV = PROJECT_DIR / ".venv-ros2"
+LOOPBACK_PROFILE = PROJECT_DIR / "config" / "ros2" / "fastdds_loopback.xml"
+_FAST_DDS = ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
+_PROFILE_VARIABLES = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
 PYTHON_VARIABLE = "ER50_ROS2_PYTHON"
 # The wheels' hook marks a process it has already re-executed; a node started from
 # inside another ROS 2 process must run the hook again (its own library path).
@@ -47,6 +58,12 @@ def node_environment(base: dict | None = None) -> dict:
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         localhost = env.get("ROS_LOCALHOST_ONLY")
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET" if localhost == "0" else "LOCALHOST"
+    if env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST" \
+            and env.get("RMW_IMPLEMENTATION", "") in _FAST_DDS \
+            and not env.get("ROS_STATIC_PEERS") \
+            and not any(env.get(name) for name in _PROFILE_VARIABLES):
+        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(LOOPBACK_PROFILE)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
     env["PYTHONPATH"] = os.pathsep.join([str(PROJECT_DIR),
                                          *filter(None, [env.get("PYTHONPATH")])])
     env["PYTHONUNBUFFERED"] = "1"

@@ -2,9 +2,17 @@
 
 ``python -m outputs.ros2.ik_node --name NAME`` subscribes ``/NAME/ik_request``
 (``std_msgs/String``, JSON), hands every request to the server's process
-(frame ``I``: its arrival time and text) and publishes the answers it is given
-(frame ``K``) on ``/NAME/ik_response``. The solver runs in the server's
-process (:mod:`outputs.ros2.ik_server`); only this one imports rclpy.
+(frame ``I``: its arrival time and text; of a text longer than
+:data:`MAX_REQUEST_BYTES`, only its first bytes, which the server refuses) and
+publishes the answers it is given (frame ``K``) on ``/NAME/ik_response``. The
+solver, its queue and the ``busy`` answers are the server's
+(:mod:`outputs.ros2.ik_server`); only this process imports rclpy.
+
+Both topics are reliable with a history of :data:`DEPTH`. DDS fills the request
+history faster than rclpy's executor takes from it (2,000 back-to-back requests
+from a reliable depth-1000 client lost 901 at depth 1000, none at 4096), and a
+request overwritten there is lost without a trace; the server answers every one
+it is handed, by a solution or ``busy``.
 """
 
 from __future__ import annotations
@@ -18,7 +26,7 @@ import time
 from outputs.ros2 import protocol as p
 
 MAX_REQUEST_BYTES = 4096  # a request is a few hundred bytes; larger ones are refused whole
-DEPTH = 100
+DEPTH = 4096
 
 
 def main(argv) -> int:
@@ -45,9 +53,9 @@ def main(argv) -> int:
 
         def received(message) -> None:
             now = time.monotonic()
-            data = message.data.encode()
-            if len(data) > MAX_REQUEST_BYTES:  # never forwarded: answered here
-                data = b'{"oversize": %d}' % len(data)
+            # one byte more than allowed says "too long" (a 64 MiB request stays here)
+            data = message.data[:MAX_REQUEST_BYTES + 1].encode(errors="surrogatepass")
+            data = data[:MAX_REQUEST_BYTES + 1]
             send(p.IK_REQUEST, p.doubles(now) + data)
 
         node.create_subscription(String, f"/{args.name}/ik_request", received, qos)

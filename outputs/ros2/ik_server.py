@@ -13,12 +13,20 @@ metres, radians, quaternions x y z w), on ``/NAME/ik_request`` and
                "joints_rad": [...] | null, "solve_us": 41.2}
 
 ``status`` is the model's :class:`~robot_model.IKStatus` value (``ok``,
-``near_singular``, ``unreachable``, ``joint_limits``, ``not_found``) or
-``bad_request`` (the message says what was allowed); the id is echoed so a
-client can match answers. JSON names its fields where a PoseStamped with the
-id in ``header.frame_id`` would misuse a field and still leave the status out.
+``near_singular``, ``unreachable``, ``joint_limits``, ``not_found``),
+``bad_request`` (the message says what was allowed) or ``busy``; the id is echoed
+so a client can match answers, and may be what ``serve --stdio`` takes (null, a
+string or a finite number: :mod:`json_requests`; an invalid one is answered with
+a null id). JSON names its fields where a PoseStamped with the id in
+``header.frame_id`` would misuse a field and still leave the status out.
 The solver (``RobotModel.ik``: the in-limit solution nearest the seed) runs in
 this process; rclpy in a child of the ROS 2 venv (:mod:`outputs.ros2.ik_node`).
+
+Every request gets one answer, in the order they arrived: at most
+:data:`MAX_QUEUED` wait to be solved, and one arriving beyond them is answered
+``busy`` at once (never dropped). The node forwards each request as DDS hands it
+over, and the loop here reads them between two solves, so the node's subscription
+history (:data:`outputs.ros2.ik_node.DEPTH`) empties as fast as rclpy takes from it.
 """
 
 from __future__ import annotations
@@ -29,38 +37,49 @@ import select
 import signal
 import subprocess
 import time
+from collections import deque
 
 import numpy as np
 
 from errors import ControllerError, OutputError
+from json_requests import NotJson, decode, encode, id_problem
 from outputs.node_process import end_node
 from outputs.ros2 import protocol as p
 from outputs.ros2.environment import PROJECT_DIR, node_environment, ros2_missing, ros2_python
+from outputs.ros2.ik_node import MAX_REQUEST_BYTES
 
 DEFAULT_NAME = "er50_ik"
 START_TIMEOUT_S = 20.0
-MAX_ID_CHARS = 64
+MAX_QUEUED = 256  # requests waiting to be solved; one more is answered busy
+EXAMPLE = '{"id": 1, "position_m": [x, y, z], "orientation_xyzw": [x, y, z, w]}'
 
 
 class BadRequest(ControllerError):
     """An IK request that is not the documented JSON object."""
 
 
-def parse_request(text: str, n: int) -> tuple[object, np.ndarray, np.ndarray | None]:
-    """(id, world -> TCP target (4, 4), seed [rad] or None); BadRequest says what is allowed."""
+def parse_request(data: bytes) -> tuple[object, dict]:
+    """(id, the request object) of a JSON object of at most MAX_REQUEST_BYTES with a valid
+    id; BadRequest says what is allowed."""
+    if len(data) > MAX_REQUEST_BYTES:  # the node forwards a longer one's first bytes only
+        raise BadRequest(f"the request has more than {MAX_REQUEST_BYTES} bytes; at most "
+                         f"{MAX_REQUEST_BYTES}")
     try:
-        request = json.loads(text)
-    except ValueError:
-        raise BadRequest("the request is not JSON; send {\"id\": ..., \"position_m\": "
-                         "[x, y, z], \"orientation_xyzw\": [x, y, z, w]}") from None
+        request = decode(data)
+    except NotJson as exc:
+        raise BadRequest(f"not JSON ({exc}); a request is one JSON object, e.g. "
+                         f"{EXAMPLE}") from None
     if not isinstance(request, dict):
-        raise BadRequest("the request must be a JSON object")
-    if "oversize" in request and len(request) == 1:
-        raise BadRequest(f"the request has {request['oversize']} bytes; at most 4096")
+        raise BadRequest(f"a request is a JSON object, e.g. {EXAMPLE}")
     request_id = request.get("id")
-    if not (request_id is None or isinstance(request_id, int | str)) or \
-            len(str(request_id)) > MAX_ID_CHARS:
-        raise BadRequest(f"id must be a number or a string of at most {MAX_ID_CHARS} characters")
+    problem = id_problem(request_id)
+    if problem is not None:
+        raise BadRequest(problem)
+    return request_id, request
+
+
+def parse_target(request: dict, n: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """(world -> TCP target (4, 4), seed [rad] or None); BadRequest says what is allowed."""
     position = _numbers(request.get("position_m"), 3, "position_m", 100.0)
     quaternion = _numbers(request.get("orientation_xyzw", [0, 0, 0, 1]), 4, "orientation_xyzw",
                           10.0)
@@ -75,7 +94,7 @@ def parse_request(text: str, n: int) -> tuple[object, np.ndarray, np.ndarray | N
                       [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                       [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
     target[:3, 3] = position
-    return request_id, target, seed
+    return target, seed
 
 
 def _numbers(value, count: int, name: str, bound: float) -> np.ndarray:
@@ -88,12 +107,13 @@ def _numbers(value, count: int, name: str, bound: float) -> np.ndarray:
     return array
 
 
-def answer(model, text: str) -> dict:
-    """The response to one request text (never raises for a bad request)."""
-    request_id = _echoed_id(text)
+def answer(model, data: bytes) -> dict:
+    """The response to one request's bytes (never raises for a bad request)."""
     started = time.perf_counter()
+    request_id = None
     try:
-        request_id, target, seed = parse_request(text, model.n)
+        request_id, request = parse_request(data)
+        target, seed = parse_target(request, model.n)
         if seed is not None:
             lower, upper = model.limits[:, 0], model.limits[:, 1]
             if ((seed < lower) | (seed > upper)).any():
@@ -101,26 +121,30 @@ def answer(model, text: str) -> dict:
                                  f"{np.round(model.limits, 4).tolist()} rad")
         result = model.ik(target, q_current=seed)
     except BadRequest as exc:
-        return {"id": request_id, "status": "bad_request", "message": str(exc),
-                "joint_names": list(model.joint_names), "joints_rad": None, "solve_us": None}
+        return _response(model, request_id, "bad_request", str(exc))
     solve_us = (time.perf_counter() - started) * 1e6
-    return {"id": request_id, "status": result.status.value, "message": result.message,
-            "joint_names": list(model.joint_names),
-            "joints_rad": None if result.q is None else [float(v) for v in result.q],
-            "solve_us": round(solve_us, 1)}
+    return _response(model, request_id, result.status.value, result.message,
+                     None if result.q is None else [float(v) for v in result.q],
+                     round(solve_us, 1))
 
 
-def _echoed_id(text: str):
-    """The request's id when it has a valid one (echoed even in a bad request's answer)."""
+def busy(model, data: bytes, queued: int | None) -> dict:
+    """The immediate answer to a request beyond the queue, or (``queued`` None) to one still
+    waiting when the server stops; its id echoed when valid."""
     try:
-        request = json.loads(text)
-    except ValueError:
-        return None
-    request_id = request.get("id") if isinstance(request, dict) else None
-    if isinstance(request_id, int | str) and not isinstance(request_id, bool) and \
-            len(str(request_id)) <= MAX_ID_CHARS:
-        return request_id
-    return None
+        request_id, _ = parse_request(data)
+    except BadRequest:
+        request_id = None
+    message = "the IK server is stopping: not solved" if queued is None else \
+        (f"{queued} requests are waiting to be solved (at most {MAX_QUEUED}); send it again "
+         "once answers come")
+    return _response(model, request_id, "busy", message)
+
+
+def _response(model, request_id, status: str, message: str, joints=None,
+              solve_us=None) -> dict:
+    return {"id": request_id, "status": status, "message": message,
+            "joint_names": list(model.joint_names), "joints_rad": joints, "solve_us": solve_us}
 
 
 class IkServer:
@@ -129,9 +153,11 @@ class IkServer:
     def __init__(self, model, name: str = DEFAULT_NAME):
         self.model = model
         self.name = name
-        self.answered = 0
+        self.answered = 0  # every answer sent, busy ones included
+        self.busy = 0
         self._node: subprocess.Popen | None = None
         self._stopping = False
+        self._waiting: deque[bytes] = deque()  # request texts, in arrival order
 
     @property
     def request_topic(self) -> str:
@@ -169,7 +195,8 @@ class IkServer:
                 raise OutputError(f"the ROS 2 IK node did not start within {START_TIMEOUT_S:g} s")
 
     def serve(self, max_requests: int | None = None) -> int:
-        """Answer requests until SIGINT/SIGTERM, the node's end or ``max_requests``."""
+        """Answer requests until SIGINT/SIGTERM, the node's end or ``max_requests`` answers
+        (busy ones included); returns the number of answers."""
         previous = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT,
                                                                      signal.SIGTERM)}
         try:
@@ -177,10 +204,16 @@ class IkServer:
             while not self._stopping and (max_requests is None or self.answered < max_requests):
                 for kind, payload in frames:
                     if kind == p.IK_REQUEST:
-                        self._reply(payload[8:].decode(errors="replace"))
-                frames = self._frames(0.25)
+                        self._arrived(payload[8:])  # after its arrival time (a double)
+                if self._waiting:
+                    self._send(answer(self.model, self._waiting.popleft()))
+                # what came while solving, read before the next solve
+                frames = self._frames(0.0 if self._waiting else 0.25)
                 if frames is None:
                     raise OutputError("the ROS 2 IK node exited")
+            while self._waiting:  # stopped: those still waiting are told, not dropped
+                self._send(busy(self.model, self._waiting.popleft(), None))
+                self.busy += 1
         finally:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
@@ -194,9 +227,15 @@ class IkServer:
     def _stop(self, signum, frame) -> None:
         self._stopping = True
 
-    def _reply(self, text: str) -> None:
-        response = json.dumps(answer(self.model, text), allow_nan=False)
-        p.write_all(self._node.stdin.fileno(), p.frame(p.IK_ANSWER, response.encode()))
+    def _arrived(self, data: bytes) -> None:
+        if len(self._waiting) < MAX_QUEUED:
+            self._waiting.append(data)
+        else:
+            self._send(busy(self.model, data, len(self._waiting)))
+            self.busy += 1
+
+    def _send(self, response: dict) -> None:
+        p.write_all(self._node.stdin.fileno(), p.frame(p.IK_ANSWER, encode(response).encode()))
         self.answered += 1
 
     def _frames(self, timeout_s: float) -> list[tuple[bytes, bytes]] | None:
