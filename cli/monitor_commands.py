@@ -16,4 +16,4 @@ def register(subparsers) -> None:
 def run_monitor(args) -> int:
     from monitor.server import serve
 
-    return serve(args.port, args.bind, args.token)
+    return serve(args.port, args.bind, args.token, args.allow_host)

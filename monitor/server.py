@@ -6,8 +6,11 @@ traversal: aiohttp's static resource resolves every name inside it),
 Only GET and HEAD are served (anything else is 405). Bound to 127.0.0.1
 unless told otherwise; any other address needs a token, and with a token
 every request must carry it (``?token=``, an ``X-Monitor-Token`` header,
-or the cookie the page gets with its first request), else 401. Every
-response carries a Content-Security-Policy that allows this origin only.
+or the cookie the page gets with its first request), else 401. A request
+whose ``Host`` is not one of the monitor's names (:mod:`.hosts`) is 421,
+whatever its route. Every response carries a Content-Security-Policy that
+allows this origin only. Refusals and malformed requests are one line each
+in the log, without the query (:mod:`.request_log`).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import contextlib
 import hmac
 import json
 import os
+import re
 import signal
 import socket
 import sys
@@ -26,8 +30,10 @@ from aiohttp import WSMsgType, web
 
 from errors import InputError
 from monitor.channel import MAX_DATAGRAM_BYTES, channel_path, monitor_listening
+from monitor.hosts import allowed_host, host_name, served_names
 from monitor.hub import Hub
 from monitor.launch import DEFAULT_PORT, port_number
+from monitor.request_log import loop_exception_handler, printable, request_loggers
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
 DEFAULT_BIND = "127.0.0.1"
@@ -38,6 +44,7 @@ CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' 
        "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 READ_METHODS = ("GET", "HEAD")
 NICENESS = 10  # added to the monitor process's niceness
+_BAD_ESCAPE = re.compile(r"%(?![0-9A-Fa-f]{2})")
 
 
 def check_bind(bind: str, token: str | None) -> None:
@@ -46,22 +53,45 @@ def check_bind(bind: str, token: str | None) -> None:
                          "needs --token TOKEN (every request must then carry it)")
 
 
-def make_app(hub: Hub, token: str | None) -> web.Application:
+def make_app(hub: Hub, token: str | None, names=frozenset({DEFAULT_BIND, "localhost"}),
+             log=None) -> web.Application:
+    """``names``: the ``Host`` names served (:func:`monitor.hosts.served_names`); ``log``
+    the logger of the refusals (one line each)."""
+    allowed = ", ".join(sorted(names))
+
+    def refuse(request, error, why: str, text: str):
+        if log is not None:
+            path = request.raw_path.split("?", 1)[0]  # never the query: it may hold the token
+            log.warning("%s %s %s from %s: %s", error.status_code, printable(request.method, 20),
+                        printable(path), request.remote, why)
+        kwargs = {"text": text} if error is not web.HTTPMethodNotAllowed else \
+            {"method": request.method, "allowed_methods": READ_METHODS}
+        raise error(headers=_headers(), **kwargs)
+
     @web.middleware
     async def guard(request, handler):
+        host = request.headers.get("Host")
+        if host_name(host) not in names:
+            # A page of another site reaching this port under its own name (DNS rebinding)
+            refuse(request, web.HTTPMisdirectedRequest, "no Host header" if host is None
+                   else f"Host {printable(host)!r} is not served",
+                   f"421: this monitor answers to {allowed} only (--allow-host NAME adds one)")
+        if _BAD_ESCAPE.search(request.raw_path):
+            refuse(request, web.HTTPBadRequest, "bad percent-encoding",
+                   "400: a % in the address must be followed by two hex digits")
         if request.method not in READ_METHODS:
-            raise web.HTTPMethodNotAllowed(request.method, READ_METHODS, headers=_headers())
+            refuse(request, web.HTTPMethodNotAllowed, "only GET and HEAD are served", "")
         origin = request.headers.get("Origin")
         if origin is not None and origin not in (f"http://{request.host}",
                                                  f"https://{request.host}"):
             # Another site's page in the operator's browser (WebSockets are not same-origin
             # by default): the cell's state is not for it.
-            raise web.HTTPForbidden(text="403: this monitor serves its own page only",
-                                    headers=_headers())
+            refuse(request, web.HTTPForbidden, f"Origin {printable(origin)!r} refused",
+                   "403: this monitor serves its own page only")
         if token is not None and not _authorised(request, token):
-            raise web.HTTPUnauthorized(text="401: this monitor needs its token "
-                                       "(?token=... or the X-Monitor-Token header)",
-                                       headers=_headers())
+            refuse(request, web.HTTPUnauthorized, "no token, or a wrong one",
+                   "401: this monitor needs its token (?token=... or the X-Monitor-Token "
+                   "header)")
         try:
             response = await handler(request)
         except web.HTTPException as exc:
@@ -142,9 +172,13 @@ def _bind_channel(path: Path) -> socket.socket:
     return sock
 
 
-async def _serve(port: int, bind: str, token: str | None, started) -> None:
+async def _serve(port: int, bind: str, token: str | None, names, started) -> None:
     hub = Hub()
-    runner = web.AppRunner(make_app(hub, token), access_log=None, handle_signals=False)
+    refusals, server_log = request_loggers()
+    asyncio.get_running_loop().set_exception_handler(loop_exception_handler(refusals))
+    # No access log (a query may hold the token): refusals and parse errors, one line each.
+    runner = web.AppRunner(make_app(hub, token, names, refusals), access_log=None,
+                           logger=server_log, handle_signals=False)
     await runner.setup()
     try:
         try:
@@ -169,16 +203,19 @@ async def _serve(port: int, bind: str, token: str | None, started) -> None:
         await runner.cleanup()
 
 
-def serve(port: int = DEFAULT_PORT, bind: str = DEFAULT_BIND, token: str | None = None) -> int:
-    """Serve until SIGINT or SIGTERM; InputError (one line, exit 2) if it cannot start."""
+def serve(port: int = DEFAULT_PORT, bind: str = DEFAULT_BIND, token: str | None = None,
+          allow_hosts=()) -> int:
+    """Serve until SIGINT or SIGTERM; InputError (one line, exit 2) if it cannot start.
+    ``allow_hosts``: names answered besides the bound address (``--allow-host``)."""
     check_bind(bind, token)
+    names = served_names(bind, allow_hosts)
 
     def started(url, path):
         print(json.dumps({"monitor": url, "channel": str(path)}), flush=True)
 
     # The page is for people watching; the controller streaming on the same cores comes first.
     os.nice(NICENESS)
-    asyncio.run(_serve(port, bind, token, started))
+    asyncio.run(_serve(port, bind, token, names, started))
     return 0
 
 
@@ -190,7 +227,7 @@ def main(argv=None) -> int:
     add_arguments(parser)
     try:
         args = parser.parse_args(argv)
-        return serve(args.port, args.bind, args.token)
+        return serve(args.port, args.bind, args.token, args.allow_host)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -207,6 +244,11 @@ def add_arguments(parser) -> None:
                         help="every request must carry it: ?token=TOKEN once in the browser, "
                              f"or the {TOKEN_HEADER} header (default: ${TOKEN_ENV}, which "
                              "keeps it out of the process list)")
+    parser.add_argument("--allow-host", type=allowed_host, action="append", default=[],
+                        metavar="NAME",
+                        help="also answer requests for this host name or address (the Host "
+                             "header; repeatable): by default only the bound address, and "
+                             "localhost on loopback")
 
 
 def _cookie_name(request) -> str:
