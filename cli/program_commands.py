@@ -63,6 +63,9 @@ def register(subparsers) -> None:
     run.add_argument("--allow-partial", action="store_true",
                      help="run the motions before the first line that cannot be planned")
     add_output_argument(run)
+    from monitor.launch import add_monitor_argument  # the option alone: no aiohttp
+
+    add_monitor_argument(run)
     run.add_argument("--realtime", action="store_true",
                      help="none: play in real time (pausable) instead of on a virtual clock")
     run.add_argument("--trace", metavar="OUT.csv",
@@ -167,6 +170,7 @@ def run_program_command(args) -> int:
 
 
 def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
+    from monitor.program_source import watch_program
     from programs.run_control import RunControl
     from programs.runner import RecordingIO, run_program
 
@@ -176,14 +180,17 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     trace = [] if args.trace else None
     replan = _replanner(args, model)
     on_event = None if recorder is None else _event_recorder(recorder)
-    with _operator_commands(control, typed=not args.step):
+    watch = watch_program(args, model, plan, control)  # --monitor's page, else inert
+    with watch, _operator_commands(control, typed=not args.step):
         if args.output == "none" and not args.realtime:
-            result = run_program(plan, model, None, io, before=before, control=control,
-                                 program=program, replan=replan(None), on_event=on_event,
-                                 mode=OperatingMode(args.mode))
+            result = watch.ended(run_program(plan, model, None, io, before=before,
+                                             control=control, program=program,
+                                             replan=replan(None), mode=OperatingMode(args.mode),
+                                             **watch.hooks(on_event=on_event)))
         else:
-            result = _run_on_output(args, model, plan, io, options, before, control, program,
-                                    replan, trace, recorder, on_event)
+            result = watch.ended(_run_on_output(args, model, plan, io, options, before, control,
+                                                program, replan, trace, recorder, on_event,
+                                                watch))
             if isinstance(result, dict):
                 return result
     if trace is not None:
@@ -309,14 +316,16 @@ def _event_recorder(recorder):
 
 
 def _run_on_output(args, model, plan, io, options, before, control, program, replan, trace,
-                   recorder=None, on_event=None):
+                   recorder=None, on_event=None, watch=None):
     import time
 
+    from monitor.program_source import NO_WATCH
     from outputs import OutputError, make_output
     from programs.runner import run_program
 
+    watch = NO_WATCH if watch is None else watch
     output = make_output(args.output, model, **options)
-    output.observe(recorder)
+    output.observe(watch.observer(recorder))
     if args.output == "ros":
         from programs.ros_io import RosIO
 
@@ -349,8 +358,9 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
               " (or SIGUSR1 pause, SIGUSR2 resume, Ctrl-C stop)", file=sys.stderr, flush=True)
         return run_program(plan, model, output, io, before=before, control=control,
                            program=program, replan=replan(output.scene, output.urdf_path),
-                           on_sample=None if trace is None else on_sample, say=_say,
-                           on_event=on_event, mode=OperatingMode(args.mode))
+                           mode=OperatingMode(args.mode),
+                           **watch.hooks(on_sample=None if trace is None else on_sample,
+                                         say=_say, on_event=on_event))
     finally:
         output.close()
         if hasattr(io, "close"):

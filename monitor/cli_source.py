@@ -1,10 +1,12 @@
-"""The monitor's state from a CLI motion (``replay``, ``step``, and any later ``run``).
+"""The monitor's state from a CLI motion (``replay``, ``step``; ``run``'s is
+:mod:`.program_source`).
 
 :func:`execute_monitored` is the one call a command makes in place of
 :func:`cli.output_options.execute`: without ``--monitor`` it is that call;
 with it the stream's samples are published (at most 30 a second, from the
 stream's callback, never waiting) with the robot, the program, its
-progress and the stream's timing, and the outcome as the last message.
+progress and the stream's timing, the joints the output reads back beside
+them (:mod:`.readings`), and the outcome as the last message.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from collections import deque
 import numpy as np
 
 from cli.output_options import execute
+from monitor.readings import Observers, Readings
 from monitor.snapshot import MAX_PATH_POINTS, StateSource, path_row
 
 log = logging.getLogger(__name__)
@@ -43,6 +46,7 @@ class MotionSource:
         step = max(1, len(trajectory.q) // MAX_PATH_POINTS)
         self._path_m = model.fk(np.asarray(trajectory.q)[::step])[:, :3, 3]  # the planned TCP
         self._waypoints_m = waypoints_m  # (M, 3) the path file's rows [m], or None
+        self.readings = Readings(output, model.n, clock)
 
     def on_sample(self, k: int, t: float, q) -> None:
         """The stream's callback; its lateness is taken before anything else is done."""
@@ -61,7 +65,7 @@ class MotionSource:
     def started(self) -> None:
         self.source.say("info", f"{self.program}: {len(self._times)} samples at "
                         f"{self.trajectory.rate_hz:g} Hz on the {self.output} output")
-        self._publish(self.trajectory.q[0], "moving", force=True)
+        self._publish(self.trajectory.q[0], "loading", force=True)  # the output opens
 
     def finished(self, execution: dict) -> None:
         status = execution.get("status", "")
@@ -97,6 +101,7 @@ class MotionSource:
                  "output": self.output, "output_text": f"{self.output}: "
                  f"{self.trajectory.rate_hz:g} Hz",
                  **self.source.activity(activity), **self.source.kinematics(self.model, q),
+                 **self.readings.state(self.model, q),
                  "program": {"name": self.program, "line": self._line(tcp),
                              "progress": round((self._k + 1) / total, 4)},
                  "stream": {"samples": self._k + 1,
@@ -135,7 +140,7 @@ def execute_monitored(args, model, trajectory, program: str, recorder=None) -> d
     try:
         watch.started()
         execution = execute(args, model, trajectory, on_sample=watch.on_sample,
-                            recorder=recorder)
+                            recorder=Observers(recorder, watch.readings))
         watch.finished(execution)
     finally:
         publisher.close()

@@ -84,6 +84,12 @@ def watch_motion(driver, artifacts_dir) -> dict:
     rate = changes / (time.monotonic() - started)
     second = driver.execute_script(CANVAS)
     assert text(driver, "line").startswith("row ") and " of 5, sample " in text(driver, "line")
+    # PyBullet's readings beside the commanded joints, labelled
+    assert text(driver, "joints-value") == "commanded"
+    assert text(driver, "readings").startswith("measured: PyBullet joint states, ")
+    commanded, measured = (shown_values(driver, prefix, range(6)) for prefix in ("joint-",
+                                                                               "measured-"))
+    assert np.max(np.abs(np.subtract(commanded, measured))) < 5.0, (commanded, measured)
     shot = artifacts_dir / "monitor_page.png"
     driver.save_screenshot(str(shot))
     return {"rate": rate, "canvas": (first, second), "shot": shot}

@@ -74,17 +74,30 @@ function renderJoints() {
     jointRows = key;
     body.replaceChildren(...names.map((name, i) => {
       const row = document.createElement('tr');
-      row.innerHTML = `<th></th><td id="joint-${i}"></td><td><div class="bar" id="bar-${i}"><div></div></div>` +
+      row.innerHTML = `<th></th><td id="joint-${i}"></td><td class="measured" id="measured-${i}"></td>` +
+        `<td><div class="bar" id="bar-${i}"><div></div><div class="reading"></div></div>` +
         `<span class="range" id="range-${i}"></span></td><td id="speed-${i}"></td>`;
       row.querySelector('th').textContent = name;
       return row;
     }));
   }
+  // The commanded joints, and beside them those the output reads back (/joint_states, ...)
+  const readings = state.readings || null;
+  $('joints').classList.toggle('has-readings', readings !== null);
+  $('joints-value').textContent = state.joints_source === 'commanded' ? 'commanded' : 'deg';
+  $('readings').textContent = readings === null ? '' :
+    `measured: ${readings.source}, ${fixed(readings.age_ms, 0)} ms ago, largest difference ` +
+    `${fixed(readings.difference_deg, 3)} deg; TCP ${(readings.tcp_mm || []).map((v) => fixed(v, 1)).join(', ')} mm`;
+  const shareOf = (value, lo, hi) => Math.min(Math.max((value - lo) / (hi - lo), 0), 1);
   (state.joints_deg || []).forEach((value, i) => {
     const [lo, hi] = (state.limits_deg || [])[i] || [-180, 180];
-    const share = Math.min(Math.max((value - lo) / (hi - lo), 0), 1);
+    const share = shareOf(value, lo, hi);
     $(`joint-${i}`).textContent = fixed(value, 3);
+    const measured = readings === null ? null : readings.joints_deg[i];
+    $(`measured-${i}`).textContent = fixed(measured, 3);
     const bar = $(`bar-${i}`);
+    bar.lastChild.style.display = measured === null ? 'none' : '';
+    if (measured !== null) bar.lastChild.style.left = `${(shareOf(measured, lo, hi) * 100).toFixed(1)}%`;
     bar.firstChild.style.left = `${(share * 100).toFixed(1)}%`;
     bar.classList.toggle('near', share < 0.02 || share > 0.98);
     bar.title = `${fixed(lo, 1)} .. ${fixed(hi, 1)} deg`;
