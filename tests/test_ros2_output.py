@@ -613,7 +613,8 @@ def test_a_trajectory_the_controller_silently_drops_is_failed_not_completed(
         assert output.wait_for_subscribers(1)
         result = output.stream(quintic_move(er50, er50.home, er50.home + 0.1))
         assert result.status is StreamStatus.FAILED, result.message
-        assert "did not reach the trajectory's last point" in result.message
+        # sent again with a new stamp, still nothing: said as soon as the second is late
+        assert "did not start the trajectory" in result.message, result.message
         np.testing.assert_allclose(result.last_q, er50.home, rtol=0, atol=1e-12)
     finally:
         peer.stop()

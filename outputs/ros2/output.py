@@ -408,8 +408,8 @@ class Ros2Output(Output):
             reported = self.reported()
             gap = np.inf if reported is None else float(np.abs(reported[2] - goal).max())
             if self._lost_reason is not None:  # the node judged the delivery failed
-                return self._fault_result(f"{self._lost_reason}. A stop was sent.",
-                                          result.samples_sent, result.max_tracking_error_rad)
+                return self._failed_at(result, reported,
+                                       f"{self._lost_reason} (the node held or stopped it).")
             if gap <= ARRIVAL_TOLERANCE_RAD and reported[1] >= self._plan_ends_at:
                 return result
             if time.monotonic() >= deadline:
@@ -428,6 +428,10 @@ class Ros2Output(Output):
                    "trajectory (its tolerances, its joint names)? A stop was sent.")
         self._stop_sent = None
         self._stop_controller(StopKind.STOP)
+        return self._failed_at(result, reported, message)
+
+    def _failed_at(self, result, reported, message: str):
+        """The stream FAILED, the robot where /joint_states last reported it."""
         with self._lock:
             self._set(OutputState.FAULT, message)
         return dataclasses.replace(result, status=StreamStatus.FAILED, message=message,
