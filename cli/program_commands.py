@@ -334,10 +334,6 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
         from programs.ros2_io import Ros2IO
 
         io = Ros2IO(io.inputs)
-    elif args.output == "ros2":  # the same topics, from a ROS 2 node of their own
-        from programs.ros2_io import Ros2IO
-
-        io = Ros2IO(io.inputs)
     try:
         from programs.plan import with_collision_check
 
