@@ -1,5 +1,8 @@
 """The robot controller: ``python main.py`` opens the window; ``python main.py CMD`` runs the CLI.
 
+``python main.py window [options]`` opens the window with its options (a window option
+first, ``python main.py --state-file X``, means the same).
+
 Operator units on the command line: millimetres and degrees. Exit codes: 0
 done, 1 the robot cannot do it (unreachable, infeasible), 2 bad input, with
 one line on stderr and never a traceback; 3 an internal error (a bug: one line
@@ -35,7 +38,7 @@ COMMANDS = {
     "poses": "cli.motion_commands", "urdf": "cli.urdf_commands", "derive": "cli.lab_commands",
     "monitor": "cli.monitor_commands", "run": "cli.program_commands",
     "convert": "cli.program_commands", "record": "cli.record_commands",
-    "ros2-ik-server": "cli.ros2_commands",
+    "ros2-ik-server": "cli.ros2_commands", "window": "cli.window_commands",
 }
 # Each module adds its commands through register(subparsers), in this order.
 COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))
@@ -55,6 +58,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if not argv:
         return open_window()
+    if _is_window_option(argv[0]):
+        argv = ["window", *argv]
     try:
         args = build_parser(argv[0]).parse_args(argv)
         if args.command is None:
@@ -75,6 +80,15 @@ def main(argv=None) -> int:
         print(f"error: internal error ({exc.__class__.__name__}: {one_line(str(exc))}); "
               "run with ER50_DEBUG=1 for the traceback", file=sys.stderr)
         return EXIT_INTERNAL
+
+
+def _is_window_option(word: str) -> bool:
+    """``--state-file`` (or ``--state-file=X``) before any command: the window's option."""
+    if not word.startswith("--") or word == "--help":
+        return False
+    from er50_gui.app import build_parser as window_parser
+
+    return word.split("=", 1)[0] in window_parser()._option_string_actions
 
 
 def open_window() -> int:

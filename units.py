@@ -16,6 +16,7 @@ import re
 import numpy as np
 
 from errors import InputError
+from quoting import quoted
 
 MM_PER_M = 1000.0
 # Operator coordinates beyond this are typing errors, not targets (and would
@@ -34,12 +35,12 @@ def parse_decimal(text: str) -> float:
     """A finite decimal number as an operator types it; ValueError saying what is allowed."""
     stripped = text.strip()
     if stripped.lstrip("+-").lower() in ("nan", "inf", "infinity"):
-        raise ValueError(f"{text!r} is not a finite number")
+        raise ValueError(f"{quoted(text)} is not a finite number")
     if not _DECIMAL.fullmatch(stripped):
-        raise ValueError(f"{text!r} is not a number ({DECIMAL_SYNTAX})")
+        raise ValueError(f"{quoted(text)} is not a number ({DECIMAL_SYNTAX})")
     value = float(stripped)
     if not math.isfinite(value):  # 1e999
-        raise ValueError(f"{text!r} is not a finite number")
+        raise ValueError(f"{quoted(text)} is not a finite number")
     return value
 
 

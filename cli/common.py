@@ -7,8 +7,9 @@ import json
 import re
 import sys
 
+from cli.option_numbers import finite_float, whole_number  # noqa: F401 (the options' types)
 from errors import InputError
-from units import parse_decimal
+from quoting import quoted
 
 EXIT_OK = 0
 EXIT_CANNOT = 1  # valid request the robot cannot carry out
@@ -33,20 +34,11 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message):
         raise InputError(message)
 
-
-def finite_float(text: str) -> float:
-    """An argparse type: a finite ASCII decimal number (:func:`units.parse_decimal`)."""
-    try:
-        return parse_decimal(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def whole_number(text: str) -> int:
-    """An argparse type: ASCII digits with an optional sign (int() also takes '1_0', '\u0661')."""
-    if not re.fullmatch(r"[+-]?[0-9]+", text.strip()):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number (ASCII digits)")
-    return int(text)
+    def _check_value(self, action, value):
+        """A value outside ``choices``, quoted briefly (argparse quotes all of it)."""
+        if action.choices is not None and value not in action.choices:
+            raise argparse.ArgumentError(action, f"invalid choice: {quoted(value)} (choose "
+                                                 f"from {', '.join(map(repr, action.choices))})")
 
 
 def one_line(text: str) -> str:
@@ -105,8 +97,9 @@ def rounded(values, digits: int = 6) -> list[float]:
 
 # The options that write a file, and the arguments that name a file a command reads (its
 # program, seam, target file, cell, poses, scene, URDF, robot file): none may be another.
-WRITTEN_FILES = ("export", "plot", "trace", "record", "out")
+WRITTEN_FILES = ("export", "plot", "trace", "record", "out", "state_file")
 READ_FILES = {"program": "the program", "seam": "the seam", "file": "the path or targets",
+              "path": "the path the window opens",
               "cell": "the cell file", "poses_file": "the poses file",
               "scene": "the scene file", "urdf": "the URDF", "robot": "the robot file"}
 
@@ -129,6 +122,7 @@ def refuse_writing_over_inputs(args) -> None:
             except (OSError, ValueError):
                 continue  # one of them is not there: a new output cannot be an input
             if same:
-                raise InputError(f"--{option} {written} is the file it reads as {what} "
+                flag = option.replace("_", "-")
+                raise InputError(f"--{flag} {written} is the file it reads as {what} "
                                  f"({read}); give another file")
 

@@ -46,10 +46,10 @@ def register(subparsers) -> None:
     step.add_argument("--height", type=finite_float, required=True, metavar="MM",
                       help="lift of the swing [mm]")
     step.add_argument("--duration", type=finite_float, required=True, metavar="S",
-                      help="one step, swing and stance [s]")
+                      help="one step, swing and stance [s], 0.001 to 600")
     step.add_argument("--steps", type=whole_number, default=1, metavar="K", help="number of steps")
     step.add_argument("--swing-fraction", type=finite_float, default=0.5, metavar="F",
-                      help="share of a step spent in the air, 0 < F < 1 (default 0.5)")
+                      help="share of a step spent in the air, 0.01 to 0.99 (default 0.5)")
     _add_motion_arguments(step)
     step.set_defaults(handler=run_step)
 

@@ -1,7 +1,11 @@
-"""``python -m er50_gui [options]``: the window, with its command-line options."""
+"""``python -m er50_gui [options]``: the window, with its command-line options.
+
+The same as ``python main.py window [options]``: one parser, and a bad option is
+one line and exit 2 as on every command.
+"""
 
 import sys
 
-from er50_gui.app import run
+from main import main
 
-sys.exit(run(sys.argv[1:]))
+sys.exit(main(["window", *sys.argv[1:]]))

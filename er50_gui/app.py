@@ -20,11 +20,19 @@ FREEZE_CHECK_MS = 250
 KEEP_LOGS = 20  # program log files kept, the newest
 
 
+DESCRIPTION = "The operator's window of the ER50 controller."
+
+
 def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m er50_gui", description=DESCRIPTION)
+    add_arguments(parser)
+    return parser
+
+
+def add_arguments(parser) -> None:
+    """The window's options, on its own parser and on ``python main.py window``'s."""
     from er50_gui.controllers.motion_runner import DEFAULT_OUTPUT
 
-    parser = argparse.ArgumentParser(prog="python -m er50_gui",
-                                     description="The operator's window of the ER50 controller.")
     parser.add_argument("--robot", default=DEFAULT_ROBOT,
                         help="robot name in config/robots or a YAML path (default: er50)")
     parser.add_argument("--output", default=DEFAULT_OUTPUT, choices=("none", "sim", "ros", "ros2"),
@@ -43,13 +51,16 @@ def build_parser() -> argparse.ArgumentParser:
     from monitor.launch import add_monitor_argument
 
     add_monitor_argument(parser)
-    return parser
 
 
 def run(argv=None) -> int:
-    """Open the window and run it until it is closed; returns the exit code."""
+    """Open the window with the options in ``argv`` and run it until it is closed."""
+    return run_window(build_parser().parse_args([] if argv is None else argv))
+
+
+def run_window(args) -> int:
+    """Open the window with parsed options and run it until it is closed; the exit code."""
     started = time.perf_counter()
-    args = build_parser().parse_args([] if argv is None else argv)
     log_file = _log_to_file()
     try:
         import tkinter

@@ -27,10 +27,9 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 def port_number(text: str) -> int:
     """An argparse type: a TCP port, 1..65535."""
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    from cli.option_numbers import whole_number  # ASCII digits only, no numpy
+
+    port = whole_number(text)
     if not 0 < port < 65536:
         raise argparse.ArgumentTypeError(f"{port}: allowed 1 <= port <= 65535")
     return port

@@ -27,6 +27,11 @@ MAX_LENGTH_M = 1.0
 MAX_HEIGHT_M = 0.5
 MAX_STEPS = 1000
 MAX_DURATION_S = 600.0
+# A step's shortest phase is played slower until it gets 10 samples (see plan_timed_path):
+# these keep that factor within a few million (1e-300 s asked for a 300-digit one).
+MIN_DURATION_S = 0.001
+MIN_SWING_FRACTION = 0.01
+MAX_SWING_FRACTION = 0.99
 DEFAULT_SWING_FRACTION = 0.5
 FORWARD = np.array([1.0, 0.0, 0.0])
 UP = np.array([0.0, 0.0, 1.0])
@@ -58,9 +63,9 @@ class StepGait:
     def __post_init__(self):
         _check("step length", self.length_m * 1000, 0.0, MAX_LENGTH_M * 1000, "mm", open_low=True)
         _check("step height", self.height_m * 1000, 0.0, MAX_HEIGHT_M * 1000, "mm")
-        _check("duration", self.duration_s, 0.0, MAX_DURATION_S, "s", open_low=True)
+        _check("duration", self.duration_s, MIN_DURATION_S, MAX_DURATION_S, "s")
         _check("steps", self.steps, 1, MAX_STEPS, "")
-        _check("swing fraction", self.swing_fraction, 0.0, 1.0, "", open_low=True, open_high=True)
+        _check("swing fraction", self.swing_fraction, MIN_SWING_FRACTION, MAX_SWING_FRACTION, "")
         if np.shape(self.neutral_m) != (3,) or not np.all(np.isfinite(self.neutral_m)):
             raise InputError("the neutral foot position needs 3 finite values")
         if self.total_s > plan_checks.MAX_DURATION_S:
@@ -125,8 +130,9 @@ def _check(what, value, low, high, unit, open_low=False, open_high=False):
     if below or above:
         lo_sign = "<" if open_low else "<="
         hi_sign = "<" if open_high else "<="
-        raise InputError(f"{what} {value:g} {unit}: allowed {low:g} {lo_sign} {what} "
-                         f"{hi_sign} {high:g} {unit}".replace("  ", " ").strip())
+        unit = f" {unit}" if unit else ""
+        raise InputError(f"{what} {value:g}{unit}: allowed {low:g} {lo_sign} {what} "
+                         f"{hi_sign} {high:g}{unit}")
 
 
 def _require_leg(model) -> None:
