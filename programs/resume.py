@@ -51,13 +51,26 @@ def paused_in_motion(model, program, item: Motion, rest_index: int, q,
     if item.centre is not None:  # on the programmed path, the weave left out
         times = np.asarray(item.trajectory.times, dtype=float)
         at = float(times[k]) if rest_time_s is None else float(rest_time_s)
-        pose[:3, 3] = [np.interp(at, times, item.centre[:, axis]) for axis in range(3)]
+        pose = _on_programmed_path(model, program, line, q, [
+            np.interp(at, times, item.centre[:, axis]) for axis in range(3)])
         if arc_off is not None:
-            pose = restart_pose(model, item, line, *arc_off)
+            pose = restart_pose(model, program, item, line, *arc_off)
     return PausePoint(line, _target(model, pose), rest_of_arc(program, item, k, line))
 
 
-def restart_pose(model, item: Motion, line: int, arc_off: int, overlap_m: float):
+def _on_programmed_path(model, program, line: int, q, position) -> np.ndarray:
+    """The robot's target (its model's TCP, world -> TCP) whose programmed tool's TCP lies at
+    ``position`` [m, world] with the orientation joints q give: the programmed path (the
+    centre, a re-strike point) is the programmed tool's, which need not be the robot
+    file's (the cell's torch is 250 mm longer)."""
+    move = move_at(program, line)
+    flange_from_tcp = np.eye(4) if move is None else move.flange_from_tcp
+    tcp = model.fk(q) @ np.linalg.inv(flange_from_tcp)
+    tcp[:3, 3] = position
+    return tcp @ flange_from_tcp
+
+
+def restart_pose(model, program, item: Motion, line: int, arc_off: int, overlap_m: float):
     """The pose ``overlap_m`` back along ``line``'s programmed path from sample ``arc_off``
     (where the arc went out), at most back to the line's first sample: the re-strike's."""
     k = max(min(arc_off, len(item.lines) - 1), 0)
@@ -74,9 +87,8 @@ def restart_pose(model, item: Motion, line: int, arc_off: int, overlap_m: float)
         share = 0.0 if j == 0 else (overlap_m - walked[j - 1]) / max(steps[j - 1], 1e-15)
         position = path[j - 1] + share * (path[j] - path[j - 1]) if j else path[0]
         sample = k - j
-    pose = model.fk(item.trajectory.q[sample])  # the plan's orientation there
-    pose[:3, 3] = position
-    return pose
+    # the plan's orientation there
+    return _on_programmed_path(model, program, line, item.trajectory.q[sample], position)
 
 
 def paused_before(model, line: int | None, q) -> PausePoint:

@@ -114,6 +114,8 @@ def program_text(model, draw) -> str:
     """A random weld program around the home pose: moves with zones, welded runs, I/O, waits."""
     xyz, rpy = pose_to_operator(model.fk(model.home))
     lines = [f"speed {draw(st.sampled_from([60, 120, 250]))}"]
+    if draw(st.booleans()):  # the cell's torch: its TCP is not the robot file's
+        lines.append("tool torch")
     arc = False
     for _ in range(draw(st.integers(2, 5))):
         if draw(st.booleans()):
@@ -237,9 +239,12 @@ def test_a_random_pause_holds_with_the_arc_out_and_the_run_ends_where_written(er
         return
     assert result.status is RunStatus.COMPLETED, result.message
     assert len(result.pauses) == (1 if seen["paused"] else 0)
+    # Stopped along the path: the regain back to it is at most a zone's rounding (20 mm),
+    # never a tool's length (seen: 250 mm, the robot file's TCP taken for the torch's).
+    assert all(pause.regain_mm <= 20.0 + 1e-6 for pause in result.pauses), result.pauses
     last_move = [s for s in program.steps if hasattr(s, "target")][-1]
-    np.testing.assert_allclose(er50.fk(port.delivered[-1])[:3, 3], last_move.target[:3, 3],
-                               atol=1e-6)
+    tcp = er50.fk(port.delivered[-1]) @ np.linalg.inv(last_move.flange_from_tcp)
+    np.testing.assert_allclose(tcp[:3, 3], last_move.target[:3, 3], atol=1e-6)
     lines = [e.line for e in result.events]
     assert lines == sorted(lines)  # the timeline keeps the program's order
 
