@@ -407,7 +407,12 @@ def run_convert(args) -> int:
     from robot_model import load_robot
 
     model = load_robot(args.robot)
-    text = seam_to_program(Path(args.seam), model, args.robot, args.speed)
+    conversion = seam_to_program(Path(args.seam), model, args.robot, args.speed)
+    if not conversion.ok:  # only what run accepts is written
+        print(f"cannot convert {args.seam}: {conversion.message}; nothing written",
+              file=sys.stderr)
+        return EXIT_CANNOT
+    text = conversion.text
     from atomic_file import write_text_atomically
 
     write_text_atomically(Path(args.out), text)
