@@ -71,17 +71,16 @@ $(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 	$(PY) -c "import sysconfig, pathlib; pathlib.Path(sysconfig.get_paths()['purelib'], 'debian_dist_packages.pth').write_text('/usr/lib/python3/dist-packages\n')"
 	touch $@
 
-# Benchmarks print tables comparing against the toolbox in the same run (docs/benchmarks.md).
+# Benchmarks print tables comparing against the toolbox in the same run; each writes its
+# section of docs/benchmarks.md, under a header with the machine and its load before and
+# after (bench/bench_report.py; the prose between the sections is kept).
+BENCH_DOC := docs/benchmarks.md
+BENCHES := ik_bench path_bench lab_bench output_bench program_bench gui_bench monitor_bench \
+	cli_bench stop_bench
 bench: setup
-	$(PY) bench/ik_bench.py
-	$(PY) bench/path_bench.py
-	$(PY) bench/lab_bench.py
-	$(PY) bench/output_bench.py
-	$(PY) bench/program_bench.py
-	$(PY) bench/gui_bench.py
-	$(PY) bench/monitor_bench.py
-	$(PY) bench/cli_bench.py
-	$(PY) bench/stop_bench.py
+	$(PY) bench/bench_report.py begin $(BENCH_DOC)
+	set -e; for name in $(BENCHES); do $(PY) bench/$$name.py --markdown $(BENCH_DOC); done
+	$(PY) bench/bench_report.py end $(BENCH_DOC)
 
 lint: setup
 	$(PY) -m ruff check .

@@ -117,4 +117,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    import bench_report  # --markdown PATH: what it prints into its section of PATH
+
+    sys.exit(bench_report.run(main, __file__))

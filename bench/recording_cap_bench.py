@@ -51,4 +51,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import bench_report  # --markdown PATH: what it prints into its section of PATH
+
+    sys.exit(bench_report.run(main, __file__))
