@@ -326,6 +326,10 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
     watch = NO_WATCH if watch is None else watch
     output = make_output(args.output, model, **options)
     output.observe(watch.observer(recorder))
+    if args.output in ("ros", "ros2") and program is not None:
+        from programs.ros_io import check_topic_names
+
+        check_topic_names(program)
     if args.output == "ros":
         from programs.ros_io import RosIO
 

@@ -110,6 +110,15 @@ def concatenate(parts: Sequence[Trajectory]) -> Trajectory:
     return Trajectory(times, q, np.vstack(qd), parts[0].joint_names, rate, tcp)
 
 
+class SampledPlan:
+    """A plan known only by its samples (times [s], q [rad], qd [rad/s]; no TCP path), as
+    :mod:`motion.stopping` reads a trajectory: what a ROS 2 node holds of the plan it
+    delivers."""
+
+    def __init__(self, times, q, qd):
+        self.times, self.q, self.qd, self.tcp = times, q, qd, None
+
+
 class JointPath:
     """A trajectory's joint path q(s) [rad] as a smooth function of its time s [s]: the cubic
     Hermite interpolant through the samples' positions and velocities (equal to them at

@@ -17,12 +17,14 @@ import threading
 
 from errors import ControllerError
 from outputs.node_process import end_node
+from outputs.ros2 import io_node
 from outputs.ros2 import protocol as p
 from outputs.ros2.environment import PROJECT_DIR, node_environment, ros2_missing, ros2_python
 
 START_TIMEOUT_S = 20.0  # the venv's re-executing hook and rclpy's import, on a loaded machine
-# A value's publication: a new topic's publisher first waits up to 2 s for its subscribers.
-PUBLISH_TIMEOUT_S = 5.0
+# A value's publication: the first one waits for the graph, a new topic's publisher for its
+# subscribers (the node's own bounds), then 2 s of margin.
+PUBLISH_TIMEOUT_S = io_node.DISCOVERED_AFTER_S + io_node.MATCH_TIMEOUT_S + 2.0
 STOP_TIMEOUT_S = 2.0
 
 
@@ -36,7 +38,8 @@ class Ros2IO:
         self._inputs = dict(inputs or {})
         self._listening: set[str] = set()
         self._cond = threading.Condition()
-        self._done = 0  # publications the node has confirmed
+        self._sequence = 0  # the last value sent
+        self._done = 0  # the last value the node has confirmed
         self._error: str | None = None
         self._ready = False
         self._node = subprocess.Popen([str(ros2_python()), "-m", "outputs.ros2.io_node"],
@@ -70,16 +73,20 @@ class Ros2IO:
         end_node(self._node, STOP_TIMEOUT_S, graceful=True)
 
     def _publish(self, kind: bytes, topic: str, value: int) -> None:
+        """Publish and return once the node says it published this very value (each one
+        numbered: a late answer is never taken for the next value's)."""
         with self._cond:
-            expected = self._done + 1
-        self._write(p.frame(p.IO_SET, kind + struct.pack("<q", value) + topic.encode()))
+            self._sequence += 1
+            sequence = self._sequence
+        self._write(p.frame(p.IO_SET, kind + struct.pack("<qq", sequence, value)
+                            + topic.encode()))
         with self._cond:
-            if not self._cond.wait_for(lambda: self._done >= expected or self._error,
+            if not self._cond.wait_for(lambda: self._done >= sequence or self._error,
                                        PUBLISH_TIMEOUT_S):
                 raise ControllerError(f"the ros2 I/O did not publish {topic} within "
                                       f"{PUBLISH_TIMEOUT_S:g} s")
-            if self._done < expected:
-                raise ControllerError(f"the ros2 I/O: {self._error}")
+            if self._done < sequence:
+                raise ControllerError(f"the ros2 I/O did not publish {topic}: {self._error}")
 
     def _write(self, data: bytes) -> None:
         try:
@@ -108,7 +115,7 @@ class Ros2IO:
                         elif kind == p.ERROR:
                             self._error = payload.decode(errors="replace")
                         elif kind == p.IO_DONE:
-                            self._done += 1
+                            self._done = max(self._done, struct.unpack("<q", payload)[0])
                         elif kind == p.IO_VALUE:
                             (value,) = struct.unpack_from("<q", payload)
                             self._inputs[payload[8:].decode().removeprefix("/io/")] = value

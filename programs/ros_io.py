@@ -9,13 +9,30 @@ subscriber still hears the last value. The node lives in this process
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 
-from errors import ControllerError
+from errors import ControllerError, InputError
+from programs.resolve import EventKind
+from quoting import quoted, shortened
 
 # How long a new publisher waits for the subscribers the master lists [s].
 CONNECT_TIMEOUT_S = 2.0
+# An I/O name as one token of a topic name, valid in ROS 1 and ROS 2 alike (a program's
+# names may also hold '.' and '-', which neither allows).
+_TOPIC_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def check_topic_names(program) -> None:
+    """Refuse, before anything moves, a program whose I/O names are no ROS topic names."""
+    for step in program.steps:
+        name = getattr(step, "name", None)
+        if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI) and \
+                _TOPIC_TOKEN.fullmatch(name or "") is None:
+            raise InputError(f"{program.source}:{step.line}: I/O name {quoted(name)} makes no "
+                             f"ROS topic name (/io/{shortened(name)}); allowed on the ROS "
+                             "outputs: ASCII letters, digits and _, not starting with a digit")
 
 
 class RosIO:

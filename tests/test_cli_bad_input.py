@@ -90,3 +90,15 @@ def test_a_monitor_channel_directory_that_cannot_be_used_is_one_line(tmp_path, p
     run = run_main("replay", "config/paths/er50_weld_seam.csv", "--speed", "50",
                    "--monitor", "18765")
     run.assert_refused(str(directory))
+
+
+@pytest.mark.parametrize("output", ["ros", "ros2"])
+@pytest.mark.parametrize("name", ["weld-gas", "do.1"])
+def test_an_io_name_that_makes_no_ros_topic_is_refused_before_anything_starts(
+        tmp_path, output, name):
+    """The program's grammar allows '.' and '-' in I/O names; ROS topic names do not (seen:
+    the ROS 2 I/O node died on /io/weld-gas, and the run only said "its node ended")."""
+    program = tmp_path / "p.weld"
+    program.write_text(f"set do={name} value=1\n" + PROGRAM)
+    run_main("run", str(program), "--output", output).assert_refused(
+        "p.weld:1", "no ROS topic name", "allowed")

@@ -93,8 +93,12 @@ def test_the_lever_arms_bound_the_tcp_s_motion_for_a_joint_s_turn(er50):
             assert np.linalg.norm(er50.robot.fkine(turned).t - base) <= arm * 1e-4 * (1 + 1e-6)
 
 
-def test_pieces_end_at_rest_agree_where_they_overlap_and_are_sent_ahead(er50):
-    seam = _seam(er50, 0.1, 1000.0)
+@pytest.mark.parametrize("speed_m_s, rate_hz", [(0.1, 1000.0), (0.005, 100.0)])
+def test_pieces_end_at_rest_agree_where_they_overlap_and_are_sent_ahead(er50, speed_m_s,
+                                                                         rate_hz):
+    """(At 5 mm/s and 100 Hz the plan is slow enough to hold at once at a piece's end: the
+    tail is then one point at rest, never the last knot with its velocity.)"""
+    seam = _seam(er50, speed_m_s, rate_hz)
     times = seam.times - seam.times[0]
     knots = select_knots(times, seam.q, seam.qd, lever_arms(er50.spec))
     decel = deceleration(er50, StopKind.STOP)

@@ -772,3 +772,29 @@ def test_the_window_s_output_child_killed_mid_motion_stops_the_controller(
     finally:
         output.close()
         states.stop()
+
+
+def test_the_arc_is_put_out_when_the_run_is_killed_with_it_on(er50, controller, tmp_path):
+    """kill -9 of `run --output ros2` while the arc burns: the I/O node sees its input end
+    and publishes /io/arc 0 before it leaves (the robot's node stops the motion likewise)."""
+    from ros2_fixtures import Peer
+    from test_outputs_cli import PROJECT
+
+    program = tmp_path / "burning.weld"
+    program.write_text("arc on schedule=4\nwait 60\narc off\n")
+    listener = Peer(tmp_path / "heard.jsonl", "io_listener")
+    run = subprocess.Popen([sys.executable, "main.py", "run", str(program), "--output",
+                            "ros2"], cwd=PROJECT, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    try:
+        lit = listener.wait_for(1, timeout_s=30, where=lambda m: m["topic"] == "/io/arc")
+        assert [m["data"] for m in lit] == [4], lit
+        os.kill(run.pid, signal.SIGKILL)
+        run.wait()
+        heard = listener.wait_for(2, timeout_s=5, where=lambda m: m["topic"] == "/io/arc")
+        assert [m["data"] for m in heard] == [4, 0]
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+        listener.stop()

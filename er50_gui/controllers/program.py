@@ -373,12 +373,15 @@ class ProgramController:
         name = self.runner.output_name
         if name not in ("ros", "ros2") or self._ros_io() is not None:
             return True
+        from programs.ros_io import check_topic_names
+
         if name == "ros":
             from programs.ros_io import RosIO as RosTopicsIO
         else:
             from programs.ros2_io import Ros2IO as RosTopicsIO
 
         try:
+            check_topic_names(self.program)
             io = RosTopicsIO()
         except ControllerError as exc:
             self.log.say(Level.ERROR, f"The program's I/O cannot reach ROS ({exc}); "

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motion.stopping import stopping_segment
-from motion.trajectory import JointPath
+from motion.trajectory import JointPath, SampledPlan
 
 MAX_POINTS = 1000  # a message's points (knots and tail): ~100 KiB, delivered whole
 AHEAD_S = 1.0  # piece k + 1 is first sent this long before piece k's tail [s]
@@ -89,14 +89,28 @@ def split(times, q, qd, knots, decel, max_points: int = MAX_POINTS) -> list[Piec
         if last == len(knots) - 1:
             pieces.append(Piece(times[chosen], q[chosen], qd[chosen], send_s, np.inf))
             return pieces
-        tail = stopping_segment(_Samples(times, q, qd), int(knots[last]), decel)
         tail_s = float(knot_times[last])
-        pieces.append(Piece(np.concatenate([times[chosen], tail_s + tail.times]),
-                            np.vstack([q[chosen], tail.q]), np.vstack([qd[chosen], tail.qd]),
+        tail_times, tail_q, tail_qd = _tail(times, q, qd, int(knots[last]), decel)
+        pieces.append(Piece(np.concatenate([times[chosen], tail_s + tail_times]),
+                            np.vstack([q[chosen], tail_q]), np.vstack([qd[chosen], tail_qd]),
                             send_s, tail_s))
         send_s = tail_s - AHEAD_S
         # (it may start where this one did: each piece still ends later, as ``reach`` grows)
         first = int(np.searchsorted(knot_times, send_s - BEHIND_S, side="right")) - 1
+
+
+def _tail(times, q, qd, index: int, decel):
+    """A piece's tail after sample ``index``: the stop's deceleration along the path, ending
+    at zero velocity (times [s] from the sample, q, qd). Slow enough to hold at once (no
+    stopping samples), one point at rest half a period on along the path: a constant
+    deceleration within the limit comes to rest there, and the controller accepts a
+    trajectory only if it ends with zero velocity."""
+    tail = stopping_segment(SampledPlan(times, q, qd), index, decel)
+    if len(tail.times):
+        return tail.times, tail.q, tail.qd
+    period = float(times[1] - times[0])
+    at_rest = JointPath(times, q, qd).at(np.array([float(times[index]) + period / 2]))
+    return np.array([period]), at_rest, np.zeros_like(at_rest)
 
 
 def sending_times(pieces: list[Piece]) -> list[tuple[float, int]]:
@@ -119,6 +133,7 @@ class FollowCheck:
     def __init__(self, times, q, qd):
         self._path = JointPath(times, q, qd)
         self._start = np.asarray(q[0], dtype=float)
+        self.end_s = float(times[-1])  # the plan's duration [s]
 
     def expected(self, t_s: float) -> np.ndarray:
         """Where the plan has the robot [rad] ``t_s`` after its stamp (its ends outside)."""
@@ -138,10 +153,3 @@ class FollowCheck:
         if t_s < START_CONFIRM_S:
             return Verdict.WAITING, gap
         return (Verdict.NOT_STARTED if self.still(q_reported) else Verdict.OFF_PLAN), gap
-
-
-class _Samples:
-    """A plan's samples as :mod:`motion.stopping` reads a trajectory."""
-
-    def __init__(self, times, q, qd):
-        self.times, self.q, self.qd, self.tcp = times, q, qd, None

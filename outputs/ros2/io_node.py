@@ -3,13 +3,15 @@
 ``python -m outputs.ros2.io_node`` publishes what it is given (frame ``O``) on the same
 topics as the ROS 1 I/O (:mod:`programs.ros_io`): each digital output ``std_msgs/Bool`` on
 ``/io/NAME``, the arc ``std_msgs/Int32`` on ``/io/arc``; and it forwards every
-``std_msgs/Bool`` it hears on an input's ``/io/NAME`` (frame ``N`` asks for one) as frame
-``V``. Publishers are reliable and transient local, depth 10 (a late subscriber hears the
-last values, as ROS 1's latched ones); a new publisher first waits (bounded) until the
-graph can list every subscriber (see DISCOVERED_AFTER_S) and they have matched it, so that
-every change reaches them, in order.
-An input is heard from a transient-local publisher (its last value, latched) and from any
-other (volatile or best effort), through two subscriptions. Only this process imports rclpy.
+``std_msgs/Bool`` it hears on an input's ``/io/NAME`` (frame ``L`` asks for one) as frame
+``V``. When its input ends with the arc on (the run killed, or ended without ``arc off``),
+it publishes ``/io/arc`` 0 before it leaves. Publishers are reliable and transient local,
+depth 10 (a late subscriber hears the last values, as ROS 1's latched ones); a new
+publisher first waits (bounded) until the graph can list every subscriber (see
+DISCOVERED_AFTER_S) and they have matched it, so that every change reaches them, in
+order. An input is heard from a transient-local publisher (its last value, latched) and
+from any other (volatile or best effort), through two subscriptions. Only this process
+imports rclpy.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ MATCH_TIMEOUT_S = 2.0  # a new publisher waits this long at most for the graph's
 # start [s] (the output's node discovers its controller meanwhile), so that the graph lists
 # every subscriber there is, and the publisher then waits for them to match.
 DISCOVERED_AFTER_S = 3.2
+ARC_TOPIC = "/io/arc"
 
 
 def main(argv) -> int:
@@ -83,6 +86,7 @@ def main(argv) -> int:
                                 for qos in (latched, anyone)]
 
     send(p.READY, b"")
+    arc = {"on": False}  # the arc last published is on: put out at the end, whatever ends it
     reader = p.FrameReader()
     fd = sys.stdin.fileno()
     try:
@@ -91,18 +95,25 @@ def main(argv) -> int:
             if not data:
                 break
             for kind, payload in reader.feed(data):
-                if kind == p.IO_SET:
-                    (value,) = struct.unpack_from("<q", payload, 1)
-                    kind_byte, topic = payload[:1], payload[9:].decode()
-                    message = types[kind_byte]()
-                    message.data = bool(value) if kind_byte == p.IO_BOOL else int(value)
-                    publisher(topic, kind_byte).publish(message)
-                    send(p.IO_DONE, b"")
-                elif kind == p.IO_LISTEN:
-                    listen(payload.decode())
+                try:
+                    if kind == p.IO_SET:
+                        sequence, value = struct.unpack_from("<qq", payload, 1)
+                        kind_byte, topic = payload[:1], payload[17:].decode()
+                        message = types[kind_byte]()
+                        message.data = bool(value) if kind_byte == p.IO_BOOL else int(value)
+                        publisher(topic, kind_byte).publish(message)
+                        if topic == ARC_TOPIC:
+                            arc["on"] = value != 0
+                        send(p.IO_DONE, struct.pack("<q", sequence))
+                    elif kind == p.IO_LISTEN:
+                        listen(payload.decode())
+                except Exception as exc:  # one frame's fault, said; the node goes on
+                    send(p.ERROR, f"{exc.__class__.__name__}: {exc}".encode())
     except OSError:
         pass  # the controlling process gone
     finally:
+        if arc["on"]:  # the run ended without 'arc off' (killed, crashed): never left burning
+            publishers[ARC_TOPIC].publish(Int32(data=0))
         for made in publishers.values():  # the last values delivered before leaving
             made.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
         node.destroy_node()

@@ -242,7 +242,12 @@ class _Controller:
     # ----------------------------------------------------------- reports
     def on_report(self, stamp_s: float, q) -> None:
         """Every /joint_states report (the executor's thread): does the robot follow?"""
-        from outputs.ros2.delivery import COPIES, FOLLOW_TOLERANCE_RAD, Verdict
+        from outputs.ros2.delivery import (
+            COPIES,
+            FOLLOW_TOLERANCE_RAD,
+            START_CONFIRM_S,
+            Verdict,
+        )
 
         with self._cond:
             d = self._delivery
@@ -252,6 +257,8 @@ class _Controller:
             verdict, gap = d.check.verdict(t, q)
             if verdict is Verdict.FOLLOWING:
                 d.confirmed = d.confirmed or not d.check.still(q)
+                if t >= d.check.end_s + START_CONFIRM_S:  # at its end, settled: delivered
+                    self._delivery = None
             elif verdict is Verdict.NOT_STARTED and not d.confirmed and not d.restamped:
                 self._restamp(d)
             elif verdict is Verdict.NOT_STARTED and not d.confirmed:
@@ -344,10 +351,10 @@ class _Controller:
     def _slow_down(self, run, limits, now, robot_q) -> tuple:
         """Publish the stopping segment of ``run``."""
         from motion.stopping import rest_index, stopping_samples
-        from motion.trajectory import JointPath
+        from motion.trajectory import JointPath, SampledPlan
 
         t0, times, q, qd, plan_times, started_s = run
-        plan = _Plan(times, q, qd)
+        plan = SampledPlan(times, q, qd)
         ros_now = self._node.get_clock().now()
         ros_s = ros_now.nanoseconds * 1e-9
         # Stamped STOP_LEAD_S ahead (its delivery), when the reports are stamped on this
@@ -494,13 +501,6 @@ def _robot_at(plan, guess_s: float, reported: dict, when_s: float) -> float:
     at = float(times[k]) + min(max(offset, -period), period)
     at += when_s - reported["stamp"]
     return min(max(at, float(times[1])), float(times[-2]))
-
-
-class _Plan:
-    """A published trajectory as :mod:`motion.stopping` reads one."""
-
-    def __init__(self, times, q, qd):
-        self.times, self.q, self.qd, self.tcp = times, q, qd, None
 
 
 def _points(payload: bytes, n: int):

@@ -55,8 +55,9 @@ IK_REQUEST = b"I"
 RESTAMPED = b"B"
 FAULT = b"F"
 # A program's I/O (:mod:`outputs.ros2.io_node`): ``O`` publish (a type byte, ``b`` Bool or
-# ``i`` Int32, the value as i64, the topic), answered by ``E`` once published; ``L`` listen
-# to an input's topic (text); ``V`` a value heard (i64, the topic).
+# ``i`` Int32, its sequence number and the value as i64, the topic), answered by ``E`` with
+# the sequence number once published; ``L`` listen to an input's topic (text); ``V`` a
+# value heard (i64, the topic).
 IO_SET = b"O"
 IO_DONE = b"E"
 IO_LISTEN = b"L"
