@@ -15,6 +15,8 @@ EXIT_OK = 0
 EXIT_CANNOT = 1  # valid request the robot cannot carry out
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 3  # a bug, not the operator's input
+# argparse's messages quote what was typed whole; the types here quote 80 characters of it
+MAX_USAGE_ERROR_CHARS = 300
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -32,6 +34,8 @@ class ArgumentParser(argparse.ArgumentParser):
             re.IGNORECASE)
 
     def error(self, message):
+        if len(message) > MAX_USAGE_ERROR_CHARS:  # argparse's own, 'unrecognized arguments: ...'
+            message = f"{message[:MAX_USAGE_ERROR_CHARS]}... ({len(message)} characters)"
         raise InputError(message)
 
     def _check_value(self, action, value):

@@ -106,6 +106,12 @@ def test_a_choice_is_quoted_briefly():
     assert len(run.err) <= MAX_ERROR_CHARS
 
 
+def test_extra_arguments_are_quoted_briefly_too():
+    run = run_main("robots", "x" * 5_000_000)
+    run.assert_refused("unrecognized arguments: xxx", "characters)")
+    assert len(run.err) <= 400
+
+
 # ------------------------------------------------------------------ step's bounds
 STEP = ("step", "--robot", "leg", "--length", 300, "--height", 50)
 
