@@ -9,8 +9,6 @@ set returns once it is published, so the topics carry them in program order.
 
 from __future__ import annotations
 
-import os
-import select
 import struct
 import subprocess
 import threading
@@ -96,30 +94,19 @@ class Ros2IO:
             raise ControllerError(f"the ros2 I/O: {self._error or 'its node ended'}") from None
 
     def _read(self) -> None:
-        reader = p.FrameReader()
-        fd = self._node.stdout.fileno()
         try:
-            while True:
-                ready, _, _ = select.select([fd], [], [], 0.25)
-                if not ready:
-                    if self._node.poll() is not None:
-                        break
-                    continue
-                data = os.read(fd, 1 << 16)
-                if not data:
-                    break
-                for kind, payload in reader.feed(data):
-                    with self._cond:
-                        if kind == p.READY:
-                            self._ready = True
-                        elif kind == p.ERROR:
-                            self._error = payload.decode(errors="replace")
-                        elif kind == p.IO_DONE:
-                            self._done = max(self._done, struct.unpack("<q", payload)[0])
-                        elif kind == p.IO_VALUE:
-                            (value,) = struct.unpack_from("<q", payload)
-                            self._inputs[payload[8:].decode().removeprefix("/io/")] = value
-                        self._cond.notify_all()
+            for kind, payload in p.frames_from(self._node):
+                with self._cond:
+                    if kind == p.READY:
+                        self._ready = True
+                    elif kind == p.ERROR:
+                        self._error = payload.decode(errors="replace")
+                    elif kind == p.IO_DONE:
+                        self._done = max(self._done, struct.unpack("<q", payload)[0])
+                    elif kind == p.IO_VALUE:
+                        (value,) = struct.unpack_from("<q", payload)
+                        self._inputs[payload[8:].decode().removeprefix("/io/")] = value
+                    self._cond.notify_all()
         except (OSError, ValueError):
             pass
         with self._cond:

@@ -27,7 +27,10 @@ from outputs.ros2.environment import LOOPBACK_PROFILE, PROJECT_DIR, node_environ
 from outputs.ros2.ik_server import MAX_QUEUED, IkServer, answer, request_text
 
 NAME = "test_ik"
-BURST = 2000
+# The client's publisher keeps the last 1000 (reliable): a longer burst than its history can
+# lose requests at the client itself when the server's node lags (seen at a load of 3: 819
+# of 2000), which no server can answer. Within it, none may be lost on the server's side.
+BURST = 1000
 KEYS = ("FASTDDS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE")
 
 

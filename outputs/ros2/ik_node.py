@@ -18,7 +18,6 @@ it is handed, by a solution or ``busy``.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import threading
 import time
@@ -33,12 +32,7 @@ def main(argv) -> int:
     parser = argparse.ArgumentParser(prog="outputs.ros2.ik_node")
     parser.add_argument("--name", required=True)
     args = parser.parse_args(argv)
-    lock = threading.Lock()
-    out_fd = sys.stdout.fileno()
-
-    def send(kind: bytes, payload: bytes) -> None:
-        with lock:
-            p.write_all(out_fd, p.frame(kind, payload))
+    send = p.FrameWriter(sys.stdout.fileno()).send
 
     try:
         import rclpy
@@ -66,16 +60,10 @@ def main(argv) -> int:
         send(p.ERROR, f"{exc.__class__.__name__}: {exc}".encode())
         return 1
     send(p.READY, b"")
-    reader = p.FrameReader()
-    fd = sys.stdin.fileno()
     try:
-        while True:
-            data = os.read(fd, 1 << 16)
-            if not data:
-                break
-            for kind, payload in reader.feed(data):
-                if kind == p.IK_ANSWER:
-                    publisher.publish(String(data=payload.decode()))
+        for kind, payload in p.frames_in(sys.stdin.fileno()):
+            if kind == p.IK_ANSWER:
+                publisher.publish(String(data=payload.decode()))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -16,7 +16,6 @@ imports rclpy.
 
 from __future__ import annotations
 
-import os
 import struct
 import sys
 import threading
@@ -35,12 +34,7 @@ ARC_TOPIC = "/io/arc"
 
 
 def main(argv) -> int:
-    lock = threading.Lock()
-    out_fd = sys.stdout.fileno()
-
-    def send(kind: bytes, payload: bytes) -> None:
-        with lock:
-            p.write_all(out_fd, p.frame(kind, payload))
+    send = p.FrameWriter(sys.stdout.fileno()).send
 
     try:
         import rclpy
@@ -87,28 +81,22 @@ def main(argv) -> int:
 
     send(p.READY, b"")
     arc = {"on": False}  # the arc last published is on: put out at the end, whatever ends it
-    reader = p.FrameReader()
-    fd = sys.stdin.fileno()
     try:
-        while True:
-            data = os.read(fd, 1 << 16)
-            if not data:
-                break
-            for kind, payload in reader.feed(data):
-                try:
-                    if kind == p.IO_SET:
-                        sequence, value = struct.unpack_from("<qq", payload, 1)
-                        kind_byte, topic = payload[:1], payload[17:].decode()
-                        message = types[kind_byte]()
-                        message.data = bool(value) if kind_byte == p.IO_BOOL else int(value)
-                        publisher(topic, kind_byte).publish(message)
-                        if topic == ARC_TOPIC:
-                            arc["on"] = value != 0
-                        send(p.IO_DONE, struct.pack("<q", sequence))
-                    elif kind == p.IO_LISTEN:
-                        listen(payload.decode())
-                except Exception as exc:  # one frame's fault, said; the node goes on
-                    send(p.ERROR, f"{exc.__class__.__name__}: {exc}".encode())
+        for kind, payload in p.frames_in(sys.stdin.fileno()):
+            try:
+                if kind == p.IO_SET:
+                    sequence, value = struct.unpack_from("<qq", payload, 1)
+                    kind_byte, topic = payload[:1], payload[17:].decode()
+                    message = types[kind_byte]()
+                    message.data = bool(value) if kind_byte == p.IO_BOOL else int(value)
+                    publisher(topic, kind_byte).publish(message)
+                    if topic == ARC_TOPIC:
+                        arc["on"] = value != 0
+                    send(p.IO_DONE, struct.pack("<q", sequence))
+                elif kind == p.IO_LISTEN:
+                    listen(payload.decode())
+            except Exception as exc:  # one frame's fault, said; the node goes on
+                send(p.ERROR, f"{exc.__class__.__name__}: {exc}".encode())
     except OSError:
         pass  # the controlling process gone
     finally:

@@ -47,18 +47,6 @@ def _terminate(signum, frame) -> None:
     raise _Terminated
 
 
-class _Out:
-    """Frames to the controller on stdout, from the executor's thread and the main one."""
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._fd = sys.stdout.fileno()
-
-    def send(self, kind: bytes, payload: bytes = b"") -> None:
-        with self._lock:
-            p.write_all(self._fd, p.frame(kind, payload))
-
-
 def main(argv) -> int:
     parser = argparse.ArgumentParser(prog="outputs.ros2.node")
     parser.add_argument("--mode", choices=("controller", "state"), required=True)
@@ -75,7 +63,7 @@ def main(argv) -> int:
     decel = {kind: None if text is None else [float(v) for v in text.split(",")]
              for kind, text in (("pause", args.pause_decel), ("stop", args.stop_decel))}
     reported = {"q": None, "stamp": 0.0}  # the latest /joint_states (our order), its stamp
-    out = _Out()
+    out = p.FrameWriter(sys.stdout.fileno())
     try:
         import rclpy
         from rclpy.duration import Duration

@@ -58,7 +58,6 @@ import dataclasses
 import enum
 import os
 import re
-import select
 import struct
 import subprocess
 import threading
@@ -699,32 +698,21 @@ class Ros2Output(Output):
 
     def _read(self, node: subprocess.Popen) -> None:
         """The reader thread: reports and answers from the node, until it ends."""
-        reader = p.FrameReader()
-        fd = node.stdout.fileno()
         n = len(self.joint_names)
         try:
-            while True:
-                ready, _, _ = select.select([fd], [], [], 0.25)
-                if not ready:
-                    if node.poll() is not None:
-                        break
-                    continue
-                data = os.read(fd, 1 << 16)
-                if not data:
-                    break
-                for kind, payload in reader.feed(data):
-                    if kind == p.JOINTS:
-                        self._on_report(p.unpack_doubles(payload), n)
-                    elif kind == p.RESTAMPED:
-                        self._restamped(*p.unpack_doubles(payload))
-                    elif kind == p.FAULT:
-                        self._lost_reason = self._lost_reason or payload.decode()
-                        with self._cond:
-                            self._cond.notify_all()
-                    else:
-                        with self._cond:
-                            self._answers.setdefault(kind, []).append(payload)
-                            self._cond.notify_all()
+            for kind, payload in p.frames_from(node):
+                if kind == p.JOINTS:
+                    self._on_report(p.unpack_doubles(payload), n)
+                elif kind == p.RESTAMPED:
+                    self._restamped(*p.unpack_doubles(payload))
+                elif kind == p.FAULT:
+                    self._lost_reason = self._lost_reason or payload.decode()
+                    with self._cond:
+                        self._cond.notify_all()
+                else:
+                    with self._cond:
+                        self._answers.setdefault(kind, []).append(payload)
+                        self._cond.notify_all()
         except (OSError, ValueError):
             pass
         if self._node is node:

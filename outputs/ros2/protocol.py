@@ -34,7 +34,9 @@ published, samples dropped late, publishers of /joint_states discovered),
 from __future__ import annotations
 
 import os
+import select
 import struct
+import threading
 
 HEADER = struct.Struct("<cI")
 MAX_PAYLOAD_BYTES = 64 * 1024 * 1024  # a trajectory of ~650,000 ER50 points; never more
@@ -104,3 +106,42 @@ class FrameReader:
             frames.append((kind, bytes(self._buffer[HEADER.size:end])))
             del self._buffer[:end]
         return frames
+
+
+class FrameWriter:
+    """Frames to a descriptor, whole, from any thread (a child's to its parent on stdout)."""
+
+    def __init__(self, fd: int):
+        self._lock = threading.Lock()
+        self._fd = fd
+
+    def send(self, kind: bytes, payload: bytes = b"") -> None:
+        with self._lock:
+            write_all(self._fd, frame(kind, payload))
+
+
+def frames_in(fd: int):
+    """Each frame read from a blocking descriptor, until its end (a child's stdin)."""
+    reader = FrameReader()
+    while True:
+        data = os.read(fd, 1 << 16)
+        if not data:
+            return
+        yield from reader.feed(data)
+
+
+def frames_from(process, poll_s: float = 0.25):
+    """Each frame a child process writes on its stdout, until that ends or the process does
+    (looked at every ``poll_s`` [s]: a child that died without closing its output)."""
+    reader = FrameReader()
+    fd = process.stdout.fileno()
+    while True:
+        ready, _, _ = select.select([fd], [], [], poll_s)
+        if not ready:
+            if process.poll() is not None:
+                return
+            continue
+        data = os.read(fd, 1 << 16)
+        if not data:
+            return
+        yield from reader.feed(data)
