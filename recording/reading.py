@@ -50,7 +50,7 @@ class Scan:
         self.damaged: list[str] = []  # sentences, one per damaged chunk skipped
         self.end = 0  # where the last record read whole ends
         self.cut_record: str | None = None  # the record the file ends in, when cut off
-        self._budget = bounds.RecordBudget(text)
+        self._budget = bounds.RecordBudget(text, self.size)
         head = stream.read(len(files.MCAP_MAGIC))
         if head != files.MCAP_MAGIC:
             raise InputError(f"{text}: is not an MCAP file ("

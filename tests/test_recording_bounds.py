@@ -88,6 +88,13 @@ def _mcap(*records: bytes) -> bytes:
     return files.MCAP_MAGIC + header + b"".join(records) + data_end + footer + files.MCAP_MAGIC
 
 
+def _padded(compressed: bytes, size: int) -> bytes:
+    """``compressed`` followed by a zstd skippable frame (ignored by any decoder), ``size``
+    bytes in all: a chunk made as large as the caps want it."""
+    pad = size - len(compressed) - 8
+    return compressed + struct.pack("<II", 0x184D2A50, pad) + bytes(pad)
+
+
 def _zstd_stream(piece: bytes, count: int) -> bytes:
     """``piece`` repeated ``count`` times, zstd-compressed without holding the whole."""
     import zstandard
@@ -116,14 +123,23 @@ def bombs(tmp_path_factory):
                                         len(tiny) * 6_800_000))
     # 250,000 records of 13 bytes, 4 of them random: compressible only ~3 times, so within
     # the expansion cap; over the record count.
+    # Padded to 17 bytes a record: within the file's record cap, over the chunk's.
     bodies = np.random.default_rng(20).integers(0, 256, (250_000, 4), dtype=np.uint8)
     heads = np.frombuffer(bytes([0x80]) + struct.pack("<Q", 4), np.uint8)
     many = np.concatenate([np.tile(heads, (len(bodies), 1)), bodies], axis=1).tobytes()
-    made["many_records"] = _mcap(_chunk(many, "zstd", _zstd_stream(many, 1), len(many)))
+    made["many_records"] = _mcap(_chunk(many, "zstd", _padded(_zstd_stream(many, 1),
+                                                              17 * len(bodies)), len(many)))
     # 6.8 million empty messages: 211 MB declared, over the size cap.
     empty = _record_bytes(0x05, struct.pack("<HIQQ", 1, 0, 0, 0))
     made["tiny_messages"] = _mcap(_chunk(None, "zstd", _zstd_stream(empty * 100_000, 68),
                                          len(empty) * 6_800_000))
+    # Fifty chunks of 200,000 empty messages (10 million records), each padded to expand 915
+    # times (331 KiB, once within every per-chunk cap: ~80 s read), or 250 times (1.2 MiB).
+    records = empty * 200_000
+    for ratio in (915, 250):
+        one = _chunk(records, "zstd", _padded(_zstd_stream(records, 1), len(records) // ratio),
+                     len(records))
+        made[f"chunks_{ratio}"] = _mcap(*[one] * 50)
     paths = {}
     for name, data in made.items():
         paths[name] = directory / f"{name}.mcap"
@@ -145,9 +161,12 @@ def _measure(path, tmp_path) -> dict:
     ("tiny_records", f"more than the {bounds.MAX_EXPANSION} times a chunk may expand"),
     ("tiny_messages", f"more than the {bounds.MAX_CHUNK_BYTES // 2**20} MiB a chunk may hold"),
     ("many_records", f"more than the {bounds.MAX_CHUNK_RECORDS:,} records a chunk may hold"),
+    ("chunks_915", f"more than the {bounds.MAX_EXPANSION} times a chunk may expand"),
+    ("chunks_250", "records a file of its size may hold"),
 ])
 def test_a_bomb_is_refused_before_it_expands(bombs, tmp_path, name, says):
-    small = 40_000 if name != "many_records" else 2_000_000  # a file that declares a lot
+    small = {"many_records": 5_000_000, "chunks_915": 400_000,
+             "chunks_250": 1_300_000}.get(name, 40_000)
     assert bombs[name].stat().st_size < small
     outcome = _measure(bombs[name], tmp_path)
     for command in ("show", "repair"):
@@ -192,14 +211,29 @@ def test_the_caps_hold_what_this_project_records():
     assert MAX_FILE_BYTES >= 512 * 2**20
     # The same 512 MiB of a robot holding still, its chunks expanding ~25 times (below).
     assert 512 * 2**20 * 25 <= bounds.MAX_FILE_UNCOMPRESSED
+    # That plan holding still (all joints at zero), compressed as mcap's writer does: ~185x.
+    import zstandard
+
+    assert len(plan) / len(zstandard.compress(plan)) <= bounds.MAX_EXPANSION
 
 
-def test_a_recordings_chunks_expand_far_less_than_the_cap(tmp_path, er50):
-    """The expansion cap against what the recorder writes at its most compressible: a robot
-    holding still (the same joints at every sample, only the stamps change)."""
+def _chunks_and_records(path) -> tuple[list[float], int]:
+    """Each chunk's expansion, and the records as the caps count them (top-level and in
+    chunks)."""
     from mcap.records import Chunk
     from mcap.stream_reader import StreamReader
 
+    with open(path, "rb") as stream:
+        ratios = [r.uncompressed_size / len(r.data) for r in
+                  StreamReader(stream, emit_chunks=True).records if isinstance(r, Chunk)]
+    with open(path, "rb") as stream:
+        records = sum(1 for _ in StreamReader(stream).records)
+    return ratios, records + len(ratios)
+
+
+def test_a_recording_of_a_robot_holding_still_is_within_the_caps(tmp_path, er50):
+    """The caps against what the recorder writes at its most compressible: a robot holding
+    still (the same joints at every sample, only the stamps change)."""
     from recording.recorder import Recorder
 
     path = tmp_path / "still.mcap"
@@ -210,10 +244,54 @@ def test_a_recordings_chunks_expand_far_less_than_the_cap(tmp_path, er50):
         recorder.on_command(k, er50.home, np.zeros(6), stamp_ns=stamp)
         recorder.on_reported(er50.home, stamp_ns=stamp + 2_000_000)
     recorder.close("completed")
-    with open(path, "rb") as stream:
-        ratios = [r.uncompressed_size / len(r.data) for r in
-                  StreamReader(stream, emit_chunks=True).records if isinstance(r, Chunk)]
-    assert len(ratios) > 5 and max(ratios) < bounds.MAX_EXPANSION / 10, max(ratios)
+    ratios, records = _chunks_and_records(path)
+    assert len(ratios) > 5 and max(ratios) < bounds.MAX_EXPANSION / 4, max(ratios)
+    # ~30 bytes a record: the file's record cap (one per 16 bytes) leaves room.
+    assert path.stat().st_size / records >= 1.5 * bounds.BYTES_PER_RECORD, records
+    shown = run_main("record", "show", path, "--json")
+    assert shown.code == 0 and json.loads(shown.out)["state"] == "complete", shown.out
+
+
+def test_a_recorded_program_holding_still_for_an_hour_is_read(tmp_path):
+    """``run --output none --record`` records the program's plan with its waits held in place:
+    its chunk expands over 100 times (why the cap is not 100), within the cap; show and
+    repair read it whole."""
+    program = tmp_path / "hold.weld"
+    program.write_text("robot er50\ntool torch\nwobj table\n"
+                       "movej p=[50, 0, 250, 180, 0, 180]\nwait 3500\n"
+                       "movel p=[50, 100, 250, 180, 0, 180]\n")
+    path = tmp_path / "hold.mcap"
+    ran = run_main("run", program, "--output", "none", "--record", path)
+    assert ran.code == 0, ran.err
+    ratios, _ = _chunks_and_records(path)
+    assert 100 < max(ratios) <= bounds.MAX_EXPANSION, ratios
+    shown = run_main("record", "show", path, "--json")
+    assert shown.code == 0, shown.out
+    summary = json.loads(shown.out)
+    assert summary["state"] == "complete"
+    assert {c["topic"]: c["messages"] for c in summary["channels"]}["/planned_trajectory"] == 1
+    repaired = run_main("record", "repair", path, "--out", tmp_path / "again.mcap")
+    assert repaired.code == 0, repaired.err
+
+
+def test_a_file_at_the_caps_is_read_within_the_bound(tmp_path):
+    """The most work a file of ~650 KiB may ask for, read (not refused) within the 2 s and
+    300 MB a refusal has: ten chunks of an 8 MiB message expanding 255 times (80 MiB), and
+    20,000 empty messages at 16 bytes of file each (the record cap)."""
+    big = _record_bytes(0x05, struct.pack("<HIQQ", 1, 0, 0, 0) + bytes(8 * 2**20))
+    expanding = _chunk(big, "zstd", _padded(_zstd_stream(big, 1), len(big) // 255 + 1),
+                       len(big))
+    empty = _record_bytes(0x05, struct.pack("<HIQQ", 1, 0, 0, 0)) * 20_000
+    dense = _chunk(empty, "zstd", _padded(_zstd_stream(empty, 1), 16 * 20_000), len(empty))
+    path = tmp_path / "at_caps.mcap"
+    path.write_bytes(_mcap(*[expanding] * 10, dense))
+    assert path.stat().st_size < 700_000
+    outcome = _measure(path, tmp_path)
+    for command in ("show", "repair"):
+        assert outcome[command][0] == "read", outcome
+        assert outcome[command][1] <= REFUSE_S, outcome
+    assert outcome["cli"][0] in (0, 1)
+    assert outcome["peak_bytes"] <= REFUSE_BYTES, outcome
 
 
 @pytest.fixture(scope="module")
