@@ -64,12 +64,20 @@ def default_output(source) -> Path:
     return source.with_name(stem + SUFFIX)
 
 
-def check_output(source, out) -> Path:
-    """The path the repaired file may be written to; OutputFileError (one line) when it
-    exists (whatever it is: a file, the input, a link, a device), does not end in
-    ``.mcap`` or its directory does not exist. Writes nothing."""
-    target = Path(out)
-    name = f"--out {os.fspath(out)}"
+def output_name(source, out=None) -> str:
+    """The output as sentences name it: ``--out FILE`` as given, else the default output."""
+    if out is None:
+        return f"the default output {os.fspath(default_output(source))}"
+    return f"--out {os.fspath(out)}"
+
+
+def check_output(source, out=None) -> Path:
+    """The path the repaired file may be written to (``out`` None: :func:`default_output`);
+    OutputFileError (one line, naming it as :func:`output_name` does) when it exists
+    (whatever it is: a file, the input, a link, a device), does not end in ``.mcap`` or its
+    directory does not exist. Writes nothing."""
+    target = default_output(source) if out is None else Path(out)
+    name = output_name(source, out)
     try:
         info = os.lstat(target)
     except FileNotFoundError:
@@ -107,16 +115,16 @@ def repair(path, out=None) -> RepairResult:
     InputError for an input that is not MCAP or is over a bound; OutputFileError for an
     output refused by :func:`check_output` (checked before the input is read)."""
     source = os.fspath(path)
-    target = check_output(source, default_output(source) if out is None else out)
+    target, name = check_output(source, out), output_name(source, out)
     with os.fdopen(open_recording(source), "rb") as stream:
         scan = Scan(stream, source, skip_damaged=True)
-        handle, temporary = _create_temporary(target)
+        handle, temporary = _create_temporary(target, name)
         try:
             with os.fdopen(handle, "wb") as output:
                 kept, counts, unknown = _copy(scan, output, source)
                 output.flush()
                 os.fsync(output.fileno())
-            _link(temporary, target)
+            _link(temporary, target, name)
         finally:
             _remove(temporary)
     return _result(scan, source, target, kept, counts, unknown)
@@ -208,7 +216,7 @@ def _result(scan, source, target, kept, counts, unknown) -> RepairResult:
                         scan.size - scan.end, dropped)
 
 
-def _create_temporary(target: Path) -> tuple[int, Path]:
+def _create_temporary(target: Path, name: str) -> tuple[int, Path]:
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
     for attempt in range(1, 101):
         temporary = target.with_name(f".{target.name}.{os.getpid()}-{attempt}.tmp")
@@ -217,22 +225,21 @@ def _create_temporary(target: Path) -> tuple[int, Path]:
         except FileExistsError:
             continue
         except OSError as exc:
-            raise OutputFileError(f"--out {target}: cannot be written "
+            raise OutputFileError(f"{name}: cannot be written "
                                   f"({exc.strerror or exc})") from None
-    raise OutputFileError(f"--out {target}: 100 temporary files of it exist already; give a "
+    raise OutputFileError(f"{name}: 100 temporary files of it exist already; give a "
                           "new name with --out")
 
 
-def _link(temporary: Path, target: Path) -> None:
+def _link(temporary: Path, target: Path, name: str) -> None:
     """The finished file linked to its name: fails, never replaces, if anything appeared."""
     try:
         os.link(temporary, target, follow_symlinks=False)
     except FileExistsError:
-        raise OutputFileError(f"--out {target}: appeared while the repair was written; it is "
+        raise OutputFileError(f"{name}: appeared while the repair was written; it is "
                               "left alone: give a new name with --out") from None
     except OSError as exc:
-        raise OutputFileError(f"--out {target}: cannot be written ({exc.strerror or exc})") \
-            from None
+        raise OutputFileError(f"{name}: cannot be written ({exc.strerror or exc})") from None
     try:
         directory = os.open(target.parent, os.O_RDONLY)
         try:

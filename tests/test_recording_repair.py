@@ -160,6 +160,24 @@ def test_outputs_that_exist_or_are_the_input_are_refused_and_left_alone(tmp_path
         assert sorted(tmp_path.iterdir()) == listed  # nothing made, no temporary file left
 
 
+@pytest.mark.parametrize("kind, says", [("file", "exists"), ("link", "symbolic link"),
+                                        ("directory", "a directory")])
+def test_a_refused_default_output_is_named_as_the_default_not_as_out(tmp_path, whole, kind,
+                                                                      says):
+    """No --out given: the refusal names the default output, not an option never typed."""
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(whole.read_bytes()[:20_000])
+    default = tmp_path / "cut.repaired.mcap"
+    {"file": lambda: default.write_text("someone's file\n"),
+     "link": lambda: default.symlink_to(tmp_path / "nowhere.mcap"),
+     "directory": default.mkdir}[kind]()
+    refused = run_main("record", "repair", cut)
+    refused.assert_refused(f"the default output {default}: ", says)
+    assert "--out " + str(default) not in refused.err
+    with pytest.raises(OutputFileError, match=f"^the default output {default}: "):
+        repair(cut)
+
+
 def test_what_is_not_a_recording_is_refused_in_one_line(tmp_path):
     text = tmp_path / "notes.mcap"
     text.write_text("just text\n")
