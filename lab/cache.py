@@ -20,7 +20,7 @@ before any of it is parsed, and is derived again. (A plain hash stored beside
 the payload would prove nothing: whoever edits the file can recompute it.)
 
 Default location: ``$XDG_CACHE_HOME/er50-controller/lab`` (``~/.cache/...``),
-outside the checkout.
+outside the checkout, each level made and checked by :func:`user_cache.cache_dir`.
 """
 
 from __future__ import annotations
@@ -135,7 +135,10 @@ class DerivationCache:
         return payload if isinstance(payload, dict) else None
 
     def store(self, key: str, payload: dict) -> Path:
-        user_cache.private_dir(self.directory)  # 0700, this user's: refused otherwise
+        if self.directory == default_cache_dir():  # every level from er50-controller down
+            user_cache.cache_dir("lab")  # 0700, this user's: refused otherwise
+        else:
+            user_cache.private_dir(self.directory)
         secret = self._secret(create=True)
         if secret is None:
             raise PermissionError(f"the signing key {self.directory / SECRET_NAME} is not "

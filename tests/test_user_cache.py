@@ -117,3 +117,35 @@ def test_the_generated_urdf_goes_to_the_cache_and_replaces_a_planted_link(home, 
     assert again.path == first.path and not again.path.is_symlink()
     assert again.path.read_text() == expected
     assert victim.read_text() == "movel 1 2 3\n"
+
+
+@pytest.fixture
+def usual_umask():
+    previous = os.umask(0o022)  # directories made the usual way would be 0755
+    yield
+    os.umask(previous)
+
+
+def test_the_lab_cache_makes_and_checks_every_level_from_the_root(home, usual_umask):
+    """The lab's default directory: er50-controller and lab both 0700 and checked, not only
+    the innermost."""
+    from lab.cache import DerivationCache
+
+    written = DerivationCache().store("k" * 64, {"x": 1})
+    assert written.parent == home / "er50-controller" / "lab"
+    for level in (written.parent, written.parent.parent):
+        info = level.lstat()
+        assert stat.S_ISDIR(info.st_mode) and stat.S_IMODE(info.st_mode) == 0o700, level
+        assert info.st_uid == os.geteuid()
+    assert DerivationCache().load("k" * 64) == {"x": 1}
+
+
+def test_the_lab_cache_refuses_a_root_others_can_write_into(home, usual_umask):
+    from lab.cache import DerivationCache
+
+    root = home / "er50-controller"
+    root.mkdir(parents=True)
+    root.chmod(0o777)
+    with pytest.raises(CacheDirError, match="others can write into it"):
+        DerivationCache().store("k" * 64, {"x": 1})
+    assert not (root / "lab").exists()
