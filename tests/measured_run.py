@@ -4,7 +4,7 @@ An input over a bound must be refused within seconds and a few hundred MB; a
 test that measures that in its own process would, before the fix, take the
 machine's memory with it. The child imports the toolbox and loads the ER50
 first (seconds that are no input's cost), then times ``main.main`` alone and
-reports its peak resident memory (``ru_maxrss``, warm-up included: what the
+reports its peak resident memory (``VmHWM``, warm-up included: what the
 operator's process holds). Its address space is capped well above the bound,
 so a defect ends in a MemoryError (exit 3) instead of swapping, and a
 deadline ends one that hangs.
@@ -23,7 +23,7 @@ from cli_run import ROOT
 ADDRESS_SPACE_CAP_BYTES = 2 * 2**30  # the warmed-up process maps about 0.9 GB
 
 _CHILD = r"""
-import contextlib, io, json, resource, sys, time
+import contextlib, io, json, sys, time
 sys.path.insert(0, sys.argv[1])
 import main
 from robot_model import load_robot
@@ -33,7 +33,10 @@ started = time.perf_counter()
 with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
     code = main.main(json.loads(sys.argv[2]))
 seconds = time.perf_counter() - started
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# VmHWM: this process's own peak (ru_maxrss would start at the forking parent's size, and
+# pytest's grows through a session: 459 MB seen for a 235 MB child)
+status = open("/proc/self/status").read()
+peak = int(status.split("VmHWM:")[1].split()[0]) * 1024
 print(json.dumps({"code": code, "out": out.getvalue(), "err": err.getvalue(),
                   "seconds": seconds, "peak_bytes": peak}))
 """

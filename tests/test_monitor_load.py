@@ -16,7 +16,11 @@ from monitor_fixtures import Viewers, seam_trajectory, stream_monitored
 
 ROUNDS = 5
 VIEWERS = 20
-MAX_GROWTH_MS = 0.5
+# The viewers may cost the stream's p95 lateness at most half a 250 Hz period (2 ms): every
+# sample still goes out within its own period. Measured on an idle machine: +0.1 ms; on a
+# fresh clone at a load of 2-3 (two cores shared with the 20 viewers): +1.0 ms. A monitor
+# that held the stream up would add whole periods.
+MAX_GROWTH_MS = 2.0
 MAX_MONITOR_GROWTH_KIB = 16 * 1024
 
 
@@ -34,10 +38,7 @@ def test_twenty_viewers_leave_the_stream_on_time(monitor, er50):
     growth = statistics.median(loaded) - statistics.median(alone)
     print(f"p95 lateness alone {alone} ms, with {VIEWERS} viewers {loaded} ms; "
           f"monitor {rss_before} -> {rss_after} KiB; fewest states per viewer {received}")
-    # Beyond the machine's own noise, seen as the spread of the rounds without viewers (a
-    # shared, loaded machine): a monitor that held the stream up would add whole periods.
-    noise = max(alone) - min(alone)
-    assert growth <= MAX_GROWTH_MS + noise, (alone, loaded)
+    assert growth <= MAX_GROWTH_MS, (alone, loaded)
     assert rss_after - rss_before <= MAX_MONITOR_GROWTH_KIB, (rss_before, rss_after)
     # Every viewer was served at >= 10 states per second of the stream.
     assert min(received) >= 10 * trajectory.duration, received

@@ -277,8 +277,8 @@ def test_the_controller_killed_mid_motion_fails_within_2s_only_the_stop_is_sent_
 
 
 def test_state_mode_publishes_every_sample_in_order(er50, ros2_domain, tmp_path):
-    """10,000 samples at 250 Hz (40 s) to an independent subscriber: none lost, in order."""
-    count, rate = 10_000, 250.0
+    """10,000 samples at 1 kHz (10 s) to an independent subscriber: none lost, in order."""
+    count, rate = 10_000, 1000.0
     times = np.arange(count) / rate
     period = times[-1]
     amplitude = np.array([0.3, 0.2, -0.2, 0.4, 0.3, 0.5])
@@ -352,12 +352,6 @@ def test_the_window_moves_the_robot_through_ros2(er50, controller):
         state.close()
 
 
-def _long_move(model, start):
-    """~19,000 points: the node builds its message for ~0.5 s (the hand-over)."""
-    goal = start + np.array([0.6, 0.3, -0.3, 0.6, 0.3, 0.6])
-    return quintic_move(model, start, goal, rate_hz=1000.0, speed_fraction=0.02)
-
-
 def _decelerates_to_rest(states, stop: dict, decel) -> None:
     """What the robot did after the stopping segment ``stop`` arrived (the controller's
     /joint_states, by their stamps): no joint beyond its deceleration limit (a share over it
@@ -420,8 +414,10 @@ def _holds_after(states, stop: dict) -> list:
     """Every state the controller stamped once the stopping segment ``stop`` ran out holds
     (stamps, not arrival at the recorder: a loaded recorder may lag, never reorder)."""
     points = stop["points"]
-    after_stop = stop["received_stamp_ns"] + int((points[-1]["t"] if points else 0.0) * 1e9 +
-                                                 2 * PERIOD_S * 1e9)
+    # its points count from its stamp (ahead of its arrival), else from its arrival
+    start_ns = max(stop["received_stamp_ns"], stop.get("stamp_ns") or 0)
+    after_stop = start_ns + int((points[-1]["t"] if points else 0.0) * 1e9 +
+                                2 * PERIOD_S * 1e9)
     later = [m["position"] for m in states.wait_for(
         20, timeout_s=10, where=lambda m: m["stamp_ns"] > after_stop)]
     assert len(later) >= 20, f"only {len(later)} states stamped after the stop in 10 s"
@@ -435,8 +431,7 @@ def test_a_stop_from_a_signal_handler_during_the_hand_over_stops_the_controller(
     while the trajectory is being handed to the node (before it answers it published)."""
     output.open()
     assert output.wait_for_subscribers(1)
-    trajectory = _long_move(er50, er50.home)
-    assert len(trajectory) > 15_000
+    trajectory = _slow_move(er50, er50.home)
     previous = signal.signal(signal.SIGINT, lambda signum, frame: output.stop())
     write = output._write
 
@@ -529,28 +524,22 @@ def test_the_controlling_process_killed_mid_motion_stops_the_controller(
     ("--ros2-topic", "/joint_states/"), ("--ros2-topic", "1joint_states")])
 def test_an_invalid_ros2_name_is_one_line_and_exit_2_before_anything_starts(option, value,
                                                                              tmp_path):
+    from cli_run import run_main
     from test_outputs_cli import short_seam
 
-    args = [sys.executable, "main.py", "replay", str(short_seam(tmp_path)), "--speed", "250",
-            "--output", "ros2", option, value]
+    args = ["replay", str(short_seam(tmp_path)), "--speed", "250", "--output", "ros2", option,
+            value]
     if option == "--ros2-topic":
         args += ["--ros2-mode", "state"]
-    done = subprocess.run(args, cwd=os.path.dirname(PEERS.parent), capture_output=True,
-                          text=True, timeout=60)
-    assert done.returncode == 2, done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
-    assert "is not a valid ROS 2 name" in done.stderr
+    run_main(*args).assert_refused("is not a valid ROS 2 name")
 
 
 @pytest.mark.parametrize("name", ["er50//ik", "er50/1ik", "ikü", "er50_ik/"])
 def test_an_invalid_ik_server_name_is_one_line_and_exit_2(name):
-    done = subprocess.run([sys.executable, "main.py", "ros2-ik-server", "--robot", "er50",
-                           "--name", name, "--max-requests", "1"],
-                          cwd=os.path.dirname(PEERS.parent), capture_output=True, text=True,
-                          timeout=60)
-    assert done.returncode == 2, done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
-    assert "is not a valid ROS 2 name" in done.stderr
+    from cli_run import run_main
+
+    run_main("ros2-ik-server", "--robot", "er50", "--name", name, "--max-requests",
+             "1").assert_refused("is not a valid ROS 2 name")
 
 
 @pytest.mark.parametrize("name", ["joint_trajectory_controller", "/arm/joint_states", "_a/b_1"])

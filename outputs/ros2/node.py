@@ -454,8 +454,10 @@ def _forward_joint_states(node, names, out, JointState, qos, reported) -> None:
 # Where the controller is on a trajectory is looked for this far around where this node's
 # clock puts it [s] (the controller started it on arrival, the hand-over's time later).
 SEARCH_S = 1.0
-# A stop's stamp is this far ahead of its publication: more than its delivery takes [s];
-STOP_LEAD_S = 0.02
+# A stop's stamp is this far ahead of its publication: more than its delivery takes [s]
+# (a stop that arrives after its stamp meets a controller already on its segments: a step
+# in velocity; 20 ms was exceeded on a loaded machine);
+STOP_LEAD_S = 0.05
 # a trajectory's, more than a long one's delivery (megabytes of fragments) takes [s]. With
 # the start stamped, where the robot is on it at any time is known (a stop starts there).
 PLAN_LEAD_S = 0.1
