@@ -181,8 +181,8 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
     targets, _ = model.as_targets(targets)
     found = solution_set_of(model, targets, respect_limits=False, q_ref=q_now, nearest_only=True)
     count, width, n = len(targets), found.q.shape[1], model.n
-    present = np.arange(width) < found.counts[:, None]
-    present &= _reaches(model, found.q, present, targets)  # the guard of `verified`
+    listed = np.arange(width) < found.counts[:, None]
+    present = listed & _reaches(model, found.q, listed, targets)  # the guard of `verified`
     within = present & found.within
     distance = np.where(within, model.joint_distance(found.q, q_now), np.inf)
     best = np.argmin(distance, axis=1)
@@ -198,8 +198,12 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
         near[rows], chosen_names = explain.near_singularities(model, q[rows], condition[rows])
         for row, row_names in zip(rows, chosen_names, strict=True):
             names[row] = row_names
-    totals = present.sum(axis=1) + found.left_out.sum(axis=1)  # the others, counted
-    in_limits = within.sum(axis=1) + found.left_out[:, 0]
+    # Each configuration that reaches its target counted with all its equivalents (listed or
+    # left out); a configuration the guard dropped, not at all.
+    kept = _first_of_configuration(found.q, listed) & present
+    equivalents = _equivalents(model, found.q)
+    totals = np.where(kept, equivalents, 0).sum(axis=1)
+    in_limits = np.where(kept & found.within, equivalents, 0).sum(axis=1)
     outside = (found.q < model.limits[:, 0] - joint_ranges.LIMIT_SLACK_RAD) | \
               (found.q > model.limits[:, 1] + joint_ranges.LIMIT_SLACK_RAD)
     statuses, messages, configurations = [], [], []
@@ -228,6 +232,29 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
         configurations.append(configuration)
     return IKBatchResult(tuple(statuses), tuple(messages), q, totals, in_limits,
                          tuple(configurations), condition)
+
+
+def _first_of_configuration(q, listed) -> np.ndarray:
+    """(N, m): the listed rows of q (N, m, n) that are the first of their configuration (the
+    rest are its 2*pi-equivalents, equal modulo whole turns of each joint)."""
+    first = listed.copy()
+    for i in range(1, q.shape[1]):
+        d = q[:, i:i + 1] - q[:, :i]  # (N, i, n)
+        d -= np.round(d * joint_ranges.TURNS_PER_RAD) * joint_ranges.TWO_PI
+        same = (np.max(np.abs(d), axis=2) < joint_ranges.DUPLICATE_RAD) & listed[:, :i]
+        first[:, i] &= ~same.any(axis=1)
+    return first
+
+
+def _equivalents(model, q) -> np.ndarray:
+    """(N, m): how many 2*pi-equivalents each solution q (N, m, n) has in the ranges, as the
+    listing counts them (joint_ranges.expand_pose): per joint those in its range, a joint
+    with none (a solution outside the limits) taken once at its nearest."""
+    slack = joint_ranges.LIMIT_SLACK_RAD
+    low = np.ceil((model.limits[:, 0] - slack - q) * joint_ranges.TURNS_PER_RAD)
+    high = np.floor((model.limits[:, 1] + slack - q) * joint_ranges.TURNS_PER_RAD)
+    per_joint = np.nan_to_num(high - low + 1, nan=1.0)
+    return np.prod(np.maximum(per_joint, 1), axis=2).astype(np.int64)
 
 
 def _reaches(model, q, present, targets) -> np.ndarray:

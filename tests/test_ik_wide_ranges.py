@@ -209,3 +209,35 @@ def test_the_cli_solves_on_the_ur5_with_its_real_ranges(robots):
     assert sum(line.startswith("*") for line in run.out.splitlines()) == 1
     json_run = run_main("solve", "--robot", path, "--pose", 300, 200, 400, 180, 0, 0, "--json")
     assert json_run.code == 0 and '"not_listed": 0' in json_run.out, json_run.out[-300:]
+
+
+@pytest.mark.parametrize("name", ["ur5_360", "abb_j6_400"])
+def test_a_configuration_the_batch_guard_drops_is_not_counted(robots, name, monkeypatch):
+    """ik_batch drops a solution whose FK misses its target (the guard; none is expected):
+    with it goes its configuration, every equivalent of it, listed or left out, and the
+    counts are the brute force's without it. The miss is made by the model's pose errors
+    saying that every equivalent of one configuration misses."""
+    model, twin, _ = robots[name]
+    rng = np.random.default_rng(11)
+    lower, upper = model.limits[:, 0], model.limits[:, 1]
+    for q_goal in rng.uniform(lower, upper, (3, model.n)):
+        target = model.fk(q_goal)
+        everything, outside = brute_force(model, twin, target)
+
+        def missed(q, q_goal=q_goal):  # the equivalents of q_goal's configuration
+            wrapped = (np.atleast_2d(q) - q_goal + math.pi) % TWO_PI - math.pi
+            return np.max(np.abs(wrapped), axis=1) < 1e-6
+
+        real = type(model).pose_errors.__get__(model)
+        monkeypatch.setattr(model, "pose_errors", lambda q, t, real=real, missed=missed: tuple(
+            np.where(missed(q), 1.0, error) for error in real(q, t)))
+        kept = everything[~missed(everything)]
+        assert 0 < len(kept) < len(everything)
+        q_current = rng.uniform(lower, upper)
+        batch = model.ik_batch(target[None], q_current=q_current)
+        assert int(batch.within_limits[0]) == len(kept)
+        assert int(batch.solutions[0]) == len(kept) + outside
+        assert not missed(batch.q[0])[0]
+        assert float(model.joint_distance(batch.q[0], q_current)) == pytest.approx(
+            model.joint_distance(kept, q_current).min(), abs=1e-9)
+        monkeypatch.undo()
