@@ -27,7 +27,7 @@ from gui_testing import VirtualClock, make_fake
 from er50_gui.controllers.operator_state import OperatorState
 from er50_gui.controllers.program import ProgramState
 from units import pose_to_operator
-state = OperatorState("er50", "ros", make_output=make_fake)
+state = OperatorState("er50", sys.argv[4], make_output=make_fake)
 state.start()
 assert state.wait_idle(60)
 model = state.runner.model
@@ -37,7 +37,7 @@ path = sys.argv[1]
 open(path, "w").write("set do=clamp value=1\narc on schedule=4\nwaitdi di=part value=1 "
                       f"timeout=20\nmovel p={pose} speed=200\narc off\nset do=clamp value=0\n")
 program = state.program
-assert state.runner.mode.value == "t1"  # ros drives a robot: the window starts in T1
+assert state.runner.mode.value == "t1"  # a ROS output drives a robot: the window starts in T1
 state.runner.enable(True)  # the operator holds the enabling key for the whole program
 assert program.open(path) and program.run()
 deadline = time.monotonic() + 60
@@ -63,8 +63,8 @@ def test_the_windows_program_publishes_and_waits_on_ros(ros_master, tmp_path):
                 heard.read_text() if heard.exists() else ""):
             time.sleep(0.05)
         done = subprocess.run([sys.executable, "-c", WINDOW_STATE, str(tmp_path / "w.weld"),
-                               str(ROOT), str(ROOT / "tests")], cwd=ROOT, env=ros_master.env,
-                              capture_output=True, text=True, timeout=120)
+                               str(ROOT), str(ROOT / "tests"), "ros"], cwd=ROOT,
+                              env=ros_master.env, capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr[-2000:]
         result = json.loads(done.stdout.strip().splitlines()[-1])
         assert "Program completed" in result["status"], result
@@ -79,5 +79,28 @@ def test_the_windows_program_publishes_and_waits_on_ros(ros_master, tmp_path):
     # the events' above and only the per-topic sequences are the transport's to keep.
     by_topic = {}
     for message in messages:
+        by_topic.setdefault(message["topic"], []).append(message["data"])
+    assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
+
+
+@pytest.mark.ros2
+def test_the_windows_program_publishes_and_waits_on_ros2(ros2_domain, tmp_path):
+    """The same program with the ros2 output: the I/O from a ROS 2 node of its own."""
+    from ros2_fixtures import Peer
+
+    listener = Peer(tmp_path / "heard.jsonl", "io_listener")
+    try:
+        done = subprocess.run([sys.executable, "-c", WINDOW_STATE, str(tmp_path / "w.weld"),
+                               str(ROOT), str(ROOT / "tests"), "ros2"], cwd=ROOT,
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr[-2000:]
+        result = json.loads(done.stdout.strip().splitlines()[-1])
+        assert "Program completed" in result["status"], result
+        assert [e[0] for e in result["events"]] == ["set", "arc", "waitdi", "arc", "set"]
+        heard = listener.wait_for(4, timeout_s=5)
+    finally:
+        listener.stop()
+    by_topic = {}
+    for message in heard:
         by_topic.setdefault(message["topic"], []).append(message["data"])
     assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
