@@ -15,8 +15,9 @@ def register(subparsers) -> None:
     server.add_argument("--name", default=None, metavar="NAME",
                         help="the topics' namespace (default er50_ik)")
     server.add_argument("--max-requests", type=whole_number, default=None, metavar="N",
-                        help="stop after answering N requests, busy answers included "
-                             "(default: until Ctrl-C)")
+                        help="solve N requests, then stop: once N are solved or "
+                             "waiting, later ones are answered busy (the server is "
+                             "stopping) (default: until Ctrl-C)")
     server.set_defaults(handler=run_ik_server)
 
 

@@ -15,6 +15,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ElementTree
 from collections import Counter
 
@@ -85,7 +86,7 @@ def test_a_request_over_4096_bytes_is_refused_and_a_field_named_oversize_is_not(
 
 
 STAND_IN_NODE = """\
-import json, os, sys, threading
+import json, os, signal, sys, threading
 sys.path.insert(0, {project!r})
 from outputs.ros2 import protocol as p
 
@@ -96,24 +97,30 @@ texts = [json.dumps({{"id": k, **{target!r}}}).encode() for k in range(count)]
 burst = b"".join(p.frame(p.IK_REQUEST, p.doubles(0.0) + t) for t in texts)
 # all at once, as DDS hands a burst over, while the answers are read
 threading.Thread(target=p.write_all, args=(out, burst), daemon=True).start()
-reader, answers = p.FrameReader(), []
+reader, answers, stop_after = p.FrameReader(), [], {stop_after}
 while len(answers) < count:
     data = os.read(0, 1 << 16)
     if not data:
         break
+    before = len(answers)
     answers += [json.loads(pay) for kind, pay in reader.feed(data) if kind == p.IK_ANSWER]
+    if stop_after is not None and before < stop_after <= len(answers):
+        os.kill(os.getppid(), signal.SIGTERM)  # serving (it answered): stop it as Ctrl-C does
 with open({answers_path!r}, "w") as file:
     json.dump(answers, file)
 os.read(0, 1)  # until the server closes its input
 """
 
 
-def serve_a_stand_in_burst(model, target, tmp_path, monkeypatch, max_requests: int):
-    """The server's answers to BURST request frames written at once by a stand-in node."""
+def serve_a_stand_in_burst(model, target, tmp_path, monkeypatch, max_requests: int | None,
+                           count: int = BURST, stop_after: int | None = None):
+    """The server's answers to ``count`` request frames written at once by a stand-in node,
+    which stops the server with SIGTERM once it has ``stop_after`` answers (None: never)."""
     answers_path = tmp_path / "answers.json"
     node = tmp_path / "python"
     node.write_text(f"#!{sys.executable}\n" + STAND_IN_NODE.format(
-        project=str(PROJECT_DIR), count=BURST, target=target, answers_path=str(answers_path)))
+        project=str(PROJECT_DIR), count=count, target=target, answers_path=str(answers_path),
+        stop_after=stop_after))
     node.chmod(0o700)
     monkeypatch.setenv("ER50_ROS2_PYTHON", str(node))
     server = IkServer(model, "stand_in")
@@ -125,29 +132,64 @@ def serve_a_stand_in_burst(model, target, tmp_path, monkeypatch, max_requests: i
     return server, json.loads(answers_path.read_text())
 
 
+STOPPING = "the IK server is stopping: not solved"
+SOLVED = ("ok", "near_singular")
+
+
 def test_a_burst_beyond_the_queue_is_answered_busy_in_order_never_dropped(
         er50, target, tmp_path, monkeypatch):
-    server, answers = serve_a_stand_in_burst(er50, target, tmp_path, monkeypatch, BURST)
+    """More than the queue holds at once: those beyond it are answered busy at once (ahead of
+    the queued ones' answers); the queue's are solved in arrival order; each answered once
+    (then the stand-in stops the server)."""
+    server, answers = serve_a_stand_in_burst(er50, target, tmp_path, monkeypatch, None,
+                                             stop_after=BURST)
     assert server.answered == BURST
     assert [a["id"] for a in answers if a["status"] != "busy"] == \
         sorted(a["id"] for a in answers if a["status"] != "busy")  # solved in arrival order
     assert Counter(a["id"] for a in answers) == Counter(range(BURST))  # each once
-    solved = {a["id"] for a in answers if a["status"] in ("ok", "near_singular")}
+    solved = {a["id"] for a in answers if a["status"] in SOLVED}
     refused = [a for a in answers if a["status"] == "busy"]
-    assert set(range(MAX_QUEUED)) <= solved  # the queue's first entries
+    assert set(range(MAX_QUEUED)) <= solved == set(range(BURST)) - {a["id"] for a in refused}
+    assert len(solved) == server.solved
     assert refused and len(solved) + len(refused) == BURST and server.busy == len(refused)
     assert all(f"(at most {MAX_QUEUED})" in a["message"] and a["joints_rad"] is None
                for a in refused)
 
 
-def test_requests_still_waiting_when_the_server_stops_are_told(er50, target, tmp_path,
-                                                               monkeypatch):
+def test_max_requests_solves_exactly_that_many_and_tells_the_rest_it_stops(
+        er50, target, tmp_path, monkeypatch):
+    """--max-requests 10 against a burst of 1000: exactly 10 solved (the first ten); once ten
+    are solved or waiting, every other request read is answered busy, the server stopping."""
     server, answers = serve_a_stand_in_burst(er50, target, tmp_path, monkeypatch, 10)
     ids = [a["id"] for a in answers]
     assert sorted(ids) == list(range(len(ids)))  # every one read is answered, once
-    stopping = [a for a in answers if a["message"] == "the IK server is stopping: not solved"]
-    assert len(stopping) >= MAX_QUEUED - 10 and {a["status"] for a in stopping} == {"busy"}
-    assert server.answered == len(answers)
+    solved = [a["id"] for a in answers if a["status"] in SOLVED]
+    assert solved == list(range(10)) and server.solved == 10
+    others = [a for a in answers if a["status"] not in SOLVED]
+    assert others and all(a["status"] == "busy" and a["message"] == STOPPING for a in others)
+    assert server.answered == len(answers) and server.busy == len(others)
+
+
+def test_requests_still_waiting_when_the_server_stops_are_told(er50, target, tmp_path,
+                                                               monkeypatch):
+    """Stopped by SIGTERM (Ctrl-C is SIGINT, handled alike) with requests waiting: each is
+    answered busy, the server stopping; none dropped. Each solve takes 5 ms here, so the
+    queue is still full when the signal comes."""
+    class SlowModel:  # the robot, solving slower
+        def __getattr__(self, name):
+            return getattr(er50, name)
+
+        def ik(self, *args, **kwargs):
+            time.sleep(0.005)
+            return er50.ik(*args, **kwargs)
+
+    server, answers = serve_a_stand_in_burst(SlowModel(), target, tmp_path, monkeypatch, None,
+                                             MAX_QUEUED, stop_after=1)
+    assert sorted(a["id"] for a in answers) == list(range(MAX_QUEUED))  # each once
+    stopping = [a for a in answers if a["status"] not in SOLVED]
+    assert stopping and all(a["status"] == "busy" and a["message"] == STOPPING
+                            for a in stopping)
+    assert server.solved + len(stopping) == server.answered == MAX_QUEUED
 
 
 # ------------------------------------------------------------------ the DDS transport

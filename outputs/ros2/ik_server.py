@@ -22,9 +22,12 @@ a null id). JSON names its fields where a PoseStamped with the id in
 The solver (``RobotModel.ik``: the in-limit solution nearest the seed) runs in
 this process; rclpy in a child of the ROS 2 venv (:mod:`outputs.ros2.ik_node`).
 
-Every request gets one answer, in the order they arrived: at most
-:data:`MAX_QUEUED` wait to be solved, and one arriving beyond them is answered
-``busy`` at once (never dropped). The node forwards each request as DDS hands it
+Every request gets one answer (never dropped): they are solved in arrival order,
+at most :data:`MAX_QUEUED` waiting, and one arriving beyond them is answered
+``busy`` at once (so its answer goes out ahead of the queued ones'). With
+``max_requests`` N, exactly N are solved: once the solved and the waiting make N,
+later requests are answered ``busy`` (the server is stopping), as are those still
+waiting when a signal stops it. The node forwards each request as DDS hands it
 over, and the loop here reads them between two solves, so the node's subscription
 history (:data:`outputs.ros2.ik_node.DEPTH`) empties as fast as rclpy takes from it.
 """
@@ -155,6 +158,8 @@ class IkServer:
         self.name = name
         self.answered = 0  # every answer sent, busy ones included
         self.busy = 0
+        self.solved = 0  # answered by the solver (not busy)
+        self._limit: int | None = None  # requests to solve, then stop (None: until stopped)
         self._node: subprocess.Popen | None = None
         self._stopping = False
         self._waiting: deque[bytes] = deque()  # request texts, in arrival order
@@ -195,18 +200,21 @@ class IkServer:
                 raise OutputError(f"the ROS 2 IK node did not start within {START_TIMEOUT_S:g} s")
 
     def serve(self, max_requests: int | None = None) -> int:
-        """Answer requests until SIGINT/SIGTERM, the node's end or ``max_requests`` answers
-        (busy ones included); returns the number of answers."""
+        """Answer requests until SIGINT/SIGTERM, the node's end or ``max_requests`` solved
+        (the requests beyond them answered busy, the server stopping); returns the number of
+        answers, busy ones included."""
         previous = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT,
                                                                      signal.SIGTERM)}
+        self._limit = max_requests
         try:
             frames, self._queued = self._queued, []
-            while not self._stopping and (max_requests is None or self.answered < max_requests):
+            while not self._stopping and (max_requests is None or self.solved < max_requests):
                 for kind, payload in frames:
                     if kind == p.IK_REQUEST:
                         self._arrived(payload[8:])  # after its arrival time (a double)
                 if self._waiting:
                     self._send(answer(self.model, self._waiting.popleft()))
+                    self.solved += 1
                 # what came while solving, read before the next solve
                 frames = self._frames(0.0 if self._waiting else 0.25)
                 if frames is None:
@@ -228,11 +236,14 @@ class IkServer:
         self._stopping = True
 
     def _arrived(self, data: bytes) -> None:
-        if len(self._waiting) < MAX_QUEUED:
+        if self._limit is not None and self.solved + len(self._waiting) >= self._limit:
+            self._send(busy(self.model, data, None))  # the last ones to solve are queued
+        elif len(self._waiting) < MAX_QUEUED:
             self._waiting.append(data)
+            return
         else:
             self._send(busy(self.model, data, len(self._waiting)))
-            self.busy += 1
+        self.busy += 1
 
     def _send(self, response: dict) -> None:
         p.write_all(self._node.stdin.fileno(), p.frame(p.IK_ANSWER, encode(response).encode()))
