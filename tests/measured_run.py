@@ -28,6 +28,9 @@ sys.path.insert(0, sys.argv[1])
 import main
 from robot_model import load_robot
 load_robot("er50")
+def resident(field):
+    return int(open("/proc/self/status").read().split(field + ":")[1].split()[0]) * 1024
+before = resident("VmRSS")
 out, err = io.StringIO(), io.StringIO()
 started = time.perf_counter()
 with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -35,10 +38,9 @@ with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
 seconds = time.perf_counter() - started
 # VmHWM: this process's own peak (ru_maxrss would start at the forking parent's size, and
 # pytest's grows through a session: 459 MB seen for a 235 MB child)
-status = open("/proc/self/status").read()
-peak = int(status.split("VmHWM:")[1].split()[0]) * 1024
+peak = resident("VmHWM")
 print(json.dumps({"code": code, "out": out.getvalue(), "err": err.getvalue(),
-                  "seconds": seconds, "peak_bytes": peak}))
+                  "seconds": seconds, "peak_bytes": peak, "added_bytes": peak - before}))
 """
 
 
@@ -49,19 +51,24 @@ class Measured:
     err: str
     seconds: float  # main.main alone [s]
     peak_bytes: int  # the child's peak resident memory
+    # ... beyond what it held before main.main (the imports and the robot: their size varies
+    # with the page cache, 235 or 303 MB seen for the same child, the input's cost does not)
+    added_bytes: int = 0
 
     @property
     def err_lines(self) -> list[str]:
         return self.err.strip().splitlines()
 
-    def assert_refused_within(self, seconds: float, peak_bytes: int, *fragments: str) -> None:
-        """Exit 2 with one 'error:' line holding every fragment, within the bounds."""
+    def assert_refused_within(self, seconds: float, added_bytes: int, *fragments: str) -> None:
+        """Exit 2 with one 'error:' line holding every fragment, within the bounds: the time
+        of main.main, the memory it added to the process's start-up."""
         assert self.code == 2, (self.code, self.out[:300], self.err[:300])
         assert len(self.err_lines) == 1 and self.err_lines[0].startswith("error: "), self.err
         for fragment in fragments:
             assert fragment in self.err, (fragment, self.err)
         assert self.seconds <= seconds, self.seconds
-        assert self.peak_bytes <= peak_bytes, f"{self.peak_bytes / 2**20:.0f} MB"
+        assert self.added_bytes <= added_bytes, \
+            f"{self.added_bytes / 2**20:.0f} MB added (peak {self.peak_bytes / 2**20:.0f} MB)"
 
 
 def _cap_address_space() -> None:
@@ -77,4 +84,4 @@ def run_measured(*argv, timeout_s: float = 60.0) -> Measured:
                         0)
     report = json.loads(done.stdout.strip().splitlines()[-1])
     return Measured(report["code"], report["out"], report["err"], report["seconds"],
-                    report["peak_bytes"])
+                    report["peak_bytes"], report["added_bytes"])

@@ -24,8 +24,10 @@ from special_files import deadline
 ROOT = Path(__file__).resolve().parent.parent
 FILLET = ROOT / "config" / "programs" / "fillet.weld"
 ER50_TEXT = (ROOT / "config" / "robots" / "er50.yaml").read_text()
-SECONDS = 2.0  # the bounds for a refusal
-PEAK_BYTES = 300 * 2**20
+SECONDS = 2.0  # the bounds for a refusal: 2 s, and 300 MB, of which the command's
+# own start-up (imports and robot) holds 235 MB, or 303 MB on a freshly written venv (the
+# page cache maps the same libraries larger): the refusal itself may add this much
+ADDED_BYTES = 64 * 2**20
 QUOTED = 80  # an error quotes at most this much of a bad token
 
 
@@ -52,7 +54,7 @@ def laughs(levels: int) -> str:
 ])
 def test_waits_beyond_the_hour_are_refused_before_they_are_sampled(tmp_path, body, fragments):
     run = run_measured("run", write(tmp_path, "waits.weld", body), "--output", "none")
-    run.assert_refused_within(SECONDS, PEAK_BYTES, *fragments, "allowed at most 3600 s")
+    run.assert_refused_within(SECONDS, ADDED_BYTES, *fragments, "allowed at most 3600 s")
 
 
 def test_a_program_of_waits_within_the_hour_runs(tmp_path):
@@ -78,7 +80,7 @@ def test_a_program_beyond_the_size_cap_is_refused_unread(tmp_path):
     line = "movel p=[1400, 0, 600, 180, 0, 180]\n"  # 35 bytes: a million are 35 MB
     program = write(tmp_path, "huge.weld", line * (17 * 2**20 // len(line)))
     run = run_measured("run", program, "--output", "none")
-    run.assert_refused_within(SECONDS, PEAK_BYTES, "larger than 16 MiB")
+    run.assert_refused_within(SECONDS, ADDED_BYTES, "larger than 16 MiB")
 
 
 def test_more_instructions_than_allowed_are_refused_before_they_are_parsed(tmp_path):
@@ -201,7 +203,7 @@ def test_a_billion_laughs_cell_is_refused_within_the_bounds(tmp_path):
     cell = write(tmp_path, "laughs.yaml", f"tools: {{torch: {laughs(9)}}}\n")
     assert len(cell.read_bytes()) < 500
     run = run_measured("run", FILLET, "--cell", cell, "--output", "none")
-    run.assert_refused_within(SECONDS, PEAK_BYTES, "cell file", "laughs.yaml",
+    run.assert_refused_within(SECONDS, ADDED_BYTES, "cell file", "laughs.yaml",
                               "allowed at most")
 
 
@@ -223,9 +225,8 @@ def test_a_cell_file_over_a_bound_is_refused_naming_it(tmp_path, text, fragments
 def test_a_cell_file_beyond_the_size_cap_is_refused_unread(tmp_path):
     cell = tmp_path / "huge.yaml"
     cell.write_text("tools: {torch: {xyz_mm: [0, 0, 250]}}\n" + "#" * (17 * 2**20) + "\n")
-    run = run_main("run", FILLET, "--cell", cell, "--output", "none")
-    run.assert_refused("cell file", "larger than 16 MiB")
-    assert run.seconds < SECONDS, run.seconds
+    run = run_measured("run", FILLET, "--cell", cell, "--output", "none")
+    run.assert_refused_within(SECONDS, ADDED_BYTES, "cell file", "larger than 16 MiB")
 
 
 @pytest.mark.parametrize("entry", [
