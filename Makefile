@@ -30,8 +30,10 @@ KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/ik_kernels.py 
 run: setup
 	$(PY) main.py
 
+# One pytest worker a CPU: most of the suite waits (real-time motions, DDS discovery, child
+# processes starting), so two workers halve its time on two cores (19.8 -> 10.5 min).
 test: setup
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto
 
 setup: $(PYTHON_STAMP) $(SYSTEM_STAMP) $(KERNEL_STAMP) $(ROS2_STAMP)
 
