@@ -285,7 +285,7 @@ class _Controller:
                 while True:
                     if self._generation != generation:
                         return
-                    wait = self._delivery.start + when - time.monotonic()  # (restamps move it)
+                    wait = d.start + when - time.monotonic()  # (a restamp moves it)
                     if wait <= 0:
                         break
                     self._cond.wait(wait)
@@ -446,7 +446,11 @@ def _forward_joint_states(node, names, out, JointState, qos, reported) -> None:
         out.send(p.JOINTS, p.doubles(stamp, now, *q, *qd))
         listener = reported.get("listener")
         if listener is not None:
-            listener(stamp, q)
+            try:
+                listener(stamp, q)
+            except Exception as exc:  # the executor's thread lives on; unwatched, it stops
+                out.send(p.FAULT, f"the ROS 2 node could not judge the following "
+                                  f"({exc.__class__.__name__}: {exc})".encode())
 
     node.create_subscription(JointState, "/joint_states", received, qos)
 
