@@ -105,14 +105,20 @@ class StoppingSegment:
 
 
 def stopping_samples(trajectory, index: int, decel,
-                     after: tuple[float, float] | None = None) -> Iterator[StopSample]:
+                     after: tuple[float, float] | None = None,
+                     starts_at_last: bool = False) -> Iterator[StopSample]:
     """The samples that follow sample ``index`` of ``trajectory`` (the last one delivered) to
     bring the robot to rest along its path, each joint within ``decel`` [rad/s^2, (n,)].
 
     ``after``: the path times of the last two samples delivered, when they were stopping
     samples themselves (a stop that follows a pause's deceleration); default those of
-    samples ``index - 1`` and ``index``. Yields nothing when the robot is already at rest
-    there (or at the plan's end). Lazy: an output computes each sample just before it is due.
+    samples ``index - 1`` and ``index``. ``starts_at_last``: the receiver passes the last
+    sample with the path's own velocity v (a controller's spline through positions and
+    velocities), so the deceleration starts there, not between the last two samples: the
+    first step keeps |q1 - q - v h| <= decel h^2 / 2 (a constant deceleration from that
+    instant), and the spline through the last sample and these starts within the limit.
+    Yields nothing when the robot is already at rest there (or at the plan's end). Lazy: an
+    output computes each sample just before it is due.
     """
     times = np.asarray(trajectory.times, dtype=float)
     if len(times) < 2 or index < 1 or index >= len(times) - 1:
@@ -121,7 +127,7 @@ def stopping_samples(trajectory, index: int, decel,
     period = float(times[1] - times[0])
     bound = np.asarray(decel, dtype=float) * _LIMIT_SHARE * period ** 2
     after = (float(times[index - 1]), float(times[index])) if after is None else after
-    steps = _path_steps(path, after, bound)
+    steps = _path_steps(path, after, bound, starts_at_last)
     current = next(steps, None)
     if current is None:
         return
@@ -132,20 +138,25 @@ def stopping_samples(trajectory, index: int, decel,
     yield StopSample(current[0], current[1], np.zeros_like(current[1]))
 
 
-def _path_steps(path: JointPath, after: tuple[float, float],
-                bound) -> Iterator[tuple[float, np.ndarray]]:
+def _path_steps(path: JointPath, after: tuple[float, float], bound,
+                starts_at_last: bool) -> Iterator[tuple[float, np.ndarray]]:
     """(path time, joints) of each sample after the two at path times ``after`` until
     holding is within the bound."""
     s_prev, s_cur = after
     p_prev, p_cur = path.at(np.array([s_prev, s_cur]))
+    step_bound = bound
+    if starts_at_last:  # the first step measured from the velocity at the last sample:
+        # a point one period back along it, and half the bound (see stopping_samples)
+        p_prev = p_cur - path.velocity(np.array([s_cur]))[0] * (s_cur - s_prev)
+        step_bound = bound / 2
     for _ in range(_MAX_STEPS):
         if s_cur >= path.end:
             return
-        s_next, p_next = _next_step(path, s_prev, s_cur, p_prev, p_cur, bound)
+        s_next, p_next = _next_step(path, s_prev, s_cur, p_prev, p_cur, step_bound)
         if s_next == s_cur:  # holding here keeps every joint within its limit: at rest
             return
         yield s_next, p_next
-        s_prev, s_cur, p_prev, p_cur = s_cur, s_next, p_cur, p_next
+        s_prev, s_cur, p_prev, p_cur, step_bound = s_cur, s_next, p_cur, p_next, bound
     raise RuntimeError("the stopping segment did not converge")  # unreachable: see _MAX_STEPS
 
 
@@ -170,10 +181,11 @@ def _next_step(path: JointPath, s_prev, s_cur, p_prev, p_cur, bound):
     return best
 
 
-def stopping_segment(trajectory, index: int, decel) -> StoppingSegment:
+def stopping_segment(trajectory, index: int, decel,
+                     starts_at_last: bool = False) -> StoppingSegment:
     """The whole stopping segment after sample ``index`` (see :func:`stopping_samples`):
     for an output that hands it to a controller in one piece, and for tests."""
-    samples = list(stopping_samples(trajectory, index, decel))
+    samples = list(stopping_samples(trajectory, index, decel, starts_at_last=starts_at_last))
     n = np.asarray(trajectory.q).shape[1]
     period = float(trajectory.times[1] - trajectory.times[0]) if len(trajectory.times) > 1 \
         else 0.0

@@ -133,10 +133,22 @@ class JointPath:
 
     def at(self, s) -> np.ndarray:
         """q at path times s (an array, (m,) -> (m, n)); clamped to the plan's ends."""
+        i, h, u = self._segments(s)
+        u2, u3 = u * u, u * u * u
+        return ((2 * u3 - 3 * u2 + 1) * self.q[i] + (u3 - 2 * u2 + u) * h * self.qd[i]
+                + (3 * u2 - 2 * u3) * self.q[i + 1] + (u3 - u2) * h * self.qd[i + 1])
+
+    def velocity(self, s) -> np.ndarray:
+        """dq/ds at path times s [rad/s, (m,) -> (m, n)]: the interpolant's own derivative."""
+        i, h, u = self._segments(s)
+        u2 = u * u
+        return ((6 * u2 - 6 * u) * self.q[i] / h + (3 * u2 - 4 * u + 1) * self.qd[i]
+                + (6 * u - 6 * u2) * self.q[i + 1] / h + (3 * u2 - 2 * u) * self.qd[i + 1])
+
+    def _segments(self, s):
+        """Each path time's segment index, its length [s] and where in it (0..1), as columns;
+        clamped to the plan's ends."""
         s = np.clip(np.asarray(s, dtype=float), self.times[0], self.end)
         i = np.clip(np.searchsorted(self.times, s, side="right") - 1, 0, len(self.times) - 2)
-        h = self.times[i + 1] - self.times[i]
-        u = ((s - self.times[i]) / h)[:, None]
-        u2, u3 = u * u, u * u * u
-        return ((2 * u3 - 3 * u2 + 1) * self.q[i] + (u3 - 2 * u2 + u) * h[:, None] * self.qd[i]
-                + (3 * u2 - 2 * u3) * self.q[i + 1] + (u3 - u2) * h[:, None] * self.qd[i + 1])
+        h = (self.times[i + 1] - self.times[i])[:, None]
+        return i, h, (s[:, None] - self.times[i][:, None]) / h

@@ -111,6 +111,38 @@ def test_a_stop_from_any_moment_of_any_movej_keeps_every_joint_within_its_limit(
         assert segment.rest_path_time_s <= trajectory.duration + 1e-12
 
 
+@seed(23)
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_a_stop_a_controller_splines_starts_within_the_limit_from_the_plans_velocity(
+        random_robots, data):
+    """A controller splining through positions and velocities (ros2_control's) passes the
+    last sample with the plan's own velocity: the stop's deceleration starts there. Seen: a
+    stop measured from the last two samples alone, its first segment at 3-5x the limit
+    (the plan accelerating, the stop braking: 2x the limit's change in half a period)."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    model = random_robots[data.draw(st.integers(0, len(random_robots) - 1))]
+    lower, upper = model.spec.limits.T
+    a = data.draw(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6))
+    b = data.draw(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6))
+    trajectory = plan_movej(model, lower + np.array(a) * (upper - lower),
+                            lower + np.array(b) * (upper - lower)).trajectory
+    if len(trajectory) < 4:
+        return
+    k = data.draw(st.integers(1, len(trajectory) - 2))
+    segment = stopping_segment(trajectory, k, model.max_decel, starts_at_last=True)
+    if len(segment.q) < 3:
+        return
+    spline = CubicHermiteSpline(np.r_[0.0, segment.times], np.vstack([trajectory.q[k],
+                                                                      segment.q]),
+                                np.vstack([trajectory.qd[k], segment.qd]))
+    # (the last two periods, the approach to rest, are docs/outputs.md's known excess)
+    before_rest = np.linspace(0.0, segment.times[-3], 50 * len(segment.times))
+    ratio = np.abs(spline(before_rest, 2)) / model.max_decel
+    assert ratio.max() <= 1.05
+
+
 def test_the_quickest_stop_of_a_joint_line_is_the_hand_derived_one(er50):
     """A MoveJ is a line in joint space q = q0 + u d; at cruise its path speed v = |du/dt| is
     bounded by the joints' decelerations as a = min_i(decel_i / |d_i|): it rests after

@@ -213,7 +213,8 @@ def test_a_stop_decelerates_along_the_path_and_the_strict_controller_comes_to_re
         stop = _a_stop(received[1])
         assert len(stop) > 1 and result.stop is not None  # from mid-motion: a deceleration
         assert result.stop.kind is kind and result.stop.duration_s == pytest.approx(
-            stop[-1]["t"], abs=1e-9)
+            stop[-1]["t"] - stop[0]["t"], abs=1e-9)  # from its first point, on the plan
+        _starts_on(received[0], received[1], atol_rad=1e-4)  # (the plan's knots: 0.01 mm)
         assert received[1]["received_mono"] - stopped_at["t"] <= 0.1
         _decelerates_to_rest(states, received[1], deceleration(er50, kind))
         held = _holds_after(states, received[1])
@@ -350,6 +351,24 @@ def test_the_window_moves_the_robot_through_ros2(er50, controller):
         np.testing.assert_allclose(state.runner.output.measured_q(), q_goal, rtol=0, atol=1e-9)
     finally:
         state.close()
+
+
+def _starts_on(running: dict, stop: dict, atol_rad: float) -> None:
+    """The stop's first point is where the running trajectory (as the controller splines
+    it: scipy's cubic Hermite through its points) has the robot then, in position and
+    velocity: a stop that arrives any time before it is followed without a kink. Seen: the
+    first point already decelerated, a stop arriving late in its lead time splined there
+    within a few ms, at 2x the deceleration limit."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    points = running["points"]
+    spline = CubicHermiteSpline([p["t"] for p in points], [p["q"] for p in points],
+                                [p["qd"] for p in points])
+    first = stop["points"][0]
+    t = (stop["stamp_ns"] - running["stamp_ns"]) * 1e-9 + first["t"]
+    assert points[0]["t"] < t < points[-1]["t"]
+    np.testing.assert_allclose(first["q"], spline(t), rtol=0, atol=atol_rad)
+    np.testing.assert_allclose(first["qd"], spline(t, 1), rtol=0, atol=100 * atol_rad)
 
 
 def _decelerates_to_rest(states, stop: dict, decel) -> None:

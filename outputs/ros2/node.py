@@ -317,9 +317,10 @@ class _Controller:
         self._running = None
 
     def _stop(self, kind: str, robot_q=None) -> tuple:
-        """Publish the stop: (published at, duration, where on the parent's plan it rests
-        (NaN: a hold), samples). ``robot_q``: place it where the robot is reported rather
-        than where the running trajectory has it (the robot is not following it)."""
+        """Publish the stop: (when its deceleration starts [s, monotonic], its duration [s],
+        where on the parent's plan it rests (NaN: a hold), samples). ``robot_q``: place it
+        where the robot is reported rather than where the running trajectory has it (the
+        robot is not following it)."""
         now = time.monotonic()
         running = self._running
         if running is not None and now < running[0] + running[1][-1] and len(running[1]) > 2:
@@ -345,12 +346,15 @@ class _Controller:
         plan = SampledPlan(times, q, qd)
         ros_now = self._node.get_clock().now()
         ros_s = ros_now.nanoseconds * 1e-9
-        # Stamped STOP_LEAD_S ahead (its delivery), when the reports are stamped on this
-        # clock: the controller splines from its state at arrival to the first point at its
-        # absolute time, which lies on the plan where the robot will be then, whenever it
-        # arrives. Otherwise (simulated time) started on arrival, placed by this clock.
+        # The stop's first point is the running trajectory's own (position and velocity)
+        # where the deceleration starts, at path time at_s; the controller splines from its
+        # state at arrival to that point, which lies on what it runs, so an early arrival
+        # changes nothing; the deceleration starts from there. Stamped STOP_LEAD_S ahead (its
+        # delivery), when the reports are stamped on this clock; otherwise (simulated time)
+        # started on arrival, its first point one period on, placed by this clock.
+        period = float(times[1] - times[0])
         stamped = started_s is not None or _same_clock(self._reported, ros_now)
-        lead = STOP_LEAD_S if stamped else 0.0
+        lead = STOP_LEAD_S if stamped else period
         if robot_q is not None:  # where the robot is, not where the plan has it
             at_s = _robot_at(plan, now - t0, {"q": robot_q, "stamp": ros_s}, ros_s + lead)
         elif started_s is not None:  # a stamped one (a plan, a pause's segment): exact
@@ -358,27 +362,35 @@ class _Controller:
         elif stamped:  # started on arrival: placed by the latest report
             at_s = _robot_at(plan, now - t0 + lead, self._reported, ros_s + lead)
         else:  # another clock (simulated time): placed by this one
-            at_s = now - t0
-        at_s = min(max(at_s, float(times[1])), float(times[-2]))
-        stamp = ros_now + self._Duration(seconds=lead) if stamped else None
-        period = float(times[1] - times[0])
+            at_s = now - t0 + lead
+        placed = min(max(at_s, float(times[1])), float(times[-2]))
+        # Its time zero one period before its first point, which is due when the robot is at
+        # path time ``placed``: later than planned when that was too early (a stop right
+        # after another's start: the stopping samples start from the running one's second).
+        delay = lead - period + max(placed - at_s, 0.0)
+        at_s = placed
+        stamp = ros_now + self._Duration(seconds=delay) if stamped else None
+        path = JointPath(times, q, qd)
         samples = list(stopping_samples(plan, rest_index(plan, at_s), limits,
-                                        after=(at_s - period, at_s)))
+                                        after=(at_s - period, at_s), starts_at_last=True))
         if samples:
-            on_plan = np.interp([s.path_time_s for s in samples], times, plan_times)
-            stop_times = period * np.arange(1, len(samples) + 1)
-            stop_q = np.array([s.q for s in samples])
-            stop_qd = np.array([s.qd for s in samples])
-            at = self._publish(stop_times, stop_q, stop_qd, stamp)
-            self._running = (at + lead, stop_times, stop_q, stop_qd, on_plan,
+            on_plan = np.interp([at_s] + [s.path_time_s for s in samples], times, plan_times)
+            stop_times = period * np.arange(1, len(samples) + 2)
+            stop_q = np.array([path.at(np.array([at_s]))[0]] + [s.q for s in samples])
+            stop_qd = np.array([path.velocity(np.array([at_s]))[0]] + [s.qd for s in samples])
+            start = self._publish(stop_times, stop_q, stop_qd, stamp) + (
+                delay if stamped else 0.0)  # its time zero
+            self._running = (start, stop_times, stop_q, stop_qd, on_plan,
                              None if stamp is None else stamp.nanoseconds * 1e-9)
-            return at, period * len(samples), float(on_plan[-1]), len(samples)
+            return (start + period, float(stop_times[-1]) - period, float(on_plan[-1]),
+                    len(samples))
         # Slow enough to hold at once (within the limits): where the plan has it then.
-        held = JointPath(times, q, qd).at(np.array([at_s]))
-        at = self._publish(np.array([HOLD_AFTER_S]), held, np.zeros((1, len(self._names))),
-                           stamp)
+        held = path.at(np.array([at_s]))
+        start = self._publish(np.array([HOLD_AFTER_S]), held,
+                              np.zeros((1, len(self._names))), stamp)
         self._running = None
-        return at, 0.0, float(np.interp(at_s, times, plan_times)), 0
+        return (start + (delay + period if stamped else period), 0.0,
+                float(np.interp(at_s, times, plan_times)), 0)
 
     def _publish(self, times, q, qd, stamp) -> float:
         """Publish one JointTrajectory (stamped, or started on arrival): when [s, monotonic]."""

@@ -486,7 +486,7 @@ class Ros2Output(Output):
         rest (else the stream fails), and the gate holds the reported joints."""
         while True:
             try:
-                at, duration, rest_s, samples = p.unpack_doubles(
+                at, duration, rest_s, samples = p.unpack_doubles(  # (at: it starts)
                     self._last_answer(p.STOPPED, QUERY_TIMEOUT_S))
             except OutputError as exc:
                 return self._not_at_rest(result,

@@ -23,9 +23,8 @@ n positions, n velocities, NaN when absent, in the controller's joint order),
 ``A`` a plan's start (its stamp on the monotonic clock [s], the stamp [s, ROS time] or NaN:
 started on arrival), ``B`` the same after the plan was sent again with a new stamp (nothing
 moved), ``F`` the delivery failed (text: why; the node stopped what it could), ``D`` a stop
-published (its
-monotonic time, its duration [s], the time on the last ``P`` trajectory it rests at [s],
-NaN for a hold, its sample count), ``C`` the counts
+published (when its deceleration starts [s, monotonic], its duration [s], the time on the
+last ``P`` trajectory it rests at [s], NaN for a hold, its sample count), ``C`` the counts
 (little-endian i64: matched subscriptions of the node's publisher, messages
 published, samples dropped late, publishers of /joint_states discovered),
 ``I`` an IK request (its receive time [s, monotonic], text).
