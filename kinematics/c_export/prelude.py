@@ -23,8 +23,8 @@ class Precision(enum.Enum):
     FLOAT = "float"
 
 
-_MATH = ("sqrt", "sin", "cos", "atan2", "acos", "asin", "fabs", "floor", "ceil", "fmod",
-         "fmin", "fmax", "hypot", "round")
+_MATH = ("sqrt", "sin", "cos", "atan", "atan2", "acos", "asin", "fabs", "floor", "ceil", "fmod",
+         "fmin", "fmax", "hypot", "round", "rint")
 
 
 def scalar_block(precision: Precision) -> str:
