@@ -16,24 +16,38 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinematics.analytic import roots
+from kinematics.analytic import layout as L
+from kinematics.analytic import position, roots
 from kinematics.c_export import prelude
 from kinematics.c_export.prelude import Precision
 from robot_model import load_robot
 from tests.c_build import compile_shared
+from tests.robot_files import joint, write_robot
 
+ER50_G = load_robot("er50")._closed_form.geometry  # the libraries' G
 FRAGMENTS = Path(__file__).resolve().parents[1] / "kinematics" / "c_export" / "c"
 DOUBLE_RAD = 1e-9
 # Float: unit round-off 6e-8 on operands of the coefficients' scale, divided by a root's slope
 # (at least 0.05 of the scale where FLOAT_RAD is asserted) and a dozen operations deep, is
 # about 1.5e-5 rad; 1e-4 rad leaves margin and is still 0.006 deg.
 FLOAT_RAD = 1e-4
+FRAGMENT_FILES = ["roots.c", "position.c"]
 
 WRAPPERS = r"""
 int t_geometry_size(void) { return (int)(sizeof G / sizeof G[0]); }
 int t_solve_sinusoid(real c_cos, real c_sin, real rhs, real *out)
 { return solve_sinusoid(c_cos, c_sin, rhs, out, 0); }
 int t_trig2_roots(const real *k, real *out) { return trig2_roots(k, out); }
+real t_clamped_sqrt(real x, real scale) { return clamped_sqrt(x, scale); }
+int t_solve_position(const real *g, int chain_case, const real *target, real ref, int branch,
+                     real *out, int *labels, real *trig)
+{
+    if (!g) { /* the export's way: the static geometry */
+        g = G;
+    }
+    return solve_position(g, chain_case, target, ref, branch, (real (*)[3])out, labels,
+                          (real (*)[6])trig);
+}
 """
 
 
@@ -57,6 +71,9 @@ class Library:
         self._sign("t_geometry_size", ctypes.c_int)
         self._sign("t_solve_sinusoid", ctypes.c_int, real, real, real, ptr)
         self._sign("t_trig2_roots", ctypes.c_int, ptr, ptr)
+        self._sign("t_clamped_sqrt", real, real, real)
+        self._sign("t_solve_position", ctypes.c_int, ptr, ctypes.c_int, ptr, real, ctypes.c_int,
+                   ptr, ctypes.POINTER(ctypes.c_int), ptr)
 
     def _sign(self, name, restype, *argtypes):
         function = getattr(self.cdll, name)
@@ -65,9 +82,23 @@ class Library:
     def array(self, values) -> np.ndarray:
         return np.ascontiguousarray(values, dtype=self.dtype)
 
-    def ptr(self, array: np.ndarray):
+    def ptr(self, array: np.ndarray | None):
+        if array is None:
+            return None
         assert array.dtype == self.dtype and array.flags.c_contiguous
         return array.ctypes.data_as(ctypes.POINTER(self.real))
+
+    def position(self, g, target, ref, branch):
+        """solve_position on geometry g (None: the library's G): (theta (m, 3), labels,
+        trig (m, 6))."""
+        out, trig = self.array(np.zeros((4, 3))), self.array(np.zeros((4, 6)))
+        labels = np.zeros(4, np.intc)
+        g = None if g is None else self.array(g)
+        m = self.cdll.t_solve_position(self.ptr(g), int(geometry_of(g)[L.CASE]),
+                                       self.ptr(self.array(target)), ref, branch,
+                                       self.ptr(out), labels.ctypes.data_as(
+                                           ctypes.POINTER(ctypes.c_int)), self.ptr(trig))
+        return out[:m].astype(float), labels[:m].astype(int), trig[:m].astype(float)
 
     def sinusoid(self, c_cos, c_sin, rhs) -> np.ndarray:
         out = self.array(np.zeros(2))
@@ -80,18 +111,17 @@ class Library:
         return out[:n].astype(float)
 
 
-@pytest.fixture(scope="module")
-def er50():
-    return load_robot("er50")
+def geometry_of(g):
+    return ER50_G if g is None else g
 
 
 @pytest.fixture(scope="module")
-def libraries(tmp_path_factory, er50):
+def libraries(tmp_path_factory):
     """Per precision, the fragments with the ER50's geometry as G."""
     built = {}
     for precision in Precision:
-        directory = tmp_path_factory.mktemp(f"roots_{precision.value}")
-        text = source(precision, er50._closed_form.geometry, ["roots.c"], WRAPPERS)
+        directory = tmp_path_factory.mktemp(f"fragments_{precision.value}")
+        text = source(precision, ER50_G, FRAGMENT_FILES, WRAPPERS)
         built[precision] = Library(compile_shared(text, directory), precision)
     return built
 
@@ -120,8 +150,8 @@ def trig2_slope(k, t):
             + 2 * k[4] * np.cos(2 * t))
 
 
-def test_geometry_is_the_layouts(lib, er50):
-    assert lib.cdll.t_geometry_size() == len(er50._closed_form.geometry)
+def test_geometry_is_the_layouts(lib):
+    assert lib.cdll.t_geometry_size() == L.SIZE
 
 
 def sinusoid_cases(rng, count):
@@ -202,3 +232,191 @@ def test_trig2_roots_match_numba(lib):
             assert near or abs(trig2_value(k, t)) <= 1e-9 * 2.3e4 * scale, (k, t)
         compared += len(expected)
     assert compared > 800
+
+
+def test_clamped_sqrt_accepts_rounding_only(lib):
+    assert lib.cdll.t_clamped_sqrt(4.0, 1.0) == 2.0
+    assert lib.cdll.t_clamped_sqrt(-1e-12, 1.0) == 0.0  # rounding below zero
+    assert lib.cdll.t_clamped_sqrt(-1e-3, 1.0) == -1.0  # no real root
+
+
+# --- position.c -------------------------------------------------------------------------
+
+def mdh_link(g, i, theta):
+    """The MDH transform of solver joint i of geometry g at theta."""
+    ca, sa, a, d = g[L.CA + i], g[L.SA + i], g[L.A + i], g[L.D + i]
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s, 0.0, a], [s * ca, c * ca, -sa, -sa * d],
+                     [s * sa, c * sa, ca, ca * d], [0.0, 0.0, 0.0, 1.0]])
+
+
+def placed_point(g, theta) -> np.ndarray:
+    """Where the first three joints at theta put G_POINT, in frame 0 [m]."""
+    t = mdh_link(g, 0, theta[0]) @ mdh_link(g, 1, theta[1]) @ mdh_link(g, 2, theta[2])
+    return (t @ np.append(g[L.POINT:L.POINT + 3], 1.0))[:3]
+
+
+def numba_position(g, target, ref, branch):
+    out, trig, labels, work = np.zeros((4, 3)), np.zeros((4, 6)), np.zeros(4, np.int64), \
+        np.zeros(16)
+    m = position.solve_position(g, int(g[L.CASE]), np.asarray(target, float), ref, branch, out,
+                                labels, trig, work)
+    return out[:m], labels[:m], trig[:m]
+
+
+def mdh_robot(directory, rng, name, twists_deg, a1_zero):
+    """A random 3R MDH chain placing a tool point: twists alpha0..alpha2 as given."""
+    def length(low=0.05, high=0.4):
+        return float(rng.uniform(low, high) * rng.choice([-1, 1]))
+    a = [length(), 0.0 if a1_zero else length(0.2, 0.5), length(0.2, 0.5)]
+    d = [length(), length(), length()]
+    joints = [joint(f"joint_{i + 1}", a[i], twists_deg[i], d[i], (-180, 180),
+                    float(rng.choice([0.0, 30.0, -90.0]))) for i in range(3)]
+    tool = (rng.uniform(-0.3, 0.3, 3), (0.0, 0.0, 0.0))
+    return load_robot(write_robot(directory, name, joints, kind="leg", tool=tool,
+                                  home_deg=[0.0] * 3))
+
+
+@pytest.fixture(scope="module")
+def position_geometries(tmp_path_factory):
+    """The leg, the ER50's arm, and random 3R chains of every PositionCase."""
+    directory = tmp_path_factory.mktemp("robots")
+    rng = np.random.default_rng(2100)
+    found = {"leg": load_robot("leg")._closed_form.geometry, "er50": ER50_G}
+    shapes = {"intersecting": ([90.0, -90.0, 60.0], True), "parallel_j1_j2": ([90.0, 0.0, 90.0],
+              False), "parallel_j2_j3": ([-90.0, 90.0, 0.0], False),
+              "general": ([90.0, 60.0, -45.0], False)}
+    for name, (twists, a1_zero) in shapes.items():
+        for copy in range(2):
+            model = mdh_robot(directory, rng, f"{name}{copy}", twists, a1_zero)
+            found[f"{name}{copy}"] = model._closed_form.geometry
+    cases = {int(g[L.CASE]) for g in found.values()}
+    assert cases == {1, 2, 3, 4}, cases
+    return found
+
+
+def position_targets(g, rng, count):
+    """(target, singular) pairs: FK at random theta; the arm straight or folded (theta3 at
+    the straight-arm angle, give or take rounding); the point on or next to axis 1."""
+    s1, s2 = straight_arm_coefficients(g)
+    for i in range(count):
+        theta = rng.uniform(-np.pi, np.pi, 3)
+        kind = i % 4
+        if kind == 2:
+            theta[2] = math.atan2(s2, s1) + rng.choice([0.0, np.pi]) + rng.choice(
+                [0.0, 1e-12, -1e-9, 1e-6])
+        point = placed_point(g, theta)
+        singular = kind >= 2 or not well_conditioned(g, theta)
+        if kind == 3:  # onto axis 1 at the same height, up to a tiny radius
+            ca0, sa0, a0 = g[L.CA], g[L.SA], g[L.A]
+            z = -sa0 * point[1] + ca0 * point[2]
+            local = np.array([a0, 0.0, z]) + np.append(rng.normal(size=2), 0.0) * rng.choice(
+                [0.0, 1e-13, 1e-8])
+            point = np.array([local[0], ca0 * local[1] - sa0 * local[2],
+                              sa0 * local[1] + ca0 * local[2]])
+        yield point, singular
+
+
+def well_conditioned(g, theta) -> bool:
+    """Whether the point's Jacobian at theta has every singular value above a tenth of the
+    chain's size: there float's relative round-off grows into at most ~1e-5 rad (below
+    FLOAT_RAD); random theta can fall near a singularity by chance."""
+    step = 1e-6
+    jacobian = np.column_stack([(placed_point(g, theta + step * e) - placed_point(g, theta))
+                                / step for e in np.eye(3)])
+    size = math.sqrt(np.sum(g[L.A:L.A + 3] ** 2 + g[L.D:L.D + 3] ** 2)
+                     + g[L.POINT:L.POINT + 3] @ g[L.POINT:L.POINT + 3])
+    return np.linalg.svd(jacobian, compute_uv=False).min() >= 0.1 * size
+
+
+def straight_arm_coefficients(g):
+    """S1, S2 of |v|^2 = S0 + S1 cos(theta3) + S2 sin(theta3) (the straight-arm angle)."""
+    sa2, a2, d2 = g[L.SA + 2], g[L.A + 2], g[L.D + 1]
+    u0, u1 = g[L.POINT], g[L.POINT + 1]
+    return 2 * a2 * u0 + 2 * d2 * sa2 * u1, -2 * a2 * u1 + 2 * d2 * sa2 * u0
+
+
+# Float's split of a double root: about the square root of its round-off, 3.5e-4 relative.
+FLOAT_SPLIT_RAD = 1e-3
+
+
+def distinct(found, tol=FLOAT_SPLIT_RAD):
+    """Rows apart from every earlier one by more than tol. The kernel keeps a root of the
+    theta3 equation as often as its candidates reach it, and some chains' equations have
+    double roots (double may list one solution twice): float splits such a root into two,
+    about FLOAT_SPLIT_RAD apart, or merges two."""
+    theta, labels, trig = found
+    keep = [i for i in range(len(theta))
+            if not any(np.abs(wrapped(theta[i] - theta[j])).max() <= tol for j in range(i))]
+    return theta[keep], labels[keep], trig[keep]
+
+
+def assert_same(got, expected, tol, what):
+    assert len(got[0]) == len(expected[0]), what
+    assert (got[1] == expected[1]).all(), what
+    assert np.abs(wrapped(got[0] - expected[0])).max(initial=0.0) <= tol, what
+    assert np.abs(got[2] - expected[2]).max(initial=0.0) <= tol, what
+
+
+FLOAT_EPS = 1.1920929e-07
+
+
+def singular_reach_m(g, target) -> float:
+    """How far a float solution may place the point at a singularity [m]: there two
+    solutions meet in a double root of a radicand that float rounds by about its epsilon
+    times the problem's scale [m^2], which moves the root by the square root of that."""
+    scale = (target @ target + g[L.POINT:L.POINT + 3] @ g[L.POINT:L.POINT + 3]
+             + np.sum(g[L.A:L.A + 3] ** 2 + g[L.D:L.D + 3] ** 2))
+    return 2.0 * math.sqrt(FLOAT_EPS * scale)
+
+
+def assert_float_keeps_branches(g, got, expected, target, branch, what):
+    """Near a singularity float may merge, split or relabel a near-double solution and take
+    a free angle from the reference where double computes it: every float solution still
+    places the point (within :func:`singular_reach_m`), and with every branch asked for, every
+    double solution has a float one at its elbow angle. (A label there is the sign of a
+    rounded zero: one branch asked may be found under the other.)"""
+    for theta in got[0]:
+        assert np.linalg.norm(placed_point(g, theta) - target) <= singular_reach_m(g, target), \
+            what
+    if branch >= 0:
+        return
+    for theta in expected[0]:
+        assert len(got[0]) and np.abs(wrapped(got[0][:, 2] - theta[2])).min() < 3e-2, what
+
+
+def compare_position(lib, g, target, ref, branch, singular, static=False):
+    """The C solve (on G when static) against numba's; returns the numba solutions."""
+    expected = numba_position(g, target, ref, branch)
+    what = (target.tolist(), ref, branch)
+    if lib.precision is Precision.DOUBLE:
+        assert_same(lib.position(None if static else g, target, ref, branch), expected,
+                    DOUBLE_RAD, what)
+        return expected
+    got = lib.position(None if static else g, np.float32(target).astype(float),
+                       np.float32(ref), branch)
+    if singular:
+        assert_float_keeps_branches(g, got, expected, target, branch, what)
+    else:
+        assert_same(distinct(got), distinct(expected), FLOAT_RAD, what)
+        for theta in got[0]:  # the leg's 0.01 mm
+            assert np.linalg.norm(placed_point(g, theta) - target) <= 1e-5, what
+    return expected
+
+
+def test_position_matches_numba(lib, position_geometries):
+    rng = np.random.default_rng(2101)
+    solved = 0
+    for g in position_geometries.values():
+        for target, singular in position_targets(g, rng, 240):
+            ref = float(rng.uniform(-np.pi, np.pi))
+            branch = int(rng.choice([-1, -1, 0, 1, 2, 3]))
+            solved += len(compare_position(lib, g, target, ref, branch, singular)[0])
+    assert solved > 2000
+
+
+def test_position_on_the_static_geometry(lib):
+    """The export's way: the geometry as the file's static G (the ER50's arm)."""
+    rng = np.random.default_rng(2102)
+    for target, singular in position_targets(ER50_G, rng, 40):
+        compare_position(lib, ER50_G, target, 0.3, -1, singular, static=True)
