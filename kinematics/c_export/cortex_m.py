@@ -180,12 +180,13 @@ def rounded(values, precision: str) -> np.ndarray:
 
 
 def random_vectors(model, rng, poses: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Targets (FK of random in-range configurations), other random in-range joints to
-    start the nearest rule from, and random configurations for FK; each rounded to float
-    as the board holds them."""
+    """Targets (FK of random in-range configurations, in double: rounded to float they
+    are rigid transforms no more, which the host's double solver's FK check refuses), other
+    random in-range joints to start the nearest rule from, and random configurations for
+    FK; the joints rounded to float as the board holds them."""
     lower, upper = model.limits[:, 0], model.limits[:, 1]
     q = rng.uniform(lower, upper, size=(poses, model.n))
-    targets = rounded(model.fk(q), "float")
+    targets = model.fk(q)
     currents = rounded(rng.uniform(lower, upper, size=(poses, model.n)), "float")
     configurations = rounded(rng.uniform(lower, upper, size=(poses, model.n)), "float")
     return targets, currents, configurations
