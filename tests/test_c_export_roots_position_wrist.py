@@ -16,13 +16,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from kinematics import joint_ranges
+from kinematics.analytic import ChainClass, make_scratch, position, roots, wrist
 from kinematics.analytic import layout as L
-from kinematics.analytic import position, roots
 from kinematics.c_export import prelude
 from kinematics.c_export.prelude import Precision
 from robot_model import load_robot
 from tests.c_build import compile_shared
-from tests.robot_files import joint, write_robot
+from tests.robot_files import joint, random_arm, write_robot
 
 ER50_G = load_robot("er50")._closed_form.geometry  # the libraries' G
 FRAGMENTS = Path(__file__).resolve().parents[1] / "kinematics" / "c_export" / "c"
@@ -31,7 +32,7 @@ DOUBLE_RAD = 1e-9
 # (at least 0.05 of the scale where FLOAT_RAD is asserted) and a dozen operations deep, is
 # about 1.5e-5 rad; 1e-4 rad leaves margin and is still 0.006 deg.
 FLOAT_RAD = 1e-4
-FRAGMENT_FILES = ["roots.c", "position.c"]
+FRAGMENT_FILES = ["roots.c", "position.c", "fits_range.c", "wrist.c"]
 
 WRAPPERS = r"""
 int t_geometry_size(void) { return (int)(sizeof G / sizeof G[0]); }
@@ -48,6 +49,17 @@ int t_solve_position(const real *g, int chain_case, const real *target, real ref
     return solve_position(g, chain_case, target, ref, branch, (real (*)[3])out, labels,
                           (real (*)[6])trig);
 }
+int t_solve_arm(const real *g, int chain_case, const real *flange, const real *ref, int branch,
+                const real *ranges, int within_only, real *out, int *labels)
+{
+    if (!g) {
+        g = G;
+    }
+    return solve_arm(g, chain_case, flange, ref, branch, ranges, within_only,
+                     (real (*)[6])out, labels);
+}
+int t_fits_range(real value, const real *ranges, int n, int j)
+{ return fits_range(value, ranges, n, j); }
 """
 
 
@@ -74,6 +86,9 @@ class Library:
         self._sign("t_clamped_sqrt", real, real, real)
         self._sign("t_solve_position", ctypes.c_int, ptr, ctypes.c_int, ptr, real, ctypes.c_int,
                    ptr, ctypes.POINTER(ctypes.c_int), ptr)
+        self._sign("t_solve_arm", ctypes.c_int, ptr, ctypes.c_int, ptr, ptr, ctypes.c_int, ptr,
+                   ctypes.c_int, ptr, ctypes.POINTER(ctypes.c_int))
+        self._sign("t_fits_range", ctypes.c_int, real, ptr, ctypes.c_int, ctypes.c_int)
 
     def _sign(self, name, restype, *argtypes):
         function = getattr(self.cdll, name)
@@ -87,6 +102,17 @@ class Library:
             return None
         assert array.dtype == self.dtype and array.flags.c_contiguous
         return array.ctypes.data_as(ctypes.POINTER(self.real))
+
+    def arm(self, g, flange, ref, branch, ranges, within_only):
+        """solve_arm on geometry g (None: G): (theta (m, 6), labels)."""
+        out, labels = self.array(np.zeros((8, 6))), np.zeros(8, np.intc)
+        case = int(geometry_of(g)[L.CASE])
+        g = None if g is None else self.array(g)
+        m = self.cdll.t_solve_arm(self.ptr(g), case, self.ptr(self.array(flange)),
+                                  self.ptr(self.array(ref)), branch,
+                                  self.ptr(self.array(ranges)), int(within_only), self.ptr(out),
+                                  labels.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        return out[:m].astype(float), labels[:m].astype(int)
 
     def position(self, g, target, ref, branch):
         """solve_position on geometry g (None: the library's G): (theta (m, 3), labels,
@@ -420,3 +446,158 @@ def test_position_on_the_static_geometry(lib):
     rng = np.random.default_rng(2102)
     for target, singular in position_targets(ER50_G, rng, 40):
         compare_position(lib, ER50_G, target, 0.3, -1, singular, static=True)
+
+
+# --- fits_range.c and wrist.c --------------------------------------------------------------
+
+def test_fits_range_matches_numba(lib):
+    rng = np.random.default_rng(2103)
+    ranges = np.vstack([rng.uniform(-1, 1, 6), rng.uniform(-4, 0, 6), rng.uniform(0, 4, 6)])
+    ranges[2, 0] = ranges[1, 0] + 2 * np.pi  # exactly one turn: both limits' equivalents
+    for _ in range(3000):
+        j = int(rng.integers(6))
+        value = rng.uniform(-10, 10) if rng.random() < 0.7 else ranges[0, j] + ranges[
+            int(rng.integers(1, 3)), j] + rng.choice([0.0, 1e-10, -1e-10, 2e-9, -2e-9])
+        expected = bool(joint_ranges.fits_range(value, ranges, j))
+        if lib.precision is Precision.FLOAT:
+            near_limit = min(abs(wrapped(value - ranges[0, j] - ranges[1:, j]))) < 1e-4
+            if near_limit:  # float's slack is R_TOL(1e-9) = 2.3e-5 rad: checked below
+                continue
+        got = lib.cdll.t_fits_range(value, lib.ptr(lib.array(ranges)), 6, j)
+        assert bool(got) == expected, (value, j)
+    if lib.precision is Precision.FLOAT:  # rounding past a limit fits, 1e-4 past does not
+        narrow = np.array([[0.0], [-1.0], [1.0]])
+        r = lib.ptr(lib.array(narrow))
+        assert lib.cdll.t_fits_range(1.0 + 1e-5, r, 1, 0) and lib.cdll.t_fits_range(1.0, r, 1, 0)
+        assert not lib.cdll.t_fits_range(1.0 + 1e-4, r, 1, 0)
+
+
+def flange_of(g, theta) -> np.ndarray:
+    """Frame 6 of the solver's MDH chain at theta, in its frame 0."""
+    t = np.eye(4)
+    for i in range(6):
+        t = t @ mdh_link(g, i, theta[i])
+    return t
+
+
+def numba_arm(g, flange, ref, branch, ranges, within_only):
+    out, labels = np.zeros((8, 6)), np.zeros(8, np.int64)
+    scratch = make_scratch(6)[0][:6]
+    m = wrist.solve_arm(g, int(g[L.CASE]), np.ascontiguousarray(flange), np.asarray(ref, float),
+                        branch, ranges, within_only, out, labels, scratch)
+    return out[:m], labels[:m]
+
+
+def mdh_wrist_robot(directory, rng, name):
+    """A random MDH arm whose wrist axes meet at twists that are not right angles."""
+    def length(low=0.05, high=0.4):
+        return float(rng.uniform(low, high) * rng.choice([-1, 1]))
+    alpha = [0.0, 90.0, 0.0, 70.0, -60.0, 50.0]
+    a = [0.0, length(), length(0.3, 0.6), length(), 0.0, 0.0]
+    d = [length(), length(), length(), length(0.3, 0.6), 0.0, length()]
+    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180)) for i in range(6)]
+    return load_robot(write_robot(directory, name, joints, home_deg=[0.0] * 6))
+
+
+@pytest.fixture(scope="module")
+def arm_models(tmp_path_factory):
+    """The ER50, random spherical-wrist and spherical-base arms as the closed-form tests draw
+    them (DH, offsets, base, tool), and a wrist of skew twists."""
+    directory = tmp_path_factory.mktemp("arms")
+    rng = np.random.default_rng(2104)
+    models = {"er50": load_robot("er50")}
+    for kind in (ChainClass.SPHERICAL_WRIST, ChainClass.SPHERICAL_BASE):
+        for copy in range(3):
+            alpha, a, d = random_arm(rng, kind)
+            offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
+            joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180), offsets[i])
+                      for i in range(6)]
+            base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
+            tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
+            path = write_robot(directory, f"{kind.name}{copy}", joints, convention="dh",
+                               base=base, tool=tool, home_deg=[0.0] * 6)
+            models[f"{kind.name}{copy}"] = load_robot(path)
+    models["skew_wrist"] = mdh_wrist_robot(directory, rng, "skew_wrist")
+    for model in models.values():
+        assert model._closed_form.geometry[L.KIND] == L.KIND_SPHERICAL
+    return models
+
+
+def arm_targets(g, rng, count):
+    """(flange, singular): FK at random theta; the wrist at or next to its singularity
+    (theta5 at 0 or pi); the arm straight or folded."""
+    s1, s2 = straight_arm_coefficients(g)
+    for i in range(count):
+        theta = rng.uniform(-np.pi, np.pi, 6)
+        kind = i % 3
+        if kind == 1:
+            theta[4] = rng.choice([0.0, np.pi]) + rng.choice([0.0, 1e-12, -1e-9, 1e-6])
+        elif kind == 2:
+            theta[2] = math.atan2(s2, s1) + rng.choice([0.0, np.pi]) + rng.choice(
+                [0.0, 1e-12, -1e-9, 1e-6])
+        singular = (kind > 0 or not well_conditioned(g, theta[:3])
+                    or abs(math.sin(theta[4])) < 0.1)
+        yield flange_of(g, theta), singular
+
+
+def rotation_error_rad(a, b) -> float:
+    return float(np.linalg.norm(a[:3, :3] - b[:3, :3]) / math.sqrt(2.0))
+
+
+def assert_reaches(g, theta_rows, flange, position_m, what):
+    """Each row's flange within position_m and 0.01 deg of the target (FK in double)."""
+    for theta in theta_rows:
+        reached = flange_of(g, theta)
+        assert np.linalg.norm(reached[:3, 3] - flange[:3, 3]) <= position_m, what
+        assert rotation_error_rad(reached, flange) <= math.radians(0.01), what
+
+
+def compare_arm(lib, g, flange, ref, branch, ranges, within_only, singular, static=False):
+    expected = numba_arm(g, flange, ref, branch, ranges, within_only)
+    what = (flange.tolist(), list(ref), branch, within_only)
+    geometry = None if static else g
+    if lib.precision is Precision.DOUBLE:
+        got = lib.arm(geometry, flange, ref, branch, ranges, within_only)
+        assert len(got[0]) == len(expected[0]), what
+        assert (got[1] == expected[1]).all(), what
+        assert np.abs(wrapped(got[0] - expected[0])).max(initial=0.0) <= DOUBLE_RAD, what
+        return expected
+    got = lib.arm(geometry, np.float32(flange).astype(float), np.float32(ref), branch, ranges,
+                  within_only)
+    if not singular:
+        a, b = distinct(got + (got[0],)), distinct(expected + (expected[0],))
+        assert len(a[0]) == len(b[0]) and (a[1] == b[1]).all(), what
+        assert np.abs(wrapped(a[0] - b[0])).max(initial=0.0) <= FLOAT_RAD, what
+        assert_reaches(g, got[0], flange, 5e-5, what)  # the issue's 0.05 mm and 0.01 deg
+        return expected
+    assert_reaches(g, got[0], flange, singular_reach_m(g, flange[:3, 3]), what)
+    # No branch lost: every double arm solution has a float one (the arm's joints).
+    if branch < 0 and not within_only:
+        for theta in expected[0]:
+            near = np.abs(wrapped(got[0][:, [0, 1, 2]] - theta[[0, 1, 2]])).max(axis=1)
+            assert len(got[0]) and near.min() < 3e-2, what
+    return expected
+
+
+def test_arm_matches_numba(lib, arm_models):
+    rng = np.random.default_rng(2105)
+    solved = 0
+    for model in arm_models.values():
+        g = model._closed_form.geometry
+        narrow = np.vstack([model._ranges[0], rng.uniform(-3, -0.5, 6), rng.uniform(0.5, 3, 6)])
+        for flange, singular in arm_targets(g, rng, 150):
+            ref = rng.uniform(-np.pi, np.pi, 6)
+            branch = int(rng.choice([-1, -1, 0, 3, 4, 6]))
+            within_only = bool(rng.random() < 0.3)
+            ranges = narrow if rng.random() < 0.5 else model._ranges
+            solved += len(compare_arm(lib, g, flange, ref, branch, ranges, within_only,
+                                      singular)[0])
+    assert solved > 1500
+
+
+def test_arm_on_the_static_geometry(lib, arm_models):
+    rng = np.random.default_rng(2106)
+    er50 = arm_models["er50"]
+    for flange, singular in arm_targets(ER50_G, rng, 60):
+        compare_arm(lib, ER50_G, flange, np.zeros(6), -1, er50._ranges, True, singular,
+                    static=True)

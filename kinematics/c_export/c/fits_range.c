@@ -1,0 +1,22 @@
+/* fits_range.c: port of kinematics/joint_ranges.py's fits_range (wrist.c uses it; ranges.c,
+ * the port of the rest of joint_ranges.py, includes this file and uses its constants).
+ *
+ *   static int fits_range(real value, const real *ranges, int n, int j);   fits_range
+ *
+ * Whether model angle value [rad] of joint j has a 2*pi-equivalent in its range.
+ * ranges is (3, n) row-major as the model's _ranges: theta offsets, lower and upper
+ * limits [rad] (q = theta - offset); n its columns (the original chain's joints).
+ */
+
+#define TWO_PI RL(6.283185307179586)
+/* a product is cheaper than a division; the slack covers the ulp */
+#define TURNS_PER_RAD RL(0.15915494309189535)
+/* A value this far past a limit is rounding, not a violation [rad]: scaled in float. */
+#define LIMIT_SLACK_RAD R_TOL(1e-9)
+
+static int fits_range(real value, const real *ranges, int n, int j)
+{
+    real q = value - ranges[j];
+    real k_low = R_CEIL((ranges[n + j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    return k_low <= R_FLOOR((ranges[2 * n + j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+}
