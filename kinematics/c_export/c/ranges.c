@@ -1,0 +1,207 @@
+/* ranges.c: port of kinematics/joint_ranges.py's kernels (the 2*pi-equivalents of each
+ * solution inside the joint ranges, and the listing's order and cap).
+ *
+ *   static int  joint_candidates(real q, real lower, real upper, real out[8]);
+ *       _joint_candidates (out is the row of per_joint)
+ *   static real nearest_to_range(real q, real lower, real upper);     _nearest_to_range
+ *   static int  joint_options(const real *theta, const real *ranges, int n, const real *ref_q,
+ *                             int respect_limits, real per_joint[][8], int *per_count,
+ *                             int *nearest, int *inside, int *combinations);
+ *       _joint_options: returns usable; inside and combinations through pointers
+ *   static int  same_turns(const real *a, const real *b, int n);      _same_turns
+ *   static int  expand_pose(const real theta[][MAX_J], const int *labels, int m, int n,
+ *                           const real *ref, const real *ranges, int respect_limits,
+ *                           real *q_out, int *label_out, int *within, int capacity,
+ *                           int left_out[2]);
+ *       expand_pose: q_out (capacity, n) row-major; q_out, label_out and within may be
+ *       NULL (NAME_ik keeps no room for labels; counting what a cap cuts writes no rows).
+ *
+ * ranges (3, n) row-major: theta offsets, lower and upper limits [rad].
+ */
+
+#ifndef MAX_J
+#define MAX_J 6   /* joints of a closed-form chain at most */
+#define MAX_RAW 8 /* solutions of one pose before the expansion (MAX_ARM_SOLUTIONS) */
+#endif
+
+#ifndef TWO_PI
+#define TWO_PI RL(6.283185307179586)
+#define TURNS_PER_RAD RL(0.15915494309189535) /* 1 / TWO_PI, as joint_ranges computes it */
+#endif
+/* A value this far past a limit is rounding, not a violation; it is clipped. */
+#ifndef LIMIT_SLACK_RAD
+#define LIMIT_SLACK_RAD R_TOL(1e-9)
+#endif
+/* Solutions closer than this (max over joints) are one configuration. */
+#define DUPLICATE_RAD R_TOL(1e-6)
+#define CANDIDATES 8 /* per joint: the robot file's ranges allow at most 4 */
+
+static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES])
+{
+    int k_low = (int)R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    int k_high = (int)R_FLOOR((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    int count = 0;
+    int k;
+    if (k_high > k_low + CANDIDATES - 1)
+        k_high = k_low + CANDIDATES - 1;
+    for (k = k_low; k <= k_high; k++) {
+        real value = q + (real)k * TWO_PI;
+        out[count] = R_FMIN(R_FMAX(value, lower), upper);
+        count++;
+    }
+    return count;
+}
+
+static real nearest_to_range(real q, real lower, real upper)
+{
+    real below = q + R_CEIL((lower - q) / TWO_PI) * TWO_PI; /* first one above lower */
+    real above = below - TWO_PI;                            /* last one below lower */
+    if (below - upper < lower - above)
+        return below;
+    return above;
+}
+
+static int joint_options(const real *theta, const real *ranges, int n, const real *ref_q,
+                         int respect_limits, real per_joint[][CANDIDATES], int *per_count,
+                         int *nearest, int *inside, int *combinations)
+{
+    int j;
+    *inside = 1;
+    *combinations = 1;
+    for (j = 0; j < n; j++) {
+        real lower = ranges[n + j], upper = ranges[2 * n + j];
+        real q = theta[j] - ranges[j];
+        int c = joint_candidates(q, lower, upper, per_joint[j]);
+        nearest[j] = 0;
+        if (c == 0) {
+            *inside = 0;
+            if (respect_limits) {
+                *combinations = 0;
+                return 0;
+            }
+            per_joint[j][0] = nearest_to_range(q, lower, upper);
+            c = 1;
+        } else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
+            int k_low = (int)R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+            /* rint: halves to even, as Python's round */
+            int best = (int)R_RINT((ref_q[j] - q) * TURNS_PER_RAD) - k_low;
+            nearest[j] = best < 0 ? 0 : (best > c - 1 ? c - 1 : best);
+        }
+        per_count[j] = c;
+        *combinations *= c;
+    }
+    return 1;
+}
+
+static int same_turns(const real *a, const real *b, int n)
+{
+    int j;
+    for (j = 0; j < n; j++) {
+        real d = a[j] - b[j];
+        d -= R_RINT(d * TURNS_PER_RAD) * TWO_PI;
+        if (R_FABS(d) >= DUPLICATE_RAD)
+            return 0;
+    }
+    return 1;
+}
+
+/* The rows come in one order, which the cap cuts: first, per distinct solution, its
+ * equivalent nearest ref joint by joint; then the other equivalents, solution by solution. */
+static int expand_pose(const real theta[][MAX_J], const int *labels, int m, int n,
+                       const real *ref, const real *ranges, int respect_limits,
+                       real *q_out, int *label_out, int *within, int capacity,
+                       int left_out[2])
+{
+    real per_joint[MAX_J][CANDIDATES];
+    int per_count[MAX_J], nearest_index[MAX_J], odometer[MAX_J];
+    real ref_q[MAX_J];
+    int kept[MAX_RAW];
+    int count = 0;
+    int s, t, j;
+    left_out[0] = 0;
+    left_out[1] = 0;
+    for (j = 0; j < n; j++)
+        ref_q[j] = ref[j] - ranges[j];
+    /* Pass 1: one row per distinct solution, its nearest equivalent. */
+    for (s = 0; s < m; s++) {
+        int duplicate = 0, inside, combinations;
+        kept[s] = 0;
+        if (labels[s] < 0)
+            continue;
+        for (t = 0; t < s; t++) {
+            if (kept[t] && same_turns(theta[s], theta[t], n)) {
+                duplicate = 1;
+                break;
+            }
+        }
+        if (duplicate)
+            continue;
+        if (!joint_options(theta[s], ranges, n, ref_q, respect_limits, per_joint, per_count,
+                           nearest_index, &inside, &combinations))
+            continue;
+        kept[s] = 1;
+        if (count == capacity) {
+            left_out[inside ? 0 : 1] += 1;
+            continue;
+        }
+        if (q_out) {
+            for (j = 0; j < n; j++)
+                q_out[count * n + j] = per_joint[j][nearest_index[j]];
+        }
+        if (label_out)
+            label_out[count] = labels[s];
+        if (within)
+            within[count] = inside;
+        count++;
+    }
+    /* Pass 2: the other equivalents, an odometer over the joints' candidates. */
+    for (s = 0; s < m; s++) {
+        int inside, combinations, rest, written = 0;
+        if (!kept[s])
+            continue;
+        joint_options(theta[s], ranges, n, ref_q, respect_limits, per_joint, per_count,
+                      nearest_index, &inside, &combinations);
+        rest = combinations - 1;
+        if (rest == 0)
+            continue;
+        if (count == capacity) {
+            left_out[inside ? 0 : 1] += rest;
+            continue;
+        }
+        for (j = 0; j < n; j++)
+            odometer[j] = 0;
+        while (count < capacity) {
+            int same = 1;
+            for (j = 0; j < n; j++) {
+                if (odometer[j] != nearest_index[j]) {
+                    same = 0;
+                    break;
+                }
+            }
+            if (!same) {
+                if (q_out) {
+                    for (j = 0; j < n; j++)
+                        q_out[count * n + j] = per_joint[j][odometer[j]];
+                }
+                if (label_out)
+                    label_out[count] = labels[s];
+                if (within)
+                    within[count] = inside;
+                count++;
+                written++;
+            }
+            j = 0;
+            while (j < n) {
+                odometer[j]++;
+                if (odometer[j] < per_count[j])
+                    break;
+                odometer[j] = 0;
+                j++;
+            }
+            if (j == n)
+                break;
+        }
+        left_out[inside ? 0 : 1] += rest - written;
+    }
+    return count;
+}
