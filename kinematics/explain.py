@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics import analytic, joint_ranges
-from kinematics.analytic.position import _distance_coefficients
+from kinematics import analytic, range_rules
+from kinematics.analytic.position_chain import _distance_coefficients
 from kinematics.ik_method import IKMethod
 from kinematics.ik_result import IKResult, IKStatus, Solution
 
@@ -123,7 +123,7 @@ def _named_flags(model, q) -> np.ndarray:
 
 def blocking_joints(model, q) -> tuple[str, ...]:
     """The joints of q outside their range (beyond the kernels' slack)."""
-    slack = joint_ranges.LIMIT_SLACK_RAD
+    slack = range_rules.LIMIT_SLACK_RAD
     outside = (q < model.limits[:, 0] - slack) | (q > model.limits[:, 1] + slack)
     return tuple(name for name, bad in zip(model.joint_names, outside) if bad)
 

@@ -4,11 +4,14 @@ Whatever the method (:mod:`kinematics.ik_method`), every returned solution
 lies inside the joint ranges (or is flagged outside), counts each
 2*pi-equivalent that fits a range as a solution of its own, and reaches the
 target to ``ACCURACY_M`` / ``ACCURACY_RAD``. A listing holds at most
-:data:`~kinematics.joint_ranges.MAX_LISTED_SOLUTIONS` solutions of a pose, each
+:data:`~kinematics.range_rules.MAX_LISTED_SOLUTIONS` solutions of a pose, each
 configuration's equivalent nearest the reference first, and counts the rest
 (``left_out``); the nearest solution is chosen over every equivalent, listed or not.
 The functions take the model (:class:`kinematics.model.RobotModel`) as their first
 argument; the model's methods of the same names call them.
+
+The compiled kernels (:mod:`kinematics.ik_kernels`, and numba with them) are imported at
+the first call that needs them, not with this module.
 """
 
 from __future__ import annotations
@@ -16,10 +19,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 
-import numba
 import numpy as np
 
-from kinematics import analytic, explain, ik_kernels, joint_ranges, redundant
+from kinematics import analytic, explain, range_rules
 from kinematics.ik_method import ACCURACY_M, ACCURACY_RAD, IKMethod
 from kinematics.ik_result import (
     IKBatchResult,
@@ -46,6 +48,8 @@ def all_solutions(model, target, respect_limits: bool = True) -> np.ndarray:
             and target.flags.c_contiguous):
         call = model._single_call
         if call is not None:
+            from kinematics import ik_kernels
+
             q, status = ik_kernels.solve_packed(call[4], target, respect_limits)
             if status == 0:
                 return q
@@ -66,7 +70,7 @@ def _capacity(model, solutions: int, generic: bool = False) -> int:
     """Rows for every equivalent of ``solutions`` solutions (``generic``: of a solution on
     no limit of a one-turn range), at most the listing's cap."""
     bound = model._generic_equivalents if generic else model._equivalents
-    return min(solutions * bound, joint_ranges.MAX_LISTED_SOLUTIONS)
+    return min(solutions * bound, range_rules.MAX_LISTED_SOLUTIONS)
 
 
 def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
@@ -82,6 +86,8 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
         ref = home if q_ref is None else q_ref + model._chain.offset
         label = -1 if branch is None else int(branch)
         args = (geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits)
+        from kinematics import ik_kernels
+
         q, labels, within, status, left_out = ik_kernels.solve_single(*args, capacity)
         full = _capacity(model, analytic.MAX_ARM_SOLUTIONS)
         if status == 0 and left_out.any() and capacity < full:  # twins on one-turn limits
@@ -93,6 +99,8 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
         label = -1 if branch is None else int(branch)
         return solution_set(_closed_form(model, targets, ref, respect_limits, label,
                                          nearest_only), single)
+    from kinematics import ik_kernels, redundant  # numba: numeric and redundant robots
+
     if model.ik_method is IKMethod.REDUNDANT:
         q, labels = redundant.solve_batch(model._ik_choice.redundant, model._numeric, targets,
                                           ref, respect_limits)
@@ -113,6 +121,8 @@ def path_set(model, targets, q_start) -> IKSolutionSet:
     sample without one. A batch of independent targets would pick each sample's nearest
     point of the self-motion to one reference, and a path needs each sample's nearest to the
     previous one."""
+    from kinematics import redundant
+
     q = redundant.follow_path(model._ik_choice.redundant, model._numeric, targets, q_start)
     present = ~np.isnan(q[:, 0])
     return IKSolutionSet(q[:, None], np.where(present, 0, -1)[:, None], present[:, None],
@@ -135,7 +145,7 @@ def nearest(model, target, q_current=None) -> IKResult:
     if found.count == 0:
         return explain.no_solution(model, model.as_targets(target)[0])
     distances = model.joint_distance(found.q, q_now)
-    slack = joint_ranges.LIMIT_SLACK_RAD
+    slack = range_rules.LIMIT_SLACK_RAD
     outside = (found.q < model.limits[:, 0] - slack) | (found.q > model.limits[:, 1] + slack)
     # Up to MAX_LISTED_SOLUTIONS records: plain Python values, each name computed once.
     names = np.array(model.joint_names, dtype=object)
@@ -204,8 +214,8 @@ def nearest_batch(model, targets, q_current=None) -> IKBatchResult:
     equivalents = _equivalents(model, found.q)
     totals = np.where(kept, equivalents, 0).sum(axis=1)
     in_limits = np.where(kept & found.within, equivalents, 0).sum(axis=1)
-    outside = (found.q < model.limits[:, 0] - joint_ranges.LIMIT_SLACK_RAD) | \
-              (found.q > model.limits[:, 1] + joint_ranges.LIMIT_SLACK_RAD)
+    outside = (found.q < model.limits[:, 0] - range_rules.LIMIT_SLACK_RAD) | \
+              (found.q > model.limits[:, 1] + range_rules.LIMIT_SLACK_RAD)
     statuses, messages, configurations = [], [], []
     for k in range(count):
         configuration = ""
@@ -240,8 +250,8 @@ def _first_of_configuration(q, listed) -> np.ndarray:
     first = listed.copy()
     for i in range(1, q.shape[1]):
         d = q[:, i:i + 1] - q[:, :i]  # (N, i, n)
-        d -= np.round(d * joint_ranges.TURNS_PER_RAD) * joint_ranges.TWO_PI
-        same = (np.max(np.abs(d), axis=2) < joint_ranges.DUPLICATE_RAD) & listed[:, :i]
+        d -= np.round(d * range_rules.TURNS_PER_RAD) * range_rules.TWO_PI
+        same = (np.max(np.abs(d), axis=2) < range_rules.DUPLICATE_RAD) & listed[:, :i]
         first[:, i] &= ~same.any(axis=1)
     return first
 
@@ -250,9 +260,9 @@ def _equivalents(model, q) -> np.ndarray:
     """(N, m): how many 2*pi-equivalents each solution q (N, m, n) has in the ranges, as the
     listing counts them (joint_ranges.expand_pose): per joint those in its range, a joint
     with none (a solution outside the limits) taken once at its nearest."""
-    slack = joint_ranges.LIMIT_SLACK_RAD
-    low = np.ceil((model.limits[:, 0] - slack - q) * joint_ranges.TURNS_PER_RAD)
-    high = np.floor((model.limits[:, 1] + slack - q) * joint_ranges.TURNS_PER_RAD)
+    slack = range_rules.LIMIT_SLACK_RAD
+    low = np.ceil((model.limits[:, 0] - slack - q) * range_rules.TURNS_PER_RAD)
+    high = np.floor((model.limits[:, 1] + slack - q) * range_rules.TURNS_PER_RAD)
     per_joint = np.nan_to_num(high - low + 1, nan=1.0)
     return np.prod(np.maximum(per_joint, 1), axis=2).astype(np.int64)
 
@@ -297,6 +307,10 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
         targets, raw = poses, analytic.MAX_POSITION_SOLUTIONS
     else:
         targets, raw = np.ascontiguousarray(targets), analytic.MAX_ARM_SOLUTIONS
+    import numba
+
+    from kinematics import ik_kernels
+
     chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
     args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
             model._ranges, respect_limits)

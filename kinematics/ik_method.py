@@ -11,11 +11,14 @@ from __future__ import annotations
 import enum
 import logging
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kinematics import analytic, redundant
-from kinematics.redundant import RedundantSolver
+from kinematics import analytic
+
+if TYPE_CHECKING:  # the redundancy sweep imports numba: only a 7-joint arm's choice does
+    from kinematics.redundant import RedundantSolver
 
 log = logging.getLogger(__name__)
 
@@ -91,6 +94,8 @@ def choose(model, solve_closed_form) -> IKChoice:
         return IKChoice(method, f"closed form ({model._closed_form.kind.value}), verified "
                                 "against FK at the first IK call")
     if not model.position_only and model.n == 7:
+        from kinematics import redundant
+
         inner, why = redundant.choose_inner_chain(model._chain, model.limits[:, 0],
                                                   model.limits[:, 1])
         if inner is not None:

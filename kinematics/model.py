@@ -16,7 +16,7 @@ from functools import cached_property
 import numpy as np
 
 from errors import InputError
-from kinematics import analytic, explain, ik, ik_method, joint_ranges, numeric
+from kinematics import analytic, explain, ik, ik_method, numeric, range_rules
 from kinematics.chain import MdhChain
 from kinematics.ik_method import IKChoice, IKMethod
 from kinematics.ik_result import IKBatchResult, IKResult, IKSolutionSet
@@ -44,9 +44,9 @@ class RobotModel:
         # For the kernels, C-ordered (the ahead-of-time ones take no other layout).
         self._ranges = np.ascontiguousarray(np.vstack([self._chain.offset, self.limits.T]))
         lower, upper = self.limits[:, 0], self.limits[:, 1]
-        self._equivalents = joint_ranges.equivalents_bound(lower, upper)
+        self._equivalents = range_rules.equivalents_bound(lower, upper)
         # Room for the generic case first: less to allocate and fill for a large batch.
-        self._generic_equivalents = joint_ranges.equivalents_bound(lower, upper, on_limits=False)
+        self._generic_equivalents = range_rules.equivalents_bound(lower, upper, on_limits=False)
         self._post_inv = np.linalg.inv(self._chain.post)
         c = self._chain
         self._numeric = numeric.NumericSolver(c, lower, upper, self.home, self.position_only)

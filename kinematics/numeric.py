@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics import ik_kernels, numeric_kernel
 from kinematics.chain import MdhChain
 
 RANDOM_SEEDS = 200
@@ -69,6 +68,8 @@ class NumericSolver:
 
     def solve(self, target, q_current) -> NumericOutcome:
         """One solution of a (4, 4) world target (a position: its translation) or none."""
+        from kinematics import ik_kernels, numeric_kernel  # numba: only a search imports it
+
         current = np.clip(np.asarray(q_current, float), self.lower, self.upper)
         seeds = np.vstack([current[None], self._seeds])
         s = self.settings
@@ -81,6 +82,8 @@ class NumericSolver:
 
     def polish(self, q, target) -> np.ndarray | None:
         """q refined by LM (Gauss-Newton near the target) to ``TOLERANCE``, within the ranges."""
+        from kinematics import ik_kernels, numeric_kernel
+
         seed = np.clip(np.asarray(q, float), self.lower, self.upper)[None]
         q, status, _, _, _ = ik_kernels.solve_seeds(
             self.geometry, np.ascontiguousarray(target, dtype=float), seed, self.lower,

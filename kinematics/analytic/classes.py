@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics.analytic import layout
-from kinematics.analytic.position import PositionCase, classify_position_chain
-from kinematics.analytic.roots import GEOMETRY_EPS
+from kinematics.analytic.numbers import GEOMETRY_EPS
+from kinematics.analytic.position_chain import PositionCase, classify_position_chain
 from kinematics.chain import MdhChain, rot_x_transform
 
 # Structural rank of the wrist-coupling matrix of the three-parallel class (relative).

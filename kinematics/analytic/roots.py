@@ -14,15 +14,11 @@ import numba
 import numpy as np
 
 from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
-
-# Structural tolerance on geometry (m or unitless sines).
-GEOMETRY_EPS = 1e-9
-# Relative tolerance for accepting a square root / arccos argument just outside
-# its domain (a target on the workspace boundary, up to rounding).
-DOMAIN_EPS = 1e-10
-# Distance below which an axis is taken to pass through the target (the angle
-# about it is then free and taken from the reference configuration).
-FREE_AXIS_EPS = 1e-10
+from kinematics.analytic.numbers import (  # noqa: F401  (their meaning is written there)
+    DOMAIN_EPS,
+    FREE_AXIS_EPS,
+    GEOMETRY_EPS,
+)
 
 
 @numba.njit(cache=True, error_model="numpy")

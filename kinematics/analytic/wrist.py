@@ -14,12 +14,17 @@ import numba
 
 from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
 from kinematics.analytic import layout as L
-from kinematics.analytic.position import ELBOW_DOWN, SHOULDER_BACK, solve_position  # noqa: F401
-from kinematics.analytic.roots import DOMAIN_EPS, FREE_AXIS_EPS
+from kinematics.analytic.numbers import (  # noqa: F401  (read here by callers, as before)
+    DOMAIN_EPS,
+    ELBOW_DOWN,
+    FREE_AXIS_EPS,
+    MAX_ARM_SOLUTIONS,
+    SHOULDER_BACK,
+    WRIST_FLIP,
+)
+from kinematics.analytic.position import solve_position
 from kinematics.joint_ranges import fits_range
 
-MAX_ARM_SOLUTIONS = 8
-WRIST_FLIP = 4
 # |cos alpha| below this: a right-angle wrist twist (cos(pi / 2) is 6e-17 in floats).
 ORTHOGONAL_EPS = 1e-14
 
