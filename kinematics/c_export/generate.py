@@ -193,7 +193,14 @@ const char *{prefix}_configuration_name(int label);
 
 def _defines(model, prefix: str, kind: int) -> str:
     named = model.ik_method.named_singularities
+    # per joint, the equivalents its range holds at most (one more for a float's rounding)
+    widths = model.limits[:, 1] - model.limits[:, 0] + 2e-9
+    candidates = int(np.max(np.floor(widths / (2 * math.pi)))) + 2
     lines = [f"#define CHAIN_KIND {_KIND_MACRO[kind]}", f"#define DOF {prefix}_DOF",
+             f"#define CANDIDATES {candidates}",
+             # a 3R chain's solver gives at most 4 rows of 3 angles (smaller stack frames)
+             f"#define MAX_J {3 if kind == layout.KIND_POSITION else 6}",
+             f"#define MAX_RAW {4 if kind == layout.KIND_POSITION else 8}",
              f"#define API(x) {prefix}_##x",
              f"#define POSITION_ONLY {int(model.position_only)}",
              f"#define NAMED_SINGULARITIES {int(named)}"]

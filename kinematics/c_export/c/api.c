@@ -29,74 +29,70 @@
 #define SHOULDER_SINGULAR_M RL(0.05)     /* explain.SHOULDER_SINGULAR_M */
 #define SIN_5_DEG RL(0.087155742747658166) /* sin of explain's WRIST_/ELBOW_SINGULAR_RAD */
 
-/* T with no NaN or infinite entry, in the build's type. */
-static int read_target(const real T[16], real target[16])
+/* Whether T has no NaN or infinite entry. A leg's solver reads only its translation, as
+ * model.ik takes a leg's pose (as_targets: the point). */
+static int finite_target(const real T[16])
 {
     int i;
     for (i = 0; i < 16; i++) {
         if (!R_ISFINITE(T[i]))
             return 0;
-        target[i] = T[i];
-    }
-    if (POSITION_ONLY) { /* a leg's target is a point: the kernels see it as a pose */
-        for (i = 0; i < 12; i++) {
-            if (i % 4 != 3)
-                target[i] = i % 5 == 0 ? RL(1.0) : RL(0.0);
-        }
-        target[12] = target[13] = target[14] = RL(0.0);
-        target[15] = RL(1.0);
     }
     return 1;
 }
 
-static void multiply(const real a[16], const real b[16], real out[16])
+/* The TCP in the world and, when axes is not NULL, each joint's axis and origin there
+ * (z then origin of frame i): pre, then per link Rx(alpha) Tx(a) Rz(theta) Tz(d), then post
+ * (kinematics/chain.py). */
+static void chain_frames(const real *q, real axes[][6], real tcp[16])
 {
-    int i, j;
-    for (i = 0; i < 4; i++) {
-        for (j = 0; j < 4; j++) {
-            out[4 * i + j] = a[4 * i] * b[j] + a[4 * i + 1] * b[4 + j] + a[4 * i + 2] * b[8 + j]
-                             + a[4 * i + 3] * b[12 + j];
-        }
-    }
-}
-
-/* World frames of the joints (frames may be NULL) and the TCP: pre, then per link
- * Rx(alpha) Tx(a) Rz(theta) Tz(d), then post (kinematics/chain.py). */
-static void chain_frames(const real *q, real frames[][16], real tcp[16])
-{
-    real current[16], next[16];
+    /* the current frame by columns x, y, z, origin (rows of cols); each link's
+     * Rx(alpha) Tx(a) Rz(theta) Tz(d) combines them in place, as chain.py's batch FK */
+    real cols[4][3];
     int i, k;
-    for (k = 0; k < 16; k++)
-        current[k] = PRE[k];
+    for (k = 0; k < 3; k++) {
+        cols[0][k] = PRE[4 * k];
+        cols[1][k] = PRE[4 * k + 1];
+        cols[2][k] = PRE[4 * k + 2];
+        cols[3][k] = PRE[4 * k + 3];
+    }
     for (i = 0; i < DOF; i++) {
         real theta = q[i] + RANGES[i];
         real c = R_COS(theta), s = R_SIN(theta);
         real ca = MDH_CA[i], sa = MDH_SA[i];
-        real link[16];
-        link[0] = c;        link[1] = -s;       link[2] = RL(0.0); link[3] = MDH_A[i];
-        link[4] = ca * s;   link[5] = ca * c;   link[6] = -sa;     link[7] = -sa * MDH_D[i];
-        link[8] = sa * s;   link[9] = sa * c;   link[10] = ca;     link[11] = ca * MDH_D[i];
-        link[12] = RL(0.0); link[13] = RL(0.0); link[14] = RL(0.0); link[15] = RL(1.0);
-        multiply(current, link, next);
-        for (k = 0; k < 16; k++)
-            current[k] = next[k];
-        if (frames) {
-            for (k = 0; k < 16; k++)
-                frames[i][k] = current[k];
+        for (k = 0; k < 3; k++) {
+            real x = cols[0][k];
+            real y = ca * cols[1][k] + sa * cols[2][k];
+            real z = ca * cols[2][k] - sa * cols[1][k];
+            real origin = MDH_A[i] * x + cols[3][k];
+            cols[0][k] = c * x + s * y;
+            cols[1][k] = c * y - s * x;
+            cols[2][k] = z;
+            cols[3][k] = MDH_D[i] * z + origin;
+        }
+        if (axes) {
+            for (k = 0; k < 3; k++) {
+                axes[i][k] = cols[2][k];
+                axes[i][3 + k] = cols[3][k];
+            }
         }
     }
-    multiply(current, POST, tcp);
+    for (k = 0; k < 3; k++) {
+        int j;
+        for (j = 0; j < 4; j++) {
+            tcp[4 * k + j] = cols[0][k] * POST[j] + cols[1][k] * POST[4 + j]
+                             + cols[2][k] * POST[8 + j] + cols[3][k] * POST[12 + j];
+        }
+    }
+    tcp[12] = RL(0.0);
+    tcp[13] = RL(0.0);
+    tcp[14] = RL(0.0);
+    tcp[15] = RL(1.0);
 }
 
 void API(fk)(const real q[DOF], real T[16])
 {
-    real theta[DOF], tcp[16];
-    int i;
-    for (i = 0; i < DOF; i++)
-        theta[i] = q[i];
-    chain_frames(theta, 0, tcp);
-    for (i = 0; i < 16; i++)
-        T[i] = tcp[i];
+    chain_frames(q, 0, T);
 }
 
 static int capped(int max_solutions)
@@ -110,17 +106,17 @@ int API(ik_detailed)(const real T[16], const real q_ref[DOF], int respect_limits
                      real q_out[][DOF], int labels[], int within[], int max_solutions,
                      int left_out[2])
 {
-    real target[16], ref[DOF];
+    real ref[DOF];
     int cut[2];
     int j, count;
-    if (!read_target(T, target))
+    if (!finite_target(T))
         return -1;
     for (j = 0; j < DOF; j++) {
         if (q_ref && !R_ISFINITE(q_ref[j]))
             return -1;
         ref[j] = (q_ref ? q_ref[j] : HOME[j]) + RANGES[j];
     }
-    count = solve_pose(G, target, ref, -1, RANGES, respect_limits != 0,
+    count = solve_pose(G, T, ref, -1, RANGES, respect_limits != 0,
                        q_out ? &q_out[0][0] : 0, labels, within, capped(max_solutions), cut);
     if (left_out) {
         left_out[0] = cut[0];
@@ -185,15 +181,15 @@ static void symmetric_eigenvalues(real a[][DOF], int n)
 
 /* sigma_max / sigma_min of the task Jacobian (the world frame's geometric Jacobian; its
  * translation rows for a leg), from the eigenvalues of J^T J; infinite when singular. */
-static real condition_of(const real *q, const real frames[][16], const real tcp[16])
+static real condition_of(const real axes[][6], const real tcp[16])
 {
     real jac[6][DOF], jtj[DOF][DOF];
     real largest, smallest;
     int rows = POSITION_ONLY ? 3 : 6;
     int i, k, l;
     for (i = 0; i < DOF; i++) {
-        real zx = frames[i][2], zy = frames[i][6], zz = frames[i][10];
-        real lx = tcp[3] - frames[i][3], ly = tcp[7] - frames[i][7], lz = tcp[11] - frames[i][11];
+        real zx = axes[i][0], zy = axes[i][1], zz = axes[i][2];
+        real lx = tcp[3] - axes[i][3], ly = tcp[7] - axes[i][4], lz = tcp[11] - axes[i][5];
         jac[0][i] = zy * lz - zz * ly;
         jac[1][i] = zz * lx - zx * lz;
         jac[2][i] = zx * ly - zy * lx;
@@ -201,7 +197,6 @@ static real condition_of(const real *q, const real frames[][16], const real tcp[
         jac[4][i] = zy;
         jac[5][i] = zz;
     }
-    (void)q;
     for (k = 0; k < DOF; k++) {
         for (l = 0; l < DOF; l++) {
             real sum = RL(0.0);
@@ -223,12 +218,9 @@ static real condition_of(const real *q, const real frames[][16], const real tcp[
 
 real API(condition_number)(const real q[DOF])
 {
-    real theta[DOF], frames[DOF][16], tcp[16];
-    int i;
-    for (i = 0; i < DOF; i++)
-        theta[i] = q[i];
-    chain_frames(theta, frames, tcp);
-    return condition_of(theta, (const real (*)[16])frames, tcp);
+    real axes[DOF][6], tcp[16];
+    chain_frames(q, axes, tcp);
+    return condition_of((const real (*)[6])axes, tcp);
 }
 
 /* explain.near_singularity: a named singularity of the wrist-centre classes is close (elbow
@@ -244,11 +236,14 @@ static int near_singular(const real *q, const real tcp[16], real condition)
     for (i = 0; i < 3; i++)
         placed[i] = tcp[4 * i + 3];
 #else
-    { /* the wrist centre: d6 back along the flange's z axis */
-        real flange_pose[16];
-        multiply(tcp, POST_INV, flange_pose);
-        for (i = 0; i < 3; i++)
-            placed[i] = flange_pose[4 * i + 3] - WRIST_D * flange_pose[4 * i + 2];
+    for (i = 0; i < 3; i++) { /* the wrist centre: d6 back along the flange's z axis */
+        real z = RL(0.0), origin = RL(0.0);
+        int k;
+        for (k = 0; k < 4; k++) { /* (tcp @ POST_INV)[i, 2] and [i, 3] */
+            z += tcp[4 * i + k] * POST_INV[4 * k + 2];
+            origin += tcp[4 * i + k] * POST_INV[4 * k + 3];
+        }
+        placed[i] = origin - WRIST_D * z;
     }
 #endif
     for (i = 0; i < 3; i++)
@@ -267,57 +262,75 @@ static int near_singular(const real *q, const real tcp[16], real condition)
     return condition > NEAR_SINGULAR_CONDITION;
 }
 
+/* The status of the chosen q, and its condition number. */
+static int chosen_status(const real q[DOF], real *condition)
+{
+    real axes[DOF][6], tcp[16];
+    chain_frames(q, axes, tcp);
+    *condition = condition_of((const real (*)[6])axes, tcp);
+    return near_singular(q, tcp, *condition) ? API(NEAR_SINGULAR) : API(OK);
+}
+
 int API(ik_nearest_detailed)(const real T[16], const real q_current[DOF],
                              real q_out[DOF], int *label, real *condition)
 {
-    /* One row per distinct configuration comes first in the listing: its equivalent nearest
-     * q_current joint by joint, which the weighted distance (a sum over joints) also ranks
-     * first; so the nearest over every equivalent is among MAX_RAW rows. */
-    real q[MAX_RAW][DOF];
-    int labels[MAX_RAW], within[MAX_RAW];
-    int count, best = -1, i, j;
-    real best_distance = RL(0.0);
+    int j, status;
+    real cond;
     if (label)
         *label = -1;
     if (condition)
         *condition = R_NAN;
     for (j = 0; j < DOF; j++)
         q_out[j] = R_NAN;
-    count = API(ik_detailed)(T, q_current, 0, q, labels, within, MAX_RAW, 0);
-    if (count < 0)
-        return API(INVALID);
-    if (count == 0)
-        return API(UNREACHABLE);
-    for (i = 0; i < count; i++) {
-        real sum = RL(0.0), distance;
-        if (!within[i])
-            continue;
-        for (j = 0; j < DOF; j++) { /* RobotModel.joint_distance, in seconds */
-            real delta = (q[i][j] - q_current[j]) / MAX_SPEED[j];
-            sum += delta * delta;
-        }
-        distance = R_SQRT(sum);
-        if (best < 0 || distance < best_distance) {
-            best = i;
-            best_distance = distance;
-        }
-    }
-    if (best < 0)
-        return API(JOINT_LIMITS);
-    {
-        real theta[DOF], frames[DOF][16], tcp[16], cond;
+    {   /* the solve's buffers end with this block: the status below reuses their stack */
+        /* The listing's first pass, one row per distinct configuration: its equivalent
+         * nearest q_current joint by joint, which the weighted distance (a sum over joints)
+         * also ranks first of the configuration's; so model.ik's choice over every
+         * equivalent is among these rows, in the listing's order. */
+        real ref[DOF], ref_q[DOF], theta[MAX_RAW][MAX_J], row[MAX_J];
+        int raw_labels[MAX_RAW], kept[MAX_RAW];
+        int m, s, found = 0, best = -1, inside;
+        real best_distance = RL(0.0);
+        if (!finite_target(T))
+            return API(INVALID);
         for (j = 0; j < DOF; j++) {
-            q_out[j] = q[best][j];
-            theta[j] = q[best][j];
+            if (!R_ISFINITE(q_current[j]))
+                return API(INVALID);
+            ref[j] = q_current[j] + RANGES[j];
+            ref_q[j] = ref[j] - RANGES[j]; /* as expand_pose takes it */
         }
-        chain_frames(theta, frames, tcp);
-        cond = condition_of(theta, (const real (*)[16])frames, tcp);
+        m = solve_checked(G, T, ref, -1, RANGES, 0, theta, raw_labels);
+        for (s = 0; s < m; s++) {
+            real sum = RL(0.0), distance;
+            if (!nearest_row((const real (*)[MAX_J])theta, raw_labels, s, kept, DOF, RANGES, 0,
+                             ref_q, row, &inside))
+                continue;
+            found++;
+            if (!inside)
+                continue;
+            for (j = 0; j < DOF; j++) { /* RobotModel.joint_distance, in seconds */
+                real delta = (row[j] - q_current[j]) / MAX_SPEED[j];
+                sum += delta * delta;
+            }
+            distance = R_SQRT(sum);
+            if (best < 0 || distance < best_distance) {
+                best = s;
+                best_distance = distance;
+                for (j = 0; j < DOF; j++)
+                    q_out[j] = row[j];
+            }
+        }
+        if (found == 0)
+            return API(UNREACHABLE);
+        if (best < 0)
+            return API(JOINT_LIMITS);
         if (label)
-            *label = labels[best];
-        if (condition)
-            *condition = cond;
-        return near_singular(theta, tcp, cond) ? API(NEAR_SINGULAR) : API(OK);
+            *label = raw_labels[best];
     }
+    status = chosen_status(q_out, &cond);
+    if (condition)
+        *condition = cond;
+    return status;
 }
 
 int API(ik_nearest)(const real T[16], const real q_current[DOF], real q_out[DOF])

@@ -1,13 +1,16 @@
 /* batch.c: port of kinematics/analytic/batch.py (one pose: the kind's solver, the FK check,
  * the expansion into the joint ranges). CHAIN_KIND selects the one solver the chain needs.
  *
- *   static void rigid_inverse(const real t[16], real out[16]);            _rigid_inverse
+ *   #if CHAIN_KIND != KIND_POSITION
+static void rigid_inverse(const real t[16], real out[16]);            _rigid_inverse
  *   static void flange(const real *g, const real goal[16], real out[16]);  _flange
  *   static int  solve_chain(const real *g, const real target[16], const real *ref, int branch,
  *                           const real *ranges, int within_only, real theta[][MAX_J],
  *                           int labels[MAX_RAW]);                            solve_chain
  *   static int  fk_misses(const real *g, const real *theta, const real target[16]);
  *                                                                            fk_misses
+ *   static int  solve_checked(same arguments as solve_chain);
+ *       solve_chain, then solve_pose's FK check (a solution that misses: label -1)
  *   static int  solve_pose(const real *g, const real target[16], const real *ref, int branch,
  *                          const real *ranges, int respect_limits, real *q, int *labels,
  *                          int *within, int capacity, int left_out[2]);      solve_pose
@@ -21,6 +24,7 @@
 #define CHECK_M R_TOL(1e-9)
 #define CHECK_RAD R_TOL(1e-9)
 
+#if CHAIN_KIND != KIND_POSITION
 static void rigid_inverse(const real t[16], real out[16])
 {
     int i, j;
@@ -32,6 +36,7 @@ static void rigid_inverse(const real t[16], real out[16])
     }
     out[15] = RL(1.0);
 }
+#endif
 
 #if CHAIN_KIND == KIND_SPHERICAL
 /* flange = PRE_INV @ goal @ POST_INV (rigid transforms; the last rows are 0 0 0 1). */
@@ -72,15 +77,22 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
     int direct = g[G_DIRECT] > RL(0.5);
     int own_branch = branch >= 0 && !reverse && CHAIN_KIND != KIND_PARALLEL;
     const real *goal = target;
+#if CHAIN_KIND != KIND_POSITION
     real inverted[16];
+#endif
     real solver_ref[MAX_J];
-    real raw_rows[MAX_RAW][MAX_J];
-    real (*raw)[MAX_J] = direct ? theta : raw_rows;
+    /* the solver's own angles go into theta too, each row reordered in place below (the
+     * numba kernel's separate array would double the largest frame of an MCU's stack) */
+    real (*raw)[MAX_J] = theta;
     int m, i, k;
+#if CHAIN_KIND != KIND_POSITION /* a 3R chain is never solved reversed */
     if (reverse) {
         rigid_inverse(target, inverted);
         goal = inverted;
     }
+#else
+    (void)reverse;
+#endif
     for (k = 0; k < n; k++)
         solver_ref[k] = ref[(int)g[G_PERM + k]] - g[G_SHIFT + k];
 #if CHAIN_KIND == KIND_POSITION
@@ -122,8 +134,11 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
         if (branch >= 0 && !own_branch && labels[i] != branch)
             labels[i] = -1;
         if (!direct) {
+            real row[MAX_J];
             for (k = 0; k < n; k++)
-                theta[i][(int)g[G_PERM + k]] = raw[i][k] + g[G_SHIFT + k];
+                row[k] = raw[i][k];
+            for (k = 0; k < n; k++)
+                theta[i][(int)g[G_PERM + k]] = row[k] + g[G_SHIFT + k];
         }
     }
     return m;
@@ -183,6 +198,23 @@ static int fk_misses(const real *g, const real *theta, const real target[16])
     return err > RL(2.0) * CHECK_RAD * CHECK_RAD;
 }
 
+/* solve_chain, then each solution's FK checked where the kind's solver takes polynomial
+ * roots (G_VERIFY): one that misses gets label -1. Returns the count. */
+static int solve_checked(const real *g, const real target[16], const real *ref, int branch,
+                         const real *ranges, int within_only, real theta[][MAX_J],
+                         int labels[MAX_RAW])
+{
+    int m = solve_chain(g, target, ref, branch, ranges, within_only, theta, labels);
+    int i;
+    if (g[G_VERIFY] > RL(0.5)) {
+        for (i = 0; i < m; i++) {
+            if (labels[i] >= 0 && fk_misses(g, theta[i], target))
+                labels[i] = -1;
+        }
+    }
+    return m;
+}
+
 /* One target's distinct in-range solutions into q, labels, within (at most capacity rows);
  * returns their count and leaves in left_out how many did not fit ([within the limits,
  * outside]: expand_pose, nearest ref first). */
@@ -192,15 +224,7 @@ static int solve_pose(const real *g, const real target[16], const real *ref, int
 {
     real theta[MAX_RAW][MAX_J];
     int raw_labels[MAX_RAW];
-    int n = (int)g[G_NJ];
-    int m = solve_chain(g, target, ref, branch, ranges, respect_limits, theta, raw_labels);
-    int i;
-    if (g[G_VERIFY] > RL(0.5)) {
-        for (i = 0; i < m; i++) {
-            if (raw_labels[i] >= 0 && fk_misses(g, theta[i], target))
-                raw_labels[i] = -1;
-        }
-    }
-    return expand_pose((const real (*)[MAX_J])theta, raw_labels, m, n, ref, ranges,
+    int m = solve_checked(g, target, ref, branch, ranges, respect_limits, theta, raw_labels);
+    return expand_pose((const real (*)[MAX_J])theta, raw_labels, m, (int)g[G_NJ], ref, ranges,
                        respect_limits, q, labels, within, capacity, left_out);
 }

@@ -9,6 +9,10 @@
  *                             int *nearest, int *inside, int *combinations);
  *       _joint_options: returns usable; inside and combinations through pointers
  *   static int  same_turns(const real *a, const real *b, int n);      _same_turns
+ *   static int  nearest_row(const real theta[][MAX_J], const int *labels, int s, int *kept,
+ *                           int n, const real *ranges, int respect_limits,
+ *                           const real *ref_q, real *row, int *inside);
+ *       expand_pose's first pass for one solution (NAME_ik_nearest runs it alone)
  *   static int  expand_pose(const real theta[][MAX_J], const int *labels, int m, int n,
  *                           const real *ref, const real *ranges, int respect_limits,
  *                           real *q_out, int *label_out, int *within, int capacity,
@@ -34,7 +38,21 @@
 #endif
 /* Solutions closer than this (max over joints) are one configuration. */
 #define DUPLICATE_RAD R_TOL(1e-6)
-#define CANDIDATES 8 /* per joint: the robot file's ranges allow at most 4 */
+/* A function the stack's depth needs apart: its frame then starts only after the solver's
+ * has ended (an MCU's stack budget is the deepest path's sum of frames). */
+#ifndef NOINLINE
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
+#endif
+
+/* Equivalents of one joint angle in its range at most: the generator sets the robot's
+ * (fewer bytes of stack); 8 bounds every robot file (its ranges allow at most 4). */
+#ifndef CANDIDATES
+#define CANDIDATES 8
+#endif
 
 static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES])
 {
@@ -105,48 +123,62 @@ static int same_turns(const real *a, const real *b, int n)
     return 1;
 }
 
+/* Pass 1 of expand_pose for solution s: whether it is kept (not excluded, not a twin of a
+ * kept one modulo whole turns, usable under respect_limits), its equivalent nearest ref_q
+ * joint by joint into row, and whether that lies within the limits. */
+static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int *kept, int n,
+                       const real *ranges, int respect_limits, const real *ref_q, real *row,
+                       int *inside)
+{
+    real per_joint[MAX_J][CANDIDATES];
+    int per_count[MAX_J], nearest_index[MAX_J];
+    int t, j, combinations;
+    kept[s] = 0;
+    if (labels[s] < 0)
+        return 0;
+    for (t = 0; t < s; t++) {
+        if (kept[t] && same_turns(theta[s], theta[t], n))
+            return 0;
+    }
+    if (!joint_options(theta[s], ranges, n, ref_q, respect_limits, per_joint, per_count,
+                       nearest_index, inside, &combinations))
+        return 0;
+    kept[s] = 1;
+    for (j = 0; j < n; j++)
+        row[j] = per_joint[j][nearest_index[j]];
+    return 1;
+}
+
 /* The rows come in one order, which the cap cuts: first, per distinct solution, its
  * equivalent nearest ref joint by joint; then the other equivalents, solution by solution. */
-static int expand_pose(const real theta[][MAX_J], const int *labels, int m, int n,
-                       const real *ref, const real *ranges, int respect_limits,
-                       real *q_out, int *label_out, int *within, int capacity,
-                       int left_out[2])
+NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, int m, int n,
+                                const real *ref, const real *ranges, int respect_limits,
+                                real *q_out, int *label_out, int *within, int capacity,
+                                int left_out[2])
 {
     real per_joint[MAX_J][CANDIDATES];
     int per_count[MAX_J], nearest_index[MAX_J], odometer[MAX_J];
-    real ref_q[MAX_J];
+    real ref_q[MAX_J], row[MAX_J];
     int kept[MAX_RAW];
     int count = 0;
-    int s, t, j;
+    int s, j;
     left_out[0] = 0;
     left_out[1] = 0;
     for (j = 0; j < n; j++)
         ref_q[j] = ref[j] - ranges[j];
     /* Pass 1: one row per distinct solution, its nearest equivalent. */
     for (s = 0; s < m; s++) {
-        int duplicate = 0, inside, combinations;
-        kept[s] = 0;
-        if (labels[s] < 0)
+        int inside;
+        if (!nearest_row(theta, labels, s, kept, n, ranges, respect_limits, ref_q, row,
+                         &inside))
             continue;
-        for (t = 0; t < s; t++) {
-            if (kept[t] && same_turns(theta[s], theta[t], n)) {
-                duplicate = 1;
-                break;
-            }
-        }
-        if (duplicate)
-            continue;
-        if (!joint_options(theta[s], ranges, n, ref_q, respect_limits, per_joint, per_count,
-                           nearest_index, &inside, &combinations))
-            continue;
-        kept[s] = 1;
         if (count == capacity) {
             left_out[inside ? 0 : 1] += 1;
             continue;
         }
         if (q_out) {
             for (j = 0; j < n; j++)
-                q_out[count * n + j] = per_joint[j][nearest_index[j]];
+                q_out[count * n + j] = row[j];
         }
         if (label_out)
             label_out[count] = labels[s];
