@@ -202,16 +202,12 @@ static void pose_error(const real *g, const real *theta, const real *target, rea
             p[k] += w[k];
         }
     }
-    for (i = 0; i < 6; i++) {
-        real arm[3], axis[3];
-        for (k = 0; k < 3; k++) {
-            arm[k] = p[k] - jac[6 * k + i];
-            axis[k] = jac[6 * (3 + k) + i];
-        }
-        cross(axis, arm, w);
-        for (k = 0; k < 3; k++) {
-            jac[6 * k + i] = w[k];
-        }
+    for (i = 0; i < 6; i++) { /* v = cross(w, arm), w the axis, arm = p - origin */
+        real a0 = p[0] - jac[i], a1 = p[1] - jac[6 + i], a2 = p[2] - jac[12 + i];
+        real w0 = jac[18 + i], w1 = jac[24 + i], w2 = jac[30 + i];
+        jac[i] = w1 * a2 - w2 * a1;
+        jac[6 + i] = w2 * a0 - w0 * a2;
+        jac[12 + i] = w0 * a1 - w1 * a0;
     }
     for (k = 0; k < 3; k++) {
         err[k] = target[4 * k + 3] - p[k];
@@ -314,7 +310,7 @@ static void svd_solve(const real *a, const real *wb, real rcond, real *x)
 static void polish(const real *g, real *theta, const real *target, const real *ref,
                    real *ep, real *er)
 {
-    real jac[36], err[6], toward[6], moved[6], step[6];
+    real jac[36], err[6], toward[6], moved[6], step[6]; /* step: lstsq's result */
     int k, i, j;
     for (k = 0; k < POLISH_STEPS; k++) {
         real gap = RL(0.0);
@@ -351,6 +347,15 @@ static void polish(const real *g, real *theta, const real *target, const real *r
     pose_error(g, theta, target, jac, err, ep, er);
 }
 
+/* a3 = p23 - (p23 . h) h and b3 = p34 - (p34 . h) h, the links of the elbow across the
+ * parallel axes: recomputed where used (the same rounding) rather than held on the stack. */
+static void elbow_links(const real *g, real *a3, real *b3)
+{
+    const real *h = vec(g, G_SH, 1), *p23 = vec(g, G_SP, 2), *p34 = vec(g, G_SP, 3);
+    add(p23, h, -dot(p23, h), a3);
+    add(p34, h, -dot(p34, h), b3);
+}
+
 /* All theta (up to 8 x 6, POE joint angles of the solver chain) reaching target (4, 4);
  * ref (6,) fills free angles. Returns the count. */
 static int solve_three_parallel(const real *g, const real *target, const real *ref,
@@ -364,9 +369,9 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
     unsigned pair_near = 0u;   /* bit i: pair i comes from a double root (polish its solutions) */
     const real *h1 = vec(g, G_SH, 0), *h = vec(g, G_SH, 1), *h5 = vec(g, G_SH, 4);
     const real *h6 = vec(g, G_SH, 5), *p01 = vec(g, G_SP, 0), *p12 = vec(g, G_SP, 1);
-    const real *p23 = vec(g, G_SP, 2), *p34 = vec(g, G_SP, 3), *p45 = vec(g, G_SP, 4);
+    const real *p45 = vec(g, G_SP, 4);
     const real *p56 = vec(g, G_SP, 5), *e = vec(g, G_E, 0);
-    real p16[3], v[3], u1[3], u2[3], u3[3], a3[3], b3[3];
+    real p16[3], u1[3], u2[3], u3[3];
     real t[3]; /* the nested calls' intermediate vector */
     real f;
     real pa0, pa1, ra, pb0, pb1, rb, q00, q01, q10, q11, scale, s3, s4;
@@ -383,20 +388,20 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
     for (i = 0; i < 3; i++) {
         p16[i] = target[4 * i + 3] - p01[i] - t[i];
     }
-    mat_vec(r06, h6, v);
     f = dot(h1, h);
     for (i = 0; i < 3; i++) {
         u1[i] = RL(0.0) + f * h1[i]; /* _add((0, 0, 0), h1, h1 . h) */
     }
     add(h, u1, RL(-1.0), u2);
     cross(h1, h, u3);
+    mat_vec(r06, h6, t); /* v */
     /* P x + r = Q y */
     pa0 = dot(p16, u2);
     pa1 = dot(p16, u3);
     ra = dot(p16, u1) - g[G_CONST_A];
-    pb0 = dot(v, u2);
-    pb1 = dot(v, u3);
-    rb = dot(v, u1) - g[G_CONST_B];
+    pb0 = dot(t, u2);
+    pb1 = dot(t, u3);
+    rb = dot(t, u1) - g[G_CONST_B];
     q00 = g[G_Q];
     q01 = g[G_Q + 1];
     q10 = g[G_Q + 2];
@@ -487,12 +492,14 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
         }
     }
 
-    add(p23, h, -dot(p23, h), a3);
-    add(p34, h, -dot(p34, h), b3);
-    cross(h, b3, t); /* hb */
-    cos_coeff = RL(2.0) * dot(a3, b3);
-    sin_coeff = RL(2.0) * s3 * dot(a3, t);
-    base3 = dot(a3, a3) + dot(b3, b3);
+    {
+        real a3[3], b3[3];
+        elbow_links(g, a3, b3);
+        cross(h, b3, t); /* hb */
+        cos_coeff = RL(2.0) * dot(a3, b3);
+        sin_coeff = RL(2.0) * s3 * dot(a3, t);
+        base3 = dot(a3, a3) + dot(b3, b3);
+    }
     for (i = 0; i < n_pairs; i++) {
         real t1 = pairs[i], t5 = pairs[4 + i];
         real c1 = R_COS(t1), s1 = R_SIN(t1), c5 = R_COS(t5), s5 = R_SIN(t5);
@@ -566,10 +573,11 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
                 real t2;
                 real *row = out[count];
                 int lab = label;
-                real v2[3];
+                real v2[3], a3[3], b3[3];
                 if (-cos_coeff * s3v + sin_coeff * c3 < RL(0.0)) {
                     lab |= ELBOW_BIT;
                 }
+                elbow_links(g, a3, b3);
                 rot(h, c3, s3 * s3v, b3, v2);
                 add(a3, v2, RL(1.0), v2);
                 if (dot(v2, v2) < FREE_AXIS_EPS * FREE_AXIS_EPS) {
