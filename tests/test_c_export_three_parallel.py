@@ -54,7 +54,7 @@ TWIN_RAD = 0.02
 WRIST_SIN = 0.02
 FLOAT_RAD = TWIN_RAD / 2
 # The share of targets on or next to a singularity that float may leave without a solution
-# (measured: 7 of 3000 on the random reversed arm, none on the UR5).
+# (measured: 6 of 3000 on the random reversed arm, 3 on the random arm, none on the UR5).
 SINGULAR_MISSES = 0.02
 TARGETS = 250
 
