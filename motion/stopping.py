@@ -31,6 +31,7 @@ computes the same stop.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -85,6 +86,7 @@ class StopSample:
     path_time_s: float  # where on the plan's time axis it lies [s]
     q: np.ndarray  # (n,) [rad]
     qd: np.ndarray  # (n,) [rad/s]
+    dt_s: float | None = None  # after the sample before it [s]; None: one period
 
 
 @dataclass(frozen=True)
@@ -92,7 +94,8 @@ class StoppingSegment:
     """A whole stopping segment: the samples after the one the robot is at, one period apart,
     the last at rest."""
 
-    times: np.ndarray  # (M,) [s] after the sample the stop starts from (h, 2h, ...)
+    times: np.ndarray  # (M,) [s] after the sample the stop starts from (h, 2h, ...; splined:
+    # the last one at its exact rest)
     q: np.ndarray  # (M, n) [rad]
     qd: np.ndarray  # (M, n) [rad/s]
     path_times: np.ndarray  # (M,) [s] the plan's time of each sample
@@ -106,17 +109,23 @@ class StoppingSegment:
 
 def stopping_samples(trajectory, index: int, decel,
                      after: tuple[float, float] | None = None,
-                     starts_at_last: bool = False) -> Iterator[StopSample]:
+                     splined: bool = False) -> Iterator[StopSample]:
     """The samples that follow sample ``index`` of ``trajectory`` (the last one delivered) to
     bring the robot to rest along its path, each joint within ``decel`` [rad/s^2, (n,)].
 
     ``after``: the path times of the last two samples delivered, when they were stopping
     samples themselves (a stop that follows a pause's deceleration); default those of
-    samples ``index - 1`` and ``index``. ``starts_at_last``: the receiver passes the last
-    sample with the path's own velocity v (a controller's spline through positions and
-    velocities), so the deceleration starts there, not between the last two samples: the
-    first step keeps |q1 - q - v h| <= decel h^2 / 2 (a constant deceleration from that
-    instant), and the spline through the last sample and these starts within the limit.
+    samples ``index - 1`` and ``index``.
+
+    ``splined``: the receiver splines through positions and velocities (a ros2_control
+    controller) rather than holding each sample. It passes the last sample with the path's
+    own velocity v, so the deceleration starts there, not between the last two samples: the
+    first step keeps |q1 - q - v h| <= decel h^2 / 2. And the sample at rest is not one
+    period after the one before it: a spline from that one's velocity to rest within a
+    period would brake up to 3x harder than the limit (the greedy's last step can be tiny).
+    It lies where and when a constant deceleration within every joint's limit from there
+    comes to rest (``StopSample.dt_s``), a little further along the path.
+
     Yields nothing when the robot is already at rest there (or at the plan's end). Lazy: an
     output computes each sample just before it is due.
     """
@@ -127,25 +136,59 @@ def stopping_samples(trajectory, index: int, decel,
     period = float(times[1] - times[0])
     bound = np.asarray(decel, dtype=float) * _LIMIT_SHARE * period ** 2
     after = (float(times[index - 1]), float(times[index])) if after is None else after
-    steps = _path_steps(path, after, bound, starts_at_last)
+    steps = _path_steps(path, after, bound, splined)
     current = next(steps, None)
     if current is None:
         return
     before = path.at(np.array([after[1]]))[0]
+    # the last sample before ``current``: its path time, joints, velocity and path speed
+    pace = (after[1] - after[0]) / period
+    last = (after[1], before, path.velocity(np.array([after[1]]))[0] * pace, pace)
     for following in steps:  # each sample's velocity by central differences
-        yield StopSample(current[0], current[1], (following[1] - before) / (2 * period))
+        qd = (following[1] - before) / (2 * period)
+        yield StopSample(current[0], current[1], qd)
+        last = (current[0], current[1], qd, (following[0] - last[0]) / (2 * period))
         before, current = current[1], following
-    yield StopSample(current[0], current[1], np.zeros_like(current[1]))
+    if not splined:
+        yield StopSample(current[0], current[1], np.zeros_like(current[1]))
+        return
+    yield _rest_for_a_spline(path, last[0], last[1], last[2], current[0],
+                             np.asarray(decel, dtype=float) * _LIMIT_SHARE, period)
+
+
+def _rest_for_a_spline(path: JointPath, s: float, q, qd, s_greedy: float, decel,
+                       period: float) -> StopSample:
+    """The sample at rest after the one at path time ``s`` (joints ``q``, velocity ``qd``):
+    a constant deceleration, the joint nearest its limit setting its time tau, rests tau
+    later, half of tau's travel at that velocity on; found along the path (beyond
+    ``s_greedy``, the greedy's own rest, or before it) by bisection on that joint."""
+    share = np.abs(qd) / decel
+    j = int(np.argmax(share))
+    tau = float(share[j])
+    if tau <= 0.0:  # (at rest already: one period on, where it is)
+        return StopSample(s, np.array(q, dtype=float), np.zeros_like(qd), period)
+    travel = abs(float(qd[j])) * tau / 2
+    direction = math.copysign(1.0, float(qd[j]))
+    low, high = s, min(path.end, s + 4 * max(s_greedy - s, period))
+    if direction * (path.at(np.array([high]))[0][j] - q[j]) >= travel:
+        for _ in range(40):  # to far below a nanometre of the joint's travel
+            middle = (low + high) / 2
+            if direction * (path.at(np.array([middle]))[0][j] - q[j]) < travel:
+                low = middle
+            else:
+                high = middle
+    rest = high  # (the plan's end first: rest there)
+    return StopSample(rest, path.at(np.array([rest]))[0], np.zeros_like(qd), tau)
 
 
 def _path_steps(path: JointPath, after: tuple[float, float], bound,
-                starts_at_last: bool) -> Iterator[tuple[float, np.ndarray]]:
+                splined: bool) -> Iterator[tuple[float, np.ndarray]]:
     """(path time, joints) of each sample after the two at path times ``after`` until
     holding is within the bound."""
     s_prev, s_cur = after
     p_prev, p_cur = path.at(np.array([s_prev, s_cur]))
     step_bound = bound
-    if starts_at_last:  # the first step measured from the velocity at the last sample:
+    if splined:  # the first step measured from the velocity at the last sample:
         # a point one period back along it, and half the bound (see stopping_samples)
         p_prev = p_cur - path.velocity(np.array([s_cur]))[0] * (s_cur - s_prev)
         step_bound = bound / 2
@@ -181,11 +224,10 @@ def _next_step(path: JointPath, s_prev, s_cur, p_prev, p_cur, bound):
     return best
 
 
-def stopping_segment(trajectory, index: int, decel,
-                     starts_at_last: bool = False) -> StoppingSegment:
+def stopping_segment(trajectory, index: int, decel, splined: bool = False) -> StoppingSegment:
     """The whole stopping segment after sample ``index`` (see :func:`stopping_samples`):
     for an output that hands it to a controller in one piece, and for tests."""
-    samples = list(stopping_samples(trajectory, index, decel, starts_at_last=starts_at_last))
+    samples = list(stopping_samples(trajectory, index, decel, splined=splined))
     n = np.asarray(trajectory.q).shape[1]
     period = float(trajectory.times[1] - trajectory.times[0]) if len(trajectory.times) > 1 \
         else 0.0
@@ -193,13 +235,18 @@ def stopping_segment(trajectory, index: int, decel,
     start = float(trajectory.times[index]) if samples else 0.0
     rest = float(path_times[-1]) if samples else start
     return StoppingSegment(
-        times=period * np.arange(1, len(samples) + 1),
+        times=sample_times(samples, period),
         q=np.array([s.q for s in samples]).reshape(-1, n),
         qd=np.array([s.qd for s in samples]).reshape(-1, n),
         path_times=path_times,
         rest_path_time_s=rest,
         tcp_distance_m=tcp_distance(trajectory, start, rest),
     )
+
+
+def sample_times(samples, period: float) -> np.ndarray:
+    """Each stopping sample's time after the sample the stop starts from [s]."""
+    return np.cumsum([period if s.dt_s is None else s.dt_s for s in samples], dtype=float)
 
 
 def rest_index(trajectory, path_time_s: float) -> int:

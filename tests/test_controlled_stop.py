@@ -114,12 +114,13 @@ def test_a_stop_from_any_moment_of_any_movej_keeps_every_joint_within_its_limit(
 @seed(23)
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
-def test_a_stop_a_controller_splines_starts_within_the_limit_from_the_plans_velocity(
+def test_a_stop_a_controller_splines_keeps_the_limit_from_the_plans_velocity_to_rest(
         random_robots, data):
     """A controller splining through positions and velocities (ros2_control's) passes the
-    last sample with the plan's own velocity: the stop's deceleration starts there. Seen: a
-    stop measured from the last two samples alone, its first segment at 3-5x the limit
-    (the plan accelerating, the stop braking: 2x the limit's change in half a period)."""
+    last sample with the plan's own velocity: the stop's deceleration starts there, and its
+    last point is where a constant deceleration within the limits rests. Seen: a stop
+    measured from the last two samples alone, its first segment at 3-5x the limit (the plan
+    accelerating, the stop braking), and the spline into the rest one period on at 3x."""
     from scipy.interpolate import CubicHermiteSpline
 
     model = random_robots[data.draw(st.integers(0, len(random_robots) - 1))]
@@ -131,16 +132,16 @@ def test_a_stop_a_controller_splines_starts_within_the_limit_from_the_plans_velo
     if len(trajectory) < 4:
         return
     k = data.draw(st.integers(1, len(trajectory) - 2))
-    segment = stopping_segment(trajectory, k, model.max_decel, starts_at_last=True)
-    if len(segment.q) < 3:
+    segment = stopping_segment(trajectory, k, model.max_decel, splined=True)
+    if len(segment.q) < 2:
         return
     spline = CubicHermiteSpline(np.r_[0.0, segment.times], np.vstack([trajectory.q[k],
                                                                       segment.q]),
                                 np.vstack([trajectory.qd[k], segment.qd]))
-    # (the last two periods, the approach to rest, are docs/outputs.md's known excess)
-    before_rest = np.linspace(0.0, segment.times[-3], 50 * len(segment.times))
-    ratio = np.abs(spline(before_rest, 2)) / model.max_decel
-    assert ratio.max() <= 1.05
+    during = np.linspace(0.0, segment.times[-1], 50 * len(segment.times))
+    ratio = np.abs(spline(during, 2)) / model.max_decel
+    assert ratio.max() <= 1.1  # (between samples, the cubic's own share: measured 1.08)
+    np.testing.assert_allclose(spline(segment.times[-1], 1), 0.0, atol=1e-12)
 
 
 def test_the_quickest_stop_of_a_joint_line_is_the_hand_derived_one(er50):

@@ -105,7 +105,7 @@ def _tail(times, q, qd, index: int, decel):
     stopping samples), one point at rest half a period on along the path: a constant
     deceleration within the limit comes to rest there, and the controller accepts a
     trajectory only if it ends with zero velocity."""
-    tail = stopping_segment(SampledPlan(times, q, qd), index, decel, starts_at_last=True)
+    tail = stopping_segment(SampledPlan(times, q, qd), index, decel, splined=True)
     if len(tail.times):
         return tail.times, tail.q, tail.qd
     period = float(times[1] - times[0])

@@ -339,7 +339,7 @@ class _Controller:
 
     def _slow_down(self, run, limits, now, robot_q) -> tuple:
         """Publish the stopping segment of ``run``."""
-        from motion.stopping import rest_index, stopping_samples
+        from motion.stopping import rest_index, sample_times, stopping_samples
         from motion.trajectory import JointPath, SampledPlan
 
         t0, times, q, qd, plan_times, started_s = run
@@ -372,10 +372,10 @@ class _Controller:
         stamp = ros_now + self._Duration(seconds=delay) if stamped else None
         path = JointPath(times, q, qd)
         samples = list(stopping_samples(plan, rest_index(plan, at_s), limits,
-                                        after=(at_s - period, at_s), starts_at_last=True))
+                                        after=(at_s - period, at_s), splined=True))
         if samples:
             on_plan = np.interp([at_s] + [s.path_time_s for s in samples], times, plan_times)
-            stop_times = period * np.arange(1, len(samples) + 2)
+            stop_times = period + np.concatenate([[0.0], sample_times(samples, period)])
             stop_q = np.array([path.at(np.array([at_s]))[0]] + [s.q for s in samples])
             stop_qd = np.array([path.velocity(np.array([at_s]))[0]] + [s.qd for s in samples])
             start = self._publish(stop_times, stop_q, stop_qd, stamp) + (
