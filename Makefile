@@ -26,6 +26,7 @@ ROS2_PACKAGES := "ros-rclpy[fastrtps]==9.1.2" ros-trajectory-msgs==5.5.1 ros-sen
 	ros-std-msgs==5.5.1 ros-geometry-msgs==5.5.1 "numpy>=2.0,<2.5"
 KERNEL_SOURCES := $(wildcard kinematics/analytic/*.py) kinematics/ik_kernels.py \
 	kinematics/joint_ranges.py kinematics/kernel_cache.py kinematics/numeric_kernel.py \
+	kinematics/range_rules.py \
 	kinematics/redundant_kernel.py motion/path_kernels.py motion/warm_kernels.py
 
 .PHONY: run test setup bench lint clean

@@ -20,14 +20,16 @@ from pathlib import Path
 
 import numba
 
-# Every file with an @njit function, relative to the repository root
+# Every file with an @njit function, and every file of constants they read (numba
+# compiles a global's value into the kernel), relative to the repository root
 # (tests/test_warm_kernels.py checks that none is missing).
 KERNEL_SOURCES = ("kinematics/analytic/batch.py", "kinematics/analytic/layout.py",
-                  "kinematics/analytic/position.py", "kinematics/analytic/roots.py",
+                  "kinematics/analytic/numbers.py", "kinematics/analytic/position.py",
+                  "kinematics/analytic/position_chain.py", "kinematics/analytic/roots.py",
                   "kinematics/analytic/three_parallel.py", "kinematics/analytic/wrist.py",
                   "kinematics/joint_ranges.py", "kinematics/kernel_cache.py",
-                  "kinematics/numeric_kernel.py", "kinematics/redundant_kernel.py",
-                  "motion/path_kernels.py")
+                  "kinematics/numeric_kernel.py", "kinematics/range_rules.py",
+                  "kinematics/redundant_kernel.py", "motion/path_kernels.py")
 ROOT = Path(__file__).resolve().parent.parent
 
 
