@@ -141,18 +141,19 @@ def stopping_samples(trajectory, index: int, decel,
     if current is None:
         return
     before = path.at(np.array([after[1]]))[0]
-    # the last sample before ``current``: its path time, joints, velocity and path speed
+    # the sample before ``current``: its path time, joints and velocity (the first: the
+    # last delivered, at the path's own velocity at its pace)
     pace = (after[1] - after[0]) / period
-    last = (after[1], before, path.velocity(np.array([after[1]]))[0] * pace, pace)
+    last = (after[1], before, path.velocity(np.array([after[1]]))[0] * pace)
     for following in steps:  # each sample's velocity by central differences
         qd = (following[1] - before) / (2 * period)
         yield StopSample(current[0], current[1], qd)
-        last = (current[0], current[1], qd, (following[0] - last[0]) / (2 * period))
+        last = (current[0], current[1], qd)
         before, current = current[1], following
     if not splined:
         yield StopSample(current[0], current[1], np.zeros_like(current[1]))
         return
-    yield _rest_for_a_spline(path, last[0], last[1], last[2], current[0],
+    yield _rest_for_a_spline(path, *last, current[0],
                              np.asarray(decel, dtype=float) * _LIMIT_SHARE, period)
 
 
@@ -169,6 +170,8 @@ def _rest_for_a_spline(path: JointPath, s: float, q, qd, s_greedy: float, decel,
         return StopSample(s, np.array(q, dtype=float), np.zeros_like(qd), period)
     travel = abs(float(qd[j])) * tau / 2
     direction = math.copysign(1.0, float(qd[j]))
+    # the travel lies within: it is under a period at the path's pace (tau <= 1.5 periods
+    # where holding became feasible), the path's pace at most one
     low, high = s, min(path.end, s + 4 * max(s_greedy - s, period))
     if direction * (path.at(np.array([high]))[0][j] - q[j]) >= travel:
         for _ in range(40):  # to far below a nanometre of the joint's travel
@@ -177,7 +180,7 @@ def _rest_for_a_spline(path: JointPath, s: float, q, qd, s_greedy: float, decel,
                 low = middle
             else:
                 high = middle
-    rest = high  # (the plan's end first: rest there)
+    rest = high  # (short of the travel only where the plan ends: at rest there)
     return StopSample(rest, path.at(np.array([rest]))[0], np.zeros_like(qd), tau)
 
 
