@@ -27,12 +27,14 @@ from kinematics.model import RobotModel
 from kinematics.spec import load_spec
 
 
-def load_robot(name_or_path: str | Path, toolbox: bool = True) -> RobotModel:
+def load_robot(name_or_path: str | Path, toolbox: bool = True, *,
+               ik_in_c: bool = False) -> RobotModel:
     """A robot from ``config/robots/NAME.yaml`` or from a YAML file path.
 
     ``toolbox=False``: FK and Jacobians by numpy, without importing the toolbox
-    (see :class:`RobotModel`); the CLI's fk, solve and serve use it."""
-    return RobotModel(load_spec(name_or_path), toolbox)
+    (see :class:`RobotModel`); the CLI's fk, solve and serve use it. ``ik_in_c``: a closed
+    form through the robot's compiled C export, without numba (the CLI's one-shot solve)."""
+    return RobotModel(load_spec(name_or_path), toolbox, ik_in_c=ik_in_c)
 
 
 __all__ = [

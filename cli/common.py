@@ -61,12 +61,12 @@ def add_json_argument(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
-def load_robot_arg(args, toolbox: bool = True):
+def load_robot_arg(args, toolbox: bool = True, *, ik_in_c: bool = False):
     """The model of ``--robot``; ``toolbox=False`` for commands that only solve (no import of
-    the toolbox: see robot_model.load_robot)."""
+    the toolbox), ``ik_in_c`` for a one-shot solve (no numba): see robot_model.load_robot."""
     from robot_model import load_robot
 
-    return load_robot(args.robot, toolbox)
+    return load_robot(args.robot, toolbox, ik_in_c=ik_in_c)
 
 
 def check_count(values, expected: int, what: str) -> list[float]:

@@ -1,15 +1,17 @@
 """``robots``, ``fk`` and ``solve``: the kinematics core, in mm and degrees.
 
 These answer at once (docs/cli.md, "Scripting"): ``fk`` needs only the robot file and
-numpy (:meth:`kinematics.chain.MdhChain.fk`), ``solve`` adds the compiled IK
-kernels; neither imports the Robotics Toolbox, SciPy, SymPy or matplotlib, except
-that an unreachable target's explanation takes SciPy's least squares. ``solve
---file`` is :mod:`cli.solve_file`.
+numpy (:meth:`kinematics.chain.MdhChain.fk`), ``solve`` adds the compiled IK: a closed
+form's C export through ctypes (:mod:`kinematics.c_export.library`; no numba), the numba
+kernels for numeric and redundant robots or without a C compiler. Neither imports the
+Robotics Toolbox, SciPy, SymPy or matplotlib, except that an unreachable target's
+explanation takes SciPy's least squares. ``solve --file`` is :mod:`cli.solve_file`.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import sys
 
 import numpy as np
@@ -131,11 +133,16 @@ def run_solve(args) -> int:
         from cli.solve_file import solve_file
 
         return solve_file(args)
-    model = load_robot_arg(args, toolbox=False)
+    model = load_robot_arg(args, toolbox=False, ik_in_c=True)
     target = parse_target(model, args.pose)
     result = model.ik(target, current_joints(model, args.current))
+    code = model.ik_code
+    if os.environ.get("ER50_DEBUG") == "1":
+        print(f"debug: IK by {code.backend.value}: {code.reason}", file=sys.stderr)
     if args.json:
-        print_json(solve_payload(result))
+        payload = solve_payload(result)
+        payload["ik_code"] = {"backend": code.backend.value, "reason": code.reason}
+        print_json(payload)
     else:
         print(result.message)
         for i, s in enumerate(result.solutions):

@@ -71,6 +71,12 @@ def configuration_name(model, label: int) -> str:
     """A branch label in words, e.g. "front / up / noflip"; "" without a closed form."""
     if label < 0 or not model.ik_method.closed_form:
         return ""
+    return branch_words(model, label)
+
+
+def branch_words(model, label: int) -> str:
+    """A closed form's branch label (>= 0) in words, without asking which method the model
+    chose (the C export generates them before its self-check: kinematics/c_export)."""
     if model.position_only:
         hip = "hip flipped" if label & analytic.SHOULDER_BACK else "hip normal"
         # sin(theta3 - straight) < 0: on the shipped leg the knee bends backwards (home)

@@ -11,7 +11,9 @@ The functions take the model (:class:`kinematics.model.RobotModel`) as their fir
 argument; the model's methods of the same names call them.
 
 The compiled kernels (:mod:`kinematics.ik_kernels`, and numba with them) are imported at
-the first call that needs them, not with this module.
+the first call that needs them, not with this module; a model loaded with ``ik_in_c`` runs
+its closed form in the robot's C export instead (:mod:`kinematics.c_export.library`): the
+same solutions, labels and order, with neither numba nor llvmlite in the process.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def all_solutions(model, target, respect_limits: bool = True) -> np.ndarray:
     if (type(target) is np.ndarray and target.shape == _POSE and target.dtype == _FLOAT
             and target.flags.c_contiguous):
         call = model._single_call
-        if call is not None:
+        if call is not None and call[4] is not None:
             from kinematics import ik_kernels
 
             q, status = ik_kernels.solve_packed(call[4], target, respect_limits)
@@ -58,11 +60,14 @@ def all_solutions(model, target, respect_limits: bool = True) -> np.ndarray:
 
 def single_call(model):
     """What the single-call path passes (geometry, home as theta, ranges, capacity, and the
-    four packed in one array), or None when the model has no closed form for poses."""
+    four packed in one array for the numba kernel, None through the C library), or None
+    when the model has no closed form for poses."""
     if not model.ik_method.closed_form or model.position_only:
         return None
     call = (model._closed_form.geometry, model.home + model._chain.offset, model._ranges,
             _capacity(model, analytic.MAX_ARM_SOLUTIONS, generic=True))
+    if model._c_library is not None:
+        return (*call, None)
     return (*call, analytic.batch.pack_single(call[0], call[2], call[1], call[3]))
 
 
@@ -86,12 +91,11 @@ def solution_set_of(model, target, respect_limits: bool = True, q_ref=None,
         ref = home if q_ref is None else q_ref + model._chain.offset
         label = -1 if branch is None else int(branch)
         args = (geometry, np.ascontiguousarray(targets[0]), ref, label, ranges, respect_limits)
-        from kinematics import ik_kernels
-
-        q, labels, within, status, left_out = ik_kernels.solve_single(*args, capacity)
+        joints_ref = model.home if q_ref is None else q_ref
+        q, labels, within, status, left_out = _solve_single(model, args, joints_ref, capacity)
         full = _capacity(model, analytic.MAX_ARM_SOLUTIONS)
         if status == 0 and left_out.any() and capacity < full:  # twins on one-turn limits
-            q, labels, within, status, left_out = ik_kernels.solve_single(*args, full)
+            q, labels, within, status, left_out = _solve_single(model, args, joints_ref, full)
         if status == 0:
             return IKSolutionSet(q, labels, within, np.array(len(q)), left_out)
     ref = model.home if q_ref is None else q_ref
@@ -307,20 +311,42 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
         targets, raw = poses, analytic.MAX_POSITION_SOLUTIONS
     else:
         targets, raw = np.ascontiguousarray(targets), analytic.MAX_ARM_SOLUTIONS
-    import numba
+    library = model._c_library
+    if library is not None and branch == -1:  # the C lists every branch (one held: numba)
+        def solve(capacity):
+            return library.solve_batch(targets, q_ref, respect_limits, capacity)
+    else:
+        import numba
 
+        from kinematics import ik_kernels
+
+        chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
+        args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
+                model._ranges, respect_limits)
+
+        def solve(capacity):
+            return ik_kernels.solve_batch(*args, capacity, chunks)
+    if nearest_only:
+        return solve(raw)
+    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
+    result = solve(capacity)
+    if capacity < full and result[4].any():  # a solution on a one-turn range's limits: its twin
+        result = solve(full)
+    return result
+
+
+def _solve_single(model, args, joints_ref, capacity: int):
+    """One (4, 4) target's (q, labels, within, status, left out) for ``args`` = (geometry,
+    target, ref as theta, branch, ranges, respect_limits), ``joints_ref`` the reference as
+    joints: the model's C library (every branch; it adds the offsets itself, as the caller
+    did for the kernel) or :func:`kinematics.ik_kernels.solve_single`, the same results."""
+    _, target, _, branch, _, respect_limits = args
+    library = model._c_library
+    if library is not None and branch == -1:
+        return library.solve_single(target, joints_ref, respect_limits, capacity)
     from kinematics import ik_kernels
 
-    chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
-    args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
-            model._ranges, respect_limits)
-    if nearest_only:
-        return ik_kernels.solve_batch(*args, raw, chunks)
-    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
-    result = ik_kernels.solve_batch(*args, capacity, chunks)
-    if capacity < full and result[4].any():  # a solution on a one-turn range's limits: its twin
-        result = ik_kernels.solve_batch(*args, full, chunks)
-    return result
+    return ik_kernels.solve_single(*args, capacity)
 
 
 def _solve_numeric(model, targets, q_ref):

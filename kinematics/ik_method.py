@@ -90,7 +90,7 @@ def choose(model, solve_closed_form) -> IKChoice:
     if problem is None:
         problem = _self_check(model, solve_closed_form)
     if problem is None:
-        method = _OF_CLASS[model._closed_form.kind]
+        method = of_class(model._closed_form.kind)
         return IKChoice(method, f"closed form ({model._closed_form.kind.value}), verified "
                                 "against FK at the first IK call")
     if not model.position_only and model.n == 7:
@@ -109,6 +109,11 @@ def choose(model, solve_closed_form) -> IKChoice:
         problem = why
     log.info("%s: numeric IK because %s", model.name, problem)
     return IKChoice(IKMethod.NUMERIC, problem)
+
+
+def of_class(kind: analytic.ChainClass) -> IKMethod:
+    """The method of a closed-form class (what :func:`choose` names once it is verified)."""
+    return _OF_CLASS[kind]
 
 
 def structure_problem(model) -> str | None:

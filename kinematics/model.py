@@ -27,9 +27,14 @@ class RobotModel:
     """``toolbox=False``: FK and Jacobians from the numpy product of the chain
     (:meth:`MdhChain.frames`), so that a one-shot CLI command does not import the
     toolbox (seconds); ``robot`` and ``ets`` are then built on first use (a
-    numeric robot's IK, a scene). The window, outputs and planner use the toolbox."""
+    numeric robot's IK, a scene). The window, outputs and planner use the toolbox.
 
-    def __init__(self, spec: RobotSpec, toolbox: bool = True):
+    ``ik_in_c``: a closed form runs in the robot's C export, compiled into a shared library
+    (:mod:`kinematics.c_export.library`), so that the process never imports numba (the
+    CLI's one-shot ``solve``); the numba kernels serve when it cannot be built (``ik_code``
+    says why)."""
+
+    def __init__(self, spec: RobotSpec, toolbox: bool = True, *, ik_in_c: bool = False):
         self.spec = spec
         self.name = spec.name
         self.kind = spec.kind
@@ -47,6 +52,7 @@ class RobotModel:
         self._equivalents = range_rules.equivalents_bound(lower, upper)
         # Room for the generic case first: less to allocate and fill for a large batch.
         self._generic_equivalents = range_rules.equivalents_bound(lower, upper, on_limits=False)
+        self._ik_in_c = ik_in_c
         self._post_inv = np.linalg.inv(self._chain.post)
         c = self._chain
         self._numeric = numeric.NumericSolver(c, lower, upper, self.home, self.position_only)
@@ -260,6 +266,23 @@ class RobotModel:
     def _closed_form(self) -> analytic.PreparedChain | None:
         """The closed form the joint axes admit (checked against FK before use), or None."""
         return ik_method.closed_form_of(self)
+
+    @cached_property
+    def ik_code(self):
+        """What runs the closed form (:class:`kinematics.c_export.library.IKCode`): the C
+        library (``ik_in_c``) or the numba kernels, and why."""
+        from kinematics.c_export import library
+
+        if not self._ik_in_c:
+            return library.IKCode(library.Backend.NUMBA, "the numba kernels (no ik_in_c)")
+        if ik_method.structure_problem(self) is not None:
+            return library.IKCode(library.Backend.NUMBA, "no closed form to export to C")
+        return library.for_model(self)
+
+    @property
+    def _c_library(self):
+        """The C library that runs the closed form, or None (the numba kernels)."""
+        return self.ik_code.library if self._ik_in_c else None
 
     @cached_property
     def _position_chain(self) -> analytic.PositionChain:

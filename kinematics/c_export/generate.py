@@ -91,18 +91,30 @@ def closed_form_geometry(model) -> np.ndarray:
     return model._closed_form.geometry
 
 
-def export(model, precision: Precision = Precision.DOUBLE, prefix: str | None = None) -> Export:
-    """The header and source of ``model``'s closed form in ``precision``."""
+def export(model, precision: Precision = Precision.DOUBLE, prefix: str | None = None, *,
+           implied: bool = False) -> Export:
+    """The header and source of ``model``'s closed form in ``precision``. ``implied``: of the
+    class the joint axes imply (``model._closed_form``), not asking ``model.ik_method``,
+    whose self-check runs through this very export in a process without numba
+    (:mod:`.library`); the caller has the structure, and the self-check still decides."""
     prefix = check_prefix(prefix or default_prefix(model))
-    geometry = closed_form_geometry(model)
+    if implied:
+        problem = ik_method.structure_problem(model)
+        if problem is not None:
+            raise InputError(f"{model.name}: {problem}; {_ONLY}")
+        geometry = model._closed_form.geometry
+        method = ik_method.of_class(model._closed_form.kind)
+    else:
+        geometry = closed_form_geometry(model)
+        method = model.ik_method
     kind = int(geometry[layout.KIND])
     fragments = [*_SOLVERS[kind], *_COMMON]
     missing = [name for name in fragments if not (FRAGMENTS / name).is_file()]
     if missing:  # a checkout without them is broken, not the operator's input
         raise FileNotFoundError(f"C fragments missing from {FRAGMENTS}: {', '.join(missing)}")
-    banner = _banner(model, precision)
+    banner = _banner(model, precision, method)
     parts = [banner, f'#include "{prefix}.h"\n', scalar_block(precision), layout_block(),
-             _defines(model, prefix, kind), _constants(model, geometry)]
+             _defines(model, prefix, kind, method), _constants(model, geometry, method)]
     for name in fragments:
         parts.append(f"/* ---- {name} ---- */\n" + (FRAGMENTS / name).read_text())
     return Export(_header(model, prefix, precision, banner), "\n".join(parts), prefix)
@@ -133,9 +145,9 @@ def _is_ours(path: Path) -> bool:
     return head.decode("utf-8", "replace") == MARKER
 
 
-def _banner(model, precision: Precision) -> str:
+def _banner(model, precision: Precision, method: ik_method.IKMethod) -> str:
     return (f"{MARKER} from {Path(model.spec.source).name} ({model.name}); do not edit.\n"
-            f" * {model.ik_method.title}, {model.n} joints, {precision.value} precision. */\n")
+            f" * {method.title}, {model.n} joints, {precision.value} precision. */\n")
 
 
 def _header(model, prefix: str, precision: Precision, banner: str) -> str:
@@ -191,8 +203,8 @@ const char *{prefix}_configuration_name(int label);
 """
 
 
-def _defines(model, prefix: str, kind: int) -> str:
-    named = model.ik_method.named_singularities
+def _defines(model, prefix: str, kind: int, method: ik_method.IKMethod) -> str:
+    named = method.named_singularities
     # per joint, the equivalents its range holds at most (one more for a float's rounding)
     widths = model.limits[:, 1] - model.limits[:, 0] + 2e-9
     candidates = int(np.max(np.floor(widths / (2 * math.pi)))) + 2
@@ -218,7 +230,7 @@ def _defines(model, prefix: str, kind: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _constants(model, geometry) -> str:
+def _constants(model, geometry, method: ik_method.IKMethod) -> str:
     chain, n = model._chain, model.n
     names = ", ".join(model.joint_names)
     ranges_comments = {0: f"theta offsets [rad] ({names})", n: "lower limits [rad]",
@@ -238,7 +250,7 @@ def _constants(model, geometry) -> str:
         array_block("PRE", chain.pre, {0: "world -> frame 0, row-major [m]"}),
         array_block("POST", chain.post, {0: "frame n -> TCP (tool included), row-major [m]"}),
     ]
-    if model.ik_method.named_singularities:
+    if method.named_singularities:
         origin, direction = chain.first_axis()
         blocks += [array_block("AXIS_ORIGIN", origin, {0: "a point of the first axis [m]"}),
                    array_block("AXIS_DIRECTION", direction, {0: "its direction (unit)"})]
@@ -246,7 +258,7 @@ def _constants(model, geometry) -> str:
             blocks.append(array_block("POST_INV", np.linalg.inv(chain.post),
                                       {0: "TCP -> flange, row-major [m]"}))
     labels = 4 if model.position_only else 8
-    names = ",\n".join(f'    "{explain.configuration_name(model, label)}"'
+    names = ",\n".join(f'    "{explain.branch_words(model, label)}"'
                        for label in range(labels))
     blocks.append(f"/* Branch labels in words (kinematics/explain.py). */\n"
                   f"static const char *const CONFIGURATIONS[{labels}] = {{\n{names}\n}};\n")
@@ -254,7 +266,7 @@ def _constants(model, geometry) -> str:
 
 
 def export_sources(model, precision: Precision = Precision.DOUBLE,
-                   prefix: str | None = None) -> tuple[str, str]:
+                   prefix: str | None = None, *, implied: bool = False) -> tuple[str, str]:
     """:func:`export` as (header, source), for callers that build it themselves."""
-    made = export(model, precision, prefix)
+    made = export(model, precision, prefix, implied=implied)
     return made.header, made.source
