@@ -60,6 +60,7 @@ $(ROS2_STAMP): Makefile
 # time (a one-shot CLI solve sets up no compiler); again when a kernel changes.
 $(KERNEL_STAMP): $(PYTHON_STAMP) $(KERNEL_SOURCES)
 	$(PY) -m motion.warm_kernels
+	$(PY) -m kinematics.c_export.library
 	@mkdir -p $(dir $@)
 	touch $@
 
@@ -82,7 +83,7 @@ $(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 # after (bench/bench_report.py; the prose between the sections is kept).
 BENCH_DOC := docs/benchmarks.md
 BENCHES := ik_bench path_bench lab_bench output_bench program_bench gui_bench monitor_bench \
-	cli_bench stop_bench
+	cli_bench stop_bench c_export_bench
 bench: setup
 	$(PY) bench/bench_report.py begin $(BENCH_DOC)
 	set -e; for name in $(BENCHES); do $(PY) bench/$$name.py --markdown $(BENCH_DOC); done
