@@ -22,13 +22,8 @@ from atomic_file import writable_target, write_text_atomically
 from errors import InputError, OutputFileError
 from kinematics import explain, ik_method
 from kinematics.analytic import layout
-from kinematics.c_export.prelude import (
-    Precision,
-    array_block,
-    geometry_comments,
-    layout_block,
-    scalar_block,
-)
+from kinematics.c_export import geometry_table
+from kinematics.c_export.prelude import Precision, array_block, scalar_block
 from regular_file import NotReadable, read_regular_bytes
 
 FRAGMENTS = Path(__file__).resolve().parent / "c"
@@ -112,8 +107,9 @@ def export(model, precision: Precision = Precision.DOUBLE, prefix: str | None = 
     missing = [name for name in fragments if not (FRAGMENTS / name).is_file()]
     if missing:  # a checkout without them is broken, not the operator's input
         raise FileNotFoundError(f"C fragments missing from {FRAGMENTS}: {', '.join(missing)}")
+    table = geometry_table.table_block(geometry, [FRAGMENTS / name for name in fragments])
     banner = _banner(model, precision, method)
-    parts = [banner, f'#include "{prefix}.h"\n', scalar_block(precision), layout_block(),
+    parts = [banner, f'#include "{prefix}.h"\n', scalar_block(precision), table,
              _defines(model, prefix, kind, method), _constants(model, geometry, method)]
     for name in fragments:
         parts.append(f"/* ---- {name} ---- */\n" + (FRAGMENTS / name).read_text())
@@ -236,9 +232,6 @@ def _constants(model, geometry, method: ik_method.IKMethod) -> str:
     ranges_comments = {0: f"theta offsets [rad] ({names})", n: "lower limits [rad]",
                        2 * n: "upper limits [rad]"}
     blocks = [
-        "/* The prepared chain's geometry (kinematics/analytic/layout.py: metres, radians,\n"
-        " * unit vectors). */",
-        array_block("G", geometry, geometry_comments()),
         array_block("RANGES", model._ranges, ranges_comments),
         array_block("HOME", model.home, {0: "home joint values [rad]"}),
         array_block("MAX_SPEED", model.max_speed,

@@ -138,6 +138,34 @@ int API(ik_left_out)(const real T[16], int max_solutions)
     return cut[0] + cut[1];
 }
 
+#if DOF == 3
+/* The largest and smallest eigenvalue of the symmetric a (3, 3), in closed form (Smith,
+ * "Eigenvalues of a symmetric 3x3 matrix", CACM 1961): fewer bytes than Jacobi rotations,
+ * and the smallest to eps * largest, as those give it. */
+static void eigen_range_3(real a[][DOF], real *largest, real *smallest)
+{
+    real q = (a[0][0] + a[1][1] + a[2][2]) / RL(3.0);
+    real off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+    real b[3][3], p, r, phi;
+    int i, k;
+    for (i = 0; i < 3; i++) {
+        for (k = 0; k < 3; k++)
+            b[i][k] = a[i][k] - (i == k ? q : RL(0.0));
+    }
+    p = R_SQRT((b[0][0] * b[0][0] + b[1][1] * b[1][1] + b[2][2] * b[2][2]
+                + RL(2.0) * off) / RL(6.0));
+    if (!(p > RL(0.0))) { /* a multiple of the identity */
+        *largest = *smallest = q;
+        return;
+    }
+    r = (b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1])
+         - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
+         + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0])) / (RL(2.0) * p * p * p);
+    phi = R_ACOS(R_FMIN(R_FMAX(r, RL(-1.0)), RL(1.0))) / RL(3.0);
+    *largest = q + RL(2.0) * p * R_COS(phi);
+    *smallest = q + RL(2.0) * p * R_COS(phi + RL(2.0) * R_PI / RL(3.0));
+}
+#else
 /* Eigenvalues of the symmetric a (n, n) onto its diagonal: cyclic Jacobi rotations. */
 static void symmetric_eigenvalues(real a[][DOF], int n)
 {
@@ -179,6 +207,8 @@ static void symmetric_eigenvalues(real a[][DOF], int n)
     }
 }
 
+#endif
+
 /* sigma_max / sigma_min of the task Jacobian (the world frame's geometric Jacobian; its
  * translation rows for a leg), from the eigenvalues of J^T J; infinite when singular. */
 static real condition_of(const real axes[][6], const real tcp[16])
@@ -205,12 +235,16 @@ static real condition_of(const real axes[][6], const real tcp[16])
             jtj[k][l] = sum;
         }
     }
+#if DOF == 3
+    eigen_range_3(jtj, &largest, &smallest);
+#else
     symmetric_eigenvalues(jtj, DOF);
     largest = smallest = jtj[0][0];
     for (k = 1; k < DOF; k++) {
         largest = R_FMAX(largest, jtj[k][k]);
         smallest = R_FMIN(smallest, jtj[k][k]);
     }
+#endif
     if (!(smallest > RL(0.0)))
         return (real)INFINITY;
     return R_SQRT(largest / smallest);
@@ -353,13 +387,11 @@ const char *API(status_name)(int status)
 const char *API(status_text)(int status)
 {
     switch (status) {
-    case API(OK): return "reachable: the nearest solution within the joint ranges";
-    case API(NEAR_SINGULAR):
-        return "reachable, near a singularity: Cartesian motion near it is slow or impossible";
-    case API(UNREACHABLE): return "unreachable: no solution, the target is out of reach";
-    case API(JOINT_LIMITS):
-        return "outside the ranges: solutions exist, each puts a joint outside its range";
-    case API(INVALID): return "invalid: the target or the joints hold NaN or infinite values";
+    case API(OK): return "reachable within the joint ranges";
+    case API(NEAR_SINGULAR): return "reachable, near a singularity";
+    case API(UNREACHABLE): return "unreachable: out of reach";
+    case API(JOINT_LIMITS): return "outside the joint ranges: each solution leaves one";
+    case API(INVALID): return "invalid: NaN or infinite values given";
     default: return "";
     }
 }

@@ -8,7 +8,7 @@ static void rigid_inverse(const real t[16], real out[16]);            _rigid_inv
  *                           const real *ranges, int within_only, real theta[][MAX_J],
  *                           int labels[MAX_RAW]);                            solve_chain
  *   static int  fk_misses(const real *g, const real *theta, const real target[16]);
- *                                                                            fk_misses
+ *                                                      fk_misses (CHAIN_VERIFY only)
  *   static int  solve_checked(same arguments as solve_chain);
  *       solve_chain, then solve_pose's FK check (a solution that misses: label -1)
  *   static int  solve_pose(const real *g, const real target[16], const real *ref, int branch,
@@ -17,7 +17,9 @@ static void rigid_inverse(const real t[16], real out[16]);            _rigid_inv
  *
  * 4x4 transforms are row-major real[16]; theta (MAX_RAW, MAX_J); ranges (3, n) as in
  * ranges.c; q (capacity, n) row-major. Needs ranges.c and the solver of
- * CHAIN_KIND (position.c, wrist.c or three_parallel.c).
+ * CHAIN_KIND (position.c, wrist.c or three_parallel.c). The generator defines
+ * CHAIN_CASE, CHAIN_VERIFY and CHAIN_DIRECT (the geometry's G_CASE, G_VERIFY, G_DIRECT) as
+ * constants: a chain's file holds only the case it solves, the FK check only where it runs.
  */
 
 /* A returned solution reaches its target within these (FK on the original chain). */
@@ -74,7 +76,7 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
 {
     int n = (int)g[G_NJ];
     int reverse = g[G_REVERSED] > RL(0.5);
-    int direct = g[G_DIRECT] > RL(0.5);
+    int direct = CHAIN_DIRECT; /* G_DIRECT, a constant of the export */
     int own_branch = branch >= 0 && !reverse && CHAIN_KIND != KIND_PARALLEL;
     const real *goal = target;
 #if CHAIN_KIND != KIND_POSITION
@@ -105,7 +107,7 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
             int b = G_PRE_INV + 4 * i;
             local[i] = (g[b] * goal[3] + g[b + 1] * goal[7] + g[b + 2] * goal[11] + g[b + 3]);
         }
-        m = solve_position(g, (int)g[G_CASE], local, solver_ref[0], branch, pos, pos_labels,
+        m = solve_position(g, CHAIN_CASE, local, solver_ref[0], branch, pos, pos_labels,
                            trig);
         for (i = 0; i < m; i++) {
             labels[i] = pos_labels[i];
@@ -122,7 +124,7 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
             flange(g, goal, placed);
             flange_pose = placed;
         }
-        m = solve_arm(g, (int)g[G_CASE], flange_pose, solver_ref, own_branch ? branch : -1,
+        m = solve_arm(g, CHAIN_CASE, flange_pose, solver_ref, own_branch ? branch : -1,
                       ranges, within_only, raw, labels);
     }
 #else
@@ -144,6 +146,7 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
     return m;
 }
 
+#if CHAIN_VERIFY
 /* Whether the original chain's FK at theta misses target by more than the check. */
 static int fk_misses(const real *g, const real *theta, const real target[16])
 {
@@ -151,8 +154,8 @@ static int fk_misses(const real *g, const real *theta, const real target[16])
     real r00 = RL(1.0), r01 = RL(0.0), r02 = RL(0.0), r10 = RL(0.0), r11 = RL(1.0),
          r12 = RL(0.0), r20 = RL(0.0), r21 = RL(0.0), r22 = RL(1.0);
     real px = g[G_CP], py = g[G_CP + 1], pz = g[G_CP + 2];
-    real dx, dy, dz, err;
-    int i, j;
+    real dx, dy, dz;
+    int i;
     for (i = 0; i < n; i++) {
         int b = G_CH + 3 * i;
         real kx = g[b], ky = g[b + 1], kz = g[b + 2];
@@ -181,22 +184,28 @@ static int fk_misses(const real *g, const real *theta, const real target[16])
     dz = pz - target[11];
     if (dx * dx + dy * dy + dz * dz > CHECK_M * CHECK_M)
         return 1;
-    if ((int)g[G_KIND] == KIND_POSITION)
-        return 0;
-    /* |R R_M - R_target|_F ~ sqrt(2) * angle for small angles */
-    err = RL(0.0);
-    for (i = 0; i < 3; i++) {
-        real ri0 = i == 0 ? r00 : (i == 1 ? r10 : r20);
-        real ri1 = i == 0 ? r01 : (i == 1 ? r11 : r21);
-        real ri2 = i == 0 ? r02 : (i == 1 ? r12 : r22);
-        for (j = 0; j < 3; j++) {
-            real value = (ri0 * g[G_CRM + j] + ri1 * g[G_CRM + 3 + j] + ri2 * g[G_CRM + 6 + j]
-                          - target[4 * i + j]);
-            err += value * value;
+#if CHAIN_KIND == KIND_POSITION
+    return 0;
+#else
+    {
+        real err = RL(0.0);
+        int j;
+        /* |R R_M - R_target|_F ~ sqrt(2) * angle for small angles */
+        for (i = 0; i < 3; i++) {
+            real ri0 = i == 0 ? r00 : (i == 1 ? r10 : r20);
+            real ri1 = i == 0 ? r01 : (i == 1 ? r11 : r21);
+            real ri2 = i == 0 ? r02 : (i == 1 ? r12 : r22);
+            for (j = 0; j < 3; j++) {
+                real value = (ri0 * g[G_CRM + j] + ri1 * g[G_CRM + 3 + j]
+                              + ri2 * g[G_CRM + 6 + j] - target[4 * i + j]);
+                err += value * value;
+            }
         }
+        return err > RL(2.0) * CHECK_RAD * CHECK_RAD;
     }
-    return err > RL(2.0) * CHECK_RAD * CHECK_RAD;
+#endif
 }
+#endif
 
 /* solve_chain, then each solution's FK checked where the kind's solver takes polynomial
  * roots (G_VERIFY): one that misses gets label -1. Returns the count. */
@@ -205,13 +214,13 @@ static int solve_checked(const real *g, const real target[16], const real *ref, 
                          int labels[MAX_RAW])
 {
     int m = solve_chain(g, target, ref, branch, ranges, within_only, theta, labels);
+#if CHAIN_VERIFY /* G_VERIFY, a constant of the export */
     int i;
-    if (g[G_VERIFY] > RL(0.5)) {
-        for (i = 0; i < m; i++) {
-            if (labels[i] >= 0 && fk_misses(g, theta[i], target))
-                labels[i] = -1;
-        }
+    for (i = 0; i < m; i++) {
+        if (labels[i] >= 0 && fk_misses(g, theta[i], target))
+            labels[i] = -1;
     }
+#endif
     return m;
 }
 
