@@ -17,6 +17,8 @@ DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-r
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages
 KERNEL_STAMP := .numba-cache/.warmed
+C_EXPORT_STAMP := .numba-cache/c-export/.built
+C_EXPORT_SOURCES := $(wildcard kinematics/c_export/*.py kinematics/c_export/c/*.c config/robots/*.yaml)
 # ROS 2 (rclpy and the message packages, wheels from the index, no system ROS) in a venv
 # of its own: the wheels' start-up hook re-executes every Python process of the venv it
 # is in, so only the ROS 2 nodes (child processes of the outputs) run there.
@@ -39,7 +41,7 @@ run: setup
 test: setup
 	$(PY) -m pytest -n auto
 
-setup: $(PYTHON_STAMP) $(SYSTEM_STAMP) $(KERNEL_STAMP) $(ROS2_STAMP)
+setup: $(PYTHON_STAMP) $(SYSTEM_STAMP) $(KERNEL_STAMP) $(C_EXPORT_STAMP) $(ROS2_STAMP)
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
@@ -60,6 +62,13 @@ $(ROS2_STAMP): Makefile
 # time (a one-shot CLI solve sets up no compiler); again when a kernel changes.
 $(KERNEL_STAMP): $(PYTHON_STAMP) $(KERNEL_SOURCES)
 	$(PY) -m motion.warm_kernels
+	@mkdir -p $(dir $@)
+	touch $@
+
+# The shipped closed-form robots' IK as C libraries (a one-shot solve loads one by ctypes,
+# no numba: kinematics/c_export/library.py); again when the generator, a C fragment, a
+# robot file or the kernels' Python change.
+$(C_EXPORT_STAMP): $(PYTHON_STAMP) $(SYSTEM_STAMP) $(C_EXPORT_SOURCES) $(KERNEL_SOURCES)
 	$(PY) -m kinematics.c_export.library
 	@mkdir -p $(dir $@)
 	touch $@

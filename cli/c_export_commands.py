@@ -22,12 +22,18 @@ def register(subparsers) -> None:
 
 
 def run_export_c(args) -> int:
-    from kinematics.c_export.generate import check_prefix, export, write_export
+    from kinematics.c_export.generate import (
+        check_directory,
+        check_prefix,
+        export,
+        write_export,
+    )
     from kinematics.c_export.prelude import Precision
     from robot_model import load_robot
 
-    if args.prefix is not None:
-        check_prefix(args.prefix)  # before the robot is loaded and its IK chosen
+    if args.prefix is not None:  # both before the robot is loaded and its IK chosen
+        check_prefix(args.prefix)
+    check_directory(args.out)
     model = load_robot(args.robot, toolbox=False)
     made = export(model, Precision(args.precision), args.prefix)
     for path in write_export(made, args.out):

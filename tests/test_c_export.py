@@ -365,3 +365,36 @@ def test_clang_builds_every_export_cleanly(robot, tmp_path):
                                "-fsyntax-only", str(source)],
                               capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr
+
+
+def test_a_reference_of_any_finite_size_and_a_non_rigid_target_answer_as_python(robot):
+    """A glitched encoder's 1e30 as q_current (seen: an int overflow, undefined behaviour)
+    gets model.ik's status; a T whose rotation is no rotation (seen: OK with joints that
+    do not reach it, for a class whose solver checks no FK) is unreachable, as model.ik."""
+    name, model, builds = robot
+    built = builds[Precision.DOUBLE]
+    rng = np.random.default_rng(7)
+    _, targets = poses(model, rng, 20)
+    for q_now in (np.full(model.n, 1e30), np.full(model.n, -3e12)):
+        _, status, _, _ = built.nearest(targets, q_now)
+        expected = [STATUS[model.ik(t, q_now).status] for t in targets]
+        assert status.tolist() == expected
+    if not model.position_only:  # (a leg reads only the translation)
+        skewed = targets.copy()
+        skewed[:, :3, :3] *= 1.5  # scaled: no rotation
+        _, status, _, _ = built.nearest(skewed, model.home)
+        assert status.tolist() == [STATUS[model.ik(t, model.home).status] for t in skewed]
+        assert set(status.tolist()) == {STATUS[IKStatus.UNREACHABLE]}
+
+
+def test_a_header_from_another_export_stops_the_build(tmp_path):
+    """The float header beside the double source (float* passed where double* is read)."""
+    model = load_robot("leg", toolbox=False)
+    double, single = export(model, Precision.DOUBLE), export(model, Precision.FLOAT)
+    (tmp_path / "leg.h").write_text(single.header)
+    (tmp_path / "leg.c").write_text(double.source)
+    built = subprocess.run([compiler(), *STRICT, "-c", f"-I{tmp_path}", "-o",
+                            str(tmp_path / "leg.o"), str(tmp_path / "leg.c")],
+                           capture_output=True, text=True, timeout=120)
+    assert built.returncode != 0
+    assert "leg.h is not the header generated with this leg.c" in built.stderr

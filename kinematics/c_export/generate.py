@@ -11,6 +11,7 @@ existing file without it is not ours and is never replaced.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ _SOLVERS = {layout.KIND_POSITION: ("roots.c", "position.c"),
             layout.KIND_SPHERICAL: ("roots.c", "position.c", "fits_range.c", "wrist.c"),
             layout.KIND_PARALLEL: ("roots.c", "three_parallel.c")}
 _COMMON = ("ranges.c", "batch.c", "api.c")
-_PREFIX = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,62}")
+_PREFIX = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,62}")  # (a leading _ is C's reserved)
 _STATUSES = ("OK", "NEAR_SINGULAR", "UNREACHABLE", "JOINT_LIMITS", "INVALID")
 
 
@@ -57,7 +58,7 @@ def default_prefix(model) -> str:
 def check_prefix(prefix: str) -> str:
     if not _PREFIX.fullmatch(prefix):
         raise InputError(f"--prefix {prefix!r}: a C identifier is needed (letters, digits and "
-                         "_, not starting with a digit, at most 63 characters)")
+                         "_, starting with a letter, at most 63 characters)")
     return prefix
 
 
@@ -109,20 +110,33 @@ def export(model, precision: Precision = Precision.DOUBLE, prefix: str | None = 
         raise FileNotFoundError(f"C fragments missing from {FRAGMENTS}: {', '.join(missing)}")
     table = geometry_table.table_block(geometry, [FRAGMENTS / name for name in fragments])
     banner = _banner(model, precision, method)
-    parts = [banner, f'#include "{prefix}.h"\n', scalar_block(precision), table,
-             _defines(model, prefix, kind, method), _constants(model, geometry, method)]
+    body = [scalar_block(precision), table, _defines(model, prefix, kind, method),
+            _constants(model, geometry, method)]
     for name in fragments:
-        parts.append(f"/* ---- {name} ---- */\n" + (FRAGMENTS / name).read_text())
-    return Export(_header(model, prefix, precision, banner), "\n".join(parts), prefix)
+        body.append(f"/* ---- {name} ---- */\n" + (FRAGMENTS / name).read_text())
+    # The pair's identity: a header left from another export (a float one beside a double
+    # source: float* passed where double* is read) stops the build instead of corrupting.
+    identity = hashlib.sha256("\n".join([banner, *body]).encode()).hexdigest()[:8]
+    check = (f'#include "{prefix}.h"\n#if !defined({prefix}_EXPORT_ID) || '
+             f'{prefix}_EXPORT_ID != 0x{identity}\n'
+             f'#error "{prefix}.h is not the header generated with this {prefix}.c"\n#endif\n')
+    return Export(_header(model, prefix, precision, banner, identity),
+                  "\n".join([banner, check, *body]), prefix)
+
+
+def check_directory(directory) -> Path:
+    """``--out``: an existing directory, else OutputFileError."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise OutputFileError(f"--out {directory}: is not a directory (the two files NAME.h "
+                              "and NAME.c are written into it)")
+    return directory
 
 
 def write_export(made: Export, directory) -> list[Path]:
     """``directory/NAME.h`` and ``NAME.c``, each atomically; a file there that this command
     did not generate is refused before either is written."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        raise OutputFileError(f"--out {directory}: is not a directory (the two files "
-                              f"{made.prefix}.h and {made.prefix}.c are written into it)")
+    directory = check_directory(directory)
     paths = [directory / f"{made.prefix}.h", directory / f"{made.prefix}.c"]
     for path in paths:
         target = writable_target(path)
@@ -135,7 +149,8 @@ def write_export(made: Export, directory) -> list[Path]:
 
 def _is_ours(path: Path) -> bool:
     try:
-        head = read_regular_bytes(path, max_bytes=1 << 24)[:len(MARKER)]
+        # (an export is well under 4 MiB: a larger file is not ours, refused unread)
+        head = read_regular_bytes(path, max_bytes=1 << 22)[:len(MARKER)]
     except NotReadable:
         return False
     return head.decode("utf-8", "replace") == MARKER
@@ -146,9 +161,9 @@ def _banner(model, precision: Precision, method: ik_method.IKMethod) -> str:
             f" * {method.title}, {model.n} joints, {precision.value} precision. */\n")
 
 
-def _header(model, prefix: str, precision: Precision, banner: str) -> str:
+def _header(model, prefix: str, precision: Precision, banner: str, identity: str) -> str:
     r = precision.value
-    guard = f"{prefix.upper()}_H"
+    guard = f"{prefix}_H_GENERATED"  # (its case kept: er50 and ER50 exports apart)
     n = f"{prefix}_DOF"
     status = "\n".join(f"#define {prefix}_{name} {value}" for value, name in enumerate(_STATUSES))
     what = "T's translation only (a leg places a point)" if model.position_only else "T"
@@ -159,6 +174,10 @@ def _header(model, prefix: str, precision: Precision, banner: str) -> str:
 /* Joints of {model.name}. Joint values q [rad] are the robot file's; T is a 4x4 transform,
  * row-major, world -> TCP [m]. The IK reads {what}. */
 #define {n} {model.n}
+/* This header's {prefix}.c (its build stops beside another export's header). */
+#define {prefix}_EXPORT_ID 0x{identity}
+/* 1: every value is float (the build for a single-precision FPU), 0: double. */
+#define {prefix}_REAL_IS_FLOAT {int(precision is Precision.FLOAT)}
 /* The longest listing {prefix}_ik writes (each configuration's nearest equivalent first). */
 #define {prefix}_MAX_LISTED 512
 

@@ -109,6 +109,8 @@ int API(ik_detailed)(const real T[16], const real q_ref[DOF], int respect_limits
     real ref[DOF];
     int cut[2];
     int j, count;
+    if (left_out) /* written whatever the answer */
+        left_out[0] = left_out[1] = 0;
     if (!finite_target(T))
         return -1;
     for (j = 0; j < DOF; j++) {
@@ -297,6 +299,50 @@ static int near_singular(const real *q, const real tcp[16], real condition)
 }
 
 /* The status of the chosen q, and its condition number. */
+/* model.ik's final guard (kinematics/ik.py verified, ACCURACY_M / ACCURACY_RAD): whether
+ * FK at q reaches T; a T that is no rigid transform (its rotation not orthonormal) is
+ * reached by no solution. The float build's accuracy is the export's goal (0.05 mm, 0.01
+ * degrees), what its solutions are verified to. */
+#if REAL_IS_FLOAT
+#define ACCURACY_M RL(5e-5)
+#define ACCURACY_RAD RL(1.7453292519943296e-4)
+#else
+#define ACCURACY_M RL(1e-9)
+#define ACCURACY_RAD RL(1e-9)
+#endif
+static int reaches(const real q[DOF], const real T[16])
+{
+    real tcp[16], dx, dy, dz;
+    chain_frames(q, 0, tcp);
+    dx = tcp[3] - T[3];
+    dy = tcp[7] - T[7];
+    dz = tcp[11] - T[11];
+    if (!(R_SQRT(dx * dx + dy * dy + dz * dz) <= ACCURACY_M))
+        return 0;
+#if POSITION_ONLY
+    return 1;
+#else
+    {   /* the angle of R_fk^T R_T: atan2 of its skew part's norm / 2 and its cosine */
+        real rel[3][3], trace, sx, sy, sz;
+        int i, j, k;
+        for (i = 0; i < 3; i++) {
+            for (j = 0; j < 3; j++) {
+                rel[i][j] = RL(0.0);
+                for (k = 0; k < 3; k++)
+                    rel[i][j] += tcp[4 * k + i] * T[4 * k + j];
+            }
+        }
+        trace = rel[0][0] + rel[1][1] + rel[2][2];
+        sx = rel[2][1] - rel[1][2];
+        sy = rel[0][2] - rel[2][0];
+        sz = rel[1][0] - rel[0][1];
+        return R_ATAN2(R_SQRT(sx * sx + sy * sy + sz * sz) / RL(2.0),
+                       R_FMIN(R_FMAX((trace - RL(1.0)) / RL(2.0), RL(-1.0)), RL(1.0)))
+               <= ACCURACY_RAD;
+    }
+#endif
+}
+
 static int chosen_status(const real q[DOF], real *condition)
 {
     real axes[DOF][6], tcp[16];
@@ -337,7 +383,7 @@ int API(ik_nearest_detailed)(const real T[16], const real q_current[DOF],
         for (s = 0; s < m; s++) {
             real sum = RL(0.0), distance;
             if (!nearest_row((const real (*)[MAX_J])theta, raw_labels, s, kept, DOF, RANGES, 0,
-                             ref_q, row, &inside))
+                             ref_q, row, &inside) || !reaches(row, T))
                 continue;
             found++;
             if (!inside)

@@ -56,10 +56,15 @@
 
 static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES])
 {
-    int k_low = (int)R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
-    int k_high = (int)R_FLOOR((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
-    int count = 0;
-    int k;
+    real low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    real high = R_FLOOR((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    int k_low, k_high, count = 0, k;
+    /* A NaN, or an angle beyond a million turns (a free joint left at a glitched
+     * reference's 1e30): no equivalent counted; converting such a turn to int is UB. */
+    if (!(R_FABS(low) < RL(1e6) && R_FABS(high) < RL(1e6)))
+        return 0;
+    k_low = (int)low;
+    k_high = (int)high;
     if (k_high > k_low + CANDIDATES - 1)
         k_high = k_low + CANDIDATES - 1;
     for (k = k_low; k <= k_high; k++) {
@@ -100,10 +105,11 @@ static int joint_options(const real *theta, const real *ranges, int n, const rea
             per_joint[j][0] = nearest_to_range(q, lower, upper);
             c = 1;
         } else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
-            int k_low = (int)R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
-            /* rint: halves to even, as Python's round */
-            int best = (int)R_RINT((ref_q[j] - q) * TURNS_PER_RAD) - k_low;
-            nearest[j] = best < 0 ? 0 : (best > c - 1 ? c - 1 : best);
+            real k_low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+            /* rint: halves to even, as Python's round; clamped as a real, so that a
+             * reference of any finite size (a glitched encoder's 1e30) never overflows int */
+            real best = R_RINT((ref_q[j] - q) * TURNS_PER_RAD) - k_low;
+            nearest[j] = best < RL(0.0) ? 0 : (best > (real)(c - 1) ? c - 1 : (int)best);
         }
         per_count[j] = c;
         *combinations *= c;

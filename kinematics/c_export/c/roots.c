@@ -134,7 +134,13 @@ static int monotone_roots(const real *c, int n, const real *edges, int n_edges, 
             if (!(lo < newton && newton < hi) || df_x == RL(0.0)) {
                 newton = RL(0.5) * (lo + hi);
             }
-            if (R_FABS(newton - x) <= R_TOL(1e-16) * R_FABS(x) || !(lo < newton && newton < hi)) {
+            /* converged: the step below the type's resolution (in float, R_TOL's scaling
+             * of 1e-16 would lie below float's epsilon: a bisection to the end instead) */
+#if REAL_IS_FLOAT
+            if (R_FABS(newton - x) <= R_EPS * RL(0.5) * R_FABS(x) || !(lo < newton && newton < hi)) {
+#else
+            if (R_FABS(newton - x) <= RL(1e-16) * R_FABS(x) || !(lo < newton && newton < hi)) {
+#endif
                 break;
             }
             x = newton;
