@@ -216,9 +216,15 @@ def _next_step(path: JointPath, s_prev, s_cur, p_prev, p_cur, bound):
         joints = path.at(candidates)
         excess = np.max(np.abs(joints - 2 * p_cur + p_prev) / bound, axis=1)
         feasible = np.flatnonzero(excess <= 1.0)
-        if len(feasible) == 0:  # only round-off can do this: take the gentlest candidate
+        if len(feasible) == 0:
+            # The feasible advances fell between two candidates (a splined first step, its
+            # half bound narrower than the grid: seen, 2.99x the limit taken) or round-off:
+            # the gentlest, then the fine grid around it.
             k = int(np.argmin(excess))
-            return float(candidates[k]), joints[k]
+            best = float(candidates[k]), joints[k]
+            lo, hi = (float(candidates[max(k - 1, 0)]),
+                      float(candidates[min(k + 1, _CANDIDATES - 1)]))
+            continue
         k = int(feasible[0])
         best = float(candidates[k]), joints[k]
         if k == 0:

@@ -112,7 +112,7 @@ def test_a_stop_from_any_moment_of_any_movej_keeps_every_joint_within_its_limit(
 
 
 @seed(23)
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, database=None)  # (the same draws on every machine)
 @given(data=st.data())
 def test_a_stop_a_controller_splines_keeps_the_limit_from_the_plans_velocity_to_rest(
         random_robots, data):
@@ -121,17 +121,35 @@ def test_a_stop_a_controller_splines_keeps_the_limit_from_the_plans_velocity_to_
     last point is where a constant deceleration within the limits rests. Seen: a stop
     measured from the last two samples alone, its first segment at 3-5x the limit (the plan
     accelerating, the stop braking), and the spline into the rest one period on at 3x."""
-    from scipy.interpolate import CubicHermiteSpline
-
     model = random_robots[data.draw(st.integers(0, len(random_robots) - 1))]
-    lower, upper = model.spec.limits.T
     a = data.draw(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6))
     b = data.draw(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6))
-    trajectory = plan_movej(model, lower + np.array(a) * (upper - lower),
-                            lower + np.array(b) * (upper - lower)).trajectory
+    trajectory = _movej_between(model, a, b)
     if len(trajectory) < 4:
         return
-    k = data.draw(st.integers(1, len(trajectory) - 2))
+    _splined_stop_keeps_the_limit(model, trajectory,
+                                  data.draw(st.integers(1, len(trajectory) - 2)))
+
+
+def test_a_splined_stop_from_an_accelerating_joint_keeps_the_limit(random_robots):
+    """Seen in CI: the first step's feasible advances fell between the grid's candidates
+    (its half bound), and the gentlest, no slowing at all, was taken: 2.99x the limit."""
+    model = random_robots[1]
+    trajectory = _movej_between(model, [0.5, 0.87890625, 0.25, 0.5, 0.5, 0.5],
+                                [0.5, 0.375, 0.75, 0.5, 0.5, 0.5])
+    _splined_stop_keeps_the_limit(model, trajectory, 32)
+
+
+def _movej_between(model, a, b):
+    lower, upper = model.spec.limits.T
+    return plan_movej(model, lower + np.array(a) * (upper - lower),
+                      lower + np.array(b) * (upper - lower)).trajectory
+
+
+def _splined_stop_keeps_the_limit(model, trajectory, k: int) -> None:
+    """The controller's cubic (scipy's) through sample k and the splined stop from it."""
+    from scipy.interpolate import CubicHermiteSpline
+
     segment = stopping_segment(trajectory, k, model.max_decel, splined=True)
     if len(segment.q) < 2:
         return
