@@ -3,7 +3,8 @@
 An input over a bound must be refused within seconds and a few hundred MB; a
 test that measures that in its own process would, before the fix, take the
 machine's memory with it. The child imports the toolbox and loads the ER50
-first (seconds that are no input's cost), then times ``main.main`` alone and
+first, and the planner's numba kernels, which the model no longer imports (seconds
+and about 80 MB that are no input's cost), then times ``main.main`` alone and
 reports its peak resident memory (``VmHWM``, warm-up included: what the
 operator's process holds). Its address space is capped well above the bound,
 so a defect ends in a MemoryError (exit 3) instead of swapping, and a
@@ -28,6 +29,7 @@ sys.path.insert(0, sys.argv[1])
 import main
 from robot_model import load_robot
 load_robot("er50")
+import motion.path_kernels  # numba and the planner's kernels: imported at the first plan
 def resident(field):
     return int(open("/proc/self/status").read().split(field + ":")[1].split()[0]) * 1024
 before = resident("VmRSS")
