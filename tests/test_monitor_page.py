@@ -87,8 +87,12 @@ def watch_motion(driver, artifacts_dir) -> dict:
     # PyBullet's readings beside the commanded joints, labelled
     assert text(driver, "joints-value") == "commanded"
     assert text(driver, "readings").startswith("measured: PyBullet joint states, ")
-    commanded, measured = (shown_values(driver, prefix, range(6)) for prefix in ("joint-",
-                                                                               "measured-"))
+    # both rows read in one script, one instant of the page (read element by element, a
+    # dozen round trips apart while the page redraws at 30 Hz, J1 had moved 5 deg between)
+    commanded, measured = driver.execute_script(
+        "const row = p => [0, 1, 2, 3, 4, 5].map("
+        "k => parseFloat(document.getElementById(p + k).textContent));"
+        "return [row('joint-'), row('measured-')];")
     assert np.max(np.abs(np.subtract(commanded, measured))) < 5.0, (commanded, measured)
     shot = artifacts_dir / "monitor_page.png"
     driver.save_screenshot(str(shot))
