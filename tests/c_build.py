@@ -31,3 +31,16 @@ def compile_shared(source: str, directory: Path, name: str = "export", cc: str =
                            capture_output=True, text=True, timeout=120)
     assert built.returncode == 0, built.stderr
     return ctypes.CDLL(str(library))
+
+
+def require_cross_tools() -> None:
+    """The Cortex-M tests' tools (make setup installs them): a missing one fails."""
+    import pytest
+
+    from kinematics.c_export import cortex_m
+
+    for name in ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm"):
+        try:
+            cortex_m.tool(name)
+        except cortex_m.CrossBuildError as missing:
+            pytest.fail(str(missing))

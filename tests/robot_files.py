@@ -95,3 +95,17 @@ def random_arm(rng, kind: ChainClass):
         a = [0.0, 0.0, length(), length(), length(), 0.0]
         d = [length(0.05, 0.4), 0.0, length(0.2, 0.6), length(), length(), length()]
     return alpha, a, d
+
+
+def write_random_arm(directory, rng, kind: ChainClass, name: str = "arm"):
+    """A random 6R arm of the class with random offsets, base and tool, written as a DH
+    robot file: (its path, (alpha_deg, a_m, d_m)). The tests of every solver draw alike."""
+    alpha, a, d = random_arm(rng, kind)
+    offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
+    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180), offsets[i])
+              for i in range(6)]
+    base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
+    tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
+    path = write_robot(directory, name, joints, convention="dh", base=base, tool=tool,
+                       home_deg=[0.0] * 6)
+    return path, (alpha, a, d)

@@ -17,6 +17,7 @@ from kinematics.c_export import cortex_m, generate
 from kinematics.c_export.prelude import Precision
 from kinematics.ik_result import IKStatus
 from robot_model import load_robot
+from tests.c_build import require_cross_tools
 
 KIB = 1024
 # The goals for the Cortex-M4F build's .text: ER50 <= 16 KiB, leg <= 4 KiB. The
@@ -37,11 +38,7 @@ POSES = 60
 
 @pytest.fixture(scope="module", autouse=True)
 def toolchain():
-    for name in ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm"):
-        try:
-            cortex_m.tool(name)
-        except cortex_m.CrossBuildError as missing:
-            pytest.fail(str(missing))
+    require_cross_tools()
 
 
 def float_export(name, directory):

@@ -23,7 +23,7 @@ from kinematics.c_export import prelude
 from kinematics.c_export.prelude import Precision
 from robot_model import load_robot
 from tests.c_build import compile_shared
-from tests.robot_files import joint, random_arm, write_robot
+from tests.robot_files import joint, write_random_arm, write_robot
 
 ER50_G = load_robot("er50")._closed_form.geometry  # the libraries' G
 FRAGMENTS = Path(__file__).resolve().parents[1] / "kinematics" / "c_export" / "c"
@@ -508,14 +508,7 @@ def arm_models(tmp_path_factory):
     models = {"er50": load_robot("er50")}
     for kind in (ChainClass.SPHERICAL_WRIST, ChainClass.SPHERICAL_BASE):
         for copy in range(3):
-            alpha, a, d = random_arm(rng, kind)
-            offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
-            joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180), offsets[i])
-                      for i in range(6)]
-            base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
-            tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
-            path = write_robot(directory, f"{kind.name}{copy}", joints, convention="dh",
-                               base=base, tool=tool, home_deg=[0.0] * 6)
+            path, _ = write_random_arm(directory, rng, kind, f"{kind.name}{copy}")
             models[f"{kind.name}{copy}"] = load_robot(path)
     models["skew_wrist"] = mdh_wrist_robot(directory, rng, "skew_wrist")
     for model in models.values():

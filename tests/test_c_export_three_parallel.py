@@ -32,7 +32,12 @@ from kinematics.c_export import prelude
 from kinematics.c_export.prelude import Precision
 from robot_model import load_robot
 from tests.c_build import compile_shared
-from tests.robot_files import joint, offset_wrist_joints, random_arm, ur5_joints, write_robot
+from tests.robot_files import (
+    offset_wrist_joints,
+    ur5_joints,
+    write_random_arm,
+    write_robot,
+)
 
 FRAGMENTS = Path(__file__).resolve().parents[1] / "kinematics" / "c_export" / "c"
 DOUBLE_RAD = 1e-9
@@ -90,15 +95,7 @@ def source(precision: Precision, geometry) -> str:
 def random_arm_file(directory, seed, kind):
     """A random arm of the class with offsets, base and tool, as test_ik_closed_classes
     draws them."""
-    rng = np.random.default_rng(seed)
-    alpha, a, d = random_arm(rng, kind)
-    offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
-    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180), offsets[i])
-              for i in range(6)]
-    base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
-    tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
-    return write_robot(directory, "arm", joints, convention="dh", base=base, tool=tool,
-                       home_deg=[0.0] * 6)
+    return write_random_arm(directory, np.random.default_rng(seed), kind)[0]
 
 
 def table_file(directory, joints):

@@ -13,15 +13,12 @@ import numpy as np
 import pytest
 
 from kinematics.c_export import cortex_m
+from tests.c_build import require_cross_tools
 
 
 @pytest.fixture(scope="module", autouse=True)
 def toolchain():
-    for name in ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm"):
-        try:
-            cortex_m.tool(name)
-        except cortex_m.CrossBuildError as missing:
-            pytest.fail(str(missing))
+    require_cross_tools()
 
 
 START_UP = r"""

@@ -21,7 +21,14 @@ from kinematics.analytic import ChainClass
 from kinematics.chain import MdhChain
 from kinematics.spec import load_spec
 from robot_model import IKMethod, IKStatus, RobotModel, load_robot
-from tests.robot_files import joint, offset_wrist_joints, random_arm, ur5_joints, write_robot
+from tests.robot_files import (
+    joint,
+    offset_wrist_joints,
+    random_arm,
+    ur5_joints,
+    write_random_arm,
+    write_robot,
+)
 
 SETTINGS = settings(derandomize=True, max_examples=12, deadline=None)
 SAME_RAD = 1e-7
@@ -34,16 +41,6 @@ def wrapped_gap(x, rows) -> float:
     return float(np.min(np.max(np.abs(delta), axis=1)))
 
 
-def write_arm(directory, rng, kind):
-    alpha, a, d = random_arm(rng, kind)
-    offsets = rng.choice([0.0, 90.0, -90.0, 30.0], size=6)
-    joints = [joint(f"joint_{i + 1}", a[i], alpha[i], d[i], (-180, 180), offsets[i])
-              for i in range(6)]
-    base = (rng.uniform(-1, 1, 3), rng.uniform(-180, 180, 3))
-    tool = (rng.uniform(-0.2, 0.2, 3), rng.uniform(-180, 180, 3))
-    path = write_robot(directory, "arm", joints, convention="dh", base=base, tool=tool,
-                       home_deg=[0.0] * 6)
-    return path, (alpha, a, d)
 
 
 def prepared(path):
@@ -94,7 +91,7 @@ def fk_model(path):
 @given(seed=st.integers(0, 2**32 - 1))
 def test_full_solution_sets_match_eaik(tmp_path_factory, kind, seed):
     rng = np.random.default_rng(seed)
-    path, dh = write_arm(tmp_path_factory.mktemp("arm"), rng, kind)
+    path, dh = write_random_arm(tmp_path_factory.mktemp("arm"), rng, kind)
     spec, chain, closed = prepared(path)
     assert closed is not None and closed.kind is kind
     model = fk_model(path)
@@ -193,7 +190,7 @@ def assert_model_round_trip(model, q):
 @given(seed=st.integers(0, 2**32 - 1))
 def test_models_of_each_class_round_trip(tmp_path_factory, kind, seed):
     rng = np.random.default_rng(seed)
-    path, _ = write_arm(tmp_path_factory.mktemp("arm"), rng, kind)
+    path, _ = write_random_arm(tmp_path_factory.mktemp("arm"), rng, kind)
     model = load_robot(path)
     assert model.ik_method is METHOD_OF[kind], model.ik_reason
     for _ in range(6):
