@@ -25,10 +25,12 @@ from outputs.ros2 import protocol as p
 
 DEPTH = 10
 MATCH_TIMEOUT_S = 2.0  # a new publisher waits this long at most for the graph's subscribers
-# A new node learns of a running one when that one next announces itself (Fast DDS: every
-# 3 s; measured 0-2.8 s): the first value is published once that long has passed since the
-# start [s] (the output's node discovers its controller meanwhile), so that the graph lists
-# every subscriber there is, and the publisher then waits for them to match.
+# A new node learns of a running one when that one next announces itself (Fast DDS's
+# default: every 3 s, measured 0-2.8 s; the project's own nodes every 0.5 s, see
+# config/ros2/fastdds_loopback.xml): the first value is published once a default period
+# and a margin have passed since the start [s] (the output's node discovers its controller
+# meanwhile), so that the graph lists every subscriber there is, and the publisher then
+# waits for them to match.
 DISCOVERED_AFTER_S = 3.2
 ARC_TOPIC = "/io/arc"
 

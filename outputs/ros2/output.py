@@ -85,7 +85,8 @@ DEFAULT_TOPIC = "/joint_states"
 NODE_START_TIMEOUT_S = 20.0  # the venv's re-executing hook, rclpy's import, on a loaded machine
 NODE_STOP_TIMEOUT_S = 1.0
 # DDS discovery: a node learns of an existing participant when that one next announces itself
-# (Fast DDS: every 3 s by default; measured here 0-2.8 s): a publisher of /joint_states must be
+# (Fast DDS: every 3 s by default, measured here 0-2.8 s; the project's own nodes every 0.5 s,
+# config/ros2/fastdds_loopback.xml): a publisher of /joint_states must be
 # discovered within DISCOVERY_TIMEOUT_S, then send a message within JOINT_STATES_TIMEOUT_S (the
 # publisher matches our subscription at its own next announcement: the same tail again).
 DISCOVERY_TIMEOUT_S = 3.5
