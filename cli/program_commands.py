@@ -150,7 +150,8 @@ def run_program_command(args) -> int:
             from programs.trajectory_csv import export_trajectory_csv
 
             partial = None if plan.ok else f"{plan.fraction * 100:.1f} % of the program"
-            export_trajectory_csv(trajectory, Path(args.export), partial)
+            export_trajectory_csv(trajectory, Path(args.export), partial,
+                                  plan.timeline_events)
         if trajectory is not None and args.plot:
             from programs.trajectory_plot import plot_trajectory
 
@@ -180,6 +181,9 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     trace = [] if args.trace else None
     replan = _replanner(args, model)
     on_event = None if recorder is None else _event_recorder(recorder)
+    traced_events = []
+    if trace is not None:  # each event on the trace's clock, as it is kept
+        on_event = _traced(traced_events, on_event)
     watch = watch_program(args, model, plan, control)  # --monitor's page, else inert
     with watch, _operator_commands(control, typed=not args.step):
         if args.output == "none" and not args.realtime:
@@ -194,9 +198,11 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
             if isinstance(result, dict):
                 return result
     if trace is not None:
-        _write_trace(Path(args.trace), model, trace)
+        _write_trace(Path(args.trace), model, trace, traced_events)
     events = [{"t_s": round(e.t_s, 6), "line": e.line, "kind": e.kind, "name": e.name,
-               "value": e.value} for e in result.events]
+               "value": e.value, **({} if e.path_mm is None else
+                                    {"path_mm": round(e.path_mm, 6)})}
+              for e in result.events]
     pauses = [{"line": p.line, "t_s": round(p.t_s, 6), "held_s": round(p.held_s, 6),
                "regain_mm": round(p.regain_mm, 6),
                "stop": None if p.stop is None else stop_fields(p.stop)} for p in result.pauses]
@@ -280,14 +286,28 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def _write_trace(path, model, trace) -> None:
+def _traced(traced_events, on_event):
+    import time
+
+    def traced(event, started_ns) -> None:
+        traced_events.append((time.monotonic(), event))
+        if on_event is not None:
+            on_event(event, started_ns)
+
+    return traced
+
+
+def _write_trace(path, model, trace, events=()) -> None:
     from atomic_file import write_text_atomically
+    from programs.trajectory_csv import event_line
     from units import rad_to_deg
 
     header = ",".join(["monotonic_s", "line", *(f"{n}_deg" for n in model.joint_names)])
     rows = [",".join([f"{t:.6f}", str(line), *(f"{v:.6f}" for v in rad_to_deg(q))])
             for t, line, q in trace]
-    write_text_atomically(path, "\n".join([header, *rows]) + "\n")
+    notes = "".join(event_line("monotonic_s", t, e.line, e.kind, e.name, e.value, e.path_mm)
+                    for t, e in events)
+    write_text_atomically(path, "\n".join([header, *rows]) + "\n" + notes)
 
 
 def _warning_fields(zone) -> dict:
@@ -383,8 +403,9 @@ def _report(args, summary, planned_ok) -> int:
         print(summary["message"])
         print(f"cycle time {summary['cycle_time_s']:.2f} s, ran {summary['duration_s']:.2f} s")
         for event in summary["events"]:
+            along = f" at {event['path_mm']:.1f} mm" if "path_mm" in event else ""
             print(f"  {event['t_s']:8.2f} s  line {event['line']:4d}  {event['kind']} "
-                  f"{event['name']} {event['value']}")
+                  f"{event['name']} {event['value']}{along}")
         for pause in summary.get("pauses", []):
             print(f"  paused at {pause['t_s']:.2f} s for {pause['held_s']:.2f} s, went on "
                   f"from line {pause['line']} (regained {pause['regain_mm']:.1f} mm)")

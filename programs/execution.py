@@ -19,6 +19,8 @@ engine takes the request at its next poll. What the engine owns, in one place:
 - the pointer: the line that moves, inside a blended group too (:attr:`line`);
 - the timeline of events (``arc``, ``set``, ``wait``, ``waitdi``), each at the time
   its line began, and every pause with its stop, its hold and its regain;
+- the events on the path (triggers, stitch edges, blended schedule changes): each one
+  when the port has delivered its sample (:mod:`programs.path_state` for a pause's);
 - the result, a :class:`RunResult` with the sentence for the operator.
 """
 
@@ -34,10 +36,12 @@ import numpy as np
 
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopKind, StopReport
+from programs import path_state
 from programs import resume as pausing
 from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
 from programs.resolve import EventKind
 from programs.run_control import RunControl
+from units import m_to_mm
 
 
 class RunStatus(enum.Enum):
@@ -77,6 +81,7 @@ class RecordedEvent:
     kind: str
     name: str
     value: float
+    path_mm: float | None = None  # on the path: from its move's start [mm]
 
 
 @dataclass(frozen=True)
@@ -125,9 +130,12 @@ class MotionPort(Protocol):
     """Where the engine's motions run: the CLI's output, the window's runner."""
 
     def move(self, label: str, plan: Callable[[], object], lines: np.ndarray | None,
-             on_end: Callable[[MotionEnd], None]) -> None:
+             on_end: Callable[[MotionEnd], None], on_sample=None) -> None:
         """Plan (``plan()`` gives a PlanResult) and stream it; ``on_end`` once it ends
-        (possibly before this returns). ``lines``: each sample's program line."""
+        (possibly before this returns). ``lines``: each sample's program line.
+        ``on_sample(k)``, given only for a motion with events on its path: call it once
+        the plan's sample k is delivered (a port that cannot leaves them to the engine's
+        polls, which take them by :meth:`samples_passed`)."""
 
     def halt(self, kind: StopKind) -> None:
         """Bring the motion to rest along its path (thread-safe; nothing moving: nothing)."""
@@ -155,6 +163,9 @@ class RecordingIO:
 
     def set_output(self, name: str, value: int) -> None:
         self.outputs[name] = value
+
+    def declare_output(self, name: str) -> None:
+        """An output set on the path soon: nothing to prepare here."""
 
     def set_arc(self, schedule: int) -> None:
         self.arc = schedule
@@ -235,6 +246,11 @@ class ProgramExecution:
         self._schedule, self._restart_m, self._arc = 0, 0.0, 0
         self._arc_off_at: int | None = None
         self._arc_lock = threading.Lock()
+        # The outputs as the program set them; the running motion's next path event and
+        # those fired (with the value before each); what a resume restores (path_state).
+        self._outputs: dict[str, int] = {}
+        self._next_path, self._fired = 0, []
+        self._restore: dict | None = None
 
     # ------------------------------------------------------------ reading
     @property
@@ -344,6 +360,8 @@ class ProgramExecution:
         if state is ExecutionState.RUNNING and control.pause_pending:
             self.state = ExecutionState.PAUSING  # the halt is on its way: the end follows
             return True
+        if state is ExecutionState.RUNNING and self._moving is not None:
+            self._path_sample(self.port.samples_passed() - 1)  # a port that does not call
         if state is ExecutionState.WAITING:
             if control.pause_pending:
                 self._wait_started = self._deadline = None
@@ -379,6 +397,7 @@ class ProgramExecution:
             return True
         if event.kind is EventKind.SET:
             self.io.set_output(event.name, event.value)
+            self._outputs[event.name] = event.value
             self._keep(event, event.value)
         else:  # arc: a halt asked since the turn began takes precedence
             with self._arc_lock:
@@ -394,12 +413,48 @@ class ProgramExecution:
         from trajectory_planner import PlanResult, PlanStatus
 
         self._moving, self._arc_off_at = item, None
+        self._next_path, self._fired = 0, []
         line, trajectory = self._line, item.trajectory
+        for name in dict.fromkeys(e.event.name for e in item.events
+                                  if e.event.kind is EventKind.SET):
+            self.io.declare_output(name)  # a new topic's publisher ready before it moves
 
         def plan():
             return PlanResult(PlanStatus.OK, f"Line {line}.", trajectory, 1.0, None)
 
-        self.port.move(self.labels.move.format(line=line), plan, item.lines, self._said_ended)
+        hook = {"on_sample": self._path_sample} if item.events else {}
+        self.port.move(self.labels.move.format(line=line), plan, item.lines, self._said_ended,
+                       **hook)
+
+    def _path_sample(self, k: int) -> None:
+        """The running motion's sample k is delivered: its path events up to it happen
+        (none once a pause or a stop is asked: the process is off from the request)."""
+        item = self._moving
+        if item is None or self._next_path >= len(item.events):
+            return
+        with self._arc_lock:
+            while self._next_path < len(item.events) and \
+                    item.events[self._next_path].sample <= k and not self.control.halted():
+                self._fire(item.events[self._next_path])
+                self._next_path += 1
+
+    def _fire(self, timed) -> None:
+        event = timed.event
+        path_mm = float(m_to_mm(timed.path_m))
+        if event.kind is EventKind.ARC:
+            before = self._schedule
+            self._fired.append((timed, before))
+            self._schedule, self._restart_m = event.value, event.restart_m
+            if event.value != self._arc or event.value != before:
+                self._set_arc(event.value, event.line, record=False)
+                self._append(RecordedEvent(self._elapsed(), event.line, event.kind.value,
+                                           event.name, event.value, path_mm))
+            return
+        self._fired.append((timed, self._outputs.get(event.name, 0)))
+        self.io.set_output(event.name, event.value)
+        self._outputs[event.name] = event.value
+        self._append(RecordedEvent(self._elapsed(), event.line, event.kind.value, event.name,
+                                   event.value, path_mm))
 
     def _said_ended(self, end: MotionEnd) -> None:
         self._ended = end
@@ -415,6 +470,9 @@ class ProgramExecution:
         if end.status is EndStatus.COMPLETED:
             self._q = item.trajectory.q[-1]
             self._line = line
+            self._path_sample(len(item.lines) - 1)
+            if self._next_path < len(item.events):  # halted at its end: kept for the resume
+                self._restore = path_state.at_point(item, self._fired, float("inf"))
             self._item_done()
             if state is ExecutionState.STOPPING:
                 self._end(RunStatus.STOPPED, f"Stopped after {self.labels.point} {line}.",
@@ -429,6 +487,9 @@ class ProgramExecution:
             point = pausing.paused_in_motion(
                 self.model, self.program, item, end.rest_index, self.port.position(),
                 None if end.stop is None else end.stop.rest_path_time_s, arc_off)
+            if item.path_m is not None:  # the path's events as the program has them there
+                point, self._restore = path_state.resume_point(
+                    item, point, end.rest_index, end.stop, arc_off, self._fired)
             self._hold(point, stop=end.stop, between=False,
                        share=(end.rest_index + 1) / max(len(item.lines), 1))
             return
@@ -571,7 +632,9 @@ class ProgramExecution:
         self.poll()
 
     def _strike_again(self) -> None:
-        """Back on the seam inside a welded segment: the arc again before moving on."""
+        """Back on the seam inside a welded segment: the arc again before moving on (the
+        path events' outputs and arc first as the program has them at the point)."""
+        self._restore_path_state()
         first = self.next_item
         if self._schedule and not (isinstance(first, TimedEvent)
                                    and first.event.kind is EventKind.ARC):
@@ -629,6 +692,16 @@ class ProgramExecution:
         if record:
             self._append(RecordedEvent(self._elapsed(), line, EventKind.ARC.value, "arc",
                                        schedule))
+
+    def _restore_path_state(self) -> None:
+        restore, self._restore = self._restore, None
+        for (kind, name), (value, line) in (restore or {}).items():
+            if kind is EventKind.ARC:
+                self._schedule = value
+            elif self._outputs.get(name) != value:
+                self.io.set_output(name, value)
+                self._outputs[name] = value
+                self._append(RecordedEvent(self._elapsed(), line, kind.value, name, value))
 
     def _keep(self, event, value, started=None) -> None:
         t = self._elapsed() if started is None else started - self.t0

@@ -5,8 +5,10 @@ whose corners are blended in joint space (:mod:`motion.joint_blend`);
 consecutive MoveL/MoveC with one tool and one weave state into one chain whose
 corners are blended by their zones (:mod:`motion.blend`, :mod:`motion.chain_plan`).
 A MoveJ next to a MoveL or MoveC stops at its point. A move before an
-event, a weave or tool change, or at the end is fine (stops exactly). Events
-(arc, set, waitdi, wait) sit between motions on the timeline. The first line
+event, a weave, stitch or tool change, or at the end is fine (stops exactly). Events
+(arc, set, waitdi, wait) sit between motions on the timeline; an arc schedule changed
+between two blended moves under the arc, the triggers and the stitch pattern are events
+on the path, at samples of their motion (:mod:`programs.path_timing`). The first line
 that cannot be planned is named with the reason; the plan keeps the motions
 before it (``--allow-partial`` runs those).
 
@@ -21,12 +23,14 @@ planned. Over it is a TrajectoryTooLongError naming the line.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from motion.plan_checks import check_rate
 from motion.trajectory import check_length
+from programs.path_events import SAME_M
+from programs.path_timing import ArcState, chain_events
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.syntax import ProgramError
 from trajectory_planner import (
@@ -57,12 +61,17 @@ class Motion:
     t0_s: float  # its start on the program's timeline
     centre: np.ndarray | None = None  # (N, 3) [m] the programmed TCP path (MoveL, MoveC),
     # the weave left out: where a pause regains and a re-strike overlaps
+    path_m: np.ndarray | None = None  # (N,) [m] arc length of ``centre`` from its first sample
+    events: tuple = ()  # TimedEvent on the path (``sample`` set), in sample order
 
 
 @dataclass(frozen=True)
 class TimedEvent:
     event: Event
     t_s: float  # planned time on the timeline (waits for inputs count 0 s here)
+    path_m: float | None = None  # on the path: from its move's start [m]; None: between motions
+    sample: int | None = None  # on the path: the motion's sample at which it happens
+    chain_m: float | None = None  # on the path: along its motion's path [m], as programmed
 
 
 # The issue's rule for a zone: the TCP keeps above this share of the lower programmed speed.
@@ -160,6 +169,14 @@ class ProgramPlan:
         return [item for item in self.items if isinstance(item, TimedEvent)]
 
     @property
+    def timeline_events(self) -> list[TimedEvent]:
+        """Every event, between motions and on the path, in time order."""
+        out = []
+        for item in self.items:
+            out += list(item.events) if isinstance(item, Motion) else [item]
+        return out
+
+    @property
     def cycle_time_s(self) -> float:
         end = 0.0
         for item in self.items:
@@ -196,8 +213,13 @@ def capped_motion(model, motion: Motion, mode) -> Motion:
     index = np.searchsorted(times, capped.path_times + 1e-12, side="right") - 1
     centre = None if motion.centre is None else np.column_stack(
         [np.interp(capped.path_times, times, motion.centre[:, axis]) for axis in range(3)])
+    path = None if motion.path_m is None else np.interp(capped.path_times, times,
+                                                        motion.path_m)
+    last = len(capped.trajectory.q) - 1  # each event again at the first sample past it
+    events = tuple(replace(e, sample=min(int(np.searchsorted(
+        path, e.chain_m - SAME_M)), last)) for e in motion.events)
     return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
-                  motion.t0_s, centre)
+                  motion.t0_s, centre, path, events)
 
 
 def held(model, q, duration_s, rate_hz) -> Trajectory:
@@ -223,33 +245,45 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     if not invalid.ok:
         return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
     items, t, done, i, slow = [], 0.0, 0, 0, []
+    arc, blended = _arc_before(program.steps, from_line), set()
     while i < len(steps):
         step = steps[i]
         if isinstance(step, Event):
             items.append(TimedEvent(step, t))
+            if step.kind is EventKind.ARC:
+                arc = ArcState(step.value, step.restart_m, step.value)
             t += step.duration_s
             if step.duration_s > 0:
                 check_length(t, dt, f"line {step.line}: the program up to it")
             i += 1
             continue
+        corners = None
         if step.kind is MoveKind.MOVEJ:
             group = _movej_group(steps, i)
+            consumed = len(group)
             motion, failure = _movej(model, step, q, override, dt) if len(group) == 1 \
                 else _movej_chain(model, group, q, override, dt)
         else:
-            group = _chain_group(steps, i)
+            group, corners, consumed = _chain_group(steps, i, arc.schedule > 0)
             motion, failure = _chain(model, program.source, group, q, override, dt, slow)
         if failure is not None:
             line, reason = failure
             return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
                                tuple(items), done / moves_total, rate, q_start, tuple(slow))
         trajectory, lines, *centre = motion
-        items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
+        path, events = None, ()
+        if corners is not None:
+            found, path, arc = chain_events(program.source, group, corners, lines, centre[0],
+                                            arc)
+            events = tuple(TimedEvent(e.event, t + float(trajectory.times[e.sample]),
+                                      e.along_m, e.sample, e.chain_m) for e in found)
+            blended.update(e.line for c in corners.values() for e in c)
+        items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events))
         t += trajectory.duration
         check_length(t, dt, f"line {group[-1].line}: the program up to it")
         q = trajectory.q[-1]
         done += len(group)
-        i += len(group)
+        i += consumed
     message = (f"Program of {moves_total if done else 0} moves and "
                f"{sum(isinstance(x, TimedEvent) for x in items)} events planned: cycle time "
                f"{t:.2f} s.")
@@ -258,7 +292,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
                     f"{', '.join(str(z.line) for z in slow)}).")
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
-                       tuple(slow), schedule_stops(steps))
+                       tuple(slow), schedule_stops(steps, blended))
 
 
 def _check_waits(steps, dt: float) -> None:
@@ -271,9 +305,21 @@ def _check_waits(steps, dt: float) -> None:
             check_length(total, dt, f"line {step.line}: the program's waits up to it")
 
 
-def schedule_stops(steps) -> tuple[ScheduleStop, ...]:
+def _arc_before(steps, from_line: int | None) -> ArcState:
+    """The arc as the program has it before ``from_line`` (None: at its start)."""
+    arc = ArcState(0, 0.0, 0)
+    for step in steps:
+        if from_line is None or step.line >= from_line:
+            break
+        if isinstance(step, Event) and step.kind is EventKind.ARC:
+            arc = ArcState(step.value, step.restart_m, step.value)
+    return arc
+
+
+def schedule_stops(steps, blended=frozenset()) -> tuple[ScheduleStop, ...]:
     """The arc schedules changed, under the arc, right after a move with a zone and before
-    another move (see :class:`ScheduleStop`)."""
+    another move (see :class:`ScheduleStop`), but for those on ``blended`` lines (planned
+    as events at their corner)."""
     found, burning, previous = [], False, None
     for i, step in enumerate(steps):
         if isinstance(step, Move):
@@ -282,6 +328,7 @@ def schedule_stops(steps) -> tuple[ScheduleStop, ...]:
         if step.kind is not EventKind.ARC:
             continue
         if step.value and burning and previous is not None and previous.zone_m > 0 and \
+                step.line not in blended and \
                 steps[i - 1] is previous and any(isinstance(s, Move) for s in steps[i + 1:]):
             found.append(ScheduleStop(step.line, previous.line, previous.zone_m * 1000.0))
         burning = bool(step.value)
@@ -307,17 +354,28 @@ def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramP
                        "executed.", line, (), 0.0, plan.rate_hz)
 
 
-def _chain_group(steps, i) -> list[Move]:
-    """The moves from i on that blend into one another (same tool and weave, a zone > 0)."""
-    group = [steps[i]]
-    while i + 1 < len(steps):
-        current, nxt = steps[i], steps[i + 1]
+def _chain_group(steps, i, burning: bool = False):
+    """(the moves from i on that blend into one another (same tool, weave and stitch, a zone
+    > 0), {index in it: the schedule changes written before that move}, the steps taken).
+    Under the arc, ``arc on schedule=N`` between two such moves blends: an event at the
+    corner."""
+    group, corners, j = [steps[i]], {}, i
+    while True:
+        current, k, between = steps[j], j + 1, []
+        while burning and k < len(steps) and isinstance(steps[k], Event) and \
+                steps[k].kind is EventKind.ARC and steps[k].value:
+            between.append(steps[k])
+            k += 1
+        nxt = steps[k] if k < len(steps) else None
         if not (isinstance(nxt, Move) and nxt.kind is not MoveKind.MOVEJ and current.zone_m > 0
-                and nxt.tool == current.tool and nxt.weave == current.weave):
+                and nxt.tool == current.tool and nxt.weave == current.weave
+                and nxt.stitch == current.stitch):
             break
+        if between:
+            corners[len(group)] = between
         group.append(nxt)
-        i += 1
-    return group
+        j = k
+    return group, corners, j + 1 - i
 
 
 def _slow_zone(zone, line, cartesian, plan, override, check=True) -> SlowZone:

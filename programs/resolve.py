@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError
+from programs import path_events
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from quoting import quoted, shortened
 from trajectory_planner import Weave
@@ -51,6 +52,8 @@ class Move:
     wobj: str | None
     weave: Weave | None
     column: int = 1  # of the target argument (for errors found while planning)
+    triggers: tuple[path_events.Trigger, ...] = ()  # outputs set along it (movel, movec)
+    stitch: path_events.Stitch | None = None  # modal: the arc's pattern along it, under the arc
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
     wobj_frame = np.eye(4)
     steps = []
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
+    pending = []  # triggers written before the next move
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -135,7 +139,13 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                                    f"movej while the arc is on (struck at line {struck})",
                                    "movel or movec under the arc (a joint move leaves the "
                                    "seam), or 'arc off' before the movej")
-            steps.append(_move(ins, state, wobj_frame, model, pose_store, source))
+            steps.append(path_events.attach_triggers(
+                pending, _move(ins, state, wobj_frame, model, pose_store, source), source))
+            pending = []
+        elif ins.keyword == "trigger":
+            pending.append(path_events.trigger_of(ins))
+        elif ins.keyword == "stitch":
+            state = replace(state, stitch=path_events.stitch_of(ins))
         elif ins.keyword == "arc":
             struck = (ins.line if struck is None else struck) if word == "on" else None
             steps.append(Event(EventKind.ARC, ins.line, "arc",
@@ -151,6 +161,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                                timeout_s=a["timeout"].value if "timeout" in a else None))
         elif ins.keyword == "wait":
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
+    path_events.check_no_pending(pending, source)
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",
                            "an 'arc off' after the weld: a program never ends with the torch "

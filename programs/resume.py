@@ -37,6 +37,8 @@ class PausePoint:
     line: int | None  # the line to go on from; None: nothing left
     stop_pose: np.ndarray  # (4, 4) world -> TCP where it stopped; (3,) [m] for a leg
     via: tuple[int, np.ndarray] | None = None  # (line, via [m]) for a MoveC stopped mid-arc
+    # (along its chain, along its move) [m] of the point: where the rest's path events are
+    along_m: tuple[float, float] | None = None
 
 
 def paused_in_motion(model, program, item: Motion, rest_index: int, q,
@@ -167,6 +169,10 @@ def rest_of_program(program, point: PausePoint | None = None, fine: bool = False
         program = dataclasses.replace(program, steps=tuple(
             dataclasses.replace(s, via=via) if getattr(s, "line", None) == line and
             getattr(s, "via", None) is not None else s for s in program.steps))
+    if point is not None and point.along_m is not None:
+        from programs.path_events import rest_along
+
+        program = rest_along(program, point.line, *point.along_m)
     if fine:
         program = dataclasses.replace(program, steps=tuple(
             dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s

@@ -56,6 +56,11 @@ class Ros2IO:
     def set_output(self, name: str, value: int) -> None:
         self._publish(p.IO_BOOL, f"/io/{name}", int(bool(value)))
 
+    def declare_output(self, name: str) -> None:
+        """The publisher of ``/io/NAME`` made and matched now (returns once it is), so that
+        a value set on the path goes out at once."""
+        self._publish(p.IO_BOOL, f"/io/{name}", 0, p.IO_DECLARE)
+
     def set_arc(self, schedule: int) -> None:
         self._publish(p.IO_INT, "/io/arc", int(schedule))
 
@@ -70,13 +75,13 @@ class Ros2IO:
     def close(self) -> None:
         end_node(self._node, STOP_TIMEOUT_S, graceful=True)
 
-    def _publish(self, kind: bytes, topic: str, value: int) -> None:
+    def _publish(self, kind: bytes, topic: str, value: int, frame_kind=p.IO_SET) -> None:
         """Publish and return once the node says it published this very value (each one
         numbered: a late answer is never taken for the next value's)."""
         with self._cond:
             self._sequence += 1
             sequence = self._sequence
-        self._write(p.frame(p.IO_SET, kind + struct.pack("<qq", sequence, value)
+        self._write(p.frame(frame_kind, kind + struct.pack("<qq", sequence, value)
                             + topic.encode()))
         with self._cond:
             if not self._cond.wait_for(lambda: self._done >= sequence or self._error,

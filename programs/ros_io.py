@@ -77,6 +77,11 @@ class RosIO:
     def set_output(self, name: str, value: int) -> None:
         self._publisher(f"/io/{name}", self._bool).publish(self._bool(bool(value)))
 
+    def declare_output(self, name: str) -> None:
+        """The publisher of ``/io/NAME`` made and connected now, so that a value set on the
+        path goes out at once."""
+        self._publisher(f"/io/{name}", self._bool)
+
     def set_arc(self, schedule: int) -> None:
         self._publisher("/io/arc", self._int).publish(self._int(int(schedule)))
 

@@ -63,7 +63,7 @@ class OutputPort:
         self._q = np.array(start_q, dtype=float)
         self._passed = 0
 
-    def move(self, label, plan, lines, on_end) -> None:
+    def move(self, label, plan, lines, on_end, on_sample=None) -> None:
         # Armed first: a pause or a stop asked from here on stops this stream, one asked
         # before is seen below (never a whole motion run with the request lost).
         token = None if self.output is None else self.output.prepare()
@@ -77,13 +77,15 @@ class OutputPort:
             return
         trajectory = result.trajectory
         if self.output is None:
-            on_end(self._check(trajectory))
+            on_end(self._check(trajectory, on_sample))
             return
 
         def sample(k, t, q):
             self._passed = k + 1
             if self.on_sample is not None:
                 self.on_sample(-1 if lines is None else int(lines[k]), q)
+            if on_sample is not None:
+                on_sample(k)  # after the delivery (and the trace's row) of sample k
 
         streamed = self.output.stream(trajectory, on_sample=sample, token=token)
         status = {"completed": EndStatus.COMPLETED, "stopped": EndStatus.STOPPED,
@@ -93,7 +95,7 @@ class OutputPort:
                          len(trajectory.q) - 1 if status is EndStatus.COMPLETED
                          else -1 if rest is None else rest, streamed.stop))
 
-    def _check(self, trajectory) -> MotionEnd:
+    def _check(self, trajectory, on_sample=None) -> MotionEnd:
         from outputs.safety_gate import SafetyError, SafetyGate
 
         gate = SafetyGate(self.model)
@@ -102,7 +104,13 @@ class OutputPort:
             gate.check_trajectory(trajectory.joint_names, trajectory.times, trajectory.q)
         except SafetyError as exc:
             return MotionEnd(EndStatus.REJECTED, f"the safety gate refuses the motion: {exc}")
-        self.virtual.sleep(trajectory.duration)
+        start = self.virtual.now
+        if on_sample is not None:  # the path's events at their samples' times
+            for k, t in enumerate(trajectory.times):
+                self.virtual.now = start + float(t)
+                self._passed = k + 1
+                on_sample(k)
+        self.virtual.now = start + trajectory.duration
         self._q = np.array(trajectory.q[-1], dtype=float)
         self._passed = len(trajectory.q)
         return MotionEnd(EndStatus.COMPLETED, "checked", len(trajectory.q) - 1)

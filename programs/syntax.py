@@ -39,6 +39,7 @@ MAX_SCHEDULE = 9999
 MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
+MAX_STITCH_MM = 1000.0  # a stitch's weld or gap length
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
@@ -105,6 +106,9 @@ _FORMS = {
     "set": (None, {"do": "name", "value": "bit"}, ("do", "value")),
     "waitdi": (None, {"di": "name", "value": "bit", "timeout": "timeout"}, ("di", "value")),
     "wait": ("seconds", {}, ()),
+    "trigger": (None, {"at": "distance", "do": "name", "value": "bit", "from": "from"},
+                ("at", "do", "value")),
+    "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
 }
 
 _ALLOWED = {
@@ -127,6 +131,9 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "distance": f"a distance 0 <= d <= {MAX_COORDINATE_MM:g} mm along the move",
+    "from": "start or end (where the distance is measured from)",
+    "stitch": f"a stitch length 0 < l <= {MAX_STITCH_MM:g} mm",
 }
 
 
@@ -279,6 +286,15 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             if dwell is not None and dwell.value >= 0.25 / args["freq"].value:
                 raise ProgramError(source, number, dwell.column, f"dwell={dwell.text}",
                                    _ALLOWED["dwell"])
+    if keyword == "stitch":  # stitch off, or both lengths
+        settings = [k for k in ("weld", "gap") if k in args]
+        if "" in args and settings:
+            raise ProgramError(source, number, args[settings[0]].column,
+                               f"{settings[0]}= after stitch off", "stitch off alone")
+        if "" not in args and len(settings) < 2:
+            missing = "gap" if settings else "weld"
+            raise ProgramError(source, number, end, f"no {missing}= in stitch",
+                               "stitch weld=MM gap=MM, or stitch off")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -299,6 +315,10 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
+    if kind == "from":
+        if text.lower() not in ("start", "end"):
+            raise bad()
+        return text.lower()
     if kind == "shape":
         if text.lower() not in WEAVE_SHAPES:
             raise bad()
@@ -317,7 +337,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
-              "restart": (0, MAX_RESTART_MM, True)}
+              "restart": (0, MAX_RESTART_MM, True),
+              "distance": (0, MAX_COORDINATE_MM, True), "stitch": (0, MAX_STITCH_MM, False)}
     low, high, low_included = limits[kind]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()

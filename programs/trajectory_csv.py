@@ -2,7 +2,9 @@
 
 The feasible part of a plan that cannot be completed is marked by a first line
 ``# partial: 52.3 % of the path, status joint_limits``: readers skip lines that
-start with ``#``, as the project's path files allow (``programs.weld_path``).
+start with ``#``, as the project's path files allow (``programs.weld_path``). A
+program's events follow the rows as ``# event t_s=.. line=.. kind=.. name=.. value=..``
+lines (``path_mm=`` for one on the path), where such readers skip them too.
 """
 
 from __future__ import annotations
@@ -13,7 +15,14 @@ from atomic_file import write_text_atomically
 from units import rad_to_deg
 
 
-def trajectory_to_csv(trajectory, partial_note: str | None = None) -> str:
+def event_line(time_key: str, t_s: float, line: int, kind: str, name: str, value,
+               path_mm: float | None = None) -> str:
+    """One ``# event`` line (see the module's docstring)."""
+    text = f"# event {time_key}={t_s:.6f} line={line} kind={kind} name={name} value={value:g}"
+    return text + ("" if path_mm is None else f" path_mm={path_mm:.3f}") + "\n"
+
+
+def trajectory_to_csv(trajectory, partial_note: str | None = None, events=()) -> str:
     """Header ``t_s,<joint>_deg,...`` in joint order, one row per sample.
 
     partial_note: for the feasible part of an unfinished plan, written first as
@@ -26,8 +35,14 @@ def trajectory_to_csv(trajectory, partial_note: str | None = None) -> str:
     degrees = rad_to_deg(trajectory.q)
     for t, row in zip(trajectory.times, degrees, strict=True):
         out.write(f"{t:.6f}," + ",".join(f"{v:.9f}" for v in row) + "\n")
+    for timed in events:  # programs.plan.TimedEvent, the planned times
+        event = timed.event
+        out.write(event_line("t_s", timed.t_s, event.line, event.kind.value, event.name,
+                             event.value, None if timed.path_m is None
+                             else timed.path_m * 1000.0))
     return out.getvalue()
 
 
-def export_trajectory_csv(trajectory, path, partial_note: str | None = None) -> None:
-    write_text_atomically(path, trajectory_to_csv(trajectory, partial_note))
+def export_trajectory_csv(trajectory, path, partial_note: str | None = None,
+                          events=()) -> None:
+    write_text_atomically(path, trajectory_to_csv(trajectory, partial_note, events))

@@ -357,7 +357,8 @@ def io_listener(node, out) -> None:
 
     def record(topic):
         def heard(message) -> None:
-            out.write(json.dumps({"topic": topic, "data": int(message.data)}) + "\n")
+            out.write(json.dumps({"topic": topic, "data": int(message.data),
+                                  "mono": time.monotonic()}) + "\n")
             if topic == "/io/arc" and message.data == 4:
                 part.publish(Bool(data=True))  # the part arrives once the arc is on
         return heard

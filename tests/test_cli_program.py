@@ -231,7 +231,9 @@ def test_a_zone_below_half_speed_is_a_warning_before_the_run_and_in_the_summary(
 
 
 @pytest.mark.parametrize("middle, warned", [
-    ("movel p={a} zone=10\narc on schedule=2\n", True),  # the robot stops with the arc on
+    ("movel p={a} zone=10\narc on schedule=2\n", False),  # blends: an event at the corner
+    # the robot stops with the arc on (the set runs between motions)
+    ("movel p={a} zone=10\narc on schedule=2\nset do=x value=1\n", True),
     ("movel p={a}\narc on schedule=2\n", False),  # fine: it stops there anyway
     ("movel p={a} zone=10\narc off\narc on schedule=2\n", False),  # out, then struck anew
 ])

@@ -21,14 +21,15 @@ ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.ros
 
 LISTENER = r"""
-import json, sys, rospy
+import json, sys, time, rospy
 from std_msgs.msg import Bool, Int32
 out = open(sys.argv[1], "a", buffering=1)
 rospy.init_node("io_listener", disable_signals=True)
 part = rospy.Publisher("/io/part", Bool, queue_size=1, latch=True)
 def record(topic):
     def heard(message):
-        out.write(json.dumps({"topic": topic, "data": int(message.data)}) + "\n")
+        out.write(json.dumps({"topic": topic, "data": int(message.data),
+                              "mono": time.monotonic()}) + "\n")
         if topic == "/io/arc" and message.data == 4:
             part.publish(Bool(True))  # the part arrives once the arc is on
     return heard
@@ -72,3 +73,61 @@ def test_set_arc_and_waitdi_on_real_topics(er50, ros_master, tmp_path):
     for message in messages:
         by_topic.setdefault(message["topic"], []).append(message["data"])
     assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
+
+
+def trigger_program(model, tmp_path) -> Path:
+    """A 60 mm MoveL at 100 mm/s whose trigger sets /io/clamp 30 mm along it."""
+    xyz, rpy = pose_to_operator(model.fk(model.home))
+    pose = "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 60, xyz[2], *rpy)) + "]"
+    program = tmp_path / "trigger.weld"
+    program.write_text(f"trigger at=30 do=clamp value=1\nmovel p={pose} speed=100\n")
+    return program
+
+
+def trigger_sample_times(model, trace: Path):
+    """(the trace's monotonic time of the sample the trigger is due at, of the one before,
+    of the one after, the time the engine kept the event): the first sample at or after
+    30 mm along the move by the TCP of the joints delivered (the trace's rows)."""
+    import numpy as np
+
+    from units import deg_to_rad
+
+    rows = np.loadtxt(trace, delimiter=",", skiprows=1)
+    tcp = model.fk(deg_to_rad(rows[:, 2:]))[:, :3, 3]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
+    k = int(np.searchsorted(s, 0.030 - 1e-9))
+    kept = [line for line in trace.read_text().splitlines() if line.startswith("# event")]
+    assert len(kept) == 1 and "kind=set name=clamp value=1 path_mm=30.000" in kept[0]
+    kept_s = float(kept[0].split("monotonic_s=")[1].split()[0])
+    return rows[k - 1, 0], rows[k, 0], rows[k + 1, 0], kept_s
+
+
+def test_a_trigger_s_output_arrives_between_its_sample_and_the_next(er50, ros_master,
+                                                                    tmp_path):
+    require(ros_missing())
+    program, trace = trigger_program(er50, tmp_path), tmp_path / "trace.csv"
+    heard = tmp_path / "heard.jsonl"
+    listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
+    try:
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and "ready" not in (
+                heard.read_text() if heard.exists() else ""):
+            time.sleep(0.05)
+        done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output", "ros",
+                               "--trace", str(trace), "--json"], cwd=ROOT, env=ros_master.env,
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        time.sleep(0.5)
+    finally:
+        listener.terminate()
+        listener.wait(timeout=5)
+    (event,) = json.loads(done.stdout)["events"]
+    assert (event["kind"], event["name"], event["value"], event["path_mm"]) == (
+        "set", "clamp", 1, 30.0)
+    (clamp,) = [json.loads(line) for line in heard.read_text().splitlines()
+                if '"/io/clamp"' in line]
+    before, due, after, kept = trigger_sample_times(er50, trace)
+    print(f"clamp: {1e3 * (clamp['mono'] - due):.1f} ms after its sample's delivery "
+          f"(the next {1e3 * (after - due):.1f} ms after it)")
+    assert before < due <= kept < after  # published once its sample went out, before the next
+    assert due < clamp["mono"] < after + 0.010  # heard within a sample and the topic's latency

@@ -752,6 +752,32 @@ def test_a_program_s_io_is_published_on_ros2_in_program_order(er50, controller, 
     assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
 
 
+def test_a_trigger_s_output_arrives_on_ros2_between_its_sample_and_the_next(er50, controller,
+                                                                           tmp_path):
+    """`run --output ros2 --trace`: a trigger 30 mm along a MoveL is published once its
+    sample is delivered and heard before the next one (the topic's publisher made before
+    the motion, so the first value waits for no discovery)."""
+    from ros2_fixtures import Peer
+    from test_outputs_cli import PROJECT
+    from test_program_ros_io import trigger_program, trigger_sample_times
+
+    program, trace = trigger_program(er50, tmp_path), tmp_path / "trace.csv"
+    listener = Peer(tmp_path / "heard.jsonl", "io_listener")
+    try:
+        done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output",
+                               "ros2", "--trace", str(trace), "--json"], cwd=PROJECT,
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        (clamp,) = listener.wait_for(1, timeout_s=5)
+    finally:
+        listener.stop()
+    before, due, after, kept = trigger_sample_times(er50, trace)
+    print(f"clamp: {1e3 * (clamp['mono'] - due):.1f} ms after its sample's delivery "
+          f"(the next {1e3 * (after - due):.1f} ms after it)")
+    assert before < due <= kept < after
+    assert due < clamp["mono"] < after + 0.010
+
+
 def test_the_window_s_output_child_killed_mid_motion_stops_the_controller(
         er50, strict_controller, ros2_domain, tmp_path):
     """The window runs its output in a child process (``isolated``): kill -9 of that child

@@ -25,7 +25,8 @@ class RunnerPort:
         self.runner = runner
         self._plan_of = plan_of  # a computed value's PlanResult, for the 3D view
 
-    def move(self, label, plan, lines, on_end) -> None:
+    def move(self, label, plan, lines, on_end, on_sample=None) -> None:
+        # on_sample: not called; the engine takes a motion's path events at its polls
         def finished(outcome: MotionOutcome) -> None:
             on_end(MotionEnd(_END.get(outcome.status, EndStatus.FAILED), outcome.message,
                              outcome.samples_done - 1, outcome.stop))
@@ -63,6 +64,10 @@ class WindowIO:
         self.outputs[name] = value
         if self._ros is not None:
             self._ros.set_output(name, value)
+
+    def declare_output(self, name: str) -> None:
+        if self._ros is not None:
+            self._ros.declare_output(name)
 
     def set_arc(self, schedule: int) -> None:
         self.arc = schedule

@@ -95,6 +95,10 @@ def main(argv) -> int:
                     if topic == ARC_TOPIC:
                         arc["on"] = value != 0
                     send(p.IO_DONE, struct.pack("<q", sequence))
+                elif kind == p.IO_DECLARE:
+                    (sequence,) = struct.unpack_from("<q", payload, 1)
+                    publisher(payload[17:].decode(), payload[:1])
+                    send(p.IO_DONE, struct.pack("<q", sequence))
                 elif kind == p.IO_LISTEN:
                     listen(payload.decode())
             except Exception as exc:  # one frame's fault, said; the node goes on

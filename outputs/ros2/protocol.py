@@ -58,8 +58,10 @@ FAULT = b"F"
 # A program's I/O (:mod:`outputs.ros2.io_node`): ``O`` publish (a type byte, ``b`` Bool or
 # ``i`` Int32, its sequence number and the value as i64, the topic), answered by ``E`` with
 # the sequence number once published; ``L`` listen to an input's topic (text); ``V`` a
-# value heard (i64, the topic).
+# value heard (i64, the topic); ``D`` declare a publisher as ``O`` does (its value
+# unused), so that a value set on the path later is published at once.
 IO_SET = b"O"
+IO_DECLARE = b"D"
 IO_DONE = b"E"
 IO_LISTEN = b"L"
 IO_VALUE = b"V"
