@@ -41,6 +41,7 @@ class Stitch:
     line: int = field(default=0, compare=False)
     # the pattern's position at the chain's start [m]: 0, or where a pause's rest begins
     phase_m: float = field(default=0.0, compare=False)
+    skipped_m: float = field(default=0.0, compare=False)  # of the rest's first move, done
 
     def on_at(self, s_m: float) -> bool:
         """Whether the arc burns at chain distance s [m] (just after it)."""
@@ -103,8 +104,8 @@ def rest_along(program, line: int, chain_m: float, move_m: float):
             at = trigger.at_m if trigger.from_end else trigger.at_m - move_m
             if trigger.from_end or at > SAME_M:
                 triggers.append(dataclasses.replace(trigger, at_m=at, skipped_m=move_m))
-        stitch = None if move.stitch is None else dataclasses.replace(move.stitch,
-                                                                       phase_m=chain_m)
+        stitch = None if move.stitch is None else dataclasses.replace(
+            move.stitch, phase_m=chain_m, skipped_m=move_m)
         return dataclasses.replace(move, triggers=tuple(triggers), stitch=stitch)
 
     return dataclasses.replace(program, steps=tuple(

@@ -121,17 +121,17 @@ def _arc_along(moves, corners, spans, lines, path, arc: ArcState, found) -> ArcS
             continue
         k = sample_at(path, s, 0, len(path) - 1)
         line = event.line if event is not None else int(lines[k])
-        start = spans[j][0] if j is not None else _span_of(spans, k)
+        j = _span_of(spans, k) if j is None else j
+        along = float(s - path[spans[j][0]]) + (stitch.skipped_m if stitch and j == 0 else 0.0)
         found.append((k, s, len(found), PathEvent(
-            k, Event(EventKind.ARC, line, "arc", value, restart_m=restart),
-            float(s - path[start]), float(s))))
+            k, Event(EventKind.ARC, line, "arc", value, restart_m=restart), along, float(s))))
         torch = value
     return ArcState(schedule, restart, torch)
 
 
 def _span_of(spans, k: int) -> int:
-    """The start sample of the move whose path holds sample k."""
-    for start, end in spans:
+    """The index of the move whose path holds sample k."""
+    for j, (_, end) in enumerate(spans):
         if k <= end:
-            return start
-    return spans[-1][0]
+            return j
+    return len(spans) - 1

@@ -282,3 +282,29 @@ def test_run_lists_the_path_events_in_its_summary_and_its_export(er50, capsys, t
                      f"# event t_s={summary['events'][1]['t_s']:.6f} line=4 kind=set "
                      "name=clamp value=0"]
     assert len(np.loadtxt(export, delimiter=",", skiprows=1)) > 50  # readers skip the notes
+
+
+@pytest.mark.parametrize("at_once", [True, False])
+def test_a_pause_in_a_stitch_s_gap_resumes_without_striking_and_keeps_the_pattern(er50,
+                                                                                  at_once):
+    """Paused 10 mm into a 30 mm gap: held with the arc out, the resume strikes nothing (the
+    program has the arc off there) and the pattern goes on at its own distances."""
+    a, b = pose(er50, 0, -100), pose(er50, 0, 100)
+    text = (f"speed 100\nmovel p={a}\narc on schedule=2\nstitch weld=10 gap=30\n"
+            f"movel p={b}\nstitch off\narc off\n")
+    count = {"n": 0}
+
+    def in_the_gap(engine):
+        count["n"] += engine.arc == 0 and engine._moving is not None and engine.line == 5
+        return count["n"] == 10  # 10 samples of 1 mm into the first gap
+
+    result, held = engine_run(er50, text, in_the_gap, at_once)
+    assert result.status is RunStatus.COMPLETED, result.message
+    assert held and all(arc == 0 for _, arc in held)
+    pause = result.pauses[0]
+    after = [(e.value, e.path_mm) for e in result.events
+             if e.kind == "arc" and e.t_s >= pause.t_s + pause.held_s - 1e-9]
+    edges = [(2 if k % 2 == 0 else 0, float(40 * (k // 2 + 1) + 10 * (k % 2)))
+             for k in range(9)]  # on at 40, off at 50, on at 80, ... (200 mm)
+    assert [v for v, _ in after] == [v for v, _ in edges] + [0] and after[-1][1] is None
+    assert [d for _, d in after[:-1]] == pytest.approx([d for _, d in edges], abs=1e-9)
