@@ -4,8 +4,9 @@ Each piece has its own programmed speed; the path speed is the time-optimal
 one under that speed, the joints' speed limit curve and the TCP and joint
 accelerations (:mod:`motion.retiming`), so the TCP does not stop inside the
 chain. A weave (:mod:`motion.weave`) adds a lateral offset as a function of
-time; what the samples leave too fast is played slower as a whole, as MoveL
-does. The configuration of the start is kept (:mod:`motion.branch_tracking`).
+time or of the distance along the seam; what the samples leave too fast is played
+slower as a whole, as MoveL does. The configuration of the start is kept
+(:mod:`motion.branch_tracking`).
 """
 
 from __future__ import annotations
@@ -103,8 +104,8 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     sample = worst_sample(q, dt, vmax, amax)
     index, _ = chain.locate(s[[sample]])
     where = mm_text(chain.position(s[[sample]])[0])
-    if weave is not None:  # the weave runs on time: playing the seam slower does not help
-        reason = (f"the weave ({weave.width_m * 1000:g} mm at {weave.freq_hz:g} Hz) needs "
+    if weave is not None and not weave.by_length:  # on time: playing slower does not help
+        reason = (f"the weave ({weave.text}) needs "
                   f"{max(ratio_v, ratio_a) * 100:.0f} % of a joint's "
                   f"{'speed' if ratio_v >= ratio_a else 'acceleration'} limit: lower its "
                   "frequency or width")
@@ -151,8 +152,7 @@ def _grid(chain) -> np.ndarray:
 
 
 def _weave_offset(chain, weave, times, s) -> np.ndarray:
-    side = weave.lateral(chain.tangent(s), chain.rotation(s))
-    return weave.offset(times, float(times[-1]))[:, None] * side
+    return weave.offsets(times, chain.position(s), chain.tangent(s), chain.rotation(s))
 
 
 def _track(model, chain, q_start, label, s, offset, step_limit):

@@ -16,6 +16,7 @@ import numpy as np
 
 from errors import InputError
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
+from programs.weave_form import weave_of
 from quoting import quoted, shortened
 from trajectory_planner import Weave
 from units import deg_to_rad, mm_to_m, pose_from_operator
@@ -51,6 +52,7 @@ class Move:
     wobj: str | None
     weave: Weave | None
     column: int = 1  # of the target argument (for errors found while planning)
+    tcp_speed_m_s: float | None = None  # movej speed=MM_S: its TCP speed at most
 
 
 @dataclass(frozen=True)
@@ -124,11 +126,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
         elif ins.keyword == "zone":
             state = replace(state, zone_m=float(mm_to_m(word)))
         elif ins.keyword == "weave":
-            weave = None if word == "off" else Weave(a["shape"].value,
-                                                     float(mm_to_m(a["width"].value)),
-                                                     a["freq"].value,
-                                                     a["dwell"].value if "dwell" in a else 0.0)
-            state = replace(state, weave=weave)
+            state = replace(state, weave=None if word == "off" else weave_of(a))
         elif ins.keyword in ("movej", "movel", "movec"):
             if ins.keyword == "movej" and struck is not None:
                 raise ProgramError(source, ins.line, 1,
@@ -178,7 +176,10 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     kind = MoveKind(ins.keyword)
     speed = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is not MoveKind.MOVEJ \
         else state.speed_m_s
-    share = a["speed"].value / 100.0 if "speed" in a and kind is MoveKind.MOVEJ else 1.0
+    by_share = "speed" in a and kind is MoveKind.MOVEJ and a["speed"].text.endswith("%")
+    share = a["speed"].value / 100.0 if by_share else 1.0
+    tcp_bound = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is MoveKind.MOVEJ \
+        and not by_share else None
     zone = float(mm_to_m(a["zone"].value)) if "zone" in a else state.zone_m
     target = joints = via = None
     column = ins.column
@@ -199,7 +200,8 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
         if kind is MoveKind.MOVEC:
             via = (wobj_frame @ _pose(a["via"].value))[:3, 3]
     return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
-                   speed_m_s=speed, joint_share=share, zone_m=zone, column=column)
+                   speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
+                   tcp_speed_m_s=tcp_bound)
 
 
 def _pose(values) -> np.ndarray:

@@ -34,6 +34,9 @@ MAX_COORDINATE_MM = 100_000.0
 MAX_ANGLE_DEG = 720.0
 MAX_WEAVE_WIDTH_MM = 100.0
 MAX_WEAVE_FREQ_HZ = 20.0
+MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM = 0.5, 100.0  # a weave's cycle along the seam
+MAX_WEAVE_TURN_DEG = 80.0  # angle= and tilt=: at 90 the weave runs along the seam or the torch
+WEAVE_DWELLS = ("dwell_left", "dwell_centre", "dwell_right")
 MAX_WAIT_S = 3600.0
 MAX_SCHEDULE = 9999
 MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
@@ -94,13 +97,14 @@ _FORMS = {
     "wobj": ("name", {}, ()),
     "speed": ("speed", {}, ()),
     "zone": ("zone", {}, ()),
-    "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "percent",
+    "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "jspeed",
                      "zone": "zone"}, ()),
     "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone"}, ("p",)),
     "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone"},
               ("via", "to")),
-    "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "dwell": "dwell"},
-              ()),
+    "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "length": "length",
+                       "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
+                       "angle": "turn", "tilt": "turn", "bias": "bias"}, ()),
     "arc": ("onoff", {"schedule": "schedule", "restart": "restart"}, ()),
     "set": (None, {"do": "name", "value": "bit"}, ("do", "value")),
     "waitdi": (None, {"di": "name", "value": "bit", "timeout": "timeout"}, ("di", "value")),
@@ -112,6 +116,8 @@ _ALLOWED = {
     "speed": f"a TCP speed 0 < v <= {MAX_SPEED_MM_S:g} mm/s",
     "zone": f"'fine' or a blend radius 0 < r <= {MAX_ZONE_MM:g} mm",
     "percent": "a joint speed 0 < v <= 100 % written like 50%",
+    "jspeed": ("a joint speed 0 < v <= 100 % written like 50%, or a TCP speed "
+               f"0 < v <= {MAX_SPEED_MM_S:g} mm/s"),
     "joints": f"[j1, ..., jn], 1 to {MAX_JOINTS} angles |j| <= {MAX_ANGLE_DEG:g} deg",
     "pose": (f"[x, y, z, roll, pitch, yaw] with |x|, |y|, |z| <= {MAX_COORDINATE_MM:g} mm "
              f"and angles |a| <= {MAX_ANGLE_DEG:g} deg"),
@@ -119,6 +125,11 @@ _ALLOWED = {
     "width": f"a weave width 0 < w <= {MAX_WEAVE_WIDTH_MM:g} mm (peak to peak)",
     "freq": f"a weave frequency 0 < f <= {MAX_WEAVE_FREQ_HZ:g} Hz",
     "dwell": "a dwell 0 <= d [s] shorter than a quarter period, 1 / (4 freq)",
+    "length": (f"a weave length {MIN_WEAVE_LENGTH_MM:g} <= l <= {MAX_WEAVE_LENGTH_MM:g} mm "
+               "(the seam's length of one cycle)"),
+    "side_dwell": "a dwell 0 <= d (s with freq=, mm of seam with length=)",
+    "turn": f"an angle |a| <= {MAX_WEAVE_TURN_DEG:g} deg",
+    "bias": f"a bias |b| <= half the weave's width, {MAX_WEAVE_WIDTH_MM / 2:g} mm at most",
     "schedule": f"an arc schedule 1 <= n <= {MAX_SCHEDULE} (an integer)",
     "restart": (f"a re-strike overlap 0 <= d <= {MAX_RESTART_MM:g} mm back along the seam "
                 f"(default {DEFAULT_RESTART_MM:g})"),
@@ -271,18 +282,55 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             raise ProgramError(source, number, args[settings[0]].column,
                                f"{settings[0]}= after weave off", "weave off alone")
         if not off:
-            for needed in ("shape", "width", "freq"):
-                if needed not in args:
-                    raise ProgramError(source, number, end, f"no {needed}= in weave",
-                                       "weave shape= width= freq= [dwell=], or weave off")
-            dwell = args.get("dwell")
-            if dwell is not None and dwell.value >= 0.25 / args["freq"].value:
-                raise ProgramError(source, number, dwell.column, f"dwell={dwell.text}",
-                                   _ALLOWED["dwell"])
+            _check_weave(args, number, end, source)
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
                                "arc off alone, or arc on schedule=N restart=MM")
+
+
+def _check_weave(args, number, end, source) -> None:
+    """A weave's settings together: freq= or length=, one dwell form, dwells and bias that
+    fit its cycle and width."""
+    form = ("weave shape= width= freq=HZ|length=MM [dwell=S | dwell_left= dwell_centre= "
+            "dwell_right=] [angle=DEG] [tilt=DEG] [bias=MM], or weave off")
+    for needed in ("shape", "width"):
+        if needed not in args:
+            raise ProgramError(source, number, end, f"no {needed}= in weave", form)
+    if ("freq" in args) == ("length" in args):
+        where = args["length"].column if "length" in args else end
+        if "freq" in args:
+            raise ProgramError(source, number, where, "both freq= and length=",
+                               "one of freq=HZ (a weave on time) or length=MM (on the seam's "
+                               "length)")
+        raise ProgramError(source, number, where, "no freq= in weave (nor length=)", form)
+    sides = [k for k in WEAVE_DWELLS if k in args]
+    dwell = args.get("dwell")
+    if dwell is not None and sides:
+        raise ProgramError(source, number, args[sides[0]].column, f"dwell= and {sides[0]}=",
+                           "either dwell=S (at each edge) or dwell_left= dwell_centre= "
+                           "dwell_right=")
+    if dwell is not None and "length" in args:
+        raise ProgramError(source, number, dwell.column, "dwell= (seconds) with length=",
+                           "dwell_left= dwell_centre= dwell_right= in mm of seam with length=")
+    if dwell is not None and dwell.value >= 0.25 / args["freq"].value:
+        raise ProgramError(source, number, dwell.column, f"dwell={dwell.text}",
+                           _ALLOWED["dwell"])
+    if sides:
+        cycle, unit = ((args["length"].value, "mm") if "length" in args
+                       else (1.0 / args["freq"].value, "s"))
+        left, centre, right = (args[k].value if k in args else 0.0 for k in WEAVE_DWELLS)
+        total = left + right + 2 * centre
+        if total >= cycle:
+            raise ProgramError(source, number, args[sides[0]].column,
+                               f"dwells of {total:g} {unit} a cycle (left {left:g} + right "
+                               f"{right:g} + 2 x centre {centre:g})",
+                               f"dwells within the cycle: left + right + 2 x centre < "
+                               f"{cycle:g} {unit}")
+    bias = args.get("bias")
+    if bias is not None and abs(bias.value) > 0.5 * args["width"].value:
+        raise ProgramError(source, number, bias.column, f"bias={bias.text}",
+                           f"a bias |b| <= half the width, {0.5 * args['width'].value:g} mm")
 
 
 def _convert(kind: str, text: str, column: int, number: int, source: str):
@@ -311,14 +359,22 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
         if not text.endswith("%"):
             raise bad()
         text = text[:-1]
+    bounded = kind
+    if kind == "jspeed":  # 50% a joint share; 250 a TCP speed [mm/s] (Value.text tells them)
+        bounded = "percent" if text.endswith("%") else "speed"
+        text = text[:-1] if text.endswith("%") else text
     value = _number(text, bad)
     limits = {"speed": (0, MAX_SPEED_MM_S, False), "zone": (0, MAX_ZONE_MM, False),
               "percent": (0, 100, False), "width": (0, MAX_WEAVE_WIDTH_MM, False),
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
-              "restart": (0, MAX_RESTART_MM, True)}
-    low, high, low_included = limits[kind]
+              "restart": (0, MAX_RESTART_MM, True),
+              "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
+              "side_dwell": (0, MAX_WAIT_S, True),
+              "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
+              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True)}
+    low, high, low_included = limits[bounded]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()
     if kind in ("schedule", "bit") and value != int(value):
