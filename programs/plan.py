@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
 from motion.trajectory import check_length
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
@@ -409,7 +410,7 @@ def _movej_chain(model, moves, q_start, override, dt):
         goal, reason = _joint_goal(model, move, q)
         if goal is None:
             return None, (move.line, reason)
-        joint_moves.append(JointMove(goal, move.joint_share, move.zone_m))
+        joint_moves.append(JointMove(goal, joint_share(model, move, q, goal), move.zone_m))
         q = goal
     planned = plan_blended_joint_moves(model, q_start, joint_moves, dt, override,
                                        moves[0].flange_from_tcp)
@@ -423,7 +424,8 @@ def _movej(model, move: Move, q, override, dt):
     if q_goal is None:
         return None, (move.line, reason)
     plan = plan_movej(model, q, q_goal, speed_override=move.joint_share * override,
-                      rate_hz=1.0 / dt)
+                      rate_hz=1.0 / dt, tcp_speed_m_s=None if move.tcp_speed_m_s is None
+                      else move.tcp_speed_m_s * override, flange_from_tcp=move.flange_from_tcp)
     if not plan.ok:
         return None, (move.line, plan.message)
     return (plan.trajectory, np.full(len(plan.trajectory), move.line)), None
