@@ -134,8 +134,10 @@ def run_program_command(args) -> int:
         if args.from_line is not None and not any(s.line >= args.from_line for s in program.steps):
             raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
                              f"instruction's, {max(program.lines, default=0)}")
-        plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
-                            args.from_line)
+        from programs.resume import starting_at
+
+        program = starting_at(program, args.from_line)  # led by an unwoven approach
+        plan = plan_program(model, program, q_start, args.rate, args.override / 100.0)
         trajectory, _ = plan.timeline(model)
         summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
                    "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],

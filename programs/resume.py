@@ -12,6 +12,10 @@ decelerated past it, or the operator jogged),
 then plans the rest of the program from that line, from where the robot is
 (:func:`rest_of_program`): the TCP goes on along the same line, or on the same
 circle (the rest of the arc's samples give the new via point).
+
+``--from-line N`` (:func:`starting_at`) first goes to where line N's move starts (the point
+of the move before it) by a MoveJ without weave, so that a modal weave starts where the
+program's own line starts and never in the air.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from programs.plan import Motion
-from programs.resolve import MoveKind
+from programs.resolve import Move, MoveKind
 from units import m_to_mm, mm_to_m
 
 # The regain's TCP speed at most [mm/s].
@@ -172,3 +176,23 @@ def rest_of_program(program, point: PausePoint | None = None, fine: bool = False
             dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s
             for s in program.steps))
     return program
+
+
+def starting_at(program, line: int | None):
+    """The program as run from ``line`` on (None: all of it): the steps on or after it, led
+    by an approach to the point its first move starts from, the point of the last move
+    before ``line`` (when one is before it and one follows). The approach is a fine MoveJ
+    without weave carrying that move's line, tool and speed (a MoveL's or MoveC's speed as
+    its TCP speed bound). Plan the result whole (``from_line`` None); a pause in the
+    approach goes on from its line with the approach again."""
+    if line is None:
+        return program
+    kept = tuple(s for s in program.steps if s.line >= line)
+    before = [s for s in program.steps if s.line < line and isinstance(s, Move)]
+    if not before or not any(isinstance(s, Move) for s in kept):
+        return dataclasses.replace(program, steps=kept)
+    last = before[-1]
+    bound = last.tcp_speed_m_s if last.kind is MoveKind.MOVEJ else last.speed_m_s
+    approach = dataclasses.replace(last, kind=MoveKind.MOVEJ, via=None, zone_m=0.0,
+                                   weave=None, tcp_speed_m_s=bound)
+    return dataclasses.replace(program, steps=(approach, *kept))

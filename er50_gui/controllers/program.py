@@ -61,6 +61,7 @@ class ProgramController:
         # (listing before, line, what) of the edits since the file was opened: undo's
         self.edit_history: list[tuple[list[str], int, str]] = []
         self.program = None  # programs.resolve.Program, when the text is valid
+        self._run_program = None  # the program as started (--from-line: with its approach)
         self.plan = None  # the last ProgramPlan
         self.check_message = ""
         self.current_line: int | None = None
@@ -154,8 +155,10 @@ class ProgramController:
         from programs.plan import plan_program
 
         model, q = self.runner.model, self.runner.q.copy()
-        program = pausing.rest_of_program(self.program, fine=fine)
-        start, stops = self.from_line, self._stops
+        # from_line: led by an unwoven approach, run (and resumed) as it was planned
+        self._run_program = pausing.starting_at(self.program, self.from_line)
+        program = pausing.rest_of_program(self._run_program, fine=fine)
+        stops = self._stops
         override = settings.speed_percent / 100.0
 
         output = self.runner.output
@@ -170,7 +173,7 @@ class ProgramController:
         def work():
             from programs.plan import with_collision_check
 
-            plan = plan_program(model, program, q, speed_override=override, from_line=start)
+            plan = plan_program(model, program, q, speed_override=override)
             return with_collision_check(model, plan, scene, urdf)
 
         def done(plan):
@@ -210,7 +213,7 @@ class ProgramController:
         self._io = WindowIO(self.inputs, self._ros_io())
         self._engine = ProgramExecution(
             plan, self.runner.model, RunnerPort(self.runner, self._timeline_of), self._io,
-            clock=self._clock, program=self.program, replan=self._replanner(settings),
+            clock=self._clock, program=self._run_program, replan=self._replanner(settings),
             say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
             mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
             **regain_settings(settings))
