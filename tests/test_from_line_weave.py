@@ -7,11 +7,18 @@ through the Robotics Toolbox's fkine.
 
 import csv
 import json
+import threading
+import time
 
 import numpy as np
 import pytest
 
 from main import main
+from programs.cell import load_cell
+from programs.plan import plan_program
+from programs.resolve import resolve
+from programs.resume import rest_of_program, starting_at
+from programs.syntax import parse_program
 from units import pose_to_operator
 
 WIDTH_MM = 6.0
@@ -24,8 +31,8 @@ def _tcp_mm(er50, path) -> np.ndarray:
     return np.array([er50.robot.fkine(row).t for row in q]) * 1000.0
 
 
-def test_from_line_approaches_the_line_start_unwoven_then_weaves_along_it(er50, tmp_path,
-                                                                          capsys):
+def seam(er50):
+    """A program whose lines 4 and 5 weave (a -> c -> d), and its points [mm]."""
     xyz, rpy = pose_to_operator(er50.fk(er50.home))
     home = np.asarray(xyz, float)
     a, c, d = home + [0, 40, 0], home + [40, 40, 0], home + [40, 0, 0]
@@ -33,16 +40,12 @@ def test_from_line_approaches_the_line_start_unwoven_then_weaves_along_it(er50, 
     def pose(p):
         return "[" + ", ".join(f"{v:.4f}" for v in (*p, *rpy)) + "]"
 
-    program = tmp_path / "seam.weld"
-    program.write_text(f"speed 20\nmovel p={pose(a)}\n"
-                       f"weave shape=zigzag width={WIDTH_MM:g} length=5\n"
-                       f"movel p={pose(c)}\nmovel p={pose(d)}\nweave off\n")
-    export = tmp_path / "run.csv"
-    code = main(["run", str(program), "--from-line", "5", "--export", str(export), "--json"])
-    out, err = capsys.readouterr()
-    assert code == 0, err
-    assert json.loads(out)["status"] == "completed"
-    tcp = _tcp_mm(er50, export)
+    return (f"speed 20\nmovel p={pose(a)}\nweave shape=zigzag width={WIDTH_MM:g} length=5\n"
+            f"movel p={pose(c)}\nmovel p={pose(d)}\nweave off\n"), c, d
+
+
+def check_approach_then_weave(er50, tcp, c, d):
+    """TCP samples [mm]: they reach c, unwoven before it, woven from it along c -> d."""
     # Line 5 runs from c to d: the robot starts at home, so it first goes to c, the line's
     # programmed start (line 4's point), and reaches it exactly.
     gap = np.linalg.norm(tcp - c, axis=1)
@@ -65,3 +68,58 @@ def test_from_line_approaches_the_line_start_unwoven_then_weaves_along_it(er50, 
     across = rel[middle] @ lateral
     assert across.max() - across.min() == pytest.approx(WIDTH_MM, rel=0.01)
     assert np.abs(along).max() <= 40.0 + 1e-3
+
+
+def test_from_line_approaches_the_line_start_unwoven_then_weaves_along_it(er50, tmp_path,
+                                                                          capsys):
+    text, c, d = seam(er50)
+    program = tmp_path / "seam.weld"
+    program.write_text(text)
+    export = tmp_path / "run.csv"
+    code = main(["run", str(program), "--from-line", "5", "--export", str(export), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert json.loads(out)["status"] == "completed"
+    check_approach_then_weave(er50, _tcp_mm(er50, export), c, d)
+
+
+def test_a_pause_in_the_approach_resumes_with_the_approach(er50):
+    """Paused while it approaches line 5's start: the rest goes on from the approach's line
+    (line 4, whose point it goes to), again unwoven, then weaves along line 5."""
+    from outputs.none_output import NoneOutput
+    from programs.run_control import RunControl
+    from programs.runner import RecordingIO, run_program
+
+    text, c, d = seam(er50)
+    program = starting_at(resolve(parse_program(text, "seam.weld"), "seam.weld", er50,
+                                  load_cell()), 5)
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    output, control, sent, rests = NoneOutput(er50), RunControl(), [], []
+    output.open(start_q=er50.home)
+
+    def on_sample(line, q):
+        sent.append(q.copy())
+        if len(sent) == 60:  # 0.6 s into the 2.8 s approach
+            control.request_pause()
+
+    def replan(steps, point, q, fine=False):
+        rests.append(point.line)
+        return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
+
+    done = {}
+    worker = threading.Thread(target=lambda: done.update(result=run_program(
+        plan, er50, output, RecordingIO(), control=control, program=program, replan=replan,
+        on_sample=on_sample)))
+    worker.start()
+    deadline = time.monotonic() + 60.0
+    while not control.paused and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert control.paused
+    control.request_resume()
+    worker.join(60.0)
+    output.close()
+    assert done["result"].ok, done["result"].message
+    assert rests == [4]
+    tcp = np.array([er50.robot.fkine(q).t for q in sent]) * 1000.0
+    check_approach_then_weave(er50, tcp, c, d)
