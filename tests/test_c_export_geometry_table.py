@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 
 from kinematics.analytic import layout
 from kinematics.c_export import geometry_table
@@ -36,15 +37,20 @@ def test_only_the_branches_the_constants_take_are_scanned():
     assert geometry_table.used_parts([SOURCE], MACROS) == ["CA", "SP", "E"]
 
 
-def test_the_table_holds_each_kept_part_whole_at_its_index(tmp_path):
+@pytest.mark.parametrize("joints", [3, 6])
+def test_the_table_holds_each_kept_part_at_its_index(tmp_path, joints):
+    """A part whole, but one the layout pads to six joints: the chain's joints' entries
+    (CP: one point more than joints)."""
     geometry = np.arange(layout.SIZE, dtype=float)
     geometry[layout.KIND], geometry[layout.CASE], geometry[layout.VERIFY] = 0, 1, 0
+    geometry[layout.NJ] = joints
     fragment = tmp_path / "f.c"
-    fragment.write_text("x = g[G_A + 2] + g[G_NJ] + g[G_PRE_INV + 15];\n")
+    fragment.write_text("x = g[G_A + 2] + g[G_NJ] + g[G_PRE_INV + 15] + g[G_CP];\n")
     block = geometry_table.table_block(geometry, [fragment])
     index = {name: int(i) for name, i in re.findall(r"#define G_(\w+) (\d+)", block)}
-    assert index == {"NJ": 0, "A": 1, "PRE_INV": 7}
+    assert index == {"NJ": 0, "A": 1, "PRE_INV": 1 + joints, "CP": 17 + joints}
     values = [float(v) for v in re.findall(r"RL\(([-0-9.e]+)\)", block)]
-    assert values == [layout.NJ, *range(layout.A, layout.A + 6),
-                      *range(layout.PRE_INV, layout.PRE_INV + 16)]
+    assert values == [joints, *range(layout.A, layout.A + joints),
+                      *range(layout.PRE_INV, layout.PRE_INV + 16),
+                      *range(layout.CP, layout.CP + 3 * (joints + 1))]
     assert "#define CHAIN_CASE 1" in block and "#define CHAIN_VERIFY 0" in block

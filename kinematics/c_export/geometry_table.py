@@ -5,7 +5,9 @@ a 3R chain reads about a quarter of them and an MCU's flash holds what is emitte
 export's ``G`` keeps each part whose ``G_<NAME>`` the kind's fragments name outside their
 comments and outside the ``#if`` branches the export's constants leave out, whole and in
 the layout's order, and ``G_<NAME>`` indexes it there. A part read but left out would be an
-undefined ``G_<NAME>``: the compiler refuses it, nothing reads a wrong value.
+undefined ``G_<NAME>``: the compiler refuses it, nothing reads a wrong value. A part the
+layout pads to six joints keeps the chain's joints' entries (a 3R chain's solver and FK
+check index them by joint, below ``G_NJ``): the padding is never read.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ _COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
 _NAME = re.compile(r"\bG_([A-Z][A-Z0-9_]*)\b")
 _DIRECTIVE = re.compile(r"\s*#\s*(if|ifdef|ifndef|elif|else|endif)\b(.*)")
 _WORD = re.compile(r"\b[A-Za-z_][A-Za-z0-9_]*\b")
+# The parts padded to six joints: (values a joint, values besides), as layout.py lays them.
+_PER_JOINT = {"CA": (1, 0), "SA": (1, 0), "A": (1, 0), "D": (1, 0), "SIGN": (1, 0),
+              "CH": (3, 0), "CP": (3, 3), "SHIFT": (1, 0), "PERM": (1, 0), "OFFSET": (1, 0)}
 
 
 def parts() -> dict[str, tuple[int, int]]:
@@ -105,10 +110,14 @@ def table_block(geometry: np.ndarray, fragments: list[Path]) -> str:
               "/* The prepared chain's geometry (kinematics/analytic/layout.py: metres, "
               "radians, unit\n * vectors): the parts this kind's solver reads, G_<NAME> "
               "their indices. */"]
+    joints = int(geometry[layout.NJ])
     values: list[float] = []
     comments = {}
     for name in names:
         start, length = layout_parts[name]
+        if name in _PER_JOINT:
+            per_joint, besides = _PER_JOINT[name]
+            length = min(length, per_joint * joints + besides)
         lines.append(f"#define G_{name} {len(values)}")
         comments[len(values)] = f"G_{name}" + (f" ({length})" if length > 1 else "")
         values.extend(geometry[start:start + length])

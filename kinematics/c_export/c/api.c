@@ -29,13 +29,14 @@
 #define SHOULDER_SINGULAR_M RL(0.05)     /* explain.SHOULDER_SINGULAR_M */
 #define SIN_5_DEG RL(0.087155742747658166) /* sin of explain's WRIST_/ELBOW_SINGULAR_RAD */
 
-/* Whether T has no NaN or infinite entry. A leg's solver reads only its translation, as
- * model.ik takes a leg's pose (as_targets: the point). */
-static int finite_target(const real T[16])
+/* Whether the n values (a T's 16, a joint vector's DOF) hold no NaN or infinity. A leg's
+ * solver reads only T's translation, as model.ik takes a leg's pose (as_targets: the
+ * point), and its whole T is checked all the same. */
+NOINLINE static int all_finite(const real *values, int n)
 {
     int i;
-    for (i = 0; i < 16; i++) {
-        if (!R_ISFINITE(T[i]))
+    for (i = 0; i < n; i++) {
+        if (!R_ISFINITE(values[i]))
             return 0;
     }
     return 1;
@@ -46,42 +47,35 @@ static int finite_target(const real T[16])
  * (kinematics/chain.py). */
 static void chain_frames(const real *q, real axes[][6], real tcp[16])
 {
-    /* the current frame by columns x, y, z, origin (rows of cols); each link's
-     * Rx(alpha) Tx(a) Rz(theta) Tz(d) combines them in place, as chain.py's batch FK */
-    real cols[4][3];
-    int i, k;
-    for (k = 0; k < 3; k++) {
-        cols[0][k] = PRE[4 * k];
-        cols[1][k] = PRE[4 * k + 1];
-        cols[2][k] = PRE[4 * k + 2];
-        cols[3][k] = PRE[4 * k + 3];
-    }
+    /* the current frame's top three rows (x, y, z, origin columns), from PRE; each link's
+     * Rx(alpha) Tx(a) Rz(theta) Tz(d) combines its columns in place, as chain.py's batch FK */
+    real m[3][4];
+    int i, k, j;
+    for (k = 0; k < 12; k++)
+        m[k / 4][k % 4] = PRE[k];
     for (i = 0; i < DOF; i++) {
         real theta = q[i] + RANGES[i];
         real c = R_COS(theta), s = R_SIN(theta);
         real ca = MDH_CA[i], sa = MDH_SA[i];
         for (k = 0; k < 3; k++) {
-            real x = cols[0][k];
-            real y = ca * cols[1][k] + sa * cols[2][k];
-            real z = ca * cols[2][k] - sa * cols[1][k];
-            real origin = MDH_A[i] * x + cols[3][k];
-            cols[0][k] = c * x + s * y;
-            cols[1][k] = c * y - s * x;
-            cols[2][k] = z;
-            cols[3][k] = MDH_D[i] * z + origin;
-        }
-        if (axes) {
-            for (k = 0; k < 3; k++) {
-                axes[i][k] = cols[2][k];
-                axes[i][3 + k] = cols[3][k];
+            real x = m[k][0];
+            real y = ca * m[k][1] + sa * m[k][2];
+            real z = ca * m[k][2] - sa * m[k][1];
+            real origin = MDH_A[i] * x + m[k][3];
+            m[k][0] = c * x + s * y;
+            m[k][1] = c * y - s * x;
+            m[k][2] = z;
+            m[k][3] = MDH_D[i] * z + origin;
+            if (axes) {
+                axes[i][k] = z;
+                axes[i][3 + k] = m[k][3];
             }
         }
     }
     for (k = 0; k < 3; k++) {
-        int j;
         for (j = 0; j < 4; j++) {
-            tcp[4 * k + j] = cols[0][k] * POST[j] + cols[1][k] * POST[4 + j]
-                             + cols[2][k] * POST[8 + j] + cols[3][k] * POST[12 + j];
+            tcp[4 * k + j] = m[k][0] * POST[j] + m[k][1] * POST[4 + j]
+                             + m[k][2] * POST[8 + j] + m[k][3] * POST[12 + j];
         }
     }
     tcp[12] = RL(0.0);
@@ -111,13 +105,10 @@ int API(ik_detailed)(const real T[16], const real q_ref[DOF], int respect_limits
     int j, count;
     if (left_out) /* written whatever the answer */
         left_out[0] = left_out[1] = 0;
-    if (!finite_target(T))
+    if (!all_finite(T, 16) || (q_ref && !all_finite(q_ref, DOF)))
         return -1;
-    for (j = 0; j < DOF; j++) {
-        if (q_ref && !R_ISFINITE(q_ref[j]))
-            return -1;
+    for (j = 0; j < DOF; j++)
         ref[j] = (q_ref ? q_ref[j] : HOME[j]) + RANGES[j];
-    }
     count = solve_pose(G, T, ref, -1, RANGES, respect_limits != 0,
                        q_out ? &q_out[0][0] : 0, labels, within, capped(max_solutions), cut);
     if (left_out) {
@@ -146,23 +137,19 @@ int API(ik_left_out)(const real T[16], int max_solutions)
  * and the smallest to eps * largest, as those give it. */
 static void eigen_range_3(real a[][DOF], real *largest, real *smallest)
 {
+    /* b = a - q I, symmetric: its upper triangle (a's lower one is the same numbers) */
     real q = (a[0][0] + a[1][1] + a[2][2]) / RL(3.0);
-    real off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
-    real b[3][3], p, r, phi;
-    int i, k;
-    for (i = 0; i < 3; i++) {
-        for (k = 0; k < 3; k++)
-            b[i][k] = a[i][k] - (i == k ? q : RL(0.0));
-    }
-    p = R_SQRT((b[0][0] * b[0][0] + b[1][1] * b[1][1] + b[2][2] * b[2][2]
-                + RL(2.0) * off) / RL(6.0));
+    real b01 = a[0][1], b02 = a[0][2], b12 = a[1][2];
+    real off = b01 * b01 + b02 * b02 + b12 * b12;
+    real b00 = a[0][0] - q, b11 = a[1][1] - q, b22 = a[2][2] - q;
+    real p, r, phi;
+    p = R_SQRT((b00 * b00 + b11 * b11 + b22 * b22 + RL(2.0) * off) / RL(6.0));
     if (!(p > RL(0.0))) { /* a multiple of the identity */
         *largest = *smallest = q;
         return;
     }
-    r = (b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1])
-         - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
-         + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0])) / (RL(2.0) * p * p * p);
+    r = (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+         + b02 * (b01 * b12 - b11 * b02)) / (RL(2.0) * p * p * p);
     phi = R_ACOS(R_FMIN(R_FMAX(r, RL(-1.0)), RL(1.0))) / RL(3.0);
     *largest = q + RL(2.0) * p * R_COS(phi);
     *smallest = q + RL(2.0) * p * R_COS(phi + RL(2.0) * R_PI / RL(3.0));
@@ -215,9 +202,9 @@ static void symmetric_eigenvalues(real a[][DOF], int n)
  * translation rows for a leg), from the eigenvalues of J^T J; infinite when singular. */
 static real condition_of(const real axes[][6], const real tcp[16])
 {
-    real jac[6][DOF], jtj[DOF][DOF];
+#define JAC_ROWS (POSITION_ONLY ? 3 : 6)
+    real jac[JAC_ROWS][DOF], jtj[DOF][DOF];
     real largest, smallest;
-    int rows = POSITION_ONLY ? 3 : 6;
     int i, k, l;
     for (i = 0; i < DOF; i++) {
         real zx = axes[i][0], zy = axes[i][1], zz = axes[i][2];
@@ -225,14 +212,16 @@ static real condition_of(const real axes[][6], const real tcp[16])
         jac[0][i] = zy * lz - zz * ly;
         jac[1][i] = zz * lx - zx * lz;
         jac[2][i] = zx * ly - zy * lx;
+#if !POSITION_ONLY
         jac[3][i] = zx;
         jac[4][i] = zy;
         jac[5][i] = zz;
+#endif
     }
     for (k = 0; k < DOF; k++) {
         for (l = 0; l < DOF; l++) {
             real sum = RL(0.0);
-            for (i = 0; i < rows; i++)
+            for (i = 0; i < JAC_ROWS; i++)
                 sum += jac[i][k] * jac[i][l];
             jtj[k][l] = sum;
         }
@@ -371,11 +360,9 @@ int API(ik_nearest_detailed)(const real T[16], const real q_current[DOF],
         int raw_labels[MAX_RAW], kept[MAX_RAW];
         int m, s, found = 0, best = -1, inside;
         real best_distance = RL(0.0);
-        if (!finite_target(T))
+        if (!all_finite(T, 16) || !all_finite(q_current, DOF))
             return API(INVALID);
         for (j = 0; j < DOF; j++) {
-            if (!R_ISFINITE(q_current[j]))
-                return API(INVALID);
             ref[j] = q_current[j] + RANGES[j];
             ref_q[j] = ref[j] - RANGES[j]; /* as expand_pose takes it */
         }
@@ -418,28 +405,30 @@ int API(ik_nearest)(const real T[16], const real q_current[DOF], real q_out[DOF]
     return API(ik_nearest_detailed)(T, q_current, q_out, 0, 0);
 }
 
+/* Each status's name (IKStatus's value) and sentence, in the statuses' order (OK is 0). */
+static const char *const STATUS_WORDS[5][2] = {
+    {"ok", "reachable within the joint ranges"},
+    {"near_singular", "reachable, near a singularity"},
+    {"unreachable", "unreachable: out of reach"},
+    {"joint_limits", "outside the joint ranges: each solution leaves one"},
+    {"invalid", "invalid: NaN or infinite values given"},
+};
+
+NOINLINE static const char *status_words(int status, int which)
+{
+    if (status < API(OK) || status > API(INVALID))
+        return "";
+    return STATUS_WORDS[status - API(OK)][which];
+}
+
 const char *API(status_name)(int status)
 {
-    switch (status) {
-    case API(OK): return "ok";
-    case API(NEAR_SINGULAR): return "near_singular";
-    case API(UNREACHABLE): return "unreachable";
-    case API(JOINT_LIMITS): return "joint_limits";
-    case API(INVALID): return "invalid";
-    default: return "";
-    }
+    return status_words(status, 0);
 }
 
 const char *API(status_text)(int status)
 {
-    switch (status) {
-    case API(OK): return "reachable within the joint ranges";
-    case API(NEAR_SINGULAR): return "reachable, near a singularity";
-    case API(UNREACHABLE): return "unreachable: out of reach";
-    case API(JOINT_LIMITS): return "outside the joint ranges: each solution leaves one";
-    case API(INVALID): return "invalid: NaN or infinite values given";
-    default: return "";
-    }
+    return status_words(status, 1);
 }
 
 const char *API(configuration_name)(int label)

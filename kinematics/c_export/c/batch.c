@@ -19,7 +19,10 @@ static void rigid_inverse(const real t[16], real out[16]);            _rigid_inv
  * ranges.c; q (capacity, n) row-major. Needs ranges.c and the solver of
  * CHAIN_KIND (position.c, wrist.c or three_parallel.c). The generator defines
  * CHAIN_CASE, CHAIN_VERIFY and CHAIN_DIRECT (the geometry's G_CASE, G_VERIFY, G_DIRECT) as
- * constants: a chain's file holds only the case it solves, the FK check only where it runs.
+ * constants: a chain's file holds only the case it solves, the FK check only where it runs,
+ * the reordering of joints only where the solver's are not the chain's (CHAIN_DIRECT 0).
+ * A 3R chain's G is read at constant indices only, so that the compiler folds its numbers
+ * into the code and the export's flash holds no G at all.
  */
 
 /* A returned solution reaches its target within these (FK on the original chain). */
@@ -74,46 +77,48 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
                        const real *ranges, int within_only, real theta[][MAX_J],
                        int labels[MAX_RAW])
 {
-    int n = (int)g[G_NJ];
+#if CHAIN_KIND != KIND_POSITION
     int reverse = g[G_REVERSED] > RL(0.5);
-    int direct = CHAIN_DIRECT; /* G_DIRECT, a constant of the export */
+    real inverted[16];
+#else
+    int reverse = 0; /* a 3R chain is never solved reversed */
+#endif
     int own_branch = branch >= 0 && !reverse && CHAIN_KIND != KIND_PARALLEL;
     const real *goal = target;
-#if CHAIN_KIND != KIND_POSITION
-    real inverted[16];
-#endif
+#if CHAIN_DIRECT /* G_DIRECT, a constant of the export: the solver's joints are the chain's */
+    const real *solver_ref = ref;
+#else
+    int n = (int)g[G_NJ];
     real solver_ref[MAX_J];
+    int k;
+#endif
     /* the solver's own angles go into theta too, each row reordered in place below (the
      * numba kernel's separate array would double the largest frame of an MCU's stack) */
     real (*raw)[MAX_J] = theta;
-    int m, i, k;
-#if CHAIN_KIND != KIND_POSITION /* a 3R chain is never solved reversed */
+    int m, i;
+#if CHAIN_KIND != KIND_POSITION
     if (reverse) {
         rigid_inverse(target, inverted);
         goal = inverted;
     }
-#else
-    (void)reverse;
 #endif
+#if !CHAIN_DIRECT
     for (k = 0; k < n; k++)
         solver_ref[k] = ref[(int)g[G_PERM + k]] - g[G_SHIFT + k];
+#endif
 #if CHAIN_KIND == KIND_POSITION
-    {
-        real local[3], pos[POSITION_SOLUTIONS][3], trig[POSITION_SOLUTIONS][6];
-        int pos_labels[POSITION_SOLUTIONS];
+    {   /* MAX_J is 3 and MAX_RAW 4 (POSITION_SOLUTIONS): the solver writes into theta */
+        real local[3];
         (void)ranges;
         (void)within_only;
-        for (i = 0; i < 3; i++) {
-            int b = G_PRE_INV + 4 * i;
-            local[i] = (g[b] * goal[3] + g[b + 1] * goal[7] + g[b + 2] * goal[11] + g[b + 3]);
-        }
-        m = solve_position(g, CHAIN_CASE, local, solver_ref[0], branch, pos, pos_labels,
-                           trig);
-        for (i = 0; i < m; i++) {
-            labels[i] = pos_labels[i];
-            for (k = 0; k < 3; k++)
-                raw[i][k] = pos[i][k];
-        }
+        /* (row by row at constant indices: see the top) */
+#define PRE_ROW(i) (g[G_PRE_INV + 4 * (i)] * goal[3] + g[G_PRE_INV + 4 * (i) + 1] * goal[7] \
+                    + g[G_PRE_INV + 4 * (i) + 2] * goal[11] + g[G_PRE_INV + 4 * (i) + 3])
+        local[0] = PRE_ROW(0);
+        local[1] = PRE_ROW(1);
+        local[2] = PRE_ROW(2);
+#undef PRE_ROW
+        m = solve_position(g, CHAIN_CASE, local, solver_ref[0], branch, raw, labels, 0);
         own_branch = 0;
     }
 #elif CHAIN_KIND == KIND_SPHERICAL
@@ -135,13 +140,15 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
     for (i = 0; i < m; i++) {
         if (branch >= 0 && !own_branch && labels[i] != branch)
             labels[i] = -1;
-        if (!direct) {
+#if !CHAIN_DIRECT
+        {
             real row[MAX_J];
             for (k = 0; k < n; k++)
                 row[k] = raw[i][k];
             for (k = 0; k < n; k++)
                 theta[i][(int)g[G_PERM + k]] = row[k] + g[G_SHIFT + k];
         }
+#endif
     }
     return m;
 }
@@ -234,6 +241,6 @@ static int solve_pose(const real *g, const real target[16], const real *ref, int
     real theta[MAX_RAW][MAX_J];
     int raw_labels[MAX_RAW];
     int m = solve_checked(g, target, ref, branch, ranges, respect_limits, theta, raw_labels);
-    return expand_pose((const real (*)[MAX_J])theta, raw_labels, m, (int)g[G_NJ], ref, ranges,
+    return expand_pose((const real (*)[MAX_J])theta, raw_labels, m, DOF, ref, ranges,
                        respect_limits, q, labels, within, capacity, left_out);
 }

@@ -21,6 +21,7 @@
  * (SHOULDER_BACK, ELBOW_DOWN) in labels, (cos, sin) of each angle in trig; returns the
  * count. chain_case is the PositionCase (G_CASE), branch >= 0 skips a solution whose
  * labels clearly differ (-1 keeps all). The numba kernel's 16-float work array is local.
+ * trig may be NULL (a 3R chain's own solve needs not the cosines).
  */
 
 #define POSITION_SOLUTIONS 4
@@ -271,12 +272,14 @@ static int solve_position(const real *g, int chain_case, const real target[3],
             out[count][0] = t1;
             out[count][1] = t2;
             out[count][2] = t3;
-            trig[count][0] = c1;
-            trig[count][1] = s1;
-            trig[count][2] = c2;
-            trig[count][3] = s2;
-            trig[count][4] = c3;
-            trig[count][5] = s3;
+            if (trig) {
+                trig[count][0] = c1;
+                trig[count][1] = s1;
+                trig[count][2] = c2;
+                trig[count][3] = s2;
+                trig[count][4] = c3;
+                trig[count][5] = s3;
+            }
             label = 0;
             if (gv[0] < RL(0.0)) {
                 label |= SHOULDER_BACK;

@@ -1,18 +1,21 @@
 /* ranges.c: port of kinematics/joint_ranges.py's kernels (the 2*pi-equivalents of each
  * solution inside the joint ranges, and the listing's order and cap).
  *
- *   static int  joint_candidates(real q, real lower, real upper, real out[8]);
- *       _joint_candidates (out is the row of per_joint)
+ *   static int  joint_candidates(real q, real lower, real upper, real out[CANDIDATES]);
+ *       _joint_candidates (out is a joint's row of struct options' value)
  *   static real nearest_to_range(real q, real lower, real upper);     _nearest_to_range
  *   static int  joint_options(const real *theta, const real *ranges, int n, const real *ref_q,
- *                             int respect_limits, real per_joint[][8], int *per_count,
- *                             int *nearest, int *inside, int *combinations);
- *       _joint_options: returns usable; inside and combinations through pointers
+ *                             int respect_limits, struct options *o);
+ *       _joint_options: returns usable; per_joint, per_count, nearest, inside and
+ *       combinations into *o
  *   static int  same_turns(const real *a, const real *b, int n);      _same_turns
  *   static int  nearest_row(const real theta[][MAX_J], const int *labels, int s, int *kept,
  *                           int n, const real *ranges, int respect_limits,
  *                           const real *ref_q, real *row, int *inside);
  *       expand_pose's first pass for one solution (NAME_ik_nearest runs it alone)
+ *   static void put_row(const real *row, int n, int label, int inside, real *q_out,
+ *                       int *label_out, int *within, int count);
+ *       one row of a listing (both passes of expand_pose write through it)
  *   static int  expand_pose(const real theta[][MAX_J], const int *labels, int m, int n,
  *                           const real *ref, const real *ranges, int respect_limits,
  *                           real *q_out, int *label_out, int *within, int capacity,
@@ -84,35 +87,43 @@ static real nearest_to_range(real q, real lower, real upper)
     return above;
 }
 
+/* One solution's equivalents, joint by joint: the candidates (a joint without one in its
+ * range, when the limits are not respected: its nearest value outside), their count, the
+ * one nearest the reference; whether all lie within the limits, and how many rows. */
+struct options {
+    real value[MAX_J][CANDIDATES];
+    int count[MAX_J], nearest[MAX_J];
+    int inside, combinations;
+};
+
 static int joint_options(const real *theta, const real *ranges, int n, const real *ref_q,
-                         int respect_limits, real per_joint[][CANDIDATES], int *per_count,
-                         int *nearest, int *inside, int *combinations)
+                         int respect_limits, struct options *o)
 {
     int j;
-    *inside = 1;
-    *combinations = 1;
+    o->inside = 1;
+    o->combinations = 1;
     for (j = 0; j < n; j++) {
         real lower = ranges[n + j], upper = ranges[2 * n + j];
         real q = theta[j] - ranges[j];
-        int c = joint_candidates(q, lower, upper, per_joint[j]);
-        nearest[j] = 0;
+        int c = joint_candidates(q, lower, upper, o->value[j]);
+        o->nearest[j] = 0;
         if (c == 0) {
-            *inside = 0;
+            o->inside = 0;
             if (respect_limits) {
-                *combinations = 0;
+                o->combinations = 0;
                 return 0;
             }
-            per_joint[j][0] = nearest_to_range(q, lower, upper);
+            o->value[j][0] = nearest_to_range(q, lower, upper);
             c = 1;
         } else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
             real k_low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
             /* rint: halves to even, as Python's round; clamped as a real, so that a
              * reference of any finite size (a glitched encoder's 1e30) never overflows int */
             real best = R_RINT((ref_q[j] - q) * TURNS_PER_RAD) - k_low;
-            nearest[j] = best < RL(0.0) ? 0 : (best > (real)(c - 1) ? c - 1 : (int)best);
+            o->nearest[j] = best < RL(0.0) ? 0 : (best > (real)(c - 1) ? c - 1 : (int)best);
         }
-        per_count[j] = c;
-        *combinations *= c;
+        o->count[j] = c;
+        o->combinations *= c;
     }
     return 1;
 }
@@ -136,9 +147,8 @@ static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int 
                        const real *ranges, int respect_limits, const real *ref_q, real *row,
                        int *inside)
 {
-    real per_joint[MAX_J][CANDIDATES];
-    int per_count[MAX_J], nearest_index[MAX_J];
-    int t, j, combinations;
+    struct options o;
+    int t, j;
     kept[s] = 0;
     if (labels[s] < 0)
         return 0;
@@ -146,13 +156,30 @@ static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int 
         if (kept[t] && same_turns(theta[s], theta[t], n))
             return 0;
     }
-    if (!joint_options(theta[s], ranges, n, ref_q, respect_limits, per_joint, per_count,
-                       nearest_index, inside, &combinations))
+    if (!joint_options(theta[s], ranges, n, ref_q, respect_limits, &o)) {
+        *inside = 0;
         return 0;
+    }
     kept[s] = 1;
+    *inside = o.inside;
     for (j = 0; j < n; j++)
-        row[j] = per_joint[j][nearest_index[j]];
+        row[j] = o.value[j][o.nearest[j]];
     return 1;
+}
+
+/* Row count of a listing: q_out (count + 1, n), label_out and within, each unless NULL. */
+static void put_row(const real *row, int n, int label, int inside, real *q_out,
+                    int *label_out, int *within, int count)
+{
+    int j;
+    if (q_out) {
+        for (j = 0; j < n; j++)
+            q_out[count * n + j] = row[j];
+    }
+    if (label_out)
+        label_out[count] = label;
+    if (within)
+        within[count] = inside;
 }
 
 /* The rows come in one order, which the cap cuts: first, per distinct solution, its
@@ -162,8 +189,8 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
                                 real *q_out, int *label_out, int *within, int capacity,
                                 int left_out[2])
 {
-    real per_joint[MAX_J][CANDIDATES];
-    int per_count[MAX_J], nearest_index[MAX_J], odometer[MAX_J];
+    struct options o;
+    int odometer[MAX_J];
     real ref_q[MAX_J], row[MAX_J];
     int kept[MAX_RAW];
     int count = 0;
@@ -182,24 +209,17 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
             left_out[inside ? 0 : 1] += 1;
             continue;
         }
-        if (q_out) {
-            for (j = 0; j < n; j++)
-                q_out[count * n + j] = row[j];
-        }
-        if (label_out)
-            label_out[count] = labels[s];
-        if (within)
-            within[count] = inside;
+        put_row(row, n, labels[s], inside, q_out, label_out, within, count);
         count++;
     }
     /* Pass 2: the other equivalents, an odometer over the joints' candidates. */
     for (s = 0; s < m; s++) {
-        int inside, combinations, rest, written = 0;
+        int inside, rest, written = 0;
         if (!kept[s])
             continue;
-        joint_options(theta[s], ranges, n, ref_q, respect_limits, per_joint, per_count,
-                      nearest_index, &inside, &combinations);
-        rest = combinations - 1;
+        joint_options(theta[s], ranges, n, ref_q, respect_limits, &o);
+        inside = o.inside;
+        rest = o.combinations - 1;
         if (rest == 0)
             continue;
         if (count == capacity) {
@@ -211,27 +231,22 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
         while (count < capacity) {
             int same = 1;
             for (j = 0; j < n; j++) {
-                if (odometer[j] != nearest_index[j]) {
+                if (odometer[j] != o.nearest[j]) {
                     same = 0;
                     break;
                 }
             }
             if (!same) {
-                if (q_out) {
-                    for (j = 0; j < n; j++)
-                        q_out[count * n + j] = per_joint[j][odometer[j]];
-                }
-                if (label_out)
-                    label_out[count] = labels[s];
-                if (within)
-                    within[count] = inside;
+                for (j = 0; j < n; j++)
+                    row[j] = o.value[j][odometer[j]];
+                put_row(row, n, labels[s], inside, q_out, label_out, within, count);
                 count++;
                 written++;
             }
             j = 0;
             while (j < n) {
                 odometer[j]++;
-                if (odometer[j] < per_count[j])
+                if (odometer[j] < o.count[j])
                     break;
                 odometer[j] = 0;
                 j++;
