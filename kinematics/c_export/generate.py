@@ -220,9 +220,12 @@ const char *{prefix}_configuration_name(int label);
 
 def _defines(model, prefix: str, kind: int, method: ik_method.IKMethod) -> str:
     named = method.named_singularities
-    # per joint, the equivalents its range holds at most (one more for a float's rounding)
-    widths = model.limits[:, 1] - model.limits[:, 0] + 2e-9
-    candidates = int(np.max(np.floor(widths / (2 * math.pi)))) + 2
+    # per joint, the 2*pi-equivalents its range holds at most: floor(turns) + 1 for a range
+    # `turns` wide (with its limits' slack), one more where turns lies within 1e-3 below a
+    # whole number, which the turns' rounding could cross (in float, at joint values beyond
+    # 5000 rad). Ranges under a turn wide hold one each: the listing has no second pass.
+    turns = (model.limits[:, 1] - model.limits[:, 0] + 2e-9) / (2 * math.pi)
+    candidates = int(np.max(np.floor(turns + 1e-3))) + 1
     lines = [f"#define CHAIN_KIND {_KIND_MACRO[kind]}", f"#define DOF {prefix}_DOF",
              f"#define CANDIDATES {candidates}",
              # a 3R chain's solver gives at most 4 rows of 3 angles (smaller stack frames)

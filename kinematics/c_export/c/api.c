@@ -101,6 +101,7 @@ int API(ik_detailed)(const real T[16], const real q_ref[DOF], int respect_limits
                      int left_out[2])
 {
     real ref[DOF];
+    const real *start = q_ref ? q_ref : HOME;
     int cut[2];
     int j, count;
     if (left_out) /* written whatever the answer */
@@ -108,7 +109,7 @@ int API(ik_detailed)(const real T[16], const real q_ref[DOF], int respect_limits
     if (!all_finite(T, 16) || (q_ref && !all_finite(q_ref, DOF)))
         return -1;
     for (j = 0; j < DOF; j++)
-        ref[j] = (q_ref ? q_ref[j] : HOME[j]) + RANGES[j];
+        ref[j] = start[j] + RANGES[j];
     count = solve_pose(G, T, ref, -1, RANGES, respect_limits != 0,
                        q_out ? &q_out[0][0] : 0, labels, within, capped(max_solutions), cut);
     if (left_out) {

@@ -115,13 +115,18 @@ static int joint_options(const real *theta, const real *ranges, int n, const rea
             }
             o->value[j][0] = nearest_to_range(q, lower, upper);
             c = 1;
-        } else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
+        }
+#if CANDIDATES == 1 /* the one candidate is the nearest */
+        (void)ref_q;
+#else
+        else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
             real k_low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
             /* rint: halves to even, as Python's round; clamped as a real, so that a
              * reference of any finite size (a glitched encoder's 1e30) never overflows int */
             real best = R_RINT((ref_q[j] - q) * TURNS_PER_RAD) - k_low;
             o->nearest[j] = best < RL(0.0) ? 0 : (best > (real)(c - 1) ? c - 1 : (int)best);
         }
+#endif
         o->count[j] = c;
         o->combinations *= c;
     }
@@ -189,8 +194,10 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
                                 real *q_out, int *label_out, int *within, int capacity,
                                 int left_out[2])
 {
+#if CANDIDATES > 1
     struct options o;
     int odometer[MAX_J];
+#endif
     real ref_q[MAX_J], row[MAX_J];
     int kept[MAX_RAW];
     int count = 0;
@@ -212,6 +219,7 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
         put_row(row, n, labels[s], inside, q_out, label_out, within, count);
         count++;
     }
+#if CANDIDATES > 1 /* (ranges under a turn wide: each solution has no other equivalent) */
     /* Pass 2: the other equivalents, an odometer over the joints' candidates. */
     for (s = 0; s < m; s++) {
         int inside, rest, written = 0;
@@ -256,5 +264,6 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
         }
         left_out[inside ? 0 : 1] += rest - written;
     }
+#endif
     return count;
 }
