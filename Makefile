@@ -7,12 +7,12 @@ VENV := .venv
 PY := $(VENV)/bin/python
 # Debian ships ROS 1 (rospy 1.15) and robot_state_publisher; Xvfb and xdotool
 # drive the real-window test; gcc compiles the kinematics lab's generated C and, with
-# clang, checks the IK's C export; the ARM toolchain with newlib cross-compiles the export
-# for a Cortex-M4 and QEMU runs it on an emulated board (mps2-an386); Chromium and its
-# driver run the monitor page's tests (selenium).
+# clang, checks the IK's C export (g++ its header from C++); the ARM toolchain with
+# newlib cross-compiles the export for a Cortex-M4 and QEMU runs it on an emulated board
+# (mps2-an386); Chromium and its driver run the monitor page's tests (selenium).
 DEBIAN_PACKAGES := python3-rospy python3-sensor-msgs python3-rosmaster python3-rosgraph \
 	python3-roslaunch python3-rostopic python3-tf2-msgs ros-robot-state-publisher \
-	xvfb xdotool imagemagick gcc libc6-dev clang gcc-arm-none-eabi libnewlib-arm-none-eabi \
+	xvfb xdotool imagemagick gcc g++ libc6-dev clang gcc-arm-none-eabi libnewlib-arm-none-eabi \
 	qemu-system-arm chromium chromium-driver
 SYSTEM_STAMP := $(VENV)/.system-packages
 PYTHON_STAMP := $(VENV)/.python-packages

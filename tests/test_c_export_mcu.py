@@ -20,10 +20,9 @@ from robot_model import load_robot
 from tests.c_build import require_cross_tools
 
 KIB = 1024
-# The goals for the Cortex-M4F build's .text: ER50 <= 16 KiB, leg <= 4 KiB. The
-# leg's is not met yet (4970 B: its solve, listing, nearest rule, condition number and FK),
-# so it is printed, not asserted here (docs/c-export.md).
-CODE_GOAL = {"er50": 16 * KIB}
+# The goals for the Cortex-M4F build: ER50 <= 16 KiB, leg <= 4 KiB of flash (.text
+# with the read-only data: the robot's constants and the words).
+CODE_GOAL = {"er50": 16 * KIB, "leg": 4 * KIB}
 STACK_GOAL = KIB
 # At the TCP, float build against the host's double solver (the leg: 0.01 mm).
 TCP_M = {"er50": 0.05e-3, "leg": 0.01e-3}
@@ -71,8 +70,7 @@ def test_cortex_m4f_object_fits_the_goals(tmp_path, name):
     size = cortex_m.object_size(tmp_path / f"{prefix}.c", tmp_path / "m4")
     print(f"{name} Cortex-M4F -Os: text {size.text} (code {size.code}) data {size.data} "
           f"bss {size.bss}; stack {size.stack} via {' -> '.join(size.deepest_path)}")
-    if name in CODE_GOAL:
-        assert size.text <= CODE_GOAL[name], size
+    assert size.text <= CODE_GOAL[name], size
     assert size.data == 0 and size.bss == 0, f"writable globals in the solver: {size}"
     assert 0 < size.stack <= STACK_GOAL, size
 

@@ -171,6 +171,10 @@ def _header(model, prefix: str, precision: Precision, banner: str, identity: str
 #ifndef {guard}
 #define {guard}
 
+#ifdef __cplusplus /* C linkage: the functions are C99's, callable from C++ */
+extern "C" {{
+#endif
+
 /* Joints of {model.name}. Joint values q [rad] are the robot file's; T is a 4x4 transform,
  * row-major, world -> TCP [m]. The IK reads {what}. */
 #define {n} {model.n}
@@ -213,6 +217,10 @@ const char *{prefix}_status_name(int status);
 const char *{prefix}_status_text(int status);
 /* A branch label in words, e.g. "front / up / noflip" ("" for -1). */
 const char *{prefix}_configuration_name(int label);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """
