@@ -24,18 +24,23 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from kinematics.c_export import cortex_m, generate  # noqa: E402
 from kinematics.c_export.prelude import Precision  # noqa: E402
 from robot_model import load_robot  # noqa: E402
+from tests.robot_files import ur5_joints, write_robot  # noqa: E402
 
 CPUS = {"Cortex-M4F": cortex_m.CORTEX_M4F, "Cortex-M0": cortex_m.CORTEX_M0}
+# Besides the shipped robots: "ur5", the UR5's DH table (tests/robot_files.py, +-180 deg), a
+# three-parallel arm.
+TABLES = {"ur5": ur5_joints}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", action="append",
-                        help="a shipped name or a robot file (repeatable; default er50, leg)")
+                        help="a shipped name, ur5 or a robot file (repeatable; default er50, "
+                             "leg, ur5)")
     parser.add_argument("--poses", type=int, default=200)
     parser.add_argument("--optimise", default="-Os", choices=["-Os", "-O2", "-O3"])
     args = parser.parse_args()
-    robots = args.robot or ["er50", "leg"]
+    robots = args.robot or ["er50", "leg", "ur5"]
     rng = np.random.default_rng(21)
 
     print(f"arm-none-eabi-gcc {args.optimise}, float build; board runs: {args.poses} random "
@@ -45,6 +50,8 @@ def main() -> None:
           f"{'board stack B':>13}")
     with tempfile.TemporaryDirectory() as tmp:
         for name in robots:
+            if name in TABLES:
+                name = write_robot(Path(tmp), name, TABLES[name](), convention="dh")
             model = load_robot(name, toolbox=False)
             made = generate.export(model, Precision.FLOAT)
             directory = Path(tmp) / made.prefix
