@@ -103,20 +103,16 @@ int API(ik_detailed)(const real T[16], const real q_ref[DOF], int respect_limits
     real ref[DOF];
     const real *start = q_ref ? q_ref : HOME;
     int cut[2];
-    int j, count;
+    int j;
     if (left_out) /* written whatever the answer */
         left_out[0] = left_out[1] = 0;
     if (!all_finite(T, 16) || (q_ref && !all_finite(q_ref, DOF)))
         return -1;
     for (j = 0; j < DOF; j++)
         ref[j] = start[j] + RANGES[j];
-    count = solve_pose(G, T, ref, -1, RANGES, respect_limits != 0,
-                       q_out ? &q_out[0][0] : 0, labels, within, capped(max_solutions), cut);
-    if (left_out) {
-        left_out[0] = cut[0];
-        left_out[1] = cut[1];
-    }
-    return count;
+    /* (expand_pose writes both counts of left_out) */
+    return solve_pose(G, T, ref, -1, RANGES, respect_limits != 0, q_out ? &q_out[0][0] : 0,
+                      labels, within, capped(max_solutions), left_out ? left_out : cut);
 }
 
 int API(ik)(const real T[16], real q_out[][DOF], int max_solutions)
@@ -126,9 +122,8 @@ int API(ik)(const real T[16], real q_out[][DOF], int max_solutions)
 
 int API(ik_left_out)(const real T[16], int max_solutions)
 {
-    int cut[2];
-    if (API(ik_detailed)(T, 0, 1, 0, 0, 0, max_solutions, cut) < 0)
-        return 0;
+    int cut[2]; /* (0 and 0 for a T with NaN or infinite entries) */
+    API(ik_detailed)(T, 0, 1, 0, 0, 0, max_solutions, cut);
     return cut[0] + cut[1];
 }
 
