@@ -189,8 +189,9 @@ def starting_at(program, line: int | None):
     by an approach to the point its first move starts from, the point of the last move
     before ``line`` (when one is before it and one follows). The approach is a fine MoveJ
     without weave carrying that move's line, tool and speed (a MoveL's or MoveC's speed as
-    its TCP speed bound). Plan the result whole (``from_line`` None); a pause in the
-    approach goes on from its line with the approach again."""
+    its TCP speed bound), not its triggers (they belong to a move not run). Plan the result
+    whole (``from_line`` None); a pause in the approach goes on from its line with the
+    approach again."""
     if line is None:
         return program
     kept = tuple(s for s in program.steps if s.line >= line)
@@ -200,5 +201,5 @@ def starting_at(program, line: int | None):
     last = before[-1]
     bound = last.tcp_speed_m_s if last.kind is MoveKind.MOVEJ else last.speed_m_s
     approach = dataclasses.replace(last, kind=MoveKind.MOVEJ, via=None, zone_m=0.0,
-                                   weave=None, tcp_speed_m_s=bound)
+                                   weave=None, tcp_speed_m_s=bound, triggers=())
     return dataclasses.replace(program, steps=(approach, *kept))

@@ -26,11 +26,12 @@ _TOPIC_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 def check_topic_names(program) -> None:
     """Refuse, before anything moves, a program whose I/O names are no ROS topic names."""
-    for step in program.steps:
-        name = getattr(step, "name", None)
-        if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI) and \
-                _TOPIC_TOKEN.fullmatch(name or "") is None:
-            raise InputError(f"{program.source}:{step.line}: I/O name {quoted(name)} makes no "
+    named = [(step.line, step.name) for step in program.steps
+             if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI)]
+    named += [(t.line, t.name) for step in program.steps for t in getattr(step, "triggers", ())]
+    for line, name in sorted(named):
+        if _TOPIC_TOKEN.fullmatch(name) is None:
+            raise InputError(f"{program.source}:{line}: I/O name {quoted(name)} makes no "
                              f"ROS topic name (/io/{shortened(name)}); allowed on the ROS "
                              "outputs: ASCII letters, digits and _, not starting with a digit")
 

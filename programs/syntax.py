@@ -49,6 +49,8 @@ MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+# A digital signal's name is a name but the arc's own (on ROS /io/arc, an Int32 not a Bool).
+ARC_SIGNAL = "arc"
 _NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z")
 # str.splitlines' line boundaries: lines are numbered as the window's listing numbers them.
 _BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
@@ -107,16 +109,18 @@ _FORMS = {
                        "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
                        "angle": "turn", "tilt": "turn", "bias": "bias"}, ()),
     "arc": ("onoff", {"schedule": "schedule", "restart": "restart"}, ()),
-    "set": (None, {"do": "name", "value": "bit"}, ("do", "value")),
-    "waitdi": (None, {"di": "name", "value": "bit", "timeout": "timeout"}, ("di", "value")),
+    "set": (None, {"do": "signal", "value": "bit"}, ("do", "value")),
+    "waitdi": (None, {"di": "signal", "value": "bit", "timeout": "timeout"}, ("di", "value")),
     "wait": ("seconds", {}, ()),
-    "trigger": (None, {"at": "distance", "do": "name", "value": "bit", "from": "from"},
+    "trigger": (None, {"at": "distance", "do": "signal", "value": "bit", "from": "from"},
                 ("at", "do", "value")),
     "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
 }
 
 _ALLOWED = {
     "name": "a name of letters, digits, '_', '.', '-' starting with a letter or '_'",
+    "signal": ("a signal name of letters, digits, '_', '.', '-' starting with a letter or '_', "
+               f"other than '{ARC_SIGNAL}' (the arc's own, /io/{ARC_SIGNAL} on ROS)"),
     "speed": f"a TCP speed 0 < v <= {MAX_SPEED_MM_S:g} mm/s",
     "zone": f"'fine' or a blend radius 0 < r <= {MAX_ZONE_MM:g} mm",
     "percent": "a joint speed 0 < v <= 100 % written like 50%",
@@ -357,6 +361,12 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
     if kind == "name":
         if not _NAME.match(text):
             raise bad()
+        return text
+    if kind == "signal":
+        if not _NAME.match(text):
+            raise bad()
+        if text == ARC_SIGNAL:
+            raise bad(f"{quoted(text)}, the arc's own signal")
         return text
     if kind in ("onoff", "off?"):
         word = text.lower()

@@ -12,7 +12,7 @@ from __future__ import annotations
 import io
 
 from atomic_file import write_text_atomically
-from units import rad_to_deg
+from units import m_to_mm, rad_to_deg
 
 
 def event_line(time_key: str, t_s: float, line: int, kind: str, name: str, value,
@@ -39,7 +39,7 @@ def trajectory_to_csv(trajectory, partial_note: str | None = None, events=()) ->
         event = timed.event
         out.write(event_line("t_s", timed.t_s, event.line, event.kind.value, event.name,
                              event.value, None if timed.path_m is None
-                             else timed.path_m * 1000.0))
+                             else float(m_to_mm(timed.path_m))))
     return out.getvalue()
 
 

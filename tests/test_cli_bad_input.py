@@ -94,11 +94,16 @@ def test_a_monitor_channel_directory_that_cannot_be_used_is_one_line(tmp_path, p
 
 @pytest.mark.parametrize("output", ["ros", "ros2"])
 @pytest.mark.parametrize("name", ["weld-gas", "do.1"])
+@pytest.mark.parametrize("text, line", [
+    ("set do={name} value=1\n" + PROGRAM, 1),
+    (PROGRAM + "trigger at=5 do={name} value=1\nmovel p=[1400, 20, 600, 180, 0, 180]\n", 2),
+])
 def test_an_io_name_that_makes_no_ros_topic_is_refused_before_anything_starts(
-        tmp_path, output, name):
+        tmp_path, output, name, text, line):
     """The program's grammar allows '.' and '-' in I/O names; ROS topic names do not (seen:
-    the ROS 2 I/O node died on /io/weld-gas, and the run only said "its node ended")."""
+    the ROS 2 I/O node died on /io/weld-gas, and the run only said "its node ended"). A
+    trigger's output too: refused before the motion, not as it is declared mid-program."""
     program = tmp_path / "p.weld"
-    program.write_text(f"set do={name} value=1\n" + PROGRAM)
+    program.write_text(text.format(name=name))
     run_main("run", str(program), "--output", output).assert_refused(
-        "p.weld:1", "no ROS topic name", "allowed")
+        f"p.weld:{line}:", "no ROS topic name", "allowed")

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from test_program_execution import SampledPort, drive
 
+from motion.stopping import rest_index
 from programs.cell import load_cell
 from programs.execution import ExecutionState, ProgramExecution, RecordingIO, RunStatus
 from programs.plan import plan_program
@@ -108,6 +109,15 @@ def test_triggers_set_their_outputs_within_one_sample_of_their_distances(er50):
     ("arc on\nstitch weld=5\nmovel p={a}\narc off\n", 2, 14, "no gap= in stitch"),
     ("stitch off gap=3\n", 1, 12, "gap= after stitch off"),
     ("stitch weld=0 gap=3\n", 1, 13, "'0'"),
+    ("arc on\nstitch weld=5 gap=-3\nmovel p={a}\narc off\n", 2, 19, "'-3'"),
+    ("trigger at=-5 do=a value=1\nmovel p={a}\n", 1, 12, "'-5'"),
+    ("trigger at=5 do=a value=1 from=end\ntrigger at=20.5 do=b value=1 from=end\n"
+     "movel p={a}\n", 2, 9, "at=20.5 mm beyond the move's path of 20.000 mm (line 3)"),
+    # the arc's own name is no signal (on ROS it is /io/arc, an Int32)
+    ("trigger at=5 do=arc value=1\nmovel p={a}\n", 1, 17, "'arc', the arc's own signal"),
+    ("trigger at=5 do=1x value=1\nmovel p={a}\n", 1, 17, "'1x'"),
+    ("set do=arc value=1\n", 1, 8, "'arc', the arc's own signal"),
+    ("waitdi di=arc value=1\n", 1, 11, "'arc', the arc's own signal"),
 ])
 def test_a_trigger_or_stitch_that_cannot_be_is_an_error_at_its_line(er50, text, line, column,
                                                                    found):
@@ -116,6 +126,8 @@ def test_a_trigger_or_stitch_that_cannot_be_is_an_error_at_its_line(er50, text, 
         planned(er50, text)
     assert (caught.value.line, caught.value.column) == (line, column), str(caught.value)
     assert found in caught.value.found
+    assert str(caught.value).startswith(f"p.weld:{line}:{column}: ")  # one line naming it
+    assert "\n" not in str(caught.value)
 
 
 def test_a_stitch_switches_the_arc_along_a_blended_chain_within_one_sample(er50):
@@ -178,8 +190,10 @@ class PathPort(SampledPort):
     def _deliver(self, q) -> None:
         super()._deliver(q)
         run = self._run
-        if self.hook is not None and run is not None and run["stopping"] is None:
-            self.hook(run["k"] - 1)
+        if self.hook is not None and run is not None:  # while it slows down too, as
+            # outputs/base.py does: the index of the path's sample it has reached
+            self.hook(run["k"] - 1 if run["stopping"] is None
+                      else rest_index(run["trajectory"], run["s"]))
 
 
 def engine_run(model, text, pause_when, at_once=True):
@@ -308,3 +322,44 @@ def test_a_pause_in_a_stitch_s_gap_resumes_without_striking_and_keeps_the_patter
              for k in range(9)]  # on at 40, off at 50, on at 80, ... (200 mm)
     assert [v for v, _ in after] == [v for v, _ in edges] + [0] and after[-1][1] is None
     assert [d for _, d in after[:-1]] == pytest.approx([d for _, d in edges], abs=1e-9)
+
+
+def test_a_stop_in_a_stitch_s_weld_puts_the_arc_out_and_fires_nothing_after_it(er50):
+    """Stopped 5 mm into the second weld of a stitch, a trigger 30 mm ahead: the arc goes out
+    at the request, nothing on the path fires while the robot decelerates (the port still
+    reports the samples it reaches, as an output does), the run ends stopped with it out."""
+    a, b = pose(er50, 0, -100), pose(er50, 0, 100)
+    text = (f"speed 100\nmovel p={a}\narc on schedule=3\nstitch weld=10 gap=10\n"
+            f"trigger at=55 do=x value=1\nmovel p={b}\nstitch off\narc off\n")
+    program = resolve(parse_program(text, "p.weld"), "p.weld", er50, load_cell())
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    clock = VirtualClock()
+    port = PathPort(er50, er50.home, clock, True)
+    io = RecordingIO()
+    engine = ProgramExecution(plan, er50, port, io, clock=clock, program=program)
+    asked = {}
+
+    def on_sample(count):
+        strikes = [e for e in engine.events if e.kind == "arc" and e.value == 3]
+        if not asked and len(strikes) == 2 and engine._next_path and \
+                engine._moving.events[engine._next_path - 1].path_m >= 0.020:
+            # 5 samples of 1 mm into the second weld (20..30 mm)
+            asked.setdefault("n", 0)
+        if "n" in asked and "t_s" not in asked:
+            asked["n"] += 1
+            if asked["n"] == 5:
+                asked["t_s"] = clock() - engine.t0
+                engine.stop()
+
+    port.on_sample = on_sample
+    result = drive(engine, port, clock)
+    assert result.status is RunStatus.STOPPED, result.message
+    assert io.arc == 0 and "x" not in io.outputs
+    after = [(e.kind, e.value, e.path_mm) for e in result.events if e.t_s >= asked["t_s"]]
+    assert after == [("arc", 0, None)]  # out at the request, then nothing
+    on_path = [(e.value, e.path_mm) for e in result.events if e.path_mm is not None]
+    assert [v for v, _ in on_path] == [0, 3]  # struck by 'arc on' (line 3), out, in again
+    assert [d for _, d in on_path] == pytest.approx([10.0, 20.0], abs=1e-9)
+    stopped_mm = 1000 * arc_length(er50, port.delivered)[-1] - 100.0  # from the move's start
+    assert 25.0 < stopped_mm < 55.0  # it came to rest short of the trigger
