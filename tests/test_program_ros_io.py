@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from path_event_runs import trigger_program, trigger_sample_times
 from ros_fixtures import require, ros_missing
 
 from units import pose_to_operator
@@ -73,33 +74,6 @@ def test_set_arc_and_waitdi_on_real_topics(er50, ros_master, tmp_path):
     for message in messages:
         by_topic.setdefault(message["topic"], []).append(message["data"])
     assert by_topic == {"/io/clamp": [1, 0], "/io/arc": [4, 0]}
-
-
-def trigger_program(model, tmp_path) -> Path:
-    """A 60 mm MoveL at 100 mm/s whose trigger sets /io/clamp 30 mm along it."""
-    xyz, rpy = pose_to_operator(model.fk(model.home))
-    pose = "[" + ", ".join(f"{v:.4f}" for v in (xyz[0], xyz[1] + 60, xyz[2], *rpy)) + "]"
-    program = tmp_path / "trigger.weld"
-    program.write_text(f"trigger at=30 do=clamp value=1\nmovel p={pose} speed=100\n")
-    return program
-
-
-def trigger_sample_times(model, trace: Path):
-    """(the trace's monotonic time of the sample the trigger is due at, of the one before,
-    of the one after, the time the engine kept the event): the first sample at or after
-    30 mm along the move by the TCP of the joints delivered (the trace's rows)."""
-    import numpy as np
-
-    from units import deg_to_rad
-
-    rows = np.loadtxt(trace, delimiter=",", skiprows=1)
-    tcp = model.fk(deg_to_rad(rows[:, 2:]))[:, :3, 3]
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
-    k = int(np.searchsorted(s, 0.030 - 1e-9))
-    kept = [line for line in trace.read_text().splitlines() if line.startswith("# event")]
-    assert len(kept) == 1 and "kind=set name=clamp value=1 path_mm=30.000" in kept[0]
-    kept_s = float(kept[0].split("monotonic_s=")[1].split()[0])
-    return rows[k - 1, 0], rows[k, 0], rows[k + 1, 0], kept_s
 
 
 def test_a_trigger_s_output_arrives_between_its_sample_and_the_next(er50, ros_master,

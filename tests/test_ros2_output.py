@@ -757,9 +757,9 @@ def test_a_trigger_s_output_arrives_on_ros2_between_its_sample_and_the_next(er50
     """`run --output ros2 --trace`: a trigger 30 mm along a MoveL is published once its
     sample is delivered and heard before the next one (the topic's publisher made before
     the motion, so the first value waits for no discovery)."""
+    from path_event_runs import trigger_program, trigger_sample_times
     from ros2_fixtures import Peer
     from test_outputs_cli import PROJECT
-    from test_program_ros_io import trigger_program, trigger_sample_times
 
     program, trace = trigger_program(er50, tmp_path), tmp_path / "trace.csv"
     listener = Peer(tmp_path / "heard.jsonl", "io_listener")
