@@ -363,3 +363,24 @@ def test_a_stop_in_a_stitch_s_weld_puts_the_arc_out_and_fires_nothing_after_it(e
     assert [d for _, d in on_path] == pytest.approx([10.0, 20.0], abs=1e-9)
     stopped_mm = 1000 * arc_length(er50, port.delivered)[-1] - 100.0  # from the move's start
     assert 25.0 < stopped_mm < 55.0  # it came to rest short of the trigger
+
+
+@pytest.mark.parametrize("weave", ["weave shape=zigzag width=6 length=5",
+                                   "weave shape=sine width=4 freq=2"])
+def test_a_trigger_on_a_woven_move_is_at_its_distance_along_the_seam(er50, weave):
+    """Distances are along the programmed path, the weave's offset left out: on a straight
+    MoveL the TCP's coordinate along the seam (fkine's TCP projected on A -> B), whose
+    woven arc length is longer."""
+    a_xyz = np.array(er50.robot.fkine(er50.home).t) + [0.0, -0.040, 0.0]
+    text = (f"speed 50\nmovel p={pose(er50, 0, -40)}\n{weave}\n"
+            f"trigger at=37.5 do=x value=1\ntrigger at=12 do=x value=0 from=end\n"
+            f"movel p={pose(er50, 0, 60)}\nweave off\n")
+    _, plan = planned(er50, text)
+    motion = plan.motions[1]
+    tcp = np.array([er50.robot.fkine(q).t for q in motion.trajectory.q])
+    along = (tcp - a_xyz) @ np.array([0.0, 1.0, 0.0])
+    assert np.all(np.diff(along) >= -1e-9) and along[-1] == pytest.approx(0.100, abs=1e-6)
+    assert arc_length(er50, motion.trajectory.q)[-1] > 0.101  # the weave's way is longer
+    on, off = motion.events
+    assert_first_at_or_after(along, on.sample, 0.0375)
+    assert_first_at_or_after(along, off.sample, 0.088)
