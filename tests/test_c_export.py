@@ -33,7 +33,6 @@ FK_RAD = 1e-9
 FLOAT_M = 0.05e-3
 FLOAT_LEG_M = 0.01e-3
 FLOAT_RAD = np.deg2rad(0.01)
-FLOAT_NEAR_AXIS_M = 0.5e-3
 STATUS = {IKStatus.OK: 0, IKStatus.NEAR_SINGULAR: 1, IKStatus.UNREACHABLE: 2,
           IKStatus.JOINT_LIMITS: 3}
 
@@ -261,16 +260,14 @@ def test_float_export_reaches_the_target(robot):
     listed = np.arange(q_c.shape[1]) < counts[:, None]
     err_p, err_r = model.pose_errors(q_c[listed].astype(float),
                                      np.repeat(targets, counts, axis=0))
-    # On the shoulder singularity (the wrist centre within 5 cm of axis 1) theta1 is the
-    # angle of a short vector: float rounding of the target's coordinates turns it by up to
-    # eps_float * 1 m / distance, which the solve does not take back.
+    # the shoulder singularity too (the wrist centre within 5 cm of axis 1), where the
+    # ER50's position solve once took a difference of two squares of the reach (0.14 mm)
     near_axis = np.repeat(axis_distance(model, q) < SHOULDER_SINGULAR_M, counts)
     limit_m = FLOAT_LEG_M if name == "leg" else FLOAT_M  # the issue: the shipped leg
-    print(f"{name} float: TCP error max {err_p[~near_axis].max() * 1e3:.2e} mm "
+    print(f"{name} float: TCP error max {err_p.max() * 1e3:.2e} mm "
           f"{np.rad2deg(err_r.max()):.2e} deg; near axis 1 "
           f"{err_p[near_axis].max(initial=0) * 1e3:.2e} mm ({near_axis.sum()} rows)")
-    assert err_p[~near_axis].max() <= limit_m and err_r.max() <= FLOAT_RAD
-    assert err_p.max() <= FLOAT_NEAR_AXIS_M
+    assert err_p.max() <= limit_m and err_r.max() <= FLOAT_RAD
     # the same listing but where float rounding moves a solution across a limit or a root
     # pair apart
     same = np.mean(counts == np.sum(~np.isnan(py[:, :, 0]), axis=1))
@@ -280,9 +277,7 @@ def test_float_export_reaches_the_target(robot):
     solved = np.isin(status, (0, 1))
     assert solved.mean() >= 0.99
     err_p, err_r = model.pose_errors(q_n[solved].astype(float), targets[solved])
-    away = axis_distance(model, q)[solved] >= SHOULDER_SINGULAR_M
-    assert err_p[away].max() <= limit_m and err_r.max() <= FLOAT_RAD
-    assert err_p.max() <= FLOAT_NEAR_AXIS_M
+    assert err_p.max() <= limit_m and err_r.max() <= FLOAT_RAD
 
 
 def test_a_capped_listing_says_how_many_it_left_out(tmp_path):

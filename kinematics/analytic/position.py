@@ -123,11 +123,16 @@ def solve_position(g, case, target, theta1_ref, branch, out, labels, trig, work)
         n3 = _sinusoid_with_trig(vz[1], vz[2], gz * ca1 - vz[0], theta3, cos3, sin3, 0)
     elif case == 3:  # alpha2 = 0 or pi: v_z constant, quadratic in |v|^2
         y2 = (gz - ca1 * vz[0]) / sa1
-        root = _clamped_sqrt(g2 - y2 * y2 - vz[0] * vz[0], scale)
+        # Both as sums that do not cancel (the float build's accuracy): g2 - y2^2 as
+        # rho2 + (gz - y2)(gz + y2), rho2 small near axis 1 and y2 = +-gz at alpha1 = +-90
+        # deg; |v|^2 = g2 + a1^2 +- 2 |a1| root as (root +- |a1|)^2 + y2^2 + vz^2, whose
+        # terms are |v|'s own, not |g|'s.
+        root = _clamped_sqrt(rho2 + (gz - y2) * (gz + y2) - vz[0] * vz[0], scale)
         if root >= 0.0:
-            c0 = g2 - a1 * a1
+            c0 = y2 * y2 + vz[0] * vz[0]
             for sign in (1.0, -1.0):
-                s_val = c0 + 2 * a1 * a1 + sign * 2 * abs(a1) * root
+                reach = root + sign * abs(a1)
+                s_val = reach * reach + c0
                 n3 += _sinusoid_with_trig(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, cos3,
                                           sin3, n3)
                 if root == 0.0:

@@ -155,13 +155,18 @@ static int solve_position(const real *g, int chain_case, const real target[3],
         n3 = sinusoid_with_trig(vz[1], vz[2], gz * ca1 - vz[0], theta3, cos3, sin3, 0);
     } else if (chain_case == 3) { /* alpha2 = 0 or pi: v_z constant, quadratic in |v|^2 */
         real y2 = (gz - ca1 * vz[0]) / sa1;
-        real root = clamped_sqrt(g2 - y2 * y2 - vz[0] * vz[0], scale);
+        /* Both as sums that do not cancel (the float build's accuracy): g2 - y2^2 as
+         * rho2 + (gz - y2)(gz + y2), rho2 small near axis 1 and y2 = +-gz at alpha1 = +-90
+         * deg; |v|^2 = g2 + a1^2 +- 2 |a1| root as (root +- |a1|)^2 + y2^2 + vz^2, whose
+         * terms are |v|'s own, not |g|'s. */
+        real root = clamped_sqrt(rho2 + (gz - y2) * (gz + y2) - vz[0] * vz[0], scale);
         if (root >= RL(0.0)) {
-            real c0 = g2 - a1 * a1;
+            real c0 = y2 * y2 + vz[0] * vz[0];
             int k;
             for (k = 0; k < 2; k++) {
                 real sign = k == 0 ? RL(1.0) : RL(-1.0);
-                real s_val = c0 + RL(2.0) * a1 * a1 + sign * RL(2.0) * R_FABS(a1) * root;
+                real reach = root + sign * R_FABS(a1);
+                real s_val = reach * reach + c0;
                 n3 += sinusoid_with_trig(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, cos3,
                                          sin3, n3);
                 if (root == RL(0.0)) {
