@@ -33,6 +33,10 @@ FK_RAD = 1e-9
 FLOAT_M = 0.05e-3
 FLOAT_LEG_M = 0.01e-3
 FLOAT_RAD = np.deg2rad(0.01)
+# Float's share of poses listed otherwise than double, and left unsolved by the nearest rule
+# (measured worst 0.25 % and 0.02 %; see the float test and docs/c-export.md)
+LISTING_DIFFERS = 0.003
+NEAREST_UNSOLVED = 0.0005
 STATUS = {IKStatus.OK: 0, IKStatus.NEAR_SINGULAR: 1, IKStatus.UNREACHABLE: 2,
           IKStatus.JOINT_LIMITS: 3}
 
@@ -268,14 +272,18 @@ def test_float_export_reaches_the_target(robot):
           f"{np.rad2deg(err_r.max()):.2e} deg; near axis 1 "
           f"{err_p[near_axis].max(initial=0) * 1e3:.2e} mm ({near_axis.sum()} rows)")
     assert err_p.max() <= limit_m and err_r.max() <= FLOAT_RAD
-    # the same listing but where float rounding moves a solution across a limit or a root
-    # pair apart
-    same = np.mean(counts == np.sum(~np.isnan(py[:, :, 0]), axis=1))
-    assert same >= 0.99, (name, same)
+    # The same listing but where float cannot tell twins from one solution: two solutions
+    # within 1e-3 rad (ranges.c's float DUPLICATE_RAD), a double root's split, or a wrist
+    # within ~0.03 deg of singular (1 - cos = float's epsilon), where float finds a different
+    # representative of the self-motion (measured: at most 25 of 10,000, the offset wrist).
+    differs = np.mean(counts != np.sum(~np.isnan(py[:, :, 0]), axis=1))
     q_now = model.home
     q_n, status, _, _ = built.nearest(targets, q_now)
     solved = np.isin(status, (0, 1))
-    assert solved.mean() >= 0.99
+    print(f"{name} float: listing differs {differs:.2%}, nearest unsolved {1 - solved.mean():.2%}")
+    assert differs <= LISTING_DIFFERS, (name, differs)
+    # Unsolved: only that wrist (at most 2 of 10,000, the random reversed arm)
+    assert 1.0 - solved.mean() <= NEAREST_UNSOLVED, (name, solved.mean())
     err_p, err_r = model.pose_errors(q_n[solved].astype(float), targets[solved])
     assert err_p.max() <= limit_m and err_r.max() <= FLOAT_RAD
 

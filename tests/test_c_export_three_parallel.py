@@ -58,9 +58,12 @@ FLOAT_DEG = 0.01
 TWIN_RAD = 0.02
 WRIST_SIN = 0.02
 FLOAT_RAD = TWIN_RAD / 2
-# The share of targets on or next to a singularity that float may leave without a solution
-# (measured: 6 of 3000 on the random reversed arm, 3 on the random arm, none on the UR5).
-SINGULAR_MISSES = 0.02
+# The share of targets on or next to a singularity that float may leave without a solution:
+# a wrist within ~0.03 deg of singular, whose theta5 double root float cannot split (1 - cos
+# is its epsilon) and whose theta6 is then off by the whole angle the polish cannot turn
+# (measured: 2 of these 250 on the random reversed arm; of 3000, 6 there, 3 on the random
+# arm, 1 on the offset wrist, none on the UR5).
+SINGULAR_MISSES = 0.008
 TARGETS = 250
 
 WRAPPER = r"""
@@ -262,6 +265,8 @@ def test_float_solutions_reach_the_target(robot):
             continue
         position, rotation = robot.tcp_errors(target, got)
         worst_m, worst_deg = max(worst_m, position.max()), max(worst_deg, rotation.max())
+    print(f"{robot.name} float: worst {worst_m * 1e3:.4f} mm {worst_deg:.2e} deg; "
+          f"{missed} of {TARGETS} singular targets unsolved")
     assert worst_m <= FLOAT_M and worst_deg <= FLOAT_DEG, (worst_m, worst_deg)
     assert missed <= SINGULAR_MISSES * TARGETS, missed
 

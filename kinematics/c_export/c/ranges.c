@@ -36,8 +36,14 @@
 #ifndef LIMIT_SLACK_RAD
 #define LIMIT_SLACK_RAD R_TOL(1e-9)
 #endif
-/* Solutions closer than this (max over joints) are one configuration. */
+/* Solutions closer than this (max over joints) are one configuration. Float: 1e-3 rad,
+ * three times the split of a double root (sqrt(eps) = 3.5e-4); R_TOL's 2.3e-2 merged true
+ * twins up to 1.3 deg apart (0.7 % of random poses' listings, measured). */
+#if REAL_IS_FLOAT
+#define DUPLICATE_RAD RL(1e-3)
+#else
 #define DUPLICATE_RAD R_TOL(1e-6)
+#endif
 /* A function the stack's depth needs apart: its frame then starts only after the solver's
  * has ended (an MCU's stack budget is the deepest path's sum of frames). */
 #ifndef NOINLINE
