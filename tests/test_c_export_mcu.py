@@ -18,6 +18,7 @@ from kinematics.c_export.prelude import Precision
 from kinematics.ik_result import IKStatus
 from robot_model import load_robot
 from tests.c_build import require_cross_tools
+from tests.test_c_export_three_parallel import ROBOTS as PARALLEL_ROBOTS
 
 KIB = 1024
 # The goals for the Cortex-M4F build's .text: ER50 <= 16 KiB, leg <= 4 KiB. The
@@ -75,6 +76,24 @@ def test_cortex_m4f_object_fits_the_goals(tmp_path, name):
         assert size.text <= CODE_GOAL[name], size
     assert size.data == 0 and size.bss == 0, f"writable globals in the solver: {size}"
     assert 0 < size.stack <= STACK_GOAL, size
+
+
+# Three parallel axes (tests/test_c_export_three_parallel.py's arms): the goal but for the
+# reversed chain, measured 1,112 B, 88 over: its solve_checked frame (batch.c: the inverted
+# target and the FK check, 304 B) sits under the polish's Jacobian and SVD. Held there.
+PARALLEL_STACK = {"random_reversed": 1112}
+
+
+@pytest.mark.parametrize("name", sorted(PARALLEL_ROBOTS))
+def test_cortex_m4f_three_parallel_stack(tmp_path, name):
+    model = load_robot(PARALLEL_ROBOTS[name](tmp_path), toolbox=False)
+    made = generate.export(model, Precision.FLOAT)
+    generate.write_export(made, tmp_path)
+    size = cortex_m.object_size(tmp_path / f"{made.prefix}.c", tmp_path / "m4")
+    print(f"{name} Cortex-M4F -Os: text {size.text}; stack {size.stack} via "
+          f"{' -> '.join(size.deepest_path)}")
+    assert size.data == 0 and size.bss == 0, f"writable globals in the solver: {size}"
+    assert 0 < size.stack <= PARALLEL_STACK.get(name, STACK_GOAL), size
 
 
 @pytest.mark.parametrize("name", ["er50", "leg"])

@@ -310,7 +310,8 @@ static int near_singular(const real *q, const real tcp[16], real condition)
 #define ACCURACY_M RL(1e-9)
 #define ACCURACY_RAD RL(1e-9)
 #endif
-static int reaches(const real q[DOF], const real T[16])
+/* NOINLINE: its FK's frame then stays out of the nearest rule's, under which the solve runs */
+NOINLINE static int reaches(const real q[DOF], const real T[16])
 {
     real tcp[16], dx, dy, dz;
     chain_frames(q, 0, tcp);

@@ -5,11 +5,18 @@
  *   static int solve_three_parallel(const real *g, const real *target, const real *ref,
  *                                   real out[][6], int labels[8])
  *       <- solve_three_parallel(g, target, ref, out, labels, r06, roots); target (4, 4)
- *       row-major in the solver chain's frame, ref (6,), out (8, 6), labels (8,); the
- *       scratch r06 (3, 3) and roots (8,) are locals. Returns the count (<= 8).
- *   static void polish(const real *g, real *theta, const real *target, const real *ref,
- *                      real *ep, real *er)
- *       <- polish(g, theta, target, ref); theta (6,) in place, (ep, er) the errors left.
+ *       row-major in the solver chain's frame, ref (6,), out (8, 6), labels (8,). Returns
+ *       the count (<= 8). Its body is split in stages, each a NOINLINE function whose frame
+ *       has ended before the next one's starts (the MCU's stack holds the deepest stage, not
+ *       their sum), the numba scratch in out's unused rows (PAIR_ROW, rows 0, 2 and 4):
+ *       pair_terms(g, target, out)             P x + r = Q y's terms into out[0], out[2][0]
+ *       find_pairs(g, ref, out)                the (theta1, theta5) pairs; count and bits
+ *       pair_rows(g, target, ref, t1, t5, label, near, attempt, out, labels)
+ *                                              one pair's rows for one theta6 attempt
+ *       target_terms(g, target, r06, p16, u)   r06, p16 and R1 h's basis, for both
+ *   static int polish(const real *g, real *theta, const real *target, const real *ref)
+ *       <- polish(g, theta, target, ref); theta (6,) in place; returns whether the errors
+ *       left pass KEPT and POLISHED (POLISH_KEPT, POLISH_SETTLED) instead of (ep, er).
  *   static void pose_error(const real *g, const real *theta, const real *target, real *jac,
  *                          real *err, real *ep, real *er)
  *       <- _pose_error(g, theta, target, jac, err); jac (6, 6) row-major, err (6,).
@@ -19,10 +26,11 @@
  *   add(u, v, f, out), rot(k, c, s, v, out), mat_vec(m, v, out), mat_t_vec(m, v, out)
  *       <- _vec, _dot, _cross, _add, _rot, _mat_vec, _mat_t_vec (the tuples as real[3],
  *       results written into out, which may be an input; a (3, 3) matrix as real[9])
- *   static void svd_rows(real *a, real *b0, real *b1), static void svd_solve(const real *a,
- *       const real *wb, real rcond, real *x)
+ *   static void svd_rows(real *a, real *b0), static void svd_apply(const real *a, real *wb,
+ *       real rcond, const real *base, real *theta)
  *       <- np.linalg.lstsq(a, b, rcond)[0] (LAPACK gelsd: the minimum-norm solution,
- *       singular values <= rcond * the largest counted as zero) by one-sided Jacobi.
+ *       singular values <= rcond * the largest counted as zero) by one-sided Jacobi, added
+ *       into theta as polish adds it; lstsq(J, J toward) as (W J) toward after the SVD.
  * Uses from roots.c: solve_sinusoid, trig2_roots and FREE_AXIS_EPS.
  *
  * Constants: those set against round-off are R_TOL (the Python's values in double),
@@ -67,6 +75,15 @@
 #define POLISH_RCOND R_TOL(1e-7)
 #define SLIDE_RAD RL(1e-2)
 #define SVD_SWEEPS 30
+/* A function the stack's depth needs apart (ranges.c defines the same): its frame then
+ * starts only after its caller's siblings' have ended. */
+#ifndef NOINLINE
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
+#endif
 
 /* The Python's 3-tuples are real[3] here: each helper writes its result into out, computed
  * into locals first so that out may be one of the inputs (no struct temporaries on the
@@ -105,12 +122,10 @@ static void add(const real *u, const real *v, real f, real *out)
 static void rot(const real *k, real c, real s, const real *v, real *out)
 {
     real f = (k[0] * v[0] + k[1] * v[1] + k[2] * v[2]) * (RL(1.0) - c);
-    real x[3];
-    real r0, r1, r2;
-    cross(k, v, x);
-    r0 = f * k[0] + c * v[0] + s * x[0];
-    r1 = f * k[1] + c * v[1] + s * x[1];
-    r2 = f * k[2] + c * v[2] + s * x[2];
+    /* k x v written out: cross's frame would sit on the polish's deepest path */
+    real r0 = f * k[0] + c * v[0] + s * (k[1] * v[2] - k[2] * v[1]);
+    real r1 = f * k[1] + c * v[1] + s * (k[2] * v[0] - k[0] * v[2]);
+    real r2 = f * k[2] + c * v[2] + s * (k[0] * v[1] - k[1] * v[0]);
     out[0] = r0;
     out[1] = r1;
     out[2] = r2;
@@ -153,20 +168,6 @@ static int near_double(real c_cos, real c_sin, real rhs)
 {
     real amplitude = R_HYPOT(c_cos, c_sin);
     return amplitude > RL(0.0) && RL(1.0) - R_FABS(rhs) / amplitude < NEAR_DOUBLE;
-}
-
-/* Entry (i, j) of R_T R_tcp^T with R_tcp = r R_M (r (3, 3) row-major), summed in the
- * Python's order. */
-static real tcp_error_entry(const real *g, const real *r, const real *target, int i, int j)
-{
-    real value = RL(0.0);
-    int k;
-    for (k = 0; k < 3; k++) {
-        real tcp_jk = (r[3 * j] * g[G_SRM + k] + r[3 * j + 1] * g[G_SRM + 3 + k]
-                       + r[3 * j + 2] * g[G_SRM + 6 + k]);
-        value += target[4 * i + k] * tcp_jk;
-    }
-    return value;
 }
 
 /* err (6,) = target - FK(theta) on the solver chain (position; rotation vector, small
@@ -212,21 +213,31 @@ static void pose_error(const real *g, const real *theta, const real *target, rea
     for (k = 0; k < 3; k++) {
         err[k] = target[4 * k + 3] - p[k];
     }
-    err[3] = RL(0.5) * (tcp_error_entry(g, r, target, 2, 1)
-                        - tcp_error_entry(g, r, target, 1, 2));
-    err[4] = RL(0.5) * (tcp_error_entry(g, r, target, 0, 2)
-                        - tcp_error_entry(g, r, target, 2, 0));
-    err[5] = RL(0.5) * (tcp_error_entry(g, r, target, 1, 0)
-                        - tcp_error_entry(g, r, target, 0, 1));
+    /* err[3 + k] = (m[b][a] - m[a][b]) / 2 with (a, b) = (k + 1, k + 2) mod 3 and m = R_T
+     * R_tcp^T, R_tcp = r R_M, each entry summed in the Python's order (in place: a helper's
+     * frame would sit at the deepest point of the polish) */
+    for (k = 0; k < 3; k++) {
+        int a = (k + 1) % 3, b = (k + 2) % 3;
+        real m_ba = RL(0.0), m_ab = RL(0.0);
+        for (row = 0; row < 3; row++) {
+            m_ba += target[4 * b + row] * (r[3 * a] * g[G_SRM + row]
+                                           + r[3 * a + 1] * g[G_SRM + 3 + row]
+                                           + r[3 * a + 2] * g[G_SRM + 6 + row]);
+            m_ab += target[4 * a + row] * (r[3 * b] * g[G_SRM + row]
+                                           + r[3 * b + 1] * g[G_SRM + 3 + row]
+                                           + r[3 * b + 2] * g[G_SRM + 6 + row]);
+        }
+        err[3 + k] = RL(0.5) * (m_ba - m_ab);
+    }
     *ep = R_SQRT(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]);
     *er = R_SQRT(err[3] * err[3] + err[4] * err[4] + err[5] * err[5]);
 }
 
 /* One-sided Jacobi (Hestenes) on the rows of a (6, 6) row-major: plane rotations W from the
  * left until the rows are orthogonal, W a_in = a (row i = s_i v_i^T, s_i a singular value),
- * each rotation applied to the right-hand sides b0 and b1 (6,) too, so that they become
+ * each rotation applied to the right-hand side b0 (6,) too, so that it becomes
  * W b = U^T b and no U or V is stored. Accurate to rounding even for small singular values. */
-static void svd_rows(real *a, real *b0, real *b1)
+static NOINLINE void svd_rows(real *a, real *b0)
 {
     int sweep, p, q, col;
     for (sweep = 0; sweep < SVD_SWEEPS; sweep++) {
@@ -259,10 +270,6 @@ static void svd_rows(real *a, real *b0, real *b1)
                 y = b0[q];
                 b0[p] = c * x - s * y;
                 b0[q] = s * x + c * y;
-                x = b1[p];
-                y = b1[q];
-                b1[p] = c * x - s * y;
-                b1[q] = s * x + c * y;
             }
         }
         if (!rotated) {
@@ -271,10 +278,14 @@ static void svd_rows(real *a, real *b0, real *b1)
     }
 }
 
-/* x (6,) = np.linalg.lstsq(a_in, b, rcond)[0], the minimum-norm least-squares solution, from
- * svd_rows' a and wb = W b: the sum over the singular values s_i > rcond * max s of
- * v_i (u_i . b) / s_i = row_i wb_i / |row_i|^2 (LAPACK gelsd's rule for rcond). */
-static void svd_solve(const real *a, const real *wb, real rcond, real *x)
+/* theta (6,) += x, or with base theta += base - x, where x = np.linalg.lstsq(a_in, b,
+ * rcond)[0], the minimum-norm least-squares solution, from svd_rows' a and wb = W b: the sum
+ * over the
+ * singular values s_i > rcond * max s of v_i (u_i . b) / s_i = row_i wb_i / |row_i|^2
+ * (LAPACK gelsd's rule for rcond). wb becomes those coefficients (zero for the rows cut),
+ * so no x is stored: each x[col] is summed over i in lstsq's order, then added. */
+static NOINLINE void svd_apply(const real *a, real *wb, real rcond, const real *base,
+                               real *theta)
 {
     real top = RL(0.0);
     int i, col;
@@ -286,36 +297,42 @@ static void svd_solve(const real *a, const real *wb, real rcond, real *x)
         if (R_SQRT(norm2) > top) {
             top = R_SQRT(norm2);
         }
-        x[i] = RL(0.0);
     }
     for (i = 0; i < 6; i++) {
-        real norm2 = RL(0.0), f;
+        real norm2 = RL(0.0);
         for (col = 0; col < 6; col++) {
             norm2 += a[6 * i + col] * a[6 * i + col];
         }
-        if (!(R_SQRT(norm2) > rcond * top)) {
-            continue;
+        wb[i] = R_SQRT(norm2) > rcond * top ? wb[i] / norm2 : RL(0.0);
+    }
+    for (col = 0; col < 6; col++) {
+        real x = RL(0.0);
+        for (i = 0; i < 6; i++) {
+            if (wb[i] != RL(0.0)) {
+                x += wb[i] * a[6 * i + col];
+            }
         }
-        f = wb[i] / norm2;
-        for (col = 0; col < 6; col++) {
-            x[col] += f * a[6 * i + col];
-        }
+        theta[col] += base ? base[col] - x : x;
     }
 }
 
 /* Newton steps on the solver chain's FK from a closed-form candidate near a double root;
  * theta (6,) is updated in place. Each step is the minimum-norm correction plus, along the
- * Jacobian's null space (a singular chain's self-motion), the move towards ref.
- * (*ep, *er): the position and rotation errors left [m, rad]. */
-static void polish(const real *g, real *theta, const real *target, const real *ref,
-                   real *ep, real *er)
+ * Jacobian's null space (a singular chain's self-motion), the move towards ref. Returns
+ * what the position and rotation errors left [m, rad] (the Python's (ep, er)) reach:
+ * POLISH_KEPT when both are below KEPT, plus 2 (POLISH_SETTLED in all) when below POLISHED,
+ * else 0: one value, no addresses of the caller's locals. */
+#define POLISH_KEPT 1
+#define POLISH_SETTLED 3
+static NOINLINE int polish(const real *g, real *theta, const real *target, const real *ref)
 {
-    real jac[36], err[6], toward[6], moved[6], step[6]; /* step: lstsq's result */
+    real jac[36], err[6], toward[6];
+    real ep, er;
     int k, i, j;
     for (k = 0; k < POLISH_STEPS; k++) {
         real gap = RL(0.0);
         int slide;
-        pose_error(g, theta, target, jac, err, ep, er);
+        pose_error(g, theta, target, jac, err, &ep, &er);
         for (i = 0; i < 6; i++) {
             toward[i] = wrap(ref[i] - theta[i]);
             if (R_FABS(toward[i]) > gap) {
@@ -323,29 +340,29 @@ static void polish(const real *g, real *theta, const real *target, const real *r
             }
         }
         slide = gap < SLIDE_RAD && k < POLISH_STEPS - 1;
-        /* jac @ toward (zero without a slide), before the SVD overwrites jac */
-        for (i = 0; i < 6; i++) {
-            moved[i] = RL(0.0);
-            for (j = 0; slide && j < 6; j++) {
-                moved[i] += jac[6 * i + j] * toward[j];
-            }
-        }
-        svd_rows(jac, err, moved);
-        svd_solve(jac, err, POLISH_RCOND, step);
-        for (i = 0; i < 6; i++) {
-            theta[i] += step[i];
-        }
+        svd_rows(jac, err);
+        svd_apply(jac, err, POLISH_RCOND, 0, theta); /* the step; err is spent */
         if (slide) {
             /* (I - J+ J) toward: the part of the move that leaves the pose alone (to first
-             * order; the next steps take out the rest) */
-            svd_solve(jac, moved, POLISH_RCOND, step);
+             * order; the next steps take out the rest). lstsq(J, J toward) from the rotated
+             * rows: W (J toward) = (W J) toward, so err takes it and no third vector is
+             * kept through the SVD. */
             for (i = 0; i < 6; i++) {
-                theta[i] += toward[i] - step[i];
+                err[i] = RL(0.0);
+                for (j = 0; j < 6; j++) {
+                    err[i] += jac[6 * i + j] * toward[j];
+                }
             }
+            svd_apply(jac, err, POLISH_RCOND, toward, theta);
         }
     }
-    pose_error(g, theta, target, jac, err, ep, er);
+    pose_error(g, theta, target, jac, err, &ep, &er);
+    return (ep < KEPT && er < KEPT ? POLISH_KEPT : 0) | (ep < POLISHED && er < POLISHED ? 2 : 0);
 }
+
+/* Pair k's row of out: the rows of pairs 0..k-1 (at most 2 each) end before it, so the
+ * candidates need no array of their own on the stack. */
+#define PAIR_ROW(k) (2 * (k) + 1)
 
 /* a3 = p23 - (p23 . h) h and b3 = p34 - (p34 . h) h, the links of the elbow across the
  * parallel axes: recomputed where used (the same rounding) rather than held on the stack. */
@@ -356,27 +373,16 @@ static void elbow_links(const real *g, real *a3, real *b3)
     add(p34, h, -dot(p34, h), b3);
 }
 
-/* All theta (up to 8 x 6, POE joint angles of the solver chain) reaching target (4, 4);
- * ref (6,) fills free angles. Returns the count. */
-static int solve_three_parallel(const real *g, const real *target, const real *ref,
-                                real out[][6], int labels[8])
+/* The target's terms both stages read: r06 (3, 3), p16 and u = (u1, u2, u3), the basis
+ * R1 h is affine in (cos, sin of theta1). Each stage computes them in its own frame (the
+ * same operations, the same values), so that neither holds them while the polish runs. */
+static void target_terms(const real *g, const real *target, real r06[9], real p16[3],
+                         real u[9])
 {
-    real r06[9];
-    real pairs[8]; /* rows: t1 in [0:4], t5 in [4:8] */
-    real t3s[2];
-    int i, j, count = 0, n_pairs = 0;
-    unsigned pair_labels = 0u; /* bits packed 2 per pair: shoulder, wrist */
-    unsigned pair_near = 0u;   /* bit i: pair i comes from a double root (polish its solutions) */
-    const real *h1 = vec(g, G_SH, 0), *h = vec(g, G_SH, 1), *h5 = vec(g, G_SH, 4);
-    const real *h6 = vec(g, G_SH, 5), *p01 = vec(g, G_SP, 0), *p12 = vec(g, G_SP, 1);
-    const real *p45 = vec(g, G_SP, 4);
-    const real *p56 = vec(g, G_SP, 5), *e = vec(g, G_E, 0);
-    real p16[3], u1[3], u2[3], u3[3];
-    real t[3]; /* the nested calls' intermediate vector */
+    const real *h1 = vec(g, G_SH, 0), *h = vec(g, G_SH, 1), *p01 = vec(g, G_SP, 0);
+    real t[3];
     real f;
-    real pa0, pa1, ra, pb0, pb1, rb, q00, q01, q10, q11, scale, s3, s4;
-    real cos_coeff, sin_coeff, base3;
-
+    int i, j;
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
             r06[3 * i + j] = (target[4 * i] * g[G_SRM + 3 * j]
@@ -390,25 +396,41 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
     }
     f = dot(h1, h);
     for (i = 0; i < 3; i++) {
-        u1[i] = RL(0.0) + f * h1[i]; /* _add((0, 0, 0), h1, h1 . h) */
+        u[i] = RL(0.0) + f * h1[i]; /* _add((0, 0, 0), h1, h1 . h) */
     }
-    add(h, u1, RL(-1.0), u2);
-    cross(h1, h, u3);
-    mat_vec(r06, h6, t); /* v */
-    /* P x + r = Q y */
-    pa0 = dot(p16, u2);
-    pa1 = dot(p16, u3);
-    ra = dot(p16, u1) - g[G_CONST_A];
-    pb0 = dot(t, u2);
-    pb1 = dot(t, u3);
-    rb = dot(t, u1) - g[G_CONST_B];
-    q00 = g[G_Q];
-    q01 = g[G_Q + 1];
-    q10 = g[G_Q + 2];
-    q11 = g[G_Q + 3];
-    scale = RL(1.0) + R_SQRT(dot(p16, p16));
-    s3 = g[G_SIGN + 2];
-    s4 = g[G_SIGN + 3];
+    add(h, u, RL(-1.0), u + 3);
+    cross(h1, h, u + 6);
+}
+
+/* P x + r = Q y's terms (pa0, pa1, ra, pb0, pb1, rb) into out[0] and the scale 1 + |p16|
+ * into out[2][0], rows no pair or solution uses yet: the root finding's frame then holds
+ * none of the target's terms (find_pairs reads them first). */
+static NOINLINE void pair_terms(const real *g, const real *target, real out[][6])
+{
+    real r06[9], p16[3], u[9], t[3];
+    target_terms(g, target, r06, p16, u);
+    mat_vec(r06, vec(g, G_SH, 5), t); /* v */
+    out[0][0] = dot(p16, u + 3);
+    out[0][1] = dot(p16, u + 6);
+    out[0][2] = dot(p16, u) - g[G_CONST_A];
+    out[0][3] = dot(t, u + 3);
+    out[0][4] = dot(t, u + 6);
+    out[0][5] = dot(t, u) - g[G_CONST_B];
+    out[2][0] = RL(1.0) + R_SQRT(dot(p16, p16));
+}
+
+/* The (theta1, theta5) candidates, at most 4, pair k in row PAIR_ROW(k) of out (its
+ * entries 0 and 1), where no solution of an earlier pair is written. Returns the count,
+ * and above it (from bit PAIR_BITS) bit 2 k of the pair's shoulder label and bit 2 k + 1
+ * whether it comes from a double root (its solutions are polished): one value. */
+#define PAIR_BITS 4
+static NOINLINE unsigned find_pairs(const real *g, const real *ref, real out[][6])
+{
+    /* P x + r = Q y, from pair_terms */
+    real pa0 = out[0][0], pa1 = out[0][1], ra = out[0][2];
+    real pb0 = out[0][3], pb1 = out[0][4], rb = out[0][5], scale = out[2][0];
+    unsigned pair_labels = 0u;
+    int i, j, n_pairs = 0;
 
     if (g[G_RANK] > RL(1.5)) {
         real i00 = g[G_QINV], i01 = g[G_QINV + 1], i10 = g[G_QINV + 2], i11 = g[G_QINV + 3];
@@ -418,8 +440,9 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
         real a00 = g00 * g00 + g10 * g10;
         real a11 = g01 * g01 + g11 * g11;
         real a01 = g00 * g01 + g10 * g11;
-        real k[5];
-        real t1s[4];
+        /* the quartic's coefficients and roots in rows 0 and 2 of out, whose terms are read
+         * and which no pair uses: not on the stack under the root finding's */
+        real *k = out[0], *t1s = out[2];
         int n1;
         k[0] = RL(0.5) * (a00 + a11) + y0 * y0 + y1 * y1 - RL(1.0);
         k[1] = RL(2.0) * (g00 * y0 + g10 * y1);
@@ -434,8 +457,8 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
                           + RL(2.0) * k[4] * R_COS(RL(2.0) * t1));
             real e0 = g00 * c1 + g01 * s1 + y0;
             real e1 = g10 * c1 + g11 * s1 + y1;
-            pairs[n_pairs] = t1;
-            pairs[4 + n_pairs] = R_ATAN2(e1, e0);
+            out[PAIR_ROW(n_pairs)][0] = t1;
+            out[PAIR_ROW(n_pairs)][1] = R_ATAN2(e1, e0);
             if (slope < RL(0.0)) {
                 pair_labels |= 1u << (2 * n_pairs);
             }
@@ -444,7 +467,7 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
                                                        + R_FABS(k[4]))
                 || REAL_IS_FLOAT) {
                 /* float: every quartic root (see POLISH_QUARTIC_IN_FLOAT above) */
-                pair_near |= 1u << n_pairs;
+                pair_labels |= 2u << (2 * n_pairs);
             }
             n_pairs += 1;
         }
@@ -466,8 +489,8 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
             n1 = solve_sinusoid(c_cos, c_sin, rhs, t1s, 0);
         }
         m = (int)g[G_QROW];
-        qm0 = m == 0 ? q00 : q10;
-        qm1 = m == 0 ? q01 : q11;
+        qm0 = m == 0 ? g[G_Q] : g[G_Q + 2];
+        qm1 = m == 0 ? g[G_Q + 1] : g[G_Q + 3];
         pm0 = m == 0 ? pa0 : pb0;
         pm1 = m == 0 ? pa1 : pb1;
         rm = m == 0 ? ra : rb;
@@ -479,132 +502,175 @@ static int solve_three_parallel(const real *g, const real *target, const real *r
             int near = near_double(c_cos, c_sin, rhs) || near_double(qm0, qm1, rhs5);
             int n5 = solve_sinusoid(qm0, qm1, rhs5, t5s, 0);
             for (j = 0; j < n5; j++) {
-                pairs[n_pairs] = t1;
-                pairs[4 + n_pairs] = t5s[j];
+                out[PAIR_ROW(n_pairs)][0] = t1;
+                out[PAIR_ROW(n_pairs)][1] = t5s[j];
                 if (slope < RL(0.0)) {
                     pair_labels |= 1u << (2 * n_pairs);
                 }
                 if (near) {
-                    pair_near |= 1u << n_pairs;
+                    pair_labels |= 2u << (2 * n_pairs);
                 }
                 n_pairs += 1;
             }
         }
     }
+    return (unsigned)n_pairs | pair_labels << PAIR_BITS;
+}
 
+/* The solutions of one pair (t1, t5) for one attempt at theta6 (attempt 0 takes it from
+ * the reference when the wrist is singular), unpolished and theta1, theta4 not yet wrapped:
+ * at most 2 rows into out and their labels. Returns their count (bits ROWS_COUNT), whether
+ * the pair's wrist allows a second attempt (ROWS_RETRY) and whether the rows come from a
+ * double root (ROWS_POLISH), as one value. */
+#define ROWS_COUNT 3
+#define ROWS_RETRY 4
+#define ROWS_POLISH 8
+static NOINLINE int pair_rows(const real *g, const real *target, const real *ref, real t1,
+                              real t5, int label, int near, int attempt, real out[][6],
+                              int labels[])
+{
+    const real *h1 = vec(g, G_SH, 0), *h = vec(g, G_SH, 1), *h5 = vec(g, G_SH, 4);
+    const real *h6 = vec(g, G_SH, 5), *p12 = vec(g, G_SP, 1), *p45 = vec(g, G_SP, 4);
+    const real *p56 = vec(g, G_SP, 5), *e = vec(g, G_E, 0);
+    real r06[9], p16[3], u[9], t[3], a6p[3], b6p[3], me[3], w[3], delta[3], t3s[2];
+    real c1 = R_COS(t1), s1 = R_SIN(t1), c5 = R_COS(t5), s5 = R_SIN(t5);
+    real s3 = g[G_SIGN + 2], s4 = g[G_SIGN + 3];
+    real cos_coeff, sin_coeff, wrist, t6, c6, s6, t234, c234, s234, rhs3, amplitude3;
+    int j, n3, near3, retry;
+    target_terms(g, target, r06, p16, u);
     {
         real a3[3], b3[3];
         elbow_links(g, a3, b3);
         cross(h, b3, t); /* hb */
         cos_coeff = RL(2.0) * dot(a3, b3);
         sin_coeff = RL(2.0) * s3 * dot(a3, t);
-        base3 = dot(a3, a3) + dot(b3, b3);
+        rhs3 = dot(a3, a3) + dot(b3, b3); /* base3, until rhs3 is known */
     }
+    if (-g[G_Q + 2] * s5 + g[G_Q + 3] * c5 < RL(0.0)) {
+        label |= WRIST_BIT;
+    }
+    for (j = 0; j < 3; j++) {
+        t[j] = u[j] + c1 * u[3 + j] + s1 * u[6 + j]; /* R1 h */
+    }
+    mat_t_vec(r06, t, a6p);   /* a6 */
+    rot(h5, c5, -s5, h, b6p); /* b6 */
+    add(a6p, h6, -dot(a6p, h6), a6p);
+    add(b6p, h6, -dot(b6p, h6), b6p);
+    wrist = dot(a6p, a6p);
+    near = near || wrist < NEAR_DOUBLE;
+    /* On (or next to) the wrist singularity first theta6 from the reference: the current
+     * configuration lies on the self-motion. Kept when every solution it gives polishes
+     * onto the target; else theta6 as computed. */
+    retry = wrist < WRIST_FREE * WRIST_FREE;
+    if (attempt == 0 && retry) {
+        t6 = ref[5];
+    } else if (wrist < FREE_AXIS_EPS * FREE_AXIS_EPS) {
+        t6 = ref[5]; /* R5 h6 along h: theta4 + theta6 fixed, theta6 free */
+    } else {
+        cross(a6p, b6p, t);
+        t6 = R_ATAN2(dot(h6, t), dot(a6p, b6p));
+    }
+    c6 = R_COS(t6);
+    s6 = R_SIN(t6);
+    /* R234 = R1^T R06 R6^T R5^T, read as the angle it turns e by about h */
+    rot(h5, c5, -s5, e, me);
+    rot(h6, c6, -s6, me, me);
+    mat_vec(r06, me, me);
+    rot(h1, c1, -s1, me, me);
+    cross(e, me, t);
+    t234 = R_ATAN2(dot(h, t), dot(e, me));
+    c234 = R_COS(t234);
+    s234 = R_SIN(t234);
+    rot(h5, c5, s5, p56, w);
+    add(p45, w, RL(1.0), w);
+    rot(h, c234, s234, w, w);
+    rot(h1, c1, -s1, p16, delta);
+    add(delta, p12, RL(-1.0), delta);
+    add(delta, w, RL(-1.0), delta);
+    add(delta, h, -dot(delta, h), delta);
+    rhs3 = dot(delta, delta) - rhs3;
+    near3 = near || near_double(cos_coeff, sin_coeff, rhs3);
+    n3 = solve_sinusoid(cos_coeff, sin_coeff, rhs3, t3s, 0);
+    amplitude3 = R_HYPOT(cos_coeff, sin_coeff);
+    if (n3 == 0 && near && R_FABS(rhs3) < (RL(1.0) + R_SQRT(NEAR_DOUBLE)) * amplitude3) {
+        /* the elbow stretched or folded, pushed just past it by the double roots' error:
+         * its one root, for the polish to settle */
+        t3s[0] = R_ATAN2(sin_coeff, cos_coeff) + (rhs3 > RL(0.0) ? RL(0.0) : R_PI);
+        n3 = 1;
+    }
+    for (j = 0; j < n3; j++) {
+        real t3 = t3s[j];
+        real c3 = R_COS(t3), s3v = R_SIN(t3);
+        real t2;
+        real *row = out[j];
+        real v2[3], a3[3], b3[3];
+        labels[j] = label;
+        if (-cos_coeff * s3v + sin_coeff * c3 < RL(0.0)) {
+            labels[j] |= ELBOW_BIT;
+        }
+        elbow_links(g, a3, b3);
+        rot(h, c3, s3 * s3v, b3, v2);
+        add(a3, v2, RL(1.0), v2);
+        if (dot(v2, v2) < FREE_AXIS_EPS * FREE_AXIS_EPS) {
+            t2 = ref[1]; /* the arm folded onto axis 2 */
+        } else {
+            cross(v2, delta, t);
+            t2 = R_ATAN2(dot(h, t), dot(v2, delta));
+        }
+        row[0] = t1;
+        row[1] = t2;
+        row[2] = t3;
+        row[3] = s4 * (t234 - t2 - s3 * t3);
+        row[4] = t5;
+        row[5] = t6;
+    }
+    return n3 | (retry ? ROWS_RETRY : 0) | (near3 ? ROWS_POLISH : 0);
+}
+
+/* All theta (up to 8 x 6, POE joint angles of the solver chain) reaching target (4, 4);
+ * ref (6,) fills free angles. Returns the count. The stages are functions of their own
+ * (find_pairs, pair_rows, polish), each frame ended before the next starts: an MCU's stack
+ * holds the deepest of them, not their sum. */
+static int solve_three_parallel(const real *g, const real *target, const real *ref,
+                                real out[][6], int labels[8])
+{
+    unsigned pairs;
+    int n_pairs, i, count = 0;
+    pair_terms(g, target, out);
+    pairs = find_pairs(g, ref, out);
+    n_pairs = (int)(pairs & ((1u << PAIR_BITS) - 1u));
     for (i = 0; i < n_pairs; i++) {
-        real t1 = pairs[i], t5 = pairs[4 + i];
-        real c1 = R_COS(t1), s1 = R_SIN(t1), c5 = R_COS(t5), s5 = R_SIN(t5);
-        int label = (pair_labels & (1u << (2 * i))) ? SHOULDER_BIT : 0;
-        real a6p[3], b6p[3];
-        real wrist;
-        int near, attempts, first, attempt;
-        if (-q10 * s5 + q11 * c5 < RL(0.0)) {
-            label |= WRIST_BIT;
-        }
-        for (j = 0; j < 3; j++) {
-            t[j] = u1[j] + c1 * u2[j] + s1 * u3[j]; /* R1 h */
-        }
-        mat_t_vec(r06, t, a6p);   /* a6 */
-        rot(h5, c5, -s5, h, b6p); /* b6 */
-        add(a6p, h6, -dot(a6p, h6), a6p);
-        add(b6p, h6, -dot(b6p, h6), b6p);
-        wrist = dot(a6p, a6p);
-        near = ((pair_near >> i) & 1u) == 1u || wrist < NEAR_DOUBLE;
-        /* On (or next to) the wrist singularity first theta6 from the reference: the
-         * current configuration lies on the self-motion. Kept when every solution it gives
-         * polishes onto the target; else theta6 as computed. */
-        attempts = wrist < WRIST_FREE * WRIST_FREE ? 2 : 1;
-        first = count;
+        /* read before the pair's own rows (at most 2 i + 1) may overwrite it */
+        real t1 = out[PAIR_ROW(i)][0], t5 = out[PAIR_ROW(i)][1];
+        unsigned bits = pairs >> (PAIR_BITS + 2 * i);
+        int label = (bits & 1u) ? SHOULDER_BIT : 0;
+        int near = (bits & 2u) != 0u;
+        int first = count, attempts = 1, attempt;
         for (attempt = 0; attempt < attempts; attempt++) {
-            real t6, c6, s6, t234, c234, s234, rhs3, amplitude3;
-            real me[3], w[3], delta[3];
-            int near3, n3, reached;
+            int rows = pair_rows(g, target, ref, t1, t5, label, near, attempt, out + first,
+                                 labels + first);
+            int n = rows & ROWS_COUNT, reached = n > 0, j, k;
+            if (rows & ROWS_RETRY) {
+                attempts = 2;
+            }
             count = first;
-            if (attempt == 0 && attempts == 2) {
-                t6 = ref[5];
-            } else if (wrist < FREE_AXIS_EPS * FREE_AXIS_EPS) {
-                t6 = ref[5]; /* R5 h6 along h: theta4 + theta6 fixed, theta6 free */
-            } else {
-                cross(a6p, b6p, t);
-                t6 = R_ATAN2(dot(h6, t), dot(a6p, b6p));
-            }
-            c6 = R_COS(t6);
-            s6 = R_SIN(t6);
-            /* R234 = R1^T R06 R6^T R5^T, read as the angle it turns e by about h */
-            rot(h5, c5, -s5, e, me);
-            rot(h6, c6, -s6, me, me);
-            mat_vec(r06, me, me);
-            rot(h1, c1, -s1, me, me);
-            cross(e, me, t);
-            t234 = R_ATAN2(dot(h, t), dot(e, me));
-            c234 = R_COS(t234);
-            s234 = R_SIN(t234);
-            rot(h5, c5, s5, p56, w);
-            add(p45, w, RL(1.0), w);
-            rot(h, c234, s234, w, w);
-            rot(h1, c1, -s1, p16, delta);
-            add(delta, p12, RL(-1.0), delta);
-            add(delta, w, RL(-1.0), delta);
-            add(delta, h, -dot(delta, h), delta);
-            rhs3 = dot(delta, delta) - base3;
-            near3 = near || near_double(cos_coeff, sin_coeff, rhs3);
-            n3 = solve_sinusoid(cos_coeff, sin_coeff, rhs3, t3s, 0);
-            amplitude3 = R_HYPOT(cos_coeff, sin_coeff);
-            if (n3 == 0 && near
-                && R_FABS(rhs3) < (RL(1.0) + R_SQRT(NEAR_DOUBLE)) * amplitude3) {
-                /* the elbow stretched or folded, pushed just past it by the double roots'
-                 * error: its one root, for the polish to settle */
-                t3s[0] = R_ATAN2(sin_coeff, cos_coeff) + (rhs3 > RL(0.0) ? RL(0.0) : R_PI);
-                n3 = 1;
-            }
-            reached = n3 > 0;
-            for (j = 0; j < n3; j++) {
-                real t3 = t3s[j];
-                real c3 = R_COS(t3), s3v = R_SIN(t3);
-                real t2;
-                real *row = out[count];
-                int lab = label;
-                real v2[3], a3[3], b3[3];
-                if (-cos_coeff * s3v + sin_coeff * c3 < RL(0.0)) {
-                    lab |= ELBOW_BIT;
-                }
-                elbow_links(g, a3, b3);
-                rot(h, c3, s3 * s3v, b3, v2);
-                add(a3, v2, RL(1.0), v2);
-                if (dot(v2, v2) < FREE_AXIS_EPS * FREE_AXIS_EPS) {
-                    t2 = ref[1]; /* the arm folded onto axis 2 */
-                } else {
-                    cross(v2, delta, t);
-                    t2 = R_ATAN2(dot(h, t), dot(v2, delta));
-                }
-                row[0] = t1;
-                row[1] = t2;
-                row[2] = t3;
-                row[3] = s4 * (t234 - t2 - s3 * t3);
-                row[4] = t5;
-                row[5] = t6;
-                if (near3) {
-                    real ep, er;
-                    polish(g, row, target, ref, &ep, &er);
-                    if (!(ep < POLISHED && er < POLISHED)) {
+            for (j = 0; j < n; j++) {
+                real *row = out[first + j];
+                if (rows & ROWS_POLISH) {
+                    int verdict = polish(g, row, target, ref);
+                    if (verdict != POLISH_SETTLED) {
                         reached = 0;
                     }
-                    if (!(ep < KEPT && er < KEPT)) {
+                    if (!(verdict & POLISH_KEPT)) {
                         continue; /* the double roots' error did not settle: no solution */
                     }
                 }
                 row[0] = wrap(row[0]);
                 row[3] = wrap(row[3]);
-                labels[count] = lab;
+                for (k = 0; count != first + j && k < 6; k++) {
+                    out[count][k] = row[k];
+                }
+                labels[count] = labels[first + j];
                 count += 1;
             }
             if (reached) {
