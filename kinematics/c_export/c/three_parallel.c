@@ -8,7 +8,7 @@
  *       row-major in the solver chain's frame, ref (6,), out (8, 6), labels (8,). Returns
  *       the count (<= 8). Its body is split in stages, each a NOINLINE function whose frame
  *       has ended before the next one's starts (the MCU's stack holds the deepest stage, not
- *       their sum), the numba scratch in out's unused rows (PAIR_ROW, rows 0, 2 and 4):
+ *       their sum), the numba scratch in out's unused rows (PAIR_ROW, rows 0 and 2):
  *       pair_terms(g, target, out)             P x + r = Q y's terms into out[0], out[2][0]
  *       find_pairs(g, ref, out)                the (theta1, theta5) pairs; count and bits
  *       pair_rows(g, target, ref, t1, t5, label, near, attempt, out, labels)
