@@ -77,9 +77,9 @@ def test_cortex_m4f_object_fits_the_goals(tmp_path, name):
 
 
 # Three parallel axes (tests/test_c_export_three_parallel.py's arms): the goal but for the
-# reversed chain, measured 1,112 B, 88 over: its solve_checked frame (batch.c: the inverted
-# target and the FK check, 304 B) sits under the polish's Jacobian and SVD. Held there.
-PARALLEL_STACK = {"random_reversed": 1112}
+# reversed chain, measured 1,056 B, 32 over: its solve_checked frame (batch.c: the inverted
+# target, 240 B; the FK check is a frame of its own) sits under the polish's. Held there.
+PARALLEL_STACK = {"random_reversed": 1056}
 
 
 @pytest.mark.parametrize("name", sorted(PARALLEL_ROBOTS))

@@ -154,8 +154,9 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
 }
 
 #if CHAIN_VERIFY
-/* Whether the original chain's FK at theta misses target by more than the check. */
-static int fk_misses(const real *g, const real *theta, const real target[16])
+/* Whether the original chain's FK at theta misses target by more than the check.
+ * NOINLINE: its frame then stays out of solve_checked's, under which the solve runs. */
+NOINLINE static int fk_misses(const real *g, const real *theta, const real target[16])
 {
     int n = (int)g[G_NJ];
     real r00 = RL(1.0), r01 = RL(0.0), r02 = RL(0.0), r10 = RL(0.0), r11 = RL(1.0),
