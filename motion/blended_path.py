@@ -16,9 +16,10 @@ import numpy as np
 from motion.blend import blended_pieces, effective_radii
 from motion.branch_tracking import label_of
 from motion.chain_plan import plan_chain
-from motion.curves import Blend, Chain, LinePiece
-from motion.movec import Arc, ArcError
+from motion.curves import Blend, Chain, LinePiece, Trimmed
+from motion.movec import Arc, ArcError, ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, Stop
+from motion.orientation_zones import OrientationProfile, orientation_radii
 from motion.trajectory import Trajectory, at_rest, concatenate
 
 
@@ -28,6 +29,10 @@ class CartesianMove:
     speed_m_s: float
     zone_m: float  # blend radius at its end; 0: fine
     via: np.ndarray | None = None  # (3,) [m]: a MoveC's via point; None: a MoveL
+    arc_mode: ArcMode = ArcMode.OBJECT  # a MoveC's orientation (motion.movec)
+    via_pose: np.ndarray | None = None  # (4, 4) [m]: the pose an ArcMode.VIA arc passes
+    ori_speed_rad_s: float = DEFAULT_ORIENTATION_SPEED_RAD_S  # the tool's turn rate bound
+    ori_zone_m: float | None = None  # orientation zone at its end (None: 1.5 zone_m)
 
 
 @dataclass(frozen=True)
@@ -64,7 +69,8 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
     for index, move in enumerate(moves):
         try:
             piece = LinePiece(previous, move.target) if move.via is None \
-                else Arc.through(previous, move.via, move.target)
+                else Arc.through(previous, move.via, move.target, move.arc_mode,
+                                 move.via_pose)
         except ArcError as exc:
             raise ArcError(str(exc), index) from None
         previous = move.target
@@ -76,6 +82,8 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         return BlendedPlan(resting, np.array([len(moves) - 1]), None, None, (), resting.tcp)
     zones = [moves[i].zone_m for i in kept[:-1]]
     radii = effective_radii(pieces, zones) if len(pieces) > 1 else np.zeros(0)
+    ori_radii = orientation_radii(pieces, radii, [moves[i].ori_zone_m for i in kept[:-1]]) \
+        if len(pieces) > 1 else np.zeros(0)
     parts, owners_of_samples, zone_speeds, centres = [], [], [], []
     q = np.asarray(q_start, float)
     label = label_of(model, q, model.fk(q))
@@ -86,8 +94,14 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         speeds = [min(moves[run[o]].speed_m_s, moves[run[o - 1]].speed_m_s)
                   if isinstance(p, Blend) else moves[run[o]].speed_m_s
                   for p, o in zip(run_pieces, owners, strict=True)]
-        chain = Chain.of(run_pieces, speeds, owners, DEFAULT_ORIENTATION_SPEED_RAD_S,
-                         flange_from_tcp)
+        omegas = [min(moves[run[o]].ori_speed_rad_s, moves[run[o - 1]].ori_speed_rad_s)
+                  if isinstance(p, Blend) else moves[run[o]].ori_speed_rad_s
+                  for p, o in zip(run_pieces, owners, strict=True)]
+        profile = spans = None
+        if len(run_pieces) > 1:  # a piece alone turns by its own interpolation
+            profile = OrientationProfile(pieces[first:last + 1], ori_radii[first:last])
+            spans = _sigma_spans(run_pieces, owners, profile.starts, radii[first:last])
+        chain = Chain.of(run_pieces, speeds, owners, omegas, flange_from_tcp, profile, spans)
         planned = plan_chain(model, q, label, chain, dt, override, weave)
         if planned.trajectory is None:
             return BlendedPlan(None, None, planned.stop,
@@ -103,6 +117,21 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         first = last + 1
     return BlendedPlan(concatenate(parts), np.concatenate(owners_of_samples), None, None,
                        tuple(zone_speeds), np.vstack(centres))
+
+
+def _sigma_spans(run_pieces, owners, starts, radii) -> np.ndarray:
+    """(P, 2) per piece of a run: where it starts along the programmed moves [m] and how
+    much of them it stands for (a blend: the 2 r around its corner)."""
+    out = np.zeros((len(run_pieces), 2))
+    for p, (piece, o) in enumerate(zip(run_pieces, owners, strict=True)):
+        if isinstance(piece, Blend):
+            out[p] = starts[o] - radii[o - 1], 2.0 * radii[o - 1]
+        elif isinstance(piece, Trimmed):
+            length = starts[o + 1] - starts[o]
+            out[p] = starts[o] + piece.u0 * length, (piece.u1 - piece.u0) * length
+        else:
+            out[p] = starts[o], starts[o + 1] - starts[o]
+    return out
 
 
 def _zone_speeds(chain, planned, corners, radii, pieces, run, moves, override, dt):

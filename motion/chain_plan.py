@@ -14,11 +14,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from motion import path_kernels
 from motion.branch_tracking import MAX_SLOWDOWN, explain_stop, follow
 from motion.curves import Blend
-from motion.movel import DEFAULT_RAMP_S, Stop
+from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, DEFAULT_RAMP_S, Stop
 from motion.plan_checks import MAX_TCP_ACCEL_M_S2
 from motion.plan_result import PlanStatus, mm_text
 from motion.retiming import (
@@ -31,6 +32,7 @@ from motion.retiming import (
     stalled,
     stretch_factor,
     within_limits,
+    worst_joint,
     worst_sample,
 )
 from motion.time_law import StandstillError
@@ -41,7 +43,11 @@ GRID_STEP_M = 0.002
 MIN_GRID_NODES = 16
 MAX_GRID_NODES = 4000
 BLEND_NODES = 33
+MAX_ZONE_SIDE_NODES = 128  # an orientation zone's nodes on either side of its blend
 CURVATURE_SHARE = 0.9
+# Retiming rounds that did not reduce the excess, each then stretched by JOLT_STRETCH more.
+MAX_JOLTS = 3
+JOLT_STRETCH = 1.05
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,11 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     cap = chain.speeds_m_s[pieces]
     ahead = np.concatenate([cap[1:], cap[-1:]])
     v_s = np.minimum(cap, ahead) * override / total
+    turn_rate, omega_s = _orientation_bounds(chain, grid, pieces)
+    v_s = np.minimum(v_s, omega_s * override)
+    if turn_rate > 0:  # the orientation reaches its speed in DEFAULT_RAMP_S as the TCP does
+        alpha = float(chain_omegas(chain).min()) / DEFAULT_RAMP_S
+        a_s = min(a_s, alpha * override**2 / turn_rate)
     u_limit, _ = speed_limit_curve(grid, q_grid, v_s, vmax * LIMIT_MARGIN)
     u_limit = np.minimum(u_limit, curvature_limit(grid, q_grid, amax * LIMIT_MARGIN))
     try:
@@ -81,7 +92,7 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
         return ChainMotion(None, None, None, Stop(PlanStatus.SINGULAR, f"At {at} the joints "
                            "cannot follow the path at any TCP speed within their limits.", 0.0),
                            int(index[0]), False)
-    factor, slowed, worst = 1.0, False, math.inf
+    factor, slowed, worst, jolts = 1.0, False, math.inf, 0
     for _ in range(MAX_RETIMING_ROUNDS):
         timed = law.stretched(factor).on_period(dt)
         times, s, _ = timed.sample(dt)
@@ -95,10 +106,16 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
             index, _ = chain.locate(s)
             return ChainMotion(sampled_trajectory(model, times, q, tcp, dt), index, s, None,
                                None, slowed)
+        margin = 1.0 + 1e-3
         if stalled(worst, ratio_v, ratio_a):
-            break
+            # A narrow peak (a tight blend) can come out higher once resampled: a few
+            # firmer stretches before calling it a step that no slowing cures.
+            if jolts >= MAX_JOLTS:
+                break
+            jolts += 1
+            margin = JOLT_STRETCH
         worst = max(ratio_v, ratio_a)
-        factor *= stretch_factor(ratio_v, ratio_a) * (1.0 + 1e-3)
+        factor *= stretch_factor(ratio_v, ratio_a) * margin
         slowed = True
     sample = worst_sample(q, dt, vmax, amax)
     index, _ = chain.locate(s[[sample]])
@@ -109,9 +126,34 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
                   f"{'speed' if ratio_v >= ratio_a else 'acceleration'} limit: lower its "
                   "frequency or width")
     else:
-        reason = not_converged_text(ratio_v, ratio_a)
+        reason = not_converged_text(ratio_v, ratio_a,
+                                    model.joint_names[worst_joint(q, dt, vmax, amax, sample)])
     stop = Stop(PlanStatus.SPEED_LIMITS, f"Near {where} {reason}.", 0.0)
     return ChainMotion(None, None, None, stop, int(index[0]), False)
+
+
+def chain_omegas(chain) -> np.ndarray:
+    """(P,) the pieces' orientation speeds [rad/s] (the default where none are given)."""
+    if chain.omegas_rad_s is None:
+        return np.full(len(chain.pieces), DEFAULT_ORIENTATION_SPEED_RAD_S)
+    return chain.omegas_rad_s
+
+
+def _orientation_bounds(chain, grid, pieces) -> tuple[float, np.ndarray]:
+    """The largest turn rate |dR/ds| [rad] on the grid, and per node the largest ds/dt
+    [1/s] at which the tool turns within its pieces' orientation speeds (the lower of the
+    two pieces a boundary node touches), from the geodesic angles between the nodes."""
+    rotations = chain.rotation(grid)
+    angle = Rotation.from_matrix(np.swapaxes(rotations[:-1], 1, 2) @ rotations[1:]).magnitude()
+    ds = np.diff(grid)
+    rate = np.where(ds > 1e-15, angle / np.where(ds > 1e-15, ds, 1.0), 0.0)
+    omegas = chain_omegas(chain)[pieces]
+    omega = np.minimum(omegas[:-1], omegas[1:])
+    with np.errstate(divide="ignore"):
+        per_interval = np.where(rate > 1e-12, omega / np.maximum(rate, 1e-300), np.inf)
+    nodes = np.minimum(np.concatenate([per_interval[:1], per_interval]),
+                       np.concatenate([per_interval, per_interval[-1:]]))
+    return float(rate.max(initial=0.0)), nodes
 
 
 def curvature_limit(s, q, amax) -> np.ndarray:
@@ -143,10 +185,23 @@ def _grid(chain) -> np.ndarray:
     # inside a blend its own evenly spread nodes only: a node of the even grid next to one
     # of them would make the curvature's finite differences noisy there
     inside = np.zeros(len(even), bool)
-    for i in blends:
-        inside |= (even > bounds[i]) & (even < bounds[i + 1])
-    nodes = [even[~inside], bounds]
-    nodes += [np.linspace(bounds[i], bounds[i + 1], BLEND_NODES) for i in blends]
+    nodes = [bounds]
+    for k, i in enumerate(blends):
+        # an orientation zone reaches past its blend by as much on either side: nodes as
+        # dense as the blend's there too, in a grid of their own
+        reach = 0.0
+        if chain.orientation is not None:
+            reach = max(chain.orientation.radii[k] - 0.5 * chain.sigma_spans[i, 1], 0.0) \
+                / chain.total_m
+        low, high = max(bounds[i] - reach, 0.0), min(bounds[i + 1] + reach, 1.0)
+        inside |= (even > low) & (even < high)
+        step = (bounds[i + 1] - bounds[i]) / (BLEND_NODES - 1)
+        side = min(max(math.ceil(reach / step), 1), MAX_ZONE_SIDE_NODES) + 1 if reach > 0 \
+            else 0
+        nodes.append(np.linspace(bounds[i], bounds[i + 1], BLEND_NODES))
+        if side:
+            nodes += [np.linspace(low, bounds[i], side), np.linspace(bounds[i + 1], high, side)]
+    nodes.append(even[~inside])
     return np.unique(np.concatenate(nodes))
 
 

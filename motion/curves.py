@@ -133,10 +133,14 @@ class Blend:
 class Chain:
     """Pieces played one after another as one motion, s in [0, 1] over their extents.
 
-    A piece's extent is its length, or the distance its speed would cover while it
-    turns at ``omega`` when that is longer: ds/dt <= speed / total extent then
-    bounds both the TCP speed and its orientation speed on every piece.
-    ``flange_from_tcp`` (4, 4) turns a TCP pose into the model's target.
+    A piece's extent is its length (a turn on the spot, which has none: the distance
+    its speed would cover while it turns at its orientation speed), so the position is
+    continuous in its rate through the pieces; the TCP and orientation speeds are bounds
+    of the time law (:mod:`motion.chain_plan`). ``orientation`` (an
+    :class:`motion.orientation_zones.OrientationProfile`, with ``sigma_spans``: per piece
+    the distance along the programmed moves where it starts and how much of it it
+    replaces) turns the tool through the orientation zones; without it each piece's own
+    rotation holds. ``flange_from_tcp`` (4, 4) turns a TCP pose into the model's target.
     """
 
     pieces: tuple
@@ -144,14 +148,21 @@ class Chain:
     extents_m: np.ndarray  # (P,)
     flange_from_tcp: np.ndarray  # (4, 4): a TCP pose times this is the model's target
     owners: tuple[int, ...]  # per piece: the index of the move it belongs to
+    omegas_rad_s: np.ndarray | None = None  # (P,) programmed orientation speed per piece
+    orientation: object | None = None
+    sigma_spans: np.ndarray | None = None  # (P, 2) [m]
 
     @classmethod
-    def of(cls, pieces, speeds, owners, omega, flange_from_tcp=None) -> Chain:
+    def of(cls, pieces, speeds, owners, omega, flange_from_tcp=None, orientation=None,
+           sigma_spans=None) -> Chain:
+        """``omega`` [rad/s]: one orientation speed, or one per piece."""
         speeds = np.asarray(speeds, float)
-        extents = np.array([max(p.length_m, p.angle_rad * v / omega)
-                            for p, v in zip(pieces, speeds, strict=True)])
+        omegas = np.broadcast_to(np.asarray(omega, float), speeds.shape).copy()
+        extents = np.array([p.length_m if p.length_m > 1e-12 else p.angle_rad * v / w
+                            for p, v, w in zip(pieces, speeds, omegas, strict=True)])
         return cls(tuple(pieces), speeds, extents,
-                   np.eye(4) if flange_from_tcp is None else flange_from_tcp, tuple(owners))
+                   np.eye(4) if flange_from_tcp is None else flange_from_tcp, tuple(owners),
+                   omegas, orientation, sigma_spans)
 
     @property
     def total_m(self) -> float:
@@ -187,7 +198,14 @@ class Chain:
         return self._gather(s, "tangent", (3,))
 
     def rotation(self, s) -> np.ndarray:
-        return self._gather(s, "rotation", (3, 3))
+        if self.orientation is None:
+            return self._gather(s, "rotation", (3, 3))
+        from motion.orientation_zones import blend_sigma
+
+        index, u = self.locate(np.asarray(s, float))
+        lengths = np.array([p.length_m for p in self.pieces])[index]
+        start, span = self.sigma_spans[index, 0], self.sigma_spans[index, 1]
+        return self.orientation.rotation(start + blend_sigma(lengths, span, u))
 
     def poses(self, s, offset=None) -> np.ndarray:
         """(N, 4, 4) TCP poses, moved by ``offset`` (N, 3) [m] when given."""

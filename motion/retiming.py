@@ -78,10 +78,22 @@ def worst_sample(q, dt, vmax, amax) -> int:
     return int(np.argmax(np.maximum(speed, accel)))
 
 
-def not_converged_text(ratio_v, ratio_a) -> str:
-    """Why retiming gave up, for the operator: which limit is still exceeded, by how much."""
+def worst_joint(q, dt, vmax, amax, sample: int) -> int:
+    """The joint that exceeds its speed or acceleration limit most at ``sample``
+    (:func:`worst_sample`)."""
+    rest = np.zeros((1, q.shape[1]))
+    velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])
+    speed = np.abs(velocity[sample]) / vmax
+    accel = np.abs(velocity[sample + 1] - velocity[sample]) / dt / amax
+    return int(np.argmax(np.maximum(speed, accel)))
+
+
+def not_converged_text(ratio_v, ratio_a, joint: str | None = None) -> str:
+    """Why retiming gave up, for the operator: which limit is still exceeded, by how much,
+    and by which joint when it is known."""
     which, ratio = ("speed", ratio_v) if ratio_v >= ratio_a else ("acceleration", ratio_a)
-    return (f"a joint still needs {ratio * 100:.0f} % of its {which} limit after slowing "
+    who = "a joint" if joint is None else joint
+    return (f"{who} still needs {ratio * 100:.0f} % of its {which} limit after slowing "
             "down: it steps between two samples by more than playing slower removes")
 
 

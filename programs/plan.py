@@ -430,7 +430,8 @@ def _movej(model, move: Move, q, override, dt):
 
 
 def _chain(model, source, moves, q, override, dt, slow):
-    cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via) for m in moves]
+    cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via, m.arc_mode, m.via_pose,
+                               m.ori_speed_rad_s, m.ori_zone_m) for m in moves]
 
     def plan(changed):
         return plan_blended_moves(model, q, changed, dt, override, moves[0].weave,

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError
+from motion.movec import ArcMode
+from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from quoting import quoted, shortened
 from trajectory_planner import Weave
@@ -51,6 +53,10 @@ class Move:
     wobj: str | None
     weave: Weave | None
     column: int = 1  # of the target argument (for errors found while planning)
+    arc_mode: ArcMode = ArcMode.PATH  # movec: the orientation along the arc
+    via_pose: np.ndarray | None = None  # (4, 4) world [m], movec: the via with its orientation
+    ori_speed_rad_s: float = DEFAULT_ORIENTATION_SPEED_RAD_S  # movel, movec
+    ori_zone_m: float | None = None  # orientation zone; None: 1.5 zone_m (motion.orientation_zones)
 
 
 @dataclass(frozen=True)
@@ -119,10 +125,11 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
             wobj_frame = np.eye(4) if word == "world" else \
                 _named(cell.wobjs, word, "work object", ins, source, cell.source, "world")
             state = replace(state, wobj=word)
-        elif ins.keyword == "speed":
-            state = replace(state, speed_m_s=float(mm_to_m(word)))
+        elif ins.keyword == "speed":  # a whole speeddata: an orientation speed left off resets
+            state = replace(state, speed_m_s=float(mm_to_m(word)),
+                            ori_speed_rad_s=_ori_speed(a.get("ori")))
         elif ins.keyword == "zone":
-            state = replace(state, zone_m=float(mm_to_m(word)))
+            state = replace(state, zone_m=float(mm_to_m(word)), ori_zone_m=_ori_zone(a.get("ori")))
         elif ins.keyword == "weave":
             weave = None if word == "off" else Weave(a["shape"].value,
                                                      float(mm_to_m(a["width"].value)),
@@ -180,6 +187,11 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
         else state.speed_m_s
     share = a["speed"].value / 100.0 if "speed" in a and kind is MoveKind.MOVEJ else 1.0
     zone = float(mm_to_m(a["zone"].value)) if "zone" in a else state.zone_m
+    ori_zone = _ori_zone(a["ori_zone"]) if "ori_zone" in a else \
+        (None if "zone" in a else state.ori_zone_m)
+    ori_speed = _ori_speed(a["ori_speed"]) if "ori_speed" in a else state.ori_speed_rad_s
+    mode = ArcMode(a["mode"].value) if "mode" in a else ArcMode.PATH
+    via_pose = None
     target = joints = via = None
     column = ins.column
     if kind is MoveKind.MOVEJ and "joints" in a:
@@ -197,9 +209,20 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
         column = a[key].column
         target = wobj_frame @ _pose(a[key].value)
         if kind is MoveKind.MOVEC:
-            via = (wobj_frame @ _pose(a["via"].value))[:3, 3]
+            via_pose = wobj_frame @ _pose(a["via"].value)
+            via = via_pose[:3, 3].copy()
     return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
-                   speed_m_s=speed, joint_share=share, zone_m=zone, column=column)
+                   speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
+                   arc_mode=mode, via_pose=via_pose, ori_speed_rad_s=ori_speed,
+                   ori_zone_m=ori_zone)
+
+
+def _ori_speed(value) -> float:
+    return DEFAULT_ORIENTATION_SPEED_RAD_S if value is None else float(deg_to_rad(value.value))
+
+
+def _ori_zone(value) -> float | None:
+    return None if value is None else float(mm_to_m(value.value))
 
 
 def _pose(values) -> np.ndarray:

@@ -40,6 +40,8 @@ MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
+ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
+MAX_ORI_SPEED_DEG_S = 360.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
@@ -92,12 +94,14 @@ _FORMS = {
     "robot": ("name", {}, ()),
     "tool": ("name", {}, ()),
     "wobj": ("name", {}, ()),
-    "speed": ("speed", {}, ()),
-    "zone": ("zone", {}, ()),
+    "speed": ("speed", {"ori": "ori_speed"}, ()),
+    "zone": ("zone", {"ori": "ori_zone"}, ()),
     "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "percent",
                      "zone": "zone"}, ()),
-    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone"}, ("p",)),
-    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone"},
+    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone",
+                     "ori_speed": "ori_speed", "ori_zone": "ori_zone"}, ("p",)),
+    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone",
+                     "mode": "arc_mode", "ori_speed": "ori_speed", "ori_zone": "ori_zone"},
               ("via", "to")),
     "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "dwell": "dwell"},
               ()),
@@ -127,6 +131,10 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "ori_speed": f"an orientation speed 0 < w <= {MAX_ORI_SPEED_DEG_S:g} deg/s",
+    "ori_zone": (f"an orientation zone 0 < r <= {MAX_ZONE_MM:g} mm (taken as at least the "
+                 "zone)"),
+    "arc_mode": " | ".join(ARC_MODES),
 }
 
 
@@ -299,8 +307,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
-    if kind == "shape":
-        if text.lower() not in WEAVE_SHAPES:
+    if kind in ("shape", "arc_mode"):
+        if text.lower() not in (WEAVE_SHAPES if kind == "shape" else ARC_MODES):
             raise bad()
         return text.lower()
     if kind == "zone" and text.lower() == "fine":
@@ -317,7 +325,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
-              "restart": (0, MAX_RESTART_MM, True)}
+              "restart": (0, MAX_RESTART_MM, True),
+              "ori_speed": (0, MAX_ORI_SPEED_DEG_S, False), "ori_zone": (0, MAX_ZONE_MM, False)}
     low, high, low_included = limits[kind]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()

@@ -1,0 +1,108 @@
+"""The tool's orientation along a chain of blended moves, continuous in its turn rate.
+
+Each move turns by its own interpolation (a line's SLERP, an arc's mode), as a
+function of the distance sigma along the programmed moves. In each corner an
+orientation zone of radius r_o >= the position zone r (as RAPID's zonedata
+pzone_ori; by default 1.5 r, as its predefined zN) leaves the first move's
+orientation r_o before the corner and joins the second's r_o after it, on a
+cubic Bezier curve in SO(3) (De Casteljau with geodesics) whose handles carry
+each move's turn rate at the zone's edge: the orientation and its rate in sigma
+are continuous. r_o is clamped to half of either move, so zones never overlap.
+
+Along the chain the TCP's own arc length runs through the position blends,
+which are shorter than the 2 r of the moves they replace; there sigma follows
+the blend's length l on sigma = sigma_0 + l + (2 r - L)(3 x^2 - 2 x^3), x = l / L,
+whose slope is 1 at both ends: the orientation is continuous in its rate along
+the path too, so a joint's velocity has no step at any zone edge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+# RAPID's predefined zones have an orientation zone about 1.5 times the TCP's (z10: 15 mm).
+DEFAULT_ORI_ZONE_SHARE = 1.5
+# The step [m of sigma] of the central differences giving a move's turn rate at a zone edge.
+RATE_STEP_M = 1e-6
+
+
+def orientation_radii(pieces, radii_m, ori_zones_m) -> np.ndarray:
+    """(P - 1,) orientation zone radius [m] at each corner: the programmed one (None: 1.5 r),
+    at least the position zone r, at most half of either move; 0 where r is 0 (a stop)."""
+    lengths = np.array([p.length_m for p in pieces])
+    half = 0.5 * np.minimum(lengths[:-1], lengths[1:])
+    out = np.zeros(len(radii_m))
+    for k, (r, wanted) in enumerate(zip(radii_m, ori_zones_m, strict=True)):
+        if r > 0:
+            wanted = DEFAULT_ORI_ZONE_SHARE * r if wanted is None else wanted
+            out[k] = min(max(wanted, r), half[k])
+    return out
+
+
+def geodesic(a, b, x) -> np.ndarray:
+    """(N, 3, 3): from rotations a to b ((N, 3, 3) or (3, 3)), the share x (N,) of the way."""
+    turn = Rotation.from_matrix(np.swapaxes(a, -1, -2) @ b).as_rotvec()
+    return a @ Rotation.from_rotvec(np.asarray(x, float)[:, None] * turn).as_matrix()
+
+
+class OrientationProfile:
+    """The orientation as a function of sigma [m] along the programmed moves of one run."""
+
+    def __init__(self, pieces, ori_radii_m):
+        self.pieces = tuple(pieces)
+        lengths = np.array([p.length_m for p in pieces])
+        self.starts = np.concatenate([[0.0], np.cumsum(lengths)])
+        self.radii = np.asarray(ori_radii_m, float)
+        self.handles = [self._handles(k) if r > 0 else None for k, r in enumerate(self.radii)]
+
+    def _move_rotation(self, i, sigma) -> np.ndarray:
+        piece = self.pieces[i]
+        return piece.rotation((np.asarray(sigma, float) - self.starts[i]) / piece.length_m)
+
+    def _rate(self, i, sigma) -> np.ndarray:
+        """Move i's turn rate d(rotation)/d(sigma) at sigma, in its own frame [rad/m]."""
+        both = self._move_rotation(i, np.array([sigma - RATE_STEP_M, sigma + RATE_STEP_M]))
+        return Rotation.from_matrix(both[0].T @ both[1]).as_rotvec() / (2 * RATE_STEP_M)
+
+    def _handles(self, k) -> np.ndarray:
+        """(4, 3, 3) the control rotations of the zone at corner k."""
+        corner, r = self.starts[k + 1], self.radii[k]
+        h = 2.0 * r / 3.0
+        a = self._move_rotation(k, np.array([corner - r]))[0]
+        b = self._move_rotation(k + 1, np.array([corner + r]))[0]
+        a1 = a @ Rotation.from_rotvec(h * self._rate(k, corner - r)).as_matrix()
+        b1 = b @ Rotation.from_rotvec(-h * self._rate(k + 1, corner + r)).as_matrix()
+        return np.array([a, a1, b1, b])
+
+    def rotation(self, sigma) -> np.ndarray:
+        """(N, 3, 3) for sigma (N,) [m], clamped to the run."""
+        sigma = np.clip(np.asarray(sigma, float), 0.0, self.starts[-1])
+        out = np.zeros((len(sigma), 3, 3))
+        move = np.clip(np.searchsorted(self.starts, sigma, side="right") - 1, 0,
+                       len(self.pieces) - 1)
+        # the corner each sigma is nearest: the zone it may lie in
+        nearest = np.clip(np.rint(np.interp(sigma, self.starts, np.arange(len(self.starts))))
+                          .astype(int) - 1, 0, max(len(self.radii) - 1, 0))
+        zoned = np.zeros(len(sigma), bool)
+        if len(self.radii):
+            centre = self.starts[nearest + 1]
+            zoned = np.abs(sigma - centre) < self.radii[nearest]
+        for i in np.unique(move[~zoned]):
+            rows = ~zoned & (move == i)
+            out[rows] = self._move_rotation(i, sigma[rows])
+        for k in np.unique(nearest[zoned]):
+            rows = zoned & (nearest == k)
+            x = (sigma[rows] - (self.starts[k + 1] - self.radii[k])) / (2 * self.radii[k])
+            c = self.handles[k]
+            p01, p12, p23 = geodesic(c[0], c[1], x), geodesic(c[1], c[2], x), \
+                geodesic(c[2], c[3], x)
+            out[rows] = geodesic(geodesic(p01, p12, x), geodesic(p12, p23, x), x)
+        return out
+
+
+def blend_sigma(length_m, span_m, x) -> np.ndarray:
+    """Sigma gone along a piece of TCP length L replacing ``span_m`` of the moves, at the
+    share x of its length: linear when they agree, else slope 1 per metre at both ends."""
+    x = np.asarray(x, float)
+    return length_m * x + (span_m - length_m) * (3 * x**2 - 2 * x**3)

@@ -1,0 +1,179 @@
+"""Turning the torch through blended moves (issue 22): orientation speed and zones.
+
+The issue's case: a 45 deg + 45 deg torch turn over two 10 mm moves with 5 mm
+zones at 10 mm/s was refused ("a joint still needs 155 % of its acceleration
+limit", naming no joint), and the turn rate jumped at the zone edges. Checked on
+the samples: the joints' speeds and accelerations by finite differences against
+the robot file's own limits, the torch's orientation through the toolbox's fkine.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation, Slerp
+from spatialmath import SE3
+
+from motion.retiming import not_converged_text, worst_joint
+from programs.cell import parse_cell
+from programs.plan import plan_program
+from programs.resolve import resolve
+from programs.syntax import ProgramError, parse_program
+from units import rpy_to_matrix
+
+CELL = parse_cell({"tools": {"torch": {"xyz_mm": [0, 0, 250], "rpy_deg": [0, 0, 0]}},
+                   "wobjs": {"table": {"xyz_mm": [1300, -300, 300], "rpy_deg": [0, 0, 0]}}},
+                  "cell")
+TORCH = SE3.Trans(0, 0, 0.250)
+TABLE_MM = np.array([1300.0, -300.0, 300.0])
+RATE_HZ = 100.0
+
+
+def limits_of_the_robot_file():
+    """(max speed, max acceleration) per joint [rad/s, rad/s^2], read from the YAML."""
+    with open("config/robots/er50.yaml", encoding="utf-8") as stream:
+        joints = yaml.safe_load(stream)["joints"]
+    return (np.radians([j["max_speed_deg_s"] for j in joints]),
+            np.radians([j["max_accel_deg_s2"] for j in joints]))
+
+
+def turn_program(zone: str, speed_line="speed 10", extra=""):
+    """The torch tilted about its x axis by 45 deg on each of two 10 mm moves, then 10 mm on."""
+    return (f"tool torch\nwobj table\n{speed_line}\nzone {zone}\n"
+            "movej p=[100, 200, 5, 135, 0, 180]\n"
+            f"movel p=[110, 200, 5, 180, 0, 180]{extra}\n"
+            f"movel p=[120, 200, 5, 225, 0, 180]{extra}\n"
+            "movel p=[130, 200, 5, 225, 0, 180] zone=fine\n")
+
+
+def corner_program(zone: str):
+    """A 90 deg corner of two 10 mm moves, the torch turning 90 deg about the vertical on
+    the second (to follow the seam), then 10 mm on."""
+    return (f"tool torch\nwobj table\nspeed 10\nzone {zone}\n"
+            "movej p=[100, 200, 5, 180, 0, 180]\n"
+            "movel p=[110, 200, 5, 180, 0, 180]\n"
+            "movel p=[110, 210, 5, 180, 0, 270]\n"
+            "movel p=[110, 220, 5, 180, 0, 270] zone=fine\n")
+
+
+CASES = [(program, zone) for program in ("turn", "corner") for zone in ("2", "5", "10")]
+
+
+def plan_text(model, text):
+    program = resolve(parse_program(text, "t.weld"), "t.weld", model, CELL)
+    return plan_program(model, program, model.home)
+
+
+def turn_rates_deg_s(model, q):
+    """The torch's turn rate between consecutive samples [deg/s] (fkine of the joints)."""
+    rotations = np.array([(model.robot.fkine(row) * TORCH).R for row in q])
+    turn = Rotation.from_matrix(np.swapaxes(rotations[:-1], 1, 2) @ rotations[1:])
+    return np.degrees(turn.magnitude()) * RATE_HZ, rotations
+
+
+@pytest.fixture(scope="module")
+def turns(er50):
+    """The blended turn's motion per zone: (q, torch rotations, turn rates)."""
+    out = {}
+    for program, zone in CASES:
+        text = (turn_program if program == "turn" else corner_program)(zone)
+        plan = plan_text(er50, text)
+        assert plan.ok, f"{program}, zone {zone}: {plan.message}"
+        q = plan.motions[1].trajectory.q
+        rates, rotations = turn_rates_deg_s(er50, q)
+        out[program, zone] = (q, rotations, rates)
+    return out
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_90_deg_turn_over_a_10_mm_corner_runs_within_every_joint_limit(turns, case):
+    q, _, _ = turns[case]
+    vmax, amax = limits_of_the_robot_file()
+    dt = 1.0 / RATE_HZ
+    rest = np.zeros((1, q.shape[1]))
+    velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])  # at rest at both ends
+    assert np.all(np.abs(velocity) <= vmax * (1 + 1e-9))
+    assert np.all(np.abs(np.diff(velocity, axis=0)) / dt <= amax * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_the_turn_rate_has_no_step_at_any_zone_edge(turns, case):
+    """Each sample's rate differs from the last by no more than the orientation's ramp
+    allows (the default 90 deg/s reached in 0.25 s: 3.6 deg/s per sample at 100 Hz);
+    before, it jumped 0 -> 11.25 -> 22.5 deg/s from one sample to the next."""
+    _, _, rates = turns[case]
+    # it does turn: 45 (90) deg per 10 mm at 10 mm/s is 45 (90) deg/s, within the 90 allowed
+    assert 40.0 < rates.max() <= 90.0 * 1.001
+    assert np.abs(np.diff(rates)).max() < 3.6
+
+
+def test_the_turn_follows_each_move_outside_its_orientation_zone(er50):
+    """zone 2 ori=4: the second move's orientation is its SLERP until 4 mm before its end
+    (the first corner, whose moves turn alike, leaves it on the SLERP), and turns off it
+    within those 4 mm toward the third move, which does not turn (hand-derived: at the
+    corner the zone's Bezier lags 4.5 deg behind the SLERP's 225 deg)."""
+    plan = plan_text(er50, turn_program("2 ori=4"))
+    assert plan.ok, plan.message
+    q = plan.motions[1].trajectory.q
+    poses = [er50.robot.fkine(row) * TORCH for row in q]
+    x_mm = np.array([p.t[0] for p in poses]) * 1000.0 - TABLE_MM[0]
+    rotations = np.array([p.R for p in poses])
+    start, end = (rpy_to_matrix(np.radians([r, 0, 180])) for r in (180.0, 225.0))
+    line = Slerp([0.0, 1.0], Rotation.from_matrix([start, end]))
+
+    def off_line(rows):
+        wanted = line(np.clip((x_mm[rows] - 110.0) / 10.0, 0.0, 1.0)).as_matrix()
+        return np.degrees(Rotation.from_matrix(np.swapaxes(rotations[rows], 1, 2) @ wanted)
+                          .magnitude())
+
+    assert off_line((x_mm >= 110.0) & (x_mm <= 116.0 - 1e-6)).max() < 1e-3
+    assert off_line((x_mm > 119.5) & (x_mm < 120.5)).max() == pytest.approx(4.5, abs=0.3)
+
+
+@pytest.mark.parametrize(("speed_line", "extra", "limit_deg_s"), [
+    ("speed 10 ori=30", "", 30.0),
+    ("speed 10", " ori_speed=20", 20.0),
+])
+def test_the_programmed_orientation_speed_bounds_the_turn(er50, speed_line, extra,
+                                                          limit_deg_s):
+    plan = plan_text(er50, turn_program("5", speed_line, extra))
+    assert plan.ok, plan.message
+    rates, _ = turn_rates_deg_s(er50, plan.motions[1].trajectory.q)
+    assert limit_deg_s * 0.9 < rates.max() <= limit_deg_s * 1.01
+    default = plan_text(er50, turn_program("5"))
+    assert plan.motions[1].trajectory.duration > default.motions[1].trajectory.duration
+
+
+@pytest.mark.parametrize(("text", "found"), [
+    ("speed 100 ori=0", "'0'"),
+    ("speed 100 ori=400", "'400'"),
+    ("zone 5 ori=-1", "'-1'"),
+    ("movel p=[1, 2, 3, 0, 0, 0] ori_speed=361", "'361'"),
+    ("movel p=[1, 2, 3, 0, 0, 0] ori_zone=0", "'0'"),
+])
+def test_orientation_speeds_and_zones_out_of_range_are_errors(text, found):
+    with pytest.raises(ProgramError) as caught:
+        parse_program(text, "t.weld")
+    assert caught.value.found == found
+
+
+def test_modal_and_per_move_orientation_settings_resolve(er50):
+    text = ("speed 100 ori=45\nzone 5 ori=10\nmovel p=[1400, -100, 400, 180, 0, 180]\n"
+            "movel p=[1410, -100, 400, 180, 0, 180] ori_speed=30 ori_zone=8\n"
+            "movel p=[1420, -100, 400, 180, 0, 180] zone=6\n"
+            "speed 50\nzone 3\nmovel p=[1430, -100, 400, 180, 0, 180]\n")
+    moves = resolve(parse_program(text, "t.weld"), "t.weld", er50, CELL).steps
+    assert [round(math.degrees(m.ori_speed_rad_s), 9) for m in moves] == [45, 30, 45, 90]
+    assert [m.ori_zone_m for m in moves] == [pytest.approx(0.010), pytest.approx(0.008), None,
+                                             None]
+
+
+def test_an_acceleration_refusal_names_the_joint():
+    """The joint the worst sample is worst for, and the text that names it."""
+    q = np.zeros((6, 3))
+    q[3:, 1] = 0.02  # joint 2 steps by 0.02 rad between samples 2 and 3
+    vmax, amax = np.full(3, 10.0), np.full(3, 10.0)
+    assert worst_joint(q, 0.01, vmax, amax, 3) == 1
+    text = not_converged_text(1.0, 1.55, "joint_2")
+    assert text.startswith("joint_2 still needs 155 % of its acceleration limit")
