@@ -98,7 +98,8 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
                   if isinstance(p, Blend) else moves[run[o]].ori_speed_rad_s
                   for p, o in zip(run_pieces, owners, strict=True)]
         profile = spans = None
-        if len(run_pieces) > 1:  # a piece alone turns by its own interpolation
+        # a piece alone turns by its own interpolation; a run that does not turn needs none
+        if len(run_pieces) > 1 and any(p.angle_rad > 1e-12 for p in pieces[first:last + 1]):
             profile = OrientationProfile(pieces[first:last + 1], ori_radii[first:last])
             spans = _sigma_spans(run_pieces, owners, profile.starts, radii[first:last])
         chain = Chain.of(run_pieces, speeds, owners, omegas, flange_from_tcp, profile, spans)

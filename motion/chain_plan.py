@@ -43,6 +43,7 @@ GRID_STEP_M = 0.002
 MIN_GRID_NODES = 16
 MAX_GRID_NODES = 4000
 BLEND_NODES = 33
+SAME_NODE = 1e-12  # nodes closer than this [share of the chain] are one
 MAX_ZONE_SIDE_NODES = 128  # an orientation zone's nodes on either side of its blend
 CURVATURE_SHARE = 0.9
 # Retiming rounds that did not reduce the excess, each then stretched by JOLT_STRETCH more.
@@ -77,8 +78,10 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     cap = chain.speeds_m_s[pieces]
     ahead = np.concatenate([cap[1:], cap[-1:]])
     v_s = np.minimum(cap, ahead) * override / total
-    turn_rate, omega_s = _orientation_bounds(chain, grid, pieces)
-    v_s = np.minimum(v_s, omega_s * override)
+    turn_rate = 0.0
+    if any(p.angle_rad > 1e-12 for p in chain.pieces):
+        turn_rate, omega_s = _orientation_bounds(chain, grid, pieces)
+        v_s = np.minimum(v_s, omega_s * override)
     if turn_rate > 0:  # the orientation reaches its speed in DEFAULT_RAMP_S as the TCP does
         alpha = float(chain_omegas(chain).min()) / DEFAULT_RAMP_S
         a_s = min(a_s, alpha * override**2 / turn_rate)
@@ -202,7 +205,10 @@ def _grid(chain) -> np.ndarray:
         if side:
             nodes += [np.linspace(low, bounds[i], side), np.linspace(bounds[i + 1], high, side)]
     nodes.append(even[~inside])
-    return np.unique(np.concatenate(nodes))
+    grid = np.unique(np.concatenate(nodes))
+    # two zones' side nodes meet where the piece between them ends: one node there, not two
+    # a rounding apart (a step of 1e-17 would make the curvature's differences explode)
+    return grid[np.concatenate([[True], np.diff(grid) > SAME_NODE])]
 
 
 def _weave_offset(chain, weave, times, s) -> np.ndarray:

@@ -121,7 +121,12 @@ class Arc:
 
     @property
     def angle_rad(self) -> float:
-        return float(np.linalg.norm(self.rotvec))
+        """The turn from the start's orientation to the end's (VIA: or to the via's, when
+        larger: an arc whose ends agree may still turn)."""
+        angle = float(np.linalg.norm(self.rotvec))
+        if self.mode is ArcMode.VIA:
+            angle = max(angle, float(np.linalg.norm(self.turn_rotvec)))
+        return angle
 
     @property
     def normal(self) -> np.ndarray:

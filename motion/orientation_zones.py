@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from motion.curves import LinePiece
+
 # RAPID's predefined zones have an orientation zone about 1.5 times the TCP's (z10: 15 mm).
 DEFAULT_ORI_ZONE_SHARE = 1.5
 # The step [m of sigma] of the central differences giving a move's turn rate at a zone edge.
@@ -47,33 +49,56 @@ def geodesic(a, b, x) -> np.ndarray:
 
 
 class OrientationProfile:
-    """The orientation as a function of sigma [m] along the programmed moves of one run."""
+    """The orientation as a function of sigma [m] along the programmed moves of one run.
+
+    Evaluated in batches (a run may have thousands of moves): the lines' SLERPs at once,
+    every zone's De Casteljau at once; only arcs one by one."""
 
     def __init__(self, pieces, ori_radii_m):
         self.pieces = tuple(pieces)
         lengths = np.array([p.length_m for p in pieces])
         self.starts = np.concatenate([[0.0], np.cumsum(lengths)])
         self.radii = np.asarray(ori_radii_m, float)
-        self.handles = [self._handles(k) if r > 0 else None for k, r in enumerate(self.radii)]
+        self._lines = np.array([isinstance(p, LinePiece) for p in pieces], bool)
+        self._line_start = np.array([p.start[:3, :3] if isinstance(p, LinePiece) else np.eye(3)
+                                     for p in pieces])
+        self._line_turn = np.array([p.rotvec if isinstance(p, LinePiece) else np.zeros(3)
+                                    for p in pieces])
+        self._zoned = np.flatnonzero(self.radii > 0)
+        self.handles = np.zeros((len(self.radii), 4, 3, 3))
+        if self._zoned.size:
+            self.handles[self._zoned] = self._handles(self._zoned)
 
-    def _move_rotation(self, i, sigma) -> np.ndarray:
-        piece = self.pieces[i]
-        return piece.rotation((np.asarray(sigma, float) - self.starts[i]) / piece.length_m)
+    def _move_rotation(self, move, sigma) -> np.ndarray:
+        """(N, 3, 3): move[j]'s own interpolation at sigma[j] (carried on past its ends)."""
+        move, sigma = np.asarray(move, int), np.asarray(sigma, float)
+        u = (sigma - self.starts[move]) / (self.starts[move + 1] - self.starts[move])
+        out = np.zeros((len(sigma), 3, 3))
+        lines = self._lines[move]
+        if lines.any():
+            m = move[lines]
+            turn = Rotation.from_rotvec(u[lines, None] * self._line_turn[m]).as_matrix()
+            out[lines] = self._line_start[m] @ turn
+        for i in np.unique(move[~lines]):
+            rows = move == i
+            out[rows] = self.pieces[i].rotation(u[rows])
+        return out
 
-    def _rate(self, i, sigma) -> np.ndarray:
-        """Move i's turn rate d(rotation)/d(sigma) at sigma, in its own frame [rad/m]."""
-        both = self._move_rotation(i, np.array([sigma - RATE_STEP_M, sigma + RATE_STEP_M]))
-        return Rotation.from_matrix(both[0].T @ both[1]).as_rotvec() / (2 * RATE_STEP_M)
+    def _rate(self, move, sigma) -> np.ndarray:
+        """(N, 3): the moves' turn rates d(rotation)/d(sigma) in their own frames [rad/m]."""
+        before = self._move_rotation(move, sigma - RATE_STEP_M)
+        after = self._move_rotation(move, sigma + RATE_STEP_M)
+        return _log(before, after) / (2 * RATE_STEP_M)
 
-    def _handles(self, k) -> np.ndarray:
-        """(4, 3, 3) the control rotations of the zone at corner k."""
-        corner, r = self.starts[k + 1], self.radii[k]
-        h = 2.0 * r / 3.0
-        a = self._move_rotation(k, np.array([corner - r]))[0]
-        b = self._move_rotation(k + 1, np.array([corner + r]))[0]
-        a1 = a @ Rotation.from_rotvec(h * self._rate(k, corner - r)).as_matrix()
-        b1 = b @ Rotation.from_rotvec(-h * self._rate(k + 1, corner + r)).as_matrix()
-        return np.array([a, a1, b1, b])
+    def _handles(self, corners) -> np.ndarray:
+        """(K, 4, 3, 3) the control rotations of the zones at these corners."""
+        centre, r = self.starts[corners + 1], self.radii[corners]
+        h = (2.0 * r / 3.0)[:, None]
+        a = self._move_rotation(corners, centre - r)
+        b = self._move_rotation(corners + 1, centre + r)
+        a1 = a @ Rotation.from_rotvec(h * self._rate(corners, centre - r)).as_matrix()
+        b1 = b @ Rotation.from_rotvec(-h * self._rate(corners + 1, centre + r)).as_matrix()
+        return np.stack([a, a1, b1, b], axis=1)
 
     def rotation(self, sigma) -> np.ndarray:
         """(N, 3, 3) for sigma (N,) [m], clamped to the run."""
@@ -81,24 +106,27 @@ class OrientationProfile:
         out = np.zeros((len(sigma), 3, 3))
         move = np.clip(np.searchsorted(self.starts, sigma, side="right") - 1, 0,
                        len(self.pieces) - 1)
-        # the corner each sigma is nearest: the zone it may lie in
-        nearest = np.clip(np.rint(np.interp(sigma, self.starts, np.arange(len(self.starts))))
-                          .astype(int) - 1, 0, max(len(self.radii) - 1, 0))
         zoned = np.zeros(len(sigma), bool)
+        nearest = np.zeros(len(sigma), int)
         if len(self.radii):
-            centre = self.starts[nearest + 1]
-            zoned = np.abs(sigma - centre) < self.radii[nearest]
-        for i in np.unique(move[~zoned]):
-            rows = ~zoned & (move == i)
-            out[rows] = self._move_rotation(i, sigma[rows])
-        for k in np.unique(nearest[zoned]):
-            rows = zoned & (nearest == k)
-            x = (sigma[rows] - (self.starts[k + 1] - self.radii[k])) / (2 * self.radii[k])
+            # the corner each sigma is nearest: the zone it may lie in
+            index = np.rint(np.interp(sigma, self.starts, np.arange(len(self.starts))))
+            nearest = np.clip(index.astype(int) - 1, 0, len(self.radii) - 1)
+            zoned = np.abs(sigma - self.starts[nearest + 1]) < self.radii[nearest]
+        if (~zoned).any():
+            out[~zoned] = self._move_rotation(move[~zoned], sigma[~zoned])
+        if zoned.any():
+            k = nearest[zoned]
+            x = (sigma[zoned] - (self.starts[k + 1] - self.radii[k])) / (2 * self.radii[k])
             c = self.handles[k]
-            p01, p12, p23 = geodesic(c[0], c[1], x), geodesic(c[1], c[2], x), \
-                geodesic(c[2], c[3], x)
-            out[rows] = geodesic(geodesic(p01, p12, x), geodesic(p12, p23, x), x)
+            p01, p12, p23 = (geodesic(c[:, j], c[:, j + 1], x) for j in range(3))
+            out[zoned] = geodesic(geodesic(p01, p12, x), geodesic(p12, p23, x), x)
         return out
+
+
+def _log(a, b) -> np.ndarray:
+    """(N, 3) the rotation vectors of a^T b, a and b (N, 3, 3)."""
+    return Rotation.from_matrix(np.swapaxes(a, -1, -2) @ b).as_rotvec()
 
 
 def blend_sigma(length_m, span_m, x) -> np.ndarray:

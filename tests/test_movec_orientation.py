@@ -128,3 +128,38 @@ def test_an_unknown_arc_mode_is_an_error_naming_the_modes():
         parse_program(text, "t.weld")
     assert caught.value.column == text.index("circle") + 1
     assert caught.value.allowed == "path | object | via"
+
+
+def _pose(rotation, position) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = rotation, position
+    return pose
+
+
+def test_a_path_arc_of_270_deg_whose_ends_agree_keeps_the_tool_still():
+    """The relative turn -270 deg about n, not its alias +90 deg (a whole turn in the world)."""
+    from motion.movec import Arc, ArcMode
+
+    rotation = rpy_to_matrix(np.radians([170.0, 10.0, 30.0]))
+    start = _pose(rotation, [0.1, 0.0, 0.0])
+    end = _pose(rotation, [0.0, -0.1, 0.0])  # 270 deg round z through (-0.1, 0, 0)
+    arc = Arc.through(start, [-0.1, 0.0, 0.0], end, ArcMode.PATH)
+    assert math.degrees(arc.sweep_rad) == pytest.approx(270.0)
+    turned = arc.rotation(np.linspace(0.0, 1.0, 41))
+    assert angle_deg(turned, rotation).max() < 1e-9
+
+
+def test_a_path_arc_resumed_from_a_point_on_it_turns_exactly_as_before():
+    """A MoveC resumed mid-arc (its rest through a via point on the rest of the circle)."""
+    from motion.movec import Arc, ArcMode
+
+    start = _pose(tilted(-90.0), [0.0, -0.04, 0.0])
+    end = _pose(tilted(60.0, 35.0), [0.04 * math.cos(math.radians(60)),
+                                     0.04 * math.sin(math.radians(60)), 0.0])
+    arc = Arc.through(start, [0.04, 0.0, 0.0], end, ArcMode.PATH)
+    u0 = 0.3
+    middle = _pose(arc.rotation([u0])[0], arc.position([u0])[0])
+    rest = Arc.through(middle, arc.position([0.7])[0], end, ArcMode.PATH)
+    u = np.linspace(0.0, 1.0, 21)
+    assert np.allclose(rest.position(u), arc.position(u0 + u * (1 - u0)), atol=1e-12)
+    assert angle_deg(rest.rotation(u), arc.rotation(u0 + u * (1 - u0))).max() < 1e-9
