@@ -18,6 +18,7 @@ from errors import InputError
 from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
+from programs.weave_form import weave_of
 from quoting import quoted, shortened
 from trajectory_planner import Weave
 from units import deg_to_rad, mm_to_m, pose_from_operator
@@ -57,6 +58,7 @@ class Move:
     via_pose: np.ndarray | None = None  # (4, 4) world [m], movec: the via with its orientation
     ori_speed_rad_s: float = DEFAULT_ORIENTATION_SPEED_RAD_S  # movel, movec
     ori_zone_m: float | None = None  # orientation zone; None: 1.5 zone_m (motion.orientation_zones)
+    tcp_speed_m_s: float | None = None  # movej speed=MM_S: its TCP speed at most
 
 
 @dataclass(frozen=True)
@@ -131,11 +133,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
         elif ins.keyword == "zone":
             state = replace(state, zone_m=float(mm_to_m(word)), ori_zone_m=_ori_zone(a.get("ori")))
         elif ins.keyword == "weave":
-            weave = None if word == "off" else Weave(a["shape"].value,
-                                                     float(mm_to_m(a["width"].value)),
-                                                     a["freq"].value,
-                                                     a["dwell"].value if "dwell" in a else 0.0)
-            state = replace(state, weave=weave)
+            state = replace(state, weave=None if word == "off" else weave_of(a))
         elif ins.keyword in ("movej", "movel", "movec"):
             if ins.keyword == "movej" and struck is not None:
                 raise ProgramError(source, ins.line, 1,
@@ -185,7 +183,10 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     kind = MoveKind(ins.keyword)
     speed = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is not MoveKind.MOVEJ \
         else state.speed_m_s
-    share = a["speed"].value / 100.0 if "speed" in a and kind is MoveKind.MOVEJ else 1.0
+    by_share = "speed" in a and kind is MoveKind.MOVEJ and a["speed"].text.endswith("%")
+    share = a["speed"].value / 100.0 if by_share else 1.0
+    tcp_bound = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is MoveKind.MOVEJ \
+        and not by_share else None
     zone = float(mm_to_m(a["zone"].value)) if "zone" in a else state.zone_m
     ori_zone = _ori_zone(a["ori_zone"]) if "ori_zone" in a else \
         (None if "zone" in a else state.ori_zone_m)
@@ -214,7 +215,7 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
                    speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
                    arc_mode=mode, via_pose=via_pose, ori_speed_rad_s=ori_speed,
-                   ori_zone_m=ori_zone)
+                   ori_zone_m=ori_zone, tcp_speed_m_s=tcp_bound)
 
 
 def _ori_speed(value) -> float:
