@@ -190,6 +190,10 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     zone = float(mm_to_m(a["zone"].value)) if "zone" in a else state.zone_m
     ori_zone = _ori_zone(a["ori_zone"]) if "ori_zone" in a else \
         (None if "zone" in a else state.ori_zone_m)
+    if "ori_zone" in a and zone == 0.0:  # the modal zone is fine: the move stops
+        raise ProgramError(source, ins.line, a["ori_zone"].column, "ori_zone= on a move with "
+                           "zone fine", "an orientation zone on a move with a zone MM, none "
+                           "at a fine point")
     ori_speed = _ori_speed(a["ori_speed"]) if "ori_speed" in a else state.ori_speed_rad_s
     mode = ArcMode(a["mode"].value) if "mode" in a else ArcMode.PATH
     via_pose = None

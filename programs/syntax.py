@@ -291,6 +291,12 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
                                f"{settings[0]}= after weave off", "weave off alone")
         if not off:
             _check_weave(args, number, end, source)
+    # a fine point stops: an orientation zone there would be silently ignored
+    zone, ori = ("", "ori") if keyword == "zone" else ("zone", "ori_zone")
+    if zone in args and ori in args and args[zone].value == 0.0:
+        raise ProgramError(source, number, args[ori].column, f"{ori}= with zone fine",
+                           "an orientation zone with a zone MM (zone MM ori=MM), none at a "
+                           "fine point")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",

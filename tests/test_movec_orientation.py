@@ -163,3 +163,46 @@ def test_a_path_arc_resumed_from_a_point_on_it_turns_exactly_as_before():
     u = np.linspace(0.0, 1.0, 21)
     assert np.allclose(rest.position(u), arc.position(u0 + u * (1 - u0)), atol=1e-12)
     assert angle_deg(rest.rotation(u), arc.rotation(u0 + u * (1 - u0))).max() < 1e-9
+
+
+TILTED_RPY_DEG = [10.0, -5.0, 30.0]  # a work object turned and tilted against the world
+TILTED_CELL = parse_cell({"tools": {"torch": {"xyz_mm": [0, 0, 250], "rpy_deg": [0, 0, 0]}},
+                          "wobjs": {"tilted": {"xyz_mm": [1300, -300, 300],
+                                               "rpy_deg": TILTED_RPY_DEG}}}, "cell")
+
+
+def in_the_tilted_object(model, q):
+    """(phi [deg] around the centre, torch rotations (N, 3, 3)), both in the work object,
+    from the toolbox's fkine and the work object's pose composed by hand."""
+    wobj = SE3.Trans(*(TABLE_MM / 1000.0)) * SE3.RPY(np.radians(TILTED_RPY_DEG), order="zyx")
+    poses = [wobj.inv() * model.robot.fkine(row) * TORCH for row in q]
+    offsets = np.array([p.t for p in poses]) - CENTRE_MM / 1000.0
+    assert np.allclose(np.linalg.norm(offsets[:, :2], axis=1), RADIUS_MM / 1000.0, atol=1e-8)
+    assert np.abs(offsets[:, 2]).max() < 1e-8  # on the circle in the object's xy plane
+    phi = np.degrees(np.unwrap(np.arctan2(offsets[:, 1], offsets[:, 0])))
+    return phi, np.array([p.R for p in poses])
+
+
+@pytest.mark.parametrize("end_yaw_deg", [180.0, 150.0])
+def test_object_mode_turns_in_the_work_object_constant_when_the_ends_agree(er50, end_yaw_deg):
+    """In a turned and tilted work object: ends that agree (in the object's RPY) keep the
+    torch constant in the object; a 30 deg spin between them is the SLERP of the object's
+    RPYs (scipy's), at the arc's share, in the object's frame."""
+    def pose(phi_deg, yaw_deg=180.0):
+        xyz = CENTRE_MM + RADIUS_MM * np.array([math.cos(math.radians(phi_deg)),
+                                                math.sin(math.radians(phi_deg)), 0.0])
+        return "[" + ", ".join(f"{v:.7f}" for v in (*xyz, 180.0, 0.0, yaw_deg)) + "]"
+
+    text = (f"tool torch\nwobj tilted\nspeed 40\nmovej p={pose(-90)}\n"
+            f"movec via={pose(0, 165.0)} to={pose(90, end_yaw_deg)} mode=object\n")
+    program = resolve(parse_program(text, "t.weld"), "t.weld", er50, TILTED_CELL)
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    phi, rotations = in_the_tilted_object(er50, plan.motions[1].trajectory.q)
+    assert (phi[0], phi[-1]) == pytest.approx((-90.0, 90.0), abs=1e-6)
+    ends = Rotation.from_euler("ZYX", [[180.0, 0.0, 180.0], [end_yaw_deg, 0.0, 180.0]],
+                               degrees=True)
+    wanted = Slerp([0.0, 1.0], ends)((phi + 90.0) / 180.0).as_matrix()
+    assert angle_deg(rotations, wanted).max() < 1e-4
+    if end_yaw_deg == 180.0:
+        assert angle_deg(rotations, rotations[0]).max() < 1e-4

@@ -86,10 +86,19 @@ def turns(er50):
     return out
 
 
+def joint_ranges_of_the_robot_file():
+    """(lower, upper) per joint [rad], read from the YAML."""
+    with open("config/robots/er50.yaml", encoding="utf-8") as stream:
+        joints = yaml.safe_load(stream)["joints"]
+    return np.radians([j["limits_deg"] for j in joints]).T
+
+
 @pytest.mark.parametrize("case", CASES)
 def test_a_90_deg_turn_over_a_10_mm_corner_runs_within_every_joint_limit(turns, case):
     q, _, _ = turns[case]
     vmax, amax = limits_of_the_robot_file()
+    lower, upper = joint_ranges_of_the_robot_file()
+    assert np.all(q >= lower) and np.all(q <= upper)
     dt = 1.0 / RATE_HZ
     rest = np.zeros((1, q.shape[1]))
     velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])  # at rest at both ends
@@ -99,13 +108,18 @@ def test_a_90_deg_turn_over_a_10_mm_corner_runs_within_every_joint_limit(turns, 
 
 @pytest.mark.parametrize("case", CASES)
 def test_the_turn_rate_has_no_step_at_any_zone_edge(turns, case):
-    """Each sample's rate differs from the last by no more than the orientation's ramp
-    allows (the default 90 deg/s reached in 0.25 s: 3.6 deg/s per sample at 100 Hz);
-    before, it jumped 0 -> 11.25 -> 22.5 deg/s from one sample to the next."""
-    _, _, rates = turns[case]
+    """Sample by sample, the torch's angular velocity (a vector in its own frame, so a
+    change of axis counts too) changes by no more than the orientation's ramp allows (the
+    default 90 deg/s reached in 0.25 s: 3.6 deg/s per sample at 100 Hz) anywhere, zone
+    edges included; before, its size jumped 0 -> 11.25 -> 22.5 -> 27.7 deg/s from one
+    sample to the next at the edges of the 10 mm/s turn (the first step alone 3 times the
+    bound)."""
+    _, rotations, rates = turns[case]
     # it does turn: 45 (90) deg per 10 mm at 10 mm/s is 45 (90) deg/s, within the 90 allowed
     assert 40.0 < rates.max() <= 90.0 * 1.001
-    assert np.abs(np.diff(rates)).max() < 3.6
+    omega = np.degrees(Rotation.from_matrix(np.swapaxes(rotations[:-1], 1, 2)
+                                            @ rotations[1:]).as_rotvec()) * RATE_HZ
+    assert np.linalg.norm(np.diff(omega, axis=0), axis=1).max() < 3.6
 
 
 def test_the_turn_follows_each_move_outside_its_orientation_zone(er50):
@@ -145,17 +159,60 @@ def test_the_programmed_orientation_speed_bounds_the_turn(er50, speed_line, extr
     assert plan.motions[1].trajectory.duration > default.motions[1].trajectory.duration
 
 
-@pytest.mark.parametrize(("text", "found"), [
-    ("speed 100 ori=0", "'0'"),
-    ("speed 100 ori=400", "'400'"),
-    ("zone 5 ori=-1", "'-1'"),
-    ("movel p=[1, 2, 3, 0, 0, 0] ori_speed=361", "'361'"),
-    ("movel p=[1, 2, 3, 0, 0, 0] ori_zone=0", "'0'"),
+ORI_SPEED = "an orientation speed 0 < w <= 360 deg/s"
+ORI_ZONE = "an orientation zone 0 < r <= 1000 mm (taken as at least the zone)"
+FINE = "an orientation zone with a zone MM (zone MM ori=MM), none at a fine point"
+
+
+@pytest.mark.parametrize(("text", "found", "allowed"), [
+    ("speed 100 ori=0", "'0'", ORI_SPEED),
+    ("speed 100 ori=-45", "'-45'", ORI_SPEED),
+    ("speed 100 ori=400", "'400'", ORI_SPEED),
+    ("speed 100 ori=1e308", "'1e308'", ORI_SPEED),
+    ("speed 100 ori=fast", "'fast'", ORI_SPEED),
+    ("speed 100 ori=nan", "'nan'", ORI_SPEED),
+    ("speed 100 ori=inf", "'inf'", ORI_SPEED),
+    ("speed 100 ori=45deg", "'45deg'", ORI_SPEED),
+    ("zone 5 ori=0", "'0'", ORI_ZONE),
+    ("zone 5 ori=-1", "'-1'", ORI_ZONE),
+    ("zone 5 ori=1e6", "'1e6'", ORI_ZONE),
+    ("zone 5 ori=wide", "'wide'", ORI_ZONE),
+    ("zone fine ori=5", "ori= with zone fine", FINE),
+    ("movel p=[1, 2, 3, 0, 0, 0] ori_speed=361", "'361'", ORI_SPEED),
+    ("movel p=[1, 2, 3, 0, 0, 0] ori_speed=-10", "'-10'", ORI_SPEED),
+    ("movel p=[1, 2, 3, 0, 0, 0] ori_zone=0", "'0'", ORI_ZONE),
+    ("movec via=[1, 2, 3, 0, 0, 0] to=[4, 0, 3, 0, 0, 0] ori_zone=x", "'x'", ORI_ZONE),
+    ("movel p=[1, 2, 3, 0, 0, 0] zone=fine ori_zone=5", "ori_zone= with zone fine", FINE),
 ])
-def test_orientation_speeds_and_zones_out_of_range_are_errors(text, found):
+def test_orientation_speeds_and_zones_out_of_range_are_errors(text, found, allowed):
+    """One error naming the line, the column of the bad value and what is allowed."""
     with pytest.raises(ProgramError) as caught:
-        parse_program(text, "t.weld")
-    assert caught.value.found == found
+        parse_program("wait 0\n" + text, "t.weld")
+    error = caught.value
+    assert (error.line, error.found, error.allowed) == (2, found, allowed)
+    key = "ori_zone=" if "ori_zone=" in found else ("ori=" if "ori=" in found else None)
+    column = text.rindex(key) + 1 if key else text.rindex("=" + found.strip("'")) + 2
+    assert error.column == column
+
+
+def test_an_orientation_zone_on_a_move_that_stops_by_the_modal_zone_is_an_error(er50):
+    text = "zone fine\nmovel p=[1400, -100, 400, 180, 0, 180] ori_zone=5\n"
+    with pytest.raises(ProgramError) as caught:
+        resolve(parse_program(text, "t.weld"), "t.weld", er50, CELL)
+    assert (caught.value.line, caught.value.column) == (2, text.split("\n")[1].index("ori") + 1)
+    assert caught.value.allowed == ("an orientation zone on a move with a zone MM, none at a "
+                                    "fine point")
+
+
+def test_the_command_line_refuses_a_bad_orientation_speed_in_one_line(capsys, tmp_path):
+    from main import main
+
+    program = tmp_path / "p.weld"
+    program.write_text("tool torch\nspeed 10 ori=fast\nmovel p=[1400, -100, 400, 180, 0, 180]\n")
+    code = main(["run", str(program)])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert f"{program}:2:14: found 'fast'; allowed {ORI_SPEED}" in err
 
 
 def test_modal_and_per_move_orientation_settings_resolve(er50):
