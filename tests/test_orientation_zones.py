@@ -93,17 +93,22 @@ def joint_ranges_of_the_robot_file():
     return np.radians([j["limits_deg"] for j in joints]).T
 
 
-@pytest.mark.parametrize("case", CASES)
-def test_a_90_deg_turn_over_a_10_mm_corner_runs_within_every_joint_limit(turns, case):
-    q, _, _ = turns[case]
+def within_every_limit(q) -> bool:
+    """The joints within their ranges, speeds and accelerations (finite differences of the
+    samples, at rest at both ends) as the robot file gives them."""
     vmax, amax = limits_of_the_robot_file()
     lower, upper = joint_ranges_of_the_robot_file()
-    assert np.all(q >= lower) and np.all(q <= upper)
     dt = 1.0 / RATE_HZ
     rest = np.zeros((1, q.shape[1]))
-    velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])  # at rest at both ends
-    assert np.all(np.abs(velocity) <= vmax * (1 + 1e-9))
-    assert np.all(np.abs(np.diff(velocity, axis=0)) / dt <= amax * (1 + 1e-9))
+    velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])
+    return bool(np.all(q >= lower) and np.all(q <= upper)
+                and np.all(np.abs(velocity) <= vmax * (1 + 1e-9))
+                and np.all(np.abs(np.diff(velocity, axis=0)) / dt <= amax * (1 + 1e-9)))
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_90_deg_turn_over_a_10_mm_corner_runs_within_every_joint_limit(turns, case):
+    assert within_every_limit(turns[case][0])
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -120,6 +125,45 @@ def test_the_turn_rate_has_no_step_at_any_zone_edge(turns, case):
     omega = np.degrees(Rotation.from_matrix(np.swapaxes(rotations[:-1], 1, 2)
                                             @ rotations[1:]).as_rotvec()) * RATE_HZ
     assert np.linalg.norm(np.diff(omega, axis=0), axis=1).max() < 3.6
+
+
+@pytest.mark.parametrize("speed", [100, 500])
+@pytest.mark.parametrize("ori", [90, 360])
+@pytest.mark.parametrize("tilt_deg", [0, 30])
+def test_the_corner_turn_stays_within_the_limits_at_higher_speeds(er50, speed, ori, tilt_deg):
+    """The 90 deg corner turn with a 5 mm zone, faster and with the torch tilted 30 deg about
+    its x axis: the planner slows where it must instead of exceeding a limit."""
+    text = corner_program("5").replace("speed 10", f"speed {speed} ori={ori}") \
+        .replace(", 5, 180, 0,", f", 5, {180 + tilt_deg}, 0,")
+    plan = plan_text(er50, text)
+    assert plan.ok, plan.message
+    assert within_every_limit(np.vstack([m.trajectory.q for m in plan.motions[1:]]))
+
+
+def spin_corner_program(yaw_deg: float) -> str:
+    """The corner of :func:`corner_program` with the torch spun by yaw_deg on line 7."""
+    return corner_program("5").replace("270]", f"{180 + yaw_deg:g}]")
+
+
+def test_a_corner_turn_past_a_joint_range_is_refused_naming_the_joint_and_the_line(er50):
+    """A 178 deg spin about the torch over the 10 mm corner (5 mm zone). The torch points
+    down with joint_4 at 0, so joint_6 alone carries the spin: it ends near its start minus
+    the turn. Measured on the mirror turn (-178 deg, which runs): joint_6 starts at about
+    -4 deg, so +178 deg needs about -182 deg, past its -180 deg end: truly infeasible in
+    this configuration, and refused at the line the robot is on there (line 8, the move
+    after the corner whose zone turns the torch on into it)."""
+    mirror = plan_text(er50, spin_corner_program(-178.0))
+    assert mirror.ok, mirror.message
+    q = np.degrees(np.vstack([m.trajectory.q for m in mirror.motions[1:]]))
+    assert np.abs(q[:, 3]).max() < 1e-6  # joint_4 stays at 0
+    assert q[-1, 5] - q[0, 5] == pytest.approx(178.0, abs=1.5)
+    lower, upper = np.degrees(joint_ranges_of_the_robot_file())
+    assert np.all(q >= lower) and np.all(q <= upper)
+    assert q[0, 5] - 178.0 < lower[5] - 1.0
+    refused = plan_text(er50, spin_corner_program(178.0))
+    assert not refused.ok and refused.line == 8
+    assert refused.message.startswith("Line 8: ")
+    assert "joint_6 reaches its limit of -180 deg" in refused.message
 
 
 def test_the_turn_follows_each_move_outside_its_orientation_zone(er50):
