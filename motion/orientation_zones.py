@@ -4,10 +4,19 @@ Each move turns by its own interpolation (a line's SLERP, an arc's mode), as a
 function of the distance sigma along the programmed moves. In each corner an
 orientation zone of radius r_o >= the position zone r (as RAPID's zonedata
 pzone_ori; by default 1.5 r, as its predefined zN) leaves the first move's
-orientation r_o before the corner and joins the second's r_o after it, on a
-cubic Bezier curve in SO(3) (De Casteljau with geodesics) whose handles carry
-each move's turn rate at the zone's edge: the orientation and its rate in sigma
-are continuous. r_o is clamped to half of either move, so zones never overlap.
+orientation r_o before the corner and joins the second's r_o after it. Inside,
+the first move's interpolation carried on, R_a(sigma), is corrected by E:
+
+    R(sigma) = R_a(sigma) E(x),  E(x) cubic Bezier in SO(3) (De Casteljau with
+    geodesics) from I, with I as its first handle, to D = R_a^T R_b at the zone's end,
+
+its last handle carrying the rate of R_a^T R_b there: the orientation and its
+rate in sigma are continuous, and where the two moves' interpolations agree
+(two quarters of one circle in PATH mode, a turn about one axis carried on) E is
+the identity and the zone follows them exactly (a Bezier through the
+orientations themselves let a 20 deg tilt toward a circle's centre drift by
+0.24 deg in a 20 mm zone). About one axis it is the parabolic blend of the two
+turn rates. r_o is clamped to half of either move, so zones never overlap.
 
 Along the chain the TCP's own arc length runs through the position blends,
 which are shorter than the 2 r of the moves they replace; there sigma follows
@@ -84,21 +93,22 @@ class OrientationProfile:
             out[rows] = self.pieces[i].rotation(u[rows])
         return out
 
-    def _rate(self, move, sigma) -> np.ndarray:
-        """(N, 3): the moves' turn rates d(rotation)/d(sigma) in their own frames [rad/m]."""
-        before = self._move_rotation(move, sigma - RATE_STEP_M)
-        after = self._move_rotation(move, sigma + RATE_STEP_M)
-        return _log(before, after) / (2 * RATE_STEP_M)
-
     def _handles(self, corners) -> np.ndarray:
-        """(K, 4, 3, 3) the control rotations of the zones at these corners."""
-        centre, r = self.starts[corners + 1], self.radii[corners]
-        h = (2.0 * r / 3.0)[:, None]
-        a = self._move_rotation(corners, centre - r)
-        b = self._move_rotation(corners + 1, centre + r)
-        a1 = a @ Rotation.from_rotvec(h * self._rate(corners, centre - r)).as_matrix()
-        b1 = b @ Rotation.from_rotvec(-h * self._rate(corners + 1, centre + r)).as_matrix()
-        return np.stack([a, a1, b1, b], axis=1)
+        """(K, 4, 3, 3) the control rotations of the corrections E of the zones at these
+        corners: I, I, D exp(-h rho), D; D = R_a^T R_b at the zone's end, rho its rate."""
+        end = self.starts[corners + 1] + self.radii[corners]
+        h = (2.0 * self.radii[corners] / 3.0)[:, None]
+
+        def discrepancy(sigma):
+            return _relative(self._move_rotation(corners, sigma),
+                             self._move_rotation(corners + 1, sigma))
+
+        d = discrepancy(end)
+        rho = _log(discrepancy(end - RATE_STEP_M), discrepancy(end + RATE_STEP_M)) \
+            / (2 * RATE_STEP_M)
+        d1 = d @ Rotation.from_rotvec(-h * rho).as_matrix()
+        eye = np.broadcast_to(np.eye(3), d.shape)
+        return np.stack([eye, eye, d1, d], axis=1)
 
     def rotation(self, sigma) -> np.ndarray:
         """(N, 3, 3) for sigma (N,) [m], clamped to the run."""
@@ -120,13 +130,19 @@ class OrientationProfile:
             x = (sigma[zoned] - (self.starts[k + 1] - self.radii[k])) / (2 * self.radii[k])
             c = self.handles[k]
             p01, p12, p23 = (geodesic(c[:, j], c[:, j + 1], x) for j in range(3))
-            out[zoned] = geodesic(geodesic(p01, p12, x), geodesic(p12, p23, x), x)
+            correction = geodesic(geodesic(p01, p12, x), geodesic(p12, p23, x), x)
+            out[zoned] = self._move_rotation(k, sigma[zoned]) @ correction
         return out
+
+
+def _relative(a, b) -> np.ndarray:
+    """(N, 3, 3) a^T b."""
+    return np.swapaxes(a, -1, -2) @ b
 
 
 def _log(a, b) -> np.ndarray:
     """(N, 3) the rotation vectors of a^T b, a and b (N, 3, 3)."""
-    return Rotation.from_matrix(np.swapaxes(a, -1, -2) @ b).as_rotvec()
+    return Rotation.from_matrix(_relative(a, b)).as_rotvec()
 
 
 def blend_sigma(length_m, span_m, x) -> np.ndarray:

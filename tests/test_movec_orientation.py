@@ -52,8 +52,9 @@ def circle_program(mode: str | None, via_tilt=20.0) -> str:
             f"movec via={target(45, via_tilt)} to={target(90)}{option}\n")
 
 
-def planned_arc_samples(model, text):
-    """(phi [deg] around the centre, torch rotations (N, 3, 3)) of the MoveCs' samples."""
+def planned_arc_samples(model, text, on_circle_mm=1e-5):
+    """(phi [deg] around the centre, torch rotations (N, 3, 3)) of the MoveCs' samples,
+    which lie on the circle within ``on_circle_mm``."""
     program = resolve(parse_program(text, "t.weld"), "t.weld", model, CELL)
     plan = plan_program(model, program, model.home)
     assert plan.ok, plan.message
@@ -61,7 +62,8 @@ def planned_arc_samples(model, text):
     poses = [model.robot.fkine(row) * TORCH for row in q]
     centre = (TABLE_MM + CENTRE_MM) / 1000.0
     offsets = np.array([p.t for p in poses]) - centre
-    assert np.allclose(np.linalg.norm(offsets[:, :2], axis=1), RADIUS_MM / 1000.0, atol=1e-8)
+    off = np.abs(np.linalg.norm(offsets[:, :2], axis=1) - RADIUS_MM / 1000.0)
+    assert off.max() <= on_circle_mm / 1000.0
     phi = np.degrees(np.unwrap(np.arctan2(offsets[:, 1], offsets[:, 0])))
     return phi, np.array([p.R for p in poses])
 
@@ -83,6 +85,24 @@ def test_the_default_path_mode_keeps_the_tilt_toward_the_centre_within_0_01_deg(
     # the tilt itself, the angle between the torch and the vertical
     tilt = np.degrees(np.arccos(np.clip(-rotations[:, 2, 2], -1.0, 1.0)))
     assert np.abs(tilt - 20.0).max() < 0.01
+
+
+@pytest.mark.parametrize("zone", ["2", "5", "10", "20"])
+def test_path_quarters_blended_by_zones_keep_the_tilt_within_0_01_deg(er50, zone):
+    """Two quarters of one circle in path mode agree where they meet, so their orientation
+    zone follows them: the torch stays tilted 20 deg toward the centre (at the angle of the
+    TCP around it, which a position blend moves a little inside the circle) through zones
+    of 2 to 20 mm (an orientation zone 1.5 times that); a Bezier through the orientations
+    themselves drifted by 0.015 deg at 10 mm and 0.24 deg at 20. And its turn rate has no
+    step: the torch precesses at 2 sin(10 deg) x 40 mm/s / 40 mm = 19.9 deg/s, reached in
+    the TCP's 0.25 s ramp, 0.8 deg/s per sample at 100 Hz."""
+    text = circle_program(None).replace("speed 40\n", f"speed 40\nzone {zone}\n")
+    phi, rotations = planned_arc_samples(er50, text, on_circle_mm=1.0)
+    assert angle_deg(rotations, np.array([tilted(p) for p in phi])).max() < 0.01
+    omega = np.degrees(Rotation.from_matrix(np.swapaxes(rotations[:-1], 1, 2)
+                                            @ rotations[1:]).as_rotvec()) * 100.0
+    assert np.linalg.norm(omega, axis=1).max() == pytest.approx(19.9, abs=0.2)
+    assert np.linalg.norm(np.diff(omega, axis=0), axis=1).max() < 0.85
 
 
 def test_object_mode_is_the_slerp_of_before_and_loses_the_tilt_between_quarters(er50,
