@@ -43,6 +43,8 @@ MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
+ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
+MAX_ORI_SPEED_DEG_S = 360.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
@@ -95,12 +97,14 @@ _FORMS = {
     "robot": ("name", {}, ()),
     "tool": ("name", {}, ()),
     "wobj": ("name", {}, ()),
-    "speed": ("speed", {}, ()),
-    "zone": ("zone", {}, ()),
+    "speed": ("speed", {"ori": "ori_speed"}, ()),
+    "zone": ("zone", {"ori": "ori_zone"}, ()),
     "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "jspeed",
                      "zone": "zone"}, ()),
-    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone"}, ("p",)),
-    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone"},
+    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone",
+                     "ori_speed": "ori_speed", "ori_zone": "ori_zone"}, ("p",)),
+    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone",
+                     "mode": "arc_mode", "ori_speed": "ori_speed", "ori_zone": "ori_zone"},
               ("via", "to")),
     "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "length": "length",
                        "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
@@ -138,6 +142,10 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "ori_speed": f"an orientation speed 0 < w <= {MAX_ORI_SPEED_DEG_S:g} deg/s",
+    "ori_zone": (f"an orientation zone 0 < r <= {MAX_ZONE_MM:g} mm (taken as at least the "
+                 "zone)"),
+    "arc_mode": " | ".join(ARC_MODES),
 }
 
 
@@ -283,6 +291,12 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
                                f"{settings[0]}= after weave off", "weave off alone")
         if not off:
             _check_weave(args, number, end, source)
+    # a fine point stops: an orientation zone there would be silently ignored
+    zone, ori = ("", "ori") if keyword == "zone" else ("zone", "ori_zone")
+    if zone in args and ori in args and args[zone].value == 0.0:
+        raise ProgramError(source, number, args[ori].column, f"{ori}= with zone fine",
+                           "an orientation zone with a zone MM (zone MM ori=MM), none at a "
+                           "fine point")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -347,8 +361,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
-    if kind == "shape":
-        if text.lower() not in WEAVE_SHAPES:
+    if kind in ("shape", "arc_mode"):
+        if text.lower() not in (WEAVE_SHAPES if kind == "shape" else ARC_MODES):
             raise bad()
         return text.lower()
     if kind == "zone" and text.lower() == "fine":
@@ -370,6 +384,7 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
               "restart": (0, MAX_RESTART_MM, True),
+              "ori_speed": (0, MAX_ORI_SPEED_DEG_S, False), "ori_zone": (0, MAX_ZONE_MM, False),
               "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
               "side_dwell": (0, MAX_WAIT_S, True),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
