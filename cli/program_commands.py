@@ -35,6 +35,7 @@ from cli.recording_option import check_record_target, finish_recording, recordin
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
 from motion.speed_cap import OperatingMode
+from programs.language.structure import listing_line
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
@@ -96,6 +97,51 @@ def parse_inputs(items) -> dict[str, int]:
     return inputs
 
 
+def _check_inputs_read(inputs, instructions) -> None:
+    """An --input no waitdi and no di() of the program reads is a typing error."""
+    read = getattr(instructions, "inputs_read", None)
+    unused = sorted(set(inputs) - set(read)) if read is not None else []
+    if unused:
+        raise InputError(f"--input {unused[0]}={inputs[unused[0]]}: no waitdi or di() of the "
+                         f"program reads {unused[0]}; allowed the inputs it reads: "
+                         f"{', '.join(sorted(read)) or 'none'}")
+
+
+def _refuse_writing_over_includes(args, files) -> None:
+    """An output option naming a file the program includes is refused, as one naming the
+    program (cli.common.refuse_writing_over_inputs): the includes are inputs too."""
+    import os
+
+    from cli.common import WRITTEN_FILES
+
+    for option in WRITTEN_FILES:
+        written = getattr(args, option, None)
+        if not isinstance(written, str) or written in ("", "-"):
+            continue
+        for path in files:
+            try:
+                same = os.path.samefile(written, path)
+            except (OSError, ValueError):
+                continue
+            if same:
+                raise InputError(f"--{option.replace('_', '-')} {written} is a file the program "
+                                 f"includes ({path}); give another file")
+
+
+def _from_key(line, program):
+    """The step key --from-line N plans from: N itself for a program keyed by its lines,
+    else the first instruction run for a top-level line from N on (programs.language)."""
+    if line is None or program.structure is None:
+        return line
+    return program.structure.key_for_line(line)
+
+
+def _last_line(program) -> int:
+    if program.structure is None:
+        return max(program.lines, default=0)
+    return max((o.top_line for o in program.structure.origins), default=0)
+
+
 def run_program_command(args) -> int:
     from programs.cell import load_cell
     from programs.plan import plan_program
@@ -104,8 +150,10 @@ def run_program_command(args) -> int:
     from programs.syntax import read_program
     from robot_model import load_robot
 
-    instructions = read_program(args.program)
     inputs = parse_inputs(args.input)
+    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
+    _check_inputs_read(inputs, instructions)
+    _refuse_writing_over_includes(args, getattr(instructions, "files", ()))
     if args.realtime and args.output != "none":
         raise InputError(f"--realtime applies to --output none (--output {args.output} is "
                          "real time already)")
@@ -131,17 +179,21 @@ def run_program_command(args) -> int:
         q_start = _start(model, args.start_joints)
         if not 1.0 <= args.override <= 100.0:
             raise InputError(f"--override {args.override:g} %: allowed 1 to 100 %")
-        if args.from_line is not None and not any(s.line >= args.from_line for s in program.steps):
+        from_key = _from_key(args.from_line, program)
+        if args.from_line is not None and (
+                from_key is None or not any(s.line >= from_key for s in program.steps)):
             raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
-                             f"instruction's, {max(program.lines, default=0)}")
+                             f"instruction's, {_last_line(program)}")
         plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
-                            args.from_line)
+                            from_key)
         trajectory, _ = plan.timeline(model)
-        summary = {"status": plan.status.value, "message": plan.message, "line": plan.line,
+        summary = {"status": plan.status.value, "message": plan.message,
+                   "line": listing_line(program, plan.line),
                    "fraction": round(plan.fraction, 6), "duration_s": 0.0, "events": [],
                    "cycle_time_s": round(plan.cycle_time_s, 6),
-                   "warnings": [_warning_fields(zone) for zone in plan.slow_zones]
-                   + [{"kind": "schedule_stop", "line": stop.line, "move_line": stop.move_line,
+                   "warnings": [_warning_fields(zone, program) for zone in plan.slow_zones]
+                   + [{"kind": "schedule_stop", "line": listing_line(program, stop.line),
+                       "move_line": listing_line(program, stop.move_line),
                        "zone_mm": round(stop.zone_mm, 3), "message": stop.message}
                       for stop in plan.schedule_stops]}
         for text in plan.warnings:  # before anything moves, whatever the output format
@@ -195,9 +247,10 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
                 return result
     if trace is not None:
         _write_trace(Path(args.trace), model, trace)
-    events = [{"t_s": round(e.t_s, 6), "line": e.line, "kind": e.kind, "name": e.name,
-               "value": e.value} for e in result.events]
-    pauses = [{"line": p.line, "t_s": round(p.t_s, 6), "held_s": round(p.held_s, 6),
+    events = [{"t_s": round(e.t_s, 6), "line": listing_line(program, e.line), "kind": e.kind,
+               "name": e.name, "value": e.value} for e in result.events]
+    pauses = [{"line": listing_line(program, p.line), "t_s": round(p.t_s, 6),
+               "held_s": round(p.held_s, 6),
                "regain_mm": round(p.regain_mm, 6),
                "stop": None if p.stop is None else stop_fields(p.stop)} for p in result.pauses]
     fields = {"duration_s": round(result.duration_s, 6), "events": events, "pauses": pauses,
@@ -205,7 +258,8 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     if result.stop is not None:
         fields["stop"] = stop_fields(result.stop)
     if not result.ok or plan.ok:  # a partial run that completed stays the plan's infeasible
-        fields.update(status=result.status.value, message=result.message, line=result.line)
+        fields.update(status=result.status.value, message=result.message,
+                      line=listing_line(program, result.line))
     return fields
 
 
@@ -290,8 +344,9 @@ def _write_trace(path, model, trace) -> None:
     write_text_atomically(path, "\n".join([header, *rows]) + "\n")
 
 
-def _warning_fields(zone) -> dict:
-    return {"kind": "slow_zone", "line": zone.line, "zone_mm": round(zone.zone_mm, 3),
+def _warning_fields(zone, program=None) -> dict:
+    return {"kind": "slow_zone", "line": listing_line(program, zone.line),
+            "zone_mm": round(zone.zone_mm, 3),
             "programmed_mm_s": round(zone.programmed_mm_s, 3),
             "lowest_mm_s": round(zone.lowest_mm_s, 3), "share": round(zone.share, 4),
             "zone_for_half_mm": None if zone.zone_for_half_mm is None

@@ -82,6 +82,9 @@ def _frames(raw, section: str, source: str) -> dict[str, np.ndarray]:
         if not isinstance(name, str) or not _NAME.match(name):
             raise CellFileError(f"{where}: the name {quoted(name)} is not allowed; allowed "
                                 "letters, digits, '_', '.', '-' starting with a letter or '_'")
+        if section == "wobjs" and name == "world":  # a program's `wobj world` is the world
+            raise CellFileError(f"{where}: the name world is the world frame itself; allowed "
+                                "another name")
         if not isinstance(entry, dict) or set(entry) - {"xyz_mm", "rpy_deg"}:
             raise CellFileError(f"{where}: found {quoted(entry)}; allowed "
                                 "{xyz_mm: [x, y, z], rpy_deg: [roll, pitch, yaw]}")

@@ -35,6 +35,7 @@ import numpy as np
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopKind, StopReport
 from programs import resume as pausing
+from programs.language.structure import listing_line, where
 from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
 from programs.resolve import EventKind
 from programs.run_control import RunControl
@@ -255,7 +256,7 @@ class ProgramExecution:
             return Pointer(None, None if program is None else program.source, line)
         index = next((i for i, step in enumerate(program.steps)
                       if getattr(step, "line", None) == line), None)
-        return Pointer(index, program.source, line)
+        return Pointer(index, program.source, listing_line(program, line))
 
     @property
     def arc(self) -> int:
@@ -397,9 +398,11 @@ class ProgramExecution:
         line, trajectory = self._line, item.trajectory
 
         def plan():
-            return PlanResult(PlanStatus.OK, f"Line {line}.", trajectory, 1.0, None)
+            return PlanResult(PlanStatus.OK, f"Line {self._where(line)}.", trajectory, 1.0,
+                              None)
 
-        self.port.move(self.labels.move.format(line=line), plan, item.lines, self._said_ended)
+        self.port.move(self.labels.move.format(line=self._where(line)), plan, item.lines,
+                       self._said_ended)
 
     def _said_ended(self, end: MotionEnd) -> None:
         self._ended = end
@@ -417,7 +420,7 @@ class ProgramExecution:
             self._line = line
             self._item_done()
             if state is ExecutionState.STOPPING:
-                self._end(RunStatus.STOPPED, f"Stopped after {self.labels.point} {line}.",
+                self._end(RunStatus.STOPPED, f"Stopped after {self._at(line)}.",
                           line)
             elif state is ExecutionState.PAUSING or self.control.pause_pending:
                 self._hold(pausing.paused_before(self.model, self._next_line(), self._q))
@@ -434,7 +437,7 @@ class ProgramExecution:
             return
         status = {EndStatus.STOPPED: RunStatus.STOPPED,
                   EndStatus.REJECTED: RunStatus.REJECTED}.get(end.status, RunStatus.FAILED)
-        self._end(status, f"{self.labels.point.capitalize()} {line}: {end.message}", line,
+        self._end(status, f"{self._at(line).capitalize()}: {end.message}", line,
                   end.stop)
 
     def _waited(self) -> bool:
@@ -448,12 +451,14 @@ class ProgramExecution:
             self._keep(event, event.value, started)
         elif self._deadline is not None and now >= self._deadline - 1e-9:
             self._keep(event, event.value, started)
-            self._end(RunStatus.TIMED_OUT, f"Line {event.line}: waitdi {event.name} = "
+            self._end(RunStatus.TIMED_OUT, f"Line {self._where(event.line)}: waitdi "
+                      f"{event.name} = "
                       f"{event.value} timed out after {event.timeout_s:g} s (input "
                       f"{event.name} is {self.io.read_input(event.name)}).", event.line)
             return True
         elif self._deadline is None and not self.io.inputs_change:
-            self._end(RunStatus.TIMED_OUT, f"Line {event.line}: waitdi {event.name} = "
+            self._end(RunStatus.TIMED_OUT, f"Line {self._where(event.line)}: waitdi "
+                      f"{event.name} = "
                       f"{event.value} can never be met: the input is "
                       f"{self.io.read_input(event.name)} and the inputs are fixed "
                       "(--input NAME=VALUE).", event.line)
@@ -484,7 +489,7 @@ class ProgramExecution:
             self._end(RunStatus.COMPLETED, f"Program completed in {self._elapsed():.2f} s.",
                       None)
         elif not step:
-            self.say(f"Paused at {self.labels.point} {point.line}; holding position.")
+            self.say(f"Paused at {self._at(point.line)}; holding position.")
 
     def _resume(self) -> None:
         point = self._point
@@ -492,7 +497,7 @@ class ProgramExecution:
         if pausing.off_path(self.model, q, point):
             distance = pausing.regain_distance_mm(self.model, q, point)
             self.say(f"Resuming: regaining {distance:.1f} mm, then on from "
-                     f"{self.labels.point} {point.line}.")
+                     f"{self._at(point.line)}.")
             self.state = ExecutionState.REGAINING
             model, speed, override = self.model, self.regain_speed_mm_s, self.speed_override
             self._moving = None
@@ -501,7 +506,7 @@ class ProgramExecution:
                            None, self._said_ended)
             return
         if not self._step_hold:
-            self.say(f"Resuming from {self.labels.point} {point.line}.")
+            self.say(f"Resuming from {self._at(point.line)}.")
         self._go_on(q, regained_mm=0.0)
 
     def _regained(self, end: MotionEnd) -> None:
@@ -518,7 +523,7 @@ class ProgramExecution:
         self.control.take_pause()  # a pause during the regain holds again
         self._put_out_arc()
         self.say(f"The path was not regained ({end.message}); it stays paused at "
-                 f"{self.labels.point} {self._point.line}: Resume tries again.")
+                 f"{self._at(self._point.line)}: Resume tries again.")
 
     def _go_on(self, q, regained_mm: float) -> None:
         """Back at the pause point: the same items when it held between them and nothing
@@ -541,7 +546,7 @@ class ProgramExecution:
         if not self.port.compute("planning the rest of the program",
                                  lambda: self._planned_rest(point, q, fine),
                                  lambda plan: self._replanned(plan, q, fine)):
-            self._end(RunStatus.FAILED, f"The rest from {self.labels.point} {point.line} "
+            self._end(RunStatus.FAILED, f"The rest from {self._at(point.line)} "
                       "could not be planned: the controller is busy.", point.line)
 
     def _planned_rest(self, point, q, fine: bool) -> ProgramPlan:
@@ -562,8 +567,8 @@ class ProgramExecution:
             self._stop_now()
             return
         if not plan.ok:
-            self._end(RunStatus.INFEASIBLE, f"The rest from {self.labels.point} "
-                      f"{self._point.line}: {plan.message}", plan.line)
+            self._end(RunStatus.INFEASIBLE, f"The rest from "
+                      f"{self._at(self._point.line)}: {plan.message}", plan.line)
             return
         self._items, self._index, self._q, self._fine = list(plan.items), 0, q, fine
         self.state = ExecutionState.RUNNING
@@ -592,17 +597,17 @@ class ProgramExecution:
                 self.pauses.append(RecordedPause(line, t_s, self.clock() - held_from, 0.0,
                                                  stop))
                 self._end(RunStatus.STOPPED,
-                          f"Stopped while paused at {self.labels.point} {line}.", line)
+                          f"Stopped while paused at {self._at(line)}.", line)
             else:
-                self._end(RunStatus.STOPPED, f"Stopped before {self.labels.point} {line}.", line)
+                self._end(RunStatus.STOPPED, f"Stopped before {self._at(line)}.", line)
         elif state is ExecutionState.WAITING:
             event = self._items[self._index].event
-            text = (f"Line {line}: stopped while waiting for {event.name} = {event.value}."
-                    if event.kind is EventKind.WAITDI else f"Stopped while waiting at line "
-                    f"{line}.")
+            text = (f"Line {self._where(line)}: stopped while waiting for {event.name} = "
+                    f"{event.value}." if event.kind is EventKind.WAITDI else
+                    f"Stopped while waiting at line {self._where(line)}.")
             self._end(RunStatus.STOPPED, text, line)
         else:
-            self._end(RunStatus.STOPPED, f"Stopped before {self.labels.point} {line}.", line)
+            self._end(RunStatus.STOPPED, f"Stopped before {self._at(line)}.", line)
         return True
 
     def _end(self, status: RunStatus, message: str, line, stop: StopReport | None = None):
@@ -641,6 +646,14 @@ class ProgramExecution:
 
     def _elapsed(self) -> float:
         return self.clock() - self.t0
+
+    def _where(self, line) -> str:
+        """A step's key as the operator reads it: its line, with its call stack when the
+        program was unrolled (programs.language.structure)."""
+        return where(self.program, line)
+
+    def _at(self, line) -> str:
+        return f"{self.labels.point} {self._where(line)}"
 
     def _next_line(self) -> int | None:
         item = self.next_item

@@ -27,6 +27,7 @@ import numpy as np
 
 from motion.plan_checks import check_rate
 from motion.trajectory import check_length
+from programs.language.structure import relocated, where
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.syntax import ProgramError
 from trajectory_planner import (
@@ -88,6 +89,7 @@ class SlowZone:
     zone_for_half_mm: float | None  # the smallest zone found that keeps half the speed
     speed_for_zone_mm_s: float | None  # a programmed speed at which this zone keeps half
     estimated: bool = False  # the suggestions are first guesses, not replanned
+    where: str | None = None  # the line with its call stack (an unrolled program's)
 
     @property
     def share(self) -> float:
@@ -95,7 +97,7 @@ class SlowZone:
 
     @property
     def message(self) -> str:
-        text = (f"Line {self.line}: the {self.zone_mm:.3g} mm zone is taken at "
+        text = (f"Line {self.where or self.line}: the {self.zone_mm:.3g} mm zone is taken at "
                 f"{self.lowest_mm_s:.0f} mm/s, {self.share * 100:.0f} % of the programmed "
                 f"{self.programmed_mm_s * self.override:.0f} mm/s (allowed at least half: the "
                 "joints' accelerations take this corner no faster)")
@@ -122,11 +124,13 @@ class ScheduleStop:
     line: int  # the schedule's line
     move_line: int  # the move before it, whose zone is not taken
     zone_mm: float
+    where: tuple[str, str] | None = None  # both lines with their call stacks (unrolled)
 
     @property
     def message(self) -> str:
-        return (f"Line {self.line}: the schedule change stops the robot at the end of line "
-                f"{self.move_line} with the arc on (its {self.zone_mm:g} mm zone is not "
+        line, move_line = self.where or (self.line, self.move_line)
+        return (f"Line {line}: the schedule change stops the robot at the end of line "
+                f"{move_line} with the arc on (its {self.zone_mm:g} mm zone is not "
                 "taken: events run between motions); change the schedule where the robot "
                 "stops anyway, or move the 'arc on' after a fine point.")
 
@@ -215,7 +219,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     dt = 1.0 / rate
     override = float(speed_override)
     steps = [s for s in program.steps if from_line is None or s.line >= from_line]
-    _check_waits(steps, dt)
+    _check_waits(steps, dt, program, override)
     moves_total = sum(isinstance(s, Move) for s in steps) or 1
     q = q_start = np.asarray(q_start, float)
     # The start checked as every MoveJ checks it (rate and override too).
@@ -229,7 +233,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             items.append(TimedEvent(step, t))
             t += step.duration_s
             if step.duration_s > 0:
-                check_length(t, dt, f"line {step.line}: the program up to it")
+                check_length(t, dt, f"line {where(program, step.line)}: the program up to it")
             i += 1
             continue
         if step.kind is MoveKind.MOVEJ:
@@ -238,15 +242,19 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                 else _movej_chain(model, group, q, override, dt)
         else:
             group = _chain_group(steps, i)
-            motion, failure = _chain(model, program.source, group, q, override, dt, slow)
+            try:
+                motion, failure = _chain(model, program.source, group, q, override, dt, slow)
+            except ProgramError as exc:
+                raise relocated(program.structure, exc) from None
         if failure is not None:
             line, reason = failure
-            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
-                               tuple(items), done / moves_total, rate, q_start, tuple(slow))
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {where(program, line)}: "
+                               f"{reason}", line, tuple(items), done / moves_total, rate,
+                               q_start, _located(program, slow))
         trajectory, lines, *centre = motion
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
         t += trajectory.duration
-        check_length(t, dt, f"line {group[-1].line}: the program up to it")
+        check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
         q = trajectory.q[-1]
         done += len(group)
         i += len(group)
@@ -258,17 +266,39 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
                     f"{', '.join(str(z.line) for z in slow)}).")
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
-                       tuple(slow), schedule_stops(steps))
+                       _located(program, slow), _located(program, schedule_stops(steps)))
 
 
-def _check_waits(steps, dt: float) -> None:
-    """TrajectoryTooLongError at the first wait by which the program's waits alone exceed
-    the timeline's bounds: added up as segments, never sampled."""
-    total = 0.0
+def _located(program, warnings) -> tuple:
+    """Warnings of an unrolled program with their lines' call stacks."""
+    if program.structure is None:
+        return tuple(warnings)
+    from dataclasses import replace
+
+    return tuple(replace(w, where=where(program, w.line)) if isinstance(w, SlowZone) else
+                 replace(w, where=(where(program, w.line), where(program, w.move_line)))
+                 for w in warnings)
+
+
+def _check_waits(steps, dt: float, program=None, override: float = 1.0) -> None:
+    """TrajectoryTooLongError at the first step by which the program exceeds the timeline's
+    bounds, before anything is planned: its waits added up as segments (never sampled),
+    and each MoveL and MoveC at least its chord at its programmed speed."""
+    total, at = 0.0, None
     for step in steps:
         if isinstance(step, Event) and step.duration_s > 0:
             total += step.duration_s
-            check_length(total, dt, f"line {step.line}: the program's waits up to it")
+            check_length(total, dt, f"line {where(program, step.line)}: the program's waits "
+                         "up to it")
+        elif isinstance(step, Move) and step.target is not None:
+            if at is not None and step.kind is not MoveKind.MOVEJ:
+                total += float(np.linalg.norm(step.target[:3, 3] - at)) / \
+                    (step.speed_m_s * override)
+                check_length(total, dt, f"line {where(program, step.line)}: the program up to "
+                             "it (its waits, and its moves at their programmed speeds)")
+            at = step.target[:3, 3]
+        elif isinstance(step, Move):
+            at = None  # a joint target: where it ends is known once planned
 
 
 def schedule_stops(steps) -> tuple[ScheduleStop, ...]:

@@ -70,6 +70,9 @@ class Program:
     robot: str | None  # the program's robot line, when given
     steps: tuple  # Move | Event
     lines: dict[int, str]  # line -> its text (the listing)
+    # Loops, calls or includes: steps keyed by their place in the unrolled program, and where
+    # each comes from (programs.language.structure); None: keyed by their source lines.
+    structure: object = None
 
 
 def program_robot(instructions) -> str | None:
@@ -96,7 +99,19 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
 
 def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
             robot_arg: str | None = None) -> Program:
-    """Moves and events of a parsed program for ``model`` in ``cell``."""
+    """Moves and events of a parsed program for ``model`` in ``cell``; an error at an
+    unrolled instruction names its source line and call stack."""
+    from programs.language.structure import relocated
+
+    structure = getattr(instructions, "structure", None)
+    try:
+        program = _resolve(instructions, source, model, cell, pose_store, robot_arg)
+    except ProgramError as exc:
+        raise relocated(structure, exc) from None
+    return replace(program, structure=structure)
+
+
+def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Program:
     if model.position_only:
         raise ProgramError(source, 1, 1, f"robot {model.name} (position only)",
                            "an arm with a full TCP pose for weld programs")
@@ -108,16 +123,19 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
     wobj_frame = np.eye(4)
     steps = []
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
+    tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
+        if ins.keyword in ("tool", "wobj") and ("xyz" in a or "rpy" in a):
+            _define(tools if ins.keyword == "tool" else wobjs, cell, ins, source)
         if ins.keyword == "tool":
-            tool = _named(cell.tools, word, "tool", ins, source, cell.source)
+            tool = _named(tools, word, "tool", ins, source, cell.source)
             state = replace(state, tool=word,
                             flange_from_tcp=np.linalg.inv(tool) @ tool_model)
         elif ins.keyword == "wobj":
             wobj_frame = np.eye(4) if word == "world" else \
-                _named(cell.wobjs, word, "work object", ins, source, cell.source, "world")
+                _named(wobjs, word, "work object", ins, source, cell.source, "world")
             state = replace(state, wobj=word)
         elif ins.keyword == "speed":
             state = replace(state, speed_m_s=float(mm_to_m(word)))
@@ -157,6 +175,25 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                            "burning")
     return Program(source, program_robot(instructions), tuple(steps),
                    {ins.line: ins.text for ins in instructions})
+
+
+def _define(frames, cell, ins, source) -> None:
+    """An inline tool (flange -> TCP) or work object (world -> it): a name of its own."""
+    from units import transform_from_xyz_rpy
+
+    a, what = ins.args, "tool" if ins.keyword == "tool" else "work object"
+    name = a[""].value
+    in_cell = cell.tools if ins.keyword == "tool" else cell.wobjs
+    if name in in_cell or name == "world" and ins.keyword == "wobj":
+        where = "the world frame" if name == "world" else f"defined in {cell.source}"
+        raise ProgramError(source, ins.line, a[""].column,
+                           f"an inline {what} {quoted(name)}, {where}",
+                           f"an inline {what} by a name the cell file does not define (and "
+                           "not world); or select the cell's by its name alone")
+    xyz = a["xyz"].value if "xyz" in a else (0.0, 0.0, 0.0)
+    rpy = a["rpy"].value if "rpy" in a else (0.0, 0.0, 0.0)
+    frames[name] = transform_from_xyz_rpy(mm_to_m(np.asarray(xyz, float)),
+                                          deg_to_rad(np.asarray(rpy, float)))
 
 
 def _named(frames, name, what, ins, source, cell_source, extra=None):

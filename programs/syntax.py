@@ -39,6 +39,8 @@ MAX_SCHEDULE = 9999
 MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
+MAX_OFFSET_MM = 20_000.0  # an inline tool's or work object's offset, as a cell file's
+MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
@@ -63,10 +65,13 @@ _TOKEN = re.compile(r"\s*(?:([A-Za-z_]\w*)=)?(\[[^\]]*\]?|[^\s\[\]=]+)|\s*(\S)")
 class ProgramError(InputError):
     """A program line that cannot be accepted: where, what was found, what is allowed."""
 
-    def __init__(self, source: str, line: int, column: int, found: str, allowed: str):
-        super().__init__(f"{source}:{line}:{column}: found {found}; allowed {allowed}")
+    def __init__(self, source: str, line: int, column: int, found: str, allowed: str,
+                 stack: tuple[str, ...] = ()):
+        # stack: where the line ran, innermost first ("i=2", "in proc layer called at p:30")
+        within = f" ({', '.join(stack)})" if stack else ""
+        super().__init__(f"{source}:{line}:{column}: found {found}; allowed {allowed}{within}")
         self.source, self.line, self.column = source, line, column
-        self.found, self.allowed = found, allowed
+        self.found, self.allowed, self.stack = found, allowed, tuple(stack)
 
 
 @dataclass(frozen=True)
@@ -90,8 +95,8 @@ class Instruction:
 # keyword -> (bare word kind or None, {key: kind}, required keys); kinds are checked below.
 _FORMS = {
     "robot": ("name", {}, ()),
-    "tool": ("name", {}, ()),
-    "wobj": ("name", {}, ()),
+    "tool": ("name", {"xyz": "xyz", "rpy": "rpy"}, ()),  # xyz=, rpy=: defined inline
+    "wobj": ("name", {"xyz": "xyz", "rpy": "rpy"}, ()),
     "speed": ("speed", {}, ()),
     "zone": ("zone", {}, ()),
     "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "percent",
@@ -127,19 +132,30 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "xyz": f"[x, y, z] with |x|, |y|, |z| <= {MAX_OFFSET_MM:g} mm",
+    "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
 }
 
 
-def parse_program(text: str, source: str = "program") -> list[Instruction]:
-    """Every instruction of a program text; the first problem raises :class:`ProgramError`.
+def parse_program(text: str, source: str = "program", inputs=None) -> list[Instruction]:
+    """Every instruction of a program text, its loops, procedures and includes unrolled
+    (:mod:`programs.language`, ``inputs``: the --input values di(NAME) reads); the first
+    problem raises :class:`ProgramError`.
 
     Lines are numbered as ``text.splitlines()`` numbers them; only the lines that hold an
     instruction are visited, after they are counted."""
+    from programs.language import unroll_program
+
+    return unroll_program(text, source, inputs)
+
+
+def parse_lines(text: str, source: str):
+    """(line number, code without its comment) of every line holding an instruction, after
+    they are counted (:data:`MAX_INSTRUCTIONS`)."""
     if text.startswith("\ufeff"):
         text = text[1:]
     _check_count(text, source)
-    return [_parse_line(line.split("#", 1)[0].rstrip(), number, source)
-            for number, line in _code_lines(text)]
+    return [(number, line.split("#", 1)[0].rstrip()) for number, line in _code_lines(text)]
 
 
 def read_program_text(path) -> str:
@@ -154,9 +170,9 @@ def read_program_text(path) -> str:
                          "UTF-8 text file") from None
 
 
-def read_program(path) -> list[Instruction]:
+def read_program(path, inputs=None) -> list[Instruction]:
     """:func:`parse_program` of a file (:func:`read_program_text`)."""
-    return parse_program(read_program_text(path), str(path))
+    return parse_program(read_program_text(path), str(path), inputs)
 
 
 def _code_starts(text: str):
@@ -285,7 +301,9 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
                                "arc off alone, or arc on schedule=N restart=MM")
 
 
-def _convert(kind: str, text: str, column: int, number: int, source: str):
+def _convert(kind: str, text: str, column: int, number: int, source: str, value=None):
+    """The value of one argument, checked against its kind's limits; ``value``: already
+    computed from an expression (a float, or a tuple for a vector kind)."""
     def bad(found=None):
         return ProgramError(source, number, column, quoted(text) if found is None else found,
                             _ALLOWED[kind])
@@ -305,13 +323,13 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
         return text.lower()
     if kind == "zone" and text.lower() == "fine":
         return 0.0
-    if kind in ("joints", "pose"):
-        return _vector(kind, text, column, number, source)
-    if kind == "percent":
+    if kind in ("joints", "pose", "xyz", "rpy"):
+        return _vector(kind, text, column, number, source, value)
+    if kind == "percent" and value is None:
         if not text.endswith("%"):
             raise bad()
         text = text[:-1]
-    value = _number(text, bad)
+    value = _number(text, bad) if value is None else value
     limits = {"speed": (0, MAX_SPEED_MM_S, False), "zone": (0, MAX_ZONE_MM, False),
               "percent": (0, 100, False), "width": (0, MAX_WEAVE_WIDTH_MM, False),
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),
@@ -335,12 +353,15 @@ def _number(text, bad) -> float:
     return value
 
 
-def _vector(kind, text, column, number, source) -> tuple[float, ...]:
+def _vector(kind, text, column, number, source, values=None) -> tuple[float, ...]:
     allowed = _ALLOWED[kind]
+    size = {"pose": 6, "xyz": 3, "rpy": 3}.get(kind)
+    if values is not None:  # computed: its count and limits checked as a written one's
+        return _vector_checked(kind, tuple(values), text, column, number, source, size)
     if not (text.startswith("[") and text.endswith("]")):
         raise ProgramError(source, number, column, quoted(text), allowed)
     count = text.count(",") + 1  # counted before the values are split and converted
-    if count > (6 if kind == "pose" else MAX_JOINTS):
+    if count > (size or MAX_JOINTS):
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     items = text[1:-1].split(",")
     values = []
@@ -352,11 +373,17 @@ def _vector(kind, text, column, number, source) -> tuple[float, ...]:
             raise ProgramError(source, number, where, quoted(stripped or item), allowed)
         values.append(float(stripped))
         offset += len(item) + 1
+    return _vector_checked(kind, tuple(values), text, column, number, source, size)
+
+
+def _vector_checked(kind, values, text, column, number, source, size) -> tuple[float, ...]:
+    allowed = _ALLOWED[kind]
     count = len(values)
-    if kind == "pose" and count != 6 or kind == "joints" and not 1 <= count <= MAX_JOINTS:
+    if size is not None and count != size or kind == "joints" and not 1 <= count <= MAX_JOINTS:
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     for i, v in enumerate(values):
-        limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_ANGLE_DEG
+        limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_OFFSET_MM \
+            if kind == "xyz" else MAX_FRAME_ANGLE_DEG if kind == "rpy" else MAX_ANGLE_DEG
         if abs(v) > limit:
             raise ProgramError(source, number, column, f"{v:g} in {shortened(text)}", allowed)
     return tuple(values)

@@ -29,6 +29,7 @@ from er50_gui.controllers.program_port import RunnerPort, WindowIO, regain_setti
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
 from programs import resume as pausing
+from programs.language.structure import listing_line
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
@@ -63,7 +64,8 @@ class ProgramController:
         self.program = None  # programs.resolve.Program, when the text is valid
         self.plan = None  # the last ProgramPlan
         self.check_message = ""
-        self.current_line: int | None = None
+        self.current_line: int | None = None  # the listing's line
+        self._current_key: int | None = None  # the step's key (the line, unless unrolled)
         self.from_line: int | None = None
         self.inputs: dict[str, int] = {}  # the operator's toggles
         self.revision = 0
@@ -106,7 +108,7 @@ class ProgramController:
 
         self.program = None
         try:
-            instructions = parse_program("\n".join(self.listing), str(self.path))
+            instructions = parse_program("\n".join(self.listing), str(self.path), self.inputs)
             self.program = resolve(instructions, str(self.path), self.runner.model,
                                    self.cell(), self.pose_store())
         except ControllerError as exc:
@@ -155,7 +157,13 @@ class ProgramController:
 
         model, q = self.runner.model, self.runner.q.copy()
         program = pausing.rest_of_program(self.program, fine=fine)
-        start, stops = self.from_line, self._stops
+        stops = self._stops
+        try:  # the operator's line, as the steps are keyed (programs.language.structure)
+            start = self.from_line if self.from_line is None or self.program.structure is None \
+                else self.program.structure.key_for_line(self.from_line)
+        except ControllerError as exc:
+            self.log.say(Level.ERROR, str(exc))
+            return False
         override = settings.speed_percent / 100.0
 
         output = self.runner.output
@@ -191,7 +199,7 @@ class ProgramController:
         self.plan = plan
         self.check_message = plan.message
         if not plan.ok:
-            self.current_line = plan.line
+            self.current_line = listing_line(self.program, plan.line)
             self.log.say(Level.WARNING, f"Program check: {plan.message} Nothing runs.")
         else:
             self.log.say(Level.INFO, f"Program check: {plan.message}")
@@ -274,7 +282,8 @@ class ProgramController:
             return
         engine.mode = self.runner.mode  # changed only while nothing moves: the next motion's
         engine.poll()  # (it may have ended in the runner's tick: a motion's end goes on)
-        line = engine.line
+        self._current_key = engine.line
+        line = listing_line(self.program, engine.line)  # the listing's line of the step
         if line is not None and line != self.current_line:
             self.current_line = line
             self.revision += 1
@@ -291,7 +300,8 @@ class ProgramController:
         level = {RunStatus.COMPLETED: Level.INFO, RunStatus.STOPPED: Level.INFO}.get(
             result.status, Level.WARNING)
         if result.line is not None:
-            self.current_line = result.line
+            self._current_key = result.line
+            self.current_line = listing_line(self.program, result.line)
         if self.on_event is not None:
             self.on_event(level.value, result.message, "program",
                           {"name": "end", "line": self.current_line})
@@ -303,11 +313,12 @@ class ProgramController:
         move's before it): what the TCP is shown and jogged in; the world without one."""
         if self.program is None or self.current_line is None:
             return WORLD
-        key = (id(self.program), self.current_line)
+        at = self.current_line if self.program.structure is None else self._current_key
+        key = (id(self.program), at)
         if self._frames_at is not None and self._frames_at[0] == key:
             return self._frames_at[1]
         moves = [s for s in self.program.steps if hasattr(s, "flange_from_tcp")
-                 and s.line <= self.current_line]
+                 and at is not None and s.line <= at]
         frames = WORLD
         if moves:
             move = moves[-1]
