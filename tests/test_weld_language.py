@@ -247,6 +247,10 @@ def test_a_loop_of_a_billion_is_refused_before_anything_is_unrolled():
             "at most 100,000 instructions")
     refused("for i from 1 to 1000\n  for j from 1 to 1000\n    wait 0\n  endfor\nendfor\n",
             "p.weld:1:1:", "1,000 iterations of 1,001 instructions each")
+    refused("for i from 1 to 1e308 step 1e-300\n  wait 0\nendfor\n", "p.weld:1:1:",
+            "a for of about inf iterations")
+    refused("for i from 1 to 2\n  for j from 0 to 1e300\n    wait 0\n  endfor\nendfor\n",
+            "p.weld:1:1:", "a for of 2 iterations of 100,002 instructions each")
     assert time.perf_counter() - started < 1.0
 
 
@@ -433,3 +437,27 @@ def _er50():
 
         _MODEL.append(load_robot("er50"))
     return _MODEL[0]
+
+
+def test_run_json_names_source_lines_and_from_line_starts_at_a_top_level_line(tmp_path, capsys):
+    import json
+
+    from main import main
+
+    program = tmp_path / "p.weld"
+    program.write_text("set do=a value=1\nfor i from 1 to 2\n  set do=b value=1\n"
+                       "  wait 0.1\nendfor\nset do=c value=1\n")
+
+    def run(*argv):
+        code = main(["run", str(program), "--output", "none", *argv, "--json"])
+        out, err = capsys.readouterr()
+        return code, (json.loads(out) if out else None), err
+
+    code, summary, _ = run()
+    assert code == 0 and summary["status"] == "completed"
+    assert [(e["line"], e["name"]) for e in summary["events"]] == [
+        (1, "a"), (3, "b"), (4, "wait"), (3, "b"), (4, "wait"), (6, "c")]
+    code, summary, _ = run("--from-line", "2")
+    assert [e["name"] for e in summary["events"]] == ["b", "wait", "b", "wait", "c"]
+    code, _, err = run("--from-line", "3")
+    assert code == 2 and "inside the for loop of lines 2-5" in err

@@ -115,8 +115,8 @@ class ProgramController:
             self.check_message = str(exc)
             self.log.say(Level.ERROR, str(exc))
             line = getattr(exc, "line", None)
-            if line is not None:
-                self.current_line = line
+            if line is not None and getattr(exc, "source", str(self.path)) == str(self.path):
+                self.current_line = line  # (an included file's line is not the listing's)
             return False
         return True
 

@@ -203,6 +203,10 @@ class Unroller:
         if step == 0.0:
             raise self.fail(statement.column, "a for with step 0", "a step that is not 0")
         span = (last - first) / step
+        if not math.isfinite(span) or span > 1e15:  # far beyond any count allowed
+            raise self.fail(statement.column, f"a for of about {span:.3g} iterations",
+                            f"at most {MAX_UNROLLED:,} instructions in the unrolled program "
+                            "(loops and calls counted out)")
         iterations = 0 if span < -1e-9 else math.floor(span + 1e-9) + 1
         each = self.statements_in(statement.body, scope, statement.name, first)
         total = self.count + iterations * each
@@ -286,7 +290,8 @@ class Unroller:
                     step = 1.0 if statement.step is None else \
                         number(evaluate(statement.step, ctx), statement.step, ctx)
                     span = (last - first) / step if step else -1.0
-                    n = 0 if span < -1e-9 else math.floor(span + 1e-9) + 1
+                    n = 0 if span < -1e-9 else MAX_UNROLLED + 1 if not span < 1e15 \
+                        else math.floor(span + 1e-9) + 1
                 except _Unknown:
                     continue
                 inner = _Scope({**scope.names, statement.name: first}, scope.outer)
