@@ -227,7 +227,7 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     from programs.runner import RecordingIO, run_program
 
     io = RecordingIO(inputs=inputs)
-    before = _ask if args.step else None
+    before = (lambda item: _ask(item, program)) if args.step else None
     control = RunControl()
     trace = [] if args.trace else None
     replan = _replanner(args, model)
@@ -422,11 +422,12 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
             io.close()
 
 
-def _ask(item) -> bool:
+def _ask(item, program=None) -> bool:
+    from programs.language.structure import where
     from programs.plan import TimedEvent
 
     line = item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])
-    print(f"line {line}: Enter runs it, q stops", file=sys.stderr, flush=True)
+    print(f"line {where(program, line)}: Enter runs it, q stops", file=sys.stderr, flush=True)
     answer = sys.stdin.readline()
     return bool(answer) and answer.strip().lower() != "q"
 
