@@ -461,3 +461,27 @@ def test_run_json_names_source_lines_and_from_line_starts_at_a_top_level_line(tm
     assert [e["name"] for e in summary["events"]] == ["b", "wait", "b", "wait", "c"]
     code, _, err = run("--from-line", "3")
     assert code == 2 and "inside the for loop of lines 2-5" in err
+
+
+def test_a_line_run_in_every_pass_of_a_blended_loop_is_keyed_apart(er50):
+    from programs.resume import move_at, paused_in_motion, rest_of_program
+
+    text = ("tool torch\nwobj table\nspeed 100\nzone 5\nmovel p=[100, 0, 100, 180, 0, 180]\n"
+            "for i from 1 to 3\n  movel p=offs([100, 0, 100, 180, 0, 180], 0, i * 20, 0)\n"
+            "endfor\nmovel p=[100, 60, 150, 180, 0, 180] zone=fine\n")
+    program = resolve(parse_program(text, "p.weld"), "p.weld", er50, CELL)
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    chain = plan.motions[-1]  # the MoveLs blend into one motion, line 7 three times in it
+    keys = list(dict.fromkeys(chain.lines.tolist()))
+    assert [program.structure.where(k) for k in keys[1:4]] == ["7 (i=1)", "7 (i=2)", "7 (i=3)"]
+    # Paused in the second pass: the rest is planned from that pass, not from the first.
+    second = keys[2]
+    k = int(np.flatnonzero(chain.lines == second)[len(np.flatnonzero(chain.lines == second)) // 2])
+    point = paused_in_motion(er50, program, chain, k, chain.trajectory.q[k])
+    assert point.line == second
+    assert move_at(program, second).target[:3, 3] == pytest.approx(
+        CELL.wobjs["table"][:3, :3] @ np.array([0.1, 0.04, 0.1]) + CELL.wobjs["table"][:3, 3])
+    rest = plan_program(er50, rest_of_program(program, point), chain.trajectory.q[k],
+                        from_line=point.line)
+    assert rest.ok and sum(len(set(m.lines.tolist())) for m in rest.motions) == 3  # i=2, 3, end
