@@ -35,7 +35,7 @@ from cli.recording_option import check_record_target, finish_recording, recordin
 from errors import InputError
 from motion.plan_checks import DEFAULT_RATE_HZ
 from motion.speed_cap import OperatingMode
-from programs.language.structure import listing_line
+from programs.language.structure import listing_line, where
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
@@ -211,7 +211,7 @@ def run_program_command(args) -> int:
         if plan.ok or (args.allow_partial and plan.items):
             summary.update(_execute(args, model, plan, inputs, options, program, recorder))
             if plan.slow_zones:  # the run's own sentence says the plan's warnings again
-                lines = ", ".join(str(z.line) for z in plan.slow_zones)
+                lines = ", ".join(where(program, z.line) for z in plan.slow_zones)
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
                                        f"programmed speed (line(s) {lines}).")
         if recorder is not None:
@@ -423,7 +423,6 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
 
 
 def _ask(item, program=None) -> bool:
-    from programs.language.structure import where
     from programs.plan import TimedEvent
 
     line = item.event.line if isinstance(item, TimedEvent) else int(item.lines[0])

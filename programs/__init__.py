@@ -11,6 +11,8 @@ Weld programs:
 
 * :mod:`programs.syntax`: the ``*.weld`` text, parsed into instructions (errors name file,
   line and column).
+* :mod:`programs.language`: targets, variables, offs/reltool, loops, procedures, includes
+  and inline frames, unrolled into those instructions before resolve.
 * :mod:`programs.cell`: ``config/cell.yaml``, the tools (flange -> TCP) and work objects
   (world -> fixture).
 * :mod:`programs.resolve`: instructions with the cell, the pose store and the robot's state

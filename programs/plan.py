@@ -264,7 +264,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     if slow:
         message += (f" {len(slow)} zone{'s' if len(slow) > 1 else ''} below half the "
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
-                    f"{', '.join(str(z.line) for z in slow)}).")
+                    f"{', '.join(where(program, z.line) for z in slow)}).")
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
                        _located(program, slow), _located(program, schedule_stops(steps)))
 

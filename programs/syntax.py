@@ -14,6 +14,11 @@ Bounded before it is expanded: a program file is a regular file of at most
 as its first error, a list's values are counted before they are split, numbers
 are ASCII digits only (``float()`` takes Arabic-Indic digits and '1_0') and an error
 quotes at most 80 characters of a bad token (:mod:`quoting`).
+
+The language's statements (targets, variables, loops, procedures, includes) are
+:mod:`programs.language`'s: :func:`parse_program` gives their instructions unrolled,
+each parsed here when its values are written out, else with its values computed and
+checked here (``_convert``'s ``value``).
 """
 
 from __future__ import annotations
