@@ -232,7 +232,7 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     trace = [] if args.trace else None
     replan = _replanner(args, model)
     on_event = None if recorder is None else _event_recorder(recorder)
-    watch = watch_program(args, model, plan, control)  # --monitor's page, else inert
+    watch = watch_program(args, model, plan, control, program)  # --monitor's page, else inert
     with watch, _operator_commands(control, typed=not args.step):
         if args.output == "none" and not args.realtime:
             result = watch.ended(run_program(plan, model, None, io, before=before,

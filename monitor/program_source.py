@@ -26,6 +26,7 @@ import numpy as np
 
 from monitor.readings import Observers, Readings
 from monitor.snapshot import MAX_PATH_POINTS, StateSource
+from programs.language.structure import listing_line, where
 
 log = logging.getLogger(__name__)
 
@@ -63,10 +64,11 @@ def _instructions(path: Path) -> dict[int, str]:
 
 class ProgramWatch:
     def __init__(self, publisher, model, plan, name: str, program_path, output: str,
-                 output_text: str, control, clock=time.monotonic):
+                 output_text: str, control, clock=time.monotonic, program=None):
         self.source = StateSource(publisher, "cli", clock=clock)
         self.readings = Readings(output, model.n, clock)
         self.model, self.plan, self.name = model, plan, name
+        self.program = program  # keys of an unrolled program named with their stacks
         self.output, self.output_text, self.control = output, output_text, control
         self._texts = _instructions(program_path)
         motions = plan.motions
@@ -114,7 +116,8 @@ class ProgramWatch:
         name = "" if event.name in ("", event.kind) else f" {event.name}"
         self._latest = (event.line, self._latest[1])
         with self._lock:
-            self.source.say("info", f"line {event.line}: {event.kind}{name} {value}".strip())
+            self.source.say("info", f"line {where(self.program, event.line)}: {event.kind}"
+                            f"{name} {value}".strip())
 
     def ended(self, result):
         """The run's result (a RunResult, or the dict of a refusal before it moved),
@@ -188,14 +191,16 @@ class ProgramWatch:
                  **self.source.activity(self._activity()),
                  **self.source.kinematics(self.model, q), **self.readings.state(self.model, q),
                  "program": {"name": self.name, "line": self._line_text(line),
-                             "line_number": line, "progress": round(min(share, 1.0), 4)}}
+                             "line_number": listing_line(self.program, line),
+                             "progress": round(min(share, 1.0), 4)}}
         with self._lock:
             self.source.publish(state, force=force, path_m=self._path_m, trace_m=self._trace)
 
     def _line_text(self, line: int | None) -> str:
         if line is None:
             return f"{self._motions} motions planned"
-        text = f"line {line}: {self._texts.get(line, '')}".rstrip(": ")
+        text = (f"line {where(self.program, line)}: "
+                f"{self._texts.get(listing_line(self.program, line), '')}").rstrip(": ")
         motion = self._motion_of.get(line)
         return text if motion is None else f"{text} (motion {motion} of {self._motions})"
 
@@ -223,7 +228,7 @@ class _NoWatch:
 NO_WATCH = _NoWatch()
 
 
-def watch_program(args, model, plan, control):
+def watch_program(args, model, plan, control, program=None):
     """``run``'s watch: a :class:`ProgramWatch` publishing to ``args.monitor``'s page (a
     monitor started if none serves it), else one that does nothing."""
     port = getattr(args, "monitor", None)
@@ -236,4 +241,4 @@ def watch_program(args, model, plan, control):
         " on a virtual clock" if args.output == "none" else ""
     text = f"{args.output}{f' ({mode} mode)' if mode else ''}{realtime}: {args.rate:g} Hz"
     return ProgramWatch(open_publisher(port), model, plan, f"run {Path(args.program).name}",
-                        args.program, args.output, text, control)
+                        args.program, args.output, text, control, program=program)
