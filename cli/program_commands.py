@@ -184,8 +184,10 @@ def run_program_command(args) -> int:
                 from_key is None or not any(s.line >= from_key for s in program.steps)):
             raise InputError(f"--from-line {args.from_line}: allowed a line up to the last "
                              f"instruction's, {_last_line(program)}")
-        plan = plan_program(model, program, q_start, args.rate, args.override / 100.0,
-                            from_key)
+        from programs.resume import starting_at
+
+        program = starting_at(program, from_key)  # led by an unwoven approach
+        plan = plan_program(model, program, q_start, args.rate, args.override / 100.0)
         trajectory, _ = plan.timeline(model)
         summary = {"status": plan.status.value, "message": plan.message,
                    "line": listing_line(program, plan.line),

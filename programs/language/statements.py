@@ -437,6 +437,8 @@ def _instruction(code, here, parsed) -> Instr:
         except ProgramError:
             if kind in NAME_KINDS or _written_out(text):
                 raise first_error from None
+        if kind == "jspeed":  # computed: a joint share when written v%, else a TCP speed
+            kind = "percent" if text.endswith("%") else "speed"
         expression = text[:-1] if kind == "percent" and text.endswith("%") else text
         if kind == "percent" and not text.endswith("%"):
             raise first_error
