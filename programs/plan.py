@@ -420,18 +420,54 @@ def _movej_group(steps, i) -> list[Move]:
 
 def _joint_goal(model, move: Move, q):
     """(goal joints [rad], None) or (None, the reason): a Cartesian target's in-limit IK
-    solution nearest q, checked joints as given."""
+    solution nearest q (over its 2*pi-equivalents), on the branch conf= names when it has
+    one (RAPID's ConfJ on); checked joints as given."""
     from motion.plan_checks import check_joints, invalid_joints
 
     q_goal = move.joints
     if q_goal is None:
         target = move.target @ move.flange_from_tcp
-        found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
+        found = model.ik_all_detailed(target, respect_limits=True, q_ref=q, branch=move.conf)
         if found.count == 0:
-            return None, model.ik(target, q).message
+            return None, model.ik(target, q).message if move.conf is None else \
+                _not_on_branch(model, move, target, q)
         return found.q[int(np.argmin(model.joint_distance(found.q, q)))], None
     invalid = invalid_joints(model, check_joints(model, q_goal, "goal joints"), "goal")
     return (None, invalid.message) if invalid is not None else (q_goal, None)
+
+
+def _not_on_branch(model, move: Move, target, q) -> str:
+    """Why a MoveJ with conf= has no goal: the configurations that do reach the target."""
+    from programs import configuration
+
+    programmed = configuration.name(model, move.conf)
+    found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
+    reachable = sorted({int(label) for label in found.labels.tolist() if label >= 0})
+    if not reachable:
+        return f"conf={programmed}: {model.ik(target, q).message}"
+    names = ", ".join(configuration.name(model, label) for label in reachable)
+    return (f"no solution within the joint limits on conf={programmed}; the target is "
+            f"reachable on conf={names}")
+
+
+def _conf_reached(model, moves, planned):
+    """(line, reason) of the first move with conf= that its planned path does not end on
+    (RAPID's ConfL on: a MoveL or MoveC keeps the branch it starts on), else None."""
+    from programs import configuration
+
+    index = np.asarray(planned.moves)
+    for k, move in enumerate(moves):
+        rows = np.flatnonzero(index == k)
+        if move.conf is None or len(rows) == 0:
+            continue
+        reached = configuration.label_at(model, planned.trajectory.q[rows[-1]])
+        if reached != move.conf:
+            name = configuration.name
+            return move.line, (
+                f"the move ends on conf={name(model, reached) if reached >= 0 else 'none'}, "
+                f"programmed conf={name(model, move.conf)} (a {move.kind.value} keeps the "
+                "configuration it starts on: reach that one first, by a movej with conf=)")
+    return None
 
 
 def _movej_chain(model, moves, q_start, override, dt):
@@ -477,6 +513,9 @@ def _chain(model, source, moves, q, override, dt, slow):
                            "through the start") from None
     if planned.trajectory is None:
         return None, (moves[planned.failed_move].line, planned.stop.message)
+    wrong = _conf_reached(model, moves, planned)
+    if wrong is not None:
+        return None, wrong
     for zone in planned.zones:
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
             slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,

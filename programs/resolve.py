@@ -53,6 +53,7 @@ class Move:
     weave: Weave | None
     column: int = 1  # of the target argument (for errors found while planning)
     tcp_speed_m_s: float | None = None  # movej speed=MM_S: its TCP speed at most
+    conf: int | None = None  # conf=: the closed form's branch label it must end on
 
 
 @dataclass(frozen=True)
@@ -238,7 +239,28 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
             via = (wobj_frame @ _pose(a["via"].value))[:3, 3]
     return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
                    speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
-                   tcp_speed_m_s=tcp_bound)
+                   tcp_speed_m_s=tcp_bound, conf=_configuration(a, model, source, ins))
+
+
+def _configuration(a, model, source, ins) -> int | None:
+    """The branch label conf= names (its own, or its target's), checked against the
+    robot's closed form (programs.configuration)."""
+    from programs import configuration
+
+    given = a.get("conf")
+    if given is None:
+        return None
+    label = configuration.label(model, given.value)
+    if label is not None:
+        return label
+    found = f"conf={given.value}"
+    if given.text.lower() != given.value:  # carried by a target
+        found += f" (the configuration of {shortened(given.text)})"
+    known = configuration.branches(model)
+    words, wanted = given.value.count("/") + 1, len(next(iter(known), "").split("/"))
+    if known and words != wanted:
+        found += f", {words} word{'s' if words > 1 else ''} ({model.name}'s have {wanted})"
+    raise ProgramError(source, ins.line, given.column, found, configuration.allowed(model))
 
 
 def _pose(values) -> np.ndarray:

@@ -55,6 +55,7 @@ MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+_CONF = re.compile(r"[A-Za-z]+(?:/[A-Za-z]+)*\Z")
 _NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z")
 # str.splitlines' line boundaries: lines are numbered as the window's listing numbers them.
 _BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
@@ -108,10 +109,10 @@ _FORMS = {
     "speed": ("speed", {}, ()),
     "zone": ("zone", {}, ()),
     "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "jspeed",
-                     "zone": "zone"}, ()),
-    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone"}, ("p",)),
-    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone"},
-              ("via", "to")),
+                     "zone": "zone", "conf": "conf"}, ()),
+    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone", "conf": "conf"}, ("p",)),
+    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone",
+                     "conf": "conf"}, ("via", "to")),
     "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "length": "length",
                        "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
                        "angle": "turn", "tilt": "turn", "bias": "bias"}, ()),
@@ -132,6 +133,8 @@ _ALLOWED = {
     "pose": (f"[x, y, z, roll, pitch, yaw] with |x|, |y|, |z| <= {MAX_COORDINATE_MM:g} mm "
              f"and angles |a| <= {MAX_ANGLE_DEG:g} deg"),
     "shape": " | ".join(WEAVE_SHAPES),
+    # the words are the robot's (programs.configuration), checked when the program resolves
+    "conf": "a configuration: its branch's words joined by '/', like front/up/noflip",
     "width": f"a weave width 0 < w <= {MAX_WEAVE_WIDTH_MM:g} mm (peak to peak)",
     "freq": f"a weave frequency 0 < f <= {MAX_WEAVE_FREQ_HZ:g} Hz",
     "dwell": "a dwell 0 <= d [s] shorter than a quarter period, 1 / (4 freq)",
@@ -296,6 +299,10 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             raise ProgramError(source, number, where,
                                f"{' and '.join(k + '=' for k in given) or 'no target'} in movej",
                                "exactly one of pose=NAME, joints=[..], p=[..]")
+        if "conf" in args and "p" not in args:
+            raise ProgramError(source, number, args["conf"].column, f"conf= with {given[0]}=",
+                               "conf= with p=[..] or a target (joints= and pose= name one "
+                               "configuration already)")
     if keyword == "weave":
         off = "" in args
         settings = [k for k in keys if k in args]
@@ -370,6 +377,10 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
+    if kind == "conf":
+        if not _CONF.match(text):
+            raise bad()
+        return text.lower()
     if kind == "shape":
         if text.lower() not in WEAVE_SHAPES:
             raise bad()

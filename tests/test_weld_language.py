@@ -485,3 +485,18 @@ def test_a_line_run_in_every_pass_of_a_blended_loop_is_keyed_apart(er50):
     rest = plan_program(er50, rest_of_program(program, point), chain.trajectory.q[k],
                         from_line=point.line)
     assert rest.ok and sum(len(set(m.lines.tolist())) for m in rest.motions) == 3  # i=2, 3, end
+
+
+def test_a_computed_movej_speed_is_a_joint_share_or_a_tcp_speed_as_written_out(er50):
+    """main's MoveJ speed=MM_S (a TCP speed bound) beside speed=PCT%, computed as written."""
+    text = ("var v = 50\n"
+            "movej p=[1000, 0, 1200, 180, 0, 0] speed=v%\n"
+            "movej p=[1100, 0, 1200, 180, 0, 0] speed=v*4\n"
+            "movej p=[1000, 0, 1200, 180, 0, 0] speed=2*100\n")
+    first, second, third = resolve(parse_program(text, "p.weld"), "p.weld", er50, CELL).steps
+    assert (first.joint_share, first.tcp_speed_m_s) == (0.5, None)
+    assert (second.joint_share, third.joint_share) == (1.0, 1.0)
+    assert second.tcp_speed_m_s == pytest.approx(0.2) and third.tcp_speed_m_s == \
+        pytest.approx(0.2)
+    refused("var v = 50\nmovej p=[1000, 0, 1200, 180, 0, 0] speed=v*3%\n", "p.weld:2:",
+            "0 < v <= 100 %")

@@ -342,4 +342,4 @@ def _call(node, ctx: Context):
     if not all(math.isfinite(v) for v in result):
         raise ctx.fail(col, f"{name} giving a pose that is not finite",
                        "offsets within the range of a float")
-    return result
+    return poses.configured_as(target, result)

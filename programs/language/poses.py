@@ -1,7 +1,8 @@
 """``offs`` and ``reltool`` on poses as the operator writes them: (x, y, z [mm], roll,
 pitch, yaw [deg]), R = Rz(yaw) Ry(pitch) Rx(roll), in the frame of the work object active
 at the move that uses them (as RAPID's Offs and RelTool: a robtarget is in its work
-object's frame, so neither needs the work object itself).
+object's frame, so neither needs the work object itself). Both keep a target's
+configuration (:class:`Target`), as RAPID's keep a robtarget's robconf.
 """
 
 from __future__ import annotations
@@ -11,6 +12,25 @@ import math
 import numpy as np
 
 from units import matrix_to_rpy, rpy_to_matrix
+
+
+class Target(tuple):
+    """A pose (six floats) with the configuration its target statement gave it (``conf``,
+    programs.configuration's token): a move to it ends on that branch."""
+
+    conf: str
+
+    def __new__(cls, values, conf: str):
+        made = super().__new__(cls, values)
+        made.conf = conf
+        return made
+
+
+def configured_as(pose, result) -> tuple[float, ...]:
+    """``result`` with ``pose``'s configuration, if it has one: as RAPID's Offs and RelTool
+    keep a robtarget's robconf."""
+    conf = getattr(pose, "conf", None)
+    return result if conf is None else Target(result, conf)
 
 
 def offs(pose, dx: float, dy: float, dz: float) -> tuple[float, ...]:

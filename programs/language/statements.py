@@ -42,9 +42,10 @@ _CALL = re.compile(r"\s*(?:call\s+)?([A-Za-z_][A-Za-z0-9_]*)\s*\(", re.IGNORECAS
 _FOR = re.compile(r"\s*for\s+(\S+)\s+from\s+(.+?)\s+to\s+(.+?)(?:\s+step\s+(.+?))?\s*\Z",
                   re.IGNORECASE)
 _PROC = re.compile(r"\s*proc\s+([A-Za-z_][A-Za-z0-9_]*)\s*\((.*)\)\s*\Z", re.IGNORECASE)
+_TARGET_CONF = re.compile(r"(.*?)\s+conf=(\S*)\s*\Z", re.IGNORECASE | re.DOTALL)
 _LOOK = 256  # characters a statement's first words are looked for in (names are shorter)
-NAME_KINDS = ("name", "onoff", "off?", "shape")
-STATEMENTS = ("target NAME = POSE", "var NAME = EXPR", "NAME = EXPR", "for/endfor",
+NAME_KINDS = ("name", "onoff", "off?", "shape", "conf")
+STATEMENTS = ("target NAME = POSE [conf=WORDS]", "var NAME = EXPR", "NAME = EXPR", "for/endfor",
               "while/endwhile", "if/else/endif", "proc NAME(..)/endproc", "NAME(..)",
               "include FILE")
 
@@ -71,6 +72,7 @@ class Let(Statement):
     kind: str = "var"  # var, target, set (NAME = EXPR)
     name: str = ""
     expr: object = None
+    conf: str | None = None  # a target's configuration (programs.configuration's token)
 
 
 @dataclass
@@ -254,8 +256,14 @@ def _statement(word, code, here, parsed, stack, chain, include_line):
             raise _error(source, number, column, quoted(code.strip()),
                          f"{word} NAME = " + ("a pose" if word == "target" else "an expression"))
         name = _new_name(match.group(1), word, here, parsed, match.start(1) + 1)
-        return Let(**here, kind=word, name=name,
-                   expr=_expr(match.group(2), match.start(2) + 1, here))
+        text, conf = match.group(2), None
+        configured = _TARGET_CONF.match(text) if word == "target" else None
+        if configured is not None:  # target P = POSE conf=WORDS
+            text = configured.group(1)
+            conf = syntax._convert("conf", configured.group(2), match.start(2) +
+                                   configured.start(2) + 1, number, source)
+        return Let(**here, kind=word, name=name, conf=conf,
+                   expr=_expr(text, match.start(2) + 1, here))
     if word == "for":
         match = _FOR.match(code)
         if match is None:

@@ -21,6 +21,7 @@ from programs.language.expressions import (
     pose,
     truth,
 )
+from programs.language.poses import Target
 from programs.language.statements import (
     For,
     If,
@@ -149,6 +150,8 @@ class Unroller:
                 value_col = col if key_name == "" else col + len(key_name) + 1
                 args[key_name] = converted(kind, value, text, value_col, col, statement.line,
                                            statement.source, self.stack())
+                if key_name in ("p", "to") and getattr(value, "conf", None) is not None:
+                    self.configured(args, value.conf, text, value_col)
             bare_kind, keys, required = _FORMS[statement.keyword]
             try:
                 syntax._check_form(statement.keyword, args, bare_kind, required, keys,
@@ -162,6 +165,14 @@ class Unroller:
             self.origins.append(Origin(statement.source, statement.line, statement.column,
                                        self.stack(), self.listing_line(statement),
                                        self.top_line))
+
+    def configured(self, args, conf, text, column) -> None:
+        """A move to a target with a configuration: the move's conf= (one only)."""
+        if "conf" in args:
+            raise self.fail(args["conf"].column, f"conf= on a move to {text}, which has "
+                            f"conf={conf} already", "one configuration: the target's, or "
+                            "conf= on a move to a pose without one")
+        args["conf"] = syntax.Value(conf, column, text)
 
     def listing_line(self, statement) -> int:
         """The main file's line to highlight: the statement's own when it is written there,
@@ -177,7 +188,9 @@ class Unroller:
         ctx = self.context(scope)
         value = evaluate(statement.expr, ctx)
         if statement.kind == "target":
-            self.globals.names[statement.name] = pose(value, statement.expr, ctx)
+            value = pose(value, statement.expr, ctx)
+            self.globals.names[statement.name] = value if statement.conf is None else \
+                Target(value, statement.conf)
             self.kinds[statement.name] = "target"
             return
         value = number(value, statement.expr, ctx)

@@ -1,0 +1,61 @@
+"""A weld program's ``conf=``: one closed-form IK branch, in the project's own words.
+
+The words are :func:`kinematics.explain.branch_words`' ("front / up / noflip", a leg's
+"hip normal / knee forward"), written as one token without spaces: each part's last word,
+joined by "/" ("front/up/noflip", "normal/forward"), case-insensitive. The last words of
+a part's two choices differ (front/back, up/down, noflip/flip; normal/flipped,
+forward/back), so a token names one branch and a branch one token.
+
+Only a closed form has branches that mean the same for every target (its labels are the
+bits of :mod:`kinematics.analytic`); a numeric or redundant robot's labels do not, and
+``conf=`` is refused there.
+"""
+
+from __future__ import annotations
+
+from kinematics import analytic
+from kinematics.explain import branch_words
+
+
+def token(words: str) -> str:
+    """ "front / up / noflip" -> "front/up/noflip"; "hip normal / knee forward" ->
+    "normal/forward"."""
+    return "/".join(part.split()[-1] for part in words.split(" / "))
+
+
+def branches(model) -> dict[str, int]:
+    """token -> branch label of every branch of the model's closed form ({} without one),
+    in label order (a 3R chain has 4 branches: its labels' wrist bit means nothing)."""
+    if not model.ik_method.closed_form:
+        return {}
+    found: dict[str, int] = {}
+    for label in range(analytic.MAX_ARM_SOLUTIONS):
+        found.setdefault(token(branch_words(model, label)), label)
+    return found
+
+
+def name(model, label: int) -> str:
+    """A branch label as conf= writes it."""
+    return token(branch_words(model, label))
+
+
+def label(model, text: str) -> int | None:
+    """The branch ``text`` names on this robot (None: not one of its tokens)."""
+    return branches(model).get(text.lower())
+
+
+def allowed(model) -> str:
+    """What conf= may be on this robot, for an error's 'allowed'."""
+    known = branches(model)
+    if not known:
+        return (f"no conf= on {model.name}: its {model.ik_method.title} has no branches "
+                "that mean the same for every target (a target without conf= takes the "
+                "solution nearest the current joints)")
+    return f"conf= one of {', '.join(known)} for {model.name}"
+
+
+def label_at(model, q) -> int:
+    """The branch of joints q [rad], from the IK of their own FK (-1: none)."""
+    from motion.branch_tracking import label_of
+
+    return label_of(model, q, model.fk(q))
