@@ -13,6 +13,8 @@ bits of :mod:`kinematics.analytic`); a numeric or redundant robot's labels do no
 
 from __future__ import annotations
 
+import numpy as np
+
 from kinematics import analytic
 from kinematics.explain import branch_words
 
@@ -52,6 +54,15 @@ def allowed(model) -> str:
                 "that mean the same for every target (a target without conf= takes the "
                 "solution nearest the current joints)")
     return f"conf= one of {', '.join(known)} for {model.name}"
+
+
+def on_branch(model, q, label: int, tolerance_rad: float = 1e-6) -> bool:
+    """Whether joints q [rad] are a solution of their own FK on branch ``label``: at a
+    singularity two branches meet (the wrist's flip and noflip at J5 = 0), and q is on
+    both."""
+    found = model.ik_all_detailed(model.fk(q), respect_limits=False, q_ref=q, branch=label)
+    return bool(found.count) and bool(
+        np.min(np.max(np.abs(found.q - np.asarray(q, float)), axis=1)) < tolerance_rad)
 
 
 def label_at(model, q) -> int:

@@ -460,8 +460,9 @@ def _conf_reached(model, moves, planned):
         rows = np.flatnonzero(index == k)
         if move.conf is None or len(rows) == 0:
             continue
-        reached = configuration.label_at(model, planned.trajectory.q[rows[-1]])
-        if reached != move.conf:
+        q_end = planned.trajectory.q[rows[-1]]
+        if not configuration.on_branch(model, q_end, move.conf):
+            reached = configuration.label_at(model, q_end)
             name = configuration.name
             return move.line, (
                 f"the move ends on conf={name(model, reached) if reached >= 0 else 'none'}, "

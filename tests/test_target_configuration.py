@@ -219,3 +219,21 @@ def test_the_branch_words_say_where_the_shoulder_and_elbow_are(er50):
     assert np.allclose(noflip[:3], flip[:3], atol=1e-9)
     assert abs(abs(noflip[3] - flip[3]) - np.pi) < 1e-9
     assert noflip[4] == pytest.approx(-flip[4], abs=1e-9)
+
+
+def test_joints_at_the_wrist_singularity_are_on_both_wrist_branches(er50):
+    """J5 = 0: J4 and J6 aligned, the flip and noflip solutions meet, so a MoveL ending
+    there ends on either (the ConfL check asks whether q is on the branch, not which one
+    label a solver lists first)."""
+    words = configuration.branches(er50)
+    singular = np.radians([10.0, 5.0, 120.0, 20.0, 0.0, 30.0])
+    turned = np.radians([10.0, 5.0, 120.0, 20.0, 30.0, 30.0])
+    assert configuration.on_branch(er50, singular, words["front/up/noflip"])
+    assert configuration.on_branch(er50, singular, words["front/up/flip"])
+    label = configuration.label_at(er50, turned)
+    assert configuration.name(er50, label) in ("front/up/noflip", "front/up/flip")
+    other = words["front/up/flip"] if label == words["front/up/noflip"] \
+        else words["front/up/noflip"]
+    assert configuration.on_branch(er50, turned, label)
+    assert not configuration.on_branch(er50, turned, other)
+    assert not configuration.on_branch(er50, turned, words["back/up/noflip"])
