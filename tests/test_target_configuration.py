@@ -237,3 +237,22 @@ def test_joints_at_the_wrist_singularity_are_on_both_wrist_branches(er50):
     assert configuration.on_branch(er50, turned, label)
     assert not configuration.on_branch(er50, turned, other)
     assert not configuration.on_branch(er50, turned, words["back/up/noflip"])
+
+
+def test_run_exits_2_on_bad_words_and_1_on_a_refused_line(tmp_path, capsys):
+    from main import main
+
+    program = tmp_path / "p.weld"
+
+    def run(text):
+        program.write_text(text)
+        code = main(["run", str(program), "--output", "none"])
+        return code, capsys.readouterr().err
+
+    code, err = run(f"movej p={written(TARGET_A)} conf=front/up/sideways\n")
+    assert code == 2 and "found conf=front/up/sideways; allowed conf= one of" in err
+    assert len(err.strip().splitlines()) == 1
+    code, _ = run(f"movej p={written(TARGET_A)} conf=back/down/noflip\n")
+    assert code == 1
+    code, _ = run(f"movej p={written(TARGET_A)} conf=front/down/noflip\n")
+    assert code == 0
