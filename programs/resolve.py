@@ -254,8 +254,8 @@ def _configuration(a, model, source, ins) -> int | None:
     if label is not None:
         return label
     found = f"conf={given.value}"
-    if given.text.lower() != given.value:  # carried by a target
-        found += f" (the configuration of {shortened(given.text)})"
+    if given.written_at:  # carried by a target
+        found += f" (the configuration of {shortened(given.text)}, at {given.written_at})"
     known = configuration.branches(model)
     words, wanted = given.value.count("/") + 1, len(next(iter(known), "").split("/"))
     if known and words != wanted:

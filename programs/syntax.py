@@ -90,6 +90,7 @@ class Value:
     value: object  # float, str, tuple[float, ...]
     column: int
     text: str
+    written_at: str = ""  # a value carried from elsewhere (a target's conf=): file:line
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,7 @@ def test_a_movel_ending_on_another_branch_is_refused_naming_both(er50):
 
 @pytest.mark.parametrize("text, fragments", [
     ("target P = [1500, 1500, 500, 180, 0, 0] conf=front/up\nmovej p=P\n",
-     ("p.weld:2:9", "conf=front/up (the configuration of P), 2 words", "have 3")),
+     ("p.weld:2:9", "conf=front/up (the configuration of P, at p.weld:1), 2 words", "have 3")),
     ("movej p=[1500, 1500, 500, 180, 0, 0] conf=Front/Sideways/Noflip\n",
      ("p.weld:1:38", "conf=front/sideways/noflip")),
 ])
@@ -138,7 +138,7 @@ def test_unknown_words_are_refused_naming_the_robots_configurations(er50, text, 
     ("movej joints=[0, 0, 90, 0, 0, 0] conf=front/up/noflip\n",
      ("p.weld:1:34", "conf= with joints=",)),
     ("target P = [1500, 0, 500, 180, 0, 0] conf=front/up/noflip\nmovel p=P conf=back/up/flip\n",
-     ("p.weld:2:11", "conf= on a move to P, which has conf=front/up/noflip already")),
+     ("p.weld:2:11", "conf= on a move to P, which has conf=front/up/noflip (at p.weld:1) already")),
 ])
 def test_a_malformed_or_doubled_conf_is_refused_where_it_is_written(text, fragments):
     with pytest.raises(ProgramError) as caught:

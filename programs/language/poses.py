@@ -19,10 +19,11 @@ class Target(tuple):
     programs.configuration's token): a move to it ends on that branch."""
 
     conf: str
+    conf_at: str  # where the conf= is written: file:line
 
-    def __new__(cls, values, conf: str):
+    def __new__(cls, values, conf: str, conf_at: str):
         made = super().__new__(cls, values)
-        made.conf = conf
+        made.conf, made.conf_at = conf, conf_at
         return made
 
 
@@ -30,7 +31,7 @@ def configured_as(pose, result) -> tuple[float, ...]:
     """``result`` with ``pose``'s configuration, if it has one: as RAPID's Offs and RelTool
     keep a robtarget's robconf."""
     conf = getattr(pose, "conf", None)
-    return result if conf is None else Target(result, conf)
+    return result if conf is None else Target(result, conf, pose.conf_at)
 
 
 def offs(pose, dx: float, dy: float, dz: float) -> tuple[float, ...]:

@@ -151,7 +151,7 @@ class Unroller:
                 args[key_name] = converted(kind, value, text, value_col, col, statement.line,
                                            statement.source, self.stack())
                 if key_name in ("p", "to") and getattr(value, "conf", None) is not None:
-                    self.configured(args, value.conf, text, value_col)
+                    self.configured(args, value, text, value_col)
             bare_kind, keys, required = _FORMS[statement.keyword]
             try:
                 syntax._check_form(statement.keyword, args, bare_kind, required, keys,
@@ -166,13 +166,14 @@ class Unroller:
                                        self.stack(), self.listing_line(statement),
                                        self.top_line))
 
-    def configured(self, args, conf, text, column) -> None:
+    def configured(self, args, target, text, column) -> None:
         """A move to a target with a configuration: the move's conf= (one only)."""
         if "conf" in args:
             raise self.fail(args["conf"].column, f"conf= on a move to {text}, which has "
-                            f"conf={conf} already", "one configuration: the target's, or "
-                            "conf= on a move to a pose without one")
-        args["conf"] = syntax.Value(conf, column, text)
+                            f"conf={target.conf} (at {target.conf_at}) already",
+                            "one configuration: the target's, or conf= on a move to a pose "
+                            "without one")
+        args["conf"] = syntax.Value(target.conf, column, text, target.conf_at)
 
     def listing_line(self, statement) -> int:
         """The main file's line to highlight: the statement's own when it is written there,
@@ -190,7 +191,7 @@ class Unroller:
         if statement.kind == "target":
             value = pose(value, statement.expr, ctx)
             self.globals.names[statement.name] = value if statement.conf is None else \
-                Target(value, statement.conf)
+                Target(value, statement.conf, f"{statement.source}:{statement.line}")
             self.kinds[statement.name] = "target"
             return
         value = number(value, statement.expr, ctx)
