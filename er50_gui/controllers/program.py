@@ -29,6 +29,7 @@ from er50_gui.controllers.program_port import RunnerPort, WindowIO, regain_setti
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
 from programs import resume as pausing
+from programs.language.structure import listing_line
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
@@ -64,7 +65,8 @@ class ProgramController:
         self._run_program = None  # the program as started (--from-line: with its approach)
         self.plan = None  # the last ProgramPlan
         self.check_message = ""
-        self.current_line: int | None = None
+        self.current_line: int | None = None  # the listing's line
+        self._current_key: int | None = None  # the step's key (the line, unless unrolled)
         self.from_line: int | None = None
         self.inputs: dict[str, int] = {}  # the operator's toggles
         self.revision = 0
@@ -107,15 +109,15 @@ class ProgramController:
 
         self.program = None
         try:
-            instructions = parse_program("\n".join(self.listing), str(self.path))
+            instructions = parse_program("\n".join(self.listing), str(self.path), self.inputs)
             self.program = resolve(instructions, str(self.path), self.runner.model,
                                    self.cell(), self.pose_store())
         except ControllerError as exc:
             self.check_message = str(exc)
             self.log.say(Level.ERROR, str(exc))
             line = getattr(exc, "line", None)
-            if line is not None:
-                self.current_line = line
+            if line is not None and getattr(exc, "source", str(self.path)) == str(self.path):
+                self.current_line = line  # (an included file's line is not the listing's)
             return False
         return True
 
@@ -155,8 +157,14 @@ class ProgramController:
         from programs.plan import plan_program
 
         model, q = self.runner.model, self.runner.q.copy()
+        try:  # the operator's line, as the steps are keyed (programs.language.structure)
+            start = self.from_line if self.from_line is None or self.program.structure is None \
+                else self.program.structure.key_for_line(self.from_line)
+        except ControllerError as exc:
+            self.log.say(Level.ERROR, str(exc))
+            return False
         # from_line: led by an unwoven approach, run (and resumed) as it was planned
-        self._run_program = pausing.starting_at(self.program, self.from_line)
+        self._run_program = pausing.starting_at(self.program, start)
         program = pausing.rest_of_program(self._run_program, fine=fine)
         stops = self._stops
         override = settings.speed_percent / 100.0
@@ -194,7 +202,7 @@ class ProgramController:
         self.plan = plan
         self.check_message = plan.message
         if not plan.ok:
-            self.current_line = plan.line
+            self.current_line = listing_line(self.program, plan.line)
             self.log.say(Level.WARNING, f"Program check: {plan.message} Nothing runs.")
         else:
             self.log.say(Level.INFO, f"Program check: {plan.message}")
@@ -277,7 +285,8 @@ class ProgramController:
             return
         engine.mode = self.runner.mode  # changed only while nothing moves: the next motion's
         engine.poll()  # (it may have ended in the runner's tick: a motion's end goes on)
-        line = engine.line
+        self._current_key = engine.line
+        line = listing_line(self.program, engine.line)  # the listing's line of the step
         if line is not None and line != self.current_line:
             self.current_line = line
             self.revision += 1
@@ -294,7 +303,8 @@ class ProgramController:
         level = {RunStatus.COMPLETED: Level.INFO, RunStatus.STOPPED: Level.INFO}.get(
             result.status, Level.WARNING)
         if result.line is not None:
-            self.current_line = result.line
+            self._current_key = result.line
+            self.current_line = listing_line(self.program, result.line)
         if self.on_event is not None:
             self.on_event(level.value, result.message, "program",
                           {"name": "end", "line": self.current_line})
@@ -306,11 +316,12 @@ class ProgramController:
         move's before it): what the TCP is shown and jogged in; the world without one."""
         if self.program is None or self.current_line is None:
             return WORLD
-        key = (id(self.program), self.current_line)
+        at = self.current_line if self.program.structure is None else self._current_key
+        key = (id(self.program), at)
         if self._frames_at is not None and self._frames_at[0] == key:
             return self._frames_at[1]
         moves = [s for s in self.program.steps if hasattr(s, "flange_from_tcp")
-                 and s.line <= self.current_line]
+                 and at is not None and s.line <= at]
         frames = WORLD
         if moves:
             move = moves[-1]
