@@ -81,7 +81,7 @@ def attach_triggers(pending: list[Trigger], move, source):
         return move
     if move.kind.value == "movej":
         first = pending[0]
-        raise ProgramError(source, first.line, 1, f"trigger before the movej at line {move.line}",
+        raise ProgramError(source, first.line, 1, "a trigger whose next move is a movej",
                            "a trigger before a movel or movec (the move it applies to)")
     return dataclasses.replace(move, triggers=tuple(pending))
 

@@ -70,10 +70,11 @@ def sample_at(path, position_m: float, start: int, end: int) -> int:
     return min(k, end)
 
 
-def chain_events(source, moves, corners, lines, centre, arc: ArcState):
+def chain_events(source, moves, corners, lines, centre, arc: ArcState, where=str):
     """(the path events of one planned chain in sample order, its arc length (N,), the arc
     after it). ``corners``: {index of a move in ``moves``: the schedule changes written
-    before it}. ProgramError at a trigger's line when its distance passes its move."""
+    before it}. ProgramError at a trigger's line when its distance passes its move (its key;
+    ``where(key)`` names a move's line in the message)."""
     path = distances(centre)
     spans = move_spans(lines, moves)
     found = []  # (sample, chain position, order, PathEvent)
@@ -84,7 +85,7 @@ def chain_events(source, moves, corners, lines, centre, arc: ArcState):
             if trigger.at_m > length + LENGTH_TOLERANCE_M and not resumed:
                 raise ProgramError(source, trigger.line, trigger.column,
                                    f"at={m_to_mm(trigger.at_m):g} mm beyond the move's path "
-                                   f"of {m_to_mm(length):.3f} mm (line {move.line})",
+                                   f"of {m_to_mm(length):.3f} mm (line {where(move.line)})",
                                    "a distance up to the length of the move it applies to, "
                                    "measured along its planned path")
             along = length - trigger.at_m if trigger.from_end else trigger.at_m

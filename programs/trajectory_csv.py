@@ -22,11 +22,13 @@ def event_line(time_key: str, t_s: float, line: int, kind: str, name: str, value
     return text + ("" if path_mm is None else f" path_mm={path_mm:.3f}") + "\n"
 
 
-def trajectory_to_csv(trajectory, partial_note: str | None = None, events=()) -> str:
+def trajectory_to_csv(trajectory, partial_note: str | None = None, events=(),
+                      line_of=lambda key: key) -> str:
     """Header ``t_s,<joint>_deg,...`` in joint order, one row per sample.
 
     partial_note: for the feasible part of an unfinished plan, written first as
-    ``# partial: <note>`` (one line).
+    ``# partial: <note>`` (one line). events: the plan's, as ``# event`` lines after the rows,
+    ``line_of(key)`` the line each names (an unrolled program's keys: their listing lines).
     """
     out = io.StringIO()
     if partial_note is not None:
@@ -37,12 +39,13 @@ def trajectory_to_csv(trajectory, partial_note: str | None = None, events=()) ->
         out.write(f"{t:.6f}," + ",".join(f"{v:.9f}" for v in row) + "\n")
     for timed in events:  # programs.plan.TimedEvent, the planned times
         event = timed.event
-        out.write(event_line("t_s", timed.t_s, event.line, event.kind.value, event.name,
+        out.write(event_line("t_s", timed.t_s, line_of(event.line), event.kind.value,
+                             event.name,
                              event.value, None if timed.path_m is None
                              else float(m_to_mm(timed.path_m))))
     return out.getvalue()
 
 
 def export_trajectory_csv(trajectory, path, partial_note: str | None = None,
-                          events=()) -> None:
-    write_text_atomically(path, trajectory_to_csv(trajectory, partial_note, events))
+                          events=(), line_of=lambda key: key) -> None:
+    write_text_atomically(path, trajectory_to_csv(trajectory, partial_note, events, line_of))

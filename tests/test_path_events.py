@@ -103,7 +103,7 @@ def test_triggers_set_their_outputs_within_one_sample_of_their_distances(er50):
 
 @pytest.mark.parametrize("text, line, column, found", [
     ("trigger at=30 do=a value=1\nmovel p={a}\n", 1, 9, "at=30 mm beyond the move's path"),
-    ("trigger at=5 do=a value=1\nmovej p={a}\n", 1, 1, "trigger before the movej at line 2"),
+    ("trigger at=5 do=a value=1\nmovej p={a}\n", 1, 1, "a trigger whose next move is a movej"),
     ("movel p={a}\ntrigger at=5 do=a value=1\n", 2, 1, "a trigger that no move follows"),
     ("trigger at=5 do=a value=1 from=middle\nmovel p={a}\n", 1, 32, "'middle'"),
     ("arc on\nstitch weld=5\nmovel p={a}\narc off\n", 2, 14, "no gap= in stitch"),
