@@ -384,3 +384,37 @@ def test_a_trigger_on_a_woven_move_is_at_its_distance_along_the_seam(er50, weave
     on, off = motion.events
     assert_first_at_or_after(along, on.sample, 0.0375)
     assert_first_at_or_after(along, off.sample, 0.088)
+
+
+def loop_text(model, passes: int) -> str:
+    """``passes`` times along the same 60 mm seam, a trigger 10 mm further along each time."""
+    return (f"speed 100\ntarget P = {pose(model, 0, -30)}\n"
+            f"for i from 1 to {passes}\n"
+            "  movel p=P\n"
+            "  trigger at=10*i do=a value=1\n"
+            "  movel p=offs(P, 0, 60, 0)\n"
+            "  set do=a value=0\n"
+            "endfor\n")
+
+
+def test_a_trigger_in_a_loop_takes_its_pass_s_distance(er50):
+    program, plan = planned(er50, loop_text(er50, 3))
+    seams = [m for m in plan.motions if m.events]
+    assert [e.path_m * 1000 for m in seams for e in m.events] == pytest.approx([10, 20, 30])
+    for motion, at_m in zip(seams, (0.010, 0.020, 0.030), strict=True):
+        (event,) = motion.events
+        s = arc_length(er50, motion.trajectory.q)
+        assert_first_at_or_after(s, event.sample, at_m)
+        assert program.structure.listing_line(event.event.line) == 5  # the trigger's line
+    result = run_program(plan, er50, None, RecordingIO(), program=program)
+    assert [(e.name, e.value, e.path_mm) for e in result.events] == [
+        ("a", v, d) for n in (10.0, 20.0, 30.0) for v, d in ((1, n), (0, None))]
+
+
+def test_a_trigger_beyond_its_move_in_a_loop_names_its_line_and_pass(er50):
+    with pytest.raises(ProgramError) as caught:
+        planned(er50, loop_text(er50, 7))  # the 7th pass: 70 mm along a 60 mm move
+    message = str(caught.value)
+    assert message.startswith("p.weld:5:11: found at=70 mm beyond the move's path of 60.000 mm "
+                              "(line 6 (i=7))"), message
+    assert message.endswith("(i=7)") and "\n" not in message
