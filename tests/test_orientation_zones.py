@@ -233,7 +233,11 @@ def test_orientation_speeds_and_zones_out_of_range_are_errors(text, found, allow
     with pytest.raises(ProgramError) as caught:
         parse_program("wait 0\n" + text, "t.weld")
     error = caught.value
-    assert (error.line, error.found, error.allowed) == (2, found, allowed)
+    # a word or a number out of range as the parser says it; the language's form where the
+    # text could be an expression: "the name 'fast', which nothing defines here", "'1e308 =
+    # 1e+308'" and "..., or an expression: ..." after the allowed values
+    assert error.line == 2 and found.strip("'") in error.found, error
+    assert error.allowed.startswith(allowed), error
     key = "ori_zone=" if "ori_zone=" in found else ("ori=" if "ori=" in found else None)
     column = text.rindex(key) + 1 if key else text.rindex("=" + found.strip("'")) + 2
     assert error.column == column
@@ -256,7 +260,7 @@ def test_the_command_line_refuses_a_bad_orientation_speed_in_one_line(capsys, tm
     code = main(["run", str(program)])
     out, err = capsys.readouterr()
     assert code == 2 and out == "" and err.count("\n") == 1
-    assert f"{program}:2:14: found 'fast'; allowed {ORI_SPEED}" in err
+    assert f"{program}:2:14: found the name 'fast'" in err and f"allowed {ORI_SPEED}" in err
 
 
 def test_modal_and_per_move_orientation_settings_resolve(er50):

@@ -44,7 +44,7 @@ _FOR = re.compile(r"\s*for\s+(\S+)\s+from\s+(.+?)\s+to\s+(.+?)(?:\s+step\s+(.+?)
 _PROC = re.compile(r"\s*proc\s+([A-Za-z_][A-Za-z0-9_]*)\s*\((.*)\)\s*\Z", re.IGNORECASE)
 _TARGET_CONF = re.compile(r"(.*?)\s+conf=(\S*)\s*\Z", re.IGNORECASE | re.DOTALL)
 _LOOK = 256  # characters a statement's first words are looked for in (names are shorter)
-NAME_KINDS = ("name", "onoff", "off?", "shape", "conf")
+NAME_KINDS = ("name", "onoff", "off?", "shape", "arc_mode", "conf")
 STATEMENTS = ("target NAME = POSE [conf=WORDS]", "var NAME = EXPR", "NAME = EXPR", "for/endfor",
               "while/endwhile", "if/else/endif", "proc NAME(..)/endproc", "NAME(..)",
               "include FILE")
@@ -442,8 +442,10 @@ def _instruction(code, here, parsed) -> Instr:
             fixed[lowered] = syntax.Value(syntax._convert(kind, text, value_col, number, source),
                                           col, text)
             continue
-        except ProgramError:
-            if kind in NAME_KINDS or _written_out(text):
+        except ProgramError as own:
+            if kind in NAME_KINDS:  # a word, never an expression: its own error
+                raise own from None
+            if _written_out(text):
                 raise first_error from None
         if kind == "jspeed":  # computed: a joint share when written v%, else a TCP speed
             kind = "percent" if text.endswith("%") else "speed"
