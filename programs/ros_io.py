@@ -14,6 +14,7 @@ import threading
 import time
 
 from errors import ControllerError, InputError
+from programs.language.structure import where
 from programs.resolve import EventKind
 from quoting import quoted, shortened
 
@@ -30,8 +31,9 @@ def check_topic_names(program) -> None:
              if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI)]
     named += [(t.line, t.name) for step in program.steps for t in getattr(step, "triggers", ())]
     for line, name in sorted(named):
-        if _TOPIC_TOKEN.fullmatch(name) is None:
-            raise InputError(f"{program.source}:{line}: I/O name {quoted(name)} makes no "
+        if _TOPIC_TOKEN.fullmatch(name) is None:  # named at its line, with its stack
+            raise InputError(f"{program.source}:{where(program, line)}: I/O name "
+                             f"{quoted(name)} makes no "
                              f"ROS topic name (/io/{shortened(name)}); allowed on the ROS "
                              "outputs: ASCII letters, digits and _, not starting with a digit")
 
