@@ -126,6 +126,14 @@ def matrix_to_rpy(rotation) -> np.ndarray:
     return rpy
 
 
+def quaternion_to_matrix(wxyz) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion [w, x, y, z] (Hamilton, as RAPID's [q1..q4])."""
+    w, x, y, z = (float(v) for v in wxyz)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 def transform_from_xyz_rpy(xyz_m, rpy_rad) -> np.ndarray:
     """Homogeneous (4, 4) transform from a position [m] and RPY [rad]."""
     transform = np.eye(4)

@@ -76,12 +76,16 @@ def register(subparsers) -> None:
     add_json_argument(run)
     run.set_defaults(handler=run_program_command)
 
-    convert = subparsers.add_parser("convert", help="turn a seam CSV into a weld program")
-    convert.add_argument("seam", metavar="SEAM.csv")
+    convert = subparsers.add_parser("convert", help="turn a seam CSV or a RAPID module "
+                                                    "(*.mod) into a weld program")
+    convert.add_argument("seam", metavar="SEAM.csv|MODULE.mod")
     convert.add_argument("--out", required=True, metavar="SEAM.weld")
     convert.add_argument("--robot", default="er50", help="robot the seam is for (default er50)")
-    convert.add_argument("--speed", type=finite_float, default=20.0, metavar="MM_S",
-                         help="TCP speed along the seam [mm/s] (default 20)")
+    convert.add_argument("--speed", type=finite_float, default=None, metavar="MM_S",
+                         help="TCP speed along the seam [mm/s] (default 20; CSV only)")
+    from cli.rapid_convert import add_module_arguments
+
+    add_module_arguments(convert)
     add_json_argument(convert)
     convert.set_defaults(handler=run_convert)
 
@@ -407,9 +411,14 @@ def _start(model, values):
 
 
 def run_convert(args) -> int:
+    from cli.rapid_convert import check_seam_arguments, run_module_convert
     from programs.convert import seam_to_program
+    from programs.rapid.importer import is_module
     from robot_model import load_robot
 
+    if is_module(args.seam):
+        return run_module_convert(args)
+    check_seam_arguments(args)
     model = load_robot(args.robot)
     conversion = seam_to_program(Path(args.seam), model, args.robot, args.speed)
     if not conversion.ok:  # only what run accepts is written

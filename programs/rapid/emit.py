@@ -1,0 +1,159 @@
+"""A RAPID run (:class:`programs.rapid.interpret.Run`) written in the weld language.
+
+:func:`emit` is the one place that chooses the form. Today's form is
+:func:`emit_flat`: every move unrolled, with its numbers (the FOR loops, the calls,
+``Offs`` and ``RelTool`` already computed), each pose in its work object's frame as
+RAPID stores it; the module's tooldata and wobjdata (uframe . oframe as one frame)
+go to a cell file written beside the program, which ``run --cell`` reads. Each
+instruction ends with a comment naming its RAPID line. Mapped per construct:
+
+- speeddata: v_tcp -> ``speed=`` (at most the language's 5000 mm/s, else a warning);
+  v_ori, v_leax, v_reax are not written (the planner's orientation speed).
+- zonedata: ``fine`` or pzone_tcp -> ``zone=``; pzone_ori and zone_ori are not written.
+- MoveJ and MoveAbsJ -> ``movej ... speed=50%`` (the language's MoveJ speed is a joint share).
+- weavedata: zigzag or triangular, weave_length -> ``freq=`` weld speed / length (exact at
+  100 % override), weave_width -> ``width=``; the dwells [mm] -> ``dwell=`` [s] at the weld
+  speed, when the language's one dwell holds them (zigzag: left = right, centre 0; triangle:
+  all three equal), else a refusal.
+- welddata: weld_sched -> ``arc on schedule=``, weld_speed -> the move's speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from programs.convert import decimal
+from programs.rapid.errors import RapidError
+from programs.rapid.interpret import MoveStep, Run
+from programs.syntax import MAX_SPEED_MM_S, MAX_WEAVE_FREQ_HZ
+from units import matrix_to_rpy, rad_to_deg
+
+MOVEJ_SHARE_PERCENT = 50  # as the seam convert writes its first move
+HEADER = "# Converted from "  # the first line of every program convert writes
+
+
+@dataclass(frozen=True)
+class Emitted:
+    text: str
+    cell: dict | None  # {"tools": {..}, "wobjs": {..}} in mm and deg, when the form needs one
+    lines: dict  # program line -> RAPID line
+    warnings: tuple
+
+
+def emit(run: Run, source: str, module_name: str, robot: str, cell_name: str) -> Emitted:
+    """The program of ``run`` in the form the language runs today."""
+    return emit_flat(run, source, module_name, robot, cell_name)
+
+
+def operator_pose(frame: np.ndarray) -> list[float]:
+    """[x, y, z, roll, pitch, yaw] [mm, deg] of a (4, 4) pose in mm."""
+    return [*frame[:3, 3].tolist(), *rad_to_deg(matrix_to_rpy(frame[:3, :3])).tolist()]
+
+
+def _pose_text(frame: np.ndarray) -> str:
+    return "[" + ", ".join(decimal(v) for v in operator_pose(frame)) + "]"
+
+
+def _frame_entry(frame: np.ndarray) -> dict:
+    xyz_rpy = operator_pose(frame)
+    return {"xyz_mm": xyz_rpy[:3], "rpy_deg": xyz_rpy[3:]}
+
+
+def emit_flat(run: Run, source: str, module_name: str, robot: str, cell_name: str) -> Emitted:
+    warnings = list(run.warnings)
+    lines = [f"{HEADER}{module_name} (RAPID module {run.module}) by 'python main.py convert':",
+             "# every move unrolled, poses in their work object's frame [mm, deg];",
+             f"# tools and work objects in {cell_name}: run it with --cell {cell_name}",
+             f"robot {robot}"]
+    origin = {}
+
+    def put(text: str, rapid_line: int, label: str = "") -> None:
+        lines.append(f"{text}  # {label}{', ' if label else ''}RAPID line {rapid_line}")
+        origin[len(lines)] = rapid_line
+
+    tool = wobj = weave = None
+    for step in run.steps:
+        if not isinstance(step, MoveStep):
+            if step.kind == "arc_off" and weave is not None:
+                put("weave off", step.line)
+                weave = None
+            put(_event(step), step.line)
+            continue
+        if step.tool != tool:
+            tool = step.tool
+            put(f"tool {tool}", step.line)
+        if step.wobj != wobj:
+            wobj = step.wobj
+            put("wobj world" if wobj == "wobj0" else f"wobj {wobj}", step.line)
+        wanted = None if step.weave is None else _weave(step, source)
+        if wanted != weave:
+            put("weave off" if wanted is None else wanted, step.line)
+            weave = wanted
+        put(_move(step, warnings), step.line, step.label)
+    cell = {"tools": {name: _frame_entry(tool.frame) for name, tool in run.tools.items()},
+            "wobjs": {name: _frame_entry(w.frame) for name, w in run.wobjs.items()
+                      if name.lower() != "wobj0"}}
+    return Emitted("\n".join(lines) + "\n", cell, origin, tuple(warnings))
+
+
+def _event(step) -> str:
+    if step.kind == "arc_on":
+        return f"arc on schedule={int(step.value)}"
+    if step.kind == "arc_off":
+        return "arc off"
+    if step.kind == "set":
+        return f"set do={step.name} value={int(step.value)}"
+    if step.kind == "waitdi":
+        timeout = "" if step.timeout_s is None else f" timeout={decimal(step.timeout_s)}"
+        return f"waitdi di={step.name} value={int(step.value)}{timeout}"
+    return f"wait {decimal(step.value)}"
+
+
+def _move(step: MoveStep, warnings: list) -> str:
+    zone = "fine" if step.zone.fine or step.zone.pzone_tcp <= 0 else decimal(step.zone.pzone_tcp)
+    if step.kind == "moveabsj":
+        joints = ", ".join(decimal(v) for v in step.joints_deg)
+        return f"movej joints=[{joints}] speed={MOVEJ_SHARE_PERCENT}% zone={zone}"
+    if step.kind == "movej":
+        return f"movej p={_pose_text(step.target)} speed={MOVEJ_SHARE_PERCENT}% zone={zone}"
+    speed = step.speed_mm_s
+    if speed > MAX_SPEED_MM_S:
+        warnings.append(f"line {step.line}: {speed:g} mm/s written as {MAX_SPEED_MM_S:g} "
+                        "mm/s, the language's highest TCP speed")
+        speed = MAX_SPEED_MM_S
+    tail = f"speed={decimal(speed)} zone={zone}"
+    if step.kind == "movec":
+        return f"movec via={_pose_text(step.via)} to={_pose_text(step.target)} {tail}"
+    return f"movel p={_pose_text(step.target)} {tail}"
+
+
+def _weave(step: MoveStep, source: str) -> str:
+    w, speed = step.weave, step.speed_mm_s
+    freq = speed / w.length_mm
+    fail = _failing(source, w.line)
+    if freq > MAX_WEAVE_FREQ_HZ:
+        fail(f"weave_length {w.length_mm:g} mm at {speed:g} mm/s ({freq:.3g} Hz)",
+             f"at most {MAX_WEAVE_FREQ_HZ:g} weave cycles per second")
+    if w.shape == "zigzag":
+        if w.dwell_center_mm != 0 or w.dwell_left_mm != w.dwell_right_mm:
+            fail(f"dwells left {w.dwell_left_mm:g}, centre {w.dwell_center_mm:g}, right "
+                 f"{w.dwell_right_mm:g} mm", "a zigzag's dwells equal left and right and none "
+                 "in the centre (the language has one dwell)")
+    elif not w.dwell_left_mm == w.dwell_center_mm == w.dwell_right_mm:
+        fail(f"dwells left {w.dwell_left_mm:g}, centre {w.dwell_center_mm:g}, right "
+             f"{w.dwell_right_mm:g} mm", "a triangular weave's three dwells equal (the "
+             "language has one dwell)")
+    dwell_s = w.dwell_left_mm / speed
+    if dwell_s * 4 * freq >= 1:
+        fail(f"dwells of {w.dwell_left_mm:g} mm in a {w.length_mm:g} mm weave",
+             "dwells shorter than a quarter of the weave length")
+    dwell = f" dwell={decimal(dwell_s)}" if dwell_s > 0 else ""
+    return f"weave shape={w.shape} width={decimal(w.width_mm)} freq={decimal(freq)}{dwell}"
+
+
+def _failing(source: str, line: int):
+    def fail(found: str, allowed: str):
+        raise RapidError(source, line, 1, found, allowed)
+    return fail

@@ -1,0 +1,82 @@
+"""RAPID's lexical rules: tokens with their line and column.
+
+``!`` starts a comment to the end of the line; identifiers are letters, digits and
+``_`` starting with a letter (at most 32 characters, compared without case, as
+keywords are); numbers may carry an exponent (``9E+09``); strings are in double
+quotes with ``""`` or ``\\\\`` for a quote or a backslash inside; the punctuation is
+``:= , ; ( ) [ ] { } \\ + - * / < > = <> <= >= . :``. A statement runs across lines
+until its ``;`` (the parser reads tokens, never lines). Anything else (a placeholder
+``<SMT>``, a stray character) is an error at its column.
+"""
+
+from __future__ import annotations
+
+import enum
+import re
+from dataclasses import dataclass
+
+from programs.rapid.errors import RapidError
+from quoting import shortened
+
+MAX_IDENTIFIER = 32  # RAPID's own limit
+
+
+class Kind(enum.Enum):
+    NAME = "name"
+    NUMBER = "number"
+    STRING = "string"
+    PUNCT = "punct"
+    END = "end of the module"
+
+
+@dataclass(frozen=True)
+class Token:
+    kind: Kind
+    text: str  # as written (a NAME keeps its case; compare with .word)
+    line: int
+    column: int
+    value: object = None  # float for a NUMBER, str for a STRING
+
+    @property
+    def word(self) -> str:
+        return self.text.lower()
+
+
+_PATTERN = re.compile(r"""
+    (?P<space>[ \t\f\v]+) | (?P<newline>\r\n|\n|\r) | (?P<comment>![^\r\n]*)
+  | (?P<number>(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)
+  | (?P<name>[A-Za-z][A-Za-z0-9_]*)
+  | (?P<string>"(?:[^"\\\r\n]|""|\\\\|\\")*")
+  | (?P<punct>:=|<>|<=|>=|[,;()\[\]{}\\+\-*/<>=.:])
+""", re.VERBOSE)
+
+
+def tokens(text: str, source: str) -> list[Token]:
+    """Every token of ``text`` and an END token; RapidError at the first character that
+    starts none."""
+    out, line, start, at = [], 1, 0, 0
+    while at < len(text):
+        match = _PATTERN.match(text, at)
+        if match is None:
+            raise RapidError(source, line, at - start + 1, f"the character {text[at]!r}",
+                             "RAPID text: names, numbers, strings, ':=', ',', ';', brackets "
+                             "and operators ('<...>' placeholders are not a program)")
+        kind, piece, column = match.lastgroup, match.group(), at - start + 1
+        at = match.end()
+        if kind == "newline":
+            line, start = line + 1, at
+        elif kind == "number":
+            out.append(Token(Kind.NUMBER, piece, line, column, float(piece)))
+        elif kind == "name":
+            if len(piece) > MAX_IDENTIFIER:
+                raise RapidError(source, line, column, f"the name {shortened(piece)!r} of "
+                                 f"{len(piece)} characters",
+                                 f"at most {MAX_IDENTIFIER} characters, as RAPID")
+            out.append(Token(Kind.NAME, piece, line, column))
+        elif kind == "string":
+            value = piece[1:-1].replace('""', '"').replace("\\\\", "\\").replace('\\"', '"')
+            out.append(Token(Kind.STRING, piece, line, column, value))
+        elif kind == "punct":
+            out.append(Token(Kind.PUNCT, piece, line, column))
+    out.append(Token(Kind.END, "", line, at - start + 1))
+    return out
