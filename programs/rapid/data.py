@@ -26,14 +26,16 @@ PREDEFINED_SPEEDS = {f"v{v}": (float(v), 500.0, 5000.0, 1000.0) for v in (
     2000, 2500, 3000, 4000, 5000, 6000, 7000)}
 # zonedata [finep, pzone_tcp mm, pzone_ori mm, pzone_eax mm, zone_ori deg, zone_leax mm,
 # zone_reax deg], RAPID reference manual.
-PREDEFINED_ZONES = {"fine": (True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-                    "z0": (False, 0.3, 0.3, 0.3, 0.03, 0.3, 0.03),
-                    "z1": (False, 1.0, 1.0, 1.0, 0.1, 1.0, 0.1)}
-PREDEFINED_ZONES.update({f"z{r}": (False, float(r), 1.5 * r, 1.5 * r, ori, 1.5 * r, ori)
-                         for r, ori in ((5, 0.8), (10, 1.5), (15, 2.3), (20, 3.0), (30, 4.5),
-                                        (40, 6.0), (50, 7.5), (60, 9.0), (80, 12.0),
-                                        (100, 15.0), (150, 23.0), (200, 30.0))})
-PREDEFINED_ZONES["z5"] = (False, 5.0, 8.0, 8.0, 0.8, 8.0, 0.8)  # the manual rounds 7.5 up
+_ZONES = {  # name: (pzone_tcp, pzone_ori, zone_ori); pzone_eax = zone_leax = pzone_ori and
+    # zone_reax = zone_ori in every predefined zone
+    "z0": (0.3, 0.3, 0.03), "z1": (1, 1, 0.1), "z5": (5, 8, 0.8), "z10": (10, 15, 1.5),
+    "z15": (15, 23, 2.3), "z20": (20, 30, 3.0), "z30": (30, 45, 4.5), "z40": (40, 60, 6.0),
+    "z50": (50, 75, 7.5), "z60": (60, 90, 9.0), "z80": (80, 120, 12.0),
+    "z100": (100, 150, 15.0), "z150": (150, 225, 23.0), "z200": (200, 300, 30.0)}
+PREDEFINED_ZONES = {"fine": (True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)}
+PREDEFINED_ZONES.update({name: (False, float(tcp), float(ori), float(ori), float(deg),
+                                float(ori), float(deg))
+                         for name, (tcp, ori, deg) in _ZONES.items()})
 
 
 class Shape(ValueError):

@@ -39,6 +39,9 @@ class ModuleConversion:
     text: str | None  # the program, only when OK
     cell_text: str | None  # the cell file it runs with, only when OK and the form needs one
     warnings: tuple  # "line N: ..." per RAPID line not converted as written
+    program: object = None  # the resolved Program (programs.resolve) and its plan, as run
+    plan: object = None     # makes them from the text (for callers that check the motion)
+    lines: dict | None = None  # program line -> RAPID line
 
     @property
     def ok(self) -> bool:
@@ -83,10 +86,12 @@ def convert_module(path, model, robot: str, cell_path=None, cell_name: str = "ce
     if emitted.cell is not None:
         cell = {section: {**base[section], **emitted.cell[section]}
                 for section in ("tools", "wobjs")}
-    status, message = _planned(emitted, cell, model, robot, source)
+    status, message, program, plan = _planned(emitted, cell, model, robot, source)
     cell_text = None if cell is None else cell_yaml(cell, Path(path).name)
-    return ModuleConversion(status, message, emitted.text if status is ImportStatus.OK else None,
-                            cell_text if status is ImportStatus.OK else None, emitted.warnings)
+    ok = status is ImportStatus.OK
+    return ModuleConversion(status, message, emitted.text if ok else None,
+                            cell_text if ok else None, emitted.warnings, program, plan,
+                            emitted.lines)
 
 
 def cell_yaml(cell: dict, module_name: str) -> str:
@@ -137,5 +142,6 @@ def _planned(emitted, cell, model, robot, source):
     plan = plan_program(model, program, model.home.copy())
     if not plan.ok:
         where = f"RAPID line {emitted.lines[plan.line]}: " if plan.line in emitted.lines else ""
-        return ImportStatus.INFEASIBLE, f"run would not complete it: {where}{plan.message}"
-    return ImportStatus.OK, plan.message
+        return (ImportStatus.INFEASIBLE, f"run would not complete it: {where}{plan.message}",
+                program, plan)
+    return ImportStatus.OK, plan.message, program, plan

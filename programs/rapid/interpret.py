@@ -170,9 +170,11 @@ class _Interpreter:
         value = 0.0 if decl.value is None and decl.type == "num" else None
         if decl.value is not None:
             value = self.typed(self.eval(decl.value, scope), decl.type, decl.value)
-        elif decl.type != "num":
-            self.fail(decl, f"{decl.type} {decl.text} without a value",
-                      "a declaration with ':= value'")
+        elif decl.storage == "const":
+            self.fail(decl, f"CONST {decl.type} {decl.text} without a value",
+                      "a constant declared with ':= value'")
+        elif decl.type not in ("num", *rd.CONVERTERS):
+            self.typed(None, decl.type, decl)  # says which types are allowed
         if decl.name in scope or (scope is self.globals and decl.name in self.module.procs):
             self.fail(decl, f"a second {decl.text}", "each name declared once")
         scope[decl.name] = (decl.type, value, decl.storage)
@@ -249,7 +251,11 @@ class _Interpreter:
         if isinstance(node, (Str, Bool)):
             return node.value
         if isinstance(node, Name):
-            return self.lookup(node, scope)[1]
+            value = self.lookup(node, scope)[1]
+            if value is None:  # a VAR declared without a value, never assigned one
+                self.fail(node, f"{node.text} before it is given a value",
+                          f"{node.text} := ... first")
+            return value
         if isinstance(node, Record):
             return tuple(self.eval(item, scope) for item in node.items)
         if isinstance(node, Unary):
@@ -466,7 +472,8 @@ class _Interpreter:
                 self.check_extax(rc.extax, stmt)
         if kind in ("movej", "moveabsj"):
             conf = "; confdata not used (the IK solution nearest the current joints)" \
-                if kind == "movej" else ""
+                if kind == "movej" else "; its joint values are the robot model's joint " \
+                "angles [deg] (the zero of each may differ from the ABB robot's)"
             self.warn(stmt.line, f"{stmt.text}: v_tcp {v_tcp:g} mm/s bounds the TCP in RAPID, "
                       "the weld language's MoveJ takes a share of the joint speeds" + conf)
         weave = None

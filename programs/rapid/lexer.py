@@ -5,8 +5,9 @@
 keywords are); numbers may carry an exponent (``9E+09``); strings are in double
 quotes with ``""`` or ``\\\\`` for a quote or a backslash inside; the punctuation is
 ``:= , ; ( ) [ ] { } \\ + - * / < > = <> <= >= . :``. A statement runs across lines
-until its ``;`` (the parser reads tokens, never lines). Anything else (a placeholder
-``<SMT>``, a stray character) is an error at its column.
+until its ``;`` (the parser reads tokens, never lines). A leading ``%%%`` ... ``%%%``
+header (older controllers' module files) is passed over. Any other character is an
+error at its column (a placeholder ``<EXP>`` fails in the parser, '<' being an operator).
 """
 
 from __future__ import annotations
@@ -51,16 +52,24 @@ _PATTERN = re.compile(r"""
 """, re.VERBOSE)
 
 
+_HEADER = re.compile(r"\s*%%%.*?%%%[ \t]*(?:\r\n|\n|\r|\Z)", re.DOTALL)
+
+
 def tokens(text: str, source: str) -> list[Token]:
     """Every token of ``text`` and an END token; RapidError at the first character that
     starts none."""
     out, line, start, at = [], 1, 0, 0
+    header = _HEADER.match(text)
+    if header:  # the '%%% VERSION:1 LANGUAGE:ENGLISH %%%' block of older controllers
+        at = header.end()
+        line += len(re.findall(r"\r\n|\n|\r", header.group()))
+        start = at
     while at < len(text):
         match = _PATTERN.match(text, at)
         if match is None:
             raise RapidError(source, line, at - start + 1, f"the character {text[at]!r}",
                              "RAPID text: names, numbers, strings, ':=', ',', ';', brackets "
-                             "and operators ('<...>' placeholders are not a program)")
+                             "and operators")
         kind, piece, column = match.lastgroup, match.group(), at - start + 1
         at = match.end()
         if kind == "newline":
