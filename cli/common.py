@@ -102,7 +102,8 @@ def rounded(values, digits: int = 6) -> list[float]:
 # The options that write a file, and the arguments that name a file a command reads (its
 # program, seam, target file, cell, poses, scene, URDF, robot file): none may be another.
 WRITTEN_FILES = ("export", "plot", "trace", "record", "out", "cell_out", "state_file")
-READ_FILES = {"program": "the program", "seam": "the seam", "file": "the path or targets",
+READ_FILES = {"program": "the program", "seam": "the seam or module",
+              "file": "the path or targets",
               "path": "the path the window opens",
               "cell": "the cell file", "poses_file": "the poses file",
               "scene": "the scene file", "urdf": "the URDF", "robot": "the robot file"}
