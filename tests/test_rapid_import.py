@@ -9,11 +9,12 @@ toolbox's fkine) is in ``test_rapid_import_motion.py``.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
-from programs.rapid.emit import emit
+from programs.rapid.emit import emit, emit_inline
 from programs.rapid.errors import RapidError
 from programs.rapid.interpret import EventStep, MoveStep, run_module
 from programs.rapid.lexer import Kind, tokens
@@ -297,3 +298,33 @@ def test_the_emitted_text_parses_and_names_each_rapid_line():
     assert emitted.lines[movel.line] == line_of(text, "MoveL")
     assert any("6000 mm/s written as 5000" in w for w in emitted.warnings)
     assert math.isclose(emitted.cell["tools"]["tG"]["xyz_mm"][2], 200)
+
+
+def test_the_inline_form_defines_each_frame_once_with_the_cells_numbers():
+    data = ("PERS wobjdata wJ:=[FALSE,TRUE,\"\",[[100,0,0],[0.7071067811865476,0,0,"
+            "0.7071067811865476]],[[10,0,0],[1,0,0,0]]];")
+    result = run("MoveL p0, v10, fine, tG\\WObj:=wJ;\nMoveL p0, v10, fine, tool0;\n"
+                 "MoveL p0, v10, fine, tG\\WObj:=wJ;", data)
+    flat = emit(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    inline = emit_inline(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    assert inline.cell is None
+    lines = [line.split("#")[0].strip() for line in inline.text.splitlines()]
+    frames = [line for line in lines if line.startswith(("tool ", "wobj "))]
+    assert [f.split(" xyz=")[0] for f in frames] == ["tool tG", "wobj wJ", "tool tool0",
+                                                      "wobj world", "tool tG", "wobj wJ"]
+    numbers = [[float(v) for v in re.findall(r"-?[0-9.]+", f.split(" ", 2)[2])]
+               for f in frames if "xyz=" in f]
+    assert numbers == [pytest.approx(n, abs=1e-12) for n in (
+        [0, 0, 200, 0, 0, 0], [100, 10, 0, 0, 0, 90], [0, 0, 0, 0, 0, 0])]
+    assert flat.cell["wobjs"]["wJ"]["xyz_mm"] == pytest.approx([100, 10, 0], abs=1e-12)
+    moves_of = [line for line in lines if line.startswith("movel")]
+    assert moves_of == [line for line in (x.split("#")[0].strip()
+                                          for x in flat.text.splitlines())
+                        if line.startswith("movel")]
+
+
+def test_a_frame_changed_under_its_name_is_refused():
+    procs = ("PROC Other()\n PERS tooldata tG:=[TRUE,[[0,0,100],[1,0,0,0]],"
+             "[1,[0,0,1],[1,0,0,0],0,0,0]];\n MoveL p0, v10, fine, tG;\nENDPROC")
+    error = refused("MoveL p0, v10, fine, tG;\nOther;", procs=procs)
+    assert "another frame" in str(error)

@@ -43,7 +43,8 @@ class Emitted:
 
 
 def emit(run: Run, source: str, module_name: str, robot: str, cell_name: str) -> Emitted:
-    """The program of ``run`` in the form the language runs today."""
+    """The program of ``run`` in the form the language runs today (the one switch between
+    :func:`emit_flat` and :func:`emit_inline`)."""
     return emit_flat(run, source, module_name, robot, cell_name)
 
 
@@ -62,16 +63,41 @@ def _frame_entry(frame: np.ndarray) -> dict:
 
 
 def emit_flat(run: Run, source: str, module_name: str, robot: str, cell_name: str) -> Emitted:
+    """Today's language: ``tool NAME`` and ``wobj NAME`` select entries of a cell file."""
+    return _emit(run, source, module_name, robot, cell_name, inline=False)
+
+
+def emit_inline(run: Run, source: str, module_name: str, robot: str, cell_name: str
+                ) -> Emitted:
+    """The second pass's language (issue 22): the module's tooldata and wobjdata defined
+    inside the program (``tool NAME xyz=[..] rpy=[..]`` the first time, ``tool NAME``
+    after), so the program runs alone; no cell file."""
+    return _emit(run, source, module_name, robot, cell_name, inline=True)
+
+
+def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, inline: bool
+          ) -> Emitted:
     warnings = list(run.warnings)
+    frames = ("# tools and work objects defined inline: it runs alone" if inline else
+              f"# tools and work objects in {cell_name}: run it with --cell {cell_name}")
     lines = [f"{HEADER}{module_name} (RAPID module {run.module}) by 'python main.py convert':",
-             "# every move unrolled, poses in their work object's frame [mm, deg];",
-             f"# tools and work objects in {cell_name}: run it with --cell {cell_name}",
+             "# every move unrolled, poses in their work object's frame [mm, deg];", frames,
              f"robot {robot}"]
     origin = {}
+    defined = set()
 
     def put(text: str, rapid_line: int, label: str = "") -> None:
         lines.append(f"{text}  # {label}{', ' if label else ''}RAPID line {rapid_line}")
         origin[len(lines)] = rapid_line
+
+    def select(keyword: str, name: str, frame: np.ndarray, line: int) -> None:
+        if inline and (keyword, name) not in defined:
+            defined.add((keyword, name))
+            xyz_rpy = [decimal(v) for v in operator_pose(frame)]
+            put(f"{keyword} {name} xyz=[{', '.join(xyz_rpy[:3])}] "
+                f"rpy=[{', '.join(xyz_rpy[3:])}]", line)
+        else:
+            put(f"{keyword} {name}", line)
 
     tool = wobj = weave = None
     for step in run.steps:
@@ -83,18 +109,22 @@ def emit_flat(run: Run, source: str, module_name: str, robot: str, cell_name: st
             continue
         if step.tool != tool:
             tool = step.tool
-            put(f"tool {tool}", step.line)
+            select("tool", tool, run.tools[tool].frame, step.line)
         if step.wobj != wobj:
             wobj = step.wobj
-            put("wobj world" if wobj == "wobj0" else f"wobj {wobj}", step.line)
+            if wobj == "wobj0":
+                put("wobj world", step.line)
+            else:
+                select("wobj", wobj, run.wobjs[wobj].frame, step.line)
         wanted = None if step.weave is None else _weave(step, source)
         if wanted != weave:
             put("weave off" if wanted is None else wanted, step.line)
             weave = wanted
         put(_move(step, warnings), step.line, step.label)
-    cell = {"tools": {name: _frame_entry(tool.frame) for name, tool in run.tools.items()},
-            "wobjs": {name: _frame_entry(w.frame) for name, w in run.wobjs.items()
-                      if name.lower() != "wobj0"}}
+    cell = None if inline else {
+        "tools": {name: _frame_entry(tool.frame) for name, tool in run.tools.items()},
+        "wobjs": {name: _frame_entry(w.frame) for name, w in run.wobjs.items()
+                  if name.lower() != "wobj0"}}
     return Emitted("\n".join(lines) + "\n", cell, origin, tuple(warnings))
 
 

@@ -559,6 +559,11 @@ class _Interpreter:
             self.fail(arg, f"a {type_} that is not a name", f"the name of a {type_}")
         value = self.typed(self.lookup(arg.value, scope)[1], type_, arg.value)
         name = self.spelling.get(arg.value.name, arg.value.text)
+        known = (self.out.tools if type_ == "tooldata" else self.out.wobjs).get(name)
+        if known is not None and not np.array_equal(known.frame, value.frame):
+            self.fail(arg, f"{arg.value.text} with another frame than before (a local "
+                      "declaration or an assignment changed it)", f"one frame per {type_} "
+                      "name in a module")
         if type_ == "tooldata":
             if not value.robhold:
                 self.fail(arg, f"the stationary tool {arg.value.text} (robhold FALSE)",
