@@ -13,6 +13,9 @@ import re
 
 import numpy as np
 import pytest
+from cli_run import ROOT
+from hypothesis import given, seed, settings
+from hypothesis import strategies as st
 
 from programs.rapid.emit import emit, emit_inline
 from programs.rapid.errors import RapidError
@@ -21,6 +24,7 @@ from programs.rapid.lexer import Kind, tokens
 from programs.rapid.parser import MAX_DEPTH, parse_module
 from programs.syntax import parse_program
 
+ROOT_MODULES = ROOT / "tests" / "rapid_modules"
 P0 = "[[0,0,0],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]]"
 TOOL = "PERS tooldata tG:=[TRUE,[[0,0,200],[1,0,0,0]],[1,[0,0,1],[1,0,0,0],0,0,0]];"
 WELD = ("PERS seamdata sm:=[0.5,0.5];\nPERS welddata wd:=[3,12,[0],[0]];\n"
@@ -328,3 +332,33 @@ def test_a_frame_changed_under_its_name_is_refused():
              "[1,[0,0,1],[1,0,0,0],0,0,0]];\n MoveL p0, v10, fine, tG;\nENDPROC")
     error = refused("MoveL p0, v10, fine, tG;\nOther;", procs=procs)
     assert "another frame" in str(error)
+
+
+# -- units and robustness
+@settings(max_examples=200, deadline=None, database=None)
+@seed(22)
+@given(st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4).filter(
+    lambda q: np.linalg.norm(q) > 0.1))
+def test_quaternion_to_matrix_is_spatialmaths(q):
+    from spatialmath import UnitQuaternion
+
+    from units import quaternion_to_matrix
+
+    unit = np.array(q) / np.linalg.norm(q)
+    assert np.allclose(quaternion_to_matrix(unit), UnitQuaternion(unit).R, atol=1e-14)
+
+
+MODULE_TEXT = (ROOT_MODULES / "corner_box.mod").read_text()
+
+
+@settings(max_examples=150, deadline=None, database=None)
+@seed(5)
+@given(st.integers(0, len(MODULE_TEXT)), st.integers(0, 40),
+       st.text(alphabet="[]();,:=\\\"!%<>{}.+-*/ \nA9eE", max_size=6))
+def test_a_damaged_module_is_converted_or_refused_in_one_line(start, length, insert):
+    text = MODULE_TEXT[:start] + insert + MODULE_TEXT[start + length:]
+    try:
+        result = run_module(parse_module(text, "t.mod"), "t.mod")
+        emit(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    except RapidError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("t.mod:")

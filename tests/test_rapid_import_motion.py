@@ -213,3 +213,13 @@ def test_a_module_too_large_or_too_deep_is_one_line(tmp_path):
     with deadline(10):
         run_main("convert", deep, "--out", tmp_path / "o.weld").assert_refused(
             "deep.mod:2:", "nested")
+
+
+def test_a_module_the_robot_cannot_run_is_exit_1_at_its_rapid_line(tmp_path):
+    module = tmp_path / "far.mod"
+    module.write_text((MODULES / "corner_box.mod").read_text().replace(
+        "pTrackEnd:=[[1600,0,450]", "pTrackEnd:=[[4600,0,450]"))
+    out = tmp_path / "far.weld"
+    run = run_main("convert", module, "--out", out)
+    assert run.code == 1 and "RAPID line 26" in run.err, run.err
+    assert not out.exists()
