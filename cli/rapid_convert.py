@@ -1,11 +1,14 @@
-"""``convert MODULE.mod --out X.weld [--cell CELL.yaml] [--cell-out X.cell.yaml]``.
+"""``convert MODULE.mod --out X.weld [--cell CELL.yaml]``.
 
-A RAPID module becomes a weld program and the cell file it runs with
-(:mod:`programs.rapid`). What is not converted as written is one warning line each on
-stderr (in ``--json``: ``warnings``); what would change the motion is refused, exit 2,
-one line naming the RAPID line. Neither output may be an input (the module, the cell),
-the other output, or a file that convert did not write: an existing file is replaced
-only when its first line is convert's own header.
+A RAPID module becomes a weld program that runs alone (:mod:`programs.rapid`): its
+tools and work objects defined inside it, none by a name of the cell file ``run``
+reads (``--cell``, else config/cell.yaml). (``--cell-out`` names the cell file of the
+flat form, :func:`programs.rapid.emit.emit_flat`, when the emitter writes that one.)
+What is not converted as written is one warning line each on stderr (in ``--json``:
+``warnings``); what would change the motion is refused, exit 2, one line naming the
+RAPID line. No output may be an input (the module, the cell), another output, or a
+file that convert did not write: an existing file is replaced only when its first line
+is convert's own header.
 """
 
 from __future__ import annotations
@@ -23,11 +26,10 @@ _HEAD_BYTES = 256
 
 def add_module_arguments(parser) -> None:
     parser.add_argument("--cell", metavar="CELL.yaml",
-                        help="RAPID module: tools and work objects the program may also use "
-                             "(merged into the cell file written)")
+                        help="RAPID module: the cell file the program will run with "
+                             "(default config/cell.yaml; the module's names must be free)")
     parser.add_argument("--cell-out", metavar="X.cell.yaml",
-                        help="RAPID module: the cell file to write (default: beside --out, "
-                             "X.cell.yaml)")
+                        help="RAPID module, flat form only: the cell file to write")
 
 
 def check_seam_arguments(args) -> None:
@@ -48,7 +50,7 @@ def cell_out_path(args) -> Path:
 
 def run_module_convert(args) -> int:
     from atomic_file import write_text_atomically
-    from programs.rapid.emit import HEADER
+    from programs.rapid.emit import HEADER, INLINE_FRAMES
     from programs.rapid.importer import CELL_HEADER, convert_module
     from robot_model import load_robot
 
@@ -56,7 +58,14 @@ def run_module_convert(args) -> int:
         raise InputError("--speed applies to a seam CSV; a RAPID module's speeds are its "
                          "speeddata")
     cell_out = cell_out_path(args)
-    _check_outputs(args, cell_out, ((Path(args.out), HEADER), (cell_out, CELL_HEADER)))
+    outputs = [(Path(args.out), HEADER)]
+    if INLINE_FRAMES:  # the program defines its tools and work objects: no cell file
+        if args.cell_out is not None:
+            raise InputError("--cell-out: the converted program defines the module's tools "
+                             "and work objects inline and runs alone; no cell file is written")
+    else:
+        outputs.append((cell_out, CELL_HEADER))
+    _check_outputs(args, cell_out, outputs)
     model = load_robot(args.robot)
     conversion = convert_module(Path(args.seam), model, args.robot, args.cell,
                                 cell_name=os.path.relpath(cell_out, Path(args.out).parent))

@@ -17,7 +17,7 @@ from cli_run import ROOT
 from hypothesis import given, seed, settings
 from hypothesis import strategies as st
 
-from programs.rapid.emit import emit, emit_inline
+from programs.rapid.emit import emit, emit_flat, emit_inline
 from programs.rapid.errors import RapidError
 from programs.rapid.interpret import EventStep, MoveStep, run_module
 from programs.rapid.lexer import Kind, tokens
@@ -301,7 +301,10 @@ def test_the_emitted_text_parses_and_names_each_rapid_line():
     assert movel.args["speed"].value == 5000  # the language's highest, said
     assert emitted.lines[movel.line] == line_of(text, "MoveL")
     assert any("6000 mm/s written as 5000" in w for w in emitted.warnings)
-    assert math.isclose(emitted.cell["tools"]["tG"]["xyz_mm"][2], 200)
+    assert "tool tG xyz=[0, 0, 200] rpy=[0, 0, 0]" in emitted.text and emitted.cell is None
+    flat = emit_flat(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    assert math.isclose(flat.cell["tools"]["tG"]["xyz_mm"][2], 200)
+    assert "tool tG  #" in flat.text
 
 
 def test_the_inline_form_defines_each_frame_once_with_the_cells_numbers():
@@ -309,7 +312,7 @@ def test_the_inline_form_defines_each_frame_once_with_the_cells_numbers():
             "0.7071067811865476]],[[10,0,0],[1,0,0,0]]];")
     result = run("MoveL p0, v10, fine, tG\\WObj:=wJ;\nMoveL p0, v10, fine, tool0;\n"
                  "MoveL p0, v10, fine, tG\\WObj:=wJ;", data)
-    flat = emit(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    flat = emit_flat(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
     inline = emit_inline(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
     assert inline.cell is None
     lines = [line.split("#")[0].strip() for line in inline.text.splitlines()]

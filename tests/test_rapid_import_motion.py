@@ -7,7 +7,8 @@ position in the object frame, ``RelTool`` a shift in the tool frame then turns a
 x, the new y and the new z. They are compared with the converted program's moves as
 ``run`` resolves them and with the planned joints at every stop through the toolbox's
 fkine and the module's tframe: within 1e-6 mm and 1e-6 deg. A zone's sample nearest
-its robtarget is within the zone. Then the CLI: convert and run, and bad inputs.
+its robtarget is within the zone. Then the CLI: convert, and run the program alone (its
+tools and work objects defined inline), and bad inputs.
 """
 
 from __future__ import annotations
@@ -153,15 +154,23 @@ def test_a_zones_path_passes_within_the_zone_of_its_robtarget(name, converted, e
     assert checked > 0 or name == "multilayer_fillet"
 
 
-def test_a_converted_module_runs_with_its_cell(tmp_path):
+def test_a_converted_module_runs_alone(tmp_path):
     out = tmp_path / "corner.weld"
     converted = run_main("convert", MODULES / "corner_box.mod", "--out", out)
     assert converted.code == 0, converted.err
-    assert "corner.cell.yaml" in converted.out
     assert "line 20: TPWrite left out" in converted.err  # warnings name the RAPID line
-    ran = run_main("run", out, "--cell", tmp_path / "corner.cell.yaml", "--json")
+    assert "tool tCorner xyz=[0, 0, 300] rpy=[0, 0, 0]" in out.read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["corner.weld"]  # no cell file
+    ran = run_main("run", out, "--json")
     assert ran.code == 0, ran.err
     assert '"status": "completed"' in ran.out
+
+
+def test_a_module_name_the_cell_file_also_defines_is_refused(tmp_path):
+    module = tmp_path / "m.mod"  # config/cell.yaml, which run reads, defines 'torch'
+    module.write_text((MODULES / "corner_box.mod").read_text().replace("tCorner", "torch"))
+    run_main("convert", module, "--out", tmp_path / "m.weld").assert_refused(
+        "tools.torch is also data of the module")
 
 
 def test_a_refusal_names_the_rapid_line_and_nothing_is_written(tmp_path):
@@ -171,7 +180,7 @@ def test_a_refusal_names_the_rapid_line_and_nothing_is_written(tmp_path):
     out = tmp_path / "m.weld"
     # said where the weavedata is used
     run_main("convert", module, "--out", out).assert_refused("m.mod:36:", "weave_shape 2")
-    assert not out.exists() and not (tmp_path / "m.cell.yaml").exists()
+    assert not out.exists()
 
 
 def test_outputs_never_replace_an_input_or_a_file_convert_did_not_write(tmp_path):
@@ -180,17 +189,17 @@ def test_outputs_never_replace_an_input_or_a_file_convert_did_not_write(tmp_path
     run_main("convert", module, "--out", module).assert_refused("the seam or module")
     run_main("convert", module, "--out", tmp_path / "x.weld", "--cell-out",
              module).assert_refused("the seam or module")
-    cell = tmp_path / "o.cell.yaml"  # the default cell file beside o.weld
+    cell = tmp_path / "c.yaml"
     cell.write_text("tools: {}\n")
-    run_main("convert", module, "--out", tmp_path / "o.weld", "--cell",
-             cell).assert_refused("reads as the cell file")
+    run_main("convert", module, "--out", cell, "--cell", cell).assert_refused(
+        "reads as the cell file")
     assert cell.read_text() == "tools: {}\n"
     notes = tmp_path / "notes.weld"
     notes.write_text("my own notes\n")
     run_main("convert", module, "--out", notes).assert_refused("not written by convert")
     assert notes.read_text() == "my own notes\n"
     run_main("convert", module, "--out", tmp_path / "a.weld", "--cell-out",
-             tmp_path / "a.weld").assert_refused("two files")
+             tmp_path / "a.yaml").assert_refused("no cell file is written")
 
 
 @pytest.mark.parametrize("kind", ["FIFO", "device", "directory"])

@@ -1,11 +1,12 @@
 """A RAPID run (:class:`programs.rapid.interpret.Run`) written in the weld language.
 
-:func:`emit` is the one place that chooses the form. Today's form is
-:func:`emit_flat`: every move unrolled, with its numbers (the FOR loops, the calls,
-``Offs`` and ``RelTool`` already computed), each pose in its work object's frame as
-RAPID stores it; the module's tooldata and wobjdata (uframe . oframe as one frame)
-go to a cell file written beside the program, which ``run --cell`` reads. Each
-instruction ends with a comment naming its RAPID line. Mapped per construct:
+:func:`emit` is the one place that chooses the form. Both write every move unrolled,
+with its numbers (the FOR loops, the calls, ``Offs`` and ``RelTool`` already computed),
+each pose in its work object's frame as RAPID stores it, and end each instruction with
+a comment naming its RAPID line. :func:`emit_inline` (used) defines the module's
+tooldata and wobjdata (uframe . oframe as one frame) inside the program, which then
+runs alone; :func:`emit_flat` (the first pass's language) puts them in a cell file
+beside the program, which ``run --cell`` reads. Mapped per construct:
 
 - speeddata: v_tcp -> ``speed=`` (at most the language's 5000 mm/s, else a warning);
   v_ori, v_leax, v_reax are not written (the planner's orientation speed).
@@ -42,10 +43,16 @@ class Emitted:
     warnings: tuple
 
 
+# The language defines tools and work objects inline (issue 22's second pass): the program
+# runs alone. False writes the flat form with a cell file beside it (the first pass).
+INLINE_FRAMES = True
+
+
 def emit(run: Run, source: str, module_name: str, robot: str, cell_name: str) -> Emitted:
-    """The program of ``run`` in the form the language runs today (the one switch between
-    :func:`emit_flat` and :func:`emit_inline`)."""
-    return emit_flat(run, source, module_name, robot, cell_name)
+    """The program of ``run`` in the form the language runs (the one switch between
+    :func:`emit_inline` and :func:`emit_flat`)."""
+    form = emit_inline if INLINE_FRAMES else emit_flat
+    return form(run, source, module_name, robot, cell_name)
 
 
 def operator_pose(frame: np.ndarray) -> list[float]:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from errors import InputError
+from programs.cell import CELL_FILE
 from programs.rapid.emit import emit
 from programs.rapid.errors import RapidError
 from programs.rapid.interpret import run_module
@@ -79,15 +80,16 @@ def convert_module(path, model, robot: str, cell_path=None, cell_name: str = "ce
     for section, names in (("tools", run.tools), ("wobjs", run.wobjs)):
         clash = sorted(set(names) & set(base[section]))
         if clash:
-            raise InputError(f"{cell_path}: {section}.{clash[0]} is also data of the module "
-                             f"{Path(path).name}; allowed a cell without the module's names")
+            raise InputError(f"{cell_path or CELL_FILE}: {section}.{clash[0]} is also data of "
+                             f"the module {Path(path).name}; allowed a cell without the "
+                             "module's names (give another --cell)")
     emitted = emit(run, source, Path(path).name, Path(robot).stem, cell_name)
-    cell = None
+    cell = base  # inline frames: the program runs with the cell run reads
     if emitted.cell is not None:
         cell = {section: {**base[section], **emitted.cell[section]}
                 for section in ("tools", "wobjs")}
     status, message, program, plan = _planned(emitted, cell, model, robot, source)
-    cell_text = None if cell is None else cell_yaml(cell, Path(path).name)
+    cell_text = None if emitted.cell is None else cell_yaml(cell, Path(path).name)
     ok = status is ImportStatus.OK
     return ModuleConversion(status, message, emitted.text if ok else None,
                             cell_text if ok else None, emitted.warnings, program, plan,
@@ -109,16 +111,18 @@ def cell_yaml(cell: dict, module_name: str) -> str:
 
 
 def _cell_entries(cell_path) -> dict:
-    """The --cell file's entries as written (mm, deg), checked as ``run`` checks them."""
-    from programs.cell import load_cell
+    """The entries (mm, deg) of the cell file ``run`` will read (--cell, else the default
+    config/cell.yaml), checked as ``run`` checks them: an inline frame may not take a name
+    of it."""
+    from programs.cell import CELL_FILE, load_cell
 
-    if cell_path is None:
+    cell = load_cell(cell_path)  # every entry checked, errors named as run names them
+    if not cell.tools and not cell.wobjs:
         return {"tools": {}, "wobjs": {}}
-    load_cell(cell_path)  # every entry checked, errors named as run names them
     from bounded_yaml import read_yaml_file
     from programs.cell import MAX_FILE_BYTES as CELL_BYTES
 
-    raw = read_yaml_file(cell_path, CELL_BYTES) or {}
+    raw = read_yaml_file(CELL_FILE if cell_path is None else cell_path, CELL_BYTES) or {}
     return {section: {name: {"xyz_mm": entry.get("xyz_mm", [0, 0, 0]),
                              "rpy_deg": entry.get("rpy_deg", [0, 0, 0])}
                       for name, entry in (raw.get(section) or {}).items()}
@@ -134,7 +138,7 @@ def _planned(emitted, cell, model, robot, source):
     try:
         instructions = parse_program(emitted.text, "the converted program")
         program = resolve(instructions, "the converted program", model,
-                          parse_cell(cell or {}, "the converted cell"), robot_arg=robot)
+                          parse_cell(cell, "the converted program's cell"), robot_arg=robot)
     except ProgramError as exc:
         rapid_line = emitted.lines.get(exc.line, 1)
         raise RapidError(source, rapid_line, 1, f"what the weld language refuses: {exc}",
