@@ -324,10 +324,31 @@ def test_the_inline_form_defines_each_frame_once_with_the_cells_numbers():
     assert numbers == [pytest.approx(n, abs=1e-12) for n in (
         [0, 0, 200, 0, 0, 0], [100, 10, 0, 0, 0, 90], [0, 0, 0, 0, 0, 0])]
     assert flat.cell["wobjs"]["wJ"]["xyz_mm"] == pytest.approx([100, 10, 0], abs=1e-12)
-    moves_of = [line for line in lines if line.startswith("movel")]
-    assert moves_of == [line for line in (x.split("#")[0].strip()
-                                          for x in flat.text.splitlines())
-                        if line.startswith("movel")]
+    assert "target p0 = [0, 0, 0, 0, 0, 0]" in lines
+    assert [line for line in lines if line.startswith("movel")] == [
+        "movel p=p0 speed=10 zone=fine"] * 3
+
+
+def test_named_targets_offs_and_reltool_read_back_as_the_numbers_they_stand_for():
+    # the inline form names the module's robtargets; the language computes offs and
+    # reltool from them: the same poses as the flat form's numbers
+    text = module("MoveL Offs(pR, 1, -2, 30), v10, fine, tG;\n"
+                  "MoveL RelTool(pR, 5, 0, -40\\Rx:=10\\Rz:=-20), v10, z5, tG;\n"
+                  "MoveC Offs(pR, 10, 10, 0), pR, v10, fine, tG;",
+                  "CONST robtarget pR:=[[40,60,10],[0,0.707106781,0.707106781,0],[0,0,0,1],"
+                  "[9E9,9E9,9E9,9E9,9E9,9E9]];")
+    result = run_module(parse_module(text, "t.mod"), "t.mod")
+    inline = emit_inline(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    assert "movel p=offs(pR, 1, -2, 30) " in inline.text
+    assert "movel p=reltool(pR, 5, 0, -40, 10, 0, -20) " in inline.text
+    assert "movec via=offs(pR, 10, 10, 0) to=pR " in inline.text
+    flat = emit_flat(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
+    for key in ("p", "via", "to"):
+        named = [i.args[key].value for i in parse_program(inline.text) if key in i.args]
+        numbers = [i.args[key].value for i in parse_program(flat.text) if key in i.args]
+        assert len(named) == len(numbers) > 0
+        for a, b in zip(named, numbers, strict=True):
+            assert a == pytest.approx(b, abs=1e-9)
 
 
 def test_a_frame_changed_under_its_name_is_refused():

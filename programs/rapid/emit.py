@@ -5,8 +5,11 @@ with its numbers (the FOR loops, the calls, ``Offs`` and ``RelTool`` already com
 each pose in its work object's frame as RAPID stores it, and end each instruction with
 a comment naming its RAPID line. :func:`emit_inline` (used) defines the module's
 tooldata and wobjdata (uframe . oframe as one frame) inside the program, which then
-runs alone; :func:`emit_flat` (the first pass's language) puts them in a cell file
-beside the program, which ``run --cell`` reads. Mapped per construct:
+runs alone, and names the module's robtargets (``target NAME = [..]``; moves write
+``NAME``, ``offs(NAME, ..)`` or ``reltool(NAME, ..)`` with the numbers the module
+computed, which the language composes as RAPID does); :func:`emit_flat` (the first
+pass's language) writes numbers only and puts the frames in a cell file beside the
+program, which ``run --cell`` reads. Mapped per construct:
 
 - speeddata: v_tcp -> ``speed=`` (at most the language's 5000 mm/s, else a warning);
   v_ori, v_leax, v_reax are not written (the planner's orientation speed).
@@ -92,6 +95,7 @@ def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, i
              f"robot {robot}"]
     origin = {}
     defined = set()
+    named = _nameable(run) if inline else set()
 
     def put(text: str, rapid_line: int, label: str = "") -> None:
         lines.append(f"{text}  # {label}{', ' if label else ''}RAPID line {rapid_line}")
@@ -105,6 +109,18 @@ def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, i
                 f"rpy=[{', '.join(xyz_rpy[3:])}]", line)
         else:
             put(f"{keyword} {name}", line)
+
+    for name in sorted(named, key=lambda n: run.targets[n][1]):
+        frame, line = run.targets[name]
+        put(f"target {name} = {_pose_text(frame)}", line)
+
+    def pose(frame, form) -> str:
+        if form is None or form[0] not in named:
+            return _pose_text(frame)
+        name, kind, numbers = form
+        if kind == "name":
+            return name
+        return f"{kind}({name}, {', '.join(decimal(v) for v in numbers)})"
 
     tool = wobj = weave = None
     for step in run.steps:
@@ -127,7 +143,7 @@ def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, i
         if wanted != weave:
             put("weave off" if wanted is None else wanted, step.line)
             weave = wanted
-        put(_move(step, warnings), step.line, step.label)
+        put(_move(step, warnings, pose), step.line, step.label)
     cell = None if inline else {
         "tools": {name: _frame_entry(tool.frame) for name, tool in run.tools.items()},
         "wobjs": {name: _frame_entry(w.frame) for name, w in run.wobjs.items()
@@ -148,13 +164,25 @@ def _event(step) -> str:
     return f"wait {decimal(step.value)}"
 
 
-def _move(step: MoveStep, warnings: list) -> str:
+def _nameable(run: Run) -> set:
+    """The module's robtargets the program may name: not a word of the language, nor a
+    tool's or a work object's name (names ignore case here, as in RAPID)."""
+    from programs.language.statements import KEYWORDS
+    from programs.syntax import _FORMS
+
+    taken = {w.lower() for w in (*KEYWORDS, *_FORMS, *run.tools, *run.wobjs, "world", "home")}
+    return {name for name in run.targets if name.lower() not in taken}
+
+
+def _move(step: MoveStep, warnings: list, pose=None) -> str:
+    pose = pose or (lambda frame, form: _pose_text(frame))
     zone = "fine" if step.zone.fine or step.zone.pzone_tcp <= 0 else decimal(step.zone.pzone_tcp)
     if step.kind == "moveabsj":
         joints = ", ".join(decimal(v) for v in step.joints_deg)
         return f"movej joints=[{joints}] speed={MOVEJ_SHARE_PERCENT}% zone={zone}"
     if step.kind == "movej":
-        return f"movej p={_pose_text(step.target)} speed={MOVEJ_SHARE_PERCENT}% zone={zone}"
+        return f"movej p={pose(step.target, step.form)} speed={MOVEJ_SHARE_PERCENT}% " \
+               f"zone={zone}"
     speed = step.speed_mm_s
     if speed > MAX_SPEED_MM_S:
         warnings.append(f"line {step.line}: {speed:g} mm/s written as {MAX_SPEED_MM_S:g} "
@@ -162,8 +190,9 @@ def _move(step: MoveStep, warnings: list) -> str:
         speed = MAX_SPEED_MM_S
     tail = f"speed={decimal(speed)} zone={zone}"
     if step.kind == "movec":
-        return f"movec via={_pose_text(step.via)} to={_pose_text(step.target)} {tail}"
-    return f"movel p={_pose_text(step.target)} {tail}"
+        return f"movec via={pose(step.via, step.via_form)} to={pose(step.target, step.form)} " \
+               f"{tail}"
+    return f"movel p={pose(step.target, step.form)} {tail}"
 
 
 def _weave(step: MoveStep, source: str) -> str:

@@ -90,6 +90,10 @@ class MoveStep:
     wobj: str
     weave: Weave | None = None
     label: str = ""  # the target as written, for the program's comments
+    # How the target was written, when by a module robtarget's name: (name, "name", ()),
+    # (name, "offs", (dx, dy, dz)) or (name, "reltool", (dx, dy, dz, rx, ry, rz)) [mm, deg]
+    form: tuple | None = None
+    via_form: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,7 @@ class Run:
     steps: list = field(default_factory=list)
     tools: dict = field(default_factory=dict)  # name -> rd.Tool, those the moves use
     wobjs: dict = field(default_factory=dict)  # name -> rd.WObj
+    targets: dict = field(default_factory=dict)  # name -> ((4, 4) [mm], declaration line)
     warnings: list = field(default_factory=list)  # "line N: ..." once per line and text
 
 
@@ -126,6 +131,7 @@ class _Interpreter:
         self.seams = set()
         self.globals = {}
         self.spelling = {}  # lower-case name -> as declared (the program keeps the module's)
+        self.declared = {}  # lower-case name -> the line declaring it
         for kind, name, line in module.skipped:
             self.warn(line, f"{kind} {name} not converted (only PROCs are run)")
 
@@ -179,6 +185,7 @@ class _Interpreter:
             self.fail(decl, f"a second {decl.text}", "each name declared once")
         scope[decl.name] = (decl.type, value, decl.storage)
         self.spelling.setdefault(decl.name, decl.text)
+        self.declared.setdefault(decl.name, decl.line)
 
     def call(self, proc, values, node) -> None:
         self.depth += 1
@@ -452,7 +459,7 @@ class _Interpreter:
         wobj = self.data_name(named["wobj"], "wobjdata", scope) if "wobj" in named else "wobj0"
         if wobj.lower() == "wobj0":
             wobj = "wobj0"
-        target = via = joints = None
+        target = via = joints = form = via_form = None
         label = ""
         if stmt.name == "moveabsj":
             point = given["tojointpos"]
@@ -465,10 +472,12 @@ class _Interpreter:
             target = rt.frame
             self.check_extax(rt.extax, stmt)
             label = _label(point.value)
+            form = self.pose_form(point.value, scope)
             if cir:
                 cp = given["cirpoint"]
                 rc = self.typed(self.eval(cp.value, scope), "robtarget", cp.value)
                 via = rc.frame
+                via_form = self.pose_form(cp.value, scope)
                 self.check_extax(rc.extax, stmt)
         if kind in ("movej", "moveabsj"):
             conf = "; confdata not used (the IK solution nearest the current joints)" \
@@ -483,7 +492,7 @@ class _Interpreter:
             self.fail(stmt, f"{stmt.text} while welding (the seam struck at line "
                       f"{self.arc_line} has not ended)", "ArcL/ArcC, or ArcLEnd/ArcCEnd first")
         step = MoveStep(kind, stmt.line, target, via, joints, v_tcp, speed.v_ori, zone, tool,
-                        wobj, weave, label)
+                        wobj, weave, label, form, via_form)
         self.emit(step, stmt)
         if arc == "start":
             self.emit(EventStep("arc_on", stmt.line, value=self.schedule), stmt)
@@ -552,6 +561,28 @@ class _Interpreter:
                       "a length > 0 mm and a width > 0 mm")
         return Weave(_WEAVE_SHAPES[w.shape], w.length, w.width, w.dwell_left, w.dwell_center,
                      w.dwell_right, arg.line)
+
+    def pose_form(self, node, scope) -> tuple | None:
+        """How a target is written, when it names a module robtarget (alone, or in Offs or
+        RelTool with numbers): the program can then name it too."""
+        offset = isinstance(node, Call) and node.name in ("offs", "reltool")
+        base = node.args[0].value if offset else node
+        if not isinstance(base, Name) or base.name in scope or base.name not in self.globals:
+            return None
+        type_, value, _ = self.globals[base.name]
+        if type_ != "robtarget" or value is None:
+            return None
+        name = self.spelling[base.name]
+        frame, _ = self.out.targets.setdefault(name, (value.frame, self.declared[base.name]))
+        if not np.array_equal(frame, value.frame):  # a PERS given another value since
+            return None
+        if not offset:
+            return name, "name", ()
+        numbers = [self.number(a.value, scope) for a in node.args[1:4]]
+        if node.name == "reltool":
+            turns = {a.name: self.number(a.value, scope) for a in node.args[4:]}
+            numbers += [turns.get(axis, 0.0) for axis in ("rx", "ry", "rz")]
+        return name, node.name, tuple(numbers)
 
     def data_name(self, arg, type_: str, scope) -> str:
         """The name of a tooldata or wobjdata argument, checked and recorded."""
