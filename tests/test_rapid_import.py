@@ -21,7 +21,7 @@ from programs.rapid.emit import emit, emit_flat, emit_inline
 from programs.rapid.errors import RapidError
 from programs.rapid.interpret import EventStep, MoveStep, run_module
 from programs.rapid.lexer import Kind, tokens
-from programs.rapid.parser import MAX_DEPTH, parse_module
+from programs.rapid.parser import MAX_DEPTH, MAX_RECORD, MAX_STATEMENTS, parse_module
 from programs.syntax import parse_program
 
 ROOT_MODULES = ROOT / "tests" / "rapid_modules"
@@ -109,6 +109,14 @@ def test_nesting_is_bounded():
     deep = "[" * (MAX_DEPTH + 1) + "1" + "]" * (MAX_DEPTH + 1)
     error = refused("WaitTime 1;", data=f"CONST num n:={deep};")
     assert f"at most {MAX_DEPTH}" in str(error)
+
+
+def test_statements_and_records_are_counted_as_they_are_read():
+    many = "WaitTime 0;\n" * (MAX_STATEMENTS + 5)
+    error = refused(many)
+    assert f"at most {MAX_STATEMENTS}" in str(error)
+    error = refused("WaitTime 1;", data="CONST num n:=[" + "1," * MAX_RECORD + "1];")
+    assert f"at most {MAX_RECORD} values" in str(error)
 
 
 def test_func_and_trap_routines_are_skipped_with_a_warning():

@@ -214,7 +214,7 @@ def test_a_module_that_is_not_a_regular_file_is_refused_at_once(tmp_path, kind):
 def test_a_module_too_large_or_too_deep_is_one_line(tmp_path):
     big = tmp_path / "big.mod"
     with open(big, "wb") as file:
-        file.truncate(16 * 2**20 + 1)
+        file.truncate(2**20 + 1)  # refused unread
     run_main("convert", big, "--out", tmp_path / "o.weld").assert_refused("big.mod")
     deep = tmp_path / "deep.mod"
     deep.write_text("MODULE D\nCONST num n:=" + "(" * 100_000 + "1" + ")" * 100_000 +

@@ -3,10 +3,10 @@
 Bounded like every input: the module is a regular file of at most
 :data:`MAX_FILE_BYTES` (a FIFO or a device is refused without blocking), read as
 UTF-8 (Latin-1 when it is not: RobotStudio writes either, and only comments and
-strings may hold such characters), nesting and unrolling bounded by the parser and
-the interpreter. Only what ``run`` accepts is returned: the text parsed, resolved
-with its cell and planned from home as ``run`` does; an error of the language or
-the plan is said at the RAPID line it came from.
+strings may hold such characters), its statements, records, nesting and unrolling
+bounded by the parser and the interpreter. Only what ``run`` accepts is returned: the
+text parsed, resolved with its cell and planned from home as ``run`` does; an error of
+the language or the plan is said at the RAPID line it came from.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from programs.rapid.interpret import run_module
 from programs.rapid.parser import parse_module
 from regular_file import NotReadable, read_regular_bytes
 
-MAX_FILE_BYTES = 16 * 2**20  # as a weld program
+MAX_FILE_BYTES = 2**20  # about 9,000 robtargets; a large weld module is a few hundred KiB
 MODULE_SUFFIXES = (".mod", ".modx", ".sys", ".prg")
 CELL_HEADER = "# Cell converted from "  # the first line of every cell file convert writes
 

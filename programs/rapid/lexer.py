@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import enum
 import re
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from programs.rapid.errors import RapidError
 from quoting import shortened
@@ -30,8 +30,7 @@ class Kind(enum.Enum):
     END = "end of the module"
 
 
-@dataclass(frozen=True)
-class Token:
+class Token(NamedTuple):  # a tuple: a module of a million tokens is read in about a second
     kind: Kind
     text: str  # as written (a NAME keeps its case; compare with .word)
     line: int
@@ -58,34 +57,42 @@ _HEADER = re.compile(r"\s*%%%.*?%%%[ \t]*(?:\r\n|\n|\r|\Z)", re.DOTALL)
 def tokens(text: str, source: str) -> list[Token]:
     """Every token of ``text`` and an END token; RapidError at the first character that
     starts none."""
-    out, line, start, at = [], 1, 0, 0
+    return list(iter_tokens(text, source))
+
+
+def iter_tokens(text: str, source: str):
+    """:func:`tokens` one at a time, as the parser reads them."""
+    line, start, at = 1, 0, 0
     header = _HEADER.match(text)
     if header:  # the '%%% VERSION:1 LANGUAGE:ENGLISH %%%' block of older controllers
         at = header.end()
         line += len(re.findall(r"\r\n|\n|\r", header.group()))
         start = at
-    while at < len(text):
-        match = _PATTERN.match(text, at)
-        if match is None:
-            raise RapidError(source, line, at - start + 1, f"the character {text[at]!r}",
-                             "RAPID text: names, numbers, strings, ':=', ',', ';', brackets "
-                             "and operators")
+    number, name, string, punct = Kind.NUMBER, Kind.NAME, Kind.STRING, Kind.PUNCT
+    for match in _PATTERN.finditer(text, at):
+        if match.start() != at:  # a character no token starts with
+            break
         kind, piece, column = match.lastgroup, match.group(), at - start + 1
         at = match.end()
+        if kind == "space" or kind == "comment":
+            continue
         if kind == "newline":
             line, start = line + 1, at
-        elif kind == "number":
-            out.append(Token(Kind.NUMBER, piece, line, column, float(piece)))
         elif kind == "name":
             if len(piece) > MAX_IDENTIFIER:
                 raise RapidError(source, line, column, f"the name {shortened(piece)!r} of "
                                  f"{len(piece)} characters",
                                  f"at most {MAX_IDENTIFIER} characters, as RAPID")
-            out.append(Token(Kind.NAME, piece, line, column))
-        elif kind == "string":
-            value = piece[1:-1].replace('""', '"').replace("\\\\", "\\").replace('\\"', '"')
-            out.append(Token(Kind.STRING, piece, line, column, value))
+            yield Token(name, piece, line, column)
         elif kind == "punct":
-            out.append(Token(Kind.PUNCT, piece, line, column))
-    out.append(Token(Kind.END, "", line, at - start + 1))
-    return out
+            yield Token(punct, piece, line, column)
+        elif kind == "number":
+            yield Token(number, piece, line, column, float(piece))
+        else:
+            value = piece[1:-1].replace('""', '"').replace("\\\\", "\\").replace('\\"', '"')
+            yield Token(string, piece, line, column, value)
+    if at < len(text):
+        raise RapidError(source, line, at - start + 1, f"the character {text[at]!r}",
+                         "RAPID text: names, numbers, strings, ':=', ',', ';', brackets "
+                         "and operators")
+    yield Token(Kind.END, "", line, at - start + 1)

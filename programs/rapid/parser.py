@@ -11,7 +11,9 @@ function calls (``Offs(..)``, ``RelTool(.. \\Rz:=30)``). ``FUNC`` and ``TRAP`` r
 skipped whole (said as a warning; calling one is an error). Anything else (IF, WHILE,
 TEST, GOTO, arrays, component access ``p.trans.x``, an ERROR handler) is an error at
 its line: a construct the importer does not run is never silently left out.
-Nesting (records, parentheses, loops) is bounded by :data:`MAX_DEPTH`.
+Bounded as it is read: nesting (records, parentheses, loops) by :data:`MAX_DEPTH`, a
+record's values by :data:`MAX_RECORD`, the declarations and statements by
+:data:`MAX_STATEMENTS`.
 """
 
 from __future__ import annotations
@@ -19,9 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from programs.rapid.errors import RapidError
-from programs.rapid.lexer import Kind, Token, tokens
+from programs.rapid.lexer import Kind, Token, iter_tokens
 
 MAX_DEPTH = 32
+MAX_RECORD = 64  # RAPID's weld records hold at most a few dozen components
+MAX_STATEMENTS = 50_000  # declarations and statements of a module, counted as they are read
 _STORAGE = ("const", "pers", "var")
 _UNSUPPORTED = {"if": "IF", "while": "WHILE", "test": "TEST", "goto": "GOTO",
                 "return": "RETURN", "exit": "EXIT", "raise": "RAISE", "retry": "RETRY",
@@ -31,52 +35,52 @@ _UNSUPPORTED = {"if": "IF", "while": "WHILE", "test": "TEST", "goto": "GOTO",
 _STATEMENTS = "a declaration, FOR, an assignment 'name := value;' or an instruction 'Name args;'"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Expr:
     line: int
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Num(Expr):
     value: float
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Str(Expr):
     value: str
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Bool(Expr):
     value: bool
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Name(Expr):
     name: str  # lower case: RAPID names ignore case
     text: str  # as written
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Record(Expr):
     items: tuple
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Unary(Expr):
     op: str
     operand: Expr
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Binary(Expr):
     op: str
     left: Expr
     right: Expr
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Arg:
     name: str | None  # lower case, for an optional argument '\Name'; None: positional
     value: Expr | None  # None for a switch '\Name'
@@ -84,14 +88,14 @@ class Arg:
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Call(Expr):
     name: str  # lower case
     text: str
     args: tuple  # Arg
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Data:
     storage: str  # const | pers | var
     type: str  # lower case
@@ -102,7 +106,7 @@ class Data:
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Instr:
     name: str  # lower case
     text: str
@@ -111,7 +115,7 @@ class Instr:
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Assign:
     name: str
     value: Expr
@@ -119,7 +123,7 @@ class Assign:
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class For:
     var: str
     start: Expr
@@ -130,7 +134,7 @@ class For:
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Param:
     type: str
     name: str
@@ -138,7 +142,7 @@ class Param:
     column: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Proc:
     name: str
     text: str
@@ -148,7 +152,7 @@ class Proc:
     line: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Module:
     name: str
     data: tuple  # Data
@@ -157,22 +161,22 @@ class Module:
 
 
 def parse_module(text: str, source: str) -> Module:
-    return _Parser(tokens(text, source), source).module()
+    return _Parser(iter_tokens(text, source), source).module()
 
 
 class _Parser:
-    def __init__(self, toks: list[Token], source: str):
-        self.toks, self.at, self.source, self.depth = toks, 0, source, 0
+    """Reads the tokens as they come (one token ahead): a large module is never held as a
+    token list beside its model."""
+
+    def __init__(self, toks, source: str):
+        self.stream, self.source, self.depth, self.count = iter(toks), source, 0, 0
+        self.tok = next(self.stream)
 
     # -- tokens
-    @property
-    def tok(self) -> Token:
-        return self.toks[self.at]
-
     def next(self) -> Token:
-        tok = self.toks[self.at]
+        tok = self.tok
         if tok.kind is not Kind.END:
-            self.at += 1
+            self.tok = next(self.stream)
         return tok
 
     def is_punct(self, text: str) -> bool:
@@ -242,6 +246,7 @@ class _Parser:
         return Module(name.text, tuple(data), procs, tuple(skipped))
 
     def declaration(self) -> Data:
+        self.counted(self.tok)
         storage = self.next()
         type_ = self.name("a data type (robtarget, tooldata, wobjdata, num, ...)")
         name = self.name("the data's name")
@@ -299,8 +304,16 @@ class _Parser:
             body.append(self.statement())
         return body
 
+    def counted(self, tok: Token) -> None:
+        self.count += 1
+        if self.count > MAX_STATEMENTS:
+            raise RapidError(self.source, tok.line, tok.column, f"more than {MAX_STATEMENTS} "
+                             "declarations and statements", f"at most {MAX_STATEMENTS} in a "
+                             "module")
+
     def statement(self):
         tok = self.tok
+        self.counted(tok)
         if tok.kind is not Kind.NAME:
             self.fail(_STATEMENTS)
         if tok.word in _UNSUPPORTED:
@@ -423,6 +436,9 @@ class _Parser:
             while close == "]" and self.is_punct(","):
                 self.next()
                 items.append(self.expr())
+                if len(items) > MAX_RECORD:
+                    self.fail(f"a record of at most {MAX_RECORD} values (arrays are not "
+                              "supported)")
             self.expect(close)
             self.depth -= 1
             return items[0] if close == ")" else Record(tok.line, tok.column, tuple(items))
