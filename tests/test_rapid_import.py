@@ -394,3 +394,17 @@ def test_a_damaged_module_is_converted_or_refused_in_one_line(start, length, ins
         emit(result, "t.mod", "t.mod", "er50", "t.cell.yaml")
     except RapidError as exc:
         assert "\n" not in str(exc) and str(exc).startswith("t.mod:")
+
+
+def test_a_zone_the_language_cannot_take_is_said_at_its_line():
+    body = ("MoveJ Offs(p0,0,0,50), v1000, z50, tG;\nMoveL Offs(p0,0,0,20), v100, z10, tG;\n"
+            "SetDO doGas, 1;\nMoveL Offs(p0,0,50,20), v100, z10, tG;\n"
+            "MoveL Offs(p0,0,90,20), v100, z10, tG;")
+    text = module(body)
+    emitted = emit(run_module(parse_module(text, "t.mod"), "t.mod"), "t.mod", "t.mod", "er50",
+                   "t.cell.yaml")
+    said = [w for w in emitted.warnings if "zone is not taken" in w]
+    lines = [line_of(text, f) for f in ("MoveJ", "MoveL Offs(p0,0,0,20)", "Offs(p0,0,90,20)")]
+    assert [int(w.split(":")[0].split()[1]) for w in said] == lines
+    assert "between a joint and a linear move" in said[0] and "'set'" in said[1]
+    assert "last move" in said[2]

@@ -97,9 +97,21 @@ def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, i
     defined = set()
     named = _nameable(run) if inline else set()
 
-    def put(text: str, rapid_line: int, label: str = "") -> None:
+    zoned = None  # the last move, while it has a zone and nothing else followed it
+
+    def put(text: str, rapid_line: int, label: str = "", move: MoveStep | None = None) -> None:
+        nonlocal zoned
         lines.append(f"{text}  # {label}{', ' if label else ''}RAPID line {rapid_line}")
         origin[len(lines)] = rapid_line
+        if zoned is not None:
+            follows = f"the language runs '{text.split()[0]}' between motions" \
+                if move is None else None if _joint(move) == _joint(zoned) else \
+                "the language rounds no corner between a joint and a linear move"
+            if follows:
+                warnings.append(_zone_not_taken(zoned, follows))
+            zoned = None
+        if move is not None and not move.zone.fine and move.zone.pzone_tcp > 0:
+            zoned = move
 
     def select(keyword: str, name: str, frame: np.ndarray, line: int) -> None:
         if inline and (keyword, name) not in defined:
@@ -143,7 +155,9 @@ def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, i
         if wanted != weave:
             put("weave off" if wanted is None else wanted, step.line)
             weave = wanted
-        put(_move(step, warnings, pose), step.line, step.label)
+        put(_move(step, warnings, pose), step.line, step.label, step)
+    if zoned is not None:
+        warnings.append(_zone_not_taken(zoned, "it is the program's last move"))
     cell = None if inline else {
         "tools": {name: _frame_entry(tool.frame) for name, tool in run.tools.items()},
         "wobjs": {name: _frame_entry(w.frame) for name, w in run.wobjs.items()
@@ -162,6 +176,14 @@ def _event(step) -> str:
         timeout = "" if step.timeout_s is None else f" timeout={decimal(step.timeout_s)}"
         return f"waitdi di={step.name} value={int(step.value)}{timeout}"
     return f"wait {decimal(step.value)}"
+
+
+def _joint(step: MoveStep) -> bool:
+    return step.kind in ("movej", "moveabsj")
+
+
+def _zone_not_taken(step: MoveStep, follows: str) -> str:
+    return f"line {step.line}: its zone is not taken (the robot stops at its point): {follows}"
 
 
 def _nameable(run: Run) -> set:
