@@ -437,7 +437,8 @@ def _instruction(code, here, parsed) -> Instr:
         except ProgramError:
             if kind in NAME_KINDS or _written_out(text):
                 raise first_error from None
-        expression = text[:-1] if kind == "percent" and text.endswith("%") else text
+        share = kind in ("percent", "jspeed") and text.endswith("%")  # 10*n%: of the joints'
+        expression = text[:-1] if share else text
         if kind == "percent" and not text.endswith("%"):
             raise first_error
         try:
@@ -510,6 +511,8 @@ def _written_out(text: str) -> bool:
 def converted(kind, value, text, value_col, col, number, source, stack=()) -> syntax.Value:
     """A computed value checked against its kind's limits, as the Value of a written one."""
     shown = f"{text} = {value:g}" if isinstance(value, float) else text
+    if kind == "jspeed" and text.endswith("%"):  # still a joint share, as syntax reads it
+        shown = f"{text[:-1]} = {value:g}%"
     try:
         return syntax.Value(syntax._convert(kind, shown, value_col, number, source, value),
                             col, text)
