@@ -253,14 +253,34 @@ def test_a_seam_becomes_moves_arc_and_weave_at_the_weld_speed():
     assert weld.weave.length_mm == 4 and weld.weave.width_mm == 3 and end.weave is None
     assert result.steps[1].value == 3  # weld_sched
     text = emit(result, "t.mod", "t.mod", "er50", "t.cell.yaml").text
-    assert "weave shape=zigzag width=3 freq=3  #" in text  # 12 mm/s over 4 mm a cycle
+    assert "weave shape=zigzag width=3 length=4  #" in text  # a 4 mm pitch at any override
     parse_program(text)
+
+
+@pytest.mark.parametrize("weave, written", [
+    # [shape, type, length, width, height, dwell_left, dwell_center, dwell_right, dir, tilt,
+    #  ori, bias, ...]: each field as the language's weave by length names it
+    ("[1,0,5,6,0,0.5,0.25,1,0,0,0,0,0,0,0]",
+     "weave shape=zigzag width=6 length=5 dwell_left=0.5 dwell_centre=0.25 dwell_right=1"),
+    ("[3,0,4,3,0,0,0,0,0,0,0,0,0,0,0]", "weave shape=triangle width=3 length=4"),
+    ("[1,0,4,3,0,0,0,0,10,-15,0,1.25,0,0,0]",
+     "weave shape=zigzag width=3 length=4 angle=10 tilt=-15 bias=1.25"),
+])
+def test_weavedata_becomes_a_weave_by_length_field_by_field(weave, written):
+    body = ("ArcLStart p0, v100, sm, wd, fine, tG;\n"
+            "ArcLEnd Offs(p0,0,40,0), v100, sm, wd\\Weave:=wX, fine, tG;")
+    result = run(body, WELD + f"\nPERS weavedata wX:={weave};")
+    text = emit(result, "t.mod", "t.mod", "er50", "t.cell.yaml").text
+    assert f"{written}  # RAPID line" in text
+    weave_line = next(i for i in parse_program(text) if i.keyword == "weave")
+    assert weave_line.args["length"].value == float(weave.strip("[]").split(",")[2])
 
 
 @pytest.mark.parametrize("weave, fragment", [
     ("[2,0,4,3,0,0,0,0,0,0,0,0,0,0,0]", "weave_shape 2"),
-    ("[1,0,4,3,0,0,0,0,0,0,0,2,0,0,0]", "weave_bias 2"),
-    ("[1,0,4,3,0,0,0,0,10,0,0,0,0,0,0]", "weave_dir 10"),
+    ("[1,0,4,3,2,0,0,0,0,0,0,0,0,0,0]", "weave_height 2"),
+    ("[1,0,4,3,0,0,0,0,0,0,5,0,0,0,0]", "weave_ori 5"),
+    ("[1,1,4,3,0,0,0,0,0,0,0,0,0,0,0]", "weave_type 1"),
 ])
 def test_weaves_the_language_cannot_make_are_refused(weave, fragment):
     body = ("ArcLStart p0, v100, sm, wd, fine, tG;\n"
@@ -308,6 +328,8 @@ def test_the_emitted_text_parses_and_names_each_rapid_line():
     assert movel.args["p"].value[:3] == (0, 0, 15)
     assert movel.args["speed"].value == 5000  # the language's highest, said
     assert emitted.lines[movel.line] == line_of(text, "MoveL")
+    movej = next(i for i in program if i.keyword == "movej")  # v1000: its TCP speed bound
+    assert movej.args["speed"].value == 1000 and not movej.args["speed"].text.endswith("%")
     assert any("6000 mm/s written as 5000" in w for w in emitted.warnings)
     assert "tool tG xyz=[0, 0, 200] rpy=[0, 0, 0]" in emitted.text and emitted.cell is None
     flat = emit_flat(result, "t.mod", "t.mod", "er50", "t.cell.yaml")

@@ -148,10 +148,45 @@ def test_a_zones_path_passes_within_the_zone_of_its_robtarget(name, converted, e
         for move in zoned:
             if move.target is None:
                 continue
+            # a weave moves the TCP off the rounded path by at most its reach
+            reach = 0.0 if move.weave is None else abs(move.weave.bias_m) + \
+                move.weave.width_m / 2
             nearest = np.min(np.linalg.norm(tcp - move.target[:3, 3], axis=1))
-            assert nearest <= move.zone_m + 1e-9, (name, move.line, nearest)
+            assert nearest <= move.zone_m + reach + 1e-9, (name, move.line, nearest)
+            if motion.centre is not None:  # the programmed path, the weave left out
+                nearest = np.min(np.linalg.norm(motion.centre - move.target[:3, 3], axis=1))
+                assert nearest <= move.zone_m + 1e-9, (name, move.line, nearest)
             checked += 1
     assert checked > 0 or name == "multilayer_fillet"
+
+
+# The MoveJ/MoveAbsJ lines of the modules: RAPID line -> (v_tcp [mm/s] of its speeddata,
+# whether its tool is the module's tooldata (else tool0, the flange)), read off the files.
+MOVEJ_BOUNDS = {"bracket_fillet": {23: (1000, True), 28: (1000, True)},
+                "corner_box": {22: (2000, True), 28: (2000, True)},
+                "multilayer_fillet": {26: (1000, False), 30: (1000, False), 38: (800, True)}}
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_a_movej_keeps_its_tcp_within_its_speeddata(name, converted, er50):
+    """RAPID's v_tcp bounds a MoveJ's TCP (and a MoveAbsJ's): measured between the planned
+    samples of each such line by the toolbox's fkine through its tool."""
+    conversion = converted[name]
+    tool, _ = EXPECTED[name]()
+    bounds, peaks = MOVEJ_BOUNDS[name], {}
+    for motion in conversion.plan.motions:
+        rapid = [conversion.lines.get(int(line)) for line in motion.lines]
+        for with_tool in (True, False):
+            poses = er50.robot.fkine(motion.trajectory.q)
+            tcp = np.asarray((poses * tool if with_tool else poses).t).reshape(-1, 3) / MM
+            step = np.linalg.norm(np.diff(tcp, axis=0), axis=1) * motion.trajectory.rate_hz
+            for k, line in enumerate(rapid[1:]):
+                if line in bounds and bounds[line][1] == with_tool and rapid[k] == line:
+                    peaks[line] = max(peaks.get(line, 0.0), float(step[k]))
+    # every MoveJ that moves measured (multilayer's first MoveAbsJ goes from home to home)
+    assert set(peaks) == set(bounds) - ({26} if name == "multilayer_fillet" else set())
+    for line, peak in peaks.items():
+        assert peak <= bounds[line][0] * (1 + 1e-9), (name, line, peak)
 
 
 def test_a_converted_module_runs_alone(tmp_path):
@@ -173,13 +208,18 @@ def test_a_module_name_the_cell_file_also_defines_is_refused(tmp_path):
         "tools.torch is also data of the module")
 
 
-def test_a_refusal_names_the_rapid_line_and_nothing_is_written(tmp_path):
+@pytest.mark.parametrize("weave, fragment", [
+    ("[2,0,3,4,0,0.2,0,0.2,0,0,0,0", "weave_shape 2"),  # the importer's own refusal
+    ("[1,0,3,4,0,0.2,0,0.2,0,0,0,2.5", "bias=2.5"),  # the language's: |bias| <= width/2
+    ("[1,0,3,4,0,2,0,2,0,0,0,0", "dwells of 4 mm a cycle"),  # the language's: < length
+])
+def test_a_refusal_names_the_rapid_line_and_nothing_is_written(tmp_path, weave, fragment):
     module = tmp_path / "m.mod"
     module.write_text((MODULES / "corner_box.mod").read_text().replace(
-        "wvZig:=[1,0,3,4", "wvZig:=[2,0,3,4"))
+        "wvZig:=[1,0,3,4,0,0.2,0,0.2,0,0,0,0", "wvZig:=" + weave))
     out = tmp_path / "m.weld"
     # said where the weavedata is used
-    run_main("convert", module, "--out", out).assert_refused("m.mod:36:", "weave_shape 2")
+    run_main("convert", module, "--out", out).assert_refused("m.mod:36:", fragment)
     assert not out.exists()
 
 

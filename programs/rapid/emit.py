@@ -14,11 +14,13 @@ program, which ``run --cell`` reads. Mapped per construct:
 - speeddata: v_tcp -> ``speed=`` (at most the language's 5000 mm/s, else a warning);
   v_ori, v_leax, v_reax are not written (the planner's orientation speed).
 - zonedata: ``fine`` or pzone_tcp -> ``zone=``; pzone_ori and zone_ori are not written.
-- MoveJ and MoveAbsJ -> ``movej ... speed=50%`` (the language's MoveJ speed is a joint share).
-- weavedata: zigzag or triangular, weave_length -> ``freq=`` weld speed / length (exact at
-  100 % override), weave_width -> ``width=``; the dwells [mm] -> ``dwell=`` [s] at the weld
-  speed, when the language's one dwell holds them (zigzag: left = right, centre 0; triangle:
-  all three equal), else a refusal.
+- MoveJ and MoveAbsJ -> ``movej ... speed=V`` [mm/s]: v_tcp bounds the joint move's TCP
+  speed, as in RAPID.
+- weavedata: zigzag or triangular, weave_length -> ``length=`` (a weave by length: its pitch
+  whatever the override), weave_width -> ``width=``, dwell_left/center/right [mm of seam] ->
+  ``dwell_left= dwell_centre= dwell_right=``, weave_dir -> ``angle=``, weave_tilt ->
+  ``tilt=``, weave_bias -> ``bias=``; the language checks their bounds (said at the RAPID
+  line).
 - welddata: weld_sched -> ``arc on schedule=``, weld_speed -> the move's speed.
 """
 
@@ -29,12 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from programs.convert import decimal
-from programs.rapid.errors import RapidError
 from programs.rapid.interpret import MoveStep, Run
-from programs.syntax import MAX_SPEED_MM_S, MAX_WEAVE_FREQ_HZ
+from programs.syntax import MAX_SPEED_MM_S
 from units import matrix_to_rpy, rad_to_deg
 
-MOVEJ_SHARE_PERCENT = 50  # as the seam convert writes its first move
 HEADER = "# Converted from "  # the first line of every program convert writes
 
 
@@ -151,7 +151,7 @@ def _emit(run: Run, source: str, module_name: str, robot: str, cell_name: str, i
                 put("wobj world", step.line)
             else:
                 select("wobj", wobj, run.wobjs[wobj].frame, step.line)
-        wanted = None if step.weave is None else _weave(step, source)
+        wanted = None if step.weave is None else _weave(step)
         if wanted != weave:
             put("weave off" if wanted is None else wanted, step.line)
             weave = wanted
@@ -199,49 +199,32 @@ def _nameable(run: Run) -> set:
 def _move(step: MoveStep, warnings: list, pose=None) -> str:
     pose = pose or (lambda frame, form: _pose_text(frame))
     zone = "fine" if step.zone.fine or step.zone.pzone_tcp <= 0 else decimal(step.zone.pzone_tcp)
-    if step.kind == "moveabsj":
-        joints = ", ".join(decimal(v) for v in step.joints_deg)
-        return f"movej joints=[{joints}] speed={MOVEJ_SHARE_PERCENT}% zone={zone}"
-    if step.kind == "movej":
-        return f"movej p={pose(step.target, step.form)} speed={MOVEJ_SHARE_PERCENT}% " \
-               f"zone={zone}"
     speed = step.speed_mm_s
     if speed > MAX_SPEED_MM_S:
         warnings.append(f"line {step.line}: {speed:g} mm/s written as {MAX_SPEED_MM_S:g} "
                         "mm/s, the language's highest TCP speed")
         speed = MAX_SPEED_MM_S
-    tail = f"speed={decimal(speed)} zone={zone}"
+    tail = f"speed={decimal(speed)} zone={zone}"  # a MoveJ's too: its TCP speed bound
+    if step.kind == "moveabsj":
+        return f"movej joints=[{', '.join(decimal(v) for v in step.joints_deg)}] {tail}"
+    if step.kind == "movej":
+        return f"movej p={pose(step.target, step.form)} {tail}"
     if step.kind == "movec":
         return f"movec via={pose(step.via, step.via_form)} to={pose(step.target, step.form)} " \
                f"{tail}"
     return f"movel p={pose(step.target, step.form)} {tail}"
 
 
-def _weave(step: MoveStep, source: str) -> str:
-    w, speed = step.weave, step.speed_mm_s
-    freq = speed / w.length_mm
-    fail = _failing(source, w.line)
-    if freq > MAX_WEAVE_FREQ_HZ:
-        fail(f"weave_length {w.length_mm:g} mm at {speed:g} mm/s ({freq:.3g} Hz)",
-             f"at most {MAX_WEAVE_FREQ_HZ:g} weave cycles per second")
-    if w.shape == "zigzag":
-        if w.dwell_center_mm != 0 or w.dwell_left_mm != w.dwell_right_mm:
-            fail(f"dwells left {w.dwell_left_mm:g}, centre {w.dwell_center_mm:g}, right "
-                 f"{w.dwell_right_mm:g} mm", "a zigzag's dwells equal left and right and none "
-                 "in the centre (the language has one dwell)")
-    elif not w.dwell_left_mm == w.dwell_center_mm == w.dwell_right_mm:
-        fail(f"dwells left {w.dwell_left_mm:g}, centre {w.dwell_center_mm:g}, right "
-             f"{w.dwell_right_mm:g} mm", "a triangular weave's three dwells equal (the "
-             "language has one dwell)")
-    dwell_s = w.dwell_left_mm / speed
-    if dwell_s * 4 * freq >= 1:
-        fail(f"dwells of {w.dwell_left_mm:g} mm in a {w.length_mm:g} mm weave",
-             "dwells shorter than a quarter of the weave length")
-    dwell = f" dwell={decimal(dwell_s)}" if dwell_s > 0 else ""
-    return f"weave shape={w.shape} width={decimal(w.width_mm)} freq={decimal(freq)}{dwell}"
-
-
-def _failing(source: str, line: int):
-    def fail(found: str, allowed: str):
-        raise RapidError(source, line, 1, found, allowed)
-    return fail
+def _weave(step: MoveStep) -> str:
+    """RAPID's weavedata as the language's weave by length (its bounds are the language's:
+    a refusal is said at the RAPID line)."""
+    w = step.weave
+    text = f"weave shape={w.shape} width={decimal(w.width_mm)} length={decimal(w.length_mm)}"
+    dwells = (w.dwell_left_mm, w.dwell_center_mm, w.dwell_right_mm)
+    if any(dwells):
+        text += " " + " ".join(f"dwell_{side}={decimal(value)}" for side, value
+                               in zip(("left", "centre", "right"), dwells, strict=True))
+    for key, value in (("angle", w.direction_deg), ("tilt", w.tilt_deg), ("bias", w.bias_mm)):
+        if value:
+            text += f" {key}={decimal(value)}"
+    return text

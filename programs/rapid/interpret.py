@@ -74,6 +74,9 @@ class Weave:
     dwell_center_mm: float
     dwell_right_mm: float
     line: int
+    direction_deg: float = 0.0  # weave_dir: the language's angle=
+    tilt_deg: float = 0.0  # weave_tilt: the language's tilt=
+    bias_mm: float = 0.0  # weave_bias: the language's bias=
 
 
 @dataclass(frozen=True)
@@ -479,12 +482,12 @@ class _Interpreter:
                 via = rc.frame
                 via_form = self.pose_form(cp.value, scope)
                 self.check_extax(rc.extax, stmt)
-        if kind in ("movej", "moveabsj"):
-            conf = "; confdata not used (the IK solution nearest the current joints)" \
-                if kind == "movej" else "; its joint values are the robot model's joint " \
-                "angles [deg] (the zero of each may differ from the ABB robot's)"
-            self.warn(stmt.line, f"{stmt.text}: v_tcp {v_tcp:g} mm/s bounds the TCP in RAPID, "
-                      "the weld language's MoveJ takes a share of the joint speeds" + conf)
+        if kind == "movej":  # its v_tcp bounds the TCP, as the language's movej speed=MM_S
+            self.warn(stmt.line, f"{stmt.text}: confdata not used (the IK solution nearest "
+                      "the current joints)")
+        elif kind == "moveabsj":
+            self.warn(stmt.line, f"{stmt.text}: its joint values are the robot model's joint "
+                      "angles [deg] (the zero of each may differ from the ABB robot's)")
         weave = None
         if weld:
             v_tcp, weave = self.weld(stmt, scope, given, named, arc, v_tcp)
@@ -550,17 +553,15 @@ class _Interpreter:
         if w.type != 0:
             self.fail(arg, f"weave_type {w.type:g}", "0 (geometric: the whole robot weaves "
                       "by length)")
-        for what, value in (("weave_height", w.height), ("weave_dir", w.direction),
-                            ("weave_tilt", w.tilt), ("weave_ori", w.ori),
-                            ("weave_bias", w.bias)):
+        for what, value in (("weave_height", w.height), ("weave_ori", w.ori)):
             if value != 0:
-                self.fail(arg, f"{what} {value:g}", f"{what} 0 (not converted: it moves the "
-                          "weave off the seam's plane or centre)")
+                self.fail(arg, f"{what} {value:g}", f"{what} 0 (not converted: the language "
+                          "weaves in one plane and keeps the torch's orientation)")
         if w.length <= 0 or w.width <= 0:
             self.fail(arg, f"weave_length {w.length:g}, weave_width {w.width:g}",
                       "a length > 0 mm and a width > 0 mm")
         return Weave(_WEAVE_SHAPES[w.shape], w.length, w.width, w.dwell_left, w.dwell_center,
-                     w.dwell_right, arg.line)
+                     w.dwell_right, arg.line, w.direction, w.tilt, w.bias)
 
     def pose_form(self, node, scope) -> tuple | None:
         """How a target is written, when it names a module robtarget (alone, or in Offs or
