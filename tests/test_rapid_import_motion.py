@@ -42,7 +42,7 @@ def reltool(pose: SE3, d_mm, rx=0.0, ry=0.0, rz=0.0) -> SE3:
 
 def bracket_fillet():
     tool = frame((10, 0, 200), (0.991444861, 0, 0.130526192, 0))
-    wobj = frame((1300, -300, 300), (1, 0, 0, 0)) * frame((100, 50, 20),
+    wobj = frame((1300, -300, 300), (0.996194698, 0, 0, 0.087155743)) * frame((100, 50, 20),
                                                            (0.965925826, 0, 0, 0.258819045))
 
     def at(xyz):
@@ -162,7 +162,7 @@ def test_a_zones_path_passes_within_the_zone_of_its_robtarget(name, converted, e
 
 # The MoveJ/MoveAbsJ lines of the modules: RAPID line -> (v_tcp [mm/s] of its speeddata,
 # whether its tool is the module's tooldata (else tool0, the flange)), read off the files.
-MOVEJ_BOUNDS = {"bracket_fillet": {23: (1000, True), 28: (1000, True)},
+MOVEJ_BOUNDS = {"bracket_fillet": {24: (1000, True), 29: (1000, True)},
                 "corner_box": {22: (2000, True), 28: (2000, True)},
                 "multilayer_fillet": {26: (1000, False), 30: (1000, False), 38: (800, True)}}
 
