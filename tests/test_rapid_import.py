@@ -430,3 +430,17 @@ def test_a_zone_the_language_cannot_take_is_said_at_its_line():
     assert [int(w.split(":")[0].split()[1]) for w in said] == lines
     assert "between a joint and a linear move" in said[0] and "'set'" in said[1]
     assert "last move" in said[2]
+
+
+def test_tracking_and_load_data_are_held_for_the_arguments_that_warn_about_them():
+    data = (WELD + "\nPERS trackdata trS:=[0,FALSE,50,[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0]];"
+            "\nPERS loaddata ldP:=[5,[0,0,50],[1,0,0,0],0,0,0];")
+    body = ("ArcLStart p0, v100, sm, wd, fine, tG\\Track:=trS;\n"
+            "ArcLEnd Offs(p0,0,40,0), v100, sm, wd, fine, tG\\Track:=trS;\n"
+            "MoveL p0, v100, fine, tG\\TLoad:=ldP;")
+    result = run(body, data)
+    assert len(moves(result)) == 3
+    assert sum("\\Track (no seam tracking)" in w for w in result.warnings) == 2
+    assert any("\\TLoad" in w for w in result.warnings)
+    error = refused("WaitTime 1;", data="PERS intnum iTimer:=0;")
+    assert "data of type intnum" in str(error) and "trackdata" in str(error)

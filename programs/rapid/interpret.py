@@ -63,6 +63,8 @@ _MOVE_WARN = {"conc": "\\Conc (the next instruction runs after the move)",
               "noeoffs": "\\NoEOffs (no external axes)", "track": "\\Track (no seam tracking)",
               "seamname": "\\SeamName (pendant text)"}
 _WEAVE_SHAPES = {1.0: "zigzag", 3.0: "triangle"}
+# Data declared for an optional argument the importer warns about and does not map.
+_OPAQUE = ("trackdata", "loaddata")
 
 
 @dataclass(frozen=True)
@@ -307,10 +309,12 @@ class _Interpreter:
             if not isinstance(value, str):
                 self.fail(node, "a value that is not a string", "a string")
             return value
+        if type_ in _OPAQUE:  # held for the argument that warns it is not mapped (\Track)
+            return value
         convert = rd.CONVERTERS.get(type_)
         if convert is None:
             self.fail(node, f"data of type {type_}", "num, bool, string, " +
-                      ", ".join(rd.CONVERTERS))
+                      ", ".join((*rd.CONVERTERS, *_OPAQUE)))
         wanted = {"robtarget": rd.RobTarget, "jointtarget": rd.JointTarget,
                   "tooldata": rd.Tool, "wobjdata": rd.WObj, "speeddata": rd.Speed,
                   "zonedata": rd.Zone, "welddata": rd.Weld, "weavedata": rd.WeaveData}
