@@ -300,11 +300,12 @@ def test_a_seam_out_of_order_is_refused(body, fragment):
 
 def test_io_and_waits():
     result = run("SetDO doGas, high;\nWaitDI diOk, 1\\MaxTime:=2.5;\nWaitTime 0.4;\n"
-                 "SetDO doGas, 0;")
+                 "SetDO doGas, 0;\nSet doWire;\nReset doWire;")
     events = [(e.kind, e.name, e.value, e.timeout_s) for e in result.steps
               if isinstance(e, EventStep)]
     assert events == [("set", "doGas", 1, None), ("waitdi", "diOk", 1, 2.5),
-                      ("wait", "", 0.4, None), ("set", "doGas", 0, None)]
+                      ("wait", "", 0.4, None), ("set", "doGas", 0, None),
+                      ("set", "doWire", 1, None), ("set", "doWire", 0, None)]
 
 
 def test_moveabsj_and_movec_and_external_axes():

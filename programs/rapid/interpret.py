@@ -379,6 +379,10 @@ class _Interpreter:
             self.move(stmt, scope, "movec", cir=True, arc=name[4:] or "on")
         elif name == "setdo":
             self.setdo(stmt, scope)
+        elif name in ("set", "reset"):  # SetDO signal, 1 / SetDO signal, 0
+            plain, _ = self.args(stmt, stmt.args, 1, {}, f"{stmt.text.split()[0]} signal")
+            self.emit(EventStep("set", stmt.line, self.signal(plain[0]),
+                                1.0 if name == "set" else 0.0), stmt)
         elif name == "waitdi":
             self.waitdi(stmt, scope)
         elif name == "waittime":
@@ -394,7 +398,8 @@ class _Interpreter:
         else:
             self.fail(stmt, f"the instruction {stmt.text}",
                       "MoveJ, MoveL, MoveC, MoveAbsJ, ArcLStart, ArcL, ArcLEnd, ArcCStart, "
-                      "ArcC, ArcCEnd, SetDO, WaitDI, WaitTime, a PROC of the module, or "
+                      "ArcC, ArcCEnd, SetDO, Set, Reset, WaitDI, WaitTime, a PROC of the "
+                      "module, or "
                       + ", ".join(k for k in _IGNORED) + " (left out)")
 
     def proc_call(self, stmt: Instr, scope) -> None:
