@@ -383,11 +383,11 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
         if not text.endswith("%"):
             raise bad()
         text = text[:-1]
-    bounded, digits = kind, text
+    bounded = kind
     if kind == "jspeed":  # 50% a joint share; 250 a TCP speed [mm/s] (Value.text tells them)
         bounded = "percent" if text.endswith("%") else "speed"
-        digits = text[:-1] if text.endswith("%") else text  # the error shows the % still
-    value = _number(digits, bad) if value is None else value
+        text = text[:-1] if text.endswith("%") else text
+    value = _number(text, bad) if value is None else value
     limits = {"speed": (0, MAX_SPEED_MM_S, False), "zone": (0, MAX_ZONE_MM, False),
               "percent": (0, 100, False), "width": (0, MAX_WEAVE_WIDTH_MM, False),
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),

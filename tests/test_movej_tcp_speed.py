@@ -79,7 +79,8 @@ def test_a_percent_speed_keeps_its_meaning(er50):
 
 def test_a_computed_speed_keeps_its_form(er50):
     """The weld language's expressions (issue 22, 1): ``n*10%`` stays a joint share and
-    ``n*100`` a TCP speed, each as written out; out of range is refused with the % shown."""
+    ``n*100`` a TCP speed, each as written out; out of range is refused as a written-out
+    share is."""
     goal = joints_text(np.degrees(er50.home) + TURN_DEG)
     computed = planned(er50, f"var n = 2\nmovej joints={goal} speed=n*10%\n"
                              f"movej joints={joints_text(np.degrees(er50.home))} "
@@ -88,5 +89,5 @@ def test_a_computed_speed_keeps_its_form(er50):
                             f"movej joints={joints_text(np.degrees(er50.home))} speed=250\n")
     for a, b in zip(computed.motions, written.motions, strict=True):
         assert np.array_equal(a.trajectory.q, b.trajectory.q)
-    with pytest.raises(ProgramError, match=r"'n\*60 = 120%'.*0 < v <= 100 %"):
+    with pytest.raises(ProgramError, match=r"'n\*60 = 120'.*0 < v <= 100 %"):
         parse_program(f"var n = 2\nmovej joints={goal} speed=n*60%\n", "j.weld")
