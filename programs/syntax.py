@@ -50,11 +50,14 @@ MAX_JOINTS = 12
 MAX_OFFSET_MM = 20_000.0  # an inline tool's or work object's offset, as a cell file's
 MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
+ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
+MAX_ORI_SPEED_DEG_S = 360.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+_CONF = re.compile(r"[A-Za-z]+(?:/[A-Za-z]+)*\Z")
 _NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z")
 # str.splitlines' line boundaries: lines are numbered as the window's listing numbers them.
 _BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
@@ -89,6 +92,7 @@ class Value:
     value: object  # float, str, tuple[float, ...]
     column: int
     text: str
+    written_at: str = ""  # a value carried from elsewhere (a target's conf=): file:line
 
 
 @dataclass(frozen=True)
@@ -105,13 +109,15 @@ _FORMS = {
     "robot": ("name", {}, ()),
     "tool": ("name", {"xyz": "xyz", "rpy": "rpy"}, ()),  # xyz=, rpy=: defined inline
     "wobj": ("name", {"xyz": "xyz", "rpy": "rpy"}, ()),
-    "speed": ("speed", {}, ()),
-    "zone": ("zone", {}, ()),
+    "speed": ("speed", {"ori": "ori_speed"}, ()),
+    "zone": ("zone", {"ori": "ori_zone"}, ()),
     "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "jspeed",
-                     "zone": "zone"}, ()),
-    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone"}, ("p",)),
-    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone"},
-              ("via", "to")),
+                     "zone": "zone", "conf": "conf"}, ()),
+    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone",
+                     "ori_speed": "ori_speed", "ori_zone": "ori_zone", "conf": "conf"}, ("p",)),
+    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone",
+                     "mode": "arc_mode", "ori_speed": "ori_speed", "ori_zone": "ori_zone",
+                     "conf": "conf"}, ("via", "to")),
     "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "length": "length",
                        "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
                        "angle": "turn", "tilt": "turn", "bias": "bias"}, ()),
@@ -132,6 +138,8 @@ _ALLOWED = {
     "pose": (f"[x, y, z, roll, pitch, yaw] with |x|, |y|, |z| <= {MAX_COORDINATE_MM:g} mm "
              f"and angles |a| <= {MAX_ANGLE_DEG:g} deg"),
     "shape": " | ".join(WEAVE_SHAPES),
+    # the words are the robot's (programs.configuration), checked when the program resolves
+    "conf": "a configuration: its branch's words joined by '/', like front/up/noflip",
     "width": f"a weave width 0 < w <= {MAX_WEAVE_WIDTH_MM:g} mm (peak to peak)",
     "freq": f"a weave frequency 0 < f <= {MAX_WEAVE_FREQ_HZ:g} Hz",
     "dwell": "a dwell 0 <= d [s] shorter than a quarter period, 1 / (4 freq)",
@@ -148,6 +156,10 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "ori_speed": f"an orientation speed 0 < w <= {MAX_ORI_SPEED_DEG_S:g} deg/s",
+    "ori_zone": (f"an orientation zone 0 < r <= {MAX_ZONE_MM:g} mm (taken as at least the "
+                 "zone)"),
+    "arc_mode": " | ".join(ARC_MODES),
     "xyz": f"[x, y, z] with |x|, |y|, |z| <= {MAX_OFFSET_MM:g} mm",
     "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
 }
@@ -296,6 +308,10 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             raise ProgramError(source, number, where,
                                f"{' and '.join(k + '=' for k in given) or 'no target'} in movej",
                                "exactly one of pose=NAME, joints=[..], p=[..]")
+        if "conf" in args and "p" not in args:
+            raise ProgramError(source, number, args["conf"].column, f"conf= with {given[0]}=",
+                               "conf= with p=[..] or a target (joints= and pose= name one "
+                               "configuration already)")
     if keyword == "weave":
         off = "" in args
         settings = [k for k in keys if k in args]
@@ -304,6 +320,12 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
                                f"{settings[0]}= after weave off", "weave off alone")
         if not off:
             _check_weave(args, number, end, source)
+    # a fine point stops: an orientation zone there would be silently ignored
+    zone, ori = ("", "ori") if keyword == "zone" else ("zone", "ori_zone")
+    if zone in args and ori in args and args[zone].value == 0.0:
+        raise ProgramError(source, number, args[ori].column, f"{ori}= with zone fine",
+                           "an orientation zone with a zone MM (zone MM ori=MM), none at a "
+                           "fine point")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -356,8 +378,7 @@ def _check_weave(args, number, end, source) -> None:
 
 def _convert(kind: str, text: str, column: int, number: int, source: str, value=None):
     """The value of one argument, checked against its kind's limits; ``value``: already
-    computed from an expression (a float, or a tuple for a vector kind; a jspeed's text
-    then ends with % for a joint share)."""
+    computed from an expression (a float, or a tuple for a vector kind)."""
     def bad(found=None):
         return ProgramError(source, number, column, quoted(text) if found is None else found,
                             _ALLOWED[kind])
@@ -371,8 +392,12 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
-    if kind == "shape":
-        if text.lower() not in WEAVE_SHAPES:
+    if kind == "conf":
+        if not _CONF.match(text):
+            raise bad()
+        return text.lower()
+    if kind in ("shape", "arc_mode"):
+        if text.lower() not in (WEAVE_SHAPES if kind == "shape" else ARC_MODES):
             raise bad()
         return text.lower()
     if kind == "zone" and text.lower() == "fine":
@@ -394,6 +419,7 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
               "restart": (0, MAX_RESTART_MM, True),
+              "ori_speed": (0, MAX_ORI_SPEED_DEG_S, False), "ori_zone": (0, MAX_ZONE_MM, False),
               "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
               "side_dwell": (0, MAX_WAIT_S, True),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),

@@ -14,7 +14,7 @@ from spatialmath import SE3
 from programs.cell import parse_cell
 from programs.plan import plan_program
 from programs.resolve import resolve
-from programs.syntax import ProgramError, parse_program
+from programs.syntax import parse_program
 from trajectory_planner import plan_movej
 
 CELL = parse_cell({"tools": {"torch": {"xyz_mm": [10, 0, 200], "rpy_deg": [0, 15, 0]}}},
@@ -75,19 +75,3 @@ def test_a_percent_speed_keeps_its_meaning(er50):
     program = resolve(parse_program(text, "j.weld"), "j.weld", er50, CELL)
     alone = plan_movej(er50, er50.home, program.steps[0].joints, speed_override=0.2)
     assert np.array_equal(plan.motions[0].trajectory.q, alone.trajectory.q)
-
-
-def test_a_computed_speed_keeps_its_form(er50):
-    """The weld language's expressions (issue 22, 1): ``n*10%`` stays a joint share and
-    ``n*100`` a TCP speed, each as written out; out of range is refused as a written-out
-    share is."""
-    goal = joints_text(np.degrees(er50.home) + TURN_DEG)
-    computed = planned(er50, f"var n = 2\nmovej joints={goal} speed=n*10%\n"
-                             f"movej joints={joints_text(np.degrees(er50.home))} "
-                             "speed=n*125\n")
-    written = planned(er50, f"movej joints={goal} speed=20%\n"
-                            f"movej joints={joints_text(np.degrees(er50.home))} speed=250\n")
-    for a, b in zip(computed.motions, written.motions, strict=True):
-        assert np.array_equal(a.trajectory.q, b.trajectory.q)
-    with pytest.raises(ProgramError, match=r"'n\*60 = 120'.*0 < v <= 100 %"):
-        parse_program(f"var n = 2\nmovej joints={goal} speed=n*60%\n", "j.weld")

@@ -157,7 +157,6 @@ class ProgramController:
         from programs.plan import plan_program
 
         model, q = self.runner.model, self.runner.q.copy()
-        stops = self._stops
         try:  # the operator's line, as the steps are keyed (programs.language.structure)
             start = self.from_line if self.from_line is None or self.program.structure is None \
                 else self.program.structure.key_for_line(self.from_line)
@@ -167,6 +166,7 @@ class ProgramController:
         # from_line: led by an unwoven approach, run (and resumed) as it was planned
         self._run_program = pausing.starting_at(self.program, start)
         program = pausing.rest_of_program(self._run_program, fine=fine)
+        stops = self._stops
         override = settings.speed_percent / 100.0
 
         output = self.runner.output

@@ -42,9 +42,10 @@ _CALL = re.compile(r"\s*(?:call\s+)?([A-Za-z_][A-Za-z0-9_]*)\s*\(", re.IGNORECAS
 _FOR = re.compile(r"\s*for\s+(\S+)\s+from\s+(.+?)\s+to\s+(.+?)(?:\s+step\s+(.+?))?\s*\Z",
                   re.IGNORECASE)
 _PROC = re.compile(r"\s*proc\s+([A-Za-z_][A-Za-z0-9_]*)\s*\((.*)\)\s*\Z", re.IGNORECASE)
+_TARGET_CONF = re.compile(r"(.*?)\s+conf=(\S*)\s*\Z", re.IGNORECASE | re.DOTALL)
 _LOOK = 256  # characters a statement's first words are looked for in (names are shorter)
-NAME_KINDS = ("name", "onoff", "off?", "shape")
-STATEMENTS = ("target NAME = POSE", "var NAME = EXPR", "NAME = EXPR", "for/endfor",
+NAME_KINDS = ("name", "onoff", "off?", "shape", "conf")
+STATEMENTS = ("target NAME = POSE [conf=WORDS]", "var NAME = EXPR", "NAME = EXPR", "for/endfor",
               "while/endwhile", "if/else/endif", "proc NAME(..)/endproc", "NAME(..)",
               "include FILE")
 
@@ -71,6 +72,7 @@ class Let(Statement):
     kind: str = "var"  # var, target, set (NAME = EXPR)
     name: str = ""
     expr: object = None
+    conf: str | None = None  # a target's configuration (programs.configuration's token)
 
 
 @dataclass
@@ -254,8 +256,14 @@ def _statement(word, code, here, parsed, stack, chain, include_line):
             raise _error(source, number, column, quoted(code.strip()),
                          f"{word} NAME = " + ("a pose" if word == "target" else "an expression"))
         name = _new_name(match.group(1), word, here, parsed, match.start(1) + 1)
-        return Let(**here, kind=word, name=name,
-                   expr=_expr(match.group(2), match.start(2) + 1, here))
+        text, conf = match.group(2), None
+        configured = _TARGET_CONF.match(text) if word == "target" else None
+        if configured is not None:  # target P = POSE conf=WORDS
+            text = configured.group(1)
+            conf = syntax._convert("conf", configured.group(2), match.start(2) +
+                                   configured.start(2) + 1, number, source)
+        return Let(**here, kind=word, name=name, conf=conf,
+                   expr=_expr(text, match.start(2) + 1, here))
     if word == "for":
         match = _FOR.match(code)
         if match is None:
@@ -437,8 +445,9 @@ def _instruction(code, here, parsed) -> Instr:
         except ProgramError:
             if kind in NAME_KINDS or _written_out(text):
                 raise first_error from None
-        share = kind in ("percent", "jspeed") and text.endswith("%")  # 10*n%: of the joints'
-        expression = text[:-1] if share else text
+        if kind == "jspeed":  # computed: a joint share when written v%, else a TCP speed
+            kind = "percent" if text.endswith("%") else "speed"
+        expression = text[:-1] if kind == "percent" and text.endswith("%") else text
         if kind == "percent" and not text.endswith("%"):
             raise first_error
         try:
@@ -511,8 +520,6 @@ def _written_out(text: str) -> bool:
 def converted(kind, value, text, value_col, col, number, source, stack=()) -> syntax.Value:
     """A computed value checked against its kind's limits, as the Value of a written one."""
     shown = f"{text} = {value:g}" if isinstance(value, float) else text
-    if kind == "jspeed" and text.endswith("%"):  # still a joint share, as syntax reads it
-        shown = f"{text[:-1]} = {value:g}%"
     try:
         return syntax.Value(syntax._convert(kind, shown, value_col, number, source, value),
                             col, text)
