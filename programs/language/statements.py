@@ -443,10 +443,10 @@ def _instruction(code, here, parsed) -> Instr:
                                           col, text)
             continue
         except ProgramError as own:
-            if kind in NAME_KINDS:  # a word, never an expression: its own error
+            # a word (never an expression) or a number written out: its own error, as the
+            # parser gives it, wherever else the line holds a name or an expression
+            if kind in NAME_KINDS or _written_out(text):
                 raise own from None
-            if _written_out(text):
-                raise first_error from None
         if kind == "jspeed":  # computed: a joint share when written v%, else a TCP speed
             kind = "percent" if text.endswith("%") else "speed"
         expression = text[:-1] if kind == "percent" and text.endswith("%") else text
