@@ -109,25 +109,65 @@ READ_FILES = {"program": "the program", "seam": "the seam or module",
               "scene": "the scene file", "urdf": "the URDF", "robot": "the robot file"}
 
 
-def refuse_writing_over_inputs(args) -> None:
-    """An output option that names a file the command reads is refused before any work (a
-    link to it too): ``run P.weld --export P.weld`` would replace the program with a CSV."""
+def refuse_writing_over_inputs(args, inputs=None) -> None:
+    """An output option that names a file the command reads, or the file of another output
+    option, is refused before any work (a link to it too): ``run P.weld --export P.weld``
+    would replace the program with a CSV, ``--export T.csv --trace T.csv`` one output with
+    the other. ``inputs``: (path, what) of inputs the arguments do not name (a program's
+    includes); by default the arguments' own (:data:`READ_FILES`)."""
     import os
 
-    for option in WRITTEN_FILES:
-        written = getattr(args, option, None)
-        if not isinstance(written, str) or written in ("", "-"):
+    if inputs is None:
+        inputs = [(read, f"the file it reads as {what}") for name, what in READ_FILES.items()
+                  if isinstance(read := getattr(args, name, None), (str, os.PathLike)) and read]
+    written = [(option.replace("_", "-"), path) for option in WRITTEN_FILES
+               if isinstance(path := getattr(args, option, None), str) and path not in ("", "-")]
+    for flag, path in written:
+        for read, what in inputs:
+            if _same_file(path, read, new_ok=False):
+                raise InputError(f"--{flag} {path} is {what} ({read}); give another file")
+    for k, (flag, path) in enumerate(written):
+        for other_flag, other in written[k + 1:]:
+            if _same_file(path, other, new_ok=True):
+                raise InputError(f"--{other_flag} {other} is the file of --{flag} ({path}); "
+                                 "give each output a file of its own")
+
+
+def check_written_files(args, stdout: tuple[str, ...] = ()) -> None:
+    """Refuse, before any planning, an --export, --trace or --plot that cannot be written:
+    ``-`` (standard output) but for the options in ``stdout``; a plot's format from its
+    name; a directory, a device or a link where the file would go (atomic_file)."""
+    from atomic_file import writable_target
+
+    for option in ("export", "trace", "plot"):
+        path = getattr(args, option, None)
+        if not path:
             continue
-        for name, what in READ_FILES.items():
-            read = getattr(args, name, None)
-            if not isinstance(read, (str, os.PathLike)) or not read:
+        if path == "-":
+            if option in stdout:
                 continue
-            try:
-                same = os.path.samefile(written, read)
-            except (OSError, ValueError):
-                continue  # one of them is not there: a new output cannot be an input
-            if same:
-                flag = option.replace("_", "-")
-                raise InputError(f"--{flag} {written} is the file it reads as {what} "
-                                 f"({read}); give another file")
+            what = "an image" if option == "plot" else "this CSV"
+            raise InputError(f"--{option} -: {what} does not go to standard output here; "
+                             "give a file")
+        if option == "plot":
+            from programs.trajectory_plot import plot_format
+
+            plot_format(path)
+        writable_target(path)
+
+
+def _same_file(a, b, new_ok: bool) -> bool:
+    """Whether two paths name one file, through links (device and inode). Two outputs not
+    written yet (``new_ok``) are one file when they resolve to one path."""
+    import os
+
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):
+        if not new_ok:
+            return False  # an input that is not there: nothing to overwrite
+        try:
+            return os.path.realpath(a) == os.path.realpath(b)
+        except (OSError, ValueError):
+            return False
 

@@ -12,6 +12,7 @@ from cli.common import (
     add_json_argument,
     add_robot_argument,
     check_count,
+    check_written_files,
     finite_float,
     print_json,
     rounded,
@@ -227,18 +228,8 @@ def _print_summary(args, summary) -> None:
 
 def _check_output_files(args) -> None:
     """Refuse an --export or --plot path that cannot be written before any planning."""
-    from atomic_file import writable_target
-
     check_record_target(args)
-    if args.export and args.export != STDOUT:
-        writable_target(args.export)
-    if args.plot:
-        from programs.trajectory_plot import plot_format
-
-        if args.plot == STDOUT:
-            raise InputError("--plot -: an image does not go to standard output; give a file")
-        plot_format(args.plot)
-        writable_target(args.plot)
+    check_written_files(args, stdout=("export",))
 
 
 def _program(args) -> str:

@@ -26,8 +26,10 @@ from cli.common import (
     EXIT_CANNOT,
     EXIT_OK,
     add_json_argument,
+    check_written_files,
     finite_float,
     print_json,
+    refuse_writing_over_inputs,
     whole_number,
 )
 from cli.output_options import add_output_argument, output_options, stop_fields
@@ -111,27 +113,6 @@ def _check_inputs_read(inputs, instructions) -> None:
                          f"{', '.join(sorted(read)) or 'none'}")
 
 
-def _refuse_writing_over_includes(args, files) -> None:
-    """An output option naming a file the program includes is refused, as one naming the
-    program (cli.common.refuse_writing_over_inputs): the includes are inputs too."""
-    import os
-
-    from cli.common import WRITTEN_FILES
-
-    for option in WRITTEN_FILES:
-        written = getattr(args, option, None)
-        if not isinstance(written, str) or written in ("", "-"):
-            continue
-        for path in files:
-            try:
-                same = os.path.samefile(written, path)
-            except (OSError, ValueError):
-                continue
-            if same:
-                raise InputError(f"--{option.replace('_', '-')} {written} is a file the program "
-                                 f"includes ({path}); give another file")
-
-
 def _from_key(line, program):
     """The step key --from-line N plans from: N itself for a program keyed by its lines,
     else the first instruction run for a top-level line from N on (programs.language)."""
@@ -157,17 +138,16 @@ def run_program_command(args) -> int:
     inputs = parse_inputs(args.input)
     instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
     _check_inputs_read(inputs, instructions)
-    _refuse_writing_over_includes(args, getattr(instructions, "files", ()))
+    # the includes are inputs too: no output may name one
+    refuse_writing_over_inputs(args, [(path, "a file the program includes")
+                                      for path in getattr(instructions, "files", ())])
     if args.realtime and args.output != "none":
         raise InputError(f"--realtime applies to --output none (--output {args.output} is "
                          "real time already)")
-    if args.trace:
-        if args.output == "none" and not args.realtime:
-            raise InputError("--trace needs an output that streams: --output sim or ros, "
-                             "or --output none --realtime")
-        from atomic_file import writable_target
-
-        writable_target(args.trace)
+    if args.trace and args.output == "none" and not args.realtime:
+        raise InputError("--trace needs an output that streams: --output sim or ros, "
+                         "or --output none --realtime")
+    check_written_files(args)
     options = output_options(args)
     check_record_target(args)
     robot = args.robot or program_robot(instructions) or "er50"

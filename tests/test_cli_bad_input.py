@@ -102,3 +102,37 @@ def test_an_io_name_that_makes_no_ros_topic_is_refused_before_anything_starts(
     program.write_text(f"set do={name} value=1\n" + PROGRAM)
     run_main("run", str(program), "--output", output).assert_refused(
         "p.weld:1", "no ROS topic name", "allowed")
+
+
+@pytest.mark.parametrize("argv, second", [
+    (["run", "{program}", "--output", "none", "--realtime", "--export", "{out}", "--trace",
+      "{out}"], "--trace"),
+    (["run", "{program}", "--output", "none", "--realtime", "--export", "{out}", "--trace",
+      "{out_link}"], "--trace"),
+    (["replay", "{seam}", "--speed", "50", "--export", "{out}", "--plot", "{out}"], "--plot"),
+    (["run", "{program}", "--export", "{new}", "--record", "{new}"], "--record"),
+])
+def test_two_outputs_naming_one_file_are_refused_before_anything_is_written(tmp_path, argv,
+                                                                           second):
+    """Issue 20: outputs are compared with each other too (`--export T --trace T`: the trace
+    replaced the export, exit 0). An existing file (or a link to it) and a new one alike."""
+    seam, program, _ = _cases(tmp_path)
+    out, new = tmp_path / "out.csv", tmp_path / "new.csv"
+    out.write_text("the operator's own file\n")
+    os.symlink(out, tmp_path / "out_link.csv")
+    paths = {"seam": seam, "program": program, "out": out, "new": new,
+             "out_link": tmp_path / "out_link.csv"}
+    run = run_main(*[a.format(**paths) for a in argv])
+    run.assert_refused(second, "is the file of", "give each output a file of its own")
+    assert out.read_text() == "the operator's own file\n" and not new.exists()
+
+
+@pytest.mark.parametrize("option", ["--plot", "--export"])
+def test_run_refuses_standard_output_for_a_file_it_writes(tmp_path, option, monkeypatch):
+    """Issue 20: `run P.weld --plot -` wrote a PNG named '-' (exit 0); `run` writes neither
+    an image nor its CSV to standard output, so '-' is refused before planning."""
+    _, program, _ = _cases(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    run_main("run", str(program), option, "-").assert_refused(
+        f"{option} -:", "does not go to standard output")
+    assert not (tmp_path / "-").exists()

@@ -11,6 +11,7 @@ and every motion is planned only (``--output none``).
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
 import time
@@ -124,3 +125,59 @@ def test_random_bytes_and_tokens_in_real_processes(tmp_path):
             assert len(lines) == 1 and lines[0].startswith("error: "), (argv, err)
     # Five processes on a shared 2-core machine, each a toolbox import: 10 s each at most.
     assert time.monotonic() - started <= MAX_RUN_S * len(cases) / 2
+
+
+# serve's requests (issue 20): every key of every op with values from the edges of what JSON
+# carries, and keys no op has; each answered in one valid JSON line, never an internal error.
+SERVE_KEYS = ["id", "op", "x", "joints_deg", "pose", "current_deg", "move", "start_deg",
+              "goal_deg", "speed_mm_s", "override", "rate_hz", "samples"]
+json_scalar = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30),
+                        st.floats(allow_nan=False, allow_infinity=False), text,
+                        st.sampled_from(["fk", "solve", "plan", "movej", "movel"]))
+json_value = st.recursive(json_scalar, lambda inner: st.one_of(
+    st.lists(inner, max_size=8), st.dictionaries(text, inner, max_size=4)), max_leaves=24)
+joint_like = st.lists(st.one_of(st.floats(-400, 400), st.sampled_from([1e308, -1e308, 0])),
+                      max_size=8)
+
+
+@functools.cache
+def _server():
+    from cli.serve_commands import Server
+    from robot_model import load_robot
+
+    return Server(load_robot("er50", toolbox=False))
+
+
+edge = st.one_of(st.floats(-3000, 3000), st.sampled_from([0, -1, 1e-300, 1e308, 10**30]))
+pose_like = st.lists(st.one_of(st.floats(-2500, 2500), edge), min_size=3, max_size=6)
+# well-formed but for their values, so that planning and solving run (not only the checks)
+near_valid = st.one_of(
+    st.fixed_dictionaries({"op": st.just("fk"), "joints_deg": joint_like}),
+    st.fixed_dictionaries({"op": st.just("solve"), "pose": pose_like},
+                          optional={"current_deg": joint_like}),
+    st.fixed_dictionaries({"op": st.just("plan"), "move": st.sampled_from(["movej", "movel"])},
+                          optional={"pose": pose_like, "goal_deg": joint_like,
+                                    "start_deg": joint_like, "speed_mm_s": edge,
+                                    "override": edge, "rate_hz": edge,
+                                    "samples": st.booleans()}))
+
+
+@settings(max_examples=300, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(request=st.one_of(near_valid, st.dictionaries(st.sampled_from(SERVE_KEYS),
+                                                     st.one_of(json_value, joint_like),
+                                                     max_size=7)),
+       op=st.sampled_from(["fk", "solve", "plan", None, None, None]))
+def test_random_serve_requests_are_answered_in_one_line_never_an_internal_error(request, op):
+    import json
+
+    from cli.serve_commands import _encoded
+
+    if op is not None and "op" not in request:
+        request = {**request, "op": op}
+    started = time.perf_counter()
+    answer = _server().answer(json.dumps(request).encode())
+    assert time.perf_counter() - started <= MAX_RUN_S, request
+    decoded = json.loads(_encoded(answer))  # one line the client can read
+    assert isinstance(decoded, dict) and isinstance(decoded.get("ok"), bool), decoded
+    assert "internal error" not in decoded.get("error", ""), (request, decoded)
