@@ -26,8 +26,10 @@ from cli.common import (
     EXIT_CANNOT,
     EXIT_OK,
     add_json_argument,
+    check_written_files,
     finite_float,
     print_json,
+    refuse_writing_over_inputs,
     whole_number,
 )
 from cli.output_options import add_output_argument, output_options, stop_fields
@@ -77,12 +79,16 @@ def register(subparsers) -> None:
     add_json_argument(run)
     run.set_defaults(handler=run_program_command)
 
-    convert = subparsers.add_parser("convert", help="turn a seam CSV into a weld program")
-    convert.add_argument("seam", metavar="SEAM.csv")
+    convert = subparsers.add_parser("convert", help="turn a seam CSV or a RAPID module "
+                                                    "(*.mod) into a weld program")
+    convert.add_argument("seam", metavar="SEAM.csv|MODULE.mod")
     convert.add_argument("--out", required=True, metavar="SEAM.weld")
     convert.add_argument("--robot", default="er50", help="robot the seam is for (default er50)")
-    convert.add_argument("--speed", type=finite_float, default=20.0, metavar="MM_S",
-                         help="TCP speed along the seam [mm/s] (default 20)")
+    convert.add_argument("--speed", type=finite_float, default=None, metavar="MM_S",
+                         help="TCP speed along the seam [mm/s] (default 20; CSV only)")
+    from cli.rapid_convert import add_module_arguments
+
+    add_module_arguments(convert)
     add_json_argument(convert)
     convert.set_defaults(handler=run_convert)
 
@@ -105,27 +111,6 @@ def _check_inputs_read(inputs, instructions) -> None:
         raise InputError(f"--input {unused[0]}={inputs[unused[0]]}: no waitdi or di() of the "
                          f"program reads {unused[0]}; allowed the inputs it reads: "
                          f"{', '.join(sorted(read)) or 'none'}")
-
-
-def _refuse_writing_over_includes(args, files) -> None:
-    """An output option naming a file the program includes is refused, as one naming the
-    program (cli.common.refuse_writing_over_inputs): the includes are inputs too."""
-    import os
-
-    from cli.common import WRITTEN_FILES
-
-    for option in WRITTEN_FILES:
-        written = getattr(args, option, None)
-        if not isinstance(written, str) or written in ("", "-"):
-            continue
-        for path in files:
-            try:
-                same = os.path.samefile(written, path)
-            except (OSError, ValueError):
-                continue
-            if same:
-                raise InputError(f"--{option.replace('_', '-')} {written} is a file the program "
-                                 f"includes ({path}); give another file")
 
 
 def _from_key(line, program):
@@ -153,17 +138,16 @@ def run_program_command(args) -> int:
     inputs = parse_inputs(args.input)
     instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
     _check_inputs_read(inputs, instructions)
-    _refuse_writing_over_includes(args, getattr(instructions, "files", ()))
+    # the includes are inputs too: no output may name one
+    refuse_writing_over_inputs(args, [(path, "a file the program includes")
+                                      for path in getattr(instructions, "files", ())])
     if args.realtime and args.output != "none":
         raise InputError(f"--realtime applies to --output none (--output {args.output} is "
                          "real time already)")
-    if args.trace:
-        if args.output == "none" and not args.realtime:
-            raise InputError("--trace needs an output that streams: --output sim or ros, "
-                             "or --output none --realtime")
-        from atomic_file import writable_target
-
-        writable_target(args.trace)
+    if args.trace and args.output == "none" and not args.realtime:
+        raise InputError("--trace needs an output that streams: --output sim or ros, "
+                         "or --output none --realtime")
+    check_written_files(args)
     options = output_options(args)
     check_record_target(args)
     robot = args.robot or program_robot(instructions) or "er50"
@@ -485,9 +469,14 @@ def _start(model, values):
 
 
 def run_convert(args) -> int:
+    from cli.rapid_convert import check_seam_arguments, run_module_convert
     from programs.convert import seam_to_program
+    from programs.rapid.importer import is_module
     from robot_model import load_robot
 
+    if is_module(args.seam):
+        return run_module_convert(args)
+    check_seam_arguments(args)
     model = load_robot(args.robot)
     conversion = seam_to_program(Path(args.seam), model, args.robot, args.speed)
     if not conversion.ok:  # only what run accepts is written
