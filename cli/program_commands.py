@@ -128,16 +128,22 @@ def _last_line(program) -> int:
 
 
 def run_program_command(args) -> int:
+    from programs.syntax import read_program
+    from programs.timeline import check_written_waits
+
+    # the text's own bounds before the planner's modules and the robot are loaded: a
+    # refusal costs seconds less and no toolbox
+    inputs = parse_inputs(args.input)
+    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
+    _check_inputs_read(inputs, instructions)
+    check_written_waits(instructions, args.rate)  # hours of waits, before any sample
+
     from programs.cell import load_cell
     from programs.plan import plan_program
     from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
-    from programs.syntax import read_program
     from robot_model import load_robot
 
-    inputs = parse_inputs(args.input)
-    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
-    _check_inputs_read(inputs, instructions)
     # the includes are inputs too: no output may name one
     refuse_writing_over_inputs(args, [(path, "a file the program includes")
                                       for path in getattr(instructions, "files", ())])
@@ -150,11 +156,12 @@ def run_program_command(args) -> int:
     check_written_files(args)
     options = output_options(args)
     check_record_target(args)
+    cell = load_cell(args.cell)  # a file's problems before the robot is loaded, too
     robot = args.robot or program_robot(instructions) or "er50"
     model = load_robot(robot)
     with recording(args, model, f"run {Path(args.program).name}") as recorder:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
-        program = resolve(instructions, args.program, model, load_cell(args.cell), store,
+        program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program

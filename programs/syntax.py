@@ -55,6 +55,9 @@ MAX_ORI_SPEED_DEG_S = 360.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
+# A line: an instruction with its expressions is a few hundred characters; a 5 MB line
+# took seconds of token scans before its error
+MAX_LINE_CHARS = 10_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
 _CONF = re.compile(r"[A-Za-z]+(?:/[A-Za-z]+)*\Z")
@@ -183,7 +186,14 @@ def parse_lines(text: str, source: str):
     if text.startswith("\ufeff"):
         text = text[1:]
     _check_count(text, source)
-    return [(number, line.split("#", 1)[0].rstrip()) for number, line in _code_lines(text)]
+    lines = []
+    for number, line in _code_lines(text):
+        if len(line) > MAX_LINE_CHARS:  # before any token of it is scanned
+            raise ProgramError(source, number, 1, f"a line of {len(line):,} characters",
+                               f"at most {MAX_LINE_CHARS:,} characters a line, its comment "
+                               "included")
+        lines.append((number, line.split("#", 1)[0].rstrip()))
+    return lines
 
 
 def read_program_text(path) -> str:

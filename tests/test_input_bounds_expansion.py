@@ -11,6 +11,10 @@ is the defect, the run is a child process that measures itself
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -55,6 +59,34 @@ def laughs(levels: int) -> str:
 def test_waits_beyond_the_hour_are_refused_before_they_are_sampled(tmp_path, body, fragments):
     run = run_measured("run", write(tmp_path, "waits.weld", body), "--output", "none")
     run.assert_refused_within(SECONDS, ADDED_BYTES, *fragments, "allowed at most 3600 s")
+
+
+def test_waits_beyond_the_hour_are_refused_by_a_process_that_loads_no_robot(tmp_path):
+    """The whole command as a shell runs it, within the issue's 2 s and 300 MB: the waits
+    are refused from the text, before the toolbox and the planner are imported (measured
+    0.8 s and 49 MB at a load of 6; loading the robot alone is 200 MB)."""
+    program = write(tmp_path, "waits.weld", "wait 3600\n" * 100)
+    command = [sys.executable, "-c", "import sys, main; code = main.main(sys.argv[1:]); "
+               "sys.exit(code if 'roboticstoolbox' not in sys.modules else 99)",
+               "run", str(program), "--output", "none"]
+    # the interpreter's own start on this machine now, which the bound does not count
+    interpreter = _timed([sys.executable, "-c", "import numpy"])[0]
+    seconds, code, err, peak_bytes = _timed(command)
+    assert code == 2, err  # 99: the toolbox was loaded
+    assert "allowed at most 3600 s" in err
+    assert seconds - interpreter <= SECONDS, (seconds, interpreter)
+    assert peak_bytes <= 300 * 2**20, f"{peak_bytes / 2**20:.0f} MB"
+
+
+def _timed(command):
+    """(wall seconds, exit code, stderr, peak resident bytes) of a child process."""
+    started = time.perf_counter()
+    child = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE)
+    err = child.stderr.read().decode()
+    _, status, usage = os.wait4(child.pid, 0)
+    return (time.perf_counter() - started, os.waitstatus_to_exitcode(status), err,
+            usage.ru_maxrss * 1024)
 
 
 def test_a_program_of_waits_within_the_hour_runs(tmp_path):
@@ -179,15 +211,17 @@ def test_from_line_is_ascii_digits_only(value):
         "--from-line", "whole number")
 
 
+# Tokens as long as a line may be (MAX_LINE_CHARS, 10,000 characters): each quoted at most
+# 80 characters; a longer line is refused by its length (below)
 @pytest.mark.parametrize("body, fragment", [
-    ("x" * 5_000_000 + "\n", "long.weld:1:1:"),  # an unknown instruction
-    ("tool " + "t" * 5_000_000 + "!\n", "long.weld:1:6:"),  # a bad name
-    ("movel p=[" + "1, " * 2_000_000 + "1]\n", "2000001 values"),  # a pose of 2 million
-    ("movej joints=[" + "1, " * 2_000_000 + "1]\n", "2000001 values"),
-    ("movel p=[1400, 0, 600, 180, 0, " + "9" * 5_000_000 + "]\n", "long.weld:1:9:"),
-    ("robot " + "r" * 5_000_000 + "\n", "unknown robot"),  # a good name, no robot's
-    ("tool " + "t" * 5_000_000 + "\n", "long.weld:1:6:"),  # a name the cell lacks
-    ("wait 1 " + "1 " * 2_000_000 + "\n", "long.weld:1:8:"),  # words after words
+    ("x" * 9_990 + "\n", "long.weld:1:1:"),  # an unknown instruction
+    ("tool " + "t" * 9_990 + "!\n", "long.weld:1:6:"),  # a bad name
+    ("movel p=[" + "1, " * 3_000 + "1]\n", "3001 values"),  # a pose of 3,001 values
+    ("movej joints=[" + "1, " * 3_000 + "1]\n", "3001 values"),
+    ("movel p=[1400, 0, 600, 180, 0, " + "9" * 9_900 + "]\n", "long.weld:1:9:"),
+    ("robot " + "r" * 9_990 + "\n", "unknown robot"),  # a good name, no robot's
+    ("tool " + "t" * 9_990 + "\n", "long.weld:1:6:"),  # a name the cell lacks
+    ("wait 1 " + "1 " * 4_900 + "\n", "long.weld:1:8:"),  # words after words
 ])
 def test_an_error_quotes_at_most_80_characters_of_a_bad_token(tmp_path, body, fragment):
     run = run_main("run", write(tmp_path, "long.weld", body), "--output", "none")
@@ -195,6 +229,21 @@ def test_an_error_quotes_at_most_80_characters_of_a_bad_token(tmp_path, body, fr
     assert len(run.err) < 600, run.err[:600]
     middle = len(body) // 2
     assert not any(body[middle + k:middle + k + QUOTED + 1] in run.err for k in range(3))
+    assert run.seconds < SECONDS, run.seconds
+
+
+@pytest.mark.parametrize("body", [
+    "x" * 5_000_000 + "\n",  # seen: a 5 MB token quoted whole
+    "tool " + "t" * 5_000_000 + "!\n",
+    "movel p=[" + "1, " * 2_000_000 + "1]\n",  # a pose of 2 million values
+    "wait 1  # " + "c" * 20_000 + "\n",  # a comment counts
+])
+def test_a_line_beyond_its_cap_is_refused_by_its_length_unscanned(tmp_path, body):
+    program = write(tmp_path, "long.weld", "wait 0\n" + body)
+    run = run_main("run", program, "--output", "none")
+    run.assert_refused("long.weld:2:1:", f"a line of {len(body) - 1:,} characters",
+                       "at most 10,000 characters a line")
+    assert len(run.err) < 300, run.err[:300]
     assert run.seconds < SECONDS, run.seconds
 
 
