@@ -32,7 +32,7 @@ DOUBLE_RAD = 1e-9
 # (at least 0.05 of the scale where FLOAT_RAD is asserted) and a dozen operations deep, is
 # about 1.5e-5 rad; 1e-4 rad leaves margin and is still 0.006 deg.
 FLOAT_RAD = 1e-4
-FRAGMENT_FILES = ["roots.c", "position.c", "fits_range.c", "wrist.c"]
+FRAGMENT_FILES = ["roots.c", "fits_range.c", "position.c", "wrist.c"]
 
 WRAPPERS = r"""
 int t_geometry_size(void) { return (int)(sizeof G / sizeof G[0]); }
@@ -46,7 +46,7 @@ int t_solve_position(const real *g, int chain_case, const real *target, real ref
     if (!g) { /* the export's way: the static geometry */
         g = G;
     }
-    return solve_position(g, chain_case, target, ref, branch, (real (*)[3])out, labels,
+    return solve_position(g, chain_case, target, ref, branch, 0, (real (*)[3])out, labels,
                           (real (*)[6])trig);
 }
 int t_solve_arm(const real *g, int chain_case, const real *flange, const real *ref, int branch,

@@ -118,7 +118,7 @@ static int solve_chain(const real *g, const real target[16], const real *ref, in
         local[1] = PRE_ROW(1);
         local[2] = PRE_ROW(2);
 #undef PRE_ROW
-        m = solve_position(g, CHAIN_CASE, local, solver_ref[0], branch, raw, labels, 0);
+        m = solve_position(g, CHAIN_CASE, local, solver_ref[0], branch, 0, raw, labels, 0);
         own_branch = 0;
     }
 #elif CHAIN_KIND == KIND_SPHERICAL

@@ -3,11 +3,15 @@
  *
  *   static int fits_range(real value, const real *ranges, int n, int j);   fits_range
  *
+ *   static int fits(const real *g, real value, int k, const real *ranges);  wrist._fits
+ *
  * Whether model angle value [rad] of joint j has a 2*pi-equivalent in its range.
  * ranges is (3, n) row-major as the model's _ranges: theta offsets, lower and upper
  * limits [rad] (q = theta - offset); n its columns (the original chain's joints).
  */
 
+/* position.c, after this file in a spherical export, rejects joints out of range early */
+#define FITS_RANGE_C 1
 #define TWO_PI RL(6.283185307179586)
 /* a product is cheaper than a division; the slack covers the ulp */
 #define TURNS_PER_RAD RL(0.15915494309189535)
@@ -19,4 +23,11 @@ static int fits_range(real value, const real *ranges, int n, int j)
     real q = value - ranges[j];
     real k_low = R_CEIL((ranges[n + j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
     return k_low <= R_FLOOR((ranges[2 * n + j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+}
+
+/* Whether solver joint k at value has a 2*pi-equivalent in its range (the original
+ * chain's, through G_SHIFT and G_PERM). */
+static int fits(const real *g, real value, int k, const real *ranges)
+{
+    return fits_range(value + g[G_SHIFT + k], ranges, (int)g[G_NJ], (int)g[G_PERM + k]);
 }

@@ -13,15 +13,20 @@
  *                                  real *cosines, real *sines,
  *                                  int start);                       _sinusoid_with_trig
  *   static int  solve_position(const real *g, int chain_case, const real target[3],
- *                              real theta1_ref, int branch, real out[][3],
- *                              int labels[], real trig[][6]);        solve_position
+ *                              real theta1_ref, int branch, const real *ranges,
+ *                              real out[][3], int labels[], real trig[][6]);
+ *                                                                    solve_position
  *
  * solve_position: every (theta1, theta2, theta3) placing G_POINT (frame 3) at target
  * (frame 0, metres), at most POSITION_SOLUTIONS rows of out, their label bits
  * (SHOULDER_BACK, ELBOW_DOWN) in labels, (cos, sin) of each angle in trig; returns the
  * count. chain_case is the PositionCase (G_CASE), branch >= 0 skips a solution whose
  * labels clearly differ (-1 keeps all). The numba kernel's 16-float work array is local.
- * trig may be NULL (a 3R chain's own solve needs not the cosines).
+ * trig may be NULL (a 3R chain's own solve needs not the cosines). ranges (a spherical
+ * export's, with fits_range.c before this file; else ignored) drops a solution with a joint
+ * that has no equivalent in its range as soon as that joint is known, before the atan2 and
+ * square roots of the joints after it: solve_arm drops it anyway (within_only), so the rows
+ * kept and their order are unchanged. NULL keeps all, as the numba kernel.
  */
 
 #define POSITION_SOLUTIONS 4
@@ -90,7 +95,8 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
     phase = R_ATAN2(c_sin, c_cos);
     cp = c_cos / amplitude;
     sp = c_sin / amplitude;
-    sr = R_SQRT(R_FMAX((RL(1.0) - ratio) * (RL(1.0) + ratio), RL(0.0))); /* sin(spread) */
+    sr = (RL(1.0) - ratio) * (RL(1.0) + ratio);
+    sr = R_SQRT(sr > RL(0.0) ? sr : RL(0.0)); /* sin(spread); (fmax(sr, 0) as maxsd, no call) */
     out[start] = phase + spread;
     cosines[start] = cp * ratio - sp * sr;
     sines[start] = sp * ratio + cp * sr;
@@ -103,9 +109,15 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
     return 2;
 }
 
+#ifdef FITS_RANGE_C
+#define OUT_OF_RANGE(value, k) (ranges && !fits(g, (value), (k), ranges))
+#else
+#define OUT_OF_RANGE(value, k) 0
+#endif
+
 static int solve_position(const real *g, int chain_case, const real target[3],
-                          real theta1_ref, int branch, real out[][3], int labels[],
-                          real trig[][6])
+                          real theta1_ref, int branch, const real *ranges, real out[][3],
+                          int labels[], real trig[][6])
 {
     const real *ca = g + G_CA, *sa = g + G_SA, *a = g + G_A, *d = g + G_D;
     const real *point = g + G_POINT;
@@ -116,6 +128,9 @@ static int solve_position(const real *g, int chain_case, const real target[3],
     int n3 = 0;
     int count = 0;
     int i, j;
+#ifndef FITS_RANGE_C
+    (void)ranges;
+#endif
     /* Undo the fixed part of link 1: p1 = Rz(theta1) (g + d1 z), g = L1 L2 point. */
     rot_x_apply(ca[0], -sa[0], target[0], target[1], target[2], p);
     x = p[0];
@@ -208,6 +223,9 @@ static int solve_position(const real *g, int chain_case, const real target[3],
         if (branch >= 0 && clearly_other(elbow, branch & ELBOW_DOWN, scale)) {
             continue;
         }
+        if (OUT_OF_RANGE(t3, 2)) {
+            continue;
+        }
         fx = vx[0] + vx[1] * c3 + vx[2] * s3;
         fy = vy[0] + vy[1] * c3 + vy[2] * s3;
         fz = vz[0] + vz[1] * c3 + vz[2] * s3;
@@ -256,6 +274,9 @@ static int solve_position(const real *g, int chain_case, const real target[3],
                 c2 = re / norm;
                 s2 = im / norm;
             }
+            if (OUT_OF_RANGE(t2, 1)) {
+                continue;
+            }
             wx = a1 + c2 * fx - s2 * fy;
             wy = s2 * fx + c2 * fy;
             rot_x_apply(ca1, sa1, wx, wy, fz, gv);
@@ -273,6 +294,9 @@ static int solve_position(const real *g, int chain_case, const real target[3],
                 norm = R_SQRT(re * re + im * im);
                 c1 = re / norm;
                 s1 = im / norm;
+            }
+            if (OUT_OF_RANGE(t1, 0)) {
+                continue;
             }
             out[count][0] = t1;
             out[count][1] = t2;
@@ -298,3 +322,5 @@ static int solve_position(const real *g, int chain_case, const real target[3],
     }
     return count;
 }
+
+#undef OUT_OF_RANGE

@@ -78,7 +78,10 @@ static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES]
         k_high = k_low + CANDIDATES - 1;
     for (k = k_low; k <= k_high; k++) {
         real value = q + (real)k * TWO_PI;
-        out[count] = R_FMIN(R_FMAX(value, lower), upper);
+        /* clipped as fmin(fmax(value, lower), upper) (value is finite here): compares, as
+         * x86's maxsd and minsd take them, instead of two library calls */
+        value = value > lower ? value : lower;
+        out[count] = value < upper ? value : upper;
         count++;
     }
     return count;
@@ -153,7 +156,8 @@ static int same_turns(const real *a, const real *b, int n)
 
 /* Pass 1 of expand_pose for solution s: whether it is kept (not excluded, not a twin of a
  * kept one modulo whole turns, usable under respect_limits), its equivalent nearest ref_q
- * joint by joint into row, and whether that lies within the limits. */
+ * joint by joint into row, and whether that lies within the limits. kept[s]: 0, or its
+ * number of equivalents (pass 2 skips a solution that has one, without its options). */
 static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int *kept, int n,
                        const real *ranges, int respect_limits, const real *ref_q, real *row,
                        int *inside)
@@ -171,7 +175,7 @@ static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int 
         *inside = 0;
         return 0;
     }
-    kept[s] = 1;
+    kept[s] = o.combinations;
     *inside = o.inside;
     for (j = 0; j < n; j++)
         row[j] = o.value[j][o.nearest[j]];
@@ -229,7 +233,7 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
     /* Pass 2: the other equivalents, an odometer over the joints' candidates. */
     for (s = 0; s < m; s++) {
         int inside, rest, written = 0;
-        if (!kept[s])
+        if (kept[s] <= 1) /* not kept, or no equivalent but its nearest */
             continue;
         joint_options(theta[s], ranges, n, ref_q, respect_limits, &o);
         inside = o.inside;

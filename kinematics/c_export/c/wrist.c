@@ -1,11 +1,9 @@
 /* wrist.c: port of kinematics/analytic/wrist.py (6R with a spherical wrist: position, then
- * the wrist), line by line; needs roots.c, position.c and fits_range.c.
+ * the wrist), line by line; needs roots.c, fits_range.c and position.c.
  *
  *   static void rx_rz(const real r[9], real ca, real sa, real ct, real st,
  *                     real out[9]);                                    _rx_rz
  *   static real half_turn(real t);                                     _half_turn
- *   static int  fits(const real *g, real value, int k,
- *                    const real *ranges);                              _fits
  *   static int  solve_arm(const real *g, int chain_case, const real flange[16],
  *                         const real ref[6], int branch, const real *ranges,
  *                         int within_only, real out[][6], int labels[]);   solve_arm
@@ -59,13 +57,6 @@ static real half_turn(real t)
     return t > RL(0.0) ? t - R_PI : t + R_PI;
 }
 
-/* Whether solver joint k at value has a 2*pi-equivalent in its range (the original
- * chain's, through G_SHIFT and G_PERM). */
-static int fits(const real *g, real value, int k, const real *ranges)
-{
-    return fits_range(value + g[G_SHIFT + k], ranges, (int)g[G_NJ], (int)g[G_PERM + k]);
-}
-
 static int solve_arm(const real *g, int chain_case, const real flange[16], const real ref[6],
                      int branch, const real *ranges, int within_only, real out[][6],
                      int labels[])
@@ -81,7 +72,9 @@ static int solve_arm(const real *g, int chain_case, const real flange[16], const
     for (i = 0; i < 3; i++) {
         wrist_centre[i] = flange[4 * i + 3] - d5 * flange[4 * i + 2];
     }
-    n_pos = solve_position(g, chain_case, wrist_centre, ref[0], branch, pos, pos_labels, trig);
+    /* (within_only: the position solve drops a row whose first three joints fit no range) */
+    n_pos = solve_position(g, chain_case, wrist_centre, ref[0], branch,
+                           within_only ? ranges : 0, pos, pos_labels, trig);
     sa4 = sa[4];
     ca4 = ca[4];
     sa5 = sa[5];
@@ -104,10 +97,6 @@ static int solve_arm(const real *g, int chain_case, const real flange[16], const
         if (branch >= 0 && (pos_labels[i] & 3) != (branch & 3)) {
             continue;
         }
-        if (within_only && !(fits(g, pos[i][0], 0, ranges) && fits(g, pos[i][1], 1, ranges)
-                             && fits(g, pos[i][2], 2, ranges))) {
-            continue;
-        }
         for (j = 0; j < 3; j++) {
             rx_rz(rot, ca[j], sa[j], trig[i][2 * j], trig[i][2 * j + 1], rot);
         }
@@ -126,7 +115,8 @@ static int solve_arm(const real *g, int chain_case, const real flange[16], const
         /* |sin t5| from the length of W[:2, 2] rather than from arccos(c5), which loses
          * half the digits near t5 = 0 (the wrist singularity). */
         k = ca4 * sa5 * c5 + sa4 * ca5;
-        s5_abs = R_SQRT(R_FMAX(w02 * w02 + w12 * w12 - k * k, RL(0.0))) / R_FABS(sa5);
+        s5_abs = w02 * w02 + w12 * w12 - k * k; /* (fmax(., 0) as maxsd: no call) */
+        s5_abs = R_SQRT(s5_abs > RL(0.0) ? s5_abs : RL(0.0)) / R_FABS(sa5);
         t5 = R_ATAN2(s5_abs, c5);
         norm5 = R_SQRT(c5 * c5 + s5_abs * s5_abs); /* unit (cos, sin) without two more calls */
         c5 = c5 / norm5;
