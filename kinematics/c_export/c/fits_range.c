@@ -26,8 +26,9 @@ static int fits_range(real value, const real *ranges, int n, int j)
 }
 
 /* Whether solver joint k at value has a 2*pi-equivalent in its range (the original
- * chain's, through G_SHIFT and G_PERM). */
-static int fits(const real *g, real value, int k, const real *ranges)
+ * chain's, through G_SHIFT and G_PERM). inline: k is a constant at each call, and so
+ * are G_SHIFT, G_PERM and the range's limits then. */
+static inline int fits(const real *g, real value, int k, const real *ranges)
 {
     return fits_range(value + g[G_SHIFT + k], ranges, (int)g[G_NJ], (int)g[G_PERM + k]);
 }

@@ -33,8 +33,9 @@
 #endif
 
 /* out = r Rx(alpha) Rz(theta), r a 3x3 rotation (rows), from the cosines and sines; out
- * may be r. */
-static void rx_rz(const real r[9], real ca, real sa, real ct, real st, real out[9])
+ * may be r. inline: at each call the twist's cosine and sine are G's constants, which an
+ * -O2 build otherwise loads through an out-of-line call (0.09 us of the ER50's 0.72). */
+static inline void rx_rz(const real r[9], real ca, real sa, real ct, real st, real out[9])
 {
     real y0 = ca * r[1] + sa * r[2], z0 = -sa * r[1] + ca * r[2];
     real y1 = ca * r[4] + sa * r[5], z1 = -sa * r[4] + ca * r[5];
