@@ -128,7 +128,8 @@ static int joint_options(const real *theta, const real *ranges, int n, const rea
 #if CANDIDATES == 1 /* the one candidate is the nearest */
         (void)ref_q;
 #else
-        else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
+        else if (c > 1) { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to
+                           * the list (one candidate is the nearest: no rounding for it) */
             real k_low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
             /* rint: halves to even, as Python's round; clamped as a real, so that a
              * reference of any finite size (a glitched encoder's 1e30) never overflows int */
