@@ -124,7 +124,14 @@ def export(directory: Path) -> None:
         raise SystemExit(f"export-c failed: {done.stderr.strip()}")
 
 
-def c_timing(targets: np.ndarray, rounds: int, compiler: str = "gcc") -> dict[str, tuple]:
+# The goals' build, and an extra row's: this host's own instruction set (SSE4.1's roundsd
+# for the ranges' floor and ceil). -std=c99 keeps -ffp-contract=off: no FMA, the same bits.
+GOAL_FLAGS = ("-O2",)
+NATIVE_FLAGS = ("-O3", "-march=native")
+
+
+def c_timing(targets: np.ndarray, rounds: int, compiler: str = "gcc",
+             flags: tuple[str, ...] = GOAL_FLAGS) -> dict[str, tuple]:
     """mode -> (best ns, median ns, solutions a call, FK misses) of the compiled loop."""
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
@@ -132,7 +139,7 @@ def c_timing(targets: np.ndarray, rounds: int, compiler: str = "gcc") -> dict[st
         (directory / "bench.c").write_text(TIMING_LOOP)
         (directory / "targets.bin").write_bytes(np.ascontiguousarray(targets).tobytes())
         binary = directory / "bench"
-        subprocess.run([compiler, "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L", "-o",
+        subprocess.run([compiler, "-std=c99", *flags, "-D_POSIX_C_SOURCE=199309L", "-o",
                         str(binary), str(directory / "bench.c"), str(directory / "er50.c"),
                         "-lm"], check=True, cwd=directory, timeout=120)
         done = subprocess.run([str(binary), str(directory / "targets.bin"), str(len(targets)),
@@ -162,6 +169,7 @@ def main() -> None:
     poses = er50.fk(q)
     load_before = os.getloadavg()
     c = c_timing(poses.reshape(len(poses), 16), args.rounds)
+    native = c_timing(poses.reshape(len(poses), 16), args.rounds, flags=NATIVE_FLAGS)
 
     opw = py_opw_kinematics.Robot(py_opw_kinematics.KinematicModel(**OPW_ER50))._robot
     opw_times, results = time_each(lambda t: opw.inverse(t, None, None), list(poses), repeats=3)
@@ -180,6 +188,11 @@ def main() -> None:
             ("C er50_ik + er50_fk check of each solution", f"{checked_us:.3f}",
              f"{c['checked'][1] / 1e3:.3f}", f"{c['checked'][2]:.2f}",
              f"{checked_us / plain_us:.2f}", str(c["checked"][3]))]
+    for mode, what in (("plain", "er50_ik"), ("checked", "er50_ik + er50_fk check")):
+        best, median, per_call, missed = native[mode]
+        rows.append((f"extra: C {what} (-O3 -march=native)", f"{best / 1e3:.3f}",
+                     f"{median / 1e3:.3f}", f"{per_call:.2f}", f"{best / 1e3 / plain_us:.2f}",
+                     "-" if mode == "plain" else str(missed)))
     for name, times, found in (
             ("py-opw-kinematics inverse (Rust, from Python, all branches, no limits)",
              opw_times, opw_found),

@@ -60,6 +60,8 @@ int t_solve_arm(const real *g, int chain_case, const real *flange, const real *r
 }
 int t_fits_range(real value, const real *ranges, int n, int j)
 { return fits_range(value, ranges, n, j); }
+int t_ceil_small(real x) { return R_CEIL_SMALL(x); }
+int t_floor_small(real x) { return R_FLOOR_SMALL(x); }
 """
 
 
@@ -89,6 +91,8 @@ class Library:
         self._sign("t_solve_arm", ctypes.c_int, ptr, ctypes.c_int, ptr, ptr, ctypes.c_int, ptr,
                    ctypes.c_int, ptr, ctypes.POINTER(ctypes.c_int))
         self._sign("t_fits_range", ctypes.c_int, real, ptr, ctypes.c_int, ctypes.c_int)
+        self._sign("t_ceil_small", ctypes.c_int, real)
+        self._sign("t_floor_small", ctypes.c_int, real)
 
     def _sign(self, name, restype, *argtypes):
         function = getattr(self.cdll, name)
@@ -470,6 +474,37 @@ def test_fits_range_matches_numba(lib):
         r = lib.ptr(lib.array(narrow))
         assert lib.cdll.t_fits_range(1.0 + 1e-5, r, 1, 0) and lib.cdll.t_fits_range(1.0, r, 1, 0)
         assert not lib.cdll.t_fits_range(1.0 + 1e-4, r, 1, 0)
+
+
+def test_small_ceil_and_floor_are_ceil_and_floor(lib):
+    """R_CEIL_SMALL and R_FLOOR_SMALL (a truncation and a compare, for |x| < R_SMALL = 1e6)
+    against numpy's ceil and floor of the same value of the build's type: whole numbers,
+    their neighbours one ulp away, signed zeros, and random values of every scale."""
+    rng = np.random.default_rng(2104)
+    whole = np.concatenate([np.arange(-50, 51), rng.integers(-999_999, 1_000_000, 300),
+                            [-999_999, 999_999]])
+    values = [whole, -0.0 * np.ones(1), rng.uniform(-1, 1, 500),
+              rng.uniform(-999_999, 999_999, 500)]
+    for x in [lib.array(v) for v in values]:
+        x = np.concatenate([x, np.nextafter(x, x.dtype.type(np.inf)),
+                            np.nextafter(x, x.dtype.type(-np.inf))])
+        x = x[np.abs(x) < 1e6]
+        got = [(lib.cdll.t_ceil_small(v), lib.cdll.t_floor_small(v)) for v in x]
+        assert got == [(int(np.ceil(v)), int(np.floor(v))) for v in x]
+
+
+def test_fits_range_beyond_the_small_turns_matches_numba(lib):
+    """Turns either side of R_SMALL (ints below, ceil and floor past it): numba's answer."""
+    ranges = np.array([[0.0], [-1.0], [1.0]])
+    r = lib.ptr(lib.array(ranges))
+    # (float: 1e5 turns, where its ulp, 0.06 rad, is still under the range's 2 rad; its
+    # values past 1e6 turns have ulps of turns)
+    scales = (1e5,) if lib.precision is Precision.FLOAT else (1e5, 9e5, 2e6, 1e7)
+    for turns in scales:
+        for value in (turns * 2 * np.pi, turns * 2 * np.pi + 3.0, -turns * 2 * np.pi):
+            stored = float(lib.array([value])[0])  # (the float build's value)
+            expected = bool(joint_ranges.fits_range(stored, ranges, 0))
+            assert bool(lib.cdll.t_fits_range(value, r, 1, 0)) == expected, value
 
 
 def flange_of(g, theta) -> np.ndarray:

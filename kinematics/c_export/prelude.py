@@ -44,6 +44,13 @@ def scalar_block(precision: Precision) -> str:
              "#define R_PI RL(3.14159265358979323846)"]
     suffix = "f" if is_float else ""
     lines += [f"#define R_{name.upper()}(...) {name}{suffix}(__VA_ARGS__)" for name in _MATH]
+    # ceil and floor of a variable x with |x| < R_SMALL, as an int: ceil(x) and floor(x)
+    # exactly, from a truncation and a compare (whole numbers below 1e6 are exact in float
+    # too). x86-64's baseline SSE2 has no rounding instruction, -O2 spells ceil and floor
+    # as a dozen, and a Cortex-M4F's FPU has none either: the joint ranges' hot path.
+    lines += ["#define R_SMALL RL(1e6)",
+              "#define R_CEIL_SMALL(x) ((int)(x) + ((real)(int)(x) < (x)))",
+              "#define R_FLOOR_SMALL(x) ((int)(x) - ((x) < (real)(int)(x)))"]
     return "\n".join(lines) + "\n"
 
 

@@ -21,8 +21,11 @@
 static int fits_range(real value, const real *ranges, int n, int j)
 {
     real q = value - ranges[j];
-    real k_low = R_CEIL((ranges[n + j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
-    return k_low <= R_FLOOR((ranges[2 * n + j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    real low = (ranges[n + j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
+    real high = (ranges[2 * n + j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
+    if (R_FABS(low) < R_SMALL && R_FABS(high) < R_SMALL) /* (the same test, as ints) */
+        return R_CEIL_SMALL(low) <= R_FLOOR_SMALL(high);
+    return R_CEIL(low) <= R_FLOOR(high);
 }
 
 /* Whether solver joint k at value has a 2*pi-equivalent in its range (the original

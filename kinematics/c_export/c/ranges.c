@@ -65,15 +65,18 @@
 
 static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES])
 {
-    real low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
-    real high = R_FLOOR((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    real low = (lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
+    real high = (upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
     int k_low, k_high, count = 0, k;
     /* A NaN, or an angle beyond a million turns (a free joint left at a glitched
-     * reference's 1e30): no equivalent counted; converting such a turn to int is UB. */
-    if (!(R_FABS(low) < RL(1e6) && R_FABS(high) < RL(1e6)))
+     * reference's 1e30): no equivalent counted; converting such a turn to int is UB.
+     * |ceil(low)| < 1e6 and |floor(high)| < 1e6, as tests of low and high themselves: then
+     * both are under R_SMALL, and their ceil and floor are ints without a rounding call. */
+    if (!(low > -R_SMALL && low <= R_SMALL - RL(1.0) && high >= RL(1.0) - R_SMALL
+          && high < R_SMALL))
         return 0;
-    k_low = (int)low;
-    k_high = (int)high;
+    k_low = R_CEIL_SMALL(low);
+    k_high = R_FLOOR_SMALL(high);
     if (k_high > k_low + CANDIDATES - 1)
         k_high = k_low + CANDIDATES - 1;
     for (k = k_low; k <= k_high; k++) {
