@@ -81,6 +81,23 @@ def test_a_weld_seam_of_19158_samples_is_a_few_dozen_knots_within_0_01_mm(er50):
         <= TCP_TOLERANCE_M
 
 
+def test_a_plan_of_nearly_the_hour_at_100_hz_is_one_small_message_within_0_01_mm(er50):
+    """The issue: trajectories of any length the planner allows (an hour at 100 Hz). The seam
+    at 0.3 mm/s: 3,168 s, 316,826 samples; measured 23 knots (one message of 23 points, a
+    few KiB, where every sample would be ~40 MB), the spline within 0.0035 mm at the TCP."""
+    seam = _seam(er50, 0.0003, 100.0)
+    assert len(seam) > 300_000 and seam.duration > 3000.0
+    times = seam.times - seam.times[0]
+    knots = select_knots(times, seam.q, seam.qd, lever_arms(er50.spec))
+    pieces = delivery.split(times, seam.q, seam.qd, knots, deceleration(er50, StopKind.STOP))
+    assert all(len(piece.times) <= delivery.MAX_POINTS + 64 for piece in pieces)
+    assert pieces[-1].times[-1] == times[-1]
+    every = np.arange(0, len(times), 97)  # FK of every 97th sample keeps the test quick
+    spline = _spline_through(times, seam.q, seam.qd, knots, times[every])
+    assert np.linalg.norm(_tcp(er50, spline) - _tcp(er50, seam.q[every]), axis=1).max() \
+        <= TCP_TOLERANCE_M
+
+
 def test_the_lever_arms_bound_the_tcp_s_motion_for_a_joint_s_turn(er50):
     """Turning one joint by 1e-4 rad moves the TCP by at most its lever arm times that."""
     arms = lever_arms(er50.spec)
