@@ -17,6 +17,7 @@ loop, a pipe, a file) is never read, so a run leaves it to the script.
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import sys
@@ -101,6 +102,7 @@ def run_program_command(args) -> int:
     from programs.plan import plan_program
     from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
+    from programs.slowdowns import slow_down_sentence
     from programs.syntax import read_program
     from robot_model import load_robot
 
@@ -145,7 +147,8 @@ def run_program_command(args) -> int:
                    "warnings": [_warning_fields(zone) for zone in plan.slow_zones]
                    + [{"kind": "schedule_stop", "line": stop.line, "move_line": stop.move_line,
                        "zone_mm": round(stop.zone_mm, 3), "message": stop.message}
-                      for stop in plan.schedule_stops]}
+                      for stop in plan.schedule_stops]
+                   + [_slow_down_fields(down) for down in plan.slow_downs]}
         for text in plan.warnings:  # before anything moves, whatever the output format
             print(f"warning: {text}", file=sys.stderr, flush=True)
         if trajectory is not None and args.export:
@@ -164,6 +167,7 @@ def run_program_command(args) -> int:
                 lines = ", ".join(str(z.line) for z in plan.slow_zones)
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
                                        f"programmed speed (line(s) {lines}).")
+            summary["message"] += slow_down_sentence(plan.slow_downs)
         if recorder is not None:
             if args.output == "none" and not args.realtime and trajectory is not None:
                 recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
@@ -303,6 +307,19 @@ def _warning_fields(zone) -> dict:
             "message": zone.message}
 
 
+def _slow_down_fields(down) -> dict:
+    return {"kind": "slow_down", "line": down.line, "start_mm": round(down.start_mm, 3),
+            "length_mm": round(down.length_mm, 3),
+            "programmed_mm_s": round(down.programmed_mm_s, 3),
+            "lowest_mm_s": round(down.lowest_mm_s, 3), "share": round(down.share, 4),
+            "cause": down.cause.value, "joint": down.joint,
+            "limit_share": round(down.limit_share, 4),
+            "singularity": down.singularity_kind,
+            "condition_number": round(down.condition_number, 1)
+            if math.isfinite(down.condition_number) else None,
+            "message": down.message}
+
+
 def _event_recorder(recorder):
     """Each program event into the recording, at its time in the run (from its start)."""
 
@@ -390,10 +407,16 @@ def _report(args, summary, planned_ok) -> int:
         for pause in summary.get("pauses", []):
             print(f"  paused at {pause['t_s']:.2f} s for {pause['held_s']:.2f} s, went on "
                   f"from line {pause['line']} (regained {pause['regain_mm']:.1f} mm)")
-        if summary["warnings"]:
-            lines = ", ".join(str(w["line"]) for w in summary["warnings"])
-            print(f"warnings: {len(summary['warnings'])} zone(s) below half the programmed "
+        zones = [w for w in summary["warnings"] if w["kind"] == "slow_zone"]
+        if zones:
+            lines = ", ".join(str(w["line"]) for w in zones)
+            print(f"warnings: {len(zones)} zone(s) below half the programmed "
                   f"speed, at line(s) {lines} (said before the run)")
+        downs = [w for w in summary["warnings"] if w["kind"] == "slow_down"]
+        if downs:
+            print(f"warnings: {len(downs)} slow-down(s) below 80 % of the programmed speed:")
+            for down in downs:
+                print(f"  {down['message']}")
     return EXIT_OK if summary["status"] == "completed" and planned_ok else EXIT_CANNOT
 
 

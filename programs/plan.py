@@ -29,6 +29,7 @@ from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
 from motion.trajectory import check_length
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
+from programs.slowdowns import SlowDown, find_slow_downs, slow_down_sentence
 from programs.syntax import ProgramError
 from trajectory_planner import (
     DEFAULT_RATE_HZ,
@@ -143,10 +144,11 @@ class ProgramPlan:
     start_q: np.ndarray | None = None  # [rad]: where a wait before the first motion holds
     slow_zones: tuple[SlowZone, ...] = ()  # warnings: zones below half the programmed speed
     schedule_stops: tuple[ScheduleStop, ...] = ()  # warnings: schedule changes that stop
+    slow_downs: tuple[SlowDown, ...] = ()  # warnings: moves below 80 % of their speed
 
     @property
     def warnings(self) -> list[str]:
-        return [w.message for w in (*self.slow_zones, *self.schedule_stops)]
+        return [w.message for w in (*self.slow_zones, *self.schedule_stops, *self.slow_downs)]
 
     @property
     def ok(self) -> bool:
@@ -223,7 +225,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     invalid = plan_movej(model, q, q, override, rate)
     if not invalid.ok:
         return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
-    items, t, done, i, slow = [], 0.0, 0, 0, []
+    items, t, done, i, slow, downs = [], 0.0, 0, 0, [], []
     while i < len(steps):
         step = steps[i]
         if isinstance(step, Event):
@@ -239,11 +241,12 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                 else _movej_chain(model, group, q, override, dt)
         else:
             group = _chain_group(steps, i)
-            motion, failure = _chain(model, program.source, group, q, override, dt, slow)
+            motion, failure = _chain(model, program.source, group, q, override, dt, slow, downs)
         if failure is not None:
             line, reason = failure
             return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
-                               tuple(items), done / moves_total, rate, q_start, tuple(slow))
+                               tuple(items), done / moves_total, rate, q_start, tuple(slow),
+                               slow_downs=tuple(downs))
         trajectory, lines, *centre = motion
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
         t += trajectory.duration
@@ -258,8 +261,9 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         message += (f" {len(slow)} zone{'s' if len(slow) > 1 else ''} below half the "
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
                     f"{', '.join(str(z.line) for z in slow)}).")
+    message += slow_down_sentence(downs)
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
-                       tuple(slow), schedule_stops(steps))
+                       tuple(slow), schedule_stops(steps), tuple(downs))
 
 
 def _check_waits(steps, dt: float) -> None:
@@ -431,7 +435,7 @@ def _movej(model, move: Move, q, override, dt):
     return (plan.trajectory, np.full(len(plan.trajectory), move.line)), None
 
 
-def _chain(model, source, moves, q, override, dt, slow):
+def _chain(model, source, moves, q, override, dt, slow, downs):
     cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via) for m in moves]
 
     def plan(changed):
@@ -451,5 +455,6 @@ def _chain(model, source, moves, q, override, dt, slow):
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
             slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,
                                    check=len(slow) < MAX_CHECKED_ZONES))
+    downs.extend(find_slow_downs(model, planned, moves, override))
     return (planned.trajectory, np.array([moves[i].line for i in planned.moves]),
             planned.centre), None
