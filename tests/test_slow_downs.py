@@ -100,6 +100,25 @@ def test_the_lowest_speed_agrees_with_the_samples_finite_differences(er50, singu
     assert speeds[outside & (speeds > 0.95 * 100)].size > 0
 
 
+def test_every_sample_below_80_percent_is_in_the_stretch_or_a_fine_stops_ramp(
+        er50, singular_plan):
+    """Reported once, and nothing left out: outside the stretch, the 300 mm line runs below
+    80 mm/s only on its ramps from and to its fine ends. By hand: the chain accelerates at
+    100 mm/s / 0.25 s = 0.4 m/s^2 (DEFAULT_RAMP_S, below the 50 m/s^2 cap), so v^2 = 2 a s
+    is below 80 mm/s for s < 0.08^2 / 0.8 = 8 mm from either end (0.5 mm allowed for the
+    samples' spacing and the central differences)."""
+    (down,) = singular_plan.slow_downs
+    motion = singular_plan.motions[-1]
+    speeds = sampled_speeds_mm_s(er50, motion)
+    tcp = np.array([er50.robot.fkine(row).t for row in motion.trajectory.q]) * 1000.0
+    line = motion.lines == 2
+    along = np.linalg.norm(tcp - tcp[np.flatnonzero(line)[0]], axis=1)
+    inside = stretch_samples(er50, motion, down, tcp[np.flatnonzero(line)[0]])
+    slow = line & ~inside & (speeds < SLOW_SHARE * 100)
+    ramp_mm = 8.5
+    assert np.all((along[slow] < ramp_mm) | (along[slow] > 2 * HALF_MM - ramp_mm))
+
+
 @pytest.fixture(scope="module")
 def slow_joint_1(tmp_path_factory):
     """The ER50 with joint_1 limited to 20 deg/s (its accelerations unchanged)."""
@@ -150,6 +169,7 @@ def test_an_orientation_turn_too_fast_for_its_move_is_said_as_the_orientation_sp
 
 @pytest.mark.parametrize("body", [
     "movel p={a} speed=100\n",  # a plain line near home
+    "movel p={a} speed=100\nmovel p={b} speed=100\n",  # a fine corner: stops, no slow-down
     "movel p={a} speed=100 zone=10\nmovel p={b} speed=100\n",  # a corner through a zone
     "movel p={a} speed=250 zone=5\nmovel p={b} speed=250\n",  # a slow zone: said once, as such
     "movec via={v} to={b} speed=100\n",
