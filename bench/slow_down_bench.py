@@ -1,7 +1,7 @@
 """Slow-down report benchmark: what finding the slow-downs adds to the pre-check.
 
-* 10,000 MoveL with 5 mm zones, 30 mm zigzags near the ER50's home at 250 mm/s (no
-  slow-down): the whole pre-check, and the time spent in
+* 10,000 MoveL with 5 mm zones round a 30 mm square near the ER50's home at 100 mm/s (no
+  slow-down, no slow zone): the whole pre-check, and the time spent in
   :func:`programs.slowdowns.find_slow_downs`.
 * 200 MoveL back and forth past the wrist singularity at 100 mm/s (fine points, one
   slow-down each): the same two times, and the slow-downs found.
@@ -35,11 +35,12 @@ def pose_text(xyz, rpy) -> str:
     return "[" + ", ".join(f"{v:.4f}" for v in (*xyz, *rpy)) + "]"
 
 
-def zigzag(model, count: int) -> str:
+def square(model, count: int) -> str:
+    """Round a 30 mm square near home: 90 degree corners that keep 99 % of 100 mm/s."""
     xyz, rpy = pose_to_operator(model.fk(model.home))
-    lines = ["speed 250", "zone 5"]
-    for i in range(count):
-        lines.append(f"movel p={pose_text(xyz + [30.0 * (i % 2), 0.5 * (i % 40), 0], rpy)}")
+    corners = [[30, 0, 0], [30, 30, 0], [0, 30, 0], [0, 0, 0]]
+    lines = ["speed 100", "zone 5"]
+    lines += [f"movel p={pose_text(xyz + corners[i % 4], rpy)}" for i in range(count)]
     return "\n".join(lines) + "\n"
 
 
@@ -86,7 +87,7 @@ def main() -> None:
     timed(model, singular_passes(model, 2))  # warm-up: compiled kernels, caches
     print("| program | samples | slow-downs | pre-check [s] | finding slow-downs [s] | share |")
     print("|---|---|---|---|---|---|")
-    for name, text in ((f"{args.moves} MoveL, 5 mm zones", zigzag(model, args.moves)),
+    for name, text in ((f"{args.moves} MoveL, 5 mm zones", square(model, args.moves)),
                        (f"{args.passes} singular passes", singular_passes(model, args.passes))):
         plan, total, spent = timed(model, text)
         samples = sum(len(m.trajectory) for m in plan.motions)
