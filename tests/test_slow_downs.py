@@ -247,3 +247,41 @@ def test_the_move_start_is_measured_along_the_move_after_a_zone(er50):
     (alone,) = plan_text(er50, singular_line(er50)).slow_downs
     assert down.start_mm == pytest.approx(alone.start_mm, abs=2.0)
     assert down.lowest_mm_s == pytest.approx(alone.lowest_mm_s, rel=0.03)
+
+
+def random_lines(count, seed=22):
+    """Lines along y past the wrist singularity at random heights, x offsets and speeds
+    (seeded; a line tilted much from y takes joint_4 past its limit)."""
+    rng = np.random.default_rng(seed)
+    return [(float(rng.uniform(2, 60)), float(rng.uniform(-40, 40)), float(rng.uniform(60, 300)))
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize("pass_mm, x_mm, speed", random_lines(8))
+def test_random_singular_passes_agree_with_the_samples_and_leave_nothing_out(
+        er50, pass_mm, x_mm, speed):
+    """Whatever is reported agrees with the toolbox's fkine within 1 %, and every sample below
+    80 % of the programmed speed lies in a reported stretch or on a ramp from or to the line's
+    fine ends: v^2 = 2 a s at a = speed / 0.25 s (DEFAULT_RAMP_S) is below 0.8 speed for
+    s < 0.64 speed^2 / (2 a) = 0.08 s * speed (0.5 mm more for the samples' spacing)."""
+    xyz, rpy = pose_to_operator(er50.fk(np.radians(SINGULAR_Q_DEG)))
+    start, end = xyz + [x_mm, -HALF_MM, pass_mm], xyz + [x_mm, HALF_MM, pass_mm]
+    plan = plan_text(er50, f"movej p={pose_text(start, rpy)} speed=50%\n"
+                           f"movel p={pose_text(end, rpy)} speed={speed:.3f}\n")
+    assert plan.ok
+    motion = plan.motions[-1]
+    speeds = sampled_speeds_mm_s(er50, motion)
+    tcp = np.array([er50.robot.fkine(row).t for row in motion.trajectory.q]) * 1000.0
+    line = motion.lines == 2
+    first = tcp[np.flatnonzero(line)[0]]
+    covered = np.zeros(len(speeds), bool)
+    for down in plan.slow_downs:
+        inside = stretch_samples(er50, motion, down, first)
+        assert down.line == 2 and down.share < SLOW_SHARE
+        assert down.lowest_mm_s == pytest.approx(speeds[inside].min(), rel=0.01)
+        assert down.message in plan.warnings
+        covered |= inside
+    along = np.linalg.norm(tcp - first, axis=1)
+    ramp_mm = 0.08 * speed + 0.5
+    slow = line & ~covered & (speeds < SLOW_SHARE * speed)
+    assert np.all((along[slow] < ramp_mm) | (along[slow] > 2 * HALF_MM - ramp_mm))
