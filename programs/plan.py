@@ -28,6 +28,7 @@ import numpy as np
 from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
 from motion.trajectory import check_length
+from programs.language.structure import relocated, where
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.slowdowns import SlowDown, find_slow_downs, slow_down_sentence
 from programs.syntax import ProgramError
@@ -90,6 +91,7 @@ class SlowZone:
     zone_for_half_mm: float | None  # the smallest zone found that keeps half the speed
     speed_for_zone_mm_s: float | None  # a programmed speed at which this zone keeps half
     estimated: bool = False  # the suggestions are first guesses, not replanned
+    where: str | None = None  # the line with its call stack (an unrolled program's)
 
     @property
     def share(self) -> float:
@@ -97,7 +99,7 @@ class SlowZone:
 
     @property
     def message(self) -> str:
-        text = (f"Line {self.line}: the {self.zone_mm:.3g} mm zone is taken at "
+        text = (f"Line {self.where or self.line}: the {self.zone_mm:.3g} mm zone is taken at "
                 f"{self.lowest_mm_s:.0f} mm/s, {self.share * 100:.0f} % of the programmed "
                 f"{self.programmed_mm_s * self.override:.0f} mm/s (allowed at least half: the "
                 "joints' accelerations take this corner no faster)")
@@ -124,11 +126,13 @@ class ScheduleStop:
     line: int  # the schedule's line
     move_line: int  # the move before it, whose zone is not taken
     zone_mm: float
+    where: tuple[str, str] | None = None  # both lines with their call stacks (unrolled)
 
     @property
     def message(self) -> str:
-        return (f"Line {self.line}: the schedule change stops the robot at the end of line "
-                f"{self.move_line} with the arc on (its {self.zone_mm:g} mm zone is not "
+        line, move_line = self.where or (self.line, self.move_line)
+        return (f"Line {line}: the schedule change stops the robot at the end of line "
+                f"{move_line} with the arc on (its {self.zone_mm:g} mm zone is not "
                 "taken: events run between motions); change the schedule where the robot "
                 "stops anyway, or move the 'arc on' after a fine point.")
 
@@ -218,7 +222,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     dt = 1.0 / rate
     override = float(speed_override)
     steps = [s for s in program.steps if from_line is None or s.line >= from_line]
-    _check_waits(steps, dt)
+    _check_waits(steps, dt, program, override)
     moves_total = sum(isinstance(s, Move) for s in steps) or 1
     q = q_start = np.asarray(q_start, float)
     # The start checked as every MoveJ checks it (rate and override too).
@@ -232,7 +236,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             items.append(TimedEvent(step, t))
             t += step.duration_s
             if step.duration_s > 0:
-                check_length(t, dt, f"line {step.line}: the program up to it")
+                check_length(t, dt, f"line {where(program, step.line)}: the program up to it")
             i += 1
             continue
         if step.kind is MoveKind.MOVEJ:
@@ -241,16 +245,21 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                 else _movej_chain(model, group, q, override, dt)
         else:
             group = _chain_group(steps, i)
-            motion, failure = _chain(model, program.source, group, q, override, dt, slow, downs)
+            try:
+                motion, failure = _chain(model, program.source, group, q, override, dt, slow,
+                                         downs)
+            except ProgramError as exc:
+                raise relocated(program.structure, exc) from None
         if failure is not None:
             line, reason = failure
-            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {reason}", line,
-                               tuple(items), done / moves_total, rate, q_start, tuple(slow),
-                               slow_downs=tuple(downs))
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {where(program, line)}: "
+                               f"{reason}", line, tuple(items), done / moves_total, rate,
+                               q_start, _located(program, slow),
+                               slow_downs=_located(program, downs))
         trajectory, lines, *centre = motion
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
         t += trajectory.duration
-        check_length(t, dt, f"line {group[-1].line}: the program up to it")
+        check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
         q = trajectory.q[-1]
         done += len(group)
         i += len(group)
@@ -260,20 +269,44 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     if slow:
         message += (f" {len(slow)} zone{'s' if len(slow) > 1 else ''} below half the "
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
-                    f"{', '.join(str(z.line) for z in slow)}).")
+                    f"{', '.join(where(program, z.line) for z in slow)}).")
+    downs = _located(program, downs)
     message += slow_down_sentence(downs)
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
-                       tuple(slow), schedule_stops(steps), tuple(downs))
+                       _located(program, slow), _located(program, schedule_stops(steps)), downs)
 
 
-def _check_waits(steps, dt: float) -> None:
-    """TrajectoryTooLongError at the first wait by which the program's waits alone exceed
-    the timeline's bounds: added up as segments, never sampled."""
-    total = 0.0
+def _located(program, warnings) -> tuple:
+    """Warnings of an unrolled program with their lines' call stacks."""
+    if program.structure is None:
+        return tuple(warnings)
+    from dataclasses import replace
+
+    return tuple(replace(w, where=where(program, w.line))
+                 if isinstance(w, (SlowZone, SlowDown)) else
+                 replace(w, where=(where(program, w.line), where(program, w.move_line)))
+                 for w in warnings)
+
+
+def _check_waits(steps, dt: float, program=None, override: float = 1.0) -> None:
+    """TrajectoryTooLongError at the first step by which the program exceeds the timeline's
+    bounds, before anything is planned: its waits added up as segments (never sampled),
+    and each MoveL and MoveC at least its chord at its programmed speed."""
+    total, at = 0.0, None
     for step in steps:
         if isinstance(step, Event) and step.duration_s > 0:
             total += step.duration_s
-            check_length(total, dt, f"line {step.line}: the program's waits up to it")
+            check_length(total, dt, f"line {where(program, step.line)}: the program's waits "
+                         "up to it")
+        elif isinstance(step, Move) and step.target is not None:
+            if at is not None and step.kind is not MoveKind.MOVEJ:
+                total += float(np.linalg.norm(step.target[:3, 3] - at)) / \
+                    (step.speed_m_s * override)
+                check_length(total, dt, f"line {where(program, step.line)}: the program up to "
+                             "it (its waits, and its moves at their programmed speeds)")
+            at = step.target[:3, 3]
+        elif isinstance(step, Move):
+            at = None  # a joint target: where it ends is known once planned
 
 
 def schedule_stops(steps) -> tuple[ScheduleStop, ...]:
@@ -394,18 +427,55 @@ def _movej_group(steps, i) -> list[Move]:
 
 def _joint_goal(model, move: Move, q):
     """(goal joints [rad], None) or (None, the reason): a Cartesian target's in-limit IK
-    solution nearest q, checked joints as given."""
+    solution nearest q (over its 2*pi-equivalents), on the branch conf= names when it has
+    one (RAPID's ConfJ on); checked joints as given."""
     from motion.plan_checks import check_joints, invalid_joints
 
     q_goal = move.joints
     if q_goal is None:
         target = move.target @ move.flange_from_tcp
-        found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
+        found = model.ik_all_detailed(target, respect_limits=True, q_ref=q, branch=move.conf)
         if found.count == 0:
-            return None, model.ik(target, q).message
+            return None, model.ik(target, q).message if move.conf is None else \
+                _not_on_branch(model, move, target, q)
         return found.q[int(np.argmin(model.joint_distance(found.q, q)))], None
     invalid = invalid_joints(model, check_joints(model, q_goal, "goal joints"), "goal")
     return (None, invalid.message) if invalid is not None else (q_goal, None)
+
+
+def _not_on_branch(model, move: Move, target, q) -> str:
+    """Why a MoveJ with conf= has no goal: the configurations that do reach the target."""
+    from programs import configuration
+
+    programmed = configuration.name(model, move.conf)
+    found = model.ik_all_detailed(target, respect_limits=True, q_ref=q)
+    reachable = sorted({int(label) for label in found.labels.tolist() if label >= 0})
+    if not reachable:
+        return f"conf={programmed}: {model.ik(target, q).message}"
+    names = ", ".join(configuration.name(model, label) for label in reachable)
+    return (f"no solution within the joint limits on conf={programmed}; the target is "
+            f"reachable on conf={names}")
+
+
+def _conf_reached(model, moves, planned):
+    """(line, reason) of the first move with conf= that its planned path does not end on
+    (RAPID's ConfL on: a MoveL or MoveC keeps the branch it starts on), else None."""
+    from programs import configuration
+
+    index = np.asarray(planned.moves)
+    for k, move in enumerate(moves):
+        rows = np.flatnonzero(index == k)
+        if move.conf is None or len(rows) == 0:
+            continue
+        q_end = planned.trajectory.q[rows[-1]]
+        if not configuration.on_branch(model, q_end, move.conf):
+            reached = configuration.label_at(model, q_end)
+            name = configuration.name
+            return move.line, (
+                f"the move ends on conf={name(model, reached) if reached >= 0 else 'none'}, "
+                f"programmed conf={name(model, move.conf)} (a {move.kind.value} keeps the "
+                "configuration it starts on: reach that one first, by a movej with conf=)")
+    return None
 
 
 def _movej_chain(model, moves, q_start, override, dt):
@@ -436,7 +506,8 @@ def _movej(model, move: Move, q, override, dt):
 
 
 def _chain(model, source, moves, q, override, dt, slow, downs):
-    cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via) for m in moves]
+    cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via, m.arc_mode, m.via_pose,
+                               m.ori_speed_rad_s, m.ori_zone_m) for m in moves]
 
     def plan(changed):
         return plan_blended_moves(model, q, changed, dt, override, moves[0].weave,
@@ -451,10 +522,14 @@ def _chain(model, source, moves, q, override, dt, slow, downs):
                            "through the start") from None
     if planned.trajectory is None:
         return None, (moves[planned.failed_move].line, planned.stop.message)
+    wrong = _conf_reached(model, moves, planned)
+    if wrong is not None:
+        return None, wrong
     for zone in planned.zones:
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
             slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,
                                    check=len(slow) < MAX_CHECKED_ZONES))
-    downs.extend(find_slow_downs(model, planned, moves, override))
+    downs.extend(find_slow_downs(model, planned, moves, override,
+                                 [m.ori_speed_rad_s for m in moves]))
     return (planned.trajectory, np.array([moves[i].line for i in planned.moves]),
             planned.centre), None

@@ -74,6 +74,7 @@ class SlowDown:
     orientation_deg_s: float  # the orientation speed allowed (with the override)
     condition_number: float  # of the Jacobian at the slowest sample
     singularity: str | None  # the named singularity there, if the model labels it
+    where: str | None = None  # the line with its call stack (an unrolled program's)
 
     @property
     def share(self) -> float:
@@ -104,7 +105,7 @@ class SlowDown:
 
     @property
     def message(self) -> str:
-        return (f"Line {self.line}: the TCP slows to {self.lowest_mm_s:.0f} mm/s, "
+        return (f"Line {self.where or self.line}: the TCP slows to {self.lowest_mm_s:.0f} mm/s, "
                 f"{self.share * 100:.0f} % of the programmed "
                 f"{self.programmed_mm_s * self.override:.0f} mm/s, over {self.length_mm:.0f} mm "
                 f"from {self.start_mm:.0f} mm along the move: {self.cause_text}.")
@@ -114,10 +115,11 @@ def slow_down_sentence(downs) -> str:
     """The plan's and the run's summary of the slow-downs ('' when there are none)."""
     if not downs:
         return ""
-    lines = sorted({d.line for d in downs})
+    named = {d.line: d.where or str(d.line) for d in downs}  # an unrolled line: its stack
+    lines = [named[line] for line in sorted(named)]
     return (f" {len(downs)} slow-down{'s' if len(downs) > 1 else ''} below "
             f"{SLOW_SHARE * 100:.0f} % of the programmed speed (line{'s' if len(lines) > 1 else ''}"
-            f" {', '.join(map(str, lines))}).")
+            f" {', '.join(lines)}).")
 
 
 def find_slow_downs(model, planned, moves, override: float,

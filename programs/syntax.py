@@ -14,6 +14,11 @@ Bounded before it is expanded: a program file is a regular file of at most
 as its first error, a list's values are counted before they are split, numbers
 are ASCII digits only (``float()`` takes Arabic-Indic digits and '1_0') and an error
 quotes at most 80 characters of a bad token (:mod:`quoting`).
+
+The language's statements (targets, variables, loops, procedures, includes) are
+:mod:`programs.language`'s: :func:`parse_program` gives their instructions unrolled,
+each parsed here when its values are written out, else with its values computed and
+checked here (``_convert``'s ``value``).
 """
 
 from __future__ import annotations
@@ -42,12 +47,17 @@ MAX_SCHEDULE = 9999
 MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
+MAX_OFFSET_MM = 20_000.0  # an inline tool's or work object's offset, as a cell file's
+MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
+ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
+MAX_ORI_SPEED_DEG_S = 360.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+_CONF = re.compile(r"[A-Za-z]+(?:/[A-Za-z]+)*\Z")
 _NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z")
 # str.splitlines' line boundaries: lines are numbered as the window's listing numbers them.
 _BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
@@ -66,10 +76,13 @@ _TOKEN = re.compile(r"\s*(?:([A-Za-z_]\w*)=)?(\[[^\]]*\]?|[^\s\[\]=]+)|\s*(\S)")
 class ProgramError(InputError):
     """A program line that cannot be accepted: where, what was found, what is allowed."""
 
-    def __init__(self, source: str, line: int, column: int, found: str, allowed: str):
-        super().__init__(f"{source}:{line}:{column}: found {found}; allowed {allowed}")
+    def __init__(self, source: str, line: int, column: int, found: str, allowed: str,
+                 stack: tuple[str, ...] = ()):
+        # stack: where the line ran, innermost first ("i=2", "in proc layer called at p:30")
+        within = f" ({', '.join(stack)})" if stack else ""
+        super().__init__(f"{source}:{line}:{column}: found {found}; allowed {allowed}{within}")
         self.source, self.line, self.column = source, line, column
-        self.found, self.allowed = found, allowed
+        self.found, self.allowed, self.stack = found, allowed, tuple(stack)
 
 
 @dataclass(frozen=True)
@@ -79,6 +92,7 @@ class Value:
     value: object  # float, str, tuple[float, ...]
     column: int
     text: str
+    written_at: str = ""  # a value carried from elsewhere (a target's conf=): file:line
 
 
 @dataclass(frozen=True)
@@ -93,15 +107,17 @@ class Instruction:
 # keyword -> (bare word kind or None, {key: kind}, required keys); kinds are checked below.
 _FORMS = {
     "robot": ("name", {}, ()),
-    "tool": ("name", {}, ()),
-    "wobj": ("name", {}, ()),
-    "speed": ("speed", {}, ()),
-    "zone": ("zone", {}, ()),
+    "tool": ("name", {"xyz": "xyz", "rpy": "rpy"}, ()),  # xyz=, rpy=: defined inline
+    "wobj": ("name", {"xyz": "xyz", "rpy": "rpy"}, ()),
+    "speed": ("speed", {"ori": "ori_speed"}, ()),
+    "zone": ("zone", {"ori": "ori_zone"}, ()),
     "movej": (None, {"pose": "name", "joints": "joints", "p": "pose", "speed": "jspeed",
-                     "zone": "zone"}, ()),
-    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone"}, ("p",)),
-    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone"},
-              ("via", "to")),
+                     "zone": "zone", "conf": "conf"}, ()),
+    "movel": (None, {"p": "pose", "speed": "speed", "zone": "zone",
+                     "ori_speed": "ori_speed", "ori_zone": "ori_zone", "conf": "conf"}, ("p",)),
+    "movec": (None, {"via": "pose", "to": "pose", "speed": "speed", "zone": "zone",
+                     "mode": "arc_mode", "ori_speed": "ori_speed", "ori_zone": "ori_zone",
+                     "conf": "conf"}, ("via", "to")),
     "weave": ("off?", {"shape": "shape", "width": "width", "freq": "freq", "length": "length",
                        "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
                        "angle": "turn", "tilt": "turn", "bias": "bias"}, ()),
@@ -122,6 +138,8 @@ _ALLOWED = {
     "pose": (f"[x, y, z, roll, pitch, yaw] with |x|, |y|, |z| <= {MAX_COORDINATE_MM:g} mm "
              f"and angles |a| <= {MAX_ANGLE_DEG:g} deg"),
     "shape": " | ".join(WEAVE_SHAPES),
+    # the words are the robot's (programs.configuration), checked when the program resolves
+    "conf": "a configuration: its branch's words joined by '/', like front/up/noflip",
     "width": f"a weave width 0 < w <= {MAX_WEAVE_WIDTH_MM:g} mm (peak to peak)",
     "freq": f"a weave frequency 0 < f <= {MAX_WEAVE_FREQ_HZ:g} Hz",
     "dwell": "a dwell 0 <= d [s] shorter than a quarter period, 1 / (4 freq)",
@@ -138,19 +156,34 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "ori_speed": f"an orientation speed 0 < w <= {MAX_ORI_SPEED_DEG_S:g} deg/s",
+    "ori_zone": (f"an orientation zone 0 < r <= {MAX_ZONE_MM:g} mm (taken as at least the "
+                 "zone)"),
+    "arc_mode": " | ".join(ARC_MODES),
+    "xyz": f"[x, y, z] with |x|, |y|, |z| <= {MAX_OFFSET_MM:g} mm",
+    "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
 }
 
 
-def parse_program(text: str, source: str = "program") -> list[Instruction]:
-    """Every instruction of a program text; the first problem raises :class:`ProgramError`.
+def parse_program(text: str, source: str = "program", inputs=None) -> list[Instruction]:
+    """Every instruction of a program text, its loops, procedures and includes unrolled
+    (:mod:`programs.language`, ``inputs``: the --input values di(NAME) reads); the first
+    problem raises :class:`ProgramError`.
 
     Lines are numbered as ``text.splitlines()`` numbers them; only the lines that hold an
     instruction are visited, after they are counted."""
+    from programs.language import unroll_program
+
+    return unroll_program(text, source, inputs)
+
+
+def parse_lines(text: str, source: str):
+    """(line number, code without its comment) of every line holding an instruction, after
+    they are counted (:data:`MAX_INSTRUCTIONS`)."""
     if text.startswith("\ufeff"):
         text = text[1:]
     _check_count(text, source)
-    return [_parse_line(line.split("#", 1)[0].rstrip(), number, source)
-            for number, line in _code_lines(text)]
+    return [(number, line.split("#", 1)[0].rstrip()) for number, line in _code_lines(text)]
 
 
 def read_program_text(path) -> str:
@@ -165,9 +198,9 @@ def read_program_text(path) -> str:
                          "UTF-8 text file") from None
 
 
-def read_program(path) -> list[Instruction]:
+def read_program(path, inputs=None) -> list[Instruction]:
     """:func:`parse_program` of a file (:func:`read_program_text`)."""
-    return parse_program(read_program_text(path), str(path))
+    return parse_program(read_program_text(path), str(path), inputs)
 
 
 def _code_starts(text: str):
@@ -275,6 +308,10 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             raise ProgramError(source, number, where,
                                f"{' and '.join(k + '=' for k in given) or 'no target'} in movej",
                                "exactly one of pose=NAME, joints=[..], p=[..]")
+        if "conf" in args and "p" not in args:
+            raise ProgramError(source, number, args["conf"].column, f"conf= with {given[0]}=",
+                               "conf= with p=[..] or a target (joints= and pose= name one "
+                               "configuration already)")
     if keyword == "weave":
         off = "" in args
         settings = [k for k in keys if k in args]
@@ -283,6 +320,12 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
                                f"{settings[0]}= after weave off", "weave off alone")
         if not off:
             _check_weave(args, number, end, source)
+    # a fine point stops: an orientation zone there would be silently ignored
+    zone, ori = ("", "ori") if keyword == "zone" else ("zone", "ori_zone")
+    if zone in args and ori in args and args[zone].value == 0.0:
+        raise ProgramError(source, number, args[ori].column, f"{ori}= with zone fine",
+                           "an orientation zone with a zone MM (zone MM ori=MM), none at a "
+                           "fine point")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -333,7 +376,9 @@ def _check_weave(args, number, end, source) -> None:
                            f"a bias |b| <= half the width, {0.5 * args['width'].value:g} mm")
 
 
-def _convert(kind: str, text: str, column: int, number: int, source: str):
+def _convert(kind: str, text: str, column: int, number: int, source: str, value=None):
+    """The value of one argument, checked against its kind's limits; ``value``: already
+    computed from an expression (a float, or a tuple for a vector kind)."""
     def bad(found=None):
         return ProgramError(source, number, column, quoted(text) if found is None else found,
                             _ALLOWED[kind])
@@ -347,15 +392,19 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
-    if kind == "shape":
-        if text.lower() not in WEAVE_SHAPES:
+    if kind == "conf":
+        if not _CONF.match(text):
+            raise bad()
+        return text.lower()
+    if kind in ("shape", "arc_mode"):
+        if text.lower() not in (WEAVE_SHAPES if kind == "shape" else ARC_MODES):
             raise bad()
         return text.lower()
     if kind == "zone" and text.lower() == "fine":
         return 0.0
-    if kind in ("joints", "pose"):
-        return _vector(kind, text, column, number, source)
-    if kind == "percent":
+    if kind in ("joints", "pose", "xyz", "rpy"):
+        return _vector(kind, text, column, number, source, value)
+    if kind == "percent" and value is None:
         if not text.endswith("%"):
             raise bad()
         text = text[:-1]
@@ -363,13 +412,14 @@ def _convert(kind: str, text: str, column: int, number: int, source: str):
     if kind == "jspeed":  # 50% a joint share; 250 a TCP speed [mm/s] (Value.text tells them)
         bounded = "percent" if text.endswith("%") else "speed"
         text = text[:-1] if text.endswith("%") else text
-    value = _number(text, bad)
+    value = _number(text, bad) if value is None else value
     limits = {"speed": (0, MAX_SPEED_MM_S, False), "zone": (0, MAX_ZONE_MM, False),
               "percent": (0, 100, False), "width": (0, MAX_WEAVE_WIDTH_MM, False),
               "freq": (0, MAX_WEAVE_FREQ_HZ, False), "dwell": (0, MAX_WAIT_S, True),
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
               "restart": (0, MAX_RESTART_MM, True),
+              "ori_speed": (0, MAX_ORI_SPEED_DEG_S, False), "ori_zone": (0, MAX_ZONE_MM, False),
               "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
               "side_dwell": (0, MAX_WAIT_S, True),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
@@ -391,12 +441,15 @@ def _number(text, bad) -> float:
     return value
 
 
-def _vector(kind, text, column, number, source) -> tuple[float, ...]:
+def _vector(kind, text, column, number, source, values=None) -> tuple[float, ...]:
     allowed = _ALLOWED[kind]
+    size = {"pose": 6, "xyz": 3, "rpy": 3}.get(kind)
+    if values is not None:  # computed: its count and limits checked as a written one's
+        return _vector_checked(kind, tuple(values), text, column, number, source, size)
     if not (text.startswith("[") and text.endswith("]")):
         raise ProgramError(source, number, column, quoted(text), allowed)
     count = text.count(",") + 1  # counted before the values are split and converted
-    if count > (6 if kind == "pose" else MAX_JOINTS):
+    if count > (size or MAX_JOINTS):
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     items = text[1:-1].split(",")
     values = []
@@ -408,11 +461,17 @@ def _vector(kind, text, column, number, source) -> tuple[float, ...]:
             raise ProgramError(source, number, where, quoted(stripped or item), allowed)
         values.append(float(stripped))
         offset += len(item) + 1
+    return _vector_checked(kind, tuple(values), text, column, number, source, size)
+
+
+def _vector_checked(kind, values, text, column, number, source, size) -> tuple[float, ...]:
+    allowed = _ALLOWED[kind]
     count = len(values)
-    if kind == "pose" and count != 6 or kind == "joints" and not 1 <= count <= MAX_JOINTS:
+    if size is not None and count != size or kind == "joints" and not 1 <= count <= MAX_JOINTS:
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     for i, v in enumerate(values):
-        limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_ANGLE_DEG
+        limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_OFFSET_MM \
+            if kind == "xyz" else MAX_FRAME_ANGLE_DEG if kind == "rpy" else MAX_ANGLE_DEG
         if abs(v) > limit:
             raise ProgramError(source, number, column, f"{v:g} in {shortened(text)}", allowed)
     return tuple(values)

@@ -285,3 +285,24 @@ def test_random_singular_passes_agree_with_the_samples_and_leave_nothing_out(
     ramp_mm = 0.08 * speed + 0.5
     slow = line & ~covered & (speeds < SLOW_SHARE * speed)
     assert np.all((along[slow] < ramp_mm) | (along[slow] > 2 * HALF_MM - ramp_mm))
+
+
+def test_a_slow_down_in_a_loop_names_its_line_and_its_pass(er50):
+    """Unrolled, each pass's slow-down is said at its source line with the loop's counter."""
+    xyz, rpy = pose_to_operator(er50.fk(np.radians(SINGULAR_Q_DEG)))
+    start, end = xyz + [0, -HALF_MM, PASS_MM], xyz + [0, HALF_MM, PASS_MM]
+    text = (f"movej p={pose_text(start, rpy)} speed=50%\n"
+            "for i from 1 to 2\n"
+            f"  movel p={pose_text(end, rpy)} speed=100\n"
+            f"  movel p={pose_text(start, rpy)} speed=100\n"
+            "endfor\n")
+    program = resolve(parse_program(text, "t.weld"), "t.weld", er50, parse_cell({}, "cell"))
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok
+    named = ["3 (i=1)", "4 (i=1)", "3 (i=2)", "4 (i=2)"]
+    assert [d.where for d in plan.slow_downs] == named
+    assert [program.structure.listing_line(d.line) for d in plan.slow_downs] == [3, 4, 3, 4]
+    assert all(d.message.startswith(f"Line {w}: the TCP slows to ")
+               for d, w in zip(plan.slow_downs, named))
+    assert (f"4 slow-downs below 80 % of the programmed speed (lines {', '.join(named)})."
+            in plan.message)
