@@ -42,8 +42,10 @@ SLOW_SHARE = 0.8
 # A zone's samples are those within its radius of its corner, widened by this for rounding.
 ZONE_SLACK_M = 1e-6
 # Near a stop or a zone, within this many steps of the planner's speed grid, the planned
-# speed is taken as the program's (see :func:`_ramps`).
-NEAR_GRID_STEPS = 2.5
+# speed is taken as the program's (see :func:`_ramps`): the step the planner interpolates
+# into it, and half a step for the samples either side. 1.0 left a false report of a ramp in
+# a seeded sweep of 30 random 4-move chains; 2.5 hid 6 mm of a 10 mm move turned too fast.
+NEAR_GRID_STEPS = 1.5
 # What binds is looked for this close to the slowest sample [s] ...
 CAUSE_WINDOW_S = 0.02
 # ... where a limit used this much binds (the planner keeps 97 % of each, 90 % in a curve).

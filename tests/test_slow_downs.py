@@ -154,17 +154,20 @@ def test_a_movel_bound_by_a_joints_velocity_limit_names_that_joint(slow_joint_1)
     assert down.lowest_mm_s == pytest.approx(1600 * math.radians(20) * 0.97, rel=0.03)
 
 
-def test_an_orientation_turn_too_fast_for_its_move_is_said_as_the_orientation_speed(er50):
-    """90 deg over 10 mm at 100 mm/s: at 90 deg/s the turn takes 1 s, so the TCP goes
-    10 mm/s (10 % of the programmed speed)."""
+@pytest.mark.parametrize("ori, ori_deg_s", [("", 90), (" ori_speed=45", 45)])
+def test_an_orientation_turn_too_fast_for_its_move_is_said_as_the_orientation_speed(
+        er50, ori, ori_deg_s):
+    """90 deg over 10 mm at 100 mm/s: at 90 deg/s (the default) the turn takes 1 s, so the
+    TCP goes 10 mm/s (10 % of the programmed speed); at ori_speed=45, 2 s and 5 mm/s."""
     xyz, rpy = pose_to_operator(er50.fk(er50.home))
-    text = f"movel p={pose_text(xyz + [0, 10, 0], rpy + [0, 0, 90])} speed=100\n"
+    text = f"movel p={pose_text(xyz + [0, 10, 0], rpy + [0, 0, 90])} speed=100{ori}\n"
     plan = plan_text(er50, text)
     assert plan.ok
     (down,) = plan.slow_downs
     assert down.cause is Cause.ORIENTATION_SPEED and down.joint is None
-    assert down.lowest_mm_s == pytest.approx(10.0, rel=0.03)
-    assert "the orientation speed at" in down.message and "of its 90 °/s" in down.message
+    assert down.lowest_mm_s == pytest.approx(10.0 * ori_deg_s / 90, rel=0.03)
+    assert "the orientation speed at" in down.message
+    assert f"of its {ori_deg_s} °/s" in down.message
 
 
 @pytest.mark.parametrize("body", [
