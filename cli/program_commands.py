@@ -17,6 +17,7 @@ loop, a pipe, a file) is never read, so a run leaves it to the script.
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import sys
@@ -142,6 +143,7 @@ def run_program_command(args) -> int:
     from programs.plan import plan_program
     from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
+    from programs.slowdowns import slow_down_sentence
     from robot_model import load_robot
 
     # the includes are inputs too: no output may name one
@@ -188,7 +190,8 @@ def run_program_command(args) -> int:
                    + [{"kind": "schedule_stop", "line": listing_line(program, stop.line),
                        "move_line": listing_line(program, stop.move_line),
                        "zone_mm": round(stop.zone_mm, 3), "message": stop.message}
-                      for stop in plan.schedule_stops]}
+                      for stop in plan.schedule_stops]
+                   + [_slow_down_fields(down, program) for down in plan.slow_downs]}
         for text in plan.warnings:  # before anything moves, whatever the output format
             print(f"warning: {text}", file=sys.stderr, flush=True)
         if trajectory is not None and args.export:
@@ -207,6 +210,7 @@ def run_program_command(args) -> int:
                 lines = ", ".join(where(program, z.line) for z in plan.slow_zones)
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
                                        f"programmed speed (line(s) {lines}).")
+            summary["message"] += slow_down_sentence(plan.slow_downs)
         if recorder is not None:
             if args.output == "none" and not args.realtime and trajectory is not None:
                 recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
@@ -349,6 +353,20 @@ def _warning_fields(zone, program=None) -> dict:
             "message": zone.message}
 
 
+def _slow_down_fields(down, program=None) -> dict:
+    return {"kind": "slow_down", "line": listing_line(program, down.line),
+            "start_mm": round(down.start_mm, 3),
+            "length_mm": round(down.length_mm, 3),
+            "programmed_mm_s": round(down.programmed_mm_s, 3),
+            "lowest_mm_s": round(down.lowest_mm_s, 3), "share": round(down.share, 4),
+            "cause": down.cause.value, "joint": down.joint,
+            "limit_share": round(down.limit_share, 4),
+            "singularity": down.singularity_kind,
+            "condition_number": round(down.condition_number, 1)
+            if math.isfinite(down.condition_number) else None,
+            "message": down.message}
+
+
 def _event_recorder(recorder):
     """Each program event into the recording, at its time in the run (from its start)."""
 
@@ -436,10 +454,16 @@ def _report(args, summary, planned_ok) -> int:
         for pause in summary.get("pauses", []):
             print(f"  paused at {pause['t_s']:.2f} s for {pause['held_s']:.2f} s, went on "
                   f"from line {pause['line']} (regained {pause['regain_mm']:.1f} mm)")
-        if summary["warnings"]:
-            lines = ", ".join(str(w["line"]) for w in summary["warnings"])
-            print(f"warnings: {len(summary['warnings'])} zone(s) below half the programmed "
+        zones = [w for w in summary["warnings"] if w["kind"] == "slow_zone"]
+        if zones:
+            lines = ", ".join(str(w["line"]) for w in zones)
+            print(f"warnings: {len(zones)} zone(s) below half the programmed "
                   f"speed, at line(s) {lines} (said before the run)")
+        downs = [w for w in summary["warnings"] if w["kind"] == "slow_down"]
+        if downs:
+            print(f"warnings: {len(downs)} slow-down(s) below 80 % of the programmed speed:")
+            for down in downs:
+                print(f"  {down['message']}")
     return EXIT_OK if summary["status"] == "completed" and planned_ok else EXIT_CANNOT
 
 

@@ -30,6 +30,7 @@ from motion.plan_checks import check_rate
 from motion.trajectory import check_length
 from programs.language.structure import relocated, where
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
+from programs.slowdowns import SlowDown, find_slow_downs, slow_down_sentence
 from programs.syntax import ProgramError
 from trajectory_planner import (
     DEFAULT_RATE_HZ,
@@ -147,10 +148,11 @@ class ProgramPlan:
     start_q: np.ndarray | None = None  # [rad]: where a wait before the first motion holds
     slow_zones: tuple[SlowZone, ...] = ()  # warnings: zones below half the programmed speed
     schedule_stops: tuple[ScheduleStop, ...] = ()  # warnings: schedule changes that stop
+    slow_downs: tuple[SlowDown, ...] = ()  # warnings: moves below 80 % of their speed
 
     @property
     def warnings(self) -> list[str]:
-        return [w.message for w in (*self.slow_zones, *self.schedule_stops)]
+        return [w.message for w in (*self.slow_zones, *self.schedule_stops, *self.slow_downs)]
 
     @property
     def ok(self) -> bool:
@@ -227,7 +229,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
     invalid = plan_movej(model, q, q, override, rate)
     if not invalid.ok:
         return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
-    items, t, done, i, slow = [], 0.0, 0, 0, []
+    items, t, done, i, slow, downs = [], 0.0, 0, 0, [], []
     while i < len(steps):
         step = steps[i]
         if isinstance(step, Event):
@@ -244,14 +246,16 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         else:
             group = _chain_group(steps, i)
             try:
-                motion, failure = _chain(model, program.source, group, q, override, dt, slow)
+                motion, failure = _chain(model, program.source, group, q, override, dt, slow,
+                                         downs)
             except ProgramError as exc:
                 raise relocated(program.structure, exc) from None
         if failure is not None:
             line, reason = failure
             return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {where(program, line)}: "
                                f"{reason}", line, tuple(items), done / moves_total, rate,
-                               q_start, _located(program, slow))
+                               q_start, _located(program, slow),
+                               slow_downs=_located(program, downs))
         trajectory, lines, *centre = motion
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None))
         t += trajectory.duration
@@ -266,8 +270,10 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         message += (f" {len(slow)} zone{'s' if len(slow) > 1 else ''} below half the "
                     f"programmed speed (line{'s' if len(slow) > 1 else ''} "
                     f"{', '.join(where(program, z.line) for z in slow)}).")
+    downs = _located(program, downs)
+    message += slow_down_sentence(downs)
     return ProgramPlan(ProgramStatus.OK, message, None, tuple(items), 1.0, rate, q_start,
-                       _located(program, slow), _located(program, schedule_stops(steps)))
+                       _located(program, slow), _located(program, schedule_stops(steps)), downs)
 
 
 def _located(program, warnings) -> tuple:
@@ -276,7 +282,8 @@ def _located(program, warnings) -> tuple:
         return tuple(warnings)
     from dataclasses import replace
 
-    return tuple(replace(w, where=where(program, w.line)) if isinstance(w, SlowZone) else
+    return tuple(replace(w, where=where(program, w.line))
+                 if isinstance(w, (SlowZone, SlowDown)) else
                  replace(w, where=(where(program, w.line), where(program, w.move_line)))
                  for w in warnings)
 
@@ -498,7 +505,7 @@ def _movej(model, move: Move, q, override, dt):
     return (plan.trajectory, np.full(len(plan.trajectory), move.line)), None
 
 
-def _chain(model, source, moves, q, override, dt, slow):
+def _chain(model, source, moves, q, override, dt, slow, downs):
     cartesian = [CartesianMove(m.target, m.speed_m_s, m.zone_m, m.via, m.arc_mode, m.via_pose,
                                m.ori_speed_rad_s, m.ori_zone_m) for m in moves]
 
@@ -522,5 +529,7 @@ def _chain(model, source, moves, q, override, dt, slow):
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
             slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,
                                    check=len(slow) < MAX_CHECKED_ZONES))
+    downs.extend(find_slow_downs(model, planned, moves, override,
+                                 [m.ori_speed_rad_s for m in moves]))
     return (planned.trajectory, np.array([moves[i].line for i in planned.moves]),
             planned.centre), None
