@@ -17,6 +17,7 @@ loop, a pipe, a file) is never read, so a run leaves it to the script.
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import sys
@@ -128,16 +129,23 @@ def _last_line(program) -> int:
 
 
 def run_program_command(args) -> int:
+    from programs.syntax import read_program
+    from programs.timeline import check_written_waits
+
+    # the text's own bounds before the planner's modules and the robot are loaded: a
+    # refusal costs seconds less and no toolbox
+    inputs = parse_inputs(args.input)
+    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
+    _check_inputs_read(inputs, instructions)
+    check_written_waits(instructions, args.rate)  # hours of waits, before any sample
+
     from programs.cell import load_cell
     from programs.plan import plan_program
     from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
-    from programs.syntax import read_program
+    from programs.slowdowns import slow_down_sentence
     from robot_model import load_robot
 
-    inputs = parse_inputs(args.input)
-    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
-    _check_inputs_read(inputs, instructions)
     # the includes are inputs too: no output may name one
     refuse_writing_over_inputs(args, [(path, "a file the program includes")
                                       for path in getattr(instructions, "files", ())])
@@ -150,11 +158,12 @@ def run_program_command(args) -> int:
     check_written_files(args)
     options = output_options(args)
     check_record_target(args)
+    cell = load_cell(args.cell)  # a file's problems before the robot is loaded, too
     robot = args.robot or program_robot(instructions) or "er50"
     model = load_robot(robot)
     with recording(args, model, f"run {Path(args.program).name}") as recorder:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
-        program = resolve(instructions, args.program, model, load_cell(args.cell), store,
+        program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program
@@ -181,7 +190,8 @@ def run_program_command(args) -> int:
                    + [{"kind": "schedule_stop", "line": listing_line(program, stop.line),
                        "move_line": listing_line(program, stop.move_line),
                        "zone_mm": round(stop.zone_mm, 3), "message": stop.message}
-                      for stop in plan.schedule_stops]}
+                      for stop in plan.schedule_stops]
+                   + [_slow_down_fields(down, program) for down in plan.slow_downs]}
         for text in plan.warnings:  # before anything moves, whatever the output format
             print(f"warning: {text}", file=sys.stderr, flush=True)
         if trajectory is not None and args.export:
@@ -201,6 +211,7 @@ def run_program_command(args) -> int:
                 lines = ", ".join(where(program, z.line) for z in plan.slow_zones)
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
                                        f"programmed speed (line(s) {lines}).")
+            summary["message"] += slow_down_sentence(plan.slow_downs)
         if recorder is not None:
             if args.output == "none" and not args.realtime and trajectory is not None:
                 recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
@@ -362,6 +373,20 @@ def _warning_fields(zone, program=None) -> dict:
             "message": zone.message}
 
 
+def _slow_down_fields(down, program=None) -> dict:
+    return {"kind": "slow_down", "line": listing_line(program, down.line),
+            "start_mm": round(down.start_mm, 3),
+            "length_mm": round(down.length_mm, 3),
+            "programmed_mm_s": round(down.programmed_mm_s, 3),
+            "lowest_mm_s": round(down.lowest_mm_s, 3), "share": round(down.share, 4),
+            "cause": down.cause.value, "joint": down.joint,
+            "limit_share": round(down.limit_share, 4),
+            "singularity": down.singularity_kind,
+            "condition_number": round(down.condition_number, 1)
+            if math.isfinite(down.condition_number) else None,
+            "message": down.message}
+
+
 def _event_recorder(recorder):
     """Each program event into the recording, at its time in the run (from its start)."""
 
@@ -450,10 +475,16 @@ def _report(args, summary, planned_ok) -> int:
         for pause in summary.get("pauses", []):
             print(f"  paused at {pause['t_s']:.2f} s for {pause['held_s']:.2f} s, went on "
                   f"from line {pause['line']} (regained {pause['regain_mm']:.1f} mm)")
-        if summary["warnings"]:
-            lines = ", ".join(str(w["line"]) for w in summary["warnings"])
-            print(f"warnings: {len(summary['warnings'])} zone(s) below half the programmed "
+        zones = [w for w in summary["warnings"] if w["kind"] == "slow_zone"]
+        if zones:
+            lines = ", ".join(str(w["line"]) for w in zones)
+            print(f"warnings: {len(zones)} zone(s) below half the programmed "
                   f"speed, at line(s) {lines} (said before the run)")
+        downs = [w for w in summary["warnings"] if w["kind"] == "slow_down"]
+        if downs:
+            print(f"warnings: {len(downs)} slow-down(s) below 80 % of the programmed speed:")
+            for down in downs:
+                print(f"  {down['message']}")
     return EXIT_OK if summary["status"] == "completed" and planned_ok else EXIT_CANNOT
 
 

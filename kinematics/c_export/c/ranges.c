@@ -65,20 +65,26 @@
 
 static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES])
 {
-    real low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
-    real high = R_FLOOR((upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
+    real low = (lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
+    real high = (upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
     int k_low, k_high, count = 0, k;
     /* A NaN, or an angle beyond a million turns (a free joint left at a glitched
-     * reference's 1e30): no equivalent counted; converting such a turn to int is UB. */
-    if (!(R_FABS(low) < RL(1e6) && R_FABS(high) < RL(1e6)))
+     * reference's 1e30): no equivalent counted; converting such a turn to int is UB.
+     * |ceil(low)| < 1e6 and |floor(high)| < 1e6, as tests of low and high themselves: then
+     * both are under R_SMALL, and their ceil and floor are ints without a rounding call. */
+    if (!(low > -R_SMALL && low <= R_SMALL - RL(1.0) && high >= RL(1.0) - R_SMALL
+          && high < R_SMALL))
         return 0;
-    k_low = (int)low;
-    k_high = (int)high;
+    k_low = R_CEIL_SMALL(low);
+    k_high = R_FLOOR_SMALL(high);
     if (k_high > k_low + CANDIDATES - 1)
         k_high = k_low + CANDIDATES - 1;
     for (k = k_low; k <= k_high; k++) {
         real value = q + (real)k * TWO_PI;
-        out[count] = R_FMIN(R_FMAX(value, lower), upper);
+        /* clipped as fmin(fmax(value, lower), upper) (value is finite here): compares, as
+         * x86's maxsd and minsd take them, instead of two library calls */
+        value = value > lower ? value : lower;
+        out[count] = value < upper ? value : upper;
         count++;
     }
     return count;
@@ -125,7 +131,8 @@ static int joint_options(const real *theta, const real *ranges, int n, const rea
 #if CANDIDATES == 1 /* the one candidate is the nearest */
         (void)ref_q;
 #else
-        else { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to the list */
+        else if (c > 1) { /* |q + k 2pi - ref| is convex in k: the rounded turn, clamped to
+                           * the list (one candidate is the nearest: no rounding for it) */
             real k_low = R_CEIL((lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD);
             /* rint: halves to even, as Python's round; clamped as a real, so that a
              * reference of any finite size (a glitched encoder's 1e30) never overflows int */
@@ -153,7 +160,8 @@ static int same_turns(const real *a, const real *b, int n)
 
 /* Pass 1 of expand_pose for solution s: whether it is kept (not excluded, not a twin of a
  * kept one modulo whole turns, usable under respect_limits), its equivalent nearest ref_q
- * joint by joint into row, and whether that lies within the limits. */
+ * joint by joint into row, and whether that lies within the limits. kept[s]: 0, or its
+ * number of equivalents (pass 2 skips a solution that has one, without its options). */
 static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int *kept, int n,
                        const real *ranges, int respect_limits, const real *ref_q, real *row,
                        int *inside)
@@ -171,7 +179,7 @@ static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int 
         *inside = 0;
         return 0;
     }
-    kept[s] = 1;
+    kept[s] = o.combinations;
     *inside = o.inside;
     for (j = 0; j < n; j++)
         row[j] = o.value[j][o.nearest[j]];
@@ -229,7 +237,7 @@ NOINLINE static int expand_pose(const real theta[][MAX_J], const int *labels, in
     /* Pass 2: the other equivalents, an odometer over the joints' candidates. */
     for (s = 0; s < m; s++) {
         int inside, rest, written = 0;
-        if (!kept[s])
+        if (kept[s] <= 1) /* not kept, or no equivalent but its nearest */
             continue;
         joint_options(theta[s], ranges, n, ref_q, respect_limits, &o);
         inside = o.inside;
