@@ -11,7 +11,6 @@ is the defect, the run is a child process that measures itself
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -66,27 +65,27 @@ def test_waits_beyond_the_hour_are_refused_by_a_process_that_loads_no_robot(tmp_
     are refused from the text, before the toolbox and the planner are imported (measured
     0.8 s and 49 MB at a load of 6; loading the robot alone is 200 MB)."""
     program = write(tmp_path, "waits.weld", "wait 3600\n" * 100)
+    # the child's own peak is VmHWM (ru_maxrss would start at the forking pytest's size)
     command = [sys.executable, "-c", "import sys, main; code = main.main(sys.argv[1:]); "
+               "print(open('/proc/self/status').read().split('VmHWM:')[1].split()[0]); "
                "sys.exit(code if 'roboticstoolbox' not in sys.modules else 99)",
                "run", str(program), "--output", "none"]
     # the interpreter's own start on this machine now, which the bound does not count
-    interpreter = _timed([sys.executable, "-c", "import numpy"])[0]
-    seconds, code, err, peak_bytes = _timed(command)
-    assert code == 2, err  # 99: the toolbox was loaded
-    assert "allowed at most 3600 s" in err
-    assert seconds - interpreter <= SECONDS, (seconds, interpreter)
+    interpreter = _timed([sys.executable, "-c", "import numpy"]).seconds
+    run = _timed(command)
+    assert run.returncode == 2, run.stderr  # 99: the toolbox was loaded
+    assert "allowed at most 3600 s" in run.stderr
+    assert run.seconds - interpreter <= SECONDS, (run.seconds, interpreter)
+    peak_bytes = int(run.stdout.split()[-1]) * 1024
     assert peak_bytes <= 300 * 2**20, f"{peak_bytes / 2**20:.0f} MB"
 
 
-def _timed(command):
-    """(wall seconds, exit code, stderr, peak resident bytes) of a child process."""
+def _timed(command) -> subprocess.CompletedProcess:
+    """The child's completed process, with its wall time as ``seconds``."""
     started = time.perf_counter()
-    child = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.PIPE)
-    err = child.stderr.read().decode()
-    _, status, usage = os.wait4(child.pid, 0)
-    return (time.perf_counter() - started, os.waitstatus_to_exitcode(status), err,
-            usage.ru_maxrss * 1024)
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=60)
+    done.seconds = time.perf_counter() - started
+    return done
 
 
 def test_a_program_of_waits_within_the_hour_runs(tmp_path):
