@@ -12,10 +12,13 @@ vectors, so inside the joint ranges. The TCP's distance from the point is checke
 on the curve; a curve that strays further than r is redone with half the radius
 (at most :data:`RADIUS_HALVINGS` times), then the corner is fine. A corner whose
 joint directions turn back by more than :data:`motion.blend.MAX_BLEND_TURN_DEG`
-is fine. The whole run of blended moves is timed as one path: the time-optimal
-speed under the joints' speed limits (each move's at its own share), their
-accelerations along the curve (:func:`motion.chain_plan.curvature_limit`) and
-along the path (:func:`motion.retiming.slowed_law`), then checked on the samples.
+is fine. A run of blended moves that the joints cannot take, or that would take longer
+than stopping at its corners (a short move into a turn of other joints: 1.28 s against
+1.17 s seen), stops at them instead: a zone never makes a motion slower or refused. The
+whole run of blended moves is timed as one path: the time-optimal speed under the
+joints' speed limits (each move's at its own share), their accelerations along the curve
+(:func:`motion.chain_plan.curvature_limit`) and along the path
+(:func:`motion.retiming.slowed_law`), then checked on the samples.
 """
 
 from __future__ import annotations
@@ -178,11 +181,14 @@ def plan_blended_joint_moves(model, q_start, moves, dt, override=1.0,
                                     override * shares[first], dt)
             sample_moves = np.full(len(part), kept[first])
         else:
-            part, sample_moves, message = _run(model, points, corners, shares, run, weight,
-                                               override, dt)
-            if part is None:
-                return BlendedJointPlan(None, None, tuple(corners), message,
-                                        PlanStatus.SPEED_LIMITS)
+            part, sample_moves, _ = _run(model, points, corners, shares, run, weight,
+                                         override, dt)
+            stops, stop_moves = _stopping(model, points, shares, run, override, dt)
+            if part is None or part.duration > stops.duration:
+                # a blend that the joints cannot take, or that is slower than stopping at
+                # the corners (a short move into a turn of other joints): they stop
+                part, sample_moves = stops, stop_moves
+                corners[first:last] = [None] * (last - first)
             sample_moves = np.array([kept[m] for m in sample_moves])
         parts.append(part)
         owners.append(sample_moves if not owners else sample_moves[1:])
@@ -229,6 +235,16 @@ def _first_reach(away, reach, radius) -> float:
     # linear between the last sample within the radius and the first beyond it
     f = (radius - reach[j - 1]) / (reach[j] - reach[j - 1])
     return float(away[j - 1] + f * (away[j] - away[j - 1]))
+
+
+def _stopping(model, points, shares, run, override, dt):
+    """The moves of ``run`` one after another, each the synchronised MoveJ, and each
+    sample's move."""
+    parts = [movej_trajectory(model, points[m], points[m + 1], override * shares[m], dt)
+             for m in run]
+    owners = [np.full(len(parts[0]), run[0])] + [np.full(len(part) - 1, m)
+                                                 for m, part in zip(run[1:], parts[1:])]
+    return concatenate(parts), np.concatenate(owners)
 
 
 def _run(model, points, corners, shares, run, weight, override, dt):

@@ -478,9 +478,9 @@ def _check_joint_zones(model, data, span_deg):
     assert ratio_v <= 1 + 1e-9 and ratio_a <= 1 + 1e-9  # speeds, and continuous velocities
     assert (q >= model.limits[:, 0] - 1e-9).all() and (q <= model.limits[:, 1] + 1e-9).all()
     assert np.allclose(q[-1], points[-1], atol=1e-9)
-    # (a run is timed with the joints at 97 % of their limits: a corner that saves little
-    # may take a few per cent longer than stopping there)
-    assert plan.cycle_time_s <= 1.04 * fine.cycle_time_s
+    # a run whose blend would be slower than stopping at its corners stops there (a
+    # zone never makes a motion slower); one sample for the rounding of the runs' ends
+    assert plan.cycle_time_s <= fine.cycle_time_s + dt + 1e-9
     tcp = tcp_of(model, q)
     corners = tcp_of(model, np.array(points))
     on = [_on_segment(q, a, b) for a, b in zip(points, points[1:], strict=False)]
@@ -497,8 +497,9 @@ def _check_joint_zones(model, data, span_deg):
         curve = np.flatnonzero(off_lines & (lines == k + 2))
         if radius < 1e-3 or turn > 150:
             continue
+        if curve.size == 0:  # stopped there: blending its run was slower (checked below)
+            continue
         blended += 1
-        assert curve.size > 0, f"corner {k + 1} was not blended"
         assert on[k][curve[0] - 1] and on[k + 1][curve[-1] + 1]  # from one line onto the next
         assert np.linalg.norm(tcp[curve] - corners[k + 1], axis=1).max() <= radius + 1e-5
         # no stop in the zone: some joint keeps moving at every blend sample
@@ -620,3 +621,14 @@ def test_past_the_checked_slow_zones_the_suggestions_are_said_as_estimates(er50,
     (slow,) = plan_text(er50, text).slow_zones
     assert slow.estimated and "about zone=" in slow.message and "(estimated" in slow.message
     assert slow.zone_for_half_mm > 5 and slow.speed_for_zone_mm_s < 250
+
+
+def test_a_movej_blend_slower_than_stopping_stops_at_its_corner(er50):
+    """Seen (a random MoveJ program): a 3.75° wrist move blended into a 30° turn of joint 6
+    took 1.28 s against 1.17 s stopping between; the corner now stops, as fast as fine."""
+    text = ("movej joints=[0, -60, 170, 0, 63.75, 0] speed=50% zone=5\n"
+            "movej joints=[0, -60, 170, 0, 60, 30] speed=50% zone=fine\n")
+    plan = plan_text(er50, text)
+    fine = plan_text(er50, text.replace("zone=5", "zone=fine"))
+    assert plan.ok and fine.ok, plan.message
+    assert plan.cycle_time_s <= fine.cycle_time_s + 1e-9
