@@ -13,8 +13,10 @@ corner that turns back by more than 150 degrees is not blended (stops).
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from motion.curves import BLEND_TABLE, Blend, Trimmed
+from motion.curves import BLEND_TABLE, BLEND_W, Blend, Trimmed, arc_table, bezier, table_params
+from motion.piece_batch import PieceBatch
 
 # Zones shorter than this are no zone: the moves stop at their point [m].
 MIN_ZONE_M = 1e-5
@@ -31,9 +33,9 @@ def effective_radii(pieces, zones_m) -> np.ndarray:
     lengths = np.array([p.length_m for p in pieces])
     zones = np.asarray(zones_m, float)
     radii = np.minimum(zones, 0.5 * np.minimum(lengths[:-1], lengths[1:]))
-    one, zero = np.array([1.0]), np.array([0.0])
-    turns = np.array([float(a.tangent(one)[0] @ b.tangent(zero)[0])
-                      for a, b in zip(pieces, pieces[1:], strict=False)])
+    batch, corners = PieceBatch(pieces), np.arange(len(pieces) - 1)
+    turns = np.einsum("ij,ij->i", batch.evaluate(corners, np.ones(len(corners)), "tangent"),
+                      batch.evaluate(corners + 1, np.zeros(len(corners)), "tangent"))
     sharp = turns < np.cos(np.radians(MAX_BLEND_TURN_DEG))
     return np.where((radii >= MIN_ZONE_M) & ~sharp, radii, 0.0)
 
@@ -45,8 +47,9 @@ def blended_pieces(pieces, radii_m) -> tuple[list, list[int], list[np.ndarray]]:
     the move each belongs to (a blend: the move it leads into) and the corner
     points P.
     """
-    out, owners, corners = [], [], []
+    out, owners = [], []
     count = len(pieces)
+    blends, corners = corner_blends(pieces, radii_m)
     for i, piece in enumerate(pieces):
         before = radii_m[i - 1] if i > 0 else 0.0
         after = radii_m[i] if i < count - 1 else 0.0
@@ -56,25 +59,53 @@ def blended_pieces(pieces, radii_m) -> tuple[list, list[int], list[np.ndarray]]:
             out.append(piece if (u0, u1) == (0.0, 1.0) else Trimmed(piece, u0, u1))
             owners.append(i)
         if i < count - 1:
-            nxt = pieces[i + 1]
-            out.append(corner_blend(piece, nxt, radii_m[i]))
+            out.append(blends[i])
             owners.append(i + 1)
-            corners.append(piece.position(np.array([1.0]))[0])
-    return out, owners, corners
+    return out, owners, list(corners)
 
 
 def corner_blend(first, second, radius_m) -> Blend:
     """The blend from the end of ``first`` to the start of ``second``, within r of the corner."""
-    ua = np.array([1.0 - radius_m / first.length_m])
-    ub = np.array([radius_m / second.length_m])
-    a, ta, rot_a = first.position(ua)[0], first.tangent(ua)[0], first.rotation(ua)[0]
-    b, tb, rot_b = second.position(ub)[0], second.tangent(ub)[0], second.rotation(ub)[0]
-    corner = first.position(np.array([1.0]))[0]
-    k = HANDLE * radius_m
+    return corner_blends([first, second], [radius_m])[0][0]
+
+
+def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
+    """The blend in every corner between consecutive ``pieces`` (radii_m (P - 1,), > 0),
+    all at once, and the corner points (P - 1, 3): the Bezier curves whose handles are
+    halved until every sample lies within r of the corner, the longest such."""
+    radii = np.asarray(radii_m, float)
+    count = len(radii)
+    if count == 0:
+        return [], np.zeros((0, 3))
+    lengths = np.array([p.length_m for p in pieces])
+    batch, first = PieceBatch(pieces), np.arange(count)
+    ua, ub = 1.0 - radii / lengths[:-1], radii / lengths[1:]
+    a, ta, rot_a = (batch.evaluate(first, ua, what) for what in ("position", "tangent",
+                                                                  "rotation"))
+    b, tb, rot_b = (batch.evaluate(first + 1, ub, what) for what in ("position", "tangent",
+                                                                      "rotation"))
+    corners = batch.evaluate(first, np.ones(count), "position")
+    turns = Rotation.from_matrix(np.swapaxes(rot_a, 1, 2) @ rot_b).as_rotvec()
+    k = HANDLE * radii
+    control = np.zeros((count, 4, 3))
+    points = np.zeros((count, BLEND_TABLE, 3))
+    pending = first
     for _ in range(HANDLE_HALVINGS):
-        blend = Blend(a, ta, b, tb, k, rot_a, rot_b)
-        reach = np.linalg.norm(blend.position(np.linspace(0, 1, BLEND_TABLE)) - corner, axis=1)
-        if reach.max() <= radius_m * (1 + 1e-9):
-            return blend
-        k *= 0.5
-    return blend
+        kk = k[pending, None]
+        control[pending] = np.stack([a[pending], a[pending] + ta[pending] * kk,
+                                     b[pending] - tb[pending] * kk, b[pending]], axis=1)
+        points[pending] = bezier(control[pending, None], BLEND_W)
+        # checked on points evenly spread along the length, as Blend.points gives them
+        tables = arc_table(points[pending])
+        tables = np.where(tables[:, -1:] > 0, tables / np.where(
+            tables[:, -1:] > 0, tables[:, -1:], 1.0), BLEND_W)
+        rows = np.repeat(np.arange(len(pending)), BLEND_TABLE)
+        w = table_params(tables, rows, np.tile(BLEND_W, len(pending)))
+        even = bezier(control[pending, None], w.reshape(len(pending), BLEND_TABLE))
+        reach = np.linalg.norm(even - corners[pending, None], axis=2).max(axis=1)
+        pending = pending[reach > radii[pending] * (1 + 1e-9)]
+        if not pending.size:
+            break
+        k[pending] *= 0.5
+    arcs = arc_table(points)
+    return [Blend.made(control[i], rot_a[i], turns[i], arcs[i]) for i in range(count)], corners

@@ -16,7 +16,7 @@ import numpy as np
 from motion.blend import blended_pieces, effective_radii
 from motion.branch_tracking import label_of
 from motion.chain_plan import plan_chain
-from motion.curves import Blend, Chain, LinePiece, Trimmed
+from motion.curves import Blend, Chain, LinePiece, Trimmed, find_turns
 from motion.movec import Arc, ArcError, ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, Stop
 from motion.orientation_zones import OrientationProfile, orientation_radii
@@ -65,18 +65,18 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
     circle."""
     flange_from_tcp = np.eye(4) if flange_from_tcp is None else flange_from_tcp
     previous = model.fk(q_start) @ np.linalg.inv(flange_from_tcp)
-    pieces, kept = [], []
+    made = []
     for index, move in enumerate(moves):
         try:
-            piece = LinePiece(previous, move.target) if move.via is None \
-                else Arc.through(previous, move.via, move.target, move.arc_mode,
-                                 move.via_pose)
+            made.append(LinePiece(previous, move.target) if move.via is None
+                        else Arc.through(previous, move.via, move.target, move.arc_mode,
+                                         move.via_pose))
         except ArcError as exc:
             raise ArcError(str(exc), index) from None
         previous = move.target
-        if piece.length_m > 1e-9 or piece.angle_rad > 1e-9:
-            pieces.append(piece)
-            kept.append(index)
+    find_turns([piece for piece in made if isinstance(piece, LinePiece)])
+    kept = [i for i, piece in enumerate(made) if piece.length_m > 1e-9 or piece.angle_rad > 1e-9]
+    pieces = [made[i] for i in kept]
     if not pieces:
         resting = at_rest(model, q_start, dt)
         return BlendedPlan(resting, np.array([len(moves) - 1]), None, None, (), resting.tcp)
@@ -110,7 +110,7 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         parts.append(planned.trajectory)
         zone_speeds += _zone_speeds(chain, planned, corners, radii[first:last],
                                     pieces[first:last + 1], run, moves, override, dt)
-        sample_moves = np.array([run[chain.owners[p]] for p in planned.pieces])
+        sample_moves = np.asarray(run)[np.asarray(chain.owners)[planned.pieces]]
         owners_of_samples.append(sample_moves if not owners_of_samples else sample_moves[1:])
         centre = chain.position(planned.s)
         centres.append(centre if not centres else centre[1:])
@@ -141,12 +141,14 @@ def _zone_speeds(chain, planned, corners, radii, pieces, run, moves, override, d
     path = chain.position(planned.s)
     speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) / dt
     blends = [p for p, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
+    # the lowest speed of each piece's samples, in one pass (not one per blend)
+    lowest = np.full(len(chain.pieces), np.inf)
+    np.minimum.at(lowest, planned.pieces, speed)
     out = []
     for k, p in enumerate(blends):
-        inside = planned.pieces == p
         first, second = moves[run[k]], moves[run[k + 1]]
         out.append(ZoneSpeed(run[k], corners[k], float(radii[k]),
                              0.5 * min(pieces[k].length_m, pieces[k + 1].length_m),
                              min(first.speed_m_s, second.speed_m_s) * override,
-                             float(speed[inside].min()) if inside.any() else 0.0))
+                             float(lowest[p]) if np.isfinite(lowest[p]) else 0.0))
     return out

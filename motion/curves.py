@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 
 # Samples of a blend's Bezier curve used to parametrize it by its length.
 BLEND_TABLE = 129
+BLEND_W = np.linspace(0.0, 1.0, BLEND_TABLE)  # their Bezier parameters
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,7 @@ class LinePiece:
     start: np.ndarray  # (4, 4) [m]
     end: np.ndarray
 
-    @property
+    @cached_property
     def length_m(self) -> float:
         return float(np.linalg.norm(self.end[:3, 3] - self.start[:3, 3]))
 
@@ -48,6 +49,18 @@ class LinePiece:
 
     def rotation(self, u) -> np.ndarray:
         return slerp(self.start[:3, :3], self.rotvec, u)
+
+
+def find_turns(lines) -> None:
+    """Find the turns (rotvec) of many LinePieces at once: one scipy Rotation per line costs
+    more than all the rest a line does."""
+    lines = [line for line in lines if "rotvec" not in vars(line)]
+    if lines:
+        starts = np.array([line.start[:3, :3] for line in lines])
+        ends = np.array([line.end[:3, :3] for line in lines])
+        turns = Rotation.from_matrix(np.swapaxes(starts, 1, 2) @ ends).as_rotvec()
+        for line, turn in zip(lines, turns, strict=True):
+            vars(line)["rotvec"] = turn  # where cached_property keeps it
 
 
 def slerp(rotation, rotvec, u) -> np.ndarray:
@@ -87,43 +100,89 @@ class Trimmed:
         return self.piece.rotation(self._u(u))
 
 
+def bezier(control, w) -> np.ndarray:
+    """Cubic Bezier points (..., 3): control (..., 4, 3), w broadcasting against its leading
+    dimensions (one blend (4, 3) with w (N,); a row each (N, 4, 3) with w (N,); tables of K
+    blends (K, 1, 4, 3) with w (M,): (K, M, 3))."""
+    c, w = np.moveaxis(np.asarray(control, float), -2, 0), np.asarray(w, float)[..., None]
+    return ((1 - w) ** 3 * c[0] + 3 * (1 - w) ** 2 * w * c[1] + 3 * (1 - w) * w**2 * c[2]
+            + w**3 * c[3])
+
+
+def bezier_tangent(control, w) -> np.ndarray:
+    """Unit tangents of :func:`bezier`, shaped as it."""
+    c, w = np.moveaxis(np.asarray(control, float), -2, 0), np.asarray(w, float)[..., None]
+    d = 3 * ((1 - w) ** 2 * (c[1] - c[0]) + 2 * (1 - w) * w * (c[2] - c[1])
+             + w**2 * (c[3] - c[2]))
+    return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-15)
+
+
+def arc_table(points) -> np.ndarray:
+    """(..., M) the length along sampled points (..., M, 3) from their first."""
+    steps = np.linalg.norm(np.diff(points, axis=-2), axis=-1)
+    return np.concatenate([np.zeros((*steps.shape[:-1], 1)), np.cumsum(steps, axis=-1)],
+                          axis=-1)
+
+
+def table_params(tables, rows, u, keys=None) -> np.ndarray:
+    """np.interp(u[j], tables[rows[j]], BLEND_W) for every j at once: the Bezier parameter
+    w of the share u of a blend's length, tables (K, BLEND_TABLE) increasing from 0 to 1.
+    ``keys``: :func:`table_keys` of tables, when already made."""
+    keys = table_keys(tables) if keys is None else keys
+    rows, u = np.asarray(rows, int), np.clip(np.asarray(u, float), 0.0, 1.0)
+    last = tables.shape[1] - 1
+    at = np.searchsorted(keys, u + 2.0 * rows, side="right") - 1 - rows * (last + 1)
+    at = np.clip(at, 0, last - 1)
+    lo, hi = tables[rows, at], tables[rows, at + 1]
+    width = hi - lo
+    share = np.where(width > 0, (u - lo) / np.where(width > 0, width, 1.0), 0.0)
+    return np.clip(BLEND_W[at] + share * (BLEND_W[at + 1] - BLEND_W[at]), 0.0, 1.0)
+
+
+def table_keys(tables) -> np.ndarray:
+    """Every table shifted by 2 per row (each lies in [0, 1]): one sorted array to search."""
+    return (tables + 2.0 * np.arange(len(tables))[:, None]).ravel()
+
+
 class Blend:
     """Cubic Bezier from ``a`` (tangent ``ta``) to ``b`` (tangent ``tb``), handles of length k,
     parametrized by length; orientation by SLERP from ``rot_a`` to ``rot_b``."""
 
     def __init__(self, a, ta, b, tb, k, rot_a, rot_b):
-        self.control = np.array([a, a + ta * k, b - tb * k, b])
-        self.rot_a = rot_a
-        self.rotvec = Rotation.from_matrix(rot_a.T @ rot_b).as_rotvec()
-        w = np.linspace(0.0, 1.0, BLEND_TABLE)
-        points = self._bezier(w)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        control = np.array([a, a + ta * k, b - tb * k, b])
+        self._set(control, rot_a, Rotation.from_matrix(rot_a.T @ rot_b).as_rotvec(),
+                  arc_table(bezier(control, BLEND_W)))
+
+    @classmethod
+    def made(cls, control, rot_a, rotvec, arc) -> Blend:
+        """A blend from its control points (4, 3), start rotation, turn (its rotation
+        vector) and length table ``arc`` (BLEND_TABLE,) along BLEND_W, found elsewhere
+        (:func:`motion.blend.corner_blends`, for many corners at once)."""
+        blend = cls.__new__(cls)
+        blend._set(control, rot_a, rotvec, arc)
+        return blend
+
+    def _set(self, control, rot_a, rotvec, arc):
+        self.control, self.rot_a, self.rotvec = control, rot_a, rotvec
         self.length_m = float(arc[-1])
-        self._w = w
-        self._u = arc / arc[-1] if arc[-1] > 0 else w
+        self.table_u = arc / arc[-1] if arc[-1] > 0 else BLEND_W
 
     @property
     def angle_rad(self) -> float:
         return float(np.linalg.norm(self.rotvec))
 
-    def _bezier(self, w):
-        w = np.asarray(w, float)[:, None]
-        c = self.control
-        return ((1 - w) ** 3 * c[0] + 3 * (1 - w) ** 2 * w * c[1] + 3 * (1 - w) * w**2 * c[2]
-                + w**3 * c[3])
-
     def _param(self, u):
-        return np.interp(np.asarray(u, float), self._u, self._w)
+        return np.interp(np.asarray(u, float), self.table_u, BLEND_W)
+
+    def points(self) -> np.ndarray:
+        """(BLEND_TABLE, 3) points evenly spread along its length."""
+        return self.position(BLEND_W)
 
     def position(self, u):
-        return self._bezier(self._param(u))
+        return bezier(self.control, self._param(u))
 
     def tangent(self, u):
-        w = self._param(u)[:, None]
-        c = self.control
-        d = 3 * ((1 - w) ** 2 * (c[1] - c[0]) + 2 * (1 - w) * w * (c[2] - c[1])
-                 + w**2 * (c[3] - c[2]))
-        return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-15)
+        return bezier_tangent(self.control, self._param(u))
 
     def rotation(self, u):
         return slerp(self.rot_a, self.rotvec, u)
@@ -181,25 +240,25 @@ class Chain:
         u = np.clip((np.asarray(s) - bounds[index]) / np.where(width > 0, width, 1.0), 0.0, 1.0)
         return index, u
 
-    def _gather(self, s, what: str, shape) -> np.ndarray:
+    @cached_property
+    def _batch(self):
+        from motion.piece_batch import PieceBatch
+
+        return PieceBatch(self.pieces)
+
+    def _gather(self, s, what: str) -> np.ndarray:
         index, u = self.locate(np.asarray(s, float))
-        out = np.zeros((len(index), *shape))
-        order = np.argsort(index, kind="stable")
-        pieces, starts = np.unique(index[order], return_index=True)
-        for i, begin, end in zip(pieces, starts, [*starts[1:], len(order)], strict=True):
-            rows = order[begin:end]
-            out[rows] = getattr(self.pieces[i], what)(u[rows])
-        return out
+        return self._batch.evaluate(index, u, what)
 
     def position(self, s) -> np.ndarray:
-        return self._gather(s, "position", (3,))
+        return self._gather(s, "position")
 
     def tangent(self, s) -> np.ndarray:
-        return self._gather(s, "tangent", (3,))
+        return self._gather(s, "tangent")
 
     def rotation(self, s) -> np.ndarray:
         if self.orientation is None:
-            return self._gather(s, "rotation", (3, 3))
+            return self._gather(s, "rotation")
         from motion.orientation_zones import blend_sigma
 
         index, u = self.locate(np.asarray(s, float))

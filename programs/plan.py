@@ -457,8 +457,10 @@ def _conf_reached(model, moves, planned):
 
     index = np.asarray(planned.moves)
     for k, move in enumerate(moves):
+        if move.conf is None:
+            continue
         rows = np.flatnonzero(index == k)
-        if move.conf is None or len(rows) == 0:
+        if len(rows) == 0:
             continue
         q_end = planned.trajectory.q[rows[-1]]
         if not configuration.on_branch(model, q_end, move.conf):
@@ -522,5 +524,5 @@ def _chain(model, source, moves, q, override, dt, slow):
         if zone.lowest_m_s < ZONE_SPEED_SHARE * zone.programmed_m_s:
             slow.append(_slow_zone(zone, moves[zone.move].line, cartesian, plan, override,
                                    check=len(slow) < MAX_CHECKED_ZONES))
-    return (planned.trajectory, np.array([moves[i].line for i in planned.moves]),
+    return (planned.trajectory, np.array([m.line for m in moves])[planned.moves],
             planned.centre), None
