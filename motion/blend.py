@@ -108,4 +108,6 @@ def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
             break
         k[pending] *= 0.5
     arcs = arc_table(points)
-    return [Blend.made(control[i], rot_a[i], turns[i], arcs[i]) for i in range(count)], corners
+    angles = np.linalg.norm(turns, axis=1)
+    return [Blend.made(control[i], rot_a[i], turns[i], arcs[i], float(angles[i]))
+            for i in range(count)], corners

@@ -16,7 +16,7 @@ import numpy as np
 from motion.blend import blended_pieces, effective_radii
 from motion.branch_tracking import label_of
 from motion.chain_plan import plan_chain
-from motion.curves import Blend, Chain, LinePiece, Trimmed, find_turns
+from motion.curves import Blend, Chain, LinePiece, Trimmed, measure
 from motion.movec import Arc, ArcError, ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, Stop
 from motion.orientation_zones import OrientationProfile, orientation_radii
@@ -74,7 +74,7 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         except ArcError as exc:
             raise ArcError(str(exc), index) from None
         previous = move.target
-    find_turns([piece for piece in made if isinstance(piece, LinePiece)])
+    measure([piece for piece in made if isinstance(piece, LinePiece)])
     kept = [i for i, piece in enumerate(made) if piece.length_m > 1e-9 or piece.angle_rad > 1e-9]
     pieces = [made[i] for i in kept]
     if not pieces:

@@ -185,31 +185,47 @@ def _grid(chain) -> np.ndarray:
     count = int(np.clip(math.ceil(chain.total_m / GRID_STEP_M), MIN_GRID_NODES, MAX_GRID_NODES))
     bounds = chain.bounds
     even = np.linspace(0.0, 1.0, count)
-    blends = [i for i, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
-    # inside a blend its own evenly spread nodes only: a node of the even grid next to one
-    # of them would make the curvature's finite differences noisy there
-    inside = np.zeros(len(even), bool)
-    nodes = [bounds]
-    for k, i in enumerate(blends):
-        # an orientation zone reaches past its blend by as much on either side: nodes as
-        # dense as the blend's there too, in a grid of their own
-        reach = 0.0
-        if chain.orientation is not None:
-            reach = max(chain.orientation.radii[k] - 0.5 * chain.sigma_spans[i, 1], 0.0) \
-                / chain.total_m
-        low, high = max(bounds[i] - reach, 0.0), min(bounds[i + 1] + reach, 1.0)
-        inside |= (even > low) & (even < high)
-        step = (bounds[i + 1] - bounds[i]) / (BLEND_NODES - 1)
-        side = min(max(math.ceil(reach / step), 1), MAX_ZONE_SIDE_NODES) + 1 if reach > 0 \
-            else 0
-        nodes.append(np.linspace(bounds[i], bounds[i + 1], BLEND_NODES))
-        if side:
-            nodes += [np.linspace(low, bounds[i], side), np.linspace(bounds[i + 1], high, side)]
-    nodes.append(even[~inside])
+    blends = np.array([i for i, piece in enumerate(chain.pieces) if isinstance(piece, Blend)],
+                      int)
+    # an orientation zone reaches past its blend by as much on either side: nodes as
+    # dense as the blend's there too, in a grid of their own
+    reach = np.zeros(len(blends))
+    if chain.orientation is not None and len(blends):
+        reach = np.maximum(chain.orientation.radii[:len(blends)]
+                           - 0.5 * chain.sigma_spans[blends, 1], 0.0) / chain.total_m
+    low = np.maximum(bounds[blends] - reach, 0.0)
+    high = np.minimum(bounds[blends + 1] + reach, 1.0)
+    # inside a blend (or its zone) its own evenly spread nodes only: a node of the even grid
+    # next to one of them would make the curvature's finite differences noisy there
+    cover = np.zeros(len(even) + 1)
+    np.add.at(cover, np.searchsorted(even, low, side="right"), 1.0)
+    np.add.at(cover, np.searchsorted(even, high, side="left"), -1.0)
+    inside = np.cumsum(cover)[:-1] > 0
+    step = (bounds[blends + 1] - bounds[blends]) / (BLEND_NODES - 1)
+    zoned = reach > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        side = np.minimum(np.maximum(np.ceil(reach[zoned] / step[zoned]), 1),
+                          MAX_ZONE_SIDE_NODES).astype(int) + 1
+    nodes = [bounds, _linspaces(bounds[blends], bounds[blends + 1], BLEND_NODES),
+             _linspaces(low[zoned], bounds[blends][zoned], side),
+             _linspaces(bounds[blends + 1][zoned], high[zoned], side), even[~inside]]
     grid = np.unique(np.concatenate(nodes))
     # two zones' side nodes meet where the piece between them ends: one node there, not two
     # a rounding apart (a step of 1e-17 would make the curvature's differences explode)
     return grid[np.concatenate([[True], np.diff(grid) > SAME_NODE])]
+
+
+def _linspaces(start, stop, num) -> np.ndarray:
+    """np.linspace(start[j], stop[j], num[j]) for every j (num >= 2), one after another,
+    by its own arithmetic (start + i step, the last exactly stop)."""
+    num = np.broadcast_to(np.asarray(num, int), np.shape(start))
+    if not num.size:
+        return np.zeros(0)
+    ends = np.cumsum(num)
+    i = np.arange(ends[-1]) - np.repeat(ends - num, num)
+    out = i * np.repeat((stop - start) / (num - 1), num) + np.repeat(start, num)
+    out[ends - 1] = stop
+    return out
 
 
 def _weave_offset(chain, weave, times, s) -> np.ndarray:

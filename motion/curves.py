@@ -51,16 +51,20 @@ class LinePiece:
         return slerp(self.start[:3, :3], self.rotvec, u)
 
 
-def find_turns(lines) -> None:
-    """Find the turns (rotvec) of many LinePieces at once: one scipy Rotation per line costs
-    more than all the rest a line does."""
+def measure(lines) -> None:
+    """Find the lengths and turns (rotvec, angle) of many LinePieces at once: a scipy
+    Rotation and a few norms per line cost more than all the rest a line does."""
     lines = [line for line in lines if "rotvec" not in vars(line)]
     if lines:
-        starts = np.array([line.start[:3, :3] for line in lines])
-        ends = np.array([line.end[:3, :3] for line in lines])
-        turns = Rotation.from_matrix(np.swapaxes(starts, 1, 2) @ ends).as_rotvec()
-        for line, turn in zip(lines, turns, strict=True):
-            vars(line)["rotvec"] = turn  # where cached_property keeps it
+        starts = np.array([line.start for line in lines])
+        ends = np.array([line.end for line in lines])
+        turns = Rotation.from_matrix(np.swapaxes(starts[:, :3, :3], 1, 2)
+                                     @ ends[:, :3, :3]).as_rotvec()
+        lengths = np.linalg.norm(ends[:, :3, 3] - starts[:, :3, 3], axis=1)
+        angles = np.linalg.norm(turns, axis=1)
+        for line, turn, length, angle in zip(lines, turns, lengths, angles, strict=True):
+            # where cached_property keeps them
+            vars(line).update(rotvec=turn, length_m=float(length), angle_rad=float(angle))
 
 
 def slerp(rotation, rotvec, u) -> np.ndarray:
@@ -154,22 +158,19 @@ class Blend:
                   arc_table(bezier(control, BLEND_W)))
 
     @classmethod
-    def made(cls, control, rot_a, rotvec, arc) -> Blend:
+    def made(cls, control, rot_a, rotvec, arc, angle_rad) -> Blend:
         """A blend from its control points (4, 3), start rotation, turn (its rotation
-        vector) and length table ``arc`` (BLEND_TABLE,) along BLEND_W, found elsewhere
+        vector, its norm) and length table ``arc`` (BLEND_TABLE,) along BLEND_W, found elsewhere
         (:func:`motion.blend.corner_blends`, for many corners at once)."""
         blend = cls.__new__(cls)
-        blend._set(control, rot_a, rotvec, arc)
+        blend._set(control, rot_a, rotvec, arc, angle_rad)
         return blend
 
-    def _set(self, control, rot_a, rotvec, arc):
+    def _set(self, control, rot_a, rotvec, arc, angle_rad=None):
         self.control, self.rot_a, self.rotvec = control, rot_a, rotvec
+        self.angle_rad = float(np.linalg.norm(rotvec)) if angle_rad is None else angle_rad
         self.length_m = float(arc[-1])
         self.table_u = arc / arc[-1] if arc[-1] > 0 else BLEND_W
-
-    @property
-    def angle_rad(self) -> float:
-        return float(np.linalg.norm(self.rotvec))
 
     def _param(self, u):
         return np.interp(np.asarray(u, float), self.table_u, BLEND_W)
