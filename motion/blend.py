@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from motion.curves import BLEND_TABLE, BLEND_W, Blend, Trimmed, arc_table, bezier, table_params
-from motion.piece_batch import PieceBatch
+from motion.piece_batch import LINE, PieceBatch
 
 # Zones shorter than this are no zone: the moves stop at their point [m].
 MIN_ZONE_M = 1e-5
@@ -89,25 +89,39 @@ def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
     k = HANDLE * radii
     control = np.zeros((count, 4, 3))
     points = np.zeros((count, BLEND_TABLE, 3))
-    pending = first
-    for _ in range(HANDLE_HALVINGS):
-        kk = k[pending, None]
-        control[pending] = np.stack([a[pending], a[pending] + ta[pending] * kk,
-                                     b[pending] - tb[pending] * kk, b[pending]], axis=1)
-        points[pending] = bezier(control[pending, None], BLEND_W)
-        # checked on points evenly spread along the length, as Blend.points gives them
-        tables = arc_table(points[pending])
-        tables = np.where(tables[:, -1:] > 0, tables / np.where(
-            tables[:, -1:] > 0, tables[:, -1:], 1.0), BLEND_W)
-        rows = np.repeat(np.arange(len(pending)), BLEND_TABLE)
-        w = table_params(tables, rows, np.tile(BLEND_W, len(pending)))
-        even = bezier(control[pending, None], w.reshape(len(pending), BLEND_TABLE))
-        reach = np.linalg.norm(even - corners[pending, None], axis=2).max(axis=1)
-        pending = pending[reach > radii[pending] * (1 + 1e-9)]
+
+    def build(rows):
+        kk = k[rows, None]
+        control[rows] = np.stack([a[rows], a[rows] + ta[rows] * kk, b[rows] - tb[rows] * kk,
+                                  b[rows]], axis=1)
+        points[rows] = bezier(control[rows, None], BLEND_W)
+
+    build(first)
+    # between two lines the control points lie within r of the corner, and so does the
+    # curve (within their convex hull): only a corner next to an arc needs the check
+    lines = batch.kinds == LINE
+    pending = first[~(lines[:-1] & lines[1:])]
+    for attempt in range(HANDLE_HALVINGS):
         if not pending.size:
             break
-        k[pending] *= 0.5
+        reach = _reach(control[pending], points[pending], corners[pending])
+        pending = pending[reach > radii[pending] * (1 + 1e-9)]
+        if pending.size and attempt < HANDLE_HALVINGS - 1:
+            k[pending] *= 0.5
+            build(pending)
     arcs = arc_table(points)
     angles = np.linalg.norm(turns, axis=1)
     return [Blend.made(control[i], rot_a[i], turns[i], arcs[i], float(angles[i]))
             for i in range(count)], corners
+
+
+def _reach(control, points, corners) -> np.ndarray:
+    """(K,) the largest distance from its corner of each blend's points evenly spread along
+    its length (as Blend.points gives them), from its points along w (K, BLEND_TABLE, 3)."""
+    tables = arc_table(points)
+    ends = tables[:, -1:]
+    tables = np.where(ends > 0, tables / np.where(ends > 0, ends, 1.0), BLEND_W)
+    rows = np.repeat(np.arange(len(control)), BLEND_TABLE)
+    w = table_params(tables, rows, np.tile(BLEND_W, len(control)))
+    even = bezier(control[:, None], w.reshape(len(control), BLEND_TABLE))
+    return np.linalg.norm(even - corners[:, None], axis=2).max(axis=1)
