@@ -34,31 +34,39 @@ class PieceBatch:
     def __init__(self, pieces):
         self.pieces = tuple(pieces)
         count = len(self.pieces)
-        self.kinds = np.full(count, OTHER)
-        # a line: its ends, start rotation, turn, and the share u0..u1 of it (Trimmed)
-        self.p0, self.p1 = np.zeros((count, 3)), np.zeros((count, 3))
-        self.rot0 = np.broadcast_to(np.eye(3), (count, 3, 3)).copy()
-        self.turn = np.zeros((count, 3))
-        self.u0, self.u1 = np.zeros(count), np.ones(count)
-        # a blend: its Bezier control points and its length table (w of each u)
-        blends = [i for i, p in enumerate(self.pieces) if isinstance(p, Blend)]
+        eye, zero = np.eye(3), np.zeros(3)
+        # a line: its ends, start rotation, turn, and the share u0..u1 of it (Trimmed);
+        # a blend: its control points, start rotation, turn and length table
+        lines = [p.piece if isinstance(p, Trimmed) else p for p in self.pieces]
+        is_line = [isinstance(line, LinePiece) for line in lines]
+        is_blend = [isinstance(p, Blend) for p in self.pieces]
+        self.kinds = np.where(is_line, LINE, np.where(is_blend, BLEND, OTHER)) \
+            if count else np.zeros(0, int)
+        self.p0 = np.array([line.start[:3, 3] if y else zero
+                            for line, y in zip(lines, is_line, strict=True)]).reshape(-1, 3)
+        self.p1 = np.array([line.end[:3, 3] if y else zero
+                            for line, y in zip(lines, is_line, strict=True)]).reshape(-1, 3)
+        self.rot0 = np.array([line.start[:3, :3] if y else p.rot_a if b else eye
+                              for p, line, y, b in zip(self.pieces, lines, is_line, is_blend,
+                                                       strict=True)]).reshape(-1, 3, 3)
+        self.turn = np.array([line.rotvec if y else p.rotvec if b else zero
+                              for p, line, y, b in zip(self.pieces, lines, is_line, is_blend,
+                                                       strict=True)]).reshape(-1, 3)
+        trimmed = [isinstance(p, Trimmed) and y for p, y in zip(self.pieces, is_line,
+                                                               strict=True)]
+        self.u0 = np.array([p.u0 if t else 0.0 for p, t in zip(self.pieces, trimmed,
+                                                               strict=True)])
+        self.u1 = np.array([p.u1 if t else 1.0 for p, t in zip(self.pieces, trimmed,
+                                                               strict=True)])
+        blends = [p for p, b in zip(self.pieces, is_blend, strict=True) if b]
         self.control = np.zeros((count, 4, 3))
-        self.table_u = np.zeros((len(blends), len(BLEND_W)))
         self.row = np.full(count, -1)
-        for i, piece in enumerate(self.pieces):
-            line, u0, u1 = piece, 0.0, 1.0
-            if isinstance(piece, Trimmed):
-                line, u0, u1 = piece.piece, piece.u0, piece.u1
-            if isinstance(line, LinePiece):
-                self.kinds[i] = LINE
-                self.p0[i], self.p1[i] = line.start[:3, 3], line.end[:3, 3]
-                self.rot0[i], self.turn[i] = line.start[:3, :3], line.rotvec
-                self.u0[i], self.u1[i] = u0, u1
-        for r, i in enumerate(blends):
-            blend = self.pieces[i]
-            self.kinds[i] = BLEND
-            self.control[i], self.table_u[r], self.row[i] = blend.control, blend.table_u, r
-            self.rot0[i], self.turn[i] = blend.rot_a, blend.rotvec
+        self.table_u = np.zeros((len(blends), len(BLEND_W)))
+        if blends:
+            at = np.flatnonzero(is_blend)
+            self.control[at] = [blend.control for blend in blends]
+            self.table_u[:] = [blend.table_u for blend in blends]
+            self.row[at] = np.arange(len(blends))
         self._keys = table_keys(self.table_u)
 
     def evaluate(self, index, u, what: str) -> np.ndarray:
