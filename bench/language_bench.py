@@ -2,7 +2,8 @@
 
 * A ``for`` loop of 2,500 passes round a 20 mm square (4 MoveL each, 10 mm zones, so every
   corner blends) over the table: the front end (parse and unroll), resolve and the
-  pre-check timed apart, and the pre-check profiled by module (where the time goes).
+  pre-check timed apart (wall and CPU time), the same with the square's last move a fine
+  point (2,500 chains of 4), and the pre-check profiled by module (where the time goes).
 * The three-layer fillet by ``offs`` in a ``for`` loop against the same program written
   out by hand: the cycle times (equal, as the tests check sample by sample).
 
@@ -71,6 +72,14 @@ def by_hand() -> str:
     return text
 
 
+def timed(function, *args):
+    """function(*args) and the (wall, CPU) seconds it took: on a shared machine the CPU
+    time is the one a busy neighbour inflates less."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = function(*args)
+    return result, (time.perf_counter() - wall, time.process_time() - cpu)
+
+
 def by_module(profile: cProfile.Profile, top: int = 8) -> list[tuple[str, float]]:
     """Own time [s] per source file, largest first."""
     stats = pstats.Stats(profile)
@@ -116,23 +125,27 @@ def main() -> None:
     print(f"| written out by hand | {plans[1].cycle_time_s:.3f} |\n")
 
     text = looped_program(args.passes)
-    start = time.perf_counter()
-    instructions = parse_program(text, "bench.weld")
-    unrolled = time.perf_counter() - start
-    start = time.perf_counter()
-    program = resolve(instructions, "bench.weld", model, cell)
-    resolved = time.perf_counter() - start
-    start = time.perf_counter()
-    plan = plan_program(model, program, model.home)
-    planned = time.perf_counter() - start
+    instructions, unrolled = timed(parse_program, text, "bench.weld")
+    program, resolved = timed(resolve, instructions, "bench.weld", model, cell)
+    plan, planned = timed(plan_program, model, program, model.home)
     if not plan.ok:
         raise SystemExit(f"the bench program does not plan: {plan.message}")
-    print(f"| {len(instructions):,} instructions unrolled ({args.passes:,} passes) | [s] |")
-    print("|---|---|")
-    print(f"| parse and unroll | {unrolled:.3f} |")
-    print(f"| resolve | {resolved:.3f} |")
-    print(f"| pre-check (plan_program) | {planned:.1f} (the issue's goal <= 2 s) |")
-    print(f"| cycle time of the program | {plan.cycle_time_s:.1f} |\n")
+    # the square's last move a fine point: as many chains of 4 as passes
+    fine = resolve(parse_program(text.replace("  movel p=C\n", "  movel p=C zone=fine\n"),
+                                 "bench.weld"), "bench.weld", model, cell)
+    fine_plan, fine_planned = timed(plan_program, model, fine, model.home)
+    print(f"| {len(instructions):,} instructions unrolled ({args.passes:,} passes) "
+          "| wall [s] | CPU [s] |")
+    print("|---|---|---|")
+    print(f"| parse and unroll | {unrolled[0]:.3f} | {unrolled[1]:.3f} |")
+    print(f"| resolve | {resolved[0]:.3f} | {resolved[1]:.3f} |")
+    print(f"| pre-check (plan_program), one blended chain | {planned[0]:.3f} | {planned[1]:.3f} |")
+    total = [unrolled[i] + resolved[i] + planned[i] for i in (0, 1)]
+    print(f"| all of it (the issue's goal <= 2 s) | {total[0]:.3f} | {total[1]:.3f} |")
+    print(f"| pre-check, the last move of each square fine ({args.passes:,} chains of 4) "
+          f"| {fine_planned[0]:.3f} | {fine_planned[1]:.3f} |")
+    print(f"| cycle time of the program: blended / fine | {plan.cycle_time_s:.1f} / "
+          f"{fine_plan.cycle_time_s:.1f} | |\n")
     if not args.profile:
         return
     profile = cProfile.Profile()

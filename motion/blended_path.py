@@ -108,11 +108,11 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
             return BlendedPlan(None, None, planned.stop,
                                run[chain.owners[planned.piece_stopped]])
         parts.append(planned.trajectory)
-        zone_speeds += _zone_speeds(chain, planned, corners, radii[first:last],
+        centre = chain.position(planned.s)
+        zone_speeds += _zone_speeds(chain, planned, centre, corners, radii[first:last],
                                     pieces[first:last + 1], run, moves, override, dt)
         sample_moves = np.asarray(run)[np.asarray(chain.owners)[planned.pieces]]
         owners_of_samples.append(sample_moves if not owners_of_samples else sample_moves[1:])
-        centre = chain.position(planned.s)
         centres.append(centre if not centres else centre[1:])
         q = planned.trajectory.q[-1]
         first = last + 1
@@ -135,10 +135,9 @@ def _sigma_spans(run_pieces, owners, starts, radii) -> np.ndarray:
     return out
 
 
-def _zone_speeds(chain, planned, corners, radii, pieces, run, moves, override, dt):
+def _zone_speeds(chain, planned, path, corners, radii, pieces, run, moves, override, dt):
     """The lowest TCP speed along each blend of a planned run (a blend's samples are
-    those of its piece; the speed is the path's, a weave's crossing left out)."""
-    path = chain.position(planned.s)
+    those of its piece; the speed is the path's (N, 3) [m], a weave's crossing left out)."""
     speed = np.linalg.norm(np.gradient(path, axis=0), axis=1) / dt
     blends = [p for p, piece in enumerate(chain.pieces) if isinstance(piece, Blend)]
     # the lowest speed of each piece's samples, in one pass (not one per blend)

@@ -224,14 +224,16 @@ class Chain:
                    np.eye(4) if flange_from_tcp is None else flange_from_tcp, tuple(owners),
                    omegas, orientation, sigma_spans)
 
-    @property
+    @cached_property
     def total_m(self) -> float:
         return float(self.extents_m.sum())
 
-    @property
+    @cached_property
     def bounds(self) -> np.ndarray:
-        """(P + 1,) s at the pieces' starts and the end."""
-        return np.concatenate([[0.0], np.cumsum(self.extents_m)]) / self.total_m
+        """(P + 1,) s at the pieces' starts and the end (found once: read only)."""
+        bounds = np.concatenate([[0.0], np.cumsum(self.extents_m)]) / self.total_m
+        bounds.flags.writeable = False
+        return bounds
 
     def locate(self, s) -> tuple[np.ndarray, np.ndarray]:
         """Piece index and local u of each s."""
@@ -247,6 +249,10 @@ class Chain:
 
         return PieceBatch(self.pieces)
 
+    @cached_property
+    def _lengths(self) -> np.ndarray:
+        return np.array([p.length_m for p in self.pieces])
+
     def _gather(self, s, what: str) -> np.ndarray:
         index, u = self.locate(np.asarray(s, float))
         return self._batch.evaluate(index, u, what)
@@ -258,22 +264,24 @@ class Chain:
         return self._gather(s, "tangent")
 
     def rotation(self, s) -> np.ndarray:
+        return self._rotation(*self.locate(np.asarray(s, float)))
+
+    def _rotation(self, index, u) -> np.ndarray:
         if self.orientation is None:
-            return self._gather(s, "rotation")
+            return self._batch.evaluate(index, u, "rotation")
         from motion.orientation_zones import blend_sigma
 
-        index, u = self.locate(np.asarray(s, float))
-        lengths = np.array([p.length_m for p in self.pieces])[index]
         start, span = self.sigma_spans[index, 0], self.sigma_spans[index, 1]
-        return self.orientation.rotation(start + blend_sigma(lengths, span, u))
+        return self.orientation.rotation(start + blend_sigma(self._lengths[index], span, u))
 
     def poses(self, s, offset=None) -> np.ndarray:
         """(N, 4, 4) TCP poses, moved by ``offset`` (N, 3) [m] when given."""
-        s = np.asarray(s, float)
-        poses = np.zeros((len(s), 4, 4))
+        index, u = self.locate(np.asarray(s, float))
+        poses = np.zeros((len(index), 4, 4))
         poses[:, 3, 3] = 1.0
-        poses[:, :3, :3] = self.rotation(s)
-        poses[:, :3, 3] = self.position(s) + (0.0 if offset is None else offset)
+        poses[:, :3, :3] = self._rotation(index, u)
+        poses[:, :3, 3] = self._batch.evaluate(index, u, "position") + (
+            0.0 if offset is None else offset)
         return poses
 
     def targets(self, poses) -> np.ndarray:
