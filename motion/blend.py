@@ -80,11 +80,11 @@ def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
     lengths = np.array([p.length_m for p in pieces])
     batch, first = PieceBatch(pieces), np.arange(count)
     ua, ub = 1.0 - radii / lengths[:-1], radii / lengths[1:]
-    a, ta, rot_a = (batch.evaluate(first, ua, what) for what in ("position", "tangent",
-                                                                  "rotation"))
-    b, tb, rot_b = (batch.evaluate(first + 1, ub, what) for what in ("position", "tangent",
-                                                                      "rotation"))
-    corners = batch.evaluate(first, np.ones(count), "position")
+    # both ends of every blend, and the corners, in one batch each
+    index, u = np.concatenate([first, first + 1, first]), np.concatenate([ua, ub, np.ones(count)])
+    a, b, corners = np.split(batch.evaluate(index, u, "position"), 3)
+    ta, tb = np.split(batch.evaluate(index[:2 * count], u[:2 * count], "tangent"), 2)
+    rot_a, rot_b = np.split(batch.evaluate(index[:2 * count], u[:2 * count], "rotation"), 2)
     turns = Rotation.from_matrix(np.swapaxes(rot_a, 1, 2) @ rot_b).as_rotvec()
     k = HANDLE * radii
     control = np.zeros((count, 4, 3))
