@@ -17,6 +17,7 @@ loop, a pipe, a file) is never read, so a run leaves it to the script.
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import sys
@@ -26,8 +27,10 @@ from cli.common import (
     EXIT_CANNOT,
     EXIT_OK,
     add_json_argument,
+    check_written_files,
     finite_float,
     print_json,
+    refuse_writing_over_inputs,
     whole_number,
 )
 from cli.output_options import add_output_argument, output_options, stop_fields
@@ -77,12 +80,16 @@ def register(subparsers) -> None:
     add_json_argument(run)
     run.set_defaults(handler=run_program_command)
 
-    convert = subparsers.add_parser("convert", help="turn a seam CSV into a weld program")
-    convert.add_argument("seam", metavar="SEAM.csv")
+    convert = subparsers.add_parser("convert", help="turn a seam CSV or a RAPID module "
+                                                    "(*.mod) into a weld program")
+    convert.add_argument("seam", metavar="SEAM.csv|MODULE.mod")
     convert.add_argument("--out", required=True, metavar="SEAM.weld")
     convert.add_argument("--robot", default="er50", help="robot the seam is for (default er50)")
-    convert.add_argument("--speed", type=finite_float, default=20.0, metavar="MM_S",
-                         help="TCP speed along the seam [mm/s] (default 20)")
+    convert.add_argument("--speed", type=finite_float, default=None, metavar="MM_S",
+                         help="TCP speed along the seam [mm/s] (default 20; CSV only)")
+    from cli.rapid_convert import add_module_arguments
+
+    add_module_arguments(convert)
     add_json_argument(convert)
     convert.set_defaults(handler=run_convert)
 
@@ -107,27 +114,6 @@ def _check_inputs_read(inputs, instructions) -> None:
                          f"{', '.join(sorted(read)) or 'none'}")
 
 
-def _refuse_writing_over_includes(args, files) -> None:
-    """An output option naming a file the program includes is refused, as one naming the
-    program (cli.common.refuse_writing_over_inputs): the includes are inputs too."""
-    import os
-
-    from cli.common import WRITTEN_FILES
-
-    for option in WRITTEN_FILES:
-        written = getattr(args, option, None)
-        if not isinstance(written, str) or written in ("", "-"):
-            continue
-        for path in files:
-            try:
-                same = os.path.samefile(written, path)
-            except (OSError, ValueError):
-                continue
-            if same:
-                raise InputError(f"--{option.replace('_', '-')} {written} is a file the program "
-                                 f"includes ({path}); give another file")
-
-
 def _from_key(line, program):
     """The step key --from-line N plans from: N itself for a program keyed by its lines,
     else the first instruction run for a top-level line from N on (programs.language)."""
@@ -143,34 +129,41 @@ def _last_line(program) -> int:
 
 
 def run_program_command(args) -> int:
+    from programs.syntax import read_program
+    from programs.timeline import check_written_waits
+
+    # the text's own bounds before the planner's modules and the robot are loaded: a
+    # refusal costs seconds less and no toolbox
+    inputs = parse_inputs(args.input)
+    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
+    _check_inputs_read(inputs, instructions)
+    check_written_waits(instructions, args.rate)  # hours of waits, before any sample
+
     from programs.cell import load_cell
     from programs.plan import plan_program
     from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
-    from programs.syntax import read_program
+    from programs.slowdowns import slow_down_sentence
     from robot_model import load_robot
 
-    inputs = parse_inputs(args.input)
-    instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
-    _check_inputs_read(inputs, instructions)
-    _refuse_writing_over_includes(args, getattr(instructions, "files", ()))
+    # the includes are inputs too: no output may name one
+    refuse_writing_over_inputs(args, [(path, "a file the program includes")
+                                      for path in getattr(instructions, "files", ())])
     if args.realtime and args.output != "none":
         raise InputError(f"--realtime applies to --output none (--output {args.output} is "
                          "real time already)")
-    if args.trace:
-        if args.output == "none" and not args.realtime:
-            raise InputError("--trace needs an output that streams: --output sim or ros, "
-                             "or --output none --realtime")
-        from atomic_file import writable_target
-
-        writable_target(args.trace)
+    if args.trace and args.output == "none" and not args.realtime:
+        raise InputError("--trace needs an output that streams: --output sim or ros, "
+                         "or --output none --realtime")
+    check_written_files(args)
     options = output_options(args)
     check_record_target(args)
+    cell = load_cell(args.cell)  # a file's problems before the robot is loaded, too
     robot = args.robot or program_robot(instructions) or "er50"
     model = load_robot(robot)
     with recording(args, model, f"run {Path(args.program).name}") as recorder:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
-        program = resolve(instructions, args.program, model, load_cell(args.cell), store,
+        program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program
@@ -197,7 +190,8 @@ def run_program_command(args) -> int:
                    + [{"kind": "schedule_stop", "line": listing_line(program, stop.line),
                        "move_line": listing_line(program, stop.move_line),
                        "zone_mm": round(stop.zone_mm, 3), "message": stop.message}
-                      for stop in plan.schedule_stops]}
+                      for stop in plan.schedule_stops]
+                   + [_slow_down_fields(down, program) for down in plan.slow_downs]}
         for text in plan.warnings:  # before anything moves, whatever the output format
             print(f"warning: {text}", file=sys.stderr, flush=True)
         if trajectory is not None and args.export:
@@ -216,6 +210,7 @@ def run_program_command(args) -> int:
                 lines = ", ".join(where(program, z.line) for z in plan.slow_zones)
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
                                        f"programmed speed (line(s) {lines}).")
+            summary["message"] += slow_down_sentence(plan.slow_downs)
         if recorder is not None:
             if args.output == "none" and not args.realtime and trajectory is not None:
                 recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
@@ -358,6 +353,20 @@ def _warning_fields(zone, program=None) -> dict:
             "message": zone.message}
 
 
+def _slow_down_fields(down, program=None) -> dict:
+    return {"kind": "slow_down", "line": listing_line(program, down.line),
+            "start_mm": round(down.start_mm, 3),
+            "length_mm": round(down.length_mm, 3),
+            "programmed_mm_s": round(down.programmed_mm_s, 3),
+            "lowest_mm_s": round(down.lowest_mm_s, 3), "share": round(down.share, 4),
+            "cause": down.cause.value, "joint": down.joint,
+            "limit_share": round(down.limit_share, 4),
+            "singularity": down.singularity_kind,
+            "condition_number": round(down.condition_number, 1)
+            if math.isfinite(down.condition_number) else None,
+            "message": down.message}
+
+
 def _event_recorder(recorder):
     """Each program event into the recording, at its time in the run (from its start)."""
 
@@ -445,10 +454,16 @@ def _report(args, summary, planned_ok) -> int:
         for pause in summary.get("pauses", []):
             print(f"  paused at {pause['t_s']:.2f} s for {pause['held_s']:.2f} s, went on "
                   f"from line {pause['line']} (regained {pause['regain_mm']:.1f} mm)")
-        if summary["warnings"]:
-            lines = ", ".join(str(w["line"]) for w in summary["warnings"])
-            print(f"warnings: {len(summary['warnings'])} zone(s) below half the programmed "
+        zones = [w for w in summary["warnings"] if w["kind"] == "slow_zone"]
+        if zones:
+            lines = ", ".join(str(w["line"]) for w in zones)
+            print(f"warnings: {len(zones)} zone(s) below half the programmed "
                   f"speed, at line(s) {lines} (said before the run)")
+        downs = [w for w in summary["warnings"] if w["kind"] == "slow_down"]
+        if downs:
+            print(f"warnings: {len(downs)} slow-down(s) below 80 % of the programmed speed:")
+            for down in downs:
+                print(f"  {down['message']}")
     return EXIT_OK if summary["status"] == "completed" and planned_ok else EXIT_CANNOT
 
 
@@ -464,9 +479,14 @@ def _start(model, values):
 
 
 def run_convert(args) -> int:
+    from cli.rapid_convert import check_seam_arguments, run_module_convert
     from programs.convert import seam_to_program
+    from programs.rapid.importer import is_module
     from robot_model import load_robot
 
+    if is_module(args.seam):
+        return run_module_convert(args)
+    check_seam_arguments(args)
     model = load_robot(args.robot)
     conversion = seam_to_program(Path(args.seam), model, args.robot, args.speed)
     if not conversion.ok:  # only what run accepts is written
