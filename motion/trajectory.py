@@ -32,10 +32,15 @@ def check_length(duration_s: float, dt: float, what: str = "the motion") -> None
     """TrajectoryTooLongError unless duration_s [s] <= MAX_DURATION_S and the samples
     every dt [s] number at most MAX_SAMPLES."""
     samples = duration_s / dt + 1
-    if not (duration_s <= MAX_DURATION_S and samples <= MAX_SAMPLES):  # NaN fails too
+    if not within_length(duration_s, dt):
         raise TrajectoryTooLongError(
             f"{what} would take {duration_s:.6g} s ({samples:.6g} samples at {1 / dt:g} Hz): "
             f"allowed at most {MAX_DURATION_S:g} s and {MAX_SAMPLES} samples per trajectory")
+
+
+def within_length(duration_s: float, dt: float) -> bool:
+    """Whether :func:`check_length` lets duration_s [s] at dt [s] pass (NaN does not)."""
+    return duration_s <= MAX_DURATION_S and duration_s / dt + 1 <= MAX_SAMPLES
 
 
 @dataclass(frozen=True)

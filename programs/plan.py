@@ -27,7 +27,7 @@ import numpy as np
 
 from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
-from motion.trajectory import check_length
+from motion.trajectory import check_length, within_length
 from programs.language.structure import relocated, where
 from programs.resolve import Event, EventKind, Move, MoveKind, Program
 from programs.slowdowns import SlowDown, find_slow_downs, slow_down_sentence
@@ -294,16 +294,20 @@ def _check_waits(steps, dt: float, program=None, override: float = 1.0) -> None:
     and each MoveL and MoveC at least its chord at its programmed speed."""
     total, at = 0.0, None
     for step in steps:
+        # the message made only for the step that fails (one per step cost a few µs each)
         if isinstance(step, Event) and step.duration_s > 0:
             total += step.duration_s
-            check_length(total, dt, f"line {where(program, step.line)}: the program's waits "
-                         "up to it")
+            if not within_length(total, dt):
+                check_length(total, dt, f"line {where(program, step.line)}: the program's "
+                             "waits up to it")
         elif isinstance(step, Move) and step.target is not None:
             if at is not None and step.kind is not MoveKind.MOVEJ:
                 total += float(np.linalg.norm(step.target[:3, 3] - at)) / \
                     (step.speed_m_s * override)
-                check_length(total, dt, f"line {where(program, step.line)}: the program up to "
-                             "it (its waits, and its moves at their programmed speeds)")
+                if not within_length(total, dt):
+                    check_length(total, dt, f"line {where(program, step.line)}: the program "
+                                 "up to it (its waits, and its moves at their programmed "
+                                 "speeds)")
             at = step.target[:3, 3]
         elif isinstance(step, Move):
             at = None  # a joint target: where it ends is known once planned
