@@ -44,7 +44,7 @@ _FOR = re.compile(r"\s*for\s+(\S+)\s+from\s+(.+?)\s+to\s+(.+?)(?:\s+step\s+(.+?)
 _PROC = re.compile(r"\s*proc\s+([A-Za-z_][A-Za-z0-9_]*)\s*\((.*)\)\s*\Z", re.IGNORECASE)
 _TARGET_CONF = re.compile(r"(.*?)\s+conf=(\S*)\s*\Z", re.IGNORECASE | re.DOTALL)
 _LOOK = 256  # characters a statement's first words are looked for in (names are shorter)
-NAME_KINDS = ("name", "onoff", "off?", "shape", "arc_mode", "conf")
+NAME_KINDS = ("name", "signal", "from", "onoff", "off?", "shape", "arc_mode", "conf")
 STATEMENTS = ("target NAME = POSE [conf=WORDS]", "var NAME = EXPR", "NAME = EXPR", "for/endfor",
               "while/endwhile", "if/else/endif", "proc NAME(..)/endproc", "NAME(..)",
               "include FILE")
