@@ -53,12 +53,17 @@ def move_spans(lines, moves) -> list[tuple[int, int]]:
     """(start sample, end sample) of each move's path (see the module's docstring)."""
     spans, previous_end = [], 0
     lines = np.asarray(lines)
+    # every line's first and last sample in one pass (a scan per move was quadratic in a
+    # chain of thousands of moves)
+    values, firsts = np.unique(lines, return_index=True)
+    lasts = len(lines) - 1 - np.unique(lines[::-1], return_index=True)[1]
     for move in moves:
-        own = np.flatnonzero(lines == move.line)
-        if len(own) == 0:  # went nowhere: a point where the previous one ended
+        at = int(np.searchsorted(values, move.line))
+        if at == len(values) or values[at] != move.line:
+            # went nowhere: a point where the previous one ended
             spans.append((previous_end, previous_end))
             continue
-        first, last = int(own[0]), int(own[-1])
+        first, last = int(firsts[at]), int(lasts[at])
         spans.append((max(first - 1, 0), last))
         previous_end = last
     return spans
