@@ -27,7 +27,6 @@ from cli.common import (
     print_json,
     rounded,
 )
-from motion.plan_checks import outside_ranges
 from units import deg_to_rad, pose_from_operator, pose_to_operator, rad_to_deg
 
 
@@ -76,6 +75,7 @@ def run_robots(args) -> int:
 def run_fk(args) -> int:
     from kinematics.chain import MdhChain
     from kinematics.spec import load_spec
+    from motion.plan_checks import outside_ranges  # here: a solve without --current skips it
 
     spec = load_spec(args.robot)  # FK needs no model: the chain's numpy product
     joints = deg_to_rad(check_joints_deg(args.joints, spec.n, "--joints"))
@@ -117,6 +117,8 @@ def current_joints(model, values, what: str = "--current"):
 
     if values is None:
         return None
+    from motion.plan_checks import outside_ranges
+
     current = deg_to_rad(check_joints_deg(values, model.n, what))
     outside = outside_ranges(model, current)
     if outside:

@@ -1,8 +1,9 @@
 """Start the operator's window: ``python main.py`` (no arguments) or ``python -m er50_gui``.
 
-The window appears before the robot is loaded: the toolbox (about 1.6 s to
-import) and the output are prepared by the controller's worker thread while
-Tk draws the first screen, and the form becomes usable when they are ready.
+The window appears before the robot is loaded: the model (numpy FK, the closed form's C
+export; not the toolbox since issue 21), the planner's warm-up and the output are
+prepared by the controller's worker thread while Tk draws the first screen, and the form
+becomes usable when they are ready.
 """
 
 from __future__ import annotations
@@ -70,7 +71,8 @@ def run_window(args) -> int:
     from er50_gui.controllers.motion_runner import output_names
     from er50_gui.controllers.operator_state import OperatorState
 
-    # Before the worker starts: it imports the toolbox, which imports matplotlib too, and
+    # Before the worker starts: it may import the toolbox (a numeric robot's first IK, the
+    # kinematics lab), which imports matplotlib too, and
     # two threads importing matplotlib at once can meet inside its circular imports
     # ("cannot import name 'Path' from partially initialized module"). The imports take
     # the same time either way: they hold the interpreter lock.
@@ -82,7 +84,7 @@ def run_window(args) -> int:
         from motion.speed_cap import OperatingMode
 
         state.runner.set_mode(OperatingMode(args.mode))
-    state.start()  # the toolbox loads in the worker while the window is made and drawn
+    state.start()  # the robot loads in the worker while the window is made and drawn
     try:
         root = tkinter.Tk()
     except tkinter.TclError as exc:

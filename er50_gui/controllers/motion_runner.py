@@ -376,7 +376,9 @@ class MotionRunner:
             try:
                 from robot_model import RobotModel
 
-                model = RobotModel(spec)
+                # FK by numpy and a closed form's IK in its C export: the window imports
+                # neither the toolbox nor, until a path is tracked, numba.
+                model = RobotModel(spec, toolbox=False, ik_in_c=True)
             except BaseException:
                 _close_quietly(started)
                 raise

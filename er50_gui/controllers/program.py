@@ -28,7 +28,6 @@ from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.program_port import RunnerPort, WindowIO, regain_settings
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
-from programs import resume as pausing
 
 _INPUT = re.compile(r"([A-Za-z_][A-Za-z0-9_.-]*)=([01])\Z")
 
@@ -151,6 +150,7 @@ class ProgramController:
         settings = self.settings.settings("run")
         if settings is None:
             return False
+        from programs import resume as pausing
         from programs.plan import plan_program
 
         model, q = self.runner.model, self.runner.q.copy()
@@ -220,6 +220,7 @@ class ProgramController:
     def _replanner(self, settings):
         """The rest of the program from a pause point, planned as a check plans (the
         override and the output's scene); runs in the worker."""
+        from programs import resume as pausing
         from programs.plan import plan_program, with_collision_check
 
         model, override = self.runner.model, settings.speed_percent / 100.0
@@ -446,6 +447,8 @@ class ProgramController:
             self.check()
 
     def move_at(self, line):
+        from programs import resume as pausing
+
         return pausing.move_at(self.program, line)
 
     def cell(self):

@@ -13,11 +13,9 @@ import numpy as np
 
 from er50_gui.controllers.motion_runner import MotionOutcome, MotionRunner, MotionStatus
 from motion.stopping import StopKind
-from programs import resume as pausing
-from programs.execution import EndStatus, MotionEnd
 
-_END = {MotionStatus.COMPLETED: EndStatus.COMPLETED, MotionStatus.STOPPED: EndStatus.STOPPED,
-        MotionStatus.REJECTED: EndStatus.REJECTED}
+# programs.* is imported where it is used: it brings the planner (numba, SciPy), which the
+# window loads at its first motion, not at start-up.
 
 
 class RunnerPort:
@@ -26,8 +24,13 @@ class RunnerPort:
         self._plan_of = plan_of  # a computed value's PlanResult, for the 3D view
 
     def move(self, label, plan, lines, on_end) -> None:
+        from programs.execution import EndStatus, MotionEnd
+
+        ends = {MotionStatus.COMPLETED: EndStatus.COMPLETED,
+                MotionStatus.STOPPED: EndStatus.STOPPED, MotionStatus.REJECTED: EndStatus.REJECTED}
+
         def finished(outcome: MotionOutcome) -> None:
-            on_end(MotionEnd(_END.get(outcome.status, EndStatus.FAILED), outcome.message,
+            on_end(MotionEnd(ends.get(outcome.status, EndStatus.FAILED), outcome.message,
                              outcome.samples_done - 1, outcome.stop))
 
         if not self.runner.run_motion(label, plan, finished):
@@ -76,5 +79,7 @@ class WindowIO:
 
 def regain_settings(settings) -> dict:
     """The engine's regain speed and override from the window's settings now."""
+    from programs import resume as pausing
+
     return {"regain_speed_mm_s": min(pausing.REGAIN_SPEED_MM_S, settings.tcp_speed_mm_s),
             "speed_override": settings.speed_percent / 100.0}
