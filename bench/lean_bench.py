@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import signal
 import subprocess
 import sys
 import time
@@ -102,11 +103,30 @@ def _kib(pid: int, name: str, path: str = "status") -> int:
     return int(text.split(name + ":")[1].split()[0])
 
 
+def _end_group(window: subprocess.Popen) -> None:
+    """SIGTERM to the window's process group (the window closes on it), SIGKILL after 15 s."""
+    for sig, wait_s in ((signal.SIGTERM, 15.0), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(window.pid, sig)
+        except ProcessLookupError:
+            return
+        deadline = time.monotonic() + wait_s
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(window.pid, 0)
+            except ProcessLookupError:
+                return
+            window.poll()  # reap xvfb-run
+            time.sleep(0.2)
+
+
 def window_rows(settle_s: float, extra: list[str]) -> None:
     load_before = os.getloadavg()[0]
+    # A session of its own: xvfb-run's exit leaves the window and Xvfb running, so the whole
+    # group (xvfb-run, Xvfb, the window and its children) is ended by its id at the end.
     window = subprocess.Popen(["xvfb-run", "-a", PY, "main.py", "--output", "sim", *extra],
                               cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              text=True)
+                              text=True, start_new_session=True)
     try:
         for line in window.stderr:
             if WINDOW_USABLE in line:
@@ -124,11 +144,7 @@ def window_rows(settle_s: float, extra: list[str]) -> None:
             except (OSError, IndexError):
                 pass
     finally:
-        window.terminate()
-        try:
-            window.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            window.kill()
+        _end_group(window)
     print(f"\nthe window (`python main.py --output sim`, {settle_s:.0f} s after it was usable); "
           f"load average {load_before:.2f} before")
     print("| process | RSS [MB] | PSS [MB] |")

@@ -312,20 +312,26 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
     else:
         targets, raw = np.ascontiguousarray(targets), analytic.MAX_ARM_SOLUTIONS
     library = model._c_library
-    if library is not None and branch == -1:  # the C lists every branch (one held: numba)
-        def solve(capacity):
-            return library.solve_batch(targets, q_ref, respect_limits, capacity)
-    else:
+
+    def solve_in_numba(capacity):
         import numba
 
         from kinematics import ik_kernels
 
         chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
-        args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
-                model._ranges, respect_limits)
+        return ik_kernels.solve_batch(model._closed_form.geometry, targets,
+                                      q_ref + model._chain.offset, branch, model._ranges,
+                                      respect_limits, capacity, chunks)
 
-        def solve(capacity):
-            return ik_kernels.solve_batch(*args, capacity, chunks)
+    if library is None:
+        solve = solve_in_numba
+    else:
+        def solve(capacity):  # the C lists every branch: a held one is its rows of them
+            found = library.solve_batch(targets, q_ref, respect_limits, capacity)
+            if branch == -1:
+                return found
+            held = _rows_of_branch(found, branch)
+            return solve_in_numba(capacity) if held is None else held
     if nearest_only:
         return solve(raw)
     capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
@@ -333,6 +339,25 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
     if capacity < full and result[4].any():  # a solution on a one-turn range's limits: its twin
         result = solve(full)
     return result
+
+
+def _rows_of_branch(found, branch: int):
+    """The rows labelled ``branch`` of an every-branch batch (q, labels, within, counts, left
+    out), in the listing's order and padded as a one-branch call pads (NaN, -1, False): that
+    call's result (tests/test_lean_window.py). None when the listing left any solution out:
+    which of the branch's a capped one-branch call keeps is its own."""
+    q, labels, within, _, left_out = found
+    if left_out.any():
+        return None
+    keep = labels == branch
+    order = np.argsort(~keep, axis=1, kind="stable")  # the branch's rows first, in order
+    counts = keep.sum(axis=1)
+    kept = np.arange(labels.shape[1]) < counts[:, None]
+    held_q = np.take_along_axis(q, order[:, :, None], axis=1)
+    held_q[~kept] = np.nan
+    held_labels = np.where(kept, np.take_along_axis(labels, order, axis=1), -1)
+    held_within = kept & np.take_along_axis(within, order, axis=1)
+    return held_q, held_labels, held_within, counts.astype(np.int64), left_out
 
 
 def _solve_single(model, args, joints_ref, capacity: int):

@@ -27,7 +27,7 @@ class RobotModel:
     """``toolbox=False``: FK and Jacobians from the numpy product of the chain
     (:meth:`MdhChain.frames`), so that a one-shot CLI command does not import the
     toolbox (seconds); ``robot`` and ``ets`` are then built on first use (a
-    numeric robot's IK, a scene). The window, outputs and planner use the toolbox.
+    numeric robot's IK). The window's model is one too, with ``ik_in_c``.
 
     ``ik_in_c``: a closed form runs in the robot's C export, compiled into a shared library
     (:mod:`kinematics.c_export.library`), so that the process never imports numba (the

@@ -3,14 +3,22 @@
 Both loops carry a state from one sample to the next (the previous joints, the
 reachable path speed), so they cannot be vectorised; numba keeps a 1000-sample
 path well under a millisecond.
+
+numba is imported only by a process that has it already (its IK kernels loaded it): a
+process whose closed form runs in C (the window, ``ik_in_c``) runs these same functions as
+Python, the same IEEE arithmetic in the same order (numba's ``min``/``max`` follow Python's:
+tests/test_lean_window.py compares them), tens of times slower per sample and without
+numba's 60-110 MB. A loop's first use decides, and the compiled ones, once made, serve.
 """
 
 from __future__ import annotations
 
-import numba
-import numpy as np
+import functools
+import math
+import sys
+import threading
 
-from kinematics import kernel_cache  # noqa: F401  (before any @njit: the cache directory)
+import numpy as np
 
 # Stop codes of :func:`track_branch`.
 TRACK_OK = 0
@@ -20,7 +28,83 @@ TRACK_OUTSIDE_LIMITS = 3  # the configuration exists, a joint is outside its ran
 TRACK_JUMP = 4  # the nearest solution is further than a joint may move in one step
 
 
-@numba.njit(cache=True)
+class _Loop:
+    """One loop: numba's dispatcher of it once this process compiles (see the module's
+    text), else the Python function itself. Attributes are the dispatcher's (numba
+    imported then), as :mod:`motion.warm_kernels` and the tests read them."""
+
+    def __init__(self, function, in_python=None):
+        functools.update_wrapper(self, function)
+        self.py_func = function
+        self._in_python = function if in_python is None else in_python
+
+    def __call__(self, *args):
+        if "numba" not in sys.modules and not _compiled:
+            return self._in_python(*args)
+        return _compiled_loops()[self.py_func.__name__](*args)
+
+    def __getattr__(self, name):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(_compiled_loops()[self.py_func.__name__], name)
+
+
+# name -> numba dispatcher, filled once: each loop @numba.njit(cache=True), as it was
+# decorated before (the same cache entries; kernel_cache keys their directory by this file).
+_compiled: dict = {}
+_compiling = threading.Lock()
+
+
+def _compiled_loops() -> dict:
+    """Compile every loop with numba (cached on disk): the callee first, bound as this
+    module's global so that the compiled caller calls it compiled."""
+    with _compiling:
+        if not _compiled:
+            import numba
+
+            from kinematics import kernel_cache  # noqa: F401  (before any njit: its directory)
+
+            module = sys.modules[__name__]
+            made = {}
+            for name in ("_accel_bounds", "track_branch", "reachable_speed"):
+                made[name] = numba.njit(cache=True)(getattr(module, name).py_func)
+                setattr(module, name, made[name])
+            _compiled.update(made)
+    return _compiled
+
+
+def _track_branch_in_python(q, labels, within, label, q_start, step_limit, weight):
+    """:func:`track_branch` in Python floats over a sample's candidates only: per candidate
+    the same operations in the same order (the sum over joints from 0.0, the first nearest
+    on a tie, a NaN distance never taken), so the same result."""
+    n_samples, _, n = q.shape
+    chosen = np.full((n_samples, n), np.nan)
+    previous = q_start.tolist()
+    weights, limits = weight.tolist(), step_limit.tolist()
+    for k in range(n_samples):
+        best, best_distance, best_q = -1, math.inf, None
+        for s in (np.flatnonzero(labels[k] == label).tolist() if label >= 0 else ()):
+            row = q[k, s].tolist()
+            distance = 0.0
+            for j in range(n):
+                delta = (row[j] - previous[j]) * weights[j]
+                distance += delta * delta
+            if distance < best_distance:
+                best, best_distance, best_q = s, distance, row
+        if best < 0:
+            found = labels[k].max() >= 0 if labels.shape[1] else False
+            return chosen, k, TRACK_LABEL_LOST if found else TRACK_NO_SOLUTION
+        chosen[k] = q[k, best]
+        if not within[k, best]:
+            return chosen, k, TRACK_OUTSIDE_LIMITS
+        for j in range(n):
+            if abs(best_q[j] - previous[j]) > limits[j]:
+                return chosen, k, TRACK_JUMP
+        previous = best_q
+    return chosen, n_samples, TRACK_OK
+
+
+@functools.partial(_Loop, in_python=_track_branch_in_python)
 def track_branch(q, labels, within, label, q_start, step_limit, weight):
     """Follow one configuration through a batch of IK solutions.
 
@@ -63,7 +147,7 @@ def track_branch(q, labels, within, label, q_start, step_limit, weight):
     return chosen, n_samples, TRACK_OK
 
 
-@numba.njit(cache=True)
+@_Loop
 def _accel_bounds(qp, qpp, u, a_path, amax):
     """Bounds on s'' at one node for s'^2 = u: |q'' u + q' s''| <= amax, |s''| <= a_path."""
     low = -a_path
@@ -83,7 +167,7 @@ def _accel_bounds(qp, qpp, u, a_path, amax):
     return low, high
 
 
-@numba.njit(cache=True)
+@_Loop
 def reachable_speed(ds, qp, qpp, u_limit, a_path, amax):
     """Largest s'^2 per node from rest to rest, by forward and backward integration.
 

@@ -106,10 +106,10 @@ class OutputModel:
     def _full(self):
         from robot_model import RobotModel
 
-        return RobotModel(self.spec)
+        return RobotModel(self.spec, toolbox=False)  # numpy FK: the child never loads the toolbox
 
     def fk(self, q) -> np.ndarray:
-        """World -> TCP (an explicit URDF's check only: builds the full model once)."""
+        """World -> TCP (an explicit URDF's check only: builds the model once)."""
         return self._full.fk(q)
 
 

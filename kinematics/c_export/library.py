@@ -50,8 +50,6 @@ FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 PREFIX = "robot"  # every library's symbols: robot_ik_detailed (each loaded on its own)
 MAX_LIBRARY_BYTES = 16 * 2**20  # a closed form's library is tens of kB
 BUILD_TIMEOUT_S = 120
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-_INT_P = ctypes.POINTER(ctypes.c_int)
 
 
 class Backend(enum.Enum):
@@ -80,16 +78,17 @@ class ClosedFormLibrary:
         self.n = n
         self._ik = getattr(cdll, f"{PREFIX}_ik_detailed")
         self._ik.restype = ctypes.c_int
-        self._ik.argtypes = [_DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P, _INT_P, _INT_P,
-                             ctypes.c_int, _INT_P]
+        # Addresses as integers (C-contiguous arrays of the right dtypes, made here):
+        # ``ndarray.ctypes.data_as`` costs tens of microseconds a call, more than the IK.
+        self._ik.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p,
+                             ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p]
         self._cdll = cdll  # keeps the library loaded
 
     def _call(self, target, q_ref, respect_limits: bool, capacity: int, q, labels, within,
               left_out) -> int:
-        return self._ik(target.ctypes.data_as(_DOUBLE_P), q_ref.ctypes.data_as(_DOUBLE_P),
-                        int(bool(respect_limits)), q.ctypes.data_as(_DOUBLE_P),
-                        labels.ctypes.data_as(_INT_P), within.ctypes.data_as(_INT_P),
-                        int(capacity), left_out.ctypes.data_as(_INT_P))
+        return self._ik(target.ctypes.data, q_ref.ctypes.data, int(bool(respect_limits)),
+                        q.ctypes.data, labels.ctypes.data, within.ctypes.data, int(capacity),
+                        left_out.ctypes.data)
 
     def solve_single(self, target, q_ref, respect_limits: bool, capacity: int):
         """:func:`kinematics.ik_kernels.solve_single` with branch -1, ``q_ref`` the model's
@@ -118,9 +117,13 @@ class ClosedFormLibrary:
         within = np.zeros((count, capacity), np.intc)
         counts = np.zeros(count, np.int64)
         left_out = np.zeros((count, 2), np.intc)
+        rows = (targets, q, labels, within, left_out)  # row k of each at base + k * stride
+        (t0, q0, l0, w0, o0), (ts, qs, ls, ws, os_) = zip(
+            *((a.ctypes.data, a.strides[0]) for a in rows), strict=True)
+        ref, flag, capacity = q_ref.ctypes.data, int(bool(respect_limits)), int(capacity)
         for k in range(count):
-            found = self._call(targets[k], q_ref, respect_limits, capacity, q[k], labels[k],
-                               within[k], left_out[k])
+            found = self._ik(t0 + k * ts, ref, flag, q0 + k * qs, l0 + k * ls, w0 + k * ws,
+                             capacity, o0 + k * os_)
             counts[k] = max(found, 0)  # the callers checked every target is finite
         return (q, labels.astype(np.int64), within.astype(np.bool_), counts,
                 left_out.astype(np.int64))
