@@ -29,7 +29,7 @@ sys.path.insert(0, sys.argv[1])
 import main
 from robot_model import load_robot
 load_robot("er50")
-import motion.path_kernels  # numba and the planner's kernels: imported at the first plan
+import numba, motion.path_kernels  # the planner (and numba: its loops compile where loaded)
 def resident(field):
     return int(open("/proc/self/status").read().split(field + ":")[1].split()[0]) * 1024
 before = resident("VmRSS")

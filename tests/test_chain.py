@@ -57,8 +57,10 @@ def test_chain_jacobian_is_the_toolboxs_jacob0(model):
         np.testing.assert_allclose(model._chain.jacobian(q[k]), reference, rtol=0, atol=1e-12)
 
 
-def test_the_model_without_the_toolbox_answers_as_the_full_one(model):
-    lean = load_robot(model.spec.source, toolbox=False)
+@pytest.mark.parametrize("ik_in_c", [False, True], ids=["numba", "window"])
+def test_the_model_without_the_toolbox_answers_as_the_full_one(model, ik_in_c):
+    """ik_in_c: the window's model (numpy FK, a closed form's IK in its C export)."""
+    lean = load_robot(model.spec.source, toolbox=False, ik_in_c=ik_in_c)
     q = configurations(model, 20)
     np.testing.assert_allclose(lean.fk(q), model.fk(q), rtol=0, atol=1e-12)
     assert lean.fk(q[0]).shape == (4, 4) and lean.fk(q[:1]).shape == (1, 4, 4)
@@ -66,7 +68,13 @@ def test_the_model_without_the_toolbox_answers_as_the_full_one(model):
     assert lean.condition_number(q[0]) == pytest.approx(model.condition_number(q[0]), rel=1e-9)
     if model.ik_method.closed_form:  # numeric robots: the same toolbox search in both
         assert lean.ik_method is model.ik_method
+        assert lean.ik_code.backend.value == ("c" if ik_in_c else "numba"), lean.ik_code
         for row in q[:5]:
             full, mine = model.ik(model.fk(row), row), lean.ik(model.fk(row), row)
             assert mine.status is full.status and mine.message == full.message
             np.testing.assert_allclose(mine.q, full.q, rtol=0, atol=1e-12)
+        targets = model.fk(q)[:, :3, 3] if model.position_only else model.fk(q)
+        mine, full = (m.ik_all_detailed(targets, False, q[0]) for m in (lean, model))
+        for name in ("labels", "within", "counts"):
+            np.testing.assert_array_equal(getattr(mine, name), getattr(full, name))
+        np.testing.assert_allclose(mine.q, full.q, rtol=0, atol=1e-12)

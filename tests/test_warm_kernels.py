@@ -28,7 +28,8 @@ def _kernel_files() -> set[str]:
         relative = path.relative_to(ROOT).as_posix()
         if relative.startswith((".venv/", "tests/")):
             continue
-        if re.search(r"@numba\.njit|@njit", path.read_text(encoding="utf-8")):
+        # path_kernels compiles its loops with numba.njit(...)(f) only once numba is loaded
+        if re.search(r"@numba\.njit|@njit|numba\.njit\(", path.read_text(encoding="utf-8")):
             found.add(relative)
     return found
 
