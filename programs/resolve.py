@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError
+from motion.movec import ArcMode
+from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from programs.weave_form import weave_of
 from quoting import quoted, shortened
@@ -52,7 +54,12 @@ class Move:
     wobj: str | None
     weave: Weave | None
     column: int = 1  # of the target argument (for errors found while planning)
+    arc_mode: ArcMode = ArcMode.PATH  # movec: the orientation along the arc
+    via_pose: np.ndarray | None = None  # (4, 4) world [m], movec: the via with its orientation
+    ori_speed_rad_s: float = DEFAULT_ORIENTATION_SPEED_RAD_S  # movel, movec
+    ori_zone_m: float | None = None  # orientation zone; None: 1.5 zone_m (motion.orientation_zones)
     tcp_speed_m_s: float | None = None  # movej speed=MM_S: its TCP speed at most
+    conf: int | None = None  # conf=: the closed form's branch label it must end on
 
 
 @dataclass(frozen=True)
@@ -72,6 +79,9 @@ class Program:
     robot: str | None  # the program's robot line, when given
     steps: tuple  # Move | Event
     lines: dict[int, str]  # line -> its text (the listing)
+    # Loops, calls or includes: steps keyed by their place in the unrolled program, and where
+    # each comes from (programs.language.structure); None: keyed by their source lines.
+    structure: object = None
 
 
 def program_robot(instructions) -> str | None:
@@ -98,7 +108,19 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
 
 def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
             robot_arg: str | None = None) -> Program:
-    """Moves and events of a parsed program for ``model`` in ``cell``."""
+    """Moves and events of a parsed program for ``model`` in ``cell``; an error at an
+    unrolled instruction names its source line and call stack."""
+    from programs.language.structure import relocated
+
+    structure = getattr(instructions, "structure", None)
+    try:
+        program = _resolve(instructions, source, model, cell, pose_store, robot_arg)
+    except ProgramError as exc:
+        raise relocated(structure, exc) from None
+    return replace(program, structure=structure)
+
+
+def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Program:
     if model.position_only:
         raise ProgramError(source, 1, 1, f"robot {model.name} (position only)",
                            "an arm with a full TCP pose for weld programs")
@@ -110,21 +132,25 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
     wobj_frame = np.eye(4)
     steps = []
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
+    tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
+        if ins.keyword in ("tool", "wobj") and ("xyz" in a or "rpy" in a):
+            _define(tools if ins.keyword == "tool" else wobjs, cell, ins, source)
         if ins.keyword == "tool":
-            tool = _named(cell.tools, word, "tool", ins, source, cell.source)
+            tool = _named(tools, word, "tool", ins, source, cell.source)
             state = replace(state, tool=word,
                             flange_from_tcp=np.linalg.inv(tool) @ tool_model)
         elif ins.keyword == "wobj":
             wobj_frame = np.eye(4) if word == "world" else \
-                _named(cell.wobjs, word, "work object", ins, source, cell.source, "world")
+                _named(wobjs, word, "work object", ins, source, cell.source, "world")
             state = replace(state, wobj=word)
-        elif ins.keyword == "speed":
-            state = replace(state, speed_m_s=float(mm_to_m(word)))
+        elif ins.keyword == "speed":  # a whole speeddata: an orientation speed left off resets
+            state = replace(state, speed_m_s=float(mm_to_m(word)),
+                            ori_speed_rad_s=_ori_speed(a.get("ori")))
         elif ins.keyword == "zone":
-            state = replace(state, zone_m=float(mm_to_m(word)))
+            state = replace(state, zone_m=float(mm_to_m(word)), ori_zone_m=_ori_zone(a.get("ori")))
         elif ins.keyword == "weave":
             state = replace(state, weave=None if word == "off" else weave_of(a))
         elif ins.keyword in ("movej", "movel", "movec"):
@@ -157,6 +183,25 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
                    {ins.line: ins.text for ins in instructions})
 
 
+def _define(frames, cell, ins, source) -> None:
+    """An inline tool (flange -> TCP) or work object (world -> it): a name of its own."""
+    from units import transform_from_xyz_rpy
+
+    a, what = ins.args, "tool" if ins.keyword == "tool" else "work object"
+    name = a[""].value
+    in_cell = cell.tools if ins.keyword == "tool" else cell.wobjs
+    if name in in_cell or name == "world" and ins.keyword == "wobj":
+        where = "the world frame" if name == "world" else f"defined in {cell.source}"
+        raise ProgramError(source, ins.line, a[""].column,
+                           f"an inline {what} {quoted(name)}, {where}",
+                           f"an inline {what} by a name the cell file does not define (and "
+                           "not world); or select the cell's by its name alone")
+    xyz = a["xyz"].value if "xyz" in a else (0.0, 0.0, 0.0)
+    rpy = a["rpy"].value if "rpy" in a else (0.0, 0.0, 0.0)
+    frames[name] = transform_from_xyz_rpy(mm_to_m(np.asarray(xyz, float)),
+                                          deg_to_rad(np.asarray(rpy, float)))
+
+
 def _named(frames, name, what, ins, source, cell_source, extra=None):
     if name in frames:
         return frames[name]
@@ -181,6 +226,15 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     tcp_bound = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is MoveKind.MOVEJ \
         and not by_share else None
     zone = float(mm_to_m(a["zone"].value)) if "zone" in a else state.zone_m
+    ori_zone = _ori_zone(a["ori_zone"]) if "ori_zone" in a else \
+        (None if "zone" in a else state.ori_zone_m)
+    if "ori_zone" in a and zone == 0.0:  # the modal zone is fine: the move stops
+        raise ProgramError(source, ins.line, a["ori_zone"].column, "ori_zone= on a move with "
+                           "zone fine", "an orientation zone on a move with a zone MM, none "
+                           "at a fine point")
+    ori_speed = _ori_speed(a["ori_speed"]) if "ori_speed" in a else state.ori_speed_rad_s
+    mode = ArcMode(a["mode"].value) if "mode" in a else ArcMode.PATH
+    via_pose = None
     target = joints = via = None
     column = ins.column
     if kind is MoveKind.MOVEJ and "joints" in a:
@@ -198,10 +252,42 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
         column = a[key].column
         target = wobj_frame @ _pose(a[key].value)
         if kind is MoveKind.MOVEC:
-            via = (wobj_frame @ _pose(a["via"].value))[:3, 3]
+            via_pose = wobj_frame @ _pose(a["via"].value)
+            via = via_pose[:3, 3].copy()
     return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
                    speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
-                   tcp_speed_m_s=tcp_bound)
+                   arc_mode=mode, via_pose=via_pose, ori_speed_rad_s=ori_speed,
+                   ori_zone_m=ori_zone, tcp_speed_m_s=tcp_bound,
+                   conf=_configuration(a, model, source, ins))
+
+
+def _ori_speed(value) -> float:
+    return DEFAULT_ORIENTATION_SPEED_RAD_S if value is None else float(deg_to_rad(value.value))
+
+
+def _ori_zone(value) -> float | None:
+    return None if value is None else float(mm_to_m(value.value))
+
+
+def _configuration(a, model, source, ins) -> int | None:
+    """The branch label conf= names (its own, or its target's), checked against the
+    robot's closed form (programs.configuration)."""
+    from programs import configuration
+
+    given = a.get("conf")
+    if given is None:
+        return None
+    label = configuration.label(model, given.value)
+    if label is not None:
+        return label
+    found = f"conf={given.value}"
+    if given.written_at:  # carried by a target
+        found += f" (the configuration of {shortened(given.text)}, at {given.written_at})"
+    known = configuration.branches(model)
+    words, wanted = given.value.count("/") + 1, len(next(iter(known), "").split("/"))
+    if known and words != wanted:
+        found += f", {words} word{'s' if words > 1 else ''} ({model.name}'s have {wanted})"
+    raise ProgramError(source, ins.line, given.column, found, configuration.allowed(model))
 
 
 def _pose(values) -> np.ndarray:
