@@ -323,36 +323,39 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
                                       q_ref + model._chain.offset, branch, model._ranges,
                                       respect_limits, capacity, chunks)
 
-    if library is None:
+    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
+    if library is None or (branch != -1 and nearest_only):  # the latter: no caller asks it
         solve = solve_in_numba
-    else:
-        def solve(capacity):  # the C lists every branch: a held one is its rows of them
-            found = library.solve_batch(targets, q_ref, respect_limits, capacity)
-            if branch == -1:
-                return found
-            held = _rows_of_branch(found, branch)
-            return solve_in_numba(capacity) if held is None else held
+    elif branch == -1:
+        def solve(capacity):
+            return library.solve_batch(targets, q_ref, respect_limits, capacity)
+    else:  # the C lists every branch: a held one is its rows of the whole listing
+        held = _rows_of_branch(library.solve_batch(targets, q_ref, respect_limits, full),
+                               branch, capacity)
+        return solve_in_numba(capacity) if held is None else held
     if nearest_only:
         return solve(raw)
-    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
     result = solve(capacity)
     if capacity < full and result[4].any():  # a solution on a one-turn range's limits: its twin
         result = solve(full)
     return result
 
 
-def _rows_of_branch(found, branch: int):
+def _rows_of_branch(found, branch: int, capacity: int):
     """The rows labelled ``branch`` of an every-branch batch (q, labels, within, counts, left
-    out), in the listing's order and padded as a one-branch call pads (NaN, -1, False): that
-    call's result (tests/test_lean_window.py). None when the listing left any solution out:
-    which of the branch's a capped one-branch call keeps is its own."""
+    out) listed at the full capacity, as the one-branch call answers (tests/test_lean_window.py):
+    in the listing's order, padded as it pads (NaN, -1, False), ``capacity`` columns wide
+    unless a target's branch has more solutions (that call leaves them out, and the caller
+    asks again at the full capacity: the listing's width). None when the listing left any
+    solution out (its cap): which of the branch's a capped one-branch call keeps is its own."""
     q, labels, within, _, left_out = found
     if left_out.any():
         return None
     keep = labels == branch
-    order = np.argsort(~keep, axis=1, kind="stable")  # the branch's rows first, in order
     counts = keep.sum(axis=1)
-    kept = np.arange(labels.shape[1]) < counts[:, None]
+    width = capacity if counts.max(initial=0) <= capacity else labels.shape[1]
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]  # the branch's rows first
+    kept = np.arange(width) < counts[:, None]
     held_q = np.take_along_axis(q, order[:, :, None], axis=1)
     held_q[~kept] = np.nan
     held_labels = np.where(kept, np.take_along_axis(labels, order, axis=1), -1)

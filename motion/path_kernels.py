@@ -74,33 +74,49 @@ def _compiled_loops() -> dict:
 
 
 def _track_branch_in_python(q, labels, within, label, q_start, step_limit, weight):
-    """:func:`track_branch` in Python floats over a sample's candidates only: per candidate
-    the same operations in the same order (the sum over joints from 0.0, the first nearest
-    on a tie, a NaN distance never taken), so the same result."""
+    """:func:`track_branch` without numba, the same result: a sample whose label has one
+    candidate takes it whatever the previous joints (the loop's nearest of one, when its
+    joints are finite: a NaN distance is never taken), so only samples with two or more
+    (a range holding a configuration twice) need the previous choice, and get it here in
+    Python floats by the loop's operations in its order (the sum over joints from 0.0, the
+    first nearest on a tie). The stops (the loop's first) are then found by numpy, the same
+    comparisons: no candidate, outside the limits, then a jump."""
     n_samples, _, n = q.shape
     chosen = np.full((n_samples, n), np.nan)
-    previous = q_start.tolist()
-    weights, limits = weight.tolist(), step_limit.tolist()
-    for k in range(n_samples):
-        best, best_distance, best_q = -1, math.inf, None
-        for s in (np.flatnonzero(labels[k] == label).tolist() if label >= 0 else ()):
+    match = labels == label if label >= 0 else np.zeros(labels.shape, dtype=bool)
+    counts = match.sum(axis=1)
+    slot = np.argmax(match, axis=1)  # the first candidate: the one when it is alone
+    rows = np.arange(n_samples)
+    picked = q[rows, slot]
+    taken = (counts > 1) | ((counts == 1) & np.isfinite(picked).all(axis=1))
+    end = int(np.argmin(taken)) if not taken.all() else n_samples  # the first sample lost
+    weights = weight.tolist()
+    for k in np.flatnonzero(counts[:end] > 1).tolist():
+        previous = (picked[k - 1] if k else q_start).tolist()
+        best, best_distance = -1, math.inf
+        for s in np.flatnonzero(match[k]).tolist():
             row = q[k, s].tolist()
             distance = 0.0
             for j in range(n):
                 delta = (row[j] - previous[j]) * weights[j]
                 distance += delta * delta
             if distance < best_distance:
-                best, best_distance, best_q = s, distance, row
-        if best < 0:
-            found = labels[k].max() >= 0 if labels.shape[1] else False
-            return chosen, k, TRACK_LABEL_LOST if found else TRACK_NO_SOLUTION
-        chosen[k] = q[k, best]
-        if not within[k, best]:
-            return chosen, k, TRACK_OUTSIDE_LIMITS
-        for j in range(n):
-            if abs(best_q[j] - previous[j]) > limits[j]:
-                return chosen, k, TRACK_JUMP
-        previous = best_q
+                best, best_distance = s, distance
+        if best < 0:  # every distance NaN
+            end = k
+            break
+        slot[k], picked[k] = best, q[k, best]
+    before = np.vstack([q_start[None], picked[:-1]])
+    bad = ~within[rows, slot] | (np.abs(picked - before) > step_limit).any(axis=1)
+    bad[end:] = False
+    if bad.any() and int(np.argmax(bad)) < end:
+        k = int(np.argmax(bad))
+        chosen[:k + 1] = picked[:k + 1]  # row k: the offending candidate
+        return chosen, k, TRACK_OUTSIDE_LIMITS if not within[k, slot[k]] else TRACK_JUMP
+    chosen[:end] = picked[:end]
+    if end < n_samples:
+        found = bool((labels[end] >= 0).any())
+        return chosen, end, TRACK_LABEL_LOST if found else TRACK_NO_SOLUTION
     return chosen, n_samples, TRACK_OK
 
 
@@ -167,7 +183,42 @@ def _accel_bounds(qp, qpp, u, a_path, amax):
     return low, high
 
 
-@_Loop
+def _reachable_speed_in_python(ds, qp, qpp, u_limit, a_path, amax):
+    """:func:`reachable_speed` in Python floats (lists: see :func:`_track_branch_in_python`),
+    the same operations in the same order, so the same result."""
+    nodes = u_limit.shape[0]
+    steps, limits, amax = ds.tolist(), u_limit.tolist(), amax.tolist()
+    qp, qpp, a_path = qp.tolist(), qpp.tolist(), float(a_path)
+
+    def bounds(i, u):
+        low, high = -a_path, a_path
+        for j, slope in enumerate(qp[i]):
+            rest = qpp[i][j] * u
+            if abs(slope) < 1e-12:
+                continue
+            first = (amax[j] - rest) / slope
+            second = (-amax[j] - rest) / slope
+            if slope > 0:
+                high = min(high, first)
+                low = max(low, second)
+            else:
+                high = min(high, second)
+                low = max(low, first)
+        return low, high
+
+    forward = [0.0] * nodes
+    for i in range(nodes - 1):
+        high = bounds(i, forward[i])[1]
+        forward[i + 1] = min(limits[i + 1], max(forward[i] + 2.0 * steps[i] * max(high, 0.0), 0.0))
+    u = forward.copy()
+    u[nodes - 1] = 0.0
+    for i in range(nodes - 2, -1, -1):
+        low = bounds(i + 1, u[i + 1])[0]
+        u[i] = min(u[i], max(u[i + 1] - 2.0 * steps[i] * min(low, 0.0), 0.0))
+    return np.array(u)
+
+
+@functools.partial(_Loop, in_python=_reachable_speed_in_python)
 def reachable_speed(ds, qp, qpp, u_limit, a_path, amax):
     """Largest s'^2 per node from rest to rest, by forward and backward integration.
 
