@@ -5,10 +5,11 @@ reachable path speed), so they cannot be vectorised; numba keeps a 1000-sample
 path well under a millisecond.
 
 numba is imported only by a process that has it already (its IK kernels loaded it): a
-process whose closed form runs in C (the window, ``ik_in_c``) runs these same functions as
-Python, the same IEEE arithmetic in the same order (numba's ``min``/``max`` follow Python's:
-tests/test_lean_window.py compares them), tens of times slower per sample and without
-numba's 60-110 MB. A loop's first use decides, and the compiled ones, once made, serve.
+process whose closed form runs in C (the window, ``ik_in_c``) runs each loop's Python twin
+(``_track_branch_in_python``, ``_reachable_speed_in_python``), the same comparisons and
+IEEE arithmetic in the same order where the result depends on it (numba's ``min``/``max``
+follow Python's: tests/test_lean_window.py compares them), a few times slower and without
+numba's 60-110 MB. Each call decides; the compiled loops, once made, serve.
 """
 
 from __future__ import annotations
@@ -30,8 +31,9 @@ TRACK_JUMP = 4  # the nearest solution is further than a joint may move in one s
 
 class _Loop:
     """One loop: numba's dispatcher of it once this process compiles (see the module's
-    text), else the Python function itself. Attributes are the dispatcher's (numba
-    imported then), as :mod:`motion.warm_kernels` and the tests read them."""
+    text), else its Python twin (the function itself when it has none). Attributes are the
+    dispatcher's (numba imported then), as :mod:`motion.warm_kernels` and the tests read
+    them."""
 
     def __init__(self, function, in_python=None):
         functools.update_wrapper(self, function)
