@@ -17,6 +17,7 @@ import numpy as np
 from errors import InputError
 from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
+from programs import path_events
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from programs.weave_form import weave_of
 from quoting import quoted, shortened
@@ -60,6 +61,8 @@ class Move:
     ori_zone_m: float | None = None  # orientation zone; None: 1.5 zone_m (motion.orientation_zones)
     tcp_speed_m_s: float | None = None  # movej speed=MM_S: its TCP speed at most
     conf: int | None = None  # conf=: the closed form's branch label it must end on
+    triggers: tuple[path_events.Trigger, ...] = ()  # outputs set along it (movel, movec)
+    stitch: path_events.Stitch | None = None  # modal: the arc's pattern along it, under the arc
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
     steps = []
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
+    pending = []  # triggers written before the next move
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -159,7 +163,13 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                                    f"movej while the arc is on (struck at line {struck})",
                                    "movel or movec under the arc (a joint move leaves the "
                                    "seam), or 'arc off' before the movej")
-            steps.append(_move(ins, state, wobj_frame, model, pose_store, source))
+            steps.append(path_events.attach_triggers(
+                pending, _move(ins, state, wobj_frame, model, pose_store, source), source))
+            pending = []
+        elif ins.keyword == "trigger":
+            pending.append(path_events.trigger_of(ins))
+        elif ins.keyword == "stitch":
+            state = replace(state, stitch=path_events.stitch_of(ins))
         elif ins.keyword == "arc":
             struck = (ins.line if struck is None else struck) if word == "on" else None
             steps.append(Event(EventKind.ARC, ins.line, "arc",
@@ -175,6 +185,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                                timeout_s=a["timeout"].value if "timeout" in a else None))
         elif ins.keyword == "wait":
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
+    path_events.check_no_pending(pending, source)
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",
                            "an 'arc off' after the weld: a program never ends with the torch "

@@ -41,6 +41,8 @@ class PausePoint:
     line: int | None  # the line to go on from; None: nothing left
     stop_pose: np.ndarray  # (4, 4) world -> TCP where it stopped; (3,) [m] for a leg
     via: tuple[int, np.ndarray] | None = None  # (line, via [m]) for a MoveC stopped mid-arc
+    # (along its chain, along its move) [m] of the point: where the rest's path events are
+    along_m: tuple[float, float] | None = None
 
 
 def paused_in_motion(model, program, item: Motion, rest_index: int, q,
@@ -171,6 +173,10 @@ def rest_of_program(program, point: PausePoint | None = None, fine: bool = False
         program = dataclasses.replace(program, steps=tuple(
             dataclasses.replace(s, via=via) if getattr(s, "line", None) == line and
             getattr(s, "via", None) is not None else s for s in program.steps))
+    if point is not None and point.along_m is not None:
+        from programs.path_events import rest_along
+
+        program = rest_along(program, point.line, *point.along_m)
     if fine:
         program = dataclasses.replace(program, steps=tuple(
             dataclasses.replace(s, zone_m=0.0) if hasattr(s, "zone_m") else s
@@ -183,8 +189,9 @@ def starting_at(program, line: int | None):
     by an approach to the point its first move starts from, the point of the last move
     before ``line`` (when one is before it and one follows). The approach is a fine MoveJ
     without weave carrying that move's line, tool and speed (a MoveL's or MoveC's speed as
-    its TCP speed bound). Plan the result whole (``from_line`` None); a pause in the
-    approach goes on from its line with the approach again."""
+    its TCP speed bound), not its triggers (they belong to a move not run). Plan the result
+    whole (``from_line`` None); a pause in the approach goes on from its line with the
+    approach again."""
     if line is None:
         return program
     kept = tuple(s for s in program.steps if s.line >= line)
@@ -194,5 +201,5 @@ def starting_at(program, line: int | None):
     last = before[-1]
     bound = last.tcp_speed_m_s if last.kind is MoveKind.MOVEJ else last.speed_m_s
     approach = dataclasses.replace(last, kind=MoveKind.MOVEJ, via=None, zone_m=0.0,
-                                   weave=None, tcp_speed_m_s=bound)
+                                   weave=None, tcp_speed_m_s=bound, triggers=())
     return dataclasses.replace(program, steps=(approach, *kept))

@@ -14,6 +14,7 @@ import threading
 import time
 
 from errors import ControllerError, InputError
+from programs.language.structure import where
 from programs.resolve import EventKind
 from quoting import quoted, shortened
 
@@ -26,11 +27,13 @@ _TOPIC_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 def check_topic_names(program) -> None:
     """Refuse, before anything moves, a program whose I/O names are no ROS topic names."""
-    for step in program.steps:
-        name = getattr(step, "name", None)
-        if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI) and \
-                _TOPIC_TOKEN.fullmatch(name or "") is None:
-            raise InputError(f"{program.source}:{step.line}: I/O name {quoted(name)} makes no "
+    named = [(step.line, step.name) for step in program.steps
+             if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI)]
+    named += [(t.line, t.name) for step in program.steps for t in getattr(step, "triggers", ())]
+    for line, name in sorted(named):
+        if _TOPIC_TOKEN.fullmatch(name) is None:  # named at its line, with its stack
+            raise InputError(f"{program.source}:{where(program, line)}: I/O name "
+                             f"{quoted(name)} makes no "
                              f"ROS topic name (/io/{shortened(name)}); allowed on the ROS "
                              "outputs: ASCII letters, digits and _, not starting with a digit")
 
@@ -76,6 +79,11 @@ class RosIO:
 
     def set_output(self, name: str, value: int) -> None:
         self._publisher(f"/io/{name}", self._bool).publish(self._bool(bool(value)))
+
+    def declare_output(self, name: str) -> None:
+        """The publisher of ``/io/NAME`` made and connected now, so that a value set on the
+        path goes out at once."""
+        self._publisher(f"/io/{name}", self._bool)
 
     def set_arc(self, schedule: int) -> None:
         self._publisher("/io/arc", self._int).publish(self._int(int(schedule)))

@@ -47,6 +47,7 @@ MAX_SCHEDULE = 9999
 MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
+MAX_STITCH_MM = 1000.0  # a stitch's weld or gap length
 MAX_OFFSET_MM = 20_000.0  # an inline tool's or work object's offset, as a cell file's
 MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
@@ -55,8 +56,13 @@ MAX_ORI_SPEED_DEG_S = 360.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
+# A line: an instruction with its expressions is a few hundred characters; a 5 MB line
+# took seconds of token scans before its error
+MAX_LINE_CHARS = 10_000
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]*\Z")
+# A digital signal's name is a name but the arc's own (on ROS /io/arc, an Int32 not a Bool).
+ARC_SIGNAL = "arc"
 _CONF = re.compile(r"[A-Za-z]+(?:/[A-Za-z]+)*\Z")
 _NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)\Z")
 # str.splitlines' line boundaries: lines are numbered as the window's listing numbers them.
@@ -122,13 +128,18 @@ _FORMS = {
                        "dwell": "dwell", **dict.fromkeys(WEAVE_DWELLS, "side_dwell"),
                        "angle": "turn", "tilt": "turn", "bias": "bias"}, ()),
     "arc": ("onoff", {"schedule": "schedule", "restart": "restart"}, ()),
-    "set": (None, {"do": "name", "value": "bit"}, ("do", "value")),
-    "waitdi": (None, {"di": "name", "value": "bit", "timeout": "timeout"}, ("di", "value")),
+    "set": (None, {"do": "signal", "value": "bit"}, ("do", "value")),
+    "waitdi": (None, {"di": "signal", "value": "bit", "timeout": "timeout"}, ("di", "value")),
     "wait": ("seconds", {}, ()),
+    "trigger": (None, {"at": "distance", "do": "signal", "value": "bit", "from": "from"},
+                ("at", "do", "value")),
+    "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
 }
 
 _ALLOWED = {
     "name": "a name of letters, digits, '_', '.', '-' starting with a letter or '_'",
+    "signal": ("a signal name of letters, digits, '_', '.', '-' starting with a letter or '_', "
+               f"other than '{ARC_SIGNAL}' (the arc's own, /io/{ARC_SIGNAL} on ROS)"),
     "speed": f"a TCP speed 0 < v <= {MAX_SPEED_MM_S:g} mm/s",
     "zone": f"'fine' or a blend radius 0 < r <= {MAX_ZONE_MM:g} mm",
     "percent": "a joint speed 0 < v <= 100 % written like 50%",
@@ -156,6 +167,9 @@ _ALLOWED = {
     "seconds": f"a time 0 <= t <= {MAX_WAIT_S:g} s",
     "onoff": "on or off",
     "off?": "off",
+    "distance": f"a distance 0 <= d <= {MAX_COORDINATE_MM:g} mm along the move",
+    "from": "start or end (where the distance is measured from)",
+    "stitch": f"a stitch length 0 < l <= {MAX_STITCH_MM:g} mm",
     "ori_speed": f"an orientation speed 0 < w <= {MAX_ORI_SPEED_DEG_S:g} deg/s",
     "ori_zone": (f"an orientation zone 0 < r <= {MAX_ZONE_MM:g} mm (taken as at least the "
                  "zone)"),
@@ -183,7 +197,14 @@ def parse_lines(text: str, source: str):
     if text.startswith("\ufeff"):
         text = text[1:]
     _check_count(text, source)
-    return [(number, line.split("#", 1)[0].rstrip()) for number, line in _code_lines(text)]
+    lines = []
+    for number, line in _code_lines(text):
+        if len(line) > MAX_LINE_CHARS:  # before any token of it is scanned
+            raise ProgramError(source, number, 1, f"a line of {len(line):,} characters",
+                               f"at most {MAX_LINE_CHARS:,} characters a line, its comment "
+                               "included")
+        lines.append((number, line.split("#", 1)[0].rstrip()))
+    return lines
 
 
 def read_program_text(path) -> str:
@@ -326,6 +347,15 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
         raise ProgramError(source, number, args[ori].column, f"{ori}= with zone fine",
                            "an orientation zone with a zone MM (zone MM ori=MM), none at a "
                            "fine point")
+    if keyword == "stitch":  # stitch off, or both lengths
+        settings = [k for k in ("weld", "gap") if k in args]
+        if "" in args and settings:
+            raise ProgramError(source, number, args[settings[0]].column,
+                               f"{settings[0]}= after stitch off", "stitch off alone")
+        if "" not in args and len(settings) < 2:
+            missing = "gap" if settings else "weld"
+            raise ProgramError(source, number, end, f"no {missing}= in stitch",
+                               "stitch weld=MM gap=MM, or stitch off")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -387,11 +417,21 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
         if not _NAME.match(text):
             raise bad()
         return text
+    if kind == "signal":
+        if not _NAME.match(text):
+            raise bad()
+        if text == ARC_SIGNAL:
+            raise bad(f"{quoted(text)}, the arc's own signal")
+        return text
     if kind in ("onoff", "off?"):
         word = text.lower()
         if word not in (("on", "off") if kind == "onoff" else ("off",)):
             raise bad()
         return word
+    if kind == "from":
+        if text.lower() not in ("start", "end"):
+            raise bad()
+        return text.lower()
     if kind == "conf":
         if not _CONF.match(text):
             raise bad()
@@ -419,6 +459,7 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "timeout": (0, MAX_WAIT_S, False), "seconds": (0, MAX_WAIT_S, True),
               "schedule": (1, MAX_SCHEDULE, True), "bit": (0, 1, True),
               "restart": (0, MAX_RESTART_MM, True),
+              "distance": (0, MAX_COORDINATE_MM, True), "stitch": (0, MAX_STITCH_MM, False),
               "ori_speed": (0, MAX_ORI_SPEED_DEG_S, False), "ori_zone": (0, MAX_ZONE_MM, False),
               "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
               "side_dwell": (0, MAX_WAIT_S, True),
