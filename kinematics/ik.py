@@ -312,27 +312,55 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
     else:
         targets, raw = np.ascontiguousarray(targets), analytic.MAX_ARM_SOLUTIONS
     library = model._c_library
-    if library is not None and branch == -1:  # the C lists every branch (one held: numba)
-        def solve(capacity):
-            return library.solve_batch(targets, q_ref, respect_limits, capacity)
-    else:
+
+    def solve_in_numba(capacity):
         import numba
 
         from kinematics import ik_kernels
 
         chunks = 1 if len(targets) < analytic.PARALLEL_FROM else 4 * numba.get_num_threads()
-        args = (model._closed_form.geometry, targets, q_ref + model._chain.offset, branch,
-                model._ranges, respect_limits)
+        return ik_kernels.solve_batch(model._closed_form.geometry, targets,
+                                      q_ref + model._chain.offset, branch, model._ranges,
+                                      respect_limits, capacity, chunks)
 
+    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
+    if library is None or (branch != -1 and nearest_only):  # the latter: no caller asks it
+        solve = solve_in_numba
+    elif branch == -1:
         def solve(capacity):
-            return ik_kernels.solve_batch(*args, capacity, chunks)
+            return library.solve_batch(targets, q_ref, respect_limits, capacity)
+    else:  # the C lists every branch: a held one is its rows of the whole listing
+        held = _rows_of_branch(library.solve_batch(targets, q_ref, respect_limits, full),
+                               branch, capacity)
+        return solve_in_numba(capacity) if held is None else held
     if nearest_only:
         return solve(raw)
-    capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
     result = solve(capacity)
     if capacity < full and result[4].any():  # a solution on a one-turn range's limits: its twin
         result = solve(full)
     return result
+
+
+def _rows_of_branch(found, branch: int, capacity: int):
+    """The rows labelled ``branch`` of an every-branch batch (q, labels, within, counts, left
+    out) listed at the full capacity, as the one-branch call answers (tests/test_lean_window.py):
+    in the listing's order, padded as it pads (NaN, -1, False), ``capacity`` columns wide
+    unless a target's branch has more solutions (that call leaves them out, and the caller
+    asks again at the full capacity: the listing's width). None when the listing left any
+    solution out (its cap): which of the branch's a capped one-branch call keeps is its own."""
+    q, labels, within, _, left_out = found
+    if left_out.any():
+        return None
+    keep = labels == branch
+    counts = keep.sum(axis=1)
+    width = capacity if counts.max(initial=0) <= capacity else labels.shape[1]
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]  # the branch's rows first
+    kept = np.arange(width) < counts[:, None]
+    held_q = np.take_along_axis(q, order[:, :, None], axis=1)
+    held_q[~kept] = np.nan
+    held_labels = np.where(kept, np.take_along_axis(labels, order, axis=1), -1)
+    held_within = kept & np.take_along_axis(within, order, axis=1)
+    return held_q, held_labels, held_within, counts.astype(np.int64), left_out
 
 
 def _solve_single(model, args, joints_ref, capacity: int):
