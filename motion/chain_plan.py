@@ -33,7 +33,6 @@ from motion.retiming import (
     stalled,
     stretch_factor,
     within_limits,
-    worst_joint,
     worst_sample,
 )
 from motion.time_law import StandstillError
@@ -121,7 +120,7 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
         worst = max(ratio_v, ratio_a)
         factor *= stretch_factor(ratio_v, ratio_a) * margin
         slowed = True
-    sample = worst_sample(q, dt, vmax, amax)
+    sample, joint = worst_sample(q, dt, vmax, amax)
     index, _ = chain.locate(s[[sample]])
     where = mm_text(chain.position(s[[sample]])[0])
     if weave is not None and not weave.by_length:  # on time: playing slower does not help
@@ -130,8 +129,7 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
                   f"{'speed' if ratio_v >= ratio_a else 'acceleration'} limit: lower its "
                   "frequency or width")
     else:
-        reason = not_converged_text(ratio_v, ratio_a,
-                                    model.joint_names[worst_joint(q, dt, vmax, amax, sample)])
+        reason = not_converged_text(ratio_v, ratio_a, model.joint_names[joint])
     stop = Stop(PlanStatus.SPEED_LIMITS, f"Near {where} {reason}.", 0.0)
     return ChainMotion(None, None, None, stop, int(index[0]), False)
 

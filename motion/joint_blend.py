@@ -31,12 +31,10 @@ import numpy as np
 from motion.blend import MAX_BLEND_TURN_DEG, MIN_ZONE_M
 from motion.chain_plan import BLEND_NODES, MAX_GRID_NODES, MIN_GRID_NODES, curvature_limit
 from motion.movej import movej_trajectory
-from motion.plan_result import PlanStatus
 from motion.retiming import (
     LIMIT_MARGIN,
     MAX_RETIMING_ROUNDS,
     limit_ratios,
-    not_converged_text,
     slowed_law,
     speed_limit_curve,
     stalled,
@@ -84,11 +82,9 @@ class JointCorner:
 
 @dataclass(frozen=True)
 class BlendedJointPlan:
-    trajectory: Trajectory | None
-    moves: np.ndarray | None  # (N,) the move of every sample (a blend: the move it leads into)
-    corners: tuple[JointCorner | None, ...]  # per corner; None: fine
-    message: str  # why it could not be planned (trajectory None), else ""
-    status: PlanStatus = PlanStatus.OK
+    trajectory: Trajectory  # a run its blend does not suit stops at its corners instead
+    moves: np.ndarray  # (N,) the move of every sample (a blend: the move it leads into)
+    corners: tuple[JointCorner | None, ...]  # per corner; None: fine (or stopped there)
 
 
 class _Line:
@@ -167,7 +163,7 @@ def plan_blended_joint_moves(model, q_start, moves, dt, override=1.0,
             kept.append(index)
     if not kept:
         return BlendedJointPlan(movej_trajectory(model, points[0], points[0], override, dt),
-                                np.array([len(moves) - 1]), (), "")
+                                np.array([len(moves) - 1]), ())
     weight = 1.0 / np.asarray(model.max_speed, float)
     corners = [corner(tcp, points[k], points[k + 1], points[k + 2], moves[kept[k]].zone_m,
                       weight) for k in range(len(kept) - 1)]
@@ -181,8 +177,8 @@ def plan_blended_joint_moves(model, q_start, moves, dt, override=1.0,
                                     override * shares[first], dt)
             sample_moves = np.full(len(part), kept[first])
         else:
-            part, sample_moves, _ = _run(model, points, corners, shares, run, weight,
-                                         override, dt)
+            part, sample_moves = _run(model, points, corners, shares, run, weight,
+                                      override, dt)
             stops, stop_moves = _stopping(model, points, shares, run, override, dt)
             if part is None or part.duration > stops.duration:
                 # a blend that the joints cannot take, or that is slower than stopping at
@@ -193,7 +189,7 @@ def plan_blended_joint_moves(model, q_start, moves, dt, override=1.0,
         parts.append(part)
         owners.append(sample_moves if not owners else sample_moves[1:])
         first = last + 1
-    return BlendedJointPlan(concatenate(parts), np.concatenate(owners), tuple(corners), "")
+    return BlendedJointPlan(concatenate(parts), np.concatenate(owners), tuple(corners))
 
 
 def corner(tcp, q0, q1, q2, zone_m, weight) -> JointCorner | None:
@@ -248,7 +244,9 @@ def _stopping(model, points, shares, run, override, dt):
 
 
 def _run(model, points, corners, shares, run, weight, override, dt):
-    """One rest-to-rest motion through the moves of ``run``, its corners blended."""
+    """One rest-to-rest motion through the moves of ``run``, its corners blended, and each
+    sample's move; (None, None) when the joints cannot take it (the caller then stops at
+    the corners)."""
     pieces, owners = [], []
     start = points[run[0]]
     for m in run:
@@ -283,7 +281,7 @@ def _run(model, points, corners, shares, run, weight, override, dt):
     try:
         law = slowed_law(grid, q_grid, u_limit, NO_PATH_ACCEL, amax * LIMIT_MARGIN)
     except StandstillError:
-        return None, None, "the joints cannot take the blended corners at any speed"
+        return None, None  # the joints cannot take the blended corners at any speed
     factor, worst = 1.0, math.inf
     for _ in range(MAX_RETIMING_ROUNDS):
         times, s, _ = law.stretched(factor).on_period(dt).sample(dt)
@@ -293,10 +291,10 @@ def _run(model, points, corners, shares, run, weight, override, dt):
         if within_limits(ratio_v, ratio_a):
             index, _ = path.locate(s)
             return sampled_trajectory(model, times, q, model.fk(q)[:, :3, 3], dt), \
-                path.owners[index], ""
+                path.owners[index]
         # an excess of a few per cent is sampling, which a little more time cures
         if stalled(worst, ratio_v, ratio_a) and max(ratio_v, ratio_a) > SAMPLING_EXCESS:
             break
         worst = max(ratio_v, ratio_a)
         factor *= stretch_factor(ratio_v, ratio_a) * (1.0 + 1e-3)
-    return None, None, not_converged_text(ratio_v, ratio_a)
+    return None, None  # not within the limits however slow

@@ -41,7 +41,6 @@ from motion.retiming import (
     stalled,
     stretch_factor,
     within_limits,
-    worst_joint,
     worst_sample,
 )
 from motion.time_law import StandstillError, trapezoid
@@ -245,11 +244,10 @@ def plan_line(model, q_start, label, line: Line, speed, accel, override, dt,
         # Each round only slows the motion, which cures any excess that scales with time;
         # what is left is a step in q(s) below the jump threshold. Nothing of the line is
         # offered: cutting it before the step would mean repeating all these rounds.
-        sample = worst_sample(q, dt, vmax, amax)
+        sample, joint = worst_sample(q, dt, vmax, amax)
         where = mm_text(line.position(s[[sample]])[0])
-        joint = model.joint_names[worst_joint(q, dt, vmax, amax, sample)]
-        stop = Stop(PlanStatus.SPEED_LIMITS,
-                    f"Near {where} {not_converged_text(ratio_v, ratio_a, joint)}.", 0.0)
+        stop = Stop(PlanStatus.SPEED_LIMITS, f"Near {where} "
+                    f"{not_converged_text(ratio_v, ratio_a, model.joint_names[joint])}.", 0.0)
         return Segment(None, 0.0, stop, False, "")
     trajectory = sampled_trajectory(model, times, q, line.position(s), dt)
     return Segment(trajectory, 1.0, None, True,

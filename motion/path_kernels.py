@@ -167,10 +167,11 @@ def track_branch(q, labels, within, label, q_start, step_limit, weight):
 
 @_Loop
 def _accel_bounds(qp, qpp, u, a_path, amax):
-    """Bounds on s'' at one node for s'^2 = u: |q'' u + q' s''| <= amax, |s''| <= a_path."""
+    """Bounds on s'' at one node for s'^2 = u: |q'' u + q' s''| <= amax, |s''| <= a_path
+    (arrays, or in Python lists: its py_func serves :func:`_reachable_speed_in_python`)."""
     low = -a_path
     high = a_path
-    for j in range(qp.shape[0]):
+    for j in range(len(qp)):
         rest = qpp[j] * u
         if abs(qp[j]) < 1e-12:
             continue
@@ -193,20 +194,7 @@ def _reachable_speed_in_python(ds, qp, qpp, u_limit, a_path, amax):
     qp, qpp, a_path = qp.tolist(), qpp.tolist(), float(a_path)
 
     def bounds(i, u):
-        low, high = -a_path, a_path
-        for j, slope in enumerate(qp[i]):
-            rest = qpp[i][j] * u
-            if abs(slope) < 1e-12:
-                continue
-            first = (amax[j] - rest) / slope
-            second = (-amax[j] - rest) / slope
-            if slope > 0:
-                high = min(high, first)
-                low = max(low, second)
-            else:
-                high = min(high, second)
-                low = max(low, first)
-        return low, high
+        return _accel_bounds.py_func(qp[i], qpp[i], u, a_path, amax)
 
     forward = [0.0] * nodes
     for i in range(nodes - 1):

@@ -69,23 +69,13 @@ def stretch_factor(ratio_v, ratio_a) -> float:
     return max(ratio_v, accel, 1.0)
 
 
-def worst_sample(q, dt, vmax, amax) -> int:
-    """Index of the sample where a joint exceeds its speed or acceleration limit most."""
+def worst_sample(q, dt, vmax, amax) -> tuple[int, int]:
+    """(sample, joint) where a joint exceeds its speed or acceleration limit most."""
     rest = np.zeros((1, q.shape[1]))
     velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])  # into each sample, then out
-    speed = np.max(np.abs(velocity[:-1]) / vmax, axis=1)
-    accel = np.max(np.abs(np.diff(velocity, axis=0)) / dt / amax, axis=1)
-    return int(np.argmax(np.maximum(speed, accel)))
-
-
-def worst_joint(q, dt, vmax, amax, sample: int) -> int:
-    """The joint that exceeds its speed or acceleration limit most at ``sample``
-    (:func:`worst_sample`)."""
-    rest = np.zeros((1, q.shape[1]))
-    velocity = np.vstack([rest, np.diff(q, axis=0) / dt, rest])
-    speed = np.abs(velocity[sample]) / vmax
-    accel = np.abs(velocity[sample + 1] - velocity[sample]) / dt / amax
-    return int(np.argmax(np.maximum(speed, accel)))
+    ratio = np.maximum(np.abs(velocity[:-1]) / vmax, np.abs(np.diff(velocity, axis=0)) / dt / amax)
+    sample, joint = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    return int(sample), int(joint)
 
 
 def not_converged_text(ratio_v, ratio_a, joint: str | None = None) -> str:

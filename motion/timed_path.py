@@ -106,7 +106,7 @@ def plan_timed_path(model, q_start, target_at, duration_s, rate_hz=DEFAULT_RATE_
         slowed = True
     # Each round slows by the excess, which cures any excess that scales with time: what
     # is left is a step in the targets (or in their joints) below the jump threshold.
-    index = worst_sample(q, dt, vmax, amax)
+    index, _ = worst_sample(q, dt, vmax, amax)
     return PlanResult(PlanStatus.SPEED_LIMITS, f"At {given[index]:.2f} s, at "
                       f"{mm_text(_position(targets, index))}, "
                       f"{not_converged_text(ratio_v, ratio_a)}.", None, 0.0, 0)

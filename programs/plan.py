@@ -556,8 +556,6 @@ def _movej_chain(model, moves, q_start, override, dt):
         q = goal
     planned = plan_blended_joint_moves(model, q_start, joint_moves, dt, override,
                                        moves[0].flange_from_tcp)
-    if planned.trajectory is None:
-        return None, (moves[0].line, f"the blended joint moves {planned.message}")
     return (planned.trajectory, np.array([moves[i].line for i in planned.moves])), None
 
 

@@ -15,7 +15,7 @@ import yaml
 from scipy.spatial.transform import Rotation, Slerp
 from spatialmath import SE3
 
-from motion.retiming import not_converged_text, worst_joint
+from motion.retiming import not_converged_text, worst_sample
 from programs.cell import parse_cell
 from programs.plan import plan_program
 from programs.resolve import resolve
@@ -279,6 +279,8 @@ def test_an_acceleration_refusal_names_the_joint():
     q = np.zeros((6, 3))
     q[3:, 1] = 0.02  # joint 2 steps by 0.02 rad between samples 2 and 3
     vmax, amax = np.full(3, 10.0), np.full(3, 10.0)
-    assert worst_joint(q, 0.01, vmax, amax, 3) == 1
+    # the step's velocity enters at sample 3 and leaves at 4: 2 rad/s in 10 ms each way,
+    # 20x the acceleration limit at samples 2 and 3, the first of them reported
+    assert worst_sample(q, 0.01, vmax, amax) == (2, 1)
     text = not_converged_text(1.0, 1.55, "joint_2")
     assert text.startswith("joint_2 still needs 155 % of its acceleration limit")
