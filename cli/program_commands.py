@@ -137,7 +137,8 @@ def run_program_command(args) -> int:
     inputs = parse_inputs(args.input)
     instructions = read_program(args.program, inputs)  # di(NAME) reads the inputs given
     _check_inputs_read(inputs, instructions)
-    check_written_waits(instructions, args.rate)  # hours of waits, before any sample
+    if args.from_line is None:  # (from a line on, the pre-check counts the waits it runs)
+        check_written_waits(instructions, args.rate)  # hours of waits, before any sample
 
     from programs.cell import load_cell
     from programs.plan import plan_program

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kinematics.explain import NEAR_SINGULAR_CONDITION
+from kinematics.explain import near_singularities
 from motion.chain_plan import GRID_STEP_M, MAX_GRID_NODES
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, DEFAULT_RAMP_S
 from motion.plan_checks import MAX_TCP_ACCEL_M_S2
@@ -76,15 +76,12 @@ class SlowDown:
     orientation_deg_s: float  # the orientation speed allowed (with the override)
     condition_number: float  # of the Jacobian at the slowest sample
     singularity: str | None  # the named singularity there, if the model labels it
+    singular: bool  # near a singularity there, by the one rule (kinematics.explain)
     where: str | None = None  # the line with its call stack (an unrolled program's)
 
     @property
     def share(self) -> float:
         return self.lowest_mm_s / (self.programmed_mm_s * self.override)
-
-    @property
-    def singular(self) -> bool:
-        return self.singularity is not None or self.condition_number >= NEAR_SINGULAR_CONDITION
 
     @property
     def singularity_kind(self) -> str | None:
@@ -163,20 +160,19 @@ def find_slow_downs(model, planned, moves, override: float,
     shares, kinds, joints = _limits_used(model, trajectory, index, first, lowest, override,
                                          omega[owner])
     _, condition = model.conditioning_batch(trajectory.q[lowest])
+    near, names = near_singularities(model, trajectory.q[lowest], condition)
     start = _move_starts(d, owner, in_zone, radius)
     downs = []
     for k in range(len(first)):
         i0, i1, low = index[first[k]], index[last[k]], lowest[k]
         move = moves[owner[i0]]
-        named = model.singularities_near(trajectory.q[low]) \
-            if condition[k] >= NEAR_SINGULAR_CONDITION else []
         cause = (Cause.JOINT_SPEED, Cause.JOINT_ACCELERATION, Cause.ORIENTATION_SPEED)[kinds[k]]
         downs.append(SlowDown(
             move.line, float(m_to_mm(d[i0] - start[owner[i0]])), float(m_to_mm(d[i1] - d[i0])),
             float(m_to_mm(move.speed_m_s)), float(m_to_mm(v[low])), override, cause,
             None if cause is Cause.ORIENTATION_SPEED else model.joint_names[joints[k]],
             float(shares[k]), float(rad_to_deg(omega[owner[i0]] * override)),
-            float(condition[k]), named[0] if named else None))
+            float(condition[k]), names[k][0] if names[k] else None, bool(near[k])))
     return downs
 
 
