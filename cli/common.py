@@ -136,7 +136,7 @@ def refuse_writing_over_inputs(args, inputs=None) -> None:
 def check_written_files(args, stdout: tuple[str, ...] = ()) -> None:
     """Refuse, before any planning, an --export, --trace or --plot that cannot be written:
     ``-`` (standard output) but for the options in ``stdout``; a plot's format from its
-    name; a directory, a device or a link where the file would go (atomic_file)."""
+    name; a path that is no regular file nor a new one (atomic_file.writable_target)."""
     from atomic_file import writable_target
 
     for option in ("export", "trace", "plot"):
