@@ -147,6 +147,7 @@ def main(argv) -> int:
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # the stop below is not cut short
         if controller is not None and controller.finish():
+            controller.send_last_again()
             publisher.wait_for_all_acked(Duration(seconds=LAST_STOP_ACK_S))
         node.destroy_node()
         rclpy.try_shutdown()
@@ -167,6 +168,7 @@ class _Controller:
         self._JointTrajectoryPoint = JointTrajectoryPoint
         self._cond = threading.Condition(threading.RLock())
         self.published = 0
+        self._last = None  # the last JointTrajectory published
         # What the controller runs as far as this node knows: (its start [s, monotonic],
         # times from it (uniform), q, qd, the time on the plan the parent sent of each point
         # (a stopping segment's lie on the plan it slows), its stamp [s, ROS time] or None:
@@ -400,7 +402,19 @@ class _Controller:
             message.header.stamp = stamp.to_msg()
         self._publisher.publish(message)
         self.published += 1
+        self._last = message
         return time.monotonic()
+
+    def send_last_again(self) -> None:
+        """The last message (the stop at the end) again, as a plan's pieces are sent: a
+        best-effort subscriber may lose one. A copy that arrives during the stop replaces
+        it with itself; one after its end is rejected by the controller, harmlessly."""
+        from outputs.ros2.delivery import COPIES, COPY_INTERVAL_S
+
+        for _ in range(COPIES - 1):
+            time.sleep(COPY_INTERVAL_S)
+            with self._cond:
+                self._publisher.publish(self._last)
 
 
 class _Delivery:
