@@ -9,7 +9,17 @@ An operator file, so in millimetres and degrees (``config/scenes/*.yaml``)::
       - {name: lamp, shape: sphere, radius_mm: 100, xyz_mm: [0, -1200, 2200]}
 
 Positions are the shape's centre in the robot's world frame (``base_link``);
-``rpy_deg`` (optional) turns it, a cylinder's axis is its local z. Loading
+``rpy_deg`` (optional) turns it, a cylinder's axis is its local z. A part that is
+not where the program was taught carries its true pose as well::
+
+      - {name: plate, shape: box, size_mm: [300, 200, 10], xyz_mm: [1400, 0, 505],
+         actual: {xyz_mm: [1403, -4, 507], rpy_deg: [0, 0, 2]}, weldable: true}
+
+``xyz_mm``/``rpy_deg`` stay the nominal pose: the planner's collision model
+uses it (and what touch sensing found); the simulation builds the body at
+``actual`` (default: the nominal pose). ``weldable: true`` marks a workpiece the
+torch's wire tip may touch (touch sensing, the weld itself): that contact is
+allowed, every other contact with it stays a collision. Loading
 validates every key and raises DataFileError naming the file and the key.
 Without a scene file, and in a scene file without ``floor_z_mm``, an arm
 stands on a floor at z = 0 and a leg (whose world frame is its hip) has no
@@ -48,8 +58,15 @@ class Shape(enum.Enum):
 class Obstacle:
     name: str
     shape: Shape
-    pose: np.ndarray  # (4, 4) world -> shape centre
+    pose: np.ndarray  # (4, 4) world -> shape centre, nominal (the planner's)
     size: np.ndarray  # box: full extents (3,) [m]; cylinder: (radius, length); sphere: (radius,)
+    actual: np.ndarray | None = None  # (4, 4) world -> shape centre as it really is; None: pose
+    weldable: bool = False  # the wire tip may touch it
+
+    @property
+    def true_pose(self) -> np.ndarray:
+        """Where the simulation builds it: ``actual``, else the nominal pose."""
+        return self.pose if self.actual is None else self.actual
 
 
 @dataclass(frozen=True)
@@ -112,7 +129,8 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
             raise error(f"{key}.shape",
                         f"is {quoted(shape_text)}; allowed: {', '.join(allowed_shapes)}")
         shape = Shape(shape_text)
-        allowed = {"name", "shape", "xyz_mm", "rpy_deg", *_SIZE_KEYS[shape]}
+        allowed = {"name", "shape", "xyz_mm", "rpy_deg", "actual", "weldable",
+                   *_SIZE_KEYS[shape]}
         unknown = sorted(set(item) - allowed, key=str)
         if unknown:
             raise error(f"{key}.{shortened(unknown[0])}",
@@ -128,8 +146,26 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
         if (size <= 0).any():
             raise error(f"{key}.{_SIZE_KEYS[shape][0]}", "must be positive")
         pose = transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
-        obstacles.append(Obstacle(name, shape, pose, mm_to_m(size)))
+        weldable = item.get("weldable", False)
+        if not isinstance(weldable, bool):
+            raise error(f"{key}.weldable", f"must be true or false, got {quoted(weldable)}")
+        obstacles.append(Obstacle(name, shape, pose, mm_to_m(size),
+                                  _actual(item.get("actual"), f"{key}.actual", error), weldable))
     return Scene(floor, tuple(obstacles), source)
+
+
+def _actual(raw, key, error) -> np.ndarray | None:
+    """The true pose of ``actual: {xyz_mm, rpy_deg}`` (both optional, default 0)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise error(key, "must be a mapping {xyz_mm: [x, y, z], rpy_deg: [r, p, y]}")
+    unknown = sorted(set(raw) - {"xyz_mm", "rpy_deg"}, key=str)
+    if unknown:
+        raise error(f"{key}.{shortened(unknown[0])}", "is unknown; allowed: xyz_mm, rpy_deg")
+    xyz = _vector(raw.get("xyz_mm", [0, 0, 0]), f"{key}.xyz_mm", 3, error)
+    rpy = _vector(raw.get("rpy_deg", [0, 0, 0]), f"{key}.rpy_deg", 3, error)
+    return transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
 
 
 def _number(value, key, error) -> float:

@@ -141,8 +141,9 @@ class CollisionChecker:
         return bodies
 
 
-def create_obstacle(client: int, obstacle, visual: bool) -> int:
-    """A static PyBullet body for one scene obstacle."""
+def create_obstacle(client: int, obstacle, visual: bool, actual: bool = False) -> int:
+    """A static PyBullet body for one scene obstacle: at its nominal pose (the planner's
+    model), or at its true pose when ``actual`` (the simulation's world)."""
     kwargs = {}
     if obstacle.shape is Shape.BOX:
         kwargs = {"halfExtents": (obstacle.size / 2).tolist()}
@@ -160,8 +161,9 @@ def create_obstacle(client: int, obstacle, visual: bool) -> int:
             visual_kwargs["length"] = visual_kwargs.pop("height")
         look = pybullet.createVisualShape(kind, rgbaColor=[0.4, 0.5, 0.6, 1],
                                           physicsClientId=client, **visual_kwargs)
-    position = obstacle.pose[:3, 3].tolist()
-    orientation = _quaternion(obstacle.pose[:3, :3])
+    pose = obstacle.true_pose if actual else obstacle.pose
+    position = pose[:3, 3].tolist()
+    orientation = _quaternion(pose[:3, :3])
     return pybullet.createMultiBody(0, shape, look, basePosition=position,
                                     baseOrientation=orientation, physicsClientId=client)
 

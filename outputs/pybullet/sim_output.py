@@ -59,6 +59,7 @@ class SimOutput(Output):
             self.scene = None  # the base class checks collisions only with a scene
         self._robot: bullet.RobotBody | None = None
         self._efforts: list[float] = []
+        self._bodies: dict[str, int] = {}  # obstacle name -> its body in the simulation
         self._sim_time = 0.0
         self._last_target: np.ndarray | None = None
         self._last_time = 0.0
@@ -79,8 +80,9 @@ class SimOutput(Output):
                 robot = bullet.load_robot_body(client, self.urdf_path, self.model.joint_names)
                 if self.world.floor_z is not None:
                     bullet.create_floor(client, self.world.floor_z)
-                for obstacle in self.world.obstacles:
-                    create_obstacle(client, obstacle, visual=True)
+                bodies = {obstacle.name: create_obstacle(client, obstacle, visual=True,
+                                                         actual=True)
+                          for obstacle in self.world.obstacles}
                 efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
                            for i in robot.joint_indices]
         except BaseException:
@@ -88,6 +90,7 @@ class SimOutput(Output):
             raise
         self._robot = robot
         self._efforts = efforts
+        self._bodies = bodies
         if self.gate.last_q is not None:  # reopened after a fault: where it was held
             self._place(self.gate.last_q, self.gate.last_time)
 
