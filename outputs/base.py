@@ -141,8 +141,9 @@ class OutputChecks(Protocol):
     """What an output is given to find its URDF and check collisions (the PyBullet ones:
     :class:`outputs.pybullet.checks.PyBulletChecks`); the base imports none of them."""
 
-    def urdf_source(self, model, urdf: str | Path | None):
-        """The URDF to load (an ``outputs.pybullet.urdf_source.UrdfSource``)."""
+    def urdf_source(self, model, urdf: str | Path | None, tool=None):
+        """The URDF to load (an ``outputs.pybullet.urdf_source.UrdfSource``); ``tool``: a
+        cell tool's flange -> TCP (4, 4) [m] whose torch the robot carries, or None."""
 
     def urdf_mismatch(self, model, path: Path) -> str | None:
         """Why an explicit URDF does not describe the model, or None."""
@@ -167,7 +168,8 @@ class Output:
     uses_urdf = False  # True when the output itself loads the URDF (sim, ros)
 
     def __init__(self, model, speed_margin: float = SPEED_MARGIN, *, scene=None,
-                 urdf: str | Path | None = None, checks: OutputChecks | None = None):
+                 urdf: str | Path | None = None, checks: OutputChecks | None = None,
+                 tool=None):
         self.model = model
         self.gate = SafetyGate(model, speed_margin)
         self.scene = _load_scene(model, scene)
@@ -177,7 +179,7 @@ class Output:
             if checks is None:
                 raise InputError(f"the {self.name} output needs a URDF source and a collision "
                                  "checker (checks=) for a scene or a URDF")
-            self._urdf = checks.urdf_source(model, urdf)
+            self._urdf = checks.urdf_source(model, urdf, tool)
         self._urdf_verified = False
         self._fresh = True  # no sample delivered since the output (re)opened
         self._checker = None  # CollisionChecker, created on first use while open

@@ -72,6 +72,7 @@ class RobotBody:
     link_names: dict[int, str]  # PyBullet link index (-1 = base) -> URDF link name
     parents: dict[int, int]  # link index -> parent link index
     tool_index: int  # the tool0 link
+    wire_index: int | None = None  # the torch's wire tip (outputs.pybullet.torch), if any
 
 
 def display_problem() -> str | None:
@@ -141,8 +142,9 @@ def load_robot_body(client: int, urdf_path: Path, joint_names, flags: int = 0) -
     tools = [i for i, name in link_names.items() if name == "tool0"]
     if not tools:
         raise OutputError(f"URDF file {urdf_path} has no link tool0")
+    wires = [i for i, name in link_names.items() if name == "wire_tip"]
     return RobotBody(client, body, tuple(by_name[n] for n in joint_names), link_names, parents,
-                     tools[0])
+                     tools[0], wires[0] if wires else None)
 
 
 def set_joints(robot: RobotBody, q) -> None:

@@ -14,10 +14,10 @@ from pathlib import Path
 class PyBulletChecks:
     """:class:`~outputs.base.OutputChecks` done in PyBullet (DIRECT clients of their own)."""
 
-    def urdf_source(self, model, urdf: str | Path | None):
+    def urdf_source(self, model, urdf: str | Path | None, tool=None):
         from outputs.pybullet.urdf_source import urdf_for
 
-        return urdf_for(model, urdf)
+        return urdf_for(model, urdf, tool)
 
     def urdf_mismatch(self, model, path: Path) -> str | None:
         from outputs.pybullet.urdf_source import fk_mismatch

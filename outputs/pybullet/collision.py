@@ -2,9 +2,11 @@
 
 The robot's URDF collision shapes are tested against each other (every pair
 of links except a parent and its child, which touch at their joint by
-construction), against the floor (except ``base_link``, which stands on it)
-and against the scene's obstacles. Samples are tested at every trajectory
-sample and, where two samples are far apart, at joint-space points in between,
+construction; frames without shapes between them, the flange, do not count),
+against the floor (except ``base_link``, which stands on it) and against the
+scene's obstacles (the wire's tip, :mod:`outputs.pybullet.torch`, may touch a
+``weldable`` one). Samples are tested at every trajectory sample and, where
+two samples are far apart, at joint-space points in between,
 spaced so that no point of the robot moves more than :data:`CHECK_STEP_M`
 between two tests: a point's travel along a joint-space straight line is at
 most ``sum_j reach_j |dq_j|``, with ``reach_j`` the distance bound of the links
@@ -25,6 +27,7 @@ import numpy as np
 from kinematics.urdf_export import downstream_reach
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
+from outputs.pybullet.torch import WIRE_TIP_LINK
 from outputs.scene import Scene, Shape
 
 CHECK_STEP_M = 0.005
@@ -122,10 +125,18 @@ class CollisionChecker:
         with_shapes = [i for i in self.robot.link_names
                        if pybullet.getCollisionShapeData(self.robot.body, i,
                                                          physicsClientId=self.client)]
+        shaped = set(with_shapes)
+
+        def parent(link):  # the nearest ancestor with shapes: a frame (flange) is no gap
+            link = self.robot.parents.get(link)
+            while link is not None and link not in shaped and link != -1:
+                link = self.robot.parents.get(link)
+            return link
+
         pairs = []
         for i, a in enumerate(with_shapes):
             for b in with_shapes[i + 1:]:
-                if self.robot.parents.get(b) != a and self.robot.parents.get(a) != b:
+                if parent(b) != a and parent(a) != b:
                     pairs.append((a, b))
         return pairs
 
@@ -136,8 +147,11 @@ class CollisionChecker:
         if scene.floor_z is not None:
             floor = bullet.create_floor(client, scene.floor_z)
             bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
+        # The wire's tip may touch a weldable part (touch sensing, the weld); nothing else may.
+        wire = {i for i, name in self.robot.link_names.items() if name == WIRE_TIP_LINK}
         for obstacle in scene.obstacles:
-            bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name, set()))
+            bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name,
+                           wire if obstacle.weldable else set()))
         return bodies
 
 

@@ -14,13 +14,17 @@ at ``model.home``, and the gate starts from the joints measured there: every
 trajectory must start at that position. Before a trajectory (or a ``send``
 step) runs it is checked for collisions (:mod:`outputs.pybullet.collision`, the
 base class) against the scene and refused with the first colliding sample and
-the link pair; ``check_collisions=False`` turns that off (benchmarks).
+the link pair; ``tool=`` (a cell tool's flange -> TCP) puts its torch and wire tip on
+the robot (:mod:`outputs.pybullet.torch`) and :meth:`SimOutput.wire_contact` says
+when the wire touches a ``weldable`` part (touch sensing); ``check_collisions=False``
+turns the collision check off (benchmarks).
 PyBullet failures (a physics client gone) are OutputErrors: the stream FAILS
 and the next command reopens the simulation.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -43,15 +47,24 @@ POSITION_GAIN = 0.3
 VELOCITY_GAIN = 1.0
 
 
+@dataclass(frozen=True)
+class WireContact:
+    """The wire tip touching a weldable part."""
+
+    body: str  # the obstacle's name
+    distance_m: float  # signed: negative when they overlap [m]
+    normal: np.ndarray  # (3,) world: the contact's normal, from the part towards the wire
+
+
 class SimOutput(Output):
     name = "sim"
     uses_urdf = True
 
     def __init__(self, model, gui: bool = False, scene: Scene | str | Path | None = None,
                  urdf: str | Path | None = None, check_collisions: bool = True,
-                 speed_margin: float = SPEED_MARGIN):
+                 speed_margin: float = SPEED_MARGIN, tool=None):
         super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
-                         else scene, urdf=urdf, checks=PYBULLET_CHECKS)
+                         else scene, urdf=urdf, checks=PYBULLET_CHECKS, tool=tool)
         self.gui = gui
         self.world = self.scene  # the floor and obstacles built in the simulation
         self.check_collisions = check_collisions
@@ -129,6 +142,25 @@ class SimOutput(Output):
             measured = self._measured()
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
+
+    def wire_contact(self) -> WireContact | None:
+        """The wire tip's deepest contact with a weldable body of the world now, or None
+        (none, no torch: ``tool=`` not given, or the simulation closed)."""
+        robot = self._robot
+        if robot is None or robot.wire_index is None:
+            return None
+        deepest = None
+        with bullet.errors_as_output_error("the PyBullet simulation"):
+            for obstacle in self.world.obstacles:
+                if not obstacle.weldable:
+                    continue
+                for point in pybullet.getClosestPoints(
+                        robot.body, self._bodies[obstacle.name], 0.0,
+                        linkIndexA=robot.wire_index, physicsClientId=robot.client):
+                    if deepest is None or point[8] < deepest.distance_m:
+                        deepest = WireContact(obstacle.name, float(point[8]),
+                                              np.array(point[7], dtype=float))
+        return deepest
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:

@@ -7,7 +7,8 @@
   (:func:`user_cache.cache_dir`: ``$XDG_CACHE_HOME/er50-controller/urdf``, 0700,
   owner checked, a planted link replaced, never followed), named by the hash of its
   text, and the output's status says so: a URDF that does not match the model is
-  never used silently.
+  never used silently. A robot carrying a cell tool's torch (``tool=``, the sim's
+  touch sensing: :mod:`outputs.pybullet.torch`) is always such a generated variant.
 * An explicit URDF (a path, or ``package://PKG/rel/path`` resolved through
   rospkg and ``ROS_PACKAGE_PATH``, for every output alike) is the operator's
   and cannot be regenerated: :func:`verify_urdf` compares its tool0 pose in
@@ -65,21 +66,33 @@ def resolve_urdf_path(text: str | Path) -> Path:
     return Path(root) / relative
 
 
-def urdf_for(model, urdf: str | Path | None = None) -> UrdfSource:
-    """The URDF an output of ``model`` loads (see the module docstring)."""
+def urdf_for(model, urdf: str | Path | None = None, tool=None) -> UrdfSource:
+    """The URDF an output of ``model`` loads (see the module docstring); ``tool``: a cell
+    tool's flange -> TCP (4, 4) [m] whose torch and wire tip the robot carries
+    (:mod:`outputs.pybullet.torch`, always a generated variant)."""
     if urdf is not None:
         path = resolve_urdf_path(urdf)
         if not path.is_file():
             raise InputError(f"URDF file {path} does not exist")
-        return UrdfSource(path, True, None)
+        return UrdfSource(path, True, None if tool is None else
+                          "an explicit URDF is loaded as it is: without the tool's torch")
     expected = urdf_text(model.spec)
     committed = default_urdf_path(model.spec)
-    try:
-        if committed.read_text() == expected:
-            return UrdfSource(committed, False, None)
-        why = f"{committed} does not match {Path(model.spec.source).name}"
-    except OSError:
-        why = f"{committed} does not exist"
+    if tool is not None:
+        from outputs.pybullet.torch import torch_urdf_text
+
+        try:
+            expected = torch_urdf_text(expected, tool)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+        why = "the robot carries the cell tool's torch"
+    else:
+        try:
+            if committed.read_text() == expected:
+                return UrdfSource(committed, False, None)
+            why = f"{committed} does not match {Path(model.spec.source).name}"
+        except OSError:
+            why = f"{committed} does not exist"
     digest = hashlib.sha256(expected.encode()).hexdigest()[:16]
     directory, data = cache_dir("urdf"), expected.encode()
     fresh = directory / f"{committed.stem}-{digest}.urdf"
