@@ -166,6 +166,13 @@ def run_program_command(args) -> int:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
         program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
+        from programs.touch import check_sensing, search_tool, searches
+
+        touching = bool(searches(program))
+        if touching:  # before the robot moves: an output that cannot sense is refused
+            check_sensing(program, args.output)
+            if args.output == "sim":
+                options = {**options, "tool": search_tool(program, cell)}
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program
 
@@ -195,7 +202,7 @@ def run_program_command(args) -> int:
                    + [_slow_down_fields(down, program) for down in plan.slow_downs]}
         for text in plan.warnings:  # before anything moves, whatever the output format
             print(f"warning: {text}", file=sys.stderr, flush=True)
-        if trajectory is not None and args.export:
+        if trajectory is not None and args.export and not touching:  # else: as executed
             from programs.trajectory_csv import export_trajectory_csv
 
             partial = None if plan.ok else f"{plan.fraction * 100:.1f} % of the program"
@@ -228,7 +235,10 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
     io = RecordingIO(inputs=inputs)
     before = (lambda item: _ask(item, program)) if args.step else None
     control = RunControl()
-    trace = [] if args.trace else None
+    from programs.touch import searches
+
+    executed = bool(args.export) and bool(searches(program))  # a search: the export as run
+    trace = [] if args.trace or executed else None
     replan = _replanner(args, model)
     on_event = None if recorder is None else _event_recorder(recorder)
     traced_events = []
@@ -247,8 +257,10 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
                                                 watch))
             if isinstance(result, dict):
                 return result
-    if trace is not None:
+    if args.trace:
         _write_trace(Path(args.trace), model, trace, traced_events, program)
+    if executed:
+        _write_executed(Path(args.export), model, trace, traced_events, program)
     events = [{"t_s": round(e.t_s, 6), "line": listing_line(program, e.line), "kind": e.kind,
                "name": e.name, "value": e.value, **({} if e.path_mm is None else
                                                     {"path_mm": round(e.path_mm, 6)})}
@@ -362,6 +374,24 @@ def _write_trace(path, model, trace, events=(), program=None) -> None:
     write_text_atomically(path, "\n".join([header, *rows]) + "\n" + notes)
 
 
+def _write_executed(path, model, trace, events=(), program=None) -> None:
+    """``--export`` of a program with searches: the samples as delivered (the searches
+    stopped at their touches, the rest planned from there), ``t_s`` from the first, and the
+    events kept on the same clock (programs.trajectory_csv's format)."""
+    from atomic_file import write_text_atomically
+    from programs.trajectory_csv import event_line
+    from units import rad_to_deg
+
+    start = trace[0][0] if trace else 0.0
+    rows = [",".join(["t_s", *(f"{n}_deg" for n in model.joint_names)])]
+    rows += [",".join([f"{t - start:.6f}", *(f"{v:.9f}" for v in rad_to_deg(q))])
+             for t, _line, q in trace]
+    text = "\n".join(rows) + "\n"
+    text += "".join(event_line("t_s", t - start, listing_line(program, e.line), e.kind, e.name,
+                               e.value, e.path_mm) for t, e in events)
+    write_text_atomically(path, text)
+
+
 def _warning_fields(zone, program=None) -> dict:
     return {"kind": "slow_zone", "line": listing_line(program, zone.line),
             "zone_mm": round(zone.zone_mm, 3),
@@ -425,6 +455,7 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
         from programs.ros2_io import Ros2IO
 
         io = Ros2IO(io.inputs)
+    nominal = None
     try:
         from programs.plan import with_collision_check
 
@@ -440,18 +471,40 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
         def on_sample(line, q):
             trace.append((time.monotonic(), line, q.copy()))
 
+        touch, nominal = _touch_sensor(args, model, output, io, program)
+
         # said once the robot is about to move (a script waits for it before signalling)
         print(f"running {Path(args.program).name} on {args.output}: {_operator_commands.HELP}"
               " (or SIGUSR1 pause, SIGUSR2 resume, Ctrl-C stop)", file=sys.stderr, flush=True)
         return run_program(plan, model, output, io, before=before, control=control,
                            program=program, replan=replan(output.scene, output.urdf_path),
-                           mode=OperatingMode(args.mode),
+                           mode=OperatingMode(args.mode), touch=touch,
                            **watch.hooks(on_sample=None if trace is None else on_sample,
                                          say=_say, on_event=on_event))
     finally:
+        if nominal is not None:
+            nominal.close()
         output.close()
         if hasattr(io, "close"):
             io.close()
+
+
+def _touch_sensor(args, model, output, io, program):
+    """(the searches' sensor, its nominal model) on this output, or (None, None) without a
+    search: sim's contact points, ros/ros2's di= input (programs.touch)."""
+    from programs.touch import InputTouch, NominalTouch, SimTouch, search_tool, searches
+
+    if program is None or not searches(program):
+        return None, None
+    if args.output == "sim":
+        nominal = NominalTouch(model, output.scene, output.urdf_path)
+        return SimTouch(model, output, nominal), nominal
+    from outputs.pybullet.urdf_source import urdf_for
+    from programs.cell import load_cell
+
+    torch = urdf_for(model, None, search_tool(program, load_cell(args.cell))).path
+    nominal = NominalTouch(model, output.scene, torch)
+    return InputTouch(model, output, io, nominal), nominal
 
 
 def _ask(item, program=None) -> bool:

@@ -21,6 +21,10 @@ engine takes the request at its next poll. What the engine owns, in one place:
   its line began, and every pause with its stop, its hold and its regain;
 - the events on the path (triggers, stitch edges, blended schedule changes): each one
   when the port has delivered its sample (:mod:`programs.path_state` for a pause's);
+- the searches (:mod:`programs.touch`): a search's motion is stopped at the wire's touch
+  (a controlled stop, ``StopKind.STOP``), the touch kept, the program resolved again with
+  its work objects shifted (:attr:`programs.resolve.Program.again`) and the rest planned
+  from there, as after a pause; no touch within the search's distance ends the run;
 - the result, a :class:`RunResult` with the sentence for the operator.
 """
 
@@ -40,7 +44,7 @@ from programs import path_state
 from programs import resume as pausing
 from programs.language.structure import listing_line, where
 from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
-from programs.resolve import EventKind
+from programs.resolve import EventKind, Found
 from programs.run_control import RunControl
 from units import m_to_mm
 
@@ -52,6 +56,7 @@ class RunStatus(enum.Enum):
     REJECTED = "rejected"  # the safety gate or the collision check refused a motion
     FAILED = "failed"  # the output failed
     INFEASIBLE = "infeasible"  # after a pause: the rest cannot be planned
+    NOT_FOUND = "not_found"  # a search touched nothing within its distance
 
 
 class ExecutionState(enum.Enum):
@@ -202,7 +207,8 @@ class ProgramExecution:
     within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
-    moves are fine already (a step may take them as they are).
+    moves are fine already (a step may take them as they are). ``touch``: the
+    output's touch sensor (:mod:`programs.touch`) for a program with searches.
     """
 
     def __init__(self, plan: ProgramPlan, model, port: MotionPort, io, *, clock,
@@ -211,7 +217,8 @@ class ProgramExecution:
                  on_event: Callable[[RecordedEvent], None] | None = None,
                  mode: OperatingMode = OperatingMode.AUTO, steps: int | None = None,
                  fine: bool = False, regain_speed_mm_s: float = pausing.REGAIN_SPEED_MM_S,
-                 speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS):
+                 speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS,
+                 touch=None):
         self.model, self.port, self.io, self.clock = model, port, io, clock
         self.program, self.replan, self.mode = program, replan, mode
         self.control = RunControl() if control is None else control
@@ -252,6 +259,10 @@ class ProgramExecution:
         self._outputs: dict[str, int] = {}
         self._next_path, self._fired = 0, []
         self._restore: dict | None = None
+        # Touch sensing: the sensor, the touches found ({name: Found}), the running search's.
+        self.touch = touch
+        self.touches: dict[str, Found] = {}
+        self._touch_at = None
 
     # ------------------------------------------------------------ reading
     @property
@@ -363,6 +374,7 @@ class ProgramExecution:
             return True
         if state is ExecutionState.RUNNING and self._moving is not None:
             self._path_sample(self.port.samples_passed() - 1)  # a port that does not call
+            self._search_sample(self.port.samples_passed() - 1)
         if state is ExecutionState.WAITING:
             if control.pause_pending:
                 self._wait_started = self._deadline = None
@@ -424,7 +436,9 @@ class ProgramExecution:
             return PlanResult(PlanStatus.OK, f"Line {self._where(line)}.", trajectory, 1.0,
                               None)
 
-        hook = {"on_sample": self._path_sample} if item.events else {}
+        self._touch_at = None
+        hook = {"on_sample": self._path_sample} if item.events else \
+            {"on_sample": self._search_sample} if item.search is not None else {}
         self.port.move(self.labels.move.format(line=self._where(line)), plan, item.lines,
                        self._said_ended, **hook)
 
@@ -439,6 +453,53 @@ class ProgramExecution:
                     item.events[self._next_path].sample <= k and not self.control.halted():
                 self._fire(item.events[self._next_path])
                 self._next_path += 1
+
+    def _search_sample(self, k: int) -> None:
+        """A search's sample k is delivered: the wire touching stops it there."""
+        item = self._moving
+        if item is None or item.search is None or self._touch_at is not None \
+                or self.touch is None or k < 0 or self.control.halted():
+            return
+        found = self.touch.touched(item)
+        if found is not None:
+            self._touch_at = found
+            self.port.halt(StopKind.STOP)  # along its path, within the joints' limits
+
+    def _searched(self, item: Motion) -> None:
+        """The search touched: kept, the program resolved again from it, the rest planned
+        from where the robot came to rest (as after a pause, before the next line)."""
+        spec, found, self._touch_at = item.search, self._touch_at, None
+        line = int(item.lines[-1])
+        self._line = line
+        nominal = self.touch.nominal.point(item)
+        if nominal is None:
+            self._end(RunStatus.FAILED, f"Line {self._where(line)}: search {spec.name} "
+                      "touched, but the same search meets no weldable part of the planner's "
+                      "model (the scene's nominal poses), which its shift is measured from.",
+                      line)
+            return
+        self.touches[spec.name] = Found(found, nominal)
+        offset_mm = float(m_to_mm((found - nominal) @ spec.direction))
+        self._append(RecordedEvent(self._elapsed(), line, "search", spec.name,
+                                   round(offset_mm, 6)))
+        self.say(f"Search {spec.name} touched {offset_mm:+.3f} mm from the nominal part.")
+        q = self._q = self.port.position()
+        self._item_done()
+        next_line = self._next_line()
+        if next_line is None:
+            return  # nothing after it: the next turn ends the run
+        self.program = self.program.again(self.touches)
+        self._base += self._share * self._index / max(len(self._items), 1)
+        self._share = 1.0 - self._base
+        self._items, self._index = [], 0
+        self.state = ExecutionState.REPLANNING
+        self._point = point = pausing.paused_before(self.model, next_line, q)
+        fine = self._steps_left is not None
+        if not self.port.compute("planning the rest from the touch",
+                                 lambda: self._planned_rest(point, q, fine),
+                                 lambda plan: self._replanned(plan, q, fine)):
+            self._end(RunStatus.FAILED, f"The rest from {self._at(next_line)} could not be "
+                      "planned: the controller is busy.", next_line)
 
     def _fire(self, timed) -> None:
         event = timed.event
@@ -469,6 +530,18 @@ class ProgramExecution:
             self._regained(end)
             return
         line = int(item.lines[max(min(end.rest_index, len(item.lines) - 1), 0)])
+        if item.search is not None and state is ExecutionState.RUNNING and \
+                end.status in (EndStatus.COMPLETED, EndStatus.STOPPED):
+            if self._touch_at is not None:
+                self._searched(item)
+                return
+            if end.status is EndStatus.COMPLETED:
+                self._q = item.trajectory.q[-1]
+                self._end(RunStatus.NOT_FOUND, f"Line {self._where(line)}: search "
+                          f"{item.search.name} touched nothing within "
+                          f"{m_to_mm(item.search.distance_m):g} mm; holding there with the "
+                          "arc off.", line)
+                return
         if end.status is EndStatus.COMPLETED:
             self._q = item.trajectory.q[-1]
             self._line = line

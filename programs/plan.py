@@ -33,7 +33,7 @@ from motion.trajectory import check_length, within_length
 from programs.language.structure import relocated, where
 from programs.path_events import SAME_M
 from programs.path_timing import ArcState, chain_events
-from programs.resolve import Event, EventKind, Move, MoveKind, Program
+from programs.resolve import Event, EventKind, Move, MoveKind, Program, SearchSpec
 from programs.slowdowns import SlowDown, find_slow_downs, slow_down_sentence
 from programs.syntax import ProgramError
 from trajectory_planner import (
@@ -66,6 +66,7 @@ class Motion:
     # the weave left out: where a pause regains and a re-strike overlaps
     path_m: np.ndarray | None = None  # (N,) [m] arc length of ``centre`` from its first sample
     events: tuple = ()  # TimedEvent on the path (``sample`` set), in sample order
+    search: SearchSpec | None = None  # a search's move: the engine stops it at the touch
 
 
 @dataclass(frozen=True)
@@ -226,7 +227,7 @@ def capped_motion(model, motion: Motion, mode) -> Motion:
     events = tuple(replace(e, sample=min(int(np.searchsorted(
         path, e.chain_m - SAME_M)), last)) for e in motion.events)
     return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
-                  motion.t0_s, centre, path, events)
+                  motion.t0_s, centre, path, events, motion.search)
 
 
 def held(model, q, duration_s, rate_hz) -> Trajectory:
@@ -294,7 +295,8 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             events = tuple(TimedEvent(e.event, t + float(trajectory.times[e.sample]),
                                       e.along_m, e.sample, e.chain_m) for e in found)
             blended.update(e.line for c in corners.values() for e in c)
-        items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events))
+        items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events,
+                            group[0].search))
         t += trajectory.duration
         check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
         q = trajectory.q[-1]

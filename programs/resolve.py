@@ -4,6 +4,13 @@ The modal state (tool, work object, speed, zone, weave) is carried from line
 to line; every move comes out in the world frame and SI units with its own
 copy of it. Names the cell or the pose store does not define are
 :class:`programs.syntax.ProgramError` at their column.
+
+A ``search`` is two MoveLs of its line, fine and unwoven: to ``p`` at the modal speed,
+then along ``dir`` for ``dist`` at the search's speed, the second carrying its
+:class:`SearchSpec` (the engine stops it at the touch). ``wobj W shift NAMES`` corrects
+W by what those searches found (:mod:`programs.touch_shift`) and selects it; before
+they ran (the pre-check) W stays nominal. :attr:`Program.again` resolves the program
+once more with the touches found so far.
 """
 
 from __future__ import annotations
@@ -41,6 +48,27 @@ class EventKind(enum.Enum):
 
 
 @dataclass(frozen=True)
+class SearchSpec:
+    """What a search move looks for: the wire's touch along its direction."""
+
+    name: str
+    direction: np.ndarray  # (3,) world, unit
+    distance_m: float
+    signal: str | None  # di=: the input that says the wire touches (ros, ros2)
+    tool: str | None  # the cell tool whose TCP is the wire's tip
+    flange_from_tcp: np.ndarray  # (4, 4): as Move's, TCP pose @ this = the model's target
+
+
+@dataclass(frozen=True)
+class Found:
+    """A search's touch [m], world: the TCP where the real part was touched, and where the
+    nominal part is (the same search in the planner's model)."""
+
+    found: np.ndarray  # (3,)
+    nominal: np.ndarray  # (3,)
+
+
+@dataclass(frozen=True)
 class Move:
     kind: MoveKind
     line: int
@@ -63,6 +91,7 @@ class Move:
     conf: int | None = None  # conf=: the closed form's branch label it must end on
     triggers: tuple[path_events.Trigger, ...] = ()  # outputs set along it (movel, movec)
     stitch: path_events.Stitch | None = None  # modal: the arc's pattern along it, under the arc
+    search: SearchSpec | None = None  # the search part of a search (stopped at the touch)
 
 
 @dataclass(frozen=True)
@@ -85,6 +114,9 @@ class Program:
     # Loops, calls or includes: steps keyed by their place in the unrolled program, and where
     # each comes from (programs.language.structure); None: keyed by their source lines.
     structure: object = None
+    # again({search name: Found}): the program resolved once more with those touches (its
+    # shifted work objects corrected); None: it has no search.
+    again: object = None
 
 
 def program_robot(instructions) -> str | None:
@@ -110,20 +142,26 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
 
 
 def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
-            robot_arg: str | None = None) -> Program:
+            robot_arg: str | None = None, touches=None) -> Program:
     """Moves and events of a parsed program for ``model`` in ``cell``; an error at an
-    unrolled instruction names its source line and call stack."""
+    unrolled instruction names its source line and call stack. ``touches``: {search name:
+    :class:`Found`} of the searches made (their shifts applied; others stay nominal)."""
     from programs.language.structure import relocated
 
     structure = getattr(instructions, "structure", None)
     try:
-        program = _resolve(instructions, source, model, cell, pose_store, robot_arg)
+        program = _resolve(instructions, source, model, cell, pose_store, robot_arg,
+                           touches or {})
     except ProgramError as exc:
         raise relocated(structure, exc) from None
-    return replace(program, structure=structure)
+    again = None
+    if any(isinstance(s, Move) and s.search is not None for s in program.steps):
+        def again(found):
+            return resolve(instructions, source, model, cell, pose_store, robot_arg, found)
+    return replace(program, structure=structure, again=again)
 
 
-def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Program:
+def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) -> Program:
     if model.position_only:
         raise ProgramError(source, 1, 1, f"robot {model.name} (position only)",
                            "an arm with a full TCP pose for weld programs")
@@ -137,6 +175,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     pending = []  # triggers written before the next move
+    searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -149,7 +188,22 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
         elif ins.keyword == "wobj":
             wobj_frame = np.eye(4) if word == "world" else \
                 _named(wobjs, word, "work object", ins, source, cell.source, "world")
+            if "shift" in a:
+                wobj_frame = _shifted(wobj_frame, ins, searches, touches, source)
+                if word != "world":
+                    wobjs[word] = wobj_frame
             state = replace(state, wobj=word)
+        elif ins.keyword == "search":
+            if struck is not None:
+                raise ProgramError(source, ins.line, 1,
+                                   f"search while the arc is on (struck at line {struck})",
+                                   "a search with the arc off: 'arc off' before it")
+            if pending:
+                raise ProgramError(source, ins.line, 1, "a trigger before a search",
+                                   "triggers before a movel or movec")
+            approach, probe = _search_moves(ins, state, wobj_frame)
+            searches[word] = (probe.search, approach.target[:3, 3].copy())
+            steps += [approach, probe]
         elif ins.keyword == "speed":  # a whole speeddata: an orientation speed left off resets
             state = replace(state, speed_m_s=float(mm_to_m(word)),
                             ori_speed_rad_s=_ori_speed(a.get("ori")))
@@ -192,6 +246,60 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                            "burning")
     return Program(source, program_robot(instructions), tuple(steps),
                    {ins.line: ins.text for ins in instructions})
+
+
+def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:
+    """A search's two MoveLs: to p at the modal speed, then along dir (p and dir in the
+    work object's frame), both fine, unwoven, without a stitch."""
+    a = ins.args
+    start = wobj_frame @ _pose(a["p"].value)
+    direction = wobj_frame[:3, :3] @ np.asarray(a["dir"].value, dtype=float)
+    direction /= np.linalg.norm(direction)
+    distance = float(mm_to_m(a["dist"].value))
+    end = start.copy()
+    end[:3, 3] += distance * direction
+    plain = replace(state, kind=MoveKind.MOVEL, line=ins.line, joints=None, via=None,
+                    via_pose=None, zone_m=0.0, ori_zone_m=None, weave=None, stitch=None,
+                    triggers=(), conf=None, tcp_speed_m_s=None, column=a["p"].column)
+    spec = SearchSpec(a[""].value, direction, distance,
+                      a["di"].value if "di" in a else None, state.tool, state.flange_from_tcp)
+    return (replace(plain, target=start),
+            replace(plain, target=end, speed_m_s=float(mm_to_m(a["speed"].value)),
+                    search=spec, column=a["dir"].column))
+
+
+def _shifted(frame, ins, searches, touches, source) -> np.ndarray:
+    """``wobj W shift NAMES``: W (``frame``, world -> W) corrected by the touches of the
+    searches named; nominal while they have not run (the pre-check). A set that does not
+    determine its shift is refused here, from the searches' directions and starts."""
+    from programs.touch_shift import ShiftError, Touch, shift_of
+
+    value = ins.args["shift"]
+    unknown = [n for n in value.value if n not in searches]
+    if unknown:
+        made = ", ".join(searches) or "none"
+        raise ProgramError(source, ins.line, value.column, f"search {quoted(unknown[0])}",
+                           f"searches made before this line: {made}")
+    inverse = np.linalg.inv(frame)
+
+    def local(point):
+        return inverse[:3, :3] @ point + inverse[:3, 3]
+
+    designs, measured = [], []
+    for name in value.value:
+        spec, start = searches[name]
+        direction = inverse[:3, :3] @ spec.direction
+        designs.append(Touch(name, direction, local(start), local(start)))
+        if name in touches:
+            measured.append(Touch(name, direction, local(touches[name].nominal),
+                                  local(touches[name].found)))
+    try:
+        shift_of(designs)  # the same equations' rank as the touches will give
+        if len(measured) < len(designs):
+            return frame
+        return frame @ shift_of(measured).correction
+    except ShiftError as exc:
+        raise ProgramError(source, ins.line, value.column, exc.found, exc.allowed) from None
 
 
 def _define(frames, cell, ins, source) -> None:

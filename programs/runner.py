@@ -139,7 +139,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
                 on_sample: Callable[[int, object], None] | None = None,
                 say: Callable[[str], None] = lambda text: None,
                 on_event: Callable[[RecordedEvent, int], None] | None = None,
-                mode: OperatingMode = OperatingMode.AUTO) -> RunResult:
+                mode: OperatingMode = OperatingMode.AUTO, touch=None) -> RunResult:
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each instruction (the step mode; False stops);
@@ -148,7 +148,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     of ``program`` after a pause; ``say(text)`` hears the pause and the resume;
     ``on_event(event, started_ns)`` hears each event as it is kept (a recorder), with the
     wall clock [ns] when the run started (its ``t_s`` counts from there). ``mode``: every
-    motion within its speed cap (T1).
+    motion within its speed cap (T1). ``touch``: the searches' sensor (:mod:`programs.touch`).
     """
     virtual = VirtualClock() if output is None else None
     clock = time.monotonic if virtual is None else virtual
@@ -159,7 +159,8 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,
         replan=replan, control=control, say=say, mode=mode,
         steps=0 if before is not None else None, fine=before is not None,
-        on_event=None if on_event is None else (lambda event: on_event(event, started_ns)))
+        on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
+        touch=touch)
     while True:
         engine.poll()
         if engine.ended:

@@ -48,6 +48,9 @@ MAX_RESTART_MM = 100.0  # a re-strike's overlap back along the seam
 DEFAULT_RESTART_MM = 5.0
 MAX_JOINTS = 12
 MAX_STITCH_MM = 1000.0  # a stitch's weld or gap length
+MAX_SEARCH_MM = 500.0  # a touch search's distance
+MAX_SEARCH_SPEED_MM_S = 100.0  # the wire must stop within a fraction of a mm of the touch
+MAX_SHIFT_SEARCHES = 6  # wobj W shift: 1, 2, 3, 4 or 6 searches (programs.touch_shift)
 MAX_OFFSET_MM = 20_000.0  # an inline tool's or work object's offset, as a cell file's
 MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
@@ -134,6 +137,8 @@ _FORMS = {
     "trigger": (None, {"at": "distance", "do": "signal", "value": "bit", "from": "from"},
                 ("at", "do", "value")),
     "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
+    "search": ("name", {"p": "pose", "dir": "direction", "dist": "search_dist",
+                        "speed": "search_speed", "di": "signal"}, ("p", "dir", "dist", "speed")),
 }
 
 _ALLOWED = {
@@ -175,6 +180,9 @@ _ALLOWED = {
                  "zone)"),
     "arc_mode": " | ".join(ARC_MODES),
     "xyz": f"[x, y, z] with |x|, |y|, |z| <= {MAX_OFFSET_MM:g} mm",
+    "direction": "a direction [dx, dy, dz], not all 0, in the work object's frame",
+    "search_dist": f"a search distance 0 < d <= {MAX_SEARCH_MM:g} mm",
+    "search_speed": f"a search speed 0 < v <= {MAX_SEARCH_SPEED_MM_S:g} mm/s",
     "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
 }
 
@@ -289,6 +297,10 @@ def _parse_line(code: str, number: int, source: str) -> Instruction:
     bare_kind, keys, required = _FORMS[keyword]
     args: dict[str, Value] = {}
     for key, text, col in tokens:
+        if key is None and keyword == "wobj" and "" in args and text.lower() == "shift" \
+                and "shift" not in args:
+            args["shift"] = _shift_names(tokens, col, number, source)
+            continue
         if key is None:
             if bare_kind is None or "" in args:
                 what = "no further words" if bare_kind else f"key=value arguments: {_keys(keys)}"
@@ -309,6 +321,24 @@ def _parse_line(code: str, number: int, source: str) -> Instruction:
     return Instruction(number, column, keyword, args, code.strip())
 
 
+def _shift_names(tokens, column, number, source) -> Value:
+    """``wobj W shift NAME [NAME2 ...]``: the searches' names (the rest of the line)."""
+    names = []
+    for key, text, col in tokens:
+        if key is not None or not _NAME.match(text):
+            raise ProgramError(source, number, col, quoted(f"{key}={text}" if key else text),
+                               "the names of the searches after 'shift' (wobj W shift NAME "
+                               "[NAME2 ...]), nothing else")
+        names.append(text)
+    if not names:
+        raise ProgramError(source, number, column, "shift without a search's name",
+                           "wobj W shift NAME [NAME2 ...]: 1, 2, 3, 4 or 6 searches")
+    if len(names) > MAX_SHIFT_SEARCHES:
+        raise ProgramError(source, number, column, f"{len(names)} searches after shift",
+                           "1, 2, 3, 4 or 6 searches (docs/weld-programs.md, touch sensing)")
+    return Value(tuple(names), column, " ".join(names))
+
+
 def _keys(keys) -> str:
     return ", ".join(f"{k}=" for k in keys)
 
@@ -321,6 +351,11 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
     if bare_kind in ("name", "speed", "zone", "seconds", "onoff") and "" not in args:
         raise ProgramError(source, number, end, f"{keyword} without its value",
                            f"{keyword} {_ALLOWED[bare_kind]}")
+    if keyword == "wobj" and "shift" in args and ("xyz" in args or "rpy" in args):
+        key = "xyz" if "xyz" in args else "rpy"
+        raise ProgramError(source, number, args[key].column, f"{key}= with shift",
+                           "either an inline work object (wobj W xyz=.. rpy=..) or a shift "
+                           "of one (wobj W shift NAME ...)")
     if keyword == "movej":
         given = sorted((k for k in ("pose", "joints", "p") if k in args),
                        key=lambda k: args[k].column)
@@ -442,8 +477,11 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
         return text.lower()
     if kind == "zone" and text.lower() == "fine":
         return 0.0
-    if kind in ("joints", "pose", "xyz", "rpy"):
-        return _vector(kind, text, column, number, source, value)
+    if kind in ("joints", "pose", "xyz", "rpy", "direction"):
+        vector = _vector(kind, text, column, number, source, value)
+        if kind == "direction" and math.hypot(*vector) < 1e-9:
+            raise bad(f"{quoted(text)}, a zero direction")
+        return vector
     if kind == "percent" and value is None:
         if not text.endswith("%"):
             raise bad()
@@ -463,6 +501,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "ori_speed": (0, MAX_ORI_SPEED_DEG_S, False), "ori_zone": (0, MAX_ZONE_MM, False),
               "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
               "side_dwell": (0, MAX_WAIT_S, True),
+              "search_dist": (0, MAX_SEARCH_MM, False),
+              "search_speed": (0, MAX_SEARCH_SPEED_MM_S, False),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
               "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True)}
     low, high, low_included = limits[bounded]
@@ -484,7 +524,7 @@ def _number(text, bad) -> float:
 
 def _vector(kind, text, column, number, source, values=None) -> tuple[float, ...]:
     allowed = _ALLOWED[kind]
-    size = {"pose": 6, "xyz": 3, "rpy": 3}.get(kind)
+    size = {"pose": 6, "xyz": 3, "rpy": 3, "direction": 3}.get(kind)
     if values is not None:  # computed: its count and limits checked as a written one's
         return _vector_checked(kind, tuple(values), text, column, number, source, size)
     if not (text.startswith("[") and text.endswith("]")):
@@ -512,7 +552,8 @@ def _vector_checked(kind, values, text, column, number, source, size) -> tuple[f
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
     for i, v in enumerate(values):
         limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_OFFSET_MM \
-            if kind == "xyz" else MAX_FRAME_ANGLE_DEG if kind == "rpy" else MAX_ANGLE_DEG
+            if kind in ("xyz", "direction") else MAX_FRAME_ANGLE_DEG if kind == "rpy" \
+            else MAX_ANGLE_DEG
         if abs(v) > limit:
             raise ProgramError(source, number, column, f"{v:g} in {shortened(text)}", allowed)
     return tuple(values)

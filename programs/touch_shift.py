@@ -64,6 +64,10 @@ class ShiftKind(enum.Enum):
 class ShiftError(InputError):
     """A set of searches that does not determine the correction asked for."""
 
+    def __init__(self, found: str, allowed: str = PATTERNS):
+        super().__init__(f"{found}; allowed {allowed}")
+        self.found, self.allowed = found, allowed
+
 
 @dataclass(frozen=True)
 class Touch:
@@ -95,9 +99,9 @@ def shift_of(touches) -> Shift:
     names = [t.name for t in touches]
     twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
     if twice is not None:
-        raise ShiftError(f"search {twice} named twice; allowed each search once ({PATTERNS})")
+        raise ShiftError(f"search {twice} named twice", f"each search once ({PATTERNS})")
     if len(touches) not in (1, 2, 3, 4, 6):
-        raise ShiftError(f"{len(touches)} searches; allowed {PATTERNS}")
+        raise ShiftError(f"{len(touches)} searches")
     kind = ShiftKind(len(touches))
     d = np.array([t.direction for t in touches], dtype=float)
     d /= np.linalg.norm(d, axis=1)[:, None]
@@ -117,8 +121,8 @@ def shift_of(touches) -> Shift:
     jacobian = _jacobian(d, nominal, rotation, t, moves, turns)  # at the nominal: the design
     singular = np.linalg.svd(jacobian, compute_uv=False)
     if singular[-1] < MIN_CONDITION * max(singular[0], 1e-12):
-        raise ShiftError(f"{len(touches)} searches ({', '.join(names)}) do not determine "
-                         f"{_what(kind)}: {_why(kind)}; allowed {PATTERNS}")
+        raise ShiftError(f"{len(touches)} searches ({', '.join(names)}) that do not "
+                         f"determine {_what(kind)}: {_why(kind)}")
     for _ in range(MAX_ITERATIONS):
         residual = _residual(d, nominal, found, rotation, t)
         if np.abs(residual).max() < TOLERANCE_M:

@@ -99,6 +99,22 @@ class CollisionChecker:
                     found.append((names[point[3]], label, point[8]))
         return found
 
+    def wire_contact_at(self, q) -> tuple[float, np.ndarray] | None:
+        """The wire tip's deepest contact with a weldable part at q [rad]: (signed distance
+        [m], normal from the part to the wire), or None."""
+        robot, deepest = self.robot, None
+        if robot.wire_index is None:
+            return None
+        with bullet.errors_as_output_error("the collision check"):
+            bullet.set_joints(robot, q)
+            for body in self.weldable:
+                for point in pybullet.getClosestPoints(robot.body, body, 0.0,
+                                                       linkIndexA=robot.wire_index,
+                                                       physicsClientId=self.client):
+                    if deepest is None or point[8] < deepest[8]:
+                        deepest = point
+        return None if deepest is None else (float(deepest[8]), np.asarray(deepest[7], float))
+
     def probes(self, q_from, q_to) -> np.ndarray:
         """Configurations tested from q_from (excluded) to q_to (included) [rad], (k, n):
         no point of the robot moves more than CHECK_STEP_M between two of them."""
@@ -149,9 +165,12 @@ class CollisionChecker:
             bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
         # The wire's tip may touch a weldable part (touch sensing, the weld); nothing else may.
         wire = {i for i, name in self.robot.link_names.items() if name == WIRE_TIP_LINK}
+        self.weldable = []  # the weldable parts' bodies
         for obstacle in scene.obstacles:
             bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name,
                            wire if obstacle.weldable else set()))
+            if obstacle.weldable:
+                self.weldable.append(bodies[-1][0])
         return bodies
 
 

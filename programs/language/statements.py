@@ -482,7 +482,7 @@ def typed(kind, value, node, ctx, col, text):
     """A computed value as its argument's kind takes it: a pose, a list, or a number."""
     if kind == "pose":
         return pose(value, node, ctx)
-    if kind in ("joints", "xyz", "rpy"):
+    if kind in ("joints", "xyz", "rpy", "direction"):
         if not isinstance(value, tuple):
             raise ctx.fail(col, f"{text}, {describe(value)}", syntax._ALLOWED[kind])
         return value
@@ -540,7 +540,7 @@ def _constant(here) -> Context:
 
 def _note(keyword, args, here, parsed) -> None:
     """The inputs a waitdi reads; an inline tool or work object defined once."""
-    if keyword == "waitdi" and args.get("di") is not None:
+    if keyword in ("waitdi", "search") and args.get("di") is not None:
         parsed.inputs_read.add(args["di"].value)
     if keyword in ("tool", "wobj") and ("xyz" in args or "rpy" in args) and "" in args:
         name = args[""].value

@@ -1,0 +1,89 @@
+"""Touch sensing end to end on ``sim``: a displaced plate found by searches, then welded.
+
+The scenes are built here (tests/touch_scenes.py): the plate's nominal pose is what the
+program was taught on, its true pose (``actual``) what the simulation builds. The weld's
+error is measured by the toolbox-independent model FK of the joints the sim was sent (the
+trace, the export) against the scene's true joint line: it does not use the shift math."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from touch_scenes import (
+    CELL,
+    DOWN,
+    joint_line,
+    plate_scene,
+    program,
+    search,
+    weld_line,
+    write_scene,
+)
+
+from main import main
+
+TORCH = CELL.tools["torch"]
+
+
+def run(capsys, tmp_path, text, scene_path, *extra):
+    path = tmp_path / "p.weld"
+    path.write_text(text)
+    trace, export = tmp_path / "trace.csv", tmp_path / "export.csv"
+    code = main(["run", str(path), "--output", "sim", "--scene", scene_path, "--trace",
+                 str(trace), "--export", str(export), "--json", *extra])
+    out, err = capsys.readouterr()
+    return code, json.loads(out), trace, export
+
+
+def rows(path, skip_columns):
+    with open(path) as handle:
+        lines = [row for row in csv.reader(handle) if row and not row[0].startswith("#")]
+    return np.array([[float(v) for v in row[skip_columns:]] for row in lines[1:]]), lines[1:]
+
+
+@pytest.mark.parametrize("shift_mm, yaw_deg", [((3, -4, 2), 0.0), ((3, -4, 2), 2.0)])
+def test_a_displaced_plate_is_found_and_welded_on_its_real_joint(capsys, er50, tmp_path,
+                                                                 shift_mm, yaw_deg):
+    text = program(with_yaw=yaw_deg != 0.0)
+    scene_path = write_scene(tmp_path / "scene.json", shift_mm, yaw_deg)
+    code, summary, trace, export = run(capsys, tmp_path, text, scene_path)
+    assert code == 0 and summary["status"] == "completed", summary
+    found = [e for e in summary["events"] if e["kind"] == "search"]
+    assert [e["name"] for e in found] == (["sz", "sx", "sx2", "sy"] if yaw_deg else
+                                          ["sz", "sx", "sy"])
+    if not yaw_deg:  # each search measures the shift along its direction (mm)
+        assert [round(e["value"], 1) for e in found] == [-2.0, 3.0, -4.0]
+    joints, traced = rows(trace, 2)
+    lines = np.array([int(row[1]) for row in traced])
+    tcp = np.array([(er50.fk(q) @ TORCH)[:3, 3] for q in np.radians(joints)])
+    start, end = joint_line(plate_scene(shift_mm, yaw_deg))
+    along = (end - start) / np.linalg.norm(end - start)
+    weld = tcp[lines == weld_line(text)]
+    assert len(weld) > 100
+    offset = weld - start
+    across = offset - np.outer(offset @ along, along)
+    assert np.linalg.norm(across, axis=1).max() < 0.2e-3  # on the real joint line
+    assert np.linalg.norm(weld[-1] - end) < 0.2e-3  # and ends where the real joint does
+    # The export holds the samples as executed: the trace's joints, row for row.
+    exported, _ = rows(export, 1)
+    np.testing.assert_allclose(exported, joints, atol=1e-6)
+
+
+def test_no_contact_within_dist_is_an_error_at_the_search_line(capsys, er50, tmp_path):
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\nset do=gas value=1\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
+            + search("sz", "200, 100, 30", "0, 0, -1", 12) + "set do=gas value=0\n")
+    scene_path = write_scene(tmp_path / "scene.json", (0, 0, -5))  # top 5 mm lower: missed
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 1 and summary["status"] == "not_found" and summary["line"] == 7
+    assert summary["message"] == ("Line 7: search sz touched nothing within 12 mm; holding "
+                                  "there with the arc off.")
+    assert [e["kind"] for e in summary["events"]] == ["set"]  # the gas off never came
+    joints, traced = rows(trace, 2)
+    assert {int(row[1]) for row in traced} == {6, 7}
+    # Held at the search's end: p 12 mm down, (1300 + 200, -300 + 100, 300 + 30 - 12) mm.
+    held = (er50.fk(np.radians(joints[-1])) @ TORCH)[:3, 3]
+    np.testing.assert_allclose(held, [1.5, -0.2, 0.318], atol=1e-5)
