@@ -398,6 +398,11 @@ class ProgramExecution:
         item = self._items[self._index]
         self._line = self._line_of(item)
         if isinstance(item, Motion):
+            if item.search is not None and self.touch is None:  # never a search run blind
+                self._end(RunStatus.REJECTED, f"Line {self._where(self._line)}: search "
+                          f"{item.search.name} needs an output that senses the touch; this "
+                          "run has none (programs.touch).", self._line)
+                return True
             self._start_motion(capped_motion(self.model, item, self.mode))
             return True
         event = item.event

@@ -101,3 +101,15 @@ def test_a_search_on_none_is_refused(tmp_path):
     path.write_text(HEAD + SEARCH_Z)
     run_main("run", str(path)).assert_refused(
         "line 3: search sz needs an output that senses the touch")
+
+
+def test_the_engine_never_runs_a_search_without_a_sensor(er50):
+    from programs.plan import plan_program
+    from programs.runner import run_program
+
+    program = resolved(er50, HEAD + "movej p=[200, 100, 60, 180, 0, 180] speed=100%\n"
+                       + SEARCH_Z)
+    result = run_program(plan_program(er50, program, er50.home), er50, program=program)
+    assert result.status.value == "rejected" and result.line == 4
+    assert result.message == ("Line 4: search sz needs an output that senses the touch; this "
+                              "run has none (programs.touch).")
