@@ -30,6 +30,8 @@ def check_topic_names(program) -> None:
     named = [(step.line, step.name) for step in program.steps
              if getattr(step, "kind", None) in (EventKind.SET, EventKind.WAITDI)]
     named += [(t.line, t.name) for step in program.steps for t in getattr(step, "triggers", ())]
+    named += [(step.line, step.search.signal) for step in program.steps
+              if getattr(step, "search", None) is not None and step.search.signal is not None]
     for line, name in sorted(named):
         if _TOPIC_TOKEN.fullmatch(name) is None:  # named at its line, with its stack
             raise InputError(f"{program.source}:{where(program, line)}: I/O name "

@@ -113,3 +113,16 @@ def test_the_engine_never_runs_a_search_without_a_sensor(er50):
     assert result.status.value == "rejected" and result.line == 4
     assert result.message == ("Line 4: search sz needs an output that senses the touch; this "
                               "run has none (programs.touch).")
+
+
+@pytest.mark.parametrize("output", ["ros", "ros2"])
+@pytest.mark.parametrize("di, fragments", [
+    ("", ("line 3: search sz on --output {output} senses the touch by a digital input",
+          "allowed a search with di=NAME")),
+    (" di=wire-touch", ("p.weld:3:", "no ROS topic name", "allowed")),
+])
+def test_a_search_on_ros_needs_a_di_that_makes_a_topic(tmp_path, output, di, fragments):
+    path = tmp_path / "p.weld"
+    path.write_text(HEAD + SEARCH_Z.replace("speed=20", "speed=20" + di))
+    run_main("run", str(path), "--output", output).assert_refused(
+        *(f.format(output=output) for f in fragments))
