@@ -284,12 +284,14 @@ def _replanner(args, model):
     from a pause (every move fine when stepping)."""
     from programs.plan import plan_program, with_collision_check
     from programs.resume import rest_of_program
+    from programs.touch import corrected_scene
 
     def with_scene(scene, urdf=None):
         def replan(program, point, q, fine=False):
             rest = plan_program(model, rest_of_program(program, point, fine), q, args.rate,
                                 args.override / 100.0, point.line)
-            return with_collision_check(model, rest, scene, urdf)
+            # the parts as touch sensing found them (a program without a shift: the scene)
+            return with_collision_check(model, rest, corrected_scene(scene, program), urdf)
         return replan
     return with_scene
 

@@ -658,6 +658,18 @@ class Output:
             raise OutputError(f"the collision check failed ({exc.__class__.__name__}: "
                               f"{exc})") from exc
 
+    def correct_scene(self, scene) -> None:
+        """Check the next trajectories against ``scene``: the collision model with the parts
+        where touch sensing found them (:mod:`programs.touch`); a simulated world stays as
+        it was built. Nothing when collisions are not checked."""
+        with self._lock:
+            if self.scene is None:
+                return
+            self.scene = scene
+            if self._checker is not None:
+                self._checker.close()
+                self._checker = None
+
     def _release(self) -> None:
         """Close the hooks' resources and the collision checker (never raises)."""
         self._close()

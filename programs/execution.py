@@ -477,13 +477,15 @@ class ProgramExecution:
         line = int(item.lines[-1])
         self._line = line
         nominal = self.touch.nominal.point(item)
+        if nominal is not None:
+            nominal, part = nominal
         if nominal is None:
             self._end(RunStatus.FAILED, f"Line {self._where(line)}: search {spec.name} "
                       "touched, but the same search meets no weldable part of the planner's "
                       "model (the scene's nominal poses), which its shift is measured from.",
                       line)
             return
-        self.touches[spec.name] = Found(found, nominal)
+        self.touches[spec.name] = Found(found, nominal, part)
         offset_mm = float(m_to_mm((found - nominal) @ spec.direction))
         self._append(RecordedEvent(self._elapsed(), line, "search", spec.name,
                                    round(offset_mm, 6)))
@@ -494,6 +496,7 @@ class ProgramExecution:
         if next_line is None:
             return  # nothing after it: the next turn ends the run
         self.program = self.program.again(self.touches)
+        self.touch.use_program(self.program)  # its collision model: the parts as found
         self._base += self._share * self._index / max(len(self._items), 1)
         self._share = 1.0 - self._base
         self._items, self._index = [], 0

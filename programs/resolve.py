@@ -16,7 +16,7 @@ once more with the touches found so far.
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +66,7 @@ class Found:
 
     found: np.ndarray  # (3,)
     nominal: np.ndarray  # (3,)
+    part: str | None = None  # the scene's part the nominal search meets
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,9 @@ class Program:
     # again({search name: Found}): the program resolved once more with those touches (its
     # shifted work objects corrected); None: it has no search.
     again: object = None
+    # The parts its shifts moved: {scene part: (4, 4) world -> world}, the correction of the
+    # planner's collision model (programs.touch.corrected_scene).
+    moved: dict = field(default_factory=dict)
 
 
 def program_robot(instructions) -> str | None:
@@ -176,6 +180,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     pending = []  # triggers written before the next move
     searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
+    moved = {}  # part -> world correction, of the shifts made
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -189,7 +194,12 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
             wobj_frame = np.eye(4) if word == "world" else \
                 _named(wobjs, word, "work object", ins, source, cell.source, "world")
             if "shift" in a:
+                nominal = wobj_frame
                 wobj_frame = _shifted(wobj_frame, ins, searches, touches, source)
+                correction = wobj_frame @ np.linalg.inv(nominal)  # world -> world
+                for part in {touches[n].part for n in a["shift"].value if n in touches}:
+                    if part is not None:
+                        moved[part] = correction @ moved.get(part, np.eye(4))
                 if word != "world":
                     wobjs[word] = wobj_frame
             state = replace(state, wobj=word)
@@ -245,7 +255,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                            "an 'arc off' after the weld: a program never ends with the torch "
                            "burning")
     return Program(source, program_robot(instructions), tuple(steps),
-                   {ins.line: ins.text for ins in instructions})
+                   {ins.line: ins.text for ins in instructions}, moved=moved)
 
 
 def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:

@@ -15,7 +15,8 @@ along the search by the overlap the contact reports (the distance to a face fall
 linearly along a straight search, so this is exact for a flat face and removes the
 sample spacing). The nominal point is the same search against the planner's model (the
 scene's nominal poses, :class:`NominalTouch`), found the same way; the shift is measured
-between the two (:mod:`programs.touch_shift`).
+between the two (:mod:`programs.touch_shift`). The part the nominal search meets is the
+part a shift moves in the planner's collision model (:func:`corrected_scene`).
 """
 
 from __future__ import annotations
@@ -62,6 +63,20 @@ def search_tool(program, cell) -> np.ndarray | None:
     return None if not found else cell.tools.get(found[0].search.tool)
 
 
+def corrected_scene(scene, program):
+    """The planner's model as sensing found it: every part a shift's searches touched
+    moved by that shift (``program.moved``: {part: world -> world correction}); ``scene``
+    itself when nothing was."""
+    moved = getattr(program, "moved", None) or {}
+    if scene is None or not moved:
+        return scene
+    from dataclasses import replace
+
+    return replace(scene, obstacles=tuple(
+        replace(o, pose=moved[o.name] @ o.pose) if o.name in moved else o
+        for o in scene.obstacles))
+
+
 def touch_point(tcp: np.ndarray, direction: np.ndarray, distance_m: float,
                 normal: np.ndarray) -> np.ndarray:
     """Where the TCP was when the wire first touched: ``tcp`` [m] (overlapping the part by
@@ -85,9 +100,9 @@ class NominalTouch:
             self._checker.close()
         self._checker = None
 
-    def point(self, item) -> np.ndarray | None:
-        """The TCP [m] where ``item``'s planned search (a Motion) first touches a weldable
-        part of the nominal model, or None (it touches none)."""
+    def point(self, item) -> tuple[np.ndarray, str] | None:
+        """(the TCP [m] where ``item``'s planned search (a Motion) first touches a weldable
+        part of the nominal model, that part's name), or None (it touches none)."""
         from outputs.pybullet.collision import CollisionChecker
 
         if self._checker is None:
@@ -97,11 +112,18 @@ class NominalTouch:
             contact = self._checker.wire_contact_at(q)
             if contact is not None:
                 tcp = self.model.fk(q) @ np.linalg.inv(spec.flange_from_tcp)
-                return touch_point(tcp[:3, 3], spec.direction, *contact)
+                return touch_point(tcp[:3, 3], spec.direction, *contact[:2]), contact[2]
         return None
 
 
-class SimTouch:
+class _Sensor:
+    def use_program(self, program) -> None:
+        """The program resolved again after a touch: the output's collision model gets the
+        parts its shifts moved (the nominal scene otherwise)."""
+        self.output.correct_scene(corrected_scene(self.nominal.scene, program))
+
+
+class SimTouch(_Sensor):
     """The sim's touch: the wire tip's contact with a weldable part, at the measured joints."""
 
     def __init__(self, model, output, nominal: NominalTouch):
@@ -116,7 +138,7 @@ class SimTouch:
         return touch_point(tcp[:3, 3], spec.direction, contact.distance_m, contact.normal)
 
 
-class InputTouch:
+class InputTouch(_Sensor):
     """ros/ros2: the search's digital input at 1, the TCP of the joints last sent (a real
     cell senses the wire's touch as a voltage; the sample's spacing is the resolution)."""
 

@@ -87,3 +87,33 @@ def test_no_contact_within_dist_is_an_error_at_the_search_line(capsys, er50, tmp
     # Held at the search's end: p 12 mm down, (1300 + 200, -300 + 100, 300 + 30 - 12) mm.
     held = (er50.fk(np.radians(joints[-1])) @ TORCH)[:3, 3]
     np.testing.assert_allclose(held, [1.5, -0.2, 0.318], atol=1e-5)
+
+
+def test_after_a_shift_the_collision_model_has_the_part_where_it_was_found(capsys, er50,
+                                                                         tmp_path):
+    """The plate 20 mm further along x than taught; after the shift the torch goes down
+    beside its -x face, 20 mm in front of it: where the nominal plate is. Checked against the
+    nominal part the rest would collide (the nozzle inside it); the collision model moved by
+    the shift lets it run, and the sim's real plate is not touched."""
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[80, 100, 60, {DOWN}] speed=100%\n"
+            + search("sx", "80, 100, 5", "1, 0, 0", 50)
+            + f"movel p=[80, 100, 5, {DOWN}]\nwobj table shift sx\n"
+            + f"movel p=[80, 100, -8, {DOWN}]  # the nozzle 20 mm in front of the real face\n"
+            + f"movel p=[80, 100, 60, {DOWN}]\n")
+    scene_path = write_scene(tmp_path / "scene.json", (20, 0, 0))
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 0 and summary["status"] == "completed", summary
+    assert [round(e["value"], 2) for e in summary["events"]] == [20.0]
+    joints, traced = rows(trace, 2)
+    lines = np.array([int(row[1]) for row in traced])
+    low = (er50.fk(np.radians(joints[lines == 9][-1])) @ TORCH)[:3, 3]  # where it went down
+    # By hand: the shifted table's (80, 100, -8) is the world's (1300 + 80 + 20, -200, 292).
+    np.testing.assert_allclose(low, [1.4, -0.2, 0.292], atol=1e-4)
+    from outputs.pybullet.collision import CollisionChecker
+    from outputs.pybullet.urdf_source import urdf_for
+
+    down = np.radians(joints[lines == 9][-1])
+    with CollisionChecker(er50, urdf_for(er50, None, TORCH).path,
+                          plate_scene((20, 0, 0))) as nominal:  # the taught pose collides
+        assert "torch" in {link for link, _, _ in nominal.contacts_at(down)}

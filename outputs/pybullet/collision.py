@@ -99,21 +99,22 @@ class CollisionChecker:
                     found.append((names[point[3]], label, point[8]))
         return found
 
-    def wire_contact_at(self, q) -> tuple[float, np.ndarray] | None:
+    def wire_contact_at(self, q) -> tuple[float, np.ndarray, str] | None:
         """The wire tip's deepest contact with a weldable part at q [rad]: (signed distance
-        [m], normal from the part to the wire), or None."""
-        robot, deepest = self.robot, None
+        [m], normal from the part to the wire, the part's name), or None."""
+        robot, deepest, name = self.robot, None, None
         if robot.wire_index is None:
             return None
         with bullet.errors_as_output_error("the collision check"):
             bullet.set_joints(robot, q)
-            for body in self.weldable:
+            for body, label in self.weldable:
                 for point in pybullet.getClosestPoints(robot.body, body, 0.0,
                                                        linkIndexA=robot.wire_index,
                                                        physicsClientId=self.client):
                     if deepest is None or point[8] < deepest[8]:
-                        deepest = point
-        return None if deepest is None else (float(deepest[8]), np.asarray(deepest[7], float))
+                        deepest, name = point, label
+        return None if deepest is None else (float(deepest[8]), np.asarray(deepest[7], float),
+                                             name)
 
     def probes(self, q_from, q_to) -> np.ndarray:
         """Configurations tested from q_from (excluded) to q_to (included) [rad], (k, n):
@@ -165,12 +166,12 @@ class CollisionChecker:
             bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
         # The wire's tip may touch a weldable part (touch sensing, the weld); nothing else may.
         wire = {i for i, name in self.robot.link_names.items() if name == WIRE_TIP_LINK}
-        self.weldable = []  # the weldable parts' bodies
+        self.weldable = []  # (body, name) of the weldable parts
         for obstacle in scene.obstacles:
             bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name,
                            wire if obstacle.weldable else set()))
             if obstacle.weldable:
-                self.weldable.append(bodies[-1][0])
+                self.weldable.append((bodies[-1][0], obstacle.name))
         return bodies
 
 
