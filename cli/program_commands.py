@@ -465,6 +465,15 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
         if not checked.ok:
             return {"status": checked.status.value, "message": checked.message,
                     "line": checked.line}
+        touch, nominal = _touch_sensor(args, model, output, io, program)
+        if nominal is not None:
+            from programs.touch import unmet_search
+
+            unmet = unmet_search(plan, nominal, program)
+            if unmet is not None:
+                line, message = unmet
+                return {"status": "infeasible", "message": message,
+                        "line": listing_line(program, line)}
         try:
             output.open(start_q=plan.start_q)
         except OutputError as exc:
@@ -472,8 +481,6 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
 
         def on_sample(line, q):
             trace.append((time.monotonic(), line, q.copy()))
-
-        touch, nominal = _touch_sensor(args, model, output, io, program)
 
         # said once the robot is about to move (a script waits for it before signalling)
         print(f"running {Path(args.program).name} on {args.output}: {_operator_commands.HELP}"

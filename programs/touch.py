@@ -25,6 +25,7 @@ import numpy as np
 
 from errors import InputError
 from programs.language.structure import where
+from units import m_to_mm
 
 SENSING = ("sim", "ros", "ros2")
 # A contact whose normal is this square to the search [cos] is not backed off along it.
@@ -61,6 +62,21 @@ def search_tool(program, cell) -> np.ndarray | None:
     """The cell tool (flange -> TCP, (4, 4) [m]) the program's searches use, or None."""
     found = searches(program)
     return None if not found else cell.tools.get(found[0].search.tool)
+
+
+def unmet_search(plan, nominal: NominalTouch, program) -> tuple[int, str] | None:
+    """(line, sentence) of the first planned search that meets no weldable part of the
+    planner's model (its shift would have nothing to be measured from), or None."""
+    for item in plan.items:
+        spec = getattr(item, "search", None)
+        if spec is not None and nominal.point(item) is None:
+            line = int(item.lines[-1])
+            return line, (f"Line {where(program, line)}: search {spec.name} meets no weldable "
+                          f"part of the scene {nominal.scene.source} within "
+                          f"{m_to_mm(spec.distance_m):g} mm (the planner's model, which its "
+                          "touch is measured from); allowed a search toward a part marked "
+                          "weldable: true; nothing was executed.")
+    return None
 
 
 def corrected_scene(scene, program):

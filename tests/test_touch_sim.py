@@ -75,18 +75,19 @@ def test_a_displaced_plate_is_found_and_welded_on_its_real_joint(capsys, er50, t
 def test_no_contact_within_dist_is_an_error_at_the_search_line(capsys, er50, tmp_path):
     text = (f"robot er50\ntool torch\nwobj table\nspeed 500\nset do=gas value=1\n"
             f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
-            + search("sz", "200, 100, 30", "0, 0, -1", 12) + "set do=gas value=0\n")
-    scene_path = write_scene(tmp_path / "scene.json", (0, 0, -5))  # top 5 mm lower: missed
+            + search("sz", "200, 100, 30", "0, 0, -1", 23) + "set do=gas value=0\n")
+    # The nominal top (10 mm) is within the search, the true one (5 mm lower) is not.
+    scene_path = write_scene(tmp_path / "scene.json", (0, 0, -5))
     code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
     assert code == 1 and summary["status"] == "not_found" and summary["line"] == 7
-    assert summary["message"] == ("Line 7: search sz touched nothing within 12 mm; holding "
+    assert summary["message"] == ("Line 7: search sz touched nothing within 23 mm; holding "
                                   "there with the arc off.")
     assert [e["kind"] for e in summary["events"]] == ["set"]  # the gas off never came
     joints, traced = rows(trace, 2)
     assert {int(row[1]) for row in traced} == {6, 7}
-    # Held at the search's end: p 12 mm down, (1300 + 200, -300 + 100, 300 + 30 - 12) mm.
+    # Held at the search's end: p 23 mm down, (1300 + 200, -300 + 100, 300 + 30 - 23) mm.
     held = (er50.fk(np.radians(joints[-1])) @ TORCH)[:3, 3]
-    np.testing.assert_allclose(held, [1.5, -0.2, 0.318], atol=1e-5)
+    np.testing.assert_allclose(held, [1.5, -0.2, 0.307], atol=1e-5)
 
 
 def test_after_a_shift_the_collision_model_has_the_part_where_it_was_found(capsys, er50,
@@ -117,3 +118,18 @@ def test_after_a_shift_the_collision_model_has_the_part_where_it_was_found(capsy
     with CollisionChecker(er50, urdf_for(er50, None, TORCH).path,
                           plate_scene((20, 0, 0))) as nominal:  # the taught pose collides
         assert "torch" in {link for link, _, _ in nominal.contacts_at(down)}
+
+
+def test_a_search_that_meets_no_weldable_part_is_refused_before_anything_moves(
+        capsys, tmp_path):
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
+            + search("sz", "200, 100, 30", "0, 0, -1", 12))  # stops 8 mm above the top
+    scene_path = write_scene(tmp_path / "scene.json")
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 1 and summary["status"] == "infeasible" and summary["line"] == 6
+    assert summary["message"] == (
+        f"Line 6: search sz meets no weldable part of the scene {scene_path} within 12 mm "
+        "(the planner's model, which its touch is measured from); allowed a search toward a "
+        "part marked weldable: true; nothing was executed.")
+    assert not trace.exists()
