@@ -259,7 +259,8 @@ class ProgramExecution:
         self._outputs: dict[str, int] = {}
         self._next_path, self._fired = 0, []
         self._restore: dict | None = None
-        # Touch sensing: the sensor, the touches found ({name: Found}), the running search's.
+        # Touch sensing: the sensor, the touches found ({name: Found}), the running search's
+        # touch point (world [m], None until it touches).
         self.touch = touch
         self.touches: dict[str, Found] = {}
         self._touch_at = None
@@ -476,15 +477,14 @@ class ProgramExecution:
         spec, found, self._touch_at = item.search, self._touch_at, None
         line = int(item.lines[-1])
         self._line = line
-        nominal = self.touch.nominal.point(item)
-        if nominal is not None:
-            nominal, part = nominal
-        if nominal is None:
+        seen = self.touch.nominal.point(item)  # (the nominal touch, its part) or None
+        if seen is None:
             self._end(RunStatus.FAILED, f"Line {self._where(line)}: search {spec.name} "
                       "touched, but the same search meets no weldable part of the planner's "
                       "model (the scene's nominal poses), which its shift is measured from.",
                       line)
             return
+        nominal, part = seen
         self.touches[spec.name] = Found(found, nominal, part)
         offset_mm = float(m_to_mm((found - nominal) @ spec.direction))
         self._append(RecordedEvent(self._elapsed(), line, "search", spec.name,
