@@ -2,9 +2,11 @@
 
 The robot's URDF collision shapes are tested against each other (every pair
 of links except a parent and its child, which touch at their joint by
-construction), against the floor (except ``base_link``, which stands on it)
-and against the scene's obstacles. Samples are tested at every trajectory
-sample and, where two samples are far apart, at joint-space points in between,
+construction; frames without shapes between them, the flange, do not count),
+against the floor (except ``base_link``, which stands on it) and against the
+scene's obstacles (the wire's tip, :mod:`outputs.pybullet.torch`, may touch a
+``weldable`` one). Samples are tested at every trajectory sample and, where
+two samples are far apart, at joint-space points in between,
 spaced so that no point of the robot moves more than :data:`CHECK_STEP_M`
 between two tests: a point's travel along a joint-space straight line is at
 most ``sum_j reach_j |dq_j|``, with ``reach_j`` the distance bound of the links
@@ -25,6 +27,7 @@ import numpy as np
 from kinematics.urdf_export import downstream_reach
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
+from outputs.pybullet.torch import WIRE_TIP_LINK
 from outputs.scene import Scene, Shape
 
 CHECK_STEP_M = 0.005
@@ -96,6 +99,23 @@ class CollisionChecker:
                     found.append((names[point[3]], label, point[8]))
         return found
 
+    def wire_contact_at(self, q) -> tuple[float, np.ndarray, str] | None:
+        """The wire tip's deepest contact with a weldable part at q [rad]: (signed distance
+        [m], normal from the part to the wire, the part's name), or None."""
+        robot, deepest, name = self.robot, None, None
+        if robot.wire_index is None:
+            return None
+        with bullet.errors_as_output_error("the collision check"):
+            bullet.set_joints(robot, q)
+            for body, label in self.weldable:
+                for point in pybullet.getClosestPoints(robot.body, body, 0.0,
+                                                       linkIndexA=robot.wire_index,
+                                                       physicsClientId=self.client):
+                    if deepest is None or point[8] < deepest[8]:
+                        deepest, name = point, label
+        return None if deepest is None else (float(deepest[8]), np.asarray(deepest[7], float),
+                                             name)
+
     def probes(self, q_from, q_to) -> np.ndarray:
         """Configurations tested from q_from (excluded) to q_to (included) [rad], (k, n):
         no point of the robot moves more than CHECK_STEP_M between two of them."""
@@ -122,10 +142,18 @@ class CollisionChecker:
         with_shapes = [i for i in self.robot.link_names
                        if pybullet.getCollisionShapeData(self.robot.body, i,
                                                          physicsClientId=self.client)]
+        shaped = set(with_shapes)
+
+        def parent(link):  # the nearest ancestor with shapes: a frame (flange) is no gap
+            link = self.robot.parents.get(link)
+            while link is not None and link not in shaped and link != -1:
+                link = self.robot.parents.get(link)
+            return link
+
         pairs = []
         for i, a in enumerate(with_shapes):
             for b in with_shapes[i + 1:]:
-                if self.robot.parents.get(b) != a and self.robot.parents.get(a) != b:
+                if parent(b) != a and parent(a) != b:
                     pairs.append((a, b))
         return pairs
 
@@ -136,13 +164,20 @@ class CollisionChecker:
         if scene.floor_z is not None:
             floor = bullet.create_floor(client, scene.floor_z)
             bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
+        # The wire's tip may touch a weldable part (touch sensing, the weld); nothing else may.
+        wire = {i for i, name in self.robot.link_names.items() if name == WIRE_TIP_LINK}
+        self.weldable = []  # (body, name) of the weldable parts
         for obstacle in scene.obstacles:
-            bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name, set()))
+            bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name,
+                           wire if obstacle.weldable else set()))
+            if obstacle.weldable:
+                self.weldable.append((bodies[-1][0], obstacle.name))
         return bodies
 
 
-def create_obstacle(client: int, obstacle, visual: bool) -> int:
-    """A static PyBullet body for one scene obstacle."""
+def create_obstacle(client: int, obstacle, visual: bool, actual: bool = False) -> int:
+    """A static PyBullet body for one scene obstacle: at its nominal pose (the planner's
+    model), or at its true pose when ``actual`` (the simulation's world)."""
     kwargs = {}
     if obstacle.shape is Shape.BOX:
         kwargs = {"halfExtents": (obstacle.size / 2).tolist()}
@@ -160,8 +195,9 @@ def create_obstacle(client: int, obstacle, visual: bool) -> int:
             visual_kwargs["length"] = visual_kwargs.pop("height")
         look = pybullet.createVisualShape(kind, rgbaColor=[0.4, 0.5, 0.6, 1],
                                           physicsClientId=client, **visual_kwargs)
-    position = obstacle.pose[:3, 3].tolist()
-    orientation = _quaternion(obstacle.pose[:3, :3])
+    pose = obstacle.true_pose if actual else obstacle.pose
+    position = pose[:3, 3].tolist()
+    orientation = _quaternion(pose[:3, :3])
     return pybullet.createMultiBody(0, shape, look, basePosition=position,
                                     baseOrientation=orientation, physicsClientId=client)
 

@@ -1,0 +1,135 @@
+"""Touch sensing end to end on ``sim``: a displaced plate found by searches, then welded.
+
+The scenes are built here (tests/touch_scenes.py): the plate's nominal pose is what the
+program was taught on, its true pose (``actual``) what the simulation builds. The weld's
+error is measured by the toolbox-independent model FK of the joints the sim was sent (the
+trace, the export) against the scene's true joint line: it does not use the shift math."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from touch_scenes import (
+    CELL,
+    DOWN,
+    joint_line,
+    plate_scene,
+    program,
+    search,
+    weld_line,
+    write_scene,
+)
+
+from main import main
+
+TORCH = CELL.tools["torch"]
+
+
+def run(capsys, tmp_path, text, scene_path, *extra):
+    path = tmp_path / "p.weld"
+    path.write_text(text)
+    trace, export = tmp_path / "trace.csv", tmp_path / "export.csv"
+    code = main(["run", str(path), "--output", "sim", "--scene", scene_path, "--trace",
+                 str(trace), "--export", str(export), "--json", *extra])
+    out, err = capsys.readouterr()
+    return code, json.loads(out), trace, export
+
+
+def rows(path, skip_columns):
+    with open(path) as handle:
+        lines = [row for row in csv.reader(handle) if row and not row[0].startswith("#")]
+    return np.array([[float(v) for v in row[skip_columns:]] for row in lines[1:]]), lines[1:]
+
+
+@pytest.mark.parametrize("shift_mm, yaw_deg", [((3, -4, 2), 0.0), ((3, -4, 2), 2.0)])
+def test_a_displaced_plate_is_found_and_welded_on_its_real_joint(capsys, er50, tmp_path,
+                                                                 shift_mm, yaw_deg):
+    text = program(with_yaw=yaw_deg != 0.0)
+    scene_path = write_scene(tmp_path / "scene.json", shift_mm, yaw_deg)
+    code, summary, trace, export = run(capsys, tmp_path, text, scene_path)
+    assert code == 0 and summary["status"] == "completed", summary
+    found = [e for e in summary["events"] if e["kind"] == "search"]
+    assert [e["name"] for e in found] == (["sz", "sx", "sx2", "sy"] if yaw_deg else
+                                          ["sz", "sx", "sy"])
+    if not yaw_deg:  # each search measures the shift along its direction (mm)
+        assert [round(e["value"], 1) for e in found] == [-2.0, 3.0, -4.0]
+    joints, traced = rows(trace, 2)
+    lines = np.array([int(row[1]) for row in traced])
+    tcp = np.array([(er50.fk(q) @ TORCH)[:3, 3] for q in np.radians(joints)])
+    start, end = joint_line(plate_scene(shift_mm, yaw_deg))
+    along = (end - start) / np.linalg.norm(end - start)
+    weld = tcp[lines == weld_line(text)]
+    assert len(weld) > 100
+    offset = weld - start
+    across = offset - np.outer(offset @ along, along)
+    assert np.linalg.norm(across, axis=1).max() < 0.2e-3  # on the real joint line
+    assert np.linalg.norm(weld[-1] - end) < 0.2e-3  # and ends where the real joint does
+    # The export holds the samples as executed: the trace's joints, row for row.
+    exported, _ = rows(export, 1)
+    np.testing.assert_allclose(exported, joints, atol=1e-6)
+
+
+def test_no_contact_within_dist_is_an_error_at_the_search_line(capsys, er50, tmp_path):
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\nset do=gas value=1\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
+            + search("sz", "200, 100, 30", "0, 0, -1", 23) + "set do=gas value=0\n")
+    # The nominal top (10 mm) is within the search, the true one (5 mm lower) is not.
+    scene_path = write_scene(tmp_path / "scene.json", (0, 0, -5))
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 1 and summary["status"] == "not_found" and summary["line"] == 7
+    assert summary["message"] == ("Line 7: search sz touched nothing within 23 mm; holding "
+                                  "there with the arc off.")
+    assert [e["kind"] for e in summary["events"]] == ["set"]  # the gas off never came
+    joints, traced = rows(trace, 2)
+    assert {int(row[1]) for row in traced} == {6, 7}
+    # Held at the search's end: p 23 mm down, (1300 + 200, -300 + 100, 300 + 30 - 23) mm.
+    held = (er50.fk(np.radians(joints[-1])) @ TORCH)[:3, 3]
+    np.testing.assert_allclose(held, [1.5, -0.2, 0.307], atol=1e-5)
+
+
+def test_after_a_shift_the_collision_model_has_the_part_where_it_was_found(capsys, er50,
+                                                                         tmp_path):
+    """The plate 20 mm further along x than taught; after the shift the torch goes down
+    beside its -x face, 20 mm in front of it: where the nominal plate is. Checked against the
+    nominal part the rest would collide (the nozzle inside it); the collision model moved by
+    the shift lets it run, and the sim's real plate is not touched."""
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[80, 100, 60, {DOWN}] speed=100%\n"
+            + search("sx", "80, 100, 5", "1, 0, 0", 50)
+            + f"movel p=[80, 100, 5, {DOWN}]\nwobj table shift sx\n"
+            + f"movel p=[80, 100, -8, {DOWN}]  # the nozzle 20 mm in front of the real face\n"
+            + f"movel p=[80, 100, 60, {DOWN}]\n")
+    scene_path = write_scene(tmp_path / "scene.json", (20, 0, 0))
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 0 and summary["status"] == "completed", summary
+    assert [round(e["value"], 2) for e in summary["events"]] == [20.0]
+    joints, traced = rows(trace, 2)
+    lines = np.array([int(row[1]) for row in traced])
+    low = (er50.fk(np.radians(joints[lines == 9][-1])) @ TORCH)[:3, 3]  # where it went down
+    # By hand: the shifted table's (80, 100, -8) is the world's (1300 + 80 + 20, -200, 292).
+    np.testing.assert_allclose(low, [1.4, -0.2, 0.292], atol=1e-4)
+    from outputs.pybullet.collision import CollisionChecker
+    from outputs.pybullet.urdf_source import urdf_for
+
+    down = np.radians(joints[lines == 9][-1])
+    with CollisionChecker(er50, urdf_for(er50, None, TORCH).path,
+                          plate_scene((20, 0, 0))) as nominal:  # the taught pose collides
+        assert "torch" in {link for link, _, _ in nominal.contacts_at(down)}
+
+
+def test_a_search_that_meets_no_weldable_part_is_refused_before_anything_moves(
+        capsys, tmp_path):
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
+            + search("sz", "200, 100, 30", "0, 0, -1", 12))  # stops 8 mm above the top
+    scene_path = write_scene(tmp_path / "scene.json")
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 1 and summary["status"] == "infeasible" and summary["line"] == 6
+    assert summary["message"] == (
+        f"Line 6: search sz meets no weldable part of the scene {scene_path} within 12 mm "
+        "(the planner's model, which its touch is measured from); allowed a search toward a "
+        "part marked weldable: true; nothing was executed.")
+    assert not trace.exists()
