@@ -28,7 +28,7 @@ import numpy as np
 
 from atomic_file import write_text_atomically
 from kinematics.chain import MdhChain, rot_x_transform
-from kinematics.spec import RobotSpec
+from kinematics.spec import RobotKind, RobotSpec
 from units import matrix_to_rpy
 
 URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
@@ -37,10 +37,15 @@ URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
 # comes out at a few hundred kg without its pedestal, the leg at under 2 kg).
 LINK_DENSITY_KG_M3 = 4500.0
 GRAVITY_M_S2 = 9.81
-# Joint efforts: this factor times the torque that holds everything beyond the
-# joint stretched out horizontally.
+# Joint efforts (the drives' torque limits, the sim's motor forces): this factor
+# times what the drive must hold at once (:func:`joint_efforts`): everything
+# beyond the joint stretched out horizontally, a hand's push on its outer surface,
+# and that mass accelerated at the joint's limit.
 EFFORT_SAFETY_FACTOR = 3.0
 MIN_EFFORT_NM = 5.0
+# A firm push by hand (about 15 kgf), the force hand guiding and a bump must not
+# turn a drive with [N].
+HAND_PUSH_N = 150.0
 # Segment radius: this fraction of the robot's total offset length at the base,
 # tapering linearly to half of it at the last link, never below MIN_RADIUS_M.
 RADIUS_FRACTION = 0.035
@@ -104,7 +109,8 @@ def urdf_text(spec: RobotSpec) -> str:
     radii = _radii(spec, origins, flange, tool)
     shapes = _link_shapes(spec, origins, flange, tool, radii)
     masses = [_mass(cylinders) for cylinders in shapes]
-    reach = _downstream_reach(origins, flange, tool)
+    efforts = joint_efforts(spec, masses, _downstream_reach(origins, flange, tool),
+                            1.2 * max(radii))
     lines = [
         '<?xml version="1.0"?>',
         f"<!-- Generated from {Path(spec.source).name} by `python main.py urdf`. Do not edit:",
@@ -115,10 +121,7 @@ def urdf_text(spec: RobotSpec) -> str:
         is_base = index == 0
         cylinders = shapes[index] if index < len(shapes) else []  # flange, tool0: frames only
         lines += _link_xml(link, cylinders, with_inertia=not is_base)
-    for i, joint in enumerate(spec.joints):
-        downstream_mass = sum(masses[i + 1:]) + 2 * TOKEN_MASS_KG
-        effort = max(MIN_EFFORT_NM,
-                     EFFORT_SAFETY_FACTOR * GRAVITY_M_S2 * downstream_mass * reach[i])
+    for i, (joint, effort) in enumerate(zip(spec.joints, efforts, strict=True)):
         lines += [
             f'  <joint name={quoteattr(joint.name)} type="revolute">',
             f'    <parent link="{names[i]}"/>',
@@ -126,7 +129,7 @@ def urdf_text(spec: RobotSpec) -> str:
             f"    {_origin_xml(origins[i])}",
             '    <axis xyz="0 0 1"/>',
             f'    <limit lower="{_num(joint.lower)}" upper="{_num(joint.upper)}" '
-            f'velocity="{_num(joint.max_speed)}" effort="{_num(round(effort, 1))}"/>',
+            f'velocity="{_num(joint.max_speed)}" effort="{_num(effort)}"/>',
             "  </joint>",
         ]
     for parent, child, transform in ((names[-3], "flange", flange), ("flange", "tool0", tool)):
@@ -139,6 +142,28 @@ def urdf_text(spec: RobotSpec) -> str:
         ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+def joint_efforts(spec: RobotSpec, masses, reach, widest_m: float) -> list[float]:
+    """Each drive's torque limit [N m], rounded to 0.1, from the links' masses and reach.
+
+    ``masses`` [kg] are base_link ... link_n's, ``reach`` [m] each joint's
+    offsets beyond it laid end to end, ``widest_m`` the thickest housing's
+    radius. Joint i must hold, at once, with :data:`EFFORT_SAFETY_FACTOR`:
+    gravity on the mass m beyond it stretched out horizontally (g m r), on an
+    arm a hand's push on the outermost surface (F l, l = r + widest: a hand on
+    the wrist's housing still turns the last axis) and m accelerated at the joint's
+    limit as a uniform rod of length l about its end (m l^2 / 3 alpha).
+    """
+    push = HAND_PUSH_N if spec.kind is RobotKind.ARM else 0.0  # a leg is not guided by hand
+    efforts = []
+    for i, joint in enumerate(spec.joints):
+        mass = sum(masses[i + 1:]) + 2 * TOKEN_MASS_KG  # link_i+1 ... link_n, flange, tool0
+        lever = reach[i] + widest_m
+        hold = (GRAVITY_M_S2 * mass * reach[i] + push * lever
+                + mass * lever**2 / 3 * joint.max_accel)
+        efforts.append(round(max(MIN_EFFORT_NM, EFFORT_SAFETY_FACTOR * hold), 1))
+    return efforts
 
 
 def write_urdf(spec: RobotSpec, path: str | Path | None = None) -> Path:

@@ -58,7 +58,7 @@
     <inertial>
       <origin xyz="-0.12238336269816875 -0.31211498876702887 0" rpy="0 0 0"/>
       <mass value="102.46059621135753"/>
-      <inertia ixx="8.724207621539907" ixy="-1.2029607950089962" ixz="0" iyy="0.79722902169019" iyz="0" izz="9.148757296318726"/>
+      <inertia ixx="8.724207621539907" ixy="-1.2029607950089962" ixz="0" iyy="0.7972290216901903" iyz="0" izz="9.148757296318726"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -164,42 +164,42 @@
     <child link="link_1"/>
     <origin xyz="0 0 0.603" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.9670597283903604" upper="2.9670597283903604" velocity="2.9670597283903604" effort="19077.7"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" velocity="2.9670597283903604" effort="30238.8"/>
   </joint>
   <joint name="joint_2" type="revolute">
     <parent link="link_1"/>
     <child link="link_2"/>
     <origin xyz="0.22 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5707963267948966" upper="1.5707963267948966" velocity="2.6179938779914944" effort="14667.8"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" velocity="2.6179938779914944" effort="21927.1"/>
   </joint>
   <joint name="joint_3" type="revolute">
     <parent link="link_2"/>
     <child link="link_3"/>
     <origin xyz="0.9 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="1.4835298641951802" upper="4.363323129985824" velocity="2.9670597283903604" effort="4889.1"/>
+    <limit lower="1.4835298641951802" upper="4.363323129985824" velocity="2.9670597283903604" effort="6977.3"/>
   </joint>
   <joint name="joint_4" type="revolute">
     <parent link="link_3"/>
     <child link="link_4"/>
     <origin xyz="-0.16 -1.004 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.141592653589793" upper="3.141592653589793" velocity="4.363323129985824" effort="206.3"/>
+    <limit lower="-3.141592653589793" upper="3.141592653589793" velocity="4.363323129985824" effort="393.9"/>
   </joint>
   <joint name="joint_5" type="revolute">
     <parent link="link_4"/>
     <child link="link_5"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.007128639793479" upper="2.007128639793479" velocity="4.363323129985824" effort="102.4"/>
+    <limit lower="-2.007128639793479" upper="2.007128639793479" velocity="4.363323129985824" effort="273.4"/>
   </joint>
   <joint name="joint_6" type="revolute">
     <parent link="link_5"/>
     <child link="link_6"/>
     <origin xyz="0 -0.2195 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.141592653589793" upper="3.141592653589793" velocity="6.283185307179586" effort="5.0"/>
+    <limit lower="-3.141592653589793" upper="3.141592653589793" velocity="6.283185307179586" effort="56.5"/>
   </joint>
   <joint name="flange_joint" type="fixed">
     <parent link="link_6"/>

@@ -89,21 +89,21 @@
     <child link="link_1"/>
     <origin xyz="0 0 0" rpy="0 1.5707963267948966 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5707963267948966" upper="1.5707963267948966" velocity="10.471975511965978" effort="17.2"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" velocity="10.471975511965978" effort="44.0"/>
   </joint>
   <joint name="hip_pitch" type="revolute">
     <parent link="link_1"/>
     <child link="link_2"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.5" upper="1.5" velocity="10.471975511965978" effort="15.3"/>
+    <limit lower="-0.5" upper="1.5" velocity="10.471975511965978" effort="39.0"/>
   </joint>
   <joint name="knee_pitch" type="revolute">
     <parent link="link_2"/>
     <child link="link_3"/>
     <origin xyz="0.2 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.0" upper="0" velocity="10.471975511965978" effort="5.0"/>
+    <limit lower="-2.0" upper="0" velocity="10.471975511965978" effort="7.1"/>
   </joint>
   <joint name="flange_joint" type="fixed">
     <parent link="link_3"/>

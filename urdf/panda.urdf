@@ -74,7 +74,7 @@
     <inertial>
       <origin xyz="-0.06105865492275423 0.10942683984113682 0" rpy="0 0 0"/>
       <mass value="7.405198908857985"/>
-      <inertia ixx="0.09001951983073102" ixy="0.01737451187451687" ixz="0" iyy="0.013427831315904984" iyz="0" izz="0.09854262429457106"/>
+      <inertia ixx="0.09001951983073102" ixy="0.01737451187451687" ixz="0" iyy="0.013427831315904986" iyz="0" izz="0.09854262429457106"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -189,49 +189,49 @@
     <child link="link_1"/>
     <origin xyz="0 0 0.333" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.1749996432380496" effort="699.0"/>
+    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.1749996432380496" effort="1559.7"/>
   </joint>
   <joint name="panda_joint2" type="revolute">
     <parent link="link_1"/>
     <child link="link_2"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.762799997806793" upper="1.762799997806793" velocity="2.1749996432380496" effort="587.2"/>
+    <limit lower="-1.762799997806793" upper="1.762799997806793" velocity="2.1749996432380496" effort="1220.6"/>
   </joint>
   <joint name="panda_joint3" type="revolute">
     <parent link="link_2"/>
     <child link="link_3"/>
     <origin xyz="0 -0.316 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.1749996432380496" effort="253.7"/>
+    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.1749996432380496" effort="648.0"/>
   </joint>
   <joint name="panda_joint4" type="revolute">
     <parent link="link_3"/>
     <child link="link_4"/>
     <origin xyz="0.0825 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.071800427461044" upper="-0.06979920744575722" velocity="2.1749996432380496" effort="182.2"/>
+    <limit lower="-3.071800427461044" upper="-0.06979920744575722" velocity="2.1749996432380496" effort="526.0"/>
   </joint>
   <joint name="panda_joint5" type="revolute">
     <parent link="link_4"/>
     <child link="link_5"/>
     <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.6100002700173603" effort="17.9"/>
+    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.6100002700173603" effort="133.6"/>
   </joint>
   <joint name="panda_joint6" type="revolute">
     <parent link="link_5"/>
     <child link="link_6"/>
     <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.01750041640974714" upper="3.7524997796898565" velocity="2.6100002700173603" effort="10.6"/>
+    <limit lower="-0.01750041640974714" upper="3.7524997796898565" velocity="2.6100002700173603" effort="125.6"/>
   </joint>
   <joint name="panda_joint7" type="revolute">
     <parent link="link_6"/>
     <child link="link_7"/>
     <origin xyz="0.088 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.6100002700173603" effort="5.0"/>
+    <limit lower="-2.897300663517399" upper="2.897300663517399" velocity="2.6100002700173603" effort="76.2"/>
   </joint>
   <joint name="flange_joint" type="fixed">
     <parent link="link_7"/>

@@ -6,8 +6,9 @@ the joints' position targets moving linearly from the previous sample with
 the velocity the two imply as feed-forward; the joints are then read back and
 the tracking error (max |measured - commanded| over the joints) is kept for
 the status and the stream's result. PyBullet's motors lag by about one
-physics step, so the error is about joint speed x 5 ms (0.5 deg at 100 deg/s).
-Gravity is on; the motors' forces are the URDF's effort limits. On open the
+physics step, so the error is about joint speed x 4 ms (0.4 deg at 100 deg/s).
+Gravity is on; the motors' forces are the URDF's effort limits, which hold the
+arm against a hand's push (:func:`kinematics.urdf_export.joint_efforts`). On open the
 robot is placed (a reset: a simulated robot has no history) at the declared
 start (``open(start_q=...)``), else at the position held before a fault, else
 at ``model.home``, and the gate starts from the joints measured there: every
@@ -38,8 +39,11 @@ from outputs.scene import Scene, default_scene
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
 # The sim robot must be where it was placed, to this [rad], before the gate starts there.
 PLACEMENT_TOLERANCE_RAD = 1e-6
-# Position-control gains of PyBullet's motor constraint (dimensionless, per step).
-POSITION_GAIN = 0.3
+# Position-control gains of PyBullet's motor constraint (dimensionless, per step): the
+# motor asks for the velocity that closes POSITION_GAIN of the position error in one step,
+# within the URDF's efforts. 1.0 (was 0.3) cut the weld seam's worst tracking error from
+# 0.50 to 0.42 deg and a full-speed MoveJ's from 1.78 to 1.42 deg (docs/outputs.md).
+POSITION_GAIN = 1.0
 VELOCITY_GAIN = 1.0
 
 
