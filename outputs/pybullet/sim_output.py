@@ -16,6 +16,10 @@ trajectory must start at that position. Before a trajectory (or a ``send``
 step) runs it is checked for collisions (:mod:`outputs.pybullet.collision`, the
 base class) against the scene and refused with the first colliding sample and
 the link pair; ``check_collisions=False`` turns that off (benchmarks).
+A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor`)
+is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
+(:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
+until released: what hand guiding and the tests push with.
 PyBullet failures (a physics client gone) are OutputErrors: the stream FAILS
 and the next command reopens the simulation.
 """
@@ -33,6 +37,7 @@ from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.pybullet.collision import create_obstacle
+from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
 
@@ -66,12 +71,41 @@ class SimOutput(Output):
         self._sim_time = 0.0
         self._last_target: np.ndarray | None = None
         self._last_time = 0.0
+        self._sensor: FlangeWrenchSensor | None = None
+        self._wrench: WrenchReading | None = None
+        self._hand: tuple[np.ndarray, np.ndarray] | None = None  # force [N], offset [m]
 
     @property
     def sim_time(self) -> float:
         """The simulation's clock [s], on the output's time base (the gate's sample times):
         0 when the robot is placed on open, then each sample's time as it is reached."""
         return self._sim_time
+
+    def wrench(self) -> WrenchReading:
+        """The flange sensor's reading after the last sample (the tool's weight compensated);
+        read now when no sample has been delivered since the robot was placed."""
+        reading = self._wrench
+        if reading is not None:
+            return reading
+        with self._lock:
+            self._ensure_open()
+            with bullet.errors_as_output_error("the PyBullet simulation"):
+                self._wrench = self._sensor.read(self._sim_time)
+            return self._wrench
+
+    def set_hand_force(self, force_n=None, offset_m=(0.0, 0.0, 0.0)) -> None:
+        """A simulated hand: push the tool with ``force_n`` (3,) [N] in the world frame, at
+        ``offset_m`` (3,) [m] from the TCP in the TCP's frame, at every physics step from
+        now on; ``None`` releases it. PyBullet forgets an external force after each step,
+        so it is applied again before each."""
+        if force_n is None:
+            self._hand = None
+            return
+        force = np.asarray(force_n, dtype=float).reshape(3)
+        offset = np.asarray(offset_m, dtype=float).reshape(3)
+        if not (np.isfinite(force).all() and np.isfinite(offset).all()):
+            raise OutputError("the hand's force and offset must be finite numbers")
+        self._hand = (force, offset)
 
     # ------------------------------------------------------------ hooks
     def _open(self) -> None:
@@ -87,11 +121,14 @@ class SimOutput(Output):
                     create_obstacle(client, obstacle, visual=True)
                 efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
                            for i in robot.joint_indices]
+                sensor = FlangeWrenchSensor(robot, GRAVITY_M_S2)
         except BaseException:
             bullet.disconnect(client)
             raise
         self._robot = robot
         self._efforts = efforts
+        self._sensor = sensor
+        self._wrench = None
         if self.gate.last_q is not None:  # reopened after a fault: where it was held
             self._place(self.gate.last_q, self.gate.last_time)
 
@@ -109,6 +146,7 @@ class SimOutput(Output):
         if self._robot is not None:
             bullet.disconnect(self._robot.client)
         self._robot = None
+        self._sensor = self._wrench = None
 
     def _deliver(self, time_s, q, first) -> None:
         if self._robot is None:
@@ -122,12 +160,14 @@ class SimOutput(Output):
             while self._sim_time + TIME_STEP_S / 2 < time_s:
                 fraction = min((self._sim_time + TIME_STEP_S - start) / dt, 1.0)
                 self._command(self._last_target + fraction * (q - self._last_target), velocity)
+                self._push()
                 pybullet.stepSimulation(physicsClientId=client)
                 self._sim_time += TIME_STEP_S
             self._command(q, velocity)
             self._last_target = q
             self._last_time = time_s
             measured = self._measured()
+            self._wrench = self._sensor.read(time_s)
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
 
@@ -147,6 +187,21 @@ class SimOutput(Output):
             self._command(q, np.zeros(self.model.n))
         self._last_target = np.array(q, dtype=float)
         self._last_time = self._sim_time = float(time_s)
+        self._wrench = None  # the placement moved the tool: read again
+
+    def _push(self) -> None:
+        """The simulated hand's force for the next physics step, if a hand pushes."""
+        hand = self._hand
+        if hand is None:
+            return
+        force, offset = hand
+        robot = self._robot
+        state = pybullet.getLinkState(robot.body, robot.tool_index,
+                                      computeForwardKinematics=True, physicsClientId=robot.client)
+        rotation = np.array(pybullet.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        point = np.array(state[4]) + rotation @ offset
+        pybullet.applyExternalForce(robot.body, robot.tool_index, force.tolist(), point.tolist(),
+                                    pybullet.WORLD_FRAME, physicsClientId=robot.client)
 
     def _command(self, q, velocity) -> None:
         robot = self._robot
