@@ -39,7 +39,7 @@ COMMANDS = {
     "monitor": "cli.monitor_commands", "run": "cli.program_commands",
     "convert": "cli.program_commands", "record": "cli.record_commands",
     "ros2-ik-server": "cli.ros2_commands", "window": "cli.window_commands",
-    "export-c": "cli.c_export_commands",
+    "export-c": "cli.c_export_commands", "guide": "cli.guide_commands",
 }
 # Each module adds its commands through register(subparsers), in this order.
 COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))

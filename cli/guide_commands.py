@@ -1,0 +1,111 @@
+"""``guide``: hand guiding in T1 on the simulation, a simulated hand pushing the tool.
+
+The hand pushes with ``--force-n`` (world frame) for ``--seconds``, then lets
+go; the flange's force/torque sensor reads the push, the admittance law
+(:mod:`motion.admittance`) moves the arm through the safety gate
+(:mod:`outputs.hand_guiding`), and the TCP's pose is printed every
+``--every-ms`` until the arm is at rest. Only T1 guides: ``--mode auto`` is
+refused (exit 2).
+"""
+
+from __future__ import annotations
+
+from cli.common import (
+    EXIT_CANNOT,
+    EXIT_OK,
+    add_json_argument,
+    add_robot_argument,
+    check_count,
+    print_json,
+    rounded,
+)
+from cli.option_numbers import finite_float
+
+
+def register(subparsers) -> None:
+    guide = subparsers.add_parser(
+        "guide", help="hand guiding in T1 on the sim: a simulated hand pushes the TCP")
+    add_robot_argument(guide)
+    guide.add_argument("--force-n", nargs="+", type=finite_float, required=True,
+                       metavar="N",
+                       help="the hand's push on the TCP: FX FY FZ [N], world frame")
+    guide.add_argument("--seconds", type=finite_float, required=True, metavar="S",
+                       help="how long the hand pushes [s] (0 < S <= 600); then it lets go")
+    guide.add_argument("--offset-mm", nargs="+", type=finite_float, default=[0.0, 0.0, 0.0],
+                       metavar="MM",
+                       help="where the hand pushes: X Y Z from the TCP in the TCP frame [mm] "
+                            "(default: at the TCP)")
+    guide.add_argument("--start-joints", nargs="+", type=finite_float, metavar="DEG",
+                       help="joints at the start [deg] (default: home)")
+    guide.add_argument("--mode", choices=("auto", "t1"), default="t1",
+                       help="t1 (default; manual reduced speed: the only mode that guides)")
+    guide.add_argument("--scene", metavar="SCENE",
+                       help="obstacles for the collision check, a YAML file or a name in "
+                            "config/scenes (default: the floor at z = 0)")
+    guide.add_argument("--every-ms", type=finite_float, default=100.0, metavar="MS",
+                       help="print the pose every MS of guiding (default 100; 10 .. 10000)")
+    guide.add_argument("--real-time", action="store_true",
+                       help="one period of wall time a sample (default: as fast as the "
+                            "simulation computes)")
+    add_json_argument(guide)
+    guide.set_defaults(handler=run_guide)
+
+
+def run_guide(args) -> int:
+    import numpy as np
+
+    from errors import InputError
+    from motion.speed_cap import OperatingMode
+    from outputs import make_output
+    from outputs.hand_guiding import PERIOD_S, guide
+    from robot_model import load_robot
+    from units import deg_to_rad, m_to_mm, mm_to_m, rad_to_deg
+
+    if not 10.0 <= args.every_ms <= 10000.0:
+        raise InputError(f"--every-ms {args.every_ms:g}: allowed 10 <= MS <= 10000")
+    model = load_robot(args.robot)
+    mode = OperatingMode(args.mode)
+    if mode is not OperatingMode.T1:  # before the simulation starts
+        raise InputError(f"hand guiding runs in T1 only (manual reduced speed, 250 mm/s); "
+                         f"the mode is {mode.value}: choose --mode t1")
+    start = model.home.copy() if args.start_joints is None else \
+        deg_to_rad(check_count(args.start_joints, model.n, "--start-joints"))
+    force = np.array(check_count(args.force_n, 3, "--force-n"), dtype=float)
+    offset = mm_to_m(np.array(check_count(args.offset_mm, 3, "--offset-mm"), dtype=float))
+    every = max(1, round(args.every_ms / 1000.0 / PERIOD_S))
+    kwargs = {} if args.scene is None else {"scene": args.scene}
+    output = make_output("sim", model, **kwargs)
+    lines = []
+
+    def on_sample(sample):
+        index = round(sample.time_s / PERIOD_S)
+        if index % every:
+            return
+        row = {"t_s": round(sample.time_s, 3), "xyz_mm": rounded(m_to_mm(sample.tcp_m), 3),
+               "speed_mm_s": round(float(m_to_mm(sample.speed_m_s)), 2),
+               "force_n": rounded(sample.force_n, 2), "pushed": sample.pushed}
+        lines.append(row)
+        if not args.json:
+            x, y, z = row["xyz_mm"]
+            fx, fy, fz = row["force_n"]
+            print(f"t={row['t_s']:7.2f} s  xyz=({x:9.2f}, {y:9.2f}, {z:9.2f}) mm  "
+                  f"speed={row['speed_mm_s']:7.2f} mm/s  force=({fx:7.2f}, {fy:7.2f}, "
+                  f"{fz:7.2f}) N{'' if sample.pushed else '  released'}", flush=True)
+
+    try:
+        output.open(start_q=start)
+        result = guide(output, model, mode, lambda t: force, args.seconds,
+                       on_sample=on_sample, paced=args.real_time, offset_m=offset)
+    finally:
+        output.close()
+    if args.json:
+        print_json({"status": result.status.name.lower(), "message": result.message,
+                    "max_speed_mm_s": round(float(m_to_mm(result.max_speed_m_s)), 3),
+                    "travel_mm": round(float(m_to_mm(result.travel_m)), 3),
+                    "stop_distance_mm": round(float(m_to_mm(result.stop_distance_m)), 3),
+                    "stop_time_s": round(result.stop_time_s, 3),
+                    "final_joints_deg": rounded(rad_to_deg(result.samples[-1].q), 4)
+                    if result.samples else None, "poses": lines})
+    else:
+        print(result.message)
+    return EXIT_OK if result.ok else EXIT_CANNOT

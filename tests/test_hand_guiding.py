@@ -1,0 +1,151 @@
+"""Hand guiding in T1 in real PyBullet: a simulated hand pushes, the flange sensor reads it,
+the admittance law moves the arm through the gate.
+
+Expected values come from the law's own dynamics, derived by hand: a push F
+settles at v = (|F| - deadband) / D unless capped at 250 mm/s; released, the
+speed decays with tau = M / D, so the TCP comes to rest within v0 tau.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from cli_run import run_main
+
+from errors import InputError
+from motion.admittance import Admittance, AdmittanceParams
+from motion.speed_cap import T1_TCP_SPEED_M_S, OperatingMode
+from outputs import make_output
+from outputs.hand_guiding import PERIOD_S, GuideStatus, guide
+
+PARAMS = AdmittanceParams()
+TAU_S = PARAMS.mass_kg / PARAMS.damping_n_s_m
+
+
+@pytest.fixture
+def sim(er50):
+    output = make_output("sim", er50, check_collisions=False)
+    yield output
+    output.close()
+
+
+def measured_speeds(sim, er50):
+    """An on_sample that records the TCP of the joints the simulation measured, with the
+    physics' time. Its 240 Hz steps fall 2 or 3 to a 10 ms sample, each sample's last
+    step held at the sample's target, so the measured speed is read over 50 ms (12 steps,
+    where the pattern repeats)."""
+    tcp = []
+
+    def on_sample(_sample):
+        tcp.append([sim.sim_time, *er50.fk(sim.measured_q())[:3, 3]])
+    return tcp, on_sample
+
+
+def second_differences_within_limits(er50, q) -> bool:
+    step2 = np.abs(np.diff(q, n=2, axis=0))
+    return bool(np.all(step2 <= er50.max_accel * PERIOD_S**2 * (1 + 1e-9) + 1e-12))
+
+
+@pytest.mark.parametrize(("force_n", "steady_m_s"), [
+    ([0.0, 60.0, 0.0], (60.0 - PARAMS.deadband_n) / PARAMS.damping_n_s_m),  # 137.5 mm/s
+    ([-150.0, 0.0, 40.0], T1_TCP_SPEED_M_S),  # (155 - 5) / 400 = 375 mm/s: capped
+])
+def test_a_push_moves_the_tcp_its_way_bounded_and_it_stops_on_release(sim, er50, force_n,
+                                                                       steady_m_s):
+    sim.open()
+    tcp, on_sample = measured_speeds(sim, er50)
+    result = guide(sim, er50, OperatingMode.T1, lambda t: force_n, 0.6, on_sample=on_sample)
+    assert result.status is GuideStatus.AT_REST, result.message
+    pushed = [s for s in result.samples if s.pushed]
+    moved = pushed[-1].tcp_m - er50.fk(er50.home)[:3, 3]
+    direction = np.array(force_n) / np.linalg.norm(force_n)
+    assert moved @ direction / np.linalg.norm(moved) > 0.999  # the force's way
+    # Steady after 10 tau: the law's speed, never above the cap (commanded or measured).
+    assert pushed[-1].speed_m_s == pytest.approx(steady_m_s, rel=0.01)
+    assert result.max_speed_m_s <= T1_TCP_SPEED_M_S * (1 + 1e-9)
+    steps = np.diff(np.array(tcp)[::5], axis=0)
+    measured = np.linalg.norm(steps[:, 1:], axis=1) / steps[:, 0]
+    assert measured.max() <= T1_TCP_SPEED_M_S * 1.02  # the sim's lag: 2 %
+    # The sensor read the hand within its deadband's worth.
+    assert np.linalg.norm(pushed[-1].force_n - force_n) < 1.0
+    # Released: the speed falls without a jump, within the joints' limits, to rest
+    # within the exponential's v0 tau (plus one period of the hand's last push).
+    after = [s.speed_m_s for s in result.samples if not s.pushed]
+    assert all(b <= a + 1e-9 for a, b in zip(after, after[1:], strict=False))
+    assert result.stop_distance_m <= steady_m_s * (TAU_S + PERIOD_S) * 1.05
+    assert result.stop_distance_m > 0.5 * steady_m_s * TAU_S  # decelerated, not cut off
+    q = np.array([er50.home, *(s.q for s in result.samples)])
+    assert second_differences_within_limits(er50, q)
+    assert np.abs(sim.measured_q() - result.samples[-1].q).max() < math.radians(0.01)
+
+
+def test_a_push_out_of_a_joint_range_stops_at_the_range(sim, er50):
+    upper = er50.limits[0, 1]
+    start = er50.home.copy()
+    start[0] = upper - math.radians(8)  # 8 deg before joint_1's end
+    sim.open(start_q=start)
+    tcp = er50.fk(start)[:3, 3]
+    tangent = np.cross([0.0, 0.0, 1.0], tcp)  # turning joint_1 positive
+    force = 150.0 * tangent / np.linalg.norm(tangent)
+    result = guide(sim, er50, OperatingMode.T1, lambda t: force, 1.5)
+    assert result.status is GuideStatus.AT_RANGE, result.message
+    assert "joint_1's range" in result.message
+    final = result.samples[-1].q
+    assert upper - 1e-6 <= final[0] <= upper  # at the range (within 0.0001 deg), not beyond
+    assert np.all(final >= er50.limits[:, 0]) and np.all(final <= er50.limits[:, 1])
+    q = np.array([start, *(s.q for s in result.samples)])
+    assert np.all(q[:, 0] <= upper)
+    assert second_differences_within_limits(er50, q)  # braked, not hit
+
+
+@pytest.mark.parametrize("mode", [OperatingMode.AUTO, OperatingMode.T2])
+def test_guiding_is_refused_outside_t1_before_anything_moves(sim, er50, mode):
+    sim.open()
+    with pytest.raises(InputError, match="T1 only"):
+        guide(sim, er50, mode, lambda t: [50.0, 0.0, 0.0], 0.5)
+    assert np.array_equal(sim.status().last_q, er50.home)
+
+
+def test_the_law_refuses_bad_parameters(er50):
+    with pytest.raises(InputError, match="mass_kg"):
+        AdmittanceParams(mass_kg=0.0)
+    with pytest.raises(InputError, match="T1's"):
+        AdmittanceParams(max_speed_m_s=0.3)
+    with pytest.raises(InputError, match="T1 only"):
+        Admittance(er50, er50.home, OperatingMode.AUTO, PERIOD_S)
+
+
+def test_the_guide_command_prints_the_poses_and_comes_to_rest():
+    run = run_main("guide", "--force-n", 0, 80, 0, "--seconds", 0.3, "--json")
+    assert run.code == 0, run.err
+    summary = json.loads(run.out)
+    assert summary["status"] == "at_rest"
+    poses = summary["poses"]
+    assert [p["t_s"] for p in poses[:3]] == [0.1, 0.2, 0.3]
+    # Pushed along +y at home: y grows, x and z stay (J1 turns; the chord drifts < 1 mm).
+    ys = [p["xyz_mm"][1] for p in poses]
+    assert all(b >= a for a, b in zip(ys, ys[1:], strict=False)) and ys[-1] > 40
+    start = np.array(poses[0]["xyz_mm"])
+    assert np.abs(np.array(poses[-1]["xyz_mm"])[[0, 2]] - start[[0, 2]]).max() < 1.0
+    assert summary["max_speed_mm_s"] <= 250.0
+    assert summary["travel_mm"] == pytest.approx(ys[-1] - 0.0, abs=1.0)
+
+
+@pytest.mark.parametrize(("argv", "fragments"), [
+    (["--mode", "auto"], ("T1 only", "--mode t1")),
+    (["--robot", "leg"], ("arm",)),
+    (["--seconds", "0"], ("0 < seconds",)),
+    (["--every-ms", "1"], ("--every-ms",)),
+    (["--start-joints", "0", "0"], ("--start-joints",)),
+    (["--force-n", "1", "2"], ("--force-n",)),
+    (["--offset-mm", "1"], ("--offset-mm",)),
+])
+def test_the_guide_command_refuses_in_one_line(argv, fragments):
+    base = {"--force-n": ["0", "80", "0"], "--seconds": ["0.3"]}
+    for flag, values in base.items():
+        if flag not in argv:
+            argv = [*argv, flag, *values]
+    run_main("guide", *argv).assert_refused(*fragments)
