@@ -67,7 +67,7 @@ class FlangeWrenchSensor:
         self._loads = [(link, pybullet.getDynamicsInfo(robot.body, link,
                                                        physicsClientId=client)[0])
                        for link in beyond]
-        self._gravity = np.array([0.0, 0.0, -gravity_m_s2])
+        self._g = -float(gravity_m_s2)  # the sim's gravity: along world z [m/s^2]
 
     @property
     def tool_mass_kg(self) -> float:
@@ -75,25 +75,35 @@ class FlangeWrenchSensor:
         return float(sum(mass for _, mass in self._loads))
 
     def read(self, time_s: float) -> WrenchReading:
-        """The compensated wrench now (after the last physics step), stamped ``time_s`` [s]."""
+        """The compensated wrench now (after the last physics step), stamped ``time_s`` [s].
+
+        Plain float arithmetic: numpy's per-call overhead on 3-vectors (np.cross) was
+        most of a read's cost (bench/force_bench.py)."""
         robot, client = self._robot, self._robot.client
-        reaction = np.array(pybullet.getJointState(robot.body, self._joint,
-                                                   physicsClientId=client)[2])
+        reaction = pybullet.getJointState(robot.body, self._joint, physicsClientId=client)[2]
         states = pybullet.getLinkStates(robot.body, [link for link, _ in self._loads],
                                         computeForwardKinematics=True, physicsClientId=client)
         # The reaction is about the flange's centre of mass (its inertial frame), oriented as
         # the flange: the generator writes no rotated inertial frames.
-        centre = np.array(states[0][0])
-        rotation = np.array(pybullet.getMatrixFromQuaternion(states[0][5])).reshape(3, 3)
-        weight = np.zeros(3)
-        moment = np.zeros(3)
+        centre = states[0][0]
+        r = pybullet.getMatrixFromQuaternion(states[0][5])  # row-major world <- flange
+        g = self._g
+        weight_z = 0.0
+        moment = [0.0, 0.0, 0.0]  # sum (c_k - centre) x m_k g, g along z: (y g, -x g, 0) m
         for (_, mass), state in zip(self._loads, states, strict=True):
-            load = mass * self._gravity
-            weight += load
-            moment += np.cross(np.array(state[0]) - centre, load)
-        force = -reaction[:3] - rotation.T @ weight
-        torque_at_centre = -reaction[3:] - rotation.T @ moment
-        # Moved to the flange's origin: tau_o = tau_c + (c - o) x F.
-        origin = np.array(states[0][4])
-        torque = torque_at_centre + np.cross(rotation.T @ (centre - origin), force)
+            weight_z += mass * g
+            moment[0] += (state[0][1] - centre[1]) * mass * g
+            moment[1] -= (state[0][0] - centre[0]) * mass * g
+        # R^T v for v = (0, 0, weight_z) and for the moment.
+        weight = (r[6] * weight_z, r[7] * weight_z, r[8] * weight_z)
+        moment_f = tuple(r[i] * moment[0] + r[3 + i] * moment[1] for i in range(3))
+        force = np.array([-reaction[i] - weight[i] for i in range(3)])
+        torque = np.array([-reaction[3 + i] - moment_f[i] for i in range(3)])
+        # Moved to the flange's origin: tau_o = tau_c + (c - o) x F, c - o in the flange frame.
+        origin = states[0][4]
+        d = [centre[i] - origin[i] for i in range(3)]
+        lever = [r[i] * d[0] + r[3 + i] * d[1] + r[6 + i] * d[2] for i in range(3)]
+        torque += (lever[1] * force[2] - lever[2] * force[1],
+                   lever[2] * force[0] - lever[0] * force[2],
+                   lever[0] * force[1] - lever[1] * force[0])
         return WrenchReading(float(time_s), force, torque)
