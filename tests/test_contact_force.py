@@ -1,0 +1,111 @@
+"""Constant contact force along a MoveL, in real PyBullet, on a compliant plate.
+
+The robot's URDF gets a probe: a 5 mm sphere on tool0 (beyond the flange's
+force/torque sensor; the generated tool0 has no shape). The plate's contact is
+compliant (PyBullet's contactStiffness 1e5 N/m, contactDamping 2e3 N s/m): 50 N
+presses it 0.5 mm. The force is checked against PyBullet's contact points'
+normal forces (the contact solver's, not the joint sensor the law reads).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from errors import InputError
+from kinematics.urdf_export import urdf_text
+from motion.contact_force import ContactForceLaw, ContactParams
+from outputs import make_output
+from outputs.contact_force import TOLERANCE, ContactStatus, press_along
+from outputs.pybullet.bullet import pybullet
+from outputs.scene import Scene
+from trajectory_planner import plan_movel
+
+PROBE_RADIUS_M = 0.005
+STIFFNESS_N_M = 1e5
+FORCE_N = 50.0
+START = np.array([1.5, -0.05, 0.5])  # the probe's centre, flange pointing down
+
+
+@pytest.fixture
+def probe_sim(er50, tmp_path):
+    probe = (f'  <link name="tool0">\n    <collision>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+             f'      <geometry><sphere radius="{PROBE_RADIUS_M}"/></geometry>\n    </collision>')
+    urdf = tmp_path / "probe.urdf"
+    urdf.write_text(urdf_text(er50.spec).replace('  <link name="tool0">', probe, 1))
+    output = make_output("sim", er50, scene=Scene(None, (), "test: no floor"), urdf=urdf,
+                         check_collisions=False)
+    yield output
+    output.close()
+
+
+def start_pose():
+    pose = np.eye(4)
+    pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])  # Ry(180 deg): z down, joint_6 near 0
+    pose[:3, 3] = START
+    return pose
+
+
+def add_plate(sim, top_z: float) -> int:
+    client = sim._robot.client
+    half = [0.2, 0.2, 0.02]
+    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
+                                          physicsClientId=client)
+    plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0.0, top_z - half[2]],
+                                     physicsClientId=client)
+    pybullet.changeDynamics(plate, -1, contactStiffness=STIFFNESS_N_M, contactDamping=2e3,
+                            lateralFriction=0.3, physicsClientId=client)
+    return plate
+
+
+def test_the_force_is_held_within_10_percent_after_0_3_s_along_the_path(probe_sim, er50):
+    pose = start_pose()
+    q0 = er50.ik(pose, er50.home).q
+    probe_sim.open(start_q=q0)
+    plate = add_plate(probe_sim, START[2] - PROBE_RADIUS_M)  # touching, no force yet
+    goal = pose.copy()
+    goal[:3, 3] += [0.0, 0.1, 0.0]  # 100 mm along the surface at 30 mm/s
+    plan = plan_movel(er50, q0, goal, 0.03)
+    assert plan.ok, plan.message
+    trajectory = plan.trajectory
+    contact = []
+
+    def on_sample(k, t, q):
+        points = pybullet.getContactPoints(probe_sim._robot.body, plate,
+                                           physicsClientId=probe_sim._robot.client)
+        contact.append((t, sum(p[9] for p in points)))
+
+    result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0],
+                         on_sample=on_sample)
+    assert result.status is ContactStatus.HELD, result.message
+    assert result.settle_time_s <= 0.3
+    times, solver = np.array(contact).T
+    late = times >= 0.3
+    assert np.all(np.abs(solver[late] - FORCE_N) <= TOLERANCE * FORCE_N)
+    assert np.all(np.abs(result.normal_force_n[late] - FORCE_N) <= TOLERANCE * FORCE_N)
+    # Pressed in by F / k = 0.5 mm (the correction holds it there); the path followed.
+    assert result.offset_m[-1] == pytest.approx(FORCE_N / STIFFNESS_N_M, rel=0.1)
+    tcp = er50.fk(probe_sim.measured_q())
+    np.testing.assert_allclose(tcp[:2, 3], goal[:2, 3], atol=5e-4)
+
+
+def test_no_contact_within_the_correction_is_said(probe_sim, er50):
+    pose = start_pose()
+    q0 = er50.ik(pose, er50.home).q
+    probe_sim.open(start_q=q0)
+    add_plate(probe_sim, START[2] - PROBE_RADIUS_M - 0.03)  # 30 mm below: beyond 20 mm
+    goal = pose.copy()
+    goal[:3, 3] += [0.0, 0.02, 0.0]
+    trajectory = plan_movel(er50, q0, goal, 0.03).trajectory
+    result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0])
+    assert result.status is ContactStatus.NO_CONTACT, result.message
+    assert result.offset_m.max() <= ContactParams().max_offset_m
+    assert "never reached" in result.message
+
+
+@pytest.mark.parametrize(("force", "direction", "match"), [
+    (0.0, [0, 0, -1], "contact force"), (50.0, [0, 0, 0], "dir"), (2000.0, [0, 0, 1], "1000"),
+])
+def test_bad_settings_are_refused(er50, force, direction, match):
+    with pytest.raises(InputError, match=match):
+        ContactForceLaw(er50, force, direction, 0.01)
