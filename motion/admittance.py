@@ -17,7 +17,8 @@ kept within what the robot file allows, in this order:
    and so that no joint runs faster towards an end of its range than it can
    brake from at half its acceleration limit (sqrt(a d), d the distance left):
    a push towards a range comes to rest at it;
-2. each joint's change of speed within its acceleration limit per period;
+2. the change of speed within every joint's acceleration limit per period, one share
+   of the change for all joints (the result mixes two velocities that keep 1.);
 3. the TCP's speed at most the cap (a uniform scale again) and the sample
    clipped into the ranges (round-off only: 1. brakes before them).
 
@@ -41,6 +42,9 @@ from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode
 DLS_DAMPING_M2 = 1e-4
 # The orientation held: its drift corrected at this rate [1/s] (a few samples' time).
 ORIENTATION_GAIN_1_S = 20.0
+# The share of each joint's acceleration limit the law uses: the rest absorbs the
+# small rescaling of step 3 and the Jacobian's change between samples.
+ACCEL_SHARE = 0.95
 # Below this TCP speed [m/s] and with no force, the arm is at rest.
 REST_SPEED_M_S = 1e-4
 
@@ -165,10 +169,14 @@ class Admittance:
             joint = worst
             limiter = Limiter.JOINT_RANGE if brake[worst] < self._max_qd[worst] \
                 else Limiter.JOINT_SPEED
-        # 2. Each joint's change of speed within its acceleration limit.
-        change = np.clip(qd - self._qd, -self._max_qdd * dt, self._max_qdd * dt)
-        if np.any(np.abs(change - (qd - self._qd)) > 1e-12):
-            qd = self._qd + change
+        # 2. The change of speed within every joint's acceleration limit: the same share of
+        #    the change for all (a mix of the last sample's and the new velocity, each of
+        #    them within the speed limits and the TCP's cap).
+        change = qd - self._qd
+        allowed = ACCEL_SHARE * self._max_qdd * dt
+        share = float(np.min(allowed / np.maximum(np.abs(change), 1e-15)))
+        if share < 1.0:
+            qd = self._qd + share * change
             if limiter is Limiter.NONE:
                 limiter = Limiter.JOINT_ACCEL
         # 3. The TCP within the cap (the linear velocity the joints give).

@@ -14,10 +14,12 @@ import math
 import numpy as np
 import pytest
 from cli_run import run_main
+from hypothesis import given, seed, settings
+from hypothesis import strategies as st
 
 from errors import InputError
 from motion.admittance import Admittance, AdmittanceParams
-from motion.speed_cap import T1_TCP_SPEED_M_S, OperatingMode
+from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode
 from outputs import make_output
 from outputs.hand_guiding import PERIOD_S, GuideStatus, guide
 
@@ -149,3 +151,29 @@ def test_the_guide_command_refuses_in_one_line(argv, fragments):
         if flag not in argv:
             argv = [*argv, flag, *values]
     run_main("guide", *argv).assert_refused(*fragments)
+
+
+@seed(23)
+@settings(max_examples=15, deadline=None, database=None)  # the same draws on every machine
+@given(fractions=st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6),
+       pushes=st.lists(st.tuples(st.floats(-300, 300), st.floats(-300, 300),
+                                 st.floats(-300, 300), st.integers(1, 40)),
+                       min_size=1, max_size=4))
+def test_the_law_keeps_every_limit_under_any_push(er50, fractions, pushes):
+    """Random starts inside the ranges, random pushes (up to 520 N, each held 10..400 ms,
+    then released): every sample inside the ranges, each joint within T1's share of its
+    speed and its acceleration limit, the TCP within 250 mm/s, the orientation held."""
+    low, high = er50.limits[:, 0], er50.limits[:, 1]
+    q0 = low + np.array(fractions) * (high - low)
+    law = Admittance(er50, q0, OperatingMode.T1, PERIOD_S)
+    forces = [np.array(f[:3]) for f in pushes for _ in range(f[3])] + [np.zeros(3)] * 30
+    q = np.array([q0, q0, *(law.step(f).q for f in forces)])
+    assert np.all(q >= low) and np.all(q <= high)
+    speed = np.abs(np.diff(q, axis=0)) / PERIOD_S
+    assert np.all(speed <= T1_JOINT_SHARE * er50.max_speed * (1 + 1e-9) + 1e-12)
+    assert second_differences_within_limits(er50, q)
+    poses = er50.fk(q)
+    chords = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1) / PERIOD_S
+    assert chords.max() <= T1_TCP_SPEED_M_S * (1 + 1e-9)
+    turned = np.einsum("ij,kij->k", poses[0, :3, :3], poses[:, :3, :3])  # trace(R0^T R)
+    assert np.degrees(np.arccos(np.clip((turned - 1) / 2, -1, 1))).max() < 0.5
