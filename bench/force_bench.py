@@ -8,12 +8,15 @@ sensor's cost per streamed sample.
 2. Hand guiding (T1, `outputs/hand_guiding.py`): pushes of 60 N and 150 N for 1 s at
    home, the fastest TCP speed commanded and measured (the sim's joints, over 50 ms),
    the distance and time from the release to rest.
-3. The sensor's cost: ``FlangeWrenchSensor.read`` per call, and the weld seam
+3. Constant contact force (`outputs/contact_force.py`): 50 N pressed on a plate of
+   contact stiffness 3e4, 1e5 and 3e5 N/m (a 5 mm probe sphere on tool0) while moving
+   100 mm along it at 30 mm/s: the settle time (10 %) and the force after 0.3 s.
+4. The sensor's cost: ``FlangeWrenchSensor.read`` per call, and the weld seam
    (config/paths/er50_weld_seam.csv) streamed in real time on the sim with the sensor
    read every sample and with the read taken out: the samples' lateness p50 / p95 / max
    (goal: p95 <= 2 ms with the sensor).
 
-Run: ``.venv/bin/python bench/force_bench.py`` (about 30 s).
+Run: ``.venv/bin/python bench/force_bench.py`` (about 35 s).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -109,6 +113,51 @@ def guiding(model) -> list[tuple[str, str]]:
     return rows
 
 
+def contact(model) -> list[tuple[str, str]]:
+    from kinematics.urdf_export import urdf_text
+    from outputs.contact_force import press_along
+    from outputs.pybullet.bullet import pybullet
+    from trajectory_planner import plan_movel
+
+    probe = ('  <link name="tool0">\n    <collision>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+             '      <geometry><sphere radius="0.005"/></geometry>\n    </collision>')
+    rows = []
+    with tempfile.TemporaryDirectory() as directory:
+        urdf = Path(directory) / "probe.urdf"
+        urdf.write_text(urdf_text(model.spec).replace('  <link name="tool0">', probe, 1))
+        pose = np.eye(4)
+        pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])
+        pose[:3, 3] = [1.5, -0.05, 0.5]
+        q0 = model.ik(pose, model.home).q
+        goal = pose.copy()
+        goal[:3, 3] += [0.0, 0.1, 0.0]
+        trajectory = plan_movel(model, q0, goal, 0.03).trajectory
+        for stiffness in (3e4, 1e5, 3e5):
+            sim = make_output("sim", model, scene=Scene(None, (), "plate"), urdf=urdf,
+                              check_collisions=False)
+            try:
+                sim.open(start_q=q0)
+                client = sim._robot.client
+                shape = pybullet.createCollisionShape(pybullet.GEOM_BOX,
+                                                      halfExtents=[0.2, 0.2, 0.02],
+                                                      physicsClientId=client)
+                plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0, 0.475],
+                                                 physicsClientId=client)
+                pybullet.changeDynamics(plate, -1, contactStiffness=stiffness,
+                                        contactDamping=2e3, lateralFriction=0.3,
+                                        physicsClientId=client)
+                result = press_along(sim, model, trajectory, 50.0, [0.0, 0.0, -1.0])
+            finally:
+                sim.close()
+            late = result.normal_force_n[result.times_s >= 0.3]
+            settle = "-" if result.settle_time_s is None else f"{result.settle_time_s:.2f} s"
+            rows.append((f"contact 50 N on {stiffness:.0e} N/m, 100 mm at 30 mm/s: settled / "
+                         "force after 0.3 s [N]",
+                         f"{settle} / {late.min():.1f}..{late.max():.1f} "
+                         f"({result.status.value})"))
+    return rows
+
+
 def weld_stream(model, with_sensor: bool) -> np.ndarray:
     from programs.weld_path import check_path, load_path_csv
 
@@ -158,7 +207,8 @@ def main() -> None:
     args = parser.parse_args()
     model = load_robot("er50")
     load = os.getloadavg()
-    rows = [*sensor_errors(model, args.poses), *guiding(model), *sensor_cost(model)]
+    rows = [*sensor_errors(model, args.poses), *guiding(model), *contact(model),
+            *sensor_cost(model)]
     after = os.getloadavg()
     rows.append(("load average (1 min) before / after, 2 cores shared",
                  f"{load[0]:.2f} / {after[0]:.2f}"))
