@@ -4,11 +4,14 @@ The hand pushes with ``--force-n`` (world frame) for ``--seconds``, then lets
 go; the flange's force/torque sensor reads the push, the admittance law
 (:mod:`motion.admittance`) moves the arm through the safety gate
 (:mod:`outputs.hand_guiding`), and the TCP's pose is printed every
-``--every-ms`` until the arm is at rest. Only T1 guides: ``--mode auto`` is
-refused (exit 2).
+``--every-ms`` until the arm is at rest; ``--save NAME`` then stores where it
+rests as a named pose (a target taught by hand). Only T1 guides: ``--mode auto``
+is refused (exit 2).
 """
 
 from __future__ import annotations
+
+import sys
 
 from cli.common import (
     EXIT_CANNOT,
@@ -44,6 +47,13 @@ def register(subparsers) -> None:
                             "config/scenes (default: the floor at z = 0)")
     guide.add_argument("--every-ms", type=finite_float, default=100.0, metavar="MS",
                        help="print the pose every MS of guiding (default 100; 10 .. 10000)")
+    guide.add_argument("--save", metavar="NAME",
+                       help="when the arm has come to rest, save its joints as the named pose "
+                            "NAME (a taught target; checked before guiding starts)")
+    guide.add_argument("--poses-file", metavar="PATH",
+                       help="--save: the pose file (default: config/poses.json)")
+    guide.add_argument("--overwrite", action="store_true",
+                       help="--save: replace a pose of the same name")
     guide.add_argument("--real-time", action="store_true",
                        help="one period of wall time a sample (default: as fast as the "
                             "simulation computes)")
@@ -68,6 +78,7 @@ def run_guide(args) -> int:
     if mode is not OperatingMode.T1:  # before the simulation starts
         raise InputError(f"hand guiding runs in T1 only (manual reduced speed, 250 mm/s); "
                          f"the mode is {mode.value}: choose --mode t1")
+    store = _pose_store(args, model)
     start = model.home.copy() if args.start_joints is None else \
         deg_to_rad(check_count(args.start_joints, model.n, "--start-joints"))
     force = np.array(check_count(args.force_n, 3, "--force-n"), dtype=float)
@@ -98,8 +109,15 @@ def run_guide(args) -> int:
                        on_sample=on_sample, paced=args.real_time, offset_m=offset)
     finally:
         output.close()
+    saved = None
+    if store is not None and result.ok:
+        q = result.samples[-1].q if result.samples else start
+        saved = store.save(model.name, args.save, q, model.fk(q), args.overwrite).name
+    elif store is not None:
+        print(f"not saved as {args.save!r}: the arm did not come to rest", file=sys.stderr)
     if args.json:
         print_json({"status": result.status.name.lower(), "message": result.message,
+                    "saved_pose": saved,
                     "max_speed_mm_s": round(float(m_to_mm(result.max_speed_m_s)), 3),
                     "travel_mm": round(float(m_to_mm(result.travel_m)), 3),
                     "stop_distance_mm": round(float(m_to_mm(result.stop_distance_m)), 3),
@@ -108,4 +126,28 @@ def run_guide(args) -> int:
                     if result.samples else None, "poses": lines})
     else:
         print(result.message)
+        if saved is not None:
+            print(f"saved pose {saved!r} for {model.name}")
     return EXIT_OK if result.ok else EXIT_CANNOT
+
+
+def _pose_store(args, model):
+    """The pose store ``--save`` writes to, its name checked (and free unless
+    ``--overwrite``) before anything moves; None without ``--save``."""
+    from pathlib import Path
+
+    from errors import InputError
+    from programs.pose_store import POSES_FILE, PoseStore, check_name
+
+    if args.save is None:
+        if args.poses_file is not None or args.overwrite:
+            raise InputError("--poses-file and --overwrite go with --save")
+        return None
+    check_name(args.save)
+    path = POSES_FILE if args.poses_file is None else Path(args.poses_file)
+    store = PoseStore(path, notify=lambda message: print(f"warning: {message}",
+                                                          file=sys.stderr))
+    if not args.overwrite and any(p.name == args.save for p in store.list(model.name)):
+        raise InputError(f"a pose named {args.save!r} already exists for {model.name}; "
+                         "choose another name, or --overwrite it")
+    return store

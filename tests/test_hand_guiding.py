@@ -177,3 +177,20 @@ def test_the_law_keeps_every_limit_under_any_push(er50, fractions, pushes):
     assert chords.max() <= T1_TCP_SPEED_M_S * (1 + 1e-9)
     turned = np.einsum("ij,kij->k", poses[0, :3, :3], poses[:, :3, :3])  # trace(R0^T R)
     assert np.degrees(np.arccos(np.clip((turned - 1) / 2, -1, 1))).max() < 0.5
+
+
+def test_the_guide_command_saves_where_the_arm_rests_as_a_pose(tmp_path, er50):
+    poses = tmp_path / "poses.json"
+    argv = ["guide", "--force-n", 0, 0, -60, "--seconds", 0.2, "--json", "--save", "taught",
+            "--poses-file", poses]
+    run = run_main(*argv)
+    assert run.code == 0, run.err
+    summary = json.loads(run.out)
+    assert summary["saved_pose"] == "taught"
+    stored = json.loads(poses.read_text())["robots"][er50.name]["taught"]
+    np.testing.assert_allclose(stored["joints_deg"], summary["final_joints_deg"], atol=1e-4)
+    # Taken: refused before anything moves; --overwrite replaces it.
+    run_main(*argv).assert_refused("already exists", "--overwrite")
+    assert run_main(*argv, "--overwrite").code == 0
+    run_main("guide", "--force-n", 0, 0, -60, "--seconds", 0.2,
+             "--overwrite").assert_refused("go with --save")
