@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from kinematics.urdf_export import HAND_PUSH_N, downstream_reach
+from kinematics.urdf_export import HAND_PUSH_N, downstream_reach, urdf_text
 from outputs import make_output
 
 PERIOD_S = 0.01
@@ -105,3 +105,45 @@ def test_the_drives_hold_the_arm_against_a_hand_push(sim, er50, direction):
     # (with joint_6's old 5 N m, the twist turned it by degrees).
     assert np.degrees(np.abs(sim.measured_q() - q)).max() < 0.01
     assert math.isclose(sim.wrench().force_magnitude_n, HAND_PUSH_N, rel_tol=0.01)
+
+
+def heavy_tool_urdf(er50, path):
+    """The ER50's URDF with a 1 kg flange (its centre 30 mm off the axis) and a 2.5 kg tool0
+    (its centre 50 mm aside and 100 mm out): loads whose weight and moment must come off."""
+    text = urdf_text(er50.spec)
+    token = ('<origin xyz="0 0 0" rpy="0 0 0"/>\n      <mass value="0.001"/>\n'
+             '      <inertia ixx="1e-06" ixy="0" ixz="0" iyy="1e-06" iyz="0" izz="1e-06"/>')
+    assert text.count(token) == 2
+    loads = [('<origin xyz="0 0.03 0.02" rpy="0 0 0"/>\n      <mass value="1.0"/>\n'
+              '      <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>'),
+             ('<origin xyz="0.05 0 0.1" rpy="0 0 0"/>\n      <mass value="2.5"/>\n'
+              '      <inertia ixx="4e-3" ixy="0" ixz="0" iyy="4e-3" iyz="0" izz="2e-3"/>')]
+    for load in loads:
+        text = text.replace(token, load, 1)
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("pose_deg", POSES_DEG)
+def test_a_heavy_tool_is_compensated_and_a_force_on_it_read(er50, tmp_path, pose_deg):
+    urdf = heavy_tool_urdf(er50, tmp_path / "heavy.urdf")
+    sim = make_output("sim", er50, urdf=urdf, check_collisions=False)
+    try:
+        q = er50.home if pose_deg is None else np.radians(pose_deg)
+        sim.open(start_q=q)
+        t = hold(sim, q, 0.3)
+        rest = sim.wrench()
+        # 3.5 kg weigh 34 N and their moment about the flange is up to 2.7 N m: gone, to the
+        # solver's residual and the drives' hold (0.01 deg of R: 34 N x 2e-4 = 0.007 N).
+        assert np.abs(rest.force_n).max() < 0.02
+        assert np.abs(rest.torque_nm).max() < 0.005
+        force, offset = np.array([30.0, -20.0, 40.0]), np.array([0.0, 0.02, 0.05])
+        sim.set_hand_force(force, offset)
+        hold(sim, q, 0.2, t)
+        reading = sim.wrench()
+        rotation = flange_rotation(er50, sim.measured_q())
+        expected = rotation.T @ force
+        np.testing.assert_allclose(reading.force_n, expected, atol=0.005 * 54 + 0.02)
+        np.testing.assert_allclose(reading.torque_nm, np.cross(offset, expected), atol=0.01)
+    finally:
+        sim.close()
