@@ -11,6 +11,8 @@ An operator file, so in millimetres and degrees (``config/scenes/*.yaml``)::
 Positions are the shape's centre in the robot's world frame (``base_link``);
 ``rpy_deg`` (optional) turns it, a cylinder's axis is its local z. Loading
 validates every key and raises DataFileError naming the file and the key.
+A ``seams:`` section holds curved seams, grooves along polylines
+(:mod:`outputs.seams`): built in the simulation for a seam sensor's rays only.
 Without a scene file, and in a scene file without ``floor_z_mm``, an arm
 stands on a floor at z = 0 and a leg (whose world frame is its hip) has no
 floor; ``floor_z_mm: null`` removes the floor.
@@ -29,6 +31,7 @@ import numpy as np
 from bounded_yaml import read_yaml_file
 from errors import DataFileError
 from kinematics.spec import RobotKind
+from outputs.seams import Seam, parse_seams
 from quoting import quoted, shortened
 from regular_file import NotReadable
 from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
@@ -57,6 +60,7 @@ class Scene:
     floor_z: float | None  # [m], None: no floor
     obstacles: tuple[Obstacle, ...]
     source: str  # file it came from, or "default"
+    seams: tuple[Seam, ...] = ()  # grooves for a seam sensor (outputs.seams)
 
 
 _SIZE_KEYS = {Shape.BOX: ("size_mm",), Shape.CYLINDER: ("radius_mm", "length_mm"),
@@ -91,9 +95,10 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
 
     if not isinstance(raw, dict):
         raise DataFileError(f"scene file {source}: must be a mapping with floor_z_mm and obstacles")
-    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles"}, key=str)
+    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles", "seams"}, key=str)
     if unknown:
-        raise error(shortened(unknown[0]), "is unknown; allowed keys: floor_z_mm, obstacles")
+        raise error(shortened(unknown[0]),
+                    "is unknown; allowed keys: floor_z_mm, obstacles, seams")
     if "floor_z_mm" not in raw:
         floor = default_floor
     elif (floor := raw["floor_z_mm"]) is not None:
@@ -129,7 +134,7 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
             raise error(f"{key}.{_SIZE_KEYS[shape][0]}", "must be positive")
         pose = transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
         obstacles.append(Obstacle(name, shape, pose, mm_to_m(size)))
-    return Scene(floor, tuple(obstacles), source)
+    return Scene(floor, tuple(obstacles), source, parse_seams(raw.get("seams"), error))
 
 
 def _number(value, key, error) -> float:

@@ -14,7 +14,9 @@ at ``model.home``, and the gate starts from the joints measured there: every
 trajectory must start at that position. Before a trajectory (or a ``send``
 step) runs it is checked for collisions (:mod:`outputs.pybullet.collision`, the
 base class) against the scene and refused with the first colliding sample and
-the link pair; ``check_collisions=False`` turns that off (benchmarks).
+the link pair; ``check_collisions=False`` turns that off (benchmarks). The
+scene's seams are built for a seam sensor's rays (:mod:`.seam_bodies`), out of
+contact with the robot.
 PyBullet failures (a physics client gone) are OutputErrors: the stream FAILS
 and the next command reopens the simulation.
 """
@@ -32,6 +34,7 @@ from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.pybullet.collision import create_obstacle
+from outputs.pybullet.seam_bodies import create_seam
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
 
@@ -81,6 +84,8 @@ class SimOutput(Output):
                     bullet.create_floor(client, self.world.floor_z)
                 for obstacle in self.world.obstacles:
                     create_obstacle(client, obstacle, visual=True)
+                for seam in self.world.seams:
+                    create_seam(client, seam, robot, visual=True)
                 efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
                            for i in robot.joint_indices]
         except BaseException:
