@@ -57,6 +57,9 @@ class TrackingLimits:
             raise ValueError(f"tracking limits out of range: {self}")
 
 
+DEFAULT_LIMITS = TrackingLimits()
+
+
 @dataclass(frozen=True)
 class TrackStep:
     status: TrackStatus
@@ -74,7 +77,7 @@ class SeamTracker:
     """One tracked motion's correction, sample by sample (``period`` [s])."""
 
     def __init__(self, lookahead: float, period: float,
-                 limits: TrackingLimits = TrackingLimits()):
+                 limits: TrackingLimits = DEFAULT_LIMITS):
         self.lookahead, self.period, self.limits = float(lookahead), float(period), limits
         self._keys: list[float] = []  # arc lengths the sensor saw the seam at [m]
         self._deviations: list[np.ndarray] = []
@@ -99,9 +102,11 @@ class SeamTracker:
 
     def step(self, s: float, travel) -> TrackStep:
         """The correction for the torch at arc length ``s`` [m] moving along ``travel`` (3,)."""
-        lost_for = max(0.0, self._last_key - self._last_found) if self._keys else 0.0
         if not self._keys:
-            return self._result(TrackStatus.WAITING, "No seam reading yet.", lost_for)
+            return self._result(TrackStatus.WAITING, "No seam reading yet.", 0.0)
+        # how far the sensor (a look-ahead beyond the torch) went since it saw the seam
+        lost_for = max(0.0, s + self.lookahead - self._last_found) \
+            if self._last_key > self._last_found else 0.0
         if self._start is None:  # the programmed start is on the seam (taught or searched)
             self._start = float(s)
             if s < self._keys[0]:

@@ -191,6 +191,7 @@ class Output:
         self._rate_hz: float | None = None
         self._tracking_error: float | None = None
         self._observer = None  # a recorder (see observe)
+        self._correction = None  # corrects every streamed sample (outputs.tracking)
 
     @property
     def urdf_path(self) -> Path | None:
@@ -469,6 +470,8 @@ class Output:
             self._set(OutputState.STREAMING, f"streaming {len(trajectory)} samples")
             self._idle.clear()
         try:
+            if self._correction is not None:
+                self._correction.begin(trajectory, self.stop)
             return self._run(trajectory, times, on_sample, clock, sleep, token, ahead)
         finally:
             if ahead is not None:
@@ -511,7 +514,9 @@ class Output:
                 if collision is not None:
                     raise SafetyError(GateReason.COLLISION, collision.message)
             with self._lock:
-                self._send_checked(float(times[k]), q_all[k], k, qd_all[k])
+                q_k = q_all[k] if self._correction is None else \
+                    self._correction.sample(k, float(times[k]), q_all[k])
+                self._send_checked(float(times[k]), q_k, k, qd_all[k])
                 sent += 1
                 if self._tracking_error is not None:
                     worst = max(worst or 0.0, self._tracking_error)
@@ -558,9 +563,11 @@ class Output:
                         "up.")
         if pacing.outcome is Pacing.STOPPED:
             how = "" if stop is None else f", then {stop.sentence()}"
+            reason = None if self._correction is None else self._correction.stop_reason()
+            who = "by the operator" if reason is None else f"({reason})"
             return self._hold_result(
                 StreamStatus.STOPPED,
-                f"Stopped by the operator after {sent} of {len(times)} samples{how}; holding "
+                f"Stopped {who} after {sent} of {len(times)} samples{how}; holding "
                 "the position reached." + lateness, sent + (stop.samples if stop else 0), worst,
                 pacing, stop)
         message = (f"Sent {sent} samples ({trajectory.duration:.2f} s at "
@@ -730,9 +737,11 @@ class _StoppingRun:
             collision = self.ahead.wait(min(index + 1, len(self.times) - 1), lambda: False)
             if collision is not None:
                 raise SafetyError(GateReason.COLLISION, collision.message)
+        time_s = float(self.times[self.last]) + (self.count + 1) * self.period
         with output._lock:
-            output._send_checked(float(self.times[self.last]) + (self.count + 1) * self.period,
-                                 sample.q, None, sample.qd)
+            q = sample.q if output._correction is None else \
+                output._correction.stopping(time_s, sample.q, index)
+            output._send_checked(time_s, q, None, sample.qd)
         self.count += 1
         self.path_times.append(sample.path_time_s)
         if self.on_sample is not None:

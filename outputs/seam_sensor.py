@@ -37,7 +37,7 @@ from units import m_to_mm, mm_to_m
 # A point farther than this from a flank's line is not on the flank [m], at least (and
 # five noise sigmas with noise): the plates' tops are millimetres off it.
 MIN_TOLERANCE_M = 2e-4
-_DEFAULTS_MM = {"lookahead_mm": 30.0, "standoff_mm": 100.0, "range_mm": 200.0,
+_DEFAULTS_MM = {"lookahead_mm": 30.0, "standoff_mm": 40.0, "range_mm": 80.0,
                 "fan_mm": 20.0, "noise_mm": 0.0, "latency_ms": 0.0, "min_depth_mm": 1.0}
 
 
@@ -52,8 +52,8 @@ class SensorConfig:
 
     name: str = "laser"
     lookahead: float = 0.030  # ahead of the TCP along the travel
-    standoff: float = 0.100  # ray origins before the nominal line point
-    range: float = 0.200  # ray length
+    standoff: float = 0.040  # ray origins before the nominal line point (clear of the wrist)
+    range: float = 0.080  # ray length
     fan: float = 0.020  # the line's width across the seam
     rays: int = 41
     noise: float = 0.0  # Gaussian sigma of each ray's range
@@ -134,7 +134,7 @@ def root_of_profile(across, depth, min_depth: float,
         fit, last = _LineFit(), deepest
         for i in side:
             if not hit[i]:
-                break
+                continue  # a missing point (a ray along a mesh edge, a shadow): skipped
             if fit.count >= 3 and abs(fit.at(ys[i]) - zs[i]) > tolerance:
                 fit.remove(ys[last], zs[last])  # it may straddle the kink: near, not on
                 break
@@ -203,20 +203,20 @@ def reading_from_ranges(config: SensorConfig, frame: SensorFrame, time_s: float,
 
 
 class DelayLine:
-    """Readings become available ``latency`` [s] after they were taken, in order."""
+    """Items (readings) become available ``latency`` [s] after their time, in order."""
 
     def __init__(self, latency: float):
         self.latency = float(latency)
-        self._queue: collections.deque[SeamReading] = collections.deque()
+        self._queue: collections.deque[tuple[float, object]] = collections.deque()
 
-    def push(self, reading: SeamReading) -> None:
-        self._queue.append(reading)
+    def push(self, time_s: float, item) -> None:
+        self._queue.append((float(time_s), item))
 
-    def ready(self, now_s: float) -> list[SeamReading]:
-        """The readings taken at or before ``now_s - latency`` not given out yet."""
+    def ready(self, now_s: float) -> list:
+        """The items of time at or before ``now_s - latency`` not given out yet."""
         out = []
-        while self._queue and self._queue[0].time_s + self.latency <= now_s + 1e-12:
-            out.append(self._queue.popleft())
+        while self._queue and self._queue[0][0] + self.latency <= now_s + 1e-12:
+            out.append(self._queue.popleft()[1])
         return out
 
 

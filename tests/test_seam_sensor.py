@@ -127,7 +127,7 @@ def test_readings_come_out_of_the_delay_line_after_the_latency(world):
     sensor = LaserLine(client, SensorConfig())
     line = DelayLine(0.03)
     for k in range(5):
-        line.push(sensor.measure(k * 0.01, tcp(0.1, 0, 0.01), [1, 0, 0]))
+        line.push(k * 0.01, sensor.measure(k * 0.01, tcp(0.1, 0, 0.01), [1, 0, 0]))
     assert line.ready(0.029) == []
     assert [r.time_s for r in line.ready(0.05)] == [0.0, 0.01, 0.02]
     assert [r.time_s for r in line.ready(1.0)] == [0.03, 0.04]

@@ -29,14 +29,18 @@ import numpy as np
 
 from errors import OutputError
 from kinematics.urdf_export import GRAVITY_M_S2
-from outputs.base import Output
+from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
+from outputs.base import Output, OutputState
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.pybullet.collision import create_obstacle
+from outputs.pybullet.laser_line import LaserLine
 from outputs.pybullet.seam_bodies import create_seam
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
+from outputs.seam_sensor import SensorConfig
+from outputs.tracking import SeamCorrection
 
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
 # The sim robot must be where it was placed, to this [rad], before the gate starts there.
@@ -131,6 +135,23 @@ class SimOutput(Output):
             measured = self._measured()
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
+
+    def track(self, config: SensorConfig | None, limits: TrackingLimits = DEFAULT_LIMITS,
+              on_lost=None) -> SeamCorrection | None:
+        """Correct every following stream from a laser-line sensor of ``config`` casting its
+        rays in this simulation (:mod:`outputs.tracking`); None turns tracking off.
+        ``on_lost(step)``: called when the seam is lost (default: this output's stop)."""
+        with self._lock:
+            if self._state is OutputState.STREAMING:
+                raise OutputError("tracking cannot be switched while a stream runs")
+            self._ensure_open()
+            if config is None:
+                self._correction = None
+                return None
+            sensor = LaserLine(self._robot.client, config, self._robot.body)
+            self._correction = SeamCorrection(self.model, config, sensor.measure,
+                                              self._measured, limits, on_lost)
+            return self._correction
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:

@@ -1,0 +1,158 @@
+"""Seam tracking in the streaming loop: every sample corrected from the sensor's readings.
+
+A :class:`SeamCorrection` is armed on an output (``SimOutput.track``) and
+applied by the base class to each sample of a stream, before the safety gate
+(:meth:`outputs.base.Output._run`): the gate checks the corrected sample (the
+joints' limits, speeds and steps) as it would any other. Per sample ``k``:
+
+1. the sensor reads the seam with the robot where it is now (FK of the joints
+   measured after the previous sample), the reading queued for the latency;
+2. the readings now due go to the tracker (:mod:`motion.seam_tracking`), each
+   as the seam's deviation from the programmed path at the arc length the sensor
+   was looking at: ``root - (c - (tcp - tcp_planned))``, ``c`` the sensor's line
+   point, ``tcp`` the TCP measured and ``tcp_planned`` the plan's at that sample;
+3. the tracker's correction (world, [m]) moves the planned TCP position and
+   the joints follow by two Gauss-Newton steps on the Jacobian from the previous
+   sample's joint correction (a few tenths of a millimetre at most between
+   samples: the residual is under a micrometre, :data:`MAX_RESIDUAL_M`).
+
+When the tracker says LOST (the seam not seen for longer than the look-ahead)
+``on_lost(step)`` is called (a program's RunControl stop: the arc off first,
+then the output's stop), by default the output's own ``stop()``: the stream then
+comes to rest along its path as any stop does (:mod:`motion.stopping`), its
+stopping samples corrected by the tracker's correction braked to rest
+(:meth:`SeamCorrection.stopping`). The stream's result then says why.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from errors import OutputError
+from motion.seam_tracking import (
+    DEFAULT_LIMITS,
+    SeamTracker,
+    TrackingLimits,
+    TrackStatus,
+    TrackStep,
+)
+from outputs.seam_sensor import DelayLine, SensorConfig
+
+# A corrected sample's TCP farther than this from its target is an error [m].
+MAX_RESIDUAL_M = 1e-6
+NEWTON_STEPS = 2
+
+
+class SeamCorrection:
+    """The correction of every stream while armed; one tracker per stream."""
+
+    def __init__(self, model, config: SensorConfig, measure, robot_q: Callable[[], np.ndarray],
+                 limits: TrackingLimits = DEFAULT_LIMITS,
+                 on_lost: Callable[[TrackStep], None] | None = None):
+        self.model, self.config, self.limits = model, config, limits
+        self.measure = measure  # (time_s, tcp_pose, travel) -> SeamReading
+        self.robot_q = robot_q  # the joints now [rad]
+        self.on_lost = on_lost
+        self.log: list[tuple[float, TrackStep]] = []  # (time, step) of the last stream
+        self.readings: list = []  # the readings of the last stream
+        self.lost: TrackStep | None = None  # set when the last stream stopped for it
+        self.samples = 0
+
+    # ------------------------------------------------ called by the output's stream
+    def begin(self, trajectory, stop: Callable[[], None]) -> None:
+        """A stream of ``trajectory`` starts; ``stop()`` stops it (the default on_lost)."""
+        q = np.asarray(trajectory.q, dtype=float)
+        self._poses = self.model.fk(q).reshape(-1, 4, 4)
+        positions = self._poses[:, :3, 3]
+        steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+        self._s = np.concatenate([[0.0], np.cumsum(steps)])
+        self._travel = _tangents(positions)
+        self._tracker = SeamTracker(self.config.lookahead, 1.0 / float(trajectory.rate_hz),
+                                    self.limits)
+        self._delay = DelayLine(self.config.latency)
+        self._dq = np.zeros(self.model.n)  # the last sample's joint correction
+        self._k = 0
+        self._stop = stop
+        self.log, self.readings, self.lost, self.samples = [], [], None, 0
+
+    def sample(self, k: int, time_s: float, q) -> np.ndarray:
+        """Plan sample ``k`` due at ``time_s`` [s] (joints ``q``), corrected."""
+        self._k = k
+        self._read(time_s, k)
+        step = self._tracker.step(float(self._s[k]), self._travel[k])
+        self.log.append((time_s, step))
+        if step.status is TrackStatus.LOST and self.lost is None:
+            self.lost = step
+            (self.on_lost or (lambda _step: self._stop()))(step)
+        return self._corrected(k, q, step.correction)
+
+    def stopping(self, time_s: float, q, index: int) -> np.ndarray:
+        """A stopping sample (joints ``q``, near plan sample ``index``), corrected by the
+        correction brought to rest."""
+        step = self._tracker.hold()
+        self.log.append((time_s, step))
+        return self._corrected(min(index, len(self._poses) - 1), q, step.correction,
+                               exact_pose=False)
+
+    def stop_reason(self) -> str | None:
+        return None if self.lost is None else self.lost.message
+
+    # ------------------------------------------------------------------ internals
+    def _read(self, time_s: float, k: int) -> None:
+        """A reading with the robot where it is, then those now due to the tracker."""
+        q_now = self.robot_q()
+        if q_now is not None and k > 0:
+            pose = self.model.fk(q_now)
+            reading = self.measure(time_s, pose, self._travel[k - 1])
+            self.readings.append(reading)
+            planned = self._poses[k - 1, :3, 3]
+            deviation = None if not reading.found else \
+                reading.root - (reading.line_point - (pose[:3, 3] - planned))
+            self._delay.push(time_s, (float(self._s[k - 1]) + self.config.lookahead,
+                                      deviation))
+        for key, deviation in self._delay.ready(time_s):
+            self._tracker.observe(key, deviation)
+        self.samples += 1
+
+    def _corrected(self, k: int, q, correction, exact_pose: bool = True) -> np.ndarray:
+        """Joints near ``q`` that put the TCP at plan sample k's pose moved by ``correction``;
+        a stopping sample (``exact_pose`` False) keeps its own pose, moved."""
+        q = np.asarray(q, dtype=float)
+        if not correction.any() and not self._dq.any():
+            return q
+        pose = self._poses[k].copy() if exact_pose else self.model.fk(q)
+        pose[:3, 3] += correction
+        solution = q + self._dq
+        for _ in range(NEWTON_STEPS):
+            current = self.model.fk(solution)
+            error = np.concatenate([pose[:3, 3] - current[:3, 3],
+                                    _rotation_error(pose[:3, :3], current[:3, :3])])
+            solution = solution + np.linalg.lstsq(self.model.jacobian(solution), error,
+                                                  rcond=None)[0]
+        residual = float(np.linalg.norm(self.model.fk(solution)[:3, 3] - pose[:3, 3]))
+        if residual > MAX_RESIDUAL_M:
+            raise OutputError(f"seam tracking: the corrected sample is {residual * 1000:.3f} mm "
+                              "off its target (near a singularity?)")
+        self._dq = solution - q
+        return solution
+
+
+def _tangents(positions: np.ndarray) -> np.ndarray:
+    """Unit travel directions per sample: central differences, at rest the nearest one's."""
+    ahead = np.vstack([positions[1:], positions[-1:]]) - np.vstack([positions[:1],
+                                                                    positions[:-1]])
+    norms = np.linalg.norm(ahead, axis=1)
+    moving = np.flatnonzero(norms > 1e-9)
+    if len(moving) == 0:
+        return np.tile([1.0, 0.0, 0.0], (len(positions), 1))
+    nearest = moving[np.clip(np.searchsorted(moving, np.arange(len(positions))), 0,
+                             len(moving) - 1)]
+    return ahead[nearest] / norms[nearest][:, None]
+
+
+def _rotation_error(target, current) -> np.ndarray:
+    """The rotation vector taking ``current`` to ``target`` (world), small angles."""
+    r = target @ current.T
+    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
