@@ -518,6 +518,9 @@ class Output:
                     self._correction.sample(k, float(times[k]), q_all[k])
                 self._send_checked(float(times[k]), q_k, k, qd_all[k])
                 sent += 1
+                if self._correction is not None and k + 1 < len(times):
+                    # the next one now, while the stream waits: it is not late for it
+                    self._correction.prepare(k + 1, float(times[k + 1]), q_all[k + 1])
                 if self._tracking_error is not None:
                     worst = max(worst or 0.0, self._tracking_error)
             if on_sample is not None:

@@ -3,7 +3,10 @@
 A :class:`SeamCorrection` is armed on an output (``SimOutput.track``) and
 applied by the base class to each sample of a stream, before the safety gate
 (:meth:`outputs.base.Output._run`): the gate checks the corrected sample (the
-joints' limits, speeds and steps) as it would any other. Per sample ``k``:
+joints' limits, speeds and steps) as it would any other. Sample ``k`` is
+corrected right after sample ``k - 1`` was delivered (:meth:`SeamCorrection.prepare`),
+while the stream waits for its deadline, so the sensor's cost never makes it
+late (bench/seam_bench.py). Per sample ``k``:
 
 1. the sensor reads the seam with the robot where it is now (FK of the joints
    measured after the previous sample), the reading queued for the latency;
@@ -73,13 +76,24 @@ class SeamCorrection:
                                     self.limits)
         self._delay = DelayLine(self.config.latency)
         self._dq = np.zeros(self.model.n)  # the last sample's joint correction
-        self._k = 0
+        self._prepared: tuple[int, np.ndarray] | None = None
         self._stop = stop
         self.log, self.readings, self.lost, self.samples = [], [], None, 0
 
+    def prepare(self, k: int, time_s: float, q) -> None:
+        """Correct plan sample ``k`` now, ahead of its deadline (right after sample k - 1 was
+        delivered): :meth:`sample` then gives it at once."""
+        self._prepared = (k, self._correct(k, time_s, q))
+
     def sample(self, k: int, time_s: float, q) -> np.ndarray:
         """Plan sample ``k`` due at ``time_s`` [s] (joints ``q``), corrected."""
-        self._k = k
+        if self._prepared is not None and self._prepared[0] == k:
+            return self._prepared[1]
+        return self._correct(k, time_s, q)
+
+    def _correct(self, k: int, time_s: float, q) -> np.ndarray:
+        self._prepared = None
+        self._before = (self._tracker.correction, self._tracker.velocity, self._dq)
         self._read(time_s, k)
         step = self._tracker.step(float(self._s[k]), self._travel[k])
         self.log.append((time_s, step))
@@ -91,6 +105,9 @@ class SeamCorrection:
     def stopping(self, time_s: float, q, index: int) -> np.ndarray:
         """A stopping sample (joints ``q``, near plan sample ``index``), corrected by the
         correction brought to rest."""
+        if self._prepared is not None:  # prepared, never sent: on from the last one sent
+            self._tracker.correction, self._tracker.velocity, self._dq = self._before
+            self._prepared = None
         step = self._tracker.hold()
         self.log.append((time_s, step))
         return self._corrected(min(index, len(self._poses) - 1), q, step.correction,

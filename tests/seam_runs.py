@@ -59,9 +59,11 @@ class TrackedRun:
 
 def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5.0,
                 gap_mm=None, length_mm=LENGTH_MM, limits=None, rays=41, on_lost=None,
-                control=None, clock=None, sleep=None) -> TrackedRun:
+                control=None, clock=None, sleep=None, track=True,
+                output_class=SimOutput) -> TrackedRun:
     """One tracked MoveL over the bent seam on a fresh sim (virtual clock by default);
-    ``control``: a RunControl whose motion halts stop this output."""
+    ``control``: a RunControl whose motion halts stop this output; ``track`` False: the
+    same motion untracked."""
     def seams(points):
         return parse_scene({"seams": [{"name": f"bent_{i}", "groove": "v_groove",
                                        "points_mm": p.tolist()} for i, p in enumerate(points)]},
@@ -76,12 +78,13 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
     goal[1, 3] += length_mm / 1000
     plan = plan_movel(model, q_start, goal, speed_mm_s / 1000)
     assert plan.ok, plan.message
-    output = SimOutput(model, scene=scene)
+    output = output_class(model, scene=scene)
     try:
         output.open(start_q=q_start)
         config = SensorConfig(noise=noise_mm / 1000, latency=latency_ms / 1000, rays=rays,
                               seed=11)
-        correction = output.track(config, limits or TrackingLimits(), on_lost)
+        correction = output.track(config if track else None, limits or TrackingLimits(),
+                                  on_lost)
         if control is not None:
             control.halt_motion = output.stop
         tcp, q = [], []

@@ -75,13 +75,14 @@ def test_a_dropout_longer_than_the_look_ahead_is_a_controlled_stop_with_the_arc_
     assert "seam was lost" in result.message and arc == ["on", "off"]
     assert result.stop is not None and result.stop.kind is StopKind.STOP
     assert len(outputs) == 1 and outputs[0].lost_for_m > 0.030
-    # the torch passed the last point seen (the groove ends at 40 mm; the profile loses it a
+    # the torch reached the last point seen (the groove ends at 40 mm; the profile loses it a
     # little before, when the groove's end is inside the line's fan) and came to rest
-    # within a stop from 20 mm/s
+    # there, within a sample (0.2 mm) and a stop from 20 mm/s
     last_seen = max(r.line_point[1] for r in run.correction.readings if r.found) * 1000 \
         - START_MM[1]
     rest_y = run.tcp[-1, 1] * 1000 - START_MM[1]
-    assert 35 < last_seen <= 40 and last_seen < rest_y < last_seen + 3, (last_seen, rest_y)
+    assert 35 < last_seen <= 40 and last_seen - 0.5 < rest_y < last_seen + 3, \
+        (last_seen, rest_y)
     # on the seam up to there, the correction held from the LOST step on
     assert run.errors_m().max() < 0.5e-3
     lost_at = next(i for i, (_, step) in enumerate(run.correction.log) if step.stops)
