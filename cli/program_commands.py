@@ -166,6 +166,7 @@ def run_program_command(args) -> int:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
         program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
+        _check_tracking(program, args.output)
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program
 
@@ -207,7 +208,8 @@ def run_program_command(args) -> int:
             plot_trajectory(trajectory, model, Path(args.plot), args.override / 100.0)
         summary["pauses"] = []
         if plan.ok or (args.allow_partial and plan.items):
-            summary.update(_execute(args, model, plan, inputs, options, program, recorder))
+            summary.update(_execute(args, model, plan, inputs, options, program, recorder,
+                                    cell))
             if plan.slow_zones:  # the run's own sentence says the plan's warnings again
                 lines = ", ".join(where(program, z.line) for z in plan.slow_zones)
                 summary["message"] += (f" {len(plan.slow_zones)} zone(s) below half the "
@@ -220,7 +222,18 @@ def run_program_command(args) -> int:
         return _report(args, summary, plan.ok)
 
 
-def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
+def _check_tracking(program, output: str) -> None:
+    """``track on`` needs a sensor's rays: the sim output's (before anything is planned)."""
+    from programs.resolve import Event, EventKind
+
+    for step in program.steps:
+        if isinstance(step, Event) and step.kind is EventKind.TRACK and step.value \
+                and output != "sim":
+            raise InputError(f"{program.source}:{step.line}: track on needs --output sim (the "
+                             f"seam sensor casts its rays in the simulation), not {output}")
+
+
+def _execute(args, model, plan, inputs, options, program, recorder, cell) -> dict:
     from monitor.program_source import watch_program
     from programs.run_control import RunControl
     from programs.runner import RecordingIO, run_program
@@ -244,7 +257,7 @@ def _execute(args, model, plan, inputs, options, program, recorder) -> dict:
         else:
             result = watch.ended(_run_on_output(args, model, plan, io, options, before, control,
                                                 program, replan, trace, recorder, on_event,
-                                                watch))
+                                                watch, cell.sensors))
             if isinstance(result, dict):
                 return result
     if trace is not None:
@@ -403,7 +416,7 @@ def _event_recorder(recorder):
 
 
 def _run_on_output(args, model, plan, io, options, before, control, program, replan, trace,
-                   recorder=None, on_event=None, watch=None):
+                   recorder=None, on_event=None, watch=None, sensors=None):
     import time
 
     from monitor.program_source import NO_WATCH
@@ -445,7 +458,7 @@ def _run_on_output(args, model, plan, io, options, before, control, program, rep
               " (or SIGUSR1 pause, SIGUSR2 resume, Ctrl-C stop)", file=sys.stderr, flush=True)
         return run_program(plan, model, output, io, before=before, control=control,
                            program=program, replan=replan(output.scene, output.urdf_path),
-                           mode=OperatingMode(args.mode),
+                           mode=OperatingMode(args.mode), sensors=sensors,
                            **watch.hooks(on_sample=None if trace is None else on_sample,
                                          say=_say, on_event=on_event))
     finally:

@@ -523,8 +523,8 @@ class Output:
                     self._correction.prepare(k + 1, float(times[k + 1]), q_all[k + 1])
                 if self._tracking_error is not None:
                     worst = max(worst or 0.0, self._tracking_error)
-            if on_sample is not None:
-                on_sample(k, float(trajectory_times[k]), q_all[k])
+            if on_sample is not None:  # the sample as delivered (a tracked one corrected)
+                on_sample(k, float(trajectory_times[k]), q_k)
 
         def should_stop() -> bool:
             return self._stop_count != token or self._lost() is not None
@@ -749,7 +749,7 @@ class _StoppingRun:
         self.path_times.append(sample.path_time_s)
         if self.on_sample is not None:
             self.on_sample(index, float(self.plan_times[self.last]) + self.count * self.period,
-                           sample.q)
+                           q)
 
     def report(self, kind: StopKind) -> StopReport:
         rest = self.path_times[-1]

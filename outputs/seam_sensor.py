@@ -35,8 +35,9 @@ import numpy as np
 from units import m_to_mm, mm_to_m
 
 # A point farther than this from a flank's line is not on the flank [m], at least (and
-# five noise sigmas with noise): the plates' tops are millimetres off it.
+# three noise sigmas with noise): the plates' tops are millimetres off it.
 MIN_TOLERANCE_M = 2e-4
+SPLIT_PASSES = 3
 _DEFAULTS_MM = {"lookahead_mm": 30.0, "standoff_mm": 40.0, "range_mm": 80.0,
                 "fan_mm": 20.0, "noise_mm": 0.0, "latency_ms": 0.0, "min_depth_mm": 1.0}
 
@@ -116,22 +117,45 @@ def root_of_profile(across, depth, min_depth: float,
                     tolerance: float = MIN_TOLERANCE_M) -> tuple[float, float] | None:
     """The groove's root (lateral, depth) [m] from a profile's points, or None.
 
-    ``across`` [m] increasing, ``depth`` [m] along the rays (NaN: no hit). The deepest
-    point splits the profile; each flank is grown outwards from its three points next to
-    it while the next point lies within ``tolerance`` [m] of the line fitted so far
-    (the plates' tops beside a V-groove, at any tilt, break it off); the root is where
-    the two lines cross: finer than the rays' spacing, the noise averaged. The point
-    before a break is dropped too: a ray just past the plate's edge is off the flank's
-    line by less than the tolerance and would bias it."""
+    ``across`` [m] increasing, ``depth`` [m] along the rays (NaN: no hit, skipped). The
+    deepest point splits the profile (left out: it may be on either flank); each flank is
+    grown outwards from its three points next to the split while the next point lies
+    within ``tolerance`` [m] of the line fitted so far (the plates' tops beside a
+    V-groove, at any tilt, break it off); the root is where the two lines cross: finer
+    than the rays' spacing, the noise averaged.
+    The point before a break is dropped too (a ray just past the plate's edge is off the
+    flank's line by less than the tolerance and would bias it). With noise the deepest
+    point may be a ray or two off the root, on the other flank: the split is then made
+    again at the root found, either side of it, until it stays (at most
+    :data:`SPLIT_PASSES` times)."""
     across, depth = np.asarray(across, dtype=float), np.asarray(depth, dtype=float)
     hit = ~np.isnan(depth)
     if hit.sum() < 5 or np.nanmax(depth) - np.nanmin(depth) < min_depth:
         return None
-    deepest = int(np.nanargmax(depth))
     ys, zs = across.tolist(), depth.tolist()  # floats: a few dozen points, summed by hand
+    deepest = int(np.nanargmax(depth))  # on either flank: left out at first
+    split = (deepest - 1, deepest + 1)  # the left flank's last point, the right's first
+    root = None
+    for _ in range(SPLIT_PASSES):
+        root = _crossing(ys, zs, hit, *split, tolerance)
+        if root is None:
+            return None
+        right = int(np.searchsorted(across, root[0]))  # the first point right of the root
+        if (right - 1, right) == split:
+            break
+        split = (right - 1, right)
+    y, z = root
+    if not across[0] <= y <= across[-1]:
+        return None
+    return y, z
+
+
+def _crossing(ys, zs, hit, left_end: int, right_start: int,
+              tolerance: float) -> tuple[float, float] | None:
+    """Where the flanks grown left from ``left_end`` and right from ``right_start`` cross."""
     lines = []
-    for side in (range(deepest - 1, -1, -1), range(deepest + 1, len(depth))):
-        fit, last = _LineFit(), deepest
+    for side in (range(left_end, -1, -1), range(right_start, len(ys))):
+        fit, last = _LineFit(), None
         for i in side:
             if not hit[i]:
                 continue  # a missing point (a ray along a mesh edge, a shadow): skipped
@@ -147,8 +171,6 @@ def root_of_profile(across, depth, min_depth: float,
     if abs(a1 - a2) < 1e-6:  # parallel flanks: no V
         return None
     y = (b2 - b1) / (a1 - a2)
-    if not across[0] <= y <= across[-1]:
-        return None
     return float(y), float(a1 * y + b1)
 
 
@@ -188,7 +210,7 @@ def reading_from_ranges(config: SensorConfig, frame: SensorFrame, time_s: float,
     depth = ranges - config.standoff  # along the rays, from the nominal line point
     hits = int((~np.isnan(ranges)).sum())
     root = root_of_profile(across, depth, config.min_depth,
-                           max(MIN_TOLERANCE_M, 5 * config.noise))
+                           max(MIN_TOLERANCE_M, 3 * config.noise))
     if root is None:
         why = "no groove in the profile" if hits >= 5 else f"{hits} of {config.rays} rays hit"
         return SeamReading(ReadingStatus.LOST, f"The {config.name} sensor lost the seam at "
@@ -245,7 +267,7 @@ def parse_sensor(name: str, raw, error) -> SensorConfig:
         raise error(f"{name}.rays", "must be an integer, 7 <= rays <= 512")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise error(f"{name}.seed", "must be an integer >= 0")
-    return SensorConfig(name, mm_to_m(values["lookahead_mm"]), mm_to_m(values["standoff_mm"]),
-                        mm_to_m(values["range_mm"]), mm_to_m(values["fan_mm"]), rays,
-                        mm_to_m(values["noise_mm"]), values["latency_ms"] / 1000,
-                        mm_to_m(values["min_depth_mm"]), seed)
+    metres = {k: float(mm_to_m(values[k])) for k in values if k.endswith("_mm")}
+    return SensorConfig(name, metres["lookahead_mm"], metres["standoff_mm"], metres["range_mm"],
+                        metres["fan_mm"], rays, metres["noise_mm"], values["latency_ms"] / 1000,
+                        metres["min_depth_mm"], seed)

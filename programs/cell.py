@@ -5,7 +5,12 @@ File, in mm and degrees (RPY as everywhere, R = Rz(yaw) Ry(pitch) Rx(roll))::
     tools: {torch: {xyz_mm: [0, 0, 300], rpy_deg: [0, 0, 0]}}
     wobjs: {table: {xyz_mm: [1300, 0, 500], rpy_deg: [0, 0, 0]}}
 
-Both sections are optional; every key and value is checked on load and an
+A ``sensors`` section names seam sensors for ``track on sensor=NAME`` (keys in
+mm and ms: :func:`outputs.seam_sensor.parse_sensor`), e.g.
+``sensors: {laser: {lookahead_mm: 30, noise_mm: 0.1, latency_ms: 30}}``; without
+one, ``laser`` is the default sensor.
+
+Every section is optional; every key and value is checked on load and an
 error names the file, the entry and what is allowed. The file is read as a
 regular file of at most :data:`MAX_FILE_BYTES` through the bounded YAML loader
 (:mod:`bounded_yaml`: aliases, depth, integers and duplicate keys).
@@ -15,7 +20,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +47,7 @@ class Cell:
     tools: dict[str, np.ndarray]  # name -> (4, 4) flange -> TCP [m]
     wobjs: dict[str, np.ndarray]  # name -> (4, 4) world -> work object [m]
     source: str
+    sensors: dict = field(default_factory=dict)  # name -> outputs.seam_sensor.SensorConfig
 
 
 def load_cell(path=None) -> Cell:
@@ -52,7 +58,7 @@ def load_cell(path=None) -> Cell:
         raw = read_yaml_file(path, MAX_FILE_BYTES)
     except NotReadable as exc:
         if exc.missing and not given:
-            return Cell({}, {}, str(path))
+            return Cell({}, {}, str(path), _sensors(None, str(path)))
         raise CellFileError(f"cell file {path}: {exc}") from None
     return parse_cell(raw, str(path))
 
@@ -63,11 +69,36 @@ def parse_cell(raw, source: str) -> Cell:
     if not isinstance(raw, dict):
         raise CellFileError(f"{source}: found a {type(raw).__name__}; allowed a mapping with "
                             "tools: and wobjs:")
-    unknown = sorted(set(raw) - {"tools", "wobjs"}, key=str)
+    unknown = sorted(set(raw) - {"tools", "wobjs", "sensors"}, key=str)
     if unknown:
-        raise CellFileError(f"{source}: unknown key {quoted(unknown[0])}; allowed tools, wobjs")
+        raise CellFileError(f"{source}: unknown key {quoted(unknown[0])}; allowed tools, wobjs, "
+                            "sensors")
     return Cell(_frames(raw.get("tools"), "tools", source),
-                _frames(raw.get("wobjs"), "wobjs", source), source)
+                _frames(raw.get("wobjs"), "wobjs", source), source,
+                _sensors(raw.get("sensors"), source))
+
+
+def _sensors(raw, source: str) -> dict:
+    """The ``sensors`` section: name -> SensorConfig (the default ``laser`` when absent)."""
+    from outputs.seam_sensor import SensorConfig, parse_sensor
+
+    if raw is None:
+        return {"laser": SensorConfig()}
+    if not isinstance(raw, dict):
+        raise CellFileError(f"{source}: sensors is a {type(raw).__name__}; allowed a mapping "
+                            "of names to sensor settings")
+
+    def error(key, problem):
+        return CellFileError(f"{source}: sensors.{key} {problem}")
+
+    sensors = {}
+    for name, entry in raw.items():
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise CellFileError(f"{source}: sensors: the name {quoted(name)} is not allowed; "
+                                "allowed letters, digits, '_', '.', '-' starting with a letter "
+                                "or '_'")
+        sensors[name] = parse_sensor(name, entry, error)
+    return sensors
 
 
 def _frames(raw, section: str, source: str) -> dict[str, np.ndarray]:

@@ -198,7 +198,9 @@ class ProgramExecution:
     it); ``replan(program, point, q, fine)`` plans the rest of ``program`` (the one in force:
     :meth:`use_program` replaces it) from a pause point (in the port's
     worker); ``clock()`` the run's time [s]; ``say(text)`` hears what the operator should
-    (a pause, a resume); ``on_event(event)`` each event as it is kept. ``mode``: every motion
+    (a pause, a resume); ``on_event(event)`` each event as it is kept; ``tracking(event)``
+    arms (a ``track on`` event) or disarms the output's seam tracking, returning None or
+    why it cannot (default: refused, nothing tracks). ``mode``: every motion
     within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
@@ -211,7 +213,8 @@ class ProgramExecution:
                  on_event: Callable[[RecordedEvent], None] | None = None,
                  mode: OperatingMode = OperatingMode.AUTO, steps: int | None = None,
                  fine: bool = False, regain_speed_mm_s: float = pausing.REGAIN_SPEED_MM_S,
-                 speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS):
+                 speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS,
+                 tracking: Callable[[object], str | None] | None = None):
         self.model, self.port, self.io, self.clock = model, port, io, clock
         self.program, self.replan, self.mode = program, replan, mode
         self.control = RunControl() if control is None else control
@@ -219,6 +222,9 @@ class ProgramExecution:
         self.say, self.on_event = say, on_event
         self.regain_speed_mm_s, self.speed_override = regain_speed_mm_s, speed_override
         self.labels = labels
+        # track on/off (an Event): arms the output's seam tracking, or says why it cannot
+        self._tracking = tracking or (lambda event: None if not event.value else
+                                      "seam tracking needs the sim output (run --output sim)")
         self.state = ExecutionState.RUNNING
         self.result: RunResult | None = None
         self.events: list[RecordedEvent] = []
@@ -399,6 +405,12 @@ class ProgramExecution:
         if event.kind is EventKind.SET:
             self.io.set_output(event.name, event.value)
             self._outputs[event.name] = event.value
+            self._keep(event, event.value)
+        elif event.kind is EventKind.TRACK:  # the following motions' seam tracking
+            refusal = self._tracking(event)
+            if refusal is not None:
+                self._end(RunStatus.FAILED, f"{self._at(event.line)}: {refusal}", event.line)
+                return True
             self._keep(event, event.value)
         else:  # arc: a halt asked since the turn began takes precedence
             with self._arc_lock:

@@ -17,6 +17,7 @@ import numpy as np
 from errors import InputError
 from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
+from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
 from programs import path_events
 from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from programs.weave_form import weave_of
@@ -38,6 +39,7 @@ class EventKind(enum.Enum):
     SET = "set"  # name: the digital output, value 0 or 1
     WAITDI = "waitdi"  # name: the digital input, value awaited, timeout_s
     WAIT = "wait"  # duration_s
+    TRACK = "track"  # name: the cell's seam sensor, value 1 on / 0 off, tracking (limits)
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,7 @@ class Event:
     duration_s: float = 0.0
     timeout_s: float | None = None
     restart_m: float = 0.0  # arc on: a re-strike after a pause overlaps this far back [m]
+    tracking: TrackingLimits | None = None  # track on: gain= and max_mm= (SI)
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,8 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                                timeout_s=a["timeout"].value if "timeout" in a else None))
         elif ins.keyword == "wait":
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
+        elif ins.keyword == "track":
+            steps.append(_track_event(ins, word, cell, source))
     path_events.check_no_pending(pending, source)
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",
@@ -192,6 +197,26 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                            "burning")
     return Program(source, program_robot(instructions), tuple(steps),
                    {ins.line: ins.text for ins in instructions})
+
+
+def _track_event(ins, word, cell, source) -> Event:
+    """``track on [sensor=NAME] [gain=G] [max_mm=MM]`` (a cell's sensor, default laser) or
+    ``track off``, as an event of its own between the moves."""
+    if word == "off":
+        return Event(EventKind.TRACK, ins.line, "", 0)
+    a = ins.args
+    name = a["sensor"].value if "sensor" in a else "laser"
+    sensors = getattr(cell, "sensors", {})
+    if name not in sensors:
+        column = a["sensor"].column if "sensor" in a else ins.column
+        raise ProgramError(source, ins.line, column, f"sensor {quoted(name)}",
+                           f"a sensor of the cell file {cell.source}: "
+                           f"{', '.join(sorted(sensors)) or 'none defined'}")
+    limits = replace(DEFAULT_LIMITS,
+                     **({"gain": a["gain"].value} if "gain" in a else {}),
+                     **({"max_offset": float(mm_to_m(a["max_mm"].value))}
+                        if "max_mm" in a else {}))
+    return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits)
 
 
 def _define(frames, cell, ins, source) -> None:

@@ -139,7 +139,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
                 on_sample: Callable[[int, object], None] | None = None,
                 say: Callable[[str], None] = lambda text: None,
                 on_event: Callable[[RecordedEvent, int], None] | None = None,
-                mode: OperatingMode = OperatingMode.AUTO) -> RunResult:
+                mode: OperatingMode = OperatingMode.AUTO, sensors=None) -> RunResult:
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each instruction (the step mode; False stops);
@@ -148,7 +148,8 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     of ``program`` after a pause; ``say(text)`` hears the pause and the resume;
     ``on_event(event, started_ns)`` hears each event as it is kept (a recorder), with the
     wall clock [ns] when the run started (its ``t_s`` counts from there). ``mode``: every
-    motion within its speed cap (T1).
+    motion within its speed cap (T1). ``sensors``: the cell's seam sensors (name ->
+    SensorConfig) for ``track on`` on an output that tracks (sim); the seam lost is a stop.
     """
     virtual = VirtualClock() if output is None else None
     clock = time.monotonic if virtual is None else virtual
@@ -158,8 +159,33 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     engine = ProgramExecution(
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,
         replan=replan, control=control, say=say, mode=mode,
+        tracking=_tracking(output, sensors, control),
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)))
+    try:
+        return _loop(engine, virtual, before)
+    finally:
+        if output is not None and hasattr(output, "track") and sensors is not None:
+            output.track(None)  # a run's tracking ends with it
+
+
+def _tracking(output, sensors, control):
+    """The engine's ``tracking(event)`` for an output that tracks (sim), else None."""
+    if output is None or not hasattr(output, "track") or sensors is None:
+        return None
+
+    def tracking(event) -> str | None:
+        if not event.value:
+            output.track(None)
+        else:  # the seam lost: the program's stop (the arc off, then the output's stop)
+            output.track(sensors[event.name], event.tracking,
+                         on_lost=lambda step: control.request_stop())
+        return None
+
+    return tracking
+
+
+def _loop(engine, virtual, before) -> RunResult:
     while True:
         engine.poll()
         if engine.ended:

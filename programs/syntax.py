@@ -53,6 +53,7 @@ MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
 MAX_ORI_SPEED_DEG_S = 360.0
+MAX_TRACK_MM = 50.0  # track max_mm=: the seam tracker's bound on its correction
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
@@ -134,6 +135,8 @@ _FORMS = {
     "trigger": (None, {"at": "distance", "do": "signal", "value": "bit", "from": "from"},
                 ("at", "do", "value")),
     "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
+    # seam tracking (outputs.tracking): track on [sensor=NAME] [gain=G] [max_mm=MM], track off
+    "track": ("onoff", {"sensor": "name", "gain": "gain", "max_mm": "track_max"}, ()),
 }
 
 _ALLOWED = {
@@ -176,6 +179,8 @@ _ALLOWED = {
     "arc_mode": " | ".join(ARC_MODES),
     "xyz": f"[x, y, z] with |x|, |y|, |z| <= {MAX_OFFSET_MM:g} mm",
     "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
+    "gain": "a tracking gain 0 < g <= 1 (the share of the seam's offset corrected a sample)",
+    "track_max": f"a tracking bound 0 < d <= {MAX_TRACK_MM:g} mm",
 }
 
 
@@ -356,6 +361,10 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             missing = "gap" if settings else "weld"
             raise ProgramError(source, number, end, f"no {missing}= in stitch",
                                "stitch weld=MM gap=MM, or stitch off")
+    for key in ("sensor", "gain", "max_mm"):
+        if keyword == "track" and key in args and args[""].value == "off":
+            raise ProgramError(source, number, args[key].column, f"{key}= with track off",
+                               "track off alone, or track on sensor=NAME gain=G max_mm=MM")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -464,7 +473,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "length": (MIN_WEAVE_LENGTH_MM, MAX_WEAVE_LENGTH_MM, True),
               "side_dwell": (0, MAX_WAIT_S, True),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
-              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True)}
+              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True),
+              "gain": (0, 1, False), "track_max": (0, MAX_TRACK_MM, False)}
     low, high, low_included = limits[bounded]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()

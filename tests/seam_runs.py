@@ -44,6 +44,14 @@ def bent_points(bend_mm=5.0, gap_mm=None):
     return [np.array(first), np.array(second)]
 
 
+def seam_scene(bend_mm=5.0, gap_mm=None):
+    """The scene with the bent seam (its groove missing over ``gap_mm``)."""
+    return parse_scene({"seams": [{"name": f"bent_{i}", "groove": "v_groove",
+                                   "points_mm": p.tolist()}
+                                  for i, p in enumerate(bent_points(bend_mm, gap_mm))]},
+                       "seam_runs")
+
+
 @dataclass
 class TrackedRun:
     result: object  # the StreamResult
@@ -64,13 +72,8 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
     """One tracked MoveL over the bent seam on a fresh sim (virtual clock by default);
     ``control``: a RunControl whose motion halts stop this output; ``track`` False: the
     same motion untracked."""
-    def seams(points):
-        return parse_scene({"seams": [{"name": f"bent_{i}", "groove": "v_groove",
-                                       "points_mm": p.tolist()} for i, p in enumerate(points)]},
-                           "seam_runs")
-
-    scene = seams(bent_points(bend_mm, gap_mm))
-    truth = seams(bent_points(bend_mm)).seams[0]
+    scene = seam_scene(bend_mm, gap_mm)
+    truth = seam_scene(bend_mm).seams[0]
     start = np.eye(4)
     start[:3, :3], start[:3, 3] = DOWN, START_MM / 1000
     q_start = model.ik(start, model.home).q
