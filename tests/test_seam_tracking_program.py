@@ -74,6 +74,8 @@ def test_the_seam_lost_stops_the_program_with_the_arc_off(er50):
     ("track on sensor=camera\n", "sensor 'camera'"),
     ("track off max_mm=3\n", "max_mm= with track off"),
     ("track on gain=1.5\n", "'1.5'"),
+    ("weave shape=sine width=2 freq=1\ntrack on\nmovel p=[1500, 0, 800, 180, 0, 90]\n",
+     "a woven movel under 'track on' .line 2."),
 ])
 def test_bad_tracking_statements_say_where(er50, text, found):
     with pytest.raises(ProgramError, match=found):
