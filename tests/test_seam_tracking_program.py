@@ -22,12 +22,13 @@ ORIENTATION = "180, 0, 90"
 CELL = {"sensors": {"laser": {"noise_mm": 0.1, "latency_ms": 30, "seed": 3}}}
 
 
-def program_text(length_mm=150, gain=0.3):
+def program_text(length_mm=90, gain=0.3):
+    """Out to the bend's +5 mm apex at 75 mm and on, at 30 mm/s (the run is in real time)."""
     x, y, z = START_MM
     return (f"movej p=[{x:g}, {y:g}, {z:g}, {ORIENTATION}] speed=50%\n"
             f"track on sensor=laser gain={gain:g} max_mm=8\n"
             "arc on\n"
-            f"movel p=[{x:g}, {y + length_mm:g}, {z:g}, {ORIENTATION}] speed=20\n"
+            f"movel p=[{x:g}, {y + length_mm:g}, {z:g}, {ORIENTATION}] speed=30\n"
             "arc off\n"
             "track off\n")
 
@@ -55,7 +56,7 @@ def test_a_tracked_weld_follows_the_bent_seam(er50):
     truth = seam_scene().seams[0]
     welded = np.array([p for line, p in tcp if line == 4])
     errors = [np.linalg.norm(truth.root_nearest(p)[0] - p) for p in welded]
-    assert len(welded) > 700 and max(errors) < 0.5e-3
+    assert len(welded) > 290 and max(errors) < 0.5e-3
     assert (welded[:, 0] * 1000 - START_MM[0]).max() > 4.5  # out to the bend's apex
     kinds = [(e.kind, e.value) for e in result.events if e.kind in ("track", "arc")]
     assert kinds == [("track", 1), ("arc", 1), ("arc", 0), ("track", 0)]
