@@ -7,7 +7,7 @@
   on a virtual clock (the physics steps the same; the bench does not wait 30 s a run).
 * The cost, on the real clock: 100 mm at 10 mm/s streamed with and without tracking;
   each sample's lateness when its delivery starts (after the correction: the sensor's
-  ray casts, the tracker and the joints' Gauss-Newton steps), against its deadline on
+  ray casts, the tracker and the joints' Newton steps), against its deadline on
   the stream's schedule, and the correction's own time per sample.
 
 Run: ``.venv/bin/python bench/seam_bench.py``; prints Markdown tables with the machine and

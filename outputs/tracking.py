@@ -15,9 +15,10 @@ late (bench/seam_bench.py). Per sample ``k``:
    was looking at: ``root - (c - (tcp - tcp_planned))``, ``c`` the sensor's line
    point, ``tcp`` the TCP measured and ``tcp_planned`` the plan's at that sample;
 3. the tracker's correction (world, [m]) moves the planned TCP position and
-   the joints follow by two Gauss-Newton steps on the Jacobian from the previous
-   sample's joint correction (a few tenths of a millimetre at most between
-   samples: the residual is under a micrometre, :data:`MAX_RESIDUAL_M`).
+   the joints follow by Newton steps on the Jacobian from the previous sample's
+   joint correction, until the pose is within 1 nm (one step, as a correction
+   changes by a few tenths of a millimetre at most between samples; at most
+   three, the residual within :data:`MAX_RESIDUAL_M` or an error).
 
 When the tracker says LOST (the seam not seen for longer than the look-ahead)
 ``on_lost(step)`` is called (a program's RunControl stop: the arc off first,
@@ -45,7 +46,8 @@ from outputs.seam_sensor import DelayLine, SensorConfig
 
 # A corrected sample's TCP farther than this from its target is an error [m].
 MAX_RESIDUAL_M = 1e-6
-NEWTON_STEPS = 2
+NEWTON_STEPS = 3  # at most; one is enough from the previous sample's joint correction
+CONVERGED = 1e-9  # [m, rad]: no further step
 
 
 class SeamCorrection:
@@ -142,13 +144,18 @@ class SeamCorrection:
         pose = self._poses[k].copy() if exact_pose else self.model.fk(q)
         pose[:3, 3] += correction
         solution = q + self._dq
-        for _ in range(NEWTON_STEPS):
+        for step in range(NEWTON_STEPS + 1):
             current = self.model.fk(solution)
             error = np.concatenate([pose[:3, 3] - current[:3, 3],
                                     _rotation_error(pose[:3, :3], current[:3, :3])])
-            solution = solution + np.linalg.lstsq(self.model.jacobian(solution), error,
-                                                  rcond=None)[0]
-        residual = float(np.linalg.norm(self.model.fk(solution)[:3, 3] - pose[:3, 3]))
+            if step == NEWTON_STEPS or np.abs(error).max() < CONVERGED:
+                break
+            jacobian = self.model.jacobian(solution)
+            try:
+                solution = solution + np.linalg.solve(jacobian, error)
+            except np.linalg.LinAlgError:  # singular: the least-squares step
+                solution = solution + np.linalg.lstsq(jacobian, error, rcond=None)[0]
+        residual = float(np.linalg.norm(error[:3]))
         if residual > MAX_RESIDUAL_M:
             raise OutputError(f"seam tracking: the corrected sample is {residual * 1000:.3f} mm "
                               "off its target (near a singularity?)")
