@@ -5,10 +5,11 @@
   the model's FK of the joints read back from PyBullet, max and RMS over the seam, one
   factor at a time around issue 23's goal point (10 mm/s, 0.1 mm noise, 30 ms latency),
   on a virtual clock (the physics steps the same; the bench does not wait 30 s a run).
-* The cost, on the real clock: 100 mm at 10 mm/s streamed with and without tracking;
-  each sample's lateness when its delivery starts (after the correction: the sensor's
-  ray casts, the tracker and the joints' Newton steps), against its deadline on
-  the stream's schedule, and the correction's own time per sample.
+* The cost, on the real clock, measured first (in a process that has run nothing else
+  yet): 100 mm at 10 mm/s streamed with and without tracking; each sample's lateness
+  when its delivery starts (after the correction: the sensor's ray casts, the tracker
+  and the joints' Newton steps), against its deadline on the stream's schedule, and
+  the correction's own time per sample.
 
 Run: ``.venv/bin/python bench/seam_bench.py``; prints Markdown tables with the machine and
 its load (docs/benchmarks.md keeps the last one).
@@ -111,13 +112,6 @@ def main() -> None:
     print(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load {load[0]:.1f} / {load[1]:.1f} (1 / 5 min); {time.strftime('%Y-%m-%d %H:%M')}")
     print()
-    header = ("varied", "speed [mm/s]", "noise [mm]", "latency [ms]", "stream",
-              "max error [mm]", "RMS error [mm]", "CPU [s]")
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
-    for row in error_rows(model):
-        print("| " + " | ".join(row) + " |")
-    print()
     header = ("100 mm at 10 mm/s, real clock", "samples", "lateness p50 [ms]",
               "p95 [ms]", "max [ms]", "correction per sample p50 [ms]", "p95 [ms]")
     print("| " + " | ".join(header) + " |")
@@ -131,6 +125,13 @@ def main() -> None:
             f"{np.percentile(lateness, 50) * 1000:.2f}",
             f"{np.percentile(lateness, 95) * 1000:.2f}", f"{lateness.max() * 1000:.2f}",
             *per)) + " |")
+    print()
+    header = ("varied", "speed [mm/s]", "noise [mm]", "latency [ms]", "stream",
+              "max error [mm]", "RMS error [mm]", "CPU [s]")
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for row in error_rows(model):
+        print("| " + " | ".join(row) + " |")
 
 
 if __name__ == "__main__":
