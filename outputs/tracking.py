@@ -64,13 +64,23 @@ class SeamCorrection:
         self.readings: list = []  # the readings of the last stream
         self.lost: TrackStep | None = None  # set when the last stream stopped for it
         self.samples = 0
+        self._centres: dict[int, np.ndarray] = {}  # id(trajectory) -> its weave's centre
+
+    def expect(self, trajectory, centre) -> None:
+        """``trajectory`` (to be streamed next) weaves about ``centre`` (N, 3) [m], the
+        programmed path: the readings are referred to it, so the weave rides on the
+        corrected path instead of being read as the seam moving."""
+        self._centres = {} if centre is None else {id(trajectory): np.asarray(centre, float)}
 
     # ------------------------------------------------ called by the output's stream
     def begin(self, trajectory, stop: Callable[[], None]) -> None:
         """A stream of ``trajectory`` starts; ``stop()`` stops it (the default on_lost)."""
         q = np.asarray(trajectory.q, dtype=float)
         self._poses = self.model.fk(q).reshape(-1, 4, 4)
-        positions = self._poses[:, :3, 3]
+        positions = self._centres.pop(id(trajectory), None)
+        if positions is None or len(positions) != len(q):
+            positions = self._poses[:, :3, 3]  # not woven (or not said): the TCP's own path
+        self._centre = positions
         steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
         self._s = np.concatenate([[0.0], np.cumsum(steps)])
         self._travel = _tangents(positions)
@@ -126,7 +136,7 @@ class SeamCorrection:
             pose = self.model.fk(q_now)
             reading = self.measure(time_s, pose, self._travel[k - 1])
             self.readings.append(reading)
-            planned = self._poses[k - 1, :3, 3]
+            planned = self._centre[k - 1]  # where the sensor's line would be, unwoven
             deviation = None if not reading.found else \
                 reading.root - (reading.line_point - (pose[:3, 3] - planned))
             self._delay.push(time_s, (float(self._s[k - 1]) + self.config.lookahead,

@@ -200,7 +200,9 @@ class ProgramExecution:
     worker); ``clock()`` the run's time [s]; ``say(text)`` hears what the operator should
     (a pause, a resume); ``on_event(event)`` each event as it is kept; ``tracking(event)``
     arms (a ``track on`` event) or disarms the output's seam tracking, returning None or
-    why it cannot (default: refused, nothing tracks). ``mode``: every motion
+    why it cannot (default: refused, nothing tracks); ``on_motion(item)`` hears each
+    program motion just before it goes to the port (tracking refers to its centre,
+    the path a weave is about). ``mode``: every motion
     within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
@@ -214,7 +216,8 @@ class ProgramExecution:
                  mode: OperatingMode = OperatingMode.AUTO, steps: int | None = None,
                  fine: bool = False, regain_speed_mm_s: float = pausing.REGAIN_SPEED_MM_S,
                  speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS,
-                 tracking: Callable[[object], str | None] | None = None):
+                 tracking: Callable[[object], str | None] | None = None,
+                 on_motion: Callable[[Motion], None] | None = None):
         self.model, self.port, self.io, self.clock = model, port, io, clock
         self.program, self.replan, self.mode = program, replan, mode
         self.control = RunControl() if control is None else control
@@ -225,6 +228,7 @@ class ProgramExecution:
         # track on/off (an Event): arms the output's seam tracking, or says why it cannot
         self._tracking = tracking or (lambda event: None if not event.value else
                                       "seam tracking needs the sim output (run --output sim)")
+        self.on_motion = on_motion
         self.state = ExecutionState.RUNNING
         self.result: RunResult | None = None
         self.events: list[RecordedEvent] = []
@@ -437,6 +441,8 @@ class ProgramExecution:
                               None)
 
         hook = {"on_sample": self._path_sample} if item.events else {}
+        if self.on_motion is not None:
+            self.on_motion(item)
         self.port.move(self.labels.move.format(line=self._where(line)), plan, item.lines,
                        self._said_ended, **hook)
 

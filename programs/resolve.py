@@ -138,7 +138,6 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
     wobj_frame = np.eye(4)
     steps = []
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
-    tracked = None  # the line of the 'track on' in force
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     pending = []  # triggers written before the next move
     for ins in instructions:
@@ -167,12 +166,6 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                                    f"movej while the arc is on (struck at line {struck})",
                                    "movel or movec under the arc (a joint move leaves the "
                                    "seam), or 'arc off' before the movej")
-            if tracked is not None and state.weave is not None:
-                # the sensor would see the weave as the seam moving, and the correction
-                # would take it out: not tracked until the readings are of the weave's centre
-                raise ProgramError(source, ins.line, 1, f"a woven {ins.keyword} under 'track "
-                                   f"on' (line {tracked})", "weave off while tracking, or "
-                                   "track off before a woven move")
             steps.append(path_events.attach_triggers(
                 pending, _move(ins, state, wobj_frame, model, pose_store, source), source))
             pending = []
@@ -197,7 +190,6 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
         elif ins.keyword == "track":
             steps.append(_track_event(ins, word, cell, source))
-            tracked = ins.line if word == "on" else None
     path_events.check_no_pending(pending, source)
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",

@@ -156,10 +156,12 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     control = RunControl() if control is None else control
     port = OutputPort(model, output, plan.start_q, virtual, on_sample, control.halted)
     started_ns = time.time_ns()
+    tracking = _tracking(output, sensors, control)
     engine = ProgramExecution(
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,
         replan=replan, control=control, say=say, mode=mode,
-        tracking=_tracking(output, sensors, control),
+        tracking=tracking, on_motion=None if tracking is None else
+        lambda item: output.tracking and output.tracking.expect(item.trajectory, item.centre),
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)))
     try:

@@ -62,6 +62,22 @@ def test_a_tracked_weld_follows_the_bent_seam(er50):
     assert kinds == [("track", 1), ("arc", 1), ("arc", 0), ("track", 0)]
 
 
+def test_the_weave_rides_on_the_corrected_path(er50):
+    # a 2 mm sine weave at 2 Hz: the readings are referred to its centre, so the weave
+    # stays (taken for the seam moving, the correction would cancel it)
+    text = program_text().replace("arc on\n", "weave shape=sine width=2 freq=2\narc on\n")
+    result, tcp = run_on_sim(er50, text)
+    assert result.status.value == "completed", result.message
+    truth = seam_scene().seams[0]
+    welded = np.array([p for line, p in tcp if line == 5])
+    across = np.array([(p - truth.root_nearest(p)[0])[0] for p in welded])  # the seam's x
+    cycle = 50  # samples of one weave cycle at 100 Hz
+    centre = np.convolve(across, np.ones(cycle) / cycle, mode="valid")
+    assert np.abs(centre).max() < 0.5e-3  # the weave's centre on the seam
+    middle = across[cycle:-cycle]  # the weave's own ramps at the ends left out
+    assert 0.85e-3 < np.abs(middle).max() < 1.15e-3  # its half width, 1 mm, kept
+
+
 def test_the_seam_lost_stops_the_program_with_the_arc_off(er50):
     result, tcp = run_on_sim(er50, program_text(), gap_mm=(40, 100))
     assert result.status.value == "stopped", result.message
@@ -75,8 +91,6 @@ def test_the_seam_lost_stops_the_program_with_the_arc_off(er50):
     ("track on sensor=camera\n", "sensor 'camera'"),
     ("track off max_mm=3\n", "max_mm= with track off"),
     ("track on gain=1.5\n", "'1.5'"),
-    ("weave shape=sine width=2 freq=1\ntrack on\nmovel p=[1500, 0, 800, 180, 0, 90]\n",
-     "a woven movel under 'track on' .line 2."),
 ])
 def test_bad_tracking_statements_say_where(er50, text, found):
     with pytest.raises(ProgramError, match=found):

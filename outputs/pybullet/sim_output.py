@@ -136,6 +136,11 @@ class SimOutput(Output):
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
 
+    @property
+    def tracking(self) -> SeamCorrection | None:
+        """The seam tracking armed by :meth:`track`, or None."""
+        return self._correction
+
     def track(self, config: SensorConfig | None, limits: TrackingLimits = DEFAULT_LIMITS,
               on_lost=None) -> SeamCorrection | None:
         """Correct every following stream from a laser-line sensor of ``config`` casting its
