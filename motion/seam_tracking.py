@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from errors import InputError
 from units import m_to_mm
 
 
@@ -54,7 +55,8 @@ class TrackingLimits:
     def __post_init__(self):
         if not 0 < self.gain <= 1 or self.max_offset <= 0 or self.max_speed <= 0 \
                 or self.max_accel <= 0:
-            raise ValueError(f"tracking limits out of range: {self}")
+            raise InputError(f"tracking limits out of range: {self}; allowed 0 < gain <= 1 "
+                             "and positive bounds")
 
 
 DEFAULT_LIMITS = TrackingLimits()

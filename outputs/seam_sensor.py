@@ -101,13 +101,14 @@ class SensorFrame:
         return starts, starts + config.range * self.axis, across
 
 
-def sensor_frame(tcp_pose, travel, config: SensorConfig) -> SensorFrame:
-    """The sensor's frame for the TCP at ``tcp_pose`` (4, 4) moving along ``travel`` (3,)."""
+def sensor_frame(tcp_pose, travel, config: SensorConfig) -> SensorFrame | None:
+    """The sensor's frame for the TCP at ``tcp_pose`` (4, 4) moving along ``travel`` (3,);
+    None when the travel is along the tool's axis (no "ahead" to look at)."""
     axis = np.asarray(tcp_pose, dtype=float)[:3, 2]
     forward = np.asarray(travel, dtype=float) - (np.asarray(travel) @ axis) * axis
     norm = float(np.linalg.norm(forward))
-    if norm < 1e-9:
-        raise ValueError("the travel direction is along the tool's axis: no look-ahead")
+    if norm < 1e-6:
+        return None
     forward /= norm
     point = np.asarray(tcp_pose)[:3, 3] + config.lookahead * forward
     return SensorFrame(point, forward, np.cross(forward, axis), axis)
@@ -198,6 +199,13 @@ class _LineFit:
     def at(self, y: float) -> float:
         slope, offset = self.line()
         return slope * y + offset
+
+
+def no_frame_reading(config: SensorConfig, tcp_pose, time_s: float) -> SeamReading:
+    """LOST: the torch moves along its own axis, the sensor has no line ahead of it."""
+    return SeamReading(ReadingStatus.LOST, f"The {config.name} sensor has no line ahead at "
+                       f"t = {time_s:.3f} s: the torch moves along its own axis.", time_s,
+                       math.nan, math.nan, None, np.asarray(tcp_pose)[:3, 3].copy(), 0)
 
 
 def reading_from_ranges(config: SensorConfig, frame: SensorFrame, time_s: float, ranges,

@@ -98,6 +98,12 @@ def test_a_bent_seam_is_seen_where_it_is_ahead(world):
         assert reading.lateral_m * 1000 == pytest.approx(y_true, abs=0.03)
 
 
+def test_a_torch_moving_along_its_axis_has_no_line_ahead(world):
+    client, _ = world
+    reading = LaserLine(client, SensorConfig()).measure(0.5, tcp(0.1, 0, 0.01), [0, 0, -1])
+    assert reading.status is ReadingStatus.LOST and "along its own axis" in reading.message
+
+
 @pytest.mark.parametrize("x_mm, why", [(200, "rays hit"), (640, "no groove")])
 def test_no_seam_ahead_is_lost_with_the_reason(world, x_mm, why):
     client, _ = world

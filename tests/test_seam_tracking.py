@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from errors import InputError
 from motion.seam_tracking import SeamTracker, TrackingLimits, TrackStatus
 
 PERIOD = 0.01
@@ -108,7 +109,7 @@ def test_no_reading_no_correction_and_the_limits_are_checked():
     tracker = SeamTracker(LOOKAHEAD, PERIOD)
     step = tracker.step(0.0, X)
     assert step.status is TrackStatus.WAITING and not step.correction.any()
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError, match="0 < gain <= 1"):
         TrackingLimits(gain=0)
 
 

@@ -12,7 +12,13 @@ from __future__ import annotations
 import numpy as np
 
 from outputs.pybullet.bullet import errors_as_output_error, pybullet
-from outputs.seam_sensor import SeamReading, SensorConfig, reading_from_ranges, sensor_frame
+from outputs.seam_sensor import (
+    SeamReading,
+    SensorConfig,
+    no_frame_reading,
+    reading_from_ranges,
+    sensor_frame,
+)
 
 
 class LaserLine:
@@ -25,6 +31,8 @@ class LaserLine:
     def measure(self, time_s: float, tcp_pose, travel) -> SeamReading:
         """A reading with the TCP at ``tcp_pose`` (4, 4), moving along ``travel`` (3,)."""
         frame = sensor_frame(tcp_pose, travel, self.config)
+        if frame is None:
+            return no_frame_reading(self.config, tcp_pose, time_s)
         starts, ends, _ = frame.ray_ends(self.config)
         with errors_as_output_error(f"the {self.config.name} sensor"):
             hits = pybullet.rayTestBatch(starts.tolist(), ends.tolist(),
