@@ -84,6 +84,26 @@ def test_offsets_of_a_straight_groove_are_the_hand_derived_ones(world, y_mm, z_m
     assert reading.time_s == 0.5 and "found the seam" in reading.message
 
 
+def test_a_fillet_between_a_plate_and_a_wall_is_found_at_its_corner():
+    # opening towards (0, -1, 1): a wall rising along +Z at y = 0 and a plate along -Y at
+    # z = 0, the corner on the x axis; the torch on the bisector (rolled 45 deg about X)
+    client = bullet.connect()
+    try:
+        seam = parse_scene({"seams": [{"groove": "fillet", "points_mm": [[0, 0, 0],
+                                                                         [200, 0, 0]],
+                                       "opening_dir": [0, -1, 1]}]}, "t").seams[0]
+        create_seam(client, seam)
+        sensor = LaserLine(client, SensorConfig(lookahead=0.03))
+        # the TCP 2 mm out along the bisector: the corner 2 mm farther than the line (height -2)
+        out = 0.002 * np.array([0, -1, 1]) / math.sqrt(2)
+        reading = sensor.measure(0, tcp(0.1, *out[1:], math.radians(45)), [1, 0, 0])
+        assert reading.found, reading.message
+        np.testing.assert_allclose(reading.root, [0.13, 0, 0], atol=1e-6)
+        assert (reading.lateral_m, reading.height_m) == pytest.approx((0, -0.002), abs=1e-6)
+    finally:
+        bullet.disconnect(client)
+
+
 def test_a_bent_seam_is_seen_where_it_is_ahead(world):
     client, scene = world
     sensor = LaserLine(client, SensorConfig(lookahead=0.03))
