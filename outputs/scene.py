@@ -21,6 +21,8 @@ uses it (and what touch sensing found); the simulation builds the body at
 torch's wire tip may touch (touch sensing, the weld itself): that contact is
 allowed, every other contact with it stays a collision. Loading
 validates every key and raises DataFileError naming the file and the key.
+A ``seams:`` section holds curved seams, grooves along polylines
+(:mod:`outputs.seams`): built in the simulation for a seam sensor's rays only.
 Without a scene file, and in a scene file without ``floor_z_mm``, an arm
 stands on a floor at z = 0 and a leg (whose world frame is its hip) has no
 floor; ``floor_z_mm: null`` removes the floor.
@@ -39,6 +41,7 @@ import numpy as np
 from bounded_yaml import read_yaml_file
 from errors import DataFileError
 from kinematics.spec import RobotKind
+from outputs.seams import Seam, parse_seams
 from quoting import quoted, shortened
 from regular_file import NotReadable
 from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
@@ -74,6 +77,7 @@ class Scene:
     floor_z: float | None  # [m], None: no floor
     obstacles: tuple[Obstacle, ...]
     source: str  # file it came from, or "default"
+    seams: tuple[Seam, ...] = ()  # grooves for a seam sensor (outputs.seams)
 
 
 _SIZE_KEYS = {Shape.BOX: ("size_mm",), Shape.CYLINDER: ("radius_mm", "length_mm"),
@@ -108,9 +112,10 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
 
     if not isinstance(raw, dict):
         raise DataFileError(f"scene file {source}: must be a mapping with floor_z_mm and obstacles")
-    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles"}, key=str)
+    unknown = sorted(set(raw) - {"floor_z_mm", "obstacles", "seams"}, key=str)
     if unknown:
-        raise error(shortened(unknown[0]), "is unknown; allowed keys: floor_z_mm, obstacles")
+        raise error(shortened(unknown[0]),
+                    "is unknown; allowed keys: floor_z_mm, obstacles, seams")
     if "floor_z_mm" not in raw:
         floor = default_floor
     elif (floor := raw["floor_z_mm"]) is not None:
@@ -151,7 +156,7 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
             raise error(f"{key}.weldable", f"must be true or false, got {quoted(weldable)}")
         obstacles.append(Obstacle(name, shape, pose, mm_to_m(size),
                                   _actual(item.get("actual"), f"{key}.actual", error), weldable))
-    return Scene(floor, tuple(obstacles), source)
+    return Scene(floor, tuple(obstacles), source, parse_seams(raw.get("seams"), error))
 
 
 def _actual(raw, key, error) -> np.ndarray | None:

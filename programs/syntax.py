@@ -56,6 +56,7 @@ MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
 MAX_ORI_SPEED_DEG_S = 360.0
+MAX_TRACK_MM = 50.0  # track max_mm=: the seam tracker's bound on its correction
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
@@ -139,6 +140,8 @@ _FORMS = {
     "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
     "search": ("name", {"p": "pose", "dir": "direction", "dist": "search_dist",
                         "speed": "search_speed", "di": "signal"}, ("p", "dir", "dist", "speed")),
+    # seam tracking (outputs.tracking): track on [sensor=NAME] [gain=G] [max_mm=MM], track off
+    "track": ("onoff", {"sensor": "name", "gain": "gain", "max_mm": "track_max"}, ()),
 }
 
 _ALLOWED = {
@@ -184,6 +187,8 @@ _ALLOWED = {
     "search_dist": f"a search distance 0 < d <= {MAX_SEARCH_MM:g} mm",
     "search_speed": f"a search speed 0 < v <= {MAX_SEARCH_SPEED_MM_S:g} mm/s",
     "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
+    "gain": "a tracking gain 0 < g <= 1 (the share of the seam's offset corrected a sample)",
+    "track_max": f"a tracking bound 0 < d <= {MAX_TRACK_MM:g} mm",
 }
 
 
@@ -391,6 +396,10 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             missing = "gap" if settings else "weld"
             raise ProgramError(source, number, end, f"no {missing}= in stitch",
                                "stitch weld=MM gap=MM, or stitch off")
+    for key in ("sensor", "gain", "max_mm"):
+        if keyword == "track" and key in args and args[""].value == "off":
+            raise ProgramError(source, number, args[key].column, f"{key}= with track off",
+                               "track off alone, or track on sensor=NAME gain=G max_mm=MM")
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -504,7 +513,8 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "search_dist": (0, MAX_SEARCH_MM, False),
               "search_speed": (0, MAX_SEARCH_SPEED_MM_S, False),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
-              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True)}
+              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True),
+              "gain": (0, 1, False), "track_max": (0, MAX_TRACK_MM, False)}
     low, high, low_included = limits[bounded]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()

@@ -18,7 +18,8 @@ base class) against the scene and refused with the first colliding sample and
 the link pair; ``tool=`` (a cell tool's flange -> TCP) puts its torch and wire tip on
 the robot (:mod:`outputs.pybullet.torch`) and :meth:`SimOutput.wire_contact` says
 when the wire touches a ``weldable`` part (touch sensing); ``check_collisions=False``
-turns the collision check off (benchmarks).
+turns the collision check off (benchmarks). The scene's seams are built for a seam
+sensor's rays (:mod:`.seam_bodies`), out of contact with the robot.
 A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor`)
 is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
 (:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
@@ -36,14 +37,19 @@ import numpy as np
 
 from errors import OutputError
 from kinematics.urdf_export import GRAVITY_M_S2
-from outputs.base import Output
+from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
+from outputs.base import Output, OutputState
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.pybullet.collision import create_obstacle
+from outputs.pybullet.laser_line import LaserLine
+from outputs.pybullet.seam_bodies import create_seam
 from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
+from outputs.seam_sensor import SensorConfig
+from outputs.tracking import SeamCorrection
 
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
 # The sim robot must be where it was placed, to this [rad], before the gate starts there.
@@ -134,6 +140,8 @@ class SimOutput(Output):
                 bodies = {obstacle.name: create_obstacle(client, obstacle, visual=True,
                                                          actual=True)
                           for obstacle in self.world.obstacles}
+                for seam in self.world.seams:
+                    create_seam(client, seam, robot, visual=True)
                 efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
                            for i in robot.joint_indices]
                 sensor = FlangeWrenchSensor(robot, GRAVITY_M_S2)
@@ -205,6 +213,28 @@ class SimOutput(Output):
                         deepest = WireContact(obstacle.name, float(point[8]),
                                               np.array(point[7], dtype=float))
         return deepest
+
+    @property
+    def tracking(self) -> SeamCorrection | None:
+        """The seam tracking armed by :meth:`track`, or None."""
+        return self._correction
+
+    def track(self, config: SensorConfig | None, limits: TrackingLimits = DEFAULT_LIMITS,
+              on_lost=None) -> SeamCorrection | None:
+        """Correct every following stream from a laser-line sensor of ``config`` casting its
+        rays in this simulation (:mod:`outputs.tracking`); None turns tracking off.
+        ``on_lost(step)``: called when the seam is lost (default: this output's stop)."""
+        with self._lock:
+            if self._state is OutputState.STREAMING:
+                raise OutputError("tracking cannot be switched while a stream runs")
+            self._ensure_open()
+            if config is None:
+                self._correction = None
+                return None
+            sensor = LaserLine(self._robot.client, config, self._robot.body)
+            self._correction = SeamCorrection(self.model, config, sensor.measure,
+                                              self._measured, limits, on_lost)
+            return self._correction
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:
