@@ -112,6 +112,8 @@ def export(model, precision: Precision = Precision.DOUBLE, prefix: str | None = 
     banner = _banner(model, precision, method)
     body = [scalar_block(precision), table, _defines(model, prefix, kind, method),
             _constants(model, geometry, method)]
+    if kind == layout.KIND_SPHERICAL and precision is Precision.DOUBLE:
+        body.append(_unit_ranges(model, geometry))
     for name in fragments:
         body.append(f"/* ---- {name} ---- */\n" + (FRAGMENTS / name).read_text())
     # The pair's identity: a header left from another export (a float one beside a double
@@ -286,6 +288,27 @@ def _constants(model, geometry, method: ik_method.IKMethod) -> str:
     blocks.append(f"/* Branch labels in words (kinematics/explain.py). */\n"
                   f"static const char *const CONFIGURATIONS[{labels}] = {{\n{names}\n}};\n")
     return "\n".join(blocks)
+
+
+def _unit_ranges(model, geometry) -> str:
+    """``UNIT_RANGE``: per solver joint, cos and sin of its range's middle and cos of its half
+    width, in the solver's angle (``fits_unit`` of ``c/fits_range.c``); zeros for a range
+    of a turn or more, which that test leaves to ``fits``. ``UNIT_RANGE_OF`` gives it for
+    the export's own ``G`` and ``RANGES`` only."""
+    ranges, n = model._ranges, int(geometry[layout.NJ])
+    values = []
+    for k in range(n):
+        j = int(geometry[layout.PERM + k])
+        lower, upper = ranges[1, j], ranges[2, j]
+        half = 0.5 * (upper - lower)
+        mid = 0.5 * (lower + upper) + ranges[0, j] - geometry[layout.SHIFT + k]
+        values += ([math.cos(mid), math.sin(mid), math.cos(half)] if half < math.pi - 1e-6
+                   else [0.0, 0.0, 0.0])
+    table = array_block("UNIT_RANGE", values, {
+        0: "per solver joint: cos, sin of its range's middle [rad], cos of its half width"})
+    return table + ("/* the table, where the solver is given the export's own G and RANGES */\n"
+                    "#define UNIT_RANGE_OF(g, ranges) "
+                    "((g) == G && (ranges) == RANGES ? UNIT_RANGE : 0)\n")
 
 
 def export_sources(model, precision: Precision = Precision.DOUBLE,

@@ -34,6 +34,9 @@ def scalar_block(precision: Precision) -> str:
     lines = ["#include <math.h>", "",
              f"typedef {precision.value} real;",
              f"#define REAL_IS_FLOAT {int(is_float)}",
+             # 1: the host's fast paths (compares before roundings, and the like: the same
+             # numbers); 0 in a float build, whose MCU's flash budget is the smaller code's
+             f"#define FAST_PATHS {int(not is_float)}",
              # a literal of the build's type: (float)1e-9 is a constant, no double at run time
              "#define RL(x) ((real)(x))",
              "#define R_TOL(x) ((real)((x) * 2.3e4))" if is_float else "#define R_TOL(x) RL(x)",

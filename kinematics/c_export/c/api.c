@@ -34,12 +34,13 @@
  * point), and its whole T is checked all the same. */
 NOINLINE static int all_finite(const real *values, int n)
 {
+    /* v - v is +0 for a finite v and NaN for NaN or infinity: one test of the sum instead
+     * of a branch a value */
+    real zero = RL(0.0);
     int i;
-    for (i = 0; i < n; i++) {
-        if (!R_ISFINITE(values[i]))
-            return 0;
-    }
-    return 1;
+    for (i = 0; i < n; i++)
+        zero += values[i] - values[i];
+    return zero == RL(0.0);
 }
 
 /* The TCP in the world and, when axes is not NULL, each joint's axis and origin there

@@ -4,6 +4,8 @@
  *   static int fits_range(real value, const real *ranges, int n, int j);   fits_range
  *
  *   static int fits(const real *g, real value, int k, const real *ranges);  wrist._fits
+ *   static int fits_unit(const real *g, real value, real c, real s, int k,
+ *                        const real *ranges);   fits, read from (c, s) = (cos, sin) value
  *
  * Whether model angle value [rad] of joint j has a 2*pi-equivalent in its range.
  * ranges is (3, n) row-major as the model's _ranges: theta offsets, lower and upper
@@ -23,8 +25,14 @@ static int fits_range(real value, const real *ranges, int n, int j)
     real q = value - ranges[j];
     real low = (ranges[n + j] - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
     real high = (ranges[2 * n + j] + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
-    if (R_FABS(low) < R_SMALL && R_FABS(high) < R_SMALL) /* (the same test, as ints) */
-        return R_CEIL_SMALL(low) <= R_FLOOR_SMALL(high);
+    /* ceil(low) <= floor(high): an integer k with low <= k <= high. With FAST_PATHS, k = 0
+     * first (the value itself in range, the usual case: two compares), else the integer
+     * ceil(low) <= high, the same test with one rounding instead of two. */
+    if (FAST_PATHS && low <= RL(0.0) && RL(0.0) <= high)
+        return 1;
+    if (R_FABS(low) < R_SMALL && R_FABS(high) < R_SMALL) /* (the same test, as an int) */
+        return FAST_PATHS ? (real)R_CEIL_SMALL(low) <= high
+                          : R_CEIL_SMALL(low) <= R_FLOOR_SMALL(high);
     return R_CEIL(low) <= R_FLOOR(high);
 }
 
@@ -35,3 +43,33 @@ static inline int fits(const real *g, real value, int k, const real *ranges)
 {
     return fits_range(value + g[G_SHIFT + k], ranges, (int)g[G_NJ], (int)g[G_PERM + k]);
 }
+
+/* fits, decided from the angle's unit vector (c, s) where that is certain: a double build
+ * reads the angle from atan2 (or acos), some 70 cycles whose result the solve would wait
+ * on before each of its range tests, while (c, s), which the next joint needs, is there.
+ * A range under a turn wide, [mid - half, mid + half] in the solver's angle, holds the
+ * angle t exactly when cos(t - mid) >= cos(half), t - mid wrapped: c cos(mid) + s sin(mid)
+ * - cos(half) beyond +-1e-8 (the sum's round-off is 1e-15; 1e-8, of cos at most 1e-8 rad,
+ * exceeds LIMIT_SLACK_RAD and the exact test's own round-off) decides as fits would; within
+ * it, or for a range of a turn or more (zeros in the table), fits decides from value.
+ * UNIT_RANGE_OF(g, ranges), the generator's, is the table of cos(mid), sin(mid), cos(half)
+ * per solver joint for the export's own G and RANGES, NULL for any other (a fragment's
+ * test passes its own). A float build, or one without the table, keeps fits alone. */
+#if REAL_IS_FLOAT || !defined(UNIT_RANGE_OF)
+#define fits_unit(g, value, c, s, k, ranges) fits(g, value, k, ranges)
+#else
+#define UNIT_MARGIN RL(1e-8)
+static inline int fits_unit(const real *g, real value, real c, real s, int k,
+                            const real *ranges)
+{
+    const real *unit = UNIT_RANGE_OF(g, ranges);
+    if (unit) {
+        real inside = c * unit[3 * k] + s * unit[3 * k + 1] - unit[3 * k + 2];
+        if (inside > UNIT_MARGIN)
+            return 1;
+        if (inside < -UNIT_MARGIN)
+            return 0;
+    }
+    return fits(g, value, k, ranges);
+}
+#endif

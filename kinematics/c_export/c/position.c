@@ -100,7 +100,9 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
     out[start] = phase + spread;
     cosines[start] = cp * ratio - sp * sr;
     sines[start] = sp * ratio + cp * sr;
-    if (spread == RL(0.0) || spread == R_PI) {
+    /* spread == 0 or pi, tested on ratio: acos is 0 only at 1 and pi only at -1 (its next
+     * values are 1.5e-8 away, 3.5e-4 in float), and the count then waits not on acos */
+    if (ratio == RL(1.0) || ratio == RL(-1.0)) {
         return 1;
     }
     out[start + 1] = phase - spread;
@@ -110,9 +112,9 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
 }
 
 #ifdef FITS_RANGE_C
-#define OUT_OF_RANGE(value, k) (ranges && !fits(g, (value), (k), ranges))
+#define OUT_OF_RANGE(value, c, s, k) (ranges && !fits_unit(g, (value), (c), (s), (k), ranges))
 #else
-#define OUT_OF_RANGE(value, k) 0
+#define OUT_OF_RANGE(value, c, s, k) 0
 #endif
 
 static int solve_position(const real *g, int chain_case, const real target[3],
@@ -223,7 +225,7 @@ static int solve_position(const real *g, int chain_case, const real target[3],
         if (branch >= 0 && clearly_other(elbow, branch & ELBOW_DOWN, scale)) {
             continue;
         }
-        if (OUT_OF_RANGE(t3, 2)) {
+        if (OUT_OF_RANGE(t3, c3, s3, 2)) {
             continue;
         }
         fx = vx[0] + vx[1] * c3 + vx[2] * s3;
@@ -274,7 +276,7 @@ static int solve_position(const real *g, int chain_case, const real target[3],
                 c2 = re / norm;
                 s2 = im / norm;
             }
-            if (OUT_OF_RANGE(t2, 1)) {
+            if (OUT_OF_RANGE(t2, c2, s2, 1)) {
                 continue;
             }
             wx = a1 + c2 * fx - s2 * fy;
@@ -295,7 +297,7 @@ static int solve_position(const real *g, int chain_case, const real target[3],
                 c1 = re / norm;
                 s1 = im / norm;
             }
-            if (OUT_OF_RANGE(t1, 0)) {
+            if (OUT_OF_RANGE(t1, c1, s1, 0)) {
                 continue;
             }
             out[count][0] = t1;

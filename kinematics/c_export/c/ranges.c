@@ -63,11 +63,28 @@
 #define CANDIDATES 8
 #endif
 
+/* joint_candidates' usual case, its turns low and high with ceil(low) = floor(high) = 0:
+ * the value itself the one equivalent (k = 0 below, -0 becoming +0 as there), clipped into
+ * the range, with no rounding; returns 0 where that is not the case. */
+static inline int only_itself(real q, real low, real high, real lower, real upper,
+                              real *value)
+{
+    real v;
+    if (!(RL(-1.0) < low && low <= RL(0.0) && RL(0.0) <= high && high < RL(1.0)))
+        return 0;
+    v = q + RL(0.0) * TWO_PI;
+    v = v > lower ? v : lower;
+    *value = v < upper ? v : upper;
+    return 1;
+}
+
 static int joint_candidates(real q, real lower, real upper, real out[CANDIDATES])
 {
     real low = (lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
     real high = (upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD;
     int k_low, k_high, count = 0, k;
+    if (FAST_PATHS && only_itself(q, low, high, lower, upper, &out[0]))
+        return 1;
     /* A NaN, or an angle beyond a million turns (a free joint left at a glitched
      * reference's 1e30): no equivalent counted; converting such a turn to int is UB.
      * |ceil(low)| < 1e6 and |floor(high)| < 1e6, as tests of low and high themselves: then
@@ -150,8 +167,16 @@ static int same_turns(const real *a, const real *b, int n)
 {
     int j;
     for (j = 0; j < n; j++) {
-        real d = a[j] - b[j];
-        d -= R_RINT(d * TURNS_PER_RAD) * TWO_PI;
+        real d = a[j] - b[j], turns;
+        /* (FAST_PATHS) |d| under DUPLICATE_RAD, or |turns| <= 0.5: rint(turns) is 0 and d is
+         * left as it is, so no rounding (the wrist's two flips share three joints, which the first
+         * test passes, and differ by about pi in the fourth, which the second decides) */
+        if (FAST_PATHS && R_FABS(d) < DUPLICATE_RAD)
+            continue;
+        turns = d * TURNS_PER_RAD;
+        if (FAST_PATHS && R_FABS(turns) <= RL(0.5))
+            return 0;
+        d -= R_RINT(turns) * TWO_PI;
         if (R_FABS(d) >= DUPLICATE_RAD)
             return 0;
     }
@@ -174,6 +199,20 @@ static int nearest_row(const real theta[][MAX_J], const int *labels, int s, int 
     for (t = 0; t < s; t++) {
         if (kept[t] && same_turns(theta[s], theta[t], n))
             return 0;
+    }
+    /* (FAST_PATHS) the usual case, every joint's one equivalent its value itself:
+     * joint_options' answer (inside, one combination, that row) without its options */
+    for (j = 0; j < n && FAST_PATHS; j++) {
+        real lower = ranges[n + j], upper = ranges[2 * n + j];
+        real q = theta[s][j] - ranges[j];
+        if (!only_itself(q, (lower - LIMIT_SLACK_RAD - q) * TURNS_PER_RAD,
+                         (upper + LIMIT_SLACK_RAD - q) * TURNS_PER_RAD, lower, upper, &row[j]))
+            break;
+    }
+    if (FAST_PATHS && j == n) {
+        kept[s] = 1;
+        *inside = 1;
+        return 1;
     }
     if (!joint_options(theta[s], ranges, n, ref_q, respect_limits, &o)) {
         *inside = 0;

@@ -52,10 +52,11 @@ static inline void rx_rz(const real r[9], real ca, real sa, real ct, real st, re
     out[8] = z2;
 }
 
-/* t + pi folded into (-pi, pi]. */
+/* t + pi folded into (-pi, pi]: t - pi or t + pi, as t plus a product by 1 or -1 (exact),
+ * no branch on the sign of an atan2's result, random and waiting on its latency. */
 static real half_turn(real t)
 {
-    return t > RL(0.0) ? t - R_PI : t + R_PI;
+    return t + (RL(1.0) - RL(2.0) * (real)(t > RL(0.0))) * R_PI;
 }
 
 static int solve_arm(const real *g, int chain_case, const real flange[16], const real ref[6],
@@ -131,7 +132,7 @@ static int solve_arm(const real *g, int chain_case, const real flange[16], const
             }
             t5s = sign * t5;
             s5 = sign * s5_abs;
-            if (within_only && !fits(g, t5s, 4, ranges)) {
+            if (within_only && !fits_unit(g, t5s, c5, s5, 4, ranges)) {
                 continue; /* J5 out of range: no need for J4 and J6 */
             }
             tx = sa5 * s5; /* W[:, 2] = Rz(t4) (tx, ty, .) */
