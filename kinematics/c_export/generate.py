@@ -36,7 +36,7 @@ _KIND_MACRO = {layout.KIND_POSITION: "KIND_POSITION", layout.KIND_SPHERICAL: "KI
 _SOLVERS = {layout.KIND_POSITION: ("roots.c", "position.c"),
             layout.KIND_SPHERICAL: ("roots.c", "fits_range.c", "position.c", "wrist.c"),
             layout.KIND_PARALLEL: ("roots.c", "three_parallel.c")}
-_COMMON = ("ranges.c", "batch.c", "api.c")
+_COMMON = ("ranges.c", "batch.c", "fast_trig.c", "api.c")
 _PREFIX = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,62}")  # (a leading _ is C's reserved)
 _STATUSES = ("OK", "NEAR_SINGULAR", "UNREACHABLE", "JOINT_LIMITS", "INVALID")
 

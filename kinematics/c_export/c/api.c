@@ -45,8 +45,10 @@ NOINLINE static int all_finite(const real *values, int n)
 
 /* The TCP in the world and, when axes is not NULL, each joint's axis and origin there
  * (z then origin of frame i): pre, then per link Rx(alpha) Tx(a) Rz(theta) Tz(d), then post
- * (kinematics/chain.py). */
-static void chain_frames(const real *q, real axes[][6], real tcp[16])
+ * (kinematics/chain.py). fast: the cosines and sines by fast_trig.c (NAME_fk's), else the
+ * library's (the condition number and the nearest rule's reach test, the numba kernels'
+ * numbers to the bit). */
+static void chain_frames(const real *q, real axes[][6], real tcp[16], int fast)
 {
     /* the current frame's top three rows (x, y, z, origin columns), from PRE; each link's
      * Rx(alpha) Tx(a) Rz(theta) Tz(d) combines its columns in place, as chain.py's batch FK */
@@ -56,8 +58,14 @@ static void chain_frames(const real *q, real axes[][6], real tcp[16])
         m[k / 4][k % 4] = PRE[k];
     for (i = 0; i < DOF; i++) {
         real theta = q[i] + RANGES[i];
-        real c = R_COS(theta), s = R_SIN(theta);
+        real c, s;
         real ca = MDH_CA[i], sa = MDH_SA[i];
+        if (FAST_PATHS && fast) {
+            TRIG_SINCOS(theta, &s, &c);
+        } else {
+            c = R_COS(theta);
+            s = R_SIN(theta);
+        }
         for (k = 0; k < 3; k++) {
             real x = m[k][0];
             real y = ca * m[k][1] + sa * m[k][2];
@@ -87,7 +95,7 @@ static void chain_frames(const real *q, real axes[][6], real tcp[16])
 
 void API(fk)(const real q[DOF], real T[16])
 {
-    chain_frames(q, 0, T);
+    chain_frames(q, 0, T, 1);
 }
 
 static int capped(int max_solutions)
@@ -241,7 +249,7 @@ static real condition_of(const real axes[][6], const real tcp[16])
 real API(condition_number)(const real q[DOF])
 {
     real axes[DOF][6], tcp[16];
-    chain_frames(q, axes, tcp);
+    chain_frames(q, axes, tcp, 0);
     return condition_of((const real (*)[6])axes, tcp);
 }
 
@@ -300,7 +308,7 @@ static int near_singular(const real *q, const real tcp[16], real condition)
 NOINLINE static int reaches(const real q[DOF], const real T[16])
 {
     real tcp[16], dx, dy, dz;
-    chain_frames(q, 0, tcp);
+    chain_frames(q, 0, tcp, 0);
     dx = tcp[3] - T[3];
     dy = tcp[7] - T[7];
     dz = tcp[11] - T[11];
@@ -333,7 +341,7 @@ NOINLINE static int reaches(const real q[DOF], const real T[16])
 static int chosen_status(const real q[DOF], real *condition)
 {
     real axes[DOF][6], tcp[16];
-    chain_frames(q, axes, tcp);
+    chain_frames(q, axes, tcp, 0);
     *condition = condition_of((const real (*)[6])axes, tcp);
     return near_singular(q, tcp, *condition) ? API(NEAR_SINGULAR) : API(OK);
 }
