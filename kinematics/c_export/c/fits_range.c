@@ -4,8 +4,9 @@
  *   static int fits_range(real value, const real *ranges, int n, int j);   fits_range
  *
  *   static int fits(const real *g, real value, int k, const real *ranges);  wrist._fits
- *   static int fits_unit(const real *g, real value, real c, real s, int k,
- *                        const real *ranges);   fits, read from (c, s) = (cos, sin) value
+ *   static int unit_verdict(const real *g, real c, real s, int k, const real *ranges);
+ *       fits from (c, s) = (cos, sin) of the value where that decides: 1, 0; else -1
+ *   fits_unit(g, value, c, s, k, ranges)   fits, through unit_verdict first
  *
  * Whether model angle value [rad] of joint j has a 2*pi-equivalent in its range.
  * ranges is (3, n) row-major as the model's _ranges: theta offsets, lower and upper
@@ -44,9 +45,10 @@ static inline int fits(const real *g, real value, int k, const real *ranges)
     return fits_range(value + g[G_SHIFT + k], ranges, (int)g[G_NJ], (int)g[G_PERM + k]);
 }
 
-/* fits, decided from the angle's unit vector (c, s) where that is certain: a double build
- * reads the angle from atan2 (or acos), some 70 cycles whose result the solve would wait
- * on before each of its range tests, while (c, s), which the next joint needs, is there.
+/* fits, decided from the angle's unit vector (c, s) where that is certain (unit_verdict):
+ * a double build reads the angle from atan2 (or acos), some 80 cycles whose result the
+ * solve would wait on before each of its range tests, and which a dropped row needs not,
+ * while (c, s), which the next joint needs, is there.
  * A range under a turn wide, [mid - half, mid + half] in the solver's angle, holds the
  * angle t exactly when cos(t - mid) >= cos(half), t - mid wrapped: c cos(mid) + s sin(mid)
  * - cos(half) beyond +-1e-8 (the sum's round-off is 1e-15; 1e-8, of cos at most 1e-8 rad,
@@ -56,11 +58,12 @@ static inline int fits(const real *g, real value, int k, const real *ranges)
  * per solver joint for the export's own G and RANGES, NULL for any other (a fragment's
  * test passes its own). A float build, or one without the table, keeps fits alone. */
 #if REAL_IS_FLOAT || !defined(UNIT_RANGE_OF)
-#define fits_unit(g, value, c, s, k, ranges) fits(g, value, k, ranges)
+#define unit_verdict(g, c, s, k, ranges) \
+    ((void)(g), (void)(c), (void)(s), (void)(k), (void)(ranges), -1)
 #else
 #define UNIT_MARGIN RL(1e-8)
-static inline int fits_unit(const real *g, real value, real c, real s, int k,
-                            const real *ranges)
+/* 1: fits, 0: does not, -1: within the margin (or no table): ask fits. */
+static inline int unit_verdict(const real *g, real c, real s, int k, const real *ranges)
 {
     const real *unit = UNIT_RANGE_OF(g, ranges);
     if (unit) {
@@ -70,6 +73,13 @@ static inline int fits_unit(const real *g, real value, real c, real s, int k,
         if (inside < -UNIT_MARGIN)
             return 0;
     }
-    return fits(g, value, k, ranges);
+    return -1;
 }
 #endif
+
+static inline int fits_unit(const real *g, real value, real c, real s, int k,
+                            const real *ranges)
+{
+    int verdict = unit_verdict(g, c, s, k, ranges);
+    return verdict >= 0 ? verdict : fits(g, value, k, ranges);
+}
