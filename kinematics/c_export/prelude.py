@@ -28,8 +28,8 @@ _MATH = ("sqrt", "sin", "cos", "atan", "atan2", "acos", "asin", "fabs", "floor",
 
 
 def scalar_block(precision: Precision) -> str:
-    """``real``, ``RL``, ``R_TOL``, ``R_EPS``, ``R_NAN``, ``R_ISFINITE`` and the ``R_*``
-    math macros for one precision."""
+    """``real``, ``RL``, ``R_TOL``, ``R_EPS``, ``R_NAN``, ``R_ISFINITE``, ``FAST_PATHS``
+    and the ``R_*`` math macros for one precision."""
     is_float = precision is Precision.FLOAT
     lines = ["#include <math.h>", "",
              f"typedef {precision.value} real;",

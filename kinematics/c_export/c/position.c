@@ -75,18 +75,9 @@ static void rot_x_apply(real ca, real sa, real v0, real v1, real v2, real out[3]
 }
 
 /* solve_sinusoid's roots (the same clamping), with each root's cosine and sine from those
- * of the phase and the spread: no cos or sin call per root. A root is phase + spread, then
- * phase - spread, spread = acos(ratio); ratios and pairs get the ratio and the pair's first
- * index of each. With LAZY_ROOTS, out gets the phase alone and the caller takes acos only
- * for a pair whose root it keeps (acos is the slowest call here after atan2, and J3's range
- * drops about half the roots). */
-#if defined(FITS_RANGE_C) && FAST_PATHS
-#define LAZY_ROOTS 1
-#else
-#define LAZY_ROOTS 0 /* (no range test here, or an MCU's smaller code) */
-#endif
-static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real *ratios,
-                              int *pairs, real *cosines, real *sines, int start)
+ * of the phase and the spread: no cos or sin call per root. */
+static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real *cosines,
+                              real *sines, int start)
 {
     real amplitude = R_HYPOT(c_cos, c_sin);
     real ratio, spread, phase, cp, sp, sr;
@@ -100,37 +91,29 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
         }
         ratio = ratio > RL(0.0) ? RL(1.0) : RL(-1.0); /* on the boundary, up to rounding */
     }
+    spread = R_ACOS(ratio);
     phase = R_ATAN2(c_sin, c_cos);
-    spread = LAZY_ROOTS ? RL(0.0) : R_ACOS(ratio); /* (else the caller's, for a root kept) */
     cp = c_cos / amplitude;
     sp = c_sin / amplitude;
     sr = (RL(1.0) - ratio) * (RL(1.0) + ratio);
     sr = R_SQRT(sr > RL(0.0) ? sr : RL(0.0)); /* sin(spread); (fmax(sr, 0) as maxsd, no call) */
     out[start] = phase + spread;
-    if (LAZY_ROOTS) {
-        ratios[start] = ratio;
-        pairs[start] = start;
-    }
     cosines[start] = cp * ratio - sp * sr;
     sines[start] = sp * ratio + cp * sr;
-    /* spread == 0 or pi: acos is 0 only at 1 and pi only at -1 (its next values are 1.5e-8
-     * away, 3.5e-4 in float) */
+    /* spread == 0 or pi, tested on ratio: acos is 0 only at 1 and pi only at -1 (its next
+     * values are 1.5e-8 away, 3.5e-4 in float), and the count then waits not on acos */
     if (ratio == RL(1.0) || ratio == RL(-1.0)) {
         return 1;
     }
     out[start + 1] = phase - spread;
-    if (LAZY_ROOTS) {
-        ratios[start + 1] = ratio;
-        pairs[start + 1] = start;
-    }
     cosines[start + 1] = cp * ratio + sp * sr;
     sines[start + 1] = sp * ratio - cp * sr;
     return 2;
 }
 
 /* A joint's range test in two steps: RANGE_VERDICT from the angle's (cos, sin), 1 kept, 0
- * dropped, -1 not decided (fits_range.c's unit_verdict), so that a dropped row takes no
- * atan2 or acos; then OUT_OF_RANGE on the angle where it was not. */
+ * dropped, -1 not decided (fits_range.c's unit_verdict), so that a row J2 drops takes no
+ * atan2; then OUT_OF_RANGE on the angle where it was not. */
 #ifdef FITS_RANGE_C
 #define RANGE_VERDICT(c, s, k) (ranges ? unit_verdict(g, (c), (s), (k), ranges) : 1)
 #define OUT_OF_RANGE(value, k) (!fits(g, (value), (k), ranges))
@@ -148,12 +131,8 @@ static int solve_position(const real *g, int chain_case, const real target[3],
     real p[3];
     real x, y, z, rho2, gz, g2, ca1, sa1, ca2, sa2, a1, a2, d2, u0, u1, u2, scale;
     real vx[3], vy[3], vz[3], s_aff[3];
-    /* theta3: each root's angle (case 4: the first n_known3), or its sinusoid's phase, with
-     * ratio3 and pair3 as sinusoid_with_trig writes them; spread3: acos of a pair's ratio,
-     * taken where a root of the pair is kept */
-    real theta3[4], ratio3[4], spread3[4], cos3[4], sin3[4], xs[2], ys[2];
-    int pair3[4], spread_known[4] = {0, 0, 0, 0};
-    int n3 = 0, n_known3 = 0;
+    real theta3[4], cos3[4], sin3[4], xs[2], ys[2];
+    int n3 = 0;
     int count = 0;
     int i, j;
 #ifndef FITS_RANGE_C
@@ -194,11 +173,9 @@ static int solve_position(const real *g, int chain_case, const real target[3],
     scale = g2 + s_aff[0] + a1 * a1 + POSITION_TINY;
 
     if (chain_case == 1) { /* a1 = 0: |v|^2 = |g|^2 */
-        n3 = sinusoid_with_trig(s_aff[1], s_aff[2], g2 - s_aff[0], theta3, ratio3, pair3,
-                                cos3, sin3, 0);
+        n3 = sinusoid_with_trig(s_aff[1], s_aff[2], g2 - s_aff[0], theta3, cos3, sin3, 0);
     } else if (chain_case == 2) { /* sin(alpha1) = 0: ca1 v_z = gz */
-        n3 = sinusoid_with_trig(vz[1], vz[2], gz * ca1 - vz[0], theta3, ratio3, pair3,
-                                cos3, sin3, 0);
+        n3 = sinusoid_with_trig(vz[1], vz[2], gz * ca1 - vz[0], theta3, cos3, sin3, 0);
     } else if (chain_case == 3) { /* alpha2 = 0 or pi: v_z constant, quadratic in |v|^2 */
         real y2 = (gz - ca1 * vz[0]) / sa1;
         /* Both as sums that do not cancel (the float build's accuracy): g2 - y2^2 as
@@ -213,8 +190,8 @@ static int solve_position(const real *g, int chain_case, const real target[3],
                 real sign = k == 0 ? RL(1.0) : RL(-1.0);
                 real reach = root + sign * R_FABS(a1);
                 real s_val = reach * reach + c0;
-                n3 += sinusoid_with_trig(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, ratio3,
-                                         pair3, cos3, sin3, n3);
+                n3 += sinusoid_with_trig(s_aff[1], s_aff[2], s_val - s_aff[0], theta3, cos3,
+                                         sin3, n3);
                 if (root == RL(0.0)) {
                     break;
                 }
@@ -242,7 +219,6 @@ static int solve_position(const real *g, int chain_case, const real target[3],
             cos3[i] = R_COS(theta3[i]);
             sin3[i] = R_SIN(theta3[i]);
         }
-        n_known3 = n3; /* the angles themselves */
     }
 
     for (i = 0; i < n3; i++) {
@@ -257,14 +233,6 @@ static int solve_position(const real *g, int chain_case, const real target[3],
         verdict = RANGE_VERDICT(c3, s3, 2);
         if (verdict == 0) {
             continue;
-        }
-        if (LAZY_ROOTS && i >= n_known3) { /* a sinusoid's root, kept: phase +- spread */
-            int first = pair3[i];
-            if (!spread_known[first]) {
-                spread3[first] = R_ACOS(ratio3[first]);
-                spread_known[first] = 1;
-            }
-            t3 = first == i ? theta3[i] + spread3[first] : theta3[i] - spread3[first];
         }
         if (verdict < 0 && OUT_OF_RANGE(t3, 2)) {
             continue;

@@ -1,6 +1,9 @@
 /* ranges.c: port of kinematics/joint_ranges.py's kernels (the 2*pi-equivalents of each
  * solution inside the joint ranges, and the listing's order and cap).
  *
+ *   static int  only_itself(real q, real low, real high, real lower, real upper,
+ *                           real *value);
+ *       joint_candidates' usual case, the value itself (FAST_PATHS: a double build's)
  *   static int  joint_candidates(real q, real lower, real upper, real out[CANDIDATES]);
  *       _joint_candidates (out is a joint's row of struct options' value)
  *   static real nearest_to_range(real q, real lower, real upper);     _nearest_to_range
