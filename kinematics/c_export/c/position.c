@@ -100,7 +100,9 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
     out[start] = phase + spread;
     cosines[start] = cp * ratio - sp * sr;
     sines[start] = sp * ratio + cp * sr;
-    if (spread == RL(0.0) || spread == R_PI) {
+    /* spread == 0 or pi, tested on ratio: acos is 0 only at 1 and pi only at -1 (its next
+     * values are 1.5e-8 away, 3.5e-4 in float), and the count then waits not on acos */
+    if (ratio == RL(1.0) || ratio == RL(-1.0)) {
         return 1;
     }
     out[start + 1] = phase - spread;
@@ -109,9 +111,14 @@ static int sinusoid_with_trig(real c_cos, real c_sin, real rhs, real *out, real 
     return 2;
 }
 
+/* A joint's range test in two steps: RANGE_VERDICT from the angle's (cos, sin), 1 kept, 0
+ * dropped, -1 not decided (fits_range.c's unit_verdict), so that a row J2 drops takes no
+ * atan2; then OUT_OF_RANGE on the angle where it was not. */
 #ifdef FITS_RANGE_C
-#define OUT_OF_RANGE(value, k) (ranges && !fits(g, (value), (k), ranges))
+#define RANGE_VERDICT(c, s, k) (ranges ? unit_verdict(g, (c), (s), (k), ranges) : 1)
+#define OUT_OF_RANGE(value, k) (!fits(g, (value), (k), ranges))
 #else
+#define RANGE_VERDICT(c, s, k) 1
 #define OUT_OF_RANGE(value, k) 0
 #endif
 
@@ -219,11 +226,15 @@ static int solve_position(const real *g, int chain_case, const real target[3],
         /* sin(theta3 - phase) times |S1, S2|, phase = atan2(S2, S1): the straight arm */
         real elbow = s3 * s_aff[1] - c3 * s_aff[2];
         real fx, fy, fz, s_val, planar2;
-        int n_x = 0;
+        int n_x = 0, verdict;
         if (branch >= 0 && clearly_other(elbow, branch & ELBOW_DOWN, scale)) {
             continue;
         }
-        if (OUT_OF_RANGE(t3, 2)) {
+        verdict = RANGE_VERDICT(c3, s3, 2);
+        if (verdict == 0) {
+            continue;
+        }
+        if (verdict < 0 && OUT_OF_RANGE(t3, 2)) {
             continue;
         }
         fx = vx[0] + vx[1] * c3 + vx[2] * s3;
@@ -259,22 +270,27 @@ static int solve_position(const real *g, int chain_case, const real target[3],
             n_x = 1;
         }
         for (j = 0; j < n_x; j++) {
-            real t2, c2, s2, t1, c1, s1, wx, wy, re, im, norm;
+            real t2 = RL(0.0), c2, s2, t1, c1, s1, wx, wy, re = RL(0.0), im = RL(0.0), norm;
             real gv[3];
-            int label;
-            if (planar2 < FREE_AXIS_EPS * FREE_AXIS_EPS) {
-                t2 = RL(0.0); /* the point lies on axis 2: theta2 is free */
+            int label, free2 = planar2 < FREE_AXIS_EPS * FREE_AXIS_EPS;
+            if (free2) { /* the point lies on axis 2: theta2 is free (0) */
                 c2 = RL(1.0);
                 s2 = RL(0.0);
-            } else { /* theta2 = angle(X + iY) - angle(fx + i fy) */
+            } else { /* theta2 = angle(X + iY) - angle(fx + i fy), its atan2 once kept */
                 re = xs[j] * fx + ys[j] * fy;
                 im = ys[j] * fx - xs[j] * fy;
-                t2 = R_ATAN2(im, re);
                 norm = R_SQRT(re * re + im * im);
                 c2 = re / norm;
                 s2 = im / norm;
             }
-            if (OUT_OF_RANGE(t2, 1)) {
+            verdict = RANGE_VERDICT(c2, s2, 1);
+            if (verdict == 0) {
+                continue;
+            }
+            if (!free2) {
+                t2 = R_ATAN2(im, re);
+            }
+            if (verdict < 0 && OUT_OF_RANGE(t2, 1)) {
                 continue;
             }
             wx = a1 + c2 * fx - s2 * fy;
@@ -295,7 +311,8 @@ static int solve_position(const real *g, int chain_case, const real target[3],
                 c1 = re / norm;
                 s1 = im / norm;
             }
-            if (OUT_OF_RANGE(t1, 0)) {
+            verdict = RANGE_VERDICT(c1, s1, 0);
+            if (verdict == 0 || (verdict < 0 && OUT_OF_RANGE(t1, 0))) {
                 continue;
             }
             out[count][0] = t1;
