@@ -239,6 +239,13 @@ class Output:
         Called after every stream that started; must not raise."""
         return None
 
+    def _own_stop(self) -> str | None:
+        """Why the output itself stopped the stream that ran (the sim's collision detection,
+        which asks for a stop as the operator would), as a sentence, or None; the stream then
+        ends REJECTED with it. Taken by the call: asked at the start and at the end of each
+        stream."""
+        return None
+
     def _halt(self) -> None:
         """Called (from any thread) when the operator stops a running stream of an output that
         does not stop along the path (see ``_stops_along_path``): drop what is queued
@@ -499,6 +506,7 @@ class Output:
         sent = 0
         worst: float | None = None
         held_for_check = False  # stopped while a sample waited for the collision check
+        self._own_stop()  # none from before this stream
 
         def emit(k: int) -> None:
             nonlocal sent, worst, held_for_check
@@ -566,6 +574,14 @@ class Output:
                         f"{pacing.max_lateness_s * 1000:.1f} ms); the rest of the trajectory "
                         f"was shifted by {pacing.shifted_s * 1000:.1f} ms instead of catching "
                         "up.")
+        own = self._own_stop()
+        if own is not None:  # a collision detected: stopped as the operator's stop does
+            how = "" if stop is None else f", then {stop.sentence()}"
+            return self._hold_result(
+                StreamStatus.REJECTED,
+                f"Stopped after {sent} of {len(times)} samples: {own}{how}; holding the "
+                "position reached." + lateness, sent + (stop.samples if stop else 0), worst,
+                pacing, stop)
         if pacing.outcome is Pacing.STOPPED:
             how = "" if stop is None else f", then {stop.sentence()}"
             reason = None if self._correction is None else self._correction.stop_reason()

@@ -167,9 +167,14 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
         touch=touch)
+    watching = output is not None and hasattr(output, "on_collision")
+    if watching:  # the sim's collision detection: the program's stop, the arc off first
+        output.on_collision = lambda _collision: control.request_stop()
     try:
         return _loop(engine, virtual, before)
     finally:
+        if watching:
+            output.on_collision = None
         if output is not None and hasattr(output, "track") and sensors is not None:
             output.track(None)  # a run's tracking ends with it
 

@@ -38,7 +38,9 @@ def run_on_sim(er50, text, gap_mm=None):
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm))
+    # The flange is the TCP (no torch: seam tracking follows model.fk): the wrist's housing
+    # stands in the groove's plates, a collision the sim would stop for at once.
+    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm), check_collisions=False)
     tcp, io = [], RecordingIO()
     try:
         output.open(start_q=plan.start_q)

@@ -33,6 +33,9 @@ from outputs.scene import Scene, Shape
 CHECK_STEP_M = 0.005
 # Shapes closer than this count as touching [m]; 0 = only real contact or overlap.
 CONTACT_DISTANCE_M = 0.0
+# The wire's tip may be this deep in a part it may touch (touch sensing's contact) [m];
+# deeper is a collision (the simulation's collision detection, the seams' plates here).
+WIRE_ALLOWANCE_M = 0.002
 
 
 @dataclass(frozen=True)

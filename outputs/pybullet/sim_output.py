@@ -17,9 +17,12 @@ step) runs it is checked for collisions (:mod:`outputs.pybullet.collision`, the
 base class) against the scene and refused with the first colliding sample and
 the link pair; ``tool=`` (a cell tool's flange -> TCP) puts its torch and wire tip on
 the robot (:mod:`outputs.pybullet.torch`) and :meth:`SimOutput.wire_contact` says
-when the wire touches a ``weldable`` part (touch sensing); ``check_collisions=False``
-turns the collision check off (benchmarks). The scene's seams are built for a seam
-sensor's rays (:mod:`.seam_bodies`), out of contact with the robot.
+when the wire touches a ``weldable`` part (touch sensing). The world is built true
+(``actual`` poses, seams: :mod:`.seam_bodies`), so after every sample of a stream the
+robot's contacts with it are read (:mod:`.contact_watch`, collision detection): any
+but the wire's touch stops the stream as the operator's stop does (``on_collision``:
+a program's stop, the arc off first), and it ends REJECTED naming the link, the body
+and the depth. ``check_collisions=False`` turns both checks off (benchmarks).
 A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor`)
 is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
 (:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
@@ -42,9 +45,8 @@ from outputs.base import Output, OutputState
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
-from outputs.pybullet.collision import create_obstacle
+from outputs.pybullet.contact_watch import ContactWatch, WorldContact, build_world
 from outputs.pybullet.laser_line import LaserLine
-from outputs.pybullet.seam_bodies import create_seam
 from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
@@ -94,6 +96,11 @@ class SimOutput(Output):
         self._sensor: FlangeWrenchSensor | None = None
         self._wrench: WrenchReading | None = None
         self._hand: tuple[np.ndarray, np.ndarray] | None = None  # force [N], offset [m]
+        self._watch: ContactWatch | None = None
+        self._hit: WorldContact | None = None  # detected in the running stream
+        # Called with the WorldContact when a stream's robot hits its world (a program's
+        # stop: the arc off, then this output's stop); None: this output's stop().
+        self.on_collision = None
 
     @property
     def sim_time(self) -> float:
@@ -135,16 +142,11 @@ class SimOutput(Output):
                 pybullet.setGravity(0, 0, -GRAVITY_M_S2, physicsClientId=client)
                 pybullet.setTimeStep(TIME_STEP_S, physicsClientId=client)
                 robot = bullet.load_robot_body(client, self.urdf_path, self.model.joint_names)
-                if self.world.floor_z is not None:
-                    bullet.create_floor(client, self.world.floor_z)
-                bodies = {obstacle.name: create_obstacle(client, obstacle, visual=True,
-                                                         actual=True)
-                          for obstacle in self.world.obstacles}
-                for seam in self.world.seams:
-                    create_seam(client, seam, robot, visual=True)
+                world, bodies = build_world(client, self.world, robot, visual=True)
                 efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
                            for i in robot.joint_indices]
                 sensor = FlangeWrenchSensor(robot, GRAVITY_M_S2)
+            watch = self._contact_watch(robot, world) if self.check_collisions else None
         except BaseException:
             bullet.disconnect(client)
             raise
@@ -152,6 +154,7 @@ class SimOutput(Output):
         self._efforts = efforts
         self._bodies = bodies
         self._sensor = sensor
+        self._watch = watch
         self._wrench = None
         if self.gate.last_q is not None:  # reopened after a fault: where it was held
             self._place(self.gate.last_q, self.gate.last_time)
@@ -169,7 +172,9 @@ class SimOutput(Output):
     def _close(self) -> None:
         if self._robot is not None:
             bullet.disconnect(self._robot.client)
-        self._robot = None
+        if self._watch is not None:
+            bullet.disconnect(self._watch.probe.client)
+        self._robot = self._watch = None
         self._sensor = self._wrench = None
 
     def _deliver(self, time_s, q, first) -> None:
@@ -194,6 +199,33 @@ class SimOutput(Output):
             self._wrench = self._sensor.read(time_s)
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
+            if self._watch is not None and self._state is OutputState.STREAMING \
+                    and self._hit is None:
+                self._detect(time_s, q)
+
+    def _contact_watch(self, robot, world) -> ContactWatch:
+        """The collision detection's watch: the robot's world here, and the same robot and
+        world in a DIRECT client of their own where the commanded pose is tried."""
+        client = bullet.connect(gui=False)
+        try:
+            probe = bullet.load_robot_body(client, self.urdf_path, self.model.joint_names)
+            probe_world, _ = build_world(client, self.world, None, visual=False)
+        except BaseException:
+            bullet.disconnect(client)
+            raise
+        return ContactWatch(robot, world, probe, probe_world)
+
+    def _detect(self, time_s: float, q) -> None:
+        """Collision detection: the robot hitting its world stops the stream (once)."""
+        collision = self._watch.collision(time_s, q)
+        if collision is None:
+            return
+        self._hit = collision
+        (self.on_collision or (lambda _collision: self.stop()))(collision)
+
+    def _own_stop(self) -> str | None:
+        collision, self._hit = self._hit, None
+        return None if collision is None else collision.message
 
     def wire_contact(self) -> WireContact | None:
         """The wire tip's deepest contact with a weldable body of the world now, or None
