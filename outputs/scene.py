@@ -22,7 +22,8 @@ torch's wire tip may touch (touch sensing, the weld itself): that contact is
 allowed, every other contact with it stays a collision. Loading
 validates every key and raises DataFileError naming the file and the key.
 A ``seams:`` section holds curved seams, grooves along polylines
-(:mod:`outputs.seams`): built in the simulation for a seam sensor's rays only.
+(:mod:`outputs.seams`): built in the simulation for a seam sensor's rays, and
+plates to the collision checks (only the wire's tip may be in them).
 Without a scene file, and in a scene file without ``floor_z_mm``, an arm
 stands on a floor at z = 0 and a leg (whose world frame is its hip) has no
 floor; ``floor_z_mm: null`` removes the floor.

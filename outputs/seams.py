@@ -19,8 +19,8 @@ two plates (say a horizontal plate and a wall, ``opening_dir`` their bisector)
 and has only its flanks. At an inner point the cross-section is taken across
 the mean of the two segments' directions (a mitre), so the surface is one
 triangle mesh (:meth:`Seam.mesh`): the simulation builds it as static geometry
-for the sensor's rays; it is not part of the collision check (the torch works
-inside it).
+for the sensor's rays, and the collision checks see it as the plates it is (only
+the wire's tip may be in it, 2 mm at most: :mod:`outputs.pybullet.contact_watch`).
 """
 
 from __future__ import annotations

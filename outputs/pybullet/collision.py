@@ -5,8 +5,11 @@ of links except a parent and its child, which touch at their joint by
 construction; frames without shapes between them, the flange, do not count),
 against the floor (except ``base_link``, which stands on it) and against the
 scene's obstacles (the wire's tip, :mod:`outputs.pybullet.torch`, may touch a
-``weldable`` one). Samples are tested at every trajectory sample and, where
-two samples are far apart, at joint-space points in between,
+``weldable`` one) and against the scene's seams, the grooves' plates
+(:mod:`outputs.pybullet.seam_bodies`: the wire's tip may be in them
+:data:`WIRE_ALLOWANCE_M` deep, nothing else may touch them). Samples are
+tested at every trajectory sample and, where two samples are far apart, at
+joint-space points in between,
 spaced so that no point of the robot moves more than :data:`CHECK_STEP_M`
 between two tests: a point's travel along a joint-space straight line is at
 most ``sum_j reach_j |dq_j|``, with ``reach_j`` the distance bound of the links
@@ -27,6 +30,7 @@ import numpy as np
 from kinematics.urdf_export import downstream_reach
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
+from outputs.pybullet.seam_bodies import create_seam
 from outputs.pybullet.torch import WIRE_TIP_LINK
 from outputs.scene import Scene, Shape
 
@@ -99,6 +103,12 @@ class CollisionChecker:
             for point in pybullet.getClosestPoints(body, obstacle_body, CONTACT_DISTANCE_M,
                                                    physicsClientId=client):
                 if point[3] not in skip:
+                    found.append((names[point[3]], label, point[8]))
+        wire = self.robot.wire_index
+        for seam_body, label in self._seams:
+            for point in pybullet.getClosestPoints(body, seam_body, CONTACT_DISTANCE_M,
+                                                   physicsClientId=client):
+                if point[3] != wire or point[8] < -WIRE_ALLOWANCE_M:
                     found.append((names[point[3]], label, point[8]))
         return found
 
@@ -175,6 +185,7 @@ class CollisionChecker:
                            wire if obstacle.weldable else set()))
             if obstacle.weldable:
                 self.weldable.append((bodies[-1][0], obstacle.name))
+        self._seams = [(create_seam(client, seam), seam.name) for seam in scene.seams]
         return bodies
 
 
