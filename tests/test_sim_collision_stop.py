@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import pytest
+from touch_scenes import DOWN, plate_scene
 
 from motion.stopping import StopKind
 from outputs import make_output
@@ -23,6 +24,10 @@ from outputs.pybullet.collision import WIRE_ALLOWANCE_M
 from outputs.pybullet.torch import TORCH_RADIUS_M
 from outputs.scene import parse_scene
 from programs.cell import load_cell
+from programs.plan import plan_program
+from programs.resolve import resolve
+from programs.runner import RecordingIO, run_program
+from programs.syntax import parse_program
 from trajectory_planner import plan_movel
 
 TORCH = load_cell().tools["torch"]  # config/cell.yaml: 250 mm along the flange's z
@@ -142,3 +147,44 @@ def test_the_check_costs_little_per_sample(er50):
     finally:
         output.close()
     assert np.percentile(costs, 50) < 1e-3  # of the 10 ms period; measured ~0.05 ms
+
+
+class CountingIO(RecordingIO):
+    """The program's I/O, noting how many samples were delivered when the arc went out."""
+
+    def __init__(self, delivered):
+        super().__init__()
+        self.delivered, self.arc_off_after = delivered, None
+
+    def set_arc(self, schedule: int) -> None:
+        super().set_arc(schedule)
+        if schedule == 0 and self.arc_off_after is None:
+            self.arc_off_after = len(self.delivered)
+
+
+def test_a_program_hitting_the_true_part_stops_with_the_arc_off_first(er50):
+    """The plate truly 20 mm higher (tests/touch_scenes.py): a weld planned on the nominal
+    plate drives into the true one; the program ends rejected at that line, its arc put out
+    before the stop's deceleration was delivered (the program's stop), not after it."""
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\narc on\n"
+            f"movel p=[200, 100, 12, {DOWN}] speed=250\narc off\n")
+    cell = load_cell()
+    program = resolve(parse_program(text, "crash.weld"), "crash.weld", er50, cell)
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    output = make_output("sim", er50, tool=TORCH, scene=plate_scene((0, 0, 20)))
+    delivered = []
+    io = CountingIO(delivered)
+    try:
+        output.open(start_q=plan.start_q)
+        result = run_program(plan, er50, output, io, program=program,
+                             on_sample=lambda line, q: delivered.append(line))
+    finally:
+        output.close()
+    assert result.status.value == "rejected", result.message
+    assert result.message.startswith("Line 7") and "wire_tip hit plate" in result.message
+    assert [e.value for e in result.events if e.kind == "arc"] == [1, 0] and io.arc == 0
+    assert result.stop is not None and result.stop.samples >= 1
+    assert io.arc_off_after <= len(delivered) - result.stop.samples
+    assert output.on_collision is None  # the run's hook ended with it
