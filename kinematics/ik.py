@@ -326,6 +326,11 @@ def _closed_form(model, targets, q_ref, respect_limits: bool, branch: int,
     capacity, full = _capacity(model, raw, generic=True), _capacity(model, raw)
     if library is None or (branch != -1 and nearest_only):  # the latter: no caller asks it
         solve = solve_in_numba
+        if branch != -1 and not nearest_only:
+            # a held branch has one solution a target (with its equivalents): rows for that
+            # first, output arrays an eighth the size (filling them was a quarter of a
+            # path's IK); a target with more is left out, and all are solved again below
+            capacity = _capacity(model, 1, generic=True)
     elif branch == -1:
         def solve(capacity):
             return library.solve_batch(targets, q_ref, respect_limits, capacity)

@@ -15,7 +15,16 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from motion.curves import BLEND_TABLE, BLEND_W, Blend, Trimmed, arc_table, bezier, table_params
+from motion.curves import (
+    BLEND_TABLE,
+    BLEND_W,
+    Blend,
+    Trimmed,
+    arc_table,
+    bezier,
+    bezier_table,
+    table_params,
+)
 from motion.piece_batch import LINE, PieceBatch
 
 # Zones shorter than this are no zone: the moves stop at their point [m].
@@ -94,7 +103,7 @@ def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
         kk = k[rows, None]
         control[rows] = np.stack([a[rows], a[rows] + ta[rows] * kk, b[rows] - tb[rows] * kk,
                                   b[rows]], axis=1)
-        points[rows] = bezier(control[rows, None], BLEND_W)
+        points[rows] = bezier_table(control[rows])
 
     build(first)
     # between two lines the control points lie within r of the corner, and so does the
@@ -110,9 +119,14 @@ def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
             k[pending] *= 0.5
             build(pending)
     arcs = arc_table(points)
+    lengths = arcs[:, -1]
+    # each table over its length, as Blend._set divides it (BLEND_W for a blend of none)
+    tables = np.where(lengths[:, None] > 0, arcs / np.where(lengths > 0, lengths, 1.0)[:, None],
+                      BLEND_W)
     angles = np.linalg.norm(turns, axis=1)
-    return [Blend.made(control[i], rot_a[i], turns[i], arcs[i], float(angles[i]))
-            for i in range(count)], corners
+    return [Blend.made(c, r, t, length, table, angle) for c, r, t, length, table, angle in
+            zip(control, rot_a, turns, lengths.tolist(), tables, angles.tolist(),
+                strict=True)], corners
 
 
 def _reach(control, points, corners) -> np.ndarray:

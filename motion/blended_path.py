@@ -108,7 +108,7 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
             return BlendedPlan(None, None, planned.stop,
                                run[chain.owners[planned.piece_stopped]])
         parts.append(planned.trajectory)
-        centre = chain.position(planned.s)
+        centre = planned.centre  # chain.position(planned.s), found with the samples' poses
         zone_speeds += _zone_speeds(chain, planned, centre, corners, radii[first:last],
                                     pieces[first:last + 1], run, moves, override, dt)
         sample_moves = np.asarray(run)[np.asarray(chain.owners)[planned.pieces]]
@@ -143,11 +143,13 @@ def _zone_speeds(chain, planned, path, corners, radii, pieces, run, moves, overr
     # the lowest speed of each piece's samples, in one pass (not one per blend)
     lowest = np.full(len(chain.pieces), np.inf)
     np.minimum.at(lowest, planned.pieces, speed)
+    lowest = lowest[blends]
+    # as Python floats at once (a float() of an array element each cost more than the rest)
+    lowest = np.where(np.isfinite(lowest), lowest, 0.0).tolist()
+    lengths, radii = [piece.length_m for piece in pieces], np.asarray(radii, float).tolist()
     out = []
-    for k, p in enumerate(blends):
+    for k, low in enumerate(lowest):
         first, second = moves[run[k]], moves[run[k + 1]]
-        out.append(ZoneSpeed(run[k], corners[k], float(radii[k]),
-                             0.5 * min(pieces[k].length_m, pieces[k + 1].length_m),
-                             min(first.speed_m_s, second.speed_m_s) * override,
-                             float(lowest[p]) if np.isfinite(lowest[p]) else 0.0))
+        out.append(ZoneSpeed(run[k], corners[k], radii[k], 0.5 * min(lengths[k], lengths[k + 1]),
+                             min(first.speed_m_s, second.speed_m_s) * override, low))
     return out

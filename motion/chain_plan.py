@@ -59,6 +59,8 @@ class ChainMotion:
     stop: Stop | None  # where and why it cannot go on (then trajectory is None)
     piece_stopped: int | None  # the piece where it stopped
     slowed: bool  # played slower as a whole than programmed (a weave too fast for a joint)
+    centre: np.ndarray | None = None  # (N, 3) [m] the chain's position at every sample (the
+    # programmed path: a weave left out)
 
 
 def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> ChainMotion:
@@ -70,10 +72,10 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
     a_s = accel * override**2 / total
     grid = _grid(chain)
     step_limit = vmax * dt * MAX_SLOWDOWN
-    q_grid, stop, where = _track(model, chain, q_start, label, grid, None, step_limit)
+    q_grid, stop, where, (_, pieces, _) = _track(model, chain, q_start, label, grid, None,
+                                                 step_limit)
     if stop is not None:
         return ChainMotion(None, None, None, stop, where, False)
-    pieces, _ = chain.locate(grid)
     # Per node the lower speed of the pieces it touches (a boundary node belongs to both).
     cap = chain.speeds_m_s[pieces]
     ahead = np.concatenate([cap[1:], cap[-1:]])
@@ -100,15 +102,15 @@ def plan_chain(model, q_start, label, chain, dt, override=1.0, weave=None) -> Ch
         timed = law.stretched(factor).on_period(dt)
         times, s, _ = timed.sample(dt)
         offset = None if weave is None else _weave_offset(chain, weave, times, s)
-        q, stop, where = _track(model, chain, q_start, label, s, offset, step_limit)
+        q, stop, where, (_, index, centre) = _track(model, chain, q_start, label, s, offset,
+                                                    step_limit)
         if stop is not None:
             return ChainMotion(None, None, None, stop, where, False)
         ratio_v, ratio_a = limit_ratios(q, dt, vmax, amax)
         if within_limits(ratio_v, ratio_a):
-            tcp = chain.position(s) + (0.0 if offset is None else offset)
-            index, _ = chain.locate(s)
+            tcp = centre + (0.0 if offset is None else offset)  # a new array: not centre
             return ChainMotion(sampled_trajectory(model, times, q, tcp, dt), index, s, None,
-                               None, slowed)
+                               None, slowed, centre)
         margin = 1.0 + 1e-3
         if stalled(worst, ratio_v, ratio_a):
             # A narrow peak (a tight blend) can come out higher once resampled: a few
@@ -231,13 +233,15 @@ def _weave_offset(chain, weave, times, s) -> np.ndarray:
 
 
 def _track(model, chain, q_start, label, s, offset, step_limit):
-    """IK of the chain's samples: (q, None, None) or (None, Stop, piece index)."""
-    poses = chain.poses(s, offset)
+    """IK of the chain's samples: (q, None, None, placed) or (None, Stop, piece index,
+    placed), ``placed`` the samples' :meth:`motion.curves.Chain.placed`."""
+    placed = chain.placed(s, offset)
+    poses = placed[0]
     q, index, code = follow(model, chain.targets(poses), q_start, label, step_limit)
     if code == path_kernels.TRACK_OK:
-        return q, None, None
+        return q, None, None, placed
     status, reason = explain_stop(model, label, q_start, q, index, code, step_limit)
     piece, _ = chain.locate(s[[index]])
     s_good = 0.0 if index == 0 else float(s[index - 1])
     return None, Stop(status, f"At {mm_text(poses[index, :3, 3])} {reason}.", s_good), \
-        int(piece[0])
+        int(piece[0]), placed

@@ -113,6 +113,41 @@ def bezier(control, w) -> np.ndarray:
             + w**3 * c[3])
 
 
+def _bernstein(w) -> np.ndarray:
+    """(..., 4) the cubic Bernstein weights of w (...)."""
+    w = np.asarray(w, float)
+    v = 1.0 - w
+    return np.stack([v**3, 3.0 * v**2 * w, 3.0 * v * w**2, w**3], axis=-1)
+
+
+def _bernstein_slope(w) -> np.ndarray:
+    """(..., 4) the weights of the control points in d bezier / dw (any scale)."""
+    w = np.asarray(w, float)
+    v = 1.0 - w
+    return np.stack([-v**2, v**2 - 2.0 * v * w, 2.0 * v * w - w**2, w**2], axis=-1)
+
+
+# the Bernstein weights of BLEND_W: a table of K blends is one product (BLEND_TABLE, 4) @ (K, 4, 3)
+BLEND_BASIS = _bernstein(BLEND_W)
+
+
+def bezier_table(control) -> np.ndarray:
+    """(K, BLEND_TABLE, 3) :func:`bezier` of K blends' control points (K, 4, 3) at BLEND_W,
+    as one matrix product (the same sums, to rounding)."""
+    return BLEND_BASIS @ np.asarray(control, float)
+
+
+def bezier_rows(control, w) -> np.ndarray:
+    """(N, 3) :func:`bezier` of a row each: control (N, 4, 3) at w (N,), to rounding."""
+    return np.einsum("nj,njd->nd", _bernstein(w), control)
+
+
+def bezier_rows_tangent(control, w) -> np.ndarray:
+    """(N, 3) :func:`bezier_tangent` of a row each, to rounding."""
+    d = np.einsum("nj,njd->nd", _bernstein_slope(w), control)
+    return d / np.maximum(np.sqrt(np.einsum("nd,nd->n", d, d))[:, None], 1e-15 / 3.0)
+
+
 def bezier_tangent(control, w) -> np.ndarray:
     """Unit tangents of :func:`bezier`, shaped as it."""
     c, w = np.moveaxis(np.asarray(control, float), -2, 0), np.asarray(w, float)[..., None]
@@ -158,12 +193,14 @@ class Blend:
                   arc_table(bezier(control, BLEND_W)))
 
     @classmethod
-    def made(cls, control, rot_a, rotvec, arc, angle_rad) -> Blend:
+    def made(cls, control, rot_a, rotvec, length_m, table_u, angle_rad) -> Blend:
         """A blend from its control points (4, 3), start rotation, turn (its rotation
-        vector, its norm) and length table ``arc`` (BLEND_TABLE,) along BLEND_W, found elsewhere
-        (:func:`motion.blend.corner_blends`, for many corners at once)."""
+        vector, its norm), length and its table of shares of it (BLEND_TABLE,) along
+        BLEND_W, found elsewhere (:func:`motion.blend.corner_blends`, for many corners at
+        once, as :meth:`_set` finds them)."""
         blend = cls.__new__(cls)
-        blend._set(control, rot_a, rotvec, arc, angle_rad)
+        blend.control, blend.rot_a, blend.rotvec = control, rot_a, rotvec
+        blend.angle_rad, blend.length_m, blend.table_u = angle_rad, length_m, table_u
         return blend
 
     def _set(self, control, rot_a, rotvec, arc, angle_rad=None):
@@ -276,13 +313,19 @@ class Chain:
 
     def poses(self, s, offset=None) -> np.ndarray:
         """(N, 4, 4) TCP poses, moved by ``offset`` (N, 3) [m] when given."""
+        return self.placed(s, offset)[0]
+
+    def placed(self, s, offset=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(:meth:`poses`, each s's piece index (N,) as :meth:`locate` gives it, the
+        positions (N, 3) [m] without the offset as :meth:`position` gives them): one
+        locate and one evaluation for all three (a planner asks them of every sample)."""
         index, u = self.locate(np.asarray(s, float))
+        centre = self._batch.evaluate(index, u, "position")
         poses = np.zeros((len(index), 4, 4))
         poses[:, 3, 3] = 1.0
         poses[:, :3, :3] = self._rotation(index, u)
-        poses[:, :3, 3] = self._batch.evaluate(index, u, "position") + (
-            0.0 if offset is None else offset)
-        return poses
+        poses[:, :3, 3] = centre + (0.0 if offset is None else offset)
+        return poses, index, centre
 
     def targets(self, poses) -> np.ndarray:
         """The model's targets of TCP poses."""

@@ -18,8 +18,8 @@ from motion.curves import (
     Blend,
     LinePiece,
     Trimmed,
-    bezier,
-    bezier_tangent,
+    bezier_rows,
+    bezier_rows_tangent,
     table_keys,
     table_params,
 )
@@ -105,8 +105,8 @@ class PieceBatch:
         w = self._param(self.row[index], u)
         control = self.control[index]
         if what == "position":
-            return bezier(control, w)
-        return bezier_tangent(control, w)
+            return bezier_rows(control, w)
+        return bezier_rows_tangent(control, w)
 
     def _param(self, row, u):
         return table_params(self.table_u, row, u, self._keys)

@@ -43,6 +43,12 @@ def within_length(duration_s: float, dt: float) -> bool:
     return duration_s <= MAX_DURATION_S and duration_s / dt + 1 <= MAX_SAMPLES
 
 
+def within_lengths(durations_s, dt: float) -> np.ndarray:
+    """:func:`within_length` of each of an array of durations [s], at once."""
+    durations_s = np.asarray(durations_s, float)
+    return (durations_s <= MAX_DURATION_S) & (durations_s / dt + 1 <= MAX_SAMPLES)
+
+
 @dataclass(frozen=True)
 class Trajectory:
     times: np.ndarray  # (N,) [s], strictly increasing, times[0] == 0

@@ -57,13 +57,18 @@ def move_spans(lines, moves) -> list[tuple[int, int]]:
     # chain of thousands of moves)
     values, firsts = np.unique(lines, return_index=True)
     lasts = len(lines) - 1 - np.unique(lines[::-1], return_index=True)[1]
-    for move in moves:
-        at = int(np.searchsorted(values, move.line))
-        if at == len(values) or values[at] != move.line:
-            # went nowhere: a point where the previous one ended
+    # every move's line looked up at once (a search per move cost a few µs each)
+    if not len(values):
+        return [(0, 0)] * len(moves)
+    keys = np.array([move.line for move in moves], dtype=values.dtype)
+    at = np.searchsorted(values, keys)
+    inside = np.minimum(at, len(values) - 1)
+    present = (at < len(values)) & (values[inside] == keys)
+    for found, first, last in zip(present.tolist(), firsts[inside].tolist(),
+                                  lasts[inside].tolist(), strict=True):
+        if not found:  # went nowhere: a point where the previous one ended
             spans.append((previous_end, previous_end))
             continue
-        first, last = int(firsts[at]), int(lasts[at])
         spans.append((max(first - 1, 0), last))
         previous_end = last
     return spans

@@ -29,7 +29,7 @@ import numpy as np
 
 from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
-from motion.trajectory import check_length, within_length
+from motion.trajectory import check_length, within_lengths
 from programs.language.structure import relocated, where
 from programs.path_events import SAME_M
 from programs.path_timing import ArcState, chain_events
@@ -330,25 +330,41 @@ def _check_waits(steps, dt: float, program=None, override: float = 1.0) -> None:
     """TrajectoryTooLongError at the first step by which the program exceeds the timeline's
     bounds, before anything is planned: its waits added up as segments (never sampled),
     and each MoveL and MoveC at least its chord at its programmed speed."""
-    total, at = 0.0, None
+    # One pass gathers each step's share; the chords and the running total are then
+    # found over arrays (a norm per step cost a few µs each), the message made only for
+    # the step that fails.
+    counted, waits, chords, starts, ends, speeds, at = [], [], [], [], [], [], None
     for step in steps:
-        # the message made only for the step that fails (one per step cost a few µs each)
         if isinstance(step, Event) and step.duration_s > 0:
-            total += step.duration_s
-            if not within_length(total, dt):
-                check_length(total, dt, f"line {where(program, step.line)}: the program's "
-                             "waits up to it")
+            counted.append(step)
+            waits.append(len(counted) - 1)
         elif isinstance(step, Move) and step.target is not None:
             if at is not None and step.kind is not MoveKind.MOVEJ:
-                total += float(np.linalg.norm(step.target[:3, 3] - at)) / \
-                    (step.speed_m_s * override)
-                if not within_length(total, dt):
-                    check_length(total, dt, f"line {where(program, step.line)}: the program "
-                                 "up to it (its waits, and its moves at their programmed "
-                                 "speeds)")
+                counted.append(step)
+                chords.append(len(counted) - 1)
+                starts.append(at)
+                ends.append(step.target[:3, 3])
+                speeds.append(step.speed_m_s)
             at = step.target[:3, 3]
         elif isinstance(step, Move):
             at = None  # a joint target: where it ends is known once planned
+    if not counted:
+        return
+    shares = np.zeros(len(counted))
+    shares[waits] = [counted[k].duration_s for k in waits]
+    if chords:
+        shares[chords] = np.linalg.norm(np.array(ends) - np.array(starts), axis=1) / (
+            np.array(speeds) * override)
+    totals = np.cumsum(shares)  # in order, as a running sum
+    fine = within_lengths(totals, dt)
+    if fine.all():
+        return
+    k = int(np.argmin(fine))
+    step = counted[k]
+    what = f"line {where(program, step.line)}: " + (
+        "the program's waits up to it" if isinstance(step, Event) else
+        "the program up to it (its waits, and its moves at their programmed speeds)")
+    check_length(float(totals[k]), dt, what)
 
 
 def _arc_before(steps, from_line: int | None) -> ArcState:

@@ -9,6 +9,7 @@ copy of it. Names the cell or the pose store does not define are
 from __future__ import annotations
 
 import enum
+import struct
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -137,6 +138,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     pending = []  # triggers written before the next move
+    poses = {}  # the poses written, by their values: a loop writes the same ones again
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -164,7 +166,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg) -> Progra
                                    "movel or movec under the arc (a joint move leaves the "
                                    "seam), or 'arc off' before the movej")
             steps.append(path_events.attach_triggers(
-                pending, _move(ins, state, wobj_frame, model, pose_store, source), source))
+                pending, _move(ins, state, wobj_frame, model, pose_store, source, poses), source))
             pending = []
         elif ins.keyword == "trigger":
             pending.append(path_events.trigger_of(ins))
@@ -227,7 +229,7 @@ def _listed(names, most: int = 20) -> str:
     return shown if len(names) <= most else f"{shown} and {len(names) - most} more"
 
 
-def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
+def _move(ins, state, wobj_frame, model, pose_store, source, poses) -> Move:
     a = ins.args
     kind = MoveKind(ins.keyword)
     speed = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is not MoveKind.MOVEJ \
@@ -261,11 +263,11 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     else:
         key = "to" if kind is MoveKind.MOVEC else "p"
         column = a[key].column
-        target = wobj_frame @ _pose(a[key].value)
+        target = wobj_frame @ _pose(a[key].value, poses)
         if kind is MoveKind.MOVEC:
-            via_pose = wobj_frame @ _pose(a["via"].value)
+            via_pose = wobj_frame @ _pose(a["via"].value, poses)
             via = via_pose[:3, 3].copy()
-    return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
+    return _copied(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
                    speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
                    arc_mode=mode, via_pose=via_pose, ori_speed_rad_s=ori_speed,
                    ori_zone_m=ori_zone, tcp_speed_m_s=tcp_bound,
@@ -301,8 +303,23 @@ def _configuration(a, model, source, ins) -> int | None:
     raise ProgramError(source, ins.line, given.column, found, configuration.allowed(model))
 
 
-def _pose(values) -> np.ndarray:
-    return pose_from_operator(values[:3], values[3:])
+def _copied(state: Move, **changes) -> Move:
+    """dataclasses.replace(state, **changes): every field of a Move is an argument of its
+    __init__, so its __dict__ is its arguments (replace's loop over the fields, per move,
+    was a third of resolving an unrolled program)."""
+    return Move(**{**state.__dict__, **changes})
+
+
+def _pose(values, poses: dict) -> np.ndarray:
+    """The (4, 4) pose of operator values (mm, deg), made once per distinct values in
+    ``poses`` (keyed by their bits: -0.0 is not 0.0 there); read only (every use makes a
+    new array of it)."""
+    key = struct.pack(f"{len(values)}d", *values)
+    pose = poses.get(key)
+    if pose is None:
+        pose = poses[key] = pose_from_operator(values[:3], values[3:])
+        pose.flags.writeable = False
+    return pose
 
 
 def _pose_joints(name, model, pose_store, source, ins) -> np.ndarray:

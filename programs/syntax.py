@@ -510,6 +510,9 @@ def _vector_checked(kind, values, text, column, number, source, size) -> tuple[f
     count = len(values)
     if size is not None and count != size or kind == "joints" and not 1 <= count <= MAX_JOINTS:
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
+    if kind == "pose" and all(abs(v) <= MAX_COORDINATE_MM for v in values[:3]) and \
+            all(abs(v) <= MAX_ANGLE_DEG for v in values[3:]):
+        return tuple(values)  # the usual case in one pass; otherwise the first one outside
     for i, v in enumerate(values):
         limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_OFFSET_MM \
             if kind == "xyz" else MAX_FRAME_ANGLE_DEG if kind == "rpy" else MAX_ANGLE_DEG
