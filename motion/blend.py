@@ -36,29 +36,32 @@ HANDLE = 2.0 / 3.0
 HANDLE_HALVINGS = 8
 
 
-def effective_radii(pieces, zones_m) -> np.ndarray:
+def effective_radii(pieces, zones_m, batch=None) -> np.ndarray:
     """(P - 1,) blend radius [m] at each corner: the zone, clamped to half of either move;
-    0 (stop there) where it turns back by more than :data:`MAX_BLEND_TURN_DEG`."""
+    0 (stop there) where it turns back by more than :data:`MAX_BLEND_TURN_DEG`. ``batch``:
+    the pieces' :class:`motion.piece_batch.PieceBatch`, when made already."""
     lengths = np.array([p.length_m for p in pieces])
     zones = np.asarray(zones_m, float)
     radii = np.minimum(zones, 0.5 * np.minimum(lengths[:-1], lengths[1:]))
-    batch, corners = PieceBatch(pieces), np.arange(len(pieces) - 1)
+    batch = PieceBatch(pieces) if batch is None else batch
+    corners = np.arange(len(pieces) - 1)
     turns = np.einsum("ij,ij->i", batch.evaluate(corners, np.ones(len(corners)), "tangent"),
                       batch.evaluate(corners + 1, np.zeros(len(corners)), "tangent"))
     sharp = turns < np.cos(np.radians(MAX_BLEND_TURN_DEG))
     return np.where((radii >= MIN_ZONE_M) & ~sharp, radii, 0.0)
 
 
-def blended_pieces(pieces, radii_m) -> tuple[list, list[int], list[np.ndarray]]:
+def blended_pieces(pieces, radii_m, batch=None) -> tuple[list, list[int], list[np.ndarray]]:
     """The pieces trimmed at their zones with a blend in each corner.
 
     radii_m: (P - 1,) from :func:`effective_radii`, all > 0. Returns the pieces,
     the move each belongs to (a blend: the move it leads into) and the corner
-    points P.
+    points P. ``batch``: the pieces' :class:`motion.piece_batch.PieceBatch`, when made
+    already.
     """
     out, owners = [], []
     count = len(pieces)
-    blends, corners = corner_blends(pieces, radii_m)
+    blends, corners = corner_blends(pieces, radii_m, batch)
     for i, piece in enumerate(pieces):
         before = radii_m[i - 1] if i > 0 else 0.0
         after = radii_m[i] if i < count - 1 else 0.0
@@ -78,16 +81,18 @@ def corner_blend(first, second, radius_m) -> Blend:
     return corner_blends([first, second], [radius_m])[0][0]
 
 
-def corner_blends(pieces, radii_m) -> tuple[list[Blend], np.ndarray]:
+def corner_blends(pieces, radii_m, batch=None) -> tuple[list[Blend], np.ndarray]:
     """The blend in every corner between consecutive ``pieces`` (radii_m (P - 1,), > 0),
     all at once, and the corner points (P - 1, 3): the Bezier curves whose handles are
-    halved until every sample lies within r of the corner, the longest such."""
+    halved until every sample lies within r of the corner, the longest such. ``batch``: the
+    pieces' PieceBatch, when made already."""
     radii = np.asarray(radii_m, float)
     count = len(radii)
     if count == 0:
         return [], np.zeros((0, 3))
     lengths = np.array([p.length_m for p in pieces])
-    batch, first = PieceBatch(pieces), np.arange(count)
+    batch = PieceBatch(pieces) if batch is None else batch
+    first = np.arange(count)
     ua, ub = 1.0 - radii / lengths[:-1], radii / lengths[1:]
     # both ends of every blend, and the corners, in one batch each
     index, u = np.concatenate([first, first + 1, first]), np.concatenate([ua, ub, np.ones(count)])

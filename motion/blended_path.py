@@ -20,6 +20,7 @@ from motion.curves import Blend, Chain, LinePiece, Trimmed, measure
 from motion.movec import Arc, ArcError, ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, Stop
 from motion.orientation_zones import OrientationProfile, orientation_radii
+from motion.piece_batch import PieceBatch
 from motion.trajectory import Trajectory, at_rest, concatenate
 
 
@@ -81,7 +82,8 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         resting = at_rest(model, q_start, dt)
         return BlendedPlan(resting, np.array([len(moves) - 1]), None, None, (), resting.tcp)
     zones = [moves[i].zone_m for i in kept[:-1]]
-    radii = effective_radii(pieces, zones) if len(pieces) > 1 else np.zeros(0)
+    batch = PieceBatch(pieces)  # made once: the radii and a chain without stops ask it
+    radii = effective_radii(pieces, zones, batch) if len(pieces) > 1 else np.zeros(0)
     ori_radii = orientation_radii(pieces, radii, [moves[i].ori_zone_m for i in kept[:-1]]) \
         if len(pieces) > 1 else np.zeros(0)
     parts, owners_of_samples, zone_speeds, centres = [], [], [], []
@@ -90,7 +92,9 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
     first = 0
     for last in [*np.flatnonzero(radii == 0.0), len(pieces) - 1]:
         run = kept[first:last + 1]
-        run_pieces, owners, corners = blended_pieces(pieces[first:last + 1], radii[first:last])
+        whole = first == 0 and last == len(pieces) - 1
+        run_pieces, owners, corners = blended_pieces(pieces[first:last + 1], radii[first:last],
+                                                     batch if whole else None)
         speeds = [min(moves[run[o]].speed_m_s, moves[run[o - 1]].speed_m_s)
                   if isinstance(p, Blend) else moves[run[o]].speed_m_s
                   for p, o in zip(run_pieces, owners, strict=True)]

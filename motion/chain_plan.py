@@ -172,7 +172,7 @@ def curvature_limit(s, q, amax) -> np.ndarray:
     if len(dq_ds) > 1:
         inner = np.diff(dq_ds, axis=0) / np.diff(mid)[:, None]
         # per node: the second derivative of the intervals around it
-        at = np.clip(np.searchsorted(mid, s) - 1, 0, len(inner) - 1)
+        at = np.minimum(np.maximum(np.searchsorted(mid, s) - 1, 0), len(inner) - 1)
         qpp = inner[at]
     with np.errstate(divide="ignore"):
         per_joint = CURVATURE_SHARE * amax / np.abs(qpp)

@@ -171,7 +171,7 @@ def table_params(tables, rows, u, keys=None) -> np.ndarray:
     rows, u = np.asarray(rows, int), np.clip(np.asarray(u, float), 0.0, 1.0)
     last = tables.shape[1] - 1
     at = np.searchsorted(keys, u + 2.0 * rows, side="right") - 1 - rows * (last + 1)
-    at = np.clip(at, 0, last - 1)
+    at = np.minimum(np.maximum(at, 0), last - 1)  # np.clip, without its checks on ints
     lo, hi = tables[rows, at], tables[rows, at + 1]
     width = hi - lo
     share = np.where(width > 0, (u - lo) / np.where(width > 0, width, 1.0), 0.0)
@@ -275,7 +275,9 @@ class Chain:
     def locate(self, s) -> tuple[np.ndarray, np.ndarray]:
         """Piece index and local u of each s."""
         bounds = self.bounds
-        index = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, len(self.pieces) - 1)
+        # np.clip, without its checks on ints (a few µs a call, and a chain asks thousands)
+        index = np.minimum(np.maximum(np.searchsorted(bounds, s, side="right") - 1, 0),
+                           len(self.pieces) - 1)
         width = bounds[index + 1] - bounds[index]
         u = np.clip((np.asarray(s) - bounds[index]) / np.where(width > 0, width, 1.0), 0.0, 1.0)
         return index, u

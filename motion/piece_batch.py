@@ -68,19 +68,28 @@ class PieceBatch:
             self.table_u[:] = [blend.table_u for blend in blends]
             self.row[at] = np.arange(len(blends))
         self._keys = table_keys(self.table_u)
+        # the kinds there are: a chain's pieces are asked thousands of times, mostly in
+        # small batches, where each numpy call on a kind that is not there costs as much
+        self._present = tuple(kind for kind in (LINE, BLEND, OTHER)
+                              if count and (self.kinds == kind).any())
 
     def evaluate(self, index, u, what: str) -> np.ndarray:
         """(N, *shape) piece index[j]'s ``what`` (position, tangent or rotation) at u[j]."""
         index, u = np.asarray(index, int), np.asarray(u, float)
+        if self._present == (LINE,):  # lines only (the pieces before they are blended)
+            return self._line(what, index, u)
+        if what == "rotation" and OTHER not in self._present:
+            # lines and blends turn by one formula (a blend's u0, u1 are 0, 1): one batch
+            return self._line(what, index, u)
         out = np.zeros((len(index), *SHAPES[what]))
         kinds = self.kinds[index]
-        lines, blends = kinds == LINE, kinds == BLEND
-        if lines.any():
-            out[lines] = self._line(what, index[lines], u[lines])
-        if blends.any():
-            out[blends] = self._blend(what, index[blends], u[blends])
-        rest = np.flatnonzero(kinds == OTHER)
-        if rest.size:
+        for kind, part in ((LINE, self._line), (BLEND, self._blend)):
+            if kind in self._present:
+                rows = np.flatnonzero(kinds == kind)
+                if rows.size:
+                    out[rows] = part(what, index[rows], u[rows])
+        rest = np.flatnonzero(kinds == OTHER) if OTHER in self._present else ()
+        if len(rest):
             order = rest[np.argsort(index[rest], kind="stable")]
             pieces, starts = np.unique(index[order], return_index=True)
             for i, begin, end in zip(pieces, starts, [*starts[1:], len(order)], strict=True):

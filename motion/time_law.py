@@ -55,7 +55,8 @@ class TimeLaw:
         check_length(self.duration, dt)
         count = round(self.duration / dt)
         times = np.arange(count + 1) * dt
-        piece = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.a) - 1)
+        piece = np.minimum(np.maximum(np.searchsorted(self.t, times, side="right") - 1, 0),
+                           len(self.a) - 1)  # np.clip, without its checks on ints
         tau = times - self.t[piece]
         s = self.s[piece] + self.v[piece] * tau + 0.5 * self.a[piece] * tau**2
         v = self.v[piece] + self.a[piece] * tau

@@ -29,7 +29,7 @@ import numpy as np
 
 from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
-from motion.trajectory import check_length, within_lengths
+from motion.trajectory import check_length, within_length, within_lengths
 from programs.language.structure import relocated, where
 from programs.path_events import SAME_M
 from programs.path_timing import ArcState, chain_events
@@ -260,7 +260,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             if step.kind is EventKind.ARC:
                 arc = ArcState(step.value, step.restart_m, step.value)
             t += step.duration_s
-            if step.duration_s > 0:
+            if step.duration_s > 0 and not within_length(t, dt):
                 check_length(t, dt, f"line {where(program, step.line)}: the program up to it")
             i += 1
             continue
@@ -296,7 +296,8 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             blended.update(e.line for c in corners.values() for e in c)
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events))
         t += trajectory.duration
-        check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
+        if not within_length(t, dt):  # the message made only when it fails
+            check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
         q = trajectory.q[-1]
         done += len(group)
         i += consumed
