@@ -24,7 +24,7 @@ from motion.piece_batch import PieceBatch
 from motion.trajectory import Trajectory, at_rest, concatenate
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: one object a move (a program has thousands)
 class CartesianMove:
     target: np.ndarray  # (4, 4) world -> TCP [m]
     speed_m_s: float
@@ -36,7 +36,7 @@ class CartesianMove:
     ori_zone_m: float | None = None  # orientation zone at its end (None: 1.5 zone_m)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: one object a corner (a chain has thousands)
 class ZoneSpeed:
     """How fast the TCP goes through one blended corner."""
 

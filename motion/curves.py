@@ -75,7 +75,7 @@ def slerp(rotation, rotvec, u) -> np.ndarray:
     return rotation @ Rotation.from_rotvec(u[:, None] * rotvec).as_matrix()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: a chain of thousands holds one object each
 class Trimmed:
     """The part u0..u1 of a piece, reparametrized to 0..1."""
 
@@ -186,6 +186,10 @@ def table_keys(tables) -> np.ndarray:
 class Blend:
     """Cubic Bezier from ``a`` (tangent ``ta``) to ``b`` (tangent ``tb``), handles of length k,
     parametrized by length; orientation by SLERP from ``rot_a`` to ``rot_b``."""
+
+    # one object a blend, no __dict__ beside it: a chain of 10,000 corners holds fewer objects
+    # for the collector to walk
+    __slots__ = ("control", "rot_a", "rotvec", "angle_rad", "length_m", "table_u")
 
     def __init__(self, a, ta, b, tb, k, rot_a, rot_b):
         control = np.array([a, a + ta * k, b - tb * k, b])
