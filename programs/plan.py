@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from gc_pause import without_collection
 from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
 from motion.trajectory import check_length, within_length, within_lengths
@@ -237,6 +238,7 @@ def held(model, q, duration_s, rate_hz) -> Trajectory:
                       rate_hz, np.repeat(model.fk(q[:1])[:, :3, 3], count + 1, axis=0))
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
                  from_line: int | None = None) -> ProgramPlan:
     """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""

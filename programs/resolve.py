@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from errors import InputError
+from gc_pause import without_collection
 from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from programs import path_events
@@ -110,6 +111,7 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
                                f"the robot it runs on: {' or '.join(sorted(known))}")
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
             robot_arg: str | None = None) -> Program:
     """Moves and events of a parsed program for ``model`` in ``cell``; an error at an

@@ -29,6 +29,7 @@ import re
 from dataclasses import dataclass, field
 
 from errors import InputError
+from gc_pause import without_collection
 from quoting import quoted, shortened
 from regular_file import NotReadable, read_regular_bytes
 
@@ -179,6 +180,7 @@ _ALLOWED = {
 }
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def parse_program(text: str, source: str = "program", inputs=None) -> list[Instruction]:
     """Every instruction of a program text, its loops, procedures and includes unrolled
     (:mod:`programs.language`, ``inputs``: the --input values di(NAME) reads); the first
