@@ -287,11 +287,11 @@ def _ori_zone(value) -> float | None:
 def _configuration(a, model, source, ins) -> int | None:
     """The branch label conf= names (its own, or its target's), checked against the
     robot's closed form (programs.configuration)."""
-    from programs import configuration
-
     given = a.get("conf")
     if given is None:
         return None
+    from programs import configuration  # only then (an import statement per move is measurable)
+
     label = configuration.label(model, given.value)
     if label is not None:
         return label
