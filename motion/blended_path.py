@@ -82,7 +82,8 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         resting = at_rest(model, q_start, dt)
         return BlendedPlan(resting, np.array([len(moves) - 1]), None, None, (), resting.tcp)
     zones = [moves[i].zone_m for i in kept[:-1]]
-    batch = PieceBatch(pieces)  # made once: the radii and a chain without stops ask it
+    # made once: the radii and a chain without stops ask it (a single piece has no corner)
+    batch = PieceBatch(pieces) if len(pieces) > 1 else None
     radii = effective_radii(pieces, zones, batch) if len(pieces) > 1 else np.zeros(0)
     ori_radii = orientation_radii(pieces, radii, [moves[i].ori_zone_m for i in kept[:-1]]) \
         if len(pieces) > 1 else np.zeros(0)
