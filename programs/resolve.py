@@ -16,12 +16,14 @@ once more with the touches found so far.
 from __future__ import annotations
 
 import enum
+import struct
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from errors import InputError
+from gc_pause import without_collection
 from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
@@ -148,6 +150,7 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
                                f"the robot it runs on: {' or '.join(sorted(known))}")
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
             robot_arg: str | None = None, touches=None) -> Program:
     """Moves and events of a parsed program for ``model`` in ``cell``; an error at an
@@ -184,6 +187,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     pending = []  # triggers written before the next move
     searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
     moved = {}  # part -> world correction, of the shifts made
+    poses = {}  # the poses written, by their values: a loop writes the same ones again
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -231,7 +235,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                                    "movel or movec under the arc (a joint move leaves the "
                                    "seam), or 'arc off' before the movej")
             steps.append(path_events.attach_triggers(
-                pending, _move(ins, state, wobj_frame, model, pose_store, source), source))
+                pending, _move(ins, state, wobj_frame, model, pose_store, source, poses), source))
             pending = []
         elif ins.keyword == "trigger":
             pending.append(path_events.trigger_of(ins))
@@ -370,7 +374,7 @@ def _listed(names, most: int = 20) -> str:
     return shown if len(names) <= most else f"{shown} and {len(names) - most} more"
 
 
-def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
+def _move(ins, state, wobj_frame, model, pose_store, source, poses) -> Move:
     a = ins.args
     kind = MoveKind(ins.keyword)
     speed = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is not MoveKind.MOVEJ \
@@ -404,11 +408,11 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     else:
         key = "to" if kind is MoveKind.MOVEC else "p"
         column = a[key].column
-        target = wobj_frame @ _pose(a[key].value)
+        target = wobj_frame @ _pose(a[key].value, poses)
         if kind is MoveKind.MOVEC:
-            via_pose = wobj_frame @ _pose(a["via"].value)
+            via_pose = wobj_frame @ _pose(a["via"].value, poses)
             via = via_pose[:3, 3].copy()
-    return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
+    return _copied(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
                    speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
                    arc_mode=mode, via_pose=via_pose, ori_speed_rad_s=ori_speed,
                    ori_zone_m=ori_zone, tcp_speed_m_s=tcp_bound,
@@ -426,11 +430,11 @@ def _ori_zone(value) -> float | None:
 def _configuration(a, model, source, ins) -> int | None:
     """The branch label conf= names (its own, or its target's), checked against the
     robot's closed form (programs.configuration)."""
-    from programs import configuration
-
     given = a.get("conf")
     if given is None:
         return None
+    from programs import configuration  # only then (an import statement per move is measurable)
+
     label = configuration.label(model, given.value)
     if label is not None:
         return label
@@ -444,8 +448,25 @@ def _configuration(a, model, source, ins) -> int | None:
     raise ProgramError(source, ins.line, given.column, found, configuration.allowed(model))
 
 
-def _pose(values) -> np.ndarray:
-    return pose_from_operator(values[:3], values[3:])
+def _copied(state: Move, **changes) -> Move:
+    """dataclasses.replace(state, **changes): every field of a Move is an argument of its
+    __init__, so its __dict__ is its arguments (replace's loop over the fields, per move,
+    was a third of resolving an unrolled program)."""
+    return Move(**{**state.__dict__, **changes})
+
+
+def _pose(values, poses: dict | None = None) -> np.ndarray:
+    """The (4, 4) pose of operator values (mm, deg), made once per distinct values in
+    ``poses`` (keyed by their bits: -0.0 is not 0.0 there); read only (every use makes a
+    new array of it)."""
+    if poses is None:
+        return pose_from_operator(values[:3], values[3:])
+    key = struct.pack(f"{len(values)}d", *values)
+    pose = poses.get(key)
+    if pose is None:
+        pose = poses[key] = pose_from_operator(values[:3], values[3:])
+        pose.flags.writeable = False
+    return pose
 
 
 def _pose_joints(name, model, pose_store, source, ins) -> np.ndarray:

@@ -29,6 +29,7 @@ import re
 from dataclasses import dataclass, field
 
 from errors import InputError
+from gc_pause import without_collection
 from quoting import quoted, shortened
 from regular_file import NotReadable, read_regular_bytes
 
@@ -192,6 +193,7 @@ _ALLOWED = {
 }
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def parse_program(text: str, source: str = "program", inputs=None) -> list[Instruction]:
     """Every instruction of a program text, its loops, procedures and includes unrolled
     (:mod:`programs.language`, ``inputs``: the --input values di(NAME) reads); the first
@@ -560,6 +562,9 @@ def _vector_checked(kind, values, text, column, number, source, size) -> tuple[f
     count = len(values)
     if size is not None and count != size or kind == "joints" and not 1 <= count <= MAX_JOINTS:
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
+    if kind == "pose" and all(abs(v) <= MAX_COORDINATE_MM for v in values[:3]) and \
+            all(abs(v) <= MAX_ANGLE_DEG for v in values[3:]):
+        return tuple(values)  # the usual case in one pass; otherwise the first one outside
     for i, v in enumerate(values):
         limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_OFFSET_MM \
             if kind in ("xyz", "direction") else MAX_FRAME_ANGLE_DEG if kind == "rpy" \
