@@ -7,15 +7,19 @@ s follows the force error through a damper, an admittance along d only:
     ds/dt = (F_set - F_n) / D        F_n = -(F . d), the surface's push against d
 
 so that on a contact of stiffness k the force settles with the time constant
-D / k (2000 N s/m on 1e5 N/m: 20 ms; the loop's one-sample delay keeps it
+D / k (10,000 N s/m on 1e5 N/m: 0.1 s; the loop's one-sample delay keeps it
 stable while k dt / D < 1). Before the contact F_n = 0 and the TCP approaches at
-F_set / D, at most ``max_speed_m_s``; s stays within ``max_offset_m`` of the path.
-The displaced pose (orientation as on the path) becomes joints by two damped
-least-squares corrections from the path's joints (first order, then its residual).
+F_set / D. The offset is bounded three ways: |s| <= ``max_offset_m``, its speed
+within ``max_speed_m_s`` and its change of speed within ``max_accel_m_s2``
+(numpy only; :mod:`outputs.contact_force` moves the joints). At the offset's
+bound with (almost) no force the contact is LOST: the surface is not within reach
+(it ended, or was never there). :meth:`ContactForceLaw.release` brings s back to
+zero within the same bounds, braking in time (a stop's release at rest).
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
@@ -23,7 +27,17 @@ import numpy as np
 
 from errors import InputError
 
-DLS_DAMPING_M2 = 1e-4  # as hand guiding's (motion/admittance.py)
+MIN_FORCE_N, MAX_FORCE_N = 1.0, 500.0  # a set force outside is refused
+# At the offset's bound with less than this share of the set force: no contact within reach.
+LOST_SHARE = 0.1
+
+
+class ContactState(enum.Enum):
+    APPROACHING = "approaching"  # less than LOST_SHARE of the force, within reach
+    PRESSING = "pressing"
+    LIMITED = "limited"  # at the offset's bound, still in contact
+    LOST = "lost"  # at the bound with no contact: stop
+    RELEASING = "releasing"  # after the stream, back to the path
 
 
 @dataclass(frozen=True)
@@ -31,9 +45,10 @@ class ContactParams:
     damping_n_s_m: float = 10000.0
     max_speed_m_s: float = 0.05  # the correction's speed along d
     max_offset_m: float = 0.02  # how far from the path the correction may take the TCP
+    max_accel_m_s2: float = 2.0  # the correction's change of speed
 
     def __post_init__(self):
-        for name in ("damping_n_s_m", "max_speed_m_s", "max_offset_m"):
+        for name in ("damping_n_s_m", "max_speed_m_s", "max_offset_m", "max_accel_m_s2"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"contact {name} {value!r}: allowed a positive number")
@@ -42,49 +57,62 @@ class ContactParams:
 class ContactForceLaw:
     """The offset's state between samples; :meth:`step` each period."""
 
-    def __init__(self, model, force_n: float, direction, period_s: float,
+    def __init__(self, force_n: float, direction, period_s: float,
                  params: ContactParams | None = None):
-        if not (math.isfinite(force_n) and 0 < force_n <= 1000):
-            raise InputError(f"contact force {force_n!r} N: allowed 0 < force <= 1000 N")
+        if not (math.isfinite(force_n) and MIN_FORCE_N <= force_n <= MAX_FORCE_N):
+            raise InputError(f"contact force {force_n!r} N: allowed {MIN_FORCE_N:g} <= force "
+                             f"<= {MAX_FORCE_N:g} N")
         direction = np.asarray(direction, dtype=float).reshape(3)
         norm = float(np.linalg.norm(direction))
         if not (math.isfinite(norm) and norm > 1e-9):
             raise InputError("contact dir must be a non-zero vector")
-        if model.position_only:
-            raise InputError(f"contact force control needs an arm; {model.name} is a leg")
-        self.model = model
         self.force_n = float(force_n)
         self.direction = direction / norm
         self.period_s = float(period_s)
         self.params = params or ContactParams()
         self.offset_m = 0.0
+        self.speed_m_s = 0.0
 
     def normal_force(self, force_world_n) -> float:
         """The surface's push against the pressing direction [N] from the tool's force."""
         return -float(np.asarray(force_world_n, dtype=float) @ self.direction)
 
-    def step(self, q_path, normal_force_n: float) -> np.ndarray:
-        """The joints of the path's sample ``q_path`` [rad] moved to hold the force."""
+    def step(self, normal_force_n: float) -> ContactState:
+        """The offset one period on from the normal force measured now [N]."""
         p = self.params
-        speed = float(np.clip((self.force_n - normal_force_n) / p.damping_n_s_m,
-                              -p.max_speed_m_s, p.max_speed_m_s))
-        self.offset_m = float(np.clip(self.offset_m + speed * self.period_s,
-                                      -p.max_offset_m, p.max_offset_m))
-        q_path = np.asarray(q_path, dtype=float)
-        target = self.model.fk(q_path)
-        target[:3, 3] += self.offset_m * self.direction
-        q = q_path
-        for _ in range(2):
-            pose = self.model.fk(q)
-            error = np.concatenate([target[:3, 3] - pose[:3, 3],
-                                    _rotation_error(target[:3, :3], pose[:3, :3])])
-            jacobian = np.asarray(self.model.jacobian(q))
-            q = q + jacobian.T @ np.linalg.solve(jacobian @ jacobian.T
-                                                 + DLS_DAMPING_M2 * np.eye(6), error)
-        return q
+        wanted = (self.force_n - normal_force_n) / p.damping_n_s_m
+        self._move(float(np.clip(wanted, -p.max_speed_m_s, p.max_speed_m_s)))
+        if abs(self.offset_m) >= p.max_offset_m - 1e-12:
+            return ContactState.LOST if normal_force_n < LOST_SHARE * self.force_n \
+                else ContactState.LIMITED
+        return ContactState.APPROACHING if normal_force_n < LOST_SHARE * self.force_n \
+            else ContactState.PRESSING
 
+    def hold(self) -> None:
+        """The offset's speed brought to rest within the acceleration bound (a stop)."""
+        self._move(0.0)
 
-def _rotation_error(target, current) -> np.ndarray:
-    """Small-angle rotation vector taking ``current`` to ``target`` (world frame)."""
-    r = target @ current.T
-    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    def release(self) -> bool:
+        """One period back towards the path (s = 0), braking in time to end there;
+        False once there, at rest."""
+        if self.offset_m == 0.0 and self.speed_m_s == 0.0:
+            return False
+        p, dt = self.params, self.period_s
+        left = -self.offset_m
+        # the fastest speed from which braking at the bound, sample by sample, stops in time
+        brake = math.sqrt(2 * p.max_accel_m_s2 * abs(left))
+        wanted = math.copysign(min(p.max_speed_m_s, brake, abs(left) / dt), left)
+        self._move(wanted)
+        if abs(self.offset_m) < 1e-9 and abs(self.speed_m_s) <= p.max_accel_m_s2 * dt:
+            self.offset_m = self.speed_m_s = 0.0
+        return True
+
+    def _move(self, wanted_speed: float) -> None:
+        p, dt = self.params, self.period_s
+        change = p.max_accel_m_s2 * dt
+        self.speed_m_s = float(np.clip(wanted_speed, self.speed_m_s - change,
+                                       self.speed_m_s + change))
+        offset = self.offset_m + self.speed_m_s * dt
+        if abs(offset) > p.max_offset_m:  # at the bound: stopped there
+            offset, self.speed_m_s = math.copysign(p.max_offset_m, offset), 0.0
+        self.offset_m = float(offset)

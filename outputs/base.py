@@ -56,6 +56,7 @@ from motion.stopping import (
     tcp_distance,
 )
 from outputs.collision_ahead import CollisionAhead, StoppedWhileChecking, first_checked
+from outputs.correction import MAX_RELEASE_S
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError, SafetyGate
 from outputs.streaming import Pacing, precise_sleep, run_paced
 
@@ -193,7 +194,7 @@ class Output:
         self._rate_hz: float | None = None
         self._tracking_error: float | None = None
         self._observer = None  # a recorder (see observe)
-        self._correction = None  # corrects every streamed sample (outputs.tracking)
+        self._correction = None  # corrects every streamed sample (outputs.correction)
 
     @property
     def urdf_path(self) -> Path | None:
@@ -535,10 +536,18 @@ class Output:
         try:
             pacing = run_paced(times, emit, should_stop, clock, sleep,
                                period=1.0 / float(trajectory.rate_hz))
+            rest = None  # (plan index, joints) where the stream came to rest, uncorrected
+            released = 0  # samples at rest while a correction released its offset
             if pacing.outcome is Pacing.STOPPED and self._lost() is None and sent > 0 \
                     and self._stops_along_path():
-                stop = self._decelerate(trajectory, times, sent - 1, pacing.origin, on_sample,
-                                        clock, sleep, ahead)
+                stop, rest_q = self._decelerate(trajectory, times, sent - 1, pacing.origin,
+                                                on_sample, clock, sleep, ahead)
+                rest = (stop.rest_index, rest_q)
+            elif pacing.outcome is Pacing.COMPLETED and not held_for_check:
+                rest = (len(times) - 1, q_all[-1])
+            if rest is not None and self._correction is not None and self._lost() is None:
+                released = self._settle(trajectory, *rest, pacing.origin, on_sample, clock,
+                                        sleep)
         except SafetyError as exc:
             return self._hold_result(StreamStatus.REJECTED,
                                      f"Stopped at sample {sent}: {exc}. Holding the last good "
@@ -573,8 +582,8 @@ class Output:
             return self._hold_result(
                 StreamStatus.STOPPED,
                 f"Stopped {who} after {sent} of {len(times)} samples{how}; holding "
-                "the position reached." + lateness, sent + (stop.samples if stop else 0), worst,
-                pacing, stop)
+                "the position reached." + lateness,
+                sent + (stop.samples if stop else 0) + released, worst, pacing, stop)
         message = (f"Sent {sent} samples ({trajectory.duration:.2f} s at "
                    f"{trajectory.rate_hz:g} Hz) to the {self.name} output.")
         if worst is not None:
@@ -582,7 +591,7 @@ class Output:
         message += lateness
         with self._lock:
             self._set(OutputState.READY, message)
-        return self._result(StreamStatus.COMPLETED, message, sent, worst, pacing)
+        return self._result(StreamStatus.COMPLETED, message, sent + released, worst, pacing)
 
     def _decelerate(self, trajectory, times, last: int, origin, on_sample, clock, sleep,
                     ahead) -> StopReport:
@@ -601,7 +610,37 @@ class Output:
             if pacing.outcome is Pacing.COMPLETED or self._lost() is not None:
                 break
             kind = StopKind.STOP  # a stop during the pause's deceleration: from here, quicker
-        return run.report(kind)
+        return run.report(kind), run.rest_q
+
+    def _settle(self, trajectory, index: int, q_rest, origin, on_sample, clock,
+                sleep) -> int:
+        """At rest after a corrected stream (completed, or stopped along its path): the
+        samples, one a period, while the correction releases its offset
+        (:meth:`outputs.correction.StreamCorrection.settle`); how many were sent."""
+        correction, period = self._correction, 1.0 / float(trajectory.rate_hz)
+        plan_time = float(np.asarray(trajectory.times)[index])
+        due: list[tuple[float, np.ndarray]] = []
+
+        def times():
+            time_s = float(self.gate.last_time)
+            for _ in range(int(MAX_RELEASE_S / period)):
+                time_s += period
+                q = correction.settle(time_s, q_rest, index)
+                if q is None:
+                    return
+                due.append((time_s, q))
+                yield time_s
+
+        def emit(_j: int) -> None:
+            time_s, q = due[-1]
+            with self._lock:
+                self._send_checked(time_s, q, None, np.zeros(self.model.n))
+            if on_sample is not None:
+                on_sample(index, plan_time + len(due) * period, q)
+
+        run_paced(times(), emit, lambda: self._lost() is not None, clock, sleep,
+                  period=period, origin=origin)
+        return len(due)
 
     def _stopping_ends(self, kind: StopKind) -> bool:
         """Whether a deceleration of ``kind`` must end now: the output lost, or a stop asked
@@ -733,6 +772,7 @@ class _StoppingRun:
         self.plan_times = np.asarray(trajectory.times, dtype=float)
         self.period = 1.0 / float(trajectory.rate_hz)
         self.count = 0  # stopping samples delivered
+        self.rest_q = np.asarray(trajectory.q[last], dtype=float)  # the last one, uncorrected
         self.path_times = [float(self.plan_times[last])]  # of the last samples delivered
         self._current = None
 
@@ -760,6 +800,7 @@ class _StoppingRun:
                 output._correction.stopping(time_s, sample.q, index)
             output._send_checked(time_s, q, None, sample.qd)
         self.count += 1
+        self.rest_q = sample.q
         self.path_times.append(sample.path_time_s)
         if self.on_sample is not None:
             self.on_sample(index, float(self.plan_times[self.last]) + self.count * self.period,

@@ -1,12 +1,10 @@
 """Seam tracking in the streaming loop: every sample corrected from the sensor's readings.
 
-A :class:`SeamCorrection` is armed on an output (``SimOutput.track``) and
-applied by the base class to each sample of a stream, before the safety gate
-(:meth:`outputs.base.Output._run`): the gate checks the corrected sample (the
-joints' limits, speeds and steps) as it would any other. Sample ``k`` is
-corrected right after sample ``k - 1`` was delivered (:meth:`SeamCorrection.prepare`),
-while the stream waits for its deadline, so the sensor's cost never makes it
-late (bench/seam_bench.py). Per sample ``k``:
+A :class:`SeamCorrection` is armed on an output (``SimOutput.track``): a
+:class:`outputs.correction.StreamCorrection`, applied by the base class to each
+sample of a stream before the safety gate, sample ``k`` corrected right after
+sample ``k - 1`` was delivered, so the sensor's cost never makes it late
+(bench/seam_bench.py). Per sample ``k``:
 
 1. the sensor reads the seam with the robot where it is now (FK of the joints
    measured after the previous sample), the reading queued for the latency;
@@ -15,10 +13,7 @@ late (bench/seam_bench.py). Per sample ``k``:
    was looking at: ``root - (c - (tcp - tcp_planned))``, ``c`` the sensor's line
    point, ``tcp`` the TCP measured and ``tcp_planned`` the plan's at that sample;
 3. the tracker's correction (world, [m]) moves the planned TCP position and
-   the joints follow by Newton steps on the Jacobian from the previous sample's
-   joint correction, until the pose is within 1 nm (one step, as a correction
-   changes by a few tenths of a millimetre at most between samples; at most
-   three, the residual within :data:`MAX_RESIDUAL_M` or an error).
+   the joints follow (:mod:`outputs.correction`).
 
 When the tracker says LOST (the seam not seen for longer than the look-ahead)
 ``on_lost(step)`` is called (a program's RunControl stop: the arc off first,
@@ -34,7 +29,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from errors import OutputError
 from motion.seam_tracking import (
     DEFAULT_LIMITS,
     SeamTracker,
@@ -42,28 +36,25 @@ from motion.seam_tracking import (
     TrackStatus,
     TrackStep,
 )
+from outputs.correction import StreamCorrection
 from outputs.seam_sensor import DelayLine, SensorConfig
 
-# A corrected sample's TCP farther than this from its target is an error [m].
-MAX_RESIDUAL_M = 1e-6
-NEWTON_STEPS = 3  # at most; one is enough from the previous sample's joint correction
-CONVERGED = 1e-9  # [m, rad]: no further step
 
-
-class SeamCorrection:
+class SeamCorrection(StreamCorrection):
     """The correction of every stream while armed; one tracker per stream."""
+
+    name = "seam tracking"
 
     def __init__(self, model, config: SensorConfig, measure, robot_q: Callable[[], np.ndarray],
                  limits: TrackingLimits = DEFAULT_LIMITS,
                  on_lost: Callable[[TrackStep], None] | None = None):
-        self.model, self.config, self.limits = model, config, limits
+        super().__init__(model, robot_q)
+        self.config, self.limits = config, limits
         self.measure = measure  # (time_s, tcp_pose, travel) -> SeamReading
-        self.robot_q = robot_q  # the joints now [rad]
         self.on_lost = on_lost
         self.log: list[tuple[float, TrackStep]] = []  # (time, step) of the last stream
         self.readings: list = []  # the readings of the last stream
         self.lost: TrackStep | None = None  # set when the last stream stopped for it
-        self.samples = 0
         self._centres: dict[int, np.ndarray] = {}  # id(trajectory) -> its weave's centre
 
     def expect(self, trajectory, centre) -> None:
@@ -72,11 +63,9 @@ class SeamCorrection:
         corrected path instead of being read as the seam moving."""
         self._centres = {} if centre is None else {id(trajectory): np.asarray(centre, float)}
 
-    # ------------------------------------------------ called by the output's stream
-    def begin(self, trajectory, stop: Callable[[], None]) -> None:
-        """A stream of ``trajectory`` starts; ``stop()`` stops it (the default on_lost)."""
+    # ------------------------------------------------------------ the law's hooks
+    def _start(self, trajectory) -> None:
         q = np.asarray(trajectory.q, dtype=float)
-        self._poses = self.model.fk(q).reshape(-1, 4, 4)
         positions = self._centres.pop(id(trajectory), None)
         if positions is None or len(positions) != len(q):
             positions = self._poses[:, :3, 3]  # not woven (or not said): the TCP's own path
@@ -84,49 +73,31 @@ class SeamCorrection:
         steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
         self._s = np.concatenate([[0.0], np.cumsum(steps)])
         self._travel = _tangents(positions)
-        self._tracker = SeamTracker(self.config.lookahead, 1.0 / float(trajectory.rate_hz),
-                                    self.limits)
+        self._tracker = SeamTracker(self.config.lookahead, self._period, self.limits)
         self._delay = DelayLine(self.config.latency)
-        self._dq = np.zeros(self.model.n)  # the last sample's joint correction
-        self._prepared: tuple[int, np.ndarray] | None = None
-        self._stop = stop
-        self.log, self.readings, self.lost, self.samples = [], [], None, 0
+        self.log, self.readings = [], []
 
-    def prepare(self, k: int, time_s: float, q) -> None:
-        """Correct plan sample ``k`` now, ahead of its deadline (right after sample k - 1 was
-        delivered): :meth:`sample` then gives it at once."""
-        self._prepared = (k, self._correct(k, time_s, q))
-
-    def sample(self, k: int, time_s: float, q) -> np.ndarray:
-        """Plan sample ``k`` due at ``time_s`` [s] (joints ``q``), corrected."""
-        if self._prepared is not None and self._prepared[0] == k:
-            return self._prepared[1]
-        return self._correct(k, time_s, q)
-
-    def _correct(self, k: int, time_s: float, q) -> np.ndarray:
-        self._prepared = None
-        self._before = (self._tracker.correction, self._tracker.velocity, self._dq)
+    def offset(self, k: int, time_s: float) -> np.ndarray:
         self._read(time_s, k)
         step = self._tracker.step(float(self._s[k]), self._travel[k])
         self.log.append((time_s, step))
-        if step.status is TrackStatus.LOST and self.lost is None:
-            self.lost = step
-            (self.on_lost or (lambda _step: self._stop()))(step)
-        return self._corrected(k, q, step.correction)
+        if step.status is TrackStatus.LOST:
+            self._lose(step)
+        return step.correction
 
-    def stopping(self, time_s: float, q, index: int) -> np.ndarray:
-        """A stopping sample (joints ``q``, near plan sample ``index``), corrected by the
-        correction brought to rest."""
-        if self._prepared is not None:  # prepared, never sent: on from the last one sent
-            self._tracker.correction, self._tracker.velocity, self._dq = self._before
-            self._prepared = None
+    def held(self, time_s: float) -> np.ndarray:
         step = self._tracker.hold()
         self.log.append((time_s, step))
-        return self._corrected(min(index, len(self._poses) - 1), q, step.correction,
-                               exact_pose=False)
+        return step.correction
 
-    def stop_reason(self) -> str | None:
-        return None if self.lost is None else self.lost.message
+    def _state(self):
+        return self._tracker.correction, self._tracker.velocity
+
+    def _restore(self, state) -> None:
+        self._tracker.correction, self._tracker.velocity = state
+
+    def _on_lost(self, step) -> None:
+        (self.on_lost or (lambda _step: self._stop()))(step)
 
     # ------------------------------------------------------------------ internals
     def _read(self, time_s: float, k: int) -> None:
@@ -143,34 +114,6 @@ class SeamCorrection:
                                       deviation))
         for key, deviation in self._delay.ready(time_s):
             self._tracker.observe(key, deviation)
-        self.samples += 1
-
-    def _corrected(self, k: int, q, correction, exact_pose: bool = True) -> np.ndarray:
-        """Joints near ``q`` that put the TCP at plan sample k's pose moved by ``correction``;
-        a stopping sample (``exact_pose`` False) keeps its own pose, moved."""
-        q = np.asarray(q, dtype=float)
-        if not correction.any() and not self._dq.any():
-            return q
-        pose = self._poses[k].copy() if exact_pose else self.model.fk(q)
-        pose[:3, 3] += correction
-        solution = q + self._dq
-        for step in range(NEWTON_STEPS + 1):
-            current = self.model.fk(solution)
-            error = np.concatenate([pose[:3, 3] - current[:3, 3],
-                                    _rotation_error(pose[:3, :3], current[:3, :3])])
-            if step == NEWTON_STEPS or np.abs(error).max() < CONVERGED:
-                break
-            jacobian = self.model.jacobian(solution)
-            try:
-                solution = solution + np.linalg.solve(jacobian, error)
-            except np.linalg.LinAlgError:  # singular: the least-squares step
-                solution = solution + np.linalg.lstsq(jacobian, error, rcond=None)[0]
-        residual = float(np.linalg.norm(error[:3]))
-        if residual > MAX_RESIDUAL_M:
-            raise OutputError(f"seam tracking: the corrected sample is {residual * 1000:.3f} mm "
-                              "off its target (near a singularity?)")
-        self._dq = solution - q
-        return solution
 
 
 def _tangents(positions: np.ndarray) -> np.ndarray:
@@ -185,8 +128,3 @@ def _tangents(positions: np.ndarray) -> np.ndarray:
                              len(moving) - 1)]
     return ahead[nearest] / norms[nearest][:, None]
 
-
-def _rotation_error(target, current) -> np.ndarray:
-    """The rotation vector taking ``current`` to ``target`` (world), small angles."""
-    r = target @ current.T
-    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])

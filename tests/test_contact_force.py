@@ -4,13 +4,15 @@ The robot's URDF gets a probe: a 5 mm sphere on tool0 (beyond the flange's
 force/torque sensor; the generated tool0 has no shape). The plate's contact is
 compliant (PyBullet's contactStiffness 1e5 N/m, contactDamping 2e3 N s/m): 50 N
 presses it 0.5 mm. The force is checked against PyBullet's contact points'
-normal forces (the contact solver's, not the joint sensor the law reads).
+normal forces (the contact solver's, not the joint sensor the law reads). The streams
+run on a virtual clock (the simulation steps its physics per sample whatever the clock).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from outputs_helpers import VirtualClock
 
 from errors import InputError
 from kinematics.urdf_export import urdf_text
@@ -75,14 +77,18 @@ def test_the_force_is_held_within_10_percent_after_0_3_s_along_the_path(probe_si
                                            physicsClientId=probe_sim._robot.client)
         contact.append((t, sum(p[9] for p in points)))
 
+    clock = VirtualClock()
     result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0],
-                         on_sample=on_sample)
+                         on_sample=on_sample, clock=clock, sleep=clock.sleep)
     assert result.status is ContactStatus.HELD, result.message
     assert result.settle_time_s <= 0.3
     times, solver = np.array(contact).T
-    late = times >= 0.3
+    along = times <= trajectory.times[-1]  # then the samples at rest releasing the contact
+    late = along & (times >= 0.3)
     assert np.all(np.abs(solver[late] - FORCE_N) <= TOLERANCE * FORCE_N)
-    assert np.all(np.abs(result.normal_force_n[late] - FORCE_N) <= TOLERANCE * FORCE_N)
+    assert solver[-1] < 0.02 * FORCE_N  # released at the end, on the path again
+    sensed = result.normal_force_n[result.times_s >= 0.3]
+    assert np.all(np.abs(sensed - FORCE_N) <= TOLERANCE * FORCE_N)
     # Pressed in by F / k = 0.5 mm (the correction holds it there); the path followed.
     assert result.offset_m[-1] == pytest.approx(FORCE_N / STIFFNESS_N_M, rel=0.1)
     tcp = er50.fk(probe_sim.measured_q())
@@ -97,15 +103,18 @@ def test_no_contact_within_the_correction_is_said(probe_sim, er50):
     goal = pose.copy()
     goal[:3, 3] += [0.0, 0.02, 0.0]
     trajectory = plan_movel(er50, q0, goal, 0.03).trajectory
-    result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0])
+    clock = VirtualClock()
+    result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0],
+                         clock=clock, sleep=clock.sleep)
     assert result.status is ContactStatus.NO_CONTACT, result.message
     assert result.offset_m.max() <= ContactParams().max_offset_m
     assert "never reached" in result.message
 
 
 @pytest.mark.parametrize(("force", "direction", "match"), [
-    (0.0, [0, 0, -1], "contact force"), (50.0, [0, 0, 0], "dir"), (2000.0, [0, 0, 1], "1000"),
+    (0.0, [0, 0, -1], "contact force"), (50.0, [0, 0, 0], "dir"), (2000.0, [0, 0, 1], "500"),
+    (0.5, [0, 0, 1], "1 <= force"),
 ])
-def test_bad_settings_are_refused(er50, force, direction, match):
+def test_bad_settings_are_refused(force, direction, match):
     with pytest.raises(InputError, match=match):
-        ContactForceLaw(er50, force, direction, 0.01)
+        ContactForceLaw(force, direction, 0.01)

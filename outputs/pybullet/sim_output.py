@@ -35,10 +35,12 @@ from pathlib import Path
 
 import numpy as np
 
-from errors import OutputError
+from errors import InputError, OutputError
 from kinematics.urdf_export import GRAVITY_M_S2
+from motion.contact_force import ContactParams
 from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
 from outputs.base import Output, OutputState
+from outputs.contact_force import ContactCorrection
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
@@ -217,7 +219,8 @@ class SimOutput(Output):
     @property
     def tracking(self) -> SeamCorrection | None:
         """The seam tracking armed by :meth:`track`, or None."""
-        return self._correction
+        correction = self._correction
+        return correction if isinstance(correction, SeamCorrection) else None
 
     def track(self, config: SensorConfig | None, limits: TrackingLimits = DEFAULT_LIMITS,
               on_lost=None) -> SeamCorrection | None:
@@ -227,13 +230,45 @@ class SimOutput(Output):
         with self._lock:
             if self._state is OutputState.STREAMING:
                 raise OutputError("tracking cannot be switched while a stream runs")
-            self._ensure_open()
             if config is None:
-                self._correction = None
+                if self.tracking is not None:
+                    self._correction = None
                 return None
+            self._ensure_open()
+            if self.pressing is not None:
+                raise InputError("seam tracking and contact force at once: turn the contact "
+                                 "off first (contact off)")
             sensor = LaserLine(self._robot.client, config, self._robot.body)
             self._correction = SeamCorrection(self.model, config, sensor.measure,
                                               self._measured, limits, on_lost)
+            return self._correction
+
+    @property
+    def pressing(self) -> ContactCorrection | None:
+        """The contact force armed by :meth:`press`, or None."""
+        correction = self._correction
+        return correction if isinstance(correction, ContactCorrection) else None
+
+    def press(self, force_n: float | None, direction=None, params: ContactParams | None = None,
+              on_lost=None) -> ContactCorrection | None:
+        """Hold ``force_n`` [N] along ``direction`` (world, into the surface) on every
+        following stream, from the flange sensor (:mod:`outputs.contact_force`); None
+        turns it off. ``on_lost(lost)``: called when the contact is lost beyond the
+        offset's bound (default: this output's stop). Not with seam tracking armed."""
+        with self._lock:
+            if self._state is OutputState.STREAMING:
+                raise OutputError("contact force cannot be switched while a stream runs")
+            if force_n is None:
+                if self.pressing is not None:
+                    self._correction = None
+                return None
+            self._ensure_open()
+            if self.tracking is not None:
+                raise InputError("contact force and seam tracking at once: turn tracking off "
+                                 "first (track off)")
+            self._correction = ContactCorrection(
+                self.model, force_n, direction, lambda: self.wrench().force_n, self._measured,
+                params, on_lost)
             return self._correction
 
     def _measured(self) -> np.ndarray | None:
