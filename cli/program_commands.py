@@ -174,6 +174,9 @@ def run_program_command(args) -> int:
             if args.output == "sim":
                 options = {**options, "tool": search_tool(program, cell)}
         _check_tracking(program, args.output)
+        contact_tool = _contact_tool(program, cell)
+        if args.output == "sim" and contact_tool is not None and "tool" not in options:
+            options = {**options, "tool": contact_tool}  # the torch touches, beyond the sensor
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program
 
@@ -230,14 +233,33 @@ def run_program_command(args) -> int:
 
 
 def _check_tracking(program, output: str) -> None:
-    """``track on`` needs a sensor's rays: the sim output's (before anything is planned)."""
+    """``track on`` needs a sensor's rays, ``contact force=`` a flange force/torque sensor:
+    the sim output's (refused before anything is planned)."""
     from programs.resolve import Event, EventKind
 
     for step in program.steps:
-        if isinstance(step, Event) and step.kind is EventKind.TRACK and step.value \
-                and output != "sim":
+        if not (isinstance(step, Event) and step.value) or output == "sim":
+            continue
+        if step.kind is EventKind.TRACK:
             raise InputError(f"{program.source}:{step.line}: track on needs --output sim (the "
                              f"seam sensor casts its rays in the simulation), not {output}")
+        if step.kind is EventKind.CONTACT:
+            raise InputError(f"{program.source}:{step.line}: contact needs --output sim (its "
+                             f"force is read by the simulation's flange sensor), not {output}")
+
+
+def _contact_tool(program, cell):
+    """The cell tool (flange -> TCP, (4, 4) [m]) of the first move pressed by a
+    ``contact force=``, or None (no contact, or the robot file's own tool)."""
+    from programs.resolve import Event, EventKind, Move
+
+    pressing = False
+    for step in program.steps:
+        if isinstance(step, Event) and step.kind is EventKind.CONTACT:
+            pressing = bool(step.value)
+        elif pressing and isinstance(step, Move):
+            return cell.tools.get(step.tool)
+    return None
 
 
 def _execute(args, model, plan, inputs, options, program, recorder, cell) -> dict:

@@ -88,8 +88,8 @@ class ContactCorrection(StreamCorrection):
         if status is ContactState.LOST:
             self._lose(ContactLost(time_s, self._law.offset_m, (
                 f"contact force: no contact {m_to_mm(self.params.max_offset_m):g} mm along "
-                f"the pressing direction (max_mm), {force:.1f} N of {self.force_n:g} N: the "
-                "surface ended or is out of reach")))
+                f"the pressing direction (max_mm), {max(force, 0.0):.1f} N of "
+                f"{self.force_n:g} N: the surface ended or is out of reach")))
         return self._law.offset_m * self.direction
 
     def held(self, time_s: float) -> np.ndarray:

@@ -194,6 +194,8 @@ class Labels:
 
 
 PROGRAM_LABELS = Labels()
+# the events that arm an output's online correction, as the operator reads them
+_CORRECTIONS = {EventKind.TRACK: "seam tracking", EventKind.CONTACT: "contact force"}
 
 
 class ProgramExecution:
@@ -204,10 +206,11 @@ class ProgramExecution:
     :meth:`use_program` replaces it) from a pause point (in the port's
     worker); ``clock()`` the run's time [s]; ``say(text)`` hears what the operator should
     (a pause, a resume); ``on_event(event)`` each event as it is kept; ``tracking(event)``
-    arms (a ``track on`` event) or disarms the output's seam tracking, returning None or
-    why it cannot (default: refused, nothing tracks); ``on_motion(item)`` hears each
-    program motion just before it goes to the port (tracking refers to its centre,
-    the path a weave is about). ``mode``: every motion
+    arms (a ``track on`` or a ``contact force=`` event) or disarms (``track off``,
+    ``contact off``) the output's online correction, seam tracking or contact force,
+    returning None or why it cannot (default: refused, nothing is corrected);
+    ``on_motion(item)`` hears each program motion just before it goes to the port
+    (tracking refers to its centre, the path a weave is about). ``mode``: every motion
     within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
@@ -232,9 +235,11 @@ class ProgramExecution:
         self.say, self.on_event = say, on_event
         self.regain_speed_mm_s, self.speed_override = regain_speed_mm_s, speed_override
         self.labels = labels
-        # track on/off (an Event): arms the output's seam tracking, or says why it cannot
+        # track on/off, contact/contact off (Events): arm the output's correction, or say
+        # why it cannot
         self._tracking = tracking or (lambda event: None if not event.value else
-                                      "seam tracking needs the sim output (run --output sim)")
+                                      f"{_CORRECTIONS[event.kind]} needs the sim output (run "
+                                      "--output sim)")
         self.on_motion = on_motion
         self.state = ExecutionState.RUNNING
         self.result: RunResult | None = None
@@ -428,8 +433,8 @@ class ProgramExecution:
             self.io.set_output(event.name, event.value)
             self._outputs[event.name] = event.value
             self._keep(event, event.value)
-        elif event.kind is EventKind.TRACK:  # the following motions' seam tracking
-            refusal = self._tracking(event)
+        elif event.kind in (EventKind.TRACK, EventKind.CONTACT):  # the following motions'
+            refusal = self._tracking(event)  # online correction: seam tracking, contact force
             if refusal is not None:
                 self._end(RunStatus.FAILED, f"{self._at(event.line)}: {refusal}", event.line)
                 return True

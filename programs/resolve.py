@@ -26,7 +26,7 @@ from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
 from programs import path_events
-from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
+from programs.syntax import DEFAULT_CONTACT_MM, DEFAULT_RESTART_MM, Instruction, ProgramError
 from programs.weave_form import weave_of
 from quoting import quoted, shortened
 from trajectory_planner import Weave
@@ -47,6 +47,16 @@ class EventKind(enum.Enum):
     WAITDI = "waitdi"  # name: the digital input, value awaited, timeout_s
     WAIT = "wait"  # duration_s
     TRACK = "track"  # name: the cell's seam sensor, value 1 on / 0 off, tracking (limits)
+    CONTACT = "contact"  # value 1 on / 0 off, contact (the force, its direction, its bound)
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """``contact force=N dir=[..] max_mm=MM``, SI: what the following MoveLs hold."""
+
+    force_n: float
+    direction: np.ndarray  # (3,) world, unit: into the surface
+    max_offset_m: float  # how far from the path the correction may go
 
 
 @dataclass(frozen=True)
@@ -107,6 +117,7 @@ class Event:
     timeout_s: float | None = None
     restart_m: float = 0.0  # arc on: a re-strike after a pause overlaps this far back [m]
     tracking: TrackingLimits | None = None  # track on: gain= and max_mm= (SI)
+    contact: ContactSpec | None = None  # contact force=: the force held
 
 
 @dataclass(frozen=True)
@@ -184,9 +195,11 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     pending = []  # triggers written before the next move
     searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
     moved = {}  # part -> world correction, of the shifts made
+    sensing = {}  # "track" / "contact" -> the line that turned it on, while on
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
+        _check_sensing(ins, word, sensing, source)
         if ins.keyword in ("tool", "wobj") and ("xyz" in a or "rpy" in a):
             _define(tools if ins.keyword == "tool" else wobjs, cell, ins, source)
         if ins.keyword == "tool":
@@ -254,7 +267,14 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
         elif ins.keyword == "track":
             steps.append(_track_event(ins, word, cell, source))
+        elif ins.keyword == "contact":
+            steps.append(_contact_event(ins, word, wobj_frame))
     path_events.check_no_pending(pending, source)
+    if "contact" in sensing:
+        raise ProgramError(source, sensing["contact"], 1,
+                           "a 'contact' that no 'contact off' follows",
+                           "a 'contact off' after the pressed moves: a program never ends "
+                           "pressing")
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",
                            "an 'arc off' after the weld: a program never ends with the torch "
@@ -335,6 +355,41 @@ def _track_event(ins, word, cell, source) -> Event:
                      **({"max_offset": float(mm_to_m(a["max_mm"].value))}
                         if "max_mm" in a else {}))
     return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits)
+
+
+def _check_sensing(ins, word, sensing, source) -> None:
+    """One online correction at a time (seam tracking or contact force), and only MoveLs
+    while pressing: a joint move, an arc or a search would leave the surface."""
+    keyword = ins.keyword
+    if keyword in ("track", "contact"):
+        on = word != "off"
+        other = "contact" if keyword == "track" else "track"
+        if on and other in sensing:
+            raise ProgramError(source, ins.line, ins.column,
+                               f"{keyword} while {other} is on (line {sensing[other]})",
+                               f"'{other} off' first: one of seam tracking and contact "
+                               "force at a time")
+        if on:
+            sensing[keyword] = ins.line
+        else:
+            sensing.pop(keyword, None)
+    elif keyword in ("movej", "movec", "search") and "contact" in sensing:
+        raise ProgramError(source, ins.line, ins.column,
+                           f"{keyword} while pressing (contact at line {sensing['contact']})",
+                           "movel along the surface under contact, or 'contact off' first")
+
+
+def _contact_event(ins, word, wobj_frame) -> Event:
+    """``contact force=N dir=[..] [max_mm=MM]`` (dir in the work object's frame) or
+    ``contact off``, as an event of its own between the moves."""
+    if word == "off":
+        return Event(EventKind.CONTACT, ins.line, "contact", 0)
+    a = ins.args
+    direction = wobj_frame[:3, :3] @ np.asarray(a["dir"].value, dtype=float)
+    spec = ContactSpec(float(a["force"].value), direction / np.linalg.norm(direction),
+                       float(mm_to_m(a["max_mm"].value if "max_mm" in a
+                                     else DEFAULT_CONTACT_MM)))
+    return Event(EventKind.CONTACT, ins.line, "contact", 1, contact=spec)
 
 
 def _define(frames, cell, ins, source) -> None:

@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from motion.contact_force import ContactParams
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopKind
 from outputs.interface import MotionOutput
@@ -28,6 +29,7 @@ from programs.execution import (
     RunStatus,
 )
 from programs.plan import ProgramPlan
+from programs.resolve import EventKind
 from programs.run_control import RunControl
 
 __all__ = ["RecordedEvent", "RecordedPause", "RecordingIO", "RunResult", "RunStatus",
@@ -151,7 +153,8 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     wall clock [ns] when the run started (its ``t_s`` counts from there). ``mode``: every
     motion within its speed cap (T1). ``touch``: the searches' sensor (:mod:`programs.touch`).
     ``sensors``: the cell's seam sensors (name -> SensorConfig) for ``track on`` on an
-    output that tracks (sim); the seam lost is a stop.
+    output that tracks (sim); the seam lost is a stop, as is the contact of a
+    ``contact force=`` lost beyond its ``max_mm``.
     """
     virtual = VirtualClock() if output is None else None
     clock = time.monotonic if virtual is None else virtual
@@ -170,19 +173,34 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     try:
         return _loop(engine, virtual, before)
     finally:
-        if output is not None and hasattr(output, "track") and sensors is not None:
-            output.track(None)  # a run's tracking ends with it
+        if tracking is not None:  # a run's tracking and contact end with it
+            if output.tracking is not None:
+                output.track(None)
+            if output.pressing is not None:
+                output.press(None)
 
 
 def _tracking(output, sensors, control):
-    """The engine's ``tracking(event)`` for an output that tracks (sim), else None."""
-    if output is None or not hasattr(output, "track") or sensors is None:
+    """The engine's ``tracking(event)`` for an output that corrects its samples online (sim:
+    seam tracking, contact force), else None. What they lose (the seam, the contact) is
+    the program's stop: the arc off, then the output's stop."""
+    if output is None or not hasattr(output, "track") or not hasattr(output, "press"):
         return None
 
     def tracking(event) -> str | None:
-        if not event.value:
+        if event.kind is EventKind.CONTACT:
+            if not event.value:
+                output.press(None)
+            else:
+                spec = event.contact
+                output.press(spec.force_n, spec.direction,
+                             ContactParams(max_offset_m=spec.max_offset_m),
+                             on_lost=lambda lost: control.request_stop())
+        elif not event.value:
             output.track(None)
-        else:  # the seam lost: the program's stop (the arc off, then the output's stop)
+        elif sensors is None:
+            return "seam tracking needs the cell's seam sensors (sensors=)"
+        else:
             output.track(sensors[event.name], event.tracking,
                          on_lost=lambda step: control.request_stop())
         return None

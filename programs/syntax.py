@@ -57,6 +57,10 @@ WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
 MAX_ORI_SPEED_DEG_S = 360.0
 MAX_TRACK_MM = 50.0  # track max_mm=: the seam tracker's bound on its correction
+# contact force=N: the set force (motion.contact_force's bounds), max_mm=: its offset's bound
+MIN_CONTACT_N, MAX_CONTACT_N = 1.0, 500.0
+MAX_CONTACT_MM = 50.0
+DEFAULT_CONTACT_MM = 20.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
@@ -142,6 +146,10 @@ _FORMS = {
                         "speed": "search_speed", "di": "signal"}, ("p", "dir", "dist", "speed")),
     # seam tracking (outputs.tracking): track on [sensor=NAME] [gain=G] [max_mm=MM], track off
     "track": ("onoff", {"sensor": "name", "gain": "gain", "max_mm": "track_max"}, ()),
+    # constant contact force (outputs.contact_force): contact force=N dir=[..] [max_mm=MM],
+    # contact off
+    "contact": ("off?", {"force": "contact_force", "dir": "direction",
+                         "max_mm": "contact_max"}, ()),
 }
 
 _ALLOWED = {
@@ -189,6 +197,9 @@ _ALLOWED = {
     "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
     "gain": "a tracking gain 0 < g <= 1 (the share of the seam's offset corrected a sample)",
     "track_max": f"a tracking bound 0 < d <= {MAX_TRACK_MM:g} mm",
+    "contact_force": f"a contact force {MIN_CONTACT_N:g} <= F <= {MAX_CONTACT_N:g} N",
+    "contact_max": (f"a contact offset bound 0 < d <= {MAX_CONTACT_MM:g} mm (default "
+                    f"{DEFAULT_CONTACT_MM:g})"),
 }
 
 
@@ -400,6 +411,15 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
         if keyword == "track" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with track off",
                                "track off alone, or track on sensor=NAME gain=G max_mm=MM")
+    if keyword == "contact":  # contact off, or a force and its direction
+        settings = [k for k in ("force", "dir", "max_mm") if k in args]
+        form = "contact force=N dir=[dx, dy, dz] [max_mm=MM], or contact off"
+        if "" in args and settings:
+            raise ProgramError(source, number, args[settings[0]].column,
+                               f"{settings[0]}= with contact off", "contact off alone")
+        for needed in ("force", "dir"):
+            if "" not in args and needed not in args:
+                raise ProgramError(source, number, end, f"no {needed}= in contact", form)
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -514,7 +534,9 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "search_speed": (0, MAX_SEARCH_SPEED_MM_S, False),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
               "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True),
-              "gain": (0, 1, False), "track_max": (0, MAX_TRACK_MM, False)}
+              "gain": (0, 1, False), "track_max": (0, MAX_TRACK_MM, False),
+              "contact_force": (MIN_CONTACT_N, MAX_CONTACT_N, True),
+              "contact_max": (0, MAX_CONTACT_MM, False)}
     low, high, low_included = limits[bounded]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()
