@@ -10,7 +10,9 @@ sensor's cost per streamed sample.
    the distance and time from the release to rest.
 3. Constant contact force (`outputs/contact_force.py`): 50 N pressed on a plate of
    contact stiffness 3e4, 1e5 and 3e5 N/m (a 5 mm probe sphere on tool0) while moving
-   100 mm along it at 30 mm/s: the settle time (10 %) and the force after 0.3 s.
+   100 mm along it at 30 mm/s: the settle time (10 %) and the force after 0.3 s; and on
+   1e5 N/m at 10, 30, 60 and 100 mm/s, the force error after 0.3 s by PyBullet's contact
+   points (``--contact-speeds``: these rows only).
 4. The sensor's cost: ``FlangeWrenchSensor.read`` per call, and the weld seam
    (config/paths/er50_weld_seam.csv) streamed in real time on the sim with the sensor
    read every sample and with the read taken out: the samples' lateness p50 / p95 / max
@@ -158,6 +160,73 @@ def contact(model) -> list[tuple[str, str]]:
     return rows
 
 
+def contact_speeds(model, speeds_mm_s=(10.0, 30.0, 60.0, 100.0)) -> list[tuple[str, str]]:
+    """50 N on the 1e5 N/m plate along 100 mm at each speed (SimOutput.press through the
+    stream's correction, on a virtual clock: the physics steps per sample whatever the
+    clock): the force error after 0.3 s by PyBullet's contact points (not the sensor)."""
+    from kinematics.urdf_export import urdf_text
+    from outputs.contact_force import press_along
+    from outputs.pybullet.bullet import pybullet
+    from trajectory_planner import plan_movel
+
+    class Clock:
+        now = 0.0
+
+        def __call__(self):
+            return self.now
+
+        def sleep(self, seconds):
+            self.now += seconds
+
+    probe = ('  <link name="tool0">\n    <collision>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+             '      <geometry><sphere radius="0.005"/></geometry>\n    </collision>')
+    rows = []
+    with tempfile.TemporaryDirectory() as directory:
+        urdf = Path(directory) / "probe.urdf"
+        urdf.write_text(urdf_text(model.spec).replace('  <link name="tool0">', probe, 1))
+        pose = np.eye(4)
+        pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])
+        pose[:3, 3] = [1.5, -0.05, 0.5]
+        q0 = model.ik(pose, model.home).q
+        goal = pose.copy()
+        goal[:3, 3] += [0.0, 0.1, 0.0]
+        for speed in speeds_mm_s:
+            trajectory = plan_movel(model, q0, goal, speed / 1000).trajectory
+            sim = make_output("sim", model, scene=Scene(None, (), "plate"), urdf=urdf,
+                              check_collisions=False)
+            solver = []
+            try:
+                sim.open(start_q=q0)
+                client = sim._robot.client
+                shape = pybullet.createCollisionShape(pybullet.GEOM_BOX,
+                                                      halfExtents=[0.2, 0.2, 0.02],
+                                                      physicsClientId=client)
+                plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0, 0.475],
+                                                 physicsClientId=client)
+                pybullet.changeDynamics(plate, -1, contactStiffness=1e5, contactDamping=2e3,
+                                        lateralFriction=0.3, physicsClientId=client)
+
+                def on_sample(k, t, q, client=client, plate=plate, sim=sim, solver=solver):
+                    points = pybullet.getContactPoints(sim._robot.body, plate,
+                                                       physicsClientId=client)
+                    solver.append((t, sum(p[9] for p in points)))
+
+                clock = Clock()
+                result = press_along(sim, model, trajectory, 50.0, [0.0, 0.0, -1.0],
+                                     on_sample=on_sample, clock=clock, sleep=clock.sleep)
+            finally:
+                sim.close()
+            times, force = np.array(solver).T
+            late = (times >= 0.3) & (times <= trajectory.duration)
+            error = np.abs(force - 50.0) / 50.0 * 100
+            settled = late & (times >= 0.5)
+            rows.append((f"contact 50 N on 1e+05 N/m, 100 mm at {speed:g} mm/s: |force error| "
+                         "by the contact points after 0.3 s median / max, after 0.5 s max [%]",
+                         f"{np.median(error[late]):.2f} / {error[late].max():.2f}, "
+                         f"{error[settled].max():.2f} ({result.status.value})"))
+    return rows
+
+
 def weld_stream(model, with_sensor: bool) -> np.ndarray:
     from programs.weld_path import check_path, load_path_csv
 
@@ -204,11 +273,14 @@ def sensor_cost(model) -> list[tuple[str, str]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=20)
+    parser.add_argument("--contact-speeds", action="store_true",
+                        help="only the contact force's error against speed")
     args = parser.parse_args()
     model = load_robot("er50")
     load = os.getloadavg()
-    rows = [*sensor_errors(model, args.poses), *guiding(model), *contact(model),
-            *sensor_cost(model)]
+    rows = [*contact_speeds(model)] if args.contact_speeds else \
+        [*sensor_errors(model, args.poses), *guiding(model), *contact(model),
+         *contact_speeds(model), *sensor_cost(model)]
     after = os.getloadavg()
     rows.append(("load average (1 min) before / after, 2 cores shared",
                  f"{load[0]:.2f} / {after[0]:.2f}"))
