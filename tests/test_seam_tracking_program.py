@@ -106,3 +106,58 @@ def test_track_on_needs_the_sim_output(er50, tmp_path):
     path.write_text(program_text())
     run_main("run", path, "--output", "none").assert_refused(
         "t.weld:2: track on needs --output sim")
+
+
+def test_a_pause_and_resume_while_tracking_regains_and_tracks_again(er50):
+    """Paused at 45 mm (on the bend, ~3 mm off the programmed line): the robot rests on the
+    corrected path (the correction held), the regain goes back to the programmed path (off
+    the seam by the correction at the pause), and tracking starts again from zero: once the
+    sensor has looked ahead again the weld is back on the seam within 0.5 mm to the end."""
+    from programs.resume import rest_of_program
+    from programs.run_control import RunControl
+
+    cell = parse_cell(CELL, "cell")
+    text = program_text()
+    program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    output = SimOutput(er50, scene=seam_scene())
+    control, tcp, said = RunControl(), [], []
+
+    def on_sample(line, q):
+        tcp.append((line, er50.fk(q)[:3, 3]))
+        welded = sum(1 for ln, _ in tcp if ln == 4)
+        if welded == 150 and not said:  # 45 mm along, at 30 mm/s
+            control.request_pause()
+
+    def say(text):
+        said.append(text)
+        if text.startswith("Paused"):
+            said.append(("rest", tcp[-1][1].copy(), len(tcp)))
+            control.request_resume()
+
+    def replan(steps, point, q, fine=False):
+        return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
+
+    try:
+        output.open(start_q=plan.start_q)
+        result = run_program(plan, er50, output, RecordingIO(), program=program,
+                             sensors=cell.sensors, control=control, replan=replan,
+                             on_sample=on_sample, say=say)
+    finally:
+        output.close()
+    assert result.status.value == "completed", result.message
+    assert len(result.pauses) == 1
+    truth = seam_scene().seams[0]
+    _, rest, at = next(s for s in said if isinstance(s, tuple))
+    x0 = START_MM[0] / 1000
+    assert 2e-3 < rest[0] - x0 < 4e-3  # rested on the corrected path, off the line
+    assert np.linalg.norm(truth.root_nearest(rest)[0] - rest) < 0.5e-3
+    after = np.array([p for line, p in tcp[at:]])
+    assert np.abs(after[:, 0] - x0).min() < 0.2e-3  # regained onto the programmed line
+    # tracking again: from a look-ahead (30 mm) past the pause point, on the seam
+    resumed_y = rest[1]
+    tracked = after[after[:, 1] > resumed_y + 0.03 + 0.005]
+    assert len(tracked) > 50
+    errors = [np.linalg.norm(truth.root_nearest(p)[0] - p) for p in tracked]
+    assert max(errors) < 0.5e-3, max(errors)
