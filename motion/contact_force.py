@@ -109,7 +109,13 @@ class ContactForceLaw:
 
     def _move(self, wanted_speed: float) -> None:
         p, dt = self.params, self.period_s
-        change = p.max_accel_m_s2 * dt
+        a = p.max_accel_m_s2
+        if wanted_speed:  # towards a bound: braking in time, sample by sample, to stop there
+            # v dt (this step) + v^2 / 2a + v dt / 2 (braking at a, in steps) <= the room left
+            room = max(p.max_offset_m - math.copysign(self.offset_m, wanted_speed), 0.0)
+            brake = a * (math.sqrt(2.25 * dt * dt + 2 * room / a) - 1.5 * dt)
+            wanted_speed = math.copysign(min(abs(wanted_speed), brake), wanted_speed)
+        change = a * dt
         self.speed_m_s = float(np.clip(wanted_speed, self.speed_m_s - change,
                                        self.speed_m_s + change))
         offset = self.offset_m + self.speed_m_s * dt

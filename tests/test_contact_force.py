@@ -16,7 +16,7 @@ from outputs_helpers import VirtualClock
 
 from errors import InputError
 from kinematics.urdf_export import urdf_text
-from motion.contact_force import ContactForceLaw, ContactParams
+from motion.contact_force import ContactForceLaw, ContactParams, ContactState
 from outputs import make_output
 from outputs.contact_force import TOLERANCE, ContactStatus, press_along
 from outputs.pybullet.bullet import pybullet
@@ -118,3 +118,44 @@ def test_no_contact_within_the_correction_is_said(probe_sim, er50):
 def test_bad_settings_are_refused(force, direction, match):
     with pytest.raises(InputError, match=match):
         ContactForceLaw(force, direction, 0.01)
+
+
+def test_the_law_keeps_its_offset_speed_and_acceleration_bounds_and_releases_to_zero():
+    """No contact (0 N): the offset runs to its bound at F / D = 5 mm/s (speed bound 50 mm/s
+    not reached), reaching it LOST; a contact pushing back harder than the set force takes it
+    back; the release returns to exactly zero. Every step within the bounds: |s| <= max,
+    |ds/dt| <= max_speed, |d2s/dt2| <= max_accel (second differences over dt^2)."""
+    params = ContactParams(max_offset_m=0.003)
+    law = ContactForceLaw(FORCE_N, [0, 0, -1], 0.01, params)
+    offsets, states = [0.0], []
+    for force in [0.0] * 80:
+        states.append(law.step(force))
+        offsets.append(law.offset_m)
+    assert states[0] is ContactState.APPROACHING and states[-1] is ContactState.LOST
+    assert law.offset_m == pytest.approx(0.003)
+    assert (offsets[10] - offsets[9]) / 0.01 == pytest.approx(FORCE_N / params.damping_n_s_m)
+    for force in [80.0] * 20:  # pressed harder than 50 N: back off, in contact
+        assert law.step(force) is ContactState.PRESSING
+        offsets.append(law.offset_m)
+    while law.release():
+        offsets.append(law.offset_m)
+    assert law.offset_m == 0.0 and law.speed_m_s == 0.0
+    s = np.array(offsets + [0.0])
+    assert np.abs(s).max() <= params.max_offset_m
+    assert np.abs(np.diff(s)).max() / 0.01 <= params.max_speed_m_s + 1e-12
+    assert np.abs(np.diff(s, 2)).max() / 0.01 ** 2 <= params.max_accel_m_s2 + 1e-9
+
+
+def test_the_law_brakes_before_its_bound_at_full_speed():
+    """500 N with no contact: the approach at the 50 mm/s bound brakes in time, so even
+    stopping at the 3 mm bound keeps the acceleration within 2 m/s^2."""
+    params = ContactParams(max_offset_m=0.003)
+    law = ContactForceLaw(500.0, [0, 0, -1], 0.01, params)
+    offsets = [0.0, 0.0]
+    for _ in range(60):
+        law.step(0.0)
+        offsets.append(law.offset_m)
+    s = np.array(offsets + [offsets[-1]])
+    assert law.offset_m == pytest.approx(0.003, abs=1e-9)
+    assert np.abs(np.diff(s)).max() / 0.01 <= params.max_speed_m_s + 1e-12
+    assert np.abs(np.diff(s, 2)).max() / 0.01 ** 2 <= params.max_accel_m_s2 + 1e-9
