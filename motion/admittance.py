@@ -33,13 +33,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from errors import InputError
+from motion.cartesian_step import joints_for_twist, rotation_error
 from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode
 
-# Damped least squares of the Jacobian: lambda^2 [m^2], small against a reach of metres.
-DLS_DAMPING_M2 = 1e-4
 # The orientation held: its drift corrected at this rate [1/s] (a few samples' time).
 ORIENTATION_GAIN_1_S = 20.0
 # The share of each joint's acceleration limit the law uses: the rest absorbs the
@@ -151,11 +149,10 @@ class Admittance:
     def _joint_velocities(self, velocity) -> tuple[np.ndarray, Limiter, int | None]:
         model, dt = self.model, self.period_s
         pose = model.fk(self.q)
-        turn = Rotation.from_matrix(self._rotation @ pose[:3, :3].T).as_rotvec()
+        turn = rotation_error(self._rotation, pose[:3, :3])
         twist = np.concatenate([velocity, ORIENTATION_GAIN_1_S * turn])
         jacobian = np.asarray(model.jacobian(self.q))
-        qd = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T
-                                          + DLS_DAMPING_M2 * np.eye(6), twist)
+        qd = joints_for_twist(jacobian, twist).qd
         limiter, joint = Limiter.NONE, None
         # 1. Speed and braking before a range: one scale for all joints.
         lower, upper = model.limits[:, 0], model.limits[:, 1]

@@ -21,6 +21,7 @@ import numpy as np
 
 from errors import InputError
 from motion.admittance import Admittance, AdmittanceParams, Limiter
+from motion.cartesian_step import flange_to_world
 from motion.speed_cap import OperatingMode
 from outputs.safety_gate import SafetyError
 
@@ -82,7 +83,6 @@ def guide(output, model, mode: OperatingMode, hand, seconds: float,
     if start_q is None:
         raise InputError("hand guiding needs the robot's position: open the output at it")
     law = Admittance(model, start_q, mode, PERIOD_S, params)
-    tool_rotation = model.spec.tool[:3, :3]
     t0 = output.gate.last_time
     wall0 = time.monotonic()
     samples: list[GuideSample] = []
@@ -100,8 +100,7 @@ def guide(output, model, mode: OperatingMode, hand, seconds: float,
             if force is None and released_at is None:
                 released_at, released_path = t - PERIOD_S, path
             reading = output.wrench()  # after the previous period's physics
-            rotation = model.fk(law.q)[:3, :3] @ tool_rotation.T  # world -> flange
-            force_world = rotation @ reading.force_n
+            force_world = flange_to_world(model, law.q) @ reading.force_n
             step = law.step(force_world)
             output.send(t0 + t, step.q)
             previous, tcp = tcp, model.fk(step.q)[:3, 3]
