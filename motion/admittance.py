@@ -24,6 +24,13 @@ kept within what the robot file allows, in this order:
 
 When the joints could not follow the law's velocity, the law takes the
 velocity they did give (no wind-up: a released push does not spring back).
+
+A caller that sees an obstacle ahead (:mod:`outputs.hand_guiding` looks a stopping
+distance ahead in the scene) lowers the speed for one sample with ``step(force,
+speed_limit_m_s=...)``: the law's velocity is capped there (and keeps the cap: no
+wind-up either), and :meth:`Admittance.tcp_deceleration` gives the deceleration along
+a direction that keeps every joint within half its acceleration limit, the share the
+braking before a range uses.
 """
 
 from __future__ import annotations
@@ -45,6 +52,9 @@ ORIENTATION_GAIN_1_S = 20.0
 ACCEL_SHARE = 0.95
 # Below this TCP speed [m/s] and with no force, the arm is at rest.
 REST_SPEED_M_S = 1e-4
+# The share of each joint's acceleration limit a braking before an obstacle plans with
+# (as before a range): the law's own steps 2 and 3 keep the rest in reserve.
+BRAKE_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,7 @@ class Limiter(enum.Enum):
     JOINT_SPEED = "joint speed"
     JOINT_RANGE = "joint range"
     JOINT_ACCEL = "joint acceleration"
+    OBSTACLE = "obstacle ahead"  # the caller's speed limit (an obstacle a stop away)
 
 
 @dataclass(frozen=True)
@@ -115,8 +126,9 @@ class Admittance:
         return not self._velocity.any() and bool(
             np.linalg.norm(self.model.jacobian(self.q)[:3] @ self._qd) < REST_SPEED_M_S)
 
-    def step(self, force_world_n) -> AdmittanceStep:
-        """The next sample from the force [N] on the TCP now, in the world frame."""
+    def velocity_for(self, force_world_n) -> np.ndarray:
+        """The TCP velocity [m/s] (3,) the law asks for this sample from the force [N] (world
+        frame), before the joints' limits and any caller's speed limit; the state unchanged."""
         p, dt = self.params, self.period_s
         force = np.asarray(force_world_n, dtype=float).reshape(3)
         magnitude = float(np.linalg.norm(force))
@@ -126,14 +138,38 @@ class Admittance:
             force = force * (magnitude - p.deadband_n) / magnitude
         else:
             force = np.zeros(3)
-        if not force.any() and np.linalg.norm(self._velocity) < REST_SPEED_M_S:
-            self._velocity = np.zeros(3)  # released and slow: at rest from here
-        velocity = (self._velocity + dt / p.mass_kg * force) / (1 + dt * p.damping_n_s_m
-                                                                / p.mass_kg)
+        previous = self._velocity
+        if not force.any() and np.linalg.norm(previous) < REST_SPEED_M_S:
+            previous = np.zeros(3)  # released and slow: at rest from here
+        velocity = (previous + dt / p.mass_kg * force) / (1 + dt * p.damping_n_s_m / p.mass_kg)
         speed = float(np.linalg.norm(velocity))
         if speed > p.max_speed_m_s:
             velocity *= p.max_speed_m_s / speed
+        return velocity
+
+    def tcp_deceleration(self, direction) -> float:
+        """The TCP's deceleration [m/s^2] along the unit ``direction`` (world frame) that keeps
+        every joint within BRAKE_SHARE of its acceleration limit at the joints now (the
+        orientation held): what a brake before an obstacle may plan with."""
+        twist = np.concatenate([np.asarray(direction, dtype=float).reshape(3), np.zeros(3)])
+        per_unit = np.abs(joints_for_twist(self.model.jacobian(self.q), twist).qd)
+        return BRAKE_SHARE * float(np.min(self._max_qdd / np.maximum(per_unit, 1e-12)))
+
+    def step(self, force_world_n, speed_limit_m_s: float | None = None) -> AdmittanceStep:
+        """The next sample from the force [N] on the TCP now, in the world frame;
+        ``speed_limit_m_s`` [m/s]: a lower cap on the TCP's speed for this sample (an obstacle
+        ahead), None for the law's own."""
+        p, dt = self.params, self.period_s
+        velocity = self.velocity_for(force_world_n)
+        capped = False
+        if speed_limit_m_s is not None:
+            speed, limit = float(np.linalg.norm(velocity)), max(float(speed_limit_m_s), 0.0)
+            if speed > limit:
+                velocity = velocity * (limit / speed)
+                capped = True
         qd, limiter, joint = self._joint_velocities(velocity)
+        if capped and limiter is Limiter.NONE:
+            limiter = Limiter.OBSTACLE
         q_next = np.clip(self.q + qd * dt, self.model.limits[:, 0], self.model.limits[:, 1])
         here = self.model.fk(self.q)[:3, 3]
         actual = (self.model.fk(q_next)[:3, 3] - here) / dt
@@ -141,7 +177,7 @@ class Admittance:
         if chord > p.max_speed_m_s:  # the Jacobian's first order missed a curve's chord
             q_next = self.q + (q_next - self.q) * (0.999 * p.max_speed_m_s / chord)
             actual = (self.model.fk(q_next)[:3, 3] - here) / dt
-        self._velocity = velocity if limiter is Limiter.NONE else actual
+        self._velocity = velocity if limiter in (Limiter.NONE, Limiter.OBSTACLE) else actual
         self._qd = (q_next - self.q) / dt
         self.q = q_next
         return AdmittanceStep(q_next.copy(), actual, limiter, joint)

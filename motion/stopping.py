@@ -279,3 +279,19 @@ def tcp_distance(trajectory, s_from: float, s_to: float) -> float:
 
 def _tcp_at(times, tcp, s) -> np.ndarray:
     return np.array([np.interp(s, times, tcp[:, axis]) for axis in range(tcp.shape[1])])
+
+
+def braking_distance(speed: float, decel: float, delay_s: float = 0.0) -> float:
+    """How far [m] (or [rad]) something at ``speed`` [/s] travels to rest braking at
+    ``decel`` [/s^2] after ``delay_s`` [s] at its speed (a loop's one sample before the brake
+    shows): ``v delay + v^2 / (2 a)``."""
+    speed = abs(float(speed))
+    return speed * delay_s + speed * speed / (2.0 * decel)
+
+
+def braking_speed(distance: float, decel: float, delay_s: float = 0.0) -> float:
+    """The highest speed [/s] that comes to rest within ``distance`` braking at ``decel``
+    [/s^2] after ``delay_s`` [s]: :func:`braking_distance`'s inverse (0 for no distance)."""
+    if distance <= 0.0:
+        return 0.0
+    return decel * (math.sqrt(delay_s * delay_s + 2.0 * distance / decel) - delay_s)

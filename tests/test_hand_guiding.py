@@ -21,7 +21,9 @@ from errors import InputError
 from motion.admittance import Admittance, AdmittanceParams
 from motion.speed_cap import T1_JOINT_SHARE, T1_TCP_SPEED_M_S, OperatingMode
 from outputs import make_output
-from outputs.hand_guiding import PERIOD_S, GuideStatus, guide
+from outputs.hand_guiding import MAX_HAND_FORCE_N, PERIOD_S, GuideStatus, guide
+from outputs.pybullet.collision import CollisionChecker
+from outputs.scene import Obstacle, Scene, Shape, default_scene
 
 PARAMS = AdmittanceParams()
 TAU_S = PARAMS.mass_kg / PARAMS.damping_n_s_m
@@ -44,6 +46,13 @@ def measured_speeds(sim, er50):
     def on_sample(_sample):
         tcp.append([sim.sim_time, *er50.fk(sim.measured_q())[:3, 3]])
     return tcp, on_sample
+
+
+def held_accelerations(q):
+    """|second difference| / dt^2 per sample and joint, the last sample held twice (as a
+    drive holding the last sample sees it: tests/test_controlled_stop.py)."""
+    q = np.vstack([q, q[-1:], q[-1:]])
+    return np.abs(np.diff(q, 2, axis=0)) / PERIOD_S ** 2
 
 
 def second_differences_within_limits(er50, q) -> bool:
@@ -144,6 +153,11 @@ def test_the_guide_command_prints_the_poses_and_comes_to_rest():
     (["--start-joints", "0", "0"], ("--start-joints",)),
     (["--force-n", "1", "2"], ("--force-n",)),
     (["--offset-mm", "1"], ("--offset-mm",)),
+    (["--force-n", "1e30", "0", "0"], ("--force-n", "500 N")),
+    (["--force-n", "400", "0", "-301"], ("--force-n", "500.6 N", "500 N")),
+    (["--offset-mm", "1e12", "0", "0"], ("--offset-mm", "1000 mm")),
+    (["--offset-mm", "0", "600", "-801"], ("--offset-mm", "1000 mm")),
+    (["--seconds", "601"], ("--seconds", "600")),
 ])
 def test_the_guide_command_refuses_in_one_line(argv, fragments):
     base = {"--force-n": ["0", "80", "0"], "--seconds": ["0.3"]}
@@ -194,3 +208,87 @@ def test_the_guide_command_saves_where_the_arm_rests_as_a_pose(tmp_path, er50):
     assert run_main(*argv, "--overwrite").code == 0
     run_main("guide", "--force-n", 0, 0, -60, "--seconds", 0.2,
              "--overwrite").assert_refused("go with --save")
+
+
+def grown(scene: Scene, by_m: float) -> Scene:
+    """The scene with the floor raised and every box grown by ``by_m`` on each face."""
+    floor = None if scene.floor_z is None else scene.floor_z + by_m
+    boxes = tuple(Obstacle(o.name, o.shape, o.pose, o.size + 2 * by_m) for o in scene.obstacles)
+    return Scene(floor, boxes, f"{scene.source}, grown by {by_m * 1000:g} mm")
+
+
+def a_box_beside_home(er50) -> Scene:
+    """A 100 mm thick wall 250 mm along +y from the TCP at home."""
+    pose = np.eye(4)
+    pose[:3, 3] = er50.fk(er50.home)[:3, 3] + [0.0, 0.30, 0.0]
+    wall = Obstacle("wall", Shape.BOX, pose, np.array([0.6, 0.1, 0.8]))
+    return Scene(default_scene(er50).floor_z, (wall,), "test: a wall beside home")
+
+
+@pytest.mark.parametrize(("where", "force_n", "seconds"), [
+    ("floor", [0.0, 0.0, -300.0], 4.5),  # 900 mm down from home at 250 mm/s
+    ("wall", [0.0, 300.0, 0.0], 1.5),
+])
+def test_a_push_into_an_obstacle_brakes_to_rest_before_it(er50, where, force_n, seconds):
+    """Before, the push ran at 250 mm/s into the floor until the gate refused a sample
+    and held: 250 mm/s to 0 in one sample. Now it brakes within the joints' limits and
+    rests 5 to 10 mm before the contact, and the release finds it there."""
+    scene = default_scene(er50) if where == "floor" else a_box_beside_home(er50)
+    sim = make_output("sim", er50, scene=scene)
+    try:
+        sim.open()
+        result = guide(sim, er50, OperatingMode.T1, lambda t: force_n, seconds)
+    finally:
+        sim.close()
+    assert result.status is GuideStatus.AT_OBSTACLE, result.message
+    assert "braked to rest before" in result.message and result.ok
+    assert result.max_speed_m_s > 0.24  # it came at the cap
+    q = np.array([er50.home, er50.home, *(s.q for s in result.samples)])
+    assert np.all(held_accelerations(q) <= er50.max_accel * (1 + 1e-9))
+    # Never within 4 mm of the obstacle (a checker of its own on the scene grown by 4 mm),
+    # and at rest within 15 mm of it (not stopped short).
+    with CollisionChecker(er50, sim.urdf_path, grown(scene, 0.004)) as near:
+        assert near.first_collision(np.arange(len(q)) * PERIOD_S, q) is None
+    with CollisionChecker(er50, sim.urdf_path, grown(scene, 0.015)) as close:
+        assert close.contacts_at(q[-1])
+
+
+def test_a_hand_harder_than_allowed_ends_in_a_controlled_stop(sim, er50):
+    """A push that turns into a shove of 600 N while the arm runs at 250 mm/s: refused, the
+    arm decelerated along its motion within every joint's max_decel, not held at once."""
+    sim.open()
+    result = guide(sim, er50, OperatingMode.T1,
+                   lambda t: [0.0, 200.0, 0.0] if t < 0.5 else [0.0, 600.0, 0.0], 1.0)
+    assert result.status is GuideStatus.REFUSED and not result.ok
+    assert f"more than the {MAX_HAND_FORCE_N:g} N" in result.message
+    stopping = [s for s in result.samples if s.stopping]
+    assert result.controlled_stop is not None
+    # joint_1 at 8.5 deg/s: held at once, 850 deg/s^2 against its 340; stopped, 3 samples
+    assert len(stopping) == result.controlled_stop.samples >= 2
+    assert "decelerated" in result.message
+    q = np.array([er50.home, er50.home, *(s.q for s in result.samples)])
+    running = np.abs(q[-len(stopping) - 1] - q[-len(stopping) - 2]) / PERIOD_S ** 2
+    assert np.any(running > er50.max_decel)  # holding at the refusal would break a limit
+    assert np.all(held_accelerations(q) <= er50.max_decel * (1 + 1e-9))
+    assert np.abs(sim.measured_q() - q[-1]).max() < math.radians(0.05)
+
+
+def test_joints_that_do_not_follow_fault_with_a_controlled_stop(sim, er50):
+    """500 N a metre beside the TCP twists the wrist with 500 N m, beyond joint_4's and
+    joint_6's drives (394 and 56.5 N m): the measured joints leave the samples."""
+    sim.open()
+    result = guide(sim, er50, OperatingMode.T1, lambda t: [500.0, 0.0, 0.0], 0.5,
+                   offset_m=(0.0, 1.0, 0.0))
+    assert result.status is GuideStatus.FAULT and not result.ok, result.message
+    assert "a drive cannot hold" in result.message
+    assert result.controlled_stop is not None
+    q = np.array([er50.home, er50.home, *(s.q for s in result.samples)])
+    assert np.all(held_accelerations(q) <= er50.max_decel * (1 + 1e-9))
+
+
+def test_guide_refuses_a_hand_off_the_tool(sim, er50):
+    sim.open()
+    with pytest.raises(InputError, match="1000 mm"):
+        guide(sim, er50, OperatingMode.T1, lambda t: [50.0, 0.0, 0.0], 0.5,
+              offset_m=(0.0, 0.0, 1.5))
+    assert np.array_equal(sim.status().last_q, er50.home)
