@@ -6,7 +6,10 @@ go; the flange's force/torque sensor reads the push, the admittance law
 (:mod:`outputs.hand_guiding`), and the TCP's pose is printed every
 ``--every-ms`` until the arm is at rest; ``--save NAME`` then stores where it
 rests as a named pose (a target taught by hand). Only T1 guides: ``--mode auto``
-is refused (exit 2).
+is refused (exit 2), as are a push above 500 N, an offset beyond 1000 mm and
+``--seconds``/``--every-ms`` out of their ranges, before the simulation starts. A push
+into the scene brakes to rest before it (exit 0); a refusal or a fault ends in a
+controlled stop (exit 1).
 """
 
 from __future__ import annotations
@@ -31,13 +34,13 @@ def register(subparsers) -> None:
     add_robot_argument(guide)
     guide.add_argument("--force-n", nargs="+", type=finite_float, required=True,
                        metavar="N",
-                       help="the hand's push on the TCP: FX FY FZ [N], world frame")
+                       help="the hand's push on the TCP: FX FY FZ [N], world frame (|F| <= 500 N)")
     guide.add_argument("--seconds", type=finite_float, required=True, metavar="S",
                        help="how long the hand pushes [s] (0 < S <= 600); then it lets go")
     guide.add_argument("--offset-mm", nargs="+", type=finite_float, default=[0.0, 0.0, 0.0],
                        metavar="MM",
                        help="where the hand pushes: X Y Z from the TCP in the TCP frame [mm] "
-                            "(default: at the TCP)")
+                            "(default: at the TCP; at most 1000 mm from it)")
     guide.add_argument("--start-joints", nargs="+", type=finite_float, metavar="DEG",
                        help="joints at the start [deg] (default: home)")
     guide.add_argument("--mode", choices=("auto", "t1"), default="t1",
@@ -67,7 +70,7 @@ def run_guide(args) -> int:
     from errors import InputError
     from motion.speed_cap import OperatingMode
     from outputs import make_output
-    from outputs.hand_guiding import PERIOD_S, guide
+    from outputs.hand_guiding import MAX_HAND_FORCE_N, MAX_OFFSET_M, PERIOD_S, guide
     from robot_model import load_robot
     from units import deg_to_rad, m_to_mm, mm_to_m, rad_to_deg
 
@@ -83,6 +86,15 @@ def run_guide(args) -> int:
         deg_to_rad(check_count(args.start_joints, model.n, "--start-joints"))
     force = np.array(check_count(args.force_n, 3, "--force-n"), dtype=float)
     offset = mm_to_m(np.array(check_count(args.offset_mm, 3, "--offset-mm"), dtype=float))
+    # Before the simulation starts (guide() checks them too): a hand's push, on the tool.
+    if not np.linalg.norm(force) <= MAX_HAND_FORCE_N:
+        raise InputError(f"--force-n {np.linalg.norm(force):.4g} N: allowed |F| <= "
+                         f"{MAX_HAND_FORCE_N:g} N (a hand's push)")
+    if not np.linalg.norm(offset) <= MAX_OFFSET_M:
+        raise InputError(f"--offset-mm {float(m_to_mm(np.linalg.norm(offset))):.4g} mm from "
+                         f"the TCP: allowed up to {m_to_mm(MAX_OFFSET_M):g} mm (on the tool)")
+    if not (0 < args.seconds <= 600):
+        raise InputError(f"--seconds {args.seconds:g}: allowed 0 < seconds <= 600")
     every = max(1, round(args.every_ms / 1000.0 / PERIOD_S))
     kwargs = {} if args.scene is None else {"scene": args.scene}
     output = make_output("sim", model, **kwargs)
