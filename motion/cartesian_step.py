@@ -1,10 +1,9 @@
 """Cartesian steps of an arm's TCP: the joints for a twist, a rotation's error, the flange's turn.
 
 Written once for every law that moves the TCP in Cartesian space sample by sample:
-hand guiding (:mod:`motion.admittance`, :mod:`outputs.hand_guiding`) uses it now; the
-constant contact force (:mod:`motion.contact_force`, :mod:`outputs.contact_force`) and seam
-tracking (:mod:`outputs.tracking`) carry their own copies of the same three computations
-until they are pointed here (the same formulas, the same damping):
+hand guiding (:mod:`motion.admittance`, :mod:`outputs.hand_guiding`), the constant contact
+force (:mod:`outputs.contact_force`) and the streamed samples' corrections
+(:mod:`outputs.correction`: seam tracking and contact force) use it:
 
 - :func:`joints_for_twist`: the joint velocities [rad/s] that give a TCP twist (linear
   [m/s] and angular [rad/s], world frame) by the damped least squares of the geometric

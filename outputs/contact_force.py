@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from errors import InputError
+from motion.cartesian_step import flange_to_world
 from motion.contact_force import ContactForceLaw, ContactParams, ContactState
 from outputs.correction import StreamCorrection
 from outputs.streaming import precise_sleep
@@ -62,7 +63,6 @@ class ContactCorrection(StreamCorrection):
         self.params = self._law.params
         self.read_force = read_force  # the flange sensor's force, flange frame [N]
         self.on_lost = on_lost
-        self._tool_rotation = model.spec.tool[:3, :3]
         # the last stream's samples: (time [s], normal force measured before it [N],
         # offset [m], status)
         self.log: list[tuple[float, float, float, ContactState]] = []
@@ -70,7 +70,7 @@ class ContactCorrection(StreamCorrection):
     def normal_force(self) -> float:
         """The surface's push against the direction now [N] (the sensor, turned to world by
         the joints measured)."""
-        rotation = self.model.fk(self.robot_q())[:3, :3] @ self._tool_rotation.T
+        rotation = flange_to_world(self.model, self.robot_q())
         return self._law.normal_force(rotation @ np.asarray(self.read_force(), dtype=float))
 
     # ------------------------------------------------------------ the law's hooks

@@ -27,6 +27,7 @@ from collections.abc import Callable
 import numpy as np
 
 from errors import OutputError
+from motion.cartesian_step import rotation_error
 
 # A corrected sample's TCP farther than this from its target is an error [m].
 MAX_RESIDUAL_M = 1e-6
@@ -172,9 +173,3 @@ class StreamCorrection:
                               "off its target (near a singularity?)")
         self._dq = solution - q
         return solution
-
-
-def rotation_error(target, current) -> np.ndarray:
-    """The rotation vector taking ``current`` to ``target`` (world), small angles."""
-    r = target @ current.T
-    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
