@@ -44,6 +44,10 @@ def add_arguments(parser) -> None:
                              "only while F12 or the Hold to run button is held")
     parser.add_argument("--poses", default=None, metavar="FILE",
                         help="named poses file (default: config/poses.json)")
+    parser.add_argument("--scene", default=None, metavar="FILE",
+                        help="the cell's scene (a YAML file or a name in config/scenes): what "
+                             "the output simulates and checks collisions against, parts "
+                             "displaced by their actual: poses (default: the floor)")
     parser.add_argument("--path", default=None, metavar="CSV",
                         help="open this weld or foot path once the robot is loaded")
     parser.add_argument("--state-file", default=None, metavar="FILE",
@@ -79,7 +83,7 @@ def run_window(args) -> int:
     from er50_gui.views.window import OperatorWindow
     from kinematics.spec import robot_names
 
-    state = OperatorState(args.robot, args.output, poses_file=args.poses)
+    state = OperatorState(args.robot, args.output, poses_file=args.poses, scene=args.scene)
     if args.mode is not None:
         from motion.speed_cap import OperatingMode
 

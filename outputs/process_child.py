@@ -18,15 +18,23 @@ delivered samples (index, monotonic time of delivery; a sample of a stop's
 deceleration also its time and joints, not the plan's) in batches every
 :data:`PROGRESS_S`, so a parent slow to read never holds up the pacing.
 
+A stream that ``senses`` (a touch search, :mod:`programs.touch`) reads the wire's contact
+(``output.wire_contact()``, the sim's) after every sample, here where the sim runs: the
+first contact stops the stream at once (StopKind.STOP, along its path, as a touch-sense
+board stops a robot) and goes to the parent with the progress, numbered by its delivery,
+for the engine's sensor to read there.
+
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
-observed)``, ``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)``
-(what the output checks collisions against), ``("reply",
+observed, senses)``, ``("scene", scene)`` (the collision model as touch sensing
+corrected it: ``Output.correct_scene``), ``("close",)``; child -> parent ``("ready",
+(scene, urdf_path), status)`` (what the output checks collisions against), ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
-delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...]),
-status)`` (the
-second list: the joints the output read back, only when ``observed``: the
-parent has a recorder) and, ending a stream, ``("result", StreamResult, status)``.
+delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...],
+touch), status)`` (the second list: the joints the output read back, only when
+``observed``: the parent has a recorder; ``touch``: None, or (the delivery's number in
+the stream, from 0, the WireContact) of a sensing stream's first contact, once) and,
+ending a stream, ``("result", StreamResult, status)``.
 """
 
 from __future__ import annotations
@@ -166,7 +174,10 @@ def _answer(conn, output, stops, request):
     if kind == "measured":
         return "reply", output.measured_q()
     if kind == "stream":
-        return "result", _stream(conn, output, stops, *request[1:5])
+        return "result", _stream(conn, output, stops, *request[1:6])
+    if kind == "scene":
+        output.correct_scene(request[1])
+        return "reply", None
     raise ValueError(f"unknown request {kind!r}")
 
 
@@ -192,12 +203,20 @@ class _Readings:
 
 
 def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
-            observed: bool):
+            observed: bool, senses: bool = False):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult.
-    ``stops``: the parent's shared stop counter and stop kind (:data:`STOP_KINDS`)."""
+    ``stops``: the parent's shared stop counter and stop kind (:data:`STOP_KINDS`);
+    ``senses``: the wire's touch read at every sample (see the module docstring)."""
+    from errors import InputError
+
+    if senses and not hasattr(output, "wire_contact"):
+        raise InputError(f"the {output.name} output cannot sense the wire's touch; allowed "
+                         "a sensing stream on sim")
     stop_count, stop_kinds = stops
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
+    touch = []  # a sensing stream's first contact, (delivery number, WireContact), until sent
+    sensed = threading.Event()  # it was found (sent or not): sensing is over
     readings = _Readings()
     output.observe(readings if observed else None)
     child_token = output.prepare()
@@ -217,8 +236,8 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         taken = (0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, readings.readings, taken)
-            _flush(conn, output, delivered, readings.readings, taken)
+                taken = _flush(conn, output, delivered, readings.readings, taken, touch)
+            _flush(conn, output, delivered, readings.readings, taken, touch)
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
@@ -229,6 +248,12 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             delivered.append((index, time.monotonic()))
         else:  # a sample of the stop's deceleration: the parent gets its time and joints
             delivered.append((index, time.monotonic(), t, np.array(q)))
+        if senses and not sensed.is_set():
+            contact = output.wire_contact()
+            if contact is not None:
+                sensed.set()
+                touch.append((len(delivered) - 1, contact))
+                output.stop(StopKind.STOP)  # from the next sample: the controlled stop
 
     threads = [threading.Thread(target=watch_stop, daemon=True),
                threading.Thread(target=send_progress, daemon=True)]
@@ -248,9 +273,13 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         output.observe(None)
 
 
-def _flush(conn, output, delivered, readings, taken: tuple[int, int]) -> tuple[int, int]:
+def _flush(conn, output, delivered, readings, taken: tuple[int, int],
+           touch=None) -> tuple[int, int]:
+    """The deliveries and readings since ``taken``, and the touch not yet sent (taken from
+    ``touch``: sent once; its delivery is in this batch or an earlier one)."""
     count, read = len(delivered), len(readings)
-    if count > taken[0] or read > taken[1]:
-        conn.send(("progress", (delivered[taken[0]:count], readings[taken[1]:read]),
+    if count > taken[0] or read > taken[1] or touch:
+        sensed = touch.pop() if touch else None
+        conn.send(("progress", (delivered[taken[0]:count], readings[taken[1]:read], sensed),
                    output.status()))
     return count, read

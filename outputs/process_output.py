@@ -25,6 +25,11 @@ monotonic clock and reports the delivered samples back in batches
 * ``prepare()``, ``stop()``: a counter in shared memory that the child polls
   every :data:`~outputs.process_child.STOP_POLL_S`; ``stop()`` only writes
   it and never waits, and the stream ends before its next sample;
+* ``stream(..., senses=True)`` (a touch search on sim): the child reads the wire's
+  contact at every sample and stops at the first; ``wire_contact()`` gives that reading
+  (the contact and the joints measured with it, in the child) from the sample it was
+  read at, as the sim's own ``wire_contact()`` does in the CLI's process;
+  ``correct_scene(scene)`` gives the child's collision check the parts as found;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
 * ``close()`` closes the real output, then ends the child (bounded: terminate,
@@ -96,6 +101,7 @@ class ProcessOutput:
                                     None)
         self._held: np.ndarray | None = None  # where the robot was last held [rad]
         self._delivered: list[float] = []
+        self._contact = None  # a sensing stream's first touch (the child's WireContact)
         self._observer = None  # a recorder, told in this process of what the child did
         self._process = None
         self._conn = None
@@ -188,6 +194,21 @@ class ProcessOutput:
             self._lock.release()
         return self._last_q()
 
+    def wire_contact(self):
+        """The wire's first touch in the running (or last) sensing stream, read in the child
+        at the sample it happened (a WireContact with its joints), once the stream has
+        delivered that sample; None before (or without a sensing stream)."""
+        return self._contact
+
+    def correct_scene(self, scene) -> None:
+        """As :meth:`outputs.base.Output.correct_scene`, in the child (between streams)."""
+        with self._lock:
+            try:
+                self._revive()
+                self._request(("scene", scene), REQUEST_TIMEOUT_S)
+            except _ChildGone as gone:
+                raise OutputError(str(gone)) from None
+
     def send(self, time_s: float, q) -> None:
         if not self._lock.acquire(blocking=False):
             raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
@@ -204,13 +225,14 @@ class ProcessOutput:
             self._lock.release()
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
-               token: int | None = None, check_ahead: bool = False) -> StreamResult:
+               token: int | None = None, check_ahead: bool = False,
+               senses: bool = False) -> StreamResult:
         observer = self._observer
         return observed_stream(observer, trajectory, lambda: self._stream(
-            trajectory, on_sample, clock, sleep, token, check_ahead, observer))
+            trajectory, on_sample, clock, sleep, token, check_ahead, observer, senses))
 
     def _stream(self, trajectory, on_sample, clock, sleep, token, check_ahead,
-                observer) -> StreamResult:
+                observer, senses=False) -> StreamResult:
         if clock is not time.monotonic or sleep not in ACCEPTED_SLEEPS:
             raise InputError(f"the {self.name} output streams in its own process against the "
                              "monotonic clock; clock and sleep cannot be replaced")
@@ -221,7 +243,8 @@ class ProcessOutput:
         times = np.asarray(trajectory.times, dtype=float)
         q_all = np.asarray(trajectory.q, dtype=float)
         qd_all = np.asarray(trajectory.qd, dtype=float)
-        self._delivered = []
+        self._delivered, self._contact = [], None
+        touch = None  # (delivery number, WireContact) from the child, until delivered here
         try:
             try:
                 self._revive()
@@ -230,7 +253,7 @@ class ProcessOutput:
             self._stop_kind.value = 0  # this stream's first stop sets it
             try:
                 self._conn.send(("stream", token, trajectory, check_ahead,
-                                 observer is not None))
+                                 observer is not None, senses))
                 while True:
                     kind, value = self._receive(None)
                     if kind == "result":
@@ -238,11 +261,16 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
-                    deliveries, readings = value  # progress
+                    deliveries, readings, sensed = value  # progress
+                    touch = sensed or touch
+                    if touch is not None and len(self._delivered) > touch[0]:
+                        self._contact, touch = touch[1], None  # its sample came earlier
                     if observer is not None:
                         _observe(observer, deliveries, readings, q_all, qd_all)
                     for index, delivered_at, *stopping in deliveries:
                         self._delivered.append(delivered_at)
+                        if touch is not None and len(self._delivered) > touch[0]:
+                            self._contact, touch = touch[1], None  # read at this sample
                         if on_sample is not None:  # a stopping sample carries its own (t, q)
                             t, q = stopping if stopping else (float(times[index]),
                                                               q_all[index])

@@ -141,7 +141,10 @@ class MotionPort(Protocol):
         (possibly before this returns). ``lines``: each sample's program line.
         ``on_sample(k)``, given only for a motion with events on its path: call it once
         the plan's sample k is delivered (a port that cannot leaves them to the engine's
-        polls, which take them by :meth:`samples_passed`)."""
+        polls, which take them by :meth:`samples_passed`). ``senses``, given (True) only for a
+        search: the output reads the wire's touch where it streams and stops at it (a port
+        whose output streams elsewhere, in a process of its own); the engine still reads
+        the touch by its sensor at ``on_sample`` or its polls."""
 
     def halt(self, kind: StopKind) -> None:
         """Bring the motion to rest along its path (thread-safe; nothing moving: nothing)."""
@@ -444,7 +447,8 @@ class ProgramExecution:
 
         self._touch_at = None
         hook = {"on_sample": self._path_sample} if item.events else \
-            {"on_sample": self._search_sample} if item.search is not None else {}
+            {"on_sample": self._search_sample, "senses": True} if item.search is not None \
+            else {}
         self.port.move(self.labels.move.format(line=self._where(line)), plan, item.lines,
                        self._said_ended, **hook)
 
@@ -460,16 +464,18 @@ class ProgramExecution:
                 self._fire(item.events[self._next_path])
                 self._next_path += 1
 
-    def _search_sample(self, k: int) -> None:
-        """A search's sample k is delivered: the wire touching stops it there."""
-        item = self._moving
+    def _search_sample(self, k: int, ended: Motion | None = None) -> None:
+        """A search's sample k is delivered: the wire touching stops it there. ``ended``:
+        the search whose motion has ended (its output stopped at the touch itself)."""
+        item = self._moving if ended is None else ended
         if item is None or item.search is None or self._touch_at is not None \
                 or self.touch is None or k < 0 or self.control.halted():
             return
         found = self.touch.touched(item)
         if found is not None:
             self._touch_at = found
-            self.port.halt(StopKind.STOP)  # along its path, within the joints' limits
+            if ended is None:
+                self.port.halt(StopKind.STOP)  # along its path, within the joints' limits
 
     def _searched(self, item: Motion) -> None:
         """The search touched: kept, the program resolved again from it, the rest planned
@@ -540,6 +546,8 @@ class ProgramExecution:
         line = int(item.lines[max(min(end.rest_index, len(item.lines) - 1), 0)])
         if item.search is not None and state is ExecutionState.RUNNING and \
                 end.status in (EndStatus.COMPLETED, EndStatus.STOPPED):
+            if self._touch_at is None:  # a port that ends it at a poll: the last reading
+                self._search_sample(end.rest_index, ended=item)
             if self._touch_at is not None:
                 self._searched(item)
                 return

@@ -63,7 +63,8 @@ class OutputPort:
         self._q = np.array(start_q, dtype=float)
         self._passed = 0
 
-    def move(self, label, plan, lines, on_end, on_sample=None) -> None:
+    def move(self, label, plan, lines, on_end, on_sample=None, senses=False) -> None:
+        # senses: the engine reads the touch at on_sample, in this thread, at every sample
         # Armed first: a pause or a stop asked from here on stops this stream, one asked
         # before is seen below (never a whole motion run with the request lost).
         token = None if self.output is None else self.output.prepare()

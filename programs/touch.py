@@ -140,7 +140,12 @@ class _Sensor:
 
 
 class SimTouch(_Sensor):
-    """The sim's touch: the wire tip's contact with a weldable part, at the measured joints."""
+    """The sim's touch: the wire tip's contact with a weldable part, at the measured joints.
+
+    ``output`` is the sim (:class:`~outputs.pybullet.sim_output.SimOutput`, the CLI) or the
+    sim in its own process (:class:`~outputs.process_output.ProcessOutput`, the window):
+    there the child reads the contact at every sample of a search's stream and stops it at
+    the first, and the parent's ``wire_contact()`` gives that reading."""
 
     def __init__(self, model, output, nominal: NominalTouch):
         self.model, self.output, self.nominal = model, output, nominal
@@ -149,8 +154,8 @@ class SimTouch(_Sensor):
         contact = self.output.wire_contact()
         if contact is None:
             return None
-        spec = item.search
-        tcp = self.model.fk(self.output.measured_q()) @ np.linalg.inv(spec.flange_from_tcp)
+        spec = item.search  # the joints of the reading: the same instant, where it was read
+        tcp = self.model.fk(contact.q) @ np.linalg.inv(spec.flange_from_tcp)
         return touch_point(tcp[:3, 3], spec.direction, contact.distance_m, contact.normal)
 
 

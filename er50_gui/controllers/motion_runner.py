@@ -134,6 +134,13 @@ class _TaskDone:
 
 
 @dataclass(frozen=True)
+class _Then:
+    """Run ``callback()`` once the worker is free (after the job that posted it)."""
+
+    callback: Callable[[], None]
+
+
+@dataclass(frozen=True)
 class _Streamed:
     run_id: int
     result: object | None  # StreamResult; None when stopped before the stream began
@@ -178,18 +185,18 @@ class IsolatedOutputs:
     interpreter's lock. ``start`` begins the process from the robot file alone, so its
     start-up overlaps the toolbox's import; ``__call__`` gives it the model."""
 
-    def start(self, name, spec):
+    def start(self, name, spec, **options):
         from outputs.process_output import ProcessOutput
 
-        return ProcessOutput.for_spec(name, spec)
+        return ProcessOutput.for_spec(name, spec, **options)
 
-    def __call__(self, name, model, started=None):
-        if started is not None:
+    def __call__(self, name, model, started=None, **options):
+        if started is not None:  # its options were given at its start
             started.attach(model)
             return started
         from outputs import make_output
 
-        return make_output(name, model, isolated=True)
+        return make_output(name, model, isolated=True, **options)
 
 
 default_make_output = IsolatedOutputs()
@@ -208,8 +215,13 @@ class MotionRunner:
     def __init__(self, log: OperatorLog, robot: str = "er50", output: str = DEFAULT_OUTPUT, *,
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep,
-                 make_output: Callable[[str, object], object] = default_make_output):
+                 make_output: Callable[[str, object], object] = default_make_output,
+                 scene=None):
         self.log = log
+        # The outputs' scene (a file, as --scene gives it; None: their default) and the cell
+        # tool the sim's robot carries (flange -> TCP (4, 4) [m], its torch and wire tip:
+        # carry_tool), both given to the output as it opens.
+        self.scene, self.tool = scene, None
         self._clock = clock
         self._sleep = sleep
         self._make_output = make_output
@@ -363,6 +375,7 @@ class MotionRunner:
     def _load(self, robot: str, output_name: str) -> None:
         """Load in the worker; the old robot and output stay until the new robot is loaded."""
         old = self.output
+        self.tool = None  # a new robot carries no torch until a program's search needs it
         self._activity = Activity.LOADING
         self.log.say(Level.INFO, f"Loading the robot {robot}...")
 
@@ -372,7 +385,8 @@ class MotionRunner:
             spec = load_spec(robot)  # a bad file is said before anything starts
             started = None
             if hasattr(self._make_output, "start") and output_name != PREVIEW_OUTPUT:
-                started = self._make_output.start(output_name, spec)  # beside the import
+                started = self._make_output.start(output_name, spec,  # beside the import
+                                                  **self._options(output_name))
             try:
                 from robot_model import RobotModel
 
@@ -395,8 +409,9 @@ class MotionRunner:
         robot is held. Outputs refuse any trajectory that does not start there. ``started``:
         the output's process, begun by the factory's ``start`` before the model was built.
         """
+        options = {} if started is not None else self._options(name)
         try:
-            output = (self._make_output(name, model) if started is None
+            output = (self._make_output(name, model, **options) if started is None
                       else self._make_output(name, model, started))
             output.open(start_q=start_q)
             return output, name
@@ -406,6 +421,38 @@ class MotionRunner:
             post(_Say(Level.WARNING, f"The output {name} cannot be opened ({exc}); "
                       "using none instead (preview only, nothing is sent)."))
             return self._open_output(PREVIEW_OUTPUT, model, post, start_q)
+
+    def _options(self, name) -> dict:
+        """The output's options: the scene for every output, the tool for the sim's robot."""
+        options = {} if self.scene is None else {"scene": self.scene}
+        if name == "sim" and self.tool is not None:
+            options["tool"] = self.tool
+        return options
+
+    def carry_tool(self, tool, on_ready: Callable[[], None]) -> bool:
+        """The sim's robot carries the cell tool ``tool`` (flange -> TCP (4, 4) [m]: its
+        torch and the wire tip touch sensing reads, :mod:`outputs.pybullet.torch`): the
+        output is opened anew with it where the robot is held, then ``on_ready()`` runs at
+        a poll. At once when it carries that tool already; False when it cannot start."""
+        if self.tool is not None and np.allclose(self.tool, tool, atol=1e-12):
+            on_ready()
+            return True
+        if not self.idle_or_refuse("mount the tool"):
+            return False
+        self.tool = np.array(tool, dtype=float)
+        model, old, name, start = self.model, self.output, self.output_name, self.q.copy()
+        self._activity = Activity.LOADING
+        self.log.say(Level.INFO, f"The {name} output's robot takes the torch (touch "
+                     "sensing)...")
+
+        def work(post):
+            _close_quietly(old)
+            post(_OutputReady(*self._open_output(name, model, post, start)))
+            post(_Then(on_ready))
+
+        self.output = None
+        self._jobs.start("output", work)
+        return True
 
     def warm_up(self) -> None:
         """Plan once, in the background, what the operator plans first, so the compiled
@@ -419,7 +466,7 @@ class MotionRunner:
     def run_motion(self, label: str, plan: Callable[[], object],
                    on_finish: Callable[[MotionOutcome], None] | None = None,
                    accept_partial: bool = False, check_ahead: bool = False,
-                   automatic: bool = True) -> bool:
+                   automatic: bool = True, senses: bool = False) -> bool:
         """Plan in the worker, then stream on the output, within the mode's speed cap.
 
         ``plan()`` runs in the worker and returns a PlanResult; nothing moves
@@ -428,7 +475,8 @@ class MotionRunner:
         ``check_ahead``: the output checks collisions ahead of the stream instead of
         before it (jogs start at once; see ``Output.stream``). ``automatic``: a motion the
         operator does not steer (all but a jog): in T1 and T2 it starts only while the
-        enabling key is held, and its release stops it.
+        enabling key is held, and its release stops it. ``senses``: a touch search; the
+        output reads the wire's touch at every sample and stops at it (ProcessOutput).
         """
         if not self.idle_or_refuse("move"):
             return False
@@ -473,9 +521,10 @@ class MotionRunner:
                 if counter["n"] % STATUS_EVERY_SAMPLES == 0:
                     post(_OutputStatus(output.status()))
 
+            sensing = {"senses": True} if senses else {}  # only a sim's process takes it
             streamed = output.stream(result.trajectory, on_sample=on_sample,
                                      clock=self._clock, sleep=self._sleep, token=token,
-                                     check_ahead=check_ahead)
+                                     check_ahead=check_ahead, **sensing)
             post(_OutputStatus(output.status()))
             post(_Streamed(run.run_id, streamed))
 
@@ -558,6 +607,8 @@ class MotionRunner:
             self._take_stream_result(event)
         elif isinstance(event, _Say):
             self.log.say(event.level, event.text)
+        elif isinstance(event, _Then):
+            self._finished.append((lambda _: event.callback(), None, self._stops))
         elif isinstance(event, _TaskDone):
             self._activity = Activity.IDLE
             plan = None if event.plan_of is None else event.plan_of(event.value)

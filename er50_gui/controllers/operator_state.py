@@ -31,11 +31,11 @@ class OperatorState:
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep,
                  make_output: Callable[[str, object], object] = default_make_output,
-                 lab_cache=None, recordings_folder=None):
+                 lab_cache=None, recordings_folder=None, scene=None):
         self.log = OperatorLog(clock)
         self.settings = SettingsForm(self.log)
         self.runner = MotionRunner(self.log, robot, output, clock=clock, sleep=sleep,
-                                   make_output=make_output)
+                                   make_output=make_output, scene=scene)
         self.target = TargetController(self.log, self.runner, self.settings)
         self.jog = JogController(self.log, self.runner, self.settings)
         self.path = PathController(self.log, self.runner, self.settings)

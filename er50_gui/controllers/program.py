@@ -10,6 +10,10 @@ with the ros output, their ``/io/NAME`` topics. Pause brings the robot to rest a
 its path with the arc out; the operator may jog; Resume regains where it paused and
 goes on along the same line or circle. Step runs one instruction, every move fine.
 Edits (:mod:`.program_edits`) save the file atomically and check it again.
+Searches (touch sensing, :mod:`.program_touch`) run as on the CLI: on ``sim`` the robot
+takes the program's torch first, each search stops at the wire's touch, the touches
+shift the work objects and the rest is planned from the corrected frames; ``none``
+refuses them with the CLI's sentence.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from er50_gui.controllers import program_edits
+from er50_gui.controllers import program_edits, program_touch
 from er50_gui.controllers.active_frames import WORLD, ActiveFrames, frames_of_move
 from er50_gui.controllers.motion_runner import MotionRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
@@ -80,6 +84,8 @@ class ProgramController:
         # (output name, programs.ros_io.RosIO or programs.ros2_io.Ros2IO), made when the ros or
         # ros2 output first needs it
         self._ros = None
+        self._sensing = None  # program_touch.RunSensing of the last check or run
+        self._edits = self._run_edits = 0  # edits saved; and when the run began
 
     # ------------------------------------------------------------ file
     def open(self, path) -> bool:
@@ -118,7 +124,21 @@ class ProgramController:
             if line is not None and getattr(exc, "source", str(self.path)) == str(self.path):
                 self.current_line = line  # (an included file's line is not the listing's)
             return False
+        refused = self._sensing_refused()
+        if refused is not None:  # marked at once; Check and Run refuse it likewise
+            self.log.say(Level.WARNING, refused)
         return True
+
+    def _sensing_refused(self) -> str | None:
+        """The CLI's sentence when the output cannot carry out the program's searches (the
+        program marked at its search line), or None."""
+        exc = program_touch.refusal(self.program, self.runner.output_name)
+        if exc is None:
+            return None
+        self.check_message = str(exc)
+        self.current_line = listing_line(self.program, program_touch.search_line(self.program))
+        self.revision += 1
+        return str(exc)
 
     def robot_changed(self, model) -> str | None:
         """A program is checked for its robot: a new robot re-reads it, unchecked."""
@@ -153,8 +173,23 @@ class ProgramController:
         settings = self.settings.settings("run")
         if settings is None:
             return False
+        refused = self._sensing_refused()
+        if refused is not None:
+            self.log.say(Level.ERROR, f"{refused}; nothing runs.")
+            return False
+        try:
+            torch = program_touch.torch_needed(self.program, self.cell(),
+                                               self.runner.output_name, self.runner.tool)
+        except ControllerError as exc:
+            self.log.say(Level.ERROR, str(exc))
+            return False
+        if torch is not None:  # the sim's robot takes it, then the check goes on (no STOP)
+            stops = self._stops
+            return self.runner.carry_tool(torch, lambda: stops == self._stops and
+                                          self._plan_then(what, then, fine))
         from programs import resume as pausing
         from programs.plan import plan_program
+        from programs.touch import searches
 
         model, q = self.runner.model, self.runner.q.copy()
         try:  # the operator's line, as the steps are keyed (programs.language.structure)
@@ -178,11 +213,27 @@ class ProgramController:
                          "nothing runs.")
             return False
 
-        def work():
-            from programs.plan import with_collision_check
+        sensing = None
+        if searches(program):
+            if self._sensing is not None:
+                self._sensing.close()
+            sensing = program_touch.RunSensing(model, output, self.runner.output_name,
+                                               program, self.cell(), scene, urdf)
+        self._sensing = sensing
 
-            plan = plan_program(model, program, q, speed_override=override)
-            return with_collision_check(model, plan, scene, urdf)
+        def work():
+            from dataclasses import replace
+
+            from programs.plan import ProgramStatus, with_collision_check
+
+            plan = with_collision_check(model, plan_program(model, program, q,
+                                                            speed_override=override),
+                                        scene, urdf)
+            unmet = None if sensing is None or not plan.ok else sensing.unmet(plan, program)
+            if unmet is not None:  # as the CLI: a search toward nothing weldable never runs
+                plan = replace(plan, status=ProgramStatus.INFEASIBLE, message=unmet[1],
+                               line=unmet[0])
+            return plan
 
         def done(plan):
             self._checking = False
@@ -219,12 +270,20 @@ class ProgramController:
         if settings is None:
             return
         self._io = WindowIO(self.inputs, self._ros_io())
+        touch = None
+        if self._sensing is not None:
+            try:  # the output's collision model back to the nominal parts
+                touch = self._sensing.sensor(self._io, self._run_program)
+            except ControllerError as exc:
+                self.log.say(Level.ERROR, f"Touch sensing cannot start ({exc}); nothing runs.")
+                return
+        self._run_edits = self._edits
         self._engine = ProgramExecution(
             plan, self.runner.model, RunnerPort(self.runner, self._timeline_of), self._io,
             clock=self._clock, program=self._run_program, replan=self._replanner(settings),
             say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
             mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
-            **regain_settings(settings))
+            touch=touch, **regain_settings(settings))
         self._reported = False
         self.poll()
 
@@ -233,6 +292,7 @@ class ProgramController:
         override and the output's scene); runs in the worker."""
         from programs import resume as pausing
         from programs.plan import plan_program, with_collision_check
+        from programs.touch import corrected_scene
 
         model, override = self.runner.model, settings.speed_percent / 100.0
         output = self.runner.output
@@ -242,7 +302,8 @@ class ProgramController:
         def replan(program, point, q, fine):
             rest = plan_program(model, pausing.rest_of_program(program, point, fine), q,
                                 speed_override=override, from_line=point.line)
-            return with_collision_check(model, rest, scene, urdf)
+            # the parts as touch sensing found them (a program without a shift: the scene)
+            return with_collision_check(model, rest, corrected_scene(scene, program), urdf)
         return replan
 
     def _timeline_of(self, plan):
@@ -369,7 +430,12 @@ class ProgramController:
         if settings is None:
             return False
         engine = self._engine
-        engine.use_program(self.program)  # edited while paused: the rest is planned anew
+        if self._edits != self._run_edits:  # edited while paused: the rest is planned anew
+            program = self.program  # with the frames the run's searches found
+            if engine.touches and program.again is not None:
+                program = program.again(engine.touches)
+            engine.use_program(program)
+            self._run_edits = self._edits
         engine.replan = self._replanner(settings)
         for name, value in regain_settings(settings).items():
             setattr(engine, name, value)
@@ -454,6 +520,7 @@ class ProgramController:
     def edited(self, listing, line, what) -> None:
         """An edit was saved: take the new text, then read and check it again."""
         self.listing = listing
+        self._edits += 1
         self.current_line = min(line, len(listing)) if listing else None
         self.revision += 1
         self.log.say(Level.INFO, f"{what}; saved {self.path.name}.")

@@ -23,8 +23,10 @@ class RunnerPort:
         self.runner = runner
         self._plan_of = plan_of  # a computed value's PlanResult, for the 3D view
 
-    def move(self, label, plan, lines, on_end, on_sample=None) -> None:
-        # on_sample: not called; the engine takes a motion's path events at its polls
+    def move(self, label, plan, lines, on_end, on_sample=None, senses=False) -> None:
+        # on_sample: not called; the engine takes a motion's path events and a search's
+        # touch at its polls. senses: the output's process reads the touch at every sample
+        # and stops there (outputs.process_child), the engine takes it at its next poll.
         from programs.execution import EndStatus, MotionEnd
 
         ends = {MotionStatus.COMPLETED: EndStatus.COMPLETED,
@@ -34,7 +36,7 @@ class RunnerPort:
             on_end(MotionEnd(ends.get(outcome.status, EndStatus.FAILED), outcome.message,
                              outcome.samples_done - 1, outcome.stop))
 
-        if not self.runner.run_motion(label, plan, finished):
+        if not self.runner.run_motion(label, plan, finished, senses=senses):
             on_end(MotionEnd(EndStatus.REJECTED, f"not started: {self.runner.log.status_line}"))
 
     def halt(self, kind: StopKind) -> None:

@@ -54,6 +54,7 @@ class WireContact:
     body: str  # the obstacle's name
     distance_m: float  # signed: negative when they overlap [m]
     normal: np.ndarray  # (3,) world: the contact's normal, from the part towards the wire
+    q: np.ndarray | None = None  # the joints measured when it was read [rad]: one reading
 
 
 class SimOutput(Output):
@@ -145,7 +146,8 @@ class SimOutput(Output):
 
     def wire_contact(self) -> WireContact | None:
         """The wire tip's deepest contact with a weldable body of the world now, or None
-        (none, no torch: ``tool=`` not given, or the simulation closed)."""
+        (none, no torch: ``tool=`` not given, or the simulation closed), with the joints
+        measured in the same instant (the touch point is their TCP)."""
         robot = self._robot
         if robot is None or robot.wire_index is None:
             return None
@@ -160,7 +162,9 @@ class SimOutput(Output):
                     if deepest is None or point[8] < deepest.distance_m:
                         deepest = WireContact(obstacle.name, float(point[8]),
                                               np.array(point[7], dtype=float))
-        return deepest
+        if deepest is None:
+            return None
+        return WireContact(deepest.body, deepest.distance_m, deepest.normal, self._measured())
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:

@@ -1,0 +1,81 @@
+"""Touch sensing for the window's programs: which output senses, the torch, the run's sensor.
+
+No tkinter here. The engine, the sensors and the nominal touch are the CLI's
+(:mod:`programs.touch`); this module only puts them on the window's output, which
+streams in a process of its own: on ``sim`` the child reads the wire's contact at every
+sample of a search and stops there (:mod:`outputs.process_child`), and
+:class:`programs.touch.SimTouch` reads that reading through the ProcessOutput as it
+reads the sim itself on the CLI. ``none`` senses nothing: a program with a search is
+refused with the CLI's sentence (:func:`programs.touch.check_sensing`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from errors import InputError
+
+
+def refusal(program, output_name: str) -> InputError | None:
+    """Why ``program``'s searches cannot run on this output (the CLI's sentence), or None."""
+    from programs.touch import check_sensing
+
+    try:
+        check_sensing(program, output_name)
+    except InputError as exc:
+        return exc
+    return None
+
+
+def search_line(program) -> int | None:
+    """The step key of the program's first search (where a refusal is marked)."""
+    from programs.touch import searches
+
+    found = searches(program)
+    return None if not found else found[0].line
+
+
+def torch_needed(program, cell, output_name: str, carried) -> np.ndarray | None:
+    """The cell tool the sim's robot must carry for the program's searches (its wire tip is
+    what touches), when it does not carry it yet (``carried``); None otherwise."""
+    from programs.touch import search_tool
+
+    tool = search_tool(program, cell) if output_name == "sim" else None
+    if tool is None or (carried is not None and np.allclose(carried, tool, atol=1e-12)):
+        return None
+    return tool
+
+
+class RunSensing:
+    """One run's touch sensing: the nominal touch (the planner's model) and the sensor the
+    engine reads (sim: the contact read in the output's process; ros/ros2: the search's
+    digital input). Made in the worker with the pre-check; :meth:`close` after the run."""
+
+    def __init__(self, model, output, output_name: str, program, cell, scene, urdf):
+        from programs.touch import NominalTouch, search_tool
+
+        if output_name != "sim":  # the torch in the planner's model, as the CLI has it
+            from outputs.pybullet.urdf_source import urdf_for
+
+            urdf = urdf_for(model, None, search_tool(program, cell)).path
+        self.model, self.output, self.output_name = model, output, output_name
+        self.nominal = NominalTouch(model, scene, urdf)
+
+    def unmet(self, plan, program) -> tuple[int, str] | None:
+        """(line, sentence) of a planned search that meets no weldable part, or None."""
+        from programs.touch import unmet_search
+
+        return unmet_search(plan, self.nominal, program)
+
+    def sensor(self, io, program):
+        """The engine's sensor for a run of ``program`` (its output's collision model back
+        to the nominal parts: a run before shifted them)."""
+        from programs.touch import InputTouch, SimTouch
+
+        touch = SimTouch(self.model, self.output, self.nominal) if self.output_name == "sim" \
+            else InputTouch(self.model, self.output, io, self.nominal)
+        touch.use_program(program)
+        return touch
+
+    def close(self) -> None:
+        self.nominal.close()
