@@ -8,11 +8,12 @@ so a frame during a motion redraws only what moves (the matplotlib blitting
 recipe): a full draw saves the background, which holds what changes only
 with a new plan or path file (the panes, the base frame, the planned path,
 the waypoints), and each frame restores it, draws the *animated* artists and
-blits. Five artists move: the links, the TCP trace, one collection with the
-axes of every joint frame and the TCP, and the target (its mark and its axes,
-which change with every Solve). A new plan or path makes the next frame a
-full draw, which saves a new background; so do rotating and resizing the
-view. Any canvas with
+blits. The sensors' marks (the touches found, the work objects as they corrected
+them: :mod:`er50_gui.controllers.sensors`) are static too. Five artists move: the
+links, the TCP trace, one collection with the axes of every joint frame and the
+TCP, and the target (its mark and its axes, which change with every Solve). A new
+plan or path makes the next frame a full draw, which saves a new background; so do
+rotating and resizing the view. Any canvas with
 ``copy_from_bbox``/``restore_region``/``blit`` works: Tk's in the window,
 Agg's in the benchmark and the tests.
 """
@@ -98,6 +99,10 @@ class SceneArtist:
         (self.unreachable,) = axes.plot(*empty, "x", color="red", ms=8, mew=2,
                                         label="unreachable")
         self.base_axes = [axes.plot(*empty, color=c, lw=1)[0] for c in AXIS_COLOURS]
+        (self.found_points,) = axes.plot(*empty, "D", color="tab:cyan", mec="black", ms=6,
+                                         label="touches found")
+        self.sensed_frames = Line3DCollection(np.zeros((0, 2, 3)), linewidths=1.5)
+        axes.add_collection3d(self.sensed_frames, autolim=False)
         # Animated: redrawn every frame.
         (self.target_mark,) = axes.plot(*empty, "*", color="black", ms=11, label="target")
         self.target_axes = Line3DCollection(np.zeros((0, 2, 3)), colors=list(AXIS_COLOURS),
@@ -120,8 +125,9 @@ class SceneArtist:
         self._static_key = None
 
     def update(self, q, *, target=None, path=None, trace=None, waypoints=None,
-               reachable=None) -> None:
-        """Move every artist; arrays in metres, ``target`` (4, 4) or (3,)."""
+               reachable=None, marks=None) -> None:
+        """Move every artist; arrays in metres, ``target`` (4, 4) or (3,); ``marks``: the
+        sensors' (:class:`er50_gui.controllers.sensors.Marks`), or None."""
         picture = robot_picture(self.model, q)
         _set_line(self.links, picture.points)
         _set_line(self.trace, trace)
@@ -131,11 +137,14 @@ class SceneArtist:
             [frame_segments(f, 0.4 * self._frame_length) for f in frames]
             + [frame_segments(tcp, self._frame_length)]))
         self._set_target(target)
+        points = None if marks is None else marks.points
+        frames = None if marks is None or not marks.frames else np.array(marks.frames)
         key = tuple(None if value is None else np.asarray(value, float).tobytes()
-                    for value in (path, waypoints, reachable))
+                    for value in (path, waypoints, reachable, points, frames))
         if key != self._static_key:
             self._static_key = key
             self._set_static(path, waypoints, reachable)
+            self._set_marks(points, frames)
             self._background = None  # the next draw is a full one: a new background
 
     def note_drawn(self, now_s: float | None = None) -> None:
@@ -176,6 +185,17 @@ class SceneArtist:
             ok = np.ones(len(waypoints), bool) if reachable is None else np.asarray(reachable)
             _set_line(self.reachable, waypoints[ok])
             _set_line(self.unreachable, waypoints[~ok])
+
+    def _set_marks(self, points, frames) -> None:
+        """The touches found (points [m]) and the corrected work objects (frames [m])."""
+        _set_line(self.found_points, points)
+        frames = () if frames is None else frames
+        # (3 k, 2, 3) [mm]: the collection keeps only their projection once drawn
+        self.sensed_segments = np.concatenate(
+            [frame_segments(_in_mm(f), self._frame_length) for f in frames]) \
+            if len(frames) else np.zeros((0, 2, 3))
+        self.sensed_frames.set_segments(self.sensed_segments)
+        self.sensed_frames.set_color(list(AXIS_COLOURS) * len(frames))
 
     def _set_frame(self, lines, transform) -> None:
         """Three lines for a frame's axes; ``transform`` world -> frame [m], or None."""

@@ -57,6 +57,8 @@ class SearchSpec:
     signal: str | None  # di=: the input that says the wire touches (ros, ros2)
     tool: str | None  # the cell tool whose TCP is the wire's tip
     flange_from_tcp: np.ndarray  # (4, 4): as Move's, TCP pose @ this = the model's target
+    wobj: str | None = None  # the work object p and dir are in (None: the world)
+    wobj_frame: np.ndarray | None = None  # (4, 4) world -> that work object, as it was then
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,18 @@ class Found:
     found: np.ndarray  # (3,)
     nominal: np.ndarray  # (3,)
     part: str | None = None  # the scene's part the nominal search meets
+
+
+@dataclass(frozen=True)
+class AppliedShift:
+    """A ``wobj W shift NAMES`` line, with the frames before and after its correction."""
+
+    wobj: str
+    line: int
+    searches: tuple[str, ...]
+    nominal: np.ndarray  # (4, 4) world -> W before the line
+    frame: np.ndarray  # (4, 4) world -> W after it (the nominal until its searches ran)
+    applied: bool  # its searches ran: ``frame`` is W as they found it
 
 
 @dataclass(frozen=True)
@@ -121,6 +135,7 @@ class Program:
     # The parts its shifts moved: {scene part: (4, 4) world -> world}, the correction of the
     # planner's collision model (programs.touch.corrected_scene).
     moved: dict = field(default_factory=dict)
+    shifts: tuple[AppliedShift, ...] = ()  # its wobj W shift lines, in order
 
 
 def program_robot(instructions) -> str | None:
@@ -181,6 +196,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     pending = []  # triggers written before the next move
     searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
     moved = {}  # part -> world correction, of the shifts made
+    shifts = []  # AppliedShift of each shift line
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
@@ -202,6 +218,9 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                         moved[part] = correction @ moved.get(part, np.eye(4))
                 if word != "world":
                     wobjs[word] = wobj_frame
+                names = tuple(a["shift"].value)
+                shifts.append(AppliedShift(word, ins.line, names, nominal, wobj_frame,
+                                           all(n in touches for n in names)))
             state = replace(state, wobj=word)
         elif ins.keyword == "search":
             if struck is not None:
@@ -255,7 +274,8 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                            "an 'arc off' after the weld: a program never ends with the torch "
                            "burning")
     return Program(source, program_robot(instructions), tuple(steps),
-                   {ins.line: ins.text for ins in instructions}, moved=moved)
+                   {ins.line: ins.text for ins in instructions}, moved=moved,
+                   shifts=tuple(shifts))
 
 
 def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:
@@ -272,7 +292,8 @@ def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:
                     via_pose=None, zone_m=0.0, ori_zone_m=None, weave=None, stitch=None,
                     triggers=(), conf=None, tcp_speed_m_s=None, column=a["p"].column)
     spec = SearchSpec(a[""].value, direction, distance,
-                      a["di"].value if "di" in a else None, state.tool, state.flange_from_tcp)
+                      a["di"].value if "di" in a else None, state.tool, state.flange_from_tcp,
+                      state.wobj, wobj_frame.copy())
     return (replace(plain, target=start),
             replace(plain, target=end, speed_m_s=float(mm_to_m(a["speed"].value)),
                     search=spec, column=a["dir"].column))

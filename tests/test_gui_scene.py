@@ -49,3 +49,23 @@ def test_a_frame_in_motion_or_a_new_target_is_a_blit_and_a_new_plan_a_full_draw(
     view.update(er50.home, path=path[::-1])
     view.draw()
     assert view.full_draws == 2
+
+
+def test_the_sensors_marks_are_drawn_in_millimetres(er50, view):
+    """The touches found (markers) and a corrected work object's frame (its axes)."""
+    from er50_gui.controllers.sensors import Marks
+
+    found = np.array([[1.3, -0.3, 0.31], [1.4, -0.2, 0.31]])
+    frame = np.eye(4)
+    frame[:3, 3] = [1.303, -0.3, 0.3]
+    view.update(er50.home, marks=Marks(found, (frame,)))
+    view.draw()
+    np.testing.assert_allclose(np.array(view.found_points.get_data_3d()).T, found * 1000)
+    segments = view.sensed_segments
+    assert segments.shape == (3, 2, 3)
+    np.testing.assert_allclose(segments[:, 0], [[1303, -300, 300]] * 3, atol=1e-9)
+    full = view.full_draws
+    view.update(er50.home, marks=None)  # cleared (the next run): a full draw without them
+    view.draw()
+    assert view.full_draws == full + 1 and len(view.sensed_segments) == 0
+    assert len(view.found_points.get_data_3d()[0]) == 0

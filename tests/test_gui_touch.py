@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 from gui_testing import WAIT_S, started
-from touch_scenes import CELL, DOWN, joint_line, plate_scene, write_scene
+from touch_scenes import CELL, DOWN, TABLE, joint_line, plate_scene, write_scene
 
 from er50_gui.controllers.operator_state import OperatorState
 from er50_gui.controllers.program import ProgramState
@@ -89,6 +89,20 @@ def test_a_search_in_the_window_finds_the_plate_and_the_weld_lies_on_its_real_jo
     # The search stopped at the touch (a controlled stop): its motion ended STOPPED early.
     search = next(o for o in outcomes if o.label == "program line 6" and o.stop is not None)
     assert search.samples_done < len(search.trajectory.q)
+    # The Sensor tab's tables hold the engine's touch, in the table's frame (the cell's).
+    touches, shifts = state.sensors.sections()
+    local = np.linalg.inv(TABLE) @ np.append(found.found, 1.0)
+    assert touches.rows == ((
+        "sx", "table", *(f"{v * 1000:.4f}" for v in local[:3]),
+        f"{(found.found - found.nominal) @ [1, 0, 0] * 1000:.4f}"),)
+    (shift,) = shifts.rows  # the table moved 3 mm along x, not turned
+    assert shift[:2] == ("table", "7")
+    np.testing.assert_allclose([float(v) for v in shift[2:]], [3, 0, 0, 0, 0, 0], atol=0.05)
+    marks = state.sensors.marks()
+    np.testing.assert_allclose(marks.points, [found.found], atol=1e-12)
+    (frame,) = marks.frames
+    np.testing.assert_allclose(frame[:3, 3] - TABLE[:3, 3], [3e-3, 0, 0], atol=0.05e-3)
+    assert state.state_dict()["sensors"][0]["rows"] == [list(touches.rows[0])]
 
 
 def test_stop_during_a_search_is_a_controlled_stop_with_the_arc_off(sim, tmp_path):
@@ -101,7 +115,8 @@ def test_stop_during_a_search_is_a_controlled_stop_with_the_arc_off(sim, tmp_pat
     tick_until(state, ended(state))
     result = state.program._engine.result
     assert result.status.value == "stopped" and result.line == 6, result.message
-    assert state.program.arc == 0 and state.program._engine.touches == {}
+    assert state.program.arc == 0 and state.program.touches == {}
+    assert [s.rows for s in state.sensors.sections()] == [(), ()]
     stopped = outcomes[-1]
     assert stopped.status.value == "stopped" and stopped.stop is not None
     assert stopped.samples_done < len(stopped.trajectory.q)

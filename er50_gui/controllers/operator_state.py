@@ -22,6 +22,7 @@ from er50_gui.controllers.path import PathController
 from er50_gui.controllers.poses import PosesController
 from er50_gui.controllers.program import ProgramController, ProgramState
 from er50_gui.controllers.recording import RecordingController
+from er50_gui.controllers.sensors import SensorController, TouchReadings
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
 
@@ -44,6 +45,7 @@ class OperatorState:
                                          poses_file=poses_file)
         self.recording = RecordingController(self.log, self.runner, recordings_folder)
         self.program.on_event = self.recording.event
+        self.sensors = SensorController([TouchReadings(self.program)])  # the Sensor tab
         self._poses_file = poses_file
         self._poses: PosesController | None = None
         self.runner.robot_listeners.append(self._robot_changed)
@@ -162,5 +164,6 @@ class OperatorState:
                      "state": path.state.value, "progress": round(path.progress(), 4),
                      "executed_parts": len(path.executed)},
             "program": self.program.state_dict(),
+            "sensors": self.sensors.state_dict(),
             "log_tail": self.log.tail(10),
         }

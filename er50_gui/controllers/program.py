@@ -86,6 +86,7 @@ class ProgramController:
         self._ros = None
         self._sensing = None  # program_touch.RunSensing of the last check or run
         self._edits = self._run_edits = 0  # edits saved; and when the run began
+        self.run_id = 0  # counts the runs started (what belongs to a run is keyed by it)
 
     # ------------------------------------------------------------ file
     def open(self, path) -> bool:
@@ -278,6 +279,7 @@ class ProgramController:
                 self.log.say(Level.ERROR, f"Touch sensing cannot start ({exc}); nothing runs.")
                 return
         self._run_edits = self._edits
+        self.run_id += 1
         self._engine = ProgramExecution(
             plan, self.runner.model, RunnerPort(self.runner, self._timeline_of), self._io,
             clock=self._clock, program=self._run_program, replan=self._replanner(settings),
@@ -335,6 +337,18 @@ class ProgramController:
     def events(self) -> list:
         """The last run's events (programs.execution.RecordedEvent), in order."""
         return [] if self._engine is None else self._engine.events
+
+    @property
+    def touches(self) -> dict:
+        """The current run's touches ({search: programs.resolve.Found}, world [m], in the
+        order found); empty before a run and from the start of the next."""
+        return {} if self._engine is None else self._engine.touches
+
+    @property
+    def run_program(self):
+        """The program the current run carries out (its work objects shifted by the touches
+        so far), or None before a run."""
+        return None if self._engine is None else self._engine.program
 
     @property
     def outputs(self) -> dict[str, int]:

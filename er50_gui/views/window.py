@@ -42,6 +42,7 @@ from er50_gui.views.live_view import LiveView
 from er50_gui.views.path_view import PathView
 from er50_gui.views.poses_view import PosesView
 from er50_gui.views.program_view import ProgramView
+from er50_gui.views.sensor_view import SensorView
 from er50_gui.views.solutions_view import SolutionsView
 from er50_gui.views.target_view import TargetView
 from er50_gui.views.widgets import (
@@ -126,14 +127,17 @@ class OperatorWindow:
         self.poses_tab = ttk.Frame(tabs, padding=4)
         self.path_tab = ttk.Frame(tabs, padding=4)
         self.program_tab = ttk.Frame(tabs, padding=4)
+        self.sensor_tab = ttk.Frame(tabs, padding=4)
         tabs.add(self.jog_tab, text="Jog")
         tabs.add(self.poses_tab, text="Named poses")
         tabs.add(self.path_tab, text="Path")
         tabs.add(self.program_tab, text="Program")
+        tabs.add(self.sensor_tab, text="Sensor")
         self.jog_view = JogView(self.jog_tab, self.state)
         self.poses_view = PosesView(self.poses_tab, self.state)
         self.path_view = PathView(self.path_tab, self.state, self.folders, self._sync)
         self.program_view = ProgramView(self.program_tab, self.state, self.folders)
+        self.sensor_view = SensorView(self.sensor_tab, self.state)
         # The pose file is read when the operator looks at the poses, not at start-up.
         tabs.bind("<<NotebookTabChanged>>", lambda _e: self._render_poses())
 
@@ -359,6 +363,7 @@ class OperatorWindow:
             self.solutions_view.render()
             self.path_view.render()
             self.program_view.render()
+            self.sensor_view.render()
             self.live_view.render(self.scene.fps())
             self._render_scene()
             self._render_plots()
@@ -450,14 +455,14 @@ class OperatorWindow:
     def _render_scene(self) -> None:
         state, runner = self.state, self.state.runner
         key = (runner.q.tobytes(), runner.trace_revision, id(state.target.target),
-               id(runner.planned_path), state.path.revision)
+               id(runner.planned_path), state.path.revision, state.sensors.key())
         if key == self._scene_key:
             return
         self._scene_key = key
         trace = np.array(runner.trace) if runner.trace else None
         self.scene.update(runner.q, target=state.target.target, path=runner.planned_path,
                           trace=trace, waypoints=state.path.positions(),
-                          reachable=state.path.reachable)
+                          reachable=state.path.reachable, marks=state.sensors.marks())
         self.scene.draw()
 
     def _render_plots(self, force: bool = False) -> None:

@@ -1,0 +1,141 @@
+"""The Sensor tab's readings, display-free: what the run's sensors found, source by source.
+
+No tkinter here. A reading source (:class:`ReadingSource`) gives sections (a title,
+column headings, rows of text in operator units) and marks for the 3D view (points and
+frames, world [m]); the tab and the 3D view show every source's, in the order they were
+added. Touch sensing is the first source (:class:`TouchReadings`); another sensor (a
+laser line, a force/torque sensor) is one more source given to :meth:`SensorController.add`,
+and neither the tab, the 3D view nor the state file changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from units import m_to_mm, pose_to_operator
+
+DECIMALS_MM = 4  # shown to 0.1 µm: what is shown equals what was found within 0.001 mm
+DECIMALS_DEG = 4
+
+
+@dataclass(frozen=True)
+class Section:
+    """One table of the tab: its rows as the operator reads them."""
+
+    title: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    empty: str = "none yet"  # what the table says without a row
+
+
+@dataclass(frozen=True)
+class Marks:
+    """What the 3D view draws for a source, world [m]."""
+
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (k, 3)
+    frames: tuple[np.ndarray, ...] = ()  # (4, 4) world -> each frame
+
+
+class ReadingSource(Protocol):
+    def key(self) -> object:
+        """Changes whenever its sections or marks do (the tab redraws on a change)."""
+
+    def sections(self) -> list[Section]:
+        """Its tables, in order."""
+
+    def marks(self) -> Marks:
+        """Its points and frames for the 3D view."""
+
+
+class SensorController:
+    """Every reading source of the window, in the order added."""
+
+    def __init__(self, sources=()):
+        self.sources: list[ReadingSource] = list(sources)
+
+    def add(self, source: ReadingSource) -> None:
+        self.sources.append(source)
+
+    def key(self) -> tuple:
+        return tuple(source.key() for source in self.sources)
+
+    def sections(self) -> list[Section]:
+        return [section for source in self.sources for section in source.sections()]
+
+    def marks(self) -> Marks:
+        """Every source's marks together."""
+        marks = [source.marks() for source in self.sources]
+        points = [m.points for m in marks if len(m.points)]
+        return Marks(np.concatenate(points) if points else np.zeros((0, 3)),
+                     tuple(f for m in marks for f in m.frames))
+
+    def state_dict(self) -> list[dict]:
+        """The tables as plain data (the window's state file)."""
+        return [{"title": s.title, "columns": list(s.columns), "rows": [list(r) for r in s.rows]}
+                for s in self.sections()]
+
+
+def _mm(value_m) -> str:
+    return f"{float(m_to_mm(value_m)):.{DECIMALS_MM}f}"
+
+
+class TouchReadings:
+    """Touch sensing's readings of the current run (cleared when the next run starts): each
+    search's found point in its work object's frame and its offset from the nominal part
+    along the search, and each work-object shift applied, with the corrected frames."""
+
+    TOUCHES = ("search", "work object", "x [mm]", "y [mm]", "z [mm]", "offset [mm]")
+    SHIFTS = ("work object", "line", "dx [mm]", "dy [mm]", "dz [mm]", "roll [deg]",
+              "pitch [deg]", "yaw [deg]")
+
+    def __init__(self, program):
+        self.program = program  # er50_gui.controllers.program.ProgramController
+
+    def key(self) -> object:
+        touches, run = self.program.touches, self.program.run_program
+        return (self.program.run_id, tuple(touches), id(run))
+
+    def touches(self) -> list[tuple[str, str, np.ndarray, float]]:
+        """(search, work object, found point in its frame [m], offset along the search [m])
+        of each touch found, in the order found."""
+        from programs.touch import searches
+
+        run = self.program.run_program
+        specs = {} if run is None else {m.search.name: m.search for m in searches(run)}
+        out = []
+        for name, found in self.program.touches.items():
+            spec = specs[name]
+            frame = np.eye(4) if spec.wobj_frame is None else spec.wobj_frame
+            local = np.linalg.inv(frame) @ np.append(found.found, 1.0)
+            offset = float((found.found - found.nominal) @ spec.direction)
+            out.append((name, spec.wobj or "world", local[:3], offset))
+        return out
+
+    def shifts(self) -> list:
+        """The shifts applied in the current run (programs.resolve.AppliedShift)."""
+        run = self.program.run_program
+        return [] if run is None or not self.program.touches else \
+            [s for s in run.shifts if s.applied]
+
+    def sections(self) -> list[Section]:
+        from programs.language.structure import listing_line
+
+        touches = tuple((name, wobj, *(_mm(v) for v in point), _mm(offset))
+                        for name, wobj, point, offset in self.touches())
+        rows = []
+        for shift in self.shifts():
+            xyz_mm, rpy_deg = pose_to_operator(np.linalg.inv(shift.nominal) @ shift.frame)
+            rows.append((shift.wobj, str(listing_line(self.program.run_program, shift.line)),
+                         *(f"{v:.{DECIMALS_MM}f}" for v in xyz_mm),
+                         *(f"{v:.{DECIMALS_DEG}f}" for v in rpy_deg)))
+        return [Section("Touches found (in the work object's frame)", self.TOUCHES, touches),
+                Section("Work-object shifts applied (in the work object's frame)",
+                        self.SHIFTS, tuple(rows))]
+
+    def marks(self) -> Marks:
+        found = [f.found for f in self.program.touches.values()]
+        return Marks(np.array(found) if found else np.zeros((0, 3)),
+                     tuple(s.frame for s in self.shifts()))
