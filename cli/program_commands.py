@@ -428,10 +428,16 @@ def _event_recorder(recorder):
         recorder.on_event("info", f"line {event.line}: {event.kind} {event.name} {value}".strip(),
                           "program", {"line": event.line, "kind": event.kind,
                                       "name": event.name or event.kind, "value": event.value,
-                                      "t_s": round(event.t_s, 6)},
+                                      "t_s": round(event.t_s, 6),
+                                      **_found_field(event)},
                           stamp_ns=started_ns + int(event.t_s * 1e9))
 
     return on_event
+
+
+def _found_field(event) -> dict:
+    """A search's touch for the recording (its /touch/found point, world [m]), or nothing."""
+    return {} if event.found_m is None else {"found_m": list(event.found_m)}
 
 
 def _run_on_output(args, model, plan, io, options, before, control, program, replan, trace,

@@ -88,6 +88,7 @@ class RecordedEvent:
     name: str
     value: float
     path_mm: float | None = None  # on the path: from its move's start [mm]
+    found_m: tuple[float, float, float] | None = None  # a search's touch: where, world [m]
 
 
 @dataclass(frozen=True)
@@ -494,7 +495,7 @@ class ProgramExecution:
         self.touches[spec.name] = Found(found, nominal, part)
         offset_mm = float(m_to_mm((found - nominal) @ spec.direction))
         self._append(RecordedEvent(self._elapsed(), line, "search", spec.name,
-                                   round(offset_mm, 6)))
+                                   round(offset_mm, 6), found_m=tuple(float(v) for v in found)))
         self.say(f"Search {spec.name} touched {offset_mm:+.3f} mm from the nominal part.")
         q = self._q = self.port.position()
         self._item_done()

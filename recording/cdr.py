@@ -1,4 +1,4 @@
-"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's seven message types.
+"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's eight message types.
 
 mcap-ros2-support's dynamic encoder walks each message's definition in
 Python: about 150 µs for one sample's JointState and TFMessage on this
@@ -95,6 +95,15 @@ def joint_trajectory(ns: int, names, times, q, qd) -> bytes:
         out.u32(0)  # accelerations
         out.u32(0)  # effort
         out.data += durations[k]  # Duration: int32 sec, uint32 nanosec (aligned: after a u32)
+    return bytes(out.data)
+
+
+def point_stamped(message: dict) -> bytes:
+    """geometry_msgs/msg/PointStamped: the header, then x, y, z as float64 [m]."""
+    out = _Buffer()
+    out.header(message["header"])
+    point = message["point"]
+    out.fixed_doubles([point["x"], point["y"], point["z"]])
     return bytes(out.data)
 
 

@@ -1,4 +1,5 @@
-"""The recording's text messages (Log, DiagnosticStatus and Array, String) as dictionaries.
+"""The recording's rare messages (Log, DiagnosticStatus and Array, String, a touch's
+PointStamped) as dictionaries.
 
 Encoded by :mod:`recording.cdr`; the joint states, trajectories and TF are
 encoded there straight from arrays (radians, seconds, wall-clock nanoseconds).
@@ -35,6 +36,13 @@ def diagnostic_array(ns: int, status: dict) -> dict:
     """diagnostic_msgs/msg/DiagnosticArray of one status, stamped ``ns`` (Foxglove's
     Diagnostics panel reads these on /diagnostics)."""
     return {"header": {"stamp": stamp(ns), "frame_id": ""}, "status": [status]}
+
+
+def point_stamped(ns: int, frame_id: str, xyz_m) -> dict:
+    """geometry_msgs/msg/PointStamped: a point [m] in ``frame_id``, stamped ``ns``."""
+    x, y, z = (float(v) for v in xyz_m)
+    return {"header": {"stamp": stamp(ns), "frame_id": frame_id},
+            "point": {"x": x, "y": y, "z": z}}
 
 
 def string(text: str) -> dict:

@@ -24,8 +24,11 @@ output, ``/tf`` TFMessage of the joints' URDF frames per sample sent,
 String once, ``/rosout`` Log for every message, ``/events`` DiagnosticStatus
 for program events, stream results and the run's status (``record show`` reads
 these), ``/diagnostics`` the same as DiagnosticArray (Foxglove's Diagnostics
-panel). Each channel carries its ``offered_qos_profiles`` (:mod:`recording.qos`),
-so ``ros2 bag play`` latches ``/robot_description`` and ``/tf_static``.
+panel), ``/touch/found`` PointStamped for each touch a search found (the TCP where the
+wire touched, in the URDF's ``base_link``, the model's world frame [m]; the same
+event's ``/events`` status names the search and its offset). Each channel carries its
+``offered_qos_profiles`` (:mod:`recording.qos`), so ``ros2 bag play`` latches
+``/robot_description`` and ``/tf_static``.
 
 Bounded: at most ``limit_bytes`` in the file, at least :data:`MIN_LIMIT_BYTES` (each
 message is written only if the file, finished, would still fit: the open chunk at
@@ -87,7 +90,9 @@ TOPICS = {
     "/rosout": schemas.LOG,
     "/events": schemas.DIAGNOSTIC_STATUS,
     "/diagnostics": schemas.DIAGNOSTIC_ARRAY,
+    "/touch/found": schemas.POINT_STAMPED,
 }
+TOUCH_FRAME = "base_link"  # the URDF's root: the model's world frame (recording.tf_chain)
 
 
 class RecordingStatus(enum.Enum):
@@ -331,7 +336,10 @@ class Recorder:
             encoded = {"/rosout": cdr.log(messages.log(ns, level, text, event_kind)),
                        "/events": cdr.diagnostic_status(status),
                        "/diagnostics": cdr.diagnostic_array(messages.diagnostic_array(ns, status))}
-            # On all three topics or on none: the cap never splits an event.
+            if fields.get("found_m") is not None:  # a search's touch: where it was found
+                encoded["/touch/found"] = cdr.point_stamped(messages.point_stamped(
+                    ns, TOUCH_FRAME, fields["found_m"]))
+            # On all its topics or on none: the cap never splits an event.
             self._check(sum(_MESSAGE_RECORD + len(data) for data in encoded.values()), encoded)
             for topic, data in encoded.items():
                 self._write_raw(topic, data, ns, capped=False)

@@ -24,9 +24,10 @@ STRING = "std_msgs/msg/String"
 LOG = "rcl_interfaces/msg/Log"
 DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+POINT_STAMPED = "geometry_msgs/msg/PointStamped"  # (ros2/common_interfaces, jazzy)
 
 TYPES = (JOINT_STATE, JOINT_TRAJECTORY, TF_MESSAGE, STRING, LOG, DIAGNOSTIC_STATUS,
-         DIAGNOSTIC_ARRAY)
+         DIAGNOSTIC_ARRAY, POINT_STAMPED)
 
 
 @cache

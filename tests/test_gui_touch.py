@@ -13,6 +13,7 @@ import time
 import numpy as np
 import pytest
 from gui_testing import WAIT_S, started
+from recording_reader import read_mcap_ros2, read_rosbags, stamp_ns
 from touch_scenes import CELL, DOWN, TABLE, joint_line, plate_scene, write_scene
 
 from er50_gui.controllers.operator_state import OperatorState
@@ -37,7 +38,8 @@ def one_search(speed=50, start_x=80):
 def sim(tmp_path):
     """The window's state on the real sim (its process), the plate displaced."""
     scene = write_scene(tmp_path / "scene.json", SHIFT_MM)
-    state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json", scene=scene)
+    state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json", scene=scene,
+                          recordings_folder=tmp_path / "rec")
     state.start()
     assert state.wait_idle(WAIT_S) and state.runner.ready, state.log.status_line
     outcomes = []
@@ -71,8 +73,10 @@ def test_a_search_in_the_window_finds_the_plate_and_the_weld_lies_on_its_real_jo
         sim, tmp_path, er50):
     state, outcomes = sim
     open_program(state, tmp_path, one_search())
+    assert state.recording.start()
     assert state.program.run()
     tick_until(state, ended(state))
+    state.recording.stop()
     engine = state.program._engine
     assert engine.result.ok, engine.result.message
     found = engine.touches["sx"]
@@ -103,6 +107,18 @@ def test_a_search_in_the_window_finds_the_plate_and_the_weld_lies_on_its_real_jo
     (frame,) = marks.frames
     np.testing.assert_allclose(frame[:3, 3] - TABLE[:3, 3], [3e-3, 0, 0], atol=0.05e-3)
     assert state.state_dict()["sensors"][0]["rows"] == [list(touches.rows[0])]
+    # The recording holds the touch as a PointStamped (world [m]), read by rosbags and by
+    # mcap-ros2-support, at the time of the search's event.
+    (path,) = (tmp_path / "rec").iterdir()
+    for read in (read_rosbags, read_mcap_ros2):
+        topics = read(path)
+        ((stamp, point),) = topics["/touch/found"]
+        assert point.header.frame_id == "base_link"
+        np.testing.assert_allclose([point.point.x, point.point.y, point.point.z], found.found,
+                                   atol=1e-12)
+        assert stamp_ns(point.header.stamp) == stamp
+        (event,) = [t for t, m in topics["/events"] if m.name == "sx"]
+        assert event == stamp
 
 
 def test_stop_during_a_search_is_a_controlled_stop_with_the_arc_off(sim, tmp_path):

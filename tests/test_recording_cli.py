@@ -67,8 +67,8 @@ def test_replay_on_sim_records_plan_commands_readings_and_tf(tmp_path, er50):
     (_, urdf), = topics["/robot_description"]
     assert "<robot" in urdf.data and 'link name="tool0"' in urdf.data
     shown = _json(run_main("record", "show", path, "--json"))
-    assert {c["topic"]: c["messages"] for c in shown["channels"]} == \
-        {topic: len(messages) for topic, messages in topics.items()}
+    assert {c["topic"]: c["messages"] for c in shown["channels"] if c["messages"]} == \
+        {topic: len(messages) for topic, messages in topics.items()}  # (no search: no touch)
     assert shown["run"]["status"] == "completed" and shown["output"] == "sim"
     assert shown["motion_s"] == pytest.approx((times[-1] - times[0]) / 1e9, abs=1e-6)
     assert shown["motion_s"] >= planned.duration - 0.02  # real time (later when stalled)

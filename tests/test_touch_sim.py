@@ -12,6 +12,7 @@ import json
 
 import numpy as np
 import pytest
+from recording_reader import read_rosbags
 from touch_scenes import (
     CELL,
     DOWN,
@@ -49,7 +50,9 @@ def test_a_displaced_plate_is_found_and_welded_on_its_real_joint(capsys, er50, t
                                                                  shift_mm, yaw_deg):
     text = program(with_yaw=yaw_deg != 0.0)
     scene_path = write_scene(tmp_path / "scene.json", shift_mm, yaw_deg)
-    code, summary, trace, export = run(capsys, tmp_path, text, scene_path)
+    recording = tmp_path / "run.mcap"
+    code, summary, trace, export = run(capsys, tmp_path, text, scene_path, "--record",
+                                       str(recording))
     assert code == 0 and summary["status"] == "completed", summary
     found = [e for e in summary["events"] if e["kind"] == "search"]
     assert [e["name"] for e in found] == (["sz", "sx", "sx2", "sy"] if yaw_deg else
@@ -70,6 +73,14 @@ def test_a_displaced_plate_is_found_and_welded_on_its_real_joint(capsys, er50, t
     # The export holds the samples as executed: the trace's joints, row for row.
     exported, _ = rows(export, 1)
     np.testing.assert_allclose(exported, joints, atol=1e-6)
+    # The recording has each touch on /touch/found (read by rosbags), at its event's time.
+    topics = read_rosbags(recording)
+    touched = topics["/touch/found"]
+    assert [m.name for _, m in topics["/events"] if m.hardware_id == "program"
+            and any(v.key == "found_m" for v in m.values)] == [e["name"] for e in found]
+    events = [t for t, m in topics["/events"] if any(v.key == "found_m" for v in m.values)]
+    assert [t for t, _ in touched] == events
+    assert all(m.header.frame_id == "base_link" for _, m in touched)
 
 
 def test_no_contact_within_dist_is_an_error_at_the_search_line(capsys, er50, tmp_path):

@@ -317,7 +317,9 @@ class ProgramController:
             self.on_event("info", f"line {event.line}: {event.kind} {event.name} {event.value}",
                           "program", {"line": event.line, "kind": event.kind,
                                       "name": event.name or event.kind, "value": event.value,
-                                      "t_s": round(event.t_s, 6)})
+                                      "t_s": round(event.t_s, 6),
+                                      **({} if event.found_m is None else
+                                         {"found_m": list(event.found_m)})})
 
     @property
     def state(self) -> ProgramState:
