@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from monitor.readings import Observers, Readings
-from monitor.snapshot import MAX_PATH_POINTS, StateSource
+from monitor.snapshot import MAX_PATH_POINTS, StateSource, touch_rows
 from programs.language.structure import listing_line, where
 
 log = logging.getLogger(__name__)
@@ -88,6 +88,7 @@ class ProgramWatch:
         self._samples = 0
         self._outcome: tuple[str, str, float | None] | None = None  # (status, message, share)
         self._trace: deque[np.ndarray] = deque(maxlen=TRACE_KEPT)
+        self._searched: list = []  # the run's search events (their touches)
         self._lock = threading.Lock()  # the messages, added and published from two threads
         self._done = threading.Event()
         self._thread: threading.Thread | None = None
@@ -115,6 +116,8 @@ class ProgramWatch:
         value = f"{event.value:g}" if isinstance(event.value, float) else str(event.value)
         name = "" if event.name in ("", event.kind) else f" {event.name}"
         self._latest = (event.line, self._latest[1])
+        if event.kind == "search":
+            self._searched.append(event)
         with self._lock:
             self.source.say("info", f"line {where(self.program, event.line)}: {event.kind}"
                             f"{name} {value}".strip())
@@ -192,7 +195,8 @@ class ProgramWatch:
                  **self.source.kinematics(self.model, q), **self.readings.state(self.model, q),
                  "program": {"name": self.name, "line": self._line_text(line),
                              "line_number": listing_line(self.program, line),
-                             "progress": round(min(share, 1.0), 4)}}
+                             "progress": round(min(share, 1.0), 4)},
+                 "touches": touch_rows(self._searched)}
         with self._lock:
             self.source.publish(state, force=force, path_m=self._path_m, trace_m=self._trace)
 

@@ -7,7 +7,8 @@ its progress, the last messages. The planned path and the TCP trace are
 bounded in points and sent when they change and once a second (a monitor
 that starts late, or a dropped datagram, gets them again), the messages
 when they change and once a second; every other message carries only the
-live part. The page's contract is this shape.
+live part; ``touches`` (the searches' touches of the run so far, :func:`touch_rows`)
+goes with every message. The page's contract is this shape.
 """
 
 from __future__ import annotations
@@ -44,6 +45,15 @@ def bounded_points_mm(points_m, limit: int) -> list | None:
             points_m = [items[i] for i in picked]
     points = np.asarray(points_m, dtype=float)[:, :3]
     return np.round(m_to_mm(points), 1).tolist()
+
+
+def touch_rows(events) -> list[dict]:
+    """The touches a run's searches found, from its events (programs.execution.RecordedEvent):
+    each search's name, the TCP where the wire touched (world [mm, 0.001 mm]) and its offset
+    from the nominal part along the search [mm], in the order found."""
+    return [{"name": e.name, "found_mm": np.round(m_to_mm(np.asarray(e.found_m)), 3).tolist(),
+             "offset_mm": round(float(e.value), 3)}
+            for e in events if e.kind == "search" and e.found_m is not None]
 
 
 def path_row(waypoints_m, tcp_m) -> int | None:

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from monitor.launch import open_publisher
-from monitor.snapshot import MAX_MESSAGES, StateSource, path_row
+from monitor.snapshot import MAX_MESSAGES, StateSource, path_row, touch_rows
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ class WindowSource:
         elif self._outcome in ("rejected", "failed"):
             activity = "error"
         message = {**shown, **self.source.activity(activity),
-                   "program": self._program(shown)}
+                   "program": self._program(shown), "touches": touch_rows(state.program.events)}
         if runner.model is not None:
             message.update(self.source.kinematics(runner.model, runner.q))
         self._messages()

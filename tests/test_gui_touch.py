@@ -8,6 +8,8 @@ scene's true joint line (the scene's geometry, not the shift math)."""
 
 from __future__ import annotations
 
+import json
+import socket
 import time
 
 import numpy as np
@@ -18,6 +20,8 @@ from touch_scenes import CELL, DOWN, TABLE, joint_line, plate_scene, write_scene
 
 from er50_gui.controllers.operator_state import OperatorState
 from er50_gui.controllers.program import ProgramState
+from monitor.channel import Publisher
+from monitor.window_source import WindowSource
 
 TORCH = CELL.tools["torch"]
 SHIFT_MM = (3.0, 0.0, 0.0)  # the plate's true pose: 3 mm along x
@@ -119,6 +123,17 @@ def test_a_search_in_the_window_finds_the_plate_and_the_weld_lies_on_its_real_jo
         assert stamp_ns(point.header.stamp) == stamp
         (event,) = [t for t, m in topics["/events"] if m.name == "sx"]
         assert event == stamp
+    # The monitor's message from the window carries the touch (world mm, offset mm).
+    receiver = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    receiver.bind(str(tmp_path / "monitor.sock"))
+    try:
+        assert WindowSource(state, Publisher(tmp_path / "monitor.sock")).publish(force=True)
+        message = json.loads(receiver.recv(1 << 20))
+    finally:
+        receiver.close()
+    assert message["touches"] == [{
+        "name": "sx", "found_mm": np.round(found.found * 1000, 3).tolist(),
+        "offset_mm": round(float((found.found - found.nominal) @ [1, 0, 0] * 1000), 3)}]
 
 
 def test_stop_during_a_search_is_a_controlled_stop_with_the_arc_off(sim, tmp_path):

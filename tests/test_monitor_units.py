@@ -224,3 +224,17 @@ def test_a_long_trace_is_picked_from_quickly():
     bounded = bounded_points_mm(trace, 400)
     assert time.perf_counter() - started < 0.01  # it runs in the stream's thread
     assert len(bounded) == 400 and bounded[-1] == [19999.0, 0.0, 0.0]
+
+
+def test_the_touches_shown_are_the_searches_events_in_mm():
+    """A run's search events (their found points, world [m], and offsets [mm]) as the page
+    gets them: world mm to 0.001 mm, in the order found; other events are not touches."""
+    from monitor.snapshot import touch_rows
+    from programs.execution import RecordedEvent
+
+    events = [RecordedEvent(0.5, 6, "search", "sz", -2.0000004, found_m=(1.5, -0.2, 0.3120004)),
+              RecordedEvent(0.7, 8, "set", "gas", 1),
+              RecordedEvent(1.2, 9, "search", "sx", 3.1234567, found_m=(1.3994, -0.28, 0.305))]
+    assert touch_rows(events) == [
+        {"name": "sz", "found_mm": [1500.0, -200.0, 312.0], "offset_mm": -2.0},
+        {"name": "sx", "found_mm": [1399.4, -280.0, 305.0], "offset_mm": 3.123}]

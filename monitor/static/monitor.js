@@ -60,6 +60,7 @@ function render() {
   renderJoints();
   renderTcp();
   renderProgram();
+  renderTouches();
   renderMessages();
   drawScene();
   drawPlot();
@@ -120,6 +121,19 @@ function renderProgram() {
   const progress = program.progress;
   $('progress-bar').style.width = progress === null || progress === undefined ? '0' : `${(progress * 100).toFixed(1)}%`;
   $('progress-text').textContent = progress === null || progress === undefined ? '' : `${(progress * 100).toFixed(1)} %`;
+}
+
+function renderTouches() { // the run's searches: where each touched (world mm), its offset
+  const rows = (state.touches || []).map((t) => {
+    const row = document.createElement('tr');
+    for (const text of [t.name, ...t.found_mm.map((v) => fixed(v, 3)), fixed(t.offset_mm, 3)]) {
+      const cell = document.createElement('td');
+      cell.textContent = text;
+      row.appendChild(cell);
+    }
+    return row;
+  });
+  $('touches').tBodies[0].replaceChildren(...rows);
 }
 
 function renderMessages() {
