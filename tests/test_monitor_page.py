@@ -162,3 +162,26 @@ def test_with_a_token_the_page_works_from_its_first_url(browser, er50):
         wait_for(shown, 10.0, "the page again, with the cookie only")
     finally:
         server.stop()
+
+
+def test_the_page_lists_the_touches_found(monitor, browser, er50):
+    """A state with two touches (as touch_rows gives them) is listed in the page's table,
+    row by row, read-only; a state without them empties it."""
+    from monitor.channel import Publisher, channel_path
+    from monitor.snapshot import StateSource
+
+    source = StateSource(Publisher(channel_path(monitor.port)), "test")
+    browser.get(monitor.url)
+    touches = [{"name": "sz", "found_mm": [1500.0, -200.0, 312.0], "offset_mm": -2.0},
+               {"name": "sx", "found_mm": [1399.4, -280.0, 305.0], "offset_mm": 3.123}]
+
+    def rows(sent) -> list:
+        source.publish({**source.kinematics(er50, er50.home), "touches": sent}, force=True)
+        return browser.execute_script(  # read in one go: the page may redraw meanwhile
+            "return [...document.querySelectorAll('#touches tbody tr')]"
+            ".map((row) => [...row.cells].map((cell) => cell.textContent));")
+
+    wait_for(lambda: rows(touches) == [["sz", "1500.000", "-200.000", "312.000", "-2.000"],
+                                       ["sx", "1399.400", "-280.000", "305.000", "3.123"]],
+             10.0, "the page to list the touches")
+    wait_for(lambda: rows([]) == [], 10.0, "the page to empty the table")
