@@ -92,7 +92,7 @@ $(SYSTEM_STAMP): Makefile | $(VENV)/bin/python
 # after (bench/bench_report.py; the prose between the sections is kept).
 BENCH_DOC := docs/benchmarks.md
 BENCHES := ik_bench path_bench lab_bench output_bench program_bench gui_bench monitor_bench \
-	cli_bench stop_bench c_export_bench slow_down_bench touch_bench
+	cli_bench stop_bench c_export_bench slow_down_bench touch_bench touch_window_bench
 bench: setup
 	$(PY) bench/bench_report.py begin $(BENCH_DOC)
 	set -e; for name in $(BENCHES); do $(PY) bench/$$name.py --markdown $(BENCH_DOC); done
