@@ -97,6 +97,7 @@ def test_a_search_in_the_window_finds_the_plate_and_the_weld_lies_on_its_real_jo
     # The search stopped at the touch (a controlled stop): its motion ended STOPPED early.
     search = next(o for o in outcomes if o.label == "program line 6" and o.stop is not None)
     assert search.samples_done < len(search.trajectory.q)
+    assert "program line 6: stopped at the wire's touch." in [e.text for e in state.log.entries]
     # The Sensor tab's tables hold the engine's touch, in the table's frame (the cell's).
     touches, shifts = state.sensors.sections()
     local = np.linalg.inv(TABLE) @ np.append(found.found, 1.0)

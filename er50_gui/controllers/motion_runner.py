@@ -161,6 +161,7 @@ class _Run:
     stops_before: int = 0  # the runner's stop count when it began
     finished: bool = False
     automatic: bool = True  # not a jog: hold-to-run in T1 and T2
+    senses: bool = False  # a touch search: the output stops it at the wire's touch
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
     stop: StopReport | None = None  # the output's report of a stop along the path
@@ -475,8 +476,8 @@ class MotionRunner:
         ``check_ahead``: the output checks collisions ahead of the stream instead of
         before it (jogs start at once; see ``Output.stream``). ``automatic``: a motion the
         operator does not steer (all but a jog): in T1 and T2 it starts only while the
-        enabling key is held, and its release stops it. ``senses``: a touch search; the
-        output reads the wire's touch at every sample and stops at it (ProcessOutput).
+        enabling key is held, and its release stops it. ``senses``: a touch search; on sim
+        the output reads the wire's touch at every sample and stops at it (ProcessOutput).
         """
         if not self.idle_or_refuse("move"):
             return False
@@ -488,8 +489,11 @@ class MotionRunner:
             self.log.say(Level.INFO, f"{label}: not started, STOP was pressed.")
             return False
         self._run_ids += 1
+        # Only the sim reads the wire's touch where it streams; ros and ros2 sense it by a
+        # digital input, which the engine reads at its polls.
+        senses = senses and self.output_name == "sim" and hasattr(self.output, "wire_contact")
         run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial,
-                   stops_before=self._stops, automatic=automatic)
+                   stops_before=self._stops, automatic=automatic, senses=senses)
         self._run = run
         self._activity = Activity.PLANNING
         self.trace = []
@@ -696,6 +700,12 @@ class MotionRunner:
         run.stop = result.stop
         status = MotionStatus.__members__.get(result.status.name, MotionStatus.FAILED)
         self.log.say(Level.DETAIL, f"{run.label}: {result.message}")
+        output = self.output
+        if status is MotionStatus.STOPPED and run.senses and output is not None and \
+                output.wire_contact() is not None:  # the search's own stop, where it touched
+            self._finish_run(run, status, f"{run.label}: stopped at the wire's touch.",
+                             Level.INFO)
+            return
         self._finish_run(run, status, _operator_sentence(run, status, result))
 
     def _take_failure(self, event: JobFailed) -> None:
@@ -720,13 +730,14 @@ class MotionRunner:
         else:
             self._activity = Activity.IDLE
 
-    def _finish_run(self, run: _Run, status: MotionStatus, message: str) -> None:
+    def _finish_run(self, run: _Run, status: MotionStatus, message: str,
+                    level: Level | None = None) -> None:
         if run.finished:
             return
         run.finished = True
         self._activity = Activity.IDLE
-        level = {MotionStatus.COMPLETED: Level.INFO, MotionStatus.STOPPED: Level.WARNING}.get(
-            status, Level.ERROR)
+        level = level or {MotionStatus.COMPLETED: Level.INFO,
+                          MotionStatus.STOPPED: Level.WARNING}.get(status, Level.ERROR)
         self.log.say(level, message)
         outcome = MotionOutcome(run.label, status, message, run.samples_done, run.trajectory,
                                 np.array(run.delivered_q) if run.delivered_q else None,

@@ -110,6 +110,7 @@ class OperatorState:
         self.runner.wait_idle(5.0)  # the motion's last samples reach the recording
         self.recording.stop()
         self.runner.close()
+        self.program.close()
         self.kinematics.close()
 
     def _robot_changed(self, model) -> None:

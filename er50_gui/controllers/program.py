@@ -141,9 +141,16 @@ class ProgramController:
         self.revision += 1
         return str(exc)
 
+    def close(self) -> None:
+        """The touch sensing's model of the last check (its collision checker) closed."""
+        if self._sensing is not None:
+            self._sensing.close()
+            self._sensing = None
+
     def robot_changed(self, model) -> str | None:
         """A program is checked for its robot: a new robot re-reads it, unchecked."""
         self.plan, self._engine = None, None  # a paused run ends with its robot (arc off)
+        self.close()
         self.revision += 1
         if self.path is not None and model is not None:
             self._resolve()
