@@ -65,7 +65,7 @@ def lateness(model, torch, table, scene) -> dict[bool, np.ndarray]:
             senses = k % 2 == 1
             q = np.array(out.status().last_q)
             trajectory = plan_movel(model, q, target @ np.linalg.inv(torch), 0.02).trajectory
-            out.stream(trajectory, senses=senses)
+            (out.stream_sensing if senses else out.stream)(trajectory)
             offset = out.delivery_times - trajectory.times[:len(out.delivery_times)]
             late[senses].extend((offset - offset.min()) * 1000)
             target = top if target is low else low

@@ -25,7 +25,7 @@ monotonic clock and reports the delivered samples back in batches
 * ``prepare()``, ``stop()``: a counter in shared memory that the child polls
   every :data:`~outputs.process_child.STOP_POLL_S`; ``stop()`` only writes
   it and never waits, and the stream ends before its next sample;
-* ``stream(..., senses=True)`` (a touch search on sim): the child reads the wire's
+* ``stream_sensing(...)``, as ``stream`` (a touch search on sim): the child reads the wire's
   contact at every sample and stops at the first; ``wire_contact()`` gives that reading
   (the contact and the joints measured with it, in the child) from the sample it was
   read at, as the sim's own ``wire_contact()`` does in the CLI's process;
@@ -225,8 +225,18 @@ class ProcessOutput:
             self._lock.release()
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
-               token: int | None = None, check_ahead: bool = False,
-               senses: bool = False) -> StreamResult:
+               token: int | None = None, check_ahead: bool = False) -> StreamResult:
+        return self._observed(trajectory, on_sample, clock, sleep, token, check_ahead, False)
+
+    def stream_sensing(self, trajectory, on_sample=None, clock=time.monotonic,
+                       sleep=precise_sleep, token: int | None = None,
+                       check_ahead: bool = False) -> StreamResult:
+        """As :meth:`stream`, the child reading the wire's touch at every sample and stopping
+        at the first (a search on sim; :meth:`wire_contact` then gives the reading)."""
+        return self._observed(trajectory, on_sample, clock, sleep, token, check_ahead, True)
+
+    def _observed(self, trajectory, on_sample, clock, sleep, token, check_ahead,
+                  senses) -> StreamResult:
         observer = self._observer
         return observed_stream(observer, trajectory, lambda: self._stream(
             trajectory, on_sample, clock, sleep, token, check_ahead, observer, senses))

@@ -491,7 +491,7 @@ class MotionRunner:
         self._run_ids += 1
         # Only the sim reads the wire's touch where it streams; ros and ros2 sense it by a
         # digital input, which the engine reads at its polls.
-        senses = senses and self.output_name == "sim" and hasattr(self.output, "wire_contact")
+        senses = senses and self.output_name == "sim" and hasattr(self.output, "stream_sensing")
         run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial,
                    stops_before=self._stops, automatic=automatic, senses=senses)
         self._run = run
@@ -525,10 +525,9 @@ class MotionRunner:
                 if counter["n"] % STATUS_EVERY_SAMPLES == 0:
                     post(_OutputStatus(output.status()))
 
-            sensing = {"senses": True} if senses else {}  # only a sim's process takes it
-            streamed = output.stream(result.trajectory, on_sample=on_sample,
-                                     clock=self._clock, sleep=self._sleep, token=token,
-                                     check_ahead=check_ahead, **sensing)
+            stream = output.stream_sensing if senses else output.stream  # the sim's process
+            streamed = stream(result.trajectory, on_sample=on_sample, clock=self._clock,
+                              sleep=self._sleep, token=token, check_ahead=check_ahead)
             post(_OutputStatus(output.status()))
             post(_Streamed(run.run_id, streamed))
 
