@@ -20,10 +20,11 @@ from motion.curves import Blend, Chain, LinePiece, Trimmed, measure
 from motion.movec import Arc, ArcError, ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S, Stop
 from motion.orientation_zones import OrientationProfile, orientation_radii
+from motion.piece_batch import PieceBatch
 from motion.trajectory import Trajectory, at_rest, concatenate
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: one object a move (a program has thousands)
 class CartesianMove:
     target: np.ndarray  # (4, 4) world -> TCP [m]
     speed_m_s: float
@@ -35,7 +36,7 @@ class CartesianMove:
     ori_zone_m: float | None = None  # orientation zone at its end (None: 1.5 zone_m)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: one object a corner (a chain has thousands)
 class ZoneSpeed:
     """How fast the TCP goes through one blended corner."""
 
@@ -81,7 +82,9 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
         resting = at_rest(model, q_start, dt)
         return BlendedPlan(resting, np.array([len(moves) - 1]), None, None, (), resting.tcp)
     zones = [moves[i].zone_m for i in kept[:-1]]
-    radii = effective_radii(pieces, zones) if len(pieces) > 1 else np.zeros(0)
+    # made once: the radii and a chain without stops ask it (a single piece has no corner)
+    batch = PieceBatch(pieces) if len(pieces) > 1 else None
+    radii = effective_radii(pieces, zones, batch) if len(pieces) > 1 else np.zeros(0)
     ori_radii = orientation_radii(pieces, radii, [moves[i].ori_zone_m for i in kept[:-1]]) \
         if len(pieces) > 1 else np.zeros(0)
     parts, owners_of_samples, zone_speeds, centres = [], [], [], []
@@ -90,7 +93,9 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
     first = 0
     for last in [*np.flatnonzero(radii == 0.0), len(pieces) - 1]:
         run = kept[first:last + 1]
-        run_pieces, owners, corners = blended_pieces(pieces[first:last + 1], radii[first:last])
+        whole = first == 0 and last == len(pieces) - 1
+        run_pieces, owners, corners = blended_pieces(pieces[first:last + 1], radii[first:last],
+                                                     batch if whole else None)
         speeds = [min(moves[run[o]].speed_m_s, moves[run[o - 1]].speed_m_s)
                   if isinstance(p, Blend) else moves[run[o]].speed_m_s
                   for p, o in zip(run_pieces, owners, strict=True)]
@@ -108,7 +113,7 @@ def plan_blended_moves(model, q_start, moves, dt, override=1.0, weave=None,
             return BlendedPlan(None, None, planned.stop,
                                run[chain.owners[planned.piece_stopped]])
         parts.append(planned.trajectory)
-        centre = chain.position(planned.s)
+        centre = planned.centre  # chain.position(planned.s), found with the samples' poses
         zone_speeds += _zone_speeds(chain, planned, centre, corners, radii[first:last],
                                     pieces[first:last + 1], run, moves, override, dt)
         sample_moves = np.asarray(run)[np.asarray(chain.owners)[planned.pieces]]
@@ -143,11 +148,13 @@ def _zone_speeds(chain, planned, path, corners, radii, pieces, run, moves, overr
     # the lowest speed of each piece's samples, in one pass (not one per blend)
     lowest = np.full(len(chain.pieces), np.inf)
     np.minimum.at(lowest, planned.pieces, speed)
+    lowest = lowest[blends]
+    # as Python floats at once (a float() of an array element each cost more than the rest)
+    lowest = np.where(np.isfinite(lowest), lowest, 0.0).tolist()
+    lengths, radii = [piece.length_m for piece in pieces], np.asarray(radii, float).tolist()
     out = []
-    for k, p in enumerate(blends):
+    for k, low in enumerate(lowest):
         first, second = moves[run[k]], moves[run[k + 1]]
-        out.append(ZoneSpeed(run[k], corners[k], float(radii[k]),
-                             0.5 * min(pieces[k].length_m, pieces[k + 1].length_m),
-                             min(first.speed_m_s, second.speed_m_s) * override,
-                             float(lowest[p]) if np.isfinite(lowest[p]) else 0.0))
+        out.append(ZoneSpeed(run[k], corners[k], radii[k], 0.5 * min(lengths[k], lengths[k + 1]),
+                             min(first.speed_m_s, second.speed_m_s) * override, low))
     return out

@@ -75,7 +75,7 @@ def slerp(rotation, rotvec, u) -> np.ndarray:
     return rotation @ Rotation.from_rotvec(u[:, None] * rotvec).as_matrix()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)  # slots: a chain of thousands holds one object each
 class Trimmed:
     """The part u0..u1 of a piece, reparametrized to 0..1."""
 
@@ -113,6 +113,41 @@ def bezier(control, w) -> np.ndarray:
             + w**3 * c[3])
 
 
+def _bernstein(w) -> np.ndarray:
+    """(..., 4) the cubic Bernstein weights of w (...)."""
+    w = np.asarray(w, float)
+    v = 1.0 - w
+    return np.stack([v**3, 3.0 * v**2 * w, 3.0 * v * w**2, w**3], axis=-1)
+
+
+def _bernstein_slope(w) -> np.ndarray:
+    """(..., 4) the weights of the control points in d bezier / dw (any scale)."""
+    w = np.asarray(w, float)
+    v = 1.0 - w
+    return np.stack([-v**2, v**2 - 2.0 * v * w, 2.0 * v * w - w**2, w**2], axis=-1)
+
+
+# the Bernstein weights of BLEND_W: a table of K blends is one product (BLEND_TABLE, 4) @ (K, 4, 3)
+BLEND_BASIS = _bernstein(BLEND_W)
+
+
+def bezier_table(control) -> np.ndarray:
+    """(K, BLEND_TABLE, 3) :func:`bezier` of K blends' control points (K, 4, 3) at BLEND_W,
+    as one matrix product (the same sums, to rounding)."""
+    return BLEND_BASIS @ np.asarray(control, float)
+
+
+def bezier_rows(control, w) -> np.ndarray:
+    """(N, 3) :func:`bezier` of a row each: control (N, 4, 3) at w (N,), to rounding."""
+    return np.einsum("nj,njd->nd", _bernstein(w), control)
+
+
+def bezier_rows_tangent(control, w) -> np.ndarray:
+    """(N, 3) :func:`bezier_tangent` of a row each, to rounding."""
+    d = np.einsum("nj,njd->nd", _bernstein_slope(w), control)
+    return d / np.maximum(np.sqrt(np.einsum("nd,nd->n", d, d))[:, None], 1e-15 / 3.0)
+
+
 def bezier_tangent(control, w) -> np.ndarray:
     """Unit tangents of :func:`bezier`, shaped as it."""
     c, w = np.moveaxis(np.asarray(control, float), -2, 0), np.asarray(w, float)[..., None]
@@ -136,7 +171,7 @@ def table_params(tables, rows, u, keys=None) -> np.ndarray:
     rows, u = np.asarray(rows, int), np.clip(np.asarray(u, float), 0.0, 1.0)
     last = tables.shape[1] - 1
     at = np.searchsorted(keys, u + 2.0 * rows, side="right") - 1 - rows * (last + 1)
-    at = np.clip(at, 0, last - 1)
+    at = np.minimum(np.maximum(at, 0), last - 1)  # np.clip, without its checks on ints
     lo, hi = tables[rows, at], tables[rows, at + 1]
     width = hi - lo
     share = np.where(width > 0, (u - lo) / np.where(width > 0, width, 1.0), 0.0)
@@ -152,18 +187,24 @@ class Blend:
     """Cubic Bezier from ``a`` (tangent ``ta``) to ``b`` (tangent ``tb``), handles of length k,
     parametrized by length; orientation by SLERP from ``rot_a`` to ``rot_b``."""
 
+    # one object a blend, no __dict__ beside it: a chain of 10,000 corners holds fewer objects
+    # for the collector to walk
+    __slots__ = ("control", "rot_a", "rotvec", "angle_rad", "length_m", "table_u")
+
     def __init__(self, a, ta, b, tb, k, rot_a, rot_b):
         control = np.array([a, a + ta * k, b - tb * k, b])
         self._set(control, rot_a, Rotation.from_matrix(rot_a.T @ rot_b).as_rotvec(),
                   arc_table(bezier(control, BLEND_W)))
 
     @classmethod
-    def made(cls, control, rot_a, rotvec, arc, angle_rad) -> Blend:
+    def made(cls, control, rot_a, rotvec, length_m, table_u, angle_rad) -> Blend:
         """A blend from its control points (4, 3), start rotation, turn (its rotation
-        vector, its norm) and length table ``arc`` (BLEND_TABLE,) along BLEND_W, found elsewhere
-        (:func:`motion.blend.corner_blends`, for many corners at once)."""
+        vector, its norm), length and its table of shares of it (BLEND_TABLE,) along
+        BLEND_W, found elsewhere (:func:`motion.blend.corner_blends`, for many corners at
+        once, as :meth:`_set` finds them)."""
         blend = cls.__new__(cls)
-        blend._set(control, rot_a, rotvec, arc, angle_rad)
+        blend.control, blend.rot_a, blend.rotvec = control, rot_a, rotvec
+        blend.angle_rad, blend.length_m, blend.table_u = angle_rad, length_m, table_u
         return blend
 
     def _set(self, control, rot_a, rotvec, arc, angle_rad=None):
@@ -238,7 +279,9 @@ class Chain:
     def locate(self, s) -> tuple[np.ndarray, np.ndarray]:
         """Piece index and local u of each s."""
         bounds = self.bounds
-        index = np.clip(np.searchsorted(bounds, s, side="right") - 1, 0, len(self.pieces) - 1)
+        # np.clip, without its checks on ints (a few µs a call, and a chain asks thousands)
+        index = np.minimum(np.maximum(np.searchsorted(bounds, s, side="right") - 1, 0),
+                           len(self.pieces) - 1)
         width = bounds[index + 1] - bounds[index]
         u = np.clip((np.asarray(s) - bounds[index]) / np.where(width > 0, width, 1.0), 0.0, 1.0)
         return index, u
@@ -276,13 +319,19 @@ class Chain:
 
     def poses(self, s, offset=None) -> np.ndarray:
         """(N, 4, 4) TCP poses, moved by ``offset`` (N, 3) [m] when given."""
+        return self.placed(s, offset)[0]
+
+    def placed(self, s, offset=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(:meth:`poses`, each s's piece index (N,) as :meth:`locate` gives it, the
+        positions (N, 3) [m] without the offset as :meth:`position` gives them): one
+        locate and one evaluation for all three (a planner asks them of every sample)."""
         index, u = self.locate(np.asarray(s, float))
+        centre = self._batch.evaluate(index, u, "position")
         poses = np.zeros((len(index), 4, 4))
         poses[:, 3, 3] = 1.0
         poses[:, :3, :3] = self._rotation(index, u)
-        poses[:, :3, 3] = self._batch.evaluate(index, u, "position") + (
-            0.0 if offset is None else offset)
-        return poses
+        poses[:, :3, 3] = centre + (0.0 if offset is None else offset)
+        return poses, index, centre
 
     def targets(self, poses) -> np.ndarray:
         """The model's targets of TCP poses."""

@@ -27,9 +27,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from gc_pause import without_collection
 from motion.movej_tcp import joint_share
 from motion.plan_checks import check_rate
-from motion.trajectory import check_length, within_length
+from motion.trajectory import check_length, within_length, within_lengths
 from programs.language.structure import relocated, where
 from programs.path_events import SAME_M
 from programs.path_timing import ArcState, chain_events
@@ -238,6 +239,7 @@ def held(model, q, duration_s, rate_hz) -> Trajectory:
                       rate_hz, np.repeat(model.fk(q[:1])[:, :3, 3], count + 1, axis=0))
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
                  from_line: int | None = None) -> ProgramPlan:
     """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""
@@ -261,7 +263,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
             if step.kind is EventKind.ARC:
                 arc = ArcState(step.value, step.restart_m, step.value)
             t += step.duration_s
-            if step.duration_s > 0:
+            if step.duration_s > 0 and not within_length(t, dt):
                 check_length(t, dt, f"line {where(program, step.line)}: the program up to it")
             i += 1
             continue
@@ -298,7 +300,8 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events,
                             group[0].search))
         t += trajectory.duration
-        check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
+        if not within_length(t, dt):  # the message made only when it fails
+            check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
         q = trajectory.q[-1]
         done += len(group)
         i += consumed
@@ -332,25 +335,41 @@ def _check_waits(steps, dt: float, program=None, override: float = 1.0) -> None:
     """TrajectoryTooLongError at the first step by which the program exceeds the timeline's
     bounds, before anything is planned: its waits added up as segments (never sampled),
     and each MoveL and MoveC at least its chord at its programmed speed."""
-    total, at = 0.0, None
+    # One pass gathers each step's share; the chords and the running total are then
+    # found over arrays (a norm per step cost a few µs each), the message made only for
+    # the step that fails.
+    counted, waits, chords, starts, ends, speeds, at = [], [], [], [], [], [], None
     for step in steps:
-        # the message made only for the step that fails (one per step cost a few µs each)
         if isinstance(step, Event) and step.duration_s > 0:
-            total += step.duration_s
-            if not within_length(total, dt):
-                check_length(total, dt, f"line {where(program, step.line)}: the program's "
-                             "waits up to it")
+            counted.append(step)
+            waits.append(len(counted) - 1)
         elif isinstance(step, Move) and step.target is not None:
             if at is not None and step.kind is not MoveKind.MOVEJ:
-                total += float(np.linalg.norm(step.target[:3, 3] - at)) / \
-                    (step.speed_m_s * override)
-                if not within_length(total, dt):
-                    check_length(total, dt, f"line {where(program, step.line)}: the program "
-                                 "up to it (its waits, and its moves at their programmed "
-                                 "speeds)")
+                counted.append(step)
+                chords.append(len(counted) - 1)
+                starts.append(at)
+                ends.append(step.target[:3, 3])
+                speeds.append(step.speed_m_s)
             at = step.target[:3, 3]
         elif isinstance(step, Move):
             at = None  # a joint target: where it ends is known once planned
+    if not counted:
+        return
+    shares = np.zeros(len(counted))
+    shares[waits] = [counted[k].duration_s for k in waits]
+    if chords:
+        shares[chords] = np.linalg.norm(np.array(ends) - np.array(starts), axis=1) / (
+            np.array(speeds) * override)
+    totals = np.cumsum(shares)  # in order, as a running sum
+    fine = within_lengths(totals, dt)
+    if fine.all():
+        return
+    k = int(np.argmin(fine))
+    step = counted[k]
+    what = f"line {where(program, step.line)}: " + (
+        "the program's waits up to it" if isinstance(step, Event) else
+        "the program up to it (its waits, and its moves at their programmed speeds)")
+    check_length(float(totals[k]), dt, what)
 
 
 def _arc_before(steps, from_line: int | None) -> ArcState:

@@ -16,17 +16,19 @@ once more with the touches found so far.
 from __future__ import annotations
 
 import enum
+import struct
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from errors import InputError
+from gc_pause import without_collection
 from motion.movec import ArcMode
 from motion.movel import DEFAULT_ORIENTATION_SPEED_RAD_S
 from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
 from programs import path_events
-from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
+from programs.syntax import DEFAULT_CONTACT_MM, DEFAULT_RESTART_MM, Instruction, ProgramError
 from programs.weave_form import weave_of
 from quoting import quoted, shortened
 from trajectory_planner import Weave
@@ -47,6 +49,16 @@ class EventKind(enum.Enum):
     WAITDI = "waitdi"  # name: the digital input, value awaited, timeout_s
     WAIT = "wait"  # duration_s
     TRACK = "track"  # name: the cell's seam sensor, value 1 on / 0 off, tracking (limits)
+    CONTACT = "contact"  # value 1 on / 0 off, contact (the force, its direction, its bound)
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """``contact force=N dir=[..] max_mm=MM``, SI: what the following MoveLs hold."""
+
+    force_n: float
+    direction: np.ndarray  # (3,) world, unit: into the surface
+    max_offset_m: float  # how far from the path the correction may go
 
 
 @dataclass(frozen=True)
@@ -59,6 +71,8 @@ class SearchSpec:
     signal: str | None  # di=: the input that says the wire touches (ros, ros2)
     tool: str | None  # the cell tool whose TCP is the wire's tip
     flange_from_tcp: np.ndarray  # (4, 4): as Move's, TCP pose @ this = the model's target
+    wobj: str | None = None  # the work object p and dir are in (None: the world)
+    wobj_frame: np.ndarray | None = None  # (4, 4) world -> that work object, as it was then
 
 
 @dataclass(frozen=True)
@@ -69,6 +83,18 @@ class Found:
     found: np.ndarray  # (3,)
     nominal: np.ndarray  # (3,)
     part: str | None = None  # the scene's part the nominal search meets
+
+
+@dataclass(frozen=True)
+class AppliedShift:
+    """A ``wobj W shift NAMES`` line, with the frames before and after its correction."""
+
+    wobj: str
+    line: int
+    searches: tuple[str, ...]
+    nominal: np.ndarray  # (4, 4) world -> W before the line
+    frame: np.ndarray  # (4, 4) world -> W after it (the nominal until its searches ran)
+    applied: bool  # its searches ran: ``frame`` is W as they found it
 
 
 @dataclass(frozen=True)
@@ -107,6 +133,7 @@ class Event:
     timeout_s: float | None = None
     restart_m: float = 0.0  # arc on: a re-strike after a pause overlaps this far back [m]
     tracking: TrackingLimits | None = None  # track on: gain= and max_mm= (SI)
+    contact: ContactSpec | None = None  # contact force=: the force held
 
 
 @dataclass(frozen=True)
@@ -124,6 +151,7 @@ class Program:
     # The parts its shifts moved: {scene part: (4, 4) world -> world}, the correction of the
     # planner's collision model (programs.touch.corrected_scene).
     moved: dict = field(default_factory=dict)
+    shifts: tuple[AppliedShift, ...] = ()  # its wobj W shift lines, in order
 
 
 def program_robot(instructions) -> str | None:
@@ -148,6 +176,7 @@ def check_robot(instructions, source, robot_arg: str | None, model) -> None:
                                f"the robot it runs on: {' or '.join(sorted(known))}")
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def resolve(instructions: list[Instruction], source: str, model, cell, pose_store=None,
             robot_arg: str | None = None, touches=None) -> Program:
     """Moves and events of a parsed program for ``model`` in ``cell``; an error at an
@@ -184,9 +213,13 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     pending = []  # triggers written before the next move
     searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
     moved = {}  # part -> world correction, of the shifts made
+    poses = {}  # the poses written, by their values: a loop writes the same ones again
+    sensing = {}  # "track" / "contact" -> the line that turned it on, while on
+    shifts = []  # AppliedShift of each shift line
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
+        _check_sensing(ins, word, sensing, source)
         if ins.keyword in ("tool", "wobj") and ("xyz" in a or "rpy" in a):
             _define(tools if ins.keyword == "tool" else wobjs, cell, ins, source)
         if ins.keyword == "tool":
@@ -205,6 +238,9 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                         moved[part] = correction @ moved.get(part, np.eye(4))
                 if word != "world":
                     wobjs[word] = wobj_frame
+                names = tuple(a["shift"].value)
+                shifts.append(AppliedShift(word, ins.line, names, nominal, wobj_frame,
+                                           all(n in touches for n in names)))
             state = replace(state, wobj=word)
         elif ins.keyword == "search":
             if struck is not None:
@@ -231,7 +267,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                                    "movel or movec under the arc (a joint move leaves the "
                                    "seam), or 'arc off' before the movej")
             steps.append(path_events.attach_triggers(
-                pending, _move(ins, state, wobj_frame, model, pose_store, source), source))
+                pending, _move(ins, state, wobj_frame, model, pose_store, source, poses), source))
             pending = []
         elif ins.keyword == "trigger":
             pending.append(path_events.trigger_of(ins))
@@ -254,13 +290,21 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
         elif ins.keyword == "track":
             steps.append(_track_event(ins, word, cell, source))
+        elif ins.keyword == "contact":
+            steps.append(_contact_event(ins, word, wobj_frame))
     path_events.check_no_pending(pending, source)
+    if "contact" in sensing:
+        raise ProgramError(source, sensing["contact"], 1,
+                           "a 'contact' that no 'contact off' follows",
+                           "a 'contact off' after the pressed moves: a program never ends "
+                           "pressing")
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",
                            "an 'arc off' after the weld: a program never ends with the torch "
                            "burning")
     return Program(source, program_robot(instructions), tuple(steps),
-                   {ins.line: ins.text for ins in instructions}, moved=moved)
+                   {ins.line: ins.text for ins in instructions}, moved=moved,
+                   shifts=tuple(shifts))
 
 
 def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:
@@ -277,7 +321,8 @@ def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:
                     via_pose=None, zone_m=0.0, ori_zone_m=None, weave=None, stitch=None,
                     triggers=(), conf=None, tcp_speed_m_s=None, column=a["p"].column)
     spec = SearchSpec(a[""].value, direction, distance,
-                      a["di"].value if "di" in a else None, state.tool, state.flange_from_tcp)
+                      a["di"].value if "di" in a else None, state.tool, state.flange_from_tcp,
+                      state.wobj, wobj_frame.copy())
     return (replace(plain, target=start),
             replace(plain, target=end, speed_m_s=float(mm_to_m(a["speed"].value)),
                     search=spec, column=a["dir"].column))
@@ -337,6 +382,41 @@ def _track_event(ins, word, cell, source) -> Event:
     return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits)
 
 
+def _check_sensing(ins, word, sensing, source) -> None:
+    """One online correction at a time (seam tracking or contact force), and only MoveLs
+    while pressing: a joint move, an arc or a search would leave the surface."""
+    keyword = ins.keyword
+    if keyword in ("track", "contact"):
+        on = word != "off"
+        other = "contact" if keyword == "track" else "track"
+        if on and other in sensing:
+            raise ProgramError(source, ins.line, ins.column,
+                               f"{keyword} while {other} is on (line {sensing[other]})",
+                               f"'{other} off' first: one of seam tracking and contact "
+                               "force at a time")
+        if on:
+            sensing[keyword] = ins.line
+        else:
+            sensing.pop(keyword, None)
+    elif keyword in ("movej", "movec", "search") and "contact" in sensing:
+        raise ProgramError(source, ins.line, ins.column,
+                           f"{keyword} while pressing (contact at line {sensing['contact']})",
+                           "movel along the surface under contact, or 'contact off' first")
+
+
+def _contact_event(ins, word, wobj_frame) -> Event:
+    """``contact force=N dir=[..] [max_mm=MM]`` (dir in the work object's frame) or
+    ``contact off``, as an event of its own between the moves."""
+    if word == "off":
+        return Event(EventKind.CONTACT, ins.line, "contact", 0)
+    a = ins.args
+    direction = wobj_frame[:3, :3] @ np.asarray(a["dir"].value, dtype=float)
+    spec = ContactSpec(float(a["force"].value), direction / np.linalg.norm(direction),
+                       float(mm_to_m(a["max_mm"].value if "max_mm" in a
+                                     else DEFAULT_CONTACT_MM)))
+    return Event(EventKind.CONTACT, ins.line, "contact", 1, contact=spec)
+
+
 def _define(frames, cell, ins, source) -> None:
     """An inline tool (flange -> TCP) or work object (world -> it): a name of its own."""
     from units import transform_from_xyz_rpy
@@ -370,7 +450,7 @@ def _listed(names, most: int = 20) -> str:
     return shown if len(names) <= most else f"{shown} and {len(names) - most} more"
 
 
-def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
+def _move(ins, state, wobj_frame, model, pose_store, source, poses) -> Move:
     a = ins.args
     kind = MoveKind(ins.keyword)
     speed = float(mm_to_m(a["speed"].value)) if "speed" in a and kind is not MoveKind.MOVEJ \
@@ -404,11 +484,11 @@ def _move(ins, state, wobj_frame, model, pose_store, source) -> Move:
     else:
         key = "to" if kind is MoveKind.MOVEC else "p"
         column = a[key].column
-        target = wobj_frame @ _pose(a[key].value)
+        target = wobj_frame @ _pose(a[key].value, poses)
         if kind is MoveKind.MOVEC:
-            via_pose = wobj_frame @ _pose(a["via"].value)
+            via_pose = wobj_frame @ _pose(a["via"].value, poses)
             via = via_pose[:3, 3].copy()
-    return replace(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
+    return _copied(state, kind=kind, line=ins.line, target=target, joints=joints, via=via,
                    speed_m_s=speed, joint_share=share, zone_m=zone, column=column,
                    arc_mode=mode, via_pose=via_pose, ori_speed_rad_s=ori_speed,
                    ori_zone_m=ori_zone, tcp_speed_m_s=tcp_bound,
@@ -426,11 +506,11 @@ def _ori_zone(value) -> float | None:
 def _configuration(a, model, source, ins) -> int | None:
     """The branch label conf= names (its own, or its target's), checked against the
     robot's closed form (programs.configuration)."""
-    from programs import configuration
-
     given = a.get("conf")
     if given is None:
         return None
+    from programs import configuration  # only then (an import statement per move is measurable)
+
     label = configuration.label(model, given.value)
     if label is not None:
         return label
@@ -444,8 +524,25 @@ def _configuration(a, model, source, ins) -> int | None:
     raise ProgramError(source, ins.line, given.column, found, configuration.allowed(model))
 
 
-def _pose(values) -> np.ndarray:
-    return pose_from_operator(values[:3], values[3:])
+def _copied(state: Move, **changes) -> Move:
+    """dataclasses.replace(state, **changes): every field of a Move is an argument of its
+    __init__, so its __dict__ is its arguments (replace's loop over the fields, per move,
+    was a third of resolving an unrolled program)."""
+    return Move(**{**state.__dict__, **changes})
+
+
+def _pose(values, poses: dict | None = None) -> np.ndarray:
+    """The (4, 4) pose of operator values (mm, deg), made once per distinct values in
+    ``poses`` (keyed by their bits: -0.0 is not 0.0 there); read only (every use makes a
+    new array of it)."""
+    if poses is None:
+        return pose_from_operator(values[:3], values[3:])
+    key = struct.pack(f"{len(values)}d", *values)
+    pose = poses.get(key)
+    if pose is None:
+        pose = poses[key] = pose_from_operator(values[:3], values[3:])
+        pose.flags.writeable = False
+    return pose
 
 
 def _pose_joints(name, model, pose_store, source, ins) -> np.ndarray:

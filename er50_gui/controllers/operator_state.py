@@ -22,6 +22,7 @@ from er50_gui.controllers.path import PathController
 from er50_gui.controllers.poses import PosesController
 from er50_gui.controllers.program import ProgramController, ProgramState
 from er50_gui.controllers.recording import RecordingController
+from er50_gui.controllers.sensors import SensorController, TouchReadings
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
 
@@ -31,11 +32,11 @@ class OperatorState:
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep,
                  make_output: Callable[[str, object], object] = default_make_output,
-                 lab_cache=None, recordings_folder=None):
+                 lab_cache=None, recordings_folder=None, scene=None):
         self.log = OperatorLog(clock)
         self.settings = SettingsForm(self.log)
         self.runner = MotionRunner(self.log, robot, output, clock=clock, sleep=sleep,
-                                   make_output=make_output)
+                                   make_output=make_output, scene=scene)
         self.target = TargetController(self.log, self.runner, self.settings)
         self.jog = JogController(self.log, self.runner, self.settings)
         self.path = PathController(self.log, self.runner, self.settings)
@@ -44,6 +45,7 @@ class OperatorState:
                                          poses_file=poses_file)
         self.recording = RecordingController(self.log, self.runner, recordings_folder)
         self.program.on_event = self.recording.event
+        self.sensors = SensorController([TouchReadings(self.program)])  # the Sensor tab
         self._poses_file = poses_file
         self._poses: PosesController | None = None
         self.runner.robot_listeners.append(self._robot_changed)
@@ -108,6 +110,7 @@ class OperatorState:
         self.runner.wait_idle(5.0)  # the motion's last samples reach the recording
         self.recording.stop()
         self.runner.close()
+        self.program.close()
         self.kinematics.close()
 
     def _robot_changed(self, model) -> None:
@@ -162,5 +165,6 @@ class OperatorState:
                      "state": path.state.value, "progress": round(path.progress(), 4),
                      "executed_parts": len(path.executed)},
             "program": self.program.state_dict(),
+            "sensors": self.sensors.state_dict(),
             "log_tail": self.log.tail(10),
         }
