@@ -123,7 +123,8 @@ def test_a_pause_and_resume_while_tracking_regains_and_tracks_again(er50):
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output = SimOutput(er50, scene=seam_scene())
+    # the flange is the TCP: its wrist stands in the plates (see run_on_sim)
+    output = SimOutput(er50, scene=seam_scene(), check_collisions=False)
     control, tcp, said = RunControl(), [], []
 
     def on_sample(line, q):
