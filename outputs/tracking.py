@@ -30,6 +30,7 @@ stopping samples corrected by the tracker's correction braked to rest
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -64,41 +65,92 @@ class SeamCorrection:
         self.readings: list = []  # the readings of the last stream
         self.lost: TrackStep | None = None  # set when the last stream stopped for it
         self.samples = 0
-        self._centres: dict[int, np.ndarray] = {}  # id(trajectory) -> its weave's centre
+        # id(trajectory) -> (its weave's centre or None, the model's tool -> TCP) of the
+        # motion to be streamed next (expect); any other stream goes through uncorrected
+        self._expected: dict[int, tuple[np.ndarray | None, np.ndarray]] = {}
+        self._tracker: SeamTracker | None = None  # from track on, across following motions
+        self._active = False  # the stream running is a tracked one
+        self._last_q: np.ndarray | None = None  # the last tracked sample delivered [rad]
+        self._shift = np.zeros(model.n)  # the running stream's joint offset (continuing)
+        self._dq = np.zeros(model.n)  # the last sample's joint correction
 
-    def expect(self, trajectory, centre) -> None:
-        """``trajectory`` (to be streamed next) weaves about ``centre`` (N, 3) [m], the
-        programmed path: the readings are referred to it, so the weave rides on the
-        corrected path instead of being read as the seam moving."""
-        self._centres = {} if centre is None else {id(trajectory): np.asarray(centre, float)}
+    def expect(self, trajectory, centre, tool=None) -> None:
+        """``trajectory`` (a MoveL's or MoveC's, to be streamed next) is tracked: its TCP is
+        ``fk(q) @ tool`` (4, 4) (the model's tool frame -> the program's TCP; None: the
+        model's own), and it weaves about ``centre`` (N, 3) [m], the programmed TCP path
+        (None: not woven): the readings are referred to it, so the weave rides on the
+        corrected path instead of being read as the seam moving. Streams not expected
+        (a regain, a MoveJ) go through uncorrected."""
+        self._expected = {id(trajectory): (None if centre is None else
+                                           np.asarray(centre, float),
+                                           np.eye(4) if tool is None else
+                                           np.asarray(tool, float))}
+
+    def continuing(self, trajectory):
+        """``trajectory`` as it is to be streamed: when it starts where the last tracked one
+        was planned to end while the robot is held off that by the correction, the same
+        trajectory moved by the held joint correction (it starts where the robot is, for
+        the gate; its samples are corrected from the plan's, the tracker going on);
+        otherwise ``trajectory`` itself (a fresh start: the tracker begins again there)."""
+        if id(trajectory) not in self._expected or self._last_q is None \
+                or not self._dq.any():
+            return trajectory
+        q = np.asarray(trajectory.q, dtype=float)
+        if np.abs(q[0] + self._dq - self._last_q).max() > 1e-9:
+            return trajectory
+        moved = dataclasses.replace(trajectory, q=q + self._dq)
+        self._expected[id(moved)] = self._expected.pop(id(trajectory))
+        self._continuing = (id(moved), self._dq.copy())
+        return moved
 
     # ------------------------------------------------ called by the output's stream
     def begin(self, trajectory, stop: Callable[[], None]) -> None:
-        """A stream of ``trajectory`` starts; ``stop()`` stops it (the default on_lost)."""
-        q = np.asarray(trajectory.q, dtype=float)
-        self._poses = self.model.fk(q).reshape(-1, 4, 4)
-        positions = self._centres.pop(id(trajectory), None)
+        """A stream of ``trajectory`` starts; ``stop()`` stops it (the default on_lost).
+        A tracked one (:meth:`expect`) goes on with the tracker of the motion before it
+        when it continues it (:meth:`continuing`), else starts one."""
+        self._stop = stop
+        self._prepared: tuple[int, np.ndarray] | None = None
+        self.log, self.readings, self.lost, self.samples = [], [], None, 0
+        expected = self._expected.pop(id(trajectory), None)
+        continuing, self._continuing = getattr(self, "_continuing", None), None
+        self._active = expected is not None
+        if not self._active:  # not a tracked motion: the next one starts afresh
+            self._tracker, self._last_q = None, None
+            return
+        centre, self._tool = expected
+        shift = continuing[1] if continuing is not None and continuing[0] == id(trajectory) \
+            else None
+        self._shift = np.zeros(self.model.n) if shift is None else shift
+        q = np.asarray(trajectory.q, dtype=float) - self._shift  # the plan's joints
+        self._poses = self.model.fk(q).reshape(-1, 4, 4)  # the model's frame (the targets)
+        positions = centre
         if positions is None or len(positions) != len(q):
-            positions = self._poses[:, :3, 3]  # not woven (or not said): the TCP's own path
+            # not woven (or not said): the TCP's own path
+            positions = (self._poses @ self._tool)[:, :3, 3]
         self._centre = positions
         steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-        self._s = np.concatenate([[0.0], np.cumsum(steps)])
+        start = 0.0 if shift is None or self._tracker is None else self._s_end
+        self._s = start + np.concatenate([[0.0], np.cumsum(steps)])
+        self._s_end = float(self._s[-1])
         self._travel = _tangents(positions)
-        self._tracker = SeamTracker(self.config.lookahead, 1.0 / float(trajectory.rate_hz),
-                                    self.limits)
-        self._delay = DelayLine(self.config.latency)
-        self._dq = np.zeros(self.model.n)  # the last sample's joint correction
-        self._prepared: tuple[int, np.ndarray] | None = None
-        self._stop = stop
-        self.log, self.readings, self.lost, self.samples = [], [], None, 0
+        if shift is None or self._tracker is None:
+            self._tracker = SeamTracker(self.config.lookahead, 1.0 / float(trajectory.rate_hz),
+                                        self.limits)
+            self._delay = DelayLine(self.config.latency)
+            self._dq = np.zeros(self.model.n)
+        # else on from the motion before: the held correction, the readings in flight
 
     def prepare(self, k: int, time_s: float, q) -> None:
         """Correct plan sample ``k`` now, ahead of its deadline (right after sample k - 1 was
         delivered): :meth:`sample` then gives it at once."""
+        if not self._active:
+            return
         self._prepared = (k, self._correct(k, time_s, q))
 
     def sample(self, k: int, time_s: float, q) -> np.ndarray:
         """Plan sample ``k`` due at ``time_s`` [s] (joints ``q``), corrected."""
+        if not self._active:
+            return q
         if self._prepared is not None and self._prepared[0] == k:
             return self._prepared[1]
         return self._correct(k, time_s, q)
@@ -117,6 +169,8 @@ class SeamCorrection:
     def stopping(self, time_s: float, q, index: int) -> np.ndarray:
         """A stopping sample (joints ``q``, near plan sample ``index``), corrected by the
         correction brought to rest."""
+        if not self._active:
+            return q
         if self._prepared is not None:  # prepared, never sent: on from the last one sent
             self._tracker.correction, self._tracker.velocity, self._dq = self._before
             self._prepared = None
@@ -133,7 +187,7 @@ class SeamCorrection:
         """A reading with the robot where it is, then those now due to the tracker."""
         q_now = self.robot_q()
         if q_now is not None and k > 0:
-            pose = self.model.fk(q_now)
+            pose = self.model.fk(q_now) @ self._tool  # the TCP: the sensor is the tool's
             reading = self.measure(time_s, pose, self._travel[k - 1])
             self.readings.append(reading)
             planned = self._centre[k - 1]  # where the sensor's line would be, unwoven
@@ -148,8 +202,9 @@ class SeamCorrection:
     def _corrected(self, k: int, q, correction, exact_pose: bool = True) -> np.ndarray:
         """Joints near ``q`` that put the TCP at plan sample k's pose moved by ``correction``;
         a stopping sample (``exact_pose`` False) keeps its own pose, moved."""
-        q = np.asarray(q, dtype=float)
+        q = np.asarray(q, dtype=float) - self._shift  # the plan's (continuing: unmoved)
         if not correction.any() and not self._dq.any():
+            self._last_q = q
             return q
         pose = self._poses[k].copy() if exact_pose else self.model.fk(q)
         pose[:3, 3] += correction
@@ -170,6 +225,7 @@ class SeamCorrection:
             raise OutputError(f"seam tracking: the corrected sample is {residual * 1000:.3f} mm "
                               "off its target (near a singularity?)")
         self._dq = solution - q
+        self._last_q = solution
         return solution
 
 

@@ -67,6 +67,8 @@ class Motion:
     path_m: np.ndarray | None = None  # (N,) [m] arc length of ``centre`` from its first sample
     events: tuple = ()  # TimedEvent on the path (``sample`` set), in sample order
     search: SearchSpec | None = None  # a search's move: the engine stops it at the touch
+    tool: np.ndarray | None = None  # (4, 4) the model's tool frame -> the program's TCP
+    # (MoveL, MoveC: fk(q) @ tool is the TCP ``centre`` follows); None: the model's own
 
 
 @dataclass(frozen=True)
@@ -227,7 +229,7 @@ def capped_motion(model, motion: Motion, mode) -> Motion:
     events = tuple(replace(e, sample=min(int(np.searchsorted(
         path, e.chain_m - SAME_M)), last)) for e in motion.events)
     return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
-                  motion.t0_s, centre, path, events, motion.search)
+                  motion.t0_s, centre, path, events, motion.search, motion.tool)
 
 
 def held(model, q, duration_s, rate_hz) -> Trajectory:
@@ -296,7 +298,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                                       e.along_m, e.sample, e.chain_m) for e in found)
             blended.update(e.line for c in corners.values() for e in c)
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events,
-                            group[0].search))
+                            group[0].search, np.linalg.inv(group[0].flange_from_tcp)))
         t += trajectory.duration
         check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")
         q = trajectory.q[-1]

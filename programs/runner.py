@@ -87,6 +87,9 @@ class OutputPort:
             if on_sample is not None:
                 on_sample(k)  # after the delivery (and the trace's row) of sample k
 
+        tracking = getattr(self.output, "tracking", None)
+        if tracking is not None:  # a tracked motion on from the last: where the robot is held
+            trajectory = tracking.continuing(trajectory)
         streamed = self.output.stream(trajectory, on_sample=sample, token=token)
         status = {"completed": EndStatus.COMPLETED, "stopped": EndStatus.STOPPED,
                   "rejected": EndStatus.REJECTED}.get(streamed.status.value, EndStatus.FAILED)
@@ -163,7 +166,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,
         replan=replan, control=control, say=say, mode=mode,
         tracking=tracking, on_motion=None if tracking is None else
-        lambda item: output.tracking and output.tracking.expect(item.trajectory, item.centre),
+        lambda item: _expect(output, item),
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
         touch=touch)
@@ -172,6 +175,13 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     finally:
         if output is not None and hasattr(output, "track") and sensors is not None:
             output.track(None)  # a run's tracking ends with it
+
+
+def _expect(output, item) -> None:
+    """A program motion goes to the output next: a MoveL's or MoveC's is tracked while
+    tracking is on (its weave's centre and its tool said), nothing else."""
+    if output.tracking is not None and item.centre is not None and item.search is None:
+        output.tracking.expect(item.trajectory, item.centre, item.tool)
 
 
 def _tracking(output, sensors, control):

@@ -88,6 +88,8 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
                               seed=11)
         correction = output.track(config if track else None, limits or TrackingLimits(),
                                   on_lost)
+        if correction is not None:  # the MoveL's stream is the one tracked
+            correction.expect(plan.trajectory, None)
         if control is not None:
             control.halt_motion = output.stop
         tcp, q = [], []

@@ -33,8 +33,11 @@ def program_text(length_mm=90, gain=0.3):
             "track off\n")
 
 
-def run_on_sim(er50, text, gap_mm=None):
-    cell = parse_cell(CELL, "cell")
+def run_on_sim(er50, text, gap_mm=None, cell=CELL, tool=None):
+    """The program run on the sim over the bent seam: its result and each sample's (line,
+    TCP) by FK of the joints delivered, the TCP ``fk(q) @ tool``."""
+    cell = parse_cell(cell, "cell")
+    tool = np.eye(4) if tool is None else tool
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
@@ -43,7 +46,8 @@ def run_on_sim(er50, text, gap_mm=None):
     try:
         output.open(start_q=plan.start_q)
         result = run_program(plan, er50, output, io, program=program, sensors=cell.sensors,
-                             on_sample=lambda line, q: tcp.append((line, er50.fk(q)[:3, 3])))
+                             on_sample=lambda line, q: tcp.append(
+                                 (line, (er50.fk(q) @ tool)[:3, 3])))
         assert output._correction is None  # the run's tracking ended with it
     finally:
         output.close()
@@ -60,6 +64,47 @@ def test_a_tracked_weld_follows_the_bent_seam(er50):
     assert (welded[:, 0] * 1000 - START_MM[0]).max() > 4.5  # out to the bend's apex
     kinds = [(e.kind, e.value) for e in result.events if e.kind in ("track", "arc")]
     assert kinds == [("track", 1), ("arc", 1), ("arc", 0), ("track", 0)]
+
+
+def weld_errors(tcp, lines):
+    truth = seam_scene().seams[0]
+    welded = np.array([p for line, p in tcp if line in lines])
+    return welded, np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in welded])
+
+
+def test_a_tracked_weld_with_a_cell_tool_senses_from_its_tcp(er50):
+    # a 250 mm torch: the program's TCP is on the seam, the flange 250 mm above it; the
+    # sensor looks from the TCP and the flange is moved for it
+    torch = np.eye(4)
+    torch[2, 3] = 0.250
+    cell = {**CELL, "tools": {"torch": {"xyz_mm": [0, 0, 250], "rpy_deg": [0, 0, 0]}}}
+    result, tcp = run_on_sim(er50, "tool torch\n" + program_text(), cell=cell, tool=torch)
+    assert result.status.value == "completed", result.message
+    welded, errors = weld_errors(tcp, {5})
+    assert len(welded) > 290 and errors.max() < 0.5e-3, errors.max()
+    assert (welded[:, 0] * 1000 - START_MM[0]).max() > 4.5  # out to the bend's apex
+
+
+def test_one_tracking_goes_on_across_two_motions(er50):
+    # the bent seam as two fine movels under one track on: the second starts where the
+    # first left the corrected robot, the tracker going on (its apexes at 75 and 225 mm)
+    x, y, z = START_MM
+    text = program_text(length_mm=150).replace(
+        f"movel p=[{x:g}, {y + 150:g}, {z:g}, {ORIENTATION}] speed=30\n",
+        f"movel p=[{x:g}, {y + 75:g}, {z:g}, {ORIENTATION}] speed=30 zone=fine\n"
+        f"movel p=[{x:g}, {y + 150:g}, {z:g}, {ORIENTATION}] speed=30 zone=fine\n")
+    result, tcp = run_on_sim(er50, text)
+    assert result.status.value == "completed", result.message
+    first, errors_first = weld_errors(tcp, {4})
+    second, errors_second = weld_errors(tcp, {5})
+    assert len(first) > 200 and len(second) > 200
+    assert max(errors_first.max(), errors_second.max()) < 0.5e-3
+    # the first ends at the apex, 5 mm off the programmed line, the second goes on from it
+    assert first[-1, 0] * 1000 - START_MM[0] > 4.5
+    np.testing.assert_allclose(second[0], first[-1], atol=0.2e-3)
+    steps = np.linalg.norm(np.diff(np.array([p for line, p in tcp if line in (4, 5)]),
+                                   axis=0), axis=1)
+    assert steps.max() < 0.5e-3  # one continuous stream of samples (30 mm/s: 0.3 mm)
 
 
 def test_the_weave_rides_on_the_corrected_path(er50):
