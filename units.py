@@ -19,6 +19,7 @@ from errors import InputError
 from quoting import quoted
 
 MM_PER_M = 1000.0
+MS_PER_S = 1000.0
 # Operator coordinates beyond this are typing errors, not targets (and would
 # overflow in squares): a cell is well inside +-100 m.
 MAX_COORDINATE_MM = 100_000.0
@@ -66,6 +67,14 @@ def mm_to_m(value):
 
 def m_to_mm(value):
     return np.asarray(value, dtype=float) * MM_PER_M
+
+
+def ms_to_s(value):
+    return np.asarray(value, dtype=float) / MS_PER_S
+
+
+def s_to_ms(value):
+    return np.asarray(value, dtype=float) * MS_PER_S
 
 
 def deg_to_rad(value):

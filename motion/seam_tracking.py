@@ -19,7 +19,10 @@ While the sensor sees no seam the torch goes on over what it saw before
 (BRIDGING, the correction held at the last deviation beyond it); once the
 torch is past the last point seen (the seam lost for longer than the
 look-ahead) the step is LOST: the caller stops the motion (a controlled stop,
-the arc off) with the correction held where it is.
+the arc off) with the correction held where it is. A seam never seen is lost
+as well: WAITING for the first reading until the torch has gone one
+look-ahead from where tracking began (the first line the sensor cast), then
+LOST.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from units import m_to_mm
 
 
 class TrackStatus(enum.Enum):
-    WAITING = "waiting"  # no reading yet: no correction
+    WAITING = "waiting"  # no reading yet: no correction (LOST past the look-ahead)
     TRACKING = "tracking"
     LIMITED = "limited"  # the seam is farther off than max_offset: held at the bound
     BRIDGING = "bridging"  # the sensor lost the seam; the torch is still on what it saw
@@ -86,6 +89,7 @@ class SeamTracker:
         self._last_key = -math.inf  # of any reading, found or not
         self._last_found = -math.inf
         self._start: float | None = None  # the torch's arc length at its first step
+        self._anchored = False  # the start's zero deviation put before the first reading
         self.correction = np.zeros(3)
         self.velocity = np.zeros(3)
 
@@ -104,16 +108,25 @@ class SeamTracker:
 
     def step(self, s: float, travel) -> TrackStep:
         """The correction for the torch at arc length ``s`` [m] moving along ``travel`` (3,)."""
+        if self._start is None:  # the programmed start is on the seam (taught or searched)
+            self._start = float(s)
         if not self._keys:
+            travelled = s - self._start
+            if travelled > self.lookahead:  # the torch past the first line the sensor cast
+                return self._result(TrackStatus.LOST, (
+                    f"The seam was never seen: the torch went {m_to_mm(travelled):.1f} mm "
+                    f"since tracking began, more than the sensor's look-ahead of "
+                    f"{m_to_mm(self.lookahead):g} mm, without a reading of it."),
+                    travelled + self.lookahead)
             return self._result(TrackStatus.WAITING, "No seam reading yet.", 0.0)
+        if not self._anchored:  # from the start (on the seam) to the first point seen
+            self._anchored = True
+            if self._start < self._keys[0]:
+                self._keys.insert(0, self._start)
+                self._deviations.insert(0, np.zeros(3))
         # how far the sensor (a look-ahead beyond the torch) went since it saw the seam
         lost_for = max(0.0, s + self.lookahead - self._last_found) \
             if self._last_key > self._last_found else 0.0
-        if self._start is None:  # the programmed start is on the seam (taught or searched)
-            self._start = float(s)
-            if s < self._keys[0]:
-                self._keys.insert(0, self._start)
-                self._deviations.insert(0, np.zeros(3))
         if s > self._last_found:
             return self._result(TrackStatus.LOST, (
                 f"The seam was lost for {m_to_mm(lost_for):.1f} mm, more than the sensor's "

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from units import m_to_mm, mm_to_m
+from units import m_to_mm, mm_to_m, ms_to_s, s_to_ms
 
 # A point farther than this from a flank's line is not on the flank [m], at least (and
 # three noise sigmas with noise): the plates' tops are millimetres off it.
@@ -40,6 +40,14 @@ MIN_TOLERANCE_M = 2e-4
 SPLIT_PASSES = 3
 _DEFAULTS_MM = {"lookahead_mm": 30.0, "standoff_mm": 40.0, "range_mm": 80.0,
                 "fan_mm": 20.0, "noise_mm": 0.0, "latency_ms": 0.0, "min_depth_mm": 1.0}
+# The cell file's bounds, (low, high, low allowed): a laser-line sensor's of the trade,
+# beyond them a typing error (a latency of 1e9 ms would never give a reading).
+_BOUNDS = {"lookahead_mm": (0.0, 200.0, False), "standoff_mm": (0.0, 500.0, False),
+           "range_mm": (0.0, 1000.0, False), "fan_mm": (0.0, 200.0, False),
+           "noise_mm": (0.0, 5.0, True), "latency_ms": (0.0, 500.0, True),
+           "min_depth_mm": (0.0, 50.0, False)}
+RAYS_RANGE = (7, 512)
+MAX_SEED = 2**32 - 1
 
 
 class ReadingStatus(enum.Enum):
@@ -65,7 +73,7 @@ class SensorConfig:
     def text(self) -> str:
         return (f"sensor {self.name}: look-ahead {m_to_mm(self.lookahead):g} mm, {self.rays} "
                 f"rays over {m_to_mm(self.fan):g} mm, noise {m_to_mm(self.noise):g} mm, "
-                f"latency {self.latency * 1000:g} ms")
+                f"latency {s_to_ms(self.latency):g} ms")
 
 
 @dataclass(frozen=True)
@@ -263,19 +271,24 @@ def parse_sensor(name: str, raw, error) -> SensorConfig:
     values = {}
     for key, default in _DEFAULTS_MM.items():
         value = raw.get(key, default)
+        low, high, closed = _BOUNDS[key]
+        allowed = f"{low:g} {'<=' if closed else '<'} {key} <= {high:g}"
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value) or value < 0:
-            raise error(f"{name}.{key}", "must be a number >= 0")
+                or not math.isfinite(value) or not (low <= value if closed else low < value) \
+                or value > high:
+            raise error(f"{name}.{key}", f"must be a number, {allowed} (got {value!r:.40})")
         values[key] = float(value)
-    for key in ("lookahead_mm", "range_mm", "fan_mm"):
-        if values[key] <= 0:
-            raise error(f"{name}.{key}", "must be positive")
+    if values["standoff_mm"] >= values["range_mm"]:
+        raise error(f"{name}.range_mm", f"must be longer than standoff_mm "
+                    f"({values['standoff_mm']:g}): the rays start that far before the line")
     rays, seed = raw.get("rays", 41), raw.get("seed", 0)
-    if isinstance(rays, bool) or not isinstance(rays, int) or not 7 <= rays <= 512:
-        raise error(f"{name}.rays", "must be an integer, 7 <= rays <= 512")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise error(f"{name}.seed", "must be an integer >= 0")
+    if isinstance(rays, bool) or not isinstance(rays, int) \
+            or not RAYS_RANGE[0] <= rays <= RAYS_RANGE[1]:
+        raise error(f"{name}.rays",
+                    f"must be an integer, {RAYS_RANGE[0]} <= rays <= {RAYS_RANGE[1]}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise error(f"{name}.seed", f"must be an integer, 0 <= seed <= {MAX_SEED}")
     metres = {k: float(mm_to_m(values[k])) for k in values if k.endswith("_mm")}
     return SensorConfig(name, metres["lookahead_mm"], metres["standoff_mm"], metres["range_mm"],
-                        metres["fan_mm"], rays, metres["noise_mm"], values["latency_ms"] / 1000,
-                        metres["min_depth_mm"], seed)
+                        metres["fan_mm"], rays, metres["noise_mm"],
+                        float(ms_to_s(values["latency_ms"])), metres["min_depth_mm"], seed)

@@ -47,7 +47,7 @@ from trajectory_planner import (
     plan_blended_moves,
     plan_movej,
 )
-from units import m_to_mm
+from units import m_to_mm, s_to_ms
 
 
 class ProgramStatus(enum.Enum):
@@ -240,6 +240,25 @@ def held(model, q, duration_s, rate_hz) -> Trajectory:
                       rate_hz, np.repeat(model.fk(q[:1])[:, :3, 3], count + 1, axis=0))
 
 
+def _latency_refusal(steps, i, tracked, override) -> tuple[int, str] | None:
+    """(line, why) when the move at ``steps[i]``, tracked, is so fast that its sensor's
+    readings come after the torch has passed the points they saw: speed x latency at
+    least the look-ahead (motion.seam_tracking keys readings by where they looked)."""
+    step = steps[i]
+    sensor = None if tracked is None else tracked.sensor
+    if sensor is None or step.kind is MoveKind.MOVEJ or sensor.latency <= 0:
+        return None
+    speed = step.speed_m_s * override
+    if speed * sensor.latency < sensor.lookahead:
+        return None
+    return step.line, (
+        f"tracked at {m_to_mm(speed):g} mm/s, the torch goes "
+        f"{m_to_mm(speed * sensor.latency):.1f} mm in the {sensor.name} sensor's latency of "
+        f"{s_to_ms(sensor.latency):g} ms, at least its look-ahead of "
+        f"{m_to_mm(sensor.lookahead):g} mm: each reading would come after the torch passed "
+        f"what it saw; allowed below {m_to_mm(sensor.lookahead / sensor.latency):g} mm/s")
+
+
 def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, speed_override=1.0,
                  from_line: int | None = None) -> ProgramPlan:
     """Plan every step of ``program`` from joints q_start [rad] (from ``from_line`` on)."""
@@ -256,18 +275,26 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
     items, t, done, i, slow, downs = [], 0.0, 0, 0, [], []
     arc, blended = _arc_before(program.steps, from_line), set()
+    tracked = None  # the track on in force (an Event), whose sensor's latency counts
     while i < len(steps):
         step = steps[i]
         if isinstance(step, Event):
             items.append(TimedEvent(step, t))
             if step.kind is EventKind.ARC:
                 arc = ArcState(step.value, step.restart_m, step.value)
+            if step.kind is EventKind.TRACK:
+                tracked = step if step.value else None
             t += step.duration_s
             if step.duration_s > 0:
                 check_length(t, dt, f"line {where(program, step.line)}: the program up to it")
             i += 1
             continue
         corners = None
+        late = _latency_refusal(steps, i, tracked, override)
+        if late is not None:
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {where(program, late[0])}: "
+                               f"{late[1]}", late[0], tuple(items), done / moves_total, rate,
+                               q_start)
         if step.kind is MoveKind.MOVEJ:
             group = _movej_group(steps, i)
             consumed = len(group)

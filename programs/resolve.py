@@ -107,6 +107,7 @@ class Event:
     timeout_s: float | None = None
     restart_m: float = 0.0  # arc on: a re-strike after a pause overlaps this far back [m]
     tracking: TrackingLimits | None = None  # track on: gain= and max_mm= (SI)
+    sensor: object = None  # track on: the cell's SensorConfig (outputs.seam_sensor)
 
 
 @dataclass(frozen=True)
@@ -334,7 +335,7 @@ def _track_event(ins, word, cell, source) -> Event:
                      **({"gain": a["gain"].value} if "gain" in a else {}),
                      **({"max_offset": float(mm_to_m(a["max_mm"].value))}
                         if "max_mm" in a else {}))
-    return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits)
+    return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits, sensor=sensors[name])
 
 
 def _define(frames, cell, ins, source) -> None:

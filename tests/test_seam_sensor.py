@@ -27,7 +27,7 @@ from outputs.seam_sensor import (
     parse_sensor,
     root_of_profile,
 )
-from units import transform_from_xyz_rpy
+from units import ms_to_s, s_to_ms, transform_from_xyz_rpy
 
 DOWN = np.diag([1.0, -1.0, -1.0])  # the torch's z along -Z, its x along +X
 
@@ -172,3 +172,39 @@ def test_a_sensor_in_operator_units_and_its_bad_keys():
                      ({"noise_mm": -1}, "laser.noise_mm")]:
         with pytest.raises(DataFileError, match=re.escape(f"'sensors.{key}'")):
             parse_sensor("laser", raw, error)
+
+
+@pytest.mark.parametrize("key, value, allowed", [
+    ("latency_ms", 1e9, "0 <= latency_ms <= 500"),
+    ("latency_ms", 500.5, "0 <= latency_ms <= 500"),
+    ("lookahead_mm", 1e9, "0 < lookahead_mm <= 200"),
+    ("standoff_mm", 0, "0 < standoff_mm <= 500"),
+    ("range_mm", 2000, "0 < range_mm <= 1000"),
+    ("fan_mm", 250, "0 < fan_mm <= 200"),
+    ("noise_mm", 6, "0 <= noise_mm <= 5"),
+    ("min_depth_mm", 0, "0 < min_depth_mm <= 50"),
+    ("rays", 513, "7 <= rays <= 512"),
+    ("seed", 2**40, "0 <= seed <= 4294967295"),
+    ("range_mm", 30, "longer than standoff_mm (40)"),
+])
+def test_every_sensor_key_is_bounded_and_says_its_range(key, value, allowed):
+    def error(where, problem):
+        return DataFileError(f"cell file c: key 'sensors.{where}' {problem}")
+
+    with pytest.raises(DataFileError, match=re.escape(allowed)) as caught:
+        parse_sensor("laser", {key: value}, error)
+    assert f"'sensors.laser.{key}'" in str(caught.value)
+    edge = {"latency_ms": 500, "lookahead_mm": 200, "noise_mm": 5, "rays": 512,
+            "seed": 2**32 - 1}
+    if key in edge:  # the bound itself is allowed
+        assert parse_sensor("laser", {key: edge[key]}, error).name == "laser"
+
+
+def test_the_latency_is_converted_in_units():
+    def error(where, problem):
+        return DataFileError(problem)
+
+    assert parse_sensor("laser", {"latency_ms": 30}, error).latency == \
+        pytest.approx(float(ms_to_s(30)))
+    assert float(ms_to_s(30)) == pytest.approx(0.03) and float(s_to_ms(0.03)) == \
+        pytest.approx(30)

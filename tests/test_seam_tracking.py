@@ -113,6 +113,21 @@ def test_no_reading_no_correction_and_the_limits_are_checked():
         TrackingLimits(gain=0)
 
 
+def test_a_seam_never_seen_is_lost_once_the_torch_has_gone_the_look_ahead():
+    # the sensor sees nothing: waiting while the torch has gone less than the look-ahead
+    # from where tracking began (the first line cast is still ahead of it), then lost
+    statuses, ys, _ = run(bent, length=0.3, seen=lambda s: False)
+    travelled = (len(ys) - 1) * 0.01 * PERIOD
+    assert set(statuses[:-1]) == {TrackStatus.WAITING} and statuses[-1] is TrackStatus.LOST
+    assert LOOKAHEAD < travelled <= LOOKAHEAD + 0.01 * PERIOD * 1.5
+    assert not ys.any()
+    tracker = SeamTracker(LOOKAHEAD, PERIOD)  # tracking begins at 50 mm along the path
+    for s in (0.05, 0.05 + LOOKAHEAD - 1e-4):
+        assert tracker.step(s, X).status is TrackStatus.WAITING
+    step = tracker.step(0.05 + LOOKAHEAD + 1e-4, X)
+    assert step.stops and "never seen" in step.message and step.lost_for_m > LOOKAHEAD
+
+
 def test_hold_brakes_the_correction_within_the_acceleration_bound():
     limits = TrackingLimits()
     tracker = SeamTracker(LOOKAHEAD, PERIOD, limits)

@@ -33,7 +33,7 @@ def program_text(length_mm=90, gain=0.3):
             "track off\n")
 
 
-def run_on_sim(er50, text, gap_mm=None, cell=CELL, tool=None):
+def run_on_sim(er50, text, gap_mm=None, cell=CELL, tool=None, scene="bent"):
     """The program run on the sim over the bent seam: its result and each sample's (line,
     TCP) by FK of the joints delivered, the TCP ``fk(q) @ tool``."""
     cell = parse_cell(cell, "cell")
@@ -41,7 +41,7 @@ def run_on_sim(er50, text, gap_mm=None, cell=CELL, tool=None):
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm))
+    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm) if scene == "bent" else scene)
     tcp, io = [], RecordingIO()
     try:
         output.open(start_q=plan.start_q)
@@ -130,6 +130,30 @@ def test_the_seam_lost_stops_the_program_with_the_arc_off(er50):
     assert arcs == [1, 0]  # struck, then put out by the stop
     rest_y = tcp[-1][1][1] * 1000 - START_MM[1]
     assert 35 < rest_y < 43, rest_y
+
+
+def test_a_seam_never_seen_stops_the_program_with_the_arc_off(er50):
+    # no seam in the scene: the sensor never reads one; once the torch has gone the
+    # look-ahead (30 mm) from the track on, the program's stop
+    result, tcp = run_on_sim(er50, program_text(), scene=None)
+    assert result.status.value == "stopped", result.message
+    assert "never seen" in result.message and result.line == 4
+    assert [e.value for e in result.events if e.kind == "arc"] == [1, 0]
+    rest_y = tcp[-1][1][1] * 1000 - START_MM[1]
+    assert 29.5 < rest_y < 33, rest_y  # at 30 mm (a sample: 0.3 mm), a stop from 30 mm/s
+
+
+def test_a_tracked_move_faster_than_the_sensor_sees_is_refused_at_plan_time(er50):
+    # 30 mm/s x 500 ms = 15 mm: under a 30 mm look-ahead; at 60 mm/s, 30 mm: refused
+    cell = parse_cell({"sensors": {"laser": {"latency_ms": 500}}}, "cell")
+    for speed, ok in ((30, True), (60, False)):
+        text = program_text().replace("speed=30", f"speed={speed}")
+        program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
+        plan = plan_program(er50, program, er50.home)
+        assert plan.ok is ok, plan.message
+    assert plan.line == 4 and plan.message.startswith("Line 4: tracked at 60 mm/s")
+    assert "latency of 500 ms" in plan.message and "below 60 mm/s" in plan.message
+    assert "\n" not in plan.message
 
 
 @pytest.mark.parametrize("text, found", [
