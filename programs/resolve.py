@@ -181,6 +181,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     wobj_frame = np.eye(4)
     steps = []
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
+    tracked = None  # the line of the 'track on' in force (None: not tracking)
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     pending = []  # triggers written before the next move
     searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
@@ -208,6 +209,10 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
                     wobjs[word] = wobj_frame
             state = replace(state, wobj=word)
         elif ins.keyword == "search":
+            if tracked is not None:
+                raise ProgramError(source, ins.line, 1,
+                                   f"search while tracking is on (track on at line {tracked})",
+                                   "a search with tracking off: 'track off' before it")
             if struck is not None:
                 raise ProgramError(source, ins.line, 1,
                                    f"search while the arc is on (struck at line {struck})",
@@ -226,6 +231,11 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
         elif ins.keyword == "weave":
             state = replace(state, weave=None if word == "off" else weave_of(a))
         elif ins.keyword in ("movej", "movel", "movec"):
+            if ins.keyword == "movej" and tracked is not None:
+                raise ProgramError(source, ins.line, 1,
+                                   f"movej while tracking is on (track on at line {tracked})",
+                                   "movel or movec under tracking (the seam is followed along "
+                                   "a path), or 'track off' before the movej")
             if ins.keyword == "movej" and struck is not None:
                 raise ProgramError(source, ins.line, 1,
                                    f"movej while the arc is on (struck at line {struck})",
@@ -255,6 +265,7 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
             steps.append(Event(EventKind.WAIT, ins.line, "wait", 0, duration_s=word))
         elif ins.keyword == "track":
             steps.append(_track_event(ins, word, cell, source))
+            tracked = (ins.line if tracked is None else tracked) if word == "on" else None
     path_events.check_no_pending(pending, source)
     if struck is not None:
         raise ProgramError(source, struck, 1, "an 'arc on' that no 'arc off' follows",

@@ -59,6 +59,7 @@ class TrackedRun:
     tcp: np.ndarray  # (N, 3) executed TCP positions [m]
     truth: object  # the whole seam (a gap's groove missing, its root line still there)
     q: np.ndarray  # (N, n) commanded joints delivered
+    planned: object  # the MoveL's Trajectory as planned
 
     def errors_m(self) -> np.ndarray:
         """Each executed TCP's distance from the seam's root line [m]."""
@@ -68,10 +69,11 @@ class TrackedRun:
 def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5.0,
                 gap_mm=None, length_mm=LENGTH_MM, limits=None, rays=41, on_lost=None,
                 control=None, clock=None, sleep=None, track=True,
-                output_class=SimOutput) -> TrackedRun:
+                output_class=SimOutput, expect=True) -> TrackedRun:
     """One tracked MoveL over the bent seam on a fresh sim (virtual clock by default);
     ``control``: a RunControl whose motion halts stop this output; ``track`` False: the
-    same motion untracked."""
+    same motion untracked; ``expect`` False: tracking armed, the MoveL not announced to it
+    (as a regain's stream is not)."""
     scene = seam_scene(bend_mm, gap_mm)
     truth = seam_scene(bend_mm).seams[0]
     start = np.eye(4)
@@ -88,7 +90,7 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
                               seed=11)
         correction = output.track(config if track else None, limits or TrackingLimits(),
                                   on_lost)
-        if correction is not None:  # the MoveL's stream is the one tracked
+        if correction is not None and expect:  # the MoveL's stream is the one tracked
             correction.expect(plan.trajectory, None)
         if control is not None:
             control.halt_motion = output.stop
@@ -104,4 +106,4 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
         result = output.stream(plan.trajectory, on_sample=sample, clock=clock, sleep=sleep)
     finally:
         output.close()
-    return TrackedRun(result, correction, np.array(tcp), truth, np.array(q))
+    return TrackedRun(result, correction, np.array(tcp), truth, np.array(q), plan.trajectory)

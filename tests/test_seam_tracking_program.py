@@ -157,6 +157,10 @@ def test_a_tracked_move_faster_than_the_sensor_sees_is_refused_at_plan_time(er50
 
 
 @pytest.mark.parametrize("text, found", [
+    ("track on\nmovej p=[1500, 0, 800, 180, 0, 90]\ntrack off\n",
+     r"bad.weld:2:1: found movej while tracking is on \(track on at line 1\)"),
+    ("track on\nsearch s p=[1500, 0, 800, 180, 0, 90] dir=[0, 0, -1] dist=25 speed=20\n"
+     "track off\n", r"bad.weld:2:1: found search while tracking is on \(track on at line 1\)"),
     ("track on sensor=camera\n", "sensor 'camera'"),
     ("track off max_mm=3\n", "max_mm= with track off"),
     ("track on gain=1.5\n", "'1.5'"),

@@ -48,6 +48,15 @@ def test_the_correction_is_smooth(goal_run):
     assert np.linalg.norm(correction, axis=1).max() <= limits.max_offset
 
 
+def test_a_stream_not_announced_as_a_tracked_motion_goes_through_uncorrected(er50):
+    # tracking armed, the MoveL not announced (expect): as a regain or a MoveJ, its samples
+    # are delivered as planned
+    run = tracked_run(er50, speed_mm_s=30.0, length_mm=60, expect=False)
+    assert run.result.status is StreamStatus.COMPLETED, run.result.message
+    np.testing.assert_array_equal(run.q, run.planned.q)
+    assert run.correction.log == []
+
+
 def test_a_dropout_shorter_than_the_look_ahead_is_bridged(er50):
     # the groove missing from 40 to 55 mm: 15 mm, the look-ahead 30 mm
     run = tracked_run(er50, speed_mm_s=20.0, gap_mm=(40, 55), length_mm=150)
