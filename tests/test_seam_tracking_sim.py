@@ -37,15 +37,27 @@ def test_a_bent_seam_is_followed_within_half_a_millimetre(goal_run, er50):
                                                                TrackStatus.TRACKING}
 
 
-def test_the_correction_is_smooth(goal_run):
+def test_the_correction_is_smooth(goal_run, er50):
+    # the correction as delivered: FK of the joints sent minus the plan's TCP, sample by
+    # sample (not the tracker's own log), its speed and acceleration by finite differences
     limits = TrackingLimits()
-    times = np.array([t for t, _ in goal_run.correction.log])
-    correction = np.array([step.correction for _, step in goal_run.correction.log])
+    times = np.asarray(goal_run.planned.times, dtype=float)
+    delivered = er50.fk(goal_run.q).reshape(-1, 4, 4)
+    planned = er50.fk(np.asarray(goal_run.planned.q)).reshape(-1, 4, 4)
+    assert len(delivered) == len(planned) == len(times)
+    correction = delivered[:, :3, 3] - planned[:, :3, 3]
     velocity = np.diff(correction, axis=0) / np.diff(times)[:, None]
     accel = np.diff(velocity, axis=0) / np.diff(times)[1:, None]
-    assert np.linalg.norm(velocity, axis=1).max() <= limits.max_speed * (1 + 1e-9)
-    assert np.linalg.norm(accel, axis=1).max() <= limits.max_accel * (1 + 1e-6)
+    speed = np.linalg.norm(velocity, axis=1)
+    assert speed.max() <= limits.max_speed * (1 + 1e-6)
+    # the Newton solve's 1 nm over a sample's 10 ms squared: 2e-5 m/s^2 at most
+    assert np.linalg.norm(accel, axis=1).max() <= limits.max_accel + 1e-4
     assert np.linalg.norm(correction, axis=1).max() <= limits.max_offset
+    assert np.linalg.norm(correction, axis=1).max() > 4.5e-3  # it did correct (the bend)
+    # the torch's orientation is the plan's: the correction only moves it
+    turned = np.einsum("nji,njk->nik", planned[:, :3, :3], delivered[:, :3, :3])
+    angle = np.arccos(np.clip((np.trace(turned, axis1=1, axis2=2) - 1) / 2, -1, 1))
+    assert angle.max() < 1e-6
 
 
 def test_a_stream_not_announced_as_a_tracked_motion_goes_through_uncorrected(er50):
