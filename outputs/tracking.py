@@ -6,10 +6,13 @@ applied by the base class to each sample of a stream, before the safety gate
 joints' limits, speeds and steps) as it would any other. Sample ``k`` is
 corrected right after sample ``k - 1`` was delivered (:meth:`SeamCorrection.prepare`),
 while the stream waits for its deadline, so the sensor's cost never makes it
-late (bench/seam_bench.py). Per sample ``k``:
+late (bench/seam_bench.py). Only the streams announced by :meth:`SeamCorrection.expect`
+(a program's MoveL/MoveC) are corrected; one tracker goes on over the announced motions
+that continue one another (:meth:`SeamCorrection.continuing`). Per sample ``k``:
 
-1. the sensor reads the seam with the robot where it is now (FK of the joints
-   measured after the previous sample), the reading queued for the latency;
+1. the sensor reads the seam with the robot where it is now (the TCP: FK of the
+   joints measured after the previous sample, times the motion's tool), the reading
+   queued for the latency;
 2. the readings now due go to the tracker (:mod:`motion.seam_tracking`), each
    as the seam's deviation from the programmed path at the arc length the sensor
    was looking at: ``root - (c - (tcp - tcp_planned))``, ``c`` the sensor's line
