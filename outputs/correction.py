@@ -48,7 +48,12 @@ class StreamCorrection:
         self.robot_q = robot_q  # the joints measured now [rad]
         self.samples = 0
         self.lost = None  # set when the last stream was stopped by the law (see stop_reason)
+        self.continues = False  # the running stream goes on from the one before (_carried)
         self._prepared: tuple[int, np.ndarray] | None = None
+        self._active = False  # the running stream is corrected (_applies)
+        self._shift = np.zeros(model.n)  # the running stream's joints moved off its plan
+        self._dq = np.zeros(model.n)  # the last sample's joint correction
+        self._last_q: np.ndarray | None = None  # the last corrected sample [rad]
 
     def expect(self, trajectory, centre) -> None:
         """``trajectory`` (to be streamed next) is about ``centre`` (N, 3) [m] (a weave's
@@ -56,30 +61,46 @@ class StreamCorrection:
 
     # ------------------------------------------------ called by the output's stream
     def begin(self, trajectory, stop: Callable[[], None]) -> None:
-        """A stream of ``trajectory`` starts; ``stop()`` stops it (a law's lost case)."""
-        q = np.asarray(trajectory.q, dtype=float)
+        """A stream of ``trajectory`` starts; ``stop()`` stops it (a law's lost case). A
+        stream the law does not correct (:meth:`_applies`) goes through as it is; one that
+        goes on from the last (:meth:`_carried`) keeps its held joint correction."""
+        self._stop = stop
+        self._prepared = None
+        self.lost, self.samples = None, 0
+        self._active = self._applies(trajectory)
+        if not self._active:
+            self._last_q, self.continues = None, False
+            return
+        carried = self._carried(trajectory)
+        self.continues = carried is not None
+        self._shift = np.zeros(self.model.n) if carried is None else carried
+        if carried is None:
+            self._dq = np.zeros(self.model.n)
+        q = np.asarray(trajectory.q, dtype=float) - self._shift  # the plan's joints
         self._poses = self.model.fk(q).reshape(-1, 4, 4)
         self._period = 1.0 / float(trajectory.rate_hz)
-        self._dq = np.zeros(self.model.n)  # the last sample's joint correction
-        self._prepared = None
-        self._stop = stop
-        self.lost, self.samples = None, 0
         self._start(trajectory)
 
     def prepare(self, k: int, time_s: float, q) -> None:
         """Correct plan sample ``k`` now, ahead of its deadline (right after sample k - 1 was
         delivered): :meth:`sample` then gives it at once."""
-        self._prepared = (k, self._correct(k, time_s, q))
+        if self._active:
+            self._prepared = (k, self._correct(k, time_s, q))
 
     def sample(self, k: int, time_s: float, q) -> np.ndarray:
         """Plan sample ``k`` due at ``time_s`` [s] (joints ``q``), corrected."""
+        if not self._active:
+            return q
         if self._prepared is not None and self._prepared[0] == k:
-            return self._prepared[1]
+            prepared, self._prepared = self._prepared[1], None  # sent: kept, not undone
+            return prepared
         return self._correct(k, time_s, q)
 
     def stopping(self, time_s: float, q, index: int) -> np.ndarray:
         """A stopping sample (joints ``q``, near plan sample ``index``), moved by the offset
         held (brought to rest by the law, never a step)."""
+        if not self._active:
+            return q
         self._unprepare()
         return self._corrected(min(index, len(self._poses) - 1), q, self.held(time_s),
                                exact_pose=False)
@@ -88,6 +109,8 @@ class StreamCorrection:
         """After the stream (completed or stopped at rest at ``q``, near plan sample
         ``index``): one more sample at rest while the law releases its offset, or None
         when there is nothing (more) to release. The last one is ``q`` itself."""
+        if not self._active:
+            return None
         self._unprepare()
         offset = self.release(time_s)
         if offset is None:
@@ -102,6 +125,15 @@ class StreamCorrection:
         return None if self.lost is None else self.lost.message
 
     # ------------------------------------------------------------ the law's hooks
+    def _applies(self, trajectory) -> bool:
+        """Whether the stream of ``trajectory`` is corrected (by default every one)."""
+        return True
+
+    def _carried(self, trajectory) -> np.ndarray | None:
+        """The held joint correction [rad] the stream of ``trajectory`` goes on from (it was
+        moved by it to start where the robot is held), or None: a fresh start (default)."""
+        return None
+
     def _start(self, trajectory) -> None:
         """A stream starts: the law's state from zero."""
 
@@ -150,8 +182,9 @@ class StreamCorrection:
     def _corrected(self, k: int, q, offset, exact_pose: bool = True) -> np.ndarray:
         """Joints near ``q`` that put the TCP at plan sample k's pose moved by ``offset``;
         a stopping sample (``exact_pose`` False) keeps its own pose, moved."""
-        q = np.asarray(q, dtype=float)
+        q = np.asarray(q, dtype=float) - self._shift  # the plan's (a carried stream: unmoved)
         if not np.any(offset) and not self._dq.any():
+            self._last_q = q
             return q
         pose = self._poses[k].copy() if exact_pose else self.model.fk(q)
         pose[:3, 3] += offset
@@ -172,4 +205,5 @@ class StreamCorrection:
             raise OutputError(f"{self.name}: the corrected sample is {residual * 1000:.3f} mm "
                               "off its target (near a singularity?)")
         self._dq = solution - q
+        self._last_q = solution
         return solution

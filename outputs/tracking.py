@@ -2,12 +2,16 @@
 
 A :class:`SeamCorrection` is armed on an output (``SimOutput.track``): a
 :class:`outputs.correction.StreamCorrection`, applied by the base class to each
-sample of a stream before the safety gate, sample ``k`` corrected right after
-sample ``k - 1`` was delivered, so the sensor's cost never makes it late
-(bench/seam_bench.py). Per sample ``k``:
+sample of a stream before the safety gate (the gate checks the corrected sample:
+the joints' limits, speeds and steps), sample ``k`` corrected right after sample
+``k - 1`` was delivered, so the sensor's cost never makes it late
+(bench/seam_bench.py). Only the streams announced by :meth:`SeamCorrection.expect`
+(a program's MoveL/MoveC) are corrected; one tracker goes on over the announced motions
+that continue one another (:meth:`SeamCorrection.continuing`). Per sample ``k``:
 
-1. the sensor reads the seam with the robot where it is now (FK of the joints
-   measured after the previous sample), the reading queued for the latency;
+1. the sensor reads the seam with the robot where it is now (the TCP: FK of the
+   joints measured after the previous sample, times the motion's tool), the reading
+   queued for the latency;
 2. the readings now due go to the tracker (:mod:`motion.seam_tracking`), each
    as the seam's deviation from the programmed path at the arc length the sensor
    was looking at: ``root - (c - (tcp - tcp_planned))``, ``c`` the sensor's line
@@ -25,6 +29,7 @@ stopping samples corrected by the tracker's correction braked to rest
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -41,7 +46,8 @@ from outputs.seam_sensor import DelayLine, SensorConfig
 
 
 class SeamCorrection(StreamCorrection):
-    """The correction of every stream while armed; one tracker per stream."""
+    """The correction of the announced streams while armed; one tracker from the first of
+    them over those that continue it."""
 
     name = "seam tracking"
 
@@ -55,27 +61,73 @@ class SeamCorrection(StreamCorrection):
         self.log: list[tuple[float, TrackStep]] = []  # (time, step) of the last stream
         self.readings: list = []  # the readings of the last stream
         self.lost: TrackStep | None = None  # set when the last stream stopped for it
-        self._centres: dict[int, np.ndarray] = {}  # id(trajectory) -> its weave's centre
+        # id(trajectory) -> (its weave's centre or None, the model's tool -> TCP) of the
+        # motion to be streamed next (expect); any other stream goes through uncorrected
+        self._expected: dict[int, tuple[np.ndarray | None, np.ndarray]] = {}
+        self._continuing: tuple[int, np.ndarray] | None = None  # (id, joint shift)
+        self._tracker: SeamTracker | None = None  # from track on, across following motions
+        self._s_end = 0.0  # the arc length at the end of the last tracked stream [m]
 
-    def expect(self, trajectory, centre) -> None:
-        """``trajectory`` (to be streamed next) weaves about ``centre`` (N, 3) [m], the
-        programmed path: the readings are referred to it, so the weave rides on the
-        corrected path instead of being read as the seam moving."""
-        self._centres = {} if centre is None else {id(trajectory): np.asarray(centre, float)}
+    def expect(self, trajectory, centre, tool=None) -> None:
+        """``trajectory`` (a MoveL's or MoveC's, to be streamed next) is tracked: its TCP is
+        ``fk(q) @ tool`` (4, 4) (the model's tool frame -> the program's TCP; None: the
+        model's own), and it weaves about ``centre`` (N, 3) [m], the programmed TCP path
+        (None: not woven): the readings are referred to it, so the weave rides on the
+        corrected path instead of being read as the seam moving. Streams not expected
+        (a regain, a MoveJ) go through uncorrected."""
+        self._expected = {id(trajectory): (None if centre is None else
+                                           np.asarray(centre, float),
+                                           np.eye(4) if tool is None else
+                                           np.asarray(tool, float))}
+
+    def continuing(self, trajectory):
+        """``trajectory`` as it is to be streamed: when it starts where the last tracked one
+        was planned to end while the robot is held off that by the correction, the same
+        trajectory moved by the held joint correction (it starts where the robot is, for
+        the gate; its samples are corrected from the plan's, the tracker going on);
+        otherwise ``trajectory`` itself (a fresh start: the tracker begins again there)."""
+        if id(trajectory) not in self._expected or self._last_q is None \
+                or not self._dq.any():
+            return trajectory
+        q = np.asarray(trajectory.q, dtype=float)
+        if np.abs(q[0] + self._dq - self._last_q).max() > 1e-9:
+            return trajectory
+        moved = dataclasses.replace(trajectory, q=q + self._dq)
+        self._expected[id(moved)] = self._expected.pop(id(trajectory))
+        self._continuing = (id(moved), self._dq.copy())
+        return moved
 
     # ------------------------------------------------------------ the law's hooks
+    def _applies(self, trajectory) -> bool:
+        self.log, self.readings = [], []
+        expected = self._expected.pop(id(trajectory), None)
+        if expected is None:  # not a tracked motion: the next one starts afresh
+            self._tracker, self._continuing = None, None
+            return False
+        self._centre_given, self._tool = expected
+        return True
+
+    def _carried(self, trajectory) -> np.ndarray | None:
+        continuing, self._continuing = self._continuing, None
+        if continuing is None or continuing[0] != id(trajectory) or self._tracker is None:
+            return None
+        return continuing[1]
+
     def _start(self, trajectory) -> None:
-        q = np.asarray(trajectory.q, dtype=float)
-        positions = self._centres.pop(id(trajectory), None)
-        if positions is None or len(positions) != len(q):
-            positions = self._poses[:, :3, 3]  # not woven (or not said): the TCP's own path
+        positions = self._centre_given
+        if positions is None or len(positions) != len(self._poses):
+            # not woven (or not said): the TCP's own path
+            positions = (self._poses @ self._tool)[:, :3, 3]
         self._centre = positions
         steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-        self._s = np.concatenate([[0.0], np.cumsum(steps)])
+        start = self._s_end if self.continues else 0.0
+        self._s = start + np.concatenate([[0.0], np.cumsum(steps)])
+        self._s_end = float(self._s[-1])
         self._travel = _tangents(positions)
-        self._tracker = SeamTracker(self.config.lookahead, self._period, self.limits)
-        self._delay = DelayLine(self.config.latency)
-        self.log, self.readings = [], []
+        if not self.continues:
+            self._tracker = SeamTracker(self.config.lookahead, self._period, self.limits)
+            self._delay = DelayLine(self.config.latency)
+        # else on from the motion before: the held correction, the readings in flight
 
     def offset(self, k: int, time_s: float) -> np.ndarray:
         self._read(time_s, k)
@@ -104,7 +156,7 @@ class SeamCorrection(StreamCorrection):
         """A reading with the robot where it is, then those now due to the tracker."""
         q_now = self.robot_q()
         if q_now is not None and k > 0:
-            pose = self.model.fk(q_now)
+            pose = self.model.fk(q_now) @ self._tool  # the TCP: the sensor is the tool's
             reading = self.measure(time_s, pose, self._travel[k - 1])
             self.readings.append(reading)
             planned = self._centre[k - 1]  # where the sensor's line would be, unwoven

@@ -48,7 +48,7 @@ from trajectory_planner import (
     plan_blended_moves,
     plan_movej,
 )
-from units import m_to_mm
+from units import m_to_mm, s_to_ms
 
 
 class ProgramStatus(enum.Enum):
@@ -68,6 +68,8 @@ class Motion:
     path_m: np.ndarray | None = None  # (N,) [m] arc length of ``centre`` from its first sample
     events: tuple = ()  # TimedEvent on the path (``sample`` set), in sample order
     search: SearchSpec | None = None  # a search's move: the engine stops it at the touch
+    tool: np.ndarray | None = None  # (4, 4) the model's tool frame -> the program's TCP
+    # (MoveL, MoveC: fk(q) @ tool is the TCP ``centre`` follows); None: the model's own
 
 
 @dataclass(frozen=True)
@@ -228,7 +230,7 @@ def capped_motion(model, motion: Motion, mode) -> Motion:
     events = tuple(replace(e, sample=min(int(np.searchsorted(
         path, e.chain_m - SAME_M)), last)) for e in motion.events)
     return Motion(capped.trajectory, motion.lines[np.clip(index, 0, len(times) - 1)],
-                  motion.t0_s, centre, path, events, motion.search)
+                  motion.t0_s, centre, path, events, motion.search, motion.tool)
 
 
 def held(model, q, duration_s, rate_hz) -> Trajectory:
@@ -237,6 +239,25 @@ def held(model, q, duration_s, rate_hz) -> Trajectory:
     q = np.repeat(np.asarray(q, float)[None, :], count + 1, axis=0)
     return Trajectory(np.arange(count + 1) / rate_hz, q, np.zeros_like(q), model.joint_names,
                       rate_hz, np.repeat(model.fk(q[:1])[:, :3, 3], count + 1, axis=0))
+
+
+def _latency_refusal(steps, i, tracked, override) -> tuple[int, str] | None:
+    """(line, why) when the move at ``steps[i]``, tracked, is so fast that its sensor's
+    readings come after the torch has passed the points they saw: speed x latency at
+    least the look-ahead (motion.seam_tracking keys readings by where they looked)."""
+    step = steps[i]
+    sensor = None if tracked is None else tracked.sensor
+    if sensor is None or step.kind is MoveKind.MOVEJ or sensor.latency <= 0:
+        return None
+    speed = step.speed_m_s * override
+    if speed * sensor.latency < sensor.lookahead:
+        return None
+    return step.line, (
+        f"tracked at {m_to_mm(speed):g} mm/s, the torch goes "
+        f"{m_to_mm(speed * sensor.latency):.1f} mm in the {sensor.name} sensor's latency of "
+        f"{s_to_ms(sensor.latency):g} ms, at least its look-ahead of "
+        f"{m_to_mm(sensor.lookahead):g} mm: each reading would come after the torch passed "
+        f"what it saw; allowed below {m_to_mm(sensor.lookahead / sensor.latency):g} mm/s")
 
 
 @without_collection  # its objects made without the collector's walks (gc_pause)
@@ -256,18 +277,26 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
         return ProgramPlan(ProgramStatus.INFEASIBLE, invalid.message, None, (), 0.0, rate)
     items, t, done, i, slow, downs = [], 0.0, 0, 0, [], []
     arc, blended = _arc_before(program.steps, from_line), set()
+    tracked = None  # the track on in force (an Event), whose sensor's latency counts
     while i < len(steps):
         step = steps[i]
         if isinstance(step, Event):
             items.append(TimedEvent(step, t))
             if step.kind is EventKind.ARC:
                 arc = ArcState(step.value, step.restart_m, step.value)
+            if step.kind is EventKind.TRACK:
+                tracked = step if step.value else None
             t += step.duration_s
             if step.duration_s > 0 and not within_length(t, dt):
                 check_length(t, dt, f"line {where(program, step.line)}: the program up to it")
             i += 1
             continue
         corners = None
+        late = _latency_refusal(steps, i, tracked, override)
+        if late is not None:
+            return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {where(program, late[0])}: "
+                               f"{late[1]}", late[0], tuple(items), done / moves_total, rate,
+                               q_start)
         if step.kind is MoveKind.MOVEJ:
             group = _movej_group(steps, i)
             consumed = len(group)
@@ -298,7 +327,7 @@ def plan_program(model, program: Program, q_start, rate_hz=DEFAULT_RATE_HZ, spee
                                       e.along_m, e.sample, e.chain_m) for e in found)
             blended.update(e.line for c in corners.values() for e in c)
         items.append(Motion(trajectory, lines, t, centre[0] if centre else None, path, events,
-                            group[0].search))
+                            group[0].search, np.linalg.inv(group[0].flange_from_tcp)))
         t += trajectory.duration
         if not within_length(t, dt):  # the message made only when it fails
             check_length(t, dt, f"line {where(program, group[-1].line)}: the program up to it")

@@ -134,6 +134,7 @@ class Event:
     restart_m: float = 0.0  # arc on: a re-strike after a pause overlaps this far back [m]
     tracking: TrackingLimits | None = None  # track on: gain= and max_mm= (SI)
     contact: ContactSpec | None = None  # contact force=: the force held
+    sensor: object = None  # track on: the cell's SensorConfig (outputs.seam_sensor)
 
 
 @dataclass(frozen=True)
@@ -379,7 +380,7 @@ def _track_event(ins, word, cell, source) -> Event:
                      **({"gain": a["gain"].value} if "gain" in a else {}),
                      **({"max_offset": float(mm_to_m(a["max_mm"].value))}
                         if "max_mm" in a else {}))
-    return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits)
+    return Event(EventKind.TRACK, ins.line, name, 1, tracking=limits, sensor=sensors[name])
 
 
 def _check_sensing(ins, word, sensing, source) -> None:
@@ -395,9 +396,18 @@ def _check_sensing(ins, word, sensing, source) -> None:
                                f"'{other} off' first: one of seam tracking and contact "
                                "force at a time")
         if on:
-            sensing[keyword] = ins.line
+            sensing.setdefault(keyword, ins.line)
         else:
             sensing.pop(keyword, None)
+    elif keyword == "search" and "track" in sensing:
+        raise ProgramError(source, ins.line, 1,
+                           f"search while tracking is on (track on at line {sensing['track']})",
+                           "a search with tracking off: 'track off' before it")
+    elif keyword == "movej" and "track" in sensing:
+        raise ProgramError(source, ins.line, 1,
+                           f"movej while tracking is on (track on at line {sensing['track']})",
+                           "movel or movec under tracking (the seam is followed along a path), "
+                           "or 'track off' before the movej")
     elif keyword in ("movej", "movec", "search") and "contact" in sensing:
         raise ProgramError(source, ins.line, ins.column,
                            f"{keyword} while pressing (contact at line {sensing['contact']})",
