@@ -83,8 +83,8 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
     goal[1, 3] += length_mm / 1000
     plan = plan_movel(model, q_start, goal, speed_mm_s / 1000)
     assert plan.ok, plan.message
-    # The flange is the TCP here (no torch: seam tracking follows model.fk), so the wrist's
-    # housing stands in the groove's plates, a collision the sim would stop for at once.
+    # The flange is the TCP here (no tool, no torch on the sim), so the wrist's housing
+    # stands in the groove's plates, a collision the sim would stop for at once.
     output = output_class(model, scene=scene, check_collisions=False)
     try:
         output.open(start_q=q_start)
