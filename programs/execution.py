@@ -38,6 +38,7 @@ from typing import Protocol
 
 import numpy as np
 
+from errors import InputError
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopKind, StopReport
 from programs import path_state
@@ -513,7 +514,12 @@ class ProgramExecution:
         next_line = self._next_line()
         if next_line is None:
             return  # nothing after it: the next turn ends the run
-        self.program = self.program.again(self.touches)
+        try:  # a shift its touches cannot give (programs.resolve) ends the run here
+            self.program = self.program.again(self.touches)
+        except InputError as exc:
+            self._end(RunStatus.FAILED, f"{exc}; holding after search {spec.name} with the "
+                      "arc off.", line)
+            return
         self.touch.use_program(self.program)  # its collision model: the parts as found
         self._base += self._share * self._index / max(len(self._items), 1)
         self._share = 1.0 - self._base

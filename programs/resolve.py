@@ -30,7 +30,7 @@ from programs.syntax import DEFAULT_RESTART_MM, Instruction, ProgramError
 from programs.weave_form import weave_of
 from quoting import quoted, shortened
 from trajectory_planner import Weave
-from units import deg_to_rad, mm_to_m, pose_from_operator
+from units import deg_to_rad, m_to_mm, mm_to_m, pose_from_operator
 
 DEFAULT_SPEED_MM_S = 100.0
 
@@ -69,6 +69,9 @@ class Found:
     found: np.ndarray  # (3,)
     nominal: np.ndarray  # (3,)
     part: str | None = None  # the scene's part the nominal search meets
+    # (3,) world, unit: the nominal face's normal where it is touched (from the part to the
+    # wire); the shift takes the face square to it. None: square to the search's direction.
+    normal: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -158,7 +161,7 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
     structure = getattr(instructions, "structure", None)
     try:
         program = _resolve(instructions, source, model, cell, pose_store, robot_arg,
-                           touches or {})
+                           touches or {}, structure)
     except ProgramError as exc:
         raise relocated(structure, exc) from None
     again = None
@@ -168,7 +171,8 @@ def resolve(instructions: list[Instruction], source: str, model, cell, pose_stor
     return replace(program, structure=structure, again=again)
 
 
-def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) -> Program:
+def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches,
+             structure=None) -> Program:
     if model.position_only:
         raise ProgramError(source, 1, 1, f"robot {model.name} (position only)",
                            "an arm with a full TCP pose for weld programs")
@@ -182,13 +186,16 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
     struck = None  # the line of the 'arc on' in force (None: the arc is off)
     tools, wobjs = dict(cell.tools), dict(cell.wobjs)  # with the program's inline ones
     pending = []  # triggers written before the next move
-    searches = {}  # name -> (SearchSpec, start [m] world) of the searches so far
+    searches = {}  # name -> (SearchSpec, start [m] world, key) of the searches so far
     moved = {}  # part -> world correction, of the shifts made
+    taught = {}  # work object -> its frame before its first shift (world -> W)
     for ins in instructions:
         a = ins.args
         word = a[""].value if "" in a else None
         if ins.keyword in ("tool", "wobj") and ("xyz" in a or "rpy" in a):
             _define(tools if ins.keyword == "tool" else wobjs, cell, ins, source)
+            if ins.keyword == "wobj":
+                taught.pop(word, None)  # defined again: its shifts start from the new frame
         if ins.keyword == "tool":
             tool = _named(tools, word, "tool", ins, source, cell.source)
             state = replace(state, tool=word,
@@ -196,15 +203,20 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
         elif ins.keyword == "wobj":
             wobj_frame = np.eye(4) if word == "world" else \
                 _named(wobjs, word, "work object", ins, source, cell.source, "world")
+            if "shift" in a and word == "world":
+                raise ProgramError(source, ins.line, a["shift"].column, "wobj world shift",
+                                   "a shift of a work object of the cell file or the program "
+                                   "(world is the robot's base frame, never moved)")
             if "shift" in a:
-                nominal = wobj_frame
-                wobj_frame = _shifted(wobj_frame, ins, searches, touches, source)
-                correction = wobj_frame @ np.linalg.inv(nominal)  # world -> world
+                # Every shift corrects W as taught (the touches are measured against the
+                # taught part): a later shift of W replaces an earlier one, never adds to it.
+                base = taught.setdefault(word, wobj_frame)
+                wobj_frame = _shifted(base, wobj_frame, ins, searches, touches, source)
+                correction = wobj_frame @ np.linalg.inv(base)  # world -> world
                 for part in {touches[n].part for n in a["shift"].value if n in touches}:
                     if part is not None:
-                        moved[part] = correction @ moved.get(part, np.eye(4))
-                if word != "world":
-                    wobjs[word] = wobj_frame
+                        moved[part] = correction
+                wobjs[word] = wobj_frame
             state = replace(state, wobj=word)
         elif ins.keyword == "search":
             if struck is not None:
@@ -214,8 +226,14 @@ def _resolve(instructions, source, model, cell, pose_store, robot_arg, touches) 
             if pending:
                 raise ProgramError(source, ins.line, 1, "a trigger before a search",
                                    "triggers before a movel or movec")
+            if word in searches:
+                raise ProgramError(source, ins.line, a[""].column,
+                                   f"search {quoted(word)} already made at line "
+                                   f"{_where(structure, searches[word][2])}",
+                                   "a name of its own for each search (a shift names the "
+                                   "searches it uses)")
             approach, probe = _search_moves(ins, state, wobj_frame)
-            searches[word] = (probe.search, approach.target[:3, 3].copy())
+            searches[word] = (probe.search, approach.target[:3, 3].copy(), ins.line)
             steps += [approach, probe]
         elif ins.keyword == "speed":  # a whole speeddata: an orientation speed left off resets
             state = replace(state, speed_m_s=float(mm_to_m(word)),
@@ -283,11 +301,13 @@ def _search_moves(ins, state, wobj_frame) -> tuple[Move, Move]:
                     search=spec, column=a["dir"].column))
 
 
-def _shifted(frame, ins, searches, touches, source) -> np.ndarray:
-    """``wobj W shift NAMES``: W (``frame``, world -> W) corrected by the touches of the
-    searches named; nominal while they have not run (the pre-check). A set that does not
-    determine its shift is refused here, from the searches' directions and starts."""
-    from programs.touch_shift import ShiftError, Touch, shift_of
+def _shifted(frame, current, ins, searches, touches, source) -> np.ndarray:
+    """``wobj W shift NAMES``: W as taught (``frame``, world -> W) corrected by the touches
+    of the searches named; ``current`` (W as an earlier shift left it, else as taught)
+    while they have not all run (the pre-check). A set that
+    does not determine its shift is refused here, from the searches' directions and starts;
+    touches whose equations leave a residual over MAX_RESIDUAL_M, too."""
+    from programs.touch_shift import MAX_ITERATIONS, MAX_RESIDUAL_M, ShiftError, Touch, shift_of
 
     value = ins.args["shift"]
     unknown = [n for n in value.value if n not in searches]
@@ -302,19 +322,33 @@ def _shifted(frame, ins, searches, touches, source) -> np.ndarray:
 
     designs, measured = [], []
     for name in value.value:
-        spec, start = searches[name]
+        spec, start, _ = searches[name]
         direction = inverse[:3, :3] @ spec.direction
         designs.append(Touch(name, direction, local(start), local(start)))
         if name in touches:
-            measured.append(Touch(name, direction, local(touches[name].nominal),
-                                  local(touches[name].found)))
+            touch = touches[name]
+            face = direction if touch.normal is None else -(inverse[:3, :3] @ touch.normal)
+            measured.append(Touch(name, face, local(touch.nominal), local(touch.found)))
     try:
         shift_of(designs)  # the same equations' rank as the touches will give
         if len(measured) < len(designs):
-            return frame
-        return frame @ shift_of(measured).correction
+            return current
+        shift = shift_of(measured)
+        if not shift.residual_m <= MAX_RESIDUAL_M:
+            raise ShiftError(
+                f"searches {', '.join(value.value)} whose touches no rigid motion of the part "
+                f"explains ({m_to_mm(shift.residual_m):.3g} mm left after {MAX_ITERATIONS} "
+                "Newton steps)",
+                f"touches within {m_to_mm(MAX_RESIDUAL_M):g} mm of one shift of the part "
+                "(each search square to its face, the part rigid)")
+        return frame @ shift.correction
     except ShiftError as exc:
         raise ProgramError(source, ins.line, value.column, exc.found, exc.allowed) from None
+
+
+def _where(structure, key) -> str:
+    """An unrolled instruction's key as an error names it: its line (and call stack)."""
+    return str(key) if structure is None else structure.where(key)
 
 
 def _track_event(ins, word, cell, source) -> Event:

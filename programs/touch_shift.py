@@ -45,6 +45,9 @@ from errors import InputError
 MIN_CONDITION = 1e-6
 MAX_ITERATIONS = 30
 TOLERANCE_M = 1e-13
+# A shift whose equations leave more than this [m] has not converged (no rigid motion of
+# the part puts every found point on its face): refused at its line (programs.resolve).
+MAX_RESIDUAL_M = 1e-6
 
 PATTERNS = ("1: the shift along its direction; 2: in the plane of two directions that are not "
             "parallel; 3: in x, y and z (directions not in one plane); 4: with the rotation "
@@ -125,15 +128,19 @@ def shift_of(touches) -> Shift:
                          f"determine {_what(kind)}: {_why(kind)}")
     for _ in range(MAX_ITERATIONS):
         residual = _residual(d, nominal, found, rotation, t)
-        if np.abs(residual).max() < TOLERANCE_M:
+        if not np.abs(residual).max() >= TOLERANCE_M:  # converged, or not finite
             break
-        step = np.linalg.solve(_jacobian(d, found, rotation, t, moves, turns), -residual)
+        try:
+            step = np.linalg.solve(_jacobian(d, found, rotation, t, moves, turns), -residual)
+        except np.linalg.LinAlgError:
+            break  # singular on the way: the residual left says it did not converge
         t = t + moves @ step[:moves.shape[1]]
         rotation = Rotation.from_rotvec(turns @ step[moves.shape[1]:]).as_matrix() @ rotation
     residual = _residual(d, nominal, found, rotation, t)
     correction = np.eye(4)
     correction[:3, :3], correction[:3, 3] = rotation, t
-    return Shift(kind, correction, float(np.abs(residual).max()))
+    left = float(np.abs(residual).max())
+    return Shift(kind, correction, left if np.isfinite(left) else float("inf"))
 
 
 def _residual(d, nominal, found, rotation, t) -> np.ndarray:

@@ -126,3 +126,116 @@ def test_a_search_on_ros_needs_a_di_that_makes_a_topic(tmp_path, output, di, fra
     path.write_text(HEAD + SEARCH_Z.replace("speed=20", "speed=20" + di))
     run_main("run", str(path), "--output", output).assert_refused(
         *(f.format(output=output) for f in fragments))
+
+
+# A plate turned 2 deg about its centre's vertical and moved (3, -4, 2) mm, in the table's
+# frame (a translation of the world's): its true pose against the taught one.
+def true_correction():
+    from scipy.spatial.transform import Rotation
+
+    centre = np.array([0.2, 0.1, 0.005])
+    turn = np.eye(4)
+    turn[:3, :3] = Rotation.from_euler("z", 2, degrees=True).as_matrix()
+    about = np.eye(4)
+    about[:3, 3] = centre
+    moved = np.eye(4)
+    moved[:3, 3] = [0.003, -0.004, 0.002]
+    return moved @ about @ turn @ np.linalg.inv(about)
+
+
+# The plate's taught faces in the table's frame: (a point, the outward normal) [m]; each
+# search below is aimed at one of them.
+FACES = {"z": ([0, 0, 0.010], [0, 0, 1]), "x": ([0.100, 0, 0], [-1, 0, 0]),
+         "y": ([0, 0, 0], [0, -1, 0])}
+ROUND = ("search s{n}z p=[200, 100, 30, 180, 0, 180] dir=[0, 0, -1] dist=25 speed=20\n"
+         "search s{n}x p=[80, 20, 5, 180, 0, 180] dir=[1, 0, 0] dist=25 speed=20\n"
+         "search s{n}w p=[80, 180, 5, 180, 0, 180] dir=[1, 0, 0] dist=25 speed=20\n"
+         "search s{n}y p=[200, -20, 5, 180, 0, 180] dir=[0, 1, 0] dist=25 speed=20\n"
+         "wobj table shift s{n}z s{n}x s{n}w s{n}y\n"
+         "movel p=[100, 20, 10, 180, 0, 180]\n")
+
+
+def touches_of(program, correction, names):
+    """Each search's touch, made by hand: its line (start, world direction) met with its
+    face of the taught plate (nominal) and of the true one (found), planes in the world."""
+    out = {}
+    steps = list(program.steps)
+    for i, step in enumerate(steps):
+        if not isinstance(step, Move) or step.search is None or step.search.name not in names:
+            continue
+        start, d = steps[i - 1].target[:3, 3], step.search.direction
+        face = step.search.name.rstrip("0123456789")[-1].replace("w", "x")
+        point, normal = (np.array(v, float) for v in FACES[face])
+        met = []
+        for pose in (TABLE, TABLE @ correction):
+            on, n = (pose @ [*point, 1])[:3], pose[:3, :3] @ normal
+            met.append(start + d * (n @ (on - start)) / (n @ d))
+        out[step.search.name] = Found(met[1], met[0], "plate", TABLE[:3, :3] @ normal)
+    return out
+
+
+def test_a_second_shift_replaces_the_first_and_both_weld_the_true_part(er50):
+    """Shift, four searches again in the shifted frame, shift again: each shift is the whole
+    correction from the taught table (the reviewer's double shift gave 2 x the offset)."""
+    text = HEAD + ROUND.format(n=1) + ROUND.format(n=2)
+    program = resolved(er50, text)
+    correction = true_correction()
+    first = touches_of(program, correction, {"s1z", "s1x", "s1w", "s1y"})
+    after_first = resolved(er50, text, first)
+    welds = [s for s in after_first.steps if s.line in (8, 14)]  # the movels after each
+    taught_weld = np.eye(4)
+    taught_weld[:3, 3] = [0.100, 0.020, 0.010]
+    taught_weld[:3, :3] = program.steps[-1].target[:3, :3]  # the table is a translation
+    truth = TABLE @ correction @ taught_weld
+    np.testing.assert_allclose(welds[0].target, truth, atol=1e-9)
+    # Before the second round has run, W stays as the first shift left it.
+    np.testing.assert_allclose(welds[1].target, truth, atol=1e-9)
+    # The second round starts in the shifted frame (its searches turned 2 deg with it).
+    second = touches_of(after_first, correction, {"s2z", "s2x", "s2w", "s2y"})
+    both = resolved(er50, text, {**first, **second})
+    weld = both.steps[-1]
+    np.testing.assert_allclose(weld.target, truth, atol=1e-9)
+    np.testing.assert_allclose(both.moved["plate"], TABLE @ correction @ np.linalg.inv(TABLE),
+                               atol=1e-9)
+
+
+def test_the_reviewers_double_shift_is_one_shift(er50):
+    text = HEAD + SEARCH_Z + "wobj table shift sz\n" + SEARCH_Z.replace("sz", "sz2") + \
+        "wobj table shift sz2\nmovel p=[100, 20, 10, 180, 0, 180]\n"
+    program = resolved(er50, text)
+    high = true_correction()
+    high[:3, :3], high[:3, 3] = np.eye(3), [0, 0, 0.002]  # the part 2 mm high, measured twice
+    first = touches_of(program, high, {"sz"})
+    second = touches_of(resolved(er50, text, first), high, {"sz2"})
+    both = resolved(er50, text, {**first, **second})
+    assert both.steps[-1].target[2, 3] == pytest.approx(0.312, abs=1e-12)
+    np.testing.assert_allclose(both.moved["plate"][:3, 3], [0, 0, 0.002], atol=1e-12)
+
+
+def test_touches_no_rigid_shift_explains_are_refused_at_the_shift(er50):
+    text = HEAD + ROUND.format(n=1)
+    program = resolved(er50, text)
+    touches = touches_of(program, true_correction(), {"s1z", "s1x", "s1w", "s1y"})
+    # The -x face found at one point by both its searches (160 mm apart on the taught
+    # face): its turn is not determined by them, and no step of Newton's method is made.
+    far = touches["s1w"]
+    touches["s1w"] = Found(touches["s1x"].found, far.nominal, far.part, far.normal)
+    with pytest.raises(ProgramError, match=r"^p\.weld:7:12: found searches s1z, s1x, s1w, "
+                       r"s1y whose touches no rigid motion of the part explains"):
+        resolved(er50, text, touches)
+
+
+@pytest.mark.parametrize("body, where, fragment", [
+    (SEARCH_Z + SEARCH_X.replace("sx", "sz"), "p.weld:4:8",
+     "found search 'sz' already made at line 3; allowed a name of its own for each search"),
+    (SEARCH_Z + "wobj world shift sz\n", "p.weld:4:12",
+     "found wobj world shift; allowed a shift of a work object"),
+])
+def test_a_search_name_twice_and_shifting_world_are_refused(er50, tmp_path, body, where,
+                                                            fragment):
+    with pytest.raises(ProgramError, match=re.escape(fragment)) as error:
+        resolved(er50, HEAD + body)
+    assert str(error.value).startswith(where)
+    path = tmp_path / "p.weld"
+    path.write_text(HEAD + body)
+    run_main("run", str(path), "--output", "none").assert_refused(fragment)
