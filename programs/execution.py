@@ -47,6 +47,7 @@ from programs.language.structure import listing_line, where
 from programs.plan import Motion, ProgramPlan, TimedEvent, capped_motion
 from programs.resolve import EventKind, Found
 from programs.run_control import RunControl
+from programs.touch import oblique
 from units import m_to_mm
 
 
@@ -485,7 +486,7 @@ class ProgramExecution:
         if item is None or item.search is None or self._touch_at is not None \
                 or self.touch is None or k < 0 or self.control.halted():
             return
-        found = self.touch.touched(item)
+        found = self.touch.touched(item, k)  # (the point, the contact's normal or None)
         if found is not None:
             self._touch_at = found
             self.port.halt(StopKind.STOP)  # along its path, within the joints' limits
@@ -493,18 +494,23 @@ class ProgramExecution:
     def _searched(self, item: Motion) -> None:
         """The search touched: kept, the program resolved again from it, the rest planned
         from where the robot came to rest (as after a pause, before the next line)."""
-        spec, found, self._touch_at = item.search, self._touch_at, None
+        spec, (found, real), self._touch_at = item.search, self._touch_at, None
         line = int(item.lines[-1])
         self._line = line
-        seen = self.touch.nominal.point(item)  # (the nominal touch, its part) or None
+        seen = self.touch.nominal.point(item)  # (the nominal touch, its part, normal) or None
         if seen is None:
             self._end(RunStatus.FAILED, f"Line {self._where(line)}: search {spec.name} "
                       "touched, but the same search meets no weldable part of the planner's "
                       "model (the scene's nominal poses), which its shift is measured from.",
                       line)
             return
-        nominal, part = seen
-        self.touches[spec.name] = Found(found, nominal, part)
+        nominal, part, normal = seen
+        why = oblique(spec, normal, f"the taught {part}") or oblique(spec, real, "the part")
+        if why is not None:  # not square: its touch would shift the part wrongly
+            self._end(RunStatus.FAILED, f"Line {self._where(line)}: {why}; holding there "
+                      "with the arc off.", line)
+            return
+        self.touches[spec.name] = Found(found, nominal, part, normal)
         offset_mm = float(m_to_mm((found - nominal) @ spec.direction))
         self._append(RecordedEvent(self._elapsed(), line, "search", spec.name,
                                    round(offset_mm, 6)))

@@ -7,7 +7,7 @@ motion; at each sample delivered the engine asks a sensor whether the wire touch
   the simulated world (:meth:`outputs.pybullet.sim_output.SimOutput.wire_contact`), at the
   joints measured there;
 * on ``ros``/``ros2`` (:class:`InputTouch`) the search's digital input (``di=NAME``) at 1,
-  at the joints last sent;
+  at the joints last sent moved back by the last sample's travel;
 * ``none`` senses nothing: a program with a search is refused (:func:`check_sensing`).
 
 The found point is the TCP where the wire first touched: the sample's TCP moved back
@@ -16,7 +16,9 @@ linearly along a straight search, so this is exact for a flat face and removes t
 sample spacing). The nominal point is the same search against the planner's model (the
 scene's nominal poses, :class:`NominalTouch`), found the same way; the shift is measured
 between the two (:mod:`programs.touch_shift`). The part the nominal search meets is the
-part a shift moves in the planner's collision model (:func:`corrected_scene`).
+part a shift moves in the planner's collision model (:func:`corrected_scene`). A contact
+further than MAX_OBLIQUE_DEG from square to the search, on the taught part or the real
+one, is refused (:func:`oblique`): the shift takes every search as square to its face.
 """
 
 from __future__ import annotations
@@ -24,12 +26,16 @@ from __future__ import annotations
 import numpy as np
 
 from errors import InputError
-from programs.language.structure import where
+from programs.language.structure import relocated, where
+from programs.syntax import ProgramError
 from units import m_to_mm
 
 SENSING = ("sim", "ros", "ros2")
-# A contact whose normal is this square to the search [cos] is not backed off along it.
-NORMAL_EPS = 1e-6
+# A search is taken as square to the face it touches (programs.touch_shift): a contact whose
+# normal is more than this from the search's reverse direction is refused, on the taught part
+# (before anything moves) and on the real one (when it touched) [deg].
+MAX_OBLIQUE_DEG = 5.0
+_MIN_APPROACH = float(np.cos(np.radians(MAX_OBLIQUE_DEG)))  # [cos]
 
 
 def searches(program) -> list:
@@ -37,25 +43,47 @@ def searches(program) -> list:
     return [s for s in program.steps if getattr(s, "search", None) is not None]
 
 
+def _refused(program, move, found: str, allowed: str) -> ProgramError:
+    """A search that cannot run, named ``file:line:col:`` (at its source line)."""
+    return relocated(getattr(program, "structure", None),
+                     ProgramError(program.source, move.line, move.column, found,
+                                  f"{allowed}; nothing was executed"))
+
+
 def check_sensing(program, output: str) -> None:
-    """InputError, naming the first search the output cannot carry out."""
+    """ProgramError, naming the first search the output cannot carry out."""
     for move in searches(program):
-        spec, line = move.search, where(program, move.line)
+        spec = move.search
         if output not in SENSING:
-            raise InputError(f"line {line}: search {spec.name} needs an output that senses the "
-                             f"touch: --output sim (the wire tip's contact) or ros/ros2 with "
-                             f"di=NAME (the touch as a digital input); --output {output} "
-                             "senses none")
+            raise _refused(program, move, f"search {spec.name} on --output {output}, which "
+                           "senses no touch", "--output sim (the wire tip's contact) or "
+                           "ros/ros2 with di=NAME (the touch as a digital input)")
         if output in ("ros", "ros2") and spec.signal is None:
-            raise InputError(f"line {line}: search {spec.name} on --output {output} senses the "
-                             "touch by a digital input; allowed a search with di=NAME")
+            raise _refused(program, move, f"search {spec.name} without di= on --output "
+                           f"{output}, which senses the touch by a digital input",
+                           "a search with di=NAME")
         if spec.tool is None:
-            raise InputError(f"line {line}: search {spec.name} without a cell tool; allowed "
-                             "a search after 'tool NAME' (the wire's tip is its TCP)")
+            raise _refused(program, move, f"search {spec.name} without a cell tool",
+                           "a search after 'tool NAME' (the wire's tip is its TCP)")
     tools = {m.search.tool for m in searches(program)}
     if len(tools) > 1:
-        raise InputError(f"searches with the tools {', '.join(sorted(tools))}; allowed one "
-                         "tool for every search (the torch the robot carries)")
+        raise InputError(f"{program.source}: searches with the tools "
+                         f"{', '.join(sorted(tools))}; allowed one tool for every search (the "
+                         "torch the robot carries); nothing was executed")
+
+
+def oblique(spec, normal, part: str) -> str | None:
+    """Why a search's contact (``normal`` from the part to the wire, world) is too far from
+    square to be measured (a clause naming the search and ``part``), or None."""
+    if normal is None:
+        return None
+    approach = float(np.clip(-(np.asarray(normal, float) @ spec.direction), -1.0, 1.0))
+    if approach >= _MIN_APPROACH:
+        return None
+    angle = float(np.degrees(np.arccos(approach)))
+    return (f"search {spec.name} meets {part} {angle:.1f} deg from square (the face's normal "
+            f"against the search's direction); allowed a search within {MAX_OBLIQUE_DEG:g} "
+            "deg of square to the face it touches (the shift takes it square)")
 
 
 def search_tool(program, cell) -> np.ndarray | None:
@@ -66,16 +94,23 @@ def search_tool(program, cell) -> np.ndarray | None:
 
 def unmet_search(plan, nominal: NominalTouch, program) -> tuple[int, str] | None:
     """(line, sentence) of the first planned search that meets no weldable part of the
-    planner's model (its shift would have nothing to be measured from), or None."""
+    planner's model (its shift would have nothing to be measured from), or meets it further
+    than MAX_OBLIQUE_DEG from square; None when every search can be measured."""
     for item in plan.items:
         spec = getattr(item, "search", None)
-        if spec is not None and nominal.point(item) is None:
-            line = int(item.lines[-1])
+        if spec is None:
+            continue
+        line = int(item.lines[-1])
+        seen = nominal.point(item)
+        if seen is None:
             return line, (f"Line {where(program, line)}: search {spec.name} meets no weldable "
                           f"part of the scene {nominal.scene.source} within "
                           f"{m_to_mm(spec.distance_m):g} mm (the planner's model, which its "
                           "touch is measured from); allowed a search toward a part marked "
                           "weldable: true; nothing was executed.")
+        why = oblique(spec, seen[2], f"the taught {seen[1]}")
+        if why is not None:
+            return line, f"Line {where(program, line)}: {why}; nothing was executed."
     return None
 
 
@@ -97,9 +132,10 @@ def touch_point(tcp: np.ndarray, direction: np.ndarray, distance_m: float,
                 normal: np.ndarray) -> np.ndarray:
     """Where the TCP was when the wire first touched: ``tcp`` [m] (overlapping the part by
     ``-distance_m``) moved back along ``direction`` (the contact's ``normal`` points from the
-    part to the wire)."""
+    part to the wire). A contact further than MAX_OBLIQUE_DEG from square is not backed off:
+    it is refused (:func:`oblique`), and a grazing one would be divided by almost 0."""
     approach = -float(normal @ direction)  # the overlap grows this much per metre along it
-    if distance_m >= 0 or approach < NORMAL_EPS:
+    if distance_m >= 0 or approach < _MIN_APPROACH:
         return np.array(tcp, dtype=float)
     return tcp - direction * (-distance_m / approach)
 
@@ -116,9 +152,10 @@ class NominalTouch:
             self._checker.close()
         self._checker = None
 
-    def point(self, item) -> tuple[np.ndarray, str] | None:
+    def point(self, item) -> tuple[np.ndarray, str, np.ndarray] | None:
         """(the TCP [m] where ``item``'s planned search (a Motion) first touches a weldable
-        part of the nominal model, that part's name), or None (it touches none)."""
+        part of the nominal model, that part's name, the contact's normal from the part to
+        the wire), or None (it touches none)."""
         from outputs.pybullet.collision import CollisionChecker
 
         if self._checker is None:
@@ -128,7 +165,8 @@ class NominalTouch:
             contact = self._checker.wire_contact_at(q)
             if contact is not None:
                 tcp = self.model.fk(q) @ np.linalg.inv(spec.flange_from_tcp)
-                return touch_point(tcp[:3, 3], spec.direction, *contact[:2]), contact[2]
+                distance, normal, part = contact
+                return touch_point(tcp[:3, 3], spec.direction, distance, normal), part, normal
         return None
 
 
@@ -145,25 +183,38 @@ class SimTouch(_Sensor):
     def __init__(self, model, output, nominal: NominalTouch):
         self.model, self.output, self.nominal = model, output, nominal
 
-    def touched(self, item) -> np.ndarray | None:
+    def touched(self, item, k: int) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """(the found point [m], the contact's normal) at sample ``k`` of the search, or
+        None (no touch)."""
         contact = self.output.wire_contact()
         if contact is None:
             return None
         spec = item.search
         tcp = self.model.fk(self.output.measured_q()) @ np.linalg.inv(spec.flange_from_tcp)
-        return touch_point(tcp[:3, 3], spec.direction, contact.distance_m, contact.normal)
+        return (touch_point(tcp[:3, 3], spec.direction, contact.distance_m, contact.normal),
+                np.asarray(contact.normal, float))
 
 
 class InputTouch(_Sensor):
-    """ros/ros2: the search's digital input at 1, the TCP of the joints last sent (a real
-    cell senses the wire's touch as a voltage; the sample's spacing is the resolution)."""
+    """ros/ros2: the search's digital input at 1 (a real cell senses the wire's touch as a
+    voltage). The input read 0 at the sample before: the wire touched after the TCP left
+    that sample, so the found point is the TCP of the joints last sent moved back along the
+    search by the last sample's travel (at most speed x period early). What stays unknown
+    is the input's latency: the touch is found up to speed x latency late along the search
+    (docs/weld-programs.md, "Touch sensing")."""
 
     def __init__(self, model, output, io, nominal: NominalTouch):
         self.model, self.output, self.io, self.nominal = model, output, io, nominal
 
-    def touched(self, item) -> np.ndarray | None:
+    def touched(self, item, k: int) -> tuple[np.ndarray, None] | None:
         spec = item.search
         if self.io.read_input(spec.signal) != 1:
             return None
-        q = self.output.measured_q()
-        return (self.model.fk(q) @ np.linalg.inv(spec.flange_from_tcp))[:3, 3].copy()
+        tool = np.linalg.inv(spec.flange_from_tcp)
+        tcp = (self.model.fk(self.output.measured_q()) @ tool)[:3, 3]
+        q = item.trajectory.q
+        travel = 0.0
+        if 0 < k < len(q):  # the planned step from sample k - 1 to k, along the search
+            step = (self.model.fk(q[k]) @ tool)[:3, 3] - (self.model.fk(q[k - 1]) @ tool)[:3, 3]
+            travel = float(step @ spec.direction)
+        return tcp - spec.direction * travel, None

@@ -96,11 +96,19 @@ def test_bad_search_and_shift_lines_are_one_line_each(er50, tmp_path, body, wher
     run_main("run", str(path), "--output", "none").assert_refused(fragment)
 
 
-def test_a_search_on_none_is_refused(tmp_path):
+@pytest.mark.parametrize("text, message", [
+    (HEAD + SEARCH_Z, "p.weld:3:41: found search sz on --output none, which senses no touch; "
+     "allowed --output sim (the wire tip's contact) or ros/ros2 with di=NAME (the touch as a "
+     "digital input); nothing was executed"),
+    ("wobj table\n" + SEARCH_Z, "p.weld:2:41: found search sz without a cell tool; allowed a "
+     "search after 'tool NAME' (the wire's tip is its TCP); nothing was executed"),
+])
+def test_a_search_that_cannot_sense_is_refused_at_its_file_line_and_column(tmp_path, text,
+                                                                          message):
     path = tmp_path / "p.weld"
-    path.write_text(HEAD + SEARCH_Z)
-    run_main("run", str(path)).assert_refused(
-        "line 3: search sz needs an output that senses the touch")
+    path.write_text(text)
+    output = "none" if text.startswith("tool") else "sim"
+    run_main("run", str(path), "--output", output).assert_refused(f"{tmp_path}/{message}")
 
 
 def test_the_engine_never_runs_a_search_without_a_sensor(er50):
@@ -117,8 +125,8 @@ def test_the_engine_never_runs_a_search_without_a_sensor(er50):
 
 @pytest.mark.parametrize("output", ["ros", "ros2"])
 @pytest.mark.parametrize("di, fragments", [
-    ("", ("line 3: search sz on --output {output} senses the touch by a digital input",
-          "allowed a search with di=NAME")),
+    ("", ("p.weld:3:41: found search sz without di= on --output {output}, which senses the "
+          "touch by a digital input", "allowed a search with di=NAME; nothing was executed")),
     (" di=wire-touch", ("p.weld:3:", "no ROS topic name", "allowed")),
 ])
 def test_a_search_on_ros_needs_a_di_that_makes_a_topic(tmp_path, output, di, fragments):
@@ -239,3 +247,36 @@ def test_a_search_name_twice_and_shifting_world_are_refused(er50, tmp_path, body
     path = tmp_path / "p.weld"
     path.write_text(HEAD + body)
     run_main("run", str(path), "--output", "none").assert_refused(fragment)
+
+
+def test_on_ros_the_touch_is_backed_off_by_the_last_sample_s_travel(er50):
+    """The input reads 1 at sample k: it read 0 at k - 1, so the wire touched after the TCP
+    left sample k - 1; the found point is that sample's TCP (FK of the planned joints), not
+    the TCP of the joints last sent (one sample's travel late, at 20 mm/s and 100 Hz 0.2 mm)."""
+    from programs.execution import RecordingIO
+    from programs.plan import plan_program
+    from programs.touch import InputTouch
+
+    text = HEAD + "movej p=[200, 100, 60, 180, 0, 180] speed=100%\n" + \
+        SEARCH_Z.replace("speed=20", "speed=20 di=touch")
+    program = resolved(er50, text)
+    item = next(i for i in plan_program(er50, program, er50.home).items
+                if getattr(i, "search", None) is not None)
+    k = len(item.trajectory.q) // 2  # in the search's cruise
+    sent = item.trajectory.q[k]
+
+    class Sent:  # the ros output's measured joints: the joints last sent
+        def measured_q(self):
+            return sent
+
+    sensor = InputTouch(er50, Sent(), RecordingIO(inputs={"touch": 1}), nominal=None)
+    found, normal = sensor.touched(item, k)
+    torch = CELL.tools["torch"]
+    before = (er50.fk(item.trajectory.q[k - 1]) @ torch)[:3, 3]
+    np.testing.assert_allclose(found, before, atol=1e-9)
+    assert normal is None
+    late = (er50.fk(sent) @ torch)[:3, 3] - before
+    assert 0.15e-3 < -late[2] < 0.25e-3  # what it was off by before
+    assert sensor.touched(item, k) is not None
+    sensor.io.inputs["touch"] = 0
+    assert sensor.touched(item, k) is None

@@ -133,3 +133,36 @@ def test_a_search_that_meets_no_weldable_part_is_refused_before_anything_moves(
         "(the planner's model, which its touch is measured from); allowed a search toward a "
         "part marked weldable: true; nothing was executed.")
     assert not trace.exists()
+
+
+@pytest.mark.parametrize("tilted, status, message", [
+    ("nominal", "infeasible", "Line 6: search sz meets the taught plate 8.0 deg from square "
+     "(the face's normal against the search's direction); allowed a search within 5 deg of "
+     "square to the face it touches (the shift takes it square); nothing was executed."),
+    ("actual", "failed", "Line 6: search sz meets the part 8.0 deg from square (the face's "
+     "normal against the search's direction); allowed a search within 5 deg of square to the "
+     "face it touches (the shift takes it square); holding there with the arc off."),
+])
+def test_a_search_not_square_to_its_face_is_refused(capsys, tmp_path, tilted, status,
+                                                    message):
+    """The plate's top turned 8 deg about x (the taught one, or the real one): the search
+    straight down meets it 8 deg from square, so its shift would be wrong."""
+    from touch_scenes import plate_file
+
+    scene = plate_file()
+    plate = scene["obstacles"][0]
+    if tilted == "nominal":
+        plate["rpy_deg"] = [8.0, 0, 0]
+        plate["actual"]["rpy_deg"] = [8.0, 0, 0]
+    else:
+        plate["actual"]["rpy_deg"] = [8.0, 0, 0]
+    scene_path = tmp_path / "scene.json"
+    scene_path.write_text(json.dumps(scene))
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
+            + search("sz", "200, 100, 30", "0, 0, -1", 30) + "wobj table shift sz\n"
+            + f"movel p=[200, 100, 60, {DOWN}]\n")
+    code, summary, trace, _ = run(capsys, tmp_path, text, str(scene_path))
+    assert code == 1 and summary["status"] == status and summary["line"] == 6, summary
+    assert summary["message"] == message
+    assert [e["kind"] for e in summary["events"] if e["kind"] == "search"] == []
