@@ -19,7 +19,9 @@ not where the program was taught carries its true pose as well::
 uses it (and what touch sensing found); the simulation builds the body at
 ``actual`` (default: the nominal pose). ``weldable: true`` marks a workpiece the
 torch's wire tip may touch (touch sensing, the weld itself): that contact is
-allowed, every other contact with it stays a collision. Loading
+allowed, every other contact with it stays a collision. Obstacles and seams
+each have a name of their own (a string; default ``obstacle_N``/``seam_N``):
+parts are keyed by it. Loading
 validates every key and raises DataFileError naming the file and the key.
 A ``seams:`` section holds curved seams, grooves along polylines
 (:mod:`outputs.seams`): built in the simulation for a seam sensor's rays only.
@@ -123,7 +125,7 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
     items = raw.get("obstacles") or []
     if not isinstance(items, list):
         raise error("obstacles", "must be a list of obstacles")
-    obstacles = []
+    obstacles, names = [], {}
     for i, item in enumerate(items):
         key = f"obstacles[{i}]"
         if not isinstance(item, dict):
@@ -140,7 +142,8 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
         if unknown:
             raise error(f"{key}.{shortened(unknown[0])}",
                         f"is unknown for a {shape.value}; allowed: {', '.join(sorted(allowed))}")
-        name = str(item.get("name", f"obstacle_{i + 1}"))
+        name = unique_name(item.get("name", f"obstacle_{i + 1}"), key, names, "obstacle",
+                           error)
         xyz = _vector(item.get("xyz_mm"), f"{key}.xyz_mm", 3, error)
         rpy = _vector(item.get("rpy_deg", [0, 0, 0]), f"{key}.rpy_deg", 3, error)
         if shape is Shape.BOX:
@@ -157,6 +160,19 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
         obstacles.append(Obstacle(name, shape, pose, mm_to_m(size),
                                   _actual(item.get("actual"), f"{key}.actual", error), weldable))
     return Scene(floor, tuple(obstacles), source, parse_seams(raw.get("seams"), error))
+
+
+def unique_name(value, key, names: dict, what: str, error) -> str:
+    """An obstacle's or a seam's name: a string, not one an earlier entry has (parts are
+    keyed by name: the sim's bodies, touch sensing's corrections, contacts). ``names``:
+    {name: its key}, this one added."""
+    if not isinstance(value, str) or not value.strip():
+        raise error(f"{key}.name", f"must be a name (a string), got {quoted(value)}")
+    if value in names:
+        raise error(f"{key}.name", f"is {quoted(value)}, the name of {names[value]} too; "
+                    f"allowed a name of its own for each {what}")
+    names[value] = key
+    return value
 
 
 def _actual(raw, key, error) -> np.ndarray | None:

@@ -118,11 +118,14 @@ def parse_seams(items, error) -> tuple[Seam, ...]:
         return ()
     if not isinstance(items, list):
         raise error("seams", "must be a list of seams")
-    return tuple(_parse_seam(item, f"seams[{i}]", i, error) for i, item in enumerate(items))
+    names = {}
+    return tuple(_parse_seam(item, f"seams[{i}]", i, error, names)
+                 for i, item in enumerate(items))
 
 
-def _parse_seam(item, key, index, error) -> Seam:
-    from outputs.scene import _number, _vector  # one number rule for the whole scene file
+def _parse_seam(item, key, index, error, names) -> Seam:
+    # one number and name rule for the whole scene file
+    from outputs.scene import _number, _vector, unique_name
 
     if not isinstance(item, dict):
         raise error(key, "must be a mapping")
@@ -162,6 +165,6 @@ def _parse_seam(item, key, index, error) -> Seam:
     if (along > math.cos(math.radians(10))).any():
         raise error(f"{key}.opening_dir", "must be across the seam (more than 10 deg "
                     "from every segment)")
-    name = str(item.get("name", f"seam_{index + 1}"))
+    name = unique_name(item.get("name", f"seam_{index + 1}"), key, names, "seam", error)
     return Seam(name, groove, points, float(deg_to_rad(opening)), float(mm_to_m(depth)),
                 float(mm_to_m(width)), direction)

@@ -61,3 +61,29 @@ def test_the_sim_builds_the_true_pose_and_the_checker_the_nominal(er50, tmp_path
         np.testing.assert_allclose(position, [1.4, 0, 0.505], atol=1e-7)
     finally:
         sim.close()
+
+
+SEAM = {"groove": "fillet", "points_mm": [[1300, 0, 500], [1500, 0, 500]]}
+POST = {"name": "post", "shape": "sphere", "radius_mm": 50, "xyz_mm": [0, 1500, 500]}
+UNNAMED = {k: v for k, v in POST.items() if k != "name"}  # named obstacle_<its number>
+
+
+@pytest.mark.parametrize("raw, key, problem", [
+    ({"obstacles": [PLATE, {**POST, "name": "plate"}]}, "obstacles[1].name",
+     "is 'plate', the name of obstacles[0] too; allowed a name of its own for each obstacle"),
+    ({"obstacles": [{**POST, "name": "obstacle_2"}, UNNAMED]},
+     "obstacles[1].name", "is 'obstacle_2', the name of obstacles[0] too"),
+    ({"obstacles": [{**POST, "name": 7}]}, "obstacles[0].name", "must be a name (a string)"),
+    ({"obstacles": [{**POST, "name": ""}]}, "obstacles[0].name", "must be a name"),
+    ({"seams": [{**SEAM, "name": "s"}, {**SEAM, "name": "s"}]}, "seams[1].name",
+     "is 's', the name of seams[0] too; allowed a name of its own for each seam"),
+    ({"seams": [{**SEAM, "name": [1, 2]}]}, "seams[0].name", "must be a name (a string)"),
+])
+def test_names_are_strings_and_each_once(raw, key, problem):
+    """Parts and seams are keyed by name (the sim's bodies, a shift's corrected part, the
+    wire's contact): a name twice, or one that is not a string, is one line naming the key."""
+    with pytest.raises(DataFileError, match=re.escape(f"scene file t: key '{key}' {problem}")):
+        parse_scene(raw, "t")
+    scene = parse_scene({"obstacles": [PLATE, POST], "seams": [SEAM, SEAM]}, "t")
+    assert [o.name for o in scene.obstacles] == ["plate", "post"]
+    assert [s.name for s in scene.seams] == ["seam_1", "seam_2"]
