@@ -183,6 +183,7 @@ class Output:
         self._urdf_verified = False
         self._fresh = True  # no sample delivered since the output (re)opened
         self._checker = None  # CollisionChecker, created on first use while open
+        self._searching = False  # the next trajectories are a search's (correct_scene, below)
         self._lock = threading.RLock()
         self._stop_count = 0  # stop() increments it; a stream runs while it is unchanged
         self._stop_kind: StopKind | None = None  # this stream's stop (a STOP outranks a PAUSE)
@@ -440,6 +441,10 @@ class Output:
             except OutputError as exc:
                 return self._result(StreamStatus.FAILED, str(exc), 0, None)
             times = self._continuing_times(trajectory)
+            searching = self._searching  # this trajectory's, for the checks ahead too
+
+            def check(times, q):
+                return self._first_collision(times, q, searching)
             try:
                 self.gate.check_trajectory(trajectory.joint_names, times, trajectory.q)
             except SafetyError as exc:
@@ -451,10 +456,9 @@ class Output:
                 if self.scene is not None:  # all now, or the first part and the rest ahead
                     first = first_checked(times, trajectory.rate_hz) if check_ahead \
                         else len(times)
-                    refusal = self._collision(times[:first], trajectory.q[:first])
+                    refusal = self._collision(times[:first], trajectory.q[:first], check)
                     if refusal is None and first < len(times):
-                        ahead = CollisionAhead(self._first_collision, times, trajectory.q,
-                                               first)
+                        ahead = CollisionAhead(check, times, trajectory.q, first)
                 refusal = refusal or self._refusal(trajectory)
             except OutputError as exc:
                 return self._fault_result(f"{exc}; nothing was sent", 0, None)
@@ -650,23 +654,33 @@ class Output:
             raise OutputError(f"the {self.name} output could not open "
                               f"({exc.__class__.__name__}: {exc})") from exc
 
-    def _collision(self, times, q) -> str | None:
+    def _collision(self, times, q, check=None) -> str | None:
         """The first collision along samples (with the scene and itself), as a sentence."""
-        collision = self._first_collision(times, q)
+        collision = (check or self._first_collision)(times, q)
         return None if collision is None else collision.message
 
-    def _first_collision(self, times, q):
-        """The first collision along samples (outputs.pybullet.collision.Collision), or None."""
+    def _first_collision(self, times, q, searching: bool = False):
+        """The first collision along samples (outputs.pybullet.collision.Collision), or None;
+        ``searching``: a search's samples (the wire's tip may go deep into a weldable part)."""
         try:
             if self._checker is None:
                 self._checker = self._checks.collision_checker(self.model, self.urdf_path,
                                                                 self.scene)
+            if searching:
+                return self._checker.first_collision(times, q, searching=True)
             return self._checker.first_collision(times, q)
         except OutputError:
             raise
         except Exception as exc:
             raise OutputError(f"the collision check failed ({exc.__class__.__name__}: "
                               f"{exc})") from exc
+
+    def search(self, active: bool) -> None:
+        """The next trajectories streamed are a search's (True) or not (False): along a
+        search the wire's tip may go into a weldable part as deep as the search goes (the
+        touch stops it); elsewhere only outputs.pybullet.collision.WIRE_PENETRATION_M."""
+        with self._lock:
+            self._searching = bool(active)
 
     def correct_scene(self, scene) -> None:
         """Check the next trajectories against ``scene``: the collision model with the parts

@@ -19,9 +19,10 @@ not where the program was taught carries its true pose as well::
 uses it (and what touch sensing found); the simulation builds the body at
 ``actual`` (default: the nominal pose). ``weldable: true`` marks a workpiece the
 torch's wire tip may touch (touch sensing, the weld itself): that contact is
-allowed, every other contact with it stays a collision. Obstacles and seams
-each have a name of their own (a string; default ``obstacle_N``/``seam_N``):
-parts are keyed by it. Loading
+allowed (outside a search at most WIRE_PENETRATION_M deep,
+:mod:`outputs.pybullet.collision`), every other contact with it stays a
+collision. Obstacles and seams each have a name of their own (a string;
+default ``obstacle_N``/``seam_N``): parts are keyed by it. Loading
 validates every key and raises DataFileError naming the file and the key.
 A ``seams:`` section holds curved seams, grooves along polylines
 (:mod:`outputs.seams`): built in the simulation for a seam sensor's rays only.

@@ -461,6 +461,8 @@ class ProgramExecution:
                               None)
 
         self._touch_at = None
+        if self.touch is not None:  # the output's check: the wire deep along a search only
+            self.touch.searching(item.search is not None)
         hook = {"on_sample": self._path_sample} if item.events else \
             {"on_sample": self._search_sample} if item.search is not None else {}
         if self.on_motion is not None:

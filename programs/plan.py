@@ -394,12 +394,35 @@ def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramP
     if trajectory is None:
         return plan
     with CollisionChecker(model, urdf_path, scene) as checker:
-        found = checker.first_collision(trajectory.times, trajectory.q)
+        found = checker.first_collision(trajectory.times, trajectory.q,
+                                        _search_modes(plan, lines))
     if found is None:
         return plan
     line = int(lines[min(found.sample_index, len(lines) - 1)])
     return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {found.message}; nothing was "
                        "executed.", line, (), 0.0, plan.rate_hz)
+
+
+def _search_modes(plan: ProgramPlan, lines) -> np.ndarray | bool:
+    """Each timeline sample's mode for the collision check (outputs.pybullet.collision): a
+    search's samples (its line's) SEARCHING, the motion after it LEAVING (planned from the
+    search's end, deep in the part: the run starts it from the touch), the rest NORMAL."""
+    from outputs.pybullet.collision import LEAVING, NORMAL, SEARCHING
+
+    motions = [item for item in plan.items if isinstance(item, Motion)]
+    searched, leaving = set(), set()
+    for i, item in enumerate(motions):
+        if getattr(item, "search", None) is not None:
+            searched.add(int(item.lines[-1]))
+            if i + 1 < len(motions) and getattr(motions[i + 1], "search", None) is None:
+                leaving.update(int(line) for line in motions[i + 1].lines)
+    if not searched:
+        return False
+    keys = np.asarray(lines).astype(int)
+    modes = np.full(len(keys), NORMAL)
+    modes[np.isin(keys, sorted(leaving - searched))] = LEAVING
+    modes[np.isin(keys, sorted(searched))] = SEARCHING
+    return modes
 
 
 def _chain_group(steps, i, burning: bool = False):

@@ -171,6 +171,13 @@ class NominalTouch:
 
 
 class _Sensor:
+    def searching(self, active: bool) -> None:
+        """The engine streams a search's move (True) or another (False): the output's
+        collision check lets the wire go deep into a weldable part along a search only."""
+        search = getattr(self.output, "search", None)
+        if search is not None:
+            search(active)
+
     def use_program(self, program) -> None:
         """The program resolved again after a touch: the output's collision model gets the
         parts its shifts moved (the nominal scene otherwise)."""

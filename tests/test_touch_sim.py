@@ -166,3 +166,20 @@ def test_a_search_not_square_to_its_face_is_refused(capsys, tmp_path, tilted, st
     assert code == 1 and summary["status"] == status and summary["line"] == 6, summary
     assert summary["message"] == message
     assert [e["kind"] for e in summary["events"] if e["kind"] == "search"] == []
+
+
+def test_a_move_that_drives_the_wire_into_the_part_is_refused_before_anything_moves(
+        capsys, tmp_path):
+    """The review's crash.weld: after the search, the torch goes down to 5 mm inside the
+    taught plate's top (z 10 mm) and along it. Before, the whole wire link was exempt."""
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[200, 100, 60, {DOWN}] speed=100%\n"
+            + search("sz", "200, 100, 40", "0, 0, -1", 35, 20)
+            + f"movel p=[200, 100, 60, {DOWN}]\nmovel p=[150, 100, 5, {DOWN}] speed=50\n"
+            + f"movel p=[250, 100, 5, {DOWN}] speed=50\nmovel p=[200, 100, 60, {DOWN}]\n")
+    scene_path = write_scene(tmp_path / "scene.json", (0, 0, 20))
+    code, summary, trace, _ = run(capsys, tmp_path, text, scene_path)
+    assert code == 1 and summary["status"] == "infeasible" and summary["line"] == 8, summary
+    assert "collides: wire_tip touches plate" in summary["message"]
+    assert summary["message"].endswith("nothing was executed.")
+    assert not trace.exists()

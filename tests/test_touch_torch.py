@@ -82,3 +82,36 @@ def test_the_sim_says_when_the_wire_touches(er50):
             assert contact.body == "part"
             assert contact.distance_m == pytest.approx(-gap_m, abs=2e-5)
             np.testing.assert_allclose(contact.normal, [0, 0, 1], atol=1e-6)
+
+
+@pytest.mark.parametrize("depth_mm, searching, expected", [
+    (1.5, False, []),  # within WIRE_PENETRATION_M: the weld's tip at the joint
+    (3.0, False, ["wire_tip"]),  # driven into the part
+    (3.0, True, []),  # a search goes as deep as its distance (the touch stops it)
+])
+def test_the_wire_may_be_only_shallow_in_a_weldable_part_outside_a_search(
+        er50, sim, depth_mm, searching, expected):
+    tcp = tcp_at_home(er50)  # the block's top depth_mm above the wire's end
+    scene = parse_scene({"floor_z_mm": None, "obstacles": [
+        block(tcp - [0, 0, 0.020 - depth_mm / 1000])]}, "t")
+    with CollisionChecker(er50, sim.urdf_path, scene) as checker:
+        assert [c[0] for c in checker.contacts_at(er50.home, searching)] == expected
+
+
+def test_a_move_may_take_the_wire_out_of_where_it_stands_but_not_drive_it_in(er50, sim):
+    """A move starting with the wire 5 mm in (where a touch's stop left it) may take it
+    out; the same move reversed drives it in and collides."""
+    low = er50.home.copy()
+    high = low + np.radians([0, -2.0, -2.0, 0, 0, 0])
+    z_low, z_high = ((er50.fk(q) @ TORCH)[2, 3] for q in (low, high))
+    assert z_high - z_low > 0.010  # by FK: the tip rises more than 10 mm
+    tcp = tcp_at_home(er50)
+    scene = parse_scene({"floor_z_mm": None, "obstacles": [
+        block(tcp - [0, 0, 0.020 - 0.005])]}, "t")
+    path = np.linspace(low, high, 30)
+    times = np.arange(30) * 0.01
+    with CollisionChecker(er50, sim.urdf_path, scene) as checker:
+        assert checker.first_collision(times, path) is None
+        found = checker.first_collision(times, path[::-1])
+        assert found is not None and found.link_a == "wire_tip" and found.link_b == "part"
+        assert -found.distance_m > 0.002

@@ -5,7 +5,8 @@ of links except a parent and its child, which touch at their joint by
 construction; frames without shapes between them, the flange, do not count),
 against the floor (except ``base_link``, which stands on it) and against the
 scene's obstacles (the wire's tip, :mod:`outputs.pybullet.torch`, may touch a
-``weldable`` one). Samples are tested at every trajectory sample and, where
+``weldable`` one: within :data:`WIRE_PENETRATION_M`, or as deep as it goes along a
+search's samples). Samples are tested at every trajectory sample and, where
 two samples are far apart, at joint-space points in between,
 spaced so that no point of the robot moves more than :data:`CHECK_STEP_M`
 between two tests: a point's travel along a joint-space straight line is at
@@ -33,6 +34,13 @@ from outputs.scene import Scene, Shape
 CHECK_STEP_M = 0.005
 # Shapes closer than this count as touching [m]; 0 = only real contact or overlap.
 CONTACT_DISTANCE_M = 0.0
+# How deep the wire's tip may be in a weldable part outside a search [m]: the weld runs with
+# the tip at the joint, its capsule (0.6 mm radius) across the edge, and a stickout or a
+# taught point off by a millimetre or so; deeper, the move drives the wire into the part.
+# A search (its samples flagged ``searching``) goes as deep as its distance.
+WIRE_PENETRATION_M = 0.002
+# A sample's mode in first_collision: a move, a search's, the move that leaves a search.
+NORMAL, SEARCHING, LEAVING = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -78,12 +86,14 @@ class CollisionChecker:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def contacts_at(self, q) -> list[tuple[str, str, float]]:
-        """Every contact at one configuration: (link, other, distance [m])."""
+    def contacts_at(self, q, searching: bool = False) -> list[tuple[str, str, float]]:
+        """Every contact at one configuration: (link, other, distance [m]). The wire's tip
+        in a weldable part counts when deeper than WIRE_PENETRATION_M, unless ``searching``
+        (a search's move, which the touch stops)."""
         with bullet.errors_as_output_error("the collision check"):
-            return self._contacts_at(q)
+            return self._contacts_at(q, searching)
 
-    def _contacts_at(self, q) -> list[tuple[str, str, float]]:
+    def _contacts_at(self, q, searching=False) -> list[tuple[str, str, float]]:
         bullet.set_joints(self.robot, q)
         found = []
         body, client, names = self.robot.body, self.client, self.robot.link_names
@@ -92,10 +102,11 @@ class CollisionChecker:
                                                physicsClientId=client)
             if points:
                 found.append((names[a], names[b], min(p[8] for p in points)))
-        for obstacle_body, label, skip in self._obstacles:
+        for obstacle_body, label, skip, weldable in self._obstacles:
+            deep = weldable and not searching  # the wire in it too, when deeper than allowed
             for point in pybullet.getClosestPoints(body, obstacle_body, CONTACT_DISTANCE_M,
                                                    physicsClientId=client):
-                if point[3] not in skip:
+                if point[3] not in skip or deep and point[8] < -WIRE_PENETRATION_M:
                     found.append((names[point[3]], label, point[8]))
         return found
 
@@ -125,13 +136,29 @@ class CollisionChecker:
         fractions = np.arange(1, steps + 1)[:, None] / steps
         return q_from + fractions * (q_to - q_from)
 
-    def first_collision(self, times, q) -> Collision | None:
-        """The first contact along samples (times [s], q (N, n) [rad]), or None."""
+    def first_collision(self, times, q, searching=False) -> Collision | None:
+        """The first contact along samples (times [s], q (N, n) [rad]), or None.
+        ``searching``: True (SEARCHING) for a search's samples, or (N,) of NORMAL, SEARCHING
+        and LEAVING, one a sample (the probes toward sample k take k's). Along a search the
+        wire's tip may go deep into a weldable part; a LEAVING run of samples (the move after
+        a search, planned from the search's end) may start with it deep and must take it
+        out: once the wire is within WIRE_PENETRATION_M, it is held to it again. The first
+        samples are taken as LEAVING too: the robot stands where a search's touch stopped it
+        (the wire that far in), and a move from there may only take the wire out."""
         q = np.asarray(q, dtype=float)
+        modes = np.broadcast_to(np.asarray(searching, dtype=int), (len(q),))
+        inside = True  # the wire still deep where the search (or the start) left it
         for k in range(len(q)):
             probes = q[:1] if k == 0 else self.probes(q[k - 1], q[k])
+            if modes[k] == LEAVING and k > 0 and modes[k - 1] != LEAVING:
+                inside = True
             for probe in probes:
-                contacts = self.contacts_at(probe)
+                contacts = self.contacts_at(probe, bool(modes[k] == SEARCHING))
+                if inside and modes[k] != SEARCHING:
+                    deep = [c for c in contacts if c[0] == WIRE_TIP_LINK and c[1] in
+                            self._weldable_names]
+                    inside = bool(deep)
+                    contacts = [c for c in contacts if c not in deep]
                 if contacts:
                     a, b, distance = min(contacts, key=lambda c: c[2])
                     return Collision(k, float(times[k]), a, b, float(distance))
@@ -157,21 +184,24 @@ class CollisionChecker:
                     pairs.append((a, b))
         return pairs
 
-    def _add_scene(self, scene: Scene) -> list[tuple[int, str, set[int]]]:
-        """Static bodies for the floor and the obstacles: (body, label, robot links to skip)."""
+    def _add_scene(self, scene: Scene) -> list[tuple[int, str, set[int], bool]]:
+        """Static bodies for the floor and the obstacles: (body, label, robot links to skip,
+        weldable)."""
         bodies = []
         client = self.client
         if scene.floor_z is not None:
             floor = bullet.create_floor(client, scene.floor_z)
-            bodies.append((floor, "floor", {-1}))  # base_link stands on the floor
-        # The wire's tip may touch a weldable part (touch sensing, the weld); nothing else may.
+            bodies.append((floor, "floor", {-1}, False))  # base_link stands on the floor
+        # The wire's tip may touch a weldable part (touch sensing, the weld: within
+        # WIRE_PENETRATION_M outside a search); nothing else may.
         wire = {i for i, name in self.robot.link_names.items() if name == WIRE_TIP_LINK}
         self.weldable = []  # (body, name) of the weldable parts
         for obstacle in scene.obstacles:
             bodies.append((create_obstacle(client, obstacle, visual=False), obstacle.name,
-                           wire if obstacle.weldable else set()))
+                           wire if obstacle.weldable else set(), obstacle.weldable))
             if obstacle.weldable:
                 self.weldable.append((bodies[-1][0], obstacle.name))
+        self._weldable_names = {name for _, name in self.weldable}
         return bodies
 
 
