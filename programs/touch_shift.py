@@ -3,8 +3,10 @@
 Each search went from a start along a direction ``d`` (a unit vector) and touched the
 part: ``found`` is the TCP where the wire touched the real part, ``nominal`` where it
 would have touched the part at its nominal pose (the same search in the planner's model).
-A search is made square to a face of the part, so the nominal face (as the wire's tip
-meets it) is the plane through ``nominal`` with normal ``d``. The correction ``C = (R, t)``
+A search is made square to a face of the part (within programs.touch.MAX_OBLIQUE_DEG),
+so the nominal face (as the wire's tip meets it) is the plane through ``nominal`` with
+normal ``d``: the taught face's own normal where the nominal search met it (programs.resolve
+passes it as ``direction``), else the search's direction. The correction ``C = (R, t)``
 in W's frame moves the nominal part onto the real one (``W_new = W @ C``); a found point
 lies on the moved face::
 
