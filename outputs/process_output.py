@@ -209,6 +209,15 @@ class ProcessOutput:
             except _ChildGone as gone:
                 raise OutputError(str(gone)) from None
 
+    def search(self, active: bool) -> None:
+        """As :meth:`outputs.base.Output.search`, in the child (between streams)."""
+        with self._lock:
+            try:
+                self._revive()
+                self._request(("search", bool(active)), REQUEST_TIMEOUT_S)
+            except _ChildGone as gone:
+                raise OutputError(str(gone)) from None
+
     def send(self, time_s: float, q) -> None:
         if not self._lock.acquire(blocking=False):
             raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "

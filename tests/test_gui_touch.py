@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from cli_run import run_main
 from gui_testing import WAIT_S, started
 from recording_reader import read_mcap_ros2, read_rosbags, stamp_ns
 from touch_scenes import CELL, DOWN, TABLE, joint_line, plate_scene, write_scene
@@ -175,10 +176,10 @@ def test_pause_during_a_search_holds_and_resume_finds_the_touch(sim, tmp_path):
 def test_on_none_a_program_with_a_search_is_marked_with_the_clis_sentence(tmp_path):
     state = started(output="none")
     try:
-        open_program(state, tmp_path, one_search())
-        sentence = ("line 6: search sx needs an output that senses the touch: --output sim "
-                    "(the wire tip's contact) or ros/ros2 with di=NAME (the touch as a digital "
-                    "input); --output none senses none")
+        path = open_program(state, tmp_path, one_search())
+        refused = run_main("run", str(path), "--output", "none")  # the CLI's own sentence
+        refused.assert_refused("senses no touch")
+        sentence = refused.err_lines[0].removeprefix("error: ")
         assert state.program.check_message == sentence
         assert state.program.current_line == 6
         assert not state.program.run()
