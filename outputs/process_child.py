@@ -27,7 +27,8 @@ for the engine's sensor to read there.
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
 observed, senses)``, ``("scene", scene)`` (the collision model as touch sensing
-corrected it: ``Output.correct_scene``), ``("close",)``; child -> parent ``("ready",
+corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
+search's: ``Output.search``), ``("close",)``; child -> parent ``("ready",
 (scene, urdf_path), status)`` (what the output checks collisions against), ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
 delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...],
@@ -177,6 +178,9 @@ def _answer(conn, output, stops, request):
         return "result", _stream(conn, output, stops, *request[1:6])
     if kind == "scene":
         output.correct_scene(request[1])
+        return "reply", None
+    if kind == "search":
+        output.search(request[1])
         return "reply", None
     raise ValueError(f"unknown request {kind!r}")
 

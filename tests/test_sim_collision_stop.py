@@ -20,7 +20,7 @@ from touch_scenes import DOWN, plate_scene
 from motion.stopping import StopKind
 from outputs import make_output
 from outputs.base import StreamStatus
-from outputs.pybullet.collision import WIRE_ALLOWANCE_M
+from outputs.pybullet.collision import WIRE_PENETRATION_M
 from outputs.pybullet.torch import TORCH_RADIUS_M
 from outputs.scene import parse_scene
 from programs.cell import load_cell
@@ -84,7 +84,7 @@ def test_a_part_truly_in_the_way_is_hit_and_the_robot_stops_controlled(er50):
     assert "collision detected" in result.message and "wire_tip hit part" in result.message
     depth_mm = float(result.message.split("(")[1].split(" mm")[0])
     # found at the first sample past the allowance: at most one sample's travel deeper
-    assert WIRE_ALLOWANCE_M * 1000 <= depth_mm < WIRE_ALLOWANCE_M * 1000 + SPEED_M_S * 10
+    assert WIRE_PENETRATION_M * 1000 <= depth_mm < WIRE_PENETRATION_M * 1000 + SPEED_M_S * 10
     # a controlled stop: decelerated along the path, every joint within its limit
     assert result.stop is not None and result.stop.kind is StopKind.STOP
     assert result.stop.samples >= 1, result.message
@@ -96,7 +96,7 @@ def test_a_part_truly_in_the_way_is_hit_and_the_robot_stops_controlled(er50):
     assert (held_accelerations(joints[:planned], 0.01) / er50.max_decel).max() > 1.0
     # it rests short of the move's end, past the first touch by the detection and the stop
     travelled = end[2] - (er50.fk(joints[-1]) @ TORCH)[2, 3]
-    assert 0.020 + WIRE_ALLOWANCE_M < travelled < DROP_M - 0.010, travelled
+    assert 0.020 + WIRE_PENETRATION_M < travelled < DROP_M - 0.010, travelled
 
 
 def test_the_torch_body_hitting_a_part_is_named(er50):
@@ -121,7 +121,7 @@ def test_a_run_without_contact_is_unchanged(er50):
 @pytest.mark.parametrize("weldable", [True, False])
 def test_the_wire_touching_a_part_is_allowed_on_a_weldable_one_only(er50, weldable):
     end = tcp_end(er50)
-    top = end - [0, 0, DROP_M - WIRE_ALLOWANCE_M / 2]  # the move ends 1 mm into it
+    top = end - [0, 0, DROP_M - WIRE_PENETRATION_M / 2]  # the move ends 1 mm into it
     nominal = end - [0, 0, DROP_M + 0.010]
     _, result = stream(er50, block_scene(nominal, top, weldable=weldable))
     if weldable:

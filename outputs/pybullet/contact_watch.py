@@ -13,7 +13,7 @@ still hit them), with ``getClosestPoints``, which ignores the filter.
 
 Every contact is a collision except the wire's tip (:mod:`.torch`) on a part it
 may touch (a ``weldable`` obstacle or a seam's plates) no deeper than
-:data:`~outputs.pybullet.collision.WIRE_ALLOWANCE_M`: touch sensing's contact.
+:data:`~outputs.pybullet.collision.WIRE_PENETRATION_M`: touch sensing's contact.
 The cost is a few PyBullet queries per sample (docs/outputs.md has the numbers).
 """
 
@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from outputs.pybullet.bullet import RobotBody, create_floor, pybullet, set_joints
-from outputs.pybullet.collision import WIRE_ALLOWANCE_M, create_obstacle
+from outputs.pybullet.collision import WIRE_PENETRATION_M, create_obstacle
 from outputs.pybullet.seam_bodies import create_seam
 
 FLOOR = "floor"
@@ -92,7 +92,7 @@ def _worst(robot: RobotBody, world: list[WorldBody], measured: bool):
                 continue
             if other.name == FLOOR and link == -1:
                 continue  # base_link stands on the floor
-            if link == wire and other.wire_may_touch and -distance <= WIRE_ALLOWANCE_M:
+            if link == wire and other.wire_may_touch and -distance <= WIRE_PENETRATION_M:
                 continue  # the wire's touch: touch sensing, the weld
             if worst is None or distance < worst[2]:
                 worst = (link, other.name, distance)

@@ -8,7 +8,7 @@ works inside the groove), while a ray cast (``rayTestBatch``) still hits it (see
 default group. The filter hides nothing from the checks: ``getClosestPoints``
 ignores it, and both the planner's check (:mod:`.collision`) and the simulation's
 collision detection (:mod:`.contact_watch`) see the plates, where only the wire's
-tip may be, within :data:`~outputs.pybullet.collision.WIRE_ALLOWANCE_M`.
+tip may be, within :data:`~outputs.pybullet.collision.WIRE_PENETRATION_M`.
 """
 
 from __future__ import annotations
