@@ -65,6 +65,7 @@ def run_guide(args) -> int:
     import numpy as np
 
     from errors import InputError
+    from motion.admittance import t1_only_refusal
     from motion.speed_cap import OperatingMode
     from outputs import make_output
     from outputs.hand_guiding import PERIOD_S, guide
@@ -75,9 +76,9 @@ def run_guide(args) -> int:
         raise InputError(f"--every-ms {args.every_ms:g}: allowed 10 <= MS <= 10000")
     model = load_robot(args.robot)
     mode = OperatingMode(args.mode)
-    if mode is not OperatingMode.T1:  # before the simulation starts
-        raise InputError(f"hand guiding runs in T1 only (manual reduced speed, 250 mm/s); "
-                         f"the mode is {mode.value}: choose --mode t1")
+    refusal = t1_only_refusal(mode)
+    if refusal is not None:  # before the simulation starts
+        raise InputError(f"{refusal}: choose --mode t1")
     store = _pose_store(args, model)
     start = model.home.copy() if args.start_joints is None else \
         deg_to_rad(check_count(args.start_joints, model.n, "--start-joints"))

@@ -72,6 +72,15 @@ class AdmittanceParams:
                              f"T1's {T1_TCP_SPEED_M_S:g} m/s")
 
 
+def t1_only_refusal(mode: OperatingMode) -> str | None:
+    """Why hand guiding is refused in ``mode`` (None in T1): one sentence for the CLI and the
+    window, each adding how its operator chooses T1."""
+    if mode is OperatingMode.T1:
+        return None
+    return (f"hand guiding runs in T1 only (manual reduced speed, 250 mm/s); the mode is "
+            f"{mode.value}")
+
+
 class Limiter(enum.Enum):
     """What held the joints back at a sample (the law's own velocity otherwise)."""
 
@@ -94,9 +103,9 @@ class Admittance:
 
     def __init__(self, model, q_start, mode: OperatingMode, period_s: float,
                  params: AdmittanceParams | None = None):
-        if mode is not OperatingMode.T1:
-            raise InputError(f"hand guiding runs in T1 only (manual reduced speed, 250 mm/s); "
-                             f"the mode is {mode.value}: choose t1")
+        refusal = t1_only_refusal(mode)
+        if refusal is not None:
+            raise InputError(f"{refusal}: choose t1")
         if model.position_only:
             raise InputError(f"hand guiding guides an arm's TCP; {model.name} is a leg")
         if not (math.isfinite(period_s) and 0 < period_s <= 0.1):

@@ -26,6 +26,7 @@ from outputs.safety_gate import SafetyError
 
 PERIOD_S = 0.01  # the loop's period: the gate's nominal sample period (Output.send)
 SETTLE_S = 2.0  # after the hand's time, how long the arm may take to come to rest [s]
+MAX_SECONDS = 600.0  # the longest a hand may push in one guiding [s]
 
 
 class GuideStatus(enum.Enum):
@@ -76,8 +77,9 @@ def guide(output, model, mode: OperatingMode, hand, seconds: float,
     if not hasattr(output, "wrench"):
         raise InputError(f"hand guiding needs a force/torque sensor at the flange; the "
                          f"{output.name} output has none (the sim output has)")
-    if not (np.isfinite(seconds) and 0 < seconds <= 600):
-        raise InputError(f"hand guiding for {seconds!r} s: allowed 0 < seconds <= 600")
+    if not (np.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
+        raise InputError(f"hand guiding for {seconds!r} s: allowed 0 < seconds <= "
+                         f"{MAX_SECONDS:g}")
     start_q = output.status().last_q
     if start_q is None:
         raise InputError("hand guiding needs the robot's position: open the output at it")

@@ -20,13 +20,23 @@ deceleration also its time and joints, not the plan's) in batches every
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
-observed)``, ``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)``
+observed)``, ``("guide", token, mode, force_n, offset_m)``, ``("close",)``; child ->
+parent ``("ready", (scene, urdf_path), status)``
 (what the output checks collisions against), ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
 delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...]),
 status)`` (the
 second list: the joints the output read back, only when ``observed``: the
 parent has a recorder) and, ending a stream, ``("result", StreamResult, status)``.
+
+Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
+the simulation is, paced in real time: the simulated hand pushes with
+``force_n`` while the parent's shared hand flag is set and no stop has come
+since ``token``; once either ends, the hand has let go for good and the
+admittance law brings the arm to rest. The samples go back in batches,
+``("guided", [(GuideSample, WrenchReading), ...], status)``, every
+:data:`PROGRESS_S`, and the end as ``("result", (GuideResult without its
+samples, measured joints), status)``.
 """
 
 from __future__ import annotations
@@ -103,26 +113,30 @@ class OutputModel:
         self.home = spec.home.copy()
 
     @cached_property
-    def _full(self):
+    def full(self):
+        """The whole model (hand guiding's Jacobian; an explicit URDF's FK check), built the
+        first time it is needed."""
         from robot_model import RobotModel
 
         return RobotModel(self.spec, toolbox=False)  # numpy FK: the child never loads the toolbox
 
     def fk(self, q) -> np.ndarray:
         """World -> TCP (an explicit URDF's check only: builds the model once)."""
-        return self._full.fk(q)
+        return self.full.fk(q)
 
 
 def serve(conn, name: str, spec, options: dict, stops) -> None:
-    """The child process's main: build the output, then answer requests until closed."""
+    """The child process's main: build the output, then answer requests until closed.
+    ``stops``: the parent's shared stop counter, stop kind and hand flag."""
     from outputs import make_output
 
     try:
         os.nice(STREAM_NICE)
     except OSError:
         pass
+    model = OutputModel(spec)
     try:
-        output = make_output(name, OutputModel(spec), **options)
+        output = make_output(name, model, **options)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", ErrorInfo.of(exc), None))
         return
@@ -139,7 +153,7 @@ def serve(conn, name: str, spec, options: dict, stops) -> None:
                 conn.send(("reply", None, output.status()))
                 return
             try:
-                kind, value = _answer(conn, output, stops, request)
+                kind, value = _answer(conn, output, model, stops, request)
             except Exception as exc:  # noqa: BLE001 - becomes the parent's exception
                 conn.send(("error", ErrorInfo.of(exc), output.status()))
                 continue
@@ -155,7 +169,7 @@ def serve(conn, name: str, spec, options: dict, stops) -> None:
         output.close()
 
 
-def _answer(conn, output, stops, request):
+def _answer(conn, output, model, stops, request):
     kind = request[0]
     if kind == "open":
         output.open(start_q=request[1])
@@ -167,6 +181,8 @@ def _answer(conn, output, stops, request):
         return "reply", output.measured_q()
     if kind == "stream":
         return "result", _stream(conn, output, stops, *request[1:5])
+    if kind == "guide":
+        return "result", _guide(conn, output, model, stops, *request[1:5])
     raise ValueError(f"unknown request {kind!r}")
 
 
@@ -195,7 +211,7 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             observed: bool):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult.
     ``stops``: the parent's shared stop counter and stop kind (:data:`STOP_KINDS`)."""
-    stop_count, stop_kinds = stops
+    stop_count, stop_kinds, _hand = stops
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
     readings = _Readings()
@@ -246,6 +262,40 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         for thread in threads:
             thread.join()
         output.observe(None)
+
+
+def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m):
+    """Hand guiding where the simulation runs (see the module docstring): (the GuideResult
+    without its samples, which went back in batches; the joints measured at its end)."""
+    import dataclasses
+
+    from outputs.hand_guiding import MAX_SECONDS, guide
+
+    stop_count, _kinds, hand_held = stops
+    force = np.asarray(force_n, dtype=float)
+    let_go = [False]
+
+    def hand(_t):
+        if let_go[0] or not hand_held.value or stop_count.value != token:
+            let_go[0] = True  # a hand that let go does not push again in this guiding
+            return None
+        return force
+
+    batch, sent_at = [], [time.monotonic()]
+
+    def on_sample(sample) -> None:
+        batch.append((sample, output.wrench()))
+        now = time.monotonic()
+        if now - sent_at[0] >= PROGRESS_S:
+            conn.send(("guided", list(batch), output.status()))
+            batch.clear()
+            sent_at[0] = now
+
+    result = guide(output, model.full, mode, hand, MAX_SECONDS, on_sample=on_sample,
+                   paced=True, offset_m=offset_m)
+    if batch:
+        conn.send(("guided", list(batch), output.status()))
+    return dataclasses.replace(result, samples=()), output.measured_q()
 
 
 def _flush(conn, output, delivered, readings, taken: tuple[int, int]) -> tuple[int, int]:

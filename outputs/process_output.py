@@ -27,6 +27,13 @@ monotonic clock and reports the delivered samples back in batches
   it and never waits, and the stream ends before its next sample;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
+* ``guide(mode, force_n, offset_m, on_sample, token)``: hand guiding run in
+  the child (:func:`outputs.hand_guiding.guide`, the one loop the CLI runs
+  too) while ``hold_hand(True)`` holds; ``hold_hand(False)`` (the hand lets go)
+  and ``stop()`` end the push, and the arm comes to rest by the admittance law.
+  Blocks the calling thread; ``on_sample(GuideSample, WrenchReading)`` as the
+  batches arrive; returns the GuideResult (without its samples) and the joints
+  the simulation measured at rest;
 * ``close()`` closes the real output, then ends the child (bounded: terminate,
   then kill, by its PID).
 
@@ -91,6 +98,7 @@ class ProcessOutput:
         self._context = multiprocessing.get_context("spawn")
         self._stop_count = self._context.RawValue("q", 0)
         self._stop_kind = self._context.RawValue("b", 0)  # the stream's stop: STOP_KINDS
+        self._hand_held = self._context.RawValue("b", 0)  # hand guiding: the hand pushes
         self._lock = threading.Lock()  # one request at a time on the pipe
         self._status = OutputStatus(OutputState.CLOSED, f"{name} output is closed", None, None,
                                     None)
@@ -167,6 +175,42 @@ class ProcessOutput:
         if kind is StopKind.STOP or self._stop_kind.value == 0:
             self._stop_kind.value = STOP_KINDS.index(kind) + 1
         self._stop_count.value += 1
+
+    def hold_hand(self, held: bool) -> None:
+        """Hand guiding's hold-to-run: the hand pushes while held; a release lets go for the
+        rest of that guiding. Shared memory, read by the child every period; never waits."""
+        self._hand_held.value = 1 if held else 0
+
+    def guide(self, mode, force_n, offset_m=(0.0, 0.0, 0.0), on_sample=None,
+              token: int | None = None):
+        """Hand guiding in the child (see the module docstring): (GuideResult, measured q)."""
+        if not self._lock.acquire(blocking=False):
+            raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
+                              "before guiding")
+        token = self.prepare() if token is None else token
+        try:
+            self._revive()
+            self._conn.send(("guide", token, mode, np.asarray(force_n, dtype=float),
+                             np.asarray(offset_m, dtype=float)))
+            while True:
+                kind, value = self._receive(None)
+                if kind == "result":
+                    return value
+                if kind == "error":
+                    raise value.exception()
+                if on_sample is not None:  # "guided": a batch of samples
+                    for sample, reading in value:
+                        on_sample(sample, reading)
+        except (_ChildGone, OSError) as gone:
+            self._end_child()
+            raise OutputError(f"{gone}; hand guiding stopped") from None
+        except BaseException:  # on_sample raised: let go, read to the end, let it propagate
+            self.hold_hand(False)
+            self.stop()
+            self._drain()
+            raise
+        finally:
+            self._lock.release()
 
     def status(self) -> OutputStatus:
         status, process = self._status, self._process
@@ -281,7 +325,7 @@ class ProcessOutput:
         parent, child = self._context.Pipe()
         self._process = self._context.Process(
             target=serve, args=(child, self.name, self._spec, self._options,
-                                (self._stop_count, self._stop_kind)),
+                                (self._stop_count, self._stop_kind, self._hand_held)),
             name=f"{self.name} output", daemon=True)
         self._process.start()
         child.close()  # the child's end lives in the child: its death is an EOF here

@@ -134,6 +134,19 @@ class _TaskDone:
 
 
 @dataclass(frozen=True)
+class _Reading:
+    run_id: int
+    reading: object  # what a steered motion reports beside its joints
+
+
+@dataclass(frozen=True)
+class _Steered:
+    run_id: int
+    status: MotionStatus
+    message: str
+
+
+@dataclass(frozen=True)
 class _Streamed:
     run_id: int
     result: object | None  # StreamResult; None when stopped before the stream began
@@ -157,6 +170,7 @@ class _Run:
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
     stop: StopReport | None = None  # the output's report of a stop along the path
+    on_reading: Callable[[object], None] | None = None  # a steered motion's readings
 
 
 def _within_the_cap(model, result, mode: OperatingMode):
@@ -482,6 +496,50 @@ class MotionRunner:
         self._jobs.start("motion", work)
         return True
 
+    def run_steered(self, label: str, work: Callable, on_reading=None,
+                    on_finish: Callable[[MotionOutcome], None] | None = None) -> bool:
+        """A motion the operator steers as it goes (hand guiding), not planned ahead.
+
+        ``work(output, token, report)`` runs in the worker and blocks while the robot
+        moves; it calls ``report(q, reading)`` for each sample sent (``reading`` goes to
+        ``on_reading`` in :meth:`poll`) and returns (MotionStatus, sentence). As a jog, it
+        is steered by its own control (hold-to-run leaves it alone); :meth:`stop` reaches
+        it through the output's ``stop()``, as it reaches a stream.
+        """
+        if not self.idle_or_refuse("move"):
+            return False
+        if self._following_a_stop:
+            self.log.say(Level.INFO, f"{label}: not started, STOP was pressed.")
+            return False
+        self._run_ids += 1
+        run = _Run(self._run_ids, label, on_finish, stops_before=self._stops, automatic=False,
+                   on_reading=on_reading)
+        self._run = run
+        self._activity = Activity.MOVING
+        self.trace = []
+        self.trace_revision += 1
+        output = self.output
+        token = output.prepare()  # armed on the press: a Stop before the work begins is kept
+        self.log.say(Level.INFO, f"{label}: moving.")
+
+        def job(post):
+            count = {"n": 0}
+
+            def report(q, reading=None):
+                post(_Sample(run.run_id, count["n"], np.array(q, dtype=float)))
+                if reading is not None:
+                    post(_Reading(run.run_id, reading))
+                count["n"] += 1
+                if count["n"] % STATUS_EVERY_SAMPLES == 0:
+                    post(_OutputStatus(output.status()))
+
+            status, message = work(output, token, report)
+            post(_OutputStatus(output.status()))
+            post(_Steered(run.run_id, status, message))
+
+        self._jobs.start("motion", job)
+        return True
+
     def run_task(self, name: str, work: Callable[[], object],
                  on_done: Callable[[object], None],
                  plan_of: Callable[[object], object] | None = None) -> bool:
@@ -556,6 +614,18 @@ class MotionRunner:
             self.output_status = event.status
         elif isinstance(event, _Streamed):
             self._take_stream_result(event)
+        elif isinstance(event, _Reading):
+            run = self._run
+            if run is not None and run.run_id == event.run_id and run.on_reading is not None:
+                run.on_reading(event.reading)
+        elif isinstance(event, _Steered):
+            run = self._run
+            if run is not None and run.run_id == event.run_id:
+                status, message = event.status, event.message
+                if run.stop_requested and status is MotionStatus.COMPLETED:
+                    status = MotionStatus.STOPPED
+                    message = f"{run.label}: {run.stopped_as}; the robot holds its position."
+                self._finish_run(run, status, message)
         elif isinstance(event, _Say):
             self.log.say(event.level, event.text)
         elif isinstance(event, _TaskDone):

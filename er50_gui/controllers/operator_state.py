@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from er50_gui.controllers.guide import GuideController
 from er50_gui.controllers.jog import JogController
 from er50_gui.controllers.kinematics import KinematicsController
 from er50_gui.controllers.live_state import live_state
@@ -38,6 +39,7 @@ class OperatorState:
                                    make_output=make_output)
         self.target = TargetController(self.log, self.runner, self.settings)
         self.jog = JogController(self.log, self.runner, self.settings)
+        self.guide = GuideController(self.log, self.runner, lambda: self.poses)
         self.path = PathController(self.log, self.runner, self.settings)
         self.kinematics = KinematicsController(self.log, self.runner, lab_cache)
         self.program = ProgramController(self.log, self.runner, self.settings, clock=clock,
@@ -101,6 +103,7 @@ class OperatorState:
         """The STOP button: halts any motion; a paused or regaining replay (or program) ends."""
         self.program.stop()
         self.jog.stop()
+        self.guide.stop()
         self.path.stop()
 
     def close(self) -> None:
@@ -114,6 +117,7 @@ class OperatorState:
         cleared = [what for what in (self.target.robot_changed(model),
                                      self.path.robot_changed(model)) if what]
         self.jog.robot_changed(model)
+        self.guide.robot_changed(model)
         self.program.robot_changed(model)
         if self._poses is not None:
             self._poses.robot_changed(model)
@@ -138,7 +142,7 @@ class OperatorState:
             "status_line": self.log.status_line,
             "status_level": self.log.status_level.value,
             "target_fields": dict(target.texts),
-            "field_errors": {**target.errors, **self.settings.errors},
+            "field_errors": {**target.errors, **self.settings.errors, **self.guide.errors},
             "setting_fields": dict(self.settings.texts),
             "move_mode": target.mode.value,
             "form_shows_solutions": target.shows_solved(),
@@ -156,6 +160,7 @@ class OperatorState:
             "moving": runner.moving,
             "motion": runner.running_label,
             "jog": {"mode": self.jog.mode.value, "frame": self.jog.frame.value},
+            "guide": self.guide.state_dict(),
             "mode": runner.mode.value,
             "enabled": runner.enabled,
             "path": {"source": path.source, "waypoints": len(path.waypoints),
