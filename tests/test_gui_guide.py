@@ -188,3 +188,93 @@ def test_stop_while_guiding_lets_go_and_the_arm_holds(t1):
     state.poll()
     np.testing.assert_array_equal(state.runner.q, held)
     np.testing.assert_allclose(state.runner.output.measured_q(), held, atol=1e-4)
+
+
+# ---------------------------------------------------------------- the panel, under Xvfb
+@pytest.fixture
+def window(xvfb_display, tmp_path):
+    import gc
+    import tkinter
+
+    from er50_gui.views.window import OperatorWindow
+
+    root = tkinter.Tk(screenName=xvfb_display.name)
+    state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json")
+    state.start()
+    view = OperatorWindow(root, state, ["er50", "leg"], ["none", "sim"])
+    pump(view, lambda: view.usable_after_s is not None and state.runner.ready)
+    yield view
+    view.close()
+    gc.collect()  # the Tk objects collected here, not on a worker thread in a later test
+
+
+def pump(view, condition, timeout_s=WAIT_S):
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, view.state.log.status_line
+        view.root.update()
+        time.sleep(0.005)
+    view.root.update()
+
+
+def numbers(text: str) -> list[float]:
+    import re
+
+    return [float(v) for v in re.findall(r"-?\d+\.\d+", text)]
+
+
+@pytest.mark.display
+def test_the_jog_tab_s_guide_panel_guides_shows_records_and_stops(window):
+    view, state = window, window.state
+    panel = view.guide_view
+    button = panel.guide_button
+    assert state.runner.mode is OperatingMode.AUTO  # the sim starts in Auto: greyed out
+    assert button.instate(["disabled"])
+    assert panel.reason.cget("text").startswith("Hand guiding runs in T1 only")
+    button.event_generate("<ButtonPress-1>")
+    view.root.update()
+    assert not state.runner.moving
+    assert state.runner.set_mode(OperatingMode.T1)
+    pump(view, lambda: button.instate(["!disabled"]))
+    assert panel.reason.cget("text") == ""
+    panel.rows["fz"].set_text("x")
+    button.event_generate("<ButtonPress-1>")  # the fields as typed: one is not a number
+    button.event_generate("<ButtonRelease-1>")
+    pump(view, lambda: panel.rows["fz"].reason != "")
+    assert str(panel.rows["fz"].entry.cget("style")) == "Marked.TEntry"
+    assert not state.runner.moving and "Push Z" in state.log.status_line
+    for key, value in zip(("fx", "fy", "fz"), PUSH_N, strict=True):
+        panel.rows[key].set_text(f"{value:g}")
+    start = np.array(state.state_dict()["tcp_mm"])
+    button.event_generate("<ButtonPress-1>")  # held ...
+    pump(view, lambda: state.guide.reading is not None and np.linalg.norm(
+        np.array(state.guide.reading.tcp_mm) - start) >= 40.0)
+    pushed = numbers(panel.wrench.cget("text"))  # the wrench shown while guiding
+    assert np.linalg.norm(pushed[:3]) == pytest.approx(100.0, abs=3.0)
+    button.event_generate("<ButtonRelease-1>")  # ... and released
+    pump(view, lambda: not state.runner.moving)
+    view.root.update()
+    shown = numbers(panel.live.cget("text"))[:3]
+    tcp = measured_tcp_mm(state)
+    np.testing.assert_allclose(shown, tcp, atol=0.051)  # to the 0.1 mm shown
+    moved = tcp - start
+    assert moved @ np.array(PUSH_N) / (np.linalg.norm(moved) * 100.0) > 0.999
+    # Record under a typed name, then STOP while guiding, then Touch up with a yes.
+    panel.pose_name.insert(0, "by hand")
+    panel.record_button.invoke()
+    stored = state.poses.store.get("ER50-C20", "by hand")
+    np.testing.assert_allclose(m_to_mm(stored.tcp[:3, 3]), tcp, atol=0.01)
+    button.event_generate("<ButtonPress-1>")
+    pump(view, lambda: state.guide.reading is not None
+         and state.guide.reading.speed_mm_s > 100.0)
+    view.stop_button.invoke()
+    pump(view, lambda: not state.runner.moving)
+    assert state.log.status_line.endswith("stopped; the robot holds its position.")
+    button.event_generate("<ButtonRelease-1>")
+    asked = []
+    panel.ask = lambda confirmation: asked.append(confirmation.question) or \
+        confirmation.confirm()
+    panel.touch_up_button.invoke()
+    assert len(asked) == 1 and asked[0].startswith("Touch up the pose 'by hand'")
+    stored = state.poses.store.get("ER50-C20", "by hand")
+    np.testing.assert_allclose(m_to_mm(stored.tcp[:3, 3]), measured_tcp_mm(state), atol=0.01)

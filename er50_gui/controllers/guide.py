@@ -98,9 +98,11 @@ class GuideController:
             return "the robot is still loading"
         if runner.model.position_only:
             return f"hand guiding guides an arm's TCP; {runner.model.name} is a leg"
-        if runner.output_name != GUIDE_OUTPUT or not hasattr(runner.output, "guide"):
+        if runner.output_name != GUIDE_OUTPUT:
             return (f"hand guiding needs the {GUIDE_OUTPUT} output's force/torque sensor; "
                     f"the output is {runner.output_name}")
+        if not hasattr(runner.output, "guide"):  # a sim not in its own process
+            return f"hand guiding needs a force/torque sensor; this {GUIDE_OUTPUT} has none"
         refusal = t1_only_refusal(runner.mode)
         if refusal is not None:
             return f"{refusal}: choose T1"

@@ -35,6 +35,7 @@ from er50_gui.controllers.operator_log import Level
 from er50_gui.controllers.settings import OVERRIDE_FIELD
 from er50_gui.scene_artist import SceneArtist
 from er50_gui.views import tk_dialogs
+from er50_gui.views.guide_view import GuideView
 from er50_gui.views.held_keys import HeldKey
 from er50_gui.views.jog_view import JogView
 from er50_gui.views.kinematics_view import KinematicsView
@@ -130,7 +131,10 @@ class OperatorWindow:
         tabs.add(self.poses_tab, text="Named poses")
         tabs.add(self.path_tab, text="Path")
         tabs.add(self.program_tab, text="Program")
-        self.jog_view = JogView(self.jog_tab, self.state)
+        jog_area = ttk.Frame(self.jog_tab)  # its buttons are rebuilt per robot: kept above
+        jog_area.pack(fill="x")
+        self.jog_view = JogView(jog_area, self.state)
+        self.guide_view = GuideView(self.jog_tab, self.state)  # hand guiding: a way to jog
         self.poses_view = PosesView(self.poses_tab, self.state)
         self.path_view = PathView(self.path_tab, self.state, self.folders, self._sync)
         self.program_view = ProgramView(self.program_tab, self.state, self.folders)
@@ -270,6 +274,7 @@ class OperatorWindow:
         """Every field's text to its controller before a command reads them."""
         self.target_view.sync()
         self.jog_view.sync()
+        self.guide_view.sync()
         self.state.settings.set_text(OVERRIDE_FIELD.key, self.override_row.entry.get())
 
     def solve(self) -> None:
@@ -293,6 +298,7 @@ class OperatorWindow:
             inside = True
         if not inside:
             self.jog_view.focus_lost()
+            self.guide_view.focus_lost()
             self._enabling_key.focus_lost()  # a held key's release would never arrive
 
     def _path_key(self, command) -> str:
@@ -355,6 +361,7 @@ class OperatorWindow:
         self._render_top()
         self.target_view.render()
         self.jog_view.render()
+        self.guide_view.render()
         if model is not None:
             self.solutions_view.render()
             self.path_view.render()
@@ -492,6 +499,7 @@ class OperatorWindow:
                                             ("stop", self.stop_button),
                                             ("open_robot", self.open_robot_button),
                                             ("hold", self.hold_button),
+                                            ("guide", self.guide_view.guide_button),
                                             ("jog_step", self.jog_view.mode_buttons[
                                                 JogMode.INCREMENTAL]))}}
         return state
