@@ -394,7 +394,9 @@ class Output:
         trajectory, None for ``send``); ``on_reported(q, qd=None, effort=None, stamp_ns=None,
         header_ns=None)`` (model joint order, SI; ``stamp_ns`` when it arrived, wall-clock ns,
         None = now: the log time; ``header_ns`` the stamp its source gave it, None = the
-        same); ``on_event(level, text, kind="message", fields=None, stamp_ns=None)`` with
+        same); ``on_wrench(force_n, torque_nm, stamp_ns=None)`` (optional: an output with
+        a force/torque sensor, after each sample); ``on_event(level, text,
+        kind="message", fields=None, stamp_ns=None)`` with
         level debug/info/warning/error and kind stream (fields status, samples_sent; or
         the error when ``_stream`` raised), program, run or message."""
         self._observer = observer
@@ -407,6 +409,14 @@ class Output:
         observer = self._observer
         if observer is not None:
             observer.on_reported(q, qd, effort, stamp_ns, header_ns)
+
+    def _reported_wrench(self, force_n, torque_nm, stamp_ns=None) -> None:
+        """For outputs with a force/torque sensor [N, N m, its frame], read after a sample:
+        an observer that records wrenches (``on_wrench``) hears of it."""
+        observer = self._observer
+        on_wrench = getattr(observer, "on_wrench", None)
+        if on_wrench is not None:
+            on_wrench(force_n, torque_nm, stamp_ns)
 
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
                sleep=precise_sleep, token: int | None = None,

@@ -27,7 +27,9 @@ value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
 delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...]),
 status)`` (the
 second list: the joints the output read back, only when ``observed``: the
-parent has a recorder) and, ending a stream, ``("result", StreamResult, status)``.
+parent has a recorder; a third, ``[(force_n, torque_nm, stamp_ns), ...]``, the
+force/torque readings of an output that has a sensor, likewise) and, ending a
+stream, ``("result", StreamResult, status)``.
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
 the simulation is, paced in real time: the simulated hand pushes with
@@ -192,10 +194,15 @@ class _Readings:
 
     def __init__(self):
         self.readings = []
+        self.wrenches = []
 
     def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
         self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns,
                               header_ns))
+
+    def on_wrench(self, force_n, torque_nm, stamp_ns=None) -> None:
+        self.wrenches.append((force_n, torque_nm,
+                              time.time_ns() if stamp_ns is None else stamp_ns))
 
     def on_plan(self, trajectory) -> None:
         pass
@@ -230,11 +237,11 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         return STOP_KINDS[stop_kinds.value - 1] if stop_kinds.value else StopKind.STOP
 
     def send_progress():
-        taken = (0, 0)
+        taken = (0, 0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, readings.readings, taken)
-            _flush(conn, output, delivered, readings.readings, taken)
+                taken = _flush(conn, output, delivered, readings, taken)
+            _flush(conn, output, delivered, readings, taken)
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
@@ -298,9 +305,10 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m):
     return dataclasses.replace(result, samples=()), output.measured_q()
 
 
-def _flush(conn, output, delivered, readings, taken: tuple[int, int]) -> tuple[int, int]:
-    count, read = len(delivered), len(readings)
-    if count > taken[0] or read > taken[1]:
-        conn.send(("progress", (delivered[taken[0]:count], readings[taken[1]:read]),
-                   output.status()))
-    return count, read
+def _flush(conn, output, delivered, readings: _Readings,
+           taken: tuple[int, int, int]) -> tuple[int, int, int]:
+    count, read, sensed = len(delivered), len(readings.readings), len(readings.wrenches)
+    if (count, read, sensed) != taken:
+        conn.send(("progress", (delivered[taken[0]:count], readings.readings[taken[1]:read],
+                                readings.wrenches[taken[2]:sensed]), output.status()))
+    return count, read, sensed

@@ -66,9 +66,9 @@ class _ChildGone(Exception):
     """The child process ended or stopped answering."""
 
 
-def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
+def _observe(observer, deliveries, readings, wrenches, q_all, qd_all) -> None:
     """The child's progress told to the observer: delivery times (the monotonic clock, shared
-    by both processes) as wall-clock nanoseconds, and the joints read back."""
+    by both processes) as wall-clock nanoseconds, the joints read back, the wrenches read."""
     offset_ns = time.time_ns() - time.monotonic_ns()
     for index, delivered_at, *stopping in deliveries:
         stamp_ns = offset_ns + int(delivered_at * 1e9)
@@ -78,6 +78,10 @@ def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
             observer.on_command(index, q_all[index], qd_all[index], stamp_ns)
     for q, qd, effort, stamp_ns, header_ns in readings:
         observer.on_reported(q, qd, effort, stamp_ns, header_ns)
+    on_wrench = getattr(observer, "on_wrench", None)
+    if on_wrench is not None:
+        for force_n, torque_nm, stamp_ns in wrenches:
+            on_wrench(force_n, torque_nm, stamp_ns)
 
 
 class _SpecOnly:
@@ -282,9 +286,9 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
-                    deliveries, readings = value  # progress
+                    deliveries, readings, wrenches = value  # progress
                     if observer is not None:
-                        _observe(observer, deliveries, readings, q_all, qd_all)
+                        _observe(observer, deliveries, readings, wrenches, q_all, qd_all)
                     for index, delivered_at, *stopping in deliveries:
                         self._delivered.append(delivered_at)
                         if on_sample is not None:  # a stopping sample carries its own (t, q)

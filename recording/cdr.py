@@ -1,4 +1,4 @@
-"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's seven message types.
+"""CDR (little endian, XCDR1 as ROS 2 uses) for the recording's eight message types.
 
 mcap-ros2-support's dynamic encoder walks each message's definition in
 Python: about 150 µs for one sample's JointState and TFMessage on this
@@ -95,6 +95,16 @@ def joint_trajectory(ns: int, names, times, q, qd) -> bytes:
         out.u32(0)  # accelerations
         out.u32(0)  # effort
         out.data += durations[k]  # Duration: int32 sec, uint32 nanosec (aligned: after a u32)
+    return bytes(out.data)
+
+
+def wrench_stamped(ns: int, frame_id: str, force, torque) -> bytes:
+    """geometry_msgs/msg/WrenchStamped: force [N] and torque [N m] (3,) each, in
+    ``frame_id``, stamped ``ns``."""
+    out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)))
+    out.string(frame_id)
+    out.fixed_doubles(np.concatenate([np.asarray(force, dtype=float).reshape(3),
+                                      np.asarray(torque, dtype=float).reshape(3)]))
     return bytes(out.data)
 
 

@@ -3,7 +3,8 @@
 It implements the observer an :class:`~outputs.base.Output` calls (the contract is in
 :meth:`outputs.base.Output.observe` and docs/recording.md):
 ``on_plan(trajectory)``, ``on_command(index, q, qd, stamp_ns)``,
-``on_reported(q, qd, effort, stamp_ns, header_ns)``, ``on_event(level, text, kind, fields)``.
+``on_reported(q, qd, effort, stamp_ns, header_ns)``, ``on_event(level, text, kind, fields)``,
+``on_wrench(force_n, torque_nm, stamp_ns)`` (an output with a force/torque sensor).
 The file goes to a temporary name beside the target until the first sample
 (:mod:`recording.files`).
 Each call only appends to a bounded list (a few hundred nanoseconds, never a
@@ -20,7 +21,10 @@ Topics (ROS 2 types; log time = when it happened on the wall clock):
 ``/planned_trajectory`` JointTrajectory per stream, ``/joint_commands``
 JointState per sample sent, ``/joint_states`` JointState per reading of the
 output, ``/tf`` TFMessage of the joints' URDF frames per sample sent,
-``/tf_static`` TFMessage of the fixed frames once, ``/robot_description``
+``/tf_static`` TFMessage of the fixed frames once, ``/flange/wrench``
+WrenchStamped per reading of the flange's force/torque sensor (the sim, after
+each sample: frame ``flange``, the force on the tool [N] and the torque about
+the flange's origin [N m]), ``/robot_description``
 String once, ``/rosout`` Log for every message, ``/events`` DiagnosticStatus
 for program events, stream results and the run's status (``record show`` reads
 these), ``/diagnostics`` the same as DiagnosticArray (Foxglove's Diagnostics
@@ -87,7 +91,9 @@ TOPICS = {
     "/rosout": schemas.LOG,
     "/events": schemas.DIAGNOSTIC_STATUS,
     "/diagnostics": schemas.DIAGNOSTIC_ARRAY,
+    "/flange/wrench": schemas.WRENCH_STAMPED,
 }
+WRENCH_FRAME = "flange"  # the sensor's frame (outputs/pybullet/wrench_sensor.py)
 
 
 class RecordingStatus(enum.Enum):
@@ -207,6 +213,11 @@ class Recorder:
         log_ns = self._clock_ns() if stamp_ns is None else stamp_ns
         self._put(("reported", q, qd, effort, log_ns, log_ns if header_ns is None else header_ns))
 
+    def on_wrench(self, force_n, torque_nm, stamp_ns=None) -> None:
+        """A force/torque reading [N, N m] in the flange frame, at ``stamp_ns`` (None: now)."""
+        self._put(("wrench", force_n, torque_nm,
+                   self._clock_ns() if stamp_ns is None else stamp_ns))
+
     def on_event(self, level: str, text: str, kind: str = "message", fields: dict | None = None,
                  stamp_ns=None) -> None:
         self._put(("event", level, text, kind, dict(fields or {}),
@@ -323,6 +334,10 @@ class Recorder:
             self._trajectory = trajectory
             self._write_raw("/planned_trajectory", cdr.joint_trajectory(
                 ns, trajectory.joint_names, trajectory.times, trajectory.q, trajectory.qd), ns)
+        elif kind == "wrench":
+            _, force, torque, ns = item
+            self._write_raw("/flange/wrench", cdr.wrench_stamped(ns, WRENCH_FRAME, force, torque),
+                            ns)
         elif kind == "event":
             _, level, text, event_kind, fields, ns = item
             name = str(fields.get("name") or event_kind) if event_kind == "program" \

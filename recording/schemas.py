@@ -6,7 +6,8 @@ type's own ``.msg`` text, then each dependency after a line of 80 ``=`` and
 ``MSG: pkg/Type``, depth first in sorted order (rosbag2_storage_mcap's
 message_definition_cache). The texts are the ROS 2 Jazzy definitions, comments
 included, from ros2/common_interfaces, ros2/rcl_interfaces and ros2/geometry2
-(jazzy branches); Humble's differ only in comments and in ``Log``'s level
+(jazzy branches; WrenchStamped and Wrench as the ROS 2 venv's geometry_msgs installs
+them); Humble's differ only in comments and in ``Log``'s level
 constants being ``byte`` instead of ``uint8`` (the same bytes on the wire).
 """
 
@@ -24,9 +25,10 @@ STRING = "std_msgs/msg/String"
 LOG = "rcl_interfaces/msg/Log"
 DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 
 TYPES = (JOINT_STATE, JOINT_TRAJECTORY, TF_MESSAGE, STRING, LOG, DIAGNOSTIC_STATUS,
-         DIAGNOSTIC_ARRAY)
+         DIAGNOSTIC_ARRAY, WRENCH_STAMPED)
 
 
 @cache

@@ -410,7 +410,8 @@ def test_a_reading_is_logged_at_its_arrival_with_its_source_stamp(tmp_path, er50
 # rcl's /rosout, rclcpp's default depth 10 for the rest).
 QOS = {"/robot_description": (1, 1), "/tf_static": (1, 1), "/tf": (100, 2),
        "/joint_commands": (10, 2), "/joint_states": (10, 2), "/planned_trajectory": (10, 2),
-       "/rosout": (1000, 1), "/events": (10, 2), "/diagnostics": (10, 2)}
+       "/rosout": (1000, 1), "/events": (10, 2), "/diagnostics": (10, 2),
+       "/flange/wrench": (10, 2)}
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE, as rmw reports it
 LATCHED_QOS_TEXT = """\
 - history: 1

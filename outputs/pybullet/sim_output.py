@@ -186,6 +186,7 @@ class SimOutput(Output):
             self._wrench = self._sensor.read(time_s)
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
+            self._reported_wrench(self._wrench.force_n, self._wrench.torque_nm)
 
     def wire_contact(self) -> WireContact | None:
         """The wire tip's deepest contact with a weldable body of the world now, or None
