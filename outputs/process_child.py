@@ -20,7 +20,8 @@ deceleration also its time and joints, not the plan's) in batches every
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
-observed)``, ``("guide", token, mode, force_n, offset_m)``, ``("close",)``; child ->
+observed)``, ``("guide", token, mode, force_n, offset_m,
+observed)``, ``("close",)``; child ->
 parent ``("ready", (scene, urdf_path), status)``
 (what the output checks collisions against), ``("reply",
 value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
@@ -36,8 +37,11 @@ the simulation is, paced in real time: the simulated hand pushes with
 ``force_n`` while the parent's shared hand flag is set and no stop has come
 since ``token``; once either ends, the hand has let go for good and the
 admittance law brings the arm to rest. The samples go back in batches,
-``("guided", [(GuideSample, WrenchReading), ...], status)``, every
-:data:`PROGRESS_S`, and the end as ``("result", (GuideResult without its
+``("guided", ([(GuideSample, WrenchReading), ...], commands, readings,
+wrenches), status)``, every :data:`PROGRESS_S` (the last three, for the
+parent's recorder when ``observed``: ``[(q, stamp_ns), ...]`` the samples sent,
+the joints read back and the force/torque readings, as a stream's progress
+has them), and the end as ``("result", (GuideResult without its
 samples, measured joints), status)``.
 """
 
@@ -184,17 +188,19 @@ def _answer(conn, output, model, stops, request):
     if kind == "stream":
         return "result", _stream(conn, output, stops, *request[1:5])
     if kind == "guide":
-        return "result", _guide(conn, output, model, stops, *request[1:5])
+        return "result", _guide(conn, output, model, stops, *request[1:6])
     raise ValueError(f"unknown request {kind!r}")
 
 
 class _Readings:
     """The child's observer: keeps the joints the output reads back, for the parent's
-    recorder (the samples delivered go back anyway, with their times)."""
+    recorder (a stream's samples delivered go back anyway, with their times; hand
+    guiding's samples, sent one by one, are kept in ``commands``)."""
 
     def __init__(self):
         self.readings = []
         self.wrenches = []
+        self.commands = []
 
     def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
         self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns,
@@ -208,7 +214,9 @@ class _Readings:
         pass
 
     def on_command(self, index, q, qd=None, stamp_ns=None) -> None:
-        pass
+        if index is None:  # a single sample (hand guiding's); a stream's go back anyway
+            self.commands.append((np.array(q), time.time_ns() if stamp_ns is None
+                                  else stamp_ns))
 
     def on_event(self, level, text, kind="message", fields=None, stamp_ns=None) -> None:
         pass
@@ -271,7 +279,8 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         output.observe(None)
 
 
-def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m):
+def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
+           observed: bool):
     """Hand guiding where the simulation runs (see the module docstring): (the GuideResult
     without its samples, which went back in batches; the joints measured at its end)."""
     import dataclasses
@@ -289,19 +298,32 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m):
         return force
 
     batch, sent_at = [], [time.monotonic()]
+    seen = _Readings()
+    taken = [0, 0, 0]
+
+    def send_batch() -> None:
+        counts = len(seen.commands), len(seen.readings), len(seen.wrenches)
+        conn.send(("guided", (list(batch), seen.commands[taken[0]:counts[0]],
+                              seen.readings[taken[1]:counts[1]],
+                              seen.wrenches[taken[2]:counts[2]]), output.status()))
+        batch.clear()
+        taken[:] = counts
 
     def on_sample(sample) -> None:
         batch.append((sample, output.wrench()))
         now = time.monotonic()
         if now - sent_at[0] >= PROGRESS_S:
-            conn.send(("guided", list(batch), output.status()))
-            batch.clear()
+            send_batch()
             sent_at[0] = now
 
-    result = guide(output, model.full, mode, hand, MAX_SECONDS, on_sample=on_sample,
-                   paced=True, offset_m=offset_m)
-    if batch:
-        conn.send(("guided", list(batch), output.status()))
+    output.observe(seen if observed else None)
+    try:
+        result = guide(output, model.full, mode, hand, MAX_SECONDS, on_sample=on_sample,
+                       paced=True, offset_m=offset_m)
+    finally:
+        output.observe(None)
+    if batch or len(seen.commands) > taken[0]:
+        send_batch()
     return dataclasses.replace(result, samples=()), output.measured_q()
 
 

@@ -192,18 +192,24 @@ class ProcessOutput:
             raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
                               "before guiding")
         token = self.prepare() if token is None else token
+        observer = self._observer
         try:
             self._revive()
             self._conn.send(("guide", token, mode, np.asarray(force_n, dtype=float),
-                             np.asarray(offset_m, dtype=float)))
+                             np.asarray(offset_m, dtype=float), observer is not None))
             while True:
                 kind, value = self._receive(None)
                 if kind == "result":
                     return value
                 if kind == "error":
                     raise value.exception()
-                if on_sample is not None:  # "guided": a batch of samples
-                    for sample, reading in value:
+                samples, commands, readings, wrenches = value  # "guided": a batch
+                if observer is not None:  # the recorder hears of it as of a stream
+                    for q, stamp_ns in commands:
+                        observer.on_command(None, q, None, stamp_ns)
+                    _observe(observer, (), readings, wrenches, None, None)
+                if on_sample is not None:
+                    for sample, reading in samples:
                         on_sample(sample, reading)
         except (_ChildGone, OSError) as gone:
             self._end_child()

@@ -31,8 +31,9 @@ PUSH_N = (0.0, 80.0, 60.0)  # 100 N: settles at (100 - 5) / 400 = 237.5 mm/s
 
 @pytest.fixture(scope="module")
 def sim(tmp_path_factory):
-    state = OperatorState("er50", "sim", poses_file=tmp_path_factory.mktemp("guide")
-                          / "poses.json")
+    folder = tmp_path_factory.mktemp("guide")
+    state = OperatorState("er50", "sim", poses_file=folder / "poses.json",
+                          recordings_folder=folder / "rec")
     state.start()
     assert state.wait_idle(WAIT_S), state.log.status_line
     state.outcomes = []
@@ -170,6 +171,32 @@ def test_record_and_touch_up_store_the_pose_the_sim_holds(t1):
     np.testing.assert_allclose(m_to_mm(stored.tcp[:3, 3]), measured_tcp_mm(state), atol=0.01)
     np.testing.assert_allclose(stored.joints, state.runner.output.measured_q(), atol=1e-5)
     assert not state.guide.touch_up("no such pose")
+
+
+def test_guiding_is_recorded_with_the_flange_s_wrench(t1):
+    from recording_reader import read_rosbags
+
+    state = t1
+    assert state.recording.start()
+    guide_for(state, 20.0)
+    state.recording.stop()
+    (path,) = (state.recording.folder).iterdir()
+    topics = read_rosbags(path)
+    (outcome,) = state.outcomes
+    sent = outcome.delivered_q
+    commands = np.array([m.position for _, m in topics["/joint_commands"]])
+    np.testing.assert_allclose(commands, sent, atol=1e-12)  # every guided sample, in order
+    wrench = topics["/flange/wrench"]
+    assert len(wrench) == len(topics["/joint_states"]) == len(sent)
+    last = wrench[-1][1].wrench  # what the sensor read after the last sample, as shown
+    reading = state.guide.reading
+    np.testing.assert_allclose([last.force.x, last.force.y, last.force.z], reading.force_n,
+                               atol=1e-12)
+    np.testing.assert_allclose([last.torque.x, last.torque.y, last.torque.z],
+                               reading.torque_nm, atol=1e-12)
+    pushing = [np.linalg.norm([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
+               for _, m in wrench]
+    assert max(pushing) == pytest.approx(100.0, rel=0.1)  # the hand's push, read
 
 
 def test_stop_while_guiding_lets_go_and_the_arm_holds(t1):
