@@ -59,7 +59,7 @@ class GuideView:
         self.touch_up_button = ttk.Button(poses, text="Touch up...", width=11,
                                           command=self._touch_up)
         self.touch_up_button.pack(side="left", padx=2)
-        self._held = False
+        self._rendered = None
 
     def ask(self, confirmation: Confirmation) -> bool:
         """Put the question; True when the operator said yes (and it was done)."""
@@ -71,7 +71,7 @@ class GuideView:
         if self.guide_button.instate(["disabled"]):
             return  # greyed out: the reason is shown beside it
         self.sync()
-        self._held = self.state.guide.press()
+        self.state.guide.press()
 
     def focus_lost(self) -> None:
         """The window lost the pointer's button: its release would never arrive."""
@@ -95,7 +95,12 @@ class GuideView:
             self.state.guide.set_text(key, row.entry.get())
 
     def render(self) -> None:
-        guide = self.state.guide
+        guide, runner = self.state.guide, self.state.runner
+        key = (guide.revision, runner.mode, runner.output_name, id(runner.output),
+               id(runner.model))
+        if key == self._rendered:
+            return  # nothing it shows has changed
+        self._rendered = key
         errors = guide.errors
         for key, row in self.rows.items():
             row.mark(errors.get(key, ""))
