@@ -26,7 +26,6 @@ from er50_gui.controllers import target_form
 from er50_gui.controllers.motion_runner import MotionRunner, MotionStatus
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.poses import Confirmation
-from errors import ControllerError
 from motion.admittance import AdmittanceParams, t1_only_refusal
 from units import m_to_mm
 
@@ -179,30 +178,7 @@ class GuideController:
     def touch_up(self, name: str) -> bool | Confirmation:
         """A Confirmation whose ``confirm()`` replaces the named pose ``name`` by the pose the
         arm holds; the question says how far the pose moves."""
-        runner, poses = self.runner, self._poses()
-        name = name.strip()
-        if not name:
-            self.log.say(Level.ERROR, "Choose the named pose to touch up first.")
-            return False
-        if runner.model is None or runner.moving:
-            self.log.say(Level.ERROR, "Touch up when the robot is loaded and standing still.")
-            return False
-        model, robot = runner.model, runner.model.name
-        try:
-            old = poses.store.get(robot, name)
-        except ControllerError as exc:
-            self.log.say(Level.ERROR, f"Named poses: {exc}")
-            return False
-        q = runner.q.copy()
-        tcp = model.fk(q)
-        moves = float(m_to_mm(np.linalg.norm(tcp[:3, 3] - old.tcp[:3, 3])))
-        cosine = (np.trace(old.tcp[:3, :3].T @ tcp[:3, :3]) - 1.0) / 2.0
-        turns = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
-        return Confirmation(
-            f"Touch up the pose {name!r} of {robot} with the guided pose? It moves "
-            f"{moves:.1f} mm and turns {turns:.1f} deg.",
-            lambda: poses._call(lambda: poses.store.save(robot, name, q, tcp, overwrite=True),
-                                f"Touched up the pose {name!r}: moved {moves:.1f} mm."))
+        return self._poses().touch_up(name)
 
     def state_dict(self) -> dict:
         reading = self.reading

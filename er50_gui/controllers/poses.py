@@ -21,6 +21,7 @@ from er50_gui.controllers.motion_runner import MotionRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.settings import SettingsForm
 from errors import ControllerError
+from units import m_to_mm
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,34 @@ class PosesController:
                                    f"Replaced the pose {name!r} with the current pose."))
         return self._call(lambda: self.store.save(robot, name, q, tcp),
                           f"Saved the current pose as {name!r}.")
+
+    def touch_up(self, name: str) -> bool | Confirmation:
+        """A Confirmation whose ``confirm()`` replaces the pose ``name`` by the current pose
+        (a pose taught by hand guiding); the question says how far the pose moves."""
+        runner = self.runner
+        name = name.strip()
+        if not name:
+            self.log.say(Level.ERROR, "Choose the named pose to touch up first.")
+            return False
+        if runner.model is None or runner.moving:
+            self.log.say(Level.ERROR, "Touch up when the robot is loaded and standing still.")
+            return False
+        robot = self._robot()
+        try:
+            old = self.store.get(robot, name)
+        except ControllerError as exc:
+            self.log.say(Level.ERROR, f"Named poses: {exc}")
+            return False
+        q = runner.q.copy()
+        tcp = runner.model.fk(q)
+        moves_mm = float(m_to_mm(np.linalg.norm(tcp[:3, 3] - old.tcp[:3, 3])))
+        cosine = (np.trace(old.tcp[:3, :3].T @ tcp[:3, :3]) - 1.0) / 2.0
+        turns_deg = float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
+        return Confirmation(
+            f"Touch up the pose {name!r} of {robot} with the current pose? It moves "
+            f"{moves_mm:.1f} mm and turns {turns_deg:.1f} deg.",
+            lambda: self._call(lambda: self.store.save(robot, name, q, tcp, overwrite=True),
+                               f"Touched up the pose {name!r}: moved {moves_mm:.1f} mm."))
 
     def go_to(self, name: str) -> bool:
         """MoveJ to a saved pose at the speed override."""
