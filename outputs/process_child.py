@@ -41,8 +41,8 @@ admittance law brings the arm to rest. The samples go back in batches,
 wrenches), status)``, every :data:`PROGRESS_S` (the last three, for the
 parent's recorder when ``observed``: ``[(q, stamp_ns), ...]`` the samples sent,
 the joints read back and the force/torque readings, as a stream's progress
-has them), and the end as ``("result", (GuideResult without its
-samples, measured joints), status)``.
+has them), and the end as ``("result", GuideResult without its
+samples, status)``.
 """
 
 from __future__ import annotations
@@ -281,8 +281,8 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
 
 def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
            observed: bool):
-    """Hand guiding where the simulation runs (see the module docstring): (the GuideResult
-    without its samples, which went back in batches; the joints measured at its end)."""
+    """Hand guiding where the simulation runs (see the module docstring): the GuideResult
+    without its samples (they went back in batches)."""
     import dataclasses
 
     from outputs.hand_guiding import MAX_SECONDS, guide
@@ -324,7 +324,7 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
         output.observe(None)
     if batch or len(seen.commands) > taken[0]:
         send_batch()
-    return dataclasses.replace(result, samples=()), output.measured_q()
+    return dataclasses.replace(result, samples=())
 
 
 def _flush(conn, output, delivered, readings: _Readings,

@@ -32,8 +32,7 @@ monotonic clock and reports the delivered samples back in batches
   too) while ``hold_hand(True)`` holds; ``hold_hand(False)`` (the hand lets go)
   and ``stop()`` end the push, and the arm comes to rest by the admittance law.
   Blocks the calling thread; ``on_sample(GuideSample, WrenchReading)`` as the
-  batches arrive; returns the GuideResult (without its samples) and the joints
-  the simulation measured at rest;
+  batches arrive; returns the GuideResult (without its samples);
 * ``close()`` closes the real output, then ends the child (bounded: terminate,
   then kill, by its PID).
 
@@ -187,7 +186,8 @@ class ProcessOutput:
 
     def guide(self, mode, force_n, offset_m=(0.0, 0.0, 0.0), on_sample=None,
               token: int | None = None):
-        """Hand guiding in the child (see the module docstring): (GuideResult, measured q)."""
+        """Hand guiding in the child (see the module docstring): its GuideResult, without the
+        samples (``on_sample`` had them)."""
         if not self._lock.acquire(blocking=False):
             raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
                               "before guiding")

@@ -155,7 +155,7 @@ class GuideController:
                     tuple(float(v) for v in wrench.force_n),
                     tuple(float(v) for v in wrench.torque_nm), sample.pushed))
 
-            result, _measured = output.guide(mode, force, on_sample=on_sample, token=token)
+            result = output.guide(mode, force, on_sample=on_sample, token=token)
             status = MotionStatus.COMPLETED if result.ok else MotionStatus.FAILED
             return status, result.message
         return work
