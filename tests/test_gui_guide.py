@@ -165,7 +165,8 @@ def test_record_and_touch_up_store_the_pose_the_sim_holds(t1):
     touch = state.guide.touch_up("taught")
     assert isinstance(touch, Confirmation)
     moved = np.linalg.norm(measured_tcp_mm(state) - before)
-    assert f"moves {moved:.1f} mm" in touch.question
+    said = float(touch.question.split(" It moves ")[1].split(" mm")[0])
+    assert said == pytest.approx(moved, abs=0.051)  # to the 0.1 mm it says
     assert touch.confirm()
     stored = state.poses.store.get("ER50-C20", "taught")
     np.testing.assert_allclose(m_to_mm(stored.tcp[:3, 3]), measured_tcp_mm(state), atol=0.01)
@@ -273,6 +274,8 @@ def test_the_jog_tab_s_guide_panel_guides_shows_records_and_stops(window):
     for key, value in zip(("fx", "fy", "fz"), PUSH_N, strict=True):
         panel.rows[key].set_text(f"{value:g}")
     start = np.array(state.state_dict()["tcp_mm"])
+    outcomes = []
+    state.runner.motion_listeners.append(outcomes.append)
     button.event_generate("<ButtonPress-1>")  # held ...
     pump(view, lambda: state.guide.reading is not None and np.linalg.norm(
         np.array(state.guide.reading.tcp_mm) - start) >= 40.0)
@@ -284,8 +287,12 @@ def test_the_jog_tab_s_guide_panel_guides_shows_records_and_stops(window):
     shown = numbers(panel.live.cget("text"))[:3]
     tcp = measured_tcp_mm(state)
     np.testing.assert_allclose(shown, tcp, atol=0.051)  # to the 0.1 mm shown
-    moved = tcp - start
-    assert moved @ np.array(PUSH_N) / (np.linalg.norm(moved) * 100.0) > 0.999
+    # Along the push: its first 40 mm (a window busy at start-up, compiling the planner's
+    # kernels, takes the release late, and the arm may by then have run into a joint range).
+    guided = m_to_mm(outcomes[0].delivered_tcp)
+    first = guided[np.argmax(np.linalg.norm(guided - guided[0], axis=1) >= 40.0)] - guided[0]
+    assert first @ np.array(PUSH_N) / (np.linalg.norm(first) * 100.0) > 0.999
+    np.testing.assert_allclose(guided[0], start, atol=1.0)
     # Record under a typed name, then STOP while guiding, then Touch up with a yes.
     panel.pose_name.insert(0, "by hand")
     panel.record_button.invoke()
