@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from motion.contact_force import ContactParams
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopKind
 from outputs.interface import MotionOutput
@@ -28,6 +29,7 @@ from programs.execution import (
     RunStatus,
 )
 from programs.plan import ProgramPlan
+from programs.resolve import EventKind
 from programs.run_control import RunControl
 
 __all__ = ["RecordedEvent", "RecordedPause", "RecordingIO", "RunResult", "RunStatus",
@@ -139,7 +141,8 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
                 on_sample: Callable[[int, object], None] | None = None,
                 say: Callable[[str], None] = lambda text: None,
                 on_event: Callable[[RecordedEvent, int], None] | None = None,
-                mode: OperatingMode = OperatingMode.AUTO, touch=None) -> RunResult:
+                mode: OperatingMode = OperatingMode.AUTO, touch=None,
+                sensors=None) -> RunResult:
     """Execute the plan's items in order; ``output`` None checks motions without moving.
 
     ``before(item)`` is asked before each instruction (the step mode; False stops);
@@ -149,18 +152,63 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     ``on_event(event, started_ns)`` hears each event as it is kept (a recorder), with the
     wall clock [ns] when the run started (its ``t_s`` counts from there). ``mode``: every
     motion within its speed cap (T1). ``touch``: the searches' sensor (:mod:`programs.touch`).
+    ``sensors``: the cell's seam sensors (name -> SensorConfig) for ``track on`` on an
+    output that tracks (sim); the seam lost is a stop, as is the contact of a
+    ``contact force=`` lost beyond its ``max_mm``.
     """
     virtual = VirtualClock() if output is None else None
     clock = time.monotonic if virtual is None else virtual
     control = RunControl() if control is None else control
     port = OutputPort(model, output, plan.start_q, virtual, on_sample, control.halted)
     started_ns = time.time_ns()
+    tracking = _tracking(output, sensors, control)
     engine = ProgramExecution(
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,
         replan=replan, control=control, say=say, mode=mode,
+        tracking=tracking, on_motion=None if tracking is None else
+        lambda item: output.tracking and output.tracking.expect(item.trajectory, item.centre),
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
         touch=touch)
+    try:
+        return _loop(engine, virtual, before)
+    finally:
+        if tracking is not None:  # a run's tracking and contact end with it
+            if output.tracking is not None:
+                output.track(None)
+            if output.pressing is not None:
+                output.press(None)
+
+
+def _tracking(output, sensors, control):
+    """The engine's ``tracking(event)`` for an output that corrects its samples online (sim:
+    seam tracking, contact force), else None. What they lose (the seam, the contact) is
+    the program's stop: the arc off, then the output's stop."""
+    if output is None or not hasattr(output, "track") or not hasattr(output, "press"):
+        return None
+
+    def tracking(event) -> str | None:
+        if event.kind is EventKind.CONTACT:
+            if not event.value:
+                output.press(None)
+            else:
+                spec = event.contact
+                output.press(spec.force_n, spec.direction,
+                             ContactParams(max_offset_m=spec.max_offset_m),
+                             on_lost=lambda lost: control.request_stop())
+        elif not event.value:
+            output.track(None)
+        elif sensors is None:
+            return "seam tracking needs the cell's seam sensors (sensors=)"
+        else:
+            output.track(sensors[event.name], event.tracking,
+                         on_lost=lambda step: control.request_stop())
+        return None
+
+    return tracking
+
+
+def _loop(engine, virtual, before) -> RunResult:
     while True:
         engine.poll()
         if engine.ended:

@@ -29,6 +29,7 @@ import re
 from dataclasses import dataclass, field
 
 from errors import InputError
+from gc_pause import without_collection
 from quoting import quoted, shortened
 from regular_file import NotReadable, read_regular_bytes
 
@@ -56,6 +57,11 @@ MAX_FRAME_ANGLE_DEG = 360.0
 WEAVE_SHAPES = ("zigzag", "sine", "triangle")
 ARC_MODES = ("path", "object", "via")  # motion.movec.ArcMode
 MAX_ORI_SPEED_DEG_S = 360.0
+MAX_TRACK_MM = 50.0  # track max_mm=: the seam tracker's bound on its correction
+# contact force=N: the set force (motion.contact_force's bounds), max_mm=: its offset's bound
+MIN_CONTACT_N, MAX_CONTACT_N = 1.0, 500.0
+MAX_CONTACT_MM = 50.0
+DEFAULT_CONTACT_MM = 20.0
 # A program's size: 16 MiB of text, 100,000 instructions (20,000 moves plan in about 70 s).
 MAX_FILE_BYTES = 16 * 2**20
 MAX_INSTRUCTIONS = 100_000
@@ -139,6 +145,12 @@ _FORMS = {
     "stitch": ("off?", {"weld": "stitch", "gap": "stitch"}, ()),
     "search": ("name", {"p": "pose", "dir": "direction", "dist": "search_dist",
                         "speed": "search_speed", "di": "signal"}, ("p", "dir", "dist", "speed")),
+    # seam tracking (outputs.tracking): track on [sensor=NAME] [gain=G] [max_mm=MM], track off
+    "track": ("onoff", {"sensor": "name", "gain": "gain", "max_mm": "track_max"}, ()),
+    # constant contact force (outputs.contact_force): contact force=N dir=[..] [max_mm=MM],
+    # contact off
+    "contact": ("off?", {"force": "contact_force", "dir": "direction",
+                         "max_mm": "contact_max"}, ()),
 }
 
 _ALLOWED = {
@@ -184,9 +196,15 @@ _ALLOWED = {
     "search_dist": f"a search distance 0 < d <= {MAX_SEARCH_MM:g} mm",
     "search_speed": f"a search speed 0 < v <= {MAX_SEARCH_SPEED_MM_S:g} mm/s",
     "rpy": f"[roll, pitch, yaw] with |a| <= {MAX_FRAME_ANGLE_DEG:g} deg",
+    "gain": "a tracking gain 0 < g <= 1 (the share of the seam's offset corrected a sample)",
+    "track_max": f"a tracking bound 0 < d <= {MAX_TRACK_MM:g} mm",
+    "contact_force": f"a contact force {MIN_CONTACT_N:g} <= F <= {MAX_CONTACT_N:g} N",
+    "contact_max": (f"a contact offset bound 0 < d <= {MAX_CONTACT_MM:g} mm (default "
+                    f"{DEFAULT_CONTACT_MM:g})"),
 }
 
 
+@without_collection  # its objects made without the collector's walks (gc_pause)
 def parse_program(text: str, source: str = "program", inputs=None) -> list[Instruction]:
     """Every instruction of a program text, its loops, procedures and includes unrolled
     (:mod:`programs.language`, ``inputs``: the --input values di(NAME) reads); the first
@@ -391,6 +409,19 @@ def _check_form(keyword, args, bare_kind, required, keys, number, column, end, s
             missing = "gap" if settings else "weld"
             raise ProgramError(source, number, end, f"no {missing}= in stitch",
                                "stitch weld=MM gap=MM, or stitch off")
+    for key in ("sensor", "gain", "max_mm"):
+        if keyword == "track" and key in args and args[""].value == "off":
+            raise ProgramError(source, number, args[key].column, f"{key}= with track off",
+                               "track off alone, or track on sensor=NAME gain=G max_mm=MM")
+    if keyword == "contact":  # contact off, or a force and its direction
+        settings = [k for k in ("force", "dir", "max_mm") if k in args]
+        form = "contact force=N dir=[dx, dy, dz] [max_mm=MM], or contact off"
+        if "" in args and settings:
+            raise ProgramError(source, number, args[settings[0]].column,
+                               f"{settings[0]}= with contact off", "contact off alone")
+        for needed in ("force", "dir"):
+            if "" not in args and needed not in args:
+                raise ProgramError(source, number, end, f"no {needed}= in contact", form)
     for key in ("schedule", "restart"):
         if keyword == "arc" and key in args and args[""].value == "off":
             raise ProgramError(source, number, args[key].column, f"{key}= with arc off",
@@ -504,7 +535,10 @@ def _convert(kind: str, text: str, column: int, number: int, source: str, value=
               "search_dist": (0, MAX_SEARCH_MM, False),
               "search_speed": (0, MAX_SEARCH_SPEED_MM_S, False),
               "turn": (-MAX_WEAVE_TURN_DEG, MAX_WEAVE_TURN_DEG, True),
-              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True)}
+              "bias": (-MAX_WEAVE_WIDTH_MM / 2, MAX_WEAVE_WIDTH_MM / 2, True),
+              "gain": (0, 1, False), "track_max": (0, MAX_TRACK_MM, False),
+              "contact_force": (MIN_CONTACT_N, MAX_CONTACT_N, True),
+              "contact_max": (0, MAX_CONTACT_MM, False)}
     low, high, low_included = limits[bounded]
     if not (value >= low if low_included else value > low) or value > high:
         raise bad()
@@ -550,6 +584,9 @@ def _vector_checked(kind, values, text, column, number, source, size) -> tuple[f
     count = len(values)
     if size is not None and count != size or kind == "joints" and not 1 <= count <= MAX_JOINTS:
         raise ProgramError(source, number, column, f"{count} values {shortened(text)}", allowed)
+    if kind == "pose" and all(abs(v) <= MAX_COORDINATE_MM for v in values[:3]) and \
+            all(abs(v) <= MAX_ANGLE_DEG for v in values[3:]):
+        return tuple(values)  # the usual case in one pass; otherwise the first one outside
     for i, v in enumerate(values):
         limit = MAX_COORDINATE_MM if kind == "pose" and i < 3 else MAX_OFFSET_MM \
             if kind in ("xyz", "direction") else MAX_FRAME_ANGLE_DEG if kind == "rpy" \

@@ -4,17 +4,19 @@ The robot's URDF gets a probe: a 5 mm sphere on tool0 (beyond the flange's
 force/torque sensor; the generated tool0 has no shape). The plate's contact is
 compliant (PyBullet's contactStiffness 1e5 N/m, contactDamping 2e3 N s/m): 50 N
 presses it 0.5 mm. The force is checked against PyBullet's contact points'
-normal forces (the contact solver's, not the joint sensor the law reads).
+normal forces (the contact solver's, not the joint sensor the law reads). The streams
+run on a virtual clock (the simulation steps its physics per sample whatever the clock).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from outputs_helpers import VirtualClock
 
 from errors import InputError
 from kinematics.urdf_export import urdf_text
-from motion.contact_force import ContactForceLaw, ContactParams
+from motion.contact_force import ContactForceLaw, ContactParams, ContactState
 from outputs import make_output
 from outputs.contact_force import TOLERANCE, ContactStatus, press_along
 from outputs.pybullet.bullet import pybullet
@@ -75,14 +77,18 @@ def test_the_force_is_held_within_10_percent_after_0_3_s_along_the_path(probe_si
                                            physicsClientId=probe_sim._robot.client)
         contact.append((t, sum(p[9] for p in points)))
 
+    clock = VirtualClock()
     result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0],
-                         on_sample=on_sample)
+                         on_sample=on_sample, clock=clock, sleep=clock.sleep)
     assert result.status is ContactStatus.HELD, result.message
     assert result.settle_time_s <= 0.3
     times, solver = np.array(contact).T
-    late = times >= 0.3
+    along = times <= trajectory.times[-1]  # then the samples at rest releasing the contact
+    late = along & (times >= 0.3)
     assert np.all(np.abs(solver[late] - FORCE_N) <= TOLERANCE * FORCE_N)
-    assert np.all(np.abs(result.normal_force_n[late] - FORCE_N) <= TOLERANCE * FORCE_N)
+    assert solver[-1] < 0.02 * FORCE_N  # released at the end, on the path again
+    sensed = result.normal_force_n[result.times_s >= 0.3]
+    assert np.all(np.abs(sensed - FORCE_N) <= TOLERANCE * FORCE_N)
     # Pressed in by F / k = 0.5 mm (the correction holds it there); the path followed.
     assert result.offset_m[-1] == pytest.approx(FORCE_N / STIFFNESS_N_M, rel=0.1)
     tcp = er50.fk(probe_sim.measured_q())
@@ -97,15 +103,59 @@ def test_no_contact_within_the_correction_is_said(probe_sim, er50):
     goal = pose.copy()
     goal[:3, 3] += [0.0, 0.02, 0.0]
     trajectory = plan_movel(er50, q0, goal, 0.03).trajectory
-    result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0])
+    clock = VirtualClock()
+    result = press_along(probe_sim, er50, trajectory, FORCE_N, [0.0, 0.0, -1.0],
+                         clock=clock, sleep=clock.sleep)
     assert result.status is ContactStatus.NO_CONTACT, result.message
     assert result.offset_m.max() <= ContactParams().max_offset_m
     assert "never reached" in result.message
 
 
 @pytest.mark.parametrize(("force", "direction", "match"), [
-    (0.0, [0, 0, -1], "contact force"), (50.0, [0, 0, 0], "dir"), (2000.0, [0, 0, 1], "1000"),
+    (0.0, [0, 0, -1], "contact force"), (50.0, [0, 0, 0], "dir"), (2000.0, [0, 0, 1], "500"),
+    (0.5, [0, 0, 1], "1 <= force"),
 ])
-def test_bad_settings_are_refused(er50, force, direction, match):
+def test_bad_settings_are_refused(force, direction, match):
     with pytest.raises(InputError, match=match):
-        ContactForceLaw(er50, force, direction, 0.01)
+        ContactForceLaw(force, direction, 0.01)
+
+
+def test_the_law_keeps_its_offset_speed_and_acceleration_bounds_and_releases_to_zero():
+    """No contact (0 N): the offset runs to its bound at F / D = 5 mm/s (speed bound 50 mm/s
+    not reached), reaching it LOST; a contact pushing back harder than the set force takes it
+    back; the release returns to exactly zero. Every step within the bounds: |s| <= max,
+    |ds/dt| <= max_speed, |d2s/dt2| <= max_accel (second differences over dt^2)."""
+    params = ContactParams(max_offset_m=0.003)
+    law = ContactForceLaw(FORCE_N, [0, 0, -1], 0.01, params)
+    offsets, states = [0.0], []
+    for force in [0.0] * 80:
+        states.append(law.step(force))
+        offsets.append(law.offset_m)
+    assert states[0] is ContactState.APPROACHING and states[-1] is ContactState.LOST
+    assert law.offset_m == pytest.approx(0.003)
+    assert (offsets[10] - offsets[9]) / 0.01 == pytest.approx(FORCE_N / params.damping_n_s_m)
+    for force in [80.0] * 20:  # pressed harder than 50 N: back off, in contact
+        assert law.step(force) is ContactState.PRESSING
+        offsets.append(law.offset_m)
+    while law.release():
+        offsets.append(law.offset_m)
+    assert law.offset_m == 0.0 and law.speed_m_s == 0.0
+    s = np.array(offsets + [0.0])
+    assert np.abs(s).max() <= params.max_offset_m
+    assert np.abs(np.diff(s)).max() / 0.01 <= params.max_speed_m_s + 1e-12
+    assert np.abs(np.diff(s, 2)).max() / 0.01 ** 2 <= params.max_accel_m_s2 + 1e-9
+
+
+def test_the_law_brakes_before_its_bound_at_full_speed():
+    """500 N with no contact: the approach at the 50 mm/s bound brakes in time, so even
+    stopping at the 3 mm bound keeps the acceleration within 2 m/s^2."""
+    params = ContactParams(max_offset_m=0.003)
+    law = ContactForceLaw(500.0, [0, 0, -1], 0.01, params)
+    offsets = [0.0, 0.0]
+    for _ in range(60):
+        law.step(0.0)
+        offsets.append(law.offset_m)
+    s = np.array(offsets + [offsets[-1]])
+    assert law.offset_m == pytest.approx(0.003, abs=1e-9)
+    assert np.abs(np.diff(s)).max() / 0.01 <= params.max_speed_m_s + 1e-12
+    assert np.abs(np.diff(s, 2)).max() / 0.01 ** 2 <= params.max_accel_m_s2 + 1e-9

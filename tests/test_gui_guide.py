@@ -150,6 +150,10 @@ def test_a_marked_push_refuses_to_guide(t1):
     assert set(state.guide.errors) == {"fx", "fy", "fz"}
     assert "deadband" in state.guide.errors["fx"]
     assert not state.guide.press()
+    for key in ("fx", "fy", "fz"):
+        state.guide.set_text(key, "300")  # 520 N: harder than hand guiding takes
+    assert state.guide.errors["fz"] == "the push is 520 N: hand guiding allows up to 500 N"
+    assert not state.guide.press() and not state.runner.moving
 
 
 def test_record_and_touch_up_store_the_pose_the_sim_holds(t1):

@@ -27,12 +27,13 @@ from er50_gui.controllers.motion_runner import MotionRunner, MotionStatus
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from er50_gui.controllers.poses import Confirmation
 from motion.admittance import AdmittanceParams, t1_only_refusal
+from outputs.hand_guiding import MAX_HAND_FORCE_N
 from units import m_to_mm
 
-MAX_PUSH_N = 500.0  # a hand's push, per axis [N]
 GUIDE_OUTPUT = "sim"  # the output with a flange force/torque sensor and a hand
 FORCE_FIELDS = tuple(target_form.FieldSpec(f"f{axis}", f"Push {axis.upper()} [N]", "N",
-                                            -MAX_PUSH_N, MAX_PUSH_N) for axis in "xyz")
+                                            -MAX_HAND_FORCE_N, MAX_HAND_FORCE_N)
+                      for axis in "xyz")
 LABEL = "hand guiding"
 
 
@@ -67,9 +68,14 @@ class GuideController:
         if check.ok:
             magnitude = float(np.linalg.norm([check.values[f.key] for f in FORCE_FIELDS]))
             deadband = AdmittanceParams().deadband_n
+            reason = None
             if magnitude <= deadband:
                 reason = (f"the push is {magnitude:g} N: more than the {deadband:g} N "
                           "deadband moves the arm")
+            elif magnitude > MAX_HAND_FORCE_N:
+                reason = (f"the push is {magnitude:.0f} N: hand guiding allows up to "
+                          f"{MAX_HAND_FORCE_N:g} N")
+            if reason is not None:
                 errors = {f.key: reason for f in FORCE_FIELDS}
         return errors
 

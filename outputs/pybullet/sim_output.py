@@ -18,7 +18,8 @@ base class) against the scene and refused with the first colliding sample and
 the link pair; ``tool=`` (a cell tool's flange -> TCP) puts its torch and wire tip on
 the robot (:mod:`outputs.pybullet.torch`) and :meth:`SimOutput.wire_contact` says
 when the wire touches a ``weldable`` part (touch sensing); ``check_collisions=False``
-turns the collision check off (benchmarks).
+turns the collision check off (benchmarks). The scene's seams are built for a seam
+sensor's rays (:mod:`.seam_bodies`), out of contact with the robot.
 A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor`)
 is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
 (:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
@@ -34,16 +35,23 @@ from pathlib import Path
 
 import numpy as np
 
-from errors import OutputError
+from errors import InputError, OutputError
 from kinematics.urdf_export import GRAVITY_M_S2
-from outputs.base import Output
+from motion.contact_force import ContactParams
+from motion.seam_tracking import DEFAULT_LIMITS, TrackingLimits
+from outputs.base import Output, OutputState
+from outputs.contact_force import ContactCorrection
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
 from outputs.pybullet.collision import create_obstacle
+from outputs.pybullet.laser_line import LaserLine
+from outputs.pybullet.seam_bodies import create_seam
 from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
 from outputs.safety_gate import SPEED_MARGIN
 from outputs.scene import Scene, default_scene
+from outputs.seam_sensor import SensorConfig
+from outputs.tracking import SeamCorrection
 
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
 # The sim robot must be where it was placed, to this [rad], before the gate starts there.
@@ -134,6 +142,8 @@ class SimOutput(Output):
                 bodies = {obstacle.name: create_obstacle(client, obstacle, visual=True,
                                                          actual=True)
                           for obstacle in self.world.obstacles}
+                for seam in self.world.seams:
+                    create_seam(client, seam, robot, visual=True)
                 efforts = [pybullet.getJointInfo(robot.body, i, physicsClientId=client)[10]
                            for i in robot.joint_indices]
                 sensor = FlangeWrenchSensor(robot, GRAVITY_M_S2)
@@ -206,6 +216,61 @@ class SimOutput(Output):
                         deepest = WireContact(obstacle.name, float(point[8]),
                                               np.array(point[7], dtype=float))
         return deepest
+
+    @property
+    def tracking(self) -> SeamCorrection | None:
+        """The seam tracking armed by :meth:`track`, or None."""
+        correction = self._correction
+        return correction if isinstance(correction, SeamCorrection) else None
+
+    def track(self, config: SensorConfig | None, limits: TrackingLimits = DEFAULT_LIMITS,
+              on_lost=None) -> SeamCorrection | None:
+        """Correct every following stream from a laser-line sensor of ``config`` casting its
+        rays in this simulation (:mod:`outputs.tracking`); None turns tracking off.
+        ``on_lost(step)``: called when the seam is lost (default: this output's stop)."""
+        with self._lock:
+            if self._state is OutputState.STREAMING:
+                raise OutputError("tracking cannot be switched while a stream runs")
+            if config is None:
+                if self.tracking is not None:
+                    self._correction = None
+                return None
+            self._ensure_open()
+            if self.pressing is not None:
+                raise InputError("seam tracking and contact force at once: turn the contact "
+                                 "off first (contact off)")
+            sensor = LaserLine(self._robot.client, config, self._robot.body)
+            self._correction = SeamCorrection(self.model, config, sensor.measure,
+                                              self._measured, limits, on_lost)
+            return self._correction
+
+    @property
+    def pressing(self) -> ContactCorrection | None:
+        """The contact force armed by :meth:`press`, or None."""
+        correction = self._correction
+        return correction if isinstance(correction, ContactCorrection) else None
+
+    def press(self, force_n: float | None, direction=None, params: ContactParams | None = None,
+              on_lost=None) -> ContactCorrection | None:
+        """Hold ``force_n`` [N] along ``direction`` (world, into the surface) on every
+        following stream, from the flange sensor (:mod:`outputs.contact_force`); None
+        turns it off. ``on_lost(lost)``: called when the contact is lost beyond the
+        offset's bound (default: this output's stop). Not with seam tracking armed."""
+        with self._lock:
+            if self._state is OutputState.STREAMING:
+                raise OutputError("contact force cannot be switched while a stream runs")
+            if force_n is None:
+                if self.pressing is not None:
+                    self._correction = None
+                return None
+            self._ensure_open()
+            if self.tracking is not None:
+                raise InputError("contact force and seam tracking at once: turn tracking off "
+                                 "first (track off)")
+            self._correction = ContactCorrection(
+                self.model, force_n, direction, lambda: self.wrench().force_n, self._measured,
+                params, on_lost)
+            return self._correction
 
     def _measured(self) -> np.ndarray | None:
         if self._robot is None:
