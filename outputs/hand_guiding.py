@@ -59,6 +59,7 @@ from outputs.safety_gate import SafetyError
 
 PERIOD_S = 0.01  # the loop's period: the gate's nominal sample period (Output.send)
 SETTLE_S = 2.0  # after the hand's time, how long the arm may take to come to rest [s]
+MAX_SECONDS = 600.0  # the longest a hand may push in one guiding [s]
 # The hardest push guiding accepts [N]. A person leading a tool pushes with some 50 to
 # 150 N (ISO/TS 15066 puts a hand's and an arm's transient contact limits at 140 to 190 N);
 # 500 N is a shove with the body's weight behind it. The law needs no more (105 N already
@@ -133,8 +134,9 @@ def guide(output, model, mode: OperatingMode, hand, seconds: float,
     if not hasattr(output, "wrench"):
         raise InputError(f"hand guiding needs a force/torque sensor at the flange; the "
                          f"{output.name} output has none (the sim output has)")
-    if not (np.isfinite(seconds) and 0 < seconds <= 600):
-        raise InputError(f"hand guiding for {seconds!r} s: allowed 0 < seconds <= 600")
+    if not (np.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
+        raise InputError(f"hand guiding for {seconds!r} s: allowed 0 < seconds <= "
+                         f"{MAX_SECONDS:g}")
     offset_m = np.asarray(offset_m, dtype=float).reshape(3)
     reach = float(np.linalg.norm(offset_m))
     if not (math.isfinite(reach) and reach <= MAX_OFFSET_M):

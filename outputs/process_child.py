@@ -28,14 +28,28 @@ Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
 observed, senses)``, ``("scene", scene)`` (the collision model as touch sensing
 corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
-search's: ``Output.search``), ``("close",)``; child -> parent ``("ready",
-(scene, urdf_path), status)`` (what the output checks collisions against), ``("reply",
-value, status)``, ``("error", ErrorInfo, status)``, ``("progress", ([(k,
-delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q, qd, effort, stamp_ns), ...],
-touch), status)`` (the second list: the joints the output read back, only when
-``observed``: the parent has a recorder; ``touch``: None, or (the delivery's number in
-the stream, from 0, the WireContact) of a sensing stream's first contact, once) and,
-ending a stream, ``("result", StreamResult, status)``.
+search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
+``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)`` (what the
+output checks collisions against), ``("reply", value, status)``, ``("error", ErrorInfo,
+status)``, ``("progress", ([(k, delivered_at_s) or (k, delivered_at_s, t, q), ...],
+[(q, qd, effort, stamp_ns), ...], [(force_n, torque_nm, stamp_ns), ...], touch),
+status)`` (the second list: the joints the output read back, and the third its
+force/torque readings when it has a sensor, only when ``observed``: the parent has a
+recorder; ``touch``: None, or (the delivery's number in the stream, from 0, the
+WireContact) of a sensing stream's first contact, once) and, ending a stream,
+``("result", StreamResult, status)``.
+
+Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
+the simulation is, paced in real time: the simulated hand pushes with
+``force_n`` while the parent's shared hand flag is set and no stop has come
+since ``token``; once either ends, the hand has let go for good and the
+admittance law brings the arm to rest. The samples go back in batches,
+``("guided", ([(GuideSample, WrenchReading), ...], commands, readings,
+wrenches), status)``, every :data:`PROGRESS_S` (the last three, for the
+parent's recorder when ``observed``: ``[(q, stamp_ns), ...]`` the samples sent,
+the joints read back and the force/torque readings, as a stream's progress
+has them), and the end as ``("result", GuideResult without its
+samples, status)``.
 """
 
 from __future__ import annotations
@@ -112,26 +126,30 @@ class OutputModel:
         self.home = spec.home.copy()
 
     @cached_property
-    def _full(self):
+    def full(self):
+        """The whole model (hand guiding's Jacobian; an explicit URDF's FK check), built the
+        first time it is needed."""
         from robot_model import RobotModel
 
         return RobotModel(self.spec, toolbox=False)  # numpy FK: the child never loads the toolbox
 
     def fk(self, q) -> np.ndarray:
         """World -> TCP (an explicit URDF's check only: builds the model once)."""
-        return self._full.fk(q)
+        return self.full.fk(q)
 
 
 def serve(conn, name: str, spec, options: dict, stops) -> None:
-    """The child process's main: build the output, then answer requests until closed."""
+    """The child process's main: build the output, then answer requests until closed.
+    ``stops``: the parent's shared stop counter, stop kind and hand flag."""
     from outputs import make_output
 
     try:
         os.nice(STREAM_NICE)
     except OSError:
         pass
+    model = OutputModel(spec)
     try:
-        output = make_output(name, OutputModel(spec), **options)
+        output = make_output(name, model, **options)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", ErrorInfo.of(exc), None))
         return
@@ -148,7 +166,7 @@ def serve(conn, name: str, spec, options: dict, stops) -> None:
                 conn.send(("reply", None, output.status()))
                 return
             try:
-                kind, value = _answer(conn, output, stops, request)
+                kind, value = _answer(conn, output, model, stops, request)
             except Exception as exc:  # noqa: BLE001 - becomes the parent's exception
                 conn.send(("error", ErrorInfo.of(exc), output.status()))
                 continue
@@ -164,7 +182,7 @@ def serve(conn, name: str, spec, options: dict, stops) -> None:
         output.close()
 
 
-def _answer(conn, output, stops, request):
+def _answer(conn, output, model, stops, request):
     kind = request[0]
     if kind == "open":
         output.open(start_q=request[1])
@@ -176,6 +194,8 @@ def _answer(conn, output, stops, request):
         return "reply", output.measured_q()
     if kind == "stream":
         return "result", _stream(conn, output, stops, *request[1:6])
+    if kind == "guide":
+        return "result", _guide(conn, output, model, stops, *request[1:6])
     if kind == "scene":
         output.correct_scene(request[1])
         return "reply", None
@@ -187,20 +207,29 @@ def _answer(conn, output, stops, request):
 
 class _Readings:
     """The child's observer: keeps the joints the output reads back, for the parent's
-    recorder (the samples delivered go back anyway, with their times)."""
+    recorder (a stream's samples delivered go back anyway, with their times; hand
+    guiding's samples, sent one by one, are kept in ``commands``)."""
 
     def __init__(self):
         self.readings = []
+        self.wrenches = []
+        self.commands = []
 
     def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
         self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns,
                               header_ns))
 
+    def on_wrench(self, force_n, torque_nm, stamp_ns=None) -> None:
+        self.wrenches.append((force_n, torque_nm,
+                              time.time_ns() if stamp_ns is None else stamp_ns))
+
     def on_plan(self, trajectory) -> None:
         pass
 
     def on_command(self, index, q, qd=None, stamp_ns=None) -> None:
-        pass
+        if index is None:  # a single sample (hand guiding's); a stream's go back anyway
+            self.commands.append((np.array(q), time.time_ns() if stamp_ns is None
+                                  else stamp_ns))
 
     def on_event(self, level, text, kind="message", fields=None, stamp_ns=None) -> None:
         pass
@@ -209,14 +238,14 @@ class _Readings:
 def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             observed: bool, senses: bool = False):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult.
-    ``stops``: the parent's shared stop counter and stop kind (:data:`STOP_KINDS`);
-    ``senses``: the wire's touch read at every sample (see the module docstring)."""
+    ``stops``: the parent's shared stop counter, stop kind (:data:`STOP_KINDS`) and hand
+    flag; ``senses``: the wire's touch read at every sample (see the module docstring)."""
     from errors import InputError
 
     if senses and not hasattr(output, "wire_contact"):
         raise InputError(f"the {output.name} output cannot sense the wire's touch; allowed "
                          "a sensing stream on sim")
-    stop_count, stop_kinds = stops
+    stop_count, stop_kinds, _hand = stops
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
     touch = []  # a sensing stream's first contact, (delivery number, WireContact), until sent
@@ -237,11 +266,11 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         return STOP_KINDS[stop_kinds.value - 1] if stop_kinds.value else StopKind.STOP
 
     def send_progress():
-        taken = (0, 0)
+        taken = (0, 0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, readings.readings, taken, touch)
-            _flush(conn, output, delivered, readings.readings, taken, touch)
+                taken = _flush(conn, output, delivered, readings, taken, touch)
+            _flush(conn, output, delivered, readings, taken, touch)
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
@@ -277,13 +306,61 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         output.observe(None)
 
 
-def _flush(conn, output, delivered, readings, taken: tuple[int, int],
-           touch=None) -> tuple[int, int]:
-    """The deliveries and readings since ``taken``, and the touch not yet sent (taken from
-    ``touch``: sent once; its delivery is in this batch or an earlier one)."""
-    count, read = len(delivered), len(readings)
-    if count > taken[0] or read > taken[1] or touch:
-        sensed = touch.pop() if touch else None
-        conn.send(("progress", (delivered[taken[0]:count], readings[taken[1]:read], sensed),
-                   output.status()))
-    return count, read
+def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
+           observed: bool):
+    """Hand guiding where the simulation runs (see the module docstring): the GuideResult
+    without its samples (they went back in batches)."""
+    import dataclasses
+
+    from outputs.hand_guiding import MAX_SECONDS, guide
+
+    stop_count, _kinds, hand_held = stops
+    force = np.asarray(force_n, dtype=float)
+    let_go = [False]
+
+    def hand(_t):
+        if let_go[0] or not hand_held.value or stop_count.value != token:
+            let_go[0] = True  # a hand that let go does not push again in this guiding
+            return None
+        return force
+
+    batch, sent_at = [], [time.monotonic()]
+    seen = _Readings()
+    taken = [0, 0, 0]
+
+    def send_batch() -> None:
+        counts = len(seen.commands), len(seen.readings), len(seen.wrenches)
+        conn.send(("guided", (list(batch), seen.commands[taken[0]:counts[0]],
+                              seen.readings[taken[1]:counts[1]],
+                              seen.wrenches[taken[2]:counts[2]]), output.status()))
+        batch.clear()
+        taken[:] = counts
+
+    def on_sample(sample) -> None:
+        batch.append((sample, output.wrench()))
+        now = time.monotonic()
+        if now - sent_at[0] >= PROGRESS_S:
+            send_batch()
+            sent_at[0] = now
+
+    output.observe(seen if observed else None)
+    try:
+        result = guide(output, model.full, mode, hand, MAX_SECONDS, on_sample=on_sample,
+                       paced=True, offset_m=offset_m)
+    finally:
+        output.observe(None)
+    if batch or len(seen.commands) > taken[0]:
+        send_batch()
+    return dataclasses.replace(result, samples=())
+
+
+def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int],
+           touch=None) -> tuple[int, int, int]:
+    """The deliveries, readings and wrenches since ``taken``, and the touch not yet sent
+    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one)."""
+    count, read, sensed = len(delivered), len(readings.readings), len(readings.wrenches)
+    if (count, read, sensed) != taken or touch:
+        found = touch.pop() if touch else None
+        conn.send(("progress", (delivered[taken[0]:count], readings.readings[taken[1]:read],
+                                readings.wrenches[taken[2]:sensed], found), output.status()))
+    return count, read, sensed
