@@ -32,6 +32,12 @@ monotonic clock and reports the delivered samples back in batches
   ``correct_scene(scene)`` gives the child's collision check the parts as found;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
+* ``guide(mode, force_n, offset_m, on_sample, token)``: hand guiding run in
+  the child (:func:`outputs.hand_guiding.guide`, the one loop the CLI runs
+  too) while ``hold_hand(True)`` holds; ``hold_hand(False)`` (the hand lets go)
+  and ``stop()`` end the push, and the arm comes to rest by the admittance law.
+  Blocks the calling thread; ``on_sample(GuideSample, WrenchReading)`` as the
+  batches arrive; returns the GuideResult (without its samples);
 * ``close()`` closes the real output, then ends the child (bounded: terminate,
   then kill, by its PID).
 
@@ -64,9 +70,9 @@ class _ChildGone(Exception):
     """The child process ended or stopped answering."""
 
 
-def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
+def _observe(observer, deliveries, readings, wrenches, q_all, qd_all) -> None:
     """The child's progress told to the observer: delivery times (the monotonic clock, shared
-    by both processes) as wall-clock nanoseconds, and the joints read back."""
+    by both processes) as wall-clock nanoseconds, the joints read back, the wrenches read."""
     offset_ns = time.time_ns() - time.monotonic_ns()
     for index, delivered_at, *stopping in deliveries:
         stamp_ns = offset_ns + int(delivered_at * 1e9)
@@ -76,6 +82,10 @@ def _observe(observer, deliveries, readings, q_all, qd_all) -> None:
             observer.on_command(index, q_all[index], qd_all[index], stamp_ns)
     for q, qd, effort, stamp_ns, header_ns in readings:
         observer.on_reported(q, qd, effort, stamp_ns, header_ns)
+    on_wrench = getattr(observer, "on_wrench", None)
+    if on_wrench is not None:
+        for force_n, torque_nm, stamp_ns in wrenches:
+            on_wrench(force_n, torque_nm, stamp_ns)
 
 
 class _SpecOnly:
@@ -96,6 +106,7 @@ class ProcessOutput:
         self._context = multiprocessing.get_context("spawn")
         self._stop_count = self._context.RawValue("q", 0)
         self._stop_kind = self._context.RawValue("b", 0)  # the stream's stop: STOP_KINDS
+        self._hand_held = self._context.RawValue("b", 0)  # hand guiding: the hand pushes
         self._lock = threading.Lock()  # one request at a time on the pipe
         self._status = OutputStatus(OutputState.CLOSED, f"{name} output is closed", None, None,
                                     None)
@@ -173,6 +184,49 @@ class ProcessOutput:
         if kind is StopKind.STOP or self._stop_kind.value == 0:
             self._stop_kind.value = STOP_KINDS.index(kind) + 1
         self._stop_count.value += 1
+
+    def hold_hand(self, held: bool) -> None:
+        """Hand guiding's hold-to-run: the hand pushes while held; a release lets go for the
+        rest of that guiding. Shared memory, read by the child every period; never waits."""
+        self._hand_held.value = 1 if held else 0
+
+    def guide(self, mode, force_n, offset_m=(0.0, 0.0, 0.0), on_sample=None,
+              token: int | None = None):
+        """Hand guiding in the child (see the module docstring): its GuideResult, without the
+        samples (``on_sample`` had them)."""
+        if not self._lock.acquire(blocking=False):
+            raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
+                              "before guiding")
+        token = self.prepare() if token is None else token
+        observer = self._observer
+        try:
+            self._revive()
+            self._conn.send(("guide", token, mode, np.asarray(force_n, dtype=float),
+                             np.asarray(offset_m, dtype=float), observer is not None))
+            while True:
+                kind, value = self._receive(None)
+                if kind == "result":
+                    return value
+                if kind == "error":
+                    raise value.exception()
+                samples, commands, readings, wrenches = value  # "guided": a batch
+                if observer is not None:  # the recorder hears of it as of a stream
+                    for q, stamp_ns in commands:
+                        observer.on_command(None, q, None, stamp_ns)
+                    _observe(observer, (), readings, wrenches, None, None)
+                if on_sample is not None:
+                    for sample, reading in samples:
+                        on_sample(sample, reading)
+        except (_ChildGone, OSError) as gone:
+            self._end_child()
+            raise OutputError(f"{gone}; hand guiding stopped") from None
+        except BaseException:  # on_sample raised: let go, read to the end, let it propagate
+            self.hold_hand(False)
+            self.stop()
+            self._drain()
+            raise
+        finally:
+            self._lock.release()
 
     def status(self) -> OutputStatus:
         status, process = self._status, self._process
@@ -280,12 +334,12 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
-                    deliveries, readings, sensed = value  # progress
+                    deliveries, readings, wrenches, sensed = value  # progress
                     touch = sensed or touch
                     if touch is not None and len(self._delivered) > touch[0]:
                         self._contact, touch = touch[1], None  # its sample came earlier
                     if observer is not None:
-                        _observe(observer, deliveries, readings, q_all, qd_all)
+                        _observe(observer, deliveries, readings, wrenches, q_all, qd_all)
                     for index, delivered_at, *stopping in deliveries:
                         self._delivered.append(delivered_at)
                         if touch is not None and len(self._delivered) > touch[0]:
@@ -328,7 +382,7 @@ class ProcessOutput:
         parent, child = self._context.Pipe()
         self._process = self._context.Process(
             target=serve, args=(child, self.name, self._spec, self._options,
-                                (self._stop_count, self._stop_kind)),
+                                (self._stop_count, self._stop_kind, self._hand_held)),
             name=f"{self.name} output", daemon=True)
         self._process.start()
         child.close()  # the child's end lives in the child: its death is an EOF here

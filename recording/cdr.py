@@ -107,6 +107,16 @@ def point_stamped(message: dict) -> bytes:
     return bytes(out.data)
 
 
+def wrench_stamped(ns: int, frame_id: str, force, torque) -> bytes:
+    """geometry_msgs/msg/WrenchStamped: force [N] and torque [N m] (3,) each, in
+    ``frame_id``, stamped ``ns``."""
+    out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)))
+    out.string(frame_id)
+    out.fixed_doubles(np.concatenate([np.asarray(force, dtype=float).reshape(3),
+                                      np.asarray(torque, dtype=float).reshape(3)]))
+    return bytes(out.data)
+
+
 def string(message: dict) -> bytes:
     out = _Buffer()
     out.string(message["data"])

@@ -286,13 +286,26 @@ def test_default_folder_and_names(tmp_path, monkeypatch):
     assert files.recording_name(tmp_path, "../x y", when=0.0).parent == tmp_path
 
 
+def _chunks(data) -> list[tuple[int, int]]:
+    """(offset, length) of each Chunk record's content in MCAP bytes: the records after the
+    8-byte magic are an opcode byte and a little-endian u64 length (the MCAP spec)."""
+    chunks, at = [], 8
+    while at + 9 <= len(data):
+        opcode, length = data[at], int.from_bytes(data[at + 1:at + 9], "little")
+        if opcode == 0x06:  # Chunk
+            chunks.append((at + 9, length))
+        at += 9 + length
+    return chunks
+
+
 def test_a_damaged_chunk_is_said_and_the_chunks_before_it_are_read(tmp_path, er50, er50_plan):
     path = tmp_path / "whole.mcap"
     _record(path, er50, er50_plan, chunk_bytes=8 * 1024)
     whole = summarise(path)
     data = bytearray(path.read_bytes())
-    middle = len(data) // 2
-    data[middle:middle + 64] = bytes(64)  # zeros over part of a chunk in the middle
+    start, length = _chunks(data)[len(_chunks(data)) // 2]
+    middle = start + length // 2
+    data[middle:middle + 64] = bytes(64)  # zeros over part of the middle chunk
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
     summary = summarise(damaged)
@@ -411,7 +424,8 @@ def test_a_reading_is_logged_at_its_arrival_with_its_source_stamp(tmp_path, er50
 QOS = {"/robot_description": (1, 1), "/tf_static": (1, 1), "/tf": (100, 2),
        "/joint_commands": (10, 2), "/joint_states": (10, 2), "/planned_trajectory": (10, 2),
        "/rosout": (1000, 1), "/events": (10, 2), "/diagnostics": (10, 2),
-       "/touch/found": (10, 2)}
+       "/touch/found": (10, 2),
+       "/flange/wrench": (10, 2)}
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE, as rmw reports it
 LATCHED_QOS_TEXT = """\
 - history: 1

@@ -202,6 +202,7 @@ class SimOutput(Output):
             self._wrench = self._sensor.read(time_s)
             self._tracking_error = float(np.abs(measured - q).max())
             self._reported(measured)
+            self._reported_wrench(self._wrench.force_n, self._wrench.torque_nm)
             if self._watch is not None and self._state is OutputState.STREAMING \
                     and self._hit is None:
                 self._detect(time_s, q)
