@@ -37,11 +37,15 @@ def run_on_sim(er50, text, gap_mm=None, cell=CELL, tool=None, scene="bent"):
     """The program run on the sim over the bent seam: its result and each sample's (line,
     TCP) by FK of the joints delivered, the TCP ``fk(q) @ tool``."""
     cell = parse_cell(cell, "cell")
+    flange_tcp = tool is None
     tool = np.eye(4) if tool is None else tool
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm) if scene == "bent" else scene)
+    # With the flange as the TCP (no tool) the wrist's housing stands in the groove's plates,
+    # a collision the checks would refuse and stop for: those runs go without them.
+    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm) if scene == "bent" else scene,
+                       check_collisions=not flange_tcp)
     tcp, io = [], RecordingIO()
     try:
         output.open(start_q=plan.start_q)
@@ -194,7 +198,8 @@ def test_a_pause_and_resume_while_tracking_regains_and_tracks_again(er50):
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output = SimOutput(er50, scene=seam_scene())
+    # the flange is the TCP: its wrist stands in the plates (see run_on_sim)
+    output = SimOutput(er50, scene=seam_scene(), check_collisions=False)
     control, tcp, said = RunControl(), [], []
 
     def on_sample(line, q):

@@ -6,8 +6,11 @@ construction; frames without shapes between them, the flange, do not count),
 against the floor (except ``base_link``, which stands on it) and against the
 scene's obstacles (the wire's tip, :mod:`outputs.pybullet.torch`, may touch a
 ``weldable`` one: within :data:`WIRE_PENETRATION_M`, or as deep as it goes along a
-search's samples). Samples are tested at every trajectory sample and, where
-two samples are far apart, at joint-space points in between,
+search's samples) and against the scene's seams, the grooves' plates
+(:mod:`outputs.pybullet.seam_bodies`: the wire's tip may be in them
+:data:`WIRE_PENETRATION_M` deep, nothing else may touch them). Samples are
+tested at every trajectory sample and, where two samples are far apart, at
+joint-space points in between,
 spaced so that no point of the robot moves more than :data:`CHECK_STEP_M`
 between two tests: a point's travel along a joint-space straight line is at
 most ``sum_j reach_j |dq_j|``, with ``reach_j`` the distance bound of the links
@@ -28,6 +31,7 @@ import numpy as np
 from kinematics.urdf_export import downstream_reach
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
+from outputs.pybullet.seam_bodies import create_seam
 from outputs.pybullet.torch import WIRE_TIP_LINK
 from outputs.scene import Scene, Shape
 
@@ -37,7 +41,8 @@ CONTACT_DISTANCE_M = 0.0
 # How deep the wire's tip may be in a weldable part outside a search [m]: the weld runs with
 # the tip at the joint, its capsule (0.6 mm radius) across the edge, and a stickout or a
 # taught point off by a millimetre or so; deeper, the move drives the wire into the part.
-# A search (its samples flagged ``searching``) goes as deep as its distance.
+# A search (its samples flagged ``searching``) goes as deep as its distance. The same bound
+# holds in a seam's plates and in the simulation's collision detection (contact_watch).
 WIRE_PENETRATION_M = 0.002
 # A sample's mode in first_collision: a move, a search's, the move that leaves a search.
 NORMAL, SEARCHING, LEAVING = 0, 1, 2
@@ -107,6 +112,12 @@ class CollisionChecker:
             for point in pybullet.getClosestPoints(body, obstacle_body, CONTACT_DISTANCE_M,
                                                    physicsClientId=client):
                 if point[3] not in skip or deep and point[8] < -WIRE_PENETRATION_M:
+                    found.append((names[point[3]], label, point[8]))
+        wire = self.robot.wire_index
+        for seam_body, label in self._seams:
+            for point in pybullet.getClosestPoints(body, seam_body, CONTACT_DISTANCE_M,
+                                                   physicsClientId=client):
+                if point[3] != wire or point[8] < -WIRE_PENETRATION_M:
                     found.append((names[point[3]], label, point[8]))
         return found
 
@@ -201,6 +212,7 @@ class CollisionChecker:
                            wire if obstacle.weldable else set(), obstacle.weldable))
             if obstacle.weldable:
                 self.weldable.append((bodies[-1][0], obstacle.name))
+        self._seams = [(create_seam(client, seam), seam.name) for seam in scene.seams]
         self._weldable_names = {name for _, name in self.weldable}
         return bodies
 
