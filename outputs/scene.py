@@ -21,8 +21,15 @@ uses it (and what touch sensing found); the simulation builds the body at
 torch's wire tip may touch (touch sensing, the weld itself): that contact is
 allowed (outside a search at most WIRE_PENETRATION_M deep,
 :mod:`outputs.pybullet.collision`), every other contact with it stays a
-collision. Obstacles and seams each have a name of their own (a string;
-default ``obstacle_N``/``seam_N``): parts are keyed by it. Loading
+collision. A part the tool may press on (``contact force=`` in a weld program) is
+compliant in the simulation: ``compliance: {stiffness_n_per_mm: 100,
+damping_n_s_per_mm: 2}`` sets PyBullet's contact stiffness and damping on its
+body (``changeDynamics``; stiffness within COMPLIANCE_STIFFNESS_N_PER_MM, damping
+within COMPLIANCE_DAMPING_N_S_PER_MM, both required). Without it a part is as
+stiff as PyBullet makes it. Only the tool link the contact presses with may be in
+a compliant part while ``contact`` is on, no deeper than the law's ``max_mm``
+(:mod:`outputs.pybullet.contact_watch`). Obstacles and seams each have a
+name of their own (a string; default ``obstacle_N``/``seam_N``): parts are keyed by it. Loading
 validates every key and raises DataFileError naming the file and the key.
 A ``seams:`` section holds curved seams, grooves along polylines
 (:mod:`outputs.seams`): built in the simulation for a seam sensor's rays, and
@@ -50,6 +57,10 @@ from quoting import quoted, shortened
 from regular_file import NotReadable
 from units import deg_to_rad, mm_to_m, transform_from_xyz_rpy
 
+# Bounds of ``compliance`` [N/mm], [N s/mm]: soft enough for a force law to press
+# measurably, stiff enough that 50 N does not sink a part by more than 50 mm.
+COMPLIANCE_STIFFNESS_N_PER_MM = (1.0, 1e5)
+COMPLIANCE_DAMPING_N_S_PER_MM = (0.0, 1e3)
 SCENES_DIR = Path(__file__).resolve().parent.parent / "config" / "scenes"
 # Larger scene files are refused unread (the YAML loader bounds what a smaller one holds).
 MAX_FILE_BYTES = 16 * 2**20
@@ -62,6 +73,14 @@ class Shape(enum.Enum):
 
 
 @dataclass(frozen=True)
+class Compliance:
+    """A part's contact stiffness and damping in the simulation (PyBullet's)."""
+
+    stiffness_n_m: float  # [N/m]
+    damping_n_s_m: float  # [N s/m]
+
+
+@dataclass(frozen=True)
 class Obstacle:
     name: str
     shape: Shape
@@ -69,6 +88,7 @@ class Obstacle:
     size: np.ndarray  # box: full extents (3,) [m]; cylinder: (radius, length); sphere: (radius,)
     actual: np.ndarray | None = None  # (4, 4) world -> shape centre as it really is; None: pose
     weldable: bool = False  # the wire tip may touch it
+    compliance: Compliance | None = None  # a soft contact in the simulation; None: rigid
 
     @property
     def true_pose(self) -> np.ndarray:
@@ -139,7 +159,7 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
                         f"is {quoted(shape_text)}; allowed: {', '.join(allowed_shapes)}")
         shape = Shape(shape_text)
         allowed = {"name", "shape", "xyz_mm", "rpy_deg", "actual", "weldable",
-                   *_SIZE_KEYS[shape]}
+                   "compliance", *_SIZE_KEYS[shape]}
         unknown = sorted(set(item) - allowed, key=str)
         if unknown:
             raise error(f"{key}.{shortened(unknown[0])}",
@@ -160,7 +180,9 @@ def parse_scene(raw, source: str, default_floor: float | None = 0.0) -> Scene:
         if not isinstance(weldable, bool):
             raise error(f"{key}.weldable", f"must be true or false, got {quoted(weldable)}")
         obstacles.append(Obstacle(name, shape, pose, mm_to_m(size),
-                                  _actual(item.get("actual"), f"{key}.actual", error), weldable))
+                                  _actual(item.get("actual"), f"{key}.actual", error), weldable,
+                                  _compliance(item.get("compliance"), f"{key}.compliance",
+                                              error)))
     return Scene(floor, tuple(obstacles), source, parse_seams(raw.get("seams"), error))
 
 
@@ -189,6 +211,28 @@ def _actual(raw, key, error) -> np.ndarray | None:
     xyz = _vector(raw.get("xyz_mm", [0, 0, 0]), f"{key}.xyz_mm", 3, error)
     rpy = _vector(raw.get("rpy_deg", [0, 0, 0]), f"{key}.rpy_deg", 3, error)
     return transform_from_xyz_rpy(mm_to_m(xyz), deg_to_rad(rpy))
+
+
+def _compliance(raw, key, error) -> Compliance | None:
+    """``compliance: {stiffness_n_per_mm, damping_n_s_per_mm}``, both within their bounds."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise error(key, "must be a mapping {stiffness_n_per_mm: K, damping_n_s_per_mm: D}")
+    allowed = ("stiffness_n_per_mm", "damping_n_s_per_mm")
+    unknown = sorted(set(raw) - set(allowed), key=str)
+    if unknown:
+        raise error(f"{key}.{shortened(unknown[0])}", f"is unknown; allowed: {', '.join(allowed)}")
+    values = []
+    for name, (low, high) in zip(allowed, (COMPLIANCE_STIFFNESS_N_PER_MM,
+                                           COMPLIANCE_DAMPING_N_S_PER_MM)):
+        if name not in raw:
+            raise error(f"{key}.{name}", "is missing; allowed: a number")
+        value = _number(raw[name], f"{key}.{name}", error)
+        if not low <= value <= high:
+            raise error(f"{key}.{name}", f"is {value:g}; allowed {low:g} <= value <= {high:g}")
+        values.append(value * 1000.0)  # per mm -> per m
+    return Compliance(*values)
 
 
 def _number(value, key, error) -> float:

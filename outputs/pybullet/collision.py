@@ -240,8 +240,14 @@ def create_obstacle(client: int, obstacle, visual: bool, actual: bool = False) -
     pose = obstacle.true_pose if actual else obstacle.pose
     position = pose[:3, 3].tolist()
     orientation = _quaternion(pose[:3, :3])
-    return pybullet.createMultiBody(0, shape, look, basePosition=position,
+    body = pybullet.createMultiBody(0, shape, look, basePosition=position,
                                     baseOrientation=orientation, physicsClientId=client)
+    compliance = obstacle.compliance
+    if compliance is not None:  # a soft contact (scene files' ``compliance``)
+        pybullet.changeDynamics(body, -1, contactStiffness=compliance.stiffness_n_m,
+                                contactDamping=compliance.damping_n_s_m,
+                                physicsClientId=client)
+    return body
 
 
 def _quaternion(rotation) -> list[float]:

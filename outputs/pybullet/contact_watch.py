@@ -14,6 +14,13 @@ still hit them), with ``getClosestPoints``, which ignores the filter.
 Every contact is a collision except the wire's tip (:mod:`.torch`) on a part it
 may touch (a ``weldable`` obstacle or a seam's plates) no deeper than
 :data:`~outputs.pybullet.collision.WIRE_PENETRATION_M`: touch sensing's contact.
+Pressing on purpose (``contact force=`` in a weld program, :meth:`SimOutput.press`)
+is a contact too: while a contact force is armed, the tool's pressing link (the wire's
+tip on a torch, else ``tool0``) may be in a ``compliance`` part of the scene as deep as
+the law's ``max_mm`` (:class:`Pressing`); any other link in it, the pressing link
+deeper, or in a part without ``compliance``, stays a collision.
+Single samples (``Output.send``: hand guiding, jogging) are watched as streams are:
+a collision refuses the sample with a SafetyError (:mod:`.sim_output`).
 The cost is a few PyBullet queries per sample (docs/outputs.md has the numbers).
 """
 
@@ -36,6 +43,15 @@ class WorldBody:
     name: str  # "floor", an obstacle's or a seam's name
     wire_may_touch: bool  # a weldable part or a seam's plates
     physical: bool  # the physics pushes the robot against it (False: a seam's groove)
+    compliant: bool = False  # a ``compliance`` part: the tool may press it (Pressing)
+
+
+@dataclass(frozen=True)
+class Pressing:
+    """A contact force armed: ``link`` may be in a compliant part up to ``max_depth_m``."""
+
+    link: int  # the robot's pressing link (PyBullet index)
+    max_depth_m: float  # the law's max_offset_m [m]
 
 
 @dataclass(frozen=True)
@@ -63,12 +79,13 @@ class ContactWatch:
         self.robot, self.world = robot, list(world)
         self.probe, self.probe_world = probe, list(probe_world)
 
-    def collision(self, time_s: float, q_commanded) -> WorldContact | None:
+    def collision(self, time_s: float, q_commanded,
+                  pressing: Pressing | None = None) -> WorldContact | None:
         """The deepest contact that is a collision, of the robot as it is or as commanded
-        (``q_commanded`` [rad]), or None."""
+        (``q_commanded`` [rad]), or None; ``pressing``: a contact force armed."""
         set_joints(self.probe, q_commanded)
-        worst = _worst(self.robot, self.world, measured=True)
-        commanded = _worst(self.probe, self.probe_world, measured=False)
+        worst = _worst(self.robot, self.world, measured=True, pressing=pressing)
+        commanded = _worst(self.probe, self.probe_world, measured=False, pressing=pressing)
         if commanded is not None and (worst is None or commanded[2] < worst[2]):
             worst = commanded
         if worst is None:
@@ -77,7 +94,8 @@ class ContactWatch:
         return WorldContact(float(time_s), self.robot.link_names[link], name, float(-distance))
 
 
-def _worst(robot: RobotBody, world: list[WorldBody], measured: bool):
+def _worst(robot: RobotBody, world: list[WorldBody], measured: bool,
+           pressing: Pressing | None = None):
     """(link, body's name, signed distance [m]) of the deepest collision, or None."""
     body, client, wire = robot.body, robot.client, robot.wire_index
     worst = None
@@ -94,6 +112,9 @@ def _worst(robot: RobotBody, world: list[WorldBody], measured: bool):
                 continue  # base_link stands on the floor
             if link == wire and other.wire_may_touch and -distance <= WIRE_PENETRATION_M:
                 continue  # the wire's touch: touch sensing, the weld
+            if pressing is not None and other.compliant and link == pressing.link \
+                    and -distance <= pressing.max_depth_m:
+                continue  # the tool pressing on purpose: a contact force
             if worst is None or distance < worst[2]:
                 worst = (link, other.name, distance)
     return worst
@@ -109,8 +130,8 @@ def build_world(client: int, scene, robot: RobotBody | None, visual: bool) -> tu
         world.append(WorldBody(create_floor(client, scene.floor_z), FLOOR, False, True))
     bodies = {obstacle.name: create_obstacle(client, obstacle, visual=visual, actual=True)
               for obstacle in scene.obstacles}
-    world += [WorldBody(bodies[obstacle.name], obstacle.name, obstacle.weldable, True)
-              for obstacle in scene.obstacles]
+    world += [WorldBody(bodies[obstacle.name], obstacle.name, obstacle.weldable, True,
+                        obstacle.compliance is not None) for obstacle in scene.obstacles]
     world += [WorldBody(create_seam(client, seam, robot, visual=visual), seam.name, True, False)
               for seam in scene.seams]
     return world, bodies

@@ -47,10 +47,10 @@ from outputs.contact_force import ContactCorrection
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
-from outputs.pybullet.contact_watch import ContactWatch, WorldContact, build_world
+from outputs.pybullet.contact_watch import ContactWatch, Pressing, WorldContact, build_world
 from outputs.pybullet.laser_line import LaserLine
 from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
-from outputs.safety_gate import SPEED_MARGIN
+from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError
 from outputs.scene import Scene, default_scene
 from outputs.seam_sensor import SensorConfig
 from outputs.tracking import SeamCorrection
@@ -101,6 +101,7 @@ class SimOutput(Output):
         self._hand: tuple[np.ndarray, np.ndarray] | None = None  # force [N], offset [m]
         self._watch: ContactWatch | None = None
         self._hit: WorldContact | None = None  # detected in the running stream
+        self._sent_hit: WorldContact | None = None  # refused a send (see _detect_sent)
         # Called with the WorldContact when a stream's robot hits its world (a program's
         # stop: the arc off, then this output's stop); None: this output's stop().
         self.on_collision = None
@@ -207,6 +208,17 @@ class SimOutput(Output):
                     and self._hit is None:
                 self._detect(time_s, q)
 
+    def send(self, time_s: float, q) -> None:
+        """:meth:`Output.send`, watched as a stream's samples are: before it is delivered,
+        the robot as it is and the sample's pose are tried against the true world; a
+        collision refuses it undelivered (SafetyError, COLLISION; STOPPED)."""
+        with self._lock:
+            if self._watch is not None and self._robot is not None \
+                    and self._state is not OutputState.STREAMING:
+                with bullet.errors_as_output_error("the PyBullet simulation"):
+                    self._detect_sent(float(time_s), np.asarray(q, dtype=float))
+            super().send(time_s, q)
+
     def _contact_watch(self, robot, world) -> ContactWatch:
         """The collision detection's watch: the robot's world here, and the same robot and
         world in a DIRECT client of their own where the commanded pose is tried."""
@@ -219,13 +231,39 @@ class SimOutput(Output):
             raise
         return ContactWatch(robot, world, probe, probe_world)
 
+    def _pressing(self) -> Pressing | None:
+        """What the armed contact force allows the watch: the tool's pressing link (the
+        wire's tip on a torch, else tool0) in a compliant part, up to the law's max_offset_m."""
+        pressing = self.pressing
+        if pressing is None:
+            return None
+        robot = self._robot
+        link = robot.tool_index if robot.wire_index is None else robot.wire_index
+        return Pressing(link, pressing.params.max_offset_m)
+
     def _detect(self, time_s: float, q) -> None:
         """Collision detection: the robot hitting its world stops the stream (once)."""
-        collision = self._watch.collision(time_s, q)
+        collision = self._watch.collision(time_s, q, self._pressing())
         if collision is None:
             return
         self._hit = collision
         (self.on_collision or (lambda _collision: self.stop()))(collision)
+
+    def _detect_sent(self, time_s: float, q) -> None:
+        """Collision detection of a single sample (``send``: hand guiding, jogging): a
+        collision refuses it (SafetyError; the caller's controlled stop follows). Once
+        refused, the samples that follow while in a contact (the controlled stop's, which
+        decelerate along the last motion) are let through: the refusal was the stop; the
+        first sample clear again re-arms the watch."""
+        collision = self._watch.collision(time_s, q, self._pressing())
+        if collision is None:
+            self._sent_hit = None
+            return
+        if self._sent_hit is not None:
+            return
+        self._sent_hit = collision
+        self._set(OutputState.STOPPED, f"{collision.message}; holding the last good position")
+        raise SafetyError(GateReason.COLLISION, f"Refused: {collision.message}")
 
     def _own_stop(self) -> str | None:
         collision, self._hit = self._hit, None
