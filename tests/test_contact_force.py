@@ -1,11 +1,12 @@
 """Constant contact force along a MoveL, in real PyBullet, on a compliant plate.
 
 The robot's URDF gets a probe: a 5 mm sphere on tool0 (beyond the flange's
-force/torque sensor; the generated tool0 has no shape). The plate's contact is
-compliant (PyBullet's contactStiffness 1e5 N/m, contactDamping 2e3 N s/m): 50 N
-presses it 0.5 mm. The force is checked against PyBullet's contact points'
-normal forces (the contact solver's, not the joint sensor the law reads). The streams
-run on a virtual clock (the simulation steps its physics per sample whatever the clock).
+force/torque sensor; the generated tool0 has no shape). The plate is a scene part
+with ``compliance`` (outputs/scene.py: PyBullet's contactStiffness 1e5 N/m,
+contactDamping 2e3 N s/m): 50 N presses it 0.5 mm. The force is checked against
+PyBullet's contact points' normal forces (the contact solver's, not the joint sensor
+the law reads). The streams run on a virtual clock (the simulation steps its physics
+per sample whatever the clock).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from motion.contact_force import ContactForceLaw, ContactParams, ContactState
 from outputs import make_output
 from outputs.contact_force import TOLERANCE, ContactStatus, press_along
 from outputs.pybullet.bullet import pybullet
-from outputs.scene import Scene
+from outputs.scene import parse_scene
 from trajectory_planner import plan_movel
 
 PROBE_RADIUS_M = 0.005
@@ -30,15 +31,28 @@ START = np.array([1.5, -0.05, 0.5])  # the probe's centre, flange pointing down
 
 
 @pytest.fixture
-def probe_sim(er50, tmp_path):
+def make_probe_sim(er50, tmp_path):
+    """A factory: the sim with the probe on tool0 and a compliant 400 mm plate, its top at
+    ``top_z`` [m], from the scene file's ``compliance``; (output, the plate's body) once open."""
     probe = (f'  <link name="tool0">\n    <collision>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
              f'      <geometry><sphere radius="{PROBE_RADIUS_M}"/></geometry>\n    </collision>')
     urdf = tmp_path / "probe.urdf"
     urdf.write_text(urdf_text(er50.spec).replace('  <link name="tool0">', probe, 1))
-    output = make_output("sim", er50, scene=Scene(None, (), "test: no floor"), urdf=urdf,
-                         check_collisions=False)
-    yield output
-    output.close()
+    outputs = []
+
+    def make(top_z: float):
+        plate = {"name": "plate", "shape": "box", "size_mm": [400, 400, 40],
+                 "xyz_mm": [1500, 0, top_z * 1000 - 20],
+                 "compliance": {"stiffness_n_per_mm": STIFFNESS_N_M / 1000,
+                                "damping_n_s_per_mm": 2}}
+        scene = parse_scene({"floor_z_mm": None, "obstacles": [plate]}, "test: a plate")
+        output = make_output("sim", er50, scene=scene, urdf=urdf, check_collisions=False)
+        outputs.append(output)
+        return output
+
+    yield make
+    for output in outputs:
+        output.close()
 
 
 def start_pose():
@@ -48,23 +62,12 @@ def start_pose():
     return pose
 
 
-def add_plate(sim, top_z: float) -> int:
-    client = sim._robot.client
-    half = [0.2, 0.2, 0.02]
-    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
-                                          physicsClientId=client)
-    plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0.0, top_z - half[2]],
-                                     physicsClientId=client)
-    pybullet.changeDynamics(plate, -1, contactStiffness=STIFFNESS_N_M, contactDamping=2e3,
-                            lateralFriction=0.3, physicsClientId=client)
-    return plate
-
-
-def test_the_force_is_held_within_10_percent_after_0_3_s_along_the_path(probe_sim, er50):
+def test_the_force_is_held_within_10_percent_after_0_3_s_along_the_path(make_probe_sim, er50):
     pose = start_pose()
     q0 = er50.ik(pose, er50.home).q
+    probe_sim = make_probe_sim(START[2] - PROBE_RADIUS_M)  # touching, no force yet
     probe_sim.open(start_q=q0)
-    plate = add_plate(probe_sim, START[2] - PROBE_RADIUS_M)  # touching, no force yet
+    plate = probe_sim._bodies["plate"]
     goal = pose.copy()
     goal[:3, 3] += [0.0, 0.1, 0.0]  # 100 mm along the surface at 30 mm/s
     plan = plan_movel(er50, q0, goal, 0.03)
@@ -95,11 +98,11 @@ def test_the_force_is_held_within_10_percent_after_0_3_s_along_the_path(probe_si
     np.testing.assert_allclose(tcp[:2, 3], goal[:2, 3], atol=5e-4)
 
 
-def test_no_contact_within_the_correction_is_said(probe_sim, er50):
+def test_no_contact_within_the_correction_is_said(make_probe_sim, er50):
     pose = start_pose()
     q0 = er50.ik(pose, er50.home).q
+    probe_sim = make_probe_sim(START[2] - PROBE_RADIUS_M - 0.03)  # 30 mm below: beyond 20 mm
     probe_sim.open(start_q=q0)
-    add_plate(probe_sim, START[2] - PROBE_RADIUS_M - 0.03)  # 30 mm below: beyond 20 mm
     goal = pose.copy()
     goal[:3, 3] += [0.0, 0.02, 0.0]
     trajectory = plan_movel(er50, q0, goal, 0.03).trajectory
