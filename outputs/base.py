@@ -688,6 +688,9 @@ class Output:
             raise
         try:
             self._deliver_sample(time_s, checked, qd, first=self._fresh)
+        except SafetyError as exc:  # the output's own check refused it (the sim's watch)
+            self._set(OutputState.STOPPED, f"{exc}; holding the last good position")
+            raise
         except OutputError as exc:
             self._set(OutputState.FAULT, str(exc))
             raise

@@ -185,6 +185,9 @@ class SimOutput(Output):
         if self._robot is None:
             raise OutputError("the PyBullet simulation is not open")
         with bullet.errors_as_output_error("the PyBullet simulation"):
+            if self._watch is not None and self._state is not OutputState.STREAMING:
+                # send(): after the gate and the nominal check, before the physics steps
+                self._detect_sent(time_s, q)
             # The target moves linearly from the previous sample to this one, one
             # physics step at a time, at the velocity the two samples imply.
             start, dt = self._last_time, time_s - self._last_time
@@ -207,17 +210,6 @@ class SimOutput(Output):
             if self._watch is not None and self._state is OutputState.STREAMING \
                     and self._hit is None:
                 self._detect(time_s, q)
-
-    def send(self, time_s: float, q) -> None:
-        """:meth:`Output.send`, watched as a stream's samples are: before it is delivered,
-        the robot as it is and the sample's pose are tried against the true world; a
-        collision refuses it undelivered (SafetyError, COLLISION; STOPPED)."""
-        with self._lock:
-            if self._watch is not None and self._robot is not None \
-                    and self._state is not OutputState.STREAMING:
-                with bullet.errors_as_output_error("the PyBullet simulation"):
-                    self._detect_sent(float(time_s), np.asarray(q, dtype=float))
-            super().send(time_s, q)
 
     def _contact_watch(self, robot, world) -> ContactWatch:
         """The collision detection's watch: the robot's world here, and the same robot and
@@ -262,7 +254,6 @@ class SimOutput(Output):
         if self._sent_hit is not None:
             return
         self._sent_hit = collision
-        self._set(OutputState.STOPPED, f"{collision.message}; holding the last good position")
         raise SafetyError(GateReason.COLLISION, f"Refused: {collision.message}")
 
     def _own_stop(self) -> str | None:
