@@ -22,7 +22,12 @@ when the wire touches a ``weldable`` part (touch sensing). The world is built tr
 robot's contacts with it are read (:mod:`.contact_watch`, collision detection): any
 but the wire's touch stops the stream as the operator's stop does (``on_collision``:
 a program's stop, the arc off first), and it ends REJECTED naming the link, the body
-and the depth. ``check_collisions=False`` turns both checks off (benchmarks).
+and the depth. A ``send`` sample is watched too, before its physics steps: a
+collision refuses it (SafetyError, COLLISION), the caller's controlled stop follows
+(hand guiding). While a contact force is armed (:meth:`SimOutput.press`) the tool's
+pressing link may be in a ``compliance`` part up to the law's ``max_offset_m``
+(:class:`~.contact_watch.Pressing`). ``check_collisions=False`` turns both checks off
+(benchmarks).
 A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor`)
 is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
 (:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
