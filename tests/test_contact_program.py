@@ -1,7 +1,7 @@
 """``contact force=N dir=[..]`` ... ``contact off`` in weld programs on the sim output, in real
 PyBullet: a 5 mm probe sphere on tool0 (as tests/test_contact_force.py's) pressed 50 N on a
-compliant plate built in the test (contactStiffness 1e5 N/m, contactDamping 2e3 N s/m) along a
-100 mm MoveL at 30 mm/s (the run is in real time). The force is PyBullet's contact points'
+scene's compliant plate (``compliance``: contactStiffness 1e5 N/m, contactDamping 2e3 N s/m)
+along a 100 mm MoveL at 30 mm/s (the run is in real time). The force is PyBullet's contact points'
 normal forces between the probe and the plate, independent of the flange sensor the law reads.
 Pause and STOP while pressing decelerate along the path (every joint's second difference
 within its limit, the TCP on its line) and release the contact at rest; the plate ending
@@ -17,7 +17,7 @@ from errors import InputError
 from kinematics.urdf_export import urdf_text
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.sim_output import SimOutput
-from outputs.scene import Scene
+from outputs.scene import Scene, parse_scene
 from programs.cell import parse_cell
 from programs.plan import plan_program
 from programs.resolve import EventKind, resolve
@@ -55,19 +55,16 @@ def probe_sim(er50, tmp_path):
     output.close()
 
 
-def add_plate(sim, y_end_m=0.2) -> int:
-    """The plate's top touching the probe at the start, no force yet; it ends at y_end_m."""
-    client = sim._robot.client
+def plate_scene(y_end_m=0.2) -> Scene:
+    """The plate's top touching the probe at the start, no force yet; it ends at y_end_m.
+    Compliant from the scene file's ``compliance`` key (outputs/scene.py)."""
     y0 = -0.25
-    half = [0.2, (y_end_m - y0) / 2, 0.02]
-    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
-                                          physicsClientId=client)
-    top = START_MM[2] / 1000 - PROBE_RADIUS_M
-    plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, y0 + half[1], top - half[2]],
-                                     physicsClientId=client)
-    pybullet.changeDynamics(plate, -1, contactStiffness=STIFFNESS_N_M, contactDamping=2e3,
-                            lateralFriction=0.3, physicsClientId=client)
-    return plate
+    top = START_MM[2] - PROBE_RADIUS_M * 1000
+    plate = {"name": "plate", "shape": "box", "size_mm": [400, (y_end_m - y0) * 1000, 40],
+             "xyz_mm": [1500, (y0 + y_end_m) / 2 * 1000, top - 20],
+             "compliance": {"stiffness_n_per_mm": STIFFNESS_N_M / 1000,
+                            "damping_n_s_per_mm": 2}}
+    return parse_scene({"floor_z_mm": None, "obstacles": [plate]}, "test: a plate")
 
 
 def run(er50, sim, text, plate_end_m=0.2, control=None, on_line_sample=None, say=None):
@@ -83,8 +80,9 @@ def run(er50, sim, text, plate_end_m=0.2, control=None, on_line_sample=None, say
     q0 = er50.ik(pose, er50.home).q
     plan = plan_program(er50, program, q0)
     assert plan.ok, plan.message
+    sim.world = plate_scene(plate_end_m)  # the simulation's world, built on open
     sim.open(start_q=plan.start_q)
-    plate = add_plate(sim, plate_end_m)
+    plate = sim._bodies["plate"]
     samples = []
 
     def on_sample(line, q):
