@@ -77,18 +77,21 @@ def test_bad_compliance_is_refused_in_one_line_naming_the_key(compliance, found)
     assert f"key 'obstacles[0].{found}" in str(info.value) and "\n" not in str(info.value)
 
 
-def test_the_cli_presses_a_scene_part_50_n_within_10_percent_after_0_3_s(tmp_path, er50,
-                                                                          monkeypatch):
-    (tmp_path / "s.yaml").write_text(scene_text())
-    (tmp_path / "p.weld").write_text(PROGRAM)
-    forces = []  # (time [s], normal force of PyBullet's contact points [N]) after each sample
+def run_pressed(tmp_path, monkeypatch, er50, stiffness: str, program: str):
+    """The CLI run of ``program`` on the sim with the plate of ``stiffness`` [N/mm] and the
+    cell's torch: (the run, times [s], PyBullet's normal force [N], deepest contact [m])
+    after each sample delivered."""
+    (tmp_path / "s.yaml").write_text(scene_text(stiffness))
+    (tmp_path / "p.weld").write_text(program)
+    rows = []
     deliver = SimOutput._deliver
 
     def watched(self, time_s, q, first):
         deliver(self, time_s, q, first)
         points = pybullet.getContactPoints(self._robot.body, self._bodies["plate"],
                                            physicsClientId=self._robot.client)
-        forces.append((time_s, sum(p[9] for p in points)))
+        rows.append((time_s, sum(p[9] for p in points), max((-p[8] for p in points),
+                                                             default=0.0)))
 
     monkeypatch.setattr(SimOutput, "_deliver", watched)
     torch = parse_cell({"tools": {"torch": {"xyz_mm": [0, 0, 250]}}}, "cell").tools["torch"]
@@ -98,13 +101,29 @@ def test_the_cli_presses_a_scene_part_50_n_within_10_percent_after_0_3_s(tmp_pat
     q0 = er50.ik(pose @ np.linalg.inv(torch), er50.home).q
     run = run_main("run", tmp_path / "p.weld", "--output", "sim", "--scene", tmp_path / "s.yaml",
                    "--start-joints", *np.degrees(q0).round(6))
+    return (run, *np.array(rows).T)
+
+
+def test_the_cli_presses_a_scene_part_50_n_within_10_percent_after_0_3_s(tmp_path, er50,
+                                                                          monkeypatch):
+    run, t, f, _ = run_pressed(tmp_path, monkeypatch, er50, "100", PROGRAM)
     assert run.code == 0, run.err + run.out
     assert "Program completed" in run.out
-    t, f = np.array(forces).T
     start = t[np.argmax(f > 1.0)]  # the first touch: the approach ends on the top
     pressed = (t > start + 0.3) & (t < start + 0.024 / 0.03)  # the pressed move, then release
     assert pressed.sum() > 40
     assert np.all(np.abs(f[pressed] - FORCE_N) <= 0.1 * FORCE_N), f[pressed]
+
+
+def test_the_cli_presses_a_soft_part_deeper_than_the_wire_may_be_without_a_collision(
+        tmp_path, er50, monkeypatch):
+    """5 N/mm: the law sinks the wire about 4 mm in 1.5 s (its D / k = 2 s), beyond the 2 mm
+    the wire may be in a part; while pressing that is the contact, not a collision."""
+    program = PROGRAM.replace("[1500, -26, 500", "[1500, -5, 500")
+    run, t, f, depth = run_pressed(tmp_path, monkeypatch, er50, "5", program)
+    assert run.code == 0, run.err + run.out
+    assert "Program completed" in run.out and "collision" not in run.out
+    assert depth.max() > 0.003
 
 
 @pytest.fixture
