@@ -23,6 +23,7 @@ from outputs import make_output
 from outputs.hand_guiding import GuideStatus, guide
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.sim_output import SimOutput
+from outputs.safety_gate import SafetyError
 from outputs.scene import Obstacle, Scene, Shape, default_scene, parse_scene
 from programs.cell import parse_cell
 
@@ -184,6 +185,17 @@ def test_a_guiding_push_into_a_part_the_model_lacks_ends_in_the_controlled_stop(
     try:
         sim.open()
         result = guide(sim, er50, OperatingMode.T1, lambda t: [0.0, 300.0, 0.0], 2.0)
+        # Pushing on into the wall, 2.5 mm a sample: let through (the stop's allowance)
+        # until 10 mm deeper than the refusal, then refused again.
+        moving = [s.q for s in result.samples if not s.stopping]
+        step = moving[-1] - moving[-2]
+        q, t = result.samples[-1].q, sim.gate.last_time
+        sent = 0
+        with pytest.raises(SafetyError, match="collision detected.*wall"):
+            for k in range(1, 10):
+                sim.send(t + 0.01 * k, q + k * step)
+                sent += 1
+        assert 2 <= sent <= 6
     finally:
         sim.close()
     assert result.status is GuideStatus.REFUSED, result.message

@@ -71,6 +71,12 @@ POSITION_GAIN = 1.0
 VELOCITY_GAIN = 1.0
 
 
+# How much deeper than a refused send's contact the samples after it may go [m]: the
+# controlled stop that follows (250 mm/s braked within the joints' max_decel) and guiding
+# back out pass, pushing on into the part is refused again.
+SEND_STOP_DEPTH_M = 0.010
+
+
 @dataclass(frozen=True)
 class WireContact:
     """The wire tip touching a weldable part."""
@@ -250,15 +256,18 @@ class SimOutput(Output):
         """Collision detection of a single sample (``send``: hand guiding, jogging): a
         collision refuses it (SafetyError; the caller's controlled stop follows). Once
         refused, the samples that follow while in a contact (the controlled stop's, which
-        decelerate along the last motion) are let through: the refusal was the stop; the
-        first sample clear again re-arms the watch."""
+        decelerate along the last motion; guiding back out) are let through as long as no
+        deeper than the refusal's depth plus :data:`SEND_STOP_DEPTH_M`; deeper is refused
+        again. The first sample clear again re-arms the watch."""
         collision = self._watch.collision(time_s, q, self._pressing())
         if collision is None:
             self._sent_hit = None
             return
-        if self._sent_hit is not None:
+        hit = self._sent_hit
+        if hit is not None and collision.depth_m <= hit.depth_m + SEND_STOP_DEPTH_M:
             return
-        self._sent_hit = collision
+        if hit is None:
+            self._sent_hit = collision
         raise SafetyError(GateReason.COLLISION, f"Refused: {collision.message}")
 
     def _own_stop(self) -> str | None:
