@@ -22,7 +22,12 @@ when the wire touches a ``weldable`` part (touch sensing). The world is built tr
 robot's contacts with it are read (:mod:`.contact_watch`, collision detection): any
 but the wire's touch stops the stream as the operator's stop does (``on_collision``:
 a program's stop, the arc off first), and it ends REJECTED naming the link, the body
-and the depth. ``check_collisions=False`` turns both checks off (benchmarks).
+and the depth. A ``send`` sample is watched too, before its physics steps: a
+collision refuses it (SafetyError, COLLISION), the caller's controlled stop follows
+(hand guiding). While a contact force is armed (:meth:`SimOutput.press`) the tool's
+pressing link may be in a ``compliance`` part up to the law's ``max_offset_m``
+(:class:`~.contact_watch.Pressing`). ``check_collisions=False`` turns both checks off
+(benchmarks).
 A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor`)
 is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
 (:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
@@ -47,10 +52,10 @@ from outputs.contact_force import ContactCorrection
 from outputs.pybullet import bullet
 from outputs.pybullet.bullet import pybullet
 from outputs.pybullet.checks import PYBULLET_CHECKS
-from outputs.pybullet.contact_watch import ContactWatch, WorldContact, build_world
+from outputs.pybullet.contact_watch import ContactWatch, Pressing, WorldContact, build_world
 from outputs.pybullet.laser_line import LaserLine
 from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
-from outputs.safety_gate import SPEED_MARGIN
+from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError
 from outputs.scene import Scene, default_scene
 from outputs.seam_sensor import SensorConfig
 from outputs.tracking import SeamCorrection
@@ -64,6 +69,12 @@ PLACEMENT_TOLERANCE_RAD = 1e-6
 # 0.50 to 0.42 deg and a full-speed MoveJ's from 1.78 to 1.42 deg (docs/outputs.md).
 POSITION_GAIN = 1.0
 VELOCITY_GAIN = 1.0
+
+
+# How much deeper than a refused send's contact the samples after it may go [m]: the
+# controlled stop that follows (250 mm/s braked within the joints' max_decel) and guiding
+# back out pass, pushing on into the part is refused again.
+SEND_STOP_DEPTH_M = 0.010
 
 
 @dataclass(frozen=True)
@@ -101,6 +112,7 @@ class SimOutput(Output):
         self._hand: tuple[np.ndarray, np.ndarray] | None = None  # force [N], offset [m]
         self._watch: ContactWatch | None = None
         self._hit: WorldContact | None = None  # detected in the running stream
+        self._sent_hit: WorldContact | None = None  # refused a send (see _detect_sent)
         # Called with the WorldContact when a stream's robot hits its world (a program's
         # stop: the arc off, then this output's stop); None: this output's stop().
         self.on_collision = None
@@ -184,6 +196,9 @@ class SimOutput(Output):
         if self._robot is None:
             raise OutputError("the PyBullet simulation is not open")
         with bullet.errors_as_output_error("the PyBullet simulation"):
+            if self._watch is not None and self._state is not OutputState.STREAMING:
+                # send(): after the gate and the nominal check, before the physics steps
+                self._detect_sent(time_s, q)
             # The target moves linearly from the previous sample to this one, one
             # physics step at a time, at the velocity the two samples imply.
             start, dt = self._last_time, time_s - self._last_time
@@ -219,13 +234,41 @@ class SimOutput(Output):
             raise
         return ContactWatch(robot, world, probe, probe_world)
 
+    def _pressing(self) -> Pressing | None:
+        """What the armed contact force allows the watch: the tool's pressing link (the
+        wire's tip on a torch, else tool0) in a compliant part, up to the law's max_offset_m."""
+        pressing = self.pressing
+        if pressing is None:
+            return None
+        robot = self._robot
+        link = robot.tool_index if robot.wire_index is None else robot.wire_index
+        return Pressing(link, pressing.params.max_offset_m)
+
     def _detect(self, time_s: float, q) -> None:
         """Collision detection: the robot hitting its world stops the stream (once)."""
-        collision = self._watch.collision(time_s, q)
+        collision = self._watch.collision(time_s, q, self._pressing())
         if collision is None:
             return
         self._hit = collision
         (self.on_collision or (lambda _collision: self.stop()))(collision)
+
+    def _detect_sent(self, time_s: float, q) -> None:
+        """Collision detection of a single sample (``send``: hand guiding, jogging): a
+        collision refuses it (SafetyError; the caller's controlled stop follows). Once
+        refused, the samples that follow while in a contact (the controlled stop's, which
+        decelerate along the last motion; guiding back out) are let through as long as no
+        deeper than the refusal's depth plus :data:`SEND_STOP_DEPTH_M`; deeper is refused
+        again. The first sample clear again re-arms the watch."""
+        collision = self._watch.collision(time_s, q, self._pressing())
+        if collision is None:
+            self._sent_hit = None
+            return
+        hit = self._sent_hit
+        if hit is not None and collision.depth_m <= hit.depth_m + SEND_STOP_DEPTH_M:
+            return
+        if hit is None:
+            self._sent_hit = collision
+        raise SafetyError(GateReason.COLLISION, f"Refused: {collision.message}")
 
     def _own_stop(self) -> str | None:
         collision, self._hit = self._hit, None
