@@ -26,7 +26,11 @@ for the engine's sensor to read there.
 
 Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
 ``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
-observed, senses)``, ``("scene", scene)`` (the collision model as touch sensing
+observed, senses, tracked)`` (``tracked``: None, or (centre, tool) of a program motion the
+engine announced, ``SeamCorrection.expect``; the child then moves it with
+``continuing``, and sends every sample's (t, q) as corrected), ``("track", config,
+limits)`` (seam tracking armed on the sim, ``SimOutput.track``, or off with None),
+``("scene", scene)`` (the collision model as touch sensing
 corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
 search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
 ``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)`` (what the
@@ -36,7 +40,9 @@ status)``, ``("progress", ([(k, delivered_at_s) or (k, delivered_at_s, t, q), ..
 status)`` (the second list: the joints the output read back, and the third its
 force/torque readings when it has a sensor, only when ``observed``: the parent has a
 recorder; ``touch``: None, or (the delivery's number in the stream, from 0, the
-WireContact) of a sensing stream's first contact, once) and, ending a stream,
+WireContact) of a sensing stream's first contact, once; then a SeamView or None: the
+latest seam reading and tracker step, carrying the step that lost the seam once, for the
+parent to take the program's stop) and, ending a stream,
 ``("result", StreamResult, status)``.
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
@@ -110,6 +116,16 @@ class ErrorInfo:
         return OutputError(self.message)
 
 
+@dataclass(frozen=True)
+class SeamView:
+    """The child's latest seam reading and its tracker's step then (for the window's
+    Sensor tab; ``outputs.process_child`` sends one per progress batch at most)."""
+
+    reading: object  # outputs.seam_sensor.SeamReading
+    step: object  # motion.seam_tracking.TrackStep (its correction: world [m])
+    lost: object = None  # the TrackStep that lost the seam, once
+
+
 class OutputModel:
     """What the outputs read of a robot model, from its spec alone (SI units)."""
 
@@ -136,6 +152,12 @@ class OutputModel:
     def fk(self, q) -> np.ndarray:
         """World -> TCP (an explicit URDF's check only: builds the model once)."""
         return self.full.fk(q)
+
+    def __getattr__(self, name: str):
+        """The rest (the Jacobian, IK: seam tracking's correction) from the whole model."""
+        if name.startswith("_") or name in ("spec", "full"):
+            raise AttributeError(name)
+        return getattr(self.full, name)
 
 
 def serve(conn, name: str, spec, options: dict, stops) -> None:
@@ -193,7 +215,10 @@ def _answer(conn, output, model, stops, request):
     if kind == "measured":
         return "reply", output.measured_q()
     if kind == "stream":
-        return "result", _stream(conn, output, stops, *request[1:6])
+        return "result", _stream(conn, output, stops, *request[1:7])
+    if kind == "track":
+        _track(output, request[1], request[2])
+        return "reply", None
     if kind == "guide":
         return "result", _guide(conn, output, model, stops, *request[1:6])
     if kind == "scene":
@@ -235,8 +260,22 @@ class _Readings:
         pass
 
 
+def _track(output, config, limits) -> None:
+    """Seam tracking armed (``config`` a SensorConfig) or off (None) on the real output; the
+    seam lost is kept on the correction (``lost``) and sent with the progress (_stream),
+    for the parent's engine to take the program's stop (arc off, then the stop)."""
+    from errors import InputError
+
+    if not hasattr(output, "track"):
+        raise InputError(f"the {output.name} output cannot track a seam; allowed on sim")
+    if config is None:
+        output.track(None)
+    else:
+        output.track(config, limits, on_lost=lambda step: None)
+
+
 def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
-            observed: bool, senses: bool = False):
+            observed: bool, senses: bool = False, tracked=None):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult.
     ``stops``: the parent's shared stop counter, stop kind (:data:`STOP_KINDS`) and hand
     flag; ``senses``: the wire's touch read at every sample (see the module docstring)."""
@@ -253,6 +292,11 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
     readings = _Readings()
     output.observe(readings if observed else None)
     child_token = output.prepare()
+    tracking = getattr(output, "tracking", None)
+    if tracking is not None and tracked is not None:  # a program's motion: tracked here
+        tracking.expect(trajectory, *tracked)
+        trajectory = tracking.continuing(trajectory)
+    seam = [] if tracking is not None else None  # the latest SeamView, until sent
 
     def watch_stop():  # every stop the parent asks for (a stop after a pause outranks it)
         seen = token
@@ -269,17 +313,28 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         taken = (0, 0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, readings, taken, touch)
-            _flush(conn, output, delivered, readings, taken, touch)
+                taken = _flush(conn, output, delivered, readings, taken, touch, seam)
+            _flush(conn, output, delivered, readings, taken, touch, seam)
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
     plan_times = trajectory.times
+    corrected = seam is not None and tracked is not None  # its samples as corrected
+    lost_sent = [False]
 
     def on_sample(index, t, q):
-        if t == plan_times[index]:  # the base passes a plan sample with the plan's own time
+        if seam is not None and tracking.log:  # the latest reading and step, bounded
+            view = SeamView(tracking.readings[-1] if tracking.readings else None,
+                            tracking.log[-1][1], None)
+            if tracking.lost is not None and not lost_sent[0]:
+                lost_sent[0] = True
+                view = SeamView(view.reading, view.step, tracking.lost)
+            if not seam or seam[-1].lost is None:
+                seam[:] = [view]
+        # the base passes a plan sample with the plan's own time
+        if t == plan_times[index] and not corrected:
             delivered.append((index, time.monotonic()))
-        else:  # a sample of the stop's deceleration: the parent gets its time and joints
+        else:  # a stop's or a tracked stream's sample: the parent gets its time and joints
             delivered.append((index, time.monotonic(), t, np.array(q)))
         if senses and not sensed.is_set():
             contact = output.wire_contact()
@@ -355,12 +410,15 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
 
 
 def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int],
-           touch=None) -> tuple[int, int, int]:
-    """The deliveries, readings and wrenches since ``taken``, and the touch not yet sent
-    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one)."""
+           touch=None, seam=None) -> tuple[int, int, int]:
+    """The deliveries, readings and wrenches since ``taken``, the touch not yet sent
+    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one) and
+    the latest seam view (taken from ``seam``)."""
     count, read, sensed = len(delivered), len(readings.readings), len(readings.wrenches)
-    if (count, read, sensed) != taken or touch:
+    if (count, read, sensed) != taken or touch or seam:
         found = touch.pop() if touch else None
+        view = seam.pop() if seam else None
         conn.send(("progress", (delivered[taken[0]:count], readings.readings[taken[1]:read],
-                                readings.wrenches[taken[2]:sensed], found), output.status()))
+                                readings.wrenches[taken[2]:sensed], found, view),
+                   output.status()))
     return count, read, sensed

@@ -30,6 +30,11 @@ monotonic clock and reports the delivered samples back in batches
   (the contact and the joints measured with it, in the child) from the sample it was
   read at, as the sim's own ``wire_contact()`` does in the CLI's process;
   ``correct_scene(scene)`` gives the child's collision check the parts as found;
+* ``track(config, limits, on_lost)``, ``tracking``: seam tracking armed in the child (the
+  sim's SeamCorrection); ``tracking.expect`` names the next program motion, sent with
+  its stream; the seam lost comes back with the progress and ``on_lost(step)`` is called
+  in the streaming thread; ``seam_view()`` the child's latest reading and step;
+  ``press`` (contact force) is refused;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
 * ``guide(mode, force_n, offset_m, on_sample, token)``: hand guiding run in
@@ -56,7 +61,7 @@ import numpy as np
 from errors import InputError, OutputError
 from motion.stopping import StopKind
 from outputs.base import OutputState, OutputStatus, StreamResult, StreamStatus, observed_stream
-from outputs.process_child import STOP_KINDS, serve
+from outputs.process_child import STOP_KINDS, SeamView, serve
 from outputs.streaming import precise_sleep
 
 START_TIMEOUT_S = 60.0  # the child's imports and the output's construction, on a loaded machine
@@ -95,6 +100,36 @@ class _SpecOnly:
         self.spec = spec
 
 
+class _TrackingPort:
+    """``output.tracking`` of a ProcessOutput: what the program engine says of its motions
+    (:func:`programs.runner.expect_motion`), kept here and sent to the child with the
+    stream it names, where the SeamCorrection is."""
+
+    def __init__(self, config, on_lost):
+        self.config, self.on_lost = config, on_lost
+        self.latest: SeamView | None = None
+        self._expected = None  # (id(trajectory), centre, tool) of the next motion
+
+    def expect(self, trajectory, centre, tool=None) -> None:
+        self._expected = (id(trajectory), None if centre is None else np.asarray(centre),
+                          None if tool is None else np.asarray(tool))
+
+    def continuing(self, trajectory):
+        return trajectory  # the child moves it (SeamCorrection.continuing), where it streams
+
+    def take(self, trajectory):
+        """(centre, tool) for the stream of ``trajectory`` when it was expected, else None."""
+        expected, self._expected = self._expected, None
+        if expected is None or expected[0] != id(trajectory):
+            return None
+        return expected[1], expected[2]
+
+    def heard(self, view: SeamView) -> None:
+        self.latest = view
+        if view.lost is not None and self.on_lost is not None:
+            self.on_lost(view.lost)
+
+
 class ProcessOutput:
     """The output ``name`` for ``model``, run in its own process (see the module docstring)."""
 
@@ -113,6 +148,7 @@ class ProcessOutput:
         self._held: np.ndarray | None = None  # where the robot was last held [rad]
         self._delivered: list[float] = []
         self._contact = None  # a sensing stream's first touch (the child's WireContact)
+        self._tracking: _TrackingPort | None = None  # seam tracking armed in the child
         self._observer = None  # a recorder, told in this process of what the child did
         self._process = None
         self._conn = None
@@ -272,6 +308,45 @@ class ProcessOutput:
             except _ChildGone as gone:
                 raise OutputError(str(gone)) from None
 
+    @property
+    def tracking(self) -> _TrackingPort | None:
+        """The seam tracking armed in the child by :meth:`track` (its ``expect`` and
+        ``continuing`` said to the child with the next stream), or None."""
+        return self._tracking
+
+    @property
+    def pressing(self):
+        """Contact force is not carried to the child: always None."""
+        return None
+
+    def press(self, force_n, direction=None, params=None, on_lost=None):
+        """Contact force is not carried to the child: off is nothing, on is refused."""
+        if force_n is None:
+            return None
+        raise InputError(f"contact force runs on the {self.name} output in the CLI's own "
+                         "process only (main.py run --output sim); not in the window")
+
+    def track(self, config, limits=None, on_lost=None):
+        """As ``SimOutput.track``, in the child (between streams): the same SeamCorrection
+        corrects the expected streams there; ``on_lost(step)`` is called here, in the
+        streaming thread, when the child's tracker lost the seam (the child keeps going
+        until the stop that follows). None turns tracking off."""
+        from motion.seam_tracking import DEFAULT_LIMITS
+
+        with self._lock:
+            try:
+                self._revive()
+                self._request(("track", config, DEFAULT_LIMITS if limits is None else limits),
+                              REQUEST_TIMEOUT_S)
+            except _ChildGone as gone:
+                raise OutputError(str(gone)) from None
+        self._tracking = None if config is None else _TrackingPort(config, on_lost)
+        return self._tracking
+
+    def seam_view(self):
+        """The latest seam reading and tracker step from the child (a SeamView), or None."""
+        return None if self._tracking is None else self._tracking.latest
+
     def send(self, time_s: float, q) -> None:
         if not self._lock.acquire(blocking=False):
             raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
@@ -325,8 +400,10 @@ class ProcessOutput:
                 return self._failed(str(exc), 0)
             self._stop_kind.value = 0  # this stream's first stop sets it
             try:
+                tracked = None if self._tracking is None else \
+                    self._tracking.take(trajectory)
                 self._conn.send(("stream", token, trajectory, check_ahead,
-                                 observer is not None, senses))
+                                 observer is not None, senses, tracked))
                 while True:
                     kind, value = self._receive(None)
                     if kind == "result":
@@ -334,8 +411,10 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
-                    deliveries, readings, wrenches, sensed = value  # progress
+                    deliveries, readings, wrenches, sensed, seam = value  # progress
                     touch = sensed or touch
+                    if seam is not None and self._tracking is not None:
+                        self._tracking.heard(seam)
                     if touch is not None and len(self._delivered) > touch[0]:
                         self._contact, touch = touch[1], None  # its sample came earlier
                     if observer is not None:

@@ -165,12 +165,12 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     control = RunControl() if control is None else control
     port = OutputPort(model, output, plan.start_q, virtual, on_sample, control.halted)
     started_ns = time.time_ns()
-    tracking = _tracking(output, sensors, control)
+    tracking = tracking_events(output, sensors, control)
     engine = ProgramExecution(
         plan, model, port, RecordingIO() if io is None else io, clock=clock, program=program,
         replan=replan, control=control, say=say, mode=mode,
         tracking=tracking, on_motion=None if tracking is None else
-        lambda item: _expect(output, item),
+        lambda item: expect_motion(output, item),
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
         touch=touch)
@@ -189,17 +189,19 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
                 output.press(None)
 
 
-def _expect(output, item) -> None:
+def expect_motion(output, item) -> None:
     """A program motion goes to the output next: a MoveL's or MoveC's is tracked while
-    tracking is on (its weave's centre and its tool said), nothing else."""
+    tracking is on (its weave's centre and its tool said), nothing else. Shared by the
+    CLI's port and the window's (whose output, a ProcessOutput, says it to its child)."""
     if output.tracking is not None and item.centre is not None and item.search is None:
         output.tracking.expect(item.trajectory, item.centre, item.tool)
 
 
-def _tracking(output, sensors, control):
+def tracking_events(output, sensors, control):
     """The engine's ``tracking(event)`` for an output that corrects its samples online (sim:
     seam tracking, contact force), else None. What they lose (the seam, the contact) is
-    the program's stop: the arc off, then the output's stop."""
+    the program's stop: the arc off, then the output's stop. Shared by the CLI and the
+    window (er50_gui.controllers.program: on its ProcessOutput, tracking only)."""
     if output is None or not hasattr(output, "track") or not hasattr(output, "press"):
         return None
 

@@ -271,6 +271,7 @@ class ProgramController:
     def _start(self, plan) -> None:
         """Checked: the engine runs it (``steps`` instructions, then holds; None: all)."""
         from programs.execution import ProgramExecution
+        from programs.run_control import RunControl
 
         if not self._connect_io():
             return
@@ -287,12 +288,16 @@ class ProgramController:
                 return
         self._run_edits = self._edits
         self.run_id += 1
+        control = RunControl()
+        tracking, on_motion = program_touch.run_tracking(
+            self.runner.output, self.runner.output_name, self.cell().sensors, control)
         self._engine = ProgramExecution(
             plan, self.runner.model, RunnerPort(self.runner, self._timeline_of), self._io,
             clock=self._clock, program=self._run_program, replan=self._replanner(settings),
             say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
             mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
-            touch=touch, **regain_settings(settings))
+            touch=touch, control=control, tracking=tracking, on_motion=on_motion,
+            **regain_settings(settings))
         self._reported = False
         self.poll()
 
@@ -384,6 +389,11 @@ class ProgramController:
 
     def _finished(self, result) -> None:
         from programs.execution import RunStatus
+
+        try:
+            program_touch.end_tracking(self.runner.output)
+        except ControllerError as exc:
+            self.log.say(Level.WARNING, f"Seam tracking did not turn off ({exc})")
 
         level = {RunStatus.COMPLETED: Level.INFO, RunStatus.STOPPED: Level.INFO}.get(
             result.status, Level.WARNING)

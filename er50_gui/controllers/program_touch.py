@@ -79,3 +79,31 @@ class RunSensing:
 
     def close(self) -> None:
         self.nominal.close()
+
+
+def run_tracking(output, output_name: str, sensors, control):
+    """The engine's ``(tracking, on_motion)`` for a run in the window: on ``sim`` the CLI's
+    own (:func:`programs.runner.tracking_events`, :func:`programs.runner.expect_motion`) on
+    the ProcessOutput, whose child arms the same SeamCorrection and reports the seam lost
+    back (the engine's stop: the arc off, then the controlled stop); ``contact force=``
+    stays refused here. Elsewhere (None, None): the engine's own refusal."""
+    from programs.execution import EventKind
+    from programs.runner import expect_motion, tracking_events
+
+    if output_name != "sim" or output is None or not hasattr(output, "track"):
+        return None, None
+    shared = tracking_events(output, sensors, control)
+
+    def tracking(event) -> str | None:
+        if event.kind is EventKind.CONTACT:
+            return None if not event.value else \
+                "contact force needs the CLI's sim output (main.py run --output sim)"
+        return shared(event)
+
+    return tracking, lambda item: expect_motion(output, item)
+
+
+def end_tracking(output) -> None:
+    """A run's seam tracking ends with it (in the output's child)."""
+    if output is not None and getattr(output, "tracking", None) is not None:
+        output.track(None)
