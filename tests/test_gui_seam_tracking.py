@@ -1,0 +1,106 @@
+"""Seam tracking in the window's controllers, display-free, on the real sim in its process:
+the CLI's engine and hooks (programs.runner.tracking_events/expect_motion) on the window's
+ProcessOutput, the SeamCorrection armed in the child. The weld is measured by the model's
+FK of the joints the sim was sent against the scene's root line (tests/seam_runs.py)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from gui_testing import WAIT_S
+from seam_runs import START_MM, bent_points, seam_scene
+from test_gui_touch import ended, open_program, tick_until
+from test_seam_tracking_program import program_text
+
+from er50_gui.controllers.operator_state import OperatorState
+
+TORCH = np.eye(4)
+TORCH[2, 3] = 0.250  # a 250 mm torch: the TCP on the seam, the flange above it
+CELL = {"tools": {"torch": {"xyz_mm": [0, 0, 250], "rpy_deg": [0, 0, 0]}},
+        "sensors": {"laser": {"noise_mm": 0.1, "latency_ms": 30, "seed": 3}}}
+WELD = "program line 6"  # the tracked movel
+
+
+def write_seam_scene(path, gap_mm=None) -> str:
+    path.write_text(json.dumps({"seams": [
+        {"name": f"bent_{i}", "groove": "v_groove", "points_mm": p.tolist()}
+        for i, p in enumerate(bent_points(5.0, gap_mm))]}))
+    return str(path)
+
+
+@pytest.fixture
+def window(tmp_path):
+    def start(gap_mm=None):
+        scene = write_seam_scene(tmp_path / "scene.json", gap_mm)
+        state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json", scene=scene,
+                              recordings_folder=tmp_path / "rec")
+        started.append(state)
+        state.start()
+        assert state.wait_idle(WAIT_S) and state.runner.ready, state.log.status_line
+        cell = tmp_path / "cell.json"
+        cell.write_text(json.dumps(CELL))
+        state.program.cell_file = str(cell)
+        outcomes = []
+        state.runner.motion_listeners.append(outcomes.append)
+        return state, outcomes
+
+    started = []
+    yield start
+    for state in started:
+        state.close()
+
+
+def weld_tcp(er50, outcomes):
+    weld = next(o for o in outcomes if o.label == WELD)
+    return weld, np.array([(er50.fk(q) @ TORCH)[:3, 3] for q in weld.delivered_q])
+
+
+def test_a_tracked_program_in_the_window_follows_the_bent_seam(window, tmp_path, er50):
+    state, outcomes = window()
+    open_program(state, tmp_path, "robot er50\ntool torch\n" + program_text())
+    assert state.program.run()
+    tick_until(state, ended(state))
+    engine = state.program._engine
+    assert engine.result.ok, engine.result.message
+    _weld, tcp = weld_tcp(er50, outcomes)
+    truth = seam_scene().seams[0]
+    errors = np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in tcp])
+    assert len(tcp) > 290 and errors.max() < 0.5e-3, errors.max()
+    assert (tcp[:, 0] * 1000 - START_MM[0]).max() > 4.5  # out to the bend's apex
+    assert state.runner.output.tracking is None  # the run's tracking ended with it
+
+
+def test_stop_while_tracking_comes_to_rest_along_the_path_with_the_arc_off(
+        window, tmp_path, er50):
+    state, outcomes = window()
+    open_program(state, tmp_path, "robot er50\ntool torch\n" + program_text())
+    assert state.program.run()
+    tick_until(state, lambda: (state.runner.samples_passed or 0) > 150
+               and state.runner.output.seam_view() is not None)
+    state.program.stop()
+    tick_until(state, ended(state))
+    engine = state.program._engine
+    assert engine.result.status.value == "stopped", engine.result.message
+    arcs = [e.value for e in engine.events if e.kind == "arc"]
+    assert arcs == [1, 0]  # struck, then put out by the stop
+    weld, tcp = weld_tcp(er50, outcomes)
+    assert weld.samples_done < len(weld.trajectory.q)  # stopped early
+    steps = np.linalg.norm(np.diff(tcp, axis=0), axis=1)
+    assert steps.max() < 0.5e-3  # came to rest along the (corrected) path, no jump
+    truth = seam_scene().seams[0]
+    assert np.linalg.norm(truth.root_nearest(tcp[-1])[0] - tcp[-1]) < 0.5e-3  # on the seam
+
+
+def test_the_seam_lost_in_the_window_stops_the_program_with_the_arc_off(
+        window, tmp_path, er50):
+    state, outcomes = window(gap_mm=(40, 100))
+    open_program(state, tmp_path, "robot er50\ntool torch\n" + program_text())
+    assert state.program.run()
+    tick_until(state, ended(state))
+    engine = state.program._engine
+    assert engine.result.status.value == "stopped", engine.result.message
+    assert [e.value for e in engine.events if e.kind == "arc"] == [1, 0]
+    _weld, tcp = weld_tcp(er50, outcomes)
+    assert 35 < tcp[-1][1] * 1000 - START_MM[1] < 45  # in the gap (from 40 mm)
