@@ -149,6 +149,7 @@ class ProcessOutput:
         self._delivered: list[float] = []
         self._contact = None  # a sensing stream's first touch (the child's WireContact)
         self._tracking: _TrackingPort | None = None  # seam tracking armed in the child
+        self._seam_last = None  # the last tracking's latest SeamView
         self._observer = None  # a recorder, told in this process of what the child did
         self._process = None
         self._conn = None
@@ -340,12 +341,17 @@ class ProcessOutput:
                               REQUEST_TIMEOUT_S)
             except _ChildGone as gone:
                 raise OutputError(str(gone)) from None
+        if self._tracking is not None:
+            self._seam_last = self._tracking.latest  # shown on after the run
         self._tracking = None if config is None else _TrackingPort(config, on_lost)
+        if config is not None:
+            self._seam_last = None
         return self._tracking
 
     def seam_view(self):
-        """The latest seam reading and tracker step from the child (a SeamView), or None."""
-        return None if self._tracking is None else self._tracking.latest
+        """The latest seam reading and tracker step from the child (a SeamView; the last
+        tracking's after it ended), or None."""
+        return self._seam_last if self._tracking is None else self._tracking.latest
 
     def send(self, time_s: float, q) -> None:
         if not self._lock.acquire(blocking=False):

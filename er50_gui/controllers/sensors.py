@@ -3,9 +3,10 @@
 No tkinter here. A reading source (:class:`ReadingSource`) gives sections (a title,
 column headings, rows of text in operator units) and marks for the 3D view (points and
 frames, world [m]); the tab and the 3D view show every source's, in the order they were
-added. Touch sensing is the first source (:class:`TouchReadings`); another sensor (a
-laser line, a force/torque sensor) is one more source given to :meth:`SensorController.add`,
-and neither the tab, the 3D view nor the state file changes.
+added. Touch sensing is the first source (:class:`TouchReadings`), seam tracking's laser
+line the second (:class:`LaserReadings`: the latest reading from the output's process,
+its profile plotted by the tab); another sensor is one more source given to
+:meth:`SensorController.add`.
 """
 
 from __future__ import annotations
@@ -71,6 +72,14 @@ class SensorController:
         points = [m.points for m in marks if len(m.points)]
         return Marks(np.concatenate(points) if points else np.zeros((0, 3)),
                      tuple(f for m in marks for f in m.frames))
+
+    def profile(self):
+        """The first source's profile for the tab's plot (a LaserProfile), or None."""
+        for source in self.sources:
+            profile = getattr(source, "profile", lambda: None)()
+            if profile is not None:
+                return profile
+        return None
 
     def state_dict(self) -> list[dict]:
         """The tables as plain data (the window's state file)."""
@@ -139,3 +148,67 @@ class TouchReadings:
         found = [f.found for f in self.program.touches.values()]
         return Marks(np.array(found) if found else np.zeros((0, 3)),
                      tuple(s.frame for s in self.shifts()))
+
+
+@dataclass(frozen=True)
+class LaserProfile:
+    """The laser line's latest profile for the tab's plot, in the sensor's frame [mm]."""
+
+    across_mm: np.ndarray  # (rays,) each ray's lateral position
+    depth_mm: np.ndarray  # (rays,) its hit below the line point along the rays (NaN: none)
+    root_mm: tuple[float, float] | None  # (lateral, depth) of the root found, or None
+
+
+class LaserReadings:
+    """Seam tracking's latest laser reading (``view()``: the output's ``seam_view()``, the
+    child's latest SeamView, or None): its status, the root found and the tracker's
+    correction across the seam and in height, and the profile for the plot."""
+
+    COLUMNS = ("status", "root across [mm]", "root up [mm]", "correction across [mm]",
+               "correction up [mm]")
+
+    def __init__(self, view):
+        self.view = view  # () -> SeamView or None
+
+    def key(self) -> object:
+        view = self.view()
+        return None if view is None else id(view)
+
+    def correction_mm(self, view=None) -> tuple[float, float] | None:
+        """The tracker's correction (across the seam, up) [mm] at the latest reading."""
+        view = self.view() if view is None else view
+        if view is None or view.reading is None or view.reading.frame is None:
+            return None
+        frame, correction = view.reading.frame, np.asarray(view.step.correction, float)
+        return (float(m_to_mm(correction @ frame.lateral)),
+                float(m_to_mm(-(correction @ frame.axis))))
+
+    def sections(self) -> list[Section]:
+        view = self.view()
+        if view is None or view.reading is None:
+            return []  # no table before seam tracking's first reading
+        reading = view.reading
+        found = reading.found
+        correction = self.correction_mm(view)
+        row = (reading.status.name,
+               _mm(reading.lateral_m) if found else "-",
+               _mm(reading.height_m) if found else "-",
+               *(("-", "-") if correction is None else
+                 (f"{v:.{DECIMALS_MM}f}" for v in correction)))
+        return [Section("Laser line (seam tracking)", self.COLUMNS, (row,))]
+
+    def profile(self) -> LaserProfile | None:
+        view = self.view()
+        if view is None or view.reading is None or view.reading.profile is None:
+            return None
+        reading = view.reading
+        profile = m_to_mm(np.asarray(reading.profile, dtype=float))
+        root = None if not reading.found else (float(m_to_mm(reading.lateral_m)),
+                                               float(m_to_mm(-reading.height_m)))
+        return LaserProfile(profile[:, 0], profile[:, 1], root)
+
+    def marks(self) -> Marks:
+        view = self.view()
+        if view is None or view.reading is None or view.reading.root is None:
+            return Marks()
+        return Marks(np.array([view.reading.root]))

@@ -7,11 +7,14 @@ their layout when a section's title or columns do, so a new source needs nothing
 
 from __future__ import annotations
 
+import math
+import tkinter as tk
 from tkinter import ttk
 
 COLUMN_WIDTH_PX = 66
 CHARACTER_PX = 7  # about one character of the headings' font
 ROWS_SHOWN = 4
+PLOT_W_PX, PLOT_H_PX, PLOT_MARGIN_PX = 320, 140, 12  # the laser profile's plot
 
 
 class SensorView:
@@ -20,6 +23,8 @@ class SensorView:
         self.frame = ttk.Frame(parent)
         self.frame.pack(fill="both", expand=True)
         self.tables: dict[str, ttk.Treeview] = {}  # by section title
+        self.plot: tk.Canvas | None = None  # the laser profile, when there is one
+        self.plotted: list[tuple[float, float]] = []  # the points drawn [px], for tests
         self._layout = None
         self._key = None
 
@@ -39,11 +44,57 @@ class SensorView:
             table.delete(*table.get_children())
             for row in section.rows:
                 table.insert("", "end", values=row)
+        self._draw_profile(sensors.profile())
+
+    def _draw_profile(self, profile) -> None:
+        """The latest laser profile (the hits across the groove, sensor frame, mm: depth
+        down), its root marked red."""
+        if profile is None:
+            if self.plot is not None:
+                self.plot.master.destroy()
+                self.plot, self.plotted = None, []
+            return
+        if self.plot is None:
+            box = ttk.Frame(self.frame)
+            box.pack(anchor="w", pady=(4, 0))
+            ttk.Label(box, text="Laser profile (across [mm], depth [mm] down; root red)"
+                      ).pack(anchor="w")
+            self.plot = tk.Canvas(box, width=PLOT_W_PX, height=PLOT_H_PX,
+                                  background="white", highlightthickness=0)
+            self.plot.pack(anchor="w")
+        plot = self.plot
+        plot.delete("all")
+        points = [(a, d) for a, d in zip(profile.across_mm, profile.depth_mm, strict=True)
+                  if not math.isnan(d)]
+        if profile.root_mm is not None:
+            points_all = points + [profile.root_mm]
+        else:
+            points_all = points
+        if not points_all:
+            self.plotted = []
+            return
+        a_lo, a_hi = float(min(profile.across_mm)), float(max(profile.across_mm))
+        d_lo = min(d for _a, d in points_all)
+        d_hi = max(d for _a, d in points_all)
+        d_hi = d_lo + 1.0 if d_hi - d_lo < 1e-9 else d_hi
+
+        def px(a, d):
+            x = PLOT_MARGIN_PX + (a - a_lo) / max(a_hi - a_lo, 1e-9) * (PLOT_W_PX - 2 *
+                                                                       PLOT_MARGIN_PX)
+            y = PLOT_MARGIN_PX + (d - d_lo) / (d_hi - d_lo) * (PLOT_H_PX - 2 * PLOT_MARGIN_PX)
+            return x, y
+
+        self.plotted = [px(a, d) for a, d in points]
+        if len(self.plotted) > 1:
+            plot.create_line(*[v for p in self.plotted for v in p], fill="#1f77b4")
+        if profile.root_mm is not None:
+            x, y = px(*profile.root_mm)
+            plot.create_oval(x - 4, y - 4, x + 4, y + 4, outline="red", width=2, tags="root")
 
     def _build(self, sections) -> None:
         for child in self.frame.winfo_children():
             child.destroy()
-        self.tables = {}
+        self.tables, self.plot, self.plotted = {}, None, []  # the plot follows the tables
         for section in sections:
             ttk.Label(self.frame, text=section.title).pack(anchor="w", pady=(4, 0))
             box = ttk.Frame(self.frame)
