@@ -109,7 +109,7 @@ class SceneArtist:
                                             linewidths=2.5, linestyles="--")
         axes.add_collection3d(self.target_axes, autolim=False)
         (self.links,) = axes.plot(*empty, "-o", color="0.25", lw=4, ms=5, label="links")
-        (self.trace,) = axes.plot(*empty, "-", color="tab:purple", lw=1.5, label="TCP trace")
+        (self.trace,) = axes.plot(*empty, "-", color="tab:purple", lw=1.5, label="TCP as executed")
         inner = len(robot_picture(model, model.home).frames) - 2  # between base and TCP
         self.frame_lines = Line3DCollection(
             np.zeros((3 * (inner + 1), 2, 3)), colors=list(AXIS_COLOURS) * (inner + 1),

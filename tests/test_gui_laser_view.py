@@ -10,6 +10,7 @@ import tkinter
 
 import numpy as np
 import pytest
+from seam_runs import START_MM, seam_scene
 from test_gui_seam_tracking import CELL, write_seam_scene
 from test_gui_sensor_view import run_to_end
 from test_gui_widgets import pump_until
@@ -66,3 +67,23 @@ def test_the_sensor_tab_shows_the_laser_reading_and_the_trackers_correction(wind
     # the root in the 3D view's marks, where the sensor found it
     marks = state.sensors.marks()
     np.testing.assert_allclose(marks.points[-1], seam.reading.root, atol=1e-12)
+
+
+def test_the_3d_view_shows_the_tcp_as_executed_beside_the_planned_path(window, tmp_path,
+                                                                        er50):
+    view, state = window, window.state
+    path = tmp_path / "seam.weld"
+    path.write_text("robot er50\ntool torch\n" + program_text())
+    assert state.program.open(path)
+    result = run_to_end(view)
+    assert result.ok, result.message
+    pump_until(view, lambda: len(view.scene.trace.get_data_3d()[0]) > 290)
+    executed = np.array(view.scene.trace.get_data_3d()).T / 1000  # [m]
+    planned = np.array(view.scene.path.get_data_3d()).T / 1000
+    # the trace is the program's TCP by FK of the joints delivered (the torch's 250 mm)
+    truth = seam_scene().seams[0]
+    errors = np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in executed])
+    assert errors.max() < 0.5e-3, errors.max()
+    # beside the programmed straight line: out to the bend's apex, 5 mm off it
+    assert np.abs(planned[:, 0] * 1000 - START_MM[0]).max() < 0.01
+    assert (executed[:, 0] * 1000 - START_MM[0]).max() > 4.5

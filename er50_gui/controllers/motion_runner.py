@@ -253,6 +253,7 @@ class MotionRunner:
         self.q: np.ndarray | None = None  # the joints held now [rad] (as commanded)
         self.last_trajectory = None  # the last planned trajectory (plots, export)
         self.planned_path: np.ndarray | None = None  # (N, 3) [m] TCP of the last plan
+        self._tcp_offset = np.zeros(3)  # the plan's TCP in the model's TCP frame [m]
         self.trace: list[np.ndarray] = []  # TCP positions [m] of the motion so far
         self.revision = 0  # bumps on every change the window should re-render
         self.trace_revision = 0
@@ -510,7 +511,7 @@ class MotionRunner:
                    stops_before=self._stops, automatic=automatic, senses=senses)
         self._run = run
         self._activity = Activity.PLANNING
-        self.trace = []
+        self.trace, self._tcp_offset = [], np.zeros(3)
         self.trace_revision += 1
         output = self.output
         # Armed now, on the operator's press: a Stop before the stream begins is kept.
@@ -568,7 +569,7 @@ class MotionRunner:
                    on_reading=on_reading)
         self._run = run
         self._activity = Activity.MOVING
-        self.trace = []
+        self.trace, self._tcp_offset = [], np.zeros(3)
         self.trace_revision += 1
         output = self.output
         token = output.prepare()  # armed on the press: a Stop before the work begins is kept
@@ -699,7 +700,7 @@ class MotionRunner:
         self.model = model
         self.q = model.home.copy()
         self.last_trajectory = self.planned_path = None
-        self.trace = []
+        self.trace, self._tcp_offset = [], np.zeros(3)
         self.trace_revision += 1
 
     def _set_output(self, output, name) -> None:
@@ -739,16 +740,24 @@ class MotionRunner:
         tcp = trajectory.tcp
         self.planned_path = (np.asarray(tcp) if tcp is not None
                              else self.model.fk(trajectory.q)[:, :3, 3])
+        # the program's TCP in the model's TCP frame (a cell tool the model does not carry),
+        # so the trace is the TCP as executed beside the planned path (seam tracking moves
+        # the joints delivered off the plan: the trace shows the corrected path)
+        self._tcp_offset = np.zeros(3)
+        if tcp is not None and len(trajectory.q):
+            start = self.model.fk(trajectory.q[0])
+            self._tcp_offset = start[:3, :3].T @ (np.asarray(tcp[0]) - start[:3, 3])
 
     def _take_samples(self, samples: list[_Sample]) -> None:
         run = self._run
         q = np.array([s.q for s in samples])
         self.q = q[-1].copy()
         run.samples_done = max(run.samples_done, samples[-1].index + 1)
-        tcp = self.model.fk(q)[:, :3, 3]
+        poses = self.model.fk(q)
+        tcp = poses[:, :3, 3]
         run.delivered_q.extend(q)
         run.delivered_tcp.extend(tcp)
-        self.trace.extend(tcp)
+        self.trace.extend(tcp + poses[:, :3, :3] @ self._tcp_offset)  # the program's TCP
         if len(self.trace) > TRACE_LENGTH:
             del self.trace[: len(self.trace) - TRACE_LENGTH]
         self.trace_revision += 1
