@@ -1,6 +1,7 @@
 """The Sensor tab's laser line in a real window (Xvfb) on the real sim in its process: a
 tracked program over tests/seam_runs.py's bent seam, the latest reading carried from the
-child, its correction shown as the tracker's, its profile plotted with the root marked."""
+child, its correction shown as the tracker's, its profile plotted with the root marked, and
+the 3D view's TCP as executed (the corrected path) beside the planned one."""
 
 from __future__ import annotations
 
@@ -39,8 +40,8 @@ def window(xvfb_display, tmp_path):
     gc.collect()
 
 
-def test_the_sensor_tab_shows_the_laser_reading_and_the_trackers_correction(window,
-                                                                              tmp_path):
+def test_the_sensor_tab_shows_the_laser_reading_and_the_3d_view_the_corrected_path(
+        window, tmp_path):
     view, state = window, window.state
     path = tmp_path / "seam.weld"
     path.write_text("robot er50\ntool torch\n" + program_text())
@@ -68,15 +69,7 @@ def test_the_sensor_tab_shows_the_laser_reading_and_the_trackers_correction(wind
     marks = state.sensors.marks()
     np.testing.assert_allclose(marks.points[-1], seam.reading.root, atol=1e-12)
 
-
-def test_the_3d_view_shows_the_tcp_as_executed_beside_the_planned_path(window, tmp_path,
-                                                                        er50):
-    view, state = window, window.state
-    path = tmp_path / "seam.weld"
-    path.write_text("robot er50\ntool torch\n" + program_text())
-    assert state.program.open(path)
-    result = run_to_end(view)
-    assert result.ok, result.message
+    # the 3D view: the TCP as executed beside the planned path
     pump_until(view, lambda: len(view.scene.trace.get_data_3d()[0]) > 290)
     executed = np.array(view.scene.trace.get_data_3d()).T / 1000  # [m]
     planned = np.array(view.scene.path.get_data_3d()).T / 1000

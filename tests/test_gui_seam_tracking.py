@@ -30,25 +30,32 @@ def write_seam_scene(path, gap_mm=None) -> str:
     return str(path)
 
 
-@pytest.fixture
-def window(tmp_path):
+@pytest.fixture(scope="module")
+def window(tmp_path_factory):
+    """The window's state on the sim over the bent seam (one per scene, shared by the
+    module's tests: each run starts with its own movej)."""
+    started = {}
+
     def start(gap_mm=None):
-        scene = write_seam_scene(tmp_path / "scene.json", gap_mm)
-        state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json", scene=scene,
-                              recordings_folder=tmp_path / "rec")
-        started.append(state)
+        if gap_mm in started:
+            state, outcomes = started[gap_mm]
+            outcomes.clear()
+            return state, outcomes
+        folder = tmp_path_factory.mktemp("seam")
+        scene = write_seam_scene(folder / "scene.json", gap_mm)
+        state = OperatorState("er50", "sim", poses_file=folder / "poses.json", scene=scene,
+                              recordings_folder=folder / "rec")
+        started[gap_mm] = state, []
         state.start()
         assert state.wait_idle(WAIT_S) and state.runner.ready, state.log.status_line
-        cell = tmp_path / "cell.json"
+        cell = folder / "cell.json"
         cell.write_text(json.dumps(CELL))
         state.program.cell_file = str(cell)
-        outcomes = []
-        state.runner.motion_listeners.append(outcomes.append)
-        return state, outcomes
+        state.runner.motion_listeners.append(started[gap_mm][1].append)
+        return started[gap_mm]
 
-    started = []
     yield start
-    for state in started:
+    for state, _outcomes in started.values():
         state.close()
 
 

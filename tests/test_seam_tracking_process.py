@@ -2,7 +2,7 @@
 outputs/process_child.py): the CLI's engine and runner hooks on a ProcessOutput, the
 SeamCorrection armed in the child. The weld follows tests/seam_runs.py's bent seam (FK of
 the joints delivered against the scene's root line), the child's latest reading comes
-back with the progress, and the seam lost is the program's stop with the arc off."""
+back with the progress (the seam lost as the program's stop: tests/test_gui_seam_tracking.py)."""
 
 from __future__ import annotations
 
@@ -53,15 +53,3 @@ def test_a_tracked_weld_in_the_child_follows_the_bent_seam(er50):
     found = [v for v in views if v.reading is not None and v.reading.found]
     assert found and np.abs(views[-1].step.correction).max() > 1e-3  # on the bend
 
-
-def test_the_seam_lost_in_the_child_stops_the_program_with_the_arc_off(er50):
-    result, tcp, views, io = run_in_child(er50, program_text(), gap_mm=(40, 100))
-    assert result.status.value == "stopped", result.message
-    assert any(v.lost is not None for v in views)
-    arcs = [e.value for e in result.events if e.kind == "arc"]
-    assert arcs == [1, 0]  # struck, then put out by the stop
-    welded = np.array([p for line, p in tcp if line == 4])
-    steps = np.linalg.norm(np.diff(welded, axis=0), axis=1)
-    assert steps.max() < 0.5e-3  # came to rest along the path, no jump
-    rest_y = tcp[-1][1][1] * 1000 - START_MM[1]
-    assert 35 < rest_y < 45, rest_y  # in the gap (from 40 mm), as the CLI's run stops
