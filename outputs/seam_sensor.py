@@ -86,6 +86,9 @@ class SeamReading:
     root: np.ndarray | None  # the root, world [m] (None when LOST)
     line_point: np.ndarray  # the nominal line point c, world [m]
     hits: int  # rays that hit something
+    # per ray (rays, 2): its lateral position and its hit's distance along it from the
+    # nominal line point (range - standoff, noise added; NaN: no hit) [m]; None: no rays cast
+    profile_m: np.ndarray | None = None
 
     @property
     def found(self) -> bool:
@@ -225,19 +228,20 @@ def reading_from_ranges(config: SensorConfig, frame: SensorFrame, time_s: float,
     _, _, across = frame.ray_ends(config)
     depth = ranges - config.standoff  # along the rays, from the nominal line point
     hits = int((~np.isnan(ranges)).sum())
+    profile = np.column_stack([across, depth])
     root = root_of_profile(across, depth, config.min_depth,
                            max(MIN_TOLERANCE_M, 3 * config.noise))
     if root is None:
         why = "no groove in the profile" if hits >= 5 else f"{hits} of {config.rays} rays hit"
         return SeamReading(ReadingStatus.LOST, f"The {config.name} sensor lost the seam at "
                            f"t = {time_s:.3f} s ({why}).", time_s, math.nan, math.nan, None,
-                           frame.line_point, hits)
+                           frame.line_point, hits, profile)
     lateral, below = root
     world = frame.line_point + lateral * frame.lateral + below * frame.axis
     return SeamReading(ReadingStatus.FOUND, f"The {config.name} sensor found the seam "
                        f"{m_to_mm(lateral):+.2f} mm across and {m_to_mm(-below):+.2f} mm up "
                        f"from its line at t = {time_s:.3f} s.", time_s, lateral, -below,
-                       world, frame.line_point, hits)
+                       world, frame.line_point, hits, profile)
 
 
 class DelayLine:

@@ -117,6 +117,42 @@ def wrench_stamped(ns: int, frame_id: str, force, torque) -> bytes:
     return bytes(out.data)
 
 
+def vector3_stamped(ns: int, frame_id: str, vector) -> bytes:
+    """geometry_msgs/msg/Vector3Stamped: ``vector`` (3,) in ``frame_id``, stamped ``ns``."""
+    out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)))
+    out.string(frame_id)
+    out.fixed_doubles(np.asarray(vector, dtype=float).reshape(3))
+    return bytes(out.data)
+
+
+_FLOAT32 = 7  # sensor_msgs/PointField.FLOAT32
+
+
+def point_cloud2_xyz(ns: int, frame_id: str, points) -> bytes:
+    """sensor_msgs/msg/PointCloud2 of ``points`` (N, 3) [m] in ``frame_id``, stamped ``ns``:
+    one row (height 1, width N, in the given order), fields x, y, z float32 little endian
+    (point_step 12), dense (no NaN points: leave them out before)."""
+    points = np.asarray(points, dtype="<f4").reshape(-1, 3)
+    out = _Buffer(_HEADER + _TIME.pack(*divmod(int(ns), 1_000_000_000)))
+    out.string(frame_id)
+    out.u32(1)  # height
+    out.u32(len(points))  # width
+    out.u32(3)  # fields
+    for i, name in enumerate("xyz"):
+        out.string(name)
+        out.u32(4 * i)  # offset
+        out.u8(_FLOAT32)
+        out.u32(1)  # count
+    out.u8(0)  # is_bigendian
+    out.u32(12)  # point_step
+    out.u32(12 * len(points))  # row_step
+    raw = points.tobytes()
+    out.u32(len(raw))
+    out.data += raw
+    out.u8(1)  # is_dense
+    return bytes(out.data)
+
+
 def string(message: dict) -> bytes:
     out = _Buffer()
     out.string(message["data"])

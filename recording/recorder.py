@@ -4,7 +4,8 @@ It implements the observer an :class:`~outputs.base.Output` calls (the contract 
 :meth:`outputs.base.Output.observe` and docs/recording.md):
 ``on_plan(trajectory)``, ``on_command(index, q, qd, stamp_ns)``,
 ``on_reported(q, qd, effort, stamp_ns, header_ns)``, ``on_event(level, text, kind, fields)``,
-``on_wrench(force_n, torque_nm, stamp_ns)`` (an output with a force/torque sensor).
+``on_wrench(force_n, torque_nm, stamp_ns)`` (an output with a force/torque sensor),
+``on_seam(reading, stamp_ns)`` (an output with a seam sensor, per reading).
 The file goes to a temporary name beside the target until the first sample
 (:mod:`recording.files`).
 Each call only appends to a bounded list (a few hundred nanoseconds, never a
@@ -30,7 +31,11 @@ for program events, stream results and the run's status (``record show`` reads
 these), ``/diagnostics`` the same as DiagnosticArray (Foxglove's Diagnostics
 panel), ``/touch/found`` PointStamped for each touch a search found (the TCP where the
 wire touched, in the URDF's ``base_link``, the model's world frame [m]; the same
-event's ``/events`` status names the search and its offset). Each channel carries its
+event's ``/events`` status names the search and its offset), ``/laser/points``
+PointCloud2 of each seam-sensor reading's hits and ``/seam/offset`` Vector3Stamped of
+its root's offset (both in the sensor's frame ``laser``: x the travel, y across the
+seam, z along the parallel rays, origin the nominal line point; NaN when LOST; see
+docs/recording.md for why a cloud and not a LaserScan). Each channel carries its
 ``offered_qos_profiles`` (:mod:`recording.qos`), so ``ros2 bag play`` latches
 ``/robot_description`` and ``/tf_static``.
 
@@ -96,9 +101,12 @@ TOPICS = {
     "/diagnostics": schemas.DIAGNOSTIC_ARRAY,
     "/touch/found": schemas.POINT_STAMPED,
     "/flange/wrench": schemas.WRENCH_STAMPED,
+    "/laser/points": schemas.POINT_CLOUD2,
+    "/seam/offset": schemas.VECTOR3_STAMPED,
 }
 TOUCH_FRAME = "base_link"  # the URDF's root: the model's world frame (recording.tf_chain)
 WRENCH_FRAME = "flange"  # the sensor's frame (outputs/pybullet/wrench_sensor.py)
+LASER_FRAME = "laser"  # the seam sensor's line frame (outputs/seam_sensor.py, SensorFrame)
 
 
 class RecordingStatus(enum.Enum):
@@ -223,6 +231,11 @@ class Recorder:
         self._put(("wrench", force_n, torque_nm,
                    self._clock_ns() if stamp_ns is None else stamp_ns))
 
+    def on_seam(self, reading, stamp_ns=None) -> None:
+        """A seam sensor's reading (:class:`outputs.seam_sensor.SeamReading`), taken at
+        ``stamp_ns`` (None: now)."""
+        self._put(("seam", reading, self._clock_ns() if stamp_ns is None else stamp_ns))
+
     def on_event(self, level: str, text: str, kind: str = "message", fields: dict | None = None,
                  stamp_ns=None) -> None:
         self._put(("event", level, text, kind, dict(fields or {}),
@@ -343,6 +356,15 @@ class Recorder:
             _, force, torque, ns = item
             self._write_raw("/flange/wrench", cdr.wrench_stamped(ns, WRENCH_FRAME, force, torque),
                             ns)
+        elif kind == "seam":
+            _, reading, ns = item
+            encoded = {"/laser/points": cdr.point_cloud2_xyz(ns, LASER_FRAME,
+                                                             laser_points(reading)),
+                       "/seam/offset": cdr.vector3_stamped(ns, LASER_FRAME,
+                                                           seam_offset(reading))}
+            self._check(sum(_MESSAGE_RECORD + len(data) for data in encoded.values()), encoded)
+            for topic, data in encoded.items():
+                self._write_raw(topic, data, ns, capped=False)
         elif kind == "event":
             _, level, text, event_kind, fields, ns = item
             name = str(fields.get("name") or event_kind) if event_kind == "program" \
@@ -504,3 +526,23 @@ def _size(count: int) -> str:
     if count < 2**20:
         return f"{count / 2**10:.3g} KiB"
     return f"{count / 2**20:.3g} MiB"
+
+
+def laser_points(reading) -> np.ndarray:
+    """A seam reading's hits (N, 3) in the sensor's frame ``laser`` [m]: (0, across, along
+    the ray from the nominal line point), the rays that hit nothing left out."""
+    profile = getattr(reading, "profile_m", None)
+    if profile is None:
+        return np.zeros((0, 3))
+    profile = np.asarray(profile, dtype=float)
+    hit = ~np.isnan(profile[:, 1])
+    return np.column_stack([np.zeros(int(hit.sum())), profile[hit]])
+
+
+def seam_offset(reading) -> np.ndarray:
+    """A seam reading's root from the nominal line point in the frame ``laser`` [m]:
+    (0, lateral, -height) (the height is towards the sensor, z along the rays); NaN
+    when the reading is LOST."""
+    if not reading.found:
+        return np.full(3, np.nan)
+    return np.array([0.0, reading.lateral_m, -reading.height_m])

@@ -6,9 +6,10 @@ type's own ``.msg`` text, then each dependency after a line of 80 ``=`` and
 ``MSG: pkg/Type``, depth first in sorted order (rosbag2_storage_mcap's
 message_definition_cache). The texts are the ROS 2 Jazzy definitions, comments
 included, from ros2/common_interfaces, ros2/rcl_interfaces and ros2/geometry2
-(jazzy branches; WrenchStamped and Wrench as the ROS 2 venv's geometry_msgs installs
-them); Humble's differ only in comments and in ``Log``'s level
-constants being ``byte`` instead of ``uint8`` (the same bytes on the wire).
+(jazzy branches; WrenchStamped, Wrench, Vector3Stamped, PointCloud2 and PointField as
+the ROS 2 venv's geometry_msgs and sensor_msgs install them); Humble's differ only
+in comments and in ``Log``'s level constants being ``byte`` instead of ``uint8``
+(the same bytes on the wire).
 """
 
 from __future__ import annotations
@@ -27,9 +28,11 @@ DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 POINT_STAMPED = "geometry_msgs/msg/PointStamped"  # (ros2/common_interfaces, jazzy)
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+POINT_CLOUD2 = "sensor_msgs/msg/PointCloud2"  # (the ROS 2 venv's sensor_msgs)
+VECTOR3_STAMPED = "geometry_msgs/msg/Vector3Stamped"  # (the ROS 2 venv's geometry_msgs)
 
 TYPES = (JOINT_STATE, JOINT_TRAJECTORY, TF_MESSAGE, STRING, LOG, DIAGNOSTIC_STATUS,
-         DIAGNOSTIC_ARRAY, POINT_STAMPED, WRENCH_STAMPED)
+         DIAGNOSTIC_ARRAY, POINT_STAMPED, WRENCH_STAMPED, POINT_CLOUD2, VECTOR3_STAMPED)
 
 
 @cache

@@ -69,11 +69,11 @@ class TrackedRun:
 def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5.0,
                 gap_mm=None, length_mm=LENGTH_MM, limits=None, rays=41, on_lost=None,
                 control=None, clock=None, sleep=None, track=True,
-                output_class=SimOutput, expect=True) -> TrackedRun:
+                output_class=SimOutput, expect=True, observer=None) -> TrackedRun:
     """One tracked MoveL over the bent seam on a fresh sim (virtual clock by default);
     ``control``: a RunControl whose motion halts stop this output; ``track`` False: the
     same motion untracked; ``expect`` False: tracking armed, the MoveL not announced to it
-    (as a regain's stream is not)."""
+    (as a regain's stream is not); ``observer``: told of the stream (a recorder)."""
     scene = seam_scene(bend_mm, gap_mm)
     truth = seam_scene(bend_mm).seams[0]
     start = np.eye(4)
@@ -88,6 +88,7 @@ def tracked_run(model, speed_mm_s=10.0, noise_mm=0.1, latency_ms=30.0, bend_mm=5
     output = output_class(model, scene=scene, check_collisions=False)
     try:
         output.open(start_q=q_start)
+        output.observe(observer)
         config = SensorConfig(noise=noise_mm / 1000, latency=latency_ms / 1000, rays=rays,
                               seed=11)
         correction = output.track(config if track else None, limits or TrackingLimits(),

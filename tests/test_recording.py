@@ -398,9 +398,10 @@ def test_a_capped_recording_never_exceeds_its_cap(tmp_path_factory, er50, limit_
     assert summary.state is RecordingState.COMPLETE and summary.run_status == "completed"
     written = {c.topic: c.messages for c in summary.channels}["/joint_commands"]
     assert written == len(plan.trajectory) or capped
-    # The header records and the plan take ~80 KiB; an open chunk counts at its uncompressed
-    # size (zstd's worst): with room for both and two chunks, samples are in it.
-    assert written > 0 or limit_kib < 100 + 2 * chunk_kib
+    # The header records and the plan take ~88 KiB (the schemas, 22 KiB, twice: in the header
+    # and reserved for the summary); an open chunk counts at its uncompressed size (zstd's
+    # worst): with room for both and two chunks, samples are in it.
+    assert written > 0 or limit_kib < 108 + 2 * chunk_kib
     assert written == len(read_rosbags(path).get("/joint_commands", []))
 
 
@@ -425,7 +426,7 @@ QOS = {"/robot_description": (1, 1), "/tf_static": (1, 1), "/tf": (100, 2),
        "/joint_commands": (10, 2), "/joint_states": (10, 2), "/planned_trajectory": (10, 2),
        "/rosout": (1000, 1), "/events": (10, 2), "/diagnostics": (10, 2),
        "/touch/found": (10, 2),
-       "/flange/wrench": (10, 2)}
+       "/flange/wrench": (10, 2), "/laser/points": (10, 2), "/seam/offset": (10, 2)}
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE, as rmw reports it
 LATCHED_QOS_TEXT = """\
 - history: 1

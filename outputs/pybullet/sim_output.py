@@ -276,9 +276,20 @@ class SimOutput(Output):
                 raise InputError("seam tracking and contact force at once: turn the contact "
                                  "off first (contact off)")
             sensor = LaserLine(self._robot.client, config, self._robot.body)
-            self._correction = SeamCorrection(self.model, config, sensor.measure,
+            self._correction = SeamCorrection(self.model, config, self._observed(sensor),
                                               self._measured, limits, on_lost)
             return self._correction
+
+    def _observed(self, sensor: LaserLine):
+        """``sensor.measure``, each reading told to an observer that records them
+        (``on_seam(reading, stamp_ns)``, stamp None: the observer's now, when it was taken)."""
+        def measure(time_s, tcp_pose, travel):
+            reading = sensor.measure(time_s, tcp_pose, travel)
+            on_seam = getattr(self._observer, "on_seam", None)
+            if on_seam is not None:
+                on_seam(reading, None)
+            return reading
+        return measure
 
     @property
     def pressing(self) -> ContactCorrection | None:
