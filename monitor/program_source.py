@@ -11,7 +11,8 @@ read back, the planned TCP path of the whole program and the trace, the
 activity (``loading`` until the first sample, ``moving``, ``paused``,
 ``stopped``, then ``idle``, ``stopped`` or ``error``), ``program`` (``name``,
 ``line`` "line N: the instruction (motion k of M)", ``line_number``,
-``progress`` by samples) and the run's messages.
+``progress`` by samples), ``seam_offsets`` (the seam sensor's readings while a
+tracked motion runs, :class:`monitor.readings.SeamOffsets`) and the run's messages.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from monitor.readings import Observers, Readings
+from monitor.readings import Observers, Readings, SeamOffsets
 from monitor.snapshot import MAX_PATH_POINTS, StateSource, touch_rows
 from programs.language.structure import listing_line, where
 
@@ -67,6 +68,7 @@ class ProgramWatch:
                  output_text: str, control, clock=time.monotonic, program=None):
         self.source = StateSource(publisher, "cli", clock=clock)
         self.readings = Readings(output, model.n, clock)
+        self.seam = SeamOffsets()  # the seam sensor's readings (track on), for the plot
         self.model, self.plan, self.name = model, plan, name
         self.program = program  # keys of an unrolled program named with their stacks
         self.output, self.output_text, self.control = output, output_text, control
@@ -101,8 +103,9 @@ class ProgramWatch:
                 "on_event": _both(on_event, self.on_event)}
 
     def observer(self, recorder) -> Observers:
-        """The output's observer: the recorder's (None: no recording) and the readings."""
-        return Observers(recorder, self.readings)
+        """The output's observer: the recorder's (None: no recording), the readings and the
+        seam sensor's."""
+        return Observers(recorder, self.readings, self.seam)
 
     def on_sample(self, line: int, q) -> None:
         self._latest = (line if line >= 0 else self._latest[0], np.array(q, dtype=float))
@@ -196,7 +199,7 @@ class ProgramWatch:
                  "program": {"name": self.name, "line": self._line_text(line),
                              "line_number": listing_line(self.program, line),
                              "progress": round(min(share, 1.0), 4)},
-                 "touches": touch_rows(self._searched)}
+                 "touches": touch_rows(self._searched), **self.seam.state()}
         with self._lock:
             self.source.publish(state, force=force, path_m=self._path_m, trace_m=self._trace)
 

@@ -14,6 +14,7 @@ age [ms].
 from __future__ import annotations
 
 import time
+from collections import deque
 
 import numpy as np
 
@@ -61,12 +62,63 @@ class Readings:
             "count": self.count}}
 
 
+MAX_SEAM_POINTS = 400  # sent per state (evenly picked, the last kept)
+SEAM_KEPT = 20000
+
+
+class SeamOffsets:
+    """The seam sensor's readings of a run (``on_seam``, from the output's stream thread:
+    one append, never a wait nor a raise), for the page's offset plot: per reading its
+    time from the first one [s], the root's lateral and height offset from the sensor's
+    nominal line point [mm] (:class:`outputs.seam_sensor.SeamReading`, None when LOST)."""
+
+    def __init__(self):
+        self._kept: deque[tuple[float, float | None, float | None]] = deque(maxlen=SEAM_KEPT)
+        self._first_s: float | None = None
+
+    def on_seam(self, reading, stamp_ns=None) -> None:
+        try:
+            time_s = float(reading.time_s)
+            if self._first_s is None:
+                self._first_s = time_s
+            found = bool(reading.found)
+            self._kept.append((time_s - self._first_s,
+                               float(m_to_mm(reading.lateral_m)) if found else None,
+                               float(m_to_mm(reading.height_m)) if found else None))
+        except (AttributeError, TypeError, ValueError):
+            return
+
+    def state(self) -> dict:
+        """``{"seam_offsets": None}`` before the first reading, else ``t_s``, ``lateral_mm``,
+        ``height_mm`` (None: LOST) of at most :data:`MAX_SEAM_POINTS` readings, evenly picked
+        from all of the run's (the last kept), and ``count`` of them all."""
+        kept = list(self._kept)
+        if not kept:
+            return {"seam_offsets": None}
+        if len(kept) > MAX_SEAM_POINTS:
+            kept = [kept[i] for i in np.linspace(0, len(kept) - 1, MAX_SEAM_POINTS)
+                    .round().astype(int)]
+        def mm(v):
+            return None if v is None else round(v, 3)
+        return {"seam_offsets": {"t_s": [round(t, 4) for t, _, _ in kept],
+                                 "lateral_mm": [mm(v) for _, v, _ in kept],
+                                 "height_mm": [mm(v) for _, _, v in kept],
+                                 "count": len(self._kept)}}
+
+
 class Observers:
     """An output's one observer: the recorder's methods (when there is one), the readings
-    to :class:`Readings` as well."""
+    to :class:`Readings` as well, the seam sensor's to :class:`SeamOffsets` (if given)."""
 
-    def __init__(self, recorder, readings: Readings):
-        self.recorder, self.readings = recorder, readings
+    def __init__(self, recorder, readings: Readings, seam: SeamOffsets | None = None):
+        self.recorder, self.readings, self.seam = recorder, readings, seam
+
+    def on_seam(self, reading, stamp_ns=None) -> None:
+        if self.seam is not None:
+            self.seam.on_seam(reading, stamp_ns)
+        on_seam = getattr(self.recorder, "on_seam", None)
+        if on_seam is not None:
+            on_seam(reading, stamp_ns)
 
     def on_plan(self, trajectory) -> None:
         if self.recorder is not None:

@@ -64,6 +64,7 @@ function render() {
   renderMessages();
   drawScene();
   drawPlot();
+  drawSeamPlot();
   tickClock();
 }
 
@@ -245,6 +246,50 @@ function drawPlot() {
     ctx.fillStyle = COLOURS[j % COLOURS.length];
     ctx.fillText((state.joint_names || [])[j] || `J${j + 1}`, left + 6 + j * 44, canvas.height - 4 - 12);
   }
+}
+
+// ------------------------------------------------------------ the seam sensor's offset
+// state.seam_offsets (monitor/readings.py SeamOffsets): per reading t_s, lateral_mm,
+// height_mm (null: the seam lost there). window.__seamPlot holds what was last drawn.
+function drawSeamPlot() {
+  const seam = state.seam_offsets || null;
+  $('seam-panel').hidden = seam === null;
+  window.__seamPlot = seam === null ? null :
+    { t_s: seam.t_s, lateral_mm: seam.lateral_mm, height_mm: seam.height_mm };
+  if (seam === null) return;
+  const canvas = $('seam-plot');
+  const ctx = canvas.getContext('2d');
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  const n = seam.t_s.length;
+  const found = seam.lateral_mm.filter((v) => v !== null).length;
+  const last = n ? seam.lateral_mm[n - 1] : null;
+  $('seam-text').textContent = `${seam.count} readings, ${n - found} of the last ${n} lost; ` +
+    (last === null ? 'now: lost' : `now: lateral ${fixed(last, 2)} mm, height ${fixed(seam.height_mm[n - 1], 2)} mm`);
+  if (n < 2) return;
+  const t0 = seam.t_s[0], t1 = Math.max(seam.t_s[n - 1], t0 + 1e-3);
+  let lo = -1, hi = 1;
+  for (const series of [seam.lateral_mm, seam.height_mm]) {
+    for (const v of series) if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+  }
+  const left = 44, w = canvas.width - left - 8, h = canvas.height - 30;
+  const x = (t) => left + w * (t - t0) / (t1 - t0);
+  const y = (v) => 6 + h * (1 - (v - lo) / (hi - lo));
+  ctx.fillStyle = '#555'; ctx.font = '11px sans-serif';
+  ctx.fillText(`${hi.toFixed(1)} mm`, 2, 12); ctx.fillText(`${lo.toFixed(1)} mm`, 2, h + 6);
+  ctx.fillText(`${t0.toFixed(1)} s`, left, canvas.height - 4);
+  ctx.fillText(`${t1.toFixed(1)} s`, canvas.width - 44, canvas.height - 4);
+  ctx.strokeStyle = '#bdbdbd'; ctx.beginPath(); ctx.moveTo(left, y(0)); ctx.lineTo(left + w, y(0)); ctx.stroke();
+  [['lateral', seam.lateral_mm, COLOURS[0]], ['height', seam.height_mm, COLOURS[1]]].forEach(([name, series, colour], k) => {
+    ctx.beginPath(); ctx.strokeStyle = colour; ctx.lineWidth = 1.5;
+    let pen = false; // a lost reading breaks the line
+    series.forEach((v, i) => {
+      if (v === null) { pen = false; return; }
+      if (pen) ctx.lineTo(x(seam.t_s[i]), y(v)); else ctx.moveTo(x(seam.t_s[i]), y(v));
+      pen = true;
+    });
+    ctx.stroke();
+    ctx.fillStyle = colour; ctx.fillText(name, left + 60 + k * 60, canvas.height - 4);
+  });
 }
 
 enableDrag($('scene'));
