@@ -69,7 +69,8 @@ SEAM_KEPT = 20000
 class SeamOffsets:
     """The seam sensor's readings of a run (``on_seam``, from the output's stream thread:
     one append, never a wait nor a raise), for the page's offset plot: per reading its
-    time from the first one [s], the root's lateral and height offset from the sensor's
+    time from the first one [s] (its ``stamp_ns``, wall clock: the recording's log time),
+    the root's lateral and height offset from the sensor's
     nominal line point [mm] (:class:`outputs.seam_sensor.SeamReading`, None when LOST)."""
 
     def __init__(self):
@@ -78,7 +79,7 @@ class SeamOffsets:
 
     def on_seam(self, reading, stamp_ns=None) -> None:
         try:
-            time_s = float(reading.time_s)
+            time_s = (time.time_ns() if stamp_ns is None else int(stamp_ns)) / 1e9
             if self._first_s is None:
                 self._first_s = time_s
             found = bool(reading.found)
@@ -114,6 +115,7 @@ class Observers:
         self.recorder, self.readings, self.seam = recorder, readings, seam
 
     def on_seam(self, reading, stamp_ns=None) -> None:
+        stamp_ns = time.time_ns() if stamp_ns is None else stamp_ns  # one time for both
         if self.seam is not None:
             self.seam.on_seam(reading, stamp_ns)
         on_seam = getattr(self.recorder, "on_seam", None)

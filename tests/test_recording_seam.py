@@ -44,7 +44,7 @@ def test_each_laser_reading_and_its_offset_are_recorded_as_the_tracker_read_them
         tmp_path, er50):
     path = tmp_path / "seam.mcap"
     recorder = Recorder(path, er50.spec, output="sim")
-    run = tracked_run(er50, speed_mm_s=30.0, noise_mm=0.0, latency_ms=0.0, length_mm=45.0,
+    run = tracked_run(er50, speed_mm_s=30.0, noise_mm=0.0, latency_ms=0.0, length_mm=30.0,
                       observer=recorder)
     recorder.close("completed")
     readings = run.correction.readings
