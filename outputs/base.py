@@ -405,7 +405,9 @@ class Output:
         header_ns=None)`` (model joint order, SI; ``stamp_ns`` when it arrived, wall-clock ns,
         None = now: the log time; ``header_ns`` the stamp its source gave it, None = the
         same); ``on_wrench(force_n, torque_nm, stamp_ns=None)`` (optional: an output with
-        a force/torque sensor, after each sample); ``on_event(level, text,
+        a force/torque sensor, after each sample); ``on_seam(reading, stamp_ns=None)``
+        (optional: an output with a seam sensor, each reading as it is taken, a
+        :class:`outputs.seam_sensor.SeamReading`); ``on_event(level, text,
         kind="message", fields=None, stamp_ns=None)`` with
         level debug/info/warning/error and kind stream (fields status, samples_sent; or
         the error when ``_stream`` raised), program, run or message."""
