@@ -113,9 +113,13 @@ def translation(x=0, y=0, z=0) -> sp.Matrix:
 
 
 class _Simplifier:
-    """trigsimp under a deadline; remembers whether it ever had to give up."""
+    """trigsimp under a deadline; remembers whether it ever had to give up.
 
-    def __init__(self, budget_s: float, clock=time.perf_counter):
+    The budget is this process's CPU time, not the wall clock: what is simplified (and
+    cached, keyed by the inputs) must not depend on how loaded the machine is; the
+    operator's wait is bounded by the derivation's own wall-clock deadline (lab.bounded)."""
+
+    def __init__(self, budget_s: float, clock=time.process_time):
         self._clock = clock
         self._deadline = clock() + budget_s
         self.complete = True

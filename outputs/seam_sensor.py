@@ -86,9 +86,10 @@ class SeamReading:
     root: np.ndarray | None  # the root, world [m] (None when LOST)
     line_point: np.ndarray  # the nominal line point c, world [m]
     hits: int  # rays that hit something
-    # the profile in the sensor's frame: (rays, 2) [m], each ray's lateral position and its
-    # hit's depth below the line point along the rays (NaN: no hit); None without rays
-    profile: np.ndarray | None = None
+    # the profile in the sensor's frame, per ray (rays, 2) [m]: its lateral position and its
+    # hit's distance along it beyond the nominal line point (range - standoff, noise added;
+    # NaN: no hit); None without rays
+    profile_m: np.ndarray | None = None
     frame: SensorFrame | None = None  # where it looked (its lateral and ray axes)
 
     @property

@@ -64,7 +64,7 @@ def test_the_sensor_tab_shows_the_laser_reading_and_the_3d_view_the_corrected_pa
     plot = view.sensor_view.plot
     assert plot is not None and plot.find_withtag("root")
     assert len(view.sensor_view.plotted) == int(
-        (~np.isnan(seam.reading.profile[:, 1])).sum()) > 10
+        (~np.isnan(seam.reading.profile_m[:, 1])).sum()) > 10
     # the root in the 3D view's marks, where the sensor found it
     marks = state.sensors.marks()
     np.testing.assert_allclose(marks.points[-1], seam.reading.root, atol=1e-12)

@@ -216,14 +216,25 @@ def test_the_path_row_is_the_segment_nearest_the_tcp(tcp, row):
     assert path_row(None, tcp) is None and path_row([[0.0, 0.0, 0.0]], tcp) == 1
 
 
-def test_a_long_trace_is_picked_from_quickly():
+def test_a_long_trace_is_picked_from_before_it_is_converted():
+    # it runs in the stream's thread: of a 20,000-point trace only the 400 points picked are
+    # converted (counted by the points themselves), never the whole trace per state
     from collections import deque
 
-    trace = deque((np.array([k * 1e-3, 0.0, 0.0]) for k in range(20_000)), maxlen=20_000)
-    started = time.perf_counter()
+    converted = []
+
+    class Point:
+        def __init__(self, x):
+            self.x = x
+
+        def __array__(self, dtype=None, copy=None):
+            converted.append(self.x)
+            return np.array([self.x, 0.0, 0.0], dtype=dtype)
+
+    trace = deque((Point(k * 1e-3) for k in range(20_000)), maxlen=20_000)
     bounded = bounded_points_mm(trace, 400)
-    assert time.perf_counter() - started < 0.01  # it runs in the stream's thread
     assert len(bounded) == 400 and bounded[-1] == [19999.0, 0.0, 0.0]
+    assert len(converted) == 400
 
 
 def test_the_touches_shown_are_the_searches_events_in_mm():

@@ -199,10 +199,10 @@ class LaserReadings:
 
     def profile(self) -> LaserProfile | None:
         view = self.view()
-        if view is None or view.reading is None or view.reading.profile is None:
+        if view is None or view.reading is None or view.reading.profile_m is None:
             return None
         reading = view.reading
-        profile = m_to_mm(np.asarray(reading.profile, dtype=float))
+        profile = m_to_mm(np.asarray(reading.profile_m, dtype=float))
         root = None if not reading.found else (float(m_to_mm(reading.lateral_m)),
                                                float(m_to_mm(-reading.height_m)))
         return LaserProfile(profile[:, 0], profile[:, 1], root)
