@@ -115,39 +115,52 @@ def guiding(model) -> list[tuple[str, str]]:
     return rows
 
 
-def contact(model) -> list[tuple[str, str]]:
+def _pressing_setup(model, directory: Path):
+    """(a URDF whose tool0 is a 5 mm probe sphere, the joints above the plate, the goal
+    100 mm along y) for the contact rows."""
     from kinematics.urdf_export import urdf_text
-    from outputs.contact_force import press_along
-    from outputs.pybullet.bullet import pybullet
-    from trajectory_planner import plan_movel
 
     probe = ('  <link name="tool0">\n    <collision>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
              '      <geometry><sphere radius="0.005"/></geometry>\n    </collision>')
+    urdf = directory / "probe.urdf"
+    urdf.write_text(urdf_text(model.spec).replace('  <link name="tool0">', probe, 1))
+    pose = np.eye(4)
+    pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])
+    pose[:3, 3] = [1.5, -0.05, 0.5]
+    q0 = model.ik(pose, model.home).q
+    goal = pose.copy()
+    goal[:3, 3] += [0.0, 0.1, 0.0]
+    return urdf, q0, goal
+
+
+def _soft_plate(sim, stiffness_n_m: float) -> tuple[int, int]:
+    """(client, body) of a 400 x 400 x 40 mm plate of that contact stiffness under the probe."""
+    from outputs.pybullet.bullet import pybullet
+
+    client = sim._robot.client
+    shape = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[0.2, 0.2, 0.02],
+                                          physicsClientId=client)
+    plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0, 0.475],
+                                     physicsClientId=client)
+    pybullet.changeDynamics(plate, -1, contactStiffness=stiffness_n_m, contactDamping=2e3,
+                            lateralFriction=0.3, physicsClientId=client)
+    return client, plate
+
+
+def contact(model) -> list[tuple[str, str]]:
+    from outputs.contact_force import press_along
+    from trajectory_planner import plan_movel
+
     rows = []
     with tempfile.TemporaryDirectory() as directory:
-        urdf = Path(directory) / "probe.urdf"
-        urdf.write_text(urdf_text(model.spec).replace('  <link name="tool0">', probe, 1))
-        pose = np.eye(4)
-        pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])
-        pose[:3, 3] = [1.5, -0.05, 0.5]
-        q0 = model.ik(pose, model.home).q
-        goal = pose.copy()
-        goal[:3, 3] += [0.0, 0.1, 0.0]
+        urdf, q0, goal = _pressing_setup(model, Path(directory))
         trajectory = plan_movel(model, q0, goal, 0.03).trajectory
         for stiffness in (3e4, 1e5, 3e5):
             sim = make_output("sim", model, scene=Scene(None, (), "plate"), urdf=urdf,
                               check_collisions=False)
             try:
                 sim.open(start_q=q0)
-                client = sim._robot.client
-                shape = pybullet.createCollisionShape(pybullet.GEOM_BOX,
-                                                      halfExtents=[0.2, 0.2, 0.02],
-                                                      physicsClientId=client)
-                plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0, 0.475],
-                                                 physicsClientId=client)
-                pybullet.changeDynamics(plate, -1, contactStiffness=stiffness,
-                                        contactDamping=2e3, lateralFriction=0.3,
-                                        physicsClientId=client)
+                client, plate = _soft_plate(sim, stiffness)
                 result = press_along(sim, model, trajectory, 50.0, [0.0, 0.0, -1.0])
             finally:
                 sim.close()
@@ -164,7 +177,6 @@ def contact_speeds(model, speeds_mm_s=(10.0, 30.0, 60.0, 100.0)) -> list[tuple[s
     """50 N on the 1e5 N/m plate along 100 mm at each speed (SimOutput.press through the
     stream's correction, on a virtual clock: the physics steps per sample whatever the
     clock): the force error after 0.3 s by PyBullet's contact points (not the sensor)."""
-    from kinematics.urdf_export import urdf_text
     from outputs.contact_force import press_along
     from outputs.pybullet.bullet import pybullet
     from trajectory_planner import plan_movel
@@ -178,18 +190,9 @@ def contact_speeds(model, speeds_mm_s=(10.0, 30.0, 60.0, 100.0)) -> list[tuple[s
         def sleep(self, seconds):
             self.now += seconds
 
-    probe = ('  <link name="tool0">\n    <collision>\n      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
-             '      <geometry><sphere radius="0.005"/></geometry>\n    </collision>')
     rows = []
     with tempfile.TemporaryDirectory() as directory:
-        urdf = Path(directory) / "probe.urdf"
-        urdf.write_text(urdf_text(model.spec).replace('  <link name="tool0">', probe, 1))
-        pose = np.eye(4)
-        pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])
-        pose[:3, 3] = [1.5, -0.05, 0.5]
-        q0 = model.ik(pose, model.home).q
-        goal = pose.copy()
-        goal[:3, 3] += [0.0, 0.1, 0.0]
+        urdf, q0, goal = _pressing_setup(model, Path(directory))
         for speed in speeds_mm_s:
             trajectory = plan_movel(model, q0, goal, speed / 1000).trajectory
             sim = make_output("sim", model, scene=Scene(None, (), "plate"), urdf=urdf,
@@ -197,14 +200,7 @@ def contact_speeds(model, speeds_mm_s=(10.0, 30.0, 60.0, 100.0)) -> list[tuple[s
             solver = []
             try:
                 sim.open(start_q=q0)
-                client = sim._robot.client
-                shape = pybullet.createCollisionShape(pybullet.GEOM_BOX,
-                                                      halfExtents=[0.2, 0.2, 0.02],
-                                                      physicsClientId=client)
-                plate = pybullet.createMultiBody(0, shape, basePosition=[1.5, 0, 0.475],
-                                                 physicsClientId=client)
-                pybullet.changeDynamics(plate, -1, contactStiffness=1e5, contactDamping=2e3,
-                                        lateralFriction=0.3, physicsClientId=client)
+                client, plate = _soft_plate(sim, 1e5)
 
                 def on_sample(k, t, q, client=client, plate=plate, sim=sim, solver=solver):
                     points = pybullet.getContactPoints(sim._robot.body, plate,
