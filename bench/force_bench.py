@@ -233,8 +233,9 @@ def weld_stream(model, with_sensor: bool) -> np.ndarray:
     stamps = []
     try:
         sim.open(start_q=trajectory.q[0])
-        if not with_sensor:
-            sim._sensor.read = lambda time_s: None  # the bench's baseline: no read
+        if not with_sensor:  # the bench's baseline: one reading, never read again
+            reading = sim._sensor.read(0.0)
+            sim._sensor.read = lambda time_s: reading
         sim.stream(trajectory, on_sample=lambda k, t, q: stamps.append(time.monotonic()))
     finally:
         sim.close()
