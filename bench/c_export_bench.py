@@ -9,6 +9,13 @@ through py-opw-kinematics (Rust, all branches, no limits) and EAIK (C++, no limi
 the same run, each timed per call from Python (their call overhead included: it is how
 a caller of theirs pays), so that the ratios hold on a loaded machine. Goals: <= 0.5 us a
 call without the check, <= 1 us with it.
+
+The C loop's passes (each ~1 ms) are spread over a few seconds, a pause between rounds:
+this shared virtual machine runs the same binary at 0.46 us a call in some seconds and at
+0.62-0.70 us in others (measured: the same binary, the same layout with ASLR off, from one
+second to the next; it follows the host, not the code), and 21 passes back to back fell
+inside one slow stretch in three of eight runs. The best over the spread is the solver's
+own time; the median shows the machine's.
 Run: ``.venv/bin/python bench/c_export_bench.py``.
 """
 
@@ -36,7 +43,8 @@ CHECK_M = 1e-9
 CHECK_RAD = 1e-9
 
 # The timing loop: targets (N, 16) doubles from a file, best and median of ROUNDS passes per
-# mode, in ns a call; the solutions and FK misses counted so that nothing is optimised away.
+# mode, in ns a call, a round (one pass of each mode) then a pause of GAP ms; the solutions
+# and FK misses counted so that nothing is optimised away.
 TIMING_LOOP = r"""
 #include <math.h>
 #include <stdio.h>
@@ -81,33 +89,39 @@ int main(int argc, char **argv)
     static double q[CAP][er50_DOF];
     int n = atoi(argv[2]), rounds = atoi(argv[3]), mode, r, k, s;
     double tol_m = atof(argv[4]), tol_rad = atof(argv[5]);
+    struct timespec gap = {0, atol(argv[6]) * 1000000L};
     double *targets = malloc(sizeof(double) * 16 * (size_t)n);
-    double *times = malloc(sizeof(double) * (size_t)rounds);
+    double *times = malloc(sizeof(double) * 2 * (size_t)rounds);
+    long solutions[2] = {0, 0}, missed[2] = {0, 0};
+    double checksum[2] = {0.0, 0.0};
     FILE *f = fopen(argv[1], "rb");
     if (!f || fread(targets, sizeof(double) * 16, (size_t)n, f) != (size_t)n)
         return 2;
     fclose(f);
-    for (mode = 0; mode < 2; mode++) {
-        long solutions = 0, missed = 0;
-        double checksum = 0.0;
-        for (r = 0; r < rounds; r++) {
+    for (r = 0; r < rounds; r++) {
+        for (mode = 0; mode < 2; mode++) {
             double start = now_ns();
             for (k = 0; k < n; k++) {
                 const double *T = targets + 16 * k;
                 int found = er50_ik(T, q, CAP);
-                solutions += found;
+                solutions[mode] += found;
                 if (found > 0)
-                    checksum += q[0][0];
+                    checksum[mode] += q[0][0];
                 if (mode == 1) {
                     for (s = 0; s < found; s++)
-                        missed += misses(q[s], T, tol_m, tol_rad);
+                        missed[mode] += misses(q[s], T, tol_m, tol_rad);
                 }
             }
-            times[r] = (now_ns() - start) / n;
+            times[mode * rounds + r] = (now_ns() - start) / n;
         }
-        qsort(times, (size_t)rounds, sizeof(double), compare);
-        printf("%s %.2f %.2f %.3f %ld %.6g\n", mode ? "checked" : "plain", times[0],
-               times[rounds / 2], (double)solutions / ((double)n * rounds), missed, checksum);
+        nanosleep(&gap, NULL);
+    }
+    for (mode = 0; mode < 2; mode++) {
+        double *mine = times + mode * rounds;
+        qsort(mine, (size_t)rounds, sizeof(double), compare);
+        printf("%s %.2f %.2f %.3f %ld %.6g\n", mode ? "checked" : "plain", mine[0],
+               mine[rounds / 2], (double)solutions[mode] / ((double)n * rounds), missed[mode],
+               checksum[mode]);
     }
     free(targets);
     free(times);
@@ -130,7 +144,7 @@ GOAL_FLAGS = ("-O2",)
 NATIVE_FLAGS = ("-O3", "-march=native")
 
 
-def c_timing(targets: np.ndarray, rounds: int, compiler: str = "gcc",
+def c_timing(targets: np.ndarray, rounds: int, gap_ms: int, compiler: str = "gcc",
              flags: tuple[str, ...] = GOAL_FLAGS) -> dict[str, tuple]:
     """mode -> (best ns, median ns, solutions a call, FK misses) of the compiled loop."""
     with tempfile.TemporaryDirectory() as name:
@@ -143,7 +157,8 @@ def c_timing(targets: np.ndarray, rounds: int, compiler: str = "gcc",
                         str(binary), str(directory / "bench.c"), str(directory / "er50.c"),
                         "-lm"], check=True, cwd=directory, timeout=120)
         done = subprocess.run([str(binary), str(directory / "targets.bin"), str(len(targets)),
-                               str(rounds), repr(CHECK_M), repr(CHECK_RAD)], check=True,
+                               str(rounds), repr(CHECK_M), repr(CHECK_RAD), str(gap_ms)],
+                              check=True,
                               capture_output=True, text=True, timeout=600)
     found = {}
     for line in done.stdout.splitlines():
@@ -155,7 +170,9 @@ def c_timing(targets: np.ndarray, rounds: int, compiler: str = "gcc",
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=2000)
-    parser.add_argument("--rounds", type=int, default=21, help="passes of the C loop")
+    parser.add_argument("--rounds", type=int, default=80, help="passes of the C loop")
+    parser.add_argument("--gap-ms", type=int, default=50,
+                        help="the C loop's pause between rounds [ms]")
     args = parser.parse_args()
 
     import py_opw_kinematics
@@ -168,8 +185,9 @@ def main() -> None:
     q = rng.uniform(er50.limits[:, 0], er50.limits[:, 1], size=(args.targets, er50.n))
     poses = er50.fk(q)
     load_before = os.getloadavg()
-    c = c_timing(poses.reshape(len(poses), 16), args.rounds)
-    native = c_timing(poses.reshape(len(poses), 16), args.rounds, flags=NATIVE_FLAGS)
+    c = c_timing(poses.reshape(len(poses), 16), args.rounds, args.gap_ms)
+    native = c_timing(poses.reshape(len(poses), 16), args.rounds, args.gap_ms,
+                      flags=NATIVE_FLAGS)
 
     opw = py_opw_kinematics.Robot(py_opw_kinematics.KinematicModel(**OPW_ER50))._robot
     opw_times, results = time_each(lambda t: opw.inverse(t, None, None), list(poses), repeats=3)
@@ -204,7 +222,8 @@ def main() -> None:
     print(f"machine: {bench_report.cpu_model()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}; load average {load_before[0]:.2f} before, "
           f"{load_after[0]:.2f} after; {args.targets} ER50 targets (seed 2026), C loop best and "
-          f"median of {args.rounds} passes, the others best and median per call of 3")
+          f"median of {args.rounds} passes {args.gap_ms} ms apart, the others best and median "
+          "per call of 3")
     print_table(rows, ("solver", "best [us]", "median [us]", "solutions/call",
                        "median / C plain best", "FK misses"))
     opw_ratio, eaik_ratio = np.median(opw_times) / plain_us, np.median(eaik_times) / plain_us
