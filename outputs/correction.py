@@ -207,3 +207,23 @@ class StreamCorrection:
         self._dq = solution - q
         self._last_q = solution
         return solution
+
+
+def joints_at(model, pose, q) -> np.ndarray:
+    """Joints [rad] near q that put the TCP at ``pose`` (4, 4) world -> TCP, a few mm from
+    ``fk(q)`` (a correction taken off, a resume's): Newton steps on the Jacobian, as a
+    corrected sample's; off by more than :data:`MAX_RESIDUAL_M` is an error."""
+    solution = np.asarray(q, dtype=float).copy()
+    for _ in range(4 * NEWTON_STEPS):
+        current = model.fk(solution)
+        error = np.concatenate([pose[:3, 3] - current[:3, 3],
+                                rotation_error(pose[:3, :3], current[:3, :3])])
+        if np.abs(error).max() < CONVERGED:
+            return solution
+        step, *_ = np.linalg.lstsq(model.jacobian(solution), error, rcond=None)
+        solution = solution + step
+    residual = float(np.linalg.norm(error[:3]))
+    if residual > MAX_RESIDUAL_M:
+        raise OutputError(f"no joints near the robot put the TCP at the pose: "
+                          f"{residual * 1000:.3f} mm off it (near a singularity?)")
+    return solution

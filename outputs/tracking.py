@@ -29,8 +29,10 @@ stopping samples corrected by the tracker's correction braked to rest
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,8 +43,25 @@ from motion.seam_tracking import (
     TrackStatus,
     TrackStep,
 )
-from outputs.correction import StreamCorrection
+from outputs.correction import StreamCorrection, joints_at
 from outputs.seam_sensor import DelayLine, SensorConfig
+
+
+@dataclass(frozen=True)
+class TrackedPause:
+    """Seam tracking as a tracked stream left it at rest for a pause: what a resume goes
+    on from (:meth:`SeamCorrection.resume`, :func:`programs.resume.paused_in_motion`)."""
+
+    tracker: SeamTracker  # a copy as it was at rest: its readings, the correction held
+    offsets: np.ndarray  # (N, 3) each plan sample's correction as corrected [m, world]
+    s: np.ndarray  # (N,) each plan sample's arc length along the tracked path [m]
+    status: TrackStatus  # the tracker's at the last plan sample it corrected
+    message: str  # its sentence then
+
+    @property
+    def trusted(self) -> bool:
+        """Whether the torch was on the seam seen: not bridging a gap, not lost."""
+        return self.status not in (TrackStatus.BRIDGING, TrackStatus.LOST)
 
 
 class SeamCorrection(StreamCorrection):
@@ -67,6 +86,8 @@ class SeamCorrection(StreamCorrection):
         self._continuing: tuple[int, np.ndarray] | None = None  # (id, joint shift)
         self._tracker: SeamTracker | None = None  # from track on, across following motions
         self._s_end = 0.0  # the arc length at the end of the last tracked stream [m]
+        self._offsets = np.zeros((0, 3))  # the stream's plan samples' corrections (paused)
+        self._last_step: TrackStep | None = None  # of the last plan sample corrected
 
     def expect(self, trajectory, centre, tool=None) -> None:
         """``trajectory`` (a MoveL's or MoveC's, to be streamed next) is tracked: its TCP is
@@ -97,6 +118,31 @@ class SeamCorrection(StreamCorrection):
         self._continuing = (id(moved), self._dq.copy())
         return moved
 
+    def paused(self) -> TrackedPause | None:
+        """The tracking as the last stream left it at rest (a pause's stop), for the
+        resume to go on from; None when that stream was not tracked."""
+        if not self._active or self._tracker is None or self._last_step is None:
+            return None
+        return TrackedPause(copy.deepcopy(self._tracker), self._offsets.copy(),
+                            self._s.copy(), self._last_step.status, self._last_step.message)
+
+    def resume(self, regain, q) -> np.ndarray:
+        """Go on from a pause once the robot regained ``regain``
+        (:class:`programs.resume.TrackedRegain`: a point on the paused stream's corrected
+        path) and rests at joints q [rad]: the tracker as the pause left it, its readings
+        kept, its correction that of the point, at rest (the acceleration bound holds from
+        there). The joints [rad] returned put the TCP on the programmed path there: the
+        rest, planned from them, is the stream that continues (:meth:`continuing`)."""
+        tracker = copy.deepcopy(regain.state.tracker)
+        tracker.correction = np.array(regain.correction, dtype=float)
+        tracker.velocity = np.zeros(3)
+        self._tracker, self._delay = tracker, DelayLine(self.config.latency)
+        self._s_end = float(regain.s_m)
+        q = np.asarray(q, dtype=float)
+        planned = joints_at(self.model, regain.nominal_pose, q)
+        self._dq, self._last_q = q - planned, q.copy()
+        return planned
+
     # ------------------------------------------------------------ the law's hooks
     def _applies(self, trajectory) -> bool:
         self.log, self.readings = [], []
@@ -124,6 +170,8 @@ class SeamCorrection(StreamCorrection):
         self._s = start + np.concatenate([[0.0], np.cumsum(steps)])
         self._s_end = float(self._s[-1])
         self._travel = _tangents(positions)
+        self._offsets = np.full((len(positions), 3), np.nan)
+        self._last_step = None
         if not self.continues:
             self._tracker = SeamTracker(self.config.lookahead, self._period, self.limits)
             self._delay = DelayLine(self.config.latency)
@@ -133,6 +181,7 @@ class SeamCorrection(StreamCorrection):
         self._read(time_s, k)
         step = self._tracker.step(float(self._s[k]), self._travel[k])
         self.log.append((time_s, step))
+        self._offsets[k], self._last_step = step.correction, step
         if step.status is TrackStatus.LOST:
             self._lose(step)
         return step.correction
@@ -143,10 +192,10 @@ class SeamCorrection(StreamCorrection):
         return step.correction
 
     def _state(self):
-        return self._tracker.correction, self._tracker.velocity
+        return self._tracker.correction, self._tracker.velocity, self._last_step
 
     def _restore(self, state) -> None:
-        self._tracker.correction, self._tracker.velocity = state
+        self._tracker.correction, self._tracker.velocity, self._last_step = state
 
     def _on_lost(self, step) -> None:
         (self.on_lost or (lambda _step: self._stop()))(step)

@@ -38,7 +38,7 @@ from typing import Protocol
 
 import numpy as np
 
-from errors import InputError
+from errors import ControllerError, InputError
 from motion.speed_cap import OperatingMode
 from motion.stopping import StopKind, StopReport
 from programs import path_state
@@ -216,7 +216,10 @@ class ProgramExecution:
     ``contact off``) the output's online correction, seam tracking or contact force,
     returning None or why it cannot (default: refused, nothing is corrected);
     ``on_motion(item)`` hears each program motion just before it goes to the port
-    (tracking refers to its centre, the path a weave is about). ``mode``: every motion
+    (tracking refers to its centre, the path a weave is about); ``seam()`` the output's
+    seam tracking now (``output.tracking``; None: none): a pause in a tracked motion keeps
+    its state (``paused()``) and the resume goes on from it after the regain
+    (``resume(regain, q)``, :mod:`programs.resume`). ``mode``: every motion
     within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
@@ -233,7 +236,8 @@ class ProgramExecution:
                  speed_override: float = 1.0, labels: Labels = PROGRAM_LABELS,
                  touch=None,
                  tracking: Callable[[object], str | None] | None = None,
-                 on_motion: Callable[[Motion], None] | None = None):
+                 on_motion: Callable[[Motion], None] | None = None,
+                 seam: Callable[[], object | None] | None = None):
         self.model, self.port, self.io, self.clock = model, port, io, clock
         self.program, self.replan, self.mode = program, replan, mode
         self.control = RunControl() if control is None else control
@@ -247,6 +251,7 @@ class ProgramExecution:
                                       f"{_CORRECTIONS[event.kind]} needs the sim output (run "
                                       "--output sim)")
         self.on_motion = on_motion
+        self._seam = seam or (lambda: None)
         self.state = ExecutionState.RUNNING
         self.result: RunResult | None = None
         self.events: list[RecordedEvent] = []
@@ -613,9 +618,11 @@ class ProgramExecution:
         if end.status is EndStatus.STOPPED and self.control.pause_pending \
                 and not self.control.stop_requested:
             arc_off = None if self._arc_off_at is None else (self._arc_off_at, self._restart_m)
+            seam = self._seam()
             point = pausing.paused_in_motion(
                 self.model, self.program, item, end.rest_index, self.port.position(),
-                None if end.stop is None else end.stop.rest_path_time_s, arc_off)
+                None if end.stop is None else end.stop.rest_path_time_s, arc_off,
+                None if seam is None else seam.paused())
             if item.path_m is not None:  # the path's events as the program has them there
                 point, self._restore = path_state.resume_point(
                     item, point, end.rest_index, end.stop, arc_off, self._fired)
@@ -679,12 +686,12 @@ class ProgramExecution:
             self.say(f"Paused at {self._at(point.line)}; holding position.")
 
     def _resume(self) -> None:
-        point = self._point
         q = self._resumed_q = self.port.position()
+        point = self._point = pausing.trusted_at_resume(self.model, q, self._point)
         if pausing.off_path(self.model, q, point):
             distance = pausing.regain_distance_mm(self.model, q, point)
             self.say(f"Resuming: regaining {distance:.1f} mm, then on from "
-                     f"{self._at(point.line)}.")
+                     f"{self._at(point.line)}.{pausing.regain_notice(point)}")
             self.state = ExecutionState.REGAINING
             model, speed, override = self.model, self.regain_speed_mm_s, self.speed_override
             self._moving = None
@@ -693,7 +700,7 @@ class ProgramExecution:
                            None, self._said_ended)
             return
         if not self._step_hold:
-            self.say(f"Resuming from {self._at(point.line)}.")
+            self.say(f"Resuming from {self._at(point.line)}.{pausing.regain_notice(point)}")
         self._go_on(q, regained_mm=0.0)
 
     def _regained(self, end: MotionEnd) -> None:
@@ -716,6 +723,16 @@ class ProgramExecution:
         """Back at the pause point: the same items when it held between them and nothing
         needs planning, else the rest planned from the point."""
         point, (t_s, held_from, stop, between, share) = self._point, self._pause
+        seam = self._seam()
+        if point.tracked is not None and seam is not None:
+            # on the corrected path: tracking goes on from the pause's, and the rest is
+            # planned from the programmed path there (the robot held off it, as tracked)
+            try:
+                q = seam.resume(point.tracked, q)
+            except ControllerError as exc:  # the child gone, no joints for the path there
+                self._end(RunStatus.FAILED, f"Seam tracking cannot go on from "
+                          f"{self._at(point.line)}: {exc}", point.line)
+                return
         if not self._step_hold:
             self.pauses.append(RecordedPause(point.line, t_s, self.clock() - held_from,
                                              regained_mm, stop))

@@ -171,6 +171,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
         replan=replan, control=control, say=say, mode=mode,
         tracking=tracking, on_motion=None if tracking is None else
         lambda item: expect_motion(output, item),
+        seam=None if tracking is None else lambda: output.tracking,
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
         touch=touch)

@@ -1,0 +1,175 @@
+"""A tracked weld paused and resumed goes on from the corrected path, on the real seam.
+
+On the sim over tests/seam_runs.py's bent seam (the programmed line along +y at
+x = 1500 mm, the seam bent +5 mm in x at 75 mm along it): paused 45 mm along, where
+the correction is about 3 mm, the regain ends on the seam ``restart`` mm back along
+the corrected path, the re-strike is there, and the tracker goes on from the
+correction it had there, never stepping (its bounds: ``TrackingLimits``). Errors are
+measured on the joints delivered, by the model's FK, against the scene's root line.
+A correction that cannot be trusted any more (the seam lost at the pause, the robot
+jogged while paused) is left: the regain goes to the programmed path, said so.
+A work object shifted by a search: the regain goes to the shifted path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from seam_runs import START_MM, seam_scene
+
+from motion.seam_tracking import TrackingLimits
+from outputs.pybullet.sim_output import SimOutput
+from programs.cell import parse_cell
+from programs.plan import plan_program
+from programs.resolve import resolve
+from programs.resume import rest_of_program
+from programs.run_control import RunControl
+from programs.runner import RecordingIO, run_program
+from programs.syntax import parse_program
+
+ORIENTATION = "180, 0, 90"  # the torch straight down, its x along +y
+CELL = {"sensors": {"laser": {"noise_mm": 0.1, "latency_ms": 30, "seed": 3}}}
+GOAL_M = 0.5e-3  # the tracking goal
+PERIOD_S = 0.01  # 100 Hz
+LIMITS = TrackingLimits()  # the correction's bounds (track on says no others)
+X0, Z0 = START_MM[0] / 1000, START_MM[2] / 1000  # the programmed line's x and z [m]
+
+
+def program_text(length_mm=90):
+    x, y, z = START_MM
+    return (f"movej p=[{x:g}, {y:g}, {z:g}, {ORIENTATION}] speed=50%\n"
+            "track on sensor=laser max_mm=8\n"
+            "arc on\n"
+            f"movel p=[{x:g}, {y + length_mm:g}, {z:g}, {ORIENTATION}] speed=30\n"
+            "arc off\n"
+            "track off\n")
+
+
+def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None):
+    """The program run on the sim, paused once ``pause_at`` samples of the weld (line 4) were
+    delivered, resumed at once (after ``while_paused(output)``): (result, said, samples
+    (line, q) delivered, the index of the first one after the pause, the trackers' logs:
+    the paused stream's and the resumed one's)."""
+    cell = parse_cell(CELL, "cell")
+    program = resolve(parse_program(program_text(), "seam.weld"), "seam.weld", er50, cell)
+    plan = plan_program(er50, program, er50.home)
+    assert plan.ok, plan.message
+    # the flange is the TCP: its wrist stands in the groove's plates, so no collision checks
+    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm), check_collisions=False)
+    control, samples, said, marks = RunControl(), [], [], {}
+
+    def on_sample(line, q):
+        samples.append((line, np.array(q)))
+        if sum(1 for ln, _ in samples if ln == 4) == pause_at and "asked" not in marks:
+            marks["asked"] = True
+            control.request_pause()
+
+    def say(text):
+        said.append(text)
+        if text.startswith("Paused"):
+            marks["paused"] = len(samples)
+            marks["tracking"] = output.tracking
+            marks["paused_log"] = list(output.tracking.log)
+            if while_paused is not None:
+                while_paused(output)
+                marks["paused"] = len(samples)
+            control.request_resume()
+
+    def replan(steps, point, q, fine=False):
+        return plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
+
+    try:
+        output.open(start_q=plan.start_q)
+        result = run_program(plan, er50, output, RecordingIO(), program=program,
+                             sensors=cell.sensors, control=control, replan=replan,
+                             on_sample=on_sample, say=say)
+    finally:
+        output.close()
+    assert "paused" in marks, said
+    return (result, said, samples, marks["paused"], marks["paused_log"],
+            list(marks["tracking"].log))
+
+
+def tcp(er50, samples):
+    return np.array([er50.fk(q)[:3, 3] for _, q in samples])
+
+
+def off_seam(points):
+    truth = seam_scene().seams[0]
+    return np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in points])
+
+
+@pytest.fixture(scope="module")
+def resumed(er50):
+    return paused_run(er50, 150)  # 45 mm along at 30 mm/s
+
+
+def test_the_regain_ends_on_the_seam_and_the_weld_stays_on_it(er50, resumed):
+    result, said, samples, at, _, _ = resumed
+    assert result.status.value == "completed", result.message
+    assert len(result.pauses) == 1
+    positions = tcp(er50, samples)
+    rest = positions[at - 1]
+    assert 2e-3 < rest[0] - X0 < 4e-3  # rested on the corrected path, ~3 mm off the line
+    regain = [i for i in range(at, len(samples)) if samples[i][0] == -1]
+    assert regain, "no regain"
+    end = positions[regain[-1]]
+    assert off_seam([end])[0] < GOAL_M  # the regain ends on the seam
+    assert end[0] - X0 > 2e-3  # not on the programmed line
+    # 5 mm (the default restart) back along the seam from where the arc went out
+    assert rest[1] - end[1] == pytest.approx(5e-3, abs=1.0e-3)
+    after = positions[at:]
+    assert off_seam(after).max() < GOAL_M, off_seam(after).max()  # the regain, the rest
+    assert [e.value for e in result.events if e.kind == "arc"] == [1, 0, 1, 0]
+    assert any(text.startswith("Resuming") and "corrected" in text for text in said), said
+
+
+def test_the_correction_goes_on_across_the_pause_without_a_step(er50, resumed):
+    result, _, samples, at, paused_log, resumed_log = resumed
+    positions = tcp(er50, samples)
+    regain_end = max(i for i in range(at, len(samples)) if samples[i][0] == -1)
+    # the TCP's offset from the programmed line (along y) is the correction, x and z
+    offset = positions[regain_end:, [0, 2]] - [X0, Z0]
+    steps = np.linalg.norm(np.diff(offset, axis=0), axis=1)
+    accel = np.linalg.norm(np.diff(offset, 2, axis=0), axis=1)
+    noise = 2e-6  # the joints' rounding through FK, and the seam's 0.1 mm noise filtered
+    assert steps.max() <= LIMITS.max_speed * PERIOD_S + noise
+    assert accel.max() <= LIMITS.max_accel * PERIOD_S ** 2 + noise
+    # the tracker's own log: the resumed stream starts from the paused one's correction
+    # at the restart point, at rest, never from zero
+    first = resumed_log[0][1]
+    assert np.linalg.norm(first.correction) > 2e-3
+    assert np.linalg.norm(first.velocity) <= LIMITS.max_accel * PERIOD_S + 1e-12
+    held = paused_log[-1][1].correction
+    assert np.linalg.norm(first.correction - held) < 0.6e-3  # 5 mm back on the bend
+
+
+def test_the_seam_lost_at_the_pause_regains_the_programmed_path_and_says_so(er50):
+    # the groove missing from 40 mm: the sensor (30 mm ahead) lost it at 10 mm; paused at
+    # 24 mm while bridging, the correction is not trusted
+    result, said, samples, at, _, _ = paused_run(er50, 80, gap_mm=(40, 100))
+    assert any("seam was lost" in text and "programmed path" in text for text in said), said
+    positions = tcp(er50, samples)
+    regain = [i for i in range(at, len(samples)) if samples[i][0] == -1]
+    assert abs(positions[regain[-1]][0] - X0) < 1e-6  # on the programmed line
+    assert result.status.value == "stopped"  # the seam never seen again: the tracker's stop
+
+
+def test_a_robot_jogged_while_paused_regains_the_programmed_path_and_says_so(er50):
+    from trajectory_planner import plan_movel
+
+    def jog(output):  # 3 mm up, as the window's jog would
+        q = output.status().last_q  # where the pause holds it: the jog starts there
+        goal = er50.fk(q)
+        goal[2, 3] += 3e-3
+        moved = plan_movel(er50, q, goal, 0.02)
+        assert moved.ok, moved.message
+        assert output.stream(moved.trajectory).status.value == "completed"
+
+    result, said, samples, at, _, _ = paused_run(er50, 150, while_paused=jog)
+    assert result.status.value == "completed", result.message
+    assert any("moved while paused" in text and "programmed path" in text
+               for text in said), said
+    positions = tcp(er50, samples)
+    regain = [i for i in range(at, len(samples)) if samples[i][0] == -1]
+    assert abs(positions[regain[-1]][0] - X0) < 1e-6  # on the programmed line
