@@ -30,6 +30,9 @@ observed, senses, tracked)`` (``tracked``: None, or (centre, tool) of a program 
 engine announced, ``SeamCorrection.expect``; the child then moves it with
 ``continuing``, and sends every sample's (t, q) as corrected), ``("track", config,
 limits)`` (seam tracking armed on the sim, ``SimOutput.track``, or off with None),
+``("track_paused",)`` (seam tracking's state at a pause's rest, ``SeamCorrection.paused``),
+``("track_resume", state, correction, s_m, nominal_pose, q)`` (it goes on from there after
+the regain, ``SeamCorrection.resume``: the reply, the joints on the programmed path),
 ``("scene", scene)`` (the collision model as touch sensing
 corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
 search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
@@ -219,6 +222,16 @@ def _answer(conn, output, model, stops, request):
     if kind == "track":
         _track(output, request[1], request[2])
         return "reply", None
+    if kind == "track_paused":  # seam tracking's state at a pause, for its resume
+        tracking = getattr(output, "tracking", None)
+        return "reply", None if tracking is None else tracking.paused()
+    if kind == "track_resume":
+        tracking = getattr(output, "tracking", None)
+        if tracking is None:
+            from errors import InputError
+
+            raise InputError("seam tracking is not armed: nothing to go on from")
+        return "reply", tracking.resume(*request[1:6])
     if kind == "guide":
         return "result", _guide(conn, output, model, stops, *request[1:6])
     if kind == "scene":

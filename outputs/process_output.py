@@ -105,10 +105,11 @@ class _TrackingPort:
     (:func:`programs.runner.expect_motion`), kept here and sent to the child with the
     stream it names, where the SeamCorrection is."""
 
-    def __init__(self, config, on_lost):
+    def __init__(self, config, on_lost, request=None):
         self.config, self.on_lost = config, on_lost
         self.latest: SeamView | None = None
         self._expected = None  # (id(trajectory), centre, tool) of the next motion
+        self._request = request  # (message) -> the child's reply, between streams
 
     def expect(self, trajectory, centre, tool=None) -> None:
         self._expected = (id(trajectory), None if centre is None else np.asarray(centre),
@@ -116,6 +117,16 @@ class _TrackingPort:
 
     def continuing(self, trajectory):
         return trajectory  # the child moves it (SeamCorrection.continuing), where it streams
+
+    def paused(self):
+        """As ``SeamCorrection.paused``, in the child: its state at a pause's rest."""
+        return self._request(("track_paused",))
+
+    def resume(self, state, correction, s_m, nominal_pose, q):
+        """As ``SeamCorrection.resume``, in the child: the joints on the programmed path."""
+        return self._request(("track_resume", state, np.asarray(correction, float),
+                              float(s_m), np.asarray(nominal_pose, float),
+                              np.asarray(q, float)))
 
     def take(self, trajectory):
         """(centre, tool) for the stream of ``trajectory`` when it was expected, else None."""
@@ -343,10 +354,20 @@ class ProcessOutput:
                 raise OutputError(str(gone)) from None
         if self._tracking is not None:
             self._seam_last = self._tracking.latest  # shown on after the run
-        self._tracking = None if config is None else _TrackingPort(config, on_lost)
+        self._tracking = None if config is None else _TrackingPort(config, on_lost,
+                                                                   self._between_streams)
         if config is not None:
             self._seam_last = None
         return self._tracking
+
+    def _between_streams(self, message):
+        """A request to the child while no stream runs (tracking's pause and resume)."""
+        with self._lock:
+            try:
+                self._revive()
+                return self._request(message, REQUEST_TIMEOUT_S)
+            except _ChildGone as gone:
+                raise OutputError(str(gone)) from None
 
     def seam_view(self):
         """The latest seam reading and tracker step from the child (a SeamView; the last

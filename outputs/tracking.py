@@ -126,20 +126,23 @@ class SeamCorrection(StreamCorrection):
         return TrackedPause(copy.deepcopy(self._tracker), self._offsets.copy(),
                             self._s.copy(), self._last_step.status, self._last_step.message)
 
-    def resume(self, regain, q) -> np.ndarray:
-        """Go on from a pause once the robot regained ``regain``
-        (:class:`programs.resume.TrackedRegain`: a point on the paused stream's corrected
-        path) and rests at joints q [rad]: the tracker as the pause left it, its readings
-        kept, its correction that of the point, at rest (the acceleration bound holds from
-        there). The joints [rad] returned put the TCP on the programmed path there: the
-        rest, planned from them, is the stream that continues (:meth:`continuing`)."""
-        tracker = copy.deepcopy(regain.state.tracker)
-        tracker.correction = np.array(regain.correction, dtype=float)
+    def resume(self, state: TrackedPause, correction, s_m: float, nominal_pose,
+               q) -> np.ndarray:
+        """Go on from a pause (``state``) once the robot regained a point of the paused
+        stream's corrected path (:class:`programs.resume.TrackedRegain`): its correction
+        (3,) [m], its arc length ``s_m`` [m] and its pose on the programmed path
+        ``nominal_pose`` (4, 4), the robot at rest there at joints q [rad]. The tracker
+        goes on as the pause left it, its readings kept, its correction that of the
+        point, at rest (the acceleration bound holds from there). The joints [rad]
+        returned put the TCP on the programmed path there: the rest, planned from them,
+        is the stream that continues (:meth:`continuing`)."""
+        tracker = copy.deepcopy(state.tracker)
+        tracker.correction = np.array(correction, dtype=float)
         tracker.velocity = np.zeros(3)
         self._tracker, self._delay = tracker, DelayLine(self.config.latency)
-        self._s_end = float(regain.s_m)
+        self._s_end = float(s_m)
         q = np.asarray(q, dtype=float)
-        planned = joints_at(self.model, regain.nominal_pose, q)
+        planned = joints_at(self.model, np.asarray(nominal_pose, dtype=float), q)
         self._dq, self._last_q = q - planned, q.copy()
         return planned
 

@@ -219,7 +219,8 @@ class ProgramExecution:
     (tracking refers to its centre, the path a weave is about); ``seam()`` the output's
     seam tracking now (``output.tracking``; None: none): a pause in a tracked motion keeps
     its state (``paused()``) and the resume goes on from it after the regain
-    (``resume(regain, q)``, :mod:`programs.resume`). ``mode``: every motion
+    (``resume(state, correction, s_m, nominal_pose, q)``, :mod:`programs.resume`).
+    ``mode``: every motion
     within its speed cap (T1; the window sets it anew while nothing moves).
     ``steps``: run that many instructions, then hold at the next one's boundary (None:
     run on; 0: hold before the first); :meth:`step` runs one more. ``fine``: the plan's
@@ -728,7 +729,9 @@ class ProgramExecution:
             # on the corrected path: tracking goes on from the pause's, and the rest is
             # planned from the programmed path there (the robot held off it, as tracked)
             try:
-                q = seam.resume(point.tracked, q)
+                tracked = point.tracked
+                q = seam.resume(tracked.state, tracked.correction, tracked.s_m,
+                                tracked.nominal_pose, q)
             except ControllerError as exc:  # the child gone, no joints for the path there
                 self._end(RunStatus.FAILED, f"Seam tracking cannot go on from "
                           f"{self._at(point.line)}: {exc}", point.line)

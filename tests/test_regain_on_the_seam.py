@@ -45,17 +45,21 @@ def program_text(length_mm=90):
             "track off\n")
 
 
-def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None):
+def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None, output_class=SimOutput):
     """The program run on the sim, paused once ``pause_at`` samples of the weld (line 4) were
     delivered, resumed at once (after ``while_paused(output)``): (result, said, samples
     (line, q) delivered, the index of the first one after the pause, the trackers' logs:
-    the paused stream's and the resumed one's)."""
+    the paused stream's and the resumed one's; None in the window's child process,
+    ``output_class`` ProcessOutput)."""
     cell = parse_cell(CELL, "cell")
     program = resolve(parse_program(program_text(), "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
     # the flange is the TCP: its wrist stands in the groove's plates, so no collision checks
-    output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm), check_collisions=False)
+    scene = seam_scene(gap_mm=gap_mm)
+    output = SimOutput(er50, scene=scene, check_collisions=False) \
+        if output_class is SimOutput else output_class("sim", er50, scene=scene,
+                                                       check_collisions=False)
     control, samples, said, marks = RunControl(), [], [], {}
 
     def on_sample(line, q):
@@ -69,7 +73,7 @@ def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None):
         if text.startswith("Paused"):
             marks["paused"] = len(samples)
             marks["tracking"] = output.tracking
-            marks["paused_log"] = list(output.tracking.log)
+            marks["paused_log"] = list(getattr(output.tracking, "log", []))
             if while_paused is not None:
                 while_paused(output)
                 marks["paused"] = len(samples)
@@ -87,7 +91,7 @@ def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None):
         output.close()
     assert "paused" in marks, said
     return (result, said, samples, marks["paused"], marks["paused_log"],
-            list(marks["tracking"].log))
+            list(getattr(marks["tracking"], "log", [])))
 
 
 def tcp(er50, samples):
@@ -105,7 +109,18 @@ def resumed(er50):
 
 
 def test_the_regain_ends_on_the_seam_and_the_weld_stays_on_it(er50, resumed):
-    result, said, samples, at, _, _ = resumed
+    check_on_the_seam(er50, *resumed[:4])
+
+
+def test_in_the_windows_child_process_the_same(er50):
+    """The window's output (a ProcessOutput, the SeamCorrection in its child) through the
+    same engine and resume."""
+    from outputs.process_output import ProcessOutput
+
+    check_on_the_seam(er50, *paused_run(er50, 150, output_class=ProcessOutput)[:4])
+
+
+def check_on_the_seam(er50, result, said, samples, at):
     assert result.status.value == "completed", result.message
     assert len(result.pauses) == 1
     positions = tcp(er50, samples)

@@ -297,6 +297,7 @@ class ProgramController:
             say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
             mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
             touch=touch, control=control, tracking=tracking, on_motion=on_motion,
+            seam=None if tracking is None else program_touch.run_seam(self.runner.output),
             **regain_settings(settings))
         self._reported = False
         self.poll()

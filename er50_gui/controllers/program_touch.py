@@ -103,6 +103,13 @@ def run_tracking(output, output_name: str, sensors, control):
     return tracking, lambda item: expect_motion(output, item)
 
 
+def run_seam(output):
+    """The engine's ``seam()`` for a run with tracking in the window: the child's seam
+    tracking, whose state a pause keeps and its resume goes on from (the CLI's, as
+    :func:`programs.runner.run_program` gives it)."""
+    return lambda: getattr(output, "tracking", None)
+
+
 def end_tracking(output) -> None:
     """A run's seam tracking ends with it (in the output's child)."""
     if output is not None and getattr(output, "tracking", None) is not None:
