@@ -13,6 +13,9 @@ A work object shifted by a search: the regain goes to the shifted path.
 
 from __future__ import annotations
 
+import signal
+import time
+
 import numpy as np
 import pytest
 from seam_runs import START_MM, seam_scene
@@ -188,3 +191,54 @@ def test_a_robot_jogged_while_paused_regains_the_programmed_path_and_says_so(er5
     positions = tcp(er50, samples)
     regain = [i for i in range(at, len(samples)) if samples[i][0] == -1]
     assert abs(positions[regain[-1]][0] - X0) < 1e-6  # on the programmed line
+
+
+def test_a_shifted_work_object_regains_the_shifted_path(er50, tmp_path):
+    """``wobj table shift sx`` after a search finds the plate 3 mm further along x than
+    taught; the weld along its joint paused and resumed by signals (``run`` in its own
+    process): the regain goes back onto the true joint (tests/touch_scenes.py's, from the
+    scene, not the shift), 5 mm back along it, and the rest of the weld stays on it."""
+    from test_cli_program_pause import finished, read_trace, said, start
+    from touch_scenes import CELL as TOUCH_CELL
+    from touch_scenes import DOWN, joint_line, plate_scene, write_scene
+
+    scene = write_scene(tmp_path / "scene.json", (3, 0, 0))
+    path = tmp_path / "p.weld"
+    path.write_text(
+        f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+        f"movej p=[80, 100, 5, {DOWN}] speed=100%\n"
+        f"search sx p=[80, 100, 5, {DOWN}] dir=[1, 0, 0] dist=30 speed=50\n"
+        f"movel p=[80, 100, 20, {DOWN}]\nwobj table shift sx\n"
+        f"movel p=[100, 20, 20, {DOWN}]\nmovel p=[100, 20, 10, {DOWN}] speed=50\n"
+        f"arc on\nmovel p=[100, 120, 10, {DOWN}] speed=30\narc off\n"
+        f"movel p=[100, 120, 60, {DOWN}]\n")
+    trace = tmp_path / "trace.csv"
+    process = start(str(path), trace, "--output", "sim", "--scene", scene)
+    said(process, "Search sx touched")
+    time.sleep(3.0)  # inside the weld (line 12: from about 1.5 s to 4.8 s after the search)
+    process.send_signal(signal.SIGUSR1)
+    assert said(process, "Paused at line ").startswith("Paused at line 12")
+    process.send_signal(signal.SIGUSR2)
+    code, summary, _ = finished(process)
+    assert code == 0 and summary["status"] == "completed", summary["message"]
+    times, lines, joints = read_trace(trace)
+    torch = TOUCH_CELL.tools["torch"]
+    tcp = np.array([(er50.fk(np.radians(q)) @ torch)[:3, 3] for q in joints])
+    start_m, end_m = joint_line(plate_scene((3, 0, 0)))
+    along = (end_m - start_m) / np.linalg.norm(end_m - start_m)
+
+    def off_joint(p):
+        rel = p - start_m
+        return np.linalg.norm(rel - np.outer(rel @ along, along), axis=1)
+
+    regain = np.flatnonzero(lines == -1)  # the trace's label of the regain's samples
+    assert len(regain) and np.all(lines[regain[0] - 1] == 12), "not paused in the weld"
+    rested, regained = tcp[regain[0] - 1], tcp[regain[-1]]
+    resumed = np.flatnonzero(lines[regain[-1]:] == 12) + regain[-1]
+    assert off_joint(regained[None])[0] < 0.2e-3  # on the real joint, not the taught one
+    np.testing.assert_allclose(tcp[resumed[0]], regained, atol=1e-5)  # the rest from there
+    back = (rested - regained) @ along
+    assert 4e-3 < back < 8e-3, back  # the re-strike overlap (5 mm) back along it
+    assert off_joint(tcp[resumed]).max() < 0.2e-3
+    (pause,) = summary["pauses"]
+    assert pause["regain_mm"] > 4.0
