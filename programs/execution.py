@@ -717,6 +717,8 @@ class ProgramExecution:
             return
         self.control.take_pause()  # a pause during the regain holds again
         self._put_out_arc()
+        # held where the regain left it: only a move from there is the operator's
+        self._point = pausing.held_by_regain(self.model, self.port.position(), self._point)
         self.say(f"The path was not regained ({end.message}); it stays paused at "
                  f"{self._at(self._point.line)}: Resume tries again.")
 

@@ -242,6 +242,15 @@ def trusted_at_resume(model, q, point: PausePoint) -> PausePoint:
         "from zero there."))
 
 
+def held_by_regain(model, q, point: PausePoint) -> PausePoint:
+    """``point`` once its regain stopped short with the robot at joints q [rad] (a pause
+    during it): the robot rests there, not moved by the operator."""
+    if point.tracked is None:
+        return point
+    return dataclasses.replace(point, tracked=dataclasses.replace(point.tracked,
+                                                                  rest_pose=model.fk(q)))
+
+
 def regain_notice(point: PausePoint) -> str:
     """What the operator hears of the regain's goal beyond its distance ("" for a point on
     an untracked motion's programmed path)."""

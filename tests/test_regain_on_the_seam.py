@@ -48,12 +48,14 @@ def program_text(length_mm=90):
             "track off\n")
 
 
-def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None, output_class=SimOutput):
+def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None, output_class=SimOutput,
+               regain_pause_at: int | None = None):
     """The program run on the sim, paused once ``pause_at`` samples of the weld (line 4) were
     delivered, resumed at once (after ``while_paused(output)``): (result, said, samples
     (line, q) delivered, the index of the first one after the pause, the trackers' logs:
     the paused stream's and the resumed one's; None in the window's child process,
-    ``output_class`` ProcessOutput)."""
+    ``output_class`` ProcessOutput). ``regain_pause_at``: paused again after that many
+    samples of the regain, resumed at once."""
     cell = parse_cell(CELL, "cell")
     program = resolve(parse_program(program_text(), "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
@@ -70,9 +72,15 @@ def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None, output_class
         if sum(1 for ln, _ in samples if ln == 4) == pause_at and "asked" not in marks:
             marks["asked"] = True
             control.request_pause()
+        regained = sum(1 for ln, _ in samples if ln == -1)
+        if regained == regain_pause_at and "again" not in marks:
+            marks["again"] = True
+            control.request_pause()
 
     def say(text):
         said.append(text)
+        if text.startswith("The path was not regained"):
+            control.request_resume()
         if text.startswith("Paused"):
             marks["paused"] = len(samples)
             marks["tracking"] = output.tracking
@@ -140,6 +148,14 @@ def check_on_the_seam(er50, result, said, samples, at):
     assert off_seam(after).max() < GOAL_M, off_seam(after).max()  # the regain, the rest
     assert [e.value for e in result.events if e.kind == "arc"] == [1, 0, 1, 0]
     assert any(text.startswith("Resuming") and "corrected" in text for text in said), said
+
+
+def test_a_pause_during_the_regain_regains_the_same_corrected_point(er50):
+    result, said, samples, at, _, _ = paused_run(er50, 150, regain_pause_at=8)
+    assert any(text.startswith("The path was not regained") for text in said), said
+    resumes = [text for text in said if text.startswith("Resuming")]
+    assert len(resumes) == 2 and all("corrected path" in text for text in resumes), said
+    check_on_the_seam(er50, result, said, samples, at)
 
 
 def test_the_correction_goes_on_across_the_pause_without_a_step(er50, resumed):
