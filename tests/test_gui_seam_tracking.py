@@ -100,6 +100,40 @@ def test_stop_while_tracking_comes_to_rest_along_the_path_with_the_arc_off(
     assert np.linalg.norm(truth.root_nearest(tcp[-1])[0] - tcp[-1]) < 0.5e-3  # on the seam
 
 
+def test_a_pause_in_the_window_regains_the_corrected_path(window, tmp_path, er50):
+    """Paused on the bend (the correction about 3 mm): the regain in the window (its
+    runner, the SeamCorrection in the child) ends on the seam, and the rest stays on it
+    (tests/test_regain_on_the_seam.py runs the same on the CLI's port)."""
+    from er50_gui.controllers.program import ProgramState
+
+    state, outcomes = window()
+    open_program(state, tmp_path, "robot er50\ntool torch\n" + program_text())
+    assert state.program.run()
+
+    def correction_mm():
+        view = state.runner.output.seam_view()
+        return 0.0 if view is None else np.linalg.norm(view.step.correction) * 1000
+
+    tick_until(state, lambda: correction_mm() > 2.5)  # on the bend
+    assert state.program.pause()
+    tick_until(state, lambda: state.program.state is ProgramState.PAUSED
+               and not state.runner.busy)
+    assert state.program.resume()
+    assert "corrected path" in state.log.status_line, state.log.status_line
+    tick_until(state, ended(state))
+    engine = state.program._engine
+    assert engine.result.ok, engine.result.message
+    truth = seam_scene().seams[0]
+    regain = next(o for o in outcomes if o.label == "regain program")
+    end = (er50.fk(regain.delivered_q[-1]) @ TORCH)[:3, 3]
+    assert np.linalg.norm(truth.root_nearest(end)[0] - end) < 0.5e-3  # on the seam
+    assert end[0] * 1000 - START_MM[0] > 2  # not on the programmed line
+    rest = [o for o in outcomes if o.label == WELD][-1]  # the rest of the weld
+    tcp = np.array([(er50.fk(q) @ TORCH)[:3, 3] for q in rest.delivered_q])
+    errors = np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in tcp])
+    assert errors.max() < 0.5e-3, errors.max()
+
+
 def test_the_seam_lost_in_the_window_stops_the_program_with_the_arc_off(
         window, tmp_path, er50):
     state, outcomes = window(gap_mm=(40, 100))
