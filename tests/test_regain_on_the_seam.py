@@ -258,3 +258,44 @@ def test_a_shifted_work_object_regains_the_shifted_path(er50, tmp_path):
     assert off_joint(tcp[resumed]).max() < 0.2e-3
     (pause,) = summary["pauses"]
     assert pause["regain_mm"] > 4.0
+
+
+def test_the_restart_overlap_is_walked_back_along_the_corrected_path(er50):
+    """paused_in_motion with a made-up tracking state, by hand: along a MoveL in +y at
+    constant speed, a correction growing in x as m * (y - y0) makes the corrected path a
+    straight line of direction (m, 1, 0) / sqrt(1 + m^2); 5 mm back along it from the
+    arc-off sample is dy = 5 / sqrt(1 + m^2) back in y, the correction m * (y - y0)
+    there, and the point's pose on the programmed path that position less the correction."""
+    from motion.seam_tracking import SeamTracker, TrackStatus
+    from outputs.tracking import TrackedPause
+    from programs.resume import paused_in_motion
+
+    text = program_text(length_mm=90)
+    program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50,
+                      parse_cell(CELL, "cell"))
+    plan = plan_program(er50, program, er50.home)
+    item = next(m for m in plan.motions if m.centre is not None)
+    y0, m = item.centre[0, 1], 0.1
+    offsets = np.zeros_like(item.centre)
+    offsets[:, 0] = m * (item.centre[:, 1] - y0)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(item.centre, axis=0),
+                                                        axis=1))])
+    state = TrackedPause(SeamTracker(0.03, PERIOD_S), offsets, s, TrackStatus.TRACKING, "")
+    k = 150  # at 30 mm/s, past the acceleration
+    q = item.trajectory.q[k + 10]
+    point = paused_in_motion(er50, program, item, k + 10, q, arc_off=(k, 5e-3),
+                             tracked=state)
+    y = item.centre[k, 1] - 5e-3 / np.sqrt(1 + m * m)
+    expected = np.array([X0 + m * (y - y0), y, Z0])
+    np.testing.assert_allclose(point.stop_pose[:3, 3], expected, atol=1e-9)
+    regain = point.tracked
+    np.testing.assert_allclose(regain.correction, [m * (y - y0), 0, 0], atol=1e-9)
+    np.testing.assert_allclose(regain.nominal_pose[:3, 3], [X0, y, Z0], atol=1e-9)
+    assert regain.s_m == pytest.approx(y - y0, abs=1e-9)
+    np.testing.assert_allclose(regain.nominal_pose[:3, :3], point.stop_pose[:3, :3])
+    # not trusted (bridging): the programmed path, with the reason
+    bridging = TrackedPause(state.tracker, offsets, s, TrackStatus.BRIDGING, "Bridging.")
+    point = paused_in_motion(er50, program, item, k + 10, q, arc_off=(k, 5e-3),
+                             tracked=bridging)
+    assert point.tracked is None and "seam was lost" in point.untracked
+    assert point.stop_pose[0, 3] == pytest.approx(X0, abs=1e-9)
