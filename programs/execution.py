@@ -619,11 +619,10 @@ class ProgramExecution:
         if end.status is EndStatus.STOPPED and self.control.pause_pending \
                 and not self.control.stop_requested:
             arc_off = None if self._arc_off_at is None else (self._arc_off_at, self._restart_m)
-            seam = self._seam()
             point = pausing.paused_in_motion(
                 self.model, self.program, item, end.rest_index, self.port.position(),
                 None if end.stop is None else end.stop.rest_path_time_s, arc_off,
-                None if seam is None else seam.paused())
+                self._tracked_at_rest())
             if item.path_m is not None:  # the path's events as the program has them there
                 point, self._restore = path_state.resume_point(
                     item, point, end.rest_index, end.stop, arc_off, self._fired)
@@ -634,6 +633,15 @@ class ProgramExecution:
                   EndStatus.REJECTED: RunStatus.REJECTED}.get(end.status, RunStatus.FAILED)
         self._end(status, f"{self._at(line).capitalize()}: {end.message}", line,
                   end.stop)
+
+    def _tracked_at_rest(self):
+        """Seam tracking's state as the stream just stopped left it (None: not tracked, or
+        not to be had: the output's child gone, the programmed path then)."""
+        seam = self._seam()
+        try:
+            return None if seam is None else seam.paused()
+        except ControllerError:
+            return None
 
     def _waited(self) -> bool:
         event = self._items[self._index].event
