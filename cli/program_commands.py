@@ -166,7 +166,7 @@ def run_program_command(args) -> int:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
         program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
-        from programs.touch import check_sensing, search_tool, searches
+        from programs.touch import check_sensing, contact_tool, search_tool, searches
 
         touching = bool(searches(program))
         if touching:  # before the robot moves: an output that cannot sense is refused
@@ -174,9 +174,9 @@ def run_program_command(args) -> int:
             if args.output == "sim":
                 options = {**options, "tool": search_tool(program, cell)}
         _check_tracking(program, args.output)
-        contact_tool = _contact_tool(program, cell)
-        if args.output == "sim" and contact_tool is not None and "tool" not in options:
-            options = {**options, "tool": contact_tool}  # the torch touches, beyond the sensor
+        pressing_tool = contact_tool(program, cell)
+        if args.output == "sim" and pressing_tool is not None and "tool" not in options:
+            options = {**options, "tool": pressing_tool}  # the torch presses, beyond the sensor
         if args.step:  # one instruction a step: a blended corner becomes fine, as on a pendant
             from programs.resume import rest_of_program
 
@@ -246,20 +246,6 @@ def _check_tracking(program, output: str) -> None:
         if step.kind is EventKind.CONTACT:
             raise InputError(f"{program.source}:{step.line}: contact needs --output sim (its "
                              f"force is read by the simulation's flange sensor), not {output}")
-
-
-def _contact_tool(program, cell):
-    """The cell tool (flange -> TCP, (4, 4) [m]) of the first move pressed by a
-    ``contact force=``, or None (no contact, or the robot file's own tool)."""
-    from programs.resolve import Event, EventKind, Move
-
-    pressing = False
-    for step in program.steps:
-        if isinstance(step, Event) and step.kind is EventKind.CONTACT:
-            pressing = bool(step.value)
-        elif pressing and isinstance(step, Move):
-            return cell.tools.get(step.tool)
-    return None
 
 
 def _execute(args, model, plan, inputs, options, program, recorder, cell) -> dict:

@@ -38,6 +38,7 @@ class ContactState(enum.Enum):
     LIMITED = "limited"  # at the offset's bound, still in contact
     LOST = "lost"  # at the bound with no contact: stop
     RELEASING = "releasing"  # after the stream, back to the path
+    RELEASED = "released"  # released at rest, on the path again
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,19 @@ class ContactLost:
     message: str
 
 
+@dataclass(frozen=True)
+class ContactView:
+    """A contact force's latest sample, as the window's Sensor tab shows it (the output's
+    child sends one per progress batch at most: :mod:`outputs.process_child`)."""
+
+    force_n: float  # the set force [N]
+    normal_force_n: float  # the surface's push now, from ``wrench`` [N]
+    offset_m: float  # the correction along the pressing direction (the next sample's) [m]
+    state: ContactState  # the law's at its latest step (RELEASING/RELEASED after a stream)
+    wrench: object  # outputs.pybullet.wrench_sensor.WrenchReading: the flange sensor's
+    lost: ContactLost | None = None  # the contact lost beyond max_mm, once
+
+
 class ContactCorrection(StreamCorrection):
     """Holds ``force_n`` [N] along ``direction`` (world, into the surface) on every stream
     while armed; the law starts from zero on each."""
@@ -66,6 +79,7 @@ class ContactCorrection(StreamCorrection):
         # the last stream's samples: (time [s], normal force measured before it [N],
         # offset [m], status)
         self.log: list[tuple[float, float, float, ContactState]] = []
+        self.state = ContactState.APPROACHING  # the law's now (see view)
 
     def normal_force(self) -> float:
         """The surface's push against the direction now [N] (the sensor, turned to world by
@@ -73,17 +87,24 @@ class ContactCorrection(StreamCorrection):
         rotation = flange_to_world(self.model, self.robot_q())
         return self._law.normal_force(rotation @ np.asarray(self.read_force(), dtype=float))
 
+    def view(self, wrench, lost: ContactLost | None = None) -> ContactView:
+        """The contact now, with the flange sensor's latest ``wrench`` (a WrenchReading, the
+        flange's frame) turned to world by the joints measured."""
+        rotation = flange_to_world(self.model, self.robot_q())
+        normal = self._law.normal_force(rotation @ np.asarray(wrench.force_n, dtype=float))
+        return ContactView(self.force_n, normal, self._law.offset_m, self.state, wrench, lost)
+
     # ------------------------------------------------------------ the law's hooks
     def _start(self, trajectory) -> None:
         self._law = ContactForceLaw(self.force_n, self.direction, self._period, self.params)
-        self.log = []
+        self.log, self.state = [], ContactState.APPROACHING
 
     def offset(self, k: int, time_s: float) -> np.ndarray:
         if k == 0:  # the held position: the stream starts where the robot is
             self.log.append((time_s, 0.0, 0.0, ContactState.APPROACHING))
             return np.zeros(3)
         force = self.normal_force()
-        status = self._law.step(force)
+        status = self.state = self._law.step(force)
         self.log.append((time_s, force, self._law.offset_m, status))
         if status is ContactState.LOST:
             self._lose(ContactLost(time_s, self._law.offset_m, (
@@ -98,7 +119,9 @@ class ContactCorrection(StreamCorrection):
 
     def release(self, time_s: float) -> np.ndarray | None:
         if not self._law.release():
+            self.state = ContactState.RELEASED
             return None
+        self.state = ContactState.RELEASING
         return self._law.offset_m * self.direction
 
     def _state(self):

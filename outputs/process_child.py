@@ -30,7 +30,9 @@ observed, senses, tracked)`` (``tracked``: None, or (centre, tool) of a program 
 engine announced, ``SeamCorrection.expect``; the child then moves it with
 ``continuing``, and sends every sample's (t, q) as corrected), ``("track", config,
 limits)`` (seam tracking armed on the sim, ``SimOutput.track``, or off with None),
-``("scene", scene)`` (the collision model as touch sensing
+``("press", force_n, direction, params)`` (a contact force armed on the sim,
+``SimOutput.press``, or off with force_n None), ``("scene", scene)`` (the collision
+model as touch sensing
 corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
 search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
 ``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)`` (what the
@@ -42,7 +44,8 @@ force/torque readings when it has a sensor, only when ``observed``: the parent h
 recorder; ``touch``: None, or (the delivery's number in the stream, from 0, the
 WireContact) of a sensing stream's first contact, once; then a SeamView or None: the
 latest seam reading and tracker step, carrying the step that lost the seam once, for the
-parent to take the program's stop) and, ending a stream,
+parent to take the program's stop; while pressing a ContactView instead, the contact lost
+beyond max_mm carried once the same way) and, ending a stream,
 ``("result", StreamResult, status)``.
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
@@ -219,6 +222,9 @@ def _answer(conn, output, model, stops, request):
     if kind == "track":
         _track(output, request[1], request[2])
         return "reply", None
+    if kind == "press":
+        _press(output, *request[1:4])
+        return "reply", None
     if kind == "guide":
         return "result", _guide(conn, output, model, stops, *request[1:6])
     if kind == "scene":
@@ -274,6 +280,20 @@ def _track(output, config, limits) -> None:
         output.track(config, limits, on_lost=lambda step: None)
 
 
+def _press(output, force_n, direction, params) -> None:
+    """A contact force armed (``force_n`` [N] along ``direction``, world) or off (None) on
+    the real output; its contact lost is kept on the correction (``lost``) and sent with the
+    progress (_stream), for the parent's engine to take the program's stop."""
+    from errors import InputError
+
+    if not hasattr(output, "press"):
+        raise InputError(f"the {output.name} output cannot press with a force; allowed on sim")
+    if force_n is None:
+        output.press(None)
+    else:
+        output.press(force_n, direction, params, on_lost=lambda lost: None)
+
+
 def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             observed: bool, senses: bool = False, tracked=None):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult.
@@ -296,7 +316,9 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
     if tracking is not None and tracked is not None:  # a program's motion: tracked here
         tracking.expect(trajectory, *tracked)
         trajectory = tracking.continuing(trajectory)
-    seam = [] if tracking is not None else None  # the latest SeamView, until sent
+    pressing = getattr(output, "pressing", None)  # a contact force: every stream pressed
+    # the latest SeamView (or ContactView), until sent
+    seam = [] if tracking is not None or pressing is not None else None
 
     def watch_stop():  # every stop the parent asks for (a stop after a pause outranks it)
         seen = token
@@ -319,11 +341,20 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             output.stop()
 
     plan_times = trajectory.times
-    corrected = seam is not None and tracked is not None  # its samples as corrected
+    # its samples as corrected: a tracked stream's, every pressed one's
+    corrected = (tracking is not None and tracked is not None) or pressing is not None
     lost_sent = [False]
 
+    def show_contact():  # the contact now, bounded (the latest only), the loss sent once
+        lost = None if lost_sent[0] else pressing.lost
+        lost_sent[0] = lost_sent[0] or lost is not None
+        if not seam or seam[-1].lost is None:
+            seam[:] = [pressing.view(output.wrench(), lost)]
+
     def on_sample(index, t, q):
-        if seam is not None and tracking.log:  # the latest reading and step, bounded
+        if pressing is not None:
+            show_contact()
+        if tracking is not None and tracking.log:  # the latest reading and step, bounded
             view = SeamView(tracking.readings[-1] if tracking.readings else None,
                             tracking.log[-1][1], None)
             if tracking.lost is not None and not lost_sent[0]:
@@ -351,8 +382,11 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         thread.start()
     gc.disable()  # a collection pass would delay a sample; the stream makes little garbage
     try:
-        return output.stream(trajectory, on_sample=on_sample, token=child_token,
-                             check_ahead=check_ahead)
+        result = output.stream(trajectory, on_sample=on_sample, token=child_token,
+                               check_ahead=check_ahead)
+        if pressing is not None:  # released at rest: said after the last sample
+            show_contact()
+        return result
     finally:
         gc.enable()
         done.set()

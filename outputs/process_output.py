@@ -34,7 +34,11 @@ monotonic clock and reports the delivered samples back in batches
   sim's SeamCorrection); ``tracking.expect`` names the next program motion, sent with
   its stream; the seam lost comes back with the progress and ``on_lost(step)`` is called
   in the streaming thread; ``seam_view()`` the child's latest reading and step;
-  ``press`` (contact force) is refused;
+* ``press(force_n, direction, params, on_lost)``, ``pressing``: a contact force armed in
+  the child (the sim's ContactCorrection presses every following stream there); the
+  contact lost beyond max_mm comes back with the progress and ``on_lost(lost)`` is called
+  in the streaming thread; ``contact_view()`` the child's latest ContactView; after a
+  stream the seam or the contact lost stopped, ``stop_reason()`` says why;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
 * ``guide(mode, force_n, offset_m, on_sample, token)``: hand guiding run in
@@ -130,6 +134,25 @@ class _TrackingPort:
             self.on_lost(view.lost)
 
 
+class _PressingPort:
+    """``output.pressing`` of a ProcessOutput: the contact force armed in the child (its
+    set force, direction and bounds, as ``SimOutput.pressing`` has them) and the latest
+    ContactView the child sent."""
+
+    def __init__(self, force_n, direction, params, on_lost):
+        from motion.contact_force import ContactForceLaw
+
+        law = ContactForceLaw(force_n, direction, 0.01, params)  # checked here, as the sim's
+        self.force_n, self.direction, self.params = law.force_n, law.direction, law.params
+        self.on_lost = on_lost
+        self.latest = None  # outputs.contact_force.ContactView
+
+    def heard(self, view) -> None:
+        self.latest = view
+        if view.lost is not None and self.on_lost is not None:
+            self.on_lost(view.lost)
+
+
 class ProcessOutput:
     """The output ``name`` for ``model``, run in its own process (see the module docstring)."""
 
@@ -150,6 +173,9 @@ class ProcessOutput:
         self._contact = None  # a sensing stream's first touch (the child's WireContact)
         self._tracking: _TrackingPort | None = None  # seam tracking armed in the child
         self._seam_last = None  # the last tracking's latest SeamView
+        self._pressing: _PressingPort | None = None  # a contact force armed in the child
+        self._contact_last = None  # the last contact force's latest ContactView
+        self._stop_reason = None  # why the child's correction stopped the last stream
         self._observer = None  # a recorder, told in this process of what the child did
         self._process = None
         self._conn = None
@@ -316,16 +342,38 @@ class ProcessOutput:
         return self._tracking
 
     @property
-    def pressing(self):
-        """Contact force is not carried to the child: always None."""
-        return None
+    def pressing(self) -> _PressingPort | None:
+        """The contact force armed in the child by :meth:`press`, or None."""
+        return self._pressing
 
     def press(self, force_n, direction=None, params=None, on_lost=None):
-        """Contact force is not carried to the child: off is nothing, on is refused."""
-        if force_n is None:
-            return None
-        raise InputError(f"contact force runs on the {self.name} output in the CLI's own "
-                         "process only (main.py run --output sim); not in the window")
+        """As ``SimOutput.press``, in the child (between streams): the same
+        ContactCorrection presses every following stream there; ``on_lost(lost)`` is
+        called here, in the streaming thread, when the child's contact was lost beyond
+        max_mm (the child keeps going until the stop that follows). None turns it off."""
+        port = None if force_n is None else _PressingPort(force_n, direction, params, on_lost)
+        with self._lock:
+            try:
+                self._revive()
+                self._request(("press", None if port is None else port.force_n,
+                               None if port is None else port.direction,
+                               None if port is None else port.params), REQUEST_TIMEOUT_S)
+            except _ChildGone as gone:
+                raise OutputError(str(gone)) from None
+        if self._pressing is not None:
+            self._contact_last = self._pressing.latest  # shown on after the run
+        self._pressing = port
+        return port
+
+    def stop_reason(self) -> str | None:
+        """Why the child's correction stopped the last stream (the seam or the contact lost:
+        its law's sentence, as a StreamCorrection's ``stop_reason``), or None."""
+        return self._stop_reason
+
+    def contact_view(self):
+        """The latest contact-force sample from the child (a ContactView; the last contact
+        force's after it was turned off), or None."""
+        return self._contact_last if self._pressing is None else self._pressing.latest
 
     def track(self, config, limits=None, on_lost=None):
         """As ``SimOutput.track``, in the child (between streams): the same SeamCorrection
@@ -397,7 +445,7 @@ class ProcessOutput:
         times = np.asarray(trajectory.times, dtype=float)
         q_all = np.asarray(trajectory.q, dtype=float)
         qd_all = np.asarray(trajectory.qd, dtype=float)
-        self._delivered, self._contact = [], None
+        self._delivered, self._contact, self._stop_reason = [], None, None
         touch = None  # (delivery number, WireContact) from the child, until delivered here
         try:
             try:
@@ -419,8 +467,11 @@ class ProcessOutput:
                         return self._failed(value.message, len(self._delivered))
                     deliveries, readings, wrenches, sensed, seam = value  # progress
                     touch = sensed or touch
-                    if seam is not None and self._tracking is not None:
-                        self._tracking.heard(seam)
+                    port = self._tracking or self._pressing  # one correction at a time
+                    if seam is not None and seam.lost is not None:
+                        self._stop_reason = seam.lost.message  # before on_lost's stop
+                    if seam is not None and port is not None:
+                        port.heard(seam)
                     if touch is not None and len(self._delivered) > touch[0]:
                         self._contact, touch = touch[1], None  # its sample came earlier
                     if observer is not None:

@@ -92,6 +92,21 @@ def search_tool(program, cell) -> np.ndarray | None:
     return None if not found else cell.tools.get(found[0].search.tool)
 
 
+def contact_tool(program, cell) -> np.ndarray | None:
+    """The cell tool (flange -> TCP, (4, 4) [m]) of the first move pressed by a
+    ``contact force=`` (what presses, beyond the flange's sensor), or None (no contact, or
+    the robot file's own tool)."""
+    from programs.resolve import Event, EventKind, Move
+
+    pressing = False
+    for step in program.steps:
+        if isinstance(step, Event) and step.kind is EventKind.CONTACT:
+            pressing = bool(step.value)
+        elif pressing and isinstance(step, Move):
+            return cell.tools.get(step.tool)
+    return None
+
+
 def unmet_search(plan, nominal: NominalTouch, program) -> tuple[int, str] | None:
     """(line, sentence) of the first planned search that meets no weldable part of the
     planner's model (its shift would have nothing to be measured from), or meets it further

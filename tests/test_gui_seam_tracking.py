@@ -112,17 +112,3 @@ def test_the_seam_lost_in_the_window_stops_the_program_with_the_arc_off(
     _weld, tcp = weld_tcp(er50, outcomes)
     assert 35 < tcp[-1][1] * 1000 - START_MM[1] < 45  # in the gap (from 40 mm)
 
-
-def test_contact_force_stays_refused_in_the_window(window, tmp_path):
-    state, _outcomes = window()
-    x, y, z = START_MM
-    open_program(state, tmp_path, "robot er50\ntool torch\n"
-                 f"movej p=[{x:g}, {y:g}, {z:g}, 180, 0, 90] speed=50%\n"
-                 "contact force=20 dir=[0, 0, -1]\n"
-                 f"movel p=[{x:g}, {y + 20:g}, {z:g}, 180, 0, 90] speed=30\n"
-                 "contact off\n")
-    assert state.program.run()
-    tick_until(state, ended(state))
-    result = state.program._engine.result
-    assert not result.ok and result.line == 4
-    assert "contact force needs the CLI's sim output" in result.message

@@ -784,6 +784,11 @@ class MotionRunner:
             self._finish_run(run, status, f"{run.label}: stopped at the wire's touch.",
                              Level.INFO)
             return
+        why = getattr(output, "stop_reason", lambda: None)() if output is not None else None
+        if status is MotionStatus.STOPPED and why:  # the seam or the contact lost: said
+            self._finish_run(run, status, f"{run.label}: stopped ({why}); the robot holds "
+                             "its position.")
+            return
         self._finish_run(run, status, _operator_sentence(run, status, result))
 
     def _take_failure(self, event: JobFailed) -> None:

@@ -23,7 +23,12 @@ from er50_gui.controllers.path import PathController
 from er50_gui.controllers.poses import PosesController
 from er50_gui.controllers.program import ProgramController, ProgramState
 from er50_gui.controllers.recording import RecordingController
-from er50_gui.controllers.sensors import LaserReadings, SensorController, TouchReadings
+from er50_gui.controllers.sensors import (
+    ContactReadings,
+    LaserReadings,
+    SensorController,
+    TouchReadings,
+)
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
 
@@ -48,7 +53,8 @@ class OperatorState:
         self.recording = RecordingController(self.log, self.runner, recordings_folder)
         self.program.on_event = self.recording.event
         self.sensors = SensorController([TouchReadings(self.program),  # the Sensor tab
-                                         LaserReadings(self._seam_view)])
+                                         LaserReadings(self._seam_view),
+                                         ContactReadings(self._contact_view)])
         self._poses_file = poses_file
         self._poses: PosesController | None = None
         self.runner.robot_listeners.append(self._robot_changed)
@@ -113,6 +119,11 @@ class OperatorState:
         """The output's latest seam reading (its process's, while tracking), or None."""
         seam_view = getattr(self.runner.output, "seam_view", None)
         return None if seam_view is None else seam_view()
+
+    def _contact_view(self):
+        """The output's latest contact-force sample (its process's, while pressing), or None."""
+        contact_view = getattr(self.runner.output, "contact_view", None)
+        return None if contact_view is None else contact_view()
 
     def close(self) -> None:
         self.runner.stop()

@@ -1,4 +1,4 @@
-"""Touch sensing for the window's programs: which output senses, the torch, the run's sensor.
+"""Sensing for the window's programs: which output senses, the torch, the run's sensor.
 
 No tkinter here. The engine, the sensors and the nominal touch are the CLI's
 (:mod:`programs.touch`); this module only puts them on the window's output, which
@@ -6,7 +6,9 @@ streams in a process of its own: on ``sim`` the child reads the wire's contact a
 sample of a search and stops there (:mod:`outputs.process_child`), and
 :class:`programs.touch.SimTouch` reads that reading through the ProcessOutput as it
 reads the sim itself on the CLI. ``none`` senses nothing: a program with a search is
-refused with the CLI's sentence (:func:`programs.touch.check_sensing`).
+refused with the CLI's sentence (:func:`programs.touch.check_sensing`). Seam tracking and
+contact force are the CLI's hooks on the same output (:func:`run_tracking`): their
+corrections run in its child.
 """
 
 from __future__ import annotations
@@ -37,10 +39,14 @@ def search_line(program) -> int | None:
 
 def torch_needed(program, cell, output_name: str, carried) -> np.ndarray | None:
     """The cell tool the sim's robot must carry for the program's searches (its wire tip is
-    what touches), when it does not carry it yet (``carried``); None otherwise."""
-    from programs.touch import search_tool
+    what touches), else for its pressed moves (what presses, beyond the flange's sensor), as
+    the CLI's run takes it, when it does not carry it yet (``carried``); None otherwise."""
+    from programs.touch import contact_tool, search_tool
 
-    tool = search_tool(program, cell) if output_name == "sim" else None
+    tool = None
+    if output_name == "sim":
+        tool = search_tool(program, cell)
+        tool = contact_tool(program, cell) if tool is None else tool
     if tool is None or (carried is not None and np.allclose(carried, tool, atol=1e-12)):
         return None
     return tool
@@ -84,26 +90,19 @@ class RunSensing:
 def run_tracking(output, output_name: str, sensors, control):
     """The engine's ``(tracking, on_motion)`` for a run in the window: on ``sim`` the CLI's
     own (:func:`programs.runner.tracking_events`, :func:`programs.runner.expect_motion`) on
-    the ProcessOutput, whose child arms the same SeamCorrection and reports the seam lost
-    back (the engine's stop: the arc off, then the controlled stop); ``contact force=``
-    stays refused here. Elsewhere (None, None): the engine's own refusal."""
-    from programs.execution import EventKind
+    the ProcessOutput, whose child arms the same SeamCorrection (or ContactCorrection) and
+    reports the seam or the contact lost back (the engine's stop: the arc off, then the
+    controlled stop). Elsewhere (None, None): the engine's own refusal."""
     from programs.runner import expect_motion, tracking_events
 
     if output_name != "sim" or output is None or not hasattr(output, "track"):
         return None, None
-    shared = tracking_events(output, sensors, control)
-
-    def tracking(event) -> str | None:
-        if event.kind is EventKind.CONTACT:
-            return None if not event.value else \
-                "contact force needs the CLI's sim output (main.py run --output sim)"
-        return shared(event)
-
-    return tracking, lambda item: expect_motion(output, item)
+    return tracking_events(output, sensors, control), lambda item: expect_motion(output, item)
 
 
 def end_tracking(output) -> None:
-    """A run's seam tracking ends with it (in the output's child)."""
+    """A run's seam tracking and contact force end with it (in the output's child)."""
     if output is not None and getattr(output, "tracking", None) is not None:
         output.track(None)
+    if output is not None and getattr(output, "pressing", None) is not None:
+        output.press(None)

@@ -5,8 +5,9 @@ column headings, rows of text in operator units) and marks for the 3D view (poin
 frames, world [m]); the tab and the 3D view show every source's, in the order they were
 added. Touch sensing is the first source (:class:`TouchReadings`), seam tracking's laser
 line the second (:class:`LaserReadings`: the latest reading from the output's process,
-its profile plotted by the tab); another sensor is one more source given to
-:meth:`SensorController.add`.
+its profile plotted by the tab), a contact force the third (:class:`ContactReadings`: the
+flange's force/torque sensor and the force held); another sensor is one more source given
+to :meth:`SensorController.add`.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from units import m_to_mm, pose_to_operator
 
 DECIMALS_MM = 4  # shown to 0.1 µm: what is shown equals what was found within 0.001 mm
 DECIMALS_DEG = 4
+DECIMALS_N = 2  # forces [N] and torques [N m]: 0.01, far within a force's 10 % tolerance
 
 
 @dataclass(frozen=True)
@@ -212,3 +214,36 @@ class LaserReadings:
         if view is None or view.reading is None or view.reading.root is None:
             return Marks()
         return Marks(np.array([view.reading.root]))
+
+
+class ContactReadings:
+    """A contact force's latest sample (``view()``: the output's ``contact_view()``, the
+    child's latest ContactView, or None): its state, the set and measured normal force and
+    the correction along the pressing direction, and the flange sensor's force/torque then
+    (the tool's weight compensated, the flange's frame)."""
+
+    CONTACT = ("state", "set [N]", "measured [N]", "offset [mm]")
+    WRENCH = ("Fx [N]", "Fy [N]", "Fz [N]", "Tx [N m]", "Ty [N m]", "Tz [N m]")
+
+    def __init__(self, view):
+        self.view = view  # () -> ContactView or None
+
+    def key(self) -> object:
+        view = self.view()
+        return None if view is None else id(view)
+
+    def sections(self) -> list[Section]:
+        view = self.view()
+        if view is None:
+            return []  # no table before a contact force's first sample
+        newton = f".{DECIMALS_N}f"
+        contact = (view.state.name, format(view.force_n, newton),
+                   format(view.normal_force_n, newton), _mm(view.offset_m))
+        wrench = tuple(format(float(v), newton) for v in (*view.wrench.force_n,
+                                                          *view.wrench.torque_nm))
+        return [Section("Contact force (along the pressing direction)", self.CONTACT,
+                        (contact,)),
+                Section("Flange force/torque (flange frame)", self.WRENCH, (wrench,))]
+
+    def marks(self) -> Marks:
+        return Marks()
