@@ -67,6 +67,7 @@ def window(xvfb_display, tmp_path_factory):
                           scene=str(folder / "scene.json"), recordings_folder=folder / "rec")
     state.start()
     state.program.cell_file = str(folder / "cell.json")
+    state.settings.set_text("speed_percent", "100")  # the programmed speeds, as the CLI's
     view = OperatorWindow(root, state, ["er50"], ["none", "sim"])
     outcomes = []
     state.runner.motion_listeners.append(outcomes.append)
