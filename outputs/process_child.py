@@ -287,8 +287,10 @@ def _press(output, force_n, direction, params) -> None:
     from errors import InputError
 
     if not hasattr(output, "press"):
-        raise InputError(f"the {output.name} output cannot press with a force; allowed on sim")
-    if force_n is None:
+        if force_n is not None:  # off: nothing to turn off
+            raise InputError(f"the {output.name} output cannot press with a force; allowed "
+                             "on sim")
+    elif force_n is None:
         output.press(None)
     else:
         output.press(force_n, direction, params, on_lost=lambda lost: None)

@@ -393,7 +393,7 @@ class ProgramController:
         try:
             program_touch.end_tracking(self.runner.output)
         except ControllerError as exc:
-            self.log.say(Level.WARNING, f"Seam tracking did not turn off ({exc})")
+            self.log.say(Level.WARNING, f"Seam tracking or contact force did not turn off ({exc})")
 
         level = {RunStatus.COMPLETED: Level.INFO, RunStatus.STOPPED: Level.INFO}.get(
             result.status, Level.WARNING)
