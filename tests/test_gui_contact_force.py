@@ -243,3 +243,30 @@ def test_the_plate_ending_beyond_max_mm_is_a_controlled_stop_that_says_why(windo
     assert 0.0 < tcp[-1, 1] < 0.04  # stopped past the plate's end, short of the goal
     np.testing.assert_allclose(tcp[-1, 2], 0.5, atol=1e-6)  # released
     assert view.state.runner.output.pressing is None  # the run's contact ended with it
+
+
+def test_stop_while_pressing_comes_to_rest_along_the_path_and_releases(window):
+    view = window[0]
+    model, program = view.state.runner.model, view.state.program
+    stopped = []
+
+    def stop_while_pressing(view):
+        contact, _wrench, seen = shown_now(view)
+        if seen is not None and contact and contact[0][0] == "PRESSING" \
+                and (view.state.runner.samples_passed or 0) > 80:
+            program.stop()
+            stopped.append(seen)
+            return True
+        return False
+
+    result, pressed, (stamps, normal, _) = run(window, program_text(-200, -140),
+                                               stop_while_pressing)
+    assert result.status.value == "stopped", result.message
+    assert abs(stopped[0].normal_force_n - FORCE_N) <= 0.1 * FORCE_N  # it was pressing
+    q = np.array(pressed.delivered_q)
+    assert pressed.samples_done < len(pressed.trajectory.q)  # stopped early
+    assert_no_step(model, q)
+    assert np.abs(model.fk(q)[:, 0, 3] - X_MM / 1000).max() < 2e-4  # on the line across
+    np.testing.assert_allclose(model.fk(q[-1])[2, 3], 0.75, atol=1e-6)  # released: on it
+    assert abs(normal[-1]) < 0.02 * FORCE_N
+    assert view.state.runner.output.contact_view().state.name == "RELEASED"
