@@ -24,29 +24,30 @@ first contact stops the stream at once (StopKind.STOP, along its path, as a touc
 board stops a robot) and goes to the parent with the progress, numbered by its delivery,
 for the engine's sensor to read there.
 
-Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``,
-``("send", t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead,
-observed, senses, tracked)`` (``tracked``: None, or (centre, tool) of a program motion the
-engine announced, ``SeamCorrection.expect``; the child then moves it with
-``continuing``, and sends every sample's (t, q) as corrected), ``("track", config,
-limits)`` (seam tracking armed on the sim, ``SimOutput.track``, or off with None),
-``("track_paused",)`` (seam tracking's state at a pause's rest, ``SeamCorrection.paused``),
-``("track_resume", state, correction, s_m, nominal_pose, q)`` (it goes on from there after
-the regain, ``SeamCorrection.resume``: the reply, the joints on the programmed path),
-``("scene", scene)`` (the collision model as touch sensing
-corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
-search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
-``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)`` (what the
-output checks collisions against), ``("reply", value, status)``, ``("error", ErrorInfo,
-status)``, ``("progress", ([(k, delivered_at_s) or (k, delivered_at_s, t, q), ...],
-[(q, qd, effort, stamp_ns), ...], [(force_n, torque_nm, stamp_ns), ...], touch),
-status)`` (the second list: the joints the output read back, and the third its
-force/torque readings when it has a sensor, only when ``observed``: the parent has a
-recorder; ``touch``: None, or (the delivery's number in the stream, from 0, the
-WireContact) of a sensing stream's first contact, once; then a SeamView or None: the
-latest seam reading and tracker step, carrying the step that lost the seam once, for the
-parent to take the program's stop) and, ending a stream,
-``("result", StreamResult, status)``.
+Messages (tuples, pickled by the pipe): parent -> child ``("open", start_q)``, ``("send",
+t, q)``, ``("measured",)``, ``("stream", token, trajectory, check_ahead, observed, senses,
+tracked)`` (``tracked``: None, or (centre, tool) of a program motion the engine announced,
+``SeamCorrection.expect``; the child then moves it with ``continuing``, and sends every
+sample's (t, q) as corrected), ``("track", config, limits)`` (seam tracking armed on the
+sim, ``SimOutput.track``, or off with None), ``("track_paused",)`` (seam tracking's state
+at a pause's rest, ``SeamCorrection.paused``), ``("track_resume", state, correction, s_m,
+nominal_pose, q)`` (it goes on from there after the regain, ``SeamCorrection.resume``: the
+reply, the joints on the programmed path), ``("press", force_n, direction, params)`` (a
+contact force armed on the sim, ``SimOutput.press``, or off with force_n None),
+``("scene", scene)`` (the collision model as touch sensing corrected it:
+``Output.correct_scene``), ``("search", active)`` (the next streams are a search's:
+``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
+``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)`` (what the output
+checks collisions against), ``("reply", value, status)``, ``("error", ErrorInfo,
+status)``, ``("progress", ([(k, delivered_at_s) or (k, delivered_at_s, t, q), ...], [(q,
+qd, effort, stamp_ns), ...], [(force_n, torque_nm, stamp_ns), ...], touch), status)`` (the
+second list: the joints the output read back, and the third its force/torque readings when
+it has a sensor, only when ``observed``: the parent has a recorder; ``touch``: None, or
+(the delivery's number in the stream, from 0, the WireContact) of a sensing stream's first
+contact, once; then a SeamView or None: the latest seam reading and tracker step, carrying
+the step that lost the seam once, for the parent to take the program's stop; while
+pressing a ContactView instead, the contact lost beyond max_mm carried once the same way)
+and, ending a stream, ``("result", StreamResult, status)``.
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
 the simulation is, paced in real time: the simulated hand pushes with
@@ -232,6 +233,9 @@ def _answer(conn, output, model, stops, request):
 
             raise InputError("seam tracking is not armed: nothing to go on from")
         return "reply", tracking.resume(*request[1:6])
+    if kind == "press":
+        _press(output, *request[1:4])
+        return "reply", None
     if kind == "guide":
         return "result", _guide(conn, output, model, stops, *request[1:6])
     if kind == "scene":
@@ -287,6 +291,22 @@ def _track(output, config, limits) -> None:
         output.track(config, limits, on_lost=lambda step: None)
 
 
+def _press(output, force_n, direction, params) -> None:
+    """A contact force armed (``force_n`` [N] along ``direction``, world) or off (None) on
+    the real output; its contact lost is kept on the correction (``lost``) and sent with the
+    progress (_stream), for the parent's engine to take the program's stop."""
+    from errors import InputError
+
+    if not hasattr(output, "press"):
+        if force_n is not None:  # off: nothing to turn off
+            raise InputError(f"the {output.name} output cannot press with a force; allowed "
+                             "on sim")
+    elif force_n is None:
+        output.press(None)
+    else:
+        output.press(force_n, direction, params, on_lost=lambda lost: None)
+
+
 def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             observed: bool, senses: bool = False, tracked=None):
     """Stream with a stop watcher and a progress sender beside it; the StreamResult.
@@ -309,7 +329,9 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
     if tracking is not None and tracked is not None:  # a program's motion: tracked here
         tracking.expect(trajectory, *tracked)
         trajectory = tracking.continuing(trajectory)
-    seam = [] if tracking is not None else None  # the latest SeamView, until sent
+    pressing = getattr(output, "pressing", None)  # a contact force: every stream pressed
+    # the latest SeamView (or ContactView), until sent
+    seam = [] if tracking is not None or pressing is not None else None
 
     def watch_stop():  # every stop the parent asks for (a stop after a pause outranks it)
         seen = token
@@ -332,11 +354,20 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
             output.stop()
 
     plan_times = trajectory.times
-    corrected = seam is not None and tracked is not None  # its samples as corrected
+    # its samples as corrected: a tracked stream's, every pressed one's
+    corrected = (tracking is not None and tracked is not None) or pressing is not None
     lost_sent = [False]
 
+    def show_contact():  # the contact now, bounded (the latest only), the loss sent once
+        lost = None if lost_sent[0] else pressing.lost
+        lost_sent[0] = lost_sent[0] or lost is not None
+        if not seam or seam[-1].lost is None:
+            seam[:] = [pressing.view(output.wrench(), lost)]
+
     def on_sample(index, t, q):
-        if seam is not None and tracking.log:  # the latest reading and step, bounded
+        if pressing is not None:
+            show_contact()
+        if tracking is not None and tracking.log:  # the latest reading and step, bounded
             view = SeamView(tracking.readings[-1] if tracking.readings else None,
                             tracking.log[-1][1], None)
             if tracking.lost is not None and not lost_sent[0]:
@@ -364,8 +395,11 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         thread.start()
     gc.disable()  # a collection pass would delay a sample; the stream makes little garbage
     try:
-        return output.stream(trajectory, on_sample=on_sample, token=child_token,
-                             check_ahead=check_ahead)
+        result = output.stream(trajectory, on_sample=on_sample, token=child_token,
+                               check_ahead=check_ahead)
+        if pressing is not None:  # released at rest: said after the last sample
+            show_contact()
+        return result
     finally:
         gc.enable()
         done.set()
