@@ -433,22 +433,68 @@ def schedule_stops(steps, blended=frozenset()) -> tuple[ScheduleStop, ...]:
 
 def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:
     """The plan, or INFEASIBLE naming the line of the first collision anywhere in it with
-    ``scene`` (and the robot itself): the output's scene, checked before anything moves."""
+    ``scene`` (and the robot itself): the output's scene, checked before anything moves.
+    A pressed segment (``contact force=``) is checked as it will press
+    (:mod:`programs.press_check`): a weldable part within its reach, the pressing link's
+    contact with it allowed there only, the robot at every depth up to ``max_mm``."""
     if scene is None or not plan.ok:
         return plan
-    from outputs.pybullet.collision import CollisionChecker
+    from outputs.pybullet.collision import CHECK_STEP_M, CollisionChecker
 
     trajectory, lines = plan.timeline(model)
     if trajectory is None:
         return plan
+    from programs.press_check import pressed_segments
+
+    segments = pressed_segments(plan, lines)
     with CollisionChecker(model, urdf_path, scene) as checker:
-        found = checker.first_collision(trajectory.times, trajectory.q,
-                                        _search_modes(plan, lines))
-    if found is None:
+        presses, refusal = _presses(model, checker, scene, segments, len(lines))
+        if refusal is None:
+            found = checker.first_collision(trajectory.times, trajectory.q,
+                                            _search_modes(plan, lines), presses)
+            if found is not None:
+                line = int(lines[min(found.sample_index, len(lines) - 1)])
+                refusal = line, found.message
+        if refusal is None:
+            from programs.press_check import pressed_collision
+
+            for segment, press in zip(segments, _presses_of(segments, presses), strict=True):
+                refusal = pressed_collision(model, checker, segment, press, CHECK_STEP_M)
+                if refusal is not None:
+                    break
+    if refusal is None:
         return plan
-    line = int(lines[min(found.sample_index, len(lines) - 1)])
-    return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {found.message}; nothing was "
-                       "executed.", line, (), 0.0, plan.rate_hz)
+    line, why = refusal
+    return ProgramPlan(ProgramStatus.INFEASIBLE, f"Line {line}: {why}; nothing was executed.",
+                       line, (), 0.0, plan.rate_hz)
+
+
+def _presses(model, checker, scene, segments, count):
+    """(each timeline sample's Press or None (None: no segment), None) or (None, (line,
+    why)) for the first segment that presses something it may not."""
+    if not segments:
+        return None, None
+    from outputs.pybullet.collision import WIRE_PENETRATION_M, Press
+    from outputs.pybullet.press_reach import PartsAlong
+    from programs.press_check import pressed_parts
+
+    presses = [None] * count
+    with PartsAlong(scene) as parts_along:
+        for segment in segments:
+            parts, refusal = pressed_parts(model, parts_along, segment, scene.source)
+            if refusal is not None:
+                return None, refusal
+            press = Press(checker.pressing_link, parts,
+                          segment.spec.max_offset_m + WIRE_PENETRATION_M)
+            for _, rows in segment.motions:
+                for row in rows:
+                    presses[row] = press
+    return presses, None
+
+
+def _presses_of(segments, presses) -> list:
+    """Each segment's Press (the one its samples got)."""
+    return [presses[int(segment.motions[0][1][-1])] for segment in segments]
 
 
 def _search_modes(plan: ProgramPlan, lines) -> np.ndarray | bool:

@@ -30,11 +30,13 @@ from programs.cell import parse_cell
 PLATE = ("{name: plate, shape: box, size_mm: [400, 450, 40], xyz_mm: [1500, -25, 480], "
          "weldable: true, compliance: {stiffness_n_per_mm: %s, damping_n_s_per_mm: 2}}")
 TOP_M = 0.5  # the plate's top
+# The program's max_mm=10 keeps the torch's nozzle, 15 mm short of the wire's tip, out of
+# the plate at the press's full reach (the pre-check refuses more: tests/test_contact_plan.py).
 FORCE_N = 50.0
 PROGRAM = """robot er50
 tool torch
 movel p=[1500, -50, 500, 180, 0, 180] speed=50
-contact force=50 dir=[0, 0, -1]
+contact force=50 dir=[0, 0, -1] max_mm=10
 movel p=[1500, -26, 500, 180, 0, 180] speed=30
 contact off
 """

@@ -6,7 +6,8 @@ construction; frames without shapes between them, the flange, do not count),
 against the floor (except ``base_link``, which stands on it) and against the
 scene's obstacles (the wire's tip, :mod:`outputs.pybullet.torch`, may touch a
 ``weldable`` one: within :data:`WIRE_PENETRATION_M`, or as deep as it goes along a
-search's samples) and against the scene's seams, the grooves' plates
+search's samples; the pressing link as deep as a ``contact force=``'s reach along a pressed
+segment's samples, :class:`Press`) and against the scene's seams, the grooves' plates
 (:mod:`outputs.pybullet.seam_bodies`: the wire's tip may be in them
 :data:`WIRE_PENETRATION_M` deep, nothing else may touch them). Samples are
 tested at every trajectory sample and, where two samples are far apart, at
@@ -46,6 +47,21 @@ CONTACT_DISTANCE_M = 0.0
 WIRE_PENETRATION_M = 0.002
 # A sample's mode in first_collision: a move, a search's, the move that leaves a search.
 NORMAL, SEARCHING, LEAVING = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Press:
+    """A pressed segment's planned contact (``contact force=``, programs.press_check): the
+    pressing ``link`` may be in the ``parts`` pressed as deep as ``depth_m``; every other
+    contact stays a collision."""
+
+    link: str  # the robot's pressing link: the wire's tip on a torch, else tool0
+    parts: frozenset[str]  # the weldable parts the segment presses
+    depth_m: float  # how deep it may be in them [m]
+
+    def allows(self, contact: tuple[str, str, float]) -> bool:
+        link, other, distance = contact
+        return link == self.link and other in self.parts and -distance <= self.depth_m
 
 
 @dataclass(frozen=True)
@@ -91,12 +107,21 @@ class CollisionChecker:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def contacts_at(self, q, searching: bool = False) -> list[tuple[str, str, float]]:
+    @property
+    def pressing_link(self) -> str:
+        """The link a contact force presses with (the sim's too): the wire's tip, else tool0."""
+        robot = self.robot
+        return robot.link_names[robot.tool_index if robot.wire_index is None
+                                else robot.wire_index]
+
+    def contacts_at(self, q, searching: bool = False,
+                    press: Press | None = None) -> list[tuple[str, str, float]]:
         """Every contact at one configuration: (link, other, distance [m]). The wire's tip
         in a weldable part counts when deeper than WIRE_PENETRATION_M, unless ``searching``
-        (a search's move, which the touch stops)."""
+        (a search's move, which the touch stops); what ``press`` allows does not count."""
         with bullet.errors_as_output_error("the collision check"):
-            return self._contacts_at(q, searching)
+            found = self._contacts_at(q, searching)
+        return found if press is None else [c for c in found if not press.allows(c)]
 
     def _contacts_at(self, q, searching=False) -> list[tuple[str, str, float]]:
         bullet.set_joints(self.robot, q)
@@ -147,7 +172,7 @@ class CollisionChecker:
         fractions = np.arange(1, steps + 1)[:, None] / steps
         return q_from + fractions * (q_to - q_from)
 
-    def first_collision(self, times, q, searching=False) -> Collision | None:
+    def first_collision(self, times, q, searching=False, pressing=None) -> Collision | None:
         """The first contact along samples (times [s], q (N, n) [rad]), or None.
         ``searching``: True (SEARCHING) for a search's samples, or (N,) of NORMAL, SEARCHING
         and LEAVING, one a sample (the probes toward sample k take k's). Along a search the
@@ -155,16 +180,20 @@ class CollisionChecker:
         a search, planned from the search's end) may start with it deep and must take it
         out: once the wire is within WIRE_PENETRATION_M, it is held to it again. The first
         samples are taken as LEAVING too: the robot stands where a search's touch stopped it
-        (the wire that far in), and a move from there may only take the wire out."""
+        (the wire that far in), and a move from there may only take the wire out.
+        ``pressing``: a :class:`Press` for every sample, or (N,) of Press or None (a pressed
+        segment's samples), what the contact force's planned contact allows there."""
         q = np.asarray(q, dtype=float)
         modes = np.broadcast_to(np.asarray(searching, dtype=int), (len(q),))
+        presses = [pressing] * len(q) if pressing is None or isinstance(pressing, Press) \
+            else list(pressing)
         inside = True  # the wire still deep where the search (or the start) left it
         for k in range(len(q)):
             probes = q[:1] if k == 0 else self.probes(q[k - 1], q[k])
             if modes[k] == LEAVING and k > 0 and modes[k - 1] != LEAVING:
                 inside = True
             for probe in probes:
-                contacts = self.contacts_at(probe, bool(modes[k] == SEARCHING))
+                contacts = self.contacts_at(probe, bool(modes[k] == SEARCHING), presses[k])
                 if inside and modes[k] != SEARCHING:
                     deep = [c for c in contacts if c[0] == WIRE_TIP_LINK and c[1] in
                             self._weldable_names]
