@@ -508,7 +508,7 @@ class ProgramExecution:
     def _searched(self, item: Motion) -> None:
         """The search touched: kept, the program resolved again from it, the rest planned
         from where the robot came to rest (as after a pause, before the next line)."""
-        spec, (found, real), self._touch_at = item.search, self._touch_at, None
+        spec, (found, real, found_face), self._touch_at = item.search, self._touch_at, None
         line = int(item.lines[-1])
         self._line = line
         seen = self.touch.nominal.point(item)  # (the nominal touch, its part, normal) or None
@@ -518,13 +518,15 @@ class ProgramExecution:
                       "model (the scene's nominal poses), which its shift is measured from.",
                       line)
             return
-        nominal, part, normal = seen
+        nominal, part, normal, nominal_face = seen
         why = oblique(spec, normal, f"the taught {part}") or oblique(spec, real, "the part")
         if why is not None:  # not square: its touch would shift the part wrongly
             self._end(RunStatus.FAILED, f"Line {self._where(line)}: {why}; holding there "
                       "with the arc off.", line)
             return
-        self.touches[spec.name] = Found(found, nominal, part, normal)
+        faces = {} if found_face is None else {"found_face": found_face,
+                                                "nominal_face": nominal_face}
+        self.touches[spec.name] = Found(found, nominal, part, normal, **faces)
         offset_mm = float(m_to_mm((found - nominal) @ spec.direction))
         self._append(RecordedEvent(self._elapsed(), line, "search", spec.name,
                                    round(offset_mm, 6), found_m=tuple(float(v) for v in found)))

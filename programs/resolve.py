@@ -86,6 +86,11 @@ class Found:
     # (3,) world, unit: the nominal face's normal where it is touched (from the part to the
     # wire); the shift takes the face square to it. None: square to the search's direction.
     normal: np.ndarray | None = None
+    # (3,) world: the points of the wire that touched the real and the nominal face (off
+    # its tip on a face leaning toward it), which the shift's equations take; None (a
+    # digital input says no more than the TCP): the TCPs above.
+    found_face: np.ndarray | None = None
+    nominal_face: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -374,7 +379,10 @@ def _shifted(frame, current, ins, searches, touches, source) -> np.ndarray:
         if name in touches:
             touch = touches[name]
             face = direction if touch.normal is None else -(inverse[:3, :3] @ touch.normal)
-            measured.append(Touch(name, face, local(touch.nominal), local(touch.found)))
+            on_faces = touch.found_face is not None and touch.nominal_face is not None
+            measured.append(Touch(name, face, local(touch.nominal_face if on_faces else
+                                                    touch.nominal),
+                                  local(touch.found_face if on_faces else touch.found)))
     try:
         shift_of(designs)  # the same equations' rank as the touches will give
         if len(measured) < len(designs):

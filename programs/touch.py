@@ -15,7 +15,12 @@ along the search by the overlap the contact reports (the distance to a face fall
 linearly along a straight search, so this is exact for a flat face and removes the
 sample spacing). The nominal point is the same search against the planner's model (the
 scene's nominal poses, :class:`NominalTouch`), found the same way; the shift is measured
-between the two (:mod:`programs.touch_shift`). The part the nominal search meets is the
+between the two (:mod:`programs.touch_shift`). Where the contact says which point of the
+wire touched (sim, and the nominal model) that point, backed off the same way, is the point
+of the face the shift's equations take: on a face leaning toward the wire (a part turned
+about x or y, searched from the side) the wire touches above its tip, by the height times
+the lean (5 mm up and 1.5 deg: 0.13 mm), which the TCP alone would put into the shift.
+The part the nominal search meets is the
 part a shift moves in the planner's collision model (:func:`corrected_scene`). A contact
 further than MAX_OBLIQUE_DEG from square to the search, on the taught part or the real
 one, is refused (:func:`oblique`): the shift takes every search as square to its face.
@@ -152,10 +157,11 @@ class NominalTouch:
             self._checker.close()
         self._checker = None
 
-    def point(self, item) -> tuple[np.ndarray, str, np.ndarray] | None:
+    def point(self, item) -> tuple[np.ndarray, str, np.ndarray, np.ndarray] | None:
         """(the TCP [m] where ``item``'s planned search (a Motion) first touches a weldable
         part of the nominal model, that part's name, the contact's normal from the part to
-        the wire), or None (it touches none)."""
+        the wire, the point of the wire that touched it then [m]), or None (it touches
+        none)."""
         from outputs.pybullet.collision import CollisionChecker
 
         if self._checker is None:
@@ -165,8 +171,9 @@ class NominalTouch:
             contact = self._checker.wire_contact_at(q)
             if contact is not None:
                 tcp = self.model.fk(q) @ np.linalg.inv(spec.flange_from_tcp)
-                distance, normal, part = contact
-                return touch_point(tcp[:3, 3], spec.direction, distance, normal), part, normal
+                distance, normal, part, on_wire = contact
+                return (touch_point(tcp[:3, 3], spec.direction, distance, normal), part, normal,
+                        touch_point(on_wire, spec.direction, distance, normal))
         return None
 
 
@@ -195,16 +202,21 @@ class SimTouch(_Sensor):
     def __init__(self, model, output, nominal: NominalTouch):
         self.model, self.output, self.nominal = model, output, nominal
 
-    def touched(self, item, k: int) -> tuple[np.ndarray, np.ndarray | None] | None:
-        """(the found point [m], the contact's normal) at sample ``k`` of the search, or
-        None (no touch)."""
+    def touched(self, item, k: int) -> tuple[np.ndarray, np.ndarray | None,
+                                              np.ndarray | None] | None:
+        """(the found point [m], the contact's normal, the point of the wire that touched
+        then [m] or None) at sample ``k`` of the search, or None (no touch)."""
         contact = self.output.wire_contact()
         if contact is None:
             return None
         spec = item.search  # the joints of the reading: the same instant, where it was read
         tcp = self.model.fk(contact.q) @ np.linalg.inv(spec.flange_from_tcp)
-        return (touch_point(tcp[:3, 3], spec.direction, contact.distance_m, contact.normal),
-                np.asarray(contact.normal, float))
+        normal = np.asarray(contact.normal, float)
+        on_wire = getattr(contact, "point_m", None)
+        return (touch_point(tcp[:3, 3], spec.direction, contact.distance_m, normal), normal,
+                None if on_wire is None else
+                touch_point(np.asarray(on_wire, float), spec.direction, contact.distance_m,
+                            normal))
 
 
 class InputTouch(_Sensor):
@@ -218,7 +230,7 @@ class InputTouch(_Sensor):
     def __init__(self, model, output, io, nominal: NominalTouch):
         self.model, self.output, self.io, self.nominal = model, output, io, nominal
 
-    def touched(self, item, k: int) -> tuple[np.ndarray, None] | None:
+    def touched(self, item, k: int) -> tuple[np.ndarray, None, None] | None:
         spec = item.search
         if self.io.read_input(spec.signal) != 1:
             return None
@@ -229,4 +241,4 @@ class InputTouch(_Sensor):
         if 0 < k < len(q):  # the planned step from sample k - 1 to k, along the search
             step = (self.model.fk(q[k]) @ tool)[:3, 3] - (self.model.fk(q[k - 1]) @ tool)[:3, 3]
             travel = float(step @ spec.direction)
-        return tcp - spec.direction * travel, None
+        return tcp - spec.direction * travel, None, None  # where on the wire: unknown

@@ -270,11 +270,11 @@ def test_on_ros_the_touch_is_backed_off_by_the_last_sample_s_travel(er50):
             return sent
 
     sensor = InputTouch(er50, Sent(), RecordingIO(inputs={"touch": 1}), nominal=None)
-    found, normal = sensor.touched(item, k)
+    found, normal, on_wire = sensor.touched(item, k)
     torch = CELL.tools["torch"]
     before = (er50.fk(item.trajectory.q[k - 1]) @ torch)[:3, 3]
     np.testing.assert_allclose(found, before, atol=1e-9)
-    assert normal is None
+    assert normal is None and on_wire is None  # a digital input says where the TCP was only
     late = (er50.fk(sent) @ torch)[:3, 3] - before
     assert 0.15e-3 < -late[2] < 0.25e-3  # what it was off by before
     assert sensor.touched(item, k) is not None

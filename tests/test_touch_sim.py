@@ -194,3 +194,34 @@ def test_a_move_that_drives_the_wire_into_the_part_is_refused_before_anything_mo
     assert "collides: wire_tip touches plate" in summary["message"]
     assert summary["message"].endswith("nothing was executed.")
     assert not trace.exists()
+
+
+def test_six_searches_find_a_plate_moved_and_turned_about_three_axes(capsys, er50, tmp_path):
+    """The 3-2-1 pattern on sim: the plate moved by (2, -3, 1.5) mm and turned (1, -1.5, 2)
+    deg (roll, pitch, yaw about its centre) is found by six searches, and the weld lies on
+    its real joint: FK of the joints traced against the scene's true joint line. Its faces
+    lean toward the wire, which the side searches meet at the plate's top edge, 5 mm above
+    the wire's tip: taken at the TCP that put 5 mm x tan(1.5 deg) = 0.13 mm into the shift
+    (0.16 mm at the weld's end, measured), inside the goal's 0.2 mm; the point of the wire
+    that touched (programs.touch) leaves under a micrometre, so the bound here is 20 um."""
+    from touch_scenes import six_search_program
+
+    shift_mm, rpy_deg = (2.0, -3.0, 1.5), (1.0, -1.5, 2.0)
+    text = six_search_program()
+    scene_path = write_scene(tmp_path / "scene.json", shift_mm, rpy_deg=rpy_deg)
+    code, summary, trace, export = run(capsys, tmp_path, text, scene_path)
+    assert code == 0 and summary["status"] == "completed", summary
+    found = [e["name"] for e in summary["events"] if e["kind"] == "search"]
+    assert found == ["z1", "z2", "z3", "x2", "x1", "y1"]
+    joints, traced = rows(trace, 2)
+    lines = np.array([int(row[1]) for row in traced])
+    tcp = np.array([(er50.fk(q) @ TORCH)[:3, 3] for q in np.radians(joints)])
+    start, end = joint_line(plate_scene(shift_mm, rpy_deg=rpy_deg))
+    along = (end - start) / np.linalg.norm(end - start)
+    weld = tcp[lines == weld_line(text)]
+    assert len(weld) > 100
+    offset = weld - start
+    across = offset - np.outer(offset @ along, along)
+    assert np.linalg.norm(across, axis=1).max() < 0.02e-3  # on the real joint line
+    assert np.linalg.norm(weld[0] - start) < 0.02e-3  # from where the real joint starts
+    assert np.linalg.norm(weld[-1] - end) < 0.02e-3  # to where it ends

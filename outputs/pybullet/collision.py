@@ -146,9 +146,10 @@ class CollisionChecker:
                     found.append((names[point[3]], label, point[8]))
         return found
 
-    def wire_contact_at(self, q) -> tuple[float, np.ndarray, str] | None:
+    def wire_contact_at(self, q) -> tuple[float, np.ndarray, str, np.ndarray] | None:
         """The wire tip's deepest contact with a weldable part at q [rad]: (signed distance
-        [m], normal from the part to the wire, the part's name), or None."""
+        [m], normal from the part to the wire, the part's name, the wire's point in it
+        [m], world), or None."""
         robot, deepest, name = self.robot, None, None
         if robot.wire_index is None:
             return None
@@ -161,7 +162,7 @@ class CollisionChecker:
                     if deepest is None or point[8] < deepest[8]:
                         deepest, name = point, label
         return None if deepest is None else (float(deepest[8]), np.asarray(deepest[7], float),
-                                             name)
+                                             name, np.asarray(deepest[5], float))
 
     def probes(self, q_from, q_to) -> np.ndarray:
         """Configurations tested from q_from (excluded) to q_to (included) [rad], (k, n):

@@ -85,6 +85,9 @@ class WireContact:
     distance_m: float  # signed: negative when they overlap [m]
     normal: np.ndarray  # (3,) world: the contact's normal, from the part towards the wire
     q: np.ndarray | None = None  # the joints measured when it was read [rad]: one reading
+    # (3,) world [m]: the wire's deepest point in the part, where on the wire it touches
+    # (above its tip on a face leaning toward it; programs.touch.touch_point)
+    point_m: np.ndarray | None = None
 
 
 class SimOutput(Output):
@@ -291,10 +294,12 @@ class SimOutput(Output):
                         linkIndexA=robot.wire_index, physicsClientId=robot.client):
                     if deepest is None or point[8] < deepest.distance_m:
                         deepest = WireContact(obstacle.name, float(point[8]),
-                                              np.array(point[7], dtype=float))
+                                              np.array(point[7], dtype=float),
+                                              point_m=np.array(point[5], dtype=float))
         if deepest is None:
             return None
-        return WireContact(deepest.body, deepest.distance_m, deepest.normal, self._measured())
+        return WireContact(deepest.body, deepest.distance_m, deepest.normal, self._measured(),
+                           deepest.point_m)
 
     @property
     def tracking(self) -> SeamCorrection | None:
