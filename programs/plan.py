@@ -434,9 +434,9 @@ def schedule_stops(steps, blended=frozenset()) -> tuple[ScheduleStop, ...]:
 def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramPlan:
     """The plan, or INFEASIBLE naming the line of the first collision anywhere in it with
     ``scene`` (and the robot itself): the output's scene, checked before anything moves.
-    A pressed segment (``contact force=``) is checked as it will press
-    (:mod:`programs.press_check`): a weldable part within its reach, the pressing link's
-    contact with it allowed there only, the robot at every depth up to ``max_mm``."""
+    A pressed segment (``contact force=``) is checked as it will press too
+    (:mod:`programs.press_check`): a weldable part within its reach, the robot at every
+    depth up to ``max_mm``, the pressing link's contact with that part allowed there only."""
     if scene is None or not plan.ok:
         return plan
     from outputs.pybullet.collision import CHECK_STEP_M, CollisionChecker
@@ -446,19 +446,19 @@ def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramP
         return plan
     from programs.press_check import pressed_segments
 
-    segments = pressed_segments(plan, lines)
+    segments = pressed_segments(plan)
     with CollisionChecker(model, urdf_path, scene) as checker:
-        presses, refusal = _presses(model, checker, scene, segments, len(lines))
-        if refusal is None:
+        presses, refusal = _presses(checker, model, scene, segments)
+        if refusal is None:  # the programmed path: as the output checks it before it streams
             found = checker.first_collision(trajectory.times, trajectory.q,
-                                            _search_modes(plan, lines), presses)
+                                            _search_modes(plan, lines))
             if found is not None:
                 line = int(lines[min(found.sample_index, len(lines) - 1)])
                 refusal = line, found.message
-        if refusal is None:
+        if refusal is None:  # the path pressed: the robot at every depth the press reaches
             from programs.press_check import pressed_collision
 
-            for segment, press in zip(segments, _presses_of(segments, presses), strict=True):
+            for segment, press in zip(segments, presses, strict=True):
                 refusal = pressed_collision(model, checker, segment, press, CHECK_STEP_M)
                 if refusal is not None:
                     break
@@ -469,32 +469,24 @@ def with_collision_check(model, plan: ProgramPlan, scene, urdf_path) -> ProgramP
                        line, (), 0.0, plan.rate_hz)
 
 
-def _presses(model, checker, scene, segments, count):
-    """(each timeline sample's Press or None (None: no segment), None) or (None, (line,
-    why)) for the first segment that presses something it may not."""
+def _presses(checker, model, scene, segments):
+    """(each pressed segment's Press: what its planned contact allows, None), or (None,
+    (line, why)) for the first segment that presses something it may not."""
     if not segments:
-        return None, None
+        return [], None
     from outputs.pybullet.collision import WIRE_PENETRATION_M, Press
     from outputs.pybullet.press_reach import PartsAlong
     from programs.press_check import pressed_parts
 
-    presses = [None] * count
+    presses = []
     with PartsAlong(scene) as parts_along:
         for segment in segments:
             parts, refusal = pressed_parts(model, parts_along, segment, scene.source)
             if refusal is not None:
                 return None, refusal
-            press = Press(checker.pressing_link, parts,
-                          segment.spec.max_offset_m + WIRE_PENETRATION_M)
-            for _, rows in segment.motions:
-                for row in rows:
-                    presses[row] = press
+            presses.append(Press(checker.pressing_link, parts,
+                                 segment.spec.max_offset_m + WIRE_PENETRATION_M))
     return presses, None
-
-
-def _presses_of(segments, presses) -> list:
-    """Each segment's Press (the one its samples got)."""
-    return [presses[int(segment.motions[0][1][-1])] for segment in segments]
 
 
 def _search_modes(plan: ProgramPlan, lines) -> np.ndarray | bool:

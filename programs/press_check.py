@@ -9,13 +9,14 @@ with_collision_check`) each pressed segment is checked against the planner's mod
    within ``max_mm`` (:mod:`outputs.pybullet.press_reach`). A part not marked
    ``weldable: true`` (a fixture, the floor, a seam's groove), or nothing at all along
    the segment, is refused at the contact's line;
-2. the pressing link (the wire's tip, else tool0) may then be in the parts pressed, as
-   deep as ``max_mm`` plus the WIRE_PENETRATION_M it may be in them on its path, along
-   those samples only (a :class:`outputs.pybullet.collision.Press`); every other
-   contact stays a collision;
-3. the rest of the robot and its torch at every depth the press may reach: the pressed
-   samples moved along ``dir`` by offsets up to ``max_mm`` (spaced no more than the
-   checker's CHECK_STEP_M), each one checked as a path.
+2. the programmed path is checked as every path is (as the output checks it before it
+   streams it: the wire at most WIRE_PENETRATION_M in a weldable part);
+3. the path pressed: its samples moved along ``dir`` by offsets up to ``max_mm`` (spaced
+   no more than the checker's CHECK_STEP_M), each one checked as a path, where the
+   pressing link (the wire's tip, else tool0) may be in the parts pressed as deep as
+   ``max_mm`` plus that WIRE_PENETRATION_M (a :class:`outputs.pybullet.collision.Press`),
+   and every other contact, the rest of the robot and its torch included, stays a
+   collision.
 """
 
 from __future__ import annotations
@@ -31,24 +32,22 @@ from units import m_to_mm
 
 @dataclass(frozen=True)
 class PressedSegment:
-    """One ``contact force=`` ... ``contact off``: its line, what it holds, its samples."""
+    """One ``contact force=`` ... ``contact off``: its line, what it holds, its motions."""
 
     line: int  # the contact's
     spec: object  # programs.resolve.ContactSpec
-    motions: tuple  # (Motion, its samples' indices in the timeline (K,)), in order
+    motions: tuple  # the pressed Motions, in order
 
 
-def pressed_segments(plan, lines) -> list[PressedSegment]:
-    """The plan's pressed segments, their motions found on the timeline by their lines."""
+def pressed_segments(plan) -> list[PressedSegment]:
+    """The plan's pressed segments: the motions between a contact and its contact off."""
     from programs.plan import Motion
 
-    keys = np.asarray(lines).astype(int)
     found, current, motions = [], None, []
     for item in plan.items:
         if isinstance(item, Motion):
             if current is not None:
-                rows = np.flatnonzero(np.isin(keys, np.unique(item.lines)))
-                motions.append((item, rows))
+                motions.append(item)
             continue
         event = item.event
         if event.kind is not EventKind.CONTACT:
@@ -73,7 +72,7 @@ def pressed_parts(model, parts_along, segment: PressedSegment, scene_source: str
     """(the weldable parts the segment presses, None) or (None, (line, why))."""
     spec, reach = segment.spec, segment.spec.max_offset_m
     pressed = set()
-    for motion, _rows in segment.motions:
+    for motion in segment.motions:
         q = motion.trajectory.q
         for hit in parts_along.first(_tcp(model, motion, q), spec.direction, reach):
             if hit is None:
@@ -114,7 +113,7 @@ def pressed_collision(model, checker, segment: PressedSegment, press, step_m):
     spec = segment.spec
     depth = spec.max_offset_m
     count = max(1, math.ceil(depth / step_m))
-    for motion, _rows in segment.motions:
+    for motion in segment.motions:
         line = int(motion.lines[-1])
         for offset in depth * np.arange(1, count + 1) / count:
             q = displaced(model, motion.trajectory.q, spec.direction, offset)

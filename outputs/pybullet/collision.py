@@ -173,7 +173,8 @@ class CollisionChecker:
         fractions = np.arange(1, steps + 1)[:, None] / steps
         return q_from + fractions * (q_to - q_from)
 
-    def first_collision(self, times, q, searching=False, pressing=None) -> Collision | None:
+    def first_collision(self, times, q, searching=False,
+                        pressing: Press | None = None) -> Collision | None:
         """The first contact along samples (times [s], q (N, n) [rad]), or None.
         ``searching``: True (SEARCHING) for a search's samples, or (N,) of NORMAL, SEARCHING
         and LEAVING, one a sample (the probes toward sample k take k's). Along a search the
@@ -182,19 +183,17 @@ class CollisionChecker:
         out: once the wire is within WIRE_PENETRATION_M, it is held to it again. The first
         samples are taken as LEAVING too: the robot stands where a search's touch stopped it
         (the wire that far in), and a move from there may only take the wire out.
-        ``pressing``: a :class:`Press` for every sample, or (N,) of Press or None (a pressed
-        segment's samples), what the contact force's planned contact allows there."""
+        ``pressing``: a :class:`Press`, what a contact force's planned contact allows along
+        these samples (a pressed path)."""
         q = np.asarray(q, dtype=float)
         modes = np.broadcast_to(np.asarray(searching, dtype=int), (len(q),))
-        presses = [pressing] * len(q) if pressing is None or isinstance(pressing, Press) \
-            else list(pressing)
         inside = True  # the wire still deep where the search (or the start) left it
         for k in range(len(q)):
             probes = q[:1] if k == 0 else self.probes(q[k - 1], q[k])
             if modes[k] == LEAVING and k > 0 and modes[k - 1] != LEAVING:
                 inside = True
             for probe in probes:
-                contacts = self.contacts_at(probe, bool(modes[k] == SEARCHING), presses[k])
+                contacts = self.contacts_at(probe, bool(modes[k] == SEARCHING), pressing)
                 if inside and modes[k] != SEARCHING:
                     deep = [c for c in contacts if c[0] == WIRE_TIP_LINK and c[1] in
                             self._weldable_names]
