@@ -120,3 +120,12 @@ def test_the_pressing_contact_is_allowed_along_the_pressed_segment_only(er50):
     plan = checked(er50, text, PLATE)
     assert not plan.ok and plan.line == 6, plan.message
     assert "wire_tip touches plate" in plan.message
+
+
+def test_a_pressed_path_programmed_into_the_part_is_refused(er50):
+    # the pressed move's programmed end 5 mm inside the plate: the output's own check before
+    # it streams would refuse it (2 mm allowed), so the pre-check does
+    text = press().replace("[1500, -26, 500,", "[1500, -26, 495,")
+    plan = checked(er50, text, PLATE)
+    assert not plan.ok and plan.line == 4, plan.message
+    assert "wire_tip touches plate" in plan.message
