@@ -11,8 +11,9 @@ with_collision_check`) each pressed segment is checked against the planner's mod
    the segment, is refused at the contact's line;
 2. the programmed path is checked as every path is (as the output checks it before it
    streams it: the wire at most WIRE_PENETRATION_M in a weldable part);
-3. the path pressed: its samples moved along ``dir`` by offsets up to ``max_mm`` (spaced
-   no more than the checker's CHECK_STEP_M), each one checked as a path, where the
+3. the path pressed: its samples (those CHECK_STEP_M apart along the TCP's path, the
+   checker probing between them as between any two samples) moved along ``dir`` by
+   offsets up to ``max_mm`` (spaced no more than CHECK_STEP_M), each checked as a path, where the
    pressing link (the wire's tip, else tool0) may be in the parts pressed as deep as
    ``max_mm`` plus that WIRE_PENETRATION_M (a :class:`outputs.pybullet.collision.Press`),
    and every other contact, the rest of the robot and its torch included, stays a
@@ -22,7 +23,7 @@ with_collision_check`) each pressed segment is checked against the planner's mod
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -107,6 +108,16 @@ def displaced(model, q, direction, offset_m: float) -> np.ndarray | None:
     return out
 
 
+def spaced(tcp, step_m: float) -> np.ndarray:
+    """Indices of the samples of a path (TCP (K, 3) [m]) at least ``step_m`` apart along it,
+    the first and the last kept: the pressed paths' IK at a few hundred points, not at
+    every sample (a 300 mm pressed move at 30 mm/s has 1000)."""
+    travel = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))])
+    marks = np.floor(travel / step_m)
+    keep = np.flatnonzero(np.diff(marks, prepend=-1.0) > 0)
+    return np.unique(np.append(keep, len(tcp) - 1))
+
+
 def pressed_collision(model, checker, segment: PressedSegment, press, step_m):
     """(line, why) of the first collision of the robot pressed along the segment at some
     depth up to max_mm (see the module docstring, 3.), or None."""
@@ -115,14 +126,19 @@ def pressed_collision(model, checker, segment: PressedSegment, press, step_m):
     count = max(1, math.ceil(depth / step_m))
     for motion in segment.motions:
         line = int(motion.lines[-1])
+        rows = spaced(_tcp(model, motion, motion.trajectory.q), step_m)
+        # on the program's timeline, as the programmed path's collisions are said
+        times, path = motion.t0_s + motion.trajectory.times[rows], motion.trajectory.q[rows]
         for offset in depth * np.arange(1, count + 1) / count:
-            q = displaced(model, motion.trajectory.q, spec.direction, offset)
+            q = displaced(model, path, spec.direction, offset)
             if q is None:
                 return line, (f"pressed {m_to_mm(offset):g} mm along dir (the contact's "
                               f"max_mm, line {segment.line}), the path leaves the robot's "
                               "reach; allowed a max_mm the robot reaches along the path")
-            found = checker.first_collision(motion.trajectory.times, q, pressing=press)
-            if found is not None:
+            found = checker.first_collision(times, q, pressing=press)
+            if found is not None:  # its sample on the timeline, not in the few checked
+                found = replace(found, sample_index=int(round(
+                    found.time_s * motion.trajectory.rate_hz)))
                 return line, (
                     f"pressed {m_to_mm(depth):g} mm along dir (the contact's max_mm, line "
                     f"{segment.line}), at {m_to_mm(offset):.3g} mm {found.message}; allowed "
