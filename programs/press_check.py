@@ -13,11 +13,11 @@ with_collision_check`) each pressed segment is checked against the planner's mod
    streams it: the wire at most WIRE_PENETRATION_M in a weldable part);
 3. the path pressed: its samples (those CHECK_STEP_M apart along the TCP's path, the
    checker probing between them as between any two samples) moved along ``dir`` by
-   offsets up to ``max_mm`` (spaced no more than CHECK_STEP_M), each checked as a path, where the
-   pressing link (the wire's tip, else tool0) may be in the parts pressed as deep as
-   ``max_mm`` plus that WIRE_PENETRATION_M (a :class:`outputs.pybullet.collision.Press`),
-   and every other contact, the rest of the robot and its torch included, stays a
-   collision.
+   offsets up to ``max_mm`` (no more than CHECK_STEP_M apart), each checked as a path.
+   There the pressing link (the wire's tip, else tool0) may be in the parts pressed as
+   deep as ``max_mm`` plus that WIRE_PENETRATION_M (a
+   :class:`outputs.pybullet.collision.Press`); every other contact, the rest of the robot
+   and its torch included, stays a collision.
 """
 
 from __future__ import annotations
