@@ -166,14 +166,22 @@ def run_program_command(args) -> int:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
         program = resolve(instructions, args.program, model, cell, store,
                           robot_arg=args.robot)
-        from programs.touch import check_sensing, contact_tool, search_tool, searches
+        from programs.touch import (
+            check_sensing,
+            contact_tool,
+            correction_refused,
+            search_tool,
+            searches,
+        )
 
         touching = bool(searches(program))
         if touching:  # before the robot moves: an output that cannot sense is refused
             check_sensing(program, args.output)
             if args.output == "sim":
                 options = {**options, "tool": search_tool(program, cell)}
-        _check_tracking(program, args.output)
+        refused = correction_refused(program, args.output)
+        if refused is not None:
+            raise InputError(refused[1])
         pressing_tool = contact_tool(program, cell)
         if args.output == "sim" and pressing_tool is not None and "tool" not in options:
             options = {**options, "tool": pressing_tool}  # the torch presses, beyond the sensor
@@ -230,22 +238,6 @@ def run_program_command(args) -> int:
                 recorder.on_plan(trajectory)  # checked, not executed: the plan is what there is
             summary["recording"] = finish_recording(recorder, {"output": args.output, **summary})
         return _report(args, summary, plan.ok)
-
-
-def _check_tracking(program, output: str) -> None:
-    """``track on`` needs a sensor's rays, ``contact force=`` a flange force/torque sensor:
-    the sim output's (refused before anything is planned)."""
-    from programs.resolve import Event, EventKind
-
-    for step in program.steps:
-        if not (isinstance(step, Event) and step.value) or output == "sim":
-            continue
-        if step.kind is EventKind.TRACK:
-            raise InputError(f"{program.source}:{step.line}: track on needs --output sim (the "
-                             f"seam sensor casts its rays in the simulation), not {output}")
-        if step.kind is EventKind.CONTACT:
-            raise InputError(f"{program.source}:{step.line}: contact needs --output sim (its "
-                             f"force is read by the simulation's flange sensor), not {output}")
 
 
 def _execute(args, model, plan, inputs, options, program, recorder, cell) -> dict:

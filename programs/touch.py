@@ -77,6 +77,26 @@ def check_sensing(program, output: str) -> None:
                          "torch the robot carries); nothing was executed")
 
 
+def correction_refused(program, output: str) -> tuple[int, str] | None:
+    """``track on`` needs a sensor's rays, ``contact force=`` a flange force/torque sensor:
+    the sim output's. The first line asking for one on another output and the sentence
+    saying so (refused before anything is planned, in the CLI and the window), or None."""
+    from programs.resolve import Event, EventKind
+
+    for step in program.steps:
+        if not (isinstance(step, Event) and step.value) or output == "sim":
+            continue
+        if step.kind is EventKind.TRACK:
+            return step.line, (f"{program.source}:{step.line}: track on needs --output sim "
+                               "(the seam sensor casts its rays in the simulation), not "
+                               f"{output}")
+        if step.kind is EventKind.CONTACT:
+            return step.line, (f"{program.source}:{step.line}: contact needs --output sim "
+                               "(its force is read by the simulation's flange sensor), not "
+                               f"{output}")
+    return None
+
+
 def oblique(spec, normal, part: str) -> str | None:
     """Why a search's contact (``normal`` from the part to the wire, world) is too far from
     square to be measured (a clause naming the search and ``part``), or None."""

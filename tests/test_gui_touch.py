@@ -186,3 +186,28 @@ def test_on_none_a_program_with_a_search_is_marked_with_the_clis_sentence(tmp_pa
         assert sentence in state.log.status_line and not state.runner.busy
     finally:
         state.close()
+
+
+@pytest.mark.parametrize("text, line, said", [
+    ("robot er50\nmovel p=[600, 0, 800, 180, 0, 0]\ntrack on\n"
+     "movel p=[650, 0, 800, 180, 0, 0] speed=10\ntrack off\n", 3, "track on needs --output sim"),
+    ("robot er50\nmovel p=[600, 0, 800, 180, 0, 0]\ncontact force=20 dir=[0, 0, -1]\n"
+     "movel p=[650, 0, 800, 180, 0, 0] speed=10\ncontact off\n", 3,
+     "contact needs --output sim")])
+def test_on_none_tracking_and_contact_are_marked_with_the_clis_sentence(tmp_path, text, line,
+                                                                      said):
+    """Refused before anything moves, at their line, as ``run --output none`` refuses them
+    (not when the run reaches the line)."""
+    state = started(output="none")
+    try:
+        path = open_program(state, tmp_path, text)
+        refused = run_main("run", str(path), "--output", "none")
+        refused.assert_refused(said)
+        sentence = refused.err_lines[0].removeprefix("error: ")
+        assert state.program.check_message == sentence
+        assert state.program.current_line == line
+        assert not state.program.run()
+        assert sentence in state.log.status_line and not state.runner.busy
+        assert state.runner.last_trajectory is None  # nothing was planned or sent
+    finally:
+        state.close()

@@ -131,13 +131,14 @@ class ProgramController:
         return True
 
     def _sensing_refused(self) -> str | None:
-        """The CLI's sentence when the output cannot carry out the program's searches (the
-        program marked at its search line), or None."""
-        exc = program_touch.refusal(self.program, self.runner.output_name)
-        if exc is None:
+        """The CLI's sentence when the output cannot carry out the program's sensing (its
+        searches, seam tracking, a contact force; the program marked at that line), or None."""
+        refused = program_touch.refusal(self.program, self.runner.output_name)
+        if refused is None:
             return None
+        exc, line = refused
         self.check_message = str(exc)
-        self.current_line = listing_line(self.program, program_touch.search_line(self.program))
+        self.current_line = listing_line(self.program, line)
         self.revision += 1
         return str(exc)
 

@@ -5,10 +5,11 @@ No tkinter here. The engine, the sensors and the nominal touch are the CLI's
 streams in a process of its own: on ``sim`` the child reads the wire's contact at every
 sample of a search and stops there (:mod:`outputs.process_child`), and
 :class:`programs.touch.SimTouch` reads that reading through the ProcessOutput as it
-reads the sim itself on the CLI. ``none`` senses nothing: a program with a search is
-refused with the CLI's sentence (:func:`programs.touch.check_sensing`). Seam tracking and
-contact force are the CLI's hooks on the same output (:func:`run_tracking`): their
-corrections run in its child.
+reads the sim itself on the CLI. ``none`` senses nothing: a program with a search, seam
+tracking or a contact force is refused with the CLI's sentence
+(:func:`programs.touch.check_sensing`, :func:`programs.touch.correction_refused`). Seam
+tracking and contact force are the CLI's hooks on the same output
+(:func:`run_tracking`): their corrections run in its child.
 """
 
 from __future__ import annotations
@@ -18,14 +19,18 @@ import numpy as np
 from errors import InputError
 
 
-def refusal(program, output_name: str) -> InputError | None:
-    """Why ``program``'s searches cannot run on this output (the CLI's sentence), or None."""
-    from programs.touch import check_sensing
+def refusal(program, output_name: str) -> tuple[InputError, int | None] | None:
+    """Why ``program``'s sensing (its searches, seam tracking, a contact force) cannot run on
+    this output (the CLI's sentence) and the step key to mark, or None."""
+    from programs.touch import check_sensing, correction_refused
 
     try:
         check_sensing(program, output_name)
     except InputError as exc:
-        return exc
+        return exc, search_line(program)
+    refused = correction_refused(program, output_name)
+    if refused is not None:
+        return InputError(refused[1]), refused[0]
     return None
 
 
