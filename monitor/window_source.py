@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from monitor.launch import open_publisher
+from monitor.readings import SeamOffsets
 from monitor.snapshot import MAX_MESSAGES, StateSource, path_row, touch_rows
 
 log = logging.getLogger(__name__)
@@ -29,6 +30,9 @@ class WindowSource:
         self.source = StateSource(publisher, "window", clock=clock, wall=wall)
         self._log_to_wall_s = wall() - clock()  # fixed: a message keeps its time
         self._outcome: str | None = None  # how the last motion ended, until the next starts
+        self._heard = None  # the output's SeamHeard being plotted (a new one each track on)
+        self._seam = SeamOffsets()
+        self._seam_taken = 0
         state.runner.motion_listeners.append(self._motion_finished)
 
     def _motion_finished(self, outcome) -> None:
@@ -52,11 +56,28 @@ class WindowSource:
                    "program": self._program(shown), "touches": touch_rows(state.program.events)}
         if runner.model is not None:
             message.update(self.source.kinematics(runner.model, runner.q))
+        message.update(self._seam_offsets())
         self._messages()
         return self.source.publish(message, geometry_key=(id(runner.planned_path),
                                                           state.path.revision),
                                    path_m=runner.planned_path,
                                    trace_m=runner.trace if runner.trace else None, force=force)
+
+    def _seam_offsets(self) -> dict:
+        """The page's seam offset plot: the readings the output's process sent back
+        (``ProcessOutput.seam_heard``) since the last state, into one SeamOffsets a tracking
+        (the CLI's page has the same from the recorder's observer)."""
+        seam_heard = getattr(self.state.runner.output, "seam_heard", None)
+        heard = None if seam_heard is None else seam_heard()
+        if heard is not self._heard:
+            self._heard, self._seam, self._seam_taken = heard, SeamOffsets(), 0
+        if heard is None:
+            return {"seam_offsets": None}
+        count = heard.count
+        for stamp_ns, reading in heard.since(self._seam_taken)[:count - self._seam_taken]:
+            self._seam.on_seam(reading, stamp_ns)
+        self._seam_taken = count
+        return self._seam.state()
 
     def _program(self, shown: dict) -> dict:
         program = shown["program"]

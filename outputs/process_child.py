@@ -42,7 +42,9 @@ force/torque readings when it has a sensor, only when ``observed``: the parent h
 recorder; ``touch``: None, or (the delivery's number in the stream, from 0, the
 WireContact) of a sensing stream's first contact, once; then a SeamView or None: the
 latest seam reading and tracker step, carrying the step that lost the seam once, for the
-parent to take the program's stop) and, ending a stream,
+parent to take the program's stop; then ``[(SeamReading, taken_at_s), ...]``: every seam
+reading since the last batch, at most :data:`SEAM_PER_FLUSH` (the rest follow), the
+monotonic time it was taken, for the parent's recorder and monitor) and, ending a stream,
 ``("result", StreamResult, status)``.
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
@@ -72,6 +74,10 @@ import numpy as np
 from motion.stopping import StopKind
 
 STOP_POLL_S = 0.002
+# Seam readings sent per progress batch at most (a reading is a few hundred bytes: its
+# profile); those beyond go with the next batches, none lost (a reading a sample, so
+# about 5 a batch at 250 Hz).
+SEAM_PER_FLUSH = 64
 # The stop kinds by their number in the shared byte (0: none yet this stream).
 STOP_KINDS = (StopKind.PAUSE, StopKind.STOP)
 PROGRESS_S = 0.02
@@ -235,18 +241,26 @@ class _Readings:
     recorder (a stream's samples delivered go back anyway, with their times; hand
     guiding's samples, sent one by one, are kept in ``commands``)."""
 
-    def __init__(self):
+    def __init__(self, joints: bool = True):
+        self.joints = joints  # False: only the seam readings are kept (no recorder there)
         self.readings = []
         self.wrenches = []
         self.commands = []
+        self.seams = []  # (SeamReading, monotonic time taken [s]): every one, in order
 
     def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
-        self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns,
-                              header_ns))
+        if self.joints:
+            self.readings.append((q, qd, effort,
+                                  time.time_ns() if stamp_ns is None else stamp_ns, header_ns))
 
     def on_wrench(self, force_n, torque_nm, stamp_ns=None) -> None:
-        self.wrenches.append((force_n, torque_nm,
-                              time.time_ns() if stamp_ns is None else stamp_ns))
+        if self.joints:
+            self.wrenches.append((force_n, torque_nm,
+                                  time.time_ns() if stamp_ns is None else stamp_ns))
+
+    def on_seam(self, reading, stamp_ns=None) -> None:
+        # on the stream's clock, as the deliveries: the parent dates both alike
+        self.seams.append((reading, time.monotonic()))
 
     def on_plan(self, trajectory) -> None:
         pass
@@ -289,10 +303,10 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
     touch = []  # a sensing stream's first contact, (delivery number, WireContact), until sent
     sensed = threading.Event()  # it was found (sent or not): sensing is over
-    readings = _Readings()
-    output.observe(readings if observed else None)
-    child_token = output.prepare()
     tracking = getattr(output, "tracking", None)
+    readings = _Readings(joints=observed)  # the seam's readings go back whenever tracking
+    output.observe(readings if observed or tracking is not None else None)
+    child_token = output.prepare()
     if tracking is not None and tracked is not None:  # a program's motion: tracked here
         tracking.expect(trajectory, *tracked)
         trajectory = tracking.continuing(trajectory)
@@ -310,11 +324,15 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         return STOP_KINDS[stop_kinds.value - 1] if stop_kinds.value else StopKind.STOP
 
     def send_progress():
-        taken = (0, 0, 0)
+        taken = (0, 0, 0, 0)
         try:
             while not done.wait(PROGRESS_S):
                 taken = _flush(conn, output, delivered, readings, taken, touch, seam)
-            _flush(conn, output, delivered, readings, taken, touch, seam)
+            while True:  # the rest, the seam readings in batches of SEAM_PER_FLUSH
+                last, taken = taken, _flush(conn, output, delivered, readings, taken, touch,
+                                            seam)
+                if taken == last and taken[3] == len(readings.seams):
+                    break
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
@@ -409,16 +427,18 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
     return dataclasses.replace(result, samples=())
 
 
-def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int],
-           touch=None, seam=None) -> tuple[int, int, int]:
+def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int, int],
+           touch=None, seam=None) -> tuple[int, int, int, int]:
     """The deliveries, readings and wrenches since ``taken``, the touch not yet sent
-    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one) and
-    the latest seam view (taken from ``seam``)."""
+    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one),
+    the latest seam view (taken from ``seam``) and the seam readings since ``taken``, at
+    most :data:`SEAM_PER_FLUSH` (the rest with the next batch)."""
     count, read, sensed = len(delivered), len(readings.readings), len(readings.wrenches)
-    if (count, read, sensed) != taken or touch or seam:
+    seams = min(len(readings.seams), taken[3] + SEAM_PER_FLUSH)
+    if (count, read, sensed, seams) != taken or touch or seam:
         found = touch.pop() if touch else None
         view = seam.pop() if seam else None
         conn.send(("progress", (delivered[taken[0]:count], readings.readings[taken[1]:read],
-                                readings.wrenches[taken[2]:sensed], found, view),
-                   output.status()))
-    return count, read, sensed
+                                readings.wrenches[taken[2]:sensed], found, view,
+                                readings.seams[taken[3]:seams]), output.status()))
+    return count, read, sensed, seams

@@ -33,7 +33,10 @@ monotonic clock and reports the delivered samples back in batches
 * ``track(config, limits, on_lost)``, ``tracking``: seam tracking armed in the child (the
   sim's SeamCorrection); ``tracking.expect`` names the next program motion, sent with
   its stream; the seam lost comes back with the progress and ``on_lost(step)`` is called
-  in the streaming thread; ``seam_view()`` the child's latest reading and step;
+  in the streaming thread; ``seam_view()`` the child's latest reading and step; every
+  reading comes back too, to the observer's ``on_seam`` (a recorder's ``/laser/points``
+  and ``/seam/offset``) and to ``seam_heard()`` (the window's monitor), dated on the
+  stream's clock;
   ``press`` (contact force) is refused;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
@@ -64,6 +67,7 @@ from outputs.base import OutputState, OutputStatus, StreamResult, StreamStatus, 
 from outputs.process_child import STOP_KINDS, SeamView, serve
 from outputs.streaming import precise_sleep
 
+SEAM_KEPT = 20000  # seam readings kept for the window's monitor (monitor.readings keeps as many)
 START_TIMEOUT_S = 60.0  # the child's imports and the output's construction, on a loaded machine
 REQUEST_TIMEOUT_S = 60.0  # open (sim loads its URDF; ros starts a node and waits for it)
 CLOSE_WAIT_S = 2.0  # close() waits this long for the child to close, then terminates it
@@ -75,10 +79,16 @@ class _ChildGone(Exception):
     """The child process ended or stopped answering."""
 
 
+def _wall_offset_ns() -> int:
+    """Wall-clock minus monotonic nanoseconds: a child's monotonic time (the clock both
+    processes share) as the recording's wall-clock stamp."""
+    return time.time_ns() - time.monotonic_ns()
+
+
 def _observe(observer, deliveries, readings, wrenches, q_all, qd_all) -> None:
     """The child's progress told to the observer: delivery times (the monotonic clock, shared
     by both processes) as wall-clock nanoseconds, the joints read back, the wrenches read."""
-    offset_ns = time.time_ns() - time.monotonic_ns()
+    offset_ns = _wall_offset_ns()
     for index, delivered_at, *stopping in deliveries:
         stamp_ns = offset_ns + int(delivered_at * 1e9)
         if stopping:  # a sample of the stop's deceleration: not one of the plan's
@@ -100,6 +110,30 @@ class _SpecOnly:
         self.spec = spec
 
 
+class SeamHeard:
+    """The seam readings a tracking heard from the child, in order: ``(stamp_ns, reading)``
+    (wall clock, the recording's log time), the last :data:`SEAM_KEPT` kept, ``count`` of
+    them all. Added to by the streaming thread, read by the window's monitor (a lock held
+    for a copy, never longer)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._kept: list[tuple[int, object]] = []
+        self.count = 0
+
+    def add(self, stamp_ns: int, reading) -> None:
+        with self._lock:
+            self._kept.append((stamp_ns, reading))
+            self.count += 1
+            if len(self._kept) > 2 * SEAM_KEPT:  # trimmed now and then, not at each add
+                del self._kept[:-SEAM_KEPT]
+
+    def since(self, count: int) -> list[tuple[int, object]]:
+        """The readings after the first ``count`` heard (those still kept)."""
+        with self._lock:
+            return self._kept[max(len(self._kept) - (self.count - count), 0):]
+
+
 class _TrackingPort:
     """``output.tracking`` of a ProcessOutput: what the program engine says of its motions
     (:func:`programs.runner.expect_motion`), kept here and sent to the child with the
@@ -108,6 +142,7 @@ class _TrackingPort:
     def __init__(self, config, on_lost):
         self.config, self.on_lost = config, on_lost
         self.latest: SeamView | None = None
+        self.heard_readings = SeamHeard()
         self._expected = None  # (id(trajectory), centre, tool) of the next motion
 
     def expect(self, trajectory, centre, tool=None) -> None:
@@ -150,6 +185,7 @@ class ProcessOutput:
         self._contact = None  # a sensing stream's first touch (the child's WireContact)
         self._tracking: _TrackingPort | None = None  # seam tracking armed in the child
         self._seam_last = None  # the last tracking's latest SeamView
+        self._heard_last = None  # and its readings (SeamHeard)
         self._observer = None  # a recorder, told in this process of what the child did
         self._process = None
         self._conn = None
@@ -341,17 +377,23 @@ class ProcessOutput:
                               REQUEST_TIMEOUT_S)
             except _ChildGone as gone:
                 raise OutputError(str(gone)) from None
-        if self._tracking is not None:
-            self._seam_last = self._tracking.latest  # shown on after the run
+        if self._tracking is not None:  # shown on after the run
+            self._seam_last, self._heard_last = self._tracking.latest, \
+                self._tracking.heard_readings
         self._tracking = None if config is None else _TrackingPort(config, on_lost)
         if config is not None:
-            self._seam_last = None
+            self._seam_last = self._heard_last = None
         return self._tracking
 
     def seam_view(self):
         """The latest seam reading and tracker step from the child (a SeamView; the last
         tracking's after it ended), or None."""
         return self._seam_last if self._tracking is None else self._tracking.latest
+
+    def seam_heard(self) -> SeamHeard | None:
+        """Every seam reading the current tracking heard from the child (the last
+        tracking's after it ended; a new one with each ``track``), or None before any."""
+        return self._heard_last if self._tracking is None else self._tracking.heard_readings
 
     def send(self, time_s: float, q) -> None:
         if not self._lock.acquire(blocking=False):
@@ -417,8 +459,10 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
-                    deliveries, readings, wrenches, sensed, seam = value  # progress
+                    deliveries, readings, wrenches, sensed, seam, seams = value  # progress
                     touch = sensed or touch
+                    if seams:
+                        self._heard(seams, observer)
                     if seam is not None and self._tracking is not None:
                         self._tracking.heard(seam)
                     if touch is not None and len(self._delivered) > touch[0]:
@@ -445,6 +489,19 @@ class ProcessOutput:
                 raise
         finally:
             self._lock.release()
+
+    def _heard(self, seams, observer) -> None:
+        """The child's seam readings, each dated once (its monotonic time taken as wall
+        clock), to the tracking's :class:`SeamHeard` and to an observer that records them."""
+        offset_ns = _wall_offset_ns()
+        on_seam = getattr(observer, "on_seam", None)
+        heard = None if self._tracking is None else self._tracking.heard_readings
+        for reading, taken_at in seams:
+            stamp_ns = offset_ns + int(taken_at * 1e9)
+            if heard is not None:
+                heard.add(stamp_ns, reading)
+            if on_seam is not None:
+                on_seam(reading, stamp_ns)
 
     def close(self) -> None:
         self.stop()
