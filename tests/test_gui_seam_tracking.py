@@ -126,3 +126,73 @@ def test_contact_force_stays_refused_in_the_window(window, tmp_path):
     result = state.program._engine.result
     assert not result.ok and result.line == 4
     assert "contact force needs the CLI's sim output" in result.message
+
+
+@pytest.mark.parametrize("by", ["pause", "release"])
+def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_seam(
+        window, tmp_path, er50, by):
+    """Paused at ~45 mm along the weld (on the bend, ~3 mm off the programmed line) by the
+    Program tab's Pause (OperatorState.pause, F10) or the enabling key's release in T1: a
+    controlled stop along the corrected path with the arc put out before it decelerates,
+    the robot resting on the seam; resumed (the key held again in T1), the program regains,
+    strikes the arc again and the weld ends on the seam, within the CLI's 0.5 mm once the
+    sensor has looked ahead (30 mm) past the pause (tests/test_seam_tracking_program.py)."""
+    from er50_gui.controllers.program import ProgramState
+    from motion.speed_cap import OperatingMode
+
+    state, outcomes = window()
+    mode = state.runner.mode
+    if by == "release":
+        assert state.runner.set_mode(OperatingMode.T1)
+        state.runner.enable(True)
+    try:
+        open_program(state, tmp_path, "robot er50\ntool torch\n" + program_text())
+        assert state.program.run()
+        def along_m() -> float:  # the TCP along the weld (+y from its start) [m]
+            return (er50.fk(state.runner.q) @ TORCH)[1, 3] - START_MM[1] / 1000
+
+        tick_until(state, lambda: state.runner.output.tracking is not None
+                   and state.runner.output.tracking.latest is not None  # in the weld
+                   and along_m() > 0.042)
+        if by == "pause":
+            assert state.pause()
+        else:
+            state.runner.enable(False)
+        tick_until(state, lambda: state.program.state is ProgramState.PAUSED)
+        engine = state.program._engine
+        assert [e.value for e in engine.events if e.kind == "arc"] == [1, 0]  # out at once
+        held, tcp_held = weld_tcp(er50, outcomes)
+        assert held.samples_done < len(held.trajectory.q)  # stopped early
+        assert held.stop is not None and held.stop.kind.value == "pause"
+        steps = np.linalg.norm(np.diff(tcp_held, axis=0), axis=1)
+        assert steps.max() < 0.5e-3  # came to rest along the (corrected) path, no jump
+        rest = tcp_held[-1]
+        truth = seam_scene().seams[0]
+        x0 = START_MM[0] / 1000
+        assert 1.5e-3 < rest[0] - x0 < 4.5e-3  # on the bend, off the programmed line
+        assert np.linalg.norm(truth.root_nearest(rest)[0] - rest) < 0.5e-3  # on the seam
+        at = len(outcomes)
+        if by == "release":
+            state.runner.enable(True)
+        assert state.resume()
+        tick_until(state, ended(state))
+        assert engine.result.ok, engine.result.message
+        assert len(engine.result.pauses) == 1
+        assert [e.value for e in engine.events if e.kind == "arc"] == [1, 0, 1, 0]
+        # the regain first (the robot rests off the plan by the correction held), from rest
+        labels = [o.label for o in outcomes[at:]]
+        assert labels[0] == "regain program" and labels[1:] == [WELD], labels
+        regain = outcomes[at]
+        np.testing.assert_allclose((er50.fk(regain.delivered_q[0]) @ TORCH)[:3, 3], rest,
+                                   atol=0.1e-3)
+        after = np.concatenate([[(er50.fk(q) @ TORCH)[:3, 3] for q in o.delivered_q]
+                                for o in outcomes[at:] if o.delivered_q is not None])
+        end = START_MM[1] / 1000 + 0.090
+        assert abs(after[-1][1] - end) < 0.5e-3  # the weld's end reached
+        tracked = after[after[:, 1] > rest[1] + 0.03 + 0.005]
+        assert len(tracked) > 50
+        errors = np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in tracked])
+        assert errors.max() < 0.5e-3, errors.max()
+    finally:
+        state.runner.enable(False)
+        state.runner.set_mode(mode)
