@@ -45,7 +45,10 @@ latest seam reading and tracker step, carrying the step that lost the seam once,
 parent to take the program's stop; then ``[(SeamReading, taken_at_s), ...]``: every seam
 reading since the last batch, at most :data:`SEAM_PER_FLUSH` (the rest follow), the
 monotonic time it was taken, for the parent's recorder and monitor) and, ending a stream,
-``("result", StreamResult, status)``.
+``("result", StreamResult, status)``; and ``("collision", WorldContact, None)`` when the
+sim's collision detection hit something (``SimOutput.on_collision``): the stream delivers
+nothing more until the parent's stop arrives (the program's, its arc off first), at most
+:data:`COLLISION_WAIT_S`, then stops (StopKind.STOP).
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
 the simulation is, paced in real time: the simulated hand pushes with
@@ -81,6 +84,9 @@ SEAM_PER_FLUSH = 64
 # The stop kinds by their number in the shared byte (0: none yet this stream).
 STOP_KINDS = (StopKind.PAUSE, StopKind.STOP)
 PROGRESS_S = 0.02
+# A collision the sim detected waits this long at most for the parent's stop (the program's:
+# the arc off first), then stops by itself: a parent gone or stuck never holds it longer.
+COLLISION_WAIT_S = 0.25
 # The child asks for a higher scheduling priority (a lower nice value), as a servo loop
 # would, so that other work on a busy machine delays its samples less; without the
 # privilege (an ordinary user) it keeps the normal priority.
@@ -312,6 +318,22 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         trajectory = tracking.continuing(trajectory)
     seam = [] if tracking is not None else None  # the latest SeamView, until sent
 
+    sending = _LockedSend(conn)  # the progress sender's and a collision's, one at a time
+
+    def collided(collision):
+        """The sim's collision detection, in the streaming thread before the next sample:
+        the parent hears of it at once and its stop (the program's: the arc off first, then
+        the output's stop) is awaited here, so the deceleration follows the arc's end."""
+        seen = stop_count.value
+        try:
+            sending.send(("collision", collision, None))
+        except OSError:
+            pass
+        deadline = time.monotonic() + COLLISION_WAIT_S
+        while stop_count.value == seen and time.monotonic() < deadline:
+            time.sleep(STOP_POLL_S / 4)
+        output.stop(StopKind.STOP)
+
     def watch_stop():  # every stop the parent asks for (a stop after a pause outranks it)
         seen = token
         while not done.is_set():
@@ -327,10 +349,10 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         taken = (0, 0, 0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, readings, taken, touch, seam)
+                taken = _flush(sending, output, delivered, readings, taken, touch, seam)
             while True:  # the rest, the seam readings in batches of SEAM_PER_FLUSH
-                last, taken = taken, _flush(conn, output, delivered, readings, taken, touch,
-                                            seam)
+                last, taken = taken, _flush(sending, output, delivered, readings, taken,
+                                            touch, seam)
                 if taken == last and taken[3] == len(readings.seams):
                     break
         except OSError:  # the parent is gone: nobody to move the robot for
@@ -365,6 +387,9 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
                threading.Thread(target=send_progress, daemon=True)]
     if stop_count.value != token:  # stopped between the operator's press and now
         output.stop(stop_kind())
+    watching = hasattr(output, "on_collision")
+    if watching:
+        output.on_collision = collided
     for thread in threads:
         thread.start()
     gc.disable()  # a collection pass would delay a sample; the stream makes little garbage
@@ -377,6 +402,8 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         for thread in threads:
             thread.join()
         output.observe(None)
+        if watching:
+            output.on_collision = None
 
 
 def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
@@ -425,6 +452,18 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
     if batch or len(seen.commands) > taken[0]:
         send_batch()
     return dataclasses.replace(result, samples=())
+
+
+class _LockedSend:
+    """A pipe's ``send`` for two threads (the progress sender, a collision's streaming
+    thread): one message at a time."""
+
+    def __init__(self, conn):
+        self._conn, self._lock = conn, threading.Lock()
+
+    def send(self, message) -> None:
+        with self._lock:
+            self._conn.send(message)
 
 
 def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int, int],

@@ -38,6 +38,12 @@ monotonic clock and reports the delivered samples back in batches
   and ``/seam/offset``) and to ``seam_heard()`` (the window's monitor), dated on the
   stream's clock;
   ``press`` (contact force) is refused;
+* ``on_collision(WorldContact)``: the sim's collision detection in the child, as
+  ``SimOutput.on_collision`` (a program's stop, :func:`programs.runner.watch_collisions`):
+  the child sends the collision at once and delivers nothing more until this side's
+  ``stop()`` (the default when None) reaches it, so what the stop switches off first (the
+  arc) is off before the deceleration's first sample (bounded: the child stops by itself
+  after :data:`~outputs.process_child.COLLISION_WAIT_S`);
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
 * ``guide(mode, force_n, offset_m, on_sample, token)``: hand guiding run in
@@ -187,6 +193,9 @@ class ProcessOutput:
         self._seam_last = None  # the last tracking's latest SeamView
         self._heard_last = None  # and its readings (SeamHeard)
         self._observer = None  # a recorder, told in this process of what the child did
+        # The sim's collision detection, called in the streaming thread as the child's
+        # collision arrives, while the child waits for the stop (default: stop()).
+        self.on_collision = None
         self._process = None
         self._conn = None
         self._ready = False
@@ -459,6 +468,11 @@ class ProcessOutput:
                         return value
                     if kind == "error":
                         return self._failed(value.message, len(self._delivered))
+                    if kind == "collision":  # the child holds until a stop: arc off first
+                        if self.on_collision is not None:
+                            self.on_collision(value)  # a program's stop: the arc, then ours
+                        self.stop()  # the hold ends now, whatever the hook did
+                        continue
                     deliveries, readings, wrenches, sensed, seam, seams = value  # progress
                     touch = sensed or touch
                     if seams:

@@ -174,19 +174,30 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
         steps=0 if before is not None else None, fine=before is not None,
         on_event=None if on_event is None else (lambda event: on_event(event, started_ns)),
         touch=touch)
-    watching = output is not None and hasattr(output, "on_collision")
-    if watching:  # the sim's collision detection: the program's stop, the arc off first
-        output.on_collision = lambda _collision: control.request_stop()
+    unwatch = watch_collisions(output, control)
     try:
         return _loop(engine, virtual, before)
     finally:
-        if watching:
-            output.on_collision = None
+        unwatch()
         if tracking is not None:  # a run's tracking and contact end with it
             if output.tracking is not None:
                 output.track(None)
             if output.pressing is not None:
                 output.press(None)
+
+
+def watch_collisions(output, control):
+    """The sim's collision detection (``output.on_collision``: the CLI's sim, the window's
+    ProcessOutput, whose child waits for it) as the program's stop: ``control``'s, so the
+    arc goes off before the stop's deceleration begins. Returns what ends the hook (the
+    run's end). Shared by the CLI's loop and the window's run."""
+    if output is None or not hasattr(output, "on_collision"):
+        return lambda: None
+    output.on_collision = lambda _collision: control.request_stop()
+
+    def unwatch() -> None:
+        output.on_collision = None
+    return unwatch
 
 
 def expect_motion(output, item) -> None:

@@ -74,6 +74,7 @@ class ProgramController:
         self.inputs: dict[str, int] = {}  # the operator's toggles
         self.revision = 0
         self._engine = None  # programs.execution.ProgramExecution of the last run
+        self._unwatch = lambda: None  # ends the run's collision hook on the output
         self._io: WindowIO | None = None  # its I/O
         self._seen = None  # the engine's state at the last poll
         self._reported = False  # its end said to the operator
@@ -150,6 +151,8 @@ class ProgramController:
     def robot_changed(self, model) -> str | None:
         """A program is checked for its robot: a new robot re-reads it, unchecked."""
         self.plan, self._engine = None, None  # a paused run ends with its robot (arc off)
+        self._unwatch()
+        self._unwatch = lambda: None
         self.close()
         self.revision += 1
         if self.path is not None and model is not None:
@@ -272,6 +275,7 @@ class ProgramController:
         """Checked: the engine runs it (``steps`` instructions, then holds; None: all)."""
         from programs.execution import ProgramExecution
         from programs.run_control import RunControl
+        from programs.runner import watch_collisions
 
         if not self._connect_io():
             return
@@ -289,6 +293,8 @@ class ProgramController:
         self._run_edits = self._edits
         self.run_id += 1
         control = RunControl()
+        self._unwatch()  # a run before that never ended (its robot changed)
+        self._unwatch = watch_collisions(self.runner.output, control)  # the CLI's hook
         tracking, on_motion = program_touch.run_tracking(
             self.runner.output, self.runner.output_name, self.cell().sensors, control)
         self._engine = ProgramExecution(
@@ -390,6 +396,8 @@ class ProgramController:
     def _finished(self, result) -> None:
         from programs.execution import RunStatus
 
+        self._unwatch()
+        self._unwatch = lambda: None
         try:
             program_touch.end_tracking(self.runner.output)
         except ControllerError as exc:
