@@ -164,6 +164,14 @@ def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_sea
         held, tcp_held = weld_tcp(er50, outcomes)
         assert held.samples_done < len(held.trajectory.q)  # stopped early
         assert held.stop is not None and held.stop.kind.value == "pause"
+        # the arc out (the engine's clock: monotonic) before the child delivered any of
+        # the pause's decelerating samples (none when the weld's speed stops within a
+        # period), and at most one planned sample after it (the child polls every 2 ms)
+        delivered = state.runner.output.delivery_times  # the weld's, up to the rest
+        arc_off_s = engine.t0 + [e for e in engine.events if e.kind == "arc"][-1].t_s
+        assert len(delivered) == len(held.delivered_q)
+        late = int((delivered > arc_off_s).sum())
+        assert held.stop.samples <= late <= held.stop.samples + 1, (late, held.stop)
         steps = np.linalg.norm(np.diff(tcp_held, axis=0), axis=1)
         assert steps.max() < 0.5e-3  # came to rest along the (corrected) path, no jump
         rest = tcp_held[-1]
@@ -194,5 +202,8 @@ def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_sea
         errors = np.array([np.linalg.norm(truth.root_nearest(p)[0] - p) for p in tracked])
         assert errors.max() < 0.5e-3, errors.max()
     finally:
+        if state.program.state is not ProgramState.IDLE:  # a failure above: end the run
+            state.stop()
+            tick_until(state, ended(state))
         state.runner.enable(False)
         state.runner.set_mode(mode)

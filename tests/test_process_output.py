@@ -170,3 +170,48 @@ def test_started_from_the_robot_file_before_its_model_exists(er50, leg):
         assert output.stream(trajectory, sleep=time.sleep).ok
     finally:
         output.close()
+
+
+def test_the_seam_readings_go_back_in_bounded_batches_none_lost(er50):
+    """The child's progress carries every seam reading taken since the last batch, at most
+    SEAM_PER_FLUSH a batch, the rest with the next (over a real pipe); the parent's
+    SeamHeard gives the readings after a count, the newest SEAM_KEPT of them."""
+    import multiprocessing
+
+    from outputs.process_child import SEAM_PER_FLUSH, _flush, _Readings
+    from outputs.process_output import SEAM_KEPT, SeamHeard
+    from outputs.seam_sensor import SensorConfig, reading_from_ranges, sensor_frame
+
+    config = SensorConfig(rays=9)
+    frame = sensor_frame(np.diag([1.0, -1.0, -1.0, 1.0]), [1.0, 0.0, 0.0], config)
+    readings = _Readings(joints=False)
+    taken_count = 2 * SEAM_PER_FLUSH + 22
+    for k in range(taken_count):
+        readings.on_seam(reading_from_ranges(config, frame, 0.01 * k, np.full(9, 0.05)))
+        readings.on_reported(np.zeros(6))  # not kept: no recorder in the parent
+    output = make_output("none", er50)  # its status() rides along with each batch
+    parent, child = multiprocessing.Pipe()
+    try:
+        taken, batches = (0, 0, 0, 0), []
+        for _ in range(4):
+            taken = _flush(child, output, [], readings, taken)
+            while parent.poll(0):
+                kind, value, _status = parent.recv()
+                assert kind == "progress" and value[1] == []
+                batches.append([reading.time_s for reading, _at in value[5]])
+    finally:
+        parent.close()
+        child.close()
+    assert [len(b) for b in batches] == [SEAM_PER_FLUSH, SEAM_PER_FLUSH, 22]  # then none
+    np.testing.assert_allclose(sum(batches, []), 0.01 * np.arange(taken_count))
+
+    heard = SeamHeard()
+    for k in range(2 * SEAM_KEPT + 5):
+        heard.add(k, None)
+    assert heard.count == 2 * SEAM_KEPT + 5
+    assert [s for s, _ in heard.since(heard.count - 3)] == [heard.count - 3, heard.count - 2,
+                                                            heard.count - 1]
+    kept = heard.since(0)  # the oldest trimmed: the newest SEAM_KEPT at least
+    assert SEAM_KEPT <= len(kept) <= 2 * SEAM_KEPT and kept[-1][0] == heard.count - 1
+    assert [s for s, _ in kept] == list(range(heard.count - len(kept), heard.count))
+
