@@ -75,6 +75,8 @@ class ProgramController:
         self.revision = 0
         self._engine = None  # programs.execution.ProgramExecution of the last run
         self._unwatch = lambda: None  # ends the run's collision hook on the output
+        self._watching = None  # the run's RunControl while its hook is on the output
+        runner.output_listeners.append(self._output_changed)
         self._io: WindowIO | None = None  # its I/O
         self._seen = None  # the engine's state at the last poll
         self._reported = False  # its end said to the operator
@@ -151,8 +153,7 @@ class ProgramController:
     def robot_changed(self, model) -> str | None:
         """A program is checked for its robot: a new robot re-reads it, unchecked."""
         self.plan, self._engine = None, None  # a paused run ends with its robot (arc off)
-        self._unwatch()
-        self._unwatch = lambda: None
+        self._watch_collisions(None)
         self.close()
         self.revision += 1
         if self.path is not None and model is not None:
@@ -275,7 +276,6 @@ class ProgramController:
         """Checked: the engine runs it (``steps`` instructions, then holds; None: all)."""
         from programs.execution import ProgramExecution
         from programs.run_control import RunControl
-        from programs.runner import watch_collisions
 
         if not self._connect_io():
             return
@@ -293,8 +293,7 @@ class ProgramController:
         self._run_edits = self._edits
         self.run_id += 1
         control = RunControl()
-        self._unwatch()  # a run before that never ended (its robot changed)
-        self._unwatch = watch_collisions(self.runner.output, control)  # the CLI's hook
+        self._watch_collisions(control)
         tracking, on_motion = program_touch.run_tracking(
             self.runner.output, self.runner.output_name, self.cell().sensors, control)
         self._engine = ProgramExecution(
@@ -306,6 +305,23 @@ class ProgramController:
             **regain_settings(settings))
         self._reported = False
         self.poll()
+
+    def _watch_collisions(self, control) -> None:
+        """The sim's collision detection as ``control``'s stop while a run lasts (the CLI's
+        hook, :func:`programs.runner.watch_collisions`: the arc off before the stop's
+        deceleration); None ends it."""
+        from programs.runner import watch_collisions
+
+        self._unwatch()
+        self._watching = control
+        self._unwatch = lambda: None
+        if control is not None:
+            self._unwatch = watch_collisions(self.runner.output, control)
+
+    def _output_changed(self, output) -> None:
+        """Another output while a run holds (paused): the hook goes with it."""
+        if self._watching is not None:
+            self._watch_collisions(self._watching)
 
     def _replanner(self, settings):
         """The rest of the program from a pause point, planned as a check plans (the
@@ -396,8 +412,7 @@ class ProgramController:
     def _finished(self, result) -> None:
         from programs.execution import RunStatus
 
-        self._unwatch()
-        self._unwatch = lambda: None
+        self._watch_collisions(None)
         try:
             program_touch.end_tracking(self.runner.output)
         except ControllerError as exc:
