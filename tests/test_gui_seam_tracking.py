@@ -13,6 +13,7 @@ from gui_testing import WAIT_S
 from seam_runs import START_MM, bent_points, seam_scene
 from test_gui_touch import ended, open_program, tick_until
 from test_seam_tracking_program import program_text
+from test_sim_collision_stop import held_accelerations
 
 from er50_gui.controllers.operator_state import OperatorState
 
@@ -131,7 +132,7 @@ def test_contact_force_stays_refused_in_the_window(window, tmp_path):
 @pytest.mark.parametrize("by", ["pause", "release"])
 def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_seam(
         window, tmp_path, er50, by):
-    """Paused at ~45 mm along the weld (on the bend, ~3 mm off the programmed line) by the
+    """Paused at ~35 mm along the weld (on the bend, ~2.3 mm off the programmed line) by the
     Program tab's Pause (OperatorState.pause, F10) or the enabling key's release in T1: a
     controlled stop along the corrected path with the arc put out before it decelerates,
     the robot resting on the seam; resumed (the key held again in T1), the program regains,
@@ -141,7 +142,8 @@ def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_sea
     from motion.speed_cap import OperatingMode
 
     state, outcomes = window()
-    mode = state.runner.mode
+    mode, override = state.runner.mode, state.settings.texts["speed_percent"]
+    state.settings.set_text("speed_percent", "100")  # at the program's 30 mm/s, as the CLI
     if by == "release":
         assert state.runner.set_mode(OperatingMode.T1)
         state.runner.enable(True)
@@ -153,7 +155,7 @@ def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_sea
 
         tick_until(state, lambda: state.runner.output.tracking is not None
                    and state.runner.output.tracking.latest is not None  # in the weld
-                   and along_m() > 0.042)
+                   and along_m() > 0.035)
         if by == "pause":
             assert state.pause()
         else:
@@ -165,12 +167,17 @@ def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_sea
         assert held.samples_done < len(held.trajectory.q)  # stopped early
         assert held.stop is not None and held.stop.kind.value == "pause"
         # the arc out (the engine's clock: monotonic) before the child delivered any of
-        # the pause's decelerating samples (none when the weld's speed stops within a
-        # period), and at most one planned sample after it (the child polls every 2 ms)
+        # the pause's decelerating samples, and at most one planned sample after it (the
+        # child polls every 2 ms)
         delivered = state.runner.output.delivery_times  # the weld's, up to the rest
         arc_off_s = engine.t0 + [e for e in engine.events if e.kind == "arc"][-1].t_s
         assert len(delivered) == len(held.delivered_q)
         late = int((delivered > arc_off_s).sum())
+        # controlled: to rest (the last sample held) within every joint's acceleration
+        # limit, as tests/test_sim_collision_stop.py measures a stop (here the rest comes
+        # within one period at 30 mm/s: no decelerating sample is needed)
+        accelerations = held_accelerations(held.delivered_q, 1.0 / held.trajectory.rate_hz)
+        assert (accelerations / er50.max_accel).max() <= 1.0 + 1e-9
         assert held.stop.samples <= late <= held.stop.samples + 1, (late, held.stop)
         steps = np.linalg.norm(np.diff(tcp_held, axis=0), axis=1)
         assert steps.max() < 0.5e-3  # came to rest along the (corrected) path, no jump
@@ -207,3 +214,4 @@ def test_a_tracked_program_paused_and_resumed_in_the_window_ends_on_the_bent_sea
             tick_until(state, ended(state))
         state.runner.enable(False)
         state.runner.set_mode(mode)
+        state.settings.set_text("speed_percent", override)
