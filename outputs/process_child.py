@@ -78,8 +78,8 @@ from motion.stopping import StopKind
 
 STOP_POLL_S = 0.002
 # Seam readings sent per progress batch at most (a reading is a few hundred bytes: its
-# profile); those beyond go with the next batches, none lost (a reading a sample, so
-# about 5 a batch at 250 Hz).
+# profile); those beyond go with the next batches, none lost (a reading a sample: two a
+# batch at 100 Hz, more only when the sender fell behind).
 SEAM_PER_FLUSH = 64
 # The stop kinds by their number in the shared byte (0: none yet this stream).
 STOP_KINDS = (StopKind.PAUSE, StopKind.STOP)
