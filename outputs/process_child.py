@@ -46,8 +46,14 @@ it has a sensor, only when ``observed``: the parent has a recorder; ``touch``: N
 (the delivery's number in the stream, from 0, the WireContact) of a sensing stream's first
 contact, once; then a SeamView or None: the latest seam reading and tracker step, carrying
 the step that lost the seam once, for the parent to take the program's stop; while
-pressing a ContactView instead, the contact lost beyond max_mm carried once the same way)
-and, ending a stream, ``("result", StreamResult, status)``.
+pressing a ContactView instead, the contact lost beyond max_mm carried once the same way;
+then ``[(SeamReading, taken_at_s), ...]``: every seam reading since the last batch, at
+most :data:`SEAM_PER_FLUSH` (the rest follow), the monotonic time it was taken, for the
+parent's recorder and monitor) and, ending a stream, ``("result", StreamResult, status)``;
+and ``("collision", WorldContact, None)`` when the sim's collision detection hit something
+(``SimOutput.on_collision``): the stream delivers nothing more until the parent's stop
+arrives (the program's, its arc off first), at most :data:`COLLISION_WAIT_S`, then stops
+(StopKind.STOP).
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
 the simulation is, paced in real time: the simulated hand pushes with
@@ -76,9 +82,16 @@ import numpy as np
 from motion.stopping import StopKind
 
 STOP_POLL_S = 0.002
+# Seam readings sent per progress batch at most (a reading is a few hundred bytes: its
+# profile); those beyond go with the next batches, none lost (a reading a sample: two a
+# batch at 100 Hz, more only when the sender fell behind).
+SEAM_PER_FLUSH = 64
 # The stop kinds by their number in the shared byte (0: none yet this stream).
 STOP_KINDS = (StopKind.PAUSE, StopKind.STOP)
 PROGRESS_S = 0.02
+# A collision the sim detected waits this long at most for the parent's stop (the program's:
+# the arc off first), then stops by itself: a parent gone or stuck never holds it longer.
+COLLISION_WAIT_S = 0.25
 # The child asks for a higher scheduling priority (a lower nice value), as a servo loop
 # would, so that other work on a busy machine delays its samples less; without the
 # privilege (an ordinary user) it keeps the normal priority.
@@ -252,18 +265,26 @@ class _Readings:
     recorder (a stream's samples delivered go back anyway, with their times; hand
     guiding's samples, sent one by one, are kept in ``commands``)."""
 
-    def __init__(self):
+    def __init__(self, joints: bool = True):
+        self.joints = joints  # False: only the seam readings are kept (no recorder there)
         self.readings = []
         self.wrenches = []
         self.commands = []
+        self.seams = []  # (SeamReading, monotonic time taken [s]): every one, in order
 
     def on_reported(self, q, qd=None, effort=None, stamp_ns=None, header_ns=None) -> None:
-        self.readings.append((q, qd, effort, time.time_ns() if stamp_ns is None else stamp_ns,
-                              header_ns))
+        if self.joints:
+            self.readings.append((q, qd, effort,
+                                  time.time_ns() if stamp_ns is None else stamp_ns, header_ns))
 
     def on_wrench(self, force_n, torque_nm, stamp_ns=None) -> None:
-        self.wrenches.append((force_n, torque_nm,
-                              time.time_ns() if stamp_ns is None else stamp_ns))
+        if self.joints:
+            self.wrenches.append((force_n, torque_nm,
+                                  time.time_ns() if stamp_ns is None else stamp_ns))
+
+    def on_seam(self, reading, stamp_ns=None) -> None:
+        # on the stream's clock, as the deliveries: the parent dates both alike
+        self.seams.append((reading, time.monotonic()))
 
     def on_plan(self, trajectory) -> None:
         pass
@@ -322,16 +343,32 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
     touch = []  # a sensing stream's first contact, (delivery number, WireContact), until sent
     sensed = threading.Event()  # it was found (sent or not): sensing is over
-    readings = _Readings()
-    output.observe(readings if observed else None)
-    child_token = output.prepare()
     tracking = getattr(output, "tracking", None)
+    readings = _Readings(joints=observed)  # the seam's readings go back whenever tracking
+    output.observe(readings if observed or tracking is not None else None)
+    child_token = output.prepare()
     if tracking is not None and tracked is not None:  # a program's motion: tracked here
         tracking.expect(trajectory, *tracked)
         trajectory = tracking.continuing(trajectory)
     pressing = getattr(output, "pressing", None)  # a contact force: every stream pressed
     # the latest SeamView (or ContactView), until sent
     seam = [] if tracking is not None or pressing is not None else None
+
+    sending = _LockedSend(conn)  # the progress sender's and a collision's, one at a time
+
+    def collided(collision):
+        """The sim's collision detection, in the streaming thread before the next sample:
+        the parent hears of it at once and its stop (the program's: the arc off first, then
+        the output's stop) is awaited here, so the deceleration follows the arc's end."""
+        seen = stop_count.value
+        try:
+            sending.send(("collision", collision, None))
+        except OSError:
+            pass
+        deadline = time.monotonic() + COLLISION_WAIT_S
+        while stop_count.value == seen and time.monotonic() < deadline:
+            time.sleep(STOP_POLL_S / 4)
+        output.stop(StopKind.STOP)
 
     def watch_stop():  # every stop the parent asks for (a stop after a pause outranks it)
         seen = token
@@ -345,11 +382,15 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         return STOP_KINDS[stop_kinds.value - 1] if stop_kinds.value else StopKind.STOP
 
     def send_progress():
-        taken = (0, 0, 0)
+        taken = (0, 0, 0, 0)
         try:
             while not done.wait(PROGRESS_S):
-                taken = _flush(conn, output, delivered, readings, taken, touch, seam)
-            _flush(conn, output, delivered, readings, taken, touch, seam)
+                taken = _flush(sending, output, delivered, readings, taken, touch, seam)
+            while True:  # the rest, the seam readings in batches of SEAM_PER_FLUSH
+                last, taken = taken, _flush(sending, output, delivered, readings, taken,
+                                            touch, seam)
+                if taken == last and taken[3] == len(readings.seams):
+                    break
         except OSError:  # the parent is gone: nobody to move the robot for
             output.stop()
 
@@ -391,6 +432,9 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
                threading.Thread(target=send_progress, daemon=True)]
     if stop_count.value != token:  # stopped between the operator's press and now
         output.stop(stop_kind())
+    watching = hasattr(output, "on_collision")
+    if watching:
+        output.on_collision = collided
     for thread in threads:
         thread.start()
     gc.disable()  # a collection pass would delay a sample; the stream makes little garbage
@@ -406,6 +450,8 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
         for thread in threads:
             thread.join()
         output.observe(None)
+        if watching:
+            output.on_collision = None
 
 
 def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
@@ -456,16 +502,30 @@ def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
     return dataclasses.replace(result, samples=())
 
 
-def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int],
-           touch=None, seam=None) -> tuple[int, int, int]:
+class _LockedSend:
+    """A pipe's ``send`` for two threads (the progress sender, a collision's streaming
+    thread): one message at a time."""
+
+    def __init__(self, conn):
+        self._conn, self._lock = conn, threading.Lock()
+
+    def send(self, message) -> None:
+        with self._lock:
+            self._conn.send(message)
+
+
+def _flush(conn, output, delivered, readings: _Readings, taken: tuple[int, int, int, int],
+           touch=None, seam=None) -> tuple[int, int, int, int]:
     """The deliveries, readings and wrenches since ``taken``, the touch not yet sent
-    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one) and
-    the latest seam view (taken from ``seam``)."""
+    (taken from ``touch``: sent once; its delivery is in this batch or an earlier one),
+    the latest seam view (taken from ``seam``) and the seam readings since ``taken``, at
+    most :data:`SEAM_PER_FLUSH` (the rest with the next batch)."""
     count, read, sensed = len(delivered), len(readings.readings), len(readings.wrenches)
-    if (count, read, sensed) != taken or touch or seam:
+    seams = min(len(readings.seams), taken[3] + SEAM_PER_FLUSH)
+    if (count, read, sensed, seams) != taken or touch or seam:
         found = touch.pop() if touch else None
         view = seam.pop() if seam else None
         conn.send(("progress", (delivered[taken[0]:count], readings.readings[taken[1]:read],
-                                readings.wrenches[taken[2]:sensed], found, view),
-                   output.status()))
-    return count, read, sensed
+                                readings.wrenches[taken[2]:sensed], found, view,
+                                readings.seams[taken[3]:seams]), output.status()))
+    return count, read, sensed, seams
