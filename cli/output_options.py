@@ -11,7 +11,8 @@ output when it opens (``ros2`` controller mode measures them on /joint_states
 and refuses a trajectory that does not start there). An option given with an
 output that does not use it is an error, never silently dropped. Ctrl-C while
 it plays is the operator's stop: the stream ends within one sample period,
-holding position.
+holding position. ``--sim-pace fast`` plays the sim "as fast as possible" (offline
+checking): the same samples, not in real time.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from units import m_to_mm, rad_to_deg
 _OPTION_OUTPUTS = {
     "scene": ("--scene", ("sim", "ros", "ros2")),
     "sim_gui": ("--sim-gui", ("sim",)),
+    "sim_pace": ("--sim-pace", ("sim",)),
     "ros_topic": ("--ros-topic", ("ros",)),
     "ros2_topic": ("--ros2-topic", ("ros2",)),
     "ros2_mode": ("--ros2-mode", ("ros2",)),
@@ -52,6 +54,10 @@ def add_output_argument(parser) -> None:
                              "name in config/scenes (default: the floor at z = 0 for an arm)")
     parser.add_argument("--sim-gui", action="store_true",
                         help="sim: show PyBullet's window (default: no window)")
+    parser.add_argument("--sim-pace", choices=("real", "fast"),
+                        help="sim: real (default: each sample at its time) or fast (as fast "
+                             "as the simulation computes, the same samples at the same "
+                             "stream times: offline checking; a program's waits pass at once)")
     parser.add_argument("--ros-topic", metavar="TOPIC",
                         help=f"ros: the JointState topic (default {DEFAULT_TOPIC}; the "
                              "master is ROS_MASTER_URI)")
@@ -88,6 +94,8 @@ def output_options(args) -> dict:
     options = {}
     if args.output == "sim":
         options = {"gui": args.sim_gui}
+        if getattr(args, "sim_pace", None):
+            options["pace"] = args.sim_pace
         if args.sim_gui:  # asked before planning: bad input, not a failed output
             from outputs.pybullet.bullet import display_problem
 

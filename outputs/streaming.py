@@ -18,6 +18,12 @@ period (or one slice, whichever is shorter).
 yielding the GIL on every poll so that the process's other threads are not
 held up: interval jitter p99 drops from about 1.5 ms to about 0.35 ms at
 250 Hz on this project's 2-core machine, for at most SPIN_S of CPU per sample.
+
+A simulation can also be run "as fast as possible" (:class:`Pace` ``FAST``, offline
+checking as RobotStudio offers it): the same samples at the same stream times, paced on
+a :class:`VirtualClock` that a wait advances at once instead of sleeping. Nothing the
+simulation computes depends on wall time (its physics steps to each sample's time, its
+sensors' latency counts in stream time), so a fast run gives the real one's samples.
 """
 
 from __future__ import annotations
@@ -38,6 +44,28 @@ def precise_sleep(seconds: float) -> None:
         time.sleep(seconds - SPIN_S)
     while time.monotonic() < end:
         time.sleep(0)  # releases the GIL: other threads run, the wake-up stays punctual
+
+
+class Pace(enum.Enum):
+    """How a simulated output paces its streams."""
+
+    REAL = "real"  # each sample at its time on the monotonic clock (an operator watches)
+    FAST = "fast"  # as fast as computed, on a VirtualClock (offline checking)
+
+
+class VirtualClock:
+    """A monotonic clock [s] that only :meth:`sleep` advances (at once): :func:`run_paced`
+    on it emits every sample in order with no wall time spent waiting."""
+
+    def __init__(self, now: float = 0.0):
+        self.now = float(now)
+
+    def __call__(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += max(float(seconds), 0.0)
+        time.sleep(0)  # releases the GIL: a stop asked from another thread gets in
 
 
 class Pacing(enum.Enum):

@@ -1,0 +1,104 @@
+"""The sim output's pace: ``fast`` streams the same samples as ``real``, without waiting.
+
+The reference is the same output at pace ``real`` (each sample at its time on the
+monotonic clock): PyBullet steps to each sample's stream time, so the joints it measures
+must be the same whatever the wall clock did in between."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+from outputs_helpers import quintic_move
+
+from errors import InputError
+from main import main
+from outputs import StreamStatus, make_output
+from outputs.streaming import Pace, VirtualClock, run_paced
+
+
+def measured_run(model, pace, trajectory):
+    """(result, joints measured after each sample [rad], wall time [s]) of one stream."""
+    output = make_output("sim", model, pace=pace)
+    measured = []
+    try:
+        output.open(start_q=trajectory.q[0])
+        started = time.monotonic()
+        result = output.stream(trajectory,
+                               on_sample=lambda k, t, q: measured.append(output.measured_q()))
+        wall = time.monotonic() - started
+    finally:
+        output.close()
+    return result, np.array(measured), wall
+
+
+def test_fast_measures_the_joints_real_time_measures_in_a_fraction_of_the_time(er50):
+    goal = er50.home + np.radians([20, 10, -15, 30, -20, 40])
+    trajectory = quintic_move(er50, er50.home, goal, speed_fraction=0.5)
+    real, real_q, real_wall = measured_run(er50, "real", trajectory)
+    fast, fast_q, fast_wall = measured_run(er50, Pace.FAST, trajectory)
+    assert real.status is fast.status is StreamStatus.COMPLETED, (real.message, fast.message)
+    assert fast.samples_sent == real.samples_sent == len(trajectory)
+    # the physics stepped to the same stream times: the same joints, read back
+    np.testing.assert_allclose(fast_q, real_q, atol=1e-9)
+    assert fast.max_tracking_error_rad == pytest.approx(real.max_tracking_error_rad, abs=1e-9)
+    assert real_wall >= trajectory.duration * 0.99  # real time waited for its samples
+    assert fast_wall < real_wall / 2, (fast_wall, real_wall)
+    assert fast.late_samples == 0 and fast.max_lateness_s == 0.0
+
+
+def test_a_virtual_clock_paces_every_sample_at_its_time_without_sleeping():
+    clock = VirtualClock(5.0)
+    times = np.arange(50) * 0.01
+    due = []
+    started = time.monotonic()
+    result = run_paced(times, lambda k: due.append(clock()), lambda: False, clock, clock.sleep)
+    assert time.monotonic() - started < 0.4  # 0.49 s of samples, none waited for
+    assert result.emitted == 50 and result.late == 0
+    np.testing.assert_allclose(due, 5.0 + times, atol=1e-12)
+
+
+def test_a_stop_from_another_thread_ends_a_fast_stream(er50):
+    """Fast still checks the stop before every sample: the operator's stop works."""
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.5, speed_fraction=0.2)
+    output = make_output("sim", er50, pace="fast")
+    try:
+        output.open(start_q=trajectory.q[0])
+        result = output.stream(trajectory,
+                               on_sample=lambda k, t, q: k == 20 and output.stop())
+    finally:
+        output.close()
+    assert result.status is StreamStatus.STOPPED, result.message
+    assert 20 < result.samples_sent < len(trajectory)
+
+
+def test_an_unknown_pace_is_refused_naming_the_allowed_ones(er50):
+    with pytest.raises(InputError, match="allowed real, fast"):
+        make_output("sim", er50, pace="quick")
+
+
+WAIT_PROGRAM = ("robot er50\nspeed 500\nmovej joints=[0, -60, 170, 0, 60, 0] speed=50%\n"
+                "wait 3\nmovej joints=[10, -60, 170, 0, 60, 0] speed=50%\n")
+
+
+def test_a_run_at_sim_pace_fast_passes_its_wait_at_once_on_run_time(tmp_path, capsys):
+    path = tmp_path / "wait.weld"
+    path.write_text(WAIT_PROGRAM)
+    started = time.monotonic()
+    code = main(["run", str(path), "--output", "sim", "--sim-pace", "fast", "--json"])
+    wall = time.monotonic() - started
+    out, err = capsys.readouterr()
+    summary = json.loads(out)
+    assert code == 0 and summary["status"] == "completed", (summary, err)
+    assert summary["duration_s"] >= 3.0  # the wait counted on the run's clock
+    assert wall < 3.0  # ... and not waited for
+
+
+def test_sim_pace_with_another_output_is_refused(tmp_path, capsys):
+    path = tmp_path / "wait.weld"
+    path.write_text(WAIT_PROGRAM)
+    code = main(["run", str(path), "--output", "none", "--sim-pace", "fast"])
+    _, err = capsys.readouterr()
+    assert code == 2 and "--sim-pace applies to --output sim, not --output none" in err
