@@ -30,10 +30,13 @@ TORCH = CELL.tools["torch"]
 
 
 def run(capsys, tmp_path, text, scene_path, *extra):
+    """The program run on sim at pace fast: these claims are the touches' geometry and the
+    joints sent, which the physics gives the same at any wall-clock pace (test_sim_pace)."""
     path = tmp_path / "p.weld"
     path.write_text(text)
     trace, export = tmp_path / "trace.csv", tmp_path / "export.csv"
-    code = main(["run", str(path), "--output", "sim", "--scene", scene_path, "--trace",
+    code = main(["run", str(path), "--output", "sim", "--sim-pace", "fast", "--scene",
+                 scene_path, "--trace",
                  str(trace), "--export", str(export), "--json", *extra])
     out, err = capsys.readouterr()
     return code, json.loads(out), trace, export
