@@ -48,6 +48,9 @@ def add_arguments(parser) -> None:
                         help="the cell's scene (a YAML file or a name in config/scenes): what "
                              "the output simulates and checks collisions against, parts "
                              "displaced by their actual: poses (default: the floor)")
+    parser.add_argument("--sim-pace", default="real", choices=("real", "fast"),
+                        help="sim: real (default: motions in real time) or fast (as fast as "
+                             "the simulation computes: offline checking)")
     parser.add_argument("--path", default=None, metavar="CSV",
                         help="open this weld or foot path once the robot is loaded")
     parser.add_argument("--state-file", default=None, metavar="FILE",
@@ -83,7 +86,8 @@ def run_window(args) -> int:
     from er50_gui.views.window import OperatorWindow
     from kinematics.spec import robot_names
 
-    state = OperatorState(args.robot, args.output, poses_file=args.poses, scene=args.scene)
+    state = OperatorState(args.robot, args.output, poses_file=args.poses, scene=args.scene,
+                          sim_pace=args.sim_pace)
     if args.mode is not None:
         from motion.speed_cap import OperatingMode
 

@@ -39,18 +39,30 @@ def one_search(speed=50, start_x=80):
             f"movel p=[100, 180, 10, {DOWN}] speed=100  # line 9: the weld\n")
 
 
-@pytest.fixture
-def sim(tmp_path):
+def window_on_sim(tmp_path, sim_pace):
     """The window's state on the real sim (its process), the plate displaced."""
     scene = write_scene(tmp_path / "scene.json", SHIFT_MM)
     state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json", scene=scene,
-                          recordings_folder=tmp_path / "rec")
+                          recordings_folder=tmp_path / "rec", sim_pace=sim_pace)
     state.start()
     assert state.wait_idle(WAIT_S) and state.runner.ready, state.log.status_line
     outcomes = []
     state.runner.motion_listeners.append(outcomes.append)
     yield state, outcomes
     state.close()
+
+
+@pytest.fixture
+def sim(tmp_path):
+    """In real time: a stop or a pause is asked while the search runs."""
+    yield from window_on_sim(tmp_path, "real")
+
+
+@pytest.fixture
+def fast_sim(tmp_path):
+    """At pace fast: for claims on what was found and where the weld lies, the same at any
+    wall-clock pace (tests/test_sim_pace.py)."""
+    yield from window_on_sim(tmp_path, "fast")
 
 
 def tick_until(state, condition, timeout_s=WAIT_S):
@@ -75,8 +87,8 @@ def open_program(state, tmp_path, text):
 
 
 def test_a_search_in_the_window_finds_the_plate_and_the_weld_lies_on_its_real_joint(
-        sim, tmp_path, er50):
-    state, outcomes = sim
+        fast_sim, tmp_path, er50):
+    state, outcomes = fast_sim
     open_program(state, tmp_path, one_search())
     assert state.recording.start()
     assert state.program.run()

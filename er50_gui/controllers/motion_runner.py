@@ -231,12 +231,14 @@ class MotionRunner:
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep,
                  make_output: Callable[[str, object], object] = default_make_output,
-                 scene=None):
+                 scene=None, sim_pace: str = "real"):
         self.log = log
         # The outputs' scene (a file, as --scene gives it; None: their default) and the cell
         # tool the sim's robot carries (flange -> TCP (4, 4) [m], its torch and wire tip:
         # carry_tool), both given to the output as it opens.
         self.scene, self.tool = scene, None
+        # the sim's pace (outputs.streaming.Pace): "fast" streams as fast as it computes
+        self.sim_pace = sim_pace
         self._clock = clock
         self._sleep = sleep
         self._make_output = make_output
@@ -439,10 +441,13 @@ class MotionRunner:
             return self._open_output(PREVIEW_OUTPUT, model, post, start_q)
 
     def _options(self, name) -> dict:
-        """The output's options: the scene for every output, the tool for the sim's robot."""
+        """The output's options: the scene for every output, the tool and the pace (when not
+        real time) for the sim's robot."""
         options = {} if self.scene is None else {"scene": self.scene}
         if name == "sim" and self.tool is not None:
             options["tool"] = self.tool
+        if name == "sim" and self.sim_pace != "real":
+            options["pace"] = self.sim_pace
         return options
 
     def carry_tool(self, tool, on_ready: Callable[[], None]) -> bool:

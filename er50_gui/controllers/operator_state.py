@@ -33,11 +33,11 @@ class OperatorState:
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep,
                  make_output: Callable[[str, object], object] = default_make_output,
-                 lab_cache=None, recordings_folder=None, scene=None):
+                 lab_cache=None, recordings_folder=None, scene=None, sim_pace: str = "real"):
         self.log = OperatorLog(clock)
         self.settings = SettingsForm(self.log)
         self.runner = MotionRunner(self.log, robot, output, clock=clock, sleep=sleep,
-                                   make_output=make_output, scene=scene)
+                                   make_output=make_output, scene=scene, sim_pace=sim_pace)
         self.target = TargetController(self.log, self.runner, self.settings)
         self.jog = JogController(self.log, self.runner, self.settings)
         self.guide = GuideController(self.log, self.runner, lambda: self.poses)
