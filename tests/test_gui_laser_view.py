@@ -27,8 +27,10 @@ LASER = "Laser line (seam tracking)"
 @pytest.fixture
 def window(xvfb_display, tmp_path):
     root = tkinter.Tk(screenName=xvfb_display.name)
+    # pace fast: the claims are the last reading shown and the path traced after the run,
+    # the same samples and readings at any wall-clock pace (tests/test_sim_pace.py)
     state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json",
-                          scene=write_seam_scene(tmp_path / "scene.json"))
+                          scene=write_seam_scene(tmp_path / "scene.json"), sim_pace="fast")
     state.start()
     cell = tmp_path / "cell.json"
     cell.write_text(json.dumps(CELL))
