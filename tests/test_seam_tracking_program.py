@@ -44,8 +44,10 @@ def run_on_sim(er50, text, gap_mm=None, cell=CELL, tool=None, scene="bent"):
     assert plan.ok, plan.message
     # With the flange as the TCP (no tool) the wrist's housing stands in the groove's plates,
     # a collision the checks would refuse and stop for: those runs go without them.
+    # pace fast: the claims are the weld's path against the seam and where a stop rests,
+    # the same samples and readings at any wall-clock pace (tests/test_sim_pace.py)
     output = SimOutput(er50, scene=seam_scene(gap_mm=gap_mm) if scene == "bent" else scene,
-                       check_collisions=not flange_tcp)
+                       check_collisions=not flange_tcp, pace="fast")
     tcp, io = [], RecordingIO()
     try:
         output.open(start_q=plan.start_q)
@@ -199,7 +201,9 @@ def test_a_pause_and_resume_while_tracking_regains_and_tracks_again(er50):
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
     # the flange is the TCP: its wrist stands in the plates (see run_on_sim)
-    output = SimOutput(er50, scene=seam_scene(), check_collisions=False)
+    # pace fast: the pause is asked at a sample's count and the resume when it is said,
+    # not at a time
+    output = SimOutput(er50, scene=seam_scene(), check_collisions=False, pace="fast")
     control, tcp, said = RunControl(), [], []
 
     def on_sample(line, q):
