@@ -49,8 +49,10 @@ def probe_sim(er50, tmp_path):
              f'      <geometry><sphere radius="{PROBE_RADIUS_M}"/></geometry>\n    </collision>')
     urdf = tmp_path / "probe.urdf"
     urdf.write_text(urdf_text(er50.spec).replace('  <link name="tool0">', probe, 1))
+    # pace fast: the claims are the forces the physics gives along the path (times in
+    # stream time) and a pause or a stop asked at a sample's count, not at a time
     output = SimOutput(er50, scene=Scene(None, (), "test: no floor"), urdf=urdf,
-                       check_collisions=False)
+                       check_collisions=False, pace="fast")
     yield output
     output.close()
 
