@@ -74,7 +74,8 @@ def test_a_stream_into_the_plates_stops_on_the_sim(er50):
     goal = er50.fk(er50.home).copy()
     goal[2, 3] -= 0.020
     trajectory = plan_movel(er50, er50.home, goal, 0.1).trajectory
-    output = make_output("sim", er50, tool=TORCH, scene=groove_scene(er50, -0.005))
+    # pace fast: the hit is read after each sample's physics, at any wall-clock pace
+    output = make_output("sim", er50, tool=TORCH, scene=groove_scene(er50, -0.005), pace="fast")
     output.scene = parse_scene({"floor_z_mm": 0}, "the planner's, without the seam")
     try:
         output.open()
@@ -94,7 +95,9 @@ def test_the_wire_in_the_groove_streams_and_the_laser_reads_it(er50):
     start[2, 3] += 0.010 + root_above_m
     q_start = er50.ik(start, er50.home).q
     trajectory = plan_movel(er50, q_start, er50.fk(er50.home), 0.05).trajectory
-    output = make_output("sim", er50, tool=TORCH, scene=groove_scene(er50, root_above_m))
+    # pace fast: the claims are the stream's end and a reading after it
+    output = make_output("sim", er50, tool=TORCH, scene=groove_scene(er50, root_above_m),
+                         pace="fast")
     try:
         output.open(start_q=q_start)
         result = output.stream(trajectory)

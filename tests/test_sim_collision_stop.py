@@ -60,8 +60,10 @@ def down_move(er50):
 
 
 def stream(er50, scene):
-    """The move on a fresh sim in real time: the joints delivered, the result."""
-    output = make_output("sim", er50, tool=TORCH, scene=scene)
+    """The move on a fresh sim at pace fast: the joints delivered, the result. The contacts
+    are read after each sample's physics and the stop is seen before the next sample, the
+    same at any wall-clock pace (tests/test_sim_pace.py)."""
+    output = make_output("sim", er50, tool=TORCH, scene=scene, pace="fast")
     delivered = []
     try:
         output.open()
@@ -173,7 +175,8 @@ def test_a_program_hitting_the_true_part_stops_with_the_arc_off_first(er50):
     program = resolve(parse_program(text, "crash.weld"), "crash.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output = make_output("sim", er50, tool=TORCH, scene=plate_scene((0, 0, 20)))
+    # pace fast: the hit and the arc's order are per sample, as in stream()
+    output = make_output("sim", er50, tool=TORCH, scene=plate_scene((0, 0, 20)), pace="fast")
     delivered = []
     io = CountingIO(delivered)
     try:
