@@ -31,6 +31,10 @@ command reopens it). Only open() leaves CLOSED. ``stop()`` may be called from
 any thread; :meth:`Output.prepare` taken when the operator asks for a move
 makes a stop pressed before the stream starts count for that stream.
 ``close()`` stops a running stream and waits for it (bounded) first.
+
+**Pace.** ``pace="fast"`` (an output that drives nothing real: none, sim) streams on the
+output's :class:`~outputs.streaming.VirtualClock` instead of in real time: the same samples
+at the same stream times, as fast as they are computed (offline checking).
 """
 
 from __future__ import annotations
@@ -58,7 +62,7 @@ from motion.stopping import (
 from outputs.collision_ahead import CollisionAhead, StoppedWhileChecking, first_checked
 from outputs.correction import MAX_RELEASE_S
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError, SafetyGate
-from outputs.streaming import Pacing, precise_sleep, run_paced
+from outputs.streaming import Pace, Pacing, VirtualClock, precise_sleep, run_paced
 
 # send() delivers at once: its step limit allows at most this time step [s],
 # whatever time the caller gives (one period at the planners' default 100 Hz).
@@ -170,8 +174,15 @@ class Output:
 
     def __init__(self, model, speed_margin: float = SPEED_MARGIN, *, scene=None,
                  urdf: str | Path | None = None, checks: OutputChecks | None = None,
-                 tool=None):
+                 tool=None, pace: Pace | str = Pace.REAL):
         self.model = model
+        try:
+            self.pace = Pace(pace)
+        except ValueError:
+            raise InputError(f"the {self.name} output's pace {pace!r}: allowed "
+                             f"{', '.join(p.value for p in Pace)}") from None
+        # fast: every stream on this one clock, so the stream times of one run never repeat
+        self.pace_clock = VirtualClock() if self.pace is Pace.FAST else None
         self.gate = SafetyGate(model, speed_margin)
         self.scene = _load_scene(model, scene)
         self._checks = checks
@@ -433,7 +444,11 @@ class Output:
     def stream(self, trajectory, on_sample=None, clock=time.monotonic,
                sleep=precise_sleep, token: int | None = None,
                check_ahead: bool = False) -> StreamResult:
-        """:meth:`_stream`, with the observer told of the plan and of the result."""
+        """:meth:`_stream`, with the observer told of the plan and of the result; at pace
+        fast on the output's virtual clock whatever ``clock`` and ``sleep`` are given (the
+        pace is the output's, chosen by the operator)."""
+        if self.pace_clock is not None:
+            clock, sleep = self.pace_clock, self.pace_clock.sleep
         return observed_stream(self._observer, trajectory, lambda: self._stream(
             trajectory, on_sample, clock, sleep, token, check_ahead))
 

@@ -106,9 +106,11 @@ def _motion_times(topics, index):
 
 
 def test_a_leg_step_on_sim_is_recorded(tmp_path, leg):
+    # pace fast: the claims are the samples recorded and their TF, not their times
     path = tmp_path / "step.mcap"
     summary = _json(run_main("step", "--robot", "leg", "--length", "60", "--height", "30",
-                             "--duration", "1", "--output", "sim", "--record", path, "--json"))
+                             "--duration", "1", "--output", "sim", "--sim-pace", "fast",
+                             "--record", path, "--json"))
     topics = read_rosbags(path)
     commands = np.array([m.position for _, m in topics["/joint_commands"]])
     (_, plan), = topics["/planned_trajectory"]

@@ -41,7 +41,6 @@ and the next command reopens the simulation.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,7 +61,7 @@ from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError
 from outputs.scene import Scene, default_scene
 from outputs.seam_sensor import SensorConfig
-from outputs.streaming import Pace, VirtualClock, precise_sleep
+from outputs.streaming import Pace
 from outputs.tracking import SeamCorrection
 
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
@@ -100,15 +99,8 @@ class SimOutput(Output):
                  urdf: str | Path | None = None, check_collisions: bool = True,
                  speed_margin: float = SPEED_MARGIN, tool=None, pace: Pace | str = Pace.REAL):
         super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
-                         else scene, urdf=urdf, checks=PYBULLET_CHECKS, tool=tool)
+                         else scene, urdf=urdf, checks=PYBULLET_CHECKS, tool=tool, pace=pace)
         self.gui = gui
-        try:
-            self.pace = Pace(pace)
-        except ValueError:
-            raise InputError(f"the sim output's pace {pace!r}: allowed "
-                             f"{', '.join(p.value for p in Pace)}") from None
-        # fast: every stream on this one clock, so the stream times of one run never repeat
-        self.pace_clock = VirtualClock() if self.pace is Pace.FAST else None
         self.world = self.scene  # the floor and obstacles built in the simulation
         self.check_collisions = check_collisions
         if not check_collisions:
@@ -128,14 +120,6 @@ class SimOutput(Output):
         # Called with the WorldContact when a stream's robot hits its world (a program's
         # stop: the arc off, then this output's stop); None: this output's stop().
         self.on_collision = None
-
-    def stream(self, trajectory, on_sample=None, clock=time.monotonic, sleep=precise_sleep,
-               token=None, check_ahead=False):
-        """:meth:`Output.stream`; at ``pace="fast"`` on the output's virtual clock whatever
-        ``clock`` and ``sleep`` are given (the pace is the output's, chosen by the operator)."""
-        if self.pace_clock is not None:
-            clock, sleep = self.pace_clock, self.pace_clock.sleep
-        return super().stream(trajectory, on_sample, clock, sleep, token, check_ahead)
 
     @property
     def sim_time(self) -> float:
