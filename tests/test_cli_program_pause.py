@@ -86,8 +86,11 @@ def read_trace(path):
 
 @pytest.fixture(scope="module")
 def unpaused(program, tmp_path_factory):
+    """The program run without a pause, the reference: its lines, its last joints and its
+    duration (the run's time, here the sim's at pace fast: the plan's durations, as a
+    real-time run takes them, without the real-time run's own few ms of overhead)."""
     trace = tmp_path_factory.mktemp("unpaused") / "trace.csv"
-    code, summary, _ = finished(start(program, trace, "--output", "none", "--realtime"))
+    code, summary, _ = finished(start(program, trace, "--output", "sim", "--sim-pace", "fast"))
     assert code == 0 and summary["status"] == "completed" and summary["pauses"] == []
     return summary, read_trace(trace)
 
@@ -213,7 +216,12 @@ def test_trace_and_realtime_are_refused_where_they_mean_nothing(capsys, program,
 
 
 def test_a_robot_moved_while_paused_is_brought_back_before_the_rest(er50, program):
-    """The shared resume (as the window's): the regain is a MoveL back to the stop pose."""
+    """The shared resume (as the window's): the regain is a MoveL back to the stop pose.
+
+    This test and the in-process ones below run on the none output at pace fast: their
+    pauses are asked at a sample's count and their resumes once the pause is seen, so
+    their claims (where it held, what it regained, the arc's order) are the same at any
+    wall-clock pace; the signals' and the terminal's tests above keep real time."""
     import threading
 
     from outputs.none_output import NoneOutput
@@ -226,7 +234,7 @@ def test_a_robot_moved_while_paused_is_brought_back_before_the_rest(er50, progra
 
     steps = resolve(read_program(program), program, er50, load_cell())
     plan = plan_program(er50, steps, er50.home)
-    output, control, sent = NoneOutput(er50), RunControl(), []
+    output, control, sent = NoneOutput(er50, pace="fast"), RunControl(), []
     output.open(start_q=er50.home)
 
     def on_sample(line, q):
@@ -315,7 +323,7 @@ def run_paused(er50, program, resume: bool):
 
     steps = resolve(read_program(program), program, er50, load_cell())
     plan = plan_program(er50, steps, er50.home)
-    output, control, io, sent = NoneOutput(er50), RunControl(), RecordingIO(), []
+    output, control, io, sent = NoneOutput(er50, pace="fast"), RunControl(), RecordingIO(), []
     output.open(start_q=er50.home)
 
     def on_sample(line, q):
@@ -383,7 +391,7 @@ def test_a_pause_during_the_regain_holds_again_and_regains_the_same_point(er50, 
 
     steps = resolve(read_program(program), program, er50, load_cell())
     plan = plan_program(er50, steps, er50.home)
-    output, control, sent, regain, asked = NoneOutput(er50), RunControl(), [], {}, []
+    output, control, sent, regain, asked = NoneOutput(er50, pace="fast"), RunControl(), [], {}, []
     output.open(start_q=er50.home)
 
     def on_sample(line, q):
@@ -416,7 +424,9 @@ def test_a_pause_during_the_regain_holds_again_and_regains_the_same_point(er50, 
     regain["at"] = len(sent)
     control.request_resume()
     deadline = time.monotonic() + 30
-    while not any(t.startswith("Paused while regaining") for t in said) and worker.is_alive() \
+    # held again, as the engine says ("The path was not regained (...); it stays paused at
+    # line 2"); this waited for "Paused while regaining", never said, to its deadline
+    while not any("it stays paused at" in t for t in said) and worker.is_alive() \
             and time.monotonic() < deadline:
         time.sleep(0.01)
     assert held() and worker.is_alive(), said  # held again, not ended
