@@ -157,8 +157,11 @@ def test_replay_on_ros_is_recorded(ros_master, tmp_path):
 
 def test_a_recording_cut_off_by_kill_9_is_readable_to_its_last_complete_chunk(tmp_path, er50):
     path = tmp_path / "killed.mcap"
+    # pace fast: the claim is what survives a kill, not when the samples were written; the
+    # 60 s replay's 20 chunks still take several seconds to compute, the kill comes at 3
     child = subprocess.Popen([sys.executable, "main.py", "replay", str(SEAM), "--speed", "20",
-                              "--output", "sim", "--record", str(path)], cwd=PROJECT,
+                              "--output", "sim", "--sim-pace", "fast", "--record", str(path)],
+                             cwd=PROJECT,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 240
