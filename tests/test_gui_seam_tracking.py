@@ -36,23 +36,24 @@ def window(tmp_path_factory):
     module's tests: each run starts with its own movej)."""
     started = {}
 
-    def start(gap_mm=None):
-        if gap_mm in started:
-            state, outcomes = started[gap_mm]
+    def start(gap_mm=None, sim_pace="real"):
+        key = gap_mm, sim_pace
+        if key in started:
+            state, outcomes = started[key]
             outcomes.clear()
             return state, outcomes
         folder = tmp_path_factory.mktemp("seam")
         scene = write_seam_scene(folder / "scene.json", gap_mm)
         state = OperatorState("er50", "sim", poses_file=folder / "poses.json", scene=scene,
-                              recordings_folder=folder / "rec")
-        started[gap_mm] = state, []
+                              recordings_folder=folder / "rec", sim_pace=sim_pace)
+        started[key] = state, []
         state.start()
         assert state.wait_idle(WAIT_S) and state.runner.ready, state.log.status_line
         cell = folder / "cell.json"
         cell.write_text(json.dumps(CELL))
         state.program.cell_file = str(cell)
-        state.runner.motion_listeners.append(started[gap_mm][1].append)
-        return started[gap_mm]
+        state.runner.motion_listeners.append(started[key][1].append)
+        return started[key]
 
     yield start
     for state, _outcomes in started.values():
@@ -102,7 +103,8 @@ def test_stop_while_tracking_comes_to_rest_along_the_path_with_the_arc_off(
 
 def test_the_seam_lost_in_the_window_stops_the_program_with_the_arc_off(
         window, tmp_path, er50):
-    state, outcomes = window(gap_mm=(40, 100))
+    # pace fast: the seam is lost at the gap's place along the path, whatever the clock
+    state, outcomes = window(gap_mm=(40, 100), sim_pace="fast")
     open_program(state, tmp_path, "robot er50\ntool torch\n" + program_text())
     assert state.program.run()
     tick_until(state, ended(state))
