@@ -95,7 +95,9 @@ def test_a_pause_in_the_approach_resumes_with_the_approach(er50):
                                   load_cell()), 5)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
-    output, control, sent, rests = NoneOutput(er50), RunControl(), [], []
+    # pace fast: paused at a sample's count, resumed once held: the same samples at any
+    # wall-clock pace
+    output, control, sent, rests = NoneOutput(er50, pace="fast"), RunControl(), [], []
     output.open(start_q=er50.home)
 
     def on_sample(line, q):

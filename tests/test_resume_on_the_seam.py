@@ -46,7 +46,9 @@ def paused_run(er50, text, pause_after: int):
     steps = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, load_cell())
     plan = plan_program(er50, steps, er50.home)
     assert plan.ok, plan.message
-    output, control, io, sent = NoneOutput(er50), RunControl(), RecordingIO(), []
+    # pace fast: paused at a sample's count, resumed once held: the samples delivered and
+    # the replanned rest are the same at any wall-clock pace
+    output, control, io, sent = NoneOutput(er50, pace="fast"), RunControl(), RecordingIO(), []
     output.open(start_q=er50.home)
     rests = []
 
