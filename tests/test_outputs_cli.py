@@ -33,7 +33,9 @@ def run(args, env=None, timeout=120):
 
 
 def test_replay_on_the_sim_reports_tracking_error():
-    done, summary = run([*REPLAY, "--output", "sim", "--scene", "weld_cell"])
+    # pace fast: the tracking error is the physics' at each sample's time, at any pace
+    done, summary = run([*REPLAY, "--output", "sim", "--sim-pace", "fast", "--scene",
+                         "weld_cell"])
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""  # PyBullet's own chatter does not reach the operator
     execution = summary["execution"]
@@ -69,7 +71,7 @@ def test_ctrl_c_is_the_operators_stop(er50):
 def test_the_output_starts_where_the_trajectory_was_planned_from(er50):
     there = er50.home + np.radians([20, 10, -10, 30, 10, 30])
     trajectory = quintic_move(er50, there, er50.home)
-    summary = execute(cli_args("sim"), er50, trajectory)
+    summary = execute(cli_args("sim", sim_pace="fast"), er50, trajectory)  # not about time
     assert summary["status"] == "completed", summary["message"]
     assert summary["samples_sent"] == len(trajectory)
 
