@@ -100,8 +100,9 @@ def run_pressed(tmp_path, monkeypatch, er50, stiffness: str, program: str):
     pose[:3, :3] = np.diag([-1.0, 1.0, -1.0])
     pose[:3, 3] = [1.5, -0.05, 0.52]
     q0 = er50.ik(pose @ np.linalg.inv(torch), er50.home).q
-    run = run_main("run", tmp_path / "p.weld", "--output", "sim", "--scene", tmp_path / "s.yaml",
-                   "--start-joints", *np.degrees(q0).round(6))
+    # pace fast: the forces and depths after each sample are the physics', in stream time
+    run = run_main("run", tmp_path / "p.weld", "--output", "sim", "--sim-pace", "fast",
+                   "--scene", tmp_path / "s.yaml", "--start-joints", *np.degrees(q0).round(6))
     return (run, *np.array(rows).T)
 
 
