@@ -23,8 +23,10 @@ def run_in_child(er50, text, gap_mm=None):
     program = resolve(parse_program(text, "seam.weld"), "seam.weld", er50, cell)
     plan = plan_program(er50, program, er50.home)
     assert plan.ok, plan.message
+    # pace fast (in the child): the claims are the weld's path and the views the parent
+    # heard, the same samples and readings at any wall-clock pace
     output = ProcessOutput("sim", er50, scene=seam_scene(gap_mm=gap_mm),
-                           check_collisions=False)
+                           check_collisions=False, pace="fast")
     tcp, io, views = [], RecordingIO(), []
     try:
         output.open(start_q=plan.start_q)
