@@ -103,14 +103,17 @@ def test_a_capped_program_motion_keeps_each_samples_line(er50):
 
 
 def test_run_in_t1_delivers_at_most_250_mm_s(tmp_path, toolbox_er50):
-    """A real process: a full-speed MoveJ and a 1 m/s MoveL, run in T1 on the none output in
-    real time; the trace's joints through the toolbox's FK never exceed the cap."""
+    """A real process: a full-speed MoveJ and a 1 m/s MoveL, run in T1 on the sim at pace
+    fast (the samples delivered are the real-time run's, the claim is their spacing in
+    stream time, not when they went out); the trace's joints through the toolbox's FK never
+    exceed the cap."""
     program = tmp_path / "fast.weld"
     program.write_text("movej p=[1400, -400, 600, 180, 0, 180] speed=100%\n"
                        "movel p=[1400, 400, 600, 180, 0, 180] speed=1000\n")
     trace = tmp_path / "trace.csv"
     done = subprocess.run([sys.executable, "main.py", "run", str(program), "--mode", "t1",
-                           "--output", "none", "--realtime", "--trace", str(trace), "--json"],
+                           "--output", "sim", "--sim-pace", "fast", "--trace", str(trace),
+                           "--json"],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     summary = json.loads(done.stdout)
     assert done.returncode == 0 and summary["status"] == "completed", done.stderr
