@@ -48,7 +48,7 @@ def add_arguments(parser) -> None:
                         help="the cell's scene (a YAML file or a name in config/scenes): what "
                              "the output simulates and checks collisions against, parts "
                              "displaced by their actual: poses (default: the floor)")
-    parser.add_argument("--sim-pace", default="real", choices=("real", "fast"),
+    parser.add_argument("--sim-pace", default=None, choices=("real", "fast"),
                         help="sim: real (default: motions in real time) or fast (as fast as "
                              "the simulation computes: offline checking)")
     parser.add_argument("--path", default=None, metavar="CSV",
@@ -69,6 +69,11 @@ def run(argv=None) -> int:
 def run_window(args) -> int:
     """Open the window with parsed options and run it until it is closed; the exit code."""
     started = time.perf_counter()
+    sim_pace = getattr(args, "sim_pace", None)
+    if sim_pace is not None and args.output != "sim":  # never silently dropped
+        print(f"error: --sim-pace applies to --output sim, not --output {args.output}",
+              file=sys.stderr)
+        return 2
     log_file = _log_to_file()
     try:
         import tkinter
@@ -87,7 +92,7 @@ def run_window(args) -> int:
     from kinematics.spec import robot_names
 
     state = OperatorState(args.robot, args.output, poses_file=args.poses, scene=args.scene,
-                          sim_pace=args.sim_pace)
+                          sim_pace=sim_pace or "real")
     if args.mode is not None:
         from motion.speed_cap import OperatingMode
 

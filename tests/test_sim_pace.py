@@ -123,3 +123,12 @@ def test_sim_pace_with_another_output_is_refused(tmp_path, capsys):
     code = main(["run", str(path), "--output", "none", "--sim-pace", "fast"])
     _, err = capsys.readouterr()
     assert code == 2 and "--sim-pace applies to --output sim, not --output none" in err
+
+
+def test_the_windows_sim_pace_with_another_output_is_refused_before_it_opens(capsys):
+    from er50_gui.app import build_parser, run_window
+
+    code = run_window(build_parser().parse_args(["--output", "none", "--sim-pace", "fast"]))
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err == "error: --sim-pace applies to --output sim, not --output none\n"
