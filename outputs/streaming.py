@@ -19,11 +19,12 @@ yielding the GIL on every poll so that the process's other threads are not
 held up: interval jitter p99 drops from about 1.5 ms to about 0.35 ms at
 250 Hz on this project's 2-core machine, for at most SPIN_S of CPU per sample.
 
-A simulation can also be run "as fast as possible" (:class:`Pace` ``FAST``, offline
-checking as RobotStudio offers it): the same samples at the same stream times, paced on
-a :class:`VirtualClock` that a wait advances at once instead of sleeping. Nothing the
-simulation computes depends on wall time (its physics steps to each sample's time, its
-sensors' latency counts in stream time), so a fast run gives the real one's samples.
+A simulation (or the none output) can also be run "as fast as possible" (:class:`Pace`
+``FAST``, offline checking as RobotStudio offers it): the same samples at the same stream
+times, paced on a :class:`VirtualClock` that a wait advances at once instead of sleeping.
+Nothing the simulation computes depends on wall time (its physics steps to each sample's
+time, its sensors' latency counts in stream time), so a fast run gives the real one's
+samples.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def precise_sleep(seconds: float) -> None:
 
 
 class Pace(enum.Enum):
-    """How a simulated output paces its streams."""
+    """How an output that drives nothing real (none, sim) paces its streams."""
 
     REAL = "real"  # each sample at its time on the monotonic clock (an operator watches)
     FAST = "fast"  # as fast as computed, on a VirtualClock (offline checking)

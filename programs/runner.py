@@ -4,9 +4,9 @@ The engine (:mod:`programs.execution`) is driven in a loop; its motions stream o
 the output in this thread (:class:`OutputPort`), so a pause or a stop comes from
 another thread or a signal's relay, through the :class:`RunControl` given. Without
 an output (``none``) nothing waits in real time: motions are checked by the safety
-gate and a virtual clock advances by their planned durations and by the waits. On a
-sim output at pace ``fast`` the run's clock is the output's virtual one: its motions
-stream as fast as computed and its waits pass at once, at the same run times.
+gate and a virtual clock advances by their planned durations and by the waits. On an
+output at pace ``fast`` (sim, none) the run's clock is the output's virtual one: its
+motions stream as fast as computed and its waits pass at once, at the same run times.
 """
 
 from __future__ import annotations
@@ -162,7 +162,7 @@ def run_program(plan: ProgramPlan, model, output: MotionOutput | None = None, io
     output that tracks (sim); the seam lost is a stop, as is the contact of a
     ``contact force=`` lost beyond its ``max_mm``.
     """
-    # a sim at pace fast streams on a virtual clock: the run's waits and times go on it too
+    # an output at pace fast streams on a virtual clock: the run's waits and times go on it
     virtual = VirtualClock() if output is None else getattr(output, "pace_clock", None)
     clock = time.monotonic if virtual is None else virtual
     control = RunControl() if control is None else control
