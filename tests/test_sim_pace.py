@@ -51,6 +51,27 @@ def test_fast_measures_the_joints_real_time_measures_in_a_fraction_of_the_time(e
     assert fast.late_samples == 0 and fast.max_lateness_s == 0.0
 
 
+def test_seam_tracking_with_latency_and_noise_corrects_the_same_at_both_paces(er50):
+    """The seam tests run at pace fast: the sensor's latency (30 ms) and its seeded noise
+    count in stream time, so the corrected joints sent are the real-time run's."""
+    from functools import partial
+
+    from seam_runs import tracked_run
+
+    from outputs.pybullet.sim_output import SimOutput
+    from outputs.streaming import precise_sleep
+
+    real = tracked_run(er50, speed_mm_s=30.0, length_mm=30.0, clock=time.monotonic,
+                       sleep=precise_sleep)
+    fast = tracked_run(er50, speed_mm_s=30.0, length_mm=30.0,
+                       output_class=partial(SimOutput, pace="fast"))
+    assert real.result.ok and fast.result.ok, (real.result.message, fast.result.message)
+    assert len(fast.q) == len(real.q) > 100
+    assert np.abs(real.q - real.planned.q[:len(real.q)]).max() > 1e-4  # it did correct
+    np.testing.assert_allclose(fast.q, real.q, atol=1e-12)
+    np.testing.assert_allclose(fast.tcp, real.tcp, atol=1e-9)
+
+
 def test_a_virtual_clock_paces_every_sample_at_its_time_without_sleeping():
     clock = VirtualClock(5.0)
     times = np.arange(50) * 0.01
