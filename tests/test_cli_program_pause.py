@@ -89,8 +89,12 @@ def unpaused(program, tmp_path_factory):
     """The program run without a pause, the reference: its lines, its last joints and its
     duration (the run's time, here the sim's at pace fast: the plan's durations, as a
     real-time run takes them, without the real-time run's own few ms of overhead)."""
+    from cli_run import run_main
+
     trace = tmp_path_factory.mktemp("unpaused") / "trace.csv"
-    code, summary, _ = finished(start(program, trace, "--output", "sim", "--sim-pace", "fast"))
+    done = run_main("run", program, "--trace", trace, "--json", "--output", "sim",
+                    "--sim-pace", "fast")  # in this process: no subprocess's start-up
+    code, summary = done.code, json.loads(done.out)
     assert code == 0 and summary["status"] == "completed" and summary["pauses"] == []
     return summary, read_trace(trace)
 

@@ -340,11 +340,13 @@ def weld_program(tmp_path_factory, er50):
 @pytest.fixture(scope="module")
 def weld_timeline(weld_program):
     """When each event comes [s from the start], from a run on the virtual clock (a
-    real-time run follows the same plan): where to signal, as evidence rather than a guess."""
-    done = subprocess.run([sys.executable, "main.py", "run", weld_program, "--json"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
-    summary = json.loads(done.stdout)
-    assert summary["status"] == "completed", done.stderr
+    real-time run follows the same plan): where to signal, as evidence rather than a guess.
+    In this process: the same CLI without a subprocess's start-up."""
+    from cli_run import run_main
+
+    done = run_main("run", weld_program, "--json")
+    summary = json.loads(done.out)
+    assert summary["status"] == "completed", done.err
     return {(e["kind"], e["value"]): e["t_s"] for e in summary["events"]}
 
 
