@@ -32,6 +32,9 @@ A 6-axis force/torque sensor at the flange (:mod:`outputs.pybullet.wrench_sensor
 is read after every sample (:meth:`SimOutput.wrench`), and a simulated hand
 (:meth:`SimOutput.set_hand_force`) pushes on the tool at every physics step
 until released: what hand guiding and the tests push with.
+``pace="fast"`` streams as fast as the physics computes, on a virtual clock
+(:class:`~outputs.streaming.Pace`): the same samples at the same stream times, for
+offline checking; ``real`` (default) paces them in real time.
 PyBullet failures (a physics client gone) are OutputErrors: the stream FAILS
 and the next command reopens the simulation.
 """
@@ -58,6 +61,7 @@ from outputs.pybullet.wrench_sensor import FlangeWrenchSensor, WrenchReading
 from outputs.safety_gate import SPEED_MARGIN, GateReason, SafetyError
 from outputs.scene import Scene, default_scene
 from outputs.seam_sensor import SensorConfig
+from outputs.streaming import Pace
 from outputs.tracking import SeamCorrection
 
 TIME_STEP_S = 1.0 / 240.0  # PyBullet's default step, the rate it is tuned for
@@ -96,9 +100,9 @@ class SimOutput(Output):
 
     def __init__(self, model, gui: bool = False, scene: Scene | str | Path | None = None,
                  urdf: str | Path | None = None, check_collisions: bool = True,
-                 speed_margin: float = SPEED_MARGIN, tool=None):
+                 speed_margin: float = SPEED_MARGIN, tool=None, pace: Pace | str = Pace.REAL):
         super().__init__(model, speed_margin, scene=default_scene(model) if scene is None
-                         else scene, urdf=urdf, checks=PYBULLET_CHECKS, tool=tool)
+                         else scene, urdf=urdf, checks=PYBULLET_CHECKS, tool=tool, pace=pace)
         self.gui = gui
         self.world = self.scene  # the floor and obstacles built in the simulation
         self.check_collisions = check_collisions
