@@ -32,7 +32,8 @@ engine announced, ``SeamCorrection.expect``; the child then moves it with
 limits)`` (seam tracking armed on the sim, ``SimOutput.track``, or off with None),
 ``("scene", scene)`` (the collision model as touch sensing
 corrected it: ``Output.correct_scene``), ``("search", active)`` (the next streams are a
-search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed)``,
+search's: ``Output.search``), ``("guide", token, mode, force_n, offset_m, observed,
+deadman_s)``,
 ``("close",)``; child -> parent ``("ready", (scene, urdf_path), status)`` (what the
 output checks collisions against), ``("reply", value, status)``, ``("error", ErrorInfo,
 status)``, ``("progress", ([(k, delivered_at_s) or (k, delivered_at_s, t, q), ...],
@@ -47,8 +48,9 @@ parent to take the program's stop) and, ending a stream,
 
 Hand guiding (``"guide"``) runs :func:`outputs.hand_guiding.guide` here, where
 the simulation is, paced in real time: the simulated hand pushes with
-``force_n`` while the parent's shared hand flag is set and no stop has come
-since ``token``; once either ends, the hand has let go for good and the
+``force_n`` while the parent's shared hand flag is set, no stop has come
+since ``token`` and (with ``deadman_s``) the window's shared heartbeat is no older than
+``deadman_s``; once one of them ends, the hand has let go for good and the
 admittance law brings the arm to rest. The samples go back in batches,
 ``("guided", ([(GuideSample, WrenchReading), ...], commands, readings,
 wrenches), status)``, every :data:`PROGRESS_S` (the last three, for the
@@ -162,7 +164,8 @@ class OutputModel:
 
 def serve(conn, name: str, spec, options: dict, stops) -> None:
     """The child process's main: build the output, then answer requests until closed.
-    ``stops``: the parent's shared stop counter, stop kind and hand flag."""
+    ``stops``: the parent's shared stop counter, stop kind, hand flag and the window's
+    last beat (hand guiding's heartbeat)."""
     from outputs import make_output
 
     try:
@@ -220,7 +223,7 @@ def _answer(conn, output, model, stops, request):
         _track(output, request[1], request[2])
         return "reply", None
     if kind == "guide":
-        return "result", _guide(conn, output, model, stops, *request[1:6])
+        return "result", _guide(conn, output, model, stops, *request[1:7])
     if kind == "scene":
         output.correct_scene(request[1])
         return "reply", None
@@ -284,7 +287,7 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
     if senses and not hasattr(output, "wire_contact"):
         raise InputError(f"the {output.name} output cannot sense the wire's touch; allowed "
                          "a sensing stream on sim")
-    stop_count, stop_kinds, _hand = stops
+    stop_count, stop_kinds = stops[:2]
     done = threading.Event()
     delivered = []  # (index, monotonic time); appended by the stream, taken by the sender
     touch = []  # a sensing stream's first contact, (delivery number, WireContact), until sent
@@ -362,19 +365,22 @@ def _stream(conn, output, stops, token: int, trajectory, check_ahead: bool,
 
 
 def _guide(conn, output, model, stops, token: int, mode, force_n, offset_m,
-           observed: bool):
+           observed: bool, deadman_s: float | None = None):
     """Hand guiding where the simulation runs (see the module docstring): the GuideResult
     without its samples (they went back in batches)."""
     import dataclasses
 
     from outputs.hand_guiding import MAX_SECONDS, guide
 
-    stop_count, _kinds, hand_held = stops
+    stop_count, _kinds, hand_held, beat = stops
     force = np.asarray(force_n, dtype=float)
     let_go = [False]
 
+    def stalled() -> bool:  # the window stopped beating: a release it could not send
+        return deadman_s is not None and time.monotonic() - beat.value > deadman_s
+
     def hand(_t):
-        if let_go[0] or not hand_held.value or stop_count.value != token:
+        if let_go[0] or not hand_held.value or stop_count.value != token or stalled():
             let_go[0] = True  # a hand that let go does not push again in this guiding
             return None
         return force

@@ -37,10 +37,12 @@ monotonic clock and reports the delivered samples back in batches
   ``press`` (contact force) is refused;
 * ``status()`` never waits: the child's latest snapshot (sent with every
   answer and progress batch), FAULT once the child has died;
-* ``guide(mode, force_n, offset_m, on_sample, token)``: hand guiding run in
+* ``guide(mode, force_n, offset_m, on_sample, token, deadman_s)``: hand guiding run in
   the child (:func:`outputs.hand_guiding.guide`, the one loop the CLI runs
   too) while ``hold_hand(True)`` holds; ``hold_hand(False)`` (the hand lets go)
   and ``stop()`` end the push, and the arm comes to rest by the admittance law.
+  With ``deadman_s``, a window's heartbeat (``beat(now_s)``, shared memory as the
+  hand flag) older than that lets the hand go as well.
   Blocks the calling thread; ``on_sample(GuideSample, WrenchReading)`` as the
   batches arrive; returns the GuideResult (without its samples);
 * ``close()`` closes the real output, then ends the child (bounded: terminate,
@@ -142,6 +144,7 @@ class ProcessOutput:
         self._stop_count = self._context.RawValue("q", 0)
         self._stop_kind = self._context.RawValue("b", 0)  # the stream's stop: STOP_KINDS
         self._hand_held = self._context.RawValue("b", 0)  # hand guiding: the hand pushes
+        self._beat = self._context.RawValue("d", 0.0)  # the window's last beat (monotonic)
         self._lock = threading.Lock()  # one request at a time on the pipe
         self._status = OutputStatus(OutputState.CLOSED, f"{name} output is closed", None, None,
                                     None)
@@ -227,10 +230,16 @@ class ProcessOutput:
         rest of that guiding. Shared memory, read by the child every period; never waits."""
         self._hand_held.value = 1 if held else 0
 
+    def beat(self, now_s: float) -> None:
+        """The window's heartbeat while Guide is held, at ``now_s`` on the monotonic clock
+        (system-wide: the child's too). Shared memory; never waits."""
+        self._beat.value = now_s
+
     def guide(self, mode, force_n, offset_m=(0.0, 0.0, 0.0), on_sample=None,
-              token: int | None = None):
+              token: int | None = None, deadman_s: float | None = None):
         """Hand guiding in the child (see the module docstring): its GuideResult, without the
-        samples (``on_sample`` had them)."""
+        samples (``on_sample`` had them). ``deadman_s`` [s]: a beat older than this lets
+        the hand go (None: no heartbeat is watched)."""
         if not self._lock.acquire(blocking=False):
             raise OutputError(f"the {self.name} output is streaming a trajectory; stop it "
                               "before guiding")
@@ -239,7 +248,8 @@ class ProcessOutput:
         try:
             self._revive()
             self._conn.send(("guide", token, mode, np.asarray(force_n, dtype=float),
-                             np.asarray(offset_m, dtype=float), observer is not None))
+                             np.asarray(offset_m, dtype=float), observer is not None,
+                             deadman_s))
             while True:
                 kind, value = self._receive(None)
                 if kind == "result":
@@ -467,7 +477,8 @@ class ProcessOutput:
         parent, child = self._context.Pipe()
         self._process = self._context.Process(
             target=serve, args=(child, self.name, self._spec, self._options,
-                                (self._stop_count, self._stop_kind, self._hand_held)),
+                                (self._stop_count, self._stop_kind, self._hand_held,
+                                 self._beat)),
             name=f"{self.name} output", daemon=True)
         self._process.start()
         child.close()  # the child's end lives in the child: its death is an EOF here

@@ -8,7 +8,9 @@ safety gate), the hand pushing while the control is held. Releasing it lets the
 hand go and the arm comes to rest by the admittance law (a controlled stop:
 from T1's 250 mm/s within 15 mm); STOP lets go too and reports a stop. Only in
 T1, only on the sim output, only for an arm: otherwise the control is greyed
-out with the reason (:meth:`GuideController.unavailable`).
+out with the reason (:meth:`GuideController.unavailable`). Held, Guide is watched by
+the deadman (:mod:`.deadman`): its beats go to the output's child, which lets the hand
+go once they stop, as if Guide had been released.
 
 *Record* stores the pose the arm holds as a named pose (the store ``guide
 --save`` writes; replacing one asks first); *Touch up* replaces the chosen
@@ -35,6 +37,7 @@ FORCE_FIELDS = tuple(target_form.FieldSpec(f"f{axis}", f"Push {axis.upper()} [N]
                                             -MAX_HAND_FORCE_N, MAX_HAND_FORCE_N)
                       for axis in "xyz")
 LABEL = "hand guiding"
+GUIDE_HOLD = "Guide"  # its name in the deadman's words
 
 
 @dataclass(frozen=True)
@@ -124,13 +127,16 @@ class GuideController:
         force = self.force_n()
         if force is None:
             return False
-        output, mode = self.runner.output, self.runner.mode
+        output, mode, deadman = self.runner.output, self.runner.mode, self.runner.deadman
         output.hold_hand(True)  # before the work starts: a quick release is never lost
+        deadman.hold(GUIDE_HOLD, self.release, on_beat=output.beat)  # the child's first beat
         started = self.runner.run_steered(
-            f"{LABEL} ({', '.join(f'{v:g}' for v in force)}) N", self._work(mode, force),
+            f"{LABEL} ({', '.join(f'{v:g}' for v in force)}) N",
+            self._work(mode, force, deadman.timeout_s if deadman.armed else None),
             self._take_reading, self._finished)
         if not started:
             output.hold_hand(False)
+            deadman.let_go(GUIDE_HOLD)
             return False
         self._output, self.guiding, self.reading, self.let_go = output, True, None, None
         self.revision += 1
@@ -140,6 +146,7 @@ class GuideController:
         """Guide came up: the hand lets go; the arm comes to rest by the admittance law."""
         if self._output is not None:
             self._output.hold_hand(False)
+        self.runner.deadman.let_go(GUIDE_HOLD)
         if self.guiding:
             self.guiding = False
             self.revision += 1
@@ -152,7 +159,7 @@ class GuideController:
         self.release()
         self.reading = None
 
-    def _work(self, mode, force):
+    def _work(self, mode, force, deadman_s):
         def work(output, token, report):
             def on_sample(sample, wrench):
                 report(sample.q, GuideReading(
@@ -161,7 +168,8 @@ class GuideController:
                     tuple(float(v) for v in wrench.force_n),
                     tuple(float(v) for v in wrench.torque_nm), sample.pushed))
 
-            result = output.guide(mode, force, on_sample=on_sample, token=token)
+            result = output.guide(mode, force, on_sample=on_sample, token=token,
+                                  deadman_s=deadman_s)
             status = MotionStatus.COMPLETED if result.ok else MotionStatus.FAILED
             return status, result.message
         return work

@@ -47,6 +47,7 @@ from units import deg_to_rad, mm_to_m
 # A held TCP jog is planned this far ahead at the jog speed, at most a line of
 # CONTINUOUS_LINE_M or a turn of CONTINUOUS_TURN_RAD; still held at its end, it goes on with
 # the next stretch. (Planning is about linear in the samples: 30 s plan in ~0.1 s.)
+JOG_HOLD = "the jog key"  # its name in the deadman's words
 CONTINUOUS_AHEAD_S = 30.0
 CONTINUOUS_LINE_M = 2.0
 CONTINUOUS_TURN_RAD = math.radians(170.0)  # less than half a turn: SLERP's way is unique
@@ -106,6 +107,8 @@ class JogController:
             if not self._start(axis, direction, None):
                 return False
             self._held = (axis, direction)
+            # watched: the window's heartbeat gone, it is released as by its key
+            self.runner.deadman.hold(JOG_HOLD, lambda: self.release(axis, direction))
             return True
         if self._pending is not None or self._jogging():
             return self._merge(axis, direction)
@@ -114,6 +117,7 @@ class JogController:
     def stop(self) -> None:
         """STOP: no queued step and no held jog survive it (the runner halts the motion)."""
         self._held = self._pending = None
+        self.runner.deadman.let_go(JOG_HOLD)
         self.revision += 1
 
     def release(self, axis: JogAxis, direction: int) -> None:
@@ -121,6 +125,7 @@ class JogController:
         direction = 1 if direction > 0 else -1
         if self._held == (axis, direction):
             self._held = None
+            self.runner.deadman.let_go(JOG_HOLD)
             self.runner.stop("jog released")
 
     # ------------------------------------------------------------ motions
@@ -188,8 +193,10 @@ class JogController:
                     and "reason" not in stops:
                 self._start(axis, direction, None)  # still held: the next stretch
                 return
+            if steps is None and self._held == (axis, direction):  # held no longer
+                self._held = None
+                self.runner.deadman.let_go(JOG_HOLD)
             if outcome.status is MotionStatus.COMPLETED and steps is None:
-                self._held = None  # reached the end while still held: say why, once
                 self.log.say(Level.WARNING, f"{label}: stopped at the end of the jog range. "
                              + stops.get("reason", "The joint is at its soft limit."))
             elif outcome.status is MotionStatus.COMPLETED and "reason" in stops:
@@ -203,7 +210,7 @@ class JogController:
                 self._pending = None
 
         self._in_flight = runner.run_motion(label, planned, finished, check_ahead=True,
-                                            automatic=False)
+                                            automatic=False, held=steps is None)
         return self._in_flight
 
     def _joint_plan(self, model, q, joint, direction, steps, settings):

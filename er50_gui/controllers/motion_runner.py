@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from er50_gui.controllers.deadman import Deadman
 from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
@@ -44,6 +45,7 @@ PREVIEW_OUTPUT = "none"
 DEFAULT_OUTPUT = "sim"
 HARDWARE_OUTPUTS = ("ros", "ros2")  # they drive a robot: the window starts them in T1
 ENABLING_KEY = "F12"  # held, it enables automatic motions in T1 and T2
+ENABLING_HOLD = "the enabling key"  # its name in the deadman's words
 TRACE_LENGTH = 20000  # TCP trace points kept for the 3D view
 STATUS_EVERY_SAMPLES = 10  # the worker reads the output status this often while streaming
 
@@ -147,6 +149,14 @@ class _Reading:
 
 
 @dataclass(frozen=True)
+class _Released:
+    """The worker saw the window's heartbeat stop while it streamed a held motion (and
+    stopped the output as the release would): the hold is released in the loop."""
+
+    run_id: int
+
+
+@dataclass(frozen=True)
 class _Steered:
     run_id: int
     status: MotionStatus
@@ -175,6 +185,8 @@ class _Run:
     finished: bool = False
     automatic: bool = True  # not a jog: hold-to-run in T1 and T2
     senses: bool = False  # a touch search: the output stops it at the wire's touch
+    watched: bool = False  # held to run (T1/T2, a held jog): the deadman watches it
+    release_kind: StopKind = StopKind.STOP  # how its release stops it
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
     stop: StopReport | None = None  # the output's report of a stop along the path
@@ -247,6 +259,10 @@ class MotionRunner:
         self.mode = OperatingMode.T1 if output in HARDWARE_OUTPUTS else OperatingMode.AUTO
         self.enabled = False  # the enabling key or button is held (hold-to-run)
         self.on_release: Callable[[], None] | None = None  # what a released hold stops
+        # The stop a release makes of the motion starting now (read as it starts, in the
+        # loop; the streaming worker makes the same stop when the heartbeat stops).
+        self.release_kind: Callable[[], StopKind] = lambda: StopKind.STOP
+        self.deadman = Deadman(log, clock)  # every hold-to-run control's heartbeat
         self.output: MotionOutput | None = None
         self.output_status = None
         self.model = None
@@ -361,6 +377,10 @@ class MotionRunner:
         or pauses the program or replay it belongs to, between its motions too). A jog is
         steered by its own key: a release leaves it alone."""
         self.enabled = bool(held)
+        if held:
+            self.deadman.hold(ENABLING_HOLD, lambda: self.enable(False))
+        else:
+            self.deadman.let_go(ENABLING_HOLD)
         run = self._run
         jogging = run is not None and not run.finished and not run.automatic
         if not held and self.mode.hold_to_run and not jogging and self.on_release is not None:
@@ -482,7 +502,7 @@ class MotionRunner:
     def run_motion(self, label: str, plan: Callable[[], object],
                    on_finish: Callable[[MotionOutcome], None] | None = None,
                    accept_partial: bool = False, check_ahead: bool = False,
-                   automatic: bool = True, senses: bool = False) -> bool:
+                   automatic: bool = True, senses: bool = False, held: bool = False) -> bool:
         """Plan in the worker, then stream on the output, within the mode's speed cap.
 
         ``plan()`` runs in the worker and returns a PlanResult; nothing moves
@@ -493,6 +513,9 @@ class MotionRunner:
         operator does not steer (all but a jog): in T1 and T2 it starts only while the
         enabling key is held, and its release stops it. ``senses``: a touch search; on sim
         the output reads the wire's touch at every sample and stops at it (ProcessOutput).
+        ``held``: steered by a held control of its own (a held jog). A held motion (this
+        or an automatic one in T1 and T2) is watched by the deadman at every sample: the
+        window's heartbeat gone, the output is stopped as the release stops it.
         """
         if not self.idle_or_refuse("move"):
             return False
@@ -508,7 +531,9 @@ class MotionRunner:
         # digital input, which the engine reads at its polls.
         senses = senses and self.output_name == "sim" and hasattr(self.output, "stream_sensing")
         run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial,
-                   stops_before=self._stops, automatic=automatic, senses=senses)
+                   stops_before=self._stops, automatic=automatic, senses=senses,
+                   watched=held or (automatic and self.mode.hold_to_run),
+                   release_kind=self.release_kind())
         self._run = run
         self._activity = Activity.PLANNING
         self.trace, self._tcp_offset = [], np.zeros(3)
@@ -518,7 +543,7 @@ class MotionRunner:
         token = output.prepare() if output is not None else None
         self.log.say(Level.DETAIL, f"{label}: planning...")
 
-        mode, model = self.mode, self.model
+        mode, model, deadman = self.mode, self.model, self.deadman
 
         def work(post):
             result, slower = _within_the_cap(model, plan(), mode)
@@ -529,13 +554,22 @@ class MotionRunner:
                 result.ok or (accept_partial and result.fraction > 0))
             if not usable:
                 return
+            if run.watched and deadman.stalled_s() is not None:  # released while planning
+                post(_Released(run.run_id))
+                post(_Streamed(run.run_id, None))
+                return
             if run.stop_requested:
                 post(_Streamed(run.run_id, None))
                 return
-            counter = {"n": 0}
+            counter = {"n": 0, "released": False}
 
             def on_sample(index, t, q):
                 post(_Sample(run.run_id, index, np.array(q, dtype=float)))
+                if run.watched and not counter["released"] and \
+                        deadman.stalled_s() is not None:  # the window stopped answering
+                    counter["released"] = True
+                    output.stop(run.release_kind)  # as the release would, from here
+                    post(_Released(run.run_id))
                 counter["n"] += 1
                 if counter["n"] % STATUS_EVERY_SAMPLES == 0:
                     post(_OutputStatus(output.status()))
@@ -667,6 +701,10 @@ class MotionRunner:
             self.output_status = event.status
         elif isinstance(event, _Streamed):
             self._take_stream_result(event)
+        elif isinstance(event, _Released):
+            run = self._run
+            if run is not None and run.run_id == event.run_id:
+                self.deadman.expire()  # each held control released as by its own release
         elif isinstance(event, _Reading):
             run = self._run
             if run is not None and run.run_id == event.run_id and run.on_reading is not None:

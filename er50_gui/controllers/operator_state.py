@@ -26,6 +26,7 @@ from er50_gui.controllers.recording import RecordingController
 from er50_gui.controllers.sensors import LaserReadings, SensorController, TouchReadings
 from er50_gui.controllers.settings import SettingsForm
 from er50_gui.controllers.target import TargetController
+from motion.stopping import StopKind
 
 
 class OperatorState:
@@ -54,6 +55,7 @@ class OperatorState:
         self.runner.robot_listeners.append(self._robot_changed)
         self.runner.motion_listeners.append(self.path.motion_finished)
         self.runner.on_release = self._hold_released
+        self.runner.release_kind = self._release_kind
         self.jog.frames = self.program.active_frames
 
     @property
@@ -89,6 +91,13 @@ class OperatorState:
             self.path.pause()
         elif self.runner.moving:
             self.runner.stop("Hold to run released")
+
+    def _release_kind(self) -> StopKind:
+        """The stop a hold-to-run release makes of the motion starting now (as
+        :meth:`_hold_released` does; the runner's worker makes it when the heartbeat stops)."""
+        pauses = self.program.state in (ProgramState.RUNNING, ProgramState.WAITING) or \
+            self.path.pausable()
+        return StopKind.PAUSE if pauses else StopKind.STOP
 
     def pause(self) -> bool:
         """F10: pauses what runs, a weld program or a path replay."""

@@ -29,6 +29,7 @@ import numpy as np
 from matplotlib.backends.backend_tkagg import FigureCanvasTkAgg
 from matplotlib.figure import Figure
 
+from er50_gui.controllers.deadman import BEAT_S
 from er50_gui.controllers.jog import JogMode
 from er50_gui.controllers.motion_runner import ENABLING_KEY, Activity
 from er50_gui.controllers.operator_log import Level
@@ -62,6 +63,7 @@ log = logging.getLogger(__name__)
 
 TITLE = "ER50 Controller"
 TICK_MS = 25  # 40 Hz: poll the controllers, render, request a 3D frame
+BEAT_MS = round(1000 * BEAT_S)  # the deadman's heartbeat (controllers/deadman.py)
 STATE_EVERY_S = 0.25  # --state-file refresh period
 LEFT_WIDTH_PX = 420
 MIN_SIZE = (1024, 700)
@@ -80,7 +82,7 @@ class OperatorWindow:
         self.shown_after_s: float | None = None  # first tick of the event loop
         self.usable_after_s: float | None = None  # robot loaded, form filled
         self.folders = {"path": str(Path.home()), "export": str(Path.home())}
-        self._after_id = None
+        self._after_id = self._beat_id = None
         self._closing = False
         self._model = None
         self._rendered: dict = {}
@@ -109,6 +111,7 @@ class OperatorWindow:
         root.bind_all("<F10>", lambda _e: self._path_key(self.state.pause))
         root.bind_all("<F11>", lambda _e: self._path_key(self.state.resume))
         self._after_id = root.after(TICK_MS, self._tick)
+        self._beat_id = root.after(BEAT_MS, self._beat)
 
     # ================================================================ building
     def _build(self, robot_choices, output_names) -> None:
@@ -357,6 +360,15 @@ class OperatorWindow:
                                "details are in the program log.")
         self._after_id = self.root.after(TICK_MS, self._tick)
 
+    def _beat(self) -> None:
+        """The deadman's heartbeat, from the event loop itself: a loop too busy to take a
+        release is one that stops beating, and the held controls are released."""
+        self._beat_id = None
+        if self._closing:
+            return
+        self.state.runner.deadman.beat()
+        self._beat_id = self.root.after(BEAT_MS, self._beat)
+
     def _render(self) -> None:
         state = self.state
         model = state.runner.model
@@ -532,9 +544,10 @@ class OperatorWindow:
         if self._closing:
             return
         self._closing = True
-        if self._after_id is not None:
-            self.root.after_cancel(self._after_id)
-            self._after_id = None
+        for after_id in (self._after_id, self._beat_id):
+            if after_id is not None:
+                self.root.after_cancel(after_id)
+        self._after_id = self._beat_id = None
         self.state.close()
         if self._state_file is not None:
             self.write_state()
