@@ -1,7 +1,7 @@
 """The deadman heartbeat (er50_gui/controllers/deadman.py), display-free, on a virtual clock.
 
 A hold-to-run control counts as held only while the window beats: a beat older than
-the timeout (250 ms) is a release, seen by the side that moves (here the runner's
+the timeout (300 ms) is a release, seen by the side that moves (here the runner's
 streaming worker), and the control stays released when the window comes back. The
 window's beats are played by the virtual clock itself: while the test lets the window
 "answer", every sleep of the stream beats (so the last beat is at most one 10 ms
@@ -47,13 +47,18 @@ def test_a_held_control_is_released_once_the_beats_are_older_than_the_timeout():
         assert deadman.stalled_s() is None
     assert len(beats) == 41 and beats[-1] == clock.now  # each beat passed on, with its time
     last = clock.now
-    clock.now = last + TIMEOUT_S  # the loop stalls: at the timeout itself, still held
+    clock.now = last + TIMEOUT_S - 1e-9  # the loop stalls: at the timeout, still held
     assert deadman.stalled_s() is None
     clock.now = last + TIMEOUT_S + 0.001
     assert deadman.stalled_s() == pytest.approx(TIMEOUT_S + 0.001)
+    assert deadman.stalled_s(since_s=last + 0.1) is None  # counted from a stream's start
     assert released == []  # the mover stops on its own; the hold is released in the loop
-    clock.now = last + 1.5  # the loop comes back after 1.5 s: its beat releases the control
+    clock.now = last + 1.5  # the loop comes back after 1.5 s and beats: the gap is kept
     deadman.beat()
+    assert deadman.stalled_s() is None and released == []
+    gap = deadman.take_stall()
+    assert gap == pytest.approx(1.5) and deadman.take_stall() is None
+    deadman.expire(gap)  # the runner's poll: the mover let go meanwhile
     assert released == ["key"] and not deadman.held()
     assert log.entries[-1].text == ("The window stopped answering for 1500 ms: released (the "
                                     "enabling key); press again to go on.")
@@ -73,7 +78,7 @@ def test_a_control_let_go_is_not_released_by_a_later_stall():
     clock.now += 3.0
     assert deadman.stalled_s() is None
     deadman.beat()
-    assert released == []
+    assert deadman.take_stall() is None and released == []
 
 
 class HeartClock(VirtualClock):

@@ -149,14 +149,6 @@ class _Reading:
 
 
 @dataclass(frozen=True)
-class _Released:
-    """The worker saw the window's heartbeat stop while it streamed a held motion (and
-    stopped the output as the release would): the hold is released in the loop."""
-
-    run_id: int
-
-
-@dataclass(frozen=True)
 class _Steered:
     run_id: int
     status: MotionStatus
@@ -185,7 +177,10 @@ class _Run:
     finished: bool = False
     automatic: bool = True  # not a jog: hold-to-run in T1 and T2
     senses: bool = False  # a touch search: the output stops it at the wire's touch
-    watched: bool = False  # held to run (T1/T2, a held jog): the deadman watches it
+    watched: bool = False  # held to run (T1/T2, a held jog, guiding): the deadman watches
+    stalled_s: float | None = None  # the worker stopped it: the window was gone this long
+    expired: bool = False  # its holds were released for a stall
+    steered: bool = False  # run_steered's (guiding): its output's child watches the beat
     release_kind: StopKind = StopKind.STOP  # how its release stops it
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
@@ -262,6 +257,9 @@ class MotionRunner:
         # The stop a release makes of the motion starting now (read as it starts, in the
         # loop; the streaming worker makes the same stop when the heartbeat stops).
         self.release_kind: Callable[[], StopKind] = lambda: StopKind.STOP
+        # Called in the worker as it stops a held stream for the heartbeat, before the stop
+        # (thread-safe work only: a program's arc put out at once, as a release does).
+        self.on_stalled: Callable[[], None] | None = None
         self.deadman = Deadman(log, clock)  # every hold-to-run control's heartbeat
         self.output: MotionOutput | None = None
         self.output_status = None
@@ -554,22 +552,21 @@ class MotionRunner:
                 result.ok or (accept_partial and result.fraction > 0))
             if not usable:
                 return
-            if run.watched and deadman.stalled_s() is not None:  # released while planning
-                post(_Released(run.run_id))
-                post(_Streamed(run.run_id, None))
-                return
             if run.stop_requested:
                 post(_Streamed(run.run_id, None))
                 return
-            counter = {"n": 0, "released": False}
+            counter = {"n": 0}
+            streaming_since = deadman.now()
 
             def on_sample(index, t, q):
                 post(_Sample(run.run_id, index, np.array(q, dtype=float)))
-                if run.watched and not counter["released"] and \
-                        deadman.stalled_s() is not None:  # the window stopped answering
-                    counter["released"] = True
-                    output.stop(run.release_kind)  # as the release would, from here
-                    post(_Released(run.run_id))
+                if run.watched and run.stalled_s is None:
+                    stalled = deadman.stalled_s(streaming_since)
+                    if stalled is not None:  # the window stopped answering: released
+                        if self.on_stalled is not None:
+                            self.on_stalled()  # the torch first, as a release does
+                        output.stop(run.release_kind)  # as the release would, from here
+                        run.stalled_s = stalled
                 counter["n"] += 1
                 if counter["n"] % STATUS_EVERY_SAMPLES == 0:
                     post(_OutputStatus(output.status()))
@@ -600,7 +597,7 @@ class MotionRunner:
             return False
         self._run_ids += 1
         run = _Run(self._run_ids, label, on_finish, stops_before=self._stops, automatic=False,
-                   on_reading=on_reading)
+                   on_reading=on_reading, watched=True, steered=True)
         self._run = run
         self._activity = Activity.MOVING
         self.trace, self._tcp_offset = [], np.zeros(3)
@@ -665,6 +662,7 @@ class MotionRunner:
     # ------------------------------------------------------------ polling
     def poll(self) -> None:
         """Take the worker's results; called from the window's periodic tick, never blocks."""
+        self._take_stall()
         samples = []
         for event in self._jobs.drain():
             if isinstance(event, _Sample):
@@ -686,6 +684,17 @@ class MotionRunner:
                 self._following_a_stop = False
             self.revision += 1
 
+    def _take_stall(self) -> None:
+        """Back after a stall, before what the worker did meanwhile: the held controls are
+        released when the mover let go (the worker stopped the stream; a guiding's child
+        lets go by the same beat and timeout), and stay so."""
+        gap, run = self.deadman.take_stall(), self._run
+        if run is None or run.finished or not run.watched or run.expired:
+            return
+        if run.stalled_s is not None or (run.steered and gap is not None):
+            run.expired = True
+            self.deadman.expire(max(gap or 0.0, run.stalled_s or 0.0))
+
     def _handle(self, event) -> None:
         if isinstance(event, _RobotLoaded):
             self.robot_choice = event.choice
@@ -701,10 +710,6 @@ class MotionRunner:
             self.output_status = event.status
         elif isinstance(event, _Streamed):
             self._take_stream_result(event)
-        elif isinstance(event, _Released):
-            run = self._run
-            if run is not None and run.run_id == event.run_id:
-                self.deadman.expire()  # each held control released as by its own release
         elif isinstance(event, _Reading):
             run = self._run
             if run is not None and run.run_id == event.run_id and run.on_reading is not None:

@@ -56,6 +56,7 @@ class OperatorState:
         self.runner.motion_listeners.append(self.path.motion_finished)
         self.runner.on_release = self._hold_released
         self.runner.release_kind = self._release_kind
+        self.runner.on_stalled = self.program.put_out_arc
         self.jog.frames = self.program.active_frames
 
     @property

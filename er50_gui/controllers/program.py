@@ -342,6 +342,13 @@ class ProgramController:
             return ProgramState.IDLE
         return ProgramState(engine.state.value)
 
+    def put_out_arc(self) -> None:
+        """The torch off at once, from any thread (the runner's worker, when the window's
+        heartbeat stopped under a held program): the pause that follows keeps it off."""
+        engine = self._engine
+        if engine is not None and engine.control.on_halt is not None:
+            engine.control.on_halt()
+
     @property
     def arc(self) -> int:
         """What the torch has now (0 = off)."""
