@@ -12,6 +12,7 @@ FK of the sim's measured joints.
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -235,6 +236,9 @@ def window(xvfb_display, tmp_path):
     state.start()
     view = OperatorWindow(root, state, ["er50", "leg"], ["none", "sim"])
     pump(view, lambda: view.usable_after_s is not None and state.runner.ready)
+    # The planner's warm-up (compiling kernels beside the loop) can starve the loop past
+    # the deadman's timeout, which releases Guide (tests/test_gui_deadman.py): not here.
+    pump(view, lambda: not any(t.name == "er50-warm-up" for t in threading.enumerate()))
     yield view
     view.close()
     gc.collect()  # the Tk objects collected here, not on a worker thread in a later test

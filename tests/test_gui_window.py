@@ -322,6 +322,12 @@ def test_stop_works_while_a_dialog_is_open(xvfb_display, er50, tmp_path, dialog)
         close(process, log_file)
 
 
+def stalls(state) -> int:
+    """How often the deadman released a hold (the window's loop gone past its timeout),
+    by the log's tail."""
+    return sum(text.startswith("The window stopped answering") for text in state["log_tail"])
+
+
 def test_t1_runs_a_move_only_while_f12_is_held_and_caps_it(xvfb_display, er50, tmp_path):
     """--mode t1: Alt+M alone is refused; with F12 held (the real key, X's auto-repeat and
     all) the MoveJ runs, its TCP at most 250 mm/s; letting F12 go stops it short."""
@@ -337,14 +343,23 @@ def test_t1_runs_a_move_only_while_f12_is_held_and_caps_it(xvfb_display, er50, t
         state = wait_for(state_file, lambda s: "hold the enabling key" in s["status_line"],
                          10.0, "the refusal without F12", process)
         assert not state["moving"]
-        display.run("xdotool", "keydown", "F12")
-        wait_for(state_file, lambda s: s["enabled"], 10.0, "F12 to enable", process)
-        display.run("xdotool", "key", "alt+m")
-        first = wait_for(state_file, lambda s: s["moving"], 20.0, "the move to start", process)
-        began = time.monotonic()
-        time.sleep(2.0)
-        moving = wait_for(state_file, lambda s: True, 5.0, "the state", process)
-        elapsed = time.monotonic() - began
+        for _ in range(3):
+            seen = stalls(state)
+            display.run("xdotool", "keydown", "F12")
+            wait_for(state_file, lambda s: s["enabled"], 10.0, "F12 to enable", process)
+            display.run("xdotool", "key", "alt+m")
+            first = wait_for(state_file, lambda s, seen=seen: s["moving"] or stalls(s) > seen,
+                             20.0, "the move to start", process)
+            began = time.monotonic()
+            time.sleep(2.0)
+            moving = wait_for(state_file, lambda s: True, 5.0, "the state", process)
+            elapsed = time.monotonic() - began
+            if stalls(moving) == seen:
+                break
+            # The loop stalled past the deadman's timeout (compiling at start-up on a loaded
+            # machine): the hold was released, as its log says; press F12 again.
+            display.run("xdotool", "keyup", "F12")
+            state = wait_for(state_file, lambda s: not s["moving"], 10.0, "the stop", process)
         travelled = np.linalg.norm(np.subtract(moving["tcp_mm"], first["tcp_mm"]))
         assert moving["moving"] and travelled > 100.0  # it runs while F12 is held
         assert travelled / elapsed <= 250.0 * 1.15  # mm/s, the state file's timing aside
