@@ -201,7 +201,7 @@ def test_a_held_jog_stops_as_its_release_does_when_the_beats_stop(t1):
     stop = first_off_the_plan(state, before)
     assert last_beat + TIMEOUT_S < output.at[before + stop] <= \
         last_beat + TIMEOUT_S + 2 * PERIOD_S + 1e-9
-    assert "released (the jog key)" in " ".join(state.log.tail(6))
+    assert "released (the held jog)" in " ".join(state.log.tail(6))
     assert not state.runner.moving and not state.runner.deadman.held()
 
 

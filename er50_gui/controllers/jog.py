@@ -47,10 +47,10 @@ from units import deg_to_rad, mm_to_m
 # A held TCP jog is planned this far ahead at the jog speed, at most a line of
 # CONTINUOUS_LINE_M or a turn of CONTINUOUS_TURN_RAD; still held at its end, it goes on with
 # the next stretch. (Planning is about linear in the samples: 30 s plan in ~0.1 s.)
-JOG_HOLD = "the jog key"  # its name in the deadman's words
 CONTINUOUS_AHEAD_S = 30.0
 CONTINUOUS_LINE_M = 2.0
 CONTINUOUS_TURN_RAD = math.radians(170.0)  # less than half a turn: SLERP's way is unique
+JOG_HOLD = "the held jog"  # a held jog's name in the deadman's words
 
 
 class JogMode(enum.Enum):
