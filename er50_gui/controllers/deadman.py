@@ -35,9 +35,9 @@ from er50_gui.controllers.operator_log import Level, OperatorLog
 
 BEAT_S = 0.05  # the window's beat period [s]
 # A beat older than this is a release [s]: six missed beats, so a window slowed by a
-# render is not taken for a stalled one (while guiding, beats came at most 0.1 s apart at
-# a load of 2 on 2 CPUs, but up to 0.30 s at a load of 7: there a release is taken as
-# late, and the operator presses again), and ten times under the 3 s stall seen. With
+# render is not taken for a stalled one (while guiding under Xvfb at a load of 7 on 2
+# CPUs, a few beats in a thousand came 0.2-0.30 s apart: there a release is taken, and
+# the operator presses again), and ten times under the 3 s stall seen. With
 # T1's 250 mm/s the arm runs on at most 75 mm before its controlled stop begins (not
 # 750 mm for a 3 s stall).
 TIMEOUT_S = 0.3
@@ -109,6 +109,7 @@ class Deadman:
         return max(missed or 0.0, now_gone or 0.0)
 
     def now(self) -> float:
+        """The deadman's clock [s] (the runner's; a stream's start is read on it)."""
         return self._clock()
 
     def expire(self, gap_s: float) -> None:
