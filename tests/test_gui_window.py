@@ -221,14 +221,20 @@ def test_pause_jog_resume_a_held_jog_key_and_a_robot_change(xvfb_display, er50, 
         # on the release. Its start waits for the X event and the plan, which a loaded
         # machine delays by up to JOG_START_LATENCY_S; its acceleration and its stop's
         # deceleration add and take about as much, so no margin is given for them.
-        before = wait_for(state_file, lambda s: not s["moving"], 20.0, "idle", process)
-        display.run("xdotool", "keydown", "F1")
-        held = time.monotonic()
-        time.sleep(1.5)
-        display.run("xdotool", "keyup", "F1")
-        held = time.monotonic() - held
-        after = wait_for(state_file, lambda s: not s["moving"], 20.0, "the jog to stop",
-                         process)
+        # A loop stalled past the deadman's timeout (a loaded machine; the 3D view's full
+        # redraw for a new plan, 0.3-0.7 s, now waits for the hold's end) releases the jog,
+        # as its log says: hold it again.
+        for _ in range(3):
+            before = wait_for(state_file, lambda s: not s["moving"], 20.0, "idle", process)
+            display.run("xdotool", "keydown", "F1")
+            held = time.monotonic()
+            time.sleep(1.5)
+            display.run("xdotool", "keyup", "F1")
+            held = time.monotonic() - held
+            after = wait_for(state_file, lambda s: not s["moving"], 20.0, "the jog to stop",
+                             process)
+            if stalls(after) == stalls(before):
+                break
         jog_speed_deg_s = np.degrees(er50.max_speed[0]) * 0.10  # the default 10 %
         moved = after["joints_deg"][0] - before["joints_deg"][0]
         assert jog_speed_deg_s * (held - JOG_START_LATENCY_S) <= moved \
