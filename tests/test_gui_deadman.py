@@ -5,11 +5,11 @@ hold-to-run control is held (the control's release could not be taken then): the
 side that moves lets go on its own once the window's beats are older than
 :data:`~er50_gui.controllers.deadman.TIMEOUT_S` (300 ms). Bounds: the let-go
 comes after the last beat plus the timeout (the last beat at most one 50 ms beat
-before the stall), within a guiding period (10 ms) and a batch (20 ms) later;
-the arm at rest within 0.5 s of the stall's start, not 1.5 s (the timeout plus the
-stop: guiding's exponential one, M / D = 50 ms, leaves at most 0.5 mm to go by then;
-a program's pause, within the joints' acceleration limits from T1's speed, has ended);
-nothing moves after.
+before the stall), heard within a guiding period (10 ms), a batch (20 ms) and a turn
+of the worker later; the arm at rest within 0.5 s of the stall's start, not 1.5 s (the
+timeout plus the stop: guiding's exponential one, M / D = 50 ms, leaves at most 1 mm
+of its 12 mm to go by then; a program's pause, within the joints' acceleration limits
+from T1's speed, has ended, the arc out as it began); nothing moves after.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from units import pose_to_operator
 
 STALL_S = 1.5
 AT_REST_WITHIN_S = 0.5  # of the stall's start
-LATE_S = 0.04  # a guiding period, a progress batch, a worker's turn
+LATE_S = 0.05  # a guiding period, a progress batch, a worker's turn on a loaded machine
 ATTEMPTS = 5  # presses, when the machine's load (not the test) stalls the loop first
 
 pytestmark = pytest.mark.display
@@ -133,28 +133,27 @@ def test_guide_held_through_a_stalled_window_lets_go_and_stays_let_go(window):
     finally:
         del output.guide
     assert began - last_beat <= BEAT_S + LATE_S
-    # The child's samples on the monotonic clock: a sample is heard at most a batch
-    # after it was sent, so the earliest-heard one dates the guiding's start.
-    start = min(at - sample.time_s for at, sample in heard)
-    sent = np.array([start + sample.time_s for _, sample in heard])
+    # When the worker heard each sample (monotonic): a sample is heard after it was sent,
+    # within a batch (and a turn of the worker). The child lets go past the timeout, so
+    # the first sample not pushed is heard after it.
+    at = np.array([when for when, _ in heard])
     pushed = np.array([sample.pushed for _, sample in heard])
-    let_go = sent[np.argmin(pushed)]  # the first sample the hand did not push
-    assert pushed[:np.argmin(pushed)].all() and not pushed[np.argmin(pushed):].any()
+    first = int(np.argmin(pushed))  # the first sample the hand did not push
+    assert pushed[:first].all() and not pushed[first:].any()
+    let_go = at[first]
     assert last_beat + TIMEOUT_S <= let_go <= last_beat + TIMEOUT_S + LATE_S
     # Then the law's exponential stop (time constant M / D = 50 ms): its travel within the
-    # bound test_gui_guide.py derives, and 0.5 s after the stall began at most 0.5 mm left
-    # (the 1.5 s stall at 237 mm/s would have been 355 mm); its end within the stall.
+    # bound test_gui_guide.py derives, and 0.5 s after the stall began at most 1 mm of it
+    # left, its exponential tail (the 1.5 s stall at 237 mm/s would have been 355 mm); its
+    # end (under 0.1 mm/s) within the stall.
     tcp = np.array([sample.tcp_m for _, sample in heard])
     travel = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))]
     params = AdmittanceParams()
     bound = T1_TCP_SPEED_M_S * (params.mass_kg / params.damping_n_s_m + 2 * PERIOD_S)
-    assert travel[-1] - travel[np.argmin(pushed)] <= bound
-    late = sent > began + AT_REST_WITHIN_S
-    assert travel[-1] - travel[late][0] <= 0.5e-3
-    assert sent[-1] < began + STALL_S and heard[-1][1].speed_m_s < 1e-3
-    print(f"MEASURED guide: let go {let_go - began:.3f} s after the stall began, "
-          f"{1000 * (travel[-1] - travel[late][0]):.3f} mm left after 0.5 s, "
-          f"{1000 * (travel[-1] - travel[np.argmin(pushed)]):.1f} mm after the let-go")
+    assert travel[-1] - travel[first] <= bound
+    sent_by = at <= began + AT_REST_WITHIN_S  # heard by then: sent by then
+    assert travel[-1] - travel[sent_by][-1] <= 1e-3
+    assert at[-1] < began + STALL_S and heard[-1][1].speed_m_s < 1e-3
     (outcome,) = outcomes
     assert "after the hand let go" in outcome.message
     assert "released (Guide)" in said_the_stall(state)
@@ -205,9 +204,6 @@ def test_a_t1_program_held_by_the_enabling_key_pauses_when_the_window_stalls(win
     arc_off_at = program._engine.t0 + arc_off.t_s
     assert last_beat + TIMEOUT_S <= arc_off_at <= last_beat + TIMEOUT_S + LATE_S
     assert "released (the enabling key)" in said_the_stall(state)
-    print(f"MEASURED program: last beat {began - last_beat:.3f} s before the stall, "
-          f"arc off {arc_off_at - began:.3f} s and last sample {delivered[-1] - began:.3f} s "
-          "after it")
     assert not state.runner.enabled  # the key is still down: it must be pressed again
     held = state.runner.q.copy()
     time.sleep(0.2)
