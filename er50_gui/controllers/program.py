@@ -131,13 +131,14 @@ class ProgramController:
         return True
 
     def _sensing_refused(self) -> str | None:
-        """The CLI's sentence when the output cannot carry out the program's searches (the
-        program marked at its search line), or None."""
-        exc = program_touch.refusal(self.program, self.runner.output_name)
-        if exc is None:
+        """The CLI's sentence when the output cannot carry out the program's sensing (its
+        searches, seam tracking, a contact force; the program marked at that line), or None."""
+        refused = program_touch.refusal(self.program, self.runner.output_name)
+        if refused is None:
             return None
+        exc, line = refused
         self.check_message = str(exc)
-        self.current_line = listing_line(self.program, program_touch.search_line(self.program))
+        self.current_line = listing_line(self.program, line)
         self.revision += 1
         return str(exc)
 
@@ -297,6 +298,7 @@ class ProgramController:
             say=lambda text: self.log.say(Level.INFO, text), on_event=self._heard,
             mode=self.runner.mode, steps=self._steps, fine=self._steps is not None,
             touch=touch, control=control, tracking=tracking, on_motion=on_motion,
+            seam=None if tracking is None else program_touch.run_seam(self.runner.output),
             **regain_settings(settings))
         self._reported = False
         self.poll()
@@ -400,7 +402,7 @@ class ProgramController:
         try:
             program_touch.end_tracking(self.runner.output)
         except ControllerError as exc:
-            self.log.say(Level.WARNING, f"Seam tracking did not turn off ({exc})")
+            self.log.say(Level.WARNING, f"Seam tracking or contact force did not turn off ({exc})")
 
         level = {RunStatus.COMPLETED: Level.INFO, RunStatus.STOPPED: Level.INFO}.get(
             result.status, Level.WARNING)
