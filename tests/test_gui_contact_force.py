@@ -40,10 +40,12 @@ CELL = {"tools": {"torch": {"xyz_mm": [0, 0, 250], "rpy_deg": [0, 0, 0]}}}
 X_MM = 1500.0
 
 
-def program_text(y0_mm, y1_mm, max_mm=None) -> str:
-    """Over the plate at y0, down onto its top, pressed along y to y1 at 30 mm/s."""
+def program_text(y0_mm, y1_mm, max_mm=10) -> str:
+    """Over the plate at y0, down onto its top, pressed along y to y1 at 30 mm/s. max_mm
+    stays under the wire's 15 mm stick-out: the pre-check refuses a press whose reach would
+    put the torch's nozzle into the plate (docs/weld-programs.md, contact force)."""
     at = f"{X_MM:g}, {{y:g}}, {{z:g}}, 180, 0, 180"
-    bound = "" if max_mm is None else f" max_mm={max_mm:g}"
+    bound = f" max_mm={max_mm:g}"
     return ("robot er50\ntool torch\n"
             f"movej p=[{at.format(y=y0_mm, z=520)}] speed=50%\n"
             f"movel p=[{at.format(y=y0_mm, z=500)}] speed=50\n"
