@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from er50_gui.controllers.deadman import Deadman
 from er50_gui.controllers.jobs import JobDone, JobFailed, JobRunner
 from er50_gui.controllers.operator_log import Level, OperatorLog
 from errors import ControllerError
@@ -44,6 +45,7 @@ PREVIEW_OUTPUT = "none"
 DEFAULT_OUTPUT = "sim"
 HARDWARE_OUTPUTS = ("ros", "ros2")  # they drive a robot: the window starts them in T1
 ENABLING_KEY = "F12"  # held, it enables automatic motions in T1 and T2
+ENABLING_HOLD = "the enabling key"  # its name in the deadman's words
 TRACE_LENGTH = 20000  # TCP trace points kept for the 3D view
 STATUS_EVERY_SAMPLES = 10  # the worker reads the output status this often while streaming
 
@@ -175,6 +177,11 @@ class _Run:
     finished: bool = False
     automatic: bool = True  # not a jog: hold-to-run in T1 and T2
     senses: bool = False  # a touch search: the output stops it at the wire's touch
+    watched: bool = False  # held to run (T1/T2, a held jog, guiding): the deadman watches
+    stalled_s: float | None = None  # the worker stopped it: the window was gone this long
+    expired: bool = False  # its holds were released for a stall
+    steered: bool = False  # run_steered's (guiding): its output's child watches the beat
+    release_kind: StopKind = StopKind.STOP  # how its release stops it
     delivered_q: list = field(default_factory=list)  # every sample delivered [rad]
     delivered_tcp: list = field(default_factory=list)  # and its TCP position [m]
     stop: StopReport | None = None  # the output's report of a stop along the path
@@ -249,6 +256,13 @@ class MotionRunner:
         self.mode = OperatingMode.T1 if output in HARDWARE_OUTPUTS else OperatingMode.AUTO
         self.enabled = False  # the enabling key or button is held (hold-to-run)
         self.on_release: Callable[[], None] | None = None  # what a released hold stops
+        # The stop a release makes of the motion starting now (read as it starts, in the
+        # loop; the streaming worker makes the same stop when the heartbeat stops).
+        self.release_kind: Callable[[], StopKind] = lambda: StopKind.STOP
+        # Called in the worker as it stops a held stream for the heartbeat, before the stop
+        # (thread-safe work only: a program's arc put out at once, as a release does).
+        self.on_stalled: Callable[[], None] | None = None
+        self.deadman = Deadman(log, clock)  # every hold-to-run control's heartbeat
         self.output: MotionOutput | None = None
         self.output_status = None
         self.model = None
@@ -363,6 +377,10 @@ class MotionRunner:
         or pauses the program or replay it belongs to, between its motions too). A jog is
         steered by its own key: a release leaves it alone."""
         self.enabled = bool(held)
+        if held:
+            self.deadman.hold(ENABLING_HOLD, lambda: self.enable(False))
+        else:
+            self.deadman.let_go(ENABLING_HOLD)
         run = self._run
         jogging = run is not None and not run.finished and not run.automatic
         if not held and self.mode.hold_to_run and not jogging and self.on_release is not None:
@@ -487,7 +505,7 @@ class MotionRunner:
     def run_motion(self, label: str, plan: Callable[[], object],
                    on_finish: Callable[[MotionOutcome], None] | None = None,
                    accept_partial: bool = False, check_ahead: bool = False,
-                   automatic: bool = True, senses: bool = False) -> bool:
+                   automatic: bool = True, senses: bool = False, held: bool = False) -> bool:
         """Plan in the worker, then stream on the output, within the mode's speed cap.
 
         ``plan()`` runs in the worker and returns a PlanResult; nothing moves
@@ -498,6 +516,9 @@ class MotionRunner:
         operator does not steer (all but a jog): in T1 and T2 it starts only while the
         enabling key is held, and its release stops it. ``senses``: a touch search; on sim
         the output reads the wire's touch at every sample and stops at it (ProcessOutput).
+        ``held``: steered by a held control of its own (a held jog). A held motion (this
+        or an automatic one in T1 and T2) is watched by the deadman at every sample: the
+        window's heartbeat gone, the output is stopped as the release stops it.
         """
         if not self.idle_or_refuse("move"):
             return False
@@ -513,7 +534,9 @@ class MotionRunner:
         # digital input, which the engine reads at its polls.
         senses = senses and self.output_name == "sim" and hasattr(self.output, "stream_sensing")
         run = _Run(self._run_ids, label, on_finish, accept_partial=accept_partial,
-                   stops_before=self._stops, automatic=automatic, senses=senses)
+                   stops_before=self._stops, automatic=automatic, senses=senses,
+                   watched=held or (automatic and self.mode.hold_to_run),
+                   release_kind=self.release_kind())
         self._run = run
         self._activity = Activity.PLANNING
         self.trace, self._tcp_offset = [], np.zeros(3)
@@ -523,7 +546,7 @@ class MotionRunner:
         token = output.prepare() if output is not None else None
         self.log.say(Level.DETAIL, f"{label}: planning...")
 
-        mode, model = self.mode, self.model
+        mode, model, deadman = self.mode, self.model, self.deadman
 
         def work(post):
             result, slower = _within_the_cap(model, plan(), mode)
@@ -538,9 +561,17 @@ class MotionRunner:
                 post(_Streamed(run.run_id, None))
                 return
             counter = {"n": 0}
+            streaming_since = deadman.now()
 
             def on_sample(index, t, q):
                 post(_Sample(run.run_id, index, np.array(q, dtype=float)))
+                if run.watched and run.stalled_s is None:
+                    stalled = deadman.stalled_s(streaming_since)
+                    if stalled is not None:  # the window stopped answering: released
+                        if self.on_stalled is not None:
+                            self.on_stalled()  # the torch first, as a release does
+                        output.stop(run.release_kind)  # as the release would, from here
+                        run.stalled_s = stalled
                 counter["n"] += 1
                 if counter["n"] % STATUS_EVERY_SAMPLES == 0:
                     post(_OutputStatus(output.status()))
@@ -571,7 +602,7 @@ class MotionRunner:
             return False
         self._run_ids += 1
         run = _Run(self._run_ids, label, on_finish, stops_before=self._stops, automatic=False,
-                   on_reading=on_reading)
+                   on_reading=on_reading, watched=True, steered=True)
         self._run = run
         self._activity = Activity.MOVING
         self.trace, self._tcp_offset = [], np.zeros(3)
@@ -636,6 +667,7 @@ class MotionRunner:
     # ------------------------------------------------------------ polling
     def poll(self) -> None:
         """Take the worker's results; called from the window's periodic tick, never blocks."""
+        self._take_stall()
         samples = []
         for event in self._jobs.drain():
             if isinstance(event, _Sample):
@@ -656,6 +688,17 @@ class MotionRunner:
             finally:
                 self._following_a_stop = False
             self.revision += 1
+
+    def _take_stall(self) -> None:
+        """Back after a stall, before what the worker did meanwhile: the held controls are
+        released when the mover let go (the worker stopped the stream; a guiding's child
+        lets go by the same beat and timeout), and stay so."""
+        gap, run = self.deadman.take_stall(), self._run
+        if run is None or run.finished or not run.watched or run.expired:
+            return
+        if run.stalled_s is not None or (run.steered and gap is not None):
+            run.expired = True
+            self.deadman.expire(max(gap or 0.0, run.stalled_s or 0.0))
 
     def _handle(self, event) -> None:
         if isinstance(event, _RobotLoaded):

@@ -29,6 +29,7 @@ import numpy as np
 from matplotlib.backends.backend_tkagg import FigureCanvasTkAgg
 from matplotlib.figure import Figure
 
+from er50_gui.controllers.deadman import BEAT_S
 from er50_gui.controllers.jog import JogMode
 from er50_gui.controllers.motion_runner import ENABLING_KEY, Activity
 from er50_gui.controllers.operator_log import Level
@@ -62,6 +63,7 @@ log = logging.getLogger(__name__)
 
 TITLE = "ER50 Controller"
 TICK_MS = 25  # 40 Hz: poll the controllers, render, request a 3D frame
+BEAT_MS = round(1000 * BEAT_S)  # the deadman's heartbeat (controllers/deadman.py)
 STATE_EVERY_S = 0.25  # --state-file refresh period
 LEFT_WIDTH_PX = 420
 MIN_SIZE = (1024, 700)
@@ -80,12 +82,13 @@ class OperatorWindow:
         self.shown_after_s: float | None = None  # first tick of the event loop
         self.usable_after_s: float | None = None  # robot loaded, form filled
         self.folders = {"path": str(Path.home()), "export": str(Path.home())}
-        self._after_id = None
+        self._after_id = self._beat_id = None
         self._closing = False
         self._model = None
         self._rendered: dict = {}
         self._last_state_write = 0.0
         self._scene_key = None
+        self._drawn_path = None  # the planned path the 3D view shows
         self._plotted = None
         self._logged = 0
         self._path_file = path_file  # opened once the first robot is loaded
@@ -109,6 +112,7 @@ class OperatorWindow:
         root.bind_all("<F10>", lambda _e: self._path_key(self.state.pause))
         root.bind_all("<F11>", lambda _e: self._path_key(self.state.resume))
         self._after_id = root.after(TICK_MS, self._tick)
+        self._beat_id = root.after(BEAT_MS, self._beat)
 
     # ================================================================ building
     def _build(self, robot_choices, output_names) -> None:
@@ -357,6 +361,15 @@ class OperatorWindow:
                                "details are in the program log.")
         self._after_id = self.root.after(TICK_MS, self._tick)
 
+    def _beat(self) -> None:
+        """The deadman's heartbeat, from the event loop itself: a loop too busy to take a
+        release is one that stops beating, and the held controls are released."""
+        self._beat_id = None
+        if self._closing:
+            return
+        self.state.runner.deadman.beat()
+        self._beat_id = self.root.after(BEAT_MS, self._beat)
+
     def _render(self) -> None:
         state = self.state
         model = state.runner.model
@@ -461,13 +474,19 @@ class OperatorWindow:
 
     def _render_scene(self) -> None:
         state, runner = self.state, self.state.runner
+        path = runner.planned_path
+        if runner.moving and runner.deadman.held():
+            # A new path redraws the whole 3D view (0.3-0.5 s measured at a load of 3 on 2
+            # CPUs), a stall the deadman takes for a release: drawn once the hold ends.
+            path = self._drawn_path
+        self._drawn_path = path
         key = (runner.q.tobytes(), runner.trace_revision, id(state.target.target),
-               id(runner.planned_path), state.path.revision, state.sensors.key())
+               id(path), state.path.revision, state.sensors.key())
         if key == self._scene_key:
             return
         self._scene_key = key
         trace = np.array(runner.trace) if runner.trace else None
-        self.scene.update(runner.q, target=state.target.target, path=runner.planned_path,
+        self.scene.update(runner.q, target=state.target.target, path=path,
                           trace=trace, waypoints=state.path.positions(),
                           reachable=state.path.reachable, marks=state.sensors.marks())
         self.scene.draw()
@@ -532,9 +551,10 @@ class OperatorWindow:
         if self._closing:
             return
         self._closing = True
-        if self._after_id is not None:
-            self.root.after_cancel(self._after_id)
-            self._after_id = None
+        for after_id in (self._after_id, self._beat_id):
+            if after_id is not None:
+                self.root.after_cancel(after_id)
+        self._after_id = self._beat_id = None
         self.state.close()
         if self._state_file is not None:
             self.write_state()
