@@ -3,19 +3,21 @@
 The view is in millimetres, as everything the operator sees; the callers give
 metres (:meth:`SceneArtist.update`), converted here.
 
-A full redraw of a 3D axes (panes, grid, ticks) costs tens of milliseconds,
-so a frame during a motion redraws only what moves (the matplotlib blitting
-recipe): a full draw saves the background, which holds what changes only
-with a new plan or path file (the panes, the base frame, the planned path,
-the waypoints), and each frame restores it, draws the *animated* artists and
-blits. The sensors' marks (the touches found, the work objects as they corrected
-them: :mod:`er50_gui.controllers.sensors`) are static too. Five artists move: the
-links, the TCP trace, one collection with the axes of every joint frame and the
-TCP, and the target (its mark and its axes, which change with every Solve). A new
-plan or path makes the next frame a full draw, which saves a new background; so do
-rotating and resizing the view. Any canvas with
-``copy_from_bbox``/``restore_region``/``blit`` works: Tk's in the window,
-Agg's in the benchmark and the tests.
+A full redraw of a 3D axes (panes, grid, ticks) costs about 120 ms on the idle machine,
+so a frame during a motion redraws only what moves (the matplotlib blitting recipe): a
+full draw saves the background, which holds what changes only with a path file or a
+sensor (the panes, the base frame, the waypoints), and each frame restores it, draws the
+*animated* artists and blits. The sensors' marks (the touches found, the work objects as
+they corrected them: :mod:`er50_gui.controllers.sensors`) are static too. Six artists
+are animated: the links, the TCP trace, one collection with the axes of every joint
+frame and the TCP, the target (its mark and its axes, which change with every Solve) and
+the planned path. The path is animated because a new plan comes as a held motion (a jog,
+a T1 move) starts: a full draw then (0.3-0.7 s on a loaded 2-core machine) would hold up
+the window's loop, and its deadman heartbeat, just when the operator holds the key (a
+10,000-point path adds about 2 ms to a 4.4 ms blitted frame). A new path file or sensor
+mark makes the next frame a full draw, which saves a new background; so do rotating and
+resizing the view. Any canvas with ``copy_from_bbox``/``restore_region``/``blit`` works:
+Tk's in the window, Agg's in the benchmark and the tests.
 """
 
 from __future__ import annotations
@@ -94,7 +96,6 @@ class SceneArtist:
         axes.tick_params(labelsize=7)
         empty = ([], [], [])
         # Static: drawn into the background.
-        (self.path,) = axes.plot(*empty, "--", color="tab:orange", lw=1.2, label="planned path")
         (self.reachable,) = axes.plot(*empty, "o", color="tab:green", ms=3, label="waypoints")
         (self.unreachable,) = axes.plot(*empty, "x", color="red", ms=8, mew=2,
                                         label="unreachable")
@@ -104,6 +105,7 @@ class SceneArtist:
         self.sensed_frames = Line3DCollection(np.zeros((0, 2, 3)), linewidths=1.5)
         axes.add_collection3d(self.sensed_frames, autolim=False)
         # Animated: redrawn every frame.
+        (self.path,) = axes.plot(*empty, "--", color="tab:orange", lw=1.2, label="planned path")
         (self.target_mark,) = axes.plot(*empty, "*", color="black", ms=11, label="target")
         self.target_axes = Line3DCollection(np.zeros((0, 2, 3)), colors=list(AXIS_COLOURS),
                                             linewidths=2.5, linestyles="--")
@@ -117,8 +119,8 @@ class SceneArtist:
         axes.add_collection3d(self.frame_lines, autolim=False)
         axes.legend(loc="upper left", fontsize=7, framealpha=0.6)
         self._set_frame(self.base_axes, model.spec.base)
-        self._animated = [self.links, self.trace, self.frame_lines, self.target_mark,
-                          self.target_axes]
+        self._animated = [self.path, self.links, self.trace, self.frame_lines,
+                          self.target_mark, self.target_axes]
         for artist in self._animated:
             artist.set_animated(True)
         self._background = None
@@ -131,6 +133,7 @@ class SceneArtist:
         picture = robot_picture(self.model, q)
         _set_line(self.links, picture.points)
         _set_line(self.trace, trace)
+        _set_line(self.path, path)
         tcp = _in_mm(picture.tcp)
         frames = [_in_mm(f) for f in picture.frames[1:-1]]
         self.frame_lines.set_segments(np.concatenate(
@@ -140,10 +143,10 @@ class SceneArtist:
         points = None if marks is None else marks.points
         frames = None if marks is None or not marks.frames else np.array(marks.frames)
         key = tuple(None if value is None else np.asarray(value, float).tobytes()
-                    for value in (path, waypoints, reachable, points, frames))
+                    for value in (waypoints, reachable, points, frames))
         if key != self._static_key:
             self._static_key = key
-            self._set_static(path, waypoints, reachable)
+            self._set_static(waypoints, reachable)
             self._set_marks(points, frames)
             self._background = None  # the next draw is a full one: a new background
 
@@ -175,8 +178,7 @@ class SceneArtist:
         self.target_axes.set_segments(frame_segments(_in_mm(target), self._frame_length))
         _set_line(self.target_mark, target[None, :3, 3])
 
-    def _set_static(self, path, waypoints, reachable) -> None:
-        _set_line(self.path, path)
+    def _set_static(self, waypoints, reachable) -> None:
         if waypoints is None or len(waypoints) == 0:
             _set_line(self.reachable, None)
             _set_line(self.unreachable, None)

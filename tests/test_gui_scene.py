@@ -36,7 +36,10 @@ def test_the_view_is_in_millimetres(er50, view):
     assert low < tcp_m[0] * 1000 < high and high - low > 2000  # the ER50 reaches ~2 m
 
 
-def test_a_frame_in_motion_or_a_new_target_is_a_blit_and_a_new_plan_a_full_draw(er50, view):
+def test_a_frame_in_motion_a_new_target_or_plan_is_a_blit_and_a_path_file_a_full_draw(
+        er50, view):
+    """A new plan comes as a held motion starts: blitted, never a full draw that would
+    stall the window's loop (and its deadman) then; new waypoints (a path file) are."""
     poses = er50.fk(er50.home + np.linspace(0, 0.3, 20)[:, None])
     path = poses[:, :3, 3]
     view.update(er50.home, path=path)
@@ -47,6 +50,10 @@ def test_a_frame_in_motion_or_a_new_target_is_a_blit_and_a_new_plan_a_full_draw(
         view.draw()
     assert view.full_draws == 1 and view.frames_drawn == 20
     view.update(er50.home, path=path[::-1])
+    view.draw()
+    assert view.full_draws == 1
+    np.testing.assert_allclose(np.array(view.path.get_data_3d()).T, path[::-1] * 1000)
+    view.update(er50.home, path=path[::-1], waypoints=path[::4])
     view.draw()
     assert view.full_draws == 2
 

@@ -221,9 +221,8 @@ def test_pause_jog_resume_a_held_jog_key_and_a_robot_change(xvfb_display, er50, 
         # on the release. Its start waits for the X event and the plan, which a loaded
         # machine delays by up to JOG_START_LATENCY_S; its acceleration and its stop's
         # deceleration add and take about as much, so no margin is given for them.
-        # A loop stalled past the deadman's timeout (a loaded machine; the 3D view's full
-        # redraw for a new plan, 0.3-0.7 s, now waits for the hold's end) releases the jog,
-        # as its log says: hold it again.
+        # A loop stalled past the deadman's timeout (a loaded machine) releases the jog, as
+        # its log says: hold it again.
         for _ in range(3):
             before = wait_for(state_file, lambda s: not s["moving"], 20.0, "idle", process)
             display.run("xdotool", "keydown", "F1")

@@ -88,7 +88,6 @@ class OperatorWindow:
         self._rendered: dict = {}
         self._last_state_write = 0.0
         self._scene_key = None
-        self._drawn_path = None  # the planned path the 3D view shows
         self._plotted = None
         self._logged = 0
         self._path_file = path_file  # opened once the first robot is loaded
@@ -475,11 +474,6 @@ class OperatorWindow:
     def _render_scene(self) -> None:
         state, runner = self.state, self.state.runner
         path = runner.planned_path
-        if runner.moving and runner.deadman.held():
-            # A new path redraws the whole 3D view (0.3-0.5 s measured at a load of 3 on 2
-            # CPUs), a stall the deadman takes for a release: drawn once the hold ends.
-            path = self._drawn_path
-        self._drawn_path = path
         key = (runner.q.tobytes(), runner.trace_revision, id(state.target.target),
                id(path), state.path.revision, state.sensors.key())
         if key == self._scene_key:
