@@ -132,11 +132,13 @@ def test_the_cli_presses_a_soft_part_deeper_than_the_wire_may_be_without_a_colli
 
 @pytest.fixture
 def pressed_sim(er50):
-    """The torch on the sim, a soft weldable plate (10 N/mm, so 50 N sink it 5 mm) and a rigid
-    one beside it, both with their tops at TOP_M."""
+    """The torch on the sim, a soft weldable plate (10 N/mm, so 50 N sink it 5 mm), a rigid
+    one beside it and a soft fixture that is not weldable, all with their tops at TOP_M."""
     rigid = PLATE.replace("plate", "rigid").replace("-25, 480", "-500, 480").replace(
         ", compliance: {stiffness_n_per_mm: %s, damping_n_s_per_mm: 2}", "")
-    raw = f"obstacles:\n  - {PLATE % '10'}\n  - {rigid}\n"
+    soft = (PLATE % "10").replace("plate", "fixture").replace("-25, 480", "-1000, 480") \
+        .replace("weldable: true, ", "")
+    raw = f"obstacles:\n  - {PLATE % '10'}\n  - {rigid}\n  - {soft}\n"
     import yaml
 
     torch = parse_cell({"tools": {"torch": {"xyz_mm": [0, 0, 250]}}}, "cell").tools["torch"]
@@ -158,6 +160,7 @@ def pressed_sim(er50):
     (-0.05, 0.003, 5.0, None),  # pressing on purpose, within max_mm
     (-0.05, 0.006, 5.0, "wire_tip hit plate"),  # deeper than max_mm
     (-0.50, 0.003, 5.0, "wire_tip hit rigid"),  # a part without compliance
+    (-1.00, 0.003, 5.0, "wire_tip hit fixture"),  # compliant, not weldable: not a workpiece
     (-0.05, 0.040, 50.0, "hit plate"),  # the torch's body in it: never the pressing link
 ])
 def test_pressing_a_compliant_part_is_a_contact_only_for_the_pressing_link_within_max_mm(

@@ -16,9 +16,10 @@ may touch (a ``weldable`` obstacle or a seam's plates) no deeper than
 :data:`~outputs.pybullet.collision.WIRE_PENETRATION_M`: touch sensing's contact.
 Pressing on purpose (``contact force=`` in a weld program, :meth:`SimOutput.press`)
 is a contact too: while a contact force is armed, the tool's pressing link (the wire's
-tip on a torch, else ``tool0``) may be in a ``compliance`` part of the scene as deep as
-the law's ``max_mm`` (:class:`Pressing`); any other link in it, the pressing link
-deeper, or in a part without ``compliance``, stays a collision.
+tip on a torch, else ``tool0``) may be in a ``weldable`` part with ``compliance`` as
+deep as the law's ``max_mm`` (:class:`Pressing`; the pre-check plans the press only
+toward a weldable part, :mod:`programs.press_check`); any other link in it, the pressing
+link deeper, or in a part not weldable or without ``compliance``, stays a collision.
 Single samples (``Output.send``: hand guiding, jogging) are watched as streams are:
 a collision refuses the sample with a SafetyError (:mod:`.sim_output`).
 The cost is a few PyBullet queries per sample (docs/outputs.md has the numbers).
@@ -112,7 +113,8 @@ def _worst(robot: RobotBody, world: list[WorldBody], measured: bool,
                 continue  # base_link stands on the floor
             if link == wire and other.wire_may_touch and -distance <= WIRE_PENETRATION_M:
                 continue  # the wire's touch: touch sensing, the weld
-            if pressing is not None and other.compliant and link == pressing.link \
+            if pressing is not None and other.wire_may_touch and other.compliant \
+                    and link == pressing.link \
                     and -distance <= pressing.max_depth_m:
                 continue  # the tool pressing on purpose: a contact force
             if worst is None or distance < worst[2]:
