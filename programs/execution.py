@@ -152,6 +152,10 @@ class MotionPort(Protocol):
     def halt(self, kind: StopKind) -> None:
         """Bring the motion to rest along its path (thread-safe; nothing moving: nothing)."""
 
+    def stop_at_touch(self) -> None:
+        """A search's own stop at the wire's touch: as ``halt(StopKind.STOP)``, but no
+        operator's stop (the program goes on from the touch; the operator hears why)."""
+
     def samples_passed(self) -> int:
         """The running motion's plan samples delivered so far."""
 
@@ -509,7 +513,7 @@ class ProgramExecution:
         if found is not None:
             self._touch_at = found
             if ended is None:
-                self.port.halt(StopKind.STOP)  # along its path, within the joints' limits
+                self.port.stop_at_touch()  # along its path, within the joints' limits
 
     def _searched(self, item: Motion) -> None:
         """The search touched: kept, the program resolved again from it, the rest planned

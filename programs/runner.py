@@ -127,6 +127,9 @@ class OutputPort:
         if self.output is not None:
             self.output.stop(kind)
 
+    def stop_at_touch(self) -> None:
+        self.halt(StopKind.STOP)
+
     def samples_passed(self) -> int:
         return self._passed
 

@@ -99,6 +99,9 @@ class SampledPort:
         run["stopping"] = stopping_samples(run["trajectory"], max(run["k"] - 1, 0),
                                            deceleration(self.model, kind))
 
+    def stop_at_touch(self) -> None:
+        self.halt(StopKind.STOP)
+
     def samples_passed(self) -> int:
         return 0 if self._run is None else self._run["k"]
 

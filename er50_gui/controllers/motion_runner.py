@@ -177,6 +177,7 @@ class _Run:
     finished: bool = False
     automatic: bool = True  # not a jog: hold-to-run in T1 and T2
     senses: bool = False  # a touch search: the output stops it at the wire's touch
+    touched: bool = False  # stopped by stop_at_touch (the search's input, ros/ros2)
     watched: bool = False  # held to run (T1/T2, a held jog, guiding): the deadman watches
     stalled_s: float | None = None  # the worker stopped it: the window was gone this long
     expired: bool = False  # its holds were released for a stall
@@ -664,6 +665,19 @@ class MotionRunner:
             self.output.stop(kind)  # thread-safe by the Output contract
         self.log.say(Level.DETAIL, f"{run.label}: {reason}.")
 
+    def stop_at_touch(self) -> None:
+        """A search's own stop where its digital input said the wire touched (ros/ros2; the
+        sim's output stops at the contact itself): the quickest stop along the path, as
+        :meth:`stop`, but not counted as the operator's (the program goes on from the
+        touch, and the operator hears it was the touch)."""
+        run = self._run
+        if run is None or run.finished:
+            return
+        run.stop_requested = run.touched = True
+        if self.output is not None:
+            self.output.stop(StopKind.STOP)  # thread-safe by the Output contract
+        self.log.say(Level.DETAIL, f"{run.label}: the search's input says the wire touched.")
+
     # ------------------------------------------------------------ polling
     def poll(self) -> None:
         """Take the worker's results; called from the window's periodic tick, never blocks."""
@@ -827,8 +841,9 @@ class MotionRunner:
         status = MotionStatus.__members__.get(result.status.name, MotionStatus.FAILED)
         self.log.say(Level.DETAIL, f"{run.label}: {result.message}")
         output = self.output
-        if status is MotionStatus.STOPPED and run.senses and output is not None and \
-                output.wire_contact() is not None:  # the search's own stop, where it touched
+        if status is MotionStatus.STOPPED and (run.touched or run.senses and output is not None
+                                               and output.wire_contact() is not None):
+            # the search's own stop, where it touched (its input, or the sim's contact)
             self._finish_run(run, status, f"{run.label}: stopped at the wire's touch.",
                              Level.INFO)
             return

@@ -45,6 +45,9 @@ class RunnerPort:
         else:
             self.runner.stop(kind=kind)
 
+    def stop_at_touch(self) -> None:
+        self.runner.stop_at_touch()
+
     def samples_passed(self) -> int:
         return self.runner.samples_passed or 0
 
