@@ -13,9 +13,6 @@ A work object shifted by a search: the regain goes to the shifted path.
 
 from __future__ import annotations
 
-import signal
-import time
-
 import numpy as np
 import pytest
 from seam_runs import START_MM, seam_scene
@@ -62,7 +59,13 @@ def paused_run(er50, pause_at: int, gap_mm=None, while_paused=None, output_class
     assert plan.ok, plan.message
     # the flange is the TCP: its wrist stands in the groove's plates, so no collision checks
     scene = seam_scene(gap_mm=gap_mm)
-    output = SimOutput(er50, scene=scene, check_collisions=False) \
+    # in this process at pace fast (test_sim_pace: the sensor's latency and noise count in
+    # stream time): the pauses are asked at a sample's count and the resumes once the pause
+    # is said, so where it rested, what it regained and the tracker's log are the same at
+    # any wall-clock pace. The window's child stays in real time: it streams on its own
+    # while the pause crosses the pipe, and at pace fast it would be far past the sample
+    # the pause was asked at (the 5 mm back from the arc-off then measured from elsewhere).
+    output = SimOutput(er50, scene=scene, check_collisions=False, pace="fast") \
         if output_class is SimOutput else output_class("sim", er50, scene=scene,
                                                        check_collisions=False)
     control, samples, said, marks = RunControl(), [], [], {}
@@ -209,37 +212,67 @@ def test_a_robot_jogged_while_paused_regains_the_programmed_path_and_says_so(er5
     assert abs(positions[regain[-1]][0] - X0) < 1e-6  # on the programmed line
 
 
-def test_a_shifted_work_object_regains_the_shifted_path(er50, tmp_path):
+def test_a_shifted_work_object_regains_the_shifted_path(er50):
     """``wobj table shift sx`` after a search finds the plate 3 mm further along x than
-    taught; the weld along its joint paused and resumed by signals (``run`` in its own
-    process): the regain goes back onto the true joint (tests/touch_scenes.py's, from the
-    scene, not the shift), 5 mm back along it, and the rest of the weld stays on it."""
-    from test_cli_program_pause import finished, read_trace, said, start
-    from touch_scenes import CELL as TOUCH_CELL
-    from touch_scenes import DOWN, joint_line, plate_scene, write_scene
+    taught; the weld along its joint paused and resumed (the CLI's run on sim, in this
+    process as in cli/program_commands.py): the regain goes back onto the true joint
+    (tests/touch_scenes.py's, from the scene, not the shift), 5 mm back along it, and the
+    rest of the weld stays on it.
 
-    scene = write_scene(tmp_path / "scene.json", (3, 0, 0))
-    path = tmp_path / "p.weld"
-    path.write_text(
-        f"robot er50\ntool torch\nwobj table\nspeed 500\n"
-        f"movej p=[80, 100, 5, {DOWN}] speed=100%\n"
-        f"search sx p=[80, 100, 5, {DOWN}] dir=[1, 0, 0] dist=30 speed=50\n"
-        f"movel p=[80, 100, 20, {DOWN}]\nwobj table shift sx\n"
-        f"movel p=[100, 20, 20, {DOWN}]\nmovel p=[100, 20, 10, {DOWN}] speed=50\n"
-        f"arc on\nmovel p=[100, 120, 10, {DOWN}] speed=30\narc off\n"
-        f"movel p=[100, 120, 60, {DOWN}]\n")
-    trace = tmp_path / "trace.csv"
-    process = start(str(path), trace, "--output", "sim", "--scene", scene)
-    said(process, "Search sx touched")
-    time.sleep(3.0)  # inside the weld (line 12: from about 1.5 s to 4.8 s after the search)
-    process.send_signal(signal.SIGUSR1)
-    assert said(process, "Paused at line ").startswith("Paused at line 12")
-    process.send_signal(signal.SIGUSR2)
-    code, summary, _ = finished(process)
-    assert code == 0 and summary["status"] == "completed", summary["message"]
-    times, lines, joints = read_trace(trace)
+    At pace fast: the pause is asked 150 samples into the weld (1.5 s of its 3.3 s, where a
+    signal 3 s after the touch used to land) and the resume once it is said, so the touch,
+    the shift and the regain are the same at any wall-clock pace."""
+    from touch_scenes import CELL as TOUCH_CELL
+    from touch_scenes import DOWN, joint_line, plate_scene
+
+    from programs.plan import with_collision_check
+    from programs.touch import NominalTouch, SimTouch, corrected_scene, search_tool
+
+    text = (f"robot er50\ntool torch\nwobj table\nspeed 500\n"
+            f"movej p=[80, 100, 5, {DOWN}] speed=100%\n"
+            f"search sx p=[80, 100, 5, {DOWN}] dir=[1, 0, 0] dist=30 speed=50\n"
+            f"movel p=[80, 100, 20, {DOWN}]\nwobj table shift sx\n"
+            f"movel p=[100, 20, 20, {DOWN}]\nmovel p=[100, 20, 10, {DOWN}] speed=50\n"
+            f"arc on\nmovel p=[100, 120, 10, {DOWN}] speed=30\narc off\n"
+            f"movel p=[100, 120, 60, {DOWN}]\n")
+    weld = 12  # the arc's movel
+    program = resolve(parse_program(text, "p.weld"), "p.weld", er50, TOUCH_CELL)
+    scene = plate_scene((3, 0, 0))
+    output = SimOutput(er50, scene=scene, tool=search_tool(program, TOUCH_CELL), pace="fast")
+    plan = with_collision_check(er50, plan_program(er50, program, er50.home), output.scene,
+                                output.urdf_path)
+    assert plan.ok, plan.message
+    nominal = NominalTouch(er50, output.scene, output.urdf_path)
+    control, samples, said, asked = RunControl(), [], [], []
+
+    def on_sample(line, q):
+        samples.append((line, np.array(q)))
+        if sum(1 for ln, _ in samples if ln == weld) == 150 and not asked:
+            asked.append(len(samples))
+            control.request_pause()
+
+    def say(text):  # resumed once paused
+        said.append(text)
+        if text.startswith("Paused"):
+            control.request_resume()
+
+    def replan(steps, point, q, fine=False):  # the CLI's: the parts where the search found them
+        rest = plan_program(er50, rest_of_program(steps, point, fine), q, from_line=point.line)
+        return with_collision_check(er50, rest, corrected_scene(scene, steps), output.urdf_path)
+
+    try:
+        output.open(start_q=plan.start_q)
+        result = run_program(plan, er50, output, RecordingIO(), program=program,
+                             control=control, replan=replan, touch=SimTouch(er50, output, nominal),
+                             on_sample=on_sample, say=say)
+    finally:
+        nominal.close()
+        output.close()
+    assert result.status.value == "completed", result.message
+    assert any(t.startswith(f"Paused at line {weld}") for t in said), said
+    lines = np.array([line for line, _ in samples])
     torch = TOUCH_CELL.tools["torch"]
-    tcp = np.array([(er50.fk(np.radians(q)) @ torch)[:3, 3] for q in joints])
+    tcp = np.array([(er50.fk(q) @ torch)[:3, 3] for _, q in samples])
     start_m, end_m = joint_line(plate_scene((3, 0, 0)))
     along = (end_m - start_m) / np.linalg.norm(end_m - start_m)
 
@@ -247,17 +280,17 @@ def test_a_shifted_work_object_regains_the_shifted_path(er50, tmp_path):
         rel = p - start_m
         return np.linalg.norm(rel - np.outer(rel @ along, along), axis=1)
 
-    regain = np.flatnonzero(lines == -1)  # the trace's label of the regain's samples
-    assert len(regain) and np.all(lines[regain[0] - 1] == 12), "not paused in the weld"
+    regain = np.flatnonzero(lines == -1)  # the regain's samples
+    assert len(regain) and np.all(lines[regain[0] - 1] == weld), "not paused in the weld"
     rested, regained = tcp[regain[0] - 1], tcp[regain[-1]]
-    resumed = np.flatnonzero(lines[regain[-1]:] == 12) + regain[-1]
+    resumed = np.flatnonzero(lines[regain[-1]:] == weld) + regain[-1]
     assert off_joint(regained[None])[0] < 0.2e-3  # on the real joint, not the taught one
     np.testing.assert_allclose(tcp[resumed[0]], regained, atol=1e-5)  # the rest from there
     back = (rested - regained) @ along
     assert 4e-3 < back < 8e-3, back  # the re-strike overlap (5 mm) back along it
     assert off_joint(tcp[resumed]).max() < 0.2e-3
-    (pause,) = summary["pauses"]
-    assert pause["regain_mm"] > 4.0
+    (pause,) = result.pauses
+    assert pause.regain_mm > 4.0
 
 
 def test_the_restart_overlap_is_walked_back_along_the_corrected_path(er50):
