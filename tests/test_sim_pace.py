@@ -18,37 +18,89 @@ from main import main
 from outputs import StreamStatus, make_output
 from outputs.streaming import Pace, VirtualClock, run_paced
 
+# Speed is the benchmarks' to measure, never a timed test's (the machine is shared): what
+# these tests check of the pace is what the stream asked to sleep and what its clock read.
 
-def measured_run(model, pace, trajectory):
-    """(result, joints measured after each sample [rad], wall time [s]) of one stream."""
+
+@pytest.fixture
+def sleeps(monkeypatch):
+    """Every time.sleep [s] asked by this thread (the stream's: it runs in the caller's)
+    while the test runs; each still sleeps as asked."""
+    import threading
+
+    asked, sleep, me = [], time.sleep, threading.get_ident()
+
+    def recorded(seconds):
+        if threading.get_ident() == me:
+            asked.append(seconds)
+        sleep(seconds)
+
+    monkeypatch.setattr(time, "sleep", recorded)  # outputs.streaming's and precise_sleep's
+    return asked
+
+
+def measured_run(model, pace, trajectory, **stream):
+    """(result, joints measured after each sample [rad], the output's pace clock [s] at
+    each sample) of one stream (``stream``: its clock and sleep)."""
     output = make_output("sim", model, pace=pace)
-    measured = []
+    measured, at = [], []
+
+    def on_sample(k, t, q):
+        measured.append(output.measured_q())
+        at.append(None if output.pace_clock is None else output.pace_clock())
+
     try:
         output.open(start_q=trajectory.q[0])
-        started = time.monotonic()
-        result = output.stream(trajectory,
-                               on_sample=lambda k, t, q: measured.append(output.measured_q()))
-        wall = time.monotonic() - started
+        result = output.stream(trajectory, on_sample=on_sample, **stream)
     finally:
         output.close()
-    return result, np.array(measured), wall
+    return result, np.array(measured), at
 
 
-def test_fast_measures_the_joints_real_time_measures_in_a_fraction_of_the_time(er50):
+def test_fast_measures_the_joints_real_time_measures_and_never_sleeps(er50, sleeps):
     goal = er50.home + np.radians([20, 10, -15, 30, -20, 40])
     trajectory = quintic_move(er50, er50.home, goal, speed_fraction=0.5)
-    real, real_q, real_wall = measured_run(er50, "real", trajectory)
-    fast, fast_q, fast_wall = measured_run(er50, Pace.FAST, trajectory)
+    real, real_q, _ = measured_run(er50, "real", trajectory)
+    sleeps.clear()
+    fast, fast_q, at = measured_run(er50, Pace.FAST, trajectory)
     assert real.status is fast.status is StreamStatus.COMPLETED, (real.message, fast.message)
     assert fast.samples_sent == real.samples_sent == len(trajectory)
     # the physics stepped to the same stream times: the same joints, read back
     np.testing.assert_allclose(fast_q, real_q, atol=1e-9)
     assert fast.max_tracking_error_rad == pytest.approx(real.max_tracking_error_rad, abs=1e-9)
-    assert real_wall >= trajectory.duration * 0.99  # real time waited for its samples
-    # fast waited for none: its wall time is the computing alone (a fraction of the period
-    # per sample on a quiet machine; under load still less than computing plus waiting)
-    assert fast_wall < real_wall, (fast_wall, real_wall)
+    # fast slept for none (only the GIL's yields, sleep(0)); its own clock went on by each
+    # sample's time instead
+    assert sleeps and max(sleeps) == 0.0, max(sleeps)
+    np.testing.assert_allclose(at, trajectory.times - trajectory.times[0], atol=1e-12)
     assert fast.late_samples == 0 and fast.max_lateness_s == 0.0
+
+
+@pytest.mark.parametrize("name", ["sim", "none"])
+def test_real_time_waits_for_each_samples_deadline_on_the_clock_it_is_given(er50, name):
+    """At pace real the stream paces on the clock given (a VirtualClock here, so that what
+    it waited is exact): each sample is delivered at its deadline, not before, after sleeps
+    of at most one slice each that add up to the trajectory's duration."""
+    from outputs.streaming import MAX_SLICE_S
+
+    trajectory = quintic_move(er50, er50.home, er50.home + 0.3, speed_fraction=0.2)
+    clock, asked = VirtualClock(7.0), []
+
+    def sleep(seconds):
+        asked.append(seconds)
+        clock.sleep(seconds)
+
+    output = make_output(name, er50, pace="real")
+    due = []
+    try:
+        output.open(start_q=trajectory.q[0])
+        result = output.stream(trajectory, on_sample=lambda k, t, q: due.append(clock()),
+                               clock=clock, sleep=sleep)
+    finally:
+        output.close()
+    assert result.ok and result.samples_sent == len(trajectory), result.message
+    np.testing.assert_allclose(due, 7.0 + trajectory.times - trajectory.times[0], atol=1e-9)
+    assert 0 < max(asked) <= MAX_SLICE_S
+    assert sum(asked) == pytest.approx(trajectory.times[-1] - trajectory.times[0], abs=1e-9)
 
 
 def test_seam_tracking_with_latency_and_noise_corrects_the_same_at_both_paces(er50):
@@ -72,13 +124,12 @@ def test_seam_tracking_with_latency_and_noise_corrects_the_same_at_both_paces(er
     np.testing.assert_allclose(fast.tcp, real.tcp, atol=1e-9)
 
 
-def test_a_virtual_clock_paces_every_sample_at_its_time_without_sleeping():
+def test_a_virtual_clock_paces_every_sample_at_its_time_without_sleeping(sleeps):
     clock = VirtualClock(5.0)
     times = np.arange(50) * 0.01
     due = []
-    started = time.monotonic()
     result = run_paced(times, lambda k: due.append(clock()), lambda: False, clock, clock.sleep)
-    assert time.monotonic() - started < 0.4  # 0.49 s of samples, none waited for
+    assert sleeps and max(sleeps) == 0.0  # 0.49 s of samples, none slept for
     assert result.emitted == 50 and result.late == 0
     np.testing.assert_allclose(due, 5.0 + times, atol=1e-12)
 
@@ -103,20 +154,18 @@ def test_an_unknown_pace_is_refused_naming_the_allowed_ones(er50, name):
         make_output(name, er50, pace="quick")
 
 
-def test_the_none_output_at_pace_fast_delivers_every_sample_without_waiting(er50):
+def test_the_none_output_at_pace_fast_delivers_every_sample_without_waiting(er50, sleeps):
     trajectory = quintic_move(er50, er50.home, er50.home + 0.3, speed_fraction=0.2)
     output = make_output("none", er50, pace="fast")
     times = []
     try:
         output.open(start_q=trajectory.q[0])
-        started = time.monotonic()
         result = output.stream(trajectory, on_sample=lambda k, t, q: times.append(t))
-        wall = time.monotonic() - started
     finally:
         output.close()
     assert result.ok and result.samples_sent == len(trajectory)
     np.testing.assert_allclose(times, trajectory.times, atol=1e-12)
-    assert wall < trajectory.duration / 4, (wall, trajectory.duration)
+    assert sleeps and max(sleeps) == 0.0, max(sleeps)  # only the GIL's yields
     # the output's own clock went on by the trajectory's duration, as real time would
     assert output.pace_clock() == pytest.approx(trajectory.times[-1] - trajectory.times[0])
 
@@ -125,17 +174,25 @@ WAIT_PROGRAM = ("robot er50\nspeed 500\nmovej joints=[0, -60, 170, 0, 60, 0] spe
                 "wait 3\nmovej joints=[10, -60, 170, 0, 60, 0] speed=50%\n")
 
 
-def test_a_run_at_sim_pace_fast_passes_its_wait_at_once_on_run_time(tmp_path, capsys):
+def test_a_run_at_sim_pace_fast_passes_its_wait_at_once_on_run_time(tmp_path, capsys,
+                                                                    sleeps, monkeypatch):
+    """The run's loop (programs/runner.py) passes a wait on the output's virtual clock: the
+    3 s go to VirtualClock.sleep, and time.sleep is asked for no more than the loop's poll
+    while the stream goes on."""
+    from programs.runner import POLL_S
+
+    virtual, advance = [], VirtualClock.sleep
+    monkeypatch.setattr(VirtualClock, "sleep",
+                        lambda self, seconds: (virtual.append(seconds), advance(self, seconds)))
     path = tmp_path / "wait.weld"
     path.write_text(WAIT_PROGRAM)
-    started = time.monotonic()
     code = main(["run", str(path), "--output", "sim", "--sim-pace", "fast", "--json"])
-    wall = time.monotonic() - started
     out, err = capsys.readouterr()
     summary = json.loads(out)
     assert code == 0 and summary["status"] == "completed", (summary, err)
     assert summary["duration_s"] >= 3.0  # the wait counted on the run's clock
-    assert wall < 3.0  # ... and not waited for
+    assert max(virtual) >= 3.0 - 1e-9  # ... passed on the virtual clock at once
+    assert max(sleeps) <= POLL_S  # ... and not slept for
 
 
 def test_sim_pace_with_another_output_is_refused(tmp_path, capsys):
