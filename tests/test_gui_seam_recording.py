@@ -33,9 +33,12 @@ WELD = "program line 6"  # the tracked movel
 @pytest.fixture
 def window(xvfb_display, tmp_path):
     root = tkinter.Tk(screenName=xvfb_display.name)
+    # the child's sim at pace fast: the claims are counts (a reading a sample, a command
+    # between two readings), the readings' values and the plot against the file, the same
+    # samples and readings at any wall-clock pace; their stamps are in order at either
     state = OperatorState("er50", "sim", poses_file=tmp_path / "poses.json",
                           scene=write_seam_scene(tmp_path / "scene.json"),
-                          recordings_folder=tmp_path / "rec")
+                          recordings_folder=tmp_path / "rec", sim_pace="fast")
     state.start()
     cell = tmp_path / "cell.json"
     cell.write_text(json.dumps(CELL))
