@@ -69,6 +69,17 @@ def load_robot_arg(args, toolbox: bool = True, *, ik_in_c: bool = False):
     return load_robot(args.robot, toolbox, ik_in_c=ik_in_c)
 
 
+def load_motion_robot(name_or_path):
+    """The model of a command that plans or runs motion (run, convert, replay, step, guide,
+    poses), built as the window builds it: FK and Jacobians by numpy, a closed form's IK in
+    the robot's C export. Such a process imports no toolbox (seconds per command) and, until
+    a path kernel or a numeric robot needs it, no numba; the toolbox's ``robot`` and ``ets``
+    are still built on first use. The same joints as the toolbox's model to ~1e-12."""
+    from robot_model import load_robot
+
+    return load_robot(name_or_path, toolbox=False, ik_in_c=True)
+
+
 def check_count(values, expected: int, what: str) -> list[float]:
     if values is None:
         return None

@@ -22,6 +22,7 @@ from cli.common import (
     add_json_argument,
     add_robot_argument,
     check_count,
+    load_motion_robot,
     print_json,
     rounded,
 )
@@ -72,12 +73,11 @@ def run_guide(args) -> int:
     from motion.speed_cap import OperatingMode
     from outputs import make_output
     from outputs.hand_guiding import MAX_HAND_FORCE_N, MAX_OFFSET_M, PERIOD_S, guide
-    from robot_model import load_robot
     from units import deg_to_rad, m_to_mm, mm_to_m, rad_to_deg
 
     if not 10.0 <= args.every_ms <= 10000.0:
         raise InputError(f"--every-ms {args.every_ms:g}: allowed 10 <= MS <= 10000")
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     mode = OperatingMode(args.mode)
     refusal = t1_only_refusal(mode)
     if refusal is not None:  # before the simulation starts

@@ -14,6 +14,7 @@ from cli.common import (
     check_count,
     check_written_files,
     finite_float,
+    load_motion_robot,
     print_json,
     rounded,
     whole_number,
@@ -115,11 +116,10 @@ def _add_store_arguments(parser) -> None:
 # ------------------------------------------------------------------ replay, step
 def run_replay(args) -> int:
     from programs.weld_path import check_path, load_path_csv
-    from robot_model import load_robot
 
     _check_output_files(args)
     output_options(args)  # a wrong output option is refused before anything is planned
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     with recording(args, model, _program(args)) as recorder:
         q_start = _start_joints(model, args.start_joints)
         override = _override(args.override)
@@ -144,11 +144,10 @@ def run_replay(args) -> int:
 
 def run_step(args) -> int:
     from programs.foot_steps import make_gait, plan_steps
-    from robot_model import load_robot
 
     _check_output_files(args)
     output_options(args)
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     with recording(args, model, _program(args)) as recorder:
         q_start = _start_joints(model, args.start_joints)
         override = _override(args.override)
@@ -292,9 +291,8 @@ def _warn_drift(args, poses) -> dict[str, bool]:
     Builds the robot model (FK); a pose with another joint count is left to the caller.
     """
     from programs.pose_store import drift_texts
-    from robot_model import load_robot
 
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     fitting = [pose for pose in poses if len(pose.joints) == model.n]
     texts = dict(zip((p.name for p in fitting), drift_texts(model, fitting), strict=True))
     drifted = {}
@@ -323,9 +321,8 @@ def run_poses_list(args) -> int:
 def run_poses_save(args) -> int:
     from cli.kinematics_commands import current_joints, parse_target
     from motion.plan_checks import outside_ranges
-    from robot_model import load_robot
 
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     if args.joints is not None:
         if args.current is not None:
             raise InputError("--current goes with --pose only (it picks among the IK "

@@ -29,6 +29,7 @@ from cli.common import (
     add_json_argument,
     check_written_files,
     finite_float,
+    load_motion_robot,
     print_json,
     refuse_writing_over_inputs,
     whole_number,
@@ -145,7 +146,6 @@ def run_program_command(args) -> int:
     from programs.pose_store import PoseStore
     from programs.resolve import program_robot, resolve
     from programs.slowdowns import slow_down_sentence
-    from robot_model import load_robot
 
     # the includes are inputs too: no output may name one
     refuse_writing_over_inputs(args, [(path, "a file the program includes")
@@ -161,7 +161,7 @@ def run_program_command(args) -> int:
     check_record_target(args)
     cell = load_cell(args.cell)  # a file's problems before the robot is loaded, too
     robot = args.robot or program_robot(instructions) or "er50"
-    model = load_robot(robot)
+    model = load_motion_robot(robot)
     with recording(args, model, f"run {Path(args.program).name}") as recorder:
         store = PoseStore(args.poses_file) if args.poses_file else PoseStore()
         program = resolve(instructions, args.program, model, cell, store,
@@ -586,12 +586,11 @@ def run_convert(args) -> int:
     from cli.rapid_convert import check_seam_arguments, run_module_convert
     from programs.convert import seam_to_program
     from programs.rapid.importer import is_module
-    from robot_model import load_robot
 
     if is_module(args.seam):
         return run_module_convert(args)
     check_seam_arguments(args)
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     conversion = seam_to_program(Path(args.seam), model, args.robot, args.speed)
     if not conversion.ok:  # only what run accepts is written
         print(f"cannot convert {args.seam}: {conversion.message}; nothing written",

@@ -17,7 +17,7 @@ import os
 import sys
 from pathlib import Path
 
-from cli.common import EXIT_CANNOT, EXIT_OK, print_json
+from cli.common import EXIT_CANNOT, EXIT_OK, load_motion_robot, print_json
 from errors import InputError
 
 DEFAULT_SEAM_SPEED_MM_S = 20.0
@@ -52,7 +52,6 @@ def run_module_convert(args) -> int:
     from atomic_file import write_text_atomically
     from programs.rapid.emit import HEADER, INLINE_FRAMES
     from programs.rapid.importer import CELL_HEADER, convert_module
-    from robot_model import load_robot
 
     if args.speed is not None:
         raise InputError("--speed applies to a seam CSV; a RAPID module's speeds are its "
@@ -66,7 +65,7 @@ def run_module_convert(args) -> int:
     else:
         outputs.append((cell_out, CELL_HEADER))
     _check_outputs(args, cell_out, outputs)
-    model = load_robot(args.robot)
+    model = load_motion_robot(args.robot)
     conversion = convert_module(Path(args.seam), model, args.robot, args.cell,
                                 cell_name=os.path.relpath(cell_out, Path(args.out).parent))
     for warning in conversion.warnings:
