@@ -33,7 +33,9 @@ def load_robot(name_or_path: str | Path, toolbox: bool = True, *,
 
     ``toolbox=False``: FK and Jacobians by numpy, without importing the toolbox
     (see :class:`RobotModel`); the CLI's fk, solve and serve use it. ``ik_in_c``: a closed
-    form through the robot's compiled C export, without numba (the CLI's one-shot solve)."""
+    form through the robot's compiled C export, without numba (the CLI's one-shot solve; with
+    ``toolbox=False`` the window's model and the CLI's program and motion commands', see
+    cli.common.load_motion_robot)."""
     return RobotModel(load_spec(name_or_path), toolbox, ik_in_c=ik_in_c)
 
 

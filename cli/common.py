@@ -74,7 +74,9 @@ def load_motion_robot(name_or_path):
     poses), built as the window builds it: FK and Jacobians by numpy, a closed form's IK in
     the robot's C export. Such a process imports no toolbox (seconds per command) and, until
     a path kernel or a numeric robot needs it, no numba; the toolbox's ``robot`` and ``ets``
-    are still built on first use. The same joints as the toolbox's model to ~1e-12."""
+    are still built on first use. The joints planned are the toolbox model's to roundoff
+    (tests/test_lean_run.py), but for a discrete choice that roundoff can tip: a chain of
+    exactly k x motion.chain_plan.GRID_STEP_M gets k or k + 1 grid nodes (microradians)."""
     from robot_model import load_robot
 
     return load_robot(name_or_path, toolbox=False, ik_in_c=True)
