@@ -72,14 +72,22 @@ def load_robot_arg(args, toolbox: bool = True, *, ik_in_c: bool = False):
 def load_motion_robot(name_or_path):
     """The model of a command that plans or runs motion (run, convert, replay, step, guide,
     poses), built as the window builds it: FK and Jacobians by numpy, a closed form's IK in
-    the robot's C export. Such a process imports no toolbox (seconds per command) and, until
-    a path kernel or a numeric robot needs it, no numba; the toolbox's ``robot`` and ``ets``
-    are still built on first use. The joints planned are the toolbox model's to roundoff
+    the robot's C export. Such a process imports no toolbox (seconds per command) and no
+    numba until a path kernel needs it; the toolbox's ``robot`` and ``ets`` are still built
+    on first use. The joints planned are the toolbox model's to roundoff
     (tests/test_lean_run.py), but for a discrete choice that roundoff can tip: a chain of
-    exactly k x motion.chain_plan.GRID_STEP_M gets k or k + 1 grid nodes (microradians)."""
-    from robot_model import load_robot
+    exactly k x motion.chain_plan.GRID_STEP_M gets k or k + 1 grid nodes (microradians).
 
-    return load_robot(name_or_path, toolbox=False, ik_in_c=True)
+    A robot without a closed form (the Panda) keeps the toolbox's FK: its IK iterates to a
+    tolerance, so FK's roundoff moved its joints by up to that (1e-7 deg, a sample more at
+    the end of a MoveL), and it imports numba anyway."""
+    from kinematics.ik_method import structure_problem
+    from robot_model import RobotModel, load_robot
+
+    model = load_robot(name_or_path, toolbox=False, ik_in_c=True)
+    if structure_problem(model) is not None:
+        return RobotModel(model.spec)
+    return model
 
 
 def check_count(values, expected: int, what: str) -> list[float]:

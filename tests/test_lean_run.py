@@ -14,6 +14,7 @@ import pytest
 from cli_run import ROOT
 
 import robot_model
+from cli.common import load_motion_robot
 from kinematics.model import RobotModel
 from kinematics.spec import load_spec
 from main import main
@@ -71,3 +72,12 @@ def test_the_lean_model_plans_the_toolbox_models_joints(argv, tmp_path, monkeypa
     assert made and made[0].__dict__.get("ets") is not None  # its FK was the toolbox's
     assert lean.shape == with_toolbox.shape and len(lean) > 100
     np.testing.assert_allclose(lean, with_toolbox, rtol=0, atol=2e-9)  # [deg]
+
+
+@pytest.mark.parametrize(("robot", "toolbox_fk"), [("er50", False), ("leg", False),
+                                                   ("panda", True)])
+def test_only_a_robot_without_a_closed_form_keeps_the_toolbox(robot, toolbox_fk):
+    """The Panda's numeric IK iterates to a tolerance: FK's roundoff would move its joints."""
+    model = load_motion_robot(robot)
+    assert ("ets" in model.__dict__) is toolbox_fk  # RobotModel(toolbox=True) builds it
+    assert (model._c_library is not None) is not toolbox_fk
