@@ -182,7 +182,11 @@ def curvature_limit(s, q, amax) -> np.ndarray:
 def _grid(chain) -> np.ndarray:
     """Nodes of the speed limit curve: evenly spread, every piece's ends, and
     :data:`BLEND_NODES` inside each blend, whose curvature the joints' accelerations feel."""
-    count = int(np.clip(math.ceil(chain.total_m / GRID_STEP_M), MIN_GRID_NODES, MAX_GRID_NODES))
+    # less a hair: a length that is a whole number of steps gives one count, whichever last
+    # digit its FK's rounding gave it (160 mm came out 80.00000000000001 steps by one FK,
+    # 79.99999999999999 by another: 81 nodes against 80, plans 3e-6 rad apart)
+    count = int(np.clip(math.ceil(chain.total_m / GRID_STEP_M - 1e-9), MIN_GRID_NODES,
+                        MAX_GRID_NODES))
     bounds = chain.bounds
     even = np.linspace(0.0, 1.0, count)
     blends = np.array([i for i, piece in enumerate(chain.pieces) if isinstance(piece, Blend)],

@@ -266,7 +266,9 @@ def _run(model, points, corners, shares, run, weight, override, dt):
     path = _Path([pieces[i] for i in keep], [owners[i] for i in keep], len(start))
     vmax = np.asarray(model.max_speed, float) * override
     amax = np.asarray(model.max_accel, float) * (override * float(shares[list(run)].max())) ** 2
-    count = int(np.clip(math.ceil(path.total / GRID_STEP_S), MIN_GRID_NODES, MAX_GRID_NODES))
+    # less a hair, as motion.chain_plan's grid: the count does not flip on a last digit
+    count = int(np.clip(math.ceil(path.total / GRID_STEP_S - 1e-9), MIN_GRID_NODES,
+                        MAX_GRID_NODES))
     nodes = [np.linspace(0.0, 1.0, count), path.bounds]
     nodes += [np.linspace(path.bounds[i], path.bounds[i + 1], BLEND_NODES)
               for i, p in enumerate(path.pieces) if isinstance(p, _Curve)]
