@@ -239,6 +239,11 @@ def window(xvfb_display, tmp_path):
     # The planner's warm-up (compiling kernels beside the loop) can starve the loop past
     # the deadman's timeout, which releases Guide (tests/test_gui_deadman.py): not here.
     pump(view, lambda: not any(t.name == "er50-warm-up" for t in threading.enumerate()))
+    # This file's claims are guiding's; a loaded CI machine stalls the loop past the
+    # deadman's 300 ms now and then (a 306 ms stall released Guide at load 5), which is the
+    # deadman's own claim (tests/test_deadman.py, tests/test_gui_deadman.py): a longer
+    # timeout here, still a deadman, the child letting go when the beats stop.
+    state.runner.deadman.timeout_s = 2.0
     yield view
     view.close()
     gc.collect()  # the Tk objects collected here, not on a worker thread in a later test
