@@ -10,12 +10,13 @@ the same run, each timed per call from Python (their call overhead included: it 
 a caller of theirs pays), so that the ratios hold on a loaded machine. Goals: <= 0.5 us a
 call without the check, <= 1 us with it.
 
-The C loop's passes (each ~1 ms) are spread over a few seconds, a pause between rounds:
-this shared virtual machine runs the same binary at 0.46 us a call in some seconds and at
-0.62-0.70 us in others (measured: the same binary, the same layout with ASLR off, from one
-second to the next; it follows the host, not the code), and 21 passes back to back fell
-inside one slow stretch in three of eight runs. The best over the spread is the solver's
-own time; the median shows the machine's.
+The compiled loop runs in LAUNCHES processes of its own, one after the other: on this
+shared virtual machine one binary runs at 0.46 us a call in one process and at 0.62-0.70
+us in the next, and keeps its speed for the process's life (measured: the same binary,
+with ASLR off (setarch -R), statically linked, with other code alignments, with its passes
+spread over 4 s; none of it changes the split, which follows the process, not the code).
+One launch fell on the slow speed in three of eight runs. The best over the launches is
+the solver's own time; the spread of the launches' bests is the machine's, printed too.
 Run: ``.venv/bin/python bench/c_export_bench.py``.
 """
 
@@ -43,8 +44,7 @@ CHECK_M = 1e-9
 CHECK_RAD = 1e-9
 
 # The timing loop: targets (N, 16) doubles from a file, best and median of ROUNDS passes per
-# mode, in ns a call, a round (one pass of each mode) then a pause of GAP ms; the solutions
-# and FK misses counted so that nothing is optimised away.
+# mode, in ns a call; the solutions and FK misses counted so that nothing is optimised away.
 TIMING_LOOP = r"""
 #include <math.h>
 #include <stdio.h>
@@ -89,39 +89,33 @@ int main(int argc, char **argv)
     static double q[CAP][er50_DOF];
     int n = atoi(argv[2]), rounds = atoi(argv[3]), mode, r, k, s;
     double tol_m = atof(argv[4]), tol_rad = atof(argv[5]);
-    struct timespec gap = {0, atol(argv[6]) * 1000000L};
     double *targets = malloc(sizeof(double) * 16 * (size_t)n);
-    double *times = malloc(sizeof(double) * 2 * (size_t)rounds);
-    long solutions[2] = {0, 0}, missed[2] = {0, 0};
-    double checksum[2] = {0.0, 0.0};
+    double *times = malloc(sizeof(double) * (size_t)rounds);
     FILE *f = fopen(argv[1], "rb");
     if (!f || fread(targets, sizeof(double) * 16, (size_t)n, f) != (size_t)n)
         return 2;
     fclose(f);
-    for (r = 0; r < rounds; r++) {
-        for (mode = 0; mode < 2; mode++) {
+    for (mode = 0; mode < 2; mode++) {
+        long solutions = 0, missed = 0;
+        double checksum = 0.0;
+        for (r = 0; r < rounds; r++) {
             double start = now_ns();
             for (k = 0; k < n; k++) {
                 const double *T = targets + 16 * k;
                 int found = er50_ik(T, q, CAP);
-                solutions[mode] += found;
+                solutions += found;
                 if (found > 0)
-                    checksum[mode] += q[0][0];
+                    checksum += q[0][0];
                 if (mode == 1) {
                     for (s = 0; s < found; s++)
-                        missed[mode] += misses(q[s], T, tol_m, tol_rad);
+                        missed += misses(q[s], T, tol_m, tol_rad);
                 }
             }
-            times[mode * rounds + r] = (now_ns() - start) / n;
+            times[r] = (now_ns() - start) / n;
         }
-        nanosleep(&gap, NULL);
-    }
-    for (mode = 0; mode < 2; mode++) {
-        double *mine = times + mode * rounds;
-        qsort(mine, (size_t)rounds, sizeof(double), compare);
-        printf("%s %.2f %.2f %.3f %ld %.6g\n", mode ? "checked" : "plain", mine[0],
-               mine[rounds / 2], (double)solutions[mode] / ((double)n * rounds), missed[mode],
-               checksum[mode]);
+        qsort(times, (size_t)rounds, sizeof(double), compare);
+        printf("%s %.2f %.2f %.3f %ld %.6g\n", mode ? "checked" : "plain", times[0],
+               times[rounds / 2], (double)solutions / ((double)n * rounds), missed, checksum);
     }
     free(targets);
     free(times);
@@ -144,9 +138,10 @@ GOAL_FLAGS = ("-O2",)
 NATIVE_FLAGS = ("-O3", "-march=native")
 
 
-def c_timing(targets: np.ndarray, rounds: int, gap_ms: int, compiler: str = "gcc",
+def c_timing(targets: np.ndarray, rounds: int, launches: int, compiler: str = "gcc",
              flags: tuple[str, ...] = GOAL_FLAGS) -> dict[str, tuple]:
-    """mode -> (best ns, median ns, solutions a call, FK misses) of the compiled loop."""
+    """mode -> (best ns, median ns, solutions a call, FK misses, each launch's best ns) of
+    the compiled loop run ``launches`` times."""
     with tempfile.TemporaryDirectory() as name:
         directory = Path(name)
         export(directory)
@@ -156,23 +151,25 @@ def c_timing(targets: np.ndarray, rounds: int, gap_ms: int, compiler: str = "gcc
         subprocess.run([compiler, "-std=c99", *flags, "-D_POSIX_C_SOURCE=199309L", "-o",
                         str(binary), str(directory / "bench.c"), str(directory / "er50.c"),
                         "-lm"], check=True, cwd=directory, timeout=120)
-        done = subprocess.run([str(binary), str(directory / "targets.bin"), str(len(targets)),
-                               str(rounds), repr(CHECK_M), repr(CHECK_RAD), str(gap_ms)],
-                              check=True,
-                              capture_output=True, text=True, timeout=600)
+        runs = [subprocess.run([str(binary), str(directory / "targets.bin"),
+                                str(len(targets)), str(rounds), repr(CHECK_M), repr(CHECK_RAD)],
+                               check=True, capture_output=True, text=True, timeout=600).stdout
+                for _ in range(launches)]
     found = {}
-    for line in done.stdout.splitlines():
-        mode, best, median, per_call, missed, _ = line.split()
-        found[mode] = (float(best), float(median), float(per_call), int(missed))
+    for mode in ("plain", "checked"):
+        rows = [line.split() for run in runs for line in run.splitlines()
+                if line.split()[0] == mode]
+        bests = [float(row[1]) for row in rows]
+        found[mode] = (min(bests), float(np.median([float(row[2]) for row in rows])),
+                       float(rows[0][3]), max(int(row[4]) for row in rows), bests)
     return found
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=2000)
-    parser.add_argument("--rounds", type=int, default=80, help="passes of the C loop")
-    parser.add_argument("--gap-ms", type=int, default=50,
-                        help="the C loop's pause between rounds [ms]")
+    parser.add_argument("--rounds", type=int, default=21, help="passes of the C loop")
+    parser.add_argument("--launches", type=int, default=7, help="processes of the C loop")
     args = parser.parse_args()
 
     import py_opw_kinematics
@@ -185,8 +182,8 @@ def main() -> None:
     q = rng.uniform(er50.limits[:, 0], er50.limits[:, 1], size=(args.targets, er50.n))
     poses = er50.fk(q)
     load_before = os.getloadavg()
-    c = c_timing(poses.reshape(len(poses), 16), args.rounds, args.gap_ms)
-    native = c_timing(poses.reshape(len(poses), 16), args.rounds, args.gap_ms,
+    c = c_timing(poses.reshape(len(poses), 16), args.rounds, args.launches)
+    native = c_timing(poses.reshape(len(poses), 16), args.rounds, args.launches,
                       flags=NATIVE_FLAGS)
 
     opw = py_opw_kinematics.Robot(py_opw_kinematics.KinematicModel(**OPW_ER50))._robot
@@ -207,7 +204,7 @@ def main() -> None:
              f"{c['checked'][1] / 1e3:.3f}", f"{c['checked'][2]:.2f}",
              f"{checked_us / plain_us:.2f}", str(c["checked"][3]))]
     for mode, what in (("plain", "er50_ik"), ("checked", "er50_ik + er50_fk check")):
-        best, median, per_call, missed = native[mode]
+        best, median, per_call, missed, _ = native[mode]
         rows.append((f"extra: C {what} (-O3 -march=native)", f"{best / 1e3:.3f}",
                      f"{median / 1e3:.3f}", f"{per_call:.2f}", f"{best / 1e3 / plain_us:.2f}",
                      "-" if mode == "plain" else str(missed)))
@@ -222,11 +219,14 @@ def main() -> None:
     print(f"machine: {bench_report.cpu_model()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}; load average {load_before[0]:.2f} before, "
           f"{load_after[0]:.2f} after; {args.targets} ER50 targets (seed 2026), C loop best and "
-          f"median of {args.rounds} passes {args.gap_ms} ms apart, the others best and median "
-          "per call of 3")
+          f"median of {args.rounds} passes in each of {args.launches} processes, the others best "
+          "and median per call of 3")
     print_table(rows, ("solver", "best [us]", "median [us]", "solutions/call",
                        "median / C plain best", "FK misses"))
     opw_ratio, eaik_ratio = np.median(opw_times) / plain_us, np.median(eaik_times) / plain_us
+    spread = {mode: " ".join(f"{best / 1e3:.3f}" for best in c[mode][4]) for mode in c}
+    print(f"the C loop's best in each process [us]: plain {spread['plain']}; checked "
+          f"{spread['checked']}")
     print(f"C all-branch call: {plain_us:.3f} us (goal <= 0.5), with the FK check "
           f"{checked_us:.3f} us (goal <= 1); py-opw-kinematics / C: {opw_ratio:.1f}x, "
           f"EAIK / C: {eaik_ratio:.1f}x")
