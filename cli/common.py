@@ -75,8 +75,7 @@ def load_motion_robot(name_or_path):
     the robot's C export. Such a process imports no toolbox (seconds per command) and no
     numba until a path kernel needs it; the toolbox's ``robot`` and ``ets`` are still built
     on first use. The joints planned are the toolbox model's to roundoff
-    (tests/test_lean_run.py), but for a discrete choice that roundoff can tip: a chain of
-    exactly k x motion.chain_plan.GRID_STEP_M gets k or k + 1 grid nodes (microradians).
+    (tests/test_lean_run.py).
 
     A robot without a closed form (the Panda) keeps the toolbox's FK: its IK iterates to a
     tolerance, so FK's roundoff moved its joints by up to that (1e-7 deg, a sample more at
