@@ -137,3 +137,13 @@ def move_to_joints(state, q) -> None:
     start = runner.q.copy()
     assert runner.run_motion("set-up", lambda: plan_movej(runner.model, start, q))
     finish(state)
+
+
+def pump(view, condition, timeout_s=WAIT_S):
+    """Run a real window's Tk loop (``view``: an OperatorWindow) until ``condition()``."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, view.state.log.status_line
+        view.root.update()
+        time.sleep(0.005)
+    view.root.update()

@@ -67,6 +67,15 @@ def require(problem: str | None) -> None:
     pytest.skip(problem)
 
 
+def listener_ready(heard: Path, timeout_s: float = 15.0) -> None:
+    """Wait for a listener script (its first line in ``heard``: "ready") to have subscribed,
+    at most ``timeout_s``: what it hears after that is the run's."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and "ready" not in (
+            heard.read_text() if heard.exists() else ""):
+        time.sleep(0.05)
+
+
 def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

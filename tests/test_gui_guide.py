@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pytest
-from gui_testing import WAIT_S
+from gui_testing import WAIT_S, pump
 
 from er50_gui.controllers.motion_runner import MotionStatus
 from er50_gui.controllers.operator_state import OperatorState
@@ -247,15 +247,6 @@ def window(xvfb_display, tmp_path):
     yield view
     view.close()
     gc.collect()  # the Tk objects collected here, not on a worker thread in a later test
-
-
-def pump(view, condition, timeout_s=WAIT_S):
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        assert time.monotonic() < deadline, view.state.log.status_line
-        view.root.update()
-        time.sleep(0.005)
-    view.root.update()
 
 
 def numbers(text: str) -> list[float]:

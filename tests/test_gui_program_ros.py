@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_fixtures import require, ros_missing
+from ros_fixtures import listener_ready, require, ros_missing
 from test_program_ros_io import LISTENER
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -58,10 +58,7 @@ def test_the_windows_program_publishes_and_waits_on_ros(ros_master, tmp_path):
     heard = tmp_path / "heard.jsonl"
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
     try:
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and "ready" not in (
-                heard.read_text() if heard.exists() else ""):
-            time.sleep(0.05)
+        listener_ready(heard)
         done = subprocess.run([sys.executable, "-c", WINDOW_STATE, str(tmp_path / "w.weld"),
                                str(ROOT), str(ROOT / "tests"), "ros"], cwd=ROOT,
                               env=ros_master.env, capture_output=True, text=True, timeout=120)

@@ -13,12 +13,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_fixtures import require, ros_missing
+from ros_fixtures import listener_ready, require, ros_missing
 from test_touch_ros import LISTENER
 from touch_scenes import CELL, DOWN, TABLE, write_scene
 
@@ -131,10 +130,7 @@ def test_a_search_from_the_window_stops_at_the_input_on_ros(ros_master, er50, tm
     heard = tmp_path / "heard.jsonl"
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
     try:
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and "ready" not in (
-                heard.read_text() if heard.exists() else ""):
-            time.sleep(0.05)
+        listener_ready(heard)
         result = run_window(tmp_path, "ros", text, env=ros_master.env)
     finally:
         listener.terminate()

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 from path_event_runs import trigger_program, trigger_sample_times
-from ros_fixtures import require, ros_missing
+from ros_fixtures import listener_ready, require, ros_missing
 
 from units import pose_to_operator
 
@@ -52,10 +52,7 @@ def test_set_arc_and_waitdi_on_real_topics(er50, ros_master, tmp_path):
     heard = tmp_path / "heard.jsonl"
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
     try:
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and "ready" not in (
-                heard.read_text() if heard.exists() else ""):
-            time.sleep(0.05)
+        listener_ready(heard)
         done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output", "ros",
                                "--json"], cwd=ROOT, env=ros_master.env, capture_output=True,
                               text=True, timeout=120)
@@ -83,10 +80,7 @@ def test_a_trigger_s_output_arrives_between_its_sample_and_the_next(er50, ros_ma
     heard = tmp_path / "heard.jsonl"
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
     try:
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and "ready" not in (
-                heard.read_text() if heard.exists() else ""):
-            time.sleep(0.05)
+        listener_ready(heard)
         done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output", "ros",
                                "--trace", str(trace), "--json"], cwd=ROOT, env=ros_master.env,
                               capture_output=True, text=True, timeout=120)

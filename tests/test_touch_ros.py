@@ -11,12 +11,11 @@ import csv
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_fixtures import require, ros_missing
+from ros_fixtures import listener_ready, require, ros_missing
 from touch_scenes import CELL, DOWN, write_scene
 
 from robot_model import load_robot
@@ -51,10 +50,7 @@ def test_the_touch_is_the_search_s_input_on_ros(ros_master, tmp_path):
     heard = tmp_path / "heard.jsonl"
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, str(heard)], env=ros_master.env)
     try:
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and "ready" not in (
-                heard.read_text() if heard.exists() else ""):
-            time.sleep(0.05)
+        listener_ready(heard)
         done = subprocess.run([sys.executable, "main.py", "run", str(program), "--output", "ros",
                                "--scene", scene, "--trace", str(trace), "--json"], cwd=ROOT,
                               env=ros_master.env, capture_output=True, text=True, timeout=120)
